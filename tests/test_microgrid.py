@@ -1,0 +1,146 @@
+"""The microgrid: feeder data, network solution, scenario events, local filters."""
+import numpy as np
+import pytest
+
+from pvdse_helpers import microgrid as mg
+from pvdse_helpers.systems import PVParams, get_system
+
+W0 = 377.0
+
+
+@pytest.fixture(scope="module")
+def feeder():
+    return mg.load_feeder()
+
+
+def _random_unit_states(feeder, rng):
+    """Plant states of every unit near an operating point, and their inputs."""
+    xs, us = [], []
+    for u in feeder.units:
+        sysm = get_system(u.kind)
+        x = np.array([30, -2, 30, -1, 810, -15, 1500] + ([20] if u.kind == "two_stage" else []), float)
+        x = x + rng.normal(0, [3, 3, 3, 3, 20, 20, 10] + ([2] if u.kind == "two_stage" else []))
+        uu = np.array([900, 20, 0, 0, W0] + ([20] if u.kind == "single_stage" else [700, 0.5]), float)
+        uu[:2] += rng.normal(0, 30, 2)
+        xs.append(x)
+        us.append(uu)
+        assert len(x) == sysm.n and len(uu) == sysm.d
+    return xs, us
+
+
+def _plant_dIo(feeder, xs, us, Vt, p=PVParams()):
+    """dIo/dt of every unit from its own plant equations, with its terminal voltage as Vg."""
+    out = []
+    for j, u in enumerate(feeder.units):
+        uu = us[j].copy()
+        uu[2:4] = Vt[j]
+        out.append(get_system(u.kind).rhs(xs[j], uu, p)[2:4])
+    return np.array(out)
+
+
+def test_feeder_file_has_the_papers_unit_mix(feeder):
+    kinds = [u.kind for u in feeder.units]
+    assert len(kinds) == 7
+    assert kinds.count("single_stage") == 3 and kinds.count("two_stage") == 4
+    assert feeder.V_grid == 800.0
+    assert "chosen here" in feeder.provenance
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda f: f.with_(buses=f.buses + (mg.Bus("B9", "B8", 0.1, 1e-4),)), "parent 'B8'"),
+    (lambda f: f.with_(units=f.units[:1] + (mg.UnitSpec("PV2", "three_stage", "B2"),)), "kind"),
+    (lambda f: f.with_(units=(mg.UnitSpec("PV1", "single_stage", "B7"),)), "bus 'B7'"),
+    (lambda f: f.with_(buses=(mg.Bus("B1", "B2", 0.1, 1e-4), mg.Bus("B2", "B1", 0.1, 1e-4)),
+                       units=(mg.UnitSpec("PV1", "single_stage", "B1"),)), "radial"),
+    (lambda f: f.with_(buses=(mg.Bus("B1", "grid", -0.1, 1e-4),),
+                       units=(mg.UnitSpec("PV1", "single_stage", "B1"),)), "branch R"),
+    (lambda f: f.with_(V_grid=0.0), "grid V"),
+])
+def test_bad_feeder_is_rejected_with_a_clear_message(feeder, change, match):
+    with pytest.raises(ValueError, match=match):
+        change(feeder)
+
+
+def test_network_satisfies_every_branch_equation(feeder):
+    """Bus voltages against R i + L (di/dt + j w i) along each branch, the derivatives
+    taken from the units' own plant equations (not from the network's algebra)."""
+    rng = np.random.default_rng(1)
+    net = mg.Network.build(feeder)
+    xs, us = _random_unit_states(feeder, rng)
+    Vo = np.array([x[4:6] for x in xs])
+    Io = np.array([x[2:4] for x in xs])
+    vs = np.array([800.0, 5.0])
+    Vt = net.terminal_voltages(vs, Vo, Io)
+    Vb = net.bus_voltages(vs, Vo, Io)
+    dIo = _plant_dIo(feeder, xs, us, Vt)
+    T = feeder.path_matrix().T @ feeder.incidence()
+    i, di = T @ Io, T @ dIo
+    rot = W0 * np.stack([-i[:, 1], i[:, 0]], axis=1)          # j w i in (d, q)
+    names = feeder.bus_names
+    for k, b in enumerate(feeder.buses):
+        v_parent = vs if b.parent == "grid" else Vb[names.index(b.parent)]
+        drop = b.R * i[k] + b.L * (di[k] + rot[k])
+        np.testing.assert_allclose(Vb[k] - v_parent, drop, rtol=1e-9, atol=1e-7)
+    # each unit sees the voltage of its own bus
+    for j, u in enumerate(feeder.units):
+        np.testing.assert_allclose(Vt[j], Vb[names.index(u.bus)], rtol=1e-12)
+
+
+def test_network_power_balance(feeder):
+    """Power injected by the units = line losses + magnetic energy rate + power to the grid."""
+    rng = np.random.default_rng(2)
+    net = mg.Network.build(feeder)
+    xs, us = _random_unit_states(feeder, rng)
+    Vo = np.array([x[4:6] for x in xs])
+    Io = np.array([x[2:4] for x in xs])
+    vs = np.array([800.0, 0.0])
+    Vt = net.terminal_voltages(vs, Vo, Io)
+    dIo = _plant_dIo(feeder, xs, us, Vt)
+    T = feeder.path_matrix().T @ feeder.incidence()
+    i, di = T @ Io, T @ dIo
+    R, L = feeder.branch_R(), feeder.branch_L()
+    injected = 1.5 * np.sum(Vt * Io)
+    to_grid = 1.5 * vs @ i[0]
+    losses = 1.5 * np.sum(R[:, None] * i ** 2)
+    stored = 1.5 * np.sum(L[:, None] * i * di)
+    assert injected > 1e5                                   # seven units of tens of kW
+    assert injected == pytest.approx(to_grid + losses + stored, rel=1e-10)
+    pb = net.power_balance(vs, Vo, Io)
+    assert pb["injected"] == pytest.approx(injected, rel=1e-12)
+    assert pb["to_grid"] + pb["losses"] + pb["stored_rate"] == pytest.approx(injected, rel=1e-10)
+
+
+def test_open_breaker_removes_the_units_injection(feeder):
+    rng = np.random.default_rng(3)
+    con = np.ones(7, bool)
+    con[0] = False
+    net = mg.Network.build(feeder, connected=con)
+    xs, us = _random_unit_states(feeder, rng)
+    Vo = np.array([x[4:6] for x in xs])
+    Io = np.array([x[2:4] for x in xs])
+    vs = np.array([800.0, 0.0])
+    Vb = net.bus_voltages(vs, Vo, Io)
+    Io2, Vo2 = Io.copy(), Vo.copy()
+    Io2[0] += 50.0
+    Vo2[0] += 100.0
+    # nothing of unit 1 reaches the network any more
+    np.testing.assert_allclose(net.bus_voltages(vs, Vo2, Io2), Vb, rtol=1e-13)
+    np.testing.assert_allclose(net.branch_currents(Io2), net.branch_currents(Io), rtol=1e-13)
+    # its own terminal reads its capacitor voltage, which keeps its plant's Io at zero
+    Vt = net.terminal_voltages(vs, Vo, Io)
+    np.testing.assert_allclose(Vt[0], Vo[0], rtol=1e-13)
+    x0 = xs[0].copy()
+    x0[2:4] = 0.0
+    u0 = us[0].copy()
+    u0[2:4] = Vt[0]
+    np.testing.assert_allclose(get_system("single_stage").rhs(x0, u0)[2:4], 0.0, atol=1e-9)
+    # while the closed breaker passes it on
+    closed = mg.Network.build(feeder)
+    assert not np.allclose(closed.bus_voltages(vs, Vo2, Io2), closed.bus_voltages(vs, Vo, Io))
+
+
+def test_source_voltage_reaches_every_bus(feeder):
+    net = mg.Network.build(feeder)
+    # with the units' states frozen, a change of the source shifts every bus by a
+    # positive fraction of it (the units' filters divide it with the lines)
+    assert np.all(net.gs > 0.5) and np.all(net.gs <= 1.0 + 1e-12)
