@@ -1,0 +1,255 @@
+"""The claims ledger's schema, the recording and status rules, and the report merge."""
+import copy
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pvdse_helpers import claims
+from pvdse_helpers.claims import (LedgerError, Recorder, UnknownClaimError, load_ledger,
+                                  load_records, render_markdown, report, validate_ledger)
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = Path("/work/shared/paper/000_935008bf81dc05aa.txt")
+
+
+@pytest.fixture(scope="module")
+def ledger():
+    return load_ledger()
+
+
+def by_id(ledger):
+    return {c["id"]: c for c in ledger}
+
+
+# ------------------------------------------------------------------ ledger content
+def test_ledger_loads_and_ids_unique(ledger):
+    ids = [c["id"] for c in ledger]
+    assert len(ids) == len(set(ids))
+    assert all(c["notebook"] in claims.NOTEBOOKS for c in ledger)
+
+
+def test_ledger_has_every_named_claim(ledger):
+    ids = set(by_id(ledger))
+    required = {
+        "obs.ac_full_rank", "obs.single_stage_needs_vdc", "obs.two_stage_dc_one_of_two",
+        "obs.single_stage_y567", "obs.two_stage_y567", "sim.dt", "sim.pmu_period",
+        "ident.window", "ident.library", "ident.smoothing", "ukf.R", "ukf.sigma_points",
+        "ukf.tracks_single_stage", "gamma.set", "gamma.support_grows", "gamma.best",
+        "gamma.five_removes_terms", "noise.sigma_set", "noise.error_grows", "noise.max_error",
+        "rg.step", "rg.window", "rg.physics_error", "rg.datadriven_error",
+        "rg.physics_fails_to_track", "mg.units", "mg.failure_tracking", "mg.sag",
+        "mg.sag_tracking", "model.ac_matrix_signs", "model.b_columns", "model.dc_link_term",
+        "model.idc_typo"}
+    assert required - ids == set()
+
+
+# The LaTeX tables: a cell is "kept" when it carries \cellcolor and "removed" when it is
+# printed in \color{black!..}. Parse the paper's source independently of the ledger.
+ROWS = ["x1", "x2", "x3", "x4", "x5", "x6", "x7", "u1", "u2", "u3", "u4", "u5", "u6", "x3x5/x7"]
+
+
+def _parse_table(tex, label):
+    start = tex.index(label)
+    body = tex[tex.index(r"\hline", tex.index(r"\hline", tex.index(r"\hline", start) + 1) + 1):
+               tex.index(r"\end{tabular}", start)]
+    lines = [ln for ln in body.replace("\n", " ").split(r"\\") if "&" in ln]
+    cells = {}
+    for row, ln in zip(ROWS, lines):
+        parts = ln.split("&")[1:]
+        for j, cell in enumerate(parts, start=1):
+            num = re.findall(r"-?\d+(?:\.\d+)?", re.sub(r"black!\d+|blue!\d+", "", cell))
+            if not num or float(num[0]) == 0:
+                continue
+            cells[(row, f"dx{j}")] = (float(num[0]), "cellcolor" in cell)
+    return cells
+
+
+@pytest.mark.skipif(not PAPER.exists(), reason="paper source not available")
+@pytest.mark.parametrize("table,label,gamma", [("table1", r"\label{table:1}", 8),
+                                               ("table2", r"\label{table:2}", 15)])
+def test_table_entries_match_latex(ledger, table, label, gamma):
+    tex = PAPER.read_text()
+    cells = _parse_table(tex, label)
+    assert len(cells) == 29
+    entries = {c["id"]: c for c in ledger if c["id"].startswith(table + ".")}
+    assert set(entries) == {f"{table}.{r}.{c}" for r, c in cells}
+    for (row, col), (value, kept) in cells.items():
+        c = entries[f"{table}.{row}.{col}"]
+        assert c["paper_value"] == pytest.approx(value), c["id"]
+        assert c["kept"] is kept, c["id"]
+        assert c["gamma"] == gamma
+        assert c["notebook"] == "02_identification"
+        if kept:
+            assert c["compare"] == {"kind": "relative", "tol": 0.02}
+        else:
+            assert c["compare"] == {"kind": "equal", "expected": 0}
+
+
+def test_table_pattern_follows_algorithm1(ledger):
+    """The kept/removed pattern is Algorithm 1's threshold |xi| < max|column| / gamma."""
+    for table, gamma in (("table1", 8), ("table2", 15)):
+        cols = {}
+        for c in ledger:
+            if c["id"].startswith(table + "."):
+                cols.setdefault(c["id"].split(".")[2], []).append(c)
+        for col, cs in cols.items():
+            mu = max(abs(c["paper_value"]) for c in cs)
+            for c in cs:
+                assert c["kept"] == (abs(c["paper_value"]) >= mu / gamma), c["id"]
+
+
+# ------------------------------------------------------------------ schema errors
+def _minimal():
+    return [{"id": "sim.dt", "where": "Section V-A", "statement": "dt", "paper_value": 1e-4,
+             "unit": "s", "compare": {"kind": "equal"}, "notebook": "04_ukf"}]
+
+
+@pytest.mark.parametrize("mutate,message", [
+    (lambda c: c.pop("where"), "lacks required key"),
+    (lambda c: c.update(colour="red"), "unknown key"),
+    (lambda c: c.update(compare={"kind": "fuzzy"}), "compare kind must be one of"),
+    (lambda c: c.update(compare={"kind": "relative"}), "needs tol >= 0"),
+    (lambda c: c.update(compare={"kind": "qualitative"}), "criterion"),
+    (lambda c: c.update(notebook="99_nothing"), "notebook must be one of"),
+    (lambda c: c.update(paper_value={"a": 1}), "paper_value must be"),
+    (lambda c: c.update(id="Bad id"), "id scheme"),
+    (lambda c: c.update(id="table1.x1.dx1", compare={"kind": "relative", "tol": 0.02}),
+     "kept"),
+])
+def test_schema_errors_name_the_claim(mutate, message):
+    cs = _minimal()
+    mutate(cs[0])
+    with pytest.raises(LedgerError, match=message):
+        validate_ledger(cs)
+
+
+def test_duplicate_id_is_an_error():
+    cs = _minimal() * 2
+    with pytest.raises(LedgerError, match="'sim.dt' appears more than once"):
+        validate_ledger(copy.deepcopy(cs))
+
+
+def test_load_ledger_from_file(tmp_path):
+    path = tmp_path / "l.yaml"
+    path.write_text(yaml.safe_dump({"claims": _minimal()}))
+    assert load_ledger(path)[0]["id"] == "sim.dt"
+    path.write_text(yaml.safe_dump({"items": []}))
+    with pytest.raises(LedgerError, match="'claims'"):
+        load_ledger(path)
+
+
+# ------------------------------------------------------------------ recording
+def test_relative_rule(ledger):
+    rec = Recorder("02_identification", ledger)
+    assert rec.record("table1.x1.dx1", -133.58 * 1.019)["status"] == "reproduced"
+    r = rec.record("table1.x1.dx1", -133.58 * 1.03, note="fit on noisy data")
+    assert r["status"] == "differs"
+    assert r["note"].startswith("fit on noisy data") and "3 %" in r["note"]
+
+
+def test_removed_entry_must_be_zero(ledger):
+    rec = Recorder("02_identification", ledger)
+    assert rec.record("table1.x5.dx1", 0.0)["status"] == "reproduced"
+    assert rec.record("table1.x5.dx1", -38.0)["status"] == "differs"
+    assert rec.record("table2.x5.dx1", -38.3)["status"] == "reproduced"
+
+
+def test_equal_at_most_and_lists(ledger):
+    rec = Recorder("06_noise_sweep", ledger)
+    assert rec.record("noise.sigma_set", np.array([0.001, 0.01, 0.1, 1.0]))["status"] == "reproduced"
+    assert rec.record("noise.sigma_set", [0.001, 0.01])["status"] == "differs"
+    assert rec.record("noise.max_error", np.float32(0.0039))["status"] == "reproduced"
+    assert rec.record("noise.max_error", 0.0041)["status"] == "differs"
+    assert rec.record("noise.max_error", float("nan"))["status"] == "differs"
+    assert rec.record("ident.smoothing", " savitzky-golay ")["status"] == "reproduced"
+
+
+def test_qualitative_rule(ledger):
+    rec = Recorder("03_observability", ledger)
+    assert rec.record("obs.ac_full_rank", np.bool_(True))["status"] == "reproduced"
+    r = rec.record("obs.ac_full_rank", False)
+    assert r["status"] == "differs" and "criterion not met" in r["note"]
+    with pytest.raises(ValueError, match="qualitative"):
+        rec.record("obs.ac_full_rank", 6)
+    assert rec.record("obs.ac_full_rank", 6, status="reproduced")["status"] == "reproduced"
+
+
+def test_explicit_status_rules(ledger):
+    rec = Recorder("05_sparsity_sweep", ledger)
+    with pytest.raises(ValueError, match="needs the reason"):
+        rec.record("gamma.best", 15, status="differs")
+    with pytest.raises(ValueError, match="status must be one of"):
+        rec.record("gamma.best", 15, status="ok")
+    r = rec.record("gamma.best", 15, status="differs", note="15 is best here because ...")
+    assert r["status"] == "differs"
+
+
+def test_unknown_id_and_notebook(ledger):
+    rec = Recorder("04_ukf", ledger)
+    with pytest.raises(UnknownClaimError, match="'ukf.nothing'"):
+        rec.record("ukf.nothing", 1.0)
+    with pytest.raises(ValueError, match="notebook must be one of"):
+        Recorder("04_uk", ledger)
+    with pytest.raises(ValueError, match="must be a number, bool, string or list"):
+        rec.record("ukf.R", {"R": 1})
+
+
+def test_save_writes_json_list(ledger, tmp_path, monkeypatch):
+    monkeypatch.setenv("PVDSE_CLAIMS_DIR", str(tmp_path / "env"))
+    rec = Recorder("04_ukf", ledger)
+    rec.record("ukf.R", np.float64(0.01))
+    rec.record("sim.pmu_period", np.array(0.01))
+    path = rec.save()
+    assert path == tmp_path / "env" / "04_ukf.json"
+    data = json.loads(path.read_text())
+    assert [d["id"] for d in data] == ["ukf.R", "sim.pmu_period"]
+    for d in data:
+        assert {"id", "value", "status", "note", "paper_value"} <= set(d)
+        assert d["status"] == "reproduced"
+    assert rec.save(tmp_path / "other").parent == tmp_path / "other"
+    table = rec.table()
+    assert list(table["id"]) == ["ukf.R", "sim.pmu_period"]
+
+
+def test_nonfinite_values_serialise(ledger, tmp_path):
+    rec = Recorder("06_noise_sweep", ledger)
+    rec.record("noise.max_error", np.inf)
+    data = json.loads(rec.save(tmp_path).read_text())
+    assert data[0]["value"] == "inf" and data[0]["status"] == "differs"
+
+
+# ------------------------------------------------------------------ report
+def test_report_merges_all_claims(ledger, tmp_path):
+    a = Recorder("04_ukf", ledger)
+    a.record("ukf.R", 0.01)
+    a.save(tmp_path)
+    b = Recorder("02_identification", ledger)
+    b.record("table1.x1.dx1", -100.0, note="short window")
+    b.record("ukf.R", 0.5, status="differs", note="other notebook")
+    b.save(tmp_path)
+    table = report(ledger, directory=tmp_path)
+    assert list(table["id"]) == [c["id"] for c in ledger]
+    row = table.set_index("id")
+    assert row.loc["ukf.R", "status"] == "reproduced"   # the owning notebook's record wins
+    assert row.loc["table1.x1.dx1", "status"] == "differs"
+    nobody = row.loc["mg.sag"]
+    assert nobody["status"] == "not-reproduced-yet"
+    assert nobody["note"] == "no chapter reproduces this yet"
+    md = render_markdown(table)
+    counts = claims.status_counts(table)
+    assert counts == {"reproduced": 1, "differs": 1, "not-reproduced-yet": len(ledger) - 2}
+    assert f"{counts['not-reproduced-yet']} not-reproduced-yet" in md
+    for c in ledger:
+        assert f"`{c['id']}`" in md
+
+
+def test_report_rejects_unknown_record(ledger, tmp_path):
+    (tmp_path / "04_ukf.json").write_text(json.dumps(
+        [{"id": "ukf.ghost", "value": 1, "status": "reproduced", "note": ""}]))
+    with pytest.raises(UnknownClaimError, match="ukf.ghost.*04_ukf.json"):
+        report(ledger, directory=tmp_path)
+    assert len(load_records(tmp_path)) == 1
