@@ -1,0 +1,817 @@
+"""Data-driven identification of the PV plants: the paper's Section III and Algorithm 1.
+
+The pieces, each on pysindy:
+
+* :func:`build_library`: a pysindy ``GeneralizedLibrary`` made of pysindy's own
+  libraries (``PolynomialLibrary``, ``FourierLibrary``, ``CustomLibrary`` for the
+  rational DC-link terms ``Iod*Vod/Vdc`` and ``Ioq*Voq/Vdc``) together with the
+  :class:`~pvdse_helpers.features.FeatureSet` that describes the same columns in the
+  integer encoding the filters evaluate. The correspondence is checked numerically
+  every time a library is built.
+* :class:`Algorithm1`: the paper's feature-selection threshold as a pysindy optimizer
+  (``BaseOptimizer`` subclass): least squares, then in every equation zero each
+  coefficient with ``|xi| < max|xi| / gamma``. ``mode="single"`` is the algorithm as
+  printed (one pass, no re-fit); ``mode="stls"`` re-fits on the support and repeats
+  until the support stops changing (sequentially thresholded least squares with the
+  paper's relative threshold).
+* :func:`identify`: plain arrays in, an :class:`IdentifiedModel` out: the identified
+  :class:`~pvdse_helpers.features.FeatureModel` (a plain-numpy evaluator for many
+  states at once), its labelled table, the support, the condition number of the library
+  matrix and the fitted ``pysindy.SINDy`` object for reference.
+
+Derivatives come from pysindy's ``SmoothedFiniteDifference`` with scipy's
+Savitzky-Golay filter (the paper's smoothing), or are passed in exactly
+(``derivative="exact"``, a diagnostic).
+
+Conditioning. The states ride on large offsets (Vdc near 1500 V, Vod near 325 V), so
+monomials of raw variables are nearly collinear and the paper's full library is
+numerically singular. ``conditioned=True`` builds the polynomial part of the library
+from centred and scaled variables ``(z - mean) / std`` and maps the fitted coefficients
+back to raw monomials exactly (binomial expansion), so that the threshold of
+Algorithm 1 acts, as in the paper, on coefficients in physical units. The rational and
+trigonometric features are kept in raw variables (their centred forms have no finite
+expansion into the raw ones).
+
+Examples
+--------
+>>> threshold_relative([[-133.58, 377.0, 2.31, -38.17]], gamma=8).tolist()
+[[-133.58, 377.0, 0.0, 0.0]]
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from itertools import product
+from math import comb
+
+import numpy as np
+import pysindy as ps
+from scipy.signal import savgol_filter
+
+from .features import TRIG_COS, TRIG_NONE, TRIG_SIN, FeatureModel, FeatureSet
+from .validation import ParameterError, check, check_bool
+
+__all__ = [
+    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
+    "build_library", "identify", "threshold_relative", "constant_columns",
+    "compare_models", "gamma_sweep", "paper_label", "condition_number",
+]
+
+
+# --------------------------------------------------------------------------- libraries
+@dataclass(frozen=True)
+class LibrarySpec:
+    """What a candidate library contains.
+
+    Attributes
+    ----------
+    degree : int
+        Highest total degree of the polynomial part over the states and the varying
+        inputs (1: linear terms only). Inputs that never vary (w0) enter linearly only.
+    rational : bool
+        Include the DC-link power terms ``Iod*Vod/Vdc`` and ``Ioq*Voq/Vdc``.
+    trig : bool
+        Include ``sin`` and ``cos`` of every state (the paper's "sinusoidal functions";
+        frequency 1 only, which is what the integer feature encoding can evaluate).
+    products_with : tuple of str
+        Inputs whose products with every state are added (e.g. ``("d",)`` for the
+        two-stage plant, whose boost equations contain ``d*Ipv`` and ``d*Vdc``).
+    """
+
+    degree: int = 1
+    rational: bool = True
+    trig: bool = False
+    products_with: tuple = ()
+
+
+LIBRARIES = {
+    "linear": LibrarySpec(degree=1, rational=False),
+    "linear+rational": LibrarySpec(degree=1, rational=True),
+    "linear+rational+d": LibrarySpec(degree=1, rational=True, products_with=("d",)),
+    "poly2+rational": LibrarySpec(degree=2, rational=True),
+    # The paper's Section III-3: linear terms, polynomials to degree 3, sinusoids, and
+    # the rational DC-link feature of its Table 1.
+    "paper": LibrarySpec(degree=3, rational=True, trig=True),
+}
+
+RATIONAL_TERMS = (("Iod", "Vod", "Vdc"), ("Ioq", "Voq", "Vdc"))
+
+
+@dataclass(frozen=True)
+class Library:
+    """A pysindy library and the FeatureSet of its output columns, in the same order.
+
+    Attributes
+    ----------
+    pysindy : pysindy.GeneralizedLibrary
+        Unfitted library over ``z_aug = [x, u, centred copies]``.
+    features : FeatureSet
+        The library's columns as raw-variable features (physical units).
+    coef_map : ndarray or None, shape (L, L)
+        ``theta_fit = theta_raw @ coef_map``; ``xi_raw = coef_map @ xi_fit``. None when
+        the library is built from raw variables (the map is the identity).
+    centre, scale : ndarray or None
+        Centring and scaling of the varying variables (conditioned libraries only).
+    varying : tuple of int
+        Indices into ``z = [x, u]`` of the variables that vary in the data.
+    spec : LibrarySpec
+    """
+
+    pysindy: object
+    features: FeatureSet
+    coef_map: np.ndarray | None
+    centre: np.ndarray | None
+    scale: np.ndarray | None
+    varying: tuple
+    spec: LibrarySpec
+
+    def augment(self, x, u):
+        """The control input pysindy sees: ``[u, (z_varying - centre) / scale]``."""
+        u = np.asarray(u, dtype=float)
+        if self.centre is None:
+            return u
+        z = np.concatenate([np.asarray(x, dtype=float), u], axis=-1)
+        return np.concatenate([u, (z[..., list(self.varying)] - self.centre) / self.scale], axis=-1)
+
+
+def constant_columns(u, input_names, rtol=1e-12):
+    """Names of the input columns that never vary (peak-to-peak <= rtol * max|u_j|)."""
+    u = np.asarray(u, dtype=float)
+    out = []
+    for j, name in enumerate(input_names):
+        col = u[:, j]
+        if np.ptp(col) <= rtol * max(np.max(np.abs(col)), np.finfo(float).tiny):
+            out.append(name)
+    return tuple(out)
+
+
+def _poly_powers(nvar, degree, include_bias):
+    """Exponent rows of pysindy's PolynomialLibrary (it is the source of the order)."""
+    lib = ps.PolynomialLibrary(degree=degree, include_bias=include_bias)
+    lib.fit(np.ones((2, nvar)))
+    return np.asarray(lib.powers_, dtype=np.int64)
+
+
+def build_library(spec, state_names, input_names, constant_inputs=(), conditioned=False,
+                  data=None):
+    """Build the pysindy library and the matching FeatureSet.
+
+    Parameters
+    ----------
+    spec : str or LibrarySpec
+        A name of :data:`LIBRARIES` or a spec.
+    state_names, input_names : sequence of str
+    constant_inputs : sequence of str
+        Inputs that never vary: they enter as linear terms only (a constant times a
+        monomial is collinear with the monomial), and not at all when ``conditioned``
+        (the constant feature ``1`` of the centred polynomial replaces them).
+    conditioned : bool
+        Build the polynomial part from centred and scaled variables.
+    data : tuple (x, u), optional
+        Required when ``conditioned``: the data that fixes the centre and scale.
+
+    Returns
+    -------
+    Library
+    """
+    if isinstance(spec, str):
+        if spec not in LIBRARIES:
+            raise ParameterError(f"parameter 'library' must be one of {list(LIBRARIES)}, got {spec!r}")
+        spec = LIBRARIES[spec]
+    states, inputs = tuple(state_names), tuple(input_names)
+    variables = states + inputs
+    nz = len(variables)
+    const = [variables.index(c) for c in constant_inputs]
+    varying = tuple(j for j in range(nz) if j not in const)
+    for name in spec.products_with:
+        if name not in inputs:
+            raise ParameterError(f"library products_with: unknown input {name!r}; known: {list(inputs)}")
+        if name in constant_inputs:
+            raise ParameterError(f"library products_with: input {name!r} never varies in the data, "
+                                 "so its products with the states are collinear with the states")
+    if spec.products_with and spec.degree >= 2:
+        raise ParameterError("library: products_with duplicates the polynomial terms when "
+                             f"degree >= 2 (got degree {spec.degree})")
+    centre = scale = None
+    if conditioned:
+        if data is None:
+            raise ValueError("conditioned libraries need data=(x, u) for the centring")
+        z = np.concatenate([np.asarray(data[0], float), np.asarray(data[1], float)], axis=1)
+        centre = z[:, list(varying)].mean(axis=0)
+        scale = z[:, list(varying)].std(axis=0)
+        # offset of the centred copies inside z_aug = [x, u, centred]
+        cbase = nz
+        poly_inputs = [cbase + k for k in range(len(varying))]
+    else:
+        poly_inputs = list(varying)
+
+    libs, inputs_per_library, rows = [], [], []   # rows: raw powers / trig per block
+    # 1. polynomial part (with the constant feature when centred)
+    P = _poly_powers(len(poly_inputs), spec.degree, include_bias=conditioned)
+    libs.append(ps.PolynomialLibrary(degree=spec.degree, include_bias=conditioned))
+    inputs_per_library.append(poly_inputs)
+    poly_raw = np.zeros((len(P), nz), dtype=np.int64)
+    poly_raw[:, list(varying)] = P
+    block_poly = (0, len(P))
+    # 2. constant inputs, linear only (raw variables)
+    lin_const = np.zeros((0, nz), dtype=np.int64)
+    if const and not conditioned:
+        libs.append(ps.PolynomialLibrary(degree=1, include_bias=False))
+        inputs_per_library.append(list(const))
+        lin_const = np.zeros((len(const), nz), dtype=np.int64)
+        for r, j in enumerate(const):
+            lin_const[r, j] = 1
+    # 3. sin and cos of the states (raw), pysindy's FourierLibrary
+    trig_rows = []
+    if spec.trig:
+        libs.append(ps.FourierLibrary(n_frequencies=1))
+        inputs_per_library.append(list(range(len(states))))
+        for j in range(len(states)):
+            trig_rows += [(TRIG_SIN, j), (TRIG_COS, j)]
+    # 4. rational DC-link terms (raw): a CustomLibrary per term, f(a, b, c) = a*b/c
+    rat_rows = []
+    if spec.rational:
+        for a, b, c in RATIONAL_TERMS:
+            if not all(v in states for v in (a, b, c)):
+                raise ParameterError(f"library {spec}: the rational term {a}*{b}/{c} needs "
+                                     f"states {a}, {b}, {c}; states are {list(states)}")
+            libs.append(ps.CustomLibrary(library_functions=[lambda p, q, r: p * q / r],
+                                         function_names=[lambda p, q, r: f"{p}*{q}/{r}"]))
+            inputs_per_library.append([states.index(a), states.index(b), states.index(c)])
+            row = np.zeros(nz, dtype=np.int64)
+            row[[states.index(a), states.index(b)]] = 1
+            row[states.index(c)] = -1
+            rat_rows.append(row)
+    # 5. products of chosen inputs with every state: a tensor product of two linear
+    #    libraries (pysindy's GeneralizedLibrary tensor_array)
+    tensor_array, exclude, prod_rows = None, [], []
+    if spec.products_with:
+        ia = len(libs)
+        libs.append(ps.PolynomialLibrary(degree=1, include_bias=False))
+        libs.append(ps.PolynomialLibrary(degree=1, include_bias=False))
+        if conditioned:
+            pos = {j: cbase + k for k, j in enumerate(varying)}
+            inputs_per_library.append([pos[j] for j in range(len(states))])
+            inputs_per_library.append([pos[variables.index(v)] for v in spec.products_with])
+        else:
+            inputs_per_library.append(list(range(len(states))))
+            inputs_per_library.append([variables.index(v) for v in spec.products_with])
+        exclude = [ia, ia + 1]
+        tensor_array = [[0] * ia + [1, 1]]
+        for v in spec.products_with:
+            for j in range(len(states)):
+                row = np.zeros(nz, dtype=np.int64)
+                row[j] += 1
+                row[variables.index(v)] += 1
+                prod_rows.append(row)
+
+    pieces = [poly_raw, lin_const] + ([np.array(rat_rows)] if rat_rows else [])
+    powers = [r for blk in pieces for r in blk]
+    trig = [TRIG_NONE] * len(powers)
+    trig_var = [-1] * len(powers)
+    # trig rows have no monomial factor
+    for code, j in trig_rows:
+        powers.append(np.zeros(nz, dtype=np.int64))
+        trig.append(code)
+        trig_var.append(j)
+    for row in prod_rows:
+        powers.append(row)
+        trig.append(TRIG_NONE)
+        trig_var.append(-1)
+    candidate = FeatureSet(states, inputs, np.array(powers, dtype=np.int64).reshape(-1, nz),
+                           np.array(trig), np.array(trig_var))
+    glib = ps.GeneralizedLibrary(libs, tensor_array=tensor_array,
+                                 inputs_per_library=inputs_per_library,
+                                 exclude_libraries=exclude)
+    # The candidate rows are the library's columns as a set; their order is read off by
+    # evaluating both on probe data (robust to pysindy's ordering conventions).
+    lib = Library(glib, candidate, None, centre, scale, varying, spec)
+    order, coef_map = _match_columns(lib, nz, conditioned, block_poly, poly_raw)
+    features = FeatureSet(states, inputs, candidate.powers[order], candidate.trig[order],
+                          candidate.trig_var[order])
+    if coef_map is not None:
+        coef_map = coef_map[np.ix_(order, order)]
+    return Library(glib, features, coef_map, centre, scale, varying, spec)
+
+
+def _probe(nz, varying, seed=12345, n=64):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.5, 2.0, size=(n, nz))
+    return z
+
+
+def _expansion_map(fs: FeatureSet, centre, scale, varying):
+    """``M`` with ``theta_centred = theta_raw @ M`` for the monomial rows of ``fs``.
+
+    A centred monomial ``prod_j ((z_j - c_j) / s_j) ** p_j`` expands by the binomial
+    theorem into raw monomials of lower or equal degree, all of which are rows of the
+    same (degree-closed) library; rows with a trig factor or negative powers are raw
+    already and map to themselves.
+    """
+    L = len(fs)
+    index = {tuple(fs.powers[i]): i for i in range(L) if fs.trig[i] == TRIG_NONE}
+    M = np.eye(L)
+    pos = {j: k for k, j in enumerate(varying)}
+    for i in range(L):
+        p = fs.powers[i]
+        if fs.trig[i] != TRIG_NONE or np.any(p < 0):
+            continue
+        M[:, i] = 0.0
+        vars_ = [j for j in np.flatnonzero(p)]
+        for ks in product(*[range(p[j] + 1) for j in vars_]):
+            coef = 1.0
+            raw = np.zeros_like(p)
+            for j, k in zip(vars_, ks):
+                c, s = centre[pos[j]], scale[pos[j]]
+                coef *= comb(int(p[j]), k) * (-c) ** (int(p[j]) - k) / s ** int(p[j])
+                raw[j] = k
+            r = index.get(tuple(raw))
+            if r is None:
+                raise ValueError(f"centred feature {fs.names[i]!r} expands into a raw monomial "
+                                 "that the library lacks")
+            M[r, i] += coef
+    return M
+
+
+def _match_columns(lib: Library, nz, conditioned, block_poly, poly_raw):
+    """Order of the candidate FeatureSet rows that reproduces the pysindy columns."""
+    fs = lib.features
+    z = _probe(nz, lib.varying)
+    nx = len(fs.state_names)
+    x, u = z[:, :nx], z[:, nx:]
+    raw = fs.evaluate(x, u)
+    coef_map = None
+    if conditioned:
+        # probe centring: exercise the map on the probe data itself
+        probe_lib = Library(lib.pysindy, fs, None, z[:, list(lib.varying)].mean(0),
+                            z[:, list(lib.varying)].std(0), lib.varying, lib.spec)
+        Mp = _expansion_map(fs, probe_lib.centre, probe_lib.scale, lib.varying)
+        target = raw @ Mp
+        uaug = probe_lib.augment(x, u)
+    else:
+        target = raw
+        uaug = u
+    glib = lib.pysindy        # fitted here on probe data; ps.SINDy.fit refits it
+    glib.fit(np.concatenate([x, uaug], axis=1))
+    T = np.asarray(glib.transform(np.concatenate([x, uaug], axis=1)))
+    if T.shape[1] != len(fs):
+        raise RuntimeError(f"pysindy library has {T.shape[1]} columns, FeatureSet {len(fs)}")
+    order = []
+    used = set()
+    for c in range(T.shape[1]):
+        err = np.max(np.abs(target - T[:, [c]]), axis=0) / (np.max(np.abs(T[:, c])) + 1e-300)
+        err[list(used)] = np.inf
+        i = int(np.argmin(err))
+        if err[i] > 1e-9:
+            raise RuntimeError(f"pysindy column {c} matches no FeatureSet row (best {err[i]:.2e})")
+        order.append(i)
+        used.add(i)
+    order = np.array(order)
+    if conditioned:
+        coef_map = _expansion_map(fs, lib.centre, lib.scale, lib.varying)
+    return order, coef_map
+
+
+# --------------------------------------------------------------------------- optimizer
+def threshold_relative(coef, gamma):
+    """Algorithm 1's threshold on a coefficient matrix whose rows are equations.
+
+    In every row ``j``, zero each entry with ``|coef[j, i]| < max_i |coef[j, i]| / gamma``
+    (strict, as printed; the dominant element is the largest absolute value). An
+    all-zero row stays all zero.
+
+    Parameters
+    ----------
+    coef : ndarray, shape (n_equations, n_features)
+    gamma : float
+        Sparsity tuning factor, > 0.
+
+    Returns
+    -------
+    ndarray
+        A thresholded copy.
+    """
+    coef = np.array(coef, dtype=float, copy=True)
+    mu = np.max(np.abs(coef), axis=1, keepdims=True) if coef.size else np.zeros((len(coef), 1))
+    coef[np.abs(coef) < mu / gamma] = 0.0
+    return coef
+
+
+class Algorithm1(ps.optimizers.BaseOptimizer):
+    """The paper's Algorithm 1 (feature selection sparse regression) for ``ps.SINDy``.
+
+    Least squares ``Xi = Theta \\ Xdot``, then in every equation zero each coefficient
+    smaller in magnitude than the equation's largest magnitude divided by ``gamma``.
+
+    Parameters
+    ----------
+    gamma : float
+        Sparsity tuning factor, > 0 (the paper uses 8 and 15).
+    mode : {"single", "stls"}
+        ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
+        (Algorithm 1 as printed). ``"stls"``: re-fit by least squares on the support and
+        threshold again, until the support stops changing or ``max_iter`` passes.
+    coef_map : ndarray, shape (L, L), optional
+        ``xi_physical = coef_map @ xi_fit`` when the library columns are not the
+        physical features (centred library); the threshold then acts on physical
+        coefficients and ``coef_`` is mapped back to the fit basis so that pysindy's
+        ``predict`` stays consistent.
+    max_iter : int
+        Bound on the STLS passes.
+
+    Attributes
+    ----------
+    coef_ : ndarray, shape (n_equations, L)
+        Coefficients in the fit basis (rows are equations, as in pysindy).
+    coef_physical_ : ndarray, shape (n_equations, L)
+        The same in the physical basis.
+    coef_lstsq_physical_ : ndarray, shape (n_equations, L)
+        The least-squares coefficients before any threshold (physical basis): the
+        values Table 1 prints in grey for removed terms.
+    n_passes_ : int
+        Threshold passes done.
+    """
+
+    def __init__(self, gamma=8.0, mode="single", coef_map=None, max_iter=20, copy_X=True):
+        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+        self.gamma = gamma
+        self.mode = mode
+        self.coef_map = coef_map
+
+    def _reduce(self, x, y):
+        check("gamma", self.gamma, low=0, low_open=True)
+        check("mode", self.mode, choices=("single", "stls"))
+        M = self.coef_map
+        fit = np.asarray(self.coef_, dtype=float)                # (n_eq, L) least squares
+        phys = fit if M is None else fit @ M.T
+        self.coef_lstsq_physical_ = phys.copy()
+        support = threshold_relative(phys, self.gamma) != 0
+        phys = np.where(support, phys, 0.0)
+        self.n_passes_ = 1
+        if self.mode == "stls":
+            raw = x if M is None else x @ np.linalg.inv(M)     # physical columns
+            for _ in range(self.max_iter - 1):
+                new = np.zeros_like(phys)
+                for j in range(len(phys)):
+                    s = np.flatnonzero(support[j])
+                    if len(s):
+                        A = raw[:, s]
+                        # unit-norm columns: a diagonal scaling, exact to undo, that
+                        # keeps the small support problems well conditioned
+                        nrm = np.linalg.norm(A, axis=0)
+                        nrm[nrm == 0] = 1.0
+                        new[j, s] = np.linalg.lstsq(A / nrm, y[:, j], rcond=None)[0] / nrm
+                new_support = threshold_relative(new, self.gamma) != 0
+                phys = np.where(new_support, new, 0.0)
+                self.n_passes_ += 1
+                self.history_.append(phys if M is None else phys @ np.linalg.inv(M).T)
+                if np.array_equal(new_support, support):
+                    break
+                support = new_support
+        self.coef_physical_ = phys
+        self.coef_ = phys if M is None else phys @ np.linalg.inv(M).T
+
+
+# --------------------------------------------------------------------------- identify
+def condition_number(theta, scaled=False):
+    """2-norm condition number of a library matrix (optionally with unit-norm columns)."""
+    A = np.asarray(theta, dtype=float)
+    if scaled:
+        nrm = np.linalg.norm(A, axis=0)
+        nrm[nrm == 0] = 1.0
+        A = A / nrm
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class IdentifiedModel:
+    """Result of :func:`identify`.
+
+    Attributes
+    ----------
+    model : FeatureModel
+        The identified right-hand side in physical units: ``model.rhs(x, u)`` is a plain
+        numpy evaluator over any leading shape (sigma points), ``model.xi`` is Xi.
+    xi_lstsq : ndarray, shape (L, n)
+        Least-squares coefficients before the threshold (physical units).
+    cond : float
+        Condition number of the library matrix the least squares solved (the centred
+        one when ``conditioned``).
+    cond_raw : float
+        Condition number of the library matrix in raw variables (the paper's).
+    settings : dict
+        The arguments of the fit (library, gamma, method, derivative, window, ...).
+    sindy : pysindy.SINDy
+        The fitted pysindy model (reference only: far too slow for a filter).
+    library : Library
+    x, u, xdot : ndarray
+        The (smoothed, trimmed) samples the regression used.
+    warnings : tuple of str
+    """
+
+    model: FeatureModel
+    xi_lstsq: np.ndarray
+    cond: float
+    cond_raw: float
+    settings: dict
+    sindy: object
+    library: Library
+    x: np.ndarray
+    u: np.ndarray
+    xdot: np.ndarray
+    warnings: tuple = field(default=())
+
+    @property
+    def support(self) -> np.ndarray:
+        """Boolean (L, n): which features each equation keeps."""
+        return self.model.support
+
+    @property
+    def features(self) -> FeatureSet:
+        return self.model.features
+
+    def rhs(self, x, u):
+        """The identified ``f(x, u)`` (plain numpy, vectorised)."""
+        return self.model.rhs(x, u)
+
+    def table(self, nonzero_only=True):
+        """Xi as a DataFrame: FeatureSet names as rows, ``d<state>/dt`` as columns."""
+        return self.model.table(nonzero_only=nonzero_only)
+
+    def predict_pysindy(self, x, u):
+        """pysindy's own ``predict`` of the same model (slow; for checks)."""
+        return self.sindy.predict(np.asarray(x, float), u=self.library.augment(x, u))
+
+    def residual_rms(self):
+        """RMS of ``xdot - f(x, u)`` over the data, per state."""
+        r = self.xdot - self.model.rhs(self.x, self.u)
+        return dict(zip(self.model.state_names, np.sqrt(np.mean(r ** 2, axis=0))))
+
+
+def _check_array(name, a, ncols, names_label):
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2:
+        raise ParameterError(f"parameter {name!r} must be a 2-D array (samples, {names_label}), "
+                             f"got shape {a.shape}")
+    if a.shape[1] != ncols:
+        raise ParameterError(f"parameter {name!r} has {a.shape[1]} columns, but {ncols} "
+                             f"{names_label} are named")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise ParameterError(f"parameter {name!r} has {int(bad.sum())} NaN or infinite "
+                             f"value(s), the first at sample {r}, column {c}; all must be finite")
+    return a
+
+
+def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
+             method="single", derivative="savgol", xdot=None, savgol_window=21,
+             savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
+             trim=None, compute_cond=True):
+    """Identify ``xdot = theta(x, u) @ Xi`` from sampled data with Algorithm 1.
+
+    Parameters
+    ----------
+    x : array_like, shape (N, n)
+        State samples (SI units: A, V), one row per sample, evenly spaced by ``dt``.
+    u : array_like, shape (N, d)
+        Input samples (V, rad/s, A, duty cycle).
+    dt : float
+        Sampling interval [s], > 0 (the paper: 1e-4).
+    state_names, input_names : sequence of str
+        Names of the columns of ``x`` and ``u``.
+    library : str or LibrarySpec
+        A name of :data:`LIBRARIES` ("linear", "linear+rational", "linear+rational+d",
+        "poly2+rational", "paper") or a spec.
+    gamma : float
+        Sparsity tuning factor of Algorithm 1, > 0 (paper: 8 and 15).
+    method : {"single", "stls"}
+        Algorithm 1 as printed, or with re-fits until the support is stable.
+    derivative : {"savgol", "exact"}
+        Savitzky-Golay smoothing then central differences (pysindy's
+        ``SmoothedFiniteDifference``), or the given ``xdot`` (diagnostic).
+    xdot : array_like, shape (N, n), optional
+        Exact derivatives [unit/s]; required when ``derivative="exact"``.
+    savgol_window : int
+        Savitzky-Golay window length in samples: odd, in [3, N].
+    savgol_order : int
+        Savitzky-Golay polynomial order, in [1, savgol_window - 1].
+    conditioned : bool
+        Centre and scale the variables of the polynomial features (coefficients are
+        mapped back to physical units exactly).
+    smooth_inputs : bool
+        Apply the same Savitzky-Golay filter to the inputs (for a linear plant the
+        filtered signals then obey the same equations exactly).
+    input_alignment : {"none", "zoh"}
+        "zoh": inputs held over each step (a discrete controller) are replaced by the
+        mean of adjacent samples, which is what the central difference at a sample sees.
+    trim : int, optional
+        Samples dropped at each end (edge effects of the filter); default half a window
+        for "savgol", 0 for "exact".
+    compute_cond : bool
+        Compute the condition numbers (two SVDs of the library matrix).
+
+    Returns
+    -------
+    IdentifiedModel
+
+    Raises
+    ------
+    ParameterError
+        For a bad parameter or bad data, before any fitting.
+    """
+    # ---- validation, before anything long
+    state_names, input_names = tuple(state_names), tuple(input_names)
+    gamma = check("gamma", gamma, low=0, low_open=True)
+    method = check("method", method, choices=("single", "stls"))
+    derivative = check("derivative", derivative, choices=("savgol", "exact"))
+    input_alignment = check("input_alignment", input_alignment, choices=("none", "zoh"))
+    conditioned = check_bool("conditioned", conditioned)
+    smooth_inputs = check_bool("smooth_inputs", smooth_inputs)
+    dt = check("dt", dt, low=0, low_open=True, high=np.inf, high_open=True)
+    if isinstance(library, str):
+        check("library", library, choices=tuple(LIBRARIES))
+    x = _check_array("x", x, len(state_names), "states")
+    u = _check_array("u", u, len(input_names), "inputs")
+    N = len(x)
+    if len(u) != N:
+        raise ParameterError(f"parameters 'x' and 'u' must have the same number of samples, "
+                             f"got {N} and {len(u)}")
+    if derivative == "exact":
+        if xdot is None:
+            raise ParameterError("parameter 'xdot' is required when derivative='exact'")
+        xdot = _check_array("xdot", xdot, len(state_names), "states")
+        if len(xdot) != N:
+            raise ParameterError(f"parameter 'xdot' must have as many samples as 'x' ({N}), got {len(xdot)}")
+    else:
+        savgol_window = check("savgol_window", savgol_window, low=3, high=N, odd=True)
+        savgol_order = check("savgol_order", savgol_order, low=1, high=savgol_window - 1, integer=True)
+    if trim is None:
+        trim = savgol_window // 2 if derivative == "savgol" else 0
+    trim = check("trim", trim, low=0, high=max(0, (N - 3) // 2), integer=True)
+    msgs = []
+    const = constant_columns(u, input_names)
+    for name in const:
+        msg = (f"input {name!r} never varies in the data: it is collinear with a constant and "
+               f"enters the library as a linear term only"
+               + (" (replaced by the constant feature '1' in the conditioned library)" if conditioned else ""))
+        warnings.warn(msg, UserWarning, stacklevel=2)
+        msgs.append(msg)
+
+    # ---- derivatives and smoothing (pysindy's differentiation, scipy's filter)
+    if input_alignment == "zoh":
+        # u[k] is held on [t_k, t_k+1); the central difference at t_k spans u[k-1], u[k]
+        u = np.concatenate([u[:1], 0.5 * (u[1:] + u[:-1])])
+    t = np.arange(N) * dt
+    if derivative == "savgol":
+        diff = ps.SmoothedFiniteDifference(
+            smoother_kws={"window_length": savgol_window, "polyorder": savgol_order})
+        xd = np.asarray(diff(x, t))
+        xs = np.asarray(diff.smoothed_x_)
+        us = savgol_filter(u, savgol_window, savgol_order, axis=0) if smooth_inputs else u
+        # a constant column must stay exactly constant (the filter leaves rounding noise)
+        for name in const:
+            j = input_names.index(name)
+            us[:, j] = u[:, j]
+    else:
+        diff = None
+        xd, xs, us = xdot, x, u
+    sl = slice(trim, N - trim)
+    xs, us, xd, t = xs[sl], us[sl], xd[sl], t[sl]
+
+    # ---- library, optimizer, fit
+    lib = build_library(library, state_names, input_names, constant_inputs=const,
+                        conditioned=conditioned, data=(xs, us))
+    if len(xs) < len(lib.features):
+        msg = (f"{len(xs)} samples for {len(lib.features)} features: the least squares is "
+               "underdetermined")
+        warnings.warn(msg, UserWarning, stacklevel=2)
+        msgs.append(msg)
+    opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
+    model = ps.SINDy(optimizer=opt, feature_library=lib.pysindy, differentiation_method=diff)
+    uaug = lib.augment(xs, us)
+    variables = state_names + input_names
+    aug_names = list(input_names)
+    if lib.centre is not None:
+        aug_names += [f"{variables[j]}~" for j in lib.varying]   # centred copies
+    model.fit(xs, t=dt, x_dot=xd, u=uaug, feature_names=list(state_names) + aug_names)
+    xi = opt.coef_physical_.T
+    fm = FeatureModel(lib.features, xi)
+    cond = cond_raw = float("nan")
+    if compute_cond:
+        theta_fit = np.asarray(lib.pysindy.transform(np.concatenate([xs, uaug], axis=1)))
+        cond = condition_number(theta_fit)
+        cond_raw = cond if lib.coef_map is None else condition_number(lib.features.evaluate(xs, us))
+    settings = dict(library=library if isinstance(library, str) else str(library), gamma=gamma,
+                    method=method, derivative=derivative, conditioned=conditioned,
+                    savgol_window=savgol_window if derivative == "savgol" else None,
+                    savgol_order=savgol_order if derivative == "savgol" else None,
+                    smooth_inputs=smooth_inputs, input_alignment=input_alignment, trim=trim,
+                    dt=dt, n_samples=len(xs), n_features=len(lib.features),
+                    constant_inputs=const, passes=opt.n_passes_)
+    return IdentifiedModel(fm, opt.coef_lstsq_physical_.T.copy(), cond, cond_raw, settings,
+                           model, lib, xs, us, xd, tuple(msgs))
+
+
+# --------------------------------------------------------------------------- comparison
+def paper_label(feature, state_names, input_names):
+    """The paper's row label of a feature: ``x1..x7``, ``u1..u6``, ``x3x5/x7``, or None.
+
+    Only the features Table 1 prints have a label (linear terms and the rational term).
+    """
+    states, inputs = list(state_names), list(input_names)
+    if feature in states:
+        return f"x{states.index(feature) + 1}"
+    if feature in inputs:
+        return f"u{inputs.index(feature) + 1}"
+    num, _, den = feature.partition("/")
+    parts = num.split("*")
+    if den and len(parts) == 2 and all(p in states for p in parts) and den in states:
+        idx = sorted(states.index(p) + 1 for p in parts)
+        return f"x{idx[0]}x{idx[1]}/x{states.index(den) + 1}"
+    return None
+
+
+def compare_models(identified: FeatureModel, reference: FeatureModel, rtol=0.02):
+    """Entry-by-entry comparison of an identified Xi with a reference Xi.
+
+    Parameters
+    ----------
+    identified, reference : FeatureModel
+        Matched by feature name and state name.
+    rtol : float
+        Relative tolerance for a "match".
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per nonzero entry of either model: feature, state, identified,
+        reference, rel_error, status ("match", "off" (kept but outside rtol),
+        "missing" (in the reference only), "spurious" (in the identified model only)).
+    """
+    import pandas as pd
+
+    rows = []
+    names = list(dict.fromkeys(list(reference.features.names) + list(identified.features.names)))
+    for f in names:
+        for s in reference.state_names:
+            ref = reference.coefficient(f, s)
+            idv = identified.coefficient(f, s) if s in identified.state_names else 0.0
+            if ref == 0 and idv == 0:
+                continue
+            if ref == 0:
+                status, rel = "spurious", np.inf
+            elif idv == 0:
+                status, rel = "missing", 1.0
+            else:
+                rel = abs(idv - ref) / abs(ref)
+                status = "match" if rel <= rtol else "off"
+            rows.append(dict(feature=f, state=s, identified=idv, reference=ref,
+                             rel_error=rel, status=status))
+    return pd.DataFrame(rows, columns=["feature", "state", "identified", "reference",
+                                       "rel_error", "status"])
+
+
+def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, progress=True,
+                **kwargs):
+    """Support size and coefficient error of :func:`identify` over several gammas.
+
+    Parameters
+    ----------
+    x, u, dt, state_names, input_names, **kwargs
+        As for :func:`identify`.
+    gammas : sequence of float
+        Values of gamma, each > 0.
+    reference : FeatureModel, optional
+        The true model; adds the counts of matching, missing and spurious entries and
+        the largest relative error of the kept true entries.
+    progress : bool
+        Show a tqdm bar.
+
+    Returns
+    -------
+    pandas.DataFrame, dict
+        One row per gamma; and the IdentifiedModel of each gamma.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    gammas = [check(f"gammas[{i}]", g, low=0, low_open=True) for i, g in enumerate(gammas)]
+    rows, fits = [], {}
+    for g in tqdm(gammas, desc="gamma sweep", disable=not progress):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            fit = identify(x, u, dt, state_names, input_names, gamma=g, **kwargs)
+        fits[g] = fit
+        row = dict(gamma=g, support=int(fit.support.sum()))
+        if reference is not None:
+            cmp = compare_models(fit.model, reference)
+            kept = cmp[cmp.status.isin(["match", "off"])]
+            row.update(match=int((cmp.status == "match").sum()),
+                       off=int((cmp.status == "off").sum()),
+                       missing=int((cmp.status == "missing").sum()),
+                       spurious=int((cmp.status == "spurious").sum()),
+                       max_rel_error_kept=float(kept.rel_error.max()) if len(kept) else np.nan)
+        rows.append(row)
+    return pd.DataFrame(rows), fits
