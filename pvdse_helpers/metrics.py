@@ -1,0 +1,202 @@
+"""Estimation errors under named definitions, and the NEES/NIS consistency tests.
+
+The paper reports a "normalised (estimation) error" (Sections V-B to V-D) but never
+defines it. This module offers the candidates, each under its own name, so that every
+claim in the book says which definition it uses:
+
+``mean_relative_norm``
+    ``mean_k ||x_k - x_hat_k||_2 / ||x_k||_2``: the time average of the relative error
+    of the whole state vector.
+``frobenius_ratio``
+    ``||X - X_hat||_F / ||X||_F`` over the whole record.
+``rmse_over_range``
+    ``mean_i RMSE_i / (max_k x_ik - min_k x_ik)``: per-state RMSE over the state's range
+    (per-state values from :func:`per_state_errors`).
+``rmse_over_nominal``
+    ``mean_i RMSE_i / mean_k |x_ik|``: per-state RMSE over the state's mean magnitude.
+``mean_abs_over_nominal``
+    ``mean_i mean_k |x_ik - x_hat_ik| / mean_k |x_ik|``: the "absolute normalised
+    error" read literally, state by state.
+
+All take the true states ``x`` and the estimates ``x_hat`` as ``(N, n)`` arrays in the
+same units, optionally after a burn-in (``start``), and return dimensionless numbers.
+
+Examples
+--------
+>>> import numpy as np
+>>> x = np.array([[3.0, 4.0], [3.0, 4.0]])
+>>> float(mean_relative_norm(x, x + [0.0, 0.5]))
+0.1
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from .validation import ParameterError, check
+
+
+def _pair(x, x_hat, start=0):
+    x = np.asarray(x, dtype=float)
+    x_hat = np.asarray(x_hat, dtype=float)
+    if x.ndim != 2 or x.shape != x_hat.shape:
+        raise ParameterError(f"x and x_hat must be (N, n) arrays of one shape, got {x.shape} and {x_hat.shape}")
+    start = check("start", start, low=0, high=len(x) - 1, integer=True)
+    x, x_hat = x[start:], x_hat[start:]
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(x_hat))):
+        raise ParameterError("x and x_hat must be finite")
+    return x, x_hat
+
+
+def _safe_div(a, b, what):
+    b = np.asarray(b, dtype=float)
+    if np.any(b == 0):
+        raise ParameterError(f"{what} is zero for some state or step; this definition is undefined there")
+    return a / b
+
+
+def mean_relative_norm(x, x_hat, start=0) -> float:
+    """``mean_k ||x_k - x_hat_k|| / ||x_k||`` (dimensionless)."""
+    x, x_hat = _pair(x, x_hat, start)
+    return float(np.mean(_safe_div(np.linalg.norm(x - x_hat, axis=1), np.linalg.norm(x, axis=1),
+                                   "||x_k||")))
+
+
+def frobenius_ratio(x, x_hat, start=0) -> float:
+    """``||X - X_hat||_F / ||X||_F`` (dimensionless)."""
+    x, x_hat = _pair(x, x_hat, start)
+    return float(_safe_div(np.linalg.norm(x - x_hat), np.linalg.norm(x), "||X||_F"))
+
+
+def per_state_errors(x, x_hat, state_names=None, start=0):
+    """Per-state RMSE [state units], range, mean magnitude and their ratios, as a DataFrame."""
+    import pandas as pd
+
+    x, x_hat = _pair(x, x_hat, start)
+    e = x - x_hat
+    rmse = np.sqrt(np.mean(e ** 2, axis=0))
+    rng = np.ptp(x, axis=0)
+    mag = np.mean(np.abs(x), axis=0)
+    names = list(state_names) if state_names is not None else [f"x{i + 1}" for i in range(x.shape[1])]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return pd.DataFrame({"rmse": rmse, "range": rng, "mean |x|": mag,
+                             "rmse / range": rmse / rng, "rmse / mean|x|": rmse / mag,
+                             "mean|e| / mean|x|": np.mean(np.abs(e), axis=0) / mag}, index=names)
+
+
+def rmse_over_range(x, x_hat, start=0) -> float:
+    """``mean_i RMSE_i / range_i`` (dimensionless); undefined for a constant state."""
+    x, x_hat = _pair(x, x_hat, start)
+    rmse = np.sqrt(np.mean((x - x_hat) ** 2, axis=0))
+    return float(np.mean(_safe_div(rmse, np.ptp(x, axis=0), "the range of a state")))
+
+
+def rmse_over_nominal(x, x_hat, start=0) -> float:
+    """``mean_i RMSE_i / mean_k |x_ik|`` (dimensionless)."""
+    x, x_hat = _pair(x, x_hat, start)
+    rmse = np.sqrt(np.mean((x - x_hat) ** 2, axis=0))
+    return float(np.mean(_safe_div(rmse, np.mean(np.abs(x), axis=0), "the mean magnitude of a state")))
+
+
+def mean_abs_over_nominal(x, x_hat, start=0) -> float:
+    """``mean_i mean_k |x_ik - x_hat_ik| / mean_k |x_ik|`` (dimensionless)."""
+    x, x_hat = _pair(x, x_hat, start)
+    mae = np.mean(np.abs(x - x_hat), axis=0)
+    return float(np.mean(_safe_div(mae, np.mean(np.abs(x), axis=0), "the mean magnitude of a state")))
+
+
+NORMALISED_ERRORS = {
+    "mean_relative_norm": (mean_relative_norm, "mean over time of ||x - x_hat|| / ||x||"),
+    "frobenius_ratio": (frobenius_ratio, "||X - X_hat||_F / ||X||_F over the record"),
+    "rmse_over_range": (rmse_over_range, "mean over states of RMSE / (max - min) of the true state"),
+    "rmse_over_nominal": (rmse_over_nominal, "mean over states of RMSE / mean |x| of the true state"),
+    "mean_abs_over_nominal": (mean_abs_over_nominal,
+                              "mean over states of mean |x - x_hat| / mean |x| of the true state"),
+}
+
+
+def normalised_errors(x, x_hat, start=0, names=None) -> dict:
+    """Every named definition of :data:`NORMALISED_ERRORS` (or those in ``names``)."""
+    names = list(NORMALISED_ERRORS) if names is None else list(names)
+    for nm in names:
+        check("error definition", nm, choices=list(NORMALISED_ERRORS))
+    out = {}
+    for nm in names:
+        try:
+            out[nm] = NORMALISED_ERRORS[nm][0](x, x_hat, start)
+        except ParameterError:
+            if nm in ("rmse_over_range", "rmse_over_nominal", "mean_abs_over_nominal"):
+                out[nm] = float("nan")  # undefined for a state that is constant or zero; reported as such
+            else:
+                raise
+    return out
+
+
+def normalised_error(name, x, x_hat, start=0) -> float:
+    """One named definition."""
+    check("error definition", name, choices=list(NORMALISED_ERRORS))
+    return NORMALISED_ERRORS[name][0](x, x_hat, start)
+
+
+def definitions_table():
+    """The definitions as a DataFrame (name, definition) for the book."""
+    import pandas as pd
+
+    return pd.DataFrame([(k, v[1]) for k, v in NORMALISED_ERRORS.items()],
+                        columns=["name", "definition"]).set_index("name")
+
+
+# --------------------------------------------------------------------------- NEES / NIS
+def nees(x_true, x_hat, P) -> np.ndarray:
+    """Normalised estimation error squared ``e_k^T P_k^-1 e_k``, shape (N,).
+
+    Parameters
+    ----------
+    x_true, x_hat : ndarray, shape (N, n)
+    P : ndarray, shape (N, n, n)
+        The filter's covariances (positive definite).
+    """
+    e = np.asarray(x_true, dtype=float) - np.asarray(x_hat, dtype=float)
+    P = np.asarray(P, dtype=float)
+    if P.shape != e.shape + e.shape[-1:]:
+        raise ParameterError(f"P must have shape {e.shape + e.shape[-1:]}, got {P.shape}")
+    return np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
+
+
+def nis(innovation, S) -> np.ndarray:
+    """Normalised innovation squared ``nu_k^T S_k^-1 nu_k``, shape (N,)."""
+    nu = np.asarray(innovation, dtype=float)
+    S = np.asarray(S, dtype=float)
+    if S.shape != nu.shape + nu.shape[-1:]:
+        raise ParameterError(f"S must have shape {nu.shape + nu.shape[-1:]}, got {S.shape}")
+    return np.einsum("ki,ki->k", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+
+
+def chi2_bounds(dof, n_runs=1, level=0.95):
+    """Two-sided bounds of the average of ``n_runs`` chi-square(dof) values.
+
+    For a consistent filter, the NEES (dof = n) or NIS (dof = m) averaged over
+    ``n_runs`` independent runs lies in these bounds with probability ``level``:
+    ``chi2.ppf([(1-level)/2, (1+level)/2], n_runs * dof) / n_runs`` (Bar-Shalom, Li
+    and Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 5.4).
+    """
+    dof = check("dof", dof, low=1, integer=True)
+    n_runs = check("n_runs", n_runs, low=1, integer=True)
+    level = check("level", level, low=0, high=1, low_open=True, high_open=True)
+    a = (1 - level) / 2
+    lo, hi = stats.chi2.ppf([a, 1 - a], n_runs * dof) / n_runs
+    return float(lo), float(hi)
+
+
+def fraction_inside(values, dof, n_runs=1, level=0.95) -> float:
+    """Fraction of the (run-averaged) NEES or NIS values inside :func:`chi2_bounds`."""
+    v = np.asarray(values, dtype=float)
+    lo, hi = chi2_bounds(dof, n_runs, level)
+    return float(np.mean((v >= lo) & (v <= hi)))
+
+
+def time_average_bounds(dof, n_steps, n_runs=1, level=0.95):
+    """Bounds of the average over ``n_steps`` steps and ``n_runs`` runs, were the steps
+    independent (they are correlated in a filter, so this is the strict textbook test)."""
+    n_steps = check("n_steps", n_steps, low=1, integer=True)
+    return chi2_bounds(dof, n_runs * n_steps, level)
