@@ -1,0 +1,335 @@
+"""Tests of pvdse_helpers.identify: libraries, Algorithm 1, identify(), validation."""
+import warnings
+
+import numpy as np
+import pysindy as ps
+import pytest
+from scipy.interpolate import CubicSpline
+
+from pvdse_helpers.identify import (LIBRARIES, Algorithm1, build_library, compare_models,
+                                    constant_columns, gamma_sweep, identify, paper_label,
+                                    threshold_relative)
+from pvdse_helpers.systems import PVParams, get_system
+from pvdse_helpers.validation import ParameterError
+
+DT = 1e-4
+
+
+def smooth_random(n, dt, centre, amp, seed, knots=60):
+    """Smooth random signals (cubic splines through Gaussian knots) around ``centre``."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    tk = np.linspace(0.0, t[-1], knots)
+    out = np.empty((n, len(centre)))
+    for j, (c, a) in enumerate(zip(centre, amp)):
+        out[:, j] = c + a * CubicSpline(tk, rng.standard_normal(knots))(t)
+    return out
+
+
+def plant_data(system="single_stage", p=PVParams(), n=5000, seed=0):
+    """States and inputs around an operating point with the plant's exact derivatives.
+
+    The trajectories are not solutions of the plant (they are free smooth curves); with
+    the exact derivatives f(x, u) they are what an exact-data regression needs.
+    """
+    s = get_system(system)
+    xc = [20, 0, 20, 0, 325, 0, 1500] + ([30] if system == "two_stage" else [])
+    xa = [5, 5, 5, 5, 20, 20, 30] + ([3] if system == "two_stage" else [])
+    if system == "single_stage":
+        uc, ua = [330, 10, 325, 0, p.w0, 20], [20, 20, 10, 10, 0, 3]
+    else:
+        uc, ua = [330, 10, 325, 0, p.w0, 700, 0.53], [20, 20, 10, 10, 0, 20, 0.02]
+    x = smooth_random(n, DT, xc, xa, seed)
+    u = smooth_random(n, DT, uc, ua, seed + 1)
+    return x, u, s.rhs(x, u, p), s
+
+
+@pytest.fixture(scope="module")
+def single():
+    return plant_data()
+
+
+def quiet_identify(*args, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return identify(*args, **kw)
+
+
+# ------------------------------------------------------------ threshold semantics
+def test_threshold_uses_largest_absolute_value():
+    # the dominant element is negative: a signed max (0.5) would keep everything >= 0.5/2
+    coef = np.array([[-10.0, 0.5, 4.0, -6.0]])
+    out = threshold_relative(coef, gamma=2)
+    assert out.tolist() == [[-10.0, 0.0, 0.0, -6.0]]
+
+
+def test_threshold_is_strict_at_the_boundary():
+    coef = np.array([[8.0, 1.0, -1.0, 0.999999]])
+    out = threshold_relative(coef, gamma=8)        # mu/gamma = 1 exactly
+    assert out.tolist() == [[8.0, 1.0, -1.0, 0.0]]
+
+
+def test_threshold_ties_and_rows_independent():
+    coef = np.array([[5.0, -5.0, 1.0], [0.1, 0.01, 0.05]])
+    out = threshold_relative(coef, gamma=4)
+    assert out[0].tolist() == [5.0, -5.0, 0.0]     # two dominant elements, both kept
+    assert out[1].tolist() == [0.1, 0.0, 0.05]     # its own scale, not row 0's
+
+
+def test_threshold_all_zero_row_and_gamma_one():
+    coef = np.array([[0.0, 0.0], [3.0, 2.0]])
+    out = threshold_relative(coef, gamma=1)
+    assert out[0].tolist() == [0.0, 0.0]
+    assert out[1].tolist() == [3.0, 0.0]           # gamma = 1 keeps only the dominant
+
+
+def test_threshold_reproduces_table_pattern_on_exact_xi():
+    """Exact Xi thresholded: gamma = 8 removes the 1/L and capacitor w0 terms, 15 keeps all."""
+    true = get_system("single_stage").true_model(PVParams())
+    xi8 = threshold_relative(true.xi.T, 8).T
+    xi15 = threshold_relative(true.xi.T, 15).T
+    names = true.features.names
+    removed8 = {(names[i], true.state_names[j]) for i, j in zip(*np.nonzero(true.xi)) if xi8[i, j] == 0}
+    assert removed8 == {("Vod", "I1d"), ("Vcd", "I1d"), ("Voq", "I1q"), ("Vcq", "I1q"),
+                        ("Vod", "Iod"), ("Vgd", "Iod"), ("Voq", "Ioq"), ("Vgq", "Ioq"),
+                        ("Voq", "Vod"), ("Vod", "Voq")}
+    assert np.array_equal(xi15 != 0, true.xi != 0)
+
+
+def _fit_identity(theta, y, **kw):
+    opt = Algorithm1(**kw)
+    model = ps.SINDy(optimizer=opt, feature_library=ps.IdentityLibrary())
+    model.fit(theta, t=1.0, x_dot=y)
+    return opt
+
+
+def test_single_mode_keeps_least_squares_values_stls_refits():
+    rng = np.random.default_rng(3)
+    theta = rng.standard_normal((400, 4))
+    xi = np.array([10.0, 2.0, 0.5, 0.0])
+    y = (theta @ xi + 0.3 * rng.standard_normal(400))[:, None]
+    ls = np.linalg.lstsq(theta, y, rcond=None)[0][:, 0]
+    single = _fit_identity(theta, y, gamma=8, mode="single")
+    keep = np.abs(ls) >= np.max(np.abs(ls)) / 8
+    assert np.allclose(single.coef_[0], np.where(keep, ls, 0.0), rtol=1e-12, atol=0)
+    assert np.allclose(single.coef_lstsq_physical_[0], ls, rtol=1e-12)
+    stls = _fit_identity(theta, y, gamma=8, mode="stls")
+    s = np.flatnonzero(stls.coef_[0])
+    refit = np.linalg.lstsq(theta[:, s], y[:, 0], rcond=None)[0]
+    assert np.allclose(stls.coef_[0, s], refit, rtol=1e-10)
+    assert not np.allclose(stls.coef_[0, s], ls[s], rtol=1e-6)   # the refit moved them
+
+
+def test_stls_repeats_until_support_is_stable():
+    # a, b, d orthonormal; c = d - b. y = 4a + 1.1b + 0.9c: pass 1 (threshold 4/4 = 1)
+    # removes c; the re-fit on {a, b} gives b = 1.1 - 0.9 = 0.2, removed in pass 2.
+    q = np.linalg.qr(np.random.default_rng(4).standard_normal((500, 3)))[0]
+    a, b, d = q.T
+    theta = np.column_stack([a, b, d - b])
+    y = (4 * a + 1.1 * b + 0.9 * (d - b))[:, None]
+    single = _fit_identity(theta, y, gamma=4, mode="single")
+    assert np.allclose(single.coef_[0], [4.0, 1.1, 0.0], atol=1e-12)
+    opt = _fit_identity(theta, y, gamma=4, mode="stls")
+    assert opt.n_passes_ == 3
+    assert np.allclose(opt.coef_[0], [4.0, 0.0, 0.0], atol=1e-12)
+    assert opt.coef_[0, 1] == 0.0 and opt.coef_[0, 2] == 0.0
+
+
+def test_optimizer_rejects_bad_gamma():
+    with pytest.raises(ParameterError, match="gamma"):
+        _fit_identity(np.eye(3), np.ones((3, 1)), gamma=0.0)
+
+
+# ------------------------------------------------------------ libraries
+@pytest.mark.parametrize("name", list(LIBRARIES))
+@pytest.mark.parametrize("conditioned", [False, True])
+def test_library_columns_equal_featureset(name, conditioned):
+    system = "two_stage" if "d" in LIBRARIES[name].products_with else "single_stage"
+    x, u, _, s = plant_data(system, n=300, seed=9)
+    lib = build_library(name, s.states, s.inputs, constant_inputs=("w0",),
+                        conditioned=conditioned, data=(x, u))
+    za = np.concatenate([x, lib.augment(x, u)], axis=1)
+    T = np.asarray(lib.pysindy.fit(za).transform(za))
+    raw = lib.features.evaluate(x, u)
+    expect = raw if lib.coef_map is None else raw @ lib.coef_map
+    assert np.allclose(T, expect, rtol=1e-9, atol=1e-9 * np.abs(T).max())
+
+
+def test_paper_library_size_and_w0_linear_only(single):
+    x, u, _, s = single
+    lib = build_library("paper", s.states, s.inputs, constant_inputs=("w0",))
+    # 454 monomials of degree 1..3 over 12 varying variables, w0, 14 sin/cos, 2 rational
+    assert len(lib.features) == 454 + 1 + 14 + 2
+    w0 = s.states.__len__() + s.inputs.index("w0")
+    with_w0 = lib.features.powers[:, w0] != 0
+    assert with_w0.sum() == 1
+    row = lib.features.powers[with_w0][0]
+    assert row[w0] == 1 and np.count_nonzero(row) == 1
+    assert "Iod*Vod/Vdc" in lib.features.names and "Ioq*Voq/Vdc" in lib.features.names
+
+
+def test_conditioned_map_is_exact_expansion(single):
+    x, u, _, s = single
+    lib = build_library("poly2+rational", s.states, s.inputs, constant_inputs=("w0",),
+                        conditioned=True, data=(x, u))
+    # a centred monomial by hand: ((I1d - c)/s) * ((Vdc - c')/s')
+    names = lib.features.names
+    i = names.index("I1d*Vdc")
+    k1, k7 = lib.varying.index(0), lib.varying.index(6)
+    by_hand = ((x[:, 0] - lib.centre[k1]) / lib.scale[k1]) * ((x[:, 6] - lib.centre[k7]) / lib.scale[k7])
+    assert np.allclose(lib.features.evaluate(x, u) @ lib.coef_map[:, i], by_hand,
+                       rtol=1e-6, atol=1e-8)
+
+
+# ------------------------------------------------------------ identify: exact data
+@pytest.mark.parametrize("method", ["single", "stls"])
+@pytest.mark.parametrize("library", ["linear+rational", "poly2+rational"])
+def test_exact_derivatives_recover_exact_model(single, method, library):
+    x, u, xd, s = single
+    true = s.true_model(PVParams())
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, gamma=15,
+                         method=method, derivative="exact", xdot=xd)
+    cmp = compare_models(fit.model, true, rtol=1e-6)
+    assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
+
+
+@pytest.mark.parametrize("conditioned", [False, True])
+def test_exact_derivatives_gamma8_single_gives_table1_pattern(single, conditioned):
+    x, u, xd, s = single
+    true = s.true_model(PVParams())
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, method="single",
+                         derivative="exact", xdot=xd, conditioned=conditioned)
+    expect = threshold_relative(true.xi.T, 8).T
+    cmp = compare_models(fit.model, FeatureModel_like(true, expect), rtol=1e-6)
+    assert set(cmp.status) == {"match"}
+
+
+def FeatureModel_like(model, xi):
+    from pvdse_helpers.features import FeatureModel
+    return FeatureModel(model.features, xi)
+
+
+def test_other_parameters_come_back_and_relative_rule_breaks():
+    p = PVParams(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
+    x, u, xd, s = plant_data(p=p, seed=7)
+    true = s.true_model(p)
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=30, method="stls",
+                         derivative="exact", xdot=xd)
+    cmp = compare_models(fit.model, true, rtol=1e-6)
+    assert set(cmp.status) == {"match"}
+    assert fit.model.coefficient("I1d", "Vod") == pytest.approx(1 / p.Cf, rel=1e-6)
+    # 1/Cf = 6667 exceeds 15 * w0: at gamma = 15 the capacitor rows lose their w0 terms
+    fit15 = quiet_identify(x, u, DT, s.states, s.inputs, gamma=15, method="single",
+                           derivative="exact", xdot=xd)
+    assert fit15.model.coefficient("Voq", "Vod") == 0.0
+    assert fit15.model.coefficient("Vod", "Voq") == 0.0
+    assert fit15.model.coefficient("I1q", "I1d") == pytest.approx(p.w0, rel=1e-6)
+
+
+def test_two_stage_exact_with_duty_products():
+    x, u, xd, s = plant_data("two_stage", seed=11)
+    true = s.true_model(PVParams())
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library="linear+rational+d",
+                         gamma=30, method="stls", derivative="exact", xdot=xd)
+    cmp = compare_models(fit.model, true, rtol=1e-6)
+    assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
+
+
+# ------------------------------------------------------------ evaluator vs pysindy
+@pytest.mark.parametrize("library,conditioned", [("linear+rational", False),
+                                                 ("linear+rational", True),
+                                                 ("poly2+rational", True),
+                                                 ("paper", False)])
+def test_evaluator_equals_pysindy_predict(single, library, conditioned):
+    x, u, xd, s = single
+    rng = np.random.default_rng(5)
+    noisy = xd + rng.normal(0, 20.0, xd.shape)       # a dense, non-trivial Xi
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, gamma=30,
+                         method="stls", derivative="exact", xdot=noisy,
+                         conditioned=conditioned)
+    xs, us = x[::25], u[::25]
+    a, b = fit.rhs(xs, us), fit.predict_pysindy(xs, us)
+    assert np.linalg.norm(a - b) <= 1e-10 * np.linalg.norm(b)
+    # many states at once (sigma points): leading axes are kept
+    sig = np.broadcast_to(xs[:3], (15, 3, 7))
+    assert fit.rhs(sig, us[:3]).shape == (15, 3, 7)
+
+
+# ------------------------------------------------------------ validation
+@pytest.fixture(scope="module")
+def small():
+    x, u, xd, s = plant_data(n=400, seed=2)
+    return x, u, xd, s
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(gamma=0), "gamma"), (dict(gamma=-3), "gamma"),
+    (dict(savgol_window=20), "savgol_window"), (dict(savgol_window=401), "savgol_window"),
+    (dict(savgol_window=11, savgol_order=11), "savgol_order"),
+    (dict(method="ls"), "method"), (dict(derivative="spline"), "derivative"),
+    (dict(library="cubic"), "library"), (dict(dt=0.0), "dt"),
+    (dict(derivative="exact"), "xdot"),
+])
+def test_bad_parameters_are_named(small, kw, match):
+    x, u, _, s = small
+    args = dict(dt=DT)
+    args.update(kw)
+    dt = args.pop("dt")
+    with pytest.raises(ParameterError, match=match):
+        quiet_identify(x, u, dt, s.states, s.inputs, **args)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_samples_are_named(small, bad):
+    x, u, xd, s = small
+    x = x.copy()
+    x[17, 3] = bad
+    with pytest.raises(ParameterError, match=r"'x'.*sample 17, column 3"):
+        quiet_identify(x, u, DT, s.states, s.inputs)
+    u2 = u.copy()
+    u2[5, 0] = bad
+    with pytest.raises(ParameterError, match="'u'"):
+        quiet_identify(small[0], u2, DT, s.states, s.inputs)
+
+
+def test_mismatched_lengths_and_columns(small):
+    x, u, xd, s = small
+    with pytest.raises(ParameterError, match="same number of samples"):
+        quiet_identify(x, u[:-1], DT, s.states, s.inputs)
+    with pytest.raises(ParameterError, match="columns"):
+        quiet_identify(x[:, :6], u, DT, s.states, s.inputs)
+    with pytest.raises(ParameterError, match="xdot"):
+        quiet_identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd[:-2])
+
+
+def test_constant_input_warns_by_name_and_stays_linear(small):
+    x, u, xd, s = small
+    u = u.copy()
+    u[:, s.inputs.index("Ipv")] = 20.0              # a second column that never varies
+    assert constant_columns(u, s.inputs) == ("w0", "Ipv")
+    with pytest.warns(UserWarning, match="'Ipv' never varies"):
+        fit = identify(x, u, DT, s.states, s.inputs, library="poly2+rational",
+                       derivative="exact", xdot=xd)
+    nx = len(s.states)
+    for name in ("w0", "Ipv"):
+        col = fit.features.powers[:, nx + s.inputs.index(name)]
+        rows = fit.features.powers[col != 0]
+        assert len(rows) == 1 and np.count_nonzero(rows[0]) == 1
+
+
+def test_paper_label():
+    s = get_system("single_stage")
+    assert paper_label("I1d", s.states, s.inputs) == "x1"
+    assert paper_label("Ipv", s.states, s.inputs) == "u6"
+    assert paper_label("Iod*Vod/Vdc", s.states, s.inputs) == "x3x5/x7"
+    assert paper_label("I1d^2", s.states, s.inputs) is None
+
+
+def test_gamma_sweep_counts(single):
+    x, u, xd, s = single
+    table, fits = gamma_sweep(x, u, DT, s.states, s.inputs, [5, 8, 15], progress=False,
+                              reference=s.true_model(PVParams()), derivative="exact", xdot=xd)
+    assert table.support.tolist() == [int(f.support.sum()) for f in fits.values()]
+    row15 = table.set_index("gamma").loc[15.0]
+    assert row15.missing == 0 and row15.spurious == 0
+    assert table.set_index("gamma").loc[8.0].missing == 10
