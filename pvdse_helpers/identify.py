@@ -815,3 +815,139 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, prog
                        max_rel_error_kept=float(kept.rel_error.max()) if len(kept) else np.nan)
         rows.append(row)
     return pd.DataFrame(rows), fits
+
+
+# --------------------------------------------------------------------------- paper view
+def label_feature(label, state_names, input_names):
+    """Inverse of :func:`paper_label`: ``"x3x5/x7"`` -> ``"Iod*Vod/Vdc"``, ``"u6"`` -> ``"Ipv"``."""
+    states, inputs = list(state_names), list(input_names)
+    num, _, den = label.partition("/")
+    if den:
+        i, j = (int(v) for v in num.lstrip("x").split("x"))
+        return f"{states[i - 1]}*{states[j - 1]}/{states[int(den.lstrip('x')) - 1]}"
+    kind, k = label[0], int(label[1:])
+    return states[k - 1] if kind == "x" else inputs[k - 1]
+
+
+def paper_entries(ledger, table):
+    """The ledger's entries of ``table`` ("table1" or "table2") as (id, row, col, claim)."""
+    out = []
+    for c in ledger:
+        parts = c["id"].split(".")
+        if parts[0] == table and len(parts) == 3:
+            out.append((c["id"], parts[1], parts[2], c))
+    return out
+
+
+def compare_with_paper(fit, ledger, table):
+    """Every printed entry of the paper's Table 1 or 2 against an identification.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+        The identification at the table's gamma.
+    ledger : list of dict
+        The claims ledger (:func:`pvdse_helpers.claims.load_ledger`).
+    table : {"table1", "table2"}
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per ledger entry: id, feature, state, paper value, paper kept,
+        this book's least-squares value (before the threshold), this book's final
+        value, this book kept, and ``agree``: a kept entry within its tolerance, or a
+        removed entry removed here too.
+    """
+    import pandas as pd
+
+    states, inputs = fit.model.state_names, fit.model.input_names
+    names = list(fit.features.names)
+    rows = []
+    for cid, row, col, c in paper_entries(ledger, table):
+        feat = label_feature(row, states, inputs)
+        state = states[int(col.lstrip("dx")) - 1]
+        h = states.index(state)
+        pre = float(fit.xi_lstsq[names.index(feat), h]) if feat in names else 0.0
+        final = fit.model.coefficient(feat, state)
+        kept = final != 0
+        if c.get("kept", True):
+            tol = c["compare"].get("tol", 0.02)
+            agree = kept and abs(final - c["paper_value"]) <= tol * abs(c["paper_value"])
+        else:
+            agree = not kept
+        rows.append(dict(id=cid, feature=feat, state=state, paper=c["paper_value"],
+                         paper_kept=bool(c.get("kept", True)), lstsq=pre, value=final,
+                         kept=kept, agree=bool(agree)))
+    return pd.DataFrame(rows)
+
+
+def paper_layout(fit, ledger=None, table=None, digits=5):
+    """Xi in the paper's layout: rows x1..x7, u1..u6, x3x5/x7 (and x4x6/x7), cols dx1..dx7.
+
+    A kept entry shows its value; an entry removed by the threshold shows its
+    least-squares value and an arrow, ``(2.31) -> 0``, like the paper's grey cells (only
+    where the paper prints an entry or the physical model has one, when ``ledger`` is
+    given; elsewhere where ``|lstsq| >= max/(10 gamma)``). Features outside the
+    paper's rows that the identification keeps are listed in extra rows.
+
+    Returns
+    -------
+    pandas.DataFrame of str
+    """
+    import pandas as pd
+
+    states, inputs = fit.model.state_names, fit.model.input_names
+    names = list(fit.features.names)
+    gamma = fit.settings["gamma"]
+    printed = set()
+    if ledger is not None and table is not None:
+        printed = {(label_feature(r, states, inputs), states[int(c.lstrip('dx')) - 1])
+                   for _, r, c, _ in paper_entries(ledger, table)}
+    rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
+    rows = list(states) + list(inputs) + rat
+    extra = [f for f in names if f not in rows and fit.model.support[names.index(f)].any()]
+    mu = np.max(np.abs(fit.xi_lstsq), axis=0)
+    cells = []
+    for f in rows + extra:
+        line = []
+        for h, s in enumerate(states):
+            if f not in names:
+                line.append("")
+                continue
+            i = names.index(f)
+            v, pre = fit.model.xi[i, h], fit.xi_lstsq[i, h]
+            if v != 0:
+                line.append(f"{v:.{digits}g}")
+            elif (f, s) in printed or (not printed and abs(pre) >= mu[h] / (10 * gamma)):
+                line.append(f"({pre:.{digits - 1}g}) → 0")
+            else:
+                line.append("0")
+        cells.append(line)
+    index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows + extra]
+    return pd.DataFrame(cells, index=index, columns=[f"dx{h + 1}" for h in range(len(states))])
+
+
+def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=True, **kwargs):
+    """cond(Theta) of each library, raw and conditioned, on the same data.
+
+    Returns
+    -------
+    pandas.DataFrame
+        library, features, cond of the raw library matrix, cond with unit-norm columns,
+        cond of the centred and scaled library matrix.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    rows = []
+    for lib in tqdm(list(libraries), desc="conditioning", disable=not progress):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            raw = identify(x, u, dt, state_names, input_names, library=lib, **kwargs)
+            cen = identify(x, u, dt, state_names, input_names, library=lib,
+                           conditioned=True, **kwargs)
+        theta = raw.features.evaluate(raw.x, raw.u)
+        rows.append(dict(library=lib, features=len(raw.features), cond_raw=raw.cond,
+                         cond_unit_columns=condition_number(theta, scaled=True),
+                         cond_centred=cen.cond))
+    return pd.DataFrame(rows)

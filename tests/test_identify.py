@@ -333,3 +333,25 @@ def test_gamma_sweep_counts(single):
     row15 = table.set_index("gamma").loc[15.0]
     assert row15.missing == 0 and row15.spurious == 0
     assert table.set_index("gamma").loc[8.0].missing == 10
+
+
+def test_compare_with_paper_on_exact_data(single):
+    """Exact data, single pass: every Table 1 entry of the physical model agrees; the
+    five spurious grey cells are removed (their least-squares value is ~0 here)."""
+    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.identify import compare_with_paper, label_feature, paper_layout
+
+    x, u, xd, s = single
+    ledger = load_ledger()
+    for table, gamma in (("table1", 8), ("table2", 15)):
+        fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=gamma, derivative="exact", xdot=xd)
+        cmp = compare_with_paper(fit, ledger, table)
+        assert len(cmp) == len([c for c in ledger if c["id"].startswith(table + ".")])
+        assert cmp.agree.all(), cmp[~cmp.agree]
+        layout = paper_layout(fit, ledger, table)
+        assert layout.shape[1] == 7
+        assert layout.loc["x1  I1d", "dx1"].startswith("-133.5")
+        grey = "(" if table == "table1" else "-38"
+        assert layout.loc["x5  Vod", "dx1"].startswith(grey)
+    assert label_feature("x3x5/x7", s.states, s.inputs) == "Iod*Vod/Vdc"
+    assert label_feature("u4", s.states, s.inputs) == "Vgq"
