@@ -54,7 +54,8 @@ from .validation import ParameterError, check, check_bool
 __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
     "build_library", "identify", "threshold_relative", "constant_columns",
-    "compare_models", "gamma_sweep", "paper_label", "condition_number",
+    "compare_models", "gamma_sweep", "paper_label", "condition_number", "label_feature",
+    "paper_entries", "compare_with_paper", "paper_layout", "conditioning_table",
 ]
 
 
