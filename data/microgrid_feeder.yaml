@@ -22,16 +22,17 @@ buses:
   # name, parent (a bus, or "grid" for the feeder head), and R [ohm], L [H] of the
   # branch from the bus to its parent.
   # B1's branch is the grid's own impedance (the distribution transformer and the
-  # upstream network): chosen here, 0.2 ohm and 1 mH (X/R about 1.9, usual for a
-  # distribution transformer seen from a weak feeder).
-  # The other branches are feeder sections: chosen here, about 0.8 km of low-voltage
-  # overhead line each (0.3 ohm/km, 0.6 mH/km), so that the units see distinct bus
-  # voltages and feel each other's injections.
-  - {name: B1, parent: grid, R: 0.2, L: 1.0e-3}
-  - {name: B2, parent: B1, R: 0.25, L: 0.5e-3}
-  - {name: B3, parent: B2, R: 0.25, L: 0.5e-3}
-  - {name: B4, parent: B3, R: 0.25, L: 0.5e-3}
-  - {name: B5, parent: B2, R: 0.25, L: 0.5e-3}   # a lateral off B2
+  # upstream network): chosen here, 0.1 ohm and 0.5 mH (X/R about 1.9, usual for a
+  # distribution transformer).
+  # The other branches are feeder sections: chosen here, about 0.35 km of low-voltage
+  # overhead line each (0.3 ohm/km, 0.85 mH/km), so that the units see distinct bus
+  # voltages (a few per cent apart at the seven units' 210 kW) and feel each other's
+  # injections.
+  - {name: B1, parent: grid, R: 0.1, L: 0.5e-3}
+  - {name: B2, parent: B1, R: 0.1, L: 0.3e-3}
+  - {name: B3, parent: B2, R: 0.1, L: 0.3e-3}
+  - {name: B4, parent: B3, R: 0.1, L: 0.3e-3}
+  - {name: B5, parent: B2, R: 0.1, L: 0.3e-3}   # a lateral off B2
 units:
   # name, kind (single_stage | two_stage), bus. Chosen here: single-stage units near the
   # head (B2), at the far end (B4) and on the lateral (B5), so that units 1 (single-stage,
