@@ -89,3 +89,33 @@ def linear_ac(p: PVParams = PVParams()):
         else:
             B[:, INPUTS.index(name)] = m.xi[i]
     return A, B
+
+
+def jacobian(x, u, p: PVParams = PVParams()):
+    """Analytic Jacobians ``(df/dx, df/du)`` of :func:`rhs` at one point.
+
+    Returns
+    -------
+    A : ndarray, shape (7, 7)
+        ``df/dx`` [1/s and the units of the ratios].
+    B : ndarray, shape (7, 6)
+        ``df/du``.
+    """
+    I1d, I1q, Iod, Ioq, Vod, Voq, Vdc = np.asarray(x, dtype=float)
+    Vcd, Vcq, Vgd, Vgq, w0, Ipv = np.asarray(u, dtype=float)
+    A = np.zeros((7, 7))
+    A[0, [0, 1, 4]] = -p.Rc / p.Lc, w0, -1 / p.Lc
+    A[1, [0, 1, 5]] = -w0, -p.Rc / p.Lc, -1 / p.Lc
+    A[2, [2, 3, 4]] = -p.Rg / p.Lg, w0, 1 / p.Lg
+    A[3, [2, 3, 5]] = -w0, -p.Rg / p.Lg, 1 / p.Lg
+    A[4, [0, 2, 5]] = 1 / p.Cf, -1 / p.Cf, w0
+    A[5, [1, 3, 4]] = 1 / p.Cf, -1 / p.Cf, -w0
+    k = -1.5 / (p.Cdc * Vdc)
+    A[6, [2, 3, 4, 5]] = k * Vod, k * Voq, k * Iod, k * Ioq
+    A[6, 6] = 1.5 * (Vod * Iod + Voq * Ioq) / (p.Cdc * Vdc ** 2)
+    B = np.zeros((7, 6))
+    B[0, 0] = B[1, 1] = 1 / p.Lc
+    B[2, 2] = B[3, 3] = -1 / p.Lg
+    B[:6, 4] = I1q, -I1d, Ioq, -Iod, Voq, -Vod
+    B[6, 5] = 1 / p.Cdc
+    return A, B

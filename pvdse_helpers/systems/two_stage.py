@@ -48,3 +48,28 @@ def true_model(p: PVParams = PVParams()) -> FeatureModel:
                     "Iod*Vod/Vdc": -1.5 / p.Cdc, "Ioq*Voq/Vdc": -1.5 / p.Cdc}
     terms["Ipv"] = {"Vpv": 1 / p.Lb, "Vdc": -1 / p.Lb, "Vdc*d": 1 / p.Lb}
     return FeatureModel.from_terms(STATES, INPUTS, terms)
+
+
+def jacobian(x, u, p: PVParams = PVParams()):
+    """Analytic Jacobians ``(df/dx, df/du)`` of :func:`rhs` at one point.
+
+    Returns
+    -------
+    A : ndarray, shape (8, 8)
+    B : ndarray, shape (8, 7)
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    A7, B6 = single_stage.jacobian(x[:7], np.concatenate([u[:5], [0.0]]), p)
+    Vdc, Ipv = x[6], x[7]
+    Vpv, d = u[5], u[6]
+    A = np.zeros((8, 8))
+    A[:7, :7] = A7
+    A[6, 7] = (1 - d) / p.Cdc
+    A[7, 6] = -(1 - d) / p.Lb
+    B = np.zeros((8, 7))
+    B[:7, :5] = B6[:, :5]
+    B[6, 6] = -Ipv / p.Cdc
+    B[7, 5] = 1 / p.Lb
+    B[7, 6] = Vdc / p.Lb
+    return A, B
