@@ -55,7 +55,7 @@ __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
     "build_library", "identify", "threshold_relative", "constant_columns",
     "compare_models", "gamma_sweep", "paper_label", "condition_number", "label_feature",
-    "paper_entries", "compare_with_paper", "paper_layout", "conditioning_table",
+    "paper_entries", "compare_with_paper", "paper_layout", "conditioning_table", "ledger_layout",
 ]
 
 
@@ -952,3 +952,25 @@ def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=T
                          cond_unit_columns=condition_number(theta, scaled=True),
                          cond_centred=cen.cond))
     return pd.DataFrame(rows)
+
+
+def ledger_layout(ledger, table, state_names, input_names):
+    """The paper's own Table 1 or 2 in the layout of :func:`paper_layout` (from the ledger).
+
+    Kept entries show the printed value, removed (grey) entries ``(value) → 0``, all
+    others ``0``.
+    """
+    import pandas as pd
+
+    states, inputs = tuple(state_names), tuple(input_names)
+    rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
+    rows = list(states) + list(inputs) + rat
+    cells = {f: ["0"] * len(states) for f in rows}
+    for _, r, c, claim in paper_entries(ledger, table):
+        f = label_feature(r, states, inputs)
+        h = int(c.lstrip("dx")) - 1
+        v = claim["paper_value"]
+        cells[f][h] = f"{v:g}" if claim.get("kept", True) else f"({v:g}) → 0"
+    index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows]
+    return pd.DataFrame([cells[f] for f in rows], index=index,
+                        columns=[f"dx{h + 1}" for h in range(len(states))])
