@@ -270,7 +270,7 @@ def subsystem_tests(model: FeatureModel, x_op, u_op, measured=("Vod", "Voq", "Vd
 def measurement_sets(A, state_names, rtol=DEFAULT_RTOL, scale=None, max_size=None):
     """The Kalman test for every subset of measured states, as a DataFrame.
 
-    Columns: measured (tuple), size, rank, observable, smallest normalised singular
+    Columns: measured (names joined by ", "), states (tuple), size, rank, observable, smallest normalised singular
     value, minimal (observable and no observable proper subset).
     """
     import pandas as pd
@@ -282,12 +282,12 @@ def measurement_sets(A, state_names, rtol=DEFAULT_RTOL, scale=None, max_size=Non
     for k in range(1, max_size + 1):
         for sub in combinations(names, k):
             r = rank_test(A, selection_matrix(names, sub), rtol, scale)
-            rows.append({"measured": sub, "size": k, "rank": r.rank, "observable": r.observable,
-                         "smallest sv": r.smallest})
+            rows.append({"measured": ", ".join(sub), "states": sub, "size": k, "rank": r.rank,
+                         "observable": r.observable, "smallest sv": r.smallest})
     df = pd.DataFrame(rows)
-    obs = [set(m) for m, o in zip(df["measured"], df["observable"]) if o]
+    obs = [set(m) for m, o in zip(df["states"], df["observable"]) if o]
     df["minimal"] = [bool(o) and not any(s < set(m) for s in obs)
-                     for m, o in zip(df["measured"], df["observable"])]
+                     for m, o in zip(df["states"], df["observable"])]
     return df
 
 
