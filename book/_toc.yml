@@ -1,0 +1,6 @@
+# Table of contents. Add a chapter by appending a line `- file: NN_name` (the notebook
+# notebooks/NN_name.ipynb, without extension) to `chapters:`. The build appends the
+# reproduction report page at the end by itself.
+format: jb-book
+root: intro
+chapters:
