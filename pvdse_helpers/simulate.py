@@ -146,9 +146,12 @@ class Excitation:
             while tt < t_end:
                 times.append(tt)
                 tt += self.step_interval * rng.uniform(0.75, 1.25)
-        steps = np.zeros((C, max(len(times), 1), 2))
+        J = max(len(times), 1)
+        steps = np.zeros((C, J, 3))
+        steps[:, :, 0] = np.inf
         for j, tt in enumerate(times):
-            steps[4, j] = tt, (1 if j % 2 == 0 else -1) * self.pv_steps * op.Ipv
+            steps[4, j, :2] = tt, (1 if j % 2 == 0 else -1) * self.pv_steps * op.Ipv
+        steps[:, :, 2] = np.cumsum(steps[:, :, 1], axis=1)
         shape = np.array([self.start, self.ramp, self.step_rise])
         return tones, steps, shape
 

@@ -56,7 +56,8 @@ REF_ORDER = ("Vgd", "Vgq", "Ipv", "Vpv", "Vdc_ref", "Ioq_ref")
 #: order of the controller gains in the packed vector ``g``
 GAIN_ORDER = ("kp_v", "ki_v", "kp_i", "ki_i", "L_hat", "w0_hat", "kp_b", "ki_b", "kp_r", "ki_r")
 #: excitation channels: rows of ``tones`` (C, K, 3) = [omega rad/s, amplitude, phase rad]
-#: and of ``steps`` (C, J, 2) = [time s, size]; ``shape = [start s, ramp s, rise s]``
+#: and of ``steps`` (C, J, 3) = [time s, size, cumulative size] (sorted by time);
+#: ``shape = [start s, ramp s, rise s]``
 EXC_CHANNELS = ("Vcd", "Vcq", "Vgd", "Vgq", "Ipv", "Vpv", "d")
 
 CONTROLLER_STATES = {
@@ -329,7 +330,9 @@ def pack_params(p: PVParams) -> np.ndarray:
 def no_excitation():
     """Excitation arrays that add nothing: ``(tones, steps, shape)``."""
     C = len(EXC_CHANNELS)
-    return np.zeros((C, 1, 3)), np.zeros((C, 1, 2)), np.array([0.0, 0.0, 1e-3])
+    steps = np.zeros((C, 1, 3))
+    steps[:, 0, 0] = np.inf
+    return np.zeros((C, 1, 3)), steps, np.array([0.0, 0.0, 1e-3])
 
 
 # --- the compiled closed loop ----------------------------------------------------
@@ -356,10 +359,14 @@ def _exc(ch, t, tones, steps, shape):
             s += a * np.sin(tones[ch, k, 0] * t + tones[ch, k, 2])
     env = 1.0 if shape[1] <= 0.0 else _smooth01((t - shape[0]) / shape[1])
     s *= env
-    for j in range(steps.shape[1]):
-        a = steps[ch, j, 1]
-        if a != 0.0:
-            s += a * _smooth01((t - steps[ch, j, 0]) / shape[2])
+    # steps are sorted by time; column 2 holds the cumulative size, so only the steps
+    # still rising are evaluated (O(log J) instead of O(J) per call)
+    j = np.searchsorted(steps[ch, :, 0], t) - 1
+    while j >= 0 and steps[ch, j, 0] > t - shape[2]:
+        s += steps[ch, j, 1] * _smooth01((t - steps[ch, j, 0]) / shape[2])
+        j -= 1
+    if j >= 0:
+        s += steps[ch, j, 2]
     return s
 
 

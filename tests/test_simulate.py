@@ -1,0 +1,222 @@
+"""Simulator checks: integrator order, events, excitation, noise, PMU sampling, errors."""
+import numpy as np
+import pytest
+
+from pvdse_helpers import simulate as S
+from pvdse_helpers.simulate import (Event, Excitation, Scenario, identification_run, measure,
+                                    pmu_resample, simulate)
+from pvdse_helpers.systems import PVParams, get_system
+from pvdse_helpers.systems import control as C
+from pvdse_helpers.validation import ParameterError
+
+SYSTEMS = ("single_stage", "two_stage")
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_starts_and_stays_at_steady_state(name):
+    res = simulate(name, t_end=0.2, progress=False)
+    ss = C.steady_state(name)
+    assert res.x.shape == (2001, get_system(name).n)
+    drift = np.abs(res.x - ss.x).max(axis=0) / np.maximum(np.abs(ss.x), 1.0)
+    assert drift.max() < 1e-8
+    np.testing.assert_allclose(res.u[0], ss.u, rtol=1e-10, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_xdot_is_the_plant_at_the_logged_inputs(name):
+    """xdot is f(x, u) exactly, and a central difference of the smooth trajectory agrees
+    with it: the logged inputs are the ones the plant received."""
+    sys_ = get_system(name)
+    res = simulate(name, t_end=0.1, excitation=Excitation(), progress=False)
+    np.testing.assert_allclose(res.xdot, sys_.rhs(res.x, res.u, res.params), rtol=1e-12, atol=1e-9)
+    cd = (res.x[2:] - res.x[:-2]) / (2 * res.dt)
+    rel = np.abs(cd - res.xdot[1:-1]).max(axis=0) / res.xdot.std(axis=0)
+    assert rel.max() < 0.02
+    # and it is not trivially small: shifting the inputs by one sample breaks it
+    shifted = sys_.rhs(res.x[1:-1], res.u[2:], res.params)
+    rel_shift = np.abs(cd - shifted).max(axis=0) / res.xdot.std(axis=0)
+    assert rel_shift.max() > 5 * rel.max()
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_rk4_is_fourth_order(name):
+    exc = Excitation()
+    ref = simulate(name, t_end=0.02, dt=2.5e-5, excitation=exc, progress=False).x[-1]
+    errs = [np.abs(simulate(name, t_end=0.02, dt=dt, excitation=exc, progress=False).x[-1] - ref).max()
+            for dt in (4e-4, 2e-4, 1e-4)]
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    for r in ratios:
+        assert 12 < r < 20, (errs, ratios)
+
+
+def test_parameter_event_takes_effect_at_its_step():
+    dt = 1e-4
+    ev = Event(t=0.0123, kind="param", name="Rg", value=2.9)
+    base = simulate("single_stage", t_end=0.03, dt=dt, progress=False)
+    res = simulate("single_stage", t_end=0.03, dt=dt, scenario=Scenario(events=[ev]), progress=False)
+    k = 123
+    np.testing.assert_array_equal(res.x[:k + 1], base.x[:k + 1])
+    assert np.abs(res.x[k + 1] - base.x[k + 1]).max() > 1e-6
+    assert res.params_at(res.t[k - 1]).Rg == 3.5
+    assert res.params_at(res.t[k]).Rg == 2.9
+    sys_ = get_system("single_stage")
+    np.testing.assert_allclose(res.xdot[k], sys_.rhs(res.x[k], res.u[k], PVParams(Rg=2.9)))
+    np.testing.assert_allclose(res.xdot[k - 1], sys_.rhs(res.x[k - 1], res.u[k - 1], PVParams()))
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_grid_sag_and_disconnect_events(name):
+    events = [Event(0.01, "grid_voltage", value=0.8), Event(0.03, "disconnect")]
+    res = simulate(name, t_end=0.05, scenario=Scenario(events=events), progress=False)
+    vgd = res.state("Vgd")
+    assert np.all(vgd[:100] == 800.0) and np.all(vgd[100:] == pytest.approx(640.0))
+    if name == "single_stage":
+        ipv = res.state("Ipv")
+        assert np.all(ipv[:300] == 20.0) and np.all(ipv[300:] == 0.0)
+    else:
+        # the boost current follows its reference down towards zero
+        assert res.state("Ipv")[-1] < 0.5 * res.state("Ipv")[299]
+
+
+def test_sag_recovers_to_new_steady_state():
+    res = simulate("single_stage", t_end=1.5, scenario=Scenario(events=[Event(0.1, "grid_voltage", value=0.8)]),
+                   progress=False)
+    ss = C.steady_state("single_stage", operating_point=C.OperatingPoint(Vgd=640.0))
+    np.testing.assert_allclose(res.x[-1], ss.x, rtol=1e-3, atol=1e-2)
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_excitation_moves_every_input_but_w0(name):
+    w = identification_run(name, window=0.5, settle=0.1)
+    assert len(w.t) == 5001 and w.t[0] == pytest.approx(0.1)
+    std = w.u.std(axis=0)
+    mean = np.abs(w.u.mean(axis=0))
+    for i, nm in enumerate(w.input_names):
+        if nm == "w0":
+            assert std[i] == 0.0
+        else:
+            assert std[i] > 1e-3 * max(mean[i], 1.0), nm
+    # the true model's features are well conditioned on this data
+    th = get_system(name).true_model().features.evaluate(w.x, w.u)
+    th = (th - th.mean(axis=0)) / th.std(axis=0)
+    assert np.linalg.cond(th) < 1e4
+
+
+def test_excitation_is_continuous():
+    exc = Excitation(pv_steps=0.2)
+    res = simulate("single_stage", t_end=0.5, excitation=exc, progress=False)
+    jumps = np.abs(np.diff(res.u, axis=0)).max(axis=0)
+    spread = res.u.max(axis=0) - res.u.min(axis=0)
+    ok = spread > 0
+    assert np.all(jumps[ok] < 0.05 * spread[ok])
+
+
+def test_process_noise_is_added_per_step_with_covariance_Q():
+    Q = np.array([1e-2, 2e-2, 1e-2, 1e-2, 5e-2, 5e-2, 1e-1])
+    Q = np.diag(Q)
+    Q[0, 1] = Q[1, 0] = 0.5e-2
+    res = simulate("single_stage", t_end=0.5, process_noise=Q, seed=7, progress=False)
+    again = simulate("single_stage", t_end=0.5, process_noise=Q, seed=7, progress=False)
+    other = simulate("single_stage", t_end=0.5, process_noise=Q, seed=8, progress=False)
+    np.testing.assert_array_equal(res.x, again.x)
+    assert np.abs(res.x - other.x).max() > 1e-3
+    # residual of each step against a noise-free RK4 step from the same state
+    Z = np.hstack([res.x, res.c])
+    sid = C.SYSTEM_IDS["single_stage"]
+    tones, steps, shape = C.no_excitation()
+    p = C.pack_params(res.params)
+    r = res.operating_point.packed()
+    g = res.controller.packed()
+    w = np.empty((len(Z) - 1, 7))
+    pair = np.empty((2, Z.shape[1]))
+    U = np.empty((2, 6))
+    for k in range(len(Z) - 1):
+        pair[0] = Z[k]
+        S._rk4_segment(sid, pair, U, 0, 1, res.dt, p, r, g, tones, steps, shape,
+                       np.zeros((7, 7)), np.zeros((0, 7)))
+        w[k] = Z[k + 1, :7] - pair[1, :7]
+    cov = np.cov(w.T)
+    n = len(w)
+    assert np.abs(w.mean(axis=0)).max() < 5 * np.sqrt(Q.diagonal().max() / n)
+    np.testing.assert_allclose(cov.diagonal(), Q.diagonal(), rtol=0.1)
+    assert cov[0, 1] == pytest.approx(Q[0, 1], abs=0.1 * Q[0, 0])
+    assert abs(cov[2, 3]) < 0.1 * Q[2, 2]
+
+
+def test_measurement_noise_statistics_and_seeds():
+    res = simulate("single_stage", t_end=1.0, progress=False)
+    y1 = measure(res, R=1e-2, seed=1)
+    y2 = measure(res, R=1e-2, seed=1)
+    y3 = measure(res, R=1e-2, seed=np.random.default_rng(2))
+    np.testing.assert_array_equal(y1, y2)
+    assert not np.array_equal(y1, y3)
+    v = y1 - res.x[:, [4, 5, 6]]
+    assert np.abs(v.mean(axis=0)).max() < 5 * 0.1 / np.sqrt(len(v))
+    np.testing.assert_allclose(v.var(axis=0), 1e-2, rtol=0.05)
+    yR = measure(res, names=("Vdc",), R=[[4.0]], seed=3)
+    assert yR.shape == (len(res.t), 1)
+    assert np.var(yR[:, 0] - res.x[:, 6]) == pytest.approx(4.0, rel=0.05)
+
+
+def test_pmu_resample():
+    t = np.arange(0, 0.1 + 1e-12, 1e-4)
+    y = np.column_stack([3 * t + 1, np.sin(50 * t)])
+    out = pmu_resample(t, y, period=0.01)
+    np.testing.assert_allclose(out[:, 0], y[:, 0], rtol=1e-12)  # linear: exact
+    idx = np.arange(0, len(t), 100)
+    np.testing.assert_allclose(out[idx], y[idx], rtol=1e-12, atol=1e-14)
+    mid = 50
+    assert out[mid, 1] == pytest.approx(0.5 * (y[0, 1] + y[100, 1]))
+    hold = pmu_resample(t, y, period=0.01, method="hold")
+    assert np.all(hold[:100] == y[0]) and np.all(hold[100:200] == y[100])
+    assert pmu_resample(t, y[:, 1], period=0.01).shape == t.shape
+    with pytest.raises(ParameterError, match="period"):
+        pmu_resample(t, y, period=1e-5)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(dt=-1e-4), "dt"),
+    (dict(t_end=0.0), "t_end"),
+    (dict(system="three_stage"), "system"),
+    (dict(scenario=Scenario(events=[Event(0.01, "earthquake")])), "kind"),
+    (dict(scenario=Scenario(events=[Event(0.01, "param", name="Rx", value=1.0)])), "name"),
+    (dict(scenario=Scenario(events=[Event(0.5, "param", name="Rg", value=2.9)])), "Event.t"),
+    (dict(scenario=Scenario(events=[Event(0.01, "param", name="Rg", value=-2.9)])), "value"),
+    (dict(scenario=Scenario(events=[Event(0.01, "pv_voltage", value=700.0)])), "two_stage"),
+    (dict(process_noise=np.ones(3)), "process_noise"),
+    (dict(process_noise=-np.eye(7)), "positive"),
+    (dict(seed=-1, process_noise=1e-3), "seed"),
+])
+def test_bad_input_is_rejected_with_a_clear_message(kwargs, match):
+    args = dict(system="single_stage", t_end=0.1, progress=False)
+    args.update(kwargs)
+    with pytest.raises(ParameterError, match=match):
+        simulate(**args)
+
+
+def test_bad_excitation_and_measurement_arguments():
+    with pytest.raises(ParameterError, match="f_max"):
+        Excitation(f_min=10.0, f_max=5.0)
+    with pytest.raises(ParameterError, match="grid"):
+        Excitation(grid=-0.1)
+    res = simulate("single_stage", t_end=0.01, progress=False)
+    with pytest.raises(ParameterError, match="names"):
+        measure(res, names=("Vxx",))
+    with pytest.raises(ParameterError, match="R"):
+        measure(res, R=np.ones(2))
+
+
+def test_pv_current_steps_toggle_smoothly():
+    exc = Excitation(vc_dither=0, grid=0, pv_current=0, pv_voltage=0, duty=0, pv_steps=0.1,
+                     step_interval=0.05, step_rise=5e-3, ramp=0.0)
+    res = simulate("single_stage", t_end=0.6, excitation=exc, progress=False)
+    _, steps, _ = exc.arrays("single_stage", res.operating_point, 0.6)
+    times = steps[4, np.isfinite(steps[4, :, 0]), 0]
+    assert len(times) >= 8
+    ipv = res.state("Ipv")
+    for j, t0 in enumerate(times[:-1]):
+        settled = (res.t >= t0 + 5e-3) & (res.t < times[j + 1])
+        expected = 22.0 if j % 2 == 0 else 20.0
+        np.testing.assert_allclose(ipv[settled], expected, rtol=1e-12)
+        rising = (res.t > t0) & (res.t < t0 + 5e-3)
+        assert np.all((ipv[rising] > 20.0) & (ipv[rising] < 22.0))
