@@ -417,9 +417,17 @@ def _compile_model(model: FeatureModel):
         js = np.flatnonzero(row)
         nzj[r, :len(js)] = js
         nzp[r, :len(js)] = row[js]
+    xi = model.xi[keep]
+    # Xi is sparse (each feature enters one to three equations): keep its nonzeros per row
+    cnt = np.count_nonzero(xi, axis=1).astype(np.int64)
+    xh = np.zeros((len(keep), max(int(cnt.max()), 1)), dtype=np.int64)
+    xv = np.zeros(xh.shape)
+    for r, row in enumerate(xi):
+        hs = np.flatnonzero(row)
+        xh[r, :len(hs)] = hs
+        xv[r, :len(hs)] = row[hs]
     return (nzj, nzp, nnz, np.ascontiguousarray(fs.trig[keep], dtype=np.int64),
-            np.ascontiguousarray(fs.trig_var[keep], dtype=np.int64),
-            np.ascontiguousarray(model.xi[keep], dtype=float))
+            np.ascontiguousarray(fs.trig_var[keep], dtype=np.int64), xh, xv, cnt)
 
 
 # --------------------------------------------------------------------------- numba engine
@@ -474,6 +482,27 @@ if njit is not None:
         return -1
 
     @njit(cache=True)
+    def _spd_inverse(S, L, out):
+        # inverse of a symmetric positive definite matrix through its Cholesky factor,
+        # written here to avoid a LAPACK call and two allocations per filter step
+        n = S.shape[0]
+        if not _chol_lower(S, L):
+            return False
+        for c in range(n):
+            # solve L L^T v = e_c: forward, then backward substitution
+            for i in range(n):
+                acc = 1.0 if i == c else 0.0
+                for k in range(i):
+                    acc -= L[i, k] * out[k, c]
+                out[i, c] = acc / L[i, i]
+            for i in range(n - 1, -1, -1):
+                acc = out[i, c]
+                for k in range(i + 1, n):
+                    acc -= L[k, i] * out[k, c]
+                out[i, c] = acc / L[i, i]
+        return True
+
+    @njit(cache=True)
     def _ipow(z, p):
         if p == 1:
             return z
@@ -484,10 +513,10 @@ if njit is not None:
         return z ** float(p)
 
     @njit(cache=True)
-    def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xi, out):
+    def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
         # out[s] = sig[s] + dt * (theta(sig[s], u) @ xi) for all sigma points at once
         ns, n = sig.shape
-        nf = xi.shape[0]
+        nf = xh.shape[0]
         for s in range(ns):
             for h in range(n):
                 out[s, h] = 0.0
@@ -504,13 +533,13 @@ if njit is not None:
                         v *= math.sin(zj)
                     else:
                         v *= math.cos(zj)
-                for h in range(n):
-                    out[s, h] += v * xi[l, h]
+                for q in range(cnt[l]):
+                    out[s, xh[l, q]] += v * xv[l, q]
             for h in range(n):
                 out[s, h] = sig[s, h] + dt * out[s, h]
 
     @njit(cache=True)
-    def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xi, Q, R, meas,
+    def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
                    c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
                    out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts):
         # The whole predict/update loop for steps k0..k1-1; x, P updated in place.
@@ -532,6 +561,9 @@ if njit is not None:
         K = np.empty((n, m))
         nu = np.empty(m)
         e = np.empty(n)
+        SI = np.empty((m, m))
+        LS = np.empty((m, m))
+        PI = np.empty((n, n))
         for k in range(k0, k1):
             # --- sigma points of (x, P)
             tries = _sqrt_jitter(P, c, jitter, max_tries, A, L)
@@ -546,7 +578,7 @@ if njit is not None:
                     sig[1 + i, h] = x[h] + L[h, i]
                     sig[1 + n + i, h] = x[h] - L[h, i]
             # --- predict through F(x, u[k-1])
-            _propagate(sig, U[k - 1], dt, nzj, nzp, nnz, trig, trig_var, xi, sigf)
+            _propagate(sig, U[k - 1], dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, sigf)
             for h in range(n):
                 acc = 0.0
                 for s in range(ns):
@@ -606,7 +638,8 @@ if njit is not None:
                     for a in range(n):
                         Pxz[a, b] += w * (sig[s, a] - xm[a]) * db
             # --- update
-            SI = np.linalg.inv(S)
+            if not _spd_inverse(S, LS, SI):
+                return 4, k, 0
             for a in range(n):
                 for b in range(m):
                     acc = 0.0
@@ -663,10 +696,12 @@ if njit is not None:
             if has_truth:
                 for h in range(n):
                     e[h] = xtrue[k, h] - x[h]
-                sol = np.linalg.solve(P, e)
+                if not _spd_inverse(P, L, PI):
+                    return 1, k, 0
                 acc = 0.0
-                for h in range(n):
-                    acc += e[h] * sol[h]
+                for a in range(n):
+                    for b in range(n):
+                        acc += e[a] * PI[a, b] * e[b]
                 out_nees[k] = acc
         return 0, k1, 0
 
