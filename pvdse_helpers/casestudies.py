@@ -1,0 +1,855 @@
+"""The paper's case studies (Section V-B to V-D): the science of chapters 05, 06 and 07.
+
+* :func:`sparsity_sweep` (chapter 05): identify each system at every sparsity
+  parameter gamma, count the nonzero terms of Xi, run the data-driven UKF with each
+  model on one estimation record per seed, and report the normalised errors.
+* :func:`noise_sweep` (chapter 06): process noise ``Q = sigma I`` in the truth and in
+  the filter, Monte Carlo over seeds, the error per sigma.
+* :func:`grid_resistance_case` (chapter 07): ``Rg`` steps at ``t_step``; a physics UKF
+  that keeps the stale ``Rg``, a physics UKF told of the change (the paper's augmented
+  input ``[u, Rg]``, Assumption 1), and the data-driven UKF that collects data in
+  ``[t_step, t_step + window]``, re-identifies, and continues with the new model.
+  :func:`reidentification_study` shows what the re-identification needs.
+
+The pieces are the project's modules: :mod:`.simulate` (closed-loop truth),
+:mod:`.identify` (Algorithm 1 on pysindy), :mod:`.estimate` (the UKF, compiled engine),
+:mod:`.metrics` (the named error definitions); the functions here only arrange the
+runs, reuse each simulated record across filter runs, and tabulate.
+
+The paper never defines its "normalised error": every table here carries each
+definition of :data:`pvdse_helpers.metrics.NORMALISED_ERRORS`, and the book's claims
+use :data:`ERROR_USED` (``mean_relative_norm``, the time mean of
+``||x - x_hat|| / ||x||``), the one that reproduces the noise sweep's scale
+(DESIGN.md).
+
+Examples
+--------
+>>> cfg = CaseSettings(t_estimate=0.05)
+>>> df = sparsity_sweep("single_stage", [15], n_seeds=1, settings=cfg,
+...                     progress=False).runs                         # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import estimate as est
+from . import identify as idf
+from . import metrics
+from . import simulate as sim
+from .features import FeatureModel, FeatureSet
+from .systems import PVParams, get_system
+from .validation import ParameterError, check, check_bool, check_list
+
+__all__ = [
+    "ERROR_USED", "DEFAULT_LIBRARY", "CaseSettings", "SweepResult", "RgCase",
+    "training_data", "estimation_record", "identify_record", "run_filter", "error_row",
+    "sparsity_sweep", "noise_sweep", "summarise", "grid_resistance_case",
+    "reidentify", "rg_from_model", "reidentification_study", "relative_error_series",
+    "window_errors", "missing_true_terms", "record_sparsity_claims",
+    "record_noise_claims", "record_rg_claims",
+]
+
+#: The error definition the book's claims use (see the module docstring).
+ERROR_USED = "mean_relative_norm"
+
+#: The identification library of each system: linear terms and the DC-link power terms
+#: (DESIGN.md: the paper's full library is numerically singular on realistic data; this
+#: small one recovers Table 1). The two-stage plant also needs ``d*Ipv`` and ``d*Vdc``:
+#: :data:`DUTY_PRODUCTS` adds them without the linear ``d`` (see :func:`identify_record`).
+DEFAULT_LIBRARY = {"single_stage": "linear+rational", "two_stage": "linear+rational"}
+
+#: Features ``state*d`` given to the two-stage identification as extra input columns.
+DUTY_PRODUCTS = ("Ipv", "Vdc")
+_DUTY_COLUMN = {"Ipv": "Ipv_d", "Vdc": "Vdc_d"}
+
+SYSTEMS = ("single_stage", "two_stage")
+
+
+# --------------------------------------------------------------------------- settings
+@dataclass(frozen=True)
+class CaseSettings:
+    """Settings shared by the three case studies (SI units), each with its source.
+
+    Attributes
+    ----------
+    t_train : float
+        Length of the identification window [s]. 0.5 s: the paper, Section III-4.
+    settle : float
+        Excited time dropped before the identification window [s]. 0.2 s chosen here,
+        because the excitation is switched on at t = 0 and its transient has died by then.
+    t_estimate : float
+        Length of each estimation record [s]. The paper does not state the horizon of
+        its sweeps; 2 s chosen here (20 000 filter steps), long enough for many
+        periods of the slowest excitation tone (2 Hz).
+    dt : float
+        Sample time of the truth and the filter [s]. 1e-4 s: the paper, Section V-A.
+    train_noise : float
+        Variance of the measurement noise on every state in the identification data
+        [A^2, V^2]. 1e-2: the paper's measurement covariance (Section V-A), applied here
+        to the state sensors of the identification phase as well, because the paper
+        smooths its identification data for that reason (Section III-1).
+    R : float
+        Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
+        filter. 1e-2: the paper, Section V-A.
+    Q_filter : float
+        The filter's process-noise variance per step when the truth has none
+        [state units^2]. 1e-6 chosen here (the estimation chapter's default; the paper
+        gives no filter Q).
+    P0 : float
+        Initial covariance of the filter (times I) [state units^2]. 1.0 chosen here: the
+        filter starts at the true operating point, known to 1 A / 1 V.
+    gamma : float
+        Sparsity parameter where a chapter needs one model [1]. 15 chosen here: the
+        smallest of the paper's values that keeps every physical term (Table 2).
+    method : str
+        Algorithm 1 as printed (``"single"``, one threshold pass) or re-fitted until its
+        support is stable (``"stls"``). ``"stls"`` chosen here, because on data with
+        sensor noise the single pass keeps the DC-link power terms where they do not
+        belong (they are nearly collinear with ``Iod``, since ``Vod/Vdc`` barely moves)
+        and leaves a third of the coefficients more than 2 % off; the re-fit recovers
+        every one within 2 % (chapter 05 compares both).
+    savgol_window, savgol_order : int
+        Savitzky-Golay smoothing of the identification data [samples, 1]. 21 and 3:
+        the identification module's defaults (the paper gives none).
+    engine : str
+        The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
+    """
+
+    t_train: float = 0.5
+    settle: float = 0.2
+    t_estimate: float = 2.0
+    dt: float = 1e-4
+    train_noise: float = 1e-2
+    R: float = 1e-2
+    Q_filter: float = 1e-6
+    P0: float = 1.0
+    gamma: float = 15.0
+    method: str = "stls"
+    savgol_window: int = 21
+    savgol_order: int = 3
+    engine: str = "numba"
+
+    SOURCES = {
+        "t_train": "the paper, Section III-4 (0.5 s)",
+        "settle": "chosen here: the excitation's switch-on transient has died",
+        "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
+        "dt": "the paper, Section V-A",
+        "train_noise": "the paper's R (Section V-A), applied to the identification sensors",
+        "R": "the paper, Section V-A",
+        "Q_filter": "chosen here: the paper gives no filter Q",
+        "P0": "chosen here: the filter starts at the known operating point",
+        "gamma": "chosen here: the smallest paper value keeping every physical term",
+        "method": "chosen here: the paper's threshold, re-fitted (robust to sensor noise)",
+        "savgol_window": "the identification module's default",
+        "savgol_order": "the identification module's default",
+        "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
+    }
+
+    def __post_init__(self):
+        check("t_train", self.t_train, low=0.01, high=10)
+        check("settle", self.settle, low=0, high=10)
+        check("t_estimate", self.t_estimate, low=0.001, high=100)
+        check("dt", self.dt, low=1e-6, high=1e-3)
+        check("train_noise", self.train_noise, low=0, high=10)
+        check("R", self.R, low=0, low_open=True, high=10)
+        check("Q_filter", self.Q_filter, low=0, high=10)
+        check("P0", self.P0, low=0, low_open=True, high=1e6)
+        check("gamma", self.gamma, low=1, high=1e6)
+        check("method", self.method, choices=("single", "stls"))
+        check("savgol_window", self.savgol_window, low=3, high=1001, odd=True)
+        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        check("engine", self.engine, choices=est.ENGINES)
+
+    def with_(self, **changes) -> "CaseSettings":
+        """A copy with some values changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_rows(self):
+        """(setting, value, source) rows for a chapter's settings table."""
+        return [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
+
+
+def check_systems(name, systems):
+    """A list of system names, each ``"single_stage"`` or ``"two_stage"``."""
+    if isinstance(systems, str):
+        systems = [systems]
+    out = check_list(name, systems, choices=SYSTEMS)
+    if len(set(out)) != len(out):
+        raise ParameterError(f"parameter {name!r} names a system twice: {out!r}")
+    return out
+
+
+def _seed_list(n_seeds, first_seed=0):
+    n = check("n_seeds", n_seeds, low=1, high=10000, integer=True)
+    s0 = check("first_seed", first_seed, low=0, high=10 ** 6, integer=True)
+    return list(range(s0, s0 + n))
+
+
+# --------------------------------------------------------------------------- data
+def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=None,
+                  process_noise=None):
+    """An excited identification record, with sensor noise on every state.
+
+    Returns
+    -------
+    run : SimResult
+        The true record (``settings.t_train`` seconds after ``settings.settle``).
+    x_meas : ndarray, shape (N, n)
+        ``run.x`` plus noise of variance ``settings.train_noise`` (seeded by ``seed``).
+    """
+    run = sim.identification_run(system, params=params, window=settings.t_train,
+                                 settle=settings.settle, seed=seed, dt=settings.dt,
+                                 process_noise=process_noise, progress=False)
+    return run, _noisy_states(run.x, settings.train_noise, seed)
+
+
+def _noisy_states(x, variance, seed):
+    if variance == 0:
+        return np.array(x, dtype=float)
+    rng = np.random.default_rng([int(seed), 7919])
+    return x + np.sqrt(variance) * rng.standard_normal(x.shape)
+
+
+def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_end=None,
+                      scenario=None, process_noise=None, excitation="default", params=None,
+                      progress=False):
+    """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``.
+
+    The record has its own excitation (seeded ``10_000 + seed``, so it differs from
+    every identification record) unless ``excitation`` is given (``None`` for none).
+
+    Returns
+    -------
+    run : SimResult
+    y : ndarray, shape (N, 3)
+    """
+    if isinstance(excitation, str) and excitation == "default":
+        excitation = sim.Excitation(seed=10_000 + int(seed))
+    t_end = settings.t_estimate if t_end is None else t_end
+    run = sim.simulate(system, t_end=t_end, dt=settings.dt, params=params,
+                       excitation=excitation, scenario=scenario, process_noise=process_noise,
+                       seed=int(seed) + 20_000, progress=progress)
+    y = sim.measure(run, names=get_system(system).measured, R=settings.R, seed=int(seed) + 30_000)
+    return run, y
+
+
+def identify_record(run, x_meas, gamma, settings: CaseSettings = CaseSettings(), library=None,
+                    t0=None, t1=None):
+    """Algorithm 1 on a record (optionally its window ``[t0, t1]``).
+
+    Parameters
+    ----------
+    run : SimResult
+        Supplies the inputs, the time step and the names.
+    x_meas : ndarray, shape (N, n)
+        The measured states of ``run`` (or estimates of them).
+    gamma : float
+        Sparsity parameter.
+    library : str, optional
+        Default :data:`DEFAULT_LIBRARY` of the system.
+    t0, t1 : float, optional
+        Window [s] of the record to use (default: all of it).
+    """
+    S = get_system(run.system)
+    sel = np.ones(len(run.t), dtype=bool)
+    if t0 is not None:
+        sel &= run.t >= t0 - 0.5 * run.dt
+    if t1 is not None:
+        sel &= run.t <= t1 + 0.5 * run.dt
+    if sel.sum() < 3 * settings.savgol_window:
+        raise ParameterError(f"identification window [{t0}, {t1}] s holds {int(sel.sum())} "
+                             f"samples; at least {3 * settings.savgol_window} are needed")
+    library = DEFAULT_LIBRARY[run.system] if library is None else library
+    x, u = np.asarray(x_meas, dtype=float)[sel], run.u[sel]
+    inputs = S.inputs
+    duty = run.system == "two_stage" and library == DEFAULT_LIBRARY["two_stage"]
+    if duty:
+        # The boost stage needs d*Ipv and d*Vdc. pysindy's libraries would bring the
+        # linear d along with them, and d is nearly collinear with d*Vdc (the DC-voltage
+        # loop holds Vdc within 1 %): on noisy data its least-squares coefficient grows
+        # to 1e5 and dominates Algorithm 1's relative threshold, which then removes every
+        # physical term (chapter 05 shows it). The products enter instead as input
+        # columns, which is exactly the library {linear, rational, d*Ipv, d*Vdc}.
+        j = S.inputs.index("d")
+        prods = [x[:, S.states.index(v)] * u[:, j] for v in DUTY_PRODUCTS]
+        u = np.column_stack([np.delete(u, j, axis=1)] + prods)
+        inputs = tuple(n for n in S.inputs if n != "d") + tuple(_DUTY_COLUMN[v] for v in DUTY_PRODUCTS)
+    with warnings.catch_warnings():
+        # w0 never varies: identify() warns that it enters linearly only (expected here)
+        warnings.simplefilter("ignore", UserWarning)
+        fit = idf.identify(x, u, run.dt, S.states, inputs, library=library, gamma=gamma,
+                           method=settings.method, savgol_window=settings.savgol_window,
+                           savgol_order=settings.savgol_order, compute_cond=False)
+    if duty:
+        fit = _restore_duty(fit, S)
+    return fit
+
+
+def _restore_duty(fit, S):
+    """The identified model over the plant's own inputs (``Ipv_d`` -> ``Ipv*d``)."""
+    back = {c: f"{v}*d" for v, c in _DUTY_COLUMN.items()}
+    names = [back.get(f, f) for f in fit.model.features.names]
+    fs = FeatureSet.from_names(S.states, S.inputs, names)
+    return replace(fit, model=FeatureModel(fs, fit.model.xi))
+
+
+def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u=None,
+               progress=False):
+    """The UKF with ``model`` (a FeatureModel or a ModelSchedule) on a record.
+
+    The filter starts at the record's true initial state with covariance
+    ``settings.P0 I``; ``Q`` defaults to ``settings.Q_filter``. ``u`` overrides the
+    inputs (the augmented input ``[u, d]``).
+    """
+    S = get_system(run.system)
+    ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+                          Q=settings.Q_filter if Q is None else Q)
+    return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
+                       settings.P0, ukf, engine=settings.engine, progress=progress)
+
+
+def error_row(x, x_hat, start=0) -> dict:
+    """Every named normalised error of :mod:`.metrics` (dimensionless)."""
+    return metrics.normalised_errors(x, x_hat, start=start)
+
+
+def missing_true_terms(model, reference):
+    """``(feature, state)`` pairs of ``reference`` that ``model`` lacks."""
+    cmp = idf.compare_models(model, reference)
+    miss = cmp[cmp.status == "missing"]
+    return list(zip(miss.feature, miss.state))
+
+
+# --------------------------------------------------------------------------- results
+@dataclass
+class SweepResult:
+    """What a sweep returns.
+
+    Attributes
+    ----------
+    runs : pandas.DataFrame
+        One row per (system, swept value, seed): the run's settings, the number of
+        nonzero terms, whether the filter diverged, and every named error.
+    models : dict
+        Identified models keyed by ``(system, value, seed)`` (sparsity sweep) or
+        ``(system, seed)`` (noise sweep).
+    examples : dict
+        One truth record and estimate per (system, value) for the figures:
+        ``{key: (t, x_true, x_hat)}`` from the first seed.
+    settings : CaseSettings
+    """
+
+    runs: object
+    models: dict = field(default_factory=dict)
+    examples: dict = field(default_factory=dict)
+    settings: CaseSettings = field(default_factory=CaseSettings)
+
+
+def summarise(runs, by, value=ERROR_USED):
+    """Mean, standard deviation, min, max and count of ``value`` per group.
+
+    Diverged runs (``NaN`` errors) are counted in ``n_diverged`` and left out of the
+    statistics.
+    """
+    g = runs.groupby(by, sort=True)[value]
+    out = g.agg(["mean", "std", "min", "max", "count"])
+    out["n_diverged"] = g.apply(lambda s: int(s.isna().sum()))
+    return out
+
+
+# --------------------------------------------------------------------------- 05: gamma
+def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSettings(),
+                   first_seed=0, progress=True) -> SweepResult:
+    """The sparsity sweep: Xi's support and the DSE error at every gamma, over seeds.
+
+    For each system and seed, one identification record and one estimation record are
+    simulated; every gamma is identified on the same data and filtered on the same
+    measurements, so that differences between gammas are the models' alone.
+
+    Parameters
+    ----------
+    systems : str or list of str
+        ``"single_stage"`` and/or ``"two_stage"``.
+    gammas : list of float
+        Sparsity parameters, each >= 1 (Algorithm 1 keeps everything below 1).
+    n_seeds : int
+        Seeds (excitation, sensor noise, measurement noise), >= 1.
+    settings : CaseSettings
+    first_seed : int
+    progress : bool
+        A tqdm bar over the runs.
+
+    Returns
+    -------
+    SweepResult
+        ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
+        diverged, and one column per named error.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    systems = check_systems("systems", systems)
+    gammas = check_list("gammas", gammas, low=1, high=1e6)
+    seeds = _seed_list(n_seeds, first_seed)
+    rows, models, examples = [], {}, {}
+    bar = tqdm(total=len(systems) * len(seeds) * len(gammas), desc="sparsity sweep",
+               unit="run", disable=not progress)
+    for system in systems:
+        truth = get_system(system).true_model()
+        for seed in seeds:
+            train, x_meas = training_data(system, seed, settings)
+            run, y = estimation_record(system, seed, settings)
+            for g in gammas:
+                fit = identify_record(train, x_meas, g, settings)
+                models[(system, g, seed)] = fit.model
+                status = idf.compare_models(fit.model, truth).status
+                row = dict(system=system, gamma=g, seed=seed,
+                           n_terms=int(fit.support.sum()),
+                           n_missing=int((status == "missing").sum()),
+                           n_spurious=int((status == "spurious").sum()))
+                row.update(_filter_errors(fit.model, run, y, settings))
+                if seed == seeds[0] and row["diverged"] is False:
+                    examples[(system, g)] = (run.t, run.x, row.pop("_x_hat"))
+                row.pop("_x_hat", None)
+                rows.append(row)
+                bar.update(1)
+    bar.close()
+    return SweepResult(pd.DataFrame(rows), models, examples, settings)
+
+
+def _filter_errors(model, run, y, settings, Q=None):
+    """Errors of one filter run; a diverged filter gives NaN errors and its message."""
+    try:
+        res = run_filter(model, run, y, settings, Q=Q)
+    except est.FilterDivergedError as err:
+        return dict(diverged=True, note=str(err), _x_hat=None,
+                    **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+    return dict(diverged=False, note="", _x_hat=res.x, **error_row(run.x, res.x))
+
+
+# --------------------------------------------------------------------------- 06: noise
+def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSettings = CaseSettings(),
+                first_seed=0, gamma=None, progress=True) -> SweepResult:
+    """The process-noise sweep: ``Q = sigma I`` in the truth and the filter, over seeds.
+
+    For each seed, the model is identified once (from a record without process noise,
+    so that every sigma is filtered with the same model), and one truth record per
+    sigma is simulated with process noise ``w_k ~ N(0, sigma I)`` added to the plant
+    states after every step (the paper's discrete model; per-step covariance in the
+    states' units squared). The filter's Q is the same ``sigma I``.
+
+    Parameters
+    ----------
+    sigmas : list of float
+        Process-noise variances per step, each in [0, 10] [A^2, V^2].
+    n_seeds : int
+        Monte-Carlo seeds, >= 1.
+    system : str
+    settings : CaseSettings
+    gamma : float, optional
+        Sparsity parameter of the model (default ``settings.gamma``).
+    progress : bool
+
+    Returns
+    -------
+    SweepResult
+        ``runs`` columns: system, sigma, seed, diverged and one column per named error.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    system = check_systems("system", system)
+    if len(system) != 1:
+        raise ParameterError("parameter 'system' must name one system")
+    system = system[0]
+    sigmas = check_list("sigmas", sigmas, low=0, high=10)
+    seeds = _seed_list(n_seeds, first_seed)
+    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    n = get_system(system).n
+    rows, models, examples = [], {}, {}
+    bar = tqdm(total=len(seeds) * len(sigmas), desc="noise sweep", unit="run",
+               disable=not progress)
+    for seed in seeds:
+        train, x_meas = training_data(system, seed, settings)
+        model = identify_record(train, x_meas, gamma, settings).model
+        models[(system, seed)] = model
+        for s in sigmas:
+            run, y = estimation_record(system, seed, settings,
+                                       process_noise=s * np.eye(n) if s > 0 else None)
+            row = dict(system=system, sigma=s, seed=seed)
+            q = s if s > 0 else settings.Q_filter
+            row.update(_filter_errors(model, run, y, settings, Q=q))
+            x_hat = row.pop("_x_hat")
+            if seed == seeds[0] and x_hat is not None:
+                examples[(system, s)] = (run.t, run.x, x_hat)
+            rows.append(row)
+            bar.update(1)
+    bar.close()
+    return SweepResult(pd.DataFrame(rows), models, examples, settings)
+
+
+# --------------------------------------------------------------------------- 07: Rg
+def relative_error_series(x, x_hat):
+    """``||x_k - x_hat_k|| / ||x_k||`` at every step (dimensionless), shape (N,)."""
+    x = np.asarray(x, dtype=float)
+    x_hat = np.asarray(x_hat, dtype=float)
+    return np.linalg.norm(x - x_hat, axis=1) / np.linalg.norm(x, axis=1)
+
+
+def window_errors(t, x, estimates: dict, windows: dict):
+    """Every named error of every estimate over every time window.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+    x : ndarray, shape (N, n)
+        The truth.
+    estimates : dict
+        ``{filter name: x_hat}``.
+    windows : dict
+        ``{window name: (t0, t1)}``, half-open ``[t0, t1)`` (the last sample included
+        when ``t1`` is the end of the record).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (filter, window), one column per named error.
+    """
+    import pandas as pd
+
+    t = np.asarray(t, dtype=float)
+    rows = []
+    for fname, xh in estimates.items():
+        for wname, (t0, t1) in windows.items():
+            sel = (t >= t0 - 1e-12) & ((t < t1 - 1e-12) | (t1 >= t[-1] - 1e-12))
+            if sel.sum() < 2:
+                raise ParameterError(f"window {wname!r} = [{t0}, {t1}) holds fewer than two samples")
+            rows.append(dict(filter=fname, window=wname,
+                             **metrics.normalised_errors(x[sel], np.asarray(xh)[sel])))
+    return pd.DataFrame(rows).set_index(["filter", "window"])
+
+
+def rg_from_model(model, state="Iod"):
+    """Grid resistance and inductance read from an identified model's ``Iod`` row.
+
+    ``dIod/dt = -Rg/Lg Iod + Vod/Lg - ...``: ``Lg = 1 / xi[Vod]``, ``Rg = -xi[Iod] Lg``
+    (the ``Ioq`` row gives them again with ``Ioq`` and ``Voq``).
+
+    Returns
+    -------
+    (Rg [ohm], Lg [H])
+        NaN when the model lacks the terms.
+    """
+    pairs = {"Iod": ("Iod", "Vod"), "Ioq": ("Ioq", "Voq")}
+    check("state", state, choices=tuple(pairs))
+    own, volt = pairs[state]
+    a = model.coefficient(own, state)
+    b = model.coefficient(volt, state)
+    if b == 0:
+        return float("nan"), float("nan")
+    Lg = 1.0 / b
+    return float(-a * Lg), float(Lg)
+
+
+def reidentify(run, x_source, t0, t1, gamma, settings: CaseSettings = CaseSettings()):
+    """Identify a new model from the window ``[t0, t1]`` of a record.
+
+    ``x_source`` are the state samples the identification sees: the measured states
+    (all states instrumented during the window, as in the identification phase) or a
+    filter's estimates (when only ``y = [Vod, Voq, Vdc]`` is measured).
+    """
+    return identify_record(run, x_source, gamma, settings, t0=t0, t1=t1)
+
+
+@dataclass
+class RgCase:
+    """Result of :func:`grid_resistance_case`.
+
+    Attributes
+    ----------
+    system : str
+    t : ndarray, shape (N,)
+    x : ndarray, shape (N, n)
+        The truth.
+    estimates : dict
+        ``{"physics, stale Rg": x_hat, "physics, Rg known": x_hat,
+        "data-driven, re-identified": x_hat}``.
+    errors : pandas.DataFrame
+        :func:`window_errors` over the windows before the step, during the collection
+        window, after it, and after the step.
+    model_before, model_after : FeatureModel
+        The data-driven filter's models.
+    rg_before, rg_after : (float, float)
+        ``(Rg, Lg)`` read from them.
+    windows : dict
+    params : dict
+        The scenario's values (Rg before and after, times).
+    """
+
+    system: str
+    t: np.ndarray
+    x: np.ndarray
+    estimates: dict
+    errors: object
+    model_before: object
+    model_after: object
+    rg_before: tuple
+    rg_after: tuple
+    windows: dict
+    params: dict
+
+
+FILTERS = ("physics, stale Rg", "physics, Rg known", "data-driven, re-identified")
+
+
+def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_after=2.90,
+                         window=0.5, gamma=None, seed=0, excitation="default",
+                         settings: CaseSettings = CaseSettings(), progress=True) -> RgCase:
+    """The grid-resistance step and the three filters, on one truth record.
+
+    The truth is simulated once (``Rg_before`` until ``t_step``, then ``Rg_after``) with
+    the identification excitation running throughout, and its measurements are
+    filtered three times:
+
+    * the physics UKF with the stale ``Rg_before`` (no recalibration);
+    * the physics UKF with the augmented input ``u_a = [u, Rg]``, ``Rg`` known from
+      ``t_step`` on (the paper's Section IV-C.4 and Assumption 1);
+    * the data-driven UKF: its first model is identified from the record's window
+      ``[settle, settle + t_train]``; from ``t_step`` it collects the measured states
+      for ``window`` seconds, re-identifies, and runs the new model from
+      ``t_step + window`` on.
+
+    Parameters
+    ----------
+    system : str
+    t_step : float
+        Time of the step [s] (paper: 20).
+    t_end : float
+        End of the record [s] (paper's figure: 25); ``t_step + window < t_end``.
+    Rg_before, Rg_after : float
+        Grid resistance before and after [ohm] (paper: 3.5 and 2.90).
+    window : float
+        Data-collection window after the step [s] (paper: 0.5).
+    gamma : float, optional
+        Sparsity parameter (default ``settings.gamma``).
+    seed : int
+    excitation : Excitation, None or "default"
+        The excitation of the record (``None``: none, the case where re-identification
+        lacks data).
+    settings : CaseSettings
+    progress : bool
+        tqdm bars over the simulation and the filters.
+    """
+    from tqdm.auto import tqdm
+
+    check_systems("system", system)
+    t_end = check("t_end", t_end, low=0.01, high=1000)
+    t_step = check("t_step", t_step, low=settings.settle + settings.t_train, high=t_end,
+                   high_open=True)
+    window = check("window", window, low=0.01, high=t_end - t_step, high_open=True)
+    Rg_before = check("Rg_before", Rg_before, low=0, low_open=True, high=100)
+    Rg_after = check("Rg_after", Rg_after, low=0, low_open=True, high=100)
+    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    if isinstance(excitation, str) and excitation == "default":
+        excitation = sim.Excitation(seed=int(seed))
+    p0 = PVParams().with_(Rg=Rg_before)
+    scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
+    bar = tqdm(total=5, desc=f"Rg step ({system})", unit="stage", disable=not progress)
+    run, y = estimation_record(system, seed, settings, t_end=t_end, scenario=scenario,
+                               excitation=excitation, params=p0)
+    x_meas = _noisy_states(run.x, settings.train_noise, seed)
+    bar.update(1)
+    S = get_system(system)
+
+    # 1. the physics filter keeps the stale Rg
+    stale = run_filter(S.true_model(p0), run, y, settings)
+    bar.update(1)
+    # 2. the physics filter with the augmented input [u, Rg], Rg known at t_step
+    aug_model = est.augmented_physics_model(system, p0, d_names=("Rg",))
+    u_aug = est.augment_inputs(run.t, run.u, {"Rg": Rg_before}, (t_step,), ({"Rg": Rg_after},))
+    known = run_filter(aug_model, run, y, settings, u=u_aug)
+    bar.update(1)
+    # 3. data-driven: identified before, re-identified from [t_step, t_step + window]
+    t_id0 = settings.settle
+    before = identify_record(run, x_meas, gamma, settings, t0=t_id0, t1=t_id0 + settings.t_train)
+    after = reidentify(run, x_meas, t_step, t_step + window, gamma, settings)
+    bar.update(1)
+    schedule = est.ModelSchedule((0.0, t_step + window), (before.model, after.model))
+    dd = run_filter(schedule, run, y, settings)
+    bar.update(1)
+    bar.close()
+
+    estimates = {FILTERS[0]: stale.x, FILTERS[1]: known.x, FILTERS[2]: dd.x}
+    windows = {"before the step": (0.0, t_step),
+               "collection window": (t_step, t_step + window),
+               "after re-identification": (t_step + window, t_end),
+               "after the step": (t_step, t_end)}
+    errors = window_errors(run.t, run.x, estimates, windows)
+    return RgCase(system, run.t, run.x, estimates, errors, before.model, after.model,
+                  rg_from_model(before.model), rg_from_model(after.model), windows,
+                  dict(t_step=t_step, t_end=t_end, Rg_before=Rg_before, Rg_after=Rg_after,
+                       window=window, gamma=gamma, seed=seed))
+
+
+def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t_step=0.8,
+                           window=0.5, Rg_before=3.5, Rg_after=2.90, gamma=None, seed=0,
+                           settings: CaseSettings = CaseSettings(), progress=True):
+    """What the re-identification needs: excitation in the window, and measured states.
+
+    For each excitation level (a factor on every channel of the default
+    :class:`~pvdse_helpers.simulate.Excitation`; 0 is no excitation at all), a record
+    with the ``Rg`` step is simulated and the window ``[t_step, t_step + window]`` is
+    re-identified twice: from the measured states (every state instrumented) and from
+    the stale physics filter's estimates (only ``y = [Vod, Voq, Vdc]`` measured). The
+    ``Rg`` and ``Lg`` read from the model (:func:`rg_from_model`) are compared with the
+    truth.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (level, source): Rg, Lg, their relative errors, the condition
+        number of the library matrix, and the terms of the true model that are missing.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    levels = check_list("levels", levels, low=0, high=10)
+    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    t_step = check("t_step", t_step, low=0.01, high=100)
+    window = check("window", window, low=0.01, high=10)
+    S = get_system(system)
+    p0 = PVParams().with_(Rg=Rg_before)
+    p1 = p0.with_(Rg=Rg_after)
+    truth_after = S.true_model(p1)
+    scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
+    base = sim.Excitation(seed=int(seed))
+    rows = []
+    for lev in tqdm(levels, desc="re-identification", unit="level", disable=not progress):
+        exc = None if lev == 0 else replace(
+            base, vc_dither=base.vc_dither * lev, grid=base.grid * lev,
+            pv_current=base.pv_current * lev, pv_steps=base.pv_steps * lev,
+            pv_voltage=base.pv_voltage * lev, duty=base.duty * lev)
+        run, y = estimation_record(system, seed, settings, t_end=t_step + window + 0.01,
+                                   scenario=scenario, excitation=exc, params=p0)
+        x_meas = _noisy_states(run.x, settings.train_noise, seed)
+        stale = run_filter(S.true_model(p0), run, y, settings)
+        for source, xs in (("measured states", x_meas), ("stale filter's estimates", stale.x)):
+            fit = reidentify(run, xs, t_step, t_step + window, gamma, settings)
+            Rg, Lg = rg_from_model(fit.model)
+            sel = (run.t >= t_step) & (run.t <= t_step + window)
+            theta = fit.features.evaluate(run.x[sel], run.u[sel])
+            rows.append(dict(level=lev, source=source, Rg=Rg, Lg=Lg,
+                             Rg_rel_error=abs(Rg - Rg_after) / Rg_after,
+                             Lg_rel_error=abs(Lg - p1.Lg) / p1.Lg,
+                             cond=idf.condition_number(theta, scaled=True),
+                             n_missing=len(missing_true_terms(fit.model, truth_after))))
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- claims
+def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
+                           error=ERROR_USED):
+    """Record the ``gamma.*`` claims from a sparsity sweep; returns the records."""
+    runs = result.runs[result.runs.system == system]
+    if runs.empty:
+        raise ParameterError(f"the sweep has no runs of system {system!r}")
+    out = [rec.record("gamma.set", [float(g) for g in gammas],
+                      note="swept here: the paper's set plus the 5 and 10 its text cites"),
+           rec.record("gamma.system", system)]
+    terms = runs.groupby("gamma")["n_terms"].mean().sort_index()
+    grows = bool(np.all(np.diff(terms.values) >= 0) and terms.values[-1] > terms.values[0])
+    out.append(rec.record("gamma.support_grows", grows,
+                          note="mean nonzero terms of Xi per gamma: "
+                               + ", ".join(f"{g:g}: {v:.1f}" for g, v in terms.items())))
+    summ = summarise(runs, "gamma", error)
+    finite = summ[summ["count"] > 0]
+    best = float(finite["mean"].idxmin())
+    note = (f"lowest mean {error} over seeds at gamma = {best:g} "
+            f"({finite.loc[best, 'mean']:.3g}); ")
+    missing8 = _missing_at(result, system, 8.0)
+    if missing8 is not None:
+        note += ("at gamma = 8 the identified model lacks " + (", ".join(
+            f"{f} in d{s}/dt" for f, s in missing8) if missing8 else "no physical term")
+            + " (these coefficients, 1/L = 38.17, fall below max/8 = 377/8 = 47.1)")
+    status = "reproduced" if best in (8.0, 10.0) else "differs"
+    out.append(rec.record("gamma.best", best, status=status, note=note))
+    if 5.0 in summ.index:
+        miss5 = runs[runs.gamma == 5.0]["n_missing"].mean()
+        m5, s5 = summ.loc[5.0, "mean"], summ.loc[5.0, "std"]
+        mb, sb = finite.loc[best, "mean"], finite.loc[best, "std"]
+        spread = np.nan_to_num(s5) + np.nan_to_num(sb)
+        worse = bool(np.isnan(m5) or m5 > mb + spread) if best != 5.0 else False
+        ok = bool(miss5 > 0 and worse)
+        out.append(rec.record("gamma.five_removes_terms", ok,
+                              note=f"gamma = 5: {miss5:.1f} physical terms missing on average, "
+                                   f"mean {error} {m5:.3g} vs {mb:.3g} at the best gamma "
+                                   f"(seed spread {spread:.2g})"))
+    return out
+
+
+def _missing_at(result, system, gamma):
+    keys = [k for k in result.models if k[0] == system and float(k[1]) == gamma]
+    if not keys:
+        return None
+    return missing_true_terms(result.models[keys[0]], get_system(system).true_model())
+
+
+def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):
+    """Record the ``noise.*`` claims from a noise sweep; returns the records."""
+    out = [rec.record("noise.sigma_set", [float(s) for s in sigmas])]
+    means = {nm: summarise(result.runs, "sigma", nm)["mean"] for nm in metrics.NORMALISED_ERRORS}
+    m = means[error]
+    others = "; ".join(f"{nm}: " + ", ".join(f"{v:.3g}" for v in s.values)
+                       for nm, s in means.items() if nm != error)
+    grows = bool(np.all(np.diff(m.values) > 0))
+    out.append(rec.record("noise.error_grows", grows,
+                          note=f"mean {error} per sigma " + ", ".join(
+                              f"{s:g}: {v:.3g}" for s, v in m.items())
+                               + f" (other definitions: {others})"))
+    out.append(rec.record("noise.max_error", float(m.max()),
+                          note=f"largest Monte-Carlo mean of {error} over sigma; "
+                               f"other definitions: " + ", ".join(
+                                   f"{nm} {s.max():.3g}" for nm, s in means.items() if nm != error)))
+    return out
+
+
+def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.05):
+    """Record the ``rg.*`` claims from a grid-resistance case; returns the records.
+
+    ``rg.physics_error`` and ``rg.datadriven_error`` are the errors after the step
+    (``[t_step, t_end]``); ``factor`` is how much larger the stale filter's error after
+    re-identification must be to count as "fails to track" (2, chosen here), and
+    ``rg_tol`` the relative accuracy of the re-identified Rg and Lg (5 %, chosen here:
+    "a few percent").
+    """
+    p = case.params
+    e = case.errors
+    out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
+           rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
+    all_defs = lambda f: ", ".join(f"{nm} {e.loc[(f, 'after the step'), nm]:.3g}"
+                                   for nm in metrics.NORMALISED_ERRORS)
+    out.append(rec.record("rg.physics_error", float(e.loc[(FILTERS[0], "after the step"), error]),
+                          note=f"{error} of the stale physics filter over [t_step, t_end] on "
+                               f"the {case.system} system; all definitions: {all_defs(FILTERS[0])}"))
+    out.append(rec.record("rg.datadriven_error", float(e.loc[(FILTERS[2], "after the step"), error]),
+                          note=f"{error} of the re-identified data-driven filter over "
+                               f"[t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
+    stale_after = e.loc[(FILTERS[0], "after re-identification"), error]
+    dd_after = e.loc[(FILTERS[2], "after re-identification"), error]
+    out.append(rec.record("rg.physics_fails_to_track", bool(stale_after > factor * dd_after),
+                          note=f"after re-identification: stale physics {stale_after:.3g}, "
+                               f"data-driven {dd_after:.3g} ({error}; criterion: ratio > {factor:g})"))
+    dd_before = e.loc[(FILTERS[2], "before the step"), error]
+    Rg, Lg = case.rg_after
+    p1 = PVParams().with_(Rg=p["Rg_after"])
+    rg_err, lg_err = abs(Rg - p1.Rg) / p1.Rg, abs(Lg - p1.Lg) / p1.Lg
+    ok = bool(dd_after <= factor * dd_before and rg_err <= rg_tol and lg_err <= rg_tol)
+    out.append(rec.record("rg.datadriven_tracks", ok,
+                          note=f"data-driven {error}: {dd_before:.3g} before the step, "
+                               f"{dd_after:.3g} after re-identification; re-identified "
+                               f"Rg = {Rg:.4g} ohm ({100 * rg_err:.2g} %), Lg = {1e3 * Lg:.4g} mH "
+                               f"({100 * lg_err:.2g} %)"))
+    return out
