@@ -549,8 +549,8 @@ class Excitation:
     ``unit[i]`` holds unit ``i``'s ``(tones, steps, shape)`` arrays in the format of
     :mod:`systems.control` (rows are :data:`systems.control.EXC_CHANNELS`; tones
     ``(C, K, 3)`` of angular frequency [rad/s], amplitude and phase [rad]; smooth
-    steps ``(C, S, 2)`` of time [s] and amplitude; ``shape = [t_on, ramp, step_ramp]``
-    [s]). The ``Vgd``/``Vgq`` rows must stay zero: a unit's grid voltage comes out of the
+    steps ``(C, S, .)`` of time [s], amplitude (and what control's format adds);
+    ``shape = [t_on, ramp, step_ramp]`` [s]). The ``Vgd``/``Vgq`` rows must stay zero: a unit's grid voltage comes out of the
     network. ``source`` holds the same three arrays for the grid source's d and q axes
     (two rows) [V].
     """
@@ -560,8 +560,9 @@ class Excitation:
 
     @classmethod
     def none(cls, n_units) -> "Excitation":
+        tones, steps, shape = control.no_excitation()
         return cls(tuple(control.no_excitation() for _ in range(n_units)),
-                   (np.zeros((2, 1, 3)), np.zeros((2, 1, 2)), np.array([0.0, 0.0, 1e-3])))
+                   (tones[:2].copy(), steps[:2].copy(), shape))
 
     @classmethod
     def identification(cls, microgrid: "Microgrid", t_end, base=None, seed=0) -> "Excitation":
@@ -592,11 +593,11 @@ class Excitation:
             tones, steps, shape = replace(base, seed=int(seed) + i).arrays(
                 u.kind, microgrid.operating_points[i], t_end)
             tones[2:4, :, 1] = 0.0
-            steps[2:4, :, 1] = 0.0
+            steps[2:4, :, 1:] = 0.0
             units.append((tones, steps, shape))
         op = control.OperatingPoint(Vgd=microgrid.feeder.V_grid)
         tones, steps, shape = replace(base, seed=int(seed) + U).arrays("single_stage", op, t_end)
-        source = (np.ascontiguousarray(tones[2:4]), np.zeros((2, 1, 2)), shape)
+        source = (np.ascontiguousarray(tones[2:4]), control.no_excitation()[1][:2].copy(), shape)
         return cls(tuple(units), source)
 
     def packed(self):
@@ -604,7 +605,9 @@ class Excitation:
         C = len(control.EXC_CHANNELS)
         K = max(e[0].shape[1] for e in self.unit)
         S = max(e[1].shape[1] for e in self.unit)
-        ET, ES, EH = np.zeros((U, C, K, 3)), np.zeros((U, C, S, 2)), np.zeros((U, 3))
+        D = np.asarray(self.unit[0][1]).shape[2]
+        ET, ES, EH = np.zeros((U, C, K, 3)), np.zeros((U, C, S, D)), np.zeros((U, 3))
+        ES[..., 0] = np.inf            # padding: steps that never come (times stay sorted)
         for i, (tn, st, sh) in enumerate(self.unit):
             tn, st = np.asarray(tn, float), np.asarray(st, float)
             if np.any(tn[2:4, :, 1] != 0) or np.any(st[2:4, :, 1] != 0):
@@ -850,3 +853,271 @@ class Microgrid:
         cs = tuple(np.ascontiguousarray(Zlog[:, i, self.nx[i]:self.nz[i]]) for i in range(U))
         us = tuple(np.ascontiguousarray(Ulog[:, i, :self.nu[i]]) for i in range(U))
         return MicrogridRun(self.feeder, events, t, xs, us, cs, Vb, Vs, con_log, seconds)
+
+
+# ----------------------------------------------------------------------------- local DSE
+DEFAULT_LIBRARIES = {"single_stage": "linear+rational", "two_stage": "linear+rational+d"}
+
+
+@dataclass(frozen=True)
+class LocalIdentification:
+    """How each unit identifies its own model from its own local data.
+
+    Attributes
+    ----------
+    window : float
+        Length of the excited identification window [s]; the paper's 0.5 s (Sec. III-3).
+    settle : float
+        Excited time before the window [s], dropped so the window holds the excited,
+        settled loop. 0.2 s chosen here: several times the slowest closed-loop mode.
+    noise : float
+        Standard deviation of the sensor noise on the identification data [A, V]. The
+        paper gives none: 0 chosen here (the data are smoothed all the same), because
+        from this 0.5 s window the two-stage units' support breaks down already at a few
+        milliamperes (the nearly constant duty cycle is collinear with the constant
+        input w0; see the chapter's noise table and chapter 02).
+    gamma : float
+        Sparsity factor of Algorithm 1. 15 (the paper's Table 2) rather than 8 (Table
+        1): at gamma = 8 the relative threshold removes the ``1/L`` input terms
+        (38.17 < 377/8), which would make every unit's model blind to its bus voltage,
+        the very input through which the microgrid's events act.
+    method : str
+        ``"stls"`` (re-fitted, chosen here: it recovers the exact support on these
+        data) or ``"single"`` (Algorithm 1 as printed).
+    libraries : dict
+        Library name per kind (pvdse_helpers.identify.LIBRARIES): linear + the DC-link
+        rational terms, plus the duty-cycle products for the two-stage units.
+    savgol_window, savgol_order : int
+        Savitzky-Golay smoothing (the paper's); identify's defaults.
+    seed : int
+        Seed of the excitation and of the sensor noise.
+    """
+
+    window: float = 0.5
+    settle: float = 0.2
+    noise: float = 0.0
+    gamma: float = 15.0
+    method: str = "stls"
+    libraries: dict = field(default_factory=lambda: dict(DEFAULT_LIBRARIES))
+    savgol_window: int = 21
+    savgol_order: int = 3
+    seed: int = 0
+
+    def __post_init__(self):
+        from .validation import check
+
+        check("window", self.window, low=0.01, high=10)
+        check("settle", self.settle, low=0, high=10)
+        check("noise", self.noise, low=0, high=10)
+        check("gamma", self.gamma, low=1, high=1e3)
+        check("method", self.method, choices=("single", "stls"))
+        check("seed", self.seed, low=0, integer=True)
+        for k in KINDS:
+            if k not in self.libraries:
+                raise ValueError(f"libraries must name a library for {k!r}")
+
+
+@dataclass
+class LocalModels:
+    """Every unit's identified model and its one-step (Euler) prediction-error covariance."""
+
+    names: tuple
+    identified: dict
+    Q: dict
+    run: MicrogridRun
+    settings: LocalIdentification
+
+    def model(self, name):
+        return self.identified[name].model
+
+    def compare(self, params=None):
+        """Each unit's identified Xi against its plant's exact Xi: counts of match/off/missing/spurious."""
+        import pandas as pd
+
+        from .identify import compare_models
+        from .systems import get_system
+
+        rows = []
+        feeder = self.run.feeder
+        for i, name in enumerate(self.names):
+            kind = feeder.units[i].kind
+            p = PVParams() if params is None else _per_unit(params, len(self.names))[i]
+            cmp = compare_models(self.model(name), get_system(kind).true_model(p))
+            counts = cmp.status.value_counts()
+            true_terms = cmp[cmp.status != "spurious"]
+            rows.append((name, kind.replace("_", "-"), int(counts.get("match", 0)),
+                         int(counts.get("off", 0)), int(counts.get("missing", 0)),
+                         int(counts.get("spurious", 0)),
+                         float(true_terms.rel_error.max()) if len(true_terms) else float("nan")))
+        return pd.DataFrame(rows, columns=["unit", "kind", "match", "off", "missing",
+                                           "spurious", "max rel. error"]).set_index("unit")
+
+
+def euler_residual_cov(model, x, u, dt):
+    """Covariance of the one-step errors ``x[k+1] - x[k] - dt f(x[k], u[k])`` [state units^2].
+
+    The filter's process noise Q stands for everything its Euler model misses in one
+    step; measured on the identification data it is a data-driven Q, as the filter's
+    model itself is.
+    """
+    x = np.asarray(x, float)
+    r = x[1:] - x[:-1] - dt * model.rhs(x[:-1], np.asarray(u, float)[:-1])
+    return np.cov(r, rowvar=False)
+
+
+def identify_units(microgrid: "Microgrid", settings: LocalIdentification = LocalIdentification(),
+                   dt=1e-4, excitation_base=None, progress=True) -> LocalModels:
+    """Identify every unit's model from its own excited window of local data.
+
+    One excited run of the whole microgrid (every unit dithered, the grid source
+    perturbed, no events) gives each unit its own states, applied inputs and terminal
+    (bus) voltage; each unit then runs :func:`pvdse_helpers.identify.identify` on its own
+    data only.
+    """
+    import warnings
+
+    from tqdm.auto import tqdm
+
+    from .identify import identify
+
+    t_end = settings.settle + settings.window
+    exc = Excitation.identification(microgrid, t_end, base=excitation_base, seed=settings.seed)
+    run = microgrid.simulate(t_end, dt=dt, events=NO_EVENTS, excitation=exc, progress=False)
+    w = run.window(settings.settle, t_end + dt)
+    rng = np.random.default_rng(settings.seed + 1000)
+    out, Q = {}, {}
+    names = microgrid.feeder.unit_names
+    for i in tqdm(range(len(names)), desc="identify units", disable=not progress):
+        x, u, sn, inn = run.unit(i)
+        xw = x[w] + (rng.normal(0.0, settings.noise, x[w].shape) if settings.noise > 0 else 0.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)    # w0 never varies: expected
+            im = identify(xw, u[w], dt, sn, inn, library=settings.libraries[microgrid.units[i].kind],
+                          gamma=settings.gamma, method=settings.method,
+                          savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
+        out[names[i]] = im
+        Q[names[i]] = euler_residual_cov(im.model, im.x, im.u, dt)
+    return LocalModels(names, out, Q, run, settings)
+
+
+@dataclass(frozen=True)
+class LocalFilter:
+    """Settings of every unit's local filter (the single-unit chapters' UKF).
+
+    Attributes
+    ----------
+    R : float
+        Measurement-noise variance of ``Vod, Voq, Vdc`` [V^2]; the paper's 1e-2.
+    Q : str or float
+        ``"identified"``: each unit's one-step prediction-error covariance of its
+        identified Euler model, measured on its identification window (chosen here:
+        the paper gives the filter's Q nowhere, and this one comes from the same local
+        data as the model); or a number (``Q * I``).
+    P0 : float
+        Initial covariance ``P0 * I`` [A^2, V^2]; the initial estimate is drawn from
+        ``N(x_true(0), P0 I)`` so that the NEES starts consistent. 1 chosen here.
+    pmu : bool
+        Measurements at the PMU rate (0.01 s) linearly interpolated to the step (the
+        paper's Section V-A), instead of every step.
+    seed : int
+        Seed of the measurement noise and of the initial estimates.
+    engine : str
+        ``"numba"`` or ``"filterpy"`` (pvdse_helpers.estimate).
+    """
+
+    R: float = 1e-2
+    Q: object = "identified"
+    P0: float = 1.0
+    pmu: bool = False
+    seed: int = 0
+    engine: str = "numba"
+
+    def __post_init__(self):
+        from .validation import check, check_bool
+
+        check("R", self.R, low=0, low_open=True)
+        if not (isinstance(self.Q, str) and self.Q == "identified"):
+            check("Q", self.Q, low=0)
+        check("P0", self.P0, low=0, low_open=True)
+        check_bool("pmu", self.pmu)
+        check("seed", self.seed, low=0, integer=True)
+        check("engine", self.engine, choices=("numba", "filterpy"))
+
+
+def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter = LocalFilter(),
+                   units=None, progress=True) -> dict:
+    """Run every unit's own UKF on its own measurements, with its terminal voltage as input.
+
+    Parameters
+    ----------
+    run : MicrogridRun
+        The scenario (truth).
+    models : LocalModels
+        From :func:`identify_units`.
+    settings : LocalFilter
+    units : sequence of str, optional
+        Units to filter (default all).
+
+    Returns
+    -------
+    dict
+        Unit name -> :class:`pvdse_helpers.estimate.UKFResult` (with the NEES).
+    """
+    from types import SimpleNamespace
+
+    from tqdm.auto import tqdm
+
+    from .estimate import UKFSettings, run_ukf
+    from .simulate import measure, pmu_resample
+
+    names = list(run.feeder.unit_names) if units is None else list(units)
+    dt = float(run.t[1] - run.t[0])
+    out = {}
+    for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
+        i = run.feeder.unit_index(name)
+        x, u, sn, inn = run.unit(i)
+        res = SimpleNamespace(t=run.t, x=x, state_names=sn, system=run.feeder.units[i].kind)
+        y = measure(res, ("Vod", "Voq", "Vdc"), R=settings.R, seed=settings.seed + 7 * i + 1)
+        if settings.pmu:
+            y = pmu_resample(run.t, y, period=0.01)
+        rng = np.random.default_rng(settings.seed + 7 * i + 2)
+        x0 = x[0] + rng.normal(0.0, np.sqrt(settings.P0), x.shape[1])
+        Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
+        ukf = UKFSettings(dt=dt, measured=("Vod", "Voq", "Vdc"), R=settings.R, Q=Q)
+        P0 = settings.P0 * np.eye(len(sn))
+        trip = np.flatnonzero(~run.connected[:, i])
+        if len(trip) == 0 or trip[0] == 0:
+            out[name] = run_ukf(models.model(name), run.t, u, y, x0, P0, ukf,
+                                engine=settings.engine, x_true=x, progress=False)
+            continue
+        # The unit's own breaker opening is a known event (the paper's Assumption 1:
+        # changes are discernible and measured). No continuous model predicts the jump of
+        # the interrupted currents, so the filter restarts at the trip from its estimate
+        # with those currents set to zero, the value an open breaker (and an open PV
+        # switch) imposes, and keeps its covariance.
+        k = int(trip[0])
+        a = run_ukf(models.model(name), run.t[:k + 1], u[:k + 1], y[:k + 1], x0, P0, ukf,
+                    engine=settings.engine, x_true=x[:k + 1], progress=False)
+        xk = a.x[k].copy()
+        cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
+        xk[cut] = 0.0
+        Pk = np.diag(a.P_diag[k]).copy()
+        b = run_ukf(models.model(name), run.t[k:], u[k:], y[k:], xk, Pk, ukf,
+                    engine=settings.engine, x_true=x[k:], progress=False)
+        out[name] = _join(a, b, k)
+    return out
+
+
+def _join(a, b, k):
+    """Two filter runs, the second starting at sample ``k`` of the first, as one result."""
+    from dataclasses import replace as _replace
+
+    return _replace(
+        a, t=np.concatenate([a.t[:k], b.t]), x=np.concatenate([a.x[:k], b.x]),
+        P_diag=np.concatenate([a.P_diag[:k], b.P_diag]),
+        innovation=np.concatenate([a.innovation, b.innovation]),
+        S=np.concatenate([a.S, b.S]), nis=np.concatenate([a.nis, b.nis]),
+        nees=np.concatenate([a.nees[:k], b.nees]), P=None,
+        jitter_count=a.jitter_count + b.jitter_count,
+        switch_steps=list(a.switch_steps) + [k + s for s in b.switch_steps],
+        elapsed_s=a.elapsed_s + b.elapsed_s)
