@@ -165,8 +165,13 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
                 ax.set_xlim(*t_range)
         for ax in axes.flat[len(names):]:
             ax.set_visible(False)
-        for ax in axes[-1]:
-            ax.set_xlabel("t [s]")
+        # the lowest visible panel of each column carries the time axis
+        for col in range(ncols):
+            visible = [r for r in range(nrows) if r * ncols + col < len(names)]
+            if visible:
+                ax = axes[visible[-1], col]
+                ax.set_xlabel("t [s]")
+                ax.xaxis.set_tick_params(labelbottom=True)
         if len(runs) > 1:
             axes.flat[0].legend(loc="best")
         fig.tight_layout()
