@@ -4,3 +4,4 @@
 format: jb-book
 root: intro
 chapters:
+- file: 01_models
