@@ -48,7 +48,7 @@ __all__ = [
     "training_data", "estimation_record", "identify_record", "run_filter", "error_row",
     "sparsity_sweep", "noise_sweep", "summarise", "grid_resistance_case",
     "reidentify", "rg_from_model", "reidentification_study", "relative_error_series",
-    "window_errors", "missing_true_terms", "record_sparsity_claims",
+    "window_errors", "missing_true_terms", "below_threshold", "record_sparsity_claims",
     "record_noise_claims", "record_rg_claims",
 ]
 
@@ -314,6 +314,30 @@ def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u
 def error_row(x, x_hat, start=0) -> dict:
     """Every named normalised error of :mod:`.metrics` (dimensionless)."""
     return metrics.normalised_errors(x, x_hat, start=start)
+
+
+def below_threshold(system, gamma, params=None):
+    """The physical terms that Algorithm 1's threshold removes from the exact Xi.
+
+    In every equation of ``system.true_model(params)``, the coefficients with
+    ``|xi| < max|xi| / gamma``: what the first threshold pass removes from an exact
+    least-squares solution.
+
+    Returns
+    -------
+    pandas.DataFrame
+        feature, state, coefficient, threshold (``max|xi| / gamma`` of the equation).
+    """
+    import pandas as pd
+
+    gamma = check("gamma", gamma, low=0, low_open=True)
+    m = get_system(system).true_model(PVParams() if params is None else params)
+    mu = np.abs(m.xi).max(axis=0)
+    rows = []
+    for i, j in zip(*np.nonzero((m.xi != 0) & (np.abs(m.xi) < mu / gamma))):
+        rows.append(dict(feature=m.features.names[i], state=m.state_names[j],
+                         coefficient=float(m.xi[i, j]), threshold=float(mu[j] / gamma)))
+    return pd.DataFrame(rows, columns=["feature", "state", "coefficient", "threshold"])
 
 
 def missing_true_terms(model, reference):
@@ -751,8 +775,15 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
 
 # --------------------------------------------------------------------------- claims
 def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
-                           error=ERROR_USED):
-    """Record the ``gamma.*`` claims from a sparsity sweep; returns the records."""
+                           error=ERROR_USED, plateau_tol=0.1):
+    """Record the ``gamma.*`` claims from a sparsity sweep; returns the records.
+
+    ``gamma.best`` is the gamma with the lowest mean error over seeds; its note lists
+    the gammas whose mean error is within ``plateau_tol`` (10 %, chosen here) of it, and
+    what the threshold removes at gamma = 8 and 10. ``gamma.five_removes_terms`` holds
+    when the gamma = 5 models miss physical terms and their mean error exceeds the best
+    one's by more than the two seed standard deviations together.
+    """
     runs = result.runs[result.runs.system == system]
     if runs.empty:
         raise ParameterError(f"the sweep has no runs of system {system!r}")
@@ -767,20 +798,24 @@ def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
     summ = summarise(runs, "gamma", error)
     finite = summ[summ["count"] > 0]
     best = float(finite["mean"].idxmin())
-    note = (f"lowest mean {error} over seeds at gamma = {best:g} "
-            f"({finite.loc[best, 'mean']:.3g}); ")
-    missing8 = _missing_at(result, system, 8.0)
-    if missing8 is not None:
-        note += ("at gamma = 8 the identified model lacks " + (", ".join(
-            f"{f} in d{s}/dt" for f, s in missing8) if missing8 else "no physical term")
-            + " (these coefficients, 1/L = 38.17, fall below max/8 = 377/8 = 47.1)")
+    mb, sb = finite.loc[best, "mean"], np.nan_to_num(finite.loc[best, "std"])
+    plateau = [float(g) for g, r in finite.iterrows() if r["mean"] <= (1 + plateau_tol) * mb]
+    note = (f"lowest mean {error} over seeds at gamma = {best:g} ({mb:.3g}); within "
+            f"{100 * plateau_tol:g} % of it: gamma = {', '.join(f'{g:g}' for g in plateau)}. ")
+    for g in (8.0, 10.0):
+        if g in summ.index:
+            below = below_threshold(system, g)
+            note += (f"gamma = {g:g} (mean {summ.loc[g, 'mean']:.3g}): the threshold removes "
+                     + ", ".join(f"{r.feature} in d{r.state}/dt ({abs(r.coefficient):.4g} < "
+                                 f"{r.threshold:.4g})" for r in below.itertuples())
+                     + " from the exact model, and the identified models lack "
+                     f"{runs[runs.gamma == g]['n_missing'].mean():.1f} physical terms on average. ")
     status = "reproduced" if best in (8.0, 10.0) else "differs"
     out.append(rec.record("gamma.best", best, status=status, note=note))
     if 5.0 in summ.index:
         miss5 = runs[runs.gamma == 5.0]["n_missing"].mean()
         m5, s5 = summ.loc[5.0, "mean"], summ.loc[5.0, "std"]
-        mb, sb = finite.loc[best, "mean"], finite.loc[best, "std"]
-        spread = np.nan_to_num(s5) + np.nan_to_num(sb)
+        spread = np.nan_to_num(s5) + sb
         worse = bool(np.isnan(m5) or m5 > mb + spread) if best != 5.0 else False
         ok = bool(miss5 > 0 and worse)
         out.append(rec.record("gamma.five_removes_terms", ok,
@@ -788,13 +823,6 @@ def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
                                    f"mean {error} {m5:.3g} vs {mb:.3g} at the best gamma "
                                    f"(seed spread {spread:.2g})"))
     return out
-
-
-def _missing_at(result, system, gamma):
-    keys = [k for k in result.models if k[0] == system and float(k[1]) == gamma]
-    if not keys:
-        return None
-    return missing_true_terms(result.models[keys[0]], get_system(system).true_model())
 
 
 def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):
