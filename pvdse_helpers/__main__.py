@@ -116,11 +116,7 @@ def _cmd_build(a) -> int:
     print(f"{len(ran)} notebook(s) executed, {len(res.runs) - len(ran)} cached, "
           f"{len(res.failed)} failed; {len(res.warnings)} warning(s); {res.seconds:.0f} s")
     print(f"book: {res.index_html}")
-    if res.failed:
-        for r in res.failed:
-            print(f"FAILED: {r.error}", file=sys.stderr)
-        return 1
-    return 0
+    return 1 if res.failed else 0
 
 
 def _cmd_run(a) -> int:

@@ -1,0 +1,75 @@
+"""Shared fixtures: a tiny book to exercise the pipeline, and one fast build of the real
+book per test session (used by tests/test_build.py and tests/test_browser.py)."""
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+
+def write_tiny_notebook(path, claim="model.b_columns", extra_source=""):
+    """A two-code-cell chapter: a ``parameters`` cell (``fast``, ``fail``) and a cell that
+    plots, records one claim and raises when ``fail`` is true."""
+    import nbformat as nbf
+
+    nb = nbf.v4.new_notebook()
+    params = nbf.v4.new_code_cell("fast = False  # quick mode: True or False\n"
+                                  "fail = False  # make the second cell raise: True or False")
+    params.metadata["tags"] = ["parameters"]
+    body = ("import matplotlib.pyplot as plt\n"
+            "from pvdse_helpers.claims import Recorder\n"
+            "if fail:\n"
+            "    raise RuntimeError('tiny notebook asked to fail')\n"
+            "plt.plot([1, 3, 2])\n"
+            "plt.show()\n"
+            f"rec = Recorder('01_models')\n"
+            f"rec.record({claim!r}, True, note='fast=' + str(fast))\n"
+            "rec.save()\n" + extra_source)
+    nb.cells = [nbf.v4.new_markdown_cell("# Tiny chapter\n\nSome math: $x^2$."), params,
+                nbf.v4.new_code_cell(body)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbf.write(nb, str(path))
+    return Path(path)
+
+
+@pytest.fixture
+def tiny_book(tmp_path):
+    """A book with intro.md and one chapter notebook 01_models; returns build.Paths."""
+    from pvdse_helpers.build import Paths
+
+    book = tmp_path / "book"
+    nbs = tmp_path / "notebooks"
+    book.mkdir()
+    nbs.mkdir()
+    for name in ("_config.yml", "references.bib", "reproduction.md"):
+        shutil.copy(ROOT / "book" / name, book / name)
+    shutil.copytree(ROOT / "book" / "_static", book / "_static")
+    (book / "intro.md").write_text("# Tiny book\n\nHello $a = b$ {cite}`brunton2016discovering`."
+                                   "\n\n```{bibliography}\n```\n")
+    (book / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n- file: 01_models\n")
+    write_tiny_notebook(nbs / "01_models.ipynb")
+    # the cache key's "helper sources": a private folder, so that edits elsewhere in the
+    # checkout during the test cannot invalidate the cache under test
+    helpers = tmp_path / "helpers"
+    helpers.mkdir()
+    (helpers / "module.py").write_text("VERSION = 1\n")
+    return Paths(book=book, notebooks=nbs, build=tmp_path / "build",
+                 hash_inputs=(helpers, ROOT / "environment.txt"))
+
+
+@pytest.fixture(scope="session")
+def real_book():
+    """One fast build of the real book (the main end-to-end check), shared by the build
+    and browser tests. It builds into build/test-fast/ so a full build/ is left alone;
+    unchanged notebooks are reused from the last run (the build's own cache)."""
+    from pvdse_helpers.build import Paths, build
+
+    paths = Paths(build=ROOT / "build" / "test-fast")
+    result = build(paths, fast=True, jobs=2, progress=False)
+    return paths, result

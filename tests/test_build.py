@@ -1,0 +1,202 @@
+"""The papermill -> Jupyter Book pipeline: on a tiny book in tmp_path, and one fast
+end-to-end build of the real book."""
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from pvdse_helpers import build as B
+from pvdse_helpers.__main__ import main
+from pvdse_helpers.claims import load_ledger
+
+from conftest import ROOT, write_tiny_notebook
+
+
+# ------------------------------------------------------------------ units, no kernel
+def test_toc_lists_missing_notebook(tiny_book):
+    (tiny_book.book / "_toc.yml").write_text(
+        "format: jb-book\nroot: intro\nchapters:\n- file: 01_models\n- file: 02_missing\n")
+    with pytest.raises(B.BuildError, match="lists '02_missing'.*02_missing.ipynb"):
+        B.resolve_toc(tiny_book)
+
+
+def test_toc_resolves_pages_and_notebooks(tiny_book):
+    pages = B.resolve_toc(tiny_book)
+    assert [(p.name, p.is_notebook) for p in pages] == [("intro", False), ("01_models", True)]
+
+
+def test_input_hash_tracks_every_input(tiny_book, tmp_path):
+    nb = tiny_book.notebooks / "01_models.ipynb"
+    helper = tmp_path / "pkg"
+    helper.mkdir()
+    (helper / "m.py").write_text("a = 1\n")
+    h = B.input_hash(nb, {"fast": True}, (helper,))
+    assert h == B.input_hash(nb, {"fast": True}, (helper,))
+    assert h != B.input_hash(nb, {"fast": False}, (helper,))
+    (helper / "m.py").write_text("a = 2\n")
+    h2 = B.input_hash(nb, {"fast": True}, (helper,))
+    assert h2 != h
+    write_tiny_notebook(nb, extra_source="x = 1\n")
+    assert B.input_hash(nb, {"fast": True}, (helper,)) != h2
+
+
+def test_failure_message_names_cell_and_error():
+    nb = {"cells": [
+        {"cell_type": "markdown", "metadata": {"tags": ["papermill-error-cell-tag"]}, "source": "x"},
+        {"cell_type": "markdown", "metadata": {}, "source": "# t"},
+        {"cell_type": "code", "metadata": {"tags": ["parameters"]}, "source": "a = 1", "outputs": []},
+        {"cell_type": "code", "metadata": {"tags": ["injected-parameters"]}, "source": "a = 2",
+         "outputs": []},
+        {"cell_type": "code", "metadata": {}, "source": "y = 1 / 0\nprint(y)", "outputs": [
+            {"output_type": "error", "ename": "ZeroDivisionError", "evalue": "division by zero",
+             "traceback": []}]}]}
+    msg = B.failure_message("03_x", nb)
+    assert "03_x" in msg and "cell 2" in msg and "'y = 1 / 0'" in msg
+    assert "ZeroDivisionError: division by zero" in msg
+
+
+def _page(html_dir, name, body):
+    (html_dir / f"{name}.html").write_text(f"<html><body>{body}</body></html>")
+
+
+def test_verify_html_finds_problems(tmp_path):
+    html = tmp_path / "html"
+    assert "produced nothing" in B.verify_html(html, ["intro"])[0]
+    (html / "_images").mkdir(parents=True)
+    (html / "_images" / "ok.png").write_bytes(b"\x89PNG....")
+    (html / "_images" / "empty.png").write_bytes(b"")
+    _page(html, "index", "")
+    _page(html, "intro", '<img src="_images/ok.png"><img src="data:image/png;base64,iVBORw0K">')
+    assert B.verify_html(html, ["intro"]) == []
+    _page(html, "a", '<img src="_images/empty.png"><img src="_images/none.png">'
+                     '<img src="https://example.org/x.png">')
+    _page(html, "b", "<pre>Traceback (most recent call last):</pre>")
+    problems = "\n".join(B.verify_html(html, ["intro", "a", "b", "c"]))
+    assert "'_images/empty.png' is missing or empty" in problems
+    assert "'_images/none.png' is missing or empty" in problems
+    assert "remote image" in problems
+    assert "page 'b' shows a Python traceback" in problems
+    assert "toc page 'c' has no HTML" in problems
+
+
+def test_notebook_errors(tmp_path):
+    nb = {"cells": [{"cell_type": "code", "metadata": {}, "source": "", "outputs": [
+        {"output_type": "stream", "name": "stderr", "text": "Traceback (most recent call last)"}]},
+        {"cell_type": "code", "metadata": {"tags": ["raises-exception"]}, "source": "",
+         "outputs": [{"output_type": "error", "ename": "E", "evalue": "", "traceback": []}]}]}
+    p = tmp_path / "n.ipynb"
+    p.write_text(json.dumps(nb))
+    errs = B.notebook_errors(p)
+    assert len(errs) == 1 and "cell 0 printed a traceback" in errs[0]
+
+
+def test_bad_parameters_fail_early(tiny_book):
+    with pytest.raises(Exception, match="parameter 'jobs' must be in"):
+        B.build(tiny_book, jobs=0, progress=False)
+    with pytest.raises(Exception, match="parameter 'timeout' must be in"):
+        B.build(tiny_book, timeout=0, progress=False)
+    with pytest.raises(B.BuildError, match="--only names \\['09_nothing'\\]"):
+        B.build(tiny_book, only=["09_nothing"], progress=False)
+
+
+# ------------------------------------------------------------------ the tiny book, end to end
+def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
+    P = tiny_book
+    res = B.build(P, fast=True, progress=False)
+    assert [(r.name, r.ok, r.cached) for r in res.runs] == [("01_models", True, False)]
+    assert res.index_html.exists()
+    for page in ("intro", "01_models", "reproduction"):
+        assert (P.html / f"{page}.html").exists()
+    chapter = (P.html / "01_models.html").read_text()
+    images = re.findall(r'<img[^>]+src="([^"]+)"', chapter)
+    assert images and all((P.html / src).stat().st_size > 0 for src in images)
+    records = json.loads((P.claims / "01_models.json").read_text())
+    assert records[0]["id"] == "model.b_columns" and records[0]["note"] == "fast=True"
+    report = (P.html / "reproduction.html").read_text()
+    assert "model.b_columns" in report and "mg.sag" in report
+    executed = P.executed / "01_models.ipynb"
+    good = executed.read_bytes()
+    assert json.loads(good)["metadata"]["papermill"]["parameters"]["fast"] is True
+
+    # unchanged inputs: not re-executed; --force: re-executed
+    pages = B.resolve_toc(P)
+    again = B.execute(pages, P, fast=True, progress=False)
+    assert again[0].cached and again[0].seconds == 0
+    forced = B.execute(pages, P, fast=True, force=True, progress=False)
+    assert not forced[0].cached and forced[0].ok
+    assert B.is_cached(pages[1], P, {"fast": True})
+    (P.hash_inputs[0] / "module.py").write_text("VERSION = 2\n")   # a helper changed
+    assert not B.is_cached(pages[1], P, {"fast": True})
+    assert not B.execute(pages, P, fast=True, progress=False)[0].cached
+
+    # a failing notebook: named cell, output in build/failed, last good copy untouched
+    good = executed.read_bytes()
+    fails = B.execute(pages, P, fast=True, parameters={"01_models": {"fail": True}},
+                      progress=False)
+    assert not fails[0].ok
+    assert "01_models failed in cell 2" in fails[0].error
+    assert "RuntimeError: tiny notebook asked to fail" in fails[0].error
+    assert (P.failed / "01_models.ipynb").exists()
+    assert executed.read_bytes() == good
+    assert json.loads((P.claims / "01_models.json").read_text())[0]["note"] == "fast=True"
+
+    # the same through the command line: exit code 1, the HTML still there
+    write_tiny_notebook(P.notebooks / "01_models.ipynb",
+                        extra_source="raise ValueError('broken chapter')\n")
+    rc = main(["build", "--fast", "--no-progress", "--book-dir", str(P.book),
+               "--notebooks-dir", str(P.notebooks), "--build-dir", str(P.build)])
+    assert rc == 1
+    assert executed.read_bytes() == good
+    assert (P.html / "01_models.html").exists()
+
+    # a broken HTML result is never swapped in
+    good_html = (P.html / "01_models.html").read_bytes()
+    monkeypatch.setattr(B, "verify_html", lambda *a, **k: ["an image is missing"])
+    marker = P.html / "marker.txt"
+    marker.write_text("last good")
+    with pytest.raises(B.BuildError, match="last good build/html kept"):
+        B.build(P, fast=True, progress=False)
+    assert marker.read_text() == "last good"
+    assert (P.html / "01_models.html").read_bytes() == good_html
+
+
+def test_run_command_writes_into_out(tiny_book, tmp_path, capsys):
+    out = tmp_path / "rerun"
+    rc = main(["run", str(tiny_book.notebooks / "01_models.ipynb"), "-p", "fast", "true",
+               "--out", str(out), "--no-progress"])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert str(out / "01_models.ipynb") in printed
+    rec = json.loads((out / "claims" / "01_models.json").read_text())
+    assert rec[0]["note"] == "fast=True"
+    rc = main(["run", "no_such_chapter", "--out", str(out)])
+    assert rc == 2
+
+
+# ------------------------------------------------------------------ the real book
+def test_real_book_builds(real_book):
+    paths, res = real_book
+    assert not res.failed, "\n".join(r.error for r in res.failed)
+    toc = B.toc_files(paths.book)
+    assert res.index_html.exists()
+    for name in toc + ["reproduction"]:
+        assert (paths.html / f"{name}.html").exists(), name
+    assert B.verify_html(paths.html, res.pages,
+                         [paths.executed / f"{p.name}.ipynb" for p in B.resolve_toc(paths)
+                          if p.is_notebook]) == []
+    chapters = [p.name for p in B.resolve_toc(paths) if p.is_notebook]
+    for name in chapters:
+        page = (paths.html / f"{name}.html").read_text()
+        assert "Traceback (most recent call last)" not in page
+        for src in re.findall(r'<img[^>]+src="([^"]+)"', page):
+            if not src.startswith("data:"):
+                assert (paths.html / src).stat().st_size > 0, (name, src)
+
+
+def test_reproduction_page_lists_every_claim(real_book):
+    paths, _ = real_book
+    page = (paths.html / "reproduction.html").read_text()
+    for claim in load_ledger():
+        assert claim["id"] in page, claim["id"]
+    assert re.search(r"\d+ claims:", page)
