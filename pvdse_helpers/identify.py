@@ -75,20 +75,31 @@ class LibrarySpec:
         Include ``sin`` and ``cos`` of every state (the paper's "sinusoidal functions";
         frequency 1 only, which is what the integer feature encoding can evaluate).
     products_with : tuple of str
-        Inputs whose products with every state are added (e.g. ``("d",)`` for the
+        Inputs whose products with the states are added (e.g. ``("d",)`` for the
         two-stage plant, whose boost equations contain ``d*Ipv`` and ``d*Vdc``).
+    product_states : tuple of str
+        The states those products use (default: every state).
+    bilinear_only : tuple of str
+        Inputs left out of the linear terms: they enter only through their products
+        (the duty cycle, which barely moves: as a linear term it is nearly collinear
+        with the constant and takes huge coefficients that dominate the threshold).
     """
 
     degree: int = 1
     rational: bool = True
     trig: bool = False
     products_with: tuple = ()
+    product_states: tuple = ()
+    bilinear_only: tuple = ()
 
 
 LIBRARIES = {
     "linear": LibrarySpec(degree=1, rational=False),
     "linear+rational": LibrarySpec(degree=1, rational=True),
     "linear+rational+d": LibrarySpec(degree=1, rational=True, products_with=("d",)),
+    # the two-stage plant with physical insight: d only times the DC-side states
+    "linear+rational+d*dc": LibrarySpec(degree=1, rational=True, products_with=("d",),
+                                        product_states=("Vdc", "Ipv"), bilinear_only=("d",)),
     "poly2+rational": LibrarySpec(degree=2, rational=True),
     # The paper's Section III-3: linear terms, polynomials to degree 3, sinusoids, and
     # the rational DC-link feature of its Table 1.
@@ -184,6 +195,14 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
     nz = len(variables)
     const = [variables.index(c) for c in constant_inputs]
     varying = tuple(j for j in range(nz) if j not in const)
+    for name in spec.bilinear_only:
+        if name not in spec.products_with:
+            raise ParameterError(f"library bilinear_only: {name!r} must also be in products_with")
+    pstates = spec.product_states or states
+    for name in pstates:
+        if name not in states:
+            raise ParameterError(f"library product_states: unknown state {name!r}; known: {list(states)}")
+    no_lin = [variables.index(v) for v in spec.bilinear_only]
     for name in spec.products_with:
         if name not in inputs:
             raise ParameterError(f"library products_with: unknown input {name!r}; known: {list(inputs)}")
@@ -202,9 +221,10 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
         scale = z[:, list(varying)].std(axis=0)
         # offset of the centred copies inside z_aug = [x, u, centred]
         cbase = nz
-        poly_inputs = [cbase + k for k in range(len(varying))]
+        poly_inputs = [cbase + k for k, j in enumerate(varying) if j not in no_lin]
     else:
-        poly_inputs = list(varying)
+        poly_inputs = [j for j in varying if j not in no_lin]
+    poly_vars = [j for j in varying if j not in no_lin]
 
     libs, inputs_per_library, rows = [], [], []   # rows: raw powers / trig per block
     # 1. polynomial part (with the constant feature when centred)
@@ -212,8 +232,7 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
     libs.append(ps.PolynomialLibrary(degree=spec.degree, include_bias=conditioned))
     inputs_per_library.append(poly_inputs)
     poly_raw = np.zeros((len(P), nz), dtype=np.int64)
-    poly_raw[:, list(varying)] = P
-    block_poly = (0, len(P))
+    poly_raw[:, poly_vars] = P
     # 2. constant inputs, linear only (raw variables)
     lin_const = np.zeros((0, nz), dtype=np.int64)
     if const and not conditioned:
@@ -250,17 +269,21 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
         ia = len(libs)
         libs.append(ps.PolynomialLibrary(degree=1, include_bias=False))
         libs.append(ps.PolynomialLibrary(degree=1, include_bias=False))
-        if conditioned:
+        sidx = [states.index(v) for v in pstates]
+        # centred products expand into linear terms of their factors; with
+        # bilinear_only those are absent, so such products stay in raw variables
+        centred_products = conditioned and not spec.bilinear_only
+        if centred_products:
             pos = {j: cbase + k for k, j in enumerate(varying)}
-            inputs_per_library.append([pos[j] for j in range(len(states))])
+            inputs_per_library.append([pos[j] for j in sidx])
             inputs_per_library.append([pos[variables.index(v)] for v in spec.products_with])
         else:
-            inputs_per_library.append(list(range(len(states))))
+            inputs_per_library.append(sidx)
             inputs_per_library.append([variables.index(v) for v in spec.products_with])
         exclude = [ia, ia + 1]
         tensor_array = [[0] * ia + [1, 1]]
         for v in spec.products_with:
-            for j in range(len(states)):
+            for j in sidx:
                 row = np.zeros(nz, dtype=np.int64)
                 row[j] += 1
                 row[variables.index(v)] += 1
@@ -281,13 +304,18 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
         trig_var.append(-1)
     candidate = FeatureSet(states, inputs, np.array(powers, dtype=np.int64).reshape(-1, nz),
                            np.array(trig), np.array(trig_var))
+    centred = np.zeros(len(candidate), dtype=bool)
+    if conditioned:
+        centred[:len(poly_raw)] = True
+        if spec.products_with and centred_products:
+            centred[len(candidate) - len(prod_rows):] = True
     glib = ps.GeneralizedLibrary(libs, tensor_array=tensor_array,
                                  inputs_per_library=inputs_per_library,
                                  exclude_libraries=exclude)
     # The candidate rows are the library's columns as a set; their order is read off by
     # evaluating both on probe data (robust to pysindy's ordering conventions).
     lib = Library(glib, candidate, None, centre, scale, varying, spec)
-    order, coef_map = _match_columns(lib, nz, conditioned, block_poly, poly_raw)
+    order, coef_map = _match_columns(lib, nz, conditioned, centred)
     features = FeatureSet(states, inputs, candidate.powers[order], candidate.trig[order],
                           candidate.trig_var[order])
     if coef_map is not None:
@@ -301,7 +329,7 @@ def _probe(nz, varying, seed=12345, n=64):
     return z
 
 
-def _expansion_map(fs: FeatureSet, centre, scale, varying):
+def _expansion_map(fs: FeatureSet, centre, scale, varying, centred):
     """``M`` with ``theta_centred = theta_raw @ M`` for the monomial rows of ``fs``.
 
     A centred monomial ``prod_j ((z_j - c_j) / s_j) ** p_j`` expands by the binomial
@@ -315,7 +343,7 @@ def _expansion_map(fs: FeatureSet, centre, scale, varying):
     pos = {j: k for k, j in enumerate(varying)}
     for i in range(L):
         p = fs.powers[i]
-        if fs.trig[i] != TRIG_NONE or np.any(p < 0):
+        if not centred[i]:
             continue
         M[:, i] = 0.0
         vars_ = [j for j in np.flatnonzero(p)]
@@ -334,7 +362,7 @@ def _expansion_map(fs: FeatureSet, centre, scale, varying):
     return M
 
 
-def _match_columns(lib: Library, nz, conditioned, block_poly, poly_raw):
+def _match_columns(lib: Library, nz, conditioned, centred):
     """Order of the candidate FeatureSet rows that reproduces the pysindy columns."""
     fs = lib.features
     z = _probe(nz, lib.varying)
@@ -346,7 +374,7 @@ def _match_columns(lib: Library, nz, conditioned, block_poly, poly_raw):
         # probe centring: exercise the map on the probe data itself
         probe_lib = Library(lib.pysindy, fs, None, z[:, list(lib.varying)].mean(0),
                             z[:, list(lib.varying)].std(0), lib.varying, lib.spec)
-        Mp = _expansion_map(fs, probe_lib.centre, probe_lib.scale, lib.varying)
+        Mp = _expansion_map(fs, probe_lib.centre, probe_lib.scale, lib.varying, centred)
         target = raw @ Mp
         uaug = probe_lib.augment(x, u)
     else:
@@ -369,7 +397,7 @@ def _match_columns(lib: Library, nz, conditioned, block_poly, poly_raw):
         used.add(i)
     order = np.array(order)
     if conditioned:
-        coef_map = _expansion_map(fs, lib.centre, lib.scale, lib.varying)
+        coef_map = _expansion_map(fs, lib.centre, lib.scale, lib.varying, centred)
     return order, coef_map
 
 
@@ -796,7 +824,7 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, prog
         One row per gamma; and the IdentifiedModel of each gamma.
     """
     import pandas as pd
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     gammas = [check(f"gammas[{i}]", g, low=0, low_open=True) for i, g in enumerate(gammas)]
     rows, fits = [], {}
@@ -938,7 +966,7 @@ def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=T
         cond of the centred and scaled library matrix.
     """
     import pandas as pd
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     rows = []
     for lib in tqdm(list(libraries), desc="conditioning", disable=not progress):

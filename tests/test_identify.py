@@ -355,3 +355,62 @@ def test_compare_with_paper_on_exact_data(single):
         assert layout.loc["x5  Vod", "dx1"].startswith(grey)
     assert label_feature("x3x5/x7", s.states, s.inputs) == "Iod*Vod/Vdc"
     assert label_feature("u4", s.states, s.inputs) == "Vgq"
+
+
+# ------------------------------------------------------------ closed-loop simulated data
+@pytest.fixture(scope="module")
+def closed_loop():
+    sim = pytest.importorskip("pvdse_helpers.simulate")
+    return sim
+
+
+def _noisy(res, sd, seed=1):
+    return res.x + sd * np.random.default_rng(seed).standard_normal(res.x.shape)
+
+
+def test_noisy_closed_loop_small_library_recovers_table1(closed_loop):
+    """0.5 s at 1e-4 s, noise std 0.03 on every state, Savitzky-Golay 51/3, STLS, gamma 15:
+    every coefficient of the physical model (Table 1's, before the threshold) within 2 %."""
+    s = get_system("single_stage")
+    res = closed_loop.identification_run("single_stage", seed=0)
+    fit = quiet_identify(_noisy(res, 0.03), res.u, res.dt, s.states, s.inputs,
+                         library="linear+rational", gamma=15, method="stls",
+                         savgol_window=51, savgol_order=3)
+    cmp = compare_models(fit.model, s.true_model(PVParams()), rtol=0.02)
+    assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
+
+
+def test_noisy_closed_loop_other_parameters(closed_loop):
+    """Another plant (R 2 ohm, L 15 mH, Cf 150 uF, Cdc 4 mF): its own values come back at
+    gamma 30; at gamma 15 the relative rule drops the capacitor rows' w0 terms."""
+    s = get_system("single_stage")
+    p = PVParams(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
+    res = closed_loop.identification_run("single_stage", params=p, seed=0)
+    x = _noisy(res, 0.01)
+    fit = quiet_identify(x, res.u, res.dt, s.states, s.inputs, gamma=30, method="stls",
+                         savgol_window=51)
+    cmp = compare_models(fit.model, s.true_model(p), rtol=0.02)
+    assert not set(cmp.status) & {"missing", "off"}, cmp[cmp.status != "match"]
+    fit15 = quiet_identify(x, res.u, res.dt, s.states, s.inputs, gamma=15, method="stls",
+                           savgol_window=51)
+    assert fit15.model.coefficient("Voq", "Vod") == 0.0
+    assert fit15.model.coefficient("Vod", "Voq") == 0.0
+
+
+def test_noisy_closed_loop_two_stage(closed_loop):
+    """Two-stage, d only in products with Vdc and Ipv: every physical entry within 2 %;
+    with d as a linear term too, its huge coefficients dominate the threshold."""
+    s = get_system("two_stage")
+    res = closed_loop.identification_run("two_stage", seed=0)
+    x = _noisy(res, 0.01)
+    true = s.true_model(PVParams())
+    fit = quiet_identify(x, res.u, res.dt, s.states, s.inputs, library="linear+rational+d*dc",
+                         gamma=30, method="stls", savgol_window=51)
+    cmp = compare_models(fit.model, true, rtol=0.02)
+    assert not set(cmp.status) & {"missing", "off"}, cmp[cmp.status != "match"]
+    bad = quiet_identify(x, res.u, res.dt, s.states, s.inputs, library="linear+rational+d",
+                         gamma=30, method="stls", savgol_window=51)
+    names = list(bad.features.names)
+    dominant = np.argmax(np.abs(bad.xi_lstsq), axis=0) == names.index("d")
+    assert dominant.sum() >= 4                         # d is the dominant term of most equations
+    assert (compare_models(bad.model, true).status == "missing").sum() > 0
