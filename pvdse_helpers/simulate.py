@@ -59,7 +59,10 @@ class Excitation:
     Everything is switched on smoothly from ``start`` over ``ramp`` seconds. Chosen
     here, because the paper only says the inputs are "excited": the values make every
     input except ``w0`` vary by a few percent, enough for a 0.5 s identification window,
-    while the states stay near the operating point.
+    while the states stay near the operating point. The band stops at 50 Hz and the
+    steps rise over 20 ms because the identification differentiates Savitzky-Golay
+    smoothed states: a cubic 51-sample (5.1 ms) filter differentiates a 50 Hz sine to
+    0.08 %, a 200 Hz sine only to 15 %, and faster content would bias the fit.
 
     Attributes
     ----------
@@ -100,11 +103,11 @@ class Excitation:
     pv_current: float = 0.05
     pv_steps: float = 0.1
     step_interval: float = 0.1
-    step_rise: float = 5e-3
+    step_rise: float = 0.02
     pv_voltage: float = 0.01
     duty: float = 2e-3
     f_min: float = 2.0
-    f_max: float = 200.0
+    f_max: float = 50.0
     n_tones: int = 6
     start: float = 0.0
     ramp: float = 0.02

@@ -220,3 +220,29 @@ def test_pv_current_steps_toggle_smoothly():
         np.testing.assert_allclose(ipv[settled], expected, rtol=1e-12)
         rising = (res.t > t0) & (res.t < t0 + 5e-3)
         assert np.all((ipv[rising] > 20.0) & (ipv[rising] < 22.0))
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_default_excitation_suits_smoothed_derivatives(name):
+    """Least squares on Savitzky-Golay derivatives (cubic, 51 samples) of noise-free
+    identification data recovers the exact coefficients: the excitation's band is within
+    what the smoothed derivative resolves (a 200 Hz band fails this by tens of percent)."""
+    from scipy.signal import savgol_filter
+
+    from pvdse_helpers.features import FeatureSet
+
+    sys_ = get_system(name)
+    tm = sys_.true_model()
+    names = list(sys_.states) + [u for u in sys_.inputs if u != "w0"] + ["1", "Iod*Vod/Vdc", "Ioq*Voq/Vdc"]
+    if name == "two_stage":
+        names += ["Ipv*d", "Vdc*d"]
+    fs = FeatureSet.from_names(sys_.states, sys_.inputs, names)
+    w = identification_run(name, window=0.5, settle=0.2)
+    xd = savgol_filter(w.x, 51, 3, deriv=1, delta=w.dt, axis=0)
+    th = fs.evaluate(w.x, w.u)
+    xi = np.linalg.lstsq(th[60:-60], xd[60:-60], rcond=None)[0]
+    for j, st in enumerate(sys_.states):
+        for i, f in enumerate(names):
+            c = tm.coefficient(f, st)
+            if c != 0:
+                assert xi[i, j] == pytest.approx(c, rel=0.01), (f, st)
