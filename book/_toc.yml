@@ -5,3 +5,4 @@ format: jb-book
 root: intro
 chapters:
 - file: 01_models
+- file: 03_observability
