@@ -1121,3 +1121,234 @@ def _join(a, b, k):
         jitter_count=a.jitter_count + b.jitter_count,
         switch_steps=list(a.switch_steps) + [k + s for s in b.switch_steps],
         elapsed_s=a.elapsed_s + b.elapsed_s)
+
+
+# ----------------------------------------------------------------------------- analysis
+CURRENTS = ("I1d", "I1q", "Iod", "Ioq", "Ipv")
+
+
+def only(events: Events, which) -> Events:
+    """The events with only ``"failure"`` or ``"sag"`` kept (the paper's two case studies)."""
+    if which == "failure":
+        return replace(events, t_sag=float("inf"))
+    if which == "sag":
+        return replace(events, t_fail=float("inf"))
+    raise ValueError(f"which must be 'failure' or 'sag', got {which!r}")
+
+
+def _current_idx(state_names):
+    return [state_names.index(s) for s in CURRENTS if s in state_names]
+
+
+def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_current=1.0):
+    """Every unit's normalised error before and after an event.
+
+    Two named definitions (pvdse_helpers.metrics): ``mean_relative_norm`` of the whole
+    state vector (dominated by the voltages, ~1500 V on the DC link) and of the current
+    states alone (``currents``: I1d, I1q, Iod, Ioq and, two-stage, Ipv), which is what the
+    paper's figures show. Windows: ``[burn, t_event)`` and ``[t_event, t_end]``. The
+    current error is NaN (undefined) where the unit's mean current norm is below
+    ``min_current`` [A], i.e. after its own trip.
+    """
+    import pandas as pd
+
+    from .metrics import mean_relative_norm
+
+    rows = []
+    t_end = run.t[-1] + 1e-9
+    for name, est in estimates.items():
+        i = run.feeder.unit_index(name)
+        x, _, sn, _ = run.unit(i)
+        ci = _current_idx(sn)
+        row = [name, run.feeder.units[i].kind.replace("_", "-")]
+        for a, b in ((burn, t_event), (t_event, t_end)):
+            w = run.window(a, b)
+            xc = x[w][:, ci]
+            # a tripped unit carries no current: a relative current error is undefined
+            carries = np.mean(np.linalg.norm(xc, axis=1)) >= min_current
+            row += [mean_relative_norm(x[w], est.x[w]),
+                    mean_relative_norm(xc, est.x[w][:, ci]) if carries else float("nan")]
+        rows.append(row)
+    cols = pd.MultiIndex.from_tuples([("", "kind")] + [(win, d) for win in ("before", "after")
+                                                       for d in ("all states", "currents")])
+    df = pd.DataFrame([r[1:] for r in rows], index=[r[0] for r in rows], columns=cols)
+    df.index.name = "unit"
+    return df
+
+
+def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01, level=0.95):
+    """NEES consistency of every unit's filter before and after an event.
+
+    For a consistent filter the NEES of each step is chi-square with ``n`` degrees of
+    freedom. Reported per unit: the mean NEES before the event and after it, the
+    fraction of steps above the upper ``level`` bound before and after, and the
+    *recovery time*: how long after the event the NEES, averaged over ``avg`` seconds,
+    stays above that upper bound for the last time (0 if it never leaves it).
+    """
+    import pandas as pd
+
+    from .metrics import chi2_bounds
+
+    dt = float(run.t[1] - run.t[0])
+    m = max(1, int(round(avg / dt)))
+    rows = []
+    for name, est in estimates.items():
+        n = est.x.shape[1]
+        lo, hi = chi2_bounds(n, level=level)
+        wb, wa = run.window(burn, t_event), run.window(t_event, run.t[-1] + dt)
+        ma = np.convolve(est.nees, np.ones(m) / m, mode="same")
+        over = np.flatnonzero(wa & (ma > hi))
+        rec = (run.t[over[-1]] - t_event) if len(over) else 0.0
+        rows.append((name, n, hi, float(np.mean(est.nees[wb])), float(np.mean(est.nees[wa])),
+                     float(np.mean(est.nees[wb] > hi)), float(np.mean(est.nees[wa] > hi)),
+                     float(rec)))
+    return pd.DataFrame(rows, columns=["unit", "n", "upper bound", "mean NEES before",
+                                       "mean NEES after", "above bound before",
+                                       "above bound after", "recovery time [s]"]).set_index("unit")
+
+
+def sag_seen(run: MicrogridRun):
+    """Source voltage before and after its step and the step's time, from the run itself."""
+    vd = run.v_source[:, 0]
+    k = int(np.flatnonzero(np.abs(np.diff(vd)) > 1e-6)[0]) + 1
+    return float(vd[k - 1]), float(vd[k]), float(run.t[k])
+
+
+def support_vs_noise(microgrid: "Microgrid", models: LocalModels, levels, units=None, seed=0):
+    """Identification outcome against the sensor noise on the identification window.
+
+    Re-identifies the chosen units from the stored identification run with Gaussian noise
+    of each standard deviation in ``levels`` [A, V] added to their states.
+    """
+    import warnings
+
+    import pandas as pd
+
+    from .identify import compare_models, identify
+    from .systems import get_system
+
+    s = models.settings
+    run = models.run
+    w = run.window(s.settle, s.settle + s.window + 1e-4)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for name in (units or models.names):
+        i = run.feeder.unit_index(name)
+        kind = run.feeder.units[i].kind
+        x, u, sn, inn = run.unit(i)
+        for lv in levels:
+            xw = x[w] + (rng.normal(0.0, lv, x[w].shape) if lv > 0 else 0.0)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                im = identify(xw, u[w], float(run.t[1] - run.t[0]), sn, inn,
+                              library=s.libraries[kind], gamma=s.gamma, method=s.method,
+                              savgol_window=s.savgol_window, savgol_order=s.savgol_order)
+            c = compare_models(im.model, get_system(kind).true_model(microgrid.params[i])).status
+            rows.append((name, kind.replace("_", "-"), lv, int((c == "match").sum()),
+                         int((c != "spurious").sum()), int((c == "spurious").sum())))
+    return pd.DataFrame(rows, columns=["unit", "kind", "noise std", "terms matched (2 %)",
+                                       "true terms", "spurious terms"])
+
+
+def plot_feeder(feeder: Feeder, ax=None):
+    """Draw the feeder (grid, buses, branches, units) with matplotlib; returns the axes."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.6))
+    children = {b.name: [c.name for c in feeder.buses if c.parent == b.name] for b in feeder.buses}
+    pos, next_row = {}, [0]
+
+    def place(name, depth, row):
+        pos[name] = (depth, row)
+        for j, c in enumerate(children[name]):
+            if j > 0:
+                next_row[0] -= 1
+            place(c, depth + 1, row if j == 0 else next_row[0])
+
+    heads = [b.name for b in feeder.buses if b.parent == "grid"]
+    for h in heads:
+        place(h, 1, next_row[0])
+        next_row[0] -= 1
+    ax.plot([0], [0], marker="s", ms=14, color="0.3")
+    ax.annotate(f"grid\n{feeder.V_grid:g} V", (0, 0), xytext=(0, -26), textcoords="offset points",
+                ha="center", va="top", fontsize=8)
+    for b in feeder.buses:
+        x1, y1 = pos[b.name]
+        x0, y0 = (0, 0) if b.parent == "grid" else pos[b.parent]
+        ax.plot([x0, x0, x1], [y0, y1, y1], color="0.5", lw=2, zorder=1)
+        ax.annotate(f"{b.R:g} ohm\n{b.L * 1e3:g} mH", ((x0 + x1) / 2, y1), xytext=(0, 4),
+                    textcoords="offset points", ha="center", va="bottom", fontsize=7, color="0.35")
+        ax.plot([x1], [y1], marker="o", ms=9, color="k", zorder=3)
+        ax.annotate(b.name, (x1, y1), xytext=(6, -10), textcoords="offset points", fontsize=8)
+        here = [u for u in feeder.units if u.bus == b.name]
+        for j, u in enumerate(here):
+            ux = x1 + 0.28 * (j - (len(here) - 1) / 2)
+            uy = y1 + 0.45
+            ax.plot([x1, ux], [y1, uy], color="0.7", lw=1, zorder=1)
+            single = u.kind == "single_stage"
+            ax.plot([ux], [uy], marker="^" if single else "D", ms=11,
+                    color="tab:orange" if single else "tab:blue", zorder=3)
+            ax.annotate(u.name, (ux, uy), xytext=(0, 8), textcoords="offset points",
+                        ha="center", fontsize=8)
+    ax.plot([], [], "^", color="tab:orange", label="single-stage")
+    ax.plot([], [], "D", color="tab:blue", label="two-stage")
+    ax.legend(loc="lower right", fontsize=8, frameon=False)
+    ax.set_axis_off()
+    ax.margins(0.12, 0.25)
+    return ax
+
+
+def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=None,
+                   t_range=None, axes=None):
+    """Truth and local estimates of some states of some units (one row per unit)."""
+    import matplotlib.pyplot as plt
+
+    from .plots import color
+
+    units, states = list(units), list(states)
+    if axes is None:
+        _, axes = plt.subplots(len(units), len(states), figsize=(3.2 * len(states), 2.4 * len(units)),
+                               sharex=True, squeeze=False)
+    w = np.ones(len(run.t), bool) if t_range is None else run.window(*t_range)
+    for r, name in enumerate(units):
+        i = run.feeder.unit_index(name)
+        x, _, sn, _ = run.unit(i)
+        for c, s in enumerate(states):
+            ax = axes[r][c]
+            j = sn.index(s)
+            ax.plot(run.t[w], x[w, j], color=color("truth"), lw=1.6, label="truth")
+            ax.plot(run.t[w], estimates[name].x[w, j], color=color("estimate"), lw=1.0, ls="--",
+                    label="local data-driven UKF")
+            if t_event is not None:
+                ax.axvline(t_event, color=color("event"), lw=0.8, ls=":")
+            ax.set_title(f"{name}: {s}", fontsize=9)
+            if r == len(units) - 1:
+                ax.set_xlabel("t [s]")
+    axes[0][0].legend(fontsize=8)
+    return axes
+
+
+def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=None, level=0.95):
+    """Every unit's NEES averaged over ``avg`` seconds, with the upper chi-square bound."""
+    import matplotlib.pyplot as plt
+
+    from .metrics import chi2_bounds
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.2))
+    dt = float(run.t[1] - run.t[0])
+    m = max(1, int(round(avg / dt)))
+    for name, est in estimates.items():
+        ax.semilogy(run.t, np.maximum(np.convolve(est.nees, np.ones(m) / m, mode="same"), 1e-3),
+                    lw=0.9, label=name)
+    for n in sorted({e.x.shape[1] for e in estimates.values()}):
+        ax.axhline(chi2_bounds(n, level=level)[1], color="k", lw=0.8, ls="--")
+        ax.annotate(f"upper {level:.0%} bound, n = {n}", (run.t[0], chi2_bounds(n, level=level)[1]),
+                    xytext=(2, 2), textcoords="offset points", fontsize=7)
+    if t_event is not None:
+        ax.axvline(t_event, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"NEES ({avg * 1e3:g} ms mean)")
+    ax.legend(ncol=7, fontsize=7, loc="upper center")
+    return ax
