@@ -112,8 +112,8 @@ class CaseSettings:
         and leaves a third of the coefficients more than 2 % off; the re-fit recovers
         every one within 2 % (chapter 05 compares both).
     savgol_window, savgol_order : int
-        Savitzky-Golay smoothing of the identification data [samples, 1]. 21 and 3:
-        the identification module's defaults (the paper gives none).
+        Savitzky-Golay smoothing of the identification data [samples, 1]. 51 and 3:
+        the identification chapter's setting (the paper gives none).
     engine : str
         The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
     """
@@ -128,7 +128,7 @@ class CaseSettings:
     P0: float = 1.0
     gamma: float = 15.0
     method: str = "stls"
-    savgol_window: int = 21
+    savgol_window: int = 51
     savgol_order: int = 3
     engine: str = "numba"
 
@@ -143,8 +143,8 @@ class CaseSettings:
         "P0": "chosen here: the filter starts at the known operating point",
         "gamma": "chosen here: the smallest paper value keeping every physical term",
         "method": "chosen here: the paper's threshold, re-fitted (robust to sensor noise)",
-        "savgol_window": "the identification module's default",
-        "savgol_order": "the identification module's default",
+        "savgol_window": "the identification chapter's setting (5.1 ms at dt = 1e-4 s)",
+        "savgol_order": "the identification chapter's setting",
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
     }
 
@@ -844,7 +844,7 @@ def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):
     return out
 
 
-def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.05):
+def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.05, fast=False):
     """Record the ``rg.*`` claims from a grid-resistance case; returns the records.
 
     ``rg.physics_error`` and ``rg.datadriven_error`` are the errors after the step
@@ -855,8 +855,9 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
     """
     p = case.params
     e = case.errors
-    out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
-           rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
+    short = "the fast build shortens the scenario; " if fast else ""
+    out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]], note=short.rstrip("; ")),
+           rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]], note=short.rstrip("; "))]
     all_defs = lambda f: ", ".join(f"{nm} {e.loc[(f, 'after the step'), nm]:.3g}"
                                    for nm in metrics.NORMALISED_ERRORS)
     out.append(rec.record("rg.physics_error", float(e.loc[(FILTERS[0], "after the step"), error]),
