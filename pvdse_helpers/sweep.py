@@ -198,7 +198,7 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
     if scheduler:
         from distributed import Client, as_completed as dask_completed
 
-        with Client(scheduler, set_as_default=False) as client:
+        with Client(scheduler) as client:
             futures = {client.submit(_run_one, t, pure=False, key=f"pvdse-{key}-{i}"): i
                        for i, t in enumerate(tasks)}
             for fut in dask_completed(list(futures)):
