@@ -54,7 +54,8 @@ PARAM_ORDER = ("Rc", "Lc", "Rg", "Lg", "Cf", "Cdc", "w0", "Lb")
 #: order of the references / exogenous inputs in the packed vector ``r``
 REF_ORDER = ("Vgd", "Vgq", "Ipv", "Vpv", "Vdc_ref", "Ioq_ref")
 #: order of the controller gains in the packed vector ``g``
-GAIN_ORDER = ("kp_v", "ki_v", "kp_i", "ki_i", "L_hat", "w0_hat", "kp_b", "ki_b", "kp_r", "ki_r")
+GAIN_ORDER = ("kp_v", "ki_v", "kp_i", "ki_i", "L_hat", "w0_hat", "kp_b", "ki_b", "kp_r", "ki_r",
+              "w0Cf_hat")
 #: excitation channels: rows of ``tones`` (C, K, 3) = [omega rad/s, amplitude, phase rad]
 #: and of ``steps`` (C, J, 3) = [time s, size, cumulative size] (sorted by time);
 #: ``shape = [start s, ramp s, rise s]``
@@ -376,7 +377,8 @@ def closed_loop_inputs(sid, z, t, p, r, g, tones, steps, shape, u):
 
     ``sid`` is 0 (single-stage, ``u = [Vcd, Vcq, Vgd, Vgq, w0, Ipv]``) or 1
     (two-stage, ``u = [Vcd, Vcq, Vgd, Vgq, w0, Vpv, d]``); ``z`` is the plant state
-    followed by the controller integrators ``[c_v, c_d, c_q(, c_b)]``.
+    followed by the controller integrators ``[c_v, c_d, c_q(, c_b), c_r]``
+    (:data:`CONTROLLER_STATES`).
     """
     n = 7 if sid == 0 else 8
     I1d = z[0]
@@ -457,7 +459,7 @@ def _packed(system, params, operating_point, controller):
 
 def closed_loop_f(system, z, t=0.0, params=None, operating_point=None, controller=None,
                   excitation_arrays=None):
-    """``dz/dt`` of the closed loop at one point, in plain Python (complex ``z`` allowed).
+    """``dz/dt`` of the closed loop at one point (complex ``z`` allowed, for the complex step).
 
     Parameters
     ----------
@@ -618,6 +620,41 @@ def closed_loop_eigenvalues(system, params=None, operating_point=None, controlle
                                                   controller))
 
 
+def stability_margins(controller=None, systems=("single_stage", "two_stage"),
+                      grid_factors=(1.0, 0.8), params=None):
+    """Worst closed-loop stability figures of a controller over systems and grid voltages.
+
+    Parameters
+    ----------
+    controller : Controller, optional
+    systems : sequence of str
+    grid_factors : sequence of float
+        Grid voltages as fractions of the default operating point's ``Vgd`` (0.8: the
+        paper's sag).
+    params : PVParams, optional
+
+    Returns
+    -------
+    dict
+        ``max_real`` (largest real part [1/s]; negative means stable), ``min_damping``
+        (smallest ``-Re/|lambda|``), and ``slowest`` (the eigenvalue with the largest
+        real part).
+    """
+    worst_re, worst_z, slowest = -np.inf, np.inf, None
+    for name in systems:
+        for f in grid_factors:
+            op = OperatingPoint.default(name)
+            op = op.with_(Vgd=f * op.Vgd, Vgq=f * op.Vgq)
+            try:
+                ev = closed_loop_eigenvalues(name, params, op, controller)
+            except RuntimeError:
+                return {"max_real": np.inf, "min_damping": -np.inf, "slowest": None}
+            if ev.real.max() > worst_re:
+                worst_re, slowest = ev.real.max(), ev[np.argmax(ev.real)]
+            worst_z = min(worst_z, float(np.min(-ev.real / np.abs(ev))))
+    return {"max_real": float(worst_re), "min_damping": worst_z, "slowest": slowest}
+
+
 def dc_link_eigenvalue(params=None, operating_point=None) -> float:
     """The analytic open-loop DC-link eigenvalue ``+Ipv/(Cdc Vdc)`` [1/s] (single-stage).
 
@@ -633,5 +670,5 @@ __all__ = ["OperatingPoint", "DCVoltagePI", "CurrentPI", "ReactiveCurrentPI", "B
            "Controller",
            "SteadyState", "steady_state", "closed_loop_f", "closed_loop_u",
            "closed_loop_jacobian", "plant_jacobian", "open_loop_eigenvalues",
-           "closed_loop_eigenvalues", "dc_link_eigenvalue", "closed_loop_rhs",
+           "closed_loop_eigenvalues", "dc_link_eigenvalue", "stability_margins", "closed_loop_rhs",
            "closed_loop_inputs", "plant_rhs", "CONTROLLER_STATES", "EXC_CHANNELS"]
