@@ -5,4 +5,5 @@ format: jb-book
 root: intro
 chapters:
 - file: 01_models
+- file: 02_identification
 - file: 03_observability
