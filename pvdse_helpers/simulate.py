@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
-from numba import njit
 
 from .systems import get_system
 from .systems import control as _ctl
@@ -231,50 +230,11 @@ class Scenario:
 
 
 # --- the compiled loop -----------------------------------------------------------
-@njit(cache=True)
-def _rk4_segment(sid, Z, U, k0, k1, dt, p, r, g, tones, steps, shape, Lq, noise):
-    """RK4 from step ``k0`` to ``k1`` (exclusive) in place; ``U[k]`` gets the inputs
-    applied at ``(Z[k], t_k)``; ``Z[k+1] = RK4(Z[k]) + Lq @ noise[k]`` on the plant."""
-    m = Z.shape[1]
-    n = 7 if sid == 0 else 8
-    k1_ = np.empty(m)
-    k2_ = np.empty(m)
-    k3_ = np.empty(m)
-    k4_ = np.empty(m)
-    zt = np.empty(m)
-    u = np.empty(U.shape[1])
-    use_noise = noise.shape[0] > 0
-    for k in range(k0, k1):
-        t = k * dt
-        z = Z[k]
-        _ctl.closed_loop_rhs(sid, z, t, p, r, g, tones, steps, shape, u, k1_)
-        for i in range(U.shape[1]):
-            U[k, i] = u[i]
-        for i in range(m):
-            zt[i] = z[i] + 0.5 * dt * k1_[i]
-        _ctl.closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k2_)
-        for i in range(m):
-            zt[i] = z[i] + 0.5 * dt * k2_[i]
-        _ctl.closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k3_)
-        for i in range(m):
-            zt[i] = z[i] + dt * k3_[i]
-        _ctl.closed_loop_rhs(sid, zt, t + dt, p, r, g, tones, steps, shape, u, k4_)
-        for i in range(m):
-            Z[k + 1, i] = z[i] + dt / 6.0 * (k1_[i] + 2.0 * k2_[i] + 2.0 * k3_[i] + k4_[i])
-        if use_noise:
-            for i in range(n):
-                s = 0.0
-                for j in range(n):
-                    s += Lq[i, j] * noise[k, j]
-                Z[k + 1, i] += s
-
-
-@njit(cache=True)
-def _inputs_at(sid, Z, U, k, dt, p, r, g, tones, steps, shape):
-    u = np.empty(U.shape[1])
-    _ctl.closed_loop_inputs(sid, Z[k], k * dt, p, r, g, tones, steps, shape, u)
-    for i in range(U.shape[1]):
-        U[k, i] = u[i]
+# The RK4 kernel lives in systems/control.py next to the closed loop it integrates:
+# numba's on-disk cache is invalidated by the source file of the compiled function
+# only, so a kernel in this file would keep a stale copy of an edited closed loop.
+_rk4_segment = _ctl.rk4_segment
+_inputs_at = _ctl.inputs_at
 
 
 # --- results ---------------------------------------------------------------------

@@ -442,6 +442,53 @@ def closed_loop_rhs(sid, z, t, p, r, g, tones, steps, shape, u, out):
         out[n + 3] = g[7] * (ipv_ref - z[7])
 
 
+# --- the fixed-step integrator (used by pvdse_helpers.simulate) ----------------
+@njit(cache=True)
+def rk4_segment(sid, Z, U, k0, k1, dt, p, r, g, tones, steps, shape, Lq, noise):
+    """RK4 from step ``k0`` to ``k1`` (exclusive) in place; ``U[k]`` gets the inputs
+    applied at ``(Z[k], t_k)``; ``Z[k+1] = RK4(Z[k]) + Lq @ noise[k]`` on the plant."""
+    m = Z.shape[1]
+    n = 7 if sid == 0 else 8
+    k1_ = np.empty(m)
+    k2_ = np.empty(m)
+    k3_ = np.empty(m)
+    k4_ = np.empty(m)
+    zt = np.empty(m)
+    u = np.empty(U.shape[1])
+    use_noise = noise.shape[0] > 0
+    for k in range(k0, k1):
+        t = k * dt
+        z = Z[k]
+        closed_loop_rhs(sid, z, t, p, r, g, tones, steps, shape, u, k1_)
+        for i in range(U.shape[1]):
+            U[k, i] = u[i]
+        for i in range(m):
+            zt[i] = z[i] + 0.5 * dt * k1_[i]
+        closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k2_)
+        for i in range(m):
+            zt[i] = z[i] + 0.5 * dt * k2_[i]
+        closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k3_)
+        for i in range(m):
+            zt[i] = z[i] + dt * k3_[i]
+        closed_loop_rhs(sid, zt, t + dt, p, r, g, tones, steps, shape, u, k4_)
+        for i in range(m):
+            Z[k + 1, i] = z[i] + dt / 6.0 * (k1_[i] + 2.0 * k2_[i] + 2.0 * k3_[i] + k4_[i])
+        if use_noise:
+            for i in range(n):
+                s = 0.0
+                for j in range(n):
+                    s += Lq[i, j] * noise[k, j]
+                Z[k + 1, i] += s
+
+
+@njit(cache=True)
+def inputs_at(sid, Z, U, k, dt, p, r, g, tones, steps, shape):
+    u = np.empty(U.shape[1])
+    closed_loop_inputs(sid, Z[k], k * dt, p, r, g, tones, steps, shape, u)
+    for i in range(U.shape[1]):
+        U[k, i] = u[i]
+
+
 # --- python-level helpers --------------------------------------------------------
 def _dims(sid):
     n = 7 if sid == 0 else 8
@@ -671,4 +718,4 @@ __all__ = ["OperatingPoint", "DCVoltagePI", "CurrentPI", "ReactiveCurrentPI", "B
            "SteadyState", "steady_state", "closed_loop_f", "closed_loop_u",
            "closed_loop_jacobian", "plant_jacobian", "open_loop_eigenvalues",
            "closed_loop_eigenvalues", "dc_link_eigenvalue", "stability_margins", "closed_loop_rhs",
-           "closed_loop_inputs", "plant_rhs", "CONTROLLER_STATES", "EXC_CHANNELS"]
+           "closed_loop_inputs", "plant_rhs", "rk4_segment", "CONTROLLER_STATES", "EXC_CHANNELS"]
