@@ -4,8 +4,9 @@ The plant (:mod:`pvdse_helpers.systems`) and its controllers
 (:mod:`pvdse_helpers.systems.control`) are integrated together by the classical
 fixed-step fourth-order Runge-Kutta method at ``dt = 1e-4`` s (the paper's sample
 time). The paper's Euler discretisation is what the filter uses, not the truth. The
-step loop is compiled with numba (``cache=True``): 250 000 steps take well under a
-second once compiled (``benchmarks/bench_simulate.py``). A hand-written fixed-step RK4
+step loop is compiled with numba (``cache=True``): a 25 s run (250 000 steps) takes
+about 0.5 s, or 1-2 s with excitation and process noise, once compiled
+(``benchmarks/bench_simulate.py``). A hand-written fixed-step RK4
 is used instead of ``scipy.integrate.solve_ivp`` because the paper's data are samples
 on a fixed grid with process noise added at every step, which an adaptive solver
 cannot do, and a Python-level right-hand side would take minutes for 25 s.
