@@ -1140,7 +1140,7 @@ def _current_idx(state_names):
     return [state_names.index(s) for s in CURRENTS if s in state_names]
 
 
-def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_current=1.0):
+def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_current=1.0, skip=0.0):
     """Every unit's normalised error before and after an event.
 
     Two named definitions (pvdse_helpers.metrics): ``mean_relative_norm`` of the whole
@@ -1148,7 +1148,8 @@ def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_curre
     states alone (``currents``: I1d, I1q, Iod, Ioq and, two-stage, Ipv), which is what the
     paper's figures show. Windows: ``[burn, t_event)`` and ``[t_event, t_end]``. The
     current error is NaN (undefined) where the unit's mean current norm is below
-    ``min_current`` [A], i.e. after its own trip.
+    ``min_current`` [A], i.e. after its own trip. ``skip`` [s] leaves the first part of
+    the after-window out (the transient right after the event).
     """
     import pandas as pd
 
@@ -1161,7 +1162,7 @@ def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_curre
         x, _, sn, _ = run.unit(i)
         ci = _current_idx(sn)
         row = [name, run.feeder.units[i].kind.replace("_", "-")]
-        for a, b in ((burn, t_event), (t_event, t_end)):
+        for a, b in ((burn, t_event), (t_event + skip, t_end)):
             w = run.window(a, b)
             xc = x[w][:, ci]
             # a tripped unit carries no current: a relative current error is undefined

@@ -144,3 +144,109 @@ def test_source_voltage_reaches_every_bus(feeder):
     # with the units' states frozen, a change of the source shifts every bus by a
     # positive fraction of it (the units' filters divide it with the lines)
     assert np.all(net.gs > 0.5) and np.all(net.gs <= 1.0 + 1e-12)
+
+
+# ----------------------------------------------------------------------------- scenario
+T_FAIL, T_SAG, T_END = 0.3, 0.6, 1.0
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return mg.Microgrid()
+
+
+@pytest.fixture(scope="module")
+def both_events(grid):
+    return grid.simulate(T_END, events=mg.Events(t_fail=T_FAIL, t_sag=T_SAG), progress=False)
+
+
+def test_coupled_steady_state_is_an_equilibrium(grid):
+    Z = grid.steady_state()
+    assert np.abs(grid.rhs(Z)).max() < 1e-6
+    run = grid.simulate(0.05, events=mg.NO_EVENTS, Z0=Z, progress=False)
+    for x in run.x:                       # and the RK4 loop keeps it there
+        np.testing.assert_allclose(x[-1], x[0], rtol=1e-8, atol=1e-6)
+
+
+def test_simulated_run_keeps_the_power_balance(grid, both_events):
+    run = both_events
+    k = int(0.45 / 1e-4)                  # after the failure, before the sag
+    Vo = np.array([x[k, 4:6] for x in run.x])
+    Io = np.array([x[k, 2:4] for x in run.x])
+    net = grid.network(run.connected[k])
+    pb = net.power_balance(run.v_source[k], Vo, Io)
+    assert pb["injected"] == pytest.approx(pb["to_grid"] + pb["losses"] + pb["stored_rate"], rel=1e-9)
+    np.testing.assert_allclose(pb["bus_voltages"], run.v_bus[k], rtol=1e-12)
+
+
+def test_disconnection_removes_the_units_injection(grid, both_events):
+    run = both_events
+    P = run.injected_power()
+    k = int(round(T_FAIL / 1e-4))
+    assert P[k - 1, 0] > 2e4                               # about 27 kW before
+    assert np.all(P[k:, 0] == 0.0)                         # nothing after the breaker opens
+    assert np.all(run.x[0][k:, 2:4] == 0.0)
+    assert not run.connected[k:, 0].any() and run.connected[:k, 0].all()
+    # the others carry on near their power, and the feeder voltages fall with less injection
+    assert np.all(P[k + 2000, 1:] > 0.9 * P[k - 1, 1:])
+    assert np.all(run.v_bus[k + 2000, :, 0] < run.v_bus[k - 1, :, 0])
+
+
+def test_sag_reaches_every_bus(both_events):
+    run = both_events
+    k = int(round(T_SAG / 1e-4))
+    before = np.hypot(*run.v_bus[k - 1].T)
+    after = np.hypot(*run.v_bus[-1].T)
+    assert mg.sag_seen(run) == pytest.approx((800.0, 640.0, T_SAG))
+    drop = 1 - after / before
+    assert np.all(drop > 0.15) and np.all(drop < 0.25)    # about the source's 20 % everywhere
+
+
+@pytest.fixture(scope="module")
+def local(grid):
+    return mg.identify_units(grid, progress=False)
+
+
+def test_single_stage_units_identify_their_exact_support(local):
+    cmp = local.compare()
+    single = cmp[cmp.kind == "single-stage"]
+    assert len(single) == 3
+    assert (single.missing == 0).all() and (single.spurious == 0).all()
+    assert (single["max rel. error"] < 0.02).all()
+
+
+@pytest.mark.parametrize("which", ["failure", "sag"])
+def test_every_filter_stays_consistent_through_the_events(grid, local, which):
+    """NEES: never overconfident away from the events, back inside its bound within
+    0.35 s of each event (right after a step the Euler model's one-step error exceeds
+    the Q measured on smooth data: see chapter 08), and no filter diverges."""
+    from pvdse_helpers.metrics import chi2_bounds
+
+    ev = mg.only(mg.Events(t_fail=T_FAIL, t_sag=T_FAIL), which)
+    run = grid.simulate(T_END, events=ev, progress=False)
+    est = mg.estimate_units(run, local, progress=False)
+    summary = mg.nees_summary(run, est, T_FAIL)
+    assert (summary["above bound before"] <= 0.025).all()
+    assert (summary["recovery time [s]"] <= 0.35).all()
+    for name, e in est.items():
+        n = e.x.shape[1]
+        late = run.window(T_FAIL + 0.4, T_END + 1)
+        assert np.mean(e.nees[late] > chi2_bounds(n)[1]) <= 0.025, name
+        assert np.all(np.isfinite(e.x))
+    errs = mg.error_table(run, est, T_FAIL)
+    assert (errs[("after", "all states")] < 1e-3).all()
+
+
+def test_bad_scenario_input_is_named(grid):
+    with pytest.raises(ValueError, match="t_end"):
+        grid.simulate(-1.0, progress=False)
+    with pytest.raises(ValueError, match="dt"):
+        grid.simulate(1.0, dt=0.1, progress=False)
+    with pytest.raises(ValueError, match="unknown unit 'PV9'"):
+        grid.simulate(0.1, events=mg.Events(failed_unit="PV9"), progress=False)
+    with pytest.raises(ValueError, match="V_sag"):
+        mg.Events(V_sag=-5.0)
+    with pytest.raises(ValueError, match="gamma"):
+        mg.LocalIdentification(gamma=0.0)
+    with pytest.raises(ValueError, match="engine"):
+        mg.LocalFilter(engine="kalman")
