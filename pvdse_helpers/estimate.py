@@ -193,13 +193,13 @@ class UKFSettings:
         q = self.Q if np.ndim(self.Q) == 0 else "matrix"
         r = self.R
         r_text = f"{r[0, 0]:g} I" if np.allclose(r, r[0, 0] * np.eye(len(r))) else "matrix"
-        return [("dt [s]", self.dt, self.SOURCES["dt"]),
+        return [("dt [s]", f"{self.dt:g}", self.SOURCES["dt"]),
                 ("measured", ", ".join(self.measured), self.SOURCES["measured"]),
                 ("R", r_text, self.SOURCES["R"]),
                 ("Q", f"{q:g} I" if not isinstance(q, str) else q, self.SOURCES["Q"]),
-                ("kappa", self.kappa, self.SOURCES["kappa"]),
+                ("kappa", f"{self.kappa:g}", self.SOURCES["kappa"]),
                 ("variant", self.variant, self.SOURCES["variant"]),
-                ("jitter", self.jitter, self.SOURCES["jitter"])]
+                ("jitter", f"{self.jitter:g}", self.SOURCES["jitter"])]
 
 
 def sigma_weights(n, kappa=0.5, variant="julier"):
