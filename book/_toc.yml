@@ -7,3 +7,4 @@ chapters:
 - file: 01_models
 - file: 02_identification
 - file: 03_observability
+- file: 04_ukf
