@@ -373,9 +373,14 @@ from .systems import control  # noqa: E402
 #: padded length of a unit's closed-loop state (plant then controller integrators)
 NZ = max(control._dims(sid)[1] for sid in control.SYSTEM_IDS.values())
 NU = 7         # padded length of a unit's input vector
+# numba's on-disk cache keys a function on its own file only: these kernels inline the
+# closed loop of systems/control.py, so a cached copy could outlive a change there.
+# They are compiled once per process instead (a few seconds, measured in
+# benchmarks/bench_microgrid.py).
+MG_CACHE = False
 
 
-@njit(cache=True)
+@njit(cache=MG_CACHE)
 def _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt):
     """Terminal voltages (U, 2) of all units at state ``Z`` and time ``t``."""
     vsd = vs0[0] + control._exc(0, t, st, ss, sh)
@@ -392,7 +397,7 @@ def _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt):
     return vsd, vsq
 
 
-@njit(cache=True)
+@njit(cache=MG_CACHE)
 def _tripped_inputs(sid, z, vtd, vtq, p, u):
     """Inputs of a tripped unit: converter blocked (Vc = 0), PV switched off (Ipv = 0;
     two-stage: d = 0 and the boost inductor sees no voltage, Vpv = Vdc)."""
@@ -408,7 +413,7 @@ def _tripped_inputs(sid, z, vtd, vtq, p, u):
         u[6] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=MG_CACHE)
 def _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
                  hs, Hvo, Hio, vt, Us, dZ):
     _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt)
@@ -427,7 +432,7 @@ def _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
                                     EH[i], Us[i], dZ[i, :n])
 
 
-@njit(cache=True)
+@njit(cache=MG_CACHE)
 def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
                 hs, Hvo, Hio, gs, Gvo, Gio, vt, Uout, Vbout, Vsout):
     vsd, vsq = _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt)
@@ -452,7 +457,7 @@ def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
     Vsout[1] = vsq
 
 
-@njit(cache=True)
+@njit(cache=MG_CACHE)
 def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
                hs, Hvo, Hio, gs, Gvo, Gio, W, Zlog, Ulog, Vblog, Vslog):
     """Advance ``Z`` by ``nsteps`` RK4 steps from sample ``k0``, logging each sample
