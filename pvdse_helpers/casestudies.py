@@ -102,8 +102,10 @@ class CaseSettings:
         Initial covariance of the filter (times I) [state units^2]. 1.0 chosen here: the
         filter starts at the true operating point, known to 1 A / 1 V.
     gamma : float
-        Sparsity parameter where a chapter needs one model [1]. 15 chosen here: the
-        smallest of the paper's values that keeps every physical term (Table 2).
+        Sparsity parameter where a chapter needs one model [1]. 30 chosen here: the
+        largest of the paper's values; on data with sensor noise it misses the fewest
+        physical terms and gives the lowest DSE error of chapter 05's sweep (15, the
+        smallest value that keeps every exact term, misses some on a few seeds).
     method : str
         Algorithm 1 as printed (``"single"``, one threshold pass) or re-fitted until its
         support is stable (``"stls"``). ``"stls"`` chosen here, because on data with
@@ -126,7 +128,7 @@ class CaseSettings:
     R: float = 1e-2
     Q_filter: float = 1e-6
     P0: float = 1.0
-    gamma: float = 15.0
+    gamma: float = 30.0
     method: str = "stls"
     savgol_window: int = 51
     savgol_order: int = 3
@@ -141,7 +143,7 @@ class CaseSettings:
         "R": "the paper, Section V-A",
         "Q_filter": "chosen here: the paper gives no filter Q",
         "P0": "chosen here: the filter starts at the known operating point",
-        "gamma": "chosen here: the smallest paper value keeping every physical term",
+        "gamma": "chosen here: the paper's largest value, the lowest error in chapter 05",
         "method": "chosen here: the paper's threshold, re-fitted (robust to sensor noise)",
         "savgol_window": "the identification chapter's setting (5.1 ms at dt = 1e-4 s)",
         "savgol_order": "the identification chapter's setting",
@@ -860,11 +862,21 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
            rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]], note=short.rstrip("; "))]
     all_defs = lambda f: ", ".join(f"{nm} {e.loc[(f, 'after the step'), nm]:.3g}"
                                    for nm in metrics.NORMALISED_ERRORS)
-    out.append(rec.record("rg.physics_error", float(e.loc[(FILTERS[0], "after the step"), error]),
-                          note=f"{error} of the stale physics filter over [t_step, t_end] on "
-                               f"the {case.system} system; all definitions: {all_defs(FILTERS[0])}"))
-    out.append(rec.record("rg.datadriven_error", float(e.loc[(FILTERS[2], "after the step"), error]),
-                          note=f"{error} of the re-identified data-driven filter over "
+    from .claims import ledger_index
+
+    led = ledger_index()
+    paper_ratio = led["rg.physics_error"]["paper_value"] / led["rg.datadriven_error"]["paper_value"]
+    stale_all = e.loc[(FILTERS[0], "after the step"), error]
+    dd_all = e.loc[(FILTERS[2], "after the step"), error]
+    why = (f"the paper does not define its normalised error, and no definition here exceeds 1 "
+           f"for estimates that stay within a few amperes and volts of the truth; the ratio "
+           f"stale / data-driven over [t_step, t_end] is {stale_all / dd_all:.3g} here "
+           f"(paper: {paper_ratio:.3g}); ")
+    out.append(rec.record("rg.physics_error", float(stale_all),
+                          note=why + f"{error} of the stale physics filter over [t_step, t_end] "
+                               f"on the {case.system} system; all definitions: {all_defs(FILTERS[0])}"))
+    out.append(rec.record("rg.datadriven_error", float(dd_all),
+                          note=why + f"{error} of the re-identified data-driven filter over "
                                f"[t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
     stale_after = e.loc[(FILTERS[0], "after re-identification"), error]
     dd_after = e.loc[(FILTERS[2], "after re-identification"), error]

@@ -1,0 +1,192 @@
+"""Tests of the case-study helpers (chapters 05-07) and fast runs of their notebooks."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pvdse_helpers import casestudies as cs
+from pvdse_helpers.claims import Recorder
+from pvdse_helpers.systems import PVParams, get_system
+from pvdse_helpers.validation import ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = cs.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
+
+
+# ------------------------------------------------------------ parameters
+@pytest.mark.parametrize("kw,name", [(dict(t_estimate=0.0), "t_estimate"),
+                                     (dict(R=0.0), "R"),
+                                     (dict(method="lasso"), "method"),
+                                     (dict(savgol_window=20), "savgol_window"),
+                                     (dict(engine="cuda"), "engine")])
+def test_settings_reject_bad_values_by_name(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        cs.CaseSettings(**kw)
+
+
+def test_sweeps_validate_before_running():
+    with pytest.raises(ParameterError, match=r"gammas\[1\]"):
+        cs.sparsity_sweep("single_stage", [8, 0.5], n_seeds=1, settings=TINY, progress=False)
+    with pytest.raises(ParameterError, match="systems"):
+        cs.sparsity_sweep(["single_stage", "three_stage"], [8], settings=TINY, progress=False)
+    with pytest.raises(ParameterError, match="n_seeds"):
+        cs.noise_sweep([0.1], n_seeds=0, settings=TINY, progress=False)
+    with pytest.raises(ParameterError, match=r"sigmas\[0\]"):
+        cs.noise_sweep([-1.0], n_seeds=1, settings=TINY, progress=False)
+    with pytest.raises(ParameterError, match="window"):
+        cs.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, window=0.5,
+                                settings=TINY, progress=False)
+
+
+# ------------------------------------------------------------ threshold facts
+def test_below_threshold_matches_table1_grey_cells():
+    # gamma = 8 removes the ten 1/L and capacitor-coupling terms of Table 1, 10 only the
+    # coupling, 15 nothing: computed from the parameters, not typed in
+    p = PVParams()
+    b8 = cs.below_threshold("single_stage", 8.0)
+    assert len(b8) == 10
+    assert set(np.round(np.abs(b8.coefficient), 6)) == {round(1 / p.Lg, 6), p.w0}
+    b10 = cs.below_threshold("single_stage", 10.0)
+    assert set(zip(b10.feature, b10.state)) == {("Vod", "Voq"), ("Voq", "Vod")}
+    assert cs.below_threshold("two_stage", 15.0).empty
+
+
+# ------------------------------------------------------------ sweep helpers
+@pytest.fixture(scope="module")
+def tiny_sweep():
+    return cs.sparsity_sweep(["single_stage", "two_stage"], [5, 15], n_seeds=1, settings=TINY,
+                             progress=False)
+
+
+def test_sparsity_sweep_shape_and_support(tiny_sweep):
+    runs = tiny_sweep.runs
+    assert len(runs) == 4
+    assert set(runs.columns) >= {"system", "gamma", "seed", "n_terms", "n_missing", "diverged",
+                                 cs.ERROR_USED, "frobenius_ratio"}
+    for system in ("single_stage", "two_stage"):
+        r = runs[runs.system == system].set_index("gamma")
+        # gamma = 5 removes physical terms; gamma = 15 keeps every one of them
+        assert r.loc[5.0, "n_missing"] > 0
+        assert r.loc[15.0, "n_missing"] == 0
+        assert r.loc[15.0, "n_terms"] > r.loc[5.0, "n_terms"]
+        assert r.loc[15.0, cs.ERROR_USED] < r.loc[5.0, cs.ERROR_USED]
+
+
+def test_summarise_counts_diverged_runs():
+    import pandas as pd
+
+    df = pd.DataFrame(dict(g=[1, 1, 2, 2], e=[0.1, 0.3, np.nan, 0.5]))
+    s = cs.summarise(df, "g", "e")
+    assert s.loc[1, "mean"] == pytest.approx(0.2)
+    assert s.loc[2, "count"] == 1 and s.loc[2, "n_diverged"] == 1
+
+
+def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
+    rec = Recorder("05_sparsity_sweep")
+    out = {r["id"]: r for r in cs.record_sparsity_claims(rec, tiny_sweep, [5, 15], system="two_stage")}
+    assert out["gamma.support_grows"]["value"] is True
+    assert out["gamma.best"]["value"] == 15.0 and out["gamma.best"]["status"] == "differs"
+    assert out["gamma.five_removes_terms"]["value"] is True
+    assert "gamma.set" in out and out["gamma.set"]["status"] == "differs"   # only two gammas swept
+
+
+def test_noise_sweep_error_grows_with_sigma():
+    res = cs.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
+                         progress=False)
+    e = res.runs.set_index("sigma")[cs.ERROR_USED]
+    assert not res.runs.diverged.any()
+    assert e.loc[1.0] > 3 * e.loc[0.001]
+    rec = Recorder("06_noise_sweep")
+    out = {r["id"]: r for r in cs.record_noise_claims(rec, res, [0.001, 1.0])}
+    assert out["noise.error_grows"]["value"] is True
+    assert out["noise.max_error"]["value"] == pytest.approx(e.max())
+
+
+def test_window_errors_and_series():
+    t = np.arange(5) * 0.1
+    x = np.ones((5, 2)) * [3.0, 4.0]
+    xh = x.copy()
+    xh[3:] += [0.0, 0.5]
+    s = cs.relative_error_series(x, xh)
+    assert np.allclose(s, [0, 0, 0, 0.1, 0.1])
+    w = cs.window_errors(t, x, {"f": xh}, {"a": (0.0, 0.3), "b": (0.3, 0.4)})
+    assert w.loc[("f", "a"), "mean_relative_norm"] == 0.0
+    assert w.loc[("f", "b"), "mean_relative_norm"] == pytest.approx(0.1)
+    with pytest.raises(ParameterError, match="window"):
+        cs.window_errors(t, x, {"f": xh}, {"empty": (0.31, 0.32)})
+
+
+# ------------------------------------------------------------ grid-resistance step
+def test_rg_from_model_reads_the_plant():
+    p = PVParams().with_(Rg=2.0, Lg=15e-3)
+    Rg, Lg = cs.rg_from_model(get_system("single_stage").true_model(p))
+    assert Rg == pytest.approx(2.0, rel=1e-12) and Lg == pytest.approx(15e-3, rel=1e-12)
+    Rg, Lg = cs.rg_from_model(get_system("two_stage").true_model(p), state="Ioq")
+    assert Rg == pytest.approx(2.0, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def rg_case():
+    return cs.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
+                                   settings=cs.CaseSettings(), progress=False)
+
+
+def test_reidentification_recovers_new_rg_and_lg(rg_case):
+    p1 = PVParams().with_(Rg=2.90)
+    Rg, Lg = rg_case.rg_after
+    assert Rg == pytest.approx(p1.Rg, rel=0.03)
+    assert Lg == pytest.approx(p1.Lg, rel=0.03)
+    # and the model before the step had the old value
+    assert rg_case.rg_before[0] == pytest.approx(3.5, rel=0.03)
+
+
+def test_stale_physics_error_exceeds_adaptive_after_the_step(rg_case):
+    e = rg_case.errors[cs.ERROR_USED]
+    stale = e.loc[("physics, stale Rg", "after re-identification")]
+    dd = e.loc[("data-driven, re-identified", "after re-identification")]
+    known = e.loc[("physics, Rg known", "after re-identification")]
+    assert stale > 3 * dd
+    assert stale > 3 * known
+    # before the step all three filters agree to within a factor 2
+    before = [e.loc[(f, "before the step")] for f in cs.FILTERS]
+    assert max(before) < 2 * min(before)
+
+
+def test_reidentification_without_excitation_fails():
+    study = cs.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
+                                      progress=False)
+    none = study[study.level == 0.0]
+    full = study[(study.level == 1.0) & (study.source == "measured states")].iloc[0]
+    assert (none.n_missing > 0).all() and none.cond.min() > 1e10
+    assert full.Rg_rel_error < 0.03 and full.n_missing == 0
+    stale = study[(study.level == 1.0) & (study.source != "measured states")].iloc[0]
+    assert stale.Rg_rel_error > full.Rg_rel_error     # estimates carry the stale model
+
+
+# ------------------------------------------------------------ notebooks, fast mode
+@pytest.mark.parametrize("name", ["05_sparsity_sweep", "06_noise_sweep", "07_parameter_change"])
+def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
+    pm = pytest.importorskip("papermill")
+    monkeypatch.setenv("PVDSE_CLAIMS_DIR", str(tmp_path / "claims"))
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = tmp_path / f"{name}.ipynb"
+    pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out),
+                        parameters=dict(fast=True), cwd=str(ROOT / "notebooks"),
+                        progress_bar=False, kernel_name="python3")
+    records = json.loads((tmp_path / "claims" / f"{name}.json").read_text())
+    prefix = {"05_sparsity_sweep": "gamma.", "06_noise_sweep": "noise.",
+              "07_parameter_change": "rg."}[name]
+    assert records and all(r["id"].startswith(prefix) for r in records)
+    import nbformat
+
+    nb = nbformat.read(str(out), as_version=4)
+    images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
+                 for o in c.get("outputs", []))
+    assert images >= 2
