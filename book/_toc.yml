@@ -8,3 +8,4 @@ chapters:
 - file: 02_identification
 - file: 03_observability
 - file: 04_ukf
+- file: 08_microgrid
