@@ -8,4 +8,7 @@ chapters:
 - file: 02_identification
 - file: 03_observability
 - file: 04_ukf
+- file: 05_sparsity_sweep
+- file: 06_noise_sweep
+- file: 07_parameter_change
 - file: 08_microgrid
