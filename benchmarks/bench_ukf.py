@@ -5,6 +5,8 @@ on the same record in one process. The numba engine is compiled (or loaded from
 numba's cache) before timing. filterpy is timed with two transition functions: the
 FeatureModel (what the data-driven filter uses) and the plant's own vectorised numpy
 right-hand side (the cheapest Python fx); the ratio is taken against the faster one.
+Each figure is the best of ``--repeat`` runs (as ``timeit`` reports), because the
+machine is shared and a single run measures the neighbours as much as the filter.
 
 Usage: ``python benchmarks/bench_ukf.py [--steps-filterpy 2000] [--steps-numba 200000]``
 """
@@ -41,7 +43,7 @@ def record(N, seed=0):
     return t, u, y, x0
 
 
-def time_filterpy(fx_kind, N):
+def time_filterpy(fx_kind, N, repeat=3):
     sysm = get_system("single_stage")
     m = sysm.true_model(PVParams())
     t, u, y, x0 = record(N)
@@ -52,30 +54,36 @@ def time_filterpy(fx_kind, N):
             return x + dt * sysm.rhs(x, u)
     else:
         fx = ukf._pvdse_fx
-    t0 = time.perf_counter()
-    for k in range(1, N):
-        ukf.predict(fx=fx, u=u[k - 1])
-        ukf.update(y[k])
-        ukf.P = 0.5 * (ukf.P + ukf.P.T)
-    return (N - 1) / (time.perf_counter() - t0)
+    best = 0.0
+    for _ in range(repeat):
+        ukf.x, ukf.P = x0.copy(), np.eye(7)
+        t0 = time.perf_counter()
+        for k in range(1, N):
+            ukf.predict(fx=fx, u=u[k - 1])
+            ukf.update(y[k])
+            ukf.P = 0.5 * (ukf.P + ukf.P.T)
+        best = max(best, (N - 1) / (time.perf_counter() - t0))
+    return best
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps-filterpy", type=int, default=2000)
     ap.add_argument("--steps-numba", type=int, default=200_000)
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args(argv)
     load = warm_up()
     print(f"numba engine compile/load (excluded from timing): {load:.2f} s")
     m: FeatureModel = get_system("single_stage").true_model(PVParams())
     t, u, y, x0 = record(a.steps_numba)
-    res = run_ukf(m, t, u, y, x0, np.eye(7), UKFSettings(Q=1e-4), engine="numba", progress=False)
-    numba_rate = res.steps_per_s
-    fp_model = time_filterpy("model", a.steps_filterpy)
-    fp_plant = time_filterpy("plant", a.steps_filterpy)
+    numba_rate = max(run_ukf(m, t, u, y, x0, np.eye(7), UKFSettings(Q=1e-4), engine="numba",
+                             progress=False).steps_per_s for _ in range(a.repeat))
+    fp_model = time_filterpy("model", a.steps_filterpy, a.repeat)
+    fp_plant = time_filterpy("plant", a.steps_filterpy, a.repeat)
     fp = max(fp_model, fp_plant)
     print(f"filterpy, FeatureModel fx : {fp_model:12.0f} steps/s  ({1e6 / fp_model:8.1f} us/step, {a.steps_filterpy} steps)")
     print(f"filterpy, plant numpy fx  : {fp_plant:12.0f} steps/s  ({1e6 / fp_plant:8.1f} us/step, {a.steps_filterpy} steps)")
+    print(f"best of {a.repeat} runs each")
     print(f"numba engine              : {numba_rate:12.0f} steps/s  ({1e6 / numba_rate:8.2f} us/step, {a.steps_numba} steps)")
     print(f"paper horizon 25 s at dt = 1e-4 s: numba {250_000 / numba_rate:.2f} s, filterpy {250_000 / fp:.0f} s")
     print(f"speed-up ratio: {numba_rate / fp:.0f}")

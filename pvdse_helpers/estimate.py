@@ -14,7 +14,8 @@ Two engines run the same filter: ``"filterpy"`` (filterpy's ``UnscentedKalmanFil
 a Python loop over sigma points, the reference) and ``"numba"`` (the whole loop as one
 compiled function, about two orders of magnitude faster, equal to the reference to
 1e-9: ``tests/test_estimate.py``). filterpy 2.0.0 redraws the sigma points from the
-predicted ``(x, P + Q)`` before the update; the numba engine does the same.
+predicted ``(x, P + Q)`` before the update; for the linear measurement ``y = x[measured]``
+that unscented transform is exact, and the numba engine uses its closed form.
 
 The paper's own formulas (eqs. 23-28) are not one consistent unscented transform: they
 spread the points by ``sqrt(n P)``, average the mean over 2n+1 points, the state
@@ -598,45 +599,44 @@ if njit is not None:
             for a in range(n):
                 for b in range(n):
                     Pm[a, b] += Q[a, b]
-            # --- sigma points for the update: redrawn from (xm, Pm), or the propagated ones
+            # --- output moments
             if redraw:
-                tries = _sqrt_jitter(Pm, c, jitter, max_tries, A, L)
-                if tries < 0:
-                    return 1, k, 0
-                if tries > 0:
-                    counts[0] += 1
-                for h in range(n):
-                    sig[0, h] = xm[h]
-                for i in range(n):
-                    for h in range(n):
-                        sig[1 + i, h] = xm[h] + L[h, i]
-                        sig[1 + n + i, h] = xm[h] - L[h, i]
-            else:
-                for s in range(ns):
-                    for h in range(n):
-                        sig[s, h] = sigf[s, h]
-            for s in range(ns):
+                # filterpy redraws sigma points from (xm, Pm) and pushes them through the
+                # linear selection y = x[meas]: for symmetric points with weights summing
+                # to one that transform is exact, zm = xm[meas], S = Pm[meas, meas] + R and
+                # Pxz = Pm[:, meas], so the engine uses the closed form (equal to rounding)
                 for j in range(m):
-                    zs[s, j] = sig[s, meas[j]]
-            for j in range(m):
-                acc = 0.0
+                    zm[j] = xm[meas[j]]
+                for a in range(m):
+                    for b in range(m):
+                        S[a, b] = Pm[meas[a], meas[b]] + R[a, b]
+                for a in range(n):
+                    for b in range(m):
+                        Pxz[a, b] = Pm[a, meas[b]]
+            else:
+                # the paper's eqs. (27)-(28): outputs of the propagated points, weights Wcy
                 for s in range(ns):
-                    acc += Wm[s] * zs[s, j]
-                zm[j] = acc
-            for a in range(m):
-                for b in range(m):
-                    S[a, b] = R[a, b]
-            for a in range(n):
-                for b in range(m):
-                    Pxz[a, b] = 0.0
-            for s in range(ns):
-                w = Wcy[s]
-                for b in range(m):
-                    db = zs[s, b] - zm[b]
-                    for a in range(m):
-                        S[a, b] += w * (zs[s, a] - zm[a]) * db
-                    for a in range(n):
-                        Pxz[a, b] += w * (sig[s, a] - xm[a]) * db
+                    for j in range(m):
+                        zs[s, j] = sigf[s, meas[j]]
+                for j in range(m):
+                    acc = 0.0
+                    for s in range(ns):
+                        acc += Wm[s] * zs[s, j]
+                    zm[j] = acc
+                for a in range(m):
+                    for b in range(m):
+                        S[a, b] = R[a, b]
+                for a in range(n):
+                    for b in range(m):
+                        Pxz[a, b] = 0.0
+                for s in range(ns):
+                    w = Wcy[s]
+                    for b in range(m):
+                        db = zs[s, b] - zm[b]
+                        for a in range(m):
+                            S[a, b] += w * (zs[s, a] - zm[a]) * db
+                        for a in range(n):
+                            Pxz[a, b] += w * (sigf[s, a] - xm[a]) * db
             # --- update
             if not _spd_inverse(S, LS, SI):
                 return 4, k, 0
