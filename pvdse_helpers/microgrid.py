@@ -373,11 +373,11 @@ from .systems import control  # noqa: E402
 #: padded length of a unit's closed-loop state (plant then controller integrators)
 NZ = max(control._dims(sid)[1] for sid in control.SYSTEM_IDS.values())
 NU = 7         # padded length of a unit's input vector
-# numba's on-disk cache keys a function on its own file only: these kernels inline the
-# closed loop of systems/control.py, so a cached copy could outlive a change there.
-# They are compiled once per process instead (a few seconds, measured in
-# benchmarks/bench_microgrid.py).
-MG_CACHE = False
+# numba's on-disk cache keys a function on its own file only, and these kernels inline
+# the closed loop of systems/control.py; pvdse_helpers/__init__.py therefore keys the
+# whole cache folder by the hash of the package's source, so that a cached copy cannot
+# outlive a change there.
+MG_CACHE = True
 
 
 @njit(cache=MG_CACHE)
