@@ -25,7 +25,7 @@ bibtex_bibfiles:
   - references.bib
 
 html:
-  favicon: ""
+  favicon: "_static/favicon.svg"
   use_edit_page_button: false
   use_repository_button: false
   use_issues_button: false
@@ -52,12 +52,15 @@ latex:
   latex_engine: xelatex
 
 sphinx:
+  local_extensions:
+    pvdse_offline: _ext     # self-contained pages: see _ext/pvdse_offline.py
   config:
+    html_context:
+      default_mode: light
     bibtex_reference_style: author_year
     # MathJax is served from the book itself (copied into _extra by the build), never
     # from the network.
     html_extra_path: ["_extra"]
-    mathjax_path: "../mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full"
-    mathjax3_config: null
+    mathjax_path: "../mathjax/tex-chtml.js"
     html_show_sourcelink: false
     nb_merge_streams: true

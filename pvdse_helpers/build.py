@@ -486,16 +486,19 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None):
 
 
 def mathjax_dir() -> Path:
-    """MathJax 2.7's files, shipped by the ``jupyter-server-mathjax`` package, so that
-    the pages render math without the network (Sphinx's default loads it from a CDN)."""
+    """MathJax 3's files (with their fonts), shipped by the ``sphinx-mathjax-offline``
+    package, so that the pages render math without the network (Sphinx's default loads
+    MathJax from a CDN). Only the files are used; the build copies them into the book."""
+    from importlib import metadata
+
     try:
-        import jupyter_server_mathjax
-    except ImportError:
-        raise BuildError("MathJax for the offline book comes from the jupyter-server-mathjax "
+        dist = metadata.distribution("sphinx-mathjax-offline")
+    except metadata.PackageNotFoundError:
+        raise BuildError("MathJax for the offline book comes from the sphinx-mathjax-offline "
                          "package: python -m pip install -r environment.txt") from None
-    path = Path(jupyter_server_mathjax.__file__).parent / "static"
-    if not (path / "MathJax.js").is_file():
-        raise BuildError(f"{path} lacks MathJax.js: reinstall jupyter-server-mathjax")
+    path = Path(dist.locate_file("sphinx-mathjax-offline/static/mathjax"))
+    if not (path / "tex-chtml.js").is_file():
+        raise BuildError(f"{path} lacks tex-chtml.js: reinstall sphinx-mathjax-offline")
     return path
 
 

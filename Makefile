@@ -1,0 +1,30 @@
+# pvdse: the two commands of a fresh machine are `make book` and `make test`.
+PYTHON ?= python
+JOBS ?= 2
+export OPENBLAS_NUM_THREADS = 1
+export OMP_NUM_THREADS = 1
+export MKL_NUM_THREADS = 1
+
+.PHONY: book book-fast test bench install
+
+install:
+	$(PYTHON) -m pip install -r environment.txt
+
+# Execute every chapter (paper settings) and build the HTML book; prints index.html.
+book: install
+	$(PYTHON) -m pvdse_helpers build --jobs $(JOBS)
+
+# The same with shorter horizons and fewer seeds.
+book-fast: install
+	$(PYTHON) -m pvdse_helpers build --fast --jobs $(JOBS)
+
+# The test suite, including a fast end-to-end build and headless-browser checks.
+# pytest's exit 5 (no test collected) is a failure here.
+test: install
+	@$(PYTHON) -m pytest; status=$$?; \
+	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+	exit $$status
+
+# Speed and memory figures, printed (never asserted).
+bench: install
+	@set -e; for f in benchmarks/*.py; do echo "== $$f"; $(PYTHON) $$f; done
