@@ -13,7 +13,10 @@ from pvdse_helpers.claims import (LedgerError, Recorder, UnknownClaimError, load
                                   load_records, render_markdown, report, validate_ledger)
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = Path("/work/shared/paper/000_935008bf81dc05aa.txt")
+# the paper's LaTeX source, in the shared folder beside the checkout
+PAPER = next((p for p in (ROOT.parent / "shared" / "paper" / "000_935008bf81dc05aa.txt",
+                          Path("/work/shared/paper/000_935008bf81dc05aa.txt")) if p.exists()),
+             ROOT.parent / "shared" / "paper" / "000_935008bf81dc05aa.txt")
 
 
 @pytest.fixture(scope="module")
