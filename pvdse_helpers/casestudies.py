@@ -39,12 +39,11 @@ from . import estimate as est
 from . import identify as idf
 from . import metrics
 from . import simulate as sim
-from .features import FeatureModel, FeatureSet
 from .systems import PVParams, get_system
 from .validation import ParameterError, check, check_bool, check_list
 
 __all__ = [
-    "ERROR_USED", "DEFAULT_LIBRARY", "CaseSettings", "SweepResult", "RgCase",
+    "ERROR_USED", "DEFAULT_LIBRARY", "CaseSettings", "identifiability_study", "SweepResult", "RgCase",
     "training_data", "estimation_record", "identify_record", "run_filter", "error_row",
     "sparsity_sweep", "noise_sweep", "summarise", "grid_resistance_case",
     "reidentify", "rg_from_model", "reidentification_study", "relative_error_series",
@@ -55,15 +54,9 @@ __all__ = [
 #: The error definition the book's claims use (see the module docstring).
 ERROR_USED = "mean_relative_norm"
 
-#: The identification library of each system: linear terms and the DC-link power terms
-#: (DESIGN.md: the paper's full library is numerically singular on realistic data; this
-#: small one recovers Table 1). The two-stage plant also needs ``d*Ipv`` and ``d*Vdc``:
-#: :data:`DUTY_PRODUCTS` adds them without the linear ``d`` (see :func:`identify_record`).
-DEFAULT_LIBRARY = {"single_stage": "linear+rational", "two_stage": "linear+rational"}
-
-#: Features ``state*d`` given to the two-stage identification as extra input columns.
-DUTY_PRODUCTS = ("Ipv", "Vdc")
-_DUTY_COLUMN = {"Ipv": "Ipv_d", "Vdc": "Vdc_d"}
+#: The identification library of each system, from the estimation chapters' set-up
+#: :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS` (its reasons are there).
+DEFAULT_LIBRARY = {name: st.library for name, st in idf.ESTIMATION_DEFAULTS.items()}
 
 SYSTEMS = ("single_stage", "two_stage")
 
@@ -72,6 +65,12 @@ SYSTEMS = ("single_stage", "two_stage")
 @dataclass(frozen=True)
 class CaseSettings:
     """Settings shared by the three case studies (SI units), each with its source.
+
+    The identification settings (``gamma``, ``method``, ``train_noise``, the
+    Savitzky-Golay filter, the excitation) default to ``None``: each system then uses
+    its entry of :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`, the set-up every
+    estimation chapter shares (:meth:`ident` merges the two). A value given here
+    overrides it for both systems.
 
     Attributes
     ----------
@@ -86,11 +85,10 @@ class CaseSettings:
         periods of the slowest excitation tone (2 Hz).
     dt : float
         Sample time of the truth and the filter [s]. 1e-4 s: the paper, Section V-A.
-    train_noise : float
+    train_noise : float or None
         Variance of the measurement noise on every state in the identification data
-        [A^2, V^2]. 1e-2: the paper's measurement covariance (Section V-A), applied here
-        to the state sensors of the identification phase as well, because the paper
-        smooths its identification data for that reason (Section III-1).
+        [A^2, V^2], in [0, 10]. None: ``noise_std ** 2`` of the estimation defaults
+        (1e-2, the paper's measurement covariance).
     R : float
         Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
         filter. 1e-2: the paper, Section V-A.
@@ -101,21 +99,19 @@ class CaseSettings:
     P0 : float
         Initial covariance of the filter (times I) [state units^2]. 1.0 chosen here: the
         filter starts at the true operating point, known to 1 A / 1 V.
-    gamma : float
-        Sparsity parameter where a chapter needs one model [1]. 30 chosen here: the
-        largest of the paper's values; on data with sensor noise it misses the fewest
-        physical terms and gives the lowest DSE error of chapter 05's sweep (15, the
-        smallest value that keeps every exact term, misses some on a few seeds).
-    method : str
-        Algorithm 1 as printed (``"single"``, one threshold pass) or re-fitted until its
-        support is stable (``"stls"``). ``"stls"`` chosen here, because on data with
-        sensor noise the single pass keeps the DC-link power terms where they do not
-        belong (they are nearly collinear with ``Iod``, since ``Vod/Vdc`` barely moves)
-        and leaves a third of the coefficients more than 2 % off; the re-fit recovers
-        every one within 2 % (chapter 05 compares both).
-    savgol_window, savgol_order : int
-        Savitzky-Golay smoothing of the identification data [samples, 1]. 51 and 3:
-        the identification chapter's setting (the paper gives none).
+    gamma : float or None
+        Sparsity parameter where a chapter needs one model [1], in [1, 1e6]. None: the
+        estimation default (15).
+    method : str or None
+        ``"single"`` (Algorithm 1 as printed) or ``"stls"`` (re-fitted). None: the
+        estimation default (``"stls"``).
+    savgol_window, savgol_order : int or None
+        Savitzky-Golay smoothing of the identification data [samples, 1]. None: the
+        estimation defaults (51 and 3).
+    excitation : tuple of (str, float) or None
+        Fields of :class:`pvdse_helpers.simulate.Excitation` of the identification
+        records (see :class:`pvdse_helpers.identify.IdentificationSettings`). None: the
+        estimation default.
     engine : str
         The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
     """
@@ -124,14 +120,15 @@ class CaseSettings:
     settle: float = 0.2
     t_estimate: float = 2.0
     dt: float = 1e-4
-    train_noise: float = 1e-2
+    train_noise: float | None = None
     R: float = 1e-2
     Q_filter: float = 1e-6
     P0: float = 1.0
-    gamma: float = 30.0
-    method: str = "stls"
-    savgol_window: int = 51
-    savgol_order: int = 3
+    gamma: float | None = None
+    method: str | None = None
+    savgol_window: int | None = None
+    savgol_order: int | None = None
+    excitation: tuple | None = None
     engine: str = "numba"
 
     SOURCES = {
@@ -139,39 +136,68 @@ class CaseSettings:
         "settle": "chosen here: the excitation's switch-on transient has died",
         "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
         "dt": "the paper, Section V-A",
-        "train_noise": "the paper's R (Section V-A), applied to the identification sensors",
         "R": "the paper, Section V-A",
         "Q_filter": "chosen here: the paper gives no filter Q",
         "P0": "chosen here: the filter starts at the known operating point",
-        "gamma": "chosen here: the paper's largest value, the lowest error in chapter 05",
-        "method": "chosen here: the paper's threshold, re-fitted (robust to sensor noise)",
-        "savgol_window": "the identification chapter's setting (5.1 ms at dt = 1e-4 s)",
-        "savgol_order": "the identification chapter's setting",
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
     }
+    #: the identification settings that default to identify.ESTIMATION_DEFAULTS
+    IDENT_FIELDS = ("train_noise", "gamma", "method", "savgol_window", "savgol_order", "excitation")
 
     def __post_init__(self):
         check("t_train", self.t_train, low=0.01, high=10)
         check("settle", self.settle, low=0, high=10)
         check("t_estimate", self.t_estimate, low=0.001, high=100)
         check("dt", self.dt, low=1e-6, high=1e-3)
-        check("train_noise", self.train_noise, low=0, high=10)
+        if self.train_noise is not None:
+            check("train_noise", self.train_noise, low=0, high=10)
         check("R", self.R, low=0, low_open=True, high=10)
         check("Q_filter", self.Q_filter, low=0, high=10)
         check("P0", self.P0, low=0, low_open=True, high=1e6)
-        check("gamma", self.gamma, low=1, high=1e6)
-        check("method", self.method, choices=("single", "stls"))
-        check("savgol_window", self.savgol_window, low=3, high=1001, odd=True)
-        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        if self.gamma is not None:
+            check("gamma", self.gamma, low=1, high=1e6)
+        if self.method is not None:
+            check("method", self.method, choices=("single", "stls"))
+        if self.savgol_window is not None:
+            check("savgol_window", self.savgol_window, low=3, high=1001, odd=True)
+        if self.savgol_order is not None:
+            high = (self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window) - 1
+            check("savgol_order", self.savgol_order, low=1, high=high, integer=True)
         check("engine", self.engine, choices=est.ENGINES)
+        for system in SYSTEMS:
+            self.ident(system)          # the merged identification settings validate too
 
     def with_(self, **changes) -> "CaseSettings":
         """A copy with some values changed (validated again)."""
         return replace(self, **changes)
 
+    def ident(self, system) -> "idf.IdentificationSettings":
+        """The identification settings of ``system``: its estimation defaults
+        (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
+        non-None identification values, ``t_train`` and ``settle`` applied."""
+        check("system", system, choices=SYSTEMS)
+        noise = None if self.train_noise is None else float(np.sqrt(self.train_noise))
+        return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
+                                       savgol_window=self.savgol_window,
+                                       savgol_order=self.savgol_order, noise_std=noise,
+                                       excitation=self.excitation, window=self.t_train,
+                                       settle=self.settle)
+
     def as_rows(self):
-        """(setting, value, source) rows for a chapter's settings table."""
-        return [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
+        """(setting, value, source) rows for a chapter's settings table; the
+        identification settings are given per system where they differ."""
+        rows = [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
+        ids = {s: self.ident(s) for s in SYSTEMS}
+        for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "noise_std",
+                  "excitation"):
+            vals = {s: i.value_text(k) for s, i in ids.items()}
+            why = {s: i.reason(k) for s, i in ids.items()}
+            val = (next(iter(vals.values())) if len(set(vals.values())) == 1
+                   else "; ".join(f"{s}: {v}" for s, v in vals.items()))
+            src = (next(iter(why.values())) if len(set(why.values())) == 1
+                   else " | ".join(f"{s}: {v}" for s, v in why.items()))
+            rows.append((k, val, src + " (identify.ESTIMATION_DEFAULTS)"))
+        return rows
 
 
 def check_systems(name, systems):
@@ -195,24 +221,22 @@ def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=
                   process_noise=None):
     """An excited identification record, with sensor noise on every state.
 
+    The excitation and the noise are the system's identification settings
+    (:meth:`CaseSettings.ident`).
+
     Returns
     -------
     run : SimResult
         The true record (``settings.t_train`` seconds after ``settings.settle``).
     x_meas : ndarray, shape (N, n)
-        ``run.x`` plus noise of variance ``settings.train_noise`` (seeded by ``seed``).
+        ``run.x`` plus white noise of std ``noise_std`` (seeded by ``seed``).
     """
-    run = sim.identification_run(system, params=params, window=settings.t_train,
-                                 settle=settings.settle, seed=seed, dt=settings.dt,
+    ident = settings.ident(system)
+    run = sim.identification_run(system, params=params, window=ident.window,
+                                 settle=ident.settle, seed=seed, dt=settings.dt,
+                                 excitation=ident.excitation_for(seed),
                                  process_noise=process_noise, progress=False)
-    return run, _noisy_states(run.x, settings.train_noise, seed)
-
-
-def _noisy_states(x, variance, seed):
-    if variance == 0:
-        return np.array(x, dtype=float)
-    rng = np.random.default_rng([int(seed), 7919])
-    return x + np.sqrt(variance) * rng.standard_normal(x.shape)
+    return run, ident.add_noise(run.x, seed)
 
 
 def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_end=None,
@@ -238,8 +262,8 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
     return run, y
 
 
-def identify_record(run, x_meas, gamma, settings: CaseSettings = CaseSettings(), library=None,
-                    t0=None, t1=None):
+def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettings(),
+                    library=None, t0=None, t1=None):
     """Algorithm 1 on a record (optionally its window ``[t0, t1]``).
 
     Parameters
@@ -248,54 +272,31 @@ def identify_record(run, x_meas, gamma, settings: CaseSettings = CaseSettings(),
         Supplies the inputs, the time step and the names.
     x_meas : ndarray, shape (N, n)
         The measured states of ``run`` (or estimates of them).
-    gamma : float
-        Sparsity parameter.
+    gamma : float, optional
+        Sparsity parameter (default: the system's, :meth:`CaseSettings.ident`).
     library : str, optional
-        Default :data:`DEFAULT_LIBRARY` of the system.
+        Default: the system's (:data:`DEFAULT_LIBRARY`; for the two-stage plant
+        ``linear+rational+d*dc``, the duty cycle only in ``d*Vdc`` and ``d*Ipv``).
     t0, t1 : float, optional
         Window [s] of the record to use (default: all of it).
     """
     S = get_system(run.system)
+    ident = settings.ident(run.system)
     sel = np.ones(len(run.t), dtype=bool)
     if t0 is not None:
         sel &= run.t >= t0 - 0.5 * run.dt
     if t1 is not None:
         sel &= run.t <= t1 + 0.5 * run.dt
-    if sel.sum() < 3 * settings.savgol_window:
+    if sel.sum() < 3 * ident.savgol_window:
         raise ParameterError(f"identification window [{t0}, {t1}] s holds {int(sel.sum())} "
-                             f"samples; at least {3 * settings.savgol_window} are needed")
-    library = DEFAULT_LIBRARY[run.system] if library is None else library
+                             f"samples; at least {3 * ident.savgol_window} are needed")
     x, u = np.asarray(x_meas, dtype=float)[sel], run.u[sel]
-    inputs = S.inputs
-    duty = run.system == "two_stage" and library == DEFAULT_LIBRARY["two_stage"]
-    if duty:
-        # The boost stage needs d*Ipv and d*Vdc. pysindy's libraries would bring the
-        # linear d along with them, and d is nearly collinear with d*Vdc (the DC-voltage
-        # loop holds Vdc within 1 %): on noisy data its least-squares coefficient grows
-        # to 1e5 and dominates Algorithm 1's relative threshold, which then removes every
-        # physical term (chapter 05 shows it). The products enter instead as input
-        # columns, which is exactly the library {linear, rational, d*Ipv, d*Vdc}.
-        j = S.inputs.index("d")
-        prods = [x[:, S.states.index(v)] * u[:, j] for v in DUTY_PRODUCTS]
-        u = np.column_stack([np.delete(u, j, axis=1)] + prods)
-        inputs = tuple(n for n in S.inputs if n != "d") + tuple(_DUTY_COLUMN[v] for v in DUTY_PRODUCTS)
-    with warnings.catch_warnings():
-        # w0 never varies: identify() warns that it enters linearly only (expected here)
-        warnings.simplefilter("ignore", UserWarning)
-        fit = idf.identify(x, u, run.dt, S.states, inputs, library=library, gamma=gamma,
-                           method=settings.method, savgol_window=settings.savgol_window,
-                           savgol_order=settings.savgol_order, compute_cond=False)
-    if duty:
-        fit = _restore_duty(fit, S)
-    return fit
-
-
-def _restore_duty(fit, S):
-    """The identified model over the plant's own inputs (``Ipv_d`` -> ``Ipv*d``)."""
-    back = {c: f"{v}*d" for v, c in _DUTY_COLUMN.items()}
-    names = [back.get(f, f) for f in fit.model.features.names]
-    fs = FeatureSet.from_names(S.states, S.inputs, names)
-    return replace(fit, model=FeatureModel(fs, fit.model.xi))
+    kw = dict(compute_cond=False)
+    if gamma is not None:
+        kw["gamma"] = gamma
+    if library is not None:
+        kw["library"] = library
+    return ident.identify(x, u, run.dt, S.states, S.inputs, **kw)
 
 
 def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u=None,
@@ -476,7 +477,7 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     system : str
     settings : CaseSettings
     gamma : float, optional
-        Sparsity parameter of the model (default ``settings.gamma``).
+        Sparsity parameter of the model (default: the system's, :meth:`CaseSettings.ident`).
     progress : bool
 
     Returns
@@ -493,7 +494,7 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     system = system[0]
     sigmas = check_list("sigmas", sigmas, low=0, high=10)
     seeds = _seed_list(n_seeds, first_seed)
-    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    gamma = settings.ident(system).gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     n = get_system(system).n
     rows, models, examples = [], {}, {}
     bar = tqdm(total=len(seeds) * len(sigmas), desc="noise sweep", unit="run",
@@ -660,11 +661,12 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     window : float
         Data-collection window after the step [s] (paper: 0.5).
     gamma : float, optional
-        Sparsity parameter (default ``settings.gamma``).
+        Sparsity parameter (default: the system's, :meth:`CaseSettings.ident`).
     seed : int
     excitation : Excitation, None or "default"
-        The excitation of the record (``None``: none, the case where re-identification
-        lacks data).
+        The excitation of the record: "default" is the system's identification
+        excitation (:meth:`CaseSettings.ident`), which the re-identification window
+        needs; ``None``: none, the case where re-identification lacks data.
     settings : CaseSettings
     progress : bool
         tqdm bars over the simulation and the filters.
@@ -678,15 +680,16 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     window = check("window", window, low=0.01, high=t_end - t_step, high_open=True)
     Rg_before = check("Rg_before", Rg_before, low=0, low_open=True, high=100)
     Rg_after = check("Rg_after", Rg_after, low=0, low_open=True, high=100)
-    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    ident = settings.ident(system)
+    gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     if isinstance(excitation, str) and excitation == "default":
-        excitation = sim.Excitation(seed=int(seed))
+        excitation = ident.excitation_for(seed)
     p0 = PVParams().with_(Rg=Rg_before)
     scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
     bar = tqdm(total=5, desc=f"Rg step ({system})", unit="stage", disable=not progress)
     run, y = estimation_record(system, seed, settings, t_end=t_end, scenario=scenario,
                                excitation=excitation, params=p0)
-    x_meas = _noisy_states(run.x, settings.train_noise, seed)
+    x_meas = ident.add_noise(run.x, seed)
     bar.update(1)
     S = get_system(system)
 
@@ -725,8 +728,8 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
                            settings: CaseSettings = CaseSettings(), progress=True):
     """What the re-identification needs: excitation in the window, and measured states.
 
-    For each excitation level (a factor on every channel of the default
-    :class:`~pvdse_helpers.simulate.Excitation`; 0 is no excitation at all), a record
+    For each excitation level (a factor on every channel of the system's identification
+    excitation, :meth:`CaseSettings.ident`; 0 is no excitation at all), a record
     with the ``Rg`` step is simulated and the window ``[t_step, t_step + window]`` is
     re-identified twice: from the measured states (every state instrumented) and from
     the stale physics filter's estimates (only ``y = [Vod, Voq, Vdc]`` measured). The
@@ -743,7 +746,9 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     from tqdm.auto import tqdm
 
     levels = check_list("levels", levels, low=0, high=10)
-    gamma = settings.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    check_systems("system", system)
+    ident = settings.ident(system)
+    gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     t_step = check("t_step", t_step, low=0.01, high=100)
     window = check("window", window, low=0.01, high=10)
     S = get_system(system)
@@ -751,7 +756,7 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     p1 = p0.with_(Rg=Rg_after)
     truth_after = S.true_model(p1)
     scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
-    base = sim.Excitation(seed=int(seed))
+    base = ident.excitation_for(seed)
     rows = []
     for lev in tqdm(levels, desc="re-identification", unit="level", disable=not progress):
         exc = None if lev == 0 else replace(
@@ -760,7 +765,7 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
             pv_voltage=base.pv_voltage * lev, duty=base.duty * lev)
         run, y = estimation_record(system, seed, settings, t_end=t_step + window + 0.01,
                                    scenario=scenario, excitation=exc, params=p0)
-        x_meas = _noisy_states(run.x, settings.train_noise, seed)
+        x_meas = ident.add_noise(run.x, seed)
         stale = run_filter(S.true_model(p0), run, y, settings)
         for source, xs in (("measured states", x_meas), ("stale filter's estimates", stale.x)):
             fit = reidentify(run, xs, t_step, t_step + window, gamma, settings)
@@ -773,6 +778,90 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
                              cond=idf.condition_number(theta, scaled=True),
                              n_missing=len(missing_true_terms(fit.model, truth_after))))
     return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- 02: identifiability
+def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, libraries=None,
+                          noise_std=None, settings: CaseSettings = CaseSettings(),
+                          progress=True):
+    """Support recovery and coefficient errors of the identification, over seeds.
+
+    For every excitation and seed one identification record is simulated and its
+    states get white sensor noise; every (library, gamma) is identified on the same
+    noisy record, so that the rows of one seed differ by the setting alone.
+
+    Parameters
+    ----------
+    system : {"single_stage", "two_stage"}
+    excitations : dict
+        ``{label: overrides}``, the overrides a tuple of ``(field, value)`` of
+        :class:`pvdse_helpers.simulate.Excitation` (``()``: its defaults).
+    seeds : sequence of int
+        Seeds of the excitation tones and of the sensor noise, each >= 0.
+    gammas, libraries : sequence, optional
+        Default: the system's estimation settings (:meth:`CaseSettings.ident`).
+    noise_std : float, optional
+        Sensor-noise std [A or V], in [0, 10]; default the system's (0.1).
+    settings : CaseSettings
+        Method, Savitzky-Golay filter, window.
+    progress : bool
+        A tqdm bar over the records.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (excitation, library, gamma, seed): ``d_std`` (RMS motion of the
+        duty cycle, two-stage) and ``Vod_std`` [V] of the record, the counts of entries
+        that ``match`` (within 2 %), are ``off``, ``missing`` or ``spurious`` against the
+        plant's exact Xi, ``max_rel_error`` of the kept physical entries, ``recovered``
+        (every entry within 2 %, none missing or spurious) and ``bad_rows`` (the
+        equations with any entry that is not a match).
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    (system,) = check_systems("system", system)
+    ident = settings.ident(system)
+    if noise_std is not None:
+        ident = ident.with_(noise_std=check("noise_std", noise_std, low=0, high=10))
+    if not isinstance(excitations, dict) or not excitations:
+        raise ParameterError("parameter 'excitations' must be a non-empty dict "
+                             "{label: ((field, value), ...)}")
+    exc = {str(k): ident.with_(excitation=tuple(v)) for k, v in excitations.items()}  # validates
+    seeds = [check(f"seeds[{i}]", s_, low=0, integer=True) for i, s_ in enumerate(seeds)]
+    gammas = [ident.gamma] if gammas is None else check_list("gammas", gammas, low=1, high=1e6)
+    libraries = ([ident.library] if libraries is None else
+                 check_list("libraries", libraries, choices=tuple(idf.LIBRARIES)))
+    S = get_system(system)
+    truth = S.true_model()
+    rows = []
+    bar = tqdm(total=len(exc) * len(seeds), desc=f"identifiability ({system})", unit="record",
+               disable=not progress)
+    for label, st in exc.items():
+        for seed in seeds:
+            run = sim.identification_run(system, window=st.window, settle=st.settle, seed=seed,
+                                         dt=settings.dt, excitation=st.excitation_for(seed))
+            x = st.add_noise(run.x, seed)
+            rec = dict(excitation=label, seed=seed,
+                       d_std=float(run.u[:, S.inputs.index("d")].std()) if "d" in S.inputs else np.nan,
+                       Vod_std=float(run.x[:, S.states.index("Vod")].std()))
+            for lib in libraries:
+                for g in gammas:
+                    fit = st.identify(x, run.u, run.dt, S.states, S.inputs, library=lib, gamma=g,
+                                      compute_cond=False)
+                    cmp = idf.compare_models(fit.model, truth)
+                    kept = cmp[cmp.status.isin(["match", "off"])]
+                    counts = cmp.status.value_counts()
+                    bad = [s_ for s_ in S.states if (cmp[cmp.state == s_].status != "match").any()]
+                    rows.append(dict(rec, library=lib, gamma=g,
+                                     **{k: int(counts.get(k, 0)) for k in ("match", "off", "missing", "spurious")},
+                                     max_rel_error=float(kept.rel_error.max()) if len(kept) else np.nan,
+                                     recovered=not bad, bad_rows=", ".join(bad)))
+            bar.update(1)
+    bar.close()
+    cols = ["excitation", "library", "gamma", "seed", "d_std", "Vod_std", "match", "off",
+            "missing", "spurious", "max_rel_error", "recovered", "bad_rows"]
+    return pd.DataFrame(rows)[cols]
 
 
 # --------------------------------------------------------------------------- claims

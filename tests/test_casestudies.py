@@ -43,6 +43,72 @@ def test_sweeps_validate_before_running():
                                 settings=TINY, progress=False)
 
 
+def test_identification_settings_default_to_the_estimation_set_up():
+    from pvdse_helpers import identify as idf
+
+    cfg = cs.CaseSettings()
+    for system in ("single_stage", "two_stage"):
+        d, i = idf.ESTIMATION_DEFAULTS[system], cfg.ident(system)
+        for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
+                  "noise_std", "excitation"):
+            assert getattr(i, k) == getattr(d, k), (system, k)
+    # a value given here overrides both systems; train_noise is a variance
+    cfg2 = cs.CaseSettings(gamma=30.0, train_noise=4e-2, t_train=0.3)
+    for system in ("single_stage", "two_stage"):
+        i = cfg2.ident(system)
+        assert (i.gamma, i.window) == (30.0, 0.3)
+        assert i.noise_std == pytest.approx(0.2)
+    assert cs.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
+    rows = dict((k, v) for k, v, _ in cfg.as_rows())
+    assert rows["gamma"] == "15" and "two_stage: linear+rational+d*dc" in rows["library"]
+
+
+def test_two_stage_record_uses_the_library_with_duty_products():
+    """The two-stage fit runs on identify's own library ``linear+rational+d*dc``: the
+    same model as the products d*Ipv and d*Vdc given as input columns (the earlier,
+    hand-made way), to rounding on noise-free data."""
+    from pvdse_helpers import identify as idf
+
+    train, _ = cs.training_data("two_stage", 0, TINY)
+    fit = cs.identify_record(train, train.x, 15.0, TINY)
+    names = set(fit.features.names)
+    assert {"Ipv*d", "Vdc*d"} <= names and "d" not in names
+    S = get_system("two_stage")
+    j = S.inputs.index("d")
+    u = np.column_stack([np.delete(train.u, j, axis=1)]
+                        + [train.x[:, S.states.index(v)] * train.u[:, j] for v in ("Ipv", "Vdc")])
+    inputs = tuple(n for n in S.inputs if n != "d") + ("Ipv_d", "Vdc_d")
+    ident = TINY.ident("two_stage")
+    hand = ident.identify(train.x, u, train.dt, S.states, inputs, library="linear+rational",
+                          gamma=15.0)
+    rename = {"Ipv_d": "Ipv*d", "Vdc_d": "Vdc*d"}
+    hand_xi = {(rename.get(f, f), s): hand.model.coefficient(f, s)
+               for f in hand.features.names for s in S.states if hand.model.coefficient(f, s) != 0}
+    new_xi = {(f, s): fit.model.coefficient(f, s)
+              for f in fit.features.names for s in S.states if fit.model.coefficient(f, s) != 0}
+    assert set(hand_xi) == set(new_xi)
+    for k, v in hand_xi.items():
+        assert new_xi[k] == pytest.approx(v, rel=1e-4), k
+    assert set(idf.compare_models(fit.model, S.true_model()).status) == {"match"}
+
+
+def test_identifiability_study_columns_and_validation():
+    from pvdse_helpers import identify as idf
+
+    df = cs.identifiability_study("two_stage", {"estimation": idf.ESTIMATION_EXCITATION},
+                                  seeds=[0], gammas=[15, 30], progress=False)
+    assert len(df) == 2 and set(df.gamma) == {15.0, 30.0}
+    assert (df.match + df.off + df.missing <= len(get_system("two_stage").true_model().xi.nonzero()[0])).all()
+    assert df.recovered.dtype == bool and (df.d_std > 0).all()
+    assert bool(df.recovered.iloc[0]) == (df.bad_rows.iloc[0] == "")
+    with pytest.raises(ParameterError, match="excitations"):
+        cs.identifiability_study("two_stage", {}, progress=False)
+    with pytest.raises(ParameterError, match="grid"):
+        cs.identifiability_study("two_stage", {"bad": (("grid", 2.0),)}, progress=False)
+    with pytest.raises(ParameterError, match="libraries"):
+        cs.identifiability_study("two_stage", {"x": ()}, libraries=["cubic"], progress=False)
+
+
 # ------------------------------------------------------------ threshold facts
 def test_below_threshold_matches_table1_grey_cells():
     # gamma = 8 removes the ten 1/L and capacitor-coupling terms of Table 1, 10 only the

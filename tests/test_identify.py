@@ -417,3 +417,87 @@ def test_noisy_closed_loop_two_stage(closed_loop):
     dominant = np.argmax(np.abs(bad.xi_lstsq), axis=0) == names.index("d")
     assert dominant.sum() >= 4                         # d is the dominant term of most equations
     assert (compare_models(bad.model, true).status == "missing").sum() > 0
+
+
+# ------------------------------------------------------------ the estimation set-up
+from pvdse_helpers import identify as idf  # noqa: E402
+
+
+def test_estimation_defaults_are_complete_and_sourced():
+    for system, s in idf.ESTIMATION_DEFAULTS.items():
+        assert s.library in LIBRARIES
+        # every setting carries its reason, and the table shows each of them
+        assert {k for k, _ in s.reasons} == set(idf.IdentificationSettings.FIELDS), system
+        assert all(r for _, r in s.reasons)
+    assert idf.ESTIMATION_DEFAULTS["two_stage"].library == "linear+rational+d*dc"
+    assert "d" in LIBRARIES["linear+rational+d*dc"].bilinear_only
+    table = idf.settings_table()
+    assert list(table.index) == list(idf.IdentificationSettings.FIELDS)
+    assert list(table.columns) == ["single_stage", "two_stage", "reason"]
+    assert table.loc["library", "two_stage"] == "linear+rational+d*dc"
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(gamma=0.0), "gamma"), (dict(method="lasso"), "method"),
+    (dict(savgol_window=50), "savgol_window"), (dict(savgol_order=60), "savgol_order"),
+    (dict(noise_std=-1.0), "noise_std"), (dict(library="cubic"), "library"),
+    (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
+    (dict(window=0.0), "window")])
+def test_identification_settings_name_bad_values(kw, match):
+    with pytest.raises(ParameterError, match=match):
+        idf.ESTIMATION_DEFAULTS["single_stage"].with_(**kw)
+
+
+def test_with_marks_only_changed_values_and_none_means_default():
+    base = idf.ESTIMATION_DEFAULTS["single_stage"]
+    same = idf.estimation_settings("single_stage", gamma=None, method=None)
+    assert same == base and same.reason("gamma") == base.reason("gamma")
+    s = idf.estimation_settings("single_stage", gamma=30.0, method="stls")
+    assert s.gamma == 30.0 and s.reason("gamma") == "changed here from the default"
+    assert s.reason("method") == base.reason("method")          # unchanged value, same reason
+    assert base.gamma == 15.0                                     # the defaults stay frozen
+    with pytest.raises(ParameterError, match="system"):
+        idf.estimation_settings("three_stage")
+
+
+def test_add_noise_is_seeded_and_scaled():
+    s = idf.ESTIMATION_DEFAULTS["single_stage"]
+    x = np.zeros((20000, 3))
+    a, b = s.add_noise(x, 4), s.add_noise(x, 4)
+    assert np.array_equal(a, b) and not np.array_equal(a, s.add_noise(x, 5))
+    assert a.std() == pytest.approx(s.noise_std, rel=0.02)
+    assert np.array_equal(s.with_(noise_std=0.0).add_noise(x, 4), x)
+
+
+def _recovered(fit, system):
+    cmp = compare_models(fit.model, get_system(system).true_model(PVParams()), rtol=0.02)
+    return set(cmp.status) == {"match"}
+
+
+@pytest.mark.parametrize("system", ["single_stage", "two_stage"])
+def test_estimation_defaults_recover_the_plant_from_noisy_data(system):
+    """Noise std 0.1 on every state: the estimation set-up recovers every entry of the
+    plant's Xi within 2 %, with no spurious term, on each of three seeds."""
+    for seed in (0, 1, 2):
+        fit, _ = idf.identify_system(system, seed=seed)
+        assert _recovered(fit, system), (system, seed)
+
+
+def test_two_stage_noisy_needs_the_stronger_excitation():
+    """With simulate.Excitation's defaults the same noisy identification fails on most
+    of these seeds; and the duty dither alone hardly moves d (the boost loop cancels it),
+    while the Vpv excitation does."""
+    from pvdse_helpers.simulate import identification_run
+
+    base = idf.ESTIMATION_DEFAULTS["two_stage"]
+    weak = base.with_(excitation=())
+    fails = sum(not _recovered(idf.identify_system("two_stage", weak, seed=s)[0], "two_stage")
+                for s in (0, 1, 2, 3))
+    assert fails >= 2
+    d_std = {}
+    for label, exc in (("default", ()), ("duty x5", (("duty", 1e-2),)),
+                       ("Vpv x3", (("pv_voltage", 0.03),))):
+        r = identification_run("two_stage", excitation=base.with_(excitation=exc).excitation_for(0))
+        d_std[label] = r.u[:, -1].std()
+    assert d_std["duty x5"] < 1.5 * d_std["default"]        # 5 times the dither, barely more d
+    assert d_std["Vpv x3"] > 2 * d_std["default"]
