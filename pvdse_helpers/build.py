@@ -545,8 +545,11 @@ def run_jupyter_book(staging: Path, out: Path, log: Path, strict=False):
     text = log.read_text(errors="replace")
     warnings = [ln for ln in text.splitlines() if "WARNING" in ln or "ERROR" in ln]
     if proc.returncode != 0:
-        tail = "\n".join(text.strip().splitlines()[-15:])
-        raise BuildError(f"jupyter-book build failed (log: {log}):\n{tail}")
+        lines = text.strip().splitlines()
+        causes = [ln for ln in lines if any(k in ln for k in (
+            "Extension error", "Exception occurred", "Error:", "ERROR", "error:"))][:8]
+        raise BuildError(f"jupyter-book build failed (log: {log}):\n"
+                         + "\n".join(causes or lines[-15:]))
     return warnings
 
 

@@ -45,11 +45,8 @@ def tiny_book(tmp_path):
 
     book = tmp_path / "book"
     nbs = tmp_path / "notebooks"
-    book.mkdir()
+    shutil.copytree(ROOT / "book", book, ignore=shutil.ignore_patterns("_build", "__pycache__"))
     nbs.mkdir()
-    for name in ("_config.yml", "references.bib", "reproduction.md"):
-        shutil.copy(ROOT / "book" / name, book / name)
-    shutil.copytree(ROOT / "book" / "_static", book / "_static")
     (book / "intro.md").write_text("# Tiny book\n\nHello $a = b$ {cite}`brunton2016discovering`."
                                    "\n\n```{bibliography}\n```\n")
     (book / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n- file: 01_models\n")

@@ -200,3 +200,15 @@ def test_reproduction_page_lists_every_claim(real_book):
     for claim in load_ledger():
         assert claim["id"] in page, claim["id"]
     assert re.search(r"\d+ claims:", page)
+
+
+def test_only_executes_the_named_chapters(tiny_book):
+    P = tiny_book
+    write_tiny_notebook(P.notebooks / "02_identification.ipynb")
+    (P.book / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n"
+                                     "- file: 01_models\n- file: 02_identification\n")
+    res = B.build(P, fast=True, only=["02_identification"], progress=False)
+    assert [r.name for r in res.runs] == ["02_identification"]
+    assert any("01_models has no executed copy" in w for w in res.warnings)
+    assert (P.html / "02_identification.html").exists()
+    assert not (P.html / "01_models.html").exists()
