@@ -250,3 +250,27 @@ def test_bad_scenario_input_is_named(grid):
         mg.LocalIdentification(gamma=0.0)
     with pytest.raises(ValueError, match="engine"):
         mg.LocalFilter(engine="kalman")
+
+
+def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid):
+    """Chapter 08's identification: the estimation set-up of pvdse_helpers.identify
+    (noise std 0.1 on every state, its excitation, the d*dc library for two-stage units).
+    Every unit keeps every physical term within 2 %; noise may leave at most one
+    spurious DC-link power term per unit."""
+    from pvdse_helpers.identify import ESTIMATION_DEFAULTS as D
+
+    s = D["two_stage"]
+    ident = mg.LocalIdentification(window=s.window, settle=s.settle, gamma=s.gamma, method=s.method,
+                                   noise=s.noise_std, libraries={k: v.library for k, v in D.items()},
+                                   savgol_window=s.savgol_window, savgol_order=s.savgol_order)
+    models = mg.identify_units(grid, ident, excitation_base=s.excitation_for(0), progress=False)
+    cmp = models.compare(grid.params)
+    assert (cmp.missing == 0).all() and (cmp.off == 0).all(), cmp
+    assert (cmp.spurious <= 1).all(), cmp
+    from pvdse_helpers.identify import compare_models
+
+    for i, name in enumerate(models.names):
+        kind = grid.feeder.units[i].kind
+        c = compare_models(models.model(name), get_system(kind).true_model(grid.params[i]))
+        spur = c[c.status == "spurious"].feature
+        assert all(f.endswith("/Vdc") for f in spur), (name, list(spur))   # DC-link power terms only
