@@ -491,7 +491,8 @@ def _fmt(v) -> str:
     return "" if v is None else str(v)
 
 
-SYMBOLS = {"reproduced": "✅", "differs": "⚠️", "not-reproduced-yet": "⏳"}
+# symbols found in the common text fonts (DejaVu), so they render without emoji fonts
+SYMBOLS = {"reproduced": "✓", "differs": "⚠", "not-reproduced-yet": "○"}
 
 
 def _cell(text) -> str:
