@@ -861,65 +861,125 @@ class Microgrid:
 
 
 # ----------------------------------------------------------------------------- local DSE
-DEFAULT_LIBRARIES = {"single_stage": "linear+rational", "two_stage": "linear+rational+d"}
+#: the identification settings every unit shares (fields of
+#: pvdse_helpers.identify.IdentificationSettings, by this module's name for them)
+SHARED_SETTINGS = {"window": "window", "settle": "settle", "noise": "noise_std",
+                   "gamma": "gamma", "method": "method", "savgol_window": "savgol_window",
+                   "savgol_order": "savgol_order", "excitation": "excitation"}
 
 
 @dataclass(frozen=True)
 class LocalIdentification:
     """How each unit identifies its own model from its own local data.
 
+    Every field left at ``None`` takes its value from the project's one identification
+    set-up, :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS` (through
+    :func:`pvdse_helpers.identify.estimation_settings`; the reason of each value is
+    there and in chapter 02's settings table), so the microgrid's units identify the
+    way the single-unit estimation chapters do. :meth:`from_settings` builds one from
+    a pair of :class:`~pvdse_helpers.identify.IdentificationSettings`.
+
     Attributes
     ----------
     window : float
-        Length of the excited identification window [s]; the paper's 0.5 s (Sec. III-3).
+        Length of the excited identification window [s], in [0.01, 10].
     settle : float
-        Excited time before the window [s], dropped so the window holds the excited,
-        settled loop. 0.2 s chosen here: several times the slowest closed-loop mode.
+        Excited time dropped before the window [s], in [0, 10].
     noise : float
-        Standard deviation of the sensor noise on the identification data [A, V]. The
-        paper gives none: 0 chosen here (the data are smoothed all the same), because
-        from this 0.5 s window the two-stage units' support breaks down already at a few
-        milliamperes (the nearly constant duty cycle is collinear with the constant
-        input w0; see the chapter's noise table and chapter 02).
+        Standard deviation of the white sensor noise added to every state of the
+        identification window [A, V], in [0, 10].
     gamma : float
-        Sparsity factor of Algorithm 1. 15 (the paper's Table 2) rather than 8 (Table
-        1): at gamma = 8 the relative threshold removes the ``1/L`` input terms
+        Sparsity factor of Algorithm 1, in [1, 1000]. The default 15 (Table 2), not 8:
+        at gamma = 8 the relative threshold removes the ``1/L`` input terms
         (38.17 < 377/8), which would make every unit's model blind to its bus voltage,
         the very input through which the microgrid's events act.
-    method : str
-        ``"stls"`` (re-fitted, chosen here: it recovers the exact support on these
-        data) or ``"single"`` (Algorithm 1 as printed).
+    method : {"single", "stls"}
+        Algorithm 1 as printed, or re-fitted on its support.
     libraries : dict
-        Library name per kind (pvdse_helpers.identify.LIBRARIES): linear + the DC-link
-        rational terms, plus the duty-cycle products for the two-stage units.
+        Library name per kind (pvdse_helpers.identify.LIBRARIES).
     savgol_window, savgol_order : int
-        Savitzky-Golay smoothing (the paper's); identify's defaults.
+        Savitzky-Golay smoothing (the paper's filter) [samples], [1].
+    excitation : tuple of (str, float)
+        Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
+        defaults (as in ``IdentificationSettings.excitation``).
     seed : int
-        Seed of the excitation and of the sensor noise.
+        Seed of the excitation and of the sensor noise, >= 0.
+
+    Examples
+    --------
+    >>> from pvdse_helpers.identify import ESTIMATION_DEFAULTS
+    >>> s = LocalIdentification()
+    >>> (s.noise, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].noise_std,
+    ...     ESTIMATION_DEFAULTS["two_stage"].gamma, ESTIMATION_DEFAULTS["two_stage"].savgol_window)
+    True
     """
 
-    window: float = 0.5
-    settle: float = 0.2
-    noise: float = 0.0
-    gamma: float = 15.0
-    method: str = "stls"
-    libraries: dict = field(default_factory=lambda: dict(DEFAULT_LIBRARIES))
-    savgol_window: int = 21
-    savgol_order: int = 3
+    window: float = None
+    settle: float = None
+    noise: float = None
+    gamma: float = None
+    method: str = None
+    libraries: dict = None
+    savgol_window: int = None
+    savgol_order: int = None
+    excitation: tuple = None
     seed: int = 0
 
     def __post_init__(self):
+        from .identify import estimation_settings
         from .validation import check
 
+        base = {k: estimation_settings(k) for k in KINDS}
+        for name, field_ in SHARED_SETTINGS.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, _shared(base, field_))
+        if self.libraries is None:
+            object.__setattr__(self, "libraries", {k: s.library for k, s in base.items()})
         check("window", self.window, low=0.01, high=10)
         check("settle", self.settle, low=0, high=10)
         check("noise", self.noise, low=0, high=10)
         check("gamma", self.gamma, low=1, high=1e3)
         check("method", self.method, choices=("single", "stls"))
+        check("savgol_window", self.savgol_window, low=3, high=2001, odd=True)
+        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
         check("seed", self.seed, low=0, integer=True)
         for k in KINDS:
             if k not in self.libraries:
                 raise ValueError(f"libraries must name a library for {k!r}")
+        self.excitation_base()            # simulate.Excitation validates every value by name
+
+    @classmethod
+    def from_settings(cls, settings: dict, seed=0) -> "LocalIdentification":
+        """The local set-up from one :class:`IdentificationSettings` per kind.
+
+        Parameters
+        ----------
+        settings : dict
+            ``{"single_stage": ..., "two_stage": ...}``, e.g. from
+            :func:`pvdse_helpers.identify.estimation_settings`. The two may differ in
+            their library only: every unit shares one identification run.
+        seed : int
+        """
+        missing = [k for k in KINDS if k not in settings]
+        if missing:
+            raise ValueError(f"settings must hold one IdentificationSettings per kind; missing {missing}")
+        shared = {name: _shared(settings, f) for name, f in SHARED_SETTINGS.items()}
+        return cls(**shared, libraries={k: settings[k].library for k in KINDS}, seed=seed)
+
+    def excitation_base(self):
+        """The :class:`pvdse_helpers.simulate.Excitation` every unit's dither starts from."""
+        from .simulate import Excitation
+
+        return Excitation(**dict(self.excitation), seed=int(self.seed))
+
+
+def _shared(settings, field_):
+    """The one value of ``field_`` that every kind's settings share (else a clear error)."""
+    values = {k: getattr(s, field_) for k, s in settings.items()}
+    if len(set(values.values())) != 1:
+        raise ValueError(f"the microgrid's units share one identification setting {field_!r}, "
+                         f"but the settings of the two kinds differ in it: {values}")
+    return next(iter(values.values()))
 
 
 @dataclass
@@ -970,7 +1030,7 @@ def euler_residual_cov(model, x, u, dt):
     return np.cov(r, rowvar=False)
 
 
-def identify_units(microgrid: "Microgrid", settings: LocalIdentification = LocalIdentification(),
+def identify_units(microgrid: "Microgrid", settings: LocalIdentification = None,
                    dt=1e-4, excitation_base=None, progress=True) -> LocalModels:
     """Identify every unit's model from its own excited window of local data.
 
@@ -978,6 +1038,17 @@ def identify_units(microgrid: "Microgrid", settings: LocalIdentification = Local
     perturbed, no events) gives each unit its own states, applied inputs and terminal
     (bus) voltage; each unit then runs :func:`pvdse_helpers.identify.identify` on its own
     data only.
+
+    Parameters
+    ----------
+    microgrid : Microgrid
+    settings : LocalIdentification
+        Default: the estimation set-up (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`).
+    dt : float
+        Sample time [s].
+    excitation_base : simulate.Excitation, optional
+        Overrides ``settings.excitation_base()``.
+    progress : bool
     """
     import warnings
 
@@ -985,8 +1056,10 @@ def identify_units(microgrid: "Microgrid", settings: LocalIdentification = Local
 
     from .identify import identify
 
+    settings = LocalIdentification() if settings is None else settings
     t_end = settings.settle + settings.window
-    exc = Excitation.identification(microgrid, t_end, base=excitation_base, seed=settings.seed)
+    base = settings.excitation_base() if excitation_base is None else excitation_base
+    exc = Excitation.identification(microgrid, t_end, base=base, seed=settings.seed)
     run = microgrid.simulate(t_end, dt=dt, events=NO_EVENTS, excitation=exc, progress=False)
     w = run.window(settings.settle, t_end + dt)
     rng = np.random.default_rng(settings.seed + 1000)

@@ -204,15 +204,46 @@ def test_sag_reaches_every_bus(both_events):
 
 @pytest.fixture(scope="module")
 def local(grid):
+    """Every unit's model with the default set-up: the estimation chapters' one."""
     return mg.identify_units(grid, progress=False)
 
 
-def test_single_stage_units_identify_their_exact_support(local):
-    cmp = local.compare()
-    single = cmp[cmp.kind == "single-stage"]
-    assert len(single) == 3
-    assert (single.missing == 0).all() and (single.spurious == 0).all()
-    assert (single["max rel. error"] < 0.02).all()
+def test_local_identification_defaults_are_the_estimation_set_up():
+    from pvdse_helpers.identify import ESTIMATION_DEFAULTS as D, estimation_settings
+
+    s = mg.LocalIdentification()
+    for kind in mg.KINDS:
+        for name, f in mg.SHARED_SETTINGS.items():
+            assert getattr(s, name) == getattr(D[kind], f), name
+        assert s.libraries[kind] == D[kind].library
+    # the chapter's route gives the same object, and a change reaches every unit
+    assert mg.LocalIdentification.from_settings({k: estimation_settings(k) for k in mg.KINDS}) == s
+    s30 = mg.LocalIdentification.from_settings({k: estimation_settings(k, gamma=30.0) for k in mg.KINDS},
+                                               seed=3)
+    assert (s30.gamma, s30.seed, s30.noise) == (30.0, 3, s.noise)
+    assert s30.excitation_base().seed == 3 and s30.excitation_base().vc_dither == dict(s.excitation)["vc_dither"]
+
+
+def test_local_identification_rejects_settings_the_units_cannot_share():
+    from pvdse_helpers.identify import estimation_settings
+
+    with pytest.raises(ValueError, match="'gamma'.*differ"):
+        mg.LocalIdentification.from_settings({"single_stage": estimation_settings("single_stage", gamma=30.0),
+                                              "two_stage": estimation_settings("two_stage")})
+    with pytest.raises(ValueError, match="missing"):
+        mg.LocalIdentification.from_settings({"single_stage": estimation_settings("single_stage")})
+    with pytest.raises(ValueError, match="savgol_window"):
+        mg.LocalIdentification(savgol_window=20)
+
+
+def test_units_identify_their_exact_model_from_noise_free_data(grid):
+    """Without sensor noise every unit, either kind, finds its plant's exact support;
+    the coefficients are within 0.1 % (the Savitzky-Golay window differentiates the
+    excitation band to 0.08 %: identify.ESTIMATION_DEFAULTS)."""
+    cmp = mg.identify_units(grid, mg.LocalIdentification(noise=0.0), progress=False).compare(grid.params)
+    assert len(cmp) == 7
+    assert (cmp.missing == 0).all() and (cmp.spurious == 0).all() and (cmp.off == 0).all(), cmp
+    assert (cmp["max rel. error"] < 1e-3).all(), cmp
 
 
 @pytest.mark.parametrize("which", ["failure", "sag"])
@@ -252,25 +283,19 @@ def test_bad_scenario_input_is_named(grid):
         mg.LocalFilter(engine="kalman")
 
 
-def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid):
-    """Chapter 08's identification: the estimation set-up of pvdse_helpers.identify
-    (noise std 0.1 on every state, its excitation, the d*dc library for two-stage units).
-    Every unit keeps every physical term within 2 %; noise may leave at most one
-    spurious DC-link power term per unit."""
-    from pvdse_helpers.identify import ESTIMATION_DEFAULTS as D
-
-    s = D["two_stage"]
-    ident = mg.LocalIdentification(window=s.window, settle=s.settle, gamma=s.gamma, method=s.method,
-                                   noise=s.noise_std, libraries={k: v.library for k, v in D.items()},
-                                   savgol_window=s.savgol_window, savgol_order=s.savgol_order)
-    models = mg.identify_units(grid, ident, excitation_base=s.excitation_for(0), progress=False)
-    cmp = models.compare(grid.params)
-    assert (cmp.missing == 0).all() and (cmp.off == 0).all(), cmp
-    assert (cmp.spurious <= 1).all(), cmp
+def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid, local):
+    """Chapter 08's identification, the default: the estimation set-up of
+    pvdse_helpers.identify (noise std 0.1 on every state, its excitation, the d*dc
+    library for two-stage units). Every unit keeps every physical term within 2 %;
+    noise may leave at most one spurious DC-link power term per unit."""
     from pvdse_helpers.identify import compare_models
 
-    for i, name in enumerate(models.names):
+    assert local.settings == mg.LocalIdentification() and local.settings.noise > 0
+    cmp = local.compare(grid.params)
+    assert (cmp.missing == 0).all() and (cmp.off == 0).all(), cmp
+    assert (cmp.spurious <= 1).all(), cmp
+    for i, name in enumerate(local.names):
         kind = grid.feeder.units[i].kind
-        c = compare_models(models.model(name), get_system(kind).true_model(grid.params[i]))
+        c = compare_models(local.model(name), get_system(kind).true_model(grid.params[i]))
         spur = c[c.status == "spurious"].feature
         assert all(f.endswith("/Vdc") for f in spur), (name, list(spur))   # DC-link power terms only
