@@ -55,7 +55,8 @@ __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
     "build_library", "identify", "threshold_relative", "constant_columns",
     "compare_models", "gamma_sweep", "paper_label", "condition_number", "label_feature",
-    "paper_entries", "compare_with_paper", "paper_layout", "conditioning_table", "ledger_layout",
+    "paper_entries", "compare_with_paper", "paper_summary", "paper_noise_sweep", "paper_layout",
+    "conditioning_table", "ledger_layout",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
     "settings_table", "identify_system",
 ]
@@ -1168,7 +1169,112 @@ def compare_with_paper(fit, ledger, table):
     return pd.DataFrame(rows)
 
 
-def paper_layout(fit, ledger=None, table=None, digits=5):
+def paper_summary(fit, ledger, table, reference=None):
+    """Counts of agreement between an identification and the paper's Table 1 or 2.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+        The identification at the table's gamma.
+    ledger : list of dict
+    table : {"table1", "table2"}
+    reference : FeatureModel, optional
+        The exact plant; terms kept here that neither the paper prints nor the plant
+        has are counted as ``spurious``. Without it, every kept term the paper does not
+        print counts as spurious.
+
+    Returns
+    -------
+    dict
+        ``kept_match`` (printed kept entries within their tolerance), ``kept_off``
+        (kept here too but outside the tolerance), ``missing`` (kept by the paper,
+        removed here), ``grey_removed`` (grey entries removed here too), ``grey_kept``
+        (grey entries kept here), ``spurious`` (terms kept here where the paper prints
+        0 and the plant has none), ``agree`` and ``entries`` (printed entries in
+        agreement, and in all).
+    """
+    c = compare_with_paper(fit, ledger, table)
+    kept, grey = c[c.paper_kept], c[~c.paper_kept]
+    printed = {(r.feature, r.state) for r in c.itertuples()}
+    states = fit.model.state_names
+    names = fit.features.names
+    spurious = 0
+    for i, j in zip(*np.nonzero(fit.model.xi)):
+        key = (names[i], states[j])
+        if key in printed:
+            continue
+        if reference is None or reference.coefficient(*key) == 0:
+            spurious += 1
+    return dict(kept_match=int(kept.agree.sum()), kept_off=int((kept.kept & ~kept.agree).sum()),
+                missing=int((~kept.kept).sum()), grey_removed=int(grey.agree.sum()),
+                grey_kept=int((~grey.agree).sum()), spurious=spurious,
+                agree=int(c.agree.sum()), entries=len(c))
+
+
+def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_levels, ledger,
+                      tables=(("table1", 8.0), ("table2", 15.0)), reference=None,
+                      progress=True, **kwargs):
+    """How the agreement with Tables 1 and 2 depends on the identification noise level.
+
+    The same noise draw is scaled to each level, so the levels differ only in size.
+
+    Parameters
+    ----------
+    x : ndarray, shape (m, n)
+        Noise-free states [A, V].
+    u : ndarray, shape (m, d)
+        Inputs.
+    dt : float
+        Sample time [s].
+    state_names, input_names : sequence of str
+    unit_noise : ndarray, shape (m, n)
+        Standard normal draw; level ``s`` adds ``s * unit_noise`` [A or V].
+    noise_levels : sequence of float
+        Standard deviations [A or V], each >= 0.
+    ledger : list of dict
+    tables : sequence of (table, gamma)
+        Which tables, each at its gamma.
+    reference : FeatureModel, optional
+        Passed to :func:`paper_summary`.
+    progress : bool
+        Show a tqdm bar.
+    **kwargs
+        Passed to :func:`identify` (library, method, smoothing, ...).
+
+    Returns
+    -------
+    summary : pandas.DataFrame
+        One row per (noise level, table) with the counts of :func:`paper_summary`.
+    agree : pandas.DataFrame of bool
+        Rows: claim ids of every printed entry; columns: noise levels; True where the
+        entry agrees with the paper at that level.
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    x = np.asarray(x, dtype=float)
+    unit_noise = np.asarray(unit_noise, dtype=float)
+    if unit_noise.shape != x.shape:
+        raise ParameterError(f"parameter 'unit_noise' must have the shape of x {x.shape}, "
+                             f"got {unit_noise.shape}")
+    levels = [check(f"noise_levels[{i}]", v, low=0) for i, v in enumerate(noise_levels)]
+    rows, agree = [], {}
+    for sd in tqdm(levels, desc="noise sweep", disable=not progress):
+        col = {}
+        for table, gamma in tables:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                fit = identify(x + sd * unit_noise, u, dt, state_names, input_names,
+                               gamma=gamma, **kwargs)
+            rows.append(dict(noise_std=sd, table=table, gamma=gamma,
+                             **paper_summary(fit, ledger, table, reference)))
+            c = compare_with_paper(fit, ledger, table)
+            col.update(zip(c.id, c.agree))
+        agree[sd] = pd.Series(col)
+    return pd.DataFrame(rows), pd.DataFrame(agree)
+
+
+def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
     """Xi in the paper's layout: rows x1..x7, u1..u6, x3x5/x7 (and x4x6/x7), cols dx1..dx7.
 
     A kept entry shows its value; an entry removed by the threshold shows its
@@ -1176,6 +1282,21 @@ def paper_layout(fit, ledger=None, table=None, digits=5):
     where the paper prints an entry or the physical model has one, when ``ledger`` is
     given; elsewhere where ``|lstsq| >= max/(10 gamma)``). Features outside the
     paper's rows that the identification keeps are listed in extra rows.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+    ledger : list of dict, optional
+        The claims ledger; with ``table``, marks the paper's printed entries.
+    table : {"table1", "table2"}, optional
+    digits : int
+        Significant digits of the values.
+    with_paper : bool
+        Put the paper's entry beside each value, ``value [paper]`` (``[0]`` where the
+        paper prints 0, ``[–]`` in the row of ``Ioq*Voq/Vdc``, a plant term the paper's
+        table has no row for), and end every cell that disagrees with the paper with
+        ``✗`` (a kept entry outside its tolerance or removed here, a grey entry kept
+        here, a term kept where the paper prints 0). Needs ``ledger`` and ``table``.
 
     Returns
     -------
@@ -1187,12 +1308,18 @@ def paper_layout(fit, ledger=None, table=None, digits=5):
     names = list(fit.features.names)
     gamma = fit.settings["gamma"]
     printed = set()
+    paper = {}
     if ledger is not None and table is not None:
-        printed = {(label_feature(r, states, inputs), states[int(c.lstrip('dx')) - 1])
-                   for _, r, c, _ in paper_entries(ledger, table)}
+        for _, r, c, claim in paper_entries(ledger, table):
+            key = (label_feature(r, states, inputs), states[int(c.lstrip('dx')) - 1])
+            printed.add(key)
+            paper[key] = claim
+    elif with_paper:
+        raise ParameterError("paper_layout: with_paper=True needs the ledger and the table")
     rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
     rows = list(states) + list(inputs) + rat
     extra = [f for f in names if f not in rows and fit.model.support[names.index(f)].any()]
+    paper_rows = {f for f, _ in printed}
     mu = np.max(np.abs(fit.xi_lstsq), axis=0)
     cells = []
     for f in rows + extra:
@@ -1204,11 +1331,28 @@ def paper_layout(fit, ledger=None, table=None, digits=5):
             i = names.index(f)
             v, pre = fit.model.xi[i, h], fit.xi_lstsq[i, h]
             if v != 0:
-                line.append(f"{v:.{digits}g}")
+                cell = f"{v:.{digits}g}"
             elif (f, s) in printed or (not printed and abs(pre) >= mu[h] / (10 * gamma)):
-                line.append(f"({pre:.{digits - 1}g}) → 0")
+                cell = f"({pre:.{digits - 1}g}) → 0"
             else:
-                line.append("0")
+                cell = "0"
+            if with_paper:
+                claim = paper.get((f, s))
+                if claim is None and f in rat and f not in paper_rows:
+                    cell += " [–]"          # a plant term the paper's table has no row for
+                elif claim is None:
+                    cell += " [0]" + (" ✗" if v != 0 else "")
+                else:
+                    pv = claim["paper_value"]
+                    if claim.get("kept", True):
+                        tol = claim["compare"].get("tol", 0.02)
+                        ok = v != 0 and abs(v - pv) <= tol * abs(pv)
+                        cell += f" [{pv:g}]"
+                    else:
+                        ok = v == 0
+                        cell += f" [({pv:g}) → 0]"
+                    cell += "" if ok else " ✗"
+            line.append(cell)
         cells.append(line)
     index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows + extra]
     return pd.DataFrame(cells, index=index, columns=[f"dx{h + 1}" for h in range(len(states))])

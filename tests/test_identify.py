@@ -501,3 +501,65 @@ def test_two_stage_noisy_needs_the_stronger_excitation():
         d_std[label] = r.u[:, -1].std()
     assert d_std["duty x5"] < 1.5 * d_std["default"]        # 5 times the dither, barely more d
     assert d_std["Vpv x3"] > 2 * d_std["default"]
+
+
+def test_paper_summary_and_layout_with_paper_values(single):
+    """Exact data: every printed entry agrees and nothing is marked; a perturbed Xi is
+    counted and marked where it disagrees."""
+    from dataclasses import replace
+
+    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.identify import FeatureModel, paper_layout, paper_summary
+
+    x, u, xd, s = single
+    ledger = load_ledger()
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, derivative="exact", xdot=xd)
+    true = s.true_model(PVParams())
+    summ = paper_summary(fit, ledger, "table1", reference=true)
+    n1 = len([c for c in ledger if c["id"].startswith("table1.")])
+    assert summ["agree"] == summ["entries"] == n1
+    assert summ["missing"] == summ["kept_off"] == summ["grey_kept"] == summ["spurious"] == 0
+    lay = paper_layout(fit, ledger, "table1", with_paper=True)
+    assert lay.loc["x1  I1d", "dx1"].endswith("[-133.58]")
+    assert lay.loc["x5  Vod", "dx1"].endswith("[(-38.17) → 0]")
+    assert not lay.apply(lambda col: col.str.contains("✗")).any().any()
+    assert lay.loc["x4x6/x7  Ioq*Voq/Vdc", "dx7"].endswith("[–]")
+    # perturb: drop R/L in dI1d/dt, keep a spurious I1q term in dVod/dt, 5 % off on 1/Cdc
+    xi = fit.model.xi.copy()
+    names = list(fit.features.names)
+    xi[names.index("I1d"), 0] = 0.0
+    xi[names.index("I1q"), 4] = 99.0
+    xi[names.index("Ipv"), 6] *= 1.05
+    bad = replace(fit, model=FeatureModel(fit.features, xi))
+    summ = paper_summary(bad, ledger, "table1", reference=true)
+    assert (summ["missing"], summ["kept_off"], summ["spurious"]) == (1, 1, 1)
+    assert summ["agree"] == n1 - 2
+    lay = paper_layout(bad, ledger, "table1", with_paper=True)
+    assert lay.loc["x1  I1d", "dx1"].endswith("✗")
+    assert lay.loc["x2  I1q", "dx5"] == "99 [0] ✗"
+    assert lay.loc["u6  Ipv", "dx7"].endswith("[166.66] ✗")
+    with pytest.raises(ParameterError, match="with_paper"):
+        paper_layout(fit, with_paper=True)
+
+
+def test_paper_noise_sweep_scales_one_draw(single):
+    """Level 0 reproduces the exact-data agreement; the per-entry table has every
+    printed entry; a wrong noise shape is refused before any fit."""
+    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.identify import paper_noise_sweep
+
+    x, u, xd, s = single
+    ledger = load_ledger()
+    unit = np.random.default_rng(3).standard_normal(x.shape)
+    summ, agree = paper_noise_sweep(x, u, DT, s.states, s.inputs, unit, [0.0, 5.0], ledger,
+                                    progress=False, derivative="exact", xdot=xd)
+    n = len([c for c in ledger if c["id"].split(".")[0] in ("table1", "table2")])
+    assert agree.shape == (n, 2)
+    at0 = summ[summ.noise_std == 0.0]
+    assert (at0.agree == at0.entries).all()
+    assert agree[0.0].all()
+    # exact derivatives with noisy regressors: large noise must break some entries
+    assert not agree[5.0].all()
+    assert summ[summ.noise_std == 5.0].agree.sum() == agree[5.0].sum()
+    with pytest.raises(ParameterError, match="unit_noise"):
+        paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, progress=False)
