@@ -892,8 +892,9 @@ _COMMON_REASONS = (
     ("savgol_window", "chosen here: 5.1 ms at dt = 1e-4 s, which differentiates the excitation "
                       "band (2-50 Hz) to 0.08 % (simulate.Excitation)"),
     ("savgol_order", "chosen here: cubic, the usual Savitzky-Golay order for derivatives"),
-    ("noise_std", "the paper's only noise level: its measurement covariance 1e-2 "
-                  "(Section V-A), applied here to every state sensor of the identification phase"),
+    ("noise_std", "chosen here: the paper gives no identification noise level; 0.1 is the std "
+                  "of its estimation-phase measurement noise (covariance 1e-2, Section V-A), "
+                  "applied here to every state sensor of the identification phase"),
     ("excitation", _EXCITATION_REASON),
     ("window", "the paper, Section III-4: 0.5 s at 1e-4 s"),
     ("settle", "chosen here: the excitation switches on at t = 0 and its transient has died by 0.2 s"),
