@@ -1227,7 +1227,10 @@ def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_curre
     paper's figures show. Windows: ``[burn, t_event)`` and ``[t_event, t_end]``. The
     current error is NaN (undefined) where the unit's mean current norm is below
     ``min_current`` [A], i.e. after its own trip. ``skip`` [s] leaves the first part of
-    the after-window out (the transient right after the event).
+    the after-window out (the transient right after the event, e.g.
+    :func:`settling_time`); it is then shown on its own, as the largest per-step
+    relative error of the currents over ``[t_event, t_event + skip)``, at the steps
+    whose current norm is at least ``min_current`` (``("transient", "currents, peak")``).
     """
     import pandas as pd
 
@@ -1247,22 +1250,69 @@ def error_table(run: MicrogridRun, estimates: dict, t_event, burn=0.1, min_curre
             carries = np.mean(np.linalg.norm(xc, axis=1)) >= min_current
             row += [mean_relative_norm(x[w], est.x[w]),
                     mean_relative_norm(xc, est.x[w][:, ci]) if carries else float("nan")]
+        if skip > 0:
+            w = run.window(t_event, t_event + skip)
+            norm = np.linalg.norm(x[w][:, ci], axis=1)
+            on = norm >= min_current          # steps where a relative error is defined
+            rel = np.linalg.norm(x[w][:, ci] - est.x[w][:, ci], axis=1)[on] / norm[on]
+            row.append(float(np.max(rel)) if len(rel) else float("nan"))
         rows.append(row)
-    cols = pd.MultiIndex.from_tuples([("", "kind")] + [(win, d) for win in ("before", "after")
-                                                       for d in ("all states", "currents")])
+    cols = [("", "kind")] + [(win, d) for win in ("before", "after") for d in ("all states", "currents")]
+    cols = pd.MultiIndex.from_tuples(cols + ([("transient", "currents, peak")] if skip > 0 else []))
     df = pd.DataFrame([r[1:] for r in rows], index=[r[0] for r in rows], columns=cols)
     df.index.name = "unit"
     return df
 
 
-def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01, level=0.95):
+def settling_time(microgrid: "Microgrid", V_grids=None, band=0.02) -> float:
+    """Settling time [s] of the slowest closed-loop mode of any unit, ``-ln(band) / |Re lambda|``.
+
+    The events are steps; the plant has settled, up to ``band`` of the step, once its
+    slowest closed-loop mode (plant plus controllers, linearised at each unit's
+    operating point) has decayed to ``band``. This is the time the filters are given
+    to be consistent again after an event (chapter 08): until then the states carry
+    the transient whose second derivatives the Euler transition misses.
+
+    Parameters
+    ----------
+    microgrid : Microgrid
+    V_grids : sequence of float, optional
+        Grid voltages [V] to linearise at (default: the feeder's, i.e. before any sag);
+        the worst is taken.
+    band : float
+        Fraction of the step left, in (0, 1); 0.02 (the usual 2 % settling time).
+    """
+    from .validation import check
+
+    check("band", band, low=0, high=1, low_open=True, high_open=True)
+    V_grids = (microgrid.feeder.V_grid,) if V_grids is None else tuple(V_grids)
+    slowest = -np.inf
+    for i, u in enumerate(microgrid.units):
+        op = microgrid.operating_points[i]
+        for V in V_grids:
+            f = check("V_grids", V, low=0, low_open=True) / microgrid.feeder.V_grid
+            ev = control.closed_loop_eigenvalues(u.kind, microgrid.params[i],
+                                                 op.with_(Vgd=f * op.Vgd, Vgq=f * op.Vgq),
+                                                 microgrid.controllers[i])
+            slowest = max(slowest, float(ev.real.max()))
+    if not slowest < 0:
+        raise ValueError(f"a unit's closed loop is not stable (largest real part {slowest:.3g} 1/s): "
+                         "no settling time")
+    return float(-np.log(band) / -slowest)
+
+
+def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01, level=0.95,
+                 t_settle=None):
     """NEES consistency of every unit's filter before and after an event.
 
     For a consistent filter the NEES of each step is chi-square with ``n`` degrees of
     freedom. Reported per unit: the mean NEES before the event and after it, the
     fraction of steps above the upper ``level`` bound before and after, and the
     *recovery time*: how long after the event the NEES, averaged over ``avg`` seconds,
-    stays above that upper bound for the last time (0 if it never leaves it).
+    stays above that upper bound for the last time (0 if it never leaves it). With
+    ``t_settle`` [s] (e.g. :func:`settling_time`), a column ``recovered in time`` says
+    whether the recovery time is at most ``t_settle``: the filter is consistent again
+    once the plant's own transient has settled.
     """
     import pandas as pd
 
@@ -1281,9 +1331,12 @@ def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01
         rows.append((name, n, hi, float(np.mean(est.nees[wb])), float(np.mean(est.nees[wa])),
                      float(np.mean(est.nees[wb] > hi)), float(np.mean(est.nees[wa] > hi)),
                      float(rec)))
-    return pd.DataFrame(rows, columns=["unit", "n", "upper bound", "mean NEES before",
-                                       "mean NEES after", "above bound before",
-                                       "above bound after", "recovery time [s]"]).set_index("unit")
+    df = pd.DataFrame(rows, columns=["unit", "n", "upper bound", "mean NEES before",
+                                     "mean NEES after", "above bound before",
+                                     "above bound after", "recovery time [s]"]).set_index("unit")
+    if t_settle is not None:
+        df["recovered in time"] = df["recovery time [s]"] <= float(t_settle)
+    return df
 
 
 def sag_seen(run: MicrogridRun):

@@ -246,22 +246,39 @@ def test_units_identify_their_exact_model_from_noise_free_data(grid):
     assert (cmp["max rel. error"] < 1e-3).all(), cmp
 
 
+def test_settling_time_is_the_slowest_closed_loop_mode(grid):
+    from pvdse_helpers.systems import control
+
+    ev = [control.closed_loop_eigenvalues(k) for k in mg.KINDS]
+    slowest = max(e.real.max() for e in ev)
+    assert mg.settling_time(grid) == pytest.approx(np.log(50) / -slowest, rel=1e-9)
+    # the sag slows the loops down: the worst of both voltages is at least as long
+    assert mg.settling_time(grid, (800.0, 640.0)) >= mg.settling_time(grid)
+    with pytest.raises(ValueError, match="band"):
+        mg.settling_time(grid, band=1.5)
+
+
 @pytest.mark.parametrize("which", ["failure", "sag"])
 def test_every_filter_stays_consistent_through_the_events(grid, local, which):
-    """NEES: never overconfident away from the events, back inside its bound within
-    0.35 s of each event (right after a step the Euler model's one-step error exceeds
-    the Q measured on smooth data: see chapter 08), and no filter diverges."""
+    """NEES: never overconfident away from the events, and back inside its bound once
+    the plant has settled. The criterion is the plant's, not the filter's: right after
+    a step the Euler model's one-step error exceeds the Q measured on smooth data (see
+    chapter 08) for as long as the closed loop's transient lasts, so each filter gets
+    the 2 % settling time of the slowest closed-loop mode (mg.settling_time, at the
+    grid voltages before and after the sag) and must be consistent from then on."""
     from pvdse_helpers.metrics import chi2_bounds
 
     ev = mg.only(mg.Events(t_fail=T_FAIL, t_sag=T_FAIL), which)
+    t_settle = mg.settling_time(grid, (grid.feeder.V_grid, ev.V_sag))
+    assert T_FAIL + t_settle < T_END - 0.2             # the run goes on well after it
     run = grid.simulate(T_END, events=ev, progress=False)
     est = mg.estimate_units(run, local, progress=False)
-    summary = mg.nees_summary(run, est, T_FAIL)
-    assert (summary["above bound before"] <= 0.025).all()
-    assert (summary["recovery time [s]"] <= 0.35).all()
+    summary = mg.nees_summary(run, est, T_FAIL, t_settle=t_settle)
+    assert (summary["above bound before"] <= 0.025).all(), summary
+    assert summary["recovered in time"].all(), summary
     for name, e in est.items():
         n = e.x.shape[1]
-        late = run.window(T_FAIL + 0.4, T_END + 1)
+        late = run.window(T_FAIL + t_settle, T_END + 1)
         assert np.mean(e.nees[late] > chi2_bounds(n)[1]) <= 0.025, name
         assert np.all(np.isfinite(e.x))
     errs = mg.error_table(run, est, T_FAIL)
@@ -299,3 +316,20 @@ def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid, local):
         c = compare_models(local.model(name), get_system(kind).true_model(grid.params[i]))
         spur = c[c.status == "spurious"].feature
         assert all(f.endswith("/Vdc") for f in spur), (name, list(spur))   # DC-link power terms only
+
+
+def test_error_table_shows_the_transient_it_leaves_out(grid, local, both_events):
+    run = both_events
+    est = mg.estimate_units(run, local, units=["PV2"], progress=False)
+    full = mg.error_table(run, est, T_SAG)
+    late = mg.error_table(run, est, T_SAG, skip=0.1)
+    assert ("transient", "currents, peak") not in full.columns
+    peak = late.loc["PV2", ("transient", "currents, peak")]
+    # the peak of the per-step error over the left-out window, recomputed here
+    x, _, sn, _ = run.unit("PV2")
+    ci = [sn.index(s) for s in ("I1d", "I1q", "Iod", "Ioq", "Ipv")]
+    w = run.window(T_SAG, T_SAG + 0.1)
+    rel = np.linalg.norm(x[w][:, ci] - est["PV2"].x[w][:, ci], axis=1) / np.linalg.norm(x[w][:, ci], axis=1)
+    assert peak == pytest.approx(rel.max(), rel=1e-12)
+    assert peak >= full.loc["PV2", ("after", "currents")]
+    assert late.loc["PV2", ("before", "currents")] == full.loc["PV2", ("before", "currents")]
