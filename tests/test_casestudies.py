@@ -223,6 +223,62 @@ def test_stale_physics_error_exceeds_adaptive_after_the_step(rg_case):
     assert max(before) < 2 * min(before)
 
 
+def test_error_readings_by_hand():
+    # ||x|| = 5 everywhere, ||e|| = 0.5 on the last two of four steps
+    x = np.ones((4, 2)) * [3.0, 4.0]
+    xh = x.copy()
+    xh[2:] += [0.0, 0.5]
+    r = cs.error_readings(x, xh, dt=0.1)
+    assert set(r) == set(cs.PAPER_SCALE_READINGS)
+    assert r["mean_relative_norm, percent"] == pytest.approx(5.0)
+    assert r["peak relative norm, percent"] == pytest.approx(10.0)
+    assert r["sum over steps of ||e|| / ||x||"] == pytest.approx(0.2)
+    assert r["rms of ||e||"] == pytest.approx(np.sqrt(0.125))
+    assert r["integral of ||e||"] == pytest.approx(0.1)
+    assert r["sum over steps and states of |e|"] == pytest.approx(1.0)
+    # per state: rmse 0 and sqrt(0.125), over mean |x| 3 and 4
+    assert r["sum of per-state rmse / mean|x|, percent"] == pytest.approx(100 * np.sqrt(0.125) / 4)
+    with pytest.raises(ParameterError, match="dt"):
+        cs.error_readings(x, xh, dt=0.0)
+
+
+def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
+    from pvdse_helpers import metrics
+    from pvdse_helpers.claims import ledger_index
+
+    led = ledger_index()
+    tab = cs.paper_scale_table(rg_case)
+    assert list(tab.index) == list(metrics.NORMALISED_ERRORS) + list(cs.PAPER_SCALE_READINGS)
+    assert (tab["paper stale"] == led["rg.physics_error"]["paper_value"]).all()
+    assert (tab["paper data-driven"] == led["rg.datadriven_error"]["paper_value"]).all()
+    # the named definitions are the case's own errors; every reading has the stale filter worse
+    e = rg_case.errors.loc[(cs.FILTERS[0], "after the step")]
+    for nm in metrics.NORMALISED_ERRORS:
+        assert tab.loc[nm, "stale"] == e[nm]
+    # every reading but the peak has the stale filter worse; the peak falls in the
+    # collection window, where the data-driven filter still runs its old model too
+    peak = "peak relative norm, percent"
+    assert (tab.drop(index=peak)["ratio"] > 1.3).all()
+    assert tab.loc[peak, "ratio"] == pytest.approx(1.0, abs=0.3)
+    f = cs.PAPER_SCALE_FACTOR
+    inside = lambda v: (v >= 1 / f) & (v <= f)
+    assert (tab.near_both == (inside(tab["stale / paper"]) & inside(tab["data-driven / paper"]))).all()
+    after = cs.paper_scale_table(rg_case, window="after re-identification")
+    assert after.loc[cs.ERROR_USED, "ratio"] > tab.loc[cs.ERROR_USED, "ratio"]
+    with pytest.raises(ParameterError, match="window"):
+        cs.paper_scale_table(rg_case, window="later")
+
+
+def test_rg_claims_record_the_scenario_as_run(rg_case):
+    rec = Recorder("07_parameter_change")
+    out = {r["id"]: r for r in cs.record_rg_claims(rec, rg_case)}
+    # the fixture steps at 1 s: a settings claim reports the run's own times, so it differs
+    assert out["rg.step"]["value"] == [3.5, 2.9, 1.0] and out["rg.step"]["status"] == "differs"
+    assert out["rg.window"]["value"] == [1.0, 1.5]
+    assert "none lands" in out["rg.physics_error"]["note"] or "only" in out["rg.physics_error"]["note"]
+    assert out["rg.physics_fails_to_track"]["value"] is True
+
+
 def test_reidentification_without_excitation_fails():
     study = cs.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
                                       progress=False)
@@ -250,6 +306,12 @@ def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
     prefix = {"05_sparsity_sweep": "gamma.", "06_noise_sweep": "noise.",
               "07_parameter_change": "rg."}[name]
     assert records and all(r["id"].startswith(prefix) for r in records)
+    # fast mode shortens horizons and seeds, never the paper's settings: the settings
+    # claims hold in the fast build as in the full one
+    settings_ids = {"gamma.set", "gamma.system", "noise.sigma_set", "rg.step", "rg.window"}
+    status = {r["id"]: r["status"] for r in records}
+    assert {i: status[i] for i in settings_ids & set(status)} == {
+        i: "reproduced" for i in settings_ids & set(status)}
     import nbformat
 
     nb = nbformat.read(str(out), as_version=4)
