@@ -563,3 +563,26 @@ def test_paper_noise_sweep_scales_one_draw(single):
     assert summ[summ.noise_std == 5.0].agree.sum() == agree[5.0].sum()
     with pytest.raises(ParameterError, match="unit_noise"):
         paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, progress=False)
+
+
+def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop):
+    """Chapter 02's set-up (default excitation, linear+rational, Algorithm 1 as printed):
+    every printed entry of Tables 1 and 2 agrees with the paper at sensor noise std
+    0.003 on every state, and not at 0.1, the level the chapter uses by default."""
+    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.identify import paper_noise_sweep
+
+    s = get_system("single_stage")
+    res = closed_loop.identification_run("single_stage", window=0.5, settle=0.2, seed=0,
+                                         excitation=closed_loop.Excitation(seed=0))
+    unit = np.random.default_rng(1).standard_normal(res.x.shape)
+    ledger = load_ledger()
+    summ, agree = paper_noise_sweep(res.x, res.u, DT, s.states, s.inputs, unit,
+                                    [0.0, 0.003, 0.1], ledger, progress=False,
+                                    library="linear+rational", method="single",
+                                    savgol_window=51, savgol_order=3)
+    assert agree[0.0].all() and agree[0.003].all(), agree[~agree[0.003]]
+    assert not agree[0.1].all()
+    for table in ("table1", "table2"):
+        n = len([c for c in ledger if c["id"].startswith(table + ".")])
+        assert (summ[summ.table == table].entries == n).all()
