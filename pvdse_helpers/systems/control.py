@@ -230,7 +230,7 @@ class ReactiveCurrentPI:
     Chosen here, because the paper gives no controller and because a fixed ``I1q_ref``
     does not work with Table 1's filter: ``Lg`` and ``Cf`` resonate at 62 Hz, next to
     the grid frequency, so the filter capacitor's reactive current (``Cf w0 Vod``, about
-    83 A, four times the active current) must be supplied by the converter, and it moves
+    83 A, nearly four times the 23 A active current) must be supplied by the converter, and it moves
     with the grid voltage: after a 20 % sag a fixed ``I1q_ref`` leaves no equilibrium
     that delivers the PV power. Near that resonance a converter-current change moves
     mostly the *other* axis of the grid current, so a plain Ioq loop on ``I1q`` is
