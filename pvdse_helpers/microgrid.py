@@ -381,19 +381,25 @@ MG_CACHE = True
 
 
 @njit(cache=MG_CACHE)
+def _network_map(Z, vsd, vsq, h, Hvo, Hio, out):
+    """``out = h v_s + Hvo Vo + Hio Io`` on the d and q axes (a :class:`Network` map)."""
+    U = Z.shape[0]
+    for i in range(h.shape[0]):
+        d = h[i] * vsd
+        q = h[i] * vsq
+        for j in range(U):
+            d += Hvo[i, j] * Z[j, 4] + Hio[i, j] * Z[j, 2]
+            q += Hvo[i, j] * Z[j, 5] + Hio[i, j] * Z[j, 3]
+        out[i, 0] = d
+        out[i, 1] = q
+
+
+@njit(cache=MG_CACHE)
 def _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt):
     """Terminal voltages (U, 2) of all units at state ``Z`` and time ``t``."""
     vsd = vs0[0] + control._exc(0, t, st, ss, sh)
     vsq = vs0[1] + control._exc(1, t, st, ss, sh)
-    U = Z.shape[0]
-    for i in range(U):
-        d = hs[i] * vsd
-        q = hs[i] * vsq
-        for j in range(U):
-            d += Hvo[i, j] * Z[j, 4] + Hio[i, j] * Z[j, 2]
-            q += Hvo[i, j] * Z[j, 5] + Hio[i, j] * Z[j, 3]
-        vt[i, 0] = d
-        vt[i, 1] = q
+    _network_map(Z, vsd, vsq, hs, Hvo, Hio, vt)
     return vsd, vsq
 
 
@@ -445,14 +451,7 @@ def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
         else:
             control.closed_loop_inputs(sid[i], Z[i, :nz[i]], t, P[i], R[i], G[i], ET[i],
                                        ES[i], EH[i], Uout[i])
-    for b in range(gs.shape[0]):
-        d = gs[b] * vsd
-        q = gs[b] * vsq
-        for j in range(U):
-            d += Gvo[b, j] * Z[j, 4] + Gio[b, j] * Z[j, 2]
-            q += Gvo[b, j] * Z[j, 5] + Gio[b, j] * Z[j, 3]
-        Vbout[b, 0] = d
-        Vbout[b, 1] = q
+    _network_map(Z, vsd, vsq, gs, Gvo, Gio, Vbout)
     Vsout[0] = vsd
     Vsout[1] = vsq
 
