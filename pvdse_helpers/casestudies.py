@@ -815,7 +815,8 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
 
 def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t_step=0.8,
                            window=0.5, Rg_before=3.5, Rg_after=2.90, gamma=None, seed=0,
-                           settings: CaseSettings = CaseSettings(), progress=True):
+                           check_length=0.5, error=ERROR_USED, settings: CaseSettings = CaseSettings(),
+                           progress=True):
     """What the re-identification needs: excitation in the window, and measured states.
 
     For each excitation level (a factor on every channel of the system's identification
@@ -824,13 +825,27 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     re-identified twice: from the measured states (every state instrumented) and from
     the stale physics filter's estimates (only ``y = [Vod, Voq, Vdc]`` measured). The
     ``Rg`` and ``Lg`` read from the model (:func:`rg_from_model`) are compared with the
-    truth.
+    truth, and each re-identified model drives the data-driven UKF on an independent
+    excited record of the new plant (seed ``seed + 1``): what a failed
+    re-identification costs the estimates. A quiet record cannot show that cost, since
+    any model that holds the steady state tracks a plant that does not move.
+
+    Parameters
+    ----------
+    check_length : float
+        Length of the excited check record [s], in [0.05, 100] (0.5 s, chosen here: many
+        periods of the excitation's and the grid's dynamics, a short run).
+    error : str
+        The named error of the filters on the check record (default :data:`ERROR_USED`).
 
     Returns
     -------
     pandas.DataFrame
         One row per (level, source): Rg, Lg, their relative errors, the condition
-        number of the library matrix, and the terms of the true model that are missing.
+        number of the library matrix, the terms of the true model that are missing,
+        ``filter_error`` (the UKF with the re-identified model on the check record; NaN
+        if it diverged) and ``stale_filter_error`` (the stale physics UKF on the same
+        record).
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -841,32 +856,42 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     t_step = check("t_step", t_step, low=0.01, high=100)
     window = check("window", window, low=0.01, high=10)
+    check_length = check("check_length", check_length, low=0.05, high=100)
+    check("error", error, choices=tuple(metrics.NORMALISED_ERRORS))
     S = get_system(system)
     p0 = PVParams().with_(Rg=Rg_before)
     p1 = p0.with_(Rg=Rg_after)
     truth_after = S.true_model(p1)
     scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
     base = ident.excitation_for(seed)
+    # an independent excited record of the new plant, to try each re-identified model on
+    check_run, check_y = estimation_record(system, seed + 1, settings, t_end=check_length,
+                                           excitation=ident.excitation_for(seed + 1), params=p1)
+    stale_check = metrics.normalised_error(
+        error, check_run.x, run_filter(S.true_model(p0), check_run, check_y, settings).x)
     rows = []
     for lev in tqdm(levels, desc="re-identification", unit="level", disable=not progress):
         exc = None if lev == 0 else replace(
             base, vc_dither=base.vc_dither * lev, grid=base.grid * lev,
             pv_current=base.pv_current * lev, pv_steps=base.pv_steps * lev,
             pv_voltage=base.pv_voltage * lev, duty=base.duty * lev)
-        run, y = estimation_record(system, seed, settings, t_end=t_step + window + 0.01,
-                                   scenario=scenario, excitation=exc, params=p0)
+        t1 = t_step + window
+        run, y = estimation_record(system, seed, settings, t_end=t1 + 0.01, scenario=scenario,
+                                   excitation=exc, params=p0)
         x_meas = ident.add_noise(run.x, seed)
         stale = run_filter(S.true_model(p0), run, y, settings)
         for source, xs in (("measured states", x_meas), ("stale filter's estimates", stale.x)):
-            fit = reidentify(run, xs, t_step, t_step + window, gamma, settings)
+            fit = reidentify(run, xs, t_step, t1, gamma, settings)
             Rg, Lg = rg_from_model(fit.model)
-            sel = (run.t >= t_step) & (run.t <= t_step + window)
+            sel = (run.t >= t_step) & (run.t <= t1)
             theta = fit.features.evaluate(run.x[sel], run.u[sel])
+            err = _filter_errors(fit.model, check_run, check_y, settings)
             rows.append(dict(level=lev, source=source, Rg=Rg, Lg=Lg,
                              Rg_rel_error=abs(Rg - Rg_after) / Rg_after,
                              Lg_rel_error=abs(Lg - p1.Lg) / p1.Lg,
                              cond=idf.condition_number(theta, scaled=True),
-                             n_missing=len(missing_true_terms(fit.model, truth_after))))
+                             n_missing=len(missing_true_terms(fit.model, truth_after)),
+                             filter_error=err[error], stale_filter_error=stale_check))
     return pd.DataFrame(rows)
 
 

@@ -288,6 +288,10 @@ def test_reidentification_without_excitation_fails():
     assert full.Rg_rel_error < 0.03 and full.n_missing == 0
     stale = study[(study.level == 1.0) & (study.source != "measured states")].iloc[0]
     assert stale.Rg_rel_error > full.Rg_rel_error     # estimates carry the stale model
+    # what the failure costs: on an excited record of the new plant, the model from the
+    # quiet window estimates worse than even the stale physics, the excited one far better
+    assert (none.filter_error > 3 * none.stale_filter_error).all()
+    assert full.filter_error < full.stale_filter_error / 3
 
 
 # ------------------------------------------------------------ notebooks, fast mode
