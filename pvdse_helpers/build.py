@@ -27,6 +27,7 @@ import hashlib
 import html.parser
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -229,11 +230,14 @@ def ensure_kernel(name: str = KERNEL):
                    stdout=subprocess.DEVNULL)
 
 
-def kernel_env(claims_dir, pythonpath=REPO_ROOT) -> dict:
+def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None) -> dict:
     """The environment of a notebook run: one BLAS thread, the claims folder, the repo on
-    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), a non-interactive backend
-    for any stray ``plt.show`` outside the kernel."""
+    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), the inline backend, and
+    ``MATPLOTLIBRC`` set to ``matplotlibrc`` when given (the book's figure style,
+    :func:`pvdse_helpers.plots.write_matplotlibrc`, for every chapter)."""
     env = dict(os.environ)
+    if matplotlibrc is not None:
+        env["MATPLOTLIBRC"] = str(matplotlibrc)
     for var in THREAD_VARS:
         env[var] = "1"
     env["PVDSE_CLAIMS_DIR"] = str(claims_dir)
@@ -311,6 +315,9 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
         yaml.safe_dump(parameters, fh)
         params_file = fh.name
+    from .plots import write_matplotlibrc
+
+    rc_file = write_matplotlibrc(params_file[:-len(".yaml")] + ".matplotlibrc")
     cmd = [sys.executable, "-m", "papermill", str(notebook), str(output), "-f", params_file,
            "--cwd", str(Path(cwd) if cwd else notebook.parent), "-k", kernel,
            "--execution-timeout", str(int(timeout)),
@@ -319,7 +326,7 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     t0 = time.perf_counter()
     timed_out = False
     try:
-        proc = subprocess.Popen(cmd, env=kernel_env(claims_dir, pythonpath), stdout=sink,
+        proc = subprocess.Popen(cmd, env=kernel_env(claims_dir, pythonpath, rc_file), stdout=sink,
                                 stderr=subprocess.STDOUT if sink else None,
                                 start_new_session=True)
         try:
@@ -331,6 +338,7 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
         if sink:
             sink.close()
         os.unlink(params_file)
+        os.unlink(rc_file)
     seconds = time.perf_counter() - t0
     nb_json = None
     if output.exists():
@@ -464,10 +472,48 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
 
 
 # --------------------------------------------------------------------------- staging
-def write_report_page(paths: Paths, dest: Path, notebooks=None):
-    """Write the reproduction page: ``book/reproduction.md`` with the report table in
-    place of its marker (or a default heading), from ``build/claims`` records of
-    ``notebooks`` (default: all)."""
+def notebook_title(path) -> str:
+    """The first markdown heading of a notebook (its page title), or its name."""
+    nb = json.loads(Path(path).read_text(encoding="utf-8"))
+    for cell in nb.get("cells", []):
+        if cell.get("cell_type") != "markdown":
+            continue
+        for line in "".join(cell.get("source", "")).splitlines():
+            if line.startswith("# "):
+                return line[2:].strip()
+    return Path(path).stem
+
+
+def _fast_of(path):
+    """The ``fast`` parameter papermill injected into an executed notebook (None: unknown)."""
+    nb = json.loads(Path(path).read_text(encoding="utf-8"))
+    return nb.get("metadata", {}).get("papermill", {}).get("parameters", {}).get("fast")
+
+
+def build_mode_note(executed) -> str:
+    """One sentence saying with which settings the executed chapters ran."""
+    modes = {Path(p).stem: _fast_of(p) for p in executed}
+    if not modes:
+        return "No chapter has been executed for this build yet."
+    fast = sorted(n for n, f in modes.items() if f is True)
+    if len(fast) == len(modes):
+        return ("**This build is a quick one** (`fast = True` in every chapter: shorter "
+                "horizons, fewer seeds), so some values differ from the paper-settings "
+                "build (`python -m pvdse_helpers build`).")
+    if not fast:
+        return "This build ran every chapter at the paper's settings (`fast = False`)."
+    return ("This build mixes settings: " + ", ".join(f"`{n}`" for n in fast)
+            + " ran quick (`fast = True`), the other chapters at the paper's settings.")
+
+
+def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None):
+    """Write the reproduction page: ``book/reproduction.md`` with the report in place of
+    its marker (or a default heading), from ``build/claims`` records of ``notebooks``
+    (default: all).
+
+    ``executed`` (paths of the executed chapters that are pages of this book) gives the
+    chapter titles and links of the report and the sentence on the build's settings.
+    """
     from . import claims
 
     ledger = claims.load_ledger(paths.ledger)
@@ -475,7 +521,10 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None):
     if notebooks is not None:
         records = [r for r in records if Path(r["_file"]).stem in set(notebooks)]
     table = claims.report(ledger, records)
-    body = claims.render_markdown(table)
+    executed = [Path(p) for p in (executed or [])]
+    titles = {p.stem: notebook_title(p) for p in executed}
+    body = build_mode_note(executed) + "\n\n" + claims.render_markdown(
+        table, chapters=titles, linked=set(titles))
     template = paths.book / f"{REPORT_PAGE}.md"
     text = template.read_text(encoding="utf-8") if template.exists() else \
         f"# Reproduction report\n\n{REPORT_MARKER}\n"
@@ -502,12 +551,86 @@ def mathjax_dir() -> Path:
     return path
 
 
-def stage(pages, paths: Paths, staging: Path, executed_names) -> list:
-    """Assemble the Jupyter Book source folder; returns the staged page names (toc order).
+# A tqdm frame as it lands in a notebook's stderr: "desc:  40%|####  | 4/10 [00:01<...]",
+# or without a total "desc: 3001step [00:00, 8e4step/s]".
+_PROGRESS_FRAME = re.compile(r"(\d+%\|.*\|)|(\d[\d.]*[kMG]?(/\d[\d.]*[kMG]?)?\s*\S*\s*\["
+                             r"[\d:<?, .]+[^\]]*\]\s*$)")
+# tqdm.auto's notice that ipywidgets are absent (a fact of the build's kernel, not of the
+# chapter): the warning line and the source line Python prints under it
+_TQDM_NOTICE = re.compile(r"TqdmWarning: IProgress not found|^\s*from \.autonotebook import")
+
+FAST_NOTE = (":::{note}\nQuick build: this page was executed with `fast = True` (shorter "
+             "horizons, fewer seeds than the paper's settings), so its numbers differ from "
+             "a build at the paper's settings (`python -m pvdse_helpers build`).\n:::")
+
+
+def _clean_stderr(text: str) -> str:
+    """``text`` without progress-bar frames and tqdm's ipywidgets notice."""
+    kept = []
+    for line in text.split("\n"):
+        frames = [f for f in line.split("\r") if f.strip()]
+        frames = [f for f in frames if not _PROGRESS_FRAME.search(f) and not _TQDM_NOTICE.search(f)]
+        if frames:
+            kept.append(frames[-1])
+    return "\n".join(kept).strip("\n")
+
+
+def page_notebook(nb: dict, fast_note=True) -> tuple:
+    """The copy of an executed notebook that becomes a page.
+
+    Progress bars and tqdm's ipywidgets notice are removed from stderr outputs (they
+    are console feedback; in HTML they are debris); a chapter executed with
+    ``fast = True`` gets a note under its title. The executed notebook itself is left
+    untouched in ``build/executed``.
+
+    Returns
+    -------
+    (dict, list of str)
+        The page's notebook and the stderr text that remains, one entry per output
+        (``"cell N: first line"``), for the build's warnings.
+    """
+    import copy
+
+    nb = copy.deepcopy(nb)
+    leftovers = []
+    for i, cell in enumerate(nb.get("cells", [])):
+        if cell.get("cell_type") != "code":
+            continue
+        outputs = []
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "stream" and out.get("name") == "stderr":
+                text = _clean_stderr("".join(out.get("text", "")))
+                if not text.strip():
+                    continue
+                out["text"] = text + "\n"
+                leftovers.append(f"cell {i}: {text.strip().splitlines()[0][:160]}")
+            outputs.append(out)
+        cell["outputs"] = outputs
+    fast = nb.get("metadata", {}).get("papermill", {}).get("parameters", {}).get("fast")
+    if fast_note and fast is True:
+        cells = nb.get("cells", [])
+        at = next((k + 1 for k, c in enumerate(cells) if c.get("cell_type") == "markdown"), 0)
+        note = {"cell_type": "markdown", "metadata": {"tags": ["pvdse-fast-note"]},
+                "source": FAST_NOTE}
+        if (nb.get("nbformat"), nb.get("nbformat_minor", 0)) >= (4, 5):
+            note["id"] = "pvdse-fast-note"
+        cells.insert(at, note)
+    return nb, leftovers
+
+
+def stage(pages, paths: Paths, staging: Path, executed_names) -> tuple:
+    """Assemble the Jupyter Book source folder.
 
     Copies ``book/`` (every file but the toc), each executed chapter in ``executed_names``
-    from ``build/executed``, writes the reproduction page and a toc listing the staged
-    pages with the reproduction page last.
+    from ``build/executed`` as a page (:func:`page_notebook`), writes the reproduction
+    page and a toc listing the staged pages in ``book/_toc.yml``'s order (the
+    reproduction page where the toc lists it, else last) with the toc's ``options``.
+
+    Returns
+    -------
+    (list of str, list of str)
+        The staged page names in toc order, and warnings about stderr text left in the
+        pages (``"<page> cell N: ..."``).
     """
     import yaml
 
@@ -515,20 +638,32 @@ def stage(pages, paths: Paths, staging: Path, executed_names) -> list:
         shutil.rmtree(staging)
     shutil.copytree(paths.book, staging, ignore=shutil.ignore_patterns(
         "_build", "__pycache__", ".ipynb_checkpoints"))
-    names = []
+    staged, warnings, executed = set(), [], []
     for page in pages:
         if page.is_notebook:
             if page.name not in executed_names:
                 continue
-            shutil.copy2(paths.executed / f"{page.name}.ipynb", staging / f"{page.name}.ipynb")
-        names.append(page.name)
+            src = paths.executed / f"{page.name}.ipynb"
+            nb, leftovers = page_notebook(json.loads(src.read_text(encoding="utf-8")))
+            (staging / f"{page.name}.ipynb").write_text(json.dumps(nb, indent=1),
+                                                        encoding="utf-8")
+            warnings += [f"{page.name} {w}" for w in leftovers]
+            executed.append(staging / f"{page.name}.ipynb")
+        staged.add(page.name)
     shutil.copytree(mathjax_dir(), staging / "_extra" / "mathjax", dirs_exist_ok=True)
     write_report_page(paths, staging / f"{REPORT_PAGE}.md",
-                      notebooks=[p.name for p in pages if p.is_notebook])
-    toc = {"format": "jb-book", "root": names[0],
-           "chapters": [{"file": n} for n in names[1:]] + [{"file": REPORT_PAGE}]}
+                      notebooks=[p.name for p in pages if p.is_notebook], executed=executed)
+    order = toc_files(paths.book)
+    if REPORT_PAGE not in order:
+        order.append(REPORT_PAGE)
+    names = [n for n in order if n in staged or n == REPORT_PAGE]
+    source = yaml.safe_load((paths.book / "_toc.yml").read_text(encoding="utf-8")) or {}
+    toc = {"format": "jb-book", "root": names[0]}
+    if isinstance(source.get("options"), dict):
+        toc["options"] = source["options"]
+    toc["chapters"] = [{"file": n} for n in names[1:]]
     (staging / "_toc.yml").write_text(yaml.safe_dump(toc, sort_keys=False))
-    return names + [REPORT_PAGE]
+    return names, warnings
 
 
 def run_jupyter_book(staging: Path, out: Path, log: Path, strict=False):
@@ -706,7 +841,10 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
             warnings.append(f"{p.name} has no executed copy yet: left out of this HTML build")
             print("WARNING: " + warnings[-1], file=sys.stderr)
     staging = paths.build / "_staging"
-    staged = stage(pages, paths, staging, executed_names)
+    staged, leftovers = stage(pages, paths, staging, executed_names)
+    for w in leftovers:
+        warnings.append(f"stderr output left in page {w}")
+        print("WARNING: " + warnings[-1], file=sys.stderr)
     tmp = Path(tempfile.mkdtemp(prefix="html-", dir=paths.build))
     try:
         warnings += run_jupyter_book(staging, tmp, paths.logs / "jupyter-book.log", strict)
@@ -731,5 +869,6 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
 
 __all__ = ["build", "execute", "run_notebook", "resolve_toc", "toc_files", "input_hash",
            "is_cached", "verify_html", "notebook_errors", "failure_message", "stage",
-           "write_report_page", "ensure_kernel", "Paths", "Page", "RunResult", "BuildResult",
+           "write_report_page", "page_notebook", "notebook_title", "build_mode_note",
+           "ensure_kernel", "Paths", "Page", "RunResult", "BuildResult",
            "BuildError", "DEFAULT_TIMEOUT"]

@@ -496,7 +496,14 @@ SYMBOLS = {"reproduced": "✓", "differs": "⚠", "not-reproduced-yet": "○"}
 
 
 def _cell(text) -> str:
+    """Text for a markdown table cell: one line, ``|`` escaped."""
     return str(text).replace("|", "\\|").replace("\n", " ").strip()
+
+
+def _plain(text) -> str:
+    """Literal text for a cell: also ``*`` and ``$`` escaped, so that ``Iod*Vod/Vdc`` is
+    not read as emphasis nor a price as math."""
+    return _cell(text).replace("*", "\\*").replace("$", "\\$")
 
 
 def status_counts(table) -> dict:
@@ -505,27 +512,75 @@ def status_counts(table) -> dict:
     return {s: int(counts.get(s, 0)) for s in STATUSES}
 
 
-def render_markdown(table) -> str:
-    """The report table as MyST markdown: counts per status, then one row per claim.
+def _counts_text(counts) -> str:
+    return ", ".join(f"{SYMBOLS[s]} {n} {s}" for s, n in counts.items())
 
-    Each status carries a symbol and a CSS class (``claim-<status>``) for its colour.
+
+def _status_cell(status) -> str:
+    return f'<span class="claim-{status}">{SYMBOLS[status]} {status}</span>'
+
+
+def _chapter_ref(notebook, chapters, linked, label=None) -> str:
+    """A MyST link to a chapter page when it is part of the book, else plain text."""
+    title = _cell(label or (chapters or {}).get(notebook) or notebook)
+    if linked is not None and notebook in linked:
+        return f"[{title}]({notebook}.ipynb)"   # markdown link: math in the title renders
+    return title
+
+
+def render_markdown(table, chapters=None, linked=None) -> str:
+    """The report as MyST markdown: counts per status and per chapter, then one table
+    per chapter with one row per claim.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        From :func:`report`.
+    chapters : dict, optional
+        ``{notebook: title}``: the order and headings of the chapter sections (notebooks
+        of ``table`` missing here follow, headed by their name).
+    linked : collection of str, optional
+        Notebooks that are pages of this book: their names become links. Default: none
+        (a link to a page the build left out would be a broken reference).
+
+    Returns
+    -------
+    str
+        Each row shows the claim's id and statement, where it stands in the paper, the
+        paper's value and this book's (with units), the status (a symbol and a CSS class
+        ``claim-<status>``) and the note, which says why a claim differs. Rows carry the
+        CSS hook of the report (``claims-report`` wraps the page's tables).
     """
+    chapters = dict(chapters or {})
+    order = list(chapters) + [n for n in dict.fromkeys(table["notebook"]) if n not in chapters]
+    order = [n for n in order if (table["notebook"] == n).any()]
     counts = status_counts(table)
-    lines = [f"**{len(table)} claims:** " + ", ".join(
-        f"{SYMBOLS[s]} {n} {s}" for s, n in counts.items()), ""]
-    lines += ["| id | where | paper value | this book's value | status | note |",
-              "| --- | --- | --- | --- | --- | --- |"]
-    for _, r in table.iterrows():
-        unit = f" {r['unit']}" if r["unit"] else ""
-        paper = f"{r['paper value']}{unit}"
-        if r.get("kept") is False:
-            paper += " → 0 (removed)"
-        mine = r["this book's value"]
-        book = f"{mine}{unit}" if mine else ""
-        status = (f'<span class="claim-{r["status"]}">{SYMBOLS[r["status"]]} '
-                  f'{r["status"]}</span>')
-        lines.append("| " + " | ".join(_cell(x) for x in (
-            f"`{r['id']}`", r["where"], paper, book, status, r["note"])) + " |")
+    lines = [f"**{len(table)} claims:** " + _counts_text(counts), "",
+             "| chapter | claims | " + " | ".join(f"{SYMBOLS[s]} {s}" for s in STATUSES) + " |",
+             "| --- | ---: | " + " | ".join("---:" for _ in STATUSES) + " |"]
+    for nb in order:
+        sub = status_counts(table[table["notebook"] == nb])
+        lines.append(f"| {_chapter_ref(nb, chapters, linked)} | {sum(sub.values())} | "
+                     + " | ".join(str(sub[s]) for s in STATUSES) + " |")
+    for nb in order:
+        sub = table[table["notebook"] == nb]
+        lines += ["", f"## {_cell(chapters.get(nb, nb))}", "",
+                  f"{len(sub)} claims, computed in "
+                  f"{_chapter_ref(nb, chapters, linked, label='this chapter')} "
+                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", "",
+                  "| claim | where | paper value | this book's value | status | note |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        for _, r in sub.iterrows():
+            unit = f" {r['unit']}" if r["unit"] else ""
+            paper = f"{r['paper value']}{unit}"
+            if r.get("kept") is False:
+                paper += " → 0 (removed)"
+            mine = r["this book's value"]
+            book = f"{mine}{unit}" if mine else "—"
+            claim = f"`{r['id']}`<br>{_plain(r['statement'])}"
+            lines.append("| " + " | ".join((claim, _plain(r["where"]), _plain(paper),
+                                            _plain(book), _status_cell(r["status"]),
+                                            _plain(r["note"]))) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -77,6 +77,29 @@ def apply_style():
     plt.rcParams.update(_rc())
 
 
+def matplotlibrc_text() -> str:
+    """The book's style (:data:`RC` and :data:`CYCLE`) as the text of a ``matplotlibrc``
+    file, so that a kernel started with ``MATPLOTLIBRC`` pointing to it draws every
+    figure in the book's style, whether or not the chapter calls :func:`apply_style`."""
+    lines = ["# pvdse: the book's matplotlib style (written from pvdse_helpers.plots.RC)"]
+    for key, value in RC.items():
+        if key == "axes.prop_cycle":
+            value = "cycler('color', [" + ", ".join(f"'{c.lstrip('#')}'" for c in CYCLE) + "])"
+        elif isinstance(value, tuple):
+            value = ", ".join(str(v) for v in value)
+        lines.append(f"{key}: {value}")
+    return "\n".join(lines) + "\n"
+
+
+def write_matplotlibrc(path) -> "Path":
+    """Write :func:`matplotlibrc_text` to ``path`` (a file) and return it."""
+    from pathlib import Path
+
+    path = Path(path)
+    path.write_text(matplotlibrc_text(), encoding="utf-8")
+    return path
+
+
 def color(role: str) -> str:
     """The colour of a role (``"truth"``, ``"estimate"``, ...), or a cycle colour."""
     if role in COLORS:
@@ -232,5 +255,6 @@ def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
     return fig
 
 
-__all__ = ["COLORS", "CYCLE", "style", "apply_style", "color", "axis_label", "plot_states",
+__all__ = ["COLORS", "CYCLE", "style", "apply_style", "matplotlibrc_text",
+           "write_matplotlibrc", "color", "axis_label", "plot_states",
            "plot_eigenvalues"]

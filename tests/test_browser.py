@@ -100,11 +100,48 @@ def test_math_is_typeset_offline(server, driver):
 
 
 def test_reproduction_page_shows_counts(server, driver):
-    base, _ = server
+    base, pages = server
     driver.get(f"{base}/reproduction.html")
+    _wait_images(driver)
     text = driver.find_element("tag name", "main").text
     assert "claims:" in text and "reproduced" in text
-    rows = driver.find_elements("css selector", "main table tbody tr")
     from pvdse_helpers.claims import load_ledger
 
-    assert len(rows) == len(load_ledger())
+    ledger = load_ledger()
+    # one table per chapter (in the chapter sections), one row per claim
+    rows = driver.find_elements("css selector", "main section section table tbody tr")
+    assert len(rows) == len(ledger)
+    # every chapter section links to its chapter's page
+    chapters = {c["notebook"] for c in ledger} & set(pages)
+    links = {a.get_attribute("href").rsplit("/", 1)[-1].split("#")[0]
+             for a in driver.find_elements("css selector", "main section section a")}
+    assert {f"{n}.html" for n in chapters} <= links
+    # long notes wrap inside the page: no table is wider than the article
+    overflow = driver.execute_script(
+        "const art = document.querySelector('article');"
+        "return Array.from(art.querySelectorAll('table'))"
+        ".filter(t => t.getBoundingClientRect().right > art.getBoundingClientRect().right + 1)"
+        ".length")
+    assert overflow == 0
+
+
+def test_pages_show_no_debris_and_nav_math_renders(server, driver):
+    """No progress bars or raw TeX in what a reader sees; the navigation's math (the
+    sparsity chapter's title) is typeset on every page, not only on pages with math."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    base, pages = server
+    problems = []
+    for name in pages:
+        driver.get(f"{base}/{name}.html")
+        WebDriverWait(driver, 30).until(lambda d: d.execute_script(
+            "return !!(window.MathJax && MathJax.startup && MathJax.startup.promise)"))
+        driver.execute_script("return MathJax.startup.promise")
+        nav = driver.find_element("css selector", "nav.bd-docs-nav").text
+        if "\\(" in nav or "$" in nav:
+            problems.append(f"{name}: raw TeX in the navigation: {nav!r}")
+        text = driver.find_element("tag name", "main").text
+        for debris in ("TqdmWarning", "it/s]", "%|"):
+            if debris in text:
+                problems.append(f"{name}: {debris!r} shows in the page")
+    assert not problems, "\n".join(problems)

@@ -212,3 +212,108 @@ def test_only_executes_the_named_chapters(tiny_book):
     assert any("01_models has no executed copy" in w for w in res.warnings)
     assert (P.html / "02_identification.html").exists()
     assert not (P.html / "01_models.html").exists()
+
+
+# ------------------------------------------------------------------ what the pages show
+def _stream(text, name="stderr"):
+    return {"output_type": "stream", "name": name, "text": text}
+
+
+def test_page_notebook_removes_progress_debris_and_notes_quick_builds():
+    bars = ("/x/tqdm/auto.py:21: TqdmWarning: IProgress not found. Please update jupyter "
+            "and ipywidgets.\n  from .autonotebook import tqdm as notebook_tqdm\n")
+    nb = {"nbformat": 4, "nbformat_minor": 5,
+          "metadata": {"papermill": {"parameters": {"fast": True}}},
+          "cells": [{"cell_type": "markdown", "metadata": {}, "source": "# Title"},
+                    {"cell_type": "code", "metadata": {}, "source": "", "outputs": [
+                        _stream(bars),
+                        _stream("\rsweep:   0%|          | 0/4 [00:00<?, ?it/s]"),
+                        _stream("\rsweep: 100%|##########| 4/4 [00:01<00:00,  3.9it/s]\n"),
+                        _stream("\rmicrogrid: 30001step [00:00, 80303.64step/s]\n"),
+                        _stream("UserWarning: the fit did not converge [seed 3]\n"),
+                        _stream("result 3/4 [ok]\n", name="stdout")]}]}
+    page, left = B.page_notebook(nb)
+    outs = page["cells"][2]["outputs"]
+    assert [o["text"] for o in outs] == ["UserWarning: the fit did not converge [seed 3]\n",
+                                         "result 3/4 [ok]\n"]
+    assert left == ["cell 1: UserWarning: the fit did not converge [seed 3]"]
+    note = page["cells"][1]
+    assert note["cell_type"] == "markdown" and "fast = True" in note["source"]
+    assert len(nb["cells"]) == 2 and len(nb["cells"][1]["outputs"]) == 6   # input untouched
+    nb["metadata"]["papermill"]["parameters"]["fast"] = False
+    assert len(B.page_notebook(nb)[0]["cells"]) == 2                        # no note
+
+
+def test_report_groups_claims_by_chapter_with_links(tiny_book, tmp_path):
+    from pvdse_helpers import claims
+
+    rec = claims.Recorder("01_models", load_ledger(tiny_book.ledger))
+    rec.record("model.b_columns", True, note="a long note " * 30)
+    rec.save(tiny_book.claims)
+    page = tmp_path / "reproduction.md"
+    executed = tmp_path / "01_models.ipynb"
+    write_tiny_notebook(executed)
+    B.write_report_page(tiny_book, page, executed=[executed])
+    text = page.read_text()
+    ledger = load_ledger(tiny_book.ledger)
+    notebooks = list(dict.fromkeys(c["notebook"] for c in ledger))
+    assert text.index("## Tiny chapter") < text.index("## 02_identification")
+    assert text.count("\n## ") == len(notebooks)
+    assert "[Tiny chapter](01_models.ipynb)" in text          # a built chapter is linked
+    assert "(02_identification.ipynb)" not in text            # one left out is not
+    assert "No chapter has been executed" not in text
+    claim = next(c for c in ledger if c["id"] == "model.b_columns")
+    assert claim["statement"].split(",")[0] in text
+    assert re.search(r"\| \[Tiny chapter\]\(01_models.ipynb\) \| \d+ \| 1 \| 0 \| \d+ \|", text)
+    assert "Iod*Vod" not in text                               # no stray emphasis
+
+
+def test_stage_keeps_toc_order_and_options(tiny_book):
+    P = tiny_book
+    (P.book / "_toc.yml").write_text("format: jb-book\nroot: intro\noptions:\n  numbered: true\n"
+                                     "chapters:\n- file: 01_models\n- file: reproduction\n"
+                                     "- file: references\n")
+    pages = B.resolve_toc(P)
+    assert [p.name for p in pages] == ["intro", "01_models", "references"]
+    names, _ = B.stage(pages, P, P.build / "_staging", executed_names=set())
+    assert names == ["intro", "reproduction", "references"]
+    import yaml
+
+    toc = yaml.safe_load((P.build / "_staging" / "_toc.yml").read_text())
+    assert toc["options"] == {"numbered": True}
+    assert [c["file"] for c in toc["chapters"]] == ["reproduction", "references"]
+
+
+def test_chapters_run_in_the_book_style(tmp_path):
+    """A chapter that never calls plots.apply_style still draws in the book's style."""
+    import nbformat as nbf
+
+    nb = nbf.v4.new_notebook()
+    nb.cells = [nbf.v4.new_code_cell("import matplotlib\n"
+                                     "print(matplotlib.rcParams['axes.spines.top'], "
+                                     "matplotlib.rcParams['axes.prop_cycle'].by_key()['color'][1])")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src = tmp_path / "style.ipynb"
+    nbf.write(nb, str(src))
+    res = B.run_notebook(src, tmp_path / "out" / "style.ipynb", {}, timeout=120)
+    assert res.ok, res.error
+    out = json.loads(res.output.read_text())["cells"][0]["outputs"][0]["text"]
+    from pvdse_helpers.plots import CYCLE
+
+    assert "".join(out).split() == ["False", CYCLE[1]]
+
+
+def test_real_book_pages_are_clean(real_book):
+    """No progress-bar debris or tqdm notice in any page; every other stderr output that
+    reached a page is a build warning, and there is none; quick chapters say so."""
+    paths, res = real_book
+    leaks = [w for w in res.warnings if w.startswith("stderr output left")]
+    assert not leaks, "\n".join(leaks)
+    for name in [p.name for p in B.resolve_toc(paths) if p.is_notebook]:
+        page = (paths.html / f"{name}.html").read_text()
+        assert "TqdmWarning" not in page, name
+        assert not re.search(r"\d+%\|", page), f"{name}: a progress bar reached the page"
+        assert "Quick build: this page was executed with" in page, name
+    report = (paths.html / "reproduction.html").read_text()
+    assert "This build is a quick one" in report

@@ -4,6 +4,8 @@
   script twice, which is a JavaScript error ("THEBE_JS_URL has already been declared"),
   and points at a remote bundle; the book has no live code cells, so its scripts go.
 - Scripts registered twice (the toggle-button selector) are kept once.
+- MathJax is loaded on every page, not only on pages with equations: chapter titles
+  with math (e.g. the sparsity chapter's gamma) appear in every page's navigation.
 """
 
 
@@ -26,5 +28,6 @@ def _clean_scripts(app, pagename, templatename, context, doctree):
 
 
 def setup(app):
+    app.set_html_assets_policy("always")
     app.connect("html-page-context", _clean_scripts, priority=900)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
