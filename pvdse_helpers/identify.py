@@ -54,7 +54,8 @@ from .validation import ParameterError, check, check_bool
 __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
     "build_library", "identify", "threshold_relative", "constant_columns",
-    "compare_models", "gamma_sweep", "paper_label", "condition_number", "label_feature",
+    "compare_models", "compare_summary", "gamma_sweep", "paper_label", "condition_number",
+    "label_feature",
     "paper_entries", "compare_with_paper", "paper_summary", "paper_noise_sweep", "paper_layout",
     "conditioning_table", "ledger_layout",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
@@ -1062,6 +1063,22 @@ def compare_models(identified: FeatureModel, reference: FeatureModel, rtol=0.02)
                                        "rel_error", "status"])
 
 
+def compare_summary(identified: FeatureModel, reference: FeatureModel, rtol=0.02):
+    """Counts of :func:`compare_models`: how close an identified Xi is to a reference.
+
+    Returns
+    -------
+    dict
+        ``match``, ``off``, ``missing``, ``spurious`` (entry counts by status) and
+        ``max_rel_error`` (largest relative error of an entry kept in both; NaN if none).
+    """
+    c = compare_models(identified, reference, rtol=rtol)
+    kept = c[c.status.isin(["match", "off"])]
+    out = {k: int((c.status == k).sum()) for k in ("match", "off", "missing", "spurious")}
+    out["max_rel_error"] = float(kept.rel_error.max()) if len(kept) else np.nan
+    return out
+
+
 def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, progress=True,
                 **kwargs):
     """Support size and coefficient error of :func:`identify` over several gammas.
@@ -1095,13 +1112,9 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, prog
         fits[g] = fit
         row = dict(gamma=g, support=int(fit.support.sum()))
         if reference is not None:
-            cmp = compare_models(fit.model, reference)
-            kept = cmp[cmp.status.isin(["match", "off"])]
-            row.update(match=int((cmp.status == "match").sum()),
-                       off=int((cmp.status == "off").sum()),
-                       missing=int((cmp.status == "missing").sum()),
-                       spurious=int((cmp.status == "spurious").sum()),
-                       max_rel_error_kept=float(kept.rel_error.max()) if len(kept) else np.nan)
+            c = compare_summary(fit.model, reference)
+            c["max_rel_error_kept"] = c.pop("max_rel_error")
+            row.update(c)
         rows.append(row)
     return pd.DataFrame(rows), fits
 

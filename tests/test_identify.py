@@ -586,3 +586,21 @@ def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop)
     for table in ("table1", "table2"):
         n = len([c for c in ledger if c["id"].startswith(table + ".")])
         assert (summ[summ.table == table].entries == n).all()
+
+
+def test_compare_summary_counts_each_status(single):
+    from pvdse_helpers.identify import FeatureModel, compare_summary
+
+    s = single[3]
+    true = s.true_model(PVParams())
+    assert compare_summary(true, true) == dict(match=int(true.support.sum()), off=0, missing=0,
+                                               spurious=0, max_rel_error=0.0)
+    xi = true.xi.copy()
+    names = list(true.features.names)
+    xi[names.index("I1d"), 0] *= 1.1        # off by 10 %
+    xi[names.index("Vcd"), 0] = 0.0         # missing
+    xi[names.index("Ipv"), 0] = 5.0         # spurious
+    c = compare_summary(FeatureModel(true.features, xi), true)
+    assert (c["off"], c["missing"], c["spurious"]) == (1, 1, 1)
+    assert c["match"] == int(true.support.sum()) - 2
+    assert c["max_rel_error"] == pytest.approx(0.1)
