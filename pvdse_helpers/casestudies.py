@@ -377,13 +377,16 @@ class SweepResult:
 
 
 def summarise(runs, by, value=ERROR_USED):
-    """Mean, standard deviation, min, max and count of ``value`` per group.
+    """Mean, standard deviation, standard error of the mean, min, max and count of
+    ``value`` per group.
 
-    Diverged runs (``NaN`` errors) are counted in ``n_diverged`` and left out of the
-    statistics.
+    ``sem`` is ``std / sqrt(count)``: how far the Monte-Carlo mean may move with more
+    seeds. Diverged runs (``NaN`` errors) are counted in ``n_diverged`` and left out of
+    the statistics.
     """
     g = runs.groupby(by, sort=True)[value]
     out = g.agg(["mean", "std", "min", "max", "count"])
+    out.insert(2, "sem", out["std"] / np.sqrt(out["count"]))
     out["n_diverged"] = g.apply(lambda s: int(s.isna().sum()))
     return out
 
@@ -1043,8 +1046,12 @@ def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):
                           note=f"mean {error} per sigma " + ", ".join(
                               f"{s:g}: {v:.3g}" for s, v in m.items())
                                + f" (other definitions: {others})"))
+    summ = summarise(result.runs, "sigma", error)
+    worst = m.idxmax()
     out.append(rec.record("noise.max_error", float(m.max()),
-                          note=f"largest Monte-Carlo mean of {error} over sigma; "
+                          note=f"largest Monte-Carlo mean of {error} over sigma (sigma = {worst:g}, "
+                               f"{int(summ.loc[worst, 'count'])} seeds, standard error of the mean "
+                               f"{summ.loc[worst, 'sem']:.2g}); "
                                f"other definitions: " + ", ".join(
                                    f"{nm} {s.max():.3g}" for nm, s in means.items() if nm != error)))
     return out

@@ -149,6 +149,7 @@ def test_summarise_counts_diverged_runs():
     df = pd.DataFrame(dict(g=[1, 1, 2, 2], e=[0.1, 0.3, np.nan, 0.5]))
     s = cs.summarise(df, "g", "e")
     assert s.loc[1, "mean"] == pytest.approx(0.2)
+    assert s.loc[1, "sem"] == pytest.approx(np.std([0.1, 0.3], ddof=1) / np.sqrt(2))
     assert s.loc[2, "count"] == 1 and s.loc[2, "n_diverged"] == 1
 
 
