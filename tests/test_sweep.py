@@ -89,3 +89,43 @@ def test_sweep_command_writes_csv_and_exits_nonzero(sweep_notebook, tmp_path, ca
     assert set(table["status"]) == {"reproduced", "run-failed"}
     assert page.read_text().startswith("# Sweep of 01_models")
     assert "FAILED {'fail': True" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------ a real chapter
+def _chapter_sweep(tmp_path, **kw):
+    """Chapter 06 over n_seeds = [0, 1]: 0 is refused by its validation cell (naming the
+    parameter), 1 runs (fast, 0.05 s records) and records the noise claims."""
+    from pathlib import Path
+
+    nb = Path(__file__).resolve().parents[1] / "notebooks" / "06_noise_sweep.ipynb"
+    return S.sweep(nb, {"n_seeds": [0, 1]}, fixed={"t_estimate": 0.05, "sigmas": [0.001, 1.0]},
+                   fast=True, progress=False, out=tmp_path / "runs", **kw)
+
+
+def _check_chapter_result(res):
+    assert [r.parameters["n_seeds"] for r in res.runs] == [0, 1]
+    bad, good = res.runs
+    assert not bad.ok and "n_seeds" in bad.error and "ParameterError" in bad.error
+    assert good.ok
+    table = res.table
+    ok = table[table.status != "run-failed"]
+    assert set(ok.id) == {"noise.sigma_set", "noise.error_grows", "noise.max_error"}
+    assert (ok.n_seeds == 1).all()
+    # the sigma set is the one given, so it differs from the paper's
+    assert ok.set_index("id").loc["noise.sigma_set", "status"] == "differs"
+    failed = table[table.status == "run-failed"]
+    assert len(failed) == 1 and failed.n_seeds.iloc[0] == 0 and "n_seeds" in failed.note.iloc[0]
+
+
+@pytest.mark.slow
+def test_chapter_sweep_with_a_failing_run_locally(tmp_path):
+    _check_chapter_result(_chapter_sweep(tmp_path, jobs=2))
+
+
+@pytest.mark.slow
+def test_chapter_sweep_with_a_failing_run_on_dask(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster:
+        _check_chapter_result(_chapter_sweep(tmp_path, scheduler=cluster.scheduler_address))
