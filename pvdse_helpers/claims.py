@@ -309,6 +309,23 @@ def claims_dir(directory=None) -> Path:
     return Path(env) if env else REPO_ROOT / "build" / "claims"
 
 
+class ClaimRecord(dict):
+    """One record (a plain dict, as written to JSON) that shows as a single line.
+
+    A notebook cell ending in ``rec.record(...)`` then shows
+    ``table1.x1.dx1: reproduced (this book -133.6, paper -133.58)`` instead of the
+    whole dictionary.
+    """
+
+    def __repr__(self) -> str:
+        unit = f" {self['unit']}" if self.get("unit") else ""
+        return (f"{self['id']}: {self['status']} (this book {self['value']!r}{unit}, "
+                f"paper {self['paper_value']!r}{unit})")
+
+    def _repr_pretty_(self, printer, cycle):  # IPython's text/plain display
+        printer.text(repr(self))
+
+
 class Recorder:
     """Collects one notebook's reproduced values of ledger claims.
 
@@ -334,7 +351,7 @@ class Recorder:
         self._ledger = ledger_index(ledger)
         self._records = {}
 
-    def record(self, id: str, value, status: str | None = None, note: str = "") -> dict:
+    def record(self, id: str, value, status: str | None = None, note: str = "") -> "ClaimRecord":
         """Record this book's ``value`` for claim ``id``; returns the record.
 
         Parameters
@@ -373,9 +390,9 @@ class Recorder:
             raise ValueError(f"status must be one of {list(STATUSES)}, got {status!r}")
         elif status == "differs" and not note.strip():
             raise ValueError(f"claim {id!r}: a 'differs' status needs the reason in note")
-        rec = {"id": id, "value": plain, "status": status, "note": note,
-               "paper_value": claim["paper_value"], "unit": claim.get("unit", ""),
-               "where": claim["where"], "notebook": self.notebook}
+        rec = ClaimRecord(id=id, value=plain, status=status, note=note,
+                          paper_value=claim["paper_value"], unit=claim.get("unit", ""),
+                          where=claim["where"], notebook=self.notebook)
         self._records[id] = rec
         return rec
 

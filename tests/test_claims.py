@@ -256,3 +256,10 @@ def test_report_rejects_unknown_record(ledger, tmp_path):
     with pytest.raises(UnknownClaimError, match="ukf.ghost.*04_ukf.json"):
         report(ledger, directory=tmp_path)
     assert len(load_records(tmp_path)) == 1
+
+
+def test_a_record_shows_as_one_line_and_stays_a_plain_dict():
+    rec = Recorder("02_identification")
+    r = rec.record("table1.x1.dx1", -133.6)
+    assert repr(r) == "table1.x1.dx1: reproduced (this book -133.6 1/s, paper -133.58 1/s)"
+    assert json.loads(json.dumps(r))["status"] == "reproduced"
