@@ -1027,10 +1027,17 @@ def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
         spread = np.nan_to_num(s5) + sb
         worse = bool(np.isnan(m5) or m5 > mb + spread) if best != 5.0 else False
         ok = bool(miss5 > 0 and worse)
+        vs8 = ""
+        if 8.0 in summ.index:
+            miss8 = runs[runs.gamma == 8.0]["n_missing"].mean()
+            vs8 = (f"; gamma = 8 (the paper's best): {miss8:.1f} missing, mean "
+                   f"{summ.loc[8.0, 'mean']:.3g}, so the paper's contrast of 5 against 8 "
+                   + ("does not appear here" if abs(summ.loc[8.0, "mean"] - m5) <= spread
+                      else "appears here too"))
         out.append(rec.record("gamma.five_removes_terms", ok,
                               note=f"gamma = 5: {miss5:.1f} physical terms missing on average, "
                                    f"mean {error} {m5:.3g} vs {mb:.3g} at the best gamma "
-                                   f"(seed spread {spread:.2g})"))
+                                   f"(seed spread {spread:.2g})" + vs8))
     return out
 
 

@@ -162,6 +162,25 @@ def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
     assert "gamma.set" in out and out["gamma.set"]["status"] == "differs"   # only two gammas swept
 
 
+def test_five_against_eight_in_the_note():
+    """The note of gamma.five_removes_terms says whether 5 and 8 differ, from the data."""
+    import pandas as pd
+
+    def claims(err8):
+        runs = pd.DataFrame([dict(system="two_stage", gamma=g, seed=k, n_terms=n, n_missing=m,
+                                  **{cs.ERROR_USED: e + 1e-4 * k})
+                             for g, n, m, e in ((5.0, 15, 14, 0.01), (8.0, 15, 14, err8),
+                                                (15.0, 29, 0, 1e-4))
+                             for k in range(2)])
+        out = cs.record_sparsity_claims(Recorder("05_sparsity_sweep"), cs.SweepResult(runs),
+                                        [5, 8, 15])
+        return {r["id"]: r for r in out}["gamma.five_removes_terms"]
+
+    same = claims(0.01)
+    assert same["value"] is True and "does not appear here" in same["note"]
+    assert "appears here too" in claims(0.001)["note"]
+
+
 def test_noise_sweep_error_grows_with_sigma():
     res = cs.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
                          progress=False)
