@@ -70,10 +70,11 @@ def test_linear_ac_matches_rhs_and_table1_signs():
 
 
 def test_table_and_coefficient_lookup():
-    m = get_system("single_stage").true_model(PVParams())
+    p = PVParams()
+    m = get_system("single_stage").true_model(p)
     t = m.table()
     assert t.shape[1] == 7 and (t != 0).any(axis=1).all()
-    assert m.coefficient("Iod*Vod/Vdc", "Vdc") == pytest.approx(-250.0)
+    assert m.coefficient("Iod*Vod/Vdc", "Vdc") == pytest.approx(-1.5 / p.Cdc)
     assert m.coefficient("not a feature", "Vdc") == 0.0
 
 
