@@ -146,27 +146,45 @@ def test_load_ledger_from_file(tmp_path):
 
 
 # ------------------------------------------------------------------ recording
+# The recording rules are tested with the ledger's own paper values and tolerances, so
+# that the tests follow the ledger instead of repeating its numbers.
 def test_relative_rule(ledger):
+    c = by_id(ledger)["table1.x1.dx1"]
+    pv, tol = c["paper_value"], c["compare"]["tol"]
     rec = Recorder("02_identification", ledger)
-    assert rec.record("table1.x1.dx1", -133.58 * 1.019)["status"] == "reproduced"
-    r = rec.record("table1.x1.dx1", -133.58 * 1.03, note="fit on noisy data")
+    assert rec.record("table1.x1.dx1", pv)["status"] == "reproduced"
+    assert rec.record("table1.x1.dx1", pv * (1 + 0.95 * tol))["status"] == "reproduced"
+    assert rec.record("table1.x1.dx1", pv * (1 - 0.95 * tol))["status"] == "reproduced"
+    r = rec.record("table1.x1.dx1", pv * (1 + 1.5 * tol), note="fit on noisy data")
     assert r["status"] == "differs"
-    assert r["note"].startswith("fit on noisy data") and "3 %" in r["note"]
+    assert r["note"].startswith("fit on noisy data") and f"{150 * tol:.3g} %" in r["note"]
+    assert rec.record("table1.x1.dx1", pv * (1 - 1.05 * tol))["status"] == "differs"
 
 
 def test_removed_entry_must_be_zero(ledger):
+    grey, kept = by_id(ledger)["table1.x5.dx1"], by_id(ledger)["table2.x5.dx1"]
+    assert not grey["kept"] and kept["kept"] and grey["paper_value"] == kept["paper_value"]
     rec = Recorder("02_identification", ledger)
     assert rec.record("table1.x5.dx1", 0.0)["status"] == "reproduced"
-    assert rec.record("table1.x5.dx1", -38.0)["status"] == "differs"
-    assert rec.record("table2.x5.dx1", -38.3)["status"] == "reproduced"
+    # the printed pre-threshold value is what a removed entry must not keep
+    assert rec.record("table1.x5.dx1", grey["paper_value"])["status"] == "differs"
+    assert rec.record("table1.x5.dx1", 1e-9)["status"] == "differs"
+    pv, tol = kept["paper_value"], kept["compare"]["tol"]
+    assert rec.record("table2.x5.dx1", pv * (1 + 0.5 * tol))["status"] == "reproduced"
+    assert rec.record("table2.x5.dx1", 0.0)["status"] == "differs"
 
 
 def test_equal_at_most_and_lists(ledger):
+    sigmas = by_id(ledger)["noise.sigma_set"]["paper_value"]
+    bound = by_id(ledger)["noise.max_error"]["paper_value"]
+    assert by_id(ledger)["noise.max_error"]["compare"]["kind"] == "at_most"
     rec = Recorder("06_noise_sweep", ledger)
-    assert rec.record("noise.sigma_set", np.array([0.001, 0.01, 0.1, 1.0]))["status"] == "reproduced"
-    assert rec.record("noise.sigma_set", [0.001, 0.01])["status"] == "differs"
-    assert rec.record("noise.max_error", np.float32(0.0039))["status"] == "reproduced"
-    assert rec.record("noise.max_error", 0.0041)["status"] == "differs"
+    assert rec.record("noise.sigma_set", np.array(sigmas, dtype=float))["status"] == "reproduced"
+    assert rec.record("noise.sigma_set", list(sigmas[:2]))["status"] == "differs"
+    assert rec.record("noise.sigma_set", list(sigmas[::-1]))["status"] == "differs"
+    assert rec.record("noise.max_error", np.float32(0.975 * bound))["status"] == "reproduced"
+    assert rec.record("noise.max_error", bound)["status"] == "reproduced"     # at most: inclusive
+    assert rec.record("noise.max_error", 1.025 * bound)["status"] == "differs"
     assert rec.record("noise.max_error", float("nan"))["status"] == "differs"
     assert rec.record("ident.smoothing", " savitzky-golay ")["status"] == "reproduced"
 
@@ -259,7 +277,10 @@ def test_report_rejects_unknown_record(ledger, tmp_path):
 
 
 def test_a_record_shows_as_one_line_and_stays_a_plain_dict():
+    c = by_id(load_ledger())["table1.x1.dx1"]
     rec = Recorder("02_identification")
-    r = rec.record("table1.x1.dx1", -133.6)
-    assert repr(r) == "table1.x1.dx1: reproduced (this book -133.6 1/s, paper -133.58 1/s)"
+    value = round(c["paper_value"], 1)
+    r = rec.record("table1.x1.dx1", value)
+    assert repr(r) == (f"table1.x1.dx1: reproduced (this book {value!r} {c['unit']}, "
+                       f"paper {c['paper_value']!r} {c['unit']})")
     assert json.loads(json.dumps(r))["status"] == "reproduced"
