@@ -8,6 +8,12 @@ from pvdse_helpers.systems import PVParams, get_system
 W0 = 377.0
 
 
+def _paper(claim_id):
+    """The paper's value of a ledger claim (the paper's numbers live only in the ledger)."""
+    from pvdse_helpers.claims import load_ledger
+    return next(c["paper_value"] for c in load_ledger() if c["id"] == claim_id)
+
+
 @pytest.fixture(scope="module")
 def feeder():
     return mg.load_feeder()
@@ -40,9 +46,10 @@ def _plant_dIo(feeder, xs, us, Vt, p=PVParams()):
 
 def test_feeder_file_has_the_papers_unit_mix(feeder):
     kinds = [u.kind for u in feeder.units]
-    assert len(kinds) == 7
-    assert kinds.count("single_stage") == 3 and kinds.count("two_stage") == 4
-    assert feeder.V_grid == 800.0
+    n_single, n_two = _paper("mg.units")
+    assert len(kinds) == n_single + n_two
+    assert kinds.count("single_stage") == n_single and kinds.count("two_stage") == n_two
+    assert feeder.V_grid == _paper("mg.sag")[0]
     assert "chosen here" in feeder.provenance
 
 
@@ -197,9 +204,11 @@ def test_sag_reaches_every_bus(both_events):
     k = int(round(T_SAG / 1e-4))
     before = np.hypot(*run.v_bus[k - 1].T)
     after = np.hypot(*run.v_bus[-1].T)
-    assert mg.sag_seen(run) == pytest.approx((800.0, 640.0, T_SAG))
+    v_before, v_after, _ = _paper("mg.sag")
+    assert mg.sag_seen(run) == pytest.approx((v_before, v_after, T_SAG))
     drop = 1 - after / before
-    assert np.all(drop > 0.15) and np.all(drop < 0.25)    # about the source's 20 % everywhere
+    sag = 1 - v_after / v_before                           # the source's relative drop
+    assert np.all(drop > 0.75 * sag) and np.all(drop < 1.25 * sag)    # about the source's everywhere
 
 
 @pytest.fixture(scope="module")
