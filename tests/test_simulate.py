@@ -45,6 +45,9 @@ def test_rk4_is_fourth_order(name):
     errs = [np.abs(simulate(name, t_end=0.02, dt=dt, excitation=exc, progress=False).x[-1] - ref).max()
             for dt in (4e-4, 2e-4, 1e-4)]
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    # a fourth-order method's global error falls by 2^4 = 16 when dt halves; the band
+    # leaves room for the next-order term, while a third-order (8) or fifth-order (32)
+    # behaviour falls outside it
     for r in ratios:
         assert 12 < r < 20, (errs, ratios)
 
@@ -137,7 +140,10 @@ def test_process_noise_is_added_per_step_with_covariance_Q():
         w[k] = Z[k + 1, :7] - pair[1, :7]
     cov = np.cov(w.T)
     n = len(w)
+    # 5 standard errors of a sample mean (sqrt(Q/n)) and of a sample variance
+    # (sqrt(2/n) relative, 2 % at n = 5000, so rtol 0.1 is 5 of them)
     assert np.abs(w.mean(axis=0)).max() < 5 * np.sqrt(Q.diagonal().max() / n)
+    assert 0.1 >= 5 * np.sqrt(2 / n)
     np.testing.assert_allclose(cov.diagonal(), Q.diagonal(), rtol=0.1)
     assert cov[0, 1] == pytest.approx(Q[0, 1], abs=0.1 * Q[0, 0])
     assert abs(cov[2, 3]) < 0.1 * Q[2, 2]
@@ -151,7 +157,10 @@ def test_measurement_noise_statistics_and_seeds():
     np.testing.assert_array_equal(y1, y2)
     assert not np.array_equal(y1, y3)
     v = y1 - res.x[:, [4, 5, 6]]
+    # 5 standard errors of the mean (0.1 / sqrt(n)); the sample variance's relative
+    # standard error is sqrt(2/n) = 1.4 % at n = 10001, so rtol 0.05 is 3.5 of them
     assert np.abs(v.mean(axis=0)).max() < 5 * 0.1 / np.sqrt(len(v))
+    assert 0.05 >= 3.5 * np.sqrt(2 / len(v))
     np.testing.assert_allclose(v.var(axis=0), 1e-2, rtol=0.05)
     yR = measure(res, names=("Vdc",), R=[[4.0]], seed=3)
     assert yR.shape == (len(res.t), 1)
