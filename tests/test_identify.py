@@ -158,8 +158,11 @@ def test_library_columns_equal_featureset(name, conditioned):
 def test_paper_library_size_and_w0_linear_only(single):
     x, u, _, s = single
     lib = build_library("paper", s.states, s.inputs, constant_inputs=("w0",))
-    # 454 monomials of degree 1..3 over 12 varying variables, w0, 14 sin/cos, 2 rational
-    assert len(lib.features) == 454 + 1 + 14 + 2
+    # monomials of degree 1..3 over the 12 varying variables (C(12 + 3, 3) - 1 = 454),
+    # w0 alone, sin and cos of the 7 states (14), the 2 rational terms
+    from math import comb
+    n_var = len(s.states) + len(s.inputs) - 1
+    assert len(lib.features) == (comb(n_var + 3, 3) - 1) + 1 + 2 * len(s.states) + 2
     w0 = s.states.__len__() + s.inputs.index("w0")
     with_w0 = lib.features.powers[:, w0] != 0
     assert with_w0.sum() == 1
@@ -332,7 +335,11 @@ def test_gamma_sweep_counts(single):
     assert table.support.tolist() == [int(f.support.sum()) for f in fits.values()]
     row15 = table.set_index("gamma").loc[15.0]
     assert row15.missing == 0 and row15.spurious == 0
-    assert table.set_index("gamma").loc[8.0].missing == 10
+    # at gamma 8 the missing terms are exactly those Algorithm 1 removes from the exact Xi
+    true = s.true_model(PVParams())
+    removed8 = int(((true.xi != 0) & (threshold_relative(true.xi.T, 8).T == 0)).sum())
+    assert removed8 > 0
+    assert table.set_index("gamma").loc[8.0].missing == removed8
 
 
 def test_compare_with_paper_on_exact_data(single):
