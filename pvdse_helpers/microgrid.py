@@ -722,6 +722,11 @@ class Microgrid:
         converges quickly because the feeder's impedances are small against the units'
         own ``Lg``.
 
+        A unit whose breaker is open (``connected`` False) has no controller equilibrium
+        (its terminal is its own capacitor, see ``_tripped_inputs``) and plays no part in
+        the network, so it is left out of the iteration and its row stays zero; the
+        connected units' rows and the bus voltages they give are the new steady state.
+
         Returns
         -------
         Z : ndarray, shape (U, NZ)
@@ -731,18 +736,21 @@ class Microgrid:
         net = self.network(connected)
         Vt = np.tile(vs, (len(self.units), 1))
         Z = np.zeros((len(self.units), NZ))
+        on = net.connected
         for it in range(max_iter):
             for i, u in enumerate(self.units):
+                if not on[i]:
+                    continue
                 op = self.operating_points[i].with_(Vgd=float(Vt[i, 0]), Vgq=float(Vt[i, 1]))
                 ss = control.steady_state(u.kind, self.params[i], op, self.controllers[i])
                 Z[i, :len(ss.z)] = ss.z
             Vt_new = net.terminal_voltages(vs, Z[:, 4:6], Z[:, 2:4])
-            if np.max(np.abs(Vt_new - Vt)) < tol:
+            change = np.max(np.abs(Vt_new - Vt)[on])
+            if change < tol:
                 return Z
             Vt = Vt_new
         raise RuntimeError(f"microgrid steady state: the network iteration did not converge "
-                           f"in {max_iter} iterations (last change "
-                           f"{np.max(np.abs(Vt_new - Vt)):.3g} V)")
+                           f"in {max_iter} iterations (last change {change:.3g} V)")
 
     def rhs(self, Z, t=0.0, V_grid=None, connected=None, tripped=None, excitation=None):
         """``dZ/dt`` of the coupled closed loop, ``(U, NZ)`` (for checks and tests)."""
