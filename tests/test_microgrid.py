@@ -199,16 +199,25 @@ def test_disconnection_removes_the_units_injection(grid, both_events):
     assert np.all(run.v_bus[k + 2000, :, 0] < run.v_bus[k - 1, :, 0])
 
 
-def test_sag_reaches_every_bus(both_events):
+def test_sag_reaches_every_bus(grid, both_events):
+    """After the sag every bus settles at the coupled steady state of the sagged source
+    with the failed unit out. The run ends ``T_END - T_SAG`` after the sag; the slowest
+    closed-loop mode (rate ``ln(50) / t_settle``, mg.settling_time at both grid voltages)
+    has then decayed to ``exp(-rate (T_END - T_SAG))`` of the bus voltages' step, which
+    is the gap allowed at the end of the run."""
     run = both_events
     k = int(round(T_SAG / 1e-4))
-    before = np.hypot(*run.v_bus[k - 1].T)
-    after = np.hypot(*run.v_bus[-1].T)
     v_before, v_after, _ = _paper("mg.sag")
     assert mg.sag_seen(run) == pytest.approx((v_before, v_after, T_SAG))
-    drop = 1 - after / before
-    sag = 1 - v_after / v_before                           # the source's relative drop
-    assert np.all(drop > 0.75 * sag) and np.all(drop < 1.25 * sag)    # about the source's everywhere
+    con = run.connected[-1]
+    Z = grid.steady_state(V_grid=v_after, connected=con)
+    target = grid.network(con).bus_voltages(np.array([v_after, 0.0]), Z[:, 4:6], Z[:, 2:4])
+    t_settle = mg.settling_time(grid, (v_before, v_after))
+    assert T_END - T_SAG > t_settle                        # the run lasts past the settling
+    rate = np.log(1 / 0.02) / t_settle                     # |Re| of the slowest mode [1/s]
+    step = np.abs(run.v_bus[k - 1] - target).max()         # what the buses had to travel [V]
+    gap = np.abs(run.v_bus[-1] - target).max()
+    assert gap < step * np.exp(-rate * (T_END - T_SAG)), (gap, step)
 
 
 @pytest.fixture(scope="module")
