@@ -82,10 +82,25 @@ def test_grid_sag_and_disconnect_events(name):
 
 
 def test_sag_recovers_to_new_steady_state():
-    res = simulate("single_stage", t_end=1.5, scenario=Scenario(events=[Event(0.1, "grid_voltage", value=0.8)]),
-                   progress=False)
-    ss = C.steady_state("single_stage", operating_point=C.OperatingPoint(Vgd=640.0))
-    np.testing.assert_allclose(res.x[-1], ss.x, rtol=1e-3, atol=1e-2)
+    """Once the transient is small the closed loop is its linearisation ``dz' = J dz``
+    about the new steady state, so ``|dz(T)| <= cond(V) |dz(t0)| exp(a (T - t0))``
+    (``J = V diag(lam) V^-1``, ``a`` the slowest eigenvalue's real part). It is applied
+    from the 2 % settling time after the sag, ``t0 = t_sag + ln(50) / |a|``."""
+    import scipy.linalg as sl
+
+    t_sag, t_end = 0.1, 1.5
+    res = simulate("single_stage", t_end=t_end, progress=False,
+                   scenario=Scenario(events=[Event(t_sag, "grid_voltage", value=0.8)]))
+    op = C.OperatingPoint(Vgd=640.0)
+    ss = C.steady_state("single_stage", operating_point=op)
+    lam, V = sl.eig(C.closed_loop_jacobian("single_stage", ss.z, operating_point=op))
+    a = lam.real.max()
+    assert a < 0
+    k0 = int(round((t_sag + np.log(50) / -a) / res.dt))
+    dz = np.hstack([res.x, res.c]) - ss.z
+    bound = np.linalg.cond(V) * np.linalg.norm(dz[k0]) * np.exp(a * (res.t[-1] - res.t[k0]))
+    assert np.linalg.norm(dz[-1]) < bound, (np.linalg.norm(dz[-1]), bound)
+    assert np.linalg.norm(dz[k0]) > 0                    # the sag did move the states
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
