@@ -25,17 +25,33 @@ def test_starts_and_stays_at_steady_state(name):
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_xdot_is_the_plant_at_the_logged_inputs(name):
     """xdot is f(x, u) exactly, and a central difference of the smooth trajectory agrees
-    with it: the logged inputs are the ones the plant received."""
+    with it up to its truncation error: the logged inputs are the ones the plant received.
+
+    Taylor: ``(x(t+h) - x(t-h)) / 2h - x'(t) = h^2/6 x''' + h^4/120 x^(5) + ...``. The
+    derivatives come from the data, by differences of the exact ``xdot``: ``x'''`` by a
+    second difference (itself off by ``h^2/12 x^(5)``), ``x^(5)`` by a fourth. So, per
+    sample, the error minus ``h^2/6 x'''`` is within ``h^4 (1/120 + 1/72) max|x^(5)|``
+    plus the rounding of the difference, ``2 eps max|x| / h``.
+    """
     sys_ = get_system(name)
     res = simulate(name, t_end=0.1, excitation=Excitation(), progress=False)
     np.testing.assert_allclose(res.xdot, sys_.rhs(res.x, res.u, res.params), rtol=1e-12, atol=1e-9)
-    cd = (res.x[2:] - res.x[:-2]) / (2 * res.dt)
-    rel = np.abs(cd - res.xdot[1:-1]).max(axis=0) / res.xdot.std(axis=0)
-    assert rel.max() < 0.02
-    # and it is not trivially small: shifting the inputs by one sample breaks it
+    h, f = res.dt, res.xdot
+    cd = (res.x[2:] - res.x[:-2]) / (2 * h)                       # samples 1 .. N-2
+    x3 = (f[2:] - 2 * f[1:-1] + f[:-2]) / h**2                    # samples 1 .. N-2
+    x5 = (f[4:] - 4 * f[3:-1] + 6 * f[2:-2] - 4 * f[1:-3] + f[:-4]) / h**4
+    err = cd - f[1:-1]
+    next_term = h**4 * (1 / 120 + 1 / 72) * np.abs(x5).max(axis=0)
+    rounding = 2 * np.finfo(float).eps * np.abs(res.x).max(axis=0) / h
+    resid = np.abs(err - h**2 / 6 * x3)[1:-1]
+    assert np.all(resid <= next_term + rounding), (resid.max(axis=0), next_term + rounding)
+    # and it is not trivially true: with the inputs one sample late, every row the inputs
+    # enter is off by more than the whole truncation error
     shifted = sys_.rhs(res.x[1:-1], res.u[2:], res.params)
-    rel_shift = np.abs(cd - shifted).max(axis=0) / res.xdot.std(axis=0)
-    assert rel_shift.max() > 5 * rel.max()
+    moved = np.abs(shifted - f[1:-1]).max(axis=0) > 0
+    assert moved.any()
+    trunc = h**2 / 6 * np.abs(x3).max(axis=0) + next_term + rounding
+    assert np.all(np.abs(cd - shifted).max(axis=0)[moved] > trunc[moved])
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
