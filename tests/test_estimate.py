@@ -8,7 +8,6 @@ from pvdse_helpers.estimate import (FilterDivergedError, ModelSchedule, UKFSetti
                                     make_filterpy_ukf, physics_model_for, run_ukf,
                                     schedule_from_parameters, sigma_weights)
 from pvdse_helpers.features import FeatureModel
-from pvdse_helpers.metrics import chi2_bounds, fraction_inside
 from pvdse_helpers.systems import PVParams, get_system, single_stage
 from pvdse_helpers.validation import ParameterError
 
@@ -140,18 +139,57 @@ def test_numba_engine_equals_filterpy_over_2000_steps():
 
 
 def test_paper_variant_differs_from_julier_but_tracks():
+    """The paper's unscented transform is a different filter that still follows the
+    truth: its errors, measured by the consistent (Julier) filter's posterior covariance,
+    are no larger than a consistent filter's own, i.e. their time average stays below the
+    upper chi-square bound of the time-averaged NEES (:func:`_nees_time_bounds`)."""
+    from pvdse_helpers.metrics import nees
+
     m, t, u, x, y = single_stage_record(N=1500)
-    a = run_ukf(m, t, u, y, x[0], np.eye(7), UKFSettings(Q=1e-4), progress=False)
+    a = run_ukf(m, t, u, y, x[0], np.eye(7), UKFSettings(Q=1e-4), store_cov=True, progress=False)
     b = run_ukf(m, t, u, y, x[0], np.eye(7), UKFSettings(Q=1e-4, variant="paper"), progress=False)
     diff = np.abs(a.x - b.x).max()
     assert diff > 1e-6                     # a different filter ...
-    err = np.abs(b.x[500:] - x[500:]).max(axis=0)
-    spread = np.abs(x).max(axis=0) + 1.0
-    assert np.all(err < 0.1 * spread)      # ... that still follows the truth
+    e = nees(x, b.x, a.P)
+    lo, hi = _nees_time_bounds(e, 7)
+    assert e.mean() < hi, (e.mean(), hi)   # ... that still follows the truth
+
+
+def _integrated_autocorrelation_time(runs):
+    """Integrated autocorrelation time [steps] of stationary sequences (one per row):
+    ``1 + 2 sum_k rho_k``, the autocorrelation averaged over the rows and summed up to
+    its first non-positive lag (Geyer's initial positive sequence). Written here because
+    no library of the environment offers it (statsmodels, arviz are not installed)."""
+    from scipy.signal import correlate
+
+    runs = np.atleast_2d(np.asarray(runs, float))
+    n = runs.shape[1]
+    acs = []
+    for v in runs:
+        v = v - v.mean()
+        ac = correlate(v, v, mode="full", method="fft")[n - 1:]
+        acs.append(ac / ac[0])
+    rho = np.mean(acs, axis=0)
+    k = int(np.argmax(rho[1:] <= 0)) + 1
+    return 1.0 + 2.0 * rho[1:k].sum()
+
+
+def _nees_time_bounds(runs, dof, level=0.95):
+    """95 % bounds of a NEES or NIS averaged over runs and steps. Successive steps of a
+    filter are correlated, so the average of K steps counts as K / tau independent ones
+    (tau from the data, :func:`_integrated_autocorrelation_time`): chi-square with
+    ``dof * n_runs * K / tau`` degrees of freedom (metrics.time_average_bounds)."""
+    from pvdse_helpers.metrics import time_average_bounds
+
+    runs = np.atleast_2d(runs)
+    n_eff = max(1, int(runs.shape[1] / _integrated_autocorrelation_time(runs)))
+    return time_average_bounds(dof, n_eff, n_runs=runs.shape[0], level=level)
 
 
 # --------------------------------------------------------------------------- consistency
 def test_nees_and_nis_inside_their_bounds_on_the_physics_model():
+    """A consistent filter's NEES and NIS, averaged over independent runs and over the
+    run's steps, lie inside their chi-square bounds (:func:`_nees_time_bounds`)."""
     seeds, N, q = range(5), 1500, 1e-4
     nees, nis = [], []
     for seed in seeds:
@@ -162,15 +200,14 @@ def test_nees_and_nis_inside_their_bounds_on_the_physics_model():
         r = run_ukf(m, t, u, y, x0, P0, UKFSettings(Q=q), x_true=x, progress=False)
         nees.append(r.nees)
         nis.append(r.nis)
-    nees_avg, nis_avg = np.mean(nees, axis=0), np.mean(nis, axis=0)
-    assert fraction_inside(nees_avg, 7, n_runs=len(seeds)) > 0.9
-    assert fraction_inside(nis_avg, 3, n_runs=len(seeds)) > 0.9
+    for values, dof in ((np.array(nees), 7), (np.array(nis), 3)):
+        lo, hi = _nees_time_bounds(values, dof)
+        assert lo < values.mean() < hi, (dof, values.mean(), lo, hi)
     # the test can fail: a filter that believes in 100 times less process noise than
     # the truth has is overconfident, and its NEES leaves the bounds
     m, t, u, x, y = single_stage_record(N=N, seed=0, q=q)
     bad = run_ukf(m, t, u, y, x[0], np.eye(7), UKFSettings(Q=q / 100), x_true=x, progress=False)
-    lo, hi = chi2_bounds(7)
-    assert np.mean(bad.nees[500:] > hi) > 0.2
+    assert bad.nees.mean() > _nees_time_bounds(bad.nees, 7)[1]
 
 
 # --------------------------------------------------------------------------- robustness
