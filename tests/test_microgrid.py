@@ -292,6 +292,9 @@ def test_every_filter_stays_consistent_through_the_events(grid, local, which):
     run = grid.simulate(T_END, events=ev, progress=False)
     est = mg.estimate_units(run, local, progress=False)
     summary = mg.nees_summary(run, est, T_FAIL, t_settle=t_settle)
+    # chi2_bounds(n)[1] is the 97.5 % quantile of chi-square(n): a consistent filter's
+    # NEES exceeds it on 2.5 % of the steps in expectation, so 0.025 is that expectation
+    # (strict: no allowance is made for the sampling spread of a fraction of correlated steps)
     assert (summary["above bound before"] <= 0.025).all(), summary
     assert summary["recovered in time"].all(), summary
     for name, e in est.items():
