@@ -514,7 +514,7 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None):
     ``executed`` (paths of the executed chapters that are pages of this book) gives the
     chapter titles and links of the report and the sentence on the build's settings.
     """
-    from . import claims
+    from . import paper as claims
 
     ledger = claims.load_ledger(paths.ledger)
     records = claims.load_records(paths.claims)

@@ -118,7 +118,7 @@ def gather(runs, grid_names, notebook_name) -> "object":
     """The table of every run's claim records, parameter values as leading columns."""
     import pandas as pd
 
-    from .claims import load_records
+    from .paper import load_records
 
     rows = []
     for r in runs:

@@ -22,7 +22,7 @@ def write_tiny_notebook(path, claim="model.b_columns", extra_source=""):
                                   "fail = False  # make the second cell raise: True or False")
     params.metadata["tags"] = ["parameters"]
     body = ("import matplotlib.pyplot as plt\n"
-            "from pvdse_helpers.claims import Recorder\n"
+            "from pvdse_helpers.paper import Recorder\n"
             "if fail:\n"
             "    raise RuntimeError('tiny notebook asked to fail')\n"
             "plt.plot([1, 3, 2])\n"

@@ -105,7 +105,7 @@ def test_reproduction_page_shows_counts(server, driver):
     _wait_images(driver)
     text = driver.find_element("tag name", "main").text
     assert "claims:" in text and "reproduced" in text
-    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.paper import load_ledger
 
     ledger = load_ledger()
     # one table per chapter (in the chapter sections), one row per claim

@@ -8,7 +8,7 @@ import pytest
 
 from pvdse_helpers import build as B
 from pvdse_helpers.__main__ import main
-from pvdse_helpers.claims import load_ledger
+from pvdse_helpers.paper import load_ledger
 
 from conftest import ROOT, write_tiny_notebook
 
@@ -245,7 +245,7 @@ def test_page_notebook_removes_progress_debris_and_notes_quick_builds():
 
 
 def test_report_groups_claims_by_chapter_with_links(tiny_book, tmp_path):
-    from pvdse_helpers import claims
+    from pvdse_helpers import paper as claims
 
     rec = claims.Recorder("01_models", load_ledger(tiny_book.ledger))
     rec.record("model.b_columns", True, note="a long note " * 30)

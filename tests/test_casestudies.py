@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from pvdse_helpers import casestudies as cs
-from pvdse_helpers.claims import Recorder
+from pvdse_helpers import paper
+from pvdse_helpers.paper import Recorder
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
@@ -155,7 +156,7 @@ def test_summarise_counts_diverged_runs():
 
 def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
     rec = Recorder("05_sparsity_sweep")
-    out = {r["id"]: r for r in cs.record_sparsity_claims(rec, tiny_sweep, [5, 15], system="two_stage")}
+    out = {r["id"]: r for r in paper.record_sparsity_claims(rec, tiny_sweep, [5, 15], system="two_stage")}
     assert out["gamma.support_grows"]["value"] is True
     assert out["gamma.best"]["value"] == 15.0 and out["gamma.best"]["status"] == "differs"
     assert out["gamma.five_removes_terms"]["value"] is True
@@ -172,7 +173,7 @@ def test_five_against_eight_in_the_note():
                              for g, n, m, e in ((5.0, 15, 14, 0.01), (8.0, 15, 14, err8),
                                                 (15.0, 29, 0, 1e-4))
                              for k in range(2)])
-        out = cs.record_sparsity_claims(Recorder("05_sparsity_sweep"), cs.SweepResult(runs),
+        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), cs.SweepResult(runs),
                                         [5, 8, 15])
         return {r["id"]: r for r in out}["gamma.five_removes_terms"]
 
@@ -188,7 +189,7 @@ def test_noise_sweep_error_grows_with_sigma():
     assert not res.runs.diverged.any()
     assert e.loc[1.0] > 3 * e.loc[0.001]
     rec = Recorder("06_noise_sweep")
-    out = {r["id"]: r for r in cs.record_noise_claims(rec, res, [0.001, 1.0])}
+    out = {r["id"]: r for r in paper.record_noise_claims(rec, res, [0.001, 1.0])}
     assert out["noise.error_grows"]["value"] is True
     assert out["noise.max_error"]["value"] == pytest.approx(e.max())
 
@@ -248,8 +249,8 @@ def test_error_readings_by_hand():
     x = np.ones((4, 2)) * [3.0, 4.0]
     xh = x.copy()
     xh[2:] += [0.0, 0.5]
-    r = cs.error_readings(x, xh, dt=0.1)
-    assert set(r) == set(cs.PAPER_SCALE_READINGS)
+    r = paper.error_readings(x, xh, dt=0.1)
+    assert set(r) == set(paper.PAPER_SCALE_READINGS)
     assert r["mean_relative_norm, percent"] == pytest.approx(5.0)
     assert r["peak relative norm, percent"] == pytest.approx(10.0)
     assert r["sum over steps of ||e|| / ||x||"] == pytest.approx(0.2)
@@ -259,16 +260,16 @@ def test_error_readings_by_hand():
     # per state: rmse 0 and sqrt(0.125), over mean |x| 3 and 4
     assert r["sum of per-state rmse / mean|x|, percent"] == pytest.approx(100 * np.sqrt(0.125) / 4)
     with pytest.raises(ParameterError, match="dt"):
-        cs.error_readings(x, xh, dt=0.0)
+        paper.error_readings(x, xh, dt=0.0)
 
 
 def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
     from pvdse_helpers import metrics
-    from pvdse_helpers.claims import ledger_index
+    from pvdse_helpers.paper import ledger_index
 
     led = ledger_index()
-    tab = cs.paper_scale_table(rg_case)
-    assert list(tab.index) == list(metrics.NORMALISED_ERRORS) + list(cs.PAPER_SCALE_READINGS)
+    tab = paper.paper_scale_table(rg_case)
+    assert list(tab.index) == list(metrics.NORMALISED_ERRORS) + list(paper.PAPER_SCALE_READINGS)
     assert (tab["paper stale"] == led["rg.physics_error"]["paper_value"]).all()
     assert (tab["paper data-driven"] == led["rg.datadriven_error"]["paper_value"]).all()
     # the named definitions are the case's own errors; every reading has the stale filter worse
@@ -280,18 +281,18 @@ def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
     peak = "peak relative norm, percent"
     assert (tab.drop(index=peak)["ratio"] > 1.3).all()
     assert tab.loc[peak, "ratio"] == pytest.approx(1.0, abs=0.3)
-    f = cs.PAPER_SCALE_FACTOR
+    f = paper.PAPER_SCALE_FACTOR
     inside = lambda v: (v >= 1 / f) & (v <= f)
     assert (tab.near_both == (inside(tab["stale / paper"]) & inside(tab["data-driven / paper"]))).all()
-    after = cs.paper_scale_table(rg_case, window="after re-identification")
+    after = paper.paper_scale_table(rg_case, window="after re-identification")
     assert after.loc[cs.ERROR_USED, "ratio"] > tab.loc[cs.ERROR_USED, "ratio"]
     with pytest.raises(ParameterError, match="window"):
-        cs.paper_scale_table(rg_case, window="later")
+        paper.paper_scale_table(rg_case, window="later")
 
 
 def test_rg_claims_record_the_scenario_as_run(rg_case):
     rec = Recorder("07_parameter_change")
-    out = {r["id"]: r for r in cs.record_rg_claims(rec, rg_case)}
+    out = {r["id"]: r for r in paper.record_rg_claims(rec, rg_case)}
     # the fixture steps at 1 s: a settings claim reports the run's own times, so it differs
     assert out["rg.step"]["value"] == [3.5, 2.9, 1.0] and out["rg.step"]["status"] == "differs"
     assert out["rg.window"]["value"] == [1.0, 1.5]

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from pvdse_helpers import claims
-from pvdse_helpers.claims import (LedgerError, Recorder, UnknownClaimError, load_ledger,
+from pvdse_helpers import paper as claims
+from pvdse_helpers.paper import (LedgerError, Recorder, UnknownClaimError, load_ledger,
                                   load_records, render_markdown, report, validate_ledger)
 
 ROOT = Path(__file__).resolve().parents[1]

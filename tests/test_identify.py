@@ -7,8 +7,9 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 from pvdse_helpers.identify import (LIBRARIES, Algorithm1, build_library, compare_models,
-                                    constant_columns, gamma_sweep, identify, paper_label,
+                                    constant_columns, gamma_sweep, identify,
                                     threshold_relative)
+from pvdse_helpers.paper import paper_label
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
@@ -345,8 +346,8 @@ def test_gamma_sweep_counts(single):
 def test_compare_with_paper_on_exact_data(single):
     """Exact data, single pass: every Table 1 entry of the physical model agrees; the
     five spurious grey cells are removed (their least-squares value is ~0 here)."""
-    from pvdse_helpers.claims import load_ledger
-    from pvdse_helpers.identify import compare_with_paper, label_feature, paper_layout
+    from pvdse_helpers.paper import load_ledger
+    from pvdse_helpers.paper import compare_with_paper, label_feature, paper_layout
 
     x, u, xd, s = single
     ledger = load_ledger()
@@ -515,8 +516,9 @@ def test_paper_summary_and_layout_with_paper_values(single):
     counted and marked where it disagrees."""
     from dataclasses import replace
 
-    from pvdse_helpers.claims import load_ledger
-    from pvdse_helpers.identify import FeatureModel, paper_layout, paper_summary
+    from pvdse_helpers.paper import load_ledger
+    from pvdse_helpers.identify import FeatureModel
+    from pvdse_helpers.paper import paper_layout, paper_summary
 
     x, u, xd, s = single
     ledger = load_ledger()
@@ -552,8 +554,8 @@ def test_paper_summary_and_layout_with_paper_values(single):
 def test_paper_noise_sweep_scales_one_draw(single):
     """Level 0 reproduces the exact-data agreement; the per-entry table has every
     printed entry; a wrong noise shape is refused before any fit."""
-    from pvdse_helpers.claims import load_ledger
-    from pvdse_helpers.identify import paper_noise_sweep
+    from pvdse_helpers.paper import load_ledger
+    from pvdse_helpers.paper import paper_noise_sweep
 
     x, u, xd, s = single
     ledger = load_ledger()
@@ -576,8 +578,8 @@ def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop)
     """Chapter 02's set-up (default excitation, linear+rational, Algorithm 1 as printed):
     every printed entry of Tables 1 and 2 agrees with the paper at sensor noise std
     0.003 on every state, and not at 0.1, the level the chapter uses by default."""
-    from pvdse_helpers.claims import load_ledger
-    from pvdse_helpers.identify import paper_noise_sweep
+    from pvdse_helpers.paper import load_ledger
+    from pvdse_helpers.paper import paper_noise_sweep
 
     s = get_system("single_stage")
     res = closed_loop.identification_run("single_stage", window=0.5, settle=0.2, seed=0,

@@ -10,7 +10,7 @@ W0 = 377.0
 
 def _paper(claim_id):
     """The paper's value of a ledger claim (the paper's numbers live only in the ledger)."""
-    from pvdse_helpers.claims import load_ledger
+    from pvdse_helpers.paper import load_ledger
     return next(c["paper_value"] for c in load_ledger() if c["id"] == claim_id)
 
 

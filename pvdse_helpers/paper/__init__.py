@@ -1,0 +1,35 @@
+"""The paper's claims: the ledger, the records, the report, the tables' layouts and each
+chapter's claim rules.
+
+* :mod:`.ledger`: ``data/paper_claims.yaml`` loaded and checked, and its compare rules.
+* :mod:`.recorder`: :class:`Recorder`, the values a chapter records, and the records on disk.
+* :mod:`.report`: the ledger merged with the records, and its markdown.
+* :mod:`.tables`: the paper's Tables 1 and 2 and an identification compared with them.
+* :mod:`.sparsity`, :mod:`.noise`, :mod:`.grid_resistance`: the claim rules of chapters
+  05, 06 and 07.
+
+The paper's numbers live only in the ledger; the rules here read the chapters' results
+and record, they compute no science.
+"""
+from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
+                              paper_scale_table, record_rg_claims)
+from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
+                     LedgerError, UnknownClaimError, compare, ledger_index, load_ledger,
+                     to_plain, validate_ledger)
+from .noise import record_noise_claims
+from .recorder import ClaimRecord, Recorder, claims_dir, load_records
+from .report import SYMBOLS, render_markdown, report, status_counts
+from .sparsity import record_sparsity_claims
+from .tables import (compare_with_paper, label_feature, ledger_layout, paper_entries,
+                     paper_label, paper_layout, paper_noise_sweep, paper_summary)
+
+__all__ = [
+    "Recorder", "ClaimRecord", "load_ledger", "validate_ledger", "ledger_index", "compare",
+    "load_records", "report", "render_markdown", "status_counts", "claims_dir", "to_plain",
+    "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS", "NOTEBOOKS",
+    "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS",
+    "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
+    "paper_noise_sweep", "paper_layout", "ledger_layout",
+    "record_sparsity_claims", "record_noise_claims", "record_rg_claims",
+    "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
+]

@@ -1,0 +1,322 @@
+"""The claims ledger (``data/paper_claims.yaml``): loading, schema checks and compare rules.
+
+The paper's numbers live only in the ledger. A notebook recomputes a claim and records
+its own value through a :class:`Recorder`; the status (``reproduced``, ``differs``,
+``not-reproduced-yet``) follows from the ledger's compare rule unless it is given. Each
+notebook's records are written to ``$PVDSE_CLAIMS_DIR/<notebook>.json`` (default
+``<repo>/build/claims/``), and :func:`report` merges the ledger with every record into
+the table of the book's reproduction page.
+
+Compare rules (``compare.kind``):
+
+``relative``
+    ``|value - paper| <= tol * |paper|`` (element-wise for lists).
+``absolute``
+    ``|value - paper| <= tol`` (element-wise for lists).
+``equal``
+    equal to ``compare.expected`` if given, else to ``paper_value`` (floats to 1e-9
+    relative; strings ignoring case and surrounding blanks; lists element-wise).
+    A removed Table 1/2 entry has ``expected: 0``: its claim is that the threshold
+    sets it to zero.
+``at_most`` / ``at_least``
+    ``value <= paper`` / ``value >= paper`` (the paper states a bound).
+``qualitative``
+    judged by the chapter against ``compare.criterion``: record a bool (True:
+    reproduced, False: differs) or give ``status=`` explicitly.
+
+Examples
+--------
+>>> rec = Recorder("02_identification")                     # doctest: +SKIP
+>>> rec.record("table1.x1.dx1", -133.6)["status"]             # doctest: +SKIP
+'reproduced'
+"""
+from __future__ import annotations
+
+import math
+import re
+from numbers import Integral, Real
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+LEDGER_PATH = REPO_ROOT / "data" / "paper_claims.yaml"
+
+
+STATUSES = ("reproduced", "differs", "not-reproduced-yet")
+
+
+COMPARE_KINDS = ("relative", "absolute", "equal", "at_most", "at_least", "qualitative")
+
+
+NOTEBOOKS = ("01_models", "02_identification", "03_observability", "04_ukf",
+             "05_sparsity_sweep", "06_noise_sweep", "07_parameter_change", "08_microgrid")
+
+
+REQUIRED_KEYS = ("id", "where", "statement", "paper_value", "compare", "notebook")
+
+
+OPTIONAL_KEYS = ("unit", "kept", "gamma")
+
+
+NOT_YET_NOTE = "no chapter reproduces this yet"
+
+
+_ID_RE = re.compile(r"^[a-z][a-z0-9_]*(\.[A-Za-z0-9_/]+)+$")
+
+
+class LedgerError(ValueError):
+    """The ledger file breaks its schema (the message names the claim and the key)."""
+
+
+class UnknownClaimError(KeyError):
+    """A record names a claim id the ledger does not have."""
+
+    def __str__(self):
+        return str(self.args[0]) if self.args else "unknown claim"
+
+
+def _is_value(v) -> bool:
+    if isinstance(v, (bool, str)) or (isinstance(v, Real) and not isinstance(v, bool)):
+        return True
+    if isinstance(v, list):
+        return all(_is_value(e) for e in v)
+    return False
+
+
+def validate_ledger(claims) -> list:
+    """Check the ledger's schema and return its claims (a list of dicts).
+
+    Checks: required keys (:data:`REQUIRED_KEYS`) and no unknown key, unique ids
+    following the id scheme, ``paper_value`` a number, bool, string or list of those,
+    a known compare kind with its arguments (``tol >= 0`` for relative/absolute, a
+    ``criterion`` text for qualitative), a known notebook name, ``kept`` a bool
+    where present (and required for Table 1/2 entries).
+
+    Raises
+    ------
+    LedgerError
+        Naming the claim and the broken rule.
+    """
+    if not isinstance(claims, list) or not claims:
+        raise LedgerError("the ledger must hold a non-empty list under 'claims'")
+    seen = set()
+    for i, c in enumerate(claims):
+        if not isinstance(c, dict):
+            raise LedgerError(f"claim #{i} must be a mapping, got {c!r}")
+        cid = c.get("id", f"#{i}")
+        missing = [k for k in REQUIRED_KEYS if k not in c]
+        if missing:
+            raise LedgerError(f"claim {cid!r} lacks required key(s) {missing}")
+        extra = sorted(set(c) - set(REQUIRED_KEYS) - set(OPTIONAL_KEYS))
+        if extra:
+            raise LedgerError(f"claim {cid!r} has unknown key(s) {extra}; allowed: "
+                              f"{list(REQUIRED_KEYS + OPTIONAL_KEYS)}")
+        if not isinstance(cid, str) or not _ID_RE.match(cid):
+            raise LedgerError(f"claim id {cid!r} does not follow the id scheme "
+                              "'<group>.<part>[.<part>]' (lower-case group)")
+        if cid in seen:
+            raise LedgerError(f"claim id {cid!r} appears more than once")
+        seen.add(cid)
+        for key in ("where", "statement"):
+            if not isinstance(c[key], str) or not c[key].strip():
+                raise LedgerError(f"claim {cid!r}: {key!r} must be a non-empty text")
+        if not _is_value(c["paper_value"]):
+            raise LedgerError(f"claim {cid!r}: paper_value must be a number, bool, string "
+                              f"or list of those, got {c['paper_value']!r}")
+        if c["notebook"] not in NOTEBOOKS:
+            raise LedgerError(f"claim {cid!r}: notebook must be one of {list(NOTEBOOKS)}, "
+                              f"got {c['notebook']!r}")
+        _validate_compare(cid, c["compare"], c["paper_value"])
+        if "kept" in c and not isinstance(c["kept"], bool):
+            raise LedgerError(f"claim {cid!r}: 'kept' must be true or false")
+        if cid.startswith(("table1.", "table2.")) and "kept" not in c:
+            raise LedgerError(f"claim {cid!r}: Table entries need 'kept: true|false'")
+        if "unit" in c and not isinstance(c["unit"], str):
+            raise LedgerError(f"claim {cid!r}: 'unit' must be a text")
+    return claims
+
+
+def _validate_compare(cid, cmp, paper_value):
+    if not isinstance(cmp, dict) or "kind" not in cmp:
+        raise LedgerError(f"claim {cid!r}: compare must be a mapping with a 'kind'")
+    kind = cmp["kind"]
+    if kind not in COMPARE_KINDS:
+        raise LedgerError(f"claim {cid!r}: compare kind must be one of {list(COMPARE_KINDS)}, "
+                          f"got {kind!r}")
+    allowed = {"relative": {"tol"}, "absolute": {"tol"}, "equal": {"expected"},
+               "at_most": set(), "at_least": set(), "qualitative": {"criterion"}}[kind]
+    extra = sorted(set(cmp) - {"kind"} - allowed)
+    if extra:
+        raise LedgerError(f"claim {cid!r}: compare kind {kind!r} takes only {sorted(allowed)}, "
+                          f"got extra {extra}")
+    if kind in ("relative", "absolute"):
+        tol = cmp.get("tol")
+        if isinstance(tol, bool) or not isinstance(tol, Real) or not tol >= 0:
+            raise LedgerError(f"claim {cid!r}: compare {kind!r} needs tol >= 0, got {tol!r}")
+        if not _numeric(paper_value):
+            raise LedgerError(f"claim {cid!r}: compare {kind!r} needs a numeric paper_value")
+    if kind in ("at_most", "at_least") and not _numeric(paper_value):
+        raise LedgerError(f"claim {cid!r}: compare {kind!r} needs a numeric paper_value")
+    if kind == "qualitative":
+        crit = cmp.get("criterion")
+        if not isinstance(crit, str) or not crit.strip():
+            raise LedgerError(f"claim {cid!r}: a qualitative compare needs a 'criterion' text")
+    if kind == "equal" and "expected" in cmp and not _is_value(cmp["expected"]):
+        raise LedgerError(f"claim {cid!r}: compare 'expected' must be a plain value")
+
+
+def _numeric(v) -> bool:
+    if isinstance(v, list):
+        return bool(v) and all(_numeric(e) for e in v)
+    return isinstance(v, Real) and not isinstance(v, bool)
+
+
+def load_ledger(path=None) -> list:
+    """Read and validate the ledger; returns the list of claim dicts (ledger order).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The YAML file; default ``data/paper_claims.yaml`` of the repository.
+    """
+    import yaml
+
+    path = Path(path) if path is not None else LEDGER_PATH
+    with open(path, encoding="utf-8") as fh:
+        doc = yaml.safe_load(fh)
+    if not isinstance(doc, dict) or "claims" not in doc:
+        raise LedgerError(f"{path}: the ledger must be a mapping with a 'claims' list")
+    return validate_ledger(doc["claims"])
+
+
+def ledger_index(ledger=None) -> dict:
+    """The ledger as ``{id: claim}``."""
+    ledger = load_ledger() if ledger is None else ledger
+    return {c["id"]: c for c in ledger}
+
+
+def to_plain(value):
+    """A JSON-ready copy of ``value``: numpy scalars and arrays become Python numbers and
+    lists, tuples become lists; non-finite floats become the strings 'nan', 'inf', '-inf'.
+
+    Raises
+    ------
+    TypeError
+        For anything that is not a number, bool, string, None or a sequence of those.
+    """
+    if isinstance(value, np.ndarray):
+        return [to_plain(v) for v in value.tolist()] if value.ndim else to_plain(value.item())
+    if isinstance(value, np.generic):
+        return to_plain(value.item())
+    if isinstance(value, (bool, str)) or value is None:
+        return value
+    if isinstance(value, Integral):
+        return int(value)
+    if isinstance(value, Real):
+        v = float(value)
+        return v if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(value, (list, tuple)):
+        return [to_plain(v) for v in value]
+    raise TypeError(f"a claim value must be a number, bool, string or list, got {type(value).__name__}")
+
+
+def _as_float(v):
+    if isinstance(v, bool) or not isinstance(v, (Real, str)):
+        return None
+    try:
+        return float(v)
+    except ValueError:
+        return None
+
+
+def _pairs(value, paper):
+    """Element pairs of two values of the same shape, or None when shapes differ."""
+    if isinstance(paper, list):
+        if not isinstance(value, list) or len(value) != len(paper):
+            return None
+        out = []
+        for v, p in zip(value, paper):
+            sub = _pairs(v, p)
+            if sub is None:
+                return None
+            out.extend(sub)
+        return out
+    if isinstance(value, list):
+        return None
+    return [(value, paper)]
+
+
+def _equal(v, p) -> bool:
+    if isinstance(p, str) or isinstance(v, str):
+        return isinstance(v, str) and isinstance(p, str) and v.strip().lower() == p.strip().lower()
+    if isinstance(p, bool) or isinstance(v, bool):
+        return v == p
+    fv, fp = _as_float(v), _as_float(p)
+    if fv is None or fp is None:
+        return False
+    return math.isclose(fv, fp, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def compare(claim: dict, value):
+    """Status of ``value`` against ``claim`` by its compare rule, with a short reason.
+
+    Returns
+    -------
+    status : str
+        ``reproduced`` or ``differs``.
+    reason : str
+        What the comparison found (e.g. ``"deviation 3.1 % > tol 2 %"``); empty when
+        nothing needs saying.
+
+    Raises
+    ------
+    ValueError
+        For a qualitative claim recorded without a bool (give ``status=`` instead).
+    """
+    cmp = claim["compare"]
+    kind = cmp["kind"]
+    value = to_plain(value)
+    if kind == "qualitative":
+        if not isinstance(value, bool):
+            raise ValueError(f"claim {claim['id']!r} is qualitative ({cmp['criterion']}): "
+                             "record True/False or give status= explicitly")
+        return ("reproduced", "") if value else ("differs", "criterion not met: " + cmp["criterion"])
+    target = cmp.get("expected", claim["paper_value"]) if kind == "equal" else claim["paper_value"]
+    pairs = _pairs(value, target)
+    if pairs is None:
+        return "differs", f"shape differs from the paper's {target!r}"
+    if kind == "equal":
+        ok = all(_equal(v, p) for v, p in pairs)
+        return ("reproduced", "") if ok else ("differs", f"expected {target!r}")
+    nums = [(_as_float(v), float(p)) for v, p in pairs]
+    if any(v is None or math.isnan(v) for v, _ in nums):
+        return "differs", "value is not a finite number"
+    if kind == "at_most":
+        ok = all(v <= p for v, p in nums)
+        return ("reproduced", "") if ok else ("differs", f"exceeds the paper's bound {target!r}")
+    if kind == "at_least":
+        ok = all(v >= p for v, p in nums)
+        return ("reproduced", "") if ok else ("differs", f"below the paper's bound {target!r}")
+    tol = float(cmp["tol"])
+    if kind == "absolute":
+        dev = max(abs(v - p) for v, p in nums)
+        ok = dev <= tol
+        return ("reproduced", "") if ok else ("differs", f"deviation {dev:.3g} > tol {tol:g}")
+    devs = [abs(v - p) / abs(p) if p != 0 else (0.0 if v == 0 else math.inf) for v, p in nums]
+    dev = max(devs)
+    ok = dev <= tol
+    return ("reproduced", "") if ok else ("differs", f"relative deviation {100 * dev:.3g} % "
+                                                     f"> tol {100 * tol:g} %")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(e) for e in v) + "]"
+    return "" if v is None else str(v)

@@ -1,0 +1,153 @@
+"""The values each chapter records: :class:`Recorder` and the records on disk.
+
+A notebook recomputes a claim and records its own value through a :class:`Recorder`;
+the status follows from the ledger's compare rule (:func:`.ledger.compare`) unless it is
+given. Each notebook's records are written to ``$PVDSE_CLAIMS_DIR/<notebook>.json``
+(default ``<repo>/build/claims/``).
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, compare,
+                     ledger_index, to_plain)
+
+
+def claims_dir(directory=None) -> Path:
+    """Where records go: ``directory``, else ``$PVDSE_CLAIMS_DIR``, else ``build/claims``."""
+    if directory is not None:
+        return Path(directory)
+    env = os.environ.get("PVDSE_CLAIMS_DIR")
+    return Path(env) if env else REPO_ROOT / "build" / "claims"
+
+
+class ClaimRecord(dict):
+    """One record (a plain dict, as written to JSON) that shows as a single line.
+
+    A notebook cell ending in ``rec.record(...)`` then shows
+    ``table1.x1.dx1: reproduced (this book -133.6, paper -133.58)`` instead of the
+    whole dictionary.
+    """
+
+    def __repr__(self) -> str:
+        unit = f" {self['unit']}" if self.get("unit") else ""
+        return (f"{self['id']}: {self['status']} (this book {self['value']!r}{unit}, "
+                f"paper {self['paper_value']!r}{unit})")
+
+    def _repr_pretty_(self, printer, cycle):  # IPython's text/plain display
+        printer.text(repr(self))
+
+
+class Recorder:
+    """Collects one notebook's reproduced values of ledger claims.
+
+    Parameters
+    ----------
+    notebook : str
+        The notebook's name without extension (e.g. ``"02_identification"``); one of
+        :data:`NOTEBOOKS`.
+    ledger : list of dict, optional
+        A ledger already loaded (default: :func:`load_ledger`).
+
+    Examples
+    --------
+    >>> rec = Recorder("01_models")                                   # doctest: +SKIP
+    >>> rec.record("model.b_columns", True, note="B rebuilt with 6 columns")  # doctest: +SKIP
+    >>> path = rec.save()                                              # doctest: +SKIP
+    """
+
+    def __init__(self, notebook: str, ledger=None):
+        if notebook not in NOTEBOOKS:
+            raise ValueError(f"notebook must be one of {list(NOTEBOOKS)}, got {notebook!r}")
+        self.notebook = notebook
+        self._ledger = ledger_index(ledger)
+        self._records = {}
+
+    def record(self, id: str, value, status: str | None = None, note: str = "") -> "ClaimRecord":
+        """Record this book's ``value`` for claim ``id``; returns the record.
+
+        Parameters
+        ----------
+        id : str
+            A claim id of the ledger.
+        value : number, bool, str, list or numpy scalar/array
+            The value the chapter computed, in the claim's unit.
+        status : {'reproduced', 'differs', 'not-reproduced-yet'}, optional
+            Default: from the ledger's compare rule. ``differs`` needs a ``note``.
+        note : str
+            Why it differs, or how the value was obtained. A computed ``differs`` gets
+            the comparison's finding appended.
+
+        Raises
+        ------
+        UnknownClaimError
+            When the ledger has no claim ``id``.
+        ValueError
+            For an unknown status, a ``differs`` without a note, or a value that
+            cannot be serialised.
+        """
+        claim = self._ledger.get(id)
+        if claim is None:
+            raise UnknownClaimError(f"unknown claim id {id!r}: not in data/paper_claims.yaml")
+        try:
+            plain = to_plain(value)
+        except TypeError as err:
+            raise ValueError(f"claim {id!r}: {err}") from None
+        note = str(note or "")
+        if status is None:
+            status, reason = compare(claim, plain)
+            if status == "differs" and reason:
+                note = f"{note} ({reason})" if note else reason
+        elif status not in STATUSES:
+            raise ValueError(f"status must be one of {list(STATUSES)}, got {status!r}")
+        elif status == "differs" and not note.strip():
+            raise ValueError(f"claim {id!r}: a 'differs' status needs the reason in note")
+        rec = ClaimRecord(id=id, value=plain, status=status, note=note,
+                          paper_value=claim["paper_value"], unit=claim.get("unit", ""),
+                          where=claim["where"], notebook=self.notebook)
+        self._records[id] = rec
+        return rec
+
+    @property
+    def records(self) -> list:
+        """The records so far, in recording order."""
+        return list(self._records.values())
+
+    def table(self):
+        """The records as a pandas DataFrame: id, paper value, this book's value, status, note."""
+        import pandas as pd
+
+        cols = ["id", "where", "paper value", "this book's value", "unit", "status", "note"]
+        rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt(r["value"]), r["unit"],
+                 r["status"], r["note"]] for r in self._records.values()]
+        return pd.DataFrame(rows, columns=cols)
+
+    def save(self, directory=None) -> Path:
+        """Write the records to ``<directory>/<notebook>.json`` and return the path.
+
+        ``directory`` defaults to ``$PVDSE_CLAIMS_DIR``, else ``<repo>/build/claims``.
+        """
+        out = claims_dir(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / f"{self.notebook}.json"
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.records, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+        return path
+
+
+def load_records(directory=None) -> list:
+    """Every record of every ``*.json`` file in the claims directory (sorted by file name)."""
+    d = claims_dir(directory)
+    out = []
+    for path in sorted(d.glob("*.json")) if d.is_dir() else []:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, list):
+            raise ValueError(f"{path}: a claims file must hold a JSON list")
+        for rec in data:
+            if not isinstance(rec, dict) or not {"id", "value", "status", "note"} <= set(rec):
+                raise ValueError(f"{path}: every record needs id, value, status and note")
+            out.append({**rec, "_file": path.name})
+    return out

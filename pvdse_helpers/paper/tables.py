@@ -1,0 +1,300 @@
+"""The paper's Tables 1 and 2: their layout, and an identification compared with them.
+
+The paper prints Xi with rows ``x1..x7``, ``u1..u6`` and the rational term ``x3x5/x7``
+and columns ``dx1..dx7``; the ledger (``data/paper_claims.yaml``) holds every printed
+entry as a claim ``table1.<row>.<col>`` / ``table2.<row>.<col>``. Whether an entry agrees
+is decided by the ledger's own compare rule (:func:`.ledger.compare`): a kept entry within
+its relative tolerance, a removed (grey) entry removed here too.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..validation import ParameterError, check
+from ..identify import RATIONAL_TERMS, identify
+from .ledger import compare
+
+def paper_label(feature, state_names, input_names):
+    """The paper's row label of a feature: ``x1..x7``, ``u1..u6``, ``x3x5/x7``, or None.
+
+    Only the features Table 1 prints have a label (linear terms and the rational term).
+    """
+    states, inputs = list(state_names), list(input_names)
+    if feature in states:
+        return f"x{states.index(feature) + 1}"
+    if feature in inputs:
+        return f"u{inputs.index(feature) + 1}"
+    num, _, den = feature.partition("/")
+    parts = num.split("*")
+    if den and len(parts) == 2 and all(p in states for p in parts) and den in states:
+        idx = sorted(states.index(p) + 1 for p in parts)
+        return f"x{idx[0]}x{idx[1]}/x{states.index(den) + 1}"
+    return None
+
+
+def label_feature(label, state_names, input_names):
+    """Inverse of :func:`paper_label`: ``"x3x5/x7"`` -> ``"Iod*Vod/Vdc"``, ``"u6"`` -> ``"Ipv"``."""
+    states, inputs = list(state_names), list(input_names)
+    num, _, den = label.partition("/")
+    if den:
+        i, j = (int(v) for v in num.lstrip("x").split("x"))
+        return f"{states[i - 1]}*{states[j - 1]}/{states[int(den.lstrip('x')) - 1]}"
+    kind, k = label[0], int(label[1:])
+    return states[k - 1] if kind == "x" else inputs[k - 1]
+
+
+def paper_entries(ledger, table):
+    """The ledger's entries of ``table`` ("table1" or "table2") as (id, row, col, claim)."""
+    out = []
+    for c in ledger:
+        parts = c["id"].split(".")
+        if parts[0] == table and len(parts) == 3:
+            out.append((c["id"], parts[1], parts[2], c))
+    return out
+
+
+def compare_with_paper(fit, ledger, table):
+    """Every printed entry of the paper's Table 1 or 2 against an identification.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+        The identification at the table's gamma.
+    ledger : list of dict
+        The claims ledger (:func:`pvdse_helpers.paper.load_ledger`).
+    table : {"table1", "table2"}
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per ledger entry: id, feature, state, paper value, paper kept,
+        this book's least-squares value (before the threshold), this book's final
+        value, this book kept, and ``agree``: a kept entry within its tolerance, or a
+        removed entry removed here too.
+    """
+    import pandas as pd
+
+    states, inputs = fit.model.state_names, fit.model.input_names
+    names = list(fit.features.names)
+    rows = []
+    for cid, row, col, c in paper_entries(ledger, table):
+        feat = label_feature(row, states, inputs)
+        state = states[int(col.lstrip("dx")) - 1]
+        h = states.index(state)
+        pre = float(fit.xi_lstsq[names.index(feat), h]) if feat in names else 0.0
+        final = fit.model.coefficient(feat, state)
+        kept = final != 0
+        # the ledger's rule: relative tolerance for a kept entry, equal to 0 for a grey one
+        agree = compare(c, final)[0] == "reproduced" and kept == bool(c.get("kept", True))
+        rows.append(dict(id=cid, feature=feat, state=state, paper=c["paper_value"],
+                         paper_kept=bool(c.get("kept", True)), lstsq=pre, value=final,
+                         kept=kept, agree=bool(agree)))
+    return pd.DataFrame(rows)
+
+
+def paper_summary(fit, ledger, table, reference=None):
+    """Counts of agreement between an identification and the paper's Table 1 or 2.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+        The identification at the table's gamma.
+    ledger : list of dict
+    table : {"table1", "table2"}
+    reference : FeatureModel, optional
+        The exact plant; terms kept here that neither the paper prints nor the plant
+        has are counted as ``spurious``. Without it, every kept term the paper does not
+        print counts as spurious.
+
+    Returns
+    -------
+    dict
+        ``kept_match`` (printed kept entries within their tolerance), ``kept_off``
+        (kept here too but outside the tolerance), ``missing`` (kept by the paper,
+        removed here), ``grey_removed`` (grey entries removed here too), ``grey_kept``
+        (grey entries kept here), ``spurious`` (terms kept here where the paper prints
+        0 and the plant has none), ``agree`` and ``entries`` (printed entries in
+        agreement, and in all).
+    """
+    c = compare_with_paper(fit, ledger, table)
+    kept, grey = c[c.paper_kept], c[~c.paper_kept]
+    printed = {(r.feature, r.state) for r in c.itertuples()}
+    states = fit.model.state_names
+    names = fit.features.names
+    spurious = 0
+    for i, j in zip(*np.nonzero(fit.model.xi)):
+        key = (names[i], states[j])
+        if key in printed:
+            continue
+        if reference is None or reference.coefficient(*key) == 0:
+            spurious += 1
+    return dict(kept_match=int(kept.agree.sum()), kept_off=int((kept.kept & ~kept.agree).sum()),
+                missing=int((~kept.kept).sum()), grey_removed=int(grey.agree.sum()),
+                grey_kept=int((~grey.agree).sum()), spurious=spurious,
+                agree=int(c.agree.sum()), entries=len(c))
+
+
+def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_levels, ledger,
+                      tables=(("table1", 8.0), ("table2", 15.0)), reference=None,
+                      progress=True, **kwargs):
+    """How the agreement with Tables 1 and 2 depends on the identification noise level.
+
+    The same noise draw is scaled to each level, so the levels differ only in size.
+
+    Parameters
+    ----------
+    x : ndarray, shape (m, n)
+        Noise-free states [A, V].
+    u : ndarray, shape (m, d)
+        Inputs.
+    dt : float
+        Sample time [s].
+    state_names, input_names : sequence of str
+    unit_noise : ndarray, shape (m, n)
+        Standard normal draw; level ``s`` adds ``s * unit_noise`` [A or V].
+    noise_levels : sequence of float
+        Standard deviations [A or V], each >= 0.
+    ledger : list of dict
+    tables : sequence of (table, gamma)
+        Which tables, each at its gamma.
+    reference : FeatureModel, optional
+        Passed to :func:`paper_summary`.
+    progress : bool
+        Show a tqdm bar.
+    **kwargs
+        Passed to :func:`identify` (library, method, smoothing, ...).
+
+    Returns
+    -------
+    summary : pandas.DataFrame
+        One row per (noise level, table) with the counts of :func:`paper_summary`.
+    agree : pandas.DataFrame of bool
+        Rows: claim ids of every printed entry; columns: noise levels; True where the
+        entry agrees with the paper at that level.
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    x = np.asarray(x, dtype=float)
+    unit_noise = np.asarray(unit_noise, dtype=float)
+    if unit_noise.shape != x.shape:
+        raise ParameterError(f"parameter 'unit_noise' must have the shape of x {x.shape}, "
+                             f"got {unit_noise.shape}")
+    levels = [check(f"noise_levels[{i}]", v, low=0) for i, v in enumerate(noise_levels)]
+    rows, agree = [], {}
+    for sd in tqdm(levels, desc="noise sweep", disable=not progress):
+        col = {}
+        for table, gamma in tables:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                fit = identify(x + sd * unit_noise, u, dt, state_names, input_names,
+                               gamma=gamma, **kwargs)
+            rows.append(dict(noise_std=sd, table=table, gamma=gamma,
+                             **paper_summary(fit, ledger, table, reference)))
+            c = compare_with_paper(fit, ledger, table)
+            col.update(zip(c.id, c.agree))
+        agree[sd] = pd.Series(col)
+    return pd.DataFrame(rows), pd.DataFrame(agree)
+
+
+def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
+    """Xi in the paper's layout: rows x1..x7, u1..u6, x3x5/x7 (and x4x6/x7), cols dx1..dx7.
+
+    A kept entry shows its value; an entry removed by the threshold shows its
+    least-squares value and an arrow, ``(2.31) -> 0``, like the paper's grey cells (only
+    where the paper prints an entry or the physical model has one, when ``ledger`` is
+    given; elsewhere where ``|lstsq| >= max/(10 gamma)``). Features outside the
+    paper's rows that the identification keeps are listed in extra rows.
+
+    Parameters
+    ----------
+    fit : IdentifiedModel
+    ledger : list of dict, optional
+        The claims ledger; with ``table``, marks the paper's printed entries.
+    table : {"table1", "table2"}, optional
+    digits : int
+        Significant digits of the values.
+    with_paper : bool
+        Put the paper's entry beside each value, ``value [paper]`` (``[0]`` where the
+        paper prints 0, ``[–]`` in the row of ``Ioq*Voq/Vdc``, a plant term the paper's
+        table has no row for), and end every cell that disagrees with the paper with
+        ``✗`` (a kept entry outside its tolerance or removed here, a grey entry kept
+        here, a term kept where the paper prints 0). Needs ``ledger`` and ``table``.
+
+    Returns
+    -------
+    pandas.DataFrame of str
+    """
+    import pandas as pd
+
+    states, inputs = fit.model.state_names, fit.model.input_names
+    names = list(fit.features.names)
+    gamma = fit.settings["gamma"]
+    printed = set()
+    paper = {}
+    if ledger is not None and table is not None:
+        for _, r, c, claim in paper_entries(ledger, table):
+            key = (label_feature(r, states, inputs), states[int(c.lstrip('dx')) - 1])
+            printed.add(key)
+            paper[key] = claim
+    elif with_paper:
+        raise ParameterError("paper_layout: with_paper=True needs the ledger and the table")
+    rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
+    rows = list(states) + list(inputs) + rat
+    extra = [f for f in names if f not in rows and fit.model.support[names.index(f)].any()]
+    paper_rows = {f for f, _ in printed}
+    mu = np.max(np.abs(fit.xi_lstsq), axis=0)
+    cells = []
+    for f in rows + extra:
+        line = []
+        for h, s in enumerate(states):
+            if f not in names:
+                line.append("")
+                continue
+            i = names.index(f)
+            v, pre = fit.model.xi[i, h], fit.xi_lstsq[i, h]
+            if v != 0:
+                cell = f"{v:.{digits}g}"
+            elif (f, s) in printed or (not printed and abs(pre) >= mu[h] / (10 * gamma)):
+                cell = f"({pre:.{digits - 1}g}) → 0"
+            else:
+                cell = "0"
+            if with_paper:
+                claim = paper.get((f, s))
+                if claim is None and f in rat and f not in paper_rows:
+                    cell += " [–]"          # a plant term the paper's table has no row for
+                elif claim is None:
+                    cell += " [0]" + (" ✗" if v != 0 else "")
+                else:
+                    pv, kept = claim["paper_value"], claim.get("kept", True)
+                    ok = compare(claim, float(v))[0] == "reproduced" and (v != 0) == kept
+                    cell += f" [{pv:g}]" if kept else f" [({pv:g}) → 0]"
+                    cell += "" if ok else " ✗"
+            line.append(cell)
+        cells.append(line)
+    index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows + extra]
+    return pd.DataFrame(cells, index=index, columns=[f"dx{h + 1}" for h in range(len(states))])
+
+
+def ledger_layout(ledger, table, state_names, input_names):
+    """The paper's own Table 1 or 2 in the layout of :func:`paper_layout` (from the ledger).
+
+    Kept entries show the printed value, removed (grey) entries ``(value) → 0``, all
+    others ``0``.
+    """
+    import pandas as pd
+
+    states, inputs = tuple(state_names), tuple(input_names)
+    rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
+    rows = list(states) + list(inputs) + rat
+    cells = {f: ["0"] * len(states) for f in rows}
+    for _, r, c, claim in paper_entries(ledger, table):
+        f = label_feature(r, states, inputs)
+        h = int(c.lstrip("dx")) - 1
+        v = claim["paper_value"]
+        cells[f][h] = f"{v:g}" if claim.get("kept", True) else f"({v:g}) → 0"
+    index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows]
+    return pd.DataFrame([cells[f] for f in rows], index=index,
+                        columns=[f"dx{h + 1}" for h in range(len(states))])
