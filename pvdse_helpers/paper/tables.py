@@ -9,7 +9,6 @@ its relative tolerance, a removed (grey) entry removed here too.
 from __future__ import annotations
 
 import warnings
-
 import numpy as np
 
 from ..validation import ParameterError, check

@@ -1,0 +1,38 @@
+"""Data-driven identification of the PV plants: the paper's Section III and Algorithm 1.
+
+One concept per file, each on pysindy:
+
+* :mod:`.libraries`: the feature libraries (:data:`LIBRARIES`, :func:`build_library`),
+  pysindy libraries with the matching :class:`~pvdse_helpers.features.FeatureSet`;
+* :mod:`.algorithm1`: :class:`Algorithm1`, the paper's relative threshold as a pysindy
+  ``BaseOptimizer`` (:func:`threshold_relative`);
+* :mod:`.fit`: :func:`identify` (arrays in, :class:`IdentifiedModel` out),
+  :func:`identify_system`, :func:`gamma_sweep`, :func:`conditioning_table`;
+* :mod:`.compare`: an identified Xi against a reference (:func:`compare_models`);
+* :mod:`.settings`: the estimation chapters' set-up (:data:`ESTIMATION_DEFAULTS`).
+
+The comparison with the paper's Tables 1 and 2 lives in :mod:`pvdse_helpers.paper.tables`.
+
+Examples
+--------
+>>> threshold_relative([[-133.58, 377.0, 2.31, -38.17]], gamma=8).tolist()
+[[-133.58, 377.0, 0.0, 0.0]]
+"""
+from ..features import FeatureModel, FeatureSet
+from .algorithm1 import Algorithm1, threshold_relative
+from .compare import compare_models, compare_summary
+from .fit import (IdentifiedModel, condition_number, conditioning_table, gamma_sweep,
+                  identify, identify_system)
+from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
+                        constant_columns)
+from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, IdentificationSettings,
+                       estimation_settings, settings_table)
+
+__all__ = [
+    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
+    "build_library", "identify", "threshold_relative", "constant_columns",
+    "compare_models", "compare_summary", "gamma_sweep", "condition_number",
+    "conditioning_table", "RATIONAL_TERMS",
+    "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
+    "settings_table", "identify_system", "FeatureModel", "FeatureSet",
+]

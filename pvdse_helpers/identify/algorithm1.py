@@ -1,0 +1,119 @@
+"""Algorithm 1 of the paper as a pysindy optimizer.
+
+:class:`Algorithm1` (a ``pysindy.optimizers.BaseOptimizer`` subclass overriding
+``_reduce``): least squares, then in every equation zero each coefficient with
+``|xi| < max|xi| / gamma`` (:func:`threshold_relative`). ``mode="single"`` is the
+algorithm as printed (one pass, no re-fit); ``mode="stls"`` re-fits on the support and
+repeats until the support stops changing (sequentially thresholded least squares with
+the paper's relative threshold).
+
+Examples
+--------
+>>> threshold_relative([[-133.58, 377.0, 2.31, -38.17]], gamma=8).tolist()
+[[-133.58, 377.0, 0.0, 0.0]]
+"""
+from __future__ import annotations
+
+import numpy as np
+import pysindy as ps
+
+from ..validation import check
+
+
+def threshold_relative(coef, gamma):
+    """Algorithm 1's threshold on a coefficient matrix whose rows are equations.
+
+    In every row ``j``, zero each entry with ``|coef[j, i]| < max_i |coef[j, i]| / gamma``
+    (strict, as printed; the dominant element is the largest absolute value). An
+    all-zero row stays all zero.
+
+    Parameters
+    ----------
+    coef : ndarray, shape (n_equations, n_features)
+    gamma : float
+        Sparsity tuning factor, > 0.
+
+    Returns
+    -------
+    ndarray
+        A thresholded copy.
+    """
+    coef = np.array(coef, dtype=float, copy=True)
+    mu = np.max(np.abs(coef), axis=1, keepdims=True) if coef.size else np.zeros((len(coef), 1))
+    coef[np.abs(coef) < mu / gamma] = 0.0
+    return coef
+
+
+class Algorithm1(ps.optimizers.BaseOptimizer):
+    """The paper's Algorithm 1 (feature selection sparse regression) for ``ps.SINDy``.
+
+    Least squares ``Xi = Theta \\ Xdot``, then in every equation zero each coefficient
+    smaller in magnitude than the equation's largest magnitude divided by ``gamma``.
+
+    Parameters
+    ----------
+    gamma : float
+        Sparsity tuning factor, > 0 (the paper uses 8 and 15).
+    mode : {"single", "stls"}
+        ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
+        (Algorithm 1 as printed). ``"stls"``: re-fit by least squares on the support and
+        threshold again, until the support stops changing or ``max_iter`` passes.
+    coef_map : ndarray, shape (L, L), optional
+        ``xi_physical = coef_map @ xi_fit`` when the library columns are not the
+        physical features (centred library); the threshold then acts on physical
+        coefficients and ``coef_`` is mapped back to the fit basis so that pysindy's
+        ``predict`` stays consistent.
+    max_iter : int
+        Bound on the STLS passes.
+
+    Attributes
+    ----------
+    coef_ : ndarray, shape (n_equations, L)
+        Coefficients in the fit basis (rows are equations, as in pysindy).
+    coef_physical_ : ndarray, shape (n_equations, L)
+        The same in the physical basis.
+    coef_lstsq_physical_ : ndarray, shape (n_equations, L)
+        The least-squares coefficients before any threshold (physical basis): the
+        values Table 1 prints in grey for removed terms.
+    n_passes_ : int
+        Threshold passes done.
+    """
+
+    def __init__(self, gamma=8.0, mode="single", coef_map=None, max_iter=20, copy_X=True):
+        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+        self.gamma = gamma
+        self.mode = mode
+        self.coef_map = coef_map
+
+    def _reduce(self, x, y):
+        check("gamma", self.gamma, low=0, low_open=True)
+        check("mode", self.mode, choices=("single", "stls"))
+        M = self.coef_map
+        fit = np.asarray(self.coef_, dtype=float)                # (n_eq, L) least squares
+        phys = fit if M is None else fit @ M.T
+        self.coef_lstsq_physical_ = phys.copy()
+        support = threshold_relative(phys, self.gamma) != 0
+        phys = np.where(support, phys, 0.0)
+        self.n_passes_ = 1
+        if self.mode == "stls":
+            raw = x if M is None else x @ np.linalg.inv(M)     # physical columns
+            for _ in range(self.max_iter - 1):
+                new = np.zeros_like(phys)
+                for j in range(len(phys)):
+                    s = np.flatnonzero(support[j])
+                    if len(s):
+                        A = raw[:, s]
+                        # unit-norm columns: a diagonal scaling, exact to undo, that
+                        # keeps the small support problems well conditioned
+                        nrm = np.linalg.norm(A, axis=0)
+                        nrm[nrm == 0] = 1.0
+                        new[j, s] = np.linalg.lstsq(A / nrm, y[:, j], rcond=None)[0] / nrm
+                new_support = threshold_relative(new, self.gamma) != 0
+                phys = np.where(new_support, new, 0.0)
+                self.n_passes_ += 1
+                self.history_.append(phys if M is None else phys @ np.linalg.inv(M).T)
+                if np.array_equal(new_support, support):
+                    break
+                support = new_support
+        self.coef_physical_ = phys
+        self.coef_ = phys if M is None else phys @ np.linalg.inv(M).T

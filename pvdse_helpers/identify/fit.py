@@ -1,0 +1,374 @@
+"""Identification from sampled data: arrays in, an :class:`IdentifiedModel` out.
+
+:func:`identify` fits the identified :class:`~pvdse_helpers.features.FeatureModel` (a
+plain-numpy evaluator for many states at once), its labelled table, the support, the
+condition number of the library matrix and the fitted ``pysindy.SINDy`` object for
+reference. Derivatives come from pysindy's ``SmoothedFiniteDifference`` with scipy's
+Savitzky-Golay filter (the paper's smoothing), or are passed in exactly
+(``derivative="exact"``, a diagnostic). :func:`identify_system` simulates an excited
+record and identifies it with one :class:`~.settings.IdentificationSettings`;
+:func:`gamma_sweep` and :func:`conditioning_table` repeat :func:`identify` over gammas
+and libraries.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pysindy as ps
+from scipy.signal import savgol_filter
+
+from .. import simulate as sim
+from ..features import FeatureModel, FeatureSet
+from ..systems import get_system
+from ..validation import ParameterError, check, check_bool
+from .algorithm1 import Algorithm1
+from .compare import compare_summary
+from .libraries import LIBRARIES, Library, build_library, constant_columns
+from .settings import ESTIMATION_DEFAULTS, IdentificationSettings
+
+
+def condition_number(theta, scaled=False):
+    """2-norm condition number of a library matrix (optionally with unit-norm columns)."""
+    A = np.asarray(theta, dtype=float)
+    if scaled:
+        nrm = np.linalg.norm(A, axis=0)
+        nrm[nrm == 0] = 1.0
+        A = A / nrm
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class IdentifiedModel:
+    """Result of :func:`identify`.
+
+    Attributes
+    ----------
+    model : FeatureModel
+        The identified right-hand side in physical units: ``model.rhs(x, u)`` is a plain
+        numpy evaluator over any leading shape (sigma points), ``model.xi`` is Xi.
+    xi_lstsq : ndarray, shape (L, n)
+        Least-squares coefficients before the threshold (physical units).
+    cond : float
+        Condition number of the library matrix the least squares solved (the centred
+        one when ``conditioned``).
+    cond_raw : float
+        Condition number of the library matrix in raw variables (the paper's).
+    settings : dict
+        The arguments of the fit (library, gamma, method, derivative, window, ...).
+    sindy : pysindy.SINDy
+        The fitted pysindy model (reference only: far too slow for a filter).
+    library : Library
+    x, u, xdot : ndarray
+        The (smoothed, trimmed) samples the regression used.
+    warnings : tuple of str
+    """
+
+    model: FeatureModel
+    xi_lstsq: np.ndarray
+    cond: float
+    cond_raw: float
+    settings: dict
+    sindy: object
+    library: Library
+    x: np.ndarray
+    u: np.ndarray
+    xdot: np.ndarray
+    warnings: tuple = field(default=())
+
+    @property
+    def support(self) -> np.ndarray:
+        """Boolean (L, n): which features each equation keeps."""
+        return self.model.support
+
+    @property
+    def features(self) -> FeatureSet:
+        return self.model.features
+
+    def rhs(self, x, u):
+        """The identified ``f(x, u)`` (plain numpy, vectorised)."""
+        return self.model.rhs(x, u)
+
+    def table(self, nonzero_only=True):
+        """Xi as a DataFrame: FeatureSet names as rows, ``d<state>/dt`` as columns."""
+        return self.model.table(nonzero_only=nonzero_only)
+
+    def predict_pysindy(self, x, u):
+        """pysindy's own ``predict`` of the same model (slow; for checks)."""
+        return self.sindy.predict(np.asarray(x, float), u=self.library.augment(x, u))
+
+    def residual_rms(self):
+        """RMS of ``xdot - f(x, u)`` over the data, per state."""
+        r = self.xdot - self.model.rhs(self.x, self.u)
+        return dict(zip(self.model.state_names, np.sqrt(np.mean(r ** 2, axis=0))))
+
+
+def _check_array(name, a, ncols, names_label):
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2:
+        raise ParameterError(f"parameter {name!r} must be a 2-D array (samples, {names_label}), "
+                             f"got shape {a.shape}")
+    if a.shape[1] != ncols:
+        raise ParameterError(f"parameter {name!r} has {a.shape[1]} columns, but {ncols} "
+                             f"{names_label} are named")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise ParameterError(f"parameter {name!r} has {int(bad.sum())} NaN or infinite "
+                             f"value(s), the first at sample {r}, column {c}; all must be finite")
+    return a
+
+
+def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
+             method="single", derivative="savgol", xdot=None, savgol_window=21,
+             savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
+             trim=None, compute_cond=True):
+    """Identify ``xdot = theta(x, u) @ Xi`` from sampled data with Algorithm 1.
+
+    Parameters
+    ----------
+    x : array_like, shape (N, n)
+        State samples (SI units: A, V), one row per sample, evenly spaced by ``dt``.
+    u : array_like, shape (N, d)
+        Input samples (V, rad/s, A, duty cycle).
+    dt : float
+        Sampling interval [s], > 0 (the paper: 1e-4).
+    state_names, input_names : sequence of str
+        Names of the columns of ``x`` and ``u``.
+    library : str or LibrarySpec
+        A name of :data:`LIBRARIES` ("linear", "linear+rational", "linear+rational+d",
+        "poly2+rational", "paper") or a spec.
+    gamma : float
+        Sparsity tuning factor of Algorithm 1, > 0 (paper: 8 and 15).
+    method : {"single", "stls"}
+        Algorithm 1 as printed, or with re-fits until the support is stable.
+    derivative : {"savgol", "exact"}
+        Savitzky-Golay smoothing then central differences (pysindy's
+        ``SmoothedFiniteDifference``), or the given ``xdot`` (diagnostic).
+    xdot : array_like, shape (N, n), optional
+        Exact derivatives [unit/s]; required when ``derivative="exact"``.
+    savgol_window : int
+        Savitzky-Golay window length in samples: odd, in [3, N].
+    savgol_order : int
+        Savitzky-Golay polynomial order, in [1, savgol_window - 1].
+    conditioned : bool
+        Centre and scale the variables of the polynomial features (coefficients are
+        mapped back to physical units exactly).
+    smooth_inputs : bool
+        Apply the same Savitzky-Golay filter to the inputs (for a linear plant the
+        filtered signals then obey the same equations exactly).
+    input_alignment : {"none", "zoh"}
+        "zoh": inputs held over each step (a discrete controller) are replaced by the
+        mean of adjacent samples, which is what the central difference at a sample sees.
+    trim : int, optional
+        Samples dropped at each end (edge effects of the filter); default half a window
+        for "savgol", 0 for "exact".
+    compute_cond : bool
+        Compute the condition numbers (two SVDs of the library matrix).
+
+    Returns
+    -------
+    IdentifiedModel
+
+    Raises
+    ------
+    ParameterError
+        For a bad parameter or bad data, before any fitting.
+    """
+    # ---- validation, before anything long
+    state_names, input_names = tuple(state_names), tuple(input_names)
+    gamma = check("gamma", gamma, low=0, low_open=True)
+    method = check("method", method, choices=("single", "stls"))
+    derivative = check("derivative", derivative, choices=("savgol", "exact"))
+    input_alignment = check("input_alignment", input_alignment, choices=("none", "zoh"))
+    conditioned = check_bool("conditioned", conditioned)
+    smooth_inputs = check_bool("smooth_inputs", smooth_inputs)
+    dt = check("dt", dt, low=0, low_open=True, high=np.inf, high_open=True)
+    if isinstance(library, str):
+        check("library", library, choices=tuple(LIBRARIES))
+    x = _check_array("x", x, len(state_names), "states")
+    u = _check_array("u", u, len(input_names), "inputs")
+    N = len(x)
+    if len(u) != N:
+        raise ParameterError(f"parameters 'x' and 'u' must have the same number of samples, "
+                             f"got {N} and {len(u)}")
+    if derivative == "exact":
+        if xdot is None:
+            raise ParameterError("parameter 'xdot' is required when derivative='exact'")
+        xdot = _check_array("xdot", xdot, len(state_names), "states")
+        if len(xdot) != N:
+            raise ParameterError(f"parameter 'xdot' must have as many samples as 'x' ({N}), got {len(xdot)}")
+    else:
+        savgol_window = check("savgol_window", savgol_window, low=3, high=N, odd=True)
+        savgol_order = check("savgol_order", savgol_order, low=1, high=savgol_window - 1, integer=True)
+    if trim is None:
+        trim = savgol_window // 2 if derivative == "savgol" else 0
+    trim = check("trim", trim, low=0, high=max(0, (N - 3) // 2), integer=True)
+    msgs = []
+    const = constant_columns(u, input_names)
+    for name in const:
+        msg = (f"input {name!r} never varies in the data: it is collinear with a constant and "
+               f"enters the library as a linear term only"
+               + (" (replaced by the constant feature '1' in the conditioned library)" if conditioned else ""))
+        warnings.warn(msg, UserWarning, stacklevel=2)
+        msgs.append(msg)
+
+    # ---- derivatives and smoothing (pysindy's differentiation, scipy's filter)
+    if input_alignment == "zoh":
+        # u[k] is held on [t_k, t_k+1); the central difference at t_k spans u[k-1], u[k]
+        u = np.concatenate([u[:1], 0.5 * (u[1:] + u[:-1])])
+    t = np.arange(N) * dt
+    if derivative == "savgol":
+        diff = ps.SmoothedFiniteDifference(
+            smoother_kws={"window_length": savgol_window, "polyorder": savgol_order})
+        xd = np.asarray(diff(x, t))
+        xs = np.asarray(diff.smoothed_x_)
+        us = savgol_filter(u, savgol_window, savgol_order, axis=0) if smooth_inputs else u
+        # a constant column must stay exactly constant (the filter leaves rounding noise)
+        for name in const:
+            j = input_names.index(name)
+            us[:, j] = u[:, j]
+    else:
+        diff = None
+        xd, xs, us = xdot, x, u
+    sl = slice(trim, N - trim)
+    xs, us, xd, t = xs[sl], us[sl], xd[sl], t[sl]
+
+    # ---- library, optimizer, fit
+    lib = build_library(library, state_names, input_names, constant_inputs=const,
+                        conditioned=conditioned, data=(xs, us))
+    if len(xs) < len(lib.features):
+        msg = (f"{len(xs)} samples for {len(lib.features)} features: the least squares is "
+               "underdetermined")
+        warnings.warn(msg, UserWarning, stacklevel=2)
+        msgs.append(msg)
+    opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
+    model = ps.SINDy(optimizer=opt, feature_library=lib.pysindy, differentiation_method=diff)
+    uaug = lib.augment(xs, us)
+    variables = state_names + input_names
+    aug_names = list(input_names)
+    if lib.centre is not None:
+        aug_names += [f"{variables[j]}~" for j in lib.varying]   # centred copies
+    model.fit(xs, t=dt, x_dot=xd, u=uaug, feature_names=list(state_names) + aug_names)
+    xi = opt.coef_physical_.T
+    fm = FeatureModel(lib.features, xi)
+    cond = cond_raw = float("nan")
+    if compute_cond:
+        theta_fit = np.asarray(lib.pysindy.transform(np.concatenate([xs, uaug], axis=1)))
+        cond = condition_number(theta_fit)
+        cond_raw = cond if lib.coef_map is None else condition_number(lib.features.evaluate(xs, us))
+    settings = dict(library=library if isinstance(library, str) else str(library), gamma=gamma,
+                    method=method, derivative=derivative, conditioned=conditioned,
+                    savgol_window=savgol_window if derivative == "savgol" else None,
+                    savgol_order=savgol_order if derivative == "savgol" else None,
+                    smooth_inputs=smooth_inputs, input_alignment=input_alignment, trim=trim,
+                    dt=dt, n_samples=len(xs), n_features=len(lib.features),
+                    constant_inputs=const, passes=opt.n_passes_)
+    return IdentifiedModel(fm, opt.coef_lstsq_physical_.T.copy(), cond, cond_raw, settings,
+                           model, lib, xs, us, xd, tuple(msgs))
+
+
+def identify_system(system, settings=None, seed=0, params=None, dt=1e-4, progress=False):
+    """Simulate an excited identification record, add the sensor noise, identify.
+
+    Parameters
+    ----------
+    system : {"single_stage", "two_stage"}
+    settings : IdentificationSettings, optional
+        Default ``ESTIMATION_DEFAULTS[system]``.
+    seed : int
+        Seed of the excitation (:meth:`IdentificationSettings.excitation_for`) and of
+        the sensor noise (:meth:`IdentificationSettings.add_noise`).
+    params : PVParams, optional
+        The plant (default: the paper's).
+    dt : float
+        Sample time [s], in (0, 1e-3].
+    progress : bool
+        tqdm bar of the simulation.
+
+    Returns
+    -------
+    fit : IdentifiedModel
+    run : pvdse_helpers.simulate.SimResult
+        The true (noise-free) record.
+    """
+    check("system", system, choices=tuple(ESTIMATION_DEFAULTS))
+    s = ESTIMATION_DEFAULTS[system] if settings is None else settings
+    if not isinstance(s, IdentificationSettings):
+        raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(s).__name__}")
+    seed = check("seed", seed, low=0, integer=True)
+    dt = check("dt", dt, low=0, low_open=True, high=1e-3)
+    run = sim.identification_run(system, params=params, window=s.window, settle=s.settle,
+                                 seed=seed, dt=dt, excitation=s.excitation_for(seed),
+                                 progress=progress)
+    S = get_system(system)
+    fit = s.identify(s.add_noise(run.x, seed), run.u, run.dt, S.states, S.inputs)
+    return fit, run
+
+
+def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, progress=True,
+                **kwargs):
+    """Support size and coefficient error of :func:`identify` over several gammas.
+
+    Parameters
+    ----------
+    x, u, dt, state_names, input_names, **kwargs
+        As for :func:`identify`.
+    gammas : sequence of float
+        Values of gamma, each > 0.
+    reference : FeatureModel, optional
+        The true model; adds the counts of matching, missing and spurious entries and
+        the largest relative error of the kept true entries.
+    progress : bool
+        Show a tqdm bar.
+
+    Returns
+    -------
+    pandas.DataFrame, dict
+        One row per gamma; and the IdentifiedModel of each gamma.
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    gammas = [check(f"gammas[{i}]", g, low=0, low_open=True) for i, g in enumerate(gammas)]
+    rows, fits = [], {}
+    for g in tqdm(gammas, desc="gamma sweep", disable=not progress):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            fit = identify(x, u, dt, state_names, input_names, gamma=g, **kwargs)
+        fits[g] = fit
+        row = dict(gamma=g, support=int(fit.support.sum()))
+        if reference is not None:
+            c = compare_summary(fit.model, reference)
+            c["max_rel_error_kept"] = c.pop("max_rel_error")
+            row.update(c)
+        rows.append(row)
+    return pd.DataFrame(rows), fits
+
+
+def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=True, **kwargs):
+    """cond(Theta) of each library, raw and conditioned, on the same data.
+
+    Returns
+    -------
+    pandas.DataFrame
+        library, features, cond of the raw library matrix, cond with unit-norm columns,
+        cond of the centred and scaled library matrix.
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    rows = []
+    for lib in tqdm(list(libraries), desc="conditioning", disable=not progress):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            raw = identify(x, u, dt, state_names, input_names, library=lib, **kwargs)
+            cen = identify(x, u, dt, state_names, input_names, library=lib,
+                           conditioned=True, **kwargs)
+        theta = raw.features.evaluate(raw.x, raw.u)
+        rows.append(dict(library=lib, features=len(raw.features), cond_raw=raw.cond,
+                         cond_unit_columns=condition_number(theta, scaled=True),
+                         cond_centred=cen.cond))
+    return pd.DataFrame(rows)

@@ -1,0 +1,227 @@
+"""The identification set-up of the estimation chapters: :class:`IdentificationSettings`
+and :data:`ESTIMATION_DEFAULTS`, each value with its reason.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..simulate import Excitation
+from ..validation import ParameterError, check
+from .libraries import LIBRARIES
+
+
+ESTIMATION_EXCITATION = (("vc_dither", 30.0), ("grid", 0.03), ("pv_voltage", 0.03))
+
+
+_EXCITATION_REASON = (
+    "chosen here: Vcd, Vcq dithered by 30 V RMS (default 10 V), both grid-voltage axes by 3 % "
+    "(default 1 %) and Vpv by 3 % (default 1 %), the rest as simulate.Excitation. With the "
+    "default excitation, sensor noise of std 0.1 leaves spurious DC-link power terms and "
+    "coefficients off by up to tens of percent in the ac rows on most seeds, and spurious "
+    "terms in the Ipv row: the excitation must move the states well above the noise. The "
+    "duty cycle cannot be moved by its own dither (the boost current loop cancels it); it "
+    "follows Vpv, since d is close to 1 - Vpv/Vdc (chapter 02 measures all three)")
+
+
+@dataclass(frozen=True)
+class IdentificationSettings:
+    """One named, validated set-up of the identification phase (SI units).
+
+    Attributes
+    ----------
+    library : str
+        A name of :data:`LIBRARIES`.
+    gamma : float
+        Sparsity factor of Algorithm 1 [1], in (0, 1e6].
+    method : {"single", "stls"}
+        Algorithm 1 as printed, or re-fitted until its support is stable.
+    savgol_window : int
+        Savitzky-Golay window [samples], odd, in [3, 2001].
+    savgol_order : int
+        Savitzky-Golay polynomial order [1], in [1, savgol_window - 1].
+    noise_std : float
+        Standard deviation of the white sensor noise added to every state of the
+        identification record [A or V], in [0, 10].
+    excitation : tuple of (str, float)
+        Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
+        defaults (its seed excluded: :meth:`excitation_for` sets it).
+    window : float
+        Length of the identification window [s], in (0, 100].
+    settle : float
+        Excited time dropped before the window [s], in [0, 100].
+    reasons : tuple of (str, str)
+        The source of each value, ``(field, reason)``; shown by :meth:`as_rows`.
+
+    Examples
+    --------
+    >>> s = ESTIMATION_DEFAULTS["two_stage"]
+    >>> (s.library, s.gamma, s.method, s.noise_std)
+    ('linear+rational+d*dc', 15.0, 'stls', 0.1)
+    >>> s.with_(gamma=30.0).gamma
+    30.0
+    """
+
+    library: str
+    gamma: float
+    method: str = "stls"
+    savgol_window: int = 51
+    savgol_order: int = 3
+    noise_std: float = 0.1
+    excitation: tuple = ()
+    window: float = 0.5
+    settle: float = 0.2
+    reasons: tuple = field(default=(), compare=False)
+
+    FIELDS = ("library", "gamma", "method", "savgol_window", "savgol_order", "noise_std",
+              "excitation", "window", "settle")
+
+    def __post_init__(self):
+        check("library", self.library, choices=tuple(LIBRARIES))
+        check("gamma", self.gamma, low=0, low_open=True, high=1e6)
+        check("method", self.method, choices=("single", "stls"))
+        check("savgol_window", self.savgol_window, low=3, high=2001, odd=True)
+        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        check("noise_std", self.noise_std, low=0, high=10)
+        check("window", self.window, low=0, low_open=True, high=100)
+        check("settle", self.settle, low=0, high=100)
+        exc = dict(self.excitation)
+        if "seed" in exc:
+            raise ParameterError("parameter 'excitation' must not set 'seed' "
+                                 "(excitation_for(seed) sets it)")
+        self.excitation_for(0)        # simulate.Excitation validates every value by name
+        for name, _ in self.reasons:
+            if name not in self.FIELDS:
+                raise ParameterError(f"parameter 'reasons' names an unknown setting {name!r}; "
+                                     f"known: {list(self.FIELDS)}")
+
+    def with_(self, **changes) -> "IdentificationSettings":
+        """A copy with some values changed (validated again); their reasons become
+        "changed here"."""
+        moved = [k for k in changes if k != "reasons" and getattr(self, k) != changes[k]]
+        keep = tuple((k, v) for k, v in self.reasons if k not in moved)
+        changed = tuple((k, "changed here from the default") for k in moved)
+        return replace(self, **changes, reasons=changes.get("reasons", keep + changed))
+
+    def excitation_for(self, seed):
+        """The :class:`pvdse_helpers.simulate.Excitation` of an identification record."""
+        return Excitation(**dict(self.excitation), seed=int(seed))
+
+    def add_noise(self, x, seed):
+        """``x`` plus white noise of std ``noise_std`` [A or V], drawn from ``seed``.
+
+        The draw is ``default_rng([seed, 7919])``, the one the case studies use.
+        """
+        x = np.asarray(x, dtype=float)
+        if self.noise_std == 0:
+            return x.copy()
+        return x + self.noise_std * np.random.default_rng([int(seed), 7919]).standard_normal(x.shape)
+
+    def identify(self, x, u, dt, state_names, input_names, **overrides):
+        """:func:`identify` with these settings (``overrides`` win). The warning that
+        ``w0`` never varies is expected here and silenced; others pass through."""
+        from .fit import identify   # here, not at the top: fit imports this module
+
+        kw = dict(library=self.library, gamma=self.gamma, method=self.method,
+                  savgol_window=self.savgol_window, savgol_order=self.savgol_order)
+        kw.update(overrides)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"input .* never varies", category=UserWarning)
+            return identify(x, u, dt, state_names, input_names, **kw)
+
+    def reason(self, name):
+        """The source of one setting's value."""
+        return dict(self.reasons).get(name, "")
+
+    def value_text(self, name):
+        """A setting's value as text (the excitation as ``name value`` pairs)."""
+        v = getattr(self, name)
+        if name == "excitation":
+            return ", ".join(f"{k} {val:g}" for k, val in v) or "simulate.Excitation defaults"
+        return f"{v:g}" if isinstance(v, float) else str(v)
+
+    def as_rows(self):
+        """(setting, value, reason) rows for a chapter's settings table."""
+        return [(k, self.value_text(k), self.reason(k)) for k in self.FIELDS]
+
+
+_COMMON_REASONS = (
+    ("method", "chosen here: on data with sensor noise the single pass keeps the "
+               "least-squares values of a support chosen before the re-fit, and the DC-link power "
+               "terms where they do not belong (nearly collinear with Iod, Ioq, since Vod/Vdc "
+               "barely moves); re-fitting on the support removes them (chapter 02)"),
+    ("savgol_window", "chosen here: 5.1 ms at dt = 1e-4 s, which differentiates the excitation "
+                      "band (2-50 Hz) to 0.08 % (simulate.Excitation)"),
+    ("savgol_order", "chosen here: cubic, the usual Savitzky-Golay order for derivatives"),
+    ("noise_std", "chosen here: the paper gives no identification noise level; 0.1 is the std "
+                  "of its estimation-phase measurement noise (covariance 1e-2, Section V-A), "
+                  "applied here to every state sensor of the identification phase"),
+    ("excitation", _EXCITATION_REASON),
+    ("window", "the paper, Section III-4: 0.5 s at 1e-4 s"),
+    ("settle", "chosen here: the excitation switches on at t = 0 and its transient has died by 0.2 s"),
+)
+
+
+_GAMMA_REASON = (
+    "Table 2's value, chosen here for the estimation chapters: the exact Xi needs "
+    "gamma > 4000/377 = 10.6 to keep every physical term, and on noisy identification data "
+    "a larger gamma keeps spurious terms more often (chapter 02 compares 15 and 30 over seeds)")
+
+
+#: The identification set-up of the estimation chapters (03, 04, 05, 07, 08), per system.
+#: Chapter 02 reproduces the paper's Tables 1 and 2 with the paper's own settings instead
+#: (Algorithm 1 as printed, gamma 8 and 15, the default excitation) and shows this table.
+ESTIMATION_DEFAULTS = {
+    "single_stage": IdentificationSettings(
+        library="linear+rational", gamma=15.0, excitation=ESTIMATION_EXCITATION,
+        reasons=(("library", "chosen here: linear terms and the DC-link power terms "
+                             "Iod*Vod/Vdc, Ioq*Voq/Vdc hold every term of the plant; the paper's "
+                             "full library (degree 3 and sinusoids) is numerically singular on "
+                             "these data (chapter 02)"),
+                 ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
+    "two_stage": IdentificationSettings(
+        library="linear+rational+d*dc", gamma=15.0, excitation=ESTIMATION_EXCITATION,
+        reasons=(("library", "chosen here: the single-stage library plus d*Vdc and d*Ipv, the "
+                             "products of the boost equations, without a linear d: d barely moves, "
+                             "so as a linear feature it is collinear with the constant input w0 "
+                             "and with d*Vdc, takes huge cancelling coefficients and dominates "
+                             "the relative threshold (chapter 02)"),
+                 ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
+}
+
+
+def estimation_settings(system, **changes) -> IdentificationSettings:
+    """``ESTIMATION_DEFAULTS[system]`` with some values changed (``None`` values ignored).
+
+    A notebook parameter left at ``None`` thus means "the estimation default".
+    """
+    check("system", system, choices=tuple(ESTIMATION_DEFAULTS))
+    changes = {k: v for k, v in changes.items() if v is not None}
+    base = ESTIMATION_DEFAULTS[system]
+    return base.with_(**changes) if changes else base
+
+
+def settings_table(defaults=None):
+    """The estimation settings of every system side by side, with the reason of each.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: setting; one column per system (values as text) and ``reason`` (the
+        reasons joined per system where they differ).
+    """
+    import pandas as pd
+
+    defaults = ESTIMATION_DEFAULTS if defaults is None else defaults
+    rows = []
+    for k in IdentificationSettings.FIELDS:
+        row = {name: s.value_text(k) for name, s in defaults.items()}
+        reasons = {name: s.reason(k) for name, s in defaults.items()}
+        if len(set(reasons.values())) == 1:
+            row["reason"] = next(iter(reasons.values()))
+        else:
+            row["reason"] = " | ".join(f"{n}: {r}" for n, r in reasons.items())
+        rows.append(dict(setting=k, **row))
+    return pd.DataFrame(rows).set_index("setting")
