@@ -53,26 +53,26 @@ def time_notebooks(modes):
 
 
 def time_blocks():
-    from pvdse_helpers import casestudies as cs
+    from pvdse_helpers import studies
     from pvdse_helpers import estimate as est
 
     print(f"numba engine warm-up (compile or cache load): {est.warm_up():.2f} s")
-    cfg = cs.CaseSettings()
+    cfg = studies.CaseSettings()
     for system in ("single_stage", "two_stage"):
         t0 = time.perf_counter()
-        train, x_meas = cs.training_data(system, 0, cfg)
+        train, x_meas = studies.training_data(system, 0, cfg)
         t1 = time.perf_counter()
-        fit = cs.identify_record(train, x_meas, 15.0, cfg)
+        fit = studies.identify_record(train, x_meas, 15.0, cfg)
         t2 = time.perf_counter()
-        run, y = cs.estimation_record(system, 0, cfg)
+        run, y = studies.estimation_record(system, 0, cfg)
         t3 = time.perf_counter()
-        res = cs.run_filter(fit.model, run, y, cfg)
+        res = studies.run_filter(fit.model, run, y, cfg)
         t4 = time.perf_counter()
         print(f"{system}: training record {t1 - t0:.2f} s, identification {t2 - t1:.3f} s, "
               f"2 s estimation record {t3 - t2:.2f} s, UKF {t4 - t3:.3f} s "
               f"({res.steps_per_s:,.0f} steps/s)")
         t0 = time.perf_counter()
-        cs.grid_resistance_case(system, settings=cfg, progress=False)
+        studies.grid_resistance_case(system, settings=cfg, progress=False)
         print(f"{system}: 25 s grid-resistance case (simulation, three filters, two "
               f"identifications): {time.perf_counter() - t0:.1f} s")
 

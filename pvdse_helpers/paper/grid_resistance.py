@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
-from ..casestudies import (ERROR_USED, FILTERS, RgCase, relative_error_series,
+from ..studies import (ERROR_USED, FILTERS, RgCase, relative_error_series,
                            window_mask)
 from ..systems import PVParams
 from ..validation import check

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
-from ..casestudies import ERROR_USED, SweepResult, summarise
+from ..studies import ERROR_USED, SweepResult, summarise
 
 
 def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):

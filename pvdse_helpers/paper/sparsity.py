@@ -1,13 +1,13 @@
 """Claim rules of chapter 05 (the sparsity sweep): the ``gamma.*`` claims.
 
-The sweep itself is computed by :func:`pvdse_helpers.casestudies.sparsity_sweep`; the
+The sweep itself is computed by :func:`pvdse_helpers.studies.sparsity_sweep`; the
 rules here only read its table and record.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..casestudies import ERROR_USED, SweepResult, below_threshold, summarise
+from ..studies import ERROR_USED, SweepResult, below_threshold, summarise
 from ..validation import ParameterError
 
 

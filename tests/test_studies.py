@@ -1,4 +1,4 @@
-"""Tests of the case-study helpers (chapters 05-07) and fast runs of their notebooks."""
+"""Tests of pvdse_helpers.studies (the case studies of chapters 02, 05-07) and fast runs of their notebooks."""
 from __future__ import annotations
 
 import json
@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvdse_helpers import casestudies as cs
+from pvdse_helpers import studies
 from pvdse_helpers import paper
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = cs.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
+TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
 
 
 # ------------------------------------------------------------ parameters
@@ -27,39 +27,39 @@ TINY = cs.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
                                      (dict(engine="cuda"), "engine")])
 def test_settings_reject_bad_values_by_name(kw, name):
     with pytest.raises(ParameterError, match=name):
-        cs.CaseSettings(**kw)
+        studies.CaseSettings(**kw)
 
 
 def test_sweeps_validate_before_running():
     with pytest.raises(ParameterError, match=r"gammas\[1\]"):
-        cs.sparsity_sweep("single_stage", [8, 0.5], n_seeds=1, settings=TINY, progress=False)
+        studies.sparsity_sweep("single_stage", [8, 0.5], n_seeds=1, settings=TINY, progress=False)
     with pytest.raises(ParameterError, match="systems"):
-        cs.sparsity_sweep(["single_stage", "three_stage"], [8], settings=TINY, progress=False)
+        studies.sparsity_sweep(["single_stage", "three_stage"], [8], settings=TINY, progress=False)
     with pytest.raises(ParameterError, match="n_seeds"):
-        cs.noise_sweep([0.1], n_seeds=0, settings=TINY, progress=False)
+        studies.noise_sweep([0.1], n_seeds=0, settings=TINY, progress=False)
     with pytest.raises(ParameterError, match=r"sigmas\[0\]"):
-        cs.noise_sweep([-1.0], n_seeds=1, settings=TINY, progress=False)
+        studies.noise_sweep([-1.0], n_seeds=1, settings=TINY, progress=False)
     with pytest.raises(ParameterError, match="window"):
-        cs.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, window=0.5,
+        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, window=0.5,
                                 settings=TINY, progress=False)
 
 
 def test_identification_settings_default_to_the_estimation_set_up():
     from pvdse_helpers import identify as idf
 
-    cfg = cs.CaseSettings()
+    cfg = studies.CaseSettings()
     for system in ("single_stage", "two_stage"):
         d, i = idf.ESTIMATION_DEFAULTS[system], cfg.ident(system)
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
                   "noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
     # a value given here overrides both systems; train_noise is a variance
-    cfg2 = cs.CaseSettings(gamma=30.0, train_noise=4e-2, t_train=0.3)
+    cfg2 = studies.CaseSettings(gamma=30.0, train_noise=4e-2, t_train=0.3)
     for system in ("single_stage", "two_stage"):
         i = cfg2.ident(system)
         assert (i.gamma, i.window) == (30.0, 0.3)
         assert i.noise_std == pytest.approx(0.2)
-    assert cs.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
+    assert studies.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
     rows = dict((k, v) for k, v, _ in cfg.as_rows())
     assert rows["gamma"] == "15" and "two_stage: linear+rational+d*dc" in rows["library"]
 
@@ -70,8 +70,8 @@ def test_two_stage_record_uses_the_library_with_duty_products():
     hand-made way), to rounding on noise-free data."""
     from pvdse_helpers import identify as idf
 
-    train, _ = cs.training_data("two_stage", 0, TINY)
-    fit = cs.identify_record(train, train.x, 15.0, TINY)
+    train, _ = studies.training_data("two_stage", 0, TINY)
+    fit = studies.identify_record(train, train.x, 15.0, TINY)
     names = set(fit.features.names)
     assert {"Ipv*d", "Vdc*d"} <= names and "d" not in names
     S = get_system("two_stage")
@@ -96,18 +96,18 @@ def test_two_stage_record_uses_the_library_with_duty_products():
 def test_identifiability_study_columns_and_validation():
     from pvdse_helpers import identify as idf
 
-    df = cs.identifiability_study("two_stage", {"estimation": idf.ESTIMATION_EXCITATION},
+    df = studies.identifiability_study("two_stage", {"estimation": idf.ESTIMATION_EXCITATION},
                                   seeds=[0], gammas=[15, 30], progress=False)
     assert len(df) == 2 and set(df.gamma) == {15.0, 30.0}
     assert (df.match + df.off + df.missing <= len(get_system("two_stage").true_model().xi.nonzero()[0])).all()
     assert df.recovered.dtype == bool and (df.d_std > 0).all()
     assert bool(df.recovered.iloc[0]) == (df.bad_rows.iloc[0] == "")
     with pytest.raises(ParameterError, match="excitations"):
-        cs.identifiability_study("two_stage", {}, progress=False)
+        studies.identifiability_study("two_stage", {}, progress=False)
     with pytest.raises(ParameterError, match="grid"):
-        cs.identifiability_study("two_stage", {"bad": (("grid", 2.0),)}, progress=False)
+        studies.identifiability_study("two_stage", {"bad": (("grid", 2.0),)}, progress=False)
     with pytest.raises(ParameterError, match="libraries"):
-        cs.identifiability_study("two_stage", {"x": ()}, libraries=["cubic"], progress=False)
+        studies.identifiability_study("two_stage", {"x": ()}, libraries=["cubic"], progress=False)
 
 
 # ------------------------------------------------------------ threshold facts
@@ -115,18 +115,18 @@ def test_below_threshold_matches_table1_grey_cells():
     # gamma = 8 removes the ten 1/L and capacitor-coupling terms of Table 1, 10 only the
     # coupling, 15 nothing: computed from the parameters, not typed in
     p = PVParams()
-    b8 = cs.below_threshold("single_stage", 8.0)
+    b8 = studies.below_threshold("single_stage", 8.0)
     assert len(b8) == 10
     assert set(np.round(np.abs(b8.coefficient), 6)) == {round(1 / p.Lg, 6), p.w0}
-    b10 = cs.below_threshold("single_stage", 10.0)
+    b10 = studies.below_threshold("single_stage", 10.0)
     assert set(zip(b10.feature, b10.state)) == {("Vod", "Voq"), ("Voq", "Vod")}
-    assert cs.below_threshold("two_stage", 15.0).empty
+    assert studies.below_threshold("two_stage", 15.0).empty
 
 
 # ------------------------------------------------------------ sweep helpers
 @pytest.fixture(scope="module")
 def tiny_sweep():
-    return cs.sparsity_sweep(["single_stage", "two_stage"], [5, 15], n_seeds=1, settings=TINY,
+    return studies.sparsity_sweep(["single_stage", "two_stage"], [5, 15], n_seeds=1, settings=TINY,
                              progress=False)
 
 
@@ -134,21 +134,21 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
     runs = tiny_sweep.runs
     assert len(runs) == 4
     assert set(runs.columns) >= {"system", "gamma", "seed", "n_terms", "n_missing", "diverged",
-                                 cs.ERROR_USED, "frobenius_ratio"}
+                                 studies.ERROR_USED, "frobenius_ratio"}
     for system in ("single_stage", "two_stage"):
         r = runs[runs.system == system].set_index("gamma")
         # gamma = 5 removes physical terms; gamma = 15 keeps every one of them
         assert r.loc[5.0, "n_missing"] > 0
         assert r.loc[15.0, "n_missing"] == 0
         assert r.loc[15.0, "n_terms"] > r.loc[5.0, "n_terms"]
-        assert r.loc[15.0, cs.ERROR_USED] < r.loc[5.0, cs.ERROR_USED]
+        assert r.loc[15.0, studies.ERROR_USED] < r.loc[5.0, studies.ERROR_USED]
 
 
 def test_summarise_counts_diverged_runs():
     import pandas as pd
 
     df = pd.DataFrame(dict(g=[1, 1, 2, 2], e=[0.1, 0.3, np.nan, 0.5]))
-    s = cs.summarise(df, "g", "e")
+    s = studies.summarise(df, "g", "e")
     assert s.loc[1, "mean"] == pytest.approx(0.2)
     assert s.loc[1, "sem"] == pytest.approx(np.std([0.1, 0.3], ddof=1) / np.sqrt(2))
     assert s.loc[2, "count"] == 1 and s.loc[2, "n_diverged"] == 1
@@ -169,11 +169,11 @@ def test_five_against_eight_in_the_note():
 
     def claims(err8):
         runs = pd.DataFrame([dict(system="two_stage", gamma=g, seed=k, n_terms=n, n_missing=m,
-                                  **{cs.ERROR_USED: e + 1e-4 * k})
+                                  **{studies.ERROR_USED: e + 1e-4 * k})
                              for g, n, m, e in ((5.0, 15, 14, 0.01), (8.0, 15, 14, err8),
                                                 (15.0, 29, 0, 1e-4))
                              for k in range(2)])
-        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), cs.SweepResult(runs),
+        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), studies.SweepResult(runs),
                                         [5, 8, 15])
         return {r["id"]: r for r in out}["gamma.five_removes_terms"]
 
@@ -183,9 +183,9 @@ def test_five_against_eight_in_the_note():
 
 
 def test_noise_sweep_error_grows_with_sigma():
-    res = cs.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
+    res = studies.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
                          progress=False)
-    e = res.runs.set_index("sigma")[cs.ERROR_USED]
+    e = res.runs.set_index("sigma")[studies.ERROR_USED]
     assert not res.runs.diverged.any()
     assert e.loc[1.0] > 3 * e.loc[0.001]
     rec = Recorder("06_noise_sweep")
@@ -199,28 +199,28 @@ def test_window_errors_and_series():
     x = np.ones((5, 2)) * [3.0, 4.0]
     xh = x.copy()
     xh[3:] += [0.0, 0.5]
-    s = cs.relative_error_series(x, xh)
+    s = studies.relative_error_series(x, xh)
     assert np.allclose(s, [0, 0, 0, 0.1, 0.1])
-    w = cs.window_errors(t, x, {"f": xh}, {"a": (0.0, 0.3), "b": (0.3, 0.4)})
+    w = studies.window_errors(t, x, {"f": xh}, {"a": (0.0, 0.3), "b": (0.3, 0.4)})
     assert w.loc[("f", "a"), "mean_relative_norm"] == 0.0
     assert w.loc[("f", "b"), "mean_relative_norm"] == pytest.approx(0.1)
     with pytest.raises(ParameterError, match="window"):
-        cs.window_errors(t, x, {"f": xh}, {"empty": (0.31, 0.32)})
+        studies.window_errors(t, x, {"f": xh}, {"empty": (0.31, 0.32)})
 
 
 # ------------------------------------------------------------ grid-resistance step
 def test_rg_from_model_reads_the_plant():
     p = PVParams().with_(Rg=2.0, Lg=15e-3)
-    Rg, Lg = cs.rg_from_model(get_system("single_stage").true_model(p))
+    Rg, Lg = studies.rg_from_model(get_system("single_stage").true_model(p))
     assert Rg == pytest.approx(2.0, rel=1e-12) and Lg == pytest.approx(15e-3, rel=1e-12)
-    Rg, Lg = cs.rg_from_model(get_system("two_stage").true_model(p), state="Ioq")
+    Rg, Lg = studies.rg_from_model(get_system("two_stage").true_model(p), state="Ioq")
     assert Rg == pytest.approx(2.0, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
 def rg_case():
-    return cs.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
-                                   settings=cs.CaseSettings(), progress=False)
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
+                                   settings=studies.CaseSettings(), progress=False)
 
 
 def test_reidentification_recovers_new_rg_and_lg(rg_case):
@@ -233,14 +233,14 @@ def test_reidentification_recovers_new_rg_and_lg(rg_case):
 
 
 def test_stale_physics_error_exceeds_adaptive_after_the_step(rg_case):
-    e = rg_case.errors[cs.ERROR_USED]
+    e = rg_case.errors[studies.ERROR_USED]
     stale = e.loc[("physics, stale Rg", "after re-identification")]
     dd = e.loc[("data-driven, re-identified", "after re-identification")]
     known = e.loc[("physics, Rg known", "after re-identification")]
     assert stale > 3 * dd
     assert stale > 3 * known
     # before the step all three filters agree to within a factor 2
-    before = [e.loc[(f, "before the step")] for f in cs.FILTERS]
+    before = [e.loc[(f, "before the step")] for f in studies.FILTERS]
     assert max(before) < 2 * min(before)
 
 
@@ -273,7 +273,7 @@ def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
     assert (tab["paper stale"] == led["rg.physics_error"]["paper_value"]).all()
     assert (tab["paper data-driven"] == led["rg.datadriven_error"]["paper_value"]).all()
     # the named definitions are the case's own errors; every reading has the stale filter worse
-    e = rg_case.errors.loc[(cs.FILTERS[0], "after the step")]
+    e = rg_case.errors.loc[(studies.FILTERS[0], "after the step")]
     for nm in metrics.NORMALISED_ERRORS:
         assert tab.loc[nm, "stale"] == e[nm]
     # every reading but the peak has the stale filter worse; the peak falls in the
@@ -285,7 +285,7 @@ def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
     inside = lambda v: (v >= 1 / f) & (v <= f)
     assert (tab.near_both == (inside(tab["stale / paper"]) & inside(tab["data-driven / paper"]))).all()
     after = paper.paper_scale_table(rg_case, window="after re-identification")
-    assert after.loc[cs.ERROR_USED, "ratio"] > tab.loc[cs.ERROR_USED, "ratio"]
+    assert after.loc[studies.ERROR_USED, "ratio"] > tab.loc[studies.ERROR_USED, "ratio"]
     with pytest.raises(ParameterError, match="window"):
         paper.paper_scale_table(rg_case, window="later")
 
@@ -301,7 +301,7 @@ def test_rg_claims_record_the_scenario_as_run(rg_case):
 
 
 def test_reidentification_without_excitation_fails():
-    study = cs.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
+    study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
                                       progress=False)
     none = study[study.level == 0.0]
     full = study[(study.level == 1.0) & (study.source == "measured states")].iloc[0]

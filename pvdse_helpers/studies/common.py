@@ -1,0 +1,343 @@
+"""What the case-study chapters (02, 05, 06, 07) share: their settings, the simulated
+records, identification and filter runs, and the tables of errors.
+
+The paper never defines its "normalised error": every table carries each definition of
+:data:`pvdse_helpers.metrics.NORMALISED_ERRORS`, and the book's claims use
+:data:`ERROR_USED` (``mean_relative_norm``, the time mean of ``||x - x_hat|| / ||x||``),
+the one that reproduces the noise sweep's scale (chapter 06 shows every definition).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .. import estimate as est
+from .. import identify as idf
+from .. import metrics
+from .. import simulate as sim
+from ..systems import get_system
+from ..validation import ParameterError, check, check_list
+
+
+ERROR_USED = "mean_relative_norm"
+
+
+#: The identification library of each system, from the estimation chapters' set-up
+#: :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS` (its reasons are there).
+DEFAULT_LIBRARY = {name: st.library for name, st in idf.ESTIMATION_DEFAULTS.items()}
+
+
+SYSTEMS = ("single_stage", "two_stage")
+
+
+@dataclass(frozen=True)
+class CaseSettings:
+    """Settings shared by the three case studies (SI units), each with its source.
+
+    The identification settings (``gamma``, ``method``, ``train_noise``, the
+    Savitzky-Golay filter, the excitation) default to ``None``: each system then uses
+    its entry of :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`, the set-up every
+    estimation chapter shares (:meth:`ident` merges the two). A value given here
+    overrides it for both systems.
+
+    Attributes
+    ----------
+    t_train : float
+        Length of the identification window [s]. 0.5 s: the paper, Section III-4.
+    settle : float
+        Excited time dropped before the identification window [s]. 0.2 s chosen here,
+        because the excitation is switched on at t = 0 and its transient has died by then.
+    t_estimate : float
+        Length of each estimation record [s]. The paper does not state the horizon of
+        its sweeps; 2 s chosen here (20 000 filter steps), long enough for many
+        periods of the slowest excitation tone (2 Hz).
+    dt : float
+        Sample time of the truth and the filter [s]. 1e-4 s: the paper, Section V-A.
+    train_noise : float or None
+        Variance of the measurement noise on every state in the identification data
+        [A^2, V^2], in [0, 10]. None: ``noise_std ** 2`` of the estimation defaults
+        (1e-2, the paper's measurement covariance).
+    R : float
+        Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
+        filter. 1e-2: the paper, Section V-A.
+    Q_filter : float
+        The filter's process-noise variance per step when the truth has none
+        [state units^2]. 1e-6 chosen here (the estimation chapter's default; the paper
+        gives no filter Q).
+    P0 : float
+        Initial covariance of the filter (times I) [state units^2]. 1.0 chosen here: the
+        filter starts at the true operating point, known to 1 A / 1 V.
+    gamma : float or None
+        Sparsity parameter where a chapter needs one model [1], in [1, 1e6]. None: the
+        estimation default (15).
+    method : str or None
+        ``"single"`` (Algorithm 1 as printed) or ``"stls"`` (re-fitted). None: the
+        estimation default (``"stls"``).
+    savgol_window, savgol_order : int or None
+        Savitzky-Golay smoothing of the identification data [samples, 1]. None: the
+        estimation defaults (51 and 3).
+    excitation : tuple of (str, float) or None
+        Fields of :class:`pvdse_helpers.simulate.Excitation` of the identification
+        records (see :class:`pvdse_helpers.identify.IdentificationSettings`). None: the
+        estimation default.
+    engine : str
+        The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
+    """
+
+    t_train: float = 0.5
+    settle: float = 0.2
+    t_estimate: float = 2.0
+    dt: float = 1e-4
+    train_noise: float | None = None
+    R: float = 1e-2
+    Q_filter: float = 1e-6
+    P0: float = 1.0
+    gamma: float | None = None
+    method: str | None = None
+    savgol_window: int | None = None
+    savgol_order: int | None = None
+    excitation: tuple | None = None
+    engine: str = "numba"
+
+    SOURCES = {
+        "t_train": "the paper, Section III-4 (0.5 s)",
+        "settle": "chosen here: the excitation's switch-on transient has died",
+        "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
+        "dt": "the paper, Section V-A",
+        "R": "the paper, Section V-A",
+        "Q_filter": "chosen here: the paper gives no filter Q",
+        "P0": "chosen here: the filter starts at the known operating point",
+        "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
+    }
+    #: the identification settings that default to identify.ESTIMATION_DEFAULTS
+    IDENT_FIELDS = ("train_noise", "gamma", "method", "savgol_window", "savgol_order", "excitation")
+
+    def __post_init__(self):
+        check("t_train", self.t_train, low=0.01, high=10)
+        check("settle", self.settle, low=0, high=10)
+        check("t_estimate", self.t_estimate, low=0.001, high=100)
+        check("dt", self.dt, low=1e-6, high=1e-3)
+        if self.train_noise is not None:
+            check("train_noise", self.train_noise, low=0, high=10)
+        check("R", self.R, low=0, low_open=True, high=10)
+        check("Q_filter", self.Q_filter, low=0, high=10)
+        check("P0", self.P0, low=0, low_open=True, high=1e6)
+        if self.gamma is not None:
+            check("gamma", self.gamma, low=1, high=1e6)
+        if self.method is not None:
+            check("method", self.method, choices=("single", "stls"))
+        if self.savgol_window is not None:
+            check("savgol_window", self.savgol_window, low=3, high=1001, odd=True)
+        if self.savgol_order is not None:
+            high = (self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window) - 1
+            check("savgol_order", self.savgol_order, low=1, high=high, integer=True)
+        check("engine", self.engine, choices=est.ENGINES)
+        for system in SYSTEMS:
+            self.ident(system)          # the merged identification settings validate too
+
+    def with_(self, **changes) -> "CaseSettings":
+        """A copy with some values changed (validated again)."""
+        return replace(self, **changes)
+
+    def ident(self, system) -> "idf.IdentificationSettings":
+        """The identification settings of ``system``: its estimation defaults
+        (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
+        non-None identification values, ``t_train`` and ``settle`` applied."""
+        check("system", system, choices=SYSTEMS)
+        noise = None if self.train_noise is None else float(np.sqrt(self.train_noise))
+        return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
+                                       savgol_window=self.savgol_window,
+                                       savgol_order=self.savgol_order, noise_std=noise,
+                                       excitation=self.excitation, window=self.t_train,
+                                       settle=self.settle)
+
+    def as_rows(self):
+        """(setting, value, source) rows for a chapter's settings table; the
+        identification settings are given per system where they differ."""
+        rows = [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
+        ids = {s: self.ident(s) for s in SYSTEMS}
+        for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "noise_std",
+                  "excitation"):
+            vals = {s: i.value_text(k) for s, i in ids.items()}
+            why = {s: i.reason(k) for s, i in ids.items()}
+            val = (next(iter(vals.values())) if len(set(vals.values())) == 1
+                   else "; ".join(f"{s}: {v}" for s, v in vals.items()))
+            src = (next(iter(why.values())) if len(set(why.values())) == 1
+                   else " | ".join(f"{s}: {v}" for s, v in why.items()))
+            rows.append((k, val, src + " (identify.ESTIMATION_DEFAULTS)"))
+        return rows
+
+
+def check_systems(name, systems):
+    """A list of system names, each ``"single_stage"`` or ``"two_stage"``."""
+    if isinstance(systems, str):
+        systems = [systems]
+    out = check_list(name, systems, choices=SYSTEMS)
+    if len(set(out)) != len(out):
+        raise ParameterError(f"parameter {name!r} names a system twice: {out!r}")
+    return out
+
+
+def _seed_list(n_seeds, first_seed=0):
+    n = check("n_seeds", n_seeds, low=1, high=10000, integer=True)
+    s0 = check("first_seed", first_seed, low=0, high=10 ** 6, integer=True)
+    return list(range(s0, s0 + n))
+
+
+def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=None,
+                  process_noise=None):
+    """An excited identification record, with sensor noise on every state.
+
+    The excitation and the noise are the system's identification settings
+    (:meth:`CaseSettings.ident`).
+
+    Returns
+    -------
+    run : SimResult
+        The true record (``settings.t_train`` seconds after ``settings.settle``).
+    x_meas : ndarray, shape (N, n)
+        ``run.x`` plus white noise of std ``noise_std`` (seeded by ``seed``).
+    """
+    ident = settings.ident(system)
+    run = sim.identification_run(system, params=params, window=ident.window,
+                                 settle=ident.settle, seed=seed, dt=settings.dt,
+                                 excitation=ident.excitation_for(seed),
+                                 process_noise=process_noise, progress=False)
+    return run, ident.add_noise(run.x, seed)
+
+
+def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_end=None,
+                      scenario=None, process_noise=None, excitation="default", params=None,
+                      progress=False):
+    """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``.
+
+    The record has its own excitation (seeded ``10_000 + seed``, so it differs from
+    every identification record) unless ``excitation`` is given (``None`` for none).
+
+    Returns
+    -------
+    run : SimResult
+    y : ndarray, shape (N, 3)
+    """
+    if isinstance(excitation, str) and excitation == "default":
+        excitation = sim.Excitation(seed=10_000 + int(seed))
+    t_end = settings.t_estimate if t_end is None else t_end
+    run = sim.simulate(system, t_end=t_end, dt=settings.dt, params=params,
+                       excitation=excitation, scenario=scenario, process_noise=process_noise,
+                       seed=int(seed) + 20_000, progress=progress)
+    y = sim.measure(run, names=get_system(system).measured, R=settings.R, seed=int(seed) + 30_000)
+    return run, y
+
+
+def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettings(),
+                    library=None, t0=None, t1=None):
+    """Algorithm 1 on a record (optionally its window ``[t0, t1]``).
+
+    Parameters
+    ----------
+    run : SimResult
+        Supplies the inputs, the time step and the names.
+    x_meas : ndarray, shape (N, n)
+        The measured states of ``run`` (or estimates of them).
+    gamma : float, optional
+        Sparsity parameter (default: the system's, :meth:`CaseSettings.ident`).
+    library : str, optional
+        Default: the system's (:data:`DEFAULT_LIBRARY`; for the two-stage plant
+        ``linear+rational+d*dc``, the duty cycle only in ``d*Vdc`` and ``d*Ipv``).
+    t0, t1 : float, optional
+        Window [s] of the record to use (default: all of it).
+    """
+    S = get_system(run.system)
+    ident = settings.ident(run.system)
+    sel = np.ones(len(run.t), dtype=bool)
+    if t0 is not None:
+        sel &= run.t >= t0 - 0.5 * run.dt
+    if t1 is not None:
+        sel &= run.t <= t1 + 0.5 * run.dt
+    if sel.sum() < 3 * ident.savgol_window:
+        raise ParameterError(f"identification window [{t0}, {t1}] s holds {int(sel.sum())} "
+                             f"samples; at least {3 * ident.savgol_window} are needed")
+    x, u = np.asarray(x_meas, dtype=float)[sel], run.u[sel]
+    kw = dict(compute_cond=False)
+    if gamma is not None:
+        kw["gamma"] = gamma
+    if library is not None:
+        kw["library"] = library
+    return ident.identify(x, u, run.dt, S.states, S.inputs, **kw)
+
+
+def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u=None,
+               progress=False):
+    """The UKF with ``model`` (a FeatureModel or a ModelSchedule) on a record.
+
+    The filter starts at the record's true initial state with covariance
+    ``settings.P0 I``; ``Q`` defaults to ``settings.Q_filter``. ``u`` overrides the
+    inputs (the augmented input ``[u, d]``).
+    """
+    S = get_system(run.system)
+    ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+                          Q=settings.Q_filter if Q is None else Q)
+    return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
+                       settings.P0, ukf, engine=settings.engine, progress=progress)
+
+
+def error_row(x, x_hat, start=0) -> dict:
+    """Every named normalised error of :mod:`.metrics` (dimensionless)."""
+    return metrics.normalised_errors(x, x_hat, start=start)
+
+
+def missing_true_terms(model, reference):
+    """``(feature, state)`` pairs of ``reference`` that ``model`` lacks."""
+    cmp = idf.compare_models(model, reference)
+    miss = cmp[cmp.status == "missing"]
+    return list(zip(miss.feature, miss.state))
+
+
+@dataclass
+class SweepResult:
+    """What a sweep returns.
+
+    Attributes
+    ----------
+    runs : pandas.DataFrame
+        One row per (system, swept value, seed): the run's settings, the number of
+        nonzero terms, whether the filter diverged, and every named error.
+    models : dict
+        Identified models keyed by ``(system, value, seed)`` (sparsity sweep) or
+        ``(system, seed)`` (noise sweep).
+    examples : dict
+        One truth record and estimate per (system, value) for the figures:
+        ``{key: (t, x_true, x_hat)}`` from the first seed.
+    settings : CaseSettings
+    """
+
+    runs: object
+    models: dict = field(default_factory=dict)
+    examples: dict = field(default_factory=dict)
+    settings: CaseSettings = field(default_factory=CaseSettings)
+
+
+def summarise(runs, by, value=ERROR_USED):
+    """Mean, standard deviation, standard error of the mean, min, max and count of
+    ``value`` per group.
+
+    ``sem`` is ``std / sqrt(count)``: how far the Monte-Carlo mean may move with more
+    seeds. Diverged runs (``NaN`` errors) are counted in ``n_diverged`` and left out of
+    the statistics.
+    """
+    g = runs.groupby(by, sort=True)[value]
+    out = g.agg(["mean", "std", "min", "max", "count"])
+    out.insert(2, "sem", out["std"] / np.sqrt(out["count"]))
+    out["n_diverged"] = g.apply(lambda s: int(s.isna().sum()))
+    return out
+
+
+def _filter_errors(model, run, y, settings, Q=None):
+    """Errors of one filter run; a diverged filter gives NaN errors and its message."""
+    try:
+        res = run_filter(model, run, y, settings, Q=Q)
+    except est.FilterDivergedError as err:
+        return dict(diverged=True, note=str(err), _x_hat=None,
+                    **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+    return dict(diverged=False, note="", _x_hat=res.x, **error_row(run.x, res.x))

@@ -1,0 +1,103 @@
+"""Chapter 05, the sparsity sweep (the paper's Section V-B): identify each system at every
+sparsity parameter gamma, count the nonzero terms of Xi, run the data-driven UKF with
+each model on one estimation record per seed, and report the normalised errors.
+
+Examples
+--------
+>>> from pvdse_helpers.studies import CaseSettings
+>>> cfg = CaseSettings(t_estimate=0.05)
+>>> df = sparsity_sweep("single_stage", [15], n_seeds=1, settings=cfg,
+...                     progress=False).runs                         # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import identify as idf
+from ..systems import PVParams, get_system
+from ..validation import check, check_list
+from .common import (CaseSettings, SweepResult, _filter_errors, _seed_list, check_systems,
+                     estimation_record, identify_record, training_data)
+
+
+def below_threshold(system, gamma, params=None):
+    """The physical terms that Algorithm 1's threshold removes from the exact Xi.
+
+    In every equation of ``system.true_model(params)``, the coefficients with
+    ``|xi| < max|xi| / gamma``: what the first threshold pass removes from an exact
+    least-squares solution.
+
+    Returns
+    -------
+    pandas.DataFrame
+        feature, state, coefficient, threshold (``max|xi| / gamma`` of the equation).
+    """
+    import pandas as pd
+
+    gamma = check("gamma", gamma, low=0, low_open=True)
+    m = get_system(system).true_model(PVParams() if params is None else params)
+    mu = np.abs(m.xi).max(axis=0)
+    rows = []
+    for i, j in zip(*np.nonzero((m.xi != 0) & (np.abs(m.xi) < mu / gamma))):
+        rows.append(dict(feature=m.features.names[i], state=m.state_names[j],
+                         coefficient=float(m.xi[i, j]), threshold=float(mu[j] / gamma)))
+    return pd.DataFrame(rows, columns=["feature", "state", "coefficient", "threshold"])
+
+
+def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSettings(),
+                   first_seed=0, progress=True) -> SweepResult:
+    """The sparsity sweep: Xi's support and the DSE error at every gamma, over seeds.
+
+    For each system and seed, one identification record and one estimation record are
+    simulated; every gamma is identified on the same data and filtered on the same
+    measurements, so that differences between gammas are the models' alone.
+
+    Parameters
+    ----------
+    systems : str or list of str
+        ``"single_stage"`` and/or ``"two_stage"``.
+    gammas : list of float
+        Sparsity parameters, each >= 1 (Algorithm 1 keeps everything below 1).
+    n_seeds : int
+        Seeds (excitation, sensor noise, measurement noise), >= 1.
+    settings : CaseSettings
+    first_seed : int
+    progress : bool
+        A tqdm bar over the runs.
+
+    Returns
+    -------
+    SweepResult
+        ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
+        diverged, and one column per named error.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    systems = check_systems("systems", systems)
+    gammas = check_list("gammas", gammas, low=1, high=1e6)
+    seeds = _seed_list(n_seeds, first_seed)
+    rows, models, examples = [], {}, {}
+    bar = tqdm(total=len(systems) * len(seeds) * len(gammas), desc="sparsity sweep",
+               unit="run", disable=not progress)
+    for system in systems:
+        truth = get_system(system).true_model()
+        for seed in seeds:
+            train, x_meas = training_data(system, seed, settings)
+            run, y = estimation_record(system, seed, settings)
+            for g in gammas:
+                fit = identify_record(train, x_meas, g, settings)
+                models[(system, g, seed)] = fit.model
+                status = idf.compare_models(fit.model, truth).status
+                row = dict(system=system, gamma=g, seed=seed,
+                           n_terms=int(fit.support.sum()),
+                           n_missing=int((status == "missing").sum()),
+                           n_spurious=int((status == "spurious").sum()))
+                row.update(_filter_errors(fit.model, run, y, settings))
+                if seed == seeds[0] and row["diverged"] is False:
+                    examples[(system, g)] = (run.t, run.x, row.pop("_x_hat"))
+                row.pop("_x_hat", None)
+                rows.append(row)
+                bar.update(1)
+    bar.close()
+    return SweepResult(pd.DataFrame(rows), models, examples, settings)
