@@ -55,11 +55,16 @@ def _safe_div(a, b, what):
     return a / b
 
 
-def mean_relative_norm(x, x_hat, start=0) -> float:
-    """``mean_k ||x_k - x_hat_k|| / ||x_k||`` (dimensionless)."""
+def relative_error_series(x, x_hat, start=0) -> np.ndarray:
+    """``||x_k - x_hat_k|| / ||x_k||`` at every step from ``start`` (dimensionless), shape (N - start,)."""
     x, x_hat = _pair(x, x_hat, start)
-    return float(np.mean(_safe_div(np.linalg.norm(x - x_hat, axis=1), np.linalg.norm(x, axis=1),
-                                   "||x_k||")))
+    return _safe_div(np.linalg.norm(x - x_hat, axis=1), np.linalg.norm(x, axis=1), "||x_k||")
+
+
+def mean_relative_norm(x, x_hat, start=0) -> float:
+    """``mean_k ||x_k - x_hat_k|| / ||x_k||`` (dimensionless): the time mean of
+    :func:`relative_error_series`."""
+    return float(np.mean(relative_error_series(x, x_hat, start)))
 
 
 def frobenius_ratio(x, x_hat, start=0) -> float:

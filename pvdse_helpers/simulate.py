@@ -42,6 +42,7 @@ from .systems import get_system
 from .systems import control as _ctl
 from .systems.control import Controller, OperatingPoint
 from .systems.parameters import PVParams
+from .timeseries import window_mask
 from .validation import ParameterError, check
 
 EVENT_KINDS = ("param", "grid_voltage", "pv_current", "pv_voltage", "disconnect", "reference")
@@ -309,9 +310,9 @@ class SimResult:
                          f"got {name!r}")
 
     def window(self, t0, t1=None) -> "SimResult":
-        """The samples with ``t0 <= t <= t1`` (absolute times kept)."""
-        t1 = self.t[-1] if t1 is None else t1
-        sel = (self.t >= t0 - 0.5 * self.dt) & (self.t <= t1 + 0.5 * self.dt)
+        """The samples in ``[t0, t1)`` (``t1=None``: to the end), absolute times kept;
+        the window of :func:`pvdse_helpers.timeseries.window_mask`."""
+        sel = window_mask(self.t, t0, t1)
         return replace(self, t=self.t[sel], x=self.x[sel], u=self.u[sel],
                        xdot=self.xdot[sel], c=self.c[sel])
 

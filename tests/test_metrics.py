@@ -18,6 +18,18 @@ def test_definitions_on_a_worked_example():
     assert metrics.mean_abs_over_nominal(x, xh) == pytest.approx(np.mean([1.0 / 4.5, 0.5 / 6.0]))
 
 
+def test_relative_error_series_is_the_mean_relative_norm_per_step():
+    x = np.ones((5, 2)) * [3.0, 4.0]
+    xh = x.copy()
+    xh[3:] += [0.0, 0.5]
+    s = metrics.relative_error_series(x, xh)
+    assert np.allclose(s, [0, 0, 0, 0.1, 0.1])
+    assert np.allclose(metrics.relative_error_series(x, xh, start=3), [0.1, 0.1])
+    assert metrics.mean_relative_norm(x, xh) == pytest.approx(s.mean())
+    with pytest.raises(ParameterError, match="x_k"):
+        metrics.relative_error_series(np.zeros((3, 2)), np.ones((3, 2)))
+
+
 def test_perfect_estimate_is_zero_and_units_cancel():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(100, 4)) + 10

@@ -3,14 +3,12 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pvdse_helpers import studies
-from pvdse_helpers import paper
+from pvdse_helpers import metrics, paper, studies
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
@@ -173,7 +171,7 @@ def test_five_against_eight_in_the_note():
                              for g, n, m, e in ((5.0, 15, 14, 0.01), (8.0, 15, 14, err8),
                                                 (15.0, 29, 0, 1e-4))
                              for k in range(2)])
-        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), studies.SweepResult(runs),
+        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), studies.StudySweep(runs),
                                         [5, 8, 15])
         return {r["id"]: r for r in out}["gamma.five_removes_terms"]
 
@@ -194,16 +192,18 @@ def test_noise_sweep_error_grows_with_sigma():
     assert out["noise.max_error"]["value"] == pytest.approx(e.max())
 
 
-def test_window_errors_and_series():
+def test_window_errors_half_open_windows():
     t = np.arange(5) * 0.1
     x = np.ones((5, 2)) * [3.0, 4.0]
     xh = x.copy()
     xh[3:] += [0.0, 0.5]
-    s = studies.relative_error_series(x, xh)
-    assert np.allclose(s, [0, 0, 0, 0.1, 0.1])
-    w = studies.window_errors(t, x, {"f": xh}, {"a": (0.0, 0.3), "b": (0.3, 0.4)})
-    assert w.loc[("f", "a"), "mean_relative_norm"] == 0.0
-    assert w.loc[("f", "b"), "mean_relative_norm"] == pytest.approx(0.1)
+    w = studies.window_errors(t, x, {"f": xh}, {"a": (0.0, 0.3), "b": (0.3, None),
+                                                 "c": (0.2, 0.4)})
+    assert w.loc[("f", "a"), "mean_relative_norm"] == 0.0            # 0.3 excluded
+    assert w.loc[("f", "b"), "mean_relative_norm"] == pytest.approx(0.1)   # to the end
+    assert w.loc[("f", "c"), "mean_relative_norm"] == pytest.approx(0.05)  # 0.2, 0.3
+    with pytest.raises(ParameterError, match="two samples"):
+        studies.window_errors(t, x, {"f": xh}, {"last": (0.3, 0.4)})       # 0.4 excluded
     with pytest.raises(ParameterError, match="window"):
         studies.window_errors(t, x, {"f": xh}, {"empty": (0.31, 0.32)})
 
@@ -264,7 +264,6 @@ def test_error_readings_by_hand():
 
 
 def test_paper_scale_table_sets_every_reading_beside_the_paper(rg_case):
-    from pvdse_helpers import metrics
     from pvdse_helpers.paper import ledger_index
 
     led = ledger_index()

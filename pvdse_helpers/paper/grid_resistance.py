@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
-from ..studies import (ERROR_USED, FILTERS, RgCase, relative_error_series,
-                           window_mask)
+from ..metrics import relative_error_series
+from ..studies import ERROR_USED, FILTERS, RgCase
+from ..timeseries import window_mask
 from ..systems import PVParams
 from ..validation import check
 from .ledger import ledger_index

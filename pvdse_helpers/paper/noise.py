@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
-from ..studies import ERROR_USED, SweepResult, summarise
+from ..studies import ERROR_USED, StudySweep, summarise
 
 
-def record_noise_claims(rec, result: SweepResult, sigmas, error=ERROR_USED):
+def record_noise_claims(rec, result: StudySweep, sigmas, error=ERROR_USED):
     """Record the ``noise.*`` claims from a noise sweep; returns the records."""
     out = [rec.record("noise.sigma_set", [float(s) for s in sigmas])]
     means = {nm: summarise(result.runs, "sigma", nm)["mean"] for nm in metrics.NORMALISED_ERRORS}

@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..studies import ERROR_USED, SweepResult, below_threshold, summarise
+from ..studies import ERROR_USED, StudySweep, below_threshold, summarise
 from ..validation import ParameterError
 
 
-def record_sparsity_claims(rec, result: SweepResult, gammas, system="two_stage",
+def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
                            error=ERROR_USED, plateau_tol=0.1):
     """Record the ``gamma.*`` claims from a sparsity sweep; returns the records.
 

@@ -16,21 +16,20 @@ runs, and tabulate. The claim rules that read their results are in
 :mod:`pvdse_helpers.paper`.
 """
 from ..systems import PVParams, get_system
-from .common import (DEFAULT_LIBRARY, ERROR_USED, SYSTEMS, CaseSettings, SweepResult,
+from .common import (DEFAULT_LIBRARY, ERROR_USED, SYSTEMS, CaseSettings, StudySweep,
                      check_systems, error_row, estimation_record, identify_record,
                      missing_true_terms, run_filter, summarise, training_data)
 from .grid_resistance import (FILTERS, RgCase, grid_resistance_case, reidentification_study,
-                              reidentify, relative_error_series, rg_from_model, window_errors,
-                              window_mask)
+                              reidentify, rg_from_model, window_errors)
 from .identifiability import identifiability_study
 from .noise import noise_sweep
 from .sparsity import below_threshold, sparsity_sweep
 
 __all__ = [
     "ERROR_USED", "DEFAULT_LIBRARY", "SYSTEMS", "CaseSettings", "identifiability_study",
-    "SweepResult", "RgCase", "training_data", "estimation_record", "identify_record",
+    "StudySweep", "RgCase", "training_data", "estimation_record", "identify_record",
     "run_filter", "error_row", "sparsity_sweep", "noise_sweep", "summarise",
     "grid_resistance_case", "reidentify", "rg_from_model", "reidentification_study",
-    "relative_error_series", "window_errors", "window_mask", "missing_true_terms",
+    "window_errors", "missing_true_terms",
     "below_threshold", "FILTERS", "check_systems", "PVParams", "get_system",
 ]

@@ -295,7 +295,7 @@ def missing_true_terms(model, reference):
 
 
 @dataclass
-class SweepResult:
+class StudySweep:
     """What a sweep returns.
 
     Attributes

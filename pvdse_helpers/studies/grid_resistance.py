@@ -17,23 +17,10 @@ from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
 from ..systems import PVParams, get_system
+from ..timeseries import window_mask
 from ..validation import ParameterError, check, check_list
 from .common import (ERROR_USED, CaseSettings, _filter_errors, check_systems,
                      estimation_record, identify_record, missing_true_terms, run_filter)
-
-
-def relative_error_series(x, x_hat):
-    """``||x_k - x_hat_k|| / ||x_k||`` at every step (dimensionless), shape (N,)."""
-    x = np.asarray(x, dtype=float)
-    x_hat = np.asarray(x_hat, dtype=float)
-    return np.linalg.norm(x - x_hat, axis=1) / np.linalg.norm(x, axis=1)
-
-
-def window_mask(t, t0, t1):
-    """Samples of ``t`` in the half-open window ``[t0, t1)``, the last sample included
-    when ``t1`` is the end of the record."""
-    t = np.asarray(t, dtype=float)
-    return (t >= t0 - 1e-12) & ((t < t1 - 1e-12) | (t1 >= t[-1] - 1e-12))
 
 
 def window_errors(t, x, estimates: dict, windows: dict):
@@ -47,8 +34,8 @@ def window_errors(t, x, estimates: dict, windows: dict):
     estimates : dict
         ``{filter name: x_hat}``.
     windows : dict
-        ``{window name: (t0, t1)}``, half-open ``[t0, t1)`` (the last sample included
-        when ``t1`` is the end of the record).
+        ``{window name: (t0, t1)}``, half-open ``[t0, t1)``, ``t1=None`` to the end of
+        the record (:func:`pvdse_helpers.timeseries.window_mask`).
 
     Returns
     -------
@@ -122,6 +109,7 @@ class RgCase:
     rg_before, rg_after : (float, float)
         ``(Rg, Lg)`` read from them.
     windows : dict
+        ``{window name: (t0, t1)}`` of :attr:`errors`, half-open, ``t1=None`` to the end.
     params : dict
         The scenario's values (Rg before and after, times).
     """
@@ -224,8 +212,8 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     estimates = {FILTERS[0]: stale.x, FILTERS[1]: known.x, FILTERS[2]: dd.x}
     windows = {"before the step": (0.0, t_step),
                "collection window": (t_step, t_step + window),
-               "after re-identification": (t_step + window, t_end),
-               "after the step": (t_step, t_end)}
+               "after re-identification": (t_step + window, None),   # to the end
+               "after the step": (t_step, None)}
     errors = window_errors(run.t, run.x, estimates, windows)
     return RgCase(system, run.t, run.x, estimates, errors, before.model, after.model,
                   rg_from_model(before.model), rg_from_model(after.model), windows,

@@ -7,12 +7,12 @@ import numpy as np
 
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
-from .common import (CaseSettings, SweepResult, _filter_errors, _seed_list, check_systems,
+from .common import (CaseSettings, StudySweep, _filter_errors, _seed_list, check_systems,
                      estimation_record, identify_record, training_data)
 
 
 def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSettings = CaseSettings(),
-                first_seed=0, gamma=None, progress=True) -> SweepResult:
+                first_seed=0, gamma=None, progress=True) -> StudySweep:
     """The process-noise sweep: ``Q = sigma I`` in the truth and the filter, over seeds.
 
     For each seed, the model is identified once (from a record without process noise,
@@ -35,7 +35,7 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
 
     Returns
     -------
-    SweepResult
+    StudySweep
         ``runs`` columns: system, sigma, seed, diverged and one column per named error.
     """
     import pandas as pd
@@ -68,4 +68,4 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
             rows.append(row)
             bar.update(1)
     bar.close()
-    return SweepResult(pd.DataFrame(rows), models, examples, settings)
+    return StudySweep(pd.DataFrame(rows), models, examples, settings)

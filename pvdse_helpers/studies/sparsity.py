@@ -16,7 +16,7 @@ import numpy as np
 from .. import identify as idf
 from ..systems import PVParams, get_system
 from ..validation import check, check_list
-from .common import (CaseSettings, SweepResult, _filter_errors, _seed_list, check_systems,
+from .common import (CaseSettings, StudySweep, _filter_errors, _seed_list, check_systems,
                      estimation_record, identify_record, training_data)
 
 
@@ -45,7 +45,7 @@ def below_threshold(system, gamma, params=None):
 
 
 def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSettings(),
-                   first_seed=0, progress=True) -> SweepResult:
+                   first_seed=0, progress=True) -> StudySweep:
     """The sparsity sweep: Xi's support and the DSE error at every gamma, over seeds.
 
     For each system and seed, one identification record and one estimation record are
@@ -67,7 +67,7 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
 
     Returns
     -------
-    SweepResult
+    StudySweep
         ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
         diverged, and one column per named error.
     """
@@ -100,4 +100,4 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
                 rows.append(row)
                 bar.update(1)
     bar.close()
-    return SweepResult(pd.DataFrame(rows), models, examples, settings)
+    return StudySweep(pd.DataFrame(rows), models, examples, settings)
