@@ -1,0 +1,96 @@
+"""The fast build's claim records (id, value, status) against the records before the
+modules were split by concern (tests/data/fast_claims_baseline.json).
+
+The restructuring moved code and changed no computation, so every claim must come out as
+before, except the changes listed in :data:`INTENDED` (none: the one window convention,
+:func:`pvdse_helpers.timeseries.window_mask`, gives the grid-resistance windows the same
+samples as before).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+BASELINE = Path(__file__).resolve().parent / "data" / "fast_claims_baseline.json"
+
+#: ``{claim id: reason}``: claims whose value or status changes on purpose.
+INTENDED: dict = {}
+
+
+def _same_value(a, b) -> bool:
+    """Equal, floats to 1e-9 relative (the JSON round trip and summation order), lists
+    element-wise; a bool never equals a number."""
+    if isinstance(a, list) or isinstance(b, list):
+        return (isinstance(a, list) and isinstance(b, list) and len(a) == len(b)
+                and all(_same_value(x, y) for x, y in zip(a, b)))
+    if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or isinstance(b, str):
+        return type(a) is type(b) and a == b
+    if a is None or b is None:
+        return a is b
+    return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=0.0) or (
+        math.isnan(float(a)) and math.isnan(float(b)))
+
+
+def differences(baseline: dict, records: dict, intended=INTENDED) -> list:
+    """Every difference between two ``{notebook: [{id, value, status}, ...]}`` sets of
+    records, as text lines; claims in ``intended`` are left out."""
+    out = []
+    for nb in sorted(set(baseline) | set(records)):
+        old = {r["id"]: r for r in baseline.get(nb, [])}
+        new = {r["id"]: r for r in records.get(nb, [])}
+        for cid in sorted(set(old) - set(new) - set(intended)):
+            out.append(f"{nb}: {cid} no longer recorded")
+        for cid in sorted(set(new) - set(old) - set(intended)):
+            out.append(f"{nb}: {cid} newly recorded")
+        for cid in sorted((set(old) & set(new)) - set(intended)):
+            o, n = old[cid], new[cid]
+            if o["status"] != n["status"]:
+                out.append(f"{nb}: {cid} status {o['status']} -> {n['status']}")
+            if not _same_value(o["value"], n["value"]):
+                out.append(f"{nb}: {cid} value {o['value']!r} -> {n['value']!r}")
+    return out
+
+
+def read_records(directory) -> dict:
+    """``{notebook: [{id, value, status}]}`` from a claims directory of the build."""
+    return {p.stem: [{k: r[k] for k in ("id", "value", "status")}
+                     for r in json.loads(p.read_text(encoding="utf-8"))]
+            for p in sorted(Path(directory).glob("*.json"))}
+
+
+def test_differences_finds_every_kind_of_change():
+    base = {"a": [{"id": "x.1", "value": 1.0, "status": "reproduced"},
+                  {"id": "x.2", "value": [1, 2], "status": "differs"},
+                  {"id": "x.3", "value": True, "status": "reproduced"}]}
+    assert differences(base, base) == []
+    same = {"a": [dict(r) for r in base["a"]]}
+    same["a"][0]["value"] = 1.0 + 1e-12
+    assert differences(base, same) == []
+    new = {"a": [{"id": "x.1", "value": 1.001, "status": "reproduced"},
+                 {"id": "x.2", "value": [1, 2], "status": "reproduced"},
+                 {"id": "x.4", "value": 1, "status": "reproduced"}]}
+    found = differences(base, new)
+    assert found == ["a: x.3 no longer recorded", "a: x.4 newly recorded",
+                     "a: x.1 value 1.0 -> 1.001", "a: x.2 status differs -> reproduced"]
+    assert differences(base, new, intended={"x.1": "", "x.2": "", "x.3": "", "x.4": ""}) == []
+    assert differences({"a": [{"id": "b", "value": True, "status": "reproduced"}]},
+                       {"a": [{"id": "b", "value": 1, "status": "reproduced"}]}) != []
+
+
+def test_baseline_covers_every_chapter():
+    base = json.loads(BASELINE.read_text(encoding="utf-8"))
+    from pvdse_helpers.paper import NOTEBOOKS
+
+    assert sorted(base) == sorted(NOTEBOOKS)
+    assert all(base[nb] for nb in base)
+
+
+@pytest.mark.slow
+def test_fast_build_records_match_the_baseline(real_book):
+    paths, result = real_book
+    assert not result.failed, "\n".join(r.error for r in result.failed)
+    base = json.loads(BASELINE.read_text(encoding="utf-8"))
+    assert differences(base, read_records(paths.claims)) == []
