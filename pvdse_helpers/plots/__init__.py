@@ -1,0 +1,30 @@
+"""The book's figures: one style, the shared plot helpers, and each chapter's figures.
+
+* :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`;
+* :mod:`.states`: :func:`plot_states`, time series one panel per variable;
+* :mod:`.eigen`: :func:`plot_eigenvalues`;
+* ``ch<NN>_<chapter>``: the figures of one chapter, each called from its page in one line.
+
+Everything draws only when called; nothing runs at import. The chapter modules import
+matplotlib's pyplot, so they load on first use (``plots.ch05_sparsity``), and importing
+this package (the build does, for :func:`write_matplotlibrc`) stays light.
+"""
+import importlib as _importlib
+
+from .eigen import plot_eigenvalues
+from .states import plot_states
+from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, matplotlibrc_text, style,
+                    write_matplotlibrc)
+
+__all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
+           "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
+           "CHAPTERS"]
+
+CHAPTERS = ("ch02_identification", "ch04_ukf", "ch05_sparsity", "ch06_noise",
+            "ch07_parameter_change")
+
+
+def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used
+    if name in CHAPTERS:
+        return _importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
