@@ -7,8 +7,10 @@ export MKL_NUM_THREADS = 1
 
 .PHONY: book book-fast test bench install
 
+# The pinned environment, then this package (editable: edits take effect without a reinstall).
 install:
 	$(PYTHON) -m pip install -r environment.txt
+	$(PYTHON) -m pip install --no-deps --no-build-isolation -e .
 
 # Execute every chapter (paper settings) and build the HTML book; prints index.html.
 book: install

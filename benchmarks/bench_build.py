@@ -7,12 +7,10 @@ settings instead of fast mode.
 """
 import argparse
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pvdse_helpers.build import Paths, build  # noqa: E402
 

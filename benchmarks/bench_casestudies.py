@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +22,6 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 CHAPTERS = ("05_sparsity_sweep", "06_noise_sweep", "07_parameter_change")
 
@@ -33,8 +31,6 @@ def time_notebooks(modes):
 
     out = tempfile.mkdtemp(prefix="bench_casestudies_")
     os.environ["PVDSE_CLAIMS_DIR"] = os.path.join(out, "claims")
-    env_path = os.environ.get("PYTHONPATH", "")
-    os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + env_path if env_path else "")
     totals = {}
     for mode in modes:
         total = 0.0

@@ -14,14 +14,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 import warnings
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from pvdse_helpers.identify import identify  # noqa: E402
 from pvdse_helpers.systems import PVParams, get_system  # noqa: E402

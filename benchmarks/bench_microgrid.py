@@ -3,11 +3,9 @@
 Prints the figures; asserts nothing. Run with single-threaded BLAS:
 ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_microgrid.py [t_end]``.
 """
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from pvdse_helpers import microgrid as mg  # noqa: E402
 

@@ -2,11 +2,8 @@
 
 Run with ``python benchmarks/bench_simulate.py``; prints its figures, asserts nothing.
 """
-import os
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from pvdse_helpers.simulate import Event, Excitation, Scenario, simulate  # noqa: E402
 

@@ -22,9 +22,18 @@ class ParameterError(ValueError):
     """A parameter outside its allowed range, named in the message."""
 
 
-def _range_text(low, high, low_open, high_open):
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
+def number_text(x) -> str:
+    """A bound as text: whole numbers exactly (``2147483647``), others as ``%g``."""
+    x = float(x)
+    if x.is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return f"{x:g}"
+
+
+def range_text(low, high, low_open=False, high_open=False):
+    """An interval in the usual notation: ``[0, 1)``, ``(0, inf)``."""
+    lo = "-inf" if low is None else number_text(low)
+    hi = "inf" if high is None else number_text(high)
     return f"{'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
 
 
@@ -65,7 +74,7 @@ def check(name, value, *, low=None, high=None, low_open=False, high_open=False,
     bad_high = high is not None and (value >= high if high_open else value > high)
     if bad_low or bad_high:
         raise ParameterError(f"parameter {name!r} must be in "
-                             f"{_range_text(low, high, low_open, high_open)}, got {value!r}")
+                             f"{range_text(low, high, low_open, high_open)}, got {value!r}")
     if odd and value % 2 == 0:
         raise ParameterError(f"parameter {name!r} must be an odd whole number, got {value!r}")
     return value

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import json
-import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -321,7 +319,6 @@ def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
     monkeypatch.setenv("PVDSE_CLAIMS_DIR", str(tmp_path / "claims"))
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = tmp_path / f"{name}.ipynb"
     pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out),
                         parameters=dict(fast=True), cwd=str(ROOT / "notebooks"),

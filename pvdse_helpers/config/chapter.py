@@ -1,0 +1,170 @@
+"""A chapter's schema: its knobs, the rules between them, and what fast mode shortens.
+
+:meth:`Chapter.configure` is the one validation of a chapter's parameters. It runs in the
+cell after the ``parameters`` cell, before any value is used:
+
+1. every knob of the schema must be given (papermill injects the changed ones);
+2. each value is checked against its knob (:meth:`Knob.check`);
+3. the rules between knobs run (``t_step < t_end``, a memory estimate, ...);
+4. in fast mode the chapter's shortening is applied and checked again;
+5. the result is a frozen, typed settings object (one dataclass per chapter).
+
+Examples
+--------
+>>> from pvdse_helpers.config import chapter
+>>> cfg = chapter("06_noise_sweep").configure({"n_seeds": 3})
+>>> cfg.n_seeds, cfg.fast
+(3, False)
+>>> cfg.n_seeds = 4
+Traceback (most recent call last):
+...
+dataclasses.FrozenInstanceError: cannot assign to field 'n_seeds'
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, make_dataclass, replace
+from typing import Callable, Optional
+
+from ..validation import ParameterError
+from .knob import Knob, _fmt
+
+
+@dataclass(frozen=True)
+class Chapter:
+    """The schema of one chapter notebook.
+
+    Attributes
+    ----------
+    name : str
+        The notebook's stem, e.g. ``"04_ukf"``.
+    knobs : tuple of Knob
+        Every parameter of the chapter, in the order of its ``parameters`` cell.
+    rules : tuple of callable
+        Checks between knobs: ``rule(values: dict) -> None``, raising ParameterError.
+    fast : callable, optional
+        ``fast(values: dict) -> dict`` of the values fast mode shortens.
+    fast_text : str
+        What fast mode does, in words (the ``fast`` knob's comment).
+    """
+
+    name: str
+    knobs: tuple
+    rules: tuple = ()
+    fast: Optional[Callable] = None
+    fast_text: str = ""
+    _cls: type = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        names = [k.name for k in self.knobs]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"chapter {self.name!r} declares {sorted(dup)} twice")
+        if "fast" not in names:
+            raise ValueError(f"chapter {self.name!r} must declare the knob 'fast'")
+        cls = make_dataclass(
+            "".join(p.capitalize() for p in self.name.split("_")[1:]) + "Config",
+            [(k.name, Optional[k.python_type()] if k.optional else k.python_type())
+             for k in self.knobs] + [("chapter", str, field(default=self.name, repr=False))],
+            frozen=True, namespace={"__doc__": f"The validated parameters of chapter {self.name}.",
+                                    "schema": property(lambda s, c=self: c),
+                                    "table": _table, "changed": _changed,
+                                    "values": _values})
+        object.__setattr__(self, "_cls", cls)
+
+    # ------------------------------------------------------------------ access
+    @property
+    def names(self) -> list:
+        return [k.name for k in self.knobs]
+
+    def knob(self, name) -> Knob:
+        for k in self.knobs:
+            if k.name == name:
+                return k
+        raise KeyError(f"chapter {self.name!r} has no parameter {name!r}; "
+                       f"its parameters: {', '.join(self.names)}")
+
+    @property
+    def defaults(self) -> dict:
+        return {k.name: k.default for k in self.knobs}
+
+    # ------------------------------------------------------------------ the one validation
+    def configure(self, values=None, **given):
+        """Validated, fast-shortened, frozen settings from the notebook's values.
+
+        Parameters
+        ----------
+        values : mapping, optional
+            The notebook's namespace (``globals()``) or any mapping; only the schema's
+            names are read from it. Names it lacks take their defaults.
+        **given
+            Values that override ``values``.
+        """
+        src = dict(values or {})
+        src.update(given)
+        unknown = sorted(set(given) - set(self.names))
+        if unknown:
+            raise ParameterError(f"chapter {self.name!r} has no parameter(s) {unknown}; "
+                                 f"its parameters: {', '.join(self.names)}")
+        vals = {k.name: k.check(src.get(k.name, k.default)) for k in self.knobs}
+        for rule in self.rules:
+            rule(vals)
+        if vals["fast"] and self.fast is not None:
+            short = self.fast(dict(vals))
+            vals.update({n: self.knob(n).check(v) for n, v in short.items()})
+            for rule in self.rules:
+                rule(vals)
+        return self._cls(**vals)
+
+    # ------------------------------------------------------------------ the parameters cell
+    def parameters_cell(self) -> str:
+        """The source of the notebook's ``parameters`` cell, written from the schema."""
+        width = max(len(k.assignment()) for k in self.knobs) + 2
+        lines = []
+        for k in self.knobs:
+            text = k.comment() if k.name != "fast" else (
+                f"True: quick build ({self.fast_text}); True or False")
+            lines.append(f"{k.assignment():<{width}}# {text}")
+        return "\n".join(lines)
+
+    def help_text(self) -> str:
+        """The parameters as a plain-text table: name, type, unit, range, default, paper."""
+        rows = [("name", "type", "unit", "allowed", "default", "paper", "meaning")]
+        for k in self.knobs:
+            rows.append((k.name, k.type_name, k.unit or "-", k.range_text(), _fmt(k.default),
+                         "-" if k.paper is None else _fmt(k.paper),
+                         k.meaning if k.name != "fast" else f"quick build: {self.fast_text}"))
+        w = [max(len(r[i]) for r in rows[1:] + rows[:1]) for i in range(6)]
+        return "\n".join("  ".join(c.ljust(w[i]) for i, c in enumerate(r[:6])) + "  " + r[6]
+                         for r in rows)
+
+
+# ---------------------------------------------------------------------- config methods
+def _values(self) -> dict:
+    """The parameter values as a plain dict (name -> value)."""
+    return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "chapter"}
+
+
+def _changed(self) -> dict:
+    """The parameters whose value differs from the chapter's default (fast-mode
+    shortening included)."""
+    d = self.schema.defaults
+    return {n: v for n, v in self.values().items() if v != d[n]}
+
+
+def _table(self):
+    """The parameters the chapter ran with: value, unit, allowed range, default, and
+    whether the value differs from the default (a pandas DataFrame indexed by name)."""
+    import pandas as pd
+
+    rows = []
+    for k in self.schema.knobs:
+        v = getattr(self, k.name)
+        rows.append({"parameter": k.name, "value": _fmt(v), "unit": k.unit or "",
+                     "allowed": k.range_text(), "default": _fmt(k.default),
+                     "changed": "yes" if v != k.default else ""})
+    return pd.DataFrame(rows).set_index("parameter")
+
+
+def with_default(knob: Knob, default, **changes) -> Knob:
+    """``knob`` with a chapter's own default (and other fields) changed."""
+    return replace(knob, default=default, **changes)

@@ -1,0 +1,294 @@
+"""Every chapter's parameters, declared once: the schema each notebook's ``parameters``
+cell is written from and validated by (:func:`pvdse_helpers.config.configure`)."""
+from __future__ import annotations
+
+from ..validation import ParameterError
+from . import catalogue as C
+from .chapter import Chapter, with_default
+from .knob import Knob
+
+
+def _less(a, b, what=""):
+    def rule(v):
+        if not v[a] < v[b]:
+            raise ParameterError(f"parameter {a!r} ({v[a]:g}) must be smaller than {b!r} ({v[b]:g}){what}")
+    return rule
+
+
+def _memory(t_name="t_end", factor=1):
+    return lambda v: C.check_record_memory(v, t_name=t_name, factor=factor)
+
+
+# ----------------------------------------------------------------------------- 01
+def _fast_01(v):
+    t_end = min(v["t_end"], 0.6)
+    return {"t_end": t_end, "t_step": min(v["t_step"], 0.5 * t_end)}
+
+
+MODELS = Chapter(
+    "01_models",
+    knobs=(
+        C.FAST,
+        C.DT,
+        Knob("t_end", "float", 1.5, unit="s", low=0.05, high=20, meaning="length of each step-response run"),
+        Knob("t_step", "float", 0.1, unit="s", low=0, low_open=True, high=20,
+             meaning="time of the steps (before t_end)"),
+        Knob("pv_step", "float", 0.5, low=0, high=2,
+             meaning="PV current after the step, as a fraction of the operating point's"),
+        Knob("sag", "float", 0.8, low=0, low_open=True, high=1.5, paper=0.8,
+             meaning="grid voltage after the sag, as a fraction of 800 V"),
+        Knob("Rg", "float", 3.5, unit="ohm", low=0, low_open=True, high=50, paper=3.5,
+             meaning="grid resistance before the change"),
+        Knob("Rg_new", "float", 2.9, unit="ohm", low=0, low_open=True, high=50, paper=2.9,
+             meaning="grid resistance after the change"),
+        with_default(C.IDENT_WINDOW, 0.5, optional=False, meaning="identification window shown at the end"),
+    ),
+    rules=(_less("t_step", "t_end"), _memory()),
+    fast=_fast_01, fast_text="shorter step-response horizon")
+
+
+# ----------------------------------------------------------------------------- 02
+def _fast_02(v):
+    gammas = [g for g in v["gammas"] if g in (5, 8, 15, 30)] or v["gammas"][:3]
+    levels = [x for x in v["noise_levels"] if x in (0.0, 0.01, 0.1)] or v["noise_levels"][:2]
+    return {"n_seeds": min(v["n_seeds"], 2), "gammas": gammas, "noise_levels": levels}
+
+
+def _savgol_fits(v):
+    if v["savgol_order"] >= v["savgol_window"]:
+        raise ParameterError(f"parameter 'savgol_order' ({v['savgol_order']}) must be smaller than "
+                             f"'savgol_window' ({v['savgol_window']})")
+    if v["ident_window"] / v["dt"] < 10 * v["savgol_window"]:
+        raise ParameterError(f"parameter 'ident_window' / 'dt' = {v['ident_window'] / v['dt']:.0f} samples "
+                             f"is too short for 'savgol_window' = {v['savgol_window']} (needs 10 windows)")
+
+
+def _library_names():
+    from ..identify import LIBRARIES
+    return tuple(LIBRARIES)
+
+
+IDENTIFICATION = Chapter(
+    "02_identification",
+    knobs=(
+        C.FAST,
+        with_default(C.IDENT_WINDOW, 0.5, optional=False),
+        C.DT,
+        C.SETTLE,
+        with_default(C.IDENT_NOISE_STD, 0.1, optional=False),
+        Knob("noise_levels", "floats", [0.0, 0.003, 0.01, 0.03, 0.1, 0.3], unit="A or V", low=0, high=10,
+             meaning="noise stds of the noise sweep"),
+        with_default(C.SAVGOL_WINDOW, 51, optional=False),
+        C.SAVGOL_ORDER,
+        Knob("library", "str", "linear+rational", choices=_library_names(),
+             meaning="library of the regenerated tables"),
+        with_default(C.METHOD, "single", optional=False),
+        C.GAMMAS,
+        Knob("vc_dither", "float", 10.0, unit="V", low=0, high=100, meaning="RMS dither on Vcd and Vcq"),
+        Knob("grid_perturbation", "float", 0.01, low=0, high=0.2,
+             meaning="RMS grid-voltage perturbation of both axes, relative to Vgd"),
+        Knob("pv_current", "float", 0.05, low=0, high=0.5, meaning="RMS multisine on the PV current, relative"),
+        Knob("pv_steps", "float", 0.1, low=0, high=0.5, meaning="size of the smooth PV-current steps, relative"),
+        Knob("duty_dither", "float", 2e-3, low=0, high=0.05,
+             meaning="RMS dither on the boost duty cycle d (two-stage)"),
+        Knob("pv_voltage", "float", 0.01, low=0, high=0.2, meaning="RMS multisine on Vpv (two-stage), relative"),
+        Knob("two_stage_library", "str", "linear+rational+d*dc", choices=_library_names(),
+             meaning="two-stage library"),
+        with_default(C.N_SEEDS, 6, meaning="seeds of the two-stage identifiability study"),
+        with_default(C.SEED, 0, meaning="seed of the excitation"),
+        with_default(C.SEED, 1, name="noise_seed", meaning="seed of the measurement noise"),
+    ),
+    rules=(_savgol_fits,),
+    fast=_fast_02, fast_text="fewer sweep points, no full-library two-stage fit")
+
+
+# ----------------------------------------------------------------------------- 03
+def _state_names():
+    from ..systems import get_system
+    return tuple(get_system("two_stage").states)
+
+
+OBSERVABILITY = Chapter(
+    "03_observability",
+    knobs=(
+        C.FAST,
+        Knob("rtol", "float", 1e-9, low=0, low_open=True, high=1e-3,
+             meaning="relative singular-value tolerance of every rank"),
+        Knob("measured", "strs", ["Vod", "Voq", "Vdc"], choices=_state_names(), paper="x5, x6, x7",
+             meaning="measured states of the filter"),
+        Knob("rg_values", "floats", [3.5, 2.9, 2.0], unit="ohm", low=0, low_open=True, high=100,
+             meaning="grid resistances for the symmetry check"),
+        C.IDENT_WINDOW, C.IDENT_NOISE_STD, C.GAMMA, C.SAVGOL_WINDOW,
+        Knob("horizon", "float", 1.0, unit="s", low=0, low_open=True, high=100,
+             meaning="length of the trajectory for the nonlinear test"),
+        Knob("sample_every", "int", 20, low=1, high=1000, meaning="steps between output samples in a window"),
+        Knob("n_windows", "int", 60, low=1, high=10000, meaning="windows along the trajectory"),
+        C.SEED,
+    ),
+    fast=lambda v: {"n_windows": min(v["n_windows"], 15), "horizon": min(v["horizon"], 0.3)},
+    fast_text="fewer trajectory windows")
+
+
+# ----------------------------------------------------------------------------- 04
+def _paper_on_numba(v):
+    if v["variant"] == "paper" and v["engine"] == "filterpy":
+        raise ParameterError("parameter 'variant' = 'paper' runs on engine 'numba' only")
+
+
+def _pmu_period(v):
+    if v["pmu_period"] < v["dt"]:
+        raise ParameterError(f"parameter 'pmu_period' ({v['pmu_period']:g} s) must be at least 'dt' ({v['dt']:g} s)")
+
+
+def _fast_04(v):
+    t_end = min(v["t_end"], 0.6)
+    return {"t_end": t_end, "n_seeds": min(v["n_seeds"], 2),
+            "consistency_horizon": min(v["consistency_horizon"], 0.3),
+            "pv_step_time": min(v["pv_step_time"], 0.5 * t_end), "burn_in": min(v["burn_in"], 0.05)}
+
+
+UKF = Chapter(
+    "04_ukf",
+    knobs=(
+        C.FAST,
+        Knob("t_end", "float", 5.0, unit="s", low=0, low_open=True, high=100, meaning="length of the estimation run"),
+        C.DT,
+        C.R_VAR,
+        Knob("q_filter", "float", 1e-4, unit="A^2 or V^2", low=0, high=100,
+             meaning="process-noise variance per step assumed by the filter"),
+        Knob("q_truth", "float", 0.0, unit="A^2 or V^2", low=0, high=100,
+             meaning="process-noise variance per step of the truth in the main run"),
+        Knob("init_error", "float", 0.05, low=0, high=0.5,
+             meaning="relative error of the initial estimate of every state"),
+        Knob("burn_in", "float", 0.1, unit="s", low=0, high=10,
+             meaning="initial transient left out of the error measures (before t_end)"),
+        Knob("pv_step_time", "float", 2.5, unit="s", low=0, low_open=True, high=100,
+             meaning="time of a PV-current step in the truth"),
+        Knob("pv_step_factor", "float", 0.75, low=0, low_open=True, high=2,
+             meaning="the PV current after the step, relative to nominal"),
+        Knob("excite", "bool", True, meaning="excite the inputs during the run, as in identification"),
+        C.PMU,
+        C.PMU_PERIOD,
+        Knob("engine", "str", "numba", choices=C.ENGINES, meaning="filter engine"),
+        Knob("variant", "str", "julier", choices=C.VARIANTS,
+             meaning='sigma-point formulas: "julier" (filterpy) or "paper" (literal eqs. 23-28)'),
+        with_default(C.N_SEEDS, 5, meaning="seeds of the NEES/NIS consistency runs and of the excitation comparison"),
+        Knob("consistency_horizon", "float", 1.0, unit="s", low=0, low_open=True, high=100,
+             meaning="length of each consistency run"),
+        C.IDENT_WINDOW, C.IDENT_NOISE_STD, C.GAMMA, C.SAVGOL_WINDOW,
+        C.SEED,
+    ),
+    rules=(_paper_on_numba, _pmu_period, _less("burn_in", "t_end"), _memory()),
+    fast=_fast_04, fast_text="shorter horizon, fewer seeds")
+
+
+# ----------------------------------------------------------------------------- 05
+SPARSITY = Chapter(
+    "05_sparsity_sweep",
+    knobs=(
+        with_default(C.GAMMAS, [5, 8, 10, 15, 20, 25, 30], paper="8, 15, 20, 25, 30 (plus 5 and 10 in the text)"),
+        C.SYSTEMS,
+        with_default(C.N_SEEDS, 5, meaning="seeds per (system, gamma)"),
+        C.T_ESTIMATE,
+        C.METHOD,
+        C.IDENT_NOISE_STD,
+        C.SAVGOL_WINDOW,
+        Knob("compare_single_pass", "bool", True,
+             meaning="also sweep the single-pass Algorithm 1 on the first system"),
+        C.FAST,
+    ),
+    rules=(_memory("t_estimate"),),
+    fast=lambda v: {"n_seeds": min(v["n_seeds"], 2), "t_estimate": min(v["t_estimate"], 0.3)},
+    fast_text="2 seeds, 0.3 s records")
+
+
+# ----------------------------------------------------------------------------- 06
+NOISE = Chapter(
+    "06_noise_sweep",
+    knobs=(
+        Knob("sigmas", "floats", [0.001, 0.01, 0.1, 1.0], unit="A^2 or V^2", low=0, high=10,
+             paper=[0.001, 0.01, 0.1, 1.0], meaning="process-noise variances per step"),
+        with_default(C.N_SEEDS, 20, meaning="Monte-Carlo seeds per sigma"),
+        C.T_ESTIMATE,
+        C.GAMMA,
+        C.METHOD,
+        C.FAST,
+    ),
+    rules=(_memory("t_estimate"),),
+    fast=lambda v: {"n_seeds": min(v["n_seeds"], 3), "t_estimate": min(v["t_estimate"], 0.3)},
+    fast_text="3 seeds, 0.3 s records")
+
+
+# ----------------------------------------------------------------------------- 07
+def _rg_times(v):
+    # the identification before the step needs its settle time and window
+    first = C.SETTLE.default + (v["ident_window"] or 0.5)
+    if not v["t_step"] > first:
+        raise ParameterError(f"parameter 't_step' ({v['t_step']:g} s) must be later than the first "
+                             f"identification (settle + ident_window = {first:g} s)")
+    if not v["t_step"] + (v["ident_window"] or 0.5) < v["t_end"]:
+        raise ParameterError(f"parameter 't_end' ({v['t_end']:g} s) must be later than "
+                             f"'t_step' + 'ident_window' ({v['t_step'] + (v['ident_window'] or 0.5):g} s)")
+
+
+PARAMETER_CHANGE = Chapter(
+    "07_parameter_change",
+    knobs=(
+        Knob("t_step", "float", 20.0, unit="s", low=0, low_open=True, high=1000, paper=20.0,
+             meaning="time of the Rg step (after the first identification)"),
+        Knob("t_end", "float", 25.0, unit="s", low=0.01, high=1000, paper=25.0,
+             meaning="end of the record (after t_step + ident_window)"),
+        Knob("Rg_before", "float", 3.5, unit="ohm", low=0, low_open=True, high=100, paper=3.5,
+             meaning="grid resistance before the step"),
+        Knob("Rg_after", "float", 2.90, unit="ohm", low=0, low_open=True, high=100, paper=2.90,
+             meaning="grid resistance after the step"),
+        with_default(C.IDENT_WINDOW, 0.5, optional=False,
+                     meaning="identification window, before the step and after it"),
+        C.GAMMA,
+        C.METHOD,
+        with_default(C.SYSTEMS, ["two_stage", "single_stage"], paper="the two-stage system"),
+        Knob("excitation_levels", "floats", [0.0, 0.1, 0.3, 1.0], low=0, high=10,
+             meaning="excitation factors for the re-identification study"),
+        C.SEED,
+        C.FAST,
+    ),
+    rules=(_rg_times, _memory()),
+    fast=lambda v: {"t_end": min(v["t_end"], v["t_step"] + v["ident_window"] + 0.5)},
+    fast_text="the paper's event times; the record ends 0.5 s after the window")
+
+
+# ----------------------------------------------------------------------------- 08
+def _events_inside(v):
+    for name in ("t_fail", "t_sag"):
+        if not 0 < v[name] < v["t_end"]:
+            raise ParameterError(f"parameter {name!r} must be in (0, t_end = {v['t_end']:g}) s, got {v[name]:g}")
+
+
+MICROGRID = Chapter(
+    "08_microgrid",
+    knobs=(
+        C.FAST,
+        Knob("t_end", "float", 12.0, unit="s", low=0, low_open=True, high=60,
+             meaning="horizon of each case study (the paper shows about 12 s)"),
+        Knob("t_fail", "float", 4.0, unit="s", low=0, low_open=True, high=60,
+             meaning="time the failing unit trips (before t_end; the paper gives none)"),
+        Knob("failed_unit", "str", "PV1", choices=C.UNIT_NAMES, paper="PV1", meaning="the unit that fails"),
+        Knob("t_sag", "float", 8.0, unit="s", low=0, low_open=True, high=60, paper=8.0,
+             meaning="time of the grid under-voltage (before t_end)"),
+        Knob("V_sag", "float", 640.0, unit="V", low=0, low_open=True, high=800, paper=640.0,
+             meaning="grid voltage after the sag"),
+        Knob("shown_units", "strs", ["PV1", "PV6"], choices=C.UNIT_NAMES, paper="PV1 and PV6",
+             meaning="units whose estimates are drawn"),
+        with_default(C.GAMMA, None, high=1000),
+        C.IDENT_WINDOW,
+        C.IDENT_NOISE_STD,
+        C.R_VAR,
+        C.PMU,
+        C.SEED,
+    ),
+    rules=(_events_inside, _memory(factor=7)),
+    fast_text="each case stops 1 s after its event; event times kept")
+
+
+CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
+                                PARAMETER_CHANGE, MICROGRID)}
