@@ -67,7 +67,7 @@ SYSTEMS = ("single_stage", "two_stage")
 class CaseSettings:
     """Settings shared by the three case studies (SI units), each with its source.
 
-    The identification settings (``gamma``, ``method``, ``train_noise``, the
+    The identification settings (``gamma``, ``method``, ``ident_noise_std``, the
     Savitzky-Golay filter, the excitation) default to ``None``: each system then uses
     its entry of :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`, the set-up every
     estimation chapter shares (:meth:`ident` merges the two). A value given here
@@ -86,10 +86,9 @@ class CaseSettings:
         periods of the slowest excitation tone (2 Hz).
     dt : float
         Sample time of the truth and the filter [s]. 1e-4 s: the paper, Section V-A.
-    train_noise : float or None
-        Variance of the measurement noise on every state in the identification data
-        [A^2, V^2], in [0, 10]. None: ``noise_std ** 2`` of the estimation defaults
-        (1e-2, the paper's measurement covariance).
+    ident_noise_std : float or None
+        Standard deviation of the sensor noise on every state of the identification
+        data [A or V], in [0, 10]. None: the estimation default (0.1).
     R : float
         Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
         filter. 1e-2: the paper, Section V-A.
@@ -121,7 +120,7 @@ class CaseSettings:
     settle: float = 0.2
     t_estimate: float = 2.0
     dt: float = 1e-4
-    train_noise: float | None = None
+    ident_noise_std: float | None = None
     R: float = 1e-2
     Q_filter: float = 1e-6
     P0: float = 1.0
@@ -143,15 +142,15 @@ class CaseSettings:
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
     }
     #: the identification settings that default to identify.ESTIMATION_DEFAULTS
-    IDENT_FIELDS = ("train_noise", "gamma", "method", "savgol_window", "savgol_order", "excitation")
+    IDENT_FIELDS = ("ident_noise_std", "gamma", "method", "savgol_window", "savgol_order", "excitation")
 
     def __post_init__(self):
         check("t_train", self.t_train, low=0.01, high=10)
         check("settle", self.settle, low=0, high=10)
         check("t_estimate", self.t_estimate, low=0.001, high=100)
         check("dt", self.dt, low=1e-6, high=1e-3)
-        if self.train_noise is not None:
-            check("train_noise", self.train_noise, low=0, high=10)
+        if self.ident_noise_std is not None:
+            check("ident_noise_std", self.ident_noise_std, low=0, high=10)
         check("R", self.R, low=0, low_open=True, high=10)
         check("Q_filter", self.Q_filter, low=0, high=10)
         check("P0", self.P0, low=0, low_open=True, high=1e6)
@@ -177,10 +176,9 @@ class CaseSettings:
         (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
         non-None identification values, ``t_train`` and ``settle`` applied."""
         check("system", system, choices=SYSTEMS)
-        noise = None if self.train_noise is None else float(np.sqrt(self.train_noise))
         return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
                                        savgol_window=self.savgol_window,
-                                       savgol_order=self.savgol_order, noise_std=noise,
+                                       savgol_order=self.savgol_order, noise_std=self.ident_noise_std,
                                        excitation=self.excitation, window=self.t_train,
                                        settle=self.settle)
 

@@ -50,8 +50,8 @@ def test_identification_settings_default_to_the_estimation_set_up():
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
                   "noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
-    # a value given here overrides both systems; train_noise is a variance
-    cfg2 = cs.CaseSettings(gamma=30.0, train_noise=4e-2, t_train=0.3)
+    # a value given here overrides both systems; ident_noise_std is a standard deviation
+    cfg2 = cs.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
     for system in ("single_stage", "two_stage"):
         i = cfg2.ident(system)
         assert (i.gamma, i.window) == (30.0, 0.3)

@@ -1,6 +1,7 @@
 """Every committed chapter notebook follows the book's rules: nbformat 4, no outputs, no
-execution counts, a ``parameters`` cell with ``fast`` and a comment per knob, the next
-code cell validating through ``pvdse_helpers.validation``, listed in book/_toc.yml."""
+execution counts, a ``parameters`` cell written from the chapter's schema
+(``pvdse_helpers.config``), the next code cell configuring the chapter from it, listed in
+book/_toc.yml."""
 import ast
 import subprocess
 
@@ -8,6 +9,7 @@ import nbformat
 import pytest
 
 from pvdse_helpers.build import resolve_toc, toc_files, Paths
+from pvdse_helpers.config import chapter
 
 from conftest import ROOT
 
@@ -45,28 +47,42 @@ def test_notebook_is_clean(path):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
 def test_parameters_cell(path):
+    """The parameters cell is exactly what the chapter's schema writes (names, defaults and
+    the comment with unit and range), and the next cell is the one configure() call."""
     nb = nbformat.read(str(path), as_version=4)
     code = [c for c in nb.cells if c.cell_type == "code"]
     tagged = [i for i, c in enumerate(code) if "parameters" in c.metadata.get("tags", [])]
     assert len(tagged) == 1, f"{path.name}: needs exactly one code cell tagged 'parameters'"
     assert tagged[0] == 0, f"{path.name}: the parameters cell must be the first code cell"
-    src = code[0].source
-    tree = ast.parse(src)
-    names = [t.id for node in tree.body if isinstance(node, ast.Assign)
-             for t in node.targets if isinstance(t, ast.Name)]
-    assert "fast" in names, f"{path.name}: the parameters cell must define `fast`"
-    fast = next(node for node in tree.body if isinstance(node, ast.Assign)
-                and any(getattr(t, "id", None) == "fast" for t in node.targets))
-    assert isinstance(fast.value, ast.Constant) and fast.value.value is False, \
-        f"{path.name}: `fast = False` is the default"
-    lines = src.splitlines()
-    for node in tree.body:
-        if isinstance(node, ast.Assign):
-            block = lines[node.lineno - 1:node.end_lineno]
-            assert any("#" in ln for ln in block), \
-                f"{path.name}: parameter on line {node.lineno} lacks a comment with its range"
-    assert len(code) > 1 and "validation" in code[1].source, \
-        f"{path.name}: the cell after the parameters must validate them (pvdse_helpers.validation)"
+    schema = chapter(path.stem)
+    assert code[0].source == schema.parameters_cell(), (
+        f"{path.name}: the parameters cell differs from its schema (pvdse_helpers/config/chapters.py); "
+        f"regenerate it with `python -m pvdse_helpers.config sync`")
+    tree = ast.parse(code[0].source)
+    values = {t.id: ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
+              for t in node.targets}
+    assert values == schema.defaults, f"{path.name}: a default of the cell differs from the schema"
+    assert values["fast"] is False, f"{path.name}: `fast = False` is the default"
+    calls = [n for n in ast.walk(ast.parse(code[1].source)) if isinstance(n, ast.Call)
+             and getattr(n.func, "id", None) == "configure"]
+    assert len(calls) == 1 and calls[0].args[0].value == path.stem, \
+        f"{path.name}: the cell after the parameters must be configure({path.stem!r}, globals())"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
+def test_knobs_read_from_the_configuration(path):
+    """After the configure() cell no cell reads a knob by its bare name (it would see the
+    unvalidated value, before fast mode): every use goes through ``cfg``."""
+    nb = nbformat.read(str(path), as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    names = set(chapter(path.stem).names)
+    for i, cell in enumerate(code[2:], 2):
+        tree = ast.parse(cell.source)
+        bound = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+        bound |= {a.arg for a in ast.walk(tree) if isinstance(a, ast.arg)}
+        used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+        bare = (used - bound) & names
+        assert not bare, f"{path.name}: code cell {i} reads {sorted(bare)} directly instead of cfg.<name>"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
