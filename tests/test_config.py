@@ -1,0 +1,124 @@
+"""The configuration layer: knobs, chapter schemas and their one validation."""
+import ast
+
+import pytest
+
+from pvdse_helpers.config import CHAPTERS, Knob, chapter, configure
+from pvdse_helpers.config import catalogue as C
+from pvdse_helpers.validation import ParameterError
+
+
+def test_knob_checks_and_normalises():
+    k = Knob("dt", "float", 1e-4, unit="s", low=1e-6, high=1e-3)
+    assert k.check(2e-4) == 2e-4
+    assert type(Knob("r", "float", 1.0, low=0, high=2).check(1)) is float   # an int given becomes a float
+    with pytest.raises(ParameterError, match=r"'dt' must be in \[1e-06, 0.001\]"):
+        k.check(1e-2)
+    with pytest.raises(ParameterError, match="'dt' must be a number"):
+        k.check("1e-4")
+    n = Knob("n", "int", 3, low=1, high=10)
+    assert n.check(4.0) == 4 and isinstance(n.check(4.0), int)
+    with pytest.raises(ParameterError, match="whole number"):
+        n.check(2.5)
+
+
+def test_knob_default_must_be_valid():
+    with pytest.raises(ParameterError, match="'x'"):
+        Knob("x", "float", 5.0, low=0, high=1)
+
+
+def test_optional_knob_accepts_none_only_when_declared():
+    assert C.GAMMA.check(None) is None
+    with pytest.raises(ParameterError, match="'gamma'"):
+        C.GAMMA.check(0.5)
+    with pytest.raises(ParameterError):
+        C.DT.check(None)
+
+
+def test_list_knobs_name_the_element():
+    with pytest.raises(ParameterError, match=r"'sigmas\[1\]' must be in \[0, 10\]"):
+        configure("06_noise_sweep", sigmas=[0.1, 20.0])
+    with pytest.raises(ParameterError, match=r"'systems\[0\]' must be one of"):
+        configure("07_parameter_change", systems=["three_stage"])
+    assert configure("07_parameter_change", systems="single_stage").systems == ["single_stage"]
+
+
+def test_every_schema_configures_with_its_defaults_and_in_fast_mode():
+    for name, schema in CHAPTERS.items():
+        cfg = schema.configure()
+        assert cfg.values() == {k: schema.knob(k).check(v) for k, v in schema.defaults.items()}
+        assert cfg.changed() == {}
+        fast = schema.configure(fast=True)
+        assert fast.fast is True and "fast" in fast.changed()
+
+
+def test_fast_mode_shortens_inside_the_one_validation():
+    cfg = configure("04_ukf", fast=True, t_end=3.0)
+    assert (cfg.t_end, cfg.n_seeds, cfg.consistency_horizon) == (0.6, 2, 0.3)
+    assert cfg.pv_step_time == pytest.approx(0.3) and cfg.burn_in == 0.05
+    # a value outside its range is refused even when fast mode would shorten it
+    with pytest.raises(ParameterError, match="'t_estimate'"):
+        configure("06_noise_sweep", fast=True, t_estimate=float("inf"))
+
+
+def test_configuration_is_frozen_and_typed():
+    cfg = configure("06_noise_sweep")
+    with pytest.raises(Exception, match="cannot assign"):
+        cfg.n_seeds = 3
+    anns = type(cfg).__annotations__
+    assert anns["n_seeds"] is int and anns["sigmas"] is list
+
+
+def test_unknown_and_cross_parameter_errors_name_the_parameters():
+    with pytest.raises(ParameterError, match=r"no parameter\(s\) \['n_seed'\].*n_seeds"):
+        configure("06_noise_sweep", n_seed=3)
+    with pytest.raises(ParameterError, match="'t_step'.*smaller than 't_end'"):
+        configure("01_models", t_step=2.0, t_end=1.0)
+    with pytest.raises(ParameterError, match="'variant' = 'paper' runs on engine 'numba' only"):
+        configure("04_ukf", variant="paper", engine="filterpy")
+    with pytest.raises(ParameterError, match="'savgol_order'"):
+        configure("02_identification", savgol_window=5, savgol_order=5)
+    with pytest.raises(ParameterError, match="'t_fail' must be in"):
+        configure("08_microgrid", t_fail=20.0)
+
+
+def test_infeasible_memory_is_refused_with_its_estimate():
+    with pytest.raises(ParameterError, match=r"'t_end' = 20 s and 'dt' = 1e-06 s give 2e\+07 samples, about"):
+        configure("04_ukf", dt=1e-6, t_end=20.0)
+    configure("04_ukf", dt=1e-5, t_end=5.0)          # 5e5 samples fit
+
+
+def test_one_quantity_one_name():
+    """The identification noise, the window and the measurement noise have one name
+    across all chapters, with one range."""
+    seen = {}
+    for schema in CHAPTERS.values():
+        for k in schema.knobs:
+            seen.setdefault(k.name, set()).add((k.kind, k.unit, k.low, k.high, k.low_open, k.high_open,
+                                                k.choices if k.name != "gamma" else None))
+    for old in ("noise_std", "train_noise", "ident_noise", "R_meas", "window"):
+        assert old not in seen, f"{old} is still a parameter name"
+    for name in ("ident_noise_std", "ident_window", "R_var", "dt", "seed", "savgol_window"):
+        assert len(seen[name]) == 1, f"{name} is declared with different units or ranges: {seen[name]}"
+
+
+def test_parameters_cell_round_trips_through_the_schema():
+    for schema in CHAPTERS.values():
+        src = schema.parameters_cell()
+        tree = ast.parse(src)
+        values = {t.id: ast.literal_eval(n.value) for n in tree.body for t in n.targets}
+        assert values == schema.defaults
+        for line, knob in zip(src.splitlines(), schema.knobs):
+            assert line.startswith(f"{knob.name} = ") and "#" in line
+            if knob.name != "fast":
+                assert knob.range_text() in line
+            if knob.paper is not None:
+                assert "the paper:" in line
+
+
+def test_help_text_lists_units_ranges_defaults():
+    text = chapter("04_ukf").help_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("R_var "))
+    assert "V^2" in line and "(0, 100]" in line and "0.01" in line
+    with pytest.raises(KeyError, match="no chapter"):
+        chapter("09_nothing")
