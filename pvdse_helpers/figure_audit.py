@@ -1,0 +1,80 @@
+"""Check every figure a chapter draws, as it is drawn: each visible Axes needs an x and a
+y label with a unit in brackets (``"time [s]"``, ``"relative error [1]"``) and a title
+that is words, not an identifier.
+
+The build sets ``PVDSE_FIGURE_AUDIT`` to a folder; :func:`install` (called by the book's
+figure style) then wraps matplotlib's ``FigureCanvasBase.print_figure``, the one call
+every backend makes to render a figure (the notebook's inline display and ``savefig``
+alike), and appends one JSON line per Axes to ``<folder>/<notebook>.jsonl``. The tests
+read those lines after the fast build. matplotlib has no hook of its own for "a figure is
+about to be rendered", hence the wrapper.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+ENV = "PVDSE_FIGURE_AUDIT"
+UNIT = re.compile(r"\[[^\]]+\]")
+IDENTIFIER = re.compile(r"\b[a-z]+_[a-z_]+\b")      # single_stage, mean_relative_norm
+
+
+def axes_problems(ax) -> list:
+    """What an Axes lacks: ``["x label", "y unit", ...]`` (empty when it is fine)."""
+    if not ax.get_visible() or not ax.axison:
+        return []
+    out = []
+    for axis in ("x", "y"):
+        label = getattr(ax, f"get_{axis}label")()
+        if not label.strip():
+            out.append(f"{axis} label")
+        elif not UNIT.search(label):
+            out.append(f"{axis} unit in [brackets] ({label!r})")
+    title = ax.get_title()
+    if IDENTIFIER.search(title):
+        out.append(f"a title in words ({title!r})")
+    return out
+
+
+def audit_figure(fig) -> list:
+    """One record per Axes of ``fig``: its title, labels and problems."""
+    sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) else ""
+    return [{"figure": sup, "axes": ax.get_title(), "xlabel": ax.get_xlabel(),
+             "ylabel": ax.get_ylabel(), "problems": axes_problems(ax)} for ax in fig.axes]
+
+
+def install(folder=None, notebook=None) -> bool:
+    """Audit every rendered figure into ``folder`` (default: ``$PVDSE_FIGURE_AUDIT``);
+    returns whether the audit is on. Installing twice wraps once."""
+    folder = folder or os.environ.get(ENV)
+    if not folder:
+        return False
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    if getattr(FigureCanvasBase.print_figure, "_pvdse_audit", False):
+        return True
+    out = Path(folder) / f"{notebook or os.environ.get('PVDSE_NOTEBOOK', os.getpid())}.jsonl"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    original = FigureCanvasBase.print_figure
+
+    def print_figure(self, *args, **kwargs):
+        with out.open("a") as fh:
+            for rec in audit_figure(self.figure):
+                fh.write(json.dumps(rec) + "\n")
+        return original(self, *args, **kwargs)
+
+    print_figure._pvdse_audit = True
+    FigureCanvasBase.print_figure = print_figure
+    return True
+
+
+def read(folder) -> list:
+    """Every audit record under ``folder``, each with its ``notebook``."""
+    recs = []
+    for path in sorted(Path(folder).glob("*.jsonl")):
+        for line in path.read_text().splitlines():
+            if line.strip():
+                recs.append(dict(json.loads(line), notebook=path.stem))
+    return recs
