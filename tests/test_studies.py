@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -51,8 +50,8 @@ def test_identification_settings_default_to_the_estimation_set_up():
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
                   "noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
-    # a value given here overrides both systems; train_noise is a variance
-    cfg2 = studies.CaseSettings(gamma=30.0, train_noise=4e-2, t_train=0.3)
+    # a value given here overrides both systems; ident_noise_std is a standard deviation
+    cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
     for system in ("single_stage", "two_stage"):
         i = cfg2.ident(system)
         assert (i.gamma, i.window) == (30.0, 0.3)
@@ -321,7 +320,6 @@ def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
     monkeypatch.setenv("PVDSE_CLAIMS_DIR", str(tmp_path / "claims"))
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = tmp_path / f"{name}.ipynb"
     pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out),
                         parameters=dict(fast=True), cwd=str(ROOT / "notebooks"),
