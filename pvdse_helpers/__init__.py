@@ -3,8 +3,8 @@ Photovoltaic Systems via Sparse Regression Unscented Kalman Filter*.
 
 The science lives in small modules: ``systems`` (the PV plants and their controllers),
 ``features`` (models as feature library times Xi), ``simulate``, ``identify``,
-``observability``, ``estimate``, ``metrics``, ``microgrid``, ``casestudies``,
-``claims``, ``plots``; ``build`` runs the notebooks and the book.
+``observability``, ``estimate``, ``metrics``, ``microgrid``, ``studies``,
+``paper`` (the claims), ``plots``; ``build`` runs the notebooks and the book.
 """
 import hashlib as _hashlib
 import os as _os
