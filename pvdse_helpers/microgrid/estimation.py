@@ -1,0 +1,361 @@
+"""Local estimation: every unit identifies its own model and runs its own filter.
+
+Each unit sees only its own data: one excited run of the whole microgrid gives every
+unit its states, applied inputs and terminal (bus) voltage; the unit then runs
+Algorithm 1 (:func:`pvdse_helpers.identify.identify`) on its own window
+(:func:`identify_units`, set up by :class:`LocalIdentification`) and the UKF of the
+single-unit chapters (:func:`pvdse_helpers.estimate.run_ukf`) on its own measurements
+``Vod, Voq, Vdc`` with its terminal voltage as input (:func:`estimate_units`, set up by
+:class:`LocalFilter`).
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from ..estimate import UKFSettings, run_ukf
+from ..identify import compare_models, estimation_settings, identify
+from ..simulate import Excitation, measure, pmu_resample
+from ..systems import PVParams, get_system
+from ..timeseries import window_mask
+from ..validation import check, check_bool
+from .dynamics import NO_EVENTS, FeederExcitation, Microgrid
+from .feeder import KINDS, per_unit_params
+from .result import MicrogridRun
+
+#: the states every unit's local sensor measures (the paper's y = [x5, x6, x7])
+MEASURED = ("Vod", "Voq", "Vdc")
+
+#: the identification settings every unit shares (fields of
+#: pvdse_helpers.identify.IdentificationSettings, by this module's name for them)
+SHARED_SETTINGS = {"window": "window", "settle": "settle", "noise": "noise_std",
+                   "gamma": "gamma", "method": "method", "savgol_window": "savgol_window",
+                   "savgol_order": "savgol_order", "excitation": "excitation"}
+
+
+@dataclass(frozen=True)
+class LocalIdentification:
+    """How each unit identifies its own model from its own local data.
+
+    Every field left at ``None`` takes its value from the project's one identification
+    set-up, :data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS` (through
+    :func:`pvdse_helpers.identify.estimation_settings`; the reason of each value is
+    there and in chapter 02's settings table), so the microgrid's units identify the
+    way the single-unit estimation chapters do. :meth:`from_settings` builds one from
+    a pair of :class:`~pvdse_helpers.identify.IdentificationSettings`.
+
+    Attributes
+    ----------
+    window : float
+        Length of the excited identification window [s], in [0.01, 10].
+    settle : float
+        Excited time dropped before the window [s], in [0, 10].
+    noise : float
+        Standard deviation of the white sensor noise added to every state of the
+        identification window [A, V], in [0, 10].
+    gamma : float
+        Sparsity factor of Algorithm 1, in [1, 1000]. The default 15 (Table 2), not 8:
+        at gamma = 8 the relative threshold removes the ``1/L`` input terms
+        (38.17 < 377/8), which would make every unit's model blind to its bus voltage,
+        the very input through which the microgrid's events act.
+    method : {"single", "stls"}
+        Algorithm 1 as printed, or re-fitted on its support.
+    libraries : dict
+        Library name per kind (pvdse_helpers.identify.LIBRARIES).
+    savgol_window, savgol_order : int
+        Savitzky-Golay smoothing (the paper's filter) [samples], [1].
+    excitation : tuple of (str, float)
+        Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
+        defaults (as in ``IdentificationSettings.excitation``).
+    seed : int
+        Seed of the excitation and of the sensor noise, >= 0.
+
+    Examples
+    --------
+    >>> from pvdse_helpers.identify import ESTIMATION_DEFAULTS
+    >>> s = LocalIdentification()
+    >>> (s.noise, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].noise_std,
+    ...     ESTIMATION_DEFAULTS["two_stage"].gamma, ESTIMATION_DEFAULTS["two_stage"].savgol_window)
+    True
+    """
+
+    window: float = None
+    settle: float = None
+    noise: float = None
+    gamma: float = None
+    method: str = None
+    libraries: dict = None
+    savgol_window: int = None
+    savgol_order: int = None
+    excitation: tuple = None
+    seed: int = 0
+
+    def __post_init__(self):
+        base = {k: estimation_settings(k) for k in KINDS}
+        for name, field_ in SHARED_SETTINGS.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, _shared(base, field_))
+        if self.libraries is None:
+            object.__setattr__(self, "libraries", {k: s.library for k, s in base.items()})
+        check("window", self.window, low=0.01, high=10)
+        check("settle", self.settle, low=0, high=10)
+        check("noise", self.noise, low=0, high=10)
+        check("gamma", self.gamma, low=1, high=1e3)
+        check("method", self.method, choices=("single", "stls"))
+        check("savgol_window", self.savgol_window, low=3, high=2001, odd=True)
+        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        check("seed", self.seed, low=0, integer=True)
+        for k in KINDS:
+            if k not in self.libraries:
+                raise ValueError(f"libraries must name a library for {k!r}")
+        self.excitation_base()            # simulate.Excitation validates every value by name
+
+    @classmethod
+    def from_settings(cls, settings: dict, seed=0) -> "LocalIdentification":
+        """The local set-up from one :class:`IdentificationSettings` per kind.
+
+        Parameters
+        ----------
+        settings : dict
+            ``{"single_stage": ..., "two_stage": ...}``, e.g. from
+            :func:`pvdse_helpers.identify.estimation_settings`. The two may differ in
+            their library only: every unit shares one identification run.
+        seed : int
+        """
+        missing = [k for k in KINDS if k not in settings]
+        if missing:
+            raise ValueError(f"settings must hold one IdentificationSettings per kind; missing {missing}")
+        shared = {name: _shared(settings, f) for name, f in SHARED_SETTINGS.items()}
+        return cls(**shared, libraries={k: settings[k].library for k in KINDS}, seed=seed)
+
+    def excitation_base(self):
+        """The :class:`pvdse_helpers.simulate.Excitation` every unit's dither starts from."""
+        return Excitation(**dict(self.excitation), seed=int(self.seed))
+
+
+def _shared(settings, field_):
+    """The one value of ``field_`` that every kind's settings share (else a clear error)."""
+    values = {k: getattr(s, field_) for k, s in settings.items()}
+    if len(set(values.values())) != 1:
+        raise ValueError(f"the microgrid's units share one identification setting {field_!r}, "
+                         f"but the settings of the two kinds differ in it: {values}")
+    return next(iter(values.values()))
+
+
+@dataclass
+class LocalModels:
+    """Every unit's identified model and its one-step (Euler) prediction-error covariance."""
+
+    names: tuple
+    identified: dict
+    Q: dict
+    run: MicrogridRun
+    settings: LocalIdentification
+
+    def model(self, name):
+        return self.identified[name].model
+
+    def compare(self, params=None):
+        """Each unit's identified Xi against its plant's exact Xi: counts of match/off/missing/spurious."""
+        rows = []
+        feeder = self.run.feeder
+        for i, name in enumerate(self.names):
+            kind = feeder.units[i].kind
+            p = PVParams() if params is None else per_unit_params(params, len(self.names))[i]
+            cmp = compare_models(self.model(name), get_system(kind).true_model(p))
+            counts = cmp.status.value_counts()
+            true_terms = cmp[cmp.status != "spurious"]
+            rows.append((name, kind.replace("_", "-"), int(counts.get("match", 0)),
+                         int(counts.get("off", 0)), int(counts.get("missing", 0)),
+                         int(counts.get("spurious", 0)),
+                         float(true_terms.rel_error.max()) if len(true_terms) else float("nan")))
+        return pd.DataFrame(rows, columns=["unit", "kind", "match", "off", "missing",
+                                           "spurious", "max rel. error"]).set_index("unit")
+
+
+def euler_residual_cov(model, x, u, dt):
+    """Covariance of the one-step errors ``x[k+1] - x[k] - dt f(x[k], u[k])`` [state units^2].
+
+    The filter's process noise Q stands for everything its Euler model misses in one
+    step; measured on the identification data it is a data-driven Q, as the filter's
+    model itself is.
+    """
+    x = np.asarray(x, float)
+    r = x[1:] - x[:-1] - dt * model.rhs(x[:-1], np.asarray(u, float)[:-1])
+    return np.cov(r, rowvar=False)
+
+
+def identify_window(settings: LocalIdentification, kind, x, u, dt, state_names,
+                    input_names):
+    """Run :func:`pvdse_helpers.identify.identify` on one unit's window with the local set-up.
+
+    Parameters
+    ----------
+    settings : LocalIdentification
+    kind : {"single_stage", "two_stage"}
+        The unit's kind (it picks the library).
+    x, u : ndarray, shapes (N, n), (N, d)
+        The unit's states (noise already added) and applied inputs over the window.
+    dt : float
+        Sample time [s].
+    state_names, input_names : tuple of str
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)    # w0 never varies: expected
+        return identify(x, u, dt, state_names, input_names, library=settings.libraries[kind],
+                        gamma=settings.gamma, method=settings.method,
+                        savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
+
+
+def identify_units(microgrid: Microgrid, settings: LocalIdentification = None,
+                   dt=1e-4, excitation_base=None, progress=True) -> LocalModels:
+    """Identify every unit's model from its own excited window of local data.
+
+    One excited run of the whole microgrid (every unit dithered, the grid source
+    perturbed, no events) gives each unit its own states, applied inputs and terminal
+    (bus) voltage; each unit then runs :func:`pvdse_helpers.identify.identify` on its own
+    data only.
+
+    Parameters
+    ----------
+    microgrid : Microgrid
+    settings : LocalIdentification
+        Default: the estimation set-up (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`).
+    dt : float
+        Sample time [s].
+    excitation_base : simulate.Excitation, optional
+        Overrides ``settings.excitation_base()``.
+    progress : bool
+    """
+    settings = LocalIdentification() if settings is None else settings
+    t_end = settings.settle + settings.window
+    base = settings.excitation_base() if excitation_base is None else excitation_base
+    exc = FeederExcitation.identification(microgrid, t_end, base=base, seed=settings.seed)
+    run = microgrid.simulate(t_end, dt=dt, events=NO_EVENTS, excitation=exc, progress=False)
+    w = window_mask(run.t, settings.settle)          # to the end of the run
+    rng = np.random.default_rng(settings.seed + 1000)
+    out, Q = {}, {}
+    names = microgrid.feeder.unit_names
+    for i in tqdm(range(len(names)), desc="identify units", disable=not progress):
+        r = run.unit(i)
+        xw = r.x[w] + (rng.normal(0.0, settings.noise, r.x[w].shape) if settings.noise > 0 else 0.0)
+        im = identify_window(settings, r.system, xw, r.u[w], dt, r.state_names, r.input_names)
+        out[names[i]] = im
+        Q[names[i]] = euler_residual_cov(im.model, im.x, im.u, dt)
+    return LocalModels(names, out, Q, run, settings)
+
+
+@dataclass(frozen=True)
+class LocalFilter:
+    """Settings of every unit's local filter (the single-unit chapters' UKF).
+
+    Attributes
+    ----------
+    R : float
+        Measurement-noise variance of ``Vod, Voq, Vdc`` [V^2]; the paper's 1e-2.
+    Q : str or float
+        ``"identified"``: each unit's one-step prediction-error covariance of its
+        identified Euler model, measured on its identification window (chosen here:
+        the paper gives the filter's Q nowhere, and this one comes from the same local
+        data as the model); or a number (``Q * I``).
+    P0 : float
+        Initial covariance ``P0 * I`` [A^2, V^2]; the initial estimate is drawn from
+        ``N(x_true(0), P0 I)`` so that the NEES starts consistent. 1 chosen here.
+    pmu : bool
+        Measurements at the PMU rate (0.01 s) linearly interpolated to the step (the
+        paper's Section V-A), instead of every step.
+    seed : int
+        Seed of the measurement noise and of the initial estimates.
+    engine : str
+        ``"numba"`` or ``"filterpy"`` (pvdse_helpers.estimate).
+    """
+
+    R: float = 1e-2
+    Q: object = "identified"
+    P0: float = 1.0
+    pmu: bool = False
+    seed: int = 0
+    engine: str = "numba"
+
+    def __post_init__(self):
+        check("R", self.R, low=0, low_open=True)
+        if not (isinstance(self.Q, str) and self.Q == "identified"):
+            check("Q", self.Q, low=0)
+        check("P0", self.P0, low=0, low_open=True)
+        check_bool("pmu", self.pmu)
+        check("seed", self.seed, low=0, integer=True)
+        check("engine", self.engine, choices=("numba", "filterpy"))
+
+
+def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter = LocalFilter(),
+                   units=None, progress=True) -> dict:
+    """Run every unit's own UKF on its own measurements, with its terminal voltage as input.
+
+    Parameters
+    ----------
+    run : MicrogridRun
+        The scenario (truth).
+    models : LocalModels
+        From :func:`identify_units`.
+    settings : LocalFilter
+    units : sequence of str, optional
+        Units to filter (default all).
+
+    Returns
+    -------
+    dict
+        Unit name -> :class:`pvdse_helpers.estimate.UKFResult` (with the NEES).
+    """
+    names = list(run.feeder.unit_names) if units is None else list(units)
+    dt = run.dt
+    out = {}
+    for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
+        i = run.feeder.unit_index(name)
+        res = run.unit(i)
+        x, u, sn = res.x, res.u, res.state_names
+        y = measure(res, MEASURED, R=settings.R, seed=settings.seed + 7 * i + 1)
+        if settings.pmu:
+            y = pmu_resample(run.t, y, period=0.01)
+        rng = np.random.default_rng(settings.seed + 7 * i + 2)
+        x0 = x[0] + rng.normal(0.0, np.sqrt(settings.P0), x.shape[1])
+        Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
+        ukf = UKFSettings(dt=dt, measured=MEASURED, R=settings.R, Q=Q)
+        P0 = settings.P0 * np.eye(len(sn))
+        trip = np.flatnonzero(~res.connected)
+        if len(trip) == 0 or trip[0] == 0:
+            out[name] = run_ukf(models.model(name), run.t, u, y, x0, P0, ukf,
+                                engine=settings.engine, x_true=x, progress=False)
+            continue
+        # The unit's own breaker opening is a known event (the paper's Assumption 1:
+        # changes are discernible and measured). No continuous model predicts the jump of
+        # the interrupted currents, so the filter restarts at the trip from its estimate
+        # with those currents set to zero, the value an open breaker (and an open PV
+        # switch) imposes, and keeps its covariance.
+        k = int(trip[0])
+        a = run_ukf(models.model(name), run.t[:k + 1], u[:k + 1], y[:k + 1], x0, P0, ukf,
+                    engine=settings.engine, x_true=x[:k + 1], progress=False)
+        xk = a.x[k].copy()
+        cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
+        xk[cut] = 0.0
+        Pk = np.diag(a.P_diag[k]).copy()
+        b = run_ukf(models.model(name), run.t[k:], u[k:], y[k:], xk, Pk, ukf,
+                    engine=settings.engine, x_true=x[k:], progress=False)
+        out[name] = _join(a, b, k)
+    return out
+
+
+def _join(a, b, k):
+    """Two filter runs, the second starting at sample ``k`` of the first, as one result."""
+    return replace(
+        a, t=np.concatenate([a.t[:k], b.t]), x=np.concatenate([a.x[:k], b.x]),
+        P_diag=np.concatenate([a.P_diag[:k], b.P_diag]),
+        innovation=np.concatenate([a.innovation, b.innovation]),
+        S=np.concatenate([a.S, b.S]), nis=np.concatenate([a.nis, b.nis]),
+        nees=np.concatenate([a.nees[:k], b.nees]), P=None,
+        jitter_count=a.jitter_count + b.jitter_count,
+        switch_steps=list(a.switch_steps) + [k + s for s in b.switch_steps],
+        elapsed_s=a.elapsed_s + b.elapsed_s)

@@ -1,0 +1,173 @@
+"""The microgrid chapter's figures: the feeder, truth against local estimates, the NEES.
+
+Each function draws on given axes (or new ones) and returns them; nothing runs at
+import. Every axis carries its quantity and unit (``System.units`` through
+:func:`pvdse_helpers.plots.axis_label`); voltage axes show plain values (no offset such
+as "+1.5e3"), so that the DC link reads 1500 V.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..metrics import chi2_bounds
+from ..plots import axis_label, color
+from ..systems import get_system
+from ..timeseries import window_mask
+
+if TYPE_CHECKING:                 # annotations only: no run-time dependency on the science
+    from .feeder import Feeder
+    from .result import MicrogridRun
+
+
+def _plain(ax):
+    """Tick labels without an offset or a scientific multiplier."""
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+
+
+def window_title(text, t_range=None, digits=2):
+    """``text`` with the time window ``(t0 to t1 s)`` rounded to ``digits`` decimals."""
+    if t_range is None:
+        return text
+    t0, t1 = t_range
+    return f"{text} ({t0:.{digits}f} to {t1:.{digits}f} s)"
+
+
+def plot_feeder(feeder: Feeder, ax=None):
+    """Draw the feeder (grid, buses, branches, units) with matplotlib; returns the axes."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.6))
+    children = {b.name: [c.name for c in feeder.buses if c.parent == b.name] for b in feeder.buses}
+    pos, next_row = {}, [0]
+
+    def place(name, depth, row):
+        pos[name] = (depth, row)
+        for j, c in enumerate(children[name]):
+            if j > 0:
+                next_row[0] -= 1
+            place(c, depth + 1, row if j == 0 else next_row[0])
+
+    heads = [b.name for b in feeder.buses if b.parent == "grid"]
+    for h in heads:
+        place(h, 1, next_row[0])
+        next_row[0] -= 1
+    ax.plot([0], [0], marker="s", ms=14, color="0.3")
+    ax.annotate(f"grid\n{feeder.V_grid:g} V", (0, 0), xytext=(0, -26), textcoords="offset points",
+                ha="center", va="top", fontsize=8)
+    for b in feeder.buses:
+        x1, y1 = pos[b.name]
+        x0, y0 = (0, 0) if b.parent == "grid" else pos[b.parent]
+        ax.plot([x0, x0, x1], [y0, y1, y1], color="0.5", lw=2, zorder=1)
+        ax.annotate(f"{b.R:g} ohm\n{b.L * 1e3:g} mH", ((x0 + x1) / 2, y1), xytext=(0, 4),
+                    textcoords="offset points", ha="center", va="bottom", fontsize=7, color="0.35")
+        ax.plot([x1], [y1], marker="o", ms=9, color="k", zorder=3)
+        ax.annotate(b.name, (x1, y1), xytext=(6, -10), textcoords="offset points", fontsize=8)
+        here = [u for u in feeder.units if u.bus == b.name]
+        for j, u in enumerate(here):
+            ux = x1 + 0.28 * (j - (len(here) - 1) / 2)
+            uy = y1 + 0.45
+            ax.plot([x1, ux], [y1, uy], color="0.7", lw=1, zorder=1)
+            single = u.kind == "single_stage"
+            ax.plot([ux], [uy], marker="^" if single else "D", ms=11,
+                    color="tab:orange" if single else "tab:blue", zorder=3)
+            ax.annotate(u.name, (ux, uy), xytext=(0, 8), textcoords="offset points",
+                        ha="center", fontsize=8)
+    ax.plot([], [], "^", color="tab:orange", label="single-stage")
+    ax.plot([], [], "D", color="tab:blue", label="two-stage")
+    ax.legend(loc="lower right", fontsize=8, frameon=False)
+    ax.set_axis_off()
+    ax.margins(0.12, 0.25)
+    return ax
+
+
+def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=None,
+                   t_range=None, axes=None, title=None):
+    """Truth and local estimates of some states of some units (one row per unit).
+
+    Parameters
+    ----------
+    run : MicrogridRun
+        The truth.
+    estimates : dict
+        Unit name -> filter result (``.x`` of shape ``(N, n)``).
+    units, states : sequence of str
+        Rows (unit names) and columns (state names).
+    t_event : float, optional
+        Time [s] of the event, drawn as a dotted line.
+    t_range : (float, float), optional
+        Zoom window ``[t0, t1)`` [s].
+    axes : 2-D array of Axes, optional
+    title : str, optional
+        Figure title; with ``t_range`` the window is appended, rounded (:func:`window_title`).
+    """
+    units, states = list(units), list(states)
+    created = axes is None
+    if created:
+        _, axes = plt.subplots(len(units), len(states), figsize=(3.2 * len(states), 2.4 * len(units)),
+                               sharex=True, squeeze=False)
+    w = np.ones(len(run.t), bool) if t_range is None else window_mask(run.t, *t_range)
+    for r, name in enumerate(units):
+        rec = run.unit(name)
+        unit_of = get_system(rec.system).units
+        for c, s in enumerate(states):
+            ax = axes[r][c]
+            j = rec.state_names.index(s)
+            ax.plot(run.t[w], rec.x[w, j], color=color("truth"), lw=1.6, label="truth")
+            ax.plot(run.t[w], estimates[name].x[w, j], color=color("estimate"), lw=1.0, ls="--",
+                    label="local data-driven UKF")
+            if t_event is not None:
+                ax.axvline(t_event, color=color("event"), lw=0.8, ls=":")
+            ax.set_title(f"{name}: {s}", fontsize=9)
+            ax.set_ylabel(axis_label(s, unit_of))
+            _plain(ax)
+            if r == len(units) - 1:
+                ax.set_xlabel("t [s]")
+    axes[0][0].legend(fontsize=8)
+    fig = axes[0][0].figure
+    if title is not None:
+        fig.suptitle(window_title(title, t_range))
+    if created:
+        fig.tight_layout()
+    return axes
+
+
+def plot_bus_voltages(run: MicrogridRun, ax=None, title=None):
+    """Every bus's voltage magnitude and the grid source's, against time."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3))
+    vmag = np.hypot(run.v_bus[..., 0], run.v_bus[..., 1])
+    for b, name in enumerate(run.feeder.bus_names):
+        ax.plot(run.t, vmag[:, b], label=name)
+    ax.plot(run.t, np.hypot(*run.v_source.T), color="k", ls="--", label="grid source")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|V| [V]")
+    _plain(ax)
+    ax.legend(ncol=6)
+    if title is not None:
+        ax.set_title(title)
+    return ax
+
+
+def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=None, level=0.95,
+              title=None):
+    """Every unit's NEES averaged over ``avg`` seconds, with the upper chi-square bound."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.2))
+    m = max(1, int(round(avg / run.dt)))
+    for name, est in estimates.items():
+        ax.semilogy(run.t, np.maximum(np.convolve(est.nees, np.ones(m) / m, mode="same"), 1e-3),
+                    lw=0.9, label=name)
+    for n in sorted({e.x.shape[1] for e in estimates.values()}):
+        ax.axhline(chi2_bounds(n, level=level)[1], color="k", lw=0.8, ls="--")
+        ax.annotate(f"upper {level:.0%} bound, n = {n}", (run.t[0], chi2_bounds(n, level=level)[1]),
+                    xytext=(2, 2), textcoords="offset points", fontsize=7)
+    if t_event is not None:
+        ax.axvline(t_event, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"NEES, {avg * 1e3:g} ms mean [-]")
+    ax.legend(ncol=7, fontsize=7, loc="upper center")
+    if title is not None:
+        ax.set_title(title)
+    return ax

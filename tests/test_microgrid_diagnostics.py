@@ -1,0 +1,52 @@
+"""The diagnostics: the settling time and the error table's transient column."""
+import numpy as np
+import pytest
+
+import microgrid_cases as cases
+from microgrid_cases import T_SAG
+from pvdse_helpers import microgrid as mg
+from pvdse_helpers.systems import control
+from pvdse_helpers.timeseries import window_mask
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return cases.grid()
+
+
+@pytest.fixture(scope="module")
+def both_events():
+    return cases.both_events()
+
+
+@pytest.fixture(scope="module")
+def local():
+    return cases.local()
+
+
+def test_settling_time_is_the_slowest_closed_loop_mode(grid):
+    ev = [control.closed_loop_eigenvalues(k) for k in mg.KINDS]
+    slowest = max(e.real.max() for e in ev)
+    assert mg.settling_time(grid) == pytest.approx(np.log(50) / -slowest, rel=1e-9)
+    # the sag slows the loops down: the worst of both voltages is at least as long
+    assert mg.settling_time(grid, (800.0, 640.0)) >= mg.settling_time(grid)
+    with pytest.raises(ValueError, match="band"):
+        mg.settling_time(grid, band=1.5)
+
+
+def test_error_table_shows_the_transient_it_leaves_out(grid, local, both_events):
+    run = both_events
+    est = mg.estimate_units(run, local, units=["PV2"], progress=False)
+    full = mg.error_table(run, est, T_SAG)
+    late = mg.error_table(run, est, T_SAG, skip=0.1)
+    assert ("transient", "currents, peak") not in full.columns
+    peak = late.loc["PV2", ("transient", "currents, peak")]
+    # the peak of the per-step error over the left-out window, recomputed here
+    r = run.unit("PV2")
+    x, sn = r.x, r.state_names
+    ci = [sn.index(s) for s in ("I1d", "I1q", "Iod", "Ioq", "Ipv")]
+    w = window_mask(run.t, T_SAG, T_SAG + 0.1)
+    rel = np.linalg.norm(x[w][:, ci] - est["PV2"].x[w][:, ci], axis=1) / np.linalg.norm(x[w][:, ci], axis=1)
+    assert peak == pytest.approx(rel.max(), rel=1e-12)
+    assert peak >= full.loc["PV2", ("after", "currents")]
+    assert late.loc["PV2", ("before", "currents")] == full.loc["PV2", ("before", "currents")]

@@ -1,0 +1,100 @@
+"""Every unit's own identification and filter."""
+import numpy as np
+import pytest
+
+import microgrid_cases as cases
+from microgrid_cases import T_END, T_FAIL
+from pvdse_helpers import microgrid as mg
+from pvdse_helpers.identify import ESTIMATION_DEFAULTS, compare_models, estimation_settings
+from pvdse_helpers.metrics import chi2_bounds
+from pvdse_helpers.systems import get_system
+from pvdse_helpers.timeseries import window_mask
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return cases.grid()
+
+
+@pytest.fixture(scope="module")
+def local():
+    return cases.local()
+
+
+def test_local_identification_defaults_are_the_estimation_set_up():
+    D = ESTIMATION_DEFAULTS
+    s = mg.LocalIdentification()
+    for kind in mg.KINDS:
+        for name, f in mg.SHARED_SETTINGS.items():
+            assert getattr(s, name) == getattr(D[kind], f), name
+        assert s.libraries[kind] == D[kind].library
+    # the chapter's route gives the same object, and a change reaches every unit
+    assert mg.LocalIdentification.from_settings({k: estimation_settings(k) for k in mg.KINDS}) == s
+    s30 = mg.LocalIdentification.from_settings({k: estimation_settings(k, gamma=30.0) for k in mg.KINDS},
+                                               seed=3)
+    assert (s30.gamma, s30.seed, s30.noise) == (30.0, 3, s.noise)
+    assert s30.excitation_base().seed == 3 and s30.excitation_base().vc_dither == dict(s.excitation)["vc_dither"]
+
+
+def test_local_identification_rejects_settings_the_units_cannot_share():
+    with pytest.raises(ValueError, match="'gamma'.*differ"):
+        mg.LocalIdentification.from_settings({"single_stage": estimation_settings("single_stage", gamma=30.0),
+                                              "two_stage": estimation_settings("two_stage")})
+    with pytest.raises(ValueError, match="missing"):
+        mg.LocalIdentification.from_settings({"single_stage": estimation_settings("single_stage")})
+    with pytest.raises(ValueError, match="savgol_window"):
+        mg.LocalIdentification(savgol_window=20)
+
+
+def test_units_identify_their_exact_model_from_noise_free_data(grid):
+    """Without sensor noise every unit, either kind, finds its plant's exact support;
+    the coefficients are within 0.1 % (the Savitzky-Golay window differentiates the
+    excitation band to 0.08 %: identify.ESTIMATION_DEFAULTS)."""
+    cmp = mg.identify_units(grid, mg.LocalIdentification(noise=0.0), progress=False).compare(grid.params)
+    assert len(cmp) == 7
+    assert (cmp.missing == 0).all() and (cmp.spurious == 0).all() and (cmp.off == 0).all(), cmp
+    assert (cmp["max rel. error"] < 1e-3).all(), cmp
+
+
+def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid, local):
+    """Chapter 08's identification, the default: the estimation set-up of
+    pvdse_helpers.identify (noise std 0.1 on every state, its excitation, the d*dc
+    library for two-stage units). Every unit keeps every physical term within 2 %;
+    noise may leave at most one spurious DC-link power term per unit."""
+    assert local.settings == mg.LocalIdentification() and local.settings.noise > 0
+    cmp = local.compare(grid.params)
+    assert (cmp.missing == 0).all() and (cmp.off == 0).all(), cmp
+    assert (cmp.spurious <= 1).all(), cmp
+    for i, name in enumerate(local.names):
+        kind = grid.feeder.units[i].kind
+        c = compare_models(local.model(name), get_system(kind).true_model(grid.params[i]))
+        spur = c[c.status == "spurious"].feature
+        assert all(f.endswith("/Vdc") for f in spur), (name, list(spur))   # DC-link power terms only
+
+
+@pytest.mark.parametrize("which", ["failure", "sag"])
+def test_every_filter_stays_consistent_through_the_events(grid, local, which):
+    """NEES: never overconfident away from the events, and back inside its bound once
+    the plant has settled. The criterion is the plant's, not the filter's: right after
+    a step the Euler model's one-step error exceeds the Q measured on smooth data (see
+    chapter 08) for as long as the closed loop's transient lasts, so each filter gets
+    the 2 % settling time of the slowest closed-loop mode (mg.settling_time, at the
+    grid voltages before and after the sag) and must be consistent from then on."""
+    ev = mg.only(mg.Events(t_fail=T_FAIL, t_sag=T_FAIL), which)
+    t_settle = mg.settling_time(grid, (grid.feeder.V_grid, ev.V_sag))
+    assert T_FAIL + t_settle < T_END - 0.2             # the run goes on well after it
+    run = grid.simulate(T_END, events=ev, progress=False)
+    est = mg.estimate_units(run, local, progress=False)
+    summary = mg.nees_summary(run, est, T_FAIL, t_settle=t_settle)
+    # chi2_bounds(n)[1] is the 97.5 % quantile of chi-square(n): a consistent filter's
+    # NEES exceeds it on 2.5 % of the steps in expectation, so 0.025 is that expectation
+    # (strict: no allowance is made for the sampling spread of a fraction of correlated steps)
+    assert (summary["above bound before"] <= 0.025).all(), summary
+    assert summary["recovered in time"].all(), summary
+    for name, e in est.items():
+        n = e.x.shape[1]
+        late = window_mask(run.t, T_FAIL + t_settle)
+        assert np.mean(e.nees[late] > chi2_bounds(n)[1]) <= 0.025, name
+        assert np.all(np.isfinite(e.x))
+    errs = mg.error_table(run, est, T_FAIL)
+    assert (errs[("after", "all states")] < 1e-3).all()
