@@ -1,0 +1,70 @@
+"""The microgrid's figures: every axis names its quantity and unit, voltages read plainly."""
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+
+import microgrid_cases as cases  # noqa: E402
+from pvdse_helpers import microgrid as mg  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run():
+    return cases.both_events()
+
+
+@pytest.fixture(scope="module")
+def estimates(run):
+    return mg.estimate_units(run, cases.local(), units=["PV1", "PV6"], progress=False)
+
+
+@pytest.fixture(autouse=True)
+def _close():
+    yield
+    plt.close("all")
+
+
+def test_window_title_is_rounded():
+    assert mg.window_title("Around the sag", (7.95, 8.2734567)) == "Around the sag (7.95 to 8.27 s)"
+    assert mg.window_title("Whole run") == "Whole run"
+
+
+def test_estimate_axes_carry_units_and_no_offset(run, estimates):
+    states = ["Iod", "Vod", "Vdc"]
+    # between the events: Vdc moves by less than 1 V around 1500 V, where matplotlib's
+    # default would write an offset (next test)
+    zoom = (cases.T_FAIL + 0.05, cases.T_FAIL + 0.2456789)
+    axes = mg.plot_estimates(run, estimates, ["PV1", "PV6"], states, t_event=cases.T_FAIL,
+                             t_range=zoom, title="After the failure")
+    fig = axes[0][0].figure
+    fig.canvas.draw()
+    for row in axes:
+        assert [ax.get_ylabel() for ax in row] == ["Iod [A]", "Vod [V]", "Vdc [V]"]
+        for ax in row:
+            # no "+1.5e3" or "1e3" above the axis: the tick labels carry the values
+            assert ax.yaxis.get_offset_text().get_text() == ""
+    assert all(ax.get_xlabel() == "t [s]" for ax in axes[-1])
+    assert fig._suptitle.get_text() == "After the failure (0.35 to 0.55 s)"
+
+
+def test_default_formatting_would_have_shown_an_offset(run, estimates):
+    """The check above can fail: the same Vdc zoom drawn with matplotlib's defaults
+    puts an offset above the axis."""
+    rec = run.unit("PV6")
+    w = (run.t > cases.T_FAIL + 0.05) & (run.t < cases.T_FAIL + 0.2456789)
+    _, ax = plt.subplots()
+    ax.plot(run.t[w], rec.state("Vdc")[w])
+    ax.figure.canvas.draw()
+    assert ax.yaxis.get_offset_text().get_text() != ""
+
+
+def test_bus_voltage_and_nees_axes_are_labelled(run, estimates):
+    ax = mg.plot_bus_voltages(run, title="Bus voltages")
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("t [s]", "|V| [V]")
+    assert len(ax.get_lines()) == len(run.feeder.buses) + 1          # every bus and the source
+    ax = mg.plot_nees(run, estimates, t_event=cases.T_SAG)
+    assert ax.get_xlabel() == "t [s]" and ax.get_ylabel() == "NEES, 10 ms mean [-]"
+    ax = mg.plot_feeder(run.feeder)
+    assert not ax.axison                                  # a diagram: no axes to label

@@ -1,0 +1,84 @@
+"""The microgrid package's shape: its re-exports, its names, its imports, its numba cache."""
+import ast
+import importlib.util
+import os
+from pathlib import Path
+
+import pytest
+
+import microgrid_cases as cases
+import pvdse_helpers
+from pvdse_helpers import microgrid as mg
+from pvdse_helpers import simulate
+
+PACKAGE = Path(mg.__file__).resolve().parent
+#: every public name of the single module pvdse_helpers/microgrid.py had, but its
+#: Excitation, renamed FeederExcitation (simulate.py has a class of that name)
+FORMER_NAMES = (
+    "Bus", "CURRENTS", "Events", "FEEDER_FILE", "Feeder", "KINDS", "LocalFilter",
+    "LocalIdentification", "LocalModels", "MG_CACHE", "Microgrid", "MicrogridRun", "NO_EVENTS",
+    "NU", "NZ", "Network", "SHARED_SETTINGS", "UnitSpec", "error_table", "estimate_units",
+    "euler_residual_cov", "identify_units", "load_feeder", "nees_summary", "only",
+    "plot_estimates", "plot_feeder", "plot_nees", "sag_seen", "settling_time",
+    "support_vs_noise")
+
+
+def test_every_former_name_is_re_exported():
+    missing = [n for n in FORMER_NAMES if not hasattr(mg, n)]
+    assert not missing, missing
+    assert set(FORMER_NAMES) <= set(mg.__all__)
+    assert all(hasattr(mg, n) for n in mg.__all__)
+
+
+def test_no_two_excitation_classes_share_a_name():
+    assert mg.FeederExcitation.__name__ != simulate.Excitation.__name__
+    assert not hasattr(mg, "Excitation")
+
+
+def _function_imports(path):
+    """(line, function) of every import statement inside a function of ``path``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for inner in ast.walk(node):
+                if isinstance(inner, (ast.Import, ast.ImportFrom)):
+                    found.append((inner.lineno, node.name))
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(PACKAGE.glob("*.py")), ids=lambda p: p.name)
+def test_no_imports_inside_functions(path):
+    assert _function_imports(path) == []
+
+
+def test_the_function_import_check_can_fail(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("def g():\n    import os\n    return os\n")
+    assert _function_imports(f) == [(2, "g")]
+
+
+def test_compiled_kernels_are_cached():
+    """The coupled loop's kernels write numba's on-disk cache (into NUMBA_CACHE_DIR,
+    which pvdse_helpers/__init__.py sets unless the caller did)."""
+    assert mg.MG_CACHE
+    cases.grid().simulate(0.001, progress=False)         # compiles or loads the kernels
+    cache_dir = Path(os.environ["NUMBA_CACHE_DIR"])
+    assert list(cache_dir.rglob("dynamics._rk4_chunk-*.nbi")), cache_dir
+
+
+def test_cache_folder_changes_with_a_subpackage_file(tmp_path):
+    """The cache folder is keyed by every source file, those of subpackages included:
+    an edit of microgrid/dynamics.py (whose kernels inline systems/control.py's) must
+    start a fresh cache. Checked on a copy of the package's __init__.py."""
+    root = tmp_path / "pkg"
+    (root / "microgrid").mkdir(parents=True)
+    (root / "__init__.py").write_text(Path(pvdse_helpers.__file__).read_text())
+    kernel = root / "microgrid" / "dynamics.py"
+    kernel.write_text("X = 1\n")
+    spec = importlib.util.spec_from_file_location("pkg_copy", root / "__init__.py")
+    copy = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(copy)
+    before = copy._numba_cache_dir()
+    assert copy._numba_cache_dir() == before              # deterministic
+    kernel.write_text("X = 2\n")
+    assert copy._numba_cache_dir() != before
