@@ -98,3 +98,15 @@ def test_every_filter_stays_consistent_through_the_events(grid, local, which):
         assert np.all(np.isfinite(e.x))
     errs = mg.error_table(run, est, T_FAIL)
     assert (errs[("after", "all states")] < 1e-3).all()
+
+
+def test_a_trip_on_the_last_sample_leaves_the_filter_as_it_was(grid, local):
+    """A record that ends at the failed unit's trip: nothing is left to restart the
+    filter on, so it runs to the end as before the trip (this raised in run_ukf, a
+    restart on one sample, before)."""
+    run = grid.simulate(T_FAIL, events=mg.only(mg.Events(t_fail=T_FAIL), "failure"), progress=False)
+    assert run.connected[:-1, 0].all() and not run.connected[-1, 0]
+    est = mg.estimate_units(run, local, units=["PV1", "PV2"], progress=False)
+    for name, e in est.items():
+        assert e.x.shape == (len(run.t), run.unit(name).x.shape[1])
+        assert np.all(np.isfinite(e.x)), name

@@ -338,6 +338,9 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
         k = int(trip[0])
         a = run_ukf(models.model(name), run.t[:k + 1], u[:k + 1], y[:k + 1], x0, P0, ukf,
                     engine=settings.engine, x_true=x[:k + 1], progress=False)
+        if k == len(run.t) - 1:           # the trip is the record's last sample: no step
+            out[name] = a                 # is left to restart on
+            continue
         xk = a.x[k].copy()
         cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
         xk[cut] = 0.0
