@@ -2,6 +2,8 @@
 import ast
 import importlib.util
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -82,3 +84,30 @@ def test_cache_folder_changes_with_a_subpackage_file(tmp_path):
     assert copy._numba_cache_dir() == before              # deterministic
     kernel.write_text("X = 2\n")
     assert copy._numba_cache_dir() != before
+
+
+def test_reading_the_feeder_imports_no_science_or_plotting():
+    """The re-exports are lazy: mg.load_feeder imports neither the identification
+    (pysindy), the filters (filterpy) nor matplotlib; mg.plot_nees brings matplotlib
+    and mg.identify_units the identification."""
+    code = ("import sys\n"
+            "from pvdse_helpers import microgrid as mg\n"
+            "mg.load_feeder()\n"
+            "heavy = ('pysindy', 'filterpy', 'matplotlib')\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n"
+            "mg.plot_nees\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n"
+            "mg.identify_units\n"
+            "print(sorted(m for m in heavy if m in sys.modules))\n")
+    env = dict(os.environ, PYTHONPATH=str(PACKAGE.parents[1]))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True).stdout.split("\n")
+    assert out[0] == "[]", out
+    assert out[1] == "['matplotlib']", out
+    assert "'pysindy'" in out[2], out
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="Excitation"):
+        mg.Excitation
+    assert set(mg.__all__) <= set(dir(mg))

@@ -17,7 +17,9 @@ One concern per module:
 - :mod:`.figures`: the chapter's figures.
 
 Every public name is re-exported here, so ``from pvdse_helpers import microgrid as mg``
-and ``mg.Microgrid``, ``mg.load_feeder``, ... work as before.
+and ``mg.Microgrid``, ``mg.load_feeder``, ... work as before. A name's module is imported
+when the name is first used (below), so that reading the feeder does not import the
+identification (pysindy), the filters and matplotlib.
 
 Examples
 --------
@@ -25,32 +27,41 @@ Examples
 >>> [u.name for u in feeder.units][:3], len(feeder.buses)
 (['PV1', 'PV2', 'PV3'], 5)
 """
-from .diagnostics import (CURRENTS, error_table, nees_summary, sag_seen, settling_time,
-                          support_vs_noise)
-from .dynamics import (MG_CACHE, NO_EVENTS, NU, NZ, Events, FeederExcitation, Microgrid,
-                       only)
-from .estimation import (MEASURED, SHARED_SETTINGS, LocalFilter, LocalIdentification,
-                         LocalModels, estimate_units, euler_residual_cov, identify_units,
-                         identify_window)
-from .feeder import FEEDER_FILE, KINDS, Bus, Feeder, UnitSpec, load_feeder, per_unit_params
-from .figures import plot_bus_voltages, plot_estimates, plot_feeder, plot_nees, window_title
-from .network import Network
-from .result import MicrogridRun, UnitRun
+import importlib
 
-__all__ = [
-    # feeder
-    "FEEDER_FILE", "KINDS", "Bus", "UnitSpec", "Feeder", "load_feeder", "per_unit_params",
-    # network
-    "Network",
-    # dynamics
-    "NZ", "NU", "MG_CACHE", "Events", "NO_EVENTS", "only", "FeederExcitation", "Microgrid",
-    # result
-    "MicrogridRun", "UnitRun",
-    # estimation
-    "MEASURED", "SHARED_SETTINGS", "LocalIdentification", "LocalModels", "euler_residual_cov",
-    "identify_window", "identify_units", "LocalFilter", "estimate_units",
-    # diagnostics
-    "CURRENTS", "error_table", "settling_time", "nees_summary", "sag_seen", "support_vs_noise",
-    # figures
-    "plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees", "window_title",
-]
+#: where each public name lives
+_HOME = {
+    "feeder": ("FEEDER_FILE", "KINDS", "Bus", "UnitSpec", "Feeder", "load_feeder",
+               "per_unit_params"),
+    "network": ("Network",),
+    "dynamics": ("NZ", "NU", "MG_CACHE", "Events", "NO_EVENTS", "only", "FeederExcitation",
+                 "Microgrid"),
+    "result": ("MicrogridRun", "UnitRun"),
+    "estimation": ("MEASURED", "SHARED_SETTINGS", "LocalIdentification", "LocalModels",
+                   "euler_residual_cov", "identify_window", "identify_units", "LocalFilter",
+                   "estimate_units"),
+    "diagnostics": ("CURRENTS", "error_table", "settling_time", "nees_summary", "sag_seen",
+                    "support_vs_noise"),
+    "figures": ("plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees",
+                "window_title"),
+}
+_MODULE_OF = {name: module for module, names in _HOME.items() for name in names}
+__all__ = list(_MODULE_OF)
+
+
+# Lazy re-exports through the module's __getattr__ (PEP 562), written here because the
+# import cost is real: the estimation and figure modules pull in pysindy, filterpy and
+# matplotlib, several times the cost of the feeder alone (tests/test_microgrid_package.py
+# checks that reading the feeder imports none of them). The scientific-python
+# lazy_loader package does the same but is not in environment.txt; this is its core.
+def __getattr__(name):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value           # later look-ups skip this hook
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
