@@ -21,7 +21,7 @@ __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "CHAPTERS"]
 
 CHAPTERS = ("ch02_identification", "ch04_ukf", "ch05_sparsity", "ch06_noise",
-            "ch07_parameter_change")
+            "ch07_parameter_change", "ch08_microgrid")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used
