@@ -90,6 +90,8 @@ def _parser():
     s.add_argument("--fast", action="store_true")
     s.add_argument("--jobs", type=int, default=2, help="parallel runs (>= 1, default 2)")
     s.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    s.add_argument("--connect-timeout", type=float, default=10.0,
+                   help="limit for reaching the scheduler in s (> 0, default 10)")
     s.add_argument("--csv", help="write the gathered table to this CSV file")
     s.add_argument("--page", help="also write the table as a markdown page")
     s.add_argument("--out", help="folder of the runs (default build/sweeps/<notebook>-<hash>)")
@@ -159,10 +161,13 @@ def _cmd_sweep(a) -> int:
         fixed = read_params_file(a.parameters_file) if a.parameters_file else {}
         res = sweep.sweep(nb, grid, fixed=fixed, fast=a.fast, jobs=a.jobs,
                           scheduler=a.scheduler, out=a.out, timeout=a.timeout,
-                          progress=not a.no_progress)
+                          progress=not a.no_progress, connect_timeout=a.connect_timeout)
     except (ParameterError, ValueError) as err:
         print(f"sweep: {err}", file=sys.stderr)
         return 2
+    except sweep.SweepError as err:
+        print(f"sweep: {err}", file=sys.stderr)
+        return 1
     table = res.table
     if a.csv:
         table.to_csv(a.csv, index=False)

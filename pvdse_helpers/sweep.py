@@ -7,6 +7,20 @@ when a scheduler address is given. The claim records of every run are gathered i
 one table with the parameter values as columns; a failed run is reported (notebook,
 parameters, cell, error) and never stops or loses the others.
 
+Isolation of sweeps and runs:
+
+* every task key holds the notebook, the output folder and a token drawn for each call,
+  so two sweeps on one cluster never share a result (a cluster treats equal keys as one
+  task); a second sweep into a folder that a running sweep is writing into is refused;
+* each attempt of a run executes in a fresh folder ``<out>/.attempts/run-<k>-<token>/``
+  inside a child process that watches its parent through a pipe: when the worker dies,
+  the child ends papermill and its kernel (their process groups) before exiting, so a
+  retried run never shares its folder with a leftover; a successful attempt replaces
+  ``run-<k>``, a failed one only fills it when it is empty (else it goes to
+  ``run-<k>.failed``);
+* an unreachable scheduler is one :class:`SweepError` naming the address after
+  ``connect_timeout`` seconds.
+
 Examples
 --------
 >>> res = sweep("05_sparsity_sweep", {"seed": [0, 1, 2]}, fast=True)   # doctest: +SKIP
@@ -14,10 +28,19 @@ Examples
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
 import multiprocessing
+import os
+import pickle
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +49,13 @@ from . import build as _build
 from .validation import ParameterError, check
 
 RECORD_COLUMNS = ("run", "notebook", "id", "value", "status", "note", "paper_value")
+DEFAULT_CONNECT_TIMEOUT = 10.0
+ATTEMPTS = ".attempts"
+LOCK = ".sweep.lock"
+
+
+class SweepError(RuntimeError):
+    """The sweep cannot start (no scheduler, folder in use); the message says what."""
 
 
 def expand(grid: dict) -> list:
@@ -76,14 +106,160 @@ def check_names(notebook, names):
 
 
 def _run_one(task):
-    """One sweep run (module level so that worker processes can import it)."""
-    notebook, out_dir, params, cwd, timeout = task
-    out_dir = Path(out_dir)
-    res = _build.run_notebook(notebook, out_dir / Path(notebook).name, params, cwd=cwd,
-                              claims_dir=out_dir / "claims", timeout=timeout,
-                              log=out_dir / "papermill.log")
-    res.name = out_dir.name
+    """One attempt of one sweep run (module level so that worker processes import it).
+
+    The notebook runs in a child process (:func:`_child_main`) in a fresh attempt
+    folder; the result is then promoted into the run folder by :func:`_promote`.
+    """
+    notebook, run_dir, params, cwd, timeout = task
+    run_dir = Path(run_dir)
+    attempt = run_dir.parent / ATTEMPTS / f"{run_dir.name}-{uuid.uuid4().hex[:12]}"
+    attempt.mkdir(parents=True)
+    with open(attempt / "task.pkl", "wb") as fh:
+        pickle.dump((notebook, params, cwd, timeout), fh)
+    res = _run_in_child(attempt, Path(notebook).stem, params, timeout)
+    return _promote(res, attempt, run_dir)
+
+
+def _run_in_child(attempt: Path, name, params, timeout):
+    """Run the attempt in ``python -m pvdse_helpers.sweep`` and read back its result.
+
+    The child gets the read end of a pipe whose write end only this process holds; the
+    pipe reaches end-of-file when this process dies however it dies (even SIGKILL),
+    which the child takes as the order to end its papermill and kernel.
+    """
+    read_fd, write_fd = os.pipe()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(_build.REPO_ROOT)] + (
+        [env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    try:
+        with open(attempt / "child.log", "w") as log:
+            proc = subprocess.Popen([sys.executable, "-m", "pvdse_helpers.sweep", str(attempt),
+                                     str(read_fd)], pass_fds=(read_fd,), env=env,
+                                    stdout=subprocess.DEVNULL, stderr=log)
+    finally:
+        os.close(read_fd)
+    try:
+        # run_notebook bounds the execution by timeout + 30 s; this is the backstop
+        proc.wait(timeout=timeout + 120)
+    except subprocess.TimeoutExpired:
+        pass
+    finally:
+        os.close(write_fd)          # the child ends its processes and exits
+    proc.wait()
+    result = attempt / "result.pkl"
+    if result.exists():
+        with open(result, "rb") as fh:
+            return pickle.load(fh)
+    log = (attempt / "child.log").read_text(errors="replace").strip().splitlines()[-1:]
+    return _build.RunResult(name, False, None, 0.0, False,
+                            f"notebook {name}: the run's process ended with code "
+                            f"{proc.returncode} and no result" + (f" ({log[0]})" if log else ""),
+                            dict(params), attempt / "claims")
+
+
+def _end_descendants():
+    """Kill every process this one started, with their process groups (papermill and
+    its kernel each lead their own session)."""
+    import psutil
+
+    procs = psutil.Process().children(recursive=True)
+    for p in procs:
+        with contextlib.suppress(ProcessLookupError, PermissionError, OSError):
+            if os.getpgid(p.pid) == p.pid:
+                os.killpg(p.pid, signal.SIGKILL)
+        with contextlib.suppress(psutil.Error):
+            p.kill()
+    psutil.wait_procs(procs, timeout=10)
+
+
+def _exit_with_parent(fd):
+    """Block on the pipe from the parent; at end-of-file end everything and exit."""
+    while True:
+        try:
+            if not os.read(fd, 1):
+                break
+        except InterruptedError:
+            continue
+        except OSError:
+            break
+    _end_descendants()
+    os._exit(3)
+
+
+def _child_main(attempt, fd):
+    """The child of :func:`_run_in_child`: execute the attempt, write ``result.pkl``."""
+    attempt = Path(attempt)
+    threading.Thread(target=_exit_with_parent, args=(fd,), daemon=True).start()
+    with open(attempt / "task.pkl", "rb") as fh:
+        notebook, params, cwd, timeout = pickle.load(fh)
+    res = _build.run_notebook(notebook, attempt / Path(notebook).name, params, cwd=cwd,
+                              claims_dir=attempt / "claims", timeout=timeout,
+                              log=attempt / "papermill.log")
+    tmp = attempt / "result.pkl.part"
+    with open(tmp, "wb") as fh:
+        pickle.dump(res, fh)
+    os.replace(tmp, attempt / "result.pkl")
+
+
+def _promote(res, attempt: Path, run_dir: Path):
+    """Move a finished attempt to its run folder: a success replaces ``run_dir``, a
+    failure only fills it when it does not exist yet (else ``run_dir.failed``)."""
+    target = run_dir
+    if not res.ok and run_dir.exists():
+        target = run_dir.with_name(run_dir.name + ".failed")
+    for name in ("task.pkl", "result.pkl", "child.log"):
+        (attempt / name).unlink(missing_ok=True)
+    old = None
+    if target.exists():
+        old = attempt.with_name(attempt.name + "-replaced")
+        os.replace(target, old)
+    os.replace(attempt, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    res.name = run_dir.name
+    res.output = target / res.output.name if res.output is not None else None
+    res.claims_dir = target / "claims"
     return res
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path):
+    """Hold ``out/.sweep.lock`` for the sweep; refuse a folder another sweep holds."""
+    import fcntl
+
+    path = out / LOCK
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise SweepError(f"another sweep is writing into {out}; give another --out") from None
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        fh.close()
+
+
+def _connect(scheduler, timeout):
+    """A dask Client of ``scheduler``, or one-line :class:`SweepError` naming it."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        detail = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise SweepError(f"cannot reach the Dask scheduler at {scheduler} within "
+                         f"{timeout:g} s: {detail}") from None
+
+
+def task_key(notebook, out, grid, fixed, fast, token, i) -> str:
+    """The cluster key of run ``i``: the notebook's name, a hash of the notebook's
+    path, the output folder and the grid, the call's ``token``, and ``i``."""
+    ident = hashlib.sha256(json.dumps([str(notebook), str(Path(out).resolve()), grid, fixed,
+                                       bool(fast)], sort_keys=True, default=str).encode())
+    return f"pvdse-{Path(notebook).stem}-{ident.hexdigest()[:10]}-{token}-{i}"
 
 
 @dataclass
@@ -135,7 +311,8 @@ def gather(runs, grid_names, notebook_name) -> "object":
 
 
 def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=None, out=None,
-          timeout=_build.DEFAULT_TIMEOUT, cwd=None, progress=True) -> SweepResult:
+          timeout=_build.DEFAULT_TIMEOUT, cwd=None, progress=True,
+          connect_timeout=DEFAULT_CONNECT_TIMEOUT) -> SweepResult:
     """Run ``notebook`` for every combination of ``grid`` and gather the claim records.
 
     Parameters
@@ -160,13 +337,20 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
         Kernel working directory (default: the notebook's folder).
     progress : bool
         A tqdm bar over runs.
+    connect_timeout : float
+        Limit for reaching the scheduler, s (> 0).
 
     Returns
     -------
     SweepResult
-    """
-    from tqdm.auto import tqdm
 
+    Raises
+    ------
+    ParameterError
+        For a bad grid, an unknown parameter name or a bad option, before any run.
+    SweepError
+        When the scheduler cannot be reached or another sweep writes into ``out``.
+    """
     notebook = Path(notebook).resolve()
     if not notebook.is_file():
         raise ParameterError(f"notebook {notebook} does not exist")
@@ -175,10 +359,10 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
     check_names(notebook, list(grid) + list(fixed))
     jobs = check("jobs", jobs, low=1, integer=True)
     timeout = check("timeout", timeout, low=0, low_open=True)
+    connect_timeout = check("connect_timeout", connect_timeout, low=0, low_open=True)
     key = hashlib.sha256(json.dumps([grid, fixed, bool(fast)], sort_keys=True,
                                     default=str).encode()).hexdigest()[:10]
     out = Path(out) if out else _build.Paths().build / "sweeps" / f"{notebook.stem}-{key}"
-    out.mkdir(parents=True, exist_ok=True)
     cwd = str(cwd or notebook.parent)
     tasks = []
     for k, combo in enumerate(combos):
@@ -186,27 +370,45 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
         if fast:
             params["fast"] = True
         tasks.append((str(notebook), str(out / f"run-{k:03d}"), params, cwd, timeout))
-    _build.ensure_kernel()
+    client = _connect(scheduler, connect_timeout) if scheduler else None
+    with contextlib.ExitStack() as stack:
+        if client is not None:
+            stack.enter_context(client)
+        out.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(_folder_lock(out))
+        _build.ensure_kernel()
+        token = uuid.uuid4().hex[:12]
+        keys = [task_key(notebook, out, grid, fixed, fast, token, i) for i in range(len(tasks))]
+        results = _execute(tasks, keys, client, jobs, notebook.stem, progress)
+        _clear_attempts(out, results)
+    table = gather(results, list(grid), notebook.stem)
+    return SweepResult(notebook, dict(grid), results, table, out)
+
+
+def _execute(tasks, keys, client, jobs, label, progress) -> list:
+    """Every task's RunResult, in task order: on the cluster of ``client`` under
+    ``keys``, else in ``jobs`` local processes. A lost run is reported, never raised."""
+    from tqdm.auto import tqdm
+
     results = [None] * len(tasks)
-    bar = tqdm(total=len(tasks), desc=f"sweep {notebook.stem}", unit="run", disable=not progress)
+    bar = tqdm(total=len(tasks), desc=f"sweep {label}", unit="run", disable=not progress)
 
     def done(i, res):
         results[i] = res
         bar.set_postfix_str(f"{sum(r is not None and not r.ok for r in results)} failed")
         bar.update()
 
-    if scheduler:
-        from distributed import Client, as_completed as dask_completed
+    if client is not None:
+        from distributed import as_completed as dask_completed
 
-        with Client(scheduler) as client:
-            futures = {client.submit(_run_one, t, pure=False, key=f"pvdse-{key}-{i}"): i
-                       for i, t in enumerate(tasks)}
-            for fut in dask_completed(list(futures)):
-                i = futures[fut]
-                try:
-                    done(i, fut.result())
-                except Exception as err:  # a worker lost: report it, keep the others
-                    done(i, _lost(tasks[i], err))
+        futures = {client.submit(_run_one, t, pure=False, key=k): i
+                   for i, (t, k) in enumerate(zip(tasks, keys))}
+        for fut in dask_completed(list(futures)):
+            i = futures[fut]
+            try:
+                done(i, fut.result())
+            except Exception as err:  # a worker lost too often: report it, keep the others
+                done(i, _lost(tasks[i], err))
     else:
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx) as pool:
@@ -218,8 +420,21 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
                 except Exception as err:
                     done(i, _lost(tasks[i], err))
     bar.close()
-    table = gather(results, list(grid), notebook.stem)
-    return SweepResult(notebook, dict(grid), results, table, out)
+    return results
+
+
+def _clear_attempts(out: Path, results):
+    """Remove the folders of lost attempts (their processes have ended with their
+    workers); keep any that a result still points to."""
+    attempts = out / ATTEMPTS
+    if not attempts.is_dir():
+        return
+    kept = {Path(r.claims_dir).parent for r in results if r is not None and r.claims_dir}
+    for p in attempts.iterdir():
+        if p not in kept:
+            shutil.rmtree(p, ignore_errors=True)
+    with contextlib.suppress(OSError):
+        attempts.rmdir()
 
 
 def _lost(task, err):
@@ -247,4 +462,8 @@ def render_page(res: SweepResult) -> str:
 
 
 __all__ = ["sweep", "expand", "gather", "render_page", "check_names", "notebook_parameters",
-           "SweepResult"]
+           "task_key", "SweepResult", "SweepError", "DEFAULT_CONNECT_TIMEOUT"]
+
+
+if __name__ == "__main__":      # the child process of _run_in_child
+    _child_main(sys.argv[1], int(sys.argv[2]))
