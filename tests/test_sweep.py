@@ -129,3 +129,173 @@ def test_chapter_sweep_with_a_failing_run_on_dask(tmp_path):
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                       dashboard_address=None) as cluster:
         _check_chapter_result(_chapter_sweep(tmp_path, scheduler=cluster.scheduler_address))
+
+
+# ------------------------------------------------------------ isolation of sweeps and runs
+def _sleepy_notebook(path, seconds):
+    """The tiny chapter, sleeping ``seconds`` after it has recorded its claim."""
+    return write_tiny_notebook(path, extra_source=f"import time\ntime.sleep({seconds})\n")
+
+
+def test_task_keys_hold_notebook_folder_and_token(tmp_path):
+    base = dict(notebook=tmp_path / "a" / "01_models.ipynb", out=tmp_path / "A",
+                grid={"fail": [False]}, fixed={}, fast=True, token="t1", i=0)
+    key = S.task_key(**base)
+    assert key == S.task_key(**base)
+    for change in (dict(notebook=tmp_path / "b" / "01_models.ipynb"), dict(out=tmp_path / "B"),
+                   dict(token="t2"), dict(i=1), dict(fast=False)):
+        assert S.task_key(**{**base, **change}) != key, change
+
+
+def test_concurrent_sweeps_on_one_cluster_keep_their_results(tmp_path):
+    """Two sweeps of one grid into two folders, and a second chapter with the same grid,
+    at the same time on one cluster: each run lands in its own sweep's folder."""
+    import threading
+
+    from distributed import LocalCluster
+
+    nb1 = _sleepy_notebook((tmp_path / "a").mkdir() or tmp_path / "a" / "01_models.ipynb", 2)
+    nb2 = _sleepy_notebook((tmp_path / "b").mkdir() or tmp_path / "b" / "01_models.ipynb", 2)
+    plan = {"A": nb1, "B": nb1, "C": nb2}
+    results, errors = {}, []
+    with LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
+                      dashboard_address=None) as cluster:
+        start = threading.Barrier(len(plan))
+
+        def one(name):
+            try:
+                start.wait(timeout=30)
+                results[name] = S.sweep(plan[name], {"fail": [False]}, fast=True,
+                                        scheduler=cluster.scheduler_address,
+                                        out=tmp_path / name, progress=False)
+            except Exception as err:  # reported below
+                errors.append(err)
+
+        threads = [threading.Thread(target=one, args=(n,)) for n in plan]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=120)
+    assert not errors, errors
+    for name in plan:
+        (run,) = results[name].runs
+        assert run.ok, run.error
+        assert run.output == tmp_path / name / "run-000" / "01_models.ipynb"
+        assert run.output.is_file() and (tmp_path / name / "run-000" / "claims").is_dir()
+        assert sorted(p.name for p in (tmp_path / name).iterdir()) == ["run-000"]
+        assert list(results[name].table.status) == ["reproduced"]
+
+
+def test_a_second_sweep_into_a_busy_folder_is_refused(sweep_notebook, tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    with S._folder_lock(out):
+        with pytest.raises(S.SweepError, match="another sweep is writing into"):
+            S.sweep(sweep_notebook, {"fail": [False]}, out=out, progress=False)
+    assert not (out / S.LOCK).exists()
+
+
+def test_stale_run_folders_are_replaced_only_by_a_success(sweep_notebook, tmp_path):
+    out = tmp_path / "o"
+    for k in (0, 1):
+        (out / f"run-00{k}").mkdir(parents=True)
+        (out / f"run-00{k}" / "stale.txt").write_text("an earlier attempt\n")
+    res = S.sweep(sweep_notebook, {"fail": [False, True]}, out=out, progress=False)
+    good, bad = res.runs
+    assert good.ok and not bad.ok
+    assert sorted(p.name for p in (out / "run-000").iterdir()) == ["01_models.ipynb", "claims",
+                                                                    "papermill.log"]
+    assert (out / "run-001" / "stale.txt").exists()          # kept: the new attempt failed
+    assert bad.output == out / "run-001.failed" / "01_models.ipynb" and bad.output.is_file()
+    assert sorted(p.name for p in out.iterdir()) == ["run-000", "run-001", "run-001.failed"]
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_scheduler_is_one_line_within_the_timeout(sweep_notebook, tmp_path):
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from conftest import ROOT
+
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    with pytest.raises(S.SweepError, match=f"scheduler at {address} within 0.5 s"):
+        S.sweep(sweep_notebook, {"fail": [False]}, scheduler=address, connect_timeout=0.5,
+                out=tmp_path / "o", progress=False)
+    with pytest.raises(ParameterError, match="parameter 'connect_timeout'"):
+        S.sweep(sweep_notebook, {"fail": [False]}, scheduler=address, connect_timeout=0,
+                out=tmp_path / "o", progress=False)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "pvdse_helpers", "sweep", str(sweep_notebook),
+                           "-p", "fail", "false", "--scheduler", address, "--connect-timeout", "1",
+                           "--out", str(tmp_path / "c"), "--no-progress"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    waited = time.monotonic() - t0
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and address in lines[0] and "within 1 s" in lines[0], proc.stderr
+    # the option is honoured: distributed's own default would wait 30 s
+    assert waited < 25, waited
+    assert not (tmp_path / "c").exists()      # nothing written before the connection
+
+
+def _descendants_with(proc_pid, word, wait_s):
+    """The descendants of ``proc_pid`` once one has ``word`` in its command line."""
+    import time
+
+    import psutil
+
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        procs = psutil.Process(proc_pid).children(recursive=True)
+        try:
+            if any(word in " ".join(p.cmdline()) for p in procs):
+                return procs
+        except psutil.Error:
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f"no process with {word!r} under {proc_pid} within {wait_s} s")
+
+
+def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path):
+    """A process running a sweep task is killed (SIGKILL, as the kernel's OOM killer
+    or a lost node would): the run's papermill and kernel end with it and the run
+    folder is not filled by the lost attempt."""
+    import os
+    import subprocess
+    import sys
+
+    import psutil
+
+    from conftest import ROOT
+
+    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 120)
+    run_dir = tmp_path / "o" / "run-000"
+    task = (str(nb), str(run_dir), {"fast": True}, str(tmp_path), 300.0)
+    worker = subprocess.Popen([sys.executable, "-c",
+                               "import sys; from pvdse_helpers import sweep; "
+                               f"sweep._run_one({task!r})"],
+                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+    procs = []
+    try:
+        procs = _descendants_with(worker.pid, "ipykernel", 90)
+        assert any("papermill" in " ".join(p.cmdline()) for p in procs)
+        worker.kill()
+        worker.wait(timeout=30)
+        gone, alive = psutil.wait_procs(procs, timeout=20)
+        assert not alive, [p.cmdline() for p in alive]
+        assert not run_dir.exists()
+    finally:
+        worker.kill()
+        for p in procs:
+            with __import__("contextlib").suppress(psutil.Error):
+                p.kill()
