@@ -136,7 +136,10 @@ def _run_in_child(attempt: Path, name, params, timeout):
         with open(attempt / "child.log", "w") as log:
             proc = subprocess.Popen([sys.executable, "-m", "pvdse_helpers.sweep", str(attempt),
                                      str(read_fd)], pass_fds=(read_fd,), env=env,
-                                    stdout=subprocess.DEVNULL, stderr=log)
+                                    stdout=subprocess.DEVNULL, stderr=log,
+                                    # its own session: a signal to the worker's process
+                                    # group must not kill it before it has cleaned up
+                                    start_new_session=True)
     finally:
         os.close(read_fd)
     try:

@@ -299,3 +299,111 @@ def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path):
         for p in procs:
             with __import__("contextlib").suppress(psutil.Error):
                 p.kill()
+
+
+# ------------------------------------------------------------ a real cluster
+def _wait_for(predicate, wait_s, what):
+    import time
+
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"{what}: not within {wait_s} s")
+
+
+@pytest.mark.slow
+def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; a two-run sweep;
+    one worker is killed while its run executes: that run's papermill and kernel end,
+    the run is retried on the other worker, and the CSV and folders are complete."""
+    import contextlib
+    import json
+    import os
+    import shutil
+    import signal
+    import subprocess
+    import sys
+    import threading
+    from pathlib import Path
+
+    import pandas as pd
+    import psutil
+
+    from conftest import ROOT
+
+    dask_cli = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
+    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 8)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
+        "OPENBLAS_NUM_THREADS": "1"}
+    sched_file = tmp_path / "scheduler.json"
+    started = []
+
+    def start(name, *args):
+        log = open(tmp_path / f"{name}.log", "w")
+        started.append(subprocess.Popen([dask_cli, *args], env=env, cwd=tmp_path, stdout=log,
+                                        stderr=subprocess.STDOUT, start_new_session=True))
+        log.close()
+        return started[-1]
+
+    def stop_all():
+        for p in reversed(started):
+            family = []
+            with contextlib.suppress(psutil.Error):
+                family = psutil.Process(p.pid).children(recursive=True)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGTERM)
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=15)
+            for q in family:
+                with contextlib.suppress(psutil.Error):
+                    q.kill()
+
+    out, csv = tmp_path / "runs", tmp_path / "sweep.csv"
+    try:
+        start("scheduler", "scheduler", "--host", "127.0.0.1", "--port", "0",
+              "--no-dashboard", "--scheduler-file", str(sched_file))
+        _wait_for(sched_file.exists, 60, "the scheduler's address file")
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        workers = [start(f"worker{k}", "worker", address, "--host", "127.0.0.1", "--nworkers",
+                         "1", "--nthreads", "1", "--no-dashboard", "--name", f"w{k}")
+                   for k in range(2)]
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+        rc = []
+        cli = threading.Thread(target=lambda: rc.append(subprocess.run(
+            [sys.executable, "-m", "pvdse_helpers", "sweep", str(nb), "-p", "fail", "false",
+             "false", "--fast", "--scheduler", address, "--out", str(out), "--csv", str(csv),
+             "--no-progress"], env=env, capture_output=True, text=True, timeout=300)))
+        cli.start()
+        # one run per worker (one thread each): kill the second worker mid-run
+        victim = _descendants_with(workers[1].pid, "ipykernel", 120)
+        victim = [p for p in victim if "papermill" in " ".join(p.cmdline())
+                  or "ipykernel" in " ".join(p.cmdline())]
+        assert len(victim) >= 2, [p.cmdline() for p in victim]
+        os.killpg(workers[1].pid, signal.SIGKILL)
+        gone, alive = psutil.wait_procs(victim, timeout=30)
+        assert not alive, [p.cmdline() for p in alive]
+        cli.join(timeout=300)
+        assert rc, "the sweep did not end"
+        proc = rc[0]
+        assert proc.returncode == 0, proc.stderr
+    finally:
+        stop_all()
+    table = pd.read_csv(csv)
+    assert sorted(table.run) == ["run-000", "run-001"]
+    assert set(table.status) == {"reproduced"} and set(table.id) == {"model.b_columns"}
+    assert sorted(p.name for p in out.iterdir()) == ["run-000", "run-001"]
+    for k in (0, 1):
+        assert sorted(p.name for p in (out / f"run-00{k}").iterdir()) == [
+            "01_models.ipynb", "claims", "papermill.log"]
+        assert (out / f"run-00{k}" / "claims" / "01_models.json").is_file()
