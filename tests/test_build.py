@@ -317,3 +317,23 @@ def test_real_book_pages_are_clean(real_book):
         assert "Quick build: this page was executed with" in page, name
     report = (paths.html / "reproduction.html").read_text()
     assert "This build is a quick one" in report
+
+
+def test_default_cache_key_covers_helper_sources_data_and_environment(tiny_book):
+    """The real book's cache key (``Paths()``'s default inputs) must change with any edit
+    of the helper package, the data or the pinned environment."""
+    inputs = [Path(p).resolve() for p in B.Paths().hash_inputs]
+
+    def covered(f):
+        f = f.resolve()
+        return any(f == p or p in f.parents for p in inputs)
+
+    sources = sorted((ROOT / "pvdse_helpers").rglob("*.py"))
+    assert sources
+    assert [f for f in sources if not covered(f)] == []
+    data = [f for f in (ROOT / "data").rglob("*") if f.is_file()]
+    assert data and [f for f in data if not covered(f)] == []
+    assert covered(ROOT / "environment.txt")
+    # input_hash's own default is the same set of inputs
+    nb = tiny_book.notebooks / "01_models.ipynb"
+    assert B.input_hash(nb, {}) == B.input_hash(nb, {}, B.Paths().hash_inputs)

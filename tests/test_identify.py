@@ -611,3 +611,51 @@ def test_compare_summary_counts_each_status(single):
     assert (c["off"], c["missing"], c["spurious"]) == (1, 1, 1)
     assert c["match"] == int(true.support.sum()) - 2
     assert c["max_rel_error"] == pytest.approx(0.1)
+
+
+# ------------------------------------------------------------ derivatives: edges and alignment
+def sinusoid_data(n=2000, seed=0):
+    """Sinusoidal states and inputs (20-60 Hz) around the operating point, with their
+    exact time derivatives: what the Savitzky-Golay derivative must reproduce."""
+    s = get_system("single_stage")
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)[:, None] * DT
+    xc, xa = np.array([20, 0, 20, 0, 325, 0, 1500.0]), np.array([5, 5, 5, 5, 20, 20, 30.0])
+    w, ph = 2 * np.pi * rng.uniform(20, 60, 7), rng.uniform(0, 2 * np.pi, 7)
+    uc, ua = np.array([330, 10, 325, 0, PVParams().w0, 20.0]), np.array([20, 20, 10, 10, 0, 3.0])
+    wu = 2 * np.pi * rng.uniform(20, 60, 6)
+    x = xc + xa * np.sin(w * t + ph)
+    xdot = xa * w * np.cos(w * t + ph)
+    u = uc + ua * np.sin(wu * t)
+    return x, u, xdot, xa * w, s
+
+
+def test_default_trim_drops_the_filter_edges():
+    """Savitzky-Golay's edge samples (a one-sided fit) carry several times the interior
+    derivative error; the default trim of half a window leaves only interior samples."""
+    x, u, xdot, rate, s = sinusoid_data()
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, savgol_window=21, compute_cond=False)
+    trim = fit.settings["trim"]
+    assert trim == 21 // 2 and len(fit.x) == len(x) - 2 * trim
+    err = np.max(np.abs(fit.xdot - xdot[trim:len(x) - trim]) / rate, axis=1)  # per sample
+    assert err.max() < 2 * np.median(err), (err.max(), np.median(err))
+    # the edges are indeed worse: without the trim the same bound fails
+    raw = quiet_identify(x, u, DT, s.states, s.inputs, savgol_window=21, trim=0,
+                         compute_cond=False)
+    err0 = np.max(np.abs(raw.xdot - xdot) / rate, axis=1)
+    assert err0.max() > 2 * np.median(err0)
+
+
+def test_derivatives_states_and_inputs_stay_aligned():
+    """Row k of the regression's xdot, x and u belong to one instant: against the exact
+    signals, the best of the lags -3..3 is 0 for each (a one-sample shift of xdot costs
+    over 100 times the lag-0 error here)."""
+    x, u, xdot, rate, s = sinusoid_data(seed=1)
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, savgol_window=21, compute_cond=False)
+    trim, N = fit.settings["trim"], len(x)
+    uscale = np.where(np.ptp(u, axis=0) > 0, np.ptp(u, axis=0), 1.0)
+    for got, exact, scale in ((fit.xdot, xdot, rate), (fit.x, x, np.ptp(x, axis=0)),
+                              (fit.u, u, uscale)):
+        misfit = [np.sqrt(np.mean(((got - exact[trim + lag:N - trim + lag]) / scale) ** 2))
+                  for lag in range(-3, 4)]
+        assert int(np.argmin(misfit)) == 3, misfit

@@ -127,3 +127,49 @@ def test_trajectory_observability_of_the_euler_model():
     assert np.all(part.rank < 7)
     with pytest.raises(ParameterError, match="longer than the record"):
         obs.trajectory_observability(m, t, x, u, sample_every=100)
+
+
+# ------------------------------------------------------------ the numerical rank's tolerance
+# Two sensors reading nearly the same combination of two states (A = 0): the second
+# direction is seen eps/2 times as strongly as the first (singular values of
+# [[1, 0], [1, eps]]: sqrt(2) and eps/sqrt(2), their product the determinant eps).
+_EPS = 1e-9
+_A0 = np.zeros((2, 2))
+_C_NEAR = np.array([[1.0, 0.0], [1.0, _EPS]])
+
+
+def test_rank_counts_singular_values_relative_to_the_largest():
+    once = obs.rank_test(_A0, _C_NEAR)
+    many = obs.rank_test(_A0, np.vstack([_C_NEAR] * 100))   # the same outputs, read 100 times
+    assert once.singular_values[0] == 1.0
+    np.testing.assert_allclose(once.singular_values[1], _EPS / 2, rtol=1e-4)
+    # reading the same outputs again adds no information: same verdict, same values
+    assert once.rank == many.rank == 1
+    np.testing.assert_allclose(many.singular_values, once.singular_values, rtol=1e-6)
+
+
+def test_rank_follows_the_stated_tolerance():
+    # eps/2 = 5e-10 lies between the two tolerances; numpy's matrix_rank, whose
+    # tolerance is s_max * max(m, n) * machine epsilon (~1e-15), would count it
+    assert obs.rank_test(_A0, _C_NEAR).rank == 1                  # rtol = 1e-9
+    assert obs.rank_test(_A0, _C_NEAR, rtol=1e-10).rank == 2
+    assert obs.rank_test(_A0, _C_NEAR, rtol=1e-8).rank == 1
+
+
+def test_trajectory_rank_is_unchanged_by_a_common_change_of_units():
+    m = get_system("single_stage").true_model(PVParams())
+    x0, u0 = operating_point()
+    N, dt = 200, 1e-4
+    t = np.arange(N) * dt
+    u = np.tile(u0, (N, 1))
+    u[:, 0] += 20 * np.sin(2 * np.pi * 30 * t)
+    x = np.empty((N, 7))
+    x[0] = x0
+    for k in range(1, N):
+        x[k] = x[k - 1] + dt * m.rhs(x[k - 1], u[k - 1])
+    s = np.maximum(np.mean(np.abs(x), axis=0), 1.0)      # the default scale
+    a = obs.trajectory_observability(m, t, x, u, sample_every=20, n_windows=3)
+    b = obs.trajectory_observability(m, t, x, u, sample_every=20, n_windows=3, scale=1e6 * s)
+    np.testing.assert_array_equal(a.rank, b.rank)
+    np.testing.assert_allclose(b.smallest, a.smallest, rtol=1e-9)
+    assert np.all(a.smallest <= 1.0) and np.all(a.smallest > 0)
