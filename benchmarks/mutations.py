@@ -1,0 +1,237 @@
+"""Deliberate bugs (mutations) run against the tests that must catch them.
+
+Each mutation names a snippet of source that occurs exactly once in the files under
+``pvdse_helpers/`` (searched across all of them, so that a mutation keeps working when a
+module is moved or split into a package), its replacement, the test files that cover
+it and the test written for it. For each mutation the repository is copied to a
+temporary folder, the snippet is replaced in the copy (the working tree is never
+touched), the test files run there with pytest, and one line is printed::
+
+    caught   <name>  <seconds> s  own test failed: yes  failed: <tests>
+    survived <name>  <seconds> s
+
+then a summary line. An unmutated copy is run first (the baseline): a mutation only
+counts as caught when the same tests pass without it.
+
+Usage (from the repository root)::
+
+    python benchmarks/mutations.py                  # every mutation, whole test files
+    python benchmarks/mutations.py --own-tests      # only each mutation's own tests
+    python benchmarks/mutations.py --only no-edge-trim sweep-key-shared
+    python benchmarks/mutations.py --list
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = "pvdse_helpers"
+# the tests of tests/test_build.py that build the whole real book (minutes) are left out
+NOT_REAL_BOOK = "not real_book and not reproduction_page_lists_every_claim"
+
+
+@dataclass(frozen=True)
+class Mutation:
+    """One deliberate bug: ``snippet`` (unique under pvdse_helpers/) -> ``replacement``."""
+
+    name: str
+    what: str
+    snippet: str
+    replacement: str
+    files: tuple
+    own: tuple
+    k: str = ""
+
+
+MUTATIONS = (
+    # ---- the four that passed the tests before (issue 15), and the shifted derivative
+    Mutation("cache-key-without-helpers",
+             "the helper sources left out of the default cache key (Paths.hash_inputs)",
+             'hash_inputs: tuple = (PACKAGE_DIR, REPO_ROOT / "data", REPO_ROOT / "environment.txt")',
+             'hash_inputs: tuple = (REPO_ROOT / "data", REPO_ROOT / "environment.txt")',
+             ("tests/test_build.py",),
+             ("test_default_cache_key_covers_helper_sources_data_and_environment",),
+             k=NOT_REAL_BOOK),
+    Mutation("no-edge-trim", "the Savitzky-Golay edge trim 0 instead of window // 2",
+             'trim = savgol_window // 2 if derivative == "savgol" else 0',
+             'trim = 0 if derivative == "savgol" else 0',
+             ("tests/test_identify.py",), ("test_default_trim_drops_the_filter_edges",)),
+    Mutation("derivative-shifted", "the derivative one sample ahead of the states",
+             "xs, us, xd, t = xs[sl], us[sl], xd[sl], t[sl]",
+             "xs, us, xd, t = xs[sl], us[sl], xd[trim + 1:N - trim + 1], t[sl]",
+             ("tests/test_identify.py",), ("test_derivatives_states_and_inputs_stay_aligned",)),
+    Mutation("sv-not-normalised", "the Kalman test's singular values not divided by the largest",
+             "sv = sv / sv[0] if sv[0] > 0 else sv", "sv = sv",
+             ("tests/test_observability.py",),
+             ("test_rank_counts_singular_values_relative_to_the_largest",)),
+    Mutation("rank-by-matrix-rank", "the Kalman test's rank by numpy's matrix_rank (its own tolerance)",
+             "rank = int(np.sum(sv > rtol))", "rank = int(np.linalg.matrix_rank(O))",
+             ("tests/test_observability.py",), ("test_rank_follows_the_stated_tolerance",)),
+    Mutation("trajectory-sv-not-normalised",
+             "the trajectory test's singular values not divided by the largest",
+             "        sv = sv / sv[0]\n        ranks.append", "        ranks.append",
+             ("tests/test_observability.py",),
+             ("test_trajectory_rank_is_unchanged_by_a_common_change_of_units",)),
+    # ---- sweeps (issue 15, items 1-3)
+    Mutation("sweep-key-shared", "the old task key: grid only, no notebook, folder or token",
+             "keys = [task_key(notebook, out, grid, fixed, fast, token, i) for i in range(len(tasks))]",
+             'keys = [f"pvdse-{key}-{i}" for i in range(len(tasks))]',
+             ("tests/test_sweep.py",), ("test_concurrent_sweeps_on_one_cluster_keep_their_results",)),
+    Mutation("sweep-orphans", "a dead worker's run leaves its papermill and kernel running",
+             "    _end_descendants()\n    os._exit(3)", "    os._exit(3)",
+             ("tests/test_sweep.py",), ("test_a_dead_worker_takes_its_papermill_and_kernel_with_it",)),
+    Mutation("sweep-failure-replaces", "a failed attempt replaces the run folder",
+             "if not res.ok and run_dir.exists():", "if False:",
+             ("tests/test_sweep.py",), ("test_stale_run_folders_are_replaced_only_by_a_success",)),
+    Mutation("sweep-attempts-left", "the folders of lost attempts are not cleared",
+             "        _clear_attempts(out, results)\n", "",
+             ("tests/test_sweep.py",), ("test_local_sweep_with_a_failing_run",)),
+    Mutation("sweep-no-folder-lock", "two sweeps may write into one folder",
+             "fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)", "None",
+             ("tests/test_sweep.py",), ("test_a_second_sweep_into_a_busy_folder_is_refused",)),
+    Mutation("sweep-connect-timeout-ignored", "the scheduler connection ignores --connect-timeout",
+             "return Client(scheduler, timeout=timeout)", "return Client(scheduler)",
+             ("tests/test_sweep.py",), ("test_unreachable_scheduler_is_one_line_within_the_timeout",)),
+    Mutation("sweep-connect-traceback", "an unreachable scheduler raises distributed's OSError",
+             "except (OSError, TimeoutError, ValueError, TypeError) as err:",
+             "except (ValueError, TypeError) as err:",
+             ("tests/test_sweep.py",), ("test_unreachable_scheduler_is_one_line_within_the_timeout",)),
+)
+
+
+def copy_repo(dest: Path) -> Path:
+    """The working tree without build artefacts, git data and caches, into ``dest``."""
+    shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(
+        ".git", "build", "__pycache__", ".pytest_cache", ".benchmarks", "*.pyc"))
+    return dest
+
+
+def apply(m: Mutation, repo: Path) -> Path:
+    """Replace ``m.snippet`` in the one file of ``repo/pvdse_helpers`` that holds it.
+
+    Raises
+    ------
+    SystemExit
+        When the snippet occurs nowhere or more than once (the mutation needs updating).
+    """
+    hits = []
+    for path in sorted((repo / PACKAGE).rglob("*.py")):
+        n = path.read_text(encoding="utf-8").count(m.snippet)
+        hits += [path] * n
+    if len(hits) != 1:
+        raise SystemExit(f"mutation {m.name}: its snippet occurs {len(hits)} times under "
+                         f"{PACKAGE}/ (must be once): {m.snippet!r}")
+    path = hits[0]
+    path.write_text(path.read_text(encoding="utf-8").replace(m.snippet, m.replacement),
+                    encoding="utf-8")
+    return path
+
+
+def run_tests(repo: Path, targets, k: str, slow: bool, timeout: float):
+    """pytest in ``repo``: (return code, failed test names, seconds)."""
+    env = dict(os.environ)
+    env.update(PYTHONPATH=str(repo), OPENBLAS_NUM_THREADS="1",
+               XDG_CACHE_HOME=str(repo / ".cache"))          # numba's cache, per copy
+    cmd = [sys.executable, "-m", "pytest", *targets, "-q", "-rfE", "-p", "no:cacheprovider",
+           "-W", "ignore::ResourceWarning"]
+    if not slow:
+        cmd += ["-m", "not slow"]
+    if k:
+        cmd += ["-k", k]
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True,
+                              timeout=timeout)
+        rc, text = proc.returncode, proc.stdout + proc.stderr
+    except subprocess.TimeoutExpired as err:
+        rc, text = -1, (err.stdout or b"").decode(errors="replace") if isinstance(
+            err.stdout, bytes) else (err.stdout or "")
+    failed = sorted(set(re.findall(r"^(?:FAILED|ERROR) \S+::([\w\[\]\-.]+)", text, re.M)))
+    return rc, failed, time.perf_counter() - t0, text
+
+
+def targets_of(m: Mutation, own_only: bool):
+    if own_only:
+        return [f"{f}::{name}" for f in m.files for name in m.own], ""
+    return list(m.files), m.k
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="run only these mutations")
+    ap.add_argument("--own-tests", action="store_true",
+                    help="run only each mutation's own test(s), not the whole files")
+    ap.add_argument("--slow", action="store_true", help="include the tests marked slow")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
+    ap.add_argument("--timeout", type=float, default=1200.0, help="per pytest run, s")
+    ap.add_argument("--list", action="store_true", help="list the mutations and exit")
+    a = ap.parse_args(argv)
+    chosen = list(MUTATIONS)
+    if a.only:
+        names = {m.name for m in MUTATIONS}
+        unknown = sorted(set(a.only) - names)
+        if unknown:
+            ap.error(f"unknown mutation(s) {unknown}; known: {sorted(names)}")
+        chosen = [m for m in MUTATIONS if m.name in a.only]
+    if a.list:
+        for m in chosen:
+            print(f"{m.name:<32} {m.what}  [{', '.join(m.files)}]")
+        return 0
+    with tempfile.TemporaryDirectory(prefix="pvdse-mutations-") as tmp:
+        tmp = Path(tmp)
+        for m in chosen:                       # every snippet found once, before any run
+            apply(m, copy_repo(tmp / "check"))
+            shutil.rmtree(tmp / "check")
+        if not a.no_baseline:
+            groups = {}
+            for m in chosen:
+                t, k = targets_of(m, a.own_tests)
+                groups.setdefault(k, set()).update(t)
+            base = copy_repo(tmp / "baseline")
+            for k, targets in groups.items():
+                rc, failed, sec, text = run_tests(base, sorted(targets), k, a.slow, a.timeout)
+                print(f"baseline {' '.join(sorted(targets))}{f' -k {k!r}' if k else ''}: "
+                      f"{'passed' if rc == 0 else 'FAILED ' + ', '.join(failed)} ({sec:.0f} s)",
+                      flush=True)
+                if rc != 0:
+                    print(text[-3000:], file=sys.stderr)
+                    print("the unmutated tests fail: fix them before judging mutations",
+                          file=sys.stderr)
+                    return 2
+            shutil.rmtree(base)
+        caught = survived = broken = 0
+        for m in chosen:
+            repo = copy_repo(tmp / m.name)
+            path = apply(m, repo)
+            targets, k = targets_of(m, a.own_tests)
+            rc, failed, sec, text = run_tests(repo, targets, k, a.slow, a.timeout)
+            where = path.relative_to(repo)
+            if rc == 0:
+                survived += 1
+                print(f"survived {m.name:<32} {sec:5.0f} s  ({where}: {m.what})", flush=True)
+            elif rc == 1:
+                caught += 1
+                own = "yes" if set(m.own) <= set(failed) else "NO"
+                print(f"caught   {m.name:<32} {sec:5.0f} s  own test failed: {own}  "
+                      f"failed: {', '.join(failed)}", flush=True)
+            else:
+                broken += 1
+                print(f"broken   {m.name:<32} {sec:5.0f} s  pytest exit {rc} (the mutation "
+                      f"stops the test run itself): {text.strip().splitlines()[-1:]}", flush=True)
+            shutil.rmtree(repo, ignore_errors=True)
+    print(f"{len(chosen)} mutations: {caught} caught, {survived} survived, "
+          f"{broken} broke the test run")
+    return 0 if survived == 0 and broken == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
