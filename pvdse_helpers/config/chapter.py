@@ -67,7 +67,7 @@ class Chapter:
              for k in self.knobs] + [("chapter", str, field(default=self.name, repr=False))],
             frozen=True, namespace={"__doc__": f"The validated parameters of chapter {self.name}.",
                                     "schema": property(lambda s, c=self: c),
-                                    "table": _table, "changed": _changed,
+                                    "table": _table, "frame": _frame, "changed": _changed,
                                     "values": _values})
         object.__setattr__(self, "_cls", cls)
 
@@ -151,9 +151,9 @@ def _changed(self) -> dict:
     return {n: v for n, v in self.values().items() if v != d[n]}
 
 
-def _table(self):
-    """The parameters the chapter ran with: value, unit, allowed range, default, and
-    whether the value differs from the default (a pandas DataFrame indexed by name)."""
+def _frame(self):
+    """The parameters the chapter ran with, a pandas DataFrame indexed by name: value,
+    unit, allowed range, default, and whether the value differs from the default."""
     import pandas as pd
 
     rows = []
@@ -163,6 +163,18 @@ def _table(self):
                      "allowed": k.range_text(), "default": _fmt(k.default),
                      "changed": "yes" if v != k.default else ""})
     return pd.DataFrame(rows).set_index("parameter")
+
+
+def _table(self):
+    """:meth:`frame` as a page shows it: a captioned table, no cell cut short, the
+    changed values in bold."""
+    frame = self.frame()
+    changed = frame["changed"] == "yes"
+    n = int(changed.sum())
+    caption = (f"Parameters of this run ({n} changed from the chapter's defaults)" if n
+               else "Parameters of this run (the chapter's defaults)")
+    return (frame.style.set_caption(caption)
+            .apply(lambda col: ["font-weight: bold" if c else "" for c in changed], subset=["value"]))
 
 
 def with_default(knob: Knob, default, **changes) -> Knob:

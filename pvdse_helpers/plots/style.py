@@ -63,10 +63,19 @@ def style():
 
 
 def apply_style():
-    """Apply the book's style for the rest of the session (e.g. once per notebook)."""
+    """Apply the book's style for the rest of the session (e.g. once per notebook): the
+    figure style, tables that never cut a cell short with "...", and the figure audit
+    when the build asks for it (:mod:`pvdse_helpers.figure_audit`)."""
     import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from .. import figure_audit
 
     plt.rcParams.update(_rc())
+    pd.set_option("display.max_colwidth", None)
+    pd.set_option("display.max_columns", None)
+    pd.set_option("display.width", 250)
+    figure_audit.install()
 
 
 def matplotlibrc_text() -> str:
