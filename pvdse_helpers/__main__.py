@@ -7,8 +7,10 @@ run NB -p NAME VALUE ...
 sweep NB -p NAME V1 V2 ... [-p OTHER ...]
     Run a chapter for every combination of values and gather the recorded claims.
 
-Values given with ``-p`` are read as YAML: ``15`` is an int, ``0.1`` a float,
-``true`` a bool, ``"[5, 8]"`` a list, anything else a string.
+Only the names of the chapter's ``parameters`` cell are accepted (by ``-p`` and in
+``-f`` files). Values are read as YAML 1.2: ``15`` and ``010`` are ints (ten, not
+octal), ``1e-4`` and ``-1e-4`` floats, ``true`` a bool, ``"[5, 8]"`` a list, anything
+else a string; YAML tags are refused.
 """
 from __future__ import annotations
 
@@ -19,27 +21,51 @@ import sys
 from pathlib import Path
 
 from . import build as _build
+from . import guard
+from .chapter_params import check_parameters, parse_value, read_params_file
 from .validation import ParameterError, check
 
-
-def parse_value(text: str):
-    """A command-line value read as YAML (numbers, bools, lists), else the text itself."""
-    import yaml
-
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
+PARAM_FLAGS = ("-p", "--parameter")
 
 
-def read_params_file(path) -> dict:
-    """Parameters from a YAML file (a mapping name -> value)."""
-    import yaml
+def split_parameters(argv, command) -> tuple:
+    """Take the ``-p`` groups out of ``argv`` before argparse sees them.
 
-    data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
-    if not isinstance(data, dict):
-        raise ParameterError(f"parameter file {path} must hold a mapping of name: value")
-    return data
+    argparse reads a value such as ``-1e-4`` or ``-.inf`` as an unknown option (its
+    negative-number rule covers ``-1`` and ``-.5`` only), so the groups are cut here:
+    for ``run`` the two words after ``-p``, for ``sweep`` every word up to the next
+    option of the sweep command.
+
+    Returns
+    -------
+    (list, list of list)
+        The remaining arguments and the groups (``[name, value, ...]``).
+    """
+    options = _parser().sweep_options
+    rest, groups, i = [], [], 0
+    argv = list(argv)
+    while i < len(argv):
+        word = argv[i]
+        if word in PARAM_FLAGS and command in ("run", "sweep"):
+            if command == "run":
+                group = argv[i + 1:i + 3]
+                if len(group) < 2:
+                    raise ParameterError("-p needs a NAME and a VALUE, e.g. -p dt 1e-4")
+                i += 3
+            else:
+                j = i + 1
+                while j < len(argv) and argv[j] not in options:
+                    j += 1
+                group = argv[i + 1:j]
+                if len(group) < 2:
+                    raise ParameterError(f"-p {' '.join(group)} needs a name and at least one "
+                                         "value, e.g. -p gamma 8 15")
+                i = j
+            groups.append(group)
+        else:
+            rest.append(word)
+            i += 1
+    return rest, groups
 
 
 def resolve_notebook(name, notebooks_dir=None) -> Path:
@@ -71,6 +97,8 @@ def _parser():
     b.add_argument("--book-dir", help="book sources (default book/)")
     b.add_argument("--notebooks-dir", help="chapter notebooks (default notebooks/)")
     b.add_argument("--build-dir", help="artefacts (default build/)")
+    b.add_argument("--wait", action="store_true",
+                   help="wait for another build of this checkout instead of exiting")
 
     r = sub.add_parser("run", help="rerun one chapter with new parameters")
     r.add_argument("notebook", help="chapter name (e.g. 02_identification) or path")
@@ -78,7 +106,8 @@ def _parser():
                    metavar=("NAME", "VALUE"), help="a parameter (repeatable)")
     r.add_argument("-f", "--parameters-file", help="YAML file of parameters")
     r.add_argument("--fast", action="store_true", help="set fast=True")
-    r.add_argument("--out", help="output folder (default build/runs/<notebook>-<hash>)")
+    r.add_argument("--out", help="output folder (default build/runs/<notebook>-<hash>); "
+                                 "never inside the build's own folders")
     r.add_argument("--timeout", type=float, default=_build.DEFAULT_TIMEOUT)
     r.add_argument("--no-progress", action="store_true")
 
@@ -95,6 +124,7 @@ def _parser():
     s.add_argument("--out", help="folder of the runs (default build/sweeps/<notebook>-<hash>)")
     s.add_argument("--timeout", type=float, default=_build.DEFAULT_TIMEOUT)
     s.add_argument("--no-progress", action="store_true")
+    ap.sweep_options = {o for a in s._actions for o in a.option_strings}
     return ap
 
 
@@ -105,8 +135,13 @@ def _cmd_build(a) -> int:
                          build=Path(a.build_dir) if a.build_dir else d.build)
     try:
         res = _build.build(paths, fast=a.fast, force=a.force, jobs=a.jobs, only=a.only,
-                           timeout=a.timeout, strict=a.strict, progress=not a.no_progress)
-    except (_build.BuildError, ParameterError) as err:
+                           timeout=a.timeout, strict=a.strict, progress=not a.no_progress,
+                           wait=a.wait)
+    except guard.Interrupted as stop:
+        print(f"build {stop}: its notebooks were ended, nothing unfinished was promoted, "
+              "its scratch folders are removed", file=sys.stderr)
+        return stop.exit_code
+    except (_build.BuildError, ParameterError, guard.LockHeld) as err:
         print(f"build failed: {err}", file=sys.stderr)
         return 1
     ran = [r for r in res.runs if not r.cached]
@@ -119,28 +154,90 @@ def _cmd_build(a) -> int:
     return 1 if res.failed else 0
 
 
+def chapter_arguments(nb, groups, params_file, fast, *, sweep=False) -> dict:
+    """The parameters of a ``run`` (``{name: value}``) or the grid of a ``sweep``
+    (``{name: [values]}``) from the ``-p`` groups and the ``-f`` file, checked against the
+    chapter's ``parameters`` cell (:func:`pvdse_helpers.chapter_params.check_parameters`).
+
+    Returns
+    -------
+    (dict, dict)
+        The ``-p`` values (lists for a sweep) and the ``-f`` file's values.
+    """
+    fixed = read_params_file(params_file) if params_file else {}
+    if fixed:
+        check_parameters(nb, fixed, where=f"-f {params_file}")
+    given = {}
+    for name, *values in groups:
+        given[name] = [parse_value(v) for v in values] if sweep else parse_value(values[0])
+    check_parameters(nb, {**fixed, **{n: (v[0] if sweep else v) for n, v in given.items()}},
+                     where="-p")
+    if sweep:
+        for combo in _combinations(given):
+            check_parameters(nb, {**fixed, **combo, **({"fast": True} if fast else {})})
+    return given, fixed
+
+
+def _combinations(grid):
+    import itertools
+
+    names = list(grid)
+    return [dict(zip(names, c)) for c in itertools.product(*(grid[n] for n in names))]
+
+
+def refuse_protected_out(out: Path, paths=None):
+    """Refuse an output folder inside the build's own folders (``build/executed``, ...)."""
+    paths = paths or _build.Paths()
+    target = out.resolve()
+    for d in paths.protected():
+        d = d.resolve()
+        if target == d or d in target.parents or target in d.parents:
+            raise ParameterError(f"--out {out} would write into or delete from {d}, which only "
+                                 "the build writes; choose a folder elsewhere (default "
+                                 f"{paths.build / 'runs'})")
+
+
 def _cmd_run(a) -> int:
+    paths = _build.Paths()
     try:
         nb = resolve_notebook(a.notebook)
-        params = read_params_file(a.parameters_file) if a.parameters_file else {}
-        params.update({name: parse_value(v) for name, v in a.parameter})
+        params, fixed = chapter_arguments(nb, a.groups, a.parameters_file, a.fast)
+        params = {**fixed, **params}
         if a.fast:
             params["fast"] = True
         timeout = check("timeout", a.timeout, low=0, low_open=True)
+        key = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode()
+                             ).hexdigest()[:10]
+        out = Path(a.out) if a.out else paths.build / "runs" / f"{nb.stem}-{key}"
+        refuse_protected_out(out, paths)
     except ParameterError as err:
         print(f"run: {err}", file=sys.stderr)
         return 2
-    key = hashlib.sha256(json.dumps(params, sort_keys=True, default=str).encode()).hexdigest()[:10]
-    out = Path(a.out) if a.out else _build.Paths().build / "runs" / f"{nb.stem}-{key}"
     out.mkdir(parents=True, exist_ok=True)
+    paths.logs.mkdir(parents=True, exist_ok=True)
+    log = paths.logs / f"run-{nb.stem}-{key}.log"
     _build.ensure_kernel()
-    print(f"running {nb.name} with {params or 'default parameters'} ...", file=sys.stderr)
-    res = _build.run_notebook(nb, out / nb.name, params, cwd=nb.parent,
-                              claims_dir=out / "claims", timeout=timeout,
-                              progress=not a.no_progress)
+    print(f"running {nb.name} with {params or 'default parameters'} (log: {log}) ...",
+          file=sys.stderr)
+    try:
+        with guard.stop_on_signals():
+            res = _build.run_notebook(nb, out / nb.name, params, cwd=nb.parent,
+                                      claims_dir=out / "claims", timeout=timeout, log=log,
+                                      progress=not a.no_progress)
+    except guard.Interrupted as stop:
+        print(f"run {stop}: its kernel was ended", file=sys.stderr)
+        return stop.exit_code
     if not res.ok:
-        print(f"FAILED: {res.error}\nexecuted notebook: {res.output}", file=sys.stderr)
+        if res.error_name == "ParameterError":
+            evalue = _build.error_output(json.loads(res.output.read_text(encoding="utf-8"))
+                                         ).get("evalue", res.error)
+            print(f"run: {evalue} (full log: {log})", file=sys.stderr)
+            return 2
+        print(f"FAILED: {res.error}\nexecuted notebook: {res.output}\nfull log: {log}",
+              file=sys.stderr)
         return 1
+    prov = _build.chapter_provenance(nb, params, _build.input_hash(nb, params), res.seconds)
+    _build.stamp_records(out / "claims", prov)
     print(f"executed notebook: {res.output}")
     print(f"claim records: {out / 'claims'}")
     return 0
@@ -151,12 +248,9 @@ def _cmd_sweep(a) -> int:
 
     try:
         nb = resolve_notebook(a.notebook)
-        grid = {}
-        for item in a.parameter:
-            if len(item) < 2:
-                raise ParameterError(f"-p {item[0]} needs at least one value")
-            grid[item[0]] = [parse_value(v) for v in item[1:]]
-        fixed = read_params_file(a.parameters_file) if a.parameters_file else {}
+        grid, fixed = chapter_arguments(nb, a.groups, a.parameters_file, a.fast, sweep=True)
+        if a.out:
+            refuse_protected_out(Path(a.out))
         res = sweep.sweep(nb, grid, fixed=fixed, fast=a.fast, jobs=a.jobs,
                           scheduler=a.scheduler, out=a.out, timeout=a.timeout,
                           progress=not a.no_progress)
@@ -180,7 +274,15 @@ def _cmd_sweep(a) -> int:
 
 def main(argv=None) -> int:
     """Entry point; returns the exit code."""
-    a = _parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((w for w in argv if not w.startswith("-")), None)
+    try:
+        rest, groups = split_parameters(argv, command)
+    except ParameterError as err:
+        print(f"{command}: {err}", file=sys.stderr)
+        return 2
+    a = _parser().parse_args(rest)
+    a.groups = groups
     return {"build": _cmd_build, "run": _cmd_run, "sweep": _cmd_sweep}[a.command](a)
 
 

@@ -4,15 +4,23 @@ The pipeline, in order (:func:`build`):
 
 1. read ``book/_toc.yml``; every entry is a page of ``book/`` (``.md``/``.ipynb``) or a
    chapter notebook of ``notebooks/``; a missing one is an error naming it;
-2. execute each chapter notebook whose inputs changed (:func:`input_hash`: its source,
-   its parameters including ``fast``, the helper package's source, ``data/`` and
-   ``environment.txt``) with papermill, in parallel, each in its own process with one
-   BLAS thread and ``PVDSE_CLAIMS_DIR`` pointing to a private folder; a success replaces
-   ``build/executed/<nb>.ipynb`` and ``build/claims/<nb>.json``, a failure goes to
-   ``build/failed/<nb>.ipynb`` and leaves the last good copies alone;
-3. assemble a staging source folder (book pages, executed notebooks, the generated
-   reproduction report) and run ``jupyter-book build`` into a temporary folder;
+2. execute each chapter notebook whose inputs changed (:func:`input_hash`: its code,
+   its parameters including ``fast``, the helper package's code, ``data/`` and
+   ``environment.txt``; docstrings and comments do not count, :mod:`pvdse_helpers.codehash`)
+   or whose cache entry is missing or damaged (:func:`cache_state`, with a warning naming
+   the file), with papermill, in parallel, each in its own process with one BLAS thread
+   and ``PVDSE_CLAIMS_DIR`` pointing to a private folder; a success replaces the cache
+   entry ``build/executed/<nb>.ipynb``, its records with their provenance
+   ``<nb>.claims.json`` and the manifest ``<nb>.hash`` (key and content digests), a
+   failure goes to ``build/failed/<nb>.ipynb`` and leaves the last good copies alone;
+3. assemble a staging source folder (book pages, executed notebooks with a provenance
+   footer, the reproduction report built only from the promoted records) and run
+   ``jupyter-book build`` into a temporary folder;
 4. verify the HTML (:func:`verify_html`) and only then swap it into ``build/html``.
+
+One build runs per checkout (:func:`pvdse_helpers.guard.build_lock`); SIGINT and
+SIGTERM end its processes, promote nothing unfinished and remove its scratch folders
+(:func:`pvdse_helpers.guard.stop_on_signals`).
 
 Every function takes the folders as arguments, so the tests run it on a tiny book.
 
@@ -29,7 +37,7 @@ import json
 import os
 import re
 import shutil
-import signal
+import threading
 import subprocess
 import sys
 import tempfile
@@ -38,6 +46,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import guard
+from .codehash import file_digest
 from .validation import check
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -66,7 +76,8 @@ class Paths:
     notebooks : Path
         The chapter notebooks (papermill's working directory).
     build : Path
-        Artefacts: ``executed/``, ``failed/``, ``claims/``, ``html/``, ``logs/``.
+        Artefacts: ``executed/`` (the cache: notebooks, records, manifests), ``failed/``,
+        ``html/``, ``logs/``.
     hash_inputs : tuple of Path
         Files and folders whose content enters every notebook's cache key.
     ledger : Path
@@ -87,9 +98,9 @@ class Paths:
     def failed(self) -> Path:
         return self.build / "failed"
 
-    @property
-    def claims(self) -> Path:
-        return self.build / "claims"
+    def protected(self) -> tuple:
+        """Folders that only the build writes (``run --out`` may not point into them)."""
+        return (self.executed, self.failed, self.html, self.build / "claims")
 
     @property
     def html(self) -> Path:
@@ -168,17 +179,19 @@ def _hash_tree(h, path: Path):
         for p in sorted(path.rglob("*")):
             if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".pyc",):
                 h.update(str(p.relative_to(path)).encode())
-                h.update(p.read_bytes())
+                h.update(file_digest(p))
     elif path.is_file():
         h.update(path.name.encode())
-        h.update(path.read_bytes())
+        h.update(file_digest(path))
 
 
 def input_hash(notebook, parameters: dict, hash_inputs=Paths.hash_inputs) -> str:
-    """The cache key of one execution: sha256 over the notebook's source, its
-    parameters (sorted JSON, ``fast`` included) and every file of ``hash_inputs``."""
+    """The cache key of one execution: sha256 over the notebook's code, its parameters
+    (sorted JSON, ``fast`` included) and every file of ``hash_inputs``, each file by
+    :func:`pvdse_helpers.codehash.file_digest` (Python by its syntax tree without
+    docstrings, notebooks by their code cells without comments, others by their bytes)."""
     h = hashlib.sha256()
-    h.update(Path(notebook).read_bytes())
+    h.update(file_digest(notebook))
     h.update(json.dumps(parameters, sort_keys=True, default=str).encode())
     for p in hash_inputs:
         _hash_tree(h, Path(p))
@@ -206,6 +219,14 @@ class RunResult:
         For a failure: the notebook, the failing cell and the error line.
     parameters : dict
         The injected parameters.
+    claims_dir : Path or None
+        Where the run's claim records are.
+    error_name : str
+        For a failing cell: the exception's class name (e.g. ``ParameterError``).
+    note : str
+        Why a build re-executed the chapter when its cache entry was damaged.
+    provenance : dict
+        The provenance of the executed copy (:mod:`pvdse_helpers.provenance`).
     """
 
     name: str
@@ -216,6 +237,9 @@ class RunResult:
     error: str = ""
     parameters: dict = field(default_factory=dict)
     claims_dir: Path | None = None
+    error_name: str = ""
+    note: str = ""
+    provenance: dict = field(default_factory=dict)
 
 
 def ensure_kernel(name: str = KERNEL):
@@ -246,6 +270,15 @@ def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None) -> dict:
     env["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"  # figures inline
     env["PYDEVD_DISABLE_FILE_VALIDATION"] = "1"
     return env
+
+
+def error_output(notebook_json: dict | None) -> dict:
+    """The first error output of an executed notebook ({} when none)."""
+    for cell in (notebook_json or {}).get("cells", []):
+        for out in cell.get("outputs", []) if cell.get("cell_type") == "code" else []:
+            if out.get("output_type") == "error":
+                return out
+    return {}
 
 
 def failure_message(name, notebook_json: dict | None, source_path=None) -> str:
@@ -325,16 +358,22 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     sink = open(log, "w") if log else None
     t0 = time.perf_counter()
     timed_out = False
+    proc = None
     try:
-        proc = subprocess.Popen(cmd, env=kernel_env(claims_dir, pythonpath, rc_file), stdout=sink,
-                                stderr=subprocess.STDOUT if sink else None,
-                                start_new_session=True)
+        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file),
+                                     stdout=sink, stderr=subprocess.STDOUT if sink else None,
+                                     start_new_session=True)
         try:
             proc.wait(timeout=timeout + 30)
         except subprocess.TimeoutExpired:
             timed_out = True
-            _stop(proc)
+            guard.stop_tree(proc)
+        except BaseException:          # a signal or an interrupt: end papermill and kernel
+            guard.stop_tree(proc)
+            raise
     finally:
+        if proc is not None:
+            guard.PROCESSES.done(proc)
         if sink:
             sink.close()
         os.unlink(params_file)
@@ -359,59 +398,184 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     else:
         nbformat.validate(nbformat.reads(json.dumps(nb_json), as_version=4))
     return RunResult(name, ok, output if output.exists() else None, seconds, False, error,
-                     parameters, claims_dir)
+                     parameters, claims_dir, error_output(nb_json).get("ename", ""))
 
 
-def _stop(proc):
-    """End the papermill process group this module started (TERM, then KILL)."""
+_PROMOTE = threading.Lock()      # promotions and the stop flag are checked together
+MANIFEST_VERSION = 1
+
+
+def _cache_files(name, paths: Paths) -> tuple:
+    """(executed notebook, its claim records, its manifest) of chapter ``name``."""
+    return (paths.executed / f"{name}.ipynb", paths.executed / f"{name}.claims.json",
+            paths.executed / f"{name}.hash")
+
+
+def _sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def gather_records(claims_dir: Path) -> list:
+    """Every record the run saved (all ``*.json`` of its claims folder).
+
+    Raises
+    ------
+    BuildError
+        Naming a file that is not a JSON list of records.
+    """
+    out = []
+    for f in sorted(Path(claims_dir).glob("*.json")):
+        out += gather_records_file(f)
+    return out
+
+
+def stamp_records(claims_dir, prov: dict) -> list:
+    """Add ``provenance`` to every record of every ``*.json`` file of ``claims_dir``
+    (a ``run``'s records); returns the files."""
+    files = sorted(Path(claims_dir).glob("*.json"))
+    for f in files:
+        write_records(gather_records_file(f), prov, f)
+    return files
+
+
+def gather_records_file(f: Path) -> list:
+    """The records of one claims file (see :func:`gather_records`)."""
     try:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=10)
-    except (ProcessLookupError, subprocess.TimeoutExpired):
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
+        data = json.loads(Path(f).read_text(encoding="utf-8"))
+    except ValueError as err:
+        raise BuildError(f"{f}: the run's claim records are not valid JSON ({err})") from None
+    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
+        raise BuildError(f"{f}: the run's claim records must be a JSON list of records")
+    return data
 
 
-def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress) -> RunResult:
-    """Run one chapter into a scratch folder; promote it only on success."""
+def write_records(records, prov: dict, dest: Path) -> Path:
+    """Write ``records``, each carrying ``provenance``, to ``dest`` (atomically)."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(dest.name + ".tmp")
+    tmp.write_text(json.dumps([{**r, "provenance": prov} for r in records], indent=1,
+                              allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, dest)
+    return dest
+
+
+def chapter_provenance(notebook, parameters, key, seconds=None) -> dict:
+    """The provenance of one execution of ``notebook`` (:mod:`pvdse_helpers.provenance`)."""
+    from .chapter_params import chapter_parameters
+    from .provenance import provenance
+
+    defaults = {n: d["default"] for n, d in chapter_parameters(notebook).items()}
+    return provenance(Path(notebook).stem, parameters, defaults, key, seconds)
+
+
+def _promote(page: Page, paths: Paths, res: RunResult, key: str, scratch: Path):
+    """Move a successful run into the cache: the manifest last, so that an interrupted
+    promotion leaves no entry that looks valid."""
+    records = gather_records(scratch / "claims")
+    prov = chapter_provenance(page.source, res.parameters, key, res.seconds)
+    nb_path, rec_path, man_path = _cache_files(page.name, paths)
+    paths.executed.mkdir(parents=True, exist_ok=True)
+    man_path.unlink(missing_ok=True)
+    staged_records = write_records(records, prov, scratch / "records.json")
+    os.replace(res.output, nb_path)
+    os.replace(staged_records, rec_path)
+    manifest = {"version": MANIFEST_VERSION, "key": key, "notebook_sha256": _sha256(nb_path),
+                "claims_sha256": _sha256(rec_path), "provenance": prov}
+    tmp = man_path.with_name(man_path.name + ".tmp")
+    tmp.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, man_path)
+    (paths.failed / f"{page.name}.ipynb").unlink(missing_ok=True)
+    res.output, res.claims_dir, res.provenance = nb_path, rec_path, prov
+
+
+def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, note="") -> RunResult:
+    """Run one chapter into a scratch folder; promote it only on success, and only when
+    the build was not stopped meanwhile."""
+    stopped = guard.PROCESSES.stopped
+    if stopped.is_set():
+        return RunResult(page.name, False, error=f"notebook {page.name}: not started, the build "
+                         "was stopped", parameters=parameters, note=note)
     key = input_hash(page.source, parameters, paths.hash_inputs)
-    scratch = Path(tempfile.mkdtemp(prefix=f"{page.name}-", dir=paths.build))
+    scratch = Path(tempfile.mkdtemp(prefix=f".scratch-{page.name}-", dir=paths.build))
     try:
         res = run_notebook(page.source, scratch / f"{page.name}.ipynb", parameters,
                            cwd=paths.notebooks, claims_dir=scratch / "claims", timeout=timeout,
                            log=None if progress else paths.logs / f"{page.name}.log",
                            progress=progress)
-        if res.ok:
-            paths.executed.mkdir(parents=True, exist_ok=True)
-            paths.claims.mkdir(parents=True, exist_ok=True)
-            final = paths.executed / f"{page.name}.ipynb"
-            os.replace(res.output, final)
-            (paths.claims / f"{page.name}.json").unlink(missing_ok=True)
-            for f in (scratch / "claims").glob("*.json"):
-                os.replace(f, paths.claims / f.name)
-            (paths.executed / f"{page.name}.hash").write_text(key + "\n")
-            (paths.failed / f"{page.name}.ipynb").unlink(missing_ok=True)
-            res.output = final
-        else:
-            paths.failed.mkdir(parents=True, exist_ok=True)
-            if res.output is not None:
+        res.note = note
+        with _PROMOTE:
+            if stopped.is_set():
+                res.ok, res.output = False, None
+                res.error = f"notebook {page.name}: stopped by a signal, not promoted"
+                return res
+            if res.ok:
+                try:
+                    _promote(page, paths, res, key, scratch)
+                except BuildError as err:
+                    res.ok, res.error = False, str(err)
+            if not res.ok and res.output is not None and Path(res.output).exists() \
+                    and Path(res.output).parent == scratch:
+                paths.failed.mkdir(parents=True, exist_ok=True)
                 dest = paths.failed / f"{page.name}.ipynb"
                 os.replace(res.output, dest)
                 res.output = dest
-        res.claims_dir = paths.claims
         return res
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+def cache_problem(name: str, paths: Paths):
+    """What is wrong with chapter ``name``'s cache entry (None when it is sound).
+
+    Sound means: the manifest ``<nb>.hash`` reads, and the executed notebook and its
+    claim records ``<nb>.claims.json`` exist, parse and match the manifest's digests.
+    """
+    nb_path, rec_path, man_path = _cache_files(name, paths)
+    try:
+        manifest = json.loads(man_path.read_text(encoding="utf-8"))
+        if not isinstance(manifest, dict) or manifest.get("version") != MANIFEST_VERSION:
+            raise ValueError
+    except FileNotFoundError:
+        return f"its manifest {man_path} is missing"
+    except (ValueError, OSError):
+        return f"its manifest {man_path} is damaged or from an older build"
+    for path, digest, what in ((nb_path, "notebook_sha256", "executed notebook"),
+                               (rec_path, "claims_sha256", "claim records")):
+        if not path.exists():
+            return f"its {what} {path} is missing"
+        try:
+            json.loads(path.read_text(encoding="utf-8"))
+        except (ValueError, OSError):
+            return f"its {what} {path} is damaged (not valid JSON)"
+        if _sha256(path) != manifest.get(digest):
+            return f"its {what} {path} was changed after the build wrote it"
+    return None
+
+
+def cache_state(page: Page, paths: Paths, parameters) -> tuple:
+    """``(hit, problem)``: ``hit`` when the cache entry is sound and its key matches the
+    current inputs; ``problem`` names the damaged or missing file (None when the entry
+    is sound or was never written)."""
+    files = _cache_files(page.name, paths)
+    if not any(f.exists() for f in files):
+        return False, None
+    problem = cache_problem(page.name, paths)
+    if problem:
+        return False, problem
+    manifest = json.loads(files[2].read_text(encoding="utf-8"))
+    return manifest.get("key") == input_hash(page.source, parameters, paths.hash_inputs), None
+
+
 def is_cached(page: Page, paths: Paths, parameters) -> bool:
-    """True when ``build/executed/<nb>.ipynb`` exists and its stored hash matches."""
-    stored = paths.executed / f"{page.name}.hash"
-    return ((paths.executed / f"{page.name}.ipynb").exists() and stored.exists()
-            and stored.read_text().strip() == input_hash(page.source, parameters, paths.hash_inputs))
+    """True when the cache entry of ``page`` is sound and matches the current inputs."""
+    return cache_state(page, paths, parameters)[0]
+
+
+def cached_manifest(name: str, paths: Paths) -> dict:
+    """The manifest of a sound cache entry ({} when there is none or it is damaged)."""
+    if cache_problem(name, paths):
+        return {}
+    return json.loads(_cache_files(name, paths)[2].read_text(encoding="utf-8"))
 
 
 def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEFAULT_TIMEOUT,
@@ -439,7 +603,8 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
     Returns
     -------
     list of RunResult
-        In ``pages`` order.
+        In ``pages`` order; ``note`` says why a chapter whose cache entry was damaged or
+        incomplete was re-executed (also printed as a warning).
     """
     from tqdm.auto import tqdm
 
@@ -452,22 +617,34 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
     results, todo = {}, []
     for page in chapters:
         params = {**(parameters or {}).get(page.name, {}), "fast": bool(fast)}
-        if not force and is_cached(page, paths, params):
-            results[page.name] = RunResult(page.name, True, paths.executed / f"{page.name}.ipynb",
-                                           cached=True, parameters=params, claims_dir=paths.claims)
+        hit, problem = cache_state(page, paths, params)
+        note = ""
+        if problem:
+            note = f"re-executing {page.name}: {problem}"
+            print("WARNING: " + note, file=sys.stderr)
+        if hit and not force:
+            man = cached_manifest(page.name, paths)
+            results[page.name] = RunResult(
+                page.name, True, paths.executed / f"{page.name}.ipynb", cached=True,
+                parameters=params, claims_dir=_cache_files(page.name, paths)[1],
+                provenance=man.get("provenance", {}))
         else:
-            todo.append((page, params))
+            todo.append((page, params, note))
     bar = tqdm(total=len(todo), desc="notebooks", unit="nb", disable=not progress or not todo)
     one = jobs == 1 or len(todo) == 1
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    pool = ThreadPoolExecutor(max_workers=jobs)
+    try:
         futures = {pool.submit(_execute_chapter, page, paths, params, timeout,
-                               progress and one): page for page, params in todo}
+                               progress and one, note): page for page, params, note in todo}
         for fut in as_completed(futures):
             res = fut.result()
             results[res.name] = res
             bar.set_postfix_str(f"{res.name} {'ok' if res.ok else 'FAILED'} {res.seconds:.0f} s")
             bar.update()
-    bar.close()
+    finally:
+        # on a signal: queued chapters never start, running ones were ended by the handler
+        pool.shutdown(wait=True, cancel_futures=True)
+        bar.close()
     return [results[p.name] for p in chapters]
 
 
@@ -484,47 +661,91 @@ def notebook_title(path) -> str:
     return Path(path).stem
 
 
-def _fast_of(path):
-    """The ``fast`` parameter papermill injected into an executed notebook (None: unknown)."""
-    nb = json.loads(Path(path).read_text(encoding="utf-8"))
-    return nb.get("metadata", {}).get("papermill", {}).get("parameters", {}).get("fast")
+def build_mode_note(provenances: dict) -> str:
+    """One sentence saying with which settings the chapters of this build ran.
 
-
-def build_mode_note(executed) -> str:
-    """One sentence saying with which settings the executed chapters ran."""
-    modes = {Path(p).stem: _fast_of(p) for p in executed}
-    if not modes:
+    ``provenances`` maps each executed chapter to its provenance; "the paper's settings"
+    is said only when every chapter ran with every parameter at its default.
+    """
+    if not provenances:
         return "No chapter has been executed for this build yet."
-    fast = sorted(n for n, f in modes.items() if f is True)
-    if len(fast) == len(modes):
+    unknown = sorted(n for n, p in provenances.items() if not p)
+    changed = {n: list(p.get("changed") or []) for n, p in provenances.items() if p}
+    if not unknown and not any(changed.values()):
+        return ("This build ran every chapter at the paper's settings (every parameter at "
+                "its default, `fast = False`).")
+    quick = {n for n, c in changed.items()
+             if c == ["fast"] and provenances[n]["parameters"].get("fast") is True}
+    if not unknown and quick == set(changed):
         return ("**This build is a quick one** (`fast = True` in every chapter: shorter "
                 "horizons, fewer seeds), so some values differ from the paper-settings "
                 "build (`python -m pvdse_helpers build`).")
-    if not fast:
-        return "This build ran every chapter at the paper's settings (`fast = False`)."
-    return ("This build mixes settings: " + ", ".join(f"`{n}`" for n in fast)
-            + " ran quick (`fast = True`), the other chapters at the paper's settings.")
+    parts = []
+    for n, c in changed.items():
+        if c:
+            params = provenances[n]["parameters"]
+            parts.append(f"`{n}` (" + ", ".join(f"`{k} = {params.get(k)!r}`" for k in c) + ")")
+    text = "**Not every chapter ran at the paper's settings.**"
+    if parts:
+        text += " Changed from the defaults: " + "; ".join(parts) + "."
+    if unknown:
+        text += " No provenance for " + ", ".join(f"`{n}`" for n in unknown) + "."
+    return text
 
 
-def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None):
+def claim_anchors(path) -> list:
+    """The claim ids whose recording cell left an anchor in an executed notebook (the
+    display output of :class:`pvdse_helpers.claims.Recorder`)."""
+    nb = json.loads(Path(path).read_text(encoding="utf-8"))
+    out = []
+    for cell in nb.get("cells", []):
+        for o in cell.get("outputs", []) if cell.get("cell_type") == "code" else []:
+            cid = (o.get("metadata") or {}).get("pvdse", {}).get("claim")
+            if isinstance(cid, str):
+                out.append(cid)
+    return out
+
+
+def chapter_records(paths: Paths, name: str) -> list:
+    """The promoted claim records of chapter ``name`` (``build/executed/<nb>.claims.json``);
+    [] when its cache entry is not sound."""
+    if cache_problem(name, paths):
+        return []
+    path = _cache_files(name, paths)[1]
+    return [{**r, "_file": path.name} for r in json.loads(path.read_text(encoding="utf-8"))]
+
+
+def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, cached=None):
     """Write the reproduction page: ``book/reproduction.md`` with the report in place of
-    its marker (or a default heading), from ``build/claims`` records of ``notebooks``
-    (default: all).
+    its marker (or a default heading).
 
-    ``executed`` (paths of the executed chapters that are pages of this book) gives the
-    chapter titles and links of the report and the sentence on the build's settings.
+    The report is built only from the records the build promoted for the chapters in
+    ``executed`` (paths of the executed chapters that are pages of this book; their
+    records are ``build/executed/<nb>.claims.json``), which also give the chapter
+    titles, the links of each row to the cell that computed the value, each chapter's
+    provenance and the sentence on the build's settings. ``notebooks`` limits the
+    chapters (default: all); ``cached`` maps a chapter to whether this build took it
+    from its cache.
     """
     from . import claims
+    from .provenance import render_markdown as provenance_markdown
 
     ledger = claims.load_ledger(paths.ledger)
-    records = claims.load_records(paths.claims)
-    if notebooks is not None:
-        records = [r for r in records if Path(r["_file"]).stem in set(notebooks)]
-    table = claims.report(ledger, records)
     executed = [Path(p) for p in (executed or [])]
+    if notebooks is not None:
+        executed = [p for p in executed if p.stem in set(notebooks)]
+    records, provs, anchors, notes = [], {}, {}, {}
+    for p in executed:
+        recs = chapter_records(paths, p.stem)
+        records += recs
+        provs[p.stem] = cached_manifest(p.stem, paths).get("provenance", {})
+        for cid in claim_anchors(p):
+            anchors.setdefault(cid, f"{p.stem}.html#{claims.anchor_id(cid)}")
+        notes[p.stem] = provenance_markdown(provs[p.stem], cached=(cached or {}).get(p.stem))
+    table = claims.report(ledger, records)
     titles = {p.stem: notebook_title(p) for p in executed}
-    body = build_mode_note(executed) + "\n\n" + claims.render_markdown(
-        table, chapters=titles, linked=set(titles))
+    body = build_mode_note(provs) + "\n\n" + claims.render_markdown(
+        table, chapters=titles, linked=set(titles), anchors=anchors, notes=notes)
     template = paths.book / f"{REPORT_PAGE}.md"
     text = template.read_text(encoding="utf-8") if template.exists() else \
         f"# Reproduction report\n\n{REPORT_MARKER}\n"
@@ -618,12 +839,44 @@ def page_notebook(nb: dict, fast_note=True) -> tuple:
     return nb, leftovers
 
 
-def stage(pages, paths: Paths, staging: Path, executed_names) -> tuple:
+def refresh_markdown(nb: dict, source: dict) -> dict:
+    """``nb`` (an executed notebook) with the markdown text of ``source`` (the chapter's
+    current notebook): the cache key leaves prose out (:mod:`pvdse_helpers.codehash`),
+    so an edit of prose reaches the page without re-executing. Cells are matched in order
+    (papermill's injected cell skipped); nothing changes when the cell types differ."""
+    cells = [c for c in nb.get("cells", [])
+             if "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
+    src = source.get("cells", [])
+    if [c.get("cell_type") for c in cells] != [c.get("cell_type") for c in src]:
+        return nb
+    for mine, theirs in zip(cells, src):
+        if mine.get("cell_type") == "markdown":
+            mine["source"] = theirs.get("source", "")
+    return nb
+
+
+def add_provenance_footer(nb: dict, prov: dict, cached=None, seconds=None) -> dict:
+    """Append a markdown cell with the execution's provenance
+    (:func:`pvdse_helpers.provenance.render_markdown`) to a page's notebook."""
+    from .provenance import render_markdown
+
+    cell = {"cell_type": "markdown", "metadata": {"tags": ["pvdse-provenance"]},
+            "source": "**Provenance of this page**\n\n"
+                      + render_markdown(prov, cached=cached, seconds=seconds)}
+    if (nb.get("nbformat"), nb.get("nbformat_minor", 0)) >= (4, 5):
+        cell["id"] = "pvdse-provenance"
+    nb.setdefault("cells", []).append(cell)
+    return nb
+
+
+def stage(pages, paths: Paths, staging: Path, executed_names, runs=None) -> tuple:
     """Assemble the Jupyter Book source folder.
 
     Copies ``book/`` (every file but the toc), each executed chapter in ``executed_names``
-    from ``build/executed`` as a page (:func:`page_notebook`), writes the reproduction
-    page and a toc listing the staged pages in ``book/_toc.yml``'s order (the
+    from ``build/executed`` as a page (:func:`page_notebook`, the current markdown text
+    by :func:`refresh_markdown`, a provenance footer by :func:`add_provenance_footer`;
+    ``runs`` maps a chapter to this build's :class:`RunResult` for its run time and
+    whether it came from the cache), writes the reproduction page and a toc listing the staged pages in ``book/_toc.yml``'s order (the
     reproduction page where the toc lists it, else last) with the toc's ``options``.
 
     Returns
@@ -645,6 +898,11 @@ def stage(pages, paths: Paths, staging: Path, executed_names) -> tuple:
                 continue
             src = paths.executed / f"{page.name}.ipynb"
             nb, leftovers = page_notebook(json.loads(src.read_text(encoding="utf-8")))
+            nb = refresh_markdown(nb, json.loads(page.source.read_text(encoding="utf-8")))
+            run = (runs or {}).get(page.name)
+            prov = cached_manifest(page.name, paths).get("provenance", {})
+            add_provenance_footer(nb, prov, cached=run.cached if run else True,
+                                  seconds=run.seconds if run and not run.cached else None)
             (staging / f"{page.name}.ipynb").write_text(json.dumps(nb, indent=1),
                                                         encoding="utf-8")
             warnings += [f"{page.name} {w}" for w in leftovers]
@@ -652,7 +910,8 @@ def stage(pages, paths: Paths, staging: Path, executed_names) -> tuple:
         staged.add(page.name)
     shutil.copytree(mathjax_dir(), staging / "_extra" / "mathjax", dirs_exist_ok=True)
     write_report_page(paths, staging / f"{REPORT_PAGE}.md",
-                      notebooks=[p.name for p in pages if p.is_notebook], executed=executed)
+                      notebooks=[p.name for p in pages if p.is_notebook], executed=executed,
+                      cached={n: r.cached for n, r in (runs or {}).items()})
     order = toc_files(paths.book)
     if REPORT_PAGE not in order:
         order.append(REPORT_PAGE)
@@ -676,7 +935,15 @@ def run_jupyter_book(staging: Path, out: Path, log: Path, strict=False):
     for var in THREAD_VARS:
         env[var] = "1"
     with open(log, "w") as fh:
-        proc = subprocess.run(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
+        proc = guard.PROCESSES.start(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True)
+        try:
+            proc.wait()
+        except BaseException:
+            guard.stop_tree(proc)
+            raise
+        finally:
+            guard.PROCESSES.done(proc)
     text = log.read_text(errors="replace")
     warnings = [ln for ln in text.splitlines() if "WARNING" in ln or "ERROR" in ln]
     if proc.returncode != 0:
@@ -780,7 +1047,7 @@ class BuildResult:
 
 
 def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=None,
-          timeout=DEFAULT_TIMEOUT, strict=False, progress=True) -> BuildResult:
+          timeout=DEFAULT_TIMEOUT, strict=False, progress=True, wait=False) -> BuildResult:
     """Execute the notebooks and build the HTML book; see the module docstring.
 
     Parameters
@@ -795,13 +1062,17 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
         Parallel notebook executions, >= 1.
     only : list of str, optional
         Execute only these chapters; the others use their last good executed copy
-        (a chapter with none is left out of this HTML build, with a warning).
+        (a chapter with none, or with a damaged one, is left out of this HTML build,
+        with a warning).
     timeout : float
         Per-notebook limit in s, > 0.
     strict : bool
         Turn Sphinx warnings into errors.
     progress : bool
         Progress bars.
+    wait : bool
+        When another build holds the checkout's lock, wait for it (default: raise
+        :class:`pvdse_helpers.guard.LockHeld` naming it).
 
     Returns
     -------
@@ -815,6 +1086,11 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
     BuildError
         For a toc entry with no source, an unknown ``only`` name, a failed or broken
         HTML build (the last good ``build/html`` is kept).
+    pvdse_helpers.guard.LockHeld
+        When another build runs in the same build folder and ``wait`` is False.
+    pvdse_helpers.guard.Interrupted
+        On SIGINT or SIGTERM (its ``exit_code`` is 130 or 143): the running notebooks
+        were ended, nothing unfinished was promoted, the scratch folders are gone.
     """
     t0 = time.perf_counter()
     paths = paths or Paths()
@@ -827,26 +1103,39 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
         if unknown:
             raise BuildError(f"--only names {unknown}, which are not chapter notebooks of the "
                              f"toc; chapters: {sorted(chapters)}")
+    with guard.build_lock(paths.build, wait=wait), guard.stop_on_signals():
+        return _build_locked(paths, pages, t0, fast=fast, force=force, jobs=jobs, only=only,
+                             timeout=timeout, strict=strict, progress=progress)
+
+
+def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict, progress):
     selected = [p for p in pages if not p.is_notebook or not only or p.name in only]
     runs = execute(selected, paths, fast=fast, force=force, jobs=jobs, timeout=timeout,
                    progress=progress)
-    warnings = []
+    warnings = [r.note for r in runs if r.note]
     for r in runs:
         if not r.ok:
             print(f"FAILED: {r.error}\n  executed output kept in {r.output}", file=sys.stderr)
-    executed_names = {p.name for p in pages if p.is_notebook
-                      and (paths.executed / f"{p.name}.ipynb").exists()}
+    executed_names = set()
     for p in pages:
-        if p.is_notebook and p.name not in executed_names:
+        if not p.is_notebook:
+            continue
+        if not any(f.exists() for f in _cache_files(p.name, paths)):
             warnings.append(f"{p.name} has no executed copy yet: left out of this HTML build")
-            print("WARNING: " + warnings[-1], file=sys.stderr)
-    staging = paths.build / "_staging"
-    staged, leftovers = stage(pages, paths, staging, executed_names)
-    for w in leftovers:
-        warnings.append(f"stderr output left in page {w}")
+        elif (problem := cache_problem(p.name, paths)):
+            warnings.append(f"{p.name} left out of this HTML build: {problem}")
+        else:
+            executed_names.add(p.name)
+            continue
         print("WARNING: " + warnings[-1], file=sys.stderr)
-    tmp = Path(tempfile.mkdtemp(prefix="html-", dir=paths.build))
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=paths.build))
+    tmp = Path(tempfile.mkdtemp(prefix=".html-", dir=paths.build))
     try:
+        staged, leftovers = stage(pages, paths, staging, executed_names,
+                                  runs={r.name: r for r in runs if r.ok})
+        for w in leftovers:
+            warnings.append(f"stderr output left in page {w}")
+            print("WARNING: " + warnings[-1], file=sys.stderr)
         warnings += run_jupyter_book(staging, tmp, paths.logs / "jupyter-book.log", strict)
         new_html = tmp / "_build" / "html"
         problems = verify_html(new_html, staged,
@@ -863,12 +1152,15 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
         shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(staging, ignore_errors=True)
     index = (paths.html / "index.html").resolve()
     return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0)
 
 
 __all__ = ["build", "execute", "run_notebook", "resolve_toc", "toc_files", "input_hash",
-           "is_cached", "verify_html", "notebook_errors", "failure_message", "stage",
-           "write_report_page", "page_notebook", "notebook_title", "build_mode_note",
-           "ensure_kernel", "Paths", "Page", "RunResult", "BuildResult",
+           "is_cached", "cache_state", "cache_problem", "cached_manifest", "chapter_records",
+           "claim_anchors", "chapter_provenance", "write_records", "gather_records", "stamp_records", "verify_html",
+           "notebook_errors", "failure_message", "error_output", "stage", "write_report_page",
+           "page_notebook", "refresh_markdown", "add_provenance_footer", "notebook_title",
+           "build_mode_note", "ensure_kernel", "Paths", "Page", "RunResult", "BuildResult",
            "BuildError", "DEFAULT_TIMEOUT"]

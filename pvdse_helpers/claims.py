@@ -3,8 +3,9 @@
 The paper's numbers live only in the ledger. A notebook recomputes a claim and records
 its own value through a :class:`Recorder`; the status (``reproduced``, ``differs``,
 ``not-reproduced-yet``) follows from the ledger's compare rule unless it is given. Each
-notebook's records are written to ``$PVDSE_CLAIMS_DIR/<notebook>.json`` (default
-``<repo>/build/claims/``), and :func:`report` merges the ledger with every record into
+notebook's records are written to ``$PVDSE_CLAIMS_DIR/<notebook>.json`` (the build, ``run``
+and ``sweep`` set it to their own folders; a plain papermill run writes to
+``<repo>/build/runs/claims/``, which the book never reads), and :func:`report` merges the ledger with every record into
 the table of the book's reproduction page.
 
 Compare rules (``compare.kind``):
@@ -302,11 +303,33 @@ def compare(claim: dict, value):
 
 # --------------------------------------------------------------------------- records
 def claims_dir(directory=None) -> Path:
-    """Where records go: ``directory``, else ``$PVDSE_CLAIMS_DIR``, else ``build/claims``."""
+    """Where records go: ``directory``, else ``$PVDSE_CLAIMS_DIR``, else ``build/runs/claims``
+    (outside what the build publishes: only the build's own records reach the book)."""
     if directory is not None:
         return Path(directory)
     env = os.environ.get("PVDSE_CLAIMS_DIR")
-    return Path(env) if env else REPO_ROOT / "build" / "claims"
+    return Path(env) if env else REPO_ROOT / "build" / "runs" / "claims"
+
+
+def anchor_id(claim_id: str) -> str:
+    """The HTML id of the place in a chapter page that records ``claim_id``."""
+    return "claim-" + re.sub(r"[^A-Za-z0-9_.-]", "-", claim_id)
+
+
+def _show_anchor(claim_id: str):
+    """In a Jupyter kernel, an invisible HTML anchor in the recording cell's output, so
+    that the reproduction report can link to the cell that computed the value."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is None or not hasattr(shell, "kernel"):
+        return
+    from IPython.display import display
+
+    display({"text/html": f'<span id="{anchor_id(claim_id)}" class="pvdse-claim"></span>'},
+            raw=True, metadata={"pvdse": {"claim": claim_id}})
 
 
 class ClaimRecord(dict):
@@ -393,6 +416,8 @@ class Recorder:
         rec = ClaimRecord(id=id, value=plain, status=status, note=note,
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
                           where=claim["where"], notebook=self.notebook)
+        if id not in self._records:
+            _show_anchor(id)
         self._records[id] = rec
         return rec
 
@@ -413,7 +438,7 @@ class Recorder:
     def save(self, directory=None) -> Path:
         """Write the records to ``<directory>/<notebook>.json`` and return the path.
 
-        ``directory`` defaults to ``$PVDSE_CLAIMS_DIR``, else ``<repo>/build/claims``.
+        ``directory`` defaults to ``$PVDSE_CLAIMS_DIR``, else ``<repo>/build/runs/claims``.
         """
         out = claims_dir(directory)
         out.mkdir(parents=True, exist_ok=True)
@@ -545,7 +570,7 @@ def _chapter_ref(notebook, chapters, linked, label=None) -> str:
     return title
 
 
-def render_markdown(table, chapters=None, linked=None) -> str:
+def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None) -> str:
     """The report as MyST markdown: counts per status and per chapter, then one table
     per chapter with one row per claim.
 
@@ -559,6 +584,10 @@ def render_markdown(table, chapters=None, linked=None) -> str:
     linked : collection of str, optional
         Notebooks that are pages of this book: their names become links. Default: none
         (a link to a page the build left out would be a broken reference).
+    anchors : dict, optional
+        ``{claim id: href}``: the claim's id links there (the cell that computed it).
+    notes : dict, optional
+        ``{notebook: markdown}`` shown under the chapter's heading (its provenance).
 
     Returns
     -------
@@ -584,8 +613,10 @@ def render_markdown(table, chapters=None, linked=None) -> str:
         lines += ["", f"## {_cell(chapters.get(nb, nb))}", "",
                   f"{len(sub)} claims, computed in "
                   f"{_chapter_ref(nb, chapters, linked, label='this chapter')} "
-                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", "",
-                  "| claim | where | paper value | this book's value | status | note |",
+                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", ""]
+        if (notes or {}).get(nb):
+            lines += [notes[nb].rstrip("\n"), ""]
+        lines += ["| claim | where | paper value | this book's value | status | note |",
                   "| --- | --- | --- | --- | --- | --- |"]
         for _, r in sub.iterrows():
             unit = f" {r['unit']}" if r["unit"] else ""
@@ -594,7 +625,9 @@ def render_markdown(table, chapters=None, linked=None) -> str:
                 paper += " → 0 (removed)"
             mine = r["this book's value"]
             book = f"{mine}{unit}" if mine else "—"
-            claim = f"`{r['id']}`<br>{_plain(r['statement'])}"
+            href = (anchors or {}).get(r["id"])
+            ident = (f'<a href="{href}"><code>{r["id"]}</code></a>' if href else f"`{r['id']}`")
+            claim = f"{ident}<br>{_plain(r['statement'])}"
             lines.append("| " + " | ".join((claim, _plain(r["where"]), _plain(paper),
                                             _plain(book), _status_cell(r["status"]),
                                             _plain(r["note"]))) + " |")
@@ -603,5 +636,5 @@ def render_markdown(table, chapters=None, linked=None) -> str:
 
 __all__ = ["Recorder", "load_ledger", "validate_ledger", "ledger_index", "compare",
            "load_records", "report", "render_markdown", "status_counts", "claims_dir",
-           "to_plain", "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS",
+           "to_plain", "anchor_id", "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS",
            "NOTEBOOKS", "NOT_YET_NOTE"]

@@ -111,8 +111,9 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
     chapter = (P.html / "01_models.html").read_text()
     images = re.findall(r'<img[^>]+src="([^"]+)"', chapter)
     assert images and all((P.html / src).stat().st_size > 0 for src in images)
-    records = json.loads((P.claims / "01_models.json").read_text())
+    records = json.loads((P.executed / "01_models.claims.json").read_text())
     assert records[0]["id"] == "model.b_columns" and records[0]["note"] == "fast=True"
+    assert records[0]["provenance"]["changed"] == ["fast"]
     report = (P.html / "reproduction.html").read_text()
     assert "model.b_columns" in report and "mg.sag" in report
     executed = P.executed / "01_models.ipynb"
@@ -139,7 +140,7 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
     assert "RuntimeError: tiny notebook asked to fail" in fails[0].error
     assert (P.failed / "01_models.ipynb").exists()
     assert executed.read_bytes() == good
-    assert json.loads((P.claims / "01_models.json").read_text())[0]["note"] == "fast=True"
+    assert json.loads((P.executed / "01_models.claims.json").read_text())[0]["note"] == "fast=True"
 
     # the same through the command line: exit code 1, the HTML still there
     write_tiny_notebook(P.notebooks / "01_models.ipynb",
@@ -244,15 +245,29 @@ def test_page_notebook_removes_progress_debris_and_notes_quick_builds():
     assert len(B.page_notebook(nb)[0]["cells"]) == 2                        # no note
 
 
+def _fake_cache_entry(paths, name, records, parameters=None):
+    """A sound cache entry for chapter ``name`` without executing it: the tiny notebook
+    as the executed copy, ``records`` with their provenance, the manifest."""
+    import hashlib
+
+    paths.executed.mkdir(parents=True, exist_ok=True)
+    nb = write_tiny_notebook(paths.executed / f"{name}.ipynb")
+    prov = B.chapter_provenance(nb, parameters or {"fast": False}, "0" * 64, 1.0)
+    rec = B.write_records(records, prov, paths.executed / f"{name}.claims.json")
+    digest = lambda f: hashlib.sha256(f.read_bytes()).hexdigest()      # noqa: E731
+    (paths.executed / f"{name}.hash").write_text(json.dumps(
+        {"version": B.MANIFEST_VERSION, "key": "0" * 64, "notebook_sha256": digest(nb),
+         "claims_sha256": digest(rec), "provenance": prov}))
+    return nb
+
+
 def test_report_groups_claims_by_chapter_with_links(tiny_book, tmp_path):
     from pvdse_helpers import claims
 
     rec = claims.Recorder("01_models", load_ledger(tiny_book.ledger))
     rec.record("model.b_columns", True, note="a long note " * 30)
-    rec.save(tiny_book.claims)
     page = tmp_path / "reproduction.md"
-    executed = tmp_path / "01_models.ipynb"
-    write_tiny_notebook(executed)
+    executed = _fake_cache_entry(tiny_book, "01_models", rec.records)
     B.write_report_page(tiny_book, page, executed=[executed])
     text = page.read_text()
     ledger = load_ledger(tiny_book.ledger)
@@ -275,11 +290,11 @@ def test_stage_keeps_toc_order_and_options(tiny_book):
                                      "- file: references\n")
     pages = B.resolve_toc(P)
     assert [p.name for p in pages] == ["intro", "01_models", "references"]
-    names, _ = B.stage(pages, P, P.build / "_staging", executed_names=set())
+    names, _ = B.stage(pages, P, P.build / "staging", executed_names=set())
     assert names == ["intro", "reproduction", "references"]
     import yaml
 
-    toc = yaml.safe_load((P.build / "_staging" / "_toc.yml").read_text())
+    toc = yaml.safe_load((P.build / "staging" / "_toc.yml").read_text())
     assert toc["options"] == {"numbered": True}
     assert [c["file"] for c in toc["chapters"]] == ["reproduction", "references"]
 

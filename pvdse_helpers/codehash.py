@@ -1,0 +1,87 @@
+"""Digests of what code does, not of how it is written: the build's cache key.
+
+A change that touches only a docstring or a comment must re-execute nothing, so:
+
+- a Python file is hashed by its syntax tree with docstrings removed
+  (:func:`python_digest`; comments never reach the tree);
+- a notebook by the sequence of its cell types, the tags of its code cells and their
+  code without comments (:func:`notebook_digest`); markdown text is left out, and the
+  build refreshes it in the page from the source (:func:`pvdse_helpers.build.stage`);
+- any other file by its bytes.
+
+A file that does not parse is hashed by its bytes (its next edit then counts).
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import io
+import json
+import tokenize
+from pathlib import Path
+
+
+def _strip_docstrings(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(
+                    getattr(body[0], "value", None), ast.Constant) and isinstance(
+                    body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+    return tree
+
+
+def python_digest(source: str) -> bytes:
+    """The syntax tree of ``source`` without docstrings, as bytes (raw text on a
+    syntax error)."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return source.encode()
+    return ast.dump(_strip_docstrings(tree), include_attributes=False).encode()
+
+
+def code_tokens(source: str) -> bytes:
+    """The tokens of a cell's code without comments and blank lines (IPython magics
+    included as tokens; the raw text when it does not tokenize)."""
+    skip = {tokenize.COMMENT, tokenize.NL, tokenize.ENCODING}
+    try:
+        toks = [(t.type, t.string) for t in tokenize.generate_tokens(io.StringIO(source).readline)
+                if t.type not in skip]
+    except (tokenize.TokenError, IndentationError, SyntaxError):
+        return source.encode()
+    return json.dumps(toks).encode()
+
+
+def notebook_digest(nb: dict) -> bytes:
+    """What a notebook computes: cell types in order, code cells' tags and code tokens."""
+    parts = []
+    for cell in nb.get("cells", []):
+        kind = cell.get("cell_type")
+        if kind == "code":
+            src = cell.get("source", "")
+            src = "".join(src) if isinstance(src, list) else src
+            tags = sorted(cell.get("metadata", {}).get("tags", []))
+            parts.append(["code", tags, code_tokens(src).decode()])
+        else:
+            parts.append([kind])
+    kernel = nb.get("metadata", {}).get("kernelspec", {}).get("name")
+    return json.dumps([kernel, parts]).encode()
+
+
+def file_digest(path) -> bytes:
+    """sha256 (raw bytes) of one file by the rules of this module."""
+    path = Path(path)
+    data = path.read_bytes()
+    if path.suffix == ".py":
+        data = python_digest(data.decode("utf-8", errors="surrogateescape"))
+    elif path.suffix == ".ipynb":
+        try:
+            data = notebook_digest(json.loads(data))
+        except ValueError:
+            pass
+    return hashlib.sha256(data).digest()
+
+
+__all__ = ["python_digest", "code_tokens", "notebook_digest", "file_digest"]

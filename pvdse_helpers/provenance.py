@@ -1,0 +1,137 @@
+"""Where a recorded number comes from: the chapter, its parameters, the code and the tools.
+
+:func:`provenance` gathers, for one execution, the chapter's name, its parameters and
+which of them differ from the chapter's defaults, the git commit and whether the tree
+was dirty, the cache key (:func:`pvdse_helpers.build.input_hash`), the date and the
+versions of the tools that computed it. The build stores it with every claim record and
+prints it at the end of every chapter page and in the reproduction report
+(:func:`render_markdown`).
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+TOOLS = ("numpy", "scipy", "pysindy", "filterpy", "numba", "papermill", "jupyter-book")
+
+
+def versions() -> dict:
+    """``{"python": ..., "numpy": ..., ...}`` for :data:`TOOLS` (None when absent)."""
+    out = {"python": platform.python_version()}
+    for name in TOOLS:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_state(root=REPO_ROOT) -> dict:
+    """``{"sha": commit or None, "dirty": bool or None}`` of the checkout at ``root``."""
+    def git(*args):
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True,
+                              text=True, timeout=30)
+
+    try:
+        head = git("rev-parse", "HEAD")
+        if head.returncode != 0:
+            return {"sha": None, "dirty": None}
+        status = git("status", "--porcelain", "--untracked-files=no")
+        return {"sha": head.stdout.strip(),
+                "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}
+    except (OSError, subprocess.SubprocessError):
+        return {"sha": None, "dirty": None}
+
+
+def changed_parameters(parameters: dict, defaults: dict) -> list:
+    """Names in ``parameters`` whose value differs from the chapter's default."""
+    return [n for n, v in parameters.items() if n not in defaults or defaults[n] != v]
+
+
+def provenance(chapter: str, parameters: dict, defaults: dict, input_hash: str,
+               seconds=None, root=REPO_ROOT, date=None) -> dict:
+    """The provenance of one execution of ``chapter``.
+
+    Parameters
+    ----------
+    chapter : str
+        The chapter notebook's name.
+    parameters : dict
+        The injected parameters.
+    defaults : dict
+        The chapter's defaults (:func:`pvdse_helpers.chapter_params.chapter_parameters`).
+    input_hash : str
+        The execution's cache key.
+    seconds : float, optional
+        Its run time.
+
+    Returns
+    -------
+    dict
+        ``chapter``, ``parameters`` (defaults overlaid by the injected values),
+        ``changed`` (names differing from the defaults), ``git_sha``, ``git_dirty``,
+        ``input_hash``, ``date`` (UTC, ISO 8601), ``seconds``, ``versions``.
+    """
+    git = git_state(root)
+    merged = {**defaults, **parameters}
+    return {"chapter": chapter, "parameters": merged,
+            "changed": changed_parameters(parameters, defaults),
+            "git_sha": git["sha"], "git_dirty": git["dirty"], "input_hash": input_hash,
+            "date": date or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "seconds": None if seconds is None else round(float(seconds), 1),
+            "versions": versions()}
+
+
+def paper_settings(prov: dict) -> bool:
+    """True when the execution ran with every parameter at its default (the paper's)."""
+    return bool(prov) and not prov.get("changed")
+
+
+def _code(v) -> str:
+    return "`" + repr(v).replace("`", "'").replace("|", "\\|") + "`"
+
+
+def render_markdown(prov: dict, *, cached=None, seconds=None) -> str:
+    """The provenance as a MyST table.
+
+    ``cached`` True/False says whether this build took the execution from its cache or
+    ran it; ``seconds`` is the run time to show (default: the one recorded).
+    """
+    if not prov:
+        return "No provenance was recorded for this execution.\n"
+    changed = prov.get("changed") or []
+    params = prov.get("parameters") or {}
+    settings = ("the chapter's defaults, the paper's settings" if not changed else
+                "changed from the defaults: " + ", ".join(f"`{n} = {params.get(n)!r}`"
+                                                         for n in changed))
+    secs = prov.get("seconds") if seconds is None else seconds
+    run = "" if secs is None else f"{secs:.1f} s"
+    if cached is True:
+        how = f"taken from the build's cache (executed {prov.get('date')}, run time {run})"
+    elif cached is False:
+        how = f"executed by this build (run time {run})"
+    else:
+        how = f"executed {prov.get('date')} (run time {run})"
+    sha = prov.get("git_sha") or "unknown"
+    dirty = {True: " with uncommitted changes", False: "", None: " (tree state unknown)"}[
+        prov.get("git_dirty")]
+    vers = ", ".join(f"{k} {v}" for k, v in (prov.get("versions") or {}).items() if v)
+    rows = [("chapter", f"`notebooks/{prov.get('chapter')}.ipynb`"),
+            ("execution", how),
+            ("settings", settings),
+            ("parameters", ", ".join(f"`{k}` = {_code(v)}" for k, v in params.items())),
+            ("code", f"git `{sha[:12]}`{dirty}"),
+            ("input hash", f"`{(prov.get('input_hash') or '')[:16]}`"),
+            ("date", str(prov.get("date"))),
+            ("versions", vers)]
+    lines = ["| provenance | |", "| --- | --- |"]
+    lines += [f"| {k} | {v.replace(chr(10), ' ')} |" for k, v in rows]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["provenance", "versions", "git_state", "changed_parameters", "paper_settings",
+           "render_markdown", "TOOLS"]
