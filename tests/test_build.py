@@ -41,6 +41,77 @@ def test_input_hash_tracks_every_input(tiny_book, tmp_path):
     assert B.input_hash(nb, {"fast": True}, (helper,)) != h2
 
 
+def test_cache_key_ignores_docstrings_comments_and_prose(tmp_path):
+    from pvdse_helpers.codehash import file_digest
+
+    py = tmp_path / "m.py"
+    py.write_text('"""Doc."""\ndef f(x):\n    """Doc."""\n    return x + 1  # one\n')
+    key = file_digest(py)
+    py.write_text('"""Other doc."""\n# a comment\ndef f(x):\n    """Other."""\n\n    return x + 1\n')
+    assert file_digest(py) == key
+    py.write_text('"""Doc."""\ndef f(x):\n    """Doc."""\n    return x + 2\n')
+    assert file_digest(py) != key
+    py.write_text('"""Doc."""\ndef f(x):\n    return "Doc."\n')          # a string, not a docstring
+    assert file_digest(py) != key
+    nb = write_tiny_notebook(tmp_path / "n.ipynb")
+    key = file_digest(nb)
+    doc = json.loads(nb.read_text())
+    for c in doc["cells"]:
+        c["source"] = "".join(c["source"])
+    doc["cells"][0]["source"] = "# Other title"                           # prose
+    doc["cells"][1]["source"] = doc["cells"][1]["source"].replace("quick mode", "other")
+    nb.write_text(json.dumps(doc))
+    assert file_digest(nb) == key
+    doc["cells"][1]["source"] = doc["cells"][1]["source"].replace("fail = False", "fail = True")
+    nb.write_text(json.dumps(doc))
+    assert file_digest(nb) != key
+    doc = json.loads(write_tiny_notebook(nb).read_text())
+    doc["cells"].insert(1, {"cell_type": "markdown", "metadata": {}, "source": "more"})
+    nb.write_text(json.dumps(doc))
+    assert file_digest(nb) != key                                          # structure counts
+
+
+def test_pages_take_the_current_prose():
+    src = {"cells": [{"cell_type": "markdown", "source": "# New"},
+                     {"cell_type": "code", "source": "a = 1"}]}
+    executed = {"cells": [{"cell_type": "markdown", "source": "# Old"},
+                          {"cell_type": "code", "metadata": {"tags": ["injected-parameters"]},
+                           "source": "a = 2"},
+                          {"cell_type": "code", "source": "a = 1", "outputs": []}]}
+    out = B.refresh_markdown(executed, src)
+    assert out["cells"][0]["source"] == "# New" and out["cells"][1]["source"] == "a = 2"
+    src["cells"].append({"cell_type": "markdown", "source": "x"})
+    executed["cells"][0]["source"] = "# Old"
+    assert B.refresh_markdown(executed, src)["cells"][0]["source"] == "# Old"
+
+
+def test_mode_note_says_paper_settings_only_when_true():
+    paper = {"changed": [], "parameters": {"fast": False, "n_seeds": 20}}
+    quick = {"changed": ["fast"], "parameters": {"fast": True, "n_seeds": 20}}
+    five = {"changed": ["n_seeds"], "parameters": {"fast": False, "n_seeds": 5}}
+    assert "paper's settings" in B.build_mode_note({"a": paper, "b": paper})
+    assert "quick one" in B.build_mode_note({"a": quick, "b": quick})
+    for provs in ({"a": paper, "b": five}, {"a": quick, "b": five}, {"a": paper, "b": {}}):
+        note = B.build_mode_note(provs)
+        assert note.startswith("**Not every chapter ran at the paper's settings"), note
+    assert "`b` (`n_seeds = 5`)" in B.build_mode_note({"a": paper, "b": five})
+
+
+def test_provenance_names_what_changed():
+    from pvdse_helpers import provenance as V
+
+    prov = V.provenance("06_noise_sweep", {"n_seeds": 5, "fast": False},
+                        {"n_seeds": 20, "fast": False, "gamma": None}, "ab" * 32, 3.25)
+    assert prov["changed"] == ["n_seeds"] and prov["parameters"]["gamma"] is None
+    assert prov["git_sha"] and len(prov["git_sha"]) == 40 and prov["git_dirty"] in (True, False)
+    assert set(V.TOOLS) | {"python"} == set(prov["versions"]) and prov["seconds"] == 3.2
+    text = V.render_markdown(prov, cached=True)
+    assert "taken from the build's cache" in text and "`n_seeds = 5`" in text
+    assert "executed by this build (run time 1.0 s)" in V.render_markdown(prov, cached=False,
+                                                                           seconds=1.0)
+    assert "the paper's settings" in V.render_markdown({**prov, "changed": []})
+
+
 def test_failure_message_names_cell_and_error():
     nb = {"cells": [
         {"cell_type": "markdown", "metadata": {"tags": ["papermill-error-cell-tag"]}, "source": "x"},
@@ -116,6 +187,14 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
     assert records[0]["provenance"]["changed"] == ["fast"]
     report = (P.html / "reproduction.html").read_text()
     assert "model.b_columns" in report and "mg.sag" in report
+    # provenance at the end of the page, the recording cell anchored, the report linked
+    assert "Provenance of this page" in chapter and "executed by this build" in chapter
+    assert chapter.index("Provenance of this page") > chapter.index('id="claim-model.b_columns"')
+    for part in ("fast", "input hash", "numpy", "pysindy", "jupyter-book", "changed from"):
+        assert part in chapter, part
+    assert 'href="01_models.html#claim-model.b_columns"' in report
+    assert "This build is a quick one" in report and "ran every chapter at the paper" not in report
+    assert "input hash" in report and "executed by this build" in report
     executed = P.executed / "01_models.ipynb"
     good = executed.read_bytes()
     assert json.loads(good)["metadata"]["papermill"]["parameters"]["fast"] is True
@@ -126,6 +205,14 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
     assert again[0].cached and again[0].seconds == 0
     forced = B.execute(pages, P, fast=True, force=True, progress=False)
     assert not forced[0].cached and forced[0].ok
+    # an edit of a helper's docstring or comment, or of a chapter's comment or prose,
+    # re-executes nothing
+    (P.hash_inputs[0] / "module.py").write_text('"""The module."""\nVERSION = 1  # one\n')
+    nb_json = json.loads((P.notebooks / "01_models.ipynb").read_text())
+    nb_json["cells"][0]["source"] = "# Tiny chapter\n\nNew prose."
+    nb_json["cells"][2]["source"] = "# a comment\n" + "".join(nb_json["cells"][2]["source"])
+    (P.notebooks / "01_models.ipynb").write_text(json.dumps(nb_json))
+    assert B.is_cached(pages[1], P, {"fast": True})
     assert B.is_cached(pages[1], P, {"fast": True})
     (P.hash_inputs[0] / "module.py").write_text("VERSION = 2\n")   # a helper changed
     assert not B.is_cached(pages[1], P, {"fast": True})
@@ -171,6 +258,9 @@ def test_run_command_writes_into_out(tiny_book, tmp_path, capsys):
     assert str(out / "01_models.ipynb") in printed
     rec = json.loads((out / "claims" / "01_models.json").read_text())
     assert rec[0]["note"] == "fast=True"
+    prov = rec[0]["provenance"]
+    assert prov["chapter"] == "01_models" and prov["changed"] == ["fast"]
+    assert prov["parameters"] == {"fast": True, "fail": False} and prov["seconds"] > 0
     rc = main(["run", "no_such_chapter", "--out", str(out)])
     assert rc == 2
 
