@@ -695,14 +695,15 @@ def build_mode_note(provenances: dict) -> str:
 
 def claim_anchors(path) -> list:
     """The claim ids whose recording cell left an anchor in an executed notebook (the
-    display output of :class:`pvdse_helpers.claims.Recorder`)."""
+    display output of :class:`pvdse_helpers.claims.Recorder`, or the merged one of
+    :func:`page_notebook`)."""
     nb = json.loads(Path(path).read_text(encoding="utf-8"))
     out = []
     for cell in nb.get("cells", []):
         for o in cell.get("outputs", []) if cell.get("cell_type") == "code" else []:
-            cid = (o.get("metadata") or {}).get("pvdse", {}).get("claim")
-            if isinstance(cid, str):
-                out.append(cid)
+            meta = (o.get("metadata") or {}).get("pvdse", {})
+            ids = meta.get("claims", []) + ([meta["claim"]] if "claim" in meta else [])
+            out += [c for c in ids if isinstance(c, str)]
     return out
 
 
@@ -800,7 +801,9 @@ def page_notebook(nb: dict, fast_note=True) -> tuple:
     """The copy of an executed notebook that becomes a page.
 
     Progress bars and tqdm's ipywidgets notice are removed from stderr outputs (they
-    are console feedback; in HTML they are debris); a chapter executed with
+    are console feedback; in HTML they are debris); the claim anchors a cell left
+    (one output per recorded claim) become one output holding them all; a chapter
+    executed with
     ``fast = True`` gets a note under its title. The executed notebook itself is left
     untouched in ``build/executed``.
 
@@ -817,8 +820,18 @@ def page_notebook(nb: dict, fast_note=True) -> tuple:
     for i, cell in enumerate(nb.get("cells", [])):
         if cell.get("cell_type") != "code":
             continue
-        outputs = []
+        outputs, anchors = [], None
         for out in cell.get("outputs", []):
+            claim = (out.get("metadata") or {}).get("pvdse", {}).get("claim")
+            if claim:
+                html_text = "".join(out.get("data", {}).get("text/html", ""))
+                if anchors is None:
+                    anchors = {"output_type": "display_data",
+                               "metadata": {"pvdse": {"claims": []}}, "data": {"text/html": ""}}
+                    outputs.append(anchors)
+                anchors["data"]["text/html"] += html_text
+                anchors["metadata"]["pvdse"]["claims"].append(claim)
+                continue
             if out.get("output_type") == "stream" and out.get("name") == "stderr":
                 text = _clean_stderr("".join(out.get("text", "")))
                 if not text.strip():

@@ -323,6 +323,15 @@ def test_page_notebook_removes_progress_debris_and_notes_quick_builds():
                         _stream("\rmicrogrid: 30001step [00:00, 80303.64step/s]\n"),
                         _stream("UserWarning: the fit did not converge [seed 3]\n"),
                         _stream("result 3/4 [ok]\n", name="stdout")]}]}
+    anchor = lambda cid: {"output_type": "display_data", "metadata": {"pvdse": {"claim": cid}},
+                          "data": {"text/html": f'<span id="claim-{cid}"></span>'}}  # noqa: E731
+    nb["cells"].append({"cell_type": "code", "metadata": {}, "source": "", "outputs": [
+        anchor("a.b"), _stream("x\n", name="stdout"), anchor("a.c")]})
+    page, left = B.page_notebook(nb)
+    merged = page["cells"][3]["outputs"]
+    assert len(merged) == 2 and merged[0]["metadata"]["pvdse"]["claims"] == ["a.b", "a.c"]
+    assert merged[0]["data"]["text/html"] == '<span id="claim-a.b"></span><span id="claim-a.c"></span>'
+    nb["cells"].pop()
     page, left = B.page_notebook(nb)
     outs = page["cells"][2]["outputs"]
     assert [o["text"] for o in outs] == ["UserWarning: the fit did not converge [seed 3]\n",
