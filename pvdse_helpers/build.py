@@ -716,6 +716,24 @@ def chapter_records(paths: Paths, name: str) -> list:
     return [{**r, "_file": path.name} for r in json.loads(path.read_text(encoding="utf-8"))]
 
 
+def unrecorded_claims(paths: Paths, names) -> list:
+    """Warnings for chapters among ``names`` whose promoted records hold none of the
+    claims the ledger assigns to them (a chapter that stopped recording)."""
+    from . import claims
+
+    owned = {}
+    for c in claims.load_ledger(paths.ledger):
+        owned.setdefault(c["notebook"], set()).add(c["id"])
+    out = []
+    for name in names:
+        mine = owned.get(name, set())
+        got = {r.get("id") for r in chapter_records(paths, name)}
+        if mine and not mine & got:
+            out.append(f"{name} recorded none of its {len(mine)} claims of the ledger "
+                       f"({_cache_files(name, paths)[1]}): they show as not reproduced")
+    return out
+
+
 def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, cached=None):
     """Write the reproduction page: ``book/reproduction.md`` with the report in place of
     its marker (or a default heading).
@@ -1141,6 +1159,9 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
             executed_names.add(p.name)
             continue
         print("WARNING: " + warnings[-1], file=sys.stderr)
+    for w in unrecorded_claims(paths, sorted(executed_names)):
+        warnings.append(w)
+        print("WARNING: " + w, file=sys.stderr)
     staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=paths.build))
     tmp = Path(tempfile.mkdtemp(prefix=".html-", dir=paths.build))
     try:

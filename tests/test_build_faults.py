@@ -252,3 +252,30 @@ def test_a_signal_stops_the_build_cleanly(tiny_book, tmp_path, signum, code):
     assert not (P.executed / "02_identification.ipynb").exists()
     with guard.build_lock(P.build):            # the lock went with the process
         pass
+
+
+def test_a_chapter_that_records_nothing_is_a_warning(tiny_book):
+    from pvdse_helpers.claims import load_ledger
+
+    P = tiny_book
+    nb = P.executed / "01_models.ipynb"
+    P.executed.mkdir(parents=True)
+    write_tiny_notebook(nb)
+    prov = B.chapter_provenance(nb, {"fast": False}, "0" * 64)
+    rec = B.write_records([], prov, P.executed / "01_models.claims.json")
+    import hashlib
+
+    digest = lambda f: hashlib.sha256(f.read_bytes()).hexdigest()      # noqa: E731
+    (P.executed / "01_models.hash").write_text(json.dumps(
+        {"version": B.MANIFEST_VERSION, "key": "0" * 64, "notebook_sha256": digest(nb),
+         "claims_sha256": digest(rec), "provenance": prov}))
+    n = sum(c["notebook"] == "01_models" for c in load_ledger(P.ledger))
+    assert B.unrecorded_claims(P, ["01_models"]) == [
+        f"01_models recorded none of its {n} claims of the ledger ({rec}): they show as "
+        "not reproduced"]
+    B.write_records([{"id": "model.b_columns", "value": True, "status": "reproduced",
+                      "note": ""}], prov, rec)
+    (P.executed / "01_models.hash").write_text(json.dumps(
+        {"version": B.MANIFEST_VERSION, "key": "0" * 64, "notebook_sha256": digest(nb),
+         "claims_sha256": digest(rec), "provenance": prov}))
+    assert B.unrecorded_claims(P, ["01_models"]) == []
