@@ -326,7 +326,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     log : path, optional
         File receiving papermill's output; default: shown on this terminal.
     progress : bool
-        Show papermill's own progress bar.
+        Show papermill's own progress bar (with ``log``: on this terminal, the rest of
+        the output in the log only).
 
     Returns
     -------
@@ -355,14 +356,19 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
            "--cwd", str(Path(cwd) if cwd else notebook.parent), "-k", kernel,
            "--execution-timeout", str(int(timeout)),
            "--progress-bar" if progress else "--no-progress-bar", "--log-level", "WARNING"]
-    sink = open(log, "w") if log else None
+    sink = open(log, "wb") if log else None
+    tee = bool(sink) and progress
     t0 = time.perf_counter()
     timed_out = False
-    proc = None
+    proc, pump = None, None
     try:
         proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file),
-                                     stdout=sink, stderr=subprocess.STDOUT if sink else None,
+                                     stdout=subprocess.PIPE if tee else sink,
+                                     stderr=subprocess.STDOUT if sink else None,
                                      start_new_session=True)
+        if tee:
+            pump = threading.Thread(target=_tee_progress, args=(proc.stdout, sink), daemon=True)
+            pump.start()
         try:
             proc.wait(timeout=timeout + 30)
         except subprocess.TimeoutExpired:
@@ -374,6 +380,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     finally:
         if proc is not None:
             guard.PROCESSES.done(proc)
+        if pump is not None:
+            pump.join(timeout=10)
         if sink:
             sink.close()
         os.unlink(params_file)
@@ -486,6 +494,34 @@ def _promote(page: Page, paths: Paths, res: RunResult, key: str, scratch: Path):
     os.replace(tmp, man_path)
     (paths.failed / f"{page.name}.ipynb").unlink(missing_ok=True)
     res.output, res.claims_dir, res.provenance = nb_path, rec_path, prov
+
+
+# papermill's bar: "Executing:  40%|####      | 2/5 [00:03<00:04,  1.50s/cell]"
+_PAPERMILL_BAR = re.compile(r"Executing:\s+\d+%\|[^|]*\|\s*\d+/\d+\s*\[[^\]]*\]")
+
+
+def _tee_progress(stream, sink, terminal=None):
+    """Copy papermill's output to ``sink`` and only its progress-bar frames to the
+    terminal, so that a failure's traceback stays in the log (a pipe reader of our
+    own: papermill writes its bar and its errors to the same stream)."""
+    terminal = terminal or sys.stderr
+    frame = b""
+    shown = False
+    for chunk in iter(lambda: stream.read1(4096), b""):
+        sink.write(chunk)
+        for byte_part in re.split(rb"([\r\n])", chunk):
+            if byte_part in (b"\r", b"\n"):
+                bar = _PAPERMILL_BAR.match(frame.decode("utf-8", errors="replace"))
+                if bar:
+                    terminal.write("\r" + bar.group(0))
+                    terminal.flush()
+                    shown = True
+                frame = b""
+            else:
+                frame += byte_part
+    if shown:
+        terminal.write("\n")
+        terminal.flush()
 
 
 def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, note="") -> RunResult:
