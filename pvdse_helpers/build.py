@@ -37,16 +37,19 @@ import json
 import os
 import re
 import shutil
-import threading
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import guard
+from .cache import (MANIFEST_VERSION, RecordsError, cache_files, cache_problem,
+                    cached_manifest, chapter_provenance, chapter_records, gather_records,
+                    stamp_records, write_manifest, write_records)
 from .codehash import file_digest
 from .validation import check
 
@@ -410,88 +413,18 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
 
 
 _PROMOTE = threading.Lock()      # promotions and the stop flag are checked together
-MANIFEST_VERSION = 1
-
-
-def _cache_files(name, paths: Paths) -> tuple:
-    """(executed notebook, its claim records, its manifest) of chapter ``name``."""
-    return (paths.executed / f"{name}.ipynb", paths.executed / f"{name}.claims.json",
-            paths.executed / f"{name}.hash")
-
-
-def _sha256(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def gather_records(claims_dir: Path) -> list:
-    """Every record the run saved (all ``*.json`` of its claims folder).
-
-    Raises
-    ------
-    BuildError
-        Naming a file that is not a JSON list of records.
-    """
-    out = []
-    for f in sorted(Path(claims_dir).glob("*.json")):
-        out += gather_records_file(f)
-    return out
-
-
-def stamp_records(claims_dir, prov: dict) -> list:
-    """Add ``provenance`` to every record of every ``*.json`` file of ``claims_dir``
-    (a ``run``'s records); returns the files."""
-    files = sorted(Path(claims_dir).glob("*.json"))
-    for f in files:
-        write_records(gather_records_file(f), prov, f)
-    return files
-
-
-def gather_records_file(f: Path) -> list:
-    """The records of one claims file (see :func:`gather_records`)."""
-    try:
-        data = json.loads(Path(f).read_text(encoding="utf-8"))
-    except ValueError as err:
-        raise BuildError(f"{f}: the run's claim records are not valid JSON ({err})") from None
-    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
-        raise BuildError(f"{f}: the run's claim records must be a JSON list of records")
-    return data
-
-
-def write_records(records, prov: dict, dest: Path) -> Path:
-    """Write ``records``, each carrying ``provenance``, to ``dest`` (atomically)."""
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(dest.name + ".tmp")
-    tmp.write_text(json.dumps([{**r, "provenance": prov} for r in records], indent=1,
-                              allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, dest)
-    return dest
-
-
-def chapter_provenance(notebook, parameters, key, seconds=None) -> dict:
-    """The provenance of one execution of ``notebook`` (:mod:`pvdse_helpers.provenance`)."""
-    from .chapter_params import chapter_parameters
-    from .provenance import provenance
-
-    defaults = {n: d["default"] for n, d in chapter_parameters(notebook).items()}
-    return provenance(Path(notebook).stem, parameters, defaults, key, seconds)
-
-
 def _promote(page: Page, paths: Paths, res: RunResult, key: str, scratch: Path):
     """Move a successful run into the cache: the manifest last, so that an interrupted
     promotion leaves no entry that looks valid."""
     records = gather_records(scratch / "claims")
     prov = chapter_provenance(page.source, res.parameters, key, res.seconds)
-    nb_path, rec_path, man_path = _cache_files(page.name, paths)
+    nb_path, rec_path, man_path = cache_files(page.name, paths)
     paths.executed.mkdir(parents=True, exist_ok=True)
     man_path.unlink(missing_ok=True)
     staged_records = write_records(records, prov, scratch / "records.json")
     os.replace(res.output, nb_path)
     os.replace(staged_records, rec_path)
-    manifest = {"version": MANIFEST_VERSION, "key": key, "notebook_sha256": _sha256(nb_path),
-                "claims_sha256": _sha256(rec_path), "provenance": prov}
-    tmp = man_path.with_name(man_path.name + ".tmp")
-    tmp.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, man_path)
+    write_manifest(page.name, paths, key, prov)
     (paths.failed / f"{page.name}.ipynb").unlink(missing_ok=True)
     res.output, res.claims_dir, res.provenance = nb_path, rec_path, prov
 
@@ -547,7 +480,7 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
             if res.ok:
                 try:
                     _promote(page, paths, res, key, scratch)
-                except BuildError as err:
+                except RecordsError as err:
                     res.ok, res.error = False, str(err)
             if not res.ok and res.output is not None and Path(res.output).exists() \
                     and Path(res.output).parent == scratch:
@@ -560,39 +493,11 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def cache_problem(name: str, paths: Paths):
-    """What is wrong with chapter ``name``'s cache entry (None when it is sound).
-
-    Sound means: the manifest ``<nb>.hash`` reads, and the executed notebook and its
-    claim records ``<nb>.claims.json`` exist, parse and match the manifest's digests.
-    """
-    nb_path, rec_path, man_path = _cache_files(name, paths)
-    try:
-        manifest = json.loads(man_path.read_text(encoding="utf-8"))
-        if not isinstance(manifest, dict) or manifest.get("version") != MANIFEST_VERSION:
-            raise ValueError
-    except FileNotFoundError:
-        return f"its manifest {man_path} is missing"
-    except (ValueError, OSError):
-        return f"its manifest {man_path} is damaged or from an older build"
-    for path, digest, what in ((nb_path, "notebook_sha256", "executed notebook"),
-                               (rec_path, "claims_sha256", "claim records")):
-        if not path.exists():
-            return f"its {what} {path} is missing"
-        try:
-            json.loads(path.read_text(encoding="utf-8"))
-        except (ValueError, OSError):
-            return f"its {what} {path} is damaged (not valid JSON)"
-        if _sha256(path) != manifest.get(digest):
-            return f"its {what} {path} was changed after the build wrote it"
-    return None
-
-
 def cache_state(page: Page, paths: Paths, parameters) -> tuple:
     """``(hit, problem)``: ``hit`` when the cache entry is sound and its key matches the
     current inputs; ``problem`` names the damaged or missing file (None when the entry
     is sound or was never written)."""
-    files = _cache_files(page.name, paths)
+    files = cache_files(page.name, paths)
     if not any(f.exists() for f in files):
         return False, None
     problem = cache_problem(page.name, paths)
@@ -605,13 +510,6 @@ def cache_state(page: Page, paths: Paths, parameters) -> tuple:
 def is_cached(page: Page, paths: Paths, parameters) -> bool:
     """True when the cache entry of ``page`` is sound and matches the current inputs."""
     return cache_state(page, paths, parameters)[0]
-
-
-def cached_manifest(name: str, paths: Paths) -> dict:
-    """The manifest of a sound cache entry ({} when there is none or it is damaged)."""
-    if cache_problem(name, paths):
-        return {}
-    return json.loads(_cache_files(name, paths)[2].read_text(encoding="utf-8"))
 
 
 def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEFAULT_TIMEOUT,
@@ -662,7 +560,7 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
             man = cached_manifest(page.name, paths)
             results[page.name] = RunResult(
                 page.name, True, paths.executed / f"{page.name}.ipynb", cached=True,
-                parameters=params, claims_dir=_cache_files(page.name, paths)[1],
+                parameters=params, claims_dir=cache_files(page.name, paths)[1],
                 provenance=man.get("provenance", {}))
         else:
             todo.append((page, params, note))
@@ -743,15 +641,6 @@ def claim_anchors(path) -> list:
     return out
 
 
-def chapter_records(paths: Paths, name: str) -> list:
-    """The promoted claim records of chapter ``name`` (``build/executed/<nb>.claims.json``);
-    [] when its cache entry is not sound."""
-    if cache_problem(name, paths):
-        return []
-    path = _cache_files(name, paths)[1]
-    return [{**r, "_file": path.name} for r in json.loads(path.read_text(encoding="utf-8"))]
-
-
 def unrecorded_claims(paths: Paths, names) -> list:
     """Warnings for chapters among ``names`` whose promoted records hold none of the
     claims the ledger assigns to them (a chapter that stopped recording)."""
@@ -766,7 +655,7 @@ def unrecorded_claims(paths: Paths, names) -> list:
         got = {r.get("id") for r in chapter_records(paths, name)}
         if mine and not mine & got:
             out.append(f"{name} recorded none of its {len(mine)} claims of the ledger "
-                       f"({_cache_files(name, paths)[1]}): they show as not reproduced")
+                       f"({cache_files(name, paths)[1]}): they show as not reproduced")
     return out
 
 
@@ -1187,7 +1076,7 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
     for p in pages:
         if not p.is_notebook:
             continue
-        if not any(f.exists() for f in _cache_files(p.name, paths)):
+        if not any(f.exists() for f in cache_files(p.name, paths)):
             warnings.append(f"{p.name} has no executed copy yet: left out of this HTML build")
         elif (problem := cache_problem(p.name, paths)):
             warnings.append(f"{p.name} left out of this HTML build: {problem}")
@@ -1232,5 +1121,7 @@ __all__ = ["build", "execute", "run_notebook", "resolve_toc", "toc_files", "inpu
            "claim_anchors", "chapter_provenance", "write_records", "gather_records", "stamp_records", "verify_html",
            "notebook_errors", "failure_message", "error_output", "stage", "write_report_page",
            "page_notebook", "refresh_markdown", "add_provenance_footer", "notebook_title",
-           "build_mode_note", "ensure_kernel", "Paths", "Page", "RunResult", "BuildResult",
-           "BuildError", "DEFAULT_TIMEOUT"]
+           "build_mode_note", "unrecorded_claims", "ensure_kernel", "Paths", "Page",
+           "RunResult", "BuildResult", "BuildError", "DEFAULT_TIMEOUT",
+           # re-exported from pvdse_helpers.cache
+           "MANIFEST_VERSION", "RecordsError", "cache_files", "write_manifest"]

@@ -102,8 +102,6 @@ def _checked_in(stmt) -> set:
 def used_before_checked(nb) -> list:
     """``(parameter, first line that reads it)`` for each parameter of the ``parameters``
     cell read by a statement that is not its check (statements in execution order)."""
-    from pvdse_helpers.chapter_params import chapter_parameters
-
     code = [c for c in nb.cells if c.cell_type == "code"]
     names = set(chapter_parameters_from_cell(code[0].source))
     checked, found = set(), []
