@@ -257,6 +257,10 @@ def _cmd_sweep(a) -> int:
     except (ParameterError, ValueError) as err:
         print(f"sweep: {err}", file=sys.stderr)
         return 2
+    for r in res.runs:              # each run's records carry their provenance, as run's do
+        if r.ok and r.claims_dir is not None:
+            _build.stamp_records(r.claims_dir, _build.chapter_provenance(
+                nb, r.parameters, _build.input_hash(nb, r.parameters), r.seconds))
     table = res.table
     if a.csv:
         table.to_csv(a.csv, index=False)

@@ -279,3 +279,13 @@ def test_a_chapter_that_records_nothing_is_a_warning(tiny_book):
         {"version": B.MANIFEST_VERSION, "key": "0" * 64, "notebook_sha256": digest(nb),
          "claims_sha256": digest(rec), "provenance": prov}))
     assert B.unrecorded_claims(P, ["01_models"]) == []
+
+
+def test_sweep_records_carry_their_provenance(tiny_book, tmp_path):
+    out = tmp_path / "sweep"
+    rc = main(["sweep", str(tiny_book.notebooks / "01_models.ipynb"), "-p", "fail", "false",
+               "--fast", "--jobs", "1", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    (records,) = [json.loads(f.read_text()) for f in out.glob("run-*/claims/*.json")]
+    prov = records[0]["provenance"]
+    assert prov["parameters"] == {"fast": True, "fail": False} and prov["changed"] == ["fast"]
