@@ -685,7 +685,8 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, c
         provs[p.stem] = cached_manifest(p.stem, paths).get("provenance", {})
         for cid in claim_anchors(p):
             anchors.setdefault(cid, f"{p.stem}.html#{claims.anchor_id(cid)}")
-        notes[p.stem] = provenance_markdown(provs[p.stem], cached=(cached or {}).get(p.stem))
+        notes[p.stem] = "Provenance:\n\n" + provenance_markdown(
+            provs[p.stem], cached=(cached or {}).get(p.stem), table=False)
     table = claims.report(ledger, records)
     titles = {p.stem: notebook_title(p) for p in executed}
     body = build_mode_note(provs) + "\n\n" + claims.render_markdown(

@@ -95,8 +95,9 @@ def _code(v) -> str:
     return "`" + repr(v).replace("`", "'").replace("|", "\\|") + "`"
 
 
-def render_markdown(prov: dict, *, cached=None, seconds=None) -> str:
-    """The provenance as a MyST table.
+def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str:
+    """The provenance as a MyST table (``table=False``: a bulleted list, for pages whose
+    tables are the claims alone).
 
     ``cached`` True/False says whether this build took the execution from its cache or
     ran it; ``seconds`` is the run time to show (default: the one recorded).
@@ -128,6 +129,8 @@ def render_markdown(prov: dict, *, cached=None, seconds=None) -> str:
             ("input hash", f"`{(prov.get('input_hash') or '')[:16]}`"),
             ("date", str(prov.get("date"))),
             ("versions", vers)]
+    if not table:
+        return "\n".join(f"- {k}: {v}" for k, v in rows) + "\n"
     lines = ["| provenance | |", "| --- | --- |"]
     lines += [f"| {k} | {v.replace(chr(10), ' ')} |" for k, v in rows]
     return "\n".join(lines) + "\n"

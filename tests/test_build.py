@@ -109,6 +109,8 @@ def test_provenance_names_what_changed():
     assert "executed by this build (run time 1.0 s)" in V.render_markdown(prov, cached=False,
                                                                            seconds=1.0)
     assert "the paper's settings" in V.render_markdown({**prov, "changed": []})
+    listed = V.render_markdown(prov, table=False)
+    assert "|" not in listed and "- settings: changed from the defaults" in listed
 
 
 def test_failure_message_names_cell_and_error():
