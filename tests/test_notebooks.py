@@ -88,3 +88,19 @@ def test_knobs_read_from_the_configuration(path):
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
 def test_notebook_listed_in_toc(path):
     assert path.stem in toc_files(ROOT / "book"), f"{path.stem} is not in book/_toc.yml"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
+def test_command_line_sees_the_parameters_cell(path):
+    """The names and defaults the command line accepts are the parameters cell's."""
+    from pvdse_helpers.chapter_params import chapter_parameters
+
+    nb = nbformat.read(str(path), as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    declared = chapter_parameters(path)
+    assert list(declared) == chapter(path.stem).names
+    tree = ast.parse(code[0].source)
+    for node in tree.body:
+        name = node.targets[0].id
+        assert declared[name]["default"] == ast.literal_eval(node.value), name
+        assert declared[name]["help"], f"{path.name}: {name} has no comment"

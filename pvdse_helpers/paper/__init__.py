@@ -17,13 +17,14 @@ from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUS
                      LedgerError, UnknownClaimError, compare, ledger_index, load_ledger,
                      to_plain, validate_ledger)
 from .noise import record_noise_claims
-from .recorder import ClaimRecord, Recorder, claims_dir, load_records
+from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import SYMBOLS, render_markdown, report, status_counts
 from .sparsity import record_sparsity_claims
 from .tables import (compare_with_paper, label_feature, ledger_layout, paper_entries,
                      paper_label, paper_layout, paper_noise_sweep, paper_summary)
 
 __all__ = [
+    "anchor_id",
     "Recorder", "ClaimRecord", "load_ledger", "validate_ledger", "ledger_index", "compare",
     "load_records", "report", "render_markdown", "status_counts", "claims_dir", "to_plain",
     "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS", "NOTEBOOKS",

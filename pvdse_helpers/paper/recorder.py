@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, compare,
@@ -16,11 +17,33 @@ from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, co
 
 
 def claims_dir(directory=None) -> Path:
-    """Where records go: ``directory``, else ``$PVDSE_CLAIMS_DIR``, else ``build/claims``."""
+    """Where records go: ``directory``, else ``$PVDSE_CLAIMS_DIR``, else ``build/runs/claims``
+    (outside what the build publishes: only the build's own records reach the book)."""
     if directory is not None:
         return Path(directory)
     env = os.environ.get("PVDSE_CLAIMS_DIR")
-    return Path(env) if env else REPO_ROOT / "build" / "claims"
+    return Path(env) if env else REPO_ROOT / "build" / "runs" / "claims"
+
+
+def anchor_id(claim_id: str) -> str:
+    """The HTML id of the place in a chapter page that records ``claim_id``."""
+    return "claim-" + re.sub(r"[^A-Za-z0-9_.-]", "-", claim_id)
+
+
+def _show_anchor(claim_id: str):
+    """In a Jupyter kernel, an invisible HTML anchor in the recording cell's output, so
+    that the reproduction report can link to the cell that computed the value."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is None or not hasattr(shell, "kernel"):
+        return
+    from IPython.display import display
+
+    display({"text/html": f'<span id="{anchor_id(claim_id)}" class="pvdse-claim"></span>'},
+            raw=True, metadata={"pvdse": {"claim": claim_id}})
 
 
 class ClaimRecord(dict):
@@ -107,6 +130,8 @@ class Recorder:
         rec = ClaimRecord(id=id, value=plain, status=status, note=note,
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
                           where=claim["where"], notebook=self.notebook)
+        if id not in self._records:
+            _show_anchor(id)
         self._records[id] = rec
         return rec
 
@@ -127,7 +152,7 @@ class Recorder:
     def save(self, directory=None) -> Path:
         """Write the records to ``<directory>/<notebook>.json`` and return the path.
 
-        ``directory`` defaults to ``$PVDSE_CLAIMS_DIR``, else ``<repo>/build/claims``.
+        ``directory`` defaults to ``$PVDSE_CLAIMS_DIR``, else ``<repo>/build/runs/claims``.
         """
         out = claims_dir(directory)
         out.mkdir(parents=True, exist_ok=True)

@@ -100,7 +100,7 @@ def _chapter_ref(notebook, chapters, linked, label=None) -> str:
     return title
 
 
-def render_markdown(table, chapters=None, linked=None) -> str:
+def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None) -> str:
     """The report as MyST markdown: counts per status and per chapter, then one table
     per chapter with one row per claim.
 
@@ -114,6 +114,10 @@ def render_markdown(table, chapters=None, linked=None) -> str:
     linked : collection of str, optional
         Notebooks that are pages of this book: their names become links. Default: none
         (a link to a page the build left out would be a broken reference).
+    anchors : dict, optional
+        ``{claim id: href}``: the claim's id links there (the cell that computed it).
+    notes : dict, optional
+        ``{notebook: markdown}`` shown under the chapter's heading (its provenance).
 
     Returns
     -------
@@ -139,8 +143,10 @@ def render_markdown(table, chapters=None, linked=None) -> str:
         lines += ["", f"## {_cell(chapters.get(nb, nb))}", "",
                   f"{len(sub)} claims, computed in "
                   f"{_chapter_ref(nb, chapters, linked, label='this chapter')} "
-                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", "",
-                  "| claim | where | paper value | this book's value | status | note |",
+                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", ""]
+        if (notes or {}).get(nb):
+            lines += [notes[nb].rstrip("\n"), ""]
+        lines += ["| claim | where | paper value | this book's value | status | note |",
                   "| --- | --- | --- | --- | --- | --- |"]
         for _, r in sub.iterrows():
             unit = f" {r['unit']}" if r["unit"] else ""
@@ -149,7 +155,9 @@ def render_markdown(table, chapters=None, linked=None) -> str:
                 paper += " → 0 (removed)"
             mine = r["this book's value"]
             book = f"{mine}{unit}" if mine else "—"
-            claim = f"`{r['id']}`<br>{_plain(r['statement'])}"
+            href = (anchors or {}).get(r["id"])
+            ident = (f'<a href="{href}"><code>{r["id"]}</code></a>' if href else f"`{r['id']}`")
+            claim = f"{ident}<br>{_plain(r['statement'])}"
             lines.append("| " + " | ".join((claim, _plain(r["where"]), _plain(paper),
                                             _plain(book), _status_cell(r["status"]),
                                             _plain(r["note"]))) + " |")
