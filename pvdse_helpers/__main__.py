@@ -4,6 +4,7 @@ build
     Execute every chapter (papermill, cached) and build the HTML book.
 run NB -p NAME VALUE ...
     Rerun one chapter with new parameters into an output folder and print where.
+    ``run NB --help`` lists the chapter's parameters: type, unit, range, default.
 sweep NB -p NAME V1 V2 ... [-p OTHER ...]
     Run a chapter for every combination of values and gather the recorded claims.
 
@@ -281,10 +282,41 @@ def _cmd_sweep(a) -> int:
     return 1 if res.failed else 0
 
 
+def chapter_help(command, argv) -> str | None:
+    """``run NB --help`` / ``sweep NB --help``: the command's options and the chapter's
+    parameters from its schema (type, unit, allowed range, default, the paper's value)."""
+    from .config import CHAPTERS
+
+    if command not in ("run", "sweep") or not {"-h", "--help"} & set(argv):
+        return None
+    words = [w for w in argv[argv.index(command) + 1:] if not w.startswith("-")]
+    if not words:
+        return None
+    nb = resolve_notebook(words[0])
+    sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
+    text = sub.choices[command].format_help()
+    schema = CHAPTERS.get(nb.stem)
+    if schema is None:
+        from .chapter_params import chapter_parameters
+
+        table = "\n".join(f"  {n} = {d['default']!r}  {d['help']}" for n, d in chapter_parameters(nb).items())
+    else:
+        table = "\n".join("  " + line for line in schema.help_text().splitlines())
+    return f"{text}\nparameters of {nb.stem} (-p NAME VALUE):\n{table}\n"
+
+
 def main(argv=None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     command = next((w for w in argv if not w.startswith("-")), None)
+    try:
+        text = chapter_help(command, argv)
+    except ParameterError as err:
+        print(f"{command}: {err}", file=sys.stderr)
+        return 2
+    if text is not None:
+        print(text)
+        return 0
     try:
         rest, groups = split_parameters(argv, command)
     except ParameterError as err:

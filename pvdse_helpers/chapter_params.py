@@ -3,8 +3,8 @@
 ``run``, ``sweep`` and ``-f`` files accept only the names of the chapter's cell tagged
 ``parameters`` (read by papermill's own :func:`papermill.inspect_notebook`); values are
 read as YAML 1.2 scalars (``1e-4`` a float, ``010`` the integer 10, ``-1e-4`` a value);
-a parameter file with YAML tags is refused; a combination whose arrays would not fit in
-memory is refused before any kernel starts.
+a parameter file with YAML tags is refused; a book chapter's values are then validated
+by its schema (:mod:`pvdse_helpers.config`) before any kernel starts.
 
 :func:`chapter_parameters` is the one place that says what a chapter accepts; a typed
 schema (units, ranges) can extend the dictionaries it returns.
@@ -158,71 +158,22 @@ def check_names(notebook, names, *, where="-p"):
     return declared
 
 
-# Bytes held per simulated step (horizon t_end, step dt) by a chapter's largest arrays.
-# One simulate() run keeps 233 B/step and peaks at 450 B/step (measured with tracemalloc
-# for the two-stage plant, t_end 0.5-1 s, dt 1e-4 s). 01_models keeps six step-response
-# runs (6 x 233), one run's peak on top (450) and their drawn lines (6 runs x 8 states x
-# t and x, 8 B each: 768). 04_ukf: a truth run (233) plus the filter's estimates and
-# covariances (8 + 64 floats) and measurements (3 floats), twice (two main runs); an
-# estimate from the array shapes, not a measurement.
-BYTES_PER_STEP = {"01_models": 6 * 233 + 450 + 768, "04_ukf": 2 * (233 + (8 + 64 + 3) * 8)}
-MEMORY_FRACTION = 0.5
-
-
-def memory_estimate(chapter: str, params: dict, defaults: dict):
-    """Bytes the chapter's per-step arrays need for ``dt`` and ``t_end`` (None when the
-    chapter has no such pair or a value is not a positive number)."""
-    if chapter not in BYTES_PER_STEP:
-        return None
-    dt = params.get("dt", defaults.get("dt"))
-    t_end = params.get("t_end", defaults.get("t_end"))
-    try:
-        dt, t_end = float(dt), float(t_end)
-    except (TypeError, ValueError):
-        return None
-    if not (dt > 0 and t_end > 0) or dt != dt or t_end != t_end:
-        return None
-    return (t_end / dt + 1) * BYTES_PER_STEP[chapter]
-
-
-def check_feasible(notebook, params: dict, available=None, declared=None):
-    """Refuse a combination whose arrays would need more than half the available memory.
-
-    Raises
-    ------
-    ParameterError
-        With the estimate and the memory available.
-    """
-    chapter = Path(notebook).stem
-    declared = chapter_parameters(notebook) if declared is None else declared
-    defaults = {n: d["default"] for n, d in declared.items()}
-    need = memory_estimate(chapter, params, defaults)
-    if need is None:
-        return None
-    if available is None:
-        import psutil
-
-        available = psutil.virtual_memory().available
-    if need > MEMORY_FRACTION * available:
-        dt = params.get("dt", defaults.get("dt"))
-        t_end = params.get("t_end", defaults.get("t_end"))
-        raise ParameterError(
-            f"parameters 'dt' = {dt!r} and 't_end' = {t_end!r} of {chapter} need about "
-            f"{need / 2**30:.1f} GiB ({float(t_end) / float(dt):.3g} steps), more than "
-            f"{MEMORY_FRACTION:.0%} of the {available / 2**30:.1f} GiB available; "
-            "raise dt or shorten t_end")
-    return need
-
-
 def check_parameters(notebook, params: dict, *, where="-p") -> dict:
-    """Every check the command line makes before execution: names, then feasibility.
+    """Every check the command line makes before execution: the names, then, for a book
+    chapter, its schema's own validation of the values (ranges, the rules between
+    parameters, the memory its records need: :mod:`pvdse_helpers.config`), the one the
+    chapter runs again in its configuration cell.
 
     Returns the chapter's declared parameters (:func:`chapter_parameters`).
     """
+    from .config import CHAPTERS
+
     declared = check_names(notebook, list(params), where=where)
-    check_feasible(notebook, params, declared=declared)
+    schema = CHAPTERS.get(Path(notebook).stem)
+    if schema is not None:
+        schema.configure(params)
     return declared
 
 
 __all__ = ["parse_value", "read_params_file", "chapter_parameters", "check_names",
-           "check_feasible", "check_parameters", "memory_estimate"]
+           "check_parameters"]

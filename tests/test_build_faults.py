@@ -142,13 +142,13 @@ def test_values_are_read_as_yaml_1_2():
 
 
 def test_infeasible_memory_is_refused_with_the_estimate(capsys, tmp_path):
-    from pvdse_helpers.chapter_params import check_feasible
+    from pvdse_helpers.config.catalogue import check_record_memory
     from pvdse_helpers.validation import ParameterError
 
-    nb = ROOT / "notebooks" / "04_ukf.ipynb"
-    assert check_feasible(nb, {}, available=16 * 2**30) < 2**30        # the defaults fit
-    with pytest.raises(ParameterError, match=r"'dt' = 1e-06 and 't_end' = 20 .* GiB"):
-        check_feasible(nb, {"dt": 1e-6, "t_end": 20}, available=16 * 2**30)
+    defaults = {"dt": 1e-4, "t_end": 5.0}
+    assert check_record_memory(defaults, "04_ukf", available=16 * 2**30) < 2**30   # the defaults fit
+    with pytest.raises(ParameterError, match=r"'t_end' = 20 s and 'dt' = 1e-06 s of 04_ukf need about .* GiB"):
+        check_record_memory({"dt": 1e-6, "t_end": 20}, "04_ukf", available=16 * 2**30)
     rc = main(["run", "04_ukf", "-p", "dt", "0.000001", "-p", "t_end", "100",
                "--out", str(tmp_path / "o")])
     assert rc == 2 and "GiB" in capsys.readouterr().err and not (tmp_path / "o").exists()

@@ -83,9 +83,13 @@ def test_unknown_and_cross_parameter_errors_name_the_parameters():
 
 
 def test_infeasible_memory_is_refused_with_its_estimate():
-    with pytest.raises(ParameterError, match=r"'t_end' = 20 s and 'dt' = 1e-06 s give 2e\+07 samples, about"):
-        configure("04_ukf", dt=1e-6, t_end=20.0)
-    configure("04_ukf", dt=1e-5, t_end=5.0)          # 5e5 samples fit
+    with pytest.raises(ParameterError, match=r"'t_end' = 100 s and 'dt' = 1e-06 s of 04_ukf need about .* GiB"):
+        configure("04_ukf", dt=1e-6, t_end=100.0)
+    configure("04_ukf", dt=1e-5, t_end=5.0)          # 5e5 steps fit
+    need = C.memory_need("04_ukf", 20.0, 1e-6)
+    with pytest.raises(ParameterError, match="more than 50% of the 1.0 GiB available"):
+        C.check_record_memory({"dt": 1e-6, "t_end": 20.0}, "04_ukf", available=2 ** 30)
+    assert need > 2 ** 30 / 2
 
 
 def test_one_quantity_one_name():
@@ -122,3 +126,26 @@ def test_help_text_lists_units_ranges_defaults():
     assert "V^2" in line and "(0, 100]" in line and "0.01" in line
     with pytest.raises(KeyError, match="no chapter"):
         chapter("09_nothing")
+
+
+def test_run_help_lists_the_schema(capsys):
+    from pvdse_helpers.__main__ import main
+
+    assert main(["run", "04_ukf", "--help"]) == 0
+    out = capsys.readouterr().out
+    for knob in chapter("04_ukf").knobs:
+        line = next(ln for ln in out.splitlines() if ln.strip().startswith(knob.name + " "))
+        assert knob.range_text() in line and (knob.unit or "-") in line
+
+
+def test_command_line_refuses_a_value_before_any_kernel_starts(capsys, tmp_path):
+    from pvdse_helpers.__main__ import main
+
+    out = tmp_path / "o"
+    assert main(["run", "06_noise_sweep", "-p", "n_seeds", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "'n_seeds' must be in [1, 1000], got 0" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+    assert main(["run", "04_ukf", "-p", "variant", "paper", "-p", "engine", "filterpy",
+                 "--out", str(out)]) == 2
+    assert "runs on engine 'numba' only" in capsys.readouterr().err

@@ -71,24 +71,44 @@ PMU_PERIOD = Knob("pmu_period", "float", 0.01, unit="s", low=1e-6, high=1, paper
 T_ESTIMATE = Knob("t_estimate", "float", 2.0, unit="s", low=0.001, high=100,
                   meaning="length of each estimation record")
 
-# Memory of a record, estimated from what a run keeps per sample for one unit of n = 8
-# states, m = 7 inputs and p = 3 outputs, as 8-byte floats: the truth, its derivative and
-# the estimate (3n), the estimate's covariance (n^2, for NEES), the inputs and the
-# controller states (2m), the measurements and innovations (2p): 108 floats, rounded up
-# to 1 kB for the copies numpy makes on the way.
-BYTES_PER_SAMPLE = 1024
-MAX_RECORD_BYTES = 4 * 2 ** 30
+# Memory of a chapter's records, per simulated step. One simulate() run keeps 233 B per
+# step and peaks at 450 B per step (measured with tracemalloc on the two-stage plant,
+# t_end 0.5-1 s, dt 1e-4 s). A filter run adds its estimates and covariances (8 + 64
+# floats) and measurements (3 floats): 600 B, from the array shapes. Chapter 01 keeps six
+# step-response runs, one run's peak and their drawn lines (6 runs x 8 states x t and x);
+# chapter 04 a truth run and a filter run, twice; chapter 07 one truth run and three
+# filter runs over the record; the microgrid seven units' truth and filters.
+RUN_BYTES, PEAK_BYTES, FILTER_BYTES = 233, 450, (8 + 64 + 3) * 8
+BYTES_PER_STEP = {"01_models": 6 * RUN_BYTES + PEAK_BYTES + 6 * 8 * 2 * 8,
+                  "04_ukf": 2 * (RUN_BYTES + FILTER_BYTES),
+                  "07_parameter_change": RUN_BYTES + PEAK_BYTES + 3 * FILTER_BYTES,
+                  "08_microgrid": 7 * (RUN_BYTES + FILTER_BYTES) + PEAK_BYTES}
+DEFAULT_BYTES_PER_STEP = RUN_BYTES + PEAK_BYTES + FILTER_BYTES
+#: a chapter may use this share of the memory available when it is configured
+MEMORY_FRACTION = 0.5
 
 
-def check_record_memory(values: dict, t_name: str = "t_end", dt_name: str = "dt", factor: int = 1):
-    """Refuse a horizon and step whose record would not fit, with the estimate."""
+def memory_need(chapter: str, t_end: float, dt: float) -> float:
+    """Bytes a chapter's records need over ``t_end`` at step ``dt``."""
+    return (t_end / dt + 1) * BYTES_PER_STEP.get(chapter, DEFAULT_BYTES_PER_STEP)
+
+
+def check_record_memory(values: dict, chapter: str, t_name: str = "t_end", dt_name: str = "dt",
+                        available: float | None = None):
+    """Refuse a horizon and step whose records would need more than
+    :data:`MEMORY_FRACTION` of the memory available, with the estimate."""
     from ..validation import ParameterError
 
     dt = values.get(dt_name, DT.default)     # chapters without a dt knob run at the paper's
-    n = values[t_name] / dt
-    need = n * BYTES_PER_SAMPLE * factor
-    if need > MAX_RECORD_BYTES:
+    need = memory_need(chapter, values[t_name], dt)
+    if available is None:
+        import psutil
+
+        available = psutil.virtual_memory().available
+    if need > MEMORY_FRACTION * available:
         raise ParameterError(
-            f"parameters {t_name!r} = {values[t_name]:g} s and {dt_name!r} = {dt:g} s "
-            f"give {n:.3g} samples, about {need / 2 ** 30:.1f} GiB of records "
-            f"(limit {MAX_RECORD_BYTES / 2 ** 30:.0f} GiB): shorten {t_name!r} or enlarge {dt_name!r}")
+            f"parameters {t_name!r} = {values[t_name]:g} s and {dt_name!r} = {dt:g} s of {chapter} "
+            f"need about {need / 2 ** 30:.1f} GiB ({values[t_name] / dt:.3g} steps), more than "
+            f"{MEMORY_FRACTION:.0%} of the {available / 2 ** 30:.1f} GiB available: "
+            f"shorten {t_name!r} or enlarge {dt_name!r}")
+    return need

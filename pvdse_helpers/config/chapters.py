@@ -15,8 +15,8 @@ def _less(a, b, what=""):
     return rule
 
 
-def _memory(t_name="t_end", factor=1):
-    return lambda v: C.check_record_memory(v, t_name=t_name, factor=factor)
+def _memory(chapter, t_name="t_end"):
+    return lambda v: C.check_record_memory(v, chapter, t_name=t_name)
 
 
 # ----------------------------------------------------------------------------- 01
@@ -43,7 +43,7 @@ MODELS = Chapter(
              meaning="grid resistance after the change"),
         with_default(C.IDENT_WINDOW, 0.5, optional=False, meaning="identification window shown at the end"),
     ),
-    rules=(_less("t_step", "t_end"), _memory()),
+    rules=(_less("t_step", "t_end"), _memory("01_models")),
     fast=_fast_01, fast_text="shorter step-response horizon")
 
 
@@ -178,7 +178,7 @@ UKF = Chapter(
         C.IDENT_WINDOW, C.IDENT_NOISE_STD, C.GAMMA, C.SAVGOL_WINDOW,
         C.SEED,
     ),
-    rules=(_paper_on_numba, _pmu_period, _less("burn_in", "t_end"), _memory()),
+    rules=(_paper_on_numba, _pmu_period, _less("burn_in", "t_end"), _memory("04_ukf")),
     fast=_fast_04, fast_text="shorter horizon, fewer seeds")
 
 
@@ -197,7 +197,7 @@ SPARSITY = Chapter(
              meaning="also sweep the single-pass Algorithm 1 on the first system"),
         C.FAST,
     ),
-    rules=(_memory("t_estimate"),),
+    rules=(_memory("05_sparsity_sweep", "t_estimate"),),
     fast=lambda v: {"n_seeds": min(v["n_seeds"], 2), "t_estimate": min(v["t_estimate"], 0.3)},
     fast_text="2 seeds, 0.3 s records")
 
@@ -214,7 +214,7 @@ NOISE = Chapter(
         C.METHOD,
         C.FAST,
     ),
-    rules=(_memory("t_estimate"),),
+    rules=(_memory("06_noise_sweep", "t_estimate"),),
     fast=lambda v: {"n_seeds": min(v["n_seeds"], 3), "t_estimate": min(v["t_estimate"], 0.3)},
     fast_text="3 seeds, 0.3 s records")
 
@@ -252,7 +252,7 @@ PARAMETER_CHANGE = Chapter(
         C.SEED,
         C.FAST,
     ),
-    rules=(_rg_times, _memory()),
+    rules=(_rg_times, _memory("07_parameter_change")),
     fast=lambda v: {"t_end": min(v["t_end"], v["t_step"] + v["ident_window"] + 0.5)},
     fast_text="the paper's event times; the record ends 0.5 s after the window")
 
@@ -286,7 +286,7 @@ MICROGRID = Chapter(
         C.PMU,
         C.SEED,
     ),
-    rules=(_events_inside, _memory(factor=7)),
+    rules=(_events_inside, _memory("08_microgrid")),
     fast_text="each case stops 1 s after its event; event times kept")
 
 
