@@ -1,0 +1,39 @@
+"""(c) A least-squares linear state-space model ``xdot = A x + B u + c``.
+
+The same pipeline as the sparse regression (Savitzky-Golay derivative, pysindy, in
+``pvdse_helpers/identify.py``) with the linear library and no threshold: the model is the
+least-squares solution before Algorithm 1's threshold (``IdentifiedModel.xi_lstsq``), so
+the two methods differ only in the library and the sparsity. The affine term ``c`` is
+carried by the constant input ``w0`` (identify.py keeps a never-varying input as a
+linear term, which is then the constant).
+"""
+from __future__ import annotations
+
+import time
+
+from ..features import FeatureModel
+from ..identify import IdentificationSettings
+from ..validation import ParameterError
+from .base import MethodFit, check_record
+
+
+def fit_linear_ls(x, u, dt, state_names, input_names, settings: IdentificationSettings) -> MethodFit:
+    """Least squares of the smoothed derivative on ``[x, u]``.
+
+    Parameters
+    ----------
+    x, u : ndarray, shape (N, n), (N, d)
+    dt : float
+    state_names, input_names : sequence of str
+    settings : IdentificationSettings
+        Only its Savitzky-Golay window and order are used.
+    """
+    if not isinstance(settings, IdentificationSettings):
+        raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(settings).__name__}")
+    x, u, dt, sn, inn = check_record(x, u, dt, state_names, input_names, min_samples=3 * settings.savgol_window)
+    t0 = time.perf_counter()
+    # gamma does not act on xi_lstsq (the coefficients before the threshold)
+    fit = settings.identify(x, u, dt, sn, inn, library="linear", method="single", compute_cond=False)
+    model = FeatureModel(fit.features, fit.xi_lstsq)
+    seconds = time.perf_counter() - t0
+    return MethodFit("linear_ls", model, seconds, dt, False, info={"features": len(fit.features)})

@@ -1,0 +1,133 @@
+"""Real-time figures of the data-driven estimator, measured on this machine.
+
+- the filter's real-time factor: filter steps per second divided by ``1 / dt`` (1 means
+  the filter keeps pace with the sampled plant), for one unit and for the seven local
+  filters of the microgrid (``data/microgrid_feeder.yaml``: each unit runs its own UKF on
+  its own measurements, one ``run_ukf`` call after another, as
+  ``pvdse_helpers/microgrid.py``'s ``estimate_units`` does, so their load is the sum of
+  seven single-unit runs of their kinds);
+- the re-identification time on the paper's 0.5 s window, against that window;
+- the largest number of units one core can estimate in real time, from the microgrid's
+  mix of kinds.
+
+Times are wall-clock medians over repeats of the existing single-filter engine
+(``pvdse_helpers/estimate.py``, compiled, warmed up before timing); the machine and its
+load are part of the result (:func:`machine`).
+"""
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+from .. import casestudies as cs
+from ..validation import check
+from .sparse import fit_sparse
+
+__all__ = ["machine", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds"]
+
+
+def machine() -> dict:
+    """The machine the figures were measured on: platform, CPU model, cores, load."""
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {"platform": platform.platform(), "cpu": cpu or "unknown", "cpu_count": os.cpu_count(),
+            "usable_cores": usable, "load_1min": round(load, 2), "python": platform.python_version()}
+
+
+def machine_text(m=None) -> str:
+    """One line for a claim's note."""
+    m = machine() if m is None else m
+    return (f"measured on {m['platform']}, {m['cpu']}, cpu_count {m['cpu_count']} "
+            f"({m['usable_cores']} usable), 1-min load {m['load_1min']}, one core, Python {m['python']}")
+
+
+def _timed_filter(model, run, y, case):
+    t0 = time.perf_counter()
+    cs.run_filter(model, run, y, case)
+    return time.perf_counter() - t0
+
+
+def filter_rate(model, run, y, case: "cs.CaseSettings", repeats=3) -> dict:
+    """Steps per second and real-time factor of one unit's filter on a record.
+
+    Returns
+    -------
+    dict
+        ``steps``, ``seconds`` (median wall time of ``repeats`` runs after a warm-up),
+        ``steps_per_s``, ``rtf`` (``steps_per_s * dt``).
+    """
+    repeats = check("repeats", repeats, low=1, high=100, integer=True)
+    _timed_filter(model, run, y, case)                       # compile / cache load
+    sec = float(np.median([_timed_filter(model, run, y, case) for _ in range(repeats)]))
+    steps = len(run.t) - 1
+    return {"steps": steps, "seconds": sec, "steps_per_s": steps / sec, "rtf": steps / sec * case.dt}
+
+
+def unit_kinds(feeder=None) -> list:
+    """The kinds of the microgrid's units, in feeder order."""
+    from ..microgrid import load_feeder
+
+    feeder = load_feeder() if feeder is None else feeder
+    return [u.kind for u in feeder.units]
+
+
+def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats=3, feeder=None) -> dict:
+    """The seven local filters, one after another on one core.
+
+    Parameters
+    ----------
+    models : dict
+        ``kind -> FeatureModel`` (``"single_stage"``, ``"two_stage"``).
+    records : dict
+        ``kind -> (SimResult, y)``, records of one length.
+
+    Returns
+    -------
+    dict
+        ``units``, ``sim_seconds`` (the record's length), ``seconds`` (median wall time of
+        the seven filters), ``rtf`` (simulated over wall time), ``max_units``
+        (``floor(units * rtf)``: units of the same mix one core keeps in real time).
+    """
+    kinds = unit_kinds(feeder)
+    for k in set(kinds):
+        _timed_filter(models[k], *records[k], case)           # warm-up of each kind
+    walls = []
+    for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
+        walls.append(sum(_timed_filter(models[k], *records[k], case) for k in kinds))
+    sec = float(np.median(walls))
+    span = float(records[kinds[0]][0].t[-1] - records[kinds[0]][0].t[0])
+    rtf = span / sec
+    return {"units": len(kinds), "single_stage": kinds.count("single_stage"),
+            "two_stage": kinds.count("two_stage"), "sim_seconds": span, "seconds": sec,
+            "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
+
+
+def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window=0.5, repeats=3) -> dict:
+    """Wall time of the sparse regression on a ``window``-second record (the paper's
+    re-identification after the ``Rg`` change), median of ``repeats`` after a warm-up."""
+    from ..systems import get_system
+
+    window = check("window", window, low=0.01, high=5)
+    case = settings.with_(t_train=window)
+    run, x_meas = cs.training_data(system, seed, case)
+    S, ident = get_system(system), case.ident(system)
+    fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
+    secs = [fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds
+            for _ in range(check("repeats", repeats, low=1, high=100, integer=True))]
+    return {"window": window, "samples": len(run.t), "seconds": float(np.median(secs))}

@@ -1,0 +1,30 @@
+"""Identify any of chapter 09's methods by its key (:data:`.names.METHODS`)."""
+from __future__ import annotations
+
+from ..identify import IdentificationSettings
+from ..validation import ParameterError
+from .base import MethodFit
+from .dmdc import fit_dmdc
+from .edmdc import fit_edmdc
+from .linear_ls import fit_linear_ls
+from .names import METHODS
+from .physics import fit_physics
+from .sparse import fit_sparse
+
+
+def fit_method(key, system, x, u, dt, state_names, input_names, settings: IdentificationSettings,
+               params=None, edmd_degree=2) -> MethodFit:
+    """Identify ``key`` on one record (``settings``: the system's identification set-up;
+    ``params``: the plant the physics model is told of)."""
+    if key not in METHODS:
+        raise ParameterError(f"parameter 'method' must be one of {list(METHODS)}, got {key!r}")
+    smooth = dict(savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
+    if key == "sparse":
+        return fit_sparse(x, u, dt, state_names, input_names, settings)
+    if key == "linear_ls":
+        return fit_linear_ls(x, u, dt, state_names, input_names, settings)
+    if key == "dmdc":
+        return fit_dmdc(x, u, dt, state_names, input_names, **smooth)
+    if key == "edmdc":
+        return fit_edmdc(x, u, dt, state_names, input_names, degree=edmd_degree, **smooth)
+    return fit_physics(system, dt=dt, params=params)
