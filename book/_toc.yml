@@ -15,5 +15,6 @@ chapters:
 - file: 06_noise_sweep
 - file: 07_parameter_change
 - file: 08_microgrid
+- file: 09_methods
 - file: reproduction
 - file: references

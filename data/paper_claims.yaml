@@ -802,3 +802,83 @@ claims:
   paper_value: true
   compare: {kind: qualitative, criterion: "the estimated currents of units 1 and 6 follow the truth through the sag, with normalised error after the event comparable to before"}
   notebook: 08_microgrid
+# ---------------------------------------------------------------- Table I: identification methods
+# The paper's Table I marks each method with a check (true) or a cross (false). Chapter 09
+# decides the two columns a measurement can decide, with the rules of
+# pvdse_helpers/methods/verdicts.py, and records the measured property (true/false):
+# reproduced when it equals the paper's mark. The prior-knowledge column is a property of a
+# method, judged in the chapter's text, not measured; the Neural Network and Genetic
+# Algorithm rows are not compared.
+- id: table_methods.dmd.linearization_independent
+  where: Table I
+  statement: "DMD is not linearization-independent (measured with DMD with control: over a 20 % grid sag the filter's error grows more than twice as much as the physics model's, on both plants)"
+  paper_value: false
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.dmd.adaptable
+  where: Table I
+  statement: "DMD is not adaptable for model variation (measured with DMD with control: re-identified on the 0.5 s after the Rg step, the filter's error does not return to within twice its error before the step, or the re-identification takes longer than the window)"
+  paper_value: false
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.koopman.linearization_independent
+  where: Table I
+  statement: "Koopman theory is linearization-independent (measured with EDMD with control on a degree-2 polynomial dictionary, mapped back to x: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, on both plants)"
+  paper_value: true
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.koopman.adaptable
+  where: Table I
+  statement: "Koopman theory is not adaptable for model variation (measured with EDMD with control: re-identified on the 0.5 s after the Rg step, the filter's error does not return to within twice its error before the step, or the re-identification takes longer than the window)"
+  paper_value: false
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.least_squares.adaptable
+  where: Table I
+  statement: "least-squares identification is adaptable for model variation (measured with a least-squares linear state-space model: re-identified on the 0.5 s after the Rg step, the filter's error returns to within twice its error before the step, on both plants, and the re-identification is shorter than the window). Its linearization column is not decided: the paper's row means least-squares fits of a physical model's parameters, linearization-independent by construction, which a linear model cannot stand for"
+  paper_value: true
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.sparse_regression.linearization_independent
+  where: Table I
+  statement: "sparse regression is linearization-independent (measured with the book's Algorithm 1: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, on both plants)"
+  paper_value: true
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.sparse_regression.adaptable
+  where: Table I
+  statement: "sparse regression is adaptable for model variation (measured with the book's Algorithm 1: re-identified on the 0.5 s after the Rg step, the filter's error returns to within twice its error before the step, on both plants, and the re-identification is shorter than the window)"
+  paper_value: true
+  compare: {kind: equal}
+  notebook: 09_methods
+# ---------------------------------------------------------------- real time
+# The paper says the estimator updates its model "in close to real time" (Sections I-A and
+# V-D) and suits "large-scale power grids" (Sections V-A and VI); it measures neither. Chapter 09
+# measures them on the machine it runs on, stated in each record's note. Real-time factor:
+# filter steps per second divided by 1/dt (at least 1: the filter keeps pace with the
+# sampled plant).
+- id: rt.filter_one_unit
+  where: Section I-A, Section V-A
+  statement: the data-driven UKF of one single-stage unit runs in real time on one core (real-time factor at least 1)
+  paper_value: 1.0
+  compare: {kind: at_least}
+  notebook: 09_methods
+- id: rt.filter_microgrid
+  where: Section V-E
+  statement: the seven local filters of the microgrid, one after another on one core, run in real time (real-time factor at least 1)
+  paper_value: 1.0
+  compare: {kind: at_least}
+  notebook: 09_methods
+- id: rt.reidentification
+  where: Section V-D
+  statement: "data collection, re-training and model update fit in the 0.5 s after the Rg change (value: the re-training time on a 0.5 s window, at most the window)"
+  paper_value: 0.5
+  unit: s
+  compare: {kind: at_most}
+  notebook: 09_methods
+- id: rt.units_per_core
+  where: Section V-A, Section VI
+  statement: "the estimator is fit for large-scale grids (value: the largest number of units of the microgrid's mix one core estimates in real time; at least the paper's own seven units, chosen here as the least a large-scale claim needs)"
+  paper_value: 7
+  compare: {kind: at_least}
+  notebook: 09_methods

@@ -290,5 +290,55 @@ MICROGRID = Chapter(
     fast_text="each case stops 1 s after its event; event times kept")
 
 
+# ----------------------------------------------------------------------------- 09
+def _method_names():
+    from ..methods.names import CHOICES
+    return CHOICES
+
+
+def _fast_09(v):
+    levels = [x for x in v["noise_levels"] if x in (0.01, 1.0)] or v["noise_levels"][:2]
+    return {"t_estimate": min(v["t_estimate"], 0.3), "t_event": min(v["t_event"], 0.3),
+            "t_after": min(v["t_after"], 0.3), "noise_levels": levels, "repeats": 1}
+
+
+def _event_after_burn(v):
+    if not v["t_event"] > 0.05:
+        raise ParameterError(f"parameter 't_event' ({v['t_event']:g} s) must be later than the "
+                             "0.05 s burn-in of the error measures")
+
+
+METHODS = Chapter(
+    "09_methods",
+    knobs=(
+        Knob("method", "str", "all", choices=_method_names(),
+             meaning='identification method: "a" sparse regression, "b" DMD with control, "c" '
+                     'least-squares linear, "d" EDMD with control, "e" physics (or its name); '
+                     '"all" every one; the physics bound always runs'),
+        with_default(C.SYSTEMS, ["single_stage", "two_stage"]),
+        Knob("noise_levels", "floats", [0.01, 0.1, 1.0], unit="A or V", low=0, high=10,
+             meaning="identification noise stds of the degradation study"),
+        with_default(C.IDENT_NOISE_STD, 0.1, optional=False,
+                     meaning="std of the sensor noise on every state of the main comparison's identification data"),
+        with_default(C.IDENT_WINDOW, 0.5, optional=False,
+                     meaning="identification window, before and after the Rg step"),
+        with_default(C.T_ESTIMATE, 1.0),
+        Knob("t_event", "float", 0.5, unit="s", low=0, low_open=True, high=100,
+             meaning="time of the Rg step and of the grid sag in the event records"),
+        Knob("t_after", "float", 0.5, unit="s", low=0.01, high=100,
+             meaning="record length after t_event + ident_window"),
+        Knob("Rg_after", "float", 2.90, unit="ohm", low=0, low_open=True, high=100, paper=2.90,
+             meaning="grid resistance after the step (before: 3.5)"),
+        Knob("sag", "float", 0.8, low=0, low_open=True, high=1.5, paper=0.8,
+             meaning="grid voltage after the sag, as a fraction of 800 V"),
+        Knob("edmd_degree", "int", 2, low=1, high=3, meaning="highest degree of the EDMD dictionary"),
+        Knob("repeats", "int", 3, low=1, high=100, meaning="timed repeats of each real-time figure (median)"),
+        C.SEED,
+        C.FAST,
+    ),
+    rules=(_event_after_burn, _memory("t_estimate")),
+    fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, one timed repeat")
+
+
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
-                                PARAMETER_CHANGE, MICROGRID)}
+                                PARAMETER_CHANGE, MICROGRID, METHODS)}

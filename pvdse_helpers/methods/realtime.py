@@ -27,7 +27,8 @@ from .. import casestudies as cs
 from ..validation import check
 from .sparse import fit_sparse
 
-__all__ = ["machine", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds"]
+__all__ = ["machine", "machine_text", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds",
+           "realtime_figures"]
 
 
 def machine() -> dict:
@@ -131,3 +132,36 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
     secs = [fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds
             for _ in range(check("repeats", repeats, low=1, high=100, integer=True))]
     return {"window": window, "samples": len(run.t), "seconds": float(np.median(secs))}
+
+
+def realtime_figures(comparison, repeats=3) -> dict:
+    """All four figures for the book's estimator (the sparse regression), reusing the
+    comparison's models and estimation records where it has them.
+
+    Returns
+    -------
+    dict
+        ``one_unit`` (:func:`filter_rate`, single-stage), ``grid`` (:func:`microgrid_load`),
+        ``reid`` (:func:`reidentification_seconds`, single-stage, 0.5 s), ``machine``.
+    """
+    from ..systems import get_system
+
+    st = comparison.settings
+    case = st.case()
+    models, records = {}, {}
+    for kind in ("single_stage", "two_stage"):
+        if kind in comparison.records:
+            records[kind] = comparison.records[kind]
+        else:
+            records[kind] = cs.estimation_record(kind, st.seed, case)
+        fit = comparison.fits.get((kind, "sparse"))
+        if fit is None:
+            run, x_meas = cs.training_data(kind, st.seed, case)
+            S = get_system(kind)
+            fit = fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, case.ident(kind))
+        models[kind] = fit.model
+    info = machine()
+    return {"one_unit": filter_rate(models["single_stage"], *records["single_stage"], case, repeats),
+            "grid": microgrid_load(models, records, case, repeats),
+            "reid": reidentification_seconds("single_stage", case, st.seed, 0.5, repeats),
+            "machine": info}
