@@ -1,0 +1,240 @@
+"""pvdse_helpers.methods: each method recovers a known linear system, agrees with the
+physics model on noise-free plant data, and refuses bad input before it computes."""
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.linalg import expm
+
+from pvdse_helpers import casestudies as cs
+from pvdse_helpers.config import configure
+from pvdse_helpers.features import FeatureModel
+from pvdse_helpers.identify import IdentificationSettings
+from pvdse_helpers.methods import (fit_dmdc, fit_edmdc, fit_linear_ls, fit_method, fit_physics,
+                                   fit_sparse, resolve)
+from pvdse_helpers.methods import compare as mc
+from pvdse_helpers.methods import verdicts as vd
+from pvdse_helpers.methods.base import discrete_to_rhs
+from pvdse_helpers.methods.edmdc import expand_monomial, lift, monomial_powers
+from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
+from pvdse_helpers.systems import get_system
+from pvdse_helpers.validation import ParameterError
+
+DT = 1e-3
+STATES, INPUTS = ("x1", "x2"), ("u1",)
+# a damped oscillator (poles -20 +- 50j 1/s) on an offset, driven by one input
+A = np.array([[-20.0, 50.0], [-50.0, -20.0]])
+B = np.array([[30.0], [10.0]])
+C = np.array([100.0, -40.0])          # constant drive: the states ride on an offset
+
+
+@pytest.fixture(scope="module")
+def linear_record():
+    """Exact samples of xdot = A x + B u + C with u held over each step (zero-order hold)."""
+    N = 4000
+    t = np.arange(N) * DT
+    u = (np.sin(2 * np.pi * 3 * t) + 0.5 * np.sin(2 * np.pi * 11 * t + 1)
+         + 0.3 * np.sin(2 * np.pi * 23 * t))[:, None]
+    M = np.zeros((4, 4))
+    M[:2, :2], M[:2, 2:3], M[:2, 3] = A, B, C
+    Phi = expm(M * DT)
+    Ad, Bd, cd = Phi[:2, :2], Phi[:2, 2:3], Phi[:2, 3]
+    x = np.zeros((N, 2))
+    x[0] = -np.linalg.solve(A, C)
+    for k in range(N - 1):
+        x[k + 1] = Ad @ x[k] + Bd @ u[k] + cd
+    return t, x, u, (Ad, Bd, cd)
+
+
+@pytest.fixture(scope="module")
+def smooth_record(linear_record):
+    """The same system and input, the input now continuous (linear between samples,
+    scipy's lsim): what a derivative-based method sees from a plant with continuous
+    controllers (a held input puts the central derivative half a step out of line)."""
+    from scipy.signal import lsim
+
+    t, x, u, _ = linear_record
+    sys = (A, np.column_stack([B, C]), np.eye(2), np.zeros((2, 2)))
+    _, y, _ = lsim(sys, np.column_stack([u, np.ones(len(u))]), t, X0=x[0], interp=True)
+    return t, y, u
+
+
+def _linear_settings():
+    return IdentificationSettings(library="linear", gamma=1000.0, method="stls", savgol_window=21,
+                                  noise_std=0.0)
+
+
+def _discrete_map(model, x, u):
+    """x[k+1] predicted by the filter's Euler step of a FeatureModel."""
+    return x + DT * model.rhs(x, u)
+
+
+# ------------------------------------------------------------------ known linear system
+def test_dmdc_recovers_the_exact_discrete_map(linear_record):
+    t, x, u, (Ad, Bd, cd) = linear_record
+    fit = fit_dmdc(x, u, DT, STATES, INPUTS, smooth_snapshots=False)
+    assert fit.discrete and fit.dt == DT
+    probe = np.array([[1.0, -2.0], [3.0, 0.5]])
+    up = np.array([[0.7], [-0.2]])
+    expected = probe @ Ad.T + up @ Bd.T + cd
+    np.testing.assert_allclose(_discrete_map(fit.model, probe, up), expected, rtol=1e-7, atol=1e-7)
+
+
+def test_edmdc_recovers_a_linear_map_and_leaves_no_quadratic_terms(linear_record):
+    t, x, u, (Ad, Bd, cd) = linear_record
+    fit = fit_edmdc(x, u, DT, STATES, INPUTS, degree=2, smooth_snapshots=False)
+    probe = x[::500] + 0.1
+    expected = probe @ Ad.T + u[::500] @ Bd.T + cd
+    np.testing.assert_allclose(_discrete_map(fit.model, probe, u[::500]), expected, rtol=1e-7, atol=1e-6)
+    quad = fit.model.features.powers[:, :2].sum(axis=1) == 2
+    assert np.abs(fit.model.xi[quad]).max() * DT < 1e-8
+
+
+@pytest.mark.parametrize("fitter,constant_input", [(fit_linear_ls, False), (fit_linear_ls, True),
+                                                   (fit_sparse, True)])
+def test_continuous_methods_recover_A_and_B_within_half_a_percent(smooth_record, fitter, constant_input):
+    """The affine term comes from a constant input (w0 on the plants) or, for the linear
+    least squares, from its own constant column."""
+    t, x, u = smooth_record
+    inputs = INPUTS
+    if constant_input:
+        u, inputs = np.column_stack([u, np.ones(len(u))]), INPUTS + ("c",)
+    if True:
+        m = fitter(x, u, DT, STATES, inputs, _linear_settings()).model
+        for i, s in enumerate(STATES):
+            for j, v in enumerate(STATES):
+                assert m.coefficient(v, s) == pytest.approx(A[i, j], rel=5e-3, abs=0.05), (fitter, s, v)
+            assert m.coefficient("u1", s) == pytest.approx(B[i, 0], rel=5e-3), (fitter, s)
+
+
+def test_discrete_adapter_reproduces_the_map_through_the_euler_step():
+    from pvdse_helpers.features import FeatureSet
+
+    fs = FeatureSet.from_names(STATES, INPUTS, ["x1", "x2", "u1", "1"])
+    W = np.array([[0.9, 0.1], [-0.2, 0.95], [0.3, 0.0], [1.5, -2.0]])
+    m = discrete_to_rhs(fs, W, DT)
+    x = np.array([[2.0, -1.0]])
+    u = np.array([[4.0]])
+    np.testing.assert_allclose(_discrete_map(m, x, u), fs.evaluate(x, u) @ W, rtol=1e-12)
+    with pytest.raises(ParameterError, match="as a linear term"):
+        discrete_to_rhs(FeatureSet.from_names(STATES, INPUTS, ["x1", "u1"]), np.zeros((2, 2)), DT)
+
+
+def test_edmd_expansion_undoes_the_scaling():
+    rng = np.random.default_rng(0)
+    mean, std = np.array([1500.0, 20.0]), np.array([4.0, 0.5])
+    P = monomial_powers(2, 3)
+    xs = mean + std * rng.standard_normal((5, 2))
+    scaled = lift((xs - mean) / std, P)
+    for i, p in enumerate(P):
+        raw = sum(c * np.prod(xs ** np.array(k), axis=1) for k, c in expand_monomial(p, mean, std).items())
+        np.testing.assert_allclose(raw, scaled[:, i], rtol=1e-6, atol=1e-6)
+
+
+def test_free_run_is_the_euler_recursion_and_flags_divergence(linear_record):
+    t, x, u, _ = linear_record
+    m = FeatureModel.from_terms(STATES, INPUTS, {"x1": {"x1": A[0, 0], "x2": A[0, 1], "u1": B[0, 0], "1": C[0]},
+                                                 "x2": {"x1": A[1, 0], "x2": A[1, 1], "u1": B[1, 0], "1": C[1]}})
+    xf = free_run(m, x[0], u[:200], DT)
+    ref = np.empty((200, 2))
+    ref[0] = x[0]
+    for k in range(199):
+        ref[k + 1] = ref[k] + DT * (A @ ref[k] + B @ u[k] + C)
+    np.testing.assert_allclose(xf, ref, rtol=1e-12)
+    unstable = FeatureModel.from_terms(STATES, INPUTS, {"x1": {"x1": 1e4}, "x2": {}})
+    assert free_run_error(unstable, x[:3000] + 1.0, u[:3000], DT) == np.inf
+    assert 0 < one_step_error(m, x, u, DT) < 0.05
+
+
+# ------------------------------------------------------------------ the plant, noise-free
+@pytest.fixture(scope="module")
+def plant_records():
+    case = cs.CaseSettings(ident_noise_std=0.0)
+    train, x_meas = cs.training_data("single_stage", 0, case)
+    held, _ = cs.training_data("single_stage", 1, case)
+    return case, train, x_meas, held
+
+
+def test_every_method_predicts_like_the_physics_model_on_noise_free_data(plant_records):
+    """On noise-free data every identified model predicts one step within 20 % of the
+    physics model's error (its Euler step is the reference's), and the sparse
+    regression finds the physics model's coefficients within 2 %."""
+    case, train, x_meas, held = plant_records
+    S = get_system("single_stage")
+    ident = case.ident("single_stage")
+    phys = fit_physics("single_stage").model
+    ref = one_step_error(phys, held.x, held.u, held.dt)
+    for key in ("sparse", "dmdc", "linear_ls", "edmdc"):
+        fit = fit_method(key, "single_stage", x_meas, train.u, train.dt, S.states, S.inputs, ident)
+        assert one_step_error(fit.model, held.x, held.u, held.dt) <= 1.2 * ref, key
+    sparse = fit_method("sparse", "single_stage", x_meas, train.u, train.dt, S.states, S.inputs, ident).model
+    for feat, h in zip(*np.nonzero(phys.xi)):
+        name, state = phys.features.names[feat], S.states[h]
+        assert sparse.coefficient(name, state) == pytest.approx(phys.xi[feat, h], rel=0.02), (name, state)
+
+
+# ------------------------------------------------------------------ verdict rules
+def _fake(events):
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("dmdc", "physics"))
+    return mc.Comparison(st, pd.DataFrame(), pd.DataFrame(events))
+
+
+def test_verdict_rules_can_fail_and_pass():
+    ev = [dict(system="single_stage", method="physics", event="sag", before=1.0, after=1.2),
+          dict(system="single_stage", method="dmdc", event="sag", before=1.0, after=3.0),
+          dict(system="single_stage", method="physics", event="Rg", before=1.0, after=30.0,
+               after_reid=1.1, reid_seconds=0.001),
+          dict(system="single_stage", method="dmdc", event="Rg", before=1.0, after=30.0,
+               after_reid=1.9, reid_seconds=0.6)]
+    c = _fake(ev)
+    assert vd.linearization_independent(c, "physics")[0]
+    assert not vd.linearization_independent(c, "dmdc")[0]          # 3.0 / 1.2 = 2.5 > 2
+    assert vd.adaptable(c, "physics")[0]
+    assert not vd.adaptable(c, "dmdc")[0]                          # slower than the 0.5 s window
+    ev[3]["reid_seconds"] = 0.01
+    assert vd.adaptable(_fake(ev), "dmdc")[0]
+
+
+# ------------------------------------------------------------------ bad input
+def test_bad_input_is_refused_naming_the_parameter(linear_record):
+    t, x, u, _ = linear_record
+    with pytest.raises(ParameterError, match="'x'"):
+        fit_dmdc(x[:, :1], u, DT, STATES, INPUTS)
+    bad = x.copy()
+    bad[5, 0] = np.nan
+    with pytest.raises(ParameterError, match="'x' must be finite"):
+        fit_edmdc(bad, u, DT, STATES, INPUTS)
+    with pytest.raises(ParameterError, match="'degree'"):
+        fit_edmdc(x, u, DT, STATES, INPUTS, degree=4)
+    with pytest.raises(ParameterError, match="'u'"):
+        fit_linear_ls(x, u[:-1], DT, STATES, INPUTS, _linear_settings())
+    with pytest.raises(ParameterError, match="'settings'"):
+        fit_sparse(x, u, DT, STATES, INPUTS, settings="linear")
+    with pytest.raises(ParameterError, match="'dt'"):
+        fit_dmdc(x, u, -1.0, STATES, INPUTS)
+    with pytest.raises(ParameterError, match="'svd_rank'"):
+        fit_dmdc(x, u, DT, STATES, INPUTS, svd_rank=0)
+    with pytest.raises(ParameterError, match="'method'"):
+        resolve("neural_network")
+    with pytest.raises(ParameterError, match=r"'methods\[0\]'"):
+        mc.ComparisonSettings(methods=("koopman",))
+    with pytest.raises(ParameterError, match="'method'"):
+        configure("09_methods", method="z")
+    with pytest.raises(ParameterError, match="'t_event'"):
+        configure("09_methods", t_event=0.01)
+
+
+def test_a_discrete_model_is_refused_at_another_step(linear_record):
+    t, x, u, _ = linear_record
+    fit = fit_dmdc(x, u, DT, STATES, INPUTS)
+    with pytest.raises(ParameterError, match="discrete map"):
+        mc.check_dt(fit, 2 * DT)
+    mc.check_dt(fit, DT)
+
+
+def test_method_letters_and_the_physics_bound():
+    assert resolve("a") == ["sparse", "physics"]
+    assert resolve("edmdc") == ["edmdc", "physics"]
+    assert resolve("e") == ["physics"]
+    assert resolve("all") == ["sparse", "dmdc", "linear_ls", "edmdc", "physics"]
+    cfg = configure("09_methods", {"fast": True})
+    assert cfg.t_estimate <= 0.3 and cfg.repeats == 1
