@@ -179,11 +179,11 @@ def _fake(events):
 
 
 def test_verdict_rules_can_fail_and_pass():
-    ev = [dict(system="single_stage", method="physics", event="sag", before=1.0, after=1.2),
-          dict(system="single_stage", method="dmdc", event="sag", before=1.0, after=3.0),
-          dict(system="single_stage", method="physics", event="Rg", before=1.0, after=30.0,
+    ev = [dict(system="single_stage", method="physics", event="sag", seed=0, before=1.0, after=1.2),
+          dict(system="single_stage", method="dmdc", event="sag", seed=0, before=1.0, after=3.0),
+          dict(system="single_stage", method="physics", event="Rg", seed=0, before=1.0, after=30.0,
                after_reid=1.1, reid_seconds=0.001),
-          dict(system="single_stage", method="dmdc", event="Rg", before=1.0, after=30.0,
+          dict(system="single_stage", method="dmdc", event="Rg", seed=0, before=1.0, after=30.0,
                after_reid=1.9, reid_seconds=0.6)]
     c = _fake(ev)
     assert vd.linearization_independent(c, "physics")[0]
@@ -192,6 +192,9 @@ def test_verdict_rules_can_fail_and_pass():
     assert not vd.adaptable(c, "dmdc")[0]                          # slower than the 0.5 s window
     ev[3]["reid_seconds"] = 0.01
     assert vd.adaptable(_fake(ev), "dmdc")[0]
+    # a second seed: the rule reads the errors averaged over the seeds (mean after 2.5 here)
+    ev.append(dict(ev[3], seed=1, after_reid=3.1))
+    assert not vd.adaptable(_fake(ev), "dmdc")[0]
 
 
 # ------------------------------------------------------------------ bad input

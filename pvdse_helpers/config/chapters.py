@@ -299,7 +299,7 @@ def _method_names():
 def _fast_09(v):
     levels = [x for x in v["noise_levels"] if x in (0.01, 1.0)] or v["noise_levels"][:2]
     return {"t_estimate": min(v["t_estimate"], 0.3), "t_event": min(v["t_event"], 0.3),
-            "t_after": min(v["t_after"], 0.3), "noise_levels": levels, "repeats": 1}
+            "t_after": min(v["t_after"], 0.3), "noise_levels": levels, "repeats": 1, "n_seeds": 1}
 
 
 def _event_after_burn(v):
@@ -332,12 +332,13 @@ METHODS = Chapter(
         Knob("sag", "float", 0.8, low=0, low_open=True, high=1.5, paper=0.8,
              meaning="grid voltage after the sag, as a fraction of 800 V"),
         Knob("edmd_degree", "int", 2, low=1, high=3, meaning="highest degree of the EDMD dictionary"),
+        with_default(C.N_SEEDS, 3, meaning="records per event (Rg step, sag), each its own excitation and noise"),
         Knob("repeats", "int", 3, low=1, high=100, meaning="timed repeats of each real-time figure (median)"),
         C.SEED,
         C.FAST,
     ),
     rules=(_event_after_burn, _memory("t_estimate")),
-    fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, one timed repeat")
+    fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, one record per event, one timed repeat")
 
 
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,

@@ -68,6 +68,9 @@ class ComparisonSettings:
         Degree of the EDMD dictionary.
     burn_in : float
         Initial time left out of every error [s].
+    n_event_seeds : int
+        Event records per event (their own excitation and noise draws); the verdicts of
+        :mod:`.verdicts` use the errors averaged over them.
     seed : int
     """
 
@@ -83,6 +86,7 @@ class ComparisonSettings:
     sag: float = 0.8
     edmd_degree: int = 2
     burn_in: float = 0.05
+    n_event_seeds: int = 1
     seed: int = 0
 
     def __post_init__(self):
@@ -100,6 +104,7 @@ class ComparisonSettings:
         check("edmd_degree", self.edmd_degree, low=1, high=3, integer=True)
         check("burn_in", self.burn_in, low=0, high=self.t_estimate, high_open=True)
         check("t_event", self.t_event, low=self.burn_in, low_open=True, high=100)
+        check("n_event_seeds", self.n_event_seeds, low=1, high=100, integer=True)
         check("seed", self.seed, low=0, high=2 ** 31 - 1, integer=True)
 
     @property
@@ -122,7 +127,7 @@ class Comparison:
         One row per (system, method, noise_std): ``fit_seconds``, ``n_terms``,
         ``one_step``, ``free_run``, ``ukf_all``, ``ukf_currents``, ``diverged``.
     events : pandas.DataFrame
-        One row per (system, method, event): ``before``, ``after`` (model kept),
+        One row per (system, method, event, seed): ``before``, ``after`` (model kept),
         ``after_reid`` (re-identified, ``Rg`` only), ``reid_seconds`` and the same for
         the currents (``*_currents``).
     fits : dict
@@ -130,7 +135,7 @@ class Comparison:
     records : dict
         ``system -> (SimResult, y)``: the estimation record, for the real-time figures.
     examples : dict
-        ``(system, event) -> (t, x, {method: x_hat})`` of the event records.
+        ``(system, event) -> (t, x, {method: x_hat})`` of the first event record.
     """
 
     settings: ComparisonSettings
@@ -144,6 +149,10 @@ class Comparison:
         """The rows at the main noise std, indexed by (system, method)."""
         r = self.runs[self.runs.noise_std == self.settings.ident_noise_std]
         return r.set_index(["system", "method"]).drop(columns="noise_std")
+
+    def event_means(self):
+        """The event errors averaged over the event seeds, indexed by (system, event, method)."""
+        return self.events.drop(columns="seed").groupby(["system", "event", "method"], sort=False).mean()
 
 
 def current_columns(state_names) -> list:
@@ -173,14 +182,14 @@ def _filter(fit, model, run, y, case):
         return None
 
 
-def _event_record(system, kind, st: ComparisonSettings, case):
+def _event_record(system, kind, st: ComparisonSettings, case, seed):
     ident = case.ident(system)
     t_end = st.t_event + st.ident_window + st.t_after
     ev = (sim.Event(st.t_event, "param", "Rg", st.Rg_after) if kind == "Rg"
           else sim.Event(st.t_event, "grid_voltage", value=st.sag))
-    run = sim.simulate(system, t_end=t_end, dt=case.dt, excitation=ident.excitation_for(st.seed + 2000),
-                       scenario=sim.Scenario((ev,)), seed=st.seed + 2000, progress=False)
-    y = sim.measure(run, names=get_system(system).measured, R=case.R, seed=st.seed + 2001)
+    run = sim.simulate(system, t_end=t_end, dt=case.dt, excitation=ident.excitation_for(seed),
+                       scenario=sim.Scenario((ev,)), seed=seed, progress=False)
+    y = sim.measure(run, names=get_system(system).measured, R=case.R, seed=seed + 1)
     return run, y
 
 
@@ -191,7 +200,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
 
     st = settings
     rows, ev_rows, fits, records, examples = [], [], {}, {}, {}
-    n_total = len(st.systems) * (len(st.levels) * len(st.methods) + 2 * len(st.methods))
+    n_total = len(st.systems) * len(st.methods) * (len(st.levels) + 2 * st.n_event_seeds)
     bar = tqdm(total=n_total, desc="methods", disable=not progress)
     burn = int(round(st.burn_in / 1e-4))
     for system in st.systems:
@@ -217,18 +226,19 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                                  free_run=free_run_error(fit.model, held.x, held.u, held.dt),
                                  ukf_all=e_all, ukf_currents=e_cur, diverged=xh is None))
                 bar.update()
-        for kind in ("Rg", "sag"):
-            erun, ey = _event_record(system, kind, st, case)
+        for kind, i in [(k, i) for k in ("Rg", "sag") for i in range(st.n_event_seeds)]:
+            eseed = st.seed + 2000 + 100 * i
+            erun, ey = _event_record(system, kind, st, case, eseed)
             k_ev = int(np.searchsorted(erun.t, st.t_event - 0.5 * erun.dt))
             k_re = int(np.searchsorted(erun.t, st.t_event + st.ident_window - 0.5 * erun.dt))
             k_after = k_re if kind == "Rg" else k_ev
             shown = {}
             ident = case.ident(system)
-            x_meas = ident.add_noise(erun.x, st.seed + 2000)
+            x_meas = ident.add_noise(erun.x, eseed)
             for key in st.methods:
                 fit = fits[(system, key)]
                 xh = _filter(fit, fit.model, erun, ey, case)
-                row = dict(system=system, method=key, event=kind)
+                row = dict(system=system, method=key, event=kind, seed=eseed)
                 if xh is None:
                     row.update(before=np.inf, after=np.inf, before_currents=np.inf, after_currents=np.inf)
                 else:
@@ -250,6 +260,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                         shown[key + " (re-identified)"] = xr
                 ev_rows.append(row)
                 bar.update()
-            examples[(system, kind)] = (erun.t, erun.x, shown)
+            if i == 0:
+                examples[(system, kind)] = (erun.t, erun.x, shown)
     bar.close()
     return Comparison(st, pd.DataFrame(rows), pd.DataFrame(ev_rows), fits, records, examples)

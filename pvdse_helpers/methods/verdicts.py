@@ -17,6 +17,9 @@ ten times or more):
     before the step, on every system, and the re-identification takes less than the
     window.
 
+Both rules read the errors averaged over the comparison's event records
+(``Comparison.event_means``) before taking the ratios.
+
 *Prior knowledge-independent* is a property of the method, not a measurement: a method
 is judged independent when it needs nothing of the plant but its state and input names
 (a generic dictionary), see :data:`PRIOR_KNOWLEDGE`.
@@ -52,7 +55,8 @@ CLAIM_ROWS = {"dmdc": ("dmd", ("linearization_independent", "adaptable")),
 
 
 def _ev(comparison, kind):
-    return comparison.events[comparison.events.event == kind].set_index(["system", "method"])
+    # errors averaged over the event seeds, then the ratios
+    return comparison.event_means().xs(kind, level="event")
 
 
 def linearization_independent(comparison, method):
