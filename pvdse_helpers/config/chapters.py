@@ -333,7 +333,7 @@ METHODS = Chapter(
              meaning="grid voltage after the sag, as a fraction of 800 V"),
         Knob("edmd_degree", "int", 2, low=1, high=3, meaning="highest degree of the EDMD dictionary"),
         with_default(C.N_SEEDS, 3, meaning="records per event (Rg step, sag), each its own excitation and noise"),
-        Knob("repeats", "int", 3, low=1, high=100, meaning="timed repeats of each real-time figure (median)"),
+        Knob("repeats", "int", 3, low=1, high=100, meaning="timed repeats of each real-time figure (the best is kept)"),
         C.SEED,
         C.FAST,
     ),

@@ -10,9 +10,11 @@
 - the largest number of units one core can estimate in real time, from the microgrid's
   mix of kinds.
 
-Times are wall-clock medians over repeats of the existing single-filter engine
-(``pvdse_helpers/estimate.py``, compiled, warmed up before timing); the machine and its
-load are part of the result (:func:`machine`).
+Times are the best wall-clock time of ``repeats`` runs of the existing single-filter
+engine (``pvdse_helpers/estimate.py``, compiled, warmed up before timing), as
+``benchmarks/bench_ukf.py`` and ``timeit`` report: the machine is shared, and a single run
+measures the neighbours as much as the filter. The machine and its load are part of the
+result (:func:`machine`).
 """
 from __future__ import annotations
 
@@ -21,7 +23,6 @@ import os
 import platform
 import time
 
-import numpy as np
 
 from .. import casestudies as cs
 from ..validation import check
@@ -70,12 +71,12 @@ def filter_rate(model, run, y, case: "cs.CaseSettings", repeats=3) -> dict:
     Returns
     -------
     dict
-        ``steps``, ``seconds`` (median wall time of ``repeats`` runs after a warm-up),
+        ``steps``, ``seconds`` (best wall time of ``repeats`` runs after a warm-up),
         ``steps_per_s``, ``rtf`` (``steps_per_s * dt``).
     """
     repeats = check("repeats", repeats, low=1, high=100, integer=True)
     _timed_filter(model, run, y, case)                       # compile / cache load
-    sec = float(np.median([_timed_filter(model, run, y, case) for _ in range(repeats)]))
+    sec = float(min(_timed_filter(model, run, y, case) for _ in range(repeats)))
     steps = len(run.t) - 1
     return {"steps": steps, "seconds": sec, "steps_per_s": steps / sec, "rtf": steps / sec * case.dt}
 
@@ -101,7 +102,7 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
     Returns
     -------
     dict
-        ``units``, ``sim_seconds`` (the record's length), ``seconds`` (median wall time of
+        ``units``, ``sim_seconds`` (the record's length), ``seconds`` (best wall time of
         the seven filters), ``rtf`` (simulated over wall time), ``max_units``
         (``floor(units * rtf)``: units of the same mix one core keeps in real time).
     """
@@ -111,7 +112,7 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
     walls = []
     for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
         walls.append(sum(_timed_filter(models[k], *records[k], case) for k in kinds))
-    sec = float(np.median(walls))
+    sec = float(min(walls))
     span = float(records[kinds[0]][0].t[-1] - records[kinds[0]][0].t[0])
     rtf = span / sec
     return {"units": len(kinds), "single_stage": kinds.count("single_stage"),
@@ -121,7 +122,7 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
 
 def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window=0.5, repeats=3) -> dict:
     """Wall time of the sparse regression on a ``window``-second record (the paper's
-    re-identification after the ``Rg`` change), median of ``repeats`` after a warm-up."""
+    re-identification after the ``Rg`` change), best of ``repeats`` after a warm-up."""
     from ..systems import get_system
 
     window = check("window", window, low=0.01, high=5)
@@ -131,7 +132,7 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
     fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
     secs = [fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds
             for _ in range(check("repeats", repeats, low=1, high=100, integer=True))]
-    return {"window": window, "samples": len(run.t), "seconds": float(np.median(secs))}
+    return {"window": window, "samples": len(run.t), "seconds": float(min(secs))}
 
 
 def realtime_figures(comparison, repeats=3) -> dict:
