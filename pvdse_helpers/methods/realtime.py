@@ -10,11 +10,12 @@
 - the largest number of units one core can estimate in real time, from the microgrid's
   mix of kinds.
 
-Times are the best wall-clock time of ``repeats`` runs of the existing single-filter
-engine (``pvdse_helpers/estimate.py``, compiled, warmed up before timing), as
-``benchmarks/bench_ukf.py`` and ``timeit`` report: the machine is shared, and a single run
-measures the neighbours as much as the filter. The machine and its load are part of the
-result (:func:`machine`).
+Times are the CPU time of the calling thread (``time.thread_time``), the best of
+``repeats`` runs of the existing single-filter engine (``pvdse_helpers/estimate.py``,
+compiled, warmed up before timing): what one dedicated core spends. On a shared machine
+the wall-clock time also counts the neighbours (a process may get a quarter of a core),
+so it is reported beside it but not used for the verdicts. The machine and its load are
+part of the result (:func:`machine`).
 """
 from __future__ import annotations
 
@@ -56,13 +57,15 @@ def machine_text(m=None) -> str:
     """One line for a claim's note."""
     m = machine() if m is None else m
     return (f"measured on {m['platform']}, {m['cpu']}, cpu_count {m['cpu_count']} "
-            f"({m['usable_cores']} usable), 1-min load {m['load_1min']}, one core, Python {m['python']}")
+            f"({m['usable_cores']} usable), 1-min load {m['load_1min']}, one core (CPU time of the "
+            f"filter thread), Python {m['python']}")
 
 
 def _timed_filter(model, run, y, case):
-    t0 = time.perf_counter()
+    """(CPU seconds of this thread, wall seconds) of one filter run."""
+    c0, w0 = time.thread_time(), time.perf_counter()
     cs.run_filter(model, run, y, case)
-    return time.perf_counter() - t0
+    return time.thread_time() - c0, time.perf_counter() - w0
 
 
 def filter_rate(model, run, y, case: "cs.CaseSettings", repeats=3) -> dict:
@@ -71,14 +74,16 @@ def filter_rate(model, run, y, case: "cs.CaseSettings", repeats=3) -> dict:
     Returns
     -------
     dict
-        ``steps``, ``seconds`` (best wall time of ``repeats`` runs after a warm-up),
-        ``steps_per_s``, ``rtf`` (``steps_per_s * dt``).
+        ``steps``, ``seconds`` (best CPU time of ``repeats`` runs after a warm-up),
+        ``wall_seconds`` (best wall time), ``steps_per_s``, ``rtf`` (``steps_per_s * dt``).
     """
     repeats = check("repeats", repeats, low=1, high=100, integer=True)
     _timed_filter(model, run, y, case)                       # compile / cache load
-    sec = float(min(_timed_filter(model, run, y, case) for _ in range(repeats)))
+    times = [_timed_filter(model, run, y, case) for _ in range(repeats)]
+    sec, wall = min(t[0] for t in times), min(t[1] for t in times)
     steps = len(run.t) - 1
-    return {"steps": steps, "seconds": sec, "steps_per_s": steps / sec, "rtf": steps / sec * case.dt}
+    return {"steps": steps, "seconds": sec, "wall_seconds": wall, "steps_per_s": steps / sec,
+            "rtf": steps / sec * case.dt}
 
 
 def unit_kinds(feeder=None) -> list:
@@ -102,27 +107,30 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
     Returns
     -------
     dict
-        ``units``, ``sim_seconds`` (the record's length), ``seconds`` (best wall time of
-        the seven filters), ``rtf`` (simulated over wall time), ``max_units``
+        ``units``, ``sim_seconds`` (the record's length), ``seconds`` (best CPU time of
+        the seven filters), ``wall_seconds`` (best wall time), ``rtf`` (simulated over wall time), ``max_units``
         (``floor(units * rtf)``: units of the same mix one core keeps in real time).
     """
     kinds = unit_kinds(feeder)
     for k in set(kinds):
         _timed_filter(models[k], *records[k], case)           # warm-up of each kind
-    walls = []
+    cpu, walls = [], []
     for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
-        walls.append(sum(_timed_filter(models[k], *records[k], case) for k in kinds))
-    sec = float(min(walls))
+        runs = [_timed_filter(models[k], *records[k], case) for k in kinds]
+        cpu.append(sum(r[0] for r in runs))
+        walls.append(sum(r[1] for r in runs))
+    sec = float(min(cpu))
     span = float(records[kinds[0]][0].t[-1] - records[kinds[0]][0].t[0])
     rtf = span / sec
     return {"units": len(kinds), "single_stage": kinds.count("single_stage"),
             "two_stage": kinds.count("two_stage"), "sim_seconds": span, "seconds": sec,
-            "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
+            "wall_seconds": float(min(walls)), "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
 
 
 def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window=0.5, repeats=3) -> dict:
     """Wall time of the sparse regression on a ``window``-second record (the paper's
-    re-identification after the ``Rg`` change), best of ``repeats`` after a warm-up."""
+    re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
+    warm-up (``seconds``) and best wall time (``wall_seconds``)."""
     from ..systems import get_system
 
     window = check("window", window, low=0.01, high=5)
@@ -130,9 +138,13 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)
     fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
-    secs = [fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds
-            for _ in range(check("repeats", repeats, low=1, high=100, integer=True))]
-    return {"window": window, "samples": len(run.t), "seconds": float(min(secs))}
+    cpu, walls = [], []
+    for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
+        c0 = time.thread_time()
+        walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
+        cpu.append(time.thread_time() - c0)
+    return {"window": window, "samples": len(run.t), "seconds": float(min(cpu)),
+            "wall_seconds": float(min(walls))}
 
 
 def realtime_figures(comparison, repeats=3) -> dict:

@@ -142,13 +142,16 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
     return [
         rec.record("rt.filter_one_unit", round(one_unit["rtf"], 3),
                    note=f"{one_unit['steps_per_s']:,.0f} filter steps/s at dt = 1e-4 s "
-                        f"({one_unit['steps']} steps in {one_unit['seconds']:.3f} s); {machine_line}"),
+                        f"({one_unit['steps']} steps in {one_unit['seconds']:.3f} s of CPU time, "
+                        f"{one_unit['wall_seconds']:.3f} s wall); {machine_line}"),
         rec.record("rt.filter_microgrid", round(grid["rtf"], 3),
                    note=f"{grid['units']} local filters ({grid['single_stage']} single-stage, "
                         f"{grid['two_stage']} two-stage), {grid['sim_seconds']:.2f} s of record in "
-                        f"{grid['seconds']:.3f} s; {machine_line}"),
+                        f"{grid['seconds']:.3f} s of CPU time ({grid['wall_seconds']:.3f} s wall); "
+                        f"{machine_line}"),
         rec.record("rt.reidentification", round(reid["seconds"], 4),
-                   note=f"sparse regression on {reid['samples']} samples ({reid['window']:g} s); the "
+                   note=f"sparse regression on {reid['samples']} samples ({reid['window']:g} s), "
+                        f"CPU time ({reid['wall_seconds']:.3f} s wall); the "
                         f"new model is ready {reid['seconds']:.3f} s after the window closes, i.e. "
                         f"{reid['window'] + reid['seconds']:.3f} s after the change; {machine_line}"),
         rec.record("rt.units_per_core", grid["max_units"],
