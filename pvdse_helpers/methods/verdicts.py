@@ -150,8 +150,8 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
                         f"{grid['seconds']:.3f} s of CPU time ({grid['wall_seconds']:.3f} s wall); "
                         f"{machine_line}"),
         rec.record("rt.reidentification", round(reid["seconds"], 4),
-                   note=f"sparse regression on {reid['samples']} samples ({reid['window']:g} s), "
-                        f"CPU time ({reid['wall_seconds']:.3f} s wall); the "
+                   note=f"sparse regression on {reid['samples']} samples ({reid['window']:g} s): "
+                        f"{reid['seconds']:.3f} s of CPU time ({reid['wall_seconds']:.3f} s wall); the "
                         f"new model is ready {reid['seconds']:.3f} s after the window closes, i.e. "
                         f"{reid['window'] + reid['seconds']:.3f} s after the change; {machine_line}"),
         rec.record("rt.units_per_core", grid["max_units"],
