@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 from scipy.linalg import expm
 
-from pvdse_helpers import casestudies as cs
+from pvdse_helpers import studies as cs
 from pvdse_helpers.config import configure
 from pvdse_helpers.features import FeatureModel
 from pvdse_helpers.identify import IdentificationSettings

@@ -2,13 +2,13 @@
 
 For each system:
 
-1. one excited closed-loop identification record (``casestudies.training_data``, the
+1. one excited closed-loop identification record (``studies.training_data``, the
    estimation chapters' excitation) and, for the prediction errors, a held-out one of
    another seed (its true states);
 2. at every identification noise std: each method identified on the same noisy record,
    its one-step and free-run errors on the held-out record
    (:mod:`.prediction`), and its UKF on one estimation record
-   (``casestudies.estimation_record``), the error of all states and of the unmeasured
+   (``studies.estimation_record``), the error of all states and of the unmeasured
    currents on their own;
 3. two event records, excited as the identification records: ``Rg`` steps at
    ``t_event`` (each method's filter keeps its model; then each method is re-identified on
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import casestudies as cs
+from .. import studies as cs
 from .. import estimate as est
 from .. import metrics
 from .. import simulate as sim

@@ -25,7 +25,7 @@ import platform
 import time
 
 
-from .. import casestudies as cs
+from .. import studies as cs
 from ..validation import check
 from .sparse import fit_sparse
 

@@ -104,7 +104,7 @@ def table_one(comparison, ledger=None):
     """
     import pandas as pd
 
-    from ..claims import ledger_index
+    from ..paper import ledger_index
 
     idx = ledger_index(ledger)
     rows = []
