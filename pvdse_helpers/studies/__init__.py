@@ -3,6 +3,8 @@
 * :mod:`.common`: :class:`CaseSettings`, the simulated records, identification and
   filter runs shared by the chapters, and the error tables (:data:`ERROR_USED`);
 * :mod:`.identifiability` (chapter 02): :func:`identifiability_study`;
+* :mod:`.estimation` (chapter 04): the truth runs, the filters on them, the NEES/NIS
+  consistency runs and the chapter's comparisons;
 * :mod:`.sparsity` (chapter 05): :func:`sparsity_sweep`;
 * :mod:`.noise` (chapter 06): :func:`noise_sweep`;
 * :mod:`.grid_resistance` (chapter 07): :func:`grid_resistance_case`,
@@ -16,6 +18,7 @@ runs, and tabulate. The claim rules that read their results are in
 :mod:`pvdse_helpers.paper`.
 """
 from ..systems import PVParams, get_system
+from . import estimation
 from .common import (DEFAULT_LIBRARY, ERROR_USED, SYSTEMS, CaseSettings, StudySweep,
                      check_systems, error_row, estimation_record, identify_record,
                      missing_true_terms, run_filter, summarise, training_data)
@@ -31,5 +34,5 @@ __all__ = [
     "run_filter", "error_row", "sparsity_sweep", "noise_sweep", "summarise",
     "grid_resistance_case", "reidentify", "rg_from_model", "reidentification_study",
     "window_errors", "missing_true_terms",
-    "below_threshold", "FILTERS", "check_systems", "PVParams", "get_system",
+    "below_threshold", "FILTERS", "check_systems", "PVParams", "get_system", "estimation",
 ]

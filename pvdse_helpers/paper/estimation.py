@@ -1,0 +1,71 @@
+"""Claim rules of chapter 04 (the unscented Kalman filter): the ``sim.*`` settings it
+runs with and the ``ukf.*`` claims.
+
+The criterion of ``ukf.tracks_single_stage`` is chosen here (the paper's Fig. 4 shows the
+estimates follow the truth and states no measure): every state's RMSE after the burn-in
+below :data:`TRACK_RANGE_FRACTION` of its range, and the run-averaged NEES inside its 95 %
+bounds at :data:`NEES_INSIDE_FRACTION` of the steps or more.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import estimate as est
+from .. import metrics
+from ..systems import get_system
+
+#: largest RMSE / range of any state for "tracks" (5 %, chosen here)
+TRACK_RANGE_FRACTION = 0.05
+#: smallest fraction of steps with the run-averaged NEES inside its 95 % bounds (90 %, chosen here)
+NEES_INSIDE_FRACTION = 0.9
+
+
+def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings, k0):
+    """Record chapter 04's claims; returns the records.
+
+    Parameters
+    ----------
+    rec : pvdse_helpers.paper.Recorder
+    cfg
+        The chapter's configuration (``dt``, ``pmu``, ``pmu_period``, ``R_var``, ``burn_in``).
+    fits : dict
+        ``{system: IdentifiedModel}``.
+    truths, runs : dict
+        The main runs (:func:`pvdse_helpers.studies.estimation.main_runs`).
+    consistency : pandas.DataFrame
+        The table of :func:`pvdse_helpers.studies.estimation.consistency_runs`.
+    settings : pvdse_helpers.estimate.UKFSettings
+    k0 : int
+        First sample after the burn-in.
+    """
+    out = [rec.record("sim.dt", cfg.dt, note="truth (RK4) and filter (Euler) step"),
+           rec.record("sim.pmu_period", cfg.pmu_period,
+                      note="PMU option of this chapter (table above); the main run uses "
+                           + ("PMU" if cfg.pmu else "every-step") + " measurements"),
+           rec.record("ukf.R", cfg.R_var, note="R = R_var * I3 in the filter and in the measurement noise")]
+    model = fits["single_stage"].model
+    tr1 = truths["single_stage"]
+    ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], np.eye(7), settings)
+    pts = ukf_obj.points_fn
+    sig_ok = pts.num_sigmas() == 15 and bool(np.allclose(pts.Wm, 1 / 15)) and bool(np.allclose(pts.Wc, 1 / 15))
+    out.append(rec.record(
+        "ukf.sigma_points", sig_ok,
+        note=f"filterpy JulierSigmaPoints(7, kappa={pts.kappa}): {pts.num_sigmas()} points, weights "
+             f"{pts.Wm.min():.6f}..{pts.Wm.max():.6f}; spread sqrt((n + kappa) P), not the paper's sqrt(n P) "
+             "(its literal formulas are the 'paper' variant, compared above)"))
+    xs, us = tr1.x[100], tr1.u[100]
+    euler_ok = bool(np.allclose(ukf_obj.fx(xs, cfg.dt, us), xs + cfg.dt * model.rhs(xs, us), rtol=1e-14))
+    out.append(rec.record("ukf.euler", euler_ok, note="fx(x, dt, u) equals x + dt * identified rhs(x, u)"))
+    per = metrics.per_state_errors(tr1.x, runs[("single_stage", "data-driven")].x,
+                                   get_system("single_stage").states, start=k0)
+    row = consistency.set_index(["system", "filter"]).loc[("single_stage", "data-driven")]
+    close = bool((per["rmse / range"] < TRACK_RANGE_FRACTION).all())
+    consistent = bool(row.get("NEES inside 95 % bounds", 0) >= NEES_INSIDE_FRACTION)
+    out.append(rec.record(
+        "ukf.tracks_single_stage", close and consistent,
+        note=f"criterion chosen here: every state's RMSE after {cfg.burn_in:g} s below "
+             f"{100 * TRACK_RANGE_FRACTION:g} % of its range "
+             f"(worst {per['rmse / range'].max():.3g}, {per['rmse / range'].idxmax()}) and the run-averaged NEES "
+             f"inside its 95 % bounds at {100 * NEES_INSIDE_FRACTION:g} % of the steps or more "
+             f"({row.get('NEES inside 95 % bounds', float('nan')):.2f})"))
+    return out
