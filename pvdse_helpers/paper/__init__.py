@@ -5,12 +5,14 @@ chapter's claim rules.
 * :mod:`.recorder`: :class:`Recorder`, the values a chapter records, and the records on disk.
 * :mod:`.report`: the ledger merged with the records, and its markdown.
 * :mod:`.tables`: the paper's Tables 1 and 2 and an identification compared with them.
-* :mod:`.sparsity`, :mod:`.noise`, :mod:`.grid_resistance`: the claim rules of chapters
-  05, 06 and 07.
+* :mod:`.identification`, :mod:`.estimation`, :mod:`.sparsity`, :mod:`.noise`,
+  :mod:`.grid_resistance`: the claim rules of chapters 02, 04, 05, 06 and 07.
 
 The paper's numbers live only in the ledger; the rules here read the chapters' results
 and record, they compute no science.
 """
+from . import identification
+from .estimation import record_estimation_claims
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
                               paper_scale_table, record_rg_claims)
 from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
@@ -30,6 +32,7 @@ __all__ = [
     "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout",
-    "record_sparsity_claims", "record_noise_claims", "record_rg_claims",
+    "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
+    "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]
