@@ -15,7 +15,8 @@ cannot do, and a Python-level right-hand side would take minutes for 25 s.
   controller outputs), on both grid-voltage axes, on the PV current (single-stage
   input, two-stage boost reference), on ``Vpv`` and ``d`` (two-stage), plus smooth
   (raised-cosine) PV-current steps. Every signal is continuous in time, because
-  piecewise-constant inputs misalign the Savitzky-Golay derivative (DESIGN.md).
+  piecewise-constant inputs misalign the Savitzky-Golay derivative (chapter 02
+  compares the input alignments).
 * Scenario events (:class:`Event`): parameter changes (``Rg`` 3.5 -> 2.9 at 20 s),
   grid-voltage sags, PV-current and PV-voltage steps, reference changes, and the
   disconnection of the PV array. An event at time ``t_e`` takes effect at step

@@ -9,7 +9,6 @@ from scipy.interpolate import CubicSpline
 from pvdse_helpers.identify import (LIBRARIES, Algorithm1, build_library, compare_models,
                                     constant_columns, gamma_sweep, identify,
                                     threshold_relative)
-from pvdse_helpers.paper import paper_label
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
@@ -321,14 +320,6 @@ def test_constant_input_warns_by_name_and_stays_linear(small):
         assert len(rows) == 1 and np.count_nonzero(rows[0]) == 1
 
 
-def test_paper_label():
-    s = get_system("single_stage")
-    assert paper_label("I1d", s.states, s.inputs) == "x1"
-    assert paper_label("Ipv", s.states, s.inputs) == "u6"
-    assert paper_label("Iod*Vod/Vdc", s.states, s.inputs) == "x3x5/x7"
-    assert paper_label("I1d^2", s.states, s.inputs) is None
-
-
 def test_gamma_sweep_counts(single):
     x, u, xd, s = single
     table, fits = gamma_sweep(x, u, DT, s.states, s.inputs, [5, 8, 15], progress=False,
@@ -341,28 +332,6 @@ def test_gamma_sweep_counts(single):
     removed8 = int(((true.xi != 0) & (threshold_relative(true.xi.T, 8).T == 0)).sum())
     assert removed8 > 0
     assert table.set_index("gamma").loc[8.0].missing == removed8
-
-
-def test_compare_with_paper_on_exact_data(single):
-    """Exact data, single pass: every Table 1 entry of the physical model agrees; the
-    five spurious grey cells are removed (their least-squares value is ~0 here)."""
-    from pvdse_helpers.paper import load_ledger
-    from pvdse_helpers.paper import compare_with_paper, label_feature, paper_layout
-
-    x, u, xd, s = single
-    ledger = load_ledger()
-    for table, gamma in (("table1", 8), ("table2", 15)):
-        fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=gamma, derivative="exact", xdot=xd)
-        cmp = compare_with_paper(fit, ledger, table)
-        assert len(cmp) == len([c for c in ledger if c["id"].startswith(table + ".")])
-        assert cmp.agree.all(), cmp[~cmp.agree]
-        layout = paper_layout(fit, ledger, table)
-        assert layout.shape[1] == 7
-        assert layout.loc["x1  I1d", "dx1"].startswith("-133.5")
-        grey = "(" if table == "table1" else "-38"
-        assert layout.loc["x5  Vod", "dx1"].startswith(grey)
-    assert label_feature("x3x5/x7", s.states, s.inputs) == "Iod*Vod/Vdc"
-    assert label_feature("u4", s.states, s.inputs) == "Vgq"
 
 
 # ------------------------------------------------------------ closed-loop simulated data
@@ -509,92 +478,6 @@ def test_two_stage_noisy_needs_the_stronger_excitation():
         d_std[label] = r.u[:, -1].std()
     assert d_std["duty x5"] < 1.5 * d_std["default"]        # 5 times the dither, barely more d
     assert d_std["Vpv x3"] > 2 * d_std["default"]
-
-
-def test_paper_summary_and_layout_with_paper_values(single):
-    """Exact data: every printed entry agrees and nothing is marked; a perturbed Xi is
-    counted and marked where it disagrees."""
-    from dataclasses import replace
-
-    from pvdse_helpers.paper import load_ledger
-    from pvdse_helpers.identify import FeatureModel
-    from pvdse_helpers.paper import paper_layout, paper_summary
-
-    x, u, xd, s = single
-    ledger = load_ledger()
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, derivative="exact", xdot=xd)
-    true = s.true_model(PVParams())
-    summ = paper_summary(fit, ledger, "table1", reference=true)
-    n1 = len([c for c in ledger if c["id"].startswith("table1.")])
-    assert summ["agree"] == summ["entries"] == n1
-    assert summ["missing"] == summ["kept_off"] == summ["grey_kept"] == summ["spurious"] == 0
-    lay = paper_layout(fit, ledger, "table1", with_paper=True)
-    assert lay.loc["x1  I1d", "dx1"].endswith("[-133.58]")
-    assert lay.loc["x5  Vod", "dx1"].endswith("[(-38.17) → 0]")
-    assert not lay.apply(lambda col: col.str.contains("✗")).any().any()
-    assert lay.loc["x4x6/x7  Ioq*Voq/Vdc", "dx7"].endswith("[–]")
-    # perturb: drop R/L in dI1d/dt, keep a spurious I1q term in dVod/dt, 5 % off on 1/Cdc
-    xi = fit.model.xi.copy()
-    names = list(fit.features.names)
-    xi[names.index("I1d"), 0] = 0.0
-    xi[names.index("I1q"), 4] = 99.0
-    xi[names.index("Ipv"), 6] *= 1.05
-    bad = replace(fit, model=FeatureModel(fit.features, xi))
-    summ = paper_summary(bad, ledger, "table1", reference=true)
-    assert (summ["missing"], summ["kept_off"], summ["spurious"]) == (1, 1, 1)
-    assert summ["agree"] == n1 - 2
-    lay = paper_layout(bad, ledger, "table1", with_paper=True)
-    assert lay.loc["x1  I1d", "dx1"].endswith("✗")
-    assert lay.loc["x2  I1q", "dx5"] == "99 [0] ✗"
-    assert lay.loc["u6  Ipv", "dx7"].endswith("[166.66] ✗")
-    with pytest.raises(ParameterError, match="with_paper"):
-        paper_layout(fit, with_paper=True)
-
-
-def test_paper_noise_sweep_scales_one_draw(single):
-    """Level 0 reproduces the exact-data agreement; the per-entry table has every
-    printed entry; a wrong noise shape is refused before any fit."""
-    from pvdse_helpers.paper import load_ledger
-    from pvdse_helpers.paper import paper_noise_sweep
-
-    x, u, xd, s = single
-    ledger = load_ledger()
-    unit = np.random.default_rng(3).standard_normal(x.shape)
-    summ, agree = paper_noise_sweep(x, u, DT, s.states, s.inputs, unit, [0.0, 5.0], ledger,
-                                    progress=False, derivative="exact", xdot=xd)
-    n = len([c for c in ledger if c["id"].split(".")[0] in ("table1", "table2")])
-    assert agree.shape == (n, 2)
-    at0 = summ[summ.noise_std == 0.0]
-    assert (at0.agree == at0.entries).all()
-    assert agree[0.0].all()
-    # exact derivatives with noisy regressors: large noise must break some entries
-    assert not agree[5.0].all()
-    assert summ[summ.noise_std == 5.0].agree.sum() == agree[5.0].sum()
-    with pytest.raises(ParameterError, match="unit_noise"):
-        paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, progress=False)
-
-
-def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop):
-    """Chapter 02's set-up (default excitation, linear+rational, Algorithm 1 as printed):
-    every printed entry of Tables 1 and 2 agrees with the paper at sensor noise std
-    0.003 on every state, and not at 0.1, the level the chapter uses by default."""
-    from pvdse_helpers.paper import load_ledger
-    from pvdse_helpers.paper import paper_noise_sweep
-
-    s = get_system("single_stage")
-    res = closed_loop.identification_run("single_stage", window=0.5, settle=0.2, seed=0,
-                                         excitation=closed_loop.Excitation(seed=0))
-    unit = np.random.default_rng(1).standard_normal(res.x.shape)
-    ledger = load_ledger()
-    summ, agree = paper_noise_sweep(res.x, res.u, DT, s.states, s.inputs, unit,
-                                    [0.0, 0.003, 0.1], ledger, progress=False,
-                                    library="linear+rational", method="single",
-                                    savgol_window=51, savgol_order=3)
-    assert agree[0.0].all() and agree[0.003].all(), agree[~agree[0.003]]
-    assert not agree[0.1].all()
-    for table in ("table1", "table2"):
-        n = len([c for c in ledger if c["id"].startswith(table + ".")])
-        assert (summ[summ.table == table].entries == n).all()
 
 
 def test_compare_summary_counts_each_status(single):

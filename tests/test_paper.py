@@ -1,4 +1,4 @@
-"""The claims ledger's schema, the recording and status rules, and the report merge."""
+"""Tests of pvdse_helpers.paper: the ledger, the recorder and the report."""
 import copy
 import json
 import re
