@@ -340,3 +340,36 @@ def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
     images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
                  for o in c.get("outputs", []))
     assert images >= 2
+
+
+# ------------------------------------------------------------ chapter 04's runs
+def _cfg04(**kw):
+    from types import SimpleNamespace
+
+    base = dict(dt=1e-4, R_var=1e-2, pmu_period=0.01, init_error=0.05, pv_step_time=0.01,
+                pv_step_factor=0.75, excite=False, seed=0)
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+def test_estimation_truth_measurements_and_initial_estimate():
+    from pvdse_helpers.studies import estimation as study
+
+    cfg, P = _cfg04(), PVParams()
+    res = study.truth_run(cfg, P, "single_stage", 0.02, 0.0, seed=3)
+    k = np.searchsorted(res.t, 0.01)
+    Ipv = res.u[:, get_system("single_stage").inputs.index("Ipv")]
+    assert Ipv[-1] < 0.9 * Ipv[0]                     # the PV step inside the horizon
+    late = study.truth_run(_cfg04(pv_step_time=1.0), P, "single_stage", 0.02, 0.0, seed=3)
+    assert np.allclose(late.u[k:, get_system("single_stage").inputs.index("Ipv")], Ipv[0])
+    y = study.measurements(cfg, res, seed=3, use_pmu=False)
+    y2 = study.measurements(cfg, res, seed=3, use_pmu=False)
+    assert y.shape == (len(res.t), 3) and np.array_equal(y, y2)          # seeded
+    noise = y - res.x[:, [4, 5, 6]]
+    assert 0.05 < noise.std() < 0.2                                      # R_var = 1e-2: std 0.1
+    yp = study.measurements(cfg, res, seed=3, use_pmu=True)
+    assert yp.shape == y.shape and np.abs(np.diff(yp - res.x[:, [4, 5, 6]], axis=0)).max() < np.abs(
+        np.diff(noise, axis=0)).max()                                   # interpolation smooths
+    x0, P0 = study.initial_estimate(cfg, res)
+    assert np.allclose(x0, 1.05 * res.x[0])
+    assert np.allclose(np.diag(P0), (0.05 * np.abs(res.x[0])) ** 2 + 1.0)

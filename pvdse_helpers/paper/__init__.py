@@ -22,8 +22,8 @@ from .noise import record_noise_claims
 from .recorder import ClaimRecord, Recorder, claims_dir, load_records
 from .report import SYMBOLS, render_markdown, report, status_counts
 from .sparsity import record_sparsity_claims
-from .tables import (compare_with_paper, label_feature, ledger_layout, paper_entries,
-                     paper_label, paper_layout, paper_noise_sweep, paper_summary)
+from .tables import (agreement_table, compare_with_paper, label_feature, ledger_layout,
+                     paper_entries, paper_label, paper_layout, paper_noise_sweep, paper_summary)
 
 __all__ = [
     "Recorder", "ClaimRecord", "load_ledger", "validate_ledger", "ledger_index", "compare",
@@ -31,7 +31,7 @@ __all__ = [
     "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS", "NOTEBOOKS",
     "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
-    "paper_noise_sweep", "paper_layout", "ledger_layout",
+    "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
     "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",

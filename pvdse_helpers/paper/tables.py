@@ -297,3 +297,37 @@ def ledger_layout(ledger, table, state_names, input_names):
     index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows]
     return pd.DataFrame([cells[f] for f in rows], index=index,
                         columns=[f"dx{h + 1}" for h in range(len(states))])
+
+
+def agreement_table(fits, ledger, tables, reference=None):
+    """:func:`paper_summary` of many identifications, one row per fit.
+
+    Parameters
+    ----------
+    fits : dict
+        ``{(data, conditioned, method, gamma): IdentifiedModel}``
+        (:func:`pvdse_helpers.studies.identification.full_library_fits`).
+    ledger : list of dict
+    tables : sequence of (table, gamma)
+        Each fit is compared with the table of its gamma.
+    reference : FeatureModel, optional
+        Passed to :func:`paper_summary`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        data, conditioned, method, table, gamma, ``agree`` (``"n/m"``), support, missing,
+        kept_off, spurious, and ``recovers`` (every printed entry agrees, nothing spurious).
+    """
+    import pandas as pd
+
+    by_gamma = {g: t for t, g in tables}
+    rows = []
+    for (data, cond, m, g), f in fits.items():
+        table = by_gamma[g]
+        s = paper_summary(f, ledger, table, reference=reference)
+        rows.append(dict(data=data, conditioned=cond, method=m, table=table, gamma=g,
+                         agree=f"{s['agree']}/{s['entries']}", support=int(f.support.sum()),
+                         missing=s["missing"], kept_off=s["kept_off"], spurious=s["spurious"],
+                         recovers=s["agree"] == s["entries"] and s["spurious"] == 0))
+    return pd.DataFrame(rows)

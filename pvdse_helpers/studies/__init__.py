@@ -2,6 +2,8 @@
 
 * :mod:`.common`: :class:`CaseSettings`, the simulated records, identification and
   filter runs shared by the chapters, and the error tables (:data:`ERROR_USED`);
+* :mod:`.identification` (chapter 02): the identification record, the fits with the
+  paper's full library;
 * :mod:`.identifiability` (chapter 02): :func:`identifiability_study`;
 * :mod:`.estimation` (chapter 04): the truth runs, the filters on them, the NEES/NIS
   consistency runs and the chapter's comparisons;
@@ -18,7 +20,7 @@ runs, and tabulate. The claim rules that read their results are in
 :mod:`pvdse_helpers.paper`.
 """
 from ..systems import PVParams, get_system
-from . import estimation
+from . import estimation, identification
 from .common import (DEFAULT_LIBRARY, ERROR_USED, SYSTEMS, CaseSettings, StudySweep,
                      check_systems, error_row, estimation_record, identify_record,
                      missing_true_terms, run_filter, summarise, training_data)
@@ -35,4 +37,5 @@ __all__ = [
     "grid_resistance_case", "reidentify", "rg_from_model", "reidentification_study",
     "window_errors", "missing_true_terms",
     "below_threshold", "FILTERS", "check_systems", "PVParams", "get_system", "estimation",
+    "identification",
 ]
