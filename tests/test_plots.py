@@ -142,3 +142,29 @@ def test_ch02_figures():
                           "max_rel_error_kept": [0.0, 0.1]})
     fig = plots.ch02_identification.gamma_sweep(sweep, plant_support=22)
     assert fig.axes[1].get_lines()[0].get_ydata()[0] == pytest.approx(1e-6)   # clipped for the log axis
+
+
+def test_ch01_and_ch03_figures():
+    eig = {"single_stage": {"open_loop": np.array([-1 + 2j, 0.5 + 0j]),
+                            "closed_loop": np.array([-3 + 0j])},
+           "two_stage": {"open_loop": np.array([-2 + 0j]), "closed_loop": np.array([-4 + 1j])}}
+    fig = plots.ch01_models.eigenvalues(eig)
+    assert [a.get_title() for a in fig.axes] == ["single-stage", "two-stage"]
+    assert fig.axes[0].texts[0].get_text() == "+0.50 1/s"       # the rightmost open-loop one
+
+    class Rank:
+        def __init__(self, sv, rank):
+            self.singular_values, self.n, self.rank = np.array(sv), len(sv), rank
+
+    fig = plots.ch03_observability.singular_values({"a": Rank([1.0, 1e-3, 0.0], 2)}, rtol=1e-9)
+    line = fig.axes[0].get_lines()[0]
+    assert line.get_label() == "a: rank 2/3"
+    assert line.get_ydata()[-1] == pytest.approx(1e-20)        # zero floored for the log axis
+
+    class Traj:
+        t, smallest = np.array([0.0, 0.1]), np.array([1e-3, 1e-4])
+
+    res = {("single_stage", "identified", ("Vod",)): Traj(), ("two_stage", "exact", ("Vdc",)): Traj()}
+    fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
+    assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
+    assert fig.axes[1].get_lines()[0].get_linestyle() == "--"

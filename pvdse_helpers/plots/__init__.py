@@ -3,7 +3,8 @@
 * :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`;
 * :mod:`.states`: :func:`plot_states`, time series one panel per variable;
 * :mod:`.eigen`: :func:`plot_eigenvalues`;
-* ``ch<NN>_<chapter>``: the figures of one chapter, each called from its page in one line.
+* ``ch<NN>_<chapter>``: the figures of one chapter (01 to 07), each called from its page
+  in one line.
 
 Everything draws only when called; nothing runs at import. The chapter modules import
 matplotlib's pyplot, so they load on first use (``plots.ch05_sparsity``), and importing
@@ -20,8 +21,8 @@ __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
            "CHAPTERS"]
 
-CHAPTERS = ("ch02_identification", "ch04_ukf", "ch05_sparsity", "ch06_noise",
-            "ch07_parameter_change")
+CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
+            "ch05_sparsity", "ch06_noise", "ch07_parameter_change")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used
