@@ -1,0 +1,59 @@
+"""The package layout by concern: every subpackage re-exports its public names, the old
+module names are gone, and no two classes share a name."""
+import importlib
+import inspect
+import pkgutil
+
+import pytest
+
+import pvdse_helpers
+
+SUBPACKAGES = ("identify", "paper", "studies", "plots")
+
+#: what ``identify.py`` offered before the split, minus the Table 1/2 helpers that moved
+#: to ``paper.tables``: ``from pvdse_helpers.identify import X`` keeps working for these
+IDENTIFY_NAMES = ("LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
+                  "build_library", "identify", "threshold_relative", "constant_columns",
+                  "compare_models", "compare_summary", "gamma_sweep", "condition_number",
+                  "conditioning_table", "IdentificationSettings", "ESTIMATION_DEFAULTS",
+                  "ESTIMATION_EXCITATION", "estimation_settings", "settings_table",
+                  "identify_system", "FeatureModel")
+
+
+@pytest.mark.parametrize("name", SUBPACKAGES)
+def test_every_public_name_resolves(name):
+    mod = importlib.import_module(f"pvdse_helpers.{name}")
+    missing = [n for n in mod.__all__ if not hasattr(mod, n)]
+    assert missing == []
+
+
+def test_identify_keeps_its_names():
+    import pvdse_helpers.identify as idf
+
+    assert [n for n in IDENTIFY_NAMES if n not in idf.__all__ or not hasattr(idf, n)] == []
+    assert idf.identify.__module__ == "pvdse_helpers.identify.fit"
+    assert idf.Algorithm1.__module__ == "pvdse_helpers.identify.algorithm1"
+
+
+@pytest.mark.parametrize("old", ["claims", "casestudies"])
+def test_old_modules_are_gone(old):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(f"pvdse_helpers.{old}")
+
+
+_OLD_MICROGRID = not hasattr(importlib.import_module("pvdse_helpers.microgrid"), "__path__")
+
+
+@pytest.mark.xfail(_OLD_MICROGRID, strict=True,
+                   reason="the one-file microgrid.py still has its own Excitation; the microgrid "
+                          "package names it FeederExcitation")
+def test_no_two_classes_share_a_name():
+    seen = {}
+    for info in pkgutil.walk_packages(pvdse_helpers.__path__, "pvdse_helpers."):
+        if info.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(info.name)
+        for cname, cls in inspect.getmembers(mod, inspect.isclass):
+            if cls.__module__ == info.name:
+                seen.setdefault(cname, set()).add(info.name)
+    assert {c: m for c, m in seen.items() if len(m) > 1} == {}
