@@ -41,12 +41,6 @@ def test_old_modules_are_gone(old):
         importlib.import_module(f"pvdse_helpers.{old}")
 
 
-_OLD_MICROGRID = not hasattr(importlib.import_module("pvdse_helpers.microgrid"), "__path__")
-
-
-@pytest.mark.xfail(_OLD_MICROGRID, strict=True,
-                   reason="the one-file microgrid.py still has its own Excitation; the microgrid "
-                          "package names it FeederExcitation")
 def test_no_two_classes_share_a_name():
     seen = {}
     for info in pkgutil.walk_packages(pvdse_helpers.__path__, "pvdse_helpers."):

@@ -3,7 +3,7 @@
 * :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`;
 * :mod:`.states`: :func:`plot_states`, time series one panel per variable;
 * :mod:`.eigen`: :func:`plot_eigenvalues`;
-* ``ch<NN>_<chapter>``: the figures of one chapter (01 to 07), each called from its page
+* ``ch<NN>_<chapter>``: the figures of one chapter (01 to 08), each called from its page
   in one line.
 
 Everything draws only when called; nothing runs at import. The chapter modules import
@@ -22,7 +22,7 @@ __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "CHAPTERS"]
 
 CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
-            "ch05_sparsity", "ch06_noise", "ch07_parameter_change")
+            "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used
