@@ -161,7 +161,8 @@ def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
 
 
 def test_five_against_eight_in_the_note():
-    """The note of gamma.five_removes_terms says whether 5 and 8 differ, from the data."""
+    """gamma.five_removes_terms compares gamma = 5 with the paper's best (8 or 10), not with
+    the best gamma here: equal errors at 5 and 8 make it differ, with the reason."""
     import pandas as pd
 
     def claims(err8):
@@ -175,8 +176,10 @@ def test_five_against_eight_in_the_note():
         return {r["id"]: r for r in out}["gamma.five_removes_terms"]
 
     same = claims(0.01)
-    assert same["value"] is True and "does not appear here" in same["note"]
-    assert "appears here too" in claims(0.001)["note"]
+    assert same["value"] is False and same["status"] == "differs"
+    assert "not worse than the paper's best" in same["note"] and "already lacks terms" in same["note"]
+    better8 = claims(0.001)
+    assert better8["value"] is True and better8["status"] == "reproduced"
 
 
 def test_noise_sweep_error_grows_with_sigma():

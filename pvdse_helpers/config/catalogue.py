@@ -62,8 +62,9 @@ SETTLE = Knob("settle", "float", 0.2, unit="s", low=0, high=5,
 R_VAR = Knob("R_var", "float", 1e-2, unit="V^2", low=0, low_open=True, high=100, paper=1e-2,
              meaning="measurement-noise variance of each of Vod, Voq, Vdc")
 
-PMU = Knob("pmu", "bool", False,
-           meaning="headline run with PMU-rate measurements interpolated to dt (Section V-A)")
+PMU = Knob("pmu", "bool", True, paper=True,
+           meaning="headline filters fed PMU-rate measurements interpolated to dt, as the paper "
+                   "(Section V-A); False: every step")
 
 PMU_PERIOD = Knob("pmu_period", "float", 0.01, unit="s", low=1e-6, high=1, paper=0.01,
                   meaning="PMU reporting period (at least dt)")

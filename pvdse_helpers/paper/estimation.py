@@ -27,7 +27,8 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     ----------
     rec : pvdse_helpers.paper.Recorder
     cfg
-        The chapter's configuration (``dt``, ``pmu``, ``pmu_period``, ``R_var``, ``burn_in``).
+        The chapter's configuration (``dt``, ``pmu``, ``pmu_period``, ``R_var``, ``burn_in``,
+        ``variant``).
     fits : dict
         ``{system: IdentifiedModel}``.
     truths, runs : dict
@@ -40,19 +41,29 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     """
     out = [rec.record("sim.dt", cfg.dt, note="truth (RK4) and filter (Euler) step"),
            rec.record("sim.pmu_period", cfg.pmu_period,
-                      note="PMU option of this chapter (table above); the main run uses "
-                           + ("PMU" if cfg.pmu else "every-step") + " measurements"),
+                      status="reproduced" if cfg.pmu else "differs",
+                      note=("the headline runs take PMU-rate measurements interpolated to dt, as the "
+                            "paper; every-step measurements are the comparison (table above)") if cfg.pmu
+                      else ("this run's headline filters take every-step measurements (pmu = False); "
+                            "the PMU-rate run is the comparison (table above)")),
            rec.record("ukf.R", cfg.R_var, note="R = R_var * I3 in the filter and in the measurement noise")]
     model = fits["single_stage"].model
     tr1 = truths["single_stage"]
     ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], np.eye(7), settings)
     pts = ukf_obj.points_fn
     sig_ok = pts.num_sigmas() == 15 and bool(np.allclose(pts.Wm, 1 / 15)) and bool(np.allclose(pts.Wc, 1 / 15))
+    # The weights are the paper's (2n + 1 equal ones); the spread is the claim's other half:
+    # the Julier set spreads by sqrt((n + kappa) P), the paper's eq. (17) by sqrt(n P), which
+    # only the literal 'paper' variant uses.
+    paper_spread = cfg.variant == "paper"
     out.append(rec.record(
-        "ukf.sigma_points", sig_ok,
-        note=f"filterpy JulierSigmaPoints(7, kappa={pts.kappa}): {pts.num_sigmas()} points, weights "
-             f"{pts.Wm.min():.6f}..{pts.Wm.max():.6f}; spread sqrt((n + kappa) P), not the paper's sqrt(n P) "
-             "(its literal formulas are the 'paper' variant, compared above)"))
+        "ukf.sigma_points", sig_ok, status="reproduced" if sig_ok and paper_spread else "differs",
+        note=f"weights as the paper: {pts.num_sigmas()} points, weights {pts.Wm.min():.6f}..{pts.Wm.max():.6f} "
+             f"(filterpy JulierSigmaPoints(7, kappa={pts.kappa})); "
+             + ("the spread is the paper's sqrt(n P) (variant 'paper')" if paper_spread else
+                f"the spread is sqrt((n + kappa) P) = sqrt({7 + pts.kappa:g} P), not the paper's sqrt(n P): "
+                "the headline filter is the 'julier' variant, the paper's literal formulas are the "
+                "'paper' variant, compared above")))
     xs, us = tr1.x[100], tr1.u[100]
     euler_ok = bool(np.allclose(ukf_obj.fx(xs, cfg.dt, us), xs + cfg.dt * model.rhs(xs, us), rtol=1e-14))
     out.append(rec.record("ukf.euler", euler_ok, note="fx(x, dt, u) equals x + dt * identified rhs(x, u)"))

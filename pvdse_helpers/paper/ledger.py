@@ -45,7 +45,10 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 LEDGER_PATH = REPO_ROOT / "data" / "paper_claims.yaml"
 
 
-STATUSES = ("reproduced", "differs", "not-reproduced-yet")
+#: ``corrected``: the paper's printed statement is wrong (a typo in an equation); the book
+#: uses the corrected form and verifies it against the paper's own tables. Distinct from
+#: ``reproduced``, which would read as if the printed equation had been confirmed.
+STATUSES = ("reproduced", "corrected", "differs", "not-reproduced-yet")
 
 
 COMPARE_KINDS = ("relative", "absolute", "equal", "at_most", "at_least", "qualitative")

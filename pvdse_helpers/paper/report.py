@@ -64,7 +64,7 @@ def report(ledger=None, records=None, directory=None):
 
 
 # symbols found in the common text fonts (DejaVu), so they render without emoji fonts
-SYMBOLS = {"reproduced": "✓", "differs": "⚠", "not-reproduced-yet": "○"}
+SYMBOLS = {"reproduced": "✓", "corrected": "✎", "differs": "⚠", "not-reproduced-yet": "○"}
 
 
 def _cell(text) -> str:

@@ -18,8 +18,9 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     ``gamma.best`` is the gamma with the lowest mean error over seeds; its note lists
     the gammas whose mean error is within ``plateau_tol`` (10 %, chosen here) of it, and
     what the threshold removes at gamma = 8 and 10. ``gamma.five_removes_terms`` holds
-    when the gamma = 5 models miss physical terms and their mean error exceeds the best
-    one's by more than the two seed standard deviations together.
+    when the gamma = 5 models miss physical terms and their mean error exceeds that of the
+    paper's best (the better of gamma 8 and 10) by more than the two seed standard
+    deviations together; otherwise it differs, with the reason.
     """
     runs = result.runs[result.runs.system == system]
     if runs.empty:
@@ -35,7 +36,7 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     summ = summarise(runs, "gamma", error)
     finite = summ[summ["count"] > 0]
     best = float(finite["mean"].idxmin())
-    mb, sb = finite.loc[best, "mean"], np.nan_to_num(finite.loc[best, "std"])
+    mb = finite.loc[best, "mean"]
     plateau = [float(g) for g, r in finite.iterrows() if r["mean"] <= (1 + plateau_tol) * mb]
     note = (f"lowest mean {error} over seeds at gamma = {best:g} ({mb:.3g}); within "
             f"{100 * plateau_tol:g} % of it: gamma = {', '.join(f'{g:g}' for g in plateau)}. ")
@@ -50,20 +51,27 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     status = "reproduced" if best in (8.0, 10.0) else "differs"
     out.append(rec.record("gamma.best", best, status=status, note=note))
     if 5.0 in summ.index:
+        # The paper contrasts gamma = 5 with its own best, 8 or 10 (Fig. 5): the claim holds
+        # when gamma = 5 misses physical terms and its mean error exceeds the better of
+        # gamma 8 and 10 by more than the two seed standard deviations together.
         miss5 = runs[runs.gamma == 5.0]["n_missing"].mean()
-        m5, s5 = summ.loc[5.0, "mean"], summ.loc[5.0, "std"]
-        spread = np.nan_to_num(s5) + sb
-        worse = bool(np.isnan(m5) or m5 > mb + spread) if best != 5.0 else False
+        m5, s5 = summ.loc[5.0, "mean"], np.nan_to_num(summ.loc[5.0, "std"])
+        refs = [g for g in (8.0, 10.0) if g in finite.index]
+        ref = min(refs, key=lambda g: finite.loc[g, "mean"]) if refs else best
+        mr, sr = finite.loc[ref, "mean"], np.nan_to_num(finite.loc[ref, "std"])
+        spread = s5 + sr
+        worse = bool(np.isnan(m5) or m5 > mr + spread)
         ok = bool(miss5 > 0 and worse)
-        vs8 = ""
-        if 8.0 in summ.index:
-            miss8 = runs[runs.gamma == 8.0]["n_missing"].mean()
-            vs8 = (f"; gamma = 8 (the paper's best): {miss8:.1f} missing, mean "
-                   f"{summ.loc[8.0, 'mean']:.3g}, so the paper's contrast of 5 against 8 "
-                   + ("does not appear here" if abs(summ.loc[8.0, "mean"] - m5) <= spread
-                      else "appears here too"))
+        miss_ref = runs[runs.gamma == ref]["n_missing"].mean()
+        note = (f"gamma = 5: {miss5:.1f} physical terms missing on average, mean {error} {m5:.3g}; "
+                f"gamma = {ref:g} (the paper's best): {miss_ref:.1f} missing, mean {mr:.3g} "
+                f"(seed spread {spread:.2g}); the best gamma here is {best:g} ({mb:.3g}). ")
+        if not ok:
+            note += ("gamma = 5 is not worse than the paper's best beyond the seed spread"
+                     if miss5 > 0 else "gamma = 5 keeps every physical term")
+            if miss5 > 0 and miss_ref > 0:
+                note += (f": gamma = {ref:g} already lacks terms (the threshold removes the "
+                         "1/L input terms below max/gamma at both), so the two models differ little")
         out.append(rec.record("gamma.five_removes_terms", ok,
-                              note=f"gamma = 5: {miss5:.1f} physical terms missing on average, "
-                                   f"mean {error} {m5:.3g} vs {mb:.3g} at the best gamma "
-                                   f"(seed spread {spread:.2g})" + vs8))
+                              status="reproduced" if ok else "differs", note=note))
     return out

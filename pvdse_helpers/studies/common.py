@@ -16,6 +16,7 @@ from .. import estimate as est
 from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
+from ..config import catalogue as C
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
 
@@ -82,6 +83,9 @@ class CaseSettings:
         estimation default.
     engine : str
         The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
+    pmu_period : float or None
+        The filters' measurements come at this PMU reporting period [s], linearly
+        interpolated to ``dt`` (the paper, Section V-A: 0.01 s); None: every step.
     """
 
     t_train: float = 0.5
@@ -98,6 +102,7 @@ class CaseSettings:
     savgol_order: int | None = None
     excitation: tuple | None = None
     engine: str = "numba"
+    pmu_period: float | None = 0.01
 
     SOURCES = {
         "t_train": "the paper, Section III-4 (0.5 s)",
@@ -108,29 +113,29 @@ class CaseSettings:
         "Q_filter": "chosen here: the paper gives no filter Q",
         "P0": "chosen here: the filter starts at the known operating point",
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
+        "pmu_period": "the paper, Section V-A: PMU reports every 0.01 s, interpolated to dt",
     }
     #: the identification settings that default to identify.ESTIMATION_DEFAULTS
     IDENT_FIELDS = ("ident_noise_std", "gamma", "method", "savgol_window", "savgol_order", "excitation")
 
     def __post_init__(self):
-        check("t_train", self.t_train, low=0.01, high=10)
-        check("settle", self.settle, low=0, high=10)
-        check("t_estimate", self.t_estimate, low=0.001, high=100)
-        check("dt", self.dt, low=1e-6, high=1e-3)
-        if self.ident_noise_std is not None:
-            check("ident_noise_std", self.ident_noise_std, low=0, high=10)
-        check("R", self.R, low=0, low_open=True, high=10)
+        # the knobs' own ranges (pvdse_helpers.config.catalogue), the one declaration of each
+        C.IDENT_WINDOW.with_(name="t_train").check(self.t_train)
+        C.SETTLE.check(self.settle)
+        C.T_ESTIMATE.check(self.t_estimate)
+        C.DT.check(self.dt)
+        C.IDENT_NOISE_STD.check(self.ident_noise_std)
+        C.R_VAR.with_(name="R").check(self.R)
         check("Q_filter", self.Q_filter, low=0, high=10)
         check("P0", self.P0, low=0, low_open=True, high=1e6)
-        if self.gamma is not None:
-            check("gamma", self.gamma, low=1, high=1e6)
-        if self.method is not None:
-            check("method", self.method, choices=("single", "stls"))
-        if self.savgol_window is not None:
-            check("savgol_window", self.savgol_window, low=3, high=1001, odd=True)
+        C.GAMMA.check(self.gamma)
+        C.METHOD.check(self.method)
+        C.SAVGOL_WINDOW.check(self.savgol_window)
         if self.savgol_order is not None:
             high = (self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window) - 1
             check("savgol_order", self.savgol_order, low=1, high=high, integer=True)
+        if self.pmu_period is not None:
+            check("pmu_period", self.pmu_period, low=self.dt, high=1)
         check("engine", self.engine, choices=est.ENGINES)
         for system in SYSTEMS:
             self.ident(system)          # the merged identification settings validate too
@@ -208,7 +213,8 @@ def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=
 def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_end=None,
                       scenario=None, process_noise=None, excitation="default", params=None,
                       progress=False):
-    """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``.
+    """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``,
+    at every step or, with ``settings.pmu_period``, at the PMU rate interpolated to the step.
 
     The record has its own excitation (seeded ``10_000 + seed``, so it differs from
     every identification record) unless ``excitation`` is given (``None`` for none).
@@ -225,6 +231,8 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
                        excitation=excitation, scenario=scenario, process_noise=process_noise,
                        seed=int(seed) + 20_000, progress=progress)
     y = sim.measure(run, names=get_system(system).measured, R=settings.R, seed=int(seed) + 30_000)
+    if settings.pmu_period is not None:
+        y = sim.pmu_resample(run.t, y, period=settings.pmu_period)
     return run, y
 
 
