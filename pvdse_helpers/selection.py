@@ -1,0 +1,209 @@
+"""Support selection without a per-plant gamma: backward elimination by contribution,
+stopped at the residual's knee.
+
+Algorithm 1 of the paper zeros every coefficient below ``max|xi| / gamma`` of its
+equation. That compares coefficients in physical units, so it fails whenever one
+equation's true coefficients span more than gamma (``1/Cf`` against ``w0`` in the
+capacitor rows of a plant with a small filter capacitor), and no single gamma serves
+every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
+:func:`pvdse_helpers.studies_identification.selection_study`).
+
+:class:`ContributionSelection` (a pysindy optimizer, like
+:class:`pvdse_helpers.identify.Algorithm1`) does, in every equation ``xdot_j``:
+
+1. The **contribution** of term ``i`` over the record is
+   ``|xi_i| * std(theta_i) / std(xdot_j)``: the share of the derivative's spread that
+   the term carries. It is unchanged when a variable or the derivative is rescaled (a
+   change of units), unlike ``|xi_i|``. A column that never varies has contribution 0.
+2. **Backward elimination**: starting from the full least-squares fit, remove the terms
+   of smallest contribution and re-fit on the rest, giving a path of nested supports
+   and their residual sums of squares ``RSS``.
+3. **Knee**: keep the last support before the first removal that multiplies the RSS
+   by more than ``ratio`` (default 2). Removing a term the data need leaves its whole
+   contribution in the residual (a jump of one to several orders of magnitude on the
+   variants); removing a spurious term changes the residual by the little noise it
+   fitted (at most about 20 % per removal on the variants at noise std 0.1).
+   The ratio is a ratio of residuals, so it needs no units and no plant.
+
+Far from the knee the path removes a fifth of the support at a time; when such a chunk
+crosses the knee it is retried one term at a time, so the stop is decided by single
+removals. All re-fits solve small problems on the triangular factor of one QR
+decomposition of the column-normalised library (``scipy.linalg.qr``), so the library is
+factorised once for all equations.
+
+A warning names every equation whose selected support explains less than half of the
+variance the full least-squares fit explains (``1 - RSS/TSS``): the rule then removed
+what the data call for, usually because the library lacks the right term.
+
+Examples
+--------
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> theta = rng.standard_normal((400, 5))
+>>> y = theta @ np.array([[2.0], [0.0], [-1e-3], [0.0], [0.0]]) * np.array([[1.0]])
+>>> y[:, 0] += 1e-5 * rng.standard_normal(400)
+>>> opt = ContributionSelection().fit(theta, y)
+>>> (opt.coef_ != 0).astype(int).tolist()
+[[1, 0, 1, 0, 0]]
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pysindy as ps
+from scipy.linalg import lstsq, qr
+
+from .validation import check
+
+__all__ = ["ContributionSelection", "contributions", "SupportWarning"]
+
+
+class SupportWarning(UserWarning):
+    """The selected support of an equation lost most of the explained variance."""
+
+
+def contributions(theta, xi, xdot):
+    """Contribution of each term: ``|xi_i| std(theta_i) / std(xdot_j)``.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (N, L)
+        Library columns in physical units.
+    xi : ndarray, shape (L, n)
+        Coefficients (columns are equations).
+    xdot : ndarray, shape (N, n)
+
+    Returns
+    -------
+    ndarray, shape (L, n)
+    """
+    theta, xi, xdot = (np.asarray(a, dtype=float) for a in (theta, xi, xdot))
+    sy = xdot.std(axis=0)
+    sy[sy == 0] = 1.0
+    return np.abs(xi) * theta.std(axis=0)[:, None] / sy[None, :]
+
+
+class ContributionSelection(ps.optimizers.BaseOptimizer):
+    """Backward elimination by contribution, stopped at the residual's knee.
+
+    Parameters
+    ----------
+    ratio : float
+        A removal that multiplies the equation's residual sum of squares by more than
+        this stops the elimination; in (1, 1e6]. The default 2 is the rule's only
+        constant, the same for every plant (module docstring).
+    chunk : float
+        Fraction of the support removed per step far from the knee, in (0, 0.5].
+    coef_map : ndarray, shape (L, L), optional
+        As for :class:`pvdse_helpers.identify.Algorithm1`: the selection acts on the
+        physical coefficients ``coef_map @ xi_fit``.
+    names : sequence of str, optional
+        Equation names for the warning (default ``x0, x1, ...``).
+    warn_fraction : float
+        Warn when the selected support explains less than this fraction of the
+        variance the full fit explains; in [0, 1].
+
+    Attributes
+    ----------
+    coef_ : ndarray, shape (n_equations, L)
+        Coefficients in the fit basis (rows are equations, as in pysindy).
+    coef_physical_ : ndarray, shape (n_equations, L)
+    coef_lstsq_physical_ : ndarray, shape (n_equations, L)
+        The full least-squares fit (physical basis).
+    path_ : list of list of (int, float)
+        Per equation: (support size, RSS) along the elimination.
+    explained_ : ndarray, shape (n_equations, 2)
+        ``1 - RSS/TSS`` of the full fit and of the selected support.
+    n_passes_ : int
+        Re-fits done (all equations).
+    """
+
+    def __init__(self, ratio=2.0, chunk=0.2, coef_map=None, names=None, warn_fraction=0.5,
+                 max_iter=10000, copy_X=True):
+        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+        self.ratio = ratio
+        self.chunk = chunk
+        self.coef_map = coef_map
+        self.names = names
+        self.warn_fraction = warn_fraction
+
+    # one equation ------------------------------------------------------------
+    def _eliminate(self, R, z, rss0, spread, sy):
+        """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
+        L = R.shape[1]
+
+        def fit(s):
+            idx = np.flatnonzero(s)
+            b = np.zeros(L)
+            if len(idx):
+                b[idx] = lstsq(R[:, idx], z, lapack_driver="gelsy", check_finite=False)[0]
+            r = z - R @ b
+            return b, rss0 + float(r @ r)
+
+        s = np.ones(L, dtype=bool)
+        b, rss = fit(s)
+        full = (b.copy(), rss)
+        path = [(int(s.sum()), rss)]
+        n_fit = 1
+        single = False
+        while s.sum() > 1:
+            k = int(s.sum())
+            m = 1 if single else max(1, int(self.chunk * k))
+            c = np.abs(b) * spread / sy
+            c[~s] = np.inf
+            drop = np.argsort(c, kind="stable")[:m]
+            t = s.copy()
+            t[drop] = False
+            bt, rt = fit(t)
+            n_fit += 1
+            if rt > self.ratio * max(rss, np.finfo(float).tiny):
+                if m > 1:
+                    single = True        # retry the crossing one term at a time
+                    continue
+                break
+            s, b, rss = t, bt, rt
+            path.append((int(s.sum()), rss))
+        return b, full, path, n_fit
+
+    def _reduce(self, x, y):
+        check("ratio", self.ratio, low=1, low_open=True, high=1e6)
+        check("chunk", self.chunk, low=0, low_open=True, high=0.5)
+        check("warn_fraction", self.warn_fraction, low=0, high=1)
+        M = self.coef_map
+        Minv = None if M is None else np.linalg.inv(M)
+        raw = np.asarray(x if M is None else x @ Minv, dtype=float)   # physical columns
+        y = np.asarray(y, dtype=float)
+        nrm = np.linalg.norm(raw, axis=0)
+        nrm[nrm == 0] = 1.0
+        # one QR for every equation: ||A b - y||^2 = ||R b - Q^T y||^2 + ||y||^2 - ||Q^T y||^2
+        Q, R = qr(raw / nrm, mode="economic", check_finite=False)
+        Z = Q.T @ y
+        spread = raw.std(axis=0) / nrm        # spread of a normalised column
+        n_eq, L = y.shape[1], raw.shape[1]
+        phys = np.zeros((n_eq, L))
+        full = np.zeros((n_eq, L))
+        self.path_, self.n_passes_ = [], 0
+        self.explained_ = np.zeros((n_eq, 2))
+        names = self.names if self.names is not None else [f"x{j}" for j in range(n_eq)]
+        for j in range(n_eq):
+            yj = y[:, j]
+            rss0 = max(float(yj @ yj - Z[:, j] @ Z[:, j]), 0.0)
+            sy = yj.std() or 1.0
+            b, (bf, rf), path, n_fit = self._eliminate(R, Z[:, j], rss0, spread, sy)
+            phys[j], full[j] = b / nrm, bf / nrm
+            self.path_.append(path)
+            self.n_passes_ += n_fit
+            tss = float(np.sum((yj - yj.mean()) ** 2)) or 1.0
+            r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
+            self.explained_[j] = 1 - rf / tss, 1 - r_sel / tss
+            e_full, e_sel = self.explained_[j]
+            if e_full > 0 and e_sel < self.warn_fraction * e_full:
+                warnings.warn(
+                    f"equation d{names[j]}/dt: the selected support explains {e_sel:.3g} of "
+                    f"the variance, the full least-squares fit {e_full:.3g}; the selection "
+                    "removed terms the data need (is the library missing a term?)",
+                    SupportWarning, stacklevel=3)
+        self.coef_lstsq_physical_ = full
+        self.coef_physical_ = phys
+        self.coef_ = phys if M is None else phys @ Minv.T
