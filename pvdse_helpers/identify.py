@@ -601,7 +601,7 @@ def _check_array(name, a, ncols, names_label):
 def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
              method="single", derivative="savgol", xdot=None, savgol_window=21,
              savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
-             trim=None, compute_cond=True):
+             trim=None, compute_cond=True, selection="gamma"):
     """Identify ``xdot = theta(x, u) @ Xi`` from sampled data with Algorithm 1.
 
     Parameters
@@ -644,6 +644,10 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
         for "savgol", 0 for "exact".
     compute_cond : bool
         Compute the condition numbers (two SVDs of the library matrix).
+    selection : {"gamma", "contribution"}
+        "gamma": Algorithm 1 with ``gamma`` and ``method``; "contribution":
+        :class:`pvdse_helpers.selection.ContributionSelection` (no gamma; ``gamma`` and
+        ``method`` are then unused).
 
     Returns
     -------
@@ -658,6 +662,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
     state_names, input_names = tuple(state_names), tuple(input_names)
     gamma = check("gamma", gamma, low=0, low_open=True)
     method = check("method", method, choices=("single", "stls"))
+    selection = check("selection", selection, choices=("gamma", "contribution"))
     derivative = check("derivative", derivative, choices=("savgol", "exact"))
     input_alignment = check("input_alignment", input_alignment, choices=("none", "zoh"))
     conditioned = check_bool("conditioned", conditioned)
@@ -721,7 +726,11 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
                "underdetermined")
         warnings.warn(msg, UserWarning, stacklevel=2)
         msgs.append(msg)
-    opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
+    if selection == "contribution":
+        from .selection import ContributionSelection
+        opt = ContributionSelection(coef_map=lib.coef_map, names=state_names)
+    else:
+        opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
     model = ps.SINDy(optimizer=opt, feature_library=lib.pysindy, differentiation_method=diff)
     uaug = lib.augment(xs, us)
     variables = state_names + input_names
@@ -742,7 +751,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
                     savgol_order=savgol_order if derivative == "savgol" else None,
                     smooth_inputs=smooth_inputs, input_alignment=input_alignment, trim=trim,
                     dt=dt, n_samples=len(xs), n_features=len(lib.features),
-                    constant_inputs=const, passes=opt.n_passes_)
+                    constant_inputs=const, passes=opt.n_passes_, selection=selection)
     return IdentifiedModel(fm, opt.coef_lstsq_physical_.T.copy(), cond, cond_raw, settings,
                            model, lib, xs, us, xd, tuple(msgs))
 
