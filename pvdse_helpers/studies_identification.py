@@ -1,0 +1,340 @@
+"""Measured studies of the identification phase, each returning a tidy pandas table.
+
+* :func:`selection_study`: the support-selection rules (the paper's Algorithm 1 at
+  several gammas, single pass and re-fit, and
+  :class:`pvdse_helpers.selection.ContributionSelection`) on the plants of
+  :data:`pvdse_helpers.systems.variants.VARIANTS` and the paper's plants: exact support?
+  largest coefficient error?
+* :func:`derivative_study`: Savitzky-Golay against pysindy's ``SINDyDerivative`` kinds
+  (spline, Kalman, trend filtered = total variation) over the noise level and seeds.
+  The weak (integral) form is not compared: pysindy 2.1's ``WeakPDELibrary`` offers no
+  control inputs (``WeakSINDy`` with control exists only on pysindy's unreleased main
+  branch), and the plants here are driven by inputs.
+* :func:`decomposition_study`: why entries of the paper's Tables 1 and 2 disagree:
+  excitation level x single pass or re-fit x noise x Savitzky-Golay window, against the
+  paper's printed entries and against the plant's exact Xi.
+
+The identification records are those of the estimation chapters
+(:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`: 0.5 s at 1e-4 s after 0.2 s of
+settling, their excitation, white sensor noise on every state) unless a study changes one
+of them.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from .validation import ParameterError, check, check_list
+
+__all__ = ["RULES", "variant_record", "selection_study", "derivative_study",
+           "decomposition_study", "DERIVATIVE_METHODS", "WEAK_EXCITATION"]
+
+#: The selection rules compared: name -> keyword arguments of
+#: :func:`pvdse_helpers.identify.identify`.
+RULES = {
+    "contribution": dict(selection="contribution"),
+    "stls_gamma15": dict(method="stls", gamma=15.0),
+    "stls_gamma30": dict(method="stls", gamma=30.0),
+    "single_gamma8": dict(method="single", gamma=8.0),
+    "single_gamma15": dict(method="single", gamma=15.0),
+}
+
+#: Differentiation methods of :func:`derivative_study`. The smoothing parameters are
+#: chosen here from the noise level ``sd`` of the record, as each method's documentation
+#: suggests: the spline's residual budget ``s = N sd^2`` (scipy ``UnivariateSpline``);
+#: the Kalman smoother's and trend filter's regularisation by one scan at sd 0.1
+#: (1e-9 and 1e-3 in pysindy's units).
+DERIVATIVE_METHODS = ("savgol", "spline", "kalman", "trend_filtered")
+
+#: The excitation of chapter 02's tables before issue 11 (simulate.Excitation's defaults).
+WEAK_EXCITATION = ()
+
+
+def _systems_and_variants(names):
+    from .systems.variants import VARIANTS
+
+    names = list(VARIANTS) + ["paper_single_stage", "paper_two_stage"] if names is None else list(names)
+    for n in names:
+        if n not in VARIANTS and n not in ("paper_single_stage", "paper_two_stage"):
+            raise ParameterError(f"parameter 'variants' must hold names of {list(VARIANTS)} or "
+                                 f"'paper_single_stage', 'paper_two_stage'; got {n!r}")
+    return names
+
+
+def variant_record(name, seed=0, settings=None, noise_std=None, excitation=None, window=None):
+    """An identification record of a variant or of the paper's plant.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`~pvdse_helpers.systems.variants.VARIANTS`, or
+        ``"paper_single_stage"`` / ``"paper_two_stage"`` (the paper's parameters).
+    seed : int
+        Seed of the excitation and the sensor noise, >= 0.
+    settings : IdentificationSettings, optional
+        Default: the estimation defaults of the variant's system.
+    noise_std : float, optional
+        Overrides ``settings.noise_std`` [A or V], in [0, 10].
+    excitation : tuple of (str, float), optional
+        Overrides ``settings.excitation``.
+    window : float, optional
+        Overrides ``settings.window`` [s].
+
+    Returns
+    -------
+    x_noisy : ndarray, shape (N, n)
+    run : pvdse_helpers.simulate.SimResult
+        The noise-free record (``run.x``, ``run.u``, ``run.dt``).
+    truth : FeatureModel
+        The plant's exact Xi.
+    settings : IdentificationSettings
+        The settings used.
+    """
+    from . import identify as idf
+    from . import simulate as sim
+    from .systems import get_system
+    from .systems.variants import VARIANTS
+
+    _systems_and_variants([name])
+    seed = check("seed", seed, low=0, integer=True)
+    if name in VARIANTS:
+        v = VARIANTS[name]
+        system, params, op, ctrl = v.system, v.params, v.operating_point, v.controller
+    else:
+        system = name.removeprefix("paper_")
+        params = op = ctrl = None
+    s = idf.ESTIMATION_DEFAULTS[system] if settings is None else settings
+    changes = {k: val for k, val in (("noise_std", noise_std), ("excitation", excitation),
+                                     ("window", window)) if val is not None}
+    s = s.with_(**changes) if changes else s
+    run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
+                                 window=s.window, settle=s.settle, seed=seed,
+                                 excitation=s.excitation_for(seed))
+    from .systems.parameters import PVParams
+
+    truth = get_system(system).true_model(params if params is not None else PVParams())
+    return s.add_noise(run.x, seed), run, truth, s
+
+
+def _score(model, truth):
+    from .identify import compare_summary
+
+    c = compare_summary(model, truth)
+    exact = c["missing"] == 0 and c["spurious"] == 0
+    return dict(exact=bool(exact), missing=c["missing"], spurious=c["spurious"],
+                max_rel_error=c["max_rel_error"] if exact else
+                float(max(c["max_rel_error"], 1.0 if c["missing"] else 0.0)))
+
+
+def selection_study(variants=None, seeds=(0,), noise_std=0.1, rules=("contribution", "stls_gamma15",
+                    "stls_gamma30", "single_gamma8"), progress=True):
+    """Exact support and largest coefficient error of each rule on each plant.
+
+    Parameters
+    ----------
+    variants : sequence of str, optional
+        Names of :data:`~pvdse_helpers.systems.variants.VARIANTS` and/or
+        ``"paper_single_stage"``, ``"paper_two_stage"`` (default: all of them).
+    seeds : sequence of int
+        Seeds of the records (excitation and noise), each >= 0.
+    noise_std : float
+        Sensor noise std on every state [A or V], in [0, 10].
+    rules : sequence of str
+        Names of :data:`RULES`.
+    progress : bool
+        tqdm bar over the records.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (variant, seed, rule): system, exact (the support equals the
+        plant's), missing and spurious entries, max_rel_error (largest relative error of
+        a true entry; 1 for a missing one).
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    names = _systems_and_variants(variants)
+    seeds = check_list("seeds", seeds, low=0, integer=True)
+    noise_std = check("noise_std", noise_std, low=0, high=10)
+    for r in rules:
+        check("rules", r, choices=tuple(RULES))
+    rows = []
+    jobs = [(n, s) for n in names for s in seeds]
+    for name, seed in tqdm(jobs, desc="selection study", disable=not progress):
+        x, run, truth, st = variant_record(name, seed, noise_std=noise_std)
+        for rule in rules:
+            fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                              compute_cond=False, **RULES[rule])
+            rows.append(dict(variant=name, system="two_stage" if "Ipv" in truth.state_names
+                             else "single_stage", seed=seed, rule=rule, **_score(fit.model, truth)))
+    return pd.DataFrame(rows)
+
+
+def _derivative(method, x, t, sd, window):
+    """``(x_smoothed, xdot)`` of one method (pysindy's differentiation classes)."""
+    import pysindy as ps
+
+    if method == "savgol":
+        d = ps.SmoothedFiniteDifference(smoother_kws={"window_length": window, "polyorder": 3})
+        xd = np.asarray(d(x, t))
+        return np.asarray(d.smoothed_x_), xd
+    kw = {"spline": dict(kind="spline", s=len(t) * max(sd, 1e-6) ** 2),
+          "kalman": dict(kind="kalman", alpha=1e-9),
+          "trend_filtered": dict(kind="trend_filtered", order=2, alpha=1e-3)}[method]
+    d = ps.SINDyDerivative(save_smooth=True, **kw)
+    xd = np.asarray(d(x, t))
+    xs = np.asarray(getattr(d, "smoothed_x_", x))
+    return xs, xd
+
+
+def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1, 1.0), seeds=(0,),
+                     methods=("savgol", "spline"), selection="contribution", window=None,
+                     savgol_window=51, progress=True):
+    """Coefficient error of the identification against the differentiation method.
+
+    Each method smooths and differentiates the noisy states; the inputs enter as
+    logged (they are not noisy), except that Savitzky-Golay smooths them with the same
+    filter, as :func:`pvdse_helpers.identify.identify` does. The identification then
+    uses the given derivative (``derivative="exact"`` of ``identify``, ``trim`` 25
+    samples at each end).
+
+    Parameters
+    ----------
+    variant : str
+        As for :func:`variant_record`.
+    noise_stds : sequence of float
+        Sensor noise levels [A or V], each in [0, 10].
+    seeds : sequence of int
+    methods : sequence of str
+        Names of :data:`DERIVATIVE_METHODS`. Kalman and trend filtering take seconds per
+        thousand samples and state (pysindy's ``derivative`` backend), so they are not in
+        the default.
+    selection : {"contribution", "gamma"}
+        Passed to ``identify`` ("gamma": re-fit at gamma 15).
+    window : float, optional
+        Identification window [s] (default: the estimation settings' 0.5 s).
+    savgol_window : int
+        Savitzky-Golay window [samples], odd, in [5, 501].
+    progress : bool
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (method, noise_std, seed): exact, missing, spurious, max_rel_error,
+        seconds (the differentiation's wall time).
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    from .identify import identify
+
+    sds = check_list("noise_stds", noise_stds, low=0, high=10)
+    seeds = check_list("seeds", seeds, low=0, integer=True)
+    for m in methods:
+        check("methods", m, choices=DERIVATIVE_METHODS)
+    check("selection", selection, choices=("contribution", "gamma"))
+    savgol_window = check("savgol_window", savgol_window, low=5, high=501, odd=True)
+    rows = []
+    jobs = [(s, sd, m) for s in seeds for sd in sds for m in methods]
+    cache = {}
+    for seed, sd, method in tqdm(jobs, desc="derivative study", disable=not progress):
+        if seed not in cache:
+            cache[seed] = variant_record(variant, seed, noise_std=0.0, window=window)
+        x0, run, truth, st = cache[seed]
+        x = x0 + sd * np.random.default_rng([seed, 7919]).standard_normal(x0.shape)
+        t = np.arange(len(x)) * run.dt
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            xs, xd = _derivative(method, x, t, sd, savgol_window)
+        sec = time.perf_counter() - t0
+        u = run.u
+        if method == "savgol":
+            from scipy.signal import savgol_filter
+            u = savgol_filter(u, savgol_window, 3, axis=0)
+            u[:, 4] = run.u[:, 4]                       # w0 stays exactly constant
+        kw = RULES["contribution"] if selection == "contribution" else RULES["stls_gamma15"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = identify(xs, u, run.dt, truth.state_names, truth.input_names,
+                           library=st.library, derivative="exact", xdot=xd, trim=25,
+                           compute_cond=False, **kw)
+        rows.append(dict(method=method, noise_std=sd, seed=seed, seconds=sec,
+                         **_score(fit.model, truth)))
+    return pd.DataFrame(rows)
+
+
+def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds=(0.01, 0.1),
+                        savgol_windows=(21, 51), seed=0, ledger=None, progress=True):
+    """Agreement with the paper's Tables 1 and 2 over the set-up choices of chapter 02.
+
+    For every combination of excitation, Algorithm 1's mode, noise level and
+    Savitzky-Golay window, the paper's single-stage plant is identified with the
+    paper's library for the tables ("linear+rational") at gamma 8 (Table 1) and 15
+    (Table 2), and, beside them, with :class:`~pvdse_helpers.selection.ContributionSelection`.
+
+    Parameters
+    ----------
+    excitations : dict of str -> tuple, optional
+        Named excitations (fields of :class:`pvdse_helpers.simulate.Excitation` that
+        differ from its defaults). Default: ``{"weak": WEAK_EXCITATION, "estimation":
+        ESTIMATION_EXCITATION}``.
+    methods : sequence of {"single", "stls"}
+    noise_stds : sequence of float
+        Each in [0, 10].
+    savgol_windows : sequence of int
+        Odd, each in [5, 501].
+    seed : int
+    ledger : list of dict, optional
+        The claims ledger (default :func:`pvdse_helpers.claims.load_ledger`).
+    progress : bool
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (excitation, vcd_std, method, noise_std, savgol_window, table):
+        ``agree`` and ``entries`` (printed entries in agreement with the paper),
+        ``paper_spurious`` (terms neither the paper nor the plant has), and against the
+        plant's Xi: ``exact``, ``missing``, ``spurious`` and ``max_rel_error``. Rows with ``method ==
+        "contribution"`` use the new rule (no gamma; the table column then names the
+        table whose layout is compared).
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    from .identify import ESTIMATION_EXCITATION, paper_summary
+
+    if excitations is None:
+        excitations = {"weak": WEAK_EXCITATION, "estimation": ESTIMATION_EXCITATION}
+    for m in methods:
+        check("methods", m, choices=("single", "stls"))
+    sds = check_list("noise_stds", noise_stds, low=0, high=10)
+    wins = check_list("savgol_windows", savgol_windows, low=5, high=501, odd=True)
+    seed = check("seed", seed, low=0, integer=True)
+    if ledger is None:
+        from .claims import load_ledger
+        ledger = load_ledger()
+    rows = []
+    jobs = [(e, sd) for e in excitations for sd in sds]
+    for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
+        x, run, truth, st = variant_record("paper_single_stage", seed, noise_std=sd,
+                                           excitation=tuple(excitations[exc_name]))
+        vcd_std = float(np.std(run.u[:, 0]))
+        for w in wins:
+            base = st.with_(library="linear+rational", savgol_window=w)
+            fits = [(m, table, gamma, dict(method=m, gamma=gamma))
+                    for m in methods for table, gamma in (("table1", 8.0), ("table2", 15.0))]
+            fits += [("contribution", table, np.nan, dict(selection="contribution"))
+                     for table in ("table1", "table2")]
+            for m, table, gamma, kw in fits:
+                fit = base.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                                    compute_cond=False, **kw)
+                ps_ = paper_summary(fit, ledger, table, reference=truth)
+                rows.append(dict(excitation=exc_name, vcd_std=vcd_std, method=m, gamma=gamma,
+                                 noise_std=sd, savgol_window=w, table=table,
+                                 agree=ps_["agree"], entries=ps_["entries"],
+                                 paper_spurious=ps_["spurious"], **_score(fit.model, truth)))
+    return pd.DataFrame(rows)
