@@ -23,7 +23,9 @@ every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
    contribution in the residual (a jump of one to several orders of magnitude on the
    variants); removing a spurious term changes the residual by the little noise it
    fitted (at most about 20 % per removal on the variants at noise std 0.1).
-   The ratio is a ratio of residuals, so it needs no units and no plant.
+   The ratio is a ratio of residuals, so it needs no units and no plant. A residual
+   below ``1e-10`` of the derivative's variance counts as that floor (rounding, on
+   exact data, where ratios of tiny residuals are meaningless).
 
 Far from the knee the path removes a fifth of the support at a time; when such a chunk
 crosses the knee it is retried one term at a time, so the stop is decided by single
@@ -129,7 +131,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         self.warn_fraction = warn_fraction
 
     # one equation ------------------------------------------------------------
-    def _eliminate(self, R, z, rss0, spread, sy):
+    def _eliminate(self, R, z, rss0, spread, sy, floor):
         """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
         L = R.shape[1]
 
@@ -157,7 +159,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             t[drop] = False
             bt, rt = fit(t)
             n_fit += 1
-            if rt > self.ratio * max(rss, np.finfo(float).tiny):
+            if rt > self.ratio * max(rss, floor):
                 if m > 1:
                     single = True        # retry the crossing one term at a time
                     continue
@@ -190,11 +192,14 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             yj = y[:, j]
             rss0 = max(float(yj @ yj - Z[:, j] @ Z[:, j]), 0.0)
             sy = yj.std() or 1.0
-            b, (bf, rf), path, n_fit = self._eliminate(R, Z[:, j], rss0, spread, sy)
+            tss = float(np.sum((yj - yj.mean()) ** 2)) or 1.0
+            # residuals below 1e-10 of the variance are rounding (exact data): their
+            # ratios mean nothing, so they count as this floor
+            b, (bf, rf), path, n_fit = self._eliminate(R, Z[:, j], rss0, spread, sy,
+                                                       1e-10 * tss)
             phys[j], full[j] = b / nrm, bf / nrm
             self.path_.append(path)
             self.n_passes_ += n_fit
-            tss = float(np.sum((yj - yj.mean()) ** 2)) or 1.0
             r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
             self.explained_[j] = 1 - rf / tss, 1 - r_sel / tss
             e_full, e_sel = self.explained_[j]

@@ -1,0 +1,136 @@
+"""ContributionSelection: the support rule that needs no gamma."""
+import warnings
+
+import numpy as np
+import pytest
+
+from pvdse_helpers.identify import identify
+from pvdse_helpers.selection import ContributionSelection, SupportWarning, contributions
+from pvdse_helpers.validation import ParameterError
+
+
+def _synthetic(seed=0, n=2000):
+    rng = np.random.default_rng(seed)
+    theta = rng.standard_normal((n, 6))
+    xi = np.array([[3.0, 0.0], [0.0, -2.0], [0.02, 0.0], [0.0, 0.0], [0.0, 5e-3], [0.0, 0.0]])
+    y = theta @ xi + 1e-4 * rng.standard_normal((n, 2))
+    return theta, xi, y
+
+
+def test_recovers_a_support_whose_coefficients_span_150_times():
+    theta, xi, y = _synthetic()
+    opt = ContributionSelection().fit(theta, y)
+    np.testing.assert_array_equal(opt.coef_.T != 0, xi != 0)
+    np.testing.assert_allclose(opt.coef_.T[xi != 0], xi[xi != 0], rtol=1e-2)
+
+
+def test_support_does_not_depend_on_units():
+    """Rescale every feature and every equation by different powers of ten: the support
+    is the same and the coefficients scale exactly back (the relative threshold of
+    Algorithm 1 would not: it compares coefficients across units)."""
+    theta, xi, y = _synthetic(1)
+    a = 10.0 ** np.array([3, -2, 5, 0, -4, 1])
+    b = 10.0 ** np.array([-3, 2])
+    opt = ContributionSelection().fit(theta, y)
+    opt2 = ContributionSelection().fit(theta * a, y * b)
+    np.testing.assert_array_equal(opt.coef_ != 0, opt2.coef_ != 0)
+    np.testing.assert_allclose(opt2.coef_ * a[None, :] / b[:, None], opt.coef_, rtol=1e-6, atol=1e-12)
+
+
+def test_contributions_are_coefficient_times_spread_over_derivative_spread():
+    theta, xi, y = _synthetic(2)
+    c = contributions(theta, xi, y)
+    j = 0
+    assert c[0, j] == pytest.approx(3.0 * theta[:, 0].std() / y[:, j].std())
+    assert c[1, j] == 0.0
+
+
+def test_warning_names_the_equation_that_loses_the_explained_variance():
+    """Twenty weak terms under noise: each removal raises the residual by little, so the
+    path goes on, and the final support explains a small part of what the full fit does."""
+    rng = np.random.default_rng(3)
+    theta = rng.standard_normal((3000, 20))
+    y = np.column_stack([theta @ np.full(20, 0.1) + rng.standard_normal(3000),
+                         theta[:, 0] + 1e-3 * rng.standard_normal(3000)])
+    with pytest.warns(SupportWarning, match=r"equation dVod/dt") as rec:
+        opt = ContributionSelection(names=["Vod", "Voq"]).fit(theta, y)
+    assert not any("dVoq/dt" in str(w.message) for w in rec)
+    assert opt.explained_[0, 1] < 0.5 * opt.explained_[0, 0]
+
+
+def test_no_warning_when_the_support_is_right():
+    theta, _, y = _synthetic(4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SupportWarning)
+        ContributionSelection().fit(theta, y)
+
+
+@pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunk=0.9), "chunk"),
+                                      (dict(warn_fraction=2.0), "warn_fraction")])
+def test_bad_settings_are_named(kw, name):
+    theta, _, y = _synthetic(5, n=50)
+    with pytest.raises(ParameterError, match=name):
+        ContributionSelection(**kw).fit(theta, y)
+
+
+def test_identify_hook_and_bad_selection():
+    from pvdse_helpers.systems import get_system
+    from pvdse_helpers.systems.parameters import PVParams
+
+    s = get_system("single_stage")
+    rng = np.random.default_rng(0)
+    x = 10 * rng.standard_normal((800, 7)) + np.array([0, 0, 0, 0, 325, 0, 1500])
+    u = rng.standard_normal((800, 6)) * 10 + np.array([0, 0, 800, 0, 377, 20])
+    u[:, 4] = 377.0
+    xdot = s.rhs(x, u, PVParams())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        fit = identify(x, u, 1e-4, s.states, s.inputs, derivative="exact", xdot=xdot,
+                       selection="contribution")
+    assert fit.settings["selection"] == "contribution"
+    true = s.true_model(PVParams())
+    for f, st in zip(*np.nonzero(true.xi)):
+        assert fit.model.coefficient(true.features.names[f], s.states[st]) == pytest.approx(
+            true.xi[f, st], rel=1e-6)
+    assert fit.support.sum() == (true.xi != 0).sum()
+    with pytest.raises(ParameterError, match="selection"):
+        identify(x, u, 1e-4, s.states, s.inputs, derivative="exact", xdot=xdot, selection="aic")
+
+
+# ------------------------------------------------------------ the variant plants, noise 0.1
+def _run(name, seed):
+    from pvdse_helpers.studies_identification import RULES, _score, variant_record
+
+    x, run, truth, st = variant_record(name, seed, noise_std=0.1)
+    out = {}
+    for rule in ("contribution", "stls_gamma15"):
+        fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                          compute_cond=False, **RULES[rule])
+        out[rule] = _score(fit.model, truth)
+    return out
+
+
+def test_stiff_ac_plant_exact_where_gamma_15_deletes_terms():
+    """1/Cf = 8333 next to w0 = 377 in the capacitor rows: Algorithm 1's re-fit at gamma 15
+    deletes true terms; the contribution rule keeps the exact support within 5 %."""
+    out = _run("single_stiff_ac", 0)
+    assert out["contribution"]["exact"] and out["contribution"]["max_rel_error"] <= 0.05
+    assert out["stls_gamma15"]["missing"] > 0
+
+
+# the two records on which the rule does not give the exact support (measured, see
+# studies_identification.selection_study): a weak R/L term lost to collinear ones, and
+# the capacitor row of the 80 uF filter taking Vcd, Vgd in place of w0*Vod
+_KNOWN_MISSES = {("single_low_loss", 1), ("single_high_power", 1)}
+_CASES = [(n, s) for n in ("single_stiff_ac", "single_50hz", "single_low_loss",
+                           "single_high_power", "two_small_boost", "two_50hz",
+                           "paper_single_stage", "paper_two_stage") for s in (0, 1, 2)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, seed", [
+    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason="measured miss"))
+    if (n, s) in _KNOWN_MISSES else (n, s) for n, s in _CASES])
+def test_every_plant_exact_support_within_5_percent(name, seed):
+    r = _run(name, seed)["contribution"]
+    assert r["exact"] and r["max_rel_error"] <= 0.05, r
