@@ -27,7 +27,7 @@ every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
    below ``1e-10`` of the derivative's variance counts as that floor (rounding, on
    exact data, where ratios of tiny residuals are meaningless).
 
-Far from the knee the path removes a fifth of the support at a time; when such a chunk
+Far from the knee the path removes half of the support at a time; when such a chunk
 crosses the knee it is retried one term at a time, so the stop is decided by single
 removals. All re-fits solve small problems on the triangular factor of one QR
 decomposition of the column-normalised library (``scipy.linalg.qr``), so the library is
@@ -54,7 +54,7 @@ import warnings
 
 import numpy as np
 import pysindy as ps
-from scipy.linalg import lstsq, qr
+from scipy.linalg import lstsq, qr_multiply
 
 from .validation import check
 
@@ -96,7 +96,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         this stops the elimination; in (1, 1e6]. The default 2 is the rule's only
         constant, the same for every plant (module docstring).
     chunk : float
-        Fraction of the support removed per step far from the knee, in (0, 0.5].
+        Fraction of the support removed per step far from the knee, in (0, 0.9].
     coef_map : ndarray, shape (L, L), optional
         As for :class:`pvdse_helpers.identify.Algorithm1`: the selection acts on the
         physical coefficients ``coef_map @ xi_fit``.
@@ -121,7 +121,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         Re-fits done (all equations).
     """
 
-    def __init__(self, ratio=2.0, chunk=0.2, coef_map=None, names=None, warn_fraction=0.5,
+    def __init__(self, ratio=2.0, chunk=0.5, coef_map=None, names=None, warn_fraction=0.5,
                  max_iter=10000, copy_X=True):
         super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
         self.ratio = ratio
@@ -131,20 +131,36 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         self.warn_fraction = warn_fraction
 
     # one equation ------------------------------------------------------------
-    def _eliminate(self, R, z, rss0, spread, sy, floor):
+    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full):
         """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
         L = R.shape[1]
+        cur = [R, z, rss0]           # triangle, rotated target, residual outside it
 
         def fit(s):
+            Rc, zc, r0 = cur
             idx = np.flatnonzero(s)
             b = np.zeros(L)
             if len(idx):
-                b[idx] = lstsq(R[:, idx], z, lapack_driver="gelsy", check_finite=False)[0]
-            r = z - R @ b
-            return b, rss0 + float(r @ r)
+                b[idx] = lstsq(Rc[:, idx], zc, lapack_driver="gelsy", check_finite=False)[0]
+            r = zc - Rc @ b
+            return b, r0 + float(r @ r)
+
+        def shrink(s):
+            """Re-triangularise on the kept columns, so later re-fits have k rows, not L."""
+            Rc, zc, r0 = cur
+            idx = np.flatnonzero(s)
+            if len(idx) >= Rc.shape[0]:
+                return
+            zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
+            zt = zt[0]
+            Rn = np.zeros((len(idx), L))
+            Rn[:, idx] = Rt
+            cur[:] = [Rn, zt, r0 + max(float(zc @ zc - zt @ zt), 0.0)]
 
         s = np.ones(L, dtype=bool)
-        b, rss = fit(s)
+        b = b_full
+        r = z - R @ b
+        rss = rss0 + float(r @ r)
         full = (b.copy(), rss)
         path = [(int(s.sum()), rss)]
         n_fit = 1
@@ -165,12 +181,14 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
                     continue
                 break
             s, b, rss = t, bt, rt
+            if not single or k % 8 == 0:    # one QR costs about one re-fit
+                shrink(s)
             path.append((int(s.sum()), rss))
         return b, full, path, n_fit
 
     def _reduce(self, x, y):
         check("ratio", self.ratio, low=1, low_open=True, high=1e6)
-        check("chunk", self.chunk, low=0, low_open=True, high=0.5)
+        check("chunk", self.chunk, low=0, low_open=True, high=0.9)
         check("warn_fraction", self.warn_fraction, low=0, high=1)
         M = self.coef_map
         Minv = None if M is None else np.linalg.inv(M)
@@ -179,8 +197,10 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         nrm = np.linalg.norm(raw, axis=0)
         nrm[nrm == 0] = 1.0
         # one QR for every equation: ||A b - y||^2 = ||R b - Q^T y||^2 + ||y||^2 - ||Q^T y||^2
-        Q, R = qr(raw / nrm, mode="economic", check_finite=False)
-        Z = Q.T @ y
+        # (qr_multiply applies Q^T without forming Q)
+        ZT, R = qr_multiply(raw / nrm, y.T, mode="right")
+        Z = ZT.T
+        B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=False)[0]
         spread = raw.std(axis=0) / nrm        # spread of a normalised column
         n_eq, L = y.shape[1], raw.shape[1]
         phys = np.zeros((n_eq, L))
@@ -196,7 +216,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             # residuals below 1e-10 of the variance are rounding (exact data): their
             # ratios mean nothing, so they count as this floor
             b, (bf, rf), path, n_fit = self._eliminate(R, Z[:, j], rss0, spread, sy,
-                                                       1e-10 * tss)
+                                                       1e-10 * tss, B_full[:, j])
             phys[j], full[j] = b / nrm, bf / nrm
             self.path_.append(path)
             self.n_passes_ += n_fit

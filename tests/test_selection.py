@@ -65,7 +65,7 @@ def test_no_warning_when_the_support_is_right():
         ContributionSelection().fit(theta, y)
 
 
-@pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunk=0.9), "chunk"),
+@pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunk=0.95), "chunk"),
                                       (dict(warn_fraction=2.0), "warn_fraction")])
 def test_bad_settings_are_named(kw, name):
     theta, _, y = _synthetic(5, n=50)
@@ -118,10 +118,10 @@ def test_stiff_ac_plant_exact_where_gamma_15_deletes_terms():
     assert out["stls_gamma15"]["missing"] > 0
 
 
-# the two records on which the rule does not give the exact support (measured, see
-# studies_identification.selection_study): a weak R/L term lost to collinear ones, and
-# the capacitor row of the 80 uF filter taking Vcd, Vgd in place of w0*Vod
-_KNOWN_MISSES = {("single_low_loss", 1), ("single_high_power", 1)}
+# the record on which the rule does not give the exact support (measured, see
+# studies_identification.selection_study): the q capacitor row of the 80 uF filter
+# keeps Vcd, Vgd (nearly collinear with Vod there) in place of w0*Vod
+_KNOWN_MISSES = {("single_high_power", 0)}
 _CASES = [(n, s) for n in ("single_stiff_ac", "single_50hz", "single_low_loss",
                            "single_high_power", "two_small_boost", "two_50hz",
                            "paper_single_stage", "paper_two_stage") for s in (0, 1, 2)]
