@@ -27,9 +27,13 @@ every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
    below ``1e-10`` of the derivative's variance counts as that floor (rounding, on
    exact data, where ratios of tiny residuals are meaningless).
 
-Far from the knee the path removes half of the support at a time; when such a chunk
-crosses the knee it is retried one term at a time, so the stop is decided by single
-removals. All re-fits solve small problems on the triangular factor of one QR
+Far from the knee a path removes a fixed fraction of the support at a time; when such a
+chunk crosses the knee it is retried one term at a time, so the stop is decided by
+single removals. Which terms leave together changes the path, and near-collinear terms
+can then trade places (a capacitor row keeping ``Vcd, Vgd`` for ``w0 Vod``), so two
+paths are run (halves and fifths) and the sparser knee is kept: on the variants at
+noise 0.1 one path alone missed one record in 24 (either path, a different record),
+the pair none (:func:`pvdse_helpers.studies_identification.selection_study`). All re-fits solve small problems on the triangular factor of one QR
 decomposition of the column-normalised library (``scipy.linalg.qr``), so the library is
 factorised once for all equations.
 
@@ -56,7 +60,7 @@ import numpy as np
 import pysindy as ps
 from scipy.linalg import lstsq, qr_multiply
 
-from .validation import check
+from .validation import check, check_list
 
 __all__ = ["ContributionSelection", "contributions", "SupportWarning"]
 
@@ -95,8 +99,10 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         A removal that multiplies the equation's residual sum of squares by more than
         this stops the elimination; in (1, 1e6]. The default 2 is the rule's only
         constant, the same for every plant (module docstring).
-    chunk : float
-        Fraction of the support removed per step far from the knee, in (0, 0.9].
+    chunks : sequence of float
+        One elimination path per value: the fraction of the support removed per step
+        far from the knee, each in (0, 0.9]. Each path stops at its own knee; the
+        sparsest of those supports is kept (ties: the smaller residual).
     coef_map : ndarray, shape (L, L), optional
         As for :class:`pvdse_helpers.identify.Algorithm1`: the selection acts on the
         physical coefficients ``coef_map @ xi_fit``.
@@ -121,17 +127,17 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         Re-fits done (all equations).
     """
 
-    def __init__(self, ratio=2.0, chunk=0.5, coef_map=None, names=None, warn_fraction=0.5,
-                 max_iter=10000, copy_X=True):
+    def __init__(self, ratio=2.0, chunks=(0.5, 0.2), coef_map=None, names=None,
+                 warn_fraction=0.5, max_iter=10000, copy_X=True):
         super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
         self.ratio = ratio
-        self.chunk = chunk
+        self.chunks = chunks
         self.coef_map = coef_map
         self.names = names
         self.warn_fraction = warn_fraction
 
     # one equation ------------------------------------------------------------
-    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full):
+    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full, chunk):
         """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
         L = R.shape[1]
         cur = [R, z, rss0]           # triangle, rotated target, residual outside it
@@ -167,7 +173,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         single = False
         while s.sum() > 1:
             k = int(s.sum())
-            m = 1 if single else max(1, int(self.chunk * k))
+            m = 1 if single else max(1, int(chunk * k))
             c = np.abs(b) * spread / sy
             c[~s] = np.inf
             drop = np.argsort(c, kind="stable")[:m]
@@ -184,11 +190,11 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             if not single or k % 8 == 0:    # one QR costs about one re-fit
                 shrink(s)
             path.append((int(s.sum()), rss))
-        return b, full, path, n_fit
+        return b, full, path, n_fit, rss
 
     def _reduce(self, x, y):
         check("ratio", self.ratio, low=1, low_open=True, high=1e6)
-        check("chunk", self.chunk, low=0, low_open=True, high=0.9)
+        chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
         check("warn_fraction", self.warn_fraction, low=0, high=1)
         M = self.coef_map
         Minv = None if M is None else np.linalg.inv(M)
@@ -215,11 +221,15 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             tss = float(np.sum((yj - yj.mean()) ** 2)) or 1.0
             # residuals below 1e-10 of the variance are rounding (exact data): their
             # ratios mean nothing, so they count as this floor
-            b, (bf, rf), path, n_fit = self._eliminate(R, Z[:, j], rss0, spread, sy,
-                                                       1e-10 * tss, B_full[:, j])
+            ends = []
+            for chunk in chunks:
+                b, (bf, rf), path, n_fit, rss = self._eliminate(
+                    R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk)
+                ends.append((int((b != 0).sum()), rss, len(ends), b, path))
+                self.n_passes_ += n_fit
+            _, _, _, b, path = min(ends, key=lambda e: e[:3])
             phys[j], full[j] = b / nrm, bf / nrm
             self.path_.append(path)
-            self.n_passes_ += n_fit
             r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
             self.explained_[j] = 1 - rf / tss, 1 - r_sel / tss
             e_full, e_sel = self.explained_[j]

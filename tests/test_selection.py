@@ -65,7 +65,7 @@ def test_no_warning_when_the_support_is_right():
         ContributionSelection().fit(theta, y)
 
 
-@pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunk=0.95), "chunk"),
+@pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunks=(0.95,)), "chunks"),
                                       (dict(warn_fraction=2.0), "warn_fraction")])
 def test_bad_settings_are_named(kw, name):
     theta, _, y = _synthetic(5, n=50)
@@ -118,13 +118,14 @@ def test_stiff_ac_plant_exact_where_gamma_15_deletes_terms():
     assert out["stls_gamma15"]["missing"] > 0
 
 
-# the record on which the rule does not give the exact support (measured, see
-# studies_identification.selection_study): the q capacitor row of the 80 uF filter
-# keeps Vcd, Vgd (nearly collinear with Vod there) in place of w0*Vod
-_KNOWN_MISSES = {("single_high_power", 0)}
+# Seeds 0-2 chose the rule's two elimination paths (one path alone missed one record);
+# seeds 3-5 were held out, and the rule misses the exact support on three records of
+# seed 3, where near-collinear terms trade places (Vcd, Vgd for Vod or Voq; Vgd, Vod
+# in dI1d): measured misses, kept as strict xfails so that a fix shows.
+_KNOWN_MISSES = {("single_stiff_ac", 3), ("single_high_power", 3), ("two_50hz", 3)}
 _CASES = [(n, s) for n in ("single_stiff_ac", "single_50hz", "single_low_loss",
                            "single_high_power", "two_small_boost", "two_50hz",
-                           "paper_single_stage", "paper_two_stage") for s in (0, 1, 2)]
+                           "paper_single_stage", "paper_two_stage") for s in range(6)]
 
 
 @pytest.mark.slow
