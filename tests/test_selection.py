@@ -135,3 +135,18 @@ _CASES = [(n, s) for n in ("single_stiff_ac", "single_50hz", "single_low_loss",
 def test_every_plant_exact_support_within_5_percent(name, seed):
     r = _run(name, seed)["contribution"]
     assert r["exact"] and r["max_rel_error"] <= 0.05, r
+
+
+def test_conditioned_library_gives_the_same_model_without_a_constant():
+    """The centred library has a constant column (it never varies: contribution 0), which
+    Algorithm 1 keeps as a spurious term; the contribution rule removes it."""
+    x, run, truth, st = __import__("pvdse_helpers.studies_identification",
+                                   fromlist=["variant_record"]).variant_record("single_50hz", 0)
+    fits = [st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                        selection="contribution", conditioned=c, compute_cond=False)
+            for c in (False, True)]
+    from pvdse_helpers.identify import compare_models
+
+    c = compare_models(fits[1].model, fits[0].model, rtol=1e-6)
+    assert set(c.status) == {"match"}, c[c.status != "match"]
+    assert "1" not in [f for f, keep in zip(fits[1].features.names, fits[1].support.any(1)) if keep]
