@@ -155,7 +155,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             """Re-triangularise on the kept columns, so later re-fits have k rows, not L."""
             Rc, zc, r0 = cur
             idx = np.flatnonzero(s)
-            if len(idx) >= Rc.shape[0]:
+            if len(idx) >= Rc.shape[0] and np.count_nonzero(Rc[:, ~s]) == 0:
                 return
             zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
             zt = zt[0]
@@ -170,10 +170,9 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         full = (b.copy(), rss)
         path = [(int(s.sum()), rss)]
         n_fit = 1
-        single = False
         while s.sum() > 1:
             k = int(s.sum())
-            m = 1 if single else max(1, int(chunk * k))
+            m = max(1, int(chunk * k))
             c = np.abs(b) * spread / sy
             c[~s] = np.inf
             drop = np.argsort(c, kind="stable")[:m]
@@ -182,14 +181,39 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             bt, rt = fit(t)
             n_fit += 1
             if rt > self.ratio * max(rss, floor):
-                if m > 1:
-                    single = True        # retry the crossing one term at a time
-                    continue
-                break
+                if m == 1:
+                    return b, full, path, n_fit, rss
+                break                    # retry the crossing one term at a time
             s, b, rss = t, bt, rt
-            if not single or k % 8 == 0:    # one QR costs about one re-fit
-                shrink(s)
+            shrink(s)
             path.append((int(s.sum()), rss))
+        # one term at a time. Removing term i from a least-squares fit raises the RSS by
+        # b_i^2 / (G^-1)_ii and moves the others by -b_i (G^-1)_{:,i} / (G^-1)_ii, with
+        # G = R^T R on the support; G^-1 is downdated in O(k^2) per removal (its Schur
+        # complement), instead of a re-fit in O(k^3)
+        shrink(s)
+        sup = np.flatnonzero(s)
+        Rc = cur[0][:, sup]
+        Rinv = np.linalg.pinv(Rc)
+        Gi = Rinv @ Rinv.T
+        bs = b[sup].copy()
+        while len(sup) > 1:
+            c = np.abs(bs) * spread[sup] / sy
+            i = int(np.argmin(c))
+            gii = Gi[i, i]
+            if not gii > 0:
+                break
+            rt = rss + bs[i] ** 2 / gii
+            n_fit += 1
+            if rt > self.ratio * max(rss, floor):
+                break
+            bs = bs - (bs[i] / gii) * Gi[:, i]
+            Gi = Gi - np.outer(Gi[:, i], Gi[i, :]) / gii
+            keep = np.arange(len(sup)) != i
+            sup, bs, Gi, rss = sup[keep], bs[keep], Gi[np.ix_(keep, keep)], rt
+            path.append((len(sup), rss))
+        b = np.zeros(L)
+        b[sup] = bs
         return b, full, path, n_fit, rss
 
     def _reduce(self, x, y):
