@@ -29,7 +29,8 @@ every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
 
 Far from the knee a path removes a fixed fraction of the support at a time; when such a
 chunk crosses the knee it is retried one term at a time, so the stop is decided by
-single removals. Which terms leave together changes the path, and near-collinear terms
+single removals; those use the exact least-squares downdate (the residual rises by
+``b_i^2 / (G^-1)_ii``) instead of a re-fit. Which terms leave together changes the path, and near-collinear terms
 can then trade places (a capacitor row keeping ``Vcd, Vgd`` for ``w0 Vod``), so two
 paths are run (halves and fifths) and the sparser knee is kept: on the variants at
 noise 0.1 one path alone missed one record in 24 (either path, a different record),

@@ -41,11 +41,11 @@ RULES = {
     "single_gamma15": dict(method="single", gamma=15.0),
 }
 
-#: Differentiation methods of :func:`derivative_study`. The smoothing parameters are
-#: chosen here from the noise level ``sd`` of the record, as each method's documentation
-#: suggests: the spline's residual budget ``s = N sd^2`` (scipy ``UnivariateSpline``);
-#: the Kalman smoother's and trend filter's regularisation by one scan at sd 0.1
-#: (1e-9 and 1e-3 in pysindy's units).
+#: Differentiation methods of :func:`derivative_study`. Smoothing parameters chosen
+#: here: the spline's residual budget ``s = N sd^2`` from the record's noise level ``sd``
+#: (scipy ``UnivariateSpline``'s rule); the Kalman smoother's ``alpha = 1e-9``, the best
+#: of 1e-6, 1e-9, 1e-12 on one state at sd 0.1; the trend filter's (order 2)
+#: ``alpha = 1e-3``, a single untuned value (it takes about a minute per record).
 DERIVATIVE_METHODS = ("savgol", "spline", "kalman", "trend_filtered")
 
 #: The excitation of chapter 02's tables before issue 11 (simulate.Excitation's defaults).
