@@ -20,6 +20,7 @@ Examples
 """
 from ..features import FeatureModel, FeatureSet
 from .algorithm1 import Algorithm1, threshold_relative
+from .selection import ContributionSelection, SupportWarning
 from .compare import compare_models, compare_summary
 from .fit import (IdentifiedModel, condition_number, conditioning_table, gamma_sweep,
                   identify, identify_system)
@@ -29,7 +30,8 @@ from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, Identificatio
                        estimation_settings, settings_table)
 
 __all__ = [
-    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
+    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning",
+    "IdentifiedModel",
     "build_library", "identify", "threshold_relative", "constant_columns",
     "compare_models", "compare_summary", "gamma_sweep", "condition_number",
     "conditioning_table", "RATIONAL_TERMS",

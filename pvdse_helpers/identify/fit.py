@@ -24,6 +24,7 @@ from ..features import FeatureModel, FeatureSet
 from ..systems import get_system
 from ..validation import ParameterError, check, check_bool
 from .algorithm1 import Algorithm1
+from .selection import ContributionSelection
 from .compare import compare_summary
 from .libraries import LIBRARIES, Library, build_library, constant_columns
 from .settings import ESTIMATION_DEFAULTS, IdentificationSettings
@@ -124,7 +125,7 @@ def _check_array(name, a, ncols, names_label):
 def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
              method="single", derivative="savgol", xdot=None, savgol_window=21,
              savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
-             trim=None, compute_cond=True):
+             trim=None, compute_cond=True, selection="gamma"):
     """Identify ``xdot = theta(x, u) @ Xi`` from sampled data with Algorithm 1.
 
     Parameters
@@ -167,6 +168,10 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
         for "savgol", 0 for "exact".
     compute_cond : bool
         Compute the condition numbers (two SVDs of the library matrix).
+    selection : {"gamma", "contribution"}
+        "gamma": Algorithm 1 with ``gamma`` and ``method``; "contribution":
+        :class:`pvdse_helpers.identify.selection.ContributionSelection` (no gamma; ``gamma``
+        and ``method`` are then unused).
 
     Returns
     -------
@@ -181,6 +186,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
     state_names, input_names = tuple(state_names), tuple(input_names)
     gamma = check("gamma", gamma, low=0, low_open=True)
     method = check("method", method, choices=("single", "stls"))
+    selection = check("selection", selection, choices=("gamma", "contribution"))
     derivative = check("derivative", derivative, choices=("savgol", "exact"))
     input_alignment = check("input_alignment", input_alignment, choices=("none", "zoh"))
     conditioned = check_bool("conditioned", conditioned)
@@ -244,7 +250,10 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
                "underdetermined")
         warnings.warn(msg, UserWarning, stacklevel=2)
         msgs.append(msg)
-    opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
+    if selection == "contribution":
+        opt = ContributionSelection(coef_map=lib.coef_map, names=state_names)
+    else:
+        opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
     model = ps.SINDy(optimizer=opt, feature_library=lib.pysindy, differentiation_method=diff)
     uaug = lib.augment(xs, us)
     variables = state_names + input_names
@@ -265,7 +274,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
                     savgol_order=savgol_order if derivative == "savgol" else None,
                     smooth_inputs=smooth_inputs, input_alignment=input_alignment, trim=trim,
                     dt=dt, n_samples=len(xs), n_features=len(lib.features),
-                    constant_inputs=const, passes=opt.n_passes_)
+                    constant_inputs=const, passes=opt.n_passes_, selection=selection)
     return IdentifiedModel(fm, opt.coef_lstsq_physical_.T.copy(), cond, cond_raw, settings,
                            model, lib, xs, us, xd, tuple(msgs))
 

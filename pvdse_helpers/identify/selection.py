@@ -1,0 +1,269 @@
+"""Support selection without a per-plant gamma: backward elimination by contribution,
+stopped at the residual's knee.
+
+Algorithm 1 of the paper zeros every coefficient below ``max|xi| / gamma`` of its
+equation. That compares coefficients in physical units, so it fails whenever one
+equation's true coefficients span more than gamma (``1/Cf`` against ``w0`` in the
+capacitor rows of a plant with a small filter capacitor), and no single gamma serves
+every plant (measured over :data:`pvdse_helpers.systems.variants.VARIANTS` by
+:func:`pvdse_helpers.studies.identification_choices.selection_study`).
+
+:class:`ContributionSelection` (a pysindy optimizer, like
+:class:`pvdse_helpers.identify.Algorithm1`) does, in every equation ``xdot_j``:
+
+1. The **contribution** of term ``i`` over the record is
+   ``|xi_i| * std(theta_i) / std(xdot_j)``: the share of the derivative's spread that
+   the term carries. It is unchanged when a variable or the derivative is rescaled (a
+   change of units), unlike ``|xi_i|``. A column that never varies has contribution 0.
+2. **Backward elimination**: starting from the full least-squares fit, remove the terms
+   of smallest contribution and re-fit on the rest, giving a path of nested supports
+   and their residual sums of squares ``RSS``.
+3. **Knee**: keep the last support before the first removal that multiplies the RSS
+   by more than ``ratio`` (default 2). Removing a term the data need leaves its whole
+   contribution in the residual (a jump of one to several orders of magnitude on the
+   variants); removing a spurious term changes the residual by the little noise it
+   fitted (at most about 20 % per removal on the variants at noise std 0.1).
+   The ratio is a ratio of residuals, so it needs no units and no plant. A residual
+   below ``1e-10`` of the derivative's variance counts as that floor (rounding, on
+   exact data, where ratios of tiny residuals are meaningless).
+
+Far from the knee a path removes a fixed fraction of the support at a time; when such a
+chunk crosses the knee it is retried one term at a time, so the stop is decided by
+single removals; those use the exact least-squares downdate (the residual rises by
+``b_i^2 / (G^-1)_ii``) instead of a re-fit. Which terms leave together changes the path, and near-collinear terms
+can then trade places (a capacitor row keeping ``Vcd, Vgd`` for ``w0 Vod``), so two
+paths are run (halves and fifths) and the sparser knee is kept: on the variants at
+noise 0.1 one path alone missed one record in 24 (either path, a different record),
+the pair none (:func:`pvdse_helpers.studies.identification_choices.selection_study`). All re-fits solve small problems on the triangular factor of one QR
+decomposition of the column-normalised library (``scipy.linalg.qr``), so the library is
+factorised once for all equations.
+
+A warning names every equation whose selected support explains less than half of the
+variance the full least-squares fit explains (``1 - RSS/TSS``): the rule then removed
+what the data call for, usually because the library lacks the right term.
+
+Examples
+--------
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> theta = rng.standard_normal((400, 5))
+>>> y = theta @ np.array([[2.0], [0.0], [-1e-3], [0.0], [0.0]]) * np.array([[1.0]])
+>>> y[:, 0] += 1e-5 * rng.standard_normal(400)
+>>> opt = ContributionSelection().fit(theta, y)
+>>> (opt.coef_ != 0).astype(int).tolist()
+[[1, 0, 1, 0, 0]]
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pysindy as ps
+from scipy.linalg import lstsq, qr_multiply
+
+from ..validation import check, check_list
+
+__all__ = ["ContributionSelection", "contributions", "SupportWarning"]
+
+
+class SupportWarning(UserWarning):
+    """The selected support of an equation lost most of the explained variance."""
+
+
+def contributions(theta, xi, xdot):
+    """Contribution of each term: ``|xi_i| std(theta_i) / std(xdot_j)``.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (N, L)
+        Library columns in physical units.
+    xi : ndarray, shape (L, n)
+        Coefficients (columns are equations).
+    xdot : ndarray, shape (N, n)
+
+    Returns
+    -------
+    ndarray, shape (L, n)
+    """
+    theta, xi, xdot = (np.asarray(a, dtype=float) for a in (theta, xi, xdot))
+    sy = xdot.std(axis=0)
+    sy[sy == 0] = 1.0
+    return np.abs(xi) * theta.std(axis=0)[:, None] / sy[None, :]
+
+
+class ContributionSelection(ps.optimizers.BaseOptimizer):
+    """Backward elimination by contribution, stopped at the residual's knee.
+
+    Parameters
+    ----------
+    ratio : float
+        A removal that multiplies the equation's residual sum of squares by more than
+        this stops the elimination; in (1, 1e6]. The default 2 is the rule's only
+        constant, the same for every plant (module docstring).
+    chunks : sequence of float
+        One elimination path per value: the fraction of the support removed per step
+        far from the knee, each in (0, 0.9]. Each path stops at its own knee; the
+        sparsest of those supports is kept (ties: the smaller residual).
+    coef_map : ndarray, shape (L, L), optional
+        As for :class:`pvdse_helpers.identify.Algorithm1`: the selection acts on the
+        physical coefficients ``coef_map @ xi_fit``.
+    names : sequence of str, optional
+        Equation names for the warning (default ``x0, x1, ...``).
+    warn_fraction : float
+        Warn when the selected support explains less than this fraction of the
+        variance the full fit explains; in [0, 1].
+
+    Attributes
+    ----------
+    coef_ : ndarray, shape (n_equations, L)
+        Coefficients in the fit basis (rows are equations, as in pysindy).
+    coef_physical_ : ndarray, shape (n_equations, L)
+    coef_lstsq_physical_ : ndarray, shape (n_equations, L)
+        The full least-squares fit (physical basis).
+    path_ : list of list of (int, float)
+        Per equation: (support size, RSS) along the elimination.
+    explained_ : ndarray, shape (n_equations, 2)
+        ``1 - RSS/TSS`` of the full fit and of the selected support.
+    n_passes_ : int
+        Re-fits done (all equations).
+    """
+
+    def __init__(self, ratio=2.0, chunks=(0.5, 0.2), coef_map=None, names=None,
+                 warn_fraction=0.5, max_iter=10000, copy_X=True):
+        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+        self.ratio = ratio
+        self.chunks = chunks
+        self.coef_map = coef_map
+        self.names = names
+        self.warn_fraction = warn_fraction
+
+    # one equation ------------------------------------------------------------
+    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full, chunk):
+        """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
+        L = R.shape[1]
+        cur = [R, z, rss0]           # triangle, rotated target, residual outside it
+
+        def fit(s):
+            Rc, zc, r0 = cur
+            idx = np.flatnonzero(s)
+            b = np.zeros(L)
+            if len(idx):
+                b[idx] = lstsq(Rc[:, idx], zc, lapack_driver="gelsy", check_finite=False)[0]
+            r = zc - Rc @ b
+            return b, r0 + float(r @ r)
+
+        def shrink(s):
+            """Re-triangularise on the kept columns, so later re-fits have k rows, not L."""
+            Rc, zc, r0 = cur
+            idx = np.flatnonzero(s)
+            if len(idx) >= Rc.shape[0] and np.count_nonzero(Rc[:, ~s]) == 0:
+                return
+            zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
+            zt = zt[0]
+            Rn = np.zeros((len(idx), L))
+            Rn[:, idx] = Rt
+            cur[:] = [Rn, zt, r0 + max(float(zc @ zc - zt @ zt), 0.0)]
+
+        s = np.ones(L, dtype=bool)
+        b = b_full
+        r = z - R @ b
+        rss = rss0 + float(r @ r)
+        full = (b.copy(), rss)
+        path = [(int(s.sum()), rss)]
+        n_fit = 1
+        while s.sum() > 1:
+            k = int(s.sum())
+            m = max(1, int(chunk * k))
+            c = np.abs(b) * spread / sy
+            c[~s] = np.inf
+            drop = np.argsort(c, kind="stable")[:m]
+            t = s.copy()
+            t[drop] = False
+            bt, rt = fit(t)
+            n_fit += 1
+            if rt > self.ratio * max(rss, floor):
+                if m == 1:
+                    return b, full, path, n_fit, rss
+                break                    # retry the crossing one term at a time
+            s, b, rss = t, bt, rt
+            shrink(s)
+            path.append((int(s.sum()), rss))
+        # one term at a time. Removing term i from a least-squares fit raises the RSS by
+        # b_i^2 / (G^-1)_ii and moves the others by -b_i (G^-1)_{:,i} / (G^-1)_ii, with
+        # G = R^T R on the support; G^-1 is downdated in O(k^2) per removal (its Schur
+        # complement), instead of a re-fit in O(k^3)
+        shrink(s)
+        sup = np.flatnonzero(s)
+        Rc = cur[0][:, sup]
+        Rinv = np.linalg.pinv(Rc)
+        Gi = Rinv @ Rinv.T
+        bs = b[sup].copy()
+        while len(sup) > 1:
+            c = np.abs(bs) * spread[sup] / sy
+            i = int(np.argmin(c))
+            gii = Gi[i, i]
+            if not gii > 0:
+                break
+            rt = rss + bs[i] ** 2 / gii
+            n_fit += 1
+            if rt > self.ratio * max(rss, floor):
+                break
+            bs = bs - (bs[i] / gii) * Gi[:, i]
+            Gi = Gi - np.outer(Gi[:, i], Gi[i, :]) / gii
+            keep = np.arange(len(sup)) != i
+            sup, bs, Gi, rss = sup[keep], bs[keep], Gi[np.ix_(keep, keep)], rt
+            path.append((len(sup), rss))
+        b = np.zeros(L)
+        b[sup] = bs
+        return b, full, path, n_fit, rss
+
+    def _reduce(self, x, y):
+        check("ratio", self.ratio, low=1, low_open=True, high=1e6)
+        chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
+        check("warn_fraction", self.warn_fraction, low=0, high=1)
+        M = self.coef_map
+        Minv = None if M is None else np.linalg.inv(M)
+        raw = np.asarray(x if M is None else x @ Minv, dtype=float)   # physical columns
+        y = np.asarray(y, dtype=float)
+        nrm = np.linalg.norm(raw, axis=0)
+        nrm[nrm == 0] = 1.0
+        # one QR for every equation: ||A b - y||^2 = ||R b - Q^T y||^2 + ||y||^2 - ||Q^T y||^2
+        # (qr_multiply applies Q^T without forming Q)
+        ZT, R = qr_multiply(raw / nrm, y.T, mode="right")
+        Z = ZT.T
+        B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=False)[0]
+        spread = raw.std(axis=0) / nrm        # spread of a normalised column
+        n_eq, L = y.shape[1], raw.shape[1]
+        phys = np.zeros((n_eq, L))
+        full = np.zeros((n_eq, L))
+        self.path_, self.n_passes_ = [], 0
+        self.explained_ = np.zeros((n_eq, 2))
+        names = self.names if self.names is not None else [f"x{j}" for j in range(n_eq)]
+        for j in range(n_eq):
+            yj = y[:, j]
+            rss0 = max(float(yj @ yj - Z[:, j] @ Z[:, j]), 0.0)
+            sy = yj.std() or 1.0
+            tss = float(np.sum((yj - yj.mean()) ** 2)) or 1.0
+            # residuals below 1e-10 of the variance are rounding (exact data): their
+            # ratios mean nothing, so they count as this floor
+            ends = []
+            for chunk in chunks:
+                b, (bf, rf), path, n_fit, rss = self._eliminate(
+                    R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk)
+                ends.append((int((b != 0).sum()), rss, len(ends), b, path))
+                self.n_passes_ += n_fit
+            _, _, _, b, path = min(ends, key=lambda e: e[:3])
+            phys[j], full[j] = b / nrm, bf / nrm
+            self.path_.append(path)
+            r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
+            self.explained_[j] = 1 - rf / tss, 1 - r_sel / tss
+            e_full, e_sel = self.explained_[j]
+            if e_full > 0 and e_sel < self.warn_fraction * e_full:
+                warnings.warn(
+                    f"equation d{names[j]}/dt: the selected support explains {e_sel:.3g} of "
+                    f"the variance, the full least-squares fit {e_full:.3g}; the selection "
+                    "removed terms the data need (is the library missing a term?)",
+                    SupportWarning, stacklevel=3)
+        self.coef_lstsq_physical_ = full
+        self.coef_physical_ = phys
+        self.coef_ = phys if M is None else phys @ Minv.T
