@@ -5,7 +5,7 @@ export OPENBLAS_NUM_THREADS = 1
 export OMP_NUM_THREADS = 1
 export MKL_NUM_THREADS = 1
 
-.PHONY: book book-fast test bench install
+.PHONY: book book-fast pdf test bench install
 
 # The pinned environment, then this package (editable: edits take effect without a reinstall).
 install:
@@ -19,6 +19,12 @@ book: install
 # The same with shorter horizons and fewer seeds.
 book-fast: install
 	$(PYTHON) -m pvdse_helpers build --fast --jobs $(JOBS)
+
+# The book as one PDF too (build/pdf/pvdse.pdf), offline; needs Debian's TeX packages
+# (apt-get install latexmk texlive-xetex texlive-latex-extra texlive-fonts-extra
+#  fonts-freefont-otf lmodern tex-gyre).
+pdf: install
+	$(PYTHON) -m pvdse_helpers build --pdf --jobs $(JOBS)
 
 # The test suite, including a fast end-to-end build and headless-browser checks.
 # pytest's exit 5 (no test collected) is a failure here.

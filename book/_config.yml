@@ -50,6 +50,8 @@ launch_buttons:
 
 latex:
   latex_engine: xelatex
+  latex_documents:
+    targetname: pvdse.tex
 
 sphinx:
   local_extensions:

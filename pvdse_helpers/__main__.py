@@ -100,6 +100,8 @@ def _parser():
     b.add_argument("--build-dir", help="artefacts (default build/)")
     b.add_argument("--wait", action="store_true",
                    help="wait for another build of this checkout instead of exiting")
+    b.add_argument("--pdf", action="store_true",
+                   help="also build build/pdf/pvdse.pdf (needs TeX, see the README)")
 
     r = sub.add_parser("run", help="rerun one chapter with new parameters")
     r.add_argument("notebook", help="chapter name (e.g. 02_identification) or path")
@@ -139,7 +141,7 @@ def _cmd_build(a) -> int:
     try:
         res = _build.build(paths, fast=a.fast, force=a.force, jobs=a.jobs, only=a.only,
                            timeout=a.timeout, strict=a.strict, progress=not a.no_progress,
-                           wait=a.wait)
+                           wait=a.wait, pdf=a.pdf)
     except guard.Interrupted as stop:
         print(f"build {stop}: its notebooks were ended, nothing unfinished was promoted, "
               "its scratch folders are removed", file=sys.stderr)

@@ -882,10 +882,11 @@ def stage(pages, paths: Paths, staging: Path, executed_names, runs=None) -> tupl
     return names, warnings
 
 
-def run_jupyter_book(staging: Path, out: Path, log: Path, strict=False):
-    """``jupyter-book build staging --path-output out`` (HTML); raises on failure."""
+def run_jupyter_book(staging: Path, out: Path, log: Path, strict=False, builder="html"):
+    """``jupyter-book build staging --path-output out`` (``builder``: "html", or "pdflatex"
+    for the PDF, which needs a TeX installation); raises on failure."""
     cmd = [sys.executable, "-c", "from jupyter_book.cli.main import main; main()", "build",
-           str(staging), "--path-output", str(out), "--builder", "html", "--all"]
+           str(staging), "--path-output", str(out), "--builder", builder, "--all"]
     if strict:
         cmd += ["-W", "--keep-going"]
     env = dict(os.environ)
@@ -1004,7 +1005,8 @@ class BuildResult:
 
 
 def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=None,
-          timeout=DEFAULT_TIMEOUT, strict=False, progress=True, wait=False) -> BuildResult:
+          timeout=DEFAULT_TIMEOUT, strict=False, progress=True, wait=False,
+          pdf=False) -> BuildResult:
     """Execute the notebooks and build the HTML book; see the module docstring.
 
     Parameters
@@ -1030,6 +1032,10 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
     wait : bool
         When another build holds the checkout's lock, wait for it (default: raise
         :class:`pvdse_helpers.guard.LockHeld` naming it).
+    pdf : bool
+        Also build the PDF from the same pages (``build/pdf/pvdse.pdf``; needs TeX:
+        latexmk, xelatex and the fonts the README lists). A failed PDF build raises and
+        leaves the last good PDF in place.
 
     Returns
     -------
@@ -1062,10 +1068,27 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
                              f"toc; chapters: {sorted(chapters)}")
     with guard.build_lock(paths.build, wait=wait), guard.stop_on_signals():
         return _build_locked(paths, pages, t0, fast=fast, force=force, jobs=jobs, only=only,
-                             timeout=timeout, strict=strict, progress=progress)
+                             timeout=timeout, strict=strict, progress=progress, pdf=pdf)
 
 
-def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict, progress):
+def build_pdf(staging: Path, paths: Paths) -> Path:
+    """The PDF of the staged pages, swapped into ``build/pdf/pvdse.pdf`` only when the
+    LaTeX build succeeded."""
+    tmp = Path(tempfile.mkdtemp(prefix=".pdf-", dir=paths.build))
+    try:
+        run_jupyter_book(staging, tmp, paths.logs / "jupyter-book-pdf.log", builder="pdflatex")
+        found = sorted((tmp / "_build" / "latex").glob("*.pdf"))
+        if not found:
+            raise BuildError(f"the LaTeX build wrote no PDF (log: {paths.logs / 'jupyter-book-pdf.log'})")
+        dest = paths.build / "pdf" / "pvdse.pdf"
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(found[0], dest)
+        return dest
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict, progress, pdf=False):
     selected = [p for p in pages if not p.is_notebook or not only or p.name in only]
     runs = execute(selected, paths, fast=fast, force=force, jobs=jobs, timeout=timeout,
                    progress=progress)
@@ -1110,6 +1133,8 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
             os.replace(paths.html, old)
         os.replace(new_html, paths.html)
         shutil.rmtree(old, ignore_errors=True)
+        if pdf:
+            print(f"pdf: {build_pdf(staging, paths)}")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.rmtree(staging, ignore_errors=True)
@@ -1117,7 +1142,7 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
     return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0)
 
 
-__all__ = ["build", "execute", "run_notebook", "resolve_toc", "toc_files", "input_hash",
+__all__ = ["build", "build_pdf", "execute", "run_notebook", "resolve_toc", "toc_files", "input_hash",
            "is_cached", "cache_state", "cache_problem", "cached_manifest", "chapter_records",
            "claim_anchors", "chapter_provenance", "write_records", "gather_records", "stamp_records", "verify_html",
            "notebook_errors", "failure_message", "error_output", "stage", "write_report_page",

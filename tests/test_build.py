@@ -453,3 +453,23 @@ def test_default_cache_key_covers_helper_sources_data_and_environment(tiny_book)
     # input_hash's own default is the same set of inputs
     nb = tiny_book.notebooks / "01_models.ipynb"
     assert B.input_hash(nb, {}) == B.input_hash(nb, {}, B.Paths().hash_inputs)
+
+
+# ------------------------------------------------------------------ the PDF
+PDF_TOOLS = ("latexmk", "xelatex")
+
+
+def test_pdf_of_the_tiny_book(tiny_book):
+    """``build(pdf=True)`` writes build/pdf/pvdse.pdf from the same staged pages, offline
+    (.ci/run installs the TeX packages the README lists)."""
+    import shutil
+
+    missing = [t for t in PDF_TOOLS if shutil.which(t) is None]
+    if missing:
+        pytest.fail(f"the PDF build needs {missing} (apt-get install latexmk texlive-xetex "
+                    "texlive-latex-extra texlive-fonts-extra fonts-freefont-otf; .ci/run does it)")
+    res = B.build(tiny_book, fast=True, jobs=1, progress=False, pdf=True)
+    pdf = tiny_book.build / "pdf" / "pvdse.pdf"
+    assert not res.failed and pdf.exists()
+    head = pdf.read_bytes()
+    assert head.startswith(b"%PDF") and len(head) > 10_000
