@@ -54,11 +54,17 @@ def differences(baseline: dict, records: dict, intended=INTENDED) -> list:
     return out
 
 
-def read_records(directory) -> dict:
-    """``{notebook: [{id, value, status}]}`` from a claims directory of the build."""
-    return {p.stem: [{k: r[k] for k in ("id", "value", "status")}
-                     for r in json.loads(p.read_text(encoding="utf-8"))]
-            for p in sorted(Path(directory).glob("*.json"))}
+#: chapters added after the baseline was taken (their records are new, not changed)
+NEW_CHAPTERS = {"09_methods"}
+
+
+def read_records(paths, names) -> dict:
+    """``{notebook: [{id, value, status}]}``: the records the build promoted beside its
+    executed notebooks (``build/executed/<nb>.claims.json``)."""
+    from pvdse_helpers.cache import chapter_records
+
+    return {nb: [{k: r[k] for k in ("id", "value", "status")} for r in chapter_records(paths, nb)]
+            for nb in names}
 
 
 def test_differences_finds_every_kind_of_change():
@@ -84,7 +90,7 @@ def test_baseline_covers_every_chapter():
     base = json.loads(BASELINE.read_text(encoding="utf-8"))
     from pvdse_helpers.paper import NOTEBOOKS
 
-    assert sorted(base) == sorted(NOTEBOOKS)
+    assert sorted(base) == sorted(set(NOTEBOOKS) - NEW_CHAPTERS)
     assert all(base[nb] for nb in base)
 
 
@@ -93,4 +99,4 @@ def test_fast_build_records_match_the_baseline(real_book):
     paths, result = real_book
     assert not result.failed, "\n".join(r.error for r in result.failed)
     base = json.loads(BASELINE.read_text(encoding="utf-8"))
-    assert differences(base, read_records(paths.claims)) == []
+    assert differences(base, read_records(paths, sorted(base))) == []

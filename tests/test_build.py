@@ -2,6 +2,7 @@
 end-to-end build of the real book."""
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -9,7 +10,7 @@ from pvdse_helpers import build as B
 from pvdse_helpers.__main__ import main
 from pvdse_helpers.paper import load_ledger
 
-from conftest import write_tiny_notebook
+from conftest import ROOT, write_tiny_notebook
 
 
 # ------------------------------------------------------------------ units, no kernel
