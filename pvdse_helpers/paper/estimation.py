@@ -78,5 +78,7 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
              f"{100 * TRACK_RANGE_FRACTION:g} % of its range "
              f"(worst {per['rmse / range'].max():.3g}, {per['rmse / range'].idxmax()}) and the run-averaged NEES "
              f"inside its 95 % bounds at {100 * NEES_INSIDE_FRACTION:g} % of the steps or more "
-             f"({row.get('NEES inside 95 % bounds', float('nan')):.2f})"))
+             f"({row.get('NEES inside 95 % bounds', float('nan')):.2f}); the RMSE from the headline run "
+             f"({'PMU-rate' if cfg.pmu else 'every-step'} measurements), the NEES from the "
+             "every-step consistency runs"))
     return out
