@@ -745,7 +745,9 @@ def page_notebook(nb: dict, fast_note=True) -> tuple:
     """The copy of an executed notebook that becomes a page.
 
     Progress bars and tqdm's ipywidgets notice are removed from stderr outputs (they
-    are console feedback; in HTML they are debris); the claim anchors a cell left
+    are console feedback; in HTML they are debris); papermill's injected-parameters cell
+    is removed from the page (the configuration cell's table shows the values); each
+    figure's description becomes its alternative text; the claim anchors a cell left
     (one output per recorded claim) become one output holding them all; a chapter
     executed with
     ``fast = True`` gets a note under its title. The executed notebook itself is left
@@ -784,6 +786,16 @@ def page_notebook(nb: dict, fast_note=True) -> tuple:
                 leftovers.append(f"cell {i}: {text.strip().splitlines()[0][:160]}")
             outputs.append(out)
         cell["outputs"] = outputs
+        tags = cell.get("metadata", {}).get("tags", [])
+        if "injected-parameters" in tags and "remove-cell" not in tags:
+            # papermill's copy of the run's parameters: the configuration table shows them
+            cell["metadata"]["tags"] = tags + ["remove-cell"]
+        alts = [(out.get("metadata") or {}).get("image/png", {}).get("alt")
+                for out in outputs if "image/png" in out.get("data", {})]
+        alts = [a for a in alts if a]
+        if alts and "image" not in cell.get("metadata", {}).get("mystnb", {}):
+            # the figures' own titles and axes (figure_audit.describe) as alternative text
+            cell.setdefault("metadata", {}).setdefault("mystnb", {})["image"] = {"alt": "; ".join(alts)}
     fast = nb.get("metadata", {}).get("papermill", {}).get("parameters", {}).get("fast")
     if fast_note and fast is True:
         cells = nb.get("cells", [])

@@ -45,6 +45,45 @@ def audit_figure(fig) -> list:
              "ylabel": ax.get_ylabel(), "problems": axes_problems(ax)} for ax in fig.axes]
 
 
+def describe(fig) -> str:
+    """A figure in words, for its alternative text: its title, then each panel's title and
+    axes (``"Bus voltages. Panel 'PV1': time [s] against Vod [V]"``)."""
+    sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) else ""
+    parts = [sup] if sup else []
+    for ax in fig.axes:
+        if not ax.get_visible() or not ax.axison:
+            continue
+        xl, yl, title = ax.get_xlabel(), ax.get_ylabel(), ax.get_title()
+        axes = f"{yl} against {xl}" if xl and yl else (yl or xl)
+        parts.append((f"panel '{title}': " if title else "panel: ") + (axes or "no axis labels"))
+    return ". ".join(parts) or "figure"
+
+
+def install_alt_text() -> bool:
+    """Give every inline figure's PNG output its description (:func:`describe`) as
+    ``metadata['image/png']['alt']``; the build turns it into the page's alternative text.
+
+    matplotlib-inline builds that metadata in ``_fetch_figure_metadata`` and has no hook
+    for more keys, hence the wrapper. Returns whether the inline backend was found."""
+    try:
+        from matplotlib_inline import backend_inline
+    except ImportError:
+        return False
+    original = backend_inline._fetch_figure_metadata
+    if getattr(original, "_pvdse_alt", False):
+        return True
+
+    def fetch(fig):
+        meta = original(fig) or {}
+        meta = dict(meta)
+        meta["image/png"] = dict(meta.get("image/png", {}), alt=describe(fig))
+        return meta
+
+    fetch._pvdse_alt = True
+    backend_inline._fetch_figure_metadata = fetch
+    return True
+
+
 def install(folder=None, notebook=None) -> bool:
     """Audit every rendered figure into ``folder`` (default: ``$PVDSE_FIGURE_AUDIT``);
     returns whether the audit is on. Installing twice wraps once."""

@@ -145,3 +145,54 @@ def test_pages_show_no_debris_and_nav_math_renders(server, driver):
             if debris in text:
                 problems.append(f"{name}: {debris!r} shows in the page")
     assert not problems, "\n".join(problems)
+
+
+# ------------------------------------------------------------------ the pages as readers see them
+SCREENSHOTS = Path(__file__).resolve().parents[1] / "build" / "screenshots"
+#: what must never show in a page's text: raw numpy reprs, papermill's injected cell, a
+#: traceback
+DEBRIS = ("np.float64(", "np.int64(", "# Parameters\n", "Traceback (most recent call last)",
+          "injected-parameters")
+
+
+def _full_page_screenshot(drv, path, width):
+    height = drv.execute_script("return Math.max(document.body.scrollHeight, 900)")
+    drv.set_window_size(width, min(int(height), 16000))
+    drv.save_screenshot(str(path))
+
+
+def test_pages_at_desktop_and_phone_width(server, driver):
+    """Full-page screenshots of every page at 1280 px and at 390 px (build/screenshots/),
+    and, on every page: no debris, no table cell cut with an ellipsis, every figure with
+    alternative text, no horizontal overflow of the page body at phone width."""
+    base, pages = server
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    problems = []
+    for width in (1280, 390):
+        for name in pages:
+            driver.set_window_size(width, 900)
+            driver.get(f"{base}/{name}.html")
+            _wait_images(driver)
+            _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
+            text = driver.find_element("tag name", "main").text
+            for d in DEBRIS:
+                if d in text:
+                    problems.append(f"{name}: {d!r} shows in the page")
+            cut = driver.execute_script(
+                "return Array.from(document.querySelectorAll('main table td'))"
+                ".filter(td => td.innerText.trim().endsWith('…') || td.innerText.trim().endsWith('...'))"
+                ".map(td => td.innerText.slice(0, 60))")
+            if cut:
+                problems.append(f"{name}: table cells cut short: {cut[:3]}")
+            no_alt = driver.execute_script(
+                "return Array.from(document.querySelectorAll('main img'))"
+                ".filter(i => !(i.getAttribute('alt') || '').trim()).map(i => i.getAttribute('src'))")
+            if no_alt:
+                problems.append(f"{name}: {len(no_alt)} figure(s) without alternative text")
+            if width == 390:
+                over = driver.execute_script(
+                    "return document.documentElement.scrollWidth - document.documentElement.clientWidth")
+                if over > 1:
+                    problems.append(f"{name}: the page body overflows by {over} px at 390 px")
+    driver.set_window_size(1280, 900)
+    assert not problems, "\n".join(problems)

@@ -29,3 +29,32 @@ def test_install_records_every_rendered_figure(tmp_path):
     plt.close(fig)
     recs = fa.read(tmp_path)
     assert len(recs) == 1 and recs[0]["notebook"] == "nb" and recs[0]["problems"] == ["y label"]
+
+
+def test_describe_and_alt_text_metadata():
+    from matplotlib_inline import backend_inline
+
+    fig, (a, b) = plt.subplots(1, 2)
+    fig.suptitle("Bus voltages")
+    a.set(xlabel="time [s]", ylabel="Vod [V]", title="PV1")
+    b.axis("off")
+    assert fa.describe(fig) == "Bus voltages. panel 'PV1': Vod [V] against time [s]"
+    assert fa.install_alt_text() and fa.install_alt_text()
+    meta = backend_inline._fetch_figure_metadata(fig)
+    assert meta["image/png"]["alt"] == fa.describe(fig)
+    plt.close(fig)
+
+
+def test_page_notebook_turns_alt_text_and_injected_cells_into_page_metadata():
+    from pvdse_helpers.build import page_notebook
+
+    img = {"output_type": "display_data", "data": {"image/png": "iVBOR", "text/plain": "<Figure>"},
+           "metadata": {"image/png": {"alt": "DC-link voltage. panel: Vdc [V] against time [s]"}}}
+    nb = {"cells": [{"cell_type": "code", "metadata": {"tags": ["injected-parameters"]},
+                     "source": "fast = True", "outputs": []},
+                    {"cell_type": "code", "metadata": {}, "source": "plot()", "outputs": [img]}],
+          "metadata": {}}
+    page, _ = page_notebook(nb, fast_note=False)
+    assert "remove-cell" in page["cells"][0]["metadata"]["tags"]
+    assert page["cells"][1]["metadata"]["mystnb"]["image"]["alt"].startswith("DC-link voltage")
+    assert "mystnb" not in nb["cells"][1]["metadata"]          # the executed copy is untouched

@@ -75,6 +75,7 @@ def apply_style():
     pd.set_option("display.max_colwidth", None)
     pd.set_option("display.max_columns", None)
     pd.set_option("display.width", 250)
+    figure_audit.install_alt_text()
     figure_audit.install()
 
 
