@@ -2,9 +2,10 @@
 modules were split by concern (tests/data/fast_claims_baseline.json).
 
 The restructuring moved code and changed no computation, so every claim must come out as
-before, except the changes listed in :data:`INTENDED` (none: the one window convention,
-:func:`pvdse_helpers.timeseries.window_mask`, gives the grid-resistance windows the same
-samples as before).
+before (the one window convention, :func:`pvdse_helpers.timeseries.window_mask`, gives
+the grid-resistance windows the same samples as before), except the changes made on
+purpose afterwards, each listed with its reason in :data:`INTENDED` and
+:data:`INTENDED_CHAPTERS`.
 """
 from __future__ import annotations
 
@@ -16,8 +17,23 @@ import pytest
 
 BASELINE = Path(__file__).resolve().parent / "data" / "fast_claims_baseline.json"
 
+_CORRECTED = "status 'corrected': the paper's printed equation is a typo, the book's correction is verified"
+_PMU = ("the headline filters take PMU-rate measurements interpolated to dt, the paper's set-up "
+        "(Section V-A); every step is now the comparison")
 #: ``{claim id: reason}``: claims whose value or status changes on purpose.
-INTENDED: dict = {}
+INTENDED: dict = {
+    "model.ac_matrix_signs": _CORRECTED, "model.b_columns": _CORRECTED,
+    "model.dc_link_term": _CORRECTED, "model.idc_typo": _CORRECTED,
+    "ukf.sigma_points": "differs: the weights are the paper's, the spread sqrt((n + kappa) P) is not",
+    "gamma.five_removes_terms": "judged against the paper's best gamma (8 or 10), not this book's",
+    "noise.max_error": _PMU, "rg.physics_error": _PMU, "rg.datadriven_error": _PMU,
+    "rg.physics_fails_to_track": _PMU,
+}
+#: ``{notebook: reason}``: chapters whose every claim may change on purpose.
+INTENDED_CHAPTERS: dict = {
+    "02_identification": ("the tables' data take the estimation chapters' excitation, the book's "
+                          "choice (the paper gives none), instead of simulate.Excitation's weaker default"),
+}
 
 
 def _same_value(a, b) -> bool:
@@ -34,11 +50,11 @@ def _same_value(a, b) -> bool:
         math.isnan(float(a)) and math.isnan(float(b)))
 
 
-def differences(baseline: dict, records: dict, intended=INTENDED) -> list:
+def differences(baseline: dict, records: dict, intended=INTENDED, chapters=()) -> list:
     """Every difference between two ``{notebook: [{id, value, status}, ...]}`` sets of
-    records, as text lines; claims in ``intended`` are left out."""
+    records, as text lines; claims in ``intended`` and chapters in ``chapters`` are left out."""
     out = []
-    for nb in sorted(set(baseline) | set(records)):
+    for nb in sorted((set(baseline) | set(records)) - set(chapters)):
         old = {r["id"]: r for r in baseline.get(nb, [])}
         new = {r["id"]: r for r in records.get(nb, [])}
         for cid in sorted(set(old) - set(new) - set(intended)):
@@ -99,4 +115,4 @@ def test_fast_build_records_match_the_baseline(real_book):
     paths, result = real_book
     assert not result.failed, "\n".join(r.error for r in result.failed)
     base = json.loads(BASELINE.read_text(encoding="utf-8"))
-    assert differences(base, read_records(paths, sorted(base))) == []
+    assert differences(base, read_records(paths, sorted(base)), chapters=INTENDED_CHAPTERS) == []
