@@ -1,0 +1,285 @@
+"""The compiled (numba) filter step: sigma points, propagation through the feature model,
+predict and update, for a range of steps of one filter (:func:`_ukf_chunk`)."""
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _chol_lower(A, L):
+    # A hand-written Cholesky (7-8 states) because numba's np.linalg.cholesky reports
+    # failure only by raising; this one returns a flag the loop retries on with jitter.
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            L[i, j] = 0.0
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 0.0):  # also catches NaN
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return True
+
+@njit(cache=True)
+def _sqrt_jitter(P, c, jitter, max_tries, A, L):
+    # chol(c P), retrying with A + jitter*mean(diag A)*10^k I; returns tries used, -1 if failed
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = c * P[i, j]
+    if _chol_lower(A, L):
+        return 0
+    m = 0.0
+    for i in range(n):
+        m += abs(A[i, i])
+    m /= n
+    if not (m > 0.0) or not math.isfinite(m):
+        m = 1.0
+    for k in range(max_tries):
+        eps = jitter * m * 10.0 ** k
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = c * P[i, j]
+            A[i, i] += eps
+        if _chol_lower(A, L):
+            return k + 1
+    return -1
+
+@njit(cache=True)
+def _spd_inverse(S, L, out):
+    # inverse of a symmetric positive definite matrix through its Cholesky factor,
+    # written here to avoid a LAPACK call and two allocations per filter step
+    n = S.shape[0]
+    if not _chol_lower(S, L):
+        return False
+    for c in range(n):
+        # solve L L^T v = e_c: forward, then backward substitution
+        for i in range(n):
+            acc = 1.0 if i == c else 0.0
+            for k in range(i):
+                acc -= L[i, k] * out[k, c]
+            out[i, c] = acc / L[i, i]
+        for i in range(n - 1, -1, -1):
+            acc = out[i, c]
+            for k in range(i + 1, n):
+                acc -= L[k, i] * out[k, c]
+            out[i, c] = acc / L[i, i]
+    return True
+
+@njit(cache=True)
+def _ipow(z, p):
+    if p == 1:
+        return z
+    if p == 2:
+        return z * z
+    if p == -1:
+        return 1.0 / z
+    return z ** float(p)
+
+@njit(cache=True)
+def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
+    # out[s] = sig[s] + dt * (theta(sig[s], u) @ xi) for all sigma points at once
+    ns, n = sig.shape
+    nf = xh.shape[0]
+    for s in range(ns):
+        for h in range(n):
+            out[s, h] = 0.0
+        for l in range(nf):
+            v = 1.0
+            for q in range(nnz[l]):
+                j = nzj[l, q]
+                zj = sig[s, j] if j < n else u[j - n]
+                v *= _ipow(zj, nzp[l, q])
+            if trig[l] != 0:
+                j = trig_var[l]
+                zj = sig[s, j] if j < n else u[j - n]
+                if trig[l] == 1:
+                    v *= math.sin(zj)
+                else:
+                    v *= math.cos(zj)
+            for q in range(cnt[l]):
+                out[s, xh[l, q]] += v * xv[l, q]
+        for h in range(n):
+            out[s, h] = sig[s, h] + dt * out[s, h]
+
+@njit(cache=True)
+def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
+               c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
+               out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts):
+    # The whole predict/update loop for steps k0..k1-1; x, P updated in place.
+    # Returns (status, step, index): 0 ok; 1 Cholesky failed; 2 non-finite state;
+    # 3 state beyond bound; 4 innovation covariance singular; 5 negative variance.
+    n = x.shape[0]
+    m = meas.shape[0]
+    ns = 2 * n + 1
+    A = np.empty((n, n))
+    L = np.empty((n, n))
+    sig = np.empty((ns, n))
+    sigf = np.empty((ns, n))
+    zs = np.empty((ns, m))
+    xm = np.empty(n)
+    zm = np.empty(m)
+    Pm = np.empty((n, n))
+    S = np.empty((m, m))
+    Pxz = np.empty((n, m))
+    K = np.empty((n, m))
+    nu = np.empty(m)
+    e = np.empty(n)
+    SI = np.empty((m, m))
+    LS = np.empty((m, m))
+    PI = np.empty((n, n))
+    for k in range(k0, k1):
+        # --- sigma points of (x, P)
+        tries = _sqrt_jitter(P, c, jitter, max_tries, A, L)
+        if tries < 0:
+            return 1, k, 0
+        if tries > 0:
+            counts[0] += 1
+        for h in range(n):
+            sig[0, h] = x[h]
+        for i in range(n):
+            for h in range(n):
+                sig[1 + i, h] = x[h] + L[h, i]
+                sig[1 + n + i, h] = x[h] - L[h, i]
+        # --- predict through F(x, u[k-1])
+        _propagate(sig, U[k - 1], dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, sigf)
+        for h in range(n):
+            acc = 0.0
+            for s in range(ns):
+                acc += Wm[s] * sigf[s, h]
+            xm[h] = acc
+        for a in range(n):
+            for b in range(n):
+                Pm[a, b] = 0.0
+        for s in range(ns):
+            w = Wcx[s]
+            if w == 0.0:
+                continue
+            for a in range(n):
+                da = sigf[s, a] - xm[a]
+                for b in range(n):
+                    Pm[a, b] += w * da * (sigf[s, b] - xm[b])
+        for a in range(n):
+            for b in range(n):
+                Pm[a, b] += Q[a, b]
+        # --- output moments
+        if redraw:
+            # filterpy redraws sigma points from (xm, Pm) and pushes them through the
+            # linear selection y = x[meas]: for symmetric points with weights summing
+            # to one that transform is exact, zm = xm[meas], S = Pm[meas, meas] + R and
+            # Pxz = Pm[:, meas], so the engine uses the closed form (equal to rounding)
+            for j in range(m):
+                zm[j] = xm[meas[j]]
+            for a in range(m):
+                for b in range(m):
+                    S[a, b] = Pm[meas[a], meas[b]] + R[a, b]
+            for a in range(n):
+                for b in range(m):
+                    Pxz[a, b] = Pm[a, meas[b]]
+        else:
+            # the paper's eqs. (27)-(28): outputs of the propagated points, weights Wcy
+            for s in range(ns):
+                for j in range(m):
+                    zs[s, j] = sigf[s, meas[j]]
+            for j in range(m):
+                acc = 0.0
+                for s in range(ns):
+                    acc += Wm[s] * zs[s, j]
+                zm[j] = acc
+            for a in range(m):
+                for b in range(m):
+                    S[a, b] = R[a, b]
+            for a in range(n):
+                for b in range(m):
+                    Pxz[a, b] = 0.0
+            for s in range(ns):
+                w = Wcy[s]
+                for b in range(m):
+                    db = zs[s, b] - zm[b]
+                    for a in range(m):
+                        S[a, b] += w * (zs[s, a] - zm[a]) * db
+                    for a in range(n):
+                        Pxz[a, b] += w * (sigf[s, a] - xm[a]) * db
+        # --- update
+        if not _spd_inverse(S, LS, SI):
+            return 4, k, 0
+        for a in range(n):
+            for b in range(m):
+                acc = 0.0
+                for q in range(m):
+                    acc += Pxz[a, q] * SI[q, b]
+                K[a, b] = acc
+        for j in range(m):
+            nu[j] = Y[k, j] - zm[j]
+        nis = 0.0
+        for a in range(m):
+            for b in range(m):
+                nis += nu[a] * SI[a, b] * nu[b]
+        if not (nis >= 0.0) or not math.isfinite(nis):
+            return 4, k, 0
+        for h in range(n):
+            acc = 0.0
+            for j in range(m):
+                acc += K[h, j] * nu[j]
+            x[h] = xm[h] + acc
+        # P = Pm - K S K^T, symmetrised
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for q in range(m):
+                    ks = 0.0
+                    for r in range(m):
+                        ks += K[a, r] * S[r, q]
+                    acc += ks * K[b, q]
+                P[a, b] = Pm[a, b] - acc
+        for a in range(n):
+            for b in range(a + 1, n):
+                v = 0.5 * (P[a, b] + P[b, a])
+                P[a, b] = v
+                P[b, a] = v
+        # --- checks and outputs
+        for h in range(n):
+            if not math.isfinite(x[h]):
+                return 2, k, h
+            if abs(x[h]) > bound:
+                return 3, k, h
+            if not (P[h, h] >= 0.0):
+                return 5, k, h
+            out_x[k, h] = x[h]
+            out_Pd[k, h] = P[h, h]
+        for j in range(m):
+            out_nu[k - 1, j] = nu[j]
+            for q in range(m):
+                out_S[k - 1, j, q] = S[j, q]
+        out_nis[k - 1] = nis
+        if store_cov:
+            for a in range(n):
+                for b in range(n):
+                    out_P[k, a, b] = P[a, b]
+        if has_truth:
+            for h in range(n):
+                e[h] = xtrue[k, h] - x[h]
+            if not _spd_inverse(P, L, PI):
+                return 1, k, 0
+            acc = 0.0
+            for a in range(n):
+                for b in range(n):
+                    acc += e[a] * PI[a, b] * e[b]
+            out_nees[k] = acc
+    return 0, k1, 0
+
+
+
+_STATUS = {1: "the covariance lost positive definiteness (Cholesky failed after jitter)",
+           2: "the estimate became non-finite", 3: "the estimate exceeded the divergence bound",
+           4: "the innovation covariance became singular", 5: "a variance became negative"}
+

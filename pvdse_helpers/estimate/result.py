@@ -1,0 +1,67 @@
+"""What a filter run returns."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class UKFResult:
+    """What one filter run returns.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Time [s].
+    x : ndarray, shape (N, n)
+        Posterior state estimates (``x[0]`` is the initial guess).
+    P_diag : ndarray, shape (N, n)
+        Posterior variances.
+    innovation : ndarray, shape (N-1, m)
+        ``y[k] - y_hat[k]`` for ``k = 1..N-1``.
+    S : ndarray, shape (N-1, m, m)
+        Innovation covariances.
+    nis : ndarray, shape (N-1,)
+        Normalised innovation squared ``nu^T S^-1 nu`` (chi-square with m dof).
+    nees : ndarray or None, shape (N,)
+        Normalised estimation error squared (chi-square with n dof), when the truth
+        was given.
+    P : ndarray or None, shape (N, n, n)
+        Full posterior covariances when ``store_cov=True``.
+    jitter_count : int
+        Cholesky factorisations that needed jitter.
+    engine, variant : str
+    state_names, measured : tuple of str
+    switch_steps : list of int
+        First transition of each model of the schedule.
+    elapsed_s : float
+        Wall time of the filter loop [s] (numba compile excluded when warmed up).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    P_diag: np.ndarray
+    innovation: np.ndarray
+    S: np.ndarray
+    nis: np.ndarray
+    nees: object
+    P: object
+    jitter_count: int
+    engine: str
+    variant: str
+    state_names: tuple
+    measured: tuple
+    switch_steps: list
+    elapsed_s: float
+
+    @property
+    def steps_per_s(self) -> float:
+        return (len(self.t) - 1) / max(self.elapsed_s, 1e-12)
+
+    def frame(self):
+        """Estimates as a pandas DataFrame indexed by time."""
+        import pandas as pd
+
+        return pd.DataFrame(self.x, index=pd.Index(self.t, name="t [s]"), columns=list(self.state_names))
+
