@@ -33,7 +33,9 @@ literally as extra input columns of a model whose Xi is affine in ``d``
 The package holds one concern per file: ``settings`` (:class:`UKFSettings`, the sigma-point
 weights), ``models`` (schedules, the augmented input, the arrays the compiled engines
 read), ``kernels`` (the compiled filter step), ``engine`` (the compiled single filter),
-``reference`` (filterpy), ``run`` (:func:`run_ukf`), ``result`` (:class:`UKFResult`).
+``reference`` (filterpy), ``run`` (:func:`run_ukf`), ``result`` (:class:`UKFResult`),
+``batched`` (:func:`run_ukf_batch`, many filters in one parallel call), ``health`` (the
+verdict from the NIS).
 
 Examples
 --------
@@ -48,8 +50,10 @@ Examples
 (50, 2)
 
 """
+from .batched import run_ukf_batch
 from .engine import _diverged, _run_numba
 from .kernels import _chol_lower, _ipow, _propagate, _spd_inverse, _sqrt_jitter, _STATUS, _ukf_chunk
+from .health import FilterHealthWarning, Health, health_of, nis_health
 from .models import (ModelSchedule, _compile_model, _times, augment_inputs, augmented_physics_model,
                      physics_model_for, schedule_from_parameters)
 from .reference import _run_filterpy, make_filterpy_ukf
@@ -60,4 +64,5 @@ from .settings import (ENGINES, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKF
 
 __all__ = ["ENGINES", "VARIANTS", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
            "ModelSchedule", "schedule_from_parameters", "physics_model_for", "augmented_physics_model",
-           "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up"]
+           "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up",
+           "run_ukf_batch", "Health", "FilterHealthWarning", "health_of", "nis_health"]

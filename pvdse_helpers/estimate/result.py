@@ -36,7 +36,10 @@ class UKFResult:
     switch_steps : list of int
         First transition of each model of the schedule.
     elapsed_s : float
-        Wall time of the filter loop [s] (numba compile excluded when warmed up).
+        Wall time of the filter loop [s] (numba compile excluded when warmed up); for a
+        filter of a batch, its share of the batch's wall time (by steps).
+    health : Health or None
+        The verdict from the NIS (:mod:`pvdse_helpers.estimate.health`).
     """
 
     t: np.ndarray
@@ -54,6 +57,7 @@ class UKFResult:
     measured: tuple
     switch_steps: list
     elapsed_s: float
+    health: object = None
 
     @property
     def steps_per_s(self) -> float:

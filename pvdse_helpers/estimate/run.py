@@ -7,10 +7,20 @@ import numpy as np
 
 from ..validation import ParameterError, check
 from .engine import _run_numba
+from .health import health_of
 from .models import ModelSchedule
 from .reference import _run_filterpy
 from .result import UKFResult
 from .settings import ENGINES, UKFSettings, _as_cov
+
+
+def _check_finite(name, a):
+    """ParameterError naming ``name`` and its first non-finite entry."""
+    bad = ~np.isfinite(a)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ParameterError(f"parameter {name!r} must be finite; {name}{list(idx)} = {a[idx]} "
+                             f"({int(bad.sum())} non-finite entries)")
 
 
 def _validate(schedule, t, u, y, x0, P0, settings, engine, x_true):
@@ -41,8 +51,8 @@ def _validate(schedule, t, u, y, x0, P0, settings, engine, x_true):
     if y.shape != (N, m):
         raise ParameterError(f"parameter 'y' must have shape (N, m) = ({N}, {m}) for measured "
                              f"{list(settings.measured)}, got {y.shape}")
-    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        raise ParameterError("parameters 'u' and 'y' must be finite")
+    _check_finite("u", u)
+    _check_finite("y", y)
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (n,) or not np.all(np.isfinite(x0)):
         raise ParameterError(f"parameter 'x0' must be {n} finite numbers for states {list(names)}, got shape {x0.shape}")
@@ -52,6 +62,7 @@ def _validate(schedule, t, u, y, x0, P0, settings, engine, x_true):
         x_true = np.asarray(x_true, dtype=float)
         if x_true.shape != (N, n):
             raise ParameterError(f"parameter 'x_true' must have shape ({N}, {n}), got {x_true.shape}")
+        _check_finite("x_true", x_true)
     return t, u, y, x0, P0, Q, x_true
 
 
@@ -89,6 +100,8 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     Returns
     -------
     UKFResult
+        With its health verdict (:func:`pvdse_helpers.estimate.health.health_of`): a
+        :class:`FilterHealthWarning` names the time spans where the NIS left its band.
 
     Raises
     ------
@@ -129,9 +142,11 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - t_start
-    return UKFResult(t, out["x"], out["Pd"], out["nu"], out["S"], out["nis"], out["nees"],
-                     out["P"], jitter_count, engine, settings.variant, names,
-                     settings.measured, starts[:-1], elapsed)
+    res = UKFResult(t, out["x"], out["Pd"], out["nu"], out["S"], out["nis"], out["nees"],
+                    out["P"], jitter_count, engine, settings.variant, names,
+                    settings.measured, starts[:-1], elapsed)
+    res.health = health_of(res)
+    return res
 
 
 def warm_up(n=7, progress=False):

@@ -1,0 +1,294 @@
+"""Many independent filters in one compiled call, in parallel over the filters.
+
+Monte Carlo runs (seeds, noise levels, sparsity levels) and the microgrid's local
+filters run many filters of the same shape on records of the same time grid. Each
+filter is the single-filter engine's loop (:func:`.kernels._ukf_chunk`, the same
+compiled function, so the same arithmetic); :func:`_ukf_batch` runs them side by side
+with numba's ``prange``, one filter per thread at a time. Filters whose models keep
+different numbers of features share one call: the feature arrays are padded with
+features of no coefficient, which add nothing (the sums run in the same order), so a
+batched filter equals its single run exactly (``tests/test_estimate_batched.py``).
+
+Examples
+--------
+>>> import numpy as np
+>>> from pvdse_helpers.features import FeatureModel
+>>> m = FeatureModel.from_terms(("x", "v"), ("a",), {"x": {"v": 1.0}, "v": {"a": 1.0}})
+>>> t = np.arange(50) * 1e-2
+>>> s = UKFSettings(dt=1e-2, measured=("x",), R=[[1e-2]], Q=1e-6)
+>>> y = np.random.default_rng(0).normal(size=(3, 50, 1))
+>>> res = run_ukf_batch(m, t, np.zeros((50, 1)), y, np.zeros((3, 2)), np.eye(2), s,
+...                     progress=False)
+>>> len(res), res[0].x.shape
+(3, (50, 2))
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from ..validation import ParameterError, check
+from .engine import _diverged
+from .kernels import _ukf_chunk
+from .models import ModelSchedule, _compile_model
+from .result import UKFResult
+from .settings import UKFSettings, _as_cov, sigma_weights
+
+
+@njit(parallel=True, cache=True)
+def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, XH, XV, CNT,
+               Q, R, meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT, has_truth,
+               OX, OPd, Onu, OS, Onis, Onees, counts, status):
+    # Steps k0..k1-1 of every filter b still running, each clipped to its own span
+    # [start[b] + 1, stop[b]); U and XT with a leading axis of 1 are shared by all filters.
+    B = X.shape[0]
+    Pst = np.zeros((1, 1, 1))
+    shared_u = U.shape[0] == 1
+    shared_t = XT.shape[0] == 1
+    for b in prange(B):
+        if status[b, 0] != 0:
+            continue
+        ka = max(k0, start[b] + 1)
+        kb = min(k1, stop[b])
+        if ka >= kb:
+            continue
+        # the prange index may be unsigned; integer literals mixed with it would unify
+        # to a float, so both indices are built from it
+        ub = b - b if shared_u else b
+        tb = b - b if shared_t else b
+        st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], ka, kb, dt, NZJ[b], NZP[b], NNZ[b],
+                                TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
+                                Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb], has_truth,
+                                OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], Pst, False,
+                                counts[b:b + 1])
+        status[b, 0] = st
+        status[b, 1] = k
+        status[b, 2] = idx
+
+
+def _stack_models(models):
+    """The compiled arrays of every model, padded to common shapes along a leading axis."""
+    arrays = [_compile_model(m) for m in models]
+    nf = max(a[0].shape[0] for a in arrays)
+    wz = max(a[0].shape[1] for a in arrays)
+    wx = max(a[5].shape[1] for a in arrays)
+    B = len(arrays)
+    nzj, nzp = np.zeros((B, nf, wz), np.int64), np.zeros((B, nf, wz), np.int64)
+    nnz, trig, trigv = (np.zeros((B, nf), np.int64) for _ in range(3))
+    xh, xv, cnt = np.zeros((B, nf, wx), np.int64), np.zeros((B, nf, wx)), np.zeros((B, nf), np.int64)
+    for b, (j, p, z, tr, tv, h, v, c) in enumerate(arrays):
+        r = j.shape[0]
+        nzj[b, :r, :j.shape[1]], nzp[b, :r, :p.shape[1]], nnz[b, :r] = j, p, z
+        trig[b, :r], trigv[b, :r] = tr, tv
+        xh[b, :r, :h.shape[1]], xv[b, :r, :v.shape[1]], cnt[b, :r] = h, v, c
+    return nzj, nzp, nnz, trig, trigv, xh, xv, cnt
+
+
+def _per_filter(name, value, B, shape):
+    """``value`` given once (shape ``shape``) or per filter (``(B,) + shape``)."""
+    a = np.asarray(value, dtype=float)
+    if a.shape == shape:
+        return np.broadcast_to(a, (B,) + shape)
+    if a.shape == (B,) + shape:
+        return a
+    raise ParameterError(f"parameter {name!r} must have shape {shape} (shared) or "
+                         f"{(B,) + shape} (one per filter), got {a.shape}")
+
+
+def _batch_settings(settings, B, n):
+    """One settings object per filter; the sigma-point and step settings must agree."""
+    s_list = [settings] * B if isinstance(settings, UKFSettings) else list(settings)
+    if len(s_list) != B or not all(isinstance(s, UKFSettings) for s in s_list):
+        raise ParameterError(f"parameter 'settings' must be a UKFSettings or {B} of them")
+    s0 = s_list[0]
+    for i, s in enumerate(s_list):
+        for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound"):
+            if getattr(s, f) != getattr(s0, f):
+                raise ParameterError(f"parameter 'settings[{i}].{f}' = {getattr(s, f)!r} differs from "
+                                     f"settings[0].{f} = {getattr(s0, f)!r}; only Q and R may differ "
+                                     "between the filters of a batch")
+    Q = np.stack([s.q_matrix(n) for s in s_list])
+    R = np.stack([s.R for s in s_list])
+    return s_list, s0, Q, R
+
+
+def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
+                  progress=True, chunk=5000) -> list:
+    """Run ``B`` independent unscented Kalman filters in one compiled, parallel call.
+
+    Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
+    ``engine="numba"`` (equal to it to rounding, in fact exactly); the filters run in
+    parallel over numba's threads (``NUMBA_NUM_THREADS``).
+
+    Parameters
+    ----------
+    models : FeatureModel or sequence of B FeatureModel
+        One model for all filters, or one each; all with the same states and inputs
+        (a :class:`ModelSchedule` of a single model is accepted, switching ones are not).
+    t : ndarray, shape (N,)
+        The common time grid [s], spaced by ``settings.dt``.
+    u : ndarray, shape (N, d) or (B, N, d)
+        Known inputs, shared or one record per filter.
+    y : ndarray, shape (B, N, m)
+        Each filter's measurements.
+    x0 : ndarray, shape (B, n)
+        Initial estimates (at each filter's first sample, see ``spans``).
+    P0 : float, ndarray (n,), (n, n) or (B, n, n)
+        Initial covariances (positive definite).
+    settings : UKFSettings or sequence of B UKFSettings
+        Shared settings, or one per filter differing only in ``Q`` and ``R``.
+    x_true : ndarray, shape (N, n) or (B, N, n), optional
+        True states, for the NEES.
+    spans : sequence of B (start, stop), optional
+        Filter ``b`` starts at sample ``start`` with ``x0[b]`` and runs to ``stop``
+        (exclusive) of the grid; default ``(0, N)`` for all.
+    progress : bool
+        Show a tqdm progress bar over the steps.
+    chunk : int
+        Steps per compiled call (the progress bar's granularity).
+
+    Returns
+    -------
+    list of UKFResult
+        One per filter, over its span (``t[start:stop]``), with its health verdict.
+
+    Raises
+    ------
+    ParameterError
+        Bad input, before the run, naming the parameter (and the filter).
+    FilterDivergedError
+        When any filter diverges, naming the filter, step, time and state.
+    """
+    from .health import health_of
+    from .run import _check_finite
+
+    mlist = [models] if not isinstance(models, (list, tuple)) else list(models)
+    mlist = [ModelSchedule.of(m) for m in mlist]
+    for i, s in enumerate(mlist):
+        if len(s.models) != 1:
+            raise ParameterError(f"parameter 'models[{i}]' switches models; run_ukf_batch takes "
+                                 "one model per filter (use run_ukf for schedules)")
+    mlist = [s.models[0] for s in mlist]
+    y = np.asarray(y, dtype=float)
+    if y.ndim != 3:
+        raise ParameterError(f"parameter 'y' must have shape (B, N, m), got {y.shape}")
+    B, N = y.shape[0], y.shape[1]
+    if B < 1:
+        raise ParameterError("parameter 'y' must hold at least one filter's measurements")
+    if len(mlist) == 1:
+        mlist = mlist * B
+    if len(mlist) != B:
+        raise ParameterError(f"parameter 'models': {len(mlist)} models for {B} filters")
+    names, inputs = mlist[0].state_names, mlist[0].input_names
+    for i, m in enumerate(mlist):
+        if m.state_names != names or m.input_names != inputs:
+            raise ParameterError(f"parameter 'models[{i}]': states {m.state_names} / inputs "
+                                 f"{m.input_names} differ from models[0]'s {names} / {inputs}")
+    n, d = len(names), len(inputs)
+    s_list, s0, Q, R = _batch_settings(settings, B, n)
+    m_ = len(s0.measured)
+    for s in s0.measured:
+        if s not in names:
+            raise ParameterError(f"parameter 'measured': unknown state {s!r}; known: {list(names)}")
+    check("chunk", chunk, low=1, integer=True)
+    t = np.asarray(t, dtype=float)
+    if t.shape != (N,) or N < 2:
+        raise ParameterError(f"parameter 't' must be a time grid of N = {N} >= 2 points (y's second "
+                             f"axis), got shape {t.shape}")
+    steps = np.diff(t)
+    if not np.allclose(steps, s0.dt, rtol=1e-6, atol=0):
+        raise ParameterError(f"parameter 't' must be spaced by dt = {s0.dt:g} s, got steps "
+                             f"in [{steps.min():g}, {steps.max():g}] s")
+    if y.shape[2] != m_:
+        raise ParameterError(f"parameter 'y' must have shape (B, N, m) = ({B}, {N}, {m_}) for measured "
+                             f"{list(s0.measured)}, got {y.shape}")
+    u = np.asarray(u, dtype=float)
+    if u.shape == (N, d):
+        u = u[None]
+    if u.shape not in ((1, N, d), (B, N, d)):
+        raise ParameterError(f"parameter 'u' must have shape (N, d) = ({N}, {d}) or (B, N, d) for "
+                             f"inputs {list(inputs)}, got {u.shape}")
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (B, n):
+        raise ParameterError(f"parameter 'x0' must have shape (B, n) = ({B}, {n}), got {x0.shape}")
+    P0 = np.asarray(P0, dtype=float)
+    P0s = (np.stack([_as_cov(f"P0[{b}]", P0[b], n, definite=True) for b in range(B)])
+           if P0.shape == (B, n, n) else
+           np.broadcast_to(_as_cov("P0", P0, n, definite=True), (B, n, n)))
+    if x_true is not None:
+        x_true = np.asarray(x_true, dtype=float)
+        if x_true.shape == (N, n):
+            x_true = x_true[None]
+        if x_true.shape not in ((1, N, n), (B, N, n)):
+            raise ParameterError(f"parameter 'x_true' must have shape ({N}, {n}) or ({B}, {N}, {n}), "
+                                 f"got {x_true.shape}")
+    if spans is None:
+        spans = [(0, N)] * B
+    spans = np.asarray(spans, dtype=np.int64)
+    if spans.shape != (B, 2) or np.any(spans[:, 0] < 0) or np.any(spans[:, 1] > N) \
+            or np.any(spans[:, 1] - spans[:, 0] < 2):
+        raise ParameterError(f"parameter 'spans' must be {B} (start, stop) pairs with "
+                             f"0 <= start, start + 2 <= stop <= {N}")
+    _check_finite("u", u)
+    _check_finite("y", y)
+    _check_finite("x0", x0)
+    if x_true is not None:
+        _check_finite("x_true", x_true)
+
+    c, wm, wcx, wcy, redraw = sigma_weights(n, s0.kappa, s0.variant)
+    arrays = _stack_models(mlist)
+    meas = np.array([names.index(s) for s in s0.measured], dtype=np.int64)
+    X = np.ascontiguousarray(x0).copy()
+    P = np.ascontiguousarray(P0s).copy()
+    U, Y = np.ascontiguousarray(u), np.ascontiguousarray(y)
+    has_truth = x_true is not None
+    XT = np.ascontiguousarray(x_true) if has_truth else np.zeros((1, 1, n))
+    OX, OPd = np.full((B, N, n), np.nan), np.full((B, N, n), np.nan)
+    Onu, OS, Onis = np.full((B, N - 1, m_), np.nan), np.full((B, N - 1, m_, m_), np.nan), np.full((B, N - 1), np.nan)
+    Onees = np.full((B, N), np.nan) if has_truth else np.zeros((B, 1))
+    for b in range(B):
+        s = spans[b, 0]
+        OX[b, s], OPd[b, s] = X[b], np.diag(P[b])
+        if has_truth:
+            e = XT[0 if XT.shape[0] == 1 else b, s] - X[b]
+            Onees[b, s] = float(e @ np.linalg.solve(P[b], e))
+    counts = np.zeros(B, dtype=np.int64)
+    status = np.zeros((B, 3), dtype=np.int64)
+    k_first, k_last = int(spans[:, 0].min()) + 1, int(spans[:, 1].max())
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=k_last - k_first, desc=f"UKF batch ({B} filters)", unit="step", mininterval=0.5)
+    t_start = time.perf_counter()
+    try:
+        for k0 in range(k_first, k_last, int(chunk)):
+            k1 = min(k0 + int(chunk), k_last)
+            _ukf_batch(X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
+                       c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
+                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status)
+            bad = np.flatnonzero(status[:, 0])
+            if bad.size:
+                b = int(bad[0])
+                err = _diverged(int(status[b, 0]), int(status[b, 1]), int(status[b, 2]), t, names, s0)
+                err.args = (f"filter {b} of the batch: {err.args[0]}",)
+                err.filter = b
+                raise err
+            if bar is not None:
+                bar.update(k1 - k0)
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t_start
+    out = []
+    for b in range(B):
+        s, e = int(spans[b, 0]), int(spans[b, 1])
+        res = UKFResult(t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
+                        Onis[b, s:e - 1], Onees[b, s:e] if has_truth else None, None,
+                        int(counts[b]), "numba-batch", s0.variant, names, s0.measured, [1],
+                        elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))))
+        res.health = health_of(res)
+        out.append(res)
+    return out

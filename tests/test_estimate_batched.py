@@ -1,0 +1,86 @@
+"""The batched engine: every filter of a batch equals its single run, spans, errors."""
+import numpy as np
+import pytest
+
+from pvdse_helpers.estimate import (FilterDivergedError, UKFSettings, run_ukf, run_ukf_batch)
+from pvdse_helpers.features import FeatureModel
+from pvdse_helpers.validation import ParameterError
+
+from test_estimate import DT, single_stage_record
+
+
+def _models():
+    """The physics model, a scaled copy, and a sparser copy (fewer features kept): models
+    whose compiled arrays have different shapes, padded in the batch."""
+    m, t, u, x, y = single_stage_record(N=800, seed=0)
+    xi2 = m.xi.copy()
+    xi2[np.abs(xi2) < np.abs(xi2).max() / 50] = 0.0
+    return [m, FeatureModel(m.features, 1.01 * m.xi), FeatureModel(m.features, xi2), m]
+
+
+def test_batch_equals_single_runs_to_1e_12():
+    models = _models()
+    B = len(models)
+    recs = [single_stage_record(N=800, seed=s) for s in range(B)]
+    t, u = recs[0][1], recs[0][2]
+    y = np.stack([r[4] for r in recs])
+    xt = np.stack([r[3] for r in recs])
+    rng = np.random.default_rng(3)
+    x0 = xt[:, 0] + rng.normal(0, 0.5, (B, 7))
+    settings = [UKFSettings(Q=q) for q in (1e-4, 1e-4, 1e-3, 1e-5)]
+    batch = run_ukf_batch(models, t, u, y, x0, np.eye(7), settings, x_true=xt, progress=False)
+    assert len(batch) == B
+    for b in range(B):
+        one = run_ukf(models[b], t, u, y[b], x0[b], np.eye(7), settings[b], x_true=xt[b],
+                      progress=False)
+        for f in ("x", "P_diag", "innovation", "S", "nis", "nees"):
+            np.testing.assert_allclose(getattr(batch[b], f), getattr(one, f), rtol=0, atol=1e-12,
+                                       err_msg=f"filter {b}, {f}")
+        assert batch[b].jitter_count == one.jitter_count
+    # the filters differ from each other (the comparison is not between equal runs)
+    assert np.abs(batch[0].x - batch[3].x).max() > 1e-3
+
+
+def test_spans_start_filters_later_on_the_grid():
+    m, t, u, x, y = single_stage_record(N=600, seed=1)
+    k = 250
+    x0 = np.stack([x[0], x[k] + 0.1])
+    res = run_ukf_batch(m, t, u, np.stack([y, y]), x0, np.eye(7), UKFSettings(Q=1e-4),
+                        spans=[(0, k + 1), (k, 600)], progress=False)
+    a = run_ukf(m, t[:k + 1], u[:k + 1], y[:k + 1], x0[0], np.eye(7), UKFSettings(Q=1e-4), progress=False)
+    b = run_ukf(m, t[k:], u[k:], y[k:], x0[1], np.eye(7), UKFSettings(Q=1e-4), progress=False)
+    np.testing.assert_allclose(res[0].x, a.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res[1].x, b.x, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(res[1].t, t[k:])
+
+
+def test_a_diverging_filter_is_named():
+    ok = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0}, "b": {"b": -1.0}})
+    bad = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0}, "b": {"b": 5000.0}})
+    N = 200
+    t = np.arange(N) * DT
+    s = UKFSettings(measured=("a",), R=1e-2, Q=0.0)
+    with pytest.raises(FilterDivergedError, match=r"filter 1 of the batch: .*state b") as info:
+        run_ukf_batch([ok, bad], t, np.zeros((N, 1)), np.zeros((2, N, 1)), [[0.0, 1.0]] * 2,
+                      np.eye(2), s, progress=False)
+    assert info.value.filter == 1 and info.value.state == "b"
+
+
+def test_bad_batch_input_gets_clear_errors():
+    m, t, u, x, y = single_stage_record(N=50, seed=0)
+    ys = np.stack([y, y])
+    x0 = np.stack([x[0], x[0]])
+    with pytest.raises(ParameterError, match="'y' must have shape"):
+        run_ukf_batch(m, t, u, y, x0, np.eye(7), progress=False)
+    with pytest.raises(ParameterError, match="'x0' must have shape"):
+        run_ukf_batch(m, t, u, ys, x[0], np.eye(7), progress=False)
+    with pytest.raises(ParameterError, match=r"settings\[1\].dt"):
+        run_ukf_batch(m, t, u, ys, x0, np.eye(7), [UKFSettings(), UKFSettings(dt=2e-4)], progress=False)
+    with pytest.raises(ParameterError, match="'spans'"):
+        run_ukf_batch(m, t, u, ys, x0, np.eye(7), spans=[(0, 50), (49, 50)], progress=False)
+    yn = ys.copy()
+    yn[1, 7, 2] = np.inf
+    with pytest.raises(ParameterError, match=r"'y' must be finite; y\[1, 7, 2\]"):
+        run_ukf_batch(m, t, u, yn, x0, np.eye(7), progress=False)
+    with pytest.raises(ParameterError, match="switches models"):
+        run_ukf_batch([[(0.0, m), (0.002, m)]], t, u, ys, x0, np.eye(7), progress=False)
