@@ -127,6 +127,15 @@ def _spans(mask, t0, t1):
     return tuple(out)
 
 
+def _span_text(spans, most=4):
+    """The first ``most`` spans in words, then how many more and their total length."""
+    text = ", ".join(f"{a:.4g}-{b:.4g} s" for a, b in spans[:most])
+    if len(spans) > most:
+        rest = sum(b - a for a, b in spans[most:])
+        text += f" and {len(spans) - most} more spans ({rest:.4g} s)"
+    return text
+
+
 def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALARM,
                missing=None, max_gap_s=MAX_GAP_S, warn=True, label="filter") -> Health:
     """The verdict on a NIS sequence (see the module docstring for the rule).
@@ -192,12 +201,12 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     lo_f, hi_f = (float(lows[used].min()), float(highs[used].max())) if used.any() else (np.nan, np.nan)
     parts = []
     if flagged:
-        spans = ", ".join(f"{a:.4g}-{b:.4g} s" for a, b in flagged)
+        spans = _span_text(flagged)
         parts.append(f"the {window_s:g} s mean NIS left its chi-square band [{lo_f:.3g}, {hi_f:.3g}] "
                      f"({dof} dof, tau = {tau:.3g} steps, record false-alarm rate {false_alarm:g}) "
                      f"in {spans}")
     if gaps:
-        spans = ", ".join(f"{a:.4g}-{b:.4g} s" for a, b in gaps)
+        spans = _span_text(gaps)
         parts.append(f"measurements missing for longer than {max_gap_s:g} s in {spans}")
     ok = not parts
     message = "consistent: every window's mean NIS inside its band" if ok else "; ".join(parts)

@@ -136,7 +136,6 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
     e = np.empty(n)
     SI = np.empty((m, m))
     LS = np.empty((m, m))
-    PI = np.empty((n, n))
     for k in range(k0, k1):
         # --- sigma points of (x, P)
         tries = _sqrt_jitter(P, c, jitter, max_tries, A, L)
@@ -157,20 +156,25 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
             for s in range(ns):
                 acc += Wm[s] * sigf[s, h]
             xm[h] = acc
+        # the predicted covariance: its upper triangle, mirrored (symmetric by construction)
         for a in range(n):
-            for b in range(n):
+            for b in range(a, n):
                 Pm[a, b] = 0.0
         for s in range(ns):
             w = Wcx[s]
             if w == 0.0:
                 continue
+            for h in range(n):
+                e[h] = sigf[s, h] - xm[h]
             for a in range(n):
-                da = sigf[s, a] - xm[a]
-                for b in range(n):
-                    Pm[a, b] += w * da * (sigf[s, b] - xm[b])
+                wa = w * e[a]
+                for b in range(a, n):
+                    Pm[a, b] += wa * e[b]
         for a in range(n):
-            for b in range(n):
-                Pm[a, b] += Q[a, b]
+            for b in range(a, n):
+                v = Pm[a, b] + Q[a, b]
+                Pm[a, b] = v
+                Pm[b, a] = v
         # --- output moments
         if redraw:
             # filterpy redraws sigma points from (xm, Pm) and pushes them through the
@@ -231,19 +235,13 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
             for j in range(m):
                 acc += K[h, j] * nu[j]
             x[h] = xm[h] + acc
-        # P = Pm - K S K^T, symmetrised
+        # P = Pm - K S K^T = Pm - K Pxz^T (K S = Pxz): its upper triangle, mirrored
         for a in range(n):
-            for b in range(n):
+            for b in range(a, n):
                 acc = 0.0
                 for q in range(m):
-                    ks = 0.0
-                    for r in range(m):
-                        ks += K[a, r] * S[r, q]
-                    acc += ks * K[b, q]
-                P[a, b] = Pm[a, b] - acc
-        for a in range(n):
-            for b in range(a + 1, n):
-                v = 0.5 * (P[a, b] + P[b, a])
+                    acc += K[a, q] * Pxz[b, q]
+                v = Pm[a, b] - acc
                 P[a, b] = v
                 P[b, a] = v
         # --- checks and outputs
@@ -266,14 +264,17 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                 for b in range(n):
                     out_P[k, a, b] = P[a, b]
         if has_truth:
-            for h in range(n):
-                e[h] = xtrue[k, h] - x[h]
-            if not _spd_inverse(P, L, PI):
+            # e^T P^-1 e = |L^-1 e|^2 with P = L L^T: one forward substitution
+            if not _chol_lower(P, L):
                 return 1, k, 0
             acc = 0.0
             for a in range(n):
-                for b in range(n):
-                    acc += e[a] * PI[a, b] * e[b]
+                v = xtrue[k, a] - x[a]
+                for b in range(a):
+                    v -= L[a, b] * e[b]
+                v /= L[a, a]
+                e[a] = v
+                acc += v * v
             out_nees[k] = acc
     return 0, k1, 0
 

@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
 from ..validation import ParameterError, check
 from .engine import _run_numba
-from .health import health_of
+from .health import FilterHealthWarning, health_of
 from .models import ModelSchedule
 from .reference import _run_filterpy
 from .result import UKFResult
@@ -157,6 +158,8 @@ def warm_up(n=7, progress=False):
     names = tuple(f"s{i}" for i in range(n))
     m = _FM.from_terms(names, ("u",), {s: {s: -1.0, "u": 1.0} for s in names})
     tt = np.arange(3) * 1e-4
-    run_ukf(m, tt, np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(n), np.eye(n),
-            UKFSettings(measured=(names[0],)), engine="numba", progress=progress)
+    with warnings.catch_warnings():     # a 3-step record's health says nothing
+        warnings.simplefilter("ignore", FilterHealthWarning)
+        run_ukf(m, tt, np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(n), np.eye(n),
+                UKFSettings(measured=(names[0],)), engine="numba", progress=progress)
     return time.perf_counter() - t0
