@@ -137,7 +137,7 @@ def _span_text(spans, most=4):
 
 
 def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALARM,
-               missing=None, max_gap_s=MAX_GAP_S, warn=True, label="filter") -> Health:
+               missing=None, max_gap_s=MAX_GAP_S, warn=True, label="filter", tau=None) -> Health:
     """The verdict on a NIS sequence (see the module docstring for the rule).
 
     Parameters
@@ -162,6 +162,9 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
         Emit a :class:`FilterHealthWarning` when the verdict fails.
     label : str
         The filter's name in the warning.
+    tau : float, optional
+        The NIS's integrated autocorrelation time [steps], >= 1, when known; default:
+        estimated from ``nis``.
     """
     check("window_s", window_s, low=0, low_open=True, high=1e4)
     check("false_alarm", false_alarm, low=0, low_open=True, high=0.5)
@@ -174,7 +177,8 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     W = max(1, min(K, int(round(window_s / dt))))
     nw = max(1, K // W)
     edges = [i * W for i in range(nw)] + [K]           # the last window takes the remainder
-    tau = min(integrated_autocorrelation_time(nis), max(1.0, W / 4))
+    tau = integrated_autocorrelation_time(nis) if tau is None else check("tau", tau, low=1)
+    tau = min(tau, max(1.0, W / 4))
     means, lows, highs, used = [], [], [], []
     a_w = false_alarm / nw
     for i in range(nw):
