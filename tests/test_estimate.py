@@ -326,3 +326,19 @@ def test_bad_inputs_get_clear_errors(small):
         run_ukf(m, t, u, y, x0, np.eye(7), UKFSettings(Q=np.eye(3)), progress=False)
     with pytest.raises(ParameterError, match="ModelSchedule"):
         ModelSchedule((0.0, 0.0), (m, m))
+
+
+def test_non_finite_truth_or_records_are_named(small):
+    m, t, u, y, x0 = small
+    xt = np.tile(x0, (len(t), 1))
+    xt[5, 2] = np.nan
+    with pytest.raises(ParameterError, match=r"'x_true' must be finite; x_true\[5, 2\]"):
+        run_ukf(m, t, u, y, x0, np.eye(7), x_true=xt, progress=False)
+    y2 = y.copy()
+    y2[3, 1] = np.inf
+    with pytest.raises(ParameterError, match=r"'y' must be finite; y\[3, 1\]"):
+        run_ukf(m, t, u, y2, x0, np.eye(7), progress=False)
+    u2 = u.copy()
+    u2[0, 4] = np.nan
+    with pytest.raises(ParameterError, match=r"'u' must be finite; u\[0, 4\]"):
+        run_ukf(m, t, u2, y, x0, np.eye(7), progress=False)
