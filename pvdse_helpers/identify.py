@@ -598,6 +598,39 @@ def _check_array(name, a, ncols, names_label):
     return a
 
 
+def check_degenerate_data(x, u, state_names, input_names, rtol=1e-12, rank_tol=1e-10):
+    """ParameterError for data that no least squares can identify from, naming the variables.
+
+    * a state column that never varies (constant, or all zero): its derivative is zero
+      and every feature built from it is collinear with another;
+    * variables that are linearly dependent in the data (a state or a varying input that
+      is an exact linear combination of others, e.g. a duplicated column): the linear
+      part of every library is then rank-deficient. Tested on the centred, unit-variance
+      columns of ``[x, u]``: smallest singular value below ``rank_tol`` times the largest.
+
+    Inputs that never vary are not an error: :func:`identify` handles them
+    (:func:`constant_columns`). A dependence that only appears among nonlinear features
+    is not caught here.
+    """
+    x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+    const = [n for j, n in enumerate(state_names)
+             if np.ptp(x[:, j]) <= rtol * max(np.max(np.abs(x[:, j])), np.finfo(float).tiny)]
+    if const:
+        raise ParameterError(f"parameter 'x': state(s) {const} never vary in the data (constant or "
+                             "all zero); every state must vary to be identified")
+    names = list(state_names) + [n for n in input_names if n not in constant_columns(u, input_names, rtol)]
+    z = np.column_stack([x] + [u[:, [j]] for j, n in enumerate(input_names) if n in names])
+    z = (z - z.mean(axis=0)) / z.std(axis=0)
+    _, sv, vt = np.linalg.svd(z, full_matrices=False)
+    if sv[-1] < rank_tol * sv[0]:
+        v = np.abs(vt[-1])
+        dep = [names[j] for j in np.flatnonzero(v > 0.1 * v.max())]
+        rank = int(np.sum(sv >= rank_tol * sv[0]))
+        raise ParameterError(f"parameters 'x', 'u': the variables {dep} are linearly dependent in the "
+                             f"data (rank {rank} of {len(names)} varying columns), so the library is "
+                             "rank-deficient; remove or excite one of them")
+
+
 def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
              method="single", derivative="savgol", xdot=None, savgol_window=21,
              savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
@@ -671,6 +704,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
     if len(u) != N:
         raise ParameterError(f"parameters 'x' and 'u' must have the same number of samples, "
                              f"got {N} and {len(u)}")
+    check_degenerate_data(x, u, state_names, input_names)
     if derivative == "exact":
         if xdot is None:
             raise ParameterError("parameter 'xdot' is required when derivative='exact'")
