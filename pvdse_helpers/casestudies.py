@@ -433,15 +433,20 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         for seed in seeds:
             train, x_meas = training_data(system, seed, settings)
             run, y = estimation_record(system, seed, settings)
+            seed_rows = []
             for g in gammas:
                 fit = identify_record(train, x_meas, g, settings)
                 models[(system, g, seed)] = fit.model
                 status = idf.compare_models(fit.model, truth).status
-                row = dict(system=system, gamma=g, seed=seed,
-                           n_terms=int(fit.support.sum()),
-                           n_missing=int((status == "missing").sum()),
-                           n_spurious=int((status == "spurious").sum()))
-                row.update(_filter_errors(fit.model, run, y, settings))
+                seed_rows.append(dict(system=system, gamma=g, seed=seed,
+                                      n_terms=int(fit.support.sum()),
+                                      n_missing=int((status == "missing").sum()),
+                                      n_spurious=int((status == "spurious").sum())))
+            # every gamma's filter on the same record, in one batched call
+            errs = _filter_errors_many([models[(system, g, seed)] for g in gammas],
+                                       [run] * len(gammas), [y] * len(gammas), settings)
+            for g, row, err in zip(gammas, seed_rows, errs):
+                row.update(err)
                 if seed == seeds[0] and row["diverged"] is False:
                     examples[(system, g)] = (run.t, run.x, row.pop("_x_hat"))
                 row.pop("_x_hat", None)
@@ -459,6 +464,27 @@ def _filter_errors(model, run, y, settings, Q=None):
         return dict(diverged=True, note=str(err), _x_hat=None,
                     **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
     return dict(diverged=False, note="", _x_hat=res.x, **error_row(run.x, res.x))
+
+
+def _filter_errors_many(models, runs, ys, settings, Qs=None):
+    """:func:`_filter_errors` of many filters on records of one time grid, run together by
+    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"); the filterpy engine, or
+    a batch in which some filter diverges, falls back to one run per filter."""
+    Qs = [None] * len(models) if Qs is None else list(Qs)
+    if settings.engine == "numba" and len(models) > 1:
+        S = get_system(runs[0].system)
+        ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+                                Q=settings.Q_filter if q is None else q) for q in Qs]
+        try:
+            res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
+                                    np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
+                                    ukfs, progress=False)
+        except est.FilterDivergedError:
+            res = None
+        if res is not None:
+            return [dict(diverged=False, note="", _x_hat=r.x, **error_row(run.x, r.x))
+                    for r, run in zip(res, runs)]
+    return [_filter_errors(m, r, y, settings, Q=q) for m, r, y, q in zip(models, runs, ys, Qs)]
 
 
 # --------------------------------------------------------------------------- 06: noise
@@ -507,12 +533,14 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
         train, x_meas = training_data(system, seed, settings)
         model = identify_record(train, x_meas, gamma, settings).model
         models[(system, seed)] = model
-        for s in sigmas:
-            run, y = estimation_record(system, seed, settings,
-                                       process_noise=s * np.eye(n) if s > 0 else None)
+        recs = [estimation_record(system, seed, settings,
+                                  process_noise=s * np.eye(n) if s > 0 else None) for s in sigmas]
+        # every sigma's filter (same grid, own record and Q) in one batched call
+        errs = _filter_errors_many([model] * len(sigmas), [r for r, _ in recs], [y for _, y in recs],
+                                   settings, Qs=[s if s > 0 else settings.Q_filter for s in sigmas])
+        for s, (run, y), err in zip(sigmas, recs, errs):
             row = dict(system=system, sigma=s, seed=seed)
-            q = s if s > 0 else settings.Q_filter
-            row.update(_filter_errors(model, run, y, settings, Q=q))
+            row.update(err)
             x_hat = row.pop("_x_hat")
             if seed == seeds[0] and x_hat is not None:
                 examples[(system, s)] = (run.t, run.x, x_hat)
