@@ -30,11 +30,16 @@ def test_false_alarm_rate_on_consistent_nis(rho):
     # the binomial 3-sigma margin over 200 records is 0.021
     rng = np.random.default_rng(1)
     records = [_correlated_nis(rng, 10_000, 3, rho) for _ in range(200)]
-    rate = np.mean([not nis_health(r, 3, DT, warn=False).ok for r in records])
+    # the chi-square band alone (ratio = 1); the default rule flags a subset of its windows
+    band = [not nis_health(r, 3, DT, warn=False, ratio=1.0).ok for r in records]
+    rate = np.mean(band)
     assert rate <= 0.01 + 0.021, rate
+    default = [not nis_health(r, 3, DT, warn=False).ok for r in records]
+    assert all(b or not d for b, d in zip(band, default))
     if rho > 0:
         # the test can fail: ignoring the correlation (tau = 1) flags far more often
-        naive = np.mean([not nis_health(r, 3, DT, warn=False, tau=1.0).ok for r in records[:50]])
+        naive = np.mean([not nis_health(r, 3, DT, warn=False, tau=1.0, ratio=1.0).ok
+                         for r in records[:50]])
         assert naive > 0.2, naive
 
 

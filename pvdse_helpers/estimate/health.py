@@ -13,7 +13,12 @@ with its chi-square band:
 * the window mean of a consistent filter is then ``chi2(m W / tau) / (W / tau)``;
 * every window is tested at the level ``false_alarm / n_windows`` (two-sided,
   Bonferroni), so a consistent filter's whole record is flagged with probability at
-  most ``false_alarm`` (1 % by default).
+  most ``false_alarm`` (1 % by default);
+* a window outside its band is flagged only when its mean is also more than ``ratio``
+  (1.5, chosen here) times above ``m``, or below ``m / ratio``: long records resolve
+  a Q or R misjudged by a few per cent, which makes a filter slightly over- or
+  under-confident but not unhealthy (the seven microgrid filters' mean NIS is 2.8 for
+  3 measurements, their Q identified from data).
 
 Windows outside their band are merged into time spans and named in a
 :class:`FilterHealthWarning`. Gaps in the measurements (dropouts, NaN samples that
@@ -44,6 +49,7 @@ from ..validation import check
 WINDOW_S = 0.05
 FALSE_ALARM = 0.01
 MAX_GAP_S = 1.0
+RATIO = 1.5
 
 
 class FilterHealthWarning(UserWarning):
@@ -137,7 +143,8 @@ def _span_text(spans, most=4):
 
 
 def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALARM,
-               missing=None, max_gap_s=MAX_GAP_S, warn=True, label="filter", tau=None) -> Health:
+               missing=None, max_gap_s=MAX_GAP_S, warn=True, label="filter", tau=None,
+               ratio=RATIO) -> Health:
     """The verdict on a NIS sequence (see the module docstring for the rule).
 
     Parameters
@@ -165,6 +172,9 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     tau : float, optional
         The NIS's integrated autocorrelation time [steps], >= 1, when known; default:
         estimated from ``nis``.
+    ratio : float
+        A window is flagged only when its mean NIS is also more than ``ratio`` times
+        above, or below ``1 / ratio`` times, ``dof``; >= 1 (1: the band alone).
     """
     check("window_s", window_s, low=0, low_open=True, high=1e4)
     check("false_alarm", false_alarm, low=0, low_open=True, high=0.5)
@@ -194,7 +204,12 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
         highs.append(float(stats.chi2.ppf(1 - 0.5 * a_w, k) / n_eff))
         used.append(True)
     means, lows, highs, used = map(np.asarray, (means, lows, highs, used))
-    out = used & ((means < lows) | (means > highs))
+    # outside the band, and off by more than the factor `ratio` from dof: a filter whose
+    # innovation covariance is misjudged by less is miscalibrated (the chapters' NEES/NIS
+    # tables measure that), not unhealthy; the AND keeps the false-alarm rate below the
+    # band's
+    ratio = check("ratio", ratio, low=1)
+    out = used & (((means < lows) & (means < dof / ratio)) | ((means > highs) & (means > dof * ratio)))
     starts = np.array([tk[e] - dt for e in edges[:-1]])
     ends = np.array([tk[e - 1] for e in edges[1:]])
     flagged = _spans(out, starts, ends)
@@ -207,8 +222,8 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     if flagged:
         spans = _span_text(flagged)
         parts.append(f"the {window_s:g} s mean NIS left its chi-square band [{lo_f:.3g}, {hi_f:.3g}] "
-                     f"({dof} dof, tau = {tau:.3g} steps, record false-alarm rate {false_alarm:g}) "
-                     f"in {spans}")
+                     f"and [{dof / ratio:.3g}, {dof * ratio:.3g}] ({dof} dof, tau = {tau:.3g} steps, "
+                     f"record false-alarm rate {false_alarm:g}) in {spans}")
     if gaps:
         spans = _span_text(gaps)
         parts.append(f"measurements missing for longer than {max_gap_s:g} s in {spans}")
