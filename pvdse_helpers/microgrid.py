@@ -1157,6 +1157,8 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
 
     names = list(run.feeder.unit_names) if units is None else list(units)
     dt = float(run.t[1] - run.t[0])
+    if settings.engine == "numba":
+        return _estimate_units_batched(run, models, settings, names, dt)
     out = {}
     for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
         i = run.feeder.unit_index(name)
@@ -1191,6 +1193,68 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
                     engine=settings.engine, x_true=x[k:], progress=False)
         out[name] = _join(a, b, k)
     return out
+
+
+def _estimate_units_batched(run, models, settings, names, dt):
+    """:func:`estimate_units` with the compiled engine: the units of one kind in one
+    :func:`pvdse_helpers.estimate.run_ukf_batch` call (parallel over the units), then the
+    tripped units' restarts in a second call; the same filters, inputs and restart rule
+    as the one-unit-at-a-time loop (equal to it to rounding)."""
+    from types import SimpleNamespace
+
+    from .estimate import UKFSettings, health_of, run_ukf_batch
+    from .simulate import measure, pmu_resample
+
+    N = len(run.t)
+    units = {}
+    for name in names:
+        i = run.feeder.unit_index(name)
+        x, u, sn, inn = run.unit(i)
+        res = SimpleNamespace(t=run.t, x=x, state_names=sn, system=run.feeder.units[i].kind)
+        y = measure(res, ("Vod", "Voq", "Vdc"), R=settings.R, seed=settings.seed + 7 * i + 1)
+        if settings.pmu:
+            y = pmu_resample(run.t, y, period=0.01)
+        rng = np.random.default_rng(settings.seed + 7 * i + 2)
+        x0 = x[0] + rng.normal(0.0, np.sqrt(settings.P0), x.shape[1])
+        Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
+        trip = np.flatnonzero(~run.connected[:, i])
+        k = int(trip[0]) if len(trip) and trip[0] > 0 else None
+        units[name] = dict(x=x, u=u, y=y, x0=x0, sn=sn, k=k, model=models.model(name),
+                           ukf=UKFSettings(dt=dt, measured=("Vod", "Voq", "Vdc"), R=settings.R, Q=Q))
+    out = {}
+    for sn in dict.fromkeys(d["sn"] for d in units.values()):     # one batch per kind of unit
+        group = [n for n in names if units[n]["sn"] == sn]
+        g = [units[n] for n in group]
+        P0 = settings.P0 * np.eye(len(sn))
+        first = run_ukf_batch([d["model"] for d in g], run.t, np.stack([d["u"] for d in g]),
+                              np.stack([d["y"] for d in g]), np.stack([d["x0"] for d in g]), P0,
+                              [d["ukf"] for d in g], x_true=np.stack([d["x"] for d in g]),
+                              spans=[(0, N) if d["k"] is None else (0, d["k"] + 1) for d in g],
+                              progress=False)
+        tripped = [j for j, d in enumerate(g) if d["k"] is not None]
+        for j, d in enumerate(g):
+            if d["k"] is None:
+                out[group[j]] = first[j]
+        if not tripped:
+            continue
+        # the breaker's opening restarts the filter (see estimate_units): currents set to zero
+        x0s, P0s = [], []
+        for j in tripped:
+            d, a = g[j], first[j]
+            xk = a.x[d["k"]].copy()
+            cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
+            xk[cut] = 0.0
+            x0s.append(xk)
+            P0s.append(np.diag(a.P_diag[d["k"]]))
+        second = run_ukf_batch([g[j]["model"] for j in tripped], run.t,
+                               np.stack([g[j]["u"] for j in tripped]), np.stack([g[j]["y"] for j in tripped]),
+                               np.stack(x0s), np.stack(P0s), [g[j]["ukf"] for j in tripped],
+                               x_true=np.stack([g[j]["x"] for j in tripped]),
+                               spans=[(g[j]["k"], N) for j in tripped], progress=False)
+        for j, b in zip(tripped, second):
+            out[group[j]] = _join(first[j], b, g[j]["k"])
+            out[group[j]].health = health_of(out[group[j]])    # of the joined record
+    return {name: out[name] for name in names}
 
 
 def _join(a, b, k):
