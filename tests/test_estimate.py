@@ -336,7 +336,7 @@ def test_non_finite_truth_or_records_are_named(small):
         run_ukf(m, t, u, y, x0, np.eye(7), x_true=xt, progress=False)
     y2 = y.copy()
     y2[3, 1] = np.inf
-    with pytest.raises(ParameterError, match=r"'y' must be finite; y\[3, 1\]"):
+    with pytest.raises(ParameterError, match=r"'y' must be finite or NaN \(a dropout\); y\[3, 1\]"):
         run_ukf(m, t, u, y2, x0, np.eye(7), progress=False)
     u2 = u.copy()
     u2[0, 4] = np.nan

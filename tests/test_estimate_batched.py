@@ -80,7 +80,7 @@ def test_bad_batch_input_gets_clear_errors():
         run_ukf_batch(m, t, u, ys, x0, np.eye(7), spans=[(0, 50), (49, 50)], progress=False)
     yn = ys.copy()
     yn[1, 7, 2] = np.inf
-    with pytest.raises(ParameterError, match=r"'y' must be finite; y\[1, 7, 2\]"):
+    with pytest.raises(ParameterError, match=r"'y' must be finite or NaN \(a dropout\); y\[1, 7, 2\]"):
         run_ukf_batch(m, t, u, yn, x0, np.eye(7), progress=False)
     with pytest.raises(ParameterError, match="switches models"):
         run_ukf_batch([[(0.0, m), (0.002, m)]], t, u, ys, x0, np.eye(7), progress=False)

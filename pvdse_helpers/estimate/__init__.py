@@ -59,10 +59,10 @@ from .models import (ModelSchedule, _compile_model, _times, augment_inputs, augm
 from .reference import _run_filterpy, make_filterpy_ukf
 from .result import UKFResult
 from .run import _validate, run_ukf, warm_up
-from .settings import (ENGINES, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
+from .settings import (ENGINES, ROBUST, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
                        sigma_weights)
 
-__all__ = ["ENGINES", "VARIANTS", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
+__all__ = ["ENGINES", "VARIANTS", "ROBUST", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
            "ModelSchedule", "schedule_from_parameters", "physics_model_for", "augmented_physics_model",
            "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up",
            "run_ukf_batch", "Health", "FilterHealthWarning", "health_of", "nis_health"]

@@ -40,7 +40,7 @@ from .settings import UKFSettings, _as_cov, sigma_weights
 @njit(parallel=True, cache=True)
 def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, XH, XV, CNT,
                Q, R, meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT, has_truth,
-               OX, OPd, Onu, OS, Onis, Onees, counts, status):
+               OX, OPd, Onu, OS, Onis, Onees, counts, status, robust, c2, Ow):
     # Steps k0..k1-1 of every filter b still running, each clipped to its own span
     # [start[b] + 1, stop[b]); U and XT with a leading axis of 1 are shared by all filters.
     B = X.shape[0]
@@ -62,7 +62,7 @@ def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, 
                                 TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
                                 Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb], has_truth,
                                 OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], Pst, False,
-                                counts[b:b + 1])
+                                counts[b:b + 1], robust, c2, Ow[b])
         status[b, 0] = st
         status[b, 1] = k
         status[b, 2] = idx
@@ -104,7 +104,8 @@ def _batch_settings(settings, B, n):
         raise ParameterError(f"parameter 'settings' must be a UKFSettings or {B} of them")
     s0 = s_list[0]
     for i, s in enumerate(s_list):
-        for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound"):
+        for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound",
+                  "robust", "robust_alpha"):
             if getattr(s, f) != getattr(s0, f):
                 raise ParameterError(f"parameter 'settings[{i}].{f}' = {getattr(s, f)!r} differs from "
                                      f"settings[0].{f} = {getattr(s0, f)!r}; only Q and R may differ "
@@ -132,7 +133,7 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     u : ndarray, shape (N, d) or (B, N, d)
         Known inputs, shared or one record per filter.
     y : ndarray, shape (B, N, m)
-        Each filter's measurements.
+        Each filter's measurements; a row with a NaN is a dropout (no update).
     x0 : ndarray, shape (B, n)
         Initial estimates (at each filter's first sample, see ``spans``).
     P0 : float, ndarray (n,), (n, n) or (B, n, n)
@@ -232,7 +233,7 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         raise ParameterError(f"parameter 'spans' must be {B} (start, stop) pairs with "
                              f"0 <= start, start + 2 <= stop <= {N}")
     _check_finite("u", u)
-    _check_finite("y", y)
+    _check_finite("y", y, nan_ok=True)
     _check_finite("x0", x0)
     if x_true is not None:
         _check_finite("x_true", x_true)
@@ -248,6 +249,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     OX, OPd = np.full((B, N, n), np.nan), np.full((B, N, n), np.nan)
     Onu, OS, Onis = np.full((B, N - 1, m_), np.nan), np.full((B, N - 1, m_, m_), np.nan), np.full((B, N - 1), np.nan)
     Onees = np.full((B, N), np.nan) if has_truth else np.zeros((B, 1))
+    Ow = np.full((B, N - 1), np.nan)
+    mode, c2 = s0.robust_threshold()
     for b in range(B):
         s = spans[b, 0]
         OX[b, s], OPd[b, s] = X[b], np.diag(P[b])
@@ -268,7 +271,7 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
             k1 = min(k0 + int(chunk), k_last)
             _ukf_batch(X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
                        c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
-                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status)
+                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow)
             bad = np.flatnonzero(status[:, 0])
             if bad.size:
                 b = int(bad[0])
@@ -288,7 +291,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         res = UKFResult(t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
                         Onis[b, s:e - 1], Onees[b, s:e] if has_truth else None, None,
                         int(counts[b]), "numba-batch", s0.variant, names, s0.measured, [1],
-                        elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))))
+                        elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))),
+                        weight=Ow[b, s:e - 1])
         res.health = health_of(res)
         out.append(res)
     return out

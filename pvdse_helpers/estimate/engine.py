@@ -26,6 +26,7 @@ def _run_numba(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out
     nees = out["nees"] if out["nees"] is not None else np.zeros(1)
     Pst = out["P"] if store_cov else np.zeros((1, 1, 1))
     counts = np.zeros(1, dtype=np.int64)
+    mode, c2 = settings.robust_threshold()
     for seg, model in enumerate(schedule.models):
         arrays = _compile_model(model)
         for k0 in range(starts[seg], starts[seg + 1], chunk):
@@ -34,7 +35,7 @@ def _run_numba(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out
                 x, P, U, Y, k0, k1, settings.dt, *arrays, Qc, Rc, meas, c, wm, wcx, wcy,
                 redraw, settings.jitter, settings.max_jitter_tries, settings.divergence_bound,
                 xt, x_true is not None, out["x"], out["Pd"], out["nu"], out["S"], out["nis"],
-                nees, Pst, store_cov, counts)
+                nees, Pst, store_cov, counts, mode, c2, out["w"])
             if status != 0:
                 raise _diverged(status, k, idx, t, schedule.state_names, settings)
             if bar is not None:

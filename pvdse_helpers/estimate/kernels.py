@@ -114,8 +114,12 @@ def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
 @njit(cache=True)
 def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
                c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
-               out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts):
+               out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
+               robust, c2, out_w):
     # The whole predict/update loop for steps k0..k1-1; x, P updated in place.
+    # A measurement row with a NaN is a dropout: no update (x, P stay predicted, NIS NaN,
+    # weight 0). robust: 0 plain update; 1 Huber-type, R inflated by 1/w with
+    # w = min(1, sqrt(c2 / NIS)); 2 chi-square gate, w = 0 (no update) when NIS > c2.
     # Returns (status, step, index): 0 ok; 1 Cholesky failed; 2 non-finite state;
     # 3 state beyond bound; 4 innovation covariance singular; 5 negative variance.
     n = x.shape[0]
@@ -135,6 +139,7 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
     nu = np.empty(m)
     e = np.empty(n)
     SI = np.empty((m, m))
+    Sw = np.empty((m, m))
     LS = np.empty((m, m))
     for k in range(k0, k1):
         # --- sigma points of (x, P)
@@ -216,34 +221,60 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
         # --- update
         if not _spd_inverse(S, LS, SI):
             return 4, k, 0
-        for a in range(n):
-            for b in range(m):
-                acc = 0.0
-                for q in range(m):
-                    acc += Pxz[a, q] * SI[q, b]
-                K[a, b] = acc
+        dropped = False
         for j in range(m):
             nu[j] = Y[k, j] - zm[j]
-        nis = 0.0
-        for a in range(m):
-            for b in range(m):
-                nis += nu[a] * SI[a, b] * nu[b]
-        if not (nis >= 0.0) or not math.isfinite(nis):
-            return 4, k, 0
-        for h in range(n):
-            acc = 0.0
-            for j in range(m):
-                acc += K[h, j] * nu[j]
-            x[h] = xm[h] + acc
-        # P = Pm - K S K^T = Pm - K Pxz^T (K S = Pxz): its upper triangle, mirrored
-        for a in range(n):
-            for b in range(a, n):
+            if math.isnan(Y[k, j]):
+                dropped = True
+        w = 1.0
+        if dropped:
+            nis = math.nan
+            w = 0.0
+        else:
+            nis = 0.0
+            for a in range(m):
+                for b in range(m):
+                    nis += nu[a] * SI[a, b] * nu[b]
+            if not (nis >= 0.0) or not math.isfinite(nis):
+                return 4, k, 0
+            if robust == 1 and nis > c2:
+                w = math.sqrt(c2 / nis)
+            elif robust == 2 and nis > c2:
+                w = 0.0
+        if w == 0.0:
+            # no update: the prediction is the estimate
+            for h in range(n):
+                x[h] = xm[h]
+                for b in range(n):
+                    P[h, b] = Pm[h, b]
+        else:
+            if w < 1.0:
+                # the update with R / w: S' = S + (1/w - 1) R
+                for a in range(m):
+                    for b in range(m):
+                        Sw[a, b] = S[a, b] + (1.0 / w - 1.0) * R[a, b]
+                if not _spd_inverse(Sw, LS, SI):
+                    return 4, k, 0
+            for a in range(n):
+                for b in range(m):
+                    acc = 0.0
+                    for q in range(m):
+                        acc += Pxz[a, q] * SI[q, b]
+                    K[a, b] = acc
+            for h in range(n):
                 acc = 0.0
-                for q in range(m):
-                    acc += K[a, q] * Pxz[b, q]
-                v = Pm[a, b] - acc
-                P[a, b] = v
-                P[b, a] = v
+                for j in range(m):
+                    acc += K[h, j] * nu[j]
+                x[h] = xm[h] + acc
+            # P = Pm - K S K^T = Pm - K Pxz^T (K S = Pxz): its upper triangle, mirrored
+            for a in range(n):
+                for b in range(a, n):
+                    acc = 0.0
+                    for q in range(m):
+                        acc += K[a, q] * Pxz[b, q]
+                    v = Pm[a, b] - acc
+                    P[a, b] = v
+                    P[b, a] = v
         # --- checks and outputs
         for h in range(n):
             if not math.isfinite(x[h]):
@@ -259,6 +290,7 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
             for q in range(m):
                 out_S[k - 1, j, q] = S[j, q]
         out_nis[k - 1] = nis
+        out_w[k - 1] = w
         if store_cov:
             for a in range(n):
                 for b in range(n):

@@ -54,11 +54,42 @@ def make_filterpy_ukf(model, x0, P0, settings: UKFSettings = UKFSettings(), coun
     return ukf
 
 
+def _update(ukf, z, settings, meas, mode, c2):
+    """filterpy's update, with the dropout and robust rules of the compiled engine
+    (:func:`.kernels._ukf_chunk`); returns (innovation, S, NIS, weight).
+
+    A dropout (a NaN in ``z``) and a gated outlier call ``update(None)``, filterpy's
+    "no measurement"; the Huber-type update passes ``R / w``. The NIS that decides is
+    that of the predicted ``(x, P)`` through ``y = x[meas]``, where the unscented
+    transform is exact: ``x[meas]`` and ``P[meas, meas] + R``.
+    """
+    if mode == 0 and not np.isnan(z).any():
+        ukf.update(z)
+        return ukf.y, ukf.S, float(ukf.y @ ukf.SI @ ukf.y), 1.0
+    S = ukf.P[np.ix_(meas, meas)] + ukf.R
+    nu = z - ukf.x[meas]
+    if np.isnan(z).any():
+        ukf.update(None)
+        return nu, S, float("nan"), 0.0
+    nis = float(nu @ np.linalg.solve(S, nu))
+    w = 1.0
+    if nis > c2:
+        w = float(np.sqrt(c2 / nis)) if mode == 1 else 0.0
+    if w == 0.0:
+        ukf.update(None)
+    elif w < 1.0:
+        ukf.update(z, R=ukf.R / w)
+    else:
+        ukf.update(z)
+    return nu, S, nis, w
+
+
 def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out, store_cov, bar, chunk):
     from scipy.linalg import LinAlgError
 
     names = schedule.state_names
     counter = [0]
+    mode, c2 = settings.robust_threshold()
     ukf = make_filterpy_ukf(schedule.models[0], x0, P0, settings, counter)
     done = 0
     for seg, model in enumerate(schedule.models):
@@ -68,7 +99,7 @@ def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, 
         for k in range(starts[seg], starts[seg + 1]):
             try:
                 ukf.predict(fx=fx, u=u[k - 1])
-                ukf.update(y[k])
+                nu, S, nis, w = _update(ukf, y[k], settings, meas, mode, c2)
             except LinAlgError:
                 raise _diverged(1, k, 0, t, names, settings) from None
             ukf.P = 0.5 * (ukf.P + ukf.P.T)
@@ -81,8 +112,8 @@ def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, 
                 if not Pk[h, h] >= 0:
                     raise _diverged(5, k, h, t, names, settings)
             out["x"][k], out["Pd"][k] = xk, np.diag(Pk)
-            out["nu"][k - 1], out["S"][k - 1] = ukf.y, ukf.S
-            out["nis"][k - 1] = float(ukf.y @ ukf.SI @ ukf.y)
+            out["nu"][k - 1], out["S"][k - 1] = nu, S
+            out["nis"][k - 1], out["w"][k - 1] = nis, w
             if store_cov:
                 out["P"][k] = Pk
             if x_true is not None:

@@ -40,6 +40,9 @@ class UKFResult:
         filter of a batch, its share of the batch's wall time (by steps).
     health : Health or None
         The verdict from the NIS (:mod:`pvdse_helpers.estimate.health`).
+    weight : ndarray or None, shape (N-1,)
+        Weight of each update: 1 a full update, 0 none (a dropout, or an outlier the
+        gate rejected), in between the Huber-type update's ``w``.
     """
 
     t: np.ndarray
@@ -58,6 +61,7 @@ class UKFResult:
     switch_steps: list
     elapsed_s: float
     health: object = None
+    weight: object = None
 
     @property
     def steps_per_s(self) -> float:

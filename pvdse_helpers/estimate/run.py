@@ -15,13 +15,15 @@ from .result import UKFResult
 from .settings import ENGINES, UKFSettings, _as_cov
 
 
-def _check_finite(name, a):
-    """ParameterError naming ``name`` and its first non-finite entry."""
-    bad = ~np.isfinite(a)
+def _check_finite(name, a, nan_ok=False):
+    """ParameterError naming ``name`` and its first non-finite entry (NaN allowed with
+    ``nan_ok``: a measurement dropout)."""
+    bad = np.isinf(a) if nan_ok else ~np.isfinite(a)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise ParameterError(f"parameter {name!r} must be finite; {name}{list(idx)} = {a[idx]} "
-                             f"({int(bad.sum())} non-finite entries)")
+        what = "finite or NaN (a dropout)" if nan_ok else "finite"
+        raise ParameterError(f"parameter {name!r} must be {what}; {name}{list(idx)} = {a[idx]} "
+                             f"({int(bad.sum())} such entries)")
 
 
 def _validate(schedule, t, u, y, x0, P0, settings, engine, x_true):
@@ -53,7 +55,7 @@ def _validate(schedule, t, u, y, x0, P0, settings, engine, x_true):
         raise ParameterError(f"parameter 'y' must have shape (N, m) = ({N}, {m}) for measured "
                              f"{list(settings.measured)}, got {y.shape}")
     _check_finite("u", u)
-    _check_finite("y", y)
+    _check_finite("y", y, nan_ok=True)
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (n,) or not np.all(np.isfinite(x0)):
         raise ParameterError(f"parameter 'x0' must be {n} finite numbers for states {list(names)}, got shape {x0.shape}")
@@ -81,7 +83,8 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     u : ndarray, shape (N, d)
         Known inputs, columns in the model's input order.
     y : ndarray, shape (N, m)
-        Measurements of ``settings.measured`` (``y[0]`` is not used).
+        Measurements of ``settings.measured`` (``y[0]`` is not used). A row with a NaN
+        is a dropout: the filter predicts through it without an update.
     x0 : ndarray, shape (n,)
         Initial estimate.
     P0 : float, ndarray (n,) or (n, n)
@@ -119,7 +122,7 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     n, m, N = len(names), len(settings.measured), len(t)
     meas = np.array([names.index(s) for s in settings.measured], dtype=np.int64)
     out = dict(x=np.empty((N, n)), Pd=np.empty((N, n)), nu=np.empty((N - 1, m)),
-               S=np.empty((N - 1, m, m)), nis=np.empty(N - 1),
+               S=np.empty((N - 1, m, m)), nis=np.empty(N - 1), w=np.empty(N - 1),
                nees=np.empty(N) if x_true is not None else None,
                P=np.empty((N, n, n)) if store_cov else None)
     out["x"][0], out["Pd"][0] = x0, np.diag(P0)
@@ -145,7 +148,7 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     elapsed = time.perf_counter() - t_start
     res = UKFResult(t, out["x"], out["Pd"], out["nu"], out["S"], out["nis"], out["nees"],
                     out["P"], jitter_count, engine, settings.variant, names,
-                    settings.measured, starts[:-1], elapsed)
+                    settings.measured, starts[:-1], elapsed, weight=out["w"])
     res.health = health_of(res)
     return res
 

@@ -9,6 +9,7 @@ from ..validation import ParameterError, check
 
 ENGINES = ("numba", "filterpy")
 VARIANTS = ("julier", "paper")
+ROBUST = ("none", "huber", "gate")
 
 SOURCE_PAPER = "the paper, Section V-A"
 
@@ -98,6 +99,15 @@ class UKFSettings:
     divergence_bound : float
         A state estimate larger in magnitude than this [V or A] counts as diverged. 1e6
         chosen here: a thousand times the largest voltage of the systems.
+    robust : str
+        The update under outliers: ``"none"`` (the paper's), ``"huber"`` (a Huber-type
+        update: when the NIS ``d^2`` exceeds ``c^2``, the update uses ``R / w`` with
+        ``w = c / d``, so an outlier's pull grows like ``d`` instead of ``d^2``) or
+        ``"gate"`` (a chi-square gate: no update when ``d^2 > c^2``).
+    robust_alpha : float
+        ``c^2`` is the chi-square quantile ``1 - robust_alpha`` with ``m`` degrees of
+        freedom: the share of good samples that a consistent filter down-weights. 0.01
+        chosen here (c^2 = 11.3 for m = 3).
     """
 
     dt: float = 1e-4
@@ -109,6 +119,8 @@ class UKFSettings:
     jitter: float = 1e-12
     max_jitter_tries: int = 8
     divergence_bound: float = 1e6
+    robust: str = "none"
+    robust_alpha: float = 0.01
 
     SOURCES = {
         "dt": SOURCE_PAPER, "measured": "the paper, Section IV-B", "R": SOURCE_PAPER,
@@ -117,6 +129,8 @@ class UKFSettings:
         "variant": "chosen here: a consistent unscented transform (the paper's is not)",
         "jitter": "chosen here", "max_jitter_tries": "chosen here",
         "divergence_bound": "chosen here",
+        "robust": "the paper's plain update by default; Huber-type or gated: chosen here",
+        "robust_alpha": "chosen here: 1 % of good samples down-weighted",
     }
 
     def __post_init__(self):
@@ -133,6 +147,14 @@ class UKFSettings:
         check("jitter", self.jitter, low=0, low_open=True, high=1e-3)
         check("max_jitter_tries", self.max_jitter_tries, low=0, high=30, integer=True)
         check("divergence_bound", self.divergence_bound, low=0, low_open=True)
+        check("robust", self.robust, choices=ROBUST)
+        check("robust_alpha", self.robust_alpha, low=0, low_open=True, high=0.5)
+
+    def robust_threshold(self):
+        """(mode, c^2): mode 0 plain, 1 Huber-type, 2 gate; c^2 the NIS threshold."""
+        from scipy.stats import chi2
+
+        return ROBUST.index(self.robust), float(chi2.ppf(1 - self.robust_alpha, len(self.measured)))
 
     def q_matrix(self, n):
         """Q as an ``n x n`` matrix (validated)."""
