@@ -30,6 +30,13 @@ rebuilt, or re-identified, for each new ``d``: :func:`schedule_from_parameters`)
 literally as extra input columns of a model whose Xi is affine in ``d``
 (:func:`augmented_physics_model`, :func:`augment_inputs`).
 
+Bad measurements: a row of ``y`` with a NaN is a dropout, through which the filter
+predicts without an update; ``UKFSettings(robust="huber" | "gate")`` down-weights or
+rejects samples whose NIS exceeds a chi-square quantile (both engines, equal to 1e-9:
+``tests/test_estimate_robust.py``). Every result carries a health verdict computed from
+its NIS alone (``health``): windows whose mean NIS leaves its chi-square band, and
+measurement gaps longer than a limit, are named in a warning.
+
 The package holds one concern per file: ``settings`` (:class:`UKFSettings`, the sigma-point
 weights), ``models`` (schedules, the augmented input, the arrays the compiled engines
 read), ``kernels`` (the compiled filter step), ``engine`` (the compiled single filter),
