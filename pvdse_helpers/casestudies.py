@@ -311,8 +311,12 @@ def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u
     S = get_system(run.system)
     ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
                           Q=settings.Q_filter if Q is None else Q)
-    return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
-                       settings.P0, ukf, engine=settings.engine, progress=progress)
+    with warnings.catch_warnings():
+        # the case studies run wrong models on purpose; their verdicts stay on the
+        # result (res.health) and in the sweeps' "healthy" column
+        warnings.simplefilter("ignore", est.FilterHealthWarning)
+        return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
+                           settings.P0, ukf, engine=settings.engine, progress=progress)
 
 
 def error_row(x, x_hat, start=0) -> dict:
@@ -417,7 +421,8 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     -------
     SweepResult
         ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
-        diverged, and one column per named error.
+        diverged, healthy (the filter's NIS health
+        verdict, :mod:`pvdse_helpers.estimate.health`), and one column per named error.
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -461,9 +466,9 @@ def _filter_errors(model, run, y, settings, Q=None):
     try:
         res = run_filter(model, run, y, settings, Q=Q)
     except est.FilterDivergedError as err:
-        return dict(diverged=True, note=str(err), _x_hat=None,
+        return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
                     **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
-    return dict(diverged=False, note="", _x_hat=res.x, **error_row(run.x, res.x))
+    return dict(diverged=False, note="", healthy=res.health.ok, _x_hat=res.x, **error_row(run.x, res.x))
 
 
 def _filter_errors_many(models, runs, ys, settings, Qs=None):
@@ -476,13 +481,15 @@ def _filter_errors_many(models, runs, ys, settings, Qs=None):
         ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
                                 Q=settings.Q_filter if q is None else q) for q in Qs]
         try:
-            res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
-                                    np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
-                                    ukfs, progress=False)
+            with warnings.catch_warnings():      # verdicts kept in the "healthy" column
+                warnings.simplefilter("ignore", est.FilterHealthWarning)
+                res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
+                                        np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
+                                        ukfs, progress=False)
         except est.FilterDivergedError:
             res = None
         if res is not None:
-            return [dict(diverged=False, note="", _x_hat=r.x, **error_row(run.x, r.x))
+            return [dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
                     for r, run in zip(res, runs)]
     return [_filter_errors(m, r, y, settings, Q=q) for m, r, y, q in zip(models, runs, ys, Qs)]
 
@@ -513,7 +520,8 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     Returns
     -------
     SweepResult
-        ``runs`` columns: system, sigma, seed, diverged and one column per named error.
+        ``runs`` columns: system, sigma, seed, diverged, healthy (the filter's NIS health
+        verdict) and one column per named error.
     """
     import pandas as pd
     from tqdm.auto import tqdm

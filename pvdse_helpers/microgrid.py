@@ -1158,7 +1158,13 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
     names = list(run.feeder.unit_names) if units is None else list(units)
     dt = float(run.t[1] - run.t[0])
     if settings.engine == "numba":
-        return _estimate_units_batched(run, models, settings, names, dt)
+        import warnings
+
+        from .estimate import FilterHealthWarning
+
+        with warnings.catch_warnings():    # the verdicts stay on the results (.health)
+            warnings.simplefilter("ignore", FilterHealthWarning)
+            return _estimate_units_batched(run, models, settings, names, dt)
     out = {}
     for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
         i = run.feeder.unit_index(name)
