@@ -153,8 +153,9 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     return res
 
 
-def warm_up(n=7, progress=False):
-    """Compile (or load from numba's on-disk cache) the engine; returns the seconds it took."""
+def warm_up(n=7, progress=False, batch=True):
+    """Compile (or load from numba's on-disk cache) the engine, and with ``batch`` the
+    batched engine (with and without the truth); returns the seconds it took."""
     from ..features import FeatureModel as _FM
 
     t0 = time.perf_counter()
@@ -165,4 +166,10 @@ def warm_up(n=7, progress=False):
         warnings.simplefilter("ignore", FilterHealthWarning)
         run_ukf(m, tt, np.zeros((3, 1)), np.zeros((3, 1)), np.zeros(n), np.eye(n),
                 UKFSettings(measured=(names[0],)), engine="numba", progress=progress)
+        if batch:
+            from .batched import run_ukf_batch
+
+            for xt in (None, np.zeros((2, 3, n))):
+                run_ukf_batch(m, tt, np.zeros((3, 1)), np.zeros((2, 3, 1)), np.zeros((2, n)), np.eye(n),
+                              UKFSettings(measured=(names[0],)), x_true=xt, progress=progress)
     return time.perf_counter() - t0

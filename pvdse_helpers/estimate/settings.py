@@ -171,7 +171,9 @@ class UKFSettings:
                 ("Q", f"{q:g} I" if not isinstance(q, str) else q, self.SOURCES["Q"]),
                 ("kappa", f"{self.kappa:g}", self.SOURCES["kappa"]),
                 ("variant", self.variant, self.SOURCES["variant"]),
-                ("jitter", f"{self.jitter:g}", self.SOURCES["jitter"])]
+                ("jitter", f"{self.jitter:g}", self.SOURCES["jitter"]),
+                ("robust", self.robust if self.robust == "none" else
+                 f"{self.robust} (alpha = {self.robust_alpha:g})", self.SOURCES["robust"])]
 
 
 def sigma_weights(n, kappa=0.5, variant="julier"):
