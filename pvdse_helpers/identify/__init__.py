@@ -21,8 +21,8 @@ Examples
 from ..features import FeatureModel, FeatureSet
 from .algorithm1 import Algorithm1, threshold_relative
 from .compare import compare_models, compare_summary
-from .fit import (IdentifiedModel, condition_number, conditioning_table, gamma_sweep,
-                  identify, identify_system)
+from .fit import (IdentifiedModel, check_degenerate_data, condition_number, conditioning_table,
+                  gamma_sweep, identify, identify_system)
 from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
                         constant_columns)
 from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, IdentificationSettings,
@@ -30,7 +30,7 @@ from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, Identificatio
 
 __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "IdentifiedModel",
-    "build_library", "identify", "threshold_relative", "constant_columns",
+    "build_library", "identify", "check_degenerate_data", "threshold_relative", "constant_columns",
     "compare_models", "compare_summary", "gamma_sweep", "condition_number",
     "conditioning_table", "RATIONAL_TERMS",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",

@@ -12,6 +12,8 @@ The filter itself is :func:`pvdse_helpers.estimate.run_ukf` with a
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .. import estimate as est
@@ -125,6 +127,7 @@ def consistency_runs(cfg, params, fits, settings):
         n = get_system(name).n
         for label in FILTER_LABELS:
             cons[(name, label)] = {"nees": [], "nis": []}
+        jobs = []   # (label, seed, model, truth, y, x0, P0) of every consistency run
         for s in range(cfg.n_seeds):
             tr = truth_run(cfg, params, name, cfg.consistency_horizon, cfg.q_filter,
                            cfg.seed + 1000 + s)
@@ -134,12 +137,10 @@ def consistency_runs(cfg, params, fits, settings):
                 np.zeros(n), P0)
             t = tr.t
             for label, model in _models(name, fits, params):
-                try:
-                    r = est.run_ukf(model, tr.t, tr.u, y, x0, P0, settings, engine=cfg.engine,
-                                    x_true=tr.x, progress=False)
-                except est.FilterDivergedError as exc:
-                    diverged.append(f"{name}, {label}, seed {s}: {exc}")
-                    continue
+                jobs.append((label, s, model, tr, y, x0, P0))
+        for (label, s, *_), r in zip(jobs, _consistency_filters(name, jobs, settings, cfg.engine,
+                                                                 diverged)):
+            if r is not None:
                 cons[(name, label)]["nees"].append(r.nees)
                 cons[(name, label)]["nis"].append(r.nis)
     rows = []
@@ -155,6 +156,31 @@ def consistency_runs(cfg, params, fits, settings):
                      "mean NIS": float(nis_avg.mean()),
                      "NIS inside 95 % bounds": metrics.fraction_inside(nis_avg, 3, runs_ok)})
     return cons, t, pd.DataFrame(rows), diverged
+
+
+def _consistency_filters(name, jobs, settings, engine, diverged):
+    """The filters of :func:`consistency_runs` of one system (every seed, both models, one
+    time grid): one :func:`pvdse_helpers.estimate.run_ukf_batch` call with the numba engine,
+    parallel over the filters; one run per filter on filterpy or when one diverges, so that
+    the diverged one is named in ``diverged`` and gives ``None``."""
+    if engine == "numba":
+        try:
+            return est.run_ukf_batch([j[2] for j in jobs], jobs[0][3].t,
+                                     np.stack([j[3].u for j in jobs]), np.stack([j[4] for j in jobs]),
+                                     np.stack([j[5] for j in jobs]), np.stack([j[6] for j in jobs]),
+                                     settings, x_true=np.stack([j[3].x for j in jobs]),
+                                     progress=False)
+        except est.FilterDivergedError:
+            pass    # a diverging filter: one run each, to name it
+    out = []
+    for label, s, model, tr, y, x0, P0 in jobs:
+        try:
+            out.append(est.run_ukf(model, tr.t, tr.u, y, x0, P0, settings, engine=engine,
+                                   x_true=tr.x, progress=False))
+        except est.FilterDivergedError as exc:
+            diverged.append(f"{name}, {label}, seed {s}: {exc}")
+            out.append(None)
+    return out
 
 
 def variant_comparison(cfg, params, fits, truths, ys, runs, k0):
@@ -185,7 +211,8 @@ def variant_comparison(cfg, params, fits, truths, ys, runs, k0):
 
 def pmu_comparison(cfg, params, fits, truths, runs, settings, k0):
     """Both filters fed every-step and PMU-rate interpolated measurements of the same truth
-    (the main runs reused where they match); errors after sample ``k0`` and mean NIS."""
+    (the main runs reused where they match); errors after sample ``k0``, mean NIS and the
+    filter's NIS health verdict (``healthy``, :mod:`pvdse_helpers.estimate.health`)."""
     import pandas as pd
 
     rows = []
@@ -194,14 +221,16 @@ def pmu_comparison(cfg, params, fits, truths, runs, settings, k0):
         for use_pmu in (False, True):
             y = measurements(cfg, tr, cfg.seed, use_pmu, settings.measured)
             for label, model in _models(name, fits, params):
-                r = runs[(name, label)] if use_pmu == cfg.pmu else est.run_ukf(
-                    model, tr.t, tr.u, y, x0, P0, settings, engine=cfg.engine, x_true=tr.x,
-                    progress=False)
+                with warnings.catch_warnings():   # the verdict is the table's "healthy" column
+                    warnings.simplefilter("ignore", est.FilterHealthWarning)
+                    r = runs[(name, label)] if use_pmu == cfg.pmu else est.run_ukf(
+                        model, tr.t, tr.u, y, x0, P0, settings, engine=cfg.engine, x_true=tr.x,
+                        progress=False)
                 rows.append({"system": name, "filter": label,
                              "measurements": f"PMU {cfg.pmu_period:g} s" if use_pmu else "every step",
                              "rmse/range": metrics.rmse_over_range(tr.x, r.x, k0),
                              "mean_relative_norm": metrics.mean_relative_norm(tr.x, r.x, k0),
-                             "mean NIS": float(np.mean(r.nis[k0:]))})
+                             "mean NIS": float(np.mean(r.nis[k0:])), "healthy": r.health.ok})
     return pd.DataFrame(rows)
 
 
@@ -209,7 +238,7 @@ def identification_setup_comparison(cfg, params, setups: dict, truth, y, setting
                                     system="two_stage"):
     """The same filter on models identified with each set-up, one identification record
     per seed (``cfg.n_seeds`` from ``cfg.seed``): the wrong terms of each model and the
-    filter's error after sample ``k0``.
+    filter's error after sample ``k0`` and its NIS health verdict (``healthy``).
 
     Parameters
     ----------
@@ -230,11 +259,14 @@ def identification_setup_comparison(cfg, params, setups: dict, truth, y, setting
             row = {"seed": s, "excitation": label,
                    "wrong terms": int(c.drop("match", errors="ignore").sum())}
             try:
-                r = est.run_ukf(f.model, truth.t, truth.u, y, x0, P0, settings, engine=cfg.engine,
-                                x_true=truth.x, progress=False)
+                with warnings.catch_warnings():   # the verdict is the table's "healthy" column
+                    warnings.simplefilter("ignore", est.FilterHealthWarning)
+                    r = est.run_ukf(f.model, truth.t, truth.u, y, x0, P0, settings,
+                                    engine=cfg.engine, x_true=truth.x, progress=False)
                 per = metrics.per_state_errors(truth.x, r.x, S.states, start=k0)["rmse / range"]
                 row.update({"worst rmse / range": float(per.max()), "worst state": per.idxmax(),
-                            "mean_relative_norm": metrics.mean_relative_norm(truth.x, r.x, k0)})
+                            "mean_relative_norm": metrics.mean_relative_norm(truth.x, r.x, k0),
+                            "healthy": r.health.ok})
             except est.FilterDivergedError as exc:
                 row["diverged"] = str(exc)
             rows.append(row)

@@ -16,7 +16,7 @@ import numpy as np
 from .. import identify as idf
 from ..systems import PVParams, get_system
 from ..validation import check, check_list
-from .common import (CaseSettings, StudySweep, _filter_errors, _seed_list, check_systems,
+from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
                      estimation_record, identify_record, training_data)
 
 
@@ -69,7 +69,8 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     -------
     StudySweep
         ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
-        diverged, and one column per named error.
+        diverged, healthy (the filter's NIS health
+        verdict, :mod:`pvdse_helpers.estimate.health`), and one column per named error.
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -85,15 +86,20 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         for seed in seeds:
             train, x_meas = training_data(system, seed, settings)
             run, y = estimation_record(system, seed, settings)
+            seed_rows = []
             for g in gammas:
                 fit = identify_record(train, x_meas, g, settings)
                 models[(system, g, seed)] = fit.model
                 status = idf.compare_models(fit.model, truth).status
-                row = dict(system=system, gamma=g, seed=seed,
-                           n_terms=int(fit.support.sum()),
-                           n_missing=int((status == "missing").sum()),
-                           n_spurious=int((status == "spurious").sum()))
-                row.update(_filter_errors(fit.model, run, y, settings))
+                seed_rows.append(dict(system=system, gamma=g, seed=seed,
+                                      n_terms=int(fit.support.sum()),
+                                      n_missing=int((status == "missing").sum()),
+                                      n_spurious=int((status == "spurious").sum())))
+            # every gamma's filter on the same record, in one batched call
+            errs = _filter_errors_many([models[(system, g, seed)] for g in gammas],
+                                       [run] * len(gammas), [y] * len(gammas), settings)
+            for g, row, err in zip(gammas, seed_rows, errs):
+                row.update(err)
                 if seed == seeds[0] and row["diverged"] is False:
                     examples[(system, g)] = (run.t, run.x, row.pop("_x_hat"))
                 row.pop("_x_hat", None)
