@@ -409,14 +409,14 @@ def _estimate_units_batched(run, models, settings, names, dt):
                                x_true=np.stack([g[j]["x"] for j in tripped]),
                                spans=[(g[j]["k"], N) for j in tripped], progress=False)
         for j, b in zip(tripped, second):
-            out[group[j]] = _join(first[j], b, g[j]["k"])
-            out[group[j]].health = health_of(out[group[j]])    # of the joined record
+            out[group[j]] = _join(first[j], b, g[j]["k"])      # health of the joined record
     return {name: out[name] for name in names}
 
 
 def _join(a, b, k):
-    """Two filter runs, the second starting at sample ``k`` of the first, as one result."""
-    return replace(
+    """Two filter runs, the second starting at sample ``k`` of the first, as one result;
+    its health verdict is the joined record's (each part warned on its own already)."""
+    joined = replace(
         a, t=np.concatenate([a.t[:k], b.t]), x=np.concatenate([a.x[:k], b.x]),
         P_diag=np.concatenate([a.P_diag[:k], b.P_diag]),
         innovation=np.concatenate([a.innovation, b.innovation]),
@@ -426,3 +426,5 @@ def _join(a, b, k):
         jitter_count=a.jitter_count + b.jitter_count,
         switch_steps=list(a.switch_steps) + [k + s for s in b.switch_steps],
         elapsed_s=a.elapsed_s + b.elapsed_s)
+    joined.health = health_of(joined, warn=False)
+    return joined
