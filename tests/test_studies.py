@@ -141,6 +141,36 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
         assert r.loc[15.0, studies.ERROR_USED] < r.loc[5.0, studies.ERROR_USED]
 
 
+def test_batched_filters_equal_one_run_each_and_fall_back_on_divergence(tiny_sweep):
+    """_filter_errors_many (one run_ukf_batch call) gives the rows of one _filter_errors
+    per filter, each filter with its own Q; a diverging filter in the batch sends every
+    filter to its own run, so that only that one is marked diverged."""
+    from pvdse_helpers.features import FeatureModel
+    from pvdse_helpers.studies.common import _filter_errors, _filter_errors_many
+
+    run, y = studies.estimation_record("single_stage", 0, TINY)
+    m5, m15 = (tiny_sweep.models[("single_stage", g, 0)] for g in (5.0, 15.0))
+    Qs = [TINY.Q_filter, 1.0, TINY.Q_filter]    # the sweep's Q, and another
+    many = _filter_errors_many([m5, m15, m15], [run] * 3, [y] * 3, TINY, Qs=Qs)
+    one = [_filter_errors(m, run, y, TINY, Q=q) for m, q in zip([m5, m15, m15], Qs)]
+    for a, b in zip(many, one):
+        assert (a["diverged"], a["healthy"]) == (b["diverged"], b["healthy"]) == (False, b["healthy"])
+        np.testing.assert_allclose(a["_x_hat"], b["_x_hat"], rtol=1e-12, atol=0)
+        for k in metrics.NORMALISED_ERRORS:
+            assert a[k] == pytest.approx(b[k], rel=1e-12)
+    assert many[1][studies.ERROR_USED] != many[2][studies.ERROR_USED]     # Q reached its filter
+    rows = tiny_sweep.runs[tiny_sweep.runs.system == "single_stage"].set_index("gamma")
+    assert rows.loc[15.0, studies.ERROR_USED] == pytest.approx(many[2][studies.ERROR_USED], rel=1e-12)
+    assert rows["healthy"].tolist() == [many[0]["healthy"], many[2]["healthy"]]
+
+    wild = FeatureModel(m15.features, 1e6 * m15.xi)          # diverges within the record
+    good, bad = _filter_errors_many([m15, wild], [run] * 2, [y] * 2, TINY)
+    assert good["diverged"] is False and good[studies.ERROR_USED] == pytest.approx(
+        many[2][studies.ERROR_USED], rel=1e-12)
+    assert bad["diverged"] is True and bad["healthy"] is False and bad["note"]
+    assert all(np.isnan(bad[k]) for k in metrics.NORMALISED_ERRORS)
+
+
 def test_summarise_counts_diverged_runs():
     import pandas as pd
 

@@ -305,7 +305,8 @@ class StudySweep:
     ----------
     runs : pandas.DataFrame
         One row per (system, swept value, seed): the run's settings, the number of
-        nonzero terms, whether the filter diverged, and every named error.
+        nonzero terms, whether the filter diverged, its NIS health verdict (``healthy``),
+        and every named error.
     models : dict
         Identified models keyed by ``(system, value, seed)`` (sparsity sweep) or
         ``(system, seed)`` (noise sweep).
