@@ -403,3 +403,37 @@ def test_estimation_truth_measurements_and_initial_estimate():
     x0, P0 = study.initial_estimate(cfg, res)
     assert np.allclose(x0, 1.05 * res.x[0])
     assert np.allclose(np.diag(P0), (0.05 * np.abs(res.x[0])) ** 2 + 1.0)
+
+
+def test_consistency_runs_batched_equal_filterpy_and_name_a_diverged_filter():
+    """The consistency runs (one run_ukf_batch call per system on numba) give the NEES and
+    NIS of one filterpy run per filter (engines equal to 1e-9, tests/test_estimate.py);
+    with a diverging model the batch falls back to one run each, names every diverged
+    run and keeps the others."""
+    from types import SimpleNamespace
+
+    from pvdse_helpers import estimate as est
+    from pvdse_helpers.features import FeatureModel
+    from pvdse_helpers.studies import estimation as study
+
+    P, S = PVParams(), get_system("single_stage")
+    true = S.true_model(P)
+    settings = est.UKFSettings(dt=1e-4, R=1e-2, Q=1e-4)
+    cfg = _cfg04(n_seeds=2, consistency_horizon=0.02, q_filter=1e-4, engine="numba")
+    fits = {"single_stage": SimpleNamespace(model=FeatureModel(true.features, 1.01 * true.xi))}
+    cons, t, table, diverged = study.consistency_runs(cfg, P, fits, settings)
+    cons_fp, _, table_fp, _ = study.consistency_runs(_cfg04(**{**vars(cfg), "engine": "filterpy"}),
+                                                     P, fits, settings)
+    assert diverged == [] and len(t) == 201 and table.runs.tolist() == [2, 2]
+    for key in cons:
+        for q in ("nees", "nis"):
+            np.testing.assert_allclose(cons[key][q], cons_fp[key][q], rtol=1e-9, atol=0)
+    assert not np.allclose(cons[("single_stage", "data-driven")]["nees"],
+                           cons[("single_stage", "physics")]["nees"])        # each its own model
+
+    wild = {"single_stage": SimpleNamespace(model=FeatureModel(true.features, 1e6 * true.xi))}
+    cons_w, _, table_w, diverged_w = study.consistency_runs(cfg, P, wild, settings)
+    assert len(diverged_w) == 2 and all(d.startswith("single_stage, data-driven, seed ") for d in diverged_w)
+    assert table_w.set_index("filter").runs.to_dict() == {"data-driven": 0, "physics": 2}
+    np.testing.assert_allclose(cons_w[("single_stage", "physics")]["nees"],
+                               cons[("single_stage", "physics")]["nees"], rtol=1e-12, atol=0)
