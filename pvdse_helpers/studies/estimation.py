@@ -7,7 +7,8 @@ The functions take the chapter's configuration ``cfg`` (``configure("04_ukf", ..
 ``pv_step_time``, ``pv_step_factor``, ``excite``, ``engine``, ...), validated once there and
 read here unchanged, and the plant ``params`` (:class:`~pvdse_helpers.systems.PVParams`).
 The filter itself is :func:`pvdse_helpers.estimate.run_ukf` with a
-:class:`~pvdse_helpers.estimate.UKFSettings`; the errors are the named definitions of
+:class:`~pvdse_helpers.estimate.UKFSettings` (the consistency runs of a system in one
+:func:`pvdse_helpers.estimate.run_ukf_batch` call); the errors are the named definitions of
 :mod:`pvdse_helpers.metrics`.
 """
 from __future__ import annotations
