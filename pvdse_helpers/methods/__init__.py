@@ -1,7 +1,7 @@
 """Identification methods compared inside the same UKF (chapter 09, the paper's Table I).
 
 One file per method, each returning a :class:`~.base.MethodFit` whose model is a
-:class:`pvdse_helpers.features.FeatureModel` for ``pvdse_helpers/estimate.py``:
+:class:`pvdse_helpers.features.FeatureModel` for the filter (``pvdse_helpers/estimate/``):
 
 - :mod:`.sparse` (a) the book's sparse regression;
 - :mod:`.dmdc` (b) DMD with control (pydmd);

@@ -9,7 +9,7 @@ Discrete-time maps and the filter
 ---------------------------------
 DMD with control and EDMD identify a *discrete-time* map ``x[k+1] = G(x[k], u[k])``,
 while the filter advances a continuous right-hand side with one Euler step,
-``x[k+1] = x[k] + dt f(x[k], u[k])`` (``pvdse_helpers/estimate.py``). The adapter is
+``x[k+1] = x[k] + dt f(x[k], u[k])`` (``pvdse_helpers/estimate/kernels.py``). The adapter is
 exact, not an approximation: ``f = (G(x, u) - x) / dt`` makes the filter's Euler step
 reproduce ``G`` to rounding, as long as the filter runs at the data's ``dt``
 (:func:`discrete_to_rhs`; :attr:`MethodFit.dt` records it, and

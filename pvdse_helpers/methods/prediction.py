@@ -1,7 +1,7 @@
 """One-step and free-run (multi-step) prediction of a model on a held-out record.
 
 Both use the filter's own transition, one Euler step ``x + dt f(x, u)``
-(``pvdse_helpers/estimate.py``), so that a prediction error here is the model error the
+(``pvdse_helpers/estimate/kernels.py``), so that a prediction error here is the model error the
 UKF sees. A free run is sequential (one sample per step); ``FeatureSet.evaluate`` is
 built for many samples at once and costs about a millisecond per call, so the free run
 is a small compiled loop over the same integer-power features (numba, as the filter).

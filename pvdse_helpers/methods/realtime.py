@@ -11,7 +11,7 @@
   mix of kinds.
 
 Times are the CPU time of the calling thread (``time.thread_time``), the best of
-``repeats`` runs of the existing single-filter engine (``pvdse_helpers/estimate.py``,
+``repeats`` runs of the existing single-filter engine (``pvdse_helpers/estimate/engine.py``,
 compiled, warmed up before timing): what one dedicated core spends. On a shared machine
 the wall-clock time also counts the neighbours (a process may get a quarter of a core),
 so it is reported beside it but not used for the verdicts. The machine and its load are
