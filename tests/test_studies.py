@@ -141,6 +141,36 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
         assert r.loc[15.0, studies.ERROR_USED] < r.loc[5.0, studies.ERROR_USED]
 
 
+def test_batched_filters_equal_one_run_each_and_fall_back_on_divergence(tiny_sweep):
+    """_filter_errors_many (one run_ukf_batch call) gives the rows of one _filter_errors
+    per filter, each filter with its own Q; a diverging filter in the batch sends every
+    filter to its own run, so that only that one is marked diverged."""
+    from pvdse_helpers.features import FeatureModel
+    from pvdse_helpers.studies.common import _filter_errors, _filter_errors_many
+
+    run, y = studies.estimation_record("single_stage", 0, TINY)
+    m5, m15 = (tiny_sweep.models[("single_stage", g, 0)] for g in (5.0, 15.0))
+    Qs = [TINY.Q_filter, 1.0, TINY.Q_filter]    # the sweep's Q, and another
+    many = _filter_errors_many([m5, m15, m15], [run] * 3, [y] * 3, TINY, Qs=Qs)
+    one = [_filter_errors(m, run, y, TINY, Q=q) for m, q in zip([m5, m15, m15], Qs)]
+    for a, b in zip(many, one):
+        assert (a["diverged"], a["healthy"]) == (b["diverged"], b["healthy"]) == (False, b["healthy"])
+        np.testing.assert_allclose(a["_x_hat"], b["_x_hat"], rtol=1e-12, atol=0)
+        for k in metrics.NORMALISED_ERRORS:
+            assert a[k] == pytest.approx(b[k], rel=1e-12)
+    assert many[1][studies.ERROR_USED] != many[2][studies.ERROR_USED]     # Q reached its filter
+    rows = tiny_sweep.runs[tiny_sweep.runs.system == "single_stage"].set_index("gamma")
+    assert rows.loc[15.0, studies.ERROR_USED] == pytest.approx(many[2][studies.ERROR_USED], rel=1e-12)
+    assert rows["healthy"].tolist() == [many[0]["healthy"], many[2]["healthy"]]
+
+    wild = FeatureModel(m15.features, 1e6 * m15.xi)          # diverges within the record
+    good, bad = _filter_errors_many([m15, wild], [run] * 2, [y] * 2, TINY)
+    assert good["diverged"] is False and good[studies.ERROR_USED] == pytest.approx(
+        many[2][studies.ERROR_USED], rel=1e-12)
+    assert bad["diverged"] is True and bad["healthy"] is False and bad["note"]
+    assert all(np.isnan(bad[k]) for k in metrics.NORMALISED_ERRORS)
+
+
 def test_summarise_counts_diverged_runs():
     import pandas as pd
 
@@ -376,3 +406,37 @@ def test_estimation_truth_measurements_and_initial_estimate():
     x0, P0 = study.initial_estimate(cfg, res)
     assert np.allclose(x0, 1.05 * res.x[0])
     assert np.allclose(np.diag(P0), (0.05 * np.abs(res.x[0])) ** 2 + 1.0)
+
+
+def test_consistency_runs_batched_equal_filterpy_and_name_a_diverged_filter():
+    """The consistency runs (one run_ukf_batch call per system on numba) give the NEES and
+    NIS of one filterpy run per filter (engines equal to 1e-9, tests/test_estimate.py);
+    with a diverging model the batch falls back to one run each, names every diverged
+    run and keeps the others."""
+    from types import SimpleNamespace
+
+    from pvdse_helpers import estimate as est
+    from pvdse_helpers.features import FeatureModel
+    from pvdse_helpers.studies import estimation as study
+
+    P, S = PVParams(), get_system("single_stage")
+    true = S.true_model(P)
+    settings = est.UKFSettings(dt=1e-4, R=1e-2, Q=1e-4)
+    cfg = _cfg04(n_seeds=2, consistency_horizon=0.02, q_filter=1e-4, engine="numba")
+    fits = {"single_stage": SimpleNamespace(model=FeatureModel(true.features, 1.01 * true.xi))}
+    cons, t, table, diverged = study.consistency_runs(cfg, P, fits, settings)
+    cons_fp, _, table_fp, _ = study.consistency_runs(_cfg04(**{**vars(cfg), "engine": "filterpy"}),
+                                                     P, fits, settings)
+    assert diverged == [] and len(t) == 201 and table.runs.tolist() == [2, 2]
+    for key in cons:
+        for q in ("nees", "nis"):
+            np.testing.assert_allclose(cons[key][q], cons_fp[key][q], rtol=1e-9, atol=0)
+    assert not np.allclose(cons[("single_stage", "data-driven")]["nees"],
+                           cons[("single_stage", "physics")]["nees"])        # each its own model
+
+    wild = {"single_stage": SimpleNamespace(model=FeatureModel(true.features, 1e6 * true.xi))}
+    cons_w, _, table_w, diverged_w = study.consistency_runs(cfg, P, wild, settings)
+    assert len(diverged_w) == 2 and all(d.startswith("single_stage, data-driven, seed ") for d in diverged_w)
+    assert table_w.set_index("filter").runs.to_dict() == {"data-driven": 0, "physics": 2}
+    np.testing.assert_allclose(cons_w[("single_stage", "physics")]["nees"],
+                               cons[("single_stage", "physics")]["nees"], rtol=1e-12, atol=0)

@@ -8,6 +8,7 @@ the one that reproduces the noise sweep's scale (chapter 06 shows every definiti
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -284,8 +285,12 @@ def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u
     S = get_system(run.system)
     ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
                           Q=settings.Q_filter if Q is None else Q)
-    return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
-                       settings.P0, ukf, engine=settings.engine, progress=progress)
+    with warnings.catch_warnings():
+        # the case studies run wrong models on purpose; their verdicts stay on the
+        # result (res.health) and in the sweeps' "healthy" column
+        warnings.simplefilter("ignore", est.FilterHealthWarning)
+        return est.run_ukf(model, run.t, run.u if u is None else u, y, run.x[0],
+                           settings.P0, ukf, engine=settings.engine, progress=progress)
 
 
 def error_row(x, x_hat, start=0) -> dict:
@@ -308,7 +313,8 @@ class StudySweep:
     ----------
     runs : pandas.DataFrame
         One row per (system, swept value, seed): the run's settings, the number of
-        nonzero terms, whether the filter diverged, and every named error.
+        nonzero terms, whether the filter diverged, its NIS health verdict (``healthy``),
+        and every named error.
     models : dict
         Identified models keyed by ``(system, value, seed)`` (sparsity sweep) or
         ``(system, seed)`` (noise sweep).
@@ -344,6 +350,29 @@ def _filter_errors(model, run, y, settings, Q=None):
     try:
         res = run_filter(model, run, y, settings, Q=Q)
     except est.FilterDivergedError as err:
-        return dict(diverged=True, note=str(err), _x_hat=None,
+        return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
                     **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
-    return dict(diverged=False, note="", _x_hat=res.x, **error_row(run.x, res.x))
+    return dict(diverged=False, note="", healthy=res.health.ok, _x_hat=res.x, **error_row(run.x, res.x))
+
+
+def _filter_errors_many(models, runs, ys, settings, Qs=None):
+    """:func:`_filter_errors` of many filters on records of one time grid, run together by
+    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"); the filterpy engine, or
+    a batch in which some filter diverges, falls back to one run per filter."""
+    Qs = [None] * len(models) if Qs is None else list(Qs)
+    if settings.engine == "numba" and len(models) > 1:
+        S = get_system(runs[0].system)
+        ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+                                Q=settings.Q_filter if q is None else q) for q in Qs]
+        try:
+            with warnings.catch_warnings():      # verdicts kept in the "healthy" column
+                warnings.simplefilter("ignore", est.FilterHealthWarning)
+                res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
+                                        np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
+                                        ukfs, progress=False)
+        except est.FilterDivergedError:
+            res = None
+        if res is not None:
+            return [dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
+                    for r, run in zip(res, runs)]
+    return [_filter_errors(m, r, y, settings, Q=q) for m, r, y, q in zip(models, runs, ys, Qs)]

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
-from .common import (CaseSettings, StudySweep, _filter_errors, _seed_list, check_systems,
+from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
                      estimation_record, identify_record, training_data)
 
 
@@ -36,7 +36,8 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     Returns
     -------
     StudySweep
-        ``runs`` columns: system, sigma, seed, diverged and one column per named error.
+        ``runs`` columns: system, sigma, seed, diverged, healthy (the filter's NIS health
+        verdict) and one column per named error.
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -56,12 +57,14 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
         train, x_meas = training_data(system, seed, settings)
         model = identify_record(train, x_meas, gamma, settings).model
         models[(system, seed)] = model
-        for s in sigmas:
-            run, y = estimation_record(system, seed, settings,
-                                       process_noise=s * np.eye(n) if s > 0 else None)
+        recs = [estimation_record(system, seed, settings,
+                                  process_noise=s * np.eye(n) if s > 0 else None) for s in sigmas]
+        # every sigma's filter (same grid, own record and Q) in one batched call
+        errs = _filter_errors_many([model] * len(sigmas), [r for r, _ in recs], [y for _, y in recs],
+                                   settings, Qs=[s if s > 0 else settings.Q_filter for s in sigmas])
+        for s, (run, y), err in zip(sigmas, recs, errs):
             row = dict(system=system, sigma=s, seed=seed)
-            q = s if s > 0 else settings.Q_filter
-            row.update(_filter_errors(model, run, y, settings, Q=q))
+            row.update(err)
             x_hat = row.pop("_x_hat")
             if seed == seeds[0] and x_hat is not None:
                 examples[(system, s)] = (run.t, run.x, x_hat)
