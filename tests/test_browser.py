@@ -155,10 +155,19 @@ DEBRIS = ("np.float64(", "np.int64(", "# Parameters\n", "Traceback (most recent 
           "injected-parameters")
 
 
+def _emulate(drv, width, height=900):
+    """A viewport of ``width`` CSS pixels (a phone's is narrower than headless Chromium's
+    smallest window, so it is emulated)."""
+    drv.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                        {"width": width, "height": height, "deviceScaleFactor": 1,
+                         "mobile": width < 600})
+
+
 def _full_page_screenshot(drv, path, width):
-    height = drv.execute_script("return Math.max(document.body.scrollHeight, 900)")
-    drv.set_window_size(width, min(int(height), 16000))
+    height = drv.execute_script("return Math.max(document.documentElement.scrollHeight, 900)")
+    _emulate(drv, width, min(int(height), 16000))
     drv.save_screenshot(str(path))
+    _emulate(drv, width)
 
 
 def test_pages_at_desktop_and_phone_width(server, driver):
@@ -170,7 +179,7 @@ def test_pages_at_desktop_and_phone_width(server, driver):
     problems = []
     for width in (1280, 390):
         for name in pages:
-            driver.set_window_size(width, 900)
+            _emulate(driver, width)
             driver.get(f"{base}/{name}.html")
             _wait_images(driver)
             _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
@@ -194,5 +203,5 @@ def test_pages_at_desktop_and_phone_width(server, driver):
                     "return document.documentElement.scrollWidth - document.documentElement.clientWidth")
                 if over > 1:
                     problems.append(f"{name}: the page body overflows by {over} px at 390 px")
-    driver.set_window_size(1280, 900)
+    driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
     assert not problems, "\n".join(problems)

@@ -75,6 +75,8 @@ def apply_style():
     pd.set_option("display.max_colwidth", None)
     pd.set_option("display.max_columns", None)
     pd.set_option("display.width", 250)
+    pd.set_option("display.max_rows", 500)          # long tables in full, no "..." row
+    pd.set_option("styler.render.max_rows", 500)
     figure_audit.install_alt_text()
     figure_audit.install()
 
