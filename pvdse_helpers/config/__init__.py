@@ -16,15 +16,26 @@ A notebook's cell after its ``parameters`` cell is
 """
 from .catalogue import check_record_memory
 from .chapter import Chapter, with_default
-from .chapters import CHAPTERS
 from .knob import Knob
 
 __all__ = ["Knob", "Chapter", "CHAPTERS", "chapter", "configure", "with_default",
            "check_record_memory"]
 
 
+def __getattr__(name):
+    # The schemas load on first use (PEP 562): they read the identification libraries'
+    # names, and the identification settings validate through the catalogue, so an
+    # eager import here would be circular.
+    if name == "CHAPTERS":
+        from .chapters import CHAPTERS
+        return CHAPTERS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def chapter(name: str) -> Chapter:
     """The schema of a chapter, by its notebook's stem (``"04_ukf"``)."""
+    from .chapters import CHAPTERS
+
     try:
         return CHAPTERS[name]
     except KeyError:

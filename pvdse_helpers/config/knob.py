@@ -118,6 +118,19 @@ class Knob:
             raise ParameterError(f"parameter {self.name!r} must be text, got {value!r}")
         return check(self.name, value, **self._rules())
 
+    def require(self, value, name=None):
+        """:meth:`check`, with ``None`` refused even for an optional knob (a settings
+        object's field that must hold a value); ``name`` reports another field name."""
+        label = name or self.name
+        if value is None:
+            raise ParameterError(f"parameter {label!r} must be set ({self.range_text()}), got None")
+        if name is None:
+            return self.check(value)
+        try:
+            return self.check(value)
+        except ParameterError as err:
+            raise ParameterError(str(err).replace(f"'{self.name}'", f"'{label}'", 1)) from None
+
     def with_(self, **changes) -> "Knob":
         """A copy with some fields changed (a chapter's own default, say)."""
         return replace(self, **changes)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..config import catalogue as C
 from ..simulate import Excitation
 from ..validation import ParameterError, check
 from .libraries import LIBRARIES
@@ -79,14 +80,15 @@ class IdentificationSettings:
               "excitation", "window", "settle")
 
     def __post_init__(self):
+        # the knobs' own ranges (pvdse_helpers.config.catalogue), the one declaration of each
         check("library", self.library, choices=tuple(LIBRARIES))
-        check("gamma", self.gamma, low=0, low_open=True, high=1e6)
-        check("method", self.method, choices=("single", "stls"))
-        check("savgol_window", self.savgol_window, low=3, high=2001, odd=True)
+        C.GAMMA.require(self.gamma)
+        C.METHOD.require(self.method)
+        C.SAVGOL_WINDOW.require(self.savgol_window)
         check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
-        check("noise_std", self.noise_std, low=0, high=10)
-        check("window", self.window, low=0, low_open=True, high=100)
-        check("settle", self.settle, low=0, high=100)
+        C.IDENT_NOISE_STD.require(self.noise_std, name="noise_std")
+        C.IDENT_WINDOW.require(self.window, name="window")
+        C.SETTLE.check(self.settle)
         exc = dict(self.excitation)
         if "seed" in exc:
             raise ParameterError("parameter 'excitation' must not set 'seed' "

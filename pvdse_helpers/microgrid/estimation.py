@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from ..config import catalogue as C
 from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batch
 from ..identify import compare_models, estimation_settings, identify
 from ..simulate import Excitation, measure, pmu_resample
@@ -101,14 +102,15 @@ class LocalIdentification:
                 object.__setattr__(self, name, _shared(base, field_))
         if self.libraries is None:
             object.__setattr__(self, "libraries", {k: s.library for k, s in base.items()})
-        check("window", self.window, low=0.01, high=10)
-        check("settle", self.settle, low=0, high=10)
-        check("noise", self.noise, low=0, high=10)
-        check("gamma", self.gamma, low=1, high=1e3)
-        check("method", self.method, choices=("single", "stls"))
-        check("savgol_window", self.savgol_window, low=3, high=2001, odd=True)
+        # the knobs' own ranges (pvdse_helpers.config.catalogue), the one declaration of each
+        C.IDENT_WINDOW.require(self.window, name="window")
+        C.SETTLE.check(self.settle)
+        C.IDENT_NOISE_STD.require(self.noise, name="noise")
+        C.GAMMA.require(self.gamma)
+        C.METHOD.require(self.method)
+        C.SAVGOL_WINDOW.require(self.savgol_window)
         check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
-        check("seed", self.seed, low=0, integer=True)
+        C.SEED.check(self.seed)
         for k in KINDS:
             if k not in self.libraries:
                 raise ValueError(f"libraries must name a library for {k!r}")
