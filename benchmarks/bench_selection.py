@@ -46,7 +46,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--library", default="paper")
     args = ap.parse_args()
-    x, run, truth, st = variant_record("paper_single_stage", 0, noise_std=0.1,
+    x, run, truth, st = variant_record("paper_single_stage", 0, ident_noise_std=0.1,
                                        window=(args.samples + 50) * 1e-4)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -417,7 +417,7 @@ def test_estimation_defaults_are_complete_and_sourced():
 @pytest.mark.parametrize("kw,match", [
     (dict(gamma=0.0), "gamma"), (dict(method="lasso"), "method"),
     (dict(savgol_window=50), "savgol_window"), (dict(savgol_order=60), "savgol_order"),
-    (dict(noise_std=-1.0), "noise_std"), (dict(library="cubic"), "library"),
+    (dict(ident_noise_std=-1.0), "ident_noise_std"), (dict(library="cubic"), "library"),
     (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
     (dict(window=0.0), "window")])
 def test_identification_settings_name_bad_values(kw, match):
@@ -442,8 +442,8 @@ def test_add_noise_is_seeded_and_scaled():
     x = np.zeros((20000, 3))
     a, b = s.add_noise(x, 4), s.add_noise(x, 4)
     assert np.array_equal(a, b) and not np.array_equal(a, s.add_noise(x, 5))
-    assert a.std() == pytest.approx(s.noise_std, rel=0.02)
-    assert np.array_equal(s.with_(noise_std=0.0).add_noise(x, 4), x)
+    assert a.std() == pytest.approx(s.ident_noise_std, rel=0.02)
+    assert np.array_equal(s.with_(ident_noise_std=0.0).add_noise(x, 4), x)
 
 
 def _recovered(fit, system):

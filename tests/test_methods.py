@@ -60,7 +60,7 @@ def smooth_record(linear_record):
 
 def _linear_settings():
     return IdentificationSettings(library="linear", gamma=1000.0, method="stls", savgol_window=21,
-                                  noise_std=0.0)
+                                  ident_noise_std=0.0)
 
 
 def _discrete_map(model, x, u):

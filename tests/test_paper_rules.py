@@ -64,7 +64,7 @@ def test_spurious_cells_and_their_rule(exact):
 
 
 def test_record_identification_setup():
-    counts = pd.DataFrame({"noise_std": [0.0, 0.1], "table": ["table2", "table2"],
+    counts = pd.DataFrame({"ident_noise_std": [0.0, 0.1], "table": ["table2", "table2"],
                            "agree": [24, 20], "entries": [24, 24], "spurious": [0, 0]})
     good = dict(match=20, off=0, missing=0, spurious=0, max_rel_error=0.01)
     t = np.arange(5001) * 1e-4

@@ -92,12 +92,12 @@ def test_paper_noise_sweep_scales_one_draw(single):
                                     progress=False, derivative="exact", xdot=xd)
     n = len([c for c in ledger if c["id"].split(".")[0] in ("table1", "table2")])
     assert agree.shape == (n, 2)
-    at0 = summ[summ.noise_std == 0.0]
+    at0 = summ[summ.ident_noise_std == 0.0]
     assert (at0.agree == at0.entries).all()
     assert agree[0.0].all()
     # exact derivatives with noisy regressors: large noise must break some entries
     assert not agree[5.0].all()
-    assert summ[summ.noise_std == 5.0].agree.sum() == agree[5.0].sum()
+    assert summ[summ.ident_noise_std == 5.0].agree.sum() == agree[5.0].sum()
     with pytest.raises(ParameterError, match="unit_noise"):
         paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, progress=False)
 

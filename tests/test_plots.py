@@ -133,7 +133,7 @@ def test_ch07_figures():
 
 def test_ch02_figures():
     levels = [0.0, 0.01, 0.1]
-    counts = pd.DataFrame({"noise_std": levels * 2, "table": ["table1"] * 3 + ["table2"] * 3,
+    counts = pd.DataFrame({"ident_noise_std": levels * 2, "table": ["table1"] * 3 + ["table2"] * 3,
                            "gamma": [8.0] * 3 + [15.0] * 3, "agree": [29, 20, 10, 29, 29, 5],
                            "entries": [29] * 6})
     fig = plots.ch02_identification.agreement_against_noise(counts, 0.1, levels)

@@ -101,7 +101,7 @@ def test_identify_hook_and_bad_selection():
 def _run(name, seed):
     from pvdse_helpers.studies.identification_choices import RULES, _score, variant_record
 
-    x, run, truth, st = variant_record(name, seed, noise_std=0.1)
+    x, run, truth, st = variant_record(name, seed, ident_noise_std=0.1)
     out = {}
     for rule in ("contribution", "stls_gamma15"):
         fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,

@@ -13,7 +13,9 @@ from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
+# every-step measurements: these tests check the filters' mechanics, which the PMU-rate
+# interpolation of the headline runs (CaseSettings' default) would blur
+TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, pmu_period=None)
 
 
 # ------------------------------------------------------------ parameters
@@ -48,14 +50,14 @@ def test_identification_settings_default_to_the_estimation_set_up():
     for system in ("single_stage", "two_stage"):
         d, i = idf.ESTIMATION_DEFAULTS[system], cfg.ident(system)
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
-                  "noise_std", "excitation"):
+                  "ident_noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
     # a value given here overrides both systems; ident_noise_std is a standard deviation
     cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
     for system in ("single_stage", "two_stage"):
         i = cfg2.ident(system)
         assert (i.gamma, i.window) == (30.0, 0.3)
-        assert i.noise_std == pytest.approx(0.2)
+        assert i.ident_noise_std == pytest.approx(0.2)
     assert studies.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
     rows = dict((k, v) for k, v, _ in cfg.as_rows())
     assert rows["gamma"] == "15" and "two_stage: linear+rational+d*dc" in rows["library"]
@@ -252,7 +254,19 @@ def test_rg_from_model_reads_the_plant():
 @pytest.fixture(scope="module")
 def rg_case():
     return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
-                                   settings=studies.CaseSettings(), progress=False)
+                                   settings=studies.CaseSettings(pmu_period=None), progress=False)
+
+
+def test_pmu_rate_measurements_are_interpolated():
+    """CaseSettings' default is the paper's PMU period: the records' measurements are
+    linear between PMU instants, every-step ones are not."""
+    assert studies.CaseSettings().pmu_period == 0.01
+    run, y = studies.estimation_record("single_stage", 0, TINY.with_(pmu_period=0.01, t_estimate=0.05))
+    k = int(round(0.01 / run.dt))
+    mid = y[k // 2]
+    assert np.allclose(mid, 0.5 * (y[0] + y[k]), rtol=0, atol=1e-9)
+    _, y_every = studies.estimation_record("single_stage", 0, TINY)
+    assert not np.allclose(y_every[k // 2], 0.5 * (y_every[0] + y_every[k]), rtol=0, atol=1e-3)
 
 
 def test_reidentification_recovers_new_rg_and_lg(rg_case):
@@ -333,7 +347,8 @@ def test_rg_claims_record_the_scenario_as_run(rg_case):
 
 def test_reidentification_without_excitation_fails():
     study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
-                                      progress=False)
+                                           settings=studies.CaseSettings(pmu_period=None),
+                                           progress=False)
     none = study[study.level == 0.0]
     full = study[(study.level == 1.0) & (study.source == "measured states")].iloc[0]
     assert (none.n_missing > 0).all() and none.cond.min() > 1e10

@@ -8,7 +8,7 @@ from pvdse_helpers.validation import ParameterError
 
 
 def test_variant_record_noise_and_truth():
-    x, run, truth, st = si.variant_record("single_50hz", seed=3, noise_std=0.5, window=0.05)
+    x, run, truth, st = si.variant_record("single_50hz", seed=3, ident_noise_std=0.5, window=0.05)
     assert x.shape == run.x.shape == (501, 7)
     assert np.std(x - run.x) == pytest.approx(0.5, rel=0.05)
     assert truth.coefficient("I1q", "I1d") == pytest.approx(2 * np.pi * 50)
@@ -26,7 +26,7 @@ def test_selection_study_table_on_the_stiff_plant():
 def test_derivative_study_savgol_rows():
     df = si.derivative_study(noise_stds=(0.01, 1.0), methods=("savgol",), window=0.2,
                              progress=False)
-    assert list(df.noise_std) == [0.01, 1.0]
+    assert list(df.ident_noise_std) == [0.01, 1.0]
     assert (df.seconds > 0).all()
     # at noise 0.01 the exact support; a hundred times more noise is worse
     assert df.exact.iloc[0] and df.max_rel_error.iloc[0] < 0.05
@@ -47,7 +47,7 @@ def test_decomposition_single_pass_against_refit_on_the_estimation_excitation():
 @pytest.mark.parametrize("call, name", [
     (lambda: si.selection_study(variants=["nope"]), "variants"),
     (lambda: si.selection_study(rules=("aic",)), "rules"),
-    (lambda: si.selection_study(noise_std=-1), "noise_std"),
+    (lambda: si.selection_study(ident_noise_std=-1), "ident_noise_std"),
     (lambda: si.derivative_study(methods=("fft",)), "methods"),
     (lambda: si.derivative_study(noise_stds=(20.0,)), "noise_stds"),
     (lambda: si.decomposition_study(savgol_windows=(20,)), "savgol_windows"),

@@ -43,7 +43,7 @@ class IdentificationSettings:
         Savitzky-Golay window [samples], odd, in [3, 2001].
     savgol_order : int
         Savitzky-Golay polynomial order [1], in [1, savgol_window - 1].
-    noise_std : float
+    ident_noise_std : float
         Standard deviation of the white sensor noise added to every state of the
         identification record [A or V], in [0, 10].
     excitation : tuple of (str, float)
@@ -59,7 +59,7 @@ class IdentificationSettings:
     Examples
     --------
     >>> s = ESTIMATION_DEFAULTS["two_stage"]
-    >>> (s.library, s.gamma, s.method, s.noise_std)
+    >>> (s.library, s.gamma, s.method, s.ident_noise_std)
     ('linear+rational+d*dc', 15.0, 'stls', 0.1)
     >>> s.with_(gamma=30.0).gamma
     30.0
@@ -70,13 +70,13 @@ class IdentificationSettings:
     method: str = "stls"
     savgol_window: int = 51
     savgol_order: int = 3
-    noise_std: float = 0.1
+    ident_noise_std: float = 0.1
     excitation: tuple = ()
     window: float = 0.5
     settle: float = 0.2
     reasons: tuple = field(default=(), compare=False)
 
-    FIELDS = ("library", "gamma", "method", "savgol_window", "savgol_order", "noise_std",
+    FIELDS = ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
               "excitation", "window", "settle")
 
     def __post_init__(self):
@@ -86,7 +86,7 @@ class IdentificationSettings:
         C.METHOD.require(self.method)
         C.SAVGOL_WINDOW.require(self.savgol_window)
         check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
-        C.IDENT_NOISE_STD.require(self.noise_std, name="noise_std")
+        C.IDENT_NOISE_STD.require(self.ident_noise_std, name="ident_noise_std")
         C.IDENT_WINDOW.require(self.window, name="window")
         C.SETTLE.check(self.settle)
         exc = dict(self.excitation)
@@ -112,14 +112,14 @@ class IdentificationSettings:
         return Excitation(**dict(self.excitation), seed=int(seed))
 
     def add_noise(self, x, seed):
-        """``x`` plus white noise of std ``noise_std`` [A or V], drawn from ``seed``.
+        """``x`` plus white noise of std ``ident_noise_std`` [A or V], drawn from ``seed``.
 
         The draw is ``default_rng([seed, 7919])``, the one the case studies use.
         """
         x = np.asarray(x, dtype=float)
-        if self.noise_std == 0:
+        if self.ident_noise_std == 0:
             return x.copy()
-        return x + self.noise_std * np.random.default_rng([int(seed), 7919]).standard_normal(x.shape)
+        return x + self.ident_noise_std * np.random.default_rng([int(seed), 7919]).standard_normal(x.shape)
 
     def identify(self, x, u, dt, state_names, input_names, **overrides):
         """:func:`identify` with these settings (``overrides`` win). The warning that
@@ -157,7 +157,7 @@ _COMMON_REASONS = (
     ("savgol_window", "chosen here: 5.1 ms at dt = 1e-4 s, which differentiates the excitation "
                       "band (2-50 Hz) to 0.08 % (simulate.Excitation)"),
     ("savgol_order", "chosen here: cubic, the usual Savitzky-Golay order for derivatives"),
-    ("noise_std", "chosen here: the paper gives no identification noise level; 0.1 is the std "
+    ("ident_noise_std", "chosen here: the paper gives no identification noise level; 0.1 is the std "
                   "of its estimation-phase measurement noise (covariance 1e-2, Section V-A), "
                   "applied here to every state sensor of the identification phase"),
     ("excitation", _EXCITATION_REASON),

@@ -111,9 +111,9 @@ class ComparisonSettings:
     def levels(self) -> list:
         return sorted(set(self.noise_levels) | {self.ident_noise_std})
 
-    def case(self, noise_std=None) -> "cs.CaseSettings":
+    def case(self, ident_noise_std=None) -> "cs.CaseSettings":
         return cs.CaseSettings(t_train=self.ident_window, t_estimate=self.t_estimate,
-                               ident_noise_std=self.ident_noise_std if noise_std is None else noise_std)
+                               ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std)
 
 
 @dataclass
@@ -124,7 +124,7 @@ class Comparison:
     ----------
     settings : ComparisonSettings
     runs : pandas.DataFrame
-        One row per (system, method, noise_std): ``fit_seconds``, ``n_terms``,
+        One row per (system, method, ident_noise_std): ``fit_seconds``, ``n_terms``,
         ``one_step``, ``free_run``, ``ukf_all``, ``ukf_currents``, ``diverged``.
     events : pandas.DataFrame
         One row per (system, method, event, seed): ``before``, ``after`` (model kept),
@@ -147,8 +147,8 @@ class Comparison:
 
     def main(self):
         """The rows at the main noise std, indexed by (system, method)."""
-        r = self.runs[self.runs.noise_std == self.settings.ident_noise_std]
-        return r.set_index(["system", "method"]).drop(columns="noise_std")
+        r = self.runs[self.runs.ident_noise_std == self.settings.ident_noise_std]
+        return r.set_index(["system", "method"]).drop(columns="ident_noise_std")
 
     def event_means(self):
         """The event errors averaged over the event seeds, indexed by (system, event, method)."""
@@ -211,7 +211,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
         run, y = cs.estimation_record(system, st.seed, case)
         records[system] = (run, y)
         for level in st.levels:
-            ident = case.ident(system).with_(noise_std=level)
+            ident = case.ident(system).with_(ident_noise_std=level)
             x_meas = ident.add_noise(train.x, st.seed)
             for key in st.methods:
                 fit = fit_method(key, system, x_meas, train.u, train.dt, S.states, S.inputs, ident,
@@ -220,7 +220,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                     fits[(system, key)] = fit
                 xh = _filter(fit, fit.model, run, y, case)
                 e_all, e_cur = _errors(run.x, xh, burn) if xh is not None else (np.inf, np.inf)
-                rows.append(dict(system=system, method=key, noise_std=level, fit_seconds=fit.fit_seconds,
+                rows.append(dict(system=system, method=key, ident_noise_std=level, fit_seconds=fit.fit_seconds,
                                  n_terms=fit.n_terms,
                                  one_step=one_step_error(fit.model, held.x, held.u, held.dt),
                                  free_run=free_run_error(fit.model, held.x, held.u, held.dt),

@@ -33,7 +33,7 @@ MEASURED = ("Vod", "Voq", "Vdc")
 
 #: the identification settings every unit shares (fields of
 #: pvdse_helpers.identify.IdentificationSettings, by this module's name for them)
-SHARED_SETTINGS = {"window": "window", "settle": "settle", "noise": "noise_std",
+SHARED_SETTINGS = {"window": "window", "settle": "settle", "noise": "ident_noise_std",
                    "gamma": "gamma", "method": "method", "savgol_window": "savgol_window",
                    "savgol_order": "savgol_order", "excitation": "excitation"}
 
@@ -79,7 +79,7 @@ class LocalIdentification:
     --------
     >>> from pvdse_helpers.identify import ESTIMATION_DEFAULTS
     >>> s = LocalIdentification()
-    >>> (s.noise, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].noise_std,
+    >>> (s.noise, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].ident_noise_std,
     ...     ESTIMATION_DEFAULTS["two_stage"].gamma, ESTIMATION_DEFAULTS["two_stage"].savgol_window)
     True
     """

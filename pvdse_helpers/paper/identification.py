@@ -44,7 +44,7 @@ def _agrees_at(noise_agree, levels, cid):
 
 
 def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, library, method,
-                         noise_std):
+                         ident_noise_std):
     """Every printed entry of Tables 1 and 2, with why it differs where it does.
 
     Parameters
@@ -57,7 +57,7 @@ def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, libra
     levels, noise_agree
         The noise sweep's levels and its agreement table (:func:`.tables.paper_noise_sweep`).
     library, method : str
-    noise_std : float
+    ident_noise_std : float
         The chapter's identification noise [A or V].
     """
     out = []
@@ -72,9 +72,9 @@ def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, libra
                 why = ("" if r.agree else
                        f"kept here at gamma = {g}: least squares {r.lstsq:.4g} is above max/gamma of its equation")
             if why:
-                why += (f"; the noise std {noise_std:g} on every state is chosen here (the paper gives no "
+                why += (f"; the noise std {ident_noise_std:g} on every state is chosen here (the paper gives no "
                         f"identification noise level); {_agrees_at(noise_agree, levels, r.id)}")
-            out.append(rec.record(r.id, r.value, note=f"library {library}, {method}, noise std {noise_std:g}"
+            out.append(rec.record(r.id, r.value, note=f"library {library}, {method}, noise std {ident_noise_std:g}"
                                   + (f"; {why}" if why else "")))
     return out
 
@@ -92,7 +92,7 @@ def spurious_cells(cmp, reference):
     return tab
 
 
-def record_spurious_removed(rec, tab, levels, noise_agree, noise_std):
+def record_spurious_removed(rec, tab, levels, noise_agree, ident_noise_std):
     """``ident.spurious_removed``: the threshold removes every cell of :func:`spurious_cells`
     at gamma 8 and 15."""
     ok = bool((tab["final gamma 8"] == 0).all() and (tab["final gamma 15"] == 0).all())
@@ -103,22 +103,22 @@ def record_spurious_removed(rec, tab, levels, noise_agree, noise_std):
         note=f"at those five cells the book's least squares gives "
              f"{', '.join(f'{v:.3g}' for v in tab['lstsq (gamma 8 fit)'])}; "
              + ("all removed at gamma 8 and 15" if ok else "not all removed")
-             + (f"; noise std {noise_std:g} on every state is chosen here; at gamma 15 all five are removed at "
+             + (f"; noise std {ident_noise_std:g} on every state is chosen here; at gamma 15 all five are removed at "
                 "noise std " + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels"))
              + " (noise sweep above)")
 
 
-def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, noise_std,
+def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, ident_noise_std,
                                 savgol_window, savgol_order):
     """``ident.matches_physics`` (the gamma 15 identification has every entry of the plant
     within 2 % and nothing else; ``s15`` its comparison counts), ``ident.window`` (the
     record's length, from its times ``t``) and ``ident.smoothing``."""
     ok = s15["missing"] == 0 and s15["spurious"] == 0 and s15["off"] == 0
-    clean = [r.noise_std for r in noise_counts.itertuples()
+    clean = [r.ident_noise_std for r in noise_counts.itertuples()
              if r.table == "table2" and r.agree == r.entries and r.spurious == 0]
     return [
         rec.record("ident.matches_physics", bool(ok),
-                   note=(f"gamma 15, library {library}, {method}, noise std {noise_std:g}: "
+                   note=(f"gamma 15, library {library}, {method}, noise std {ident_noise_std:g}: "
                          f"{s15['match']} entries within 2 %, {s15['off']} outside, {s15['missing']} missing, "
                          f"{s15['spurious']} spurious; largest error of a kept physical entry "
                          f"{s15['max_rel_error']:.2%}; the noise level is chosen here; "
@@ -131,7 +131,7 @@ def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, 
     ]
 
 
-def record_library(rec, full_table, cond_table, noise_std, library):
+def record_library(rec, full_table, cond_table, ident_noise_std, library):
     """``ident.library``: some variant of the paper's full library (raw or conditioned,
     single or STLS) recovers Table 1 or 2 on some data set of ``full_table``."""
     by_data = full_table.groupby("data", sort=False)["recovers"].any()
@@ -140,7 +140,7 @@ def record_library(rec, full_table, cond_table, noise_std, library):
         "ident.library", full_ok, status=None if full_ok else "differs",
         note=("identified with the paper's library (471 features with the rational terms), raw and conditioned, "
               "single and STLS, gamma 8 and 15, on exact derivatives of noise-free data, on smoothed noise-free "
-              f"data and at noise std {noise_std:g}: "
+              f"data and at noise std {ident_noise_std:g}: "
               + (("recovered on: " + ", ".join(d for d, ok in by_data.items() if ok)) if full_ok else
                  "no variant recovers Table 1 or 2 on any of them")
               + f"; cond(Theta) raw {cond_table.set_index('library').loc['paper', 'cond_raw']:.1e}. "

@@ -190,7 +190,7 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
                 warnings.simplefilter("ignore", UserWarning)
                 fit = identify(x + sd * unit_noise, u, dt, state_names, input_names,
                                gamma=gamma, **kwargs)
-            rows.append(dict(noise_std=sd, table=table, gamma=gamma,
+            rows.append(dict(ident_noise_std=sd, table=table, gamma=gamma,
                              **paper_summary(fit, ledger, table, reference)))
             c = compare_with_paper(fit, ledger, table)
             col.update(zip(c.id, c.agree))

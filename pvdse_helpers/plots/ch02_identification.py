@@ -35,23 +35,23 @@ def identification_data(res, x_noisy, units):
     return fig
 
 
-def agreement_against_noise(noise_counts, noise_std, levels):
+def agreement_against_noise(noise_counts, ident_noise_std, levels):
     """Fraction of the printed entries of each table that agree, against the noise std.
 
     Parameters
     ----------
     noise_counts : pandas.DataFrame
         From :func:`pvdse_helpers.paper.paper_noise_sweep`.
-    noise_std : float
+    ident_noise_std : float
         The chapter's noise std, marked [A or V].
     levels : sequence of float
         The swept levels (the smallest positive one sets the linear part of the axis).
     """
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for table, grp in noise_counts.groupby("table"):
-        ax.plot(grp.noise_std, grp.agree / grp.entries, "o-",
+        ax.plot(grp.ident_noise_std, grp.agree / grp.entries, "o-",
                 label=f"{table} (gamma {grp.gamma.iloc[0]:g})")
-    ax.axvline(noise_std, color="0.5", ls=":", lw=1, label=f"this chapter: noise std {noise_std:g}")
+    ax.axvline(ident_noise_std, color="0.5", ls=":", lw=1, label=f"this chapter: noise std {ident_noise_std:g}")
     ax.set_xscale("symlog", linthresh=min([v for v in levels if v > 0] or [1e-3]))
     ax.set_xlabel("noise std on every state [A or V]")
     ax.set_ylabel("fraction of printed entries agreeing")
@@ -87,7 +87,7 @@ def gamma_sweep(sweep, plant_support):
     return fig
 
 
-def identifiability(ok, excitations, states, library, noise_std, gammas=((15, "o"), (30, "s"))):
+def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((15, "o"), (30, "s"))):
     """Fraction of records recovered per excitation, and which equation is wrong.
 
     Parameters
@@ -100,7 +100,7 @@ def identifiability(ok, excitations, states, library, noise_std, gammas=((15, "o
         The two-stage plant's state names.
     library : str
         For the title.
-    noise_std : float
+    ident_noise_std : float
         For the title [A or V].
     gammas : sequence of (float, str)
         The gammas drawn and their markers; the first one's wrong equations are counted.
@@ -113,7 +113,7 @@ def identifiability(ok, excitations, states, library, noise_std, gammas=((15, "o
     ax[0].set_ylabel("fraction of records recovered")
     ax[0].set_ylim(-0.05, 1.05)
     ax[0].legend()
-    ax[0].set_title(f"{library}, noise std {noise_std:g}")
+    ax[0].set_title(f"{library}, noise std {ident_noise_std:g}")
     g0 = gammas[0][0]
     rows_bad = {lab: pd.Series([s for b in grp.bad_rows for s in b.split(", ") if s]).value_counts()
                 for lab, grp in ok[ok.gamma == g0].groupby("excitation", sort=False)}

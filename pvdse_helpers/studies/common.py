@@ -152,7 +152,7 @@ class CaseSettings:
         check("system", system, choices=SYSTEMS)
         return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
                                        savgol_window=self.savgol_window,
-                                       savgol_order=self.savgol_order, noise_std=self.ident_noise_std,
+                                       savgol_order=self.savgol_order, ident_noise_std=self.ident_noise_std,
                                        excitation=self.excitation, window=self.t_train,
                                        settle=self.settle)
 
@@ -161,7 +161,7 @@ class CaseSettings:
         identification settings are given per system where they differ."""
         rows = [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
         ids = {s: self.ident(s) for s in SYSTEMS}
-        for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "noise_std",
+        for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
                   "excitation"):
             vals = {s: i.value_text(k) for s, i in ids.items()}
             why = {s: i.reason(k) for s, i in ids.items()}
@@ -201,7 +201,7 @@ def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=
     run : SimResult
         The true record (``settings.t_train`` seconds after ``settings.settle``).
     x_meas : ndarray, shape (N, n)
-        ``run.x`` plus white noise of std ``noise_std`` (seeded by ``seed``).
+        ``run.x`` plus white noise of std ``ident_noise_std`` (seeded by ``seed``).
     """
     ident = settings.ident(system)
     run = sim.identification_run(system, params=params, window=ident.window,

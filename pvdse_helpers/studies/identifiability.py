@@ -13,7 +13,7 @@ from .common import CaseSettings, check_systems
 
 
 def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, libraries=None,
-                          noise_std=None, settings: CaseSettings = CaseSettings(),
+                          ident_noise_std=None, settings: CaseSettings = CaseSettings(),
                           progress=True):
     """Support recovery and coefficient errors of the identification, over seeds.
 
@@ -31,7 +31,7 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
         Seeds of the excitation tones and of the sensor noise, each >= 0.
     gammas, libraries : sequence, optional
         Default: the system's estimation settings (:meth:`CaseSettings.ident`).
-    noise_std : float, optional
+    ident_noise_std : float, optional
         Sensor-noise std [A or V], in [0, 10]; default the system's (0.1).
     settings : CaseSettings
         Method, Savitzky-Golay filter, window.
@@ -53,8 +53,8 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
 
     (system,) = check_systems("system", system)
     ident = settings.ident(system)
-    if noise_std is not None:
-        ident = ident.with_(noise_std=check("noise_std", noise_std, low=0, high=10))
+    if ident_noise_std is not None:
+        ident = ident.with_(ident_noise_std=check("ident_noise_std", ident_noise_std, low=0, high=10))
     if not isinstance(excitations, dict) or not excitations:
         raise ParameterError("parameter 'excitations' must be a non-empty dict "
                              "{label: ((field, value), ...)}")

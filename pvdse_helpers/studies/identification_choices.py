@@ -63,7 +63,7 @@ def _systems_and_variants(names):
     return names
 
 
-def variant_record(name, seed=0, settings=None, noise_std=None, excitation=None, window=None):
+def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation=None, window=None):
     """An identification record of a variant or of the paper's plant.
 
     Parameters
@@ -75,8 +75,8 @@ def variant_record(name, seed=0, settings=None, noise_std=None, excitation=None,
         Seed of the excitation and the sensor noise, >= 0.
     settings : IdentificationSettings, optional
         Default: the estimation defaults of the variant's system.
-    noise_std : float, optional
-        Overrides ``settings.noise_std`` [A or V], in [0, 10].
+    ident_noise_std : float, optional
+        Overrides ``settings.ident_noise_std`` [A or V], in [0, 10].
     excitation : tuple of (str, float), optional
         Overrides ``settings.excitation``.
     window : float, optional
@@ -106,7 +106,7 @@ def variant_record(name, seed=0, settings=None, noise_std=None, excitation=None,
         system = name.removeprefix("paper_")
         params = op = ctrl = None
     s = idf.ESTIMATION_DEFAULTS[system] if settings is None else settings
-    changes = {k: val for k, val in (("noise_std", noise_std), ("excitation", excitation),
+    changes = {k: val for k, val in (("ident_noise_std", ident_noise_std), ("excitation", excitation),
                                      ("window", window)) if val is not None}
     s = s.with_(**changes) if changes else s
     run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
@@ -128,7 +128,7 @@ def _score(model, truth):
                 float(max(c["max_rel_error"], 1.0 if c["missing"] else 0.0)))
 
 
-def selection_study(variants=None, seeds=(0,), noise_std=0.1, rules=("contribution", "stls_gamma15",
+def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("contribution", "stls_gamma15",
                     "stls_gamma30", "single_gamma8"), progress=True):
     """Exact support and largest coefficient error of each rule on each plant.
 
@@ -139,7 +139,7 @@ def selection_study(variants=None, seeds=(0,), noise_std=0.1, rules=("contributi
         ``"paper_single_stage"``, ``"paper_two_stage"`` (default: all of them).
     seeds : sequence of int
         Seeds of the records (excitation and noise), each >= 0.
-    noise_std : float
+    ident_noise_std : float
         Sensor noise std on every state [A or V], in [0, 10].
     rules : sequence of str
         Names of :data:`RULES`.
@@ -158,13 +158,13 @@ def selection_study(variants=None, seeds=(0,), noise_std=0.1, rules=("contributi
 
     names = _systems_and_variants(variants)
     seeds = check_list("seeds", seeds, low=0, integer=True)
-    noise_std = check("noise_std", noise_std, low=0, high=10)
+    ident_noise_std = check("ident_noise_std", ident_noise_std, low=0, high=10)
     for r in rules:
         check("rules", r, choices=tuple(RULES))
     rows = []
     jobs = [(n, s) for n in names for s in seeds]
     for name, seed in tqdm(jobs, desc="selection study", disable=not progress):
-        x, run, truth, st = variant_record(name, seed, noise_std=noise_std)
+        x, run, truth, st = variant_record(name, seed, ident_noise_std=ident_noise_std)
         for rule in rules:
             fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
                               compute_cond=False, **RULES[rule])
@@ -223,7 +223,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     Returns
     -------
     pandas.DataFrame
-        One row per (method, noise_std, seed): exact, missing, spurious, max_rel_error,
+        One row per (method, ident_noise_std, seed): exact, missing, spurious, max_rel_error,
         seconds (the differentiation's wall time).
     """
     import pandas as pd
@@ -242,7 +242,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     cache = {}
     for seed, sd, method in tqdm(jobs, desc="derivative study", disable=not progress):
         if seed not in cache:
-            cache[seed] = variant_record(variant, seed, noise_std=0.0, window=window)
+            cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, window=window)
         x0, run, truth, st = cache[seed]
         x = x0 + sd * np.random.default_rng([seed, 7919]).standard_normal(x0.shape)
         t = np.arange(len(x)) * run.dt
@@ -262,7 +262,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
             fit = identify(xs, u, run.dt, truth.state_names, truth.input_names,
                            library=st.library, derivative="exact", xdot=xd, trim=25,
                            compute_cond=False, **kw)
-        rows.append(dict(method=method, noise_std=sd, seed=seed, seconds=sec,
+        rows.append(dict(method=method, ident_noise_std=sd, seed=seed, seconds=sec,
                          **_score(fit.model, truth)))
     return pd.DataFrame(rows)
 
@@ -295,7 +295,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     Returns
     -------
     pandas.DataFrame
-        One row per (excitation, vcd_std, method, noise_std, savgol_window, table):
+        One row per (excitation, vcd_std, method, ident_noise_std, savgol_window, table):
         ``agree`` and ``entries`` (printed entries in agreement with the paper),
         ``paper_spurious`` (terms neither the paper nor the plant has), and against the
         plant's Xi: ``exact``, ``missing``, ``spurious`` and ``max_rel_error``. Rows with ``method ==
@@ -321,7 +321,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     rows = []
     jobs = [(e, sd) for e in excitations for sd in sds]
     for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
-        x, run, truth, st = variant_record("paper_single_stage", seed, noise_std=sd,
+        x, run, truth, st = variant_record("paper_single_stage", seed, ident_noise_std=sd,
                                            excitation=tuple(excitations[exc_name]))
         vcd_std = float(np.std(run.u[:, 0]))
         for w in wins:
@@ -335,7 +335,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
                                     compute_cond=False, **kw)
                 ps_ = paper_summary(fit, ledger, table, reference=truth)
                 rows.append(dict(excitation=exc_name, vcd_std=vcd_std, method=m, gamma=gamma,
-                                 noise_std=sd, savgol_window=w, table=table,
+                                 ident_noise_std=sd, savgol_window=w, table=table,
                                  agree=ps_["agree"], entries=ps_["entries"],
                                  paper_spurious=ps_["spurious"], **_score(fit.model, truth)))
     return pd.DataFrame(rows)
