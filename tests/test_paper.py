@@ -262,7 +262,7 @@ def test_report_merges_all_claims(ledger, tmp_path):
     assert nobody["note"] == "no chapter reproduces this yet"
     md = render_markdown(table)
     counts = claims.status_counts(table)
-    assert counts == {"reproduced": 1, "differs": 1, "not-reproduced-yet": len(ledger) - 2}
+    assert counts == {"reproduced": 1, "corrected": 0, "differs": 1, "not-reproduced-yet": len(ledger) - 2}
     assert f"{counts['not-reproduced-yet']} not-reproduced-yet" in md
     for c in ledger:
         assert f"`{c['id']}`" in md

@@ -98,9 +98,11 @@ def main_runs(cfg, params, fits, settings):
         ys[name] = measurements(cfg, truths[name], cfg.seed, cfg.pmu, settings.measured)
         x0, P0 = initial_estimate(cfg, truths[name])
         for label, model in _models(name, fits, params):
-            runs[(name, label)] = est.run_ukf(model, truths[name].t, truths[name].u, ys[name], x0,
-                                              P0, settings, engine=cfg.engine,
-                                              x_true=truths[name].x, progress=False)
+            with warnings.catch_warnings():   # the verdict is the runs table's "healthy" column
+                warnings.simplefilter("ignore", est.FilterHealthWarning)
+                runs[(name, label)] = est.run_ukf(model, truths[name].t, truths[name].u, ys[name], x0,
+                                                  P0, settings, engine=cfg.engine,
+                                                  x_true=truths[name].x, progress=False)
     return truths, ys, runs
 
 
@@ -197,8 +199,10 @@ def variant_comparison(cfg, params, fits, truths, ys, runs, k0):
     for name, tr in truths.items():
         x0, P0 = initial_estimate(cfg, tr)
         for label, model in _models(name, fits, params):
-            r2 = est.run_ukf(model, tr.t, tr.u, ys[name], x0, P0, s_other, engine="numba",
-                             x_true=tr.x, progress=False)
+            with warnings.catch_warnings():   # the main runs' verdicts are shown with them
+                warnings.simplefilter("ignore", est.FilterHealthWarning)
+                r2 = est.run_ukf(model, tr.t, tr.u, ys[name], x0, P0, s_other, engine="numba",
+                                 x_true=tr.x, progress=False)
             r1 = runs[(name, label)]
             rows.append({"system": name, "filter": label,
                          f"rmse/range ({variant})": metrics.rmse_over_range(tr.x, r1.x, k0),
