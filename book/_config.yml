@@ -65,4 +65,7 @@ sphinx:
     html_extra_path: ["_extra"]
     mathjax_path: "../mathjax/tex-chtml.js"
     html_show_sourcelink: false
+    # one search box: the header's (the theme's sidebar has a second one by default)
+    html_sidebars:
+      "**": ["navbar-logo.html", "icon-links.html", "sbt-sidebar-nav.html"]
     nb_merge_streams: true
