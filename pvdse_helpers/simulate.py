@@ -43,7 +43,7 @@ from .systems import get_system
 from .systems import control as _ctl
 from .systems.control import Controller, OperatingPoint
 from .systems.parameters import PVParams
-from .timeseries import window_mask
+from .timeseries import named_series, window_mask
 from .validation import ParameterError, check
 
 EVENT_KINDS = ("param", "grid_voltage", "pv_current", "pv_voltage", "disconnect", "reference")
@@ -303,12 +303,7 @@ class SimResult:
 
     def state(self, name) -> np.ndarray:
         """The time series of state or input ``name``."""
-        if name in self.state_names:
-            return self.x[:, self.state_names.index(name)]
-        if name in self.input_names:
-            return self.u[:, self.input_names.index(name)]
-        raise ValueError(f"name must be one of {list(self.state_names + self.input_names)}, "
-                         f"got {name!r}")
+        return named_series(name, self.x, self.u, self.state_names, self.input_names)
 
     def window(self, t0, t1=None) -> "SimResult":
         """The samples in ``[t0, t1)`` (``t1=None``: to the end), absolute times kept;

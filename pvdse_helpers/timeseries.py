@@ -46,3 +46,13 @@ def window_slice(t, t0, t1=None) -> slice:
     """The same window as a slice of the record (``t`` increasing)."""
     idx = np.flatnonzero(window_mask(t, t0, t1))
     return slice(0, 0) if idx.size == 0 else slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+def named_series(name, x, u, state_names, input_names) -> np.ndarray:
+    """The column of state ``name`` in ``x`` or of input ``name`` in ``u`` (records with
+    named states and inputs share this look-up)."""
+    if name in state_names:
+        return x[:, list(state_names).index(name)]
+    if name in input_names:
+        return u[:, list(input_names).index(name)]
+    raise ValueError(f"name must be one of {list(state_names) + list(input_names)}, got {name!r}")

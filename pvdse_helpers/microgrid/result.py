@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..systems import get_system
+from ..timeseries import named_series
 from .feeder import Feeder
 
 if TYPE_CHECKING:                 # annotation only: dynamics imports this module
@@ -55,12 +56,7 @@ class UnitRun:
 
     def state(self, name) -> np.ndarray:
         """The time series of state or input ``name``."""
-        if name in self.state_names:
-            return self.x[:, self.state_names.index(name)]
-        if name in self.input_names:
-            return self.u[:, self.input_names.index(name)]
-        raise ValueError(f"name must be one of {list(self.state_names + self.input_names)}, "
-                         f"got {name!r}")
+        return named_series(name, self.x, self.u, self.state_names, self.input_names)
 
 
 @dataclass(frozen=True)
