@@ -293,6 +293,20 @@ class LocalFilter:
         check("engine", self.engine, choices=("numba", "filterpy"))
 
 
+def _unit_inputs(run, models, settings, name):
+    """One unit's record, its measurements (PMU-rate when ``settings.pmu``), its initial
+    estimate and its filter's Q: what both filter loops start from."""
+    i = run.feeder.unit_index(name)
+    res = run.unit(i)
+    y = measure(res, MEASURED, R=settings.R, seed=settings.seed + 7 * i + 1)
+    if settings.pmu:
+        y = pmu_resample(run.t, y, period=0.01)
+    rng = np.random.default_rng(settings.seed + 7 * i + 2)
+    x0 = res.x[0] + rng.normal(0.0, np.sqrt(settings.P0), res.x.shape[1])
+    Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
+    return i, res, y, x0, Q
+
+
 def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter = LocalFilter(),
                    units=None, progress=True) -> dict:
     """Run every unit's own UKF on its own measurements, with its terminal voltage as input.
@@ -320,15 +334,8 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
             return _estimate_units_batched(run, models, settings, names, dt)
     out = {}
     for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
-        i = run.feeder.unit_index(name)
-        res = run.unit(i)
+        i, res, y, x0, Q = _unit_inputs(run, models, settings, name)
         x, u, sn = res.x, res.u, res.state_names
-        y = measure(res, MEASURED, R=settings.R, seed=settings.seed + 7 * i + 1)
-        if settings.pmu:
-            y = pmu_resample(run.t, y, period=0.01)
-        rng = np.random.default_rng(settings.seed + 7 * i + 2)
-        x0 = x[0] + rng.normal(0.0, np.sqrt(settings.P0), x.shape[1])
-        Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
         ukf = UKFSettings(dt=dt, measured=MEASURED, R=settings.R, Q=Q)
         P0 = settings.P0 * np.eye(len(sn))
         trip = np.flatnonzero(~res.connected)
@@ -365,15 +372,8 @@ def _estimate_units_batched(run, models, settings, names, dt):
     N = len(run.t)
     units = {}
     for name in names:
-        i = run.feeder.unit_index(name)
-        res = run.unit(i)
+        i, res, y, x0, Q = _unit_inputs(run, models, settings, name)
         x, u, sn = res.x, res.u, res.state_names
-        y = measure(res, MEASURED, R=settings.R, seed=settings.seed + 7 * i + 1)
-        if settings.pmu:
-            y = pmu_resample(run.t, y, period=0.01)
-        rng = np.random.default_rng(settings.seed + 7 * i + 2)
-        x0 = x[0] + rng.normal(0.0, np.sqrt(settings.P0), x.shape[1])
-        Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
         trip = np.flatnonzero(~res.connected)
         # no restart when the breaker never opens, is open from the start, or opens at
         # the record's last sample (no step is left to restart on), as in the loop
