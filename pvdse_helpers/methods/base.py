@@ -88,7 +88,7 @@ def check_record(x, u, dt, state_names, input_names, min_samples=10):
 
 def smooth(a, window, order):
     """Savitzky-Golay smoothing along time (scipy), the book's pre-processing
-    (``pvdse_helpers/identify.py`` smooths the same way before differentiating)."""
+    (``pvdse_helpers/identify/`` smooths the same way before differentiating)."""
     window = check("savgol_window", window, low=3, high=len(a), odd=True)
     order = check("savgol_order", order, low=1, high=window - 1, integer=True)
     return savgol_filter(np.asarray(a, dtype=float), window, order, axis=0)

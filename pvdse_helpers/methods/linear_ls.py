@@ -1,11 +1,11 @@
 """(c) A least-squares linear state-space model ``xdot = A x + B u + c``.
 
 The same pipeline as the sparse regression (Savitzky-Golay derivative, pysindy, in
-``pvdse_helpers/identify.py``) with the linear library and no threshold: the model is the
+``pvdse_helpers/identify/``) with the linear library and no threshold: the model is the
 least-squares solution before Algorithm 1's threshold (``IdentifiedModel.xi_lstsq``), so
 the two methods differ only in the library and the sparsity. The affine term ``c`` is
 carried by a constant input where the record has one (``w0`` on the PV plants:
-identify.py keeps a never-varying input as a linear term, which is then the constant);
+identify() keeps a never-varying input as a linear term, which is then the constant);
 otherwise a constant column is added for the fit and becomes the feature ``1``.
 """
 from __future__ import annotations

@@ -4,7 +4,7 @@
   the filter keeps pace with the sampled plant), for one unit and for the seven local
   filters of the microgrid (``data/microgrid_feeder.yaml``: each unit runs its own UKF on
   its own measurements, one ``run_ukf`` call after another, as
-  ``pvdse_helpers/microgrid.py``'s ``estimate_units`` does, so their load is the sum of
+  ``pvdse_helpers/microgrid/estimation.py``'s ``estimate_units`` does, so their load is the sum of
   seven single-unit runs of their kinds);
 - the re-identification time on the paper's 0.5 s window, against that window;
 - the largest number of units one core can estimate in real time, from the microgrid's

@@ -1,4 +1,4 @@
-"""(a) The book's sparse regression: Algorithm 1 on pysindy (``pvdse_helpers/identify.py``),
+"""(a) The book's sparse regression: Algorithm 1 on pysindy (``pvdse_helpers/identify/``),
 with the estimation chapters' set-up (library, gamma, Savitzky-Golay derivative)."""
 from __future__ import annotations
 

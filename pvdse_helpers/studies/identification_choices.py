@@ -289,7 +289,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         Odd, each in [5, 501].
     seed : int
     ledger : list of dict, optional
-        The claims ledger (default :func:`pvdse_helpers.claims.load_ledger`).
+        The claims ledger (default :func:`pvdse_helpers.paper.load_ledger`).
     progress : bool
 
     Returns
