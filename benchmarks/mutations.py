@@ -7,7 +7,7 @@ it and the test written for it. For each mutation the repository is copied to a
 temporary folder, the snippet is replaced in the copy (the working tree is never
 touched), the test files run there with pytest, and one line is printed::
 
-    caught   <name>  <seconds> s  own test failed: yes  failed: <tests>
+    caught   <name>  <seconds> s  own: <its test> FAILED; <n> other test(s) failed
     survived <name>  <seconds> s
 
 then a summary line. An unmutated copy is run first (the baseline): a mutation only
@@ -50,6 +50,7 @@ class Mutation:
     files: tuple
     own: tuple
     k: str = ""
+    slow_own: tuple = ()        # its own tests among those marked slow (run with --slow)
 
 
 MUTATIONS = (
@@ -88,7 +89,8 @@ MUTATIONS = (
              ("tests/test_sweep.py",), ("test_concurrent_sweeps_on_one_cluster_keep_their_results",)),
     Mutation("sweep-orphans", "a dead worker's run leaves its papermill and kernel running",
              "    _end_descendants()\n    os._exit(3)", "    os._exit(3)",
-             ("tests/test_sweep.py",), ("test_a_dead_worker_takes_its_papermill_and_kernel_with_it",)),
+             ("tests/test_sweep.py",), ("test_a_dead_worker_takes_its_papermill_and_kernel_with_it",),
+             slow_own=("test_real_cluster_sweep_survives_a_killed_worker",)),
     Mutation("sweep-failure-replaces", "a failed attempt replaces the run folder",
              "if not res.ok and run_dir.exists():", "if False:",
              ("tests/test_sweep.py",), ("test_stale_run_folders_are_replaced_only_by_a_success",)),
@@ -155,14 +157,27 @@ def run_tests(repo: Path, targets, k: str, slow: bool, timeout: float):
     except subprocess.TimeoutExpired as err:
         rc, text = -1, (err.stdout or b"").decode(errors="replace") if isinstance(
             err.stdout, bytes) else (err.stdout or "")
-    failed = sorted(set(re.findall(r"^(?:FAILED|ERROR) \S+::([\w\[\]\-.]+)", text, re.M)))
+    failed = sorted(set(re.findall(r"^(?:FAILED|ERROR) \S+?::(\S+)", text, re.M)))
     return rc, failed, time.perf_counter() - t0, text
 
 
-def targets_of(m: Mutation, own_only: bool):
+def own_tests(m: Mutation, slow: bool) -> tuple:
+    return m.own + (m.slow_own if slow else ())
+
+
+def targets_of(m: Mutation, own_only: bool, slow: bool):
     if own_only:
-        return [f"{f}::{name}" for f in m.files for name in m.own], ""
+        return [f"{f}::{name}" for f in m.files for name in own_tests(m, slow)], ""
     return list(m.files), m.k
+
+
+def describe(m: Mutation, failed, slow: bool) -> str:
+    """Whether each own test failed, and how many others did."""
+    own = own_tests(m, slow)
+    mine = ", ".join(f"{n} {'FAILED' if any(f.split('[')[0] == n for f in failed) else 'passed'}"
+                     for n in own)
+    others = [f for f in failed if f.split("[")[0] not in own]
+    return f"own: {mine}" + (f"; {len(others)} other test(s) failed" if others else "")
 
 
 def main(argv=None) -> int:
@@ -194,7 +209,7 @@ def main(argv=None) -> int:
         if not a.no_baseline:
             groups = {}
             for m in chosen:
-                t, k = targets_of(m, a.own_tests)
+                t, k = targets_of(m, a.own_tests, a.slow)
                 groups.setdefault(k, set()).update(t)
             base = copy_repo(tmp / "baseline")
             for k, targets in groups.items():
@@ -212,20 +227,19 @@ def main(argv=None) -> int:
         for m in chosen:
             repo = copy_repo(tmp / m.name)
             path = apply(m, repo)
-            targets, k = targets_of(m, a.own_tests)
+            targets, k = targets_of(m, a.own_tests, a.slow)
             rc, failed, sec, text = run_tests(repo, targets, k, a.slow, a.timeout)
             where = path.relative_to(repo)
             if rc == 0:
                 survived += 1
-                print(f"survived {m.name:<32} {sec:5.0f} s  ({where}: {m.what})", flush=True)
+                print(f"survived {m.name:<30} {sec:4.0f} s  ({where}: {m.what})", flush=True)
             elif rc == 1:
                 caught += 1
-                own = "yes" if set(m.own) <= set(failed) else "NO"
-                print(f"caught   {m.name:<32} {sec:5.0f} s  own test failed: {own}  "
-                      f"failed: {', '.join(failed)}", flush=True)
+                print(f"caught   {m.name:<30} {sec:4.0f} s  {describe(m, failed, a.slow)}",
+                      flush=True)
             else:
                 broken += 1
-                print(f"broken   {m.name:<32} {sec:5.0f} s  pytest exit {rc} (the mutation "
+                print(f"broken   {m.name:<30} {sec:4.0f} s  pytest exit {rc} (the mutation "
                       f"stops the test run itself): {text.strip().splitlines()[-1:]}", flush=True)
             shutil.rmtree(repo, ignore_errors=True)
     print(f"{len(chosen)} mutations: {caught} caught, {survived} survived, "

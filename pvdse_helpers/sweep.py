@@ -142,11 +142,12 @@ def _run_in_child(attempt: Path, name, params, timeout):
                                     start_new_session=True)
     finally:
         os.close(read_fd)
+    timed_out = False
     try:
         # run_notebook bounds the execution by timeout + 30 s; this is the backstop
         proc.wait(timeout=timeout + 120)
     except subprocess.TimeoutExpired:
-        pass
+        timed_out = True
     finally:
         os.close(write_fd)          # the child ends its processes and exits
     proc.wait()
@@ -154,10 +155,13 @@ def _run_in_child(attempt: Path, name, params, timeout):
     if result.exists():
         with open(result, "rb") as fh:
             return pickle.load(fh)
-    log = (attempt / "child.log").read_text(errors="replace").strip().splitlines()[-1:]
-    return _build.RunResult(name, False, None, 0.0, False,
-                            f"notebook {name}: the run's process ended with code "
-                            f"{proc.returncode} and no result" + (f" ({log[0]})" if log else ""),
+    if timed_out:
+        why = f"timed out after {timeout:g} s"
+    else:
+        log = (attempt / "child.log").read_text(errors="replace").strip().splitlines()[-1:]
+        why = (f"the run's process ended with code {proc.returncode} and no result"
+               + (f" ({log[0]})" if log else ""))
+    return _build.RunResult(name, False, None, 0.0, False, f"notebook {name}: {why}",
                             dict(params), attempt / "claims")
 
 

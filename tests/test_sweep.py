@@ -154,8 +154,8 @@ def test_concurrent_sweeps_on_one_cluster_keep_their_results(tmp_path):
 
     from distributed import LocalCluster
 
-    nb1 = _sleepy_notebook((tmp_path / "a").mkdir() or tmp_path / "a" / "01_models.ipynb", 2)
-    nb2 = _sleepy_notebook((tmp_path / "b").mkdir() or tmp_path / "b" / "01_models.ipynb", 2)
+    nb1 = _sleepy_notebook((tmp_path / "a").mkdir() or tmp_path / "a" / "01_models.ipynb", 1)
+    nb2 = _sleepy_notebook((tmp_path / "b").mkdir() or tmp_path / "b" / "01_models.ipynb", 1)
     plan = {"A": nb1, "B": nb1, "C": nb2}
     results, errors = {}, []
     with LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
@@ -366,6 +366,7 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
                     q.kill()
 
     out, csv = tmp_path / "runs", tmp_path / "sweep.csv"
+    victim = []
     try:
         start("scheduler", "scheduler", "--host", "127.0.0.1", "--port", "0",
               "--no-dashboard", "--scheduler-file", str(sched_file))
@@ -386,9 +387,8 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
              "--no-progress"], env=env, capture_output=True, text=True, timeout=300)))
         cli.start()
         # one run per worker (one thread each): kill the second worker mid-run
-        victim = _descendants_with(workers[1].pid, "ipykernel", 120)
-        victim = [p for p in victim if "papermill" in " ".join(p.cmdline())
-                  or "ipykernel" in " ".join(p.cmdline())]
+        victim = [p for p in _descendants_with(workers[1].pid, "ipykernel", 120)
+                  if "papermill" in " ".join(p.cmdline()) or "ipykernel" in " ".join(p.cmdline())]
         assert len(victim) >= 2, [p.cmdline() for p in victim]
         os.killpg(workers[1].pid, signal.SIGKILL)
         gone, alive = psutil.wait_procs(victim, timeout=30)
@@ -399,6 +399,9 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
         assert proc.returncode == 0, proc.stderr
     finally:
         stop_all()
+        for p in victim:            # left running only when the test has failed
+            with contextlib.suppress(psutil.Error):
+                p.kill()
     table = pd.read_csv(csv)
     assert sorted(table.run) == ["run-000", "run-001"]
     assert set(table.status) == {"reproduced"} and set(table.id) == {"model.b_columns"}
