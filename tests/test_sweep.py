@@ -334,7 +334,9 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
     from conftest import ROOT
 
     dask_cli = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
-    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 8)
+    # each run sleeps 20 s after its kernel has started; the killed run's processes must
+    # end within 8 s of the kill, so they cannot merely have finished on their own
+    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 20)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
         "OPENBLAS_NUM_THREADS": "1"}
@@ -391,12 +393,16 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
                   if "papermill" in " ".join(p.cmdline()) or "ipykernel" in " ".join(p.cmdline())]
         assert len(victim) >= 2, [p.cmdline() for p in victim]
         os.killpg(workers[1].pid, signal.SIGKILL)
-        gone, alive = psutil.wait_procs(victim, timeout=30)
+        gone, alive = psutil.wait_procs(victim, timeout=8)
         assert not alive, [p.cmdline() for p in alive]
         cli.join(timeout=300)
         assert rc, "the sweep did not end"
         proc = rc[0]
         assert proc.returncode == 0, proc.stderr
+        # nothing of this sweep is left running anywhere
+        left = [p for p in psutil.process_iter(["cmdline"])
+                if str(out) in " ".join(p.info["cmdline"] or [])]
+        assert not left, [p.info["cmdline"] for p in left]
     finally:
         stop_all()
         for p in victim:            # left running only when the test has failed
