@@ -154,8 +154,8 @@ def test_concurrent_sweeps_on_one_cluster_keep_their_results(tmp_path):
 
     from distributed import LocalCluster
 
-    nb1 = _sleepy_notebook((tmp_path / "a").mkdir() or tmp_path / "a" / "01_models.ipynb", 2)
-    nb2 = _sleepy_notebook((tmp_path / "b").mkdir() or tmp_path / "b" / "01_models.ipynb", 2)
+    nb1 = _sleepy_notebook((tmp_path / "a").mkdir() or tmp_path / "a" / "01_models.ipynb", 1)
+    nb2 = _sleepy_notebook((tmp_path / "b").mkdir() or tmp_path / "b" / "01_models.ipynb", 1)
     plan = {"A": nb1, "B": nb1, "C": nb2}
     results, errors = {}, []
     with LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
@@ -334,7 +334,9 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
     from conftest import ROOT
 
     dask_cli = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
-    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 8)
+    # each run sleeps 20 s after its kernel has started; the killed run's processes must
+    # end within 8 s of the kill, so they cannot merely have finished on their own
+    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 20)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
         "OPENBLAS_NUM_THREADS": "1"}
@@ -366,6 +368,7 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
                     q.kill()
 
     out, csv = tmp_path / "runs", tmp_path / "sweep.csv"
+    victim = []
     try:
         start("scheduler", "scheduler", "--host", "127.0.0.1", "--port", "0",
               "--no-dashboard", "--scheduler-file", str(sched_file))
@@ -386,19 +389,25 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
              "--no-progress"], env=env, capture_output=True, text=True, timeout=300)))
         cli.start()
         # one run per worker (one thread each): kill the second worker mid-run
-        victim = _descendants_with(workers[1].pid, "ipykernel", 120)
-        victim = [p for p in victim if "papermill" in " ".join(p.cmdline())
-                  or "ipykernel" in " ".join(p.cmdline())]
+        victim = [p for p in _descendants_with(workers[1].pid, "ipykernel", 120)
+                  if "papermill" in " ".join(p.cmdline()) or "ipykernel" in " ".join(p.cmdline())]
         assert len(victim) >= 2, [p.cmdline() for p in victim]
         os.killpg(workers[1].pid, signal.SIGKILL)
-        gone, alive = psutil.wait_procs(victim, timeout=30)
+        gone, alive = psutil.wait_procs(victim, timeout=8)
         assert not alive, [p.cmdline() for p in alive]
         cli.join(timeout=300)
         assert rc, "the sweep did not end"
         proc = rc[0]
         assert proc.returncode == 0, proc.stderr
+        # nothing of this sweep is left running anywhere
+        left = [p for p in psutil.process_iter(["cmdline"])
+                if str(out) in " ".join(p.info["cmdline"] or [])]
+        assert not left, [p.info["cmdline"] for p in left]
     finally:
         stop_all()
+        for p in victim:            # left running only when the test has failed
+            with contextlib.suppress(psutil.Error):
+                p.kill()
     table = pd.read_csv(csv)
     assert sorted(table.run) == ["run-000", "run-001"]
     assert set(table.status) == {"reproduced"} and set(table.id) == {"model.b_columns"}
