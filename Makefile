@@ -35,4 +35,4 @@ test: install
 
 # Speed and memory figures, printed (never asserted).
 bench: install
-	@set -e; for f in benchmarks/*.py; do echo "== $$f"; $(PYTHON) $$f; done
+	@set -e; for f in benchmarks/bench_*.py; do echo "== $$f"; $(PYTHON) $$f; done

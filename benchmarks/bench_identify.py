@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 import warnings
 
 import numpy as np
@@ -23,6 +22,7 @@ from scipy.interpolate import CubicSpline
 
 from pvdse_helpers.identify import identify  # noqa: E402
 from pvdse_helpers.systems import PVParams, get_system  # noqa: E402
+from _timing import best  # noqa: E402
 
 
 def data(n, dt, seed=0):
@@ -39,15 +39,6 @@ def data(n, dt, seed=0):
     s = get_system("single_stage")
     x = x + rng.normal(0, 0.1, x.shape)
     return x, u, s
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main():

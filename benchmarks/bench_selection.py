@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
 
 import numpy as np
@@ -29,15 +28,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from pvdse_helpers.identify import Algorithm1, identify  # noqa: E402
 from pvdse_helpers.identify.selection import ContributionSelection  # noqa: E402
 from pvdse_helpers.studies.identification_choices import variant_record  # noqa: E402
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+from _timing import best  # noqa: E402
 
 
 def main():
