@@ -123,3 +123,36 @@ def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop)
     for table in ("table1", "table2"):
         n = len([c for c in ledger if c["id"].startswith(table + ".")])
         assert (summ[summ.table == table].entries == n).all()
+
+
+def test_entry_view_colours_agreement_and_gives_the_reason(single):
+    """The at-a-glance view: paper and book values, the signed relative difference of kept
+    entries, a tick or a cross, each row coloured by agreement, the record's note as reason."""
+    from pvdse_helpers.paper import compare_with_paper, entry_view, load_ledger
+    from pvdse_helpers.paper.tables import AGREE_COLOURS
+
+    x, u, xd, s = single
+    ledger = load_ledger()
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, derivative="exact", xdot=xd)
+    cmp = compare_with_paper(fit, ledger, "table1")
+    # one entry made to disagree: the book's value of x1 -> dx1 moved 10 % off
+    i = int(np.flatnonzero(cmp.id == "table1.x1.dx1")[0])
+    cmp.loc[i, "value"] = cmp.loc[i, "paper"] * 1.1
+    cmp.loc[i, "agree"] = False
+    notes = [{"id": "table1.x1.dx1", "note": "moved off on purpose"}]
+    styler = entry_view(cmp, notes)
+    frame = styler.data
+    assert list(frame.columns) == ["term", "equation", "paper", "this book", "relative difference",
+                                   "agrees", "reason"]
+    # (book - paper) / |paper|: -146.9 against -133.58 is 10 % more negative
+    assert frame.loc["table1.x1.dx1", "relative difference"] == "-10.00%"
+    assert frame.loc["table1.x1.dx1", "agrees"] == "✗"
+    assert frame.loc["table1.x1.dx1", "reason"] == "moved off on purpose"
+    grey = cmp[~cmp.paper_kept].id.iloc[0]
+    assert frame.loc[grey, "paper"].endswith("→ removed") and frame.loc[grey, "relative difference"] == ""
+    styler._compute()                                # fills styler.ctx: (row, col) -> css
+    colour = {}
+    for (row, _col), props in styler.ctx.items():
+        colour.setdefault(frame.index[row], set()).update(v for k, v in props if k == "background-color")
+    assert colour.pop("table1.x1.dx1") == {AGREE_COLOURS[False]}
+    assert len(colour) == len(frame) - 1 and all(c == {AGREE_COLOURS[True]} for c in colour.values())

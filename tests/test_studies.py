@@ -20,7 +20,7 @@ TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, pmu_period
 
 # ------------------------------------------------------------ parameters
 @pytest.mark.parametrize("kw,name", [(dict(t_estimate=0.0), "t_estimate"),
-                                     (dict(R=0.0), "R"),
+                                     (dict(R_var=0.0), "R_var"),
                                      (dict(method="lasso"), "method"),
                                      (dict(savgol_window=20), "savgol_window"),
                                      (dict(engine="cuda"), "engine")])

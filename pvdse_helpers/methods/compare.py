@@ -189,7 +189,7 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
           else sim.Event(st.t_event, "grid_voltage", value=st.sag))
     run = sim.simulate(system, t_end=t_end, dt=case.dt, excitation=ident.excitation_for(seed),
                        scenario=sim.Scenario((ev,)), seed=seed, progress=False)
-    y = sim.measure(run, names=get_system(system).measured, R=case.R, seed=seed + 1)
+    y = sim.measure(run, names=get_system(system).measured, R=case.R_var, seed=seed + 1)
     return run, y
 
 

@@ -257,7 +257,7 @@ class LocalFilter:
 
     Attributes
     ----------
-    R : float
+    R_var : float
         Measurement-noise variance of ``Vod, Voq, Vdc`` [V^2]; the paper's 1e-2.
     Q : str or float
         ``"identified"``: each unit's one-step prediction-error covariance of its
@@ -276,7 +276,7 @@ class LocalFilter:
         ``"numba"`` or ``"filterpy"`` (pvdse_helpers.estimate).
     """
 
-    R: float = 1e-2
+    R_var: float = 1e-2
     Q: object = "identified"
     P0: float = 1.0
     pmu: bool = False
@@ -284,7 +284,7 @@ class LocalFilter:
     engine: str = "numba"
 
     def __post_init__(self):
-        check("R", self.R, low=0, low_open=True)
+        check("R_var", self.R_var, low=0, low_open=True)
         if not (isinstance(self.Q, str) and self.Q == "identified"):
             check("Q", self.Q, low=0)
         check("P0", self.P0, low=0, low_open=True)
@@ -298,7 +298,7 @@ def _unit_inputs(run, models, settings, name):
     estimate and its filter's Q: what both filter loops start from."""
     i = run.feeder.unit_index(name)
     res = run.unit(i)
-    y = measure(res, MEASURED, R=settings.R, seed=settings.seed + 7 * i + 1)
+    y = measure(res, MEASURED, R=settings.R_var, seed=settings.seed + 7 * i + 1)
     if settings.pmu:
         y = pmu_resample(run.t, y, period=0.01)
     rng = np.random.default_rng(settings.seed + 7 * i + 2)
@@ -336,7 +336,7 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
     for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
         i, res, y, x0, Q = _unit_inputs(run, models, settings, name)
         x, u, sn = res.x, res.u, res.state_names
-        ukf = UKFSettings(dt=dt, measured=MEASURED, R=settings.R, Q=Q)
+        ukf = UKFSettings(dt=dt, measured=MEASURED, R=settings.R_var, Q=Q)
         P0 = settings.P0 * np.eye(len(sn))
         trip = np.flatnonzero(~res.connected)
         if len(trip) == 0 or trip[0] == 0:
@@ -379,7 +379,7 @@ def _estimate_units_batched(run, models, settings, names, dt):
         # the record's last sample (no step is left to restart on), as in the loop
         k = int(trip[0]) if len(trip) and 0 < trip[0] < N - 1 else None
         units[name] = dict(x=x, u=u, y=y, x0=x0, sn=sn, k=k, model=models.model(name),
-                           ukf=UKFSettings(dt=dt, measured=MEASURED, R=settings.R, Q=Q))
+                           ukf=UKFSettings(dt=dt, measured=MEASURED, R=settings.R_var, Q=Q))
     out = {}
     for sn in dict.fromkeys(d["sn"] for d in units.values()):     # one batch per kind of unit
         group = [n for n in names if units[n]["sn"] == sn]

@@ -22,7 +22,7 @@ from .noise import record_noise_claims
 from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import SYMBOLS, render_markdown, report, status_counts
 from .sparsity import record_sparsity_claims
-from .tables import (agreement_table, compare_with_paper, label_feature, ledger_layout,
+from .tables import (agreement_table, compare_with_paper, entry_view, label_feature, ledger_layout,
                      paper_entries, paper_label, paper_layout, paper_noise_sweep, paper_summary)
 
 __all__ = [
@@ -32,7 +32,7 @@ __all__ = [
     "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS", "NOTEBOOKS",
     "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
-    "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table",
+    "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
     "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",

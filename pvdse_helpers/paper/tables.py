@@ -331,3 +331,51 @@ def agreement_table(fits, ledger, tables, reference=None):
                          missing=s["missing"], kept_off=s["kept_off"], spurious=s["spurious"],
                          recovers=s["agree"] == s["entries"] and s["spurious"] == 0))
     return pd.DataFrame(rows)
+
+
+# Background colours of agreeing and differing entries (light, so the text stays legible
+# in the book's light and dark themes' tables).
+AGREE_COLOURS = {True: "#dff0d8", False: "#f8d7da"}
+
+
+def entry_view(cmp, records=None):
+    """One table's entries at a glance: the paper's value, this book's, their relative
+    difference and whether they agree, coloured by agreement, with the reason beside each.
+
+    Parameters
+    ----------
+    cmp : pandas.DataFrame
+        :func:`compare_with_paper` of one table.
+    records : sequence of dict, optional
+        The claim records of these entries (``Recorder.record``'s return values); their
+        notes become the ``reason`` column.
+
+    Returns
+    -------
+    pandas.io.formats.style.Styler
+        Columns: term, equation, paper (its value, and "removed" for a grey cell), this
+        book (its value, or "removed"), relative difference (kept entries that are kept
+        here too), agrees (✓ or ✗), reason. Rows agreeing with the paper are green,
+        the others red.
+    """
+    import pandas as pd
+
+    notes = {r["id"]: r.get("note", "") for r in (records or ())}
+
+    rows = []
+    for r in cmp.itertuples():
+        both = r.paper_kept and r.kept
+        rows.append({
+            "term": r.feature, "equation": f"d{r.state}/dt",
+            "paper": (f"{r.paper:.5g}" if r.paper_kept else f"{r.paper:.5g} → removed"),
+            "this book": f"{r.value:.5g}" if r.kept else f"{r.lstsq:.5g} → removed",
+            "relative difference": (f"{(r.value - r.paper) / abs(r.paper):+.2%}" if both else ""),
+            "agrees": "✓" if r.agree else "✗",
+            "reason": notes.get(r.id, ""),
+        })
+    frame = pd.DataFrame(rows, index=pd.Index(list(cmp["id"]), name="claim"))
+    agree = dict(zip(cmp["id"], cmp["agree"]))
+    return (frame.style
+            .apply(lambda row: [f"background-color: {AGREE_COLOURS[bool(agree[row.name])]}"] * len(row),
+                   axis=1)
+            .set_properties(subset=["reason"], **{"white-space": "normal", "text-align": "left"}))

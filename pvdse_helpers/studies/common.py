@@ -59,7 +59,7 @@ class CaseSettings:
     ident_noise_std : float or None
         Standard deviation of the sensor noise on every state of the identification
         data [A or V], in [0, 10]. None: the estimation default (0.1).
-    R : float
+    R_var : float
         Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
         filter. 1e-2: the paper, Section V-A.
     Q_filter : float
@@ -94,7 +94,7 @@ class CaseSettings:
     t_estimate: float = 2.0
     dt: float = 1e-4
     ident_noise_std: float | None = None
-    R: float = 1e-2
+    R_var: float = 1e-2
     Q_filter: float = 1e-6
     P0: float = 1.0
     gamma: float | None = None
@@ -110,7 +110,7 @@ class CaseSettings:
         "settle": "chosen here: the excitation's switch-on transient has died",
         "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
         "dt": "the paper, Section V-A",
-        "R": "the paper, Section V-A",
+        "R_var": "the paper, Section V-A",
         "Q_filter": "chosen here: the paper gives no filter Q",
         "P0": "chosen here: the filter starts at the known operating point",
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
@@ -126,7 +126,7 @@ class CaseSettings:
         C.T_ESTIMATE.check(self.t_estimate)
         C.DT.check(self.dt)
         C.IDENT_NOISE_STD.check(self.ident_noise_std)
-        C.R_VAR.with_(name="R").check(self.R)
+        C.R_VAR.check(self.R_var)
         check("Q_filter", self.Q_filter, low=0, high=10)
         check("P0", self.P0, low=0, low_open=True, high=1e6)
         C.GAMMA.check(self.gamma)
@@ -231,7 +231,7 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
     run = sim.simulate(system, t_end=t_end, dt=settings.dt, params=params,
                        excitation=excitation, scenario=scenario, process_noise=process_noise,
                        seed=int(seed) + 20_000, progress=progress)
-    y = sim.measure(run, names=get_system(system).measured, R=settings.R, seed=int(seed) + 30_000)
+    y = sim.measure(run, names=get_system(system).measured, R=settings.R_var, seed=int(seed) + 30_000)
     if settings.pmu_period is not None:
         y = sim.pmu_resample(run.t, y, period=settings.pmu_period)
     return run, y
@@ -283,7 +283,7 @@ def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u
     inputs (the augmented input ``[u, d]``).
     """
     S = get_system(run.system)
-    ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+    ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R_var,
                           Q=settings.Q_filter if Q is None else Q)
     with warnings.catch_warnings():
         # the case studies run wrong models on purpose; their verdicts stay on the
@@ -362,7 +362,7 @@ def _filter_errors_many(models, runs, ys, settings, Qs=None):
     Qs = [None] * len(models) if Qs is None else list(Qs)
     if settings.engine == "numba" and len(models) > 1:
         S = get_system(runs[0].system)
-        ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R,
+        ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R_var,
                                 Q=settings.Q_filter if q is None else q) for q in Qs]
         try:
             with warnings.catch_warnings():      # verdicts kept in the "healthy" column
