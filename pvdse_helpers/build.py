@@ -9,9 +9,11 @@ The pipeline, in order (:func:`build`):
    ``environment.txt``; docstrings and comments do not count, :mod:`pvdse_helpers.codehash`)
    or whose cache entry is missing or damaged (:func:`cache_state`, with a warning naming
    the file), with papermill, in parallel, each in its own process with one BLAS thread
-   and ``PVDSE_CLAIMS_DIR`` pointing to a private folder; a success replaces the cache
-   entry ``build/executed/<nb>.ipynb``, its records with their provenance
-   ``<nb>.claims.json`` and the manifest ``<nb>.hash`` (key and content digests), a
+   and ``PVDSE_CLAIMS_DIR`` and ``PVDSE_FIGURE_AUDIT`` pointing to private folders; a
+   success replaces the cache entry ``build/executed/<nb>.ipynb``, its records with
+   their provenance ``<nb>.claims.json``, the audit of its figures
+   ``<nb>.figures.jsonl`` (:mod:`pvdse_helpers.figure_audit`) and the manifest
+   ``<nb>.hash`` (key and content digests), a
    failure goes to ``build/failed/<nb>.ipynb`` and leaves the last good copies alone;
 3. assemble a staging source folder (book pages, executed notebooks with a provenance
    footer, the reproduction report built only from the promoted records) and run
@@ -47,7 +49,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import guard
-from .cache import (MANIFEST_VERSION, RecordsError, cache_files, cache_problem,
+from .cache import (MANIFEST_VERSION, RecordsError, audit_file, cache_files, cache_problem,
                     cached_manifest, chapter_provenance, chapter_records, gather_records,
                     stamp_records, write_manifest, write_records)
 from .codehash import file_digest
@@ -257,14 +259,26 @@ def ensure_kernel(name: str = KERNEL):
                    stdout=subprocess.DEVNULL)
 
 
-def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None) -> dict:
+def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None, figure_audit=None,
+               notebook=None) -> dict:
     """The environment of a notebook run: one BLAS thread, the claims folder, the repo on
-    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), the inline backend, and
+    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), the inline backend,
     ``MATPLOTLIBRC`` set to ``matplotlibrc`` when given (the book's figure style,
-    :func:`pvdse_helpers.plots.write_matplotlibrc`, for every chapter)."""
+    :func:`pvdse_helpers.plots.write_matplotlibrc`, for every chapter), and, when
+    ``figure_audit`` names a folder, ``PVDSE_FIGURE_AUDIT`` and ``PVDSE_NOTEBOOK``
+    (``notebook``), so that every figure the chapter renders is audited into
+    ``<figure_audit>/<notebook>.jsonl`` (:mod:`pvdse_helpers.figure_audit`)."""
+    from .figure_audit import ENV as AUDIT_ENV, NOTEBOOK_ENV
+
     env = dict(os.environ)
+    env.pop(AUDIT_ENV, None)
+    env.pop(NOTEBOOK_ENV, None)
     if matplotlibrc is not None:
         env["MATPLOTLIBRC"] = str(matplotlibrc)
+    if figure_audit is not None:
+        env[AUDIT_ENV] = str(figure_audit)
+        if notebook:
+            env[NOTEBOOK_ENV] = str(notebook)
     for var in THREAD_VARS:
         env[var] = "1"
     env["PVDSE_CLAIMS_DIR"] = str(claims_dir)
@@ -307,7 +321,7 @@ def failure_message(name, notebook_json: dict | None, source_path=None) -> str:
 
 def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None,
                  timeout=DEFAULT_TIMEOUT, kernel=KERNEL, log=None, progress=False,
-                 pythonpath=REPO_ROOT) -> RunResult:
+                 pythonpath=REPO_ROOT, figure_audit=None) -> RunResult:
     """Execute one notebook with papermill in its own process.
 
     Parameters
@@ -331,6 +345,11 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     progress : bool
         Show papermill's own progress bar (with ``log``: on this terminal, the rest of
         the output in the log only).
+    pythonpath : path
+        Put first on the kernel's ``PYTHONPATH``.
+    figure_audit : path, optional
+        A folder receiving the audit of every figure the notebook renders,
+        ``<figure_audit>/<notebook name>.jsonl`` (default: no audit).
 
     Returns
     -------
@@ -365,7 +384,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     timed_out = False
     proc, pump = None, None
     try:
-        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file),
+        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file,
+                                                    figure_audit, name),
                                      stdout=subprocess.PIPE if tee else sink,
                                      stderr=subprocess.STDOUT if sink else None,
                                      start_new_session=True)
@@ -422,8 +442,13 @@ def _promote(page: Page, paths: Paths, res: RunResult, key: str, scratch: Path):
     paths.executed.mkdir(parents=True, exist_ok=True)
     man_path.unlink(missing_ok=True)
     staged_records = write_records(records, prov, scratch / "records.json")
+    audit = scratch / "figure_audit" / f"{page.name}.jsonl"
+    if not audit.exists():            # a chapter that rendered no figure: an empty audit
+        audit.parent.mkdir(parents=True, exist_ok=True)
+        audit.touch()
     os.replace(res.output, nb_path)
     os.replace(staged_records, rec_path)
+    os.replace(audit, audit_file(page.name, paths))
     write_manifest(page.name, paths, key, prov)
     (paths.failed / f"{page.name}.ipynb").unlink(missing_ok=True)
     res.output, res.claims_dir, res.provenance = nb_path, rec_path, prov
@@ -470,7 +495,7 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
         res = run_notebook(page.source, scratch / f"{page.name}.ipynb", parameters,
                            cwd=paths.notebooks, claims_dir=scratch / "claims", timeout=timeout,
                            log=None if progress else paths.logs / f"{page.name}.log",
-                           progress=progress)
+                           progress=progress, figure_audit=scratch / "figure_audit")
         res.note = note
         with _PROMOTE:
             if stopped.is_set():
@@ -1162,4 +1187,4 @@ __all__ = ["build", "build_pdf", "execute", "run_notebook", "resolve_toc", "toc_
            "build_mode_note", "unrecorded_claims", "ensure_kernel", "Paths", "Page",
            "RunResult", "BuildResult", "BuildError", "DEFAULT_TIMEOUT",
            # re-exported from pvdse_helpers.cache
-           "MANIFEST_VERSION", "RecordsError", "cache_files", "write_manifest"]
+           "MANIFEST_VERSION", "RecordsError", "audit_file", "cache_files", "write_manifest"]

@@ -1,8 +1,9 @@
 """The build's cache entries, one per chapter, in ``build/executed/``.
 
 An entry is the executed notebook ``<nb>.ipynb``, its claim records ``<nb>.claims.json``
-(every record carrying the execution's provenance, :mod:`pvdse_helpers.provenance`) and
-the manifest ``<nb>.hash``: the cache key and the sha256 of both files. An entry is
+(every record carrying the execution's provenance, :mod:`pvdse_helpers.provenance`), the
+audit of its figures ``<nb>.figures.jsonl`` (:func:`audit_file`) and the manifest
+``<nb>.hash``: the cache key and the sha256 of the other files. An entry is
 sound (:func:`cache_problem`) only when all three read and the digests match, so a
 deleted, damaged or edited file is found and named. ``paths`` is any object with an
 ``executed`` folder (:class:`pvdse_helpers.build.Paths`).
@@ -26,6 +27,13 @@ def cache_files(name, paths) -> tuple:
     """(executed notebook, its claim records, its manifest) of chapter ``name``."""
     return (paths.executed / f"{name}.ipynb", paths.executed / f"{name}.claims.json",
             paths.executed / f"{name}.hash")
+
+
+def audit_file(name, paths) -> Path:
+    """The figure audit of chapter ``name``'s cached execution: one JSON line per Axes
+    of every figure it rendered (:mod:`pvdse_helpers.figure_audit`), kept beside the
+    executed notebook so that a chapter taken from the cache keeps its audit."""
+    return paths.executed / f"{name}.figures.jsonl"
 
 
 def sha256(path) -> str:
@@ -90,7 +98,8 @@ def cache_problem(name: str, paths):
     """What is wrong with chapter ``name``'s cache entry (None when it is sound).
 
     Sound means: the manifest ``<nb>.hash`` reads, and the executed notebook and its
-    claim records ``<nb>.claims.json`` exist, parse and match the manifest's digests.
+    claim records ``<nb>.claims.json`` exist, parse and match the manifest's digests,
+    and so does the figure audit when the manifest lists one.
     """
     nb_path, rec_path, man_path = cache_files(name, paths)
     try:
@@ -111,6 +120,12 @@ def cache_problem(name: str, paths):
             return f"its {what} {path} is damaged (not valid JSON)"
         if sha256(path) != manifest.get(digest):
             return f"its {what} {path} was changed after the build wrote it"
+    audit = audit_file(name, paths)
+    if "figures_sha256" in manifest:            # entries written with their figure audit
+        if not audit.exists():
+            return f"its figure audit {audit} is missing"
+        if sha256(audit) != manifest["figures_sha256"]:
+            return f"its figure audit {audit} was changed after the build wrote it"
     return None
 
 
@@ -132,16 +147,19 @@ def chapter_records(paths, name: str) -> list:
 
 def write_manifest(name, paths, key: str, prov: dict) -> Path:
     """Write the manifest of chapter ``name``'s entry (key, digests, provenance) last,
-    atomically, once its notebook and records are in place."""
+    atomically, once its notebook, records and figure audit (when there is one) are in
+    place."""
     nb_path, rec_path, man_path = cache_files(name, paths)
     manifest = {"version": MANIFEST_VERSION, "key": key, "notebook_sha256": sha256(nb_path),
                 "claims_sha256": sha256(rec_path), "provenance": prov}
+    if audit_file(name, paths).exists():
+        manifest["figures_sha256"] = sha256(audit_file(name, paths))
     tmp = man_path.with_name(man_path.name + ".tmp")
     tmp.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
     os.replace(tmp, man_path)
     return man_path
 
 
-__all__ = ["cache_files", "cache_problem", "cached_manifest", "chapter_records",
+__all__ = ["cache_files", "audit_file", "cache_problem", "cached_manifest", "chapter_records",
            "gather_records", "gather_records_file", "stamp_records", "write_records",
            "write_manifest", "chapter_provenance", "sha256", "RecordsError", "MANIFEST_VERSION"]

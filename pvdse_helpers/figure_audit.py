@@ -2,11 +2,13 @@
 y label with a unit in brackets (``"time [s]"``, ``"relative error [1]"``) and a title
 that is words, not an identifier.
 
-The build sets ``PVDSE_FIGURE_AUDIT`` to a folder; :func:`install` (called by the book's
-figure style) then wraps matplotlib's ``FigureCanvasBase.print_figure``, the one call
-every backend makes to render a figure (the notebook's inline display and ``savefig``
-alike), and appends one JSON line per Axes to ``<folder>/<notebook>.jsonl``. The tests
-read those lines after the fast build. matplotlib has no hook of its own for "a figure is
+The build sets ``PVDSE_FIGURE_AUDIT`` to a folder and ``PVDSE_NOTEBOOK`` to the chapter's
+name for every chapter's kernel; :func:`install` (called by the book's figure style,
+:func:`pvdse_helpers.plots.apply_style`) then wraps matplotlib's
+``FigureCanvasBase.print_figure``, the one call every backend makes to render a figure
+(the notebook's inline display and ``savefig`` alike), and appends one JSON line per Axes
+to ``<folder>/<notebook>.jsonl``; the build keeps that file beside the cached chapter as
+``build/executed/<nb>.figures.jsonl``. The tests read those lines after the fast build. matplotlib has no hook of its own for "a figure is
 about to be rendered", hence the wrapper.
 """
 from __future__ import annotations
@@ -17,6 +19,7 @@ import re
 from pathlib import Path
 
 ENV = "PVDSE_FIGURE_AUDIT"
+NOTEBOOK_ENV = "PVDSE_NOTEBOOK"        # the audit file's name (the build sets the chapter's)
 UNIT = re.compile(r"\[[^\]]+\]")
 IDENTIFIER = re.compile(r"\b[a-z]+_[a-z_]+\b")      # single_stage, mean_relative_norm
 
@@ -94,7 +97,7 @@ def install(folder=None, notebook=None) -> bool:
 
     if getattr(FigureCanvasBase.print_figure, "_pvdse_audit", False):
         return True
-    out = Path(folder) / f"{notebook or os.environ.get('PVDSE_NOTEBOOK', os.getpid())}.jsonl"
+    out = Path(folder) / f"{notebook or os.environ.get(NOTEBOOK_ENV, os.getpid())}.jsonl"
     out.parent.mkdir(parents=True, exist_ok=True)
     original = FigureCanvasBase.print_figure
 
