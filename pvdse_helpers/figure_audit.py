@@ -24,21 +24,72 @@ UNIT = re.compile(r"\[[^\]]+\]")
 IDENTIFIER = re.compile(r"\b[a-z]+_[a-z_]+\b")      # single_stage, mean_relative_norm
 
 
+_TICK_LABELS = {"x": ("labelbottom", "labeltop"), "y": ("labelleft", "labelright")}
+
+
+def _labelled_by_a_sibling(ax, axis) -> bool:
+    """True when ``ax`` shows no tick labels on ``axis`` and shares that axis with an
+    Axes whose label carries a unit (the panels of a column above the one labelled
+    ``"t [s]"``): the reader reads the quantity there."""
+    params = getattr(ax, f"{axis}axis").get_tick_params(which="major")
+    if any(params.get(k, False) for k in _TICK_LABELS[axis]):
+        return False
+    group = getattr(ax, f"get_shared_{axis}_axes")().get_siblings(ax)
+    return any(o is not ax and o.get_visible() and o.axison and UNIT.search(getattr(o, f"get_{axis}label")())
+               for o in group)
+
+
 def axes_problems(ax) -> list:
-    """What an Axes lacks: ``["x label", "y unit", ...]`` (empty when it is fine)."""
+    """What an Axes lacks: ``["x label", "y unit", ...]`` (empty when it is fine).
+
+    An axis without a label passes only when it shows no tick labels and shares its
+    scale with an Axes whose label has a unit (:func:`_labelled_by_a_sibling`)."""
     if not ax.get_visible() or not ax.axison:
         return []
     out = []
     for axis in ("x", "y"):
         label = getattr(ax, f"get_{axis}label")()
         if not label.strip():
-            out.append(f"{axis} label")
+            if not _labelled_by_a_sibling(ax, axis):
+                out.append(f"{axis} label")
         elif not UNIT.search(label):
             out.append(f"{axis} unit in [brackets] ({label!r})")
     title = ax.get_title()
     if IDENTIFIER.search(title):
         out.append(f"a title in words ({title!r})")
     return out
+
+
+def legends_over_axes(fig) -> list:
+    """``(legend text, axes title)`` for every legend of ``fig`` (the figure's and the
+    Axes') whose drawn box intersects a visible Axes' data area; draws the figure."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    out = []
+    for leg in legends:
+        box = leg.get_window_extent(renderer)
+        first = leg.get_texts()[0].get_text() if leg.get_texts() else ""
+        for ax in fig.axes:
+            if ax.get_visible() and ax.axison and box.overlaps(ax.get_window_extent(renderer)):
+                out.append((first, ax.get_title()))
+    return out
+
+
+def overlapping_tick_labels(ax, axis="x") -> list:
+    """Pairs of visible tick labels of ``ax``'s ``axis`` whose drawn boxes intersect
+    (``[("0.2", "0.25"), ...]``); draws the figure."""
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    labels = [t for t in getattr(ax, f"get_{axis}ticklabels")() if t.get_visible() and t.get_text()]
+    lo, hi = ax.get_xlim() if axis == "x" else ax.get_ylim()
+    lo, hi = min(lo, hi), max(lo, hi)
+    shown = [t for t in labels
+             if lo <= (t.get_position()[0] if axis == "x" else t.get_position()[1]) <= hi]
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in shown]
+    return [(a, b) for i, (a, ba) in enumerate(boxes) for b, bb in boxes[i + 1:]
+            if ba.overlaps(bb)]
 
 
 def audit_figure(fig) -> list:

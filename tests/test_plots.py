@@ -1,5 +1,6 @@
 """Tests of pvdse_helpers.plots: the package's shape and each chapter's figures on small
-made-up inputs (what is drawn, not how it looks)."""
+made-up inputs: what is drawn, and that it reads (every axis labelled with a unit,
+legends outside the data, tick labels apart, the paper's reference values drawn)."""
 import subprocess
 import sys
 
@@ -12,7 +13,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from pvdse_helpers import plots  # noqa: E402
+from pvdse_helpers import figure_audit as fa, plots  # noqa: E402
+from pvdse_helpers.paper import ledger_index  # noqa: E402
 from pvdse_helpers.systems import get_system  # noqa: E402
 
 
@@ -38,7 +40,7 @@ def test_chapter_modules_load_on_first_use_and_unknown_names_raise():
 
 def test_style_helpers():
     assert plots.axis_label("Vdc", {"Vdc": "V"}) == "Vdc [V]"
-    assert plots.axis_label("d", {"d": "1"}) == "d"
+    assert plots.axis_label("d", {"d": "1"}) == "d [1]"       # dimensionless, still bracketed
     assert plots.color("truth") == plots.COLORS["truth"]
     with pytest.raises(ValueError, match="role"):
         plots.color("no_such_role")
@@ -47,6 +49,46 @@ def test_style_helpers():
 
 def _lines(ax):
     return [ln.get_label() for ln in ax.get_lines()]
+
+
+def _readable(fig, legends_outside=True):
+    """Every Axes passes the book's figure audit; every legend lies outside the data."""
+    problems = [(ax.get_title(), p) for ax in fig.axes for p in fa.axes_problems(ax)]
+    assert problems == []
+    if legends_outside:
+        assert fa.legends_over_axes(fig) == []
+
+
+def _paper_label(claim, what):
+    """The label of the paper's reference line, from the ledger's value."""
+    v = ledger_index()[claim]["paper_value"]
+    return f"paper: {what} " + " or ".join(f"{x:g}" for x in (v if isinstance(v, list) else [v]))
+
+
+def _labelled(fig, label):
+    return [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_label() == label]
+
+
+def test_paper_line_reads_the_ledger_and_labels_once():
+    fig, ax = plt.subplots()
+    lines = plots.paper_line(ax, "gamma.best", "best gamma", axis="x")
+    best = ledger_index()["gamma.best"]["paper_value"]
+    assert [ln.get_xdata()[0] for ln in lines] == best
+    assert [ln.get_label() for ln in lines][0] == _paper_label("gamma.best", "best gamma")
+    assert all(ln.get_label().startswith("_") for ln in lines[1:])     # one legend entry
+
+
+def test_log_axis_shows_every_value_with_plain_ticks():
+    fig, ax = plt.subplots()
+    values = np.array([1e-3, 1e-2, 1e-1, 1.0])
+    ax.errorbar(values, values, yerr=values / 2, fmt="o")
+    plots.log_axis(ax, "x", values)
+    lo, hi = ax.get_xlim()
+    assert lo < values.min() and hi > values.max()          # the last marker whole
+    fig.canvas.draw()
+    texts = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert "0.01" in texts and "1" in texts
+    assert fa.overlapping_tick_labels(ax, "x") == []
 
 
 def test_ch04_figures_draw_both_filters():
@@ -60,9 +102,18 @@ def test_ch04_figures_draw_both_filters():
     tr = Truth()
     tr.t, tr.x = t, x
     fig = plots.ch04_ukf.states(S, tr, x * 1.01, x * 0.99, events=[0.05])
-    assert len(fig.axes) >= S.n
-    assert [a.get_ylabel() for a in fig.axes[:S.n]] == [plots.axis_label(s, S.units) for s in S.states]
-    assert "single_stage" in fig._suptitle.get_text()
+    # one row per state: the whole run, and the zoom of the event beside it
+    assert len(fig.axes) == 2 * S.n
+    assert [a.get_ylabel() for a in fig.axes[::2]] == [plots.axis_label(s, S.units) for s in S.states]
+    assert fig.axes[0].get_title() == "whole run"
+    assert fig.axes[1].get_title() == "around the event (0.04 to 0.10 s)"
+    assert fig.axes[1].get_xlim() == pytest.approx((0.04, 0.1))
+    assert fig._suptitle.get_text().startswith("Single-stage system: true and estimated")
+    _readable(fig)
+    # a zoom alone: the window in the title, rounded
+    fig = plots.ch04_ukf.states(S, tr, x * 1.01, x * 0.99, t_range=(0.0, 0.0512345))
+    assert "(0.00 to 0.05 s)" in fig._suptitle.get_text()
+    _readable(fig)
 
     class Run:
         def __init__(self, x):
@@ -75,11 +126,13 @@ def test_ch04_figures_draw_both_filters():
     assert _lines(ax)[:2] == ["data-driven", "physics"]
     assert np.allclose(ax.get_lines()[0].get_ydata(), 0.01)     # ||0.01 x|| / ||x||
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
+    _readable(fig)
     cons = {(n, f): {"nees": [np.full(11, 7.0)], "nis": [np.full(10, 3.0)]}
             for n in ("single_stage", "two_stage") for f in ("data-driven", "physics")}
     fig = plots.ch04_ukf.consistency(cons, {"single_stage": 7, "two_stage": 8}, t)
     assert len(fig.axes) == 4
     assert "NEES" in fig.axes[0].get_title() and "(7 dof)" in fig.axes[0].get_title()
+    _readable(fig)
 
 
 def test_ch05_and_ch06_figures():
@@ -89,6 +142,10 @@ def test_ch05_and_ch06_figures():
     fig = plots.ch05_sparsity.support_and_error(table, ["single_stage"], n_seeds=3)
     assert list(fig.axes[0].get_lines()[0].get_ydata()) == [10, 14, 16]
     assert "3 seeds" in fig.axes[1].get_title()
+    _readable(fig)
+    best = _labelled(fig, _paper_label("gamma.best", "best gamma"))
+    assert len(best) == 2                                  # on both panels
+    assert all(list(ln.get_xdata()) == ledger_index()["gamma.best"]["paper_value"] for ln in best)
 
     class Sweep:
         examples = {("single_stage", 8.0): (np.arange(3.0), np.ones((3, 7)), 2 * np.ones((3, 7)))}
@@ -97,14 +154,21 @@ def test_ch05_and_ch06_figures():
     fig = plots.ch05_sparsity.example_estimates(Sweep(), "single_stage", names, (8.0, 15.0))
     assert _lines(fig.axes[0]) == ["truth", "data-driven UKF"]
     assert "not swept" in fig.axes[1].get_title()
+    _readable(fig)
 
     runs = pd.DataFrame({"sigma": [0.1, 0.1, 1.0], "err": [1.0, 2.0, 3.0]})
     summary = runs.groupby("sigma")["err"].agg(["mean", "std"])
     fig = plots.ch06_noise.error_against_sigma(runs, summary, "err", n_seeds=2)
     grey = [ln for ln in fig.axes[0].get_lines() if ln.get_color() == "grey"]
     assert sorted(np.concatenate([ln.get_ydata() for ln in grey])) == [1.0, 2.0, 3.0]
+    _readable(fig)
+    paper = _labelled(fig, _paper_label("noise.max_error", "error at most"))
+    assert len(paper) == 1 and paper[0].get_ydata()[0] == ledger_index()["noise.max_error"]["paper_value"]
+    ax = fig.axes[0]
+    assert ax.get_xlim()[1] > 1.0 and ax.get_ylim()[1] > 3.0   # the last point and its bar shown
     fig = plots.ch06_noise.example_estimate(np.arange(3.0), np.ones((3, 7)), np.ones((3, 7)), names, 1.0)
     assert [a.get_ylabel() for a in fig.axes] == ["I1d [A]", "Vdc [V]"]
+    _readable(fig)
 
 
 def test_ch07_figures():
@@ -121,14 +185,24 @@ def test_ch07_figures():
     fig = plots.ch07_parameter_change.states_around_step(c, names, 20.0, 0.5, 3.5, 2.9)
     assert _lines(fig.axes[0]) == ["truth", "a", "b", "c"]
     assert fig.axes[0].get_lines()[0].get_xdata()[0] == pytest.approx(19.5)   # from t_step - 0.5
+    assert fig.axes[1].get_xlim() == pytest.approx((19.95, 20.7))             # the zoom beside
+    assert fig.axes[1].get_title() == "around the step (19.95 to 20.70 s)"
+    _readable(fig)
     fig = plots.ch07_parameter_change.error_series({"single_stage": c}, 20.0, 0.5, every=1)
     assert np.allclose(fig.axes[0].get_lines()[0].get_ydata(), 0.1)
+    _readable(fig)
+    for claim, what in (("rg.physics_error", "stale physics filter's error"),
+                        ("rg.datadriven_error", "re-identified filter's error")):
+        line, = _labelled(fig, _paper_label(claim, what))
+        assert line.get_ydata()[0] == ledger_index()[claim]["paper_value"]
+        assert fig.axes[0].get_ylim()[0] < line.get_ydata()[0] < fig.axes[0].get_ylim()[1]
     study = pd.DataFrame({"source": ["truth", "truth"], "level": [0.1, 1.0], "Rg": [np.nan, 2.9],
                           "Rg_rel_error": [np.nan, 0.01], "filter_error": [0.1, 0.01],
                           "stale_filter_error": [0.5, 0.5]})
     fig = plots.ch07_parameter_change.reidentification(study, "two_stage")
     lost = [ln for ln in fig.axes[0].get_lines() if ln.get_marker() == "x"]
     assert list(lost[0].get_xdata()) == [0.1]          # the level without an Rg term
+    _readable(fig)
 
 
 def test_ch02_figures():
@@ -138,10 +212,37 @@ def test_ch02_figures():
                            "entries": [29] * 6})
     fig = plots.ch02_identification.agreement_against_noise(counts, 0.1, levels)
     assert np.allclose(fig.axes[0].get_lines()[0].get_ydata(), [1.0, 20 / 29, 10 / 29])
+    _readable(fig)
+    ax = fig.axes[0]
+    assert ax.get_xlim()[1] > 0.1                        # the last level's point not cut
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "0.01", "0.1"]
+    assert fa.overlapping_tick_labels(ax, "x") == []
     sweep = pd.DataFrame({"data": ["a", "a"], "gamma": [8.0, 15.0], "support": [20, 22],
                           "max_rel_error_kept": [0.0, 0.1]})
     fig = plots.ch02_identification.gamma_sweep(sweep, plant_support=22)
     assert fig.axes[1].get_lines()[0].get_ydata()[0] == pytest.approx(1e-6)   # clipped for the log axis
+    _readable(fig)
+
+
+def test_ch02_record_and_identifiability_figures():
+    from pvdse_helpers.simulate import simulate
+
+    res = simulate("single_stage", t_end=0.01, progress=False)
+    S = get_system("single_stage")
+    fig = plots.ch02_identification.identification_data(res, res.x + 0.1, S.units)
+    _readable(fig)
+    shown = [ax for ax in fig.axes if ax.axison]
+    assert [ax.get_ylabel() for ax in shown] == [plots.axis_label(n, S.units)
+                                                 for n in S.states + S.inputs]
+    # every column's lowest panel carries the time axis, with its tick labels
+    bottom = {round(ax.get_position().x0, 3): ax for ax in shown}
+    assert all(ax.get_xlabel() == "time in the record [ms]" for ax in bottom.values())
+    ok = pd.DataFrame({"gamma": [15, 15, 30, 30], "excitation": ["a", "b", "a", "b"],
+                       "recovered": [True, False, True, True], "bad_rows": ["", "Vdc", "", ""]})
+    fig = plots.ch02_identification.identifiability(ok, {"a": 1, "b": 2}, ("I1d", "Vdc"),
+                                                    "linear+rational", 0.1)
+    _readable(fig)
+    assert fig.axes[1].get_ylim()[0] == 0
 
 
 def test_ch01_and_ch03_figures():
@@ -151,6 +252,7 @@ def test_ch01_and_ch03_figures():
     fig = plots.ch01_models.eigenvalues(eig)
     assert [a.get_title() for a in fig.axes] == ["single-stage", "two-stage"]
     assert fig.axes[0].texts[0].get_text() == "+0.50 1/s"       # the rightmost open-loop one
+    _readable(fig, legends_outside=False)
 
     class Rank:
         def __init__(self, sv, rank):
@@ -168,3 +270,47 @@ def test_ch01_and_ch03_figures():
     fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
     assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
     assert fig.axes[1].get_lines()[0].get_linestyle() == "--"
+
+
+def test_ch01_input_grid_reads():
+    """The identification inputs, four panels a row (chapter 01): every panel's unit,
+    plain voltages and tick labels that do not run into each other."""
+    from pvdse_helpers.simulate import simulate
+
+    res = simulate("two_stage", t_end=0.05, progress=False)
+    fig = plots.plot_states({"truth": res}, names=res.input_names, ncols=4, height=1.7)
+    _readable(fig)
+    assert fig.get_size_inches()[0] <= plots.states.MAX_WIDTH
+    for ax in fig.axes:
+        if ax.get_visible():
+            assert fa.overlapping_tick_labels(ax, "x") == []
+            assert fa.overlapping_tick_labels(ax, "y") == []
+            assert ax.yaxis.get_offset_text().get_text() == ""
+    runs = {"a": res, "b": res}
+    fig = plots.plot_states(runs, names=("Vdc", "d"))
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["a", "b"]
+    _readable(fig)
+
+
+def test_ch09_figures():
+    from types import SimpleNamespace
+
+    methods = ("sparse", "dmdc")
+    rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01,
+                 free_run=np.inf if m == "dmdc" and lv == 1.0 else lv, ukf_currents=0.01 + lv)
+            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 0.1, 1.0)]
+    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods,
+                               t_event=0.1, ident_window=0.05)
+    t = np.arange(0, 0.3, 1e-4)
+    x = np.ones((len(t), 8))
+    shown = {"sparse": x * 1.01, "dmdc": x * 1.02, "sparse (re-identified)": x * 1.001}
+    comparison = SimpleNamespace(runs=pd.DataFrame(rows), examples={("two_stage", "Rg"): (t, x, shown)})
+    label = {"sparse": "(a) sparse", "dmdc": "(b) dmdc"}
+    fig = plots.ch09_methods.noise_degradation(comparison, settings, label)
+    assert len(fig.axes) == 6
+    assert fig.axes[0].get_title() == "Single-stage system: one-step error"
+    _readable(fig)
+    fig = plots.ch09_methods.event_errors(comparison, settings, label)
+    assert _lines(fig.axes[1])[0] == "(a) sparse"
+    assert np.allclose(fig.axes[1].get_lines()[0].get_ydata()[200:-200], 0.001)
+    _readable(fig)

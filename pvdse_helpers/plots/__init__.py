@@ -1,9 +1,12 @@
 """The book's figures: one style, the shared plot helpers, and each chapter's figures.
 
-* :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`;
+* :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`,
+  and what makes a figure read: :func:`plain_ticks`, :func:`log_axis`,
+  :func:`legend_outside`, :func:`window_title`, :func:`system_title`,
+  :func:`quantity_title`, and :func:`paper_line` (the paper's value, from the ledger);
 * :mod:`.states`: :func:`plot_states`, time series one panel per variable;
 * :mod:`.eigen`: :func:`plot_eigenvalues`;
-* ``ch<NN>_<chapter>``: the figures of one chapter (01 to 08), each called from its page
+* ``ch<NN>_<chapter>``: the figures of one chapter (01 to 09), each called from its page
   in one line.
 
 Everything draws only when called; nothing runs at import. The chapter modules import
@@ -14,15 +17,18 @@ import importlib as _importlib
 
 from .eigen import plot_eigenvalues
 from .states import plot_states
-from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, matplotlibrc_text, style,
-                    write_matplotlibrc)
+from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, legend_outside, log_axis,
+                    matplotlibrc_text, paper_line, plain_ticks, quantity_title, style,
+                    system_title, window_title, write_matplotlibrc)
 
 __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
-           "CHAPTERS"]
+           "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title",
+           "system_title", "window_title", "CHAPTERS"]
 
 CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
-            "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid")
+            "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid",
+            "ch09_methods")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used

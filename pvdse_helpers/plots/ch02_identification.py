@@ -2,7 +2,15 @@
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
+
+from .style import axis_label, legend_outside, log_axis, plain_ticks
+
+
+def _table_name(table: str) -> str:
+    """``"table1"`` -> ``"Table 1"``."""
+    return table.replace("table", "Table ").strip()
 
 
 def identification_data(res, x_noisy, units):
@@ -16,22 +24,30 @@ def identification_data(res, x_noisy, units):
     units : dict
         Units by name (``System.units``).
     """
-    fig, axes = plt.subplots(4, 4, figsize=(13, 8), sharex=True)
-    tt = (res.t - res.t[0]) * 1e3
     series = [(n, res.x[:, i], x_noisy[:, i]) for i, n in enumerate(res.state_names)] + \
              [(n, res.u[:, j], None) for j, n in enumerate(res.input_names)]
+    ncols = 4
+    nrows = int(np.ceil(len(series) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(12, 1.9 * nrows + 0.8), sharex=True,
+                             layout="constrained")
+    tt = (res.t - res.t[0]) * 1e3
     for ax, (name, clean, noisy) in zip(axes.flat, series):
         if noisy is not None:
             ax.plot(tt, noisy, lw=0.4, color="0.7", label="measured")
-        ax.plot(tt, clean, lw=0.8, label="true")
-        ax.set_title(f"{name} [{units[name]}]", fontsize=9)
+        ax.plot(tt, clean, lw=0.8, color="C0", label="true")
+        ax.set_ylabel(axis_label(name, units))
+        plain_ticks(ax, "y")
     for ax in axes.flat[len(series):]:
         ax.axis("off")
-    for ax in axes[-1]:
-        ax.set_xlabel("t [ms]")
-    axes.flat[0].legend(fontsize=7)
+    # the lowest panel drawn in each column carries the time axis
+    for col in range(ncols):
+        rows = [r for r in range(nrows) if r * ncols + col < len(series)]
+        if rows:
+            ax = axes[rows[-1], col]
+            ax.set_xlabel("time in the record [ms]")
+            ax.xaxis.set_tick_params(labelbottom=True)
     fig.suptitle("Identification data: states (true and measured) and inputs")
-    fig.tight_layout()
+    legend_outside(fig, loc="outside lower center", ncol=2)
     return fig
 
 
@@ -47,17 +63,24 @@ def agreement_against_noise(noise_counts, ident_noise_std, levels):
     levels : sequence of float
         The swept levels (the smallest positive one sets the linear part of the axis).
     """
-    fig, ax = plt.subplots(figsize=(6, 3.2))
+    fig, ax = plt.subplots(figsize=(7.5, 3.4), layout="constrained")
     for table, grp in noise_counts.groupby("table"):
         ax.plot(grp.ident_noise_std, grp.agree / grp.entries, "o-",
-                label=f"{table} (gamma {grp.gamma.iloc[0]:g})")
-    ax.axvline(ident_noise_std, color="0.5", ls=":", lw=1, label=f"this chapter: noise std {ident_noise_std:g}")
-    ax.set_xscale("symlog", linthresh=min([v for v in levels if v > 0] or [1e-3]))
+                label=f"{_table_name(table)} (gamma {grp.gamma.iloc[0]:g})")
+    ax.axvline(ident_noise_std, color="0.5", ls=":", lw=1,
+               label=f"this chapter: noise std {ident_noise_std:g}")
+    positive = [v for v in levels if v > 0] or [1e-3]
+    linthresh = min(positive)
+    ax.set_xscale("symlog", linthresh=linthresh, linscale=0.5)
+    # ticks at zero and at every swept level, the widest level shown whole
+    ticks = sorted(set([0.0] + [float(v) for v in levels]))
+    ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+    ax.xaxis.set_minor_locator(plt.NullLocator())
+    ax.set_xlim(-0.2 * linthresh, max(positive) * 1.6)
     ax.set_xlabel("noise std on every state [A or V]")
-    ax.set_ylabel("fraction of printed entries agreeing")
+    ax.set_ylabel("printed entries agreeing [fraction]")
     ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
@@ -72,18 +95,17 @@ def gamma_sweep(sweep, plant_support):
     plant_support : int
         Nonzero entries of the exact Xi (a reference line).
     """
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.2))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.4), layout="constrained")
     for data, grp in sweep.groupby("data", sort=False):
         ax[0].plot(grp.gamma, grp.support, "o-", label=data)
-        ax[1].semilogy(grp.gamma, grp.max_rel_error_kept.clip(lower=1e-6), "o-", label=data)
-    ax[0].axhline(plant_support, color="k", ls="--", lw=0.8, label="plant")
-    ax[0].set_xlabel("gamma")
-    ax[0].set_ylabel("nonzero entries of Xi")
-    ax[0].legend(fontsize=8)
-    ax[1].set_xlabel("gamma")
-    ax[1].set_ylabel("largest relative error, kept physical entries")
-    ax[1].legend(fontsize=8)
-    fig.tight_layout()
+        ax[1].plot(grp.gamma, grp.max_rel_error_kept.clip(lower=1e-6), "o-", label=data)
+    ax[0].axhline(plant_support, color="k", ls="--", lw=0.8, label="the plant's exact Xi")
+    ax[0].set(xlabel="gamma [1]", ylabel="nonzero entries of Xi [count]",
+              title="Support of the identified model")
+    log_axis(ax[1], "y", sweep.max_rel_error_kept.clip(lower=1e-6))
+    ax[1].set(xlabel="gamma [1]", ylabel="largest relative error [1]",
+              title="Kept physical entries: largest relative error")
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
@@ -105,23 +127,26 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
     gammas : sequence of (float, str)
         The gammas drawn and their markers; the first one's wrong equations are counted.
     """
-    fig, ax = plt.subplots(1, 2, figsize=(11, 3.4))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
     for g, mk in gammas:
         r = ok[ok.gamma == g].groupby("excitation", sort=False).recovered.mean()
         ax[0].plot(range(len(r)), r.values, mk + "-", label=f"gamma = {g}")
     ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
-    ax[0].set_ylabel("fraction of records recovered")
+    ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
-    ax[0].legend()
-    ax[0].set_title(f"{library}, noise std {ident_noise_std:g}")
+    ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax[0].set_title(f"Library {library}, noise std {ident_noise_std:g}")
     g0 = gammas[0][0]
     rows_bad = {lab: pd.Series([s for b in grp.bad_rows for s in b.split(", ") if s]).value_counts()
                 for lab, grp in ok[ok.gamma == g0].groupby("excitation", sort=False)}
     bad = pd.DataFrame(rows_bad).reindex(list(states)).fillna(0).T.reindex(list(excitations)).fillna(0)
-    bad.plot.bar(ax=ax[1], stacked=True, width=0.7)
+    bad.plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False)
     ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
-    ax[1].set_ylabel("records with a wrong entry")
-    ax[1].set_title(f"which equation is wrong (gamma = {g0:g})")
-    ax[1].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    ax[1].set_ylabel("records with a wrong entry [count]")
+    ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
+    ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
+    ax[1].set_title(f"Which equation is wrong (gamma = {g0:g})")
+    ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    for a in ax:
+        a.set_xlabel("excitation of the identification record [kind]")
     return fig

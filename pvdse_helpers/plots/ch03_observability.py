@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import color
+from .style import color, legend_outside, system_title
 
 
 def singular_values(cases, rtol):
@@ -18,16 +18,16 @@ def singular_values(cases, rtol):
     rtol : float
         The rank tolerance, drawn as a reference line.
     """
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(9, 3.6), layout="constrained")
     for label, r in cases.items():
         sv = np.maximum(r.singular_values[:r.n], 1e-20)
         ax.semilogy(np.arange(1, len(sv) + 1), sv, "o-", label=f"{label}: rank {r.rank}/{r.n}")
     ax.axhline(rtol, color=color("reference"), ls="--", lw=1, label=f"rtol = {rtol:g}")
-    ax.set_xlabel("index")
-    ax.set_ylabel("singular value / largest")
+    ax.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
+    ax.set_xlabel("singular value, largest first [index]")
+    ax.set_ylabel("singular value / largest [1]")
     ax.set_title("Singular values of the normalised observability matrices")
-    ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
+    legend_outside(fig, loc="outside right upper", fontsize=7)
     return fig
 
 
@@ -43,7 +43,7 @@ def local_observability(traj_res, systems, rtol):
     systems : sequence of str
     rtol : float
     """
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), sharey=True, layout="constrained")
     for ax, name in zip(axes, systems):
         for (nm, label, ms), r in traj_res.items():
             if nm != name:
@@ -52,10 +52,9 @@ def local_observability(traj_res, systems, rtol):
             ax.semilogy(r.t, np.maximum(r.smallest, 1e-20), ls, marker=".",
                         label=f"{label}, [{', '.join(ms)}]")
         ax.axhline(rtol, color=color("reference"), ls=":", lw=1, label=f"rtol = {rtol:g}")
-        ax.set_title(name)
+        ax.set_title(system_title(name))
         ax.set_xlabel("window start t [s]")
-    axes[0].set_ylabel("smallest sv / largest")
-    axes[1].legend(fontsize=7, loc="lower right")
+    axes[0].set_ylabel("smallest / largest singular value [1]")
     fig.suptitle("Local observability of the Euler model along an excited trajectory")
-    fig.tight_layout()
+    legend_outside(fig, loc="outside lower center", ncol=3, fontsize=7)
     return fig

@@ -6,15 +6,39 @@ import numpy as np
 
 from ..metrics import chi2_bounds, relative_error_series
 from .states import plot_states
-from .style import color
+from .style import (axis_label, color, legend_outside, log_axis, plain_ticks, system_title,
+                    window_title)
+
+#: The zoom around an event: from ``ZOOM[0]`` before to ``ZOOM[1]`` after it [s]
+#: (chosen here: the PV-current step's transient settles within about 0.1 s, chapter 01).
+ZOOM = (0.01, 0.1)
+
+#: Points drawn per line of a long run (every k-th sample beyond): a line of 10^5
+#: samples on a 4-inch panel is ink, not information.
+MAX_POINTS = 3000
+
+#: How truth and the two estimates are drawn: the truth thick and underneath, the
+#: estimates thin on top of it, the physics one dashed.
+LINES = {"truth": dict(color=color("truth"), lw=2.0, alpha=0.45, label="truth"),
+         "estimate": dict(color=color("estimate"), lw=0.8, label="data-driven UKF"),
+         "physics": dict(color=color("physics"), lw=0.8, ls="--", label="physics UKF")}
 
 
 def _as_run(t, X, names):
     return {"t": t, **{s: X[:, i] for i, s in enumerate(names)}}
 
 
+def _every(n, max_points=MAX_POINTS):
+    """The slice keeping at most about ``max_points`` of ``n`` samples."""
+    return slice(None, None, max(1, int(np.ceil(n / max_points))))
+
+
 def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), pmu=False):
-    """True states and the two filters' estimates, one panel per state (the paper's Fig. 4).
+    """True states and the two filters' estimates, one row per state (the paper's Fig. 4).
+
+    Without ``t_range`` and with ``events``, each row shows the whole run (left, thinned
+    to :data:`MAX_POINTS` points per line) and a zoom of each event beside it (from
+    :data:`ZOOM` before to after); with ``t_range``, that window alone.
 
     Parameters
     ----------
@@ -29,20 +53,45 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), pmu
     pmu : bool
         Whether the measurements were PMU-rate (for the title).
     """
-    runs = {"truth": _as_run(truth.t, truth.x, system.states),
-            "estimate": _as_run(truth.t, x_data_driven, system.states),
-            "physics": _as_run(truth.t, x_physics, system.states)}
-    fig = plot_states(runs, names=system.states, units=system.units, t_range=t_range,
-                      styles={"truth": {"lw": 2.2}, "estimate": {"lw": 1.0},
-                              "physics": {"lw": 0.8, "ls": "--"}},
-                      events=events)
-    leg = fig.axes[0].get_legend()
-    if leg is not None:
-        leg.remove()
-    fig.legend(fig.axes[0].get_lines()[:3], ["truth", "data-driven UKF", "physics UKF"],
-               loc="upper center", ncol=3, bbox_to_anchor=(0.5, 1.0))
-    fig.suptitle(f"{system.name}: true and estimated states "
-                 f"({'PMU-rate' if pmu else 'every-step'} measurements)", y=1.04)
+    what = f"true and estimated states ({'PMU-rate' if pmu else 'every-step'} measurements)"
+    t = np.asarray(truth.t)
+    series = {"truth": truth.x, "estimate": x_data_driven, "physics": x_physics}
+    if t_range is not None or not len(events):
+        runs = {role: _as_run(t, X, system.states) for role, X in series.items()}
+        fig = plot_states(runs, names=system.states, units=system.units, t_range=t_range,
+                          styles={r: {k: v for k, v in kw.items() if k != "label"}
+                                  for r, kw in LINES.items()}, events=events)
+        fig.legends[0].remove()
+        legend_outside(fig, fig.axes[0].get_lines()[:3], [kw["label"] for kw in LINES.values()],
+                       loc="outside lower center", ncol=3)
+        fig.suptitle(window_title(f"{system_title(system.name)}: {what}", t_range))
+        return fig
+    windows = [(None, "whole run")] + [
+        ((max(t[0], te - ZOOM[0]), min(t[-1], te + ZOOM[1])), "around the event")
+        for te in events]
+    n = len(system.states)
+    fig, axes = plt.subplots(n, len(windows), figsize=(5.2 * len(windows), 1.45 * n + 1.0),
+                             sharex="col", squeeze=False, layout="constrained",
+                             gridspec_kw={"width_ratios": [1.6] + [1] * len(events)})
+    for c, (win, label) in enumerate(windows):
+        keep = slice(None) if win is None else (t >= win[0]) & (t <= win[1])
+        tt = t[keep]
+        step = _every(len(tt)) if win is None else slice(None)
+        for r, name in enumerate(system.states):
+            ax = axes[r, c]
+            for role, X in series.items():
+                ax.plot(tt[step], np.asarray(X)[keep][step, r], **LINES[role])
+            for te in events:
+                ax.axvline(te, color=color("event"), ls=":", lw=1)
+            ax.set_ylabel(axis_label(name, system.units))
+            plain_ticks(ax, "y")
+            if win is not None:
+                ax.set_xlim(*win)
+        axes[0, c].set_title(label if win is None else window_title(label, win))
+        axes[-1, c].set_xlabel("t [s]")
+    legend_outside(fig, axes[0, 0].get_lines()[:3], [kw["label"] for kw in LINES.values()],
+                   loc="outside lower center", ncol=3)
+    fig.suptitle(f"{system_title(system.name)}: {what}")
     return fig
 
 
@@ -58,17 +107,22 @@ def error_series(truths, runs, burn_in):
     burn_in : float
         Marked [s].
     """
-    fig, axes = plt.subplots(1, len(truths), figsize=(11, 3.4), sharey=True)
+    fig, axes = plt.subplots(1, len(truths), figsize=(12, 3.6), sharey=True, squeeze=False,
+                             layout="constrained")
+    axes = axes[0]
+    values = []
     for ax, (name, tr) in zip(axes, truths.items()):
+        step = _every(len(tr.t))
         for label, role in (("data-driven", "estimate"), ("physics", "physics")):
-            ax.semilogy(tr.t, relative_error_series(tr.x, runs[(name, label)].x), color=color(role),
-                        lw=0.8, label=label)
-        ax.axvline(burn_in, color=color("reference"), ls=":", lw=1)
-        ax.set_title(name)
+            e = relative_error_series(tr.x, runs[(name, label)].x)
+            values.append(e)
+            ax.plot(tr.t[step], e[step], color=color(role), lw=0.8, label=label)
+        ax.axvline(burn_in, color=color("reference"), ls=":", lw=1, label="end of the burn-in")
+        ax.set_title(system_title(name))
         ax.set_xlabel("t [s]")
-    axes[0].set_ylabel("||x - x_hat|| / ||x||")
-    axes[0].legend()
-    fig.tight_layout()
+    log_axis(axes[0], "y", np.concatenate(values))
+    axes[0].set_ylabel("||x - x_hat|| / ||x|| [1]")
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
@@ -84,21 +138,27 @@ def consistency(cons, n_states, t):
     t : ndarray
         Time of the consistency runs [s].
     """
-    fig, axes = plt.subplots(2, 2, figsize=(11, 5.6), sharex=True)
+    fig, axes = plt.subplots(2, len(n_states), figsize=(12, 5.8), sharex=True, squeeze=False,
+                             layout="constrained")
     for j, name in enumerate(n_states):
         for i, (key, dof) in enumerate((("nees", n_states[name]), ("nis", 3))):
             ax = axes[i, j]
+            values = []
             for label, role in (("data-driven", "estimate"), ("physics", "physics")):
                 d = cons[(name, label)][key]
                 if d:
                     tt = t if key == "nees" else t[1:]
-                    ax.semilogy(tt, np.mean(d, axis=0), color=color(role), lw=0.7, label=label)
+                    m = np.mean(d, axis=0)
+                    values.append(m)
+                    ax.plot(tt, m, color=color(role), lw=0.7, label=label)
             lo, hi = chi2_bounds(dof, max(1, len(cons[(name, "physics")][key])))
-            for b in (lo, hi):
-                ax.axhline(b, color=color("reference"), ls="--", lw=1)
-            ax.set_title(f"{name}: {key.upper()} averaged over runs ({dof} dof)")
+            for k, b in enumerate((lo, hi)):
+                ax.axhline(b, color=color("reference"), ls="--", lw=1,
+                           label="95 % chi-square bounds" if k == 0 else None)
+            log_axis(ax, "y", np.concatenate(values + [[lo, hi]]))
+            ax.set_title(f"{system_title(name)}: {key.upper()} averaged over runs ({dof} dof)")
+            ax.set_ylabel(f"{key.upper()} [1]")
             if i == 1:
                 ax.set_xlabel("t [s]")
-    axes[0, 0].legend()
-    fig.tight_layout()
+    legend_outside(fig, loc="outside right upper")
     return fig

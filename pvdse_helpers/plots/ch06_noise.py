@@ -4,9 +4,12 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .style import axis_label, legend_outside, log_axis, paper_line, plain_ticks, unit_of
+
 
 def error_against_sigma(runs, summary, error, n_seeds):
-    """Every seed's error (grey dots) and the mean and std over seeds against sigma.
+    """Every seed's error (grey dots) and the mean and std over seeds against sigma, with
+    the paper's worst-case error (at most 0.004, from the ledger) as a line.
 
     Parameters
     ----------
@@ -18,27 +21,34 @@ def error_against_sigma(runs, summary, error, n_seeds):
         The error column drawn.
     n_seeds : int
     """
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for s, grp in runs.groupby("sigma"):
-        ax.plot(np.full(len(grp), s), grp[error], ".", color="grey", alpha=0.5)
-    ax.errorbar(summary.index, summary["mean"], yerr=summary["std"].fillna(0), fmt="o-", capsize=4,
+    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+    for k, (s, grp) in enumerate(runs.groupby("sigma")):
+        ax.plot(np.full(len(grp), s), grp[error], ".", color="grey", alpha=0.5,
+                label="one seed" if k == 0 else None)
+    std = summary["std"].fillna(0)
+    ax.errorbar(summary.index, summary["mean"], yerr=std, fmt="o-", capsize=4,
                 label=f"mean and std over {n_seeds} seeds")
-    ax.set(xscale="log", yscale="log", xlabel="sigma (Q = sigma I) [A^2, V^2 per step]",
-           ylabel="mean ||x - x_hat|| / ||x||", title="Data-driven DSE error against process noise")
-    ax.legend()
-    fig.tight_layout()
+    lines = paper_line(ax, "noise.max_error", "error at most")
+    ax.set(xlabel="sigma (Q = sigma I) [A^2, V^2 per step]",
+           ylabel="mean ||x - x_hat|| / ||x|| [1]", title="Data-driven DSE error against process noise")
+    log_axis(ax, "x", summary.index.to_numpy(), margin=0.25)
+    log_axis(ax, "y", np.concatenate([runs[error].to_numpy(), (summary["mean"] + std).to_numpy(),
+                                      (summary["mean"] - std).to_numpy(),
+                                      [ln.get_ydata()[0] for ln in lines]]))
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
 def example_estimate(t, x, x_hat, names, sigma, states=("I1d", "Vdc")):
     """Truth and data-driven estimate of two states at one sigma."""
-    fig, axes = plt.subplots(1, len(states), figsize=(11, 3.6))
-    for ax, nm in zip(axes, states):
+    fig, axes = plt.subplots(1, len(states), figsize=(12, 3.6), squeeze=False, layout="constrained")
+    for ax, nm in zip(axes[0], states):
         j = list(names).index(nm)
-        ax.plot(t, x[:, j], lw=0.8, label="truth")
-        ax.plot(t, x_hat[:, j], lw=0.8, label="data-driven UKF")
-        ax.set(xlabel="t [s]", ylabel=f"{nm} [{'A' if nm.startswith('I') else 'V'}]",
-               title=f"sigma = {sigma:g}")
-    axes[0].legend()
-    fig.tight_layout()
+        ax.plot(t, x[:, j], lw=1.0, color="k", alpha=0.45, label="truth")   # noisy: thin
+        ax.plot(t, x_hat[:, j], lw=0.8, color="C1", label="data-driven UKF")
+        ax.set(xlabel="t [s]", ylabel=axis_label(nm, {nm: unit_of(nm)}),
+               title=f"process noise sigma = {sigma:g}")
+        plain_ticks(ax, "y")
+    legend_outside(fig, axes[0, 0].get_lines(), [ln.get_label() for ln in axes[0, 0].get_lines()],
+                   loc="outside right upper")
     return fig

@@ -5,16 +5,25 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..metrics import relative_error_series
+from .style import legend_outside, log_axis, paper_line, plain_ticks, system_title, unit_of, window_title
 
+#: Points drawn per line of the long run (every k-th sample beyond).
+MAX_POINTS = 3000
 
-def _unit(name):
-    return "A" if name.startswith("I") else "V"
+#: The zoom beside the long run: from ``ZOOM[0]`` before the step to ``ZOOM[1]`` after
+#: the end of the collection window [s] (chosen here: the step's transient and the
+#: model switch at the window's end both show).
+ZOOM = (0.05, 0.2)
+
+#: Line styles of the three filters after the truth (drawn thick and underneath).
+FILTER_STYLES = (dict(ls="-", lw=0.9), dict(ls=":", lw=1.1), dict(ls="--", lw=0.9))
 
 
 def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
                        show=("Iod", "Ioq", "I1d", "Vdc"), before=0.5):
     """Truth and the three filters' estimates of four states from ``before`` s ahead of
-    the step, the data-collection window shaded.
+    the step (left, thinned to :data:`MAX_POINTS` points a line) and a zoom of the step
+    and the collection window (right, :data:`ZOOM`), the collection window shaded.
 
     Parameters
     ----------
@@ -27,41 +36,62 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
         For the title [ohm].
     """
     names = list(names)
-    sel = case.t >= max(0.0, t_step - before)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
-    for ax, nm in zip(axes.flat, show):
+    t = case.t
+    long_run = t >= max(0.0, t_step - before)
+    zoom = (max(t[0], t_step - ZOOM[0]), min(t[-1], t_step + window + ZOOM[1]))
+    in_zoom = (t >= zoom[0]) & (t <= zoom[1])
+    step = slice(None, None, max(1, int(np.ceil(long_run.sum() / MAX_POINTS))))
+    fig, axes = plt.subplots(len(show), 2, figsize=(12, 1.9 * len(show) + 1.0), sharex="col",
+                             squeeze=False, layout="constrained", gridspec_kw={"width_ratios": [1.5, 1]})
+    for r, nm in enumerate(show):
         j = names.index(nm)
-        ax.plot(case.t[sel], case.x[sel, j], color="k", lw=1.6, label="truth")
-        for (label, xh), st in zip(case.estimates.items(), ("-", ":", "--")):
-            ax.plot(case.t[sel], xh[sel, j], st, lw=1.1, label=label)
-        ax.axvspan(t_step, t_step + window, color="orange", alpha=0.15)
-        ax.set(ylabel=f"{nm} [{_unit(nm)}]")
-    for ax in axes[1]:
+        for c, (sel, every) in enumerate(((long_run, step), (in_zoom, slice(None)))):
+            ax = axes[r, c]
+            tt = t[sel][every]
+            ax.plot(tt, case.x[sel, j][every], color="k", lw=2.0, alpha=0.45, label="truth")
+            for (label, xh), st in zip(case.estimates.items(), FILTER_STYLES):
+                ax.plot(tt, xh[sel, j][every], label=label, **st)
+            ax.axvspan(t_step, t_step + window, color="orange", alpha=0.15,
+                       label="data collection and re-identification")
+            ax.set(ylabel=f"{nm} [{unit_of(nm)}]")
+            plain_ticks(ax, "y")
+        axes[r, 1].set_xlim(*zoom)
+    axes[0, 0].set_title("from before the step to the end")
+    axes[0, 1].set_title(window_title("around the step", zoom))
+    for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{case.system}: Rg {Rg_before:g} -> {Rg_after:g} ohm at {t_step:g} s "
-                 "(shaded: data collection)")
-    fig.tight_layout()
+    legend_outside(fig, loc="outside lower center", ncol=3)
+    fig.suptitle(f"{system_title(case.system)}: Rg {Rg_before:g} -> {Rg_after:g} ohm at {t_step:g} s")
     return fig
 
 
 def error_series(cases, t_step, window, every=20):
     """``||x - x_hat|| / ||x||`` of every filter over time, one panel per system
-    (every ``every``-th sample drawn)."""
+    (every ``every``-th sample drawn), with the paper's errors of the stale physics and
+    the re-identified data-driven filter (20.47 and 0.15, from the ledger, a normalised
+    error the paper does not define; the book compares its time mean after the step)."""
     systems = list(cases)
-    fig, axes = plt.subplots(1, len(systems), figsize=(5.5 * len(systems), 3.8), sharey=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(systems), figsize=(5.5 * len(systems) + 2.5, 3.8), sharey=True,
+                             squeeze=False, layout="constrained")
+    values = []
     for ax, system in zip(axes[0], systems):
         c = cases[system]
         k = slice(None, None, every)
         for label, xh in c.estimates.items():
-            ax.plot(c.t[k], relative_error_series(c.x, xh)[k], lw=0.8, label=label)
-        ax.axvline(t_step, color="grey", ls=":")
-        ax.axvline(t_step + window, color="grey", ls="--")
-        ax.set(yscale="log", xlabel="t [s]", title=system)
-    axes[0, 0].set_ylabel("||x - x_hat|| / ||x||")
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
+            e = relative_error_series(c.x, xh)[k]
+            values.append(e)
+            ax.plot(c.t[k], e, lw=0.8, label=label)
+        ax.axvline(t_step, color="grey", ls=":", label="Rg step")
+        ax.axvline(t_step + window, color="grey", ls="--", label="end of the collection window")
+        lines = paper_line(ax, "rg.physics_error", "stale physics filter's error", color="C0",
+                           ls=(0, (6, 2, 1, 2)), lw=1.0)
+        lines += paper_line(ax, "rg.datadriven_error", "re-identified filter's error", color="C2",
+                            ls=(0, (6, 2, 1, 2)), lw=1.0)
+        values.append([ln.get_ydata()[0] for ln in lines])
+        ax.set(xlabel="t [s]", title=system_title(system))
+    log_axis(axes[0, 0], "y", np.concatenate(values))
+    axes[0, 0].set_ylabel("||x - x_hat|| / ||x|| [1]")
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
@@ -75,18 +105,17 @@ def reidentification(study, system):
     system : str
         For the title.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.0), layout="constrained")
     for source, grp in study.groupby("source"):
-        axes[0].plot(grp.level, grp.Rg_rel_error * 100, "o-", label=source)
+        axes[0].plot(grp.level, grp.Rg_rel_error * 100, "o-", label=f"re-identified from the {source}")
         lost = grp[grp.Rg.isna()]
         axes[0].plot(lost.level, np.full(len(lost), 100.0), "x", color="red", ms=9)
         axes[1].plot(grp.level, grp.filter_error, "o-", label=f"re-identified from the {source}")
+    axes[0].plot([], [], "x", color="red", ms=9, label="no Rg term identified (drawn at 100 %)")
     axes[1].axhline(study.stale_filter_error.iloc[0], color="k", ls=":", label="stale physics")
-    axes[0].set(xlabel="excitation factor", ylabel="|Rg error| [%]", yscale="log",
-                title=f"Re-identified Rg ({system}); x: no Rg term")
-    axes[1].set(xlabel="excitation factor in the window", ylabel="mean ||x - x_hat|| / ||x||",
+    axes[0].set(xlabel="excitation factor [1]", ylabel="|Rg error| [%]", yscale="log",
+                title=f"Re-identified Rg ({system_title(system).lower()})")
+    axes[1].set(xlabel="excitation factor in the window [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
                 yscale="log", title="UKF with that model, excited check record")
-    axes[0].legend(fontsize=8)
-    axes[1].legend(fontsize=8)
-    fig.tight_layout()
+    legend_outside(fig, loc="outside lower center", ncol=4)
     return fig

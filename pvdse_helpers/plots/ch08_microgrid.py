@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..metrics import chi2_bounds
-from .style import axis_label, color
+from .style import axis_label, color, legend_outside, plain_ticks, quantity_title, window_title
 from ..systems import get_system
 from ..timeseries import window_mask
 
@@ -22,17 +22,7 @@ if TYPE_CHECKING:                 # annotations only: no run-time dependency on 
     from .result import MicrogridRun
 
 
-def _plain(ax):
-    """Tick labels without an offset or a scientific multiplier."""
-    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
-
-
-def window_title(text, t_range=None, digits=2):
-    """``text`` with the time window ``(t0 to t1 s)`` rounded to ``digits`` decimals."""
-    if t_range is None:
-        return text
-    t0, t1 = t_range
-    return f"{text} ({t0:.{digits}f} to {t1:.{digits}f} s)"
+__all__ = ["plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees", "window_title"]
 
 
 def plot_feeder(feeder: Feeder, ax=None):
@@ -105,8 +95,8 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
     units, states = list(units), list(states)
     created = axes is None
     if created:
-        _, axes = plt.subplots(len(units), len(states), figsize=(3.2 * len(states), 2.4 * len(units)),
-                               sharex=True, squeeze=False)
+        _, axes = plt.subplots(len(units), len(states), figsize=(3.3 * len(states), 2.4 * len(units) + 0.8),
+                               sharex=True, squeeze=False, layout="constrained")
     w = np.ones(len(run.t), bool) if t_range is None else window_mask(run.t, *t_range)
     for r, name in enumerate(units):
         rec = run.unit(name)
@@ -114,37 +104,38 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
         for c, s in enumerate(states):
             ax = axes[r][c]
             j = rec.state_names.index(s)
-            ax.plot(run.t[w], rec.x[w, j], color=color("truth"), lw=1.6, label="truth")
-            ax.plot(run.t[w], estimates[name].x[w, j], color=color("estimate"), lw=1.0, ls="--",
+            ax.plot(run.t[w], rec.x[w, j], color=color("truth"), lw=2.0, alpha=0.45, label="truth")
+            ax.plot(run.t[w], estimates[name].x[w, j], color=color("estimate"), lw=0.8, ls="--",
                     label="local data-driven UKF")
             if t_event is not None:
-                ax.axvline(t_event, color=color("event"), lw=0.8, ls=":")
-            ax.set_title(f"{name}: {s}", fontsize=9)
+                ax.axvline(t_event, color=color("event"), lw=0.8, ls=":", label="event")
+            ax.set_title(quantity_title(s, unit_of, prefix=name), fontsize=9)
             ax.set_ylabel(axis_label(s, unit_of))
-            _plain(ax)
+            plain_ticks(ax, "y")
             if r == len(units) - 1:
                 ax.set_xlabel("t [s]")
-    axes[0][0].legend(fontsize=8)
     fig = axes[0][0].figure
+    if created:
+        legend_outside(fig, loc="outside lower center", ncol=3)
+    else:
+        axes[0][0].legend(fontsize=8)
     if title is not None:
         fig.suptitle(window_title(title, t_range))
-    if created:
-        fig.tight_layout()
     return axes
 
 
 def plot_bus_voltages(run: MicrogridRun, ax=None, title=None):
     """Every bus's voltage magnitude and the grid source's, against time."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(8, 3))
+        _, ax = plt.subplots(figsize=(9, 3.4), layout="constrained")
     vmag = np.hypot(run.v_bus[..., 0], run.v_bus[..., 1])
     for b, name in enumerate(run.feeder.bus_names):
         ax.plot(run.t, vmag[:, b], label=name)
     ax.plot(run.t, np.hypot(*run.v_source.T), color="k", ls="--", label="grid source")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|V| [V]")
-    _plain(ax)
-    ax.legend(ncol=6)
+    plain_ticks(ax, "y")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     if title is not None:
         ax.set_title(title)
     return ax
@@ -154,20 +145,21 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
               title=None):
     """Every unit's NEES averaged over ``avg`` seconds, with the upper chi-square bound."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(8, 3.2))
+        _, ax = plt.subplots(figsize=(9, 3.4), layout="constrained")
     m = max(1, int(round(avg / run.dt)))
     for name, est in estimates.items():
         ax.semilogy(run.t, np.maximum(np.convolve(est.nees, np.ones(m) / m, mode="same"), 1e-3),
                     lw=0.9, label=name)
-    for n in sorted({e.x.shape[1] for e in estimates.values()}):
-        ax.axhline(chi2_bounds(n, level=level)[1], color="k", lw=0.8, ls="--")
-        ax.annotate(f"upper {level:.0%} bound, n = {n}", (run.t[0], chi2_bounds(n, level=level)[1]),
-                    xytext=(2, 2), textcoords="offset points", fontsize=7)
+    # the bounds of 7 and 8 states lie close together: named in the legend, not on the
+    # axes, where their labels would overlap
+    for n, ls in zip(sorted({e.x.shape[1] for e in estimates.values()}), ("--", "-.", ":")):
+        ax.axhline(chi2_bounds(n, level=level)[1], color="k", lw=0.8, ls=ls,
+                   label=f"upper {level:.0%} bound, {n} states")
     if t_event is not None:
-        ax.axvline(t_event, color="0.5", lw=0.8, ls=":")
+        ax.axvline(t_event, color="0.5", lw=0.8, ls=":", label="event")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"NEES, {avg * 1e3:g} ms mean [-]")
-    ax.legend(ncol=7, fontsize=7, loc="upper center")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     if title is not None:
         ax.set_title(title)
     return ax

@@ -12,7 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import COLORS, CYCLE, axis_label, style
+from .style import COLORS, CYCLE, axis_label, legend_outside, plain_ticks, style
+
+#: The widest figure [inch]: a grid of many columns gets narrower panels rather than a
+#: figure the page shrinks until its tick labels cannot be read.
+MAX_WIDTH = 12.0
 
 def _series(run, name):
     """(t, values) of ``name`` in a run: a SimResult, or a dict with ``t`` and names."""
@@ -59,6 +63,9 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
     height : float
         Height of one panel row [inch].
 
+    With several runs, one legend above the panels (outside the data). Voltage axes
+    read plainly (``1500``, no ``+1.5e3`` offset).
+
     Returns
     -------
     matplotlib.figure.Figure
@@ -74,8 +81,9 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
     styles = styles or {}
     nrows = int(np.ceil(len(names) / ncols))
     with style():
-        fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, height * nrows + 0.6),
-                                 sharex=sharex, squeeze=False)
+        width = min(4.2, MAX_WIDTH / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows + 0.6),
+                                 sharex=sharex, squeeze=False, layout="constrained")
         for k, name in enumerate(names):
             ax = axes.flat[k]
             for i, (label, run) in enumerate(runs.items()):
@@ -86,6 +94,7 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
             for te in events:
                 ax.axvline(te, color=COLORS["event"], ls=":", lw=1)
             ax.set_ylabel(axis_label(name, units))
+            plain_ticks(ax, "y")
             if t_range is not None:
                 ax.set_xlim(*t_range)
         for ax in axes.flat[len(names):]:
@@ -98,6 +107,5 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
                 ax.set_xlabel("t [s]")
                 ax.xaxis.set_tick_params(labelbottom=True)
         if len(runs) > 1:
-            axes.flat[0].legend(loc="best")
-        fig.tight_layout()
+            legend_outside(fig, loc="outside lower center", ncol=len(runs))
     return fig

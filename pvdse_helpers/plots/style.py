@@ -9,6 +9,8 @@ from __future__ import annotations
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
+
 #: colour of each role; chapters add roles here rather than picking colours locally
 COLORS = {
     "truth": "#222222",
@@ -19,6 +21,7 @@ COLORS = {
     "open_loop": "#ff7f0e",
     "closed_loop": "#1f77b4",
     "event": "#9467bd",
+    "paper": "#8c564b",          # the paper's reference values (paper_line)
 }
 
 #: colours for several runs of the same kind (after the roles above)
@@ -110,6 +113,138 @@ def color(role: str) -> str:
 
 
 def axis_label(name: str, units: dict | None = None) -> str:
-    """``"Vdc [V]"`` from a variable name and a units mapping (``System.units``)."""
+    """``"Vdc [V]"`` from a variable name and a units mapping (``System.units``); a
+    dimensionless variable (unit ``"1"``) reads ``"d [1]"``."""
     unit = (units or {}).get(name, "")
-    return f"{name} [{unit}]" if unit and unit != "1" else name
+    return f"{name} [{unit}]" if unit else name
+
+
+def system_title(name: str) -> str:
+    """A system's name in words: ``"single_stage"`` -> ``"Single-stage system"``; any
+    other name with its underscores as spaces."""
+    words = {"single_stage": "Single-stage system", "two_stage": "Two-stage system"}
+    return words.get(name, name.replace("_", " "))
+
+
+#: Each PV variable in words, for panel titles (``"output current, d axis"``).
+QUANTITIES = {
+    "I1d": "converter current, d axis", "I1q": "converter current, q axis",
+    "Iod": "output current, d axis", "Ioq": "output current, q axis",
+    "Vod": "output voltage, d axis", "Voq": "output voltage, q axis",
+    "Vdc": "DC-link voltage", "Ipv": "PV current", "Vpv": "PV voltage", "d": "duty cycle",
+    "Vcd": "converter voltage, d axis", "Vcq": "converter voltage, q axis",
+    "Vgd": "grid voltage, d axis", "Vgq": "grid voltage, q axis", "w0": "grid frequency",
+}
+
+
+def quantity_title(name: str, units: dict | None = None, prefix: str = "") -> str:
+    """A panel title naming a variable in words with its unit: ``"PV1 output current,
+    d axis [A]"`` (``prefix`` ``"PV1"``)."""
+    unit = (units or {}).get(name) or unit_of(name)
+    words = QUANTITIES.get(name, name)
+    return f"{prefix} {words} [{unit}]".strip()
+
+
+def unit_of(name: str) -> str:
+    """The unit of a PV state by its name: currents (``I...``) in A, voltages in V."""
+    return "A" if name.startswith("I") else "V"
+
+
+def window_title(text, t_range=None, digits=2) -> str:
+    """``text`` with the time window ``(t0 to t1 s)`` rounded to ``digits`` decimals
+    (``"Around the sag (7.95 to 8.27 s)"``, never ``8.2734567``)."""
+    if t_range is None:
+        return text
+    t0, t1 = t_range
+    return f"{text} ({t0:.{digits}f} to {t1:.{digits}f} s)"
+
+
+def plain_ticks(ax, axis="y"):
+    """Tick labels without an offset or a scientific multiplier (``1500``, not
+    ``+1.5e3``) on the linear axes among ``axis`` (``"x"``, ``"y"`` or ``"both"``)."""
+    for a in ("x", "y") if axis == "both" else (axis,):
+        if getattr(ax, f"get_{a}scale")() == "linear":
+            ax.ticklabel_format(axis=a, useOffset=False, style="plain")
+
+
+def _decimal(value, _pos=None) -> str:
+    """A log axis's tick label: a plain decimal from 0.001 to 10^5 (``0.002``, ``20``),
+    a power of ten beyond (``10^-6`` in mathtext)."""
+    if value <= 0:
+        return ""
+    if 1e-3 <= value < 1e5:
+        return f"{value:g}"
+    mantissa, exponent = f"{value:.0e}".split("e")
+    power = f"10^{{{int(exponent)}}}"
+    return f"${power}$" if mantissa == "1" else f"${mantissa}\\times {power}$"
+
+
+def log_axis(ax, axis="y", values=None, margin=0.15):
+    """Make ``axis`` of ``ax`` logarithmic with readable ticks: labels as plain decimals
+    at the decades (and at 2 and 5 within them when the data span less than three
+    decades), no minor-tick labels, and, when ``values`` are given, limits that show
+    every positive value with ``margin`` decades to spare (matplotlib's own limits
+    can cut the last marker of an error bar in half)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    getattr(ax, f"set_{axis}scale")("log")
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    subs = (1.0,)
+    if values is not None:
+        v = np.asarray(values, dtype=float).ravel()
+        v = v[np.isfinite(v) & (v > 0)]
+        if v.size:
+            lo, hi = np.log10(v.min()) - margin, np.log10(v.max()) + margin
+            getattr(ax, f"set_{axis}lim")(10 ** lo, 10 ** hi)
+            if hi - lo < 3:
+                subs = (1.0, 2.0, 5.0)
+    target.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
+    target.set_major_formatter(FuncFormatter(_decimal))
+    target.set_minor_formatter(NullFormatter())
+
+
+def legend_outside(fig, handles=None, labels=None, loc="outside right upper", **kw):
+    """One legend for the whole figure, outside the data (the figure must be made with
+    ``layout="constrained"``, which makes room for it); by default the handles of every
+    Axes, each label once."""
+    if handles is None:
+        seen = {}
+        for ax in fig.axes:
+            for h, lab in zip(*ax.get_legend_handles_labels()):
+                if not lab.startswith("_"):
+                    seen.setdefault(lab, h)
+        labels, handles = list(seen), list(seen.values())
+    return fig.legend(handles, labels, loc=loc, **kw)
+
+
+def paper_value(claim: str):
+    """The paper's value of a claim, read from the ledger (``data/paper_claims.yaml``)."""
+    from ..paper.ledger import ledger_index
+
+    return ledger_index()[claim]["paper_value"]
+
+
+def paper_line(ax, claim: str, what: str, axis="y", marks=False, **kw):
+    """Draw the paper's value of ``claim`` (from the ledger) on ``ax``, labelled once
+    ``"paper: <what> <value>"`` (``"paper: error at most 0.004"``, ``"paper: best gamma
+    8 or 10"``); returns the lines.
+
+    A line across (``axis="y"``) or along (``"x"``) the axes per value of a list; with
+    ``marks``, one marker per value on the axes' edge instead (``"v"`` on top for
+    ``axis="x"``, ``">"`` on the left for ``"y"``), for values among other lines."""
+    values = paper_value(claim)
+    values = [float(v) for v in (values if isinstance(values, (list, tuple)) else [values])]
+    label = f"paper: {what} " + " or ".join(f"{v:g}" for v in values)
+    if marks:
+        style_kw = dict(color=COLORS["paper"], ls="none", ms=9, clip_on=False, zorder=5)
+        style_kw.update(kw)
+        if axis == "x":
+            return ax.plot(values, [1.0] * len(values), "v", label=label,
+                           transform=ax.get_xaxis_transform(), **style_kw)
+        return ax.plot([0.0] * len(values), values, ">", label=label,
+                       transform=ax.get_yaxis_transform(), **style_kw)
+    style_kw = dict(color=COLORS["paper"], ls="-.", lw=1.2)
+    style_kw.update(kw)
+    draw = ax.axhline if axis == "y" else ax.axvline
+    return [draw(v, label=label if i == 0 else "_" + label, **style_kw)
+            for i, v in enumerate(values)]

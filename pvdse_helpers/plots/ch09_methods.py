@@ -1,0 +1,96 @@
+"""Chapter 09's figures (the identification methods of Table I compared)."""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .style import legend_outside, log_axis, system_title
+
+#: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
+DEGRADATION_PANELS = (
+    ("one_step", "one-step error", "one-step error / mean step [1]"),
+    ("free_run", "free-run error", "||x - x_free|| / ||x||, time mean [1]"),
+    ("ukf_currents", "UKF error, unmeasured currents", "||i - i_hat|| / ||i||, time mean [1]"),
+)
+
+
+def noise_degradation(comparison, settings, label):
+    """Each method's one-step, free-run and filter errors against the identification
+    noise std, one row per system (a diverged free run or filter is left out).
+
+    Parameters
+    ----------
+    comparison : pvdse_helpers.methods.compare.Comparison
+        Its ``runs`` table.
+    settings : pvdse_helpers.methods.compare.ComparisonSettings
+        The systems and methods drawn.
+    label : dict
+        ``{method key: legend label}``.
+    """
+    runs = comparison.runs
+    systems = list(settings.systems)
+    fig, axes = plt.subplots(len(systems), len(DEGRADATION_PANELS),
+                             figsize=(13, 3.4 * len(systems) + 0.8), squeeze=False,
+                             layout="constrained")
+    for row, system in zip(axes, systems):
+        r = runs[runs.system == system]
+        for ax, (col, title, ylabel) in zip(row, DEGRADATION_PANELS):
+            values = []
+            for key in settings.methods:
+                g = r[r.method == key].sort_values("ident_noise_std")
+                y = g[col].replace(np.inf, np.nan)
+                values.append(y.to_numpy(dtype=float))
+                ax.plot(g.ident_noise_std, y, "o-", label=label[key])
+            log_axis(ax, "x", r.ident_noise_std.to_numpy(dtype=float), margin=0.2)
+            log_axis(ax, "y", np.concatenate(values))
+            ax.set(xlabel="identification noise std [A, V]", ylabel=ylabel,
+                   title=f"{system_title(system)}: {title}")
+    legend_outside(fig, loc="outside lower center", ncol=len(settings.methods))
+    return fig
+
+
+def event_errors(comparison, settings, label, state="Iod", avg=0.01):
+    """The absolute error of one state (``avg``-second moving mean) of every method's
+    filter through the ``Rg`` step of the last system: with the model kept (left) and
+    re-identified after the collection window (right).
+
+    Parameters
+    ----------
+    comparison : pvdse_helpers.methods.compare.Comparison
+        Its ``examples[(system, "Rg")] = (t, x, {filter: x_hat})``.
+    settings : pvdse_helpers.methods.compare.ComparisonSettings
+    label : dict
+        ``{method key: legend label}``.
+    state : str
+        A state of the system [A or V].
+    avg : float
+        Width of the moving mean [s].
+    """
+    from ..systems import get_system
+    from .style import unit_of
+
+    system = settings.systems[-1]
+    t, x, shown = comparison.examples[(system, "Rg")]
+    j = get_system(system).states.index(state)
+    win = max(1, int(round(avg / float(t[1] - t[0]))))
+    kernel = np.ones(win) / win
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), sharey=True, layout="constrained")
+    values = []
+    for ax, reid in zip(axes, (False, True)):
+        for n, key in enumerate(settings.methods):
+            name = key + (" (re-identified)" if reid else "")
+            if name in shown:
+                e = np.convolve(np.abs(x[:, j] - shown[name][:, j]), kernel, mode="same")
+                values.append(e)
+                ax.plot(t, e, lw=0.9, color=f"C{n}", label=label[key])
+        ax.axvline(settings.t_event, color="grey", ls=":", label="Rg step")
+        ax.axvline(settings.t_event + settings.ident_window, color="grey", ls="--",
+                   label="end of the collection window")
+        ax.set(xlabel="t [s]", title=("re-identified after the window" if reid else "model kept"))
+    if values:
+        log_axis(axes[0], "y", np.concatenate(values))
+    axes[0].set_ylabel(f"|{state} - estimate|, {avg * 1e3:g} ms mean [{unit_of(state)}]")
+    fig.suptitle(f"{system_title(system)}: Rg step at {settings.t_event:g} s, the window ends at "
+                 f"{settings.t_event + settings.ident_window:g} s")
+    legend_outside(fig, loc="outside right upper")
+    return fig
