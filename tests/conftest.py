@@ -22,6 +22,8 @@ def write_tiny_notebook(path, claim="model.b_columns", extra_source=""):
                                   "fail = False  # make the second cell raise: True or False")
     params.metadata["tags"] = ["parameters"]
     body = ("import matplotlib.pyplot as plt\n"
+            "from pvdse_helpers.figure_audit import install\n"
+            "install()   # the figure audit, when the build asks for it\n"
             "from pvdse_helpers.paper import Recorder\n"
             "if fail:\n"
             "    raise RuntimeError('tiny notebook asked to fail')\n"

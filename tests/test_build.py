@@ -200,11 +200,22 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
     executed = P.executed / "01_models.ipynb"
     good = executed.read_bytes()
     assert json.loads(good)["metadata"]["papermill"]["parameters"]["fast"] is True
+    # the chapter's figure audit, beside its cache entry: its one figure, unlabelled
+    audit = B.audit_file("01_models", P)
+    lines = [json.loads(ln) for ln in audit.read_text().splitlines()]
+    assert [r["problems"] for r in lines] == [["x label", "y label"]]
+    assert "figures_sha256" in json.loads((P.executed / "01_models.hash").read_text())
 
     # unchanged inputs: not re-executed; --force: re-executed
     pages = B.resolve_toc(P)
     again = B.execute(pages, P, fast=True, progress=False)
     assert again[0].cached and again[0].seconds == 0
+    assert [json.loads(ln) for ln in audit.read_text().splitlines()] == lines   # kept
+    # a lost audit is a damaged entry: named, and the chapter re-executes
+    audit.unlink()
+    assert "figure audit" in B.cache_problem("01_models", P)
+    redone = B.execute(pages, P, fast=True, progress=False)
+    assert not redone[0].cached and len(audit.read_text().splitlines()) == 1
     forced = B.execute(pages, P, fast=True, force=True, progress=False)
     assert not forced[0].cached and forced[0].ok
     # an edit of a helper's docstring or comment, or of a chapter's comment or prose,
@@ -268,6 +279,34 @@ def test_run_command_writes_into_out(tiny_book, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ the real book
+def test_kernel_env_names_the_figure_audit(tmp_path, monkeypatch):
+    monkeypatch.setenv("PVDSE_FIGURE_AUDIT", "/elsewhere")
+    env = B.kernel_env(tmp_path / "claims", figure_audit=tmp_path / "audit", notebook="04_ukf")
+    assert env["PVDSE_FIGURE_AUDIT"] == str(tmp_path / "audit") and env["PVDSE_NOTEBOOK"] == "04_ukf"
+    env = B.kernel_env(tmp_path / "claims")                  # a plain run: no audit
+    assert "PVDSE_FIGURE_AUDIT" not in env and "PVDSE_NOTEBOOK" not in env
+
+
+def test_every_chapter_figure_reads(real_book):
+    """The audit of every figure the book's chapters rendered (kept beside each cache
+    entry, so a chapter taken from the cache counts too): every Axes has an x and a y
+    label with a unit in [brackets] and a title in words, and every chapter drew."""
+    paths, _ = real_book
+    problems = []
+    for name in [p.name for p in B.resolve_toc(paths) if p.is_notebook]:
+        audit = B.audit_file(name, paths)
+        lines = [json.loads(ln) for ln in audit.read_text().splitlines() if ln.strip()] \
+            if audit.exists() else []
+        if not lines:
+            problems.append(f"{name}: no figure audit lines ({audit})")
+        for rec in lines:
+            if rec["problems"]:
+                problems.append(f"{name}: figure {rec['figure']!r}, axes {rec['axes']!r} "
+                                f"(x {rec['xlabel']!r}, y {rec['ylabel']!r}): "
+                                + "; ".join(rec["problems"]))
+    assert not problems, "\n".join(problems)
+
+
 def test_real_book_builds(real_book):
     paths, res = real_book
     assert not res.failed, "\n".join(r.error for r in res.failed)

@@ -3,6 +3,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from pvdse_helpers import figure_audit as fa  # noqa: E402
 
@@ -58,3 +59,37 @@ def test_page_notebook_turns_alt_text_and_injected_cells_into_page_metadata():
     assert "remove-cell" in page["cells"][0]["metadata"]["tags"]
     assert page["cells"][1]["metadata"]["mystnb"]["image"]["alt"].startswith("DC-link voltage")
     assert "mystnb" not in nb["cells"][1]["metadata"]          # the executed copy is untouched
+
+
+def test_a_shared_axis_is_read_from_its_labelled_sibling_only_without_tick_labels():
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True)
+    for ax in (top, bottom):
+        ax.set_ylabel("Vdc [V]")
+    bottom.set_xlabel("time [s]")
+    assert fa.axes_problems(top) == []              # its ticks hidden, read below
+    top.xaxis.set_tick_params(labelbottom=True)      # its own tick labels: needs a label
+    assert fa.axes_problems(top) == ["x label"]
+    bottom.set_xlabel("time")                        # the sibling has no unit either
+    top.xaxis.set_tick_params(labelbottom=False)
+    assert fa.axes_problems(top) == ["x label"]
+    plt.close(fig)
+
+
+def test_legends_over_axes_finds_a_legend_on_the_data():
+    fig, ax = plt.subplots(layout="constrained")
+    ax.plot([0, 1], [0, 1], label="truth")
+    ax.legend(loc="center")
+    assert fa.legends_over_axes(fig) == [("truth", "")]
+    ax.get_legend().remove()
+    fig.legend(loc="outside right upper")
+    assert fa.legends_over_axes(fig) == []
+    plt.close(fig)
+
+
+def test_overlapping_tick_labels_are_found():
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.set_xticks(np.linspace(0, 1, 30), [f"{v:.3f}" for v in np.linspace(0, 1, 30)])
+    assert fa.overlapping_tick_labels(ax, "x")
+    ax.set_xticks([0, 0.5, 1], ["0", "0.5", "1"])
+    assert fa.overlapping_tick_labels(ax, "x") == []
+    plt.close(fig)

@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 import microgrid_cases as cases  # noqa: E402
-from pvdse_helpers import microgrid as mg  # noqa: E402
+from pvdse_helpers import figure_audit as fa, microgrid as mg  # noqa: E402
 from pvdse_helpers.plots import ch08_microgrid as figs  # noqa: E402
 
 
@@ -69,3 +69,31 @@ def test_bus_voltage_and_nees_axes_are_labelled(run, estimates):
     assert ax.get_xlabel() == "t [s]" and ax.get_ylabel() == "NEES, 10 ms mean [-]"
     ax = figs.plot_feeder(run.feeder)
     assert not ax.axison                                  # a diagram: no axes to label
+
+
+def _audited(fig):
+    return [(ax.get_title(), p) for ax in fig.axes for p in fa.axes_problems(ax)]
+
+
+def test_estimate_panels_are_named_in_words_and_legend_is_outside(run, estimates):
+    axes = figs.plot_estimates(run, estimates, ["PV1", "PV6"], ["Iod", "Vdc"], t_event=cases.T_FAIL,
+                               title="Whole run")
+    fig = axes[0][0].figure
+    assert axes[0][0].get_title() == "PV1 output current, d axis [A]"
+    assert axes[1][1].get_title() == "PV6 DC-link voltage [V]"
+    assert _audited(fig) == []
+    assert len(fig.legends) == 1 and fa.legends_over_axes(fig) == []
+
+
+def test_nees_bounds_are_named_apart_and_outside_the_data(run, estimates):
+    """The 7- and 8-state bounds lie close together: their names are legend entries
+    outside the axes (not annotations printed over each other)."""
+    ax = figs.plot_nees(run, estimates, t_event=cases.T_SAG, title="NEES of every unit")
+    assert len(ax.texts) == 0
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    n_states = sorted({e.x.shape[1] for e in estimates.values()})
+    assert [t for t in texts if t.startswith("upper")] == [f"upper 95% bound, {n} states"
+                                                          for n in n_states]
+    assert _audited(ax.figure) == [] and fa.legends_over_axes(ax.figure) == []
+    ax = figs.plot_bus_voltages(run, title="Bus voltages")
+    assert _audited(ax.figure) == [] and fa.legends_over_axes(ax.figure) == []
