@@ -113,9 +113,12 @@ def reidentification(study, system):
         axes[1].plot(grp.level, grp.filter_error, "o-", label=f"re-identified from the {source}")
     axes[0].plot([], [], "x", color="red", ms=9, label="no Rg term identified (drawn at 100 %)")
     axes[1].axhline(study.stale_filter_error.iloc[0], color="k", ls=":", label="stale physics")
-    axes[0].set(xlabel="excitation factor [1]", ylabel="|Rg error| [%]", yscale="log",
+    axes[0].set(xlabel="excitation factor [1]", ylabel="|Rg error| [%]",
                 title=f"Re-identified Rg ({system_title(system).lower()})")
     axes[1].set(xlabel="excitation factor in the window [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
-                yscale="log", title="UKF with that model, excited check record")
+                title="UKF with that model, excited check record")
+    log_axis(axes[0], "y", np.append(study.Rg_rel_error.to_numpy(dtype=float) * 100, 100.0))
+    log_axis(axes[1], "y", np.append(study.filter_error.to_numpy(dtype=float),
+                                     study.stale_filter_error.iloc[0]))
     legend_outside(fig, loc="outside lower center", ncol=4)
     return fig

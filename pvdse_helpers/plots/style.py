@@ -159,12 +159,25 @@ def window_title(text, t_range=None, digits=2) -> str:
     return f"{text} ({t0:.{digits}f} to {t1:.{digits}f} s)"
 
 
-def plain_ticks(ax, axis="y"):
+def plain_ticks(ax, axis="y", rel_span=1e-6, zero=1e-9):
     """Tick labels without an offset or a scientific multiplier (``1500``, not
-    ``+1.5e3``) on the linear axes among ``axis`` (``"x"``, ``"y"`` or ``"both"``)."""
+    ``+1.5e3``) on the linear axes among ``axis`` (``"x"``, ``"y"`` or ``"both"``).
+
+    Call it after drawing: data that are constant but for rounding (a span below
+    ``rel_span`` of their size, or all below ``zero`` in size, e.g. a steady state) get
+    limits of 2 % around their value (0.05 around zero), so that the ticks are round
+    numbers rather than ``66.235277126850``."""
     for a in ("x", "y") if axis == "both" else (axis,):
-        if getattr(ax, f"get_{a}scale")() == "linear":
-            ax.ticklabel_format(axis=a, useOffset=False, style="plain")
+        if getattr(ax, f"get_{a}scale")() != "linear":
+            continue
+        lo, hi = ax.dataLim.intervaly if a == "y" else ax.dataLim.intervalx
+        if np.isfinite(lo) and np.isfinite(hi) and hi >= lo:
+            size = max(abs(lo), abs(hi))
+            if size < zero or hi - lo < rel_span * size:
+                mid = 0.5 * (lo + hi)
+                pad = 0.02 * abs(mid) if abs(mid) >= zero else 0.05
+                getattr(ax, f"set_{a}lim")(mid - pad, mid + pad)
+        ax.ticklabel_format(axis=a, useOffset=False, style="plain")
 
 
 def _decimal(value, _pos=None) -> str:
