@@ -31,7 +31,7 @@ def error_against_sigma(runs, summary, error, n_seeds):
     lines = paper_line(ax, "noise.max_error", "error at most")
     ax.set(xlabel="sigma (Q = sigma I) [A^2, V^2 per step]",
            ylabel="mean ||x - x_hat|| / ||x|| [1]", title="Data-driven DSE error against process noise")
-    log_axis(ax, "x", summary.index.to_numpy(), margin=0.25)
+    log_axis(ax, "x", summary.index.to_numpy(), margin=0.25, at_values=True)
     log_axis(ax, "y", np.concatenate([runs[error].to_numpy(), (summary["mean"] + std).to_numpy(),
                                       (summary["mean"] - std).to_numpy(),
                                       [ln.get_ydata()[0] for ln in lines]]))

@@ -41,7 +41,7 @@ def noise_degradation(comparison, settings, label):
                 y = g[col].replace(np.inf, np.nan)
                 values.append(y.to_numpy(dtype=float))
                 ax.plot(g.ident_noise_std, y, "o-", label=label[key])
-            log_axis(ax, "x", r.ident_noise_std.to_numpy(dtype=float), margin=0.2)
+            log_axis(ax, "x", r.ident_noise_std.to_numpy(dtype=float), margin=0.2, at_values=True)
             log_axis(ax, "y", np.concatenate(values))
             ax.set(xlabel="identification noise std [A, V]", ylabel=ylabel,
                    title=f"{system_title(system)}: {title}")

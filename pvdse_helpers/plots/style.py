@@ -181,24 +181,25 @@ def plain_ticks(ax, axis="y", rel_span=1e-6, zero=1e-9):
 
 
 def _decimal(value, _pos=None) -> str:
-    """A log axis's tick label: a plain decimal from 0.001 to 10^5 (``0.002``, ``20``),
+    """A log axis's tick label: a plain decimal from 0.0001 to 10^5 (``0.002``, ``20``),
     a power of ten beyond (``10^-6`` in mathtext)."""
     if value <= 0:
         return ""
-    if 1e-3 <= value < 1e5:
+    if 1e-4 <= value < 1e5:
         return f"{value:g}"
     mantissa, exponent = f"{value:.0e}".split("e")
     power = f"10^{{{int(exponent)}}}"
     return f"${power}$" if mantissa == "1" else f"${mantissa}\\times {power}$"
 
 
-def log_axis(ax, axis="y", values=None, margin=0.15):
+def log_axis(ax, axis="y", values=None, margin=0.15, at_values=False):
     """Make ``axis`` of ``ax`` logarithmic with readable ticks: labels as plain decimals
     at the decades (and at 2 and 5 within them when the data span less than three
-    decades), no minor-tick labels, and, when ``values`` are given, limits that show
-    every positive value with ``margin`` decades to spare (matplotlib's own limits
-    can cut the last marker of an error bar in half)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    decades, also at 3 below about one), no minor-tick labels, and, when ``values``
+    are given, limits that show every positive value with ``margin`` decades to spare
+    (matplotlib's own limits can cut the last marker of an error bar in half). With
+    ``at_values``, the ticks are the values themselves (a few swept levels)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter
 
     getattr(ax, f"set_{axis}scale")("log")
     target = ax.xaxis if axis == "x" else ax.yaxis
@@ -211,6 +212,13 @@ def log_axis(ax, axis="y", values=None, margin=0.15):
             getattr(ax, f"set_{axis}lim")(10 ** lo, 10 ** hi)
             if hi - lo < 3:
                 subs = (1.0, 2.0, 5.0)
+            if hi - lo < 1.3:
+                subs = (1.0, 2.0, 3.0, 5.0)
+            if at_values:
+                target.set_major_locator(FixedLocator(np.unique(v)))
+                target.set_major_formatter(FuncFormatter(_decimal))
+                target.set_minor_formatter(NullFormatter())
+                return
     target.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
     target.set_major_formatter(FuncFormatter(_decimal))
     target.set_minor_formatter(NullFormatter())
