@@ -4,7 +4,7 @@ An entry is the executed notebook ``<nb>.ipynb``, its claim records ``<nb>.claim
 (every record carrying the execution's provenance, :mod:`pvdse_helpers.provenance`), the
 audit of its figures ``<nb>.figures.jsonl`` (:func:`audit_file`) and the manifest
 ``<nb>.hash``: the cache key and the sha256 of the other files. An entry is
-sound (:func:`cache_problem`) only when all three read and the digests match, so a
+sound (:func:`cache_problem`) only when its files read and the digests match, so a
 deleted, damaged or edited file is found and named. ``paths`` is any object with an
 ``executed`` folder (:class:`pvdse_helpers.build.Paths`).
 """

@@ -8,8 +8,10 @@ name for every chapter's kernel; :func:`install` (called by the book's figure st
 ``FigureCanvasBase.print_figure``, the one call every backend makes to render a figure
 (the notebook's inline display and ``savefig`` alike), and appends one JSON line per Axes
 to ``<folder>/<notebook>.jsonl``; the build keeps that file beside the cached chapter as
-``build/executed/<nb>.figures.jsonl``. The tests read those lines after the fast build. matplotlib has no hook of its own for "a figure is
-about to be rendered", hence the wrapper.
+``build/executed/<nb>.figures.jsonl``. The tests read those lines after the fast build.
+matplotlib has no hook of its own for "a figure is about to be rendered", hence the
+wrapper. :func:`legends_over_axes` and :func:`overlapping_tick_labels` are the figure
+tests' checks of a drawn figure's layout.
 """
 from __future__ import annotations
 
@@ -35,8 +37,8 @@ def _labelled_by_a_sibling(ax, axis) -> bool:
     if any(params.get(k, False) for k in _TICK_LABELS[axis]):
         return False
     group = getattr(ax, f"get_shared_{axis}_axes")().get_siblings(ax)
-    return any(o is not ax and o.get_visible() and o.axison and UNIT.search(getattr(o, f"get_{axis}label")())
-               for o in group)
+    return any(o is not ax and o.get_visible() and o.axison
+               and UNIT.search(getattr(o, f"get_{axis}label")()) for o in group)
 
 
 def axes_problems(ax) -> list:

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from .style import axis_label, legend_outside, log_axis, plain_ticks
+from .style import axis_label, label_lowest_panels, legend_outside, log_axis, plain_ticks
 
 
 def _table_name(table: str) -> str:
@@ -39,13 +39,7 @@ def identification_data(res, x_noisy, units):
         plain_ticks(ax, "y")
     for ax in axes.flat[len(series):]:
         ax.axis("off")
-    # the lowest panel drawn in each column carries the time axis
-    for col in range(ncols):
-        rows = [r for r in range(nrows) if r * ncols + col < len(series)]
-        if rows:
-            ax = axes[rows[-1], col]
-            ax.set_xlabel("time in the record [ms]")
-            ax.xaxis.set_tick_params(labelbottom=True)
+    label_lowest_panels(axes, len(series), "time in the record [ms]")
     fig.suptitle("Identification data: states (true and measured) and inputs")
     legend_outside(fig, loc="outside lower center", ncol=2)
     return fig

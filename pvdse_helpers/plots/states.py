@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import COLORS, CYCLE, axis_label, legend_outside, plain_ticks, style
+from .style import (COLORS, CYCLE, axis_label, label_lowest_panels, legend_outside,
+                    plain_ticks, style)
 
 #: The widest figure [inch]: a grid of many columns gets narrower panels rather than a
 #: figure the page shrinks until its tick labels cannot be read.
@@ -99,13 +100,7 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
                 ax.set_xlim(*t_range)
         for ax in axes.flat[len(names):]:
             ax.set_visible(False)
-        # the lowest visible panel of each column carries the time axis
-        for col in range(ncols):
-            visible = [r for r in range(nrows) if r * ncols + col < len(names)]
-            if visible:
-                ax = axes[visible[-1], col]
-                ax.set_xlabel("t [s]")
-                ax.xaxis.set_tick_params(labelbottom=True)
+        label_lowest_panels(axes, len(names), "t [s]")
         if len(runs) > 1:
             legend_outside(fig, loc="outside lower center", ncol=len(runs))
     return fig

@@ -159,6 +159,19 @@ def window_title(text, t_range=None, digits=2) -> str:
     return f"{text} ({t0:.{digits}f} to {t1:.{digits}f} s)"
 
 
+def label_lowest_panels(axes, n_used, xlabel):
+    """In a grid ``axes`` (2-D) whose first ``n_used`` panels are drawn, row by row, give
+    the lowest drawn panel of each column the x label and its tick labels (the panels
+    below it are empty, so the shared time axis would otherwise show nowhere)."""
+    nrows, ncols = axes.shape
+    for col in range(ncols):
+        rows = [r for r in range(nrows) if r * ncols + col < n_used]
+        if rows:
+            ax = axes[rows[-1], col]
+            ax.set_xlabel(xlabel)
+            ax.xaxis.set_tick_params(labelbottom=True)
+
+
 def plain_ticks(ax, axis="y", rel_span=1e-6, zero=1e-9):
     """Tick labels without an offset or a scientific multiplier (``1500``, not
     ``+1.5e3``) on the linear axes among ``axis`` (``"x"``, ``"y"`` or ``"both"``).
