@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import legend_outside, log_axis, system_title
+from .style import legend_outside, log_axis, system_title, unit_of
 
 #: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
 DEGRADATION_PANELS = (
@@ -67,7 +67,6 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
         Width of the moving mean [s].
     """
     from ..systems import get_system
-    from .style import unit_of
 
     system = settings.systems[-1]
     t, x, shown = comparison.examples[(system, "Rg")]

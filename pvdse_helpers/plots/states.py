@@ -64,7 +64,7 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
     height : float
         Height of one panel row [inch].
 
-    With several runs, one legend above the panels (outside the data). Voltage axes
+    With several runs, one legend below the panels (outside the data). Voltage axes
     read plainly (``1500``, no ``+1.5e3`` offset).
 
     Returns
