@@ -21,7 +21,7 @@ book-fast: install
 	$(PYTHON) -m pvdse_helpers build --fast --jobs $(JOBS)
 
 # The book as one PDF too (build/pdf/pvdse.pdf), offline; needs Debian's TeX packages
-# (apt-get install latexmk texlive-xetex texlive-latex-extra texlive-fonts-extra
+# (apt-get install latexmk texlive-xetex texlive-latex-extra texlive-fonts-recommended texlive-fonts-extra
 #  fonts-freefont-otf lmodern tex-gyre).
 pdf: install
 	$(PYTHON) -m pvdse_helpers build --pdf --jobs $(JOBS)
