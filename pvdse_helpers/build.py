@@ -659,6 +659,21 @@ def unrecorded_claims(paths: Paths, names) -> list:
     return out
 
 
+def claims_substitutions(table) -> dict:
+    """The counts of claims the pages may state, as MyST substitutions:
+    ``claims_total`` and ``claims_<status>`` (``-`` as ``_``) over the paper's claims,
+    ``extension_total`` and ``extension_<status>`` over the results that extend it."""
+    from . import paper as claims
+
+    ext = claims.is_extension(table)
+    out = {}
+    for prefix, sub in (("claims", table[~ext]), ("extension", table[ext])):
+        out[f"{prefix}_total"] = str(len(sub))
+        out.update({f"{prefix}_{s.replace('-', '_')}": str(n)
+                    for s, n in claims.status_counts(sub).items()})
+    return out
+
+
 def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, cached=None):
     """Write the reproduction page: ``book/reproduction.md`` with the report in place of
     its marker (or a default heading).
@@ -673,24 +688,27 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, c
     """
     from . import paper as claims
     from .provenance import render_markdown as provenance_markdown
+    from .provenance import summary_line
 
     ledger = claims.load_ledger(paths.ledger)
     executed = [Path(p) for p in (executed or [])]
     if notebooks is not None:
         executed = [p for p in executed if p.stem in set(notebooks)]
-    records, provs, anchors, notes = [], {}, {}, {}
+    records, provs, anchors, notes, lines = [], {}, {}, {}, {}
     for p in executed:
         recs = chapter_records(paths, p.stem)
         records += recs
         provs[p.stem] = cached_manifest(p.stem, paths).get("provenance", {})
         for cid in claim_anchors(p):
             anchors.setdefault(cid, f"{p.stem}.html#{claims.anchor_id(cid)}")
-        notes[p.stem] = "Provenance:\n\n" + provenance_markdown(
+        notes[p.stem] = provenance_markdown(
             provs[p.stem], cached=(cached or {}).get(p.stem), table=False)
+        lines[p.stem] = summary_line(provs[p.stem], cached=(cached or {}).get(p.stem))
     table = claims.report(ledger, records)
     titles = {p.stem: notebook_title(p) for p in executed}
     body = build_mode_note(provs) + "\n\n" + claims.render_markdown(
-        table, chapters=titles, linked=set(titles), anchors=anchors, notes=notes)
+        table, chapters=titles, linked=set(titles), anchors=anchors, notes=notes,
+        provenance=lines)
     template = paths.book / f"{REPORT_PAGE}.md"
     text = template.read_text(encoding="utf-8") if template.exists() else \
         f"# Reproduction report\n\n{REPORT_MARKER}\n"
@@ -698,6 +716,18 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, c
         text += "\n" + REPORT_MARKER + "\n"
     dest.write_text(text.replace(REPORT_MARKER, body), encoding="utf-8")
     return table
+
+
+def write_substitutions(config: Path, values: dict):
+    """Add ``values`` to the MyST substitutions (``parse.myst_substitutions``) of a staged
+    ``_config.yml``: the pages read them as ``{{ name }}`` (the intro's counts of claims,
+    from the same records as the report)."""
+    import yaml
+
+    conf = yaml.safe_load(config.read_text(encoding="utf-8")) or {}
+    parse = conf.setdefault("parse", {})
+    parse["myst_substitutions"] = {**(parse.get("myst_substitutions") or {}), **values}
+    config.write_text(yaml.safe_dump(conf, sort_keys=False, allow_unicode=True), encoding="utf-8")
 
 
 def mathjax_dir() -> Path:
@@ -878,9 +908,11 @@ def stage(pages, paths: Paths, staging: Path, executed_names, runs=None) -> tupl
             executed.append(staging / f"{page.name}.ipynb")
         staged.add(page.name)
     shutil.copytree(mathjax_dir(), staging / "_extra" / "mathjax", dirs_exist_ok=True)
-    write_report_page(paths, staging / f"{REPORT_PAGE}.md",
-                      notebooks=[p.name for p in pages if p.is_notebook], executed=executed,
-                      cached={n: r.cached for n, r in (runs or {}).items()})
+    table = write_report_page(paths, staging / f"{REPORT_PAGE}.md",
+                              notebooks=[p.name for p in pages if p.is_notebook],
+                              executed=executed,
+                              cached={n: r.cached for n, r in (runs or {}).items()})
+    write_substitutions(staging / "_config.yml", claims_substitutions(table))
     order = toc_files(paths.book)
     if REPORT_PAGE not in order:
         order.append(REPORT_PAGE)
@@ -1158,6 +1190,7 @@ __all__ = ["build", "build_pdf", "execute", "run_notebook", "resolve_toc", "toc_
            "is_cached", "cache_state", "cache_problem", "cached_manifest", "chapter_records",
            "claim_anchors", "chapter_provenance", "write_records", "gather_records", "stamp_records", "verify_html",
            "notebook_errors", "failure_message", "error_output", "stage", "write_report_page",
+           "claims_substitutions", "write_substitutions",
            "page_notebook", "refresh_markdown", "add_provenance_footer", "notebook_title",
            "build_mode_note", "unrecorded_claims", "ensure_kernel", "Paths", "Page",
            "RunResult", "BuildResult", "BuildError", "DEFAULT_TIMEOUT",

@@ -136,5 +136,20 @@ def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["provenance", "versions", "git_state", "changed_parameters", "paper_settings",
+def summary_line(prov: dict, *, cached=None) -> str:
+    """The provenance in one line, for the report's summary table: the settings, the
+    commit, the date and whether this build took the run from its cache."""
+    if not prov:
+        return "no provenance recorded"
+    changed = prov.get("changed") or []
+    params = prov.get("parameters") or {}
+    settings = ("paper's settings" if not changed else
+                ", ".join(f"{n} = {params.get(n)!r}" for n in changed))
+    sha = (prov.get("git_sha") or "unknown")[:12]
+    dirty = {True: " (uncommitted changes)", False: "", None: ""}[prov.get("git_dirty")]
+    how = {True: ", from the cache", False: ", executed by this build", None: ""}[cached]
+    return f"{settings}; git {sha}{dirty}; {prov.get('date')}{how}"
+
+
+__all__ = ["provenance", "summary_line", "versions", "git_state", "changed_parameters", "paper_settings",
            "render_markdown", "TOOLS"]

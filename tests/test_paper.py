@@ -284,3 +284,96 @@ def test_a_record_shows_as_one_line_and_stays_a_plain_dict():
     assert repr(r) == (f"table1.x1.dx1: reproduced (this book {value!r} {c['unit']}, "
                        f"paper {c['paper_value']!r} {c['unit']})")
     assert json.loads(json.dumps(r))["status"] == "reproduced"
+
+
+# ------------------------------------------------------------------ the report as a dashboard
+def _synthetic_table(rows):
+    """A report table with the columns of :func:`report` (``ledger`` included)."""
+    import pandas as pd
+
+    base = {"where": "Section V", "statement": "a statement", "paper value": "1",
+            "kept": None, "this book's value": "1", "unit": "", "note": "", "ledger": "paper"}
+    return pd.DataFrame([{**base, **r} for r in rows])
+
+
+def _sections(md):
+    """``{heading: text up to the next heading of any level}`` of a report's markdown."""
+    parts = re.split(r"^(#{2,3} .*)$", md, flags=re.M)
+    return {parts[i].lstrip("# ").strip(): parts[i + 1] for i in range(1, len(parts), 2)}
+
+
+def test_report_summary_counts_by_chapter_and_status():
+    table = _synthetic_table([
+        {"id": "a.1", "notebook": "01_models", "status": "reproduced"},
+        {"id": "a.2", "notebook": "01_models", "status": "differs", "note": "measured cause"},
+        {"id": "b.1", "notebook": "04_ukf", "status": "differs", "note": "another cause"},
+        {"id": "b.2", "notebook": "04_ukf", "status": "not-reproduced-yet"},
+        {"id": "b.3", "notebook": "04_ukf", "status": "corrected"}])
+    md = render_markdown(table, chapters={"04_ukf": "Filter", "01_models": "Models"},
+                         linked={"01_models", "04_ukf"},
+                         provenance={"01_models": "paper's settings; git abc", "04_ukf": "fast = True"})
+    summary = md[:md.index("(claims-")]
+    rows = [ln for ln in summary.splitlines() if ln.startswith("| ")][2:]
+    # rows: chapters in the given order, then the totals; columns: chapter, provenance,
+    # claims, then the statuses in STATUSES order
+    assert [r.split(" | ")[0] for r in rows] == ["| [Filter](04_ukf.ipynb)",
+                                                 "| [Models](01_models.ipynb)",
+                                                 "| **all chapters**"]
+    cells = [[c.strip() for c in r.strip("| ").split(" | ")] for r in rows]
+    assert cells[0][1:] == ["fast = True", "3", "0", "1", "1", "1"]
+    assert cells[1][1:] == ["paper's settings; git abc", "2", "1", "0", "1", "0"]
+    assert cells[2][2:] == ["**5**", "**1**", "**1**", "**2**", "**1**"]
+    # a status with claims links to its section; the sections exist, differs first
+    assert '<a href="#claims-differs">' in summary
+    order = [m.group(1) for m in re.finditer(r"^\((claims-[a-z-]+)\)=$", md, flags=re.M)]
+    assert order == ["claims-differs", "claims-not-reproduced-yet", "claims-corrected",
+                     "claims-reproduced"]
+    differs = _sections(md)["⚠ Differs (2)"]
+    # the differing claims stand together, grouped by chapter in the chapters' order
+    assert differs.index("`b.1`") < differs.index("`a.2`")
+    assert "`a.1`" not in differs and "measured cause" in differs
+
+
+def test_report_rows_link_to_the_computing_cell():
+    table = _synthetic_table([{"id": "a.1", "notebook": "01_models", "status": "reproduced"},
+                              {"id": "a.2", "notebook": "01_models", "status": "reproduced"}])
+    md = render_markdown(table, linked={"01_models"}, anchors={"a.1": "01_models.html#claim-a.1"})
+    assert '<a href="01_models.html#claim-a.1" class="claim-link"><code>a.1</code></a>' in md
+    assert "`a.2`<br>" in md   # no anchor: the id is plain code
+
+
+def test_report_puts_extension_results_in_their_own_section():
+    table = _synthetic_table([
+        {"id": "ukf.R", "notebook": "04_ukf", "status": "reproduced"},
+        {"id": "ext.speed", "notebook": "04_ukf", "status": "differs", "ledger": "extension",
+         "note": "slower here"},
+        {"id": "ext.other", "notebook": "09_methods", "status": "reproduced",
+         "ledger": "extension"}])
+    md = render_markdown(table, linked={"04_ukf"})
+    head, ext = md.split("## Results that extend the paper")
+    assert "**1 claims:**" in head and "`ext.speed`" not in head and "`ukf.R`" in head
+    assert "**2 claims:** ✓ 1 reproduced, ✎ 0 corrected, ⚠ 1 differs" in ext
+    assert "`ukf.R`" not in ext and "`ext.speed`" in ext and "`ext.other`" in ext
+    # the extension's own status sections, with the same columns
+    assert "(ext-differs)=" in ext and "### ⚠ Differs (1)" in ext and "(claims-" not in ext
+    header = "| claim | chapter | where | paper value | this book's value | status | note |"
+    assert header in head and header in ext
+    # a table without a ledger column (the paper's claims alone) has no such section
+    assert "extend the paper" not in render_markdown(table.drop(columns="ledger")
+                                                     .iloc[:1])
+
+
+def test_report_carries_the_ledger_field(ledger):
+    table = report(ledger, records=[])
+    assert set(table["ledger"]) <= {"paper", "extension"}
+    marked = [dict(c, ledger="extension") if c["id"] == "ukf.R" else c for c in ledger]
+    row = report(marked, records=[]).set_index("id")
+    assert row.loc["ukf.R", "ledger"] == "extension" and row.loc["mg.sag", "ledger"] == "paper"
+
+
+def test_report_shows_each_chapter_provenance_in_full():
+    table = _synthetic_table([{"id": "a.1", "notebook": "01_models", "status": "reproduced"}])
+    md = render_markdown(table, chapters={"01_models": "Models"},
+                         notes={"01_models": "- code: git `abc`\n"})
+    assert list(_sections(md))[-2:] == ["Provenance of each chapter", "Models"]
+    assert "- code: git `abc`" in _sections(md)["Models"]

@@ -20,7 +20,8 @@ from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUS
                      to_plain, validate_ledger)
 from .noise import record_noise_claims
 from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
-from .report import SYMBOLS, render_markdown, report, status_counts
+from .report import (EXTENSION, STATUS_ORDER, SYMBOLS, is_extension, render_markdown, report,
+                     section_id, status_counts)
 from .sparsity import record_sparsity_claims
 from .tables import (agreement_table, compare_with_paper, label_feature, ledger_layout,
                      paper_entries, paper_label, paper_layout, paper_noise_sweep, paper_summary)
@@ -30,7 +31,8 @@ __all__ = [
     "Recorder", "ClaimRecord", "load_ledger", "validate_ledger", "ledger_index", "compare",
     "load_records", "report", "render_markdown", "status_counts", "claims_dir", "to_plain",
     "LedgerError", "UnknownClaimError", "STATUSES", "COMPARE_KINDS", "NOTEBOOKS",
-    "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS",
+    "NOT_YET_NOTE", "LEDGER_PATH", "SYMBOLS", "EXTENSION", "STATUS_ORDER", "section_id",
+    "is_extension",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",

@@ -21,9 +21,10 @@ def report(ledger=None, records=None, directory=None):
     -------
     pandas.DataFrame
         One row per ledger claim, in ledger order: id, where, statement, paper value,
-        kept (Table entries; else None), this book's value, unit, status, note, notebook. A claim nobody recorded is
-        ``not-reproduced-yet`` with note ``"no chapter reproduces this yet"``. When
-        several notebooks record one claim, the record of the claim's own notebook wins.
+        kept (Table entries; else None), this book's value, unit, status, note, notebook
+        and ledger (``"paper"``, or the claim's own ``ledger`` field, e.g.
+        ``"extension"``). A claim nobody recorded is ``not-reproduced-yet`` with note
+        ``"no chapter reproduces this yet"``. When several notebooks record one claim, the record of the claim's own notebook wins.
 
     Raises
     ------
@@ -58,7 +59,7 @@ def report(ledger=None, records=None, directory=None):
             "unit": c.get("unit", ""),
             "status": rec["status"] if rec else "not-reproduced-yet",
             "note": rec["note"] if rec else NOT_YET_NOTE,
-            "notebook": c["notebook"],
+            "notebook": c["notebook"], "ledger": c.get("ledger", "paper"),
         })
     return pd.DataFrame(rows)
 
@@ -100,65 +101,135 @@ def _chapter_ref(notebook, chapters, linked, label=None) -> str:
     return title
 
 
-def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None) -> str:
-    """The report as MyST markdown: counts per status and per chapter, then one table
-    per chapter with one row per claim.
+#: the order of the status sections: the claims that need a reader's attention first
+STATUS_ORDER = ("differs", "not-reproduced-yet", "corrected", "reproduced")
+#: the ``ledger`` value of the rows that extend the paper (their own section)
+EXTENSION = "extension"
+
+
+def is_extension(table):
+    """Boolean Series: the rows of ``table`` that extend the paper (``ledger`` column
+    ``"extension"``; none when the table has no such column)."""
+    if "ledger" in table:
+        return table["ledger"] == EXTENSION
+    return table["id"].map(lambda _: False).astype(bool)
+
+
+def section_id(status, prefix="claims") -> str:
+    """The HTML id of a status section of the report (``claims-differs``, ...)."""
+    return f"{prefix}-{status}"
+
+
+def _summary(table, order, chapters, linked, provenance, prefix) -> list:
+    """The one-screen table: rows chapters (with their provenance line), columns statuses
+    (each heading links to its section when it has rows), a totals row."""
+    counts = status_counts(table)
+    heads = [(f'<a href="#{section_id(s, prefix)}">{SYMBOLS[s]} {s}</a>' if counts[s]
+              else f"{SYMBOLS[s]} {s}") for s in STATUSES]
+    with_prov = provenance is not None
+    lines = ["| chapter | " + ("provenance | " if with_prov else "") + "claims | "
+             + " | ".join(heads) + " |",
+             "| --- | " + ("--- | " if with_prov else "") + "---: | "
+             + " | ".join("---:" for _ in STATUSES) + " |"]
+    for nb in order:
+        sub = status_counts(table[table["notebook"] == nb])
+        prov = [_plain((provenance or {}).get(nb) or "no provenance recorded")] if with_prov else []
+        lines.append("| " + " | ".join([_chapter_ref(nb, chapters, linked)] + prov
+                                       + [str(sum(sub.values()))]
+                                       + [str(sub[s]) for s in STATUSES]) + " |")
+    lines.append("| " + " | ".join(["**all chapters**"] + ([""] if with_prov else [])
+                                   + [f"**{len(table)}**"]
+                                   + [f"**{counts[s]}**" for s in STATUSES]) + " |")
+    return lines
+
+
+def _row(r, chapters, linked, anchors) -> str:
+    unit = f" {r['unit']}" if r["unit"] else ""
+    paper = f"{r['paper value']}{unit}"
+    if r.get("kept") is False:
+        paper += " → 0 (removed)"
+    mine = r["this book's value"]
+    book = f"{mine}{unit}" if mine else "—"
+    href = (anchors or {}).get(r["id"])
+    ident = (f'<a href="{href}" class="claim-link"><code>{r["id"]}</code></a>' if href
+             else f"`{r['id']}`")
+    claim = f"{ident}<br>{_plain(r['statement'])}"
+    return "| " + " | ".join((claim, _chapter_ref(r["notebook"], chapters, linked),
+                              _plain(r["where"]), _plain(paper), _plain(book),
+                              _status_cell(r["status"]), _plain(r["note"]))) + " |"
+
+
+def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix) -> list:
+    """Counts, the summary table and one section per status (:data:`STATUS_ORDER`) of
+    one ledger's rows."""
+    order = list(chapters) + [n for n in dict.fromkeys(table["notebook"]) if n not in chapters]
+    order = [n for n in order if (table["notebook"] == n).any()]
+    lines = [f"**{len(table)} claims:** " + _counts_text(status_counts(table)), ""]
+    lines += _summary(table, order, chapters, linked, provenance, prefix)
+    rank = {n: i for i, n in enumerate(order)}
+    for status in STATUS_ORDER:
+        sub = table[table["status"] == status]
+        if not len(sub):
+            continue
+        sub = sub.iloc[sub["notebook"].map(rank).argsort(kind="stable")]   # by chapter
+        lines += ["", f"({section_id(status, prefix)})=",
+                  f"{'#' * level} {SYMBOLS[status]} {status.capitalize()} ({len(sub)})", "",
+                  "| claim | chapter | where | paper value | this book's value | status | note |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [_row(r, chapters, linked, anchors) for _, r in sub.iterrows()]
+    return lines
+
+
+def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None,
+                    provenance=None) -> str:
+    """The report as MyST markdown, a dashboard: the counts and a one-screen summary
+    (rows chapters, columns statuses, totals), then one section per status, the
+    differing claims first, then the results that extend the paper, then each
+    chapter's full provenance.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        From :func:`report`.
+        From :func:`report`. Rows whose ``ledger`` column (when there is one) is
+        ``"extension"`` are results that extend the paper: they get their own section,
+        "Results that extend the paper", with the same columns and their own counts.
     chapters : dict, optional
-        ``{notebook: title}``: the order and headings of the chapter sections (notebooks
-        of ``table`` missing here follow, headed by their name).
+        ``{notebook: title}``: the order and names of the chapters (notebooks of
+        ``table`` missing here follow, named by themselves).
     linked : collection of str, optional
         Notebooks that are pages of this book: their names become links. Default: none
         (a link to a page the build left out would be a broken reference).
     anchors : dict, optional
         ``{claim id: href}``: the claim's id links there (the cell that computed it).
     notes : dict, optional
-        ``{notebook: markdown}`` shown under the chapter's heading (its provenance).
+        ``{notebook: markdown}``: each chapter's full provenance, in the last section.
+    provenance : dict, optional
+        ``{notebook: one line}``: each chapter's provenance in the summary table (a
+        column shown when given).
 
     Returns
     -------
     str
-        Each row shows the claim's id and statement, where it stands in the paper, the
-        paper's value and this book's (with units), the status (a symbol and a CSS class
-        ``claim-<status>``) and the note, which says why a claim differs. Rows carry the
-        CSS hook of the report (``claims-report`` wraps the page's tables).
+        Each row shows the claim's id (a link when ``anchors`` has it) and statement, its
+        chapter, where it stands in the paper, the paper's value and this book's (with
+        units), the status (a symbol and a CSS class ``claim-<status>``) and the note,
+        which says why a claim differs. The status sections carry the ids of
+        :func:`section_id` (``claims-<status>``; ``ext-<status>`` for the extension).
     """
     chapters = dict(chapters or {})
-    order = list(chapters) + [n for n in dict.fromkeys(table["notebook"]) if n not in chapters]
-    order = [n for n in order if (table["notebook"] == n).any()]
-    counts = status_counts(table)
-    lines = [f"**{len(table)} claims:** " + _counts_text(counts), "",
-             "| chapter | claims | " + " | ".join(f"{SYMBOLS[s]} {s}" for s in STATUSES) + " |",
-             "| --- | ---: | " + " | ".join("---:" for _ in STATUSES) + " |"]
-    for nb in order:
-        sub = status_counts(table[table["notebook"] == nb])
-        lines.append(f"| {_chapter_ref(nb, chapters, linked)} | {sum(sub.values())} | "
-                     + " | ".join(str(sub[s]) for s in STATUSES) + " |")
-    for nb in order:
-        sub = table[table["notebook"] == nb]
-        lines += ["", f"## {_cell(chapters.get(nb, nb))}", "",
-                  f"{len(sub)} claims, computed in "
-                  f"{_chapter_ref(nb, chapters, linked, label='this chapter')} "
-                  f"(`notebooks/{nb}.ipynb`): {_counts_text(status_counts(sub))}.", ""]
-        if (notes or {}).get(nb):
-            lines += [notes[nb].rstrip("\n"), ""]
-        lines += ["| claim | where | paper value | this book's value | status | note |",
-                  "| --- | --- | --- | --- | --- | --- |"]
-        for _, r in sub.iterrows():
-            unit = f" {r['unit']}" if r["unit"] else ""
-            paper = f"{r['paper value']}{unit}"
-            if r.get("kept") is False:
-                paper += " → 0 (removed)"
-            mine = r["this book's value"]
-            book = f"{mine}{unit}" if mine else "—"
-            href = (anchors or {}).get(r["id"])
-            ident = (f'<a href="{href}"><code>{r["id"]}</code></a>' if href else f"`{r['id']}`")
-            claim = f"{ident}<br>{_plain(r['statement'])}"
-            lines.append("| " + " | ".join((claim, _plain(r["where"]), _plain(paper),
-                                            _plain(book), _status_cell(r["status"]),
-                                            _plain(r["note"]))) + " |")
+    is_ext = is_extension(table)
+    paper, ext = table[~is_ext], table[is_ext]
+    lines = _ledger_part(paper, chapters, linked, anchors, provenance, 2, "claims")
+    if len(ext):
+        lines += ["", "(extension-results)=", "## Results that extend the paper", "",
+                  "Claims of this book that go beyond the paper (ids `ext.*`): the paper "
+                  "states no value for them, so each is checked against its own rule.", ""]
+        lines += _ledger_part(ext, chapters, linked, anchors, provenance, 3, "ext")
+    shown = [n for n in list(chapters) + list(notes or {}) if (notes or {}).get(n)]
+    if shown:
+        lines += ["", "(chapter-provenance)=", "## Provenance of each chapter"]
+        for nb in dict.fromkeys(shown):
+            lines += ["", f"### {_cell(chapters.get(nb, nb))}", "",
+                      f"Computed in {_chapter_ref(nb, chapters, linked, label='this chapter')} "
+                      f"(`notebooks/{nb}.ipynb`).", "", notes[nb].rstrip("\n")]
     return "\n".join(lines) + "\n"
