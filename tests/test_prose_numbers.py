@@ -192,8 +192,9 @@ def test_fixed_facts_of_the_set_up_are_allowed():
     assert typed_numbers("a step of 0.1 ms, within 2 %, L = 26.2 mH, R = 3.5 ohm", facts) == []
     # the same digits that are not such a value (2.5 %, 26.3 mH) fail
     assert typed_numbers("within 2.7 %, L = 26.3 mH", facts) == ["2.7", "26.3"]
-    # a rounded fact matches only to its shown precision
-    assert allowed("26", facts) is False and allowed("26.2", facts) is True
+    # a fact matches to the precision the number shows: 26 mH is 26.2 mH rounded, 27 is not
+    assert allowed("26", facts) and allowed("26.2", facts)
+    assert not allowed("27", facts) and not allowed("26.25", facts)
 
 
 # ------------------------------------------------------------------ applied to the book
