@@ -177,7 +177,11 @@ def nis(innovation, S) -> np.ndarray:
     return np.einsum("ki,ki->k", nu, np.linalg.solve(S, nu[..., None])[..., 0])
 
 
-def chi2_bounds(dof, n_runs=1, level=0.95):
+#: the probability of the chi-square bounds of a consistent filter's NEES and NIS
+CHI2_LEVEL = 0.95
+
+
+def chi2_bounds(dof, n_runs=1, level=CHI2_LEVEL):
     """Two-sided bounds of the average of ``n_runs`` chi-square(dof) values.
 
     For a consistent filter, the NEES (dof = n) or NIS (dof = m) averaged over
@@ -193,14 +197,14 @@ def chi2_bounds(dof, n_runs=1, level=0.95):
     return float(lo), float(hi)
 
 
-def fraction_inside(values, dof, n_runs=1, level=0.95) -> float:
+def fraction_inside(values, dof, n_runs=1, level=CHI2_LEVEL) -> float:
     """Fraction of the (run-averaged) NEES or NIS values inside :func:`chi2_bounds`."""
     v = np.asarray(values, dtype=float)
     lo, hi = chi2_bounds(dof, n_runs, level)
     return float(np.mean((v >= lo) & (v <= hi)))
 
 
-def time_average_bounds(dof, n_steps, n_runs=1, level=0.95):
+def time_average_bounds(dof, n_steps, n_runs=1, level=CHI2_LEVEL):
     """Bounds of the average over ``n_steps`` steps and ``n_runs`` runs, were the steps
     independent (they are correlated in a filter, so this is the strict textbook test)."""
     n_steps = check("n_steps", n_steps, low=1, integer=True)

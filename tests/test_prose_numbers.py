@@ -20,7 +20,8 @@ is allowed when it is
 6. a fixed fact of the set-up or of the paper: a value of the chapter's configuration
    schema (a knob's default or paper value, ``pvdse_helpers/config/chapters.py``),
    a ``paper_value`` or compare tolerance of ``data/paper_claims.yaml`` (any chapter's),
-   or a parameter of the paper's plant (``PVParams``), as written to its shown precision
+   a parameter of the paper's plant (``PVParams``) or of the operating point the
+   controllers hold (``OperatingPoint.default``: the 1500 V DC link, the 800 V grid), as written to its shown precision
    and in any SI prefix (``0.1 ms`` is the knob ``dt = 1e-4`` s; ``2 %`` is the
    tolerance 0.02).
 
@@ -44,7 +45,7 @@ from conftest import ROOT
 KNOWN = {
     # 02: the filter resonance, the operating point, the full library's size, a ratio of
     # coefficients of the variant plant
-    "02_identification": ["62", "1500", "880", "471", "454", "12", "5.7", "880"],
+    "02_identification": ["62", "880", "471", "454", "12", "5.7", "880"],
 }
 
 #: the number token: optionally signed digits, a decimal part, an exponent; not part of
@@ -101,9 +102,10 @@ def _numbers(value):
 
 def fixed_facts(notebook=None) -> set:
     """Rule 6's values: the chapter's schema, the ledger's paper values and tolerances,
-    the paper's plant parameters."""
+    the paper's plant parameters and the operating point's set values."""
     from pvdse_helpers.config import chapter
     from pvdse_helpers.systems import PVParams
+    from pvdse_helpers.systems.control import OperatingPoint
 
     out = set()
     if notebook:
@@ -118,9 +120,9 @@ def fixed_facts(notebook=None) -> set:
     for claim in ledger:
         out.update(_numbers(claim.get("paper_value")))
         out.update(_numbers((claim.get("compare") or {}).get("tol")))
-    p = PVParams()
-    out.update(float(getattr(p, f.name)) for f in fields(p)
-               if isinstance(getattr(p, f.name), (int, float)))
+    for p in (PVParams(), OperatingPoint.default("single_stage"), OperatingPoint.default("two_stage")):
+        out.update(float(getattr(p, f.name)) for f in fields(p)
+                   if isinstance(getattr(p, f.name), (int, float)))
     return out
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ..identify import compare_models
-from ..metrics import chi2_bounds, mean_relative_norm
+from ..metrics import CHI2_LEVEL, chi2_bounds, mean_relative_norm
 from ..systems import control, get_system
 from ..timeseries import window_mask
 from ..validation import check
@@ -103,7 +103,7 @@ def settling_time(microgrid: Microgrid, V_grids=None, band=0.02) -> float:
     return float(-np.log(band) / -slowest)
 
 
-def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01, level=0.95,
+def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01, level=CHI2_LEVEL,
                  t_settle=None):
     """NEES consistency of every unit's filter before and after an event.
 
