@@ -205,3 +205,85 @@ def test_pages_at_desktop_and_phone_width(server, driver):
                     problems.append(f"{name}: the page body overflows by {over} px at 390 px")
     driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
     assert not problems, "\n".join(problems)
+
+
+# ------------------------------------------------------------------ the report as a dashboard
+def _report_page(server, driver):
+    base, _ = server
+    driver.get(f"{base}/reproduction.html")
+    _wait_images(driver)
+    return base
+
+
+def test_report_summary_counts_every_claim(server, driver):
+    """The first table of the report is the summary: one row per chapter with its
+    provenance line, a totals row whose claims cell is the paper's claims, and every
+    status column's total equals the rows of that status further down."""
+    from pvdse_helpers.paper import load_ledger
+
+    _report_page(server, driver)
+    summary = driver.find_element("css selector", "section#reproduction-report table")
+    heads = [th.text for th in summary.find_elements("css selector", "thead th")]
+    assert heads[:3] == ["chapter", "provenance", "claims"], heads
+    rows = summary.find_elements("css selector", "tbody tr")
+    cells = [[td.text for td in r.find_elements("css selector", "td")] for r in rows]
+    assert cells[-1][0] == "all chapters"
+    paper_claims = [c for c in load_ledger() if c.get("ledger", "paper") != "extension"]
+    assert int(cells[-1][2]) == len(paper_claims)
+    assert sum(int(c[2]) for c in cells[:-1]) == len(paper_claims)
+    assert all(c[1] for c in cells[:-1]), "a chapter without its provenance line"
+    statuses = [h.split(" ", 1)[1] for h in heads[3:]]
+    for k, status in enumerate(statuses):
+        shown = driver.execute_script(
+            "const el = document.getElementById(arguments[0]);"
+            "return el ? el.closest('section').querySelectorAll('td span.claim-' + arguments[1]).length : 0",
+            f"claims-{status}", status)
+        assert int(cells[-1][3 + k]) == shown, status
+
+
+def test_report_groups_and_filters_by_status(server, driver):
+    """Without a click every status section shows, the differing claims first; the
+    filter's button for one status hides the other statuses' rows, and "all claims"
+    brings them back."""
+    _report_page(server, driver)
+    ids = driver.execute_script(
+        "return Array.from(document.querySelectorAll('section#reproduction-report [id^=claims-]'))"
+        ".map(e => e.id)")
+    order = [i for i in ("claims-differs", "claims-not-reproduced-yet", "claims-corrected",
+                         "claims-reproduced") if i in ids]
+    assert order and [i for i in ids if i in order] == order, ids
+    visible_rows = ("return Array.from(document.querySelectorAll("
+                    "'section#reproduction-report section tbody tr')).filter(r => r.offsetParent !== null)"
+                    ".map(r => (r.querySelector('span[class^=claim-]') || {}).className)")
+    every = driver.execute_script(visible_rows)
+    buttons = driver.find_elements("css selector", ".claims-filter button")
+    assert [b.text for b in buttons][0] == "all claims"
+    status = order[0].removeprefix("claims-")
+    next(b for b in buttons if b.get_attribute("data-status") == status).click()
+    only = driver.execute_script(visible_rows)
+    assert only and set(only) == {f"claim-{status}"}
+    assert len(only) == every.count(f"claim-{status}")
+    buttons[0].click()
+    assert driver.execute_script(visible_rows) == every
+
+
+def test_report_claim_links_reach_their_cells(server, driver):
+    """Every claim's link goes to a chapter page where an element carries its id (the
+    recording cell's anchor)."""
+    base = _report_page(server, driver)
+    hrefs = driver.execute_script(
+        "return Array.from(document.querySelectorAll('section#reproduction-report a.claim-link'))"
+        ".map(a => a.getAttribute('href'))")
+    assert hrefs, "no claim links in the report"
+    by_page = {}
+    for h in hrefs:
+        page, _, target = h.partition("#")
+        assert target, h
+        by_page.setdefault(page, []).append(target)
+    missing = []
+    for page, targets in by_page.items():
+        driver.get(f"{base}/{page}")
+        found = driver.execute_script(
+            "return arguments[0].filter(i => document.getElementById(i) !== null)", targets)
+        missing += [f"{page}#{t}" for t in targets if t not in found]
+    assert not missing, f"{len(missing)} claim links point nowhere: {missing[:5]}"

@@ -362,7 +362,9 @@ def _fake_cache_entry(paths, name, records, parameters=None):
     return nb
 
 
-def test_report_groups_claims_by_chapter_with_links(tiny_book, tmp_path):
+def test_report_page_is_a_dashboard_with_links(tiny_book, tmp_path):
+    """The summary (a row per chapter with its provenance line), one section per status,
+    each chapter's full provenance; a built chapter is linked, one left out is not."""
     from pvdse_helpers import paper as claims
 
     rec = claims.Recorder("01_models", load_ledger(tiny_book.ledger))
@@ -372,16 +374,44 @@ def test_report_groups_claims_by_chapter_with_links(tiny_book, tmp_path):
     B.write_report_page(tiny_book, page, executed=[executed])
     text = page.read_text()
     ledger = load_ledger(tiny_book.ledger)
-    notebooks = list(dict.fromkeys(c["notebook"] for c in ledger))
-    assert text.index("## Tiny chapter") < text.index("## 02_identification")
-    assert text.count("\n## ") == len(notebooks)
     assert "[Tiny chapter](01_models.ipynb)" in text          # a built chapter is linked
     assert "(02_identification.ipynb)" not in text            # one left out is not
     assert "No chapter has been executed" not in text
     claim = next(c for c in ledger if c["id"] == "model.b_columns")
     assert claim["statement"].split(",")[0] in text
-    assert re.search(r"\| \[Tiny chapter\]\(01_models.ipynb\) \| \d+ \| 1 \| 0 \| \d+ \|", text)
+    # the summary row: chapter, provenance line, claims, then the status counts
+    assert re.search(r"\| \[Tiny chapter\]\(01_models.ipynb\) \| paper's settings; git [^|]*\| "
+                     r"\d+ \| 1 \| 0 \| \d+ \|", text)
+    assert f"| **all chapters** |  | **{len(ledger)}** |" in text
+    # the status sections, the claims that need attention first, then the provenance
+    assert text.index("(claims-not-reproduced-yet)=") < text.index("(claims-reproduced)=")
+    assert text.index("(claims-reproduced)=") < text.index("## Provenance of each chapter")
+    assert "### Tiny chapter" in text and "- chapter: `notebooks/01_models.ipynb`" in text
     assert "Iod*Vod" not in text                               # no stray emphasis
+
+
+def test_claims_substitutions_count_the_paper_and_its_extension(tmp_path):
+    """The counts the intro reads are the report's, the extension counted apart; they
+    reach the staged book's configuration as MyST substitutions."""
+    import pandas as pd
+    import yaml
+
+    table = pd.DataFrame({"id": ["a", "b", "c", "ext.d"],
+                          "status": ["reproduced", "differs", "differs", "reproduced"],
+                          "ledger": ["paper", "paper", "paper", "extension"]})
+    subs = B.claims_substitutions(table)
+    assert subs["claims_total"] == "3" and subs["claims_differs"] == "2"
+    assert subs["claims_reproduced"] == "1" and subs["claims_not_reproduced_yet"] == "0"
+    assert subs["extension_total"] == "1" and subs["extension_reproduced"] == "1"
+    assert B.claims_substitutions(table.drop(columns="ledger"))["claims_total"] == "4"
+    config = tmp_path / "_config.yml"
+    config.write_text("title: t\nparse:\n  myst_enable_extensions: [substitution]\n"
+                      "  myst_substitutions:\n    kept: 1\n")
+    B.write_substitutions(config, subs)
+    parse = yaml.safe_load(config.read_text())["parse"]
+    assert parse["myst_enable_extensions"] == ["substitution"]
+    assert parse["myst_substitutions"]["kept"] == 1
+    assert parse["myst_substitutions"]["claims_differs"] == "2"
 
 
 def test_stage_keeps_toc_order_and_options(tiny_book):
@@ -473,3 +503,22 @@ def test_pdf_of_the_tiny_book(tiny_book):
     assert not res.failed and pdf.exists()
     head = pdf.read_bytes()
     assert head.startswith(b"%PDF") and len(head) > 10_000
+
+
+def test_prose_numbers_reach_the_pages(real_book):
+    """Every glue role and substitution resolved (no such build warning, none left as
+    source text), and the intro's counts of claims are the report's."""
+    paths, res = real_book
+    unresolved = [w for w in res.warnings if "glue" in w.lower() or "substitution" in w.lower()]
+    assert not unresolved, "\n".join(unresolved)
+    names = ["intro"] + [p.name for p in B.resolve_toc(paths) if p.is_notebook]
+    for name in names:
+        html_text = (paths.html / f"{name}.html").read_text()
+        assert "{glue:" not in html_text and "{{" not in html_text, name
+    intro = re.sub(r"<[^>]+>", "", (paths.html / "intro.html").read_text())
+    report = re.sub(r"<[^>]+>", "", (paths.html / "reproduction.html").read_text())
+    total = re.search(r"(\d+) claims:", report).group(1)
+    differs = re.search(r"⚠ (\d+) differs", report).group(1)
+    assert re.search(rf"Of the paper’s\s+{total}\s+claims", intro) or \
+        re.search(rf"Of the paper's\s+{total}\s+claims", intro), intro[:2000]
+    assert re.search(rf"finds\s+{differs}\s+that differ", intro)
