@@ -24,7 +24,8 @@ def report(ledger=None, records=None, directory=None):
         kept (Table entries; else None), this book's value, unit, status, note, notebook
         and ledger (``"paper"``, or the claim's own ``ledger`` field, e.g.
         ``"extension"``). A claim nobody recorded is ``not-reproduced-yet`` with note
-        ``"no chapter reproduces this yet"``. When several notebooks record one claim, the record of the claim's own notebook wins.
+        ``"no chapter reproduces this yet"``. When several notebooks record one claim,
+        the record of the claim's own notebook wins.
 
     Raises
     ------
