@@ -10,8 +10,8 @@ is allowed when it is
    ``{{ name }}`` (the counts of claims the build computes from the records);
 2. not prose: inside math (``$...$``, ``$$...$$``: the equations and their constants;
    but a number after ``\\approx`` in math is a computed value and follows the rules
-   below), inline code or a code block (commands, names, settings), a link's target, an HTML
-   tag or comment, a citation or cross-reference role;
+   below), inline code or a code block (commands, names, settings), a link's target,
+   an HTML tag or comment, a citation or cross-reference role;
 3. a reference: after ``Table``, ``Fig.``, ``Figure``, ``Section``, ``eq.``/``eqs.``,
    ``Algorithm``, ``Theorem``, ``Assumption``, ``chapter``, ``Case study`` (with
    ranges and lists, ``eqs. 23-28``, ``Tables 1 and 2``, ``Section III-3``);
@@ -21,9 +21,12 @@ is allowed when it is
    schema (a knob's default or paper value, ``pvdse_helpers/config/chapters.py``),
    a ``paper_value`` or compare tolerance of ``data/paper_claims.yaml`` (any chapter's),
    a parameter of the paper's plant (``PVParams``) or of the operating point the
-   controllers hold (``OperatingPoint.default``: the 1500 V DC link, the 800 V grid), as written to its shown precision
-   and in any SI prefix (``0.1 ms`` is the knob ``dt = 1e-4`` s; ``2 %`` is the
-   tolerance 0.02).
+   controllers hold (``OperatingPoint.default``: the 1500 V DC link, the 800 V grid),
+   as written to its shown precision and in any SI prefix (``0.1 ms`` is the knob
+   ``dt = 1e-4`` s; ``2 %`` is the tolerance 0.02).
+
+The rule is practical, not a proof: a result that happens to equal a fixed fact (or a
+small count) passes, so a chapter glues its small results too (ranks, counts of units).
 
 Everything else fails, naming the chapter, the cell and the number. Chapters being
 reworked elsewhere have their remaining typed numbers listed in :data:`KNOWN`; an entry
