@@ -111,9 +111,11 @@ EXTENSION = "extension"
 def is_extension(table):
     """Boolean Series: the rows of ``table`` that extend the paper (``ledger`` column
     ``"extension"``; none when the table has no such column)."""
+    import pandas as pd
+
     if "ledger" in table:
         return table["ledger"] == EXTENSION
-    return table["id"].map(lambda _: False).astype(bool)
+    return pd.Series(False, index=table.index)
 
 
 def section_id(status, prefix="claims") -> str:
@@ -223,8 +225,8 @@ def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None,
     lines = _ledger_part(paper, chapters, linked, anchors, provenance, 2, "claims")
     if len(ext):
         lines += ["", "(extension-results)=", "## Results that extend the paper", "",
-                  "Claims of this book that go beyond the paper (ids `ext.*`): the paper "
-                  "states no value for them, so each is checked against its own rule.", ""]
+                  "Results of this book that go beyond the paper (ids `ext.*`), each "
+                  "judged by its own rule, counted apart from the paper's claims.", ""]
         lines += _ledger_part(ext, chapters, linked, anchors, provenance, 3, "ext")
     shown = [n for n in list(chapters) + list(notes or {}) if (notes or {}).get(n)]
     if shown:
