@@ -25,12 +25,12 @@ is allowed when it is
    as written to its shown precision and in any SI prefix (``0.1 ms`` is the knob
    ``dt = 1e-4`` s; ``2 %`` is the tolerance 0.02).
 
+Everything else fails, naming the chapter, the cell and the number. Typed numbers a
+chapter still states are listed in :data:`KNOWN` until they are glued; an entry
+that no longer occurs fails too, so that the list only shrinks.
+
 The rule is practical, not a proof: a result that happens to equal a fixed fact (or a
 small count) passes, so a chapter glues its small results too (ranks, counts of units).
-
-Everything else fails, naming the chapter, the cell and the number. Chapters being
-reworked elsewhere have their remaining typed numbers listed in :data:`KNOWN`; an entry
-that no longer occurs fails too, so that the list only shrinks.
 """
 import functools
 import json
@@ -43,7 +43,7 @@ import yaml
 
 from conftest import ROOT
 
-#: typed numbers still in the prose of chapters being reworked (each to be glued); the
+#: typed numbers still in the prose of a chapter (each to be glued); the
 #: test fails when one of them no longer occurs, so remove it from here then
 KNOWN = {
     # 02: the filter resonance, the operating point, the full library's size, a ratio of
