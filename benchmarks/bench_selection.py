@@ -42,7 +42,8 @@ def main():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fit = identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                       library=args.library, gamma=1e15, method="single", compute_cond=False)
+                       library=args.library, selection="gamma", gamma=1e15, method="single",
+                       compute_cond=False)
     theta = fit.features.evaluate(fit.x, fit.u)[: args.samples]
     xdot = fit.xdot[: args.samples]
     print(f"library {args.library}: {theta.shape[0]} samples x {theta.shape[1]} features, "

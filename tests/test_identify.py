@@ -190,7 +190,7 @@ def test_conditioned_map_is_exact_expansion(single):
 def test_exact_derivatives_recover_exact_model(single, method, library):
     x, u, xd, s = single
     true = s.true_model(PVParams())
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, gamma=15,
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, selection="gamma", gamma=15,
                          method=method, derivative="exact", xdot=xd)
     cmp = compare_models(fit.model, true, rtol=1e-6)
     assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
@@ -200,7 +200,7 @@ def test_exact_derivatives_recover_exact_model(single, method, library):
 def test_exact_derivatives_gamma8_single_gives_table1_pattern(single, conditioned):
     x, u, xd, s = single
     true = s.true_model(PVParams())
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, method="single",
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=8, method="single",
                          derivative="exact", xdot=xd, conditioned=conditioned)
     expect = threshold_relative(true.xi.T, 8).T
     cmp = compare_models(fit.model, FeatureModel_like(true, expect), rtol=1e-6)
@@ -216,13 +216,13 @@ def test_other_parameters_come_back_and_relative_rule_breaks():
     p = PVParams(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
     x, u, xd, s = plant_data(p=p, seed=7)
     true = s.true_model(p)
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=30, method="stls",
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=30, method="stls",
                          derivative="exact", xdot=xd)
     cmp = compare_models(fit.model, true, rtol=1e-6)
     assert set(cmp.status) == {"match"}
     assert fit.model.coefficient("I1d", "Vod") == pytest.approx(1 / p.Cf, rel=1e-6)
     # 1/Cf = 6667 exceeds 15 * w0: at gamma = 15 the capacitor rows lose their w0 terms
-    fit15 = quiet_identify(x, u, DT, s.states, s.inputs, gamma=15, method="single",
+    fit15 = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=15, method="single",
                            derivative="exact", xdot=xd)
     assert fit15.model.coefficient("Voq", "Vod") == 0.0
     assert fit15.model.coefficient("Vod", "Voq") == 0.0
@@ -233,7 +233,7 @@ def test_two_stage_exact_with_duty_products():
     x, u, xd, s = plant_data("two_stage", seed=11)
     true = s.true_model(PVParams())
     fit = quiet_identify(x, u, DT, s.states, s.inputs, library="linear+rational+d",
-                         gamma=30, method="stls", derivative="exact", xdot=xd)
+                         selection="gamma", gamma=30, method="stls", derivative="exact", xdot=xd)
     cmp = compare_models(fit.model, true, rtol=1e-6)
     assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
 
@@ -247,7 +247,7 @@ def test_evaluator_equals_pysindy_predict(single, library, conditioned):
     x, u, xd, s = single
     rng = np.random.default_rng(5)
     noisy = xd + rng.normal(0, 20.0, xd.shape)       # a dense, non-trivial Xi
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, gamma=30,
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library=library, selection="gamma", gamma=30,
                          method="stls", derivative="exact", xdot=noisy,
                          conditioned=conditioned)
     xs, us = x[::25], u[::25]
@@ -266,10 +266,12 @@ def small():
 
 
 @pytest.mark.parametrize("kw,match", [
-    (dict(gamma=0), "gamma"), (dict(gamma=-3), "gamma"),
+    (dict(selection="gamma", gamma=0), "gamma"), (dict(selection="gamma", gamma=-3), "gamma"),
+    (dict(selection="gamma"), "gamma.*required"), (dict(gamma=8.0), "gamma.*selection='gamma'"),
+    (dict(method="stls"), "method.*selection='gamma'"), (dict(selection="aic"), "selection"),
     (dict(savgol_window=20), "savgol_window"), (dict(savgol_window=401), "savgol_window"),
     (dict(savgol_window=11, savgol_order=11), "savgol_order"),
-    (dict(method="ls"), "method"), (dict(derivative="spline"), "derivative"),
+    (dict(selection="gamma", gamma=8.0, method="ls"), "method"), (dict(derivative="spline"), "derivative"),
     (dict(library="cubic"), "library"), (dict(dt=0.0), "dt"),
     (dict(derivative="exact"), "xdot"),
 ])
@@ -322,7 +324,8 @@ def test_constant_input_warns_by_name_and_stays_linear(small):
 
 def test_gamma_sweep_counts(single):
     x, u, xd, s = single
-    table, fits = gamma_sweep(x, u, DT, s.states, s.inputs, [5, 8, 15], progress=False,
+    st = idf.IdentificationSettings(library="linear+rational").algorithm1(8.0)
+    table, fits = gamma_sweep(x, u, DT, s.states, s.inputs, [5, 8, 15], st, progress=False,
                               reference=s.true_model(PVParams()), derivative="exact", xdot=xd)
     assert table.support.tolist() == [int(f.support.sum()) for f in fits.values()]
     row15 = table.set_index("gamma").loc[15.0]
@@ -354,7 +357,7 @@ def test_noisy_closed_loop_small_library_recovers_table1(closed_loop):
     s = get_system("single_stage")
     res = closed_loop.identification_run("single_stage", seed=0)
     fit = quiet_identify(_noisy(res, 0.01), res.u, res.dt, s.states, s.inputs,
-                         library="linear+rational", gamma=15, method="stls",
+                         library="linear+rational", selection="gamma", gamma=15, method="stls",
                          savgol_window=51, savgol_order=3)
     cmp = compare_models(fit.model, s.true_model(PVParams()), rtol=0.02)
     assert set(cmp.status) == {"match"}, cmp[cmp.status != "match"]
@@ -367,11 +370,11 @@ def test_noisy_closed_loop_other_parameters(closed_loop):
     p = PVParams(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
     res = closed_loop.identification_run("single_stage", params=p, seed=0)
     x = _noisy(res, 0.01)
-    fit = quiet_identify(x, res.u, res.dt, s.states, s.inputs, gamma=30, method="stls",
+    fit = quiet_identify(x, res.u, res.dt, s.states, s.inputs, selection="gamma", gamma=30, method="stls",
                          savgol_window=51)
     cmp = compare_models(fit.model, s.true_model(p), rtol=0.02)
     assert not set(cmp.status) & {"missing", "off"}, cmp[cmp.status != "match"]
-    fit15 = quiet_identify(x, res.u, res.dt, s.states, s.inputs, gamma=15, method="stls",
+    fit15 = quiet_identify(x, res.u, res.dt, s.states, s.inputs, selection="gamma", gamma=15, method="stls",
                            savgol_window=51)
     assert fit15.model.coefficient("Voq", "Vod") == 0.0
     assert fit15.model.coefficient("Vod", "Voq") == 0.0
@@ -385,11 +388,11 @@ def test_noisy_closed_loop_two_stage(closed_loop):
     x = _noisy(res, 0.01)
     true = s.true_model(PVParams())
     fit = quiet_identify(x, res.u, res.dt, s.states, s.inputs, library="linear+rational+d*dc",
-                         gamma=30, method="stls", savgol_window=51)
+                         selection="gamma", gamma=30, method="stls", savgol_window=51)
     cmp = compare_models(fit.model, true, rtol=0.02)
     assert not set(cmp.status) & {"missing", "off"}, cmp[cmp.status != "match"]
     bad = quiet_identify(x, res.u, res.dt, s.states, s.inputs, library="linear+rational+d",
-                         gamma=30, method="stls", savgol_window=51)
+                         selection="gamma", gamma=30, method="stls", savgol_window=51)
     names = list(bad.features.names)
     dominant = np.argmax(np.abs(bad.xi_lstsq), axis=0) == names.index("d")
     assert dominant.sum() >= 4                         # d is the dominant term of most equations
@@ -423,6 +426,24 @@ def test_estimation_defaults_are_complete_and_sourced():
 def test_identification_settings_name_bad_values(kw, match):
     with pytest.raises(ParameterError, match=match):
         idf.ESTIMATION_DEFAULTS["single_stage"].with_(**kw)
+
+
+def test_contribution_is_the_default_and_algorithm1_its_named_variants(small):
+    """identify() and IdentificationSettings choose the support without gamma unless
+    Algorithm 1 is asked for; algorithm1() names its single pass and its re-fit."""
+    x, u, xd, s = small
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd)
+    assert fit.settings["selection"] == "contribution" and fit.settings["gamma"] is None
+    st = idf.IdentificationSettings(library="linear+rational")
+    assert (st.selection, st.gamma, st.method) == ("contribution", None, None)
+    one, refit = st.algorithm1(8.0), st.algorithm1(8.0, refit=True)
+    assert (one.selection, one.gamma, one.method) == ("gamma", 8.0, "single")
+    assert refit.method == "stls" and refit.contribution() == st
+    assert one.identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd).settings["method"] == "single"
+    with pytest.raises(ParameterError, match="gamma.*selection='gamma'"):
+        st.with_(gamma=15.0)
+    with pytest.raises(ParameterError, match="selection='gamma'"):
+        gamma_sweep(x, u, DT, s.states, s.inputs, [8], st, progress=False)
 
 
 def test_with_marks_only_changed_values_and_none_means_default():

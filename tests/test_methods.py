@@ -59,7 +59,7 @@ def smooth_record(linear_record):
 
 
 def _linear_settings():
-    return IdentificationSettings(library="linear", gamma=1000.0, method="stls", savgol_window=21,
+    return IdentificationSettings(library="linear", selection="gamma", gamma=1000.0, method="stls", savgol_window=21,
                                   ident_noise_std=0.0)
 
 

@@ -3,6 +3,7 @@ identifications compared with them (agreement by the ledger's compare rule)."""
 import numpy as np
 import pytest
 
+from pvdse_helpers.identify import IdentificationSettings
 from pvdse_helpers.paper import paper_label
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
@@ -26,7 +27,7 @@ def test_compare_with_paper_on_exact_data(single):
     x, u, xd, s = single
     ledger = load_ledger()
     for table, gamma in (("table1", 8), ("table2", 15)):
-        fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=gamma, derivative="exact", xdot=xd)
+        fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=gamma, derivative="exact", xdot=xd)
         cmp = compare_with_paper(fit, ledger, table)
         assert len(cmp) == len([c for c in ledger if c["id"].startswith(table + ".")])
         assert cmp.agree.all(), cmp[~cmp.agree]
@@ -50,7 +51,7 @@ def test_paper_summary_and_layout_with_paper_values(single):
 
     x, u, xd, s = single
     ledger = load_ledger()
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, derivative="exact", xdot=xd)
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=8, derivative="exact", xdot=xd)
     true = s.true_model(PVParams())
     summ = paper_summary(fit, ledger, "table1", reference=true)
     n1 = len([c for c in ledger if c["id"].startswith("table1.")])
@@ -88,7 +89,8 @@ def test_paper_noise_sweep_scales_one_draw(single):
     x, u, xd, s = single
     ledger = load_ledger()
     unit = np.random.default_rng(3).standard_normal(x.shape)
-    summ, agree = paper_noise_sweep(x, u, DT, s.states, s.inputs, unit, [0.0, 5.0], ledger,
+    st = IdentificationSettings(library="linear+rational").algorithm1(8.0)
+    summ, agree = paper_noise_sweep(x, u, DT, s.states, s.inputs, unit, [0.0, 5.0], ledger, st,
                                     progress=False, derivative="exact", xdot=xd)
     n = len([c for c in ledger if c["id"].split(".")[0] in ("table1", "table2")])
     assert agree.shape == (n, 2)
@@ -99,7 +101,10 @@ def test_paper_noise_sweep_scales_one_draw(single):
     assert not agree[5.0].all()
     assert summ[summ.ident_noise_std == 5.0].agree.sum() == agree[5.0].sum()
     with pytest.raises(ParameterError, match="unit_noise"):
-        paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, progress=False)
+        paper_noise_sweep(x, u, DT, s.states, s.inputs, unit[:10], [0.0], ledger, st, progress=False)
+    with pytest.raises(ParameterError, match="selection='gamma'"):
+        paper_noise_sweep(x, u, DT, s.states, s.inputs, unit, [0.0], ledger, st.contribution(),
+                          progress=False)
 
 
 def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop):
@@ -114,10 +119,10 @@ def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop)
                                          excitation=closed_loop.Excitation(seed=0))
     unit = np.random.default_rng(1).standard_normal(res.x.shape)
     ledger = load_ledger()
+    st = IdentificationSettings(library="linear+rational", savgol_window=51,
+                                savgol_order=3).algorithm1(8.0)
     summ, agree = paper_noise_sweep(res.x, res.u, DT, s.states, s.inputs, unit,
-                                    [0.0, 0.003, 0.1], ledger, progress=False,
-                                    library="linear+rational", method="single",
-                                    savgol_window=51, savgol_order=3)
+                                    [0.0, 0.003, 0.1], ledger, st, progress=False)
     assert agree[0.0].all() and agree[0.003].all(), agree[~agree[0.003]]
     assert not agree[0.1].all()
     for table in ("table1", "table2"):

@@ -104,8 +104,8 @@ def _run(name, seed):
     x, run, truth, st = variant_record(name, seed, ident_noise_std=0.1)
     out = {}
     for rule in ("contribution", "stls_gamma15"):
-        fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                          compute_cond=False, **RULES[rule])
+        fit = RULES[rule].apply(st).identify(x, run.u, run.dt, truth.state_names,
+                                             truth.input_names, compute_cond=False)
         out[rule] = _score(fit.model, truth)
     return out
 
@@ -143,8 +143,8 @@ def test_conditioned_library_gives_the_same_model_without_a_constant():
     from pvdse_helpers.studies.identification_choices import variant_record
 
     x, run, truth, st = variant_record("single_50hz", 0)
-    fits = [st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                        selection="contribution", conditioned=c, compute_cond=False)
+    fits = [st.contribution().identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                                       conditioned=c, compute_cond=False)
             for c in (False, True)]
     from pvdse_helpers.identify import compare_models
 

@@ -34,14 +34,20 @@ def test_derivative_study_savgol_rows():
 
 
 def test_decomposition_single_pass_against_refit_on_the_estimation_excitation():
-    df = si.decomposition_study(excitations={"estimation": ESTIMATION_EXCITATION},
-                                methods=("single", "stls"), noise_stds=(0.1,),
-                                savgol_windows=(51,), progress=False)
+    dec = si.decomposition_study(excitations={"estimation": ESTIMATION_EXCITATION},
+                                 methods=("single", "stls"), noise_stds=(0.1,),
+                                 savgol_windows=(51,), progress=False)
+    df = dec.summary
     t2 = df[df.table == "table2"].set_index("method")
     assert t2.loc["stls", "agree"] == t2.loc["stls", "entries"] == 29
     assert t2.loc["single", "agree"] < t2.loc["stls", "agree"]
     assert t2.loc["contribution", "exact"]
     assert (df.vcd_std > 15).all()          # the estimation excitation: Vcd std about 18 V
+    # the per-entry table holds every printed entry of each fit, and its counts are the summary's
+    e = dec.entries
+    per_fit = e.groupby(["method", e.id.str.split(".").str[0]])["agree"].sum()
+    for r in df.itertuples():
+        assert per_fit.loc[(r.method, r.table)] == r.agree
 
 
 @pytest.mark.parametrize("call, name", [

@@ -27,7 +27,7 @@ from .algorithm1 import Algorithm1
 from .selection import ContributionSelection
 from .compare import compare_summary
 from .libraries import LIBRARIES, Library, build_library, constant_columns
-from .settings import ESTIMATION_DEFAULTS, IdentificationSettings
+from .settings import ESTIMATION_DEFAULTS, SELECTIONS, IdentificationSettings
 
 
 def condition_number(theta, scaled=False):
@@ -155,11 +155,15 @@ def check_degenerate_data(x, u, state_names, input_names, rtol=1e-12, rank_tol=1
                              "rank-deficient; remove or excite one of them")
 
 
-def identify(x, u, dt, state_names, input_names, library="linear+rational", gamma=8.0,
-             method="single", derivative="savgol", xdot=None, savgol_window=21,
-             savgol_order=3, conditioned=False, smooth_inputs=True, input_alignment="none",
-             trim=None, compute_cond=True, selection="gamma"):
-    """Identify ``xdot = theta(x, u) @ Xi`` from sampled data with Algorithm 1.
+def identify(x, u, dt, state_names, input_names, library="linear+rational",
+             selection="contribution", gamma=None, method=None, derivative="savgol", xdot=None,
+             savgol_window=21, savgol_order=3, conditioned=False, smooth_inputs=True,
+             input_alignment="none", trim=None, compute_cond=True):
+    """Identify ``xdot = theta(x, u) @ Xi`` from sampled data.
+
+    The support is chosen by the contribution rule
+    (:class:`pvdse_helpers.identify.selection.ContributionSelection`, no gamma) unless
+    ``selection="gamma"`` asks for the paper's Algorithm 1 at ``gamma``.
 
     Parameters
     ----------
@@ -174,10 +178,16 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
     library : str or LibrarySpec
         A name of :data:`LIBRARIES` ("linear", "linear+rational", "linear+rational+d",
         "poly2+rational", "paper") or a spec.
-    gamma : float
-        Sparsity tuning factor of Algorithm 1, > 0 (paper: 8 and 15).
-    method : {"single", "stls"}
-        Algorithm 1 as printed, or with re-fits until the support is stable.
+    selection : {"contribution", "gamma"}
+        "contribution" (the default):
+        :class:`pvdse_helpers.identify.selection.ContributionSelection`, the same rule on
+        every plant; "gamma": the paper's Algorithm 1 with ``gamma`` and ``method``.
+    gamma : float, optional
+        Sparsity tuning factor of Algorithm 1, > 0 (paper: 8 and 15); required by
+        ``selection="gamma"``, refused by "contribution".
+    method : {"single", "stls"}, optional
+        Algorithm 1 as printed (the default with ``selection="gamma"``), or with re-fits
+        until the support is stable; refused by "contribution".
     derivative : {"savgol", "exact"}
         Savitzky-Golay smoothing then central differences (pysindy's
         ``SmoothedFiniteDifference``), or the given ``xdot`` (diagnostic).
@@ -201,10 +211,6 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
         for "savgol", 0 for "exact".
     compute_cond : bool
         Compute the condition numbers (two SVDs of the library matrix).
-    selection : {"gamma", "contribution"}
-        "gamma": Algorithm 1 with ``gamma`` and ``method``; "contribution":
-        :class:`pvdse_helpers.identify.selection.ContributionSelection` (no gamma; ``gamma``
-        and ``method`` are then unused).
 
     Returns
     -------
@@ -217,9 +223,18 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational", gamm
     """
     # ---- validation, before anything long
     state_names, input_names = tuple(state_names), tuple(input_names)
-    gamma = check("gamma", gamma, low=0, low_open=True)
-    method = check("method", method, choices=("single", "stls"))
-    selection = check("selection", selection, choices=("gamma", "contribution"))
+    selection = check("selection", selection, choices=SELECTIONS)
+    if selection == "gamma":
+        if gamma is None:
+            raise ParameterError("parameter 'gamma' is required by selection='gamma' "
+                                 "(Algorithm 1): a float > 0 (the paper: 8 and 15)")
+        gamma = check("gamma", gamma, low=0, low_open=True)
+        method = check("method", "single" if method is None else method, choices=("single", "stls"))
+    else:
+        for name, v in (("gamma", gamma), ("method", method)):
+            if v is not None:
+                raise ParameterError(f"parameter {name!r} belongs to selection='gamma' (Algorithm 1); "
+                                     f"with selection='contribution' it must be None, got {v!r}")
     derivative = check("derivative", derivative, choices=("savgol", "exact"))
     input_alignment = check("input_alignment", input_alignment, choices=("none", "zoh"))
     conditioned = check_bool("conditioned", conditioned)
@@ -351,19 +366,24 @@ def identify_system(system, settings=None, seed=0, params=None, dt=1e-4, progres
     return fit, run
 
 
-def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, progress=True,
-                **kwargs):
-    """Support size and coefficient error of :func:`identify` over several gammas.
+def gamma_sweep(x, u, dt, state_names, input_names, gammas, settings, reference=None,
+                derivative="savgol", xdot=None, progress=True):
+    """Support size and coefficient error of Algorithm 1 over several gammas.
 
     Parameters
     ----------
-    x, u, dt, state_names, input_names, **kwargs
+    x, u, dt, state_names, input_names
         As for :func:`identify`.
     gammas : sequence of float
         Values of gamma, each > 0.
+    settings : IdentificationSettings
+        Library, Algorithm 1's variant and the smoothing (``selection="gamma"``; its
+        gamma is replaced by each of ``gammas``).
     reference : FeatureModel, optional
         The true model; adds the counts of matching, missing and spurious entries and
         the largest relative error of the kept true entries.
+    derivative, xdot
+        As for :func:`identify`.
     progress : bool
         Show a tqdm bar.
 
@@ -375,12 +395,14 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, prog
     import pandas as pd
     from tqdm import tqdm
 
+    settings = _gamma_settings(settings)
     gammas = [check(f"gammas[{i}]", g, low=0, low_open=True) for i, g in enumerate(gammas)]
     rows, fits = [], {}
     for g in tqdm(gammas, desc="gamma sweep", disable=not progress):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            fit = identify(x, u, dt, state_names, input_names, gamma=g, **kwargs)
+            fit = settings.with_(gamma=g).identify(x, u, dt, state_names, input_names,
+                                                   derivative=derivative, xdot=xdot)
         fits[g] = fit
         row = dict(gamma=g, support=int(fit.support.sum()))
         if reference is not None:
@@ -391,8 +413,28 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, reference=None, prog
     return pd.DataFrame(rows), fits
 
 
-def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=True, **kwargs):
+def _gamma_settings(settings):
+    if not isinstance(settings, IdentificationSettings):
+        raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(settings).__name__}")
+    if settings.selection != "gamma":
+        raise ParameterError("parameter 'settings' must have selection='gamma' (a sweep over gamma "
+                             f"is Algorithm 1's), got selection={settings.selection!r}")
+    return settings
+
+
+def conditioning_table(x, u, dt, state_names, input_names, libraries, settings, progress=True):
     """cond(Theta) of each library, raw and conditioned, on the same data.
+
+    Parameters
+    ----------
+    x, u, dt, state_names, input_names
+        As for :func:`identify`.
+    libraries : sequence of str
+        Names of :data:`LIBRARIES`.
+    settings : IdentificationSettings
+        The selection rule and the smoothing (its library is replaced by each of
+        ``libraries``).
+    progress : bool
 
     Returns
     -------
@@ -403,13 +445,15 @@ def conditioning_table(x, u, dt, state_names, input_names, libraries, progress=T
     import pandas as pd
     from tqdm import tqdm
 
+    if not isinstance(settings, IdentificationSettings):
+        raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(settings).__name__}")
     rows = []
     for lib in tqdm(list(libraries), desc="conditioning", disable=not progress):
+        s = settings.with_(library=lib)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            raw = identify(x, u, dt, state_names, input_names, library=lib, **kwargs)
-            cen = identify(x, u, dt, state_names, input_names, library=lib,
-                           conditioned=True, **kwargs)
+            raw = s.identify(x, u, dt, state_names, input_names)
+            cen = s.identify(x, u, dt, state_names, input_names, conditioned=True)
         theta = raw.features.evaluate(raw.x, raw.u)
         rows.append(dict(library=lib, features=len(raw.features), cond_raw=raw.cond,
                          cond_unit_columns=condition_number(theta, scaled=True),

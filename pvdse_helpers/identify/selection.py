@@ -128,11 +128,12 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         Re-fits done (all equations).
     """
 
-    def __init__(self, ratio=2.0, chunks=(0.5, 0.2), coef_map=None, names=None,
+    def __init__(self, ratio=2.0, chunks=(0.5, 0.2), swaps=True, coef_map=None, names=None,
                  warn_fraction=0.5, max_iter=10000, copy_X=True):
         super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
         self.ratio = ratio
         self.chunks = chunks
+        self.swaps = swaps
         self.coef_map = coef_map
         self.names = names
         self.warn_fraction = warn_fraction
@@ -217,6 +218,77 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         b[sup] = bs
         return b, full, path, n_fit, rss
 
+    # the support's neighbours -------------------------------------------------
+    def _refine(self, R, G, z, rss0, b, spread, sy, floor):
+        """Exchanges and removals around the knee's support.
+
+        Exchange: replace one kept term by one removed term when that lowers the
+        residual (the best exchange first), at most twice per kept term; then try the
+        single removal of smallest contribution with the knee's rule, and repeat.
+        Written here because neither pysindy nor scipy offers subset exchange.
+
+        Every exchange of one step is scored at once from the Gram matrix ``G = R^T R``:
+        removing kept term ``i`` raises the residual by ``beta_i^2`` (``beta_i = b_i /
+        sqrt((G_SS^-1)_ii)``, ``w_i`` the unit direction only ``i`` adds), and adding term
+        ``k`` then lowers it by ``(r.R_k + beta_i w_i.R_k)^2 / (|C_k|^2 + (w_i.R_k)^2)``,
+        ``C_k`` the part of ``R_k`` off the support: ``O(L k^2)`` per step. The best
+        exchange is then re-fitted on the triangle and kept only if its residual is
+        lower.
+        """
+        L = R.shape[1]
+        sup = list(np.flatnonzero(b))
+        h = R.T @ z
+        gd = np.diag(G)
+
+        def solve(idx):
+            bb = np.zeros(L)
+            if idx:
+                bb[idx] = lstsq(R[:, idx], z, lapack_driver="gelsy", check_finite=False)[0]
+            r = z - R @ bb
+            return bb, rss0 + float(r @ r)
+
+        b, rss = solve(sup)
+        n_fit, n_swap, tried = 1, 0, set()
+        while sup:
+            GS = G[sup, :]
+            Gi = np.linalg.pinv(GS[:, sup])
+            gii = np.diag(Gi).copy()
+            gii[gii <= 0] = np.inf
+            if n_swap < 2 * len(sup):
+                T = (Gi @ GS) / np.sqrt(gii)[:, None]           # w_i . R_k
+                cn = gd - np.sum(GS * (Gi @ GS), axis=0)        # |C_k|^2
+                beta = b[sup] / np.sqrt(gii)
+                num = (h - G[:, sup] @ b[sup])[None, :] + beta[:, None] * T
+                den = cn[None, :] + T ** 2
+                ok = cn > 1e-10 * gd
+                ok[sup] = False
+                gain = np.where(ok[None, :], num ** 2 / np.where(den > 0, den, 1.0), -np.inf)
+                cand = beta[:, None] ** 2 - gain
+                i, k = np.unravel_index(np.argmin(cand), cand.shape)
+                trial = sorted(sup[:i] + sup[i + 1:] + [int(k)])
+                if cand[i, k] < 0 and tuple(trial) not in tried:
+                    tried.add(tuple(trial))
+                    bt, rt = solve(trial)
+                    n_fit += 1
+                    if rt < rss * (1 - 1e-9):
+                        sup, b, rss = trial, bt, rt
+                        n_swap += 1
+                        continue
+            if len(sup) <= 1:
+                break
+            # the removal of smallest contribution, judged by its downdate b_i^2 / (G^-1)_ii
+            c = np.abs(b[sup]) * spread[sup] / sy
+            i = int(np.argmin(c))
+            if rss + b[sup[i]] ** 2 / gii[i] > self.ratio * max(rss, floor):
+                break
+            trial = sup[:i] + sup[i + 1:]
+            bt, rt = solve(trial)
+            n_fit += 1
+            if rt > self.ratio * max(rss, floor):
+                break
+            sup, b, rss = trial, bt, rt
+        return b, rss, n_fit
+
     def _reduce(self, x, y):
         check("ratio", self.ratio, low=1, low_open=True, high=1e6)
         chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
@@ -232,6 +304,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         ZT, R = qr_multiply(raw / nrm, y.T, mode="right")
         Z = ZT.T
         B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=False)[0]
+        G = R.T @ R if self.swaps else None
         spread = raw.std(axis=0) / nrm        # spread of a normalised column
         n_eq, L = y.shape[1], raw.shape[1]
         phys = np.zeros((n_eq, L))
@@ -250,9 +323,15 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             for chunk in chunks:
                 b, (bf, rf), path, n_fit, rss = self._eliminate(
                     R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk)
+                if self.swaps == "each":
+                    b, rss, n_swap = self._refine(R, G, Z[:, j], rss0, b, spread, sy, 1e-10 * tss)
+                    n_fit += n_swap
                 ends.append((int((b != 0).sum()), rss, len(ends), b, path))
                 self.n_passes_ += n_fit
             _, _, _, b, path = min(ends, key=lambda e: e[:3])
+            if self.swaps is True:
+                b, _, n_swap = self._refine(R, G, Z[:, j], rss0, b, spread, sy, 1e-10 * tss)
+                self.n_passes_ += n_swap
             phys[j], full[j] = b / nrm, bf / nrm
             self.path_.append(path)
             r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))

@@ -14,6 +14,9 @@ from ..validation import ParameterError, check
 from .libraries import LIBRARIES
 
 
+#: The support rules of :func:`pvdse_helpers.identify.identify`.
+SELECTIONS = ("contribution", "gamma")
+
 ESTIMATION_EXCITATION = (("vc_dither", 30.0), ("grid", 0.03), ("pv_voltage", 0.03))
 
 
@@ -35,10 +38,17 @@ class IdentificationSettings:
     ----------
     library : str
         A name of :data:`LIBRARIES`.
-    gamma : float
-        Sparsity factor of Algorithm 1 [1], in (0, 1e6].
-    method : {"single", "stls"}
-        Algorithm 1 as printed, or re-fitted until its support is stable.
+    selection : {"contribution", "gamma"}
+        The support rule. ``"contribution"`` (the default):
+        :class:`pvdse_helpers.identify.selection.ContributionSelection`, no gamma, the
+        same rule on every plant. ``"gamma"``: the paper's Algorithm 1 at ``gamma``
+        (:meth:`algorithm1` names its two variants).
+    gamma : float or None
+        Sparsity factor of Algorithm 1 [1], in [1, 1e4]; required by ``"gamma"``, refused
+        by ``"contribution"``.
+    method : {"single", "stls"} or None
+        Algorithm 1 as printed, or re-fitted until its support is stable; required by
+        ``"gamma"``, refused by ``"contribution"``.
     savgol_window : int
         Savitzky-Golay window [samples], odd, in [3, 2001].
     savgol_order : int
@@ -58,16 +68,21 @@ class IdentificationSettings:
 
     Examples
     --------
+    >>> IdentificationSettings(library="linear+rational").selection
+    'contribution'
     >>> s = ESTIMATION_DEFAULTS["two_stage"]
-    >>> (s.library, s.gamma, s.method, s.ident_noise_std)
-    ('linear+rational+d*dc', 15.0, 'stls', 0.1)
+    >>> (s.library, s.selection, s.gamma, s.method, s.ident_noise_std)
+    ('linear+rational+d*dc', 'gamma', 15.0, 'stls', 0.1)
     >>> s.with_(gamma=30.0).gamma
     30.0
+    >>> s.contribution().gamma is None
+    True
     """
 
     library: str
-    gamma: float
-    method: str = "stls"
+    selection: str = "contribution"
+    gamma: float | None = None
+    method: str | None = None
     savgol_window: int = 51
     savgol_order: int = 3
     ident_noise_std: float = 0.1
@@ -76,14 +91,22 @@ class IdentificationSettings:
     settle: float = 0.2
     reasons: tuple = field(default=(), compare=False)
 
-    FIELDS = ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
+    FIELDS = ("library", "selection", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
               "excitation", "window", "settle")
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.config.catalogue), the one declaration of each
         check("library", self.library, choices=tuple(LIBRARIES))
-        C.GAMMA.require(self.gamma)
-        C.METHOD.require(self.method)
+        check("selection", self.selection, choices=SELECTIONS)
+        if self.selection == "gamma":
+            C.GAMMA.require(self.gamma)
+            C.METHOD.require(self.method)
+        else:
+            for name in ("gamma", "method"):
+                if getattr(self, name) is not None:
+                    raise ParameterError(
+                        f"parameter {name!r} belongs to selection='gamma' (Algorithm 1); with "
+                        f"selection='contribution' it must be None, got {getattr(self, name)!r}")
         C.SAVGOL_WINDOW.require(self.savgol_window)
         check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
         C.IDENT_NOISE_STD.require(self.ident_noise_std, name="ident_noise_std")
@@ -105,7 +128,19 @@ class IdentificationSettings:
         moved = [k for k in changes if k != "reasons" and getattr(self, k) != changes[k]]
         keep = tuple((k, v) for k, v in self.reasons if k not in moved)
         changed = tuple((k, "changed here from the default") for k in moved)
-        return replace(self, **changes, reasons=changes.get("reasons", keep + changed))
+        changes = dict(changes)
+        reasons = changes.pop("reasons", keep + changed)
+        return replace(self, **changes, reasons=reasons)
+
+    def algorithm1(self, gamma, refit=False) -> "IdentificationSettings":
+        """The paper's Algorithm 1 at ``gamma`` with these other settings: one threshold
+        pass as printed (``refit=False``, method ``"single"``) or re-fitted on its support
+        until it is stable (``refit=True``, ``"stls"``)."""
+        return self.with_(selection="gamma", gamma=float(gamma), method="stls" if refit else "single")
+
+    def contribution(self) -> "IdentificationSettings":
+        """The contribution rule (no gamma) with these other settings."""
+        return self.with_(selection="contribution", gamma=None, method=None)
 
     def excitation_for(self, seed):
         """The :class:`pvdse_helpers.simulate.Excitation` of an identification record."""
@@ -121,17 +156,28 @@ class IdentificationSettings:
             return x.copy()
         return x + self.ident_noise_std * np.random.default_rng([int(seed), 7919]).standard_normal(x.shape)
 
-    def identify(self, x, u, dt, state_names, input_names, **overrides):
-        """:func:`identify` with these settings (``overrides`` win). The warning that
-        ``w0`` never varies is expected here and silenced; others pass through."""
+    def identify(self, x, u, dt, state_names, input_names, *, derivative="savgol", xdot=None,
+                 conditioned=False, smooth_inputs=True, input_alignment="none", trim=None,
+                 compute_cond=True):
+        """:func:`pvdse_helpers.identify.identify` of a record with these settings.
+
+        The settings fix the library, the selection rule and the smoothing; the keyword
+        parameters are the record's own (as for ``identify``): exact derivatives, the
+        conditioned library, whether the inputs are smoothed too and how they are
+        aligned, the trimmed edges, whether to compute condition numbers.
+        The warning that ``w0`` never varies is expected here and silenced; others pass
+        through.
+        """
         from .fit import identify   # here, not at the top: fit imports this module
 
-        kw = dict(library=self.library, gamma=self.gamma, method=self.method,
-                  savgol_window=self.savgol_window, savgol_order=self.savgol_order)
-        kw.update(overrides)
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=r"input .* never varies", category=UserWarning)
-            return identify(x, u, dt, state_names, input_names, **kw)
+            return identify(x, u, dt, state_names, input_names, library=self.library,
+                            selection=self.selection, gamma=self.gamma, method=self.method,
+                            savgol_window=self.savgol_window, savgol_order=self.savgol_order,
+                            derivative=derivative, xdot=xdot, conditioned=conditioned,
+                            smooth_inputs=smooth_inputs, input_alignment=input_alignment,
+                            trim=trim, compute_cond=compute_cond)
 
     def reason(self, name):
         """The source of one setting's value."""
@@ -140,6 +186,8 @@ class IdentificationSettings:
     def value_text(self, name):
         """A setting's value as text (the excitation as ``name value`` pairs)."""
         v = getattr(self, name)
+        if v is None:
+            return "not used (selection contribution)"
         if name == "excitation":
             return ", ".join(f"{k} {val:g}" for k, val in v) or "simulate.Excitation defaults"
         return f"{v:g}" if isinstance(v, float) else str(v)
@@ -166,6 +214,12 @@ _COMMON_REASONS = (
 )
 
 
+_SELECTION_REASON = (
+    "the paper's rule, kept here because the estimation chapters reproduce the paper's set-up: "
+    "Algorithm 1 at Table 2's gamma. The package's default, the contribution rule (no gamma), "
+    "runs beside it in chapters 02 and 05")
+
+
 _GAMMA_REASON = (
     "Table 2's value, chosen here for the estimation chapters: the exact Xi needs "
     "gamma > 4000/377 = 10.6 to keep every physical term, and on noisy identification data "
@@ -177,20 +231,22 @@ _GAMMA_REASON = (
 #: (Algorithm 1 as printed, gamma 8 and 15, the default excitation) and shows this table.
 ESTIMATION_DEFAULTS = {
     "single_stage": IdentificationSettings(
-        library="linear+rational", gamma=15.0, excitation=ESTIMATION_EXCITATION,
+        library="linear+rational", selection="gamma", gamma=15.0, method="stls",
+        excitation=ESTIMATION_EXCITATION,
         reasons=(("library", "chosen here: linear terms and the DC-link power terms "
                              "Iod*Vod/Vdc, Ioq*Voq/Vdc hold every term of the plant; the paper's "
                              "full library (degree 3 and sinusoids) is numerically singular on "
                              "these data (chapter 02)"),
-                 ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
+                 ("selection", _SELECTION_REASON), ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
     "two_stage": IdentificationSettings(
-        library="linear+rational+d*dc", gamma=15.0, excitation=ESTIMATION_EXCITATION,
+        library="linear+rational+d*dc", selection="gamma", gamma=15.0, method="stls",
+        excitation=ESTIMATION_EXCITATION,
         reasons=(("library", "chosen here: the single-stage library plus d*Vdc and d*Ipv, the "
                              "products of the boost equations, without a linear d: d barely moves, "
                              "so as a linear feature it is collinear with the constant input w0 "
                              "and with d*Vdc, takes huge cancelling coefficients and dominates "
                              "the relative threshold (chapter 02)"),
-                 ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
+                 ("selection", _SELECTION_REASON), ("gamma", _GAMMA_REASON)) + _COMMON_REASONS),
 }
 
 

@@ -42,8 +42,10 @@ def fit_linear_ls(x, u, dt, state_names, input_names, settings: IdentificationSe
         u, inn_fit = np.column_stack([u, np.ones(len(u))]), inn + (one,)
     else:
         inn_fit = inn
-    # gamma does not act on xi_lstsq (the coefficients before the threshold)
-    fit = settings.identify(x, u, dt, sn, inn_fit, library="linear", method="single", compute_cond=False)
+    # xi_lstsq is the least squares before any selection: the selection's setting (here
+    # Algorithm 1 at gamma 1, the cheapest) does not act on it
+    fit = settings.with_(library="linear").algorithm1(1.0).identify(
+        x, u, dt, sn, inn_fit, compute_cond=False)
     if add_one:
         names = ["1" if f == one else f for f in fit.features.names]
         model = FeatureModel(FeatureSet.from_names(sn, inn, names), fit.xi_lstsq)

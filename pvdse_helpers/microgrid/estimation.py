@@ -209,7 +209,7 @@ def identify_window(settings: LocalIdentification, kind, x, u, dt, state_names,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)    # w0 never varies: expected
         return identify(x, u, dt, state_names, input_names, library=settings.libraries[kind],
-                        gamma=settings.gamma, method=settings.method,
+                        selection="gamma", gamma=settings.gamma, method=settings.method,
                         savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
 
 

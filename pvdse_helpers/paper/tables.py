@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 
 from ..validation import ParameterError, check
-from ..identify import RATIONAL_TERMS, identify
+from ..identify import RATIONAL_TERMS, IdentificationSettings
 from .ledger import compare
 
 def paper_label(feature, state_names, input_names):
@@ -136,8 +136,8 @@ def paper_summary(fit, ledger, table, reference=None):
 
 
 def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_levels, ledger,
-                      tables=(("table1", 8.0), ("table2", 15.0)), reference=None,
-                      progress=True, **kwargs):
+                      settings, tables=(("table1", 8.0), ("table2", 15.0)), reference=None,
+                      derivative="savgol", xdot=None, progress=True):
     """How the agreement with Tables 1 and 2 depends on the identification noise level.
 
     The same noise draw is scaled to each level, so the levels differ only in size.
@@ -156,14 +156,17 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
     noise_levels : sequence of float
         Standard deviations [A or V], each >= 0.
     ledger : list of dict
+    settings : IdentificationSettings
+        Library, Algorithm 1's variant and the smoothing (``selection="gamma"``; its
+        gamma is replaced by each table's).
     tables : sequence of (table, gamma)
         Which tables, each at its gamma.
     reference : FeatureModel, optional
         Passed to :func:`paper_summary`.
+    derivative, xdot
+        As for :func:`pvdse_helpers.identify.identify` (``"exact"``: ``xdot`` given).
     progress : bool
         Show a tqdm bar.
-    **kwargs
-        Passed to :func:`identify` (library, method, smoothing, ...).
 
     Returns
     -------
@@ -176,6 +179,9 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
     import pandas as pd
     from tqdm import tqdm
 
+    if not isinstance(settings, IdentificationSettings) or settings.selection != "gamma":
+        raise ParameterError("parameter 'settings' must be an IdentificationSettings with "
+                             f"selection='gamma' (the paper's tables are Algorithm 1's), got {settings!r}")
     x = np.asarray(x, dtype=float)
     unit_noise = np.asarray(unit_noise, dtype=float)
     if unit_noise.shape != x.shape:
@@ -188,8 +194,8 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
         for table, gamma in tables:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
-                fit = identify(x + sd * unit_noise, u, dt, state_names, input_names,
-                               gamma=gamma, **kwargs)
+                fit = settings.with_(gamma=gamma).identify(
+                    x + sd * unit_noise, u, dt, state_names, input_names, derivative=derivative, xdot=xdot)
             rows.append(dict(ident_noise_std=sd, table=table, gamma=gamma,
                              **paper_summary(fit, ledger, table, reference)))
             c = compare_with_paper(fit, ledger, table)

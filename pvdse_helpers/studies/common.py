@@ -238,8 +238,9 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
 
 
 def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettings(),
-                    library=None, t0=None, t1=None):
-    """Algorithm 1 on a record (optionally its window ``[t0, t1]``).
+                    library=None, t0=None, t1=None, ident=None):
+    """Identify a record (optionally its window ``[t0, t1]``): by default Algorithm 1 with
+    the system's settings (:meth:`CaseSettings.ident`).
 
     Parameters
     ----------
@@ -254,9 +255,23 @@ def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettin
         ``linear+rational+d*dc``, the duty cycle only in ``d*Vdc`` and ``d*Ipv``).
     t0, t1 : float, optional
         Window [s] of the record to use (default: all of it).
+    ident : IdentificationSettings, optional
+        The identification settings to use instead of the system's (e.g.
+        ``settings.ident(system).contribution()``); ``gamma`` and ``library`` must then
+        be None.
     """
     S = get_system(run.system)
-    ident = settings.ident(run.system)
+    if ident is None:
+        ident = settings.ident(run.system)
+        if gamma is not None:
+            ident = ident.with_(gamma=gamma)
+        if library is not None:
+            ident = ident.with_(library=library)
+    elif gamma is not None or library is not None:
+        raise ParameterError("parameters 'gamma' and 'library' must be None when 'ident' is given "
+                             "(the settings object holds them)")
+    elif not isinstance(ident, idf.IdentificationSettings):
+        raise ParameterError(f"parameter 'ident' must be an IdentificationSettings, got {type(ident).__name__}")
     sel = np.ones(len(run.t), dtype=bool)
     if t0 is not None:
         sel &= run.t >= t0 - 0.5 * run.dt
@@ -266,12 +281,7 @@ def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettin
         raise ParameterError(f"identification window [{t0}, {t1}] s holds {int(sel.sum())} "
                              f"samples; at least {3 * ident.savgol_window} are needed")
     x, u = np.asarray(x_meas, dtype=float)[sel], run.u[sel]
-    kw = dict(compute_cond=False)
-    if gamma is not None:
-        kw["gamma"] = gamma
-    if library is not None:
-        kw["library"] = library
-    return ident.identify(x, u, run.dt, S.states, S.inputs, **kw)
+    return ident.identify(x, u, run.dt, S.states, S.inputs, compute_cond=False)
 
 
 def run_filter(model, run, y, settings: CaseSettings = CaseSettings(), Q=None, u=None,

@@ -78,8 +78,8 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
                        Vod_std=float(run.x[:, S.states.index("Vod")].std()))
             for lib in libraries:
                 for g in gammas:
-                    fit = st.identify(x, run.u, run.dt, S.states, S.inputs, library=lib, gamma=g,
-                                      compute_cond=False)
+                    fit = st.with_(library=lib, gamma=g).identify(x, run.u, run.dt, S.states,
+                                                                  S.inputs, compute_cond=False)
                     cmp = idf.compare_models(fit.model, truth)
                     kept = cmp[cmp.status.isin(["match", "off"])]
                     counts = cmp.status.value_counts()

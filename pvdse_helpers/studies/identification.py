@@ -1,5 +1,8 @@
 """Chapter 02, identification (the paper's Section III, Algorithm 1, Tables 1 and 2): the
-identification record and the fits with the paper's full library.
+identification record, the chapter's identification settings, the fits of the tables and
+of the contribution rule beside them, the derivative and mode comparisons, the gamma
+sensitivity, the plant on which the relative threshold breaks, and the fits with the
+paper's full library.
 
 The functions take the chapter's configuration ``cfg`` (``configure("02_identification",
 ...)`` of :mod:`pvdse_helpers.config`), validated once there and read here unchanged,
@@ -12,15 +15,143 @@ import warnings
 
 import numpy as np
 
-from ..identify import identify
+from .. import identify as idf
+from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
-from ..systems import get_system
+from ..systems import PVParams, get_system
 
 
 def excitation(cfg) -> Excitation:
     """The chapter's excitation of the single-stage record (seed ``cfg.seed``)."""
     return Excitation(vc_dither=cfg.vc_dither, grid=cfg.grid_perturbation,
                       pv_current=cfg.pv_current, pv_steps=cfg.pv_steps, seed=cfg.seed)
+
+
+def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
+    """The chapter's identification settings with the paper's Algorithm 1 at ``gamma``
+    (method ``cfg.method`` unless given): library ``cfg.library``, the chapter's
+    Savitzky-Golay filter, noise, window and excitation."""
+    exc = (("vc_dither", cfg.vc_dither), ("grid", cfg.grid_perturbation),
+           ("pv_current", cfg.pv_current), ("pv_steps", cfg.pv_steps))
+    return IdentificationSettings(library=cfg.library, selection="gamma", gamma=float(gamma),
+                                  method=cfg.method if method is None else method,
+                                  savgol_window=cfg.savgol_window, savgol_order=cfg.savgol_order,
+                                  ident_noise_std=cfg.ident_noise_std, excitation=exc,
+                                  window=cfg.ident_window, settle=cfg.settle)
+
+
+def compare_row(fit, reference, label=""):
+    """Support size and :func:`pvdse_helpers.identify.compare_summary` of one fit."""
+    return dict(case=label, support=int(fit.support.sum()), **idf.compare_summary(fit.model, reference))
+
+
+def table_fits(cfg, res, x, gammas) -> dict:
+    """The regenerated tables: Algorithm 1 (``cfg.method``) at each gamma, and the
+    contribution rule (key ``"contribution"``), on the states ``x`` of the record ``res``."""
+    S = get_system("single_stage")
+    fits = {g: chapter_settings(cfg, g).identify(x, res.u, cfg.dt, S.states, S.inputs) for g in gammas}
+    fits["contribution"] = chapter_settings(cfg, gammas[0]).contribution().identify(
+        x, res.u, cfg.dt, S.states, S.inputs)
+    return fits
+
+
+def derivative_choices(cfg, res, reference, gamma=15.0):
+    """The derivative and the inputs' treatment on noise-free data (Algorithm 1 re-fitted
+    at ``gamma``): exact derivatives, Savitzky-Golay with the inputs smoothed too, with the
+    inputs not smoothed, and with the inputs realigned as if held over each step."""
+    import pandas as pd
+
+    S = get_system("single_stage")
+    st = chapter_settings(cfg, gamma, method="stls")
+    cases = [("exact derivatives", dict(derivative="exact", xdot=res.xdot)),
+             ("Savitzky-Golay, inputs smoothed too", {}),
+             ("Savitzky-Golay, inputs not smoothed", dict(smooth_inputs=False)),
+             ("Savitzky-Golay, zoh realignment", dict(input_alignment="zoh"))]
+    rows = []
+    for label, opts in cases:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            f = st.identify(res.x, res.u, cfg.dt, S.states, S.inputs,
+                            derivative=opts.get("derivative", "savgol"), xdot=opts.get("xdot"),
+                            smooth_inputs=opts.get("smooth_inputs", True),
+                            input_alignment=opts.get("input_alignment", "none"))
+        rows.append(compare_row(f, reference, label))
+    return pd.DataFrame(rows).set_index("case")
+
+
+def mode_noise_table(cfg, res, unit_noise, reference, gammas=(8, 15)):
+    """Single pass against re-fit at each gamma and each level of ``cfg.noise_levels``
+    (the same noise draw scaled). The reference at gamma 8 is the exact Xi thresholded at
+    8 (Table 1 removes the ``1/L`` and capacitor ``w0`` terms); elsewhere the exact Xi."""
+    import pandas as pd
+
+    S = get_system("single_stage")
+    rows = []
+    for sd in cfg.noise_levels:
+        for m in ("single", "stls"):
+            for g in gammas:
+                f = chapter_settings(cfg, g, method=m).identify(res.x + sd * unit_noise, res.u, cfg.dt,
+                                                                S.states, S.inputs)
+                ref = (idf.FeatureModel(reference.features, idf.threshold_relative(reference.xi.T, g).T)
+                       if g == 8 else reference)
+                rows.append(dict(ident_noise_std=sd, method=m, gamma=g, **compare_row(f, ref)))
+    return pd.DataFrame(rows).drop(columns="case")
+
+
+def gamma_sensitivity(cfg, res, x_noisy, reference):
+    """:func:`pvdse_helpers.identify.gamma_sweep` over ``cfg.gammas`` on the noise-free and
+    the noisy states, one table with a ``data`` column."""
+    import pandas as pd
+
+    S = get_system("single_stage")
+    sweeps = []
+    for data, xs in (("no noise", res.x), (f"noise std {cfg.ident_noise_std:g}", x_noisy)):
+        tab, _ = idf.gamma_sweep(xs, res.u, cfg.dt, S.states, S.inputs, cfg.gammas,
+                                 chapter_settings(cfg, cfg.gammas[0]), reference=reference)
+        sweeps.append(tab.assign(data=data))
+    return pd.concat(sweeps, ignore_index=True)
+
+
+#: The parameter set of "Where the relative threshold breaks": 1/Cf above 15 w0.
+BREAK_PARAMS = dict(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
+
+
+def threshold_break_study(cfg, unit_noise, gammas=(8, 15, 20, 30)):
+    """Algorithm 1 on the plant of :data:`BREAK_PARAMS` (same excitation and noise draw),
+    on exact derivatives of noise-free data and on the noisy smoothed data, at each gamma,
+    and the contribution rule beside it (``gamma`` NaN).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        data, gamma, rule, support and comparison counts, and the four coefficients
+        the threshold decides.
+    params : PVParams
+    """
+    import pandas as pd
+
+    S = get_system("single_stage")
+    P2 = PVParams(**BREAK_PARAMS)
+    truth = S.true_model(P2)
+    res2 = identification_run("single_stage", params=P2, window=cfg.ident_window, settle=cfg.settle,
+                              dt=cfg.dt, excitation=excitation(cfg), seed=cfg.seed)
+    x2 = res2.x + cfg.ident_noise_std * unit_noise[: len(res2.x)]
+    data = (("exact derivatives, no noise", res2.x, "exact", res2.xdot),
+            (f"Savitzky-Golay, noise std {cfg.ident_noise_std:g}", x2, "savgol", None))
+    rows = []
+    for label, x, derivative, xdot in data:
+        rules = [(g, chapter_settings(cfg, g)) for g in gammas]
+        rules.append((float("nan"), chapter_settings(cfg, gammas[0]).contribution()))
+        for g, st in rules:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                f = st.identify(x, res2.u, cfg.dt, S.states, S.inputs, derivative=derivative, xdot=xdot)
+            rows.append(dict(data=label, gamma=g, rule=st.selection, **compare_row(f, truth),
+                             w0_in_dVod=f.model.coefficient("Voq", "Vod"),
+                             w0_in_dVoq=f.model.coefficient("Vod", "Voq"),
+                             inv_Cf=f.model.coefficient("I1d", "Vod"),
+                             inv_L=f.model.coefficient("Vcd", "I1d")))
+    return pd.DataFrame(rows).drop(columns="case"), P2
 
 
 def identification_record(cfg, params):
@@ -49,7 +180,7 @@ def fit_paper_library(cfg, x, u, gamma, method, conditioned, derivative="savgol"
     S = get_system("single_stage")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        return identify(x, u, cfg.dt, S.states, S.inputs, library="paper", gamma=gamma,
+        return identify(x, u, cfg.dt, S.states, S.inputs, library="paper", selection="gamma", gamma=gamma,
                         method=method, conditioned=conditioned, compute_cond=False,
                         derivative=derivative, xdot=xdot, savgol_window=cfg.savgol_window,
                         savgol_order=cfg.savgol_order)

@@ -23,22 +23,36 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..validation import ParameterError, check, check_list
 
-__all__ = ["RULES", "variant_record", "selection_study", "derivative_study",
+__all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
            "decomposition_study", "DERIVATIVE_METHODS", "WEAK_EXCITATION"]
 
-#: The selection rules compared: name -> keyword arguments of
-#: :func:`pvdse_helpers.identify.identify`.
+@dataclass(frozen=True)
+class Rule:
+    """A support rule: the contribution rule (``gamma`` None), or the paper's Algorithm 1
+    at ``gamma``, one pass as printed or re-fitted (``refit``)."""
+
+    gamma: float | None = None
+    refit: bool = False
+
+    def apply(self, settings):
+        """``settings`` (an :class:`~pvdse_helpers.identify.IdentificationSettings`) with
+        this rule."""
+        return settings.contribution() if self.gamma is None else settings.algorithm1(self.gamma, self.refit)
+
+
+#: The selection rules compared, by name.
 RULES = {
-    "contribution": dict(selection="contribution"),
-    "stls_gamma15": dict(method="stls", gamma=15.0),
-    "stls_gamma30": dict(method="stls", gamma=30.0),
-    "single_gamma8": dict(method="single", gamma=8.0),
-    "single_gamma15": dict(method="single", gamma=15.0),
+    "contribution": Rule(),
+    "stls_gamma15": Rule(15.0, refit=True),
+    "stls_gamma30": Rule(30.0, refit=True),
+    "single_gamma8": Rule(8.0),
+    "single_gamma15": Rule(15.0),
 }
 
 #: Differentiation methods of :func:`derivative_study`. Smoothing parameters chosen
@@ -166,8 +180,8 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
     for name, seed in tqdm(jobs, desc="selection study", disable=not progress):
         x, run, truth, st = variant_record(name, seed, ident_noise_std=ident_noise_std)
         for rule in rules:
-            fit = st.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                              compute_cond=False, **RULES[rule])
+            fit = RULES[rule].apply(st).identify(x, run.u, run.dt, truth.state_names,
+                                                 truth.input_names, compute_cond=False)
             rows.append(dict(variant=name, system="two_stage" if "Ipv" in truth.state_names
                              else "single_stage", seed=seed, rule=rule, **_score(fit.model, truth)))
     return pd.DataFrame(rows)
@@ -229,8 +243,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     import pandas as pd
     from tqdm import tqdm
 
-    from ..identify import identify
-
     sds = check_list("noise_stds", noise_stds, low=0, high=10)
     seeds = check_list("seeds", seeds, low=0, integer=True)
     for m in methods:
@@ -256,15 +268,31 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
             from scipy.signal import savgol_filter
             u = savgol_filter(u, savgol_window, 3, axis=0)
             u[:, 4] = run.u[:, 4]                       # w0 stays exactly constant
-        kw = RULES["contribution"] if selection == "contribution" else RULES["stls_gamma15"]
+        rule = RULES["contribution" if selection == "contribution" else "stls_gamma15"]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            fit = identify(xs, u, run.dt, truth.state_names, truth.input_names,
-                           library=st.library, derivative="exact", xdot=xd, trim=25,
-                           compute_cond=False, **kw)
+            fit = rule.apply(st).identify(xs, u, run.dt, truth.state_names, truth.input_names,
+                                          derivative="exact", xdot=xd, trim=25, compute_cond=False)
         rows.append(dict(method=method, ident_noise_std=sd, seed=seed, seconds=sec,
                          **_score(fit.model, truth)))
     return pd.DataFrame(rows)
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """What :func:`decomposition_study` returns.
+
+    Attributes
+    ----------
+    summary : pandas.DataFrame
+        One row per (excitation, method, noise, window, table): the counts.
+    entries : pandas.DataFrame
+        One row per (set-up, printed entry): ``id``, the set-up's columns
+        (excitation, method, ident_noise_std, savgol_window) and ``agree``.
+    """
+
+    summary: object
+    entries: object
 
 
 def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds=(0.01, 0.1),
@@ -294,8 +322,8 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
 
     Returns
     -------
-    pandas.DataFrame
-        One row per (excitation, vcd_std, method, ident_noise_std, savgol_window, table):
+    Decomposition
+        ``summary``: one row per (excitation, vcd_std, method, ident_noise_std, savgol_window, table):
         ``agree`` and ``entries`` (printed entries in agreement with the paper),
         ``paper_spurious`` (terms neither the paper nor the plant has), and against the
         plant's Xi: ``exact``, ``missing``, ``spurious`` and ``max_rel_error``. Rows with ``method ==
@@ -306,7 +334,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     from tqdm import tqdm
 
     from ..identify import ESTIMATION_EXCITATION
-    from ..paper import paper_summary
+    from ..paper import compare_with_paper, paper_summary
 
     if excitations is None:
         excitations = {"weak": WEAK_EXCITATION, "estimation": ESTIMATION_EXCITATION}
@@ -318,7 +346,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     if ledger is None:
         from ..paper import load_ledger
         ledger = load_ledger()
-    rows = []
+    rows, entries = [], []
     jobs = [(e, sd) for e in excitations for sd in sds]
     for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
         x, run, truth, st = variant_record("paper_single_stage", seed, ident_noise_std=sd,
@@ -326,16 +354,17 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         vcd_std = float(np.std(run.u[:, 0]))
         for w in wins:
             base = st.with_(library="linear+rational", savgol_window=w)
-            fits = [(m, table, gamma, dict(method=m, gamma=gamma))
+            fits = [(m, table, gamma, base.algorithm1(gamma, refit=m == "stls"))
                     for m in methods for table, gamma in (("table1", 8.0), ("table2", 15.0))]
-            fits += [("contribution", table, np.nan, dict(selection="contribution"))
-                     for table in ("table1", "table2")]
-            for m, table, gamma, kw in fits:
-                fit = base.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                                    compute_cond=False, **kw)
+            fits += [("contribution", table, np.nan, base.contribution()) for table in ("table1", "table2")]
+            for m, table, gamma, setting in fits:
+                fit = setting.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                                       compute_cond=False)
                 ps_ = paper_summary(fit, ledger, table, reference=truth)
-                rows.append(dict(excitation=exc_name, vcd_std=vcd_std, method=m, gamma=gamma,
-                                 ident_noise_std=sd, savgol_window=w, table=table,
+                setup = dict(excitation=exc_name, method=m, ident_noise_std=sd, savgol_window=w)
+                rows.append(dict(setup, vcd_std=vcd_std, gamma=gamma, table=table,
                                  agree=ps_["agree"], entries=ps_["entries"],
                                  paper_spurious=ps_["spurious"], **_score(fit.model, truth)))
-    return pd.DataFrame(rows)
+                c = compare_with_paper(fit, ledger, table)
+                entries += [dict(setup, id=i, agree=bool(a)) for i, a in zip(c.id, c.agree)]
+    return Decomposition(pd.DataFrame(rows), pd.DataFrame(entries))
