@@ -48,6 +48,12 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
                                  f"{r.threshold:.4g})" for r in below.itertuples())
                      + " from the exact model, and the identified models lack "
                      f"{runs[runs.gamma == g]['n_missing'].mean():.1f} physical terms on average. ")
+    ref = result.reference
+    if ref is not None and (ref.system == system).any():
+        r = ref[ref.system == system]
+        note += (f"Beside the sweep, the contribution rule (no gamma) on the same records: mean "
+                 f"{error} {r[error].mean():.3g}, {r.n_terms.mean():.1f} terms, "
+                 f"{r.n_missing.mean():.1f} missing, {r.n_spurious.mean():.1f} spurious on average. ")
     status = "reproduced" if best in (8.0, 10.0) else "differs"
     out.append(rec.record("gamma.best", best, status=status, note=note))
     if 5.0 in summ.index:

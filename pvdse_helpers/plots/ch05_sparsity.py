@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 GAMMA_MARKS = ((377 / 38.17, ":"), (4000 / 377, "--"))
 
 
-def support_and_error(table, systems, n_seeds):
+def support_and_error(table, systems, n_seeds, reference=None):
     """Nonzero terms of Xi and the filter's error (mean and std over seeds) against gamma.
 
     Parameters
@@ -19,15 +19,24 @@ def support_and_error(table, systems, n_seeds):
     systems : sequence of str
     n_seeds : int
         For the title.
+    reference : pandas.DataFrame, optional
+        Indexed by system with ``terms`` and ``error_mean``: a rule without gamma (the
+        contribution rule), drawn as a horizontal line in each system's colour.
     """
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for system in systems:
         t = table.loc[system]
-        axes[0].plot(t.index, t.terms, "o-", label=system)
+        line, = axes[0].plot(t.index, t.terms, "o-", label=system)
         axes[1].errorbar(t.index, t.error_mean, yerr=t.error_std.fillna(0), fmt="o-", capsize=3,
-                         label=system)
-    axes[0].set(xlabel="gamma", ylabel="nonzero terms of Xi", title="Support of the identified model")
-    axes[1].set(xlabel="gamma", ylabel="mean ||x - x_hat|| / ||x||", yscale="log",
+                         label=system, color=line.get_color())
+        if reference is not None and system in reference.index:
+            r = reference.loc[system]
+            for ax, v in ((axes[0], r.terms), (axes[1], r.error_mean)):
+                ax.axhline(v, color=line.get_color(), ls="-.", lw=1.2,
+                           label=f"{system}, contribution rule (no gamma)")
+    axes[0].set(xlabel="sparsity factor gamma [1]", ylabel="nonzero terms of Xi [count]",
+                title="Support of the identified model")
+    axes[1].set(xlabel="sparsity factor gamma [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]", yscale="log",
                 title=f"DSE error (mean and std over {n_seeds} seeds)")
     for ax in axes:
         for g, ls in GAMMA_MARKS:

@@ -332,12 +332,16 @@ class StudySweep:
         One truth record and estimate per (system, value) for the figures:
         ``{key: (t, x_true, x_hat)}`` from the first seed.
     settings : CaseSettings
+    reference : pandas.DataFrame or None
+        Runs of a reference rule beside the swept values, with the columns of ``runs``
+        (the sparsity sweep: the contribution rule, which needs no gamma).
     """
 
     runs: object
     models: dict = field(default_factory=dict)
     examples: dict = field(default_factory=dict)
     settings: CaseSettings = field(default_factory=CaseSettings)
+    reference: object = None
 
 
 def summarise(runs, by, value=ERROR_USED):

@@ -45,12 +45,15 @@ def below_threshold(system, gamma, params=None):
 
 
 def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSettings(),
-                   first_seed=0, progress=True) -> StudySweep:
+                   first_seed=0, contribution=True, progress=True) -> StudySweep:
     """The sparsity sweep: Xi's support and the DSE error at every gamma, over seeds.
 
     For each system and seed, one identification record and one estimation record are
     simulated; every gamma is identified on the same data and filtered on the same
-    measurements, so that differences between gammas are the models' alone.
+    measurements, so that differences between gammas are the models' alone. With
+    ``contribution``, the contribution rule (no gamma,
+    :class:`pvdse_helpers.identify.selection.ContributionSelection`) is identified and
+    filtered on the same records beside them, as the reference of the sweep.
 
     Parameters
     ----------
@@ -62,6 +65,8 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         Seeds (excitation, sensor noise, measurement noise), >= 1.
     settings : CaseSettings
     first_seed : int
+    contribution : bool
+        Also run the contribution rule on every record (``StudySweep.reference``).
     progress : bool
         A tqdm bar over the runs.
 
@@ -71,6 +76,9 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         ``runs`` columns: system, gamma, seed, n_terms, n_missing, n_spurious,
         diverged, healthy (the filter's NIS health
         verdict, :mod:`pvdse_helpers.estimate.health`), and one column per named error.
+        ``reference``: the contribution rule's rows (the same columns, ``gamma`` NaN,
+        ``rule`` "contribution"), or None; its models are keyed ``(system,
+        "contribution", seed)``.
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -78,8 +86,9 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     systems = check_systems("systems", systems)
     gammas = check_list("gammas", gammas, low=1, high=1e6)
     seeds = _seed_list(n_seeds, first_seed)
-    rows, models, examples = [], {}, {}
-    bar = tqdm(total=len(systems) * len(seeds) * len(gammas), desc="sparsity sweep",
+    rows, ref_rows, models, examples = [], [], {}, {}
+    rules = list(gammas) + (["contribution"] if contribution else [])
+    bar = tqdm(total=len(systems) * len(seeds) * len(rules), desc="sparsity sweep",
                unit="run", disable=not progress)
     for system in systems:
         truth = get_system(system).true_model()
@@ -87,23 +96,29 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
             train, x_meas = training_data(system, seed, settings)
             run, y = estimation_record(system, seed, settings)
             seed_rows = []
-            for g in gammas:
-                fit = identify_record(train, x_meas, g, settings)
+            for g in rules:
+                if g == "contribution":
+                    fit = identify_record(train, x_meas, settings=settings,
+                                          ident=settings.ident(system).contribution())
+                else:
+                    fit = identify_record(train, x_meas, g, settings)
                 models[(system, g, seed)] = fit.model
                 status = idf.compare_models(fit.model, truth).status
-                seed_rows.append(dict(system=system, gamma=g, seed=seed,
-                                      n_terms=int(fit.support.sum()),
+                seed_rows.append(dict(system=system, gamma=np.nan if g == "contribution" else g,
+                                      seed=seed, n_terms=int(fit.support.sum()),
                                       n_missing=int((status == "missing").sum()),
                                       n_spurious=int((status == "spurious").sum())))
-            # every gamma's filter on the same record, in one batched call
-            errs = _filter_errors_many([models[(system, g, seed)] for g in gammas],
-                                       [run] * len(gammas), [y] * len(gammas), settings)
-            for g, row, err in zip(gammas, seed_rows, errs):
+            # every rule's filter on the same record, in one batched call
+            errs = _filter_errors_many([models[(system, g, seed)] for g in rules],
+                                       [run] * len(rules), [y] * len(rules), settings)
+            for g, row, err in zip(rules, seed_rows, errs):
                 row.update(err)
                 if seed == seeds[0] and row["diverged"] is False:
                     examples[(system, g)] = (run.t, run.x, row.pop("_x_hat"))
                 row.pop("_x_hat", None)
-                rows.append(row)
+                (ref_rows if g == "contribution" else rows).append(
+                    dict(row, rule="contribution") if g == "contribution" else row)
                 bar.update(1)
     bar.close()
-    return StudySweep(pd.DataFrame(rows), models, examples, settings)
+    ref = pd.DataFrame(ref_rows) if contribution else None
+    return StudySweep(pd.DataFrame(rows), models, examples, settings, reference=ref)
