@@ -78,3 +78,29 @@ def test_record_identification_setup():
     out = ident_rules.record_identification_setup(Recorder("02_identification"), bad, counts, t,
                                                   1e-4, "linear+rational", "single", 0.1, 51, 3)
     assert out[0]["status"] == "differs"
+
+
+def _entries(agree):
+    """Made-up decomposition entries of one claim over 2 excitations x 2 methods."""
+    setups = [(e, m) for e in ("weak", "estimation") for m in ("single", "stls")]
+    return pd.DataFrame([dict(excitation=e, method=m, ident_noise_std=0.1, savgol_window=51,
+                              id="table2.x1.dx1", agree=a) for (e, m), a in zip(setups, agree)]
+                        + [dict(excitation="weak", method="contribution", ident_noise_std=0.1,
+                                savgol_window=51, id="table2.x1.dx1", agree=True)])
+
+
+def test_decomposition_cause_names_the_deciding_factor():
+    """The re-fit agrees at both excitations, the single pass at none: the method decides;
+    agreement only with one combination is listed; none and all are said so; the
+    contribution rule's rows are not read."""
+    by_method = ident_rules.decomposition_cause(_entries([False, True, False, True]), "table2.x1.dx1")
+    assert by_method.startswith("single pass or re-fit decides it")
+    assert "agrees with the re-fit in every set-up, with the single pass in none" in by_method
+    assert "4 set-ups (the excitation x single pass or re-fit)" in by_method
+    by_exc = ident_rules.decomposition_cause(_entries([False, False, True, True]), "table2.x1.dx1")
+    assert by_exc.startswith("the excitation decides it") and "the estimation excitation in every" in by_exc
+    one = ident_rules.decomposition_cause(_entries([False, False, False, True]), "table2.x1.dx1")
+    assert one.startswith("it agrees in 1 of") and "the estimation excitation, the re-fit" in one
+    assert "none of" in ident_rules.decomposition_cause(_entries([False] * 4), "table2.x1.dx1")
+    assert "all of" in ident_rules.decomposition_cause(_entries([True] * 4), "table2.x1.dx1")
+    assert ident_rules.decomposition_cause(_entries([True] * 4), "table1.x9.dx9") == ""

@@ -43,8 +43,54 @@ def _agrees_at(noise_agree, levels, cid):
             else f"it agrees at none of the swept noise levels ({levels[0]:g} to {levels[-1]:g})")
 
 
+#: The set-up factors of :func:`pvdse_helpers.studies.identification_choices.decomposition_study`.
+FACTORS = ("excitation", "method", "ident_noise_std", "savgol_window")
+_FACTOR_NAMES = {"excitation": "the excitation", "method": "single pass or re-fit",
+                 "ident_noise_std": "the noise level", "savgol_window": "the Savitzky-Golay window"}
+
+
+def _factor_value(factor, v):
+    if factor == "excitation":
+        return f"the {v} excitation"
+    if factor == "method":
+        return {"single": "the single pass", "stls": "the re-fit"}.get(v, str(v))
+    if factor == "ident_noise_std":
+        return f"noise std {v:g}"
+    return f"window {v}"
+
+
+def decomposition_cause(entries, cid):
+    """What decides one printed entry, as measured by the decomposition study.
+
+    ``entries`` is ``decomposition_study(...).entries``; the rows of Algorithm 1 (single
+    pass and re-fit) are read. A factor decides the entry when, at each of its values,
+    the entry agrees in every set-up or in none; otherwise the agreeing set-ups are
+    listed. Returns the text, or "" when the entry was not measured.
+    """
+    e = entries[(entries.id == cid) & entries.method.isin(("single", "stls"))]
+    if e.empty:
+        return ""
+    n_ok, n = int(e.agree.sum()), len(e)
+    varied = [f for f in FACTORS if e[f].nunique() > 1]
+    scope = f"{n} set-ups (" + " x ".join(_FACTOR_NAMES[f] for f in varied) + ")"
+    if n_ok == 0:
+        return f"it agrees in none of the decomposition's {scope}"
+    if n_ok == n:
+        return f"it agrees in all of the decomposition's {scope}, so this chapter's own record decides it"
+    for f in varied:
+        rate = e.groupby(f, sort=False).agree.mean()
+        if rate.isin([0.0, 1.0]).all():
+            good = [_factor_value(f, v) for v, r in rate.items() if r == 1.0]
+            bad = [_factor_value(f, v) for v, r in rate.items() if r == 0.0]
+            return (f"{_FACTOR_NAMES[f]} decides it in the decomposition's {scope}: it agrees with "
+                    f"{' and '.join(good)} in every set-up, with {' and '.join(bad)} in none")
+    ok = e[e.agree]
+    combos = "; ".join(", ".join(_factor_value(f, getattr(r, f)) for f in varied) for r in ok.itertuples())
+    return f"it agrees in {n_ok} of the decomposition's {scope}: {combos}"
+
+
 def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, library, method,
-                         ident_noise_std):
+                         ident_noise_std, decomposition_entries=None):
     """Every printed entry of Tables 1 and 2, with why it differs where it does.
 
     Parameters
@@ -59,6 +105,9 @@ def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, libra
     library, method : str
     ident_noise_std : float
         The chapter's identification noise [A or V].
+    decomposition_entries : pandas.DataFrame, optional
+        ``decomposition_study(...).entries``: each differing entry's note then says which
+        set-up factor decides it (:func:`decomposition_cause`).
     """
     out = []
     for table, g in tables:
@@ -72,8 +121,10 @@ def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, libra
                 why = ("" if r.agree else
                        f"kept here at gamma = {g}: least squares {r.lstsq:.4g} is above max/gamma of its equation")
             if why:
-                why += (f"; the noise std {ident_noise_std:g} on every state is chosen here (the paper gives no "
-                        f"identification noise level); {_agrees_at(noise_agree, levels, r.id)}")
+                why += f"; {_agrees_at(noise_agree, levels, r.id)}"
+                if decomposition_entries is not None:
+                    cause = decomposition_cause(decomposition_entries, r.id)
+                    why += f"; {cause}" if cause else ""
             out.append(rec.record(r.id, r.value, note=f"library {library}, {method}, noise std {ident_noise_std:g}"
                                   + (f"; {why}" if why else "")))
     return out
