@@ -9,7 +9,8 @@ samples of an excited closed-loop single-stage record with sensor noise std 0.1,
 prints the best of ``--repeat`` wall times of
 
 * ``ContributionSelection.fit`` (pysindy's initial least squares plus the selection),
-* the selection alone (``_reduce`` on the same matrix),
+* the selection alone (``_reduce`` on the same matrix), with and without its exchange
+  step (``swaps``),
 * Algorithm 1's re-fit at gamma 15 (``identify.Algorithm1``), for comparison,
 
 with the number of features and of re-fits. Target: the selection <= 1 s on one core.
@@ -57,8 +58,8 @@ def main():
 
     t_fit, opt = best(run_fit, args.repeat)
 
-    def run_reduce():
-        o = ContributionSelection()
+    def run_reduce(swaps):
+        o = ContributionSelection(swaps=swaps)
         o.coef_ = np.zeros((xdot.shape[1], theta.shape[1]))
         o.history_ = []
         with warnings.catch_warnings():
@@ -66,11 +67,13 @@ def main():
             o._reduce(theta, xdot)
         return o
 
-    t_red, _ = best(run_reduce, args.repeat)
+    t_red, _ = best(lambda: run_reduce(True), args.repeat)
+    t_red0, _ = best(lambda: run_reduce(False), args.repeat)
     t_alg, _ = best(lambda: Algorithm1(gamma=15.0, mode="stls").fit(theta, xdot), args.repeat)
     print(f"ContributionSelection.fit      {t_fit:8.3f} s  ({opt.n_passes_} re-fits, "
           f"{int((opt.coef_ != 0).sum())} terms kept)")
     print(f"  selection alone (_reduce)    {t_red:8.3f} s   target <= 1 s")
+    print(f"  without the exchange step    {t_red0:8.3f} s")
     print(f"Algorithm1 stls, gamma 15      {t_alg:8.3f} s")
 
 

@@ -34,9 +34,31 @@ single removals; those use the exact least-squares downdate (the residual rises 
 can then trade places (a capacitor row keeping ``Vcd, Vgd`` for ``w0 Vod``), so two
 paths are run (halves and fifths) and the sparser knee is kept: on the variants at
 noise 0.1 one path alone missed one record in 24 (either path, a different record),
-the pair none (:func:`pvdse_helpers.studies.identification_choices.selection_study`). All re-fits solve small problems on the triangular factor of one QR
-decomposition of the column-normalised library (``scipy.linalg.qr``), so the library is
-factorised once for all equations.
+the pair none on seeds 0-2 (:func:`pvdse_helpers.studies.identification_choices.selection_study`).
+
+4. **Exchange**: a path can drop a true term early, while its near-collinear neighbours
+   carry its share (``I1d, I1q`` for ``Iod, Ioq`` in a current row, where ``I1 - Io`` is
+   the small capacitor current), and then stop at a knee of the wrong terms: on seed 3
+   of the variants such a support left twice the residual of the plant's own support.
+   So each path's knee is refined: one kept term is exchanged for one removed term
+   while that lowers the residual, then the next single removal is tried with the
+   knee's rule, until neither changes the support; the sparser of the refined knees is
+   kept. Measured on the 8 plants at noise 0.1 (``tests/test_selection.py``): exact
+   support within 5 % on 45 of 48 records of seeds 0-5 without the exchange, 46 with it
+   (the choice of the step: refining the chosen knee only gave 46 on seeds 0-5 and 23 of
+   24 on seeds 6-8; refining each path's knee is kept), and on the held-out seeds 6-8
+   20 of 24 without it, 23 with it. A final choice by a held-out time block (fit on the
+   first 70 % of the record, error on the rest) or by BIC was measured on the seed-3
+   misses instead: in the current rows the plant's support has half the residual and
+   the lower held-out error and BIC, but it lies on neither path, so no choice among
+   the paths' supports reaches it (the exchange does); in the stiff plant's
+   ``dVoq/dt`` the six-term support the rule keeps has a lower residual, held-out
+   error and BIC than the plant's three terms, so neither criterion would pick the
+   plant's.
+
+All re-fits solve small problems on the triangular factor of one QR decomposition of
+the column-normalised library (``scipy.linalg.qr``), so the library is factorised once
+for all equations.
 
 A warning names every equation whose selected support explains less than half of the
 variance the full least-squares fit explains (``1 - RSS/TSS``): the rule then removed
@@ -59,9 +81,9 @@ import warnings
 
 import numpy as np
 import pysindy as ps
-from scipy.linalg import lstsq, qr_multiply
+from scipy.linalg import LinAlgError, cho_factor, cho_solve, lstsq, qr_multiply
 
-from ..validation import check, check_list
+from ..validation import check, check_bool, check_list
 
 __all__ = ["ContributionSelection", "contributions", "SupportWarning"]
 
@@ -104,6 +126,9 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         One elimination path per value: the fraction of the support removed per step
         far from the knee, each in (0, 0.9]. Each path stops at its own knee; the
         sparsest of those supports is kept (ties: the smaller residual).
+    swaps : bool
+        Refine each path's knee by exchanges and removals (step 4 of the module
+        docstring); False gives the elimination alone.
     coef_map : ndarray, shape (L, L), optional
         As for :class:`pvdse_helpers.identify.Algorithm1`: the selection acts on the
         physical coefficients ``coef_map @ xi_fit``.
@@ -241,22 +266,39 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         gd = np.diag(G)
 
         def solve(idx):
+            # corrected semi-normal equations: a Cholesky factor of G_SS and one
+            # correction step with the triangle (as accurate as a QR of R_S while
+            # cond(R_S) < 1e8, and k^3/3 instead of L k^2); the QR when G_SS is singular
             bb = np.zeros(L)
             if idx:
-                bb[idx] = lstsq(R[:, idx], z, lapack_driver="gelsy", check_finite=False)[0]
-            r = z - R @ bb
+                Rs = R[:, idx]
+                try:
+                    c = cho_factor(G[np.ix_(idx, idx)], check_finite=False)
+                    x = cho_solve(c, h[idx], check_finite=False)
+                    x += cho_solve(c, Rs.T @ (z - Rs @ x), check_finite=False)
+                except LinAlgError:
+                    x = lstsq(Rs, z, lapack_driver="gelsy", check_finite=False)[0]
+                bb[idx] = x
+                r = z - Rs @ x
+            else:
+                r = z
             return bb, rss0 + float(r @ r)
 
         b, rss = solve(sup)
         n_fit, n_swap, tried = 1, 0, set()
         while sup:
             GS = G[sup, :]
-            Gi = np.linalg.pinv(GS[:, sup])
+            try:
+                Gi = cho_solve(cho_factor(GS[:, sup], check_finite=False), np.eye(len(sup)),
+                               check_finite=False)
+            except LinAlgError:
+                Gi = np.linalg.pinv(GS[:, sup])
             gii = np.diag(Gi).copy()
             gii[gii <= 0] = np.inf
             if n_swap < 2 * len(sup):
-                T = (Gi @ GS) / np.sqrt(gii)[:, None]           # w_i . R_k
-                cn = gd - np.sum(GS * (Gi @ GS), axis=0)        # |C_k|^2
+                GiGS = Gi @ GS
+                T = GiGS / np.sqrt(gii)[:, None]                # w_i . R_k
+                cn = gd - np.sum(GS * GiGS, axis=0)             # |C_k|^2
                 beta = b[sup] / np.sqrt(gii)
                 num = (h - G[:, sup] @ b[sup])[None, :] + beta[:, None] * T
                 den = cn[None, :] + T ** 2
@@ -270,7 +312,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
                     tried.add(tuple(trial))
                     bt, rt = solve(trial)
                     n_fit += 1
-                    if rt < rss * (1 - 1e-9):
+                    if rt < rss * (1 - self._min_gain):
                         sup, b, rss = trial, bt, rt
                         n_swap += 1
                         continue
@@ -289,8 +331,11 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             sup, b, rss = trial, bt, rt
         return b, rss, n_fit
 
+    _min_gain = 1e-9
+
     def _reduce(self, x, y):
         check("ratio", self.ratio, low=1, low_open=True, high=1e6)
+        check_bool("swaps", self.swaps)
         chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
         check("warn_fraction", self.warn_fraction, low=0, high=1)
         M = self.coef_map
@@ -323,15 +368,12 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             for chunk in chunks:
                 b, (bf, rf), path, n_fit, rss = self._eliminate(
                     R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk)
-                if self.swaps == "each":
+                if self.swaps:
                     b, rss, n_swap = self._refine(R, G, Z[:, j], rss0, b, spread, sy, 1e-10 * tss)
                     n_fit += n_swap
                 ends.append((int((b != 0).sum()), rss, len(ends), b, path))
                 self.n_passes_ += n_fit
             _, _, _, b, path = min(ends, key=lambda e: e[:3])
-            if self.swaps is True:
-                b, _, n_swap = self._refine(R, G, Z[:, j], rss0, b, spread, sy, 1e-10 * tss)
-                self.n_passes_ += n_swap
             phys[j], full[j] = b / nrm, bf / nrm
             self.path_.append(path)
             r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
