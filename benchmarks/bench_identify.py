@@ -56,7 +56,7 @@ def main():
     for lib in ("linear+rational", "poly2+rational", "paper"):
         for conditioned in (False, True):
             for method in ("single", "stls"):
-                kw = dict(library=lib, gamma=8.0, method=method, conditioned=conditioned,
+                kw = dict(library=lib, selection="gamma", gamma=8.0, method=method, conditioned=conditioned,
                           savgol_window=21, savgol_order=3)
                 t_fit, fit = best(lambda: identify(x, u, dt, s.states, s.inputs,
                                                    compute_cond=False, **kw), args.repeat)

@@ -96,7 +96,7 @@ def test_decomposition_cause_names_the_deciding_factor():
     by_method = ident_rules.decomposition_cause(_entries([False, True, False, True]), "table2.x1.dx1")
     assert by_method.startswith("single pass or re-fit decides it")
     assert "agrees with the re-fit in every set-up, with the single pass in none" in by_method
-    assert "4 set-ups (the excitation x single pass or re-fit)" in by_method
+    assert "4 set-ups (the excitation x single pass or re-fit, on its own record)" in by_method
     by_exc = ident_rules.decomposition_cause(_entries([False, False, True, True]), "table2.x1.dx1")
     assert by_exc.startswith("the excitation decides it") and "the estimation excitation in every" in by_exc
     one = ident_rules.decomposition_cause(_entries([False, False, False, True]), "table2.x1.dx1")

@@ -72,7 +72,7 @@ def decomposition_cause(entries, cid):
         return ""
     n_ok, n = int(e.agree.sum()), len(e)
     varied = [f for f in FACTORS if e[f].nunique() > 1]
-    scope = f"{n} set-ups (" + " x ".join(_FACTOR_NAMES[f] for f in varied) + ")"
+    scope = f"{n} set-ups (" + " x ".join(_FACTOR_NAMES[f] for f in varied) + ", on its own record)"
     if n_ok == 0:
         return f"it agrees in none of the decomposition's {scope}"
     if n_ok == n:
