@@ -141,6 +141,15 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
         assert r.loc[15.0, "n_missing"] == 0
         assert r.loc[15.0, "n_terms"] > r.loc[5.0, "n_terms"]
         assert r.loc[15.0, studies.ERROR_USED] < r.loc[5.0, studies.ERROR_USED]
+    # the contribution rule beside the sweep: one row per (system, seed), on the same
+    # records, its own model, and the filter's error of that model
+    ref = tiny_sweep.reference
+    assert len(ref) == 2 and set(ref.rule) == {"contribution"} and ref.gamma.isna().all()
+    assert set(ref.columns) >= set(runs.columns)
+    for row in ref.itertuples():
+        model = tiny_sweep.models[(row.system, "contribution", row.seed)]
+        assert row.n_terms == int(model.support.sum())
+        assert np.isfinite(getattr(row, studies.ERROR_USED))
 
 
 def test_batched_filters_equal_one_run_each_and_fall_back_on_divergence(tiny_sweep):
