@@ -79,8 +79,8 @@ def test_two_stage_record_uses_the_library_with_duty_products():
                         + [train.x[:, S.states.index(v)] * train.u[:, j] for v in ("Ipv", "Vdc")])
     inputs = tuple(n for n in S.inputs if n != "d") + ("Ipv_d", "Vdc_d")
     ident = TINY.ident("two_stage")
-    hand = ident.identify(train.x, u, train.dt, S.states, inputs, library="linear+rational",
-                          gamma=15.0)
+    hand = ident.with_(library="linear+rational", gamma=15.0).identify(train.x, u, train.dt,
+                                                                       S.states, inputs)
     rename = {"Ipv_d": "Ipv*d", "Vdc_d": "Vdc*d"}
     hand_xi = {(rename.get(f, f), s): hand.model.coefficient(f, s)
                for f in hand.features.names for s in S.states if hand.model.coefficient(f, s) != 0}

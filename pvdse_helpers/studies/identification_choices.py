@@ -62,7 +62,7 @@ RULES = {
 #: ``alpha = 1e-3``, a single untuned value (it takes about a minute per record).
 DERIVATIVE_METHODS = ("savgol", "spline", "kalman", "trend_filtered")
 
-#: The excitation of chapter 02's tables before issue 11 (simulate.Excitation's defaults).
+#: The weak excitation of the decomposition: simulate.Excitation's defaults.
 WEAK_EXCITATION = ()
 
 
