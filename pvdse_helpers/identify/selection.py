@@ -45,9 +45,8 @@ the pair none on seeds 0-2 (:func:`pvdse_helpers.studies.identification_choices.
    knee's rule, until neither changes the support; the sparser of the refined knees is
    kept. Measured on the 8 plants at noise 0.1 (``tests/test_selection.py``): exact
    support within 5 % on 45 of 48 records of seeds 0-5 without the exchange, 46 with it
-   (the choice of the step: refining the chosen knee only gave 46 on seeds 0-5 and 23 of
-   24 on seeds 6-8; refining each path's knee is kept), and on the held-out seeds 6-8
-   20 of 24 without it, 23 with it. A final choice by a held-out time block (fit on the
+   (refining only the chosen knee gave 45 on seeds 0-5, so each path's knee is refined),
+   and on the held-out seeds 6-8 20 of 24 without it, 23 with it. A final choice by a held-out time block (fit on the
    first 70 % of the record, error on the rest) or by BIC was measured on the seed-3
    misses instead: in the current rows the plant's support has half the residual and
    the lower held-out error and BIC, but it lies on neither path, so no choice among
