@@ -79,8 +79,8 @@ def test_two_stage_record_uses_the_library_with_duty_products():
                         + [train.x[:, S.states.index(v)] * train.u[:, j] for v in ("Ipv", "Vdc")])
     inputs = tuple(n for n in S.inputs if n != "d") + ("Ipv_d", "Vdc_d")
     ident = TINY.ident("two_stage")
-    hand = ident.identify(train.x, u, train.dt, S.states, inputs, library="linear+rational",
-                          gamma=15.0)
+    hand = ident.with_(library="linear+rational", gamma=15.0).identify(train.x, u, train.dt,
+                                                                       S.states, inputs)
     rename = {"Ipv_d": "Ipv*d", "Vdc_d": "Vdc*d"}
     hand_xi = {(rename.get(f, f), s): hand.model.coefficient(f, s)
                for f in hand.features.names for s in S.states if hand.model.coefficient(f, s) != 0}
@@ -141,6 +141,15 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
         assert r.loc[15.0, "n_missing"] == 0
         assert r.loc[15.0, "n_terms"] > r.loc[5.0, "n_terms"]
         assert r.loc[15.0, studies.ERROR_USED] < r.loc[5.0, studies.ERROR_USED]
+    # the contribution rule beside the sweep: one row per (system, seed), on the same
+    # records, its own model, and the filter's error of that model
+    ref = tiny_sweep.reference
+    assert len(ref) == 2 and set(ref.rule) == {"contribution"} and ref.gamma.isna().all()
+    assert set(ref.columns) >= set(runs.columns)
+    for row in ref.itertuples():
+        model = tiny_sweep.models[(row.system, "contribution", row.seed)]
+        assert row.n_terms == int(model.support.sum())
+        assert np.isfinite(getattr(row, studies.ERROR_USED))
 
 
 def test_batched_filters_equal_one_run_each_and_fall_back_on_divergence(tiny_sweep):

@@ -13,7 +13,7 @@ GAMMA_MARKS = ((377 / 38.17, ":", "below: 1/L input terms removed"),
                (4000 / 377, "--", "below: omega0 coupling of the capacitors removed"))
 
 
-def support_and_error(table, systems, n_seeds):
+def support_and_error(table, systems, n_seeds, reference=None):
     """Nonzero terms of Xi and the filter's error (mean and std over seeds) against gamma,
     with the paper's best gamma (8 or 10, from the ledger) marked.
 
@@ -24,19 +24,28 @@ def support_and_error(table, systems, n_seeds):
     systems : sequence of str
     n_seeds : int
         For the title.
+    reference : pandas.DataFrame, optional
+        Indexed by system with ``terms`` and ``error_mean``: a rule without gamma (the
+        contribution rule), drawn as a horizontal line in each system's colour.
     """
     fig, axes = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
     errors = []
     for system in systems:
         t = table.loc[system]
-        axes[0].plot(t.index, t.terms, "o-", label=system_title(system))
+        line, = axes[0].plot(t.index, t.terms, "o-", label=system_title(system))
         std = t.error_std.fillna(0)
         axes[1].errorbar(t.index, t.error_mean, yerr=std, fmt="o-", capsize=3,
-                         label=system_title(system))
+                         label=system_title(system), color=line.get_color())
         errors.append(np.concatenate([t.error_mean + std, t.error_mean]))
-    axes[0].set(xlabel="gamma [1]", ylabel="nonzero terms of Xi [count]",
+        if reference is not None and system in reference.index:
+            r = reference.loc[system]
+            errors.append(np.atleast_1d(r.error_mean))
+            for ax, v in ((axes[0], r.terms), (axes[1], r.error_mean)):
+                ax.axhline(v, color=line.get_color(), ls="-.", lw=1.2,
+                           label=f"{system_title(system)}, contribution rule (no gamma)")
+    axes[0].set(xlabel="sparsity factor gamma [1]", ylabel="nonzero terms of Xi [count]",
                 title="Support of the identified model")
-    axes[1].set(xlabel="gamma [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
+    axes[1].set(xlabel="sparsity factor gamma [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
                 title=f"DSE error (mean and std over {n_seeds} seeds)")
     log_axis(axes[1], "y", np.concatenate(errors))
     for ax in axes:
