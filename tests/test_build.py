@@ -544,10 +544,9 @@ def test_pdf_of_the_tiny_book(tiny_book):
     assert head.startswith(b"%PDF") and len(head) > 10_000
 
 
-#: glue roles a page still shows as text: in chapter 02 the library
-#: name sits inside inline code (`` `{glue:text}`library`` ``), so the role is not read.
-#: The test fails when the count changes: remove the entry once the page is fixed.
-LITERAL_GLUE_KNOWN = {"02_identification": 1}
+#: glue roles a page still shows as text (a role inside inline code is not read), by
+#: page; none left. The test fails when a count changes.
+LITERAL_GLUE_KNOWN: dict = {}
 
 
 def test_prose_numbers_reach_the_pages(real_book):

@@ -45,11 +45,7 @@ from conftest import ROOT
 
 #: typed numbers still in the prose of a chapter (each to be glued); the
 #: test fails when one of them no longer occurs, so remove it from here then
-KNOWN = {
-    # 02: the filter resonance, the operating point, the full library's size, a ratio of
-    # coefficients of the variant plant
-    "02_identification": ["62", "880", "471", "454", "12", "5.7", "880"],
-}
+KNOWN: dict = {}     # e.g. {"02_identification": ["62"]}: none left
 
 #: the number token: optionally signed digits, a decimal part, an exponent; not part of
 #: a name or of a longer token
