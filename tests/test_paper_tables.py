@@ -138,7 +138,7 @@ def test_entry_view_colours_agreement_and_gives_the_reason(single):
 
     x, u, xd, s = single
     ledger = load_ledger()
-    fit = quiet_identify(x, u, DT, s.states, s.inputs, gamma=8, derivative="exact", xdot=xd)
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=8, derivative="exact", xdot=xd)
     cmp = compare_with_paper(fit, ledger, "table1")
     # one entry made to disagree: the book's value of x1 -> dx1 moved 10 % off
     i = int(np.flatnonzero(cmp.id == "table1.x1.dx1")[0])
