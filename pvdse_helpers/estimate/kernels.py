@@ -85,33 +85,70 @@ def _ipow(z, p):
         return 1.0 / z
     return z ** float(p)
 
-@njit(cache=True)
-def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
-    # out[s] = sig[s] + dt * (theta(sig[s], u) @ xi) for all sigma points at once
-    ns, n = sig.shape
+# Floating-point contraction (fused multiply-add), reassociation (the sums over the
+# sigma points run in SIMD lanes), reciprocals and signless zeros only: no "nnan" or
+# "ninf", because the loop's NaN and infinity checks (dropouts, divergence) must stay.
+# The results change at rounding level only (the tests compare with filterpy to 1e-9).
+_FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _propagate_t(sigT, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, v, outT):
+    # outT[:, s] = sigT[:, s] + dt * (theta(sigT[:, s], u) @ xi) for all sigma points at
+    # once, with the points along the last (contiguous) axis: every branch (state or
+    # input, power, sin/cos) is taken once per feature, not once per point, and the
+    # loops over the points are plain SIMD loops. v: work array of one row per point.
+    n, ns = sigT.shape
     nf = xh.shape[0]
-    for s in range(ns):
-        for h in range(n):
-            out[s, h] = 0.0
-        for l in range(nf):
-            v = 1.0
-            for q in range(nnz[l]):
-                j = nzj[l, q]
-                zj = sig[s, j] if j < n else u[j - n]
-                v *= _ipow(zj, nzp[l, q])
-            if trig[l] != 0:
-                j = trig_var[l]
-                zj = sig[s, j] if j < n else u[j - n]
-                if trig[l] == 1:
-                    v *= math.sin(zj)
-                else:
-                    v *= math.cos(zj)
-            for q in range(cnt[l]):
-                out[s, xh[l, q]] += v * xv[l, q]
-        for h in range(n):
-            out[s, h] = sig[s, h] + dt * out[s, h]
+    for h in range(n):
+        for s in range(ns):
+            outT[h, s] = 0.0
+    for l in range(nf):
+        for s in range(ns):
+            v[s] = 1.0
+        for q in range(nnz[l]):
+            j = nzj[l, q]
+            p = nzp[l, q]
+            if j >= n:
+                f = _ipow(u[j - n], p)      # an input: one value for every point
+                for s in range(ns):
+                    v[s] *= f
+            elif p == 1:
+                for s in range(ns):
+                    v[s] *= sigT[j, s]
+            elif p == 2:
+                for s in range(ns):
+                    v[s] *= sigT[j, s] * sigT[j, s]
+            else:
+                for s in range(ns):
+                    v[s] *= _ipow(sigT[j, s], p)
+        if trig[l] != 0:
+            j = trig_var[l]
+            for s in range(ns):
+                zj = sigT[j, s] if j < n else u[j - n]
+                v[s] *= math.sin(zj) if trig[l] == 1 else math.cos(zj)
+        for q in range(cnt[l]):
+            h = xh[l, q]
+            w = xv[l, q]
+            for s in range(ns):
+                outT[h, s] += w * v[s]
+    for h in range(n):
+        for s in range(ns):
+            outT[h, s] = sigT[h, s] + dt * outT[h, s]
+
 
 @njit(cache=True)
+def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
+    # out[s] = sig[s] + dt * (theta(sig[s], u) @ xi), points along the first axis
+    # (the layout of filterpy's sigma points), through _propagate_t
+    ns, n = sig.shape
+    outT = np.empty((n, ns))
+    _propagate_t(np.ascontiguousarray(sig.T), u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv,
+                 cnt, np.empty(ns), outT)
+    out[:, :] = outT.T
+
+
+@njit(cache=True, fastmath=_FASTMATH)
 def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
                c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
                out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
@@ -122,14 +159,20 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
     # w = min(1, sqrt(c2 / NIS)); 2 chi-square gate, w = 0 (no update) when NIS > c2.
     # Returns (status, step, index): 0 ok; 1 Cholesky failed; 2 non-finite state;
     # 3 state beyond bound; 4 innovation covariance singular; 5 negative variance.
+    # Every work array is allocated once per call, none inside the loop; the sigma
+    # points are stored transposed (state, point) so that the sums over points are
+    # contiguous. The sigma points are x +- sqrt(c) chol(P) (= chol(c P)), so the factor
+    # the NEES needs at the end of a step is the next step's, computed once.
     n = x.shape[0]
     m = meas.shape[0]
     ns = 2 * n + 1
+    sc = math.sqrt(c)
     A = np.empty((n, n))
     L = np.empty((n, n))
-    sig = np.empty((ns, n))
-    sigf = np.empty((ns, n))
-    zs = np.empty((ns, m))
+    sigT = np.empty((n, ns))
+    sigfT = np.empty((n, ns))
+    E = np.empty((n, ns))
+    v = np.empty(ns)
     xm = np.empty(n)
     zm = np.empty(m)
     Pm = np.empty((n, n))
@@ -141,45 +184,40 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
     SI = np.empty((m, m))
     Sw = np.empty((m, m))
     LS = np.empty((m, m))
+    have_L = False
     for k in range(k0, k1):
         # --- sigma points of (x, P)
-        tries = _sqrt_jitter(P, c, jitter, max_tries, A, L)
-        if tries < 0:
-            return 1, k, 0
-        if tries > 0:
-            counts[0] += 1
+        if not have_L:
+            tries = _sqrt_jitter(P, 1.0, jitter, max_tries, A, L)
+            if tries < 0:
+                return 1, k, 0
+            if tries > 0:
+                counts[0] += 1
+        have_L = False
         for h in range(n):
-            sig[0, h] = x[h]
-        for i in range(n):
-            for h in range(n):
-                sig[1 + i, h] = x[h] + L[h, i]
-                sig[1 + n + i, h] = x[h] - L[h, i]
+            sigT[h, 0] = x[h]
+            for i in range(n):
+                d = sc * L[h, i]
+                sigT[h, 1 + i] = x[h] + d
+                sigT[h, 1 + n + i] = x[h] - d
         # --- predict through F(x, u[k-1])
-        _propagate(sig, U[k - 1], dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, sigf)
+        _propagate_t(sigT, U[k - 1], dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, v, sigfT)
         for h in range(n):
             acc = 0.0
             for s in range(ns):
-                acc += Wm[s] * sigf[s, h]
+                acc += Wm[s] * sigfT[h, s]
             xm[h] = acc
+            for s in range(ns):
+                E[h, s] = sigfT[h, s] - xm[h]
         # the predicted covariance: its upper triangle, mirrored (symmetric by construction)
         for a in range(n):
             for b in range(a, n):
-                Pm[a, b] = 0.0
-        for s in range(ns):
-            w = Wcx[s]
-            if w == 0.0:
-                continue
-            for h in range(n):
-                e[h] = sigf[s, h] - xm[h]
-            for a in range(n):
-                wa = w * e[a]
-                for b in range(a, n):
-                    Pm[a, b] += wa * e[b]
-        for a in range(n):
-            for b in range(a, n):
-                v = Pm[a, b] + Q[a, b]
-                Pm[a, b] = v
-                Pm[b, a] = v
+                acc = 0.0
+                for s in range(ns):
+                    acc += Wcx[s] * E[a, s] * E[b, s]
+                vv = acc + Q[a, b]
+                Pm[a, b] = vv
+                Pm[b, a] = vv
         # --- output moments
         if redraw:
             # filterpy redraws sigma points from (xm, Pm) and pushes them through the
@@ -196,28 +234,23 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                     Pxz[a, b] = Pm[a, meas[b]]
         else:
             # the paper's eqs. (27)-(28): outputs of the propagated points, weights Wcy
-            for s in range(ns):
-                for j in range(m):
-                    zs[s, j] = sigf[s, meas[j]]
             for j in range(m):
                 acc = 0.0
                 for s in range(ns):
-                    acc += Wm[s] * zs[s, j]
+                    acc += Wm[s] * sigfT[meas[j], s]
                 zm[j] = acc
             for a in range(m):
                 for b in range(m):
-                    S[a, b] = R[a, b]
+                    acc = 0.0
+                    for s in range(ns):
+                        acc += Wcy[s] * (sigfT[meas[a], s] - zm[a]) * (sigfT[meas[b], s] - zm[b])
+                    S[a, b] = R[a, b] + acc
             for a in range(n):
                 for b in range(m):
-                    Pxz[a, b] = 0.0
-            for s in range(ns):
-                w = Wcy[s]
-                for b in range(m):
-                    db = zs[s, b] - zm[b]
-                    for a in range(m):
-                        S[a, b] += w * (zs[s, a] - zm[a]) * db
-                    for a in range(n):
-                        Pxz[a, b] += w * (sigf[s, a] - xm[a]) * db
+                    acc = 0.0
+                    for s in range(ns):
+                        acc += Wcy[s] * E[a, s] * (sigfT[meas[b], s] - zm[b])
+                    Pxz[a, b] = acc
         # --- update
         if not _spd_inverse(S, LS, SI):
             return 4, k, 0
@@ -272,9 +305,9 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                     acc = 0.0
                     for q in range(m):
                         acc += K[a, q] * Pxz[b, q]
-                    v = Pm[a, b] - acc
-                    P[a, b] = v
-                    P[b, a] = v
+                    vv = Pm[a, b] - acc
+                    P[a, b] = vv
+                    P[b, a] = vv
         # --- checks and outputs
         for h in range(n):
             if not math.isfinite(x[h]):
@@ -296,20 +329,21 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                 for b in range(n):
                     out_P[k, a, b] = P[a, b]
         if has_truth:
-            # e^T P^-1 e = |L^-1 e|^2 with P = L L^T: one forward substitution
+            # e^T P^-1 e = |L^-1 e|^2 with P = L L^T: one forward substitution; L is
+            # kept for the next step's sigma points
             if not _chol_lower(P, L):
                 return 1, k, 0
+            have_L = True
             acc = 0.0
             for a in range(n):
-                v = xtrue[k, a] - x[a]
+                vv = xtrue[k, a] - x[a]
                 for b in range(a):
-                    v -= L[a, b] * e[b]
-                v /= L[a, a]
-                e[a] = v
-                acc += v * v
+                    vv -= L[a, b] * e[b]
+                vv /= L[a, a]
+                e[a] = vv
+                acc += vv * vv
             out_nees[k] = acc
     return 0, k1, 0
-
 
 
 _STATUS = {1: "the covariance lost positive definiteness (Cholesky failed after jitter)",
