@@ -84,3 +84,36 @@ def test_bad_batch_input_gets_clear_errors():
         run_ukf_batch(m, t, u, yn, x0, np.eye(7), progress=False)
     with pytest.raises(ParameterError, match="switches models"):
         run_ukf_batch([[(0.0, m), (0.002, m)]], t, u, ys, x0, np.eye(7), progress=False)
+
+
+def test_a_restart_equals_a_second_run_from_the_reset_state():
+    m, t, u, x, y = single_stage_record(N=600, seed=2)
+    k = 300
+    s = UKFSettings(Q=1e-4)
+    ys, x0 = np.stack([y, y]), np.stack([x[0], x[0]])
+    res = run_ukf_batch(m, t, u, ys, x0, np.eye(7), s, x_true=x, chunk=128,
+                        restarts=[None, (k, ("Iod", "Ioq"))], progress=False)
+    a = run_ukf(m, t[:k + 1], u[:k + 1], y[:k + 1], x[0], np.eye(7), s, x_true=x[:k + 1], progress=False)
+    xk = a.x[k].copy()
+    xk[[2, 3]] = 0.0
+    b = run_ukf(m, t[k:], u[k:], y[k:], xk, np.diag(a.P_diag[k]), s, x_true=x[k:], progress=False)
+    for f in ("x", "P_diag", "nees"):
+        joined = np.concatenate([getattr(a, f)[:k], getattr(b, f)])
+        np.testing.assert_allclose(getattr(res[1], f), joined, rtol=1e-12, atol=1e-12, err_msg=f)
+    for f in ("innovation", "S", "nis"):
+        joined = np.concatenate([getattr(a, f), getattr(b, f)])
+        np.testing.assert_allclose(getattr(res[1], f), joined, rtol=0, atol=1e-12, err_msg=f)
+    assert res[1].switch_steps == [1, k + 1] and res[0].switch_steps == [1]
+    np.testing.assert_array_equal(res[0].x[:k], res[1].x[:k])   # the same run before it
+    assert np.abs(res[0].x[k + 1:] - res[1].x[k + 1:]).max() > 1e-3
+
+
+def test_bad_restarts_are_refused_naming_the_filter():
+    m, t, u, x, y = single_stage_record(N=50, seed=0)
+    ys, x0 = np.stack([y, y]), np.stack([x[0], x[0]])
+    with pytest.raises(ParameterError, match="'restarts' must hold 2"):
+        run_ukf_batch(m, t, u, ys, x0, np.eye(7), restarts=[None], progress=False)
+    with pytest.raises(ParameterError, match=r"restarts\[1\] step"):
+        run_ukf_batch(m, t, u, ys, x0, np.eye(7), restarts=[None, (49, ("Iod",))], progress=False)
+    with pytest.raises(ParameterError, match=r"restarts\[0\].*unknown state 'Ix'"):
+        run_ukf_batch(m, t, u, ys, x0, np.eye(7), restarts=[(10, ("Ix",)), None], progress=False)

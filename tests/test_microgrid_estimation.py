@@ -110,3 +110,24 @@ def test_a_trip_on_the_last_sample_leaves_the_filter_as_it_was(grid, local):
     for name, e in est.items():
         assert e.x.shape == (len(run.t), run.unit(name).x.shape[1])
         assert np.all(np.isfinite(e.x)), name
+
+
+def test_batched_filters_equal_the_one_unit_loop_through_a_trip(grid, local):
+    """The batched path (one call per kind, the trip's restart inside the call) gives
+    every unit the filter of the one-unit-at-a-time loop (two runs joined at the trip)."""
+    run = grid.simulate(T_END, events=mg.only(mg.Events(t_fail=T_FAIL), "failure"), progress=False)
+    k = int(np.flatnonzero(~run.connected[:, 0])[0])
+    assert 0 < k < len(run.t) - 1                       # a restart inside the record
+    s = mg.LocalFilter()
+    batched = mg.estimate_units(run, local, s, progress=False)
+    loop = mg.estimation._estimate_units_loop(run, local, s, list(run.feeder.unit_names), run.dt, "numba")
+    for name in run.feeder.unit_names:
+        a, b = batched[name], loop[name]
+        for f in ("x", "P_diag", "innovation", "S", "nis", "nees", "weight"):
+            np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=0, atol=1e-9,
+                                       err_msg=f"{name}, {f}")
+        assert a.switch_steps == b.switch_steps and a.jitter_count == b.jitter_count, name
+    tripped = batched[run.feeder.unit_names[0]]
+    assert tripped.switch_steps == [1, k + 1]
+    np.testing.assert_array_equal(tripped.x[k, [2, 3]], 0.0)          # Iod, Ioq cut at the trip
+    assert np.all(tripped.x[k - 1, [2, 3]] != 0.0)

@@ -37,12 +37,34 @@ from .result import UKFResult
 from .settings import UKFSettings, _as_cov, sigma_weights
 
 
+@njit(cache=True)
+def _restart(x, P, cut, out_x, out_Pd, out_nees, xt, k, has_truth):
+    # the restart at sample k: the states of ``cut`` set to zero, the covariance reduced
+    # to its diagonal; the outputs of sample k are the restarted ones
+    n = x.shape[0]
+    for h in range(n):
+        if cut[h]:
+            x[h] = 0.0
+        for j in range(n):
+            if j != h:
+                P[h, j] = 0.0
+        out_x[k, h] = x[h]
+        out_Pd[k, h] = P[h, h]
+    if has_truth:
+        acc = 0.0
+        for h in range(n):
+            e = xt[k, h] - x[h]
+            acc += e * e / P[h, h]
+        out_nees[k] = acc
+
+
 @njit(parallel=True, cache=True)
 def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, XH, XV, CNT,
                Q, R, meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT, has_truth,
-               OX, OPd, Onu, OS, Onis, Onees, counts, status, robust, c2, Ow):
+               OX, OPd, Onu, OS, Onis, Onees, counts, status, robust, c2, Ow, restart, cut):
     # Steps k0..k1-1 of every filter b still running, each clipped to its own span
     # [start[b] + 1, stop[b]); U and XT with a leading axis of 1 are shared by all filters.
+    # A filter with restart[b] = r >= 0 restarts at sample r (_restart) after its step r.
     B = X.shape[0]
     Pst = np.zeros((1, 1, 1))
     shared_u = U.shape[0] == 1
@@ -58,11 +80,22 @@ def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, 
         # to a float, so both indices are built from it
         ub = b - b if shared_u else b
         tb = b - b if shared_t else b
-        st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], ka, kb, dt, NZJ[b], NZP[b], NNZ[b],
-                                TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
-                                Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb], has_truth,
-                                OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], Pst, False,
-                                counts[b:b + 1], robust, c2, Ow[b])
+        r = restart[b]
+        # one span [ka, kb), or two around the restart when it falls in this chunk
+        here = ka <= r < kb
+        kr = r + 1 if here else kb
+        st, k, idx = 0, ka, 0
+        a = ka
+        while a < kb and st == 0:
+            e = kr if a < kr else kb
+            st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], a, e, dt, NZJ[b], NZP[b], NNZ[b],
+                                    TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
+                                    Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb],
+                                    has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b],
+                                    Pst, False, counts[b:b + 1], robust, c2, Ow[b])
+            if st == 0 and here and e == kr:
+                _restart(X[b], P[b], cut[b], OX[b], OPd[b], Onees[b], XT[tb], r, has_truth)
+            a = e
         status[b, 0] = st
         status[b, 1] = k
         status[b, 2] = idx
@@ -84,6 +117,31 @@ def _stack_models(models):
         trig[b, :r], trigv[b, :r] = tr, tv
         xh[b, :r, :h.shape[1]], xv[b, :r, :v.shape[1]], cnt[b, :r] = h, v, c
     return nzj, nzp, nnz, trig, trigv, xh, xv, cnt
+
+
+def _restarts(restarts, spans, names):
+    """The restart step of every filter (-1: none) and the mask of the states it zeroes."""
+    B, n = len(spans), len(names)
+    restart, cut = np.full(B, -1, dtype=np.int64), np.zeros((B, n), dtype=np.int64)
+    if restarts is None:
+        return restart, cut
+    restarts = list(restarts)
+    if len(restarts) != B:
+        raise ParameterError(f"parameter 'restarts' must hold {B} entries (one per filter, "
+                             f"None for no restart), got {len(restarts)}")
+    for b, r in enumerate(restarts):
+        if r is None:
+            continue
+        k, states = r
+        lo, hi = int(spans[b, 0]) + 1, int(spans[b, 1]) - 2
+        check(f"restarts[{b}] step", k, low=lo, high=hi, integer=True)
+        for st in states:
+            if st not in names:
+                raise ParameterError(f"parameter 'restarts[{b}]': unknown state {st!r}; "
+                                     f"known: {list(names)}")
+            cut[b, names.index(st)] = 1
+        restart[b] = int(k)
+    return restart, cut
 
 
 def _per_filter(name, value, B, shape):
@@ -116,7 +174,7 @@ def _batch_settings(settings, B, n):
 
 
 def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-                  progress=True, chunk=5000) -> list:
+                  restarts=None, progress=True, chunk=5000) -> list:
     """Run ``B`` independent unscented Kalman filters in one compiled, parallel call.
 
     Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
@@ -145,6 +203,11 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     spans : sequence of B (start, stop), optional
         Filter ``b`` starts at sample ``start`` with ``x0[b]`` and runs to ``stop``
         (exclusive) of the grid; default ``(0, N)`` for all.
+    restarts : sequence of B (k, states) or None, optional
+        A known event that resets filter ``b``: after its step to sample ``k`` (of the
+        grid, ``start + 1 <= k <= stop - 2``) the named states are set to zero and its
+        covariance is reduced to its diagonal; it goes on from there in the same call
+        (as a second run from sample ``k`` would). ``None``: no restart.
     progress : bool
         Show a tqdm progress bar over the steps.
     chunk : int
@@ -232,6 +295,7 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
             or np.any(spans[:, 1] - spans[:, 0] < 2):
         raise ParameterError(f"parameter 'spans' must be {B} (start, stop) pairs with "
                              f"0 <= start, start + 2 <= stop <= {N}")
+    restart, cut = _restarts(restarts, spans, names)
     _check_finite("u", u)
     _check_finite("y", y, nan_ok=True)
     _check_finite("x0", x0)
@@ -271,7 +335,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
             k1 = min(k0 + int(chunk), k_last)
             _ukf_batch(X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
                        c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
-                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow)
+                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow,
+                       restart, cut)
             bad = np.flatnonzero(status[:, 0])
             if bad.size:
                 b = int(bad[0])
@@ -290,7 +355,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         s, e = int(spans[b, 0]), int(spans[b, 1])
         res = UKFResult(t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
                         Onis[b, s:e - 1], Onees[b, s:e] if has_truth else None, None,
-                        int(counts[b]), "numba-batch", s0.variant, names, s0.measured, [1],
+                        int(counts[b]), "numba-batch", s0.variant, names, s0.measured,
+                        [1] if restart[b] < 0 else [1, int(restart[b]) - s + 1],
                         elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))),
                         weight=Ow[b, s:e - 1])
         res.health = health_of(res)

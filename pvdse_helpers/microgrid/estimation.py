@@ -332,6 +332,11 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
         with warnings.catch_warnings():    # the verdicts stay on the results (.health)
             warnings.simplefilter("ignore", FilterHealthWarning)
             return _estimate_units_batched(run, models, settings, names, dt)
+    return _estimate_units_loop(run, models, settings, names, dt, settings.engine, progress)
+
+
+def _estimate_units_loop(run, models, settings, names, dt, engine, progress=False):
+    """:func:`estimate_units` one unit after the other with ``engine`` (run_ukf's)."""
     out = {}
     for j, name in enumerate(tqdm(names, desc="local filters", disable=not progress)):
         i, res, y, x0, Q = _unit_inputs(run, models, settings, name)
@@ -341,7 +346,7 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
         trip = np.flatnonzero(~res.connected)
         if len(trip) == 0 or trip[0] == 0:
             out[name] = run_ukf(models.model(name), run.t, u, y, x0, P0, ukf,
-                                engine=settings.engine, x_true=x, progress=False)
+                                engine=engine, x_true=x, progress=False)
             continue
         # The unit's own breaker opening is a known event (the paper's Assumption 1:
         # changes are discernible and measured). No continuous model predicts the jump of
@@ -350,69 +355,53 @@ def estimate_units(run: MicrogridRun, models: LocalModels, settings: LocalFilter
         # switch) imposes, and keeps its covariance.
         k = int(trip[0])
         a = run_ukf(models.model(name), run.t[:k + 1], u[:k + 1], y[:k + 1], x0, P0, ukf,
-                    engine=settings.engine, x_true=x[:k + 1], progress=False)
+                    engine=engine, x_true=x[:k + 1], progress=False)
         if k == len(run.t) - 1:           # the trip is the record's last sample: no step
             out[name] = a                 # is left to restart on
             continue
         xk = a.x[k].copy()
-        cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
-        xk[cut] = 0.0
+        xk[[sn.index(c) for c in _cut_states(sn)]] = 0.0
         Pk = np.diag(a.P_diag[k]).copy()
         b = run_ukf(models.model(name), run.t[k:], u[k:], y[k:], xk, Pk, ukf,
-                    engine=settings.engine, x_true=x[k:], progress=False)
+                    engine=engine, x_true=x[k:], progress=False)
         out[name] = _join(a, b, k)
     return out
 
 
 def _estimate_units_batched(run, models, settings, names, dt):
     """:func:`estimate_units` with the compiled engine: the units of one kind in one
-    :func:`pvdse_helpers.estimate.run_ukf_batch` call (parallel over the units), then the
-    tripped units' restarts in a second call; the same filters, inputs and restart rule
-    as the one-unit-at-a-time loop (equal to it to rounding)."""
+    :func:`pvdse_helpers.estimate.run_ukf_batch` call (parallel over the units), the
+    tripped units' restarts inside it (``restarts``); the same filters, inputs and restart
+    rule as the one-unit-at-a-time loop (equal to it to rounding,
+    ``tests/test_microgrid_estimation.py``)."""
     N = len(run.t)
     units = {}
     for name in names:
         i, res, y, x0, Q = _unit_inputs(run, models, settings, name)
-        x, u, sn = res.x, res.u, res.state_names
+        sn = res.state_names
         trip = np.flatnonzero(~res.connected)
         # no restart when the breaker never opens, is open from the start, or opens at
         # the record's last sample (no step is left to restart on), as in the loop
         k = int(trip[0]) if len(trip) and 0 < trip[0] < N - 1 else None
-        units[name] = dict(x=x, u=u, y=y, x0=x0, sn=sn, k=k, model=models.model(name),
+        units[name] = dict(x=res.x, u=res.u, y=y, x0=x0, sn=sn, model=models.model(name),
+                           restart=None if k is None else (k, _cut_states(sn)),
                            ukf=UKFSettings(dt=dt, measured=MEASURED, R=settings.R, Q=Q))
     out = {}
     for sn in dict.fromkeys(d["sn"] for d in units.values()):     # one batch per kind of unit
         group = [n for n in names if units[n]["sn"] == sn]
         g = [units[n] for n in group]
-        P0 = settings.P0 * np.eye(len(sn))
-        first = run_ukf_batch([d["model"] for d in g], run.t, np.stack([d["u"] for d in g]),
-                              np.stack([d["y"] for d in g]), np.stack([d["x0"] for d in g]), P0,
-                              [d["ukf"] for d in g], x_true=np.stack([d["x"] for d in g]),
-                              spans=[(0, N) if d["k"] is None else (0, d["k"] + 1) for d in g],
-                              progress=False)
-        tripped = [j for j, d in enumerate(g) if d["k"] is not None]
-        for j, d in enumerate(g):
-            if d["k"] is None:
-                out[group[j]] = first[j]
-        if not tripped:
-            continue
-        # the breaker's opening restarts the filter (see estimate_units): currents set to zero
-        x0s, P0s = [], []
-        for j in tripped:
-            d, a = g[j], first[j]
-            xk = a.x[d["k"]].copy()
-            cut = [sn.index("Iod"), sn.index("Ioq")] + ([sn.index("Ipv")] if "Ipv" in sn else [])
-            xk[cut] = 0.0
-            x0s.append(xk)
-            P0s.append(np.diag(a.P_diag[d["k"]]))
-        second = run_ukf_batch([g[j]["model"] for j in tripped], run.t,
-                               np.stack([g[j]["u"] for j in tripped]), np.stack([g[j]["y"] for j in tripped]),
-                               np.stack(x0s), np.stack(P0s), [g[j]["ukf"] for j in tripped],
-                               x_true=np.stack([g[j]["x"] for j in tripped]),
-                               spans=[(g[j]["k"], N) for j in tripped], progress=False)
-        for j, b in zip(tripped, second):
-            out[group[j]] = _join(first[j], b, g[j]["k"])      # health of the joined record
+        res = run_ukf_batch([d["model"] for d in g], run.t, np.stack([d["u"] for d in g]),
+                            np.stack([d["y"] for d in g]), np.stack([d["x0"] for d in g]),
+                            settings.P0 * np.eye(len(sn)), [d["ukf"] for d in g],
+                            x_true=np.stack([d["x"] for d in g]),
+                            restarts=[d["restart"] for d in g], progress=False)
+        out.update(zip(group, res))
     return {name: out[name] for name in names}
+
+
+def _cut_states(sn):
+    """The states an open breaker (and an open PV switch) sets to zero."""
+    return ["Iod", "Ioq"] + (["Ipv"] if "Ipv" in sn else [])
 
 
 def _join(a, b, k):
