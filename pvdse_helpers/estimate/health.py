@@ -189,21 +189,20 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     edges = [i * W for i in range(nw)] + [K]           # the last window takes the remainder
     tau = integrated_autocorrelation_time(nis) if tau is None else check("tau", tau, low=1)
     tau = min(tau, max(1.0, W / 4))
-    means, lows, highs, used = [], [], [], []
+    means, counts = np.full(nw, np.nan), np.zeros(nw)
     a_w = false_alarm / nw
     for i in range(nw):
         seg = nis[edges[i]:edges[i + 1]]
         seg = seg[np.isfinite(seg)]
-        if seg.size == 0:
-            means.append(np.nan), lows.append(np.nan), highs.append(np.nan), used.append(False)
-            continue
-        n_eff = max(1.0, seg.size / tau)
-        k = dof * n_eff
-        means.append(float(seg.mean()))
-        lows.append(float(stats.chi2.ppf(0.5 * a_w, k) / n_eff))
-        highs.append(float(stats.chi2.ppf(1 - 0.5 * a_w, k) / n_eff))
-        used.append(True)
-    means, lows, highs, used = map(np.asarray, (means, lows, highs, used))
+        if seg.size:
+            means[i], counts[i] = float(seg.mean()), seg.size
+    used = counts > 0
+    lows, highs = np.full(nw, np.nan), np.full(nw, np.nan)
+    # every window's band in one call of the chi-square quantile (one per window costs
+    # more than the filter for long records)
+    n_eff = np.maximum(1.0, counts[used] / tau)
+    lows[used] = stats.chi2.ppf(0.5 * a_w, dof * n_eff) / n_eff
+    highs[used] = stats.chi2.ppf(1 - 0.5 * a_w, dof * n_eff) / n_eff
     # outside the band, and off by more than the factor `ratio` from dof: a filter whose
     # innovation covariance is misjudged by less is miscalibrated (the chapters' NEES/NIS
     # tables measure that), not unhealthy; the AND keeps the false-alarm rate below the
