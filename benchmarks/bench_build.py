@@ -1,18 +1,47 @@
-"""Time a fast build of the real book from clean, then a cached rebuild; print figures.
+"""Time a build of the real book from clean, then a cached rebuild; print figures.
 
 Usage: python benchmarks/bench_build.py [--full] [--jobs N]
 
-It builds into a temporary folder, so build/ is left alone. --full uses the paper's
-settings instead of fast mode.
+It builds into a temporary folder, so build/ is left alone; the numba cache of the
+build (``build/numba-cache``) is then empty too, so the figures are those of a clean
+clone (cold compiles). --full uses the paper's settings instead of fast mode.
+
+Besides the totals it prints where the time went: the build's phases (numba warm-up per
+group, the chapters, jupyter-book, the HTML check) and, per chapter (from papermill's
+timings in the executed notebook), the kernel's start-up (until the first cell runs),
+the cells that import, and the longest cell.
 """
 import argparse
+import json
 import shutil
 import tempfile
 import time
+from datetime import datetime
 from pathlib import Path
 
 
 from pvdse_helpers.build import Paths, build  # noqa: E402
+
+
+def _stamp(text):
+    return datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+
+
+def chapter_breakdown(path):
+    """(start-up, import cells, longest cell and its number, all cells) in s of one
+    executed notebook, from papermill's metadata."""
+    nb = json.loads(Path(path).read_text(encoding="utf-8"))
+    cells = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    meta = [c.get("metadata", {}).get("papermill", {}) for c in cells]
+    durations = [m.get("duration") or 0.0 for m in meta]
+    start = nb["metadata"].get("papermill", {}).get("start_time")
+    first = next((m.get("start_time") for m in meta if m.get("start_time")), None)
+    startup = _stamp(first) - _stamp(start) if start and first else float("nan")
+    imports = sum(d for c, d in zip(cells, durations)
+                  if any(line.lstrip().startswith(("import ", "from ")) for line in
+                         "".join(c["source"]).splitlines()))
+    longest = max(range(len(durations)), key=durations.__getitem__)
+    return startup, imports, durations[longest], longest + 1, sum(durations)
 
 
 def main():
@@ -26,13 +55,33 @@ def main():
         t0 = time.perf_counter()
         first = build(paths, fast=not a.full, jobs=a.jobs, progress=False)
         clean = time.perf_counter() - t0
+        # the breakdown reads the executed copies before the rebuild
+        rows = {r.name: chapter_breakdown(r.output) for r in first.runs if r.ok and r.output}
         t0 = time.perf_counter()
         second = build(paths, fast=not a.full, jobs=a.jobs, progress=False)
         cached = time.perf_counter() - t0
         mode = "paper settings" if a.full else "fast"
         print(f"build ({mode}, {a.jobs} jobs) from clean: {clean:7.1f} s")
-        for r in first.runs:
-            print(f"  {r.name:<24} {'ok' if r.ok else 'FAILED':<7} {r.seconds:7.1f} s")
+        ph = first.phases
+        for group, secs in ph.get("numba", {}).items():
+            print(f"  numba compile, {group:<10}       {secs:7.1f} s")
+        for name in ("numba warm-up", "chapters", "jupyter-book", "verify"):
+            if name in ph:
+                print(f"  phase {name:<22} {ph[name]:7.1f} s")
+        rest = clean - sum(ph.get(k, 0.0) for k in ("numba warm-up", "chapters", "jupyter-book", "verify"))
+        print(f"  phase other (staging, hashing) {rest:7.1f} s")
+        print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'imports':>8} "
+              f"{'cells':>7} {'longest cell':>13}")
+        for r in sorted(first.runs, key=lambda r: -r.seconds):
+            if r.name in rows:
+                su, imp, lc, li, cells = rows[r.name]
+                print(f"  {r.name:<22} {'ok':<7} {r.seconds:7.1f} {su:9.1f} {imp:8.1f} {cells:7.1f} "
+                      f"{lc:8.1f} (#{li})")
+            else:
+                print(f"  {r.name:<22} {'FAILED':<7} {r.seconds:7.1f}")
+        work = sum(r.seconds for r in first.runs)
+        print(f"  chapters' summed wall {work:.1f} s over {a.jobs} jobs "
+              f"(ideal {work / a.jobs:.1f} s, longest {max(r.seconds for r in first.runs):.1f} s)")
         print(f"cached rebuild (HTML only):   {cached:7.1f} s "
               f"({sum(r.cached for r in second.runs)}/{len(second.runs)} notebooks cached)")
         if first.failed:

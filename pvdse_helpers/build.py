@@ -59,6 +59,10 @@ DEFAULT_TIMEOUT = 1800.0
 KERNEL = "python3"
 REPORT_PAGE = "reproduction"
 REPORT_MARKER = "<!-- pvdse:report -->"
+#: seconds of each chapter at the paper's settings on two cores (a clean build, measured
+#: by benchmarks/bench_build.py): the order in which a build without earlier runs starts
+#: them, the longest first
+EXPECTED_SECONDS = {}
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -112,6 +116,11 @@ class Paths:
     @property
     def logs(self) -> Path:
         return self.build / "logs"
+
+    @property
+    def numba_cache(self) -> Path:
+        """``NUMBA_CACHE_DIR`` of the chapters' kernels (compiled once, :mod:`.warmup`)."""
+        return self.build / "numba-cache"
 
 
 # --------------------------------------------------------------------------- toc
@@ -257,14 +266,17 @@ def ensure_kernel(name: str = KERNEL):
                    stdout=subprocess.DEVNULL)
 
 
-def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None) -> dict:
+def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None, numba_cache=None) -> dict:
     """The environment of a notebook run: one BLAS thread, the claims folder, the repo on
-    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), the inline backend, and
+    ``PYTHONPATH`` (so notebooks ``import pvdse_helpers``), the inline backend,
     ``MATPLOTLIBRC`` set to ``matplotlibrc`` when given (the book's figure style,
-    :func:`pvdse_helpers.plots.write_matplotlibrc`, for every chapter)."""
+    :func:`pvdse_helpers.plots.write_matplotlibrc`, for every chapter) and
+    ``NUMBA_CACHE_DIR`` set to ``numba_cache`` when given (the build's shared cache)."""
     env = dict(os.environ)
     if matplotlibrc is not None:
         env["MATPLOTLIBRC"] = str(matplotlibrc)
+    if numba_cache is not None:
+        env["NUMBA_CACHE_DIR"] = str(numba_cache)
     for var in THREAD_VARS:
         env[var] = "1"
     env["PVDSE_CLAIMS_DIR"] = str(claims_dir)
@@ -307,7 +319,7 @@ def failure_message(name, notebook_json: dict | None, source_path=None) -> str:
 
 def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None,
                  timeout=DEFAULT_TIMEOUT, kernel=KERNEL, log=None, progress=False,
-                 pythonpath=REPO_ROOT) -> RunResult:
+                 pythonpath=REPO_ROOT, numba_cache=None) -> RunResult:
     """Execute one notebook with papermill in its own process.
 
     Parameters
@@ -331,6 +343,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     progress : bool
         Show papermill's own progress bar (with ``log``: on this terminal, the rest of
         the output in the log only).
+    numba_cache : path, optional
+        ``NUMBA_CACHE_DIR`` of the kernel (default: numba's, beside the sources).
 
     Returns
     -------
@@ -365,7 +379,7 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     timed_out = False
     proc, pump = None, None
     try:
-        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file),
+        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file, numba_cache),
                                      stdout=subprocess.PIPE if tee else sink,
                                      stderr=subprocess.STDOUT if sink else None,
                                      start_new_session=True)
@@ -470,7 +484,7 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
         res = run_notebook(page.source, scratch / f"{page.name}.ipynb", parameters,
                            cwd=paths.notebooks, claims_dir=scratch / "claims", timeout=timeout,
                            log=None if progress else paths.logs / f"{page.name}.log",
-                           progress=progress)
+                           progress=progress, numba_cache=paths.numba_cache)
         res.note = note
         with _PROMOTE:
             if stopped.is_set():
@@ -493,6 +507,53 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+def warm_numba(paths: Paths, jobs=2, timeout=DEFAULT_TIMEOUT) -> dict:
+    """Compile the chapters' numba kernels once, into ``paths.numba_cache``, before the
+    chapters run (:mod:`pvdse_helpers.warmup`): its groups in up to ``jobs`` parallel
+    processes with the kernels' environment, so that every chapter's kernel loads them
+    from the cache instead of compiling them again. Returns ``{group: seconds}``; a
+    group that fails is reported as a warning (the chapters then compile it themselves).
+    """
+    from .warmup import GROUPS
+
+    paths.numba_cache.mkdir(parents=True, exist_ok=True)
+    paths.logs.mkdir(parents=True, exist_ok=True)
+    env = kernel_env(paths.build / "claims", numba_cache=paths.numba_cache)
+    names = list(GROUPS)
+    shares = [names[i::jobs] for i in range(min(jobs, len(names)))]
+    procs = []
+    try:
+        for i, share in enumerate(shares):
+            log = open(paths.logs / f"numba-warmup-{i}.log", "w+b")
+            procs.append((guard.PROCESSES.start([sys.executable, "-m", "pvdse_helpers.warmup", *share],
+                                                env=env, stdout=log, stderr=subprocess.STDOUT,
+                                                start_new_session=True), log, share))
+        seconds = {}
+        for proc, log, share in procs:
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                guard.stop_tree(proc)
+            log.seek(0)
+            text = log.read().decode("utf-8", errors="replace")
+            for line in text.splitlines():
+                name, _, secs = line.partition(": ")
+                if name in share and secs.endswith(" s"):
+                    seconds[name] = float(secs[:-2])
+            if proc.returncode != 0:
+                print(f"WARNING: compiling the numba kernels {share} failed (log: {log.name}); "
+                      "the chapters compile them themselves", file=sys.stderr)
+        return seconds
+    except BaseException:              # a signal or an interrupt: end the compiles
+        for proc, _, _ in procs:
+            guard.stop_tree(proc)
+        raise
+    finally:
+        for proc, log, _ in procs:
+            guard.PROCESSES.done(proc)
+            log.close()
+
+
 def cache_state(page: Page, paths: Paths, parameters) -> tuple:
     """``(hit, problem)``: ``hit`` when the cache entry is sound and its key matches the
     current inputs; ``problem`` names the damaged or missing file (None when the entry
@@ -513,7 +574,7 @@ def is_cached(page: Page, paths: Paths, parameters) -> bool:
 
 
 def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEFAULT_TIMEOUT,
-            parameters=None, progress=True) -> list:
+            parameters=None, progress=True, timings=None) -> list:
     """Execute the chapter notebooks among ``pages`` (cached ones are skipped).
 
     Parameters
@@ -533,6 +594,10 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         ``{notebook: {name: value}}`` extra parameters per notebook.
     progress : bool
         A tqdm bar over notebooks (and papermill's bar when ``jobs == 1``).
+    timings : dict, optional
+        Filled with the phases' seconds: ``numba`` (each compiled group,
+        :func:`warm_numba`), ``numba warm-up`` (its wall time) and ``chapters`` (the
+        chapters' wall time).
 
     Returns
     -------
@@ -564,6 +629,15 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
                 provenance=man.get("provenance", {}))
         else:
             todo.append((page, params, note))
+    timings = {} if timings is None else timings
+    if todo:
+        t0 = time.perf_counter()
+        timings["numba"] = warm_numba(paths, jobs, timeout)
+        timings["numba warm-up"] = time.perf_counter() - t0
+    # the longest chapters first (by their last run's time, when known), so that the
+    # last one to finish is a short one
+    todo.sort(key=lambda item: -_last_seconds(item[0], paths))
+    t0 = time.perf_counter()
     bar = tqdm(total=len(todo), desc="notebooks", unit="nb", disable=not progress or not todo)
     one = jobs == 1 or len(todo) == 1
     pool = ThreadPoolExecutor(max_workers=jobs)
@@ -579,7 +653,18 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         # on a signal: queued chapters never start, running ones were ended by the handler
         pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
+        timings["chapters"] = time.perf_counter() - t0
     return [results[p.name] for p in chapters]
+
+
+def _last_seconds(page: Page, paths: Paths) -> float:
+    """Seconds of the chapter's last promoted run (its manifest), else its expected share
+    (:data:`EXPECTED_SECONDS`), else 0."""
+    try:
+        man = json.loads(cache_files(page.name, paths)[2].read_text(encoding="utf-8"))
+        return float(man["provenance"]["seconds"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return EXPECTED_SECONDS.get(page.name, 0.0)
 
 
 # --------------------------------------------------------------------------- staging
@@ -1010,6 +1095,8 @@ class BuildResult:
     pages: list
     warnings: list
     seconds: float
+    #: seconds of the phases: numba (per group), numba warm-up, chapters, jupyter-book, verify
+    phases: dict = field(default_factory=dict)
 
     @property
     def failed(self) -> list:
@@ -1102,8 +1189,9 @@ def build_pdf(staging: Path, paths: Paths) -> Path:
 
 def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict, progress, pdf=False):
     selected = [p for p in pages if not p.is_notebook or not only or p.name in only]
+    phases = {}
     runs = execute(selected, paths, fast=fast, force=force, jobs=jobs, timeout=timeout,
-                   progress=progress)
+                   progress=progress, timings=phases)
     warnings = [r.note for r in runs if r.note]
     for r in runs:
         if not r.ok:
@@ -1131,10 +1219,14 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
         for w in leftovers:
             warnings.append(f"stderr output left in page {w}")
             print("WARNING: " + warnings[-1], file=sys.stderr)
+        t_jb = time.perf_counter()
         warnings += run_jupyter_book(staging, tmp, paths.logs / "jupyter-book.log", strict)
+        phases["jupyter-book"] = time.perf_counter() - t_jb
+        t_jb = time.perf_counter()
         new_html = tmp / "_build" / "html"
         problems = verify_html(new_html, staged,
                                [paths.executed / f"{n}.ipynb" for n in sorted(executed_names)])
+        phases["verify"] = time.perf_counter() - t_jb
         if problems:
             raise BuildError("the built book is broken (last good build/html kept):\n  "
                              + "\n  ".join(problems))
@@ -1151,7 +1243,7 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.rmtree(staging, ignore_errors=True)
     index = (paths.html / "index.html").resolve()
-    return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0)
+    return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0, phases)
 
 
 __all__ = ["build", "build_pdf", "execute", "run_notebook", "resolve_toc", "toc_files", "input_hash",

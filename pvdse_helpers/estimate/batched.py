@@ -1,10 +1,11 @@
-"""Many independent filters in one compiled call, in parallel over the filters.
+"""Many independent filters in one call, in parallel over the filters.
 
 Monte Carlo runs (seeds, noise levels, sparsity levels) and the microgrid's local
 filters run many filters of the same shape on records of the same time grid. Each
 filter is the single-filter engine's loop (:func:`.kernels._ukf_chunk`, the same
-compiled function, so the same arithmetic); :func:`_ukf_batch` runs them side by side
-with numba's ``prange``, one filter per thread at a time. Filters whose models keep
+compiled function, so the same arithmetic); :func:`run_ukf_batch` runs them side by
+side in threads (the compiled step releases the GIL), one filter per thread at a time,
+so nothing is compiled for the batch beyond the single engine's step. Filters whose models keep
 different numbers of features share one call: the feature arrays are padded with
 features of no coefficient, which add nothing (the sums run in the same order), so a
 batched filter equals its single run exactly (``tests/test_estimate_batched.py``).
@@ -25,9 +26,9 @@ Examples
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
 
 from ..validation import ParameterError, check
 from .engine import _diverged
@@ -37,68 +38,56 @@ from .result import UKFResult
 from .settings import UKFSettings, _as_cov, sigma_weights
 
 
-@njit(cache=True)
 def _restart(x, P, cut, out_x, out_Pd, out_nees, xt, k, has_truth):
-    # the restart at sample k: the states of ``cut`` set to zero, the covariance reduced
-    # to its diagonal; the outputs of sample k are the restarted ones
-    n = x.shape[0]
-    for h in range(n):
-        if cut[h]:
-            x[h] = 0.0
-        for j in range(n):
-            if j != h:
-                P[h, j] = 0.0
-        out_x[k, h] = x[h]
-        out_Pd[k, h] = P[h, h]
+    """The restart at sample ``k``: the states of ``cut`` set to zero, the covariance
+    reduced to its diagonal; the outputs of sample ``k`` are the restarted ones."""
+    x[cut != 0] = 0.0
+    d = np.diag(P).copy()
+    P[:] = np.diag(d)
+    out_x[k], out_Pd[k] = x, d
     if has_truth:
-        acc = 0.0
-        for h in range(n):
-            e = xt[k, h] - x[h]
-            acc += e * e / P[h, h]
-        out_nees[k] = acc
+        e = xt[k] - x
+        out_nees[k] = float(np.sum(e * e / d))
 
 
-@njit(parallel=True, cache=True)
-def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, XH, XV, CNT,
-               Q, R, meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT, has_truth,
-               OX, OPd, Onu, OS, Onis, Onees, counts, status, robust, c2, Ow, restart, cut):
-    # Steps k0..k1-1 of every filter b still running, each clipped to its own span
-    # [start[b] + 1, stop[b]); U and XT with a leading axis of 1 are shared by all filters.
-    # A filter with restart[b] = r >= 0 restarts at sample r (_restart) after its step r.
-    B = X.shape[0]
-    Pst = np.zeros((1, 1, 1))
-    shared_u = U.shape[0] == 1
-    shared_t = XT.shape[0] == 1
-    for b in prange(B):
-        if status[b, 0] != 0:
+def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c, Wm, Wcx, Wcy,
+                  redraw, jitter, max_tries, bound, XT, has_truth, OX, OPd, Onu, OS, Onis, Onees,
+                  counts, status, robust, c2, Ow, restart, cut):
+    # Steps k0..k1-1 of filter b, clipped to its span [start[b] + 1, stop[b]), in one or
+    # two compiled calls (two around its restart when it falls in this chunk); U and XT
+    # with a leading axis of 1 are shared by all filters.
+    if status[b, 0] != 0:
+        return
+    ka, kb = max(k0, start[b] + 1), min(k1, stop[b])
+    if ka >= kb:
+        return
+    ub = 0 if U.shape[0] == 1 else b
+    tb = 0 if XT.shape[0] == 1 else b
+    r = int(restart[b])
+    here = ka <= r < kb
+    for a, e in ([(ka, r + 1), (r + 1, kb)] if here else [(ka, kb)]):
+        if a >= e:
             continue
-        ka = max(k0, start[b] + 1)
-        kb = min(k1, stop[b])
-        if ka >= kb:
-            continue
-        # the prange index may be unsigned; integer literals mixed with it would unify
-        # to a float, so both indices are built from it
-        ub = b - b if shared_u else b
-        tb = b - b if shared_t else b
-        r = restart[b]
-        # one span [ka, kb), or two around the restart when it falls in this chunk
-        here = ka <= r < kb
-        kr = r + 1 if here else kb
-        st, k, idx = 0, ka, 0
-        a = ka
-        while a < kb and st == 0:
-            e = kr if a < kr else kb
-            st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], a, e, dt, NZJ[b], NZP[b], NNZ[b],
-                                    TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
-                                    Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb],
-                                    has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b],
-                                    Pst, False, counts[b:b + 1], robust, c2, Ow[b])
-            if st == 0 and here and e == kr:
-                _restart(X[b], P[b], cut[b], OX[b], OPd[b], Onees[b], XT[tb], r, has_truth)
-            a = e
-        status[b, 0] = st
-        status[b, 1] = k
-        status[b, 2] = idx
+        st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], a, e, dt, *(x[b] for x in arrays), Q[b], R[b],
+                                meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb],
+                                has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], _NO_COV,
+                                False, counts[b:b + 1], robust, c2, Ow[b])
+        status[b] = st, k, idx
+        if st != 0:
+            return
+        if here and e == r + 1:
+            _restart(X[b], P[b], cut[b], OX[b], OPd[b], Onees[b], XT[tb], r, has_truth)
+
+
+_NO_COV = np.zeros((1, 1, 1))
+
+
+def _threads(B):
+    """Threads of a batch: numba's thread count (``NUMBA_NUM_THREADS``), at most one per
+    filter."""
+    import numba
+
+    return max(1, min(B, int(numba.config.NUMBA_NUM_THREADS)))
 
 
 def _stack_models(models):
@@ -175,11 +164,11 @@ def _batch_settings(settings, B, n):
 
 def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
                   restarts=None, progress=True, chunk=5000) -> list:
-    """Run ``B`` independent unscented Kalman filters in one compiled, parallel call.
+    """Run ``B`` independent unscented Kalman filters in one call, in parallel threads.
 
     Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
     ``engine="numba"`` (equal to it to rounding, in fact exactly); the filters run in
-    parallel over numba's threads (``NUMBA_NUM_THREADS``).
+    parallel in ``NUMBA_NUM_THREADS`` threads.
 
     Parameters
     ----------
@@ -330,13 +319,22 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
 
         bar = tqdm(total=k_last - k_first, desc=f"UKF batch ({B} filters)", unit="step", mininterval=0.5)
     t_start = time.perf_counter()
+    # The filters run side by side in threads: the compiled step releases the GIL
+    # (nogil), so a thread per core runs one filter at a time (the same compiled function
+    # as the single engine's, none compiled for the batch).
+    threads = _threads(B)
+    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
+    args = (X, P, U, Y, spans[:, 0], spans[:, 1], s0.dt, arrays, Q, R, meas, c, wm, wcx, wcy, redraw,
+            s0.jitter, s0.max_jitter_tries, s0.divergence_bound, XT, has_truth, OX, OPd, Onu, OS,
+            Onis, Onees, counts, status, mode, c2, Ow, restart, cut)
     try:
         for k0 in range(k_first, k_last, int(chunk)):
             k1 = min(k0 + int(chunk), k_last)
-            _ukf_batch(X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
-                       c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
-                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow,
-                       restart, cut)
+            if pool is None:
+                for b in range(B):
+                    _filter_chunk(b, k0, k1, *args)
+            else:
+                list(pool.map(lambda b: _filter_chunk(b, k0, k1, *args), range(B)))
             bad = np.flatnonzero(status[:, 0])
             if bad.size:
                 b = int(bad[0])
@@ -347,6 +345,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
             if bar is not None:
                 bar.update(k1 - k0)
     finally:
+        if pool is not None:
+            pool.shutdown()
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - t_start

@@ -148,7 +148,7 @@ def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
     out[:, :] = outT.T
 
 
-@njit(cache=True, fastmath=_FASTMATH)
+@njit(cache=True, fastmath=_FASTMATH, nogil=True)
 def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
                c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
                out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,

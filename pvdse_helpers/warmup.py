@@ -1,0 +1,72 @@
+"""Compile every numba kernel the chapters use, once, into numba's on-disk cache.
+
+Each chapter runs in its own kernel process, and numba compiles a ``cache=True``
+function on its first use in a process unless its cache already holds it. From a clean
+checkout the cache is empty, so without this step every chapter that filters or
+simulates would compile the same kernels again, several at the same time. The build
+(:func:`pvdse_helpers.build.execute`) runs the groups below first, in parallel
+processes sharing ``NUMBA_CACHE_DIR`` with the chapters' kernels, which then only load
+them.
+
+``python -m pvdse_helpers.warmup GROUP`` compiles (or loads) one group and prints its
+seconds; the groups are independent, so they can run side by side.
+"""
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+
+import numpy as np
+
+
+def _plants():
+    """The closed loops of both PV systems (:mod:`pvdse_helpers.systems.control`)."""
+    from .simulate import simulate
+    from .systems import get_system
+
+    for name in ("single_stage", "two_stage"):
+        simulate(get_system(name), t_end=2e-3, progress=False)
+
+
+def _ukf():
+    """The single-filter and the batched engine (:mod:`pvdse_helpers.estimate`)."""
+    from .estimate import warm_up
+
+    warm_up()
+
+
+def _microgrid():
+    """The microgrid's coupled loop and the methods' free run."""
+    from . import microgrid as mg
+    from .methods.prediction import free_run
+    from .systems import PVParams, get_system
+
+    mg.Microgrid().simulate(1e-3, progress=False)
+    m = get_system("single_stage").true_model(PVParams())
+    free_run(m, np.ones(7), np.ones((3, 6)), 1e-4)
+
+
+#: name -> what it compiles; ordered so that two processes get about equal shares
+GROUPS = {"ukf": _ukf, "plants": _plants, "microgrid": _microgrid}
+
+
+def compile_group(name) -> float:
+    """Compile (or load from the cache) one group; returns its seconds."""
+    if name not in GROUPS:
+        raise ValueError(f"parameter 'group' must be one of {list(GROUPS)}, got {name!r}")
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():          # a few steps' health verdicts say nothing
+        warnings.simplefilter("ignore")
+        GROUPS[name]()
+    return time.perf_counter() - t0
+
+
+def main(argv=None):
+    names = list(argv if argv is not None else sys.argv[1:]) or list(GROUPS)
+    for name in names:
+        print(f"{name}: {compile_group(name):.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
