@@ -9,7 +9,7 @@ Each figure is the best of ``--repeat`` runs (as ``timeit`` reports), because th
 machine is shared and a single run measures the neighbours as much as the filter.
 
 The batched engine (``run_ukf_batch``) runs ``--batch`` independent filters (one noise
-seed each) in one compiled call, parallel over numba's threads (``NUMBA_NUM_THREADS``);
+seed each) in one call, in parallel threads (``NUMBA_NUM_THREADS``);
 its figure is the filter-steps of all filters per second of the compiled loop's wall
 time (validation, output allocation and health verdicts excluded, as for the single
 engine's figure).
@@ -92,9 +92,13 @@ def main(argv=None):
     numba_rate = max(run_ukf(m, t, u, y, x0, np.eye(7), UKFSettings(Q=1e-4), engine="numba",
                              progress=False).steps_per_s for _ in range(a.repeat))
     print(f"numba engine              : {numba_rate:12.0f} steps/s  ({1e6 / numba_rate:8.2f} us/step, {a.steps_numba} steps)")
-    batch_rate, threads = time_batch(m, a.batch, a.steps_batch, a.repeat)
+    batch_rate, cpu_rate, threads = time_batch(m, a.batch, a.steps_batch, a.repeat)
     print(f"batched: {batch_rate:.0f} filter-steps/s  ({a.batch} filters x {a.steps_batch} steps, "
-          f"{threads} numba threads, {batch_rate / numba_rate:.2f} x the single engine)")
+          f"{threads} threads, {batch_rate / numba_rate:.2f} x the single engine)")
+    # on a shared machine the wall-clock figure measures the neighbours too: the CPU time
+    # the batch got, and the load while it ran, say how much
+    print(f"batched per CPU-second: {cpu_rate:.0f} filter-steps (whole calls, all threads); "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if a.skip_filterpy:
         return
     fp_model = time_filterpy("model", a.steps_filterpy, a.repeat)
@@ -108,7 +112,9 @@ def main(argv=None):
 
 
 def time_batch(model, B, N, repeat=3):
-    """Best filter-steps/s of ``B`` filters over ``N`` steps in one batched call."""
+    """Best filter-steps/s of ``B`` filters over ``N`` steps in one batched call (wall
+    time of the compiled loops), best filter-steps per CPU-second of the whole calls,
+    and the number of threads."""
     import numba
 
     t, u, _, x0 = record(N)
@@ -116,12 +122,14 @@ def time_batch(model, B, N, repeat=3):
     x0s = np.tile(x0, (B, 1))
     s = UKFSettings(Q=1e-4)
     run_ukf_batch(model, t[:3], u[:3], y[:, :3], x0s, np.eye(7), s, progress=False)  # compile/load
-    best = 0.0
+    best = best_cpu = 0.0
     for _ in range(repeat):
+        c0 = time.process_time()
         res = run_ukf_batch(model, t, u, y, x0s, np.eye(7), s, progress=False)
+        best_cpu = max(best_cpu, B * (N - 1) / (time.process_time() - c0))
         # the compiled loop's wall time (as the single engine's figure), split over the filters
         best = max(best, B * (N - 1) / sum(r.elapsed_s for r in res))
-    return best, numba.get_num_threads()
+    return best, best_cpu, min(B, numba.config.NUMBA_NUM_THREADS)
 
 
 if __name__ == "__main__":

@@ -189,14 +189,14 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
     edges = [i * W for i in range(nw)] + [K]           # the last window takes the remainder
     tau = integrated_autocorrelation_time(nis) if tau is None else check("tau", tau, low=1)
     tau = min(tau, max(1.0, W / 4))
-    means, counts = np.full(nw, np.nan), np.zeros(nw)
     a_w = false_alarm / nw
-    for i in range(nw):
-        seg = nis[edges[i]:edges[i + 1]]
-        seg = seg[np.isfinite(seg)]
-        if seg.size:
-            means[i], counts[i] = float(seg.mean()), seg.size
+    # every window's count and mean of its finite values at once (reduceat over the edges)
+    finite = np.isfinite(nis)
+    counts = np.add.reduceat(finite, edges[:-1]).astype(float)
     used = counts > 0
+    sums = np.add.reduceat(np.where(finite, nis, 0.0), edges[:-1])
+    means = np.full(nw, np.nan)
+    means[used] = sums[used] / counts[used]
     lows, highs = np.full(nw, np.nan), np.full(nw, np.nan)
     # every window's band in one call of the chi-square quantile (one per window costs
     # more than the filter for long records)
