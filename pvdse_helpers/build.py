@@ -520,7 +520,10 @@ def warm_numba(paths: Paths, jobs=2, timeout=DEFAULT_TIMEOUT) -> dict:
     paths.logs.mkdir(parents=True, exist_ok=True)
     env = kernel_env(paths.build / "claims", numba_cache=paths.numba_cache)
     names = list(GROUPS)
-    shares = [names[i::jobs] for i in range(min(jobs, len(names)))]
+    # two processes: the first group alone, the others in order in the second (the
+    # microgrid's loop calls the plants' compiled controllers, which it then loads)
+    shares = ([names] if jobs == 1 else [names[:1], names[1:]] if jobs == 2 else
+              [[n] for n in names])
     procs = []
     try:
         for i, share in enumerate(shares):
@@ -630,7 +633,8 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         else:
             todo.append((page, params, note))
     timings = {} if timings is None else timings
-    if todo:
+    # the chapters use this package's kernels when its code is in their cache key
+    if todo and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]:
         t0 = time.perf_counter()
         timings["numba"] = warm_numba(paths, jobs, timeout)
         timings["numba warm-up"] = time.perf_counter() - t0

@@ -47,7 +47,10 @@ def _microgrid():
     free_run(m, np.ones(7), np.ones((3, 6)), 1e-4)
 
 
-#: name -> what it compiles; ordered so that two processes get about equal shares
+#: name -> what it compiles. With two processes the build compiles the first alone and
+#: the others in order in the second: measured cold on a loaded 2-core machine, the UKF
+#: took 139 s, the plants 131 s, the microgrid 87 s (less after the plants: it calls
+#: their compiled controllers)
 GROUPS = {"ukf": _ukf, "plants": _plants, "microgrid": _microgrid}
 
 
