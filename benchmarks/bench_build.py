@@ -9,7 +9,7 @@ clone (cold compiles). --full uses the paper's settings instead of fast mode.
 Besides the totals it prints where the time went: the build's phases (numba warm-up per
 group, the chapters, jupyter-book, the HTML check) and, per chapter (from papermill's
 timings in the executed notebook), the kernel's start-up (until the first cell runs),
-the cells that import, and the longest cell.
+the import cell, and the longest cell.
 """
 import argparse
 import json
@@ -28,7 +28,7 @@ def _stamp(text):
 
 
 def chapter_breakdown(path):
-    """(start-up, import cells, longest cell and its number, all cells) in s of one
+    """(start-up, import cell, longest cell and its number, all cells) in s of one
     executed notebook, from papermill's metadata."""
     nb = json.loads(Path(path).read_text(encoding="utf-8"))
     cells = [c for c in nb["cells"] if c["cell_type"] == "code"]
@@ -37,9 +37,11 @@ def chapter_breakdown(path):
     start = nb["metadata"].get("papermill", {}).get("start_time")
     first = next((m.get("start_time") for m in meta if m.get("start_time")), None)
     startup = _stamp(first) - _stamp(start) if start and first else float("nan")
-    imports = sum(d for c, d in zip(cells, durations)
-                  if any(line.lstrip().startswith(("import ", "from ")) for line in
-                         "".join(c["source"]).splitlines()))
+    # the chapter's import cell: its first code cell that imports (after the parameters
+    # and the configure cell, by the chapters' convention)
+    imports = next((d for c, d in zip(cells[2:], durations[2:])
+                    if any(line.lstrip().startswith(("import ", "from ")) for line in
+                           "".join(c["source"]).splitlines())), float("nan"))
     longest = max(range(len(durations)), key=durations.__getitem__)
     return startup, imports, durations[longest], longest + 1, sum(durations)
 
@@ -70,7 +72,7 @@ def main():
                 print(f"  phase {name:<22} {ph[name]:7.1f} s")
         rest = clean - sum(ph.get(k, 0.0) for k in ("numba warm-up", "chapters", "jupyter-book", "verify"))
         print(f"  phase other (staging, hashing) {rest:7.1f} s")
-        print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'imports':>8} "
+        print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'import':>8} "
               f"{'cells':>7} {'longest cell':>13}")
         for r in sorted(first.runs, key=lambda r: -r.seconds):
             if r.name in rows:

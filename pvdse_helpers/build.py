@@ -119,8 +119,12 @@ class Paths:
 
     @property
     def numba_cache(self) -> Path:
-        """``NUMBA_CACHE_DIR`` of the chapters' kernels (compiled once, :mod:`.warmup`)."""
-        return self.build / "numba-cache"
+        """``NUMBA_CACHE_DIR`` of the chapters' kernels (compiled once, :mod:`.warmup`):
+        ``numba-cache/<hash of the package's sources>``, keyed as numba's default folder
+        of the package is (:func:`pvdse_helpers._numba_cache_dir` says why)."""
+        from . import _numba_cache_dir
+
+        return self.build / "numba-cache" / Path(_numba_cache_dir()).name
 
 
 # --------------------------------------------------------------------------- toc
