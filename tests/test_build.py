@@ -473,3 +473,17 @@ def test_pdf_of_the_tiny_book(tiny_book):
     assert not res.failed and pdf.exists()
     head = pdf.read_bytes()
     assert head.startswith(b"%PDF") and len(head) > 10_000
+
+
+def test_chapters_start_longest_first_by_their_last_run(tmp_path):
+    """Without a manifest a chapter's expected share orders it; with one, its last run's
+    seconds do (a damaged manifest falls back to the expected share)."""
+    paths = B.Paths(build=tmp_path / "build")
+    pages = [B.Page(n, tmp_path / f"{n}.ipynb", True) for n in ("01_models", "02_identification", "new")]
+    order = sorted(pages, key=lambda p: -B._last_seconds(p, paths))
+    assert [p.name for p in order] == ["02_identification", "01_models", "new"]
+    paths.executed.mkdir(parents=True)
+    B.cache_files("01_models", paths)[2].write_text(json.dumps({"provenance": {"seconds": 1e4}}))
+    B.cache_files("02_identification", paths)[2].write_text("{damaged")
+    order = sorted(pages, key=lambda p: -B._last_seconds(p, paths))
+    assert [p.name for p in order] == ["01_models", "02_identification", "new"]
