@@ -642,6 +642,9 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
     # the chapters use this package's kernels when its code is in their cache key
     if todo and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]:
         t0 = time.perf_counter()
+        if progress:
+            print("compiling the numba kernels (or loading them from build/numba-cache)",
+                  file=sys.stderr, flush=True)
         timings["numba"] = warm_numba(paths, jobs, timeout)
         timings["numba warm-up"] = time.perf_counter() - t0
     # the longest chapters first (by their last run's time, when known), so that the
