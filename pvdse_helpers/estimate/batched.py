@@ -31,7 +31,8 @@ from numba import njit, prange
 
 from ..validation import ParameterError, check
 from .engine import _diverged
-from .kernels import _ukf_chunk
+from .adaptive import batch_adaptation_arrays
+from .kernels import _ukf_chunk, _ukf_steps
 from .models import ModelSchedule, _compile_model
 from .result import UKFResult
 from .settings import UKFSettings, _as_cov, sigma_weights
@@ -63,6 +64,38 @@ def _ukf_batch(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, 
                                 Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb], has_truth,
                                 OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], Pst, False,
                                 counts[b:b + 1], robust, c2, Ow[b])
+        status[b, 0] = st
+        status[b, 1] = k
+        status[b, 2] = idx
+
+
+@njit(parallel=True, cache=True)
+def _ukf_batch_adapt(X, P, U, Y, start, stop, k0, k1, dt, NZJ, NZP, NNZ, TRIG, TRIGV, XH, XV, CNT,
+                     Q, R, meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT, has_truth,
+                     OX, OPd, Onu, OS, Onis, Onees, counts, status, robust, c2, Ow,
+                     adapt, APAR, ABUF, ASUM, AINT, OQd, ORd):
+    # _ukf_batch with adaptive noise statistics (adaptive._adapt_step): each filter's
+    # Q[b], R[b] and its adaptation memory change in place. A kernel of its own, so that
+    # the fixed-noise batch keeps its arguments.
+    B = X.shape[0]
+    Pst = np.zeros((1, 1, 1))
+    shared_u = U.shape[0] == 1
+    shared_t = XT.shape[0] == 1
+    for b in prange(B):
+        if status[b, 0] != 0:
+            continue
+        ka = max(k0, start[b] + 1)
+        kb = min(k1, stop[b])
+        if ka >= kb:
+            continue
+        ub = b - b if shared_u else b
+        tb = b - b if shared_t else b
+        st, k, idx = _ukf_steps(X[b], P[b], U[ub], Y[b], ka, kb, dt, NZJ[b], NZP[b], NNZ[b],
+                                TRIG[b], TRIGV[b], XH[b], XV[b], CNT[b], Q[b], R[b], meas, c,
+                                Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb], has_truth,
+                                OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], Pst, False,
+                                counts[b:b + 1], robust, c2, Ow[b], adapt, APAR[b], ABUF[b],
+                                ASUM[b], AINT[b], OQd[b], ORd[b])
         status[b, 0] = st
         status[b, 1] = k
         status[b, 2] = idx
@@ -105,7 +138,8 @@ def _batch_settings(settings, B, n):
     s0 = s_list[0]
     for i, s in enumerate(s_list):
         for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound",
-                  "robust", "robust_alpha"):
+                  "robust", "robust_alpha", "adapt", "adapt_noise", "adapt_forgetting",
+                  "adapt_window", "adapt_floor"):
             if getattr(s, f) != getattr(s0, f):
                 raise ParameterError(f"parameter 'settings[{i}].{f}' = {getattr(s, f)!r} differs from "
                                      f"settings[0].{f} = {getattr(s0, f)!r}; only Q and R may differ "
@@ -251,6 +285,10 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     Onees = np.full((B, N), np.nan) if has_truth else np.zeros((B, 1))
     Ow = np.full((B, N - 1), np.nan)
     mode, c2 = s0.robust_threshold()
+    adapt = s0.adapt != "none"
+    if adapt:
+        amode, Q, R, APAR, ABUF, ASUM, AINT = batch_adaptation_arrays(s_list, Q, R)
+        OQd, ORd = np.full((B, N - 1, n), np.nan), np.full((B, N - 1, m_), np.nan)
     for b in range(B):
         s = spans[b, 0]
         OX[b, s], OPd[b, s] = X[b], np.diag(P[b])
@@ -269,9 +307,13 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     try:
         for k0 in range(k_first, k_last, int(chunk)):
             k1 = min(k0 + int(chunk), k_last)
-            _ukf_batch(X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
-                       c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
-                       XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow)
+            common = (X, P, U, Y, spans[:, 0], spans[:, 1], k0, k1, s0.dt, *arrays, Q, R, meas,
+                      c, wm, wcx, wcy, redraw, s0.jitter, s0.max_jitter_tries, s0.divergence_bound,
+                      XT, has_truth, OX, OPd, Onu, OS, Onis, Onees, counts, status, mode, c2, Ow)
+            if adapt:
+                _ukf_batch_adapt(*common, amode, APAR, ABUF, ASUM, AINT, OQd, ORd)
+            else:
+                _ukf_batch(*common)
             bad = np.flatnonzero(status[:, 0])
             if bad.size:
                 b = int(bad[0])
@@ -292,7 +334,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
                         Onis[b, s:e - 1], Onees[b, s:e] if has_truth else None, None,
                         int(counts[b]), "numba-batch", s0.variant, names, s0.measured, [1],
                         elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))),
-                        weight=Ow[b, s:e - 1])
+                        weight=Ow[b, s:e - 1], Q_diag=OQd[b, s:e - 1] if adapt else None,
+                        R_diag=ORd[b, s:e - 1] if adapt else None)
         res.health = health_of(res)
         out.append(res)
     return out

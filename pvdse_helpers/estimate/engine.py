@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels import _STATUS, _ukf_chunk
+from .adaptive import adaptation_arrays
+from .kernels import _STATUS, _ukf_steps
 from .models import _compile_model
 from .settings import FilterDivergedError, sigma_weights
 
@@ -21,7 +22,9 @@ def _run_numba(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out
     c, wm, wcx, wcy, redraw = sigma_weights(n, settings.kappa, settings.variant)
     x, P = x0.copy(), P0.copy()
     U, Y = np.ascontiguousarray(u), np.ascontiguousarray(y)
-    Qc, Rc = np.ascontiguousarray(Q), np.ascontiguousarray(settings.R)
+    adapt, Qc, Rc, apar, abuf, asum, aint = adaptation_arrays(settings, Q, settings.R)
+    Qd = out["Qd"] if adapt else np.zeros((1, 1))
+    Rd = out["Rd"] if adapt else np.zeros((1, 1))
     xt = np.ascontiguousarray(x_true) if x_true is not None else np.zeros((1, n))
     nees = out["nees"] if out["nees"] is not None else np.zeros(1)
     Pst = out["P"] if store_cov else np.zeros((1, 1, 1))
@@ -31,11 +34,12 @@ def _run_numba(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out
         arrays = _compile_model(model)
         for k0 in range(starts[seg], starts[seg + 1], chunk):
             k1 = min(k0 + chunk, starts[seg + 1])
-            status, k, idx = _ukf_chunk(
+            status, k, idx = _ukf_steps(
                 x, P, U, Y, k0, k1, settings.dt, *arrays, Qc, Rc, meas, c, wm, wcx, wcy,
                 redraw, settings.jitter, settings.max_jitter_tries, settings.divergence_bound,
                 xt, x_true is not None, out["x"], out["Pd"], out["nu"], out["S"], out["nis"],
-                nees, Pst, store_cov, counts, mode, c2, out["w"])
+                nees, Pst, store_cov, counts, mode, c2, out["w"], adapt, apar, abuf, asum, aint,
+                Qd, Rd)
             if status != 0:
                 raise _diverged(status, k, idx, t, schedule.state_names, settings)
             if bar is not None:

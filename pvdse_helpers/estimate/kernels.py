@@ -5,6 +5,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .adaptive import _adapt_step
+
 
 @njit(cache=True)
 def _chol_lower(A, L):
@@ -116,12 +118,28 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
                out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
                robust, c2, out_w):
+    # the filter with Q and R fixed: _ukf_steps without adaptation
+    none = np.zeros((1, 1))
+    return _ukf_steps(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
+                      c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
+                      out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
+                      robust, c2, out_w, 0, np.zeros(1), none, np.zeros(1),
+                      np.zeros(4, dtype=np.int64), none, none)
+
+
+@njit(cache=True)
+def _ukf_steps(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
+               c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
+               out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
+               robust, c2, out_w, adapt, apar, abuf, asum, aint, out_Qd, out_Rd):
     # The whole predict/update loop for steps k0..k1-1; x, P updated in place.
     # A measurement row with a NaN is a dropout: no update (x, P stay predicted, NIS NaN,
     # weight 0). robust: 0 plain update; 1 Huber-type, R inflated by 1/w with
     # w = min(1, sqrt(c2 / NIS)); 2 chi-square gate, w = 0 (no update) when NIS > c2.
     # Returns (status, step, index): 0 ok; 1 Cholesky failed; 2 non-finite state;
     # 3 state beyond bound; 4 innovation covariance singular; 5 negative variance.
+    # adapt: 0 Q and R fixed; 1, 2 adapted after every update (adaptive._adapt_step, in
+    # place), their diagonals written to out_Qd, out_Rd.
     n = x.shape[0]
     m = meas.shape[0]
     ns = 2 * n + 1
@@ -308,6 +326,12 @@ def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cn
                 e[a] = v
                 acc += v * v
             out_nees[k] = acc
+        if adapt != 0:
+            _adapt_step(adapt, x, xm, P, Pm, Y[k], meas, w, Q, R, apar, abuf, asum, aint)
+            for h in range(n):
+                out_Qd[k - 1, h] = Q[h, h]
+            for j in range(m):
+                out_Rd[k - 1, j] = R[j, j]
     return 0, k1, 0
 
 

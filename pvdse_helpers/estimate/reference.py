@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .adaptive import ReferenceAdaptation
 from .engine import _diverged
 from .settings import UKFSettings
 
@@ -91,6 +92,8 @@ def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, 
     counter = [0]
     mode, c2 = settings.robust_threshold()
     ukf = make_filterpy_ukf(schedule.models[0], x0, P0, settings, counter)
+    adapt = ReferenceAdaptation(settings, ukf.Q, ukf.R, meas)
+    adapt.start(ukf)
     done = 0
     for seg, model in enumerate(schedule.models):
         def fx(x, dt, u, model=model):
@@ -99,10 +102,14 @@ def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, 
         for k in range(starts[seg], starts[seg + 1]):
             try:
                 ukf.predict(fx=fx, u=u[k - 1])
+                xm, Pm = ukf.x.copy(), ukf.P.copy()
                 nu, S, nis, w = _update(ukf, y[k], settings, meas, mode, c2)
             except LinAlgError:
                 raise _diverged(1, k, 0, t, names, settings) from None
             ukf.P = 0.5 * (ukf.P + ukf.P.T)
+            adapt.step(ukf, xm, Pm, y[k], w)
+            if "Qd" in out:
+                out["Qd"][k - 1], out["Rd"][k - 1] = np.diag(ukf.Q), np.diag(ukf.R)
             xk, Pk = ukf.x, ukf.P
             for h in range(len(names)):
                 if not np.isfinite(xk[h]):

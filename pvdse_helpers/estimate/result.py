@@ -43,6 +43,9 @@ class UKFResult:
     weight : ndarray or None, shape (N-1,)
         Weight of each update: 1 a full update, 0 none (a dropout, or an outlier the
         gate rejected), in between the Huber-type update's ``w``.
+    Q_diag, R_diag : ndarray or None, shapes (N-1, n) and (N-1, m)
+        With adaptive noise statistics (``UKFSettings.adapt``): the diagonals of the
+        filter's Q and R after each step.
     """
 
     t: np.ndarray
@@ -62,6 +65,8 @@ class UKFResult:
     elapsed_s: float
     health: object = None
     weight: object = None
+    Q_diag: object = None
+    R_diag: object = None
 
     @property
     def steps_per_s(self) -> float:

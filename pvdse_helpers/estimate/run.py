@@ -125,6 +125,8 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
                S=np.empty((N - 1, m, m)), nis=np.empty(N - 1), w=np.empty(N - 1),
                nees=np.empty(N) if x_true is not None else None,
                P=np.empty((N, n, n)) if store_cov else None)
+    if settings.adapt != "none":
+        out["Qd"], out["Rd"] = np.empty((N - 1, n)), np.empty((N - 1, m))
     out["x"][0], out["Pd"][0] = x0, np.diag(P0)
     if store_cov:
         out["P"][0] = P0
@@ -148,7 +150,8 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     elapsed = time.perf_counter() - t_start
     res = UKFResult(t, out["x"], out["Pd"], out["nu"], out["S"], out["nis"], out["nees"],
                     out["P"], jitter_count, engine, settings.variant, names,
-                    settings.measured, starts[:-1], elapsed, weight=out["w"])
+                    settings.measured, starts[:-1], elapsed, weight=out["w"],
+                    Q_diag=out.get("Qd"), R_diag=out.get("Rd"))
     res.health = health_of(res)
     return res
 

@@ -10,6 +10,8 @@ from ..validation import ParameterError, check
 ENGINES = ("numba", "filterpy")
 VARIANTS = ("julier", "paper")
 ROBUST = ("none", "huber", "gate")
+ADAPT = ("none", "sage_husa", "matching")
+ADAPT_NOISE = ("both", "Q", "R")
 
 SOURCE_PAPER = "the paper, Section V-A"
 
@@ -108,6 +110,23 @@ class UKFSettings:
         ``c^2`` is the chi-square quantile ``1 - robust_alpha`` with ``m`` degrees of
         freedom: the share of good samples that a consistent filter down-weights. 0.01
         chosen here (c^2 = 11.3 for m = 3).
+    adapt : str
+        Adaptive noise statistics (:mod:`pvdse_helpers.estimate.adaptive`): ``"none"``
+        (Q and R fixed, the paper's), ``"sage_husa"`` (exponentially weighted, forgetting
+        factor ``adapt_forgetting``) or ``"matching"`` (covariance matching over a window
+        of ``adapt_window`` updates). Q and R then start from the diagonals of ``Q`` and
+        ``R`` and stay diagonal.
+    adapt_noise : str
+        What is adapted: ``"both"``, ``"Q"`` or ``"R"``.
+    adapt_forgetting : float
+        Sage-Husa's forgetting factor ``b`` in (0, 1): the estimate's memory is about
+        ``1 / (1 - b)`` updates. 0.999 chosen here (1000 updates, 0.1 s at every step).
+    adapt_window : int
+        Updates averaged by covariance matching, in [2, 10^6]. 1000 chosen here (the same
+        memory as ``adapt_forgetting``).
+    adapt_floor : float
+        Every adapted variance stays at or above this fraction of its initial value, in
+        (0, 1]: the diagonal Q and R stay positive definite. 1e-4 chosen here.
     """
 
     dt: float = 1e-4
@@ -121,6 +140,11 @@ class UKFSettings:
     divergence_bound: float = 1e6
     robust: str = "none"
     robust_alpha: float = 0.01
+    adapt: str = "none"
+    adapt_noise: str = "both"
+    adapt_forgetting: float = 0.999
+    adapt_window: int = 1000
+    adapt_floor: float = 1e-4
 
     SOURCES = {
         "dt": SOURCE_PAPER, "measured": "the paper, Section IV-B", "R": SOURCE_PAPER,
@@ -131,6 +155,7 @@ class UKFSettings:
         "divergence_bound": "chosen here",
         "robust": "the paper's plain update by default; Huber-type or gated: chosen here",
         "robust_alpha": "chosen here: 1 % of good samples down-weighted",
+        "adapt": "the paper's fixed Q and R by default; adaptive: chosen here (chapter 10)",
     }
 
     def __post_init__(self):
@@ -149,6 +174,14 @@ class UKFSettings:
         check("divergence_bound", self.divergence_bound, low=0, low_open=True)
         check("robust", self.robust, choices=ROBUST)
         check("robust_alpha", self.robust_alpha, low=0, low_open=True, high=0.5)
+        check("adapt", self.adapt, choices=ADAPT)
+        check("adapt_noise", self.adapt_noise, choices=ADAPT_NOISE)
+        check("adapt_forgetting", self.adapt_forgetting, low=0, low_open=True, high=1, high_open=True)
+        check("adapt_window", self.adapt_window, low=2, high=10 ** 6, integer=True)
+        check("adapt_floor", self.adapt_floor, low=0, low_open=True, high=1)
+        if self.adapt != "none" and np.ndim(self.Q) == 0 and not float(self.Q) > 0:
+            raise ParameterError(f"parameter 'Q' must be positive when adapt = {self.adapt!r} "
+                                 f"(the floor is a fraction of it), got {self.Q!r}")
 
     def robust_threshold(self):
         """(mode, c^2): mode 0 plain, 1 Huber-type, 2 gate; c^2 the NIS threshold."""
@@ -157,8 +190,8 @@ class UKFSettings:
         return ROBUST.index(self.robust), float(chi2.ppf(1 - self.robust_alpha, len(self.measured)))
 
     def q_matrix(self, n):
-        """Q as an ``n x n`` matrix (validated)."""
-        return _as_cov("Q", self.Q, n, definite=False)
+        """Q as an ``n x n`` matrix (validated; positive definite when adapted)."""
+        return _as_cov("Q", self.Q, n, definite=self.adapt != "none")
 
     def as_rows(self, n=None):
         """(setting, value, source) rows for the chapter's settings table."""
@@ -173,7 +206,16 @@ class UKFSettings:
                 ("variant", self.variant, self.SOURCES["variant"]),
                 ("jitter", f"{self.jitter:g}", self.SOURCES["jitter"]),
                 ("robust", self.robust if self.robust == "none" else
-                 f"{self.robust} (alpha = {self.robust_alpha:g})", self.SOURCES["robust"])]
+                 f"{self.robust} (alpha = {self.robust_alpha:g})", self.SOURCES["robust"]),
+                ("adapt", self.adapt_text(), self.SOURCES["adapt"])]
+
+    def adapt_text(self):
+        """The adaptation in words, with its parameters."""
+        if self.adapt == "none":
+            return "none"
+        par = (f"b = {self.adapt_forgetting:g}" if self.adapt == "sage_husa"
+               else f"window {self.adapt_window} updates")
+        return f"{self.adapt} ({self.adapt_noise}, {par}, floor {self.adapt_floor:g})"
 
 
 def sigma_weights(n, kappa=0.5, variant="julier"):
