@@ -350,5 +350,71 @@ METHODS = Chapter(
     fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, one record per event, one timed repeat")
 
 
+# ----------------------------------------------------------------------------- 10
+def _noise_statistics_rules(v):
+    from ..estimate.health import MAX_GAP_S
+
+    if 1.0 not in v["factors"]:
+        raise ParameterError(f"parameter 'factors' must hold 1 (the filter given the true Q and R, "
+                             f"the bound), got {v['factors']!r}")
+    if not v["long_gap"] > MAX_GAP_S:
+        raise ParameterError(f"parameter 'long_gap' ({v['long_gap']:g} s) must be longer than the "
+                             f"health verdict's max_gap_s ({MAX_GAP_S:g} s)")
+    if not v["max_gap"] < v["t_robust"] - v["burn_in"]:
+        raise ParameterError(f"parameter 'max_gap' ({v['max_gap']:g} s) must be shorter than "
+                             f"'t_robust' - 'burn_in' ({v['t_robust'] - v['burn_in']:g} s)")
+    for t_name in ("t_estimate", "t_microgrid"):
+        if not v["burn_in"] < v[t_name]:
+            raise ParameterError(f"parameter 'burn_in' ({v['burn_in']:g} s) must be smaller than "
+                                 f"{t_name!r} ({v[t_name]:g} s)")
+
+
+def _fast_10(v):
+    return {"n_seeds": 1, "t_estimate": min(v["t_estimate"], 0.2), "t_robust": min(v["t_robust"], 0.8),
+            "max_gap": min(v["max_gap"], 0.4), "t_microgrid": min(v["t_microgrid"], 0.15),
+            "burn_in": min(v["burn_in"], 0.05)}
+
+
+NOISE_STATISTICS = Chapter(
+    "10_noise_statistics",
+    knobs=(
+        C.FAST,
+        with_default(C.SYSTEMS, ["single_stage", "two_stage"]),
+        Knob("factors", "floats", [0.01, 0.1, 1.0, 10.0, 100.0], low=1e-6, high=1e6,
+             meaning="factors by which the filter's Q and R are mis-specified (1: the true ones)"),
+        Knob("methods", "strs", ["sage_husa", "matching"], choices=("sage_husa", "matching"),
+             meaning="adaptive methods compared"),
+        Knob("forgetting", "float", 0.999, low=0.5, high=0.999999,
+             meaning="Sage-Husa's forgetting factor b (memory 1 / (1 - b) updates)"),
+        Knob("window", "int", 1000, unit="samples", low=2, high=10 ** 6,
+             meaning="updates averaged by covariance matching"),
+        with_default(C.N_SEEDS, 2, meaning="Monte-Carlo records per system"),
+        with_default(C.T_ESTIMATE, 0.3, meaning="length of each record of the mis-specification study"),
+        Knob("burn_in", "float", 0.05, unit="s", low=0, high=10,
+             meaning="initial transient left out of the error measures"),
+        Knob("q_truth", "float", 1e-4, unit="A^2 or V^2", low=0, low_open=True, high=100,
+             meaning="process-noise variance per step of the truth: the true Q"),
+        with_default(C.R_VAR, 1e-2, meaning="measurement-noise variance: the true R"),
+        Knob("t_robust", "float", 1.5, unit="s", low=0.1, high=100,
+             meaning="length of each record of the dropout and outlier study"),
+        C.PMU_PERIOD,
+        Knob("frame_loss", "float", 0.1, low=0, high=0.9, meaning="share of PMU frames lost"),
+        Knob("max_gap", "float", 1.0, unit="s", low=0, high=100,
+             meaning="longest gap of a dropout record (each has one, of a length up to this)"),
+        Knob("outlier_share", "float", 0.05, low=0, low_open=True, high=0.5,
+             meaning="share of samples in outlier bursts (10 to 50 sigma off)"),
+        Knob("long_gap", "float", 1.2, unit="s", low=0, low_open=True, high=100,
+             meaning="gap shown to fail the health verdict (longer than its max_gap_s)"),
+        Knob("t_microgrid", "float", 0.3, unit="s", low=0.01, high=60,
+             meaning="horizon of the microgrid case"),
+        Knob("mg_R_factor", "float", 100.0, low=1e-6, high=1e6,
+             meaning="factor by which the microgrid filters' R is mis-specified"),
+        C.DT,
+        C.SEED,
+    ),
+    rules=(_noise_statistics_rules, _memory("10_noise_statistics", "t_robust")),
+    fast=_fast_10, fast_text="one record per system, 0.2 s records, 0.8 s dropout records, 0.15 s microgrid")
+
+
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
-                                PARAMETER_CHANGE, MICROGRID, METHODS)}
+                                PARAMETER_CHANGE, MICROGRID, METHODS, NOISE_STATISTICS)}
