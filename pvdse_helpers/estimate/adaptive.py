@@ -22,8 +22,8 @@ work. Two innovation-based estimators run here, in both engines
   the window instead of exponentially; the estimate replaces Q and R once the window
   is full (before that, the averages of a few samples would be too noisy to use).
 
-Both adapt the **diagonals only** (the off-diagonal entries of the initial Q and R
-are dropped): the truth's noises here are independent per state and per channel, a
+Both adapt the **diagonals only** (the off-diagonal entries of an adapted Q or R
+are dropped; one not adapted is kept as given): the truth's noises here are independent per state and per channel, a
 diagonal estimate needs ``n + m`` statistics instead of ``n(n+1)/2 + m(m+1)/2``, and a
 diagonal matrix is positive definite exactly when its entries are positive, which a
 floor guarantees: every entry is kept at or above ``adapt_floor`` times its initial
@@ -121,7 +121,9 @@ def adaptation_arrays(settings, Q, R):
                            settings.adapt_floor * rd))
     L = settings.adapt_window if mode == 2 else 1
     aint = np.array([0, 0, 0, ADAPT_NOISE.index(settings.adapt_noise)], dtype=np.int64)
-    return mode, np.diag(qd), np.diag(rd), apar, np.zeros((L, n + m + 1)), np.zeros(n + m + 1), aint
+    Qa = np.ascontiguousarray(Q).copy() if settings.adapt_noise == "R" else np.diag(qd)
+    Ra = np.ascontiguousarray(R).copy() if settings.adapt_noise == "Q" else np.diag(rd)
+    return mode, Qa, Ra, apar, np.zeros((L, n + m + 1)), np.zeros(n + m + 1), aint
 
 
 def batch_adaptation_arrays(settings_list, Q, R):
@@ -155,8 +157,10 @@ class ReferenceAdaptation:
 
     def start(self, ukf):
         """Give ``ukf`` the diagonals of its Q and R, as the adaptation keeps them."""
-        if self.mode != "none":
-            ukf.Q, ukf.R = np.diag(np.diag(ukf.Q)), np.diag(np.diag(ukf.R))
+        if self.mode != "none" and self.which != "R":
+            ukf.Q = np.diag(np.diag(ukf.Q))
+        if self.mode != "none" and self.which != "Q":
+            ukf.R = np.diag(np.diag(ukf.R))
 
     def step(self, ukf, xm, Pm, y, w):
         """Adapt ``ukf.Q`` and ``ukf.R`` after an update (``xm, Pm`` the prediction)."""

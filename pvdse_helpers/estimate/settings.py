@@ -114,8 +114,8 @@ class UKFSettings:
         Adaptive noise statistics (:mod:`pvdse_helpers.estimate.adaptive`): ``"none"``
         (Q and R fixed, the paper's), ``"sage_husa"`` (exponentially weighted, forgetting
         factor ``adapt_forgetting``) or ``"matching"`` (covariance matching over a window
-        of ``adapt_window`` updates). Q and R then start from the diagonals of ``Q`` and
-        ``R`` and stay diagonal.
+        of ``adapt_window`` updates). An adapted Q or R starts from the diagonal of the
+        one given and stays diagonal.
     adapt_noise : str
         What is adapted: ``"both"``, ``"Q"`` or ``"R"``.
     adapt_forgetting : float

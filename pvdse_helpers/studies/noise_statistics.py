@@ -93,14 +93,23 @@ def convergence_time(t, estimate, true, factor=CONVERGED_FACTOR):
     return float(t[bad[-1] + 1])
 
 
-def _row(res, run, cfg, n):
+def one_step_Q(model, run):
+    """The true Q of an Euler filter with ``model`` on ``run``: the covariance of its
+    one-step errors on the true states, the truth's process noise plus what the Euler
+    step of the model misses (:func:`pvdse_helpers.microgrid.estimation.euler_residual_cov`)."""
+    from ..microgrid.estimation import euler_residual_cov
+
+    return euler_residual_cov(model, run.x, run.u, float(run.t[1] - run.t[0]))
+
+
+def _row(res, run, cfg, n, q_true):
     meas_err, unmeas_err = state_errors(res, run, cfg.burn_in)
     k = window_mask(run.t, run.t[0] + cfg.burn_in)
     row = {"error measured [V]": meas_err, "error unmeasured [A]": unmeas_err,
            "NEES / n": float(np.mean(res.nees[k])) / n,
            "NIS / m": float(np.nanmean(res.nis[k[1:]])) / len(res.measured)}
     if res.Q_diag is not None:
-        row["Q converged [s]"] = convergence_time(run.t[1:], res.Q_diag, cfg.q_truth)
+        row["Q converged [s]"] = convergence_time(run.t[1:], res.Q_diag, q_true)
         row["R converged [s]"] = convergence_time(run.t[1:], res.R_diag, cfg.R_var)
     return row
 
@@ -108,9 +117,10 @@ def _row(res, run, cfg, n):
 def misspecification_study(cfg, models, params=None):
     """Every filter of the comparison on ``cfg.n_seeds`` records per system.
 
-    (a) Q and R fixed at ``fq q_truth`` and ``fr R_var`` for every pair of factors of
-    ``cfg.factors``; (b) each adaptive method of ``cfg.methods`` started from Q and R
-    both off by each factor; (c) the fixed filter at factors (1, 1), the bound.
+    (a) Q and R fixed at ``fq Q*`` and ``fr R_var`` for every pair of factors of
+    ``cfg.factors``, ``Q*`` the true Q of the filter (:func:`one_step_Q`); (b) each
+    adaptive method of ``cfg.methods`` started from the same pairs; (c) the fixed filter
+    at factors (1, 1), the bound.
 
     Returns
     -------
@@ -120,8 +130,9 @@ def misspecification_study(cfg, models, params=None):
         m (1 when consistent), the convergence times of the adapted Q and R [s], and
         ``ratio``: the measured-plus-unmeasured error over the bound's on the same record.
     examples : dict
-        ``{(system, model, filter): UKFResult}`` of the first seed, at Q and R off by
-        the largest factor, for the figures (and the bound, filter ``"true Q, R"``).
+        ``{(system, model, filter): UKFResult}`` of the first seed, at Q off by the
+        largest factor and R by the smallest, for the figures (and the bound, filter
+        ``"true Q, R"``).
     t : ndarray
         Time grid of the records [s].
     """
@@ -129,31 +140,31 @@ def misspecification_study(cfg, models, params=None):
 
     seeds = list(range(cfg.seed, cfg.seed + cfg.n_seeds))
     rows, examples = [], {}
-    big = max(cfg.factors)
+    big, small = max(cfg.factors), min(cfg.factors)
     for name in cfg.systems:
         runs, ys = truth_records(cfg, name, cfg.t_estimate, seeds, params)
         x0 = initial_estimates(runs, cfg.seed)
         n = get_system(name).n
         for label in MODEL_LABELS:
             model = models[(name, label)]
-            jobs = {"fixed": [(fq, fr) for fq in cfg.factors for fr in cfg.factors]}
-            for method in cfg.methods:
-                jobs[method] = [(f, f) for f in cfg.factors]
-            for filt, pairs in jobs.items():
+            q_true = [one_step_Q(model, r) for r in runs]
+            pairs = [(fq, fr) for fq in cfg.factors for fr in cfg.factors]
+            for filt in ("fixed",) + tuple(cfg.methods):
                 settings, keys = [], []
                 for fq, fr in pairs:
-                    for s in seeds:
-                        settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * cfg.q_truth, R=fr * cfg.R_var,
+                    for j, s in enumerate(seeds):
+                        settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var,
                                                         adapt="none" if filt == "fixed" else filt,
                                                         adapt_forgetting=cfg.forgetting,
                                                         adapt_window=cfg.window))
                         keys.append((fq, fr, s))
                 results = _batch(model, runs, ys, x0, settings)
                 for (fq, fr, s), res in zip(keys, results):
-                    run = runs[seeds.index(s)]
+                    j = seeds.index(s)
                     rows.append({"system": name, "model": label, "filter": filt, "Q factor": fq,
-                                 "R factor": fr, "seed": s, **_row(res, run, cfg, n)})
-                    if s == seeds[0] and fq == big and fr == big:
+                                 "R factor": fr, "seed": s,
+                                 **_row(res, runs[j], cfg, n, np.diag(q_true[j]))})
+                    if s == seeds[0] and fq == big and fr == small:
                         examples[(name, label, filt)] = res
                     if s == seeds[0] and filt == "fixed" and fq == 1 and fr == 1:
                         examples[(name, label, "true Q, R")] = res
@@ -166,15 +177,14 @@ def misspecification_study(cfg, models, params=None):
     return df, examples, runs[0].t
 
 
-def method_summary(runs, factors):
-    """Per filter (fixed and each method), over systems, models, seeds and the
-    mis-specified factors (every one but 1, Q and R off together): the geometric mean
-    of the error ratio to the bound, the mean |log10(NEES / n)| (0 when consistent) and
-    the median convergence times (NaN counted as never)."""
+def method_summary(runs):
+    """Per filter (fixed and each method), over systems, models, seeds and every
+    mis-specified pair of factors (all but (1, 1)): the geometric mean of the error
+    ratio to the bound, the mean |log10(NEES / n)| (0 when consistent) and the median
+    convergence times with the share of filters that never converged."""
     import pandas as pd
 
-    d = runs[(runs["Q factor"] == runs["R factor"]) & (runs["Q factor"] != 1)]
-    d = d[d["Q factor"].isin(factors)]
+    d = runs[(runs["Q factor"] != 1) | (runs["R factor"] != 1)]
     out = {}
     for filt, g in d.groupby("filter", sort=False):
         row = {"error ratio (geometric mean)": float(np.exp(np.mean(np.log(g["ratio"])))),
@@ -196,10 +206,17 @@ def choose_method(summary, methods):
     return str(near["|log10 NEES/n|"].idxmin())
 
 
-def ratio_at(runs, filt, factor):
-    """Geometric mean of the error ratio of ``filt`` with Q and R both off by ``factor``."""
-    d = runs[(runs["filter"] == filt) & (runs["Q factor"] == factor) & (runs["R factor"] == factor)]
+def ratio_at(runs, filt, q_factor, r_factor):
+    """Geometric mean of the error ratio of ``filt`` with Q and R off by the factors."""
+    d = runs[(runs["filter"] == filt) & (runs["Q factor"] == q_factor) & (runs["R factor"] == r_factor)]
     return float(np.exp(np.mean(np.log(d["ratio"]))))
+
+
+def ratio_grid(runs, filt):
+    """The geometric-mean error ratio of ``filt`` on the grid: Q factors as rows, R factors as columns."""
+    d = runs[runs["filter"] == filt].copy()
+    d["log"] = np.log(d["ratio"])
+    return np.exp(d.pivot_table(index="Q factor", columns="R factor", values="log"))
 
 
 # --------------------------------------------------------------------- bad measurements
@@ -300,7 +317,8 @@ def microgrid_case(cfg, method):
 
     The units' models are their exact plants, not identified ones: the local
     identification of chapter 08 alone takes longer than this chapter's budget. The
-    truth has no process noise; every filter's Q is ``cfg.q_truth`` (none is adapted).
+    truth carries process noise ``cfg.q_truth`` per step; every filter's Q is the true
+    one of its unit (:func:`one_step_Q`), and only R is adapted.
 
     Returns
     -------
@@ -314,7 +332,8 @@ def microgrid_case(cfg, method):
     from ..microgrid.estimation import MEASURED, _unit_inputs
 
     grid = mg.Microgrid(mg.load_feeder())
-    run = grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, progress=False)
+    run = grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, process_noise=cfg.q_truth,
+                        seed=cfg.seed, progress=False)
     lf = mg.LocalFilter(R=cfg.R_var, Q=cfg.q_truth, seed=cfg.seed)
     unit_params = mg.per_unit_params(PVParams(), len(run.feeder.unit_names))
     filters = {"fixed": dict(R=cfg.mg_R_factor * cfg.R_var),
@@ -326,8 +345,9 @@ def microgrid_case(cfg, method):
         i, res, y, x0, _ = _unit_inputs(run, None, lf, name)
         kind = run.feeder.units[i].kind
         model = get_system(kind).true_model(unit_params[i])
+        q_true = one_step_Q(model, res)
         for filt, kw in filters.items():
-            s = est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=cfg.q_truth,
+            s = est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=q_true,
                                 **{k: v for k, v in kw.items()})
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", est.FilterHealthWarning)
