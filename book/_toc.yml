@@ -16,5 +16,6 @@ chapters:
 - file: 07_parameter_change
 - file: 08_microgrid
 - file: 09_methods
+- file: 10_noise_statistics
 - file: reproduction
 - file: references

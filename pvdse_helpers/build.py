@@ -83,15 +83,16 @@ class Paths:
         ``html/``, ``logs/``.
     hash_inputs : tuple of Path
         Files and folders whose content enters every notebook's cache key.
-    ledger : Path
-        The claims ledger for the reproduction page.
+    ledger : Path or None
+        The claims ledger for the reproduction page; None: both of the repository,
+        ``data/paper_claims.yaml`` and ``data/extension_claims.yaml``.
     """
 
     book: Path = REPO_ROOT / "book"
     notebooks: Path = REPO_ROOT / "notebooks"
     build: Path = REPO_ROOT / "build"
     hash_inputs: tuple = (PACKAGE_DIR, REPO_ROOT / "data", REPO_ROOT / "environment.txt")
-    ledger: Path = REPO_ROOT / "data" / "paper_claims.yaml"
+    ledger: Path | None = None
 
     @property
     def executed(self) -> Path:

@@ -71,7 +71,7 @@ def differences(baseline: dict, records: dict, intended=INTENDED, chapters=()) -
 
 
 #: chapters added after the baseline was taken (their records are new, not changed)
-NEW_CHAPTERS = {"09_methods"}
+NEW_CHAPTERS = {"09_methods", "10_noise_statistics"}
 
 
 def read_records(paths, names) -> dict:

@@ -1,4 +1,5 @@
-"""The claims ledger (``data/paper_claims.yaml``): loading, schema checks and compare rules.
+"""The claims ledgers (``data/paper_claims.yaml``, the paper's; ``data/extension_claims.yaml``,
+the book's own results, ids ``ext.*``): loading, schema checks and compare rules.
 
 The paper's numbers live only in the ledger. A notebook recomputes a claim and records
 its own value through a :class:`Recorder`; the status (``reproduced``, ``differs``,
@@ -43,6 +44,17 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 LEDGER_PATH = REPO_ROOT / "data" / "paper_claims.yaml"
+
+
+#: the book's own results beyond the paper (ids ``ext.*``), in the same schema
+EXTENSION_PATH = REPO_ROOT / "data" / "extension_claims.yaml"
+
+
+#: the ledgers, by the name each claim carries in its ``ledger`` field
+LEDGERS = {"paper": LEDGER_PATH, "extension": EXTENSION_PATH}
+
+
+EXTENSION_PREFIX = "ext."
 
 
 #: ``corrected``: the paper's printed statement is wrong (a typo in an equation); the book
@@ -178,22 +190,42 @@ def _numeric(v) -> bool:
     return isinstance(v, Real) and not isinstance(v, bool)
 
 
-def load_ledger(path=None) -> list:
-    """Read and validate the ledger; returns the list of claim dicts (ledger order).
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        The YAML file; default ``data/paper_claims.yaml`` of the repository.
-    """
+def _read_claims(path):
     import yaml
 
-    path = Path(path) if path is not None else LEDGER_PATH
     with open(path, encoding="utf-8") as fh:
         doc = yaml.safe_load(fh)
     if not isinstance(doc, dict) or "claims" not in doc:
         raise LedgerError(f"{path}: the ledger must be a mapping with a 'claims' list")
-    return validate_ledger(doc["claims"])
+    return doc["claims"]
+
+
+def load_ledger(path=None) -> list:
+    """Read and validate the ledgers; returns the list of claim dicts (ledger order).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        One YAML file. Default: both of the repository, ``data/paper_claims.yaml`` (the
+        paper's claims) then ``data/extension_claims.yaml`` (the book's own, ids
+        ``ext.*``); each claim then carries ``ledger``: ``"paper"`` or ``"extension"``,
+        and an ``ext.`` id outside the extension ledger (or another id in it) is refused.
+    """
+    if path is not None:
+        return validate_ledger(_read_claims(Path(path)))
+    claims = []
+    for name, p in LEDGERS.items():
+        part = _read_claims(p)
+        for c in part if isinstance(part, list) else []:
+            cid = c.get("id", "") if isinstance(c, dict) else ""
+            if isinstance(cid, str) and cid.startswith(EXTENSION_PREFIX) != (name == "extension"):
+                raise LedgerError(f"claim {cid!r} in {p.name}: ids prefixed {EXTENSION_PREFIX!r} "
+                                  f"belong to {EXTENSION_PATH.name}, and only they")
+        claims.extend(part if isinstance(part, list) else [part])
+    claims = validate_ledger(claims)
+    for c in claims:
+        c["ledger"] = "extension" if c["id"].startswith(EXTENSION_PREFIX) else "paper"
+    return claims
 
 
 def ledger_index(ledger=None) -> dict:

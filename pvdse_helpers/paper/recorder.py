@@ -113,7 +113,8 @@ class Recorder:
         """
         claim = self._ledger.get(id)
         if claim is None:
-            raise UnknownClaimError(f"unknown claim id {id!r}: not in data/paper_claims.yaml")
+            raise UnknownClaimError(f"unknown claim id {id!r}: not in data/paper_claims.yaml "
+                                    "nor data/extension_claims.yaml")
         try:
             plain = to_plain(value)
         except TypeError as err:
@@ -129,7 +130,8 @@ class Recorder:
             raise ValueError(f"claim {id!r}: a 'differs' status needs the reason in note")
         rec = ClaimRecord(id=id, value=plain, status=status, note=note,
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
-                          where=claim["where"], notebook=self.notebook)
+                          where=claim["where"], notebook=self.notebook,
+                          ledger=claim.get("ledger", "paper"))
         if id not in self._records:
             _show_anchor(id)
         self._records[id] = rec

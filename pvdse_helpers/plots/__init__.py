@@ -22,7 +22,8 @@ __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "CHAPTERS"]
 
 CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
-            "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid")
+            "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid",
+            "ch10_noise_statistics")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used

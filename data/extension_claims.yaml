@@ -1,0 +1,57 @@
+# The book's own results beyond the paper, each written once, in the schema of
+# data/paper_claims.yaml (checked by pvdse_helpers.paper.ledger.validate_ledger). Here
+# paper_value is the bound or outcome this book states for its own extension; ids are
+# prefixed ext.; every claim is recomputed by the chapter named in notebook.
+claims:
+- id: ext.adaptive.corner_ratio
+  where: this book, chapter 10
+  statement: with Q 100 times too large and R 100 times too small, the chosen adaptive filter's state error is within 1.5 times that of the filter given the true Q and R (geometric mean over systems, models and seeds)
+  paper_value: 1.5
+  unit: "1"
+  compare: {kind: at_most}
+  notebook: 10_noise_statistics
+- id: ext.adaptive.beats_fixed
+  where: this book, chapter 10
+  statement: over every mis-specified pair of Q and R factors, the chosen adaptive filter's error ratio to the bound is below the fixed filter's (geometric mean)
+  paper_value: true
+  compare: {kind: qualitative, criterion: "geometric mean of the error ratio to the true-Q/R filter, over all factor pairs but (1, 1), systems, models and seeds: adaptive below fixed"}
+  notebook: 10_noise_statistics
+- id: ext.adaptive.nees_closer
+  where: this book, chapter 10
+  statement: started from mis-specified Q and R, the chosen adaptive filter's NEES is nearer its consistent value than the fixed filter's
+  paper_value: true
+  compare: {kind: qualitative, criterion: "mean |log10(NEES / n)| over the mis-specified pairs: adaptive below fixed"}
+  notebook: 10_noise_statistics
+- id: ext.adaptive.R_converges
+  where: this book, chapter 10
+  statement: the chosen adaptive filter's R settles within a factor 2 of the true R in at most 0.1 s (median over the mis-specified filters)
+  paper_value: 0.1
+  unit: s
+  compare: {kind: at_most}
+  notebook: 10_noise_statistics
+- id: ext.robust.huber_beats_plain
+  where: this book, chapter 10
+  statement: under outlier bursts (5 % of samples, 10-50 sigma off) the Huber-type update's state error is below the plain update's (mean ratio below 1)
+  paper_value: 1.0
+  unit: "1"
+  compare: {kind: at_most}
+  notebook: 10_noise_statistics
+- id: ext.robust.gate_beats_plain
+  where: this book, chapter 10
+  statement: under outlier bursts (5 % of samples, 10-50 sigma off) the gated update's state error is below the plain update's (mean ratio below 1)
+  paper_value: 1.0
+  unit: "1"
+  compare: {kind: at_most}
+  notebook: 10_noise_statistics
+- id: ext.health.long_gap_flagged
+  where: this book, chapter 10
+  statement: a measurement gap longer than the health verdict's max_gap_s fails the verdict
+  paper_value: true
+  compare: {kind: equal}
+  notebook: 10_noise_statistics
+- id: ext.microgrid.adaptive_beats_fixed
+  where: this book, chapter 10
+  statement: in the seven-unit microgrid with R 100 times too large, the local filters with R adapted have a smaller error than those with R fixed (mean ratio to the true-R filters)
+  paper_value: true
+  compare: {kind: qualitative, criterion: "mean over the seven units of the error ratio to the true-R filter: adapted below fixed"}
+  notebook: 10_noise_statistics

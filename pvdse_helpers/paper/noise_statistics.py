@@ -1,0 +1,50 @@
+"""Claim rules of chapter 10 (unknown noise statistics, bad measurements): the ``ext.*``
+claims of ``data/extension_claims.yaml``. They read the study's tables and record; they
+compute no science."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..studies import noise_statistics as ns
+
+
+def record_adaptive_claims(rec, runs, summary, method, factors):
+    """``ext.adaptive.*``: the chosen adaptive ``method`` against the fixed filter."""
+    big, small = max(factors), min(factors)
+    ratio = ns.ratio_at(runs, method, big, small)
+    fixed = ns.ratio_at(runs, "fixed", big, small)
+    out = [rec.record("ext.adaptive.corner_ratio", ratio,
+                      note=f"{method}, Q x{big:g}, R x{small:g}; the fixed filter there: {fixed:.3g}")]
+    a, f = summary.loc[method], summary.loc["fixed"]
+    key = "error ratio (geometric mean)"
+    out.append(rec.record("ext.adaptive.beats_fixed", bool(a[key] < f[key]),
+                          note=f"{method} {a[key]:.3g}, fixed {f[key]:.3g}"))
+    key = "|log10 NEES/n|"
+    out.append(rec.record("ext.adaptive.nees_closer", bool(a[key] < f[key]),
+                          note=f"mean |log10 NEES/n|: {method} {a[key]:.3g}, fixed {f[key]:.3g}"))
+    conv = a.get("R converged [s] (median)", np.nan)
+    never = a.get("R never converged", np.nan)
+    out.append(rec.record("ext.adaptive.R_converges", float(conv),
+                          note=f"{method}; {100 * never:.0f} % of the filters never settled within a "
+                               f"factor {ns.CONVERGED_FACTOR:g} (counted out of the median)"))
+    return out
+
+
+def record_robust_claims(rec, robust_runs, gap_health):
+    """``ext.robust.*`` and ``ext.health.long_gap_flagged``."""
+    out = []
+    for update in ("huber", "gate"):
+        g = ns.robust_gain(robust_runs, "outliers", update)
+        out.append(rec.record(f"ext.robust.{update}_beats_plain", g,
+                              note="mean over systems and seeds of the error over the plain update's"))
+    out.append(rec.record("ext.health.long_gap_flagged", bool(not gap_health.ok),
+                          note=f"longest gap {gap_health.longest_gap_s:.3g} s"))
+    return out
+
+
+def record_microgrid_claim(rec, table, method):
+    """``ext.microgrid.adaptive_beats_fixed`` from :func:`..studies.noise_statistics.microgrid_case`."""
+    mean = table.groupby("filter")["ratio"].mean()
+    return rec.record("ext.microgrid.adaptive_beats_fixed", bool(mean[method] < mean["fixed"]),
+                      note=f"mean ratio to the true-R filters: adapted ({method}) {mean[method]:.3g}, "
+                           f"fixed {mean['fixed']:.3g}")

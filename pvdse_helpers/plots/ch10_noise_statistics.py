@@ -1,0 +1,127 @@
+"""Chapter 10's figures (unknown noise statistics and bad measurements)."""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .style import CYCLE, color
+
+FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "covariance matching",
+                "true Q, R": "true Q and R", "true R": "true R"}
+
+
+def ratio_grids(grids: dict):
+    """The error ratio to the bound on the grid of Q and R factors, one panel per filter.
+
+    ``grids``: ``{filter: DataFrame}`` (Q factors as rows, R factors as columns).
+    """
+    fig, axes = plt.subplots(1, len(grids), figsize=(4.2 * len(grids), 3.8), squeeze=False)
+    vmax = max(float(np.nanmax(g.to_numpy())) for g in grids.values())
+    for ax, (filt, g) in zip(axes[0], grids.items()):
+        im = ax.imshow(np.log10(g.to_numpy()), origin="lower", cmap="viridis", vmin=0,
+                       vmax=np.log10(vmax))
+        ax.set_xticks(range(g.shape[1]), [f"{v:g}" for v in g.columns])
+        ax.set_yticks(range(g.shape[0]), [f"{v:g}" for v in g.index])
+        for i in range(g.shape[0]):
+            for j in range(g.shape[1]):
+                ax.text(j, i, f"{g.iat[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8)
+        ax.set(xlabel="R factor (R = factor x true R) [1]", ylabel="Q factor (Q = factor x true Q) [1]",
+               title=FILTER_NAMES.get(filt, filt))
+    fig.colorbar(im, ax=axes[0].tolist(), label="log10 of the error ratio to the bound [1]")
+    return fig
+
+
+def adapted_noise(t, examples, q_true, r_true, system):
+    """The adapted Q and R (their mean variances) against time, each method started
+    from Q too large and R too small, with the true values."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for k, (filt, res) in enumerate(examples.items()):
+        axes[0].plot(t[1:], res.Q_diag.mean(axis=1), color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
+        axes[1].plot(t[1:], res.R_diag.mean(axis=1), color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
+    axes[0].axhline(np.mean(q_true), color=color("truth"), ls="--", label="true Q")
+    axes[1].axhline(r_true, color=color("truth"), ls="--", label="true R")
+    axes[0].set(yscale="log", xlabel="t [s]", ylabel="mean of diag Q [A^2 or V^2 per step]",
+                title=f"Adapted Q, {system.replace('_', '-')}")
+    axes[1].set(yscale="log", xlabel="t [s]", ylabel="mean of diag R [V^2]",
+                title=f"Adapted R, {system.replace('_', '-')}")
+    for ax in axes:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def consistency(t, examples, n, m, n_runs=1):
+    """NEES and NIS against time of the filters in ``examples``, with the 95 % bands of
+    one run (:func:`pvdse_helpers.metrics.chi2_bounds`)."""
+    from ..metrics import chi2_bounds
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for k, (filt, res) in enumerate(examples.items()):
+        axes[0].plot(t, res.nees, lw=0.7, color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
+        axes[1].plot(t[1:], res.nis, lw=0.4, color=CYCLE[k], alpha=0.8, label=FILTER_NAMES.get(filt, filt))
+    for ax, dof, what in ((axes[0], n, "NEES"), (axes[1], m, "NIS")):
+        lo, hi = chi2_bounds(dof, n_runs)
+        ax.axhspan(lo, hi, color=color("reference"), alpha=0.25, label="95 % band")
+        ax.set(yscale="log", xlabel="t [s]", ylabel=f"{what} [1]", title=f"{what} against its chi-square band")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def robust_errors(table):
+    """Error of the plain, Huber-type and gated updates under dropouts and outlier bursts.
+
+    ``table``: rows (scenario, update), columns the measured and unmeasured errors.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    for ax, col, unit in ((axes[0], "error measured [V]", "V"), (axes[1], "error unmeasured [A]", "A")):
+        scen = list(dict.fromkeys(table.index.get_level_values(0)))
+        ups = list(dict.fromkeys(table.index.get_level_values(1)))
+        w = 0.8 / len(ups)
+        for j, up in enumerate(ups):
+            vals = [table.loc[(s, up), col] for s in scen]
+            ax.bar(np.arange(len(scen)) + j * w, vals, w, color=CYCLE[j],
+                   label={"none": "plain", "huber": "Huber-type", "gate": "gated"}[up])
+        ax.set_xticks(np.arange(len(scen)) + 0.4 - w / 2, scen)
+        ax.set(ylabel=f"RMS error [{unit}]", xlabel="bad measurements [-]",
+               title="Measured states" if unit == "V" else "Unmeasured states")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def long_gap(res, run, max_gap_s):
+    """A filter through a gap longer than the health verdict's limit: the estimate of
+    Vdc with the truth, and its variance."""
+    j = list(res.state_names).index("Vdc")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    axes[0].plot(run.t, run.x[:, j], color=color("truth"), lw=0.8, label="truth")
+    axes[0].plot(res.t, res.x[:, j], color=color("estimate"), lw=0.8, label="data-driven UKF")
+    axes[1].plot(res.t, res.P_diag[:, j], color=color("estimate"))
+    for ax in axes:
+        for a, b in res.health.gaps:
+            ax.axvspan(a, b, color=color("event"), alpha=0.15,
+                       label=f"gap > max_gap_s = {max_gap_s:g} s" if ax is axes[0] else None)
+    axes[0].set(xlabel="t [s]", ylabel="Vdc [V]", title="Estimate through the gap")
+    axes[1].set(yscale="log", xlabel="t [s]", ylabel="variance of Vdc [V^2]", title="Its variance")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def microgrid_ratios(table):
+    """Each unit's error ratio to the true-R filter: R fixed at the wrong value and adapted."""
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    units = list(dict.fromkeys(table.unit))
+    filts = [f for f in dict.fromkeys(table["filter"]) if f != "true R"]
+    w = 0.8 / len(filts)
+    for j, f in enumerate(filts):
+        d = table[table["filter"] == f].set_index("unit").loc[units]
+        ax.bar(np.arange(len(units)) + j * w, d["ratio"], w, color=CYCLE[j], label=FILTER_NAMES.get(f, f))
+    ax.axhline(1.0, color=color("truth"), ls="--", label="true R (the bound)")
+    ax.set_xticks(np.arange(len(units)) + 0.4 - w / 2, units)
+    ax.set(yscale="log", xlabel="unit [-]", ylabel="error ratio to the bound [1]",
+           title="Microgrid local filters with R mis-specified")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
