@@ -33,7 +33,9 @@ literally as extra input columns of a model whose Xi is affine in ``d``
 Bad measurements: a row of ``y`` with a NaN is a dropout, through which the filter
 predicts without an update; ``UKFSettings(robust="huber" | "gate")`` down-weights or
 rejects samples whose NIS exceeds a chi-square quantile (both engines, equal to 1e-9:
-``tests/test_estimate_robust.py``). Every result carries a health verdict computed from
+``tests/test_estimate_robust.py``). Unknown Q and R: ``UKFSettings(adapt="sage_husa" |
+"matching")`` estimates them from the filter's innovations (``adaptive``; both engines,
+equal to 1e-9: ``tests/test_estimate_adaptive.py``). Every result carries a health verdict computed from
 its NIS alone (``health``): windows whose mean NIS leaves its chi-square band, and
 measurement gaps longer than a limit, are named in a warning.
 
@@ -42,7 +44,7 @@ weights), ``models`` (schedules, the augmented input, the arrays the compiled en
 read), ``kernels`` (the compiled filter step), ``engine`` (the compiled single filter),
 ``reference`` (filterpy), ``run`` (:func:`run_ukf`), ``result`` (:class:`UKFResult`),
 ``batched`` (:func:`run_ukf_batch`, many filters in one parallel call), ``health`` (the
-verdict from the NIS).
+verdict from the NIS), ``adaptive`` (adaptive noise statistics).
 
 Examples
 --------
@@ -66,10 +68,10 @@ from .models import (ModelSchedule, _compile_model, _times, augment_inputs, augm
 from .reference import _run_filterpy, make_filterpy_ukf
 from .result import UKFResult
 from .run import _validate, run_ukf, warm_up
-from .settings import (ENGINES, ROBUST, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
+from .settings import (ADAPT, ADAPT_NOISE, ENGINES, ROBUST, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
                        sigma_weights)
 
-__all__ = ["ENGINES", "VARIANTS", "ROBUST", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
+__all__ = ["ENGINES", "VARIANTS", "ROBUST", "ADAPT", "ADAPT_NOISE", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
            "ModelSchedule", "schedule_from_parameters", "physics_model_for", "augmented_physics_model",
            "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up",
            "run_ukf_batch", "Health", "FilterHealthWarning", "health_of", "nis_health"]

@@ -1,0 +1,88 @@
+"""Chapter 10's study code: the convergence time, the bad-measurement generators, the
+mis-specification study on a tiny set-up, the choice of the method, the schema's rules."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from pvdse_helpers.config import configure
+from pvdse_helpers.studies import noise_statistics as ns
+from pvdse_helpers.systems import PVParams, get_system
+from pvdse_helpers.validation import ParameterError
+
+
+def test_convergence_time_is_the_start_of_the_last_stay_inside_the_band():
+    t = np.arange(10) * 0.1
+    est_ = np.array([10, 5, 3, 1.5, 2.5, 1.2, 1.0, 0.9, 1.1, 1.0])[:, None]
+    assert ns.convergence_time(t, est_, np.array([1.0])) == pytest.approx(0.5)   # 2.5 at 0.4 s is out
+    assert ns.convergence_time(t, np.ones((10, 1)), np.array([1.0])) == 0.0
+    assert np.isnan(ns.convergence_time(t, np.full((10, 1), 3.0), np.array([1.0])))
+
+
+def test_dropouts_lose_whole_frames_and_one_gap():
+    t = np.arange(5000) * 1e-4
+    y = np.zeros((5000, 3))
+    out = ns.with_dropouts(y, t, np.random.default_rng(0), period=0.01, frame_loss=0.2, gap_s=0.05)
+    lost = np.isnan(out).all(axis=1)
+    assert np.isnan(out).any(axis=1).sum() == lost.sum()          # whole rows
+    frames = lost.reshape(50, 100)
+    # every frame outside the gap is lost whole or kept whole
+    partial = [f for f in frames if 0 < f.sum() < 100]
+    assert len(partial) <= 2                                       # the gap's two ends
+    assert lost.sum() >= 500                                       # the 0.05 s gap at least
+    assert not np.isnan(ns.with_dropouts(y, t, np.random.default_rng(0), 0.01, 0.0, 0.0)).any()
+
+
+def test_outlier_bursts_hit_their_share_of_samples_by_10_to_50_sigma():
+    y = np.zeros((10000, 3))
+    out = ns.with_outliers(y, np.random.default_rng(1), share=0.05, sigma_range=(10, 50), std=0.1)
+    hit = np.abs(out) > 0
+    assert 0.03 < hit.any(axis=1).mean() <= 0.05
+    assert np.all((np.abs(out[hit]) >= 1.0 - 1e-12) & (np.abs(out[hit]) <= 5.0 + 1e-12))
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    cfg = configure("10_noise_statistics", {"fast": True, "systems": ["single_stage"],
+                                            "factors": [0.01, 1.0, 100.0], "t_estimate": 0.08,
+                                            "burn_in": 0.02, "window": 50, "forgetting": 0.98})
+    m = get_system("single_stage").true_model(PVParams())
+    models = {("single_stage", "data-driven"): m, ("single_stage", "physics"): m}
+    return cfg, models, ns.misspecification_study(cfg, models)
+
+
+def test_misspecification_study_runs_every_filter_against_its_bound(tiny):
+    cfg, models, (runs, examples, t) = tiny
+    assert len(runs) == 2 * (1 + len(cfg.methods)) * len(cfg.factors) ** 2 * cfg.n_seeds
+    bound = runs[(runs["filter"] == "fixed") & (runs["Q factor"] == 1) & (runs["R factor"] == 1)]
+    np.testing.assert_allclose(bound["ratio"], 1.0)
+    # Q and R wrong in opposite directions: the fixed filter is worse than the bound
+    assert ns.ratio_at(runs, "fixed", 0.01, 100.0) > 1.2
+    adapted = runs[runs["filter"] != "fixed"]
+    assert adapted["R converged [s]"].notna().any()
+    assert ("single_stage", "physics", "true Q, R") in examples
+    assert examples[("single_stage", "physics", "matching")].R_diag is not None
+    assert len(t) == len(examples[("single_stage", "physics", "fixed")].t)
+
+
+def test_one_step_Q_of_the_exact_plant_holds_the_truths_process_noise(tiny):
+    cfg, models, _ = tiny
+    runs, _ = ns.truth_records(cfg, "single_stage", 0.08, [3])
+    q = ns.one_step_Q(models[("single_stage", "physics")], runs[0])
+    # at least the truth's noise q_truth per step on each state (plus the Euler step's error)
+    assert np.all(np.diag(q) > 0.8 * cfg.q_truth)
+
+
+def test_the_method_with_the_smaller_error_ratio_is_chosen():
+    s = pd.DataFrame({"error ratio (geometric mean)": [2.0, 1.3, 1.2],
+                      "|log10 NEES/n|": [1.0, 0.2, 0.9]}, index=["fixed", "sage_husa", "matching"])
+    assert ns.choose_method(s, ["sage_husa", "matching"]) == "matching"
+    s.loc["matching", "error ratio (geometric mean)"] = 1.295      # a tie within 1 %: the NEES decides
+    assert ns.choose_method(s, ["sage_husa", "matching"]) == "sage_husa"
+
+
+@pytest.mark.parametrize("kw, name", [(dict(factors=[0.1, 10.0]), "factors"), (dict(long_gap=0.5), "long_gap"),
+                                      (dict(max_gap=2.0), "max_gap"), (dict(burn_in=0.5), "burn_in"),
+                                      (dict(forgetting=1.0), "forgetting")])
+def test_the_schema_refuses_bad_values(kw, name):
+    with pytest.raises(ParameterError, match=f"'{name}'"):
+        configure("10_noise_statistics", kw)
