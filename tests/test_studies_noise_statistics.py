@@ -36,7 +36,7 @@ def test_outlier_bursts_hit_their_share_of_samples_by_10_to_50_sigma():
     y = np.zeros((10000, 3))
     out = ns.with_outliers(y, np.random.default_rng(1), share=0.05, sigma_range=(10, 50), std=0.1)
     hit = np.abs(out) > 0
-    assert 0.03 < hit.any(axis=1).mean() <= 0.05
+    assert hit.any(axis=1).mean() == pytest.approx(0.05, abs=1e-3)
     assert np.all((np.abs(out[hit]) >= 1.0 - 1e-12) & (np.abs(out[hit]) <= 5.0 + 1e-12))
 
 

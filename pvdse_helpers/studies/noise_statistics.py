@@ -111,6 +111,8 @@ def _row(res, run, cfg, n, q_true):
     if res.Q_diag is not None:
         row["Q converged [s]"] = convergence_time(run.t[1:], res.Q_diag, q_true)
         row["R converged [s]"] = convergence_time(run.t[1:], res.R_diag, cfg.R_var)
+        row["Q end / true"] = float(np.mean(res.Q_diag[-1]) / np.mean(q_true))
+        row["R end / true"] = float(np.mean(res.R_diag[-1]) / cfg.R_var)
     return row
 
 
@@ -127,7 +129,8 @@ def misspecification_study(cfg, models, params=None):
     runs : pandas.DataFrame
         One row per filter: system, model, filter (``"fixed"`` or the method), Q and R
         factors, seed, the errors of the measured and unmeasured states, NEES / n, NIS /
-        m (1 when consistent), the convergence times of the adapted Q and R [s], and
+        m (1 when consistent), the convergence times of the adapted Q and R [s], the
+        final adapted Q and R over the true ones (their mean variances), and
         ``ratio``: the measured-plus-unmeasured error over the bound's on the same record.
     examples : dict
         ``{(system, model, filter): UKFResult}`` of the first seed, at Q off by the
@@ -180,8 +183,9 @@ def misspecification_study(cfg, models, params=None):
 def method_summary(runs):
     """Per filter (fixed and each method), over systems, models, seeds and every
     mis-specified pair of factors (all but (1, 1)): the geometric mean of the error
-    ratio to the bound, the mean |log10(NEES / n)| (0 when consistent) and the median
-    convergence times with the share of filters that never converged."""
+    ratio to the bound, the mean |log10(NEES / n)| (0 when consistent), the median
+    convergence times with the share of filters that never converged, and the median
+    ratios of the final adapted Q and R to the true ones."""
     import pandas as pd
 
     d = runs[(runs["Q factor"] != 1) | (runs["R factor"] != 1)]
@@ -193,6 +197,9 @@ def method_summary(runs):
             if c in g and g[c].notna().any():
                 row[f"{c} (median)"] = float(np.nanmedian(g[c]))
                 row[f"{c[0]} never converged"] = float(g[c].isna().mean())
+        for c in ("Q end / true", "R end / true"):
+            if c in g:
+                row[f"{c} (median)"] = float(np.median(g[c]))
         out[filt] = row
     return pd.DataFrame(out).T
 
@@ -236,10 +243,12 @@ def with_dropouts(y, t, rng, period, frame_loss, gap_s):
 
 def with_outliers(y, rng, share, sigma_range, std, burst=5):
     """Bursts of ``burst`` samples, ``share`` of all samples, off by ``sigma_range``
-    (low, high) standard deviations ``std`` in a random direction per channel."""
+    (low, high) standard deviations ``std`` in a random direction per channel; the
+    bursts do not overlap."""
     y = y.copy()
     N, m = y.shape
-    starts = rng.choice(np.arange(1, N - burst), size=max(1, int(share * N / burst)), replace=False)
+    blocks = (N - 1) // burst                 # bursts in disjoint blocks after y[0]: none overlap
+    starts = 1 + burst * rng.choice(blocks, size=max(1, min(blocks, int(share * N / burst))), replace=False)
     for s in starts:
         y[s:s + burst] += (rng.choice([-1.0, 1.0], size=(burst, m))
                            * rng.uniform(*sigma_range, (burst, m)) * std)
