@@ -284,3 +284,29 @@ def test_a_record_shows_as_one_line_and_stays_a_plain_dict():
     assert repr(r) == (f"table1.x1.dx1: reproduced (this book {value!r} {c['unit']}, "
                        f"paper {c['paper_value']!r} {c['unit']})")
     assert json.loads(json.dumps(r))["status"] == "reproduced"
+
+
+def test_both_ledgers_load_each_claim_naming_its_ledger():
+    from pvdse_helpers.paper import Recorder, load_ledger, validate_ledger
+
+    claims = load_ledger()
+    ext = [c for c in claims if c["ledger"] == "extension"]
+    assert ext and all(c["id"].startswith("ext.") for c in ext)
+    assert all(c["ledger"] == "paper" and not c["id"].startswith("ext.") for c in claims if c not in ext)
+    assert all(c["where"].startswith("this book") for c in ext)
+    validate_ledger(claims)                          # the loaded claims still pass the schema
+    rec = Recorder("10_noise_statistics", claims)
+    r = rec.record("ext.health.long_gap_flagged", True)
+    assert r["status"] == "reproduced" and r["ledger"] == "extension"
+    assert rec.record("ext.robust.gate_beats_plain", 1.2)["status"] == "differs"
+
+
+def test_an_ext_id_in_the_paper_ledger_is_refused(tmp_path, monkeypatch):
+    from pvdse_helpers.paper import ledger as L
+
+    bad = tmp_path / "paper.yaml"
+    bad.write_text("claims:\n- id: ext.x.y\n  where: Table 1\n  statement: s\n  paper_value: 1\n"
+                   "  compare: {kind: equal}\n  notebook: 04_ukf\n")
+    monkeypatch.setattr(L, "LEDGERS", {"paper": bad, "extension": L.EXTENSION_PATH})
+    with pytest.raises(L.LedgerError, match="ext.x.y"):
+        L.load_ledger()

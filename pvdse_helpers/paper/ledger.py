@@ -74,7 +74,7 @@ NOTEBOOKS = ("01_models", "02_identification", "03_observability", "04_ukf",
 REQUIRED_KEYS = ("id", "where", "statement", "paper_value", "compare", "notebook")
 
 
-OPTIONAL_KEYS = ("unit", "kept", "gamma")
+OPTIONAL_KEYS = ("unit", "kept", "gamma", "ledger")
 
 
 NOT_YET_NOTE = "no chapter reproduces this yet"
@@ -150,6 +150,8 @@ def validate_ledger(claims) -> list:
             raise LedgerError(f"claim {cid!r}: 'kept' must be true or false")
         if cid.startswith(("table1.", "table2.")) and "kept" not in c:
             raise LedgerError(f"claim {cid!r}: Table entries need 'kept: true|false'")
+        if "ledger" in c and c["ledger"] not in LEDGERS:
+            raise LedgerError(f"claim {cid!r}: 'ledger' must be one of {list(LEDGERS)}, got {c['ledger']!r}")
         if "unit" in c and not isinstance(c["unit"], str):
             raise LedgerError(f"claim {cid!r}: 'unit' must be a text")
     return claims
