@@ -44,7 +44,7 @@ def test_outlier_bursts_hit_their_share_of_samples_by_10_to_50_sigma():
 def tiny():
     cfg = configure("10_noise_statistics", {"fast": True, "systems": ["single_stage"],
                                             "factors": [0.01, 1.0, 100.0], "t_estimate": 0.08,
-                                            "burn_in": 0.02, "window": 50, "forgetting": 0.98})
+                                            "burn_in": 0.02, "adapt_window": 50, "adapt_forgetting": 0.98})
     m = get_system("single_stage").true_model(PVParams())
     models = {("single_stage", "data-driven"): m, ("single_stage", "physics"): m}
     return cfg, models, ns.misspecification_study(cfg, models)
@@ -82,7 +82,7 @@ def test_the_method_with_the_smaller_error_ratio_is_chosen():
 
 @pytest.mark.parametrize("kw, name", [(dict(factors=[0.1, 10.0]), "factors"), (dict(long_gap=0.5), "long_gap"),
                                       (dict(max_gap=2.0), "max_gap"), (dict(burn_in=0.5), "burn_in"),
-                                      (dict(forgetting=1.0), "forgetting")])
+                                      (dict(adapt_forgetting=1.0), "adapt_forgetting")])
 def test_the_schema_refuses_bad_values(kw, name):
     with pytest.raises(ParameterError, match=f"'{name}'"):
         configure("10_noise_statistics", kw)

@@ -13,12 +13,15 @@ def record_adaptive_claims(rec, runs, summary, method, factors):
     big, small = max(factors), min(factors)
     ratio = ns.ratio_at(runs, method, big, small)
     fixed = ns.ratio_at(runs, "fixed", big, small)
-    out = [rec.record("ext.adaptive.corner_ratio", ratio,
-                      note=f"{method}, Q x{big:g}, R x{small:g}; the fixed filter there: {fixed:.3g}")]
     a, f = summary.loc[method], summary.loc["fixed"]
+    settle = (f"; {100 * a.get('R never converged', np.nan):.0f} % of the adapted R and "
+              f"{100 * a.get('Q never converged', np.nan):.0f} % of the adapted Q never settled within a "
+              f"factor {ns.CONVERGED_FACTOR:g} of the truth inside the record")
+    out = [rec.record("ext.adaptive.corner_ratio", ratio,
+                      note=f"{method}, Q x{big:g}, R x{small:g}; the fixed filter there: {fixed:.3g}" + settle)]
     key = "error ratio (geometric mean)"
     out.append(rec.record("ext.adaptive.beats_fixed", bool(a[key] < f[key]),
-                          note=f"{method} {a[key]:.3g}, fixed {f[key]:.3g}"))
+                          note=f"{method} {a[key]:.3g}, fixed {f[key]:.3g}" + settle))
     key = "|log10 NEES/n|"
     out.append(rec.record("ext.adaptive.nees_closer", bool(a[key] < f[key]),
                           note=f"mean |log10 NEES/n|: {method} {a[key]:.3g}, fixed {f[key]:.3g}"))

@@ -158,8 +158,8 @@ def misspecification_study(cfg, models, params=None):
                     for j, s in enumerate(seeds):
                         settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var,
                                                         adapt="none" if filt == "fixed" else filt,
-                                                        adapt_forgetting=cfg.forgetting,
-                                                        adapt_window=cfg.window))
+                                                        adapt_forgetting=cfg.adapt_forgetting,
+                                                        adapt_window=cfg.adapt_window))
                         keys.append((fq, fr, s))
                 results = _batch(model, runs, ys, x0, settings)
                 for (fq, fr, s), res in zip(keys, results):
@@ -347,7 +347,7 @@ def microgrid_case(cfg, method):
     unit_params = mg.per_unit_params(PVParams(), len(run.feeder.unit_names))
     filters = {"fixed": dict(R=cfg.mg_R_factor * cfg.R_var),
                method: dict(R=cfg.mg_R_factor * cfg.R_var, adapt=method, adapt_noise="R",
-                            adapt_forgetting=cfg.forgetting, adapt_window=cfg.window),
+                            adapt_forgetting=cfg.adapt_forgetting, adapt_window=cfg.adapt_window),
                "true R": dict(R=cfg.R_var)}
     rows = []
     for name in run.feeder.unit_names:
