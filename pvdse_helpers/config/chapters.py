@@ -370,7 +370,9 @@ def _noise_statistics_rules(v):
 
 
 def _fast_10(v):
-    return {"n_seeds": 1, "t_estimate": min(v["t_estimate"], 0.2), "t_robust": min(v["t_robust"], 0.8),
+    ends = {min(v["factors"]), 1.0, max(v["factors"])}
+    return {"factors": [f for f in v["factors"] if f in ends],
+            "n_seeds": 1, "t_estimate": min(v["t_estimate"], 0.2), "t_robust": min(v["t_robust"], 0.8),
             "max_gap": min(v["max_gap"], 0.4), "t_microgrid": min(v["t_microgrid"], 0.15),
             "burn_in": min(v["burn_in"], 0.05)}
 
@@ -413,7 +415,8 @@ NOISE_STATISTICS = Chapter(
         C.SEED,
     ),
     rules=(_noise_statistics_rules, _memory("10_noise_statistics", "t_robust")),
-    fast=_fast_10, fast_text="one record per system, 0.2 s records, 0.8 s dropout records, 0.15 s microgrid")
+    fast=_fast_10, fast_text="the smallest, 1 and the largest factor, one record per system, 0.2 s records, "
+                    "0.8 s dropout records, 0.15 s microgrid")
 
 
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
