@@ -32,7 +32,8 @@ import numpy as np
 
 from ..validation import ParameterError, check
 from .engine import _diverged
-from .kernels import _ukf_chunk
+from .adaptive import batch_adaptation_arrays
+from .kernels import _ukf_chunk, _ukf_steps
 from .models import ModelSchedule, _compile_model
 from .result import UKFResult
 from .settings import UKFSettings, _as_cov, sigma_weights
@@ -52,10 +53,13 @@ def _restart(x, P, cut, out_x, out_Pd, out_nees, xt, k, has_truth):
 
 def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c, Wm, Wcx, Wcy,
                   redraw, jitter, max_tries, bound, XT, has_truth, OX, OPd, Onu, OS, Onis, Onees,
-                  counts, status, robust, c2, Ow, restart, cut):
+                  counts, status, robust, c2, Ow, restart, cut, adaptation=None):
     # Steps k0..k1-1 of filter b, clipped to its span [start[b] + 1, stop[b]), in one or
     # two compiled calls (two around its restart when it falls in this chunk); U and XT
-    # with a leading axis of 1 are shared by all filters.
+    # with a leading axis of 1 are shared by all filters. adaptation: None (Q and R fixed,
+    # kernels._ukf_chunk) or (mode, APAR, ABUF, ASUM, AINT, OQd, ORd), each filter's
+    # adaptation memory and outputs along the leading axis (kernels._ukf_steps, Q[b] and
+    # R[b] adapted in place).
     if status[b, 0] != 0:
         return
     ka, kb = max(k0, start[b] + 1), min(k1, stop[b])
@@ -68,10 +72,15 @@ def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c,
     for a, e in ([(ka, r + 1), (r + 1, kb)] if here else [(ka, kb)]):
         if a >= e:
             continue
-        st, k, idx = _ukf_chunk(X[b], P[b], U[ub], Y[b], a, e, dt, *(x[b] for x in arrays), Q[b], R[b],
-                                meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb],
-                                has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], _NO_COV,
-                                False, counts[b:b + 1], robust, c2, Ow[b])
+        common = (X[b], P[b], U[ub], Y[b], a, e, dt, *(x[b] for x in arrays), Q[b], R[b],
+                  meas, c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, XT[tb],
+                  has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], _NO_COV,
+                  False, counts[b:b + 1], robust, c2, Ow[b])
+        if adaptation is None:
+            st, k, idx = _ukf_chunk(*common)
+        else:
+            mode, *per_filter = adaptation
+            st, k, idx = _ukf_steps(*common, mode, *(v[b] for v in per_filter))
         status[b] = st, k, idx
         if st != 0:
             return
@@ -152,7 +161,8 @@ def _batch_settings(settings, B, n):
     s0 = s_list[0]
     for i, s in enumerate(s_list):
         for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound",
-                  "robust", "robust_alpha"):
+                  "robust", "robust_alpha", "adapt", "adapt_noise", "adapt_forgetting",
+                  "adapt_window", "adapt_floor"):
             if getattr(s, f) != getattr(s0, f):
                 raise ParameterError(f"parameter 'settings[{i}].{f}' = {getattr(s, f)!r} differs from "
                                      f"settings[0].{f} = {getattr(s0, f)!r}; only Q and R may differ "
@@ -304,6 +314,10 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     Onees = np.full((B, N), np.nan) if has_truth else np.zeros((B, 1))
     Ow = np.full((B, N - 1), np.nan)
     mode, c2 = s0.robust_threshold()
+    adapt = s0.adapt != "none"
+    if adapt:
+        amode, Q, R, APAR, ABUF, ASUM, AINT = batch_adaptation_arrays(s_list, Q, R)
+        OQd, ORd = np.full((B, N - 1, n), np.nan), np.full((B, N - 1, m_), np.nan)
     for b in range(B):
         s = spans[b, 0]
         OX[b, s], OPd[b, s] = X[b], np.diag(P[b])
@@ -326,7 +340,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
     args = (X, P, U, Y, spans[:, 0], spans[:, 1], s0.dt, arrays, Q, R, meas, c, wm, wcx, wcy, redraw,
             s0.jitter, s0.max_jitter_tries, s0.divergence_bound, XT, has_truth, OX, OPd, Onu, OS,
-            Onis, Onees, counts, status, mode, c2, Ow, restart, cut)
+            Onis, Onees, counts, status, mode, c2, Ow, restart, cut,
+            (amode, APAR, ABUF, ASUM, AINT, OQd, ORd) if adapt else None)
     try:
         for k0 in range(k_first, k_last, int(chunk)):
             k1 = min(k0 + int(chunk), k_last)
@@ -358,7 +373,8 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
                         int(counts[b]), "numba-batch", s0.variant, names, s0.measured,
                         [1] if restart[b] < 0 else [1, int(restart[b]) - s + 1],
                         elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))),
-                        weight=Ow[b, s:e - 1])
+                        weight=Ow[b, s:e - 1], Q_diag=OQd[b, s:e - 1] if adapt else None,
+                        R_diag=ORd[b, s:e - 1] if adapt else None)
         res.health = health_of(res)
         out.append(res)
     return out
