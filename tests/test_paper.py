@@ -263,7 +263,10 @@ def test_report_merges_all_claims(ledger, tmp_path):
     md = render_markdown(table)
     counts = claims.status_counts(table)
     assert counts == {"reproduced": 1, "corrected": 0, "differs": 1, "not-reproduced-yet": len(ledger) - 2}
-    assert f"{counts['not-reproduced-yet']} not-reproduced-yet" in md
+    # the paper's claims and the book's own (extension) ones are counted in their own sections
+    n_ext = sum(c["ledger"] == "extension" for c in ledger)
+    assert f"{counts['not-reproduced-yet'] - n_ext} not-reproduced-yet" in md
+    assert f"{n_ext} not-reproduced-yet" in md.split("Results that extend the paper")[1]
     for c in ledger:
         assert f"`{c['id']}`" in md
 
