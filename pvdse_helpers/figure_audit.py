@@ -45,11 +45,15 @@ def axes_problems(ax) -> list:
     """What an Axes lacks: ``["x label", "y unit", ...]`` (empty when it is fine).
 
     An axis without a label passes only when it shows no tick labels and shares its
-    scale with an Axes whose label has a unit (:func:`_labelled_by_a_sibling`)."""
+    scale with an Axes whose label has a unit (:func:`_labelled_by_a_sibling`). A colorbar
+    has one scale: only its long axis needs a label with a unit."""
     if not ax.get_visible() or not ax.axison:
         return []
     out = []
+    colorbar = getattr(ax, "_colorbar", None)     # set by matplotlib on a colorbar's Axes
     for axis in ("x", "y"):
+        if colorbar is not None and axis != ("y" if colorbar.orientation == "vertical" else "x"):
+            continue
         label = getattr(ax, f"get_{axis}label")()
         if not label.strip():
             if not _labelled_by_a_sibling(ax, axis):

@@ -93,3 +93,21 @@ def test_overlapping_tick_labels_are_found():
     ax.set_xticks([0, 0.5, 1], ["0", "0.5", "1"])
     assert fa.overlapping_tick_labels(ax, "x") == []
     plt.close(fig)
+
+
+def test_a_colorbar_needs_only_its_long_axis_labelled():
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots()
+    im = ax.imshow(np.eye(3))
+    ax.set(xlabel="R factor [1]", ylabel="Q factor [1]")
+    bar = fig.colorbar(im, ax=ax)
+    assert fa.axes_problems(bar.ax) == ["y label"]
+    bar.set_label("log10 of the ratio")
+    assert fa.axes_problems(bar.ax) == ["y unit in [brackets] ('log10 of the ratio')"]
+    bar.set_label("log10 of the ratio [1]")
+    assert fa.axes_problems(bar.ax) == []
+    horizontal = fig.colorbar(im, ax=ax, orientation="horizontal", label="level [1]")
+    assert fa.axes_problems(horizontal.ax) == []
+    plt.close(fig)
