@@ -421,7 +421,8 @@ def test_report_page_is_a_dashboard_with_links(tiny_book, tmp_path):
     # the summary row: chapter, provenance line, claims, then the status counts
     assert re.search(r"\| \[Tiny chapter\]\(01_models.ipynb\) \| paper's settings; git [^|]*\| "
                      r"\d+ \| 1 \| 0 \| \d+ \|", text)
-    assert f"| **all chapters** |  | **{len(ledger)}** |" in text
+    n_paper = sum(c["ledger"] == "paper" for c in ledger)      # the summary counts the paper's claims
+    assert f"| **all chapters** |  | **{n_paper}** |" in text
     # the status sections, the claims that need attention first, then the provenance
     assert text.index("(claims-not-reproduced-yet)=") < text.index("(claims-reproduced)=")
     assert text.index("(claims-reproduced)=") < text.index("## Provenance of each chapter")

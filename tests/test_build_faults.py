@@ -215,8 +215,9 @@ def test_a_signal_stops_the_build_cleanly(tiny_book, tmp_path, signum, code):
 
     P = tiny_book
     pid_file = tmp_path / "kernel.pid"
-    _sleeping_chapter(P.notebooks / "01_models.ipynb", pid_file)
-    write_tiny_notebook(P.notebooks / "02_identification.ipynb")     # queued behind it
+    # chapters start longest first (build.EXPECTED_SECONDS): 02 runs, 01 waits behind it
+    _sleeping_chapter(P.notebooks / "02_identification.ipynb", pid_file)
+    write_tiny_notebook(P.notebooks / "01_models.ipynb")             # queued behind it
     (P.book / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n"
                                      "- file: 01_models\n- file: 02_identification\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
