@@ -314,3 +314,22 @@ def test_ch09_figures():
     assert _lines(fig.axes[1])[0] == "(a) sparse"
     assert np.allclose(fig.axes[1].get_lines()[0].get_ydata()[200:-200], 0.001)
     _readable(fig)
+
+
+def test_numpy_scalars_show_as_plain_numbers_for_glue():
+    """The glue role's format reads the plain text as a number: np.float64(62.2) must show
+    as 62.2 (and ints and bools as themselves)."""
+    import numpy as np
+    from IPython.core.interactiveshell import InteractiveShell
+
+    from pvdse_helpers.plots.style import plain_numpy_scalars
+
+    shell = InteractiveShell.instance()
+    fmt = shell.display_formatter
+    assert fmt.format(np.float64(62.18698215629657))[0]["text/plain"] == "np.float64(62.18698215629657)"
+    assert plain_numpy_scalars(shell)
+    assert fmt.format(np.float64(62.18698215629657))[0]["text/plain"] == "62.18698215629657"
+    assert float(fmt.format(np.float32(0.5))[0]["text/plain"]) == 0.5
+    assert fmt.format(np.int64(7))[0]["text/plain"] == "7"
+    assert fmt.format(np.bool_(True))[0]["text/plain"] == "True"
+    InteractiveShell.clear_instance()

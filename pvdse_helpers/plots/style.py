@@ -82,6 +82,34 @@ def apply_style():
     pd.set_option("styler.render.max_rows", 500)
     figure_audit.install_alt_text()
     figure_audit.install()
+    plain_numpy_scalars()
+
+
+def plain_numpy_scalars(shell=None) -> bool:
+    """Show numpy scalars as plain numbers in the notebook (``62.19``, not
+    ``np.float64(62.19)``), in outputs and in glued values, whose formats
+    (``{glue:text}`name:.3g```) parse the plain text as a number. IPython's own type
+    printers do it; returns False outside IPython."""
+    import numpy as np
+
+    if shell is None:
+        try:
+            from IPython import get_ipython
+        except ImportError:                       # pragma: no cover - IPython is a dependency
+            return False
+        shell = get_ipython()
+    if shell is None:
+        return False
+    plain = shell.display_formatter.formatters["text/plain"]
+    # each concrete type: IPython uses a base class's printer only for classes without a
+    # __repr__ of their own, and every numpy scalar type has one
+    for kind, types in ((float, (np.float16, np.float32, np.float64, np.longdouble)),
+                        (int, (np.int8, np.int16, np.int32, np.int64,
+                               np.uint8, np.uint16, np.uint32, np.uint64)),
+                        (bool, (np.bool_,))):
+        for t in types:
+            plain.for_type(t, lambda v, p, cycle, kind=kind: p.text(repr(kind(v))))
+    return True
 
 
 def matplotlibrc_text() -> str:
