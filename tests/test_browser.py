@@ -110,7 +110,9 @@ def test_reproduction_page_shows_counts(server, driver):
     ledger = load_ledger()
     # one table per chapter (in the chapter sections), one row per claim
     rows = driver.find_elements("css selector", "main section section table tbody tr")
-    assert len(rows) == len(ledger)
+    # claim rows carry their status; the extension section's own summary rows do not
+    claim_rows = [r for r in rows if r.find_elements("css selector", "span[class^=claim-]")]
+    assert len(claim_rows) == len(ledger)
     # every chapter section links to its chapter's page
     chapters = {c["notebook"] for c in ledger} & set(pages)
     links = {a.get_attribute("href").rsplit("/", 1)[-1].split("#")[0]
@@ -253,8 +255,9 @@ def test_report_groups_and_filters_by_status(server, driver):
                          "claims-reproduced") if i in ids]
     assert order and [i for i in ids if i in order] == order, ids
     visible_rows = ("return Array.from(document.querySelectorAll("
-                    "'section#reproduction-report section tbody tr')).filter(r => r.offsetParent !== null)"
-                    ".map(r => (r.querySelector('span[class^=claim-]') || {}).className)")
+                    "'section#reproduction-report section tbody tr'))"
+                    ".filter(r => r.offsetParent !== null && r.querySelector('span[class^=claim-]'))"
+                    ".map(r => r.querySelector('span[class^=claim-]').className)")
     every = driver.execute_script(visible_rows)
     buttons = driver.find_elements("css selector", ".claims-filter button")
     assert [b.text for b in buttons][0] == "all claims"
