@@ -61,12 +61,14 @@ DEFAULT_TIMEOUT = 1800.0
 KERNEL = "python3"
 REPORT_PAGE = "reproduction"
 REPORT_MARKER = "<!-- pvdse:report -->"
-#: seconds of each chapter at the paper's settings (a clean build on a shared two-core
-#: machine, benchmarks/bench_build.py --full; their order is what counts): a build
-#: without earlier runs starts the chapters in this order, the longest first
-EXPECTED_SECONDS = {"02_identification": 378.1, "08_microgrid": 252.0, "07_parameter_change": 176.0,
-                    "04_ukf": 173.9, "09_methods": 169.3, "05_sparsity_sweep": 167.4,
-                    "06_noise_sweep": 153.9, "03_observability": 97.6, "01_models": 87.0}
+#: seconds of each chapter at the paper's settings (a clean build with a cold numba cache
+#: on a quiet two-core machine, ``python -m pvdse_helpers build --jobs 2``; their order is
+#: what counts): a build without earlier runs starts the chapters in this order, the
+#: longest first
+EXPECTED_SECONDS = {"02_identification": 57.2, "08_microgrid": 34.7, "05_sparsity_sweep": 28.3,
+                    "07_parameter_change": 26.3, "09_methods": 25.8, "10_noise_statistics": 25.1,
+                    "04_ukf": 24.7, "06_noise_sweep": 21.6, "01_models": 14.9,
+                    "03_observability": 14.0}
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
 
