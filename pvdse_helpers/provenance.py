@@ -145,10 +145,11 @@ def summary_line(prov: dict, *, cached=None) -> str:
     params = prov.get("parameters") or {}
     settings = ("paper's settings" if not changed else
                 ", ".join(f"{n} = {params.get(n)!r}" for n in changed))
-    sha = (prov.get("git_sha") or "unknown")[:12]
+    # short enough for a table column: the chapter's own footer has the full commit and time
+    sha = (prov.get("git_sha") or "unknown")[:8]
     dirty = {True: " (uncommitted changes)", False: "", None: ""}[prov.get("git_dirty")]
-    how = {True: ", from the cache", False: ", executed by this build", None: ""}[cached]
-    return f"{settings}; git {sha}{dirty}; {prov.get('date')}{how}"
+    how = {True: ", cached", False: ", executed", None: ""}[cached]
+    return f"{settings}; git {sha}{dirty}; {str(prov.get('date'))[:10]}{how}"
 
 
 __all__ = ["provenance", "summary_line", "versions", "git_state", "changed_parameters", "paper_settings",
