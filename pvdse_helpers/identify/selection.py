@@ -162,6 +162,22 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         self.names = names
         self.warn_fraction = warn_fraction
 
+    def fit(self, x_, y, sample_weight=None, **reduce_kws):
+        """As :meth:`pysindy.optimizers.BaseOptimizer.fit`, without its initial guess.
+
+        The base class starts every optimizer from a full least-squares fit
+        (``numpy.linalg.lstsq``, an SVD of the whole library) unless an initial guess is
+        given; :meth:`_reduce` makes its own fit from one QR, so a zero guess is passed
+        and the SVD (about a sixth of the rule's time at the paper's size) is skipped.
+        """
+        y_arr = np.asarray(y)
+        n_eq = 1 if y_arr.ndim == 1 else y_arr.shape[1]
+        self.initial_guess = np.zeros((n_eq, np.asarray(x_).shape[1]))
+        try:
+            return super().fit(x_, y, sample_weight=sample_weight, **reduce_kws)
+        finally:
+            self.initial_guess = None
+
     # one equation ------------------------------------------------------------
     def _eliminate(self, R, z, rss0, spread, sy, floor, b_full, chunk):
         """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
@@ -169,25 +185,38 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         cur = [R, z, rss0]           # triangle, rotated target, residual outside it
 
         def fit(s):
+            """Re-fit on the kept columns through their own triangle, returned with it.
+
+            ``||Rc[:, s] b - zc||^2 = ||Rt b - zt||^2 + |zc|^2 - |zt|^2`` for the QR
+            ``Rc[:, s] = Q Rt``, ``zt = Q^T zc``: the same least-squares problem on a
+            k x k triangle, and the triangle is the next step's problem when the
+            removal is kept (one QR per step instead of a solve and a QR).
+            """
             Rc, zc, r0 = cur
             idx = np.flatnonzero(s)
             b = np.zeros(L)
-            if len(idx):
-                b[idx] = lstsq(Rc[:, idx], zc, lapack_driver="gelsy", check_finite=False)[0]
-            r = zc - Rc @ b
-            return b, r0 + float(r @ r)
+            if not len(idx):
+                return b, r0 + float(zc @ zc), None
+            zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
+            zt = zt[0]
+            b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=False)[0]
+            r1 = r0 + max(float(zc @ zc - zt @ zt), 0.0)
+            r = zt - Rt @ b[idx]
+            return b, r1 + float(r @ r), (idx, Rt, zt, r1)
 
-        def shrink(s):
+        def shrink(s, tri=None):
             """Re-triangularise on the kept columns, so later re-fits have k rows, not L."""
             Rc, zc, r0 = cur
             idx = np.flatnonzero(s)
-            if len(idx) >= Rc.shape[0] and np.count_nonzero(Rc[:, ~s]) == 0:
-                return
-            zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
-            zt = zt[0]
+            if tri is None:
+                if len(idx) >= Rc.shape[0] and np.count_nonzero(Rc[:, ~s]) == 0:
+                    return
+                zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
+                tri = (idx, Rt, zt[0], r0 + max(float(zc @ zc - zt[0] @ zt[0]), 0.0))
+            idx, Rt, zt, r1 = tri
             Rn = np.zeros((len(idx), L))
             Rn[:, idx] = Rt
-            cur[:] = [Rn, zt, r0 + max(float(zc @ zc - zt @ zt), 0.0)]
+            cur[:] = [Rn, zt, r1]
 
         s = np.ones(L, dtype=bool)
         b = b_full
@@ -204,14 +233,14 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             drop = np.argsort(c, kind="stable")[:m]
             t = s.copy()
             t[drop] = False
-            bt, rt = fit(t)
+            bt, rt, tri = fit(t)
             n_fit += 1
             if rt > self.ratio * max(rss, floor):
                 if m == 1:
                     return b, full, path, n_fit, rss
                 break                    # retry the crossing one term at a time
             s, b, rss = t, bt, rt
-            shrink(s)
+            shrink(s, tri)
             path.append((int(s.sum()), rss))
         # one term at a time. Removing term i from a least-squares fit raises the RSS by
         # b_i^2 / (G^-1)_ii and moves the others by -b_i (G^-1)_{:,i} / (G^-1)_ii, with
