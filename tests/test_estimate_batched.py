@@ -117,3 +117,34 @@ def test_bad_restarts_are_refused_naming_the_filter():
         run_ukf_batch(m, t, u, ys, x0, np.eye(7), restarts=[None, (49, ("Iod",))], progress=False)
     with pytest.raises(ParameterError, match=r"restarts\[0\].*unknown state 'Ix'"):
         run_ukf_batch(m, t, u, ys, x0, np.eye(7), restarts=[(10, ("Ix",)), None], progress=False)
+
+
+def test_batches_sharing_the_threads_equal_their_own_calls():
+    """run_ukf_batches: batches of other states and sizes, stepped together by the shared
+    scheduler (small chunks, so the threads interleave them), give each call's results."""
+    from pvdse_helpers.estimate import run_ukf_batches
+
+    models = _models()[:3]
+    recs = [single_stage_record(N=700, seed=s) for s in range(3)]
+    t, u = recs[0][1], recs[0][2]
+    y7, xt = np.stack([r[4] for r in recs]), np.stack([r[3] for r in recs])
+    x0 = xt[:, 0] + 0.3
+    two = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"b": 1.0}, "b": {"a": -4.0}})
+    y2 = np.random.default_rng(5).normal(0, 0.1, (2, 700, 1))
+    s2 = UKFSettings(dt=DT, measured=("a",), R=[[1e-2]], Q=1e-4)
+    calls = [dict(models=models, t=t, u=u, y=y7, x0=x0, P0=np.eye(7), settings=UKFSettings(Q=1e-4),
+                  x_true=xt, chunk=37),
+             dict(models=two, t=t, u=np.zeros((700, 1)), y=y2, x0=np.zeros((2, 2)), P0=np.eye(2),
+                  settings=s2, chunk=53)]
+    together = run_ukf_batches(calls, progress=False)
+    assert [len(r) for r in together] == [3, 2]
+    for call, res in zip(calls, together):
+        alone = run_ukf_batch(**call, progress=False)
+        for a, b in zip(res, alone):
+            for f in ("x", "P_diag", "nis"):
+                np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    assert np.abs(together[0][0].x - together[0][2].x).max() > 1e-3
+    with pytest.raises(ParameterError, match=r"calls\[1\].*'x0'"):
+        run_ukf_batches([calls[0], dict(calls[1], x0=np.zeros((3, 2)))], progress=False)
+    with pytest.raises(ParameterError, match="calls"):
+        run_ukf_batches([], progress=False)

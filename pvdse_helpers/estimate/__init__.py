@@ -43,7 +43,7 @@ The package holds one concern per file: ``settings`` (:class:`UKFSettings`, the 
 weights), ``models`` (schedules, the augmented input, the arrays the compiled engines
 read), ``kernels`` (the compiled filter step), ``engine`` (the compiled single filter),
 ``reference`` (filterpy), ``run`` (:func:`run_ukf`), ``result`` (:class:`UKFResult`),
-``batched`` (:func:`run_ukf_batch`, many filters in one parallel call), ``health`` (the
+``batched`` (:func:`run_ukf_batch`, many filters in one parallel call; :func:`run_ukf_batches`, several such calls sharing the threads), ``health`` (the
 verdict from the NIS), ``adaptive`` (adaptive noise statistics).
 
 Examples
@@ -59,7 +59,7 @@ Examples
 (50, 2)
 
 """
-from .batched import run_ukf_batch
+from .batched import run_ukf_batch, run_ukf_batches
 from .engine import _diverged, _run_numba
 from .kernels import _chol_lower, _ipow, _propagate, _spd_inverse, _sqrt_jitter, _STATUS, _ukf_chunk
 from .health import FilterHealthWarning, Health, health_of, nis_health
@@ -74,4 +74,4 @@ from .settings import (ADAPT, ADAPT_NOISE, ENGINES, ROBUST, SOURCE_PAPER, VARIAN
 __all__ = ["ENGINES", "VARIANTS", "ROBUST", "ADAPT", "ADAPT_NOISE", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
            "ModelSchedule", "schedule_from_parameters", "physics_model_for", "augmented_physics_model",
            "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up",
-           "run_ukf_batch", "Health", "FilterHealthWarning", "health_of", "nis_health"]
+           "run_ukf_batch", "run_ukf_batches", "Health", "FilterHealthWarning", "health_of", "nis_health"]

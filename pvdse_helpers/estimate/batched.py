@@ -26,7 +26,6 @@ Examples
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -224,7 +223,14 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     FilterDivergedError
         When any filter diverges, naming the filter, step, time and state.
     """
-    from .health import health_of
+    batch = _prepare(models, t, u, y, x0, P0, settings, x_true=x_true, spans=spans,
+                     restarts=restarts, chunk=chunk)
+    return batch.results(_run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)"))
+
+
+def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
+             restarts=None, chunk=5000):
+    """One batch's arguments checked (a bad one named) and its arrays allocated."""
     from .run import _check_finite
 
     mlist = [models] if not isinstance(models, (list, tuple)) else list(models)
@@ -315,6 +321,7 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     Ow = np.full((B, N - 1), np.nan)
     mode, c2 = s0.robust_threshold()
     adapt = s0.adapt != "none"
+    OQd = ORd = None
     if adapt:
         amode, Q, R, APAR, ABUF, ASUM, AINT = batch_adaptation_arrays(s_list, Q, R)
         OQd, ORd = np.full((B, N - 1, n), np.nan), np.full((B, N - 1, m_), np.nan)
@@ -326,55 +333,174 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
             Onees[b, s] = float(e @ np.linalg.solve(P[b], e))
     counts = np.zeros(B, dtype=np.int64)
     status = np.zeros((B, 3), dtype=np.int64)
-    k_first, k_last = int(spans[:, 0].min()) + 1, int(spans[:, 1].max())
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=k_last - k_first, desc=f"UKF batch ({B} filters)", unit="step", mininterval=0.5)
-    t_start = time.perf_counter()
-    # The filters run side by side in threads: the compiled step releases the GIL
-    # (nogil), so a thread per core runs one filter at a time (the same compiled function
-    # as the single engine's, none compiled for the batch).
-    threads = _threads(B)
-    pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
     args = (X, P, U, Y, spans[:, 0], spans[:, 1], s0.dt, arrays, Q, R, meas, c, wm, wcx, wcy, redraw,
             s0.jitter, s0.max_jitter_tries, s0.divergence_bound, XT, has_truth, OX, OPd, Onu, OS,
             Onis, Onees, counts, status, mode, c2, Ow, restart, cut,
             (amode, APAR, ABUF, ASUM, AINT, OQd, ORd) if adapt else None)
-    try:
-        for k0 in range(k_first, k_last, int(chunk)):
-            k1 = min(k0 + int(chunk), k_last)
-            if pool is None:
-                for b in range(B):
-                    _filter_chunk(b, k0, k1, *args)
-            else:
-                list(pool.map(lambda b: _filter_chunk(b, k0, k1, *args), range(B)))
-            bad = np.flatnonzero(status[:, 0])
-            if bad.size:
-                b = int(bad[0])
-                err = _diverged(int(status[b, 0]), int(status[b, 1]), int(status[b, 2]), t, names, s0)
-                err.args = (f"filter {b} of the batch: {err.args[0]}",)
-                err.filter = b
-                raise err
+    return _Batch(B=B, t=t, spans=spans, names=names, settings=s0, args=args, status=status,
+                  outputs=(OX, OPd, Onu, OS, Onis, Onees if has_truth else None, counts, Ow, OQd, ORd),
+                  restart=restart, chunk=int(chunk))
+
+
+class _Batch:
+    """One prepared batch: its filters' arrays (``args`` of :func:`_filter_chunk`), spans
+    and outputs; :func:`_run` steps it, :meth:`results` reads its filters out."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+    def steps(self, b):
+        """Filter ``b``'s steps: to samples ``start + 1 .. stop - 1`` of the grid."""
+        return int(self.spans[b, 1] - self.spans[b, 0] - 1)
+
+    def results(self, elapsed_per_step):
+        from .health import health_of
+
+        OX, OPd, Onu, OS, Onis, Onees, counts, Ow, OQd, ORd = self.outputs
+        out = []
+        for b in range(self.B):
+            s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
+            r = int(self.restart[b])
+            res = UKFResult(self.t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
+                            Onis[b, s:e - 1], None if Onees is None else Onees[b, s:e], None,
+                            int(counts[b]), "numba-batch", self.settings.variant, self.names,
+                            self.settings.measured, [1] if r < 0 else [1, r - s + 1],
+                            elapsed_per_step * self.steps(b), weight=Ow[b, s:e - 1],
+                            Q_diag=None if OQd is None else OQd[b, s:e - 1],
+                            R_diag=None if ORd is None else ORd[b, s:e - 1])
+            res.health = health_of(res)
+            out.append(res)
+        return out
+
+
+def _run(batches, progress=False, desc=None):
+    """Step every filter of ``batches`` to its end, in parallel threads; returns the wall
+    seconds per filter-step.
+
+    Each filter is a chain of chunks (``chunk`` steps each, one compiled call); a free
+    thread takes the next chunk of the filter with the most steps left that no other
+    thread is running. So the threads stay busy until fewer filters than threads are
+    left, also over batches of different sizes or kinds (the microgrid's three
+    single-stage and four two-stage units share the threads; a pool mapped over each
+    batch in turn, chunk by chunk, idled a thread on every chunk of the three). The
+    filters are independent, so the order does not change any result. Written here
+    because ``concurrent.futures`` schedules independent tasks, not chains.
+
+    Raises the :class:`FilterDivergedError` of the first filter that diverges (naming
+    it), after the running chunks end.
+    """
+    import threading
+
+    items = [[bi, b, int(bt.spans[b, 0]) + 1, int(bt.spans[b, 1])]
+             for bi, bt in enumerate(batches) for b in range(bt.B)]
+    total = sum(it[3] - it[2] for it in items)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, desc=desc or f"UKF batch ({len(items)} filters)", unit="step",
+                   mininterval=0.5)
+    lock = threading.Lock()
+    busy = [False] * len(items)
+    failed = []
+
+    def take():
+        with lock:
+            if failed:
+                return None
+            free = [i for i, it in enumerate(items) if not busy[i] and it[2] < it[3]]
+            if not free:
+                return None
+            i = max(free, key=lambda j: items[j][3] - items[j][2])
+            busy[i] = True
+            bi, b, k0, stop = items[i]
+            return i, bi, b, k0, min(k0 + batches[bi].chunk, stop)
+
+    def worker():
+        while True:
+            job = take()
+            if job is None:
+                return
+            i, bi, b, k0, k1 = job
+            _filter_chunk(b, k0, k1, *batches[bi].args)     # compiled, releases the GIL
+            with lock:
+                items[i][2] = k1
+                busy[i] = False
+                if batches[bi].status[b, 0] != 0:
+                    failed.append((bi, b))
             if bar is not None:
                 bar.update(k1 - k0)
+
+    t0 = time.perf_counter()
+    threads = _threads(len(items))
+    try:
+        if threads > 1:
+            pool = [threading.Thread(target=worker, daemon=True) for _ in range(threads)]
+            for th in pool:
+                th.start()
+            for th in pool:
+                th.join()
+        else:
+            worker()
     finally:
-        if pool is not None:
-            pool.shutdown()
         if bar is not None:
             bar.close()
-    elapsed = time.perf_counter() - t_start
-    out = []
-    for b in range(B):
-        s, e = int(spans[b, 0]), int(spans[b, 1])
-        res = UKFResult(t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
-                        Onis[b, s:e - 1], Onees[b, s:e] if has_truth else None, None,
-                        int(counts[b]), "numba-batch", s0.variant, names, s0.measured,
-                        [1] if restart[b] < 0 else [1, int(restart[b]) - s + 1],
-                        elapsed * (e - s - 1) / max(1, int(np.sum(spans[:, 1] - spans[:, 0] - 1))),
-                        weight=Ow[b, s:e - 1], Q_diag=OQd[b, s:e - 1] if adapt else None,
-                        R_diag=ORd[b, s:e - 1] if adapt else None)
-        res.health = health_of(res)
-        out.append(res)
-    return out
+    if failed:
+        bi, b = min(failed)
+        st = batches[bi].status[b]
+        bt = batches[bi]
+        err = _diverged(int(st[0]), int(st[1]), int(st[2]), bt.t, bt.names, bt.settings)
+        where = f"filter {b} of the batch" if len(batches) == 1 else f"filter {b} of batch {bi}"
+        err.args = (f"{where}: {err.args[0]}",)
+        err.filter = b
+        err.batch = bi
+        raise err
+    return (time.perf_counter() - t0) / max(1, total)
+
+
+def run_ukf_batches(calls, progress=True) -> list:
+    """Several :func:`run_ukf_batch` calls run together, sharing the threads.
+
+    Parameters
+    ----------
+    calls : sequence of dict
+        The arguments of each call (as keywords: ``models, t, u, y, x0, P0, settings``
+        and the optional ones); each may have its own states, inputs and grid.
+    progress : bool
+        One progress bar over every filter's steps.
+
+    Returns
+    -------
+    list of list of UKFResult
+        One list per call, as :func:`run_ukf_batch` returns it; each result's
+        ``elapsed_s`` is its share of the shared loop's wall time, by steps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pvdse_helpers.features import FeatureModel
+    >>> m = FeatureModel.from_terms(("x", "v"), ("a",), {"x": {"v": 1.0}, "v": {"a": 1.0}})
+    >>> t = np.arange(50) * 1e-2
+    >>> s = UKFSettings(dt=1e-2, measured=("x",), R=[[1e-2]], Q=1e-6)
+    >>> y = np.random.default_rng(0).normal(size=(3, 50, 1))
+    >>> call = dict(models=m, t=t, u=np.zeros((50, 1)), P0=np.eye(2), settings=s)
+    >>> out = run_ukf_batches([dict(call, y=y, x0=np.zeros((3, 2))),
+    ...                        dict(call, y=y[:2], x0=np.ones((2, 2)))], progress=False)
+    >>> [len(r) for r in out]
+    [3, 2]
+    """
+    calls = list(calls)
+    if not calls or not all(isinstance(c, dict) for c in calls):
+        raise ParameterError("parameter 'calls' must be a non-empty sequence of dicts of "
+                             "run_ukf_batch arguments")
+    batches = []
+    for i, c in enumerate(calls):
+        try:
+            batches.append(_prepare(**c))
+        except ParameterError as e:
+            raise ParameterError(f"calls[{i}]: {e}") from None
+        except TypeError as e:          # a missing or unknown argument
+            raise ParameterError(f"calls[{i}]: {e}".replace("_prepare()", "run_ukf_batch()")) from None
+    per_step = _run(batches, progress=progress,
+                    desc=f"UKF batches ({sum(bt.B for bt in batches)} filters)")
+    return [bt.results(per_step) for bt in batches]

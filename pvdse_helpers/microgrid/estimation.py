@@ -18,7 +18,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ..config import catalogue as C
-from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batch
+from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batches
 from ..identify import compare_models, estimation_settings, identify
 from ..simulate import Excitation, measure, pmu_resample
 from ..systems import PVParams, get_system
@@ -370,7 +370,8 @@ def _estimate_units_loop(run, models, settings, names, dt, engine, progress=Fals
 
 def _estimate_units_batched(run, models, settings, names, dt):
     """:func:`estimate_units` with the compiled engine: the units of one kind in one
-    :func:`pvdse_helpers.estimate.run_ukf_batch` call (parallel over the units), the
+    batch, both kinds in one :func:`pvdse_helpers.estimate.run_ukf_batches` call (the
+    threads shared over all seven units), the
     tripped units' restarts inside it (``restarts``); the same filters, inputs and restart
     rule as the one-unit-at-a-time loop (equal to it to rounding,
     ``tests/test_microgrid_estimation.py``)."""
@@ -386,15 +387,19 @@ def _estimate_units_batched(run, models, settings, names, dt):
         units[name] = dict(x=res.x, u=res.u, y=y, x0=x0, sn=sn, model=models.model(name),
                            restart=None if k is None else (k, _cut_states(sn)),
                            ukf=UKFSettings(dt=dt, measured=MEASURED, R=settings.R_var, Q=Q))
-    out = {}
+    groups, calls = [], []
     for sn in dict.fromkeys(d["sn"] for d in units.values()):     # one batch per kind of unit
         group = [n for n in names if units[n]["sn"] == sn]
         g = [units[n] for n in group]
-        res = run_ukf_batch([d["model"] for d in g], run.t, np.stack([d["u"] for d in g]),
-                            np.stack([d["y"] for d in g]), np.stack([d["x0"] for d in g]),
-                            settings.P0 * np.eye(len(sn)), [d["ukf"] for d in g],
-                            x_true=np.stack([d["x"] for d in g]),
-                            restarts=[d["restart"] for d in g], progress=False)
+        groups.append(group)
+        calls.append(dict(models=[d["model"] for d in g], t=run.t, u=np.stack([d["u"] for d in g]),
+                          y=np.stack([d["y"] for d in g]), x0=np.stack([d["x0"] for d in g]),
+                          P0=settings.P0 * np.eye(len(sn)), settings=[d["ukf"] for d in g],
+                          x_true=np.stack([d["x"] for d in g]),
+                          restarts=[d["restart"] for d in g]))
+    out = {}
+    # both kinds in one call, so their filters share the threads to the end
+    for group, res in zip(groups, run_ukf_batches(calls, progress=False)):
         out.update(zip(group, res))
     return {name: out[name] for name in names}
 

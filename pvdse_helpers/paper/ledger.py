@@ -192,14 +192,32 @@ def _numeric(v) -> bool:
     return isinstance(v, Real) and not isinstance(v, bool)
 
 
+_PARSED = {}
+
+
 def _read_claims(path):
+    """The ``claims`` of one ledger file, as a fresh copy (callers may change it).
+
+    A chapter reads the ledgers several times (its claim rules, the figures' reference
+    lines), so the parsed file is kept per process, keyed by the file's path, size and
+    modification time (an edited ledger is read again). libyaml's safe loader parses it
+    when PyYAML has it (the same document as ``yaml.safe_load``, about ten times faster).
+    """
+    import copy
+
     import yaml
 
-    with open(path, encoding="utf-8") as fh:
-        doc = yaml.safe_load(fh)
-    if not isinstance(doc, dict) or "claims" not in doc:
-        raise LedgerError(f"{path}: the ledger must be a mapping with a 'claims' list")
-    return doc["claims"]
+    path = Path(path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _PARSED:
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        with open(path, encoding="utf-8") as fh:
+            doc = yaml.load(fh, Loader=loader)
+        if not isinstance(doc, dict) or "claims" not in doc:
+            raise LedgerError(f"{path}: the ledger must be a mapping with a 'claims' list")
+        _PARSED[key] = doc["claims"]
+    return copy.deepcopy(_PARSED[key])
 
 
 def load_ledger(path=None) -> list:
