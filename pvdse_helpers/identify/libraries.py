@@ -285,12 +285,23 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
     # The candidate rows are the library's columns as a set; their order is read off by
     # evaluating both on probe data (robust to pysindy's ordering conventions).
     lib = Library(glib, candidate, None, centre, scale, varying, spec)
-    order, coef_map = _match_columns(lib, nz, conditioned, centred)
+    # The order depends on the library's construction only (the probe data are fixed),
+    # not on the data: it is read off once per process for each construction, and the
+    # centring map (which depends on the data) is made for every call. A study fits the
+    # same library many times (chapter 02's 24 full-library fits, chapter 05's sweep).
+    key = (spec, states, inputs, tuple(const), bool(conditioned))
+    if key not in _ORDERS:
+        _ORDERS[key] = _match_columns(lib, nz, conditioned, centred)[0]
+    order = _ORDERS[key]
+    coef_map = _expansion_map(candidate, centre, scale, varying, centred) if conditioned else None
     features = FeatureSet(states, inputs, candidate.powers[order], candidate.trig[order],
                           candidate.trig_var[order])
     if coef_map is not None:
         coef_map = coef_map[np.ix_(order, order)]
     return Library(glib, features, coef_map, centre, scale, varying, spec)
+
+
+_ORDERS = {}
 
 
 def _probe(nz, varying, seed=12345, n=64):
