@@ -80,6 +80,21 @@ def test_the_method_with_the_smaller_error_ratio_is_chosen():
     assert ns.choose_method(s, ["sage_husa", "matching"]) == "sage_husa"
 
 
+def test_the_method_table_names_filters_and_dashes_what_was_not_adapted(tiny):
+    from pvdse_helpers.plots.ch10_noise_statistics import method_table
+
+    cfg, models, (runs, examples, t) = tiny
+    summary = ns.method_summary(runs)
+    html = method_table(summary, ns.CONVERGED_FACTOR, "caption").to_html()
+    view = method_table(summary, ns.CONVERGED_FACTOR).data
+    # filters as columns, in words; measures as rows
+    assert list(view.columns[:1]) == ["Q, R fixed"] and "covariance matching" in view.columns
+    assert f"within a factor {ns.CONVERGED_FACTOR:g}" in " ".join(view.index)
+    # the fixed filter has no adapted Q or R: shown as a dash, never as NaN
+    assert view["Q, R fixed"].isna().any() and "—" in html and "nan" not in html.lower()
+    assert f"{summary.loc['fixed', 'error ratio (geometric mean)']:.2f}" in html
+
+
 @pytest.mark.parametrize("kw, name", [(dict(factors=[0.1, 10.0]), "factors"), (dict(long_gap=0.5), "long_gap"),
                                       (dict(max_gap=2.0), "max_gap"), (dict(burn_in=0.5), "burn_in"),
                                       (dict(adapt_forgetting=1.0), "adapt_forgetting")])

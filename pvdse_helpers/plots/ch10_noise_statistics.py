@@ -125,3 +125,35 @@ def microgrid_ratios(table):
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+#: the rows of :func:`method_table`: summary column -> (row label, format)
+_SUMMARY_ROWS = {
+    "error ratio (geometric mean)": ("error / error with the true Q, R (geometric mean)", "{:.2f}"),
+    "|log10 NEES/n|": ("mean |log10(NEES / n)| (0: consistent)", "{:.2f}"),
+    "Q converged [s] (median)": ("Q settled within a factor {factor:g} after [s] (median)", "{:.3f}"),
+    "Q never converged": ("share of runs whose Q never settled", "{:.0%}"),
+    "R converged [s] (median)": ("R settled within a factor {factor:g} after [s] (median)", "{:.3f}"),
+    "R never converged": ("share of runs whose R never settled", "{:.0%}"),
+    "Q end / true (median)": ("final Q / true Q (median)", "{:.2f}"),
+    "R end / true (median)": ("final R / true R (median)", "{:.2f}"),
+}
+
+
+def method_table(summary, settle_factor, caption=None):
+    """:func:`pvdse_helpers.studies.noise_statistics.method_summary` for the page: one
+    column per filter (named in words), one row per measure (with its unit), and a dash
+    where a filter has nothing to report (the fixed filter adapts neither Q nor R).
+    ``settle_factor``: the factor of the convergence times
+    (:data:`pvdse_helpers.studies.noise_statistics.CONVERGED_FACTOR`)."""
+    rows = [c for c in _SUMMARY_ROWS if c in summary.columns]
+    labels = {c: _SUMMARY_ROWS[c][0].format(factor=settle_factor) for c in rows}
+    view = summary[rows].T
+    view.columns = [FILTER_NAMES.get(c, c) for c in view.columns]
+    view.index = [labels[c] for c in rows]
+    styler = view.style
+    for c in rows:
+        styler = styler.format(_SUMMARY_ROWS[c][1], subset=([labels[c]], view.columns), na_rep="—")
+    if caption:
+        styler = styler.set_caption(caption)
+    return styler
