@@ -48,9 +48,10 @@ def _microgrid():
 
 
 #: name -> what it compiles. With two processes the build compiles the first alone and
-#: the others in order in the second: measured cold on a loaded 2-core machine, the UKF
-#: took 139 s, the plants 131 s, the microgrid 87 s (less after the plants: it calls
-#: their compiled controllers)
+#: the others in order in the second: measured cold on a quiet 2-core machine, the UKF
+#: took 9.5 s (one specialisation of its loop, shared by the single and the batched
+#: engine), the plants 13.8 s, the microgrid 9.7 s after the plants (20.7 s before them:
+#: it calls their compiled controllers, so it must follow them)
 GROUPS = {"ukf": _ukf, "plants": _plants, "microgrid": _microgrid}
 
 

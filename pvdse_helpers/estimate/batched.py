@@ -2,7 +2,7 @@
 
 Monte Carlo runs (seeds, noise levels, sparsity levels) and the microgrid's local
 filters run many filters of the same shape on records of the same time grid. Each
-filter is the single-filter engine's loop (:func:`.kernels._ukf_chunk`, the same
+filter is the single-filter engine's loop (:func:`.kernels._ukf_steps`, the same
 compiled function, so the same arithmetic); :func:`run_ukf_batch` runs them side by
 side in threads (the compiled step releases the GIL), one filter per thread at a time,
 so nothing is compiled for the batch beyond the single engine's step. Filters whose models keep
@@ -32,7 +32,7 @@ import numpy as np
 from ..validation import ParameterError, check
 from .engine import _diverged
 from .adaptive import batch_adaptation_arrays
-from .kernels import _ukf_chunk, _ukf_steps
+from .kernels import _ukf_steps
 from .models import ModelSchedule, _compile_model
 from .result import UKFResult
 from .settings import UKFSettings, _as_cov, sigma_weights
@@ -55,8 +55,8 @@ def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c,
                   counts, status, robust, c2, Ow, restart, cut, adaptation=None):
     # Steps k0..k1-1 of filter b, clipped to its span [start[b] + 1, stop[b]), in one or
     # two compiled calls (two around its restart when it falls in this chunk); U and XT
-    # with a leading axis of 1 are shared by all filters. adaptation: None (Q and R fixed,
-    # kernels._ukf_chunk) or (mode, APAR, ABUF, ASUM, AINT, OQd, ORd), each filter's
+    # with a leading axis of 1 are shared by all filters. adaptation: None (Q and R fixed)
+    # or (mode, APAR, ABUF, ASUM, AINT, OQd, ORd), each filter's
     # adaptation memory and outputs along the leading axis (kernels._ukf_steps, Q[b] and
     # R[b] adapted in place).
     if status[b, 0] != 0:
@@ -76,7 +76,12 @@ def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c,
                   has_truth, OX[b], OPd[b], Onu[b], OS[b], Onis[b], Onees[b], _NO_COV,
                   False, counts[b:b + 1], robust, c2, Ow[b])
         if adaptation is None:
-            st, k, idx = _ukf_chunk(*common)
+            # Q and R fixed: the arguments of the single engine's fixed filter
+            # (adaptation_arrays' mode 0), so that both call one compiled specialisation
+            # of _ukf_steps (through _ukf_chunk, numba typed its own call differently
+            # and compiled the whole loop a second time: 8 s more from a cold cache)
+            st, k, idx = _ukf_steps(*common, 0, _NO_APAR, _NO_ABUF, _NO_APAR, _NO_AINT,
+                                    _NO_OUT, _NO_OUT)
         else:
             mode, *per_filter = adaptation
             st, k, idx = _ukf_steps(*common, mode, *(v[b] for v in per_filter))
@@ -88,6 +93,10 @@ def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c,
 
 
 _NO_COV = np.zeros((1, 1, 1))
+# the adaptation inputs of a fixed filter (never read by the kernel; as adaptation_arrays
+# makes them for mode 0) and its unused outputs of the adapted diagonals
+_NO_APAR, _NO_ABUF, _NO_AINT = np.zeros(1), np.zeros((1, 1)), np.zeros(4, dtype=np.int64)
+_NO_OUT = np.zeros((1, 1))
 
 
 def _threads(B):
