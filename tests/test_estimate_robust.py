@@ -97,7 +97,7 @@ def test_a_gap_longer_than_the_limit_fails_the_health_verdict():
     m, t, u, x, y = single_stage_record(N=14000, seed=9)
     y = y.copy()
     y[1000:12000] = np.nan                           # 1.1 s without measurements
-    with pytest.warns(FilterHealthWarning, match=r"missing for longer than 1 s in 0\.0999-1\.2 s"):
+    with pytest.warns(FilterHealthWarning, match=r"missing for longer than 1 s in 0\.1-1\.2 s"):
         r = run_ukf(m, t, u, y, x[0], np.eye(7), UKFSettings(Q=1e-4), progress=False)
     assert not r.health.ok and len(r.health.gaps) == 1
     assert r.health.gaps[0] == pytest.approx((0.0999, 1.1999), abs=1e-9)

@@ -357,10 +357,12 @@ def test_report_puts_extension_results_in_their_own_section():
     assert "**1 claims:**" in head and "`ext.speed`" not in head and "`ukf.R`" in head
     assert "**2 claims:** ✓ 1 reproduced, ✎ 0 corrected, ⚠ 1 differs" in ext
     assert "`ukf.R`" not in ext and "`ext.speed`" in ext and "`ext.other`" in ext
-    # the extension's own status sections, with the same columns
+    # the extension's own status sections, with the same columns; its claims are judged
+    # against their own targets, not a paper value
     assert "(ext-differs)=" in ext and "### ⚠ Differs (1)" in ext and "(claims-" not in ext
-    header = "| claim | chapter | where | paper value | this book's value | status | note |"
-    assert header in head and header in ext
+    header = "| claim | chapter | where | {} | this book's value | status | note |"
+    assert header.format("paper value") in head and header.format("target") in ext
+    assert header.format("paper value") not in ext
     # a table without a ledger column (the paper's claims alone) has no such section
     assert "extend the paper" not in render_markdown(table.drop(columns="ledger")
                                                      .iloc[:1])

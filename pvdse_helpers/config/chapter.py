@@ -68,7 +68,7 @@ class Chapter:
             frozen=True, namespace={"__doc__": f"The validated parameters of chapter {self.name}.",
                                     "schema": property(lambda s, c=self: c),
                                     "table": _table, "frame": _frame, "changed": _changed,
-                                    "values": _values})
+                                    "values": _values, "glue": _glue})
         object.__setattr__(self, "_cls", cls)
 
     # ------------------------------------------------------------------ access
@@ -175,6 +175,21 @@ def _table(self):
                else "Parameters of this run (the chapter's defaults)")
     return (frame.style.set_caption(caption)
             .apply(lambda col: ["font-weight: bold" if c else "" for c in changed], subset=["value"]))
+
+
+def _glue(self, prefix="p_"):
+    """Glue every parameter's value for the page's prose (myst-nb's ``glue``, nothing
+    displayed), as ``<prefix><name>``: numbers and text as they are, a list as its
+    values joined by commas. The prose then shows the value the chapter ran with
+    (``{glue:text}`p_n_seeds```) instead of the parameter's name."""
+    from myst_nb import glue
+
+    for name, v in self.values().items():
+        if isinstance(v, (list, tuple)):
+            v = ", ".join(f"{e:g}" if isinstance(e, float) else str(e) for e in v)
+        elif v is None:
+            v = "none"
+        glue(f"{prefix}{name}", v, display=False)
 
 
 def with_default(knob: Knob, default, **changes) -> Knob:

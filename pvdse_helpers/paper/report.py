@@ -147,7 +147,7 @@ def _summary(table, order, chapters, linked, provenance, prefix) -> list:
 
 
 def _row(r, chapters, linked, anchors) -> str:
-    unit = f" {r['unit']}" if r["unit"] else ""
+    unit = f" {r['unit']}" if r["unit"] and r["unit"] != "1" else ""   # "1": a pure number
     paper = f"{r['paper value']}{unit}"
     if r.get("kept") is False:
         paper += " → 0 (removed)"
@@ -162,9 +162,11 @@ def _row(r, chapters, linked, anchors) -> str:
                               _status_cell(r["status"]), _plain(r["note"]))) + " |"
 
 
-def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix) -> list:
+def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix,
+                 reference="paper value") -> list:
     """Counts, the summary table and one section per status (:data:`STATUS_ORDER`) of
-    one ledger's rows."""
+    one ledger's rows; ``reference`` heads the column of the value each claim is judged
+    against (the paper's value, or an extension claim's own target)."""
     order = list(chapters) + [n for n in dict.fromkeys(table["notebook"]) if n not in chapters]
     order = [n for n in order if (table["notebook"] == n).any()]
     lines = [f"**{len(table)} claims:** " + _counts_text(status_counts(table)), ""]
@@ -177,7 +179,7 @@ def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix) ->
         sub = sub.iloc[sub["notebook"].map(rank).argsort(kind="stable")]   # by chapter
         lines += ["", f"({section_id(status, prefix)})=",
                   f"{'#' * level} {SYMBOLS[status]} {status.capitalize()} ({len(sub)})", "",
-                  "| claim | chapter | where | paper value | this book's value | status | note |",
+                  f"| claim | chapter | where | {reference} | this book's value | status | note |",
                   "| --- | --- | --- | --- | --- | --- | --- |"]
         lines += [_row(r, chapters, linked, anchors) for _, r in sub.iterrows()]
     return lines
@@ -227,7 +229,7 @@ def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None,
         lines += ["", "(extension-results)=", "## Results that extend the paper", "",
                   "Results of this book that go beyond the paper (ids `ext.*`), each "
                   "judged by its own rule, counted apart from the paper's claims.", ""]
-        lines += _ledger_part(ext, chapters, linked, anchors, provenance, 3, "ext")
+        lines += _ledger_part(ext, chapters, linked, anchors, provenance, 3, "ext", reference="target")
     shown = [n for n in list(chapters) + list(notes or {}) if (notes or {}).get(n)]
     if shown:
         lines += ["", "(chapter-provenance)=", "## Provenance of each chapter"]

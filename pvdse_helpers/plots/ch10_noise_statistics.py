@@ -101,7 +101,7 @@ def long_gap(res, run, max_gap_s):
     for ax in axes:
         for a, b in res.health.gaps:
             ax.axvspan(a, b, color=color("event"), alpha=0.15,
-                       label=f"gap > max_gap_s = {max_gap_s:g} s" if ax is axes[0] else None)
+                       label=f"gap longer than {max_gap_s:g} s" if ax is axes[0] else None)
     axes[0].set(xlabel="t [s]", ylabel="Vdc [V]", title="Estimate through the gap")
     axes[1].set(yscale="log", xlabel="t [s]", ylabel="variance of Vdc [V^2]", title="Its variance")
     axes[0].legend(fontsize=8)
