@@ -80,9 +80,42 @@ def apply_style():
     pd.set_option("display.width", 250)
     pd.set_option("display.max_rows", 500)          # long tables in full, no "..." row
     pd.set_option("styler.render.max_rows", 500)
+    # numbers in tables to four significant digits (0.2, not 0.200000; 12301, not
+    # 12300.517444), the tables' own formats (a Styler's format) still taking precedence
+    pd.set_option("display.float_format", table_number)
+    pd.set_option("styler.format.formatter", _table_cell)
     figure_audit.install_alt_text()
     figure_audit.install()
     plain_numpy_scalars()
+
+
+def table_number(v) -> str:
+    """A float as a table shows it: four significant digits, all the integer digits up
+    to 1e6 (12301, not 1.23e+04), exponent notation outside [1e-3, 1e6), a dash for NaN.
+
+    >>> [table_number(v) for v in (0.2, 5.0, -38.167939, 12300.517444, 2.259296e22, 1e-5, float("nan"))]
+    ['0.2', '5', '-38.17', '12301', '2.259e+22', '1e-05', '—']
+    """
+    import math
+
+    v = float(v)
+    if math.isnan(v):
+        return "—"
+    a = abs(v)
+    if a == 0 or math.isinf(v):
+        return f"{v:g}"
+    if 1e-3 <= a < 1e6:
+        return f"{v:.{max(4, int(math.floor(math.log10(a))) + 1)}g}"
+    return f"{v:.4g}"
+
+
+def _table_cell(v) -> str:
+    """A Styler cell: floats by :func:`table_number`, anything else as it prints."""
+    import numpy as np
+
+    if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
+        return table_number(v)
+    return str(v)
 
 
 def plain_numpy_scalars(shell=None) -> bool:
