@@ -600,7 +600,7 @@ claims:
   compare: {kind: qualitative, criterion: "the book's input matrix has 6 columns (w0 and Ipv columns zero in the ac rows) and the chapter lists the correction"}
   notebook: 01_models
 - id: model.dc_link_term
-  where: Section II-A, eq. (2)
+  where: Section II-A, eq. (4)
   statement: the printed DC-link equation uses Vgd*Iod/Vdc, while Table 1's feature is x3*x5/x7 = Iod*Vod/Vdc (power at the PCC); the book uses Iod*Vod/Vdc
   paper_value: "-3/(2 Cdc) * Vgd*Iod/Vdc"
   compare: {kind: qualitative, criterion: "the book's dVdc/dt uses Iod*Vod/Vdc with coefficient -3/(2 Cdc) = -250 1/F, matching Table 1, and the chapter lists the correction"}
