@@ -218,29 +218,40 @@ def _report_page(server, driver):
 
 
 def test_report_summary_counts_every_claim(server, driver):
-    """The first table of the report is the summary: one row per chapter with its
-    provenance line, a totals row whose claims cell is the paper's claims, and every
-    status column's total equals the rows of that status further down."""
+    """The first table of the report is the summary: one row per chapter, the
+    provenance either once above it (the same for every chapter) or as a column, a
+    totals row whose claims cell is the paper's claims, and every status column's
+    total equals the rows of that status further down (a status no claim has gets no
+    column)."""
     from pvdse_helpers.paper import load_ledger
 
     _report_page(server, driver)
     summary = driver.find_element("css selector", "section#reproduction-report table")
     heads = [th.text for th in summary.find_elements("css selector", "thead th")]
-    assert heads[:3] == ["chapter", "provenance", "claims"], heads
+    with_prov = heads[1] == "provenance"
+    first = 3 if with_prov else 2
+    assert heads[:first] == ["chapter"] + (["provenance"] if with_prov else []) + ["claims"], heads
     rows = summary.find_elements("css selector", "tbody tr")
     cells = [[td.text for td in r.find_elements("css selector", "td")] for r in rows]
     assert cells[-1][0] == "all chapters"
     paper_claims = [c for c in load_ledger() if c.get("ledger", "paper") != "extension"]
-    assert int(cells[-1][2]) == len(paper_claims)
-    assert sum(int(c[2]) for c in cells[:-1]) == len(paper_claims)
-    assert all(c[1] for c in cells[:-1]), "a chapter without its provenance line"
-    statuses = [h.split(" ", 1)[1] for h in heads[3:]]
+    assert int(cells[-1][first - 1]) == len(paper_claims)
+    assert sum(int(c[first - 1]) for c in cells[:-1]) == len(paper_claims)
+    if with_prov:
+        assert all(c[1] for c in cells[:-1]), "a chapter without its provenance line"
+    else:
+        text = driver.find_element("css selector", "section#reproduction-report").text
+        assert "Every chapter: " in text, "no provenance above the summary"
+    statuses = [h.split(" ", 1)[1] for h in heads[first:]]
+    total = 0
     for k, status in enumerate(statuses):
         shown = driver.execute_script(
             "const el = document.getElementById(arguments[0]);"
             "return el ? el.closest('section').querySelectorAll('td span.claim-' + arguments[1]).length : 0",
             f"claims-{status}", status)
-        assert int(cells[-1][3 + k]) == shown, status
+        assert int(cells[-1][first + k]) == shown > 0, status
+        total += shown
+    assert total == len(paper_claims)
 
 
 def test_report_groups_and_filters_by_status(server, driver):

@@ -80,6 +80,24 @@ def _plain(text) -> str:
     return _cell(text).replace("*", "\\*").replace("$", "\\$")
 
 
+#: a note longer than this many characters shows its first clause, the rest on a click
+NOTE_SHORT = 220
+
+
+def _note(text) -> str:
+    """A claim's note for its cell: in full when short, else its first clause (up to the
+    first "; " or ". " within :data:`NOTE_SHORT` characters) with the rest folded in a
+    ``<details>`` element, so a long measured reason does not make a row a page long."""
+    text = _cell(text)
+    if len(text) <= NOTE_SHORT:
+        return _plain(text)
+    cut = max(text.rfind("; ", 0, NOTE_SHORT), text.rfind(". ", 0, NOTE_SHORT))
+    if cut < 40:
+        cut = text.rfind(" ", 0, NOTE_SHORT)
+    head, rest = text[:cut + 1], text[cut + 1:].lstrip()
+    return (f"<details><summary>{_plain(head)} …</summary>{_plain(rest)}</details>")
+
+
 def status_counts(table) -> dict:
     """``{status: count}`` over :data:`STATUSES` (zeros included)."""
     counts = table["status"].value_counts().to_dict() if len(table) else {}
@@ -127,22 +145,27 @@ def _summary(table, order, chapters, linked, provenance, prefix) -> list:
     """The one-screen table: rows chapters (with their provenance line), columns statuses
     (each heading links to its section when it has rows), a totals row."""
     counts = status_counts(table)
-    heads = [(f'<a href="#{section_id(s, prefix)}">{SYMBOLS[s]} {s}</a>' if counts[s]
-              else f"{SYMBOLS[s]} {s}") for s in STATUSES]
-    with_prov = provenance is not None
-    lines = ["| chapter | " + ("provenance | " if with_prov else "") + "claims | "
-             + " | ".join(heads) + " |",
-             "| --- | " + ("--- | " if with_prov else "") + "---: | "
-             + " | ".join("---:" for _ in STATUSES) + " |"]
+    # a status no claim has gets no column (the counts line above names every status)
+    shown = [s for s in STATUSES if counts[s]]
+    heads = [f'<a href="#{section_id(s, prefix)}">{SYMBOLS[s]} {s}</a>' for s in shown]
+    # one provenance line for all when every chapter has the same, else one per row
+    provs = {nb: _plain((provenance or {}).get(nb) or "no provenance recorded") for nb in order}
+    common = provenance is not None and len(set(provs.values())) == 1
+    with_prov = provenance is not None and not common
+    lines = ([f"Every chapter: {next(iter(provs.values()))}.", ""] if common and provs else [])
+    lines += ["| chapter | " + ("provenance | " if with_prov else "") + "claims | "
+              + " | ".join(heads) + " |",
+              "| --- | " + ("--- | " if with_prov else "") + "---: | "
+              + " | ".join("---:" for _ in shown) + " |"]
     for nb in order:
         sub = status_counts(table[table["notebook"] == nb])
-        prov = [_plain((provenance or {}).get(nb) or "no provenance recorded")] if with_prov else []
+        prov = [provs[nb]] if with_prov else []
         lines.append("| " + " | ".join([_chapter_ref(nb, chapters, linked)] + prov
                                        + [str(sum(sub.values()))]
-                                       + [str(sub[s]) for s in STATUSES]) + " |")
+                                       + [str(sub[s]) for s in shown]) + " |")
     lines.append("| " + " | ".join(["**all chapters**"] + ([""] if with_prov else [])
                                    + [f"**{len(table)}**"]
-                                   + [f"**{counts[s]}**" for s in STATUSES]) + " |")
+                                   + [f"**{counts[s]}**" for s in shown]) + " |")
     return lines
 
 
@@ -157,9 +180,11 @@ def _row(r, chapters, linked, anchors) -> str:
     ident = (f'<a href="{href}" class="claim-link"><code>{r["id"]}</code></a>' if href
              else f"`{r['id']}`")
     claim = f"{ident}<br>{_plain(r['statement'])}"
-    return "| " + " | ".join((claim, _chapter_ref(r["notebook"], chapters, linked),
+    nb = str(r["notebook"])
+    short = f"ch. {nb[:2]}" if nb[:2].isdigit() else None    # the summary gives the titles
+    return "| " + " | ".join((claim, _chapter_ref(nb, chapters, linked, label=short),
                               _plain(r["where"]), _plain(paper), _plain(book),
-                              _status_cell(r["status"]), _plain(r["note"]))) + " |"
+                              _status_cell(r["status"]), _note(r["note"]))) + " |"
 
 
 def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix,
