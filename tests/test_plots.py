@@ -123,7 +123,9 @@ def test_ch04_figures_draw_both_filters():
             ("two_stage", "data-driven"): Run(x * 1.01), ("two_stage", "physics"): Run(x * 1.02)}
     fig = plots.ch04_ukf.error_series({"single_stage": tr, "two_stage": tr}, runs, burn_in=0.02)
     ax = fig.axes[0]
-    assert _lines(ax)[:2] == ["data-driven", "physics"]
+    assert _lines(ax)[:2] == ["data-driven UKF", "physics UKF"]
+    dd, ph = ax.get_lines()[:2]            # the data-driven line thin, on top of the physics band
+    assert dd.get_zorder() > ph.get_zorder() and dd.get_linewidth() < ph.get_linewidth()
     assert np.allclose(ax.get_lines()[0].get_ydata(), 0.01)     # ||0.01 x|| / ||x||
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
     _readable(fig)

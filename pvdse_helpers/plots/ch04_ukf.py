@@ -24,6 +24,15 @@ LINES = {"truth": dict(color=color("truth"), lw=2.0, alpha=0.45, label="truth"),
          "physics": dict(color=color("physics"), lw=0.8, ls="--", label="physics UKF")}
 
 
+#: How the two filters' errors are drawn: the two often coincide, so the physics one is a
+#: wide pale band underneath and the data-driven one a thin line on top of it (where
+#: they agree the red line runs inside the green band; where they differ both show).
+ERROR_LINES = {"data-driven": dict(color=color("estimate"), lw=0.8, zorder=3,
+                                   label="data-driven UKF"),
+               "physics": dict(color=color("physics"), lw=3.0, alpha=0.45, zorder=2,
+                               solid_capstyle="butt", label="physics UKF")}
+
+
 def _as_run(t, X, names):
     return {"t": t, **{s: X[:, i] for i, s in enumerate(names)}}
 
@@ -113,15 +122,15 @@ def error_series(truths, runs, burn_in):
     values = []
     for ax, (name, tr) in zip(axes, truths.items()):
         step = _every(len(tr.t))
-        for label, role in (("data-driven", "estimate"), ("physics", "physics")):
+        for label, kw in ERROR_LINES.items():
             e = relative_error_series(tr.x, runs[(name, label)].x)
             values.append(e)
-            ax.plot(tr.t[step], e[step], color=color(role), lw=0.8, label=label)
+            ax.plot(tr.t[step], e[step], **kw)
         ax.axvline(burn_in, color=color("reference"), ls=":", lw=1, label="end of the burn-in")
         ax.set_title(system_title(name))
         ax.set_xlabel("t [s]")
     log_axis(axes[0], "y", np.concatenate(values))
-    axes[0].set_ylabel("||x - x_hat|| / ||x|| [1]")
+    axes[0].set_ylabel(r"relative error $\|x - \hat{x}\| / \|x\|$ [1]")
     legend_outside(fig, loc="outside right upper")
     return fig
 
