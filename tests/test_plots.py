@@ -272,6 +272,9 @@ def test_ch01_and_ch03_figures():
     fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
     assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
     assert fig.axes[1].get_lines()[0].get_linestyle() == "--"
+    ident, exact = fig.axes[0].get_lines()[0], fig.axes[1].get_lines()[0]
+    assert ident.get_zorder() < exact.get_zorder() and ident.get_linewidth() > exact.get_linewidth()
+    assert "rank tolerance" in fig.axes[0].get_lines()[-1].get_label()
 
 
 def test_ch01_input_grid_reads():
