@@ -143,7 +143,23 @@ def test_ch05_and_ch06_figures():
                           "error_std": [0.01, np.nan, 0.0]}, index=idx)
     fig = plots.ch05_sparsity.support_and_error(table, ["single_stage"], n_seeds=3)
     assert list(fig.axes[0].get_lines()[0].get_ydata()) == [10, 14, 16]
-    assert "3 seeds" in fig.axes[1].get_title()
+    assert "3 seeds" in fig.axes[1].get_title() and "geometric std" in fig.axes[1].get_title()
+    _readable(fig)
+    # the spread is multiplicative: every bar end positive, even where the std exceeds the mean
+    wide = table.assign(error_std=[0.3, np.nan, 0.0])
+    fig = plots.ch05_sparsity.support_and_error(wide, ["single_stage"], n_seeds=3)
+    ends = np.concatenate([seg[:, 1] for seg in fig.axes[1].collections[0].get_segments()])
+    assert (ends > 0).all()
+    centre, factor = plots.ch05_sparsity.log_spread(0.1, 0.3)
+    assert centre * np.sqrt(1 + 9.0) == pytest.approx(0.1) and factor > 1
+    assert plots.ch05_sparsity.log_spread(0.01, np.nan)[1] == 1.0
+    # from the seeds themselves: geometric mean and geometric std
+    runs = pd.DataFrame({"system": "single_stage", "gamma": np.repeat([5.0, 8.0, 15.0], 2),
+                         "err": [0.01, 1.0, 0.1, 0.1, 0.02, 0.02]})
+    fig = plots.ch05_sparsity.support_and_error(table, ["single_stage"], n_seeds=2, runs=runs,
+                                                error="err")
+    assert np.allclose(fig.axes[1].get_lines()[0].get_ydata(), [0.1, 0.1, 0.02])
+    assert "log-normal" not in fig.axes[1].get_title()
     _readable(fig)
     best = _labelled(fig, _paper_label("gamma.best", "best gamma"))
     assert len(best) == 2                                  # on both panels

@@ -10,12 +10,40 @@ from .style import axis_label, legend_outside, log_axis, paper_line, plain_ticks
 #: 1/L input terms of the inductor equations (dotted); below 4000 / 377 (1/C_f over
 #: omega_0) the omega_0 coupling of the capacitor equations (dashed).
 GAMMA_MARKS = ((377 / 38.17, ":", "below: 1/L input terms removed"),
-               (4000 / 377, "--", "below: omega0 coupling of the capacitors removed"))
+               (4000 / 377, "--", r"below: $\omega_0$ coupling of the capacitors removed"))
 
 
-def support_and_error(table, systems, n_seeds, reference=None):
-    """Nonzero terms of Xi and the filter's error (mean and std over seeds) against gamma,
-    with the paper's best gamma (8 or 10, from the ledger) marked.
+def log_spread(mean, std):
+    """The centre and the factor of a spread that reads on a log axis, from an arithmetic
+    ``mean`` and ``std`` of positive values: the log-normal with that mean and std has
+    log-variance ``s2 = ln(1 + (std / mean)^2)``; the centre is its geometric mean
+    ``mean / sqrt(1 + (std / mean)^2)`` and the factor its geometric std ``exp(sqrt(s2))``
+    (a std of zero or NaN gives the factor 1). The bars run from centre / factor to
+    centre * factor, never below zero."""
+    mean = np.asarray(mean, dtype=float)
+    cv2 = (np.nan_to_num(np.asarray(std, dtype=float), nan=0.0) / mean) ** 2
+    s2 = np.log1p(cv2)
+    return mean * np.exp(-0.5 * s2), np.exp(np.sqrt(s2))
+
+
+def geometric_spread(values):
+    """Geometric mean and geometric-std factor of positive ``values`` (one seed each);
+    one value gives the factor 1."""
+    logs = np.log(np.asarray(values, dtype=float))
+    sd = logs.std(ddof=1) if logs.size > 1 else 0.0
+    return float(np.exp(logs.mean())), float(np.exp(sd))
+
+
+def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=None):
+    """Nonzero terms of Xi and the filter's error over seeds against gamma, with the
+    paper's best gamma (8 or 10, from the ledger) marked.
+
+    The error is positive and drawn on a log axis, so its spread is multiplicative: the
+    geometric mean over seeds with bars from it divided by to it multiplied by the
+    geometric std (one std of the log error each way), which never run below zero as
+    mean - std does. With ``runs`` (one row per seed) both come from the seeds; without,
+    from ``error_mean`` and ``error_std`` of ``table`` through the log-normal with that
+    mean and std (:func:`log_spread`). The title says which.
 
     Parameters
     ----------
@@ -26,27 +54,45 @@ def support_and_error(table, systems, n_seeds, reference=None):
         For the title.
     reference : pandas.DataFrame, optional
         Indexed by system with ``terms`` and ``error_mean``: a rule without gamma (the
-        contribution rule), drawn as a horizontal line in each system's colour.
+        contribution rule), drawn as a horizontal line in each system's colour (at the
+        geometric mean of its ``error_std`` spread, as the points).
+    runs : pandas.DataFrame, optional
+        One row per (system, gamma, seed) with the error column ``error``.
+    error : str, optional
+        The error column of ``runs`` (default the studies' ``ERROR_USED``).
     """
+    if runs is not None and error is None:
+        from ..studies.common import ERROR_USED as error
     fig, axes = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
     errors = []
     for system in systems:
         t = table.loc[system]
         line, = axes[0].plot(t.index, t.terms, "o-", label=system_title(system))
-        std = t.error_std.fillna(0)
-        axes[1].errorbar(t.index, t.error_mean, yerr=std, fmt="o-", capsize=3,
-                         label=system_title(system), color=line.get_color())
-        errors.append(np.concatenate([t.error_mean + std, t.error_mean]))
+        if runs is not None:
+            by = runs[runs.system == system].groupby("gamma")[error]
+            spread = np.array([geometric_spread(by.get_group(g)) for g in t.index])
+            centre, factor = spread[:, 0], spread[:, 1]
+        else:
+            centre, factor = log_spread(t.error_mean, t.error_std)
+        lo, hi = centre / factor, centre * factor
+        axes[1].errorbar(t.index, centre, yerr=[centre - lo, hi - centre], fmt="o-",
+                         capsize=3, label=system_title(system), color=line.get_color())
+        errors.append(np.concatenate([lo, hi, centre]))
         if reference is not None and system in reference.index:
             r = reference.loc[system]
-            errors.append(np.atleast_1d(r.error_mean))
-            for ax, v in ((axes[0], r.terms), (axes[1], r.error_mean)):
-                ax.axhline(v, color=line.get_color(), ls="-.", lw=1.2,
+            r_error = log_spread(r.error_mean, r.get("error_std", np.nan))[0]
+            errors.append(np.atleast_1d(r_error))
+            for ax, v in ((axes[0], r.terms), (axes[1], r_error)):
+                ax.axhline(float(v), color=line.get_color(), ls="-.", lw=1.2,
                            label=f"{system_title(system)}, contribution rule (no gamma)")
-    axes[0].set(xlabel="sparsity factor gamma [1]", ylabel="nonzero terms of Xi [count]",
+    how = f"DSE error over {n_seeds} seeds: geometric mean, bars \u00d7/\u00f7 geometric std"
+    if runs is None:
+        how += "\n(of the log-normal with the seeds' mean and std)"
+    axes[0].set(xlabel="sparsity factor gamma [1]", ylabel=r"nonzero terms of $\Xi$ [count]",
                 title="Support of the identified model")
-    axes[1].set(xlabel="sparsity factor gamma [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
-                title=f"DSE error (mean and std over {n_seeds} seeds)")
+    axes[1].set(xlabel="sparsity factor gamma [1]",
+                ylabel=r"time mean of $\|x - \hat{x}\| / \|x\|$ [1]")
+    axes[1].set_title(how)
     log_axis(axes[1], "y", np.concatenate(errors))
     for ax in axes:
         for g, ls, what in GAMMA_MARKS:
