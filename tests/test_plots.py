@@ -261,6 +261,17 @@ def test_ch02_record_and_identifiability_figures():
                                                     "linear+rational", 0.1)
     _readable(fig)
     assert fig.axes[1].get_ylim()[0] == 0
+    assert [t.get_text() for t in fig.axes[1].get_legend().get_texts()] == ["Vdc"]
+    # both gammas' lines show where they coincide: the first wide underneath
+    first, second = fig.axes[0].get_lines()[:2]
+    assert first.get_linewidth() > second.get_linewidth() and first.get_zorder() < second.get_zorder()
+    # nothing wrong anywhere: a sentence from the data instead of empty bars and a legend
+    fig = plots.ch02_identification.identifiability(ok.assign(bad_rows=""), {"a": 1, "b": 2},
+                                                    ("I1d", "Vdc"), "linear+rational", 0.1)
+    assert fig.axes[1].get_legend() is None
+    assert [t.get_text() for t in fig.axes[1].texts] == [
+        "none of the 2 records has a wrong entry\nat gamma = 15"]
+    _readable(fig)
 
 
 def test_ch01_and_ch03_figures():

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from .style import axis_label, label_lowest_panels, legend_outside, log_axis, plain_ticks
+from .style import CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis, plain_ticks
 
 
 def _table_name(table: str) -> str:
@@ -122,9 +122,13 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
         The gammas drawn and their markers; the first one's wrong equations are counted.
     """
     fig, ax = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
-    for g, mk in gammas:
+    for i, (g, mk) in enumerate(gammas):
         r = ok[ok.gamma == g].groupby("excitation", sort=False).recovered.mean()
-        ax[0].plot(range(len(r)), r.values, mk + "-", label=f"gamma = {g}")
+        # each gamma's line thinner and its markers smaller than the one before, drawn on
+        # top: gammas that recover the same fraction stay visible, one inside the other
+        ax[0].plot(range(len(r)), r.values, mk + "-", label=f"gamma = {g:g}", zorder=2 + i,
+                   lw=max(1.0, 4.0 - 2.0 * i), ms=max(4.0, 11.0 - 4.0 * i),
+                   alpha=0.5 if i < len(gammas) - 1 else 1.0)
     ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
     ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
@@ -134,13 +138,23 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
     rows_bad = {lab: pd.Series([s for b in grp.bad_rows for s in b.split(", ") if s]).value_counts()
                 for lab, grp in ok[ok.gamma == g0].groupby("excitation", sort=False)}
     bad = pd.DataFrame(rows_bad).reindex(list(states)).fillna(0).T.reindex(list(excitations)).fillna(0)
-    bad.plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False)
+    n_records = int((ok.gamma == g0).sum())
+    if bad.to_numpy().sum() > 0:
+        met = [s for s in states if bad[s].sum() > 0]   # the legend lists the equations met
+        bad[met].plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False,   # a state's colour fixed
+                          color=[CYCLE[list(states).index(s) % len(CYCLE)] for s in met])
+        ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    else:                    # nothing to stack: say so rather than draw an empty legend
+        ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
+                   f"at gamma = {g0:g}",
+                   transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
+                   color=color("reference"))
+    ax[1].set_xlim(-0.5, len(excitations) - 0.5)
     ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
     ax[1].set_ylabel("records with a wrong entry [count]")
     ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
     ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
     ax[1].set_title(f"Which equation is wrong (gamma = {g0:g})")
-    ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     for a in ax:
         a.set_xlabel("excitation of the identification record [kind]")
     return fig
