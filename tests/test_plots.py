@@ -365,3 +365,28 @@ def test_numpy_scalars_show_as_plain_numbers_for_glue():
     assert fmt.format(np.int64(7))[0]["text/plain"] == "7"
     assert fmt.format(np.bool_(True))[0]["text/plain"] == "True"
     InteractiveShell.clear_instance()
+
+
+def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the_data():
+    g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
+    fig = plots.ch10_noise_statistics.ratio_grids({"fixed": g, "sage_husa": g * 1.5, "matching": g})
+    maps = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is None]
+    assert [ax.get_title() for ax in maps] == ["Q, R fixed", "Sage-Husa", "covariance matching"]
+    assert maps[0].get_ylabel().endswith("[1]") and [ax.get_ylabel() for ax in maps[1:]] == ["", ""]
+    _readable(fig)
+    fig.canvas.draw()
+    boxes = [ax.get_tightbbox() for ax in maps]          # labels and ticks included
+    assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+
+    class Res:
+        Q_diag = np.full((4, 7), 0.01)
+        R_diag = np.full((4, 3), 1e-4)
+
+    t = np.linspace(0.0, 0.3, 5)
+    fig = plots.ch10_noise_statistics.adapted_noise(t, {"sage_husa": Res(), "matching": Res()},
+                                                   np.full(7, 1e-4), 0.01, "single_stage")
+    assert fig.axes[1].get_legend() is None and len(fig.legends) == 1
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["Sage-Husa", "covariance matching",
+                                                                   "true value"]
+    assert fig.axes[1].get_title() == "Adapted R, Single-stage system"
+    _readable(fig)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import CYCLE, color
+from .style import CYCLE, color, legend_outside, log_axis, system_title
 
 FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "covariance matching",
                 "true Q, R": "true Q and R", "true R": "true R"}
@@ -13,40 +13,68 @@ FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "co
 def ratio_grids(grids: dict):
     """The error ratio to the bound on the grid of Q and R factors, one panel per filter.
 
-    ``grids``: ``{filter: DataFrame}`` (Q factors as rows, R factors as columns).
+    ``grids``: ``{filter: DataFrame}`` (Q factors as rows, R factors as columns). The
+    panels share the Q axis (its label and ticks on the left panel only) and one
+    logarithmic colour scale.
     """
-    fig, axes = plt.subplots(1, len(grids), figsize=(4.2 * len(grids), 3.8), squeeze=False)
-    vmax = max(float(np.nanmax(g.to_numpy())) for g in grids.values())
+    from matplotlib.colors import LogNorm
+
+    fig, axes = plt.subplots(1, len(grids), figsize=(3.9 * len(grids) + 1.2, 3.8),
+                             squeeze=False, sharey=True, layout="constrained")
+    values = np.concatenate([g.to_numpy(dtype=float).ravel() for g in grids.values()])
+    values = values[np.isfinite(values) & (values > 0)]
+    norm = LogNorm(vmin=float(values.min()), vmax=float(values.max()))
+    cmap = plt.get_cmap("viridis")
     for ax, (filt, g) in zip(axes[0], grids.items()):
-        im = ax.imshow(np.log10(g.to_numpy()), origin="lower", cmap="viridis", vmin=0,
-                       vmax=np.log10(vmax))
+        im = ax.imshow(g.to_numpy(dtype=float), origin="lower", cmap=cmap, norm=norm)
+        ax.grid(False)
         ax.set_xticks(range(g.shape[1]), [f"{v:g}" for v in g.columns])
         ax.set_yticks(range(g.shape[0]), [f"{v:g}" for v in g.index])
         for i in range(g.shape[0]):
             for j in range(g.shape[1]):
-                ax.text(j, i, f"{g.iat[i, j]:.2f}", ha="center", va="center", color="w", fontsize=8)
-        ax.set(xlabel="R factor (R = factor x true R) [1]", ylabel="Q factor (Q = factor x true Q) [1]",
-               title=FILTER_NAMES.get(filt, filt))
-    fig.colorbar(im, ax=axes[0].tolist(), label="log10 of the error ratio to the bound [1]")
+                v = g.iat[i, j]
+                r, gr, b, _ = cmap(norm(v))
+                ink = "k" if 0.299 * r + 0.587 * gr + 0.114 * b > 0.5 else "w"   # legible on the cell
+                ax.text(j, i, f"{v:.2f}", ha="center", va="center", color=ink, fontsize=8)
+        ax.set(xlabel="R factor (R = factor \u00d7 true R) [1]", title=FILTER_NAMES.get(filt, filt))
+    axes[0, 0].set_ylabel("Q factor (Q = factor \u00d7 true Q) [1]")
+    bar = fig.colorbar(im, ax=axes[0].tolist(), label="error ratio to the bound [1]")
+    _decimal_ticks(bar.ax.yaxis)
     return fig
+
+
+def _decimal_ticks(axis):
+    """A log colour bar's ticks as plain decimals at 1, 2, 3 and 5 of each decade."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    from .style import _decimal
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(_decimal))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def adapted_noise(t, examples, q_true, r_true, system):
     """The adapted Q and R (their mean variances) against time, each method started
-    from Q too large and R too small, with the true values."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    from Q too large and R too small, with the true values; one legend beside the
+    panels, off the data."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
+    values = [[], []]
     for k, (filt, res) in enumerate(examples.items()):
-        axes[0].plot(t[1:], res.Q_diag.mean(axis=1), color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
-        axes[1].plot(t[1:], res.R_diag.mean(axis=1), color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
-    axes[0].axhline(np.mean(q_true), color=color("truth"), ls="--", label="true Q")
-    axes[1].axhline(r_true, color=color("truth"), ls="--", label="true R")
-    axes[0].set(yscale="log", xlabel="t [s]", ylabel="mean of diag Q [A^2 or V^2 per step]",
-                title=f"Adapted Q, {system.replace('_', '-')}")
-    axes[1].set(yscale="log", xlabel="t [s]", ylabel="mean of diag R [V^2]",
-                title=f"Adapted R, {system.replace('_', '-')}")
-    for ax in axes:
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+        for ax, v, d in ((axes[0], values[0], res.Q_diag), (axes[1], values[1], res.R_diag)):
+            m = np.asarray(d).mean(axis=1)
+            v.append(m)
+            ax.plot(t[1:], m, color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
+    for ax, true in ((axes[0], np.mean(q_true)), (axes[1], r_true)):
+        ax.axhline(true, color=color("truth"), ls="--", label="true value")
+    name = system_title(system)
+    axes[0].set(xlabel="t [s]", ylabel="mean of Q's diagonal\n[A\u00b2 or V\u00b2 per step]",
+                title=f"Adapted Q, {name}")
+    axes[1].set(xlabel="t [s]", ylabel="mean of R's diagonal [V\u00b2]",
+                title=f"Adapted R, {name}")
+    for ax, v, true in ((axes[0], values[0], np.mean(q_true)), (axes[1], values[1], r_true)):
+        log_axis(ax, "y", np.concatenate(v + [np.atleast_1d(true)]))
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
