@@ -122,18 +122,19 @@ def long_gap(res, run, max_gap_s):
     """A filter through a gap longer than the health verdict's limit: the estimate of
     Vdc with the truth, and its variance."""
     j = list(res.state_names).index("Vdc")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), layout="constrained")
     axes[0].plot(run.t, run.x[:, j], color=color("truth"), lw=0.8, label="truth")
     axes[0].plot(res.t, res.x[:, j], color=color("estimate"), lw=0.8, label="data-driven UKF")
     axes[1].plot(res.t, res.P_diag[:, j], color=color("estimate"))
     for ax in axes:
         for a, b in res.health.gaps:
             ax.axvspan(a, b, color=color("event"), alpha=0.15,
-                       label=f"gap > max_gap_s = {max_gap_s:g} s" if ax is axes[0] else None)
+                       label=f"gap longer than the health limit of {max_gap_s:g} s"
+                       if ax is axes[0] else None)
     axes[0].set(xlabel="t [s]", ylabel="Vdc [V]", title="Estimate through the gap")
-    axes[1].set(yscale="log", xlabel="t [s]", ylabel="variance of Vdc [V^2]", title="Its variance")
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    axes[1].set(xlabel="t [s]", ylabel="variance of Vdc [V\u00b2]", title="Its variance")
+    log_axis(axes[1], "y", res.P_diag[:, j])
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
