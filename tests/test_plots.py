@@ -126,6 +126,7 @@ def test_ch04_figures_draw_both_filters():
     assert _lines(ax)[:2] == ["data-driven UKF", "physics UKF"]
     dd, ph = ax.get_lines()[:2]            # the data-driven line thin, on top of the physics band
     assert dd.get_zorder() > ph.get_zorder() and dd.get_linewidth() < ph.get_linewidth()
+    assert "median 0.500" in ax.get_title()          # 0.01 / 0.02, from the data
     assert np.allclose(ax.get_lines()[0].get_ydata(), 0.01)     # ||0.01 x|| / ||x||
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
     _readable(fig)

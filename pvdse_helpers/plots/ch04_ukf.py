@@ -27,9 +27,9 @@ LINES = {"truth": dict(color=color("truth"), lw=2.0, alpha=0.45, label="truth"),
 #: How the two filters' errors are drawn: the two often coincide, so the physics one is a
 #: wide pale band underneath and the data-driven one a thin line on top of it (where
 #: they agree the red line runs inside the green band; where they differ both show).
-ERROR_LINES = {"data-driven": dict(color=color("estimate"), lw=0.8, zorder=3,
+ERROR_LINES = {"data-driven": dict(color=color("estimate"), lw=0.6, zorder=3,
                                    label="data-driven UKF"),
-               "physics": dict(color=color("physics"), lw=3.0, alpha=0.45, zorder=2,
+               "physics": dict(color=color("physics"), lw=3.5, alpha=0.5, zorder=2,
                                solid_capstyle="butt", label="physics UKF")}
 
 
@@ -104,6 +104,19 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), pmu
     return fig
 
 
+def _ratio_line(t, e_data, e_physics, burn_in):
+    """A second title line: the data-driven error over the physics one after the burn-in
+    (median and the 5 to 95 % range), which says how far the two lines differ where they
+    lie on top of each other; empty when nothing is left to compare."""
+    keep = (np.asarray(t) >= burn_in) & (np.asarray(e_physics) > 0)
+    if not keep.any():
+        return ""
+    r = np.asarray(e_data)[keep] / np.asarray(e_physics)[keep]
+    lo, med, hi = np.percentile(r, [5, 50, 95])
+    return (f"\ndata-driven / physics error after the burn-in:\n"
+            f"median {med:.3f}, 90 % of the time within {lo:.3f} to {hi:.3f}")
+
+
 def error_series(truths, runs, burn_in):
     """``||x - x_hat|| / ||x||`` of both filters over time, one panel per system.
 
@@ -122,12 +135,14 @@ def error_series(truths, runs, burn_in):
     values = []
     for ax, (name, tr) in zip(axes, truths.items()):
         step = _every(len(tr.t))
+        e = {}
         for label, kw in ERROR_LINES.items():
-            e = relative_error_series(tr.x, runs[(name, label)].x)
-            values.append(e)
-            ax.plot(tr.t[step], e[step], **kw)
+            e[label] = relative_error_series(tr.x, runs[(name, label)].x)
+            values.append(e[label])
+            ax.plot(tr.t[step], e[label][step], **kw)
         ax.axvline(burn_in, color=color("reference"), ls=":", lw=1, label="end of the burn-in")
-        ax.set_title(system_title(name))
+        ax.set_title(system_title(name) + _ratio_line(tr.t, e["data-driven"], e["physics"], burn_in),
+                     fontsize=10)
         ax.set_xlabel("t [s]")
     log_axis(axes[0], "y", np.concatenate(values))
     axes[0].set_ylabel(r"relative error $\|x - \hat{x}\| / \|x\|$ [1]")
