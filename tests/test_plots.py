@@ -123,7 +123,10 @@ def test_ch04_figures_draw_both_filters():
             ("two_stage", "data-driven"): Run(x * 1.01), ("two_stage", "physics"): Run(x * 1.02)}
     fig = plots.ch04_ukf.error_series({"single_stage": tr, "two_stage": tr}, runs, burn_in=0.02)
     ax = fig.axes[0]
-    assert _lines(ax)[:2] == ["data-driven", "physics"]
+    assert _lines(ax)[:2] == ["data-driven UKF", "physics UKF"]
+    dd, ph = ax.get_lines()[:2]            # the data-driven line thin, on top of the physics band
+    assert dd.get_zorder() > ph.get_zorder() and dd.get_linewidth() < ph.get_linewidth()
+    assert "median 0.500" in ax.get_title()          # 0.01 / 0.02, from the data
     assert np.allclose(ax.get_lines()[0].get_ydata(), 0.01)     # ||0.01 x|| / ||x||
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
     _readable(fig)
@@ -141,7 +144,23 @@ def test_ch05_and_ch06_figures():
                           "error_std": [0.01, np.nan, 0.0]}, index=idx)
     fig = plots.ch05_sparsity.support_and_error(table, ["single_stage"], n_seeds=3)
     assert list(fig.axes[0].get_lines()[0].get_ydata()) == [10, 14, 16]
-    assert "3 seeds" in fig.axes[1].get_title()
+    assert "3 seeds" in fig.axes[1].get_title() and "geometric std" in fig.axes[1].get_title()
+    _readable(fig)
+    # the spread is multiplicative: every bar end positive, even where the std exceeds the mean
+    wide = table.assign(error_std=[0.3, np.nan, 0.0])
+    fig = plots.ch05_sparsity.support_and_error(wide, ["single_stage"], n_seeds=3)
+    ends = np.concatenate([seg[:, 1] for seg in fig.axes[1].collections[0].get_segments()])
+    assert (ends > 0).all()
+    centre, factor = plots.ch05_sparsity.log_spread(0.1, 0.3)
+    assert centre * np.sqrt(1 + 9.0) == pytest.approx(0.1) and factor > 1
+    assert plots.ch05_sparsity.log_spread(0.01, np.nan)[1] == 1.0
+    # from the seeds themselves: geometric mean and geometric std
+    runs = pd.DataFrame({"system": "single_stage", "gamma": np.repeat([5.0, 8.0, 15.0], 2),
+                         "err": [0.01, 1.0, 0.1, 0.1, 0.02, 0.02]})
+    fig = plots.ch05_sparsity.support_and_error(table, ["single_stage"], n_seeds=2, runs=runs,
+                                                error="err")
+    assert np.allclose(fig.axes[1].get_lines()[0].get_ydata(), [0.1, 0.1, 0.02])
+    assert "log-normal" not in fig.axes[1].get_title()
     _readable(fig)
     best = _labelled(fig, _paper_label("gamma.best", "best gamma"))
     assert len(best) == 2                                  # on both panels
@@ -243,6 +262,17 @@ def test_ch02_record_and_identifiability_figures():
                                                     "linear+rational", 0.1)
     _readable(fig)
     assert fig.axes[1].get_ylim()[0] == 0
+    assert [t.get_text() for t in fig.axes[1].get_legend().get_texts()] == ["Vdc"]
+    # both gammas' lines show where they coincide: the first wide underneath
+    first, second = fig.axes[0].get_lines()[:2]
+    assert first.get_linewidth() > second.get_linewidth() and first.get_zorder() < second.get_zorder()
+    # nothing wrong anywhere: a sentence from the data instead of empty bars and a legend
+    fig = plots.ch02_identification.identifiability(ok.assign(bad_rows=""), {"a": 1, "b": 2},
+                                                    ("I1d", "Vdc"), "linear+rational", 0.1)
+    assert fig.axes[1].get_legend() is None
+    assert [t.get_text() for t in fig.axes[1].texts] == [
+        "none of the 2 records has a wrong entry\nat gamma = 15"]
+    _readable(fig)
 
 
 def test_ch01_and_ch03_figures():
@@ -270,6 +300,9 @@ def test_ch01_and_ch03_figures():
     fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
     assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
     assert fig.axes[1].get_lines()[0].get_linestyle() == "--"
+    ident, exact = fig.axes[0].get_lines()[0], fig.axes[1].get_lines()[0]
+    assert ident.get_zorder() < exact.get_zorder() and ident.get_linewidth() > exact.get_linewidth()
+    assert "rank tolerance" in fig.axes[0].get_lines()[-1].get_label()
 
 
 def test_ch01_input_grid_reads():
@@ -333,3 +366,28 @@ def test_numpy_scalars_show_as_plain_numbers_for_glue():
     assert fmt.format(np.int64(7))[0]["text/plain"] == "7"
     assert fmt.format(np.bool_(True))[0]["text/plain"] == "True"
     InteractiveShell.clear_instance()
+
+
+def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the_data():
+    g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
+    fig = plots.ch10_noise_statistics.ratio_grids({"fixed": g, "sage_husa": g * 1.5, "matching": g})
+    maps = [ax for ax in fig.axes if getattr(ax, "_colorbar", None) is None]
+    assert [ax.get_title() for ax in maps] == ["Q, R fixed", "Sage-Husa", "covariance matching"]
+    assert maps[0].get_ylabel().endswith("[1]") and [ax.get_ylabel() for ax in maps[1:]] == ["", ""]
+    _readable(fig)
+    fig.canvas.draw()
+    boxes = [ax.get_tightbbox() for ax in maps]          # labels and ticks included
+    assert all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+
+    class Res:
+        Q_diag = np.full((4, 7), 0.01)
+        R_diag = np.full((4, 3), 1e-4)
+
+    t = np.linspace(0.0, 0.3, 5)
+    fig = plots.ch10_noise_statistics.adapted_noise(t, {"sage_husa": Res(), "matching": Res()},
+                                                   np.full(7, 1e-4), 0.01, "single_stage")
+    assert fig.axes[1].get_legend() is None and len(fig.legends) == 1
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["Sage-Husa", "covariance matching",
+                                                                   "true value"]
+    assert fig.axes[1].get_title() == "Adapted R, Single-stage system"
+    _readable(fig)
