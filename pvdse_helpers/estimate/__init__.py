@@ -61,7 +61,7 @@ Examples
 """
 from .batched import run_ukf_batch, run_ukf_batches
 from .engine import _diverged, _run_numba
-from .kernels import _chol_lower, _ipow, _propagate, _spd_inverse, _sqrt_jitter, _STATUS, _ukf_chunk
+from .kernels import _chol_lower, _ipow, _propagate, _spd_inverse, _sqrt_jitter, _STATUS, _ukf_steps
 from .health import FilterHealthWarning, Health, health_of, nis_health
 from .models import (ModelSchedule, _compile_model, _times, augment_inputs, augmented_physics_model,
                      physics_model_for, schedule_from_parameters)

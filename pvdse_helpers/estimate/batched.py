@@ -78,8 +78,8 @@ def _filter_chunk(b, k0, k1, X, P, U, Y, start, stop, dt, arrays, Q, R, meas, c,
         if adaptation is None:
             # Q and R fixed: the arguments of the single engine's fixed filter
             # (adaptation_arrays' mode 0), so that both call one compiled specialisation
-            # of _ukf_steps (through _ukf_chunk, numba typed its own call differently
-            # and compiled the whole loop a second time: 8 s more from a cold cache)
+            # of _ukf_steps (a wrapper calling it with its own arguments made numba
+            # compile the whole loop a second time: 8 s more from a cold cache)
             st, k, idx = _ukf_steps(*common, 0, _NO_APAR, _NO_ABUF, _NO_APAR, _NO_AINT,
                                     _NO_OUT, _NO_OUT)
         else:

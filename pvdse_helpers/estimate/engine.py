@@ -1,4 +1,4 @@
-"""The compiled engine of one filter: the record in chunks of :func:`.kernels._ukf_chunk`
+"""The compiled engine of one filter: the record in chunks of :func:`.kernels._ukf_steps`
 calls, one model of the schedule after the other."""
 from __future__ import annotations
 

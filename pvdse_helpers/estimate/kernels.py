@@ -1,5 +1,5 @@
 """The compiled (numba) filter step: sigma points, propagation through the feature model,
-predict and update, for a range of steps of one filter (:func:`_ukf_chunk`)."""
+predict and update, for a range of steps of one filter (:func:`_ukf_steps`)."""
 import math
 
 import numpy as np
@@ -148,20 +148,6 @@ def _propagate(sig, u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, out):
     _propagate_t(np.ascontiguousarray(sig.T), u, dt, nzj, nzp, nnz, trig, trig_var, xh, xv,
                  cnt, np.empty(ns), outT)
     out[:, :] = outT.T
-
-
-@njit(cache=True, fastmath=_FASTMATH, nogil=True)
-def _ukf_chunk(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
-               c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
-               out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
-               robust, c2, out_w):
-    # the filter with Q and R fixed: _ukf_steps without adaptation
-    none = np.zeros((1, 1))
-    return _ukf_steps(x, P, U, Y, k0, k1, dt, nzj, nzp, nnz, trig, trig_var, xh, xv, cnt, Q, R, meas,
-                      c, Wm, Wcx, Wcy, redraw, jitter, max_tries, bound, xtrue, has_truth,
-                      out_x, out_Pd, out_nu, out_S, out_nis, out_nees, out_P, store_cov, counts,
-                      robust, c2, out_w, 0, np.zeros(1), none, np.zeros(1),
-                      np.zeros(4, dtype=np.int64), none, none)
 
 
 @njit(cache=True, fastmath=_FASTMATH, nogil=True)

@@ -57,7 +57,7 @@ def make_filterpy_ukf(model, x0, P0, settings: UKFSettings = UKFSettings(), coun
 
 def _update(ukf, z, settings, meas, mode, c2):
     """filterpy's update, with the dropout and robust rules of the compiled engine
-    (:func:`.kernels._ukf_chunk`); returns (innovation, S, NIS, weight).
+    (:func:`.kernels._ukf_steps`); returns (innovation, S, NIS, weight).
 
     A dropout (a NaN in ``z``) and a gated outlier call ``update(None)``, filterpy's
     "no measurement"; the Huber-type update passes ``R / w``. The NIS that decides is
