@@ -418,9 +418,11 @@ def test_report_page_is_a_dashboard_with_links(tiny_book, tmp_path):
     assert "No chapter has been executed" not in text
     claim = next(c for c in ledger if c["id"] == "model.b_columns")
     assert claim["statement"].split(",")[0] in text
-    # the summary row: chapter, provenance line, claims, then the status counts
+    # the summary row: chapter, provenance line (the chapters' differ: one executed, one
+    # not), claims, then the counts of the statuses some claim has (reproduced, not yet)
     assert re.search(r"\| \[Tiny chapter\]\(01_models.ipynb\) \| paper's settings; git [^|]*\| "
-                     r"\d+ \| 1 \| 0 \| \d+ \|", text)
+                     r"\d+ \| 1 \| \d+ \|$", text, re.M)
+    assert "corrected</a>" not in text.split("(claims-")[0]    # no column for a status no claim has
     n_paper = sum(c["ledger"] == "paper" for c in ledger)      # the summary counts the paper's claims
     assert f"| **all chapters** |  | **{n_paper}** |" in text
     # the status sections, the claims that need attention first, then the provenance

@@ -135,7 +135,7 @@ def _spans(mask, t0, t1):
 
 def _span_text(spans, most=4):
     """The first ``most`` spans in words, then how many more and their total length."""
-    text = ", ".join(f"{a:.3g}-{b:.3g} s" for a, b in spans[:most])
+    text = ", ".join(f"{round(a, 3):g}-{round(b, 3):g} s" for a, b in spans[:most])   # to the ms
     if len(spans) > most:
         rest = sum(b - a for a, b in spans[most:])
         text += f" and {len(spans) - most} more spans ({rest:.4g} s)"

@@ -95,7 +95,8 @@ def _note(text) -> str:
     if cut < 40:
         cut = text.rfind(" ", 0, NOTE_SHORT)
     head, rest = text[:cut + 1], text[cut + 1:].lstrip()
-    return (f"<details><summary>{_plain(head)} …</summary>{_plain(rest)}</details>")
+    # the summary names what the click shows (an ellipsis would read as a cut cell)
+    return (f"<details><summary>{_plain(head)} <em>(more)</em></summary>{_plain(rest)}</details>")
 
 
 def status_counts(table) -> dict:
