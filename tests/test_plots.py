@@ -391,3 +391,44 @@ def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the
                                                                    "true value"]
     assert fig.axes[1].get_title() == "Adapted R, Single-stage system"
     _readable(fig)
+
+
+def test_ch10_consistency_robust_and_microgrid_figures_keep_legends_off_the_data():
+    """One NEES and one NIS panel per filter (no trace hidden under another), the bands'
+    legend beside the panels; the robust and microgrid bars with one figure legend, and
+    the microgrid's log axis in plain numbers."""
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 0.1, 51)
+
+    class Res:
+        def __init__(self, scale):
+            self.nees = scale * rng.chisquare(7, len(t))
+            self.nis = rng.chisquare(3, len(t) - 1)
+
+    ex = {"fixed": Res(20.0), "matching": Res(1.0), "true Q, R": Res(1.0)}
+    fig = plots.ch10_noise_statistics.consistency(t, ex, 7, 3)
+    assert len(fig.axes) == 6
+    assert [ax.get_title() for ax in fig.axes[:3]] == ["Q, R fixed", "covariance matching", "true Q and R"]
+    assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
+    assert all(len(ax.get_lines()) == 1 for ax in fig.axes)            # one filter per panel
+    lo, hi = fig.axes[0].get_ylim()
+    assert lo <= min(r.nees.min() for r in ex.values()) and hi >= max(r.nees.max() for r in ex.values())
+    _readable(fig)
+
+    idx = pd.MultiIndex.from_product([["dropouts", "outliers"], ["none", "huber", "gate"]])
+    table = pd.DataFrame({"error measured [V]": rng.uniform(0.05, 0.3, 6),
+                          "error unmeasured [A]": rng.uniform(0.05, 0.1, 6)}, index=idx)
+    fig = plots.ch10_noise_statistics.robust_errors(table)
+    assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["plain", "Huber-type", "gated"]
+    assert fig.axes[0].get_title() == "Measured states"
+    _readable(fig)
+
+    mg = pd.DataFrame({"unit": ["PV1", "PV2"] * 2, "filter": ["fixed"] * 2 + ["matching"] * 2,
+                       "ratio": [2.1, 1.8, 1.0, 1.01]})
+    fig = plots.ch10_noise_statistics.microgrid_ratios(mg)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log" and ax.get_legend() is None and len(fig.legends) == 1
+    fig.canvas.draw()
+    assert all("times" not in t.get_text() for t in ax.get_yticklabels())   # plain decimals
+    _readable(fig)

@@ -80,19 +80,37 @@ def adapted_noise(t, examples, q_true, r_true, system):
 
 def consistency(t, examples, n, m, n_runs=1):
     """NEES and NIS against time of the filters in ``examples``, with the 95 % bands of
-    one run (:func:`pvdse_helpers.metrics.chi2_bounds`)."""
+    one run (:func:`pvdse_helpers.metrics.chi2_bounds`): one panel per filter and
+    quantity, so no trace hides another, and one legend beside them."""
     from ..metrics import chi2_bounds
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-    for k, (filt, res) in enumerate(examples.items()):
-        axes[0].plot(t, res.nees, lw=0.7, color=CYCLE[k], label=FILTER_NAMES.get(filt, filt))
-        axes[1].plot(t[1:], res.nis, lw=0.4, color=CYCLE[k], alpha=0.8, label=FILTER_NAMES.get(filt, filt))
-    for ax, dof, what in ((axes[0], n, "NEES"), (axes[1], m, "NIS")):
+    names = list(examples)
+    fig, axes = plt.subplots(2, len(names), figsize=(2.9 * len(names) + 1.5, 5.2),
+                             sharex=True, sharey="row", layout="constrained", squeeze=False)
+    for row, (what, dof) in enumerate((("NEES", n), ("NIS", m))):
         lo, hi = chi2_bounds(dof, n_runs)
-        ax.axhspan(lo, hi, color=color("reference"), alpha=0.25, label="95 % band")
-        ax.set(yscale="log", xlabel="t [s]", ylabel=f"{what} [1]", title=f"{what} against its chi-square band")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+        for k, filt in enumerate(names):
+            res = examples[filt]
+            ax = axes[row, k]
+            y, tt = (res.nees, t) if what == "NEES" else (res.nis, t[1:])
+            ax.axhspan(lo, hi, color=color("reference"), alpha=0.25,
+                       label="95 % band of a consistent filter" if row == k == 0 else None)
+            ax.plot(tt, y, lw=0.4, color=CYCLE[k % len(CYCLE)])
+            log_axis(ax, "y")
+            if row == 0:
+                ax.set_title(FILTER_NAMES.get(filt, filt))
+            if k == 0:
+                ax.set_ylabel(f"{what} [1]")
+            if row == 1:
+                ax.set_xlabel("t [s]")
+    # one y range per row over every filter (the shared axis takes the first panel's)
+    for row, (attr, dof) in enumerate((("nees", n), ("nis", m))):
+        v = np.concatenate([np.asarray(getattr(examples[f], attr), float) for f in names]
+                           + [np.asarray(chi2_bounds(dof, n_runs), float)])
+        v = v[np.isfinite(v) & (v > 0)]
+        if v.size:
+            axes[row, 0].set_ylim(10 ** (np.log10(v.min()) - 0.15), 10 ** (np.log10(v.max()) + 0.15))
+    legend_outside(fig, loc="outside lower center")
     return fig
 
 
@@ -101,7 +119,7 @@ def robust_errors(table):
 
     ``table``: rows (scenario, update), columns the measured and unmeasured errors.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), layout="constrained")
     for ax, col, unit in ((axes[0], "error measured [V]", "V"), (axes[1], "error unmeasured [A]", "A")):
         scen = list(dict.fromkeys(table.index.get_level_values(0)))
         ups = list(dict.fromkeys(table.index.get_level_values(1)))
@@ -113,8 +131,7 @@ def robust_errors(table):
         ax.set_xticks(np.arange(len(scen)) + 0.4 - w / 2, scen)
         ax.set(ylabel=f"RMS error [{unit}]", xlabel="bad measurements [-]",
                title="Measured states" if unit == "V" else "Unmeasured states")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+    legend_outside(fig, *axes[0].get_legend_handles_labels(), loc="outside right upper")
     return fig
 
 
@@ -140,7 +157,7 @@ def long_gap(res, run, max_gap_s):
 
 def microgrid_ratios(table):
     """Each unit's error ratio to the true-R filter: R fixed at the wrong value and adapted."""
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = plt.subplots(figsize=(9, 3.6), layout="constrained")
     units = list(dict.fromkeys(table.unit))
     filts = [f for f in dict.fromkeys(table["filter"]) if f != "true R"]
     w = 0.8 / len(filts)
@@ -149,10 +166,10 @@ def microgrid_ratios(table):
         ax.bar(np.arange(len(units)) + j * w, d["ratio"], w, color=CYCLE[j], label=FILTER_NAMES.get(f, f))
     ax.axhline(1.0, color=color("truth"), ls="--", label="true R (the bound)")
     ax.set_xticks(np.arange(len(units)) + 0.4 - w / 2, units)
-    ax.set(yscale="log", xlabel="unit [-]", ylabel="error ratio to the bound [1]",
-           title="Microgrid local filters with R mis-specified")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.set(xlabel="unit [-]", ylabel="error ratio to the bound [1]",
+           title="Each unit's local filter with R mis-specified")
+    log_axis(ax, "y", np.concatenate([table["ratio"].to_numpy(float), [1.0]]))
+    legend_outside(fig, loc="outside right upper")
     return fig
 
 
