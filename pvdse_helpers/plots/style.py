@@ -6,6 +6,7 @@ chapter. Axis labels carry units from ``System.units`` (:func:`axis_label`).
 """
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -96,8 +97,6 @@ def table_number(v) -> str:
     >>> [table_number(v) for v in (0.2, 5.0, -38.167939, 12300.517444, 2.259296e22, 1e-5, float("nan"))]
     ['0.2', '5', '-38.17', '12301', '2.259e+22', '1e-05', '—']
     """
-    import math
-
     v = float(v)
     if math.isnan(v):
         return "—"
@@ -111,8 +110,6 @@ def table_number(v) -> str:
 
 def _table_cell(v) -> str:
     """A Styler cell: floats by :func:`table_number`, anything else as it prints."""
-    import numpy as np
-
     if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
         return table_number(v)
     return str(v)
