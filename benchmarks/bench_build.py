@@ -70,6 +70,8 @@ def main():
         for name in ("numba warm-up", "chapters", "jupyter-book", "verify"):
             if name in ph:
                 print(f"  phase {name:<22} {ph[name]:7.1f} s")
+        if "preload" in ph:
+            print(f"  (the preload server's imports, beside the warm-up: {ph['preload']:.1f} s)")
         rest = clean - sum(ph.get(k, 0.0) for k in ("numba warm-up", "chapters", "jupyter-book", "verify"))
         print(f"  phase other (staging, hashing) {rest:7.1f} s")
         print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'import':>8} "

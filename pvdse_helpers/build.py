@@ -8,8 +8,9 @@ The pipeline, in order (:func:`build`):
    its parameters including ``fast``, the helper package's code, ``data/`` and
    ``environment.txt``; docstrings and comments do not count, :mod:`pvdse_helpers.codehash`)
    or whose cache entry is missing or damaged (:func:`cache_state`, with a warning naming
-   the file), with papermill, in parallel, each in its own process with one BLAS thread
-   and ``PVDSE_CLAIMS_DIR`` and ``PVDSE_FIGURE_AUDIT`` pointing to private folders; a
+   the file), with papermill, in parallel, each in its own process (forked, with its
+   kernel, from a server that imported their libraries once, :mod:`pvdse_helpers.preload`)
+   with one BLAS thread and ``PVDSE_CLAIMS_DIR`` and ``PVDSE_FIGURE_AUDIT`` pointing to private folders; a
    success replaces the cache entry ``build/executed/<nb>.ipynb``, its records with
    their provenance ``<nb>.claims.json``, the audit of its figures
    ``<nb>.figures.jsonl`` (:mod:`pvdse_helpers.figure_audit`) and the manifest
@@ -48,7 +49,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import guard
+from . import guard, preload
 from .cache import (MANIFEST_VERSION, RecordsError, audit_file, cache_files, cache_problem,
                     cached_manifest, chapter_provenance, chapter_records, gather_records,
                     stamp_records, write_manifest, write_records)
@@ -342,7 +343,8 @@ def failure_message(name, notebook_json: dict | None, source_path=None) -> str:
 
 def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None,
                  timeout=DEFAULT_TIMEOUT, kernel=KERNEL, log=None, progress=False,
-                 pythonpath=REPO_ROOT, figure_audit=None, numba_cache=None) -> RunResult:
+                 pythonpath=REPO_ROOT, figure_audit=None, numba_cache=None,
+                 preloader=None) -> RunResult:
     """Execute one notebook with papermill in its own process.
 
     Parameters
@@ -373,6 +375,10 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
         ``<figure_audit>/<notebook name>.jsonl`` (default: no audit).
     numba_cache : path, optional
         ``NUMBA_CACHE_DIR`` of the kernel (default: numba's, beside the sources).
+    preloader : pvdse_helpers.preload.Preloader, optional
+        Fork papermill and its kernel from this server (started with the same
+        ``pythonpath``, ``numba_cache`` and matplotlib style) instead of starting them
+        cold; ``kernel`` is then its kernel spec.
 
     Returns
     -------
@@ -397,19 +403,23 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     from .plots import write_matplotlibrc
 
     rc_file = write_matplotlibrc(params_file[:-len(".yaml")] + ".matplotlibrc")
-    cmd = [sys.executable, "-m", "papermill", str(notebook), str(output), "-f", params_file,
-           "--cwd", str(Path(cwd) if cwd else notebook.parent), "-k", kernel,
-           "--execution-timeout", str(int(timeout)),
-           "--progress-bar" if progress else "--no-progress-bar", "--log-level", "WARNING"]
+    args = [str(notebook), str(output), "-f", params_file,
+            "--cwd", str(Path(cwd) if cwd else notebook.parent),
+            "-k", kernel if preloader is None else preload.KERNEL_NAME,
+            "--execution-timeout", str(int(timeout)),
+            "--progress-bar" if progress else "--no-progress-bar", "--log-level", "WARNING"]
+    env = kernel_env(claims_dir, pythonpath, rc_file, figure_audit, name, numba_cache)
+    if preloader is None:
+        cmd = [sys.executable, "-m", "papermill", *args]
+    else:
+        cmd, env = preloader.command("papermill", *args), preloader.env(env)
     sink = open(log, "wb") if log else None
     tee = bool(sink) and progress
     t0 = time.perf_counter()
     timed_out = False
     proc, pump = None, None
     try:
-        proc = guard.PROCESSES.start(cmd, env=kernel_env(claims_dir, pythonpath, rc_file,
-                                                    figure_audit, name, numba_cache),
-                                     stdout=subprocess.PIPE if tee else sink,
+        proc = guard.PROCESSES.start(cmd, env=env, stdout=subprocess.PIPE if tee else sink,
                                      stderr=subprocess.STDOUT if sink else None,
                                      start_new_session=True)
         if tee:
@@ -505,7 +515,8 @@ def _tee_progress(stream, sink, terminal=None):
         terminal.flush()
 
 
-def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, note="") -> RunResult:
+def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, note="",
+                     preloader=None) -> RunResult:
     """Run one chapter into a scratch folder; promote it only on success, and only when
     the build was not stopped meanwhile."""
     stopped = guard.PROCESSES.stopped
@@ -519,7 +530,7 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
                            cwd=paths.notebooks, claims_dir=scratch / "claims", timeout=timeout,
                            log=None if progress else paths.logs / f"{page.name}.log",
                            progress=progress, figure_audit=scratch / "figure_audit",
-                           numba_cache=paths.numba_cache)
+                           numba_cache=paths.numba_cache, preloader=preloader)
         res.note = note
         with _PROMOTE:
             if stopped.is_set():
@@ -612,7 +623,7 @@ def is_cached(page: Page, paths: Paths, parameters) -> bool:
 
 
 def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEFAULT_TIMEOUT,
-            parameters=None, progress=True, timings=None) -> list:
+            parameters=None, progress=True, timings=None, preload_imports=True) -> list:
     """Execute the chapter notebooks among ``pages`` (cached ones are skipped).
 
     Parameters
@@ -634,8 +645,12 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         A tqdm bar over notebooks (and papermill's bar when ``jobs == 1``).
     timings : dict, optional
         Filled with the phases' seconds: ``numba`` (each compiled group,
-        :func:`warm_numba`), ``numba warm-up`` (its wall time) and ``chapters`` (the
-        chapters' wall time).
+        :func:`warm_numba`), ``numba warm-up`` (its wall time), ``preload`` (the preload
+        server's imports) and ``chapters`` (the chapters' wall time).
+    preload_imports : bool
+        Fork every papermill process and kernel from one server that imported their
+        libraries once (:mod:`pvdse_helpers.preload`), instead of starting each cold;
+        where that server cannot run, a warning says so and they start cold.
 
     Returns
     -------
@@ -643,8 +658,6 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         In ``pages`` order; ``note`` says why a chapter whose cache entry was damaged or
         incomplete was re-executed (also printed as a warning).
     """
-    from tqdm.auto import tqdm
-
     jobs = check("jobs", jobs, low=1, integer=True)
     timeout = check("timeout", timeout, low=0, low_open=True)
     chapters = [p for p in pages if p.is_notebook]
@@ -668,16 +681,57 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         else:
             todo.append((page, params, note))
     timings = {} if timings is None else timings
-    # the chapters use this package's kernels when its code is in their cache key
-    if todo and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]:
-        t0 = time.perf_counter()
-        if progress:
-            print("compiling the numba kernels (or loading them from build/numba-cache)",
-                  file=sys.stderr, flush=True)
-        timings["numba"] = warm_numba(paths, jobs, timeout)
-        timings["numba warm-up"] = time.perf_counter() - t0
-    # the longest chapters first (by their last run's time, when known), so that the
-    # last one to finish is a short one
+    preloader = _start_preloader(paths) if todo and preload_imports else None
+    try:
+        # the chapters use this package's kernels when its code is in their cache key
+        if todo and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]:
+            t0 = time.perf_counter()
+            if progress:
+                print("compiling the numba kernels (or loading them from build/numba-cache)",
+                      file=sys.stderr, flush=True)
+            timings["numba"] = warm_numba(paths, jobs, timeout)
+            timings["numba warm-up"] = time.perf_counter() - t0
+        if preloader is not None:
+            try:
+                timings["preload"] = preloader.wait().seconds
+            except preload.PreloadError as err:
+                print(f"WARNING: {err}; the chapters start cold", file=sys.stderr)
+                preloader = None
+        _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings)
+    finally:
+        if preloader is not None:
+            preloader.close()
+    return [results[p.name] for p in chapters]
+
+
+def _start_preloader(paths: Paths):
+    """The preload server of the chapters' processes (not yet waited for), or None with a
+    warning where it cannot start. Its environment is the kernels' (the build's numba
+    cache, the book's matplotlib style), as those are read when it imports."""
+    from .plots import write_matplotlibrc
+
+    if not preload.available():
+        print("WARNING: this platform cannot fork preloaded processes; the chapters start "
+              "cold", file=sys.stderr)
+        return None
+    paths.logs.mkdir(parents=True, exist_ok=True)
+    rc = write_matplotlibrc(paths.logs / "preload.matplotlibrc")
+    env = kernel_env(paths.build / "claims", matplotlibrc=rc, numba_cache=paths.numba_cache)
+    log = open(paths.logs / "preload.log", "wb")
+    try:
+        return preload.start(env, log=log, wait=False)
+    except (OSError, preload.PreloadError) as err:
+        print(f"WARNING: {err}; the chapters start cold", file=sys.stderr)
+        return None
+    finally:
+        log.close()          # the server holds its own copy
+
+
+def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings):
+    """Run the chapters of ``todo`` on ``jobs`` threads, the longest first (by their
+    last run's time, when known), so that the last one to finish is a short one."""
+    from tqdm.auto import tqdm
+
     todo.sort(key=lambda item: -_last_seconds(item[0], paths))
     t0 = time.perf_counter()
     bar = tqdm(total=len(todo), desc="notebooks", unit="nb", disable=not progress or not todo)
@@ -685,7 +739,8 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
     pool = ThreadPoolExecutor(max_workers=jobs)
     try:
         futures = {pool.submit(_execute_chapter, page, paths, params, timeout,
-                               progress and one, note): page for page, params, note in todo}
+                               progress and one, note, preloader): page
+                   for page, params, note in todo}
         for fut in as_completed(futures):
             res = fut.result()
             results[res.name] = res
@@ -696,7 +751,6 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
         timings["chapters"] = time.perf_counter() - t0
-    return [results[p.name] for p in chapters]
 
 
 def _last_seconds(page: Page, paths: Paths) -> float:

@@ -1,0 +1,328 @@
+"""Programs forked from one process that has imported the chapters' libraries once.
+
+Every chapter runs in a papermill process of its own, which starts a Jupyter kernel of
+its own. Started cold, each of the two imports numpy, scipy, pandas, scikit-learn,
+pysindy, numba, matplotlib, IPython and this package again: about 4 s of one core per
+chapter (measured, ``benchmarks/bench_build.py``), the same work ten times over. A
+:class:`Preloader` imports them once in a server process and then forks it for each
+papermill run and each kernel. The forked program gets the environment, working
+directory and standard streams of a stand-in process (:mod:`._preload_client`), so
+papermill and jupyter_client start and stop it as they would ``python -m ...``.
+
+Only the import work is shared: each program is a fresh fork of the server, which runs
+no code of a chapter, so no state passes from one chapter to the next. The server runs
+nothing but the imports of :data:`MODULES` before it forks, and starts no thread, since
+a fork copies only the thread that calls it. Settings that libraries read at import time
+(the numba cache folder, the BLAS threads, the matplotlib backend) are those of the
+environment the server is started with, which is why :func:`start` takes the kernels'.
+
+POSIX only (``fork`` and file-descriptor passing); :func:`available` says whether this
+platform has them, and the build runs its processes cold without them.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import select
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+CLIENT = Path(__file__).with_name("_preload_client.py")
+KERNEL_NAME = "pvdse-preloaded"
+
+#: What the server imports before it forks: what papermill and an ipykernel import at
+#: start, and the libraries and modules the chapters import (their import cells and
+#: ``configure``). ``matplotlib.pyplot`` is imported, its backend is not: the inline
+#: backend sets itself up on import inside a kernel, so it must be imported there.
+MODULES = (
+    "numpy", "scipy.linalg", "scipy.integrate", "scipy.optimize", "scipy.signal",
+    "scipy.stats", "scipy.interpolate", "pandas", "sklearn.linear_model", "yaml",
+    "numba", "pysindy", "filterpy.kalman", "matplotlib", "matplotlib.pyplot",
+    "papermill", "papermill.execute", "nbclient", "nbformat", "jupyter_client",
+    "ipykernel.kernelapp", "ipykernel.ipkernel", "IPython", "myst_nb",
+    "pvdse_helpers", "pvdse_helpers.config", "pvdse_helpers.paper", "pvdse_helpers.plots",
+    "pvdse_helpers.systems", "pvdse_helpers.simulate", "pvdse_helpers.identify",
+    "pvdse_helpers.estimate", "pvdse_helpers.studies", "pvdse_helpers.metrics",
+    "pvdse_helpers.methods", "pvdse_helpers.microgrid",
+)
+
+
+class PreloadError(RuntimeError):
+    """The preload server could not start (the message says why)."""
+
+
+def available() -> bool:
+    """Whether this platform can fork programs from a server (``fork`` and fd passing)."""
+    return hasattr(os, "fork") and hasattr(socket, "send_fds") and hasattr(socket, "AF_UNIX")
+
+
+# --------------------------------------------------------------------------- server
+def _recv_exact(sock, n):
+    data = b""
+    while len(data) < n:
+        part = sock.recv(n - len(data))
+        if not part:
+            raise EOFError("connection closed")
+        data += part
+    return data
+
+
+def _exit_code(err: SystemExit) -> int:
+    code = err.code
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code
+    print(code, file=sys.stderr)
+    return 1
+
+
+#: Trait defaults that their class reads from the environment when it is defined, i.e.
+#: in the server: (module, class, trait, variable), set again from the program's.
+ENV_DEFAULTS = (("ipykernel.kernelapp", "IPKernelApp", "parent_handle", "JPY_PARENT_PID"),
+                ("ipykernel.kernelapp", "IPKernelApp", "interrupt", "JPY_INTERRUPT_EVENT"))
+
+
+def _reset_env_defaults():
+    for module, cls, trait, var in ENV_DEFAULTS:
+        mod = sys.modules.get(module)
+        if mod is None:
+            continue
+        klass, value = getattr(mod, cls), int(os.environ.get(var) or 0)
+        getattr(klass, trait).default_value = value
+        # traitlets keeps a static default per class too, read when an instance is made
+        static = klass.__dict__.get("_static_immutable_initial_values")
+        if isinstance(static, dict) and trait in static:
+            static[trait] = value
+
+
+def _run_child(conn, request, fds):
+    """In the forked process: become ``python -m <module> <args>`` and exit with its code."""
+    code = 1
+    try:
+        os.setpgid(0, 0)
+        for target, fd in enumerate(fds):
+            os.dup2(fd, target)
+            os.close(fd)
+        for sig in (signal.SIGCHLD, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        os.environ.clear()
+        os.environ.update(request["env"])
+        os.chdir(request["cwd"])
+        sys.argv = [request["module"], *request["args"]]
+        sys.path[0] = os.getcwd()            # as `python -m` sets it
+        _reset_env_defaults()
+        conn.sendall(struct.pack("!q", os.getpid()))
+
+        def watch_client():
+            # the stand-in has nothing more to send: its end of the socket closes only
+            # when it dies, and the program must not outlive it
+            try:
+                conn.recv(1)
+            except OSError:
+                pass
+            os._exit(1)
+
+        threading.Thread(target=watch_client, daemon=True).start()
+        import atexit
+        import runpy
+
+        try:
+            runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
+            code = 0
+        except SystemExit as err:
+            code = _exit_code(err)
+        except BaseException:
+            import traceback
+
+            traceback.print_exc()
+            code = 1
+        atexit._run_exitfuncs()
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except Exception:
+            pass
+        try:
+            conn.sendall(struct.pack("!q", code))
+        except OSError:
+            pass
+        os._exit(code)
+
+
+def serve(path, modules=MODULES):
+    """Import ``modules``, then fork a program for each request on the Unix socket
+    ``path`` until stdin closes or SIGTERM (which ends the programs still running)."""
+    t0 = time.perf_counter()
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError as err:              # then the program imports it itself
+            print(f"preload: {name} not imported ({err})", file=sys.stderr)
+    if threading.active_count() != 1:
+        raise PreloadError(f"preload: importing {modules} started a thread; forking "
+                           "would copy none of it")
+    children = set()
+
+    def stop(_signum=None, _frame=None):
+        for pid in children:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        os._exit(0)
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the build's Ctrl-C is the build's
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(str(path))
+    listener.listen(16)
+    sys.stdout.write(f"ready {time.perf_counter() - t0:.2f}\n")
+    sys.stdout.flush()
+    while True:
+        ready, _, _ = select.select([listener, sys.stdin], [], [], 1.0)
+        while True:                             # reap the programs that ended
+            try:
+                pid, _ = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if pid == 0:
+                break
+            children.discard(pid)
+        if sys.stdin in ready and not sys.stdin.buffer.read1(1):
+            stop()
+        if listener not in ready:
+            continue
+        conn, _ = listener.accept()
+        try:
+            head, fds, _, _ = socket.recv_fds(conn, 8, 3)
+            if len(head) != 8 or len(fds) != 3:
+                raise EOFError("bad request")
+            request = json.loads(_recv_exact(conn, struct.unpack("!Q", head)[0]))
+        except (OSError, EOFError, ValueError) as err:
+            print(f"preload: request refused ({err})", file=sys.stderr)
+            conn.close()
+            continue
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            listener.close()
+            _run_child(conn, request, fds)      # never returns
+        children.add(pid)
+        conn.close()
+        for fd in fds:
+            os.close(fd)
+
+
+# --------------------------------------------------------------------------- client side
+class Preloader:
+    """A running preload server: :meth:`command` is the command line that runs
+    ``python -m <module> ...`` forked from it, :attr:`jupyter_path` a folder whose kernel
+    spec :data:`KERNEL_NAME` starts kernels the same way (put it on ``JUPYTER_PATH``)."""
+
+    def __init__(self, proc, folder: Path, log=None):
+        self.proc, self.folder, self.log = proc, folder, log
+        self.socket = folder / "socket"
+        self.seconds = None          # the server's imports, s (once ready)
+
+    def wait(self, timeout: float = 120.0) -> "Preloader":
+        """Wait until the server has imported its modules and listens.
+
+        Raises
+        ------
+        PreloadError
+            When it exits or is not ready within ``timeout`` s (it is then ended).
+        """
+        if self.seconds is not None:
+            return self
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        line = self.proc.stdout.readline().decode() if ready else ""
+        if not line.startswith("ready"):
+            self.close()
+            where = f" (log: {getattr(self.log, 'name', self.log)})" if self.log is not None else ""
+            raise PreloadError(f"preload: the server did not start within {timeout:g} s{where}")
+        self.seconds = float(line.split()[1])
+        return self
+
+    def command(self, module, *args) -> list:
+        return [sys.executable, str(CLIENT), str(self.socket), module, *map(str, args)]
+
+    @property
+    def jupyter_path(self) -> Path:
+        return self.folder / "jupyter"
+
+    def env(self, env: dict) -> dict:
+        """``env`` with :attr:`jupyter_path` first on ``JUPYTER_PATH``."""
+        env = dict(env)
+        env["JUPYTER_PATH"] = os.pathsep.join(
+            [str(self.jupyter_path)] + ([env["JUPYTER_PATH"]] if env.get("JUPYTER_PATH") else []))
+        return env
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def close(self):
+        """End the server and every program it forked that still runs."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.proc.stdin:
+            self.proc.stdin.close()
+        if self.proc.stdout:
+            self.proc.stdout.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def start(env: dict, modules=MODULES, timeout: float = 120.0, log=None, wait=True) -> Preloader:
+    """Start a preload server with environment ``env`` (the kernels', with their
+    ``MATPLOTLIBRC``, which matplotlib reads when the server imports it) and write its
+    kernel spec; with ``wait``, also wait until it listens (:meth:`Preloader.wait`).
+
+    Raises
+    ------
+    PreloadError
+        When the platform cannot fork (:func:`available`), or (``wait``) the server exits
+        or is not ready within ``timeout`` s; the message names its log when given.
+    """
+    if not available():
+        raise PreloadError("preload: this platform has no fork or file-descriptor passing")
+    folder = Path(tempfile.mkdtemp(prefix="pvdse-preload-"))
+    spec_dir = folder / "jupyter" / "kernels" / KERNEL_NAME
+    spec_dir.mkdir(parents=True)
+    (spec_dir / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, str(CLIENT), str(folder / "socket"), "ipykernel_launcher",
+                 "-f", "{connection_file}"],
+        "display_name": "Python 3 (pvdse, preloaded)", "language": "python",
+        "metadata": {"debugger": False}}))
+    code = (f"from pvdse_helpers.preload import serve; "
+            f"serve({str(folder / 'socket')!r}, {tuple(modules)!r})")
+    # the server's cwd is its folder, so that '' on its sys.path shadows nothing
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, cwd=folder,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=log if log is not None else None, start_new_session=True)
+    pre = Preloader(proc, folder, log)
+    if wait:
+        pre.wait(timeout)
+    return pre

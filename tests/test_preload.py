@@ -1,0 +1,138 @@
+"""The preload server (pvdse_helpers.preload): a forked program behaves as the
+``python -m`` it stands for (arguments, environment, working directory, streams, exit
+code, signals), dies with its stand-in, and a papermill run through it executes a
+notebook as a cold one does."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import nbformat as nbf
+import pytest
+
+from pvdse_helpers import preload
+from pvdse_helpers.build import kernel_env
+
+pytestmark = pytest.mark.skipif(not preload.available(), reason="needs fork and fd passing")
+
+PROGRAM = textwrap.dedent("""
+    import json, os, signal, sys, time
+    mode = sys.argv[1]
+    if mode == "echo":
+        print(json.dumps({"argv": sys.argv, "cwd": os.getcwd(), "var": os.environ.get("PL_VAR"),
+                          "pid": os.getpid(), "numpy": "numpy" in sys.modules}), flush=True)
+        sys.exit(int(sys.argv[2]))
+    if mode == "sleep":
+        def on_term(signum, frame):
+            open(sys.argv[2], "w").write("got %d" % signum)
+            sys.exit(7)
+        signal.signal(signal.SIGTERM, on_term)
+        open(sys.argv[2] + ".pid", "w").write(str(os.getpid()))
+        time.sleep(60)
+""")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("preload")
+    (folder / "pl_program.py").write_text(PROGRAM)
+    pre = preload.start(kernel_env(folder / "claims"), modules=("numpy", "pvdse_helpers"))
+    try:
+        yield pre, folder
+    finally:
+        pre.close()
+
+
+def _wait_for(path, timeout=30):
+    deadline = time.time() + timeout
+    while not (path.exists() and path.read_text()) and time.time() < deadline:
+        time.sleep(0.05)
+    assert path.exists(), f"{path} never written"
+    return path.read_text()
+
+
+def test_a_forked_program_is_the_module_it_stands_for(server):
+    pre, folder = server
+    env = {**os.environ, "PL_VAR": "seen"}
+    out = subprocess.run(pre.command("pl_program", "echo", 3), cwd=folder, env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 3, out.stderr
+    got = json.loads(out.stdout)
+    assert got["argv"] == [str(folder / "pl_program.py"), "echo", "3"]   # as `python -m` sets it
+    assert got["cwd"] == str(folder) and got["var"] == "seen"
+    assert got["numpy"]                       # imported by the server, not by the program
+    assert got["pid"] != pre.proc.pid
+    out = subprocess.run(pre.command("pl_program", "echo", 0), cwd=folder, env=os.environ,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and json.loads(out.stdout)["var"] is None   # its own env
+
+
+def test_signals_reach_the_program_and_it_dies_with_its_stand_in(server):
+    import psutil
+
+    pre, folder = server
+    mark = folder / "term"
+    proc = subprocess.Popen(pre.command("pl_program", "sleep", mark), cwd=folder)
+    pid = int(_wait_for(folder / "term.pid"))
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 7                         # the program's exit code
+    assert mark.read_text() == f"got {int(signal.SIGTERM)}"
+
+    (folder / "term.pid").unlink()
+    proc = subprocess.Popen(pre.command("pl_program", "sleep", folder / "kill"), cwd=folder)
+    pid = int(_wait_for(folder / "kill.pid"))
+    proc.kill()                                               # no chance to pass it on
+    proc.wait(timeout=30)
+    deadline = time.time() + 30
+    while psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE \
+            and time.time() < deadline:
+        time.sleep(0.05)
+    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+
+
+def test_closing_the_server_ends_its_programs(tmp_path):
+    import psutil
+
+    (tmp_path / "pl_program.py").write_text(PROGRAM)
+    pre = preload.start(kernel_env(tmp_path / "claims"), modules=())
+    proc = subprocess.Popen(pre.command("pl_program", "sleep", tmp_path / "x"), cwd=tmp_path)
+    pid = int(_wait_for(tmp_path / "x.pid"))
+    pre.close()
+    assert not pre.alive() and not pre.folder.exists()
+    proc.wait(timeout=30)
+    time.sleep(0.2)
+    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+
+
+def test_no_server_and_a_late_server_are_named(tmp_path):
+    out = subprocess.run([sys.executable, str(preload.CLIENT), str(tmp_path / "none"), "x"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and f"no preload server at {tmp_path / 'none'}" in out.stderr
+    with pytest.raises(preload.PreloadError, match="did not start within"):
+        preload.start(kernel_env(tmp_path / "claims"), modules=("numpy",), timeout=1e-6)
+
+
+def test_papermill_through_the_server_executes_a_notebook(server, tmp_path):
+    pre, _ = server
+    nb = nbf.v4.new_notebook(cells=[
+        nbf.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
+        nbf.v4.new_code_cell("import os\nimport matplotlib.pyplot as plt\n"
+                             "plt.plot([0, x]); plt.show()\n"
+                             "print(os.environ['PVDSE_CLAIMS_DIR'], x)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    src, dest = tmp_path / "in.ipynb", tmp_path / "out.ipynb"
+    nbf.write(nb, str(src))
+    env = pre.env(kernel_env(tmp_path / "claims"))
+    out = subprocess.run(pre.command("papermill", src, dest, "-k", preload.KERNEL_NAME, "-p", "x", 5,
+                                     "--no-progress-bar", "--cwd", tmp_path),
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "Ctrl-C will not work" not in out.stdout + out.stderr   # the kernel knows its parent
+    cells = json.loads(dest.read_text())["cells"]
+    outputs = cells[-1]["outputs"]
+    assert any("image/png" in o.get("data", {}) for o in outputs)   # the inline backend
+    text = "".join("".join(o.get("text", "")) for o in outputs)
+    assert text.split() == [str(tmp_path / "claims"), "5"]
