@@ -2,8 +2,9 @@
 
 Every chapter runs in a papermill process of its own, which starts a Jupyter kernel of
 its own. Started cold, each of the two imports numpy, scipy, pandas, scikit-learn,
-pysindy, numba, matplotlib, IPython and this package again: about 4 s of one core per
-chapter (measured, ``benchmarks/bench_build.py``), the same work ten times over. A
+pysindy, numba, matplotlib, IPython and this package again, the same work ten times
+over (in a full build, forking them instead cut the chapters' summed time from 159 s to
+133 s; ``benchmarks/bench_build.py`` prints the figures). A
 :class:`Preloader` imports them once in a server process and then forks it for each
 papermill run and each kernel. The forked program gets the environment, working
 directory and standard streams of a stand-in process (:mod:`._preload_client`), so
