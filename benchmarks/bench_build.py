@@ -67,12 +67,15 @@ def main():
         ph = first.phases
         for group, secs in ph.get("numba", {}).items():
             print(f"  numba compile, {group:<10}       {secs:7.1f} s")
-        for name in ("numba warm-up", "chapters", "jupyter-book", "verify"):
+        if "numba warm-up" in ph:
+            print(f"  numba warm-up, until its last group  {ph['numba warm-up']:7.1f} s "
+                  "(the chapters start meanwhile)")
+        if "preload" in ph:
+            print(f"  preload server's imports, beside it  {ph['preload']:7.1f} s")
+        for name in ("before chapters", "chapters", "jupyter-book", "verify"):
             if name in ph:
                 print(f"  phase {name:<22} {ph[name]:7.1f} s")
-        if "preload" in ph:
-            print(f"  (the preload server's imports, beside the warm-up: {ph['preload']:.1f} s)")
-        rest = clean - sum(ph.get(k, 0.0) for k in ("numba warm-up", "chapters", "jupyter-book", "verify"))
+        rest = clean - sum(ph.get(k, 0.0) for k in ("before chapters", "chapters", "jupyter-book", "verify"))
         print(f"  phase other (staging, hashing) {rest:7.1f} s")
         print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'import':>8} "
               f"{'cells':>7} {'longest cell':>13}")

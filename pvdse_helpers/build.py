@@ -45,7 +45,7 @@ import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -553,54 +553,97 @@ def _execute_chapter(page: Page, paths: Paths, parameters, timeout, progress, no
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+def _warm_group(name: str, paths: Paths, timeout=DEFAULT_TIMEOUT):
+    """Compile (or load) one warm-up group of numba kernels (:mod:`pvdse_helpers.warmup`)
+    into ``paths.numba_cache``, in a process with the kernels' environment; returns its
+    seconds, or None with a warning when it fails (the chapters then compile it)."""
+    env = kernel_env(paths.build / "claims", numba_cache=paths.numba_cache)
+    with open(paths.logs / f"numba-warmup-{name}.log", "w+b") as log:
+        proc = guard.PROCESSES.start([sys.executable, "-m", "pvdse_helpers.warmup", name],
+                                     env=env, stdout=log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            guard.stop_tree(proc)
+        except BaseException:          # a signal or an interrupt: end the compile
+            guard.stop_tree(proc)
+            raise
+        finally:
+            guard.PROCESSES.done(proc)
+        log.seek(0)
+        text = log.read().decode("utf-8", errors="replace")
+    for line in text.splitlines():
+        group, _, secs = line.partition(": ")
+        if group == name and secs.endswith(" s") and proc.returncode == 0:
+            return float(secs[:-2])
+    print(f"WARNING: compiling the numba kernels of {name!r} failed (log: {log.name}); "
+          "the chapters compile them themselves", file=sys.stderr)
+    return None
+
+
 def warm_numba(paths: Paths, jobs=2, timeout=DEFAULT_TIMEOUT) -> dict:
-    """Compile the chapters' numba kernels once, into ``paths.numba_cache``, before the
-    chapters run (:mod:`pvdse_helpers.warmup`): its groups in up to ``jobs`` parallel
-    processes with the kernels' environment, so that every chapter's kernel loads them
-    from the cache instead of compiling them again. Returns ``{group: seconds}``; a
-    group that fails is reported as a warning (the chapters then compile it themselves).
-    """
-    from .warmup import GROUPS
+    """Compile every warm-up group (:data:`pvdse_helpers.warmup.GROUPS`) into
+    ``paths.numba_cache`` on up to ``jobs`` processes, each after the groups it needs;
+    returns ``{group: seconds}`` of those that compiled. The build schedules the same
+    compiles together with its chapters (:func:`execute`)."""
+    from .warmup import GROUPS, NEEDS
 
     paths.numba_cache.mkdir(parents=True, exist_ok=True)
     paths.logs.mkdir(parents=True, exist_ok=True)
-    env = kernel_env(paths.build / "claims", numba_cache=paths.numba_cache)
-    names = list(GROUPS)
-    # two processes: the first group alone, the others in order in the second (the
-    # microgrid's loop calls the plants' compiled controllers, which it then loads)
-    shares = ([names] if jobs == 1 else [names[:1], names[1:]] if jobs == 2 else
-              [[n] for n in names])
-    procs = []
+    seconds = {}
+
+    def run(name):
+        secs = _warm_group(name, paths, timeout)
+        if secs is not None:
+            seconds[name] = secs
+
+    _schedule([_Task(n, NEEDS.get(n, ()), run, (n,)) for n in GROUPS], jobs)
+    return seconds
+
+
+@dataclass
+class _Task:
+    """One unit of a build's schedule: ``fn(*args)`` once every task named in ``needs``
+    has ended (a name that is not in the schedule is no wait)."""
+
+    name: str
+    needs: tuple
+    fn: object
+    args: tuple = ()
+
+
+def _schedule(tasks, jobs, on_done=None):
+    """Run ``tasks`` on ``jobs`` threads: whenever a thread is free it takes the first
+    task, in list order, whose needs have all ended (successfully or not: a failed
+    warm-up only costs the chapters a compile). ``on_done(task, result)`` is called in
+    this thread as each ends; a task's exception propagates, and on any exception
+    (or signal) no further task starts."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    names = {t.name for t in tasks}
+    pending, running, ended = list(tasks), {}, set()
+    pool = ThreadPoolExecutor(max_workers=jobs)
     try:
-        for i, share in enumerate(shares):
-            log = open(paths.logs / f"numba-warmup-{i}.log", "w+b")
-            procs.append((guard.PROCESSES.start([sys.executable, "-m", "pvdse_helpers.warmup", *share],
-                                                env=env, stdout=log, stderr=subprocess.STDOUT,
-                                                start_new_session=True), log, share))
-        seconds = {}
-        for proc, log, share in procs:
-            try:
-                proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                guard.stop_tree(proc)
-            log.seek(0)
-            text = log.read().decode("utf-8", errors="replace")
-            for line in text.splitlines():
-                name, _, secs = line.partition(": ")
-                if name in share and secs.endswith(" s"):
-                    seconds[name] = float(secs[:-2])
-            if proc.returncode != 0:
-                print(f"WARNING: compiling the numba kernels {share} failed (log: {log.name}); "
-                      "the chapters compile them themselves", file=sys.stderr)
-        return seconds
-    except BaseException:              # a signal or an interrupt: end the compiles
-        for proc, _, _ in procs:
-            guard.stop_tree(proc)
-        raise
+        while pending or running:
+            for task in list(pending):
+                if len(running) >= jobs:
+                    break
+                if all(n in ended or n not in names for n in task.needs):
+                    pending.remove(task)
+                    running[pool.submit(task.fn, *task.args)] = task
+            if not running:
+                raise BuildError("the build's schedule waits in a circle: "
+                                 + ", ".join(f"{t.name} needs {list(t.needs)}" for t in pending))
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                task = running.pop(fut)
+                ended.add(task.name)
+                result = fut.result()
+                if on_done is not None:
+                    on_done(task, result)
     finally:
-        for proc, log, _ in procs:
-            guard.PROCESSES.done(proc)
-            log.close()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def cache_state(page: Page, paths: Paths, parameters) -> tuple:
@@ -645,8 +688,10 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         A tqdm bar over notebooks (and papermill's bar when ``jobs == 1``).
     timings : dict, optional
         Filled with the phases' seconds: ``numba`` (each compiled group,
-        :func:`warm_numba`), ``numba warm-up`` (its wall time), ``preload`` (the preload
-        server's imports) and ``chapters`` (the chapters' wall time).
+        :func:`_warm_group`), ``numba warm-up`` (until its last group ended),
+        ``preload`` (the preload server's imports), ``before chapters`` (until the first
+        chapter started) and ``chapters`` (from then to the last chapter's end; the
+        warm-up's last groups overlap it).
     preload_imports : bool
         Fork every papermill process and kernel from one server that imported their
         libraries once (:mod:`pvdse_helpers.preload`), instead of starting each cold;
@@ -683,20 +728,6 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
     timings = {} if timings is None else timings
     preloader = _start_preloader(paths) if todo and preload_imports else None
     try:
-        # the chapters use this package's kernels when its code is in their cache key
-        if todo and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]:
-            t0 = time.perf_counter()
-            if progress:
-                print("compiling the numba kernels (or loading them from build/numba-cache)",
-                      file=sys.stderr, flush=True)
-            timings["numba"] = warm_numba(paths, jobs, timeout)
-            timings["numba warm-up"] = time.perf_counter() - t0
-        if preloader is not None:
-            try:
-                timings["preload"] = preloader.wait().seconds
-            except preload.PreloadError as err:
-                print(f"WARNING: {err}; the chapters start cold", file=sys.stderr)
-                preloader = None
         _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings)
     finally:
         if preloader is not None:
@@ -728,29 +759,69 @@ def _start_preloader(paths: Paths):
 
 
 def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings):
-    """Run the chapters of ``todo`` on ``jobs`` threads, the longest first (by their
-    last run's time, when known), so that the last one to finish is a short one."""
+    """Compile the numba kernels and run the chapters of ``todo`` on ``jobs`` threads in
+    one schedule (:func:`_schedule`): the warm-up groups first, each after the groups it
+    needs (:data:`pvdse_helpers.warmup.NEEDS`), then the chapters longest first (by their
+    last run's time, when known, so that the last one to finish is a short one), each as
+    soon as the groups it uses (:data:`pvdse_helpers.warmup.CHAPTER_GROUPS`) are compiled,
+    rather than after all of them; a chapter not listed there waits for every group."""
     from tqdm.auto import tqdm
 
-    todo.sort(key=lambda item: -_last_seconds(item[0], paths))
+    from .warmup import CHAPTER_GROUPS, GROUPS, NEEDS
+
+    todo = sorted(todo, key=lambda item: -_last_seconds(item[0], paths))
+    # the chapters use this package's kernels when its code is in their cache key
+    warm = bool(todo) and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]
+    tasks = []
+    if warm:
+        paths.numba_cache.mkdir(parents=True, exist_ok=True)
+        if progress:
+            print("compiling the numba kernels (or loading them from build/numba-cache)",
+                  file=sys.stderr, flush=True)
+        tasks += [_Task(f"numba:{g}", tuple(f"numba:{n}" for n in NEEDS.get(g, ())),
+                        _warm_group, (g, paths, timeout)) for g in GROUPS]
+    state = {"preloader": preloader}
+    lock = threading.Lock()
+
+    def chapter(page, params, note):
+        with lock:                     # the first chapter waits for the server's imports
+            pre = state["preloader"]
+            if pre is not None and "preload" not in timings:
+                try:
+                    timings["preload"] = pre.wait().seconds
+                except preload.PreloadError as err:
+                    print(f"WARNING: {err}; the chapters start cold", file=sys.stderr)
+                    state["preloader"] = pre = None
+            if "chapters start" not in state:
+                state["chapters start"] = time.perf_counter()
+        return _execute_chapter(page, paths, params, timeout, progress and one, note, pre)
+
+    for page, params, note in todo:
+        groups = CHAPTER_GROUPS.get(page.name, tuple(GROUPS)) if warm else ()
+        tasks.append(_Task(page.name, tuple(f"numba:{g}" for g in groups), chapter,
+                           (page, params, note)))
     t0 = time.perf_counter()
     bar = tqdm(total=len(todo), desc="notebooks", unit="nb", disable=not progress or not todo)
     one = jobs == 1 or len(todo) == 1
-    pool = ThreadPoolExecutor(max_workers=jobs)
+
+    def done(task, result):
+        if task.name.startswith("numba:"):
+            if result is not None:
+                timings.setdefault("numba", {})[task.name[len("numba:"):]] = round(result, 1)
+            timings["numba warm-up"] = time.perf_counter() - t0
+            return
+        results[result.name] = result
+        bar.set_postfix_str(f"{result.name} {'ok' if result.ok else 'FAILED'} {result.seconds:.0f} s")
+        bar.update()
+
     try:
-        futures = {pool.submit(_execute_chapter, page, paths, params, timeout,
-                               progress and one, note, preloader): page
-                   for page, params, note in todo}
-        for fut in as_completed(futures):
-            res = fut.result()
-            results[res.name] = res
-            bar.set_postfix_str(f"{res.name} {'ok' if res.ok else 'FAILED'} {res.seconds:.0f} s")
-            bar.update()
+        _schedule(tasks, jobs, done)
     finally:
-        # on a signal: queued chapters never start, running ones were ended by the handler
-        pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
-        timings["chapters"] = time.perf_counter() - t0
+        # from the first chapter's start (the warm-up overlaps the chapters)
+        start = state.get("chapters start", t0)
+        timings["before chapters"] = start - t0
+        timings["chapters"] = time.perf_counter() - start
 
 
 def _last_seconds(page: Page, paths: Paths) -> float:

@@ -9,7 +9,8 @@ processes sharing ``NUMBA_CACHE_DIR`` with the chapters' kernels, which then onl
 them.
 
 ``python -m pvdse_helpers.warmup GROUP`` compiles (or loads) one group and prints its
-seconds; the groups are independent, so they can run side by side.
+seconds; groups run side by side, each after those it needs (:data:`NEEDS`), and each
+chapter starts once the groups it uses are in the cache (:data:`CHAPTER_GROUPS`).
 """
 from __future__ import annotations
 
@@ -53,6 +54,23 @@ def _microgrid():
 #: engine), the plants 13.8 s, the microgrid 9.7 s after the plants (20.7 s before them:
 #: it calls their compiled controllers, so it must follow them)
 GROUPS = {"ukf": _ukf, "plants": _plants, "microgrid": _microgrid}
+
+#: group -> the groups it must follow (their kernels are in what it compiles)
+NEEDS = {"microgrid": ("plants",)}
+
+#: chapter -> the groups whose kernels it uses: the build starts a chapter as soon as
+#: these are compiled (a chapter not listed waits for all). Measured: each chapter, run
+#: on a numba cache holding only its groups, wrote nothing new into the cache (it
+#: compiled nothing); a chapter that needs more only compiles it itself, slower.
+CHAPTER_GROUPS = {
+    "01_models": ("plants",),
+    "02_identification": ("plants",),
+    "03_observability": ("plants",),
+    "04_ukf": ("plants", "ukf"),
+    "05_sparsity_sweep": ("plants", "ukf"),
+    "06_noise_sweep": ("plants", "ukf"),
+    "07_parameter_change": ("plants", "ukf"),
+}
 
 
 def compile_group(name) -> float:

@@ -2,6 +2,7 @@
 end-to-end build of the real book."""
 import json
 import re
+import time
 from pathlib import Path
 
 import pytest
@@ -585,3 +586,50 @@ def test_chapters_start_longest_first_by_their_last_run(tmp_path):
     B.cache_files("02_identification", paths)[2].write_text("{damaged")
     order = sorted(pages, key=lambda p: -B._last_seconds(p, paths))
     assert [p.name for p in order] == ["01_models", "02_identification", "new"]
+
+
+def test_the_schedule_starts_each_task_once_its_needs_have_ended():
+    import threading
+
+    events, lock = [], threading.Lock()
+
+    def task(name, secs):
+        with lock:
+            events.append(("start", name))
+        time.sleep(secs)
+        with lock:
+            events.append(("end", name))
+        return name
+
+    T = B._Task
+    tasks = [T("numba:ukf", (), task, ("numba:ukf", 0.05)),
+             T("numba:plants", (), task, ("numba:plants", 0.3)),
+             T("numba:microgrid", ("numba:plants",), task, ("numba:microgrid", 0.3)),
+             T("08", ("numba:plants", "numba:ukf", "numba:microgrid"), task, ("08", 0.05)),
+             T("02", ("numba:plants",), task, ("02", 0.05)),
+             T("other", ("not-scheduled",), task, ("other", 0.0))]
+    ended = []
+    B._schedule(tasks, 2, lambda t, r: ended.append(r))
+    at = {e: i for i, e in enumerate(events)}
+    assert sorted(ended) == sorted(t.name for t in tasks)
+    assert at[("start", "numba:microgrid")] > at[("end", "numba:plants")]
+    assert at[("start", "08")] > at[("end", "numba:microgrid")]
+    # 02 needs only the plants: it runs beside the microgrid's compile, not after it
+    assert at[("end", "numba:plants")] < at[("start", "02")] < at[("end", "numba:microgrid")]
+    # a need that is not in the schedule is no wait: "other" took the first free thread
+    assert at[("start", "other")] < at[("end", "numba:microgrid")]
+    with pytest.raises(B.BuildError, match="waits in a circle: a needs"):
+        B._schedule([T("a", ("b",), task, ("a", 0)), T("b", ("a",), task, ("b", 0))], 2)
+    with pytest.raises(ZeroDivisionError):             # a task's error propagates
+        B._schedule([T("a", (), lambda: 1 / 0)], 1)
+
+
+def test_chapter_groups_name_chapters_and_groups():
+    from pvdse_helpers.warmup import CHAPTER_GROUPS, GROUPS, NEEDS
+
+    names = {p.stem for p in (B.REPO_ROOT / "notebooks").glob("*.ipynb")}
+    assert set(CHAPTER_GROUPS) <= names
+    for groups in list(CHAPTER_GROUPS.values()) + list(NEEDS.values()):
+        assert set(groups) <= set(GROUPS)
+    # the microgrid's loop calls the plants' kernels: compiled before them it takes twice
+    assert NEEDS["microgrid"] == ("plants",)
