@@ -402,6 +402,9 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
         params_file = fh.name
     from .plots import write_matplotlibrc
 
+    if preloader is not None and not preloader.alive():
+        print(f"WARNING: the preload server has ended; {name} starts cold", file=sys.stderr)
+        preloader = None
     rc_file = write_matplotlibrc(params_file[:-len(".yaml")] + ".matplotlibrc")
     args = [str(notebook), str(output), "-f", params_file,
             "--cwd", str(Path(cwd) if cwd else notebook.parent),

@@ -136,3 +136,24 @@ def test_papermill_through_the_server_executes_a_notebook(server, tmp_path):
     assert any("image/png" in o.get("data", {}) for o in outputs)   # the inline backend
     text = "".join("".join(o.get("text", "")) for o in outputs)
     assert text.split() == [str(tmp_path / "claims"), "5"]
+
+
+def test_a_run_whose_server_has_ended_starts_cold(tmp_path, capsys):
+    from pvdse_helpers.build import run_notebook
+
+    pre = preload.start(kernel_env(tmp_path / "claims"), modules=())
+    pre.proc.kill()
+    pre.proc.wait()
+    nb = nbf.v4.new_notebook(cells=[nbf.v4.new_code_cell("print(6 * 7)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    src = tmp_path / "cold.ipynb"
+    nbf.write(nb, str(src))
+    try:
+        res = run_notebook(src, tmp_path / "out" / "cold.ipynb", preloader=pre,
+                           log=tmp_path / "log.txt")
+    finally:
+        pre.close()
+    assert res.ok, res.error
+    assert "the preload server has ended; cold starts cold" in capsys.readouterr().err
+    out = json.loads((tmp_path / "out" / "cold.ipynb").read_text())["cells"][0]["outputs"]
+    assert "".join(out[0]["text"]).strip() == "42"
