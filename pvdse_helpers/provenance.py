@@ -95,6 +95,29 @@ def _code(v) -> str:
     return "`" + repr(v).replace("`", "'").replace("|", "\\|") + "`"
 
 
+def _none_meanings(chapter) -> dict:
+    """``{knob: what None means}`` of a chapter's knobs (empty for an unknown chapter)."""
+    from .config import chapter as _chapter
+
+    try:
+        return {k.name: k.none_means for k in _chapter(str(chapter)).knobs if k.none_means}
+    except KeyError:
+        return {}
+
+
+def parameters_text(prov: dict) -> str:
+    """The run's parameters for a reader: ``name = value`` separated by semicolons, a
+    ``None`` followed by what it means for that knob (its ``none_means``)."""
+    meaning = _none_meanings(prov.get("chapter"))
+    parts = []
+    for k, v in (prov.get("parameters") or {}).items():
+        text = f"`{k}` = {_code(v)}"
+        if v is None and meaning.get(k):
+            text += f", that is {meaning[k]}"
+        parts.append(text)
+    return "; ".join(parts)
+
+
 def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str:
     """The provenance as a MyST table (``table=False``: a bulleted list, for pages whose
     tables are the claims alone).
@@ -124,7 +147,7 @@ def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str
     rows = [("chapter", f"`notebooks/{prov.get('chapter')}.ipynb`"),
             ("execution", how),
             ("settings", settings),
-            ("parameters", ", ".join(f"`{k}` = {_code(v)}" for k, v in params.items())),
+            ("parameters", parameters_text(prov)),
             ("code", f"git `{sha[:12]}`{dirty}"),
             ("input hash", f"`{(prov.get('input_hash') or '')[:16]}`"),
             ("date", str(prov.get("date"))),

@@ -113,6 +113,11 @@ def test_provenance_names_what_changed():
     assert "the paper's settings" in V.render_markdown({**prov, "changed": []})
     listed = V.render_markdown(prov, table=False)
     assert "|" not in listed and "- settings: changed from the defaults" in listed
+    # a None says what it means for its knob; a chapter without that knob's meaning does not
+    assert "`gamma` = `None`, that is the estimation default (15)" in text
+    assert "`n_seeds` = `5`; " in text
+    assert V.parameters_text({"chapter": "no_such_chapter", "parameters": {"gamma": None}}) \
+        == "`gamma` = `None`"
 
 
 def test_failure_message_names_cell_and_error():
