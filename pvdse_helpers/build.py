@@ -66,10 +66,10 @@ REPORT_MARKER = "<!-- pvdse:report -->"
 #: on a quiet two-core machine, ``python -m pvdse_helpers build --jobs 2``; their order is
 #: what counts): a build without earlier runs starts the chapters in this order, the
 #: longest first
-EXPECTED_SECONDS = {"02_identification": 57.2, "08_microgrid": 34.7, "05_sparsity_sweep": 28.3,
-                    "07_parameter_change": 26.3, "09_methods": 25.8, "10_noise_statistics": 25.1,
-                    "04_ukf": 24.7, "06_noise_sweep": 21.6, "01_models": 14.9,
-                    "03_observability": 14.0}
+EXPECTED_SECONDS = {"02_identification": 27.8, "08_microgrid": 20.0, "10_noise_statistics": 13.3,
+                    "05_sparsity_sweep": 13.2, "07_parameter_change": 11.9, "04_ukf": 11.5,
+                    "09_methods": 11.4, "06_noise_sweep": 11.1, "01_models": 6.1,
+                    "03_observability": 5.7}
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
 
