@@ -67,7 +67,7 @@ REPORT_MARKER = "<!-- pvdse:report -->"
 #: what counts): a build without earlier runs starts the chapters in this order, the
 #: longest first
 EXPECTED_SECONDS = {"02_identification": 27.8, "08_microgrid": 20.0, "10_noise_statistics": 13.3,
-                    "05_sparsity_sweep": 13.2, "07_parameter_change": 11.9, "04_ukf": 11.5,
+                    "05_sparsity_sweep": 13.3, "07_parameter_change": 11.9, "04_ukf": 11.5,
                     "09_methods": 11.4, "06_noise_sweep": 11.1, "01_models": 6.1,
                     "03_observability": 5.7}
 THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
