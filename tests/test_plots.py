@@ -368,6 +368,27 @@ def test_numpy_scalars_show_as_plain_numbers_for_glue():
     InteractiveShell.clear_instance()
 
 
+def test_tables_show_a_dash_for_missing_values_and_are_otherwise_pandas_own():
+    import importlib
+
+    import numpy as np
+    from IPython.core.interactiveshell import InteractiveShell
+
+    S = importlib.import_module("pvdse_helpers.plots.style")
+    shell = InteractiveShell.instance()
+    df = pd.DataFrame({"Vpv [V]": [np.nan, 750.0], "kind": [None, "two-stage"]},
+                      index=["single_stage", "two_stage"])
+    own = df._repr_html_()
+    assert own.count(">NaN<") == 2
+    assert S.tables_with_dashes(shell)
+    html = shell.display_formatter.format(df)[0]["text/html"]
+    assert ">NaN<" not in html and html.count(f">{S.MISSING}<") == 2
+    assert html.replace(f">{S.MISSING}<", ">NaN<") == own          # nothing else differs
+    assert S.table_number(float("nan")) == S.MISSING                # as in styled tables
+    InteractiveShell.clear_instance()
+    assert S.tables_with_dashes() is False                          # outside IPython
+
+
 def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the_data():
     g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
     fig = plots.ch10_noise_statistics.ratio_grids({"fixed": g, "sage_husa": g * 1.5, "matching": g})

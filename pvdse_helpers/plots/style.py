@@ -88,6 +88,11 @@ def apply_style():
     figure_audit.install_alt_text()
     figure_audit.install()
     plain_numpy_scalars()
+    tables_with_dashes()
+
+
+#: what a table shows for a missing value (NaN), styled or not
+MISSING = "\u2014"
 
 
 def table_number(v) -> str:
@@ -99,7 +104,7 @@ def table_number(v) -> str:
     """
     v = float(v)
     if math.isnan(v):
-        return "—"
+        return MISSING
     a = abs(v)
     if a == 0 or math.isinf(v):
         return f"{v:g}"
@@ -139,6 +144,34 @@ def plain_numpy_scalars(shell=None) -> bool:
                         (bool, (np.bool_,))):
         for t in types:
             plain.for_type(t, lambda v, p, cycle, kind=kind: p.text(repr(kind(v))))
+    return True
+
+
+def table_html(df) -> str:
+    """A DataFrame as the notebook shows it (pandas' own HTML, with the display options:
+    rows, columns, float format), but with :data:`MISSING` for a missing value: pandas
+    writes "NaN" there and has no option to change it."""
+    import pandas as pd
+
+    return df.to_html(notebook=True, na_rep=MISSING,
+                      max_rows=pd.get_option("display.max_rows"),
+                      max_cols=pd.get_option("display.max_columns"),
+                      show_dimensions=pd.get_option("display.show_dimensions"))
+
+
+def tables_with_dashes(shell=None) -> bool:
+    """Show every DataFrame in the notebook through :func:`table_html` (an IPython HTML
+    printer for the type, which IPython prefers to the frame's own ``_repr_html_``);
+    returns False outside IPython."""
+    import pandas as pd
+
+    if shell is None:
+        from IPython import get_ipython
+
+        shell = get_ipython()
+    if shell is None:
+        return False
+    shell.display_formatter.formatters["text/html"].for_type(pd.DataFrame, table_html)
     return True
 
 
