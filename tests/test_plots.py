@@ -222,6 +222,15 @@ def test_ch07_figures():
     lost = [ln for ln in fig.axes[0].get_lines() if ln.get_marker() == "x"]
     assert list(lost[0].get_xdata()) == [0.1]          # the level without an Rg term
     _readable(fig)
+    full = study.assign(Lg=[np.nan, 0.026], Lg_rel_error=[np.nan, 0.02], cond=[1e22, 3e3],
+                        n_missing=[20, 0])
+    table = plots.ch07_parameter_change.reidentification_table(full)
+    assert list(table.columns) == list(plots.ch07_parameter_change.REID_COLUMNS.values())
+    assert all("_" not in c for c in table.columns)
+    assert table.index.names == ["excitation factor [1]", "regressed on"]
+    row = table.loc[(1.0, "truth")]
+    assert row["Lg [mH]"] == pytest.approx(26.0) and row["|Rg error| [%]"] == pytest.approx(1.0)
+    assert np.isnan(table.loc[(0.1, "truth"), "Rg [ohm]"])     # no Rg term: missing (a dash)
 
 
 def test_ch02_figures():

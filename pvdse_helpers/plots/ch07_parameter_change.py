@@ -95,6 +95,25 @@ def error_series(cases, t_step, window, every=20):
     return fig
 
 
+#: the re-identification study's columns as the chapter's table names them
+REID_COLUMNS = {"Rg": "Rg [ohm]", "Lg": "Lg [mH]", "Rg_rel_error": "|Rg error| [%]",
+                "Lg_rel_error": "|Lg error| [%]", "cond": "library condition number [1]",
+                "n_missing": "physical terms missing", "filter_error": "UKF error [1]",
+                "stale_filter_error": "stale physics UKF error [1]"}
+
+
+def reidentification_table(study):
+    """The re-identification study (:func:`pvdse_helpers.studies.reidentification_study`)
+    for the page: one row per excitation factor and data source, the columns named in
+    words with their units, Lg in mH and the relative errors in %. A resistance the model
+    does not carry (no Rg term identified) stays missing, shown as a dash."""
+    t = study.set_index(["level", "source"]).copy()
+    t["Lg"] = 1e3 * t["Lg"]
+    t[["Rg_rel_error", "Lg_rel_error"]] = 100 * t[["Rg_rel_error", "Lg_rel_error"]]
+    t.index = t.index.set_names(["excitation factor [1]", "regressed on"])
+    return t[list(REID_COLUMNS)].rename(columns=REID_COLUMNS)
+
+
 def reidentification(study, system):
     """The re-identified Rg's error and the filter's error against the excitation factor.
 
