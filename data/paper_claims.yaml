@@ -567,19 +567,19 @@ claims:
   paper_value: 0.5
   unit: s
   compare: {kind: equal}
-  notebook: 04_ukf
+  notebook: 02_identification
 - id: ident.library
   where: Section III-4
   statement: the library of candidate functions holds linear terms, polynomials up to degree 3 and sinusoidal functions (Tables 1-2 also show the rational term x3*x5/x7)
   paper_value: linear, polynomials to degree 3, sinusoids
   compare: {kind: qualitative, criterion: "the chapter identifies with that library (plus the rational term) and reports whether it recovers Tables 1-2, or shows why not"}
-  notebook: 04_ukf
+  notebook: 02_identification
 - id: ident.smoothing
   where: Section III-1
   statement: measured data are smoothed with a Savitzky-Golay filter before identification
   paper_value: Savitzky-Golay
   compare: {kind: equal}
-  notebook: 04_ukf
+  notebook: 02_identification
 - id: ident.threshold_rule
   where: Algorithm 1
   statement: "Algorithm 1 sets Xi(i, j) to zero when |Xi(i, j)| < mu_j / gamma, mu_j the dominant element of column j of the least-squares Xi; applied to the exact coefficients it gives the kept/removed pattern of Tables 1 and 2"
