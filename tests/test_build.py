@@ -340,6 +340,20 @@ def test_reproduction_page_lists_every_claim(real_book):
     assert re.search(r"\d+ claims:", page)
 
 
+def test_every_claim_is_recorded_by_the_chapter_its_ledger_names(real_book):
+    """The report groups claims by the ledger's chapter: a claim recorded by another
+    chapter would be listed (and counted) under the wrong one."""
+    from pvdse_helpers.paper import ledger_index
+
+    paths, _ = real_book
+    owner = {cid: c["notebook"] for cid, c in ledger_index().items()}   # both ledgers
+    wrong = [(rec["id"], f.name.split(".")[0], owner.get(rec["id"]))
+             for f in sorted(paths.executed.glob("*.claims.json"))
+             for rec in json.loads(f.read_text())
+             if owner.get(rec["id"]) != f.name.split(".")[0]]
+    assert not wrong, wrong
+
+
 def test_only_executes_the_named_chapters(tiny_book):
     P = tiny_book
     write_tiny_notebook(P.notebooks / "02_identification.ipynb")
