@@ -29,6 +29,10 @@ INTENDED: dict = {
     "noise.max_error": _PMU, "rg.physics_error": _PMU, "rg.datadriven_error": _PMU,
     "rg.physics_fails_to_track": _PMU,
 }
+#: ``{(notebook, claim id): reason}``: records a chapter no longer makes, on purpose.
+REMOVED: dict = {
+    ("01_models", "sim.dt"): "recorded once, by chapter 04, the chapter its ledger entry names",
+}
 #: ``{notebook: reason}``: chapters whose every claim may change on purpose.
 INTENDED_CHAPTERS: dict = {
     "02_identification": ("the tables' data take the estimation chapters' excitation, the book's "
@@ -50,15 +54,17 @@ def _same_value(a, b) -> bool:
         math.isnan(float(a)) and math.isnan(float(b)))
 
 
-def differences(baseline: dict, records: dict, intended=INTENDED, chapters=()) -> list:
+def differences(baseline: dict, records: dict, intended=INTENDED, chapters=(), removed=REMOVED) -> list:
     """Every difference between two ``{notebook: [{id, value, status}, ...]}`` sets of
-    records, as text lines; claims in ``intended`` and chapters in ``chapters`` are left out."""
+    records, as text lines; claims in ``intended``, chapters in ``chapters`` and the
+    ``(notebook, id)`` records of ``removed`` no longer made are left out."""
     out = []
     for nb in sorted((set(baseline) | set(records)) - set(chapters)):
         old = {r["id"]: r for r in baseline.get(nb, [])}
         new = {r["id"]: r for r in records.get(nb, [])}
         for cid in sorted(set(old) - set(new) - set(intended)):
-            out.append(f"{nb}: {cid} no longer recorded")
+            if (nb, cid) not in removed:
+                out.append(f"{nb}: {cid} no longer recorded")
         for cid in sorted(set(new) - set(old) - set(intended)):
             out.append(f"{nb}: {cid} newly recorded")
         for cid in sorted((set(old) & set(new)) - set(intended)):
@@ -98,6 +104,8 @@ def test_differences_finds_every_kind_of_change():
     assert found == ["a: x.3 no longer recorded", "a: x.4 newly recorded",
                      "a: x.1 value 1.0 -> 1.001", "a: x.2 status differs -> reproduced"]
     assert differences(base, new, intended={"x.1": "", "x.2": "", "x.3": "", "x.4": ""}) == []
+    assert "a: x.3 no longer recorded" not in differences(base, new, removed={("a", "x.3"): ""})
+    assert "a: x.3 no longer recorded" in differences(base, new, removed={("b", "x.3"): ""})
     assert differences({"a": [{"id": "b", "value": True, "status": "reproduced"}]},
                        {"a": [{"id": "b", "value": 1, "status": "reproduced"}]}) != []
 
