@@ -184,7 +184,12 @@ def test_equal_at_most_and_lists(ledger):
     assert rec.record("noise.sigma_set", list(sigmas[::-1]))["status"] == "differs"
     assert rec.record("noise.max_error", np.float32(0.975 * bound))["status"] == "reproduced"
     assert rec.record("noise.max_error", bound)["status"] == "reproduced"     # at most: inclusive
-    assert rec.record("noise.max_error", 1.025 * bound)["status"] == "differs"
+    over = rec.record("noise.max_error", 1.025 * bound)
+    assert over["status"] == "differs" and f"exceeds the paper's bound {bound!r}" in over["note"]
+    # an extension claim's bound is the book's target, and is called so
+    from pvdse_helpers.paper.ledger import compare
+    ext = dict(by_id(ledger)["noise.max_error"], ledger="extension")
+    assert compare(ext, 1.025 * bound) == ("differs", f"exceeds the target {bound!r}")
     assert rec.record("noise.max_error", float("nan"))["status"] == "differs"
     assert rec.record("ident.smoothing", " savitzky-golay ")["status"] == "reproduced"
 

@@ -350,12 +350,14 @@ def compare(claim: dict, value):
     nums = [(_as_float(v), float(p)) for v, p in pairs]
     if any(v is None or math.isnan(v) for v, _ in nums):
         return "differs", "value is not a finite number"
+    # an extension claim's bound is this book's target, not a figure of the paper
+    whose = "the target" if claim.get("ledger") == "extension" else "the paper's bound"
     if kind == "at_most":
         ok = all(v <= p for v, p in nums)
-        return ("reproduced", "") if ok else ("differs", f"exceeds the paper's bound {target!r}")
+        return ("reproduced", "") if ok else ("differs", f"exceeds {whose} {target!r}")
     if kind == "at_least":
         ok = all(v >= p for v, p in nums)
-        return ("reproduced", "") if ok else ("differs", f"below the paper's bound {target!r}")
+        return ("reproduced", "") if ok else ("differs", f"below {whose} {target!r}")
     tol = float(cmp["tol"])
     if kind == "absolute":
         dev = max(abs(v - p) for v, p in nums)
