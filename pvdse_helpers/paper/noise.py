@@ -16,7 +16,7 @@ def record_noise_claims(rec, result: StudySweep, sigmas, error=ERROR_USED):
                        for nm, s in means.items() if nm != error)
     grows = bool(np.all(np.diff(m.values) > 0))
     out.append(rec.record("noise.error_grows", grows,
-                          note=f"mean {error} per sigma " + ", ".join(
+                          note=f"{error} averaged over the seeds, per sigma: " + ", ".join(
                               f"{s:g}: {v:.3g}" for s, v in m.items())
                                + f" (other definitions: {others})"))
     summ = summarise(result.runs, "sigma", error)

@@ -38,7 +38,7 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     best = float(finite["mean"].idxmin())
     mb = finite.loc[best, "mean"]
     plateau = [float(g) for g, r in finite.iterrows() if r["mean"] <= (1 + plateau_tol) * mb]
-    note = (f"lowest mean {error} over seeds at gamma = {best:g} ({mb:.3g}); within "
+    note = (f"lowest {error} averaged over the seeds at gamma = {best:g} ({mb:.3g}); within "
             f"{100 * plateau_tol:g} % of it: gamma = {', '.join(f'{g:g}' for g in plateau)}. ")
     for g in (8.0, 10.0):
         if g in summ.index:
@@ -51,8 +51,8 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     ref = result.reference
     if ref is not None and (ref.system == system).any():
         r = ref[ref.system == system]
-        note += (f"Beside the sweep, the contribution rule (no gamma) on the same records: mean "
-                 f"{error} {r[error].mean():.3g}, {r.n_terms.mean():.1f} terms, "
+        note += (f"Beside the sweep, the contribution rule (no gamma) on the same records: "
+                 f"{error} {r[error].mean():.3g} on average, {r.n_terms.mean():.1f} terms, "
                  f"{r.n_missing.mean():.1f} missing, {r.n_spurious.mean():.1f} spurious on average. ")
     status = "reproduced" if best in (8.0, 10.0) else "differs"
     out.append(rec.record("gamma.best", best, status=status, note=note))
@@ -69,7 +69,7 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
         worse = bool(np.isnan(m5) or m5 > mr + spread)
         ok = bool(miss5 > 0 and worse)
         miss_ref = runs[runs.gamma == ref]["n_missing"].mean()
-        note = (f"gamma = 5: {miss5:.1f} physical terms missing on average, mean {error} {m5:.3g}; "
+        note = (f"gamma = 5: {miss5:.1f} physical terms missing on average, {error} {m5:.3g} on average; "
                 f"gamma = {ref:g} (the paper's best): {miss_ref:.1f} missing, mean {mr:.3g} "
                 f"(seed spread {spread:.2g}); the best gamma here is {best:g} ({mb:.3g}). ")
         if not ok:
