@@ -149,3 +149,14 @@ def test_command_line_refuses_a_value_before_any_kernel_starts(capsys, tmp_path)
     assert main(["run", "04_ukf", "-p", "variant", "paper", "-p", "engine", "filterpy",
                  "--out", str(out)]) == 2
     assert "runs on engine 'numba' only" in capsys.readouterr().err
+
+
+def test_the_parameters_table_says_what_none_means():
+    from pvdse_helpers.config import configure
+
+    frame = configure("08_microgrid", {}).frame()
+    assert frame.loc["gamma", "value"] == "None: the estimation default (15)"
+    assert frame.loc["gamma", "default"] == frame.loc["gamma", "value"]
+    assert frame.loc["R_var", "value"] == "0.01"          # other values as before
+    frame = configure("08_microgrid", {"gamma": 8.0}).frame()
+    assert frame.loc["gamma", "value"] == "8.0" and frame.loc["gamma", "changed"] == "yes"

@@ -156,11 +156,15 @@ def _frame(self):
     unit, allowed range, default, and whether the value differs from the default."""
     import pandas as pd
 
+    def shown(knob, v):
+        # None is a knob's "use the default of its kind": say which, as the knob does
+        return f"None: {knob.none_means}" if v is None and knob.none_means else _fmt(v)
+
     rows = []
     for k in self.schema.knobs:
         v = getattr(self, k.name)
-        rows.append({"parameter": k.name, "value": _fmt(v), "unit": k.unit or "",
-                     "allowed": k.range_text(), "default": _fmt(k.default),
+        rows.append({"parameter": k.name, "value": shown(k, v), "unit": k.unit or "",
+                     "allowed": k.range_text(), "default": shown(k, k.default),
                      "changed": "yes" if v != k.default else ""})
     return pd.DataFrame(rows).set_index("parameter")
 
