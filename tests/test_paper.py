@@ -413,3 +413,13 @@ def test_an_ext_id_in_the_paper_ledger_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(L, "LEDGERS", {"paper": bad, "extension": L.EXTENSION_PATH})
     with pytest.raises(L.LedgerError, match="ext.x.y"):
         L.load_ledger()
+
+
+def test_claims_tables_show_measured_floats_as_the_book_s_tables_do(ledger):
+    rec = Recorder("06_noise_sweep", ledger)
+    rec.record("noise.max_error", 0.0267818234)
+    table = rec.table()
+    row = table.set_index("id").loc["noise.max_error"]
+    assert row["this book's value"] == "0.02678"                  # four significant digits
+    paper = by_id(ledger)["noise.max_error"]["paper_value"]
+    assert row["paper value"] == f"{paper:.6g}"                   # the paper's own digits

@@ -370,6 +370,20 @@ def compare(claim: dict, value):
                                                      f"> tol {100 * tol:g} %")
 
 
+def _fmt_measured(v) -> str:
+    """A value this book measured, as the claims tables show it: a float to four
+    significant digits like every table of the book
+    (:func:`pvdse_helpers.plots.style.table_number`), anything else as :func:`_fmt`. A
+    paper value keeps the digits the paper prints (:func:`_fmt`)."""
+    if isinstance(v, float):
+        from ..plots.style import table_number
+
+        return table_number(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt_measured(e) for e in v) + "]"
+    return _fmt(v)
+
+
 def _fmt(v) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"

@@ -12,8 +12,8 @@ import os
 import re
 from pathlib import Path
 
-from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, compare,
-                     ledger_index, to_plain)
+from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, _fmt_measured,
+                     compare, ledger_index, to_plain)
 
 
 def claims_dir(directory=None) -> Path:
@@ -147,7 +147,7 @@ class Recorder:
         import pandas as pd
 
         cols = ["id", "where", "paper value", "this book's value", "unit", "status", "note"]
-        rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt(r["value"]), r["unit"],
+        rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt_measured(r["value"]), r["unit"],
                  r["status"], r["note"]] for r in self._records.values()]
         return pd.DataFrame(rows, columns=cols)
 

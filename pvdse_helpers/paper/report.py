@@ -1,7 +1,8 @@
 """The reproduction report: the ledger merged with every record, and its markdown."""
 from __future__ import annotations
 
-from .ledger import NOT_YET_NOTE, STATUSES, UnknownClaimError, _fmt, ledger_index, load_ledger
+from .ledger import (NOT_YET_NOTE, STATUSES, UnknownClaimError, _fmt, _fmt_measured, ledger_index,
+                     load_ledger)
 from .recorder import load_records
 
 
@@ -56,7 +57,7 @@ def report(ledger=None, records=None, directory=None):
         rows.append({
             "id": c["id"], "where": c["where"], "statement": c["statement"],
             "paper value": _fmt(c["paper_value"]), "kept": c.get("kept"),
-            "this book's value": _fmt(rec["value"]) if rec else "",
+            "this book's value": _fmt_measured(rec["value"]) if rec else "",
             "unit": c.get("unit", ""),
             "status": rec["status"] if rec else "not-reproduced-yet",
             "note": rec["note"] if rec else NOT_YET_NOTE,
