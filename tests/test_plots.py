@@ -394,6 +394,14 @@ def test_tables_show_a_dash_for_missing_values_and_are_otherwise_pandas_own():
     assert ">NaN<" not in html and html.count(f">{S.MISSING}<") == 2
     assert html.replace(f">{S.MISSING}<", ">NaN<") == own          # nothing else differs
     assert S.table_number(float("nan")) == S.MISSING                # as in styled tables
+    # pandas' default row numbers are left out; any other index stays
+    plain = pd.DataFrame({"a": [1.5, 2.5]})
+    html = shell.display_formatter.format(plain)[0]["text/html"]
+    assert "<th>0</th>" not in html and "<td>1.5</td>" in html
+    named = plain.rename_axis("seed")
+    assert "<th>0</th>" in shell.display_formatter.format(named)[0]["text/html"]
+    kept = plain.iloc[[1]]                                            # a filtered row keeps its label
+    assert "<th>1</th>" in shell.display_formatter.format(kept)[0]["text/html"]
     InteractiveShell.clear_instance()
     assert S.tables_with_dashes() is False                          # outside IPython
 

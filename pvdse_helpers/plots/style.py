@@ -151,11 +151,15 @@ def plain_numpy_scalars(shell=None) -> bool:
 
 def table_html(df) -> str:
     """A DataFrame as the notebook shows it (pandas' own HTML, with the display options:
-    rows, columns, float format), but with :data:`MISSING` for a missing value: pandas
-    writes "NaN" there and has no option to change it."""
+    rows, columns, float format), but with :data:`MISSING` for a missing value (pandas
+    writes "NaN" there and has no option to change it) and without pandas' default row
+    numbers 0, 1, 2, ... (an unnamed ``RangeIndex``), which say nothing about a row."""
     import pandas as pd
 
-    return df.to_html(notebook=True, na_rep=MISSING,
+    idx = df.index
+    numbers_only = (isinstance(idx, pd.RangeIndex) and idx.start == 0 and idx.step == 1
+                    and idx.name is None)
+    return df.to_html(notebook=True, na_rep=MISSING, index=not numbers_only,
                       max_rows=pd.get_option("display.max_rows"),
                       max_cols=pd.get_option("display.max_columns"),
                       show_dimensions=pd.get_option("display.show_dimensions"))
