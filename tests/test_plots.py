@@ -470,3 +470,19 @@ def test_ch10_consistency_robust_and_microgrid_figures_keep_legends_off_the_data
     fig.canvas.draw()
     assert all("times" not in t.get_text() for t in ax.get_yticklabels())   # plain decimals
     _readable(fig)
+
+
+def test_ch09_tables_name_their_columns_in_words():
+    runs = pd.DataFrame({"system": ["single_stage"] * 2 + ["two_stage"] * 2,
+                         "method": ["sparse", "dmdc"] * 2, "ident_noise_std": [0.1] * 4,
+                         "ukf_all": [1e-3, 2e-3, np.nan, 4e-3], "ukf_currents": [1e-2] * 4})
+    pivot = pd.pivot_table(runs, index=["system", "method"], columns="ident_noise_std",
+                           values=["ukf_all", "ukf_currents"], dropna=False)
+    html = plots.ch09_methods.table(pivot, "{:.2e}").to_html()
+    assert "UKF error, all states [1]" in html and "ukf_all" not in html
+    assert ">0.1<" in html and "0.100000" not in html            # the noise std as a number
+    assert "two-stage" in html and "two_stage" not in html
+    assert f">{plots.ch09_methods.MISSING}<" in html and "nan" not in html  # the missing run
+    flat = runs.set_index(["system", "method"])[["ukf_all"]]
+    html = plots.ch09_methods.table(flat, {"ukf_all": "{:.1e}"}).to_html()
+    assert "1.0e-03" in html and "UKF error, all states [1]" in html

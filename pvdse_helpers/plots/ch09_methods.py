@@ -4,7 +4,22 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import legend_outside, log_axis, system_title, unit_of
+from .style import MISSING, legend_outside, log_axis, system_title, unit_of
+
+#: the comparison's columns as the chapter's tables name them
+COLUMN_NAMES = {
+    "one_step": "one-step error [1]", "free_run": "free-run error [1]",
+    "ukf_all": "UKF error, all states [1]", "ukf_currents": "UKF error, unmeasured currents [1]",
+    "n_terms": "nonzero coefficients", "fit_seconds": "identification time [s]",
+    "before": "before the event [1]", "after": "after, model kept [1]",
+    "after_reid": "after, re-identified [1]", "before_currents": "currents, before [1]",
+    "after_currents": "currents, after, model kept [1]",
+    "after_reid_currents": "currents, after, re-identified [1]",
+    "reid_seconds": "re-identification time [s]",
+}
+#: index and column-level names in words
+LEVEL_NAMES = {"ident_noise_std": "identification noise std [A or V]"}
+SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
 
 #: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
 DEGRADATION_PANELS = (
@@ -93,3 +108,24 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
                  f"{settings.t_event + settings.ident_window:g} s")
     legend_outside(fig, loc="outside right upper")
     return fig
+
+
+def table(df, formats):
+    """A table of the comparison (:meth:`Comparison.main`, a pivot of its runs,
+    :meth:`Comparison.event_means`) for the page: ``formats`` (one format, or one per
+    column of ``df``) applied, then the columns (or the first column level), the systems
+    and the level names in words (:data:`COLUMN_NAMES`), the noise stds as numbers and a
+    missing value as a dash. Returns a pandas Styler."""
+    out = df.rename(index=SYSTEM_WORDS)
+    out.index = out.index.set_names([LEVEL_NAMES.get(n, n) for n in out.index.names])
+    multi = out.columns.nlevels > 1
+    out = out.rename(columns=COLUMN_NAMES, level=0 if multi else None)
+    out.columns = out.columns.set_names([LEVEL_NAMES.get(n, n) for n in out.columns.names])
+    if isinstance(formats, dict):
+        formats = {COLUMN_NAMES.get(k, k): v for k, v in formats.items()}
+    styled = out.style.format(formats, na_rep=MISSING)
+    for axis, labels in ((0, out.index), (1, out.columns)):
+        for level in range(labels.nlevels):
+            if labels.get_level_values(level).dtype.kind == "f":
+                styled = styled.format_index("{:g}", axis=axis, level=level)
+    return styled
