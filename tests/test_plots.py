@@ -486,3 +486,13 @@ def test_ch09_tables_name_their_columns_in_words():
     flat = runs.set_index(["system", "method"])[["ukf_all"]]
     html = plots.ch09_methods.table(flat, {"ukf_all": "{:.1e}"}).to_html()
     assert "1.0e-03" in html and "UKF error, all states [1]" in html
+
+
+def test_ch06_summary_table_in_words():
+    from pvdse_helpers import studies
+
+    runs = pd.DataFrame({"sigma": [0.01, 0.01, 0.1, 0.1], studies.ERROR_USED: [1.0, 3.0, 2.0, np.nan]})
+    table = plots.ch06_noise.summary_table(studies.summarise(runs, "sigma"))
+    assert list(table.columns) == list(plots.ch06_noise.SUMMARY_COLUMNS.values())
+    assert table.index.name.startswith("sigma") and table.index.name.endswith("per step]")
+    assert table.loc[0.01, "mean error [1]"] == 2.0 and table.loc[0.1, "diverged"] == 1

@@ -7,6 +7,19 @@ import numpy as np
 from .style import axis_label, legend_outside, log_axis, paper_line, plain_ticks, unit_of
 
 
+#: :func:`pvdse_helpers.studies.summarise`'s columns as the chapter's table names them
+SUMMARY_COLUMNS = {"mean": "mean error [1]", "std": "std over the seeds [1]",
+                   "sem": "standard error of the mean [1]", "min": "smallest [1]",
+                   "max": "largest [1]", "count": "seeds", "n_diverged": "diverged"}
+
+
+def summary_table(summary):
+    """The noise sweep's summary per sigma (:func:`pvdse_helpers.studies.summarise`) for
+    the page: its columns and its index in words, with units."""
+    out = summary.rename(columns=SUMMARY_COLUMNS)
+    return out.rename_axis("sigma (Q = sigma I) [A^2, V^2 per step]")
+
+
 def error_against_sigma(runs, summary, error, n_seeds):
     """Every seed's error (grey dots) and the mean and std over seeds against sigma, with
     the paper's worst-case error (at most 0.004, from the ledger) as a line.
