@@ -494,5 +494,5 @@ def test_ch06_summary_table_in_words():
     runs = pd.DataFrame({"sigma": [0.01, 0.01, 0.1, 0.1], studies.ERROR_USED: [1.0, 3.0, 2.0, np.nan]})
     table = plots.ch06_noise.summary_table(studies.summarise(runs, "sigma"))
     assert list(table.columns) == list(plots.ch06_noise.SUMMARY_COLUMNS.values())
-    assert table.index.name.startswith("sigma") and table.index.name.endswith("per step]")
+    assert table.index.name.startswith("σ") and table.index.name.endswith("per step]")
     assert table.loc[0.01, "mean error [1]"] == 2.0 and table.loc[0.1, "diverged"] == 1

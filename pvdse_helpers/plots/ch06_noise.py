@@ -17,7 +17,7 @@ def summary_table(summary):
     """The noise sweep's summary per sigma (:func:`pvdse_helpers.studies.summarise`) for
     the page: its columns and its index in words, with units."""
     out = summary.rename(columns=SUMMARY_COLUMNS)
-    return out.rename_axis("sigma (Q = sigma I) [A^2, V^2 per step]")
+    return out.rename_axis("σ (Q = σ I) [A², V² per step]")
 
 
 def error_against_sigma(runs, summary, error, n_seeds):
@@ -42,8 +42,8 @@ def error_against_sigma(runs, summary, error, n_seeds):
     ax.errorbar(summary.index, summary["mean"], yerr=std, fmt="o-", capsize=4,
                 label=f"mean and std over {n_seeds} seeds")
     lines = paper_line(ax, "noise.max_error", "error at most")
-    ax.set(xlabel="sigma (Q = sigma I) [A^2, V^2 per step]",
-           ylabel="mean ||x - x_hat|| / ||x|| [1]", title="Data-driven DSE error against process noise")
+    ax.set(xlabel="σ (Q = σ I) [A², V² per step]",
+           ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]", title="Data-driven DSE error against process noise")
     log_axis(ax, "x", summary.index.to_numpy(), margin=0.25, at_values=True)
     log_axis(ax, "y", np.concatenate([runs[error].to_numpy(), (summary["mean"] + std).to_numpy(),
                                       (summary["mean"] - std).to_numpy(),

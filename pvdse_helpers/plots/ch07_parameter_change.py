@@ -90,7 +90,7 @@ def error_series(cases, t_step, window, every=20):
         values.append([ln.get_ydata()[0] for ln in lines])
         ax.set(xlabel="t [s]", title=system_title(system))
     log_axis(axes[0, 0], "y", np.concatenate(values))
-    axes[0, 0].set_ylabel("||x - x_hat|| / ||x|| [1]")
+    axes[0, 0].set_ylabel(r"$\|x - \hat{x}\| \,/\, \|x\|$ [1]")
     legend_outside(fig, loc="outside right upper")
     return fig
 
@@ -134,7 +134,7 @@ def reidentification(study, system):
     axes[1].axhline(study.stale_filter_error.iloc[0], color="k", ls=":", label="stale physics")
     axes[0].set(xlabel="excitation factor [1]", ylabel="|Rg error| [%]",
                 title=f"Re-identified Rg ({system_title(system).lower()})")
-    axes[1].set(xlabel="excitation factor in the window [1]", ylabel="mean ||x - x_hat|| / ||x|| [1]",
+    axes[1].set(xlabel="excitation factor in the window [1]", ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]",
                 title="UKF with that model, excited check record")
     log_axis(axes[0], "y", np.append(study.Rg_rel_error.to_numpy(dtype=float) * 100, 100.0))
     log_axis(axes[1], "y", np.append(study.filter_error.to_numpy(dtype=float),

@@ -24,8 +24,8 @@ SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
 #: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
 DEGRADATION_PANELS = (
     ("one_step", "one-step error", "one-step error / mean step [1]"),
-    ("free_run", "free-run error", "||x - x_free|| / ||x||, time mean [1]"),
-    ("ukf_currents", "UKF error, unmeasured currents", "||i - i_hat|| / ||i||, time mean [1]"),
+    ("free_run", "free-run error", r"$\|x - x_\mathrm{free}\| \,/\, \|x\|$, time mean [1]"),
+    ("ukf_currents", "UKF error, unmeasured currents", r"$\|i - \hat{\imath}\| \,/\, \|i\|$, time mean [1]"),
 )
 
 
