@@ -66,7 +66,7 @@ def test_bus_voltage_and_nees_axes_are_labelled(run, estimates):
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("t [s]", "|V| [V]")
     assert len(ax.get_lines()) == len(run.feeder.buses) + 1          # every bus and the source
     ax = figs.plot_nees(run, estimates, t_event=cases.T_SAG)
-    assert ax.get_xlabel() == "t [s]" and ax.get_ylabel() == "NEES, 10 ms mean [-]"
+    assert ax.get_xlabel() == "t [s]" and ax.get_ylabel() == "NEES, 10 ms mean [1]"
     ax = figs.plot_feeder(run.feeder)
     assert not ax.axison                                  # a diagram: no axes to label
 

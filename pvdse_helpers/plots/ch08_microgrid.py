@@ -158,7 +158,7 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
     if t_event is not None:
         ax.axvline(t_event, color="0.5", lw=0.8, ls=":", label="event")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"NEES, {avg * 1e3:g} ms mean [-]")
+    ax.set_ylabel(f"NEES, {avg * 1e3:g} ms mean [1]")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     if title is not None:
         ax.set_title(title)
