@@ -50,3 +50,27 @@ def test_error_table_shows_the_transient_it_leaves_out(grid, local, both_events)
     assert peak == pytest.approx(rel.max(), rel=1e-12)
     assert peak >= full.loc["PV2", ("after", "currents")]
     assert late.loc["PV2", ("before", "currents")] == full.loc["PV2", ("before", "currents")]
+
+
+def test_a_filter_that_never_recovers_has_no_recovery_time():
+    """NEES above the bound to the record's end: the recovery time is missing (NaN), not
+    the rest of the record, and the filter did not recover in time."""
+    import types
+
+    import numpy as np
+
+    from pvdse_helpers import microgrid as mg
+    from pvdse_helpers.metrics import chi2_bounds
+
+    t = np.arange(0, 2.0, 1e-3)
+    hi = chi2_bounds(7)[1]
+    ok = np.full(t.size, 7.0)
+    ok[(t >= 1.0) & (t < 1.1)] = 10 * hi                     # recovers 0.1 s after the event
+    bad = ok.copy()
+    bad[t >= 1.0] = 10 * hi                                   # never does
+    run = types.SimpleNamespace(t=t, dt=1e-3)
+    est = {name: types.SimpleNamespace(x=np.zeros((t.size, 7)), nees=nees)
+           for name, nees in (("PV1", ok), ("PV2", bad))}
+    s = mg.nees_summary(run, est, 1.0, t_settle=0.5)
+    assert 0.09 < s.loc["PV1", "recovery time [s]"] < 0.12 and s.loc["PV1", "recovered in time"]
+    assert np.isnan(s.loc["PV2", "recovery time [s]"]) and not s.loc["PV2", "recovered in time"]

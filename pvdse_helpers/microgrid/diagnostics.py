@@ -111,7 +111,9 @@ def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01
     freedom. Reported per unit: the mean NEES before the event and after it, the
     fraction of steps above the upper ``level`` bound before and after, and the
     *recovery time*: how long after the event the NEES, averaged over ``avg`` seconds,
-    stays above that upper bound for the last time (0 if it never leaves it). With
+    stays above that upper bound for the last time (0 if it is never above it after the
+    event; NaN, shown as a dash, if it is still above it at the end of the record: the
+    filter did not recover within the record). With
     ``t_settle`` [s] (e.g. :func:`settling_time`), a column ``recovered in time`` says
     whether the recovery time is at most ``t_settle``: the filter is consistent again
     once the plant's own transient has settled.
@@ -126,6 +128,8 @@ def nees_summary(run: MicrogridRun, estimates: dict, t_event, burn=0.1, avg=0.01
         ma = np.convolve(est.nees, np.ones(m) / m, mode="same")
         over = np.flatnonzero(wa & (ma > hi))
         rec = (run.t[over[-1]] - t_event) if len(over) else 0.0
+        if len(over) and over[-1] >= len(run.t) - m:       # above it to the record's end
+            rec = float("nan")
         rows.append((name, n, hi, float(np.mean(est.nees[wb])), float(np.mean(est.nees[wa])),
                      float(np.mean(est.nees[wb] > hi)), float(np.mean(est.nees[wa] > hi)),
                      float(rec)))
