@@ -19,9 +19,13 @@ MAX_POINTS = 3000
 
 #: How truth and the two estimates are drawn: the truth thick and underneath, the
 #: estimates thin on top of it, the physics one dashed.
-LINES = {"truth": dict(color=color("truth"), lw=2.0, alpha=0.45, label="truth"),
-         "estimate": dict(color=color("estimate"), lw=0.8, label="data-driven UKF"),
-         "physics": dict(color=color("physics"), lw=0.8, ls="--", label="physics UKF")}
+#: How the states are drawn: the two filters' estimates often coincide, so (as for the
+#: errors below) the physics one is a wide pale band underneath and the data-driven one a
+#: thin line on top, instead of two thin lines that blend into one colour.
+LINES = {"truth": dict(color=color("truth"), lw=2.0, alpha=0.45, zorder=2, label="truth"),
+         "estimate": dict(color=color("estimate"), lw=0.8, zorder=3, label="data-driven UKF"),
+         "physics": dict(color=color("physics"), lw=3.5, alpha=0.35, zorder=1,
+                         label="physics UKF")}
 
 
 #: How the two filters' errors are drawn: the two often coincide, so the physics one is a
