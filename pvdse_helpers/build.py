@@ -585,26 +585,6 @@ def _warm_group(name: str, paths: Paths, timeout=DEFAULT_TIMEOUT):
     return None
 
 
-def warm_numba(paths: Paths, jobs=2, timeout=DEFAULT_TIMEOUT) -> dict:
-    """Compile every warm-up group (:data:`pvdse_helpers.warmup.GROUPS`) into
-    ``paths.numba_cache`` on up to ``jobs`` processes, each after the groups it needs;
-    returns ``{group: seconds}`` of those that compiled. The build schedules the same
-    compiles together with its chapters (:func:`execute`)."""
-    from .warmup import GROUPS, NEEDS
-
-    paths.numba_cache.mkdir(parents=True, exist_ok=True)
-    paths.logs.mkdir(parents=True, exist_ok=True)
-    seconds = {}
-
-    def run(name):
-        secs = _warm_group(name, paths, timeout)
-        if secs is not None:
-            seconds[name] = secs
-
-    _schedule([_Task(n, NEEDS.get(n, ()), run, (n,)) for n in GROUPS], jobs)
-    return seconds
-
-
 @dataclass
 class _Task:
     """One unit of a build's schedule: ``fn(*args)`` once every task named in ``needs``
