@@ -70,13 +70,28 @@ def notebook_digest(nb: dict) -> bytes:
     return json.dumps([kernel, parts]).encode()
 
 
+#: (suffix, sha256 of the file's bytes) -> digest. A build hashes the same package files
+#: once per chapter (each chapter's cache key covers them all), and parsing every Python
+#: file each time cost about 10 s of a full build's CPU; hashing bytes is cheap, and a
+#: file whose bytes changed is looked up under its new bytes.
+_DIGESTS: dict = {}
+
+
 def file_digest(path) -> bytes:
-    """sha256 (raw bytes) of one file by the rules of this module."""
+    """sha256 (raw bytes) of one file by the rules of this module (remembered for the
+    same bytes: a file read again unchanged is not parsed again)."""
     path = Path(path)
     data = path.read_bytes()
-    if path.suffix == ".py":
+    key = (path.suffix, hashlib.sha256(data).digest())
+    if key not in _DIGESTS:
+        _DIGESTS[key] = _digest(path.suffix, data)
+    return _DIGESTS[key]
+
+
+def _digest(suffix: str, data: bytes) -> bytes:
+    if suffix == ".py":
         data = python_digest(data.decode("utf-8", errors="surrogateescape"))
-    elif path.suffix == ".ipynb":
+    elif suffix == ".ipynb":
         try:
             data = notebook_digest(json.loads(data))
         except ValueError:

@@ -60,10 +60,20 @@ def _network_map(Z, vsd, vsq, h, Hvo, Hio, out):
 
 
 @njit(cache=MG_CACHE)
-def _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt):
-    """Terminal voltages (U, 2) of all units at state ``Z`` and time ``t``."""
-    vsd = vs0[0] + control._exc(0, t, st, ss, sh)
-    vsq = vs0[1] + control._exc(1, t, st, ss, sh)
+def _excitations(t, sid, ET, ES, EH, st, ss, sh, E, vse):
+    """Every unit's channel excitations ``E[i]`` and the grid source's ``vse`` (d, q)
+    at time ``t`` (:func:`systems.control.excitation_at`)."""
+    for i in range(sid.shape[0]):
+        control.excitation_at(sid[i], t, ET[i], ES[i], EH[i], E[i])
+    for ch in range(2):                  # a loop variable: one compiled _exc, not two
+        vse[ch] = control._exc(ch, t, st, ss, sh)
+
+
+@njit(cache=MG_CACHE)
+def _terminal(Z, vs0, vse, hs, Hvo, Hio, vt):
+    """Terminal voltages (U, 2) of all units at state ``Z``, the source at ``vs0 + vse``."""
+    vsd = vs0[0] + vse[0]
+    vsq = vs0[1] + vse[1]
     _network_map(Z, vsd, vsq, hs, Hvo, Hio, vt)
     return vsd, vsq
 
@@ -85,9 +95,9 @@ def _tripped_inputs(sid, z, vtd, vtq, p, u):
 
 
 @njit(cache=MG_CACHE)
-def _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
-                 hs, Hvo, Hio, vt, Us, dZ):
-    _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt)
+def _coupled_rhs_e(Z, sid, nz, P, R, G, E, tripped, vs0, vse, hs, Hvo, Hio, vt, Us, dZ):
+    """:func:`_coupled_rhs` from the excitations of :func:`_excitations`."""
+    _terminal(Z, vs0, vse, hs, Hvo, Hio, vt)
     for i in range(Z.shape[0]):
         R[i, 0] = vt[i, 0]
         R[i, 1] = vt[i, 1]
@@ -99,14 +109,24 @@ def _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
             for k in range(nx, NZ):
                 dZ[i, k] = 0.0
         else:
-            control.closed_loop_rhs(sid[i], Z[i, :n], t, P[i], R[i], G[i], ET[i], ES[i],
-                                    EH[i], Us[i], dZ[i, :n])
+            control._rhs(sid[i], Z[i, :n], P[i], R[i], G[i], E[i], Us[i], dZ[i, :n])
 
 
 @njit(cache=MG_CACHE)
-def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
-                hs, Hvo, Hio, gs, Gvo, Gio, vt, Uout, Vbout, Vsout):
-    vsd, vsq = _terminal(Z, t, vs0, st, ss, sh, hs, Hvo, Hio, vt)
+def _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
+                 hs, Hvo, Hio, vt, Us, dZ):
+    """``dZ/dt`` of every unit (plant and controllers) on the network at time ``t``."""
+    E = np.empty((Z.shape[0], 7))
+    vse = np.empty(2)
+    _excitations(t, sid, ET, ES, EH, st, ss, sh, E, vse)
+    _coupled_rhs_e(Z, sid, nz, P, R, G, E, tripped, vs0, vse, hs, Hvo, Hio, vt, Us, dZ)
+
+
+@njit(cache=MG_CACHE)
+def _log_sample_e(Z, sid, nz, P, R, G, E, tripped, vs0, vse, hs, Hvo, Hio, gs, Gvo, Gio,
+                  vt, Uout, Vbout, Vsout):
+    """:func:`_log_sample` from the excitations of :func:`_excitations`."""
+    vsd, vsq = _terminal(Z, vs0, vse, hs, Hvo, Hio, vt)
     U = Z.shape[0]
     for i in range(U):
         R[i, 0] = vt[i, 0]
@@ -114,11 +134,21 @@ def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
         if tripped[i]:
             _tripped_inputs(sid[i], Z[i], vt[i, 0], vt[i, 1], P[i], Uout[i])
         else:
-            control.closed_loop_inputs(sid[i], Z[i, :nz[i]], t, P[i], R[i], G[i], ET[i],
-                                       ES[i], EH[i], Uout[i])
+            control._inputs(sid[i], Z[i, :nz[i]], P[i], R[i], G[i], E[i], Uout[i])
     _network_map(Z, vsd, vsq, gs, Gvo, Gio, Vbout)
     Vsout[0] = vsd
     Vsout[1] = vsq
+
+
+@njit(cache=MG_CACHE)
+def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
+                hs, Hvo, Hio, gs, Gvo, Gio, vt, Uout, Vbout, Vsout):
+    """Log the inputs, bus voltages and source voltage of the sample at time ``t``."""
+    E = np.empty((Z.shape[0], 7))
+    vse = np.empty(2)
+    _excitations(t, sid, ET, ES, EH, st, ss, sh, E, vse)
+    _log_sample_e(Z, sid, nz, P, R, G, E, tripped, vs0, vse, hs, Hvo, Hio, gs, Gvo, Gio,
+                  vt, Uout, Vbout, Vsout)
 
 
 @njit(cache=MG_CACHE)
@@ -126,7 +156,10 @@ def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st
                hs, Hvo, Hio, gs, Gvo, Gio, W, Zlog, Ulog, Vblog, Vslog):
     """Advance ``Z`` by ``nsteps`` RK4 steps from sample ``k0``, logging each sample
     *before* its step (rows ``0..nsteps-1`` of the logs); ``W`` adds process noise
-    to the plant states after each step (rows of zeros for none)."""
+    to the plant states after each step (rows of zeros for none).
+
+    The excitations are evaluated once per distinct time, as in
+    :func:`systems.control.rk4_segment` (bit for bit the same result)."""
     U = Z.shape[0]
     vt = np.empty((U, 2))
     Us = np.zeros((U, NU))
@@ -135,24 +168,35 @@ def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st
     k3 = np.zeros_like(Z)
     k4 = np.zeros_like(Z)
     Zs = np.empty_like(Z)
+    E1 = np.empty((U, 7))
+    Eh = np.empty((U, 7))
+    E4 = np.empty((U, 7))
+    v1 = np.empty(2)
+    vh = np.empty(2)
+    v4 = np.empty(2)
+    t4 = np.nan
     for s in range(nsteps):
         t = (k0 + s) * dt
+        if t == t4:
+            E1[:, :] = E4
+            v1[:] = v4
+        else:
+            _excitations(t, sid, ET, ES, EH, st, ss, sh, E1, v1)
         for i in range(U):
             for k in range(NZ):
                 Zlog[s, i, k] = Z[i, k]
-        _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
-                    hs, Hvo, Hio, gs, Gvo, Gio, vt, Ulog[s], Vblog[s], Vslog[s])
-        _coupled_rhs(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
-                     hs, Hvo, Hio, vt, Us, k1)
+        _log_sample_e(Z, sid, nz, P, R, G, E1, tripped, vs0, v1, hs, Hvo, Hio, gs, Gvo, Gio,
+                      vt, Ulog[s], Vblog[s], Vslog[s])
+        _coupled_rhs_e(Z, sid, nz, P, R, G, E1, tripped, vs0, v1, hs, Hvo, Hio, vt, Us, k1)
         Zs[:, :] = Z + 0.5 * dt * k1
-        _coupled_rhs(Zs, t + 0.5 * dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss,
-                     sh, hs, Hvo, Hio, vt, Us, k2)
+        _excitations(t + 0.5 * dt, sid, ET, ES, EH, st, ss, sh, Eh, vh)
+        _coupled_rhs_e(Zs, sid, nz, P, R, G, Eh, tripped, vs0, vh, hs, Hvo, Hio, vt, Us, k2)
         Zs[:, :] = Z + 0.5 * dt * k2
-        _coupled_rhs(Zs, t + 0.5 * dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss,
-                     sh, hs, Hvo, Hio, vt, Us, k3)
+        _coupled_rhs_e(Zs, sid, nz, P, R, G, Eh, tripped, vs0, vh, hs, Hvo, Hio, vt, Us, k3)
         Zs[:, :] = Z + dt * k3
-        _coupled_rhs(Zs, t + dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
-                     hs, Hvo, Hio, vt, Us, k4)
+        t4 = t + dt
+        _excitations(t4, sid, ET, ES, EH, st, ss, sh, E4, v4)
+        _coupled_rhs_e(Zs, sid, nz, P, R, G, E4, tripped, vs0, v4, hs, Hvo, Hio, vt, Us, k4)
         for i in range(U):
             nx = 7 if sid[i] == 0 else 8
             for k in range(nz[i]):

@@ -371,6 +371,63 @@ def _exc(ch, t, tones, steps, shape):
     return s
 
 
+#: excitation channels each system reads (single-stage: Vcd .. Ipv; two-stage: all)
+_N_EXC = (5, 7)
+
+
+@njit(cache=True)
+def excitation_at(sid, t, tones, steps, shape, e):
+    """``e[ch]`` = the excitation of every channel system ``sid`` reads, at time ``t``.
+
+    The channel is a loop variable here: called with a constant channel, numba compiles
+    :func:`_exc` once per constant (seven times, about 0.6 s each)."""
+    for ch in range(_N_EXC[sid]):
+        e[ch] = _exc(ch, t, tones, steps, shape)
+
+
+@njit(cache=True)
+def _inputs(sid, z, p, r, g, e, u):
+    """:func:`closed_loop_inputs` from the excitation ``e`` (:func:`excitation_at`)."""
+    n = 7 if sid == 0 else 8
+    I1d = z[0]
+    I1q = z[1]
+    Vdc = z[6]
+    kp_i = g[2]
+    wL = g[5] * g[4]
+    id_ref = g[0] * (Vdc - r[4]) + z[n] - g[10] * z[5]
+    u[0] = kp_i * (id_ref - I1d) + z[n + 1] - wL * I1q + e[0]
+    nr = z.shape[0] - 1
+    iq_ref = g[8] * (r[5] - z[3]) + z[nr] + g[10] * z[4]
+    u[1] = kp_i * (iq_ref - I1q) + z[n + 2] + wL * I1d + e[1]
+    u[2] = r[0] + e[2]
+    u[3] = r[1] + e[3]
+    u[4] = p[6]
+    if sid == 0:
+        u[5] = r[2] + e[4]
+    else:
+        ipv_ref = r[2] + e[4]
+        u[5] = r[3] + e[5]
+        u[6] = g[6] * (ipv_ref - z[7]) + z[n + 3] + e[6]
+
+
+@njit(cache=True)
+def _rhs(sid, z, p, r, g, e, u, out):
+    """:func:`closed_loop_rhs` from the excitation ``e`` (:func:`excitation_at`)."""
+    n = 7 if sid == 0 else 8
+    _inputs(sid, z, p, r, g, e, u)
+    plant_rhs(sid, z, u, p, out)
+    id_ref = g[0] * (z[6] - r[4]) + z[n] - g[10] * z[5]
+    out[n] = g[1] * (z[6] - r[4])
+    out[n + 1] = g[3] * (id_ref - z[0])
+    nr = z.shape[0] - 1
+    iq_ref = g[8] * (r[5] - z[3]) + z[nr] + g[10] * z[4]
+    out[n + 2] = g[3] * (iq_ref - z[1])
+    out[nr] = g[9] * (r[5] - z[3])
+    if sid == 1:
+        ipv_ref = r[2] + e[4]
+        out[n + 3] = g[7] * (ipv_ref - z[7])
+
+
 @njit(cache=True)
 def closed_loop_inputs(sid, z, t, p, r, g, tones, steps, shape, u):
     """Write the plant inputs the controllers apply at ``(z, t)`` into ``u``.
@@ -380,26 +437,9 @@ def closed_loop_inputs(sid, z, t, p, r, g, tones, steps, shape, u):
     followed by the controller integrators ``[c_v, c_d, c_q(, c_b), c_r]``
     (:data:`CONTROLLER_STATES`).
     """
-    n = 7 if sid == 0 else 8
-    I1d = z[0]
-    I1q = z[1]
-    Vdc = z[6]
-    kp_i = g[2]
-    wL = g[5] * g[4]
-    id_ref = g[0] * (Vdc - r[4]) + z[n] - g[10] * z[5]
-    u[0] = kp_i * (id_ref - I1d) + z[n + 1] - wL * I1q + _exc(0, t, tones, steps, shape)
-    nr = z.shape[0] - 1
-    iq_ref = g[8] * (r[5] - z[3]) + z[nr] + g[10] * z[4]
-    u[1] = kp_i * (iq_ref - I1q) + z[n + 2] + wL * I1d + _exc(1, t, tones, steps, shape)
-    u[2] = r[0] + _exc(2, t, tones, steps, shape)
-    u[3] = r[1] + _exc(3, t, tones, steps, shape)
-    u[4] = p[6]
-    if sid == 0:
-        u[5] = r[2] + _exc(4, t, tones, steps, shape)
-    else:
-        ipv_ref = r[2] + _exc(4, t, tones, steps, shape)
-        u[5] = r[3] + _exc(5, t, tones, steps, shape)
-        u[6] = g[6] * (ipv_ref - z[7]) + z[n + 3] + _exc(6, t, tones, steps, shape)
+    e = np.empty(7)
+    excitation_at(sid, t, tones, steps, shape, e)
+    _inputs(sid, z, p, r, g, e, u)
 
 
 @njit(cache=True)
@@ -427,26 +467,22 @@ def plant_rhs(sid, x, u, p, out):
 @njit(cache=True)
 def closed_loop_rhs(sid, z, t, p, r, g, tones, steps, shape, u, out):
     """``dz/dt`` of plant plus controller integrators; ``u`` receives the inputs."""
-    n = 7 if sid == 0 else 8
-    closed_loop_inputs(sid, z, t, p, r, g, tones, steps, shape, u)
-    plant_rhs(sid, z, u, p, out)
-    id_ref = g[0] * (z[6] - r[4]) + z[n] - g[10] * z[5]
-    out[n] = g[1] * (z[6] - r[4])
-    out[n + 1] = g[3] * (id_ref - z[0])
-    nr = z.shape[0] - 1
-    iq_ref = g[8] * (r[5] - z[3]) + z[nr] + g[10] * z[4]
-    out[n + 2] = g[3] * (iq_ref - z[1])
-    out[nr] = g[9] * (r[5] - z[3])
-    if sid == 1:
-        ipv_ref = r[2] + _exc(4, t, tones, steps, shape)
-        out[n + 3] = g[7] * (ipv_ref - z[7])
+    e = np.empty(7)
+    excitation_at(sid, t, tones, steps, shape, e)
+    _rhs(sid, z, p, r, g, e, u, out)
 
 
 # --- the fixed-step integrator (used by pvdse_helpers.simulate) ----------------
 @njit(cache=True)
 def rk4_segment(sid, Z, U, k0, k1, dt, p, r, g, tones, steps, shape, Lq, noise):
     """RK4 from step ``k0`` to ``k1`` (exclusive) in place; ``U[k]`` gets the inputs
-    applied at ``(Z[k], t_k)``; ``Z[k+1] = RK4(Z[k]) + Lq @ noise[k]`` on the plant."""
+    applied at ``(Z[k], t_k)``; ``Z[k+1] = RK4(Z[k]) + Lq @ noise[k]`` on the plant.
+
+    The excitation is evaluated once per distinct time: the two middle stages share
+    ``t + dt/2``, and a step's last stage gives the next step's first when the two
+    times are the same float (``k dt + dt == (k + 1) dt``, true for most steps), so
+    the result is bit for bit that of evaluating it in every stage, at about half the
+    cost of the multisines' sines."""
     m = Z.shape[1]
     n = 7 if sid == 0 else 8
     k1_ = np.empty(m)
@@ -455,22 +491,33 @@ def rk4_segment(sid, Z, U, k0, k1, dt, p, r, g, tones, steps, shape, Lq, noise):
     k4_ = np.empty(m)
     zt = np.empty(m)
     u = np.empty(U.shape[1])
+    e1 = np.empty(7)
+    eh = np.empty(7)
+    e4 = np.empty(7)
+    t4 = np.nan
     use_noise = noise.shape[0] > 0
     for k in range(k0, k1):
         t = k * dt
         z = Z[k]
-        closed_loop_rhs(sid, z, t, p, r, g, tones, steps, shape, u, k1_)
+        if t == t4:
+            e1[:] = e4
+        else:
+            excitation_at(sid, t, tones, steps, shape, e1)
+        _rhs(sid, z, p, r, g, e1, u, k1_)
         for i in range(U.shape[1]):
             U[k, i] = u[i]
         for i in range(m):
             zt[i] = z[i] + 0.5 * dt * k1_[i]
-        closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k2_)
+        excitation_at(sid, t + 0.5 * dt, tones, steps, shape, eh)
+        _rhs(sid, zt, p, r, g, eh, u, k2_)
         for i in range(m):
             zt[i] = z[i] + 0.5 * dt * k2_[i]
-        closed_loop_rhs(sid, zt, t + 0.5 * dt, p, r, g, tones, steps, shape, u, k3_)
+        _rhs(sid, zt, p, r, g, eh, u, k3_)
         for i in range(m):
             zt[i] = z[i] + dt * k3_[i]
-        closed_loop_rhs(sid, zt, t + dt, p, r, g, tones, steps, shape, u, k4_)
+        t4 = t + dt
+        excitation_at(sid, t4, tones, steps, shape, e4)
+        _rhs(sid, zt, p, r, g, e4, u, k4_)
         for i in range(m):
             Z[k + 1, i] = z[i] + dt / 6.0 * (k1_[i] + 2.0 * k2_[i] + 2.0 * k3_[i] + k4_[i])
         if use_noise:
