@@ -68,6 +68,36 @@ def test_rk4_is_fourth_order(name):
         assert 12 < r < 20, (errs, ratios)
 
 
+@pytest.mark.parametrize("name", ["single_stage", "two_stage"])
+def test_rk4_equals_the_closed_loop_evaluated_in_every_stage(name):
+    """The compiled RK4 evaluates the excitation once per distinct time (the middle stages
+    share t + dt/2; a step's last stage gives the next step's first when k dt + dt equals
+    (k + 1) dt): bit for bit the plain RK4 over closed_loop_f, with its inputs."""
+    dt, n_steps = 1e-4, 300
+    exc = Excitation(start=0.0, ramp=0.001)     # on from the first steps
+    r = S.simulate(get_system(name), t_end=n_steps * dt, excitation=exc, seed=2, progress=False)
+    arrays = exc.arrays(name, r.operating_point, n_steps * dt)
+    Z = np.hstack([r.x, r.c])
+    z = Z[0].copy()
+
+    def f(zz, t):
+        return C.closed_loop_f(name, zz, t, r.params, r.operating_point, r.controller, arrays)
+
+    reused = 0
+    for k in range(n_steps):
+        t = k * dt
+        reused += (k > 0 and (k - 1) * dt + dt == t)
+        k1 = f(z, t)
+        assert np.array_equal(r.u[k], C.closed_loop_u(name, z, t, r.params, r.operating_point,
+                                                      r.controller, arrays))
+        k2 = f(z + 0.5 * dt * k1, t + 0.5 * dt)
+        k3 = f(z + 0.5 * dt * k2, t + 0.5 * dt)
+        k4 = f(z + dt * k3, t + dt)
+        z = z + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        assert np.array_equal(Z[k + 1], z), f"step {k}"
+    assert 0 < reused < n_steps - 1          # both ways (reused and evaluated) were taken
+
+
 def test_parameter_event_takes_effect_at_its_step():
     dt = 1e-4
     ev = Event(t=0.0123, kind="param", name="Rg", value=2.9)
