@@ -135,6 +135,36 @@ def test_stls_repeats_until_support_is_stable():
     assert opt.coef_[0, 1] == 0.0 and opt.coef_[0, 2] == 0.0
 
 
+def test_least_squares_of_the_same_data_are_solved_once_and_reused_exactly():
+    """Fits at other gammas and modes on the same library matrix and derivatives take the
+    least squares from the first fit: no second solve, the same coefficients bit for bit;
+    other data are solved anew."""
+    from unittest import mock
+
+    from pvdse_helpers.identify import algorithm1 as A
+
+    rng = np.random.default_rng(5)
+    theta = rng.standard_normal((300, 5))
+    y = (theta @ np.array([[6.0, 0.3, 2.0, 0.0, 1.0], [0.0, 4.0, 0.2, 1.0, 0.0]]).T
+         + 0.1 * rng.standard_normal((300, 2)))
+    A._LSTSQ.clear()
+    first = {(m, g): _fit_identity(theta, y, gamma=g, mode=m).coef_ for m in ("single", "stls") for g in (4, 8)}
+    solve = np.linalg.lstsq
+    with mock.patch("pysindy.optimizers.base.np.linalg.lstsq", side_effect=solve) as spy:
+        # single passes only: numpy's lstsq also solves the STLS re-fits on each support
+        again = {("single", g): _fit_identity(theta, y, gamma=g, mode="single").coef_ for g in (4, 8)}
+        assert spy.call_count == 0                              # taken from the first fit
+        other = _fit_identity(theta + 1e-9, y, gamma=4, mode="single")
+        assert spy.call_count == 1                              # other data: solved
+    for k, v in again.items():
+        assert np.array_equal(v, first[k])
+    A._LSTSQ.clear()
+    fresh = _fit_identity(theta, y, gamma=8, mode="stls").coef_  # nothing remembered
+    assert np.array_equal(fresh, first["stls", 8])
+    assert other.initial_guess is None                          # the estimator's parameter unchanged
+    assert len(A._LSTSQ) == 1
+
+
 def test_optimizer_rejects_bad_gamma():
     with pytest.raises(ParameterError, match="gamma"):
         _fit_identity(np.eye(3), np.ones((3, 1)), gamma=0.0)

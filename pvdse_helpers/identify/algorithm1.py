@@ -14,6 +14,9 @@ Examples
 """
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
+
 import numpy as np
 import pysindy as ps
 
@@ -42,6 +45,24 @@ def threshold_relative(coef, gamma):
     mu = np.max(np.abs(coef), axis=1, keepdims=True) if coef.size else np.zeros((len(coef), 1))
     coef[np.abs(coef) < mu / gamma] = 0.0
     return coef
+
+
+#: least-squares solutions of the latest fits, by a digest of their data (library matrix
+#: and derivatives): a study that thresholds one record's least squares at several gammas
+#: and in both modes (chapter 02 fits the paper's 470-feature library 24 times, four times
+#: per record and library) solves each least squares once, about 0.2 s of a 0.5 s fit.
+#: The same data give the same solution bit for bit, so nothing else changes.
+_LSTSQ: "OrderedDict[bytes, np.ndarray]" = OrderedDict()
+_LSTSQ_SIZE = 8
+
+
+def _data_digest(*arrays) -> bytes:
+    h = hashlib.blake2b(digest_size=20)
+    for a in arrays:
+        a = np.ascontiguousarray(np.asarray(a, dtype=float))
+        h.update(repr(a.shape).encode())
+        h.update(memoryview(a).cast("B"))
+    return h.digest()
 
 
 class Algorithm1(ps.optimizers.BaseOptimizer):
@@ -75,6 +96,8 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
     coef_lstsq_physical_ : ndarray, shape (n_equations, L)
         The least-squares coefficients before any threshold (physical basis): the
         values Table 1 prints in grey for removed terms.
+    coef_lstsq_ : ndarray, shape (n_equations, L)
+        The same in the fit basis.
     n_passes_ : int
         Threshold passes done.
     """
@@ -85,11 +108,29 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         self.mode = mode
         self.coef_map = coef_map
 
+    def fit(self, x_, y, sample_weight=None, **reduce_kws):
+        """pysindy's fit, with the least squares of data fitted before taken from
+        :data:`_LSTSQ` (as pysindy's ``initial_guess``) instead of solved again."""
+        if self.initial_guess is not None or sample_weight is not None or self.normalize_columns:
+            return super().fit(x_, y, sample_weight=sample_weight, **reduce_kws)
+        key = _data_digest(x_, y)
+        self.initial_guess = _LSTSQ.get(key)
+        try:
+            super().fit(x_, y, **reduce_kws)
+        finally:
+            self.initial_guess = None
+        _LSTSQ[key] = self.coef_lstsq_
+        _LSTSQ.move_to_end(key)
+        while len(_LSTSQ) > _LSTSQ_SIZE:
+            _LSTSQ.popitem(last=False)
+        return self
+
     def _reduce(self, x, y):
         check("gamma", self.gamma, low=0, low_open=True)
         check("mode", self.mode, choices=("single", "stls"))
         M = self.coef_map
         fit = np.asarray(self.coef_, dtype=float)                # (n_eq, L) least squares
+        self.coef_lstsq_ = fit.copy()                            # the fit basis, for _LSTSQ
         phys = fit if M is None else fit @ M.T
         self.coef_lstsq_physical_ = phys.copy()
         support = threshold_relative(phys, self.gamma) != 0
