@@ -120,6 +120,17 @@ NORMALISED_ERRORS = {
 }
 
 
+#: each definition as a table or an axis names it for a reader (e: the error x - x_hat,
+#: E and X: the records' matrices); the code names stay the keys
+ERROR_LABELS = {
+    "mean_relative_norm": "mean \u2016e\u2016/\u2016x\u2016",
+    "frobenius_ratio": "\u2016E\u2016F/\u2016X\u2016F",
+    "rmse_over_range": "RMSE/range",
+    "rmse_over_nominal": "RMSE/mean|x|",
+    "mean_abs_over_nominal": "mean|e|/mean|x|",
+}
+
+
 def normalised_errors(x, x_hat, start=0, names=None) -> dict:
     """Every named definition of :data:`NORMALISED_ERRORS` (or those in ``names``)."""
     names = list(NORMALISED_ERRORS) if names is None else list(names)
@@ -144,11 +155,13 @@ def normalised_error(name, x, x_hat, start=0) -> float:
 
 
 def definitions_table():
-    """The definitions as a DataFrame (name, definition) for the book."""
+    """The definitions as a DataFrame for the book: the label the tables use
+    (:data:`ERROR_LABELS`), the definition, and the name in this module."""
     import pandas as pd
 
-    return pd.DataFrame([(k, v[1]) for k, v in NORMALISED_ERRORS.items()],
-                        columns=["name", "definition"]).set_index("name")
+    return pd.DataFrame([(ERROR_LABELS[k], v[1], k) for k, v in NORMALISED_ERRORS.items()],
+                        columns=["error", "definition", "name in pvdse_helpers.metrics"]
+                        ).set_index("error")
 
 
 # --------------------------------------------------------------------------- NEES / NIS

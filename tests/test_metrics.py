@@ -41,7 +41,10 @@ def test_perfect_estimate_is_zero_and_units_cancel():
             metrics.normalised_error(name, x, xh), rel=1e-12)
     all_ = metrics.normalised_errors(x, xh)
     assert set(all_) == set(metrics.NORMALISED_ERRORS)
-    assert list(metrics.definitions_table().index) == list(metrics.NORMALISED_ERRORS)
+    table = metrics.definitions_table()
+    assert list(table["name in pvdse_helpers.metrics"]) == list(metrics.NORMALISED_ERRORS)
+    assert list(table.index) == [metrics.ERROR_LABELS[k] for k in metrics.NORMALISED_ERRORS]
+    assert table.index.is_unique and "_" not in "".join(table.index)   # words, not code names
 
 
 def test_definitions_disagree_where_states_differ_in_scale():

@@ -496,3 +496,18 @@ def test_ch06_summary_table_in_words():
     assert list(table.columns) == list(plots.ch06_noise.SUMMARY_COLUMNS.values())
     assert table.index.name.startswith("σ") and table.index.name.endswith("per step]")
     assert table.loc[0.01, "mean error [1]"] == 2.0 and table.loc[0.1, "diverged"] == 1
+
+
+def test_words_replaces_code_names_in_labels_not_in_values():
+    from pvdse_helpers import metrics
+    from pvdse_helpers.plots import words
+
+    idx = pd.MultiIndex.from_tuples([("single_stage", 0.1)], names=["system", "ident_noise_std"])
+    df = pd.DataFrame({"mean_relative_norm": [0.5], "n_missing": ["mean_relative_norm"]}, index=idx)
+    out = words(df, {"n_missing": "missing terms", "ident_noise_std": "noise std [A or V]"})
+    assert list(out.columns) == [metrics.ERROR_LABELS["mean_relative_norm"], "missing terms"]
+    assert list(out.index.names) == ["system", "noise std [A or V]"]
+    assert out.iloc[0, 1] == "mean_relative_norm"                   # values untouched
+    s = words(pd.Series([1.0, 2.0], index=["frobenius_ratio", "other"]))
+    assert list(s.index) == [metrics.ERROR_LABELS["frobenius_ratio"], "other"]
+    assert list(df.columns) == ["mean_relative_norm", "n_missing"]   # the input is not changed

@@ -149,6 +149,29 @@ def plain_numpy_scalars(shell=None) -> bool:
     return True
 
 
+def words(obj, names=None):
+    """``obj`` (a DataFrame or Series) with the code names among its column and index
+    labels replaced by the words a reader reads: the error definitions by
+    :data:`pvdse_helpers.metrics.ERROR_LABELS`, then ``names`` (``{code name: words}``).
+    Values are left alone.
+
+    >>> import pandas as pd
+    >>> list(words(pd.DataFrame({"mean_relative_norm": [0.1], "n": [3]}), {"n": "terms"}).columns)
+    ['mean \u2016e\u2016/\u2016x\u2016', 'terms']
+    """
+    from ..metrics import ERROR_LABELS
+
+    mapping = {**ERROR_LABELS, **(names or {})}
+    out = obj.rename(index=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
+    if hasattr(out, "columns"):
+        out = out.rename(columns=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
+    for axis in ("index", "columns"):
+        labels = getattr(out, axis, None)
+        if labels is not None and labels.names and any(n in mapping for n in labels.names):
+            setattr(out, axis, labels.set_names([mapping.get(n, n) for n in labels.names]))
+    return out
+
+
 def table_html(df) -> str:
     """A DataFrame as the notebook shows it (pandas' own HTML, with the display options:
     rows, columns, float format), but with :data:`MISSING` for a missing value (pandas
