@@ -152,6 +152,22 @@ def _log_sample(Z, t, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
 
 
 @njit(cache=MG_CACHE)
+def _axpy(Z, a, K, out):
+    """``out = Z + a K`` elementwise (2-D). Loops instead of numba's array expressions,
+    whose shape checks and their error messages cost about 4 s of this module's compile."""
+    for i in range(Z.shape[0]):
+        for k in range(Z.shape[1]):
+            out[i, k] = Z[i, k] + a * K[i, k]
+
+
+@njit(cache=MG_CACHE)
+def _copy(A, out):
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            out[i, k] = A[i, k]
+
+
+@njit(cache=MG_CACHE)
 def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st, ss, sh,
                hs, Hvo, Hio, gs, Gvo, Gio, W, Zlog, Ulog, Vblog, Vslog):
     """Advance ``Z`` by ``nsteps`` RK4 steps from sample ``k0``, logging each sample
@@ -178,8 +194,8 @@ def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st
     for s in range(nsteps):
         t = (k0 + s) * dt
         if t == t4:
-            E1[:, :] = E4
-            v1[:] = v4
+            _copy(E4, E1)
+            v1[0], v1[1] = v4[0], v4[1]
         else:
             _excitations(t, sid, ET, ES, EH, st, ss, sh, E1, v1)
         for i in range(U):
@@ -188,12 +204,12 @@ def _rk4_chunk(Z, k0, nsteps, dt, sid, nz, P, R, G, ET, ES, EH, tripped, vs0, st
         _log_sample_e(Z, sid, nz, P, R, G, E1, tripped, vs0, v1, hs, Hvo, Hio, gs, Gvo, Gio,
                       vt, Ulog[s], Vblog[s], Vslog[s])
         _coupled_rhs_e(Z, sid, nz, P, R, G, E1, tripped, vs0, v1, hs, Hvo, Hio, vt, Us, k1)
-        Zs[:, :] = Z + 0.5 * dt * k1
+        _axpy(Z, 0.5 * dt, k1, Zs)
         _excitations(t + 0.5 * dt, sid, ET, ES, EH, st, ss, sh, Eh, vh)
         _coupled_rhs_e(Zs, sid, nz, P, R, G, Eh, tripped, vs0, vh, hs, Hvo, Hio, vt, Us, k2)
-        Zs[:, :] = Z + 0.5 * dt * k2
+        _axpy(Z, 0.5 * dt, k2, Zs)
         _coupled_rhs_e(Zs, sid, nz, P, R, G, Eh, tripped, vs0, vh, hs, Hvo, Hio, vt, Us, k3)
-        Zs[:, :] = Z + dt * k3
+        _axpy(Z, dt, k3, Zs)
         t4 = t + dt
         _excitations(t4, sid, ET, ES, EH, st, ss, sh, E4, v4)
         _coupled_rhs_e(Zs, sid, nz, P, R, G, E4, tripped, vs0, v4, hs, Hvo, Hio, vt, Us, k4)

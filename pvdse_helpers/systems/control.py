@@ -500,7 +500,8 @@ def rk4_segment(sid, Z, U, k0, k1, dt, p, r, g, tones, steps, shape, Lq, noise):
         t = k * dt
         z = Z[k]
         if t == t4:
-            e1[:] = e4
+            for i in range(7):
+                e1[i] = e4[i]
         else:
             excitation_at(sid, t, tones, steps, shape, e1)
         _rhs(sid, z, p, r, g, e1, u, k1_)
