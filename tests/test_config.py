@@ -160,3 +160,41 @@ def test_the_parameters_table_says_what_none_means():
     assert frame.loc["R_var", "value"] == "0.01"          # other values as before
     frame = configure("08_microgrid", {"gamma": 8.0}).frame()
     assert frame.loc["gamma", "value"] == "8.0" and frame.loc["gamma", "changed"] == "yes"
+
+
+def test_the_page_shows_parameter_values_in_words_and_the_changed_ones_in_bold():
+    import re
+
+    from pvdse_helpers.config import configure
+
+    def cells(cfg):
+        html = cfg.table().to_html()
+        return re.findall(r">([^<>]*)</td>", html), html
+
+    got, html = cells(configure("05_sparsity_sweep", {}))
+    row = got[got.index("gammas"):got.index("gammas") + 6]
+    assert row[2] == row[5] == "5, 8, 10, 15, 20, 25, 30"            # no [5.0, 8.0, ...] reprs
+    assert row[1].strip()                                             # what the knob sets
+    assert "'stls'" not in got and 'the estimation default ("stls")' in got
+    assert "font-weight: bold" not in html and "(the chapter's defaults)" in html
+    got, html = cells(configure("05_sparsity_sweep", {"method": "single", "n_seeds": 3}))
+    assert "single" in got and "(2 changed from the chapter's defaults, in bold)" in html
+    style = html[:html.index("</style>")]
+    assert len(re.findall(r"#T_\w+_row\d+_col2", style)) == 2          # the two values, bold
+    assert "changed" not in [c.strip() for c in re.findall(r">([^<>]*)</th>", html)]
+
+
+def test_glued_parameters_say_what_none_stands_for(monkeypatch):
+    """The prose reads a parameter's value through its glue; a None reads as what it
+    stands for, not as "None"."""
+    import myst_nb
+
+    glued = {}
+    monkeypatch.setattr(myst_nb, "glue", lambda name, v, display=True: glued.__setitem__(name, v))
+    from pvdse_helpers.config import configure
+
+    configure("05_sparsity_sweep", {}).glue()
+    assert glued["p_method"] == 'the estimation default ("stls")'
+    assert glued["p_gammas"] == "5, 8, 10, 15, 20, 25, 30" and glued["p_n_seeds"] == 5
+    configure("05_sparsity_sweep", {"method": "single"}).glue()
+    assert glued["p_method"] == "single"

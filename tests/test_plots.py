@@ -511,3 +511,30 @@ def test_words_replaces_code_names_in_labels_not_in_values():
     s = words(pd.Series([1.0, 2.0], index=["frobenius_ratio", "other"]))
     assert list(s.index) == [metrics.ERROR_LABELS["frobenius_ratio"], "other"]
     assert list(df.columns) == ["mean_relative_norm", "n_missing"]   # the input is not changed
+
+
+def test_styled_tables_show_words_plain_index_numbers_and_dashes():
+    import re
+
+    import numpy as np
+
+    from pvdse_helpers.plots import styled
+    from pvdse_helpers.plots.style import MISSING
+
+    df = pd.DataFrame({"mean_relative_norm": [0.0012345, np.nan]},
+                      index=pd.MultiIndex.from_tuples([("single_stage", 8.0), ("two_stage", np.nan)],
+                                                      names=["system", "gamma"]))
+    cells = re.findall(r">([^<>]+)</t[hd]>", styled(df, names={"gamma": "γ"}).to_html())
+    assert "mean ‖e‖/‖x‖" in cells and "γ" in cells and "single-stage" in cells
+    assert "8" in cells and "8.000000" not in cells                  # a float label as a number
+    assert "0.00123" in cells and cells.count(MISSING) == 2          # NaN value and NaN label
+
+
+def test_styled_formats_numbers_and_leaves_text_and_yes_no_alone():
+    import re
+
+    from pvdse_helpers.plots import styled
+
+    df = pd.DataFrame({"feature": ["Vod", "Iod"], "coefficient": [38.1679, -4000.0], "kept": [True, False]})
+    cells = re.findall(r">([^<>]+)</td>", styled(df, fmt="{:.4g}").to_html())
+    assert cells == ["Vod", "38.17", "True", "Iod", "-4000", "False"]

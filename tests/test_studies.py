@@ -60,7 +60,11 @@ def test_identification_settings_default_to_the_estimation_set_up():
         assert i.ident_noise_std == pytest.approx(0.2)
     assert studies.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
     rows = dict((k, v) for k, v, _ in cfg.as_rows())
-    assert rows["gamma"] == "15" and "two_stage: linear+rational+d*dc" in rows["library"]
+    assert rows["gamma"] == "15" and "two-stage: linear+rational+d*dc" in rows["library"]
+    table = cfg.frame(skip=("Q_filter",))                   # the settings in words, with units
+    assert "time step [s]" in table.index and "_" not in "".join(table.index)
+    assert not any("process-noise variance Q" in k for k in table.index)
+    assert table.loc["\u03b3 of Algorithm 1 [1]", "value"] == "15"
 
 
 def test_two_stage_record_uses_the_library_with_duty_products():

@@ -169,15 +169,39 @@ def _frame(self):
     return pd.DataFrame(rows).set_index("parameter")
 
 
+def _reading(knob, v) -> str:
+    """A value as a reader reads it: ``stls`` (not ``'stls'``), ``5, 8, 10`` (not
+    ``[5.0, 8.0, 10.0]``), and for None what it stands for (the estimation default (15));
+    True and False stay as they are set. :meth:`frame` keeps the values as passed."""
+    if v is None:
+        return knob.none_means or "none"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_reading(knob, e) for e in v) or "none"
+    return str(v)
+
+
 def _table(self):
-    """:meth:`frame` as a page shows it: a captioned table, no cell cut short, the
-    changed values in bold."""
-    frame = self.frame()
-    changed = frame["changed"] == "yes"
-    n = int(changed.sum())
-    caption = (f"Parameters of this run ({n} changed from the chapter's defaults)" if n
+    """The parameters as a page shows them: a captioned table with each parameter's
+    name, what it sets, its value, unit, allowed values and default, values in words
+    (:func:`_reading`), the changed values in bold."""
+    import pandas as pd
+
+    rows, changed = [], []
+    for k in self.schema.knobs:
+        v = getattr(self, k.name)
+        rows.append({"parameter": k.name, "sets": k.meaning, "value": _reading(k, v),
+                     "unit": (k.unit or "").replace("^2", "\u00b2"),
+                     "allowed": k.range_text(), "default": _reading(k, k.default)})
+        changed.append(v != k.default)
+    frame = pd.DataFrame(rows)
+    n = sum(changed)
+    caption = (f"Parameters of this run ({n} changed from the chapter's defaults, in bold)" if n
                else "Parameters of this run (the chapter's defaults)")
-    return (frame.style.set_caption(caption)
+    return (frame.style.set_caption(caption).hide(axis="index")
             .apply(lambda col: ["font-weight: bold" if c else "" for c in changed], subset=["value"]))
 
 
@@ -188,11 +212,12 @@ def _glue(self, prefix="p_"):
     (``{glue:text}`p_n_seeds```) instead of the parameter's name."""
     from myst_nb import glue
 
+    knobs = {k.name: k for k in self.schema.knobs}
     for name, v in self.values().items():
         if isinstance(v, (list, tuple)):
             v = ", ".join(f"{e:g}" if isinstance(e, float) else str(e) for e in v)
-        elif v is None:
-            v = "none"
+        elif v is None:                     # what None stands for ("the estimation default (15)")
+            v = knobs[name].none_means if name in knobs and knobs[name].none_means else "none"
         glue(f"{prefix}{name}", v, display=False)
 
 

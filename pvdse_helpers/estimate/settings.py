@@ -198,16 +198,19 @@ class UKFSettings:
         q = self.Q if np.ndim(self.Q) == 0 else "matrix"
         r = self.R
         r_text = f"{r[0, 0]:g} I" if np.allclose(r, r[0, 0] * np.eye(len(r))) else "matrix"
-        return [("dt [s]", f"{self.dt:g}", self.SOURCES["dt"]),
-                ("measured", ", ".join(self.measured), self.SOURCES["measured"]),
-                ("R", r_text, self.SOURCES["R"]),
-                ("Q", f"{q:g} I" if not isinstance(q, str) else q, self.SOURCES["Q"]),
-                ("kappa", f"{self.kappa:g}", self.SOURCES["kappa"]),
-                ("variant", self.variant, self.SOURCES["variant"]),
-                ("jitter", f"{self.jitter:g}", self.SOURCES["jitter"]),
-                ("robust", self.robust if self.robust == "none" else
-                 f"{self.robust} (alpha = {self.robust_alpha:g})", self.SOURCES["robust"]),
-                ("adapt", self.adapt_text(), self.SOURCES["adapt"])]
+        return [("time step [s]", f"{self.dt:g}", self.SOURCES["dt"]),
+                ("measured states", ", ".join(self.measured), self.SOURCES["measured"]),
+                ("measurement-noise covariance R [V\u00b2]", r_text, self.SOURCES["R"]),
+                ("process-noise covariance Q [A\u00b2 or V\u00b2 per step]",
+                 f"{q:g} I" if not isinstance(q, str) else q, self.SOURCES["Q"]),
+                ("\u03ba of the sigma points [1]", f"{self.kappa:g}", self.SOURCES["kappa"]),
+                ("unscented-transform variant", self.variant, self.SOURCES["variant"]),
+                ("relative jitter when a Cholesky factorisation fails [1]",
+                 f"{self.jitter:g}", self.SOURCES["jitter"]),
+                ("update", "plain" if self.robust == "none" else
+                 f"{ROBUST_WORDS.get(self.robust, self.robust)} (\u03b1 = {self.robust_alpha:g})",
+                 self.SOURCES["robust"]),
+                ("noise adaptation", self.adapt_text(), self.SOURCES["adapt"])]
 
     def adapt_text(self):
         """The adaptation in words, with its parameters."""
@@ -216,6 +219,10 @@ class UKFSettings:
         par = (f"b = {self.adapt_forgetting:g}" if self.adapt == "sage_husa"
                else f"window {self.adapt_window} updates")
         return f"{self.adapt} ({self.adapt_noise}, {par}, floor {self.adapt_floor:g})"
+
+
+#: the robust updates in words
+ROBUST_WORDS = {"none": "plain", "huber": "Huber-type", "gate": "chi-square gate"}
 
 
 def sigma_weights(n, kappa=0.5, variant="julier"):

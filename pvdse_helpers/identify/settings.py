@@ -197,6 +197,21 @@ class IdentificationSettings:
         return [(k, self.value_text(k), self.reason(k)) for k in self.FIELDS]
 
 
+#: each setting in words, with its unit, as the chapters' settings tables name it
+FIELD_WORDS = {
+    "library": "library",
+    "selection": "selection rule",
+    "gamma": "\u03b3 of Algorithm 1 [1]",
+    "method": "Algorithm 1: single pass or re-fitted (stls)",
+    "savgol_window": "Savitzky-Golay window [samples]",
+    "savgol_order": "Savitzky-Golay order",
+    "ident_noise_std": "sensor noise std of the identification data [A or V]",
+    "excitation": "excitation (factors on simulate.Excitation)",
+    "window": "identification window [s]",
+    "settle": "excited time dropped before the window [s]",
+}
+
+
 _COMMON_REASONS = (
     ("method", "chosen here: on data with sensor noise the single pass keeps the "
                "least-squares values of a support chosen before the re-fit, and the DC-link power "

@@ -19,12 +19,12 @@ from .eigen import plot_eigenvalues
 from .states import plot_states
 from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, legend_outside, log_axis,
                     matplotlibrc_text, paper_line, plain_ticks, quantity_title, style,
-                    system_title, window_title, words, write_matplotlibrc)
+                    styled, system_title, window_title, words, write_matplotlibrc)
 
 __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
            "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title",
-           "system_title", "window_title", "words", "CHAPTERS"]
+           "styled", "system_title", "window_title", "words", "CHAPTERS"]
 
 CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
             "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid",

@@ -13,6 +13,19 @@ GAMMA_MARKS = ((377 / 38.17, ":", "below: 1/L input terms removed"),
                (4000 / 377, "--", r"below: $\omega_0$ coupling of the capacitors removed"))
 
 
+#: the sweep table's columns in words (:func:`pvdse_helpers.plots.words`); every
+#: value is a mean over the seeds but the spread and the count of diverged runs
+SWEEP_COLUMNS = {
+    "terms": "terms kept",
+    "missing": "physical terms missing",
+    "spurious": "spurious terms",
+    "error_mean": "mean \u2016e\u2016/\u2016x\u2016",
+    "error_std": "its std over the seeds",
+    "diverged": "diverged runs",
+    "gamma": "\u03b3",
+}
+
+
 def log_spread(mean, std):
     """The centre and the factor of a spread that reads on a log axis, from an arithmetic
     ``mean`` and ``std`` of positive values: the log-normal with that mean and std has

@@ -4,7 +4,8 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import axis_label, legend_outside, log_axis, paper_line, plain_ticks, unit_of
+from .style import (axis_label, legend_outside, log_axis, paper_line, plain_ticks,
+                    quantity_title, unit_of)
 
 
 #: :func:`pvdse_helpers.studies.summarise`'s columns as the chapter's table names them
@@ -59,9 +60,9 @@ def example_estimate(t, x, x_hat, names, sigma, states=("I1d", "Vdc")):
         j = list(names).index(nm)
         ax.plot(t, x[:, j], lw=1.0, color="k", alpha=0.45, label="truth")   # noisy: thin
         ax.plot(t, x_hat[:, j], lw=0.8, color="C1", label="data-driven UKF")
-        ax.set(xlabel="t [s]", ylabel=axis_label(nm, {nm: unit_of(nm)}),
-               title=f"process noise sigma = {sigma:g}")
+        ax.set(xlabel="t [s]", ylabel=axis_label(nm, {nm: unit_of(nm)}), title=quantity_title(nm))
         plain_ticks(ax, "y")
+    fig.suptitle(f"Process noise \u03c3 = {sigma:g}: truth and data-driven estimate")
     legend_outside(fig, axes[0, 0].get_lines(), [ln.get_label() for ln in axes[0, 0].get_lines()],
                    loc="outside right upper")
     return fig

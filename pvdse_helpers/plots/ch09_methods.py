@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import MISSING, legend_outside, log_axis, system_title, unit_of
+from .style import MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
 
 #: the comparison's columns as the chapter's tables name them
 COLUMN_NAMES = {
@@ -19,7 +19,6 @@ COLUMN_NAMES = {
 }
 #: index and column-level names in words
 LEVEL_NAMES = {"ident_noise_std": "identification noise std [A or V]"}
-SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
 
 #: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
 DEGRADATION_PANELS = (

@@ -149,11 +149,15 @@ def plain_numpy_scalars(shell=None) -> bool:
     return True
 
 
+#: the systems' names in words, as a table's labels show them
+SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
+
+
 def words(obj, names=None):
     """``obj`` (a DataFrame or Series) with the code names among its column and index
     labels replaced by the words a reader reads: the error definitions by
-    :data:`pvdse_helpers.metrics.ERROR_LABELS`, then ``names`` (``{code name: words}``).
-    Values are left alone.
+    :data:`pvdse_helpers.metrics.ERROR_LABELS`, the systems by :data:`SYSTEM_WORDS`,
+    then ``names`` (``{code name: words}``). Values are left alone.
 
     >>> import pandas as pd
     >>> list(words(pd.DataFrame({"mean_relative_norm": [0.1], "n": [3]}), {"n": "terms"}).columns)
@@ -161,7 +165,7 @@ def words(obj, names=None):
     """
     from ..metrics import ERROR_LABELS
 
-    mapping = {**ERROR_LABELS, **(names or {})}
+    mapping = {**ERROR_LABELS, **SYSTEM_WORDS, **(names or {})}
     out = obj.rename(index=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
     if hasattr(out, "columns"):
         out = out.rename(columns=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
@@ -170,6 +174,21 @@ def words(obj, names=None):
         if labels is not None and labels.names and any(n in mapping for n in labels.names):
             setattr(out, axis, labels.set_names([mapping.get(n, n) for n in labels.names]))
     return out
+
+
+def styled(df, fmt="{:.3g}", names=None):
+    """``df`` for a reader: :func:`words` on its labels, its values by ``fmt`` (a format
+    string for the numbers, text shown as it is; or a Styler formatter), its float index labels as :func:`table_number` writes
+    them (``8``, not ``8.000000``) and a missing label as :data:`MISSING`."""
+    if isinstance(fmt, str):                 # numbers by the format, text as it is
+        spec = fmt
+
+        def fmt(v):
+            if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)):
+                return spec.format(v)
+            return str(v)
+    return words(df, names).style.format(fmt, na_rep=MISSING).format_index(_table_cell, axis=0)\
+        .format_index(_table_cell, axis=1)
 
 
 def table_html(df) -> str:
@@ -242,8 +261,8 @@ def axis_label(name: str, units: dict | None = None) -> str:
 def system_title(name: str) -> str:
     """A system's name in words: ``"single_stage"`` -> ``"Single-stage system"``; any
     other name with its underscores as spaces."""
-    words = {"single_stage": "Single-stage system", "two_stage": "Two-stage system"}
-    return words.get(name, name.replace("_", " "))
+    titles = {"single_stage": "Single-stage system", "two_stage": "Two-stage system"}
+    return titles.get(name, name.replace("_", " "))
 
 
 #: Each PV variable in words, for panel titles (``"output current, d axis"``).

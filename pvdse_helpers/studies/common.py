@@ -156,6 +156,15 @@ class CaseSettings:
                                        excitation=self.excitation, window=self.t_train,
                                        settle=self.settle)
 
+    def frame(self, skip=()):
+        """The settings as a chapter's table shows them: one row per setting (in words,
+        with its unit: :data:`SETTING_WORDS`), its value and its source; ``skip``: the
+        settings (code names) left out."""
+        import pandas as pd
+
+        rows = [(SETTING_WORDS.get(k, k), v, src) for k, v, src in self.as_rows() if k not in skip]
+        return pd.DataFrame(rows, columns=["setting", "value", "source"]).set_index("setting")
+
     def as_rows(self):
         """(setting, value, source) rows for a chapter's settings table; the
         identification settings are given per system where they differ."""
@@ -165,12 +174,29 @@ class CaseSettings:
                   "excitation"):
             vals = {s: i.value_text(k) for s, i in ids.items()}
             why = {s: i.reason(k) for s, i in ids.items()}
+            # per system where they differ, the system in words ("single-stage: ...")
             val = (next(iter(vals.values())) if len(set(vals.values())) == 1
-                   else "; ".join(f"{s}: {v}" for s, v in vals.items()))
+                   else "; ".join(f"{s.replace('_', '-')}: {v}" for s, v in vals.items()))
             src = (next(iter(why.values())) if len(set(why.values())) == 1
-                   else " | ".join(f"{s}: {v}" for s, v in why.items()))
+                   else " | ".join(f"{s.replace('_', '-')}: {v}" for s, v in why.items()))
             rows.append((k, val, src + " (identify.ESTIMATION_DEFAULTS)"))
         return rows
+
+
+#: every setting of :class:`CaseSettings` in words, with its unit (the identification
+#: settings as :data:`pvdse_helpers.identify.settings.FIELD_WORDS` names them)
+SETTING_WORDS = {
+    **idf.settings.FIELD_WORDS,
+    "t_train": "identification window [s]",
+    "settle": "excited time dropped before the window [s]",
+    "t_estimate": "estimation horizon [s]",
+    "dt": "time step [s]",
+    "R_var": "measurement-noise variance R, times I [V\u00b2]",
+    "Q_filter": "the filter's process-noise variance Q, times I [A\u00b2 or V\u00b2 per step]",
+    "P0": "initial covariance P\u2080, times I [A\u00b2 or V\u00b2]",
+    "engine": "UKF engine",
+    "pmu_period": "PMU reporting period [s]",
+}
 
 
 def check_systems(name, systems):
