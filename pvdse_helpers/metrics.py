@@ -73,6 +73,37 @@ def frobenius_ratio(x, x_hat, start=0) -> float:
     return float(_safe_div(np.linalg.norm(x - x_hat), np.linalg.norm(x), "||X||_F"))
 
 
+def time_to_error_band(t, x, x_hat, after, factor=2.0, hold=1e-3) -> np.ndarray:
+    """Per state, the time [s] from which the estimation error stays within its steady
+    band for at least ``hold`` seconds: ``|x - x_hat| <= factor * median`` of the error
+    over ``t >= after`` (the band the filter settles in; the initial error has no scale
+    of its own). NaN where the error never holds in the band.
+
+    >>> t = np.arange(6) * 1e-3
+    >>> x = np.zeros((6, 1)); xh = np.array([[5.0], [3.0], [0.1], [0.2], [0.1], [0.1]])
+    >>> time_to_error_band(t, x, xh, after=2e-3, hold=2e-3).round(4).tolist()
+    [0.002]
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.abs(np.asarray(x, dtype=float) - np.asarray(x_hat, dtype=float))
+    check("factor", factor, low=1)
+    check("hold", hold, low=0)
+    late = t >= after
+    if not late.any():
+        raise ParameterError(f"parameter 'after' must be at most the record's end ({t[-1]:g} s), got {after!r}")
+    level = factor * np.median(e[late], axis=0)
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    h = max(1, int(round(hold / dt)) + 1)              # samples the error must hold for
+    out = np.full(e.shape[1], np.nan)
+    for j in range(e.shape[1]):
+        bad = np.concatenate([[0], np.cumsum(e[:, j] > level[j])])
+        ok = bad[h:] - bad[:-h] == 0                    # no sample above in [k, k + h)
+        k = np.flatnonzero(ok)
+        if len(k):
+            out[j] = t[k[0]] - t[0]
+    return out
+
+
 def per_state_errors(x, x_hat, state_names=None, start=0):
     """Per-state RMSE [state units], range, mean magnitude and their ratios, as a DataFrame."""
     import pandas as pd

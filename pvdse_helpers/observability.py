@@ -223,6 +223,22 @@ def dc_states(state_names):
     return tuple(s for s in state_names if s not in AC_STATES)
 
 
+def modes_text(modes) -> str:
+    """Modes as a table shows them: a conjugate pair once, as ``-133.6 \u00b1 377j``, a real
+    mode as a number, ``none`` for no mode.
+
+    >>> modes_text([complex(-133.58, -377.0), complex(-133.58, 377.0), complex(2.222, 0.0)])
+    '-133.6 \u00b1 377j, 2.222'
+    """
+    out = []
+    for m in sorted((complex(m) for m in modes), key=lambda m: (m.real, abs(m.imag))):
+        if abs(m.imag) <= 1e-9 * max(1.0, abs(m.real)):
+            out.append(f"{m.real:.4g}")
+        else:
+            out.append(f"{m.real:.4g} \u00b1 {abs(m.imag):.4g}j")
+    return ", ".join(dict.fromkeys(out)) or "none"
+
+
 def subsystem_tests(model: FeatureModel, x_op, u_op, measured=("Vod", "Voq", "Vdc"),
                     rtol=DEFAULT_RTOL, scale=None):
     """The paper's cascade decomposition tested at one operating point, as a DataFrame.
@@ -254,7 +270,7 @@ def subsystem_tests(model: FeatureModel, x_op, u_op, measured=("Vod", "Voq", "Vd
         rows.append({"subsystem": label, "measured": ", ".join(meas) if meas else "(none)",
                      "n": len(sub), "rank": r.rank, "observable": r.observable,
                      "smallest sv": r.smallest, "PBH": r.pbh_min,
-                     "unobservable modes [1/s]": ", ".join(f"{m:.4g}" for m in r.unobservable_modes)})
+                     "unobservable modes [1/s]": modes_text(r.unobservable_modes)})
 
     add("ac", ac, ("Vod", "Voq"))
     for s in dcs:

@@ -107,3 +107,24 @@ def test_chi2_bounds_validate():
         metrics.chi2_bounds(3, level=1.5)
     with pytest.raises(ParameterError, match="'dof'"):
         metrics.chi2_bounds(0)
+
+
+def test_time_to_error_band_finds_when_the_error_settles():
+    """An error decaying as 10 exp(-t / 2 ms) onto a band of about 0.1 (median 0.1, so
+    the band's edge is 0.2) stays inside from 10 exp(-t / 2 ms) + 0.1 = 0.2 on, at
+    t = 2 ms ln(100), about 9.2 ms."""
+    t = np.arange(0, 0.1, 1e-4)
+    floor = 0.1 + 0.01 * np.sin(2 * np.pi * 1000 * t)
+    err = 10 * np.exp(-t / 2e-3) + floor
+    x = np.zeros((t.size, 2))
+    xh = np.column_stack([err, np.where(t < 0.05, 0.0, 5.0)])    # 2nd: jumps away later
+    got = metrics.time_to_error_band(t, x, xh, after=0.02, factor=2.0, hold=1e-3)
+    assert abs(got[0] - 2e-3 * np.log(100)) < 3e-4
+    # the second state's error is 0 until 50 ms, then 5 (its median over t >= 20 ms is 5,
+    # the band 10): inside from the start
+    assert got[1] == 0.0
+    xh[:, 1] = 10.0 * (np.arange(t.size) % 2)                     # 0, 10, 0, 10, ...: the band
+    got = metrics.time_to_error_band(t, x, xh, after=0.02, factor=1.0, hold=1e-4)  # is 5
+    assert np.isnan(got[1])                                       # never two samples inside
+    with pytest.raises(ParameterError, match="after"):
+        metrics.time_to_error_band(t, x, xh, after=1.0)

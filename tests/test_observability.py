@@ -173,3 +173,11 @@ def test_trajectory_rank_is_unchanged_by_a_common_change_of_units():
     np.testing.assert_array_equal(a.rank, b.rank)
     np.testing.assert_allclose(b.smallest, a.smallest, rtol=1e-9)
     assert np.all(a.smallest <= 1.0) and np.all(a.smallest > 0)
+
+
+def test_modes_are_written_as_a_reader_reads_them():
+    from pvdse_helpers.observability import modes_text
+
+    assert modes_text([]) == "none"
+    assert modes_text([complex(-133.58, 377.0), complex(-133.58, -377.0)]) == "-133.6 \u00b1 377j"
+    assert modes_text([complex(2.2222, 0.0), complex(-1.0, 1e-14)]) == "-1, 2.222"   # real ones as numbers

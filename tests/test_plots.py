@@ -530,11 +530,11 @@ def test_styled_tables_show_words_plain_index_numbers_and_dashes():
     assert "0.00123" in cells and cells.count(MISSING) == 2          # NaN value and NaN label
 
 
-def test_styled_formats_numbers_and_leaves_text_and_yes_no_alone():
+def test_styled_formats_numbers_says_yes_or_no_and_leaves_text_alone():
     import re
 
     from pvdse_helpers.plots import styled
 
     df = pd.DataFrame({"feature": ["Vod", "Iod"], "coefficient": [38.1679, -4000.0], "kept": [True, False]})
     cells = re.findall(r">([^<>]+)</td>", styled(df, fmt="{:.4g}").to_html())
-    assert cells == ["Vod", "38.17", "True", "Iod", "-4000", "False"]
+    assert cells == ["Vod", "38.17", "yes", "Iod", "-4000", "no"]

@@ -46,7 +46,7 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
                             "paper; every-step measurements are the comparison (table above)") if cfg.pmu
                       else ("this run's headline filters take every-step measurements (pmu = False); "
                             "the PMU-rate run is the comparison (table above)")),
-           rec.record("ukf.R", cfg.R_var, note="R = R_var * I3 in the filter and in the measurement noise")]
+           rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise")]
     model = fits["single_stage"].model
     tr1 = truths["single_stage"]
     ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], np.eye(7), settings)
@@ -58,8 +58,9 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     paper_spread = cfg.variant == "paper"
     out.append(rec.record(
         "ukf.sigma_points", sig_ok, status="reproduced" if sig_ok and paper_spread else "differs",
-        note=f"weights as the paper: {pts.num_sigmas()} points, weights {pts.Wm.min():.6f}..{pts.Wm.max():.6f} "
-             f"(filterpy JulierSigmaPoints(7, kappa={pts.kappa})); "
+        note=(f"weights as the paper's: {pts.num_sigmas()} points of weight 1/{pts.num_sigmas()} each"
+              if sig_ok else f"{pts.num_sigmas()} points, weights {pts.Wm.min():.4g} to {pts.Wm.max():.4g}")
+             + f" (filterpy JulierSigmaPoints(7, kappa={pts.kappa})); "
              + ("the spread is the paper's sqrt(n P) (variant 'paper')" if paper_spread else
                 f"the spread is sqrt((n + kappa) P) = sqrt({7 + pts.kappa:g} P), not the paper's sqrt(n P): "
                 "the headline filter is the 'julier' variant, the paper's literal formulas are the "

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from ..metrics import chi2_bounds, relative_error_series
 from .states import plot_states
@@ -121,7 +122,7 @@ def _ratio_line(t, e_data, e_physics, burn_in):
             f"median {med:.3f}, 90 % of the time within {lo:.3f} to {hi:.3f}")
 
 
-def error_series(truths, runs, burn_in):
+def error_series(truths, runs, burn_in, smooth=5e-3):
     """``||x - x_hat|| / ||x||`` of both filters over time, one panel per system.
 
     Parameters
@@ -132,6 +133,8 @@ def error_series(truths, runs, burn_in):
         ``{(system name, "data-driven" | "physics"): UKFResult}``.
     burn_in : float
         Marked [s].
+    smooth : float
+        Width of the moving mean drawn [s].
     """
     fig, axes = plt.subplots(1, len(truths), figsize=(12, 3.6), sharey=True, squeeze=False,
                              layout="constrained")
@@ -140,16 +143,20 @@ def error_series(truths, runs, burn_in):
     for ax, (name, tr) in zip(axes, truths.items()):
         step = _every(len(tr.t))
         e = {}
+        # the per-step error is noise-dominated: drawn as a moving mean over ``smooth``
+        # seconds (scipy's uniform filter), the ratio in the title from the raw series
+        width = max(1, int(round(smooth / (tr.t[1] - tr.t[0])))) if len(tr.t) > 1 else 1
         for label, kw in ERROR_LINES.items():
             e[label] = relative_error_series(tr.x, runs[(name, label)].x)
-            values.append(e[label])
-            ax.plot(tr.t[step], e[label][step], **kw)
+            shown = uniform_filter1d(e[label], width, mode="nearest")
+            values.append(shown)
+            ax.plot(tr.t[step], shown[step], **kw)
         ax.axvline(burn_in, color=color("reference"), ls=":", lw=1, label="end of the burn-in")
         ax.set_title(system_title(name) + _ratio_line(tr.t, e["data-driven"], e["physics"], burn_in),
                      fontsize=10)
         ax.set_xlabel("t [s]")
     log_axis(axes[0], "y", np.concatenate(values))
-    axes[0].set_ylabel(r"relative error $\|x - \hat{x}\| / \|x\|$ [1]")
+    axes[0].set_ylabel(r"$\|x - \hat{x}\| / \|x\|$, " + f"{1e3 * smooth:g} ms moving mean [1]")
     legend_outside(fig, loc="outside right upper")
     return fig
 

@@ -89,6 +89,9 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
             ax = axes.flat[k]
             for i, (label, run) in enumerate(runs.items()):
                 t, v = _series(run, name)
+                if t_range is not None:      # only the window: the y axis then fits it
+                    keep = (np.asarray(t) >= t_range[0]) & (np.asarray(t) <= t_range[1])
+                    t, v = np.asarray(t)[keep], np.asarray(v)[keep]
                 kw = {"color": COLORS.get(label, CYCLE[i % len(CYCLE)]), "label": label}
                 kw.update(styles.get(label, {}))
                 ax.plot(t, v, **kw)

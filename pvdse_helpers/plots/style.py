@@ -178,13 +178,16 @@ def words(obj, names=None):
 
 def styled(df, fmt="{:.3g}", names=None):
     """``df`` for a reader: :func:`words` on its labels, its values by ``fmt`` (a format
-    string for the numbers, text shown as it is; or a Styler formatter), its float index labels as :func:`table_number` writes
+    string for the numbers, yes/no for booleans, text shown as it is; or a Styler
+    formatter), its float index labels as :func:`table_number` writes
     them (``8``, not ``8.000000``) and a missing label as :data:`MISSING`."""
     if isinstance(fmt, str):                 # numbers by the format, text as it is
         spec = fmt
 
         def fmt(v):
-            if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)):
+            if isinstance(v, (bool, np.bool_)):
+                return "yes" if v else "no"
+            if isinstance(v, (int, float, np.integer, np.floating)):
                 return spec.format(v)
             return str(v)
     return words(df, names).style.format(fmt, na_rep=MISSING).format_index(_table_cell, axis=0)\
