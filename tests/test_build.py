@@ -464,6 +464,9 @@ def test_claims_substitutions_count_the_paper_and_its_extension(tmp_path):
     subs = B.claims_substitutions(table)
     assert subs["claims_total"] == "3" and subs["claims_differs"] == "2"
     assert subs["claims_reproduced"] == "1" and subs["claims_not_reproduced_yet"] == "0"
+    assert subs["claims_left_text"] == "leaves none unreproduced"
+    left = B.claims_substitutions(table.assign(status=["not-reproduced-yet", "differs", "differs", "reproduced"]))
+    assert left["claims_left_text"] == "has 1 not yet reproduced"
     assert subs["extension_total"] == "1" and subs["extension_reproduced"] == "1"
     assert B.claims_substitutions(table.drop(columns="ledger"))["claims_total"] == "4"
     config = tmp_path / "_config.yml"
