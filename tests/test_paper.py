@@ -423,3 +423,18 @@ def test_claims_tables_show_measured_floats_as_the_book_s_tables_do(ledger):
     assert row["this book's value"] == "0.02678"                  # four significant digits
     paper = by_id(ledger)["noise.max_error"]["paper_value"]
     assert row["paper value"] == f"{paper:.6g}"                   # the paper's own digits
+
+
+def test_a_long_note_folds_at_a_clause_not_inside_one():
+    import importlib
+
+    report = importlib.import_module("pvdse_helpers.paper.report")
+
+    clause = "agrees at noise std 0, 0.003 and 0.01, differs at 0.03, 0.1 and 0.3"
+    text = ("kept here with a relative error of 4.25 % against the paper's 2 % tolerance " + clause
+            + " and at every other level the decomposition tried, which names the excitation as the deciding factor")
+    html = report._note(text)
+    head = html[len("<details><summary>"):html.index(" <em>(more)</em>")]
+    assert head.endswith(",")                          # at a comma, not inside "noise std 0.1"
+    short = report._note("a short note; two clauses")
+    assert "<details>" not in short

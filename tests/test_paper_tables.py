@@ -161,3 +161,22 @@ def test_entry_view_colours_agreement_and_gives_the_reason(single):
         colour.setdefault(frame.index[row], set()).update(v for k, v in props if k == "background-color")
     assert colour.pop("table1.x1.dx1") == {AGREE_COLOURS[False]}
     assert len(colour) == len(frame) - 1 and all(c == {AGREE_COLOURS[True]} for c in colour.values())
+
+
+def test_paper_layout_leaves_out_rows_the_library_lacks_and_names_the_constant(single):
+    """A conditioned library has no w0 (it never varies; the constant feature replaces it):
+    its row, where the paper prints nothing, is left out rather than shown empty; a paper
+    row the library lacks but where the paper prints an entry stays, saying so; the
+    constant feature's row reads "1 (constant)"."""
+    from pvdse_helpers.paper import load_ledger, paper_layout
+
+    x, u, xd, s = single
+    fit = quiet_identify(x, u, DT, s.states, s.inputs, library="linear", selection="gamma", gamma=15,
+                         conditioned=True, derivative="exact", xdot=xd)
+    assert "w0" not in fit.features.names and "1" in fit.features.names
+    lay = paper_layout(fit, load_ledger(), "table2", with_paper=True)
+    assert "u5  w0" not in lay.index and "x4x6/x7  Ioq*Voq/Vdc" not in lay.index
+    assert not (lay == "").all(axis=1).any()                          # no empty row
+    assert lay.loc["x3x5/x7  Iod*Vod/Vdc", "dx7"] == "not in the library [-250] ✗"
+    assert "1 (constant)" in lay.index
+    assert all(label == label.lstrip() for label in lay.index)

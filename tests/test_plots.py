@@ -538,3 +538,59 @@ def test_styled_formats_numbers_says_yes_or_no_and_leaves_text_alone():
     df = pd.DataFrame({"feature": ["Vod", "Iod"], "coefficient": [38.1679, -4000.0], "kept": [True, False]})
     cells = re.findall(r">([^<>]+)</td>", styled(df, fmt="{:.4g}").to_html())
     assert cells == ["Vod", "38.17", "yes", "Iod", "-4000", "no"]
+
+
+def test_ch02_tables_name_their_labels_in_words():
+    import re
+
+    ch02 = plots.ch02_identification
+
+    def cells(styler):
+        return re.findall(r">([^<>]+)</t[hd]>", styler.to_html())
+
+    counts = pd.DataFrame({"kept_match": [8], "kept_off": [6], "missing": [0], "grey_removed": [15],
+                           "grey_kept": [0], "spurious": [0], "agree": [23], "entries": [29]},
+                          index=["table1"])
+    shown = cells(ch02.paper_counts_table(counts, [("table1", 8)]))
+    assert "Table 1 (γ = 8)" in shown and "kept, within tolerance" in shown
+    assert not any("_" in c for c in shown)
+    # booleans as yes/no, whole numbers as integers (not 1.38e+03), index values in words
+    full = pd.DataFrame({"data": ["exact derivatives"], "conditioned": [True], "method": ["stls"],
+                         "table": ["table2"], "gamma": [15], "agree": ["5/29"], "support": [1375],
+                         "missing": [24], "kept_off": [0], "spurious": [1375], "recovers": [False]})
+    shown = cells(ch02.library_variants_table(full))
+    assert {"yes", "no", "re-fit (STLS)", "Table 2 (γ = 15)", "1375", "recovers the table"} <= set(shown)
+    assert "True" not in shown and "False" not in shown
+    # the selection study: a plant in words, one cell per rule, what failed in brackets
+    sel = pd.DataFrame({"variant": ["single_50hz"] * 2, "rule": ["contribution", "single_gamma8"],
+                        "exact": [True, False], "missing": [0, 2], "spurious": [0, 0],
+                        "max_rel_error": [0.0027, 1.0]})
+    shown = cells(ch02.selection_table(sel, rules=["single_gamma8", "contribution"]))
+    assert "single-stage, 50 Hz grid" in shown and "no; 1 (2 missing)" in shown and "yes; 0.0027" in shown
+    assert shown.index("single pass, γ = 8") < shown.index("contribution rule")
+    # the exact terms the threshold removes: one row per equation, not one long line
+    tab = ch02.removals_table({8: ["Vcd in dI1d/dt", "Vod in dI1d/dt", "Voq in dVod/dt"], 15: []}).data
+    assert list(tab.index) == ["dI1d/dt", "dVod/dt"] and tab.index.name == "equation"
+    assert list(tab.iloc[0]) == ["Vcd, Vod", "none"]
+
+
+def test_ch02_measured_trace_shows_and_identifiability_draws_one_panel_when_nothing_is_wrong():
+    from matplotlib.colors import to_hex
+
+    from pvdse_helpers.simulate import simulate
+
+    res = simulate("single_stage", t_end=0.01, progress=False)
+    S = get_system("single_stage")
+    fig = plots.ch02_identification.identification_data(res, res.x + 0.1, S.units)
+    measured, true = fig.axes[0].get_lines()[:2]
+    # the measurement in its colour, wider and underneath; the truth thinner, on top
+    assert to_hex(measured.get_color()) == plots.color("measurement")
+    assert measured.get_zorder() < true.get_zorder()
+    assert measured.get_linewidth() > true.get_linewidth()
+    ok = pd.DataFrame({"gamma": [15, 15, 30, 30], "excitation": ["a", "b", "a", "b"],
+                       "recovered": [True, True, True, True], "bad_rows": ["", "", "", ""]})
+    fig = plots.ch02_identification.identifiability(ok, {"a": 1, "b": 2}, ("I1d", "Vdc"),
+                                                    "linear+rational", 0.1, empty_panel=False)
+    assert len(fig.axes) == 1
+    assert "no wrong entry in any of the 2 records at γ = 15" in fig.axes[0].get_title()
+    _readable(fig)

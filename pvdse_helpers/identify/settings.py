@@ -27,7 +27,8 @@ _EXCITATION_REASON = (
     "coefficients off by up to tens of percent in the ac rows on most seeds, and spurious "
     "terms in the Ipv row: the excitation must move the states well above the noise. The "
     "duty cycle cannot be moved by its own dither (the boost current loop cancels it); it "
-    "follows Vpv, since d is close to 1 - Vpv/Vdc (chapter 02 measures all three)")
+    "follows Vpv, since d is close to 1 - Vpv/Vdc (chapter 02 measures how d follows Vpv and "
+    "the ac motion; chapter 04 compares this set-up with the default excitation)")
 
 
 @dataclass(frozen=True)
@@ -238,7 +239,8 @@ _SELECTION_REASON = (
 _GAMMA_REASON = (
     "Table 2's value, chosen here for the estimation chapters: the exact Xi needs "
     "gamma > 4000/377 = 10.6 to keep every physical term, and on noisy identification data "
-    "a larger gamma keeps spurious terms more often (chapter 02 compares 15 and 30 over seeds)")
+    "a larger gamma keeps spurious terms more often (chapter 02's gamma sweep of the "
+    "single-stage plant)")
 
 
 #: The identification set-up of the estimation chapters (03, 04, 05, 07, 08), per system.

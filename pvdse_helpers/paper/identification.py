@@ -65,7 +65,9 @@ def decomposition_cause(entries, cid):
     ``entries`` is ``decomposition_study(...).entries``; the rows of Algorithm 1 (single
     pass and re-fit) are read. A factor decides the entry when, at each of its values,
     the entry agrees in every set-up or in none; otherwise the agreeing set-ups are
-    listed. Returns the text, or "" when the entry was not measured.
+    summarised: up to two agreeing (or disagreeing) set-ups are named, more are counted by
+    the factor whose values split the agreement most. Returns the text, or "" when the
+    entry was not measured.
     """
     e = entries[(entries.id == cid) & entries.method.isin(("single", "stls"))]
     if e.empty:
@@ -84,9 +86,23 @@ def decomposition_cause(entries, cid):
             bad = [_factor_value(f, v) for v, r in rate.items() if r == 0.0]
             return (f"{_FACTOR_NAMES[f]} decides it in the decomposition's {scope}: it agrees with "
                     f"{' and '.join(good)} in every set-up, with {' and '.join(bad)} in none")
-    ok = e[e.agree]
-    combos = "; ".join(", ".join(_factor_value(f, getattr(r, f)) for f in varied) for r in ok.itertuples())
-    return f"it agrees in {n_ok} of the decomposition's {scope}: {combos}"
+    def setups(rows):
+        return "; ".join(", ".join(_factor_value(f, getattr(r, f)) for f in varied) for r in rows.itertuples())
+
+    if n_ok <= 2:
+        return f"it agrees in {n_ok} of the decomposition's {scope}: {setups(e[e.agree])}"
+    if n - n_ok <= 2:
+        return f"it agrees in {n_ok} of the decomposition's {scope}, all but {setups(e[~e.agree])}"
+    # more than two either way: count them by the factor that splits the agreement most
+    counts = {f: e.groupby(f, sort=False).agree.agg(["sum", "count"]) for f in varied}
+    spread = {f: (c["sum"] / c["count"]).max() - (c["sum"] / c["count"]).min() for f, c in counts.items()}
+    top = max(varied, key=lambda f: spread[f])
+    if spread[top] == 0:
+        return f"it agrees in {n_ok} of the decomposition's {scope}; no single factor decides it"
+    by = ", ".join(f"in {int(c['sum'])} of {int(c['count'])} with {_factor_value(top, v)}"
+                   for v, c in counts[top].iterrows())
+    return (f"it agrees in {n_ok} of the decomposition's {scope}; {_FACTOR_NAMES[top]} "
+            f"matters most: it agrees {by}")
 
 
 def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, library, method,
@@ -116,7 +132,8 @@ def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, libra
             if r.paper_kept:
                 why = ("" if r.agree else
                        f"removed at gamma = {g} on these data (least squares {r.lstsq:.4g})" if not r.kept else
-                       f"kept, {abs(r.value - r.paper) / abs(r.paper):.1%} from the paper; physics {phys:.5g}")
+                       f"kept, {100 * abs(r.value - r.paper) / abs(r.paper):.3g} % from the paper; "
+                       f"physics {phys:.5g}")
             else:
                 why = ("" if r.agree else
                        f"kept here at gamma = {g}: least squares {r.lstsq:.4g} is above max/gamma of its equation")
@@ -172,7 +189,7 @@ def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, 
                    note=(f"gamma 15, library {library}, {method}, noise std {ident_noise_std:g}: "
                          f"{s15['match']} entries within 2 %, {s15['off']} outside, {s15['missing']} missing, "
                          f"{s15['spurious']} spurious; largest error of a kept physical entry "
-                         f"{s15['max_rel_error']:.2%}; the noise level is chosen here; "
+                         f"{100 * s15['max_rel_error']:.3g} %; the noise level is chosen here; "
                          "Table 2 agrees entry by entry with nothing spurious at noise std "
                          + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels")
                          + " (noise sweep above)")),

@@ -87,12 +87,14 @@ NOTE_SHORT = 220
 
 def _note(text) -> str:
     """A claim's note for its cell: in full when short, else its first clause (up to the
-    first "; " or ". " within :data:`NOTE_SHORT` characters) with the rest folded in a
+    last "; " or ". " within :data:`NOTE_SHORT` characters, else the last ", ") with the rest folded in a
     ``<details>`` element, so a long measured reason does not make a row a page long."""
     text = _cell(text)
     if len(text) <= NOTE_SHORT:
         return _plain(text)
     cut = max(text.rfind("; ", 0, NOTE_SHORT), text.rfind(". ", 0, NOTE_SHORT))
+    if cut < 40:                                   # no sentence or clause: a comma, else a word
+        cut = text.rfind(", ", 0, NOTE_SHORT)
     if cut < 40:
         cut = text.rfind(" ", 0, NOTE_SHORT)
     head, rest = text[:cut + 1], text[cut + 1:].lstrip()

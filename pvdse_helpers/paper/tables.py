@@ -211,7 +211,10 @@ def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
     least-squares value and an arrow, ``(2.31) -> 0``, like the paper's grey cells (only
     where the paper prints an entry or the physical model has one, when ``ledger`` is
     given; elsewhere where ``|lstsq| >= max/(10 gamma)``). Features outside the
-    paper's rows that the identification keeps are listed in extra rows.
+    paper's rows that the identification keeps are listed in extra rows (the constant
+    feature as ``1 (constant)``); a paper row whose feature the library does not have is
+    left out, unless the paper prints an entry in it (its cells then read ``not in the
+    library``).
 
     Parameters
     ----------
@@ -247,16 +250,24 @@ def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
     elif with_paper:
         raise ParameterError("paper_layout: with_paper=True needs the ledger and the table")
     rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
-    rows = list(states) + list(inputs) + rat
-    extra = [f for f in names if f not in rows and fit.model.support[names.index(f)].any()]
     paper_rows = {f for f, _ in printed}
+    # a paper row whose feature the library lacks (a conditioned library has no w0: it never
+    # varies, and the constant feature replaces it) is dropped unless the paper prints an
+    # entry in it
+    rows = [f for f in list(states) + list(inputs) + rat if f in names or f in paper_rows]
+    extra = [f for f in names if f not in rows and fit.model.support[names.index(f)].any()]
     mu = np.max(np.abs(fit.xi_lstsq), axis=0)
     cells = []
     for f in rows + extra:
         line = []
         for h, s in enumerate(states):
             if f not in names:
-                line.append("")
+                claim = paper.get((f, s))
+                cell = "not in the library"
+                if claim is not None and with_paper:     # absent: agrees only with a grey cell
+                    pv = claim["paper_value"]
+                    cell += f" [{pv:g}] ✗" if claim.get("kept", True) else f" [({pv:g}) → 0]"
+                line.append(cell)
                 continue
             i = names.index(f)
             v, pre = fit.model.xi[i, h], fit.xi_lstsq[i, h]
@@ -279,8 +290,14 @@ def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
                     cell += "" if ok else " ✗"
             line.append(cell)
         cells.append(line)
-    index = [(paper_label(f, states, inputs) or "") + f"  {f}" for f in rows + extra]
+    index = [f"{paper_label(f, states, inputs) or ''}  {_row_name(f)}".lstrip() for f in rows + extra]
     return pd.DataFrame(cells, index=index, columns=[f"dx{h + 1}" for h in range(len(states))])
+
+
+def _row_name(feature):
+    """A feature as a row of :func:`paper_layout` names it: the constant ``"1"`` as
+    ``"1 (constant)"``, any other by its name."""
+    return "1 (constant)" if feature == "1" else feature
 
 
 def ledger_layout(ledger, table, state_names, input_names):

@@ -1,16 +1,306 @@
-"""Chapter 02's figures (identification: Algorithm 1, Tables 1 and 2)."""
+"""Chapter 02's figures and tables (identification: Algorithm 1, Tables 1 and 2).
+
+The tables' labels in words are :data:`COLUMN_NAMES` (columns and index levels) and
+:data:`VALUE_NAMES` (index values such as ``"stls"``); the ``*_table`` functions return a
+reader's copy (a pandas Styler) of a table the chapter computes, with the columns the code
+reads left unchanged in the original.
+"""
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from .style import CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis, plain_ticks
+from .style import (CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis,
+                    plain_ticks, styled)
 
 
 def _table_name(table: str) -> str:
     """``"table1"`` -> ``"Table 1"``."""
     return table.replace("table", "Table ").strip()
+
+
+def table_label(table: str, gamma=None) -> str:
+    """``("table1", 8)`` -> ``"Table 1 (γ = 8)"``; without ``gamma``, ``"Table 1"``."""
+    name = _table_name(table)
+    return name if gamma is None or gamma != gamma else f"{name} (γ = {float(gamma):g})"
+
+
+#: Column and index-level names of the chapter's tables in words (``{code name: words}``,
+#: for :func:`pvdse_helpers.plots.words`). Counts against the paper's printed entries
+#: (:func:`pvdse_helpers.paper.paper_summary`) are in :data:`PAPER_COUNTS`, counts against
+#: the plant's exact Xi (:func:`pvdse_helpers.identify.compare_summary`) in :data:`PLANT_COUNTS`.
+COLUMN_NAMES = {
+    # index levels
+    "table": "table", "claim": "claim", "ident_noise_std": "noise std [A or V]",
+    "method": "Algorithm 1", "gamma": "γ", "data": "data", "case": "derivative and inputs",
+    "conditioned": "conditioned", "library": "library", "excitation": "excitation",
+    "savgol_window": "Savitzky-Golay window [samples]", "rule": "selection rule",
+    "variant": "plant", "equation": "equation",
+    # the coefficients of an identified model (identify.compare_models)
+    "feature": "term", "state": "equation",
+    # the conditioning of the libraries (identify.conditioning_table)
+    "features": "features", "cond_raw": "cond(Θ), raw",
+    "cond_unit_columns": "cond(Θ), unit-norm columns",
+    "cond_centred": "cond(Θ), centred and scaled",
+    "recovers": "recovers the table",
+    # the two-stage identifiability study
+    "recovered": "records recovered", "records": "records", "d_std": "RMS motion of d [1]",
+    "Vod_std": "RMS motion of Vod [V]", "spurious_mean": "spurious terms [mean per record]",
+    "missing_mean": "missing terms [mean per record]",
+    "median_max_rel_error": "largest relative error [1, median over records]",
+    # the coefficients the threshold decides (studies.identification.threshold_break_study)
+    "w0_in_dVod": "Voq in dVod/dt (w0) [1/s]", "w0_in_dVoq": "Vod in dVoq/dt (−w0) [1/s]",
+    "inv_Cf": "I1d in dVod/dt (1/Cf) [1/F]", "inv_L": "Vcd in dI1d/dt (1/L) [1/H]",
+    # the selection study (studies.identification_choices.selection_study)
+    "exact": "exact support",
+}
+
+#: The entries of the paper's tables (:func:`pvdse_helpers.paper.compare_with_paper`,
+#: :func:`pvdse_helpers.paper.identification.spurious_cells`), in words; apart from
+#: :data:`COLUMN_NAMES`, since ``paper`` or ``value`` could be a label of another table.
+ENTRY_NAMES = {
+    "paper": "paper's value", "paper_kept": "paper keeps it",
+    "lstsq": "least squares (before the threshold)", "value": "this book's value",
+    "kept": "kept here", "agree_entry": "agrees",
+    "lstsq (gamma 8 fit)": "least squares (before the threshold)",
+    "final gamma 8": "this book, γ = 8", "final gamma 15": "this book, γ = 15",
+}
+
+#: Counts of an identification against the paper's printed entries
+#: (:func:`pvdse_helpers.paper.paper_summary`), in words.
+PAPER_COUNTS = {
+    "kept_match": "kept, within tolerance", "kept_off": "kept, outside tolerance",
+    "missing": "kept by the paper, removed here", "grey_removed": "grey, removed here too",
+    "grey_kept": "grey, kept here", "spurious": "spurious terms", "agree": "agreeing entries",
+    "entries": "printed entries", "support": "terms kept",
+}
+
+#: Counts of an identification against the plant's exact Xi
+#: (:func:`pvdse_helpers.identify.compare_summary`), in words.
+PLANT_COUNTS = {
+    "support": "terms kept", "match": "within 2 %", "off": "outside 2 %",
+    "missing": "plant terms missing", "spurious": "spurious terms",
+    "max_rel_error": "largest relative error [1]",
+    "max_rel_error_kept": "largest relative error [1]",
+}
+
+#: Index values in words: Algorithm 1's modes, the selection rules, the tables.
+VALUE_NAMES = {
+    "single": "single pass", "stls": "re-fit (STLS)", "contribution": "contribution rule",
+    "table1": "Table 1", "table2": "Table 2",
+    "single_gamma8": "single pass, γ = 8", "single_gamma15": "single pass, γ = 15",
+    "stls_gamma15": "re-fit (STLS), γ = 15", "stls_gamma30": "re-fit (STLS), γ = 30",
+}
+
+
+def yes_no(v) -> str:
+    """A boolean as a table shows it: ``"yes"`` or ``"no"``."""
+    return "yes" if bool(v) else "no"
+
+
+def _cell(float_fmt="{:.3g}"):
+    """A cell formatter: booleans as yes/no, whole numbers as integers, other floats by
+    ``float_fmt``, anything else as it prints (a missing value is the Styler's dash)."""
+    def fmt(v):
+        if isinstance(v, (bool, np.bool_)):
+            return yes_no(v)
+        if isinstance(v, (int, np.integer)):
+            return str(int(v))
+        if isinstance(v, (float, np.floating)):
+            return float_fmt.format(v)
+        return str(v)
+    return fmt
+
+
+def reader_table(df, names=None, formats=None, float_fmt="{:.3g}"):
+    """``df`` for a reader: labels in words (:data:`COLUMN_NAMES`, :data:`VALUE_NAMES`,
+    then ``names``), booleans as yes/no, whole numbers as integers, floats by
+    ``float_fmt`` or by ``formats`` (``{code column: format string}``), a dash for NaN.
+
+    Returns a pandas Styler (:func:`pvdse_helpers.plots.styled`); ``df`` is not changed."""
+    mapping = {**COLUMN_NAMES, **VALUE_NAMES, **(names or {})}
+    formats = formats or {}
+    from .style import words
+
+    shown = list(words(df.head(0), mapping).columns)
+    per_column = {new: _cell(formats.get(old, float_fmt)) for old, new in zip(df.columns, shown)}
+    return styled(df, fmt=per_column, names=mapping)
+
+
+def _equation(state: str) -> str:
+    return f"d{state}/dt"
+
+
+def paper_counts_table(counts, tables):
+    """The counts of :func:`pvdse_helpers.paper.paper_summary` of each table, one row per
+    table (``counts``: indexed by the table's name, ``tables``: its (table, gamma))."""
+    gammas = dict(tables)
+    out = counts.rename(index=lambda t: table_label(t, gammas.get(t)))
+    out.index.name = "table"
+    return reader_table(out, PAPER_COUNTS)
+
+
+def entries_table(cmp, tables):
+    """Every printed entry of Tables 1 and 2 (``cmp``: ``{table: compare_with_paper(...)}``),
+    indexed by table and claim: term, equation, the paper's value and whether it keeps it,
+    this book's least-squares and final values, kept here, agrees."""
+    frames = []
+    for table, g in tables:
+        c = cmp[table]
+        frames.append(pd.DataFrame(
+            {"feature": c.feature.to_numpy(), "state": [_equation(s) for s in c.state],
+             "paper": c.paper.to_numpy(), "paper_kept": c.paper_kept.to_numpy(),
+             "lstsq": c.lstsq.to_numpy(), "value": c.value.to_numpy(), "kept": c.kept.to_numpy(),
+             "agree_entry": c.agree.to_numpy()},
+            index=pd.MultiIndex.from_arrays([[table_label(table, g)] * len(c), c.id.to_numpy()],
+                                            names=["table", "claim"])))
+    return reader_table(pd.concat(frames), ENTRY_NAMES,
+                        formats={"paper": "{:g}", "lstsq": "{:.5g}", "value": "{:.5g}"})
+
+
+def noise_counts_table(noise_counts):
+    """:func:`pvdse_helpers.paper.paper_noise_sweep`'s counts, one row per noise std and
+    table."""
+    out = noise_counts.assign(table=[table_label(t, g) for t, g in zip(noise_counts.table, noise_counts.gamma)])
+    out = out.drop(columns="gamma").set_index(["ident_noise_std", "table"])
+    return reader_table(out, PAPER_COUNTS)
+
+
+def grey_cells_table(tab):
+    """The paper's spurious grey cells (:func:`pvdse_helpers.paper.identification.spurious_cells`),
+    indexed by claim."""
+    out = tab.set_index("id").rename_axis("claim")
+    out = out.assign(state=[_equation(s) for s in out.state])
+    return reader_table(out, {**ENTRY_NAMES, "paper": "paper's value (grey)"},
+                        formats={"paper": "{:g}", "lstsq (gamma 8 fit)": "{:.4g}"})
+
+
+def plant_counts_table(df, index, float_fmt="{:.3g}"):
+    """A table of :func:`pvdse_helpers.identify.compare_summary` counts (support, match,
+    off, missing, spurious, largest relative error) indexed by the columns ``index``."""
+    out = df.set_index(index) if index else df
+    return reader_table(out, PLANT_COUNTS, float_fmt=float_fmt)
+
+
+def conditioning_table(cond_table):
+    """:func:`pvdse_helpers.identify.conditioning_table`, indexed by library."""
+    out = cond_table.set_index("library")
+    return reader_table(out, formats={c: "{:.2e}" for c in ("cond_raw", "cond_unit_columns", "cond_centred")})
+
+
+def library_variants_table(full_table):
+    """:func:`pvdse_helpers.paper.agreement_table` of the paper's full library, indexed by
+    data, conditioned (yes/no), Algorithm 1's mode and the table."""
+    out = full_table.assign(conditioned=full_table.conditioned.map(yes_no),
+                            table=[table_label(t, g) for t, g in zip(full_table.table, full_table.gamma)])
+    out = out.drop(columns="gamma").set_index(["data", "conditioned", "method", "table"])
+    return reader_table(out, PAPER_COUNTS)
+
+
+def threshold_break_tables(break_table):
+    """The study of the plant where the relative threshold breaks, as two tables: the
+    counts against the plant's exact Xi, and the four coefficients the threshold decides;
+    both indexed by data and selection rule (``γ = 8``, ..., ``contribution rule``)."""
+    rule = [f"γ = {g:g}" if r == "gamma" else VALUE_NAMES.get(r, r)
+            for r, g in zip(break_table.rule, break_table.gamma)]
+    out = break_table.assign(rule=rule).drop(columns="gamma").set_index(["data", "rule"])
+    coefficients = ["w0_in_dVod", "w0_in_dVoq", "inv_Cf", "inv_L"]
+    counts = out.drop(columns=coefficients)
+    return (reader_table(counts, PLANT_COUNTS),
+            reader_table(out[coefficients], float_fmt="{:.4g}"))
+
+
+def two_stage_table(summary):
+    """The two-stage identifiability summary (one row per excitation, library and gamma:
+    recovered, records, d_std, Vod_std, the mean spurious and missing counts per record,
+    the median largest relative error)."""
+    out = summary.rename(columns={"spurious": "spurious_mean", "missing": "missing_mean"})
+    return reader_table(out, formats={"d_std": "{:.3g}", "Vod_std": "{:.3g}",
+                                      "spurious_mean": "{:.3g}", "missing_mean": "{:.3g}"})
+
+
+def decomposition_table(summary):
+    """Printed entries agreeing with the paper in each set-up of
+    :func:`pvdse_helpers.studies.identification_choices.decomposition_study`, one column
+    per table (of its printed entries)."""
+    view = summary.pivot_table(index=["excitation", "ident_noise_std", "savgol_window", "method"],
+                               columns="table", values="agree", aggfunc="first")
+    entries = summary.groupby("table").entries.max()
+    view.columns = [f"{_table_name(t)}: entries agreeing (of {int(entries[t])})" for t in view.columns]
+    view.columns.name = None
+    return reader_table(view, {"method": "selection"})
+
+
+def best_agreement_table(summary):
+    """The most printed entries agreeing with the paper over the decomposition's noise
+    levels and windows, per excitation and selection, Table 1 and Table 2 apart."""
+    best = summary.groupby(["excitation", "method", "table"])["agree"].max().unstack("table")
+    entries = summary.groupby("table").entries.max()
+    best.columns = [f"{_table_name(t)}: most entries agreeing (of {int(entries[t])})" for t in best.columns]
+    return reader_table(best, {"method": "selection"})
+
+
+def variant_label(name: str) -> str:
+    """A plant of the selection study in words: ``"single_50hz"`` -> ``"single-stage, 50 Hz
+    grid"``; the numbers from :data:`pvdse_helpers.systems.variants.VARIANTS`."""
+    if name in ("paper_single_stage", "paper_two_stage"):
+        return f"{name.removeprefix('paper_').replace('_', '-')}, the paper's plant"
+    from ..systems.variants import VARIANTS
+
+    v = VARIANTS.get(name)
+    if v is None:
+        return name.replace("_", " ")
+    p, op = v.params, v.operating_point
+    kind = v.system.replace("_", "-")
+    what = {
+        "single_stiff_ac": f"stiff ac filter (Cf {p.Cf * 1e6:g} µF, Lg {p.Lg * 1e3:g} mH)",
+        "single_50hz": f"{p.w0 / (2 * np.pi):g} Hz grid",
+        "single_low_loss": f"low loss (R {p.Rc:g} Ω)",
+        "single_high_power": f"high power ({op.Ipv * op.Vdc_ref / 1e3:g} kW, {op.Vgd:g} V grid)",
+        "two_small_boost": f"small boost inductor (Lb {p.Lb * 1e3:g} mH)",
+        "two_50hz": f"{p.w0 / (2 * np.pi):g} Hz grid",
+    }.get(name, name.split("_", 1)[-1].replace("_", " "))
+    return f"{kind}, {what}"
+
+
+def selection_table(selection, rules=None):
+    """The selection study (:func:`pvdse_helpers.studies.identification_choices.selection_study`,
+    one seed): one row per plant, one column per rule (in the order ``rules``), each cell
+    whether the support is exact (yes/no) and the largest relative error of a plant entry;
+    a failing fit's cell counts what failed (``no; 1 (2 missing)``: two plant terms are
+    missing, and a missing term counts as an error of 1, i.e. 100 %)."""
+    def cell(r):
+        text = f"{yes_no(r.exact)}; {r.max_rel_error:.3g}"
+        what = [f"{int(n)} {k}" for n, k in ((r.missing, "missing"), (r.spurious, "spurious")) if n]
+        return f"{text} ({', '.join(what)})" if what and not r.exact else text
+
+    rows = selection.assign(cell=[cell(r) for r in selection.itertuples()])
+    order = list(dict.fromkeys(rows.variant))
+    rules = list(dict.fromkeys(rows.rule)) if rules is None else list(rules)
+    view = rows.pivot_table(index="variant", columns="rule", values="cell", aggfunc="first")
+    view = view.reindex(index=order, columns=rules)
+    view.index = pd.Index([variant_label(v) for v in view.index], name="plant")
+    view.columns = pd.Index([VALUE_NAMES.get(r, r) for r in view.columns],
+                            name="exact support; largest relative error [1]")
+    return reader_table(view)
+
+
+def removals_table(removed):
+    """``{gamma: ["<feature> in d<state>/dt", ...]}`` (the exact model's terms the threshold
+    removes at each gamma) as one row per equation and one column per gamma, the terms of
+    each cell comma-separated (``none`` where the threshold removes nothing)."""
+    eqs = {}
+    for g, terms in removed.items():
+        for t in terms:
+            feature, _, eq = t.partition(" in ")
+            eqs.setdefault(eq, {}).setdefault(g, []).append(feature)
+    cols = {g: f"removed at γ = {g:g} ({len(t)} terms)" for g, t in removed.items()}
+    if not eqs:
+        return reader_table(pd.DataFrame({c: ["none"] for c in cols.values()}, index=pd.Index(["every equation"], name="equation")))
+    table = pd.DataFrame({cols[g]: [", ".join(eqs[e].get(g, [])) or "none" for e in sorted(eqs)]
+                          for g in removed}, index=pd.Index(sorted(eqs), name="equation"))
+    return reader_table(table)
 
 
 def identification_data(res, x_noisy, units):
@@ -30,18 +320,27 @@ def identification_data(res, x_noisy, units):
     nrows = int(np.ceil(len(series) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(12, 1.9 * nrows + 0.8), sharex=True,
                              layout="constrained")
+    from matplotlib.lines import Line2D
+
     tt = (res.t - res.t[0]) * 1e3
+    measured = dict(color=color("measurement"), alpha=0.55)
+    true = dict(color=color("truth"))
     for ax, (name, clean, noisy) in zip(axes.flat, series):
+        # the measurement first, wide and half transparent, the truth on top and thinner:
+        # the noise shows as a band around the true trace
         if noisy is not None:
-            ax.plot(tt, noisy, lw=0.4, color="0.7", label="measured")
-        ax.plot(tt, clean, lw=0.8, color="C0", label="true")
+            ax.plot(tt, noisy, lw=1.6, zorder=2, **measured)
+        ax.plot(tt, clean, lw=0.5, zorder=3, **true)
         ax.set_ylabel(axis_label(name, units))
         plain_ticks(ax, "y")
     for ax in axes.flat[len(series):]:
         ax.axis("off")
     label_lowest_panels(axes, len(series), "time in the record [ms]")
     fig.suptitle("Identification data: states (true and measured) and inputs")
-    legend_outside(fig, loc="outside lower center", ncol=2)
+    # legend lines wider than the traces, so that their colours read
+    handles = [Line2D([], [], lw=2.5, **measured), Line2D([], [], lw=1.5, **true)]
+    legend_outside(fig, handles, ["measured (true + sensor noise)", "true (states); as applied (inputs)"],
+                   loc="outside lower center", ncol=2)
     return fig
 
 
@@ -60,7 +359,7 @@ def agreement_against_noise(noise_counts, ident_noise_std, levels):
     fig, ax = plt.subplots(figsize=(7.5, 3.4), layout="constrained")
     for table, grp in noise_counts.groupby("table"):
         ax.plot(grp.ident_noise_std, grp.agree / grp.entries, "o-",
-                label=f"{_table_name(table)} (gamma {grp.gamma.iloc[0]:g})")
+                label=table_label(table, grp.gamma.iloc[0]))
     ax.axvline(ident_noise_std, color="0.5", ls=":", lw=1,
                label=f"this chapter: noise std {ident_noise_std:g}")
     positive = [v for v in levels if v > 0] or [1e-3]
@@ -93,17 +392,18 @@ def gamma_sweep(sweep, plant_support):
     for data, grp in sweep.groupby("data", sort=False):
         ax[0].plot(grp.gamma, grp.support, "o-", label=data)
         ax[1].plot(grp.gamma, grp.max_rel_error_kept.clip(lower=1e-6), "o-", label=data)
-    ax[0].axhline(plant_support, color="k", ls="--", lw=0.8, label="the plant's exact Xi")
-    ax[0].set(xlabel="gamma [1]", ylabel="nonzero entries of Xi [count]",
+    ax[0].axhline(plant_support, color="k", ls="--", lw=0.8, label="the plant's exact Ξ")
+    ax[0].set(xlabel="γ [1]", ylabel="nonzero entries of Ξ [count]",
               title="Support of the identified model")
     log_axis(ax[1], "y", sweep.max_rel_error_kept.clip(lower=1e-6))
-    ax[1].set(xlabel="gamma [1]", ylabel="largest relative error [1]",
+    ax[1].set(xlabel="γ [1]", ylabel="largest relative error [1]",
               title="Kept physical entries: largest relative error")
     legend_outside(fig, loc="outside right upper")
     return fig
 
 
-def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((15, "o"), (30, "s"))):
+def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((15, "o"), (30, "s")),
+                    empty_panel=True):
     """Fraction of records recovered per excitation, and which equation is wrong.
 
     Parameters
@@ -120,41 +420,53 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
         For the title [A or V].
     gammas : sequence of (float, str)
         The gammas drawn and their markers; the first one's wrong equations are counted.
+    empty_panel : bool
+        When no record has a wrong entry at the first gamma: True draws the right panel
+        with a sentence saying so; False draws the left panel alone, its title saying so.
     """
-    fig, ax = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
+    g0 = gammas[0][0]
+    rows_bad = {lab: pd.Series([s for b in grp.bad_rows for s in b.split(", ") if s]).value_counts()
+                for lab, grp in ok[ok.gamma == g0].groupby("excitation", sort=False)}
+    bad = pd.DataFrame(rows_bad).reindex(list(states)).fillna(0).T.reindex(list(excitations)).fillna(0)
+    n_records = int((ok.gamma == g0).sum())
+    any_bad = bad.to_numpy().sum() > 0
+    if any_bad or empty_panel:
+        fig, ax = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
+    else:
+        fig, ax0 = plt.subplots(figsize=(7.0, 3.8), layout="constrained")
+        ax = [ax0]
     for i, (g, mk) in enumerate(gammas):
         r = ok[ok.gamma == g].groupby("excitation", sort=False).recovered.mean()
         # each gamma's line thinner and its markers smaller than the one before, drawn on
         # top: gammas that recover the same fraction stay visible, one inside the other
-        ax[0].plot(range(len(r)), r.values, mk + "-", label=f"gamma = {g:g}", zorder=2 + i,
+        ax[0].plot(range(len(r)), r.values, mk + "-", label=f"γ = {g:g}", zorder=2 + i,
                    lw=max(1.0, 4.0 - 2.0 * i), ms=max(4.0, 11.0 - 4.0 * i),
                    alpha=0.5 if i < len(gammas) - 1 else 1.0)
     ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
     ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
     ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    ax[0].set_title(f"Library {library}, noise std {ident_noise_std:g}")
-    g0 = gammas[0][0]
-    rows_bad = {lab: pd.Series([s for b in grp.bad_rows for s in b.split(", ") if s]).value_counts()
-                for lab, grp in ok[ok.gamma == g0].groupby("excitation", sort=False)}
-    bad = pd.DataFrame(rows_bad).reindex(list(states)).fillna(0).T.reindex(list(excitations)).fillna(0)
-    n_records = int((ok.gamma == g0).sum())
-    if bad.to_numpy().sum() > 0:
-        met = [s for s in states if bad[s].sum() > 0]   # the legend lists the equations met
-        bad[met].plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False,   # a state's colour fixed
-                          color=[CYCLE[list(states).index(s) % len(CYCLE)] for s in met])
-        ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    else:                    # nothing to stack: say so rather than draw an empty legend
-        ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
-                   f"at gamma = {g0:g}",
-                   transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
-                   color=color("reference"))
-    ax[1].set_xlim(-0.5, len(excitations) - 0.5)
-    ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
-    ax[1].set_ylabel("records with a wrong entry [count]")
-    ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
-    ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
-    ax[1].set_title(f"Which equation is wrong (gamma = {g0:g})")
+    title = f"Library {library}, noise std {ident_noise_std:g}"
+    if not any_bad and not empty_panel:
+        title += f"\nno wrong entry in any of the {n_records} records at γ = {g0:g}"
+    ax[0].set_title(title)
+    if len(ax) > 1:
+        if any_bad:
+            met = [s for s in states if bad[s].sum() > 0]   # the legend lists the equations met
+            bad[met].plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False,   # a state's colour fixed
+                              color=[CYCLE[list(states).index(s) % len(CYCLE)] for s in met])
+            ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        else:                # nothing to stack: say so rather than draw an empty legend
+            ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
+                       f"at gamma = {g0:g}",
+                       transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
+                       color=color("reference"))
+        ax[1].set_xlim(-0.5, len(excitations) - 0.5)
+        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
+        ax[1].set_ylabel("records with a wrong entry [count]")
+        ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
+        ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
+        ax[1].set_title(f"Which equation is wrong (γ = {g0:g})")
     for a in ax:
         a.set_xlabel("excitation of the identification record [kind]")
     return fig
