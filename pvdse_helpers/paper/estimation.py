@@ -43,9 +43,9 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
            rec.record("sim.pmu_period", cfg.pmu_period,
                       status="reproduced" if cfg.pmu else "differs",
                       note=("the headline runs take PMU-rate measurements interpolated to dt, as the "
-                            "paper; every-step measurements are the comparison (table above)") if cfg.pmu
+                            "paper; every-step measurements are the comparison (the chapter's PMU table)") if cfg.pmu
                       else ("this run's headline filters take every-step measurements (pmu = False); "
-                            "the PMU-rate run is the comparison (table above)")),
+                            "the PMU-rate run is the comparison (the chapter's PMU table)")),
            rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise")]
     model = fits["single_stage"].model
     tr1 = truths["single_stage"]
@@ -64,7 +64,7 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
              + ("the spread is the paper's sqrt(n P) (variant 'paper')" if paper_spread else
                 f"the spread is sqrt((n + kappa) P) = sqrt({7 + pts.kappa:g} P), not the paper's sqrt(n P): "
                 "the headline filter is the 'julier' variant, the paper's literal formulas are the "
-                "'paper' variant, compared above")))
+                "'paper' variant, compared in the chapter")))
     xs, us = tr1.x[100], tr1.u[100]
     euler_ok = bool(np.allclose(ukf_obj.fx(xs, cfg.dt, us), xs + cfg.dt * model.rhs(xs, us), rtol=1e-14))
     out.append(rec.record("ukf.euler", euler_ok, note="fx(x, dt, u) equals x + dt * identified rhs(x, u)"))

@@ -173,7 +173,7 @@ def record_spurious_removed(rec, tab, levels, noise_agree, ident_noise_std):
              + ("all removed at gamma 8 and 15" if ok else "not all removed")
              + (f"; noise std {ident_noise_std:g} on every state is chosen here; at gamma 15 all five are removed at "
                 "noise std " + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels"))
-             + " (noise sweep above)")
+             + " (the chapter's noise sweep)")
 
 
 def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, ident_noise_std,
@@ -192,7 +192,7 @@ def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, 
                          f"{100 * s15['max_rel_error']:.3g} %; the noise level is chosen here; "
                          "Table 2 agrees entry by entry with nothing spurious at noise std "
                          + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels")
-                         + " (noise sweep above)")),
+                         + " (the chapter's noise sweep)")),
         rec.record("ident.window", float(round(t[-1] - t[0], 12)),
                    note=f"{len(t)} samples (both ends included) at dt = {dt:g} s"),
         rec.record("ident.smoothing", "Savitzky-Golay", note=f"window {savgol_window}, order {savgol_order}"),
@@ -212,4 +212,4 @@ def record_library(rec, full_table, cond_table, ident_noise_std, library):
               + (("recovered on: " + ", ".join(d for d, ok in by_data.items() if ok)) if full_ok else
                  "no variant recovers Table 1 or 2 on any of them")
               + f"; cond(Theta) raw {cond_table.set_index('library').loc['paper', 'cond_raw']:.1e}. "
-              f"The tables above use library {library}"))
+              f"The chapter's tables use library {library}"))
