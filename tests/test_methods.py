@@ -241,3 +241,49 @@ def test_method_letters_and_the_physics_bound():
     assert resolve("all") == ["sparse", "dmdc", "linear_ls", "edmdc", "physics"]
     cfg = configure("09_methods", {"fast": True})
     assert cfg.t_estimate <= 0.3 and cfg.repeats == 1
+
+
+def test_table_claims_say_in_words_what_differs_and_the_machine_once():
+    """A verdict against the paper's mark says so in words (not the comparison's
+    "expected True"), with the status the ledger's rule gives; the machine of the
+    real-time figures is stated in one note, which the others refer to."""
+    from pvdse_helpers.methods import realtime as rt
+    from pvdse_helpers.paper import Recorder
+
+    ev = [dict(system="single_stage", method=m, event="sag", seed=0, before=1.0, after=a)
+          for m, a in (("physics", 1.2), ("edmdc", 3.0))]
+    ev += [dict(system="single_stage", method=m, event="Rg", seed=0, before=1.0, after=30.0,
+                after_reid=1.1, reid_seconds=0.001) for m in ("physics", "edmdc")]
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("edmdc", "physics"))
+    out = {r["id"]: r for r in vd.record_table_claims(Recorder("09_methods"), mc.Comparison(st, pd.DataFrame(),
+                                                                                       pd.DataFrame(ev)))}
+    lin = out["table_methods.koopman.linearization_independent"]
+    assert lin["value"] is False and lin["status"] == "differs"           # the paper marks it True
+    assert "expected" not in lin["note"] and "marks it ✓, the measurement ✗" in lin["note"]
+    assert "single-stage" in lin["note"] and "single_stage" not in lin["note"]
+    assert out["table_methods.koopman.adaptable"]["status"] == "differs"  # paper: not adaptable
+    m = {"platform": "Linux-x", "cpu": "CPU X", "cpu_count": 4, "usable_cores": 2, "load_1min": 0.5,
+         "python": "3.11"}
+    line = rt.machine_text(m)
+    one = dict(rtf=50.0, steps_per_s=5e5, steps=3000, seconds=0.006, wall_seconds=0.006)
+    grid = dict(rtf=7.0, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.04,
+                wall_seconds=0.04, max_units=49)
+    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, window=0.5)
+    notes = [r["note"] for r in vd.record_realtime_claims(Recorder("09_methods"), one, grid, reid, line)]
+    assert sum("Linux-x" in n for n in notes) == 1 and "CPU X" in notes[0]
+    assert all("same machine as rt.filter_one_unit" in n for n in notes[1:])
+
+
+def test_table_one_for_the_page_has_words_and_dashes():
+    from pvdse_helpers import plots
+
+    df = pd.DataFrame({"paper's row": ["DMD", "(the bound)"],
+                       "linearization_independent: paper": ["✗", "-"],
+                       "linearization_independent: measured": ["✗", "✓"],
+                       "adaptable: paper": ["✗", "-"], "adaptable: measured": ["✗", "✓"],
+                       "prior knowledge (judged)": ["independent", "the whole model"]},
+                      index=pd.Index(["(b) DMD", "(e) physics"], name="method"))
+    html = plots.ch09_methods.table_one(df).to_html()
+    assert "linearization-independent" in html and "linearization_independent" not in html
+    assert "adaptable for model variation" in html and ">-<" not in html and ">—<" in html
+    assert "min-width" in html                            # room for the judgement's sentences

@@ -230,7 +230,7 @@ def test_ch07_figures():
     assert table.index.names == ["excitation factor [1]", "regressed on"]
     row = table.loc[(1.0, "truth")]
     assert row["Lg [mH]"] == pytest.approx(26.0) and row["|Rg error| [%]"] == pytest.approx(1.0)
-    assert np.isnan(table.loc[(0.1, "truth"), "Rg [ohm]"])     # no Rg term: missing (a dash)
+    assert np.isnan(table.loc[(0.1, "truth"), "Rg [Ω]"])     # no Rg term: missing (a dash)
 
 
 def test_ch02_figures():
@@ -458,7 +458,7 @@ def test_ch10_consistency_robust_and_microgrid_figures_keep_legends_off_the_data
                           "error unmeasured [A]": rng.uniform(0.05, 0.1, 6)}, index=idx)
     fig = plots.ch10_noise_statistics.robust_errors(table)
     assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["plain", "Huber-type", "gated"]
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["plain", "Huber-type", "chi-square gate"]
     assert fig.axes[0].get_title() == "Measured states"
     _readable(fig)
 
@@ -594,3 +594,71 @@ def test_ch02_measured_trace_shows_and_identifiability_draws_one_panel_when_noth
     assert len(fig.axes) == 1
     assert "no wrong entry in any of the 2 records at γ = 15" in fig.axes[0].get_title()
     _readable(fig)
+
+
+def test_ch07_readings_table_and_error_ratio_panels():
+    from pvdse_helpers import metrics, paper, studies
+    from pvdse_helpers.paper.grid_resistance import near_paper
+
+    idx = list(metrics.NORMALISED_ERRORS) + list(paper.PAPER_SCALE_READINGS)
+    n = len(idx)
+    scales = pd.DataFrame({"stale": [1.0] * n, "data-driven": [0.1] * n, "ratio": [10.0] * n,
+                           "stale / paper": [20 / 20.47] + [0.001] * (n - 1),
+                           "data-driven / paper": [0.1 / 0.15] + [0.001] * (n - 1),
+                           "near_both": [True] + [False] * (n - 1)},
+                          index=pd.Index(idx, name="definition"))
+    html = plots.ch07_parameter_change.readings_table(scales, 2.0).to_html()
+    for code in ("mean_relative_norm", "near_both", "||e||", "True", "False"):
+        assert code not in html
+    assert "rms of ‖e‖ [A, V]" in html and "within a factor 2 of the paper's" in html
+    assert ">both<" in html and ">neither<" in html
+    assert near_paper(1.0, 5.0, 2.0) == "stale only"
+    # the error over time: three styles apart, and below, the ratios to the reference filter
+    names = get_system("single_stage").states
+    t = np.linspace(19.0, 21.0, 201)
+    x = np.ones((201, 7))
+
+    class Case:
+        system = "single_stage"
+        estimates = {"stale": x * 1.2, "known": x * 1.1, "data-driven": x * 1.1}
+
+    c = Case()
+    c.t, c.x = t, x
+    fig = plots.ch07_parameter_change.error_series({"single_stage": c}, 20.0, 0.5, every=1)
+    top, bottom = fig.axes[0], fig.axes[1]
+    assert len({(ln.get_linestyle(), ln.get_linewidth()) for ln in top.get_lines()[:3]}) == 3
+    ratios = [ln.get_ydata() for ln in bottom.get_lines()[:2]]
+    assert np.allclose(ratios[0], 2.0) and np.allclose(ratios[1], 1.0)   # 0.2 / 0.1, 0.1 / 0.1
+    assert bottom.get_lines()[0].get_xdata()[0] == pytest.approx(19.0)   # from 2 windows before
+    _readable(fig)
+    assert studies.ERROR_USED in metrics.ERROR_LABELS
+
+
+def test_ch08_nees_units_have_distinct_colours_and_feeder_writes_ohm():
+    from matplotlib.colors import to_hex
+
+    from pvdse_helpers.microgrid import load_feeder
+    from pvdse_helpers.plots import ch08_microgrid as figs
+
+    colours = [to_hex(c) for c in figs.UNIT_COLORS]
+    assert len(set(colours)) == len(colours) == 7
+    assert "#8c564b" not in colours                # the brown that read as a second red
+    ax = figs.plot_feeder(load_feeder())
+    texts = [t.get_text() for t in ax.texts]
+    assert any("\u03a9" in t for t in texts) and not any("ohm" in t for t in texts)
+
+
+def test_ch10_robust_table_in_words_and_settling_dash():
+    idx = pd.MultiIndex.from_product([["dropouts", "outliers"], ["gate", "huber", "none"]],
+                                     names=["scenario", "update"])
+    table = pd.DataFrame({"error measured [V]": 0.1, "error unmeasured [A]": 0.05, "NEES / n": 1.0,
+                          "down-weighted": 0.05, "longest gap [s]": 0.1}, index=idx)
+    html = plots.ch10_noise_statistics.robust_table(table).to_html()
+    assert ">none<" not in html and ">huber<" not in html and ">gate<" not in html
+    assert html.index(">plain<") < html.index(">Huber-type<") < html.index(">chi-square gate<")
+    assert ">5.00<" in html                                   # the share in percent
+    summary = pd.DataFrame({"error ratio (geometric mean)": [1.5, 2.0], "|log10 NEES/n|": [1.0, 1.1],
+                            "R converged [s] (median)": [np.nan, 0.0001], "R never converged": [np.nan, 0.75]},
+                           index=["fixed", "sage_husa"])
+    cells = plots.ch10_noise_statistics.method_table(summary, 2.0).to_html()
+    assert "0.000" not in cells                               # most never settled: a dash

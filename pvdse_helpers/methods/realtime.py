@@ -54,11 +54,11 @@ def machine() -> dict:
 
 
 def machine_text(m=None) -> str:
-    """One line for a claim's note."""
+    """The machine in words, for a claim's note and the page."""
     m = machine() if m is None else m
-    return (f"measured on {m['platform']}, {m['cpu']}, cpu_count {m['cpu_count']} "
-            f"({m['usable_cores']} usable), 1-min load {m['load_1min']}, one core (CPU time of the "
-            f"filter thread), Python {m['python']}")
+    return (f"measured on one core ({m['cpu']}, {m['usable_cores']} of {m['cpu_count']} cores "
+            f"usable, 1-min load {m['load_1min']}; {m['platform']}, Python {m['python']}), as the "
+            f"CPU time of the filter's thread")
 
 
 def _timed_filter(model, run, y, case):

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..paper.ledger import compare
 from .names import METHODS
 
 __all__ = ["FACTOR", "PRIOR_KNOWLEDGE", "CLAIM_ROWS", "linearization_independent", "adaptable",
@@ -54,6 +55,11 @@ CLAIM_ROWS = {"dmdc": ("dmd", ("linearization_independent", "adaptable")),
               "linear_ls": ("least_squares", ("adaptable",))}
 
 
+def _system(name):
+    """A system's name as a note writes it: ``"single-stage"``."""
+    return name.replace("_", "-")
+
+
 def _ev(comparison, kind):
     # errors averaged over the event seeds, then the ratios
     return comparison.event_means().xs(kind, level="event")
@@ -68,8 +74,9 @@ def linearization_independent(comparison, method):
         p = ev.loc[(system, "physics")]
         ratio = (r.after / r.before) / (p.after / p.before)
         ok &= bool(np.isfinite(ratio) and ratio <= FACTOR)
-        parts.append(f"{system}: after/before {r.after / r.before:.2f} against the physics "
-                     f"model's {p.after / p.before:.2f} (x{ratio:.2f})")
+        parts.append(f"{_system(system)}: error after / before the sag {r.after / r.before:.2f}, "
+                     f"the physics model's {p.after / p.before:.2f}, so {ratio:.2f} times the "
+                     f"physics model's growth (at most {FACTOR:g} allowed)")
     return ok, "; ".join(parts)
 
 
@@ -83,9 +90,9 @@ def adaptable(comparison, method):
         ratio = r.after_reid / r.before
         fast = r.reid_seconds < win
         ok &= bool(np.isfinite(ratio) and ratio <= FACTOR and fast)
-        parts.append(f"{system}: re-identified error / before {ratio:.2f} (kept model "
-                     f"{r.after / r.before:.1f}), re-identification {r.reid_seconds:.3f} s "
-                     f"of the {win:g} s window")
+        parts.append(f"{_system(system)}: error re-identified / before the step {ratio:.2f} "
+                     f"(at most {FACTOR:g} allowed; with the model kept {r.after / r.before:.3g}), "
+                     f"re-identified in {1e3 * r.reid_seconds:.3g} ms of the {win:g} s window")
     return ok, "; ".join(parts)
 
 
@@ -132,13 +139,32 @@ def record_table_claims(rec, comparison):
         for col in cols:
             rule = linearization_independent if col == "linearization_independent" else adaptable
             verdict, text = rule(comparison, key)
-            out.append(rec.record(f"table_methods.{row}.{col}", bool(verdict),
-                                  note=f"measured with ({METHODS[key].letter}) {METHODS[key].label}: {text}"))
+            cid = f"table_methods.{row}.{col}"
+            note = f"measured with ({METHODS[key].letter}) {METHODS[key].label}: {text}"
+            # the status by the ledger's own rule, given explicitly so that the note can say
+            # in words what differs (the rule's own reason reads "expected True")
+            claim = _claim(rec, cid)
+            status, _ = compare(claim, bool(verdict))
+            if status == "differs":
+                note += (f"; the paper's Table I marks it {_mark(claim['paper_value'])}, "
+                         f"the measurement {_mark(verdict)}")
+            out.append(rec.record(cid, bool(verdict), status=status, note=note))
     return out
 
 
+def _claim(rec, cid):
+    """The ledger entry of ``cid`` the recorder ``rec`` judges by."""
+    from ..paper import ledger_index
+
+    led = getattr(rec, "_ledger", None)
+    return led[cid] if led is not None and cid in led else ledger_index()[cid]
+
+
 def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_line: str):
-    """Record the four real-time claims (values from :mod:`.realtime`)."""
+    """Record the four real-time claims (values from :mod:`.realtime`); the machine they
+    were measured on (``machine_line``, :func:`.realtime.machine_text`) is stated in the
+    first, which the other three refer to."""
+    same = "on the same machine as rt.filter_one_unit"
     return [
         rec.record("rt.filter_one_unit", round(one_unit["rtf"], 3),
                    note=f"{one_unit['steps_per_s']:,.0f} filter steps/s at dt = 1e-4 s "
@@ -147,14 +173,15 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
         rec.record("rt.filter_microgrid", round(grid["rtf"], 3),
                    note=f"{grid['units']} local filters ({grid['single_stage']} single-stage, "
                         f"{grid['two_stage']} two-stage), {grid['sim_seconds']:.2f} s of record in "
-                        f"{grid['seconds']:.3f} s of CPU time ({grid['wall_seconds']:.3f} s wall); "
-                        f"{machine_line}"),
+                        f"{grid['seconds']:.3f} s of CPU time ({grid['wall_seconds']:.3f} s wall), "
+                        f"{same}"),
         rec.record("rt.reidentification", round(reid["seconds"], 4),
                    note=f"sparse regression on {reid['samples']} samples ({reid['window']:g} s): "
-                        f"{reid['seconds']:.3f} s of CPU time ({reid['wall_seconds']:.3f} s wall); the "
-                        f"new model is ready {reid['seconds']:.3f} s after the window closes, i.e. "
-                        f"{reid['window'] + reid['seconds']:.3f} s after the change; {machine_line}"),
+                        f"{reid['seconds']:.3f} s of CPU time ({reid['wall_seconds']:.3f} s wall), "
+                        f"{same}; the new model is ready {reid['seconds']:.3f} s after the window "
+                        f"closes, i.e. {reid['window'] + reid['seconds']:.3f} s after the change"),
         rec.record("rt.units_per_core", grid["max_units"],
-                   note=f"floor({grid['units']} x real-time factor {grid['rtf']:.3f}) units of the "
-                        f"microgrid's mix; {machine_line}"),
+                   note=f"{grid['units']} units times the real-time factor {grid['rtf']:.3f} of their "
+                        f"filters, rounded down: the units of the microgrid's mix one core keeps in "
+                        f"real time, {same}"),
     ]

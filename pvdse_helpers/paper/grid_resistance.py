@@ -28,6 +28,35 @@ PAPER_SCALE_READINGS = {
 }
 
 
+#: The readings of :data:`PAPER_SCALE_READINGS` in words, for the page and the notes.
+READING_WORDS = {
+    "mean_relative_norm, percent": "mean \u2016e\u2016/\u2016x\u2016",
+    "peak relative norm, percent": "peak \u2016e\u2016/\u2016x\u2016",
+    "sum of per-state rmse / mean|x|, percent": "sum over the states of RMSE/mean|x|",
+    "sum over steps of ||e|| / ||x||": "sum over the steps of \u2016e\u2016/\u2016x\u2016",
+    "rms of ||e||": "rms of \u2016e\u2016",
+    "integral of ||e||": "integral of \u2016e\u2016 over time",
+    "sum over steps and states of |e|": "sum over the steps and states of |e|",
+}
+
+#: Every row label of :func:`paper_scale_table` as a reader reads it: the named
+#: definitions by :data:`pvdse_helpers.metrics.ERROR_LABELS` (dimensionless), each
+#: reading in words with its unit in brackets (none for a dimensionless one).
+READING_LABELS = {**{nm: metrics.ERROR_LABELS[nm] for nm in metrics.NORMALISED_ERRORS},
+                  **{k: READING_WORDS[k] + (f" [{u}]" if u != "1" else "")
+                     for k, (_, u) in PAPER_SCALE_READINGS.items()}}
+
+
+def near_paper(stale_over_paper, dd_over_paper, factor=None) -> str:
+    """Which of the two filters' values lie within ``factor`` (default
+    :data:`PAPER_SCALE_FACTOR`) of the paper's, in words: ``"both"``, ``"stale only"``,
+    ``"data-driven only"`` or ``"neither"``."""
+    factor = PAPER_SCALE_FACTOR if factor is None else factor
+    near = [1 / factor <= v <= factor for v in (stale_over_paper, dd_over_paper)]
+    return {(True, True): "both", (True, False): "stale only", (False, True): "data-driven only",
+            (False, False): "neither"}[tuple(near)]
+
+
 #: How close a reading must come to count as "on the paper's scale" in
 #: :func:`paper_scale_table`: within this factor of the paper's value (2, chosen here).
 PAPER_SCALE_FACTOR = 2.0
@@ -95,6 +124,12 @@ def paper_scale_table(case: "RgCase", window="after the step", factor=None):
     return pd.DataFrame(rows).set_index("definition")
 
 
+def _and(items) -> str:
+    """``"a, b and c"``."""
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
 def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.05):
     """Record the ``rg.*`` claims from a grid-resistance case; returns the records.
 
@@ -111,47 +146,51 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
     e = case.errors
     out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
            rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
-    all_defs = lambda f: ", ".join(f"{nm} {e.loc[(f, 'after the step'), nm]:.3g}"
+    label = metrics.ERROR_LABELS
+    all_defs = lambda f: ", ".join(f"{label[nm]} {e.loc[(f, 'after the step'), nm]:.3g}"
                                    for nm in metrics.NORMALISED_ERRORS)
     scales = paper_scale_table(case)
-    near = scales[scales.near_both].index.tolist()
+    near = [READING_LABELS[nm] for nm in scales.index[scales.near_both.to_numpy(dtype=bool)]]
     lo, hi = 1 / PAPER_SCALE_FACTOR, PAPER_SCALE_FACTOR
-    one = [f"{nm} ({scales.loc[nm, 'stale']:.3g} and {scales.loc[nm, 'data-driven']:.3g})"
-           for nm in scales.index if nm not in near
+    one = [f"{READING_LABELS[nm]} ({scales.loc[nm, 'stale']:.3g}, {scales.loc[nm, 'data-driven']:.3g})"
+           for nm in scales.index if not scales.loc[nm, "near_both"]
            and (lo <= scales.loc[nm, "stale / paper"] <= hi
                 or lo <= scales.loc[nm, "data-driven / paper"] <= hi)]
     paper_ratio = scales["paper ratio"].iloc[0]
     stale_all = e.loc[(FILTERS[0], "after the step"), error]
     dd_all = e.loc[(FILTERS[2], "after the step"), error]
-    why = (f"the paper does not define its normalised error; under {len(scales)} readings "
-           f"(the named definitions, percentages, un-normalised sums and integrals over "
-           f"[t_step, t_end]) "
-           + (f"only {', '.join(near)} land within a factor {PAPER_SCALE_FACTOR:g} of both "
+    why = (f"the paper does not define its normalised error; of {len(scales)} readings over "
+           f"[t_step, t_end] (the named definitions, percentages, un-normalised sums and "
+           f"integrals) "
+           + (f"only {_and(near)} land within a factor {PAPER_SCALE_FACTOR:g} of both "
               "of the paper's values; " if near else
               f"none lands within a factor {PAPER_SCALE_FACTOR:g} of both of the paper's "
               "values; ")
-           + (f"only one of the two lands near the paper's under {'; '.join(one)}; " if one else "")
-           + f"the ratio stale / data-driven is {stale_all / dd_all:.3g} here under {error} "
-             f"(paper: {paper_ratio:.3g}); ")
+           + (f"only one of the two filters' values (stale, data-driven) lands near the "
+              f"paper's under {_and(one)}; " if one else "")
+           + f"the ratio stale / data-driven is {stale_all / dd_all:.3g} here under "
+             f"{label.get(error, error)} (paper: {paper_ratio:.3g}); ")
     out.append(rec.record("rg.physics_error", float(stale_all),
-                          note=why + f"{error} of the stale physics filter over [t_step, t_end] "
-                               f"on the {case.system} system; all definitions: {all_defs(FILTERS[0])}"))
+                          note=why + f"{label.get(error, error)} of the stale physics filter over "
+                               f"[t_step, t_end] on the {case.system.replace('_', '-')} system; all "
+                               f"definitions: {all_defs(FILTERS[0])}"))
     out.append(rec.record("rg.datadriven_error", float(dd_all),
-                          note=why + f"{error} of the re-identified data-driven filter over "
-                               f"[t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
+                          note=why + f"{label.get(error, error)} of the re-identified data-driven "
+                               f"filter over [t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
     stale_after = e.loc[(FILTERS[0], "after re-identification"), error]
     dd_after = e.loc[(FILTERS[2], "after re-identification"), error]
     out.append(rec.record("rg.physics_fails_to_track", bool(stale_after > factor * dd_after),
                           note=f"after re-identification: stale physics {stale_after:.3g}, "
-                               f"data-driven {dd_after:.3g} ({error}; criterion: ratio > {factor:g})"))
+                               f"data-driven {dd_after:.3g} ({label.get(error, error)}; criterion: "
+                               f"stale more than {factor:g} times the data-driven)"))
     dd_before = e.loc[(FILTERS[2], "before the step"), error]
     Rg, Lg = case.rg_after
     p1 = PVParams().with_(Rg=p["Rg_after"])
     rg_err, lg_err = abs(Rg - p1.Rg) / p1.Rg, abs(Lg - p1.Lg) / p1.Lg
     ok = bool(dd_after <= factor * dd_before and rg_err <= rg_tol and lg_err <= rg_tol)
     out.append(rec.record("rg.datadriven_tracks", ok,
-                          note=f"data-driven {error}: {dd_before:.3g} before the step, "
-                               f"{dd_after:.3g} after re-identification; re-identified "
-                               f"Rg = {Rg:.4g} ohm ({100 * rg_err:.2g} %), Lg = {1e3 * Lg:.4g} mH "
-                               f"({100 * lg_err:.2g} %)"))
+                          note=f"data-driven {label.get(error, error)}: {dd_before:.3g} before the "
+                               f"step, {dd_after:.3g} after re-identification; re-identified "
+                               f"Rg = {Rg:.3g} \u03a9 (off by {100 * rg_err:.3g} %), "
+                               f"Lg = {1e3 * Lg:.3g} mH (off by {100 * lg_err:.3g} %)"))
     return out

@@ -33,7 +33,7 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
     t_step, window : float
         Step time and collection window [s].
     Rg_before, Rg_after : float
-        For the title [ohm].
+        For the title [\u03a9].
     """
     names = list(names)
     t = case.t
@@ -61,42 +61,86 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     legend_outside(fig, loc="outside lower center", ncol=3)
-    fig.suptitle(f"{system_title(case.system)}: Rg {Rg_before:g} -> {Rg_after:g} ohm at {t_step:g} s")
+    fig.suptitle(f"{system_title(case.system)}: truth and the three filters' estimates, "
+                 f"Rg {Rg_before:g} \u2192 {Rg_after:g} \u03a9 at {t_step:g} s")
     return fig
 
 
-def error_series(cases, t_step, window, every=20):
-    """``||x - x_hat|| / ||x||`` of every filter over time, one panel per system
-    (every ``every``-th sample drawn), with the paper's errors of the stale physics and
-    the re-identified data-driven filter (20.47 and 0.15, from the ledger, a normalised
-    error the paper does not define; the book compares its time mean after the step)."""
+#: How :func:`error_series` draws each filter's error (after the paper's lines): the
+#: stale filter wide and pale underneath, the others narrower on top, so that curves
+#: lying on one another all stay visible.
+ERROR_STYLES = (dict(ls="-", lw=3.2, alpha=0.45, zorder=2),
+                dict(ls="--", lw=1.6, zorder=3),
+                dict(ls=":", lw=1.9, zorder=4))
+
+
+def running_mean(t, e, width):
+    """The mean of ``e`` over the last ``width`` seconds at every sample (shorter at the
+    start of the record): a trailing moving average, which does not smear a step
+    backwards in time."""
+    e = np.asarray(e, dtype=float)
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    m = max(1, int(round(width / dt)))
+    c = np.concatenate(([0.0], np.cumsum(e)))
+    k = np.arange(1, len(e) + 1)
+    lo = np.maximum(0, k - m)
+    return (c[k] - c[lo]) / (k - lo)
+
+
+def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
+    """``||x - x_hat|| / ||x||`` of every filter over time, one column per system.
+
+    Top: its running mean over the last ``smooth`` seconds (0.05 s, chosen here),
+    every ``every``-th sample drawn, each filter in its own colour and line style
+    (:data:`ERROR_STYLES`), with the paper's errors of the stale physics and the
+    re-identified data-driven filter (20.47 and 0.15, from the ledger, a normalised
+    error the paper does not define; the book compares its time mean after the step).
+    Bottom: each other filter's running mean over the ``reference``-th filter's (by
+    default the physics filter told of the new Rg), on a linear axis, from ``2 window``
+    before the step to the end: the three filters' errors differ by a few percent,
+    which the top's logarithmic axis, spanning the paper's values too, cannot show."""
     systems = list(cases)
-    fig, axes = plt.subplots(1, len(systems), figsize=(5.5 * len(systems) + 2.5, 3.8), sharey=True,
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(2, len(systems), figsize=(5.5 * len(systems) + 2.5, 6.4), sharey="row",
+                             squeeze=False, layout="constrained",
+                             gridspec_kw={"height_ratios": [1.4, 1]})
     values = []
-    for ax, system in zip(axes[0], systems):
+    for col, system in enumerate(systems):
+        ax, bottom = axes[0, col], axes[1, col]
         c = cases[system]
         k = slice(None, None, every)
-        for label, xh in c.estimates.items():
-            e = relative_error_series(c.x, xh)[k]
+        labels = list(c.estimates)
+        smoothed = {label: running_mean(c.t, relative_error_series(c.x, xh), smooth)
+                    for label, xh in c.estimates.items()}
+        ref = labels[reference]
+        near = c.t >= max(c.t[0], t_step - 2 * window)
+        for n, (label, st) in enumerate(zip(labels, ERROR_STYLES)):
+            e = smoothed[label][k]
             values.append(e)
-            ax.plot(c.t[k], e, lw=0.8, label=label)
-        ax.axvline(t_step, color="grey", ls=":", label="Rg step")
-        ax.axvline(t_step + window, color="grey", ls="--", label="end of the collection window")
+            ax.plot(c.t[k], e, color=f"C{n}", label=label, **st)
+            if label != ref:
+                bottom.plot(c.t[near][k], (smoothed[label][near] / smoothed[ref][near])[k],
+                            color=f"C{n}", **st)
+        bottom.axhline(1.0, color=f"C{reference}", ls="--", lw=1.0)
+        for a in (ax, bottom):
+            a.axvline(t_step, color="grey", ls=":", label="Rg step")
+            a.axvline(t_step + window, color="grey", ls="--", label="end of the collection window")
         lines = paper_line(ax, "rg.physics_error", "stale physics filter's error", color="C0",
                            ls=(0, (6, 2, 1, 2)), lw=1.0)
         lines += paper_line(ax, "rg.datadriven_error", "re-identified filter's error", color="C2",
                             ls=(0, (6, 2, 1, 2)), lw=1.0)
         values.append([ln.get_ydata()[0] for ln in lines])
         ax.set(xlabel="t [s]", title=system_title(system))
+        bottom.set(xlabel="t [s]", title=window_title("around the step", (c.t[near][0], c.t[-1])))
+        plain_ticks(bottom, "y")
     log_axis(axes[0, 0], "y", np.concatenate(values))
-    axes[0, 0].set_ylabel(r"$\|x - \hat{x}\| \,/\, \|x\|$ [1]")
+    axes[0, 0].set_ylabel(r"$\|x - \hat{x}\| \,/\, \|x\|$" + f", {smooth * 1e3:g} ms mean [1]")
+    axes[1, 0].set_ylabel(f"error over that of\n\u201c{labels[reference]}\u201d [1]")
     legend_outside(fig, loc="outside right upper")
     return fig
 
 
 #: the re-identification study's columns as the chapter's table names them
-REID_COLUMNS = {"Rg": "Rg [ohm]", "Lg": "Lg [mH]", "Rg_rel_error": "|Rg error| [%]",
+REID_COLUMNS = {"Rg": "Rg [\u03a9]", "Lg": "Lg [mH]", "Rg_rel_error": "|Rg error| [%]",
                 "Lg_rel_error": "|Lg error| [%]", "cond": "library condition number [1]",
                 "n_missing": "physical terms missing", "filter_error": "UKF error [1]",
                 "stale_filter_error": "stale physics UKF error [1]"}
@@ -112,6 +156,50 @@ def reidentification_table(study):
     t[["Rg_rel_error", "Lg_rel_error"]] = 100 * t[["Rg_rel_error", "Lg_rel_error"]]
     t.index = t.index.set_names(["excitation factor [1]", "regressed on"])
     return t[list(REID_COLUMNS)].rename(columns=REID_COLUMNS)
+
+
+#: the formats of :func:`reidentification_table`'s columns on the page: one format for
+#: the condition numbers (from 1e3 to 1e22 on these data)
+REID_FORMATS = {"Rg [\u03a9]": lambda v: f"{v + 0.0:.4g}", "Lg [mH]": "{:.4g}", "|Rg error| [%]": "{:.2f}",
+                "|Lg error| [%]": "{:.2f}", "library condition number [1]": "{:.2e}",
+                "physical terms missing": "{:.0f}", "UKF error [1]": "{:.3g}",
+                "stale physics UKF error [1]": "{:.3g}"}
+
+
+def reidentification_styled(study):
+    """:func:`reidentification_table` as the page shows it (:data:`REID_FORMATS`, a
+    dash for a missing value); a pandas Styler."""
+    from .style import styled
+
+    return styled(reidentification_table(study), REID_FORMATS)
+
+
+#: the columns of :func:`pvdse_helpers.paper.paper_scale_table` on the page
+SCALE_COLUMNS = {"stale": "stale physics filter", "data-driven": "re-identified data-driven filter",
+                 "ratio": "ratio stale / data-driven",
+                 "stale / paper": "stale filter / paper's",
+                 "data-driven / paper": "data-driven filter / paper's"}
+
+
+def readings_table(scales, factor):
+    """The readings of the two filters' errors beside the paper's
+    (:func:`pvdse_helpers.paper.paper_scale_table`, one or more windows stacked as the
+    first index level) for the page: every definition and reading in words with its
+    unit in brackets (:data:`pvdse_helpers.paper.grid_resistance.READING_LABELS`), the
+    values to three significant digits, and for each row which of the two filters'
+    values lies within ``factor`` of the paper's (``near_both`` is "both"). A pandas
+    Styler; ``scales`` is left alone."""
+    from ..paper.grid_resistance import READING_LABELS, near_paper
+    from .style import styled
+
+    t = scales[list(SCALE_COLUMNS)].copy()
+    t[f"within a factor {factor:g} of the paper's"] = [
+        near_paper(r["stale / paper"], r["data-driven / paper"], factor) for _, r in scales.iterrows()]
+    level = t.index.nlevels - 1
+    t = t.rename(index=READING_LABELS, level=level if t.index.nlevels > 1 else None)
+    t.index = t.index.set_names([{"definition": "definition or reading [unit]"}.get(n, n)
+                                 for n in t.index.names])
+    return styled(t, {c: "{:.3g}" for c in SCALE_COLUMNS.values()}, SCALE_COLUMNS)
 
 
 def reidentification(study, system):

@@ -11,6 +11,7 @@ COLUMN_NAMES = {
     "one_step": "one-step error [1]", "free_run": "free-run error [1]",
     "ukf_all": "UKF error, all states [1]", "ukf_currents": "UKF error, unmeasured currents [1]",
     "n_terms": "nonzero coefficients", "fit_seconds": "identification time [s]",
+    "fit_ms": "identification time [ms]", "reid_ms": "re-identification time [ms]",
     "before": "before the event [1]", "after": "after, model kept [1]",
     "after_reid": "after, re-identified [1]", "before_currents": "currents, before [1]",
     "after_currents": "currents, after, model kept [1]",
@@ -128,3 +129,34 @@ def table(df, formats):
             if labels.get_level_values(level).dtype.kind == "f":
                 styled = styled.format_index("{:g}", axis=axis, level=level)
     return styled
+
+
+#: Table I's columns (:func:`pvdse_helpers.methods.verdicts.table_one`) in words, as
+#: (column group, column) of a two-level header
+TABLE_ONE_GROUPS = {"linearization_independent": "linearization-independent",
+                    "adaptable": "adaptable for model variation"}
+
+
+def table_one(df):
+    """Table I beside the measured verdicts (:func:`pvdse_helpers.methods.verdicts.table_one`)
+    for the page: a two-level header in words (each column of the paper's Table I over
+    its "paper" and "measured" marks), a dash where the paper's row holds no claim, and
+    room for the prior-knowledge judgement, the one column of sentences. A pandas
+    Styler; ``df`` is left alone."""
+    import pandas as pd
+
+    cols = []
+    for c in df.columns:
+        if ": " in c:
+            group, what = c.split(": ", 1)
+            cols.append((TABLE_ONE_GROUPS.get(group, group.replace("_", " ")), what))
+        elif c == "prior knowledge (judged)":
+            cols.append(("prior knowledge-independent", "judged"))
+        else:
+            cols.append((c, ""))
+    out = df.replace({"-": MISSING})
+    out.columns = pd.MultiIndex.from_tuples(cols)
+    text = [c for c in out.columns if c[0] == "prior knowledge-independent"]
+    marks = [c for c in out.columns if c[1] in ("paper", "measured")]
+    return (out.style.set_properties(subset=text, **{"min-width": "22em", "text-align": "left"})
+            .set_properties(subset=marks, **{"text-align": "center"}))

@@ -9,6 +9,37 @@ from .style import CYCLE, color, legend_outside, log_axis, system_title
 FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "covariance matching",
                 "true Q, R": "true Q and R", "true R": "true R"}
 
+#: the measurement updates of the robust study in words (``"none"``: the plain update)
+UPDATE_NAMES = {"none": "plain", "huber": "Huber-type", "gate": "chi-square gate"}
+
+#: the robust study's columns on the page
+ROBUST_COLUMNS = {"error measured [V]": "RMS error, measured states [V]",
+                  "error unmeasured [A]": "RMS error, unmeasured states [A]",
+                  "NEES / n": "NEES / n [1]", "down-weighted": "updates down-weighted or gated [%]",
+                  "longest gap [s]": "longest gap [s]", "scenario": "bad measurements",
+                  "update": "measurement update"}
+
+
+def robust_table(table, caption=None):
+    """The robust study's means per (scenario, update) for the page: the updates and
+    the columns in words, the share of down-weighted updates in percent. A pandas
+    Styler; ``table`` is left alone."""
+    from .style import styled
+
+    t = table.copy()
+    if "update" in t.index.names:            # plain first, then the robust updates
+        order = {u: i for i, u in enumerate(UPDATE_NAMES)}
+        lv = t.index.names.index("update")
+        t = t.iloc[sorted(range(len(t)), key=lambda i: (t.index[i][:lv], order.get(t.index[i][lv], len(order))))]
+    if "down-weighted" in t:
+        t["down-weighted"] = 100 * t["down-weighted"]
+    fmt = {ROBUST_COLUMNS["error measured [V]"]: "{:.3g}", ROBUST_COLUMNS["error unmeasured [A]"]: "{:.3g}",
+           ROBUST_COLUMNS["NEES / n"]: "{:.3g}", ROBUST_COLUMNS["down-weighted"]: "{:.2f}",
+           ROBUST_COLUMNS["longest gap [s]"]: "{:.3f}"}
+    out = styled(t, {k: v for k, v in fmt.items() if k in {ROBUST_COLUMNS.get(c, c) for c in t.columns}},
+                 {**UPDATE_NAMES, **ROBUST_COLUMNS})
+    return out.set_caption(caption) if caption else out
+
 
 def ratio_grids(grids: dict):
     """The error ratio to the bound on the grid of Q and R factors, one panel per filter.
@@ -127,7 +158,7 @@ def robust_errors(table):
         for j, up in enumerate(ups):
             vals = [table.loc[(s, up), col] for s in scen]
             ax.bar(np.arange(len(scen)) + j * w, vals, w, color=CYCLE[j],
-                   label={"none": "plain", "huber": "Huber-type", "gate": "gated"}[up])
+                   label=UPDATE_NAMES.get(up, up))
         ax.set_xticks(np.arange(len(scen)) + 0.4 - w / 2, scen)
         ax.set(ylabel=f"RMS error [{unit}]", xlabel="bad measurements [-]",
                title="Measured states" if unit == "V" else "Unmeasured states")
@@ -177,9 +208,11 @@ def microgrid_ratios(table):
 _SUMMARY_ROWS = {
     "error ratio (geometric mean)": ("error / error with the true Q, R (geometric mean)", "{:.2f}"),
     "|log10 NEES/n|": ("mean |log10(NEES / n)| (0: consistent)", "{:.2f}"),
-    "Q converged [s] (median)": ("Q settled within a factor {factor:g} after [s] (median)", "{:.3f}"),
+    "Q converged [s] (median)": ("Q settled within a factor {factor:g} after [s] (median of the runs "
+                                 "that settled)", "{:.3f}"),
     "Q never converged": ("share of runs whose Q never settled", "{:.0%}"),
-    "R converged [s] (median)": ("R settled within a factor {factor:g} after [s] (median)", "{:.3f}"),
+    "R converged [s] (median)": ("R settled within a factor {factor:g} after [s] (median of the runs "
+                                 "that settled)", "{:.3f}"),
     "R never converged": ("share of runs whose R never settled", "{:.0%}"),
     "Q end / true (median)": ("final Q / true Q (median)", "{:.2f}"),
     "R end / true (median)": ("final R / true R (median)", "{:.2f}"),
@@ -189,12 +222,19 @@ _SUMMARY_ROWS = {
 def method_table(summary, settle_factor, caption=None):
     """:func:`pvdse_helpers.studies.noise_statistics.method_summary` for the page: one
     column per filter (named in words), one row per measure (with its unit), and a dash
-    where a filter has nothing to report (the fixed filter adapts neither Q nor R).
-    ``settle_factor``: the factor of the convergence times
+    where a filter has nothing to report (the fixed filter adapts neither Q nor R) and
+    for a settling time most of whose runs never settled (the median of the few that did,
+    often runs started at the true value, would stand for a filter that mostly does not
+    settle). ``settle_factor``: the factor of the convergence times
     (:data:`pvdse_helpers.studies.noise_statistics.CONVERGED_FACTOR`)."""
     rows = [c for c in _SUMMARY_ROWS if c in summary.columns]
     labels = {c: _SUMMARY_ROWS[c][0].format(factor=settle_factor) for c in rows}
-    view = summary[rows].T
+    view = summary[rows].copy()
+    for q in ("Q", "R"):                       # a dash where most runs never settled
+        t, never = f"{q} converged [s] (median)", f"{q} never converged"
+        if t in view and never in view:
+            view.loc[view[never] > 0.5, t] = np.nan
+    view = view.T
     view.columns = [FILTER_NAMES.get(c, c) for c in view.columns]
     view.index = [labels[c] for c in rows]
     styler = view.style
