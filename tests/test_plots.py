@@ -280,7 +280,7 @@ def test_ch02_record_and_identifiability_figures():
                                                     ("I1d", "Vdc"), "linear+rational", 0.1)
     assert fig.axes[1].get_legend() is None
     assert [t.get_text() for t in fig.axes[1].texts] == [
-        "none of the 2 records has a wrong entry\nat gamma = 15"]
+        "none of the 2 records has a wrong entry\nat γ = 15"]
     _readable(fig)
 
 

@@ -458,7 +458,7 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
             ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
         else:                # nothing to stack: say so rather than draw an empty legend
             ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
-                       f"at gamma = {g0:g}",
+                       f"at γ = {g0:g}",
                        transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
                        color=color("reference"))
         ax[1].set_xlim(-0.5, len(excitations) - 0.5)

@@ -101,15 +101,15 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
     how = f"DSE error over {n_seeds} seeds: geometric mean, bars \u00d7/\u00f7 geometric std"
     if runs is None:
         how += "\n(of the log-normal with the seeds' mean and std)"
-    axes[0].set(xlabel="sparsity factor gamma [1]", ylabel=r"nonzero terms of $\Xi$ [count]",
+    axes[0].set(xlabel="sparsity factor γ [1]", ylabel=r"nonzero terms of $\Xi$ [count]",
                 title="Support of the identified model")
-    axes[1].set(xlabel="sparsity factor gamma [1]",
+    axes[1].set(xlabel="sparsity factor γ [1]",
                 ylabel=r"time mean of $\|x - \hat{x}\| / \|x\|$ [1]")
     axes[1].set_title(how)
     log_axis(axes[1], "y", np.concatenate(errors))
     for ax in axes:
         for g, ls, what in GAMMA_MARKS:
-            ax.axvline(g, color="grey", ls=ls, lw=1, label=f"gamma = {g:.1f}, {what}")
+            ax.axvline(g, color="grey", ls=ls, lw=1, label=f"γ = {g:.1f}, {what}")
         paper_line(ax, "gamma.best", "best gamma", axis="x", marks=True)
     axes[0].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
     legend_outside(fig, loc="outside lower center", ncol=3)
@@ -139,12 +139,12 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
     for ax, g in zip(axes, gammas):
         ax.set(xlabel="t [s]")
         if (system, g) not in sweep.examples:
-            ax.set_title(f"gamma = {g:g}: filter diverged or not swept")
+            ax.set_title(f"γ = {g:g}: filter diverged or not swept")
             continue
         t, x, xh = sweep.examples[(system, g)]
         ax.plot(t, x[:, j], label="truth", lw=2.0, color="k", alpha=0.45)
         ax.plot(t, xh[:, j], "--", label="data-driven UKF", lw=0.9, color="C1")
-        ax.set(title=f"{system_title(system)}, gamma = {g:g}")
+        ax.set(title=f"{system_title(system)}, γ = {g:g}")
     axes[0].set_ylabel(axis_label(state, get_system(system).units))
     plain_ticks(axes[0], "y")
     legend_outside(fig, loc="outside right upper")
