@@ -162,6 +162,11 @@ ERROR_LABELS = {
 }
 
 
+def error_label(name) -> str:
+    """A definition's label (:data:`ERROR_LABELS`), or the name itself when it has none."""
+    return ERROR_LABELS.get(name, name)
+
+
 def normalised_errors(x, x_hat, start=0, names=None) -> dict:
     """Every named definition of :data:`NORMALISED_ERRORS` (or those in ``names``)."""
     names = list(NORMALISED_ERRORS) if names is None else list(names)

@@ -239,6 +239,8 @@ def test_save_writes_json_list(ledger, tmp_path, monkeypatch):
     assert rec.save(tmp_path / "other").parent == tmp_path / "other"
     table = rec.table()
     assert list(table["id"]) == ["ukf.R", "sim.pmu_period"]
+    units = [r["unit"] for r in rec.records]
+    assert ("unit" in table.columns) == any(str(u).strip() for u in units)   # no empty column
 
 
 def test_nonfinite_values_serialise(ledger, tmp_path):

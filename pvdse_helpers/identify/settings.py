@@ -297,6 +297,6 @@ def settings_table(defaults=None):
         if len(set(reasons.values())) == 1:
             row["reason"] = next(iter(reasons.values()))
         else:
-            row["reason"] = " | ".join(f"{n}: {r}" for n, r in reasons.items())
+            row["reason"] = " | ".join(f"{n.replace('_', '-')}: {r}" for n, r in reasons.items())
         rows.append(dict(setting=k, **row))
     return pd.DataFrame(rows).set_index("setting")

@@ -143,13 +143,17 @@ class Recorder:
         return list(self._records.values())
 
     def table(self):
-        """The records as a pandas DataFrame: id, paper value, this book's value, status, note."""
+        """The records as a pandas DataFrame: id, where, paper value, this book's value, unit
+        (left out when no record has one), status, note."""
         import pandas as pd
 
         cols = ["id", "where", "paper value", "this book's value", "unit", "status", "note"]
         rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt_measured(r["value"]), r["unit"],
                  r["status"], r["note"]] for r in self._records.values()]
-        return pd.DataFrame(rows, columns=cols)
+        table = pd.DataFrame(rows, columns=cols)
+        if not table["unit"].astype(str).str.strip().any():
+            table = table.drop(columns="unit")
+        return table
 
     def save(self, directory=None) -> Path:
         """Write the records to ``<directory>/<notebook>.json`` and return the path.

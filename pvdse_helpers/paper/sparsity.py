@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..metrics import error_label
 from ..studies import ERROR_USED, StudySweep, below_threshold, summarise
 from ..validation import ParameterError
 
@@ -38,12 +39,12 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     best = float(finite["mean"].idxmin())
     mb = finite.loc[best, "mean"]
     plateau = [float(g) for g, r in finite.iterrows() if r["mean"] <= (1 + plateau_tol) * mb]
-    note = (f"lowest {error} averaged over the seeds at gamma = {best:g} ({mb:.3g}); within "
-            f"{100 * plateau_tol:g} % of it: gamma = {', '.join(f'{g:g}' for g in plateau)}. ")
+    note = (f"lowest {error_label(error)} averaged over the seeds at γ = {best:g} ({mb:.3g}); within "
+            f"{100 * plateau_tol:g} % of it: γ = {', '.join(f'{g:g}' for g in plateau)}. ")
     for g in (8.0, 10.0):
         if g in summ.index:
             below = below_threshold(system, g)
-            note += (f"gamma = {g:g} (mean {summ.loc[g, 'mean']:.3g}): the threshold removes "
+            note += (f"γ = {g:g} (mean {summ.loc[g, 'mean']:.3g}): the threshold removes "
                      + ", ".join(f"{r.feature} in d{r.state}/dt ({abs(r.coefficient):.4g} < "
                                  f"{r.threshold:.4g})" for r in below.itertuples())
                      + " from the exact model, and the identified models lack "
@@ -51,8 +52,8 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
     ref = result.reference
     if ref is not None and (ref.system == system).any():
         r = ref[ref.system == system]
-        note += (f"Beside the sweep, the contribution rule (no gamma) on the same records: "
-                 f"{error} {r[error].mean():.3g} on average, {r.n_terms.mean():.1f} terms, "
+        note += (f"Beside the sweep, the contribution rule (no γ) on the same records: "
+                 f"{error_label(error)} {r[error].mean():.3g} on average, {r.n_terms.mean():.1f} terms, "
                  f"{r.n_missing.mean():.1f} missing, {r.n_spurious.mean():.1f} spurious on average. ")
     status = "reproduced" if best in (8.0, 10.0) else "differs"
     out.append(rec.record("gamma.best", best, status=status, note=note))
@@ -69,14 +70,14 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
         worse = bool(np.isnan(m5) or m5 > mr + spread)
         ok = bool(miss5 > 0 and worse)
         miss_ref = runs[runs.gamma == ref]["n_missing"].mean()
-        note = (f"gamma = 5: {miss5:.1f} physical terms missing on average, {error} {m5:.3g} on average; "
-                f"gamma = {ref:g} (the paper's best): {miss_ref:.1f} missing, mean {mr:.3g} "
+        note = (f"γ = 5: {miss5:.1f} physical terms missing on average, {error_label(error)} {m5:.3g} on average; "
+                f"γ = {ref:g} (the paper's best): {miss_ref:.1f} missing, mean {mr:.3g} "
                 f"(seed spread {spread:.2g}); the best gamma here is {best:g} ({mb:.3g}). ")
         if not ok:
-            note += ("gamma = 5 is not worse than the paper's best beyond the seed spread"
-                     if miss5 > 0 else "gamma = 5 keeps every physical term")
+            note += ("γ = 5 is not worse than the paper's best beyond the seed spread"
+                     if miss5 > 0 else "γ = 5 keeps every physical term")
             if miss5 > 0 and miss_ref > 0:
-                note += (f": gamma = {ref:g} already lacks terms (the threshold removes the "
+                note += (f": γ = {ref:g} already lacks terms (the threshold removes the "
                          "1/L input terms below max/gamma at both), so the two models differ little")
         out.append(rec.record("gamma.five_removes_terms", ok,
                               status="reproduced" if ok else "differs", note=note))
