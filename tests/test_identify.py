@@ -595,3 +595,14 @@ def test_derivatives_states_and_inputs_stay_aligned():
         misfit = [np.sqrt(np.mean(((got - exact[trim + lag:N - trim + lag]) / scale) ** 2))
                   for lag in range(-3, 4)]
         assert int(np.argmin(misfit)) == 3, misfit
+
+
+def test_the_excitation_setting_reads_in_words():
+    from pvdse_helpers.identify.settings import excitation_text
+
+    s = idf.ESTIMATION_DEFAULTS["two_stage"]
+    assert s.value_text("excitation") == excitation_text(s.excitation)
+    text = excitation_text((("vc_dither", 30.0), ("grid", 0.03), ("pv_voltage", 0.03)))
+    assert text == "Vcd, Vcq dither 30 V RMS, grid voltage 3 % RMS, Vpv 3 % RMS, the rest as simulate.Excitation"
+    assert "_" not in text.replace("simulate.Excitation", "")
+    assert excitation_text(()) == "simulate.Excitation defaults"

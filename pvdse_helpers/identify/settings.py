@@ -190,7 +190,7 @@ class IdentificationSettings:
         if v is None:
             return "not used (selection contribution)"
         if name == "excitation":
-            return ", ".join(f"{k} {val:g}" for k, val in v) or "simulate.Excitation defaults"
+            return excitation_text(v)
         return f"{v:g}" if isinstance(v, float) else str(v)
 
     def as_rows(self):
@@ -211,6 +211,34 @@ FIELD_WORDS = {
     "window": "identification window [s]",
     "settle": "excited time dropped before the window [s]",
 }
+
+
+#: the fields of :class:`pvdse_helpers.simulate.Excitation` in words: (what, how its value
+#: reads); a relative field reads in percent
+EXCITATION_WORDS = {
+    "vc_dither": ("Vcd, Vcq dither", lambda v: f"{v:g} V RMS"),
+    "grid": ("grid voltage", lambda v: f"{100 * v:g} % RMS"),
+    "pv_current": ("PV current", lambda v: f"{100 * v:g} % RMS"),
+    "pv_steps": ("PV-current steps", lambda v: f"{100 * v:g} %"),
+    "pv_voltage": ("Vpv", lambda v: f"{100 * v:g} % RMS"),
+    "duty": ("duty-cycle dither", lambda v: f"{v:g} RMS"),
+}
+
+
+def excitation_text(fields) -> str:
+    """An excitation's changed fields in words: ``(("vc_dither", 30.0), ("grid", 0.03))``
+    reads "Vcd, Vcq dither 30 V RMS, grid voltage 3 % RMS, the rest as simulate.Excitation".
+
+    >>> excitation_text((("vc_dither", 30.0), ("grid", 0.03)))
+    'Vcd, Vcq dither 30 V RMS, grid voltage 3 % RMS, the rest as simulate.Excitation'
+    >>> excitation_text(())
+    'simulate.Excitation defaults'
+    """
+    parts = []
+    for k, val in fields:
+        what, how = EXCITATION_WORDS.get(k, (k, lambda v: f"{v:g}"))
+        parts.append(f"{what} {how(val)}")
+    return ", ".join(parts) + ", the rest as simulate.Excitation" if parts else "simulate.Excitation defaults"
 
 
 _COMMON_REASONS = (
