@@ -190,17 +190,18 @@ def test_ch05_and_ch06_figures():
     _readable(fig)
 
 
+def _rg_case(t, x, estimates):
+    """A stand-in for a single-stage ``RgCase``: time, truth and the filters' estimates."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(system="single_stage", t=t, x=x, estimates=estimates)
+
+
 def test_ch07_figures():
     names = get_system("single_stage").states
     t = np.linspace(19.0, 21.0, 21)
     x = np.ones((21, 7))
-
-    class Case:
-        system = "single_stage"
-        estimates = {"a": x * 1.1, "b": x * 1.2, "c": x * 1.3}
-
-    c = Case()
-    c.t, c.x = t, x
+    c = _rg_case(t, x, {"a": x * 1.1, "b": x * 1.2, "c": x * 1.3})
     fig = plots.ch07_parameter_change.states_around_step(c, names, 20.0, 0.5, 3.5, 2.9)
     assert _lines(fig.axes[0]) == ["truth", "a", "b", "c"]
     assert fig.axes[0].get_lines()[0].get_xdata()[0] == pytest.approx(19.5)   # from t_step - 0.5
@@ -614,16 +615,9 @@ def test_ch07_readings_table_and_error_ratio_panels():
     assert ">both<" in html and ">neither<" in html
     assert near_paper(1.0, 5.0, 2.0) == "stale only"
     # the error over time: three styles apart, and below, the ratios to the reference filter
-    names = get_system("single_stage").states
     t = np.linspace(19.0, 21.0, 201)
     x = np.ones((201, 7))
-
-    class Case:
-        system = "single_stage"
-        estimates = {"stale": x * 1.2, "known": x * 1.1, "data-driven": x * 1.1}
-
-    c = Case()
-    c.t, c.x = t, x
+    c = _rg_case(t, x, {"stale": x * 1.2, "known": x * 1.1, "data-driven": x * 1.1})
     fig = plots.ch07_parameter_change.error_series({"single_stage": c}, 20.0, 0.5, every=1)
     top, bottom = fig.axes[0], fig.axes[1]
     assert len({(ln.get_linestyle(), ln.get_linewidth()) for ln in top.get_lines()[:3]}) == 3

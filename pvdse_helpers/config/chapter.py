@@ -160,13 +160,17 @@ def _frame(self):
         # None is a knob's "use the default of its kind": say which, as the knob does
         return f"None: {knob.none_means}" if v is None and knob.none_means else _fmt(v)
 
-    rows = []
+    rows = [{**row, "changed": "yes" if changed else ""} for row, changed in _rows(self, shown)]
+    return pd.DataFrame(rows).set_index("parameter")
+
+
+def _rows(self, shown):
+    """One row per knob (parameter, value and default by ``shown(knob, value)``, unit,
+    allowed values) and whether its value differs from the default."""
     for k in self.schema.knobs:
         v = getattr(self, k.name)
-        rows.append({"parameter": k.name, "value": shown(k, v), "unit": k.unit or "",
-                     "allowed": k.range_text(), "default": shown(k, k.default),
-                     "changed": "yes" if v != k.default else ""})
-    return pd.DataFrame(rows).set_index("parameter")
+        yield ({"parameter": k.name, "value": shown(k, v), "unit": k.unit or "",
+                "allowed": k.range_text(), "default": shown(k, k.default)}, v != k.default)
 
 
 def _reading(knob, v) -> str:
@@ -190,14 +194,13 @@ def _table(self):
     (:func:`_reading`), the changed values in bold."""
     import pandas as pd
 
+    knobs = {k.name: k for k in self.schema.knobs}
     rows, changed = [], []
-    for k in self.schema.knobs:
-        v = getattr(self, k.name)
-        rows.append({"parameter": k.name, "sets": k.meaning, "value": _reading(k, v),
-                     "unit": (k.unit or "").replace("^2", "\u00b2"),
-                     "allowed": k.range_text(), "default": _reading(k, k.default)})
-        changed.append(v != k.default)
-    frame = pd.DataFrame(rows)
+    for row, diff in _rows(self, _reading):
+        rows.append({"parameter": row["parameter"], "sets": knobs[row["parameter"]].meaning,
+                     **row, "unit": row["unit"].replace("^2", "\u00b2")})
+        changed.append(diff)
+    frame = pd.DataFrame(rows)[["parameter", "sets", "value", "unit", "allowed", "default"]]
     n = sum(changed)
     caption = (f"Parameters of this run ({n} changed from the chapter's defaults, in bold)" if n
                else "Parameters of this run (the chapter's defaults)")

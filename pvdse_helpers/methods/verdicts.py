@@ -143,21 +143,13 @@ def record_table_claims(rec, comparison):
             note = f"measured with ({METHODS[key].letter}) {METHODS[key].label}: {text}"
             # the status by the ledger's own rule, given explicitly so that the note can say
             # in words what differs (the rule's own reason reads "expected True")
-            claim = _claim(rec, cid)
+            claim = rec.claim(cid)
             status, _ = compare(claim, bool(verdict))
             if status == "differs":
                 note += (f"; the paper's Table I marks it {_mark(claim['paper_value'])}, "
                          f"the measurement {_mark(verdict)}")
             out.append(rec.record(cid, bool(verdict), status=status, note=note))
     return out
-
-
-def _claim(rec, cid):
-    """The ledger entry of ``cid`` the recorder ``rec`` judges by."""
-    from ..paper import ledger_index
-
-    led = getattr(rec, "_ledger", None)
-    return led[cid] if led is not None and cid in led else ledger_index()[cid]
 
 
 def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_line: str):

@@ -88,6 +88,14 @@ class Recorder:
         self._ledger = ledger_index(ledger)
         self._records = {}
 
+    def claim(self, id: str) -> dict:
+        """The ledger entry of claim ``id`` that :meth:`record` judges by."""
+        claim = self._ledger.get(id)
+        if claim is None:
+            raise UnknownClaimError(f"unknown claim id {id!r}: not in data/paper_claims.yaml "
+                                    "nor data/extension_claims.yaml")
+        return claim
+
     def record(self, id: str, value, status: str | None = None, note: str = "") -> "ClaimRecord":
         """Record this book's ``value`` for claim ``id``; returns the record.
 
@@ -111,10 +119,7 @@ class Recorder:
             For an unknown status, a ``differs`` without a note, or a value that
             cannot be serialised.
         """
-        claim = self._ledger.get(id)
-        if claim is None:
-            raise UnknownClaimError(f"unknown claim id {id!r}: not in data/paper_claims.yaml "
-                                    "nor data/extension_claims.yaml")
+        claim = self.claim(id)
         try:
             plain = to_plain(value)
         except TypeError as err:

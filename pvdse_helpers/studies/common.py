@@ -187,8 +187,7 @@ class CaseSettings:
 #: settings as :data:`pvdse_helpers.identify.settings.FIELD_WORDS` names them)
 SETTING_WORDS = {
     **idf.settings.FIELD_WORDS,
-    "t_train": "identification window [s]",
-    "settle": "excited time dropped before the window [s]",
+    "t_train": idf.settings.FIELD_WORDS["window"],
     "t_estimate": "estimation horizon [s]",
     "dt": "time step [s]",
     "R_var": "measurement-noise variance R, times I [V\u00b2]",
