@@ -15,7 +15,7 @@ from pvdse_helpers.validation import ParameterError
 ROOT = Path(__file__).resolve().parents[1]
 # every-step measurements: these tests check the filters' mechanics, which the PMU-rate
 # interpolation of the headline runs (CaseSettings' default) would blur
-TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, pmu_period=None)
+TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, stream="every_step")
 
 
 # ------------------------------------------------------------ parameters
@@ -267,14 +267,15 @@ def test_rg_from_model_reads_the_plant():
 @pytest.fixture(scope="module")
 def rg_case():
     return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
-                                   settings=studies.CaseSettings(pmu_period=None), progress=False)
+                                   settings=studies.CaseSettings(stream="every_step"), progress=False)
 
 
 def test_pmu_rate_measurements_are_interpolated():
-    """CaseSettings' default is the paper's PMU period: the records' measurements are
-    linear between PMU instants, every-step ones are not."""
+    """CaseSettings' default is the paper's stream, PMU samples every 0.01 s interpolated:
+    the records' measurements are linear between PMU instants, every-step ones are not."""
     assert studies.CaseSettings().pmu_period == 0.01
-    run, y = studies.estimation_record("single_stage", 0, TINY.with_(pmu_period=0.01, t_estimate=0.05))
+    assert studies.CaseSettings().stream == "pmu_interpolated"
+    run, y = studies.estimation_record("single_stage", 0, TINY.with_(stream="pmu_interpolated", t_estimate=0.05))
     k = int(round(0.01 / run.dt))
     mid = y[k // 2]
     assert np.allclose(mid, 0.5 * (y[0] + y[k]), rtol=0, atol=1e-9)
@@ -360,7 +361,7 @@ def test_rg_claims_record_the_scenario_as_run(rg_case):
 
 def test_reidentification_without_excitation_fails():
     study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
-                                           settings=studies.CaseSettings(pmu_period=None),
+                                           settings=studies.CaseSettings(stream="every_step"),
                                            progress=False)
     none = study[study.level == 0.0]
     full = study[(study.level == 1.0) & (study.source == "measured states")].iloc[0]
@@ -423,12 +424,12 @@ def test_estimation_truth_measurements_and_initial_estimate():
     assert Ipv[-1] < 0.9 * Ipv[0]                     # the PV step inside the horizon
     late = study.truth_run(_cfg04(pv_step_time=1.0), P, "single_stage", 0.02, 0.0, seed=3)
     assert np.allclose(late.u[k:, get_system("single_stage").inputs.index("Ipv")], Ipv[0])
-    y = study.measurements(cfg, res, seed=3, use_pmu=False)
-    y2 = study.measurements(cfg, res, seed=3, use_pmu=False)
+    y = study.measurements(cfg, res, seed=3, stream="every_step")
+    y2 = study.measurements(cfg, res, seed=3, stream="every_step")
     assert y.shape == (len(res.t), 3) and np.array_equal(y, y2)          # seeded
     noise = y - res.x[:, [4, 5, 6]]
     assert 0.05 < noise.std() < 0.2                                      # R_var = 1e-2: std 0.1
-    yp = study.measurements(cfg, res, seed=3, use_pmu=True)
+    yp = study.measurements(cfg, res, seed=3, stream="pmu_interpolated")
     assert yp.shape == y.shape and np.abs(np.diff(yp - res.x[:, [4, 5, 6]], axis=0)).max() < np.abs(
         np.diff(noise, axis=0)).max()                                   # interpolation smooths
     x0, P0 = study.initial_estimate(cfg, res)

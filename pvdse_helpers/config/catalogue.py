@@ -62,9 +62,14 @@ SETTLE = Knob("settle", "float", 0.2, unit="s", low=0, high=5,
 R_VAR = Knob("R_var", "float", 1e-2, unit="V^2", low=0, low_open=True, high=100, paper=1e-2,
              meaning="measurement-noise variance of each of Vod, Voq, Vdc")
 
-PMU = Knob("pmu", "bool", True, paper=True,
-           meaning="headline filters fed PMU-rate measurements interpolated to dt, as the paper "
-                   "(Section V-A); False: every step")
+STREAM = Knob("stream", "str", "pmu_interpolated", choices=("every_step", "pmu_interpolated", "pmu_causal",
+                                                           "pmu_hold"), paper="pmu_interpolated",
+              meaning="how measurements reach the filter (pvdse_helpers.streams; pmu_interpolated "
+                      "is non-causal, one PMU period of look-ahead)")
+
+R_MODEL = Knob("R_model", "str", "sensor", choices=("sensor", "sensor+stream"), paper="sensor",
+               meaning="the filter's R: the sensor noise alone, or plus the measured variance of the "
+                       "stream's own error")
 
 PMU_PERIOD = Knob("pmu_period", "float", 0.01, unit="s", low=1e-6, high=1, paper=0.01,
                   meaning="PMU reporting period (at least dt)")

@@ -20,7 +20,8 @@ from tqdm.auto import tqdm
 from ..config import catalogue as C
 from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batches
 from ..identify import compare_models, estimation_settings, identify
-from ..simulate import Excitation, measure, pmu_resample
+from ..simulate import Excitation, measure
+from ..streams import check_stream, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
 from ..validation import check, check_bool
@@ -267,9 +268,13 @@ class LocalFilter:
     P0 : float
         Initial covariance ``P0 * I`` [A^2, V^2]; the initial estimate is drawn from
         ``N(x_true(0), P0 I)`` so that the NEES starts consistent. 1 chosen here.
-    pmu : bool
-        Measurements at the PMU rate (0.01 s) linearly interpolated to the step (the
-        paper's Section V-A), instead of every step.
+    stream : str
+        How the measurements reach each filter (:mod:`pvdse_helpers.streams`):
+        ``"every_step"``, ``"pmu_interpolated"`` (PMU samples every ``pmu_period``
+        linearly interpolated to the step, the paper's Section V-A; non-causal),
+        ``"pmu_causal"`` or ``"pmu_hold"``.
+    pmu_period : float
+        PMU reporting period [s]; the paper's 0.01.
     seed : int
         Seed of the measurement noise and of the initial estimates.
     engine : str
@@ -279,7 +284,8 @@ class LocalFilter:
     R_var: float = 1e-2
     Q: object = "identified"
     P0: float = 1.0
-    pmu: bool = False
+    stream: str = "every_step"
+    pmu_period: float = 0.01
     seed: int = 0
     engine: str = "numba"
 
@@ -288,19 +294,19 @@ class LocalFilter:
         if not (isinstance(self.Q, str) and self.Q == "identified"):
             check("Q", self.Q, low=0)
         check("P0", self.P0, low=0, low_open=True)
-        check_bool("pmu", self.pmu)
+        check_stream(self.stream)
+        check("pmu_period", self.pmu_period, low=0, low_open=True, high=1)
         check("seed", self.seed, low=0, integer=True)
         check("engine", self.engine, choices=("numba", "filterpy"))
 
 
 def _unit_inputs(run, models, settings, name):
-    """One unit's record, its measurements (PMU-rate when ``settings.pmu``), its initial
+    """One unit's record, its measurements (as ``settings.stream`` delivers them), its initial
     estimate and its filter's Q: what both filter loops start from."""
     i = run.feeder.unit_index(name)
     res = run.unit(i)
     y = measure(res, MEASURED, R=settings.R_var, seed=settings.seed + 7 * i + 1)
-    if settings.pmu:
-        y = pmu_resample(run.t, y, period=0.01)
+    y = measurement_stream(run.t, y, settings.stream, settings.pmu_period)
     rng = np.random.default_rng(settings.seed + 7 * i + 2)
     x0 = res.x[0] + rng.normal(0.0, np.sqrt(settings.P0), res.x.shape[1])
     Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)

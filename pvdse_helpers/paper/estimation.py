@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import estimate as est
 from .. import metrics
+from ..streams import PAPER_STREAM, STREAM_WORDS, look_ahead
 from ..systems import get_system
 
 #: largest RMSE / range of any state for "tracks" (5 %, chosen here)
@@ -27,7 +28,7 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     ----------
     rec : pvdse_helpers.paper.Recorder
     cfg
-        The chapter's configuration (``dt``, ``pmu``, ``pmu_period``, ``R_var``, ``burn_in``,
+        The chapter's configuration (``dt``, ``stream``, ``pmu_period``, ``R_var``, ``burn_in``,
         ``variant``).
     fits : dict
         ``{system: IdentifiedModel}``.
@@ -41,11 +42,13 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     """
     out = [rec.record("sim.dt", cfg.dt, note="truth (RK4) and filter (Euler) step"),
            rec.record("sim.pmu_period", cfg.pmu_period,
-                      status="reproduced" if cfg.pmu else "differs",
-                      note=("the headline runs take PMU-rate measurements interpolated to dt, as the "
-                            "paper; every-step measurements are the comparison (the chapter's PMU table)") if cfg.pmu
-                      else ("this run's headline filters take every-step measurements (pmu = False); "
-                            "the PMU-rate run is the comparison (the chapter's PMU table)")),
+                      status="reproduced" if cfg.stream == PAPER_STREAM else "differs",
+                      note=("the headline runs take PMU samples interpolated to dt, as the paper "
+                            f"(non-causal: {1e3 * look_ahead(PAPER_STREAM, cfg.pmu_period):g} ms of look-ahead); "
+                            "every other stream is compared in the chapter's stream table")
+                      if cfg.stream == PAPER_STREAM
+                      else (f"this run's headline filters take the stream '{STREAM_WORDS[cfg.stream]}', not "
+                            "the paper's interpolated PMU samples; the chapter's stream table shows both")),
            rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise")]
     model = fits["single_stage"].model
     tr1 = truths["single_stage"]
@@ -80,6 +83,6 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
              f"(worst {per['rmse / range'].max():.3g}, {per['rmse / range'].idxmax()}) and the run-averaged NEES "
              f"inside its 95 % bounds at {100 * NEES_INSIDE_FRACTION:g} % of the steps or more "
              f"({row.get('NEES inside 95 % bounds', float('nan')):.2f}); the RMSE from the headline run "
-             f"({'PMU-rate' if cfg.pmu else 'every-step'} measurements), the NEES from the "
+             f"({STREAM_WORDS[cfg.stream]}), the NEES from the "
              "every-step consistency runs"))
     return out

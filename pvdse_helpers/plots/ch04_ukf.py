@@ -6,6 +6,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from ..metrics import chi2_bounds, relative_error_series
+from ..streams import STREAM_WORDS
 from .states import plot_states
 from .style import (axis_label, color, legend_outside, log_axis, plain_ticks, system_title,
                     window_title)
@@ -47,7 +48,7 @@ def _every(n, max_points=MAX_POINTS):
     return slice(None, None, max(1, int(np.ceil(n / max_points))))
 
 
-def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), pmu=False):
+def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), stream="every_step"):
     """True states and the two filters' estimates, one row per state (the paper's Fig. 4).
 
     Without ``t_range`` and with ``events``, each row shows the whole run (left, thinned
@@ -64,10 +65,10 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), pmu
         Time window [s].
     events : sequence of float
         Event times marked [s].
-    pmu : bool
-        Whether the measurements were PMU-rate (for the title).
+    stream : str
+        The measurement stream (:data:`pvdse_helpers.streams.STREAMS`, for the title).
     """
-    what = f"true and estimated states ({'PMU-rate' if pmu else 'every-step'} measurements)"
+    what = f"true and estimated states (measurements: {STREAM_WORDS[stream]})"
     t = np.asarray(truth.t)
     series = {"truth": truth.x, "estimate": x_data_driven, "physics": x_physics}
     if t_range is not None or not len(events):

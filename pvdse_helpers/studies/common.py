@@ -18,6 +18,7 @@ from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
 from ..config import catalogue as C
+from ..streams import STREAM_WORDS, measurement_stream
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
 
@@ -84,9 +85,12 @@ class CaseSettings:
         estimation default.
     engine : str
         The UKF engine: ``"numba"`` (compiled) or ``"filterpy"`` (reference).
-    pmu_period : float or None
-        The filters' measurements come at this PMU reporting period [s], linearly
-        interpolated to ``dt`` (the paper, Section V-A: 0.01 s); None: every step.
+    stream : str
+        How the measurements reach the filters (:mod:`pvdse_helpers.streams`):
+        ``"pmu_interpolated"`` (the paper, Section V-A; non-causal), ``"every_step"``,
+        ``"pmu_causal"`` or ``"pmu_hold"``.
+    pmu_period : float
+        PMU reporting period [s] of the PMU streams (the paper, Section V-A: 0.01 s).
     """
 
     t_train: float = 0.5
@@ -103,7 +107,8 @@ class CaseSettings:
     savgol_order: int | None = None
     excitation: tuple | None = None
     engine: str = "numba"
-    pmu_period: float | None = 0.01
+    stream: str = "pmu_interpolated"
+    pmu_period: float = 0.01
 
     SOURCES = {
         "t_train": "the paper, Section III-4 (0.5 s)",
@@ -114,7 +119,8 @@ class CaseSettings:
         "Q_filter": "chosen here: the paper gives no filter Q",
         "P0": "chosen here: the filter starts at the known operating point",
         "engine": "compiled engine, equal to filterpy to 1e-9 (chapter 04)",
-        "pmu_period": "the paper, Section V-A: PMU reports every 0.01 s, interpolated to dt",
+        "stream": "the paper, Section V-A: PMU samples interpolated to dt",
+        "pmu_period": "the paper, Section V-A: PMU reports every 0.01 s",
     }
     #: the identification settings that default to identify.ESTIMATION_DEFAULTS
     IDENT_FIELDS = ("ident_noise_std", "gamma", "method", "savgol_window", "savgol_order", "excitation")
@@ -135,8 +141,8 @@ class CaseSettings:
         if self.savgol_order is not None:
             high = (self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window) - 1
             check("savgol_order", self.savgol_order, low=1, high=high, integer=True)
-        if self.pmu_period is not None:
-            check("pmu_period", self.pmu_period, low=self.dt, high=1)
+        C.STREAM.check(self.stream)
+        check("pmu_period", self.pmu_period, low=self.dt, high=1)
         check("engine", self.engine, choices=est.ENGINES)
         for system in SYSTEMS:
             self.ident(system)          # the merged identification settings validate too
@@ -168,7 +174,8 @@ class CaseSettings:
     def as_rows(self):
         """(setting, value, source) rows for a chapter's settings table; the
         identification settings are given per system where they differ."""
-        rows = [(k, getattr(self, k), v) for k, v in self.SOURCES.items()]
+        rows = [(k, STREAM_WORDS[self.stream] if k == "stream" else getattr(self, k), v)
+                for k, v in self.SOURCES.items()]
         ids = {s: self.ident(s) for s in SYSTEMS}
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
                   "excitation"):
@@ -194,6 +201,7 @@ SETTING_WORDS = {
     "Q_filter": "the filter's process-noise variance Q, times I [A\u00b2 or V\u00b2 per step]",
     "P0": "initial covariance P\u2080, times I [A\u00b2 or V\u00b2]",
     "engine": "UKF engine",
+    "stream": "measurement stream",
     "pmu_period": "PMU reporting period [s]",
 }
 
@@ -240,7 +248,7 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
                       scenario=None, process_noise=None, excitation="default", params=None,
                       progress=False):
     """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``,
-    at every step or, with ``settings.pmu_period``, at the PMU rate interpolated to the step.
+    as ``settings.stream`` delivers them to the filter (:func:`pvdse_helpers.streams.measurement_stream`).
 
     The record has its own excitation (seeded ``10_000 + seed``, so it differs from
     every identification record) unless ``excitation`` is given (``None`` for none).
@@ -257,9 +265,7 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
                        excitation=excitation, scenario=scenario, process_noise=process_noise,
                        seed=int(seed) + 20_000, progress=progress)
     y = sim.measure(run, names=get_system(system).measured, R=settings.R_var, seed=int(seed) + 30_000)
-    if settings.pmu_period is not None:
-        y = sim.pmu_resample(run.t, y, period=settings.pmu_period)
-    return run, y
+    return run, measurement_stream(run.t, y, settings.stream, settings.pmu_period)
 
 
 def identify_record(run, x_meas, gamma=None, settings: CaseSettings = CaseSettings(),

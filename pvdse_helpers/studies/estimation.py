@@ -20,7 +20,8 @@ import numpy as np
 from .. import estimate as est
 from .. import metrics
 from ..identify import compare_models, identify_system
-from ..simulate import Event, Excitation, Scenario, measure, pmu_resample, simulate
+from ..simulate import Event, Excitation, Scenario, measure, simulate
+from ..streams import STREAM_WORDS, STREAMS, look_ahead, measurement_stream
 from ..systems import get_system
 from ..systems.control import OperatingPoint
 
@@ -60,11 +61,12 @@ def truth_run(cfg, params, system, horizon, q, seed):
                     progress=False)
 
 
-def measurements(cfg, res, seed, use_pmu, measured=("Vod", "Voq", "Vdc")):
-    """Noisy measurements of ``res`` (variance ``cfg.R_var``, noise seed ``seed + 100``),
-    at every step or PMU-rate (``cfg.pmu_period``) interpolated to the step."""
+def measurements(cfg, res, seed, stream, measured=("Vod", "Voq", "Vdc")):
+    """Noisy measurements of ``res`` (variance ``cfg.R_var``, noise seed ``seed + 100``), as
+    ``stream`` delivers them to the filter (:func:`pvdse_helpers.streams.measurement_stream`,
+    PMU period ``cfg.pmu_period``)."""
     y = measure(res, names=measured, R=cfg.R_var, seed=seed + 100)
-    return pmu_resample(res.t, y, period=cfg.pmu_period) if use_pmu else y
+    return measurement_stream(res.t, y, stream, cfg.pmu_period)
 
 
 def initial_estimate(cfg, res):
@@ -81,7 +83,7 @@ def _models(name, fits, params):   # the two filters' models of one system
 
 def main_runs(cfg, params, fits, settings):
     """One truth per system (``cfg.t_end`` long, process noise ``cfg.q_truth``) and both
-    filters on it (every-step or PMU-rate measurements, ``cfg.pmu``).
+    filters on it (measurements as ``cfg.stream`` delivers them).
 
     Returns
     -------
@@ -95,7 +97,7 @@ def main_runs(cfg, params, fits, settings):
     truths, ys, runs = {}, {}, {}
     for name in fits:
         truths[name] = truth_run(cfg, params, name, cfg.t_end, cfg.q_truth, cfg.seed)
-        ys[name] = measurements(cfg, truths[name], cfg.seed, cfg.pmu, settings.measured)
+        ys[name] = measurements(cfg, truths[name], cfg.seed, cfg.stream, settings.measured)
         x0, P0 = initial_estimate(cfg, truths[name])
         for label, model in _models(name, fits, params):
             with warnings.catch_warnings():   # the verdict is the runs table's "healthy" column
@@ -214,28 +216,29 @@ def variant_comparison(cfg, params, fits, truths, ys, runs, k0):
     return pd.DataFrame(rows)
 
 
-def pmu_comparison(cfg, params, fits, truths, runs, settings, k0):
-    """Both filters fed every-step and PMU-rate interpolated measurements of the same truth
-    (the main runs reused where they match); errors after sample ``k0``, mean NIS and the
-    filter's NIS health verdict (``healthy``, :mod:`pvdse_helpers.estimate.health`)."""
+def stream_comparison(cfg, params, fits, truths, runs, settings, k0):
+    """Both filters fed each measurement stream (:data:`pvdse_helpers.streams.STREAMS`) of
+    the same truth and noise draw (the main runs reused for ``cfg.stream``); errors after
+    sample ``k0``, mean NIS over the updates and the filter's NIS health verdict
+    (``healthy``, :mod:`pvdse_helpers.estimate.health`)."""
     import pandas as pd
 
     rows = []
     for name, tr in truths.items():
         x0, P0 = initial_estimate(cfg, tr)
-        for use_pmu in (False, True):
-            y = measurements(cfg, tr, cfg.seed, use_pmu, settings.measured)
+        for stream in STREAMS:
+            y = measurements(cfg, tr, cfg.seed, stream, settings.measured)
             for label, model in _models(name, fits, params):
                 with warnings.catch_warnings():   # the verdict is the table's "healthy" column
                     warnings.simplefilter("ignore", est.FilterHealthWarning)
-                    r = runs[(name, label)] if use_pmu == cfg.pmu else est.run_ukf(
+                    r = runs[(name, label)] if stream == cfg.stream else est.run_ukf(
                         model, tr.t, tr.u, y, x0, P0, settings, engine=cfg.engine, x_true=tr.x,
                         progress=False)
-                rows.append({"system": name, "filter": label,
-                             "measurements": f"PMU {cfg.pmu_period:g} s" if use_pmu else "every step",
+                rows.append({"system": name, "filter": label, "measurements": STREAM_WORDS[stream],
+                             "look-ahead [ms]": 1e3 * look_ahead(stream, cfg.pmu_period),
                              "rmse/range": metrics.rmse_over_range(tr.x, r.x, k0),
                              "mean_relative_norm": metrics.mean_relative_norm(tr.x, r.x, k0),
-                             "mean NIS": float(np.mean(r.nis[k0:])), "healthy": r.health.ok})
+                             "mean NIS": float(np.nanmean(r.nis[k0:])), "healthy": r.health.ok})
     return pd.DataFrame(rows)
 
 
