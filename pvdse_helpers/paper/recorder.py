@@ -63,6 +63,11 @@ class ClaimRecord(dict):
         printer.text(repr(self))
 
 
+def _alt_status(claim, value):
+    """The status the claim's rule gives ``value`` (an alternative's)."""
+    return compare(claim, to_plain(value))[0]
+
+
 class Recorder:
     """Collects one notebook's reproduced values of ledger claims.
 
@@ -96,7 +101,8 @@ class Recorder:
                                     "nor data/extension_claims.yaml")
         return claim
 
-    def record(self, id: str, value, status: str | None = None, note: str = "") -> "ClaimRecord":
+    def record(self, id: str, value, status: str | None = None, note: str = "", *, samples=None,
+               alternatives=None, quantity=None) -> "ClaimRecord":
         """Record this book's ``value`` for claim ``id``; returns the record.
 
         Parameters
@@ -110,6 +116,15 @@ class Recorder:
         note : str
             Why it differs, or how the value was obtained. A computed ``differs`` gets
             the comparison's finding appended.
+        samples : sequence of numbers, optional
+            The per-seed (or per-draw) values that ``value`` summarises.
+        alternatives : mapping, optional
+            ``{label: value}``: the same quantity under each alternative the chapter runs
+            (another measurement stream, method variant, excitation); each is judged by
+            the same rule.
+        quantity : str, optional
+            What was measured, in words (for a qualitative claim: the quantity its
+            criterion reads).
 
         Raises
         ------
@@ -137,6 +152,15 @@ class Recorder:
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
                           where=claim["where"], notebook=self.notebook,
                           ledger=claim.get("ledger", "paper"))
+        if samples is not None:
+            rec["samples"] = to_plain(list(samples))
+        if alternatives is not None:
+            rec["alternatives"] = {str(k): {"value": to_plain(v), "status": _alt_status(claim, v)}
+                                   for k, v in alternatives.items()}
+            flips = [k for k, a in rec["alternatives"].items() if a["status"] != status]
+            rec["robustness"] = "robust" if not flips else "fragile: flips under " + ", ".join(flips)
+        if quantity is not None:
+            rec["quantity"] = str(quantity)
         if id not in self._records:
             _show_anchor(id)
         self._records[id] = rec
