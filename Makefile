@@ -24,11 +24,15 @@ book-fast: install
 # (apt-get install latexmk texlive-xetex texlive-latex-extra texlive-fonts-recommended texlive-fonts-extra
 #  fonts-freefont-otf lmodern tex-gyre).
 pdf: install
+	@bash .ci/system-packages tex
 	$(PYTHON) -m pvdse_helpers build --pdf --jobs $(JOBS)
 
-# The test suite, including a fast end-to-end build and headless-browser checks.
+# The test suite, including a fast end-to-end build and headless-browser checks. The
+# Debian packages those need (Chromium, TeX) are installed first where root can
+# (.ci/system-packages); elsewhere the tests that need them skip with the package named.
 # pytest's exit 5 (no test collected) is a failure here.
 test: install
+	@bash .ci/system-packages browser tex
 	@$(PYTHON) -m pytest; status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$status

@@ -36,7 +36,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "pvdse_helpers"
 # the tests of tests/test_build.py that build the whole real book (minutes) are left out
-NOT_REAL_BOOK = "not real_book and not reproduction_page_lists_every_claim"
+#: every test that builds the real book carries the marker real_book (tests/conftest.py)
+NOT_REAL_BOOK = "not real_book"
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,7 @@ class Mutation:
     replacement: str
     files: tuple
     own: tuple
-    k: str = ""
+    k: str = ""                 # a marker expression (pytest -m) narrowing its test files
     slow_own: tuple = ()        # its own tests among those marked slow (run with --slow)
 
 
@@ -145,10 +146,11 @@ def run_tests(repo: Path, targets, k: str, slow: bool, timeout: float):
                XDG_CACHE_HOME=str(repo / ".cache"))          # numba's cache, per copy
     cmd = [sys.executable, "-m", "pytest", *targets, "-q", "-rfE", "-p", "no:cacheprovider",
            "-W", "ignore::ResourceWarning"]
-    if not slow:
-        cmd += ["-m", "not slow"]
+    marks = [] if slow else ["not slow"]
     if k:
-        cmd += ["-k", k]
+        marks.append(k)
+    if marks:
+        cmd += ["-m", " and ".join(marks)]
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True,

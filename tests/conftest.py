@@ -12,6 +12,20 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 
+def require_system_packages(missing, packages):
+    """Skip the calling test, naming the Debian ``packages`` to install, when ``missing``
+    (the tools or files not found) is not empty; under ``CI=true`` fail instead, so that CI
+    cannot pass by skipping (``make test`` installs them where root can:
+    ``.ci/system-packages``)."""
+    if not missing:
+        return
+    text = (f"needs {', '.join(map(str, missing))}: apt-get install {packages} "
+            "(make test does it as root)")
+    if os.environ.get("CI") == "true":
+        pytest.fail(text)
+    pytest.skip(text)
+
+
 def write_tiny_notebook(path, claim="model.b_columns", extra_source=""):
     """A two-code-cell chapter: a ``parameters`` cell (``fast``, ``fail``) and a cell that
     plots, records one claim and raises when ``fail`` is true."""
@@ -60,6 +74,15 @@ def tiny_book(tmp_path):
     (helpers / "module.py").write_text("VERSION = 1\n")
     return Paths(book=book, notebooks=nbs, build=tmp_path / "build",
                  hash_inputs=(helpers, ROOT / "environment.txt"))
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test that builds the real book (through the ``real_book`` fixture, directly
+    or through another fixture) carries the marker ``real_book``, so that ``-m "not
+    real_book"`` leaves out all of them (benchmarks/mutations.py does)."""
+    for item in items:
+        if "real_book" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.real_book)
 
 
 @pytest.fixture(scope="session")

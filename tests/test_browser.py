@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import require_system_packages
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 
@@ -37,9 +39,8 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
 
 @pytest.fixture(scope="module")
 def driver():
-    if not (Path(CHROMIUM).exists() and Path(CHROMEDRIVER).exists()):
-        pytest.fail(f"headless browser checks need {CHROMIUM} and {CHROMEDRIVER} "
-                    "(apt-get install chromium chromium-driver; .ci/run does it)")
+    require_system_packages([p for p in (CHROMIUM, CHROMEDRIVER) if not Path(p).exists()],
+                            "chromium chromium-driver")
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

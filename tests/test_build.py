@@ -11,7 +11,7 @@ from pvdse_helpers import build as B
 from pvdse_helpers.__main__ import main
 from pvdse_helpers.paper import load_ledger
 
-from conftest import ROOT, write_tiny_notebook
+from conftest import ROOT, require_system_packages, write_tiny_notebook
 
 
 # ------------------------------------------------------------------ units, no kernel
@@ -104,7 +104,10 @@ def test_provenance_names_what_changed():
     prov = V.provenance("06_noise_sweep", {"n_seeds": 5, "fast": False},
                         {"n_seeds": 20, "fast": False, "gamma": None}, "ab" * 32, 3.25)
     assert prov["changed"] == ["n_seeds"] and prov["parameters"]["gamma"] is None
-    assert prov["git_sha"] and len(prov["git_sha"]) == 40 and prov["git_dirty"] in (True, False)
+    if (ROOT / ".git").exists():      # git_state itself: tests/test_harness.py, in a repository it makes
+        assert prov["git_sha"] and len(prov["git_sha"]) == 40 and prov["git_dirty"] in (True, False)
+    else:
+        assert prov["git_sha"] is None and prov["git_dirty"] is None
     assert set(V.TOOLS) | {"python"} == set(prov["versions"]) and prov["seconds"] == 3.2
     text = V.render_markdown(prov, cached=True)
     assert "taken from the build's cache" in text and "`n_seeds = 5`" in text
@@ -559,10 +562,9 @@ def test_pdf_of_the_tiny_book(tiny_book):
     (.ci/run installs the TeX packages the README lists)."""
     import shutil
 
-    missing = [t for t in PDF_TOOLS if shutil.which(t) is None]
-    if missing:
-        pytest.fail(f"the PDF build needs {missing} (apt-get install latexmk texlive-xetex "
-                    "texlive-latex-extra texlive-fonts-extra fonts-freefont-otf; .ci/run does it)")
+    require_system_packages([t for t in PDF_TOOLS if shutil.which(t) is None],
+                            "latexmk texlive-xetex texlive-latex-extra texlive-fonts-recommended "
+                            "texlive-fonts-extra fonts-freefont-otf lmodern tex-gyre")
     res = B.build(tiny_book, fast=True, jobs=1, progress=False, pdf=True)
     pdf = tiny_book.build / "pdf" / "pvdse.pdf"
     assert not res.failed and pdf.exists()
