@@ -176,8 +176,9 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
     state_names, input_names : sequence of str
         Names of the columns of ``x`` and ``u``.
     library : str or LibrarySpec
-        A name of :data:`LIBRARIES` ("linear", "linear+rational", "linear+rational+d",
-        "poly2+rational", "paper") or a spec.
+        A name of :data:`LIBRARIES` (its keys: the linear library, with the rational
+        DC-link term, with the duty cycle, with the duty cycle only in ``d*Vdc`` and
+        ``d*Ipv``, the degree-2 library and the paper's full library) or a spec.
     selection : {"contribution", "gamma"}
         "contribution" (the default):
         :class:`pvdse_helpers.identify.selection.ContributionSelection`, the same rule on

@@ -45,25 +45,26 @@ class IdentificationSettings:
         same rule on every plant. ``"gamma"``: the paper's Algorithm 1 at ``gamma``
         (:meth:`algorithm1` names its two variants).
     gamma : float or None
-        Sparsity factor of Algorithm 1 [1], in [1, 1e4]; required by ``"gamma"``, refused
+        Sparsity factor of Algorithm 1 [1], in the range of the knob ``gamma``
+        (:data:`pvdse_helpers.config.catalogue.GAMMA`); required by ``"gamma"``, refused
         by ``"contribution"``.
     method : {"single", "stls"} or None
         Algorithm 1 as printed, or re-fitted until its support is stable; required by
         ``"gamma"``, refused by ``"contribution"``.
     savgol_window : int
-        Savitzky-Golay window [samples], odd, in [3, 2001].
+        Savitzky-Golay window [samples], in the range of the knob ``savgol_window``.
     savgol_order : int
         Savitzky-Golay polynomial order [1], in [1, savgol_window - 1].
     ident_noise_std : float
         Standard deviation of the white sensor noise added to every state of the
-        identification record [A or V], in [0, 10].
+        identification record [A or V], in the range of the knob ``ident_noise_std``.
     excitation : tuple of (str, float)
         Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
         defaults (its seed excluded: :meth:`excitation_for` sets it).
     window : float
-        Length of the identification window [s], in (0, 100].
+        Length of the identification window [s], in the range of the knob ``ident_window``.
     settle : float
-        Excited time dropped before the window [s], in [0, 100].
+        Excited time dropped before the window [s], in the range of the knob ``settle``.
     reasons : tuple of (str, str)
         The source of each value, ``(field, reason)``; shown by :meth:`as_rows`.
 

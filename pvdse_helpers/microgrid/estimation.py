@@ -53,14 +53,14 @@ class LocalIdentification:
     Attributes
     ----------
     window : float
-        Length of the excited identification window [s], in [0.01, 10].
+        Length of the excited identification window [s] (the knob ``ident_window``).
     settle : float
-        Excited time dropped before the window [s], in [0, 10].
+        Excited time dropped before the window [s] (the knob ``settle``).
     noise : float
         Standard deviation of the white sensor noise added to every state of the
-        identification window [A, V], in [0, 10].
+        identification window [A, V] (the knob ``ident_noise_std``).
     gamma : float
-        Sparsity factor of Algorithm 1, in [1, 1000]. The default 15 (Table 2), not 8:
+        Sparsity factor of Algorithm 1 (chapter 08's knob ``gamma``). The default 15 (Table 2), not 8:
         at gamma = 8 the relative threshold removes the ``1/L`` input terms
         (38.17 < 377/8), which would make every unit's model blind to its bus voltage,
         the very input through which the microgrid's events act.

@@ -71,7 +71,7 @@ class CaseSettings:
         Initial covariance of the filter (times I) [state units^2]. 1.0 chosen here: the
         filter starts at the true operating point, known to 1 A / 1 V.
     gamma : float or None
-        Sparsity parameter where a chapter needs one model [1], in [1, 1e6]. None: the
+        Sparsity parameter where a chapter needs one model [1] (the knob ``gamma``). None: the
         estimation default (15).
     method : str or None
         ``"single"`` (Algorithm 1 as printed) or ``"stls"`` (re-fitted). None: the

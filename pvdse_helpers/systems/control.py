@@ -30,7 +30,8 @@ Components (each a frozen dataclass with its gains and their sources):
 
 The controllers are continuous: their integrator states are integrated with the plant.
 Inputs held over a step (a discrete controller) put the smoothed derivative half a step
-out of line with the input samples and spoil the identification (DESIGN.md).
+out of line with the input samples and spoil the identification (chapter 02 compares the
+input alignments, :func:`pvdse_helpers.identify.identify`'s ``input_alignment``).
 
 The closed loop is written once, as scalar code compiled by numba (:func:`closed_loop_rhs`);
 the simulator integrates it, and :func:`closed_loop_jacobian` differentiates the same
