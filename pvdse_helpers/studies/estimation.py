@@ -136,7 +136,7 @@ def consistency_runs(cfg, params, fits, settings):
         for s in range(cfg.n_seeds):
             tr = truth_run(cfg, params, name, cfg.consistency_horizon, cfg.q_filter,
                            cfg.seed + 1000 + s)
-            y = measurements(cfg, tr, cfg.seed + 1000 + s, False, settings.measured)
+            y = measurements(cfg, tr, cfg.seed + 1000 + s, "every_step", settings.measured)
             _, P0 = initial_estimate(cfg, tr)
             x0 = tr.x[0] + np.random.default_rng(cfg.seed + 2000 + s).multivariate_normal(
                 np.zeros(n), P0)
