@@ -17,5 +17,6 @@ chapters:
 - file: 08_microgrid
 - file: 09_methods
 - file: 10_noise_statistics
+- file: 11_own_record
 - file: reproduction
 - file: references

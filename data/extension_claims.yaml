@@ -55,3 +55,16 @@ claims:
   paper_value: true
   compare: {kind: qualitative, criterion: "mean over the seven units of the error ratio to the true-R filter: adapted below fixed"}
   notebook: 10_noise_statistics
+- id: ext.record.sample_support
+  where: this book, chapter 11
+  statement: on the sample record (a plant no other chapter uses, sensor noise of std 0.1 on every state), the chapter's identification of the record's first part finds the plant's support, every kept entry within 5 % of the plant's
+  paper_value: true
+  compare: {kind: qualitative, criterion: "compare_summary of the identified model against the sample plant at 5 %: no missing, spurious or off entry"}
+  notebook: 11_own_record
+- id: ext.record.unmeasured_tracked
+  where: this book, chapter 11
+  statement: on the sample record's held-out part, the filter on the identified model estimates every unmeasured state with an RMSE against the record of at most 5 % of that state's range in the record (the worst state)
+  paper_value: 0.05
+  unit: "1"
+  compare: {kind: at_most}
+  notebook: 11_own_record

@@ -77,7 +77,7 @@ def differences(baseline: dict, records: dict, intended=INTENDED, chapters=(), r
 
 
 #: chapters added after the baseline was taken (their records are new, not changed)
-NEW_CHAPTERS = {"09_methods", "10_noise_statistics"}
+NEW_CHAPTERS = {"09_methods", "10_noise_statistics", "11_own_record"}
 
 
 def read_records(paths, names) -> dict:

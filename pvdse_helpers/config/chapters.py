@@ -420,5 +420,37 @@ NOISE_STATISTICS = Chapter(
                     "0.8 s dropout records, 0.15 s microgrid")
 
 
+# ----------------------------------------------------------------------------- 11
+_SS_STATES = ["I1d", "I1q", "Iod", "Ioq", "Vod", "Voq", "Vdc"]
+_SS_INPUTS = ["Vcd", "Vcq", "Vgd", "Vgq", "w0", "Ipv"]
+
+OWN_RECORD = Chapter(
+    "11_own_record",
+    knobs=(
+        C.FAST,
+        Knob("record", "str", "data/sample_record.csv",
+             meaning="the record's CSV file (a path, or relative to the repository)"),
+        Knob("states", "strs", _SS_STATES, meaning="the signals that are states, in the model's order"),
+        Knob("inputs", "strs", _SS_INPUTS, meaning="the signals that are inputs"),
+        Knob("measured", "strs", ["Vod", "Voq", "Vdc"], meaning="the states the filter measures"),
+        Knob("columns", "strs", [], min_len=0,
+             meaning="the user's column names, each signal=column (e.g. Vod=v_pcc_d)"),
+        Knob("resample", "bool", False, meaning="interpolate an unevenly sampled record onto an even grid"),
+        Knob("fit_fraction", "float", 0.625, low=0, low_open=True, high=1, high_open=True,
+             meaning="share of the record, from its start, that identifies the model; the rest is held out"),
+        Knob("library", "str", "linear+rational", choices=("linear", "linear+rational", "linear+rational+d",
+                                                           "linear+rational+d*dc", "poly2+rational", "paper"),
+             meaning="the identification library (pvdse_helpers.identify.LIBRARIES)"),
+        Knob("selection", "str", "gamma", choices=("gamma", "contribution"),
+             meaning="the paper's Algorithm 1 (re-fitted) at gamma, or the contribution rule (no gamma)"),
+        with_default(C.GAMMA, 15.0, optional=False, paper=15, meaning="sparsity factor of Algorithm 1"),
+        with_default(C.SAVGOL_WINDOW, 51, optional=False),
+        Knob("n_boot", "int", 200, low=10, high=10000, meaning="bootstrap draws of the coefficients"),
+        with_default(C.R_VAR, 1e-2, paper=None, meaning="the filter's measurement-noise variance of each measured channel"),
+        C.SEED,
+    ),
+    fast=lambda v: {"n_boot": min(v["n_boot"], 50)}, fast_text="50 bootstrap draws")
+
+
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
-                                PARAMETER_CHANGE, MICROGRID, METHODS, NOISE_STATISTICS)}
+                                PARAMETER_CHANGE, MICROGRID, METHODS, NOISE_STATISTICS, OWN_RECORD)}

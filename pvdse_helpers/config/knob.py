@@ -110,12 +110,22 @@ class Knob:
         if self.kind in ("floats", "strs"):
             if self.kind == "strs" and isinstance(value, str):
                 value = [value]
-            out = check_list(self.name, value, min_len=self.min_len, **self._rules())
+            if self.kind == "strs" and self.choices is None:      # free names (no range)
+                if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+                    raise ParameterError(f"parameter {self.name!r} must be a list of names, got {value!r}")
+                out = list(value)
+                if len(out) < self.min_len:
+                    raise ParameterError(f"parameter {self.name!r} must have at least {self.min_len} "
+                                         f"element(s), got {out!r}")
+            else:
+                out = check_list(self.name, value, min_len=self.min_len, **self._rules())
             if self.kind == "strs" and not all(isinstance(v, str) for v in out):
                 raise ParameterError(f"parameter {self.name!r} must be a list of names, got {value!r}")
             return out
-        if self.kind == "str" and self.choices is None and not isinstance(value, str):
-            raise ParameterError(f"parameter {self.name!r} must be text, got {value!r}")
+        if self.kind == "str" and self.choices is None:
+            if not isinstance(value, str):
+                raise ParameterError(f"parameter {self.name!r} must be text, got {value!r}")
+            return value
         return check(self.name, value, **self._rules())
 
     def require(self, value, name=None):
@@ -150,6 +160,8 @@ class Knob:
             return each + "one of " + ", ".join(_fmt(c) for c in self.choices)
         if self.kind == "str":
             return "text"
+        if self.kind == "strs":
+            return "a list of names"
         rng = range_text(self.low, self.high, self.low_open, self.high_open)
         words = ("odd whole number " if self.odd else "whole number " if self.kind == "int" else "")
         each = "each " if self.kind == "floats" else ""

@@ -19,6 +19,7 @@ from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUS
                      LedgerError, UnknownClaimError, compare, ledger_index, load_ledger,
                      to_plain, validate_ledger)
 from .noise import record_noise_claims
+from .own_record import record_own_record_claims
 from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import (EXTENSION, STATUS_ORDER, SYMBOLS, is_extension, render_markdown, report,
                      section_id, status_counts)
@@ -35,7 +36,7 @@ __all__ = [
     "is_extension",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
-    "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
+    "record_sparsity_claims", "record_noise_claims", "record_own_record_claims", "record_rg_claims", "record_estimation_claims",
     "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

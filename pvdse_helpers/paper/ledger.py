@@ -68,7 +68,7 @@ COMPARE_KINDS = ("relative", "absolute", "equal", "at_most", "at_least", "qualit
 
 NOTEBOOKS = ("01_models", "02_identification", "03_observability", "04_ukf",
              "05_sparsity_sweep", "06_noise_sweep", "07_parameter_change", "08_microgrid",
-             "09_methods", "10_noise_statistics")
+             "09_methods", "10_noise_statistics", "11_own_record")
 
 
 REQUIRED_KEYS = ("id", "where", "statement", "paper_value", "compare", "notebook")
