@@ -200,3 +200,62 @@ def test_round_trip_simulate_write_read_identify(tmp_path):
                        savgol_window=s.savgol_window)
     summary = compare_summary(fit.model, v.true_model(), rtol=0.05)
     assert summary["missing"] == 0 and summary["spurious"] == 0 and summary["off"] == 0, summary
+
+
+# ------------------------------------------------------------ chapter 11's study
+def test_columns_knob_parses_and_refuses():
+    from pvdse_helpers.studies.own_record import parse_columns
+    from pvdse_helpers.validation import ParameterError
+
+    assert parse_columns(["Vod=v_pcc_d", " Voq = v_q "]) == {"Vod": "v_pcc_d", "Voq": "v_q"}
+    assert parse_columns([]) == {}
+    for bad in (["Vod"], ["Vod=a=b"], ["=x"], ["Vod=a", "Vod=b"]):
+        with pytest.raises(ParameterError, match="'columns'"):
+            parse_columns(bad)
+
+
+def test_free_text_and_name_list_knobs():
+    from pvdse_helpers.config.knob import Knob
+    from pvdse_helpers.validation import ParameterError
+
+    k = Knob("record", "str", "a.csv", meaning="a file")
+    assert k.check("b.csv") == "b.csv" and k.range_text() == "text"
+    with pytest.raises(ParameterError, match="'record' must be text"):
+        k.check(3)
+    names = Knob("states", "strs", ["x"], meaning="names")
+    assert names.check(["a", "b"]) == ["a", "b"] and names.check("a") == ["a"]
+    assert names.range_text() == "a list of names"
+    with pytest.raises(ParameterError, match="list of names"):
+        names.check([1, 2])
+    with pytest.raises(ParameterError, match="at least 1"):
+        names.check([])
+    assert Knob("columns", "strs", [], min_len=0).check([]) == []
+
+
+def test_bootstrap_brackets_a_known_linear_system():
+    """x' = -a x + b u on a noisy record: the bootstrap interval of each coefficient holds
+    the true value, and its std shrinks with a longer record."""
+    from scipy.integrate import solve_ivp
+
+    from pvdse_helpers import identify as idf
+    from pvdse_helpers.studies.own_record import bootstrap
+
+    def fit_of(n, seed):
+        rng = np.random.default_rng(seed)
+        dt, a, b = 1e-3, 5.0, 2.0
+        t = np.arange(n) * dt
+        uf = lambda tt: np.sin(2 * np.pi * 3 * tt) + 0.5 * np.sin(2 * np.pi * 7 * tt + 1)
+        sol = solve_ivp(lambda tt, z: -a * z + b * uf(tt), (0, t[-1]), [0.0], t_eval=t,
+                        rtol=1e-10, atol=1e-12)
+        u, x = uf(t), sol.y[0]
+        xm = x + rng.normal(0, 1e-3, n)
+        return idf.identify(xm[:, None], u[:, None], dt, ["x"], ["u"], library="linear",
+                            selection="gamma", gamma=50, method="stls", savgol_window=21)
+
+    short, long_ = bootstrap(fit_of(2000, 0), 60, seed=1), bootstrap(fit_of(8000, 0), 60, seed=1)
+    for table in (short, long_):
+        row = table.set_index("feature")
+        assert row.loc["x", "q2.5"] < -5.0 < row.loc["x", "q97.5"], row
+        assert row.loc["u", "q2.5"] < 2.0 < row.loc["u", "q97.5"], row
+        assert (table["std"] > 0).all()
+    assert long_.set_index("feature").loc["x", "std"] < short.set_index("feature").loc["x", "std"]
