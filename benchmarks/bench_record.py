@@ -62,7 +62,7 @@ def main():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res, _ = phase(f"UKF ({len(held)} steps)", lambda: study.filter_record(fit.model, fit_part, held, 1e-2))
-    print(f"UKF rate: {(len(held) - 1) / res.elapsed:,.0f} steps/s;  process peak RSS "
+    print(f"UKF rate: {(len(held) - 1) / res.elapsed_s:,.0f} steps/s;  process peak RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 10:.0f} MiB")
 
 

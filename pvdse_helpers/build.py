@@ -410,7 +410,10 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
             "--cwd", str(Path(cwd) if cwd else notebook.parent),
             "-k", kernel if preloader is None else preload.KERNEL_NAME,
             "--execution-timeout", str(int(timeout)),
-            "--progress-bar" if progress else "--no-progress-bar", "--log-level", "WARNING"]
+            "--progress-bar" if progress else "--no-progress-bar", "--log-level", "WARNING",
+            # no save after every cell (about 11 s of a full build): papermill still writes the
+            # notebook at its end, a failed one with its error, and autosaves long cells
+            "--no-request-save-on-cell-execute"]
     env = kernel_env(claims_dir, pythonpath, rc_file, figure_audit, name, numba_cache)
     if preloader is None:
         cmd = [sys.executable, "-m", "papermill", *args]

@@ -302,3 +302,31 @@ def test_report_claim_links_reach_their_cells(server, driver):
             "return arguments[0].filter(i => document.getElementById(i) !== null)", targets)
         missing += [f"{page}#{t}" for t in targets if t not in found]
     assert not missing, f"{len(missing)} claim links point nowhere: {missing[:5]}"
+
+
+def test_phone_navigation_drawers_open(server, driver):
+    """At 390 px, tapping the visible navigation button (☰) and the page-contents button
+    opens their drawers on screen (book/_static/nav-toggles.js forwards the visible
+    buttons to the theme's handlers)."""
+    base, _ = server
+    problems = []
+    for cls, dialog in ((".primary-toggle", "pst-primary-sidebar-modal"),
+                        (".secondary-toggle", "pst-secondary-sidebar-modal")):
+        _emulate(driver, 390)
+        driver.get(f"{base}/04_ukf.html")
+        visible = [b for b in driver.find_elements("css selector", cls) if b.is_displayed()]
+        if not visible:
+            problems.append(f"no visible {cls} at 390 px")
+            continue
+        visible[0].click()
+        state = driver.execute_script(
+            "const d = document.getElementById(arguments[0]);"
+            "if (!d) return null; const r = d.getBoundingClientRect();"
+            "return {open: d.open, left: r.left, width: r.width, items: d.querySelectorAll('a').length};",
+            dialog)
+        if not state or not state["open"]:
+            problems.append(f"{cls}: the drawer #{dialog} did not open")
+        elif state["left"] < -1 or state["width"] < 100 or state["items"] == 0:
+            problems.append(f"{cls}: the drawer is not on screen or empty: {state}")
+    driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
+    assert not problems, "\n".join(problems)
