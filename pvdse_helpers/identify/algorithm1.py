@@ -15,10 +15,12 @@ Examples
 from __future__ import annotations
 
 import hashlib
+import warnings
 from collections import OrderedDict
 
 import numpy as np
 import pysindy as ps
+from sklearn.exceptions import ConvergenceWarning
 
 from ..validation import check
 
@@ -85,7 +87,22 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         coefficients and ``coef_`` is mapped back to the fit basis so that pysindy's
         ``predict`` stays consistent.
     max_iter : int
-        Bound on the STLS passes.
+        Bound on the threshold passes of ``"stls"`` (the first pass included); a support
+        still changing at the last pass is a :class:`sklearn.exceptions.ConvergenceWarning`.
+    normalize_columns : bool
+        pysindy's meaning: fit on unit-norm library columns and scale the coefficients
+        back; the threshold then compares the coefficients of the unit-norm columns
+        (not the paper's rule, which compares physical coefficients; default False).
+    copy_X : bool
+        Copy the library matrix before fitting (pysindy's meaning).
+    initial_guess : ndarray, shape (n_equations, L), optional
+        Coefficients to threshold instead of the least-squares fit (pysindy's meaning:
+        the optimizer starts from them).
+    verbose : bool
+        Print the support size of every pass.
+    unbias : bool
+        pysindy's final least-squares re-fit on the support (default False: the single
+        pass keeps the least-squares values, as printed; ``"stls"`` ends on a re-fit).
 
     Attributes
     ----------
@@ -102,11 +119,14 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         Threshold passes done.
     """
 
-    def __init__(self, gamma=8.0, mode="single", coef_map=None, max_iter=20, copy_X=True):
-        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+    def __init__(self, gamma=8.0, mode="single", coef_map=None, max_iter=20, normalize_columns=False,
+                 copy_X=True, initial_guess=None, verbose=False, unbias=False):
+        super().__init__(max_iter=max_iter, normalize_columns=normalize_columns,
+                         initial_guess=initial_guess, copy_X=copy_X, unbias=unbias)
         self.gamma = gamma
         self.mode = mode
         self.coef_map = coef_map
+        self.verbose = verbose
 
     def fit(self, x_, y, sample_weight=None, **reduce_kws):
         """pysindy's fit, with the least squares of data fitted before taken from
@@ -128,6 +148,7 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
     def _reduce(self, x, y):
         check("gamma", self.gamma, low=0, low_open=True)
         check("mode", self.mode, choices=("single", "stls"))
+        check("max_iter", self.max_iter, low=1, integer=True)
         M = self.coef_map
         fit = np.asarray(self.coef_, dtype=float)                # (n_eq, L) least squares
         self.coef_lstsq_ = fit.copy()                            # the fit basis, for _LSTSQ
@@ -136,8 +157,11 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         support = threshold_relative(phys, self.gamma) != 0
         phys = np.where(support, phys, 0.0)
         self.n_passes_ = 1
+        if self.verbose:
+            print(f"Algorithm1 pass 1: {int(support.sum())} terms kept")
         if self.mode == "stls":
             raw = x if M is None else x @ np.linalg.inv(M)     # physical columns
+            converged = False
             for _ in range(self.max_iter - 1):
                 new = np.zeros_like(phys)
                 for j in range(len(phys)):
@@ -153,8 +177,15 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
                 phys = np.where(new_support, new, 0.0)
                 self.n_passes_ += 1
                 self.history_.append(phys if M is None else phys @ np.linalg.inv(M).T)
+                if self.verbose:
+                    print(f"Algorithm1 pass {self.n_passes_}: {int(new_support.sum())} terms kept")
                 if np.array_equal(new_support, support):
+                    converged = True
                     break
                 support = new_support
+            if not converged:
+                warnings.warn(f"Algorithm1 (stls) stopped at max_iter = {self.max_iter} passes with "
+                              "its support still changing (at max_iter = 1 no re-fit is done); "
+                              "raise max_iter", ConvergenceWarning, stacklevel=2)
         self.coef_physical_ = phys
         self.coef_ = phys if M is None else phys @ np.linalg.inv(M).T

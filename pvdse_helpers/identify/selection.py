@@ -80,6 +80,7 @@ import warnings
 
 import numpy as np
 import pysindy as ps
+from sklearn.exceptions import ConvergenceWarning
 from scipy.linalg import LinAlgError, cho_factor, cho_solve, lstsq, qr_multiply
 
 from ..validation import check, check_bool, check_list
@@ -136,6 +137,23 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
     warn_fraction : float
         Warn when the selected support explains less than this fraction of the
         variance the full fit explains; in [0, 1].
+    max_iter : int
+        Bound on the re-fits of one equation's path (elimination and exchanges); a path
+        stopped by it is a :class:`sklearn.exceptions.ConvergenceWarning`.
+    normalize_columns : bool
+        pysindy's meaning: the fit sees unit-norm library columns and the coefficients
+        are scaled back (the rule normalises its columns internally anyway, so the
+        support is the same).
+    copy_X : bool
+        Copy the library matrix before fitting (pysindy's meaning).
+    initial_guess : ndarray, shape (n_equations, L), optional
+        Each equation's path starts from the support of its row (the nonzero entries)
+        instead of the full library; the exchanges may still bring other terms in.
+    verbose : bool
+        Print each equation's selected support size and re-fits.
+    unbias : bool
+        pysindy's final least-squares re-fit on the support (the rule's coefficients
+        are already that re-fit, so it changes nothing but rounding).
 
     Attributes
     ----------
@@ -153,14 +171,17 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
     """
 
     def __init__(self, ratio=2.0, chunks=(0.5, 0.2), swaps=True, coef_map=None, names=None,
-                 warn_fraction=0.5, max_iter=10000, copy_X=True):
-        super().__init__(max_iter=max_iter, normalize_columns=False, copy_X=copy_X, unbias=False)
+                 warn_fraction=0.5, max_iter=10000, normalize_columns=False, copy_X=True,
+                 initial_guess=None, verbose=False, unbias=False):
+        super().__init__(max_iter=max_iter, normalize_columns=normalize_columns,
+                         initial_guess=initial_guess, copy_X=copy_X, unbias=unbias)
         self.ratio = ratio
         self.chunks = chunks
         self.swaps = swaps
         self.coef_map = coef_map
         self.names = names
         self.warn_fraction = warn_fraction
+        self.verbose = verbose
 
     def fit(self, x_, y, sample_weight=None, **reduce_kws):
         """As :meth:`pysindy.optimizers.BaseOptimizer.fit`, without its initial guess.
@@ -172,15 +193,18 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         """
         y_arr = np.asarray(y)
         n_eq = 1 if y_arr.ndim == 1 else y_arr.shape[1]
-        self.initial_guess = np.zeros((n_eq, np.asarray(x_).shape[1]))
+        user = self.initial_guess
+        self._start = None if user is None else np.asarray(user, dtype=float) != 0
+        self.initial_guess = np.zeros((n_eq, np.asarray(x_).shape[1])) if user is None else user
         try:
             return super().fit(x_, y, sample_weight=sample_weight, **reduce_kws)
         finally:
-            self.initial_guess = None
+            self.initial_guess = user          # the user's guess, kept as given
 
     # one equation ------------------------------------------------------------
-    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full, chunk):
-        """Backward path on the reduced problem ``min ||R[:, s] b - z||``."""
+    def _eliminate(self, R, z, rss0, spread, sy, floor, b_full, chunk, start=None):
+        """Backward path on the reduced problem ``min ||R[:, s] b - z||``, from the full
+        support or from ``start``."""
         L = R.shape[1]
         cur = [R, z, rss0]           # triangle, rotated target, residual outside it
 
@@ -223,9 +247,17 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         r = z - R @ b
         rss = rss0 + float(r @ r)
         full = (b.copy(), rss)
-        path = [(int(s.sum()), rss)]
         n_fit = 1
+        if start is not None and not start.all():
+            s = start.copy()
+            b, rss, tri = fit(s)
+            n_fit += 1
+            shrink(s, tri)
+        path = [(int(s.sum()), rss)]
         while s.sum() > 1:
+            if n_fit >= self.max_iter:
+                self._stopped = True
+                break
             k = int(s.sum())
             m = max(1, int(chunk * k))
             c = np.abs(b) * spread / sy
@@ -315,6 +347,9 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         b, rss = solve(sup)
         n_fit, n_swap, tried = 1, 0, set()
         while sup:
+            if n_fit >= self.max_iter:
+                self._stopped = True
+                break
             GS = G[sup, :]
             try:
                 Gi = cho_solve(cho_factor(GS[:, sup], check_finite=False), np.eye(len(sup)),
@@ -366,6 +401,9 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         check_bool("swaps", self.swaps)
         chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
         check("warn_fraction", self.warn_fraction, low=0, high=1)
+        check("max_iter", self.max_iter, low=1, integer=True)
+        self._stopped = False
+        start = getattr(self, "_start", None)
         M = self.coef_map
         Minv = None if M is None else np.linalg.inv(M)
         raw = np.asarray(x if M is None else x @ Minv, dtype=float)   # physical columns
@@ -395,7 +433,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             ends = []
             for chunk in chunks:
                 b, (bf, rf), path, n_fit, rss = self._eliminate(
-                    R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk)
+                    R, Z[:, j], rss0, spread, sy, 1e-10 * tss, B_full[:, j], chunk,
+                    None if start is None else start[j])
                 if self.swaps:
                     b, rss, n_swap = self._refine(R, G, Z[:, j], rss0, b, spread, sy, 1e-10 * tss)
                     n_fit += n_swap
@@ -403,6 +442,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
                 self.n_passes_ += n_fit
             _, _, _, b, path = min(ends, key=lambda e: e[:3])
             phys[j], full[j] = b / nrm, bf / nrm
+            if self.verbose:
+                print(f"ContributionSelection d{names[j]}/dt: {int((b != 0).sum())} of {L} terms kept")
             self.path_.append(path)
             r_sel = float(np.sum((yj - raw @ phys[j]) ** 2))
             self.explained_[j] = 1 - rf / tss, 1 - r_sel / tss
@@ -413,6 +454,10 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
                     f"the variance, the full least-squares fit {e_full:.3g}; the selection "
                     "removed terms the data need (is the library missing a term?)",
                     SupportWarning, stacklevel=3)
+        if self._stopped:
+            warnings.warn(f"ContributionSelection stopped a path at max_iter = {self.max_iter} "
+                          "re-fits; its support may not be final (raise max_iter)",
+                          ConvergenceWarning, stacklevel=3)
         self.coef_lstsq_physical_ = full
         self.coef_physical_ = phys
         self.coef_ = phys if M is None else phys @ Minv.T
