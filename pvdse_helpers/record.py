@@ -176,6 +176,15 @@ def _numbers(path: Path, header, usecols):
     """The chosen columns as floats, every bad cell located (line numbers of the file)."""
     import pandas as pd
 
+    # the fast path: every cell a number (pandas' C parser, about 1 s for 10^6 rows of 14
+    # columns); anything else is read again as text to name the bad cells
+    try:
+        fast = pd.read_csv(path, header=0, usecols=usecols, dtype=float, engine="c")
+        arr = fast.to_numpy()
+        if np.all(np.isfinite(arr)):
+            return {j: arr[:, k] for k, j in enumerate(sorted(usecols))}
+    except ValueError:
+        pass
     frame = pd.read_csv(path, header=0, usecols=usecols, dtype=str, keep_default_na=False,
                         engine="c")
     out = {}
