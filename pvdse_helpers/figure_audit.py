@@ -98,11 +98,51 @@ def overlapping_tick_labels(ax, axis="x") -> list:
             if ba.overlaps(bb)]
 
 
+#: the width a figure is shown at in the book's column [CSS px] (sphinx-book-theme's
+#: article column at a 1280 px window) and the least height of its text there [px]
+COLUMN_PX = 688
+MIN_TEXT_PX = 9.0
+
+
+def smallest_font_pt(fig) -> float:
+    """The smallest font size [pt] of the figure's visible, non-empty texts (titles,
+    labels, tick labels, legends, annotations); NaN when it has none."""
+    import matplotlib as mpl
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.text import Text
+
+    sizes = [t.get_fontsize() for t in fig.findobj(Text)
+             if t.get_visible() and t.get_text().strip()]
+    # tick labels get their text only when drawn, after this audit: their size is the
+    # axis' tick parameter (or the rc default) wherever labels are shown
+    for ax in fig.axes:
+        if not ax.get_visible() or not ax.axison:
+            continue
+        for axis in ("x", "y"):
+            params = getattr(ax, f"{axis}axis").get_tick_params(which="major")
+            if any(params.get(k, False) for k in _TICK_LABELS[axis]):
+                size = params.get("labelsize", mpl.rcParams[f"{axis}tick.labelsize"])
+                sizes.append(FontProperties(size=size).get_size_in_points())
+    return float(min(sizes)) if sizes else float("nan")
+
+
+def displayed_text_px(width_in, font_pt, column_px=COLUMN_PX) -> float:
+    """The height [px] that text of ``font_pt`` points has on a figure ``width_in``
+    inches wide shown in a column of ``column_px`` (a figure wider than the column is
+    shrunk to it, a narrower one shown as drawn at 100 dpi, the inline backend's)."""
+    natural_px = width_in * 100.0
+    return font_pt * 100.0 / 72.0 * min(1.0, column_px / natural_px)
+
+
 def audit_figure(fig) -> list:
-    """One record per Axes of ``fig``: its title, labels and problems."""
+    """One record per Axes of ``fig``: its title, labels and problems, and the figure's
+    width [in] and smallest font [pt] (for the text height it is shown at)."""
     sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) else ""
+    width = float(fig.get_size_inches()[0])
+    font = smallest_font_pt(fig)
     return [{"figure": sup, "axes": ax.get_title(), "xlabel": ax.get_xlabel(),
-             "ylabel": ax.get_ylabel(), "problems": axes_problems(ax)} for ax in fig.axes]
+             "ylabel": ax.get_ylabel(), "problems": axes_problems(ax), "width_in": width,
+             "min_font_pt": font} for ax in fig.axes]
 
 
 def describe(fig) -> str:

@@ -12,6 +12,7 @@ from pvdse_helpers.__main__ import main
 from pvdse_helpers.paper import load_ledger
 
 from conftest import ROOT, require_system_packages, write_tiny_notebook
+from pvdse_helpers.figure_audit import COLUMN_PX, MIN_TEXT_PX, displayed_text_px
 
 
 # ------------------------------------------------------------------ units, no kernel
@@ -313,6 +314,14 @@ def test_every_chapter_figure_reads(real_book):
                 problems.append(f"{name}: figure {rec['figure']!r}, axes {rec['axes']!r} "
                                 f"(x {rec['xlabel']!r}, y {rec['ylabel']!r}): "
                                 + "; ".join(rec["problems"]))
+        # the text as a reader sees it in the 688 px column
+        for fig, w, f in sorted({(r["figure"], r.get("width_in"), r.get("min_font_pt")) for r in lines
+                                 if r.get("width_in")}, key=str):
+            px = displayed_text_px(w, f)
+            if px < MIN_TEXT_PX:
+                problems.append(f"{name}: figure {fig!r} ({w:.3g} in wide, smallest font {f:g} pt) "
+                                f"shows its text {px:.3g} px high in the {COLUMN_PX} px column "
+                                f"(at least {MIN_TEXT_PX:g} px)")
     assert not problems, "\n".join(problems)
 
 

@@ -4,6 +4,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 from pvdse_helpers import figure_audit as fa  # noqa: E402
 
@@ -110,4 +111,29 @@ def test_a_colorbar_needs_only_its_long_axis_labelled():
     assert fa.axes_problems(bar.ax) == []
     horizontal = fig.colorbar(im, ax=ax, orientation="horizontal", label="level [1]")
     assert fa.axes_problems(horizontal.ax) == []
+    plt.close(fig)
+
+
+def test_text_height_in_the_column_from_width_and_font():
+    """A figure wider than the 688 px column is shrunk: its 9 pt text (12.5 px at the inline
+    backend's 100 dpi) is 7.2 px high on a 12 in figure, 12.3 px on a 7 in one."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pvdse_helpers.figure_audit import audit_figure, displayed_text_px, smallest_font_pt
+
+    assert displayed_text_px(12.0, 9.0) == pytest.approx(9 * 100 / 72 * 688 / 1200)
+    assert displayed_text_px(7.0, 9.0) == pytest.approx(9 * 100 / 72 * 688 / 700)
+    assert displayed_text_px(5.0, 9.0) == pytest.approx(12.5)       # narrower: drawn size
+    fig, ax = plt.subplots(figsize=(6.0, 3.0))
+    ax.set_xlabel("t [s]", fontsize=11)
+    ax.set_title("a title", fontsize=12)
+    ax.tick_params(labelsize=7.5)
+    ax.plot([0, 1], [0, 1])
+    assert smallest_font_pt(fig) == 7.5
+    rec = audit_figure(fig)[0]
+    assert rec["width_in"] == 6.0 and rec["min_font_pt"] == 7.5
+    ax.tick_params(labelsize=0.0, labelbottom=False, labelleft=False)
+    assert smallest_font_pt(fig) == 11.0                              # hidden labels do not count
     plt.close(fig)
