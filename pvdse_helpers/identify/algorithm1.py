@@ -11,6 +11,8 @@ Examples
 --------
 >>> threshold_relative([[-133.58, 377.0, 2.31, -38.17]], gamma=8).tolist()
 [[-133.58, 377.0, 0.0, 0.0]]
+>>> threshold_relative([[-133.58, -377.0, 38.17]], gamma=8, absolute=False).tolist()
+[[-133.58, -377.0, 38.17]]
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ import pysindy as ps
 from ..validation import check
 
 
-def threshold_relative(coef, gamma):
+def threshold_relative(coef, gamma, absolute=True):
     """Algorithm 1's threshold on a coefficient matrix whose rows are equations.
 
     In every row ``j``, zero each entry with ``|coef[j, i]| < max_i |coef[j, i]| / gamma``
@@ -35,6 +37,11 @@ def threshold_relative(coef, gamma):
     coef : ndarray, shape (n_equations, n_features)
     gamma : float
         Sparsity tuning factor, > 0.
+    absolute : bool
+        ``True`` (the default, the rule that gives Tables 1 and 2): the dominant element
+        is the largest absolute value. ``False``: the largest signed value,
+        ``max(Xi(:, j))`` as Algorithm 1 prints it (chapter 02 shows that the printed
+        form contradicts the paper's tables).
 
     Returns
     -------
@@ -42,7 +49,8 @@ def threshold_relative(coef, gamma):
         A thresholded copy.
     """
     coef = np.array(coef, dtype=float, copy=True)
-    mu = np.max(np.abs(coef), axis=1, keepdims=True) if coef.size else np.zeros((len(coef), 1))
+    mu = (np.max(np.abs(coef) if absolute else coef, axis=1, keepdims=True) if coef.size
+          else np.zeros((len(coef), 1)))
     coef[np.abs(coef) < mu / gamma] = 0.0
     return coef
 
