@@ -561,6 +561,18 @@ claims:
   paper_value: true
   compare: {kind: qualitative, criterion: "at gamma = 15 the identified support equals the physical model's and every kept coefficient is within 2 % of the exact one"}
   notebook: 02_identification
+- id: ident.table1_agreement
+  where: Table 1
+  statement: Algorithm 1 at gamma = 8 on the identification data gives Table 1, all 29 printed entries (kept ones as printed, grey ones removed)
+  paper_value: 29
+  compare: {kind: at_least}
+  notebook: 02_identification
+- id: ident.table2_agreement
+  where: Table 2
+  statement: Algorithm 1 at gamma = 15 on the identification data gives Table 2, all 29 printed entries (kept ones as printed, grey ones removed)
+  paper_value: 29
+  compare: {kind: at_least}
+  notebook: 02_identification
 - id: ident.window
   where: Section III-4
   statement: identification data are collected over 0.5 s at a sampling resolution of 1e-4 s (5000 samples)

@@ -130,9 +130,10 @@ def test_paper_tables_on_closed_loop_data_depend_on_the_noise_level(closed_loop)
         assert (summ[summ.table == table].entries == n).all()
 
 
-def test_entry_view_colours_agreement_and_gives_the_reason(single):
-    """The at-a-glance view: paper and book values, the signed relative difference of kept
-    entries, a tick or a cross, each row coloured by agreement, the record's note as reason."""
+def test_entry_view_colours_the_verdict_and_folds_the_reason(single):
+    """The at-a-glance view: paper and book values on the chapter's draw, the median over
+    the draws and the verdict from the records (status, draws in agreement, fragile), each
+    row coloured by the verdict, the note folded behind the verdict, the ids hidden."""
     from pvdse_helpers.paper import compare_with_paper, entry_view, load_ledger
     from pvdse_helpers.paper.tables import AGREE_COLOURS
 
@@ -140,27 +141,52 @@ def test_entry_view_colours_agreement_and_gives_the_reason(single):
     ledger = load_ledger()
     fit = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=8, derivative="exact", xdot=xd)
     cmp = compare_with_paper(fit, ledger, "table1")
-    # one entry made to disagree: the book's value of x1 -> dx1 moved 10 % off
-    i = int(np.flatnonzero(cmp.id == "table1.x1.dx1")[0])
-    cmp.loc[i, "value"] = cmp.loc[i, "paper"] * 1.1
-    cmp.loc[i, "agree"] = False
-    notes = [{"id": "table1.x1.dx1", "note": "moved off on purpose"}]
-    styler = entry_view(cmp, notes)
+    # one entry whose verdict over the draws differs although this draw agrees
+    records = [{"id": "table1.x1.dx1", "value": -120.0, "status": "differs", "note": "moved off <on purpose>",
+                "quantity": "draws in agreement: 2 of 8", "robustness": "fragile: flips under a draw"}]
+    styler = entry_view(cmp, records)
     frame = styler.data
-    assert list(frame.columns) == ["term", "equation", "paper", "this book", "relative difference",
-                                   "agrees", "reason"]
-    # (book - paper) / |paper|: -146.9 against -133.58 is 10 % more negative
-    assert frame.loc["table1.x1.dx1", "relative difference"] == "-10.00%"
-    assert frame.loc["table1.x1.dx1", "agrees"] == "✗"
-    assert frame.loc["table1.x1.dx1", "reason"] == "moved off on purpose"
+    assert list(frame.columns) == ["term", "equation", "paper", "this book, chapter's draw",
+                                   "median over the draws", "verdict"]
+    assert frame.loc["table1.x1.dx1", "median over the draws"] == "-120"
+    assert frame.loc["table1.x1.dx1", "verdict"] == (
+        "<details><summary>differs, 2 of 8 draws, fragile</summary>moved off &lt;on purpose&gt;</details>")
     grey = cmp[~cmp.paper_kept].id.iloc[0]
-    assert frame.loc[grey, "paper"].endswith("→ removed") and frame.loc[grey, "relative difference"] == ""
+    assert frame.loc[grey, "paper"].endswith("→ removed")
+    # without a record the verdict is this draw's agreement
+    assert frame.loc[grey, "verdict"] == "agrees" and frame.loc[grey, "median over the draws"] == ""
     styler._compute()                                # fills styler.ctx: (row, col) -> css
     colour = {}
     for (row, _col), props in styler.ctx.items():
         colour.setdefault(frame.index[row], set()).update(v for k, v in props if k == "background-color")
     assert colour.pop("table1.x1.dx1") == {AGREE_COLOURS[False]}
     assert len(colour) == len(frame) - 1 and all(c == {AGREE_COLOURS[True]} for c in colour.values())
+    assert "table1.x1.dx1" not in styler.to_html()    # the ids are for code, not for the page
+
+
+def test_draw_comparison_counts_and_spread(single):
+    """Every draw's fit compared with its table; the counts per draw are paper_summary's
+    agreements; the spread gives fewest, median and most."""
+    from pvdse_helpers.paper import (compare_with_paper, draw_comparison, draw_counts, draw_spread,
+                                     load_ledger)
+
+    x, u, xd, s = single
+    ledger = load_ledger()
+    fits = {}
+    for k, scale in enumerate((1.0, 1.05)):       # the second draw: every derivative 5 % off
+        for g in (8, 15):
+            fits[0, k, "single", g] = quiet_identify(x, u, DT, s.states, s.inputs, selection="gamma", gamma=g,
+                                                     derivative="exact", xdot=xd * scale)
+    long = draw_comparison(fits, ledger, (("table1", 8), ("table2", 15)))
+    assert len(long) == 4 * 29
+    counts = draw_counts(long)
+    for r in counts.itertuples():
+        g = 8 if r.table == "table1" else 15
+        assert r.agree == int(compare_with_paper(fits[0, r.noise_seed, "single", g], ledger, r.table).agree.sum())
+    spread = draw_spread(counts).set_index("table")
+    assert spread.loc["table1", "draws"] == 2
+    c1 = counts[counts.table == "table1"].agree
+    assert spread.loc["table1", "low"] == c1.min() < spread.loc["table1", "high"] == c1.max()
 
 
 def test_paper_layout_leaves_out_rows_the_library_lacks_and_names_the_constant(single):

@@ -253,6 +253,53 @@ def test_ch02_figures():
     _readable(fig)
 
 
+def _draw_counts():
+    return pd.DataFrame([dict(table=t, method=m, excitation_seed=k // 2, noise_seed=1 + k % 2, agree=a,
+                              entries=29)
+                         for t in ("table1", "table2")
+                         for m, per in (("single", [23, 25, 16, 17]), ("stls", [17, 17, 17, 17]))
+                         for k, a in enumerate(per)])
+
+
+def test_ch02_agreement_over_draws_and_its_table():
+    """One dot per draw and row (table and mode), the chapter's draw ringed, the paper's
+    count (every printed entry, from the ledger) as a line; the table in words with the
+    chapter's own draw."""
+    import re
+
+    from pvdse_helpers.paper import draw_spread
+
+    counts = _draw_counts()
+    ch02 = plots.ch02_identification
+    fig = ch02.agreement_over_draws(counts, (("table1", 8), ("table2", 15)), own=(0, 1))
+    _readable(fig)
+    ax = fig.axes[0]
+    assert fig.get_size_inches()[0] <= 7.0                # the 688 px column at 100 dpi
+    dots = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and ln.get_markerfacecolor() != "none"]
+    assert [list(ln.get_xdata()) for ln in dots][0] == [23, 25, 16, 17]
+    rings = [ln for ln in ax.get_lines() if ln.get_markerfacecolor() == "none"]
+    assert [list(ln.get_xdata()) for ln in rings] == [[23], [17], [23], [17]]
+    paper = [ln for ln in ax.get_lines() if ln.get_label().startswith("paper:")]
+    assert paper and paper[0].get_xdata()[0] == 29
+    assert [t.get_text() for t in ax.get_yticklabels()][0] == "Table 1 (γ = 8), single pass"
+    html = ch02.draw_spread_table(draw_spread(counts), counts, (0, 1), (("table1", 8), ("table2", 15))).to_html()
+    shown = re.findall(r">([^<>]+)</t[hd]>", html)
+    assert {"fewest agreeing", "most agreeing", "this chapter's draw", "re-fit (STLS)", "Table 2 (γ = 15)"} <= set(shown)
+    assert not any("_" in c for c in shown)
+
+
+def test_ch02_printed_rule_table_in_words():
+    from pvdse_helpers.paper import identification as ident_rules, load_ledger
+
+    S = get_system("single_stage")
+    rows = ident_rules.rule_on_printed_tables(load_ledger(), absolute=False)
+    tab = plots.ch02_identification.printed_rule_table(rows, (("table1", 8), ("table2", 15)),
+                                                       S.states, S.inputs).data
+    r = tab.loc[("Table 2 (γ = 15)", "Vdc", "dVdc/dt")]
+    assert r["μ as printed, max(Ξ(:, j))"] == pytest.approx(166.66) and r["μ, largest absolute value"] == 250
+    assert r["printed rule"] == "keeps it" and r["the paper's mark"] == "grey"
+
+
 def test_ch02_record_and_identifiability_figures():
     from pvdse_helpers.simulate import simulate
 

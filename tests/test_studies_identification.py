@@ -62,3 +62,53 @@ def test_decomposition_single_pass_against_refit_on_the_estimation_excitation():
 def test_bad_parameters_are_named_before_any_simulation(call, name):
     with pytest.raises(ParameterError, match=name):
         call()
+
+
+@pytest.fixture(scope="module")
+def short_chapter():
+    """Chapter 02's configuration on a short record (two noise draws of one excitation),
+    its record and its fits."""
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    cfg = configure("02_identification", {"ident_window": 0.06, "settle": 0.02, "n_excitation_draws": 1,
+                                          "n_noise_draws": 2})
+    res, unit_noise, x_noisy = study.identification_record(cfg, PVParams())
+    fits = study.table_fits(cfg, res, x_noisy, [8, 15])
+    return cfg, res, unit_noise, fits
+
+
+def test_table_draws_reuse_the_chapters_fits_and_draw_new_noise(short_chapter):
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    cfg, res, unit_noise, fits = short_chapter
+    assert study.draws(cfg) == [(cfg.seed, cfg.noise_seed), (cfg.seed, cfg.noise_seed + 1)]
+    out = study.table_draws(cfg, PVParams(), res, unit_noise, fits)
+    assert set(out) == {(0, n, m, g) for n in (1, 2) for m in ("single", "stls") for g in (8, 15)}
+    assert out[0, 1, "single", 8] is fits[8] and out[0, 1, "single", 15] is fits[15]   # not fitted again
+    # the second noise seed is another draw: other least squares
+    assert not np.allclose(out[0, 2, "single", 8].xi_lstsq, fits[8].xi_lstsq)
+    again = study.chapter_settings(cfg, 8, method="single").identify(
+        res.x + cfg.ident_noise_std * np.random.default_rng(2).standard_normal(res.x.shape), res.u, cfg.dt,
+        fits[8].model.state_names, fits[8].model.input_names, compute_cond=False)
+    assert np.allclose(out[0, 2, "single", 8].xi_lstsq, again.xi_lstsq)
+
+
+def test_decomposition_on_the_chapters_own_draw(short_chapter):
+    """Given the chapter's record and noise draw, the decomposition's set-up at the chapter's
+    settings is the chapter's own fit (the old study drew its own noise: 26/24 against 23/22)."""
+    from pvdse_helpers.paper import load_ledger, paper_summary
+    from pvdse_helpers.studies import identification as study
+
+    cfg, res, unit_noise, fits = short_chapter
+    exc = study.chapter_settings(cfg, 8).excitation
+    dec = si.decomposition_study(excitations={"this chapter's": exc}, methods=("single",),
+                                 noise_stds=(cfg.ident_noise_std,), savgol_windows=(cfg.savgol_window,),
+                                 seed=cfg.seed, records={"this chapter's": res}, unit_noise=unit_noise,
+                                 progress=False)
+    ledger = load_ledger()
+    got = dec.summary[dec.summary.method == "single"].set_index("table").agree
+    for table, g in (("table1", 8), ("table2", 15)):
+        assert got[table] == paper_summary(fits[g], ledger, table)["agree"]

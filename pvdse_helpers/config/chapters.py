@@ -51,7 +51,8 @@ MODELS = Chapter(
 def _fast_02(v):
     gammas = [g for g in v["gammas"] if g in (5, 8, 15, 30)] or v["gammas"][:3]
     levels = [x for x in v["noise_levels"] if x in (0.0, 0.01, 0.1)] or v["noise_levels"][:2]
-    return {"n_seeds": min(v["n_seeds"], 2), "gammas": gammas, "noise_levels": levels}
+    return {"n_seeds": min(v["n_seeds"], 2), "gammas": gammas, "noise_levels": levels,
+            "n_noise_draws": min(v["n_noise_draws"], 2)}
 
 
 def _savgol_fits(v):
@@ -100,9 +101,13 @@ IDENTIFICATION = Chapter(
         with_default(C.N_SEEDS, 6, meaning="seeds of the two-stage identifiability study"),
         with_default(C.SEED, 0, meaning="seed of the excitation"),
         with_default(C.SEED, 1, name="noise_seed", meaning="seed of the measurement noise"),
+        Knob("n_excitation_draws", "int", 2, low=1, high=20,
+             meaning="excitation seeds (from seed on) of the tables' draws, each one more record"),
+        Knob("n_noise_draws", "int", 4, low=1, high=50,
+             meaning="noise seeds (from noise_seed on) of the tables' draws, for every excitation seed"),
     ),
     rules=(_savgol_fits,),
-    fast=_fast_02, fast_text="fewer sweep points, no full-library two-stage fit")
+    fast=_fast_02, fast_text="fewer sweep points and noise draws, no full-library two-stage fit")
 
 
 # ----------------------------------------------------------------------------- 03

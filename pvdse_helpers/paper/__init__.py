@@ -23,8 +23,9 @@ from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import (EXTENSION, STATUS_ORDER, SYMBOLS, is_extension, render_markdown, report,
                      section_id, status_counts)
 from .sparsity import record_sparsity_claims
-from .tables import (agreement_table, compare_with_paper, entry_view, label_feature, ledger_layout,
-                     paper_entries, paper_label, paper_layout, paper_noise_sweep, paper_summary)
+from .tables import (agreement_table, compare_with_paper, draw_comparison, draw_counts, draw_spread,
+                     entry_view, label_feature, ledger_layout, paper_entries, paper_label, paper_layout,
+                     paper_noise_sweep, paper_summary)
 
 __all__ = [
     "anchor_id",
@@ -35,6 +36,7 @@ __all__ = [
     "is_extension",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
+    "draw_comparison", "draw_counts", "draw_spread",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
     "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",

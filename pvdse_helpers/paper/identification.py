@@ -14,136 +14,184 @@ from ..identify import threshold_relative
 from .tables import label_feature, paper_entries
 
 
-def threshold_removals(model, gamma) -> list:
+def threshold_removals(model, gamma, absolute=True) -> list:
     """The exact model's terms that Algorithm 1's threshold at ``gamma`` removes, as
-    ``"<feature> in d<state>/dt"`` (sorted)."""
-    xi = threshold_relative(model.xi.T, gamma).T
+    ``"<feature> in d<state>/dt"`` (sorted); ``absolute=False`` takes the printed
+    ``max(Xi(:, j))`` as the dominant element."""
+    xi = threshold_relative(model.xi.T, gamma, absolute=absolute).T
     return sorted(f"{model.features.names[i]} in d{model.state_names[j]}/dt"
                   for i, j in zip(*np.nonzero(model.xi)) if xi[i, j] == 0)
 
 
+#: The two readings of Algorithm 1's dominant element compared by :func:`rule_on_printed_tables`.
+DOMINANT = {"largest absolute value": True, "max(Xi(:, j)) as printed": False}
+
+
+def rule_on_printed_tables(ledger, tables=(("table1", 8), ("table2", 15)), absolute=True):
+    """Algorithm 1's threshold applied to the paper's own printed columns.
+
+    Every equation (column ``dx<j>``) of each table holds the printed values, kept and
+    grey; the threshold at the table's gamma, with the dominant element read as the
+    largest absolute value (``absolute=True``) or the largest signed value (the printed
+    ``max(Xi(:, j))``), keeps some of them. Returns one row per printed entry whose kept
+    or grey mark the rule contradicts: ``(id, printed value, paper kept, dominant
+    element used)``; an empty list when the rule gives the tables' pattern.
+    """
+    out = []
+    for table, g in tables:
+        cols = {}
+        for cid, _, col, c in paper_entries(ledger, table):
+            cols.setdefault(col, []).append((cid, float(c["paper_value"]), bool(c["kept"])))
+        for col, ents in cols.items():
+            v = np.array([[e[1] for e in ents]])
+            kept = threshold_relative(v, g, absolute=absolute)[0] != 0
+            mu = float(np.max(np.abs(v) if absolute else v))
+            out += [(cid, val, pk, mu) for (cid, val, pk), k in zip(ents, kept) if bool(k) != pk]
+    return out
+
+
 def record_threshold_rule(rec, model, ledger, input_names):
-    """``ident.threshold_rule``: on the exact Xi, the threshold at gamma = 8 removes the
-    physical terms the paper greys in Table 1, and at gamma = 15 none."""
+    """``ident.threshold_rule``: the threshold, with the dominant element the largest
+    absolute coefficient, removes on the exact Xi at gamma = 8 the physical terms the
+    paper greys in Table 1 and at gamma = 15 none, and gives the kept/grey pattern of the
+    paper's own printed columns. The printed ``max(Xi(:, j))`` is checked the same way:
+    when it contradicts the tables and the absolute value does not, the printed rule is
+    a typo and the status is ``corrected``."""
     states = model.state_names
     grey8 = {(label_feature(r, states, input_names), states[int(c[2:]) - 1])
              for _, r, c, cl in paper_entries(ledger, "table1") if not cl["kept"]}
     phys_grey8 = {(f, s) for f, s in grey8 if model.coefficient(f, s) != 0}
-    xi8 = threshold_relative(model.xi.T, 8).T
-    ours8 = {(model.features.names[i], states[j])
-             for i, j in zip(*np.nonzero(model.xi)) if xi8[i, j] == 0}
-    rule_ok = (ours8 == phys_grey8) and not threshold_removals(model, 15)
-    return rec.record("ident.threshold_rule", bool(rule_ok),
-                      note="largest absolute coefficient per equation, strict <; exact Xi of the book's plant")
+    n_cells = sum(len(paper_entries(ledger, t)) for t in ("table1", "table2"))
+
+    def judge(absolute):
+        xi8 = threshold_relative(model.xi.T, 8, absolute=absolute).T
+        ours8 = {(model.features.names[i], states[j])
+                 for i, j in zip(*np.nonzero(model.xi)) if xi8[i, j] == 0}
+        exact_ok = ours8 == phys_grey8 and not threshold_removals(model, 15, absolute)
+        wrong = rule_on_printed_tables(ledger, absolute=absolute)
+        return exact_ok and not wrong, ours8, wrong
+
+    ok_abs, _, wrong_abs = judge(True)
+    ok_pr, ours_pr, wrong_pr = judge(False)
+    kept_pr = sorted(f"{f} in d{s}/dt" for f, s in phys_grey8 - ours_pr)
+    status = "corrected" if ok_abs and not ok_pr else None
+    note = ("dominant element the largest absolute coefficient of each equation, strict <: on the exact Xi "
+            "of the book's plant gamma 8 removes exactly Table 1's grey physical terms and gamma 15 none; on "
+            f"the paper's own printed columns it contradicts {len(wrong_abs)} of {n_cells} kept/grey marks. "
+            f"The printed max(Xi(:, j)) contradicts {len(wrong_pr)} of them ("
+            + ", ".join(f"{cid} {v:g} kept with max {mu:.5g}" for cid, v, _, mu in wrong_pr)
+            + ") and on the exact Xi at gamma 8 keeps " + (", ".join(kept_pr) or "nothing the paper greys"))
+    return rec.record("ident.threshold_rule", bool(ok_abs), status=status, note=note,
+                      alternatives={"max(Xi(:, j)) as printed": bool(ok_pr)},
+                      quantity=f"kept/grey marks of the paper's printed tables the rule contradicts: "
+                               f"{len(wrong_abs)} of {n_cells} (largest absolute value), {len(wrong_pr)} "
+                               f"(signed max as printed)")
 
 
-def _agrees_at(noise_agree, levels, cid):
-    ok = [v for v in levels if noise_agree.loc[cid, v]]
-    return (f"on the same data it agrees at noise std {', '.join(f'{v:g}' for v in ok)} of the sweep" if ok
-            else f"it agrees at none of the swept noise levels ({levels[0]:g} to {levels[-1]:g})")
+METHOD_WORDS = {"single": "single pass", "stls": "re-fit (STLS)"}
 
 
-#: The set-up factors of :func:`pvdse_helpers.studies.identification_choices.decomposition_study`.
-FACTORS = ("excitation", "method", "ident_noise_std", "savgol_window")
-_FACTOR_NAMES = {"excitation": "the excitation", "method": "single pass or re-fit",
-                 "ident_noise_std": "the noise level", "savgol_window": "the Savitzky-Golay window"}
+def _draw_label(e, n) -> str:
+    return f"excitation seed {e}, noise seed {n}"
 
 
-def _factor_value(factor, v):
-    if factor == "excitation":
-        return f"the {v} excitation"
-    if factor == "method":
-        return {"single": "the single pass", "stls": "the re-fit"}.get(v, str(v))
-    if factor == "ident_noise_std":
-        return f"noise std {v:g}"
-    return f"window {v}"
+def _draws_text(long) -> str:
+    d = long[["excitation_seed", "noise_seed"]].drop_duplicates()
+    return (f"{len(d)} draws ({d.excitation_seed.nunique()} excitation seeds x "
+            f"{d.noise_seed.nunique()} noise seeds)")
 
 
-def decomposition_cause(entries, cid):
-    """What decides one printed entry, as measured by the decomposition study.
-
-    ``entries`` is ``decomposition_study(...).entries``; the rows of Algorithm 1 (single
-    pass and re-fit) are read. A factor decides the entry when, at each of its values,
-    the entry agrees in every set-up or in none; otherwise the agreeing set-ups are
-    summarised: up to two agreeing (or disagreeing) set-ups are named, more are counted by
-    the factor whose values split the agreement most. Returns the text, or "" when the
-    entry was not measured.
-    """
-    e = entries[(entries.id == cid) & entries.method.isin(("single", "stls"))]
-    if e.empty:
-        return ""
-    n_ok, n = int(e.agree.sum()), len(e)
-    varied = [f for f in FACTORS if e[f].nunique() > 1]
-    scope = f"{n} set-ups (" + " x ".join(_FACTOR_NAMES[f] for f in varied) + ", on its own record)"
-    if n_ok == 0:
-        return f"it agrees in none of the decomposition's {scope}"
-    if n_ok == n:
-        return f"it agrees in all of the decomposition's {scope}, so this chapter's own record decides it"
-    for f in varied:
-        rate = e.groupby(f, sort=False).agree.mean()
-        if rate.isin([0.0, 1.0]).all():
-            good = [_factor_value(f, v) for v, r in rate.items() if r == 1.0]
-            bad = [_factor_value(f, v) for v, r in rate.items() if r == 0.0]
-            return (f"{_FACTOR_NAMES[f]} decides it in the decomposition's {scope}: it agrees with "
-                    f"{' and '.join(good)} in every set-up, with {' and '.join(bad)} in none")
-    def setups(rows):
-        return "; ".join(", ".join(_factor_value(f, getattr(r, f)) for f in varied) for r in rows.itertuples())
-
-    if n_ok <= 2:
-        return f"it agrees in {n_ok} of the decomposition's {scope}: {setups(e[e.agree])}"
-    if n - n_ok <= 2:
-        return f"it agrees in {n_ok} of the decomposition's {scope}, all but {setups(e[~e.agree])}"
-    # more than two either way: count them by the factor that splits the agreement most
-    counts = {f: e.groupby(f, sort=False).agree.agg(["sum", "count"]) for f in varied}
-    spread = {f: (c["sum"] / c["count"]).max() - (c["sum"] / c["count"]).min() for f, c in counts.items()}
-    top = max(varied, key=lambda f: spread[f])
-    if spread[top] == 0:
-        return f"it agrees in {n_ok} of the decomposition's {scope}; no single factor decides it"
-    by = ", ".join(f"in {int(c['sum'])} of {int(c['count'])} with {_factor_value(top, v)}"
-                   for v, c in counts[top].iterrows())
-    return (f"it agrees in {n_ok} of the decomposition's {scope}; {_FACTOR_NAMES[top]} "
-            f"matters most: it agrees {by}")
+def _majority(flags) -> bool:
+    """A qualitative criterion over draws holds when it holds in more than half of them."""
+    flags = [bool(f) for f in flags]
+    return 2 * sum(flags) > len(flags)
 
 
-def record_table_entries(rec, cmp, tables, reference, levels, noise_agree, library, method,
-                         ident_noise_std, decomposition_entries=None):
-    """Every printed entry of Tables 1 and 2, with why it differs where it does.
+def entry_draws(long, cid, method):
+    """One printed entry over the draws of :func:`.tables.draw_comparison` with ``method``:
+    the rows in draw order (excitation seed, then noise seed)."""
+    return long[(long.id == cid) & (long.method == method)].sort_values(["excitation_seed", "noise_seed"])
+
+
+def record_table_entries(rec, long, tables, library, method, ident_noise_std):
+    """Every printed entry of Tables 1 and 2, judged over the chapter's draws.
+
+    The value of an entry is the median over the draws of its final value (0 where
+    Algorithm 1 removes it) with ``method``; ``samples`` are the draws' values,
+    ``alternatives`` each draw's value and the other method's median, each judged by
+    the entry's rule, so that an entry on which the draws disagree is fragile. The note
+    counts the draws in which the entry agrees, with each method, on the same draws.
 
     Parameters
     ----------
-    cmp : dict
-        ``{table: compare_with_paper(...)}``.
+    long : pandas.DataFrame
+        :func:`.tables.draw_comparison` of the chapter's draws (both methods).
     tables : sequence of (table, gamma)
-    reference : FeatureModel
-        The exact plant.
-    levels, noise_agree
-        The noise sweep's levels and its agreement table (:func:`.tables.paper_noise_sweep`).
     library, method : str
+        The tables' library and Algorithm 1's headline mode ("single" or "stls").
     ident_noise_std : float
         The chapter's identification noise [A or V].
-    decomposition_entries : pandas.DataFrame, optional
-        ``decomposition_study(...).entries``: each differing entry's note then says which
-        set-up factor decides it (:func:`decomposition_cause`).
     """
     out = []
+    other = [m for m in METHOD_WORDS if m != method and m in set(long.method)]
+    scope = _draws_text(long)
     for table, g in tables:
-        for r in cmp[table].itertuples():
-            phys = reference.coefficient(r.feature, r.state)
-            if r.paper_kept:
-                why = ("" if r.agree else
-                       f"removed at gamma = {g} on these data (least squares {r.lstsq:.4g})" if not r.kept else
-                       f"kept, {100 * abs(r.value - r.paper) / abs(r.paper):.3g} % from the paper; "
-                       f"physics {phys:.5g}")
-            else:
-                why = ("" if r.agree else
-                       f"kept here at gamma = {g}: least squares {r.lstsq:.4g} is above max/gamma of its equation")
-            if why:
-                why += f"; {_agrees_at(noise_agree, levels, r.id)}"
-                if decomposition_entries is not None:
-                    cause = decomposition_cause(decomposition_entries, r.id)
-                    why += f"; {cause}" if cause else ""
-            out.append(rec.record(r.id, r.value, note=f"library {library}, {method}, noise std {ident_noise_std:g}"
-                                  + (f"; {why}" if why else "")))
+        ids = list(dict.fromkeys(long[long.table == table].id))
+        for cid in ids:
+            d = entry_draws(long, cid, method)
+            values = [float(v) for v in d.value]
+            n_ok = int(d.agree.sum())
+            alts = {_draw_label(e, n): v for e, n, v in zip(d.excitation_seed, d.noise_seed, values)}
+            parts = [f"median over {scope}, library {library}, {METHOD_WORDS[method]}, gamma {g:g}, "
+                     f"noise std {ident_noise_std:g}: agrees in {n_ok} of {len(d)} draws"]
+            paper_kept = bool(d.paper_kept.iloc[0])
+            n_removed = int((~d.kept).sum())
+            if paper_kept and n_removed:
+                parts.append(f"removed in {n_removed} of them")
+            if paper_kept and n_removed < len(d):
+                dev = 100 * (d.value[d.kept] - d.paper[d.kept]).abs() / d.paper[d.kept].abs()
+                parts.append(f"kept ones {dev.min():.3g}-{dev.max():.3g} % from the paper")
+            if not paper_kept and n_removed < len(d):
+                parts.append(f"kept in {len(d) - n_removed} (least squares above max/gamma of its equation)")
+            for m in other:
+                o = entry_draws(long, cid, m)
+                alts[f"{METHOD_WORDS[m]}, median over the draws"] = float(np.median(o.value))
+                parts.append(f"with the {METHOD_WORDS[m]}: agrees in {int(o.agree.sum())} of {len(o)}")
+            out.append(rec.record(cid, float(np.median(values)), note="; ".join(parts), samples=values,
+                                  alternatives=alts,
+                                  quantity=f"draws in agreement: {n_ok} of {len(d)}"))
+    return out
+
+
+def entry_label(record) -> str:
+    """A record's verdict in a few words, for a narrow table: its status and how many of
+    its draws agree (``quantity``) and whether it is fragile."""
+    status = record["status"]
+    rob = record.get("robustness", "")
+    q = record.get("quantity", "").removeprefix("draws in agreement: ")
+    return f"{status}, {q} draws" + (", fragile" if rob.startswith("fragile") else "")
+
+
+def record_agreement_counts(rec, counts, method):
+    """``ident.table1_agreement`` and ``ident.table2_agreement``: the printed entries of
+    each table that agree, over the draws (:func:`.tables.draw_counts`), the median with
+    ``method`` the value, the draws' counts its samples, the other method's median an
+    alternative."""
+    out = []
+    for table in ("table1", "table2"):
+        c = counts[counts.table == table].sort_values(["excitation_seed", "noise_seed"])
+        mine = c[c.method == method]
+        alts = {_draw_label(e, n): int(a) for e, n, a in zip(mine.excitation_seed, mine.noise_seed, mine.agree)}
+        for m in sorted(set(c.method) - {method}):
+            alts[f"{METHOD_WORDS[m]}, median over the draws"] = float(c[c.method == m].agree.median())
+        entries = int(mine.entries.iloc[0])
+        note = (f"{METHOD_WORDS[method]}: {int(mine.agree.min())} to {int(mine.agree.max())} of {entries} "
+                f"printed entries agree over {len(mine)} draws; "
+                + "; ".join(f"{METHOD_WORDS[m]}: {int(c[c.method == m].agree.min())} to "
+                            f"{int(c[c.method == m].agree.max())}" for m in sorted(set(c.method) - {method})))
+        out.append(rec.record(f"ident.{table}_agreement", float(mine.agree.median()), note=note,
+                              samples=[int(a) for a in mine.agree], alternatives=alts,
+                              quantity=f"printed entries in agreement, median over {len(mine)} draws"))
     return out
 
 
@@ -160,39 +208,86 @@ def spurious_cells(cmp, reference):
     return tab
 
 
-def record_spurious_removed(rec, tab, levels, noise_agree, ident_noise_std):
+def record_spurious_removed(rec, tab, long, method):
     """``ident.spurious_removed``: the threshold removes every cell of :func:`spurious_cells`
-    at gamma 8 and 15."""
-    ok = bool((tab["final gamma 8"] == 0).all() and (tab["final gamma 15"] == 0).all())
-    clean = [v for v in levels
-             if noise_agree.loc[[i.replace("table1", "table2") for i in tab.id], v].all()]
+    at gamma 8 and 15, judged over the draws of :func:`.tables.draw_comparison` (``long``)
+    with ``method``: it holds when all of them are removed in more than half of the draws;
+    the samples are each draw's number of the cells (at both gammas) removed, the other
+    method an alternative."""
+    ids = list(tab.id) + [i.replace("table1", "table2") for i in tab.id]
+
+    def per_draw(m):
+        d = long[long.id.isin(ids) & (long.method == m)]
+        return d.groupby(["excitation_seed", "noise_seed"]).agree.agg(["sum", "count"])
+
+    mine = per_draw(method)
+    flags = list(mine["sum"] == mine["count"])
+    lsq = long[long.id.isin(list(tab.id)) & (long.method == method)].groupby("id", sort=False).lstsq.median()
+    alts = {f"{METHOD_WORDS[m]}": _majority(list(per_draw(m)["sum"] == per_draw(m)["count"]))
+            for m in sorted(set(long.method) - {method})}
     return rec.record(
-        "ident.spurious_removed", ok,
-        note=f"at those five cells the book's least squares gives "
-             f"{', '.join(f'{v:.3g}' for v in tab['lstsq (gamma 8 fit)'])}; "
-             + ("all removed at gamma 8 and 15" if ok else "not all removed")
-             + (f"; noise std {ident_noise_std:g} on every state is chosen here; at gamma 15 all five are removed at "
-                "noise std " + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels"))
-             + " (the chapter's noise sweep)")
+        "ident.spurious_removed", _majority(flags),
+        note=(f"{METHOD_WORDS[method]}: all {len(tab)} cells removed at gamma 8 and 15 in {sum(flags)} of "
+              f"{len(flags)} draws ({_draws_text(long)}); the median least squares at gamma 8 there is "
+              + ", ".join(f"{v:.3g}" for v in lsq) + " (the paper prints "
+              + ", ".join(f"{v:g}" for v in tab.paper) + ")"),
+        samples=[int(v) for v in mine["sum"]], alternatives=alts,
+        quantity=f"draws with all {len(tab)} cells removed at both gammas: {sum(flags)} of {len(flags)}")
 
 
-def record_identification_setup(rec, s15, noise_counts, t, dt, library, method, ident_noise_std,
-                                savgol_window, savgol_order):
-    """``ident.matches_physics`` (the gamma 15 identification has every entry of the plant
-    within 2 % and nothing else; ``s15`` its comparison counts), ``ident.window`` (the
-    record's length, from its times ``t``) and ``ident.smoothing``."""
-    ok = s15["missing"] == 0 and s15["spurious"] == 0 and s15["off"] == 0
-    clean = [r.ident_noise_std for r in noise_counts.itertuples()
-             if r.table == "table2" and r.agree == r.entries and r.spurious == 0]
+def meets_physics(physics):
+    """Per row of :func:`pvdse_helpers.studies.identification.draw_physics`: the support is
+    the plant's and every entry within 2 % (``ident.matches_physics``'s criterion)."""
+    return (physics.missing == 0) & (physics.spurious == 0) & (physics.off == 0)
+
+
+def physics_over_draws(physics):
+    """:func:`pvdse_helpers.studies.identification.draw_physics` per mode: draws, draws that
+    meet the criterion (:func:`meets_physics`), the fewest and most entries within 2 %,
+    the smallest and largest of the largest relative error, the most spurious terms."""
+    d = physics.assign(meets=meets_physics(physics))
+    return d.groupby("method", sort=False).agg(
+        draws=("meets", "count"), meets=("meets", "sum"), match_low=("match", "min"),
+        match_high=("match", "max"), err_low=("max_rel_error", "min"), err_high=("max_rel_error", "max"),
+        spurious_high=("spurious", "max"))
+
+
+def record_matches_physics(rec, physics, library, ident_noise_std, method="stls"):
+    """``ident.matches_physics``: at gamma 15 the identified support is the plant's and every
+    kept coefficient is within 2 % of the exact one, judged over the draws of
+    :func:`pvdse_helpers.studies.identification.draw_physics` (``physics``) with the
+    paper's described method, the re-fit of its Section III-3 (eqs. 12-13) by default: it
+    holds when it holds in more than half of the draws. The samples are each draw's
+    entries within 2 %; the other method (the single pass as printed) is an alternative."""
+    def ok(d):
+        return list(meets_physics(d))
+
+    mine = physics[physics.method == method]
+    flags = ok(mine)
+    alts = {METHOD_WORDS[m]: _majority(ok(physics[physics.method == m]))
+            for m in sorted(set(physics.method) - {method})}
+    rest = "; ".join(f"{METHOD_WORDS[m]}: criterion met in {sum(ok(d))} of {len(d)}, "
+                     f"{int(d.match.min())}-{int(d.match.max())} entries within 2 %, largest error "
+                     f"{100 * d.max_rel_error.min():.3g}-{100 * d.max_rel_error.max():.3g} %, spurious "
+                     f"{int(d.spurious.min())}-{int(d.spurious.max())}"
+                     for m, d in physics.groupby("method") if m != method)
+    n_true = int((mine.match + mine.off + mine.missing).iloc[0])
+    return rec.record(
+        "ident.matches_physics", _majority(flags),
+        note=(f"gamma 15, library {library}, {METHOD_WORDS[method]} (the paper's Section III-3), noise std "
+              f"{ident_noise_std:g} (chosen here) over {len(mine)} draws: criterion met in {sum(flags)}; "
+              f"{int(mine.match.min())}-{int(mine.match.max())} of {n_true} plant entries within 2 %, largest "
+              f"error of a kept plant entry {100 * mine.max_rel_error.min():.3g}-"
+              f"{100 * mine.max_rel_error.max():.3g} %, spurious {int(mine.spurious.min())}-"
+              f"{int(mine.spurious.max())}; " + rest),
+        samples=[int(v) for v in mine.match], alternatives=alts,
+        quantity=f"draws in which the support is the plant's and every entry within 2 %: "
+                 f"{sum(flags)} of {len(flags)}")
+
+
+def record_identification_setup(rec, t, dt, savgol_window, savgol_order):
+    """``ident.window`` (the record's length, from its times ``t``) and ``ident.smoothing``."""
     return [
-        rec.record("ident.matches_physics", bool(ok),
-                   note=(f"gamma 15, library {library}, {method}, noise std {ident_noise_std:g}: "
-                         f"{s15['match']} entries within 2 %, {s15['off']} outside, {s15['missing']} missing, "
-                         f"{s15['spurious']} spurious; largest error of a kept physical entry "
-                         f"{100 * s15['max_rel_error']:.3g} %; the noise level is chosen here; "
-                         "Table 2 agrees entry by entry with nothing spurious at noise std "
-                         + (", ".join(f"{v:g}" for v in clean) or "none of the swept levels")
-                         + " (the chapter's noise sweep)")),
         rec.record("ident.window", float(round(t[-1] - t[0], 12)),
                    note=f"{len(t)} samples (both ends included) at dt = {dt:g} s"),
         rec.record("ident.smoothing", "Savitzky-Golay", note=f"window {savgol_window}, order {savgol_order}"),

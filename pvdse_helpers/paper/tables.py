@@ -356,49 +356,115 @@ def agreement_table(fits, ledger, tables, reference=None):
     return pd.DataFrame(rows)
 
 
+def draw_comparison(draw_fits, ledger, tables=(("table1", 8), ("table2", 15))):
+    """:func:`compare_with_paper` of every draw's fit, one long table.
+
+    Parameters
+    ----------
+    draw_fits : dict
+        ``{(excitation seed, noise seed, method, gamma): IdentifiedModel}``
+        (:func:`pvdse_helpers.studies.identification.table_draws`).
+    ledger : list of dict
+    tables : sequence of (table, gamma)
+        Each fit at a table's gamma is compared with that table (fits at other gammas
+        are left out).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (draw, method, printed entry): excitation_seed, noise_seed, method,
+        table, and :func:`compare_with_paper`'s columns (id, value, kept, agree, ...).
+    """
+    import pandas as pd
+
+    by_gamma = {float(g): t for t, g in tables}
+    parts = []
+    for (e, n, m, g), f in draw_fits.items():
+        table = by_gamma.get(float(g))
+        if table is not None:
+            parts.append(compare_with_paper(f, ledger, table).assign(
+                excitation_seed=e, noise_seed=n, method=m, table=table))
+    return pd.concat(parts, ignore_index=True)
+
+
+def draw_counts(long):
+    """The agreeing printed entries of each draw (:func:`draw_comparison`'s table): one row
+    per (table, method, excitation seed, noise seed) with ``agree`` and ``entries``."""
+    return (long.groupby(["table", "method", "excitation_seed", "noise_seed"], sort=False)
+            .agree.agg(agree="sum", entries="count").reset_index())
+
+
+def draw_spread(counts):
+    """:func:`draw_counts` summarised per (table, method): draws, min, median, max of the
+    agreeing entries, and the printed entries."""
+    return (counts.groupby(["table", "method"], sort=False)
+            .agg(draws=("agree", "count"), low=("agree", "min"), median=("agree", "median"),
+                 high=("agree", "max"), entries=("entries", "first")).reset_index())
+
+
 # Background colours of agreeing and differing entries (light, so the text stays legible
 # in the book's light and dark themes' tables).
 AGREE_COLOURS = {True: "#dff0d8", False: "#f8d7da"}
 
 
+def _fold(summary: str, text: str) -> str:
+    """``text`` folded behind ``summary`` (an HTML ``details`` element: the table stays
+    narrow and the reason opens on a click)."""
+    import html
+
+    if not text:
+        return html.escape(summary)
+    return f"<details><summary>{html.escape(summary)}</summary>{html.escape(text)}</details>"
+
+
 def entry_view(cmp, records=None):
-    """One table's entries at a glance: the paper's value, this book's, their relative
-    difference and whether they agree, coloured by agreement, with the reason beside each.
+    """One table's entries at a glance: the paper's value, this book's on the chapter's
+    draw, the median over the draws and the verdict, coloured by the verdict, with the
+    reason folded behind a short label.
 
     Parameters
     ----------
     cmp : pandas.DataFrame
-        :func:`compare_with_paper` of one table.
+        :func:`compare_with_paper` of one table (the chapter's draw).
     records : sequence of dict, optional
-        The claim records of these entries (``Recorder.record``'s return values); their
-        notes become the ``reason`` column.
+        The claim records of these entries (``Recorder.record``'s return values): their
+        value (the median over the draws), status, robustness and note make the verdict;
+        without them the verdict is the chapter's draw's agreement.
 
     Returns
     -------
     pandas.io.formats.style.Styler
         Columns: term, equation, paper (its value, and "removed" for a grey cell), this
-        book (its value, or "removed"), relative difference (kept entries that are kept
-        here too), agrees (✓ or ✗), reason. Rows agreeing with the paper are green,
-        the others red.
+        book on the chapter's draw (its value, or "removed"), median over the draws,
+        verdict (the status, the draws in agreement, "fragile" where they disagree; the
+        note behind it). Rows the verdict gives as agreeing are green, the others red;
+        the index (the claims' ids) is kept for code and hidden on the page.
     """
     import pandas as pd
 
-    notes = {r["id"]: r.get("note", "") for r in (records or ())}
+    from .identification import entry_label
 
-    rows = []
+    by_id = {r["id"]: r for r in (records or ())}
+    rows, good = [], {}
     for r in cmp.itertuples():
-        both = r.paper_kept and r.kept
+        rec = by_id.get(r.id)
+        if rec is not None:
+            median = float(rec["value"])
+            verdict = _fold(entry_label(rec), rec.get("note", ""))
+            good[r.id] = rec["status"] in ("reproduced", "corrected")
+        else:
+            median, verdict = float("nan"), "agrees" if r.agree else "differs"
+            good[r.id] = bool(r.agree)
         rows.append({
             "term": r.feature, "equation": f"d{r.state}/dt",
             "paper": (f"{r.paper:.5g}" if r.paper_kept else f"{r.paper:.5g} → removed"),
-            "this book": f"{r.value:.5g}" if r.kept else f"{r.lstsq:.5g} → removed",
-            "relative difference": (f"{(r.value - r.paper) / abs(r.paper):+.2%}" if both else ""),
-            "agrees": "✓" if r.agree else "✗",
-            "reason": notes.get(r.id, ""),
+            "this book, chapter's draw": f"{r.value:.5g}" if r.kept else f"{r.lstsq:.5g} → removed",
+            "median over the draws": ("" if median != median else
+                                      f"{median:.5g}" if median != 0 else "removed"),
+            "verdict": verdict,
         })
     frame = pd.DataFrame(rows, index=pd.Index(list(cmp["id"]), name="claim"))
-    agree = dict(zip(cmp["id"], cmp["agree"]))
     return (frame.style
-            .apply(lambda row: [f"background-color: {AGREE_COLOURS[bool(agree[row.name])]}"] * len(row),
-                   axis=1)
-            .set_properties(subset=["reason"], **{"white-space": "normal", "text-align": "left"}))
+            .apply(lambda row: [f"background-color: {AGREE_COLOURS[good[row.name]]}"] * len(row), axis=1)
+            .set_properties(subset=["verdict"], **{"text-align": "left", "max-width": "16em"})
+            .hide(axis="index"))

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from .style import (CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis,
-                    plain_ticks, styled)
+                    paper_line, plain_ticks, styled)
 
 
 def _table_name(table: str) -> str:
@@ -159,6 +159,59 @@ def entries_table(cmp, tables):
                         formats={"paper": "{:g}", "lstsq": "{:.5g}", "value": "{:.5g}"})
 
 
+#: The spread of the agreeing entries over the draws (:func:`pvdse_helpers.paper.draw_spread`).
+SPREAD_NAMES = {"draws": "draws", "low": "fewest agreeing", "median": "median agreeing",
+                "high": "most agreeing", "entries": "printed entries", "own": "this chapter's draw"}
+
+
+def draw_spread_table(spread, counts, own, tables):
+    """The printed entries of each table that agree over the draws, one row per table and
+    Algorithm 1's mode: draws, fewest, median and most agreeing, printed entries, and the
+    count of the chapter's own draw ``own`` (``(excitation seed, noise seed)``)."""
+    gammas = dict(tables)
+    c = counts.set_index(["table", "method", "excitation_seed", "noise_seed"]).agree
+    out = spread.assign(own=[int(c.loc[(t, m, *own)]) for t, m in zip(spread.table, spread.method)],
+                        table=[table_label(t, gammas.get(t)) for t in spread.table])
+    return reader_table(out.set_index(["table", "method"]), SPREAD_NAMES, float_fmt="{:g}")
+
+
+def agreement_over_draws(counts, tables, own):
+    """One dot per draw: the printed entries of each table that agree, with each of
+    Algorithm 1's modes; the chapter's own draw ``own`` ringed, the paper's count (every
+    printed entry) drawn from the ledger."""
+    gammas = dict(tables)
+    keys = list(dict.fromkeys(zip(counts.table, counts.method)))
+    fig, ax = plt.subplots(figsize=(6.9, 0.45 * len(keys) + 1.3), layout="constrained")
+    for k, (t, m) in enumerate(keys):
+        d = counts[(counts.table == t) & (counts.method == m)]
+        jitter = np.linspace(-0.15, 0.15, len(d)) if len(d) > 1 else np.zeros(1)
+        ax.plot(d.agree, k + jitter, "o", color=CYCLE[0], alpha=0.7, ms=6,
+                label="_draws" if k else "one draw")
+        is_own = ((d.excitation_seed == own[0]) & (d.noise_seed == own[1])).to_numpy()
+        ax.plot(d.agree[is_own], k + jitter[is_own], "o", mfc="none", mec="k", ms=11,
+                label="_own" if k else "this chapter's draw")
+    ax.set_yticks(range(len(keys)), [f"{table_label(t, gammas.get(t))}, {VALUE_NAMES.get(m, m)}"
+                                     for t, m in keys])
+    ax.set_ylim(len(keys) - 0.5, -0.5)
+    paper_line(ax, "ident.table1_agreement", "every printed entry", axis="x")
+    ax.set_xlabel("printed entries agreeing with the paper [count]")
+    ax.set_ylabel("table, Algorithm 1 [mode]")
+    ax.set_xlim(-0.5, float(counts.entries.max()) + 1)
+    plain_ticks(ax, "x")
+    legend_outside(fig, loc="outside lower center", ncol=3)
+    return fig
+
+
+def physics_draws_table(table):
+    """:func:`pvdse_helpers.paper.identification.physics_over_draws`, one row per mode of
+    Algorithm 1, in words."""
+    return reader_table(table, {"draws": "draws", "meets": "draws with the plant's support, all within 2 %",
+                                "match_low": "fewest entries within 2 %", "match_high": "most entries within 2 %",
+                                "err_low": "largest relative error, smallest [1]",
+                                "err_high": "largest relative error, largest [1]",
+                                "spurious_high": "most spurious terms"})
+
+
 def noise_counts_table(noise_counts):
     """:func:`pvdse_helpers.paper.paper_noise_sweep`'s counts, one row per noise std and
     table."""
@@ -286,21 +339,47 @@ def selection_table(selection, rules=None):
     return reader_table(view)
 
 
-def removals_table(removed):
+def removals_table(removed, rule=None):
     """``{gamma: ["<feature> in d<state>/dt", ...]}`` (the exact model's terms the threshold
     removes at each gamma) as one row per equation and one column per gamma, the terms of
-    each cell comma-separated (``none`` where the threshold removes nothing)."""
+    each cell comma-separated (``none`` where the threshold removes nothing); ``rule``,
+    the threshold's dominant element in words, is named in each column."""
     eqs = {}
     for g, terms in removed.items():
         for t in terms:
             feature, _, eq = t.partition(" in ")
             eqs.setdefault(eq, {}).setdefault(g, []).append(feature)
-    cols = {g: f"removed at γ = {g:g} ({len(t)} terms)" for g, t in removed.items()}
+    cols = {g: f"removed at γ = {g:g}" + (f", μ the {rule}" if rule else "") + f" ({len(t)} terms)"
+            for g, t in removed.items()}
     if not eqs:
         return reader_table(pd.DataFrame({c: ["none"] for c in cols.values()}, index=pd.Index(["every equation"], name="equation")))
     table = pd.DataFrame({cols[g]: [", ".join(eqs[e].get(g, [])) or "none" for e in sorted(eqs)]
                           for g in removed}, index=pd.Index(sorted(eqs), name="equation"))
     return reader_table(table)
+
+
+def printed_rule_table(rows, tables, state_names, input_names):
+    """The printed entries whose kept or grey mark Algorithm 1's printed ``max(Xi(:, j))``
+    contradicts (:func:`pvdse_helpers.paper.identification.rule_on_printed_tables`'s rows),
+    with the dominant element it uses and the largest absolute value of the same column."""
+    from ..paper import label_feature, load_ledger
+    from ..paper.tables import paper_entries
+
+    gammas = dict(tables)
+    ledger = load_ledger()
+    out = []
+    for cid, value, kept, mu in rows:
+        table, row, col = cid.split(".")
+        column = [float(c["paper_value"]) for i, _, cc, c in paper_entries(ledger, table) if cc == col]
+        state = state_names[int(col[2:]) - 1]
+        out.append({"table": table_label(table, gammas.get(table)),
+                    "term": label_feature(row, state_names, input_names), "equation": _equation(state),
+                    "printed value": value, "the paper's mark": "kept" if kept else "grey",
+                    "μ as printed, max(Ξ(:, j))": mu, "μ, largest absolute value": max(map(abs, column)),
+                    "printed rule": "removes it" if kept else "keeps it"})
+    frame = pd.DataFrame(out)
+    return reader_table(frame.set_index(["table", "term", "equation"]) if len(frame) else frame,
+                        float_fmt="{:.5g}")
 
 
 def identification_data(res, x_noisy, units):

@@ -21,10 +21,12 @@ from ..simulate import Excitation, identification_run
 from ..systems import PVParams, get_system
 
 
-def excitation(cfg) -> Excitation:
-    """The chapter's excitation of the single-stage record (seed ``cfg.seed``)."""
+def excitation(cfg, seed=None) -> Excitation:
+    """The chapter's excitation of the single-stage record (seed ``cfg.seed`` unless
+    ``seed`` is given)."""
     return Excitation(vc_dither=cfg.vc_dither, grid=cfg.grid_perturbation,
-                      pv_current=cfg.pv_current, pv_steps=cfg.pv_steps, seed=cfg.seed)
+                      pv_current=cfg.pv_current, pv_steps=cfg.pv_steps,
+                      seed=cfg.seed if seed is None else seed)
 
 
 def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
@@ -202,3 +204,158 @@ def full_library_fits(cfg, res, x_noisy, gammas) -> dict:
                     fits[name, cond, m, g] = fit_paper_library(cfg, x, res.u, g, m, cond,
                                                                derivative, xdot)
     return fits
+
+
+def draws(cfg):
+    """The chapter's draws of the identification data: every pair of an excitation seed
+    (``cfg.seed`` and the next ``cfg.n_excitation_draws - 1``) and a noise seed
+    (``cfg.noise_seed`` and the next ``cfg.n_noise_draws - 1``), the chapter's own draw
+    ``(cfg.seed, cfg.noise_seed)`` first."""
+    return [(e, n) for e in range(cfg.seed, cfg.seed + cfg.n_excitation_draws)
+            for n in range(cfg.noise_seed, cfg.noise_seed + cfg.n_noise_draws)]
+
+
+def table_draws(cfg, params, res, unit_noise, fits=None, gammas=(8, 15), methods=("single", "stls")):
+    """Algorithm 1 (each of ``methods``, at each of ``gammas``) on every draw of
+    :func:`draws` at noise std ``cfg.ident_noise_std``.
+
+    The chapter's record ``res`` and its noise ``unit_noise`` are the first draw (not
+    simulated again), and ``fits`` (``table_fits``) its fits with ``cfg.method``; another
+    excitation seed is one more closed-loop record, another noise seed one more
+    ``default_rng(seed)`` draw. Each draw's fits share one least-squares solve
+    (:class:`~pvdse_helpers.identify.Algorithm1`'s cache).
+
+    Returns
+    -------
+    dict
+        ``{(excitation seed, noise seed, method, gamma): IdentifiedModel}``.
+    """
+    S = get_system("single_stage")
+    records = {cfg.seed: res}
+    out = {}
+    for e, n in draws(cfg):
+        if e not in records:
+            records[e] = identification_run("single_stage", params=params, window=cfg.ident_window,
+                                            settle=cfg.settle, dt=cfg.dt,
+                                            excitation=excitation(cfg, e), seed=e)
+        r = records[e]
+        noise = (unit_noise if (e, n) == (cfg.seed, cfg.noise_seed)
+                 else np.random.default_rng(n).standard_normal(r.x.shape))
+        x = r.x + cfg.ident_noise_std * noise
+        for m in methods:
+            for g in gammas:
+                if fits is not None and (e, n) == (cfg.seed, cfg.noise_seed) and m == cfg.method and g in fits:
+                    out[e, n, m, g] = fits[g]
+                else:
+                    out[e, n, m, g] = chapter_settings(cfg, g, method=m).identify(
+                        x, r.u, cfg.dt, S.states, S.inputs, compute_cond=False)
+    return out
+
+
+def draw_physics(draw_fits, reference, gamma=15):
+    """Each draw's fit at ``gamma`` against the exact plant: one row per (excitation
+    seed, noise seed, method) with :func:`compare_row`'s counts."""
+    import pandas as pd
+
+    rows = [dict(excitation_seed=e, noise_seed=n, method=m, **compare_row(f, reference))
+            for (e, n, m, g), f in draw_fits.items() if g == gamma]
+    return pd.DataFrame(rows).drop(columns="case")
+
+
+def two_stage_excitations(cfg) -> dict:
+    """The two-stage study's excitations by name: this chapter's (its parameters), four
+    changes of a few channels, and the estimation chapters' set-up."""
+    base = (("vc_dither", cfg.vc_dither), ("grid", cfg.grid_perturbation), ("pv_current", cfg.pv_current),
+            ("pv_steps", cfg.pv_steps), ("pv_voltage", cfg.pv_voltage), ("duty", cfg.duty_dither))
+
+    def changed(**kw):
+        return tuple((k, kw.get(k, v)) for k, v in base)
+
+    return {
+        "this chapter's": base,
+        "duty dither x5": changed(duty=5 * cfg.duty_dither),
+        "Vpv x3": changed(pv_voltage=3 * cfg.pv_voltage),
+        "Vcd/Vcq x3, grid x3": changed(vc_dither=3 * cfg.vc_dither, grid=3 * cfg.grid_perturbation),
+        "estimation set-up": changed(**dict(idf.ESTIMATION_EXCITATION)),
+    }
+
+
+def two_stage_study(cfg, gamma_table, method_words):
+    """The two-stage plant on noisy data: :func:`pvdse_helpers.studies.identifiability_study`
+    over :func:`two_stage_excitations`, ``cfg.n_seeds`` records each, the chapter's
+    two-stage library and ``linear+rational+d``, STLS at gamma 15 and 30.
+
+    Parameters
+    ----------
+    gamma_table : pandas.DataFrame
+        :func:`gamma_sensitivity` of the single-stage data (its noisy rows are compared
+        with the two-stage study's gamma 15 against 30).
+    method_words : dict
+        Algorithm 1's modes in words, for the facts' sentences.
+
+    Returns
+    -------
+    dict
+        ``results`` (one row per record, library and gamma), ``summary`` (grouped by
+        excitation, library, gamma), ``excitations``, and ``facts``: the values and
+        sentences the chapter's prose states, by glue name.
+    """
+    from .identifiability import identifiability_study
+
+    excitations = two_stage_excitations(cfg)
+    lin_d = "linear+rational+d"
+    res = identifiability_study("two_stage", excitations, seeds=range(cfg.seed, cfg.seed + cfg.n_seeds),
+                                gammas=[15, 30], libraries=list(dict.fromkeys([cfg.two_stage_library, lin_d])),
+                                ident_noise_std=cfg.ident_noise_std)
+    summary = (res.groupby(["excitation", "library", "gamma"], sort=False)
+               .agg(recovered=("recovered", "sum"), records=("seed", "count"), d_std=("d_std", "mean"),
+                    Vod_std=("Vod_std", "mean"), spurious=("spurious", "mean"), missing=("missing", "mean"),
+                    median_max_rel_error=("max_rel_error", "median")))
+    est_row = summary.xs("estimation set-up", level="excitation").iloc[0]
+    own_row = summary.xs("this chapter's", level="excitation").iloc[0]
+
+    def rows_of(lib, g=None):
+        r = res[res.library == lib]
+        return r if g is None else r[r.gamma == g]
+
+    own = rows_of(cfg.two_stage_library)
+    n_fit, n_rec = len(own), int(own.recovered.sum())
+    facts = {
+        "Vod_std_est": float(est_row["Vod_std"]),
+        "est_vs_tables": ("this chapter's tables were identified with the same excitation, so its rows repeat "
+                          "the first ones" if excitations["estimation set-up"] == excitations["this chapter's"]
+                          else f"it moves the states {'more' if est_row['Vod_std'] > own_row['Vod_std'] else 'less'}"
+                               " than the tables' data do"),
+        "two_lib": cfg.two_stage_library, "n_fits_two": n_fit, "n_rec_lib": n_rec,
+        "n_rec_lin_d": int(rows_of(lin_d).recovered.sum()),
+        "rec_verdict": ("every excitation tried gives the exact support on every record, so at this noise level "
+                        "the excitation changes only how close the coefficients come" if n_rec == n_fit else
+                        f"{n_fit - n_rec} of its identifications miss; the figure shows with which excitations "
+                        "and in which equations"),
+    }
+    d_by = own.groupby("excitation", sort=False).d_std.mean()
+    vod_by = own.groupby("excitation", sort=False).Vod_std.mean()
+    err15 = rows_of(cfg.two_stage_library, 15).groupby("excitation", sort=False).max_rel_error.median()
+    for name, exc_name in (("own", "this chapter's"), ("duty", "duty dither x5"), ("vpv", "Vpv x3"),
+                           ("ac", "Vcd/Vcq x3, grid x3")):
+        facts[f"d_std_{name}"] = float(d_by[exc_name])
+        facts[f"vod_std_{name}"] = float(vod_by[exc_name])
+        facts[f"err_{name}"] = float(err15[exc_name])
+    spur = res.groupby(["library", "gamma"]).spurious.mean()
+    for lib, tag in ((cfg.two_stage_library, "lib"), (lin_d, "lin_d")):
+        for g in (15, 30):
+            facts[f"spur{g}_{tag}"] = float(spur.get((lib, g), np.nan))
+    r15, r30 = (int(rows_of(cfg.two_stage_library, g).recovered.sum()) for g in (15, 30))
+    s15, s30 = spur.get((cfg.two_stage_library, 15)), spur.get((cfg.two_stage_library, 30))
+    facts["gamma_verdict"] = (
+        "γ = 15 and γ = 30 give the same result on these records, so this study does not decide between them"
+        if (r15, s15) == (r30, s30) else
+        "γ = 30 does worse than γ = 15 on these records" if r30 < r15 or s30 > s15 else
+        "γ = 30 does at least as well as γ = 15 on these records")
+    noisy = gamma_table[gamma_table.data == f"noise std {cfg.ident_noise_std:g}"].set_index("gamma")
+    facts["gamma_single_stage"] = (
+        f"on the noisy single-stage data of the γ sweep above (Algorithm 1, {method_words[cfg.method]}), "
+        f"γ = 30 keeps {int(noisy.loc[30, 'spurious'])} spurious terms and γ = 15 keeps "
+        f"{int(noisy.loc[15, 'spurious'])}" if {15, 30} <= set(noisy.index) else
+        "the γ sweep above does not include both values")
+    return dict(results=res, summary=summary, excitations=excitations, facts=facts)

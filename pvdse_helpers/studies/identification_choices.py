@@ -296,7 +296,8 @@ class Decomposition:
 
 
 def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds=(0.01, 0.1),
-                        savgol_windows=(21, 51), seed=0, ledger=None, progress=True):
+                        savgol_windows=(21, 51), seed=0, ledger=None, progress=True, records=None,
+                        unit_noise=None):
     """Agreement with the paper's Tables 1 and 2 over the set-up choices of chapter 02.
 
     For every combination of excitation, Algorithm 1's mode, noise level and
@@ -319,6 +320,13 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     ledger : list of dict, optional
         The claims ledger (default :func:`pvdse_helpers.paper.load_ledger`).
     progress : bool
+    records : dict of str -> SimResult, optional
+        Noise-free records to use for some of the excitations (by name) instead of
+        simulating them (a chapter's own record: its set-up is then the chapter's draw).
+    unit_noise : ndarray, optional
+        A standard normal draw of the states' shape: a noise std ``s`` then adds
+        ``s * unit_noise`` to every record (the chapter's noise draw) instead of the
+        settings' own draw from ``seed``.
 
     Returns
     -------
@@ -333,7 +341,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     import pandas as pd
     from tqdm import tqdm
 
-    from ..identify import ESTIMATION_EXCITATION
+    from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION
     from ..paper import compare_with_paper, paper_summary
 
     if excitations is None:
@@ -349,8 +357,19 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     rows, entries = [], []
     jobs = [(e, sd) for e in excitations for sd in sds]
     for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
-        x, run, truth, st = variant_record("paper_single_stage", seed, ident_noise_std=sd,
-                                           excitation=tuple(excitations[exc_name]))
+        if records and exc_name in records:
+            from ..systems import PVParams, get_system
+
+            run = records[exc_name]
+            truth = get_system("single_stage").true_model(PVParams())
+            st = ESTIMATION_DEFAULTS["single_stage"].with_(ident_noise_std=sd,
+                                                            excitation=tuple(excitations[exc_name]))
+            x = st.add_noise(run.x, seed)
+        else:
+            x, run, truth, st = variant_record("paper_single_stage", seed, ident_noise_std=sd,
+                                               excitation=tuple(excitations[exc_name]))
+        if unit_noise is not None:
+            x = run.x + sd * np.asarray(unit_noise)[: len(run.x)]
         vcd_std = float(np.std(run.u[:, 0]))
         for w in wins:
             base = st.with_(library="linear+rational", savgol_window=w)
