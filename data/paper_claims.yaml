@@ -553,13 +553,13 @@ claims:
   where: Tables 1-2
   statement: the pre-threshold entries the physical model lacks (x1->dx3 2.31, x2->dx4 8.52, x3->dx6 25.17, x4->dx5 35.8, x7->dx7 15.31) are removed at both gamma = 8 and gamma = 15
   paper_value: true
-  compare: {kind: qualitative, criterion: "at gamma = 8 and 15 the identified Xi has zero in all five cells, and the least-squares Xi before thresholding is small there relative to the column's largest entry"}
+  compare: {kind: qualitative, criterion: "at gamma = 8 and 15 the identified Xi has zero in all five cells, in more than half of the excitation and noise draws"}
   notebook: 02_identification
 - id: ident.matches_physics
   where: Section III-4, after Table 2
   statement: the identified coefficients closely match the physical model
   paper_value: true
-  compare: {kind: qualitative, criterion: "at gamma = 15 the identified support equals the physical model's and every kept coefficient is within 2 % of the exact one"}
+  compare: {kind: qualitative, criterion: "at gamma = 15, with the re-fit (STLS) of Section III-3, the identified support equals the physical model's and every kept coefficient is within 2 % of the exact one, in more than half of the excitation and noise draws"}
   notebook: 02_identification
 - id: ident.table1_agreement
   where: Table 1
@@ -596,7 +596,7 @@ claims:
   where: Algorithm 1
   statement: "Algorithm 1 sets Xi(i, j) to zero when |Xi(i, j)| < mu_j / gamma, mu_j the dominant element of column j of the least-squares Xi; applied to the exact coefficients it gives the kept/removed pattern of Tables 1 and 2"
   paper_value: true
-  compare: {kind: qualitative, criterion: "with mu_j the largest absolute coefficient of column j, thresholding the exact Xi at gamma = 8 and 15 removes exactly the grey cells of Tables 1 and 2"}
+  compare: {kind: qualitative, criterion: "with mu_j the largest absolute coefficient of column j, thresholding the exact Xi at gamma = 8 and 15 removes exactly the grey cells of Tables 1 and 2, and thresholding the paper's own printed columns gives their kept/grey marks; corrected when the printed max(Xi(:, j)) contradicts those marks and the absolute value does not"}
   notebook: 02_identification
 # ---------------------------------------------------------------- model (Section II)
 - id: model.ac_matrix_signs

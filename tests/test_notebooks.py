@@ -104,3 +104,35 @@ def test_command_line_sees_the_parameters_cell(path):
         name = node.targets[0].id
         assert declared[name]["default"] == ast.literal_eval(node.value), name
         assert declared[name]["help"], f"{path.name}: {name} has no comment"
+
+
+#: Chapters whose pages only narrate: their science and claim rules live in the helper
+#: modules, so no code cell defines a function or a class or raises.
+NARRATING = ("02_identification",)
+
+
+def definitions_and_raises(path) -> list:
+    """``(cell, kind)`` of every function or class definition and raise in a notebook's code."""
+    nb = nbformat.read(str(path), as_version=nbformat.NO_CONVERT)
+    out = []
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        code = "\n".join(line for line in cell.source.splitlines() if not line.lstrip().startswith(("%", "!")))
+        out += [(i, type(n).__name__) for n in ast.walk(ast.parse(code))
+                if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Raise))]
+    return out
+
+
+@pytest.mark.parametrize("name", NARRATING)
+def test_narrating_chapters_define_nothing(name):
+    assert definitions_and_raises(ROOT / "notebooks" / f"{name}.ipynb") == []
+
+
+def test_definitions_are_found(tmp_path):
+    """The check sees a definition (chapter 02's two-stage cell had two before its study moved)."""
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("def changed(**kw):\n    return kw"),
+                                         nbformat.v4.new_code_cell("%time x = 1\nraise ValueError('x')")])
+    path = tmp_path / "n.ipynb"
+    nbformat.write(nb, str(path))
+    assert definitions_and_raises(path) == [(0, "FunctionDef"), (1, "Raise")]

@@ -703,3 +703,16 @@ def test_ch10_robust_table_in_words_and_settling_dash():
                            index=["fixed", "sage_husa"])
     cells = plots.ch10_noise_statistics.method_table(summary, 2.0).to_html()
     assert "0.000" not in cells                               # most never settled: a dash
+
+
+def test_ch02_entries_table_keeps_the_ids_off_the_page():
+    import re
+
+    c = pd.DataFrame({"id": ["table1.x1.dx1", "table1.x1.dx3"], "feature": ["I1d", "I1d"], "state": ["I1d", "Iod"],
+                      "paper": [-133.58, 2.31], "paper_kept": [True, False], "lstsq": [-130.0, 1.0],
+                      "value": [-130.0, 0.0], "kept": [True, False], "agree": [False, True]})
+    styler = plots.ch02_identification.entries_table({"table1": c}, [("table1", 8)])
+    html = styler.to_html()
+    assert "table1.x1" not in html
+    shown = re.findall(r">([^<>]+)</t[hd]>", html)
+    assert {"Table 1 (γ = 8)", "term", "equation", "dIod/dt", "paper keeps it"} <= set(shown)

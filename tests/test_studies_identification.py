@@ -112,3 +112,29 @@ def test_decomposition_on_the_chapters_own_draw(short_chapter):
     got = dec.summary[dec.summary.method == "single"].set_index("table").agree
     for table, g in (("table1", 8), ("table2", 15)):
         assert got[table] == paper_summary(fits[g], ledger, table)["agree"]
+
+
+def test_two_stage_study_gives_the_facts_the_chapter_states():
+    """The two-stage study (moved out of chapter 02's page): one record per excitation and
+    library at gamma 15 and 30, and the facts the prose reads computed from its rows."""
+    import pandas as pd
+
+    from pvdse_helpers.studies import identification as study
+
+    from pvdse_helpers.config import configure
+
+    cfg = configure("02_identification", {"n_seeds": 1})
+    gamma_table = pd.DataFrame({"data": [f"noise std {cfg.ident_noise_std:g}"] * 2, "gamma": [15, 30],
+                                "spurious": [2, 3]})
+    out = study.two_stage_study(cfg, gamma_table, {"single": "single pass", "stls": "re-fit"})
+    res, facts = out["results"], out["facts"]
+    assert list(out["excitations"]) == ["this chapter's", "duty dither x5", "Vpv x3", "Vcd/Vcq x3, grid x3",
+                                        "estimation set-up"]
+    own = res[res.library == cfg.two_stage_library]
+    assert facts["n_fits_two"] == len(own) == 5 * 2
+    assert facts["n_rec_lib"] == int(own.recovered.sum())
+    assert facts["rec_verdict"].startswith("every excitation") == (facts["n_rec_lib"] == facts["n_fits_two"])
+    assert facts["gamma_single_stage"].endswith("γ = 30 keeps 3 spurious terms and γ = 15 keeps 2")
+    assert facts["d_std_own"] == pytest.approx(own[own.excitation == "this chapter's"].d_std.mean())
+    assert {"Vod_std_est", "est_vs_tables", "spur15_lib", "spur30_lin_d", "err_ac", "vod_std_vpv",
+            "gamma_verdict"} <= set(facts)

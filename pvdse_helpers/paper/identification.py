@@ -1,10 +1,12 @@
 """Claim rules of chapter 02 (identification: Algorithm 1, Tables 1 and 2): the
 ``ident.*`` claims and every printed entry of the tables (``table1.*``, ``table2.*``).
 
-The rules read the chapter's results (the identifications, their comparison with the
-tables by :func:`.tables.compare_with_paper`, the noise sweep of
-:func:`.tables.paper_noise_sweep`) and record; each note says how a value came about and,
-where it differs, why.
+The rules read the chapter's results (the identifications of its excitation and noise
+draws compared with the tables by :func:`.tables.draw_comparison`, the comparison with the
+plant per draw, the full-library fits) and record; a claim about the tables is judged over
+the draws (the median of an entry's value, more than half of the draws for a qualitative
+criterion), with each draw's value in ``samples`` and ``alternatives`` and the other mode
+of Algorithm 1 an alternative; each note says how the value came about on those draws.
 """
 from __future__ import annotations
 

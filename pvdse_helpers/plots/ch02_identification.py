@@ -143,18 +143,19 @@ def paper_counts_table(counts, tables):
 
 def entries_table(cmp, tables):
     """Every printed entry of Tables 1 and 2 (``cmp``: ``{table: compare_with_paper(...)}``),
-    indexed by table and claim: term, equation, the paper's value and whether it keeps it,
-    this book's least-squares and final values, kept here, agrees."""
+    indexed by table, term and equation (the claims' ids stay off the page): the paper's
+    value and whether it keeps it, this book's least-squares and final values, kept here,
+    agrees."""
     frames = []
     for table, g in tables:
         c = cmp[table]
         frames.append(pd.DataFrame(
-            {"feature": c.feature.to_numpy(), "state": [_equation(s) for s in c.state],
-             "paper": c.paper.to_numpy(), "paper_kept": c.paper_kept.to_numpy(),
+            {"paper": c.paper.to_numpy(), "paper_kept": c.paper_kept.to_numpy(),
              "lstsq": c.lstsq.to_numpy(), "value": c.value.to_numpy(), "kept": c.kept.to_numpy(),
              "agree_entry": c.agree.to_numpy()},
-            index=pd.MultiIndex.from_arrays([[table_label(table, g)] * len(c), c.id.to_numpy()],
-                                            names=["table", "claim"])))
+            index=pd.MultiIndex.from_arrays([[table_label(table, g)] * len(c), c.feature.to_numpy(),
+                                             [_equation(s) for s in c.state]],
+                                            names=["table", "feature", "state"])))
     return reader_table(pd.concat(frames), ENTRY_NAMES,
                         formats={"paper": "{:g}", "lstsq": "{:.5g}", "value": "{:.5g}"})
 
