@@ -147,10 +147,18 @@ def test_table_entries_are_judged_over_the_draws_and_fragile_where_they_disagree
     assert r["status"] == "differs"
     assert "agrees in 2 of 4 draws" in r["note"] and "removed in 1 of them" in r["note"]
     assert "with the re-fit (STLS): agrees in 0 of 4" in r["note"]
+    assert "consistent with neither mode on these draws" in r["note"]
     assert r["alternatives"]["excitation seed 0, noise seed 1"]["status"] == "reproduced"
     assert r["robustness"].startswith("fragile: flips under excitation seed 0, noise seed 1")
+    # most draws off on both sides, the median within the tolerance: not reproduced
+    long = _long({("table1.x1.dx1", "single"): [(-133.0, True, True), (-120.0, True, False), (-134.0, True, True),
+                                                (-150.0, True, False), (-110.0, True, False)]})
+    r5 = ident_rules.record_table_entries(Recorder("02_identification"), long, [("table1", 8)], "linear+rational",
+                                          "single", 0.1)[0]
+    assert r5["value"] == pytest.approx(-133.0) and r5["status"] == "differs" and "agrees in 2 of 5" in r5["note"]
     g = recs["table1.x1.dx3"]
     assert g["status"] == "reproduced" and g["robustness"] == "robust" and "agrees in 4 of 4" in g["note"]
+    assert "consistent with the single pass and the re-fit (STLS)" in g["note"]
     assert ident_rules.entry_label(r) == "differs, 2 of 4 draws, fragile"
     assert ident_rules.entry_label(g) == "reproduced, 4 of 4 draws"
 
@@ -166,6 +174,7 @@ def test_agreement_counts_over_the_draws():
     assert r["value"] == 19.0 and r["samples"] == [16, 25, 20, 18] and r["status"] == "differs"
     assert r["alternatives"]["re-fit (STLS), median over the draws"]["status"] == "reproduced"
     assert r["robustness"].startswith("fragile") and "16 to 25 of 29" in r["note"]
+    assert "the printed table is consistent with the re-fit (STLS)" in r["note"]
 
 
 def test_spurious_removed_over_the_draws():

@@ -119,7 +119,9 @@ def record_table_entries(rec, long, tables, library, method, ident_noise_std):
     """Every printed entry of Tables 1 and 2, judged over the chapter's draws.
 
     The value of an entry is the median over the draws of its final value (0 where
-    Algorithm 1 removes it) with ``method``; ``samples`` are the draws' values,
+    Algorithm 1 removes it) with ``method``, and it is reproduced when the entry's rule
+    holds in more than half of the draws (a median within the tolerance with most draws
+    outside it is not enough); ``samples`` are the draws' values,
     ``alternatives`` each draw's value and the other method's median, each judged by
     the entry's rule, so that an entry on which the draws disagree is fragile. The note
     counts the draws in which the entry agrees, with each method, on the same draws.
@@ -155,11 +157,19 @@ def record_table_entries(rec, long, tables, library, method, ident_noise_std):
                 parts.append(f"kept ones {dev.min():.3g}-{dev.max():.3g} % from the paper")
             if not paper_kept and n_removed < len(d):
                 parts.append(f"kept in {len(d) - n_removed} (least squares above max/gamma of its equation)")
+            whole = [METHOD_WORDS[method]] if _majority(d.agree) else []
             for m in other:
                 o = entry_draws(long, cid, m)
                 alts[f"{METHOD_WORDS[m]}, median over the draws"] = float(np.median(o.value))
                 parts.append(f"with the {METHOD_WORDS[m]}: agrees in {int(o.agree.sum())} of {len(o)}")
-            out.append(rec.record(cid, float(np.median(values)), note="; ".join(parts), samples=values,
+                whole += [METHOD_WORDS[m]] if _majority(o.agree) else []
+            parts.append("the paper's entry is consistent with " + (" and ".join(f"the {w}" for w in whole)
+                                                                  if whole else "neither mode on these draws"))
+            # the verdict: the entry's rule holds in more than half of the draws (then the
+            # median is within the rule too; the median alone can pass where most draws fail)
+            status = "reproduced" if _majority(d.agree) else "differs"
+            out.append(rec.record(cid, float(np.median(values)), status=status, note="; ".join(parts),
+                                  samples=values,
                                   alternatives=alts,
                                   quantity=f"draws in agreement: {n_ok} of {len(d)}"))
     return out
@@ -187,10 +197,14 @@ def record_agreement_counts(rec, counts, method):
         for m in sorted(set(c.method) - {method}):
             alts[f"{METHOD_WORDS[m]}, median over the draws"] = float(c[c.method == m].agree.median())
         entries = int(mine.entries.iloc[0])
+        whole = [METHOD_WORDS[m] for m in [method] + sorted(set(c.method) - {method})
+                 if c[c.method == m].agree.median() >= entries]
         note = (f"{METHOD_WORDS[method]}: {int(mine.agree.min())} to {int(mine.agree.max())} of {entries} "
                 f"printed entries agree over {len(mine)} draws; "
                 + "; ".join(f"{METHOD_WORDS[m]}: {int(c[c.method == m].agree.min())} to "
-                            f"{int(c[c.method == m].agree.max())}" for m in sorted(set(c.method) - {method})))
+                            f"{int(c[c.method == m].agree.max())}" for m in sorted(set(c.method) - {method}))
+                + "; the printed table is consistent with "
+                + (" and ".join(f"the {w}" for w in whole) if whole else "neither mode at this noise level"))
         out.append(rec.record(f"ident.{table}_agreement", float(mine.agree.median()), note=note,
                               samples=[int(a) for a in mine.agree], alternatives=alts,
                               quantity=f"printed entries in agreement, median over {len(mine)} draws"))
