@@ -185,7 +185,7 @@ def test_spurious_removed_over_the_draws():
     tab = pd.DataFrame({"id": ["table1.x1.dx3"], "paper": [2.31]})
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, long, "single")
     assert r["status"] == "reproduced" and r["samples"] == [2, 2, 2, 0]
-    assert "in 3 of 4 draws" in r["note"]
+    assert "in 3 of 4 draws" in r["note"] and "the re-fit (STLS) in 3;" in r["note"]
     entries = {(i, m): [removed, kept, removed, kept] for i in ids for m in ("single", "stls")}
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, _long(entries), "single")
     assert r["status"] == "differs"

@@ -239,12 +239,14 @@ def record_spurious_removed(rec, tab, long, method):
     mine = per_draw(method)
     flags = list(mine["sum"] == mine["count"])
     lsq = long[long.id.isin(list(tab.id)) & (long.method == method)].groupby("id", sort=False).lstsq.median()
-    alts = {f"{METHOD_WORDS[m]}": _majority(list(per_draw(m)["sum"] == per_draw(m)["count"]))
-            for m in sorted(set(long.method) - {method})}
+    others = {m: list(per_draw(m)["sum"] == per_draw(m)["count"]) for m in sorted(set(long.method) - {method})}
+    alts = {METHOD_WORDS[m]: _majority(f) for m, f in others.items()}
     return rec.record(
         "ident.spurious_removed", _majority(flags),
         note=(f"{METHOD_WORDS[method]}: all {len(tab)} cells removed at gamma 8 and 15 in {sum(flags)} of "
-              f"{len(flags)} draws ({_draws_text(long)}); the median least squares at gamma 8 there is "
+              f"{len(flags)} draws ({_draws_text(long)})"
+              + "".join(f", the {METHOD_WORDS[m]} in {sum(f)}" for m, f in others.items())
+              + "; the median least squares at gamma 8 there is "
               + ", ".join(f"{v:.3g}" for v in lsq) + " (the paper prints "
               + ", ".join(f"{v:g}" for v in tab.paper) + ")"),
         samples=[int(v) for v in mine["sum"]], alternatives=alts,
