@@ -3,6 +3,7 @@ chapter's claim rules.
 
 * :mod:`.ledger`: ``data/paper_claims.yaml`` loaded and checked, and its compare rules.
 * :mod:`.recorder`: :class:`Recorder`, the values a chapter records, and the records on disk.
+* :mod:`.evidence`: what every verdict carries: its criterion, spread, margin and robustness.
 * :mod:`.report`: the ledger merged with the records, and its markdown.
 * :mod:`.tables`: the paper's Tables 1 and 2 and an identification compared with them.
 * :mod:`.identification`, :mod:`.estimation`, :mod:`.sparsity`, :mod:`.noise`,
@@ -13,6 +14,7 @@ and record, they compute no science.
 """
 from . import identification
 from .estimation import record_estimation_claims
+from .evidence import criterion_text, is_fragile
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
                               paper_scale_table, record_rg_claims)
 from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
@@ -36,6 +38,6 @@ __all__ = [
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
-    "identification",
+    "identification", "criterion_text", "is_fragile",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

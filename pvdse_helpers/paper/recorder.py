@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+from .evidence import NOT_ASSESSED, criterion_text, evidence
 from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, _fmt_measured,
                      compare, ledger_index, to_plain)
 
@@ -56,8 +57,10 @@ class ClaimRecord(dict):
 
     def __repr__(self) -> str:
         unit = f" {self['unit']}" if self.get("unit") else ""
+        robust = self.get("robustness")
+        tail = f"; {robust}" if robust and robust != NOT_ASSESSED else ""
         return (f"{self['id']}: {self['status']} (this book {self['value']!r}{unit}, "
-                f"paper {self['paper_value']!r}{unit})")
+                f"paper {self['paper_value']!r}{unit}{tail})")
 
     def _repr_pretty_(self, printer, cycle):  # IPython's text/plain display
         printer.text(repr(self))
@@ -96,8 +99,10 @@ class Recorder:
                                     "nor data/extension_claims.yaml")
         return claim
 
-    def record(self, id: str, value, status: str | None = None, note: str = "") -> "ClaimRecord":
-        """Record this book's ``value`` for claim ``id``; returns the record.
+    def record(self, id: str, value, status: str | None = None, note: str = "", *,
+               samples=None, spread=None, alternatives=None, quantity=None) -> "ClaimRecord":
+        """Record this book's ``value`` for claim ``id`` with the evidence of its verdict;
+        returns the record.
 
         Parameters
         ----------
@@ -110,6 +115,26 @@ class Recorder:
         note : str
             Why it differs, or how the value was obtained. A computed ``differs`` gets
             the comparison's finding appended.
+        samples : sequence, optional
+            The per-seed (or per-draw) values ``value`` summarises, each of the value's
+            shape (bools for a qualitative claim, or numbers of its ``quantity``). The
+            record keeps their spread (n, min, max, mean, standard deviation, 95 %
+            t-interval of the mean for n >= 3) and how many of them flip the verdict.
+        spread : number or list, optional
+            The standard deviation over seeds [claim's unit], when the samples are not
+            at hand (not with ``samples``).
+        alternatives : mapping, optional
+            ``{label: value}``: the same quantity under each alternative the chapter
+            runs (another measurement stream, method variant, excitation, seed set);
+            each is judged by the same compare rule.
+        quantity : mapping, optional
+            For a qualitative claim, what was measured: ``{"name", "value"}`` and
+            optionally ``"unit"`` and a threshold ``"at_most"`` or ``"at_least"`` (which
+            gives the verdict a margin).
+
+        The record then holds ``criterion``, ``quantity``, ``spread``, ``margin``,
+        ``margin_spreads``, ``alternatives``, ``samples_flip`` and ``robustness``
+        (:func:`.evidence.evidence` defines each).
 
         Raises
         ------
@@ -133,10 +158,15 @@ class Recorder:
             raise ValueError(f"status must be one of {list(STATUSES)}, got {status!r}")
         elif status == "differs" and not note.strip():
             raise ValueError(f"claim {id!r}: a 'differs' status needs the reason in note")
+        try:
+            proof = evidence(claim, plain, status, samples=samples, spread=spread,
+                             alternatives=alternatives, quantity=quantity)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"claim {id!r}: {err}") from None
         rec = ClaimRecord(id=id, value=plain, status=status, note=note,
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
                           where=claim["where"], notebook=self.notebook,
-                          ledger=claim.get("ledger", "paper"))
+                          ledger=claim.get("ledger", "paper"), **proof)
         if id not in self._records:
             _show_anchor(id)
         self._records[id] = rec
@@ -175,9 +205,12 @@ class Recorder:
 
 
 def load_records(directory=None) -> list:
-    """Every record of every ``*.json`` file in the claims directory (sorted by file name)."""
+    """Every record of every ``*.json`` file in the claims directory (sorted by file name).
+
+    A record written before the evidence fields existed reads with their defaults
+    (:data:`EVIDENCE_DEFAULTS`; its criterion generated from the ledger's rule)."""
     d = claims_dir(directory)
-    out = []
+    out, index = [], None
     for path in sorted(d.glob("*.json")) if d.is_dir() else []:
         data = json.loads(path.read_text(encoding="utf-8"))
         if not isinstance(data, list):
@@ -185,5 +218,24 @@ def load_records(directory=None) -> list:
         for rec in data:
             if not isinstance(rec, dict) or not {"id", "value", "status", "note"} <= set(rec):
                 raise ValueError(f"{path}: every record needs id, value, status and note")
-            out.append({**rec, "_file": path.name})
+            if index is None and "criterion" not in rec:     # an old record: the ledger's rule
+                index = ledger_index()
+            out.append({**with_evidence_defaults(rec, index), "_file": path.name})
+    return out
+
+
+#: the evidence fields of a record and their value in a record written before them
+EVIDENCE_DEFAULTS = {"criterion": None, "quantity": None, "spread": None, "margin": None,
+                     "margin_spreads": None, "alternatives": None, "samples_flip": None,
+                     "robustness": NOT_ASSESSED}
+
+
+def with_evidence_defaults(rec: dict, index=None) -> dict:
+    """``rec`` with the evidence fields a record written before them lacks: none of
+    the evidence, ``robustness`` "not assessed", and the criterion generated from the
+    claim's rule when ``index`` (``{id: claim}``, :func:`ledger_index`) has it."""
+    out = {**EVIDENCE_DEFAULTS, **rec}
+    claim = (index or {}).get(rec.get("id"))
+    if out["criterion"] is None and claim:
+        out["criterion"] = criterion_text(claim)
     return out

@@ -1,0 +1,155 @@
+"""Tests of pvdse_helpers.paper.evidence: every verdict carries its criterion, spread,
+margin and robustness, and the records keep them (and old records still load)."""
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from pvdse_helpers.paper import Recorder, ledger_index, load_records, validate_ledger
+from pvdse_helpers.paper.evidence import criterion_text, is_fragile, spread_of
+
+
+def _claim(cid, kind, paper, **cmp):
+    return {"id": cid, "where": "Fig. 1", "statement": f"{cid} statement", "paper_value": paper,
+            "compare": {"kind": kind, **cmp}, "notebook": "04_ukf", "unit": "1"}
+
+
+@pytest.fixture
+def rec():
+    ledger = validate_ledger([
+        _claim("t.bound", "at_most", 0.004),
+        _claim("t.floor", "at_least", 1.0),
+        _claim("t.coef", "relative", -133.58, tol=0.02),
+        _claim("t.abs", "absolute", 2.0, tol=0.5),
+        _claim("t.list", "at_most", [1.0, 2.0]),
+        _claim("t.zero", "equal", 5.0, expected=0),
+        _claim("t.qual", "qualitative", True, criterion="the filter settles"),
+    ])
+    return Recorder("04_ukf", ledger=ledger)
+
+
+def test_criterion_is_the_compare_rule_written_out(rec):
+    texts = {cid: criterion_text(rec.claim(cid)) for cid in
+             ("t.bound", "t.floor", "t.coef", "t.abs", "t.list", "t.zero", "t.qual")}
+    assert texts["t.bound"] == "value ≤ 0.004"
+    assert texts["t.floor"] == "value ≥ 1"
+    assert texts["t.coef"] == "|value − (−133.58)| ≤ 0.02·133.58"
+    assert texts["t.abs"] == "|value − 2| ≤ 0.5"
+    assert texts["t.list"] == "each element: value ≤ [1, 2]"
+    assert texts["t.zero"] == "value = 0"
+    assert texts["t.qual"] == "the filter settles"
+    q = {"name": "settling time", "value": 0.08, "unit": "s", "at_most": 0.1}
+    assert criterion_text(rec.claim("t.qual"), q) == \
+        "the filter settles; measured: settling time = 0.08 s (≤ 0.1 s)"
+
+
+def test_old_calls_keep_working_and_say_nothing_was_assessed(rec):
+    r = rec.record("t.bound", 0.003)
+    assert r["status"] == "reproduced" and r["criterion"] == "value ≤ 0.004"
+    assert r["robustness"] == "not assessed" and r["spread"] is None
+    assert r["margin"] == pytest.approx(0.001)          # the margin needs no spread
+    assert r["margin_spreads"] is None and r["alternatives"] is None
+
+
+def test_samples_give_the_spread_and_the_t_interval(rec):
+    xs = [0.0030, 0.0032, 0.0029, 0.0031]
+    r = rec.record("t.bound", float(np.mean(xs)), samples=xs)
+    sp = r["spread"]
+    assert sp["n"] == 4 and sp["min"] == min(xs) and sp["max"] == max(xs)
+    assert sp["mean"] == pytest.approx(np.mean(xs))
+    assert sp["std"] == pytest.approx(np.std(xs, ddof=1))
+    low, high = stats.t.interval(0.95, 3, loc=np.mean(xs), scale=stats.sem(xs))
+    assert sp["ci95"] == pytest.approx([low, high])
+    # margin 0.004 - mean, in units of the std
+    assert r["margin"] == pytest.approx(0.004 - np.mean(xs))
+    assert r["margin_spreads"] == pytest.approx((0.004 - np.mean(xs)) / np.std(xs, ddof=1))
+    assert r["robustness"] == "robust" and r["samples_flip"] == 0
+    # two samples: a standard deviation but no interval; one sample: neither
+    assert spread_of([1.0, 2.0])["ci95"] is None and spread_of([1.0, 2.0])["std"] is not None
+    assert spread_of([1.0])["std"] is None
+
+
+def test_a_margin_within_one_spread_is_fragile(rec):
+    r = rec.record("t.bound", 0.0031, spread=0.0004)
+    assert r["margin_spreads"] == pytest.approx(0.0009 / 0.0004) and r["robustness"] == "robust"
+    r = rec.record("t.bound", 0.0031, spread=0.001)
+    assert is_fragile(r["robustness"]) and "margin within one spread (0.9 spreads)" in r["robustness"]
+    # a 'differs' just beyond the bound is as fragile as a 'reproduced' just inside
+    r = rec.record("t.bound", 0.0041, spread=0.001)
+    assert r["status"] == "differs" and r["margin"] < 0 and is_fragile(r["robustness"])
+
+
+def test_samples_whose_own_verdicts_differ_make_it_fragile(rec):
+    r = rec.record("t.bound", 0.0035, samples=[0.0030, 0.0031, 0.0045])
+    assert r["status"] == "reproduced" and r["samples_flip"] == 1
+    assert "1 of 3 seeds flips" in r["robustness"]
+
+
+def test_alternatives_are_judged_by_the_same_rule(rec):
+    r = rec.record("t.coef", -133.0, alternatives={"every step": -133.4, "PMU": -131.0})
+    assert r["alternatives"] == {"every step": {"value": -133.4, "status": "reproduced"},
+                                 "PMU": {"value": -131.0, "status": "reproduced"}}
+    assert r["robustness"] == "robust"
+    r = rec.record("t.coef", -133.0, alternatives={"every step": -133.4, "PMU": -125.0,
+                                                   "seed set 2": -145.0})
+    assert r["robustness"] == "fragile: flips under PMU, seed set 2"
+    assert r["alternatives"]["PMU"]["status"] == "differs"
+
+
+def test_list_valued_claims_take_their_worst_element(rec):
+    r = rec.record("t.list", [0.5, 1.9], samples=[[0.4, 1.8], [0.6, 2.0], [0.5, 1.9]])
+    assert r["spread"]["std"] == pytest.approx([0.1, 0.1])
+    assert r["margin"] == pytest.approx(0.1)            # the second element, 2.0 - 1.9
+    assert r["margin_spreads"] == pytest.approx(1.0)
+    # the worst element in units of its own spread
+    r = rec.record("t.list", [0.5, 1.9], spread=[0.6, 0.01])
+    assert r["margin"] == pytest.approx(0.5) and r["margin_spreads"] == pytest.approx(0.5 / 0.6)
+    assert is_fragile(r["robustness"])
+
+
+def test_qualitative_claims_have_a_margin_only_through_a_measured_quantity(rec):
+    r = rec.record("t.qual", True)
+    assert r["margin"] is None and r["robustness"] == "not assessed"
+    q = {"name": "settling time", "value": 0.06, "unit": "s", "at_most": 0.1}
+    r = rec.record("t.qual", True, quantity=q, samples=[0.05, 0.06, 0.07])
+    assert r["margin"] == pytest.approx(0.04) and r["quantity"]["name"] == "settling time"
+    assert r["margin_spreads"] == pytest.approx(0.04 / 0.01) and r["robustness"] == "robust"
+    assert r["criterion"].endswith("measured: settling time = 0.06 s (≤ 0.1 s)")
+    r = rec.record("t.qual", True, samples=[True, True, False])
+    assert r["robustness"] == "fragile: 1 of 3 seeds flips"
+    r = rec.record("t.qual", True, quantity=q, alternatives={"wrong R": 0.3})
+    assert r["robustness"] == "fragile: flips under wrong R"
+
+
+def test_evidence_input_is_checked(rec):
+    with pytest.raises(ValueError, match="samples= or spread="):
+        rec.record("t.bound", 0.003, samples=[0.003], spread=0.1)
+    with pytest.raises(ValueError, match="standard deviation >= 0"):
+        rec.record("t.bound", 0.003, spread=-1.0)
+    with pytest.raises(ValueError, match="finite"):
+        rec.record("t.bound", 0.003, samples=[0.003, math.nan])
+    with pytest.raises(ValueError, match="qualitative"):
+        rec.record("t.qual", True, alternatives={"other": 0.5})
+    with pytest.raises(ValueError, match="at_most/at_least"):
+        rec.record("t.qual", True, quantity={"name": "x", "value": 1, "at_most": 2, "at_least": 0})
+
+
+def test_records_are_plain_json_and_old_records_still_load(rec, tmp_path):
+    rec.record("t.coef", -133.0, samples=[-133.0, -132.5, -133.2], alternatives={"PMU": -131.0})
+    rec.record("t.zero", 0.0)
+    path = rec.save(tmp_path)
+    saved = json.loads(path.read_text(encoding="utf-8"))
+    json.dumps(saved, allow_nan=False)
+    assert saved[0]["spread"]["n"] == 3 and saved[0]["alternatives"]["PMU"]["status"] == "reproduced"
+    assert saved[1]["margin"] is None                    # an equality has no threshold
+    # a record written before the evidence fields: defaults, the ledger's criterion
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "04_ukf.json").write_text(json.dumps([{"id": "noise.max_error", "value": 0.003,
+                                                  "status": "reproduced", "note": ""}]))
+    (r,) = load_records(old)
+    assert r["robustness"] == "not assessed" and r["spread"] is None and r["margin"] is None
+    assert r["criterion"] == criterion_text(ledger_index()["noise.max_error"])
+    assert r["criterion"].startswith("value ≤ ")
