@@ -897,8 +897,12 @@ def unrecorded_claims(paths: Paths, names) -> list:
 def claims_substitutions(table) -> dict:
     """The counts of claims the pages may state, as MyST substitutions:
     ``claims_total`` and ``claims_<status>`` (``-`` as ``_``) over the paper's claims,
-    ``extension_total`` and ``extension_<status>`` over the results that extend it, and
-    ``claims_left_text``, the intro's words on the claims not yet reproduced."""
+    ``extension_total`` and ``extension_<status>`` over the results that extend it,
+    ``claims_robust``, ``claims_fragile`` and ``claims_not_assessed`` (and the same with
+    ``extension_``): how many recorded verdicts hold under every seed and alternative
+    their chapter runs, how many are fragile, how many carry no such evidence
+    (:func:`pvdse_helpers.paper.robustness_counts`), and ``claims_left_text``, the
+    intro's words on the claims not yet reproduced."""
     from . import paper as claims
 
     ext = claims.is_extension(table)
@@ -907,6 +911,8 @@ def claims_substitutions(table) -> dict:
         out[f"{prefix}_total"] = str(len(sub))
         out.update({f"{prefix}_{s.replace('-', '_')}": str(n)
                     for s, n in claims.status_counts(sub).items()})
+        out.update({f"{prefix}_{k.replace(' ', '_')}": str(n)
+                    for k, n in claims.robustness_counts(sub).items()})
     # the sentence's end on what is left, which reads badly as "has 0 not yet reproduced"
     left = int(out.get("claims_not_reproduced_yet", "0"))
     out["claims_left_text"] = ("leaves none unreproduced" if left == 0 else

@@ -469,6 +469,12 @@ def test_claims_substitutions_count_the_paper_and_its_extension(tmp_path):
     assert left["claims_left_text"] == "has 1 not yet reproduced"
     assert subs["extension_total"] == "1" and subs["extension_reproduced"] == "1"
     assert B.claims_substitutions(table.drop(columns="ledger"))["claims_total"] == "4"
+    # the verdicts' robustness, counted over the recorded ones (no column: none assessed)
+    assert (subs["claims_robust"], subs["claims_fragile"], subs["claims_not_assessed"]) == ("0", "0", "3")
+    judged = B.claims_substitutions(table.assign(
+        robustness=["robust", "fragile: flips under PMU", "", "fragile: 1 of 3 seeds flips"]))
+    assert (judged["claims_robust"], judged["claims_fragile"], judged["claims_not_assessed"]) == ("1", "1", "0")
+    assert judged["extension_fragile"] == "1"
     config = tmp_path / "_config.yml"
     config.write_text("title: t\nparse:\n  myst_enable_extensions: [substitution]\n"
                       "  myst_substitutions:\n    kept: 1\n")

@@ -336,6 +336,8 @@ def test_report_summary_counts_by_chapter_and_status():
     # a status with claims links to its section; the sections exist, differs first
     assert '<a href="#claims-differs">' in summary
     order = [m.group(1) for m in re.finditer(r"^\((claims-[a-z-]+)\)=$", md, flags=re.M)]
+    # the list of fragile verdicts first, then the status sections
+    assert order.pop(0) == "claims-fragile"
     assert order == ["claims-differs", "claims-not-reproduced-yet", "claims-corrected",
                      "claims-reproduced"]
     differs = _sections(md)["⚠ Differs (2)"]
@@ -367,7 +369,8 @@ def test_report_puts_extension_results_in_their_own_section():
     # the extension's own status sections, with the same columns; its claims are judged
     # against their own targets, not a paper value
     assert "(ext-differs)=" in ext and "### ⚠ Differs (1)" in ext and "(claims-" not in ext
-    header = "| claim | chapter | where | {} | this book's value | status | note |"
+    header = ("| claim | {} | this book's value | spread | criterion | margin | status | "
+              "robustness | note |")
     assert header.format("paper value") in head and header.format("target") in ext
     assert header.format("paper value") not in ext
     # a table without a ledger column (the paper's claims alone) has no such section

@@ -153,3 +153,57 @@ def test_records_are_plain_json_and_old_records_still_load(rec, tmp_path):
     assert r["robustness"] == "not assessed" and r["spread"] is None and r["margin"] is None
     assert r["criterion"] == criterion_text(ledger_index()["noise.max_error"])
     assert r["criterion"].startswith("value ≤ ")
+
+
+# ------------------------------------------------------------------ the report shows it
+def _report_of(rec):
+    from pvdse_helpers.paper import report
+
+    return report(ledger=list(rec._ledger.values()), records=rec.records)
+
+
+def test_report_rows_carry_criterion_spread_margin_and_robustness(rec):
+    from pvdse_helpers.paper import render_markdown, robustness_counts
+
+    rec.record("t.bound", 0.0031, samples=[0.0030, 0.0031, 0.0032])
+    rec.record("t.coef", -133.0, alternatives={"PMU": -125.0})
+    rec.record("t.zero", 0.0)
+    table = _report_of(rec).set_index("id")
+    assert table.loc["t.bound", "criterion"] == "value ≤ 0.004"
+    assert table.loc["t.bound", "spread"].startswith("σ 0.0001 over 3 seeds; mean in [")
+    assert table.loc["t.bound", "margin"] == "0.0009 (9 σ)"
+    assert table.loc["t.bound", "robustness"] == "robust"
+    assert table.loc["t.coef", "robustness"] == "fragile: flips under PMU"
+    assert table.loc["t.zero", "robustness"] == "not assessed"
+    # a claim nobody recorded has its rule's criterion but no verdict to judge
+    assert table.loc["t.abs", "criterion"] == "|value − 2| ≤ 0.5" and table.loc["t.abs", "robustness"] == ""
+    assert robustness_counts(table) == {"robust": 1, "fragile": 1, "not assessed": 1}
+    md = render_markdown(table.reset_index())
+    assert "**Verdicts recorded:** 1 robust, 1 fragile" in md
+    header = ("| claim | paper value | this book's value | spread | criterion | margin | status | "
+              "robustness | note |")
+    assert header in md
+    row = next(ln for ln in md.splitlines() if ln.startswith("| `t.bound`"))
+    cells = row[2:-2].split(" | ")
+    assert len(cells) == 9 and cells[4] == "value ≤ 0.004" and cells[5] == "0.0009 (9 σ)"
+    # the fragile verdicts in their own section, with the reason; robust ones not there
+    fragile = md[md.index("(claims-fragile)="):md.index("(claims-not-reproduced-yet)=")]
+    assert "## Fragile verdicts (1)" in fragile and "`t.coef`" in fragile
+    assert "flips under PMU" in fragile and "`t.bound`" not in fragile
+    # its status is plain text: the page's status filter leaves the list alone
+    assert 'class="claim-' not in fragile
+
+
+def test_long_evidence_texts_fold_to_keep_the_columns_narrow(rec):
+    from pvdse_helpers.paper import render_markdown
+
+    rec.record("t.bound", 0.0031, samples=[0.0030, 0.0031, 0.0032, 0.0039, 0.0029, 0.0033],
+               alternatives={"a much longer alternative label": 0.005, "another long one": 0.0045})
+    md = render_markdown(_report_of(rec))
+    # the row of its status section (the first is in the list of fragile verdicts)
+    row = [ln for ln in md.splitlines() if ln.startswith("| `t.bound`")][-1]
+    cells = row[2:-2].split(" | ")
+    assert len(cells) == 9
+    assert cells[3].startswith("<details><summary>σ ") and "(95 %)" in cells[3]
+    assert cells[7].startswith('<details class="claim-fragile"><summary>fragile</summary>')
+    assert "flips under a much longer alternative label, another long one" in cells[7]

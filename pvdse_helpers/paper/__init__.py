@@ -23,7 +23,7 @@ from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUS
 from .noise import record_noise_claims
 from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import (EXTENSION, STATUS_ORDER, SYMBOLS, is_extension, render_markdown, report,
-                     section_id, status_counts)
+                     robustness_counts, section_id, status_counts)
 from .sparsity import record_sparsity_claims
 from .tables import (agreement_table, compare_with_paper, entry_view, label_feature, ledger_layout,
                      paper_entries, paper_label, paper_layout, paper_noise_sweep, paper_summary)
@@ -38,6 +38,6 @@ __all__ = [
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
     "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
-    "identification", "criterion_text", "is_fragile",
+    "identification", "criterion_text", "is_fragile", "robustness_counts",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

@@ -326,3 +326,43 @@ def is_fragile(robustness) -> bool:
 
 __all__ = ["evidence", "criterion_text", "margins", "spread_of", "is_fragile", "ROBUST", "FRAGILE",
            "NOT_ASSESSED"]
+
+
+# ---------------------------------------------------------------------- text for the report
+def _n(v) -> str:
+    from .ledger import _fmt_measured
+
+    return _fmt_measured(v).replace("-", _MINUS) if v is not None else "—"
+
+
+def spread_text(spread) -> str:
+    """A record's spread for a table cell: ``σ 0.0002 over 5 seeds; mean in [a, b]
+    (95 %)``; empty without one."""
+    if not spread or spread.get("std") is None:
+        return "" if not spread or not spread.get("n") else f"one seed ({_n(spread['mean'])})"
+    text = f"σ {_n(spread['std'])}"
+    if spread.get("n"):
+        text += f" over {spread['n']} seeds"
+    if spread.get("ci95"):
+        low, high = spread["ci95"]
+        text += f"; mean in [{_n(low)}, {_n(high)}] (95 %)"
+    return text
+
+
+def margin_text(margin, margin_spreads) -> str:
+    """A record's margin for a table cell: ``0.0009 (2.3 σ)``; empty without one."""
+    if margin is None:
+        return ""
+    text = _n(margin)
+    if margin_spreads is not None:
+        text += f" ({float(margin_spreads):.2g} σ)".replace("-", _MINUS)
+    return text
+
+
+def robustness_kind(robustness) -> str:
+    """``robust``, ``fragile`` or ``not assessed`` of a record's robustness text."""
+    text = str(robustness or NOT_ASSESSED)
+    return FRAGILE if text.startswith(FRAGILE) else (ROBUST if text == ROBUST else NOT_ASSESSED)
+
+
+__all__ += ["spread_text", "margin_text", "robustness_kind"]

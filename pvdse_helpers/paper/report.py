@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from .ledger import (NOT_YET_NOTE, STATUSES, UnknownClaimError, _fmt, _fmt_measured, ledger_index,
                      load_ledger)
-from .recorder import load_records
+from .evidence import (FRAGILE, NOT_ASSESSED, ROBUST, criterion_text, margin_text, robustness_kind,
+                       spread_text)
+from .recorder import load_records, with_evidence_defaults
 
 
 def report(ledger=None, records=None, directory=None):
@@ -22,9 +24,10 @@ def report(ledger=None, records=None, directory=None):
     -------
     pandas.DataFrame
         One row per ledger claim, in ledger order: id, where, statement, paper value,
-        kept (Table entries; else None), this book's value, unit, status, note, notebook
-        and ledger (``"paper"``, or the claim's own ``ledger`` field, e.g.
-        ``"extension"``). A claim nobody recorded is ``not-reproduced-yet`` with note
+        kept (Table entries; else None), this book's value, unit, status, note, notebook,
+        ledger (``"paper"``, or the claim's own ``ledger`` field, e.g.
+        ``"extension"``), and the verdict's evidence as text (:mod:`.evidence`):
+        criterion, spread, margin and robustness (``"not assessed"`` without evidence). A claim nobody recorded is ``not-reproduced-yet`` with note
         ``"no chapter reproduces this yet"``. When several notebooks record one claim,
         the record of the claim's own notebook wins.
 
@@ -54,6 +57,7 @@ def report(ledger=None, records=None, directory=None):
     rows = []
     for c in ledger:
         rec = chosen.get(c["id"])
+        rec = with_evidence_defaults(rec, index) if rec else None
         rows.append({
             "id": c["id"], "where": c["where"], "statement": c["statement"],
             "paper value": _fmt(c["paper_value"]), "kept": c.get("kept"),
@@ -62,6 +66,10 @@ def report(ledger=None, records=None, directory=None):
             "status": rec["status"] if rec else "not-reproduced-yet",
             "note": rec["note"] if rec else NOT_YET_NOTE,
             "notebook": c["notebook"], "ledger": c.get("ledger", "paper"),
+            "criterion": (rec["criterion"] if rec else None) or criterion_text(c),
+            "spread": spread_text(rec["spread"]) if rec else "",
+            "margin": margin_text(rec["margin"], rec["margin_spreads"]) if rec else "",
+            "robustness": rec["robustness"] if rec else "",
         })
     return pd.DataFrame(rows)
 
@@ -106,6 +114,48 @@ def status_counts(table) -> dict:
     """``{status: count}`` over :data:`STATUSES` (zeros included)."""
     counts = table["status"].value_counts().to_dict() if len(table) else {}
     return {s: int(counts.get(s, 0)) for s in STATUSES}
+
+
+def robustness_counts(table) -> dict:
+    """``{"robust": n, "fragile": n, "not assessed": n}`` over the verdicts of ``table``:
+    its rows with a record (a non-empty ``robustness``; a table without that column
+    counts every row "not assessed")."""
+    if "robustness" not in table:
+        return {ROBUST: 0, FRAGILE: 0, NOT_ASSESSED: int(len(table))}
+    given = table["robustness"].fillna("").astype(str)
+    counts = given[given != ""].map(robustness_kind).value_counts().to_dict()
+    return {k: int(counts.get(k, 0)) for k in (ROBUST, FRAGILE, NOT_ASSESSED)}
+
+
+#: a criterion or robustness text longer than this folds, its start shown
+FOLD_SHORT = 40
+
+
+def _fold(text, short=FOLD_SHORT) -> str:
+    """Literal text for a narrow cell: in full when short, else its first words with the
+    rest behind a click (a ``<details>`` element)."""
+    text = _cell(text)
+    if len(text) <= short:
+        return _plain(text)
+    cut = text.rfind("; ", 0, short) + 1          # a clause, else a word
+    if cut < 10:
+        cut = text.rfind(" ", 0, short)
+    cut = cut if cut > 10 else short
+    return (f"<details><summary>{_plain(text[:cut])} <em>(more)</em></summary>"
+            f"{_plain(text[cut:].lstrip())}</details>")
+
+
+def _robustness_cell(text) -> str:
+    """``robust``, ``not assessed``, or ``fragile`` with its reason behind a click
+    (empty without a record)."""
+    text = _cell(text or "")
+    if not text:
+        return ""
+    if robustness_kind(text) != FRAGILE:
+        return _plain(text)
+    why = text.split(":", 1)[1].strip() if ":" in text else ""
+    return (f'<details class="claim-fragile"><summary>{FRAGILE}</summary>{_plain(why)}</details>'
+            if why else FRAGILE)
 
 
 def _counts_text(counts) -> str:
@@ -173,6 +223,23 @@ def _summary(table, order, chapters, linked, provenance, prefix) -> list:
     return lines
 
 
+#: the columns of a claims table (``{}``: the reference, the paper's value or a target)
+CLAIM_COLUMNS = ("claim", "{}", "this book's value", "spread", "criterion", "margin", "status",
+                 "robustness", "note")
+
+
+def _claim_cell(r, chapters, linked, anchors) -> str:
+    """The claim's id (a link to its cell when known), statement, and beneath, where it
+    stands in the paper and its chapter."""
+    href = (anchors or {}).get(r["id"])
+    ident = (f'<a href="{href}" class="claim-link"><code>{r["id"]}</code></a>' if href
+             else f"`{r['id']}`")
+    nb = str(r["notebook"])
+    short = f"ch. {nb[:2]}" if nb[:2].isdigit() else None    # the summary gives the titles
+    return (f"{ident}<br>{_plain(r['statement'])}<br><small>{_plain(r['where'])}, "
+            f"{_chapter_ref(nb, chapters, linked, label=short)}</small>")
+
+
 def _row(r, chapters, linked, anchors) -> str:
     unit = f" {r['unit']}" if r["unit"] and r["unit"] != "1" else ""   # "1": a pure number
     paper = f"{r['paper value']}{unit}"
@@ -180,26 +247,50 @@ def _row(r, chapters, linked, anchors) -> str:
         paper += " → 0 (removed)"
     mine = r["this book's value"]
     book = f"{mine}{unit}" if mine else "—"
-    href = (anchors or {}).get(r["id"])
-    ident = (f'<a href="{href}" class="claim-link"><code>{r["id"]}</code></a>' if href
-             else f"`{r['id']}`")
-    claim = f"{ident}<br>{_plain(r['statement'])}"
-    nb = str(r["notebook"])
-    short = f"ch. {nb[:2]}" if nb[:2].isdigit() else None    # the summary gives the titles
-    return "| " + " | ".join((claim, _chapter_ref(nb, chapters, linked, label=short),
-                              _plain(r["where"]), _plain(paper), _plain(book),
-                              _status_cell(r["status"]), _note(r["note"]))) + " |"
+    return "| " + " | ".join((
+        _claim_cell(r, chapters, linked, anchors), _plain(paper), _plain(book),
+        _fold(r.get("spread") or ""), _fold(r.get("criterion") or ""),
+        _plain(r.get("margin") or ""), _status_cell(r["status"]),
+        _robustness_cell(r.get("robustness")), _note(r["note"]))) + " |"
+
+
+def _fragile_part(table, chapters, linked, anchors, level, prefix) -> list:
+    """The section of the fragile verdicts (id ``<prefix>-fragile``): each with its
+    status, why it is fragile, its margin and spread. The status is plain text here, so
+    that the page's status filter leaves this list alone."""
+    sub = table[table["robustness"].map(robustness_kind) == FRAGILE] if "robustness" in table \
+        else table.iloc[:0]
+    lines = ["", f"({prefix}-{FRAGILE})=", f"{'#' * level} Fragile verdicts ({len(sub)})", ""]
+    if not len(sub):
+        return lines + ["No verdict flips under the seeds and alternatives its chapter ran, "
+                        "nor lies within one spread of its threshold."]
+    lines += ["A verdict is fragile when an alternative the chapter runs, or some of its "
+              "seeds, give the other verdict, or when its margin to the threshold is within "
+              "one spread (the standard deviation over the seeds).", "",
+              "| claim | status | why fragile | margin | spread |", "| --- | --- | --- | --- | --- |"]
+    for _, r in sub.iterrows():
+        why = str(r["robustness"]).split(":", 1)[-1].strip()
+        lines.append("| " + " | ".join((
+            _claim_cell(r, chapters, linked, anchors), f"{SYMBOLS[r['status']]} {r['status']}",
+            _plain(why), _plain(r.get("margin") or "—"), _fold(r.get("spread") or "—"))) + " |")
+    return lines
 
 
 def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix,
                  reference="paper value") -> list:
-    """Counts, the summary table and one section per status (:data:`STATUS_ORDER`) of
-    one ledger's rows; ``reference`` heads the column of the value each claim is judged
+    """Counts (of statuses and of robust and fragile verdicts), the summary table, the
+    list of fragile verdicts (``<prefix>-fragile``) and one section per status
+    (:data:`STATUS_ORDER`) of one ledger's rows; ``reference`` heads the column of the value each claim is judged
     against (the paper's value, or an extension claim's own target)."""
     order = list(chapters) + [n for n in dict.fromkeys(table["notebook"]) if n not in chapters]
     order = [n for n in order if (table["notebook"] == n).any()]
-    lines = [f"**{len(table)} claims:** " + _counts_text(status_counts(table)), ""]
+    robust = robustness_counts(table)
+    lines = [f"**{len(table)} claims:** " + _counts_text(status_counts(table)), "",
+             f"**Verdicts recorded:** {robust[ROBUST]} robust, {robust[FRAGILE]} fragile "
+             f'(<a href="#{prefix}-{FRAGILE}">listed below</a>), {robust[NOT_ASSESSED]} not '
+             "assessed (no seeds, spread or alternative recorded with them).", ""]
     lines += _summary(table, order, chapters, linked, provenance, prefix)
+    lines += _fragile_part(table, chapters, linked, anchors, level, prefix)
     rank = {n: i for i, n in enumerate(order)}
     for status in STATUS_ORDER:
         sub = table[table["status"] == status]
@@ -208,8 +299,8 @@ def _ledger_part(table, chapters, linked, anchors, provenance, level, prefix,
         sub = sub.iloc[sub["notebook"].map(rank).argsort(kind="stable")]   # by chapter
         lines += ["", f"({section_id(status, prefix)})=",
                   f"{'#' * level} {SYMBOLS[status]} {status.capitalize()} ({len(sub)})", "",
-                  f"| claim | chapter | where | {reference} | this book's value | status | note |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
+                  "| " + " | ".join(CLAIM_COLUMNS).format(reference) + " |",
+                  "| " + " | ".join("---" for _ in CLAIM_COLUMNS) + " |"]
         lines += [_row(r, chapters, linked, anchors) for _, r in sub.iterrows()]
     return lines
 
@@ -244,10 +335,14 @@ def render_markdown(table, chapters=None, linked=None, anchors=None, notes=None,
     Returns
     -------
     str
-        Each row shows the claim's id (a link when ``anchors`` has it) and statement, its
-        chapter, where it stands in the paper, the paper's value and this book's (with
-        units), the status (a symbol and a CSS class ``claim-<status>``) and the note,
-        which says why a claim differs. The status sections carry the ids of
+        Each row (columns :data:`CLAIM_COLUMNS`) shows the claim's id (a link when
+        ``anchors`` has it), statement, where it stands in the paper and its chapter, the
+        paper's value and this book's (with units), the spread over seeds, the criterion
+        as an expression, the margin to the threshold (and in spreads), the status (a
+        symbol and a CSS class ``claim-<status>``), the robustness (a fragile verdict's
+        reason behind a click) and the note, which says why a claim differs; long
+        texts fold (:func:`_fold`). The fragile verdicts are also listed in their own
+        section (``claims-fragile``, ``ext-fragile``), before the status sections. The status sections carry the ids of
         :func:`section_id` (``claims-<status>``; ``ext-<status>`` for the extension).
     """
     chapters = dict(chapters or {})
