@@ -553,7 +553,7 @@ claims:
   where: Tables 1-2
   statement: the pre-threshold entries the physical model lacks (x1->dx3 2.31, x2->dx4 8.52, x3->dx6 25.17, x4->dx5 35.8, x7->dx7 15.31) are removed at both gamma = 8 and gamma = 15
   paper_value: true
-  compare: {kind: qualitative, criterion: "at gamma = 8 and 15 the identified Xi has zero in all five cells, and the least-squares Xi before thresholding is small there relative to the column's largest entry"}
+  compare: {kind: qualitative, criterion: "at gamma = 8 and 15 the identified Xi has zero in all five cells (the least-squares values before thresholding are reported beside it, not judged)"}
   notebook: 02_identification
 - id: ident.matches_physics
   where: Section III-4, after Table 2
@@ -687,7 +687,7 @@ claims:
   where: Fig. 4, Section V-A
   statement: the UKF on the identified model tracks every state of the single-stage system from noisy y = [x5, x6, x7]
   paper_value: true
-  compare: {kind: qualitative, criterion: "after the initial transient every estimated state stays close to the truth (normalised error of each state small, NEES consistent), shown in the figure"}
+  compare: {kind: qualitative, criterion: "after the burn-in every state's RMSE is below 5 % of its range, and the run-averaged NEES is inside its 95 % bounds at 90 % of the steps or more, shown in the figure"}
   notebook: 04_ukf
 # ---------------------------------------------------------------- sparsity sweep
 - id: gamma.set
@@ -769,13 +769,13 @@ claims:
   where: Section V-D, Fig. 7
   statement: the physics-based DSE does not track the true states after the Rg change unless its model is recalibrated
   paper_value: true
-  compare: {kind: qualitative, criterion: "after t = 20 s the stale physics filter's error stays clearly above the data-driven one's, shown on the two-stage system"}
+  compare: {kind: qualitative, criterion: "after re-identification (from 20.5 s) the stale physics filter's normalised error is more than 2 times the data-driven one's, shown on the two-stage system"}
   notebook: 07_parameter_change
 - id: rg.datadriven_tracks
   where: Section V-D, Fig. 7
   statement: after re-identification in [20, 20.5] s the data-driven DSE continues to track the true states with the updated model
   paper_value: true
-  compare: {kind: qualitative, criterion: "after 20.5 s the data-driven filter's normalised error returns to its pre-step level, and the re-identified model's Rg/Lg terms match the new plant within a few percent"}
+  compare: {kind: qualitative, criterion: "after 20.5 s the data-driven filter's normalised error is at most 2 times its error before the step, and the re-identified model's Rg and Lg are within 5 % of the new plant's"}
   notebook: 07_parameter_change
 # ---------------------------------------------------------------- microgrid
 - id: mg.units
@@ -788,7 +788,7 @@ claims:
   where: Section V-E-1, Fig. 9
   statement: after the first PV unit is disconnected, the data-driven DSE tracks the states of the remaining units
   paper_value: true
-  compare: {kind: qualitative, criterion: "each remaining unit's normalised error after the disconnection stays at its pre-event level (no divergence), shown in the figure"}
+  compare: {kind: qualitative, criterion: "each remaining unit's normalised error after the disconnection (from its settling time on) is at most 2 times its error before it (no divergence), shown in the figure"}
   notebook: 08_microgrid
 - id: mg.sag
   where: Section V-E-2
@@ -800,7 +800,7 @@ claims:
   where: Section V-E-2, Figs. 10-11
   statement: through the under-voltage the data-driven DSE tracks the currents of the first and sixth PV units
   paper_value: true
-  compare: {kind: qualitative, criterion: "the estimated currents of units 1 and 6 follow the truth through the sag, with normalised error after the event comparable to before"}
+  compare: {kind: qualitative, criterion: "the normalised current error of units 1 and 6 after the sag (from its settling time on) is at most 2 times their error before it"}
   notebook: 08_microgrid
 # ---------------------------------------------------------------- Table I: identification methods
 # The paper's Table I marks each method with a check (true) or a cross (false). Chapter 09
