@@ -182,19 +182,79 @@ def test_verdict_rules_can_fail_and_pass():
     ev = [dict(system="single_stage", method="physics", event="sag", seed=0, before=1.0, after=1.2),
           dict(system="single_stage", method="dmdc", event="sag", seed=0, before=1.0, after=3.0),
           dict(system="single_stage", method="physics", event="Rg", seed=0, before=1.0, after=30.0,
-               after_reid=1.1, reid_seconds=0.001),
+               after_reid=1.1, reid_seconds=0.001, reid_cpu_seconds=0.001),
           dict(system="single_stage", method="dmdc", event="Rg", seed=0, before=1.0, after=30.0,
-               after_reid=1.9, reid_seconds=0.6)]
+               after_reid=1.9, reid_seconds=0.6, reid_cpu_seconds=0.6)]
     c = _fake(ev)
     assert vd.linearization_independent(c, "physics")[0]
     assert not vd.linearization_independent(c, "dmdc")[0]          # 3.0 / 1.2 = 2.5 > 2
     assert vd.adaptable(c, "physics")[0]
     assert not vd.adaptable(c, "dmdc")[0]                          # slower than the 0.5 s window
-    ev[3]["reid_seconds"] = 0.01
+    ev[3]["reid_cpu_seconds"] = 0.01
     assert vd.adaptable(_fake(ev), "dmdc")[0]
+    # the CPU time decides: a wall time stretched by the machine's load does not
+    ok, text = vd.adaptable(_fake(ev), "dmdc")
+    assert ok and "10 ms of CPU time (600 ms wall)" in text
+    ev[3].update(reid_seconds=0.01, reid_cpu_seconds=0.6)
+    assert not vd.adaptable(_fake(ev), "dmdc")[0]
+    ev[3]["reid_cpu_seconds"] = 0.01
     # a second seed: the rule reads the errors averaged over the seeds (mean after 2.5 here)
     ev.append(dict(ev[3], seed=1, after_reid=3.1))
     assert not vd.adaptable(_fake(ev), "dmdc")[0]
+
+
+def _busy_process(core):
+    """A process spinning on ``core`` (the machine's load, as a neighbour makes it)."""
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    os.sched_setaffinity(proc.pid, {core})
+    return proc
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "sched_setaffinity"), reason="needs CPU affinity")
+def test_the_reidentification_verdict_does_not_change_under_load(linear_record):
+    """fit_method's CPU time (what the 'adaptable' rule reads) stays put when a busy
+    process shares the core, and so does the verdict; the window is set between the
+    unloaded CPU time and the wall time the load would give, so a wall-clock verdict
+    would flip."""
+    import os
+
+    t, x, u, _ = linear_record
+    x, u = np.tile(x, (3, 1)), np.tile(u, (3, 1))       # a heavier fit: steadier timings
+    def reid():
+        fit = fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, _linear_settings())
+        return fit.cpu_seconds, fit.fit_seconds
+
+    def verdict(cpu, wall, window):
+        ev = [dict(system="single_stage", method="dmdc", event="Rg", seed=0, before=1.0,
+                   after=30.0, after_reid=1.1, reid_seconds=wall, reid_cpu_seconds=cpu)]
+        st = mc.ComparisonSettings(systems=("single_stage",), methods=("dmdc", "physics"),
+                                   ident_window=window)
+        return vd.adaptable(mc.Comparison(st, pd.DataFrame(), pd.DataFrame(ev)), "dmdc")[0]
+
+    mask = os.sched_getaffinity(0)
+    core = min(mask)
+    os.sched_setaffinity(0, {core})                     # this test and the load on one core
+    try:
+        reid()                                          # warm-up
+        quiet = sorted(reid() for _ in range(3))[1]     # the median run
+        window = 1.5 * quiet[0]
+        busy = [_busy_process(core) for _ in range(2)]
+        try:
+            loaded = sorted(reid() for _ in range(3))[1]
+        finally:
+            for proc in busy:
+                proc.kill()
+                proc.wait()
+    finally:
+        os.sched_setaffinity(0, mask)
+    assert loaded[1] > 1.5 * loaded[0], "the load did not stretch the wall time: no test"
+    assert verdict(*quiet, window) is True
+    assert verdict(*loaded, window) is True             # the CPU time decides
+    assert verdict(loaded[1], loaded[1], window) is False   # the wall time would have flipped it
 
 
 # ------------------------------------------------------------------ bad input
@@ -253,7 +313,7 @@ def test_table_claims_say_in_words_what_differs_and_the_machine_once():
     ev = [dict(system="single_stage", method=m, event="sag", seed=0, before=1.0, after=a)
           for m, a in (("physics", 1.2), ("edmdc", 3.0))]
     ev += [dict(system="single_stage", method=m, event="Rg", seed=0, before=1.0, after=30.0,
-                after_reid=1.1, reid_seconds=0.001) for m in ("physics", "edmdc")]
+                after_reid=1.1, reid_seconds=0.001, reid_cpu_seconds=0.001) for m in ("physics", "edmdc")]
     st = mc.ComparisonSettings(systems=("single_stage",), methods=("edmdc", "physics"))
     out = {r["id"]: r for r in vd.record_table_claims(Recorder("09_methods"), mc.Comparison(st, pd.DataFrame(),
                                                                                        pd.DataFrame(ev)))}

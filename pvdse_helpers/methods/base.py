@@ -42,13 +42,17 @@ class MethodFit:
     model : FeatureModel
         ``dx/dt = f(x, u)`` for the UKF (for a discrete map, ``(G - x) / dt``).
     fit_seconds : float
-        Wall time of the identification itself [s] (data given, simulation excluded).
+        Wall time of the identification itself [s] (data given, simulation excluded);
+        on a shared machine it also counts the neighbours, so no verdict reads it.
     dt : float
         Sample time the model is valid at [s] (a discrete map holds at this ``dt`` only).
     discrete : bool
         Whether ``model`` encodes a discrete-time map (see the module docstring).
     info : dict
         Method-specific diagnostics (rank, number of features, ...).
+    cpu_seconds : float or None
+        CPU time of the identification in the calling thread [s] (``time.thread_time``,
+        set by :func:`.registry.fit_method`): the work itself, what the verdicts read.
     """
 
     method: str
@@ -57,6 +61,7 @@ class MethodFit:
     dt: float
     discrete: bool = False
     info: dict = field(default_factory=dict)
+    cpu_seconds: float | None = None
 
     @property
     def n_terms(self) -> int:

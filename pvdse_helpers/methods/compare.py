@@ -128,7 +128,8 @@ class Comparison:
         ``one_step``, ``free_run``, ``ukf_all``, ``ukf_currents``, ``diverged``.
     events : pandas.DataFrame
         One row per (system, method, event, seed): ``before``, ``after`` (model kept),
-        ``after_reid`` (re-identified, ``Rg`` only), ``reid_seconds`` and the same for
+        ``after_reid`` (re-identified, ``Rg`` only), ``reid_seconds`` (wall time),
+        ``reid_cpu_seconds`` (CPU time of the re-identification) and the same for
         the currents (``*_currents``).
     fits : dict
         ``(system, method) -> MethodFit`` at the main noise std.
@@ -252,7 +253,8 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                                      ident, params=params, edmd_degree=st.edmd_degree)
                     sched = est.ModelSchedule((0.0, float(erun.t[k_re])), (fit.model, new.model))
                     xr = _filter(new, sched, erun, ey, case)
-                    row["reid_seconds"] = new.fit_seconds
+                    row["reid_seconds"] = new.fit_seconds          # wall time, reported
+                    row["reid_cpu_seconds"] = new.cpu_seconds      # CPU time, judged
                     if xr is None:
                         row.update(after_reid=np.inf, after_reid_currents=np.inf)
                     else:

@@ -1,6 +1,9 @@
 """Identify any of chapter 09's methods by its key (:data:`.names.METHODS`)."""
 from __future__ import annotations
 
+import time
+from dataclasses import replace
+
 from ..identify import IdentificationSettings
 from ..validation import ParameterError
 from .base import MethodFit
@@ -15,9 +18,20 @@ from .sparse import fit_sparse
 def fit_method(key, system, x, u, dt, state_names, input_names, settings: IdentificationSettings,
                params=None, edmd_degree=2) -> MethodFit:
     """Identify ``key`` on one record (``settings``: the system's identification set-up;
-    ``params``: the plant the physics model is told of)."""
+    ``params``: the plant the physics model is told of).
+
+    The fit carries its wall time (``fit_seconds``) and the CPU time this thread spent
+    on it (``cpu_seconds``, ``time.thread_time``), which a busy neighbour on the same
+    core does not inflate.
+    """
     if key not in METHODS:
         raise ParameterError(f"parameter 'method' must be one of {list(METHODS)}, got {key!r}")
+    c0 = time.thread_time()
+    fit = _fit(key, system, x, u, dt, state_names, input_names, settings, params, edmd_degree)
+    return replace(fit, cpu_seconds=time.thread_time() - c0)
+
+
+def _fit(key, system, x, u, dt, state_names, input_names, settings, params, edmd_degree):
     smooth = dict(savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
     if key == "sparse":
         return fit_sparse(x, u, dt, state_names, input_names, settings)

@@ -14,8 +14,9 @@ ten times or more):
 *Adaptable for model variation*
     After the ``Rg`` step, the method re-identified on the ``ident_window`` seconds after
     the step brings the filter's error back to at most :data:`FACTOR` times its error
-    before the step, on every system, and the re-identification takes less than the
-    window.
+    before the step, on every system, and the re-identification takes less CPU time
+    than the window (``reid_cpu_seconds``: the work measured, which the machine's load
+    does not change; the wall time is reported beside it).
 
 Both rules read the errors averaged over the comparison's event records
 (``Comparison.event_means``) before taking the ratios.
@@ -88,11 +89,14 @@ def adaptable(comparison, method):
     for system in comparison.settings.systems:
         r = ev.loc[(system, method)]
         ratio = r.after_reid / r.before
-        fast = r.reid_seconds < win
+        # CPU time of the re-identification, not wall time: a loaded machine must not
+        # change the verdict (the wall time is reported beside it)
+        fast = r.reid_cpu_seconds < win
         ok &= bool(np.isfinite(ratio) and ratio <= FACTOR and fast)
         parts.append(f"{_system(system)}: error re-identified / before the step {ratio:.2f} "
                      f"(at most {FACTOR:g} allowed; with the model kept {r.after / r.before:.3g}), "
-                     f"re-identified in {1e3 * r.reid_seconds:.3g} ms of the {win:g} s window")
+                     f"re-identified in {1e3 * r.reid_cpu_seconds:.3g} ms of CPU time "
+                     f"({1e3 * r.reid_seconds:.3g} ms wall) of the {win:g} s window")
     return ok, "; ".join(parts)
 
 

@@ -11,12 +11,14 @@ COLUMN_NAMES = {
     "one_step": "one-step error [1]", "free_run": "free-run error [1]",
     "ukf_all": "UKF error, all states [1]", "ukf_currents": "UKF error, unmeasured currents [1]",
     "n_terms": "nonzero coefficients", "fit_seconds": "identification time [s]",
-    "fit_ms": "identification time [ms]", "reid_ms": "re-identification time [ms]",
+    "fit_ms": "identification time [ms]", "reid_ms": "re-identification wall time [ms]",
     "before": "before the event [1]", "after": "after, model kept [1]",
     "after_reid": "after, re-identified [1]", "before_currents": "currents, before [1]",
     "after_currents": "currents, after, model kept [1]",
     "after_reid_currents": "currents, after, re-identified [1]",
-    "reid_seconds": "re-identification time [s]",
+    "reid_seconds": "re-identification wall time [s]",
+    "reid_cpu_seconds": "re-identification CPU time [s]",
+    "reid_cpu_ms": "re-identification CPU time [ms]",
 }
 #: index and column-level names in words
 LEVEL_NAMES = {"ident_noise_std": "identification noise std [A or V]"}
