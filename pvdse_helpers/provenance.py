@@ -1,7 +1,8 @@
 """Where a recorded number comes from: the chapter, its parameters, the code and the tools.
 
 :func:`provenance` gathers, for one execution, the chapter's name, its parameters and
-which of them differ from the chapter's defaults, the git commit and whether the tree
+which of them differ from the chapter's defaults, the values it ran with (after fast
+mode, each ``None`` resolved to the estimation default's value), the git commit and whether the tree
 was dirty, the cache key (:func:`pvdse_helpers.build.input_hash`), the date and the
 versions of the tools that computed it. The build stores it with every claim record and
 prints it at the end of every chapter page and in the reproduction report
@@ -72,18 +73,40 @@ def provenance(chapter: str, parameters: dict, defaults: dict, input_hash: str,
     Returns
     -------
     dict
-        ``chapter``, ``parameters`` (defaults overlaid by the injected values),
-        ``changed`` (names differing from the defaults), ``git_sha``, ``git_dirty``,
+        ``chapter``, ``parameters`` (the inputs: defaults overlaid by the injected
+        values), ``changed`` (names of inputs differing from the defaults),
+        ``effective`` (what ran, :func:`effective_parameters`: ``values`` after fast
+        mode with each ``None`` resolved, and ``adjusted``, the inputs they differ from
+        and why; None for a chapter without a schema), ``git_sha``, ``git_dirty``,
         ``input_hash``, ``date`` (UTC, ISO 8601), ``seconds``, ``versions``.
     """
     git = git_state(root)
     merged = {**defaults, **parameters}
     return {"chapter": chapter, "parameters": merged,
             "changed": changed_parameters(parameters, defaults),
+            "effective": effective_parameters(chapter, merged),
             "git_sha": git["sha"], "git_dirty": git["dirty"], "input_hash": input_hash,
             "date": date or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "seconds": None if seconds is None else round(float(seconds), 1),
             "versions": versions()}
+
+
+def effective_parameters(chapter, parameters: dict):
+    """The values chapter ``chapter`` runs with for the inputs ``parameters``: its
+    configuration (:meth:`pvdse_helpers.config.Chapter.effective`, the one validation the
+    notebook runs too, so the same inputs give the same values); None for a name without
+    a schema or inputs its configuration refuses (such a run stops at its second cell)."""
+    from .config import chapter as _chapter
+    from .validation import ParameterError
+
+    try:
+        schema = _chapter(str(chapter))
+    except KeyError:
+        return None
+    try:
+        return schema.effective({k: v for k, v in parameters.items() if k in schema.names})
+    except ParameterError:
+        return None
 
 
 def paper_settings(prov: dict) -> bool:
@@ -106,8 +129,22 @@ def _none_meanings(chapter) -> dict:
 
 
 def parameters_text(prov: dict) -> str:
-    """The run's parameters for a reader: ``name = value`` separated by semicolons, a
-    ``None`` followed by what it means for that knob (its ``none_means``)."""
+    """The run's parameters for a reader: ``name = value`` separated by semicolons.
+
+    With the effective values (``prov["effective"]``) each is the value that ran, and
+    one that differs from its input says why: ``t_end = 0.6 (fast mode; given 1.5)``,
+    ``gamma = 15.0 (the estimation default (15); given None)``. A provenance without
+    them (an older record) shows the inputs, a ``None`` followed by what it means."""
+    eff = prov.get("effective") or {}
+    if eff.get("values"):
+        parts = []
+        for k, v in eff["values"].items():
+            text = f"`{k}` = {_code(v)}"
+            adj = (eff.get("adjusted") or {}).get(k)
+            if adj:
+                text += f" ({adj['why']}; given {_code(adj['given'])})"
+            parts.append(text)
+        return "; ".join(parts)
     meaning = _none_meanings(prov.get("chapter"))
     parts = []
     for k, v in (prov.get("parameters") or {}).items():
@@ -147,7 +184,8 @@ def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str
     rows = [("chapter", f"`notebooks/{prov.get('chapter')}.ipynb`"),
             ("execution", how),
             ("settings", settings),
-            ("parameters", parameters_text(prov)),
+            ("parameters" if not (prov.get("effective") or {}).get("values")
+             else "parameters (as run)", parameters_text(prov)),
             ("code", f"git `{sha[:12]}`{dirty}"),
             ("input hash", f"`{(prov.get('input_hash') or '')[:16]}`"),
             ("date", str(prov.get("date"))),
@@ -175,5 +213,5 @@ def summary_line(prov: dict, *, cached=None) -> str:
     return f"{settings}; git {sha}{dirty}; {str(prov.get('date'))[:10]}{how}"
 
 
-__all__ = ["provenance", "summary_line", "versions", "git_state", "changed_parameters", "paper_settings",
+__all__ = ["provenance", "effective_parameters", "parameters_text", "summary_line", "versions", "git_state", "changed_parameters", "paper_settings",
            "render_markdown", "TOOLS"]

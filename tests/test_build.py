@@ -113,11 +113,47 @@ def test_provenance_names_what_changed():
     assert "the paper's settings" in V.render_markdown({**prov, "changed": []})
     listed = V.render_markdown(prov, table=False)
     assert "|" not in listed and "- settings: changed from the defaults" in listed
-    # a None says what it means for its knob; a chapter without that knob's meaning does not
-    assert "`gamma` = `None`, that is the estimation default (15)" in text
-    assert "`n_seeds` = `5`; " in text
+    # the values that ran: a None resolved to the estimation default's value, saying so
+    from pvdse_helpers.identify import ESTIMATION_DEFAULTS
+
+    gamma = ESTIMATION_DEFAULTS["single_stage"].gamma
+    assert f"`gamma` = `{gamma!r}` (the estimation default (15); given `None`)" in text
+    assert "`n_seeds` = `5`; " in text and "parameters (as run)" in text
+    # an older provenance (no effective values): the inputs, a None saying what it means;
+    # a chapter without that knob's meaning does not
+    old = {k: v for k, v in prov.items() if k != "effective"}
+    assert "`gamma` = `None`, that is the estimation default (15)" in V.render_markdown(old)
     assert V.parameters_text({"chapter": "no_such_chapter", "parameters": {"gamma": None}}) \
         == "`gamma` = `None`"
+
+
+def test_provenance_and_records_hold_the_values_that_ran(tmp_path):
+    """Fast mode's values, not the parameters cell's, reach the provenance, the records
+    stamped with it and the page's footer, each input they differ from shown beside."""
+    import json
+
+    from pvdse_helpers import provenance as V
+    from pvdse_helpers.cache import write_records
+    from pvdse_helpers.config import chapter
+
+    nb = ROOT / "notebooks" / "01_models.ipynb"
+    prov = B.chapter_provenance(nb, {"fast": True}, "0" * 64, 1.0)
+    ran = chapter("01_models").configure({"fast": True})
+    given = chapter("01_models").knob("t_end").default
+    assert ran.t_end != given                      # fast mode shortens it: else no test
+    assert prov["parameters"]["t_end"] == given    # the inputs stay the inputs
+    assert prov["effective"]["values"]["t_end"] == ran.t_end
+    assert prov["effective"]["adjusted"]["t_end"] == {"given": given, "why": "fast mode"}
+    assert "Rg" not in prov["effective"]["adjusted"]     # what fast mode leaves alone
+    page = {"nbformat": 4, "nbformat_minor": 5, "cells": []}
+    footer = B.add_provenance_footer(page, prov)["cells"][-1]["source"]
+    assert f"`t_end` = `{ran.t_end!r}` (fast mode; given `{given!r}`)" in footer
+    path = write_records([{"id": "a", "value": 1, "status": "reproduced", "note": ""}], prov,
+                         tmp_path / "r.json")
+    (rec,) = json.loads(path.read_text())
+    assert rec["provenance"]["effective"]["values"]["t_end"] == ran.t_end
+    # a chapter without a schema has no effective values, and says its inputs
+    assert V.effective_parameters("no_such_chapter", {"fast": True}) is None
 
 
 def test_failure_message_names_cell_and_error():

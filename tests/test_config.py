@@ -162,6 +162,34 @@ def test_the_parameters_table_says_what_none_means():
     assert frame.loc["gamma", "value"] == "8.0" and frame.loc["gamma", "changed"] == "yes"
 
 
+def test_effective_values_are_what_runs_fast_mode_and_none_resolved():
+    """``effective()`` holds the values after fast mode and with each None replaced by
+    the estimation default's value, and names the inputs they differ from and why."""
+    from pvdse_helpers.config import chapter, configure
+    from pvdse_helpers.identify import ESTIMATION_DEFAULTS
+
+    schema = chapter("04_ukf")
+    full, quick = configure("04_ukf", {}), configure("04_ukf", {"fast": True})
+    eff = quick.effective()
+    shortened = {n for n in schema.names if getattr(quick, n) != getattr(full, n)} - {"fast"}
+    assert shortened and {n for n, a in eff["adjusted"].items() if a["why"] == "fast mode"} == shortened
+    for n in shortened:
+        assert eff["values"][n] == getattr(quick, n)
+        assert eff["adjusted"][n]["given"] == getattr(full, n)
+    default = ESTIMATION_DEFAULTS["single_stage"]
+    assert full.gamma is None and eff["values"]["gamma"] == default.gamma
+    assert eff["values"]["ident_window"] == default.window
+    assert eff["adjusted"]["gamma"] == {"given": None, "why": schema.knob("gamma").none_means}
+    # a value given explicitly is what runs, nothing adjusted; the full run adjusts only Nones
+    assert "gamma" not in configure("04_ukf", {"gamma": 8.0}).effective()["adjusted"]
+    assert {a["given"] for a in full.effective()["adjusted"].values()} == {None}
+    # the same from the schema, and as plain JSON
+    import json
+
+    assert schema.effective({"fast": True}) == eff
+    json.dumps(eff, allow_nan=False)
+
+
 def test_the_page_shows_parameter_values_in_words_and_the_changed_ones_in_bold():
     import re
 

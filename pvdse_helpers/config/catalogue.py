@@ -30,26 +30,29 @@ SYSTEMS = Knob("systems", "strs", ["two_stage", "single_stage"], choices=SYSTEM_
 
 # --- identification (Section III) -------------------------------------------------
 GAMMA = Knob("gamma", "float", None, low=1, high=1e4, optional=True,
-             none_means="the estimation default (15)",
+             none_means="the estimation default (15)", resolves="gamma",
              meaning="sparsity factor of Algorithm 1 (below 1 it removes every term)")
 
 GAMMAS = Knob("gammas", "floats", [5, 8, 10, 15, 20, 25, 30], low=1, high=1e4,
               meaning="sparsity factors of Algorithm 1 swept")
 
 METHOD = Knob("method", "str", None, choices=METHODS, optional=True,
-              none_means='the estimation default ("stls")',
+              none_means='the estimation default ("stls")', resolves="method",
               meaning='Algorithm 1 variant: "single" (one pass, as printed) or "stls" (re-fitted)')
 
 IDENT_WINDOW = Knob("ident_window", "float", None, unit="s", low=0.01, high=5, paper=0.5,
                     optional=True, none_means="the estimation default (the paper's 0.5 s)",
+                    resolves="window",
                     meaning="identification window")
 
 IDENT_NOISE_STD = Knob("ident_noise_std", "float", None, unit="A or V", low=0, high=10,
                        optional=True, none_means="the estimation default (0.1)",
+                       resolves="ident_noise_std",
                        meaning="std of the sensor noise on every state of the identification data")
 
 SAVGOL_WINDOW = Knob("savgol_window", "int", None, unit="samples", low=5, high=2001, odd=True,
                      optional=True, none_means="the estimation default (51)",
+                     resolves="savgol_window",
                      meaning="Savitzky-Golay window")
 
 SAVGOL_ORDER = Knob("savgol_order", "int", 3, low=1, high=10,

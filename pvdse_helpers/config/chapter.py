@@ -68,7 +68,8 @@ class Chapter:
             frozen=True, namespace={"__doc__": f"The validated parameters of chapter {self.name}.",
                                     "schema": property(lambda s, c=self: c),
                                     "table": _table, "frame": _frame, "changed": _changed,
-                                    "values": _values, "glue": _glue})
+                                    "values": _values, "glue": _glue,
+                                    "effective": effective_values})
         object.__setattr__(self, "_cls", cls)
 
     # ------------------------------------------------------------------ access
@@ -108,12 +109,20 @@ class Chapter:
         vals = {k.name: k.check(src.get(k.name, k.default)) for k in self.knobs}
         for rule in self.rules:
             rule(vals)
+        given = dict(vals)
         if vals["fast"] and self.fast is not None:
             short = self.fast(dict(vals))
             vals.update({n: self.knob(n).check(v) for n, v in short.items()})
             for rule in self.rules:
                 rule(vals)
-        return self._cls(**vals)
+        cfg = self._cls(**vals)
+        object.__setattr__(cfg, "_given", given)   # the values before fast mode (not a field)
+        return cfg
+
+    def effective(self, values=None, **given) -> dict:
+        """What a run with these inputs runs with (:meth:`configure`, then
+        :func:`effective_values`): ``{"values": ..., "adjusted": ...}``."""
+        return effective_values(self.configure(values, **given))
 
     # ------------------------------------------------------------------ the parameters cell
     def parameters_cell(self) -> str:
@@ -222,6 +231,54 @@ def _glue(self, prefix="p_"):
         elif v is None:                     # what None stands for ("the estimation default (15)")
             v = knobs[name].none_means if name in knobs and knobs[name].none_means else "none"
         glue(f"{prefix}{name}", v, display=False)
+
+
+def _plain(v):
+    """A knob value as JSON holds it (tuples as lists)."""
+    return [_plain(e) for e in v] if isinstance(v, (list, tuple)) else v
+
+
+def resolved_default(field: str):
+    """The value of ``field`` in the estimation default
+    (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`): one value when every system has
+    the same, else ``{system: value}``."""
+    from ..identify.settings import ESTIMATION_DEFAULTS
+
+    per = {name: _plain(getattr(s, field)) for name, s in ESTIMATION_DEFAULTS.items()}
+    first = next(iter(per.values()))
+    return first if all(v == first for v in per.values()) else per
+
+
+def effective_values(cfg) -> dict:
+    """The values a configured chapter runs with, and which differ from its inputs.
+
+    Returns
+    -------
+    dict
+        ``values``: ``{name: value}`` after fast mode and with every ``None`` of a knob
+        that resolves (:attr:`Knob.resolves`) replaced by the estimation default's value;
+        ``adjusted``: ``{name: {"given": input value, "why": "fast mode" or what None
+        stands for}}`` for the values that differ from the inputs.
+
+    Examples
+    --------
+    >>> from pvdse_helpers.config import chapter
+    >>> eff = chapter("01_models").configure({"fast": True}).effective()
+    >>> eff["adjusted"]["t_end"]["why"], eff["adjusted"]["t_end"]["given"]
+    ('fast mode', 1.5)
+    """
+    given = getattr(cfg, "_given", None) or cfg.values()
+    values, adjusted = {}, {}
+    for k in cfg.schema.knobs:
+        v, g = getattr(cfg, k.name), given.get(k.name)
+        why = ["fast mode"] if v != g else []
+        if v is None and k.resolves:
+            v = resolved_default(k.resolves)
+            why.append(k.none_means or "the estimation default")
+        values[k.name] = _plain(v)
+        if why:
+            adjusted[k.name] = {"given": _plain(g), "why": "; ".join(why)}
+    return {"values": values, "adjusted": adjusted}
 
 
 def with_default(knob: Knob, default, **changes) -> Knob:

@@ -64,6 +64,9 @@ class Knob:
         ``None`` is allowed and means ``none_means``.
     none_means : str
         What ``None`` stands for (e.g. "the estimation default (15)").
+    resolves : str
+        The field of the estimation default (``ESTIMATION_DEFAULTS``' settings) a
+        ``None`` resolves to, so that the provenance shows the value that ran.
     paper : object, optional
         The paper's value, where it states one (shown beside the default).
     meaning : str
@@ -84,6 +87,7 @@ class Knob:
     odd: bool = False
     optional: bool = False
     none_means: str = ""
+    resolves: str = ""
     paper: object = None
     meaning: str = ""
     min_len: int = 1
