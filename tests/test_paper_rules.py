@@ -104,3 +104,37 @@ def test_decomposition_cause_names_the_deciding_factor():
     assert "none of" in ident_rules.decomposition_cause(_entries([False] * 4), "table2.x1.dx1")
     assert "all of" in ident_rules.decomposition_cause(_entries([True] * 4), "table2.x1.dx1")
     assert ident_rules.decomposition_cause(_entries([True] * 4), "table1.x9.dx9") == ""
+
+
+def test_noise_rules_carry_the_seeds_and_the_other_error_definitions():
+    """Chapter 06's verdicts carry their evidence: each seed's own verdict and the
+    verdict under every other named error definition (the paper defines none)."""
+    from pvdse_helpers import metrics, studies
+    from pvdse_helpers.metrics import error_label
+    from pvdse_helpers.paper import record_noise_claims
+
+    bound = {c["id"]: c for c in load_ledger()}["noise.max_error"]["paper_value"]
+    used = studies.ERROR_USED
+    other = next(nm for nm in metrics.NORMALISED_ERRORS if nm != used)
+    # at the worst sigma the seeds give 0.5, 0.6 and 1.2 times the bound: the mean is
+    # below it, one seed above; the third seed's error falls from the first sigma
+    worst = {0: 0.5, 1: 0.6, 2: 1.2}
+    rows = []
+    for seed, w in worst.items():
+        for sigma, e in ((0.01, 0.2 if seed < 2 else 1.5), (1.0, w)):
+            rows.append({"system": "single_stage", "sigma": sigma, "seed": seed,
+                         **{nm: e * bound * (3.0 if nm == other else 1.0)
+                            for nm in metrics.NORMALISED_ERRORS}})
+    out = {r["id"]: r for r in record_noise_claims(Recorder("06_noise_sweep"),
+                                                    studies.StudySweep(pd.DataFrame(rows)),
+                                                    [0.01, 1.0])}
+    top = out["noise.max_error"]
+    assert top["status"] == "reproduced" and top["spread"]["n"] == 3
+    assert top["spread"]["std"] == pytest.approx(np.std([0.5, 0.6, 1.2], ddof=1) * bound)
+    assert top["samples_flip"] == 1 and "1 of 3 seeds flips" in top["robustness"]
+    assert top["alternatives"][error_label(other)]["status"] == "differs"
+    assert f"flips under {error_label(other)}" in top["robustness"]
+    grows = out["noise.error_grows"]
+    assert grows["value"] is True and grows["samples_flip"] == 1
+    assert set(grows["alternatives"]) == {error_label(nm) for nm in metrics.NORMALISED_ERRORS
+                                          if nm != used}
