@@ -207,3 +207,19 @@ def test_long_evidence_texts_fold_to_keep_the_columns_narrow(rec):
     assert cells[3].startswith("<details><summary>σ ") and "(95 %)" in cells[3]
     assert cells[7].startswith('<details class="claim-fragile"><summary>fragile</summary>')
     assert "flips under a much longer alternative label, another long one" in cells[7]
+
+
+def test_a_margin_alone_does_not_make_a_verdict_robust(rec):
+    q = {"name": "settling time", "value": 0.06, "unit": "s", "at_most": 0.1}
+    r = rec.record("t.qual", True, quantity=q)
+    assert r["margin"] == pytest.approx(0.04) and r["robustness"] == "not assessed"
+    assert rec.record("t.bound", 0.001)["robustness"] == "not assessed"
+
+
+def test_the_chapter_table_shows_robustness_once_a_record_carries_evidence(rec):
+    rec.record("t.bound", 0.003)
+    assert "robustness" not in rec.table().columns
+    rec.record("t.coef", -133.0, alternatives={"PMU": -125.0})
+    table = rec.table().set_index("id")
+    assert table.loc["t.coef", "robustness"] == "fragile: flips under PMU"
+    assert table.loc["t.bound", "robustness"] == "not assessed"

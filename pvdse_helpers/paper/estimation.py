@@ -75,6 +75,8 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     consistent = bool(row.get("NEES inside 95 % bounds", 0) >= NEES_INSIDE_FRACTION)
     out.append(rec.record(
         "ukf.tracks_single_stage", close and consistent,
+        quantity={"name": "largest RMSE / range of a state", "value": float(per["rmse / range"].max()),
+                  "at_most": TRACK_RANGE_FRACTION},
         note=f"criterion chosen here: every state's RMSE after {cfg.burn_in:g} s below "
              f"{100 * TRACK_RANGE_FRACTION:g} % of its range "
              f"(worst {per['rmse / range'].max():.3g}, {per['rmse / range'].idxmax()}) and the run-averaged NEES "

@@ -32,8 +32,9 @@ robustness
     ``"robust"`` when there is evidence and it all agrees with the headline verdict;
     ``"fragile: <why>"`` when an alternative's verdict differs (``flips under <labels>``),
     some samples' own verdicts differ (``1 of 3 seeds flips``) or the margin is within
-    one spread of the threshold (``margin 0.4 spreads``); ``"not assessed"`` when the
-    record carries no samples, spread, alternatives nor quantity threshold.
+    one spread of the threshold (``margin within one spread (0.4 spreads)``); ``"not
+    assessed"`` when the record carries no samples, spread nor alternatives (a margin
+    alone does not say how far the value moves).
 """
 from __future__ import annotations
 
@@ -262,7 +263,6 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
     quantity = _check_quantity(quantity)
     if samples is not None and spread is not None:
         raise ValueError(f"claim {claim['id']!r}: give samples= or spread=, not both")
-    qual = claim["compare"]["kind"] == "qualitative"
     numeric_samples = samples is not None and not all(
         isinstance(s, (bool, np.bool_)) for s in samples)
     sp = None
@@ -305,7 +305,9 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
         flipped = [lab for lab, a in alts.items() if a["status"] != head]
         if flipped:
             reasons.append("flips under " + ", ".join(flipped))
-    assessed = bool(alts) or samples is not None or sp is not None or (qual and margin is not None)
+    # a margin alone says nothing of how far the value moves: it takes seeds, a spread
+    # or alternatives to call a verdict robust
+    assessed = bool(alts) or samples is not None or sp is not None
     if reasons:
         robustness = f"{FRAGILE}: " + "; ".join(reasons)
     else:

@@ -179,15 +179,20 @@ class Recorder:
 
     def table(self):
         """The records as a pandas DataFrame: id, where, paper value, this book's value, unit
-        (left out when no record has one), status, note."""
+        (left out when no record has one), status, robustness (left out when no record
+        carries evidence, :mod:`.evidence`), note."""
         import pandas as pd
 
-        cols = ["id", "where", "paper value", "this book's value", "unit", "status", "note"]
+        cols = ["id", "where", "paper value", "this book's value", "unit", "status", "robustness",
+                "note"]
         rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt_measured(r["value"]), r["unit"],
-                 r["status"], r["note"]] for r in self._records.values()]
+                 r["status"], r.get("robustness", NOT_ASSESSED), r["note"]]
+                for r in self._records.values()]
         table = pd.DataFrame(rows, columns=cols)
         if not table["unit"].astype(str).str.strip().any():
             table = table.drop(columns="unit")
+        if (table["robustness"] == NOT_ASSESSED).all():
+            table = table.drop(columns="robustness")
         return table
 
     def save(self, directory=None) -> Path:
