@@ -223,3 +223,12 @@ def test_the_chapter_table_shows_robustness_once_a_record_carries_evidence(rec):
     table = rec.table().set_index("id")
     assert table.loc["t.coef", "robustness"] == "fragile: flips under PMU"
     assert table.loc["t.bound", "robustness"] == "not assessed"
+
+
+def test_margin_and_spread_texts():
+    from pvdse_helpers.paper.evidence import margin_text, spread_text
+
+    assert margin_text(None, None) == "" and margin_text(0.0009, 2.25) == "0.0009 (2.2 σ)"
+    assert margin_text(-1e-5, -0.5) == "−1e-05 (−0.5 σ)"        # a true minus, the exponent kept
+    assert spread_text(None) == "" and spread_text({"n": 1, "std": None, "mean": 0.2}) == "one seed (0.2)"
+    assert spread_text({"n": None, "std": 0.1, "ci95": None}) == "σ 0.1"

@@ -334,7 +334,12 @@ __all__ = ["evidence", "criterion_text", "margins", "spread_of", "is_fragile", "
 def _n(v) -> str:
     from .ledger import _fmt_measured
 
-    return _fmt_measured(v).replace("-", _MINUS) if v is not None else "—"
+    if v is None:
+        return "—"
+    if isinstance(v, list):
+        return "[" + ", ".join(_n(e) for e in v) + "]"
+    text = _fmt_measured(v)
+    return _MINUS + text[1:] if text.startswith("-") else text
 
 
 def spread_text(spread) -> str:
@@ -357,7 +362,7 @@ def margin_text(margin, margin_spreads) -> str:
         return ""
     text = _n(margin)
     if margin_spreads is not None:
-        text += f" ({float(margin_spreads):.2g} σ)".replace("-", _MINUS)
+        text += f" ({float(margin_spreads):.2g} σ)".replace("(-", "(" + _MINUS)
     return text
 
 
