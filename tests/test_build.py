@@ -521,6 +521,18 @@ def test_claims_substitutions_count_the_paper_and_its_extension(tmp_path):
     assert parse["myst_substitutions"]["claims_differs"] == "2"
 
 
+def test_the_intro_reads_only_substitutions_the_build_makes():
+    """Every ``{{ name }}`` of the intro is a count the build substitutes, the robust and
+    fragile verdicts among them."""
+    import pandas as pd
+
+    names = set(re.findall(r"\{\{\s*([A-Za-z_]+)\s*\}\}", (ROOT / "book" / "intro.md").read_text()))
+    subs = B.claims_substitutions(pd.DataFrame({"id": ["a"], "status": ["reproduced"],
+                                                "ledger": ["paper"], "robustness": ["robust"]}))
+    assert {"claims_robust", "claims_fragile", "claims_not_assessed"} <= names
+    assert names <= set(subs), names - set(subs)
+
+
 def test_stage_keeps_toc_order_and_options(tiny_book):
     P = tiny_book
     (P.book / "_toc.yml").write_text("format: jb-book\nroot: intro\noptions:\n  numbered: true\n"
