@@ -356,6 +356,18 @@ def test_rg_claims_record_the_scenario_as_run(rg_case):
     assert out["rg.window"]["value"] == [1.0, 1.5]
     assert "none lands" in out["rg.physics_error"]["note"] or "only" in out["rg.physics_error"]["note"]
     assert out["rg.physics_fails_to_track"]["value"] is True
+    # every other named error definition is an alternative, judged by the same rule
+    from pvdse_helpers.paper import compare, ledger_index
+
+    others = {metrics.ERROR_LABELS[nm] for nm in metrics.NORMALISED_ERRORS if nm != studies.ERROR_USED}
+    led = ledger_index()
+    for cid in ("rg.physics_error", "rg.datadriven_error", "rg.physics_fails_to_track"):
+        alts = out[cid]["alternatives"]
+        assert set(alts) == others, cid
+        if cid != "rg.physics_fails_to_track":
+            assert all(a["status"] == compare(led[cid], a["value"])[0] for a in alts.values())
+        flipped = [k for k, a in alts.items() if a["status"] != out[cid]["status"]]
+        assert (out[cid]["robustness"] == "robust") == (not flipped), out[cid]["robustness"]
 
 
 def test_reidentification_without_excitation_fails():

@@ -140,7 +140,10 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
     and the readings of :func:`paper_scale_table`. ``factor`` is how much larger the
     stale filter's error after re-identification must be to count as "fails to track"
     (2, chosen here), and ``rg_tol`` the relative accuracy of the re-identified Rg and
-    Lg (5 %, chosen here: "a few percent").
+    Lg (5 %, chosen here: "a few percent"). The two errors and
+    ``rg.physics_fails_to_track`` carry, as their alternatives, the same figure and
+    verdict under every other named error definition (the paper defines none), so a
+    verdict that rests on the choice of definition reads as fragile.
     """
     p = case.params
     e = case.errors
@@ -170,16 +173,28 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
               f"paper's under {_and(one)}; " if one else "")
            + f"the ratio stale / data-driven is {stale_all / dd_all:.3g} here under "
              f"{label.get(error, error)} (paper: {paper_ratio:.3g}); ")
+    # the paper defines no error: the same figure under every other named definition,
+    # judged by the same rule (the records' alternatives)
+    def under_others(filt, window):
+        return {label.get(nm, nm): float(e.loc[(filt, window), nm])
+                for nm in metrics.NORMALISED_ERRORS if nm != error}
+
     out.append(rec.record("rg.physics_error", float(stale_all),
+                          alternatives=under_others(FILTERS[0], "after the step"),
                           note=why + f"{label.get(error, error)} of the stale physics filter over "
                                f"[t_step, t_end] on the {case.system.replace('_', '-')} system; all "
                                f"definitions: {all_defs(FILTERS[0])}"))
     out.append(rec.record("rg.datadriven_error", float(dd_all),
+                          alternatives=under_others(FILTERS[2], "after the step"),
                           note=why + f"{label.get(error, error)} of the re-identified data-driven "
                                f"filter over [t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
     stale_after = e.loc[(FILTERS[0], "after re-identification"), error]
     dd_after = e.loc[(FILTERS[2], "after re-identification"), error]
+    stale_others = under_others(FILTERS[0], "after re-identification")
+    dd_others = under_others(FILTERS[2], "after re-identification")
     out.append(rec.record("rg.physics_fails_to_track", bool(stale_after > factor * dd_after),
+                          alternatives={k: bool(stale_others[k] > factor * dd_others[k])
+                                        for k in stale_others},
                           note=f"after re-identification: stale physics {stale_after:.3g}, "
                                f"data-driven {dd_after:.3g} ({label.get(error, error)}; criterion: "
                                f"stale more than {factor:g} times the data-driven)"))
