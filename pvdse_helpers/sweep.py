@@ -48,7 +48,8 @@ from pathlib import Path
 from . import build as _build
 from .validation import ParameterError, check
 
-RECORD_COLUMNS = ("run", "notebook", "id", "value", "status", "note", "paper_value")
+RECORD_COLUMNS = ("run", "notebook", "id", "value", "status", "note", "paper_value", "margin",
+                  "robustness")
 DEFAULT_CONNECT_TIMEOUT = 10.0
 ATTEMPTS = ".attempts"
 LOCK = ".sweep.lock"
@@ -309,11 +310,12 @@ def gather(runs, grid_names, notebook_name) -> "object":
         if not r.ok:
             rows.append({**base, "run": r.name, "notebook": notebook_name, "id": None,
                          "value": None, "status": "run-failed", "note": r.error,
-                         "paper_value": None})
+                         "paper_value": None, "margin": None, "robustness": None})
             continue
         for rec in load_records(r.claims_dir):
             rows.append({**base, "run": r.name, "notebook": notebook_name,
-                         **{k: rec.get(k) for k in ("id", "value", "status", "note", "paper_value")}})
+                         **{k: rec.get(k) for k in ("id", "value", "status", "note", "paper_value",
+                                                    "margin", "robustness")}})
     return pd.DataFrame(rows, columns=list(grid_names) + list(RECORD_COLUMNS))
 
 
@@ -457,7 +459,7 @@ def render_page(res: SweepResult) -> str:
     lines = [f"# Sweep of {res.notebook.stem}", "",
              "Parameters: " + ", ".join(f"`{n}` in {res.grid[n]}" for n in names) + ".",
              f"{len(res.runs)} runs, {len(res.failed)} failed.", ""]
-    cols = names + ["id", "value", "status", "note"]
+    cols = names + ["id", "value", "status", "robustness", "note"]
     lines += ["| " + " | ".join(cols) + " |", "|" + " --- |" * len(cols)]
     for _, row in res.table.iterrows():
         cells = [str(row[c]) if row[c] is not None else "" for c in cols]

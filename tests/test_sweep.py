@@ -49,6 +49,8 @@ def _check_result(res, n_runs):
     ok = table[table["status"] != "run-failed"]
     assert len(ok) == n_runs - 1
     assert set(ok["id"]) == {"model.b_columns"}
+    # each record's robustness beside its status (this claim records no seeds)
+    assert set(ok["robustness"]) == {"not assessed"} and ok["margin"].isna().all()
     assert list(table.columns[:1]) == ["fail"]
     bad = table[table["status"] == "run-failed"]
     assert len(bad) == 1 and bool(bad["fail"].iloc[0]) is True
@@ -63,6 +65,7 @@ def test_local_sweep_with_a_failing_run(sweep_notebook, tmp_path):
     assert (tmp_path / "runs" / "run-001" / "01_models.ipynb").exists()
     page = S.render_page(res)
     assert "## Failed runs" in page and "model.b_columns" in page
+    assert "| status | robustness | note |" in page
     assert all(r.parameters["fast"] is True for r in res.runs)
 
 
