@@ -59,11 +59,11 @@ claims:
   where: this book, chapter 11
   statement: on the sample record (a plant no other chapter uses, sensor noise of std 0.1 on every state), the chapter's identification of the record's first part finds the plant's support, every kept entry within 5 % of the plant's
   paper_value: true
-  compare: {kind: qualitative, criterion: "compare_summary of the identified model against the sample plant at 5 %: no missing, spurious or off entry"}
+  compare: {kind: qualitative, criterion: "the identified Xi against the sample plant's, entry by entry at 5 % (compare_summary): no missing, spurious or off entry"}
   notebook: 11_own_record
 - id: ext.record.unmeasured_tracked
   where: this book, chapter 11
-  statement: on the sample record's held-out part, the filter on the identified model estimates every unmeasured state with an RMSE against the record of at most 5 % of that state's range in the record (the worst state)
+  statement: on the sample record's held-out part, the filter on the identified model estimates every unmeasured state with an RMSE against the record, relative to that state's range in the record, of at most 0.05 (the worst state)
   paper_value: 0.05
   unit: "1"
   compare: {kind: at_most}

@@ -109,7 +109,8 @@ def test_matches_physics_is_judged_on_the_refit_over_the_draws():
     half), with the single pass as the alternative; the old rule judged one single-pass fit."""
     r = ident_rules.record_matches_physics(Recorder("02_identification"),
                                            _physics([True, True, True, False], [False] * 4), "linear+rational", 0.1)
-    assert r["status"] == "reproduced" and r["samples"] == [25, 25, 25, 20]
+    assert r["status"] == "reproduced" and r["samples"] == [True, True, True, False]
+    assert "(entries within 2 % per draw: 25, 25, 25, 20)" in r["quantity"]["name"]
     assert r["alternatives"]["single pass"]["status"] == "differs" and r["robustness"].startswith("fragile")
     assert "criterion met in 3" in r["note"] and "single pass: criterion met in 0 of 4" in r["note"]
     r = ident_rules.record_matches_physics(Recorder("02_identification"),
@@ -149,7 +150,7 @@ def test_table_entries_are_judged_over_the_draws_and_fragile_where_they_disagree
     assert "with the re-fit (STLS): agrees in 0 of 4" in r["note"]
     assert "consistent with neither mode on these draws" in r["note"]
     assert r["alternatives"]["excitation seed 0, noise seed 1"]["status"] == "reproduced"
-    assert r["robustness"].startswith("fragile: flips under excitation seed 0, noise seed 1")
+    assert r["robustness"].startswith("fragile") and "flips under excitation seed 0, noise seed 1" in r["robustness"]
     # most draws off on both sides, the median within the tolerance: not reproduced
     long = _long({("table1.x1.dx1", "single"): [(-133.0, True, True), (-120.0, True, False), (-134.0, True, True),
                                                 (-150.0, True, False), (-110.0, True, False)]})
@@ -184,8 +185,43 @@ def test_spurious_removed_over_the_draws():
     long = _long(entries)
     tab = pd.DataFrame({"id": ["table1.x1.dx3"], "paper": [2.31]})
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, long, "single")
-    assert r["status"] == "reproduced" and r["samples"] == [2, 2, 2, 0]
+    assert r["status"] == "reproduced" and r["samples"] == [True, True, True, False]
+    assert "(cells removed per draw: 2, 2, 2, 0)" in r["quantity"]["name"]
     assert "in 3 of 4 draws" in r["note"] and "the re-fit (STLS) in 3;" in r["note"]
     entries = {(i, m): [removed, kept, removed, kept] for i in ids for m in ("single", "stls")}
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, _long(entries), "single")
     assert r["status"] == "differs"
+
+
+def test_noise_rules_carry_the_seeds_and_the_other_error_definitions():
+    """Chapter 06's verdicts carry their evidence: each seed's own verdict and the
+    verdict under every other named error definition (the paper defines none)."""
+    from pvdse_helpers import metrics, studies
+    from pvdse_helpers.metrics import error_label
+    from pvdse_helpers.paper import record_noise_claims
+
+    bound = {c["id"]: c for c in load_ledger()}["noise.max_error"]["paper_value"]
+    used = studies.ERROR_USED
+    other = next(nm for nm in metrics.NORMALISED_ERRORS if nm != used)
+    # at the worst sigma the seeds give 0.5, 0.6 and 1.2 times the bound: the mean is
+    # below it, one seed above; the third seed's error falls from the first sigma
+    worst = {0: 0.5, 1: 0.6, 2: 1.2}
+    rows = []
+    for seed, w in worst.items():
+        for sigma, e in ((0.01, 0.2 if seed < 2 else 1.5), (1.0, w)):
+            rows.append({"system": "single_stage", "sigma": sigma, "seed": seed,
+                         **{nm: e * bound * (3.0 if nm == other else 1.0)
+                            for nm in metrics.NORMALISED_ERRORS}})
+    out = {r["id"]: r for r in record_noise_claims(Recorder("06_noise_sweep"),
+                                                    studies.StudySweep(pd.DataFrame(rows)),
+                                                    [0.01, 1.0])}
+    top = out["noise.max_error"]
+    assert top["status"] == "reproduced" and top["spread"]["n"] == 3
+    assert top["spread"]["std"] == pytest.approx(np.std([0.5, 0.6, 1.2], ddof=1) * bound)
+    assert top["samples_flip"] == 1 and "1 of 3 seeds flips" in top["robustness"]
+    assert top["alternatives"][error_label(other)]["status"] == "differs"
+    assert f"flips under {error_label(other)}" in top["robustness"]
+    grows = out["noise.error_grows"]
+    assert grows["value"] is True and grows["samples_flip"] == 1
+    assert set(grows["alternatives"]) == {error_label(nm) for nm in metrics.NORMALISED_ERRORS
+                                          if nm != used}

@@ -3,6 +3,7 @@ chapter's claim rules.
 
 * :mod:`.ledger`: ``data/paper_claims.yaml`` loaded and checked, and its compare rules.
 * :mod:`.recorder`: :class:`Recorder`, the values a chapter records, and the records on disk.
+* :mod:`.evidence`: what every verdict carries: its criterion, spread, margin and robustness.
 * :mod:`.report`: the ledger merged with the records, and its markdown.
 * :mod:`.tables`: the paper's Tables 1 and 2 and an identification compared with them.
 * :mod:`.identification`, :mod:`.estimation`, :mod:`.sparsity`, :mod:`.noise`,
@@ -13,6 +14,7 @@ and record, they compute no science.
 """
 from . import identification
 from .estimation import record_estimation_claims
+from .evidence import criterion_text, is_fragile
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
                               paper_scale_table, record_rg_claims)
 from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
@@ -22,7 +24,7 @@ from .noise import record_noise_claims
 from .own_record import record_own_record_claims
 from .recorder import ClaimRecord, Recorder, anchor_id, claims_dir, load_records
 from .report import (EXTENSION, STATUS_ORDER, SYMBOLS, is_extension, render_markdown, report,
-                     section_id, status_counts)
+                     robustness_counts, section_id, status_counts)
 from .sparsity import record_sparsity_claims
 from .tables import (agreement_table, compare_with_paper, draw_comparison, draw_counts, draw_spread,
                      entry_view, label_feature, ledger_layout, paper_entries, paper_label, paper_layout,
@@ -40,6 +42,6 @@ __all__ = [
     "draw_comparison", "draw_counts", "draw_spread",
     "record_sparsity_claims", "record_noise_claims", "record_own_record_claims", "record_rg_claims",
     "record_estimation_claims",
-    "identification",
+    "identification", "criterion_text", "is_fragile", "robustness_counts",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

@@ -180,7 +180,8 @@ def entry_label(record) -> str:
     its draws agree (``quantity``) and whether it is fragile."""
     status = record["status"]
     rob = record.get("robustness", "")
-    q = record.get("quantity", "").removeprefix("draws in agreement: ")
+    q = record.get("quantity") or {}
+    q = (q.get("name", "") if isinstance(q, dict) else str(q)).removeprefix("draws in agreement: ")
     return f"{status}, {q} draws" + (", fragile" if rob.startswith("fragile") else "")
 
 
@@ -249,8 +250,9 @@ def record_spurious_removed(rec, tab, long, method):
               + "; the median least squares at gamma 8 there is "
               + ", ".join(f"{v:.3g}" for v in lsq) + " (the paper prints "
               + ", ".join(f"{v:g}" for v in tab.paper) + ")"),
-        samples=[int(v) for v in mine["sum"]], alternatives=alts,
-        quantity=f"draws with all {len(tab)} cells removed at both gammas: {sum(flags)} of {len(flags)}")
+        samples=[bool(f) for f in flags], alternatives=alts,
+        quantity=f"draws with all {len(tab)} cells removed at both gammas: {sum(flags)} of {len(flags)} "
+                 "(cells removed per draw: " + ", ".join(str(int(v)) for v in mine["sum"]) + ")")
 
 
 def meets_physics(physics):
@@ -298,9 +300,10 @@ def record_matches_physics(rec, physics, library, ident_noise_std, method="stls"
               f"error of a kept plant entry {100 * mine.max_rel_error.min():.3g}-"
               f"{100 * mine.max_rel_error.max():.3g} %, spurious {int(mine.spurious.min())}-"
               f"{int(mine.spurious.max())}; " + rest),
-        samples=[int(v) for v in mine.match], alternatives=alts,
+        samples=[bool(f) for f in flags], alternatives=alts,
         quantity=f"draws in which the support is the plant's and every entry within 2 %: "
-                 f"{sum(flags)} of {len(flags)}")
+                 f"{sum(flags)} of {len(flags)} (entries within 2 % per draw: "
+                 + ", ".join(str(int(v)) for v in mine.match) + ")")
 
 
 def record_identification_setup(rec, t, dt, savgol_window, savgol_order):

@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+from .evidence import NOT_ASSESSED, criterion_text, evidence
 from .ledger import (NOTEBOOKS, REPO_ROOT, STATUSES, UnknownClaimError, _fmt, _fmt_measured,
                      compare, ledger_index, to_plain)
 
@@ -56,16 +57,13 @@ class ClaimRecord(dict):
 
     def __repr__(self) -> str:
         unit = f" {self['unit']}" if self.get("unit") else ""
+        robust = self.get("robustness")
+        tail = f"; {robust}" if robust and robust != NOT_ASSESSED else ""
         return (f"{self['id']}: {self['status']} (this book {self['value']!r}{unit}, "
-                f"paper {self['paper_value']!r}{unit})")
+                f"paper {self['paper_value']!r}{unit}{tail})")
 
     def _repr_pretty_(self, printer, cycle):  # IPython's text/plain display
         printer.text(repr(self))
-
-
-def _alt_status(claim, value):
-    """The status the claim's rule gives ``value`` (an alternative's)."""
-    return compare(claim, to_plain(value))[0]
 
 
 class Recorder:
@@ -101,9 +99,10 @@ class Recorder:
                                     "nor data/extension_claims.yaml")
         return claim
 
-    def record(self, id: str, value, status: str | None = None, note: str = "", *, samples=None,
-               alternatives=None, quantity=None) -> "ClaimRecord":
-        """Record this book's ``value`` for claim ``id``; returns the record.
+    def record(self, id: str, value, status: str | None = None, note: str = "", *,
+               samples=None, spread=None, alternatives=None, quantity=None) -> "ClaimRecord":
+        """Record this book's ``value`` for claim ``id`` with the evidence of its verdict;
+        returns the record.
 
         Parameters
         ----------
@@ -116,15 +115,26 @@ class Recorder:
         note : str
             Why it differs, or how the value was obtained. A computed ``differs`` gets
             the comparison's finding appended.
-        samples : sequence of numbers, optional
-            The per-seed (or per-draw) values that ``value`` summarises.
+        samples : sequence, optional
+            The per-seed (or per-draw) values ``value`` summarises, each of the value's
+            shape (bools for a qualitative claim, or numbers of its ``quantity``). The
+            record keeps their spread (n, min, max, mean, standard deviation, 95 %
+            t-interval of the mean for n >= 3) and how many of them flip the verdict.
+        spread : number or list, optional
+            The standard deviation over seeds [claim's unit], when the samples are not
+            at hand (not with ``samples``).
         alternatives : mapping, optional
-            ``{label: value}``: the same quantity under each alternative the chapter runs
-            (another measurement stream, method variant, excitation); each is judged by
-            the same rule.
-        quantity : str, optional
-            What was measured, in words (for a qualitative claim: the quantity its
-            criterion reads).
+            ``{label: value}``: the same quantity under each alternative the chapter
+            runs (another measurement stream, method variant, excitation, seed set);
+            each is judged by the same compare rule.
+        quantity : mapping or str, optional
+            For a qualitative claim, what was measured: ``{"name", "value"}`` and
+            optionally ``"unit"`` and a threshold ``"at_most"`` or ``"at_least"`` (which
+            gives the verdict a margin); or the measurement in words (no margin).
+
+        The record then holds ``criterion``, ``quantity``, ``spread``, ``margin``,
+        ``margin_spreads``, ``alternatives``, ``samples_flip`` and ``robustness``
+        (:func:`.evidence.evidence` defines each).
 
         Raises
         ------
@@ -148,19 +158,17 @@ class Recorder:
             raise ValueError(f"status must be one of {list(STATUSES)}, got {status!r}")
         elif status == "differs" and not note.strip():
             raise ValueError(f"claim {id!r}: a 'differs' status needs the reason in note")
+        try:
+            proof = evidence(claim, plain, status, samples=samples, spread=spread,
+                             alternatives=alternatives, quantity=quantity)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"claim {id!r}: {err}") from None
         rec = ClaimRecord(id=id, value=plain, status=status, note=note,
                           paper_value=claim["paper_value"], unit=claim.get("unit", ""),
                           where=claim["where"], notebook=self.notebook,
-                          ledger=claim.get("ledger", "paper"))
-        if samples is not None:
+                          ledger=claim.get("ledger", "paper"), **proof)
+        if samples is not None:                # the draws themselves, beside their spread
             rec["samples"] = to_plain(list(samples))
-        if alternatives is not None:
-            rec["alternatives"] = {str(k): {"value": to_plain(v), "status": _alt_status(claim, v)}
-                                   for k, v in alternatives.items()}
-            flips = [k for k, a in rec["alternatives"].items() if a["status"] != status]
-            rec["robustness"] = "robust" if not flips else "fragile: flips under " + ", ".join(flips)
-        if quantity is not None:
-            rec["quantity"] = str(quantity)
         if id not in self._records:
             _show_anchor(id)
         self._records[id] = rec
@@ -173,15 +181,20 @@ class Recorder:
 
     def table(self):
         """The records as a pandas DataFrame: id, where, paper value, this book's value, unit
-        (left out when no record has one), status, note."""
+        (left out when no record has one), status, robustness (left out when no record
+        carries evidence, :mod:`.evidence`), note."""
         import pandas as pd
 
-        cols = ["id", "where", "paper value", "this book's value", "unit", "status", "note"]
+        cols = ["id", "where", "paper value", "this book's value", "unit", "status", "robustness",
+                "note"]
         rows = [[r["id"], r["where"], _fmt(r["paper_value"]), _fmt_measured(r["value"]), r["unit"],
-                 r["status"], r["note"]] for r in self._records.values()]
+                 r["status"], r.get("robustness", NOT_ASSESSED), r["note"]]
+                for r in self._records.values()]
         table = pd.DataFrame(rows, columns=cols)
         if not table["unit"].astype(str).str.strip().any():
             table = table.drop(columns="unit")
+        if (table["robustness"] == NOT_ASSESSED).all():
+            table = table.drop(columns="robustness")
         return table
 
     def save(self, directory=None) -> Path:
@@ -199,9 +212,12 @@ class Recorder:
 
 
 def load_records(directory=None) -> list:
-    """Every record of every ``*.json`` file in the claims directory (sorted by file name)."""
+    """Every record of every ``*.json`` file in the claims directory (sorted by file name).
+
+    A record written before the evidence fields existed reads with their defaults
+    (:data:`EVIDENCE_DEFAULTS`; its criterion generated from the ledger's rule)."""
     d = claims_dir(directory)
-    out = []
+    out, index = [], None
     for path in sorted(d.glob("*.json")) if d.is_dir() else []:
         data = json.loads(path.read_text(encoding="utf-8"))
         if not isinstance(data, list):
@@ -209,5 +225,24 @@ def load_records(directory=None) -> list:
         for rec in data:
             if not isinstance(rec, dict) or not {"id", "value", "status", "note"} <= set(rec):
                 raise ValueError(f"{path}: every record needs id, value, status and note")
-            out.append({**rec, "_file": path.name})
+            if index is None and "criterion" not in rec:     # an old record: the ledger's rule
+                index = ledger_index()
+            out.append({**with_evidence_defaults(rec, index), "_file": path.name})
+    return out
+
+
+#: the evidence fields of a record and their value in a record written before them
+EVIDENCE_DEFAULTS = {"criterion": None, "quantity": None, "spread": None, "margin": None,
+                     "margin_spreads": None, "alternatives": None, "samples_flip": None,
+                     "robustness": NOT_ASSESSED}
+
+
+def with_evidence_defaults(rec: dict, index=None) -> dict:
+    """``rec`` with the evidence fields a record written before them lacks: none of
+    the evidence, ``robustness`` "not assessed", and the criterion generated from the
+    claim's rule when ``index`` (``{id: claim}``, :func:`ledger_index`) has it."""
+    out = {**EVIDENCE_DEFAULTS, **rec}
+    claim = (index or {}).get(rec.get("id"))
+    if out["criterion"] is None and claim:
+        out["criterion"] = criterion_text(claim)
     return out
