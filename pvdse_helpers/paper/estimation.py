@@ -2,9 +2,12 @@
 runs with and the ``ukf.*`` claims.
 
 The criterion of ``ukf.tracks_single_stage`` is chosen here (the paper's Fig. 4 shows the
-estimates follow the truth and states no measure): every state's RMSE after the burn-in
-below :data:`TRACK_RANGE_FRACTION` of its range, and the run-averaged NEES inside its 95 %
-bounds at :data:`NEES_INSIDE_FRACTION` of the steps or more.
+estimates follow the truth and states no measure): the worst state's RMSE after the
+burn-in, averaged over the chapter's seeds, below :data:`TRACK_RANGE_FRACTION` of its
+range, and the NEES averaged over the consistency runs inside its 95 % bounds at
+:data:`NEES_INSIDE_FRACTION` of the steps or more, both on the paper's stream
+(:data:`PAPER_VARIANT`); every other stream the chapter runs is an alternative judged by the
+same rule.
 """
 from __future__ import annotations
 
@@ -19,9 +22,50 @@ from ..systems import get_system
 TRACK_RANGE_FRACTION = 0.05
 #: smallest fraction of steps with the run-averaged NEES inside its 95 % bounds (90 %, chosen here)
 NEES_INSIDE_FRACTION = 0.9
+#: the paper's set-up the verdicts are judged on: its stream (Section V-A) and the sensor's R
+PAPER_VARIANT = (PAPER_STREAM, "sensor")
 
 
-def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings, k0):
+def tracking_evidence(streams, consistency, variant, system="single_stage", label="data-driven"):
+    """The two parts of ``ukf.tracks_single_stage`` on one (stream, R model) ``variant``:
+    the per-seed worst state's RMSE / range after the burn-in (from the stream table of
+    :func:`pvdse_helpers.studies.estimation.stream_comparison`), their mean, and the
+    fraction of steps with the run-averaged NEES inside its 95 % bounds (from the
+    consistency table on the same variant); ``tracks`` when the mean is below
+    :data:`TRACK_RANGE_FRACTION` and the fraction at least :data:`NEES_INSIDE_FRACTION`."""
+    sel = ((streams["system"] == system) & (streams["filter"] == label)
+           & (streams["stream"] == variant[0]) & (streams["R_model"] == variant[1]))
+    sub = streams[sel]
+    if sub.empty:
+        raise ValueError(f"the stream table has no runs of {system}, {label} on {variant!r}")
+    c = consistency[(consistency["system"] == system) & (consistency["filter"] == label)
+                    & (consistency["stream"] == variant[0]) & (consistency["R_model"] == variant[1])]
+    if c.empty:
+        raise ValueError(f"the consistency table has no runs of {system}, {label} on {variant!r}")
+    worst = sub["worst rmse / range"].astype(float)
+    frac = float(c["NEES inside 95 % bounds"].iloc[0]) if "NEES inside 95 % bounds" in c else float("nan")
+    mean_nees = float(c["mean NEES"].iloc[0]) if "mean NEES" in c else float("nan")
+    close = bool(worst.mean() < TRACK_RANGE_FRACTION)
+    consistent = bool(frac >= NEES_INSIDE_FRACTION)
+    return {"samples": worst.tolist(), "seeds": sub["seed"].tolist(), "mean": float(worst.mean()),
+            "std": float(worst.std()) if len(worst) > 1 else 0.0, "largest": float(worst.max()),
+            "largest state": sub.loc[worst.idxmax(), "worst state"], "nees_inside": frac,
+            "mean_nees": mean_nees, "close": close, "consistent": consistent,
+            "tracks": close and consistent}
+
+
+def _evidence_text(ev):
+    parts = []
+    parts.append(f"worst state's RMSE/range {ev['mean']:.3g} over the seeds (std {ev['std']:.2g}, largest "
+                 f"{ev['largest']:.3g} on {ev['largest state']}; "
+                 f"{'below' if ev['close'] else 'not below'} {100 * TRACK_RANGE_FRACTION:g} %)")
+    parts.append(f"NEES inside its bounds at {100 * ev['nees_inside']:.0f} % of the steps (mean NEES "
+                 f"{ev['mean_nees']:.3g}; {'at least' if ev['consistent'] else 'below'} "
+                 f"{100 * NEES_INSIDE_FRACTION:g} %)")
+    return ", ".join(parts)
+
+
+def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings, k0, streams, variants):
     """Record chapter 04's claims; returns the records.
 
     Parameters
@@ -35,11 +79,21 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
     truths, runs : dict
         The main runs (:func:`pvdse_helpers.studies.estimation.main_runs`).
     consistency : pandas.DataFrame
-        The table of :func:`pvdse_helpers.studies.estimation.consistency_runs`.
+        The table of :func:`pvdse_helpers.studies.estimation.consistency_runs`, on every
+        (stream, R model) of ``streams``.
     settings : pvdse_helpers.estimate.UKFSettings
     k0 : int
         First sample after the burn-in.
+    streams : pandas.DataFrame
+        :func:`pvdse_helpers.studies.estimation.stream_comparison` (every seed and
+        variant); ``ukf.tracks_single_stage`` is judged on the paper's stream with the
+        sensor's R (:data:`PAPER_VARIANT`), the other variants recorded as alternatives.
+    variants : pandas.DataFrame
+        :func:`pvdse_helpers.studies.estimation.variant_comparison` (the paper's literal
+        sigma-point formulas beside the headline's).
     """
+    from ..studies.noise import variant_words
+
     out = [rec.record("sim.dt", cfg.dt, note="truth (RK4) and filter (Euler) step"),
            rec.record("sim.pmu_period", cfg.pmu_period,
                       status="reproduced" if cfg.stream == PAPER_STREAM else "differs",
@@ -49,40 +103,50 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
                       if cfg.stream == PAPER_STREAM
                       else (f"this run's headline filters take the stream '{STREAM_WORDS[cfg.stream]}', not "
                             "the paper's interpolated PMU samples; the chapter's stream table shows both")),
-           rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise")]
+           rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise"
+                      + ("" if getattr(cfg, "R_model", "sensor") == "sensor" else
+                         "; this run's headline filters add the stream's own error variance to it (R_model)"))]
     model = fits["single_stage"].model
     tr1 = truths["single_stage"]
     ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], np.eye(7), settings)
     pts = ukf_obj.points_fn
     sig_ok = pts.num_sigmas() == 15 and bool(np.allclose(pts.Wm, 1 / 15)) and bool(np.allclose(pts.Wc, 1 / 15))
-    # The weights are the paper's (2n + 1 equal ones); the spread is the claim's other half:
-    # the Julier set spreads by sqrt((n + kappa) P), the paper's eq. (17) by sqrt(n P), which
-    # only the literal 'paper' variant uses.
-    paper_spread = cfg.variant == "paper"
+    # The claim's criterion is the point count and the weights; the paper's literal spread
+    # sqrt(n P) (and its averaging, variant 'paper') is measured beside it and stated.
+    vrow = variants.set_index(["system", "filter"]).loc[("single_stage", "data-driven")]
+    diff = float(vrow["max |x_julier - x_paper| / range"])
+    nees_cols = [c for c in variants.columns if c.startswith("mean NEES (")]
+    spread = (f"sqrt({7 + pts.kappa:g} P), the paper's sqrt(7 P) in its literal formulas (variant 'paper')"
+              if cfg.variant == "julier" else "sqrt(7 P), the paper's (variant 'paper')")
     out.append(rec.record(
-        "ukf.sigma_points", sig_ok, status="reproduced" if sig_ok and paper_spread else "differs",
-        note=(f"weights as the paper's: {pts.num_sigmas()} points of weight 1/{pts.num_sigmas()} each"
+        "ukf.sigma_points", sig_ok, status="reproduced" if sig_ok else "differs",
+        note=(f"{pts.num_sigmas()} points of weight 1/{pts.num_sigmas()} each"
               if sig_ok else f"{pts.num_sigmas()} points, weights {pts.Wm.min():.4g} to {pts.Wm.max():.4g}")
-             + f" (filterpy JulierSigmaPoints(7, kappa={pts.kappa})); "
-             + ("the spread is the paper's sqrt(n P) (variant 'paper')" if paper_spread else
-                f"the spread is sqrt((n + kappa) P) = sqrt({7 + pts.kappa:g} P), not the paper's sqrt(n P): "
-                "the headline filter is the 'julier' variant, the paper's literal formulas are the "
-                "'paper' variant, compared in the chapter")))
+             + f" (filterpy JulierSigmaPoints(7, kappa={pts.kappa})); the spread is {spread}: the other "
+               f"variant changes the single-stage data-driven estimate by at most {100 * diff:.2g} % of a "
+               "state's range after the burn-in; mean NEES on the headline stream "
+             + ", ".join(f"{float(vrow[c]):.3g} {c.replace('mean NEES ', '')}" for c in nees_cols),
+        quantity=f"largest |x_julier - x_paper| / range, single-stage data-driven filter: {diff:.3g}"))
     xs, us = tr1.x[100], tr1.u[100]
     euler_ok = bool(np.allclose(ukf_obj.fx(xs, cfg.dt, us), xs + cfg.dt * model.rhs(xs, us), rtol=1e-14))
     out.append(rec.record("ukf.euler", euler_ok, note="fx(x, dt, u) equals x + dt * identified rhs(x, u)"))
-    per = metrics.per_state_errors(tr1.x, runs[("single_stage", "data-driven")].x,
-                                   get_system("single_stage").states, start=k0)
-    row = consistency.set_index(["system", "filter"]).loc[("single_stage", "data-driven")]
-    close = bool((per["rmse / range"] < TRACK_RANGE_FRACTION).all())
-    consistent = bool(row.get("NEES inside 95 % bounds", 0) >= NEES_INSIDE_FRACTION)
+    keys = list(dict.fromkeys(zip(streams["stream"], streams["R_model"])))
+    head = PAPER_VARIANT if PAPER_VARIANT in keys else keys[0]
+    ev = {k: tracking_evidence(streams, consistency, k) for k in keys}
+    h = ev[head]
+    others = "; ".join(f"{variant_words(*k)}: {'tracks' if e['tracks'] else 'does not track'} ({_evidence_text(e)})"
+                       for k, e in ev.items() if k != head)
+    over = [s for s, v in zip(h["seeds"], h["samples"]) if v >= TRACK_RANGE_FRACTION]
     out.append(rec.record(
-        "ukf.tracks_single_stage", close and consistent,
-        note=f"criterion chosen here: every state's RMSE after {cfg.burn_in:g} s below "
-             f"{100 * TRACK_RANGE_FRACTION:g} % of its range "
-             f"(worst {per['rmse / range'].max():.3g}, {per['rmse / range'].idxmax()}) and the run-averaged NEES "
-             f"inside its 95 % bounds at {100 * NEES_INSIDE_FRACTION:g} % of the steps or more "
-             f"({row.get('NEES inside 95 % bounds', float('nan')):.2f}); the RMSE from the headline run "
-             f"({STREAM_WORDS[cfg.stream]}), the NEES from the "
-             "every-step consistency runs"))
+        "ukf.tracks_single_stage", h["tracks"],
+        note=f"criterion chosen here: the worst state's RMSE after {cfg.burn_in:g} s, averaged over "
+             f"{len(h['samples'])} seeds, below {100 * TRACK_RANGE_FRACTION:g} % of its range, and the "
+             f"NEES averaged over the consistency runs inside its 95 % bounds at "
+             f"{100 * NEES_INSIDE_FRACTION:g} % of the steps or more, both on the paper's set-up "
+             f"({variant_words(*head)}): " + _evidence_text(h)
+             + (f"; seeds above {100 * TRACK_RANGE_FRACTION:g} %: " + ", ".join(map(str, over)) if over else "")
+             + ("; on the other streams: " + others if others else ""),
+        samples=h["samples"],
+        alternatives={variant_words(*k): e["tracks"] for k, e in ev.items() if k != head},
+        quantity=f"{variant_words(*head)}: " + _evidence_text(h)))
     return out

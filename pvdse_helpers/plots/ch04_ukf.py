@@ -85,7 +85,7 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), str
         ((max(t[0], te - ZOOM[0]), min(t[-1], te + ZOOM[1])), "around the event")
         for te in events]
     n = len(system.states)
-    fig, axes = plt.subplots(n, len(windows), figsize=(5.2 * len(windows), 1.45 * n + 1.0),
+    fig, axes = plt.subplots(n, len(windows), figsize=(7.0, 1.45 * n + 1.0),
                              sharex="col", squeeze=False, layout="constrained",
                              gridspec_kw={"width_ratios": [1.6] + [1] * len(events)})
     for c, (win, label) in enumerate(windows):
@@ -137,7 +137,7 @@ def error_series(truths, runs, burn_in, smooth=5e-3):
     smooth : float
         Width of the moving mean drawn [s].
     """
-    fig, axes = plt.subplots(1, len(truths), figsize=(12, 3.6), sharey=True, squeeze=False,
+    fig, axes = plt.subplots(1, len(truths), figsize=(7.0, 3.6), sharey=True, squeeze=False,
                              layout="constrained")
     axes = axes[0]
     values = []
@@ -162,8 +162,10 @@ def error_series(truths, runs, burn_in, smooth=5e-3):
     return fig
 
 
-def consistency(cons, n_states, t):
-    """NEES and NIS averaged over runs against their 95 % chi-square bounds.
+def consistency(cons, n_states, t, stream="every_step"):
+    """NEES and NIS averaged over runs against their 95 % chi-square bounds, one panel per
+    filter (columns) and per system and quantity (rows), so that two filters whose curves
+    coincide are still told apart.
 
     Parameters
     ----------
@@ -173,28 +175,76 @@ def consistency(cons, n_states, t):
         ``{system name: n}``, the NEES degrees of freedom (the NIS has 3).
     t : ndarray
         Time of the consistency runs [s].
+    stream : str
+        The measurement stream of the runs (for the title).
     """
-    fig, axes = plt.subplots(2, len(n_states), figsize=(12, 5.8), sharex=True, squeeze=False,
-                             layout="constrained")
-    for j, name in enumerate(n_states):
-        for i, (key, dof) in enumerate((("nees", n_states[name]), ("nis", 3))):
+    labels = (("data-driven", "estimate"), ("physics", "physics"))
+    rows = [(name, key, dof) for name in n_states for key, dof in (("nees", n_states[name]), ("nis", 3))]
+    fig, axes = plt.subplots(len(rows), len(labels), figsize=(7.0, 1.9 * len(rows) + 0.8), sharex=True,
+                             squeeze=False, layout="constrained")
+    for i, (name, key, dof) in enumerate(rows):
+        values = []
+        for j, (label, role) in enumerate(labels):
             ax = axes[i, j]
-            values = []
-            for label, role in (("data-driven", "estimate"), ("physics", "physics")):
-                d = cons[(name, label)][key]
-                if d:
-                    tt = t if key == "nees" else t[1:]
-                    m = np.mean(d, axis=0)
-                    values.append(m)
-                    ax.plot(tt, m, color=color(role), lw=0.7, label=label)
-            lo, hi = chi2_bounds(dof, max(1, len(cons[(name, "physics")][key])))
+            d = cons[(name, label)][key]
+            if d:
+                tt = t if key == "nees" else t[1:]
+                m = np.nanmean(d, axis=0)
+                fin = np.isfinite(m)
+                values.append(m[fin])
+                ax.plot(tt[fin], m[fin], color=color(role), lw=0.7, label=f"{label} UKF")
+            lo, hi = chi2_bounds(dof, max(1, len(d)))
             for k, b in enumerate((lo, hi)):
                 ax.axhline(b, color=color("reference"), ls="--", lw=1,
                            label="95 % chi-square bounds" if k == 0 else None)
-            log_axis(ax, "y", np.concatenate(values + [[lo, hi]]))
-            ax.set_title(f"{system_title(name)}: {key.upper()} averaged over runs ({dof} dof)")
+            values.append([lo, hi])
+            ax.set_title(f"{system_title(name)}, {label}: {key.upper()} ({dof} dof)", fontsize=9)
             ax.set_ylabel(f"{key.upper()} [1]")
-            if i == 1:
-                ax.set_xlabel("t [s]")
-    legend_outside(fig, loc="outside right upper")
+        for j in range(len(labels)):
+            log_axis(axes[i, j], "y", np.concatenate(values))
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    handles = [axes[0, j].get_lines()[0] for j in range(len(labels)) if axes[0, j].get_lines()]
+    handles.append(axes[0, 0].get_lines()[-2] if len(axes[0, 0].get_lines()) > 1 else axes[0, 0].get_lines()[0])
+    legend_outside(fig, handles, [h.get_label() for h in handles], loc="outside lower center", ncol=3)
+    fig.suptitle(f"NEES and NIS averaged over the consistency runs (measurements: {STREAM_WORDS[stream]})")
+    return fig
+
+
+def state_errors(system, truth, estimates, k0=0, stream="every_step"):
+    """Each filter's error against the truth, ``x_hat - x``, one row per state and one
+    column per filter (rows share their axis), so that estimates which lie on top of each
+    other in :func:`states` are told apart; each panel's title gives the RMSE after
+    sample ``k0``.
+
+    Parameters
+    ----------
+    system : pvdse_helpers.systems.System
+    truth : pvdse_helpers.simulate.SimResult
+    estimates : dict
+        ``{filter label: ndarray (N, n)}`` [A, V].
+    k0 : int
+        First sample of the RMSE in the titles (after the burn-in).
+    stream : str
+        The measurement stream (for the title).
+    """
+    t = np.asarray(truth.t)
+    n = len(system.states)
+    step = _every(len(t))
+    roles = {"data-driven": "estimate", "physics": "physics"}
+    fig, axes = plt.subplots(n, len(estimates), figsize=(7.0, 1.2 * n + 1.0), sharex=True,
+                             sharey="row", squeeze=False, layout="constrained")
+    for j, (label, X) in enumerate(estimates.items()):
+        e = np.asarray(X) - truth.x
+        for r, name in enumerate(system.states):
+            ax = axes[r, j]
+            ax.plot(t[step], e[step, r], color=color(roles.get(label, "estimate")), lw=0.6)
+            ax.axhline(0.0, color=color("reference"), lw=0.6)
+            rmse = float(np.sqrt(np.mean(e[k0:, r] ** 2)))
+            ax.set_title(f"{label}: RMSE {rmse:.3g} {system.units.get(name, '')}", fontsize=8)
+            ax.set_ylabel("error " + axis_label(name, system.units), fontsize=8)
+            plain_ticks(ax, "y")
+        axes[-1, j].set_xlabel("t [s]")
+    fig.suptitle(f"{system_title(system.name)}: estimate minus truth per filter "
+                 f"(measurements: {STREAM_WORDS[stream]})")
     return fig
