@@ -132,9 +132,21 @@ def test_ch04_figures_draw_both_filters():
     _readable(fig)
     cons = {(n, f): {"nees": [np.full(11, 7.0)], "nis": [np.full(10, 3.0)]}
             for n in ("single_stage", "two_stage") for f in ("data-driven", "physics")}
+    cons[("single_stage", "physics")]["nees"] = [np.full(11, 9.0)]
     fig = plots.ch04_ukf.consistency(cons, {"single_stage": 7, "two_stage": 8}, t)
-    assert len(fig.axes) == 4
+    # one panel per filter (columns) and per system and quantity (rows): coinciding curves told apart
+    assert len(fig.axes) == 8
     assert "NEES" in fig.axes[0].get_title() and "(7 dof)" in fig.axes[0].get_title()
+    assert "data-driven" in fig.axes[0].get_title() and "physics" in fig.axes[1].get_title()
+    assert np.allclose(fig.axes[0].get_lines()[0].get_ydata(), 7.0)
+    assert np.allclose(fig.axes[1].get_lines()[0].get_ydata(), 9.0)
+    assert fig.get_size_inches()[0] <= 7.2
+    _readable(fig)
+    fig = plots.ch04_ukf.state_errors(S, tr, {"data-driven": x * 1.01, "physics": x * 0.98}, k0=0)
+    assert len(fig.axes) == 2 * S.n and fig.get_size_inches()[0] <= 7.2
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), 0.01 * x[:, 0])
+    np.testing.assert_allclose(fig.axes[1].get_lines()[0].get_ydata(), -0.02 * x[:, 0])
+    assert fig.axes[0].get_title().startswith("data-driven: RMSE") and "physics" in fig.axes[1].get_title()
     _readable(fig)
 
 

@@ -439,7 +439,7 @@ def identification_setup_comparison(cfg, params, setups: dict, truth, y, setting
 _SHORT = {"every_step": "every", "pmu_interpolated": "interp", "pmu_causal": "causal", "pmu_hold": "hold"}
 
 
-def stream_facts(streams, interpolation, system="single_stage", label="data-driven") -> dict:
+def stream_facts(streams, interpolation, consistency=None, system="single_stage", label="data-driven") -> dict:
     """The values chapter 04's prose reads (plain Python numbers and words, ``s_<name>``):
     per (stream, R model) of the stream table (:func:`stream_comparison`) for ``system``
     and ``label``, the mean over the seeds of ``mean_relative_norm`` (``s_err_<stream>``,
@@ -449,8 +449,17 @@ def stream_facts(streams, interpolation, system="single_stage", label="data-driv
     n"); and from ``interpolation`` (:func:`interpolation_error`) each channel's RMS,
     variance and lag-one autocorrelation and its error's power shares
     (``s_miss_<channel>``, ``s_var_<channel>``, ``s_lag1_<channel>``,
-    ``s_band_<channel>_<below|mid|above>``, ``s_truth_hf_<channel>``)."""
+    ``s_band_<channel>_<below|mid|above>``, ``s_truth_hf_<channel>``); with the
+    ``consistency`` table (:func:`consistency_runs`), per variant the mean NEES
+    (``s_nees_...``) and the percentage of steps with the NEES inside its bounds
+    (``s_nees_in_...``)."""
     out = {}
+    if consistency is not None:
+        c = consistency[(consistency["system"] == system) & (consistency["filter"] == label)]
+        for _, row in c.iterrows():
+            key = _SHORT[row["stream"]] + ("_r" if row["R_model"] == "sensor+stream" else "")
+            out[f"s_nees_{key}"] = float(row.get("mean NEES", float("nan")))
+            out[f"s_nees_in_{key}"] = 100 * float(row.get("NEES inside 95 % bounds", float("nan")))
     sub = streams[(streams["system"] == system) & (streams["filter"] == label)]
     for (stream, r_model), g in sub.groupby(["stream", "R_model"], sort=False):
         key = _SHORT[stream] + ("_r" if r_model == "sensor+stream" else "")
