@@ -248,3 +248,40 @@ def test_tracking_evidence_at_its_limits(worst, frac, close, consistent):
     ev = est_rules.tracking_evidence(*_evidence_tables(worst, frac), ("pmu_interpolated", "sensor"))
     assert ev["close"] is close and ev["consistent"] is consistent and ev["tracks"] is (close and consistent)
     assert ev["samples"] == worst and ev["largest"] == max(worst)
+
+
+def test_record_estimation_claims_judged_on_the_paper_stream_with_alternatives():
+    """``ukf.tracks_single_stage`` reads the paper's stream (both parts), records the per-seed
+    samples and each other stream as an alternative (fragile when one flips it);
+    ``ukf.sigma_points`` follows its criterion (2n+1 equal weights) and states the measured
+    effect of the paper's literal spread."""
+    from pvdse_helpers import estimate as est
+    from pvdse_helpers.studies import estimation as study
+
+    P, S = PVParams(), get_system("single_stage")
+    cfg = _cfg04(burn_in=0.01, variant="julier")
+    fits = {"single_stage": SimpleNamespace(model=S.true_model(P))}
+    truths = {"single_stage": study.truth_run(cfg, P, "single_stage", 0.02, 0.0, 0)}
+    settings = est.UKFSettings(dt=1e-4, R=1e-2, Q=1e-4)
+    s_paper, c_paper = _evidence_tables([0.045, 0.047], 0.2, ("pmu_interpolated", "sensor"))
+    s_every, c_every = _evidence_tables([0.002, 0.003], 0.95, ("every_step", "sensor"))
+    streams, cons = pd.concat([s_paper, s_every]), pd.concat([c_paper, c_every])
+    variants = pd.DataFrame([{"system": "single_stage", "filter": "data-driven",
+                              "max |x_julier - x_paper| / range": 0.0027,
+                              "mean NEES (julier)": 10.0, "mean NEES (paper)": 12.0}])
+    out = {r["id"]: r for r in est_rules.record_estimation_claims(
+        Recorder("04_ukf"), cfg, fits, truths, {}, cons, settings, 10, streams, variants)}
+    tr = out["ukf.tracks_single_stage"]
+    assert tr["value"] is False and tr["status"] == "differs"          # the NEES part fails
+    assert tr["samples"] == [0.045, 0.047]
+    assert tr["alternatives"] == {"every step; R of the sensor": {"value": True, "status": "reproduced"}}
+    assert tr["robustness"] == "fragile: flips under every step; R of the sensor"
+    sp = out["ukf.sigma_points"]
+    assert sp["value"] is True and sp["status"] == "reproduced" and "0.27 %" in sp["note"]
+    # both parts met on the paper's stream: reproduced, and robust when no alternative flips
+    s_ok, c_ok = _evidence_tables([0.01, 0.02], 0.93, ("pmu_interpolated", "sensor"))
+    out = {r["id"]: r for r in est_rules.record_estimation_claims(
+        Recorder("04_ukf"), cfg, fits, truths, {}, pd.concat([c_ok, c_every]),
+        settings, 10, pd.concat([s_ok, s_every]), variants)}
+    assert out["ukf.tracks_single_stage"]["status"] == "reproduced"
+    assert out["ukf.tracks_single_stage"]["robustness"] == "robust"

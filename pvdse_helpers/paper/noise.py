@@ -95,5 +95,6 @@ def record_noise_claims(rec, result: StudySweep, sigmas, error=ERROR_USED, varia
                  f"{error_label(nm)} {s.max():.3g}" for nm, s in means.items() if nm != error),
         samples=runs.loc[runs["sigma"] == worst, error].tolist(),
         alternatives=alt_max or None,
-        quantity=f"largest Monte-Carlo mean of {error_label(error)} over σ{where}"))
+        quantity=f"largest Monte-Carlo mean of {error_label(error)} over σ{where}: {float(m.max()):.3g} "
+                 f"at σ = {worst:g}"))
     return out
