@@ -451,8 +451,8 @@ def stream_facts(streams, interpolation, consistency=None, system="single_stage"
     (``s_miss_<channel>``, ``s_var_<channel>``, ``s_lag1_<channel>``,
     ``s_band_<channel>_<below|mid|above>``, ``s_truth_hf_<channel>``); with the
     ``consistency`` table (:func:`consistency_runs`), per variant the mean NEES
-    (``s_nees_...``) and the percentage of steps with the NEES inside its bounds
-    (``s_nees_in_...``)."""
+    (``s_nees_...``), the percentage of steps with the NEES inside its bounds
+    (``s_nees_in_...``) and the mean NIS (``s_cnis_...``)."""
     out = {}
     if consistency is not None:
         c = consistency[(consistency["system"] == system) & (consistency["filter"] == label)]
@@ -460,6 +460,7 @@ def stream_facts(streams, interpolation, consistency=None, system="single_stage"
             key = _SHORT[row["stream"]] + ("_r" if row["R_model"] == "sensor+stream" else "")
             out[f"s_nees_{key}"] = float(row.get("mean NEES", float("nan")))
             out[f"s_nees_in_{key}"] = 100 * float(row.get("NEES inside 95 % bounds", float("nan")))
+            out[f"s_cnis_{key}"] = float(row.get("mean NIS", float("nan")))
     sub = streams[(streams["system"] == system) & (streams["filter"] == label)]
     for (stream, r_model), g in sub.groupby(["stream", "R_model"], sort=False):
         key = _SHORT[stream] + ("_r" if r_model == "sensor+stream" else "")
