@@ -687,7 +687,7 @@ claims:
   where: Fig. 4, Section V-A
   statement: the UKF on the identified model tracks every state of the single-stage system from noisy y = [x5, x6, x7]
   paper_value: true
-  compare: {kind: qualitative, criterion: "after the initial transient every estimated state stays close to the truth (normalised error of each state small, NEES consistent), shown in the figure"}
+  compare: {kind: qualitative, criterion: "after the initial transient every estimated state stays close to the truth (normalised error of each state small, NEES consistent), shown in the figure; judged over the chapter's seeds on the paper's stream (PMU samples interpolated to dt), the other streams recorded as alternatives"}
   notebook: 04_ukf
 # ---------------------------------------------------------------- sparsity sweep
 - id: gamma.set
