@@ -699,7 +699,7 @@ claims:
   where: Fig. 4, Section V-A
   statement: the UKF on the identified model tracks every state of the single-stage system from noisy y = [x5, x6, x7]
   paper_value: true
-  compare: {kind: qualitative, criterion: "after the burn-in every state's RMSE is below 5 % of its range, and the run-averaged NEES is inside its 95 % bounds at 90 % of the steps or more, shown in the figure"}
+  compare: {kind: qualitative, criterion: "after the burn-in every state's RMSE is below 5 % of its range, and the run-averaged NEES is inside its 95 % bounds at 90 % of the steps or more, shown in the figure; judged over the chapter's seeds on the paper's stream (PMU samples interpolated to dt), the other streams recorded as alternatives"}
   notebook: 04_ukf
 # ---------------------------------------------------------------- sparsity sweep
 - id: gamma.set
