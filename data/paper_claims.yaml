@@ -811,43 +811,49 @@ claims:
 # Algorithm rows are not compared.
 - id: table_methods.dmd.linearization_independent
   where: Table I
-  statement: "DMD is not linearization-independent (measured with DMD with control: over a 20 % grid sag the filter's error grows more than twice as much as the physics model's, on both plants)"
+  statement: "DMD is not linearization-independent (measured with DMD with control: over a 20 % grid sag the filter's error grows more than twice as much as the physics model's, mean over the event records, on either plant)"
   paper_value: false
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.dmd.adaptable
   where: Table I
-  statement: "DMD is not adaptable for model variation (measured with DMD with control: re-identified on the 0.5 s after the Rg step, the filter's error does not return to within twice its error before the step, or the re-identification takes longer than the window)"
+  statement: "DMD is not adaptable for model variation (measured with DMD with control: re-identified on the 0.5 s after the Rg step, the filter's error after the window over its error before the step is more than twice the same ratio of the physics model told the new Rg, mean over the event records, or the re-identification takes longer than the window)"
   paper_value: false
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.koopman.linearization_independent
   where: Table I
-  statement: "Koopman theory is linearization-independent (measured with EDMD with control on a degree-2 polynomial dictionary, mapped back to x: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, on both plants)"
+  statement: "Koopman theory is linearization-independent (measured with EDMD with control on a degree-2 polynomial dictionary, mapped back to x: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, mean over the event records, on both plants)"
   paper_value: true
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.koopman.adaptable
   where: Table I
-  statement: "Koopman theory is not adaptable for model variation (measured with EDMD with control: re-identified on the 0.5 s after the Rg step, the filter's error does not return to within twice its error before the step, or the re-identification takes longer than the window)"
+  statement: "Koopman theory is not adaptable for model variation (measured with EDMD with control: re-identified on the 0.5 s after the Rg step, the filter's error after the window over its error before the step is more than twice the same ratio of the physics model told the new Rg, mean over the event records, or the re-identification takes longer than the window)"
   paper_value: false
+  compare: {kind: equal}
+  notebook: 09_methods
+- id: table_methods.least_squares.linearization_independent
+  where: Table I
+  statement: "least-squares parameter identification is linearization-independent (measured with the physics model's structure, its coefficients fitted by least squares: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, mean over the event records, on both plants)"
+  paper_value: true
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.least_squares.adaptable
   where: Table I
-  statement: "least-squares identification is adaptable for model variation (measured with a least-squares linear state-space model: re-identified on the 0.5 s after the Rg step, the filter's error returns to within twice its error before the step, on both plants, and the re-identification is shorter than the window). Its linearization column is not decided: the paper's row means least-squares fits of a physical model's parameters, linearization-independent by construction, which a linear model cannot stand for"
+  statement: "least-squares parameter identification is adaptable for model variation (measured with the physics model's structure, its coefficients re-fitted by least squares on the 0.5 s after the Rg step: the filter's error after the window, over its error before the step, is at most twice the same ratio of the physics model told the new Rg, mean over the event records, on both plants, and the re-fit is shorter than the window; a black-box linear least-squares model is shown beside it)"
   paper_value: true
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.sparse_regression.linearization_independent
   where: Table I
-  statement: "sparse regression is linearization-independent (measured with the book's Algorithm 1: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, on both plants)"
+  statement: "sparse regression is linearization-independent (measured with the book's Algorithm 1: over a 20 % grid sag the filter's error grows at most twice as much as the physics model's, mean over the event records, on both plants)"
   paper_value: true
   compare: {kind: equal}
   notebook: 09_methods
 - id: table_methods.sparse_regression.adaptable
   where: Table I
-  statement: "sparse regression is adaptable for model variation (measured with the book's Algorithm 1: re-identified on the 0.5 s after the Rg step, the filter's error returns to within twice its error before the step, on both plants, and the re-identification is shorter than the window)"
+  statement: "sparse regression is adaptable for model variation (measured with the book's Algorithm 1: re-identified on the 0.5 s after the Rg step, the filter's error after the window over its error before the step is at most twice the same ratio of the physics model told the new Rg, mean over the event records, on both plants, and the re-identification is shorter than the window)"
   paper_value: true
   compare: {kind: equal}
   notebook: 09_methods

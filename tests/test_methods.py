@@ -192,9 +192,101 @@ def test_verdict_rules_can_fail_and_pass():
     assert not vd.adaptable(c, "dmdc")[0]                          # slower than the 0.5 s window
     ev[3]["reid_seconds"] = 0.01
     assert vd.adaptable(_fake(ev), "dmdc")[0]
-    # a second seed: the rule reads the errors averaged over the seeds (mean after 2.5 here)
-    ev.append(dict(ev[3], seed=1, after_reid=3.1))
-    assert not vd.adaptable(_fake(ev), "dmdc")[0]
+
+
+def _two_seeds(dmdc_reid, physics_reid=(1.5, 1.5), dmdc_after=(2.0, 2.0)):
+    ev = []
+    for seed in (0, 1):
+        ev += [dict(system="single_stage", method="physics", event="sag", seed=seed, before=1.0, after=1.2),
+               dict(system="single_stage", method="dmdc", event="sag", seed=seed, before=1.0,
+                    after=dmdc_after[seed]),
+               dict(system="single_stage", method="physics", event="Rg", seed=seed, before=1.0, after=30.0,
+                    after_reid=physics_reid[seed], reid_seconds=0.001),
+               dict(system="single_stage", method="dmdc", event="Rg", seed=seed, before=1.0, after=30.0,
+                    after_reid=dmdc_reid[seed], reid_seconds=0.01)]
+    return _fake(ev)
+
+
+def test_adaptation_is_normalised_by_the_physics_model_told_the_new_Rg():
+    """The physics model told the new Rg still has 1.5 times its error before the step; a
+    method at 2.4 is 1.6 times that reference and passes (the old rule, 2.4 > 2 against
+    the method's own error before the step, failed it), one at 3.3 (2.2 times) fails."""
+    assert vd.adaptable(_two_seeds((2.4, 2.4)), "dmdc")[0]
+    assert not vd.adaptable(_two_seeds((3.3, 3.3)), "dmdc")[0]
+    # each record normalised by its own reference: 2.4 / 1.2 and 2.4 / 1.5 (mean 1.8) pass,
+    # 2.4 / 1.0 and 2.4 / 1.5 (mean 2.0) too, at the limit; 4.0 / 1.0 and 2.4 / 1.5 (2.8) fail
+    assert vd.adaptable(_two_seeds((2.4, 2.4), physics_reid=(1.2, 1.5)), "dmdc")[0]
+    assert not vd.adaptable(_two_seeds((4.0, 2.4), physics_reid=(1.0, 1.5)), "dmdc")[0]
+
+
+def test_verdicts_read_every_record_and_record_the_samples():
+    """The mean of the per-record ratios decides (not the first record), and the record
+    carries them as samples; a record of a diverged filter (inf) fails the rule."""
+    from pvdse_helpers.paper import Recorder
+
+    c = _two_seeds((1.5, 1.5), dmdc_after=(1.2, 6.0))      # sag: ratios 1.0 and 5.0, mean 3.0
+    j = vd.judge(c, "dmdc", "linearization_independent")
+    assert np.allclose(j["ratios"]["single_stage"], [1.0, 5.0]) and not j["verdict"]
+    r = {x["id"]: x for x in vd.record_table_claims(Recorder("09_methods"), c)}
+    lin = r["table_methods.dmd.linearization_independent"]
+    assert lin["value"] is False and lin["samples"] == pytest.approx([1.0, 5.0])
+    assert "mean over 2 records" in lin["quantity"]
+    c = _two_seeds((1.5, np.inf))
+    assert not vd.adaptable(c, "dmdc")[0]
+    rec = vd.record_table_claims(Recorder("09_methods"), c)
+    assert [x for x in rec if x["id"] == "table_methods.dmd.adaptable"][0]["samples"][1] is None
+
+
+def test_a_verdict_that_another_stream_flips_is_fragile():
+    """Judged on the chapter's stream; the same rule on every other stream is an
+    alternative, and one that flips it makes the record fragile, named in words."""
+    from pvdse_helpers.paper import Recorder
+    from pvdse_helpers.streams import STREAM_WORDS
+
+    ev = []
+    for stream, after in (("pmu_interpolated", 1.25), ("every_step", 7.0)):
+        for m, a in (("physics", 1.2), ("dmdc", after)):
+            ev.append(dict(system="single_stage", method=m, event="sag", seed=0, stream=stream,
+                           before=1.0, after=a))
+            ev.append(dict(system="single_stage", method=m, event="Rg", seed=0, stream=stream, before=1.0,
+                           after=30.0, after_reid=1.1, reid_seconds=0.01))
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("dmdc", "physics"),
+                               streams=("every_step", "pmu_interpolated"))
+    c = mc.Comparison(st, pd.DataFrame(), pd.DataFrame(ev))
+    assert vd.linearization_independent(c, "dmdc")[0]                  # 1.25 / 1.2 on the paper's stream
+    assert not vd.linearization_independent(c, "dmdc", stream="every_step")[0]
+    out = {r["id"]: r for r in vd.record_table_claims(Recorder("09_methods"), c)}
+    lin = out["table_methods.dmd.linearization_independent"]
+    assert lin["status"] == "differs"                                 # the paper marks DMD ✗
+    assert lin["robustness"] == f"fragile: flips under {STREAM_WORDS['every_step']}"
+    assert "the paper's mark agrees with: every step" in lin["note"]
+    assert out["table_methods.dmd.adaptable"]["robustness"] == "robust"
+
+
+def test_the_least_squares_row_is_the_parameter_fit_with_the_black_box_beside_it():
+    from pvdse_helpers.paper import Recorder
+
+    ev = []
+    for m, after, reid in (("physics", 1.2, 1.5), ("physics_ls", 1.2, 1.6), ("linear_ls", 5.0, 4.0)):
+        ev.append(dict(system="single_stage", method=m, event="sag", seed=0, before=1.0, after=after))
+        ev.append(dict(system="single_stage", method=m, event="Rg", seed=0, before=1.0, after=30.0,
+                       after_reid=reid, reid_seconds=0.01))
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("linear_ls", "physics", "physics_ls"))
+    out = {r["id"]: r for r in vd.record_table_claims(Recorder("09_methods"),
+                                                      mc.Comparison(st, pd.DataFrame(), pd.DataFrame(ev)))}
+    for col in ("linearization_independent", "adaptable"):
+        r = out[f"table_methods.least_squares.{col}"]
+        assert r["value"] is True and r["status"] == "reproduced"
+        assert "(f) physics structure" in r["note"]
+        assert r["robustness"] == "fragile: flips under the black-box linear model (c)"
+
+
+def test_switch_waits_for_the_fit():
+    """The re-identified filter switches at the window's end plus the fit's CPU time,
+    rounded up to whole steps (the old comparison switched at the window's end)."""
+    assert mc.switch_step(100, 0.0, 1e-4) == 100
+    assert mc.switch_step(100, 0.01051, 1e-4) == 206
+    assert mc.switch_step(100, 0.01, 1e-4) == 200
 
 
 # ------------------------------------------------------------------ bad input
@@ -238,7 +330,8 @@ def test_method_letters_and_the_physics_bound():
     assert resolve("a") == ["sparse", "physics"]
     assert resolve("edmdc") == ["edmdc", "physics"]
     assert resolve("e") == ["physics"]
-    assert resolve("all") == ["sparse", "dmdc", "linear_ls", "edmdc", "physics"]
+    assert resolve("all") == ["sparse", "dmdc", "linear_ls", "edmdc", "physics", "physics_ls"]
+    assert resolve("f") == ["physics_ls", "physics"]
     cfg = configure("09_methods", {"fast": True})
     assert cfg.t_estimate <= 0.3 and cfg.repeats == 1
 
@@ -287,3 +380,125 @@ def test_table_one_for_the_page_has_words_and_dashes():
     assert "linearization-independent" in html and "linearization_independent" not in html
     assert "adaptable for model variation" in html and ">-<" not in html and ">—<" in html
     assert "min-width" in html                            # room for the judgement's sentences
+
+
+# ------------------------------------------------------------------ (f) and the EDMDc variants
+def test_least_squares_parameter_fit_recovers_the_plant_and_its_new_Rg():
+    """(f) keeps the physics structure and re-fits its coefficients: on noise-free data of
+    the plant with Rg = 2.9 ohm it finds that plant's coefficients within 1 %, not the
+    nominal plant's where Rg enters."""
+    from pvdse_helpers.methods import fit_physics_ls
+    from pvdse_helpers.systems import PVParams
+
+    case = cs.CaseSettings(ident_noise_std=0.0)
+    S = get_system("single_stage")
+    new = PVParams().with_(Rg=2.9)
+    train, x_meas = cs.training_data("single_stage", 0, case, params=new)
+    fit = fit_physics_ls("single_stage", x_meas, train.u, train.dt, S.states, S.inputs)
+    truth, nominal = S.true_model(new).xi, S.true_model().xi
+    nz = truth != 0
+    assert np.array_equal(fit.model.xi != 0, nz)                        # the structure, nothing else
+    assert np.allclose(fit.model.xi[nz], truth[nz], rtol=0.01)
+    moved = nz & ~np.isclose(truth, nominal, rtol=0.02)
+    assert moved.any() and np.allclose(fit.model.xi[moved], truth[moved], rtol=0.01)
+    with pytest.raises(ParameterError, match="'state_names'"):
+        fit_physics_ls("two_stage", x_meas, train.u, train.dt, S.states, S.inputs)
+
+
+def _bilinear_record(N=3000, seed=0):
+    """x[k+1] = 0.9 x + 0.05 u x + 0.1 u (a state x input product, as d*Vdc)."""
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(-1, 1, size=(N, 1))
+    x = np.zeros((N, 1))
+    x[0] = 1.0
+    for k in range(N - 1):
+        x[k + 1] = 0.9 * x[k] + 0.05 * u[k] * x[k] + 0.1 * u[k] + 0.2
+    return x, u
+
+
+def test_edmdc_with_input_products_represents_a_state_times_input_term():
+    """A dictionary with linear inputs cannot fit x*u; with the products it is exact."""
+    from pvdse_helpers.features import FeatureSet  # noqa: F401  (the model type)
+
+    x, u = _bilinear_record()
+    kw = dict(degree=1, smooth_snapshots=False)
+    plain = fit_edmdc(x, u, 1e-3, ("x",), ("u",), **kw)
+    prod = fit_edmdc(x, u, 1e-3, ("x",), ("u",), input_products=True, **kw)
+    step = lambda fit: x[:-1] + 1e-3 * fit.model.rhs(x[:-1], u[:-1])       # the filter's Euler step
+    assert np.abs(step(prod) - x[1:]).max() < 1e-9
+    assert np.abs(step(plain) - x[1:]).max() > 1e-3
+    assert prod.model.coefficient("x*u", "x") == pytest.approx(0.05 / 1e-3, rel=1e-6)
+
+
+def test_ridge_by_cross_validation_and_svd_truncation():
+    """Ridge with its weight by GCV returns the least squares on a well-posed problem and
+    shrinks a near-collinear one; the SVD truncation changes the plant's EDMDc (it
+    truncates), the plain fit is pydmd's exact one."""
+    from pvdse_helpers.methods.edmdc import ridge_gcv
+
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(400, 3))
+    W = np.array([[1.0], [-2.0], [0.5]])
+    Y = A @ W + 1e-3 * rng.normal(size=(400, 1))
+    Wr, lam = ridge_gcv(A, Y)
+    assert np.allclose(Wr, W, atol=1e-2) and lam >= 0
+    B = np.column_stack([A[:, 0], A[:, 0] + 1e-9 * rng.normal(size=400)])
+    Wb, _ = ridge_gcv(B, B[:, :1] * 2.0)
+    assert np.abs(Wb).max() < 10                                        # lstsq: huge cancelling weights
+    with pytest.raises(ParameterError, match="'regularisation'"):
+        fit_edmdc(*_bilinear_record(), 1e-3, ("x",), ("u",), regularisation="lasso")
+
+
+def test_claims_table_fits_the_column_and_folds_long_notes():
+    from pvdse_helpers import plots
+
+    df = pd.DataFrame({"id": ["table_methods.sparse_regression.linearization_independent"],
+                       "where": ["Table I"], "paper value": ["True"], "this book's value": ["False"],
+                       "status": ["differs"], "note": ["the first clause, long enough to be a head; " + "x " * 200 + "<b>"]})
+    html = plots.ch09_methods.claims_table(df).to_html()
+    assert "<details><summary>the first clause, long enough to be a head; <em>(more)</em></summary>" in html
+    assert "&lt;b&gt;" in html and "width: 100%" in html and "table-layout: fixed" in html
+    assert "linearization_<wbr>independent" in html and ">Table I<" not in html
+
+
+def test_realtime_records_state_the_look_ahead_and_the_causal_stream():
+    from pvdse_helpers.methods import realtime as rt
+    from pvdse_helpers.paper import Recorder
+
+    one = dict(rtf=0.8, steps_per_s=8e3, steps=3000, seconds=0.4, wall_seconds=0.5)
+    grid = dict(rtf=0.5, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.6,
+                wall_seconds=0.7, max_units=3)
+    fast_one, fast_grid = dict(one, rtf=1.6), dict(grid, rtf=1.2, max_units=8)
+    by_stream = {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
+                 "pmu_causal": {"one_unit": fast_one, "grid": fast_grid, "look_ahead": 0.0}}
+    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, window=0.5)
+    switch = {"pmu_interpolated": {"delay": 0.02, "after_reid": 2e-3, "after_reid_at_end": 1e-3}}
+    out = {r["id"]: r for r in vd.record_realtime_claims(
+        Recorder("09_methods"), one, grid, reid, rt.machine_text(), by_stream=by_stream,
+        stream="pmu_interpolated", switch=switch)}
+    r = out["rt.filter_one_unit"]
+    assert "waits for the sample at t + 10 ms" in r["note"] and "causal, no look-ahead" in r["note"]
+    assert r["status"] == "differs" and r["robustness"].startswith("fragile: flips under PMU, update")
+    assert "20 ms later on average" in out["rt.reidentification"]["note"]
+
+
+def test_ch09_figures_fit_the_column():
+    from types import SimpleNamespace
+
+    from pvdse_helpers import plots
+
+    methods = ("sparse", "dmdc")
+    rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01, free_run=lv,
+                 ukf_currents=0.01 + lv)
+            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 1.0)]
+    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods, t_event=0.1,
+                               ident_window=0.05, stream="pmu_interpolated")
+    t = np.arange(0, 0.3, 1e-4)
+    x = np.ones((len(t), 8))
+    comparison = SimpleNamespace(runs=pd.DataFrame(rows),
+                                 examples={("two_stage", "Rg"): (t, x, {"sparse": x * 1.01})})
+    label = {"sparse": "(a) sparse", "dmdc": "(b) dmdc"}
+    for fig in (plots.ch09_methods.noise_degradation(comparison, settings, label),
+                plots.ch09_methods.event_errors(comparison, settings, label)):
+        assert fig.get_size_inches()[0] * fig.dpi <= 690
+        assert "interpolated" in fig.get_suptitle()

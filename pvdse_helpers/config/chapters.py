@@ -309,7 +309,8 @@ def _method_names():
 def _fast_09(v):
     levels = [x for x in v["noise_levels"] if x in (0.01, 1.0)] or v["noise_levels"][:2]
     return {"t_estimate": min(v["t_estimate"], 0.3), "t_event": min(v["t_event"], 0.3),
-            "t_after": min(v["t_after"], 0.3), "noise_levels": levels, "repeats": 1, "n_seeds": 1}
+            "t_after": min(v["t_after"], 0.3), "noise_levels": levels, "repeats": 1,
+            "n_seeds": min(v["n_seeds"], 3)}
 
 
 def _event_after_burn(v):
@@ -344,11 +345,16 @@ METHODS = Chapter(
         Knob("edmd_degree", "int", 2, low=1, high=3, meaning="highest degree of the EDMD dictionary"),
         with_default(C.N_SEEDS, 3, meaning="records per event (Rg step, sag), each its own excitation and noise"),
         Knob("repeats", "int", 3, low=1, high=100, meaning="timed repeats of each real-time figure (the best is kept)"),
+        with_default(C.STREAM, "pmu_interpolated",
+                     meaning="the stream of the main table, the noise study and the verdicts (every "
+                             "stream is also run and shown; pmu_interpolated, the paper's, is "
+                             "non-causal, one PMU period of look-ahead)"),
+        C.PMU_PERIOD,
         C.SEED,
         C.FAST,
     ),
     rules=(_event_after_burn, _memory("09_methods", "t_estimate")),
-    fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, one record per event, one timed repeat")
+    fast=_fast_09, fast_text="0.3 s records, noise stds 0.01 and 1, at most 3 records per event, one timed repeat")
 
 
 # ----------------------------------------------------------------------------- 10

@@ -7,7 +7,9 @@ One file per method, each returning a :class:`~.base.MethodFit` whose model is a
 - :mod:`.dmdc` (b) DMD with control (pydmd);
 - :mod:`.linear_ls` (c) a least-squares linear state-space model;
 - :mod:`.edmdc` (d) EDMD with control on a polynomial dictionary (Koopman);
-- :mod:`.physics` (e) the physics model, the bound.
+- :mod:`.physics` (e) the physics model, the bound;
+- :mod:`.physics_ls` (f) least-squares parameter identification: the physics structure,
+  its coefficients fitted by least squares.
 
 :mod:`.names` (keys, letters), :mod:`.registry` (:func:`fit_method`),
 :mod:`.prediction` (one-step and free-run errors), :mod:`.compare` (the study),
@@ -22,7 +24,7 @@ from importlib import import_module
 from .names import CHOICES, LETTERS, METHODS, resolve
 
 _LAZY = {"MethodFit": "base", "discrete_to_rhs": "base", "fit_sparse": "sparse", "fit_dmdc": "dmdc",
-         "fit_linear_ls": "linear_ls", "fit_edmdc": "edmdc", "fit_physics": "physics",
+         "fit_linear_ls": "linear_ls", "fit_edmdc": "edmdc", "fit_physics": "physics", "fit_physics_ls": "physics_ls",
          "fit_method": "registry"}
 
 __all__ = ["CHOICES", "LETTERS", "METHODS", "resolve"] + list(_LAZY)

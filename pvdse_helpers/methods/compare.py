@@ -15,7 +15,20 @@ For each system:
    the ``ident_window`` seconds after the step and its filter switches to the new model,
    the physics model being told the new ``Rg``, the paper's Assumption 1), and the grid
    voltage sags at ``t_event`` (models kept: the operating point moves away from the one
-   the model was identified at).
+   the model was identified at). The re-identified filter switches to its new model at
+   the end of the window *plus the CPU time of the fit* (``time.thread_time`` around the
+   fit, rounded up to the next step): the model is not there before it is computed;
+4. beside the chapter's EDMDc, its variants (:data:`.edmdc.VARIANTS`: SVD truncation,
+   ridge, state x input products) on the same event records.
+
+Measurement streams (:mod:`pvdse_helpers.streams`): the main comparison's UKF column is
+run on every stream of ``settings.streams`` (table ``Comparison.streams``), the noise
+degradation on ``settings.stream`` (default the paper's, ``pmu_interpolated``); every
+event filter runs on every stream of ``settings.streams`` (column ``stream`` of
+``Comparison.events``), so that a verdict judged on the paper's stream can say what the
+others give. The fits do not depend on the stream (they read the noisy states). The
+filters of one record run together (:func:`pvdse_helpers.estimate.run_ukf_batch`), the
+re-identified ones (a model switch) one by one.
 
 Errors are the book's ``mean_relative_norm`` (``pvdse_helpers/metrics.py``): the time
 mean of ``||x - x_hat|| / ||x||`` over the states compared.
@@ -26,17 +39,34 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import time
+
 from .. import studies as cs
 from .. import estimate as est
+from .. import streams as sm
 from .. import metrics
 from .. import simulate as sim
 from ..systems import PVParams, get_system
 from ..validation import ParameterError, check, check_list
 from .prediction import free_run_error, one_step_error
+from .edmdc import VARIANTS as EDMD_VARIANTS
 from .names import METHODS
 from .registry import fit_method
 
-__all__ = ["ComparisonSettings", "Comparison", "compare_methods", "check_dt", "current_columns"]
+__all__ = ["ComparisonSettings", "Comparison", "compare_methods", "check_dt", "current_columns",
+           "variant_key", "switch_step"]
+
+
+def variant_key(name) -> str:
+    """The ``method`` of an EDMDc variant's rows in ``Comparison.events``: ``"edmdc/svd"``
+    (the variant ``"plain"`` is the chapter's ``"edmdc"`` itself)."""
+    return "edmdc" if name == "plain" else f"edmdc/{name}"
+
+
+def switch_step(k_end, cpu_seconds, dt) -> int:
+    """The first step at which a model fitted on a window ending at step ``k_end`` can run:
+    ``k_end`` plus the fit's CPU time, rounded up to whole steps."""
+    return int(k_end + int(np.ceil(max(float(cpu_seconds), 0.0) / dt - 1e-9)))
 
 
 @dataclass(frozen=True)
@@ -70,8 +100,22 @@ class ComparisonSettings:
         Initial time left out of every error [s].
     n_event_seeds : int
         Event records per event (their own excitation and noise draws); the verdicts of
-        :mod:`.verdicts` use the errors averaged over them.
+        :mod:`.verdicts` read each record's ratios and average them.
     seed : int
+    stream : str
+        The measurement stream of the main table, the noise degradation and the verdicts
+        (default the paper's, :data:`pvdse_helpers.streams.PAPER_STREAM`).
+    streams : tuple of str
+        The streams the main comparison's UKF column and the event filters also run on
+        (must hold ``stream``).
+    pmu_period : float
+        PMU reporting period [s].
+    edmd_variants : tuple of str
+        Keys of :data:`.edmdc.VARIANTS` run on the event records beside the chapter's
+        EDMDc (when ``"edmdc"`` is among the methods), on ``stream`` and ``"every_step"``.
+    event_streams : tuple of str, optional
+        The streams of the event filters (default: ``stream``, ``"every_step"`` and the
+        causal ``"pmu_causal"``, those of ``streams``); each must be in ``streams``.
     """
 
     systems: tuple = ("single_stage", "two_stage")
@@ -88,6 +132,11 @@ class ComparisonSettings:
     burn_in: float = 0.05
     n_event_seeds: int = 1
     seed: int = 0
+    stream: str = sm.PAPER_STREAM
+    streams: tuple = sm.STREAMS
+    pmu_period: float = 0.01
+    edmd_variants: tuple = tuple(k for k in EDMD_VARIANTS if k != "plain")
+    event_streams: tuple | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "systems", tuple(cs.check_systems("systems", list(self.systems))))
@@ -106,14 +155,37 @@ class ComparisonSettings:
         check("t_event", self.t_event, low=self.burn_in, low_open=True, high=100)
         check("n_event_seeds", self.n_event_seeds, low=1, high=100, integer=True)
         check("seed", self.seed, low=0, high=2 ** 31 - 1, integer=True)
+        sm.check_stream(self.stream)
+        object.__setattr__(self, "streams", tuple(check_list("streams", list(self.streams),
+                                                             choices=sm.STREAMS)))
+        if self.stream not in self.streams:
+            raise ParameterError(f"parameter 'streams' must hold the stream {self.stream!r}, "
+                                 f"got {list(self.streams)}")
+        check("pmu_period", self.pmu_period, low=1e-4, high=1)
+        object.__setattr__(self, "edmd_variants", tuple(check_list(
+            "edmd_variants", list(self.edmd_variants), choices=tuple(EDMD_VARIANTS))))
+        if self.event_streams is None:
+            ev = tuple(dict.fromkeys(s for s in (self.stream, "every_step", "pmu_causal") if s in self.streams))
+        else:
+            ev = tuple(dict.fromkeys(check_list("event_streams", list(self.event_streams), choices=self.streams)))
+        object.__setattr__(self, "event_streams", ev)
 
     @property
     def levels(self) -> list:
         return sorted(set(self.noise_levels) | {self.ident_noise_std})
 
-    def case(self, ident_noise_std=None) -> "cs.CaseSettings":
+    def case(self, ident_noise_std=None, stream=None) -> "cs.CaseSettings":
         return cs.CaseSettings(t_train=self.ident_window, t_estimate=self.t_estimate,
-                               ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std)
+                               ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std,
+                               stream=self.stream if stream is None else stream,
+                               pmu_period=self.pmu_period)
+
+    @property
+    def event_methods(self) -> tuple:
+        """The ``method`` values of the event rows: the methods, then the EDMDc variants."""
+        extra = tuple(variant_key(v) for v in self.edmd_variants if v != "plain") \
+            if "edmdc" in self.methods else ()
+        return tuple(self.methods) + extra
 
 
 @dataclass
@@ -124,18 +196,28 @@ class Comparison:
     ----------
     settings : ComparisonSettings
     runs : pandas.DataFrame
-        One row per (system, method, ident_noise_std): ``fit_seconds``, ``n_terms``,
-        ``one_step``, ``free_run``, ``ukf_all``, ``ukf_currents``, ``diverged``.
+        One row per (system, method, ident_noise_std), filters on ``settings.stream``:
+        ``fit_seconds``, ``n_terms``, ``one_step``, ``free_run``, ``ukf_all``,
+        ``ukf_currents``, ``diverged``.
     events : pandas.DataFrame
-        One row per (system, method, event, seed): ``before``, ``after`` (model kept),
-        ``after_reid`` (re-identified, ``Rg`` only), ``reid_seconds`` and the same for
-        the currents (``*_currents``).
+        One row per (system, method, event, seed, stream): ``before``, ``after`` (model
+        kept), ``after_reid`` (re-identified, ``Rg`` only), ``reid_seconds`` (wall time
+        of the fit), ``reid_cpu_seconds`` (its CPU time), ``switch_delay`` (the time from
+        the window's end to the switch [s]), ``after_reid_at_end`` (the filter switched at
+        the window's end, as if the fit took no time; on ``settings.stream`` and
+        ``"every_step"`` only) and the same for the currents (``*_currents``). ``method`` is also an EDMDc variant (:func:`variant_key`).
     fits : dict
         ``(system, method) -> MethodFit`` at the main noise std.
     records : dict
         ``system -> (SimResult, y)``: the estimation record, for the real-time figures.
     examples : dict
-        ``(system, event) -> (t, x, {method: x_hat})`` of the first event record.
+        ``(system, event) -> (t, x, {method: x_hat})`` of the first event record, on
+        ``settings.stream``.
+    streams : pandas.DataFrame
+        One row per (system, method, stream) at the main noise std: ``ukf_all``,
+        ``ukf_currents``.
+    measurements : dict
+        ``system -> {stream: y}``: the estimation record's measurements on every stream.
     """
 
     settings: ComparisonSettings
@@ -144,15 +226,27 @@ class Comparison:
     fits: dict = field(default_factory=dict)
     records: dict = field(default_factory=dict)
     examples: dict = field(default_factory=dict)
+    streams: object = None
+    measurements: dict = field(default_factory=dict)
 
     def main(self):
         """The rows at the main noise std, indexed by (system, method)."""
         r = self.runs[self.runs.ident_noise_std == self.settings.ident_noise_std]
         return r.set_index(["system", "method"]).drop(columns="ident_noise_std")
 
-    def event_means(self):
-        """The event errors averaged over the event seeds, indexed by (system, event, method)."""
-        return self.events.drop(columns="seed").groupby(["system", "event", "method"], sort=False).mean()
+    def event_means(self, stream=None):
+        """The event errors on ``stream`` (default ``settings.stream``) averaged over the
+        event seeds, indexed by (system, event, method)."""
+        ev = self.event_rows(stream)
+        return ev.drop(columns=["seed", "stream"]).groupby(["system", "event", "method"], sort=False).mean()
+
+    def event_rows(self, stream=None):
+        """The event rows of one stream (default ``settings.stream``), every seed."""
+        stream = self.settings.stream if stream is None else sm.check_stream(stream)
+        ev = self.events
+        if "stream" not in ev:                   # rows of one stream only: the settings'
+            return ev.assign(stream=self.settings.stream) if stream == self.settings.stream else ev.iloc[:0]
+        return ev[ev.stream == stream]
 
 
 def current_columns(state_names) -> list:
@@ -182,7 +276,35 @@ def _filter(fit, model, run, y, case):
         return None
 
 
+def _filter_many(fits, run, ys, case):
+    """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
+    record, ``ys[stream]`` their measurements: one :func:`pvdse_helpers.estimate.run_ukf_batch`
+    call, and one run per filter when a filter of the batch diverges."""
+    import warnings
+
+    for fit, _ in fits:
+        check_dt(fit, run.dt)
+    S = get_system(run.system)
+    ukf = est.UKFSettings(dt=case.dt, measured=S.measured, R=case.R_var, Q=case.Q_filter)
+    B = len(fits)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", est.FilterHealthWarning)
+            res = est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
+                                    np.stack([ys[st] for _, st in fits]),
+                                    np.repeat(run.x[:1], B, axis=0), case.P0, ukf, progress=False)
+        return [r.x for r in res]
+    except est.FilterDivergedError:
+        return [_filter(f, f.model, run, ys[st], case) for f, st in fits]
+
+
+def _streams_of(run, y, st):
+    """``{stream: measurements}`` of a record's noisy measurements ``y`` (every step)."""
+    return {name: sm.measurement_stream(run.t, y, name, st.pmu_period) for name in st.streams}
+
+
 def _event_record(system, kind, st: ComparisonSettings, case, seed):
+    """An event record and its noisy measurements at every step."""
     ident = case.ident(system)
     t_end = st.t_event + st.ident_window + st.t_after
     ev = (sim.Event(st.t_event, "param", "Rg", st.Rg_after) if kind == "Rg"
@@ -193,74 +315,129 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
     return run, y
 
 
+def _timed_fit(*args, **kwargs):
+    """(MethodFit, CPU seconds of this thread) of :func:`.registry.fit_method`."""
+    c0 = time.thread_time()
+    fit = fit_method(*args, **kwargs)
+    return fit, time.thread_time() - c0
+
+
 def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progress=True) -> Comparison:
     """Run the whole comparison (see the module docstring)."""
     import pandas as pd
     from tqdm.auto import tqdm
 
     st = settings
-    rows, ev_rows, fits, records, examples = [], [], {}, {}, {}
-    n_total = len(st.systems) * len(st.methods) * (len(st.levels) + 2 * st.n_event_seeds)
+    rows, ev_rows, stream_rows, fits, records, examples, measurements = [], [], [], {}, {}, {}, {}
+    keys = list(st.event_methods)                   # methods, then the EDMDc variants
+    variant_kw = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
+    n_total = len(st.systems) * (len(st.methods) * len(st.levels) + 2 * len(keys) * st.n_event_seeds
+                                 * len(st.event_streams))
     bar = tqdm(total=n_total, desc="methods", disable=not progress)
     burn = int(round(st.burn_in / 1e-4))
-    for system in st.systems:
+
+    def fit_key(key, system, x, u, dt, ident, params=None):
         S = get_system(system)
+        if key in variant_kw:
+            return _timed_fit("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
+                              edmd_degree=st.edmd_degree, edmd=variant_kw[key])
+        return _timed_fit(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
+                          edmd_degree=st.edmd_degree)
+
+    for system in st.systems:
         case = st.case()
         train, _ = cs.training_data(system, st.seed, case)
         held, _ = cs.training_data(system, st.seed + 1000, case)
-        run, y = cs.estimation_record(system, st.seed, case)
-        records[system] = (run, y)
+        run, y_every = cs.estimation_record(system, st.seed, case.with_(stream="every_step"))
+        ys = _streams_of(run, y_every, st)
+        records[system] = (run, ys[st.stream])
+        measurements[system] = ys
         for level in st.levels:
             ident = case.ident(system).with_(ident_noise_std=level)
             x_meas = ident.add_noise(train.x, st.seed)
+            level_fits = {}
             for key in st.methods:
-                fit = fit_method(key, system, x_meas, train.u, train.dt, S.states, S.inputs, ident,
-                                 edmd_degree=st.edmd_degree)
-                if level == st.ident_noise_std:
-                    fits[(system, key)] = fit
-                xh = _filter(fit, fit.model, run, y, case)
+                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)[0]
+                bar.update()
+            main = level == st.ident_noise_std
+            if main:
+                fits.update({(system, k): f for k, f in level_fits.items()})
+                for v in variant_kw:
+                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)[0]
+            jobs = [(k, name) for k in st.methods for name in (st.streams if main else (st.stream,))]
+            xs = _filter_many([(level_fits[k], name) for k, name in jobs], run, ys, case)
+            for (key, name), xh in zip(jobs, xs):
                 e_all, e_cur = _errors(run.x, xh, burn) if xh is not None else (np.inf, np.inf)
+                if main:
+                    stream_rows.append(dict(system=system, method=key, stream=name, ukf_all=e_all,
+                                            ukf_currents=e_cur))
+                if name != st.stream:
+                    continue
+                fit = level_fits[key]
                 rows.append(dict(system=system, method=key, ident_noise_std=level, fit_seconds=fit.fit_seconds,
                                  n_terms=fit.n_terms,
                                  one_step=one_step_error(fit.model, held.x, held.u, held.dt),
                                  free_run=free_run_error(fit.model, held.x, held.u, held.dt),
                                  ukf_all=e_all, ukf_currents=e_cur, diverged=xh is None))
-                bar.update()
+        ident = case.ident(system)
         for kind, i in [(k, i) for k in ("Rg", "sag") for i in range(st.n_event_seeds)]:
             eseed = st.seed + 2000 + 100 * i
             erun, ey = _event_record(system, kind, st, case, eseed)
+            eys = _streams_of(erun, ey, st)
             k_ev = int(np.searchsorted(erun.t, st.t_event - 0.5 * erun.dt))
             k_re = int(np.searchsorted(erun.t, st.t_event + st.ident_window - 0.5 * erun.dt))
             k_after = k_re if kind == "Rg" else k_ev
+            variant_streams = tuple(dict.fromkeys(n for n in (st.stream, "every_step") if n in st.event_streams))
+            jobs = [(k, name) for k in keys
+                    for name in (variant_streams if k in variant_kw else st.event_streams)]
+            xs = _filter_many([(fits[(system, k)], name) for k, name in jobs], erun, eys, case)
+            kept = dict(zip(jobs, xs))
             shown = {}
-            ident = case.ident(system)
-            x_meas = ident.add_noise(erun.x, eseed)
-            for key in st.methods:
-                fit = fits[(system, key)]
-                xh = _filter(fit, fit.model, erun, ey, case)
-                row = dict(system=system, method=key, event=kind, seed=eseed)
+            new_fits = {}
+            if kind == "Rg":
+                x_meas = ident.add_noise(erun.x, eseed)
+                sel = slice(k_ev, k_re)
+                params = PVParams().with_(Rg=st.Rg_after)
+                for key in keys:
+                    new_fits[key] = fit_key(key, system, x_meas[sel], erun.u[sel], erun.dt, ident, params=params)
+            for key, name in jobs:
+                xh = kept[(key, name)]
+                row = dict(system=system, method=key, event=kind, seed=eseed, stream=name)
                 if xh is None:
                     row.update(before=np.inf, after=np.inf, before_currents=np.inf, after_currents=np.inf)
                 else:
                     row["before"], row["before_currents"] = _errors(erun.x, xh, burn, k_ev)
                     row["after"], row["after_currents"] = _errors(erun.x, xh, k_after)
-                    shown[key] = xh
+                    if name == st.stream and key in st.methods:
+                        shown[key] = xh
                 if kind == "Rg":
-                    sel = slice(k_ev, k_re)
-                    params = PVParams().with_(Rg=st.Rg_after)
-                    new = fit_method(key, system, x_meas[sel], erun.u[sel], erun.dt, S.states, S.inputs,
-                                     ident, params=params, edmd_degree=st.edmd_degree)
-                    sched = est.ModelSchedule((0.0, float(erun.t[k_re])), (fit.model, new.model))
-                    xr = _filter(new, sched, erun, ey, case)
-                    row["reid_seconds"] = new.fit_seconds
+                    new, cpu = new_fits[key]
+                    k_sw = min(switch_step(k_re, cpu, erun.dt), len(erun.t) - 2)
+                    sched = est.ModelSchedule((0.0, float(erun.t[k_sw])),
+                                              (fits[(system, key)].model, new.model))
+                    xr = _filter(new, sched, erun, eys[name], case)
+                    row.update(reid_seconds=new.fit_seconds, reid_cpu_seconds=cpu,
+                               switch_delay=float(erun.t[k_sw] - erun.t[k_re]))
                     if xr is None:
                         row.update(after_reid=np.inf, after_reid_currents=np.inf)
                     else:
                         row["after_reid"], row["after_reid_currents"] = _errors(erun.x, xr, k_re)
-                        shown[key + " (re-identified)"] = xr
+                        if name == st.stream and key in st.methods:
+                            shown[key + " (re-identified)"] = xr
+                    at_end_run = name in (st.stream, "every_step") and key not in variant_kw
+                    if at_end_run and k_sw > k_re:
+                        # the same filter switched at the window's end, as if the fit
+                        # took no time: what the fit's CPU time costs
+                        at_end = est.ModelSchedule((0.0, float(erun.t[k_re])),
+                                                   (fits[(system, key)].model, new.model))
+                        xe = _filter(new, at_end, erun, eys[name], case)
+                        row["after_reid_at_end"] = _errors(erun.x, xe, k_re)[0] if xe is not None else np.inf
+                    elif at_end_run:
+                        row["after_reid_at_end"] = row["after_reid"]
                 ev_rows.append(row)
                 bar.update()
             if i == 0:
                 examples[(system, kind)] = (erun.t, erun.x, shown)
     bar.close()
-    return Comparison(st, pd.DataFrame(rows), pd.DataFrame(ev_rows), fits, records, examples)
+    return Comparison(st, pd.DataFrame(rows), pd.DataFrame(ev_rows), fits, records, examples,
+                      streams=pd.DataFrame(stream_rows), measurements=measurements)

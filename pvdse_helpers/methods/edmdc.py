@@ -66,8 +66,49 @@ def expand_monomial(p, mean, std):
     return terms
 
 
+#: The regularisations of :func:`fit_edmdc`, in words.
+REGULARISATIONS = {
+    "none": "none (pydmd's exact DMDc)",
+    "svd": "SVD truncation of [psi; u] at the optimal hard threshold (pydmd, Gavish and Donoho)",
+    "ridge": "ridge, its weight by generalised cross-validation",
+}
+
+#: The dictionary and regularisation variants chapter 09 runs beside the chapter's own
+#: EDMDc (the first): ``name -> (keywords of fit_edmdc, words)``.
+VARIANTS = {
+    "plain": ({}, "EDMDc as the chapter runs it (inputs linear, no regularisation)"),
+    "svd": ({"regularisation": "svd"}, "EDMDc, SVD-truncated"),
+    "ridge": ({"regularisation": "ridge"}, "EDMDc, ridge"),
+    "products": ({"input_products": True}, "EDMDc with state \u00d7 input products"),
+    "products_ridge": ({"input_products": True, "regularisation": "ridge"},
+                       "EDMDc with state \u00d7 input products, ridge"),
+}
+
+
+def ridge_gcv(A, Y, weights=None):
+    """``(W, lam)``: the ridge solution of ``A W = Y`` (columns of ``A`` scaled to unit
+    norm, the scaling undone in ``W``), ``lam`` chosen by generalised cross-validation
+    over a log grid of ``s_max**2 * 10**-12 .. s_max**2`` (one SVD)."""
+    scale = np.linalg.norm(A, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    U, s, Vt = np.linalg.svd(A / scale, full_matrices=False)
+    UtY = U.T @ Y
+    resid0 = float(np.sum(Y ** 2) - np.sum(UtY ** 2))     # outside the range of A
+    best = None
+    N = len(A)
+    for lam in s[0] ** 2 * np.logspace(-12, 0, 49):
+        f = s ** 2 / (s ** 2 + lam)
+        rss = resid0 + float(np.sum(((1 - f)[:, None] * UtY) ** 2))
+        gcv = rss / (N - f.sum()) ** 2
+        if best is None or gcv < best[0]:
+            best = (gcv, lam, f)
+    _, lam, f = best
+    W = Vt.T @ ((f / s)[:, None] * UtY)
+    return W / scale[:, None], float(lam)
+
+
 def fit_edmdc(x, u, dt, state_names, input_names, degree=2, savgol_window=51, savgol_order=3,
-              smooth_snapshots=True) -> MethodFit:
+              smooth_snapshots=True, regularisation="none", input_products=False) -> MethodFit:
     """EDMD with control on monomials of degree at most ``degree``, mapped back to ``x``.
 
     Parameters
@@ -81,8 +122,19 @@ def fit_edmdc(x, u, dt, state_names, input_names, degree=2, savgol_window=51, sa
     savgol_window, savgol_order : int
         Smoothing of the snapshots (the sparse regression's).
     smooth_snapshots : bool
+    regularisation : {"none", "svd", "ridge"}
+        :data:`REGULARISATIONS`: the exact DMDc fit (pydmd), the same with the snapshot
+        matrix ``[psi; u]`` truncated at pydmd's optimal hard threshold, or a ridge fit
+        of the state rows with its weight by generalised cross-validation
+        (:func:`ridge_gcv`).
+    input_products : bool
+        Add every product ``z_i v_j`` of a scaled state and a scaled varying input to the
+        control part (``d * Vdc``, ``Vcd * Vdc``, ...), which a dictionary with linear
+        inputs cannot represent.
     """
     degree = check("degree", degree, low=1, high=3, integer=True)
+    regularisation = check("regularisation", regularisation, choices=tuple(REGULARISATIONS))
+    input_products = check_bool("input_products", input_products)
     x, u, dt, sn, inn = check_record(x, u, dt, state_names, input_names, min_samples=3 * savgol_window)
     smooth_snapshots = check_bool("smooth_snapshots", smooth_snapshots)
     n = len(sn)
@@ -95,31 +147,54 @@ def fit_edmdc(x, u, dt, state_names, input_names, degree=2, savgol_window=51, sa
     P = monomial_powers(n, degree)
     psi = lift((x - mean) / std, P)
     keep = varying_inputs(u, inn)
-    K, B = dmdc_matrices(psi, u[:, keep])
-    # rows 1..n of the lifted map are z[k+1]; x[k+1] = mean + std * z[k+1]
+    d = len(inn)
+    # the control part over the variables w = [z, v] (v: every input, scaled; only the
+    # varying ones used): the linear inputs, then the state x input products
+    umean, ustd = u.mean(axis=0), u.std(axis=0)
+    ustd = np.where(ustd > 0, ustd, 1.0)
+    ctrl = []
+    for j in keep:
+        p = np.zeros(n + d, dtype=np.int64)
+        p[n + j] = 1
+        ctrl.append(p)
+    if input_products:
+        for i in range(n):
+            for j in keep:
+                p = np.zeros(n + d, dtype=np.int64)
+                p[i] = p[n + j] = 1
+                ctrl.append(p)
+    ctrl = np.array(ctrl, dtype=np.int64).reshape(-1, n + d)
+    wvals = np.column_stack([(x - mean) / std, (u - umean) / ustd])
+    control = lift(wvals, ctrl)
+    if regularisation == "ridge":
+        Wz, lam = ridge_gcv(np.column_stack([psi, control])[:-1], psi[1:, 1:1 + n])
+        Kz, Bz = Wz[:len(P)].T, Wz[len(P):].T                 # (n, M), (n, C)
+    else:
+        lam = None
+        K, B = dmdc_matrices(psi, control, svd_rank_omega=0 if regularisation == "svd" else -1)
+        Kz, Bz = K[1:1 + n], B[1:1 + n]
+    # rows 1..n of the lifted map are z[k+1]; x[k+1] = mean + std * z[k+1]; every term
+    # expanded into monomials of the raw [x, u]
+    full_mean = np.concatenate([mean, umean])
+    full_std = np.concatenate([std, ustd])
+    terms = [(np.concatenate([p, np.zeros(d, dtype=np.int64)]), Kz[:, i]) for i, p in enumerate(P)]
+    terms += [(p, Bz[:, q]) for q, p in enumerate(ctrl)]
     coef = {}
-    for h in range(n):
-        for i, p in enumerate(P):
-            a = K[1 + h, i]
-            if a == 0:
-                continue
-            for raw, c in expand_monomial(p, mean, std).items():
-                coef.setdefault(raw, np.zeros(n))[h] += std[h] * a * c
-        coef.setdefault((0,) * n, np.zeros(n))[h] += mean[h]
+    for p, a in terms:
+        if not np.any(a):
+            continue
+        for raw, c in expand_monomial(p, full_mean, full_std).items():
+            coef.setdefault(raw, np.zeros(n))[:] += std * a * c
+    coef.setdefault((0,) * (n + d), np.zeros(n))[:] += mean
     raw = sorted(coef, key=lambda r: (sum(r), [-v for v in r]))
-    nz = n + len(inn)
-    powers = np.zeros((len(raw) + len(keep), nz), dtype=np.int64)
-    W = np.zeros((len(raw) + len(keep), n))
-    for r, key in enumerate(raw):
-        powers[r, :n] = key
-        W[r] = coef[key]
-    for q, j in enumerate(keep):
-        powers[len(raw) + q, n + j] = 1
-        W[len(raw) + q] = std * B[1:1 + n, q]
+    powers = np.array(raw, dtype=np.int64).reshape(-1, n + d)
+    W = np.array([coef[key] for key in raw]).reshape(-1, n)
     L = len(powers)
     features = FeatureSet(sn, inn, powers, np.zeros(L, dtype=np.int64), -np.ones(L, dtype=np.int64))
     model = discrete_to_rhs(features, W, dt)
     seconds = time.perf_counter() - t0
     return MethodFit("edmdc", model, seconds, dt, True,
                      info={"features": L, "lifted_dimension": len(P), "degree": degree,
-                           "smoothed": smooth_snapshots})
+                           "smoothed": smooth_snapshots, "regularisation": regularisation,
+                           "input_products": input_products, "control_terms": len(ctrl),
+                           "ridge_weight": lam})

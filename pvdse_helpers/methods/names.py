@@ -1,4 +1,4 @@
-"""The five identification methods of chapter 09, by key and by the issue's letter
+"""The six identification methods of chapter 09, by key and by the issue's letter
 (no heavy import: the configuration layer reads the choices from here)."""
 from __future__ import annotations
 
@@ -20,9 +20,12 @@ class Method:
 METHODS = {m.key: m for m in (
     Method("sparse", "a", "sparse regression (Algorithm 1)", "Sparse Regression"),
     Method("dmdc", "b", "DMD with control (pydmd)", "DMD"),
-    Method("linear_ls", "c", "least-squares linear state space", "Least Squared Parameter Identification"),
+    Method("linear_ls", "c", "least-squares linear state space (black box)",
+           "Least Squared Parameter Identification (black-box stand-in)"),
     Method("edmdc", "d", "EDMD with control, polynomial dictionary", "Koopman Theory"),
     Method("physics", "e", "physics model (the bound)", None),
+    Method("physics_ls", "f", "physics structure, parameters by least squares",
+           "Least Squared Parameter Identification"),
 )}
 LETTERS = {m.letter: k for k, m in METHODS.items()}
 #: values of chapter 09's ``method`` knob

@@ -147,34 +147,57 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
             "wall_seconds": float(min(walls))}
 
 
-def realtime_figures(comparison, repeats=3) -> dict:
+def realtime_figures(comparison, repeats=3, streams=None) -> dict:
     """All four figures for the book's estimator (the sparse regression), reusing the
     comparison's models and estimation records where it has them.
+
+    Parameters
+    ----------
+    comparison : Comparison
+    repeats : int
+    streams : sequence of str, optional
+        The measurement streams the filter figures are measured on (default: the
+        comparison's stream and the causal ``"pmu_causal"``, which updates at the PMU
+        instants only and needs no look-ahead).
 
     Returns
     -------
     dict
         ``one_unit`` (:func:`filter_rate`, single-stage), ``grid`` (:func:`microgrid_load`),
-        ``reid`` (:func:`reidentification_seconds`, single-stage, 0.5 s), ``machine``.
+        on the comparison's stream; ``reid`` (:func:`reidentification_seconds`,
+        single-stage, 0.5 s), ``machine``; ``by_stream``: ``{stream: {"one_unit", "grid",
+        "look_ahead"}}`` (the look-ahead [s] the stream needs,
+        :func:`pvdse_helpers.streams.look_ahead`: an estimate at ``t`` waits for the
+        sample at ``t + look_ahead``).
     """
+    from .. import streams as sm
     from ..systems import get_system
 
     st = comparison.settings
+    streams = [st.stream, "pmu_causal"] if streams is None else list(streams)
+    streams = list(dict.fromkeys(sm.check_stream(s) for s in streams))
     case = st.case()
-    models, records = {}, {}
+    models, raw = {}, {}
     for kind in ("single_stage", "two_stage"):
-        if kind in comparison.records:
-            records[kind] = comparison.records[kind]
+        if kind in comparison.measurements:
+            run = comparison.records[kind][0]
+            raw[kind] = (run, comparison.measurements[kind])
         else:
-            records[kind] = cs.estimation_record(kind, st.seed, case)
+            run, y = cs.estimation_record(kind, st.seed, case.with_(stream="every_step"))
+            raw[kind] = (run, {s: sm.measurement_stream(run.t, y, s, st.pmu_period) for s in streams})
         fit = comparison.fits.get((kind, "sparse"))
         if fit is None:
             run, x_meas = cs.training_data(kind, st.seed, case)
             S = get_system(kind)
             fit = fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, case.ident(kind))
         models[kind] = fit.model
+    by_stream = {}
+    for s in streams:
+        recs = {k: (raw[k][0], raw[k][1][s]) for k in raw}
+        by_stream[s] = {"one_unit": filter_rate(models["single_stage"], *recs["single_stage"], case, repeats),
+                        "grid": microgrid_load(models, recs, case, repeats),
+                        "look_ahead": sm.look_ahead(s, st.pmu_period)}
     info = machine()
-    return {"one_unit": filter_rate(models["single_stage"], *records["single_stage"], case, repeats),
-            "grid": microgrid_load(models, records, case, repeats),
+    return {"one_unit": by_stream[st.stream]["one_unit"], "grid": by_stream[st.stream]["grid"],
             "reid": reidentification_seconds("single_stage", case, st.seed, 0.5, repeats),
-            "machine": info}
+            "machine": info, "by_stream": by_stream, "stream": st.stream}

@@ -9,13 +9,15 @@ from .edmdc import fit_edmdc
 from .linear_ls import fit_linear_ls
 from .names import METHODS
 from .physics import fit_physics
+from .physics_ls import fit_physics_ls
 from .sparse import fit_sparse
 
 
 def fit_method(key, system, x, u, dt, state_names, input_names, settings: IdentificationSettings,
-               params=None, edmd_degree=2) -> MethodFit:
+               params=None, edmd_degree=2, edmd=None) -> MethodFit:
     """Identify ``key`` on one record (``settings``: the system's identification set-up;
-    ``params``: the plant the physics model is told of)."""
+    ``params``: the plant the physics model is told of; ``edmd``: further keywords of
+    :func:`.edmdc.fit_edmdc`, a variant of its dictionary or regularisation)."""
     if key not in METHODS:
         raise ParameterError(f"parameter 'method' must be one of {list(METHODS)}, got {key!r}")
     smooth = dict(savgol_window=settings.savgol_window, savgol_order=settings.savgol_order)
@@ -26,5 +28,7 @@ def fit_method(key, system, x, u, dt, state_names, input_names, settings: Identi
     if key == "dmdc":
         return fit_dmdc(x, u, dt, state_names, input_names, **smooth)
     if key == "edmdc":
-        return fit_edmdc(x, u, dt, state_names, input_names, degree=edmd_degree, **smooth)
+        return fit_edmdc(x, u, dt, state_names, input_names, degree=edmd_degree, **(edmd or {}), **smooth)
+    if key == "physics_ls":
+        return fit_physics_ls(system, x, u, dt, state_names, input_names, **smooth)
     return fit_physics(system, dt=dt, params=params)

@@ -23,10 +23,13 @@ LEVEL_NAMES = {"ident_noise_std": "identification noise std [A or V]"}
 
 #: The panels of :func:`noise_degradation`: (column of ``Comparison.runs``, title, y label).
 DEGRADATION_PANELS = (
-    ("one_step", "one-step error", "one-step error / mean step [1]"),
-    ("free_run", "free-run error", r"$\|x - x_\mathrm{free}\| \,/\, \|x\|$, time mean [1]"),
-    ("ukf_currents", "UKF error, unmeasured currents", r"$\|i - \hat{\imath}\| \,/\, \|i\|$, time mean [1]"),
+    ("one_step", "one-step error", "one-step / mean step [1]"),
+    ("free_run", "free-run error", r"$\|x - x_\mathrm{free}\| / \|x\|$ [1]"),
+    ("ukf_currents", "UKF, unmeasured currents", r"$\|i - \hat{\imath}\| / \|i\|$ [1]"),
 )
+
+#: The width of the book's text column [in] at the style's 100 dpi (688 px).
+COLUMN_WIDTH = 6.88
 
 
 def noise_degradation(comparison, settings, label):
@@ -42,14 +45,16 @@ def noise_degradation(comparison, settings, label):
     label : dict
         ``{method key: legend label}``.
     """
+    from ..streams import STREAM_WORDS
+
     runs = comparison.runs
     systems = list(settings.systems)
-    fig, axes = plt.subplots(len(systems), len(DEGRADATION_PANELS),
-                             figsize=(13, 3.4 * len(systems) + 0.8), squeeze=False,
-                             layout="constrained")
-    for row, system in zip(axes, systems):
+    fig, axes = plt.subplots(len(DEGRADATION_PANELS), len(systems),
+                             figsize=(COLUMN_WIDTH, 2.3 * len(DEGRADATION_PANELS) + 1.0), squeeze=False,
+                             layout="constrained", sharex=True)
+    for col_axes, system in zip(axes.T, systems):
         r = runs[runs.system == system]
-        for ax, (col, title, ylabel) in zip(row, DEGRADATION_PANELS):
+        for ax, (col, title, ylabel) in zip(col_axes, DEGRADATION_PANELS):
             values = []
             for key in settings.methods:
                 g = r[r.method == key].sort_values("ident_noise_std")
@@ -58,9 +63,12 @@ def noise_degradation(comparison, settings, label):
                 ax.plot(g.ident_noise_std, y, "o-", label=label[key])
             log_axis(ax, "x", r.ident_noise_std.to_numpy(dtype=float), margin=0.2, at_values=True)
             log_axis(ax, "y", np.concatenate(values))
-            ax.set(xlabel="identification noise std [A, V]", ylabel=ylabel,
-                   title=f"{system_title(system)}: {title}")
-    legend_outside(fig, loc="outside lower center", ncol=len(settings.methods))
+            ax.set(ylabel=ylabel, title=f"{system_title(system)}: {title}")
+        col_axes[-1].set_xlabel("identification noise std [A, V]")
+    stream = getattr(settings, "stream", None)
+    if stream:
+        fig.suptitle(f"UKF on the stream: {STREAM_WORDS[stream]}", fontsize=10)
+    legend_outside(fig, loc="outside lower center", ncol=2)
     return fig
 
 
@@ -88,7 +96,9 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     j = get_system(system).states.index(state)
     win = max(1, int(round(avg / float(t[1] - t[0]))))
     kernel = np.ones(win) / win
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), sharey=True, layout="constrained")
+    from ..streams import STREAM_WORDS
+
+    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), sharey=True, layout="constrained")
     values = []
     for ax, reid in zip(axes, (False, True)):
         for n, key in enumerate(settings.methods):
@@ -100,14 +110,24 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
         ax.axvline(settings.t_event, color="grey", ls=":", label="Rg step")
         ax.axvline(settings.t_event + settings.ident_window, color="grey", ls="--",
                    label="end of the collection window")
-        ax.set(xlabel="t [s]", title=("re-identified after the window" if reid else "model kept"))
+        ax.set(xlabel="t [s]", title=("re-identified" if reid else "model kept"))
     if values:
         log_axis(axes[0], "y", np.concatenate(values))
     axes[0].set_ylabel(f"|{state} - estimate|, {avg * 1e3:g} ms mean [{unit_of(state)}]")
-    fig.suptitle(f"{system_title(system)}: Rg step at {settings.t_event:g} s, the window ends at "
-                 f"{settings.t_event + settings.ident_window:g} s")
-    legend_outside(fig, loc="outside right upper")
+    fig.suptitle(f"{system_title(system)}: Rg step at {settings.t_event:g} s, window ends at "
+                 f"{settings.t_event + settings.ident_window:g} s"
+                 + (f"\n(stream: {STREAM_WORDS[settings.stream]})" if getattr(settings, "stream", None) else ""),
+                 fontsize=10)
+    legend_outside(fig, loc="outside lower center", ncol=2)
     return fig
+
+
+def listed(items) -> str:
+    """``"a, b and c"`` (for the page's sentences)."""
+    items = [str(i) for i in items]
+    if not items:
+        return ""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def table(df, formats):
@@ -160,3 +180,48 @@ def table_one(df):
     marks = [c for c in out.columns if c[1] in ("paper", "measured")]
     return (out.style.set_properties(subset=text, **{"min-width": "22em", "text-align": "left"})
             .set_properties(subset=marks, **{"text-align": "center"}))
+
+
+#: a note longer than this many characters shows its first clause, the rest on a click
+NOTE_SHORT = 160
+
+
+def _fold(text, short=NOTE_SHORT) -> str:
+    """A note as HTML: in full when short, else its first clause (up to the last "; "
+    within ``short`` characters, else the last ", " or space) with the rest in a
+    ``<details>`` element; the text escaped."""
+    from html import escape
+
+    text = str(text)
+    if len(text) <= short:
+        return escape(text)
+    cut = text.rfind("; ", 0, short)
+    if cut < 40:
+        cut = text.rfind(", ", 0, short)
+    if cut < 40:
+        cut = text.rfind(" ", 0, short)
+    head, rest = text[:cut + 1], text[cut + 1:].lstrip()
+    return f"<details><summary>{escape(head)} <em>(more)</em></summary>{escape(rest)}</details>"
+
+
+def claims_table(df):
+    """The chapter's claim records (``Recorder.table()``) for the page's 688 px column: the
+    long notes folded (their first clause shown, the rest on a click), the ids broken at
+    their dots, the robustness of a verdict beside its status where the records carry
+    it. A pandas Styler; ``df`` is left alone."""
+    from html import escape
+
+    out = df.copy()
+    out["id"] = [escape(str(i)).replace(".", ".<wbr>").replace("_", "_<wbr>") for i in out["id"]]
+    out["note"] = [_fold(n) for n in out["note"]]
+    out = out.drop(columns=[c for c in ("where",) if c in out])
+    styles = [{"selector": "", "props": [("table-layout", "fixed"), ("width", "100%"),
+                                        ("font-size", "0.85em")]},
+              {"selector": "td, th", "props": [("overflow-wrap", "anywhere"), ("vertical-align", "top")]}]
+    widths = {"id": "10em", "paper value": "5em", "this book's value": "5em", "unit": "3em",
+              "status": "6em", "note": "auto"}
+    styled = out.style.hide(axis="index").set_table_styles(styles)
+    for col, w in widths.items():
+        if col in out:
+            styled = styled.set_properties(subset=[col], **{"width": w})
+    return styled
