@@ -257,7 +257,10 @@ def table_claim(comparison, key, col) -> dict:
     quantity = (f"mean over {n_rec} records of {what}, per system: "
                 + ", ".join(f"{_system(s)} {v:.2f}" for s, v in main["means"].items())
                 + f" (at most {FACTOR:g}); stream: {STREAM_WORDS[st.stream]}")
-    note = (f"measured with ({METHODS[key].letter}) {METHODS[key].label} on the stream "
+    method = f"({METHODS[key].letter}) {METHODS[key].label}"
+    if key == "edmdc":
+        method += f" of degree {st.edmd_degree} (inputs linear, no regularisation)"
+    note = (f"measured with {method} on the stream "
             f"{STREAM_WORDS[st.stream]}, {n_rec} records per system: {what}: {main['text']}; "
             f"before the event the methods' errors span {lo:.3g} to {hi:.3g} on this stream")
     if np.isfinite(hi) and hi <= BLIND * lo:
@@ -397,8 +400,8 @@ def variant_table(comparison, streams=None):
     Returns
     -------
     pandas.DataFrame
-        Index: the variants in words; columns: (rule, stream in words, system in words),
-        and ("nonzero coefficients", "", system).
+        Index: (the variant in words, the system in words); columns: (rule, stream in
+        words), and ("nonzero coefficients", "").
     """
     import pandas as pd
 
@@ -414,17 +417,17 @@ def variant_table(comparison, streams=None):
     rows = {}
     for v in names:
         key = variant_key(v)
-        row = {}
+        per = {system: {} for system in st.systems}
         for col, words in rules:
             for s in streams:
                 j = judge(comparison, key, col, s)
                 for system, m in j["means"].items():
-                    row[(words, STREAM_WORDS[s], _system(system))] = m
+                    per[system][(words, STREAM_WORDS[s])] = m
         for system in st.systems:
             fit = comparison.fits.get((system, key))
-            row[("nonzero coefficients", "", _system(system))] = fit.n_terms if fit is not None else np.nan
-        rows[VARIANTS[v][1]] = row
+            per[system][("nonzero coefficients", "")] = fit.n_terms if fit is not None else np.nan
+            rows[(VARIANTS[v][1], _system(system))] = per[system]
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.columns = pd.MultiIndex.from_tuples(out.columns)
-    out.index.name = "EDMDc variant"
+    out.index = pd.MultiIndex.from_tuples(out.index, names=["EDMDc variant", "system"])
     return out

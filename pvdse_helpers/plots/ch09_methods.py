@@ -17,6 +17,7 @@ COLUMN_NAMES = {
     "after_currents": "currents, after, model kept [1]",
     "after_reid_currents": "currents, after, re-identified [1]",
     "reid_seconds": "re-identification time [s]",
+    "switch_ms": "switch delay after the window [ms]",
 }
 #: index and column-level names in words
 LEVEL_NAMES = {"ident_noise_std": "identification noise std [A or V]"}
@@ -28,8 +29,9 @@ DEGRADATION_PANELS = (
     ("ukf_currents", "UKF, unmeasured currents", r"$\|i - \hat{\imath}\| / \|i\|$ [1]"),
 )
 
-#: The width of the book's text column [in] at the style's 100 dpi (688 px).
-COLUMN_WIDTH = 6.88
+#: The figures' width [in]: the book's 688 px text column at the style's 100 dpi, less the
+#: inline backend's tight-box padding (drawn at 6.7 in a figure comes out about 680 px).
+COLUMN_WIDTH = 6.7
 
 
 def noise_degradation(comparison, settings, label):
@@ -54,7 +56,7 @@ def noise_degradation(comparison, settings, label):
                              layout="constrained", sharex=True)
     for col_axes, system in zip(axes.T, systems):
         r = runs[runs.system == system]
-        for ax, (col, title, ylabel) in zip(col_axes, DEGRADATION_PANELS):
+        for n, (ax, (col, title, ylabel)) in enumerate(zip(col_axes, DEGRADATION_PANELS)):
             values = []
             for key in settings.methods:
                 g = r[r.method == key].sort_values("ident_noise_std")
@@ -63,12 +65,13 @@ def noise_degradation(comparison, settings, label):
                 ax.plot(g.ident_noise_std, y, "o-", label=label[key])
             log_axis(ax, "x", r.ident_noise_std.to_numpy(dtype=float), margin=0.2, at_values=True)
             log_axis(ax, "y", np.concatenate(values))
-            ax.set(ylabel=ylabel, title=f"{system_title(system)}: {title}")
+            # the system named once, over its column
+            ax.set(ylabel=ylabel, title=f"{system_title(system)}: {title}" if n == 0 else title)
         col_axes[-1].set_xlabel("identification noise std [A, V]")
     stream = getattr(settings, "stream", None)
     if stream:
         fig.suptitle(f"UKF on the stream: {STREAM_WORDS[stream]}", fontsize=10)
-    legend_outside(fig, loc="outside lower center", ncol=2)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
 
 
@@ -118,7 +121,7 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
                  f"{settings.t_event + settings.ident_window:g} s"
                  + (f"\n(stream: {STREAM_WORDS[settings.stream]})" if getattr(settings, "stream", None) else ""),
                  fontsize=10)
-    legend_outside(fig, loc="outside lower center", ncol=2)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
 
 
