@@ -181,7 +181,7 @@ def table_one(df):
     out.columns = pd.MultiIndex.from_tuples(cols)
     text = [c for c in out.columns if c[0] == "prior knowledge-independent"]
     marks = [c for c in out.columns if c[1] in ("paper", "measured")]
-    return (out.style.set_properties(subset=text, **{"min-width": "22em", "text-align": "left"})
+    return (out.style.set_properties(subset=text, **{"min-width": "12em", "text-align": "left"})
             .set_properties(subset=marks, **{"text-align": "center"}))
 
 
