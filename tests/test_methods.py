@@ -502,3 +502,21 @@ def test_ch09_figures_fit_the_column():
                 plots.ch09_methods.event_errors(comparison, settings, label)):
         assert fig.get_size_inches()[0] * fig.dpi <= 690
         assert "interpolated" in fig.get_suptitle()
+
+
+def test_comparison_streams_are_checked_and_the_event_streams_default():
+    st = mc.ComparisonSettings()
+    assert st.stream == "pmu_interpolated"
+    assert st.event_streams == ("pmu_interpolated", "every_step", "pmu_causal")
+    assert mc.ComparisonSettings(stream="every_step", streams=("every_step",)).event_streams == ("every_step",)
+    with pytest.raises(ParameterError, match="'streams' must hold the stream"):
+        mc.ComparisonSettings(streams=("every_step",))
+    with pytest.raises(ParameterError, match="'stream'"):
+        mc.ComparisonSettings(stream="pmu")
+    with pytest.raises(ParameterError, match=r"'event_streams\[0\]'"):
+        mc.ComparisonSettings(streams=("pmu_interpolated",), event_streams=("every_step",))
+    with pytest.raises(ParameterError, match=r"'edmd_variants\[0\]'"):
+        mc.ComparisonSettings(edmd_variants=("lasso",))
+    assert mc.variant_key("plain") == "edmdc" and mc.variant_key("svd") == "edmdc/svd"
+    assert "edmdc/ridge" in st.event_methods
+    assert "edmdc/ridge" not in mc.ComparisonSettings(methods=("sparse", "physics")).event_methods
