@@ -110,7 +110,7 @@ def test_matches_physics_is_judged_on_the_refit_over_the_draws():
     r = ident_rules.record_matches_physics(Recorder("02_identification"),
                                            _physics([True, True, True, False], [False] * 4), "linear+rational", 0.1)
     assert r["status"] == "reproduced" and r["samples"] == [True, True, True, False]
-    assert "(entries within 2 % per draw: 25, 25, 25, 20)" in r["quantity"]["name"]
+    assert "(entries within 2 % per draw: 25, 25, 25, 20)" in r["quantity"]
     assert r["alternatives"]["single pass"]["status"] == "differs" and r["robustness"].startswith("fragile")
     assert "criterion met in 3" in r["note"] and "single pass: criterion met in 0 of 4" in r["note"]
     r = ident_rules.record_matches_physics(Recorder("02_identification"),
@@ -186,7 +186,7 @@ def test_spurious_removed_over_the_draws():
     tab = pd.DataFrame({"id": ["table1.x1.dx3"], "paper": [2.31]})
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, long, "single")
     assert r["status"] == "reproduced" and r["samples"] == [True, True, True, False]
-    assert "(cells removed per draw: 2, 2, 2, 0)" in r["quantity"]["name"]
+    assert "(cells removed per draw: 2, 2, 2, 0)" in r["quantity"]
     assert "in 3 of 4 draws" in r["note"] and "the re-fit (STLS) in 3;" in r["note"]
     entries = {(i, m): [removed, kept, removed, kept] for i in ids for m in ("single", "stls")}
     r = ident_rules.record_spurious_removed(Recorder("02_identification"), tab, _long(entries), "single")

@@ -266,6 +266,7 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
         ``alternatives`` (``{label: {"value", "status"}}``), ``samples_flip`` (how many
         samples' own verdicts differ from the headline's), ``robustness``.
     """
+    given = quantity
     quantity = _check_quantity(quantity)
     if samples is not None and spread is not None:
         raise ValueError(f"claim {claim['id']!r}: give samples= or spread=, not both")
@@ -296,7 +297,11 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
         else:
             margin = min(m)
     flips = None
-    if samples is not None:
+    # numbers behind a yes/no verdict (a qualitative claim without a quantity threshold,
+    # or an `equal` rule on a bool) give a spread, not per-seed verdicts
+    judged = not (numeric_samples and isinstance(to_plain(value), bool)
+                  and not (quantity and {"at_most", "at_least"} & set(quantity)))
+    if samples is not None and judged:
         verdicts = [_verdict(claim, to_plain(s), quantity) for s in samples]
         flips = sum(v != head for v in verdicts)
         if flips:
@@ -318,7 +323,9 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
         robustness = f"{FRAGILE}: " + "; ".join(reasons)
     else:
         robustness = ROBUST if assessed else NOT_ASSESSED
-    return {"criterion": criterion_text(claim, quantity), "quantity": quantity, "spread": sp,
+    # a quantity given in words stays words in the record
+    return {"criterion": criterion_text(claim, quantity),
+            "quantity": given.strip() if isinstance(given, str) else quantity, "spread": sp,
             "margin": _finite(margin), "margin_spreads": _finite(margin_spreads),
             "alternatives": alts, "samples_flip": flips, "robustness": robustness}
 
