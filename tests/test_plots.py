@@ -656,3 +656,27 @@ def test_ch10_robust_table_in_words_and_settling_dash():
                            index=["fixed", "sage_husa"])
     cells = plots.ch10_noise_statistics.method_table(summary, 2.0).to_html()
     assert "0.000" not in cells                               # most never settled: a dash
+
+
+def test_rounding_noise_of_a_column_shows_as_zero_only_when_asked():
+    """round_off: a value at 1e-12 of its column's largest magnitude or below is rounding
+    noise and shows as 0 (the 1.3e-29 A of a current that is zero at the operating point);
+    tiny values that are the result (singular values) stay when it is not asked for."""
+    import importlib
+    import re
+
+    import pandas as pd
+
+    S = importlib.import_module("pvdse_helpers.plots.style")
+    df = pd.DataFrame({"single-stage": [1500.0, 1.314e-29, -1.893e-29, 22.74],
+                       "sv": [1.0, 0.08, 4.041e-17, 3.9e-19], "n": [1, 2, 3, 4]})
+    cells = re.findall(r">([^<>]+)</td>", S.styled(df, fmt="{:.4g}", rounding_noise=True).to_html())
+    assert cells[:6] == ["1500", "1", "1", "0", "0.08", "2"]    # row by row
+    col = S.round_off(df)
+    assert col["single-stage"].tolist() == [1500.0, 0.0, 0.0, 22.74]
+    assert col["sv"].tolist() == [1.0, 0.08, 0.0, 0.0]          # below 1e-12 of 1: noise here too
+    assert col["n"].tolist() == [1, 2, 3, 4]                    # integers left alone
+    assert "1.314e-29" not in S.styled(df, fmt="{:.4g}", rounding_noise=True).to_html()
+    assert "1.314e-29" in S.styled(df, fmt="{:.4g}").to_html()
+    assert S.round_off(pd.DataFrame({"z": [0.0, 0.0]}))["z"].tolist() == [0.0, 0.0]
+    assert df["single-stage"][1] == 1.314e-29                   # the frame itself unchanged

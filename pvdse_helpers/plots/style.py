@@ -176,11 +176,42 @@ def words(obj, names=None):
     return out
 
 
-def styled(df, fmt="{:.3g}", names=None):
+#: relative size below which a value is rounding noise of its column (:func:`round_off`)
+ROUND_OFF = 1e-12
+
+
+def round_off(df, rel=ROUND_OFF):
+    """A copy of ``df`` with every number that is rounding noise of its column set to 0:
+    ``|v| <= rel * max|column|`` (e.g. the ``1.3e-29`` A of a current that is zero at
+    an operating point whose column reaches 1500 V). Columns that are not numeric, and
+    columns whose largest magnitude is 0, are left as they are.
+
+    >>> import pandas as pd
+    >>> round_off(pd.DataFrame({"x": [1500.0, 1.314e-29, -2.0]}))["x"].tolist()
+    [1500.0, 0.0, -2.0]
+    """
+    import pandas as pd
+
+    out = df.copy()
+    for col in out.columns:
+        v = out[col]
+        if not pd.api.types.is_float_dtype(v) or not v.notna().any():
+            continue
+        scale = float(np.nanmax(np.abs(v.to_numpy(dtype=float))))
+        if scale > 0:
+            out[col] = v.mask(np.abs(v) <= rel * scale, 0.0)
+    return out
+
+
+def styled(df, fmt="{:.3g}", names=None, rounding_noise=False):
     """``df`` for a reader: :func:`words` on its labels, its values by ``fmt`` (a format
     string for the numbers, yes/no for booleans, text shown as it is; or a Styler
     formatter), its float index labels as :func:`table_number` writes
-    them (``8``, not ``8.000000``) and a missing label as :data:`MISSING`."""
+    them (``8``, not ``8.000000``) and a missing label as :data:`MISSING`. With
+    ``rounding_noise``, values that are rounding noise of their column show as 0
+    (:func:`round_off`); leave it off where tiny values are the result (singular values)."""
+    if rounding_noise:
+        df = round_off(df)
     if isinstance(fmt, str):                 # numbers by the format, text as it is
         spec = fmt
 
