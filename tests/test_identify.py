@@ -185,6 +185,26 @@ def test_library_columns_equal_featureset(name, conditioned):
     assert np.allclose(T, expect, rtol=1e-9, atol=1e-9 * np.abs(T).max())
 
 
+def test_library_rational_terms_chosen(single):
+    """LibrarySpec.rational_terms: Table 1's d-axis DC-link term alone, the columns still
+    those of pysindy's library; the default keeps both axes."""
+    import dataclasses
+
+    x, u, _, s = single
+    both = build_library("linear+rational", s.states, s.inputs, constant_inputs=("w0",))
+    spec = dataclasses.replace(LIBRARIES["linear+rational"], rational_terms=(("Iod", "Vod", "Vdc"),))
+    d_only = build_library(spec, s.states, s.inputs, constant_inputs=("w0",))
+    assert {"Iod*Vod/Vdc", "Ioq*Voq/Vdc"} <= set(both.features.names)
+    assert "Iod*Vod/Vdc" in d_only.features.names and "Ioq*Voq/Vdc" not in d_only.features.names
+    assert len(d_only.features) == len(both.features) - 1
+    za = np.concatenate([x, d_only.augment(x, u)], axis=1)
+    T = np.asarray(d_only.pysindy.fit(za).transform(za))
+    assert np.allclose(T, d_only.features.evaluate(x, u), rtol=1e-9, atol=1e-9 * np.abs(T).max())
+    with pytest.raises(ParameterError, match="rational term"):
+        build_library(dataclasses.replace(spec, rational_terms=(("Iod", "Vpv", "Vdc"),)), s.states,
+                      s.inputs, constant_inputs=("w0",))
+
+
 def test_paper_library_size_and_w0_linear_only(single):
     x, u, _, s = single
     lib = build_library("paper", s.states, s.inputs, constant_inputs=("w0",))

@@ -52,6 +52,10 @@ class LibrarySpec:
         Inputs left out of the linear terms: they enter only through their products
         (the duty cycle, which barely moves: as a linear term it is nearly collinear
         with the constant and takes huge coefficients that dominate the threshold).
+    rational_terms : tuple of (str, str, str), optional
+        The rational terms ``a*b/c`` when ``rational`` (default
+        :data:`RATIONAL_TERMS`, both axes' DC-link power terms); e.g.
+        ``(("Iod", "Vod", "Vdc"),)`` for Table 1's d-axis term alone.
     """
 
     degree: int = 1
@@ -60,6 +64,7 @@ class LibrarySpec:
     products_with: tuple = ()
     product_states: tuple = ()
     bilinear_only: tuple = ()
+    rational_terms: tuple | None = None
 
 
 LIBRARIES = {
@@ -221,7 +226,7 @@ def build_library(spec, state_names, input_names, constant_inputs=(), conditione
     # 4. rational DC-link terms (raw): a CustomLibrary per term, f(a, b, c) = a*b/c
     rat_rows = []
     if spec.rational:
-        for a, b, c in RATIONAL_TERMS:
+        for a, b, c in (RATIONAL_TERMS if spec.rational_terms is None else spec.rational_terms):
             if not all(v in states for v in (a, b, c)):
                 raise ParameterError(f"library {spec}: the rational term {a}*{b}/{c} needs "
                                      f"states {a}, {b}, {c}; states are {list(states)}")
