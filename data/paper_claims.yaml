@@ -718,7 +718,7 @@ claims:
   where: Section V-B, Fig. 5
   statement: gamma = 5 removes crucial elements of the model and the DSE error increases markedly
   paper_value: true
-  compare: {kind: qualitative, criterion: "at gamma = 5 some terms of the physical model are missing from Xi and the mean DSE error is clearly above the best gamma's (beyond the seed spread)"}
+  compare: {kind: qualitative, criterion: "on the paper's stream (PMU interpolated), the gamma = 5 models miss terms of the physical model on average, and on every seed their normalised DSE error is above that of the measured best gamma (the lowest mean error over the seeds, gamma = 5 left out), paired on the same records"}
   notebook: 05_sparsity_sweep
 # ---------------------------------------------------------------- noise sweep
 - id: noise.sigma_set

@@ -205,26 +205,82 @@ def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
     assert "gamma.set" in out and out["gamma.set"]["status"] == "differs"   # only two gammas swept
 
 
-def test_five_against_eight_in_the_note():
-    """gamma.five_removes_terms compares gamma = 5 with the paper's best (8 or 10), not with
-    the best gamma here: equal errors at 5 and 8 make it differ, with the reason."""
+def _five_runs(errors, missing=None):
+    """Runs of one system: ``errors`` is ``{gamma: [error per seed]}``."""
     import pandas as pd
 
-    def claims(err8):
-        runs = pd.DataFrame([dict(system="two_stage", gamma=g, seed=k, n_terms=n, n_missing=m,
-                                  **{studies.ERROR_USED: e + 1e-4 * k})
-                             for g, n, m, e in ((5.0, 15, 14, 0.01), (8.0, 15, 14, err8),
-                                                (15.0, 29, 0, 1e-4))
-                             for k in range(2)])
-        out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), studies.StudySweep(runs),
-                                        [5, 8, 15])
-        return {r["id"]: r for r in out}["gamma.five_removes_terms"]
+    missing = missing or {5.0: 14, 8.0: 14, 15.0: 0}
+    return pd.DataFrame([dict(system="two_stage", gamma=g, seed=k, n_terms=15 if missing.get(g) else 29,
+                              n_missing=missing.get(g, 0), **{studies.ERROR_USED: e})
+                         for g, es in errors.items() for k, e in enumerate(es)])
 
-    same = claims(0.01)
-    assert same["value"] is False and same["status"] == "differs"
-    assert "not worse than the paper's best" in same["note"] and "already lacks terms" in same["note"]
-    better8 = claims(0.001)
-    assert better8["value"] is True and better8["status"] == "reproduced"
+
+def _five_claim(runs, **kw):
+    out = paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), studies.StudySweep(runs),
+                                       sorted(set(runs.gamma)), **kw)
+    return {r["id"]: r for r in out}["gamma.five_removes_terms"]
+
+
+def test_five_is_judged_against_the_measured_best_gamma_on_every_seed():
+    """gamma.five_removes_terms compares gamma = 5 with the measured best gamma (here 15),
+    seed by seed, not with the paper's best (8 or 10): gamma = 5 and 8 giving one model
+    no longer makes it differ (the old rule said differs here)."""
+    same58 = _five_claim(_five_runs({5.0: [0.01, 0.0101], 8.0: [0.01, 0.0101], 15.0: [1e-4, 2e-4]}))
+    assert same58["value"] is True and same58["status"] == "reproduced"
+    assert same58["samples"] == pytest.approx([100.0, 50.5])
+    assert "measured best γ = 15" in same58["note"]
+    # one seed on which gamma = 5 is not worse than the best: the claim differs
+    mixed = _five_claim(_five_runs({5.0: [0.01, 1e-4], 8.0: [0.01, 0.01], 15.0: [1e-3, 2e-4]}))
+    assert mixed["value"] is False and mixed["status"] == "differs"
+    assert "not worse than γ = 15 on every seed" in mixed["note"]
+    # gamma = 5 keeping every physical term: the claim differs whatever the errors
+    keeps = _five_claim(_five_runs({5.0: [0.01, 0.01], 15.0: [1e-4, 1e-4]}, missing={5.0: 0}))
+    assert keeps["value"] is False and "keeps every physical term" in keeps["note"]
+
+
+def test_five_and_best_judge_each_alternative_by_the_same_rule():
+    """An alternative stream under which gamma = 5 is not worse makes the record fragile,
+    one under which it is makes it robust; gamma.best reads each stream's own best."""
+    runs = _five_runs({5.0: [0.01, 0.01], 8.0: [0.01, 0.01], 15.0: [1e-4, 1e-4]})
+    flips = _five_runs({5.0: [1e-4, 1e-4], 8.0: [2e-4, 2e-4], 15.0: [1e-3, 1e-3]}).assign(stream="every_step")
+    sweep = studies.StudySweep(runs, streams=flips)
+    out = {r["id"]: r for r in paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), sweep, [5, 8, 15])}
+    five, best = out["gamma.five_removes_terms"], out["gamma.best"]
+    assert five["status"] == "reproduced" and five["robustness"].startswith("fragile: flips under")
+    assert five["alternatives"] == {"the stream 'every step'": {"value": False, "status": "differs"}}
+    assert best["value"] == 15.0 and best["samples"] == [15.0, 15.0]
+    # best 5 there, not 8 or 10: the verdict stays the same
+    assert best["alternatives"]["the stream 'every step'"]["value"] is False
+    assert best["robustness"] == "robust" and "5 (0.0001) with the stream 'every step'" in best["note"]
+    eight = _five_runs({5.0: [0.01, 0.01], 8.0: [1e-5, 1e-5], 15.0: [1e-4, 1e-4]}).assign(stream="every_step")
+    out = {r["id"]: r for r in paper.record_sparsity_claims(
+        Recorder("05_sparsity_sweep"), studies.StudySweep(runs, streams=eight), [5, 8, 15])}
+    assert out["gamma.best"]["status"] == "differs"
+    assert out["gamma.best"]["robustness"] == "fragile: flips under the stream 'every step'"
+    same = studies.StudySweep(runs, streams=runs.assign(stream="every_step"))
+    out = {r["id"]: r for r in paper.record_sparsity_claims(Recorder("05_sparsity_sweep"), same, [5, 8, 15])}
+    assert out["gamma.five_removes_terms"]["robustness"] == "robust"
+
+
+def test_sweep_streams_filter_the_same_records(tiny_sweep):
+    """streams=: the same models on the same truth records under another stream, in the
+    sweep's batched call; each row equals the sweep run with that stream as its own."""
+    settings = TINY.with_(stream="pmu_interpolated")
+    both = studies.sparsity_sweep(["single_stage"], [5, 15], n_seeds=1, settings=settings,
+                                  contribution=False, streams=("every_step", "pmu_interpolated"),
+                                  progress=False)
+    alt = both.streams
+    assert set(alt.stream) == {"every_step"} and len(alt) == 2      # the sweep's own stream once
+    own = tiny_sweep.runs[tiny_sweep.runs.system == "single_stage"].set_index("gamma")
+    for row in alt.itertuples():
+        assert getattr(row, studies.ERROR_USED) == pytest.approx(own.loc[row.gamma, studies.ERROR_USED],
+                                                                 rel=1e-9)
+    assert not np.allclose(both.runs[studies.ERROR_USED], own[studies.ERROR_USED].values)
+    table = studies.sparsity.stream_table(both)
+    assert list(table.columns) == ["PMU, interpolated (non-causal)", "every step"]
+    with pytest.raises(ParameterError, match="streams"):
+        studies.sparsity_sweep(["single_stage"], [15], n_seeds=1, settings=TINY, streams=("hourly",),
+                               progress=False)
 
 
 def test_noise_sweep_error_grows_with_sigma():

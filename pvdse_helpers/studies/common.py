@@ -366,6 +366,9 @@ class StudySweep:
     reference : pandas.DataFrame or None
         Runs of a reference rule beside the swept values, with the columns of ``runs``
         (the sparsity sweep: the contribution rule, which needs no gamma).
+    streams : pandas.DataFrame or None
+        The same filters on the same records under other measurement streams
+        (:mod:`pvdse_helpers.streams`): the columns of ``runs`` and ``stream``.
     """
 
     runs: object
@@ -373,6 +376,7 @@ class StudySweep:
     examples: dict = field(default_factory=dict)
     settings: CaseSettings = field(default_factory=CaseSettings)
     reference: object = None
+    streams: object = None
 
 
 def summarise(runs, by, value=ERROR_USED):

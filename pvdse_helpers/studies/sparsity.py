@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import identify as idf
+from ..streams import STREAMS
 from ..systems import PVParams, get_system
 from ..validation import check, check_list
 from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
@@ -45,7 +46,7 @@ def below_threshold(system, gamma, params=None):
 
 
 def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSettings(),
-                   first_seed=0, contribution=True, progress=True) -> StudySweep:
+                   first_seed=0, contribution=True, streams=(), progress=True) -> StudySweep:
     """The sparsity sweep: Xi's support and the DSE error at every gamma, over seeds.
 
     For each system and seed, one identification record and one estimation record are
@@ -67,6 +68,10 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     first_seed : int
     contribution : bool
         Also run the contribution rule on every record (``StudySweep.reference``).
+    streams : sequence of str
+        Other measurement streams (:data:`pvdse_helpers.streams.STREAMS`) under which the
+        same models filter the same truth records (the same measurement noise), in the
+        same batched call as ``settings.stream`` (``StudySweep.streams``).
     progress : bool
         A tqdm bar over the runs.
 
@@ -78,7 +83,8 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         verdict, :mod:`pvdse_helpers.estimate.health`), and one column per named error.
         ``reference``: the contribution rule's rows (the same columns, ``gamma`` NaN,
         ``rule`` "contribution"), or None; its models are keyed ``(system,
-        "contribution", seed)``.
+        "contribution", seed)``. ``streams``: the gamma rows under each of ``streams``
+        (the columns of ``runs`` and ``stream``), or None.
     """
     import pandas as pd
     from tqdm.auto import tqdm
@@ -86,7 +92,9 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     systems = check_systems("systems", systems)
     gammas = check_list("gammas", gammas, low=1, high=1e6)
     seeds = _seed_list(n_seeds, first_seed)
-    rows, ref_rows, models, examples = [], [], {}, {}
+    streams = [check("streams", s, choices=STREAMS) for s in streams]
+    streams = [s for s in dict.fromkeys(streams) if s != settings.stream]
+    rows, ref_rows, alt_rows, models, examples = [], [], [], {}, {}
     rules = list(gammas) + (["contribution"] if contribution else [])
     bar = tqdm(total=len(systems) * len(seeds) * len(rules), desc="sparsity sweep",
                unit="run", disable=not progress)
@@ -95,6 +103,8 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         for seed in seeds:
             train, x_meas = training_data(system, seed, settings)
             run, y = estimation_record(system, seed, settings)
+            # the same truth and measurement noise, delivered by the other streams
+            y_alt = [estimation_record(system, seed, settings.with_(stream=s))[1] for s in streams]
             seed_rows = []
             for g in rules:
                 if g == "contribution":
@@ -108,9 +118,18 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
                                       seed=seed, n_terms=int(fit.support.sum()),
                                       n_missing=int((status == "missing").sum()),
                                       n_spurious=int((status == "spurious").sum())))
-            # every rule's filter on the same record, in one batched call
-            errs = _filter_errors_many([models[(system, g, seed)] for g in rules],
-                                       [run] * len(rules), [y] * len(rules), settings)
+            # every rule's filter on the same record, under every stream, in one batched call
+            alt_g = [g for g in rules if g != "contribution"]
+            errs = _filter_errors_many([models[(system, g, seed)] for g in rules]
+                                       + [models[(system, g, seed)] for _ in streams for g in alt_g],
+                                       [run] * (len(rules) + len(streams) * len(alt_g)),
+                                       [y] * len(rules) + [ya for ya in y_alt for _ in alt_g], settings)
+            errs, errs_alt = errs[:len(rules)], errs[len(rules):]
+            for k, err in enumerate(errs_alt):
+                s, g = streams[k // len(alt_g)], alt_g[k % len(alt_g)]
+                row = dict(next(r for r, gg in zip(seed_rows, rules) if gg == g), stream=s)
+                row.update({key: v for key, v in err.items() if key != "_x_hat"})
+                alt_rows.append(row)
             for g, row, err in zip(rules, seed_rows, errs):
                 row.update(err)
                 if seed == seeds[0] and row["diverged"] is False:
@@ -121,4 +140,22 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
                 bar.update(1)
     bar.close()
     ref = pd.DataFrame(ref_rows) if contribution else None
-    return StudySweep(pd.DataFrame(rows), models, examples, settings, reference=ref)
+    alt = pd.DataFrame(alt_rows) if streams else None
+    return StudySweep(pd.DataFrame(rows), models, examples, settings, reference=ref, streams=alt)
+
+
+def stream_table(result: StudySweep, error=None):
+    """The mean error over seeds per (system, gamma) under the sweep's own stream and each
+    of ``result.streams``: one column per stream, named in words
+    (:data:`pvdse_helpers.streams.STREAM_WORDS`), the chapter's stream first."""
+    import pandas as pd
+
+    from ..streams import STREAM_WORDS
+    from .common import ERROR_USED
+
+    error = ERROR_USED if error is None else error
+    cols = {STREAM_WORDS[result.settings.stream]: result.runs.groupby(["system", "gamma"])[error].mean()}
+    if result.streams is not None:
+        for s, part in result.streams.groupby("stream", sort=False):
+            cols[STREAM_WORDS[s]] = part.groupby(["system", "gamma"])[error].mean()
+    return pd.DataFrame(cols)
