@@ -601,7 +601,7 @@ claims:
   notebook: 01_models
 - id: model.dc_link_term
   where: Section II-A, eq. (4)
-  statement: the printed DC-link equation uses Vgd*Iod/Vdc, while Table 1's feature is x3*x5/x7 = Iod*Vod/Vdc (power at the PCC); the book uses Iod*Vod/Vdc
+  statement: the printed DC-link equation uses Vgd*Iod/Vdc, while Table 1's feature is x3*x5/x7 = Iod*Vod/Vdc (the d-axis part of the grid-side power at the point of common coupling); the book uses Iod*Vod/Vdc. The q-axis term Ioq*Voq/Vdc of the book's plant is not part of this correction (ext.model.q_power_term)
   paper_value: "-3/(2 Cdc) * Vgd*Iod/Vdc"
   compare: {kind: qualitative, criterion: "the book's dVdc/dt uses Iod*Vod/Vdc with coefficient -3/(2 Cdc) = -250 1/F, matching Table 1, and the chapter lists the correction"}
   notebook: 01_models
@@ -613,7 +613,7 @@ claims:
   notebook: 01_models
 - id: model.table1_parameters
   where: Table 1, Section II
-  statement: Table 1's coefficients imply R = 3.5 ohm and L = 26.2 mH (R/L = 133.58 1/s, 1/L = 38.17 1/H), Cf = 250 uF (1/Cf = 4000 1/F), Cdc = 6 mF (1/Cdc = 166.66 1/F, -3/(2 Cdc) = -250 1/F), w0 = 377 rad/s
+  statement: Table 1's coefficients imply R = 3.5 ohm and L = 26.2 mH (R/L = 133.58 1/s, 1/L = 38.17 1/H), Cf = 250 uF (1/Cf = 4000 1/F), Cdc = 6 mF (1/Cdc = 166.66 1/F, -3/(2 Cdc) = -250 1/F), w0 = 377 rad/s; the book's parameters are read off these entries, so the check is one of consistency (one set of five ratios explains every kept entry), not an independent reproduction of Table 1
   paper_value: true
   compare: {kind: qualitative, criterion: "the exact Xi of the book's single-stage plant reproduces every kept Table 1/2 coefficient within 2 %"}
   notebook: 01_models

@@ -25,7 +25,10 @@ INTENDED: dict = {
     "model.ac_matrix_signs": _CORRECTED, "model.b_columns": _CORRECTED,
     "model.dc_link_term": _CORRECTED, "model.idc_typo": _CORRECTED,
     "ukf.sigma_points": "differs: the weights are the paper's, the spread sqrt((n + kappa) P) is not",
-    "gamma.five_removes_terms": "judged against the paper's best gamma (8 or 10), not this book's",
+    "gamma.five_removes_terms": ("judged against the measured best gamma, seed by seed on the same "
+                                 "records, as its ledger criterion says"),
+    "ext.model.q_power_term": ("new: the q-axis DC-link term of the book's plant, identified with and "
+                               "without it on chapter 02's Table 2 set-up"),
     "noise.max_error": _PMU, "rg.physics_error": _PMU, "rg.datadriven_error": _PMU,
     "rg.physics_fails_to_track": _PMU,
 }

@@ -104,3 +104,78 @@ def test_decomposition_cause_names_the_deciding_factor():
     assert "none of" in ident_rules.decomposition_cause(_entries([False] * 4), "table2.x1.dx1")
     assert "all of" in ident_rules.decomposition_cause(_entries([True] * 4), "table2.x1.dx1")
     assert ident_rules.decomposition_cause(_entries([True] * 4), "table1.x9.dx9") == ""
+
+
+# ------------------------------------------------------------ chapter 01 (model.*)
+def test_model_rules_read_the_plant_and_fail_on_a_wrong_one():
+    from pvdse_helpers.paper import models as model_rules
+    from pvdse_helpers.studies import models as ch01
+
+    checks = ch01.model_checks(PVParams())
+    assert model_rules.ac_signs_ok(checks) and model_rules.b_columns_ok(checks)
+    assert model_rules.dc_link_ok(checks) and model_rules.idc_ok(checks)
+    # the printed A (+w0 in both capacitor rows), a 5-column B, the printed Vgd term and
+    # the printed Voq*Voq each fail their rule
+    A = checks["A"].copy()
+    A[5, 4] = +checks["w0"]
+    assert not model_rules.ac_signs_ok({**checks, "A": A})
+    assert not model_rules.b_columns_ok({**checks, "B": checks["B"][:, :5]})
+    assert not model_rules.dc_link_ok({**checks, "dc_d": 0.0})
+    assert not model_rules.idc_ok({**checks, "two_VoqVoq": checks["two_q"]})
+    assert checks["q_share"] < 1e-6          # Ioq = 0 at the operating point
+
+
+def test_table1_entries_are_a_consistency_check_that_a_misprint_fails():
+    from pvdse_helpers.paper import models as model_rules
+
+    ledger = load_ledger()
+    good = model_rules.table_entries(ledger, get_system("single_stage").true_model(PVParams()))
+    assert len(good) > model_rules.N_RATIOS and model_rules.table1_consistent(good)
+    wrong = model_rules.table_entries(ledger, get_system("single_stage").true_model(PVParams(Cf=300e-6)))
+    assert not model_rules.table1_consistent(wrong)
+    rec = Recorder("01_models")
+    r = model_rules.record_model_claims(rec, _checks(), good, _q_study(with_=[4, 7, 0], without=[3, 9, 4]))
+    t1 = {x["id"]: x for x in r}["model.table1_parameters"]
+    assert t1["status"] == "reproduced" and "consistency check" in t1["note"]
+    assert "not an independent reproduction" in t1["note"] and len(t1["samples"]) == len(good)
+
+
+def _checks():
+    from pvdse_helpers.studies import models as ch01
+
+    return ch01.model_checks(PVParams())
+
+
+def _q_study(with_, without, stls=(0, 1, 0), stls_without=(2, 2, 2)):
+    rows = []
+    for method, w, wo in (("single", with_, without), ("stls", stls, stls_without)):
+        for k, (a, b) in enumerate(zip(w, wo)):
+            rows.append(dict(method=method, library="with Ioq*Voq/Vdc", seed=k, spurious=a, missing=0,
+                             wrong=a, spurious_q=min(a, 3), spurious_terms=""))
+            rows.append(dict(method=method, library="without Ioq*Voq/Vdc", seed=k, spurious=b - 1,
+                             missing=1, wrong=b, spurious_q=0, spurious_terms=""))
+    return pd.DataFrame(rows)
+
+
+def test_dc_link_claim_is_the_table1_correction_and_the_q_term_its_own():
+    """model.dc_link_term is corrected for Vgd -> Vod only (what Table 1 backs); the q-axis
+    term is recorded as ext.model.q_power_term, judged by the wrong entries with and
+    without the feature, with the other Algorithm 1 variant as its alternative."""
+    from pvdse_helpers.paper import models as model_rules
+
+    good = model_rules.table_entries(load_ledger(), get_system("single_stage").true_model(PVParams()))
+    out = {r["id"]: r for r in model_rules.record_model_claims(
+        Recorder("01_models"), _checks(), good, _q_study(with_=[4, 7, 0], without=[3, 9, 4]))}
+    dc = out["model.dc_link_term"]
+    assert dc["status"] == "corrected" and "not part of this correction" in dc["note"]
+    assert "converter's ac power" not in dc["note"] and "grid-side power" in dc["note"]
+    q = out["ext.model.q_power_term"]
+    assert q["value"] == pytest.approx(11 / 16) and q["status"] == "reproduced"
+    assert q["samples"] == [1.0, -2.0, -4.0] and q["robustness"] == "robust"
+    assert "6 of the 11 spurious entries are the feature itself" in q["note"]
+    # the feature making things worse on average: the ext claim differs
+    worse = {r["id"]: r for r in model_rules.record_model_claims(
+        Recorder("01_models"), _checks(), good, _q_study(with_=[5, 9, 4], without=[3, 2, 1]))}
+    assert worse["ext.model.q_power_term"]["status"] == "differs"
+    assert worse["ext.model.q_power_term"]["robustness"].startswith("fragile")
+

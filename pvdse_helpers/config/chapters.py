@@ -22,7 +22,7 @@ def _memory(chapter, t_name="t_end"):
 # ----------------------------------------------------------------------------- 01
 def _fast_01(v):
     t_end = min(v["t_end"], 0.6)
-    return {"t_end": t_end, "t_step": min(v["t_step"], 0.5 * t_end)}
+    return {"t_end": t_end, "t_step": min(v["t_step"], 0.5 * t_end), "n_seeds": min(v["n_seeds"], 3)}
 
 
 MODELS = Chapter(
@@ -42,9 +42,11 @@ MODELS = Chapter(
         Knob("Rg_new", "float", 2.9, unit="ohm", low=0, low_open=True, high=50, paper=2.9,
              meaning="grid resistance after the change"),
         with_default(C.IDENT_WINDOW, 0.5, optional=False, meaning="identification window shown at the end"),
+        with_default(C.N_SEEDS, 5, meaning="records of chapter 02's set-up identified with and without the "
+                                           "q-axis DC-link term"),
     ),
     rules=(_less("t_step", "t_end"), _memory("01_models")),
-    fast=_fast_01, fast_text="shorter step-response horizon")
+    fast=_fast_01, fast_text="shorter step-response horizon, 3 records")
 
 
 # ----------------------------------------------------------------------------- 02

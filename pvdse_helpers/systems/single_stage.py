@@ -30,9 +30,10 @@ CORRECTIONS = (
      "capacitor gives dVoq = (I1q - Ioq)/Cf - w0 Vod, as Table 1 (x5 -> dx6 = -377) shows"),
     ("B matrix", "5 columns for 6 inputs", "6 columns; u5 = w0 enters through the "
      "A matrix (w0 times states), and Ipv (u6) only the DC link"),
-    ("DC-link equation (4)", "Vgd*Iod/Vdc", "(Vod*Iod + Voq*Ioq)/Vdc: the power that leaves "
-     "the DC link is the converter's ac power, eq. (10) of the paper; Table 1 itself uses "
-     "x3*x5/x7 = Iod*Vod/Vdc"),
+    ("DC-link equation (4)", "Vgd*Iod/Vdc", "Vod*Iod/Vdc, as Table 1 (x3*x5/x7 = Iod*Vod/Vdc): "
+     "the d-axis part of the grid-side power at the PCC. The book adds the q-axis part "
+     "Voq*Ioq/Vdc, which neither (4) nor Table 1 has, so that the DC link carries the whole "
+     "grid-side power as the power balance (10) of the two-stage system does"),
     ("Idc formula (11)", "Voq*Voq", "Voq*Ioq, as the power balance (10) above it says"),
 )
 
