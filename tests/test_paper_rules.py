@@ -179,3 +179,28 @@ def test_dc_link_claim_is_the_table1_correction_and_the_q_term_its_own():
     assert worse["ext.model.q_power_term"]["status"] == "differs"
     assert worse["ext.model.q_power_term"]["robustness"].startswith("fragile")
 
+
+# ------------------------------------------------------------ chapter 03 (obs.*)
+def test_observability_rules_mark_the_ac_claim_fragile_under_another_grid_resistance():
+    from pvdse_helpers import observability as obs
+    from pvdse_helpers.paper import observability as obs_rules
+    from pvdse_helpers.systems import single_stage
+    from pvdse_helpers.systems.control import steady_state
+
+    P = PVParams()
+    C_ac = obs.selection_matrix(single_stage.STATES[:6], ("Vod", "Voq"))
+    ac = obs.rank_test(single_stage.linear_ac(P)[0], C_ac)
+    rg = {2.9: obs.rank_test(single_stage.linear_ac(P.with_(Rg=2.9))[0], C_ac)}
+    meas = {"single_stage": ("Vod", "Voq", "Vdc"), "two_stage": ("Vod", "Voq", "Vdc")}
+    tests = {n: obs.subsystem_tests(get_system(n).true_model(P), steady_state(n, P).x, steady_state(n, P).u,
+                                    meas[n]) for n in meas}
+    out = {r["id"]: r for r in obs_rules.record_observability_claims(Recorder("03_observability"), ac, rg,
+                                                                     tests, {}, meas, 1e-9)}
+    a = out["obs.ac_full_rank"]
+    assert a["value"] is False and a["status"] == "differs"
+    assert a["robustness"] == "fragile: flips under Rg = 2.9 ohm"
+    # without the trajectory tests the identified-model half of the criterion is unmet
+    assert out["obs.single_stage_needs_vdc"]["value"] is False
+    assert obs_rules.needs_vdc(tests["single_stage"], {}, meas["single_stage"]) is True
+    assert out["obs.single_stage_y567"]["value"] is True and out["obs.two_stage_y567"]["value"] is True
+    assert out["obs.two_stage_dc_one_of_two"]["value"] is True
