@@ -290,7 +290,10 @@ def test_ch01_and_ch03_figures():
                             "closed_loop": np.array([-3 + 0j])},
            "two_stage": {"open_loop": np.array([-2 + 0j]), "closed_loop": np.array([-4 + 1j])}}
     fig = plots.ch01_models.eigenvalues(eig)
-    assert [a.get_title() for a in fig.axes] == ["single-stage", "two-stage"]
+    assert [a.get_title() for a in fig.axes] == ["Single-stage system", "Two-stage system"]
+    # drawn for the 688 px column, so that its text is shown at the size the rc sets
+    import importlib
+    assert fig.get_size_inches()[0] == importlib.import_module("pvdse_helpers.plots.style").COLUMN_WIDTH
     assert fig.axes[0].texts[0].get_text() == "+0.50 1/s"       # the rightmost open-loop one
     _readable(fig, legends_outside=False)
 

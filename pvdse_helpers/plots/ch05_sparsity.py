@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import axis_label, legend_outside, log_axis, paper_line, plain_ticks, system_title
+from .style import COLUMN_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks, system_title
 
 #: Reference lines: below gamma = 377 / 38.17 (omega_0 over 1/L) the threshold removes the
 #: 1/L input terms of the inductor equations (dotted); below 4000 / 377 (1/C_f over
@@ -76,7 +76,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
     """
     if runs is not None and error is None:
         from ..studies.common import ERROR_USED as error
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), layout="constrained")
     errors = []
     for system in systems:
         t = table.loc[system]
@@ -98,21 +98,21 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
             for ax, v in ((axes[0], r.terms), (axes[1], r_error)):
                 ax.axhline(float(v), color=line.get_color(), ls="-.", lw=1.2,
                            label=f"{system_title(system)}, contribution rule (no gamma)")
-    how = f"DSE error over {n_seeds} seeds: geometric mean, bars \u00d7/\u00f7 geometric std"
+    how = f"DSE error over {n_seeds} seeds: geometric\nmean, bars \u00d7/\u00f7 geometric std"
     if runs is None:
-        how += "\n(of the log-normal with the seeds' mean and std)"
+        how += "\n(log-normal of the seeds' mean and std)"
     axes[0].set(xlabel="sparsity factor γ [1]", ylabel=r"nonzero terms of $\Xi$ [count]",
                 title="Support of the identified model")
     axes[1].set(xlabel="sparsity factor γ [1]",
                 ylabel=r"time mean of $\|x - \hat{x}\| / \|x\|$ [1]")
-    axes[1].set_title(how)
+    axes[1].set_title(how, fontsize=9)
     log_axis(axes[1], "y", np.concatenate(errors))
     for ax in axes:
         for g, ls, what in GAMMA_MARKS:
             ax.axvline(g, color="grey", ls=ls, lw=1, label=f"γ = {g:.1f}, {what}")
         paper_line(ax, "gamma.best", "best gamma", axis="x", marks=True)
     axes[0].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
-    legend_outside(fig, loc="outside lower center", ncol=3)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
 
 
@@ -132,7 +132,7 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
     """
     from ..systems import get_system
 
-    fig, axes = plt.subplots(1, len(gammas), figsize=(12, 3.6), sharey=True, squeeze=False,
+    fig, axes = plt.subplots(1, len(gammas), figsize=(COLUMN_WIDTH, 3.4), sharey=True, squeeze=False,
                              layout="constrained")
     axes = axes[0]
     j = list(names).index(state)
@@ -147,5 +147,5 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
         ax.set(title=f"{system_title(system)}, γ = {g:g}")
     axes[0].set_ylabel(axis_label(state, get_system(system).units))
     plain_ticks(axes[0], "y")
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncol=2)
     return fig

@@ -30,6 +30,10 @@ CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e37
          "#17becf")
 
 
+#: the width of the book's text column, 688 px at ``figure.dpi`` 100 [in]: a figure this
+#: wide is shown at its own size, its text as large as the rc sets it
+COLUMN_WIDTH = 6.88
+
 RC = {
     "figure.figsize": (8.0, 4.5),
     "figure.dpi": 100,
