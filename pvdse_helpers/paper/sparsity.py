@@ -163,6 +163,12 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
                 f"{five['mean_best']:.3g} on average, γ = 5 over γ = {five['best']:g} per seed: "
                 + ", ".join(f"{r:.3g}" for r in five["ratios"])
                 + f" (geometric mean {five['gmean']:.3g}). ")
+        if 8.0 in summ.index:
+            r8 = (runs[runs.gamma == 5.0].set_index("seed")[error]
+                  / runs[runs.gamma == 8.0].set_index("seed")[error])
+            note += (f"The paper contrasts γ = 5 with 8: γ = 8 misses "
+                     f"{runs[runs.gamma == 8.0]['n_missing'].mean():.1f} terms, mean {summ.loc[8.0, 'mean']:.3g}, "
+                     f"γ = 5 over γ = 8 per seed: " + ", ".join(f"{v:.3g}" for v in r8.values) + ". ")
         if not ok:
             note += ("γ = 5 keeps every physical term. " if five["missing"] <= 0 else
                      f"γ = 5 is not worse than γ = {five['best']:g} on every seed. ")
