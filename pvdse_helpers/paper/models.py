@@ -8,6 +8,8 @@ paper's Table 1 (read from the ledger) and record.
 """
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 #: Table 1's row labels (x1..x7, u1..u6, the rational feature) as the single-stage plant's
@@ -55,8 +57,8 @@ def idc_ok(checks, tol=1e-9) -> bool:
 
 def table_entries(ledger, model):
     """Every entry that Tables 1 and 2 keep, beside the coefficient of ``model`` (the
-    exact single-stage Xi): claim, feature, equation, paper, exact model, relative
-    difference [1]."""
+    exact single-stage Xi): table, entry (the paper's row and column, ``x1 in dx1``),
+    feature, equation, paper, exact model, relative difference [1]."""
     import pandas as pd
 
     rows = []
@@ -65,9 +67,9 @@ def table_entries(ledger, model):
             _, r, col = c["id"].split(".")
             state = _STATES[int(col[2:]) - 1]
             v = model.coefficient(ROW_FEATURES[r], state)
-            rows.append((c["id"], ROW_FEATURES[r], f"d{state}/dt", c["paper_value"], v,
-                         abs(v - c["paper_value"]) / abs(c["paper_value"])))
-    return pd.DataFrame(rows, columns=["claim", "feature", "equation", "paper", "exact model",
+            rows.append((c["where"], f"{r} in d{col[1:]}", ROW_FEATURES[r], f"d{state}/dt",
+                         c["paper_value"], v, abs(v - c["paper_value"]) / abs(c["paper_value"])))
+    return pd.DataFrame(rows, columns=["table", "entry", "feature", "equation", "paper", "exact model",
                                        "relative difference [1]"])
 
 
@@ -138,6 +140,9 @@ def record_model_claims(rec, checks, entries, study, method="single", method_wor
     ratio, diffs = ratios[method]
     part = study[(study.method == method) & study.library.str.startswith("with ")]
     n_sp, n_q = int(part.spurious.sum()), int(part.spurious_q.sum())
+    without = study[(study.method == method) & study.library.str.startswith("without ")]
+    moved = Counter(t for terms in without.spurious_terms for t in terms.split(", ") if t)
+    moved_txt = ", ".join(f"{t} ({n} of {without.seed.nunique()})" for t, n in moved.most_common(4)) or "none"
     alt_txt = "; ".join(f"{words.get(m, m)}: ratio {r:.3g}" for m, (r, _) in ratios.items() if m != method)
     out.append(rec.record(
         "ext.model.q_power_term", ratio,
@@ -145,8 +150,8 @@ def record_model_claims(rec, checks, entries, study, method="single", method_wor
              f"{part.seed.nunique()} records: wrong entries (spurious plus missing) "
              f"{part.wrong.mean():.3g} on average with Ioq*Voq/Vdc in the library, "
              f"{study[(study.method == method) & study.library.str.startswith('without ')].wrong.mean():.3g} "
-             f"without it (the plant keeps the term, whose coefficient the q-less library then spreads over "
-             f"Iod, Ioq in dVdc/dt). With it, {n_q} of the {n_sp} spurious entries are the feature itself "
+             f"without it (the plant keeps the term; the most frequent spurious entries without it, in how many "
+             f"records: {moved_txt}). With it, {n_q} of the {n_sp} spurious entries are the feature itself "
              f"(per record: {', '.join(f'{q} of {s}' for q, s in zip(part.spurious_q, part.spurious))}): on "
              "noisy data the term, nearly a multiple of Ioq since Voq/Vdc barely moves, lands in the current "
              f"rows. Other variant: {alt_txt}. A plant without the term (eq. (4) with Vod for Vgd alone) is "
