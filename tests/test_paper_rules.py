@@ -204,3 +204,34 @@ def test_observability_rules_mark_the_ac_claim_fragile_under_another_grid_resist
     assert obs_rules.needs_vdc(tests["single_stage"], {}, meas["single_stage"]) is True
     assert out["obs.single_stage_y567"]["value"] is True and out["obs.two_stage_y567"]["value"] is True
     assert out["obs.two_stage_dc_one_of_two"]["value"] is True
+
+
+def test_needs_vdc_on_the_identified_model_must_hold_on_every_seed():
+    from types import SimpleNamespace
+
+    from pvdse_helpers import observability as obs
+    from pvdse_helpers.paper import observability as obs_rules
+    from pvdse_helpers.systems import single_stage
+    from pvdse_helpers.systems.control import steady_state
+
+    P = PVParams()
+    C_ac = obs.selection_matrix(single_stage.STATES[:6], ("Vod", "Voq"))
+    ac = obs.rank_test(single_stage.linear_ac(P)[0], C_ac)
+    meas = {"single_stage": ("Vod", "Voq", "Vdc"), "two_stage": ("Vod", "Voq", "Vdc")}
+    tests = {n: obs.subsystem_tests(get_system(n).true_model(P), steady_state(n, P).x, steady_state(n, P).u,
+                                    meas[n]) for n in meas}
+    full, deficient = (SimpleNamespace(fraction_full_rank=f, smallest=np.array([s]))
+                       for f, s in ((1.0, 1e-3), (0.0, 1e-19)))
+    traj = {("single_stage", m, ms): (full if ms == meas["single_stage"] else deficient)
+            for m in ("physics", "identified") for ms in (meas["single_stage"], ("Vod", "Voq"))}
+
+    def needs(more):
+        out = obs_rules.record_observability_claims(Recorder("03_observability"), ac, {}, tests, traj, meas,
+                                                    1e-9, seed=0, more_seeds=more)
+        return {r["id"]: r for r in out}["obs.single_stage_needs_vdc"]
+
+    good = needs({1: dict(full=True, ac_only=False, sv_ac_only=1e-19)})
+    assert good["value"] is True and good["samples"] == [1.0, 1.0] and good["robustness"] == "robust"
+    bad = needs({1: dict(full=True, ac_only=True, sv_ac_only=1e-8)})       # seed 1 formally observable
+    assert bad["value"] is False and bad["samples"] == [1.0, 0.0] and "records 1 of 2" in bad["note"]
+    assert bad["robustness"].startswith("fragile")       # the linearisation alone still says yes

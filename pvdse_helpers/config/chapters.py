@@ -129,9 +129,12 @@ OBSERVABILITY = Chapter(
         Knob("sample_every", "int", 20, low=1, high=1000, meaning="steps between output samples in a window"),
         Knob("n_windows", "int", 60, low=1, high=10000, meaning="windows along the trajectory"),
         C.SEED,
+        with_default(C.N_SEEDS, 3, meaning="identification records (seeds from seed on) whose single-stage "
+                                           "models the claims test along the trajectory"),
     ),
-    fast=lambda v: {"n_windows": min(v["n_windows"], 15), "horizon": min(v["horizon"], 0.3)},
-    fast_text="fewer trajectory windows")
+    fast=lambda v: {"n_windows": min(v["n_windows"], 15), "horizon": min(v["horizon"], 0.3),
+                    "n_seeds": min(v["n_seeds"], 2)},
+    fast_text="fewer trajectory windows, 2 identification records")
 
 
 # ----------------------------------------------------------------------------- 04

@@ -35,7 +35,7 @@ def needs_vdc(tests, traj, measured, model=None) -> bool:
     return bool(full) and ac_only is not None and not ac_only
 
 
-def record_observability_claims(rec, ac, rg_tests, tests, traj, meas, rtol):
+def record_observability_claims(rec, ac, rg_tests, tests, traj, meas, rtol, seed=0, more_seeds=None):
     """Record the ``obs.*`` claims; returns the records.
 
     Parameters
@@ -52,6 +52,12 @@ def record_observability_claims(rec, ac, rg_tests, tests, traj, meas, rtol):
         ``{system: measured states}`` of the filter.
     rtol : float
         The relative singular-value tolerance of every rank.
+    seed : int
+        The identification seed of the models in ``traj``.
+    more_seeds : dict, optional
+        :func:`pvdse_helpers.studies.observability.identified_seeds` of the single-stage
+        system on further seeds: the identified-model half of
+        ``obs.single_stage_needs_vdc`` must hold on every seed.
     """
     out = []
     modes = ", ".join(f"{m:.4g}" for m in ac.unobservable_modes)
@@ -68,10 +74,15 @@ def record_observability_claims(rec, ac, rg_tests, tests, traj, meas, rtol):
                  f"value / largest {ac.smallest:.2g}"))
     y1 = ", ".join(meas["single_stage"])
     lin = needs_vdc(tests["single_stage"], traj, meas["single_stage"])
-    ident = needs_vdc(tests["single_stage"], traj, meas["single_stage"], model="identified")
     phys = needs_vdc(tests["single_stage"], traj, meas["single_stage"], model="physics")
     r_ac = traj.get(("single_stage", "identified", ("Vod", "Voq")))
-    sv = float(np.median(r_ac.smallest)) if r_ac is not None else float("nan")
+    per_seed = {int(seed): dict(ok=needs_vdc(tests["single_stage"], traj, meas["single_stage"], model="identified"),
+                                sv=float(np.median(r_ac.smallest)) if r_ac is not None else float("nan"))}
+    for s_, r in (more_seeds or {}).items():
+        per_seed[int(s_)] = dict(ok=bool(r["full"] and not r["ac_only"]), sv=r["sv_ac_only"])
+    ident = all(r["ok"] for r in per_seed.values())
+    fails = [s_ for s_, r in per_seed.items() if not r["ok"]]
+    sv = max(r["sv"] for r in per_seed.values())
     ok = bool(lin and ident)
     out.append(rec.record(
         "obs.single_stage_needs_vdc", ok,
@@ -79,11 +90,12 @@ def record_observability_claims(rec, ac, rg_tests, tests, traj, meas, rtol):
               "linearised plant: the criterion fails")
              + ("; physics model along the trajectory: the same" if phys else
                 "; physics model along the trajectory: the criterion fails")
-             + ("; identified model along the trajectory: the same" if ident else
-                "; identified model along the trajectory: formally observable without Vdc too, because its "
-                "fit errors (a spurious 1/Vdc term in an ac equation, unequal branch coefficients) make Vdc "
-                f"and the current sum weakly visible in Vod, Voq (median smallest sv {sv:.2g})")
-             + " (one identification record, the chapter's seed)",
+             + (f"; identified model along the trajectory: the same on every one of {len(per_seed)} "
+                "identification records" if ident else
+                f"; identified model along the trajectory: formally observable without Vdc too on records "
+                f"{', '.join(str(x) for x in fails)} of {len(per_seed)} (seeds), its fit errors making Vdc and "
+                f"the current sum weakly visible in Vod, Voq (median smallest sv up to {sv:.2g})"),
+        samples=[float(r["ok"]) for r in per_seed.values()],
         alternatives={"linearised plant alone": lin, "physics model along the trajectory": phys,
                       "identified model along the trajectory": ident},
         quantity=f"single-stage whole-system rank with [{y1}]: "
