@@ -200,6 +200,7 @@ def test_sparsity_claims_follow_the_data(tiny_sweep, tmp_path):
     rec = Recorder("05_sparsity_sweep")
     out = {r["id"]: r for r in paper.record_sparsity_claims(rec, tiny_sweep, [5, 15], system="two_stage")}
     assert out["gamma.support_grows"]["value"] is True
+    assert out["gamma.support_grows"]["samples"] == [1.0]          # the rule on the one seed
     assert out["gamma.best"]["value"] == 15.0 and out["gamma.best"]["status"] == "differs"
     assert out["gamma.five_removes_terms"]["value"] is True
     assert "gamma.set" in out and out["gamma.set"]["status"] == "differs"   # only two gammas swept

@@ -114,11 +114,12 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
                  f"{g:g}: {v:.1f}" for g, v in single_pass.runs[single_pass.runs.system == system]
                  .groupby("gamma")["n_terms"].mean().sort_index().items())
                 if single_pass is not None and (single_pass.runs.system == system).any() else ""),
-        samples=[float(v) for v in terms.values],
+        samples=[float(support_grows(r)) for _, r in runs.groupby("seed")],   # the rule on each seed
         # the streams filter the same models: only the other variant can change the support
         alternatives={single_pass_words: support_grows(alts[single_pass_words])}
         if single_pass_words in alts else None,
-        quantity=f"mean number of nonzero terms of Xi over {n_seeds} seeds, per gamma"))
+        quantity=f"mean number of nonzero terms of Xi over {n_seeds} seeds, per gamma: "
+                 + ", ".join(f"{g:g}: {v:.1f}" for g, v in terms.items())))
 
     summ = summarise(runs, "gamma", error)
     best, mb, per_seed_best = best_gamma(runs, error)
