@@ -27,7 +27,10 @@ INTENDED: dict = {
     "ukf.sigma_points": "the status follows its criterion (2n+1 points, equal weights); the spread is measured in the note",
     "ukf.tracks_single_stage": ("judged over the seeds, both parts (RMSE and NEES) on the paper's "
                                 "interpolated stream, the other streams as alternatives"),
-    "gamma.five_removes_terms": "judged against the paper's best gamma (8 or 10), not this book's",
+    "gamma.five_removes_terms": ("judged against the measured best gamma, seed by seed on the same "
+                                 "records, as its ledger criterion says"),
+    "ext.model.q_power_term": ("new: the q-axis DC-link term of the book's plant, identified with and "
+                               "without it on chapter 02's Table 2 set-up"),
     "noise.max_error": _PMU, "rg.physics_error": _PMU, "rg.datadriven_error": _PMU,
     "rg.physics_fails_to_track": _PMU,
 }

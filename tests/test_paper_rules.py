@@ -225,3 +225,138 @@ def test_noise_rules_carry_the_seeds_and_the_other_error_definitions():
     assert grows["value"] is True and grows["samples_flip"] == 1
     assert set(grows["alternatives"]) == {error_label(nm) for nm in metrics.NORMALISED_ERRORS
                                           if nm != used}
+
+
+# ------------------------------------------------------------ chapter 01 (model.*)
+def test_model_rules_read_the_plant_and_fail_on_a_wrong_one():
+    from pvdse_helpers.paper import models as model_rules
+    from pvdse_helpers.studies import models as ch01
+
+    checks = ch01.model_checks(PVParams())
+    assert model_rules.ac_signs_ok(checks) and model_rules.b_columns_ok(checks)
+    assert model_rules.dc_link_ok(checks) and model_rules.idc_ok(checks)
+    # the printed A (+w0 in both capacitor rows), a 5-column B, the printed Vgd term and
+    # the printed Voq*Voq each fail their rule
+    A = checks["A"].copy()
+    A[5, 4] = +checks["w0"]
+    assert not model_rules.ac_signs_ok({**checks, "A": A})
+    assert not model_rules.b_columns_ok({**checks, "B": checks["B"][:, :5]})
+    assert not model_rules.dc_link_ok({**checks, "dc_d": 0.0})
+    assert not model_rules.idc_ok({**checks, "two_VoqVoq": checks["two_q"]})
+    assert checks["q_share"] < 1e-6          # Ioq = 0 at the operating point
+
+
+def test_table1_entries_are_a_consistency_check_that_a_misprint_fails():
+    from pvdse_helpers.paper import models as model_rules
+
+    ledger = load_ledger()
+    good = model_rules.table_entries(ledger, get_system("single_stage").true_model(PVParams()))
+    assert len(good) > model_rules.N_RATIOS and model_rules.table1_consistent(good)
+    wrong = model_rules.table_entries(ledger, get_system("single_stage").true_model(PVParams(Cf=300e-6)))
+    assert not model_rules.table1_consistent(wrong)
+    rec = Recorder("01_models")
+    r = model_rules.record_model_claims(rec, _checks(), good, _q_study(with_=[4, 7, 0], without=[3, 9, 4]))
+    t1 = {x["id"]: x for x in r}["model.table1_parameters"]
+    assert t1["status"] == "reproduced" and "consistency check" in t1["note"]
+    assert "not an independent reproduction" in t1["note"] and len(t1["samples"]) == len(good)
+
+
+def _checks():
+    from pvdse_helpers.studies import models as ch01
+
+    return ch01.model_checks(PVParams())
+
+
+def _q_study(with_, without, stls=(0, 1, 0), stls_without=(2, 2, 2)):
+    rows = []
+    for method, w, wo in (("single", with_, without), ("stls", stls, stls_without)):
+        for k, (a, b) in enumerate(zip(w, wo)):
+            rows.append(dict(method=method, library="with Ioq*Voq/Vdc", seed=k, spurious=a, missing=0,
+                             wrong=a, spurious_q=min(a, 3), spurious_terms=""))
+            rows.append(dict(method=method, library="without Ioq*Voq/Vdc", seed=k, spurious=b - 1,
+                             missing=1, wrong=b, spurious_q=0, spurious_terms=""))
+    return pd.DataFrame(rows)
+
+
+def test_dc_link_claim_is_the_table1_correction_and_the_q_term_its_own():
+    """model.dc_link_term is corrected for Vgd -> Vod only (what Table 1 backs); the q-axis
+    term is recorded as ext.model.q_power_term, judged by the wrong entries with and
+    without the feature, with the other Algorithm 1 variant as its alternative."""
+    from pvdse_helpers.paper import models as model_rules
+
+    good = model_rules.table_entries(load_ledger(), get_system("single_stage").true_model(PVParams()))
+    out = {r["id"]: r for r in model_rules.record_model_claims(
+        Recorder("01_models"), _checks(), good, _q_study(with_=[4, 7, 0], without=[3, 9, 4]))}
+    dc = out["model.dc_link_term"]
+    assert dc["status"] == "corrected" and "not part of this correction" in dc["note"]
+    assert "converter's ac power" not in dc["note"] and "grid-side power" in dc["note"]
+    q = out["ext.model.q_power_term"]
+    assert q["value"] == pytest.approx(11 / 16) and q["status"] == "reproduced"
+    # each record's own ratio: 4/3 worse with the feature, 7/9 and 0/4 better: the mean
+    # ratio passes, one record flips it, and the margin is within one spread
+    assert q["samples"] == pytest.approx([4 / 3, 7 / 9, 0.0])
+    assert q["robustness"].startswith("fragile") and "1 of 3 seeds flips" in q["robustness"]
+    assert "with minus without): +1, -2, -4" in q["note"]
+    assert "6 of the 11 spurious entries are the feature itself" in q["note"]
+    # the feature making things worse on average: the ext claim differs
+    worse = {r["id"]: r for r in model_rules.record_model_claims(
+        Recorder("01_models"), _checks(), good, _q_study(with_=[5, 9, 4], without=[3, 2, 1]))}
+    assert worse["ext.model.q_power_term"]["status"] == "differs"
+    assert worse["ext.model.q_power_term"]["robustness"].startswith("fragile")
+
+
+# ------------------------------------------------------------ chapter 03 (obs.*)
+def test_observability_rules_mark_the_ac_claim_fragile_under_another_grid_resistance():
+    from pvdse_helpers import observability as obs
+    from pvdse_helpers.paper import observability as obs_rules
+    from pvdse_helpers.systems import single_stage
+    from pvdse_helpers.systems.control import steady_state
+
+    P = PVParams()
+    C_ac = obs.selection_matrix(single_stage.STATES[:6], ("Vod", "Voq"))
+    ac = obs.rank_test(single_stage.linear_ac(P)[0], C_ac)
+    rg = {2.9: obs.rank_test(single_stage.linear_ac(P.with_(Rg=2.9))[0], C_ac)}
+    meas = {"single_stage": ("Vod", "Voq", "Vdc"), "two_stage": ("Vod", "Voq", "Vdc")}
+    tests = {n: obs.subsystem_tests(get_system(n).true_model(P), steady_state(n, P).x, steady_state(n, P).u,
+                                    meas[n]) for n in meas}
+    out = {r["id"]: r for r in obs_rules.record_observability_claims(Recorder("03_observability"), ac, rg,
+                                                                     tests, {}, meas, 1e-9)}
+    a = out["obs.ac_full_rank"]
+    assert a["value"] is False and a["status"] == "differs"
+    assert a["robustness"] == "fragile: flips under Rg = 2.9 ohm"
+    # without the trajectory tests the identified-model half of the criterion is unmet
+    assert out["obs.single_stage_needs_vdc"]["value"] is False
+    assert obs_rules.needs_vdc(tests["single_stage"], {}, meas["single_stage"]) is True
+    assert out["obs.single_stage_y567"]["value"] is True and out["obs.two_stage_y567"]["value"] is True
+    assert out["obs.two_stage_dc_one_of_two"]["value"] is True
+
+
+def test_needs_vdc_on_the_identified_model_must_hold_on_every_seed():
+    from types import SimpleNamespace
+
+    from pvdse_helpers import observability as obs
+    from pvdse_helpers.paper import observability as obs_rules
+    from pvdse_helpers.systems import single_stage
+    from pvdse_helpers.systems.control import steady_state
+
+    P = PVParams()
+    C_ac = obs.selection_matrix(single_stage.STATES[:6], ("Vod", "Voq"))
+    ac = obs.rank_test(single_stage.linear_ac(P)[0], C_ac)
+    meas = {"single_stage": ("Vod", "Voq", "Vdc"), "two_stage": ("Vod", "Voq", "Vdc")}
+    tests = {n: obs.subsystem_tests(get_system(n).true_model(P), steady_state(n, P).x, steady_state(n, P).u,
+                                    meas[n]) for n in meas}
+    full, deficient = (SimpleNamespace(fraction_full_rank=f, smallest=np.array([s]))
+                       for f, s in ((1.0, 1e-3), (0.0, 1e-19)))
+    traj = {("single_stage", m, ms): (full if ms == meas["single_stage"] else deficient)
+            for m in ("physics", "identified") for ms in (meas["single_stage"], ("Vod", "Voq"))}
+
+    def needs(more):
+        out = obs_rules.record_observability_claims(Recorder("03_observability"), ac, {}, tests, traj, meas,
+                                                    1e-9, seed=0, more_seeds=more)
+        return {r["id"]: r for r in out}["obs.single_stage_needs_vdc"]
+
+    good = needs({1: dict(full=True, ac_only=False, sv_ac_only=1e-19)})
+    assert good["value"] is True and good["samples"] == [1.0, 1.0] and good["robustness"] == "robust"
+    bad = needs({1: dict(full=True, ac_only=True, sv_ac_only=1e-8)})       # seed 1 formally observable
+    assert bad["value"] is False and bad["samples"] == [1.0, 0.0] and "records 1 of 2" in bad["note"]
+    assert bad["robustness"].startswith("fragile")       # the linearisation alone still says yes

@@ -27,8 +27,7 @@ MEASURED = ("error", "rmse", "nees", "nis", "rank", "coefficient", "xi", "suppor
 #: judgement words that need a stated threshold instead
 VAGUE = ("clearly", "comparable", "a few", "close to", "small", "markedly", "roughly")
 #: rules another change is rewriting; their texts are reported, not fixed, here
-PENDING = {"gamma.five_removes_terms": "the rule compares with gamma 8 or 10 "
-                                       "(pvdse_helpers/paper/sparsity.py, record_sparsity_claims)"}
+PENDING: dict = {}      # {claim id: why its rule and text are not yet held together}
 
 
 def _value_forms(v) -> list:

@@ -349,7 +349,10 @@ def test_ch01_and_ch03_figures():
                             "closed_loop": np.array([-3 + 0j])},
            "two_stage": {"open_loop": np.array([-2 + 0j]), "closed_loop": np.array([-4 + 1j])}}
     fig = plots.ch01_models.eigenvalues(eig)
-    assert [a.get_title() for a in fig.axes] == ["single-stage", "two-stage"]
+    assert [a.get_title() for a in fig.axes] == ["Single-stage system", "Two-stage system"]
+    # drawn for the 688 px column, so that its text is shown at the size the rc sets
+    import importlib
+    assert fig.get_size_inches()[0] == importlib.import_module("pvdse_helpers.plots.style").COLUMN_WIDTH
     assert fig.axes[0].texts[0].get_text() == "+0.50 1/s"       # the rightmost open-loop one
     _readable(fig, legends_outside=False)
 
@@ -728,3 +731,27 @@ def test_ch02_entries_table_keeps_the_ids_off_the_page():
     assert "table1.x1" not in html
     shown = re.findall(r">([^<>]+)</t[hd]>", html)
     assert {"Table 1 (γ = 8)", "term", "equation", "dIod/dt", "paper keeps it"} <= set(shown)
+
+
+def test_rounding_noise_of_a_column_shows_as_zero_only_when_asked():
+    """round_off: a value at 1e-12 of its column's largest magnitude or below is rounding
+    noise and shows as 0 (the 1.3e-29 A of a current that is zero at the operating point);
+    tiny values that are the result (singular values) stay when it is not asked for."""
+    import importlib
+    import re
+
+    import pandas as pd
+
+    S = importlib.import_module("pvdse_helpers.plots.style")
+    df = pd.DataFrame({"single-stage": [1500.0, 1.314e-29, -1.893e-29, 22.74],
+                       "sv": [1.0, 0.08, 4.041e-17, 3.9e-19], "n": [1, 2, 3, 4]})
+    cells = re.findall(r">([^<>]+)</td>", S.styled(df, fmt="{:.4g}", rounding_noise=True).to_html())
+    assert cells[:6] == ["1500", "1", "1", "0", "0.08", "2"]    # row by row
+    col = S.round_off(df)
+    assert col["single-stage"].tolist() == [1500.0, 0.0, 0.0, 22.74]
+    assert col["sv"].tolist() == [1.0, 0.08, 0.0, 0.0]          # below 1e-12 of 1: noise here too
+    assert col["n"].tolist() == [1, 2, 3, 4]                    # integers left alone
+    assert "1.314e-29" not in S.styled(df, fmt="{:.4g}", rounding_noise=True).to_html()
+    assert "1.314e-29" in S.styled(df, fmt="{:.4g}").to_html()
+    assert S.round_off(pd.DataFrame({"z": [0.0, 0.0]}))["z"].tolist() == [0.0, 0.0]
+    assert df["single-stage"][1] == 1.314e-29                   # the frame itself unchanged
