@@ -359,6 +359,116 @@ def test_rg_claims_record_the_scenario_as_run(rg_case):
     assert out["rg.physics_fails_to_track"]["value"] is True
 
 
+@pytest.fixture(scope="module")
+def rg_streams_case():
+    """The grid-resistance case with every measurement stream (the paper's interpolated
+    one the case's own), on a short single-stage record."""
+    from pvdse_helpers.streams import STREAMS
+
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, window=0.5,
+                                        settings=studies.CaseSettings(), streams=STREAMS,
+                                        progress=False)
+
+
+def test_the_batched_filters_equal_the_one_filter_runs(rg_streams_case):
+    """three_filters (all streams batched, the model switch as a second call) gives the
+    filters of run_filter: the stale model and the re-identified schedule, to rounding."""
+    from pvdse_helpers import estimate as est, simulate as sim
+
+    c = rg_streams_case
+    st = studies.CaseSettings(stream="pmu_causal")
+    scenario = sim.Scenario((sim.Event(t=1.0, kind="param", name="Rg", value=2.9),))
+    run, y = studies.estimation_record("single_stage", 0, st, t_end=1.7, scenario=scenario,
+                                       excitation=st.ident("single_stage").excitation_for(0),
+                                       params=PVParams().with_(Rg=3.5))
+    schedule = est.ModelSchedule((0.0, 1.5), (c.model_before, c.model_after))
+    dd = studies.run_filter(schedule, run, y, st)
+    stale = studies.run_filter(get_system("single_stage").true_model(PVParams().with_(Rg=3.5)), run, y, st)
+    got = c.stream_estimates["pmu_causal"]
+    assert np.allclose(got[studies.FILTERS[2]], dd.x, rtol=1e-12, atol=1e-9)
+    assert np.allclose(got[studies.FILTERS[0]], stale.x, rtol=1e-12, atol=1e-9)
+    # the case's own estimates are its stream's
+    assert c.stream == "pmu_interpolated"
+    assert c.estimates is c.stream_estimates["pmu_interpolated"]
+
+
+def test_every_stream_is_in_the_stream_tables(rg_streams_case):
+    """A chapter's stream table that lost a stream fails here."""
+    from pvdse_helpers.streams import STREAMS
+    from pvdse_helpers.studies import grid_resistance as gr
+
+    errs = gr.stream_seed_errors("single_stage", [0], first=rg_streams_case, progress=False)
+    assert list(dict.fromkeys(errs.index.get_level_values("stream"))) == list(STREAMS)
+    assert set(errs.index.get_level_values("filter")) == set(studies.FILTERS)
+    assert set(errs.columns) == set(rg_streams_case.windows)
+    summary = paper.rg_stream_summary(rg_streams_case, errs)
+    assert list(summary.index) == list(STREAMS)
+    # the measured states re-identify the same model whatever the stream: the stream
+    # only changes what the filters see
+    assert (errs.xs("before the step", axis=1) > 0).all()
+    with pytest.raises(ParameterError, match="streams"):
+        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, streams=["every_step", "every_step"],
+                                     progress=False)
+    with pytest.raises(ParameterError, match="stream"):
+        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, streams=["pmu_sometimes"],
+                                     progress=False)
+
+
+def _errors_frame(values):
+    """A stream_seed_errors frame from ``{(seed, stream): (stale, known, dd) after
+    re-identification}``, every other window 1."""
+    import pandas as pd
+
+    rows = []
+    for (seed, stream), trio in values.items():
+        for f, v in zip(studies.FILTERS, trio):
+            rows.append({"seed": seed, "stream": stream, "filter": f, "before the step": 1.0,
+                         "collection window": 1.0, "after re-identification": v, "after the step": v})
+    return pd.DataFrame(rows).set_index(["seed", "stream", "filter"])
+
+
+def test_contrast_table_by_hand():
+    from pvdse_helpers.studies import grid_resistance as gr
+
+    errs = _errors_frame({(0, "every_step"): (4.0, 1.0, 2.0), (1, "every_step"): (6.0, 1.0, 2.0)})
+    con = gr.contrast_table(errs)
+    assert con.loc[(0, "every_step"), "stale / data-driven, after re-identification"] == 2.0
+    assert con.loc[(1, "every_step"), "stale / data-driven, after re-identification"] == 3.0
+    assert con.loc[(1, "every_step"), "data-driven / Rg known, after re-identification"] == 2.0
+    assert con.loc[(0, "every_step"), "data-driven after re-identification / before the step"] == 2.0
+
+
+def test_rg_tracking_verdict_at_the_rule_limit(rg_streams_case):
+    """The stale filter loses track when its error after re-identification is more than
+    twice the data-driven one's (the seeds' mean), on the case's stream; a stream that
+    flips it makes the record fragile."""
+    rec = Recorder("07_parameter_change")
+    at = _errors_frame({(0, "pmu_interpolated"): (2.0, 1.0, 1.0), (1, "pmu_interpolated"): (2.0, 1.0, 1.0),
+                        (0, "every_step"): (2.1, 1.0, 1.0), (1, "every_step"): (2.1, 1.0, 1.0)})
+    out = {r["id"]: r for r in paper.record_rg_claims(rec, rg_streams_case, seed_errors=at)}
+    r = out["rg.physics_fails_to_track"]
+    assert r["value"] is False and r["status"] == "differs"        # exactly 2: not more than twice
+    assert r["samples"] == [2.0, 2.0]
+    assert r["alternatives"]["every step"]["value"] is True
+    assert r["robustness"].startswith("fragile") and "every step" in r["robustness"]
+    assert "2 seeds" in r["quantity"]
+    above = _errors_frame({(0, "pmu_interpolated"): (2.01, 1.0, 1.0), (0, "every_step"): (2.5, 1.0, 1.0)})
+    r = {x["id"]: x for x in paper.record_rg_claims(rec, rg_streams_case, seed_errors=above)}
+    assert r["rg.physics_fails_to_track"]["value"] is True
+    assert r["rg.physics_fails_to_track"]["robustness"] == "robust"
+    # the data-driven filter tracks up to twice its error before the step, not beyond
+    # (its re-identified Rg and Lg within 5 %, the same model on every stream)
+    Rg, Lg = rg_streams_case.rg_after
+    assert abs(Rg - 2.9) / 2.9 <= 0.05 and abs(Lg - PVParams().Lg) / PVParams().Lg <= 0.05
+    lim = _errors_frame({(0, "pmu_interpolated"): (5.0, 1.0, 2.0), (0, "every_step"): (5.0, 1.0, 2.01)})
+    tr = {x["id"]: x for x in paper.record_rg_claims(rec, rg_streams_case, seed_errors=lim)}["rg.datadriven_tracks"]
+    assert tr["value"] is True and tr["status"] == "reproduced"
+    assert tr["alternatives"]["every step"]["value"] is False
+    assert tr["robustness"] == "fragile: flips under every step"
+    with pytest.raises(ParameterError, match="seed_errors"):
+        paper.record_rg_claims(rec, rg_streams_case, seed_errors=_errors_frame({(0, "every_step"): (1, 1, 1)}))
+
+
 def test_reidentification_without_excitation_fails():
     study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
                                            settings=studies.CaseSettings(stream="every_step"),

@@ -376,7 +376,8 @@ class _Batch:
                             self.settings.measured, [1] if r < 0 else [1, r - s + 1],
                             elapsed_per_step * self.steps(b), weight=Ow[b, s:e - 1],
                             Q_diag=None if OQd is None else OQd[b, s:e - 1],
-                            R_diag=None if ORd is None else ORd[b, s:e - 1])
+                            R_diag=None if ORd is None else ORd[b, s:e - 1],
+                            P_end=self.args[1][b].copy())
             res.health = health_of(res)
             out.append(res)
         return out

@@ -46,6 +46,9 @@ class UKFResult:
     Q_diag, R_diag : ndarray or None, shapes (N-1, n) and (N-1, m)
         With adaptive noise statistics (``UKFSettings.adapt``): the diagonals of the
         filter's Q and R after each step.
+    P_end : ndarray or None, shape (n, n)
+        The full posterior covariance at the last sample (:func:`run_ukf_batch`), to
+        continue the filter from there in another call (a model switch).
     """
 
     t: np.ndarray
@@ -67,6 +70,7 @@ class UKFResult:
     weight: object = None
     Q_diag: object = None
     R_diag: object = None
+    P_end: object = None
 
     @property
     def steps_per_s(self) -> float:

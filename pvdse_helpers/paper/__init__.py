@@ -14,7 +14,8 @@ and record, they compute no science.
 from . import identification
 from .estimation import record_estimation_claims
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
-                              paper_scale_table, record_rg_claims)
+                              paper_scale_table, record_rg_claims,
+                              rg_stream_summary)
 from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
                      LedgerError, UnknownClaimError, compare, ledger_index, load_ledger,
                      to_plain, validate_ledger)
@@ -35,7 +36,7 @@ __all__ = [
     "is_extension",
     "paper_label", "label_feature", "paper_entries", "compare_with_paper", "paper_summary",
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
-    "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "record_estimation_claims",
+    "record_sparsity_claims", "record_noise_claims", "record_rg_claims", "rg_stream_summary", "record_estimation_claims",
     "identification",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

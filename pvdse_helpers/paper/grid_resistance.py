@@ -10,7 +10,8 @@ from ..metrics import relative_error_series
 from ..studies import ERROR_USED, FILTERS, RgCase
 from ..timeseries import window_mask
 from ..systems import PVParams
-from ..validation import check
+from ..streams import STREAM_WORDS
+from ..validation import ParameterError, check
 from .ledger import ledger_index
 
 
@@ -83,7 +84,7 @@ def error_readings(x, x_hat, dt) -> dict:
     return {k: float(v) for k, v in zip(PAPER_SCALE_READINGS, values)}
 
 
-def paper_scale_table(case: "RgCase", window="after the step", factor=None):
+def paper_scale_table(case: "RgCase", window="after the step", factor=None, stream=None):
     """The stale physics and the re-identified data-driven filters' errors under every
     named definition and every reading of :data:`PAPER_SCALE_READINGS`, beside the
     paper's 20.47 and 0.15 (from the ledger).
@@ -95,11 +96,19 @@ def paper_scale_table(case: "RgCase", window="after the step", factor=None):
         ``ratio``, the paper's values and ratio, how far each value is from the paper's
         (``stale / paper``, ``data-driven / paper``) and ``near_both`` (both within
         ``factor`` of the paper's, default :data:`PAPER_SCALE_FACTOR`).
+
+    ``stream``: the filters on another measurement stream the case ran
+    (:attr:`RgCase.stream_estimates`); default the case's own.
     """
     import pandas as pd
 
     factor = PAPER_SCALE_FACTOR if factor is None else check("factor", factor, low=1)
     check("window", window, choices=tuple(case.windows))
+    estimates, errors = case.estimates, case.errors
+    if stream is not None and stream != case.stream:
+        if not case.stream_estimates or stream not in case.stream_estimates:
+            raise ParameterError(f"parameter 'stream': the case ran no filters on {stream!r}")
+        estimates, errors = case.stream_estimates[stream], case.stream_errors.xs(stream, level="stream")
     led = ledger_index()
     paper = (led["rg.physics_error"]["paper_value"], led["rg.datadriven_error"]["paper_value"])
     t0, t1 = case.windows[window]
@@ -107,8 +116,8 @@ def paper_scale_table(case: "RgCase", window="after the step", factor=None):
     dt = float(case.t[1] - case.t[0])
     vals = {}
     for f in (FILTERS[0], FILTERS[2]):
-        v = dict(case.errors.loc[(f, window)])
-        v.update(error_readings(case.x[sel], case.estimates[f][sel], dt))
+        v = dict(errors.loc[(f, window)])
+        v.update(error_readings(case.x[sel], estimates[f][sel], dt))
         vals[f] = v
     units = {nm: "1" for nm in metrics.NORMALISED_ERRORS}
     units.update({k: u for k, (_, u) in PAPER_SCALE_READINGS.items()})
@@ -130,7 +139,65 @@ def _and(items) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.05):
+def _seed_errors(case: RgCase, seed_errors, error):
+    """The errors the claims are judged on: ``seed_errors`` (:func:`pvdse_helpers.studies.
+    grid_resistance.stream_seed_errors`), or the case's own stream and seed alone."""
+    if seed_errors is not None:
+        return seed_errors
+    e = case.errors[error].unstack("window")
+    return e.assign(seed=case.params["seed"], stream=case.stream).set_index(
+        ["seed", "stream"], append=True).reorder_levels(["seed", "stream", "filter"])
+
+
+def _words(stream):
+    return STREAM_WORDS.get(stream, stream)
+
+
+def rg_stream_summary(case: RgCase, seed_errors=None, error=ERROR_USED, factor=2.0):
+    """Per stream: the mean over the seeds of each filter's error after the step and after
+    re-identification, the contrasts (:data:`pvdse_helpers.studies.grid_resistance.
+    CONTRASTS`) with their spread over the seeds, and the verdict of
+    ``rg.physics_fails_to_track`` (the stale filter's error after re-identification more
+    than ``factor`` times the data-driven one's, on the seeds' mean).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per stream, in the order of ``seed_errors``.
+    """
+    import pandas as pd
+    from ..studies.grid_resistance import contrast_table
+
+    se = _seed_errors(case, seed_errors, error)
+    con = contrast_table(se)
+    streams = list(dict.fromkeys(se.index.get_level_values("stream")))
+    rows = []
+    for st in streams:
+        e = se.xs(st, level="stream")
+        c = con.xs(st, level="stream")
+        row = {"stream": st, "seeds": int(len(c))}
+        for f in FILTERS:
+            for w in ("after the step", "after re-identification"):
+                row[f"{f} | {w}"] = float(e.xs(f, level="filter")[w].mean())
+        for name in con.columns:
+            row[name] = float(c[name].mean())
+            row[name + " (std)"] = float(c[name].std(ddof=1)) if len(c) > 1 else float("nan")
+        stale = e.xs(FILTERS[0], level="filter")["after re-identification"].mean()
+        dd = e.xs(FILTERS[2], level="filter")["after re-identification"].mean()
+        row["contrast"] = float(stale / dd)
+        row["loses track"] = bool(stale > factor * dd)
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("stream")
+
+
+def _nearest_stream(ratios: dict, paper_ratio):
+    """The stream whose ratio is nearest the paper's (in log), and whether it lies within
+    :data:`PAPER_SCALE_FACTOR` of it."""
+    best = min(ratios, key=lambda st: abs(np.log(ratios[st] / paper_ratio)))
+    return best, bool(1 / PAPER_SCALE_FACTOR <= ratios[best] / paper_ratio <= PAPER_SCALE_FACTOR)
+
+
+def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, factor=2.0, rg_tol=0.05):
     """Record the ``rg.*`` claims from a grid-resistance case; returns the records.
 
     ``rg.step`` and ``rg.window`` are the scenario's values as run (the fast build keeps
@@ -141,12 +208,29 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
     stale filter's error after re-identification must be to count as "fails to track"
     (2, chosen here), and ``rg_tol`` the relative accuracy of the re-identified Rg and
     Lg (5 %, chosen here: "a few percent").
+
+    ``seed_errors`` (:func:`pvdse_helpers.studies.grid_resistance.stream_seed_errors`):
+    the filters' errors over seeds and streams. Each verdict is judged on the case's
+    stream (``case.stream``, the paper's interpolated PMU samples by default) on the
+    mean over the seeds (``samples``: each seed's value); every other stream is an
+    alternative judged by the same rule (``alternatives``), and a stream that flips the
+    verdict makes it fragile. Default: the case's own stream and seed alone.
     """
     p = case.params
     e = case.errors
+    head = case.stream
     out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
            rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
     label = metrics.ERROR_LABELS
+    lab = label.get(error, error)
+    se = _seed_errors(case, seed_errors, error)
+    if head not in se.index.get_level_values("stream"):
+        raise ParameterError(f"parameter 'seed_errors' holds no errors on the case's stream {head!r}")
+    summary = rg_stream_summary(case, se, error, factor)
+    streams = list(summary.index)
+    others = [st for st in streams if st != head]
+    n_seeds = int(summary.loc[head, "seeds"])
+    over = f"mean over {n_seeds} seed{'s' if n_seeds > 1 else ''}"
     all_defs = lambda f: ", ".join(f"{label[nm]} {e.loc[(f, 'after the step'), nm]:.3g}"
                                    for nm in metrics.NORMALISED_ERRORS)
     scales = paper_scale_table(case)
@@ -157,40 +241,89 @@ def record_rg_claims(rec, case: RgCase, error=ERROR_USED, factor=2.0, rg_tol=0.0
            and (lo <= scales.loc[nm, "stale / paper"] <= hi
                 or lo <= scales.loc[nm, "data-driven / paper"] <= hi)]
     paper_ratio = scales["paper ratio"].iloc[0]
-    stale_all = e.loc[(FILTERS[0], "after the step"), error]
-    dd_all = e.loc[(FILTERS[2], "after the step"), error]
+    ratio_after_step = {st: summary.loc[st, "stale / data-driven, after the step"] for st in streams}
+    best, within = _nearest_stream(ratio_after_step, paper_ratio)
+    per_stream = "; ".join(f"{_words(st)}: {ratio_after_step[st]:.3g}" for st in streams)
+    consistent = (f"the paper's ratio {paper_ratio:.3g} is consistent with the {_words(best)} stream "
+                  f"(within a factor {PAPER_SCALE_FACTOR:g})" if within else
+                  f"no stream gives the paper's ratio {paper_ratio:.3g} within a factor "
+                  f"{PAPER_SCALE_FACTOR:g}; the nearest is {_words(best)}")
     why = (f"the paper does not define its normalised error; of {len(scales)} readings over "
            f"[t_step, t_end] (the named definitions, percentages, un-normalised sums and "
-           f"integrals) "
+           f"integrals) on {_words(head)} "
            + (f"only {_and(near)} land within a factor {PAPER_SCALE_FACTOR:g} of both "
               "of the paper's values; " if near else
               f"none lands within a factor {PAPER_SCALE_FACTOR:g} of both of the paper's "
               "values; ")
            + (f"only one of the two filters' values (stale, data-driven) lands near the "
               f"paper's under {_and(one)}; " if one else "")
-           + f"the ratio stale / data-driven is {stale_all / dd_all:.3g} here under "
-             f"{label.get(error, error)} (paper: {paper_ratio:.3g}); ")
-    out.append(rec.record("rg.physics_error", float(stale_all),
-                          note=why + f"{label.get(error, error)} of the stale physics filter over "
-                               f"[t_step, t_end] on the {case.system.replace('_', '-')} system; all "
-                               f"definitions: {all_defs(FILTERS[0])}"))
-    out.append(rec.record("rg.datadriven_error", float(dd_all),
-                          note=why + f"{label.get(error, error)} of the re-identified data-driven "
-                               f"filter over [t_step, t_end]; all definitions: {all_defs(FILTERS[2])}"))
-    stale_after = e.loc[(FILTERS[0], "after re-identification"), error]
-    dd_after = e.loc[(FILTERS[2], "after re-identification"), error]
-    out.append(rec.record("rg.physics_fails_to_track", bool(stale_after > factor * dd_after),
-                          note=f"after re-identification: stale physics {stale_after:.3g}, "
-                               f"data-driven {dd_after:.3g} ({label.get(error, error)}; criterion: "
-                               f"stale more than {factor:g} times the data-driven)"))
+           + f"the ratio stale / data-driven after the step under {lab}, {over}, is "
+             f"{per_stream}; {consistent}; ")
+    for cid, f, what in (("rg.physics_error", FILTERS[0], "the stale physics filter"),
+                         ("rg.datadriven_error", FILTERS[2], "the re-identified data-driven filter")):
+        samples = se.xs(head, level="stream").xs(f, level="filter")["after the step"]
+        alts = {_words(st): summary.loc[st, (f"{f} | after the step")] for st in others}
+        out.append(rec.record(
+            cid, float(summary.loc[head, (f"{f} | after the step")]),
+            note=why + f"{lab} of {what} over [t_step, t_end] on the {case.system.replace('_', '-')} "
+                       f"system, {over} on {_words(head)}; other streams: "
+                       + (", ".join(f"{k} {v:.3g}" for k, v in alts.items()) or "none run")
+                       + f"; all definitions (seed {p['seed']}): {all_defs(f)}",
+            samples=samples.to_numpy(), alternatives=alts,
+            quantity=f"{lab} of {what} after the step, {over}: "
+                     f"{summary.loc[head, f + ' | after the step']:.3g}"))
+    c_name = "stale / data-driven, after re-identification"
+    con = summary[c_name]
+    known_ratio = summary["data-driven / Rg known, after re-identification"]
+    stale_h = summary.loc[head, (f"{FILTERS[0]} | after re-identification")]
+    dd_h = summary.loc[head, (f"{FILTERS[2]} | after re-identification")]
+    known_h = summary.loc[head, (f"{FILTERS[1]} | after re-identification")]
+    from ..studies.grid_resistance import contrast_table
+
+    samples = contrast_table(se).xs(head, level="stream")[c_name]
+    tracks = bool(summary.loc[head, "loses track"])
+    flips = [st for st in others if bool(summary.loc[st, "loses track"]) != tracks]
+    cause = ""
+    if "every_step" in streams and head != "every_step":
+        # what the stream adds: the filter told of the new Rg has no model error, so its
+        # error on a stream is what the stream itself costs
+        stale_every = summary.loc["every_step", (f"{FILTERS[0]} | after re-identification")]
+        cause = (f"; the measured cause: on {_words(head)} the filter told of the new Rg, which has no "
+                 f"model error, already errs {known_h:.3g}, "
+                 f"{known_h / stale_every:.3g} times the stale filter's error with a measurement at "
+                 f"every step ({stale_every:.3g}): the stream's own error hides the stale Rg")
+    out.append(rec.record(
+        "rg.physics_fails_to_track", tracks,
+        note=f"after re-identification, {over}, on {_words(head)}: stale physics {stale_h:.3g}, "
+             f"data-driven {dd_h:.3g}, Rg known {known_h:.3g} ({lab}; criterion: stale more than "
+             f"{factor:g} times the data-driven); the ratio on every stream: "
+             + ", ".join(f"{_words(st)} {con[st]:.3g}" for st in streams)
+             + (f"; the verdict flips under {', '.join(_words(st) for st in flips)}" if flips else
+                "; no stream flips the verdict")
+             + cause + f"; {consistent} (after the step)",
+        samples=samples.to_numpy(),
+        alternatives={_words(st): bool(summary.loc[st, "loses track"]) for st in others},
+        quantity=f"stale / data-driven error after re-identification, {over}, on {_words(head)}: "
+                 f"{con[head]:.3g} (criterion: more than {factor:g})"))
     dd_before = e.loc[(FILTERS[2], "before the step"), error]
     Rg, Lg = case.rg_after
     p1 = PVParams().with_(Rg=p["Rg_after"])
     rg_err, lg_err = abs(Rg - p1.Rg) / p1.Rg, abs(Lg - p1.Lg) / p1.Lg
-    ok = bool(dd_after <= factor * dd_before and rg_err <= rg_tol and lg_err <= rg_tol)
-    out.append(rec.record("rg.datadriven_tracks", ok,
-                          note=f"data-driven {label.get(error, error)}: {dd_before:.3g} before the "
-                               f"step, {dd_after:.3g} after re-identification; re-identified "
-                               f"Rg = {Rg:.3g} \u03a9 (off by {100 * rg_err:.3g} %), "
-                               f"Lg = {1e3 * Lg:.3g} mH (off by {100 * lg_err:.3g} %)"))
+    back = summary["data-driven after re-identification / before the step"]
+    model_ok = rg_err <= rg_tol and lg_err <= rg_tol
+    ok = {st: bool(back[st] <= factor and model_ok) for st in streams}
+    out.append(rec.record(
+        "rg.datadriven_tracks", ok[head],
+        note=f"data-driven {lab} after re-identification over before the step, {over}: "
+             + ", ".join(f"{_words(st)} {back[st]:.3g}" for st in streams)
+             + f" (criterion: at most {factor:g}; on {_words(head)}, seed {p['seed']}: "
+               f"{dd_before:.3g} before, {dd_h:.3g} after); re-identified from the measured states "
+               f"(the same on every stream) Rg = {Rg:.3g} \u03a9 (off by {100 * rg_err:.3g} %), "
+               f"Lg = {1e3 * Lg:.3g} mH (off by {100 * lg_err:.3g} %)",
+        samples=contrast_table(se).xs(head, level="stream")[
+            "data-driven after re-identification / before the step"].to_numpy(),
+        alternatives={_words(st): ok[st] for st in others},
+        quantity=f"data-driven error after re-identification over before the step, {over}, on "
+                 f"{_words(head)}: {back[head]:.3g}; Rg off by {100 * rg_err:.3g} %, Lg by "
+                 f"{100 * lg_err:.3g} %"))
     return out

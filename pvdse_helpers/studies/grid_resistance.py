@@ -8,6 +8,7 @@ Assumption 1), and the data-driven UKF that collects data in
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -16,6 +17,7 @@ from .. import estimate as est
 from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
+from ..streams import STREAMS, check_stream, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
 from ..validation import ParameterError, check, check_list
@@ -112,6 +114,15 @@ class RgCase:
         ``{window name: (t0, t1)}`` of :attr:`errors`, half-open, ``t1=None`` to the end.
     params : dict
         The scenario's values (Rg before and after, times).
+    stream : str
+        The measurement stream of :attr:`estimates` and :attr:`errors`
+        (``settings.stream``).
+    stream_errors : pandas.DataFrame or None
+        With several ``streams``: :func:`window_errors` of the three filters on each
+        stream of the same truth and noise draw, indexed ``(stream, filter, window)``.
+    stream_estimates : dict or None
+        ``{stream: {filter: x_hat}}`` with several streams (``estimates`` is the entry of
+        :attr:`stream`).
     """
 
     system: str
@@ -125,6 +136,9 @@ class RgCase:
     rg_after: tuple
     windows: dict
     params: dict
+    stream: str = "pmu_interpolated"
+    stream_errors: object = None
+    stream_estimates: dict = None
 
 
 FILTERS = ("physics, stale Rg", "physics, Rg known", "data-driven, re-identified")
@@ -132,7 +146,8 @@ FILTERS = ("physics, stale Rg", "physics, Rg known", "data-driven, re-identified
 
 def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_after=2.90,
                          window=0.5, gamma=None, seed=0, excitation="default",
-                         settings: CaseSettings = CaseSettings(), progress=True) -> RgCase:
+                         settings: CaseSettings = CaseSettings(), streams=None,
+                         progress=True) -> RgCase:
     """The grid-resistance step and the three filters, on one truth record.
 
     The truth is simulated once (``Rg_before`` until ``t_step``, then ``Rg_after``) with
@@ -146,6 +161,12 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
       ``[settle, settle + t_train]``; from ``t_step`` it collects the measured states
       for ``window`` seconds, re-identifies, and runs the new model from
       ``t_step + window`` on.
+
+    With ``streams``, the same truth and the same noise draw reach the three filters
+    through each measurement stream (:mod:`pvdse_helpers.streams`), all filters of all
+    streams batched (:func:`pvdse_helpers.estimate.run_ukf_batches`; the data-driven
+    filter's model switch as a second call continuing from the first's state and full
+    covariance, equal to the one-filter schedule).
 
     Parameters
     ----------
@@ -166,6 +187,10 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
         excitation (:meth:`CaseSettings.ident`), which the re-identification window
         needs; ``None``: none, the case where re-identification lacks data.
     settings : CaseSettings
+        ``settings.stream`` is the stream of the case's estimates and errors.
+    streams : sequence of str, optional
+        Every stream to run (default: ``settings.stream`` alone); ``settings.stream`` is
+        added when missing. Their errors are :attr:`RgCase.stream_errors`.
     progress : bool
         tqdm bars over the simulation and the filters.
     """
@@ -178,47 +203,122 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     window = check("window", window, low=0.01, high=t_end - t_step, high_open=True)
     Rg_before = check("Rg_before", Rg_before, low=0, low_open=True, high=100)
     Rg_after = check("Rg_after", Rg_after, low=0, low_open=True, high=100)
+    streams = _case_streams(streams, settings.stream)
     ident = settings.ident(system)
     gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     if isinstance(excitation, str) and excitation == "default":
         excitation = ident.excitation_for(seed)
     p0 = PVParams().with_(Rg=Rg_before)
     scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
-    bar = tqdm(total=5, desc=f"Rg step ({system})", unit="stage", disable=not progress)
-    run, y = estimation_record(system, seed, settings, t_end=t_end, scenario=scenario,
-                               excitation=excitation, params=p0)
+    bar = tqdm(total=3, desc=f"Rg step ({system})", unit="stage", disable=not progress)
+    # the record as estimation_record draws it, its noisy measurements at every step kept
+    # so that each stream is made from the same draw
+    run, _ = estimation_record(system, seed, settings.with_(stream="every_step"), t_end=t_end,
+                               scenario=scenario, excitation=excitation, params=p0)
+    S = get_system(system)
+    y_all = run_measurements(run, seed, settings)
     x_meas = ident.add_noise(run.x, seed)
     bar.update(1)
-    S = get_system(system)
-
-    # 1. the physics filter keeps the stale Rg
-    stale = run_filter(S.true_model(p0), run, y, settings)
-    bar.update(1)
-    # 2. the physics filter with the augmented input [u, Rg], Rg known at t_step
-    aug_model = est.augmented_physics_model(system, p0, d_names=("Rg",))
-    u_aug = est.augment_inputs(run.t, run.u, {"Rg": Rg_before}, (t_step,), ({"Rg": Rg_after},))
-    known = run_filter(aug_model, run, y, settings, u=u_aug)
-    bar.update(1)
-    # 3. data-driven: identified before, re-identified from [t_step, t_step + window]
+    # data-driven: identified before, re-identified from [t_step, t_step + window]
     t_id0 = settings.settle
     before = identify_record(run, x_meas, gamma, settings, t0=t_id0, t1=t_id0 + settings.t_train)
     after = reidentify(run, x_meas, t_step, t_step + window, gamma, settings)
     bar.update(1)
-    schedule = est.ModelSchedule((0.0, t_step + window), (before.model, after.model))
-    dd = run_filter(schedule, run, y, settings)
+    aug_model = est.augmented_physics_model(system, p0, d_names=("Rg",))
+    u_aug = est.augment_inputs(run.t, run.u, {"Rg": Rg_before}, (t_step,), ({"Rg": Rg_after},))
+    ys = {st: measurement_stream(run.t, y_all, st, settings.pmu_period) for st in streams}
+    xh = three_filters(run, ys, S.true_model(p0), (aug_model, u_aug),
+                       (before.model, after.model, t_step + window), settings)
     bar.update(1)
     bar.close()
 
-    estimates = {FILTERS[0]: stale.x, FILTERS[1]: known.x, FILTERS[2]: dd.x}
     windows = {"before the step": (0.0, t_step),
                "collection window": (t_step, t_step + window),
                "after re-identification": (t_step + window, None),   # to the end
                "after the step": (t_step, None)}
+    estimates = xh[settings.stream]
     errors = window_errors(run.t, run.x, estimates, windows)
+    stream_errors = None
+    if len(streams) > 1:
+        import pandas as pd
+
+        stream_errors = pd.concat({st: window_errors(run.t, run.x, xh[st], windows) for st in streams},
+                                  names=["stream"])
     return RgCase(system, run.t, run.x, estimates, errors, before.model, after.model,
                   rg_from_model(before.model), rg_from_model(after.model), windows,
                   dict(t_step=t_step, t_end=t_end, Rg_before=Rg_before, Rg_after=Rg_after,
-                       window=window, gamma=gamma, seed=seed))
+                       window=window, gamma=gamma, seed=seed),
+                  settings.stream, stream_errors, xh if len(streams) > 1 else None)
+
+
+def _case_streams(streams, headline):
+    """The streams a case runs: ``streams`` (each validated) with ``headline`` added."""
+    if streams is None:
+        return (headline,)
+    if isinstance(streams, str):
+        streams = [streams]
+    out = [check_stream(st) for st in streams]
+    if len(set(out)) != len(out):
+        raise ParameterError(f"parameter 'streams' names a stream twice: {out!r}")
+    return tuple(out) if headline in out else (headline, *out)
+
+
+def run_measurements(run, seed, settings: CaseSettings = CaseSettings()):
+    """The noisy measurements ``y = [Vod, Voq, Vdc]`` of a record at every step, the draw
+    of :func:`estimation_record` (seed ``seed + 30_000``) before any stream."""
+    return sim.measure(run, names=get_system(run.system).measured, R=settings.R_var,
+                       seed=int(seed) + 30_000)
+
+
+def three_filters(run, ys, stale_model, known, data_driven, settings: CaseSettings = CaseSettings()):
+    """The three filters of :func:`grid_resistance_case` on each stream's measurements, in
+    two batched calls.
+
+    Parameters
+    ----------
+    run : SimResult
+        The truth (inputs, initial state, time grid).
+    ys : dict
+        ``{stream: y}``, each of shape (N, m) (NaN rows: no update).
+    stale_model : FeatureModel
+    known : (FeatureModel, ndarray)
+        The augmented physics model and its inputs ``[u, Rg]``.
+    data_driven : (FeatureModel, FeatureModel, float)
+        The models before and after re-identification and the time [s] the second takes
+        over (as :class:`pvdse_helpers.estimate.ModelSchedule` would switch: the
+        transition from the sample at that time on uses the new model).
+
+    Returns
+    -------
+    dict
+        ``{stream: {filter name (FILTERS): x_hat}}``.
+    """
+    S = get_system(run.system)
+    names = list(ys)
+    Y = np.stack([ys[st] for st in names])
+    B, N = Y.shape[0], Y.shape[1]
+    ukf = est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R_var, Q=settings.Q_filter)
+    x0 = np.repeat(run.x[:1], B, axis=0)
+    m_before, m_after, t_switch = data_driven
+    # the first transition of the new model is from sample j (ModelSchedule.switch_steps)
+    j = est.ModelSchedule((0.0, t_switch), (m_before, m_after)).switch_steps(run.t)[1] - 1
+    if not 1 <= j <= N - 2:
+        raise ParameterError(f"the model switch at {t_switch:g} s must fall inside the record "
+                             f"({run.t[0]:g} to {run.t[-1]:g} s) with a step after it")
+    common = dict(t=run.t, P0=settings.P0, settings=ukf, x0=x0, y=Y)
+    calls = [dict(common, models=stale_model, u=run.u),
+             dict(common, models=known[0], u=known[1]),
+             dict(common, models=m_before, u=run.u, spans=[(0, j + 1)] * B)]
+    with warnings.catch_warnings():
+        # the case studies run wrong models on purpose; the verdicts stay on the results
+        warnings.simplefilter("ignore", est.FilterHealthWarning)
+        stale, kn, first = est.run_ukf_batches(calls, progress=False)
+        second = est.run_ukf_batch(m_after, run.t, run.u, Y, np.stack([r.x[-1] for r in first]),
+                                   np.stack([r.P_end for r in first]), ukf,
+                                   spans=[(j, N)] * B, progress=False)
+    return {st: {FILTERS[0]: stale[b].x, FILTERS[1]: kn[b].x,
+                 FILTERS[2]: np.concatenate([first[b].x[:j], second[b].x])}
+            for b, st in enumerate(names)}
 
 
 def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t_step=0.8,
@@ -301,3 +401,73 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
                              n_missing=len(missing_true_terms(fit.model, truth_after)),
                              filter_error=err[error], stale_filter_error=stale_check))
     return pd.DataFrame(rows)
+
+
+def stream_seed_errors(system, seeds, streams=STREAMS, first=None, error=ERROR_USED, progress=True,
+                       **case):
+    """The three filters' errors on every measurement stream for each seed: one
+    :func:`grid_resistance_case` per seed (its own truth, excitation and noise draws),
+    each batched over the streams.
+
+    Parameters
+    ----------
+    system : str
+    seeds : sequence of int
+    streams : sequence of str
+        The streams (default every one, :data:`pvdse_helpers.streams.STREAMS`).
+    first : RgCase, optional
+        A case already run with these streams, reused for its seed.
+    error : str
+        The named error (default :data:`ERROR_USED`).
+    **case
+        The other arguments of :func:`grid_resistance_case` (times, resistances,
+        ``window``, ``gamma``, ``settings``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed ``(seed, stream, filter)``, one column per window of :attr:`RgCase.windows`.
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    seeds = check_list("seeds", list(seeds), low=0, high=2 ** 31 - 1, integer=True)
+    if not seeds:
+        raise ParameterError("parameter 'seeds' must name at least one seed")
+    check("error", error, choices=tuple(metrics.NORMALISED_ERRORS))
+    streams = tuple(check_stream(st) for st in streams)
+    frames = {}
+    for s in tqdm(seeds, desc=f"Rg step over seeds ({system})", unit="seed", disable=not progress):
+        c = first if (first is not None and first.params["seed"] == s
+                      and first.stream_errors is not None
+                      and set(streams) <= set(first.stream_errors.index.get_level_values("stream"))) \
+            else grid_resistance_case(system, seed=s, streams=streams, progress=False, **case)
+        e = c.stream_errors[error].unstack("window")
+        frames[int(s)] = e.loc[list(streams)]
+    return pd.concat(frames, names=["seed"])
+
+
+#: the contrasts of :func:`contrast_table`: ``{name: (numerator filter, its window,
+#: denominator filter, its window)}``
+CONTRASTS = {
+    "stale / data-driven, after re-identification": (FILTERS[0], "after re-identification",
+                                                      FILTERS[2], "after re-identification"),
+    "stale / data-driven, after the step": (FILTERS[0], "after the step", FILTERS[2], "after the step"),
+    "data-driven after re-identification / before the step": (FILTERS[2], "after re-identification",
+                                                              FILTERS[2], "before the step"),
+    "data-driven / Rg known, after re-identification": (FILTERS[2], "after re-identification",
+                                                        FILTERS[1], "after re-identification"),
+}
+
+
+def contrast_table(errors):
+    """Ratios of the filters' errors (:data:`CONTRASTS`) per seed and stream, from
+    :func:`stream_seed_errors`: indexed ``(seed, stream)``, one column per contrast."""
+    import pandas as pd
+
+    cols = {}
+    for name, (fa, wa, fb, wb) in CONTRASTS.items():
+        a = errors.xs(fa, level="filter")[wa]
+        b = errors.xs(fb, level="filter")[wb]
+        cols[name] = a / b
+    return pd.DataFrame(cols)
