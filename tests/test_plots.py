@@ -628,6 +628,37 @@ def test_ch07_readings_table_and_error_ratio_panels():
     assert studies.ERROR_USED in metrics.ERROR_LABELS
 
 
+def test_ch07_errors_by_stream_one_panel_per_stream_and_the_stream_table():
+    from types import SimpleNamespace
+
+    from pvdse_helpers import studies
+    from pvdse_helpers.streams import STREAM_WORDS, STREAMS
+
+    t = np.linspace(19.0, 21.0, 201)
+    x = np.ones((201, 7))
+    per = {st: {"stale": x * (1 + 0.1 * (i + 1)), "known": x * 1.01, "data-driven": x * 1.02}
+           for i, st in enumerate(STREAMS)}
+    c = SimpleNamespace(system="single_stage", t=t, x=x, stream="pmu_interpolated", stream_estimates=per)
+    fig = plots.ch07_parameter_change.errors_by_stream(c, 20.0, 0.5, every=1, smooth=1e-3)
+    shown = [a for a in fig.axes if a.get_visible()]
+    assert len(shown) == len(STREAMS)
+    assert [a.get_title().split(" (the case")[0] for a in shown] == [STREAM_WORDS[s] for s in STREAMS]
+    assert shown[0].get_yscale() == "log"
+    assert np.allclose(shown[3].get_lines()[0].get_ydata(), 0.4)     # the hold panel's stale error
+    assert fig.get_size_inches()[0] == pytest.approx(7.0)             # the book's column
+    _readable(fig)
+    with pytest.raises(ValueError, match="streams"):
+        plots.ch07_parameter_change.errors_by_stream(SimpleNamespace(stream_estimates=None), 20.0, 0.5)
+    cols = list(plots.ch07_parameter_change.STREAM_COLUMNS)
+    summary = pd.DataFrame([{k: 1.0 for k in cols} | {"loses track": s == "every_step"} for s in STREAMS],
+                           index=pd.Index(list(STREAMS), name="stream"))
+    html = plots.ch07_parameter_change.stream_table(summary).to_html()
+    for st in STREAMS:
+        assert STREAM_WORDS[st] in html
+    assert "pmu_" not in html and "every_step" not in html and "True" not in html
+    assert studies.FILTERS[0] in cols[0]
+
+
 def test_ch08_nees_units_have_distinct_colours_and_feeder_writes_ohm():
     from matplotlib.colors import to_hex
 

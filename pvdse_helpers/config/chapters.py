@@ -257,13 +257,16 @@ PARAMETER_CHANGE = Chapter(
         Knob("excitation_levels", "floats", [0.0, 0.1, 0.3, 1.0], low=0, high=10,
              meaning="excitation factors for the re-identification study"),
         C.SEED,
+        with_default(C.N_SEEDS, 3, high=50,
+                     meaning="seeds of the claim system's record (from seed on), each its own truth and noise"),
         C.STREAM,
         C.PMU_PERIOD,
         C.FAST,
     ),
     rules=(_rg_times, _memory("07_parameter_change")),
-    fast=lambda v: {"t_end": min(v["t_end"], v["t_step"] + v["ident_window"] + 0.5)},
-    fast_text="the paper's event times; the record ends 0.5 s after the window")
+    fast=lambda v: {"t_end": min(v["t_end"], v["t_step"] + v["ident_window"] + 0.5),
+                    "n_seeds": min(v["n_seeds"], 2)},
+    fast_text="the paper's event times; the record ends 0.5 s after the window; 2 seeds")
 
 
 # ----------------------------------------------------------------------------- 08
@@ -271,6 +274,12 @@ def _events_inside(v):
     for name in ("t_fail", "t_sag"):
         if not 0 < v[name] < v["t_end"]:
             raise ParameterError(f"parameter {name!r} must be in (0, t_end = {v['t_end']:g}) s, got {v[name]:g}")
+
+
+def _fast_08(v):
+    # each case stops 1 s after its event; the event times are kept, so that the claims
+    # are judged on the same events as a full build
+    return {"t_after": 1.0 if v["t_after"] is None else min(v["t_after"], 1.0)}
 
 
 MICROGRID = Chapter(
@@ -286,6 +295,9 @@ MICROGRID = Chapter(
              meaning="time of the grid under-voltage (before t_end)"),
         Knob("V_sag", "float", 640.0, unit="V", low=0, low_open=True, high=800, paper=640.0,
              meaning="grid voltage after the sag"),
+        Knob("t_after", "float", None, unit="s", low=0, low_open=True, high=60, optional=True,
+             none_means="each case runs to t_end",
+             meaning="how long each case runs after its event (at most to t_end)"),
         Knob("shown_units", "strs", ["PV1", "PV6"], choices=C.UNIT_NAMES, paper="PV1 and PV6",
              meaning="units whose estimates are drawn"),
         with_default(C.GAMMA, None, high=1000),
@@ -297,7 +309,7 @@ MICROGRID = Chapter(
         C.SEED,
     ),
     rules=(_events_inside, _memory("08_microgrid")),
-    fast_text="each case stops 1 s after its event; event times kept")
+    fast=_fast_08, fast_text="each case stops 1 s after its event; event times kept")
 
 
 # ----------------------------------------------------------------------------- 09

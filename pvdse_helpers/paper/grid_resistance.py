@@ -242,12 +242,19 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
                 or lo <= scales.loc[nm, "data-driven / paper"] <= hi)]
     paper_ratio = scales["paper ratio"].iloc[0]
     ratio_after_step = {st: summary.loc[st, "stale / data-driven, after the step"] for st in streams}
-    best, within = _nearest_stream(ratio_after_step, paper_ratio)
     per_stream = "; ".join(f"{_words(st)}: {ratio_after_step[st]:.3g}" for st in streams)
-    consistent = (f"the paper's ratio {paper_ratio:.3g} is consistent with the {_words(best)} stream "
-                  f"(within a factor {PAPER_SCALE_FACTOR:g})" if within else
-                  f"no stream gives the paper's ratio {paper_ratio:.3g} within a factor "
-                  f"{PAPER_SCALE_FACTOR:g}; the nearest is {_words(best)}")
+
+    def consistent_with(ratios, where):
+        best, within = _nearest_stream(ratios, paper_ratio)
+        return (f"the paper's ratio {paper_ratio:.3g} is consistent with the {_words(best)} stream "
+                f"{where} (within a factor {PAPER_SCALE_FACTOR:g}: {ratios[best]:.3g})" if within else
+                f"no stream gives the paper's ratio {paper_ratio:.3g} {where} within a factor "
+                f"{PAPER_SCALE_FACTOR:g}; the nearest is {_words(best)} ({ratios[best]:.3g})")
+
+    consistent = consistent_with(ratio_after_step, "after the step")
+    consistent_reid = consistent_with(
+        {st: summary.loc[st, "stale / data-driven, after re-identification"] for st in streams},
+        "after re-identification")
     why = (f"the paper does not define its normalised error; of {len(scales)} readings over "
            f"[t_step, t_end] (the named definitions, percentages, un-normalised sums and "
            f"integrals) on {_words(head)} "
@@ -258,7 +265,7 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
            + (f"only one of the two filters' values (stale, data-driven) lands near the "
               f"paper's under {_and(one)}; " if one else "")
            + f"the ratio stale / data-driven after the step under {lab}, {over}, is "
-             f"{per_stream}; {consistent}; ")
+             f"{per_stream}; {consistent}; {consistent_reid}; ")
     for cid, f, what in (("rg.physics_error", FILTERS[0], "the stale physics filter"),
                          ("rg.datadriven_error", FILTERS[2], "the re-identified data-driven filter")):
         samples = se.xs(head, level="stream").xs(f, level="filter")["after the step"]
@@ -300,7 +307,7 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
              + ", ".join(f"{_words(st)} {con[st]:.3g}" for st in streams)
              + (f"; the verdict flips under {', '.join(_words(st) for st in flips)}" if flips else
                 "; no stream flips the verdict")
-             + cause + f"; {consistent} (after the step)",
+             + cause + f"; {consistent_reid}",
         samples=samples.to_numpy(),
         alternatives={_words(st): bool(summary.loc[st, "loses track"]) for st in others},
         quantity=f"stale / data-driven error after re-identification, {over}, on {_words(head)}: "

@@ -41,7 +41,7 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
     zoom = (max(t[0], t_step - ZOOM[0]), min(t[-1], t_step + window + ZOOM[1]))
     in_zoom = (t >= zoom[0]) & (t <= zoom[1])
     step = slice(None, None, max(1, int(np.ceil(long_run.sum() / MAX_POINTS))))
-    fig, axes = plt.subplots(len(show), 2, figsize=(12, 1.9 * len(show) + 1.0), sharex="col",
+    fig, axes = plt.subplots(len(show), 2, figsize=(7.0, 1.6 * len(show) + 1.3), sharex="col",
                              squeeze=False, layout="constrained", gridspec_kw={"width_ratios": [1.5, 1]})
     for r, nm in enumerate(show):
         j = names.index(nm)
@@ -100,7 +100,7 @@ def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
     before the step to the end: the three filters' errors differ by a few percent,
     which the top's logarithmic axis, spanning the paper's values too, cannot show."""
     systems = list(cases)
-    fig, axes = plt.subplots(2, len(systems), figsize=(5.5 * len(systems) + 2.5, 6.4), sharey="row",
+    fig, axes = plt.subplots(2, len(systems), figsize=(7.0, 6.4), sharey="row",
                              squeeze=False, layout="constrained",
                              gridspec_kw={"height_ratios": [1.4, 1]})
     values = []
@@ -135,7 +135,7 @@ def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
     log_axis(axes[0, 0], "y", np.concatenate(values))
     axes[0, 0].set_ylabel(r"$\|x - \hat{x}\| \,/\, \|x\|$" + f", {smooth * 1e3:g} ms mean [1]")
     axes[1, 0].set_ylabel(f"error over that of\n\u201c{labels[reference]}\u201d [1]")
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
 
 
@@ -212,7 +212,7 @@ def reidentification(study, system):
     system : str
         For the title.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.0), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.6), layout="constrained")
     for source, grp in study.groupby("source"):
         axes[0].plot(grp.level, grp.Rg_rel_error * 100, "o-", label=f"re-identified from the {source}")
         lost = grp[grp.Rg.isna()]
@@ -227,5 +227,79 @@ def reidentification(study, system):
     log_axis(axes[0], "y", np.append(study.Rg_rel_error.to_numpy(dtype=float) * 100, 100.0))
     log_axis(axes[1], "y", np.append(study.filter_error.to_numpy(dtype=float),
                                      study.stale_filter_error.iloc[0]))
-    legend_outside(fig, loc="outside lower center", ncol=4)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
+
+
+def errors_by_stream(case, t_step, window, smooth=0.02, every=10, before=0.3):
+    """Each filter's error against the truth, ``||x - x_hat|| / ||x||`` (its running mean
+    over the last ``smooth`` seconds, 20 ms chosen here: a few PMU periods), one panel per
+    measurement stream the case ran (:attr:`RgCase.stream_estimates`), from ``before``
+    seconds ahead of the step to the end, on one logarithmic axis shared by the panels:
+    where the stream's own error dominates, the three filters lie on one line; where it
+    does not, the stale filter's error stands above the others after the step.
+
+    Parameters
+    ----------
+    case : pvdse_helpers.studies.RgCase
+        Run with several ``streams``.
+    t_step, window : float
+        Step time and collection window [s].
+    """
+    from ..streams import STREAM_WORDS
+
+    if not case.stream_estimates:
+        raise ValueError("the case ran one stream only: pass streams= to grid_resistance_case")
+    streams = list(case.stream_estimates)
+    ncol = 2 if len(streams) > 1 else 1
+    nrow = int(np.ceil(len(streams) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(7.0, 2.1 * nrow + 1.1), sharex=True, sharey=True,
+                             squeeze=False, layout="constrained")
+    near = case.t >= max(case.t[0], t_step - before)
+    k = slice(None, None, every)
+    values = []
+    for ax, st in zip(axes.ravel(), streams):
+        for n, (label, xh) in enumerate(case.stream_estimates[st].items()):
+            e = running_mean(case.t, relative_error_series(case.x, xh), smooth)[near][k]
+            values.append(e)
+            ax.plot(case.t[near][k], e, color=f"C{n}", label=label, **ERROR_STYLES[n])
+        ax.axvline(t_step, color="grey", ls=":", lw=1.0, label="Rg step")
+        ax.axvline(t_step + window, color="grey", ls="--", lw=1.0, label="end of the collection window")
+        ax.set_title(STREAM_WORDS[st] + (" (the case's)" if st == case.stream else ""), fontsize=10)
+    for ax in axes.ravel()[len(streams):]:
+        ax.set_visible(False)
+    log_axis(axes[0, 0], "y", np.concatenate(values))
+    for ax in axes[:, 0]:
+        ax.set_ylabel(r"$\|x - \hat{x}\| / \|x\|$" + f", {smooth * 1e3:g} ms mean [1]", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    legend_outside(fig, loc="outside lower center", ncol=3, fontsize=8)
+    fig.suptitle(f"{system_title(case.system)}: each filter's error on each measurement stream",
+                 fontsize=11)
+    return fig
+
+
+#: the columns of :func:`stream_table`: ``{summary column: column on the page}``
+STREAM_COLUMNS = {
+    "physics, stale Rg | after re-identification": "stale physics [1]",
+    "physics, Rg known | after re-identification": "physics, Rg known [1]",
+    "data-driven, re-identified | after re-identification": "data-driven, re-identified [1]",
+    "contrast": "stale / data-driven [1]",
+    "stale / data-driven, after re-identification (std)": "its std over the seeds [1]",
+    "stale / data-driven, after the step": "stale / data-driven, after the step [1]",
+    "loses track": "stale filter loses track",
+}
+
+
+def stream_table(summary):
+    """:func:`pvdse_helpers.paper.rg_stream_summary` for the page: one row per stream in
+    words, the three filters' mean errors after re-identification, the contrast and its
+    spread over the seeds, and the verdict in words; a pandas Styler."""
+    from ..streams import STREAM_WORDS
+    from .style import styled
+
+    t = summary[list(STREAM_COLUMNS)].copy()
+    t["loses track"] = t["loses track"].map({True: "yes", False: "no"})
+    t.index = [STREAM_WORDS[s] for s in t.index]
+    t.index.name = "measurement stream"
+    return styled(t, "{:.3g}", STREAM_COLUMNS)
