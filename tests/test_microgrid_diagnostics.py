@@ -74,3 +74,24 @@ def test_a_filter_that_never_recovers_has_no_recovery_time():
     s = mg.nees_summary(run, est, 1.0, t_settle=0.5)
     assert 0.09 < s.loc["PV1", "recovery time [s]"] < 0.12 and s.loc["PV1", "recovered in time"]
     assert np.isnan(s.loc["PV2", "recovery time [s]"]) and not s.loc["PV2", "recovered in time"]
+
+
+def test_stream_summary_has_every_stream_and_the_nees_windows(grid, local):
+    """stream_summary: one row per (stream, unit), the NEES over n in its windows (by hand
+    for one unit), the errors those of error_table; a summary that lost a stream fails here."""
+    from pvdse_helpers.streams import STREAMS
+
+    run = grid.simulate(0.4, events=mg.only(mg.Events(t_sag=0.2), "sag"), progress=False)
+    by = mg.estimate_units_streams(run, local, mg.LocalFilter(), units=["PV1", "PV6"])
+    s = mg.stream_summary(run, by, 0.2, 0.05, burn=0.05)
+    assert list(dict.fromkeys(s.index.get_level_values("stream"))) == list(STREAMS)
+    e = by["pmu_causal"]["PV6"]
+    n = e.x.shape[1]
+    row = s.loc[("pmu_causal", "PV6")]
+    assert row["NEES/n before"] == pytest.approx(np.mean(e.nees[window_mask(run.t, 0.05, 0.2)]) / n)
+    assert row["NEES/n in the transient"] == pytest.approx(np.mean(e.nees[window_mask(run.t, 0.2, 0.25)]) / n)
+    assert row["NEES/n after"] == pytest.approx(np.mean(e.nees[window_mask(run.t, 0.25)]) / n)
+    err = mg.error_table(run, by["pmu_causal"], 0.2, burn=0.05, skip=0.05)
+    assert row["error after"] == err.loc["PV6", ("after", "all states")]
+    with pytest.raises(Exception, match="t_settle"):
+        mg.stream_summary(run, by, 0.2, -1.0)

@@ -131,3 +131,24 @@ def test_batched_filters_equal_the_one_unit_loop_through_a_trip(grid, local):
     assert tripped.switch_steps == [1, k + 1]
     np.testing.assert_array_equal(tripped.x[k, [2, 3]], 0.0)          # Iod, Ioq cut at the trip
     assert np.all(tripped.x[k - 1, [2, 3]] != 0.0)
+
+
+def test_every_stream_in_one_call_equals_each_stream_alone(grid, local):
+    """estimate_units_streams: every stream of the same noise draw in one batched call,
+    each equal to estimate_units on that stream; no stream lost."""
+    from pvdse_helpers.streams import STREAMS
+
+    run = grid.simulate(0.2, events=mg.NO_EVENTS, progress=False)
+    units = ["PV1", "PV6"]
+    both = mg.estimate_units_streams(run, local, mg.LocalFilter(), units=units)
+    assert list(both) == list(STREAMS)
+    for st in STREAMS:
+        alone = mg.estimate_units(run, local, mg.LocalFilter(stream=st), units=units, progress=False)
+        assert list(both[st]) == units
+        for name in units:
+            np.testing.assert_allclose(both[st][name].x, alone[name].x, rtol=0, atol=1e-9, err_msg=f"{st}, {name}")
+            np.testing.assert_allclose(both[st][name].nees, alone[name].nees, rtol=0, atol=1e-6)
+    # the streams differ: the interpolated stream is not the every-step one
+    assert not np.allclose(both["every_step"]["PV1"].x, both["pmu_interpolated"]["PV1"].x)
+    with pytest.raises(ValueError, match="repeat"):
+        mg.estimate_units_streams(run, local, mg.LocalFilter(), ["every_step", "every_step"], units=units)

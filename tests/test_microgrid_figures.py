@@ -97,3 +97,33 @@ def test_nees_bounds_are_named_apart_and_outside_the_data(run, estimates):
     assert _audited(ax.figure) == [] and fa.legends_over_axes(ax.figure) == []
     ax = figs.plot_bus_voltages(run, title="Bus voltages")
     assert _audited(ax.figure) == [] and fa.legends_over_axes(ax.figure) == []
+
+
+def test_nees_units_one_panel_per_unit_in_the_column(run, estimates):
+    fig = figs.plot_nees_units(run, estimates, t_event=cases.T_SAG, title="NEES")
+    shown = [a for a in fig.axes if a.get_visible()]
+    assert [a.get_title() for a in shown] == [f"{n} (n = {e.x.shape[1]})" for n, e in estimates.items()]
+    assert all(a.get_yscale() == "log" for a in shown)
+    assert fig.get_size_inches()[0] == pytest.approx(7.0)
+    assert shown[0].get_ylabel() == "NEES, 10 ms [1]" and shown[-1].get_xlabel() == "t [s]"
+    assert _audited(fig) == []
+    s = mg.nees_summary(run, estimates, cases.T_SAG, t_settle=0.1)
+    html = figs.nees_styled(s, "caption").to_html()
+    assert "mean NEES before [1]" in html and "above bound" not in html and "True" not in html
+
+
+def test_stream_and_variant_tables_in_words(run, estimates):
+    import pandas as pd
+
+    from pvdse_helpers.streams import STREAM_WORDS, STREAMS
+
+    s = mg.stream_summary(run, {st: estimates for st in STREAMS}, cases.T_SAG, 0.1)
+    html = figs.stream_styled(s, "caption").to_html()
+    for st in STREAMS:
+        assert STREAM_WORDS[st] in html
+    assert "pmu_" not in html and "every_step" not in html and "NEES/n" not in html
+    v = pd.DataFrame({"NEES/n after, median": [1.0]},
+                     index=pd.MultiIndex.from_tuples([("pmu_causal", "identified", "identified \u00d7 1")],
+                                                     names=["stream", "model", "Q"]))
+    html = figs.variants_styled(v, "caption").to_html()
+    assert STREAM_WORDS["pmu_causal"] in html and "pmu_causal" not in html

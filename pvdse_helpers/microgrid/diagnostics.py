@@ -171,3 +171,49 @@ def support_vs_noise(microgrid: Microgrid, models: LocalModels, levels, units=No
                          int((c != "spurious").sum()), int((c == "spurious").sum())))
     return pd.DataFrame(rows, columns=["unit", "kind", "noise std", "terms matched (2 %)",
                                        "true terms", "spurious terms"])
+
+
+def stream_summary(run: MicrogridRun, by_stream: dict, t_event, t_settle, burn=0.1):
+    """Every unit's errors and NEES before and after an event, on each measurement stream.
+
+    Parameters
+    ----------
+    run : MicrogridRun
+    by_stream : dict
+        ``{stream: {unit: UKFResult}}`` (:func:`pvdse_helpers.microgrid.estimate_units_streams`).
+    t_event, t_settle : float
+        The event's time and the plant's settling time [s] (:func:`settling_time`): the
+        after-windows start at ``t_event + t_settle``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed ``(stream, unit)``: ``error before``, ``error after`` (all states),
+        ``current error before``, ``current error after`` (mean ``||e|| / ||x||``, the
+        windows of :func:`error_table`), the mean NEES over ``n``: ``NEES/n before``
+        (``[burn, t_event)``), ``NEES/n from the event`` (``[t_event, end)``, the window
+        of :func:`nees_summary`'s mean after), ``NEES/n in the transient``
+        (``[t_event, t_event + t_settle)``) and ``NEES/n after`` (``[t_event + t_settle,
+        end)``), and ``above bound after``, the share of steps above the upper bound
+        after settling.
+    """
+    check("t_settle", t_settle, low=0)
+    rows = []
+    for st, estimates in by_stream.items():
+        err = error_table(run, estimates, t_event, burn=burn, skip=t_settle)
+        wb, wa = window_mask(run.t, burn, t_event), window_mask(run.t, t_event + t_settle)
+        we, wt = window_mask(run.t, t_event), window_mask(run.t, t_event, t_event + t_settle)
+        for name, est in estimates.items():
+            n = est.x.shape[1]
+            hi = chi2_bounds(n, level=CHI2_LEVEL)[1]
+            rows.append({"stream": st, "unit": name,
+                         "error before": err.loc[name, ("before", "all states")],
+                         "error after": err.loc[name, ("after", "all states")],
+                         "current error before": err.loc[name, ("before", "currents")],
+                         "current error after": err.loc[name, ("after", "currents")],
+                         "NEES/n before": float(np.mean(est.nees[wb])) / n,
+                         "NEES/n from the event": float(np.mean(est.nees[we])) / n,
+                         "NEES/n in the transient": float(np.mean(est.nees[wt])) / n,
+                         "NEES/n after": float(np.mean(est.nees[wa])) / n,
+                         "above bound after": float(np.mean(est.nees[wa] > hi))})
+    return pd.DataFrame(rows).set_index(["stream", "unit"])

@@ -381,6 +381,17 @@ def _estimate_units_batched(run, models, settings, names, dt):
     tripped units' restarts inside it (``restarts``); the same filters, inputs and restart
     rule as the one-unit-at-a-time loop (equal to it to rounding,
     ``tests/test_microgrid_estimation.py``)."""
+    groups, calls = _unit_calls(run, models, settings, names, dt)
+    out = {}
+    # both kinds in one call, so their filters share the threads to the end
+    for group, res in zip(groups, run_ukf_batches(calls, progress=False)):
+        out.update(zip(group, res))
+    return {name: out[name] for name in names}
+
+
+def _unit_calls(run, models, settings, names, dt):
+    """The :func:`pvdse_helpers.estimate.run_ukf_batches` calls of the units ``names``: one
+    per kind of unit, with the unit names of each."""
     N = len(run.t)
     units = {}
     for name in names:
@@ -403,11 +414,49 @@ def _estimate_units_batched(run, models, settings, names, dt):
                           P0=settings.P0 * np.eye(len(sn)), settings=[d["ukf"] for d in g],
                           x_true=np.stack([d["x"] for d in g]),
                           restarts=[d["restart"] for d in g]))
-    out = {}
-    # both kinds in one call, so their filters share the threads to the end
-    for group, res in zip(groups, run_ukf_batches(calls, progress=False)):
-        out.update(zip(group, res))
-    return {name: out[name] for name in names}
+    return groups, calls
+
+
+def estimate_units_streams(run: MicrogridRun, models: LocalModels, settings: LocalFilter = LocalFilter(),
+                           streams=None, units=None) -> dict:
+    """:func:`estimate_units` on several measurement streams of the same noise draw, every
+    filter of every stream in one :func:`pvdse_helpers.estimate.run_ukf_batches` call
+    (compiled engine).
+
+    Parameters
+    ----------
+    streams : sequence of str, optional
+        Default every stream (:data:`pvdse_helpers.streams.STREAMS`); ``settings.stream``
+        is ignored.
+
+    Returns
+    -------
+    dict
+        ``{stream: {unit name: UKFResult}}``; each stream's entry equals
+        :func:`estimate_units` with ``settings.stream`` set to it.
+    """
+    from ..streams import STREAMS
+
+    streams = list(STREAMS if streams is None else streams)
+    for st in streams:
+        check_stream(st)
+    if len(set(streams)) != len(streams):
+        raise ValueError(f"streams must not repeat a stream: {streams}")
+    if settings.engine != "numba":
+        return {st: estimate_units(run, models, replace(settings, stream=st), units, progress=False)
+                for st in streams}
+    names = list(run.feeder.unit_names) if units is None else list(units)
+    plan, calls = [], []
+    for st in streams:
+        groups, c = _unit_calls(run, models, replace(settings, stream=st), names, run.dt)
+        plan += [(st, g) for g in groups]
+        calls += c
+    out = {st: {} for st in streams}
+    with warnings.catch_warnings():    # the verdicts stay on the results (.health)
+        warnings.simplefilter("ignore", FilterHealthWarning)
+        for (st, group), res in zip(plan, run_ukf_batches(calls, progress=False)):
+            out[st].update(zip(group, res))
+    return {st: {name: out[st][name] for name in names} for st in streams}
 
 
 def _cut_states(sn):

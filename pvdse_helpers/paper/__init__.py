@@ -11,7 +11,7 @@ chapter's claim rules.
 The paper's numbers live only in the ledger; the rules here read the chapters' results
 and record, they compute no science.
 """
-from . import identification
+from . import identification, microgrid
 from .estimation import record_estimation_claims
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
                               paper_scale_table, record_rg_claims,

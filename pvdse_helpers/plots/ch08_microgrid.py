@@ -22,7 +22,8 @@ if TYPE_CHECKING:                 # annotations only: no run-time dependency on 
     from .result import MicrogridRun
 
 
-__all__ = ["plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees", "window_title"]
+__all__ = ["plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees", "plot_nees_units",
+           "nees_styled", "stream_styled", "window_title"]
 
 
 def plot_feeder(feeder: Feeder, ax=None):
@@ -176,3 +177,105 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
     if title is not None:
         ax.set_title(title)
     return ax
+
+
+def plot_nees_units(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, level=0.95,
+                    title=None, ncols=2):
+    """Every unit's NEES averaged over ``avg`` seconds in a small panel of its own (one
+    logarithmic axis shared by all), each with the upper chi-square bound of its
+    ``n`` states and the event, so that each unit's trace can be read (drawn for the
+    book's column, 7 in wide); returns the figure."""
+    from .style import log_axis
+
+    names = list(estimates)
+    nrows = int(np.ceil(len(names) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(7.0, 1.35 * nrows + 1.0), sharex=True, sharey=True,
+                             squeeze=False, layout="constrained")
+    m = max(1, int(round(avg / run.dt)))
+    values = []
+    for k, (ax, name) in enumerate(zip(axes.ravel(), names)):
+        est = estimates[name]
+        v = np.maximum(np.convolve(est.nees, np.ones(m) / m, mode="same"), 1e-3)
+        values.append(v)
+        ax.plot(run.t, v, lw=0.8, color=UNIT_COLORS[k % len(UNIT_COLORS)], label="NEES")
+        n = est.x.shape[1]
+        ax.axhline(chi2_bounds(n, level=level)[1], color="k", lw=1.0, ls="--",
+                   label=f"upper {level:.0%} bound of n states")
+        ax.axhline(n, color="0.4", lw=0.8, ls=":", label="n (a consistent filter's mean)")
+        if t_event is not None:
+            ax.axvline(t_event, color=color("event"), lw=0.8, ls=":", label="event")
+        ax.set_title(f"{name} (n = {n})", fontsize=9, pad=2)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    log_axis(axes[0, 0], "y", np.concatenate(values))
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"NEES, {avg * 1e3:g} ms [1]", fontsize=8)
+    for j in range(ncols):
+        col = [a for a in axes[:, j] if a.get_visible()]
+        if col:
+            col[-1].set_xlabel("t [s]")
+            col[-1].xaxis.set_tick_params(labelbottom=True)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
+    if title is not None:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+#: the NEES summary's columns on the page (:func:`nees_styled`)
+NEES_WORDS = {"upper bound": "upper bound [1]", "mean NEES before": "mean NEES before [1]",
+              "mean NEES after": "mean NEES after [1]", "above bound before": "steps above the bound before [%]",
+              "above bound after": "steps above the bound after [%]",
+              "recovery time [s]": "last above the bound [s after the event]"}
+
+
+def nees_styled(summary, caption):
+    """A NEES summary (:func:`pvdse_helpers.microgrid.nees_summary`) for the page: shares in
+    percent, yes/no, the columns in words; a pandas Styler."""
+    from .style import styled
+
+    t = summary.copy()
+    t[["above bound before", "above bound after"]] *= 100
+    if "recovered in time" in t:
+        t["recovered in time"] = t["recovered in time"].map({True: "yes", False: "no"})
+    return styled(t, {"n": "{:d}", "upper bound [1]": "{:.2f}", "mean NEES before [1]": "{:.3g}",
+                      "mean NEES after [1]": "{:.3g}", "steps above the bound before [%]": "{:.0f}",
+                      "steps above the bound after [%]": "{:.0f}",
+                      "last above the bound [s after the event]": "{:.3f}"},
+                  NEES_WORDS).set_caption(caption)
+
+
+#: the columns of :func:`stream_styled`: ``{summary column: column on the page}``
+STREAM_COLUMNS = {"error before": "error before [1]", "error after": "error after [1]",
+                  "current error before": "current error before [1]",
+                  "current error after": "current error after [1]",
+                  "NEES/n before": "mean NEES / n before [1]",
+                  "NEES/n in the transient": "mean NEES / n in the transient [1]",
+                  "NEES/n after": "mean NEES / n after [1]",
+                  "above bound after": "steps above the bound after [%]"}
+
+
+def stream_styled(summary, caption):
+    """A stream summary (:func:`pvdse_helpers.microgrid.stream_summary`) for the page:
+    the streams in words, the share above the bound in percent, the columns in words; a
+    pandas Styler."""
+    from ..streams import STREAM_WORDS
+    from .style import styled
+
+    t = summary[list(STREAM_COLUMNS)].copy()
+    t["above bound after"] *= 100
+    t = t.rename(index=STREAM_WORDS, level="stream")
+    t.index = t.index.set_names(["measurement stream", "unit"])
+    fmt = {c: "{:.3g}" for c in STREAM_COLUMNS.values()}
+    fmt["steps above the bound after [%]"] = "{:.0f}"
+    return styled(t, fmt, STREAM_COLUMNS).set_caption(caption)
+
+
+def variants_styled(table, caption):
+    """:func:`pvdse_helpers.studies.microgrid.nees_variants` for the page: the streams in
+    words, the columns with their unit; a pandas Styler."""
+    from ..streams import STREAM_WORDS
+    from .style import styled
+
+    t = table.rename(index=STREAM_WORDS, level="stream")
+    t.index = t.index.set_names(["measurement stream", "filter's model", "filter's Q"])
+    return styled(t, "{:.3g}", {c: f"{c} [1]" for c in t.columns}).set_caption(caption)

@@ -1,0 +1,108 @@
+"""Claim rules of chapter 08 (the microgrid): the ``mg.*`` tracking claims.
+
+The ledger's criteria made operational (the factor two is chosen here as the meaning of
+"comparable"): a unit "keeps tracking" when its filter does not diverge and its
+normalised error once the plant has settled after the event is at most ``factor`` times
+its error before it; for the failure, all states of the remaining units; for the sag,
+the current states of the units the paper shows. Each verdict is judged on the
+chapter's stream (the paper's interpolated PMU samples by default) and every other
+stream the chapter runs is an alternative judged by the same rule. The rules read the
+error tables (:func:`pvdse_helpers.microgrid.error_table`); they compute no science.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..streams import STREAM_WORDS
+from ..validation import ParameterError, check
+
+#: How much larger the settled error after an event may be than before it and still
+#: count as tracking (2, chosen here: "comparable").
+TRACKING_FACTOR = 2.0
+
+
+def error_ratios(err, units, states):
+    """Each unit's error after the event over its error before it (``states``: ``"all
+    states"`` or ``"currents"``), from an :func:`pvdse_helpers.microgrid.error_table`."""
+    check("states", states, choices=("all states", "currents"))
+    missing = [u for u in units if u not in err.index]
+    if missing:
+        raise ParameterError(f"parameter 'units': {missing} not in the error table")
+    return err.loc[list(units), ("after", states)] / err.loc[list(units), ("before", states)]
+
+
+def tracks(ratios, factor=TRACKING_FACTOR) -> bool:
+    """The rule: every ratio finite and at most ``factor``."""
+    r = np.asarray(ratios, dtype=float)
+    return bool(r.size and np.all(np.isfinite(r)) and np.all(r <= factor))
+
+
+def consistency_words(levels) -> str:
+    """Mean NEES over ``n`` of several filters, in words: overconfident when every one is
+    above 1, conservative when every one is below, else neither."""
+    lv = np.asarray(levels, dtype=float)
+    if lv.min() > 1:
+        return "overconfident (their NEES above n)"
+    if lv.max() < 1:
+        return "conservative (their NEES below n)"
+    return "neither: some NEES above n, some below"
+
+
+def _claim(rec, cid, tables, head, units, states, what, factor, extra=""):
+    """One tracking claim from ``{stream: error table}``, judged on ``head``."""
+    if head not in tables:
+        raise ParameterError(f"parameter 'stream': no error table of the stream {head!r}")
+    ratios = {st: error_ratios(t, units, states) for st, t in tables.items()}
+    verdict = {st: tracks(r, factor) for st, r in ratios.items()}
+    r = ratios[head]
+    others = [st for st in tables if st != head]
+    flips = [st for st in others if verdict[st] != verdict[head]]
+    worst = r.idxmax() if np.isfinite(r.to_numpy(dtype=float)).any() else units[0]
+    note = (f"{what} ({states}, mean \u2016e\u2016/\u2016x\u2016, from the settling time on), on "
+            f"{STREAM_WORDS[head]}: " + ", ".join(f"{u} {v:.2f}" for u, v in r.items())
+            + f" (criterion: every one at most {factor:g}); worst on each other stream: "
+            + (", ".join(f"{STREAM_WORDS[st]} {ratios[st].max():.2f} ({ratios[st].idxmax()})"
+                         for st in others) or "none run")
+            + (f"; the verdict flips under {', '.join(STREAM_WORDS[st] for st in flips)}" if flips
+               else "; no stream flips the verdict") + extra)
+    return rec.record(cid, verdict[head], note=note, samples=r.to_numpy(dtype=float),
+                      alternatives={STREAM_WORDS[st]: verdict[st] for st in others},
+                      quantity=f"largest {what} on {STREAM_WORDS[head]}: {r.max():.2f} ({worst}); "
+                               f"criterion at most {factor:g}")
+
+
+def record_microgrid_claims(rec, failure_tables, sag_tables, stream, failed_unit, shown_units,
+                            t_settle, factor=TRACKING_FACTOR):
+    """Record ``mg.failure_tracking`` and ``mg.sag_tracking``; returns the two records.
+
+    Parameters
+    ----------
+    rec : Recorder
+    failure_tables, sag_tables : dict
+        ``{stream: error table}`` (:func:`pvdse_helpers.microgrid.error_table`, with
+        ``skip=t_settle``) of each case on each stream the chapter runs.
+    stream : str
+        The chapter's stream, on which the verdicts are judged.
+    failed_unit : str
+    shown_units : sequence of str
+    t_settle : float
+        The settling time [s] the after-windows start at (for the notes).
+    factor : float
+        :data:`TRACKING_FACTOR`.
+    """
+    factor = check("factor", factor, low=1)
+    for name, tables in (("failure_tables", failure_tables), ("sag_tables", sag_tables)):
+        if stream not in tables:
+            raise ParameterError(f"parameter {name!r}: no error table of the chapter's stream {stream!r}")
+    others = [u for u in failure_tables[stream].index if u != failed_unit]
+    err_f, err_s = failure_tables[stream], sag_tables[stream]
+    out = [_claim(rec, "mg.failure_tracking", failure_tables, stream, others, "all states",
+                  f"error after/before the failure of {failed_unit}", factor,
+                  f"; largest error after {err_f.loc[others, ('after', 'all states')].max():.1e} "
+                  f"(from {t_settle:.2f} s after it)")]
+    peak = err_s.loc[list(shown_units), ("transient", "currents, peak")]
+    out.append(_claim(rec, "mg.sag_tracking", sag_tables, stream, list(shown_units), "currents",
+                      "current error after/before the sag", factor,
+                      "; peak per-step error in the transient "
+                      + ", ".join(f"{u} {v:.1e}" for u, v in peak.items())))
+    return out
