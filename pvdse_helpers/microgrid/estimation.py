@@ -21,7 +21,7 @@ from ..config import catalogue as C
 from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batches
 from ..identify import compare_models, estimation_settings, identify
 from ..simulate import Excitation, measure
-from ..streams import check_stream, measurement_stream
+from ..streams import STREAMS, check_stream, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
 from ..validation import check, check_bool
@@ -435,8 +435,6 @@ def estimate_units_streams(run: MicrogridRun, models: LocalModels, settings: Loc
         ``{stream: {unit name: UKFResult}}``; each stream's entry equals
         :func:`estimate_units` with ``settings.stream`` set to it.
     """
-    from ..streams import STREAMS
-
     streams = list(STREAMS if streams is None else streams)
     for st in streams:
         check_stream(st)
