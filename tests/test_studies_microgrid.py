@@ -98,3 +98,25 @@ def test_microgrid_claims_judged_on_the_stream_with_the_others_as_alternatives()
         rules.record_microgrid_claims(rec, {"every_step": fail["every_step"]}, sag, "pmu_interpolated", "PV1",
                                       ["PV1"], 0.27)
     assert paper.microgrid is rules
+
+
+def test_filter_streams_keeps_the_chapter_stream_and_every_stream_table():
+    import microgrid_cases as cases
+    from pvdse_helpers import microgrid as mg
+
+    run = cases.grid().simulate(0.4, events=mg.only(mg.Events(t_sag=0.2), "sag"), progress=False)
+    filt = mg.LocalFilter(stream="pmu_interpolated")
+    out = study.filter_streams(run, cases.local(), filt, 0.2, 0.05, streams=["every_step"], burn=0.05)
+    assert list(out.errors) == ["pmu_interpolated", "every_step"]           # the chapter's stream added
+    assert list(dict.fromkeys(out.summary.index.get_level_values("stream"))) == ["pmu_interpolated", "every_step"]
+    alone = mg.estimate_units(run, cases.local(), filt, progress=False)
+    for name, r in out.estimates.items():
+        np.testing.assert_allclose(r.x, alone[name].x, rtol=0, atol=1e-9)
+    full = study.filter_streams(run, cases.local(), filt, 0.2, 0.05, burn=0.05)
+    assert list(full.errors) == list(STREAMS)
+    v = study.nees_variants(run, cases.local(), cases.grid(), filt, 0.2, 0.05, streams=["pmu_interpolated", "every_step"],
+                            summary=full.summary, burn=0.05)
+    base = v.loc[("pmu_interpolated", "identified", "identified \u00d7 1"), "NEES/n after, median"]
+    assert base == pytest.approx(full.summary.xs("pmu_interpolated", level="stream")["NEES/n after"].median())
+    assert ("pmu_interpolated", "exact plant", "identified \u00d7 1") in v.index
+    assert ("pmu_interpolated", "identified", "identified \u00d7 100") in v.index

@@ -63,15 +63,15 @@ def scaled_Q(models, factor):
 
 
 def nees_variants(run, models, microgrid, settings, t_event, t_settle, streams=None,
-                  Q_factors=(100.0,), burn=0.1, identified=None):
+                  Q_factors=(100.0,), burn=0.1, summary=None):
     """What sets the local filters' NEES after an event: the same record filtered with
     each measurement stream, each process noise (the identified Q times each of
     ``Q_factors``) and the exact plant model instead of the identified one, each change
     alone from the chapter's set-up (``settings``).
 
-    ``identified``: ``{stream: {unit: UKFResult}}`` of ``models`` with ``settings``
-    already run on this record (:func:`pvdse_helpers.microgrid.estimate_units_streams`),
-    reused for those variants.
+    ``summary``: the :func:`pvdse_helpers.microgrid.stream_summary` of ``models`` with
+    ``settings`` already run on this record and these windows (:func:`filter_streams`),
+    whose streams are then not filtered again.
 
     Returns
     -------
@@ -96,13 +96,13 @@ def nees_variants(run, models, microgrid, settings, t_event, t_settle, streams=N
     for st, label, f, mods in variants:            # one batched call per set of models
         by_models.setdefault((label, f), (mods, []))[1].append(st)
     for (label, f), (mods, sts) in by_models.items():
-        done = identified if (label, f) == ("identified", 1.0) and identified else {}
+        done = (set(summary.index.get_level_values("stream")) & set(sts)
+                if (label, f) == ("identified", 1.0) and summary is not None else set())
         todo = [st for st in sts if st not in done]
-        out = {**done, **(mg.estimate_units_streams(run, mods, settings, todo) if todo else {})}
-        out = {st: out[st] for st in sts}
-        summ = mg.stream_summary(run, out, t_event, t_settle, burn=burn)
+        summ = mg.stream_summary(run, mg.estimate_units_streams(run, mods, settings, todo), t_event, t_settle,
+                                 burn=burn) if todo else None
         for st in sts:
-            s = summ.xs(st, level="stream")
+            s = (summary if st in done else summ).xs(st, level="stream")
             ratio = s["error after"] / s["error before"]
             rows.append({"stream": st, "model": label, "Q": f"identified \u00d7 {f:g}",
                          "NEES/n before, min": s["NEES/n before"].min(),
@@ -226,3 +226,30 @@ class timed:
 
         self.timings[self.label] = time.perf_counter() - self._t0
         return False
+
+
+def filter_streams(run, models, settings, t_event, t_settle, streams=None, burn=0.1):
+    """The local filters of every unit on every measurement stream of one record (one
+    batched call, :func:`pvdse_helpers.microgrid.estimate_units_streams`), reduced to
+    what the chapter shows: the estimates of the chapter's stream (``settings.stream``),
+    each stream's error table (:func:`pvdse_helpers.microgrid.error_table`, the
+    after-window from ``t_settle`` after the event) and the stream summary
+    (:func:`pvdse_helpers.microgrid.stream_summary`); the other streams' filter results
+    are dropped, which keeps the memory of four streams near that of one.
+
+    Returns
+    -------
+    types.SimpleNamespace
+        ``estimates`` ({unit: UKFResult}), ``errors`` ({stream: DataFrame}), ``summary``.
+    """
+    from types import SimpleNamespace
+
+    from .. import microgrid as mg
+
+    streams = list(STREAMS if streams is None else streams)
+    if settings.stream not in streams:
+        streams = [settings.stream] + streams
+    by = mg.estimate_units_streams(run, models, settings, streams)
+    errors = {st: mg.error_table(run, by[st], t_event, burn=burn, skip=t_settle) for st in streams}
+    summary = mg.stream_summary(run, by, t_event, t_settle, burn=burn)
+    return SimpleNamespace(estimates=by[settings.stream], errors=errors, summary=summary)
