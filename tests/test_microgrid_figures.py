@@ -127,3 +127,4 @@ def test_stream_and_variant_tables_in_words(run, estimates):
                                                      names=["stream", "model", "Q"]))
     html = figs.variants_styled(v, "caption").to_html()
     assert STREAM_WORDS["pmu_causal"] in html and "pmu_causal" not in html
+    assert "mean NEES / n after, median [1]" in html and "NEES/n" not in html

@@ -278,4 +278,4 @@ def variants_styled(table, caption):
 
     t = table.rename(index=STREAM_WORDS, level="stream")
     t.index = t.index.set_names(["measurement stream", "filter's model", "filter's Q"])
-    return styled(t, "{:.3g}", {c: f"{c} [1]" for c in t.columns}).set_caption(caption)
+    return styled(t, "{:.3g}", {c: c.replace("NEES/n", "mean NEES / n") + " [1]" for c in t.columns}).set_caption(caption)
