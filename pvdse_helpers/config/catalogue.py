@@ -82,13 +82,15 @@ T_ESTIMATE = Knob("t_estimate", "float", 2.0, unit="s", low=0.001, high=100,
 # t_end 0.5-1 s, dt 1e-4 s). A filter run adds its estimates and covariances (8 + 64
 # floats) and measurements (3 floats): 600 B, from the array shapes. Chapter 01 keeps six
 # step-response runs, one run's peak and their drawn lines (6 runs x 8 states x t and x);
-# chapter 04 a truth run and a filter run, twice; chapter 07 one truth run and three
-# filter runs over the record; the microgrid seven units' truth and filters.
+# chapter 04 a truth run and a filter run, twice; chapter 07 one truth run and its three
+# filters on each of the four measurement streams, batched at once; the microgrid seven
+# units' truth and their filters on each of the four streams, batched at once.
 RUN_BYTES, PEAK_BYTES, FILTER_BYTES = 233, 450, (8 + 64 + 3) * 8
+N_STREAMS = len(STREAM.choices)
 BYTES_PER_STEP = {"01_models": 6 * RUN_BYTES + PEAK_BYTES + 6 * 8 * 2 * 8,
                   "04_ukf": 2 * (RUN_BYTES + FILTER_BYTES),
-                  "07_parameter_change": RUN_BYTES + PEAK_BYTES + 3 * FILTER_BYTES,
-                  "08_microgrid": 7 * (RUN_BYTES + FILTER_BYTES) + PEAK_BYTES}
+                  "07_parameter_change": RUN_BYTES + PEAK_BYTES + N_STREAMS * 3 * FILTER_BYTES,
+                  "08_microgrid": 7 * (RUN_BYTES + N_STREAMS * FILTER_BYTES) + PEAK_BYTES}
 DEFAULT_BYTES_PER_STEP = RUN_BYTES + PEAK_BYTES + FILTER_BYTES
 #: a chapter may use this share of the memory available when it is configured
 MEMORY_FRACTION = 0.5
