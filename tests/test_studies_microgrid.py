@@ -50,6 +50,11 @@ def test_single_changes_by_hand():
                   "the exact plant model": 1.0, "Q = identified \u00d7 100": 5.0}
     with pytest.raises(ParameterError, match="variants"):
         study.single_changes(_variants(1, 1, 1, 1), "pmu_causal")
+    assert study.deciding_change(ch) == (f"{STREAM_WORDS['every_step']} instead of "
+                                         f"{STREAM_WORDS['pmu_interpolated']}", 1000.0)
+    assert study.deciding_change({"a": 2.0, "b": 0.25}) == ("b", 0.25)    # a rise counts as much as a fall
+    with pytest.raises(ParameterError, match="changes"):
+        study.deciding_change({})
 
 
 def test_timed_stores_the_wall_time():

@@ -253,3 +253,12 @@ def filter_streams(run, models, settings, t_event, t_settle, streams=None, burn=
     errors = {st: mg.error_table(run, by[st], t_event, burn=burn, skip=t_settle) for st in streams}
     summary = mg.stream_summary(run, by, t_event, t_settle, burn=burn)
     return SimpleNamespace(estimates=by[settings.stream], errors=errors, summary=summary)
+
+
+def deciding_change(changes: dict):
+    """The change of :func:`single_changes` that moves the value most (either way, by the
+    size of its log factor), and its factor."""
+    if not changes:
+        raise ParameterError("parameter 'changes' must hold at least one change")
+    best = max(changes, key=lambda k: abs(np.log(changes[k])))
+    return best, float(changes[best])
