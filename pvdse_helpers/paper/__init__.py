@@ -12,11 +12,12 @@ chapter's claim rules.
 The paper's numbers live only in the ledger; the rules here read the chapters' results
 and record, they compute no science.
 """
-from . import identification
+from . import identification, microgrid
 from .estimation import record_estimation_claims
 from .evidence import criterion_text, is_fragile
 from .grid_resistance import (PAPER_SCALE_FACTOR, PAPER_SCALE_READINGS, error_readings,
-                              paper_scale_table, record_rg_claims)
+                              paper_scale_table, record_rg_claims,
+                              rg_stream_summary)
 from .ledger import (COMPARE_KINDS, LEDGER_PATH, NOT_YET_NOTE, NOTEBOOKS, STATUSES,
                      LedgerError, UnknownClaimError, compare, ledger_index, load_ledger,
                      to_plain, validate_ledger)
@@ -41,7 +42,7 @@ __all__ = [
     "paper_noise_sweep", "paper_layout", "ledger_layout", "agreement_table", "entry_view",
     "draw_comparison", "draw_counts", "draw_spread",
     "record_sparsity_claims", "record_noise_claims", "record_own_record_claims", "record_rg_claims",
-    "record_estimation_claims",
+    "rg_stream_summary", "record_estimation_claims",
     "identification", "criterion_text", "is_fragile", "robustness_counts",
     "PAPER_SCALE_READINGS", "PAPER_SCALE_FACTOR", "error_readings", "paper_scale_table",
 ]

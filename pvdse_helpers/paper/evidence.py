@@ -298,8 +298,10 @@ def evidence(claim: dict, value, status: str, samples=None, spread=None, alterna
             margin = min(m)
     flips = None
     # numbers behind a yes/no verdict (a qualitative claim without a quantity threshold,
-    # or an `equal` rule on a bool) give a spread, not per-seed verdicts
-    judged = not (numeric_samples and isinstance(to_plain(value), bool)
+    # or an `equal` rule on a bool) give a spread, not per-seed verdicts: each seed's own
+    # verdict is then the chapter's to give, as bools
+    judged = not (numeric_samples
+                  and (isinstance(to_plain(value), bool) or claim["compare"]["kind"] == "qualitative")
                   and not (quantity and {"at_most", "at_least"} & set(quantity)))
     if samples is not None and judged:
         verdicts = [_verdict(claim, to_plain(s), quantity) for s in samples]
