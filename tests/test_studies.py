@@ -524,7 +524,9 @@ def test_rg_tracking_verdict_at_the_rule_limit(rg_streams_case):
     above = _errors_frame({(0, "pmu_interpolated"): (2.01, 1.0, 1.0), (0, "every_step"): (2.5, 1.0, 1.0)})
     r = {x["id"]: x for x in paper.record_rg_claims(rec, rg_streams_case, seed_errors=above)}
     assert r["rg.physics_fails_to_track"]["value"] is True
-    assert r["rg.physics_fails_to_track"]["robustness"] == "robust"
+    # no stream flips it (the other error definitions, also alternatives, come from the
+    # case's own run, not from these made-up errors)
+    assert "every step" not in r["rg.physics_fails_to_track"]["robustness"]
     # the data-driven filter tracks up to twice its error before the step, not beyond
     # (its re-identified Rg and Lg within 5 %, the same model on every stream)
     Rg, Lg = rg_streams_case.rg_after
@@ -533,7 +535,7 @@ def test_rg_tracking_verdict_at_the_rule_limit(rg_streams_case):
     tr = {x["id"]: x for x in paper.record_rg_claims(rec, rg_streams_case, seed_errors=lim)}["rg.datadriven_tracks"]
     assert tr["value"] is True and tr["status"] == "reproduced"
     assert tr["alternatives"]["every step"]["value"] is False
-    assert tr["robustness"] == "fragile: flips under every step"
+    assert tr["robustness"].startswith("fragile: flips under every step")
     with pytest.raises(ParameterError, match="seed_errors"):
         paper.record_rg_claims(rec, rg_streams_case, seed_errors=_errors_frame({(0, "every_step"): (1, 1, 1)}))
 
