@@ -398,7 +398,7 @@ def identification_data(res, x_noisy, units):
              [(n, res.u[:, j], None) for j, n in enumerate(res.input_names)]
     ncols = 4
     nrows = int(np.ceil(len(series) / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(12, 1.9 * nrows + 0.8), sharex=True,
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.88, 1.9 * nrows + 0.8), sharex=True,
                              layout="constrained")
     from matplotlib.lines import Line2D
 
@@ -468,7 +468,7 @@ def gamma_sweep(sweep, plant_support):
     plant_support : int
         Nonzero entries of the exact Xi (a reference line).
     """
-    fig, ax = plt.subplots(1, 2, figsize=(11, 3.4), layout="constrained")
+    fig, ax = plt.subplots(1, 2, figsize=(6.88, 3.4), layout="constrained")
     for data, grp in sweep.groupby("data", sort=False):
         ax[0].plot(grp.gamma, grp.support, "o-", label=data)
         ax[1].plot(grp.gamma, grp.max_rel_error_kept.clip(lower=1e-6), "o-", label=data)
@@ -511,7 +511,7 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
     n_records = int((ok.gamma == g0).sum())
     any_bad = bad.to_numpy().sum() > 0
     if any_bad or empty_panel:
-        fig, ax = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
+        fig, ax = plt.subplots(1, 2, figsize=(6.88, 3.8), layout="constrained")
     else:
         fig, ax0 = plt.subplots(figsize=(7.0, 3.8), layout="constrained")
         ax = [ax0]

@@ -30,7 +30,7 @@ def plot_feeder(feeder: Feeder, ax=None):
     """Draw the feeder (grid, buses, branches with their R in \u03a9 and L in mH, units)
     with matplotlib; returns the axes."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(11, 5.0))
+        _, ax = plt.subplots(figsize=(6.88, 4.4))
     children = {b.name: [c.name for c in feeder.buses if c.parent == b.name] for b in feeder.buses}
     pos, next_row = {}, [0]
 
@@ -97,7 +97,7 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
     units, states = list(units), list(states)
     created = axes is None
     if created:
-        _, axes = plt.subplots(len(units), len(states), figsize=(3.3 * len(states), 2.4 * len(units) + 0.8),
+        _, axes = plt.subplots(len(units), len(states), figsize=(6.88, 2.0 * len(units) + 0.8),
                                sharex=True, squeeze=False, layout="constrained")
     w = np.ones(len(run.t), bool) if t_range is None else window_mask(run.t, *t_range)
     for r, name in enumerate(units):
@@ -129,7 +129,7 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
 def plot_bus_voltages(run: MicrogridRun, ax=None, title=None):
     """Every bus's voltage magnitude and the grid source's, against time."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(9, 3.4), layout="constrained")
+        _, ax = plt.subplots(figsize=(6.88, 3.4), layout="constrained")
     vmag = np.hypot(run.v_bus[..., 0], run.v_bus[..., 1])
     for b, name in enumerate(run.feeder.bus_names):
         ax.plot(run.t, vmag[:, b], label=name)
@@ -154,7 +154,7 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
     """Every unit's NEES averaged over ``avg`` seconds, with the upper chi-square bound;
     each unit in its own colour (:data:`UNIT_COLORS`, then matplotlib's cycle)."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(11, 4.2), layout="constrained")
+        _, ax = plt.subplots(figsize=(6.88, 4.0), layout="constrained")
     m = max(1, int(round(avg / run.dt)))
     units = []
     for k, (name, est) in enumerate(estimates.items()):

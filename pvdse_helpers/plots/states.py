@@ -17,7 +17,7 @@ from .style import (COLORS, CYCLE, axis_label, label_lowest_panels, legend_outsi
 
 #: The widest figure [inch]: a grid of many columns gets narrower panels rather than a
 #: figure the page shrinks until its tick labels cannot be read.
-MAX_WIDTH = 12.0
+MAX_WIDTH = 6.88          # the book's column (plots.style.COLUMN_WIDTH) [in]
 
 def _series(run, name):
     """(t, values) of ``name`` in a run: a SimResult, or a dict with ``t`` and names."""
@@ -82,7 +82,7 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
     styles = styles or {}
     nrows = int(np.ceil(len(names) / ncols))
     with style():
-        width = min(4.2, MAX_WIDTH / ncols)
+        width = MAX_WIDTH / ncols
         fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows + 0.6),
                                  sharex=sharex, squeeze=False, layout="constrained")
         for k, name in enumerate(names):

@@ -35,7 +35,7 @@ CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e37
 COLUMN_WIDTH = 6.88
 
 RC = {
-    "figure.figsize": (8.0, 4.5),
+    "figure.figsize": (6.88, 4.0),     # the book's column (COLUMN_WIDTH)
     "figure.dpi": 100,
     "savefig.dpi": 150,
     "axes.grid": True,
