@@ -5,26 +5,26 @@
 claims:
 - id: ext.adaptive.corner_ratio
   where: this book, chapter 10
-  statement: with Q 100 times too large and R 100 times too small, the chosen adaptive filter's state error is within 1.5 times that of the filter given the true Q and R (geometric mean over systems, models and seeds)
+  statement: with measurements at every step (white noise of known variance, so the true R is known), Q 100 times too large and R 100 times too small, the chosen adaptive filter (memory the estimator's default of 1000 updates, records of the chapter's t_estimate) has a state error within 1.5 times that of the filter given the true Q and R (geometric mean over systems, models and seeds)
   paper_value: 1.5
   unit: "1"
   compare: {kind: at_most}
   notebook: 10_noise_statistics
 - id: ext.adaptive.beats_fixed
   where: this book, chapter 10
-  statement: over every mis-specified pair of Q and R factors, the chosen adaptive filter's error ratio to the bound is below the fixed filter's (geometric mean)
+  statement: with measurements at every step, over every mis-specified pair of Q and R factors, the chosen adaptive filter (memory the estimator's default of 1000 updates, records of the chapter's t_estimate) has a smaller error ratio to the true-Q/R filter than the fixed filter (geometric mean)
   paper_value: true
-  compare: {kind: qualitative, criterion: "geometric mean of the error ratio to the true-Q/R filter, over all factor pairs but (1, 1), systems, models and seeds: adaptive below fixed"}
+  compare: {kind: qualitative, criterion: "geometric mean of the error ratio to the true-Q/R filter, over all factor pairs but (1, 1), systems, models and seeds: adaptive below fixed by more than 1 % (within 1 % a tie)"}
   notebook: 10_noise_statistics
 - id: ext.adaptive.nees_closer
   where: this book, chapter 10
-  statement: started from mis-specified Q and R, the chosen adaptive filter's NEES is nearer its consistent value than the fixed filter's
+  statement: started from mis-specified Q and R, the chosen adaptive filter's NEES is within a factor 2 of consistent and nearer consistent than the fixed filter's
   paper_value: true
-  compare: {kind: qualitative, criterion: "mean |log10(NEES / n)| over the mis-specified pairs: adaptive below fixed"}
+  compare: {kind: qualitative, criterion: "10 ** mean |log10(NEES / n)| over the mis-specified filters (the typical factor off consistency): adaptive at most 2 and below fixed"}
   notebook: 10_noise_statistics
 - id: ext.adaptive.R_converges
   where: this book, chapter 10
-  statement: the chosen adaptive filter's R settles within a factor 2 of the true R in at most 0.1 s (median over the mis-specified filters)
+  statement: the chosen adaptive filter's R settles within a factor 2 of the true R in at most 0.1 s (median over every filter started from a wrong R, a filter that never settles within its record counting as never)
   paper_value: 0.1
   unit: s
   compare: {kind: at_most}

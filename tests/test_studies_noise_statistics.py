@@ -101,3 +101,111 @@ def test_the_method_table_names_filters_and_dashes_what_was_not_adapted(tiny):
 def test_the_schema_refuses_bad_values(kw, name):
     with pytest.raises(ParameterError, match=f"'{name}'"):
         configure("10_noise_statistics", kw)
+
+
+def _settle_rows(filt, r_factors, times):
+    return pd.DataFrame({"filter": filt, "Q factor": 1.0, "R factor": r_factors, "seed": 0,
+                         "R converged [s]": times})
+
+
+def test_settling_is_the_median_over_every_filter_started_from_a_wrong_R_never_counting_as_never():
+    # 7 filters started from a wrong R, 3 settled and 4 never: half or more never settle,
+    # so the median is infinite; the 2 started at the true R (factor 1), which settle at
+    # once, are no test of R's convergence and are left out (the old rule took the median
+    # over the 5 settled runs, 0.02 s, counting those two)
+    d = _settle_rows("matching", [0.01] * 4 + [100.0] * 3 + [1.0] * 2,
+                     [0.02, 0.03, np.nan, np.nan, 0.05, np.nan, np.nan, 1e-4, 1e-4])
+    med, never = ns.settling(d, "matching", "R")
+    assert med == np.inf and never == pytest.approx(4 / 7)
+    # 4 of 7 settled: the median is the 4th time, the never-settled counted above all
+    d.loc[2, "R converged [s]"] = 0.04
+    med, never = ns.settling(d, "matching", "R")
+    assert med == pytest.approx(0.05) and never == pytest.approx(3 / 7)
+    assert len(ns.mis_specified(d, "R")) == 7 and len(ns.mis_specified(d)) == 7
+
+
+def test_the_R_claim_records_what_its_statement_says(tiny):
+    from pvdse_helpers.paper import Recorder, load_ledger
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    cfg, models, (runs, examples, t) = tiny
+    statement = {c["id"]: c["statement"] for c in load_ledger()}["ext.adaptive.R_converges"]
+    assert "every filter started from a wrong R" in statement and "counting as never" in statement
+    recs = {r["id"]: r for r in rules.record_adaptive_claims(Recorder("10_noise_statistics"), runs,
+                                                              "matching", cfg.factors)}
+    med, _ = ns.settling(runs, "matching", "R")
+    value = recs["ext.adaptive.R_converges"]["value"]
+    assert (value == "inf") if np.isinf(med) else value == pytest.approx(med)
+    wrong = runs[(runs["filter"] == "matching") & (runs["R factor"] != 1)]
+    assert f"the {len(wrong)} filters started from a wrong R" in recs["ext.adaptive.R_converges"]["note"]
+
+
+def test_the_nees_claim_needs_consistency_not_only_being_nearer():
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    def rows(filt, nees):
+        return pd.DataFrame({"filter": filt, "Q factor": [0.01, 100.0], "R factor": 1.0, "seed": 0,
+                             "NEES / n": nees, "ratio": 1.0})
+
+    # both 10-30 times off consistency, the adaptive nearer: the old rule said reproduced
+    far = pd.concat([rows("fixed", [30.0, 1 / 30]), rows("matching", [10.0, 0.1])])
+    ok, a, f = rules.nees_consistent_and_closer(far, "matching")
+    assert not ok and a == pytest.approx(10.0) and f == pytest.approx(30.0)
+    near = pd.concat([rows("fixed", [30.0, 1 / 30]), rows("matching", [1.5, 1 / 1.5])])
+    assert rules.nees_consistent_and_closer(near, "matching")[0]
+
+
+def test_beating_the_fixed_filter_needs_more_than_a_tie():
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    def rows(filt, r):
+        return pd.DataFrame({"filter": filt, "Q factor": [0.01, 100.0], "R factor": 1.0, "seed": 0,
+                             "ratio": r})
+
+    tie = pd.concat([rows("fixed", [2.0, 2.0]), rows("matching", [1.995, 1.995])])
+    assert rules.beats(tie, "matching") == (False, pytest.approx(0.9975))
+    won = pd.concat([rows("fixed", [2.0, 2.0]), rows("matching", [1.5, 1.5])])
+    assert rules.beats(won, "matching")[0]
+
+
+def test_streams_and_memories_run_batched_and_feed_the_claims_alternatives(tiny):
+    from pvdse_helpers.paper import Recorder
+    from pvdse_helpers.paper import noise_statistics as rules
+    from pvdse_helpers.streams import STREAMS, STREAM_WORDS
+
+    cfg, models, (runs, examples, t) = tiny
+    streams = ns.stream_study(cfg, models, "matching", headline=runs)
+    assert list(dict.fromkeys(streams["stream"])) == list(STREAMS)
+    assert set(streams["filter"]) == {"fixed", "matching"}
+    per = streams.groupby("stream").size()
+    assert per.nunique() == 1                                # every stream: the same filters
+    # the PMU streams see other measurements: their filters differ from every step's
+    e = streams.set_index(["stream", "system", "model", "filter", "Q factor", "R factor", "seed"])["ratio"]
+    assert not np.allclose(e.loc["every_step"].to_numpy(), e.loc["pmu_causal"].to_numpy())
+    summary = ns.stream_summary(streams, "matching")
+    assert list(summary.index) == [STREAM_WORDS[s] for s in STREAMS]
+
+    cfg2 = configure("10_noise_statistics", {"n_seeds": 1, "systems": ["single_stage"], "factors": [0.01, 1.0, 100.0],
+                                             "t_estimate": 0.08, "burn_in": 0.02, "memories": [20, 60],
+                                             "memory_records": [0.05, 0.1]})
+    mem = ns.memory_study(cfg2, models, "matching")
+    grid = ns.memory_grid(mem, "matching")
+    assert sorted(zip(grid["record [s]"].round(4), grid["memory"])) == [
+        (0.05, 20), (0.05, 60), (0.1, 20), (0.1, 60)]
+    assert mem.groupby(["record [s]", "filter"]).size().loc[(mem["record [s]"].max(), "matching")] == 2 * 2 * 9
+    assert ns.forgetting_of(200) == pytest.approx(0.995)
+
+    recs = {r["id"]: r for r in rules.record_adaptive_claims(Recorder("10_noise_statistics"), runs, "matching",
+                                                              cfg.factors, streams=streams, memory=mem)}
+    alt = recs["ext.adaptive.beats_fixed"]["alternatives"]
+    assert {STREAM_WORDS[s] for s in STREAMS if s != "every_step"} <= set(alt)
+    assert sum(k.startswith("memory ") for k in alt) == 4
+    assert recs["ext.adaptive.beats_fixed"]["robustness"].startswith(("robust", "fragile"))
+    assert "samples" in recs["ext.adaptive.beats_fixed"] and "quantity" in recs["ext.adaptive.nees_closer"]
+
+
+@pytest.mark.parametrize("kw, name", [(dict(memories=[200.5]), "memories"),
+                                      (dict(memory_records=[0.01]), "memory_records")])
+def test_the_memory_study_refuses_bad_values(kw, name):
+    with pytest.raises(ParameterError, match=f"'{name}'"):
+        configure("10_noise_statistics", kw)

@@ -364,10 +364,16 @@ def _noise_statistics_rules(v):
     if not v["max_gap"] < v["t_robust"] - v["burn_in"]:
         raise ParameterError(f"parameter 'max_gap' ({v['max_gap']:g} s) must be shorter than "
                              f"'t_robust' - 'burn_in' ({v['t_robust'] - v['burn_in']:g} s)")
+    bad = [m for m in v["memories"] if m != int(m)]
+    if bad:
+        raise ParameterError(f"parameter 'memories' must hold whole numbers of updates, got {bad!r}")
     for t_name in ("t_estimate", "t_microgrid"):
         if not v["burn_in"] < v[t_name]:
             raise ParameterError(f"parameter 'burn_in' ({v['burn_in']:g} s) must be smaller than "
                                  f"{t_name!r} ({v[t_name]:g} s)")
+    if not v["burn_in"] < min(v["memory_records"]):
+        raise ParameterError(f"parameter 'memory_records' must be longer than 'burn_in' "
+                             f"({v['burn_in']:g} s), got {v['memory_records']!r}")
 
 
 def _fast_10(v):
@@ -375,7 +381,8 @@ def _fast_10(v):
     return {"factors": [f for f in v["factors"] if f in ends],
             "n_seeds": 1, "t_estimate": min(v["t_estimate"], 0.2), "t_robust": min(v["t_robust"], 0.8),
             "max_gap": min(v["max_gap"], 0.4), "t_microgrid": min(v["t_microgrid"], 0.15),
-            "burn_in": min(v["burn_in"], 0.05)}
+            "burn_in": min(v["burn_in"], 0.05), "memories": sorted(v["memories"])[:2],
+            "memory_records": sorted({min(r, 0.6) for r in sorted(v["memory_records"])[:2]})}
 
 
 NOISE_STATISTICS = Chapter(
@@ -387,10 +394,17 @@ NOISE_STATISTICS = Chapter(
              meaning="factors by which the filter's Q and R are mis-specified (1: the true ones)"),
         Knob("methods", "strs", ["sage_husa", "matching"], choices=("sage_husa", "matching"),
              meaning="adaptive methods compared"),
-        Knob("adapt_forgetting", "float", 0.995, low=0.5, high=0.999999,
-             meaning="Sage-Husa's forgetting factor b (memory 1 / (1 - b) updates)"),
-        Knob("adapt_window", "int", 200, unit="samples", low=2, high=10 ** 6,
-             meaning="updates averaged by covariance matching"),
+        Knob("adapt_forgetting", "float", 0.999, low=0.5, high=0.999999,
+             meaning="Sage-Husa's forgetting factor b (memory 1 / (1 - b) updates) of the headline "
+                     "filters; the estimator's default"),
+        Knob("adapt_window", "int", 1000, unit="samples", low=2, high=10 ** 6,
+             meaning="updates averaged by covariance matching in the headline filters; the "
+                     "estimator's default"),
+        Knob("memories", "floats", [200.0, 1000.0, 3000.0], unit="updates", low=2, high=10 ** 6,
+             meaning="adaptation memories of the memory-by-record study (the window, and Sage-Husa's "
+                     "b set to 1 - 1 / memory), whole numbers"),
+        Knob("memory_records", "floats", [0.3, 1.5, 3.0], unit="s", low=0.001, high=100,
+             meaning="record lengths of the memory-by-record study"),
         with_default(C.N_SEEDS, 2, meaning="Monte-Carlo records per system"),
         with_default(C.T_ESTIMATE, 0.3, meaning="length of each record of the mis-specification study"),
         Knob("burn_in", "float", 0.05, unit="s", low=0, high=10,
@@ -417,7 +431,8 @@ NOISE_STATISTICS = Chapter(
     ),
     rules=(_noise_statistics_rules, _memory("10_noise_statistics", "t_robust")),
     fast=_fast_10, fast_text="the smallest, 1 and the largest factor, one record per system, 0.2 s records, "
-                    "0.8 s dropout records, 0.15 s microgrid")
+                    "0.8 s dropout records, 0.15 s microgrid, the two shortest memories on the two "
+                    "shortest memory records, at most 0.6 s")
 
 
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,

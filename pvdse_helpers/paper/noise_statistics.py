@@ -5,38 +5,135 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..streams import STREAM_WORDS
 from ..studies import noise_statistics as ns
 
 #: the adaptive methods in words, for the notes
 METHOD_WORDS = {"sage_husa": "Sage-Husa", "matching": "covariance matching"}
 
 
-def record_adaptive_claims(rec, runs, summary, method, factors):
-    """``ext.adaptive.*``: the chosen adaptive ``method`` against the fixed filter."""
+#: ``ext.adaptive.nees_closer``: the typical factor off consistency a filter may have and
+#: still be called consistent, ``10 ** mean |log10(NEES / n)|``
+NEES_FACTOR = 2.0
+
+#: ``ext.adaptive.beats_fixed``: the adaptive filter beats the fixed one when its
+#: geometric-mean error ratio is below the fixed one's by more than this share (within
+#: it, a tie: the tie rule of :func:`..studies.noise_statistics.choose_method`)
+TIE = 0.01
+
+
+def beats(runs, method):
+    """``(verdict, quotient)`` of ``ext.adaptive.beats_fixed`` on ``runs``: the quotient
+    of the geometric-mean error ratios, adaptive over fixed, and whether it is below
+    ``1 - TIE``."""
+    q = ns.geometric_ratio(runs, method) / ns.geometric_ratio(runs, "fixed")
+    return bool(q < 1 - TIE), float(q)
+
+
+def method_words(method):
+    """An adaptive method (or ``"fixed"``) in words."""
+    return METHOD_WORDS.get(method, "Q, R fixed" if method == "fixed" else method)
+
+
+def _memory_label(T, mem):
+    return f"memory {mem:g} updates, {T:g} s records"
+
+
+def nees_consistent_and_closer(runs, method):
+    """``(verdict, adaptive factor, fixed factor)`` of ``ext.adaptive.nees_closer``: the
+    typical factor off consistency ``10 ** mean |log10(NEES / n)|`` of each filter over
+    the mis-specified pairs; the verdict holds when the adaptive one's is at most
+    :data:`NEES_FACTOR` and below the fixed one's."""
+    a, f = 10 ** ns.nees_distance(runs, method), 10 ** ns.nees_distance(runs, "fixed")
+    return bool(a <= NEES_FACTOR and a < f), float(a), float(f)
+
+
+def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None):
+    """``ext.adaptive.*``: the chosen adaptive ``method`` against the fixed filter.
+
+    ``runs``: :func:`..studies.noise_statistics.misspecification_study`'s rows on the
+    chapter's stated set-up (every step, the headline memory and record), judged;
+    ``streams``: :func:`..studies.noise_statistics.stream_study`'s rows, and ``memory``:
+    :func:`..studies.noise_statistics.memory_study`'s, each alternative judged by the
+    claim's own rule (``alternatives=``)."""
+    import pandas as pd
+
     big, small = max(factors), min(factors)
-    ratio = ns.ratio_at(runs, method, big, small)
-    fixed = ns.ratio_at(runs, "fixed", big, small)
-    a, f = summary.loc[method], summary.loc["fixed"]
-    name = METHOD_WORDS.get(method, method)
-    settle = (f"; {100 * a.get('R never converged', np.nan):.0f} % of the adapted R and "
-              f"{100 * a.get('Q never converged', np.nan):.0f} % of the adapted Q never settled within a "
-              f"factor {ns.CONVERGED_FACTOR:g} of the truth inside the record")
-    out = [rec.record("ext.adaptive.corner_ratio", ratio,
-                      note=f"{name}, started from Q {big:g} times and R {small:g} times the true ones; "
-                           f"the fixed filter there: {fixed:.3g}" + settle)]
-    key = "error ratio (geometric mean)"
-    out.append(rec.record("ext.adaptive.beats_fixed", bool(a[key] < f[key]),
-                          note=f"geometric mean of the error ratio: {name} {a[key]:.3g}, fixed {f[key]:.3g}"
-                               + settle))
-    key = "|log10 NEES/n|"
-    out.append(rec.record("ext.adaptive.nees_closer", bool(a[key] < f[key]),
-                          note=f"mean |log10 NEES/n|: {name} {a[key]:.3g}, fixed {f[key]:.3g}"))
-    conv = a.get("R converged [s] (median)", np.nan)
-    never = a.get("R never converged", np.nan)
-    out.append(rec.record("ext.adaptive.R_converges", float(conv),
-                          note=f"{name}; median over the filters that settled; {100 * never:.0f} % never "
-                               f"settled within a factor {ns.CONVERGED_FACTOR:g} inside the record"))
+    name = method_words(method)
+    head = runs[runs["stream"] == "every_step"]
+    by_stream = {} if streams is None else {
+        STREAM_WORDS[s]: g for s, g in streams.groupby("stream", sort=False) if s != "every_step"}
+    by_memory = {} if memory is None else {
+        _memory_label(T, mem): pd.concat([g[g["filter"] == "fixed"], h])
+        for T, g in memory.groupby("record [s]")
+        for mem, h in g[g["filter"] == method].groupby("memory")}
+    r_never = ns.settling(head, method, "R")[1]
+    q_never = ns.settling(head, method, "Q")[1]
+    settle = (f"; {100 * r_never:.0f} % of the filters started from a wrong R and {100 * q_never:.0f} % "
+              f"of those started from a wrong Q never settled within a factor {ns.CONVERGED_FACTOR:g} "
+              f"of the truth inside the record")
+
+    out = [rec.record(
+        "ext.adaptive.corner_ratio", ns.ratio_at(head, method, big, small),
+        note=f"{name}, started from Q {big:g} times and R {small:g} times the true ones, measurements at "
+             f"every step; the fixed filter there: {ns.ratio_at(head, 'fixed', big, small):.3g}" + settle
+             + ("; on the PMU streams the filter given the sensor's R is no bound (the stream's own error "
+                "is not that R), so they are no alternative of this ratio" if by_stream else ""),
+        samples=_corner_by_seed(head, method, big, small),
+        quantity=f"geometric-mean error ratio to the true-Q/R filter at Q x {big:g}, R x {small:g}")]
+
+    ok, q = beats(head, method)
+    alt = {**{k: beats(g, method)[0] for k, g in by_stream.items()},
+           **{k: beats(g, method)[0] for k, g in by_memory.items()}}
+    flips = [k for k, v in alt.items() if v != ok]
+    per_seed = ns.geometric_ratio(head, method, by="seed") / ns.geometric_ratio(head, "fixed", by="seed")
+    out.append(rec.record(
+        "ext.adaptive.beats_fixed", ok,
+        note=f"geometric mean of the error ratio: {name} {ns.geometric_ratio(head, method):.3g}, fixed "
+             f"{ns.geometric_ratio(head, 'fixed'):.3g} (quotient {q:.3g}; below {1 - TIE:g} counts as beating, "
+             f"within {100 * TIE:g} % a tie)"
+             + ("; on the other streams the quotient is "
+                + ", ".join(f"{k} {beats(g, method)[1]:.3g}" for k, g in by_stream.items()) if by_stream else "")
+             + ("; the memory-by-record study (Q and R off by the extreme factors only) "
+                + ", ".join(f"{k}: {beats(g, method)[1]:.3g}" for k, g in by_memory.items()) if by_memory else "")
+             + (f"; it flips under {', '.join(flips)}" if flips else "; no alternative flips it") + settle,
+        samples=per_seed.to_numpy().tolist(), alternatives=alt or None,
+        quantity=f"geometric-mean error ratio, {name} over fixed: {q:.3g} (below {1 - TIE:g}: adapting paid)"))
+
+    ok, a, f = nees_consistent_and_closer(head, method)
+    alt = {k: nees_consistent_and_closer(g, method)[0] for k, g in by_stream.items()}
+    out.append(rec.record(
+        "ext.adaptive.nees_closer", ok,
+        note=f"typical factor off consistency, 10 ** mean |log10(NEES / n)|: {name} {a:.3g}, fixed {f:.3g} "
+             f"(consistent: at most {NEES_FACTOR:g})"
+             + "".join(f"; {k}: {nees_consistent_and_closer(g, method)[1]:.3g} and "
+                       f"{nees_consistent_and_closer(g, method)[2]:.3g}" for k, g in by_stream.items()),
+        samples=(10 ** ns.nees_distance(head, method, by="seed")).to_numpy().tolist(),
+        alternatives=alt or None,
+        quantity=f"NEES / n typically a factor {a:.3g} off 1 ({name}), {f:.3g} (fixed)"))
+
+    conv, never = ns.settling(head, method, "R")
+    alt = {k: ns.settling(g, method, "R")[0] for k, g in by_memory.items()}
+    n_wrong = len(ns.mis_specified(head[head["filter"] == method], "R"))
+    out.append(rec.record(
+        "ext.adaptive.R_converges", float(conv),
+        note=f"{name}, measurements at every step; median over the {n_wrong} filters started from a wrong R, "
+             f"{100 * never:.0f} % of which never settled within a factor {ns.CONVERGED_FACTOR:g} inside the "
+             f"record (counted as never)"
+             + ("; the memory-by-record study: " + ", ".join(f"{k}: {v:.3g} s" for k, v in alt.items())
+                if alt else ""),
+        samples=_settle_by_seed(head, method), alternatives=alt or None,
+        quantity=f"median settling time of R: {conv:.3g} s, {100 * never:.0f} % never settled"))
     return out
+
+
+def _corner_by_seed(runs, method, big, small):
+    d = runs[(runs["filter"] == method) & (runs["Q factor"] == big) & (runs["R factor"] == small)]
+    return np.exp(np.log(d["ratio"]).groupby(d["seed"]).mean()).to_numpy().tolist()
+
+
+def _settle_by_seed(runs, method):
+    return [ns.settling(g, method, "R")[0] for _, g in runs.groupby("seed")]
 
 
 def record_robust_claims(rec, robust_runs, gap_health):

@@ -12,8 +12,15 @@ Every Monte Carlo set of filters of one system and model is one
 
 The truth carries process noise of variance ``q_truth`` per step on every state and
 the measurements white noise of variance ``R_var`` at every step, so the true Q and R
-are known. The measurements are not PMU samples interpolated to the step: those carry
-noise correlated over a PMU period, whose covariance is not R.
+are known: the chapter's stated set-up (stream ``"every_step"``). The same comparison
+runs on every measurement stream of :mod:`pvdse_helpers.streams` (``stream=``); on the
+PMU streams the filter's input is no longer white noise of variance ``R_var`` (the
+interpolated stream's error is correlated over a PMU period and far larger), so their
+"true R" is only the sensor's and their bound is the fixed filter given it.
+
+An adaptive filter's memory is one number here, ``memory`` updates: covariance
+matching's window, and Sage-Husa's forgetting factor ``b = 1 - 1 / memory`` (the same
+effective memory, :func:`forgetting_of`).
 """
 from __future__ import annotations
 
@@ -24,6 +31,7 @@ import numpy as np
 from .. import estimate as est
 from ..identify import identify_system
 from ..simulate import Excitation, measure, simulate
+from ..streams import STREAM_WORDS, STREAMS, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
 
@@ -53,6 +61,11 @@ def truth_records(cfg, system, horizon, seeds, params=None):
         runs.append(r)
         ys.append(measure(r, names=get_system(system).measured, R=cfg.R_var, seed=s + 100))
     return runs, ys
+
+
+def forgetting_of(memory):
+    """Sage-Husa's forgetting factor with an effective memory of ``memory`` updates, ``1 - 1 / memory``."""
+    return 1.0 - 1.0 / float(memory)
 
 
 def initial_estimates(runs, seed, p0=1.0):
@@ -116,8 +129,18 @@ def _row(res, run, cfg, n, q_true):
     return row
 
 
-def misspecification_study(cfg, models, params=None):
+def misspecification_study(cfg, models, params=None, *, stream="every_step", t_estimate=None,
+                           memories=None, filters=None, factors=None, records=None):
     """Every filter of the comparison on ``cfg.n_seeds`` records per system.
+
+    ``stream`` (one of :data:`pvdse_helpers.streams.STREAMS`, default every step, the
+    chapter's set-up) is how the measurements reach the filters; ``t_estimate`` the
+    record length [s] (default ``cfg.t_estimate``); ``memories`` the adaptive filters'
+    memories in updates (default ``[cfg.adapt_window]``, Sage-Husa then at
+    ``cfg.adapt_forgetting``; given, each memory sets both, :func:`forgetting_of`);
+    ``filters`` the filters (default ``"fixed"`` and ``cfg.methods``); ``factors``
+    default ``cfg.factors``; ``records`` ``{system: (runs, ys)}`` of
+    :func:`truth_records` to reuse (their length is then the record length).
 
     (a) Q and R fixed at ``fq Q*`` and ``fr R_var`` for every pair of factors of
     ``cfg.factors``, ``Q*`` the true Q of the filter (:func:`one_step_Q`); (b) each
@@ -127,8 +150,8 @@ def misspecification_study(cfg, models, params=None):
     Returns
     -------
     runs : pandas.DataFrame
-        One row per filter: system, model, filter (``"fixed"`` or the method), Q and R
-        factors, seed, the errors of the measured and unmeasured states, NEES / n, NIS /
+        One row per filter: system, model, filter (``"fixed"`` or the method), stream,
+        memory [updates] (NaN for the fixed filter), record [s], Q and R factors, seed, the errors of the measured and unmeasured states, NEES / n, NIS /
         m (1 when consistent), the convergence times of the adapted Q and R [s], the
         final adapted Q and R over the true ones (their mean variances), and
         ``ratio``: the measured-plus-unmeasured error over the bound's on the same record.
@@ -141,67 +164,200 @@ def misspecification_study(cfg, models, params=None):
     """
     import pandas as pd
 
+    if stream not in STREAMS:
+        from ..validation import ParameterError
+        raise ParameterError(f"parameter 'stream' must be one of {list(STREAMS)}, got {stream!r}")
+    horizon = cfg.t_estimate if t_estimate is None else float(t_estimate)
+    factors = list(cfg.factors if factors is None else factors)
+    filters = ("fixed",) + tuple(cfg.methods) if filters is None else tuple(filters)
+    if memories is None:
+        memories, forget = [int(cfg.adapt_window)], {int(cfg.adapt_window): cfg.adapt_forgetting}
+    else:
+        memories = [int(m) for m in memories]
+        forget = {m: forgetting_of(m) for m in memories}
     seeds = list(range(cfg.seed, cfg.seed + cfg.n_seeds))
     rows, examples = [], {}
-    big, small = max(cfg.factors), min(cfg.factors)
+    big, small = max(factors), min(factors)
+    pairs = [(fq, fr) for fq in factors for fr in factors]
     for name in cfg.systems:
-        runs, ys = truth_records(cfg, name, cfg.t_estimate, seeds, params)
+        runs, ys = (truth_records(cfg, name, horizon, seeds, params) if records is None
+                    else records[name])
+        horizon_s = float(runs[0].t[-1] - runs[0].t[0])
+        ys = [measurement_stream(r.t, y, stream, cfg.pmu_period) for r, y in zip(runs, ys)]
         x0 = initial_estimates(runs, cfg.seed)
         n = get_system(name).n
         for label in MODEL_LABELS:
             model = models[(name, label)]
             q_true = [one_step_Q(model, r) for r in runs]
-            pairs = [(fq, fr) for fq in cfg.factors for fr in cfg.factors]
-            for filt in ("fixed",) + tuple(cfg.methods):
-                settings, keys = [], []
-                for fq, fr in pairs:
-                    for j, s in enumerate(seeds):
-                        settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var,
-                                                        adapt="none" if filt == "fixed" else filt,
-                                                        adapt_forgetting=cfg.adapt_forgetting,
-                                                        adapt_window=cfg.adapt_window))
-                        keys.append((fq, fr, s))
-                results = _batch(model, runs, ys, x0, settings)
-                for (fq, fr, s), res in zip(keys, results):
-                    j = seeds.index(s)
-                    rows.append({"system": name, "model": label, "filter": filt, "Q factor": fq,
-                                 "R factor": fr, "seed": s,
-                                 **_row(res, runs[j], cfg, n, np.diag(q_true[j]))})
-                    if s == seeds[0] and fq == big and fr == small:
-                        examples[(name, label, filt)] = res
-                    if s == seeds[0] and filt == "fixed" and fq == 1 and fr == 1:
-                        examples[(name, label, "true Q, R")] = res
+            for filt in filters:
+                for mem in ([None] if filt == "fixed" else memories):
+                    settings, keys = [], []
+                    for fq, fr in pairs:
+                        for j, s in enumerate(seeds):
+                            kw = ({} if mem is None else
+                                  dict(adapt=filt, adapt_forgetting=forget[mem], adapt_window=mem))
+                            settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, **kw))
+                            keys.append((fq, fr, s))
+                    results = _batch(model, runs, ys, x0, settings)
+                    for (fq, fr, s), res in zip(keys, results):
+                        j = seeds.index(s)
+                        rows.append({"system": name, "model": label, "filter": filt, "stream": stream,
+                                     "memory": np.nan if mem is None else mem, "record [s]": horizon_s,
+                                     "Q factor": fq, "R factor": fr, "seed": s,
+                                     **_row(res, runs[j], cfg, n, np.diag(q_true[j]))})
+                        if mem not in (None, memories[0]):
+                            continue
+                        if s == seeds[0] and fq == big and fr == small:
+                            examples[(name, label, filt)] = res
+                        if s == seeds[0] and filt == "fixed" and fq == 1 and fr == 1:
+                            examples[(name, label, "true Q, R")] = res
     df = pd.DataFrame(rows)
     err = df["error measured [V]"] + df["error unmeasured [A]"]
     bound = df[(df["filter"] == "fixed") & (df["Q factor"] == 1) & (df["R factor"] == 1)]
+    if bound.empty:
+        from ..validation import ParameterError
+        raise ParameterError(f"parameter 'factors' must hold 1 and 'filters' 'fixed' (the bound), "
+                             f"got {factors!r} and {list(filters)!r}")
     ref = bound.set_index(["system", "model", "seed"])
     bound_err = ref["error measured [V]"] + ref["error unmeasured [A]"]
     df["ratio"] = err.to_numpy() / bound_err.loc[list(zip(df.system, df.model, df.seed))].to_numpy()
     return df, examples, runs[0].t
 
 
+def mis_specified(runs, noise=None):
+    """The rows of filters started from mis-specified noise statistics: every pair of
+    factors but (1, 1), or with ``noise`` ``"Q"`` or ``"R"`` those whose Q (or R) factor
+    is not 1 (a filter started at the true R is no test of R's convergence)."""
+    if noise is None:
+        return runs[(runs["Q factor"] != 1) | (runs["R factor"] != 1)]
+    return runs[runs[f"{noise} factor"] != 1]
+
+
+def settling(runs, filt, noise):
+    """``(median, share never)`` of ``filt``'s settling time of ``noise`` (``"Q"`` or
+    ``"R"``) [s] over every filter started from a wrong ``noise`` (:func:`mis_specified`),
+    a filter that never settles within its record counting as never (an infinite time):
+    the median is infinite once half of them never settle."""
+    g = mis_specified(runs[runs["filter"] == filt], noise)[f"{noise} converged [s]"].to_numpy(float)
+    if g.size == 0:
+        return float("nan"), float("nan")
+    never = np.isnan(g)
+    return float(np.median(np.where(never, np.inf, g))), float(never.mean())
+
+
+def geometric_ratio(runs, filt, by=None):
+    """Geometric mean of ``filt``'s error ratio to the bound over the mis-specified pairs
+    (and systems, models, seeds); with ``by`` (a column, e.g. ``"seed"``) one value per
+    group, as a pandas Series."""
+    d = mis_specified(runs[runs["filter"] == filt])
+    if by is None:
+        return float(np.exp(np.mean(np.log(d["ratio"]))))
+    return np.exp(np.log(d["ratio"]).groupby(d[by]).mean())
+
+
+def nees_distance(runs, filt, by=None):
+    """Mean |log10(NEES / n)| of ``filt`` over the mis-specified pairs (0: consistent;
+    ``10 ** value`` the typical factor off consistency); ``by`` as in :func:`geometric_ratio`."""
+    d = mis_specified(runs[runs["filter"] == filt])
+    v = np.abs(np.log10(d["NEES / n"]))
+    return float(v.mean()) if by is None else v.groupby(d[by]).mean()
+
+
 def method_summary(runs):
     """Per filter (fixed and each method), over systems, models, seeds and every
     mis-specified pair of factors (all but (1, 1)): the geometric mean of the error
     ratio to the bound, the mean |log10(NEES / n)| (0 when consistent), the median
-    convergence times with the share of filters that never converged, and the median
-    ratios of the final adapted Q and R to the true ones."""
+    settling times over the filters started from a wrong Q (or R), a never-settled one
+    counting as never (:func:`settling`), with the share that never settled, and the
+    median ratios of the final adapted Q and R to the true ones."""
     import pandas as pd
 
-    d = runs[(runs["Q factor"] != 1) | (runs["R factor"] != 1)]
+    d = mis_specified(runs)
     out = {}
     for filt, g in d.groupby("filter", sort=False):
-        row = {"error ratio (geometric mean)": float(np.exp(np.mean(np.log(g["ratio"])))),
-               "|log10 NEES/n|": float(np.mean(np.abs(np.log10(g["NEES / n"]))))}
-        for c in ("Q converged [s]", "R converged [s]"):
+        row = {"error ratio (geometric mean)": geometric_ratio(runs, filt),
+               "|log10 NEES/n|": nees_distance(runs, filt)}
+        for q in ("Q", "R"):
+            c = f"{q} converged [s]"
             if c in g and g[c].notna().any():
-                row[f"{c} (median)"] = float(np.nanmedian(g[c]))
-                row[f"{c[0]} never converged"] = float(g[c].isna().mean())
+                row[f"{c} (median)"], row[f"{q} never converged"] = settling(runs, filt, q)
         for c in ("Q end / true", "R end / true"):
             if c in g:
                 row[f"{c} (median)"] = float(np.median(g[c]))
         out[filt] = row
     return pd.DataFrame(out).T
+
+
+def at_true_start(runs, filt):
+    """Median final Q and R over the true ones of ``filt`` started at the true Q and R
+    (factors (1, 1)): where an adaptive filter goes when nothing needs correcting."""
+    d = runs[(runs["filter"] == filt) & (runs["Q factor"] == 1) & (runs["R factor"] == 1)]
+    return float(np.median(d["Q end / true"])), float(np.median(d["R end / true"]))
+
+
+def stream_study(cfg, models, method, params=None, headline=None):
+    """The adaptive-vs-fixed comparison of :func:`misspecification_study` (the fixed
+    filter and ``method``) on every measurement stream, on the same truth records.
+    ``headline``: the rows already run on the every-step stream (reused). Returns the
+    rows of every stream (column ``stream``)."""
+    import pandas as pd
+
+    seeds = list(range(cfg.seed, cfg.seed + cfg.n_seeds))
+    records = {name: truth_records(cfg, name, cfg.t_estimate, seeds, params) for name in cfg.systems}
+    parts = []
+    for stream in STREAMS:
+        if stream == "every_step" and headline is not None:
+            parts.append(headline[headline["filter"].isin(["fixed", method])])
+            continue
+        parts.append(misspecification_study(cfg, models, params, stream=stream, filters=("fixed", method),
+                                            records=records)[0])
+    return pd.concat(parts, ignore_index=True)
+
+
+def stream_summary(runs, method):
+    """Per stream (in words): the geometric-mean error ratio of the fixed filter and of
+    ``method``, their quotient (below 1: adapting paid) and the NEES distance of both."""
+    import pandas as pd
+
+    rows = {}
+    for stream, g in runs.groupby("stream", sort=False):
+        a, f = geometric_ratio(g, method), geometric_ratio(g, "fixed")
+        rows[STREAM_WORDS[stream]] = {"adaptive": a, "fixed": f, "adaptive / fixed": a / f,
+                                      "NEES distance, adaptive": nees_distance(g, method),
+                                      "NEES distance, fixed": nees_distance(g, "fixed")}
+    return pd.DataFrame(rows).T
+
+
+def memory_study(cfg, models, method, params=None):
+    """``method`` against the fixed filter over the memories ``cfg.memories`` [updates]
+    and record lengths ``cfg.memory_records`` [s], with Q and R off by the smallest and
+    largest factor of ``cfg.factors`` (and 1): the rows of every filter (columns
+    ``memory``, ``record [s]``)."""
+    import pandas as pd
+
+    ends = sorted({min(cfg.factors), 1.0, max(cfg.factors)})
+    parts = [misspecification_study(cfg, models, params, t_estimate=T, memories=cfg.memories,
+                                    filters=("fixed", method), factors=ends)[0]
+             for T in cfg.memory_records]
+    return pd.concat(parts, ignore_index=True)
+
+
+def memory_grid(runs, method):
+    """From :func:`memory_study`: per (record [s], memory [updates]) the geometric-mean
+    error ratio of ``method`` over the fixed filter's on the same records (below 1:
+    adapting paid), with the per-seed values (column ``per seed``)."""
+    import pandas as pd
+
+    rows = []
+    for T, g in runs.groupby("record [s]"):
+        fixed, fixed_seed = geometric_ratio(g, "fixed"), geometric_ratio(g, "fixed", by="seed")
+        for mem, h in g[g["filter"] == method].groupby("memory"):
+            a = pd.concat([h, g[g["filter"] == "fixed"]])
+            per_seed = geometric_ratio(a, method, by="seed") / fixed_seed
+            rows.append({"record [s]": float(T), "memory": int(mem),
+                         "adaptive / fixed": geometric_ratio(a, method) / fixed,
+                         "per seed": per_seed.to_numpy().tolist()})
+    return pd.DataFrame(rows)
 
 
 def choose_method(summary, methods):
@@ -375,3 +531,27 @@ def microgrid_case(cfg, method):
     bound = dict(zip(df.unit[df["filter"] == "true R"], e[(df["filter"] == "true R").to_numpy()]))
     df["ratio"] = e / df.unit.map(bound).to_numpy()
     return df
+
+
+# --------------------------------------------------------------------- why the estimators go where they go
+def start_spread(runs, filt):
+    """How much ``filt``'s final Q depends on where Q started: per system, model, seed
+    and R factor, the largest over the smallest final Q among the Q factors; the median
+    of those (1: the start is forgotten)."""
+    d = runs[runs["filter"] == filt]
+    g = d.groupby(["system", "model", "seed", "R factor"])["Q end / true"]
+    return float(np.median(g.max() / g.min()))
+
+
+def residual_statistic(res, y, burn_in=0.0):
+    """Mean over the updates after ``burn_in`` and the channels of the R statistic both
+    estimators average, ``eps^2 + P_mm`` (``eps = y - x_post[measured]``), over the
+    filter's own R at that step: 1 wherever the statistic only reproduces the R it was
+    given, whatever the true R."""
+    meas = [list(res.state_names).index(m) for m in res.measured]
+    k = window_mask(res.t, res.t[0] + burn_in)[1:]
+    eps = (y[1:] - res.x[1:, meas])[k]
+    r = eps ** 2 + res.P_diag[1:, meas][k]
+    R = res.R_diag[k] if res.R_diag is not None else None
+    ok = np.all(np.isfinite(r), axis=1)
+    return float(np.mean(r[ok] / R[ok]))
