@@ -407,6 +407,20 @@ def test_tables_show_a_dash_for_missing_values_and_are_otherwise_pandas_own():
     assert S.tables_with_dashes() is False                          # outside IPython
 
 
+def test_ch10_figures_fit_the_page_column():
+    g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
+    grid = pd.DataFrame({"record [s]": [0.3, 0.3, 3.0, 3.0], "memory": [200, 1000, 200, 1000],
+                         "adaptive / fixed": [1.2, 1.0, 1.1, 0.9]})
+    figs = [plots.ch10_noise_statistics.ratio_grids({"fixed": g, "matching": g}),
+            plots.ch10_noise_statistics.memory_grid(grid, "covariance matching")]
+    for fig in figs:
+        assert fig.get_figwidth() * fig.dpi <= 700                 # the 688 px column
+        _readable(fig)
+    ax = figs[1].axes[0]
+    assert ax.get_xlabel() == "adaptation memory [updates]" and ax.get_ylabel() == "record length [s]"
+    assert sorted(t.get_text() for t in ax.texts) == ["0.900", "1.000", "1.100", "1.200"]
+
+
 def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the_data():
     g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
     fig = plots.ch10_noise_statistics.ratio_grids({"fixed": g, "sage_husa": g * 1.5, "matching": g})
@@ -652,7 +666,11 @@ def test_ch10_robust_table_in_words_and_settling_dash():
     assert html.index(">plain<") < html.index(">Huber-type<") < html.index(">chi-square gate<")
     assert ">5.00<" in html                                   # the share in percent
     summary = pd.DataFrame({"error ratio (geometric mean)": [1.5, 2.0], "|log10 NEES/n|": [1.0, 1.1],
-                            "R converged [s] (median)": [np.nan, 0.0001], "R never converged": [np.nan, 0.75]},
+                            "R converged [s] (median)": [np.nan, np.inf], "R never converged": [np.nan, 0.75]},
                            index=["fixed", "sage_husa"])
     cells = plots.ch10_noise_statistics.method_table(summary, 2.0).to_html()
-    assert "0.000" not in cells                               # most never settled: a dash
+    # most never settled: the median over every run started from a wrong R is never
+    assert ">never<" in cells and "inf" not in cells.lower()
+    summary.loc["sage_husa", ["R converged [s] (median)", "R never converged"]] = [0.0125, 0.25]
+    cells = plots.ch10_noise_statistics.method_table(summary, 2.0).to_html()
+    assert ">0.013<" in cells and ">never<" not in cells

@@ -6,6 +6,9 @@ import numpy as np
 
 from .style import CYCLE, color, legend_outside, log_axis, system_title
 
+#: the page's column: 688 px at the style's 100 dpi
+WIDTH = 6.9
+
 FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "covariance matching",
                 "true Q, R": "true Q and R", "true R": "true R"}
 
@@ -50,8 +53,8 @@ def ratio_grids(grids: dict):
     """
     from matplotlib.colors import LogNorm
 
-    fig, axes = plt.subplots(1, len(grids), figsize=(3.9 * len(grids) + 1.2, 3.8),
-                             squeeze=False, sharey=True, layout="constrained")
+    fig, axes = plt.subplots(1, len(grids), figsize=(WIDTH, 2.9), squeeze=False, sharey=True,
+                             layout="constrained")
     values = np.concatenate([g.to_numpy(dtype=float).ravel() for g in grids.values()])
     values = values[np.isfinite(values) & (values > 0)]
     norm = LogNorm(vmin=float(values.min()), vmax=float(values.max()))
@@ -66,9 +69,10 @@ def ratio_grids(grids: dict):
                 v = g.iat[i, j]
                 r, gr, b, _ = cmap(norm(v))
                 ink = "k" if 0.299 * r + 0.587 * gr + 0.114 * b > 0.5 else "w"   # legible on the cell
-                ax.text(j, i, f"{v:.2f}", ha="center", va="center", color=ink, fontsize=8)
-        ax.set(xlabel="R factor (R = factor \u00d7 true R) [1]", title=FILTER_NAMES.get(filt, filt))
-    axes[0, 0].set_ylabel("Q factor (Q = factor \u00d7 true Q) [1]")
+                ax.text(j, i, f"{v:.2f}" if g.shape[1] <= 3 else f"{v:.1f}", ha="center", va="center",
+                        color=ink, fontsize=8 if g.shape[1] <= 3 else 6.5)
+        ax.set(xlabel="R factor [1]", title=FILTER_NAMES.get(filt, filt))
+    axes[0, 0].set_ylabel("Q factor [1]")
     bar = fig.colorbar(im, ax=axes[0].tolist(), label="error ratio to the bound [1]")
     _decimal_ticks(bar.ax.yaxis)
     return fig
@@ -89,7 +93,7 @@ def adapted_noise(t, examples, q_true, r_true, system):
     """The adapted Q and R (their mean variances) against time, each method started
     from Q too large and R too small, with the true values; one legend beside the
     panels, off the data."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.4), layout="constrained")
     values = [[], []]
     for k, (filt, res) in enumerate(examples.items()):
         for ax, v, d in ((axes[0], values[0], res.Q_diag), (axes[1], values[1], res.R_diag)):
@@ -105,7 +109,7 @@ def adapted_noise(t, examples, q_true, r_true, system):
                 title=f"Adapted R, {name}")
     for ax, v, true in ((axes[0], values[0], np.mean(q_true)), (axes[1], values[1], r_true)):
         log_axis(ax, "y", np.concatenate(v + [np.atleast_1d(true)]))
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncols=3)
     return fig
 
 
@@ -116,7 +120,7 @@ def consistency(t, examples, n, m, n_runs=1):
     from ..metrics import chi2_bounds
 
     names = list(examples)
-    fig, axes = plt.subplots(2, len(names), figsize=(2.9 * len(names) + 1.5, 5.2),
+    fig, axes = plt.subplots(2, len(names), figsize=(WIDTH, 4.6),
                              sharex=True, sharey="row", layout="constrained", squeeze=False)
     for row, (what, dof) in enumerate((("NEES", n), ("NIS", m))):
         lo, hi = chi2_bounds(dof, n_runs)
@@ -129,7 +133,7 @@ def consistency(t, examples, n, m, n_runs=1):
             ax.plot(tt, y, lw=0.4, color=CYCLE[k % len(CYCLE)])
             log_axis(ax, "y")
             if row == 0:
-                ax.set_title(FILTER_NAMES.get(filt, filt))
+                ax.set_title(FILTER_NAMES.get(filt, filt), fontsize=9)
             if k == 0:
                 ax.set_ylabel(f"{what} [1]")
             if row == 1:
@@ -150,7 +154,7 @@ def robust_errors(table):
 
     ``table``: rows (scenario, update), columns the measured and unmeasured errors.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.2), layout="constrained")
     for ax, col, unit in ((axes[0], "error measured [V]", "V"), (axes[1], "error unmeasured [A]", "A")):
         scen = list(dict.fromkeys(table.index.get_level_values(0)))
         ups = list(dict.fromkeys(table.index.get_level_values(1)))
@@ -162,7 +166,7 @@ def robust_errors(table):
         ax.set_xticks(np.arange(len(scen)) + 0.4 - w / 2, scen)
         ax.set(ylabel=f"RMS error [{unit}]", xlabel="bad measurements [-]",
                title="Measured states" if unit == "V" else "Unmeasured states")
-    legend_outside(fig, *axes[0].get_legend_handles_labels(), loc="outside right upper")
+    legend_outside(fig, *axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=3)
     return fig
 
 
@@ -170,7 +174,7 @@ def long_gap(res, run, max_gap_s):
     """A filter through a gap longer than the health verdict's limit: the estimate of
     Vdc with the truth, and its variance."""
     j = list(res.state_names).index("Vdc")
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.2), layout="constrained")
     axes[0].plot(run.t, run.x[:, j], color=color("truth"), lw=0.8, label="truth")
     axes[0].plot(res.t, res.x[:, j], color=color("estimate"), lw=0.8, label="data-driven UKF")
     axes[1].plot(res.t, res.P_diag[:, j], color=color("estimate"))
@@ -182,13 +186,13 @@ def long_gap(res, run, max_gap_s):
     axes[0].set(xlabel="t [s]", ylabel="Vdc [V]", title="Estimate through the gap")
     axes[1].set(xlabel="t [s]", ylabel="variance of Vdc [V\u00b2]", title="Its variance")
     log_axis(axes[1], "y", res.P_diag[:, j])
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncols=3)
     return fig
 
 
 def microgrid_ratios(table):
     """Each unit's error ratio to the true-R filter: R fixed at the wrong value and adapted."""
-    fig, ax = plt.subplots(figsize=(9, 3.6), layout="constrained")
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.2), layout="constrained")
     units = list(dict.fromkeys(table.unit))
     filts = [f for f in dict.fromkeys(table["filter"]) if f != "true R"]
     w = 0.8 / len(filts)
@@ -200,7 +204,7 @@ def microgrid_ratios(table):
     ax.set(xlabel="unit [-]", ylabel="error ratio to the bound [1]",
            title="Each unit's local filter with R mis-specified")
     log_axis(ax, "y", np.concatenate([table["ratio"].to_numpy(float), [1.0]]))
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncols=3)
     return fig
 
 
@@ -208,38 +212,95 @@ def microgrid_ratios(table):
 _SUMMARY_ROWS = {
     "error ratio (geometric mean)": ("error / error with the true Q, R (geometric mean)", "{:.2f}"),
     "|log10 NEES/n|": ("mean |log10(NEES / n)| (0: consistent)", "{:.2f}"),
-    "Q converged [s] (median)": ("Q settled within a factor {factor:g} after [s] (median of the runs "
-                                 "that settled)", "{:.3f}"),
-    "Q never converged": ("share of runs whose Q never settled", "{:.0%}"),
-    "R converged [s] (median)": ("R settled within a factor {factor:g} after [s] (median of the runs "
-                                 "that settled)", "{:.3f}"),
-    "R never converged": ("share of runs whose R never settled", "{:.0%}"),
+    "Q converged [s] (median)": ("Q settled within a factor {factor:g} after [s] (median over the runs "
+                                 "started from a wrong Q; never settled counts as never)", "{:.3f}"),
+    "Q never converged": ("share of those runs whose Q never settled", "{:.0%}"),
+    "R converged [s] (median)": ("R settled within a factor {factor:g} after [s] (median over the runs "
+                                 "started from a wrong R; never settled counts as never)", "{:.3f}"),
+    "R never converged": ("share of those runs whose R never settled", "{:.0%}"),
     "Q end / true (median)": ("final Q / true Q (median)", "{:.2f}"),
     "R end / true (median)": ("final R / true R (median)", "{:.2f}"),
 }
 
 
+def _fmt_time(fmt):
+    def f(v):
+        return "never" if np.isinf(v) else fmt.format(v)
+    return f
+
+
 def method_table(summary, settle_factor, caption=None):
     """:func:`pvdse_helpers.studies.noise_statistics.method_summary` for the page: one
-    column per filter (named in words), one row per measure (with its unit), and a dash
-    where a filter has nothing to report (the fixed filter adapts neither Q nor R) and
-    for a settling time most of whose runs never settled (the median of the few that did,
-    often runs started at the true value, would stand for a filter that mostly does not
-    settle). ``settle_factor``: the factor of the convergence times
+    column per filter (named in words), one row per measure (with its unit), a dash
+    where a filter has nothing to report (the fixed filter adapts neither Q nor R), and
+    "never" for a median settling time that is infinite (half or more of the runs never
+    settled). ``settle_factor``: the factor of the convergence times
     (:data:`pvdse_helpers.studies.noise_statistics.CONVERGED_FACTOR`)."""
     rows = [c for c in _SUMMARY_ROWS if c in summary.columns]
     labels = {c: _SUMMARY_ROWS[c][0].format(factor=settle_factor) for c in rows}
-    view = summary[rows].copy()
-    for q in ("Q", "R"):                       # a dash where most runs never settled
-        t, never = f"{q} converged [s] (median)", f"{q} never converged"
-        if t in view and never in view:
-            view.loc[view[never] > 0.5, t] = np.nan
-    view = view.T
+    view = summary[rows].copy().T
     view.columns = [FILTER_NAMES.get(c, c) for c in view.columns]
     view.index = [labels[c] for c in rows]
     styler = view.style
     for c in rows:
-        styler = styler.format(_SUMMARY_ROWS[c][1], subset=([labels[c]], view.columns), na_rep="—")
+        fmt = _SUMMARY_ROWS[c][1]
+        styler = styler.format(_fmt_time(fmt) if "converged [s]" in c else fmt,
+                               subset=([labels[c]], view.columns), na_rep="—")
     if caption:
         styler = styler.set_caption(caption)
     return styler
+
+
+def start_words(big, small):
+    """``"Q 100 times too large, R 100 times too small"``: the corner a figure starts from."""
+    def one(name, f):
+        if f > 1:
+            return f"{name} {f:g} times too large"
+        return f"{name} {1 / f:g} times too small" if f < 1 else f"{name} true"
+    return f"{one('Q', big)}, {one('R', small)}"
+
+
+#: :func:`..studies.noise_statistics.stream_summary`'s columns on the page
+STREAM_COLUMNS = {"adaptive": "error / bound's, adaptive [1]", "fixed": "error / bound's, Q, R fixed [1]",
+                  "adaptive / fixed": "adaptive / fixed [1] (below 0.99: adapting paid)",
+                  "NEES distance, adaptive": "mean |log10(NEES / n)|, adaptive [1]",
+                  "NEES distance, fixed": "mean |log10(NEES / n)|, Q, R fixed [1]"}
+
+
+def stream_table(summary, caption=None):
+    """The adaptive-vs-fixed comparison on every measurement stream (rows, in words)."""
+    from .style import styled
+
+    out = styled(summary, "{:.3g}", STREAM_COLUMNS)
+    return out.set_caption(caption) if caption else out
+
+
+def memory_grid(grid, method):
+    """The adaptive filter's geometric-mean error ratio over the fixed filter's (below 1:
+    adapting paid) on the grid of record lengths (rows) and memories (columns), one
+    colour scale centred on 1, the value written in each cell.
+
+    ``grid``: :func:`..studies.noise_statistics.memory_grid`; ``method``: its name in words.
+    """
+    from matplotlib.colors import Normalize
+
+    from .style import plain_ticks
+
+    g = grid.pivot_table(index="record [s]", columns="memory", values="adaptive / fixed")
+    v = g.to_numpy(dtype=float)
+    span = max(float(np.nanmax(np.abs(v - 1.0))), 0.01)
+    norm = Normalize(vmin=1.0 - span, vmax=1.0 + span)
+    cmap = plt.get_cmap("coolwarm")
+    fig, ax = plt.subplots(figsize=(WIDTH, 0.6 * g.shape[0] + 1.6), layout="constrained")
+    im = ax.imshow(v, origin="lower", cmap=cmap, norm=norm, aspect="auto")
+    ax.grid(False)
+    ax.set_xticks(range(g.shape[1]), [f"{m:g}" for m in g.columns])
+    ax.set_yticks(range(g.shape[0]), [f"{T:g}" for T in g.index])
+    for i in range(g.shape[0]):
+        for j in range(g.shape[1]):
+            ax.text(j, i, f"{v[i, j]:.3f}", ha="center", va="center", color="k", fontsize=9)
+    ax.set(xlabel="adaptation memory [updates]", ylabel="record length [s]",
+           title=f"{method} over Q, R fixed (geometric-mean error ratio)")
+    bar = fig.colorbar(im, ax=ax, label="adaptive / fixed [1]")
+    plain_ticks(bar.ax, "y")
+    return fig
