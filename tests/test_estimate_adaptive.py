@@ -142,3 +142,57 @@ def test_a_semidefinite_Q_matrix_is_refused_when_adapted():
     s = UKFSettings(Q=np.diag([1e-4] * 6 + [0.0]), adapt="matching")
     with pytest.raises(ParameterError, match="'Q' must be positive definite"):
         _run(m, t, u, y, x[0], np.eye(7), s)
+
+
+def test_sage_husa_weights_follow_its_definition_and_forget_the_start():
+    """d_j = (1 - b) / (1 - b^(j+1)) (Sage and Husa's weights, d_0 = 1): after j updates
+    the estimate is the exponentially weighted mean of the j samples, whatever Q and R
+    it started from. Fed samples q_j = dx_j^2 (the prediction's covariance set to
+    P + Q, so the removed covariance cancels Q) and r_j = eps_j^2 (P = 0)."""
+    from types import SimpleNamespace
+
+    from pvdse_helpers.estimate.adaptive import ReferenceAdaptation
+
+    b = 0.9
+    rng = np.random.default_rng(0)
+    dx, eps = rng.normal(0, 1.0, (6, 1)), rng.normal(0, 2.0, (6, 1))
+    ends = []
+    for start in (1e-3, 1e3):
+        s = UKFSettings(Q=start, R=start, adapt="sage_husa", adapt_forgetting=b, adapt_floor=1e-9,
+                        measured=("Vod",))
+        a = ReferenceAdaptation(s, np.eye(1) * start, np.eye(1) * start, meas=[0])
+        ukf = SimpleNamespace(Q=np.eye(1) * start, R=np.eye(1) * start, P=np.zeros((1, 1)), x=np.zeros(1))
+        for j in range(6):
+            ukf.x = dx[j].copy()
+            a.step(ukf, np.zeros(1), np.zeros((1, 1)) + ukf.Q, eps[j] + ukf.x, 1.0)
+            w = b ** np.arange(j, -1, -1)
+            np.testing.assert_allclose(ukf.Q[0, 0], w @ dx[:j + 1, 0] ** 2 / w.sum(), rtol=1e-9)
+            np.testing.assert_allclose(ukf.R[0, 0], w @ eps[:j + 1, 0] ** 2 / w.sum(), rtol=1e-9)
+        ends.append((ukf.Q[0, 0], ukf.R[0, 0]))
+    np.testing.assert_allclose(ends[0], ends[1], rtol=1e-9)           # the start carries no weight
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_innovation_based_R_runs_alike_in_both_engines_and_converges(method):
+    m, t, u, x, y = _bad_record(800, 4)
+    s = UKFSettings(Q=1e-2, R=1.0, robust="huber", adapt=method, adapt_window=200, adapt_forgetting=0.99,
+                    adapt_R_statistic="innovation")
+    a = _run(m, t, u, y, x[0], np.eye(7), s, engine="numba")
+    b = _run(m, t, u, y, x[0], np.eye(7), s, engine="filterpy")
+    # nu^2 - Pm is a difference of numbers of the size of Pm (up to 1 here): the engines'
+    # round-off of 1e-16 relative on those leaves 1e-12 absolute on R
+    np.testing.assert_allclose(a.R_diag, b.R_diag, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-10, atol=1e-9)     # R at its floor: a stiffer update
+    residual = _run(m, t, u, y, x[0], np.eye(7), UKFSettings(**{**s.__dict__, "adapt_R_statistic": "residual"}))
+    assert np.abs(residual.R_diag[-1] - a.R_diag[-1]).max() > 0          # another statistic
+    # R alone, started 100 times too large, on the linear system with known noise
+    m, t, u, x, y, q, r, dt = _linear_case()
+    s = UKFSettings(dt=dt, measured=("a", "b"), Q=np.diag(q), R=np.diag(100 * r), adapt=method,
+                    adapt_noise="R", adapt_R_statistic="innovation")
+    est_ = _run(m, t, u, y, x[0], np.eye(2), s).R_diag[-1]
+    assert np.all(est_ / r < 1.5) and np.all(est_ / r > 1 / 1.5), est_ / r
+
+
+def test_a_bad_R_statistic_is_refused():
+    with pytest.raises(ParameterError, match="'adapt_R_statistic'"):
+        UKFSettings(adapt="matching", adapt_R_statistic="posterior")

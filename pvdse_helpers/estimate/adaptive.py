@@ -16,7 +16,11 @@ work. Two innovation-based estimators run here, in both engines
   the covariance it removed, ``eps = y - x_post[measured]`` the posterior residual and
   ``P_{mj, mj}`` the posterior variance of the measured state. ``q`` is the classic
   ``K nu nu^T K^T + P - (Pm - Q)``; ``r`` uses the residual, whose expectation is
-  ``R - H P H^T`` for a consistent filter, so ``r`` is unbiased and positive.
+  ``R - H P H^T`` for a consistent filter, so ``r`` is unbiased and positive. With
+  ``UKFSettings(adapt_R_statistic="innovation")`` R averages instead
+  ``r_j = nu_j^2 - Pm_{mj, mj}`` (``nu = y - x_pred[measured]`` the innovation, Mehra's
+  innovation-based estimate, unbiased too and not bounded below: the floor keeps R
+  positive).
 * **Covariance matching** over a sliding window of the last ``L`` updates (Mehra 1972,
   Myers and Tapley 1976): the same per-sample statistics ``q`` and ``r``, averaged over
   the window instead of exponentially; the estimate replaces Q and R once the window
@@ -44,7 +48,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .settings import ADAPT, ADAPT_NOISE
+from .settings import ADAPT, ADAPT_NOISE, ADAPT_R_STATISTICS
 
 
 @njit(cache=True)
@@ -52,7 +56,8 @@ def _adapt_step(mode, x, xm, P, Pm, y, meas, w, Q, R, apar, abuf, asum, aint):
     # One step of the adaptation; Q and R (diagonal) updated in place.
     # mode 1 Sage-Husa, 2 covariance matching. apar = [b, qfloor (n), rfloor (m)];
     # abuf (L, n + m + 1) the window of w q, w r, w; asum its column sums;
-    # aint = [window position, samples in the window, updates so far, which (0 both, 1 Q, 2 R)].
+    # aint = [window position, samples in the window, updates so far, which (0 both, 1 Q, 2 R),
+    #         R statistic (0 posterior residual, 1 innovation)].
     if not (w > 0.0):
         return
     n = x.shape[0]
@@ -70,8 +75,12 @@ def _adapt_step(mode, x, xm, P, Pm, y, meas, w, Q, R, apar, abuf, asum, aint):
                 Q[i, i] = max((1.0 - d) * Q[i, i] + d * q, apar[1 + i])
         if which != 1:
             for a in range(m):
-                eps = y[a] - x[meas[a]]
-                r = eps * eps + P[meas[a], meas[a]]
+                if aint[4] == 1:
+                    nu = y[a] - xm[meas[a]]
+                    r = nu * nu - Pm[meas[a], meas[a]]
+                else:
+                    eps = y[a] - x[meas[a]]
+                    r = eps * eps + P[meas[a], meas[a]]
                 R[a, a] = max((1.0 - d) * R[a, a] + d * r, apar[1 + n + a])
         return
     # covariance matching: replace the oldest window entry by this sample's
@@ -84,8 +93,12 @@ def _adapt_step(mode, x, xm, P, Pm, y, meas, w, Q, R, apar, abuf, asum, aint):
             v = w * (dx * dx - (Pm[c, c] - P[c, c]) + Q[c, c])
         elif c < n + m:
             a = c - n
-            eps = y[a] - x[meas[a]]
-            v = w * (eps * eps + P[meas[a], meas[a]])
+            if aint[4] == 1:
+                nu = y[a] - xm[meas[a]]
+                v = w * (nu * nu - Pm[meas[a], meas[a]])
+            else:
+                eps = y[a] - x[meas[a]]
+                v = w * (eps * eps + P[meas[a], meas[a]])
         else:
             v = w
         if full:
@@ -115,12 +128,13 @@ def adaptation_arrays(settings, Q, R):
     mode = ADAPT.index(settings.adapt)
     if mode == 0:
         return (0, np.ascontiguousarray(Q).copy(), np.ascontiguousarray(R).copy(), np.zeros(1),
-                np.zeros((1, 1)), np.zeros(1), np.zeros(4, dtype=np.int64))
+                np.zeros((1, 1)), np.zeros(1), np.zeros(5, dtype=np.int64))
     qd, rd = np.diag(Q).copy(), np.diag(R).copy()
     apar = np.concatenate(([settings.adapt_forgetting], settings.adapt_floor * qd,
                            settings.adapt_floor * rd))
     L = settings.adapt_window if mode == 2 else 1
-    aint = np.array([0, 0, 0, ADAPT_NOISE.index(settings.adapt_noise)], dtype=np.int64)
+    aint = np.array([0, 0, 0, ADAPT_NOISE.index(settings.adapt_noise),
+                     ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], dtype=np.int64)
     Qa = np.ascontiguousarray(Q).copy() if settings.adapt_noise == "R" else np.diag(qd)
     Ra = np.ascontiguousarray(R).copy() if settings.adapt_noise == "Q" else np.diag(rd)
     return mode, Qa, Ra, apar, np.zeros((L, n + m + 1)), np.zeros(n + m + 1), aint
@@ -152,6 +166,7 @@ class ReferenceAdaptation:
         self.qfloor = settings.adapt_floor * np.diag(Q)
         self.rfloor = settings.adapt_floor * np.diag(R)
         self.meas = np.asarray(meas)
+        self.r_statistic = settings.adapt_R_statistic
         self.updates = 0
         self.window = []                 # (w q, w r, w) of the last L samples
 
@@ -168,7 +183,10 @@ class ReferenceAdaptation:
             return
         x, P = ukf.x, ukf.P
         q = (x - xm) ** 2 - (np.diag(Pm) - np.diag(P)) + np.diag(ukf.Q)
-        r = (y - x[self.meas]) ** 2 + np.diag(P)[self.meas]
+        if self.r_statistic == "innovation":
+            r = (y - xm[self.meas]) ** 2 - np.diag(Pm)[self.meas]
+        else:
+            r = (y - x[self.meas]) ** 2 + np.diag(P)[self.meas]
         j = self.updates
         self.updates += 1
         if self.mode == "sage_husa":

@@ -170,7 +170,7 @@ def _batch_settings(settings, B, n):
     for i, s in enumerate(s_list):
         for f in ("dt", "measured", "kappa", "variant", "jitter", "max_jitter_tries", "divergence_bound",
                   "robust", "robust_alpha", "adapt", "adapt_noise", "adapt_forgetting",
-                  "adapt_window", "adapt_floor"):
+                  "adapt_window", "adapt_floor", "adapt_R_statistic"):
             if getattr(s, f) != getattr(s0, f):
                 raise ParameterError(f"parameter 'settings[{i}].{f}' = {getattr(s, f)!r} differs from "
                                      f"settings[0].{f} = {getattr(s0, f)!r}; only Q and R may differ "

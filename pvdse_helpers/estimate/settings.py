@@ -12,6 +12,8 @@ VARIANTS = ("julier", "paper")
 ROBUST = ("none", "huber", "gate")
 ADAPT = ("none", "sage_husa", "matching")
 ADAPT_NOISE = ("both", "Q", "R")
+#: the per-sample statistic an adapted R averages (:mod:`.adaptive`)
+ADAPT_R_STATISTICS = ("residual", "innovation")
 
 SOURCE_PAPER = "the paper, Section V-A"
 
@@ -127,6 +129,10 @@ class UKFSettings:
     adapt_floor : float
         Every adapted variance stays at or above this fraction of its initial value, in
         (0, 1]: the diagonal Q and R stay positive definite. 1e-4 chosen here.
+    adapt_R_statistic : str
+        The sample an adapted R averages: ``"residual"`` (``eps^2 + P_mm``, the posterior
+        residual; the default) or ``"innovation"`` (``nu^2 - Pm_mm``, the innovation
+        minus the predicted variance, Mehra's innovation-based estimate).
     """
 
     dt: float = 1e-4
@@ -145,6 +151,7 @@ class UKFSettings:
     adapt_forgetting: float = 0.999
     adapt_window: int = 1000
     adapt_floor: float = 1e-4
+    adapt_R_statistic: str = "residual"
 
     SOURCES = {
         "dt": SOURCE_PAPER, "measured": "the paper, Section IV-B", "R": SOURCE_PAPER,
@@ -179,6 +186,7 @@ class UKFSettings:
         check("adapt_forgetting", self.adapt_forgetting, low=0, low_open=True, high=1, high_open=True)
         check("adapt_window", self.adapt_window, low=2, high=10 ** 6, integer=True)
         check("adapt_floor", self.adapt_floor, low=0, low_open=True, high=1)
+        check("adapt_R_statistic", self.adapt_R_statistic, choices=ADAPT_R_STATISTICS)
         if self.adapt != "none" and np.ndim(self.Q) == 0 and not float(self.Q) > 0:
             raise ParameterError(f"parameter 'Q' must be positive when adapt = {self.adapt!r} "
                                  f"(the floor is a fraction of it), got {self.Q!r}")
@@ -218,7 +226,8 @@ class UKFSettings:
             return "none"
         par = (f"b = {self.adapt_forgetting:g}" if self.adapt == "sage_husa"
                else f"window {self.adapt_window} updates")
-        return f"{self.adapt} ({self.adapt_noise}, {par}, floor {self.adapt_floor:g})"
+        stat = "" if self.adapt_R_statistic == "residual" else f", R from the {self.adapt_R_statistic}"
+        return f"{self.adapt} ({self.adapt_noise}, {par}, floor {self.adapt_floor:g}{stat})"
 
 
 #: the robust updates in words
