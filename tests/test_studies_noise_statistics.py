@@ -195,8 +195,13 @@ def test_streams_and_memories_run_batched_and_feed_the_claims_alternatives(tiny)
     assert mem.groupby(["record [s]", "filter"]).size().loc[(mem["record [s]"].max(), "matching")] == 2 * 2 * 9
     assert ns.forgetting_of(200) == pytest.approx(0.995)
 
+    inn = ns.statistic_study(cfg, models, "matching", headline=runs)
+    assert set(inn.loc[inn["filter"] == "matching", "R statistic"]) == {"innovation"}
     recs = {r["id"]: r for r in rules.record_adaptive_claims(Recorder("10_noise_statistics"), runs, "matching",
-                                                              cfg.factors, streams=streams, memory=mem)}
+                                                              cfg.factors, streams=streams, memory=mem,
+                                                              statistic=inn)}
+    for cid in ("ext.adaptive.beats_fixed", "ext.adaptive.corner_ratio", "ext.adaptive.R_converges"):
+        assert "covariance matching, R from the innovation" in recs[cid]["alternatives"]
     alt = recs["ext.adaptive.beats_fixed"]["alternatives"]
     assert {STREAM_WORDS[s] for s in STREAMS if s != "every_step"} <= set(alt)
     assert sum(k.startswith("memory ") for k in alt) == 4
@@ -209,3 +214,18 @@ def test_streams_and_memories_run_batched_and_feed_the_claims_alternatives(tiny)
 def test_the_memory_study_refuses_bad_values(kw, name):
     with pytest.raises(ParameterError, match=f"'{name}'"):
         configure("10_noise_statistics", kw)
+
+
+def test_adapting_Q_and_R_together_matches_the_innovations_but_not_always_the_truth():
+    """On a linear system with known noise: covariance matching started at the true Q and
+    R stays there (within a factor 1.25 on every entry, median of 3 seeds, a memory of
+    1000 updates); started from Q x 100 and R x 0.01 both methods end with innovations
+    consistent with their own S (NIS / m within 5 % of 1) and Q still far off: the
+    innovations' variance alone does not tell Q from R."""
+    d = ns.linear_check(["sage_husa", "matching"], seeds=(0, 1, 2)).set_index(["method", "Q factor"])
+    assert d.loc[("matching", 1.0), "Q off [factor]"] < 1.25 and d.loc[("matching", 1.0), "R off [factor]"] < 1.25
+    assert np.all(np.abs(d["NIS / m"] - 1) < 0.05)
+    for method in ("sage_husa", "matching"):
+        assert d.loc[(method, 100.0), "Q off [factor]"] > 3
+    # an R started 100 times too small stays locked by covariance matching's residual statistic
+    assert d.loc[("matching", 100.0), "R off [factor]"] > 50

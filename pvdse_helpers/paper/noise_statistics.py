@@ -48,14 +48,15 @@ def nees_consistent_and_closer(runs, method):
     return bool(a <= NEES_FACTOR and a < f), float(a), float(f)
 
 
-def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None):
+def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None, statistic=None):
     """``ext.adaptive.*``: the chosen adaptive ``method`` against the fixed filter.
 
     ``runs``: :func:`..studies.noise_statistics.misspecification_study`'s rows on the
     chapter's stated set-up (every step, the headline memory and record), judged;
     ``streams``: :func:`..studies.noise_statistics.stream_study`'s rows, and ``memory``:
-    :func:`..studies.noise_statistics.memory_study`'s, each alternative judged by the
-    claim's own rule (``alternatives=``)."""
+    :func:`..studies.noise_statistics.memory_study`'s, and ``statistic``:
+    :func:`..studies.noise_statistics.statistic_study`'s (R from the innovation), each
+    alternative judged by the claim's own rule (``alternatives=``)."""
     import pandas as pd
 
     big, small = max(factors), min(factors)
@@ -67,6 +68,7 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
         _memory_label(T, mem): pd.concat([g[g["filter"] == "fixed"], h])
         for T, g in memory.groupby("record [s]")
         for mem, h in g[g["filter"] == method].groupby("memory")}
+    by_variant = {} if statistic is None else {f"{name}, R from the innovation": statistic}
     r_never = ns.settling(head, method, "R")[1]
     q_never = ns.settling(head, method, "Q")[1]
     settle = (f"; {100 * r_never:.0f} % of the filters started from a wrong R and {100 * q_never:.0f} % "
@@ -77,14 +79,15 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
         "ext.adaptive.corner_ratio", ns.ratio_at(head, method, big, small),
         note=f"{name}, started from Q {big:g} times and R {small:g} times the true ones, measurements at "
              f"every step; the fixed filter there: {ns.ratio_at(head, 'fixed', big, small):.3g}" + settle
+             + "".join(f"; {k}: {ns.ratio_at(g, method, big, small):.3g}" for k, g in by_variant.items())
              + ("; on the PMU streams the filter given the sensor's R is no bound (the stream's own error "
                 "is not that R), so they are no alternative of this ratio" if by_stream else ""),
         samples=_corner_by_seed(head, method, big, small),
+        alternatives={k: ns.ratio_at(g, method, big, small) for k, g in by_variant.items()} or None,
         quantity=f"geometric-mean error ratio to the true-Q/R filter at Q x {big:g}, R x {small:g}")]
 
     ok, q = beats(head, method)
-    alt = {**{k: beats(g, method)[0] for k, g in by_stream.items()},
-           **{k: beats(g, method)[0] for k, g in by_memory.items()}}
+    alt = {k: beats(g, method)[0] for k, g in {**by_stream, **by_memory, **by_variant}.items()}
     flips = [k for k, v in alt.items() if v != ok]
     per_seed = ns.geometric_ratio(head, method, by="seed") / ns.geometric_ratio(head, "fixed", by="seed")
     out.append(rec.record(
@@ -94,6 +97,7 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
              f"within {100 * TIE:g} % a tie)"
              + ("; on the other streams the quotient is "
                 + ", ".join(f"{k} {beats(g, method)[1]:.3g}" for k, g in by_stream.items()) if by_stream else "")
+             + "".join(f"; {k}: {beats(g, method)[1]:.3g}" for k, g in by_variant.items())
              + ("; the memory-by-record study (Q and R off by the extreme factors only) "
                 + ", ".join(f"{k}: {beats(g, method)[1]:.3g}" for k, g in by_memory.items()) if by_memory else "")
              + (f"; it flips under {', '.join(flips)}" if flips else "; no alternative flips it") + settle,
@@ -113,15 +117,14 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
         quantity=f"NEES / n typically a factor {a:.3g} off 1 ({name}), {f:.3g} (fixed)"))
 
     conv, never = ns.settling(head, method, "R")
-    alt = {k: ns.settling(g, method, "R")[0] for k, g in by_memory.items()}
+    alt = {k: ns.settling(g, method, "R")[0] for k, g in {**by_variant, **by_memory}.items()}
     n_wrong = len(ns.mis_specified(head[head["filter"] == method], "R"))
     out.append(rec.record(
         "ext.adaptive.R_converges", float(conv),
         note=f"{name}, measurements at every step; median over the {n_wrong} filters started from a wrong R, "
              f"{100 * never:.0f} % of which never settled within a factor {ns.CONVERGED_FACTOR:g} inside the "
              f"record (counted as never)"
-             + ("; the memory-by-record study: " + ", ".join(f"{k}: {v:.3g} s" for k, v in alt.items())
-                if alt else ""),
+             + ("; alternatives: " + ", ".join(f"{k}: {v:.3g} s" for k, v in alt.items()) if alt else ""),
         samples=_settle_by_seed(head, method), alternatives=alt or None,
         quantity=f"median settling time of R: {conv:.3g} s, {100 * never:.0f} % never settled"))
     return out

@@ -130,7 +130,8 @@ def _row(res, run, cfg, n, q_true):
 
 
 def misspecification_study(cfg, models, params=None, *, stream="every_step", t_estimate=None,
-                           memories=None, filters=None, factors=None, records=None):
+                           memories=None, filters=None, factors=None, records=None,
+                           r_statistic="residual"):
     """Every filter of the comparison on ``cfg.n_seeds`` records per system.
 
     ``stream`` (one of :data:`pvdse_helpers.streams.STREAMS`, default every step, the
@@ -140,7 +141,9 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
     ``cfg.adapt_forgetting``; given, each memory sets both, :func:`forgetting_of`);
     ``filters`` the filters (default ``"fixed"`` and ``cfg.methods``); ``factors``
     default ``cfg.factors``; ``records`` ``{system: (runs, ys)}`` of
-    :func:`truth_records` to reuse (their length is then the record length).
+    :func:`truth_records` to reuse (their length is then the record length);
+    ``r_statistic`` the adapted R's statistic (``UKFSettings.adapt_R_statistic``:
+    ``"residual"``, the default, or ``"innovation"``).
 
     (a) Q and R fixed at ``fq Q*`` and ``fr R_var`` for every pair of factors of
     ``cfg.factors``, ``Q*`` the true Q of the filter (:func:`one_step_Q`); (b) each
@@ -195,7 +198,8 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
                     for fq, fr in pairs:
                         for j, s in enumerate(seeds):
                             kw = ({} if mem is None else
-                                  dict(adapt=filt, adapt_forgetting=forget[mem], adapt_window=mem))
+                                  dict(adapt=filt, adapt_forgetting=forget[mem], adapt_window=mem,
+                                       adapt_R_statistic=r_statistic))
                             settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, **kw))
                             keys.append((fq, fr, s))
                     results = _batch(model, runs, ys, x0, settings)
@@ -203,6 +207,7 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
                         j = seeds.index(s)
                         rows.append({"system": name, "model": label, "filter": filt, "stream": stream,
                                      "memory": np.nan if mem is None else mem, "record [s]": horizon_s,
+                                     "R statistic": "" if mem is None else r_statistic,
                                      "Q factor": fq, "R factor": fr, "seed": s,
                                      **_row(res, runs[j], cfg, n, np.diag(q_true[j]))})
                         if mem not in (None, memories[0]):
@@ -326,6 +331,20 @@ def stream_summary(runs, method):
                                       "NEES distance, adaptive": nees_distance(g, method),
                                       "NEES distance, fixed": nees_distance(g, "fixed")}
     return pd.DataFrame(rows).T
+
+
+def statistic_study(cfg, models, method, params=None, headline=None):
+    """``method`` with its R averaging the innovation statistic (``nu^2 - Pm``) instead
+    of the posterior residual, over every pair of factors on the headline records,
+    beside the fixed filter (from ``headline``, the rows of :func:`misspecification_study`,
+    reused with their bound): the rows of both, column ``R statistic``."""
+    import pandas as pd
+
+    inn = misspecification_study(cfg, models, params, filters=("fixed", method), r_statistic="innovation")[0]
+    if headline is None:
+        return inn
+    keep = headline[headline["filter"] == "fixed"]
+    return pd.concat([keep, inn[inn["filter"] == method]], ignore_index=True)
 
 
 def memory_study(cfg, models, method, params=None):
@@ -555,3 +574,67 @@ def residual_statistic(res, y, burn_in=0.0):
     R = res.R_diag[k] if res.R_diag is not None else None
     ok = np.all(np.isfinite(r), axis=1)
     return float(np.mean(r[ok] / R[ok]))
+
+
+#: the linear check's noise variances per step: Q of the two states, R of the two channels
+LINEAR_Q = (1e-2, 4e-3)
+LINEAR_R = (1e-1, 5e-2)
+
+
+def linear_record(n_steps=20000, seed=0):
+    """Two coupled, damped states, both measured, driven by a sine and white process
+    noise of the variances :data:`LINEAR_Q` per Euler step of 0.01 s, measured with
+    white noise of :data:`LINEAR_R`: a system whose true Q and R are exactly known.
+    Returns ``(model, t, u, x, y)``."""
+    from ..features import FeatureModel
+
+    dt = 0.01
+    m = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0, "u": 1.0}, "b": {"b": -2.0, "a": 1.0}})
+    rng = np.random.default_rng(seed)
+    q, r = np.array(LINEAR_Q), np.array(LINEAR_R)
+    t = np.arange(n_steps) * dt
+    u = np.sin(t)[:, None]
+    A, B = np.array([[-1.0, 0.0], [1.0, -2.0]]), np.array([1.0, 0.0])    # the model's terms, as matrices
+    F = np.eye(2) + dt * A
+    w = rng.normal(0, np.sqrt(q), (n_steps, 2))
+    x = np.zeros((n_steps, 2))
+    for k in range(1, n_steps):
+        x[k] = F @ x[k - 1] + dt * B * u[k - 1, 0] + w[k]
+    y = x + rng.normal(0, np.sqrt(r), (n_steps, 2))
+    return m, t, u, x, y
+
+
+def linear_check(methods, starts=((1.0, 1.0), (100.0, 0.01)), seeds=(0, 1, 2), n_steps=20000, memory=1000):
+    """Each adaptive method adapting Q and R together on :func:`linear_record`, started
+    at the true Q and R and at the ``starts`` (Q factor, R factor): per method and start,
+    the median over ``seeds`` of the final Q and R over the true ones (the entry farthest
+    from 1 of each, as a factor: 1 when exact) and of the mean NIS / m over the second
+    half of the record (1: innovations consistent with the filter's own S).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns method, Q factor, R factor, ``"Q off [factor]"``, ``"R off [factor]"``, ``"NIS / m"``.
+    """
+    import pandas as pd
+
+    q, r = np.array(LINEAR_Q), np.array(LINEAR_R)
+    rows = []
+    recs = [linear_record(n_steps, s) for s in seeds]
+    for method in methods:
+        for fq, fr in starts:
+            settings = [est.UKFSettings(dt=0.01, measured=("a", "b"), Q=np.diag(fq * q), R=np.diag(fr * r),
+                                        adapt=method, adapt_window=memory,
+                                        adapt_forgetting=forgetting_of(memory))] * len(seeds)
+            m = recs[0][0]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", est.FilterHealthWarning)
+                res = est.run_ukf_batch(m, recs[0][1], np.stack([c[2] for c in recs]),
+                                        np.stack([c[4] for c in recs]), np.stack([c[3][0] for c in recs]),
+                                        1.0, settings, progress=False)
+            off = lambda v, true: float(np.max(np.abs(np.log(v / true))))       # noqa: E731
+            rows.append({"method": method, "Q factor": fq, "R factor": fr,
+                         "Q off [factor]": float(np.exp(np.median([off(z.Q_diag[-1], q) for z in res]))),
+                         "R off [factor]": float(np.exp(np.median([off(z.R_diag[-1], r) for z in res]))),
+                         "NIS / m": float(np.median([np.nanmean(z.nis[n_steps // 2:]) / 2 for z in res]))})
+    return pd.DataFrame(rows)
