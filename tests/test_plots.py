@@ -421,6 +421,17 @@ def test_ch10_figures_fit_the_page_column():
     assert sorted(t.get_text() for t in ax.texts) == ["0.900", "1.000", "1.100", "1.200"]
 
 
+def test_ch10_stream_table_names_streams_and_columns_in_words():
+    from pvdse_helpers.streams import STREAM_WORDS, STREAMS
+
+    summary = pd.DataFrame({"adaptive": 1.0, "fixed": 1.1, "adaptive / fixed": 0.91,
+                            "NEES distance, adaptive": 1.0, "NEES distance, fixed": 1.2},
+                           index=[STREAM_WORDS[s] for s in STREAMS])
+    html = plots.ch10_noise_statistics.stream_table(summary, "c").to_html()
+    assert not any(f">{s}<" in html for s in STREAMS) and "PMU, interpolated (non-causal)" in html
+    assert "adaptive / fixed [1]" in html and ">0.91<" in html
+
+
 def test_ch10_heat_maps_share_the_q_axis_and_the_adapted_noise_legend_is_off_the_data():
     g = pd.DataFrame([[1.0, 2.0], [3.0, 6.5]], index=[0.1, 10.0], columns=[0.1, 10.0])
     fig = plots.ch10_noise_statistics.ratio_grids({"fixed": g, "sage_husa": g * 1.5, "matching": g})
