@@ -229,3 +229,19 @@ def test_adapting_Q_and_R_together_matches_the_innovations_but_not_always_the_tr
         assert d.loc[(method, 100.0), "Q off [factor]"] > 3
     # an R started 100 times too small stays locked by covariance matching's residual statistic
     assert d.loc[("matching", 100.0), "R off [factor]"] > 50
+
+
+def test_the_microgrid_claim_judges_each_alternative_by_its_rule():
+    from pvdse_helpers.paper import Recorder
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    def table(adapted, fixed):
+        return pd.DataFrame({"unit": ["PV1", "PV2"] * 3, "filter": ["fixed"] * 2 + ["matching"] * 2 + ["true R"] * 2,
+                             "ratio": [fixed, fixed, adapted, adapted, 1.0, 1.0]})
+
+    r = rules.record_microgrid_claim(Recorder("10_noise_statistics"), table(1.2, 2.0), "matching",
+                                     alternatives={"PMU, last sample held": table(1.1, 1.0),
+                                                   "memory 200 updates": table(1.0, 2.0)})
+    assert r["value"] is True and r["status"] == "reproduced"
+    assert r["robustness"] == "fragile: flips under PMU, last sample held"
+    assert r["samples"] == pytest.approx([0.6, 0.6])

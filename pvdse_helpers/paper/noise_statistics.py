@@ -151,10 +151,22 @@ def record_robust_claims(rec, robust_runs, gap_health):
     return out
 
 
-def record_microgrid_claim(rec, table, method):
-    """``ext.microgrid.adaptive_beats_fixed`` from :func:`..studies.noise_statistics.microgrid_case`."""
-    mean = table.groupby("filter")["ratio"].mean()
-    return rec.record("ext.microgrid.adaptive_beats_fixed", bool(mean[method] < mean["fixed"]),
-                      note=f"mean error ratio to the true-R filters: R adapted "
-                           f"({METHOD_WORDS.get(method, method)}) {mean[method]:.3f}, "
-                           f"R fixed {mean['fixed']:.3f}")
+def record_microgrid_claim(rec, table, method, alternatives=None):
+    """``ext.microgrid.adaptive_beats_fixed`` from :func:`..studies.noise_statistics.microgrid_case`;
+    ``alternatives``: ``{label: table}`` of the same case under another measurement
+    stream or adaptation memory, each judged by the same rule."""
+    def verdict(t):
+        mean = t.groupby("filter")["ratio"].mean()
+        return bool(mean[method] < mean["fixed"]), float(mean[method]), float(mean["fixed"])
+
+    ok, a, f = verdict(table)
+    alternatives = alternatives or {}
+    per_unit = table.pivot_table(index="unit", columns="filter", values="ratio")
+    return rec.record("ext.microgrid.adaptive_beats_fixed", ok,
+                      note=f"mean error ratio to the true-R filters: R adapted ({method_words(method)}) {a:.3f}, "
+                           f"R fixed {f:.3f}, measurements at every step"
+                           + "".join(f"; {k}: {verdict(t)[1]:.3f} and {verdict(t)[2]:.3f}"
+                                     for k, t in alternatives.items()),
+                      samples=(per_unit[method] / per_unit["fixed"]).to_numpy().tolist(),
+                      alternatives={k: verdict(t)[0] for k, t in alternatives.items()} or None,
+                      quantity=f"mean error ratio to the true-R filters, adapted over fixed: {a / f:.3g}")

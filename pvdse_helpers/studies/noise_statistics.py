@@ -494,7 +494,17 @@ def long_gap_run(cfg, models, params=None):
 
 
 # --------------------------------------------------------------------- microgrid
-def microgrid_case(cfg, method):
+def microgrid_run(cfg):
+    """The microgrid's truth run of :func:`microgrid_case` (no events, ``cfg.t_microgrid``,
+    process noise ``cfg.q_truth``), to share between its cases."""
+    from .. import microgrid as mg
+
+    grid = mg.Microgrid(mg.load_feeder())
+    return grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, process_noise=cfg.q_truth,
+                         seed=cfg.seed, progress=False)
+
+
+def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
     """The seven units' local filters on the physics model of each unit (no events,
     ``cfg.t_microgrid`` long), R off by ``cfg.mg_R_factor``: fixed, adapted (R only,
     ``method``) and the bound with the true R.
@@ -502,7 +512,11 @@ def microgrid_case(cfg, method):
     The units' models are their exact plants, not identified ones: the local
     identification of chapter 08 alone takes longer than this chapter's budget. The
     truth carries process noise ``cfg.q_truth`` per step; every filter's Q is the true
-    one of its unit (:func:`one_step_Q`), and only R is adapted.
+    one of its unit (:func:`one_step_Q`), and only R is adapted. ``stream``: how the
+    measurements reach the filters (default every step, the chapter's set-up);
+    ``memory``: the adaptation's memory in updates (default ``cfg.adapt_window``, Sage-Husa
+    at ``cfg.adapt_forgetting``; given, both from it, :func:`forgetting_of`); ``run``:
+    :func:`microgrid_run`'s record to reuse.
 
     Returns
     -------
@@ -515,36 +529,45 @@ def microgrid_case(cfg, method):
     from .. import microgrid as mg
     from ..microgrid.estimation import MEASURED, _unit_inputs
 
-    grid = mg.Microgrid(mg.load_feeder())
-    run = grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, process_noise=cfg.q_truth,
-                        seed=cfg.seed, progress=False)
-    lf = mg.LocalFilter(R_var=cfg.R_var, Q=cfg.q_truth, seed=cfg.seed)
+    run = microgrid_run(cfg) if run is None else run
+    lf = mg.LocalFilter(R_var=cfg.R_var, Q=cfg.q_truth, seed=cfg.seed, stream=stream, pmu_period=cfg.pmu_period)
+    window, forgetting = ((cfg.adapt_window, cfg.adapt_forgetting) if memory is None
+                          else (int(memory), forgetting_of(memory)))
     unit_params = mg.per_unit_params(PVParams(), len(run.feeder.unit_names))
     filters = {"fixed": dict(R=cfg.mg_R_factor * cfg.R_var),
                method: dict(R=cfg.mg_R_factor * cfg.R_var, adapt=method, adapt_noise="R",
-                            adapt_forgetting=cfg.adapt_forgetting, adapt_window=cfg.adapt_window),
+                            adapt_forgetting=forgetting, adapt_window=window),
                "true R": dict(R=cfg.R_var)}
-    rows = []
+    units = {}
     for name in run.feeder.unit_names:
         i, res, y, x0, _ = _unit_inputs(run, None, lf, name)
         kind = run.feeder.units[i].kind
         model = get_system(kind).true_model(unit_params[i])
-        q_true = one_step_Q(model, res)
+        units[name] = (kind, model, res, y, x0, one_step_Q(model, res))
+    rows = []
+    for kind in dict.fromkeys(u[0] for u in units.values()):       # one batch per kind and filter
+        names = [n for n, u in units.items() if u[0] == kind]
+        group = [units[n] for n in names]
         for filt, kw in filters.items():
-            s = est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=q_true,
-                                **{k: v for k, v in kw.items()})
+            settings = [est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=g[5], **kw) for g in group]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", est.FilterHealthWarning)
-                r = est.run_ukf(model, run.t, res.u, y, x0, np.eye(len(res.state_names)), s,
-                                x_true=res.x, progress=False)
-            meas_err, unmeas_err = state_errors(r, res, cfg.burn_in)
-            k = window_mask(run.t, cfg.burn_in)
-            rows.append({"unit": name, "kind": kind, "filter": filt, "error measured [V]": meas_err,
-                         "error unmeasured [A]": unmeas_err,
-                         "NEES / n": float(np.mean(r.nees[k])) / len(res.state_names),
-                         "NIS / m": float(np.nanmean(r.nis[k[1:]])) / 3,
-                         "R converged [s]": (convergence_time(run.t[1:], r.R_diag, cfg.R_var)
-                                             if r.R_diag is not None else float("nan"))})
+                results = est.run_ukf_batch([g[1] for g in group], run.t, np.stack([g[2].u for g in group]),
+                                            np.stack([g[3] for g in group]), np.stack([g[4] for g in group]),
+                                            np.eye(len(group[0][2].state_names)), settings,
+                                            x_true=np.stack([g[2].x for g in group]), progress=False)
+            for name, g, r in zip(names, group, results):
+                res = g[2]
+                meas_err, unmeas_err = state_errors(r, res, cfg.burn_in)
+                k = window_mask(run.t, cfg.burn_in)
+                rows.append({"unit": name, "kind": kind, "filter": filt, "error measured [V]": meas_err,
+                             "error unmeasured [A]": unmeas_err,
+                             "NEES / n": float(np.mean(r.nees[k])) / len(res.state_names),
+                             "NIS / m": float(np.nanmean(r.nis[k[1:]])) / 3,
+                             "R converged [s]": (convergence_time(run.t[1:], r.R_diag, cfg.R_var)
+                                                 if r.R_diag is not None else float("nan"))})
+    order = {n: j for j, n in enumerate(run.feeder.unit_names)}
+    rows.sort(key=lambda r: (order[r["unit"]], list(filters).index(r["filter"])))
     df = pd.DataFrame(rows)
     e = (df["error measured [V]"] + df["error unmeasured [A]"]).to_numpy()
     bound = dict(zip(df.unit[df["filter"] == "true R"], e[(df["filter"] == "true R").to_numpy()]))
