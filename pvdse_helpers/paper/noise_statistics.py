@@ -93,16 +93,16 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
     out.append(rec.record(
         "ext.adaptive.beats_fixed", ok,
         note=f"geometric mean of the error ratio: {name} {ns.geometric_ratio(head, method):.3g}, fixed "
-             f"{ns.geometric_ratio(head, 'fixed'):.3g} (quotient {q:.3g}; below {1 - TIE:g} counts as beating, "
+             f"{ns.geometric_ratio(head, 'fixed'):.3g} (quotient {q:.4g}; below {1 - TIE:g} counts as beating, "
              f"within {100 * TIE:g} % a tie)"
              + ("; on the other streams the quotient is "
-                + ", ".join(f"{k} {beats(g, method)[1]:.3g}" for k, g in by_stream.items()) if by_stream else "")
-             + "".join(f"; {k}: {beats(g, method)[1]:.3g}" for k, g in by_variant.items())
+                + ", ".join(f"{k} {beats(g, method)[1]:.4g}" for k, g in by_stream.items()) if by_stream else "")
+             + "".join(f"; {k}: {beats(g, method)[1]:.4g}" for k, g in by_variant.items())
              + ("; the memory-by-record study (Q and R off by the extreme factors only) "
-                + ", ".join(f"{k}: {beats(g, method)[1]:.3g}" for k, g in by_memory.items()) if by_memory else "")
+                + ", ".join(f"{k}: {beats(g, method)[1]:.4g}" for k, g in by_memory.items()) if by_memory else "")
              + (f"; it flips under {', '.join(flips)}" if flips else "; no alternative flips it") + settle,
         samples=per_seed.to_numpy().tolist(), alternatives=alt or None,
-        quantity=f"geometric-mean error ratio, {name} over fixed: {q:.3g} (below {1 - TIE:g}: adapting paid)"))
+        quantity=f"geometric-mean error ratio, {name} over fixed: {q:.4g} (below {1 - TIE:g}: adapting paid)"))
 
     ok, a, f = nees_consistent_and_closer(head, method)
     alt = {k: nees_consistent_and_closer(g, method)[0] for k, g in by_stream.items()}
