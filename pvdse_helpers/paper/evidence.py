@@ -166,7 +166,8 @@ def spread_of(samples) -> dict:
     Raises
     ------
     ValueError
-        For fewer than one sample, samples of unequal shape or non-finite values.
+        For fewer than one sample, samples of unequal shape or NaN values (an infinite
+        sample is kept: counted in ``non_finite``, left out of the statistics).
     """
     from scipy import stats
 
@@ -175,8 +176,16 @@ def spread_of(samples) -> dict:
     except (TypeError, ValueError):
         raise ValueError("samples must be numbers (or lists of numbers of one length), "
                          f"got {samples!r}") from None
-    if a.ndim not in (1, 2) or a.shape[0] < 1 or not np.all(np.isfinite(a)):
+    if a.ndim not in (1, 2) or a.shape[0] < 1 or np.any(np.isnan(a)):
         raise ValueError(f"samples must be at least one finite number per seed, got {samples!r}")
+    # an infinite sample is an outcome (a filter that diverged, an estimate that never
+    # settled): it is judged by the rule like any other, and left out of the statistics
+    rows = np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    n_inf = int((~rows).sum())
+    a = a[rows]
+    if not len(a):
+        return {"n": 0, "min": None, "max": None, "mean": None, "std": None, "ci95": None,
+                "non_finite": n_inf}
     n = int(a.shape[0])
     std = a.std(axis=0, ddof=1) if n >= 2 else None
     ci = None
@@ -191,7 +200,7 @@ def spread_of(samples) -> dict:
         return None if x is None else to_plain(x)
 
     return {"n": n, "min": plain(a.min(axis=0)), "max": plain(a.max(axis=0)),
-            "mean": plain(a.mean(axis=0)), "std": plain(std), "ci95": ci}
+            "mean": plain(a.mean(axis=0)), "std": plain(std), "ci95": ci, "non_finite": n_inf}
 
 
 def _given_spread(spread, value) -> dict:
