@@ -12,6 +12,14 @@ from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, 
                      error_row, estimation_record, identify_record, training_data)
 
 
+def _sweep_arguments(system, sigmas, n_seeds, first_seed):
+    """A sweep's one system, its sigmas and its seeds, each checked."""
+    system = check_systems("system", system)
+    if len(system) != 1:
+        raise ParameterError("parameter 'system' must name one system")
+    return system[0], check_list("sigmas", sigmas, low=0, high=10), _seed_list(n_seeds, first_seed)
+
+
 def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSettings = CaseSettings(),
                 first_seed=0, gamma=None, progress=True) -> StudySweep:
     """The process-noise sweep: ``Q = sigma I`` in the truth and the filter, over seeds.
@@ -43,12 +51,7 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     import pandas as pd
     from tqdm.auto import tqdm
 
-    system = check_systems("system", system)
-    if len(system) != 1:
-        raise ParameterError("parameter 'system' must name one system")
-    system = system[0]
-    sigmas = check_list("sigmas", sigmas, low=0, high=10)
-    seeds = _seed_list(n_seeds, first_seed)
+    system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
     gamma = settings.ident(system).gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
     n = get_system(system).n
     rows, models, examples = [], {}, {}
@@ -220,12 +223,7 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
     from ..config import catalogue as C
     from ..streams import measurement_stream, stream_R
 
-    system = check_systems("system", system)
-    if len(system) != 1:
-        raise ParameterError("parameter 'system' must name one system")
-    system = system[0]
-    sigmas = check_list("sigmas", sigmas, low=0, high=10)
-    seeds = _seed_list(n_seeds, first_seed)
+    system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
     variants = stream_variants() if variants is None else [tuple(v) for v in variants]
     if not variants:
         raise ParameterError("parameter 'variants' must name at least one (stream, R model) pair")
