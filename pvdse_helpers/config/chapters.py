@@ -479,7 +479,7 @@ OWN_RECORD = Chapter(
         Knob("inputs", "strs", _SS_INPUTS, meaning="the signals that are inputs"),
         Knob("measured", "strs", ["Vod", "Voq", "Vdc"], meaning="the states the filter measures"),
         Knob("columns", "strs", [], min_len=0,
-             meaning="the user's column names, each signal=column (e.g. Vod=v_pcc_d)"),
+             meaning="the user's column names, each a signal and its column joined by an equals sign"),
         Knob("resample", "bool", False, meaning="interpolate an unevenly sampled record onto an even grid"),
         Knob("fit_fraction", "float", 0.625, low=0, low_open=True, high=1, high_open=True,
              meaning="share of the record, from its start, that identifies the model; the rest is held out"),

@@ -146,8 +146,9 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
              f"({variant_words(*head)}): " + _evidence_text(h)
              + (f"; seeds above {100 * TRACK_RANGE_FRACTION:g} %: " + ", ".join(map(str, over)) if over else "")
              + ("; on the other streams: " + others if others else ""),
-        # the per-seed RMSE part is in the note and the quantity: the NEES part is judged on
-        # the runs averaged over the seeds, so a seed alone has no verdict of the claim
+        # each seed's worst RMSE / range: its spread (the NEES part is judged on the runs
+        # averaged over the seeds, so a seed alone has no verdict of the claim)
+        samples=h["samples"],
         alternatives={variant_words(*k): e["tracks"] for k, e in ev.items() if k != head},
         quantity=f"{variant_words(*head)}: " + _evidence_text(h)))
     return out
