@@ -138,8 +138,15 @@ MUTATIONS = (
 
 def copy_repo(dest: Path) -> Path:
     """The working tree without build artefacts, git data and caches, into ``dest``."""
-    shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(
-        ".git", "build", "__pycache__", ".pytest_cache", ".benchmarks", "*.pyc"))
+    anywhere = shutil.ignore_patterns(".git", "__pycache__", ".pytest_cache", ".benchmarks",
+                                      "*.pyc")
+
+    def ignore(folder, names):
+        # the artefacts are the top-level build/ only: pvdse_helpers/build/ is source
+        top = {"build"} if Path(folder) == ROOT else set()
+        return anywhere(folder, names) | (top & set(names))
+
+    shutil.copytree(ROOT, dest, ignore=ignore)
     return dest
 
 

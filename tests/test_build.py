@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from pvdse_helpers import build as B
+from pvdse_helpers.build import pipeline, scheduling
 from pvdse_helpers.__main__ import main
 from pvdse_helpers.paper import load_ledger
 
@@ -307,7 +308,7 @@ def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
 
     # a broken HTML result is never swapped in
     good_html = (P.html / "01_models.html").read_bytes()
-    monkeypatch.setattr(B, "verify_html", lambda *a, **k: ["an image is missing"])
+    monkeypatch.setattr(pipeline, "verify_html", lambda *a, **k: ["an image is missing"])
     marker = P.html / "marker.txt"
     marker.write_text("last good")
     with pytest.raises(B.BuildError, match="last good build/html kept"):
@@ -709,12 +710,12 @@ def test_chapters_start_longest_first_by_their_last_run(tmp_path):
     seconds do (a damaged manifest falls back to the expected share)."""
     paths = B.Paths(build=tmp_path / "build")
     pages = [B.Page(n, tmp_path / f"{n}.ipynb", True) for n in ("01_models", "02_identification", "new")]
-    order = sorted(pages, key=lambda p: -B._last_seconds(p, paths))
+    order = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
     assert [p.name for p in order] == ["02_identification", "01_models", "new"]
     paths.executed.mkdir(parents=True)
     B.cache_files("01_models", paths)[2].write_text(json.dumps({"provenance": {"seconds": 1e4}}))
     B.cache_files("02_identification", paths)[2].write_text("{damaged")
-    order = sorted(pages, key=lambda p: -B._last_seconds(p, paths))
+    order = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
     assert [p.name for p in order] == ["01_models", "02_identification", "new"]
 
 
@@ -731,7 +732,7 @@ def test_the_schedule_starts_each_task_once_its_needs_have_ended():
             events.append(("end", name))
         return name
 
-    T = B._Task
+    T = scheduling._Task
     tasks = [T("numba:ukf", (), task, ("numba:ukf", 0.05)),
              T("numba:plants", (), task, ("numba:plants", 0.3)),
              T("numba:microgrid", ("numba:plants",), task, ("numba:microgrid", 0.3)),
@@ -739,7 +740,7 @@ def test_the_schedule_starts_each_task_once_its_needs_have_ended():
              T("02", ("numba:plants",), task, ("02", 0.05)),
              T("other", ("not-scheduled",), task, ("other", 0.0))]
     ended = []
-    B._schedule(tasks, 2, lambda t, r: ended.append(r))
+    scheduling._schedule(tasks, 2, lambda t, r: ended.append(r))
     at = {e: i for i, e in enumerate(events)}
     assert sorted(ended) == sorted(t.name for t in tasks)
     assert at[("start", "numba:microgrid")] > at[("end", "numba:plants")]
@@ -749,9 +750,9 @@ def test_the_schedule_starts_each_task_once_its_needs_have_ended():
     # a need that is not in the schedule is no wait: "other" took the first free thread
     assert at[("start", "other")] < at[("end", "numba:microgrid")]
     with pytest.raises(B.BuildError, match="waits in a circle: a needs"):
-        B._schedule([T("a", ("b",), task, ("a", 0)), T("b", ("a",), task, ("b", 0))], 2)
+        scheduling._schedule([T("a", ("b",), task, ("a", 0)), T("b", ("a",), task, ("b", 0))], 2)
     with pytest.raises(ZeroDivisionError):             # a task's error propagates
-        B._schedule([T("a", (), lambda: 1 / 0)], 1)
+        scheduling._schedule([T("a", (), lambda: 1 / 0)], 1)
 
 
 def test_chapter_groups_name_chapters_and_groups():
