@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from pvdse_helpers.identify import identify
-from pvdse_helpers.identify.selection import ContributionSelection, SupportWarning, contributions
+from pvdse_helpers.identify.selection import (ContributionSelection, SupportWarning,
+                                              UnsupportedModelWarning, contributions)
 from pvdse_helpers.validation import ParameterError
 
 
@@ -66,7 +67,10 @@ def test_no_warning_when_the_support_is_right():
 
 
 @pytest.mark.parametrize("kw, name", [(dict(ratio=1.0), "ratio"), (dict(chunks=(0.95,)), "chunks"),
-                                      (dict(warn_fraction=2.0), "warn_fraction")])
+                                      (dict(warn_fraction=2.0), "warn_fraction"),
+                                      (dict(holdout=0.6), "holdout"), (dict(holdout=-0.1), "holdout"),
+                                      (dict(heldout_margin=0.51), "heldout_margin"),
+                                      (dict(heldout_margin=-1e-3), "heldout_margin")])
 def test_bad_settings_are_named(kw, name):
     theta, _, y = _synthetic(5, n=50)
     with pytest.raises(ParameterError, match=name):
@@ -183,3 +187,85 @@ def test_conditioned_library_gives_the_same_model_without_a_constant():
     c = compare_models(fits[1].model, fits[0].model, rtol=1e-6)
     assert set(c.status) == {"match"}, c[c.status != "match"]
     assert "1" not in [f for f, keep in zip(fits[1].features.names, fits[1].support.any(1)) if keep]
+
+
+# ---------------------------------------------------------------- the held-out check
+def _heldout(B, A, y, **kw):
+    """The held-out check alone, on the support of ``B`` (n_eq, L)."""
+    opt = ContributionSelection(**kw)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        opt._check_heldout(A, y, B, ["a"])
+    return opt, [w for w in rec if issubclass(w.category, UnsupportedModelWarning)]
+
+
+def test_heldout_check_flags_a_support_that_lost_a_material_term():
+    """y = 3 t0 + t1 + noise: t1 carries a tenth of the variance. The support {t0} loses
+    it on the held-out rows (flagged); the right support {t0, t1} does not."""
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((2000, 6))
+    y = (3 * A[:, 0] + A[:, 1] + 0.05 * rng.standard_normal(2000))[:, None]
+    opt, flagged = _heldout(np.array([[1.0, 0, 0, 0, 0, 0]]), A, y)
+    assert opt.unsupported_.tolist() == [True] and len(flagged) == 1
+    assert "equation da/dt" in str(flagged[0].message)
+    e_full, e_sel = opt.heldout_error_[0]
+    assert e_sel == pytest.approx(0.1, abs=0.02) and e_full < 1e-2
+    opt, flagged = _heldout(np.array([[1.0, 1, 0, 0, 0, 0]]), A, y)
+    assert opt.unsupported_.tolist() == [False] and not flagged
+    # the whole library's four extra terms only fit noise: the right support predicts
+    # the held-out rows within a small fraction of the noise of the full fit
+    e_full, e_sel = opt.heldout_error_[0]
+    assert abs(e_sel - e_full) < 0.1 * e_full
+
+
+def test_heldout_margin_is_the_share_of_variance_a_support_may_lose():
+    """The same lost term flagged at a margin below its share and not above it: the
+    margin is a share of the held-out variance, as documented."""
+    rng = np.random.default_rng(6)
+    A = rng.standard_normal((3000, 4))
+    y = (A[:, 0] + 0.2 * A[:, 1] + 1e-3 * rng.standard_normal(3000))[:, None]
+    share = 0.04 / 1.04                   # the lost term's share of the variance
+    B = np.array([[1.0, 0, 0, 0]])
+    assert _heldout(B, A, y, heldout_margin=0.8 * share)[0].unsupported_[0]
+    assert not _heldout(B, A, y, heldout_margin=1.2 * share)[0].unsupported_[0]
+
+
+def test_a_model_of_pure_noise_is_flagged_whatever_it_keeps():
+    """Derivatives that no column predicts: neither the selected model nor the whole
+    library explains the held-out rows, and the equation is flagged."""
+    rng = np.random.default_rng(7)
+    theta = rng.standard_normal((3000, 8))
+    y = rng.standard_normal((3000, 1))
+    with pytest.warns(UnsupportedModelWarning, match="does not support"):
+        opt = ContributionSelection().fit(theta, y)
+    assert opt.heldout_error_[0, 1] > 0.99
+
+
+def test_no_heldout_check_when_holdout_is_zero():
+    theta, _, y = _synthetic(8)
+    opt = ContributionSelection(holdout=0.0).fit(theta, y)
+    assert np.isnan(opt.heldout_error_).all() and not opt.unsupported_.any()
+
+
+def test_a_right_support_passes_the_heldout_check():
+    theta, xi, y = _synthetic(9)
+    opt = ContributionSelection().fit(theta, y)
+    np.testing.assert_array_equal(opt.coef_.T != 0, xi != 0)
+    assert not opt.unsupported_.any()
+    assert np.all(opt.heldout_error_[:, 1] <= opt.heldout_error_[:, 0] + 0.01)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_lorenz_at_noise_of_one_signal_std_is_flagged(seed):
+    """pysindy's Lorenz record with noise of one signal std on its states: the rule keeps
+    a few terms that still explain some of the variance; the held-out check flags every
+    equation whose model predicts less than a percent of the held-out derivative."""
+    from pvdse_helpers.studies import benchmark as B
+    rec = B.ode_record("lorenz", seed=seed, noise=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        opt = ContributionSelection().fit(rec.theta, rec.xdot)
+    assert not B.score(opt.coef_, rec.truth)["exact"]
+    e_full, e_sel = opt.heldout_error_.T
+    assert np.all(opt.unsupported_ == ((e_sel > e_full + 0.01) | (e_sel > 0.99)))
+    assert opt.unsupported_.any()

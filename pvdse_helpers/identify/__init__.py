@@ -20,7 +20,7 @@ Examples
 """
 from ..features import FeatureModel, FeatureSet
 from .algorithm1 import Algorithm1, threshold_relative
-from .selection import ContributionSelection, SupportWarning
+from .selection import ContributionSelection, SupportWarning, UnsupportedModelWarning
 from .compare import compare_models, compare_summary
 from .fit import IdentifiedModel, check_degenerate_data, condition_number, identify
 from .runs import conditioning_table, gamma_sweep, identify_system
@@ -30,7 +30,7 @@ from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, Identificatio
                        estimation_settings, settings_table)
 
 __all__ = [
-    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning",
+    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning", "UnsupportedModelWarning",
     "IdentifiedModel", "build_library", "identify", "check_degenerate_data", "threshold_relative",
     "constant_columns",
     "compare_models", "compare_summary", "gamma_sweep", "condition_number",

@@ -63,6 +63,24 @@ A warning names every equation whose selected support explains less than half of
 variance the full least-squares fit explains (``1 - RSS/TSS``): the rule then removed
 what the data call for, usually because the library lacks the right term.
 
+A sparse model can also be confidently wrong: on pysindy's Lorenz record at noise of
+one signal std the rule keeps three terms of the wrong variables, which still explain
+much of the variance, so the first warning alone misses it. So the selected support
+and the whole library are re-fitted on the first ``1 - holdout`` of the rows (the
+record's start, for a single trajectory) and both predict the rest. An equation whose
+selected model's held-out error, as a share of the held-out derivative's variance,
+exceeds the whole library's by more than ``heldout_margin`` (default 0.01), or which
+explains less than that share of it, gets an :class:`UnsupportedModelWarning` that
+says what to try. The margin is needed because a right support is not always the better
+predictor: measured over the 8 plants of :mod:`pvdse_helpers.studies.benchmark` at
+noise std 0.1 (seeds 6 and 7, every support exact), the selected model's held-out
+error was up to 8 % above the whole library's, by at most 0.0026 of the variance; on
+noise-free records of pysindy's systems a right support can be 12 times worse than
+the whole library, which also fits the derivative's rounding, by 1e-9 of the variance.
+The wrong models of those records lost 0.01 to 0.5 of the variance, or explained less
+than 1 % of it (Lorenz at noise of one signal std, where the whole library explains
+no more).
+
 Examples
 --------
 >>> import numpy as np
@@ -85,11 +103,16 @@ from scipy.linalg import LinAlgError, cho_factor, cho_solve, lstsq, qr_multiply
 
 from ..validation import check, check_bool, check_list
 
-__all__ = ["ContributionSelection", "contributions", "SupportWarning"]
+__all__ = ["ContributionSelection", "contributions", "SupportWarning", "UnsupportedModelWarning"]
 
 
 class SupportWarning(UserWarning):
     """The selected support of an equation lost most of the explained variance."""
+
+
+class UnsupportedModelWarning(SupportWarning):
+    """The selected model of an equation predicts held-out data worse than least squares
+    on the whole library: the record does not support it, however well it fits."""
 
 
 def contributions(theta, xi, xdot):
@@ -154,6 +177,14 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
     unbias : bool
         pysindy's final least-squares re-fit on the support (the rule's coefficients
         are already that re-fit, so it changes nothing but rounding).
+    holdout : float
+        Share of the rows, at the end, held out for the check of the selected model
+        against least squares on the whole library (module docstring); in [0, 0.5],
+        0 skips the check.
+    heldout_margin : float
+        A selected model whose held-out error exceeds the whole library's by more than
+        this share of the held-out variance, or that explains less than this share, is
+        flagged; in [0, 0.5].
 
     Attributes
     ----------
@@ -166,13 +197,20 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         Per equation: (support size, RSS) along the elimination.
     explained_ : ndarray, shape (n_equations, 2)
         ``1 - RSS/TSS`` of the full fit and of the selected support.
+    heldout_error_ : ndarray, shape (n_equations, 2)
+        The held-out rows' sum of squared errors over their sum of squares about their
+        mean, of the whole library's least squares and of the selected support, both
+        fitted on the other rows (NaN when ``holdout`` is 0).
+    unsupported_ : ndarray of bool, shape (n_equations,)
+        The equations flagged by the held-out check (``heldout_margin``).
     n_passes_ : int
         Re-fits done (all equations).
     """
 
     def __init__(self, ratio=2.0, chunks=(0.5, 0.2), swaps=True, coef_map=None, names=None,
                  warn_fraction=0.5, max_iter=10000, normalize_columns=False, copy_X=True,
-                 initial_guess=None, verbose=False, unbias=False):
+                 initial_guess=None, verbose=False, unbias=False, holdout=0.3,
+                 heldout_margin=0.01):
         super().__init__(max_iter=max_iter, normalize_columns=normalize_columns,
                          initial_guess=initial_guess, copy_X=copy_X, unbias=unbias)
         self.ratio = ratio
@@ -182,6 +220,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         self.names = names
         self.warn_fraction = warn_fraction
         self.verbose = verbose
+        self.holdout = holdout
+        self.heldout_margin = heldout_margin
 
     def fit(self, x_, y, sample_weight=None, **reduce_kws):
         """As :meth:`pysindy.optimizers.BaseOptimizer.fit`, without its initial guess.
@@ -396,12 +436,51 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
 
     _min_gain = 1e-9
 
+    def _check_heldout(self, A, y, B, names):
+        """Fill ``heldout_error_`` and ``unsupported_`` and warn (module docstring).
+
+        ``A`` is the column-normalised library, ``B`` (n_eq, L) the selected supports'
+        coefficients in its basis; only their supports are used. One least-squares solve
+        of the training rows serves every equation's full fit; each support's re-fit is
+        a solve of its few columns."""
+        n_eq, N = y.shape[1], y.shape[0]
+        self.heldout_error_ = np.full((n_eq, 2), np.nan)
+        self.unsupported_ = np.zeros(n_eq, dtype=bool)
+        n_test = int(round(self.holdout * N))
+        n_train = N - n_test
+        if n_test < 2 or n_train <= A.shape[1]:
+            return            # too few rows to hold any out beside a full fit
+        At, yt, Ah, yh = A[:n_train], y[:n_train], A[n_train:], y[n_train:]
+        full = lstsq(At, yt, lapack_driver="gelsy", check_finite=False)[0]
+        for j in range(n_eq):
+            tss = float(np.sum((yh[:, j] - yh[:, j].mean()) ** 2))
+            floor = 1e-10 * tss      # as for the knee: errors below it are rounding
+            keep = np.flatnonzero(B[j])
+            b = np.zeros(A.shape[1])
+            if keep.size:
+                b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", check_finite=False)[0]
+            err = [max(float(np.sum((yh[:, j] - Ah @ c) ** 2)), floor) for c in (full[:, j], b)]
+            self.heldout_error_[j] = np.array(err) / (tss or 1.0)
+            e_full, e_sel = self.heldout_error_[j]
+            margin = self.heldout_margin
+            if e_sel > e_full + margin or e_sel > 1 - margin:
+                self.unsupported_[j] = True
+                warnings.warn(
+                    f"equation d{names[j]}/dt: on the held-out last {self.holdout:.0%} of "
+                    f"the record the selected model leaves {e_sel:.3g} of the derivative's "
+                    f"variance unexplained, least squares on the whole library {e_full:.3g}; "
+                    "the record does not support this model (try a longer or less noisy "
+                    "record, a wider smoothing window, or several records)",
+                    UnsupportedModelWarning, stacklevel=4)
+
     def _reduce(self, x, y):
         check("ratio", self.ratio, low=1, low_open=True, high=1e6)
         check_bool("swaps", self.swaps)
         chunks = check_list("chunks", self.chunks, low=0, low_open=True, high=0.9)
         check("warn_fraction", self.warn_fraction, low=0, high=1)
         check("max_iter", self.max_iter, low=1, integer=True)
+        check("holdout", self.holdout, low=0, high=0.5)
+        check("heldout_margin", self.heldout_margin, low=0, high=0.5)
         self._stopped = False
         start = getattr(self, "_start", None)
         M = self.coef_map
@@ -458,6 +537,7 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             warnings.warn(f"ContributionSelection stopped a path at max_iter = {self.max_iter} "
                           "re-fits; its support may not be final (raise max_iter)",
                           ConvergenceWarning, stacklevel=3)
+        self._check_heldout(raw / nrm, y, phys * nrm, names)
         self.coef_lstsq_physical_ = full
         self.coef_physical_ = phys
         self.coef_ = phys if M is None else phys @ Minv.T
