@@ -138,3 +138,45 @@ def test_two_stage_study_gives_the_facts_the_chapter_states():
     assert facts["d_std_own"] == pytest.approx(own[own.excitation == "this chapter's"].d_std.mean())
     assert {"Vod_std_est", "est_vs_tables", "spur15_lib", "spur30_lin_d", "err_ac", "vod_std_vpv",
             "gamma_verdict"} <= set(facts)
+
+
+@pytest.fixture(scope="module")
+def support_table():
+    """Chapter 02's coefficient-support table on a shorter record (0.15 s) of the
+    estimation set-up, 20 resamples, and the fit it describes."""
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.identify import ESTIMATION_DEFAULTS, identify_system
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    cfg = configure("02_identification", {})
+    s = ESTIMATION_DEFAULTS["single_stage"].with_(window=0.15, settle=0.05)
+    table = study.coefficient_support(cfg, PVParams(), settings=s, n_models=20)
+    fit, _ = identify_system("single_stage", settings=s, seed=cfg.seed)
+    return table, fit
+
+
+def test_coefficient_support_lists_the_kept_terms_and_flags_the_weak(support_table):
+    from pvdse_helpers.studies.identification import SUPPORT_MIN_INCLUSION
+
+    table, fit = support_table
+    assert list(table.columns) == ["state", "feature", "value", "low", "high", "inclusion", "weak"]
+    assert len(table) == int(fit.support.sum())
+    for r in table.itertuples():
+        assert r.value == fit.model.coefficient(r.feature, r.state) != 0
+        assert r.low <= r.high and 0 < r.inclusion <= 1
+    assert (table.weak == (table.inclusion < SUPPORT_MIN_INCLUSION)).all()
+    # the rows follow the states' order, equation by equation
+    order = [fit.model.state_names.index(s) for s in table.state]
+    assert order == sorted(order)
+
+
+@pytest.mark.parametrize("kwargs, name", [(dict(min_inclusion=1.5), "min_inclusion"),
+                                          (dict(n_models=3), "n_models")])
+def test_coefficient_support_names_a_bad_parameter_before_simulating(kwargs, name):
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    with pytest.raises(ParameterError, match=name):
+        study.coefficient_support(configure("02_identification", {}), PVParams(), **kwargs)

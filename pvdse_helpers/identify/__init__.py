@@ -9,6 +9,8 @@ One concept per file, each on pysindy:
 * :mod:`.fit`: :func:`identify` (arrays in, :class:`IdentifiedModel` out),
   :func:`identify_system`, :func:`gamma_sweep`, :func:`conditioning_table`;
 * :mod:`.compare`: an identified Xi against a reference (:func:`compare_models`);
+* :mod:`.uncertainty`: :func:`coefficient_uncertainty`, a bootstrap of an identification
+  (each term's inclusion and its coefficient's spread, :class:`CoefficientUncertainty`);
 * :mod:`.settings`: the estimation chapters' set-up (:data:`ESTIMATION_DEFAULTS`).
 
 The comparison with the paper's Tables 1 and 2 lives in :mod:`pvdse_helpers.claimdata.tables`.
@@ -26,6 +28,7 @@ from .fit import IdentifiedModel, check_degenerate_data, condition_number, ident
 from .runs import conditioning_table, gamma_sweep, identify_system
 from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
                         constant_columns)
+from .uncertainty import CoefficientUncertainty, coefficient_uncertainty
 from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, IdentificationSettings,
                        estimation_settings, settings_table)
 
@@ -37,4 +40,5 @@ __all__ = [
     "conditioning_table", "RATIONAL_TERMS",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
     "settings_table", "identify_system", "FeatureModel", "FeatureSet",
+    "CoefficientUncertainty", "coefficient_uncertainty",
 ]

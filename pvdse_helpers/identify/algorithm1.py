@@ -57,6 +57,25 @@ def threshold_relative(coef, gamma, absolute=True):
     return coef
 
 
+def refit_on_support(raw, y, support):
+    """Least squares of every equation on its kept columns: ``(n_equations, L)``.
+
+    ``raw`` (N, L) are the library's columns, ``y`` (N, n_equations) the derivatives,
+    ``support`` (n_equations, L) boolean; entries off the support are 0.
+    """
+    out = np.zeros(support.shape)
+    for j in range(len(support)):
+        s = np.flatnonzero(support[j])
+        if len(s):
+            A = raw[:, s]
+            # unit-norm columns: a diagonal scaling, exact to undo, that keeps the small
+            # support problems well conditioned
+            nrm = np.linalg.norm(A, axis=0)
+            nrm[nrm == 0] = 1.0
+            out[j, s] = np.linalg.lstsq(A / nrm, y[:, j], rcond=None)[0] / nrm
+    return out
+
+
 #: least-squares solutions of the latest fits, by a digest of their data (library matrix
 #: and derivatives): a study that thresholds one record's least squares at several gammas
 #: and in both modes (chapter 02 fits the paper's 470-feature library 24 times, four times
@@ -171,16 +190,7 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
             raw = x if M is None else x @ np.linalg.inv(M)     # physical columns
             converged = False
             for _ in range(self.max_iter - 1):
-                new = np.zeros_like(phys)
-                for j in range(len(phys)):
-                    s = np.flatnonzero(support[j])
-                    if len(s):
-                        A = raw[:, s]
-                        # unit-norm columns: a diagonal scaling, exact to undo, that
-                        # keeps the small support problems well conditioned
-                        nrm = np.linalg.norm(A, axis=0)
-                        nrm[nrm == 0] = 1.0
-                        new[j, s] = np.linalg.lstsq(A / nrm, y[:, j], rcond=None)[0] / nrm
+                new = refit_on_support(raw, y, support)
                 new_support = threshold_relative(new, self.gamma) != 0
                 phys = np.where(new_support, new, 0.0)
                 self.n_passes_ += 1

@@ -316,7 +316,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
     fm = FeatureModel(lib.features, xi)
     cond = cond_raw = float("nan")
     if compute_cond:
-        theta_fit = np.asarray(lib.pysindy.transform(np.concatenate([xs, uaug], axis=1)))
+        theta_fit = lib.fit_matrix(xs, us, uaug)
         cond = condition_number(theta_fit)
         cond_raw = cond if lib.coef_map is None else condition_number(lib.features.evaluate(xs, us))
     settings = dict(library=library if isinstance(library, str) else str(library), gamma=gamma,

@@ -120,6 +120,14 @@ class Library:
         z = np.concatenate([np.asarray(x, dtype=float), u], axis=-1)
         return np.concatenate([u, (z[..., list(self.varying)] - self.centre) / self.scale], axis=-1)
 
+    def fit_matrix(self, x, u, uaug=None):
+        """The library matrix the optimizer fits, ``(N, L)``: the fitted pysindy library
+        on ``[x, augment(x, u)]`` (the centred columns when conditioned; ``uaug`` when the
+        augmented input is at hand)."""
+        uaug = self.augment(x, u) if uaug is None else uaug
+        return np.asarray(self.pysindy.transform(np.concatenate([np.asarray(x, float), uaug], axis=1)),
+                          dtype=float)
+
 
 def constant_columns(u, input_names, rtol=1e-12):
     """Names of the input columns that never vary (peak-to-peak <= rtol * max|u_j|)."""

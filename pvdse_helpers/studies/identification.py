@@ -19,6 +19,7 @@ from .. import identify as idf
 from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
 from ..systems import PVParams, get_system
+from ..validation import check
 
 
 def excitation(cfg, seed=None) -> Excitation:
@@ -174,6 +175,44 @@ def identification_record(cfg, params):
                              seed=cfg.seed)
     unit_noise = np.random.default_rng(cfg.noise_seed).standard_normal(res.x.shape)
     return res, unit_noise, res.x + cfg.ident_noise_std * unit_noise
+
+
+#: the resamples of :func:`coefficient_support`, and the inclusion below which it flags a
+#: kept term (the record then supports the term in fewer than nine resamples in ten)
+SUPPORT_MODELS = 100
+SUPPORT_MIN_INCLUSION = 0.9
+
+
+def coefficient_support(cfg, params, settings=None, n_models=SUPPORT_MODELS,
+                        min_inclusion=SUPPORT_MIN_INCLUSION, progress=False):
+    """The estimation chapters' single-stage model and how well its record supports each
+    kept term.
+
+    The record and the fit: :func:`pvdse_helpers.identify.identify_system` of the
+    single-stage plant ``params`` with ``settings`` (default
+    ``ESTIMATION_DEFAULTS["single_stage"]``) and seed ``cfg.seed``. The uncertainty:
+    :func:`pvdse_helpers.identify.coefficient_uncertainty` with ``n_models`` block
+    resamples, the support chosen again on each (seed ``cfg.seed``).
+
+    Parameters
+    ----------
+    min_inclusion : float
+        A kept term that fewer than this share of the resamples keep is flagged
+        (``weak``); in [0, 1].
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per kept term, equation by equation: ``state, feature, value, low, high``
+        (the 5 % and 95 % quantiles over the resamples that keep the term),
+        ``inclusion`` and ``weak``.
+    """
+    min_inclusion = check("min_inclusion", min_inclusion, low=0, high=1)
+    n_models = check("n_models", n_models, low=idf.uncertainty.N_MODELS_MIN, integer=True)
+    fit, _ = idf.identify_system("single_stage", settings=settings, seed=cfg.seed, params=params)
+    cu = idf.coefficient_uncertainty(fit, n_models, seed=cfg.seed, progress=progress)
+    t = cu.table(kept_only=True)[["state", "feature", "value", "low", "high", "inclusion"]]
+    return t.assign(weak=t["inclusion"] < min_inclusion)
 
 
 def fit_paper_library(cfg, x, u, gamma, method, conditioned, derivative="savgol", xdot=None):

@@ -9,11 +9,11 @@ that made it.
 """
 from __future__ import annotations
 
-import math
 import warnings
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from .. import estimate as est
 from .. import identify as idf
@@ -114,53 +114,28 @@ def fit_record(rec: Record, settings):
     return settings.identify(rec.x, rec.u, rec.dt, rec.states, rec.inputs)
 
 
-def _theta(fit):
-    return fit.features.evaluate(fit.x, fit.u)
-
-
 def bootstrap(fit, n_boot=100, block=None, seed=0):
-    """Moving-block bootstrap of the identified coefficients, support fixed.
+    """Moving-block bootstrap of the identified coefficients, support fixed: the chapter's
+    view of :func:`pvdse_helpers.identify.coefficient_uncertainty` (``reselect=False``).
 
     The regression rows (the smoothed, trimmed samples of the fit) are resampled in
     blocks of ``block`` consecutive rows (default: 4 Savitzky-Golay windows, so that a
     block outlasts the smoothing's correlation), ``n_boot`` times, and each equation's
-    kept coefficients are re-fitted by least squares. Written here because pysindy's
-    ``EnsembleOptimizer`` resamples rows one at a time (too optimistic for smoothed,
-    correlated rows) and re-selects the support on each draw.
+    kept coefficients are re-fitted by least squares.
 
     Returns
     -------
     pandas.DataFrame
-        One row per kept entry: feature, equation, value, std, 2.5 % and 97.5 %
-        quantiles, and the std relative to |value|.
+        One row per kept entry, equation by equation: feature, equation, value, std,
+        2.5 % and 97.5 % quantiles, and the std relative to |value|.
     """
-    import pandas as pd
-
-    check("n_boot", n_boot, low=10, integer=True)
-    Th, Y = _theta(fit), fit.xdot
-    N = len(Th)
-    window = int(fit.settings.get("savgol_window", 21) or 21)
-    block = check("block", block if block is not None else 4 * window, low=1, high=N, integer=True)
-    rng = np.random.default_rng(seed)
-    n_blocks = int(math.ceil(N / block))
-    sup = fit.support
-    draws = np.zeros((n_boot,) + sup.shape)
-    for b in range(n_boot):
-        starts = rng.integers(0, N - block + 1, n_blocks)
-        rows = (starts[:, None] + np.arange(block)[None, :]).ravel()[:N]
-        for h in range(sup.shape[1]):
-            k = np.flatnonzero(sup[:, h])
-            if k.size:
-                draws[b, k, h] = np.linalg.lstsq(Th[rows][:, k], Y[rows, h], rcond=None)[0]
-    out = []
-    names, states = fit.features.names, fit.model.state_names
-    for i, h in zip(*np.nonzero(sup)):
-        v, d = float(fit.model.xi[i, h]), draws[:, i, h]
-        out.append({"feature": names[i], "equation": f"d{states[h]}/dt", "value": v,
-                    "std": float(d.std(ddof=1)), "q2.5": float(np.quantile(d, 0.025)),
-                    "q97.5": float(np.quantile(d, 0.975)),
-                    "relative std": float(d.std(ddof=1) / abs(v)) if v else math.inf})
-    return pd.DataFrame(out)
+    n_boot = check("n_boot", n_boot, low=idf.uncertainty.N_MODELS_MIN, integer=True)
+    cu = idf.coefficient_uncertainty(fit, n_boot, block=block, reselect=False,
+                                     quantiles=(0.025, 0.975), seed=seed, progress=False)
+    t = cu.table(kept_only=True)
+    return pd.DataFrame({"feature": t["feature"], "equation": [f"d{s}/dt" for s in t["state"]],
+                         "value": t["value"], "std": t["std"], "q2.5": t["low"],
+                         "q97.5": t["high"], "relative std": t["std"] / t["value"].abs()})
 
 
 def validation(model, fit_rec: Record, held: Record) -> dict:
@@ -191,8 +166,6 @@ def filter_record(model, fit_rec: Record, held: Record, R_var, engine="numba"):
     (as logged, every sample), R = ``R_var`` I, Q from :func:`prediction_Q`, the initial
     estimate the first held-out row (P0 = I). Returns the :class:`UKFResult` (with its
     NIS health verdict) and a table of every state's RMSE against the record."""
-    import pandas as pd
-
     settings = est.UKFSettings(dt=held.dt, measured=held.measured, R=R_var,
                                Q=prediction_Q(model, fit_rec))
     with warnings.catch_warnings():            # the verdict is shown on the page
