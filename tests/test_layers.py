@@ -129,6 +129,7 @@ LAYERS = (
     ("simulate",),
     ("streams", "identify", "estimate"),
     ("methods", "record", "microgrid", "claimdata"),
+    ("tables",),
     ("config",),
     ("studies",),
     ("paper",),

@@ -12,7 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from ..claimdata.recorder import CLAIMS_TABLE_ATTR, claims_table_html
-from ..numtext import MISSING, table_number, unit_symbols
+from ..numtext import MISSING, table_number
+# a table's words and numbers, from pvdse_helpers.tables; re-exported (plots.words, plots.styled)
+from ..tables.reader import (ROUND_OFF, SYSTEM_WORDS, round_off, styled, table_cell,  # noqa: F401
+                             unit_labels, words)
 
 #: colour of each role; chapters add roles here rather than picking colours locally
 COLORS = {
@@ -90,18 +93,11 @@ def apply_style():
     # numbers in tables to four significant digits (0.2, not 0.200000; 12301, not
     # 12300.517444), the tables' own formats (a Styler's format) still taking precedence
     pd.set_option("display.float_format", table_number)
-    pd.set_option("styler.format.formatter", _table_cell)
+    pd.set_option("styler.format.formatter", table_cell)
     figure_audit.install_alt_text()
     figure_audit.install()
     plain_numpy_scalars()
     tables_with_dashes()
-
-
-def _table_cell(v) -> str:
-    """A Styler cell: floats by :func:`table_number`, anything else as it prints."""
-    if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
-        return table_number(v)
-    return str(v)
 
 
 def plain_numpy_scalars(shell=None) -> bool:
@@ -131,100 +127,6 @@ def plain_numpy_scalars(shell=None) -> bool:
     return True
 
 
-#: the systems' names in words, as a table's labels show them
-SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
-
-
-def _unit_labels(obj):
-    """``obj`` with :func:`unit_symbols` on its column and index labels and, when it has
-    one, on its ``unit`` column (left alone when nothing changes)."""
-    def changes(labels):
-        return any(unit_symbols(v) != v for v in labels.to_flat_index() if isinstance(v, str))
-
-    out = obj.rename(index=unit_symbols) if changes(obj.index) else obj
-    if hasattr(out, "columns"):
-        if changes(out.columns):
-            out = out.rename(columns=unit_symbols)
-        if "unit" in out.columns and not isinstance(out["unit"], type(out)):
-            units = out["unit"].map(unit_symbols)
-            if not units.equals(out["unit"]):
-                out = out.assign(unit=units)
-    return out
-
-
-def words(obj, names=None):
-    """``obj`` (a DataFrame or Series) with the code names among its column and index
-    labels replaced by the words a reader reads: the error definitions by
-    :data:`pvdse_helpers.metrics.ERROR_LABELS`, the systems by :data:`SYSTEM_WORDS`,
-    then ``names`` (``{code name: words}``); units in one spelling (:func:`unit_symbols`,
-    labels and a ``unit`` column). Other values are left alone.
-
-    >>> import pandas as pd
-    >>> list(words(pd.DataFrame({"mean_relative_norm": [0.1], "n": [3]}), {"n": "terms"}).columns)
-    ['mean \u2016e\u2016/\u2016x\u2016', 'terms']
-    """
-    from ..metrics import ERROR_LABELS
-
-    mapping = {**ERROR_LABELS, **SYSTEM_WORDS, **(names or {})}
-    out = _unit_labels(obj).rename(index=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
-    if hasattr(out, "columns"):
-        out = out.rename(columns=lambda v: mapping.get(v, v) if isinstance(v, str) else v)
-    for axis in ("index", "columns"):
-        labels = getattr(out, axis, None)
-        if labels is not None and labels.names and any(n in mapping for n in labels.names):
-            setattr(out, axis, labels.set_names([mapping.get(n, n) for n in labels.names]))
-    return out
-
-
-#: relative size below which a value is rounding noise of its column (:func:`round_off`)
-ROUND_OFF = 1e-12
-
-
-def round_off(df, rel=ROUND_OFF):
-    """A copy of ``df`` with every number that is rounding noise of its column set to 0:
-    ``|v| <= rel * max|column|`` (e.g. the ``1.3e-29`` A of a current that is zero at
-    an operating point whose column reaches 1500 V). Columns that are not numeric, and
-    columns whose largest magnitude is 0, are left as they are.
-
-    >>> import pandas as pd
-    >>> round_off(pd.DataFrame({"x": [1500.0, 1.314e-29, -2.0]}))["x"].tolist()
-    [1500.0, 0.0, -2.0]
-    """
-    import pandas as pd
-
-    out = df.copy()
-    for col in out.columns:
-        v = out[col]
-        if not pd.api.types.is_float_dtype(v) or not v.notna().any():
-            continue
-        scale = float(np.nanmax(np.abs(v.to_numpy(dtype=float))))
-        if scale > 0:
-            out[col] = v.mask(np.abs(v) <= rel * scale, 0.0)
-    return out
-
-
-def styled(df, fmt="{:.3g}", names=None, rounding_noise=False):
-    """``df`` for a reader: :func:`words` on its labels, its values by ``fmt`` (a format
-    string for the numbers, yes/no for booleans, text shown as it is; or a Styler
-    formatter), its float index labels as :func:`table_number` writes
-    them (``8``, not ``8.000000``) and a missing label as :data:`MISSING`. With
-    ``rounding_noise``, values that are rounding noise of their column show as 0
-    (:func:`round_off`); leave it off where tiny values are the result (singular values)."""
-    if rounding_noise:
-        df = round_off(df)
-    if isinstance(fmt, str):                 # numbers by the format, text as it is
-        spec = fmt
-
-        def fmt(v):
-            if isinstance(v, (bool, np.bool_)):
-                return "yes" if v else "no"
-            if isinstance(v, (int, float, np.integer, np.floating)):
-                return spec.format(v)
-            return str(v)
-    return words(df, names).style.format(fmt, na_rep=MISSING).format_index(_table_cell, axis=0)\
-        .format_index(_table_cell, axis=1)
-
-
 def table_html(df) -> str:
     """A DataFrame as the notebook shows it (pandas' own HTML, with the display options:
     rows, columns, float format), but with :data:`MISSING` for a missing value (pandas
@@ -236,7 +138,7 @@ def table_html(df) -> str:
 
     if df.attrs.get(CLAIMS_TABLE_ATTR) and "id" in df:      # a chapter's claims, for its column
         return claims_table_html(df)
-    df = _unit_labels(df)
+    df = unit_labels(df)
     idx = df.index
     numbers_only = (isinstance(idx, pd.RangeIndex) and idx.start == 0 and idx.step == 1
                     and idx.name is None)
@@ -320,8 +222,8 @@ def quantity_title(name: str, units: dict | None = None, prefix: str = "") -> st
     """A panel title naming a variable in words with its unit: ``"PV1 output current,
     d axis [A]"`` (``prefix`` ``"PV1"``)."""
     unit = (units or {}).get(name) or unit_of(name)
-    words = QUANTITIES.get(name, name)
-    return f"{prefix} {words} [{unit}]".strip()
+    text = QUANTITIES.get(name, name)
+    return f"{prefix} {text} [{unit}]".strip()
 
 
 def unit_of(name: str) -> str:
