@@ -232,6 +232,17 @@ def test_glued_parameters_say_what_none_stands_for(monkeypatch):
     assert glued["p_method"] == "single"
 
 
+def test_glue_values_glues_each_fact_under_its_name_without_showing_it(monkeypatch):
+    import myst_nb
+
+    calls = []
+    monkeypatch.setattr(myst_nb, "glue", lambda name, v, display=True: calls.append((name, v, display)))
+    from pvdse_helpers.config import glue_values
+
+    glue_values({"n_plants": 8, "verdict": "every record"})
+    assert calls == [("n_plants", 8, False), ("verdict", "every record", False)]
+
+
 def test_the_library_knob_names_every_library_and_nothing_else():
     from pvdse_helpers.identify import LIBRARIES
 

@@ -129,6 +129,37 @@ def test_narrating_chapters_define_nothing(name):
     assert definitions_and_raises(ROOT / "notebooks" / f"{name}.ipynb") == []
 
 
+#: The most code lines a chapter's page holds (:func:`code_lines`): its science, tables,
+#: figures, facts for the prose and claim rules live in the helper modules.
+MAX_CODE_LINES = 150
+
+
+def code_lines(path) -> int:
+    """The lines of a notebook's code cells that hold code: neither blank nor a comment."""
+    nb = nbformat.read(str(path), as_version=4)
+    return sum(1 for cell in nb.cells if cell.cell_type == "code" for line in cell.source.splitlines()
+               if line.strip() and not line.lstrip().startswith("#"))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=ids)
+def test_pages_stay_short(path):
+    n = code_lines(path)
+    assert n <= MAX_CODE_LINES, (f"{path.name}: {n} code lines, more than {MAX_CODE_LINES}; move computations, "
+                                 "tables, facts and claim rules into the helper modules")
+
+
+def test_code_lines_are_counted(tmp_path):
+    """Blank lines and comments do not count; every other line of every code cell does, a
+    markdown cell's lines do not."""
+    cells = [nbformat.v4.new_code_cell("x = 1\n\n# a comment\n    # indented comment\ny = [1,\n     2]  # after code"),
+             nbformat.v4.new_markdown_cell("x = 1\ny = 2"),
+             nbformat.v4.new_code_cell("\n".join(f"v{i} = {i}" for i in range(MAX_CODE_LINES - 2)))]
+    path = tmp_path / "n.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(cells=cells), str(path))
+    assert code_lines(path) == 3 + MAX_CODE_LINES - 2
+    assert code_lines(path) > MAX_CODE_LINES                  # one line too many: the page test fails
+
+
 def test_definitions_are_found(tmp_path):
     """The check sees a definition (chapter 02's two-stage cell had two before its study moved)."""
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("def changed(**kw):\n    return kw"),
@@ -146,12 +177,13 @@ FOLDED = "hide-input"
 
 def _plumbing_call(node) -> bool:
     """A call that only glues a value for the prose, records a claim or saves the records:
-    ``glue(...)``, ``cfg.glue()``, ``rec.record(...)``, ``rec.save()``, ``<rules>.record_*(...)``."""
+    ``glue(...)``, ``cfg.glue()``, ``glue_values(...)``, ``rec.record(...)``, ``rec.save()``,
+    ``<rules>.record_*(...)``."""
     if not isinstance(node, ast.Call):
         return False
     f = node.func
     name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
-    return name in ("glue", "record", "save") or name.startswith("record_")
+    return name in ("glue", "glue_values", "record", "save") or name.startswith("record_")
 
 
 def _plumbing(stmt) -> bool:
@@ -207,14 +239,16 @@ def test_plumbing_is_recognised(tmp_path):
     cells = [nbformat.v4.new_code_cell("glue('a', 1, display=False)\nfor k in 'ab':\n    glue(k, 2)"),
              nbformat.v4.new_code_cell("rec.record('x.y', True)\npath = rec.save()"),
              nbformat.v4.new_code_cell("paper.record_model_claims(rec, checks)"),
-             nbformat.v4.new_code_cell("fig = plots.figure(run)\nglue('n', 3)")]
+             nbformat.v4.new_code_cell("fig = plots.figure(run)\nglue('n', 3)"),
+             nbformat.v4.new_code_cell("glue_values(study.facts(run))")]
     path = tmp_path / "n.ipynb"
     nbformat.write(nbformat.v4.new_notebook(cells=cells), str(path))
-    assert [i for i, _ in unwanted_code(path)] == [0, 1, 2, 3]
+    assert [i for i, _ in unwanted_code(path)] == [0, 1, 2, 3, 4]
     assert "glues" in unwanted_code(path)[0][1] and "unfolded" in unwanted_code(path)[3][1]
-    for cell, tag in zip(cells, ("remove-cell", "remove-input", "remove-input", "hide-input")):
+    assert "glues" in unwanted_code(path)[4][1]
+    for cell, tag in zip(cells, ("remove-cell", "remove-input", "remove-input", "hide-input", "remove-cell")):
         cell.metadata["tags"] = [tag]
     cells.append(nbformat.v4.new_code_cell("glue('b', 4)"))
     cells[-1].metadata["tags"] = ["hide-input"]              # folded is not removed
     nbformat.write(nbformat.v4.new_notebook(cells=cells), str(path))
-    assert unwanted_code(path) == [(4, "only glues, records or saves, yet its code shows")]
+    assert unwanted_code(path) == [(5, "only glues, records or saves, yet its code shows")]

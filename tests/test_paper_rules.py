@@ -53,6 +53,63 @@ def test_threshold_rule_is_a_corrected_typo_checked_on_the_papers_own_columns(ex
     assert "table2.x7.dx7 15.31 kept with max 166.66" in r["note"]
 
 
+def test_threshold_readings_give_the_tables_and_facts_of_both_readings(exact):
+    _, model = exact
+    ledger = load_ledger()
+    r = ident_rules.threshold_readings(model, ledger)
+    assert r["removed"] == {g: ident_rules.threshold_removals(model, g) for g in (8, 15)}
+    assert r["removed_printed"][8] == ident_rules.threshold_removals(model, 8, absolute=False)
+    assert r["printed_wrong"] == ident_rules.rule_on_printed_tables(ledger, absolute=False)
+    f = r["facts"]
+    assert f["printed_kept_exact"] == "Vcq in dI1q/dt, Vgq in dIoq/dt, Voq in dI1q/dt, Voq in dIoq/dt"
+    assert (f["printed_wrong_n"], f["abs_wrong_n"], f["printed_cells"]) == (7, 0, 58)
+    eqs = f["printed_wrong_eqs"].split(", ")
+    assert sorted(eqs) == ["dI1q/dt of Table 1", "dIoq/dt of Table 1", "dIoq/dt of Table 2", "dVdc/dt of Table 2"]
+    # at a gamma where both readings remove the same terms, the printed one keeps nothing more
+    same = ident_rules.threshold_readings(model, ledger, gammas=(8, 1e6))
+    assert same["removed"][1e6] == [] and same["facts"]["printed_kept_exact"] == f["printed_kept_exact"]
+
+
+def test_unprinted_spurious_terms_are_neither_printed_nor_the_plants(exact):
+    from types import SimpleNamespace
+
+    S, model = exact
+    xi = model.xi.copy()
+    i, j = model.features.names.index("Ipv"), S.states.index("I1d")     # no Ipv term in dI1d/dt
+    assert model.xi[i, j] == 0
+    xi[i, j] = 12.345678
+    fit = SimpleNamespace(features=model.features, model=type(model)(model.features, xi))
+    printed = pd.DataFrame({"feature": ["I1d"], "state": ["I1d"]})
+    assert ident_rules.unprinted_spurious(fit, printed, model) == ["Ipv in dI1d/dt = 12.35"]
+    printed = pd.DataFrame({"feature": ["Ipv"], "state": ["I1d"]})      # printed: not counted
+    assert ident_rules.unprinted_spurious(fit, printed, model) == []
+
+
+def test_draw_facts_and_noise_sweep_words():
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.paper import draw_spread
+
+    counts = pd.DataFrame([dict(table=t, method=m, excitation_seed=k // 2, noise_seed=1 + k % 2, agree=a,
+                                entries=29)
+                           for t in ("table1", "table2") for m, per in (("single", [16, 25, 20, 18]),
+                                                                        ("stls", [29, 28, 29, 27]))
+                           for k, a in enumerate(per)])
+    own = pd.DataFrame({"agree": [16, 21]}, index=["table1", "table2"])
+    cfg = configure("02_identification", {"n_excitation_draws": 2, "n_noise_draws": 2})
+    f = ident_rules.draw_facts(cfg, draw_spread(counts), own)
+    assert (f["n_draws"], f["n_exc_draws"], f["n_noise_draws"]) == (4, 2, 2)
+    assert (f["t1_single_low"], f["t1_single_high"], f["t2_stls_low"], f["t2_stls_high"]) == (16, 25, 27, 29)
+    assert (f["t1_entries"], f["t1_own"], f["t2_own"]) == (29, 16, 21)
+    agree = pd.DataFrame({0.0: [True, True], 0.1: [True, False]})
+    text = ident_rules.noise_sweep_words(agree, [0.0, 0.1], 0.1)
+    assert text.splitlines() == ["every printed entry of both tables agrees at noise std: 0",
+                                 "at this chapter's noise std 0.1: 1 of 2 agree"]
+    none = pd.DataFrame({0.0: [True, False], 0.1: [False, False]})
+    assert ident_rules.noise_sweep_words(none, [0.0, 0.1], 0.0).splitlines() == [
+        "every printed entry of both tables agrees at noise std: none of the levels",
+        "at this chapter's noise std 0: 1 of 2 agree"]
+
+
 def test_record_library_follows_the_recovery_table():
     cond = pd.DataFrame({"library": ["paper"], "cond_raw": [1e20]})
     none = pd.DataFrame({"data": ["a", "a", "b"], "recovers": [False, False, False]})
@@ -61,6 +118,9 @@ def test_record_library_follows_the_recovery_table():
     some = none.assign(recovers=[False, True, False])
     r = ident_rules.record_library(Recorder("02_identification"), some, cond, 0.1, "linear+rational")
     assert r["status"] == "reproduced" and "recovered on: a" in r["note"]
+    assert ident_rules.library_words(some).splitlines() == [
+        "paper library, a: a variant recovers the table",
+        "paper library, b: no variant (raw or conditioned, single or STLS) recovers Table 1 or Table 2"]
 
 
 def _cmp(final8, final15):

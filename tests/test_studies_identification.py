@@ -138,3 +138,81 @@ def test_two_stage_study_gives_the_facts_the_chapter_states():
     assert facts["d_std_own"] == pytest.approx(own[own.excitation == "this chapter's"].d_std.mean())
     assert {"Vod_std_est", "est_vs_tables", "spur15_lib", "spur30_lin_d", "err_ac", "vod_std_vpv",
             "gamma_verdict"} <= set(facts)
+
+
+def test_setup_facts_state_the_set_up_and_the_threshold_arithmetic():
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    P = PVParams()
+    facts = study.setup_facts(configure("02_identification", {}), P)
+    assert facts["ident_noise_std"] == "0.1" and facts["method"] == "single pass (as printed)"
+    assert facts["sweep_levels"] == "0, 0.003, 0.01, 0.03, 0.1, 0.3"          # 0.1 among them
+    assert (2 * np.pi * facts["f_lc"]) ** 2 * P.Lc * P.Cf == pytest.approx(1.0)
+    assert facts["w0_over_8"] * 8 == pytest.approx(P.w0) and facts["inv_cf_over_8"] * 8 * P.Cf == pytest.approx(1.0)
+    # the gammas at which w0 falls below 1/Cf / gamma and 1/L below w0 / gamma
+    assert facts["gamma_w0"] == pytest.approx((1 / P.Cf) / P.w0) and facts["gamma_inv_l"] == pytest.approx(P.w0 / (1 / P.Lc))
+    other = study.setup_facts(configure("02_identification", {"ident_noise_std": 0.05, "method": "stls"}), P)
+    assert other["sweep_levels"].endswith("0.3 (plus the chapter's 0.05)") and other["method"] == "re-fitted (STLS)"
+
+
+def test_record_facts_and_moments_read_the_record(short_chapter):
+    from pvdse_helpers.studies import identification as study
+
+    _, res, _, _ = short_chapter
+    facts = study.record_facts(res)
+    assert facts == {"Vdc_mean": pytest.approx(res.x[:, 6].mean()), "Vod_mean": pytest.approx(res.x[:, 4].mean())}
+    moments = study.record_moments(res)
+    assert list(moments.index) == ["mean", "std"]
+    assert list(moments.columns) == list(res.state_names) + list(res.input_names)
+    assert moments.loc["std", "Vdc"] == pytest.approx(round(res.x[:, 6].std(), 3))
+
+
+def test_library_and_break_facts():
+    import pandas as pd
+
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems import PVParams
+
+    cond = pd.DataFrame({"library": ["linear", "paper"], "features": [13, 471]})
+    facts = study.library_facts(cond)
+    # 7 states and 6 inputs, w0 constant: 12 variables, C(15, 3) - 1 monomials up to degree 3
+    assert facts == {"n_paper_features": 471, "n_monomials": 454, "n_varying": 12}
+    P2 = PVParams(**study.BREAK_PARAMS)
+    facts = study.break_facts(P2)
+    assert facts["p2_L_mH"] == pytest.approx(15) and facts["p2_Cf_uF"] == pytest.approx(150)
+    assert facts["p2_15w0"] == pytest.approx(15 * P2.w0) and facts["p2_ratio"] == pytest.approx(P2.w0 * 15e-3)
+    assert study.break_words(P2).startswith("this parameter set, exact: 1/Cf = 6666.7, ")
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_the_chapters_decomposition_takes_its_record_noise_and_settings(monkeypatch, short_chapter, fast):
+    from pvdse_helpers.config import configure
+    from pvdse_helpers.studies import identification as study
+
+    _, res, unit_noise, _ = short_chapter
+    monkeypatch.setattr(study, "decomposition_study", lambda **kw: kw)     # the arguments it is given
+    cfg = configure("02_identification", {"fast": fast, "ident_noise_std": 0.2, "savgol_window": 31})
+    kw = study.chapter_decomposition(cfg, res, unit_noise, ledger="the ledger")
+    assert kw["excitations"] == {"weak": si.WEAK_EXCITATION,
+                                 "this chapter's": study.chapter_settings(cfg, 8).excitation}
+    assert kw["noise_stds"] == ((0.2,) if fast else [0.01, 0.2])
+    assert kw["savgol_windows"] == ((31,) if fast else [21, 31])
+    assert kw["records"]["this chapter's"] is res and kw["unit_noise"] is unit_noise
+    assert kw["ledger"] == "the ledger" and kw["seed"] == cfg.seed
+
+
+def test_exact_support_and_selection_facts():
+    import pandas as pd
+
+    from pvdse_helpers.studies import identification as study
+    from pvdse_helpers.systems.variants import VARIANTS
+
+    sel = pd.DataFrame({"variant": ["a", "b", "c"] * 2, "rule": ["contribution"] * 3 + ["stls_gamma15"] * 3,
+                        "exact": [True, True, False, False, True, False]})
+    exact = study.exact_support(sel)
+    assert exact.loc["contribution"].tolist() == [2, 3] and exact.loc["stls_gamma15"].tolist() == [1, 3]
+    facts = study.selection_facts(sel)
+    assert facts["n_plants"] == 3 and facts["n_exact_contribution"] == 2 and facts["n_exact_stls15"] == 1
+    assert facts["f_variant"] * 2 * np.pi == pytest.approx(VARIANTS["single_50hz"].params.w0)

@@ -132,3 +132,20 @@ def test_ch02_draw_spread_table_in_words_with_the_chapters_draw():
     assert not any("_" in c for c in shown)
     # the chapter's own draw (excitation seed 0, noise seed 1) in Table 1, single pass: 23 agree
     assert styler.data.loc[("Table 1 (γ = 8)", "single pass"), "this chapter's draw"] == 23
+
+
+def test_ch02_model_entries_in_the_order_of_the_states():
+    entries = pd.DataFrame({"feature": ["Vdc", "I1d", "Ipv"], "state": ["Vdc", "I1d", "Vdc"],
+                            "identified": [-1.0, -133.581, 250.0], "reference": [-1.0, -133.58, 250.0],
+                            "rel_error": [0.0, 1e-5, 0.0]})
+    styler = ch02.model_entries_table(entries, ["I1d", "Vdc"])
+    assert list(styler.data.index) == [("dI1d/dt", "I1d"), ("dVdc/dt", "Vdc"), ("dVdc/dt", "Ipv")]
+    shown = re.findall(r">([^<>]+)</t[hd]>", styler.to_html())
+    assert {"identified", "exact", "relative error [1]", "-133.58"} <= set(shown)
+
+
+def test_ch02_full_library_heading_says_why_a_row_is_missing():
+    plain = ch02.full_library_heading(["I1d", "w0"], 0.1)
+    assert plain == "Paper library, conditioned, STLS, γ = 15, noise std 0.1 [the paper's Table 2]:"
+    lines = ch02.full_library_heading(["1", "I1d"], 0.1).splitlines()
+    assert lines[0] == plain and lines[1].startswith("(no row u5 w0: ω0 never varies")

@@ -15,10 +15,10 @@ A notebook's cell after its ``parameters`` cell is
 3
 """
 from ..knobs import Knob, check_record_memory
-from .chapter import Chapter, with_default
+from .chapter import Chapter, glue_values, with_default
 from .chapters import CHAPTERS
 
-__all__ = ["Knob", "Chapter", "CHAPTERS", "chapter", "configure", "with_default",
+__all__ = ["Knob", "Chapter", "CHAPTERS", "chapter", "configure", "glue_values", "with_default",
            "check_record_memory"]
 
 

@@ -232,21 +232,31 @@ def _table(self):
             .apply(lambda col: ["font-weight: bold" if c else "" for c in changed], subset=["value"]))
 
 
-def _glue(self, prefix="p_"):
-    """Glue every parameter's value for the page's prose (myst-nb's ``glue``, nothing
-    displayed), as ``<prefix><name>``: numbers and text as they are, a list as its
-    values joined by commas. The prose then shows the value the chapter ran with
-    (``{glue:text}`p_n_seeds```) instead of the parameter's name."""
+def glue_values(values: dict):
+    """Glue each value of ``values`` (``{glue name: value}``, a chapter's facts for its
+    prose) under its name, nothing displayed (myst-nb's ``glue(name, value,
+    display=False)``)."""
     # here, not at the top: myst-nb (Sphinx, docutils) is needed on a page only
     from myst_nb import glue
 
+    for name, value in values.items():
+        glue(name, value, display=False)
+
+
+def _glue(self, prefix="p_"):
+    """Glue every parameter's value for the page's prose (:func:`glue_values`), as
+    ``<prefix><name>``: numbers and text as they are, a list as its values joined by
+    commas. The prose then shows the value the chapter ran with (``{glue:text}`p_n_seeds```)
+    instead of the parameter's name."""
     knobs = {k.name: k for k in self.schema.knobs}
+    out = {}
     for name, v in self.values().items():
         if isinstance(v, (list, tuple)):
             v = ", ".join(f"{e:g}" if isinstance(e, float) else str(e) for e in v)
         elif v is None:                     # what None stands for ("the estimation default (15)")
             v = knobs[name].none_means if name in knobs and knobs[name].none_means else "none"
-        glue(f"{prefix}{name}", v, display=False)
+        out[f"{prefix}{name}"] = v
+    glue_values(out)
 
 
 def _plain(v):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..identify import threshold_relative
 from ..claimdata.tables import label_feature, paper_entries
+from ..tables.identification import table_label
 
 
 def threshold_removals(model, gamma, absolute=True) -> list:
@@ -50,6 +51,49 @@ def rule_on_printed_tables(ledger, tables=(("table1", 8), ("table2", 15)), absol
             mu = float(np.max(np.abs(v) if absolute else v))
             out += [(cid, val, pk, mu) for (cid, val, pk), k in zip(ents, kept) if bool(k) != pk]
     return out
+
+
+def threshold_readings(model, ledger, tables=(("table1", 8), ("table2", 15)), gammas=(8, 15)) -> dict:
+    """Algorithm 1's threshold read both ways (:data:`DOMINANT`) on the exact model and on
+    the paper's printed columns.
+
+    Returns
+    -------
+    dict
+        ``removed`` and ``removed_printed``: ``{gamma: terms}`` of :func:`threshold_removals`
+        with the largest absolute value and with the printed ``max(Xi(:, j))``;
+        ``printed_wrong``: the printed entries whose kept/grey mark the printed reading
+        contradicts (:func:`rule_on_printed_tables`); and ``facts``, what the prose states,
+        by glue name: the exact terms the absolute reading removes at gamma 8 and the
+        printed one keeps (``printed_kept_exact``), the marks each reading contradicts
+        (``printed_wrong_n``, ``abs_wrong_n``), the printed entries (``printed_cells``)
+        and the equations whose marks the printed reading contradicts (``printed_wrong_eqs``).
+    """
+    states = model.state_names
+    removed = {g: threshold_removals(model, g) for g in gammas}
+    removed_printed = {g: threshold_removals(model, g, absolute=False) for g in gammas}
+    printed_wrong = rule_on_printed_tables(ledger, tables, absolute=False)
+    facts = {
+        "printed_kept_exact": ", ".join(sorted(set(removed[8]) - set(removed_printed[8]))) or "nothing more",
+        "printed_wrong_n": len(printed_wrong),
+        "abs_wrong_n": len(rule_on_printed_tables(ledger, tables)),
+        "printed_cells": sum(len(paper_entries(ledger, t)) for t, _ in tables),
+        "printed_wrong_eqs": ", ".join(dict.fromkeys(
+            f"d{states[int(c.split('.')[2][2:]) - 1]}/dt of {table_label(c.split('.')[0])}"
+            for c, *_ in printed_wrong)),
+    }
+    return dict(removed=removed, removed_printed=removed_printed, printed_wrong=printed_wrong, facts=facts)
+
+
+def unprinted_spurious(fit, cmp, reference) -> list:
+    """The terms the identification ``fit`` keeps that its table does not print (``cmp``,
+    :func:`.tables.compare_with_paper`) and the plant ``reference`` does not have, as
+    ``"<feature> in d<state>/dt = <value>"``."""
+    printed = {(r.feature, r.state) for r in cmp.itertuples()}
+    model = fit.model
+    kept = ((fit.features.names[i], model.state_names[j], model.xi[i, j]) for i, j in zip(*np.nonzero(model.xi)))
+    return [f"{f} in d{s}/dt = {v:.4g}" for f, s, v in kept
+            if (f, s) not in printed and reference.coefficient(f, s) == 0]
 
 
 def record_threshold_rule(rec, model, ledger, input_names):
@@ -202,6 +246,36 @@ def record_agreement_counts(rec, counts, method):
     return out
 
 
+def draw_facts(cfg, spread, counts) -> dict:
+    """The tables over the draws as the prose states them, by glue name: the draws
+    (``n_draws``; of ``cfg.n_excitation_draws`` excitation and ``cfg.n_noise_draws``
+    noise seeds), each table's (``t1``, ``t2``) fewest and most agreeing entries with each
+    mode (``t1_single_low``, ``t1_single_high``, ...; :func:`.tables.draw_spread`'s
+    ``spread``), its printed entries (``t1_entries``) and the entries that agree in the
+    chapter's own draw (``t1_own``; ``counts``: :func:`.tables.paper_summary` per table)."""
+    out = {"n_draws": int(spread["draws"].iloc[0]), "n_exc_draws": cfg.n_excitation_draws,
+           "n_noise_draws": cfg.n_noise_draws}
+    tag = {"table1": "t1", "table2": "t2"}
+    for (table, method), r in spread.set_index(["table", "method"]).iterrows():
+        out[f"{tag[table]}_{method}_low"] = int(r["low"])
+        out[f"{tag[table]}_{method}_high"] = int(r["high"])
+    for table, r in spread.groupby("table").first().iterrows():   # once per table
+        out[f"{tag[table]}_entries"] = int(r["entries"])
+        out[f"{tag[table]}_own"] = int(counts.loc[table, "agree"])
+    return out
+
+
+def noise_sweep_words(noise_agree, levels, ident_noise_std) -> str:
+    """Two lines on :func:`.tables.paper_noise_sweep`'s agreement ``noise_agree`` (one
+    column per noise std of ``levels``): the levels at which every printed entry of both
+    tables agrees, and the entries that agree at the chapter's noise std."""
+    all_ok = noise_agree.all(axis=0)
+    clean = ", ".join(f"{v:g}" for v in levels if all_ok[v])
+    return (f"every printed entry of both tables agrees at noise std: {clean or 'none of the levels'}\n"
+            f"at this chapter's noise std {ident_noise_std:g}: {int(noise_agree[ident_noise_std].sum())} "
+            f"of {len(noise_agree)} agree")
+
+
 def spurious_cells(cmp, reference):
     """Table 1's grey cells where the plant has no term (the paper's spurious entries),
     with this book's least-squares and final values at gamma 8 and the final value at 15."""
@@ -305,10 +379,24 @@ def record_identification_setup(rec, t, dt, savgol_window, savgol_order):
     ]
 
 
+def recovered_by_data(full_table):
+    """Per data set of :func:`.tables.agreement_table`'s ``full_table`` (in its order):
+    whether some variant of the paper's full library recovers Table 1 or 2."""
+    return full_table.groupby("data", sort=False)["recovers"].any()
+
+
+def library_words(full_table) -> str:
+    """One line per data set of ``full_table``: whether a variant of the paper's full
+    library recovers the table (:func:`recovered_by_data`)."""
+    return "\n".join(f"paper library, {data}: " + ("a variant recovers the table" if ok else
+                     "no variant (raw or conditioned, single or STLS) recovers Table 1 or Table 2")
+                     for data, ok in recovered_by_data(full_table).items())
+
+
 def record_library(rec, full_table, cond_table, ident_noise_std, library):
     """``ident.library``: some variant of the paper's full library (raw or conditioned,
     single or STLS) recovers Table 1 or 2 on some data set of ``full_table``."""
-    by_data = full_table.groupby("data", sort=False)["recovers"].any()
+    by_data = recovered_by_data(full_table)
     full_ok = bool(by_data.any())
     return rec.record(
         "ident.library", full_ok, status=None if full_ok else "differs",

@@ -11,14 +11,18 @@ the paper's tables is :mod:`pvdse_helpers.claimdata.tables` (studies never read 
 """
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
+import pandas as pd
 
 from .. import identify as idf
 from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
 from ..systems import PVParams, get_system
+from ..systems.variants import VARIANTS
+from .identification_choices import WEAK_EXCITATION, decomposition_study
 
 
 def excitation(cfg, seed=None) -> Excitation:
@@ -27,6 +31,38 @@ def excitation(cfg, seed=None) -> Excitation:
     return Excitation(vc_dither=cfg.vc_dither, grid=cfg.grid_perturbation,
                       pv_current=cfg.pv_current, pv_steps=cfg.pv_steps,
                       seed=cfg.seed if seed is None else seed)
+
+
+def setup_facts(cfg, params) -> dict:
+    """The set-up's values as the chapter's prose states them, by glue name: the noise
+    std, library, Algorithm 1's mode and the dither in words, the noise sweep's levels
+    (the chapter's own noise std added when it is not among them), and the threshold
+    arithmetic of the plant ``params``: the L-C resonance [Hz], ``w0 / 8``, ``1 / (8 Cf)``,
+    and the gammas at which ``w0`` falls below ``1/Cf`` and ``1/L`` below ``w0``."""
+    P = params
+    levels = ", ".join(f"{v:g}" for v in cfg.noise_levels)
+    return {
+        "ident_noise_std": f"{cfg.ident_noise_std:g}", "library": cfg.library,
+        "method": "single pass (as printed)" if cfg.method == "single" else "re-fitted (STLS)",
+        "vc_dither": f"{cfg.vc_dither:g}",
+        "sweep_levels": levels if cfg.ident_noise_std in cfg.noise_levels
+        else f"{levels} (plus the chapter's {cfg.ident_noise_std:g})",
+        "f_lc": 1 / (2 * np.pi * np.sqrt(P.Lc * P.Cf)), "w0_over_8": P.w0 / 8,
+        "inv_cf_over_8": 1 / (8 * P.Cf), "gamma_w0": 1 / (P.Cf * P.w0), "gamma_inv_l": P.w0 * P.Lc,
+    }
+
+
+def record_facts(res) -> dict:
+    """The record's mean DC-link and ac output voltage [V], by glue name (``Vdc_mean``,
+    ``Vod_mean``)."""
+    return {f"{name}_mean": float(res.x[:, res.state_names.index(name)].mean()) for name in ("Vdc", "Vod")}
+
+
+def record_moments(res):
+    """Mean and standard deviation of every state and input of the record ``res``, one
+    column per variable, rounded to three decimals."""
+    return pd.DataFrame({"mean": np.r_[res.x.mean(0), res.u.mean(0)], "std": np.r_[res.x.std(0), res.u.std(0)]},
+                        index=list(res.state_names) + list(res.input_names)).round(3).T
 
 
 def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
@@ -61,8 +97,6 @@ def derivative_choices(cfg, res, reference, gamma=15.0):
     """The derivative and the inputs' treatment on noise-free data (Algorithm 1 re-fitted
     at ``gamma``): exact derivatives, Savitzky-Golay with the inputs smoothed too, with the
     inputs not smoothed, and with the inputs realigned as if held over each step."""
-    import pandas as pd
-
     S = get_system("single_stage")
     st = chapter_settings(cfg, gamma, method="stls")
     cases = [("exact derivatives", dict(derivative="exact", xdot=res.xdot)),
@@ -85,8 +119,6 @@ def mode_noise_table(cfg, res, unit_noise, reference, gammas=(8, 15)):
     """Single pass against re-fit at each gamma and each level of ``cfg.noise_levels``
     (the same noise draw scaled). The reference at gamma 8 is the exact Xi thresholded at
     8 (Table 1 removes the ``1/L`` and capacitor ``w0`` terms); elsewhere the exact Xi."""
-    import pandas as pd
-
     S = get_system("single_stage")
     rows = []
     for sd in cfg.noise_levels:
@@ -103,8 +135,6 @@ def mode_noise_table(cfg, res, unit_noise, reference, gammas=(8, 15)):
 def gamma_sensitivity(cfg, res, x_noisy, reference):
     """:func:`pvdse_helpers.identify.gamma_sweep` over ``cfg.gammas`` on the noise-free and
     the noisy states, one table with a ``data`` column."""
-    import pandas as pd
-
     S = get_system("single_stage")
     sweeps = []
     for data, xs in (("no noise", res.x), (f"noise std {cfg.ident_noise_std:g}", x_noisy)):
@@ -116,6 +146,17 @@ def gamma_sensitivity(cfg, res, x_noisy, reference):
 
 #: The parameter set of "Where the relative threshold breaks": 1/Cf above 15 w0.
 BREAK_PARAMS = dict(Rc=2.0, Rg=2.0, Lc=15e-3, Lg=15e-3, Cf=150e-6, Cdc=4e-3)
+
+
+def library_facts(cond_table) -> dict:
+    """The library sizes the prose states, by glue name: the paper's full library's
+    features (``n_paper_features``, from :func:`pvdse_helpers.identify.conditioning_table`'s
+    ``cond_table``), the single-stage plant's varying variables (every state and input
+    but ``w0``, ``n_varying``) and their monomials up to degree 3 (``n_monomials``)."""
+    S = get_system("single_stage")
+    n_varying = len(S.states) + len(S.inputs) - 1
+    return {"n_paper_features": int(cond_table.set_index("library").loc["paper", "features"]),
+            "n_monomials": math.comb(n_varying + 3, 3) - 1, "n_varying": n_varying}
 
 
 def threshold_break_study(cfg, unit_noise, gammas=(8, 15, 20, 30)):
@@ -130,8 +171,6 @@ def threshold_break_study(cfg, unit_noise, gammas=(8, 15, 20, 30)):
         the threshold decides.
     params : PVParams
     """
-    import pandas as pd
-
     S = get_system("single_stage")
     P2 = PVParams(**BREAK_PARAMS)
     truth = S.true_model(P2)
@@ -154,6 +193,22 @@ def threshold_break_study(cfg, unit_noise, gammas=(8, 15, 20, 30)):
                              inv_Cf=f.model.coefficient("I1d", "Vod"),
                              inv_L=f.model.coefficient("Vcd", "I1d")))
     return pd.DataFrame(rows).drop(columns="case"), P2
+
+
+def break_facts(params) -> dict:
+    """The plant of :func:`threshold_break_study` (``params``) as the prose states it, by
+    glue name: L [mH], Cf [µF], 1/Cf [1/F], 15 w0 [1/s], 1/L [1/H] and w0 L."""
+    P2 = params
+    return {"p2_L_mH": P2.Lc * 1e3, "p2_Cf_uF": P2.Cf * 1e6, "p2_inv_cf": 1 / P2.Cf,
+            "p2_15w0": 15 * P2.w0, "p2_inv_l": 1 / P2.Lc, "p2_ratio": P2.w0 * P2.Lc}
+
+
+def break_words(params) -> str:
+    """The exact coefficients of the plant of :func:`threshold_break_study` (``params``)
+    that the threshold weighs, in one line."""
+    P2 = params
+    return (f"this parameter set, exact: 1/Cf = {1 / P2.Cf:.1f}, ω0 = {P2.w0:.1f}, 1/L = {1 / P2.Lc:.2f}, "
+            f"R/L = {P2.Rc / P2.Lc:.2f}, 1/Cdc = {1 / P2.Cdc:.1f}, 3/(2 Cdc) = {1.5 / P2.Cdc:.1f}")
 
 
 def identification_record(cfg, params):
@@ -255,8 +310,6 @@ def table_draws(cfg, params, res, unit_noise, fits=None, gammas=(8, 15), methods
 def draw_physics(draw_fits, reference, gamma=15):
     """Each draw's fit at ``gamma`` against the exact plant: one row per (excitation
     seed, noise seed, method) with :func:`compare_row`'s counts."""
-    import pandas as pd
-
     rows = [dict(excitation_seed=e, noise_seed=n, method=m, **compare_row(f, reference))
             for (e, n, m, g), f in draw_fits.items() if g == gamma]
     return pd.DataFrame(rows).drop(columns="case")
@@ -359,3 +412,32 @@ def two_stage_study(cfg, gamma_table, method_words):
         f"{int(noisy.loc[15, 'spurious'])}" if {15, 30} <= set(noisy.index) else
         "the γ sweep above does not include both values")
     return dict(results=res, summary=summary, excitations=excitations, facts=facts)
+
+
+def chapter_decomposition(cfg, res, unit_noise, ledger):
+    """:func:`pvdse_helpers.studies.identification_choices.decomposition_study` of the
+    chapter: the weak excitation and the chapter's own (its record ``res`` and noise draw
+    ``unit_noise``), at the chapter's noise std and Savitzky-Golay window and, outside
+    fast mode, at noise std 0.01 and window 21 beside them."""
+    return decomposition_study(
+        excitations={"weak": WEAK_EXCITATION, "this chapter's": chapter_settings(cfg, 8).excitation},
+        noise_stds=(cfg.ident_noise_std,) if cfg.fast else sorted({0.01, cfg.ident_noise_std}),
+        savgol_windows=(cfg.savgol_window,) if cfg.fast else sorted({21, cfg.savgol_window}),
+        seed=cfg.seed, ledger=ledger, records={"this chapter's": res}, unit_noise=unit_noise)
+
+
+def exact_support(selection):
+    """The selection study's plants with the exact support (``sum``) of the plants
+    studied (``count``), one row per rule (:func:`.identification_choices.selection_study`)."""
+    return selection.groupby("rule")["exact"].agg(["sum", "count"])
+
+
+def selection_facts(selection) -> dict:
+    """The selection study as the prose states it, by glue name: the 50 Hz variant's grid
+    frequency [Hz] (``f_variant``), the plants (``n_plants``), and the plants with the
+    exact support under the contribution rule and under the re-fit at gamma 15."""
+    exact = exact_support(selection)
+    return {"f_variant": VARIANTS["single_50hz"].params.w0 / (2 * np.pi),
+            "n_plants": int(exact.loc["contribution", "count"]),
+            "n_exact_contribution": int(exact.loc["contribution", "sum"]),
+            "n_exact_stls15": int(exact.loc["stls_gamma15", "sum"])}

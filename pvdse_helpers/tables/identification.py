@@ -238,6 +238,28 @@ def threshold_break_tables(break_table):
             reader_table(out[coefficients], float_fmt="{:.4g}"))
 
 
+def model_entries_table(entries, states):
+    """:func:`pvdse_helpers.identify.compare_models`'s ``entries`` (one row per term of an
+    equation: identified, exact, relative error), indexed by equation (in the order
+    ``states``) and term."""
+    out = (entries.sort_values("state", key=lambda s: s.map(list(states).index), kind="stable")
+           .assign(state=lambda d: [_equation(s) for s in d.state]).set_index(["state", "feature"]))
+    return reader_table(out, {"identified": "identified", "reference": "exact", "rel_error": "relative error [1]"},
+                        formats={"identified": "{:.5g}", "reference": "{:.5g}"})
+
+
+def full_library_heading(feature_names, ident_noise_std) -> str:
+    """The heading of the paper's full library's Table 2 (conditioned, STLS, gamma 15), and,
+    when the conditioned library (its ``feature_names``) replaced ``w0`` by its constant
+    feature, a line saying why the table has no row ``u5``."""
+    text = (f"Paper library, conditioned, STLS, γ = 15, noise std {ident_noise_std:g} "
+            "[the paper's Table 2]:")
+    if "w0" not in feature_names and "1" in feature_names:
+        text += ("\n(no row u5 w0: ω0 never varies, and the conditioned library replaces it by its "
+                 "constant feature, row 1 (constant))")
+    return text
+
+
 def two_stage_table(summary):
     """The two-stage identifiability summary (one row per excitation, library and gamma:
     recovered, records, d_std, Vod_std, the mean spurious and missing counts per record,
@@ -287,6 +309,12 @@ def variant_label(name: str) -> str:
         "two_50hz": f"{p.w0 / (2 * np.pi):g} Hz grid",
     }.get(name, name.split("_", 1)[-1].replace("_", " "))
     return f"{kind}, {what}"
+
+
+#: What each cell of :func:`selection_table` holds, in words (printed above the table).
+SELECTION_CELLS = ("each cell: exact support (yes or no); the largest relative error of a plant entry, where a "
+                   "missing plant term counts as an error of 1 (100 %), with the terms missing and spurious in "
+                   "brackets")
 
 
 def selection_table(selection, rules=None):
