@@ -1,5 +1,6 @@
 """Numbers and units as the book prints them: one rule for the claims tables (:mod:`.claimdata.ledger`)
-and the figures' and chapters' tables (:mod:`.plots.style`), so both read alike."""
+and the figures' and chapters' tables (:mod:`.plots.style`), so both read alike; and a list
+as the pages' sentences write it (:func:`listed`)."""
 from __future__ import annotations
 
 import math
@@ -58,3 +59,15 @@ def symbol_text(text):
     if not isinstance(text, str):
         return text
     return re.sub(r"\bw0\b", "ω0", unit_symbols(text))
+
+
+def listed(items) -> str:
+    """``"a, b and c"`` (for the pages' sentences); ``""`` for no items.
+
+    >>> listed(["a", "b", "c"]), listed([1]), listed([])
+    ('a, b and c', '1', '')
+    """
+    items = [str(i) for i in items]
+    if not items:
+        return ""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]

@@ -589,3 +589,85 @@ def test_comparison_streams_are_checked_and_the_event_streams_default():
     assert mc.variant_key("plain") == "edmdc" and mc.variant_key("svd") == "edmdc/svd"
     assert "edmdc/ridge" in st.event_methods
     assert "edmdc/ridge" not in mc.ComparisonSettings(methods=("sparse", "physics")).event_methods
+
+
+# ------------------------------------------------------------------ chapter 09's page
+def test_the_chapters_settings_and_set_up_in_words():
+    from pvdse_helpers.numtext import listed
+
+    assert (listed(["a", "b", "c"]), listed([1]), listed([])) == ("a, b and c", "1", "")
+    cfg = configure("09_methods", {"ident_method": "b", "n_seeds": 2, "stream": "every_step"})
+    st = mc.chapter_settings(cfg)
+    assert st.methods == ("dmdc", "physics") and st.n_event_seeds == 2 and st.stream == "every_step"
+    assert (st.t_estimate, st.Rg_after, st.seed) == (cfg.t_estimate, cfg.Rg_after, cfg.seed)
+    facts = mc.setup_facts(configure("09_methods", {}))
+    assert facts["noise_std_text"] == "at every noise std of 0.01, 0.1 and 1 A or V (the main comparison at 0.1)"
+    assert facts["look_ahead_ms"] == pytest.approx(10.0) and facts["causal_look_ahead_ms"] == 0
+    beside = mc.setup_facts(configure("09_methods", {"ident_noise_std": 0.3}))["noise_std_text"]
+    assert beside == "at every noise std of 0.01, 0.1 and 1 A or V, and at 0.3 A or V (the main comparison)"
+
+
+def test_one_step_and_free_run_facts_read_the_runs():
+    st = mc.ComparisonSettings(systems=("single_stage", "two_stage"), methods=("dmdc", "edmdc", "physics"))
+    idx = pd.MultiIndex.from_product([st.systems, st.methods], names=["system", "method"])
+    main = pd.DataFrame({"one_step": [0.5, 2.0, 1.0, 0.5, 2.0, 1.0]}, index=idx)   # dmdc better on both
+    text = mc.one_step_facts(main, st)["one_step_text"]
+    assert text.endswith("for (b) on the single-stage and two-stage systems and for (d) on neither system")
+    only_physics = mc.ComparisonSettings(systems=("single_stage",), methods=("sparse", "physics"))
+    assert mc.one_step_facts(main, only_physics)["one_step_text"] == "no discrete-time method ran here"
+    runs = pd.DataFrame({"ident_noise_std": [0.1, 1.0, 1.0], "free_run": [0.2, np.inf, 0.3]})
+    text = mc.free_run_facts(runs, 0.1)["free_run_text"]
+    assert text.startswith("1 of the 3 free runs diverged here (at noise std 1; left out of the figure):")
+    assert ", inf in the first table" in mc.free_run_facts(runs, 1.0)["free_run_text"]
+    assert mc.free_run_facts(runs.iloc[[0, 2]], 0.1)["free_run_text"].startswith("No model's free run diverged")
+
+
+def test_ukf_errors_by_stream_and_their_span():
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("sparse", "physics"),
+                               stream="every_step", streams=("every_step", "pmu_causal"))
+    rows = [dict(system="single_stage", method=m, stream=s, ukf_all=v)
+            for (m, s), v in {("sparse", "every_step"): 2.0, ("physics", "every_step"): 1.0,
+                              ("sparse", "pmu_causal"): 3.0, ("physics", "pmu_causal"): 3.0}.items()]
+    c = mc.Comparison(st, pd.DataFrame(), pd.DataFrame(), streams=pd.DataFrame(rows))
+    by = mc.ukf_by_stream(c)
+    assert list(by.columns) == ["every_step", "pmu_causal"]
+    assert list(by.index) == [("single_stage", "sparse"), ("single_stage", "physics")]
+    text = mc.stream_span_facts(by, st)["stream_span_text"]
+    causal = mc.sm.STREAM_WORDS["pmu_causal"]
+    assert f"(the larger of the two systems): *every step* 2; *{causal}* 1. On the stream *every step*" in text
+    assert text.endswith("the stream's own error sets every method's error when this ratio is near 1.")
+
+
+def test_koopman_and_table_facts():
+    assert vd.koopman_facts(None) == {"koopman_text": "EDMDc is not among the methods of this run."}
+    rule = "growth over the sag / physics [1]"
+    cols = pd.MultiIndex.from_tuples([(rule, "every step"), ("nonzero coefficients", "")])
+    idx = pd.MultiIndex.from_tuples([("plain", "single-stage"), ("plain", "two-stage"), ("ridge", "single-stage"),
+                                     ("ridge", "two-stage")], names=["EDMDc variant", "system"])
+    variants = pd.DataFrame([[1.5, 10], [2.5, 12], [1.2, 9], [1.9, 9]], index=idx, columns=cols)
+    text = vd.koopman_facts(variants)["koopman_text"]
+    assert text.startswith("The linearization rule passes on both systems for: *every step*: ridge. ")
+    records = [{"status": "reproduced", "robustness": "robust"}, {"status": "differs", "robustness": "fragile: x"},
+               {"status": "reproduced", "robustness": "fragile: y"}]
+    text = vd.table_facts(records, "every_step")["table_text"]
+    assert text.startswith("On the stream *every step*, 2 of the 3 Table I marks this chapter decides agree "
+                           "with the paper; 2 of the 3 verdicts flip")
+
+
+def test_realtime_facts_and_table():
+    from pvdse_helpers.studies import realtime as rt
+
+    one = dict(rtf=0.8, steps_per_s=8e3, steps=3000, seconds=0.4, wall_seconds=0.5)
+    grid = dict(rtf=0.5, units=7, sim_seconds=0.3, seconds=0.6, wall_seconds=0.7, max_units=3)
+    figures = {"one_unit": one, "grid": grid, "reid": dict(seconds=0.02), "machine": rt.machine(),
+               "by_stream": {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
+                             "pmu_causal": {"one_unit": dict(one, rtf=1.6), "grid": grid, "look_ahead": 0.0}}}
+    facts = rt.realtime_facts(figures)
+    assert (facts["rtf_one_unit"], facts["rtf_grid"], facts["rtf_one_unit_causal"]) == (0.8, 0.5, 1.6)
+    assert facts["max_units"] == 3 and facts["machine_text"] == rt.machine_text(figures["machine"])
+    table = rt.realtime_table(figures)
+    assert list(table.columns) == [mc.sm.STREAM_WORDS[s] for s in ("pmu_interpolated", "pmu_causal")]
+    col = table[mc.sm.STREAM_WORDS["pmu_interpolated"]]
+    assert col["look-ahead [ms]"] == "10" and col["one unit: filter steps/s (CPU time)"] == "8,000"
+    assert col["one unit: wall time / CPU time"] == "1.25" and col["seven units: CPU time per simulated second [s]"] == "2.000"
+    assert table.index.name == "figure (re-identification on 0.5 s: 20 ms CPU)"

@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..claimdata.ledger import compare, ledger_index
+from ..numtext import listed
 from ..streams import STREAM_WORDS
 from ..methods.edmdc import VARIANTS
 from ..methods.names import METHODS
@@ -310,6 +311,19 @@ def record_table_claims(rec, comparison):
     return out
 
 
+def table_facts(records, stream) -> dict:
+    """``table_text``: of the Table I records :func:`record_table_claims` wrote
+    (``records``, judged on ``stream``), how many agree with the paper and how many are
+    fragile (flip under another stream or method variant)."""
+    agree = [r for r in records if r["status"] == "reproduced"]
+    fragile = [r for r in records if str(r.get("robustness", "")).startswith("fragile")]
+    return {"table_text": (
+        f"On the stream *{STREAM_WORDS[stream]}*, {len(agree)} of the {len(records)} Table I marks this chapter "
+        f"decides agree with the paper; {len(fragile)} of the {len(records)} verdicts flip under another stream "
+        "or method variant the chapter runs (each record's note names them and says which alternative the "
+        "paper's mark agrees with)")}
+
+
 def _stream_line(by_stream, stream, what):
     """``"PMU, interpolated (non-causal) (look-ahead 10 ms): 21.5"``-like words of one figure
     on each stream."""
@@ -439,3 +453,21 @@ def variant_table(comparison, streams=None):
     out.columns = pd.MultiIndex.from_tuples(out.columns)
     out.index = pd.MultiIndex.from_tuples(out.index, names=["EDMDc variant", "system"])
     return out
+
+
+def koopman_facts(variants) -> dict:
+    """``koopman_text``: the EDMDc variants (:func:`variant_table`, None when EDMDc did not
+    run) whose worst system passes the linearization rule (at most :data:`FACTOR`), on
+    each stream the variants ran on."""
+    if variants is None:
+        return {"koopman_text": "EDMDc is not among the methods of this run."}
+    lin_rule = variants.columns.get_level_values(0)[0]
+    passing = {}
+    for words in variants[lin_rule].columns:        # each stream the variants ran on
+        worst = variants[(lin_rule, words)].groupby(level=0, sort=False).max()
+        passing[words] = listed([name for name, v in worst.items() if v <= FACTOR]) or "no variant"
+    return {"koopman_text": (
+        "The linearization rule passes on both systems for: "
+        + "; ".join(f"*{words}*: {names}" for words, names in passing.items())
+        + ". The Koopman records below are judged on the chapter's EDMDc and list every variant's verdict "
+        "as an alternative.")}

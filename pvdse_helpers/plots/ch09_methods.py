@@ -129,14 +129,6 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     return fig
 
 
-def listed(items) -> str:
-    """``"a, b and c"`` (for the page's sentences)."""
-    items = [str(i) for i in items]
-    if not items:
-        return ""
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
-
-
 def table(df, formats):
     """A table of the comparison (:meth:`Comparison.main`, a pivot of its runs,
     :meth:`Comparison.event_means`) for the page: ``formats`` (one format, or one per

@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 from tqdm.auto import tqdm
 
 
@@ -47,14 +48,16 @@ from .. import streams as sm
 from .. import metrics
 from .. import simulate as sim
 from ..systems import PVParams, get_system
+from ..numtext import listed
 from ..validation import ParameterError, check, check_list
 from ..methods.edmdc import VARIANTS as EDMD_VARIANTS
-from ..methods.names import METHODS
+from ..methods.names import METHODS, resolve
 from ..methods.prediction import free_run_error, one_step_error
 from ..methods.registry import fit_method
 
 __all__ = ["ComparisonSettings", "Comparison", "compare_methods", "check_dt", "current_columns",
-           "variant_key", "switch_step"]
+           "variant_key", "switch_step", "chapter_settings", "setup_facts", "one_step_facts", "free_run_facts", "ukf_by_stream",
+           "stream_span_facts"]
 
 
 def variant_key(name) -> str:
@@ -323,7 +326,6 @@ def _timed_fit(*args, **kwargs):
 
 def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progress=True) -> Comparison:
     """Run the whole comparison (see the module docstring)."""
-    import pandas as pd
     st = settings
     rows, ev_rows, stream_rows, fits, records, examples, measurements = [], [], [], {}, {}, {}, {}
     keys = list(st.event_methods)                   # methods, then the EDMDc variants
@@ -438,3 +440,84 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
     bar.close()
     return Comparison(st, pd.DataFrame(rows), pd.DataFrame(ev_rows), fits, records, examples,
                       streams=pd.DataFrame(stream_rows), measurements=measurements)
+
+
+def chapter_settings(cfg) -> ComparisonSettings:
+    """The comparison of chapter 09 from its configuration ``cfg`` (``configure("09_methods",
+    ...)``): its systems, the methods ``cfg.ident_method`` names (with the physics bound),
+    noise levels, records, events, stream and seed."""
+    return ComparisonSettings(
+        systems=tuple(cfg.systems), methods=tuple(resolve(cfg.ident_method)), noise_levels=tuple(cfg.noise_levels),
+        ident_noise_std=cfg.ident_noise_std, t_estimate=cfg.t_estimate, ident_window=cfg.ident_window,
+        t_event=cfg.t_event, t_after=cfg.t_after, Rg_after=cfg.Rg_after, sag=cfg.sag,
+        edmd_degree=cfg.edmd_degree, n_event_seeds=cfg.n_seeds, seed=cfg.seed,
+        stream=cfg.stream, pmu_period=cfg.pmu_period)
+
+
+def setup_facts(cfg) -> dict:
+    """The set-up as chapter 09's prose states it, by glue name: the noise stds in words
+    (``noise_std_text``: the degradation study's, and the main comparison's among or beside
+    them), the stream in words and the look-ahead [ms] of the chapter's stream and of the
+    causal one."""
+    text = f"at every noise std of {listed(f'{v:g}' for v in sorted(set(cfg.noise_levels)))} A or V"
+    text += (f" (the main comparison at {cfg.ident_noise_std:g})" if cfg.ident_noise_std in cfg.noise_levels
+             else f", and at {cfg.ident_noise_std:g} A or V (the main comparison)")
+    return {"noise_std_text": text,
+            "stream_words": sm.STREAM_WORDS[cfg.stream],
+            "look_ahead_ms": 1e3 * sm.look_ahead(cfg.stream, cfg.pmu_period),
+            "causal_look_ahead_ms": 1e3 * sm.look_ahead("pmu_causal", cfg.pmu_period)}
+
+
+def one_step_facts(main, settings: ComparisonSettings) -> dict:
+    """``one_step_text``: on which system each discrete-time method (DMDc, EDMDc) run
+    predicts one step better than the physics model, at the main noise std (``main``:
+    :meth:`Comparison.main`)."""
+    parts = []
+    for key in [k for k in ("dmdc", "edmdc") if k in settings.methods]:
+        better = [s.replace("_", "-") for s in settings.systems
+                  if main.loc[(s, key), "one_step"] < main.loc[(s, "physics"), "one_step"]]
+        where = ("on neither system" if not better else f"on the {listed(better)} system"
+                 + ("s" if len(better) > 1 else ""))
+        parts.append(f"for ({METHODS[key].letter}) {where}")
+    return {"one_step_text": ("here, at the main noise std, the one-step error is below the physics model's "
+                              + listed(parts)) if parts else "no discrete-time method ran here"}
+
+
+def ukf_by_stream(comparison):
+    """The UKF error (all states) of every method on every stream at the main noise std
+    (:attr:`Comparison.streams`): one row per (system, method) in the settings' order, one
+    column per stream."""
+    st = comparison.settings
+    by_stream = comparison.streams.pivot_table(index=["system", "method"], columns="stream", values="ukf_all")
+    return by_stream[list(st.streams)].reindex(
+        pd.MultiIndex.from_product([list(st.systems), list(st.methods)], names=["system", "method"]))
+
+
+def stream_span_facts(by_stream, settings: ComparisonSettings) -> dict:
+    """``stream_span_text``: on each stream, the largest over the smallest UKF error of the
+    methods (:func:`ukf_by_stream`), the larger of the systems'."""
+    spans = {s: float(by_stream[s].groupby(level="system").agg(lambda v: v.max() / v.min()).max())
+             for s in settings.streams}
+    return {"stream_span_text": (
+        "The largest over the smallest error of the methods (the larger of the two systems): "
+        + "; ".join(f"*{sm.STREAM_WORDS[s]}* {spans[s]:.3g}" for s in settings.streams)
+        + f". On the stream *{sm.STREAM_WORDS[settings.stream]}* the stream's own error sets every "
+        "method's error when this ratio is near 1.")}
+
+
+def free_run_facts(runs, ident_noise_std) -> dict:
+    """``free_run_text``: how many free runs of :attr:`Comparison.runs` diverged (an
+    infinite error), at which noise stds, and whether at the main one (``ident_noise_std``)."""
+    inf_free = runs[np.isinf(runs.free_run)]
+    if not len(inf_free):
+        return {"free_run_text": (
+            "No model's free run diverged here, at any noise std; a diverged one (the DC link is open-loop "
+            "unstable under these inputs, so a small model error in its row can grow) would show as a free-run "
+            "error of inf and be left out of the figure")}
+    stds = listed([f"{v:g}" for v in sorted(set(inf_free.ident_noise_std))])
+    at_main = bool((inf_free.ident_noise_std == ident_noise_std).any())
+    return {"free_run_text": (
+        f"{len(inf_free)} of the {len(runs)} free runs diverged here (at noise std {stds}; left out of the "
+        "figure" + (", inf in the first table" if at_main else "") + "): the model alone left the held-out "
+        "record, since the DC link is open-loop unstable under these inputs and a small model error in its "
+        "row grows")}

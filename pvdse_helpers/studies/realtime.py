@@ -24,6 +24,7 @@ import os
 import platform
 import time
 
+import pandas as pd
 
 from .. import streams as sm
 from ..microgrid import load_feeder
@@ -33,7 +34,7 @@ from ..validation import check
 from ..methods.sparse import fit_sparse
 
 __all__ = ["machine", "machine_text", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds",
-           "realtime_figures"]
+           "realtime_figures", "realtime_facts", "realtime_table"]
 
 
 def machine() -> dict:
@@ -197,3 +198,37 @@ def realtime_figures(comparison, repeats=3, streams=None) -> dict:
     return {"one_unit": by_stream[st.stream]["one_unit"], "grid": by_stream[st.stream]["grid"],
             "reid": reidentification_seconds("single_stage", case, st.seed, 0.5, repeats),
             "machine": info, "by_stream": by_stream, "stream": st.stream}
+
+
+def realtime_facts(figures) -> dict:
+    """The real-time figures (:func:`realtime_figures`) as the prose states them, by glue
+    name: the real-time factor of one unit and of the seven units on the comparison's
+    stream, one unit's on the causal stream, the re-identification's CPU time [s], the
+    units one core keeps in real time, and the machine in words (:func:`machine_text`)."""
+    return {"rtf_one_unit": float(figures["one_unit"]["rtf"]), "rtf_grid": float(figures["grid"]["rtf"]),
+            "reid_seconds": float(figures["reid"]["seconds"]), "max_units": int(figures["grid"]["max_units"]),
+            "rtf_one_unit_causal": float(figures["by_stream"]["pmu_causal"]["one_unit"]["rtf"]),
+            "machine_text": machine_text(figures["machine"])}
+
+
+def realtime_table(figures):
+    """The real-time figures of every stream (:func:`realtime_figures`), one column per
+    stream in words, as the page shows them (text: the look-ahead, one unit's steps per
+    CPU second, wall over CPU time and real-time factor, the seven units' CPU time per
+    simulated second and real-time factor, the units one core keeps in real time); the
+    re-identification's CPU time in the index's name."""
+    rows = {}
+    for s, f in figures["by_stream"].items():
+        one, grid = f["one_unit"], f["grid"]
+        rows[sm.STREAM_WORDS[s]] = {
+            "look-ahead [ms]": f"{1e3 * f['look_ahead']:g}",
+            "one unit: filter steps/s (CPU time)": f"{one['steps_per_s']:,.0f}",
+            "one unit: wall time / CPU time": f"{one['wall_seconds'] / one['seconds']:.2f}",
+            "one unit: real-time factor": f"{one['rtf']:.2f}",
+            "seven units: CPU time per simulated second [s]": f"{grid['seconds'] / grid['sim_seconds']:.3f}",
+            "seven units: real-time factor": f"{grid['rtf']:.2f}",
+            "units one core keeps in real time": f"{grid['max_units']}"}
+    table = pd.DataFrame(rows)
+    table.columns.name = "stream"
+    table.index.name = f"figure (re-identification on 0.5 s: {1e3 * figures['reid']['seconds']:.3g} ms CPU)"
+    return table
