@@ -245,3 +245,110 @@ def test_the_microgrid_claim_judges_each_alternative_by_its_rule():
     assert r["value"] is True and r["status"] == "reproduced"
     assert r["robustness"] == "fragile: flips under PMU, last sample held"
     assert r["samples"] == pytest.approx([0.6, 0.6])
+
+
+# ------------------------------------------------------------------ the facts the page states
+def test_misspecification_and_lock_facts_read_the_study(tiny):
+    from pvdse_helpers import metrics
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    cfg, models, (runs, examples, t) = tiny
+    summary = ns.method_summary(runs)
+    f = rules.misspecification_facts(runs, summary, "matching", cfg.methods, cfg.factors)
+    beat, quotient = rules.beats(runs, "matching")
+    assert f["best_method_name"] == "covariance matching" and f["quotient_best"] == quotient
+    assert f["best_vs_fixed"] == ("a smaller error than" if beat else "about the same error as"
+                                  if quotient < 1.01 else "a larger error than")
+    assert (f["big"], f["small"], f["n_filters"], f["tie"]) == (100.0, 0.01, len(runs), 1.0)
+    assert f["chi2_level"] == 100 * metrics.CHI2_LEVEL and f["nees_factor"] == rules.NEES_FACTOR
+    for filt in ("fixed", "sage_husa", "matching"):
+        assert f[f"ratio_{filt}"] == summary.loc[filt, "error ratio (geometric mean)"]
+        assert f[f"corner_{filt}"] == ns.ratio_at(runs, filt, 100.0, 0.01)
+    assert (f["q_true_start_sage_husa"], f["r_true_start_sage_husa"]) == ns.at_true_start(runs, "sage_husa")
+    assert f["r_never_matching"] == 100 * ns.settling(runs, "matching", "R")[1]
+    assert "qend_fixed" not in f                              # the fixed filter adapts nothing
+    ex = {m: examples[("single_stage", "physics", m)] for m in cfg.methods}
+    _, ys = ns.truth_records(cfg, "single_stage", cfg.t_estimate, [cfg.seed])
+    lock = ns.lock_facts(ex, ys[0], cfg)
+    assert lock["lock_r_end"] == pytest.approx(np.mean(ex["matching"].R_diag[-1]) / cfg.R_var)
+    assert lock["lock_matching"] == ns.residual_statistic(ex["matching"], ys[0], cfg.burn_in)
+    assert all(np.isnan(v) for v in ns.lock_facts({"sage_husa": ex["sage_husa"]}, ys[0], cfg).values())
+
+
+def _runs(filt, ratios, r_end=1.0, converged=0.1):
+    """Made-up study rows of one filter on the factor pairs (1, 1), (100, 0.01), (0.01, 100)."""
+    return pd.DataFrame({"filter": filt, "Q factor": [1.0, 100.0, 0.01], "R factor": [1.0, 0.01, 100.0],
+                         "seed": 0, "ratio": ratios, "R end / true": r_end, "R converged [s]": converged})
+
+
+def test_linear_statistic_stream_robust_and_gap_facts():
+    from types import SimpleNamespace
+
+    from pvdse_helpers.estimate import UKFSettings
+    from pvdse_helpers.estimate.health import MAX_GAP_S
+    from pvdse_helpers.streams import STREAM_WORDS
+
+    lin = pd.DataFrame({"method": ["matching", "matching"], "Q factor": [1.0, 100.0], "R factor": [1.0, 0.01],
+                        "Q off [factor]": [1.1, 40.0], "R off [factor]": [1.2, 90.0], "NIS / m": [0.99, 1.03]})
+    assert ns.linear_facts(lin) == {"lin_q_matching_true": 1.1, "lin_r_matching_true": 1.2,
+                                    "lin_q_matching_wrong": 40.0, "lin_r_matching_wrong": 90.0,
+                                    "lin_nis_min": 0.99, "lin_nis_max": 1.03}
+    floor = UKFSettings().adapt_floor * 0.01
+    inn = pd.concat([_runs("fixed", [1.0, 4.0, 4.0]), _runs("matching", [1.0, 2.0, 8.0], r_end=floor,
+                                                                   converged=[0.1, np.nan, 0.2])])
+    head = pd.concat([_runs("fixed", [1.0, 4.0, 4.0]), _runs("matching", [1.0, 3.0, 3.0])])
+    f = ns.statistic_facts(inn, head, "matching", 100.0, 0.01)
+    assert f["inn_ratio"] == pytest.approx(4.0) and f["inn_corner"] == pytest.approx(2.0)
+    assert f["corner_best"] == pytest.approx(3.0) and f["inn_never"] == pytest.approx(50.0)
+    assert f["inn_floor_words"].startswith(", on its floor")
+    inn.loc[inn["filter"] == "matching", "R end / true"] = 0.5
+    assert ns.statistic_facts(inn, head, "matching", 100.0, 0.01)["inn_floor_words"] == ""
+    summary = pd.DataFrame({"adaptive / fixed": [0.5 + i for i in range(len(STREAM_WORDS))]},
+                           index=list(STREAM_WORDS.values()))
+    assert ns.stream_facts(summary)["stream_q_pmu_causal"] == 0.5 + list(STREAM_WORDS).index("pmu_causal")
+    robust = pd.DataFrame([dict(scenario=sc, update=u, system="single_stage", seed=0, **{
+        "error measured [V]": e, "error unmeasured [A]": e, "NEES / n": 1.0, "down-weighted": 0.0,
+        "longest gap [s]": 0.0}) for sc in ("outliers", "dropouts") for u, e in (("none", 2.0), ("huber", 1.0),
+                                                                              ("gate", 0.5))])
+    assert ns.robust_facts(robust) == {"gain_huber_outliers": 0.5, "gain_huber_dropouts": 0.5,
+                                       "gain_gate_outliers": 0.25, "gain_gate_dropouts": 0.25}
+    assert list(ns.robust_means(robust).columns) == ns.ROBUST_COLUMNS and len(ns.robust_means(robust)) == 6
+    bad = SimpleNamespace(health=SimpleNamespace(ok=False, longest_gap_s=1.2, gaps=[(0.2, 1.4)]))
+    g = ns.gap_facts(bad)
+    assert (g["gap_ok"], g["gap_len"], g["max_gap_s"]) == ("fails", 1.2, MAX_GAP_S)
+    assert g["gap_finding"] == f"it finds the measurements missing for longer than {MAX_GAP_S:g} s from 0.20 s to 1.40 s"
+    good = SimpleNamespace(health=SimpleNamespace(ok=True, longest_gap_s=0.1, gaps=[]))
+    assert ns.gap_facts(good)["gap_finding"] == f"it finds no gap longer than {MAX_GAP_S:g} s"
+
+
+def test_memory_and_microgrid_facts():
+    from pvdse_helpers.paper import noise_statistics as rules
+
+    grid = pd.DataFrame({"record [s]": [0.3, 0.3, 1.5], "memory": [200, 1000, 200],
+                         "adaptive / fixed": [1.2, 0.995, 0.5]})
+    f = rules.memory_facts(grid)
+    assert (f["mem_best"], f["mem_best_memory"], f["mem_best_record"]) == (0.5, 200, 1.5)
+    assert (f["mem_worst"], f["mem_worst_memory"], f["mem_worst_record"]) == (1.2, 200, 0.3)
+    assert (f["mem_n_beat"], f["mem_n_cells"]) == (1, 3)            # 0.995 is a tie
+
+    def table(adapted, fixed):
+        return pd.DataFrame({"unit": ["PV1", "PV2"] * 3, "filter": ["fixed"] * 2 + ["matching"] * 2 + ["true R"] * 2,
+                             "ratio": [fixed, fixed, adapted, adapted, 1.0, 1.0]})
+
+    f = rules.microgrid_facts(table(1.2, 2.0), {"memory 200 updates": table(1.1, 1.0)}, "matching")
+    assert (f["mg_fixed"], f["mg_adapted"]) == (2.0, 1.2)
+    assert f["mg_alt_words"] == "memory 200 updates: 1.100 adapted, 1.000 fixed"
+
+
+def test_the_microgrid_alternatives_are_the_other_streams_and_memories(monkeypatch):
+    from pvdse_helpers.streams import STREAM_WORDS
+
+    calls = []
+    monkeypatch.setattr(ns, "microgrid_case", lambda cfg, method, stream="every_step", memory=None, run=None:
+                        calls.append((method, stream, memory, run)) or len(calls))
+    cfg = configure("10_noise_statistics", {"memories": [200.0, 1000.0, 3000.0], "adapt_window": 1000})
+    alt = ns.microgrid_alternatives(cfg, "matching", "the run")
+    assert list(alt) == [STREAM_WORDS[s] for s in STREAM_WORDS if s != "every_step"] + [
+        "memory 200 updates", "memory 3000 updates"]
+    assert all(run == "the run" and m == "matching" for m, _, _, run in calls)
+    assert [c[2] for c in calls][-2:] == [200.0, 3000.0]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import metrics
 from ..streams import STREAM_WORDS
 from ..studies import noise_statistics as ns
 
@@ -170,3 +171,63 @@ def record_microgrid_claim(rec, table, method, alternatives=None):
                       samples=(per_unit[method] / per_unit["fixed"]).to_numpy().tolist(),
                       alternatives={k: verdict(t)[0] for k, t in alternatives.items()} or None,
                       quantity=f"mean error ratio to the true-R filters, adapted over fixed: {a / f:.3g}")
+
+
+# --------------------------------------------------------------------- the facts the page states
+def misspecification_facts(runs, summary, method, methods, factors) -> dict:
+    """The mis-specification study as the prose states it, by glue name: the chosen
+    adaptive ``method`` in words and its error ratio, whether it beats Q and R fixed by
+    the rule of ``ext.adaptive.beats_fixed`` (:func:`beats`, words and quotient) and the
+    tie [%], the filters run; per filter (fixed and each of ``methods``) the error ratio,
+    the typical factor off consistency and the ratio at the corner (the largest Q factor
+    and the smallest R factor of ``factors``); per adaptive method its final Q and R over
+    the true ones (median), where it goes from the true start, how much its final Q
+    depends on the start, and the share of filters whose R never settled [%]; the NEES
+    factor, the corner's factors and the chi-square bands' probability [%]."""
+    big, small = max(factors), min(factors)
+    beat, quotient = beats(runs, method)
+    ratio = "error ratio (geometric mean)"
+    out = {"best_method_name": method_words(method), "ratio_best": float(summary.loc[method, ratio]),
+           # whether adapting paid, by the claim's own rule (within 1 % a tie): the intro says so in words
+           "best_vs_fixed": "a smaller error than" if beat else ("about the same error as" if quotient < 1 + TIE
+                                                                else "a larger error than"),
+           "quotient_best": quotient, "tie": 100 * TIE, "n_filters": len(runs)}
+    for filt in ("fixed",) + tuple(methods):
+        out[f"ratio_{filt}"] = float(summary.loc[filt, ratio])
+        out[f"neesx_{filt}"] = float(10 ** summary.loc[filt, "|log10 NEES/n|"])
+        out[f"corner_{filt}"] = ns.ratio_at(runs, filt, big, small)
+    for filt in methods:
+        out[f"qend_{filt}"] = float(summary.loc[filt, "Q end / true (median)"])
+        out[f"rend_{filt}"] = float(summary.loc[filt, "R end / true (median)"])
+        out[f"q_true_start_{filt}"], out[f"r_true_start_{filt}"] = ns.at_true_start(runs, filt)
+        out[f"start_spread_{filt}"] = ns.start_spread(runs, filt)
+        out[f"r_never_{filt}"] = 100 * ns.settling(runs, filt, "R")[1]
+    out.update(nees_factor=NEES_FACTOR, big=big, small=small, chi2_level=100 * metrics.CHI2_LEVEL)
+    return out
+
+
+def memory_facts(grid) -> dict:
+    """The memory-by-record grid (:func:`..studies.noise_statistics.memory_grid`) by glue
+    name: the best and worst cell's adaptive over fixed error with its memory and record
+    length, and the cells where adapting beats fixing by more than the tie (:data:`TIE`)."""
+    out = {}
+    for tag, cell in (("best", grid.loc[grid["adaptive / fixed"].idxmin()]),
+                      ("worst", grid.loc[grid["adaptive / fixed"].idxmax()])):
+        out[f"mem_{tag}"] = float(cell["adaptive / fixed"])
+        out[f"mem_{tag}_memory"] = int(cell["memory"])
+        out[f"mem_{tag}_record"] = float(cell["record [s]"])
+    out["mem_n_beat"] = int((grid["adaptive / fixed"] < 1 - TIE).sum())
+    out["mem_n_cells"] = len(grid)
+    return out
+
+
+def microgrid_facts(table, alternatives, method) -> dict:
+    """The microgrid case (:func:`..studies.noise_statistics.microgrid_case`'s ``table``)
+    by glue name: the mean error ratio to the true-R filters with R fixed and adapted
+    (``method``), and the same on each alternative (:func:`..studies.noise_statistics.
+    microgrid_alternatives`), in words."""
+    mean = table.groupby("filter")["ratio"].mean()
+    alt = {k: v.groupby("filter")["ratio"].mean() for k, v in alternatives.items()}
+    return {"mg_fixed": mean["fixed"], "mg_adapted": mean[method],
+            "mg_alt_words": "; ".join(f"{k}: {m[method]:.3f} adapted, {m['fixed']:.3f} fixed"
+                                      for k, m in alt.items())}

@@ -29,6 +29,7 @@ import warnings
 import numpy as np
 
 from .. import estimate as est
+from ..estimate.health import MAX_GAP_S
 from ..identify import identify_system
 from ..simulate import Excitation, measure, simulate
 from ..streams import STREAM_WORDS, STREAMS, measurement_stream
@@ -661,3 +662,93 @@ def linear_check(methods, starts=((1.0, 1.0), (100.0, 0.01)), seeds=(0, 1, 2), n
                          "R off [factor]": float(np.exp(np.median([off(z.R_diag[-1], r) for z in res]))),
                          "NIS / m": float(np.median([np.nanmean(z.nis[n_steps // 2:]) / 2 for z in res]))})
     return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------- the facts the page states
+def lock_facts(examples, y, cfg) -> dict:
+    """Where covariance matching locks, on the first record of the first system's exact
+    plant (``examples``: ``{method: result}`` of :func:`misspecification_study`'s examples,
+    ``y`` that record's measurements), by glue name: its R statistic over its own R
+    (:func:`residual_statistic`, ``lock_matching``), its mean NIS over the three
+    measured channels (``lock_nis``) and its final R over the true one (``lock_r_end``);
+    NaN when covariance matching did not run."""
+    if "matching" not in examples:
+        return dict.fromkeys(("lock_matching", "lock_nis", "lock_r_end"), float("nan"))
+    m = examples["matching"]
+    return {"lock_matching": residual_statistic(m, y, cfg.burn_in), "lock_nis": float(np.nanmean(m.nis)) / 3,
+            "lock_r_end": float(np.mean(m.R_diag[-1]) / cfg.R_var)}
+
+
+def linear_facts(lin) -> dict:
+    """:func:`linear_check`'s table ``lin`` by glue name: each method's final Q and R off
+    the truth started at the truth and at the wrong start (``lin_q_<method>_true``,
+    ``lin_r_<method>_wrong``, ...), and the smallest and largest NIS / m."""
+    out = {}
+    for method, fq, q_off, r_off in zip(lin["method"], lin["Q factor"], lin["Q off [factor]"], lin["R off [factor]"]):
+        at = "true" if fq == 1 else "wrong"
+        out[f"lin_q_{method}_{at}"] = q_off
+        out[f"lin_r_{method}_{at}"] = r_off
+    out["lin_nis_min"] = float(lin["NIS / m"].min())
+    out["lin_nis_max"] = float(lin["NIS / m"].max())
+    return out
+
+
+def statistic_facts(inn_runs, runs, method, big, small) -> dict:
+    """R adapted from the innovation (:func:`statistic_study`'s ``inn_runs``) against the
+    posterior residual (``runs``, the headline), by glue name: the geometric-mean error
+    ratio, the ratio at the corner (Q ``big`` times, R ``small`` times the truth) of both,
+    the corner's median final R over the true one, the share of filters whose R never
+    settled [%], and whether that final R sits on the adaptation's floor (words)."""
+    corner = inn_runs[(inn_runs["filter"] == method) & (inn_runs["Q factor"] == big)
+                      & (inn_runs["R factor"] == small)]
+    r_end = float(np.median(corner["R end / true"]))
+    # at the floor (a fraction adapt_floor of the start) only when the statistic averaged below it
+    at_floor = np.isclose(r_end, est.UKFSettings().adapt_floor * small, rtol=1e-6)
+    return {"inn_ratio": geometric_ratio(inn_runs, method), "inn_corner": ratio_at(inn_runs, method, big, small),
+            "corner_best": ratio_at(runs, method, big, small), "inn_r_end": r_end,
+            "inn_never": 100 * settling(inn_runs, method, "R")[1],
+            "inn_floor_words": ", on its floor: with Q too large the predicted variance Pm exceeds the "
+                               "innovation's square, and the statistic is negative" if at_floor else ""}
+
+
+def stream_facts(summary) -> dict:
+    """:func:`stream_summary`'s adaptive over fixed error on each stream, by glue name
+    (``stream_q_<stream>``)."""
+    return {f"stream_q_{s}": float(summary.loc[words, "adaptive / fixed"]) for s, words in STREAM_WORDS.items()}
+
+
+#: the columns of :func:`robust_means`
+ROBUST_COLUMNS = ["error measured [V]", "error unmeasured [A]", "NEES / n", "down-weighted", "longest gap [s]"]
+
+
+def robust_means(runs):
+    """:func:`robust_study`'s rows averaged over systems and seeds, one row per
+    (scenario, update)."""
+    return runs.groupby(["scenario", "update"])[ROBUST_COLUMNS].mean()
+
+
+def robust_facts(runs) -> dict:
+    """The robust updates' error over the plain one's (:func:`robust_gain`) under each
+    kind of bad measurements, by glue name (``gain_<update>_<scenario>``)."""
+    return {f"gain_{update}_{scen}": robust_gain(runs, scen, update)
+            for update in ("huber", "gate") for scen in ("outliers", "dropouts")}
+
+
+def gap_facts(res) -> dict:
+    """The health verdict on :func:`long_gap_run`'s filter ``res`` by glue name: passes or
+    fails, the longest gap [s], the limit ``max_gap_s`` [s] and what it finds, in words."""
+    h = res.health
+    spans = ", ".join(f"from {a:.2f} s to {b:.2f} s" for a, b in h.gaps)
+    return {"gap_ok": "passes" if h.ok else "fails", "gap_len": h.longest_gap_s, "max_gap_s": MAX_GAP_S,
+            "gap_finding": f"it finds the measurements missing for longer than {MAX_GAP_S:g} s {spans}"
+            if h.gaps else f"it finds no gap longer than {MAX_GAP_S:g} s"}
+
+
+def microgrid_alternatives(cfg, method, run) -> dict:
+    """:func:`microgrid_case` on the PMU streams and with the other memories of
+    ``cfg.memories``, on the same truth run ``run``: the microgrid claim's alternatives,
+    by label (the stream in words, ``"memory <m> updates"``)."""
+    return {**{STREAM_WORDS[sn]: microgrid_case(cfg, method, stream=sn, run=run) for sn in STREAM_WORDS
+               if sn != "every_step"},
+            **{f"memory {m:g} updates": microgrid_case(cfg, method, memory=m, run=run) for m in cfg.memories
+               if m != cfg.adapt_window}}
