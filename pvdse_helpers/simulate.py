@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from . import seeding
 from .systems import get_system
 from .systems import control as _ctl
 from .systems.control import Controller, OperatingPoint
@@ -500,8 +501,9 @@ def identification_run(system, params=None, window=0.5, settle=0.2, seed=0, dt=1
 
     The loop starts at its steady state; the default :class:`Excitation` switches on at
     0 and the first ``settle`` seconds are dropped, so the window holds the excited,
-    settled loop. ``seed`` seeds the excitation (when ``excitation`` is None) and the
-    process noise.
+    settled loop. An int ``seed`` seeds the excitation (when ``excitation`` is None) and
+    the process noise, as the streams ``ident_excitation`` and ``process_noise`` of
+    :mod:`pvdse_helpers.seeding`; a Generator draws the process noise.
 
     Parameters
     ----------
@@ -513,10 +515,12 @@ def identification_run(system, params=None, window=0.5, settle=0.2, seed=0, dt=1
     window = check("window", window, low=0, high=100, low_open=True)
     settle = check("settle", settle, low=0, high=100)
     if excitation is None:
-        excitation = Excitation(seed=int(seed) if not isinstance(seed, np.random.Generator) else 0)
+        excitation = Excitation(seed=seeding.derive(int(seed), "ident_excitation")
+                                if not isinstance(seed, np.random.Generator) else 0)
     res = simulate(system, t_end=settle + window, dt=dt, params=params,
                    operating_point=operating_point, controller=controller,
-                   excitation=excitation, process_noise=process_noise, seed=seed,
+                   excitation=excitation, process_noise=process_noise,
+                   seed=seed if isinstance(seed, np.random.Generator) else seeding.rng(int(seed), "process_noise"),
                    progress=progress)
     return res.window(settle)
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .. import seeding
 from ..knobs import catalogue as C
 from ..simulate import Excitation
 from ..validation import ParameterError, check
@@ -146,17 +147,17 @@ class IdentificationSettings:
 
     def excitation_for(self, seed):
         """The :class:`pvdse_helpers.simulate.Excitation` of an identification record."""
-        return Excitation(**dict(self.excitation), seed=int(seed))
+        return Excitation(**dict(self.excitation), seed=seeding.derive(int(seed), "ident_excitation"))
 
     def add_noise(self, x, seed):
         """``x`` plus white noise of std ``ident_noise_std`` [A or V], drawn from ``seed``.
 
-        The draw is ``default_rng([seed, 7919])``, the one the case studies use.
+        The draw is the stream ``(seed, "ident_noise")`` of :mod:`pvdse_helpers.seeding`.
         """
         x = np.asarray(x, dtype=float)
         if self.ident_noise_std == 0:
             return x.copy()
-        return x + self.ident_noise_std * np.random.default_rng([int(seed), 7919]).standard_normal(x.shape)
+        return x + self.ident_noise_std * seeding.rng(int(seed), "ident_noise").standard_normal(x.shape)
 
     def identify(self, x, u, dt, state_names, input_names, *, derivative="savgol", xdot=None,
                  conditioned=False, smooth_inputs=True, input_alignment="none", trim=None,

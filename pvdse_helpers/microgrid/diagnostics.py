@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .. import seeding
 from ..identify import compare_models
 from ..metrics import CHI2_LEVEL, chi2_bounds, mean_relative_norm
 from ..systems import control, get_system
@@ -157,7 +158,7 @@ def support_vs_noise(microgrid: Microgrid, models: LocalModels, levels, units=No
     s = models.settings
     run = models.run
     w = window_mask(run.t, s.settle)          # the identification window, to the run's end
-    rng = np.random.default_rng(seed)
+    rng = seeding.rng(seed, "ident_noise")
     rows = []
     for name in (units or models.names):
         i = run.feeder.unit_index(name)

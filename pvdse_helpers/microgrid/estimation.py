@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from .. import seeding
 from ..knobs import catalogue as C
 from ..estimate import FilterHealthWarning, UKFSettings, health_of, run_ukf, run_ukf_batches
 from ..identify import compare_models, estimation_settings, identify
@@ -242,7 +243,7 @@ def identify_units(microgrid: Microgrid, settings: LocalIdentification = None,
     exc = FeederExcitation.identification(microgrid, t_end, base=base, seed=settings.seed)
     run = microgrid.simulate(t_end, dt=dt, events=NO_EVENTS, excitation=exc, progress=False)
     w = window_mask(run.t, settings.settle)          # to the end of the run
-    rng = np.random.default_rng(settings.seed + 1000)
+    rng = seeding.rng(settings.seed, "ident_noise")
     out, Q = {}, {}
     names = microgrid.feeder.unit_names
     for i in tqdm(range(len(names)), desc="identify units", disable=not progress):
@@ -307,9 +308,9 @@ def _unit_inputs(run, models, settings, name):
     estimate and its filter's Q: what both filter loops start from."""
     i = run.feeder.unit_index(name)
     res = run.unit(i)
-    y = measure(res, MEASURED, R=settings.R_var, seed=settings.seed + 7 * i + 1)
+    y = measure(res, MEASURED, R=settings.R_var, seed=seeding.rng(settings.seed, "sensor_noise", i))
     y = measurement_stream(run.t, y, settings.stream, settings.pmu_period)
-    rng = np.random.default_rng(settings.seed + 7 * i + 2)
+    rng = seeding.rng(settings.seed, "initial_error", i)
     x0 = res.x[0] + rng.normal(0.0, np.sqrt(settings.P0), res.x.shape[1])
     Q = models.Q[name] if isinstance(settings.Q, str) else float(settings.Q)
     return i, res, y, x0, Q

@@ -6,6 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import seeding
 from ..simulate import Excitation
 from ..systems import control
 
@@ -38,7 +39,7 @@ class FeederExcitation:
 
         Every unit gets :class:`pvdse_helpers.simulate.Excitation` (``base``, default
         its defaults) with its own seed, so the units' dithers are uncorrelated; its
-        grid-voltage rows are moved to the grid source (drawn with one more seed),
+        grid-voltage rows are moved to the grid source (drawn with a seed of its own),
         because a unit's terminal voltage comes out of the network: the source
         perturbation is what moves every unit's ``Vgd, Vgq`` independently of the
         units, as identification needs.
@@ -50,19 +51,19 @@ class FeederExcitation:
             Length of the run [s] (the PV-current steps are laid out up to it).
         base : pvdse_helpers.simulate.Excitation, optional
         seed : int
-            Unit ``i`` uses ``seed + i``, the source ``seed + U``.
+            Unit ``i``'s excitation is the stream ``(seed, "ident_excitation", i)``, the
+            source's ``(seed, "source_excitation")`` (:mod:`pvdse_helpers.seeding`).
         """
         base = Excitation() if base is None else base
         units = []
-        U = len(microgrid.units)
         for i, u in enumerate(microgrid.units):
-            tones, steps, shape = replace(base, seed=int(seed) + i).arrays(
+            tones, steps, shape = replace(base, seed=seeding.derive(seed, "ident_excitation", i)).arrays(
                 u.kind, microgrid.operating_points[i], t_end)
             tones[2:4, :, 1] = 0.0
             steps[2:4, :, 1:] = 0.0
             units.append((tones, steps, shape))
         op = control.OperatingPoint(Vgd=microgrid.feeder.V_grid)
-        tones, steps, shape = replace(base, seed=int(seed) + U).arrays("single_stage", op, t_end)
+        tones, steps, shape = replace(base, seed=seeding.derive(seed, "source_excitation")).arrays("single_stage", op, t_end)
         source = (np.ascontiguousarray(tones[2:4]), control.no_excitation()[1][:2].copy(), shape)
         return cls(tuple(units), source)
 

@@ -17,6 +17,7 @@ from .. import estimate as est
 from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
+from .. import seeding
 from ..knobs import catalogue as C
 from ..streams import STREAM_WORDS, measurement_stream
 from ..systems import get_system
@@ -250,8 +251,10 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
     """A truth record for the filters and its noisy measurements ``y = [Vod, Voq, Vdc]``,
     as ``settings.stream`` delivers them to the filter (:func:`pvdse_helpers.streams.measurement_stream`).
 
-    The record has its own excitation (seeded ``10_000 + seed``, so it differs from
-    every identification record) unless ``excitation`` is given (``None`` for none).
+    The record has its own excitation (the stream ``(seed, "truth_excitation")``, so it
+    differs from every identification record) unless ``excitation`` is given (``None``
+    for none); its process and sensor noise are the streams ``process_noise`` and
+    ``sensor_noise`` of ``seed`` (:mod:`pvdse_helpers.seeding`).
 
     Returns
     -------
@@ -259,12 +262,13 @@ def estimation_record(system, seed, settings: CaseSettings = CaseSettings(), t_e
     y : ndarray, shape (N, 3)
     """
     if isinstance(excitation, str) and excitation == "default":
-        excitation = sim.Excitation(seed=10_000 + int(seed))
+        excitation = sim.Excitation(seed=seeding.derive(int(seed), "truth_excitation"))
     t_end = settings.t_estimate if t_end is None else t_end
     run = sim.simulate(system, t_end=t_end, dt=settings.dt, params=params,
                        excitation=excitation, scenario=scenario, process_noise=process_noise,
-                       seed=int(seed) + 20_000, progress=progress)
-    y = sim.measure(run, names=get_system(system).measured, R=settings.R_var, seed=int(seed) + 30_000)
+                       seed=seeding.rng(int(seed), "process_noise"), progress=progress)
+    y = sim.measure(run, names=get_system(system).measured, R=settings.R_var,
+                    seed=seeding.rng(int(seed), "sensor_noise"))
     return run, measurement_stream(run.t, y, settings.stream, settings.pmu_period)
 
 

@@ -22,6 +22,7 @@ from .. import estimate as est
 from .. import metrics
 from ..identify import compare_models, identify_system
 from ..simulate import Event, Excitation, Scenario, measure, simulate
+from .. import seeding
 from ..knobs.catalogue import R_MODEL
 from ..streams import check_stream, look_ahead, measurement_stream, stream_R
 from ..systems import get_system
@@ -55,21 +56,23 @@ def model_counts(fits: dict, params):
 def truth_run(cfg, params, system, horizon, q, seed):
     """The closed-loop truth (RK4 at ``cfg.dt``) with the PV-current step when it falls
     inside ``horizon`` [s], process noise of variance ``q`` per step, inputs excited
-    (excitation seed ``seed + 10``) when ``cfg.excite``."""
+    (the streams ``truth_excitation`` and ``process_noise`` of ``seed``,
+    :mod:`pvdse_helpers.seeding`) when ``cfg.excite``."""
     op = OperatingPoint.default(system)
     ev = ((Event(cfg.pv_step_time, "pv_current", value=cfg.pv_step_factor * op.Ipv),)
           if cfg.pv_step_time < horizon else ())
     return simulate(system, t_end=horizon, dt=cfg.dt, params=params,
-                    excitation=Excitation(seed=seed + 10) if cfg.excite else None,
-                    scenario=Scenario(ev), process_noise=q if q > 0 else None, seed=seed,
+                    excitation=Excitation(seed=seeding.derive(seed, "truth_excitation")) if cfg.excite else None,
+                    scenario=Scenario(ev), process_noise=q if q > 0 else None,
+                    seed=seeding.rng(seed, "process_noise"),
                     progress=False)
 
 
 def measurements(cfg, res, seed, stream, measured=("Vod", "Voq", "Vdc")):
-    """Noisy measurements of ``res`` (variance ``cfg.R_var``, noise seed ``seed + 100``), as
+    """Noisy measurements of ``res`` (variance ``cfg.R_var``, the stream ``(seed, "sensor_noise")``), as
     ``stream`` delivers them to the filter (:func:`pvdse_helpers.streams.measurement_stream`,
     PMU period ``cfg.pmu_period``)."""
-    y = measure(res, names=measured, R=cfg.R_var, seed=seed + 100)
+    y = measure(res, names=measured, R=cfg.R_var, seed=seeding.rng(seed, "sensor_noise"))
     return measurement_stream(res.t, y, stream, cfg.pmu_period)
 
 
@@ -168,11 +171,11 @@ def consistency_runs(cfg, params, fits, settings, variants=(("every_step", "sens
                 every[(name, label, v)] = {"nees": [], "nis": []}
         jobs = []   # (label, seed, model, truth, y, x0, P0, settings, variant) of every run
         for s in range(cfg.n_seeds):
-            tr = truth_run(cfg, params, name, cfg.consistency_horizon, cfg.q_filter,
-                           cfg.seed + 1000 + s)
-            y_all = measure(tr, names=measured, R=cfg.R_var, seed=cfg.seed + 1000 + s + 100)
+            rs = seeding.derive(cfg.seed, "consistency_record", s)
+            tr = truth_run(cfg, params, name, cfg.consistency_horizon, cfg.q_filter, rs)
+            y_all = measure(tr, names=measured, R=cfg.R_var, seed=seeding.rng(rs, "sensor_noise"))
             _, P0 = initial_estimate(cfg, tr)
-            x0 = tr.x[0] + np.random.default_rng(cfg.seed + 2000 + s).multivariate_normal(
+            x0 = tr.x[0] + seeding.rng(rs, "initial_error").multivariate_normal(
                 np.zeros(n), P0)
             t = tr.t
             for v in variants:
@@ -301,7 +304,7 @@ def stream_comparison(cfg, params, fits, settings, k0, variants=None):
         meas = [S.states.index(m) for m in measured]
         for seed in range(cfg.seed, cfg.seed + cfg.n_seeds):
             tr = truth_run(cfg, params, name, cfg.t_end, cfg.q_truth, seed)
-            y_all = measure(tr, names=measured, R=cfg.R_var, seed=seed + 100)
+            y_all = measure(tr, names=measured, R=cfg.R_var, seed=seeding.rng(seed, "sensor_noise"))
             x0, P0 = initial_estimate(cfg, tr)
             jobs = []
             for v in variants:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import seeding
 from .. import estimate as est
 from .. import identify as idf
 from .. import metrics
@@ -265,9 +266,9 @@ def _case_streams(streams, headline):
 
 def run_measurements(run, seed, settings: CaseSettings = CaseSettings()):
     """The noisy measurements ``y = [Vod, Voq, Vdc]`` of a record at every step, the draw
-    of :func:`estimation_record` (seed ``seed + 30_000``) before any stream."""
+    of :func:`estimation_record` (the stream ``(seed, "sensor_noise")``) before any stream."""
     return sim.measure(run, names=get_system(run.system).measured, R=settings.R_var,
-                       seed=int(seed) + 30_000)
+                       seed=seeding.rng(int(seed), "sensor_noise"))
 
 
 def three_filters(run, ys, stale_model, known, data_driven, settings: CaseSettings = CaseSettings()):
@@ -334,7 +335,7 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     the stale physics filter's estimates (only ``y = [Vod, Voq, Vdc]`` measured). The
     ``Rg`` and ``Lg`` read from the model (:func:`rg_from_model`) are compared with the
     truth, and each re-identified model drives the data-driven UKF on an independent
-    excited record of the new plant (seed ``seed + 1``): what a failed
+    excited record of the new plant (the stream ``(seed, "check_record")``): what a failed
     re-identification costs the estimates. A quiet record cannot show that cost, since
     any model that holds the steady state tracks a plant that does not move.
 
@@ -373,8 +374,9 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     scenario = sim.Scenario((sim.Event(t=t_step, kind="param", name="Rg", value=Rg_after),))
     base = ident.excitation_for(seed)
     # an independent excited record of the new plant, to try each re-identified model on
-    check_run, check_y = estimation_record(system, seed + 1, settings, t_end=check_length,
-                                           excitation=ident.excitation_for(seed + 1), params=p1)
+    check_seed = seeding.derive(seed, "check_record")
+    check_run, check_y = estimation_record(system, check_seed, settings, t_end=check_length,
+                                           excitation=ident.excitation_for(check_seed), params=p1)
     stale_check = metrics.normalised_error(
         error, check_run.x, run_filter(S.true_model(p0), check_run, check_y, settings).x)
     rows = []

@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 
+from .. import seeding
 from .. import identify as idf
 from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
@@ -26,7 +27,7 @@ def excitation(cfg, seed=None) -> Excitation:
     ``seed`` is given)."""
     return Excitation(vc_dither=cfg.vc_dither, grid=cfg.grid_perturbation,
                       pv_current=cfg.pv_current, pv_steps=cfg.pv_steps,
-                      seed=cfg.seed if seed is None else seed)
+                      seed=seeding.derive(cfg.seed if seed is None else seed, "ident_excitation"))
 
 
 def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
@@ -172,7 +173,7 @@ def identification_record(cfg, params):
     res = identification_run("single_stage", params=params, window=cfg.ident_window,
                              settle=cfg.settle, dt=cfg.dt, excitation=excitation(cfg),
                              seed=cfg.seed)
-    unit_noise = np.random.default_rng(cfg.noise_seed).standard_normal(res.x.shape)
+    unit_noise = seeding.rng(cfg.noise_seed, "ident_noise").standard_normal(res.x.shape)
     return res, unit_noise, res.x + cfg.ident_noise_std * unit_noise
 
 
@@ -222,7 +223,7 @@ def table_draws(cfg, params, res, unit_noise, fits=None, gammas=(8, 15), methods
     The chapter's record ``res`` and its noise ``unit_noise`` are the first draw (not
     simulated again), and ``fits`` (``table_fits``) its fits with ``cfg.method``; another
     excitation seed is one more closed-loop record, another noise seed one more
-    ``default_rng(seed)`` draw. Each draw's fits share one least-squares solve
+    draw of its ``ident_noise`` stream (:mod:`pvdse_helpers.seeding`). Each draw's fits share one least-squares solve
     (:class:`~pvdse_helpers.identify.Algorithm1`'s cache).
 
     Returns
@@ -240,7 +241,7 @@ def table_draws(cfg, params, res, unit_noise, fits=None, gammas=(8, 15), methods
                                             excitation=excitation(cfg, e), seed=e)
         r = records[e]
         noise = (unit_noise if (e, n) == (cfg.seed, cfg.noise_seed)
-                 else np.random.default_rng(n).standard_normal(r.x.shape))
+                 else seeding.rng(n, "ident_noise").standard_normal(r.x.shape))
         x = r.x + cfg.ident_noise_std * noise
         for m in methods:
             for g in gammas:

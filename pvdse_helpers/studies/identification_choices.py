@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import seeding
 from ..validation import ParameterError, check, check_list
 
 __all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
@@ -256,7 +257,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         if seed not in cache:
             cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, window=window)
         x0, run, truth, st = cache[seed]
-        x = x0 + sd * np.random.default_rng([seed, 7919]).standard_normal(x0.shape)
+        x = x0 + sd * seeding.rng(seed, "ident_noise").standard_normal(x0.shape)
         t = np.arange(len(x)) * run.dt
         t0 = time.perf_counter()
         with warnings.catch_warnings():

@@ -41,6 +41,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 
+from .. import seeding
 from . import common as cs
 from .. import estimate as est
 from .. import streams as sm
@@ -310,8 +311,8 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
     ev = (sim.Event(st.t_event, "param", "Rg", st.Rg_after) if kind == "Rg"
           else sim.Event(st.t_event, "grid_voltage", value=st.sag))
     run = sim.simulate(system, t_end=t_end, dt=case.dt, excitation=ident.excitation_for(seed),
-                       scenario=sim.Scenario((ev,)), seed=seed, progress=False)
-    y = sim.measure(run, names=get_system(system).measured, R=case.R_var, seed=seed + 1)
+                       scenario=sim.Scenario((ev,)), seed=seeding.rng(seed, "process_noise"), progress=False)
+    y = sim.measure(run, names=get_system(system).measured, R=case.R_var, seed=seeding.rng(seed, "sensor_noise"))
     return run, y
 
 
@@ -344,7 +345,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
     for system in st.systems:
         case = st.case()
         train, _ = cs.training_data(system, st.seed, case)
-        held, _ = cs.training_data(system, st.seed + 1000, case)
+        held, _ = cs.training_data(system, seeding.derive(st.seed, "held_out_record"), case)
         run, y_every = cs.estimation_record(system, st.seed, case.with_(stream="every_step"))
         ys = _streams_of(run, y_every, st)
         records[system] = (run, ys[st.stream])
@@ -378,7 +379,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                                  ukf_all=e_all, ukf_currents=e_cur, diverged=xh is None))
         ident = case.ident(system)
         for kind, i in [(k, i) for k in ("Rg", "sag") for i in range(st.n_event_seeds)]:
-            eseed = st.seed + 2000 + 100 * i
+            eseed = seeding.derive(st.seed, "event_record", i)
             erun, ey = _event_record(system, kind, st, case, eseed)
             eys = _streams_of(erun, ey, st)
             k_ev = int(np.searchsorted(erun.t, st.t_event - 0.5 * erun.dt))

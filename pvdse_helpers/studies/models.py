@@ -153,7 +153,7 @@ def q_term_study(n_seeds=5, gamma=15.0, methods=("single", "stls"), first_seed=0
     base = idf.LIBRARIES["linear+rational"]
     rows = []
     for seed in range(first_seed, first_seed + n_seeds):
-        cfg = configure("02_identification", {"fast": False, "seed": seed, "noise_seed": seed + 1})
+        cfg = configure("02_identification", {"fast": False, "seed": seed, "noise_seed": seed})
         res, _, x_noisy = ch02.identification_record(cfg, PVParams())
         for method in methods:
             st = ch02.chapter_settings(cfg, gamma, method=method)

@@ -28,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from .. import seeding
 from .. import estimate as est
 from ..identify import identify_system
 from ..simulate import Excitation, measure, simulate
@@ -56,10 +57,10 @@ def truth_records(cfg, system, horizon, seeds, params=None):
     every-step measurements (variance ``cfg.R_var``), one per seed."""
     runs, ys = [], []
     for s in seeds:
-        r = simulate(system, t_end=horizon, dt=cfg.dt, params=params, excitation=Excitation(seed=s + 10),
-                     process_noise=cfg.q_truth, seed=s, progress=False)
+        r = simulate(system, t_end=horizon, dt=cfg.dt, params=params, excitation=Excitation(seed=seeding.derive(s, "truth_excitation")),
+                     process_noise=cfg.q_truth, seed=seeding.rng(s, "process_noise"), progress=False)
         runs.append(r)
-        ys.append(measure(r, names=get_system(system).measured, R=cfg.R_var, seed=s + 100))
+        ys.append(measure(r, names=get_system(system).measured, R=cfg.R_var, seed=seeding.rng(s, "sensor_noise")))
     return runs, ys
 
 
@@ -70,7 +71,7 @@ def forgetting_of(memory):
 
 def initial_estimates(runs, seed, p0=1.0):
     """``x0`` drawn from ``N(x_true(0), p0 I)`` for each run, so the NEES starts consistent."""
-    rng = np.random.default_rng(seed + 2000)
+    rng = seeding.rng(seed, "initial_error")
     return np.stack([r.x[0] + rng.normal(0.0, np.sqrt(p0), r.x.shape[1]) for r in runs])
 
 
@@ -444,13 +445,13 @@ def robust_study(cfg, models, params=None):
     """
     import pandas as pd
 
-    seeds = list(range(cfg.seed + 500, cfg.seed + 500 + cfg.n_seeds))
+    records = [seeding.derive(cfg.seed, "robust_record", i) for i in range(cfg.n_seeds)]
     rows = []
     for name in cfg.systems:
-        runs, ys = truth_records(cfg, name, cfg.t_robust, seeds, params)
-        x0 = initial_estimates(runs, cfg.seed + 500)
+        runs, ys = truth_records(cfg, name, cfg.t_robust, records, params)
+        x0 = initial_estimates(runs, records[0])
         n = get_system(name).n
-        rng = np.random.default_rng(cfg.seed + 700)
+        rng = seeding.rng(cfg.seed, "outliers")
         bad = {"dropouts": [with_dropouts(y, r.t, rng, cfg.pmu_period, cfg.frame_loss,
                                           rng.uniform(cfg.pmu_period, cfg.max_gap))
                             for y, r in zip(ys, runs)],
@@ -458,8 +459,8 @@ def robust_study(cfg, models, params=None):
                             for y in ys]}
         for scenario, yb in bad.items():
             for robust in est.ROBUST:
-                settings = [est.UKFSettings(dt=cfg.dt, Q=cfg.q_truth, R=cfg.R_var, robust=robust)] * len(seeds)
-                for s, run, res in zip(seeds, runs, _batch(models[(name, "data-driven")], runs, yb, x0, settings)):
+                settings = [est.UKFSettings(dt=cfg.dt, Q=cfg.q_truth, R=cfg.R_var, robust=robust)] * len(records)
+                for s, run, res in zip(range(cfg.n_seeds), runs, _batch(models[(name, "data-driven")], runs, yb, x0, settings)):
                     meas_err, unmeas_err = state_errors(res, run, cfg.burn_in)
                     k = window_mask(run.t, run.t[0] + cfg.burn_in)
                     rows.append({"system": name, "scenario": scenario, "update": robust, "seed": s,
@@ -484,11 +485,12 @@ def long_gap_run(cfg, models, params=None):
     seconds, longer than the health verdict's ``max_gap_s``: its result and the record."""
     name = cfg.systems[0]
     horizon = cfg.long_gap + 0.4
-    runs, ys = truth_records(cfg, name, horizon, [cfg.seed + 900], params)
+    record = seeding.derive(cfg.seed, "gap_record")
+    runs, ys = truth_records(cfg, name, horizon, [record], params)
     y = ys[0].copy()
     gap = window_mask(runs[0].t, 0.2, 0.2 + cfg.long_gap)
     y[gap] = np.nan
-    res = _batch(models[(name, "data-driven")], runs, [y], initial_estimates(runs, cfg.seed + 900),
+    res = _batch(models[(name, "data-driven")], runs, [y], initial_estimates(runs, record),
                  [est.UKFSettings(dt=cfg.dt, Q=cfg.q_truth, R=cfg.R_var)])[0]
     return res, runs[0]
 

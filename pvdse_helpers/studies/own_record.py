@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import seeding
 from .. import estimate as est
 from .. import identify as idf
 from .. import simulate as sim
@@ -60,7 +61,7 @@ def write_sample(path=SAMPLE_PATH, t_end=SAMPLE_T, seed=SAMPLE_SEED, noise_std=S
                                  excitation=s.excitation_for(seed), operating_point=op,
                                  controller=ctrl, progress=False)
     S = get_system(system)
-    x = run.x + np.random.default_rng(seed).normal(0.0, noise_std, run.x.shape)
+    x = run.x + seeding.rng(seed, "ident_noise").normal(0.0, noise_std, run.x.shape)
     signals = {**{n: x[:, j] for j, n in enumerate(S.states)},
                **{n: run.u[:, j] for j, n in enumerate(S.inputs)}}
     write_record(path, run.t - run.t[0], signals, S.units)
@@ -141,7 +142,7 @@ def bootstrap(fit, n_boot=100, block=None, seed=0):
     N = len(Th)
     window = int(fit.settings.get("savgol_window", 21) or 21)
     block = check("block", block if block is not None else 4 * window, low=1, high=N, integer=True)
-    rng = np.random.default_rng(seed)
+    rng = seeding.rng(seed, "bootstrap")
     n_blocks = int(math.ceil(N / block))
     sup = fit.support
     draws = np.zeros((n_boot,) + sup.shape)
