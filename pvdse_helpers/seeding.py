@@ -49,6 +49,7 @@ PURPOSES = {
     "gap_record": 13,          # a record with a long measurement gap
     "outliers": 14,            # where a record's dropouts and outliers are, and their sizes
     "bootstrap": 15,           # the resampled blocks of a bootstrap
+    "ident_process_noise": 16, # the process noise of an identification record
 }
 
 

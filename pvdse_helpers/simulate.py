@@ -502,7 +502,7 @@ def identification_run(system, params=None, window=0.5, settle=0.2, seed=0, dt=1
     The loop starts at its steady state; the default :class:`Excitation` switches on at
     0 and the first ``settle`` seconds are dropped, so the window holds the excited,
     settled loop. An int ``seed`` seeds the excitation (when ``excitation`` is None) and
-    the process noise, as the streams ``ident_excitation`` and ``process_noise`` of
+    the process noise, as the streams ``ident_excitation`` and ``ident_process_noise`` of
     :mod:`pvdse_helpers.seeding`; a Generator draws the process noise.
 
     Parameters
@@ -520,7 +520,7 @@ def identification_run(system, params=None, window=0.5, settle=0.2, seed=0, dt=1
     res = simulate(system, t_end=settle + window, dt=dt, params=params,
                    operating_point=operating_point, controller=controller,
                    excitation=excitation, process_noise=process_noise,
-                   seed=seed if isinstance(seed, np.random.Generator) else seeding.rng(int(seed), "process_noise"),
+                   seed=seed if isinstance(seed, np.random.Generator) else seeding.rng(int(seed), "ident_process_noise"),
                    progress=progress)
     return res.window(settle)
 

@@ -70,8 +70,21 @@ def test_pv_record_holds_the_plant_and_subsamples():
     rec = B.pv_record("paper_single_stage", seed=9, noise=0.0, interval=2, length=0.5)
     assert rec.dt == pytest.approx(2e-4)
     assert rec.theta.shape[1] == len(rec.features) and rec.truth.shape == (7, len(rec.features))
-    out = B.score(rec.contribution, rec.truth)
-    assert out["exact"] and out["max_rel_error"] < 0.05
+    # the plant's own model explains the record's derivatives (noise-free: the residual is
+    # the smoothed derivative's error alone) ...
+    resid = rec.xdot - rec.theta @ rec.truth.T
+    assert np.all(resid.std(axis=0) < 1e-2 * rec.xdot.std(axis=0))
+    # ... and least squares on the plant's support gives back its coefficients
+    fit = np.zeros_like(rec.truth)
+    for j, row in enumerate(rec.truth):
+        keep = row != 0
+        fit[j, keep] = np.linalg.lstsq(rec.theta[:, keep], rec.xdot[:, j], rcond=None)[0]
+    assert B.score(fit, rec.truth)["exact"] and B.score(fit, rec.truth)["max_rel_error"] < 0.01
+    # a plant 10 % off in one coefficient does not explain it
+    wrong = rec.truth.copy()
+    j, i = np.argwhere(wrong != 0)[0]
+    wrong[j, i] *= 1.1
+    assert (rec.xdot - rec.theta @ wrong.T)[:, j].std() > 1e-2 * rec.xdot[:, j].std()
 
 
 @pytest.mark.parametrize("call, name", [

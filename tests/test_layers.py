@@ -124,7 +124,7 @@ def test_the_circle_check_finds_circles_of_every_kind(tmp_path, files, expected)
 #: a lower layer (tests/test_layers.py; CONTRIBUTING.md names the layers).
 LAYERS = (
     ("(root)", "validation", "numtext", "timeseries", "codehash", "guard", "figure_audit"),
-    ("knobs", "features", "metrics"),
+    ("knobs", "features", "metrics", "seeding"),
     ("systems", "observability"),
     ("simulate",),
     ("streams", "identify", "estimate"),

@@ -217,12 +217,15 @@ def test_euler_residual_covariance_is_its_defining_formula(x, u, dt):
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2 ** 31 - 1), st.floats(1e-3, 10.0))
 def test_identification_noise_is_the_draw_its_docstring_names(seed, std):
-    """IdentificationSettings.add_noise: ``x + std * default_rng([seed, 7919]).standard_normal``,
-    the one draw the case studies share."""
+    """IdentificationSettings.add_noise: ``x + std`` times a standard normal draw of the
+    stream ``(seed, "ident_noise")``, that is numpy's SeedSequence of ``seed`` with the
+    purpose's code as its spawn key, the one draw the case studies share."""
     from pvdse_helpers.identify import estimation_settings
+    from pvdse_helpers.seeding import PURPOSES
 
     s = estimation_settings("single_stage", ident_noise_std=std)
     x = np.linspace(0.0, 1.0, 24).reshape(8, 3)
-    expected = x + std * np.random.default_rng([seed, 7919]).standard_normal(x.shape)
+    stream = np.random.SeedSequence(seed, spawn_key=(PURPOSES["ident_noise"],))
+    expected = x + std * np.random.default_rng(stream).standard_normal(x.shape)
     np.testing.assert_array_equal(s.add_noise(x, seed), expected)
     np.testing.assert_array_equal(estimation_settings("single_stage", ident_noise_std=0.0).add_noise(x, seed), x)

@@ -80,6 +80,7 @@ def short_chapter():
 
 
 def test_table_draws_reuse_the_chapters_fits_and_draw_new_noise(short_chapter):
+    from pvdse_helpers.seeding import PURPOSES
     from pvdse_helpers.studies import identification as study
     from pvdse_helpers.systems import PVParams
 
@@ -91,7 +92,9 @@ def test_table_draws_reuse_the_chapters_fits_and_draw_new_noise(short_chapter):
     # the second noise seed is another draw: other least squares
     assert not np.allclose(out[0, 2, "single", 8].xi_lstsq, fits[8].xi_lstsq)
     again = study.chapter_settings(cfg, 8, method="single").identify(
-        res.x + cfg.ident_noise_std * np.random.default_rng(2).standard_normal(res.x.shape), res.u, cfg.dt,
+        res.x + cfg.ident_noise_std * np.random.default_rng(
+            np.random.SeedSequence(2, spawn_key=(PURPOSES["ident_noise"],))).standard_normal(res.x.shape),
+        res.u, cfg.dt,
         fits[8].model.state_names, fits[8].model.input_names, compute_cond=False)
     assert np.allclose(out[0, 2, "single", 8].xi_lstsq, again.xi_lstsq)
 

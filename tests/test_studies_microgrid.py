@@ -125,3 +125,13 @@ def test_filter_streams_keeps_the_chapter_stream_and_every_stream_table():
     assert base == pytest.approx(full.summary.xs("pmu_interpolated", level="stream")["NEES/n after"].median())
     assert ("pmu_interpolated", "exact plant", "identified \u00d7 1") in v.index
     assert ("pmu_interpolated", "identified", "identified \u00d7 100") in v.index
+
+
+def test_draw_summary_reads_the_draws_table():
+    draws = pd.DataFrame({"draws": [4, 4, 4], "complete": [4, 3, 2], "exact": [4, 2, 2]},
+                         index=pd.Index(["PV1", "PV2", "PV3"], name="unit"))
+    draws.attrs["all units complete"] = 1
+    out = study.draw_summary(draws, first_seed=5)
+    assert out == {"n_ident_draws": 4, "ident_first_seed": 5, "ident_last_seed": 8,
+                   "n_draws_all_complete": 1, "worst_complete": 2, "n_units_always_complete": 1}
+    assert all(type(v) is int for v in out.values())      # glue takes plain numbers

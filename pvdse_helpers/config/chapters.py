@@ -287,8 +287,9 @@ def _events_inside(v):
 
 def _fast_08(v):
     # each case stops 1 s after its event; the event times are kept, so that the claims
-    # are judged on the same events as a full build
-    return {"t_after": 1.0 if v["t_after"] is None else min(v["t_after"], 1.0)}
+    # are judged on the same events as a full build; three identification draws
+    return {"t_after": 1.0 if v["t_after"] is None else min(v["t_after"], 1.0),
+            "n_ident_draws": min(v["n_ident_draws"], 3)}
 
 
 MICROGRID = Chapter(
@@ -316,9 +317,11 @@ MICROGRID = Chapter(
         C.STREAM,
         C.PMU_PERIOD,
         C.SEED,
+        Knob("n_ident_draws", "int", 10, low=1, high=100,
+             meaning="identification draws (seeds from seed on) over which each unit's identification is judged"),
     ),
     rules=(_events_inside, _memory("08_microgrid")),
-    fast=_fast_08, fast_text="each case stops 1 s after its event; event times kept")
+    fast=_fast_08, fast_text="each case stops 1 s after its event; event times kept; 3 identification draws")
 
 
 # ----------------------------------------------------------------------------- 09

@@ -45,7 +45,7 @@ _HOME = {
                    "euler_residual_cov", "identify_window", "identify_units", "LocalFilter",
                    "estimate_units", "estimate_units_streams"),
     "diagnostics": ("CURRENTS", "error_table", "settling_time", "nees_summary", "sag_seen",
-                    "support_vs_noise", "stream_summary"),
+                    "support_vs_noise", "identification_over_seeds", "stream_summary"),
 }
 _MODULE_OF = {name: module for module, names in _HOME.items() for name in names}
 __all__ = list(_MODULE_OF)

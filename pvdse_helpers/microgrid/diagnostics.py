@@ -8,17 +8,20 @@ end of the run).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from .. import seeding
 from ..identify import compare_models
 from ..metrics import CHI2_LEVEL, chi2_bounds, mean_relative_norm
 from ..systems import control, get_system
 from ..timeseries import window_mask
-from ..validation import check
+from ..validation import ParameterError, check, check_list
 from .dynamics import Microgrid
-from .estimation import LocalModels, identify_window
+from .estimation import LocalIdentification, LocalModels, identify_units, identify_window
 from .result import MicrogridRun
 
 CURRENTS = ("I1d", "I1q", "Iod", "Ioq", "Ipv")
@@ -172,6 +175,60 @@ def support_vs_noise(microgrid: Microgrid, models: LocalModels, levels, units=No
                          int((c != "spurious").sum()), int((c == "spurious").sum())))
     return pd.DataFrame(rows, columns=["unit", "kind", "noise std", "terms matched (2 %)",
                                        "true terms", "spurious terms"])
+
+
+def identification_over_seeds(microgrid: Microgrid, settings: LocalIdentification, seeds,
+                               progress=False):
+    """Each unit's identification outcome over several draws of its record.
+
+    One identification of the whole microgrid (:func:`identify_units`) per seed in
+    ``seeds``: each seed draws its own excitation and its own sensor noise on the window,
+    so the rows say how often a unit's model comes out right, not whether one draw did.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by unit: ``kind``, ``draws``, ``complete`` (draws that keep every
+        physical term within 2 %: no term off or missing), ``exact`` (complete and no
+        spurious term), ``most missing``, ``most off``, ``most spurious`` (the largest
+        count over the draws), and ``spurious not DC-link`` (draws with a spurious term
+        other than a DC-link power term ``.../Vdc``). Its ``attrs["all units complete"]``
+        counts the draws in which every unit is complete.
+    """
+    seeds = check_list("seeds", seeds, low=0, integer=True)
+    if not seeds:
+        raise ParameterError("parameter 'seeds' must name at least one seed >= 0, got none")
+    names = microgrid.feeder.unit_names
+    tally = {n: dict(draws=0, complete=0, exact=0, most_missing=0, most_off=0, most_spurious=0,
+                     other_spurious=0) for n in names}
+    all_complete = 0
+    for seed in tqdm(seeds, desc="identification draws", disable=not progress):
+        models = identify_units(microgrid, replace(settings, seed=int(seed)), progress=False)
+        draw_complete = True
+        for i, name in enumerate(names):
+            kind = microgrid.feeder.units[i].kind
+            c = compare_models(models.model(name), get_system(kind).true_model(microgrid.params[i]))
+            n_off, n_miss = int((c.status == "off").sum()), int((c.status == "missing").sum())
+            spur = c[c.status == "spurious"].feature
+            t = tally[name]
+            t["draws"] += 1
+            t["complete"] += int(n_off == 0 and n_miss == 0)
+            draw_complete &= n_off == 0 and n_miss == 0
+            t["exact"] += int(n_off == 0 and n_miss == 0 and len(spur) == 0)
+            t["most_missing"] = max(t["most_missing"], n_miss)
+            t["most_off"] = max(t["most_off"], n_off)
+            t["most_spurious"] = max(t["most_spurious"], len(spur))
+            t["other_spurious"] += int(any(not f.endswith("/Vdc") for f in spur))
+        all_complete += int(draw_complete)
+    kinds = {u.name: u.kind.replace("_", "-") for u in microgrid.feeder.units}
+    table = pd.DataFrame([dict(unit=n, kind=kinds[n], draws=t["draws"], complete=t["complete"],
+                              exact=t["exact"], **{"most missing": t["most_missing"],
+                                                   "most off": t["most_off"],
+                                                   "most spurious": t["most_spurious"],
+                                                   "spurious not DC-link": t["other_spurious"]})
+                         for n, t in tally.items()]).set_index("unit")
+    table.attrs["all units complete"] = all_complete
+    return table
 
 
 def stream_summary(run: MicrogridRun, by_stream: dict, t_event, t_settle, burn=0.1):

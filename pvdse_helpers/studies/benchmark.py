@@ -59,6 +59,7 @@ from sklearn.metrics import r2_score
 from sklearn.model_selection import TimeSeriesSplit
 from tqdm import tqdm
 
+from .. import seeding
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
@@ -312,7 +313,7 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
     _, t, x = _ODE_CACHE[name]
     n = int(round(length * s.t_end / s.dt)) + 1
     t, x = t[:n], x[:n]
-    rng = np.random.default_rng([seed, 7919])
+    rng = seeding.rng(seed, "ident_noise")
     x = x + noise * x.std(axis=0) * rng.standard_normal(x.shape)
     t, x = t[::interval], x[::interval]
     dt = s.dt * interval

@@ -262,3 +262,21 @@ def deciding_change(changes: dict):
         raise ParameterError("parameter 'changes' must hold at least one change")
     best = max(changes, key=lambda k: abs(np.log(changes[k])))
     return best, float(changes[best])
+
+
+def draw_summary(draws, first_seed) -> dict:
+    """The numbers chapter 08's prose reads from
+    :func:`pvdse_helpers.microgrid.identification_over_seeds`'s table ``draws`` (seeds
+    from ``first_seed`` on), as plain Python numbers for ``glue``: ``n_ident_draws``,
+    ``ident_first_seed``, ``ident_last_seed``, ``n_draws_all_complete`` (draws in which
+    every unit keeps every physical term within 2 %, the table's attribute
+    ``all units complete``: misses of two units may share a draw, so the per-unit
+    counts do not give it), ``worst_complete`` (the fewest complete draws of any unit)
+    and ``n_units_always_complete``.
+    """
+    n = int(draws["draws"].max())
+    return {"n_ident_draws": n, "ident_first_seed": int(first_seed),
+            "ident_last_seed": int(first_seed) + n - 1,
+            "n_draws_all_complete": int(draws.attrs["all units complete"]),
+            "worst_complete": int(draws["complete"].min()),
+            "n_units_always_complete": int((draws["complete"] == draws["draws"]).sum())}
