@@ -9,6 +9,8 @@ One concept per file, each on pysindy:
 * :mod:`.fit`: :func:`identify` (arrays in, :class:`IdentifiedModel` out),
   :func:`identify_system`, :func:`gamma_sweep`, :func:`conditioning_table`;
 * :mod:`.compare`: an identified Xi against a reference (:func:`compare_models`);
+* :mod:`.uncertainty`: :func:`coefficient_uncertainty`, a bootstrap of an identification
+  (each term's inclusion and its coefficient's spread, :class:`CoefficientUncertainty`);
 * :mod:`.settings`: the estimation chapters' set-up (:data:`ESTIMATION_DEFAULTS`).
 
 The comparison with the paper's Tables 1 and 2 lives in :mod:`pvdse_helpers.claimdata.tables`.
@@ -20,21 +22,23 @@ Examples
 """
 from ..features import FeatureModel, FeatureSet
 from .algorithm1 import Algorithm1, threshold_relative
-from .selection import ContributionSelection, SupportWarning
+from .selection import ContributionSelection, SupportWarning, UnsupportedModelWarning
 from .compare import compare_models, compare_summary
 from .fit import IdentifiedModel, check_degenerate_data, condition_number, identify
 from .runs import conditioning_table, gamma_sweep, identify_system
 from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
                         constant_columns)
+from .uncertainty import CoefficientUncertainty, coefficient_uncertainty
 from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, IdentificationSettings,
                        estimation_settings, settings_table)
 
 __all__ = [
-    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning",
+    "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning", "UnsupportedModelWarning",
     "IdentifiedModel", "build_library", "identify", "check_degenerate_data", "threshold_relative",
     "constant_columns",
     "compare_models", "compare_summary", "gamma_sweep", "condition_number",
     "conditioning_table", "RATIONAL_TERMS",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
     "settings_table", "identify_system", "FeatureModel", "FeatureSet",
+    "CoefficientUncertainty", "coefficient_uncertainty",
 ]
