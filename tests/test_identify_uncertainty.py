@@ -6,6 +6,7 @@ from scipy.integrate import solve_ivp
 
 from pvdse_helpers.identify import CoefficientUncertainty, coefficient_uncertainty, identify
 from pvdse_helpers.identify.uncertainty import default_block
+from pvdse_helpers.seeding import PURPOSES
 from pvdse_helpers.validation import ParameterError
 
 DT, N = 1e-3, 3000
@@ -145,7 +146,10 @@ def test_seed_reproducibility(noisy):
     one = coefficient_uncertainty(fit, 15, seed=7, progress=False)
     two = coefficient_uncertainty(fit, 15, seed=7, progress=False)
     other = coefficient_uncertainty(fit, 15, seed=8, progress=False)
-    gen = coefficient_uncertainty(fit, 15, seed=np.random.default_rng(7), progress=False)
+    # an int seed is the stream (seed, "bootstrap") of pvdse_helpers.seeding: numpy's
+    # SeedSequence of the seed with that purpose's code as its spawn key
+    stream = np.random.SeedSequence(7, spawn_key=(PURPOSES["bootstrap"],))
+    gen = coefficient_uncertainty(fit, 15, seed=np.random.default_rng(stream), progress=False)
     assert np.array_equal(one.draws, two.draws) and np.array_equal(one.draws, gen.draws)
     assert not np.array_equal(one.draws, other.draws)
 

@@ -81,7 +81,7 @@ def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid, local):
 def test_identification_over_seeds_refuses_bad_seeds(grid, local):
     with pytest.raises(ParameterError, match="'seeds'"):
         mg.identification_over_seeds(grid, local.settings, [])
-    with pytest.raises(ParameterError, match="'seeds'"):
+    with pytest.raises(ParameterError, match=r"'seeds\[0\]' must be in \[0, inf\)"):
         mg.identification_over_seeds(grid, local.settings, [-1])
 
 

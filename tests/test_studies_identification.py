@@ -15,12 +15,15 @@ def test_variant_record_noise_and_truth():
 
 
 def test_selection_study_table_on_the_stiff_plant():
-    df = si.selection_study(variants=["single_stiff_ac"], rules=("contribution", "stls_gamma15"),
-                            progress=False)
-    assert list(df.rule) == ["contribution", "stls_gamma15"]
-    r = df.set_index("rule")
-    assert r.loc["contribution", "exact"] and r.loc["contribution", "max_rel_error"] < 0.05
-    assert not r.loc["stls_gamma15", "exact"] and r.loc["stls_gamma15", "missing"] > 0
+    """Over seeds 0-2 (one of them, seed 0, a record the contribution rule misses:
+    tests/test_selection.py), the rule is exact on most draws and Algorithm 1 at gamma 15
+    deletes true terms on every one."""
+    df = si.selection_study(variants=["single_stiff_ac"], seeds=(0, 1, 2),
+                            rules=("contribution", "stls_gamma15"), progress=False)
+    assert sorted(set(df.rule)) == ["contribution", "stls_gamma15"] and len(df) == 6
+    c, g = df[df.rule == "contribution"], df[df.rule == "stls_gamma15"]
+    assert (c.exact & (c.max_rel_error < 0.05)).sum() >= 2
+    assert (~g.exact & (g.missing > 0)).all()
 
 
 def test_derivative_study_savgol_rows():

@@ -33,27 +33,30 @@ single removals; those use the exact least-squares downdate (the residual rises 
 ``b_i^2 / (G^-1)_ii``) instead of a re-fit. Which terms leave together changes the path, and near-collinear terms
 can then trade places (a capacitor row keeping ``Vcd, Vgd`` for ``w0 Vod``), so two
 paths are run (halves and fifths) and the sparser knee is kept: on the variants at
-noise 0.1 one path alone missed one record in 24 (either path, a different record),
-the pair none on seeds 0-2 (:func:`pvdse_helpers.studies.identification_choices.selection_study`).
+noise 0.1, seeds 0-2, each path alone missed two records in 24 (one of them a
+different record for each path), the pair one, ``single_stiff_ac`` at seed 0, whose
+selected support fits the record better than the plant's (below)
+(:func:`pvdse_helpers.studies.identification_choices.selection_study`).
 
 4. **Exchange**: a path can drop a true term early, while its near-collinear neighbours
-   carry its share (``I1d, I1q`` for ``Iod, Ioq`` in a current row, where ``I1 - Io`` is
-   the small capacitor current), and then stop at a knee of the wrong terms: on seed 3
-   of the variants such a support left twice the residual of the plant's own support.
+   carry its share (``I1d`` for ``Iod`` in a current row, where ``I1 - Io`` is the small
+   capacitor current), and then stop at a knee of the wrong terms (seven rows of
+   the 72 records of the 8 plants at seeds 0-8, each recovered by the exchange).
    So each path's knee is refined: one kept term is exchanged for one removed term
    while that lowers the residual, then the next single removal is tried with the
    knee's rule, until neither changes the support; the sparser of the refined knees is
-   kept. Measured on the 8 plants at noise 0.1 (``tests/test_selection.py``): exact
-   support within 5 % on 45 of 48 records of seeds 0-5 without the exchange, 46 with it
-   (refining only the chosen knee gave 45 on seeds 0-5, so each path's knee is refined),
-   and on the held-out seeds 6-8 20 of 24 without it, 23 with it. A final choice by a held-out time block (fit on the
-   first 70 % of the record, error on the rest) or by BIC was measured on the seed-3
-   misses instead: in the current rows the plant's support has half the residual and
-   the lower held-out error and BIC, but it lies on neither path, so no choice among
-   the paths' supports reaches it (the exchange does); in the stiff plant's
-   ``dVoq/dt`` the six-term support the rule keeps has a lower residual, held-out
-   error and BIC than the plant's three terms, so neither criterion would pick the
-   plant's.
+   kept. Measured on the 8 plants at noise 0.1 (``tests/test_selection.py``): the exact
+   support on 46 of the 48 records of seeds 0-5 without the exchange, 47 with it, and
+   on seeds 6-8 17 of 24 without it, 23 with it. (The exchange was chosen on an earlier
+   draw of these records, 45 against 46 of 48; each path's knee is refined because
+   refining only the chosen one gave 45 there.) A final choice by a held-out time block
+   (fit on the first 70 % of the record, error on the rest) or by BIC does not mend the
+   two records still missed: in ``single_high_power`` at seed 8 the plant's ``dIod/dt``
+   support has half the residual and the lower held-out error and BIC, but it lies on
+   neither path and three terms must change at once, which no single exchange does; in
+   the stiff plant's ``dVoq/dt`` at seed 0 the six-term support the rule keeps has a
+   lower residual, held-out error and BIC than the plant's three terms, so neither
+   criterion would pick the plant's.
 
 All re-fits solve small problems on the triangular factor of one QR decomposition of
 the column-normalised library (``scipy.linalg.qr``), so the library is factorised once
