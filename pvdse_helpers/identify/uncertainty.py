@@ -54,7 +54,7 @@ import pandas as pd
 from sklearn.base import clone
 from tqdm import tqdm
 
-from ..simulate import _rng
+from .. import seeding
 from ..validation import ParameterError, check, check_bool
 from .algorithm1 import refit_on_support
 from .fit import IdentifiedModel
@@ -205,7 +205,8 @@ def coefficient_uncertainty(fit, n_models=100, *, fraction=1.0, resampling="bloc
     quantiles : (float, float)
         The levels of ``low`` and ``high``, ``0 <= low < high <= 1``.
     seed : int or numpy.random.Generator
-        Seed of the resampling (an int >= 0 or a Generator).
+        Seed of the resampling: an int >= 0 (the stream ``(seed, "bootstrap")`` of
+        :mod:`pvdse_helpers.seeding`) or a Generator.
     progress : bool
         Show a tqdm bar over the resamples.
 
@@ -239,7 +240,7 @@ def coefficient_uncertainty(fit, n_models=100, *, fraction=1.0, resampling="bloc
     else:
         block = check("block", min(default_block(fit), N) if block is None else block, low=1, high=N,
                       integer=True)
-    rng = _rng(seed)
+    rng = seed if isinstance(seed, np.random.Generator) else seeding.rng(int(seed), "bootstrap")
     m = max(1, int(round(fraction * N)))
 
     lib, Y = fit.library, np.asarray(fit.xdot, dtype=float)
