@@ -1,11 +1,16 @@
-"""The fast build's claim records (id, value, status) against the records before the
-modules were split by concern (tests/data/fast_claims_baseline.json).
+"""The fast build's claim records (id, value, status) against a baseline
+(tests/data/fast_claims_baseline.json).
 
-The restructuring moved code and changed no computation, so every claim must come out as
-before (the one window convention, :func:`pvdse_helpers.timeseries.window_mask`, gives
-the grid-resistance windows the same samples as before), except the changes made on
-purpose afterwards, each listed with its reason in :data:`INTENDED` and
-:data:`INTENDED_CHAPTERS`.
+The baseline was re-taken when every random draw moved to its own stream
+(:mod:`pvdse_helpers.seeding`, numpy ``SeedSequence`` by purpose, in place of offsets
+added to the seed): that change redraws every excitation and noise record. Against the
+fast build of the offset scheme it moved 43 of the 101 values of chapters 01 to 08 and
+five statuses, all Table entries of chapter 02, each median over 4 draws and marked fragile
+both before and after: ``table1.x3.dx4``, ``table1.x3x5/x7.dx7``, ``table2.x3.dx4`` and
+``table2.x3x5/x7.dx7`` from differs to reproduced, ``table2.x6.dx4`` from reproduced to
+differs. Code that only moves or restructures must reproduce it exactly; a change made
+on purpose is listed with its reason in :data:`INTENDED`, :data:`INTENDED_CHAPTERS` or
+:data:`REMOVED`. Chapters 09 to 11 are not in it: 09 records measured CPU times.
 """
 from __future__ import annotations
 
@@ -17,32 +22,12 @@ import pytest
 
 BASELINE = Path(__file__).resolve().parent / "data" / "fast_claims_baseline.json"
 
-_CORRECTED = "status 'corrected': the paper's printed equation is a typo, the book's correction is verified"
-_PMU = ("the headline filters take PMU-rate measurements interpolated to dt, the paper's set-up "
-        "(Section V-A); every step is now the comparison")
 #: ``{claim id: reason}``: claims whose value or status changes on purpose.
-INTENDED: dict = {
-    "model.ac_matrix_signs": _CORRECTED, "model.b_columns": _CORRECTED,
-    "model.dc_link_term": _CORRECTED, "model.idc_typo": _CORRECTED,
-    "ukf.sigma_points": "the status follows its criterion (2n+1 points, equal weights); the spread is measured in the note",
-    "ukf.tracks_single_stage": ("judged over the seeds, both parts (RMSE and NEES) on the paper's "
-                                "interpolated stream, the other streams as alternatives"),
-    "gamma.five_removes_terms": ("judged against the measured best gamma, seed by seed on the same "
-                                 "records, as its ledger criterion says"),
-    "ext.model.q_power_term": ("new: the q-axis DC-link term of the book's plant, identified with and "
-                               "without it on chapter 02's Table 2 set-up"),
-    "noise.max_error": _PMU, "rg.physics_error": _PMU, "rg.datadriven_error": _PMU,
-    "rg.physics_fails_to_track": _PMU,
-}
+INTENDED: dict = {}
 #: ``{(notebook, claim id): reason}``: records a chapter no longer makes, on purpose.
-REMOVED: dict = {
-    ("01_models", "sim.dt"): "recorded once, by chapter 04, the chapter its ledger entry names",
-}
+REMOVED: dict = {}
 #: ``{notebook: reason}``: chapters whose every claim may change on purpose.
-INTENDED_CHAPTERS: dict = {
-    "02_identification": ("the tables' data take the estimation chapters' excitation, the book's "
-                          "choice (the paper gives none), instead of simulate.Excitation's weaker default"),
-}
+INTENDED_CHAPTERS: dict = {}
 
 
 def _same_value(a, b) -> bool:
@@ -81,7 +66,7 @@ def differences(baseline: dict, records: dict, intended=INTENDED, chapters=(), r
     return out
 
 
-#: chapters added after the baseline was taken (their records are new, not changed)
+#: chapters the baseline leaves out (09 records measured CPU times)
 NEW_CHAPTERS = {"09_methods", "10_noise_statistics", "11_own_record"}
 
 
