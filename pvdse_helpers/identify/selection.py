@@ -67,22 +67,25 @@ variance the full least-squares fit explains (``1 - RSS/TSS``): the rule then re
 what the data call for, usually because the library lacks the right term.
 
 A sparse model can also be confidently wrong: on pysindy's Lorenz record at noise of
-one signal std the rule keeps three terms of the wrong variables, which still explain
-much of the variance, so the first warning alone misses it. So the selected support
+one signal std the rule keeps three terms of the wrong variables, and the first warning
+says only that they explain less than the full fit, not that neither can be trusted.
+So the selected support
 and the whole library are re-fitted on the first ``1 - holdout`` of the rows (the
 record's start, for a single trajectory) and both predict the rest. An equation whose
 selected model's held-out error, as a share of the held-out derivative's variance,
 exceeds the whole library's by more than ``heldout_margin`` (default 0.01), or which
 explains less than that share of it, gets an :class:`UnsupportedModelWarning` that
 says what to try. The margin is needed because a right support is not always the better
-predictor: measured over the 8 plants of :mod:`pvdse_helpers.studies.benchmark` at
-noise std 0.1 (seeds 6 and 7, every support exact), the selected model's held-out
-error was up to 8 % above the whole library's, by at most 0.0026 of the variance; on
-noise-free records of pysindy's systems a right support can be 12 times worse than
-the whole library, which also fits the derivative's rounding, by 1e-9 of the variance.
-The wrong models of those records lost 0.01 to 0.5 of the variance, or explained less
-than 1 % of it (Lorenz at noise of one signal std, where the whole library explains
-no more).
+predictor, and it sets what the check can see. Measured by
+``benchmarks/bench_heldout.py`` (seeds 6 and 7 of chapter 12's suite, per equation):
+on the 8 plants at noise std 0.1 no equation was flagged, and the 118 right ones lost
+at most 0.004 of the variance against the whole library; on noise-free records a right
+support loses at most 1.3e-8 (the whole library also fits the derivative's rounding).
+At noise std 1.0 on the plants 84 of the 101 wrong equations were flagged, the others
+losing at most 0.0091, and 4 of the 17 right ones; on pysindy's systems at noise of 0.1
+and 1 signal std 35 of the 39 wrong equations, and 3 of the 5 right ones, whose
+derivatives are then so noisy that no model predicts 1 % of their held-out variance.
+A missing term that carries less than the margin of the variance is not caught.
 
 Examples
 --------

@@ -271,6 +271,16 @@ def coefficient_support(cfg, params, settings=None, n_models=SUPPORT_MODELS,
     return t.assign(weak=t["inclusion"] < min_inclusion)
 
 
+
+def support_facts(support) -> dict:
+    """The coefficient-support table (:func:`coefficient_support`) as the prose states it,
+    by glue name: ``support_models`` (resamples), ``support_min_inclusion`` (the flag's
+    level), ``n_support_terms`` (kept terms), ``n_weak_terms`` (flagged ones) and
+    ``lowest_inclusion``."""
+    return {"support_models": SUPPORT_MODELS, "support_min_inclusion": SUPPORT_MIN_INCLUSION,
+            "n_support_terms": int(len(support)), "n_weak_terms": int(support["weak"].sum()),
+            "lowest_inclusion": float(support["inclusion"].min())}
+
 def fit_paper_library(cfg, x, u, gamma, method, conditioned, derivative="savgol", xdot=None):
     """:func:`pvdse_helpers.identify.identify` with the paper's full library and the
     chapter's Savitzky-Golay settings (warnings, e.g. that ``w0`` never varies, silenced)."""

@@ -13,6 +13,8 @@ import pandas as pd
 
 from ..claimdata.ledger import load_ledger
 from ..claimdata.tables import label_feature, paper_entries
+from ..identify import settings_table
+from ..identify.settings import FIELD_WORDS
 from ..systems.variants import VARIANTS
 from .reader import styled, words
 
@@ -377,3 +379,26 @@ def printed_rule_table(rows, tables, state_names, input_names):
     frame = pd.DataFrame(out)
     return reader_table(frame.set_index(["table", "term", "equation"]) if len(frame) else frame,
                         float_fmt="{:.5g}")
+
+
+def estimation_settings_table():
+    """The estimation chapters' identification settings of every system side by side,
+    fields in words, the reason column wrapped (:func:`pvdse_helpers.identify.settings_table`)."""
+    table = words(settings_table(), FIELD_WORDS)
+    return table.style.set_properties(subset=["reason"], **{"white-space": "normal", "text-align": "left"})
+
+
+def exact_support_lines(exact) -> str:
+    """One line per rule of the selection study: the plants with the exact support of the
+    plants studied (``exact``: :func:`pvdse_helpers.studies.identification.exact_support`)."""
+    return "\n".join(f"{VALUE_NAMES.get(rule, rule)}: exact support on {int(r['sum'])} of {int(r['count'])} plants"
+                     for rule, r in exact.iterrows())
+
+
+def support_table(support):
+    """Chapter 02's coefficient-support table
+    (:func:`pvdse_helpers.studies.identification.coefficient_support`) for a reader."""
+    return reader_table(support.set_index(["state", "feature"]),
+                        {"value": "identified", "low": "5 %", "high": "95 %", "inclusion": "inclusion [1]",
+                         "weak": "inclusion below the flag"},
+                        formats={"value": "{:.5g}", "low": "{:.5g}", "high": "{:.5g}", "inclusion": "{:.2f}"})
