@@ -269,3 +269,14 @@ def test_exact_support_and_selection_facts():
     assert facts["n_plants"] == 3 and facts["n_exact_contribution"] == 2 and facts["n_exact_stls15"] == 1
     assert facts["f_variant"] * 2 * np.pi == pytest.approx(VARIANTS["single_50hz"].params.w0)
 
+
+
+def test_support_facts_count_the_flagged_terms():
+    import pandas as pd
+    from pvdse_helpers.studies import identification as study
+
+    support = pd.DataFrame({"inclusion": [1.0, 0.85, 0.95], "weak": [False, True, False]})
+    facts = study.support_facts(support)
+    assert facts["n_support_terms"] == 3 and facts["n_weak_terms"] == 1
+    assert facts["lowest_inclusion"] == 0.85
+    assert (facts["support_low_pct"], facts["support_high_pct"]) == tuple(100 * q for q in study.SUPPORT_QUANTILES)

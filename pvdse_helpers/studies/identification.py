@@ -237,6 +237,8 @@ def identification_record(cfg, params):
 #: kept term (the record then supports the term in fewer than nine resamples in ten)
 SUPPORT_MODELS = 100
 SUPPORT_MIN_INCLUSION = 0.9
+#: the quantiles of chapter 02's coefficient intervals
+SUPPORT_QUANTILES = (0.05, 0.95)
 
 
 def coefficient_support(cfg, params, settings=None, n_models=SUPPORT_MODELS,
@@ -266,7 +268,8 @@ def coefficient_support(cfg, params, settings=None, n_models=SUPPORT_MODELS,
     min_inclusion = check("min_inclusion", min_inclusion, low=0, high=1)
     n_models = check("n_models", n_models, low=idf.uncertainty.N_MODELS_MIN, integer=True)
     fit, _ = idf.identify_system("single_stage", settings=settings, seed=cfg.seed, params=params)
-    cu = idf.coefficient_uncertainty(fit, n_models, seed=cfg.seed, progress=progress)
+    cu = idf.coefficient_uncertainty(fit, n_models, quantiles=SUPPORT_QUANTILES, seed=cfg.seed,
+                                     progress=progress)
     t = cu.table(kept_only=True)[["state", "feature", "value", "low", "high", "inclusion"]]
     return t.assign(weak=t["inclusion"] < min_inclusion)
 
@@ -276,8 +279,10 @@ def support_facts(support) -> dict:
     """The coefficient-support table (:func:`coefficient_support`) as the prose states it,
     by glue name: ``support_models`` (resamples), ``support_min_inclusion`` (the flag's
     level), ``n_support_terms`` (kept terms), ``n_weak_terms`` (flagged ones) and
-    ``lowest_inclusion``."""
+    ``lowest_inclusion``, and the intervals' quantiles in percent (``support_low_pct``,
+    ``support_high_pct``)."""
     return {"support_models": SUPPORT_MODELS, "support_min_inclusion": SUPPORT_MIN_INCLUSION,
+            "support_low_pct": 100 * SUPPORT_QUANTILES[0], "support_high_pct": 100 * SUPPORT_QUANTILES[1],
             "n_support_terms": int(len(support)), "n_weak_terms": int(support["weak"].sum()),
             "lowest_inclusion": float(support["inclusion"].min())}
 
