@@ -1,0 +1,272 @@
+"""Mutation scores of the science's core modules, each under its own covering tests.
+
+mutmut 3 (``benchmarks/requirements-mutation.txt``; not part of the build or of CI)
+changes one operator, constant, argument or statement of a function at a time (a
+mutant) and runs the tests that reach that function: a mutant is killed when a test
+fails, survives when they all pass. For each target module below, the checkout's files
+(``git ls-files``: tracked and untracked, not ignored) are copied to a temporary folder,
+mutmut is told to mutate that module alone and to run only the test files of
+:data:`TARGETS` (without the slow and real-book tests), it runs there on one worker
+under ``nice``, and the folder is removed: the checkout is never touched (``mutants/``
+is in ``.gitignore`` for a manual ``mutmut run`` all the same).
+
+Per module one line: mutants, killed, timeout, survived, no tests (no selected test
+reaches the function), equivalent (a survivor listed in :data:`EQUIVALENT`: it cannot
+change behaviour), the score ``(killed + timeout) / (mutants - equivalent)`` and the
+run's wall and CPU time (mutmut and its pytest processes). ``--survivors`` prints each
+surviving mutant's diff.
+
+Usage (from a checkout, with mutmut installed)::
+
+    python benchmarks/mutation_score.py                 # every target, in order
+    python benchmarks/mutation_score.py --only metrics validation
+    python benchmarks/mutation_score.py --only metrics --survivors
+    python benchmarks/mutation_score.py --list
+
+Measured on <date>, commit <commit> (one worker, nice 15, on the shared two-core
+machine):
+
+    (filled in below by the measurements)
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = "pvdse_helpers"
+#: the tests left out of every run: long ones and the real book's build
+MARKERS = "not slow and not real_book"
+#: the score each module is held to
+MIN_SCORE = 85.0
+
+#: module -> the test files that cover it (cheapest module first)
+TARGETS = {
+    "pvdse_helpers/metrics.py": ("tests/test_metrics.py",),
+    "pvdse_helpers/knobs/knob.py": ("tests/test_knob_bounds.py",),
+    "pvdse_helpers/validation.py": ("tests/test_validation.py",),
+    "pvdse_helpers/observability.py": ("tests/test_observability.py",),
+    "pvdse_helpers/paper/methods.py": ("tests/test_methods.py",),
+    "pvdse_helpers/provenance.py": ("tests/test_harness.py",),
+    "pvdse_helpers/cache.py": ("tests/test_cache_damage.py",),
+    "pvdse_helpers/claimdata/ledger.py": ("tests/test_paper.py",),
+    "pvdse_helpers/estimate/health.py": ("tests/test_estimate_health.py",),
+}
+
+#: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
+#: A mutant is keyed by its function's name and its added lines (stripped, joined by
+#: " | "), not by mutmut's number, which shifts whenever the function changes.
+EQUIVALENT: dict = {
+}
+
+
+@dataclass
+class Outcome:
+    module: str
+    counts: dict
+    survivors: list           # (mutant name, function, changed lines, diff)
+    equivalent: list          # (mutant name, reason)
+    wall: float
+    cpu: float
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    @property
+    def detected(self) -> int:
+        return self.counts.get("killed", 0) + self.counts.get("timeout", 0)
+
+    @property
+    def score(self) -> float:
+        judged = self.total - len(self.equivalent)
+        return 100.0 * self.detected / judged if judged else float("nan")
+
+
+def git(*args) -> str:
+    return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True,
+                          text=True).stdout
+
+
+def copy_checkout(dest: Path) -> None:
+    """The checkout's files (tracked, and untracked ones git does not ignore) into ``dest``."""
+    files = git("ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
+    for rel in filter(None, files):
+        src = ROOT / rel
+        if src.is_file():                       # a deleted, not yet committed file is skipped
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / rel)
+
+
+def toml_list(items) -> str:
+    return "[" + ", ".join('"' + str(i).replace("\\", "\\\\").replace('"', '\\"') + '"'
+                           for i in items) + "]"
+
+
+def configure(repo: Path, module: str, tests) -> None:
+    """Append mutmut's settings for one module to the copy's ``pyproject.toml``."""
+    also = sorted(p.name for p in repo.iterdir() if p.name not in (PACKAGE, "mutants"))
+    with open(repo / "pyproject.toml", "a", encoding="utf-8") as fh:
+        fh.write("\n[tool.mutmut]\n"
+                 f"source_paths = {toml_list([PACKAGE])}\n"
+                 f"only_mutate = {toml_list([module])}\n"
+                 f"also_copy = {toml_list(also)}\n"
+                 f"pytest_add_cli_args_test_selection = {toml_list(tests)}\n"
+                 f"pytest_add_cli_args = {toml_list(['-p', 'no:cacheprovider', '-m', MARKERS])}\n"
+                 "use_git_change_detection = false\n")
+
+
+def mutmut(repo: Path, env, *args, check=True) -> str:
+    proc = subprocess.run(["nice", "-n", "15", sys.executable, "-m", "mutmut", *args],
+                          cwd=repo, env=env, capture_output=True, text=True)
+    if check and proc.returncode != 0:
+        sys.stderr.write(proc.stdout[-4000:] + proc.stderr[-4000:])
+        raise SystemExit(f"mutmut {' '.join(args)} failed (exit {proc.returncode}) in {repo}")
+    return proc.stdout
+
+
+#: ``mutmut show`` for many mutants in one process (one start-up instead of one each)
+SHOW_ALL = """
+import contextlib, io, sys
+from mutmut.__main__ import cli
+for name in sys.argv[1:]:
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        cli.main(["show", name], standalone_mode=False)
+    sys.stdout.write(buf.getvalue() + "\\0")
+"""
+
+
+def diffs(repo: Path, env, names) -> list:
+    """Each mutant's diff, as ``mutmut show`` prints it."""
+    if not names:
+        return []
+    proc = subprocess.run([sys.executable, "-c", SHOW_ALL, *names], cwd=repo, env=env,
+                          capture_output=True, text=True, check=True)
+    out = proc.stdout.split("\0")[:-1]
+    if len(out) != len(names):
+        raise SystemExit(f"mutmut show gave {len(out)} diffs for {len(names)} mutants")
+    return out
+
+
+def function_of(name: str) -> str:
+    """``pkg.mod.xǁClassǁmethod__mutmut_3`` -> ``Class.method``; ``pkg.mod.x_f__mutmut_1`` -> ``f``."""
+    local = name.rsplit(".", 1)[-1].rsplit("__mutmut_", 1)[0]
+    if local.startswith("x\u01c1"):
+        return ".".join(p for p in local[2:].split("\u01c1") if p)
+    return local[2:] if local.startswith("x_") else local
+
+
+def changed_lines(diff: str) -> str:
+    return " | ".join(line[1:].strip() for line in diff.splitlines()
+                      if line.startswith("+") and not line.startswith("+++"))
+
+
+def run_module(module: str, tests, keep: bool) -> Outcome:
+    tmp = Path(tempfile.mkdtemp(prefix="pvdse-mutation-"))
+    try:
+        repo = tmp / "repo"
+        copy_checkout(repo)
+        configure(repo, module, tests)
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env.update(PYTHONPATH=str(repo), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
+                   MKL_NUM_THREADS="1", MPLBACKEND="Agg", XDG_CACHE_HOME=str(tmp / "cache"))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        mutmut(repo, env, "run", "--max-children", "1")
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        counts, status_of = {}, {}
+        for line in mutmut(repo, env, "results", "--all", "true").splitlines():
+            m = re.match(r"\s+(\S+): (.+)$", line)
+            if m:
+                status_of[m[1]] = m[2]
+                counts[m[2]] = counts.get(m[2], 0) + 1
+        undetected = [n for n, s in status_of.items() if s not in ("killed", "timeout")]
+        survivors, equivalent = [], []
+        known = EQUIVALENT.get(module, {})
+        for name, diff in zip(undetected, diffs(repo, env, undetected)):
+            key = (function_of(name), changed_lines(diff))
+            if status_of[name] == "survived" and key in known:
+                equivalent.append((name, known[key]))
+            else:
+                survivors.append((name, status_of[name], *key, diff))
+        return Outcome(module, counts, survivors, equivalent, wall, cpu)
+    finally:
+        if keep:
+            print(f"kept {tmp}", file=sys.stderr)
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+HEADER = (f"{'module':<36} {'mutants':>7} {'killed':>6} {'timeout':>7} {'survived':>8} "
+          f"{'no tests':>8} {'equiv.':>6} {'score':>6}  {'wall':>6} {'cpu':>6}")
+
+
+def row(o: Outcome) -> str:
+    c = o.counts
+    survived = c.get("survived", 0) - len(o.equivalent)
+    return (f"{o.module:<36} {o.total:>7} {c.get('killed', 0):>6} {c.get('timeout', 0):>7} "
+            f"{survived:>8} {c.get('no tests', 0):>8} {len(o.equivalent):>6} "
+            f"{o.score:>5.1f}%  {o.wall:>5.0f}s {o.cpu:>5.0f}s")
+
+
+def short(module: str) -> str:
+    return Path(module).stem
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="+", metavar="MODULE",
+                    help="these targets only (a file name's stem, e.g. metrics)")
+    ap.add_argument("--survivors", action="store_true", help="print each survivor's diff")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    ap.add_argument("--list", action="store_true", help="list the targets and their tests")
+    a = ap.parse_args(argv)
+    if not (ROOT / ".git").exists():
+        raise SystemExit(f"{ROOT} is not a git checkout (the copy is made from git ls-files)")
+    chosen = list(TARGETS)
+    if a.only:
+        stems = {short(m): m for m in TARGETS}
+        unknown = sorted(set(a.only) - set(stems))
+        if unknown:
+            ap.error(f"unknown target(s) {unknown}; known: {sorted(stems)}")
+        chosen = [m for m in TARGETS if short(m) in a.only]
+    if a.list:
+        for m in chosen:
+            print(f"{m:<36} {' '.join(TARGETS[m])}")
+        return 0
+    dirty = " (with uncommitted changes)" if git("status", "--porcelain").strip() else ""
+    print(f"commit {git('rev-parse', '--short', 'HEAD').strip()}{dirty}, "
+          f"{time.strftime('%Y-%m-%d')}, mutmut one worker, nice 15, tests: -m '{MARKERS}'")
+    print(HEADER, flush=True)
+    outcomes = []
+    for module in chosen:
+        o = run_module(module, TARGETS[module], a.keep)
+        outcomes.append(o)
+        print(row(o), flush=True)
+    for o in outcomes:
+        for name, reason in o.equivalent:
+            print(f"equivalent {name}: {reason}")
+        for name, status, func, lines, diff in o.survivors:
+            print(f"{status:<9} {name}  [{func}] {lines}")
+            if a.survivors:
+                print(diff + "\n")
+    low = [o.module for o in outcomes if not o.score >= MIN_SCORE]
+    if low:
+        print(f"below {MIN_SCORE:g} %: {', '.join(low)}")
+    return 1 if low else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
