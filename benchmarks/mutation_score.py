@@ -52,7 +52,7 @@ MIN_SCORE = 85.0
 #: module -> the test files that cover it (cheapest module first)
 TARGETS = {
     "pvdse_helpers/metrics.py": ("tests/test_metrics.py",),
-    "pvdse_helpers/knobs/knob.py": ("tests/test_knob_bounds.py",),
+    "pvdse_helpers/knobs/knob.py": ("tests/test_knobs_knob.py", "tests/test_knob_bounds.py"),
     "pvdse_helpers/validation.py": ("tests/test_validation.py",),
     "pvdse_helpers/observability.py": ("tests/test_observability.py",),
     "pvdse_helpers/paper/methods.py": ("tests/test_methods.py",),
@@ -65,7 +65,53 @@ TARGETS = {
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
 #: A mutant is keyed by its function's name and its added lines (stripped, joined by
 #: " | "), not by mutmut's number, which shifts whenever the function changes.
+_OTHER_FLOAT = "the other operand is float64, so the difference is the same float64 array"
+_SOLVE = "np.linalg.solve computes in the common type of its operands, float64"
+_EINSUM = "einsum's subscripts are labels: upper case names the same contraction"
+_TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
+    "pvdse_helpers/metrics.py": {
+        ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
+        ("_pair", "x_hat = np.asarray(x_hat, dtype=None)"):
+            "x_hat enters only through x - x_hat, x float64: " + _OTHER_FLOAT,
+        ("_pair", "x_hat = np.asarray(x_hat, )"):
+            "x_hat enters only through x - x_hat, x float64: " + _OTHER_FLOAT,
+        ("_safe_div", "b = np.asarray(b, dtype=None)"):
+            "every caller's denominator is already a float64 norm, range or mean",
+        ("_safe_div", "b = np.asarray(b, )"):
+            "every caller's denominator is already a float64 norm, range or mean",
+        ("time_to_error_band",
+         "e = np.abs(np.asarray(x, dtype=None) - np.asarray(x_hat, dtype=float))"): _OTHER_FLOAT,
+        ("time_to_error_band",
+         "e = np.abs(np.asarray(x, ) - np.asarray(x_hat, dtype=float))"): _OTHER_FLOAT,
+        ("time_to_error_band",
+         "e = np.abs(np.asarray(x, dtype=float) - np.asarray(x_hat, dtype=None))"): _OTHER_FLOAT,
+        ("time_to_error_band",
+         "e = np.abs(np.asarray(x, dtype=float) - np.asarray(x_hat, ))"): _OTHER_FLOAT,
+        ("normalised_errors", 'out[nm] = float("NAN")  # undefined for a state that is '
+                              'constant or zero; reported as such'):
+            "float() reads 'NAN' as NaN too",
+        ("nees", "e = np.asarray(x_true, dtype=None) - np.asarray(x_hat, dtype=float)"): _OTHER_FLOAT,
+        ("nees", "e = np.asarray(x_true, ) - np.asarray(x_hat, dtype=float)"): _OTHER_FLOAT,
+        ("nees", "e = np.asarray(x_true, dtype=float) - np.asarray(x_hat, dtype=None)"): _OTHER_FLOAT,
+        ("nees", "e = np.asarray(x_true, dtype=float) - np.asarray(x_hat, )"): _OTHER_FLOAT,
+        ("nees", "P = np.asarray(P, dtype=None)"): _SOLVE,
+        ("nees", "P = np.asarray(P, )"): _SOLVE,
+        ("nees", "if P.shape != e.shape + e.shape[+1:]:"): _TWO_AXES,
+        ("nees", 'raise ParameterError(f"P must have shape {e.shape + e.shape[+1:]}, '
+                 'got {P.shape}")'): _TWO_AXES,
+        ("nees", 'return np.einsum("KI,KI->K", e, np.linalg.solve(P, e[..., None])[..., 0])'):
+            _EINSUM,
+        ("nis", "nu = np.asarray(innovation, dtype=None)"): _SOLVE + "; einsum casts nu to it",
+        ("nis", "nu = np.asarray(innovation, )"): _SOLVE + "; einsum casts nu to it",
+        ("nis", "S = np.asarray(S, dtype=None)"): _SOLVE,
+        ("nis", "S = np.asarray(S, )"): _SOLVE,
+        ("nis", "if S.shape != nu.shape + nu.shape[+1:]:"): _TWO_AXES,
+        ("nis", 'raise ParameterError(f"S must have shape {nu.shape + nu.shape[+1:]}, '
+                'got {S.shape}")'): _TWO_AXES,
+        ("nis", 'return np.einsum("KI,KI->K", nu, np.linalg.solve(S, nu[..., None])[..., 0])'):
+            _EINSUM,
+    },
 }
 
 
