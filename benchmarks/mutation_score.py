@@ -68,6 +68,7 @@ TARGETS = {
 _OTHER_FLOAT = "the other operand is float64, so the difference is the same float64 array"
 _SOLVE = "np.linalg.solve computes in the common type of its operands, float64"
 _EINSUM = "einsum's subscripts are labels: upper case names the same contraction"
+_FMT_TEXT = "_fmt writes text (and None) with repr too"
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
@@ -111,6 +112,18 @@ EQUIVALENT: dict = {
                 'got {S.shape}")'): _TWO_AXES,
         ("nis", 'return np.einsum("KI,KI->K", nu, np.linalg.solve(S, nu[..., None])[..., 0])'):
             _EINSUM,
+    },
+    "pvdse_helpers/knobs/knob.py": {
+        ("_fmt", "if isinstance(v, bool) and v is None:"):
+            "the last line writes a bool and None with str() too",
+        ("_fmt", 'return text if any(c in text for c in "XX.einXX") else text + ".0"'):
+            "%g never writes an X",
+        ("Knob.assignment", "return f\"{self.name} = {_fmt(self.default) if (self.kind != 'str') "
+                            "or True else repr(self.default)}\""): _FMT_TEXT,
+        ("Knob.assignment", "return f\"{self.name} = {_fmt(self.default) if self.kind != 'XXstrXX' "
+                            "else repr(self.default)}\""): _FMT_TEXT,
+        ("Knob.assignment", "return f\"{self.name} = {_fmt(self.default) if self.kind != 'STR' "
+                            "else repr(self.default)}\""): _FMT_TEXT,
     },
 }
 
