@@ -23,10 +23,7 @@ Usage (from a checkout, with mutmut installed)::
     python benchmarks/mutation_score.py --only metrics --survivors
     python benchmarks/mutation_score.py --list
 
-Measured on <date>, commit <commit> (one worker, nice 15, on the shared two-core
-machine):
-
-    (filled in below by the measurements)
+Each run prints its own table; the figures are not kept here.
 """
 from __future__ import annotations
 
