@@ -66,8 +66,8 @@ __all__ = ["CoefficientUncertainty", "coefficient_uncertainty", "RESAMPLINGS", "
 #: and ``"rows"`` (rows drawn one by one, with replacement: pysindy's bagging). Measured on
 #: the single-stage record of ESTIMATION_DEFAULTS (benchmarks/bench_uncertainty.py: seed 0,
 #: 100 resamples, support re-selected), the bootstrap std of the 25 kept terms over their
-#: std across 20 other sensor-noise draws on the same run has the median 0.98 with blocks of
-#: four smoothing windows and 0.57 with single rows (0.19 at the worst term): rows drawn one
+#: std across 20 other sensor-noise draws on the same run has the median 1.04 with blocks of
+#: four smoothing windows and 0.70 with single rows (0.22 at the worst term): rows drawn one
 #: by one understate the spread, blocks do not, so blocks are the default. Where the
 #: regressors are slow against the smoothing window (the linear system of
 #: tests/test_identify_uncertainty.py), the differentiated noise nearly cancels over its
