@@ -7,7 +7,9 @@ build (``build/numba-cache``) is then empty too, so the figures are those of a c
 clone (cold compiles). --full uses the paper's settings instead of fast mode.
 
 Besides the totals it prints where the time went: the build's phases (numba warm-up per
-group, the chapters, jupyter-book, the HTML check) and, per chapter (from papermill's
+group, the chapters, jupyter-book, the HTML check), the CPU seconds of the build's whole
+process tree by phase (``BuildResult.cpu``: the chapters with their warm-up and preload
+server, staging, jupyter-book, the check and install of the HTML) and, per chapter (from papermill's
 timings in the executed notebook), the kernel's start-up (until the first cell runs),
 the import cell, and the longest cell.
 """
@@ -77,6 +79,12 @@ def main():
                 print(f"  phase {name:<22} {ph[name]:7.1f} s")
         rest = clean - sum(ph.get(k, 0.0) for k in ("before chapters", "chapters", "jupyter-book", "verify"))
         print(f"  phase other (staging, hashing) {rest:7.1f} s")
+        cpu = first.cpu
+        print(f"CPU time of the build's processes: {cpu.get('total', float('nan')):7.1f} CPU-s "
+              f"({clean:.1f} s wall, {a.jobs} jobs)")
+        for name in ("chapters", "staging", "jupyter-book", "verify and install"):
+            if name in cpu:
+                print(f"  CPU {name:<28} {cpu[name]:7.1f} CPU-s")
         print(f"  {'chapter':<22} {'status':<7} {'wall':>7} {'start-up':>9} {'import':>8} "
               f"{'cells':>7} {'longest cell':>13}")
         for r in sorted(first.runs, key=lambda r: -r.seconds):

@@ -18,6 +18,7 @@ from .execution import DEFAULT_TIMEOUT
 from .html import run_jupyter_book, verify_html
 from .pdf import build_pdf
 from .report import unrecorded_claims
+from .cputime import tree_cpu_seconds
 from .scheduling import execute
 from .staging import stage
 
@@ -33,6 +34,10 @@ class BuildResult:
     seconds: float
     #: seconds of the phases: numba (per group), numba warm-up, chapters, jupyter-book, verify
     phases: dict = field(default_factory=dict)
+    #: CPU seconds of the build's process tree (:mod:`.cputime`) by phase, in order:
+    #: ``chapters`` (from the build's start: numba warm-up, preload server and every
+    #: chapter), ``staging``, ``jupyter-book``, ``verify and install``; and ``total``
+    cpu: dict = field(default_factory=dict)
 
     @property
     def failed(self) -> list:
@@ -108,10 +113,13 @@ def build(paths: Paths | None = None, *, fast=False, force=False, jobs=2, only=N
 
 def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict, progress, pdf=False):
     selected = [p for p in pages if not p.is_notebook or not only or p.name in only]
-    phases = {}
+    phases, cpu = {}, {}
+    c0 = tree_cpu_seconds()
     runs = execute(selected, paths, fast=fast, force=force, jobs=jobs, timeout=timeout,
                    progress=progress, timings=phases)
     warnings = [r.note for r in runs if r.note]
+    c1 = tree_cpu_seconds()
+    cpu["chapters"] = c1 - c0
     for r in runs:
         if not r.ok:
             print(f"FAILED: {r.error}\n  executed output kept in {r.output}", file=sys.stderr)
@@ -138,10 +146,12 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
         for w in leftovers:
             warnings.append(f"stderr output left in page {w}")
             print("WARNING: " + warnings[-1], file=sys.stderr)
-        t_jb = time.perf_counter()
+        t_jb, c2 = time.perf_counter(), tree_cpu_seconds()
+        cpu["staging"] = c2 - c1
         warnings += run_jupyter_book(staging, tmp, paths.logs / "jupyter-book.log", strict)
         phases["jupyter-book"] = time.perf_counter() - t_jb
-        t_jb = time.perf_counter()
+        t_jb, c3 = time.perf_counter(), tree_cpu_seconds()
+        cpu["jupyter-book"] = c3 - c2
         new_html = tmp / "_build" / "html"
         problems = verify_html(new_html, staged,
                                [paths.executed / f"{n}.ipynb" for n in sorted(executed_names)])
@@ -162,4 +172,8 @@ def _build_locked(paths, pages, t0, *, fast, force, jobs, only, timeout, strict,
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.rmtree(staging, ignore_errors=True)
     index = (paths.html / "index.html").resolve()
-    return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0, phases)
+    c4 = tree_cpu_seconds()
+    if "jupyter-book" in cpu:
+        cpu["verify and install"] = c4 - c3
+    cpu["total"] = c4 - c0
+    return BuildResult(index, runs, staged, warnings, time.perf_counter() - t0, phases, cpu)
