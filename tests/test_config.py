@@ -267,3 +267,11 @@ def test_configuring_a_chapter_imports_no_identification_or_filter_library():
             "print(sorted(m for m in ('pysindy', 'sklearn', 'pydmd', 'filterpy') if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("methods", [["sr3"], ["contribution", "sr3"], ["algorithm1"]])
+def test_the_benchmark_chapter_needs_the_books_two_rules(methods):
+    with pytest.raises(ParameterError, match="'bench_methods' must include"):
+        configure("12_identification_benchmark", {"bench_methods": methods})
+    assert configure("12_identification_benchmark",
+                     {"bench_methods": ["contribution", "algorithm1"]}).bench_methods == ["contribution", "algorithm1"]

@@ -182,3 +182,21 @@ def test_holds_everywhere_needs_every_level_of_every_axis():
     assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": bad}}) == B.METHODS["sr3"]
     assert B.holds_everywhere({"noise": {"pv": bad, "ode": dict(rates={"contribution": [1.0], "sr3": [0.0]})}}) \
         == "none of the rules"
+
+
+def test_flag_summary_sorts_records_by_the_heldout_check():
+    import pandas as pd
+
+    rows = [dict(family="pv", noise=0.1, method="contribution", success=True, flagged=0),
+            dict(family="pv", noise=0.1, method="contribution", success=True, flagged=2),
+            dict(family="pv", noise=0.1, method="contribution", success=False, flagged=1),
+            dict(family="pv", noise=1.0, method="contribution", success=False, flagged=0),
+            dict(family="pv", noise=1.0, method="sr3", success=False, flagged=-1)]
+    flags = B.flag_summary(pd.DataFrame(rows))
+    assert flags.loc[("pv", 0.1)].tolist() == [3, 2, 1, 1, 1]
+    assert flags.loc[("pv", 1.0)].tolist() == [1, 0, 0, 1, 0]
+    facts = B.flag_facts(flags)
+    assert (facts["n_exact"], facts["n_exact_flagged"], facts["n_wrong"], facts["n_wrong_flagged"]) == (2, 1, 2, 1)
+    assert facts["fit_share_pct"] == pytest.approx(70) and facts["heldout_margin_pct"] == pytest.approx(1)
+    with pytest.raises(ParameterError, match="'df'"):
+        B.flag_summary(pd.DataFrame(rows[-1:]))

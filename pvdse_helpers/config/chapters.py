@@ -515,6 +515,13 @@ def _integer_intervals(v):
         raise ParameterError(f"parameter 'intervals' must hold whole multiples of the base interval, got {bad}")
 
 
+def _book_rules_measured(v):
+    missing = [m for m in ("contribution", "algorithm1") if m not in v["bench_methods"]]
+    if missing:
+        raise ParameterError(f"parameter 'bench_methods' must include {missing} (the chapter sets the "
+                             f"book's two rules beside the others), got {v['bench_methods']}")
+
+
 IDENTIFICATION_BENCHMARK = Chapter(
     "12_identification_benchmark",
     knobs=(
@@ -536,7 +543,7 @@ IDENTIFICATION_BENCHMARK = Chapter(
         Knob("base_noise_ode", "float", 0.01, low=0, high=10,
              meaning="pysindy's systems' noise of the interval and length sweeps, a fraction of each state's std"),
     ),
-    rules=(_integer_intervals,),
+    rules=(_integer_intervals, _book_rules_measured),
     fast=_fast_12, fast_text="the paper's single-stage plant and Lorenz, one record, noise 0 and 1, "
                               "intervals 1 and 10, the base length")
 

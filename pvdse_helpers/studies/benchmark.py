@@ -482,7 +482,8 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
     """Coefficients, shape (n, L), of one method on one record.
 
     ``cache`` (a dict, optional) keeps the cross-validated threshold between the two
-    methods that use it.
+    methods that use it, and for the contribution rule the number of equations its
+    held-out check flagged (``"contribution unsupported"``).
     """
     check("method", method, choices=tuple(METHODS))
     cache = {} if cache is None else cache
@@ -497,6 +498,8 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
                     return _bagged(ContributionSelection(), theta, xdot, seed)
         opt = _peer(method, cache.get("threshold"))
         opt.fit(theta, xdot)
+        if isinstance(opt, ContributionSelection):      # its held-out check, for flag_summary
+            cache[f"{method} unsupported"] = int(opt.unsupported_.sum())
         return np.asarray(opt.coef_, dtype=float).reshape(xdot.shape[1], theta.shape[1])
 
 
@@ -538,8 +541,10 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
     -------
     pandas.DataFrame
         One row per (system, seed, noise, interval, length, method): ``family`` ("pv" or
-        "ode"), ``dt`` [s], ``samples``, the :func:`score` columns and ``seconds`` (the
-        method's wall time on the record; the cross-validation counted in ``stlsq_cv``).
+        "ode"), ``dt`` [s], ``samples``, the :func:`score` columns, ``seconds`` (the
+        method's wall time on the record; the cross-validation counted in ``stlsq_cv``)
+        and ``flagged``: the equations the contribution rule's held-out check flagged
+        (:class:`~pvdse_helpers.identify.UnsupportedModelWarning`), -1 for the other methods.
     """
     import pandas as pd
     for s in systems:
@@ -573,8 +578,44 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
             sec = time.perf_counter() - t0
             rows.append(dict(system=s, family="pv" if s in PV_SYSTEMS else "ode", seed=seed, noise=noise,
                              interval=k, length=f, dt=rec.dt, samples=len(rec.xdot), method=m,
-                             seconds=sec, **score(coef, rec.truth)))
+                             seconds=sec, flagged=cache.get(f"{m} unsupported", -1),
+                             **score(coef, rec.truth)))
     return pd.DataFrame(rows)
+
+
+def flag_summary(df, method="contribution"):
+    """How the contribution rule's held-out check sorts its records, by family and noise.
+
+    Per (family, noise) over every interval and length: ``records``, ``exact`` (records
+    with the exact support within 5 %), ``exact flagged`` (of those, records with any
+    equation flagged: false alarms), ``wrong`` and ``wrong flagged`` (of the others,
+    records with an equation flagged: models the check catches).
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    check("method", method, choices=tuple(METHODS))
+    d = df[df.method == method]
+    if d.empty or (d.flagged < 0).all():
+        raise ParameterError(f"parameter 'df' holds no held-out flags of method {method!r}: "
+                             "run_benchmark records them for the contribution rule")
+    ok, flag = d.success.astype(bool), d.flagged > 0
+    out = d.assign(exact=ok, **{"exact flagged": ok & flag, "wrong": ~ok, "wrong flagged": ~ok & flag})
+    return (out.groupby(["family", "noise"])[["exact", "exact flagged", "wrong", "wrong flagged"]].sum()
+            .astype(int).assign(records=out.groupby(["family", "noise"]).size())
+            [["records", "exact", "exact flagged", "wrong", "wrong flagged"]])
+
+
+def flag_facts(flags) -> dict:
+    """:func:`flag_summary`'s totals by glue name, plain ints: ``n_exact``,
+    ``n_exact_flagged``, ``n_wrong``, ``n_wrong_flagged``; and the check's set-up, the
+    rule's defaults: ``fit_share_pct`` (the share of the record fitted, in %) and
+    ``heldout_margin_pct`` (the margin, in % of the held-out variance)."""
+    t = flags[["exact", "exact flagged", "wrong", "wrong flagged"]].sum()
+    rule = ContributionSelection()
+    return {"fit_share_pct": 100 * (1 - rule.holdout), "heldout_margin_pct": 100 * rule.heldout_margin,"n_exact": int(t["exact"]), "n_exact_flagged": int(t["exact flagged"]),
+            "n_wrong": int(t["wrong"]), "n_wrong_flagged": int(t["wrong flagged"])}
 
 
 def _axis_rows(df, axis, base_noise_pv, base_noise_ode):
