@@ -50,8 +50,9 @@ def main():
                                        window=(args.samples + 50) * 1e-4)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # the smoothed record and the library are read, not the support: any gamma does
         fit = identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                       library=args.library, selection="gamma", gamma=1e15, method="single",
+                       library=args.library, selection="gamma", gamma=1e4, method="single",
                        compute_cond=False)
     theta = fit.features.evaluate(fit.x, fit.u)[: args.samples]
     xdot = fit.xdot[: args.samples]
@@ -107,7 +108,7 @@ def large(n, repeat):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fit = identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                       library="linear+rational", selection="gamma", gamma=1e15, method="single",
+                       library="linear+rational", selection="gamma", gamma=1e4, method="single",
                        compute_cond=False)
     theta = fit.features.evaluate(fit.x, fit.u)[:n]      # at most 10^6 - 19: a 100 s record, trimmed
     xdot = fit.xdot[:n]

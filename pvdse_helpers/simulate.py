@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from . import seeding
+from .knobs import catalogue as C
 from .systems import get_system
 from .systems import control as _ctl
 from .systems.control import Controller, OperatingPoint
@@ -365,7 +366,7 @@ def simulate(system, t_end=0.5, dt=1e-4, params=None, operating_point=None, cont
     t_end : float
         Duration [s], in (0, 1e4]; rounded to a whole number of steps.
     dt : float
-        Fixed RK4 step and sample time [s], in (0, 1e-2].
+        Fixed RK4 step and sample time [s], in the range of the knob ``dt``.
     params : PVParams, optional
         Plant parameters at the start (default: Table 1's).
     operating_point : OperatingPoint, optional
@@ -395,7 +396,7 @@ def simulate(system, t_end=0.5, dt=1e-4, params=None, operating_point=None, cont
         raise ParameterError(f"parameter 'system' must be one of {sorted(_ctl.SYSTEM_IDS)}, "
                              f"got {system!r}")
     sid = _ctl.SYSTEM_IDS[name]
-    dt = check("dt", dt, low=0, high=1e-2, low_open=True)
+    dt = C.DT.check(dt)
     t_end = check("t_end", t_end, low=0, high=1e4, low_open=True)
     nsteps = int(round(t_end / dt))
     if nsteps < 1:
@@ -508,12 +509,14 @@ def identification_run(system, params=None, window=0.5, settle=0.2, seed=0, dt=1
     Parameters
     ----------
     window : float
-        Length of the returned data [s], in (0, 100] (the paper: 0.5 s).
+        Length of the returned data [s], in (0, 100] (the paper's identification window:
+        0.5 s). Not the knob ``ident_window``: a benchmark takes records of up to 100 s
+        (``benchmarks/bench_selection.py``, ``benchmarks/bench_record.py``).
     settle : float
-        Excited time dropped before the window [s], in [0, 100].
+        Excited time dropped before the window [s], in the range of the knob ``settle``.
     """
     window = check("window", window, low=0, high=100, low_open=True)
-    settle = check("settle", settle, low=0, high=100)
+    settle = C.SETTLE.check(settle)
     if excitation is None:
         excitation = Excitation(seed=seeding.derive(int(seed), "ident_excitation")
                                 if not isinstance(seed, np.random.Generator) else 0)

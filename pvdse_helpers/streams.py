@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .knobs.catalogue import R_MODEL as _R_MODEL, STREAM as _STREAM
+from .knobs.catalogue import R_MODEL as _R_MODEL, R_VAR as _R_VAR, STREAM as _STREAM
 from .validation import ParameterError, check
 
 #: The measurement streams, in the order the chapters' tables show them (the knob
@@ -154,7 +154,7 @@ def stream_R(R_var, t, y_true, stream, period=0.01, model="sensor") -> np.ndarra
     ``"sensor+stream"``: ``diag(R_var + stream_error_variance(...))``.
     """
     _R_MODEL.check(model)
-    check("R_var", R_var, low=0, low_open=True)
+    _R_VAR.check(R_var)
     m = np.asarray(y_true).reshape(len(y_true), -1).shape[1]
     extra = stream_error_variance(t, y_true, stream, period) if model == "sensor+stream" else 0.0
     return np.diag(np.full(m, float(R_var)) + extra)

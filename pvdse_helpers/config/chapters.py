@@ -58,9 +58,7 @@ def _fast_02(v):
 
 
 def _savgol_fits(v):
-    if v["savgol_order"] >= v["savgol_window"]:
-        raise ParameterError(f"parameter 'savgol_order' ({v['savgol_order']}) must be smaller than "
-                             f"'savgol_window' ({v['savgol_window']})")
+    C.check_savgol(v["savgol_window"], v["savgol_order"])
     if v["ident_window"] / v["dt"] < 10 * v["savgol_window"]:
         raise ParameterError(f"parameter 'ident_window' / 'dt' = {v['ident_window'] / v['dt']:.0f} samples "
                              f"is too short for 'savgol_window' = {v['savgol_window']} (needs 10 windows)")
@@ -147,8 +145,7 @@ def _paper_on_numba(v):
 
 
 def _pmu_period(v):
-    if v["pmu_period"] < v["dt"]:
-        raise ParameterError(f"parameter 'pmu_period' ({v['pmu_period']:g} s) must be at least 'dt' ({v['dt']:g} s)")
+    C.check_pmu_period(v["pmu_period"], v["dt"])
 
 
 def _fast_04(v):
@@ -266,7 +263,7 @@ PARAMETER_CHANGE = Chapter(
         Knob("excitation_levels", "floats", [0.0, 0.1, 0.3, 1.0], low=0, high=10,
              meaning="excitation factors for the re-identification study"),
         C.SEED,
-        with_default(C.N_SEEDS, 3, high=50,
+        with_default(C.N_SEEDS, 3,
                      meaning="seeds of the claim system's record (from seed on), each its own truth and noise"),
         C.STREAM,
         C.PMU_PERIOD,
@@ -310,7 +307,7 @@ MICROGRID = Chapter(
              meaning="how long each case runs after its event (at most to t_end)"),
         Knob("shown_units", "strs", ["PV1", "PV6"], choices=C.UNIT_NAMES, paper="PV1 and PV6",
              meaning="units whose estimates are drawn"),
-        with_default(C.GAMMA, None, high=1000),
+        C.GAMMA,
         C.IDENT_WINDOW,
         C.IDENT_NOISE_STD,
         C.R_VAR,

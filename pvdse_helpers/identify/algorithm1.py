@@ -24,6 +24,7 @@ import numpy as np
 import pysindy as ps
 from sklearn.exceptions import ConvergenceWarning
 
+from ..knobs import catalogue as C
 from ..validation import check
 
 
@@ -103,7 +104,8 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
     Parameters
     ----------
     gamma : float
-        Sparsity tuning factor, > 0 (the paper uses 8 and 15).
+        Sparsity tuning factor, in the range of the knob ``gamma``
+        (:data:`pvdse_helpers.knobs.catalogue.GAMMA`; the paper uses 8 and 15).
     mode : {"single", "stls"}
         ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
         (Algorithm 1 as printed). ``"stls"``: re-fit by least squares on the support and
@@ -173,7 +175,7 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         return self
 
     def _reduce(self, x, y):
-        check("gamma", self.gamma, low=0, low_open=True)
+        C.GAMMA.require(self.gamma)
         check("mode", self.mode, choices=("single", "stls"))
         check("max_iter", self.max_iter, low=1, integer=True)
         M = self.coef_map

@@ -20,6 +20,7 @@ import pysindy as ps
 from scipy.signal import savgol_filter
 
 from ..features import FeatureModel, FeatureSet
+from ..knobs import catalogue as C
 from ..validation import ParameterError, check, check_bool
 from .algorithm1 import Algorithm1
 from .cache import cached
@@ -185,20 +186,23 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
         :class:`pvdse_helpers.identify.selection.ContributionSelection`, the same rule on
         every plant; "gamma": the paper's Algorithm 1 with ``gamma`` and ``method``.
     gamma : float, optional
-        Sparsity tuning factor of Algorithm 1, > 0 (paper: 8 and 15); required by
+        Sparsity tuning factor of Algorithm 1, in the range of the knob ``gamma``
+        (:data:`pvdse_helpers.knobs.catalogue.GAMMA`; the paper: 8 and 15); required by
         ``selection="gamma"``, refused by "contribution".
     method : {"single", "stls"}, optional
         Algorithm 1 as printed (the default with ``selection="gamma"``), or with re-fits
-        until the support is stable; refused by "contribution".
+        until the support is stable (the knob ``method``); refused by "contribution".
     derivative : {"savgol", "exact"}
         Savitzky-Golay smoothing then central differences (pysindy's
         ``SmoothedFiniteDifference``), or the given ``xdot`` (diagnostic).
     xdot : array_like, shape (N, n), optional
         Exact derivatives [unit/s]; required when ``derivative="exact"``.
     savgol_window : int
-        Savitzky-Golay window length in samples: odd, in [3, N].
+        Savitzky-Golay window length in samples: in the range of the knob
+        ``savgol_window``, and at most N.
     savgol_order : int
-        Savitzky-Golay polynomial order, in [1, savgol_window - 1].
+        Savitzky-Golay polynomial order: in the range of the knob ``savgol_order``, and
+        below ``savgol_window`` (:func:`pvdse_helpers.knobs.catalogue.check_savgol`).
     conditioned : bool
         Centre and scale the variables of the polynomial features (coefficients are
         mapped back to physical units exactly).
@@ -229,9 +233,9 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
     if selection == "gamma":
         if gamma is None:
             raise ParameterError("parameter 'gamma' is required by selection='gamma' "
-                                 "(Algorithm 1): a float > 0 (the paper: 8 and 15)")
-        gamma = check("gamma", gamma, low=0, low_open=True)
-        method = check("method", "single" if method is None else method, choices=("single", "stls"))
+                                 f"(Algorithm 1): {C.GAMMA.range_text()} (the paper: 8 and 15)")
+        gamma = C.GAMMA.require(gamma)
+        method = C.METHOD.require("single" if method is None else method)
     else:
         for name, v in (("gamma", gamma), ("method", method)):
             if v is not None:
@@ -258,8 +262,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
         if len(xdot) != N:
             raise ParameterError(f"parameter 'xdot' must have as many samples as 'x' ({N}), got {len(xdot)}")
     else:
-        savgol_window = check("savgol_window", savgol_window, low=3, high=N, odd=True)
-        savgol_order = check("savgol_order", savgol_order, low=1, high=savgol_window - 1, integer=True)
+        savgol_window, savgol_order = C.check_savgol(savgol_window, savgol_order, samples=N)
     if trim is None:
         trim = savgol_window // 2 if derivative == "savgol" else 0
     trim = check("trim", trim, low=0, high=max(0, (N - 3) // 2), integer=True)

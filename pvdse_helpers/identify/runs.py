@@ -10,6 +10,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from .. import simulate as sim
+from ..knobs import catalogue as C
 from ..systems import get_system
 from ..validation import ParameterError, check
 from .compare import compare_summary
@@ -31,7 +32,7 @@ def identify_system(system, settings=None, seed=0, params=None, dt=1e-4, progres
     params : PVParams, optional
         The plant (default: the paper's).
     dt : float
-        Sample time [s], in (0, 1e-3].
+        Sample time [s], in the range of the knob ``dt``.
     progress : bool
         tqdm bar of the simulation.
 
@@ -45,8 +46,8 @@ def identify_system(system, settings=None, seed=0, params=None, dt=1e-4, progres
     s = ESTIMATION_DEFAULTS[system] if settings is None else settings
     if not isinstance(s, IdentificationSettings):
         raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(s).__name__}")
-    seed = check("seed", seed, low=0, integer=True)
-    dt = check("dt", dt, low=0, low_open=True, high=1e-3)
+    seed = C.SEED.check(seed)
+    dt = C.DT.check(dt)
     run = sim.identification_run(system, params=params, window=s.window, settle=s.settle,
                                  seed=seed, dt=dt, excitation=s.excitation_for(seed),
                                  progress=progress)
@@ -64,7 +65,7 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, settings, reference=
     x, u, dt, state_names, input_names
         As for :func:`identify`.
     gammas : sequence of float
-        Values of gamma, each > 0.
+        Values of gamma, each in the range of the knob ``gamma`` (the knob ``gammas``).
     settings : IdentificationSettings
         Library, Algorithm 1's variant and the smoothing (``selection="gamma"``; its
         gamma is replaced by each of ``gammas``).
@@ -82,7 +83,7 @@ def gamma_sweep(x, u, dt, state_names, input_names, gammas, settings, reference=
         One row per gamma; and the IdentifiedModel of each gamma.
     """
     settings = _gamma_settings(settings)
-    gammas = [check(f"gammas[{i}]", g, low=0, low_open=True) for i, g in enumerate(gammas)]
+    gammas = C.GAMMAS.check(gammas)
     rows, fits = [], {}
     for g in tqdm(gammas, desc="gamma sweep", disable=not progress):
         with warnings.catch_warnings():

@@ -55,7 +55,8 @@ class IdentificationSettings:
     savgol_window : int
         Savitzky-Golay window [samples], in the range of the knob ``savgol_window``.
     savgol_order : int
-        Savitzky-Golay polynomial order [1], in [1, savgol_window - 1].
+        Savitzky-Golay polynomial order [1], in the range of the knob ``savgol_order`` and
+        below ``savgol_window``.
     ident_noise_std : float
         Standard deviation of the white sensor noise added to every state of the
         identification record [A or V], in the range of the knob ``ident_noise_std``.
@@ -110,8 +111,7 @@ class IdentificationSettings:
                     raise ParameterError(
                         f"parameter {name!r} belongs to selection='gamma' (Algorithm 1); with "
                         f"selection='contribution' it must be None, got {getattr(self, name)!r}")
-        C.SAVGOL_WINDOW.require(self.savgol_window)
-        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        C.check_savgol(self.savgol_window, self.savgol_order)
         C.IDENT_NOISE_STD.require(self.ident_noise_std, name="ident_noise_std")
         C.IDENT_WINDOW.require(self.window, name="window")
         C.SETTLE.check(self.settle)

@@ -54,7 +54,7 @@ GAMMA = Knob("gamma", "float", None, low=1, high=1e4, optional=True,
              none_means="the estimation default (15)", resolves="gamma",
              meaning="sparsity factor of Algorithm 1 (below 1 it removes every term)")
 
-GAMMAS = Knob("gammas", "floats", [5, 8, 10, 15, 20, 25, 30], low=1, high=1e4,
+GAMMAS = Knob("gammas", "floats", [5, 8, 10, 15, 20, 25, 30], low=GAMMA.low, high=GAMMA.high,
               meaning="sparsity factors of Algorithm 1 swept")
 
 METHOD = Knob("method", "str", None, choices=METHODS, optional=True,
@@ -79,6 +79,20 @@ SAVGOL_WINDOW = Knob("savgol_window", "int", None, unit="samples", low=5, high=2
 SAVGOL_ORDER = Knob("savgol_order", "int", 3, low=1, high=10,
                     meaning="Savitzky-Golay polynomial order (below the window)")
 
+
+def check_savgol(window, order, samples=None):
+    """The Savitzky-Golay ``window`` and ``order``, each by its knob (:data:`SAVGOL_WINDOW`,
+    :data:`SAVGOL_ORDER`), the order below the window and, given the record's number of
+    ``samples``, the window within them; returns ``(window, order)``."""
+    window, order = SAVGOL_WINDOW.require(window), SAVGOL_ORDER.require(order)
+    if order >= window:
+        raise ParameterError(f"parameter 'savgol_order' ({order}) must be smaller than "
+                             f"'savgol_window' ({window})")
+    if samples is not None and window > samples:
+        raise ParameterError(f"parameter 'savgol_window' ({window}) must be at most the record's "
+                             f"{samples} samples")
+    return window, order
+
 SETTLE = Knob("settle", "float", 0.2, unit="s", low=0, high=5,
               meaning="excited time dropped before the identification window")
 
@@ -97,6 +111,15 @@ R_MODEL = Knob("R_model", "str", "sensor", choices=("sensor", "sensor+stream"), 
 
 PMU_PERIOD = Knob("pmu_period", "float", 0.01, unit="s", low=1e-6, high=1, paper=0.01,
                   meaning="PMU reporting period (at least dt)")
+
+
+def check_pmu_period(period, dt):
+    """The PMU ``period`` by its knob (:data:`PMU_PERIOD`), and at least the step ``dt``."""
+    period = PMU_PERIOD.check(period)
+    if period < dt:
+        raise ParameterError(f"parameter 'pmu_period' ({period:g} s) must be at least the step "
+                             f"'dt' ({dt:g} s)")
+    return period
 
 T_ESTIMATE = Knob("t_estimate", "float", 2.0, unit="s", low=0.001, high=100,
                   meaning="length of each estimation record")

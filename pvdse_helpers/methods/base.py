@@ -25,6 +25,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ..features import FeatureModel, FeatureSet
+from ..knobs import catalogue as C
 from ..validation import ParameterError, check
 
 __all__ = ["MethodFit", "check_record", "smooth", "discrete_to_rhs", "varying_inputs"]
@@ -94,8 +95,7 @@ def check_record(x, u, dt, state_names, input_names, min_samples=10):
 def smooth(a, window, order):
     """Savitzky-Golay smoothing along time (scipy), the book's pre-processing
     (``pvdse_helpers/identify/`` smooths the same way before differentiating)."""
-    window = check("savgol_window", window, low=3, high=len(a), odd=True)
-    order = check("savgol_order", order, low=1, high=window - 1, integer=True)
+    window, order = C.check_savgol(window, order, samples=len(a))
     return savgol_filter(np.asarray(a, dtype=float), window, order, axis=0)
 
 

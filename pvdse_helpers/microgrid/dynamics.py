@@ -12,6 +12,7 @@ import time
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..knobs import catalogue as C
 from ..systems import control
 from ..validation import check
 from .events import Events
@@ -124,7 +125,7 @@ class Microgrid:
         t_end : float
             Horizon [s], > 0; samples at ``0, dt, ..., t_end``.
         dt : float
-            Step [s]; the paper's 1e-4 s.
+            Step [s], in the range of the knob ``dt``; the paper's 1e-4 s.
         events : Events
             Equipment failure and grid sag (``NO_EVENTS`` for none).
         excitation : FeederExcitation, optional
@@ -140,7 +141,7 @@ class Microgrid:
             Show a tqdm bar.
         """
         t_end = check("t_end", t_end, low=0, low_open=True)
-        dt = check("dt", dt, low=0, high=1e-3, low_open=True)
+        dt = C.DT.check(dt)
         process_noise = check("process_noise", process_noise, low=0)
         fail = self.feeder.unit_index(events.failed_unit)
         U = len(self.units)

@@ -68,16 +68,17 @@ class LocalIdentification:
         (38.17 < 377/8), which would make every unit's model blind to its bus voltage,
         the very input through which the microgrid's events act.
     method : {"single", "stls"}
-        Algorithm 1 as printed, or re-fitted on its support.
+        Algorithm 1 as printed, or re-fitted on its support (the knob ``method``).
     libraries : dict
         Library name per kind (pvdse_helpers.identify.LIBRARIES).
     savgol_window, savgol_order : int
-        Savitzky-Golay smoothing (the paper's filter) [samples], [1].
+        Savitzky-Golay smoothing (the paper's filter) [samples], [1] (the knobs
+        ``savgol_window``, ``savgol_order``).
     excitation : tuple of (str, float)
         Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
         defaults (as in ``IdentificationSettings.excitation``).
     seed : int
-        Seed of the excitation and of the sensor noise, >= 0.
+        Seed of the excitation and of the sensor noise (the knob ``seed``).
 
     Examples
     --------
@@ -112,8 +113,7 @@ class LocalIdentification:
         C.IDENT_NOISE_STD.require(self.noise, name="noise")
         C.GAMMA.require(self.gamma)
         C.METHOD.require(self.method)
-        C.SAVGOL_WINDOW.require(self.savgol_window)
-        check("savgol_order", self.savgol_order, low=1, high=self.savgol_window - 1, integer=True)
+        C.check_savgol(self.savgol_window, self.savgol_order)
         C.SEED.check(self.seed)
         for k in KINDS:
             if k not in self.libraries:
@@ -262,7 +262,8 @@ class LocalFilter:
     Attributes
     ----------
     R_var : float
-        Measurement-noise variance of ``Vod, Voq, Vdc`` [V^2]; the paper's 1e-2.
+        Measurement-noise variance of ``Vod, Voq, Vdc`` [V^2] (the knob ``R_var``); the
+        paper's 1e-2.
     Q : str or float
         ``"identified"``: each unit's one-step prediction-error covariance of its
         identified Euler model, measured on its identification window (chosen here:
@@ -277,9 +278,9 @@ class LocalFilter:
         linearly interpolated to the step, the paper's Section V-A; non-causal),
         ``"pmu_causal"`` or ``"pmu_hold"``.
     pmu_period : float
-        PMU reporting period [s]; the paper's 0.01.
+        PMU reporting period [s] (the knob ``pmu_period``); the paper's 0.01.
     seed : int
-        Seed of the measurement noise and of the initial estimates.
+        Seed of the measurement noise and of the initial estimates (the knob ``seed``).
     engine : str
         ``"numba"`` or ``"filterpy"`` (pvdse_helpers.estimate).
     """
@@ -293,14 +294,14 @@ class LocalFilter:
     engine: str = "numba"
 
     def __post_init__(self):
-        check("R_var", self.R_var, low=0, low_open=True)
+        C.R_VAR.check(self.R_var)
         if not (isinstance(self.Q, str) and self.Q == "identified"):
             check("Q", self.Q, low=0)
         check("P0", self.P0, low=0, low_open=True)
         check_stream(self.stream)
-        check("pmu_period", self.pmu_period, low=0, low_open=True, high=1)
-        check("seed", self.seed, low=0, integer=True)
-        check("engine", self.engine, choices=("numba", "filterpy"))
+        C.PMU_PERIOD.check(self.pmu_period)
+        C.SEED.check(self.seed)
+        check("engine", self.engine, choices=C.ENGINES)
 
 
 def _unit_inputs(run, models, settings, name):

@@ -60,6 +60,7 @@ from sklearn.model_selection import TimeSeriesSplit
 from tqdm import tqdm
 
 from .. import seeding
+from ..knobs.catalogue import IDENT_NOISE_STD, SEED
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
@@ -289,7 +290,7 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
     name : str
         A name of :data:`ODE_SYSTEMS`.
     seed : int
-        Seed of the noise draw, >= 0.
+        Seed of the noise draw (the knob ``seed``).
     noise : float
         Noise std as a fraction of each state's standard deviation [1], in [0, 10].
     interval : int
@@ -302,7 +303,7 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
     RegressionRecord
     """
     check("name", name, choices=tuple(ODE_SYSTEMS))
-    seed = check("seed", seed, low=0, integer=True)
+    seed = SEED.check(seed)
     noise = check("noise", noise, low=0, high=10)
     interval = check("interval", interval, low=1, high=100, integer=True)
     length = check("length", length, low=0.05, high=10)
@@ -349,9 +350,9 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
     name : str
         A name of :data:`PV_SYSTEMS`.
     seed : int
-        Seed of the excitation and the noise, >= 0.
+        Seed of the excitation and the noise (the knob ``seed``).
     noise : float
-        Sensor noise std [A or V], in [0, 10].
+        Sensor noise std [A or V], in the range of the knob ``ident_noise_std``.
     interval : int
         Sample interval as a multiple of 1e-4 s, in [1, 100].
     length : float
@@ -362,8 +363,8 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
     RegressionRecord
     """
     check("name", name, choices=PV_SYSTEMS)
-    seed = check("seed", seed, low=0, integer=True)
-    noise = check("noise", noise, low=0, high=10)
+    seed = SEED.check(seed)
+    noise = IDENT_NOISE_STD.require(noise, name="noise")
     interval = check("interval", interval, low=1, high=100, integer=True)
     length = check("length", length, low=0.05, high=10)
     base = ESTIMATION_DEFAULTS[_pv_system(name)]

@@ -60,7 +60,8 @@ class CaseSettings:
         Sample time of the truth and the filter [s]. 1e-4 s: the paper, Section V-A.
     ident_noise_std : float or None
         Standard deviation of the sensor noise on every state of the identification
-        data [A or V], in [0, 10]. None: the estimation default (0.1).
+        data [A or V], in the range of the knob ``ident_noise_std``. None: the
+        estimation default (0.1).
     R_var : float
         Measurement-noise variance of ``y = [Vod, Voq, Vdc]`` [V^2], in the truth and the
         filter. 1e-2: the paper, Section V-A.
@@ -140,10 +141,10 @@ class CaseSettings:
         C.METHOD.check(self.method)
         C.SAVGOL_WINDOW.check(self.savgol_window)
         if self.savgol_order is not None:
-            high = (self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window) - 1
-            check("savgol_order", self.savgol_order, low=1, high=high, integer=True)
+            C.check_savgol(self.savgol_window or idf.ESTIMATION_DEFAULTS["single_stage"].savgol_window,
+                           self.savgol_order)
         C.STREAM.check(self.stream)
-        check("pmu_period", self.pmu_period, low=self.dt, high=1)
+        C.check_pmu_period(self.pmu_period, self.dt)
         check("engine", self.engine, choices=est.ENGINES)
         for system in SYSTEMS:
             self.ident(system)          # the merged identification settings validate too
@@ -218,7 +219,7 @@ def check_systems(name, systems):
 
 
 def _seed_list(n_seeds, first_seed=0):
-    n = check("n_seeds", n_seeds, low=1, high=10000, integer=True)
+    n = C.N_SEEDS.check(n_seeds)
     s0 = check("first_seed", first_seed, low=0, high=10 ** 6, integer=True)
     return list(range(s0, s0 + n))
 

@@ -18,6 +18,7 @@ from .. import estimate as est
 from .. import identify as idf
 from .. import metrics
 from .. import simulate as sim
+from ..knobs import catalogue as C
 from ..streams import STREAMS, check_stream, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
@@ -201,12 +202,15 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     t_end = check("t_end", t_end, low=0.01, high=1000)
     t_step = check("t_step", t_step, low=settings.settle + settings.t_train, high=t_end,
                    high_open=True)
-    window = check("window", window, low=0.01, high=t_end - t_step, high_open=True)
+    window = C.IDENT_WINDOW.require(window, name="window")
+    if window >= t_end - t_step:
+        raise ParameterError(f"parameter 'window' ({window:g} s) must be shorter than the time after "
+                             f"the step, 't_end' - 't_step' = {t_end - t_step:g} s")
     Rg_before = check("Rg_before", Rg_before, low=0, low_open=True, high=100)
-    Rg_after = check("Rg_after", Rg_after, low=0, low_open=True, high=100)
+    Rg_after = C.RG_AFTER.check(Rg_after)
     streams = _case_streams(streams, settings.stream)
     ident = settings.ident(system)
-    gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    gamma = ident.gamma if gamma is None else C.GAMMA.check(gamma)
     if isinstance(excitation, str) and excitation == "default":
         excitation = ident.excitation_for(seed)
     p0 = PVParams().with_(Rg=Rg_before)
@@ -362,9 +366,9 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     levels = check_list("levels", levels, low=0, high=10)
     check_systems("system", system)
     ident = settings.ident(system)
-    gamma = ident.gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    gamma = ident.gamma if gamma is None else C.GAMMA.check(gamma)
     t_step = check("t_step", t_step, low=0.01, high=100)
-    window = check("window", window, low=0.01, high=10)
+    window = C.IDENT_WINDOW.require(window, name="window")
     check_length = check("check_length", check_length, low=0.05, high=100)
     check("error", error, choices=tuple(metrics.NORMALISED_ERRORS))
     S = get_system(system)

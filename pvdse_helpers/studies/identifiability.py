@@ -7,6 +7,7 @@ import numpy as np
 
 from .. import identify as idf
 from .. import simulate as sim
+from ..knobs import catalogue as C
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
 from .common import CaseSettings, check_systems
@@ -32,7 +33,8 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
     gammas, libraries : sequence, optional
         Default: the system's estimation settings (:meth:`CaseSettings.ident`).
     ident_noise_std : float, optional
-        Sensor-noise std [A or V], in [0, 10]; default the system's (0.1).
+        Sensor-noise std [A or V], in the range of the knob ``ident_noise_std``; default
+        the system's (0.1).
     settings : CaseSettings
         Method, Savitzky-Golay filter, window.
     progress : bool
@@ -54,13 +56,13 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
     (system,) = check_systems("system", system)
     ident = settings.ident(system)
     if ident_noise_std is not None:
-        ident = ident.with_(ident_noise_std=check("ident_noise_std", ident_noise_std, low=0, high=10))
+        ident = ident.with_(ident_noise_std=C.IDENT_NOISE_STD.require(ident_noise_std))
     if not isinstance(excitations, dict) or not excitations:
         raise ParameterError("parameter 'excitations' must be a non-empty dict "
                              "{label: ((field, value), ...)}")
     exc = {str(k): ident.with_(excitation=tuple(v)) for k, v in excitations.items()}  # validates
     seeds = [check(f"seeds[{i}]", s_, low=0, integer=True) for i, s_ in enumerate(seeds)]
-    gammas = [ident.gamma] if gammas is None else check_list("gammas", gammas, low=1, high=1e6)
+    gammas = [ident.gamma] if gammas is None else C.GAMMAS.check(gammas)
     libraries = ([ident.library] if libraries is None else
                  check_list("libraries", libraries, choices=tuple(idf.LIBRARIES)))
     S = get_system(system)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import seeding
+from ..knobs import catalogue as C
 from ..validation import ParameterError, check, check_list
 
 __all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
@@ -87,11 +88,11 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         A name of :data:`~pvdse_helpers.systems.variants.VARIANTS`, or
         ``"paper_single_stage"`` / ``"paper_two_stage"`` (the paper's parameters).
     seed : int
-        Seed of the excitation and the sensor noise, >= 0.
+        Seed of the excitation and the sensor noise (the knob ``seed``).
     settings : IdentificationSettings, optional
         Default: the estimation defaults of the variant's system.
     ident_noise_std : float, optional
-        Overrides ``settings.ident_noise_std`` [A or V], in [0, 10].
+        Overrides ``settings.ident_noise_std`` [A or V] (the knob ``ident_noise_std``).
     excitation : tuple of (str, float), optional
         Overrides ``settings.excitation``.
     window : float, optional
@@ -113,7 +114,7 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
     from ..systems.variants import VARIANTS
 
     _systems_and_variants([name])
-    seed = check("seed", seed, low=0, integer=True)
+    seed = C.SEED.check(seed)
     if name in VARIANTS:
         v = VARIANTS[name]
         system, params, op, ctrl = v.system, v.params, v.operating_point, v.controller
@@ -155,7 +156,7 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
     seeds : sequence of int
         Seeds of the records (excitation and noise), each >= 0.
     ident_noise_std : float
-        Sensor noise std on every state [A or V], in [0, 10].
+        Sensor noise std on every state [A or V], in the range of the knob ``ident_noise_std``.
     rules : sequence of str
         Names of :data:`RULES`.
     progress : bool
@@ -173,7 +174,7 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
 
     names = _systems_and_variants(variants)
     seeds = check_list("seeds", seeds, low=0, integer=True)
-    ident_noise_std = check("ident_noise_std", ident_noise_std, low=0, high=10)
+    ident_noise_std = C.IDENT_NOISE_STD.require(ident_noise_std)
     for r in rules:
         check("rules", r, choices=tuple(RULES))
     rows = []
@@ -232,7 +233,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     window : float, optional
         Identification window [s] (default: the estimation settings' 0.5 s).
     savgol_window : int
-        Savitzky-Golay window [samples], odd, in [5, 501].
+        Savitzky-Golay window [samples], in the range of the knob ``savgol_window``.
     progress : bool
 
     Returns
@@ -249,7 +250,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     for m in methods:
         check("methods", m, choices=DERIVATIVE_METHODS)
     check("selection", selection, choices=("contribution", "gamma"))
-    savgol_window = check("savgol_window", savgol_window, low=5, high=501, odd=True)
+    savgol_window = C.SAVGOL_WINDOW.require(savgol_window)
     rows = []
     jobs = [(s, sd, m) for s in seeds for sd in sds for m in methods]
     cache = {}
@@ -351,7 +352,7 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         check("methods", m, choices=("single", "stls"))
     sds = check_list("noise_stds", noise_stds, low=0, high=10)
     wins = check_list("savgol_windows", savgol_windows, low=5, high=501, odd=True)
-    seed = check("seed", seed, low=0, integer=True)
+    seed = C.SEED.check(seed)
     if ledger is None:
         from ..claimdata.ledger import load_ledger
         ledger = load_ledger()

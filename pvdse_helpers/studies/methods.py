@@ -48,6 +48,7 @@ from .. import estimate as est
 from .. import streams as sm
 from .. import metrics
 from .. import simulate as sim
+from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
 from ..numtext import listed
 from ..validation import ParameterError, check, check_list
@@ -148,24 +149,24 @@ class ComparisonSettings:
                                                              choices=tuple(METHODS))))
         object.__setattr__(self, "noise_levels", tuple(check_list("noise_levels", list(self.noise_levels),
                                                                   low=0, high=10)))
-        check("ident_noise_std", self.ident_noise_std, low=0, high=10)
-        check("t_estimate", self.t_estimate, low=0.01, high=100)
-        check("ident_window", self.ident_window, low=0.01, high=5)
+        C.IDENT_NOISE_STD.require(self.ident_noise_std)
+        C.T_ESTIMATE.check(self.t_estimate)
+        C.IDENT_WINDOW.require(self.ident_window)
         check("t_after", self.t_after, low=0.01, high=100)
-        check("Rg_after", self.Rg_after, low=0, low_open=True, high=100)
-        check("sag", self.sag, low=0, low_open=True, high=1.5)
+        C.RG_AFTER.check(self.Rg_after)
+        C.SAG.check(self.sag)
         check("edmd_degree", self.edmd_degree, low=1, high=3, integer=True)
         check("burn_in", self.burn_in, low=0, high=self.t_estimate, high_open=True)
         check("t_event", self.t_event, low=self.burn_in, low_open=True, high=100)
         check("n_event_seeds", self.n_event_seeds, low=1, high=100, integer=True)
-        check("seed", self.seed, low=0, high=2 ** 31 - 1, integer=True)
+        C.SEED.check(self.seed)
         sm.check_stream(self.stream)
         object.__setattr__(self, "streams", tuple(check_list("streams", list(self.streams),
                                                              choices=sm.STREAMS)))
         if self.stream not in self.streams:
             raise ParameterError(f"parameter 'streams' must hold the stream {self.stream!r}, "
                                  f"got {list(self.streams)}")
-        check("pmu_period", self.pmu_period, low=1e-4, high=1)
+        C.check_pmu_period(self.pmu_period, cs.CaseSettings.dt)
         object.__setattr__(self, "edmd_variants", tuple(check_list(
             "edmd_variants", list(self.edmd_variants), choices=tuple(EDMD_VARIANTS))))
         if self.event_streams is None:

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 
+from ..knobs.catalogue import GAMMA, N_SEEDS
 from ..systems import PVParams, get_system, single_stage
 from ..systems import control as C
 from ..validation import check, check_list
@@ -146,8 +147,8 @@ def q_term_study(n_seeds=5, gamma=15.0, methods=("single", "stls"), first_seed=0
     from ..config import configure
     from . import identification as ch02
 
-    n_seeds = check("n_seeds", n_seeds, low=1, integer=True)
-    gamma = check("gamma", gamma, low=1)
+    n_seeds = N_SEEDS.check(n_seeds)
+    gamma = GAMMA.require(gamma)
     S = get_system("single_stage")
     truth = S.true_model(PVParams())
     base = idf.LIBRARIES["linear+rational"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import metrics
+from ..knobs import catalogue as C
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
 from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
@@ -52,7 +53,7 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
     from tqdm.auto import tqdm
 
     system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
-    gamma = settings.ident(system).gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    gamma = settings.ident(system).gamma if gamma is None else C.GAMMA.check(gamma)
     n = get_system(system).n
     rows, models, examples = [], {}, {}
     bar = tqdm(total=len(seeds) * len(sigmas), desc="noise sweep", unit="run",
@@ -220,7 +221,6 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
     from tqdm.auto import tqdm
 
     from .. import estimate as est
-    from ..knobs import catalogue as C
     from ..streams import measurement_stream, stream_R
 
     system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
@@ -230,7 +230,7 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
     for s, m in variants:                          # each named stream and R model checked
         C.STREAM.check(s)
         C.R_MODEL.check(m)
-    gamma = settings.ident(system).gamma if gamma is None else check("gamma", gamma, low=1, high=1e6)
+    gamma = settings.ident(system).gamma if gamma is None else C.GAMMA.check(gamma)
     S = get_system(system)
     n, meas = S.n, [S.states.index(m) for m in S.measured]
     raw = settings.with_(stream="every_step")     # one sensor-noise draw, streamed below

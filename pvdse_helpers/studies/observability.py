@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..validation import check
+from ..knobs.catalogue import SEED
 
 
 def identified_seeds(system, settings, seeds, traj, measured, sample_every, n_windows, rtol,
@@ -25,7 +25,7 @@ def identified_seeds(system, settings, seeds, traj, measured, sample_every, n_wi
 
     out = {}
     for seed in seeds:
-        seed = check("seed", seed, low=0, integer=True)
+        seed = SEED.check(seed)
         fit, _ = idf.identify_system(system, settings, seed=seed, params=params)
         res = {ms: obs.trajectory_observability(fit.model, traj.t, traj.x, traj.u, ms,
                                                 sample_every=sample_every, n_windows=n_windows, rtol=rtol)

@@ -27,6 +27,7 @@ import time
 import pandas as pd
 
 from .. import streams as sm
+from ..knobs.catalogue import IDENT_WINDOW
 from ..microgrid import load_feeder
 from ..systems import get_system
 from . import common as cs
@@ -133,7 +134,7 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
     """Wall time of the sparse regression on a ``window``-second record (the paper's
     re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
     warm-up (``seconds``) and best wall time (``wall_seconds``)."""
-    window = check("window", window, low=0.01, high=5)
+    window = IDENT_WINDOW.require(window, name="window")
     case = settings.with_(t_train=window)
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)

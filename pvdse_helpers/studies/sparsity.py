@@ -14,9 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import identify as idf
+from ..knobs import catalogue as C
 from ..streams import STREAMS
 from ..systems import PVParams, get_system
-from ..validation import check, check_list
+from ..validation import check
 from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
                      estimation_record, identify_record, training_data)
 
@@ -35,7 +36,7 @@ def below_threshold(system, gamma, params=None):
     """
     import pandas as pd
 
-    gamma = check("gamma", gamma, low=0, low_open=True)
+    gamma = C.GAMMA.require(gamma)
     m = get_system(system).true_model(PVParams() if params is None else params)
     mu = np.abs(m.xi).max(axis=0)
     rows = []
@@ -90,7 +91,7 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
     from tqdm.auto import tqdm
 
     systems = check_systems("systems", systems)
-    gammas = check_list("gammas", gammas, low=1, high=1e6)
+    gammas = C.GAMMAS.check(gammas)
     seeds = _seed_list(n_seeds, first_seed)
     streams = [check("streams", s, choices=STREAMS) for s in streams]
     streams = [s for s in dict.fromkeys(streams) if s != settings.stream]
