@@ -78,7 +78,7 @@ def main():
 
     t_red, c_red, _ = best_cpu(lambda: run_reduce(True), args.repeat)
     t_red0, _ = best(lambda: run_reduce(False), args.repeat)
-    t_alg, _ = best(lambda: Algorithm1(gamma=15.0, mode="stls").fit(theta, xdot), args.repeat)
+    t_alg, _ = best(lambda: Algorithm1(gamma=15.0, method="stls").fit(theta, xdot), args.repeat)
     print("wall time, and CPU time of this thread (the figure a loaded machine does not move)")
     print(f"ContributionSelection.fit      {t_fit:8.3f} s wall {c_fit:8.3f} s CPU  ({opt.n_passes_} re-fits, "
           f"{int((opt.coef_ != 0).sum())} terms kept)")

@@ -51,7 +51,7 @@ RULES = (
     (r"^(\s+)STLSQ\(\),\s*$", ("{i}Algorithm1(),", "{i}ContributionSelection(),")),
     (r"^(\s+)STLSQ,\s*$", ("{i}Algorithm1,", "{i}ContributionSelection,")),
     (r"^(\s+)\(STLSQ, True\),\s*$", ("{i}(Algorithm1, True),", "{i}(ContributionSelection, True),")),
-    (r"^(\s+)STLSQ\(max_iter=1\),\s*$", ('{i}Algorithm1(mode="stls", max_iter=1),',
+    (r"^(\s+)STLSQ\(max_iter=1\),\s*$", ('{i}Algorithm1(method="stls", max_iter=1),',
                                          "{i}ContributionSelection(max_iter=1),")),
     (r"^(\s+)\(SR3, \{\}\),\s*$", ("{i}(Algorithm1, {{}}),", "{i}(ContributionSelection, {{}}),")),
     (r"^(\s+)\((pytest\.lazy_fixture\(\"[^\"]+\")\), STLSQ\(\)\),\s*$",

@@ -103,17 +103,17 @@ def _fit_identity(theta, y, **kw):
     return opt
 
 
-def test_single_mode_keeps_least_squares_values_stls_refits():
+def test_single_method_keeps_least_squares_values_stls_refits():
     rng = np.random.default_rng(3)
     theta = rng.standard_normal((400, 4))
     xi = np.array([10.0, 2.0, 0.5, 0.0])
     y = (theta @ xi + 0.3 * rng.standard_normal(400))[:, None]
     ls = np.linalg.lstsq(theta, y, rcond=None)[0][:, 0]
-    single = _fit_identity(theta, y, gamma=8, mode="single")
+    single = _fit_identity(theta, y, gamma=8, method="single")
     keep = np.abs(ls) >= np.max(np.abs(ls)) / 8
     assert np.allclose(single.coef_[0], np.where(keep, ls, 0.0), rtol=1e-12, atol=0)
     assert np.allclose(single.coef_lstsq_physical_[0], ls, rtol=1e-12)
-    stls = _fit_identity(theta, y, gamma=8, mode="stls")
+    stls = _fit_identity(theta, y, gamma=8, method="stls")
     s = np.flatnonzero(stls.coef_[0])
     refit = np.linalg.lstsq(theta[:, s], y[:, 0], rcond=None)[0]
     assert np.allclose(stls.coef_[0, s], refit, rtol=1e-10)
@@ -127,16 +127,16 @@ def test_stls_repeats_until_support_is_stable():
     a, b, d = q.T
     theta = np.column_stack([a, b, d - b])
     y = (4 * a + 1.1 * b + 0.9 * (d - b))[:, None]
-    single = _fit_identity(theta, y, gamma=4, mode="single")
+    single = _fit_identity(theta, y, gamma=4, method="single")
     assert np.allclose(single.coef_[0], [4.0, 1.1, 0.0], atol=1e-12)
-    opt = _fit_identity(theta, y, gamma=4, mode="stls")
+    opt = _fit_identity(theta, y, gamma=4, method="stls")
     assert opt.n_passes_ == 3
     assert np.allclose(opt.coef_[0], [4.0, 0.0, 0.0], atol=1e-12)
     assert opt.coef_[0, 1] == 0.0 and opt.coef_[0, 2] == 0.0
 
 
 def test_least_squares_of_the_same_data_are_solved_once_and_reused_exactly():
-    """Fits at other gammas and modes on the same library matrix and derivatives take the
+    """Fits at other gammas and methods on the same library matrix and derivatives take the
     least squares from the first fit: no second solve, the same coefficients bit for bit;
     other data are solved anew."""
     from unittest import mock
@@ -148,18 +148,18 @@ def test_least_squares_of_the_same_data_are_solved_once_and_reused_exactly():
     y = (theta @ np.array([[6.0, 0.3, 2.0, 0.0, 1.0], [0.0, 4.0, 0.2, 1.0, 0.0]]).T
          + 0.1 * rng.standard_normal((300, 2)))
     A._LSTSQ.clear()
-    first = {(m, g): _fit_identity(theta, y, gamma=g, mode=m).coef_ for m in ("single", "stls") for g in (4, 8)}
+    first = {(m, g): _fit_identity(theta, y, gamma=g, method=m).coef_ for m in ("single", "stls") for g in (4, 8)}
     solve = np.linalg.lstsq
     with mock.patch("pysindy.optimizers.base.np.linalg.lstsq", side_effect=solve) as spy:
         # single passes only: numpy's lstsq also solves the STLS re-fits on each support
-        again = {("single", g): _fit_identity(theta, y, gamma=g, mode="single").coef_ for g in (4, 8)}
+        again = {("single", g): _fit_identity(theta, y, gamma=g, method="single").coef_ for g in (4, 8)}
         assert spy.call_count == 0                              # taken from the first fit
-        other = _fit_identity(theta + 1e-9, y, gamma=4, mode="single")
+        other = _fit_identity(theta + 1e-9, y, gamma=4, method="single")
         assert spy.call_count == 1                              # other data: solved
     for k, v in again.items():
         assert np.array_equal(v, first[k])
     A._LSTSQ.clear()
-    fresh = _fit_identity(theta, y, gamma=8, mode="stls").coef_  # nothing remembered
+    fresh = _fit_identity(theta, y, gamma=8, method="stls").coef_  # nothing remembered
     assert np.array_equal(fresh, first["stls", 8])
     assert other.initial_guess is None                          # the estimator's parameter unchanged
     assert len(A._LSTSQ) == 1

@@ -12,6 +12,7 @@ from sklearn.exceptions import ConvergenceWarning
 
 from pvdse_helpers.identify import Algorithm1
 from pvdse_helpers.identify.selection import ContributionSelection
+from pvdse_helpers.validation import ParameterError
 
 OPTIMIZERS = [Algorithm1, ContributionSelection]
 COMMON = dict(normalize_columns=True, copy_X=False, initial_guess=None, verbose=True, unbias=True,
@@ -40,10 +41,23 @@ def test_constructor_takes_pysindys_common_arguments_and_round_trips(cls):
     assert opt.get_params()["max_iter"] == 3 and opt.normalize_columns is False
 
 
+def test_algorithm1s_method_is_the_knobs_name_and_round_trips():
+    opt = Algorithm1(gamma=40.0, method="stls")
+    params = opt.get_params()
+    assert params["method"] == "stls" and "mode" not in params
+    assert clone(opt).method == "stls"
+    X, y, _ = _data()
+    assert clone(opt).fit(X, y).n_passes_ > 1                   # stls re-fits
+    opt.set_params(method="single")
+    assert opt.method == "single" and opt.fit(X, y).n_passes_ == 1
+    with pytest.raises(ParameterError, match=r"parameter 'method' must be one of \['single', 'stls'\]"):
+        Algorithm1(method="lasso").fit(X, y)
+
+
 @pytest.mark.parametrize("cls", OPTIMIZERS)
 def test_fits_inside_sindy_and_recovers_the_support(cls):
     X, y, coef = _data()
-    kw = dict(gamma=200.0, mode="stls") if cls is Algorithm1 else {}
+    kw = dict(gamma=200.0, method="stls") if cls is Algorithm1 else {}
     opt = cls(**kw).fit(X, y)
     np.testing.assert_array_equal(opt.coef_ != 0, coef != 0)
     np.testing.assert_allclose(opt.coef_, coef, rtol=1e-2, atol=1e-6)
@@ -98,11 +112,11 @@ def test_algorithm1_warns_when_stls_stops_at_max_iter():
     X, y, _ = _data()
     X = X + np.random.default_rng(1).standard_normal(X.shape) * 0.5     # a support that moves
     with pytest.warns(ConvergenceWarning, match="max_iter = 1"):
-        Algorithm1(gamma=40.0, mode="stls", max_iter=1).fit(X, y)
+        Algorithm1(gamma=40.0, method="stls", max_iter=1).fit(X, y)
     with warnings.catch_warnings():
         warnings.simplefilter("error", ConvergenceWarning)
-        Algorithm1(gamma=40.0, mode="stls", max_iter=50).fit(X, y)     # converges: no warning
-        Algorithm1(gamma=40.0, mode="single", max_iter=1).fit(X, y)    # one pass is the method
+        Algorithm1(gamma=40.0, method="stls", max_iter=50).fit(X, y)     # converges: no warning
+        Algorithm1(gamma=40.0, method="single", max_iter=1).fit(X, y)    # one pass is the method
 
 
 def test_contribution_initial_guess_starts_the_path_from_its_support():
@@ -126,7 +140,7 @@ def test_contribution_max_iter_bounds_the_path_and_warns():
 @pytest.mark.parametrize("cls", OPTIMIZERS)
 def test_verbose_prints_and_quiet_does_not(cls, capsys):
     X, y, _ = _data()
-    kw = dict(gamma=200.0, mode="stls") if cls is Algorithm1 else {}
+    kw = dict(gamma=200.0, method="stls") if cls is Algorithm1 else {}
     cls(verbose=True, **kw).fit(X, y)
     assert "kept" in capsys.readouterr().out
     cls(**kw).fit(X, y)

@@ -2,8 +2,8 @@
 
 :class:`Algorithm1` (a ``pysindy.optimizers.BaseOptimizer`` subclass overriding
 ``_reduce``): least squares, then in every equation zero each coefficient with
-``|xi| < max|xi| / gamma`` (:func:`threshold_relative`). ``mode="single"`` is the
-algorithm as printed (one pass, no re-fit); ``mode="stls"`` re-fits on the support and
+``|xi| < max|xi| / gamma`` (:func:`threshold_relative`). ``method="single"`` is the
+algorithm as printed (one pass, no re-fit); ``method="stls"`` re-fits on the support and
 repeats until the support stops changing (sequentially thresholded least squares with
 the paper's relative threshold).
 
@@ -79,7 +79,7 @@ def refit_on_support(raw, y, support):
 
 #: least-squares solutions of the latest fits, by a digest of their data (library matrix
 #: and derivatives): a study that thresholds one record's least squares at several gammas
-#: and in both modes (chapter 02 fits the paper's 470-feature library 24 times, four times
+#: and by both methods (chapter 02 fits the paper's 470-feature library 24 times, four times
 #: per record and library) solves each least squares once, about 0.2 s of a 0.5 s fit.
 #: The same data give the same solution bit for bit, so nothing else changes.
 _LSTSQ: "OrderedDict[bytes, np.ndarray]" = OrderedDict()
@@ -106,8 +106,8 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
     gamma : float
         Sparsity tuning factor, in the range of the knob ``gamma``
         (:data:`pvdse_helpers.knobs.catalogue.GAMMA`; the paper uses 8 and 15).
-    mode : {"single", "stls"}
-        ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
+    method : {"single", "stls"}
+        The knob ``method`` (:data:`pvdse_helpers.knobs.catalogue.METHOD`). ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
         (Algorithm 1 as printed). ``"stls"``: re-fit by least squares on the support and
         threshold again, until the support stops changing or ``max_iter`` passes.
     coef_map : ndarray, shape (L, L), optional
@@ -148,12 +148,12 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         Threshold passes done.
     """
 
-    def __init__(self, gamma=8.0, mode="single", coef_map=None, max_iter=20, normalize_columns=False,
+    def __init__(self, gamma=8.0, method="single", coef_map=None, max_iter=20, normalize_columns=False,
                  copy_X=True, initial_guess=None, verbose=False, unbias=False):
         super().__init__(max_iter=max_iter, normalize_columns=normalize_columns,
                          initial_guess=initial_guess, copy_X=copy_X, unbias=unbias)
         self.gamma = gamma
-        self.mode = mode
+        self.method = method
         self.coef_map = coef_map
         self.verbose = verbose
 
@@ -176,7 +176,7 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
 
     def _reduce(self, x, y):
         C.GAMMA.require(self.gamma)
-        check("mode", self.mode, choices=("single", "stls"))
+        C.METHOD.require(self.method)
         check("max_iter", self.max_iter, low=1, integer=True)
         M = self.coef_map
         fit = np.asarray(self.coef_, dtype=float)                # (n_eq, L) least squares
@@ -188,7 +188,7 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         self.n_passes_ = 1
         if self.verbose:
             print(f"Algorithm1 pass 1: {int(support.sum())} terms kept")
-        if self.mode == "stls":
+        if self.method == "stls":
             raw = x if M is None else x @ np.linalg.inv(M)     # physical columns
             converged = False
             for _ in range(self.max_iter - 1):

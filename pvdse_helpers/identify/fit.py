@@ -307,7 +307,7 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
     if selection == "contribution":
         opt = ContributionSelection(coef_map=lib.coef_map, names=state_names)
     else:
-        opt = Algorithm1(gamma=gamma, mode=method, coef_map=lib.coef_map)
+        opt = Algorithm1(gamma=gamma, method=method, coef_map=lib.coef_map)
     model = ps.SINDy(optimizer=opt, feature_library=lib.pysindy, differentiation_method=diff)
     uaug = lib.augment(xs, us)
     variables = state_names + input_names

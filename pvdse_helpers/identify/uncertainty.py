@@ -5,7 +5,7 @@ identification.
 :class:`~pvdse_helpers.identify.IdentifiedModel` (its smoothed, trimmed samples and their
 derivatives) ``n_models`` times and runs the fit's own support rule again on each
 resample (a clone of the optimizer the identification used: Algorithm 1 at its gamma and
-mode, or the contribution rule), or, with ``reselect=False``, re-fits the selected
+method, or the contribution rule), or, with ``reselect=False``, re-fits the selected
 support by least squares. Per (state equation, feature) the result gives the share of
 resamples that keep the term (its inclusion), the spread of the coefficient over the
 resamples that keep it (two quantiles and the standard deviation) and the selected

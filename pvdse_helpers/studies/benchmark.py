@@ -453,7 +453,7 @@ def _bagged(opt, theta, xdot, seed):
 
 def _peer(name, threshold=None):
     return {"contribution": lambda: ContributionSelection(),
-            "algorithm1": lambda: Algorithm1(gamma=15.0, mode="stls"),
+            "algorithm1": lambda: Algorithm1(gamma=15.0, method="stls"),
             "stlsq_0.1": lambda: ps.STLSQ(threshold=0.1),
             "stlsq_cv": lambda: ps.STLSQ(threshold=threshold),
             "sr3": lambda: ps.SR3(),
