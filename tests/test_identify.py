@@ -483,13 +483,13 @@ def test_contribution_is_the_default_and_algorithm1_its_named_variants(small):
     Algorithm 1 is asked for; algorithm1() names its single pass and its re-fit."""
     x, u, xd, s = small
     fit = quiet_identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd)
-    assert fit.settings["selection"] == "contribution" and fit.settings["gamma"] is None
+    assert fit.settings.selection == "contribution" and fit.settings.gamma is None
     st = idf.IdentificationSettings(library="linear+rational")
     assert (st.selection, st.gamma, st.method) == ("contribution", None, None)
     one, refit = st.algorithm1(8.0), st.algorithm1(8.0, refit=True)
     assert (one.selection, one.gamma, one.method) == ("gamma", 8.0, "single")
     assert refit.method == "stls" and refit.contribution() == st
-    assert one.identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd).settings["method"] == "single"
+    assert one.identify(x, u, DT, s.states, s.inputs, derivative="exact", xdot=xd).settings.method == "single"
     with pytest.raises(ParameterError, match="gamma.*selection='gamma'"):
         st.with_(gamma=15.0)
     with pytest.raises(ParameterError, match="selection='gamma'"):
@@ -591,7 +591,7 @@ def test_default_trim_drops_the_filter_edges():
     derivative error; the default trim of half a window leaves only interior samples."""
     x, u, xdot, rate, s = sinusoid_data()
     fit = quiet_identify(x, u, DT, s.states, s.inputs, savgol_window=21, compute_cond=False)
-    trim = fit.settings["trim"]
+    trim = fit.settings.trim
     assert trim == 21 // 2 and len(fit.x) == len(x) - 2 * trim
     err = np.max(np.abs(fit.xdot - xdot[trim:len(x) - trim]) / rate, axis=1)  # per sample
     assert err.max() < 2 * np.median(err), (err.max(), np.median(err))
@@ -608,7 +608,7 @@ def test_derivatives_states_and_inputs_stay_aligned():
     over 100 times the lag-0 error here)."""
     x, u, xdot, rate, s = sinusoid_data(seed=1)
     fit = quiet_identify(x, u, DT, s.states, s.inputs, savgol_window=21, compute_cond=False)
-    trim, N = fit.settings["trim"], len(x)
+    trim, N = fit.settings.trim, len(x)
     uscale = np.where(np.ptp(u, axis=0) > 0, np.ptp(u, axis=0), 1.0)
     for got, exact, scale in ((fit.xdot, xdot, rate), (fit.x, x, np.ptp(x, axis=0)),
                               (fit.u, u, uscale)):

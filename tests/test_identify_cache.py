@@ -60,6 +60,8 @@ def test_a_stored_result_is_read_back_equal_and_warns_again(counted, record):
     np.testing.assert_array_equal(again.model.rhs(x[:5], u[:5]), first.model.rhs(x[:5], u[:5]))
     np.testing.assert_array_equal(again.predict_pysindy(x[:5], u[:5]), first.predict_pysindy(x[:5], u[:5]))
     assert not hasattr(again.sindy.optimizer, "Theta_")         # stored without the fit's arrays
+    assert isinstance(again.settings, F.FitSettings) and again.settings == first.settings
+    assert again.settings.constant_inputs == ("c",) and again.settings.library == "linear"
     assert warned and warned_again == warned                 # e.g. the input that never varies
     assert C.use_counts(folder) == {"computed": 1, "reused": 1}
 

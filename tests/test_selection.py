@@ -91,7 +91,7 @@ def test_identify_hook_and_bad_selection():
         warnings.simplefilter("ignore", UserWarning)
         fit = identify(x, u, 1e-4, s.states, s.inputs, derivative="exact", xdot=xdot,
                        selection="contribution")
-    assert fit.settings["selection"] == "contribution"
+    assert fit.settings.selection == "contribution"
     true = s.true_model(PVParams())
     for f, st in zip(*np.nonzero(true.xi)):
         assert fit.model.coefficient(true.features.names[f], s.states[st]) == pytest.approx(

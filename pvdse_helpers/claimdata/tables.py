@@ -239,7 +239,7 @@ def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
 
     states, inputs = fit.model.state_names, fit.model.input_names
     names = list(fit.features.names)
-    gamma = fit.settings["gamma"]
+    gamma = fit.settings.gamma
     printed = set()
     paper = {}
     if ledger is not None and table is not None:

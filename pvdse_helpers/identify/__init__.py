@@ -6,7 +6,8 @@ One concept per file, each on pysindy:
   pysindy libraries with the matching :class:`~pvdse_helpers.features.FeatureSet`;
 * :mod:`.algorithm1`: :class:`Algorithm1`, the paper's relative threshold as a pysindy
   ``BaseOptimizer`` (:func:`threshold_relative`);
-* :mod:`.fit`: :func:`identify` (arrays in, :class:`IdentifiedModel` out),
+* :mod:`.fit`: :func:`identify` (arrays in, :class:`IdentifiedModel` out, with the
+  :class:`FitSettings` it ran with),
   :func:`identify_system`, :func:`gamma_sweep`, :func:`conditioning_table`;
 * :mod:`.compare`: an identified Xi against a reference (:func:`compare_models`);
 * :mod:`.uncertainty`: :func:`coefficient_uncertainty`, a bootstrap of an identification
@@ -24,7 +25,7 @@ from ..features import FeatureModel, FeatureSet
 from .algorithm1 import Algorithm1, threshold_relative
 from .selection import ContributionSelection, SupportWarning, UnsupportedModelWarning
 from .compare import compare_models, compare_summary
-from .fit import IdentifiedModel, check_degenerate_data, condition_number, identify
+from .fit import FitSettings, IdentifiedModel, check_degenerate_data, condition_number, identify
 from .runs import conditioning_table, gamma_sweep, identify_system
 from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
                         constant_columns)
@@ -34,7 +35,7 @@ from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, Identificatio
 
 __all__ = [
     "LIBRARIES", "LibrarySpec", "Library", "Algorithm1", "ContributionSelection", "SupportWarning", "UnsupportedModelWarning",
-    "IdentifiedModel", "build_library", "identify", "check_degenerate_data", "threshold_relative",
+    "IdentifiedModel", "FitSettings", "build_library", "identify", "check_degenerate_data", "threshold_relative",
     "constant_columns",
     "compare_models", "compare_summary", "gamma_sweep", "condition_number",
     "conditioning_table", "RATIONAL_TERMS",

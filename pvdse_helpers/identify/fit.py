@@ -43,6 +43,63 @@ def condition_number(theta, scaled=False):
 
 
 @dataclass(frozen=True)
+class FitSettings:
+    """What one :func:`identify` call ran with, as its result records it
+    (:attr:`IdentifiedModel.settings`).
+
+    Attributes
+    ----------
+    library : str
+        The library's name (a :class:`~.libraries.LibrarySpec` as text).
+    selection : {"contribution", "gamma"}
+        The support rule.
+    gamma : float or None
+        Algorithm 1's sparsity factor (the knob ``gamma``); None with "contribution".
+    method : {"single", "stls"} or None
+        Algorithm 1's variant (the knob ``method``); None with "contribution".
+    derivative : {"savgol", "exact"}
+        How the derivatives were obtained.
+    savgol_window, savgol_order : int or None
+        The Savitzky-Golay smoothing [samples], [1]; None with exact derivatives.
+    conditioned : bool
+        The centred, scaled library.
+    smooth_inputs : bool
+        The inputs smoothed by the same filter.
+    input_alignment : {"none", "zoh"}
+        How held inputs were aligned with the central difference.
+    trim : int
+        Samples dropped at each end of the record.
+    dt : float
+        Sample interval [s].
+    n_samples : int
+        Rows of the regression (after the trim).
+    n_features : int
+        Features of the library.
+    constant_inputs : tuple of str
+        The inputs that never vary in the record.
+    passes : int
+        Threshold passes (Algorithm 1) or re-fits (the contribution rule) of the optimizer.
+    """
+
+    library: str
+    selection: str
+    gamma: float | None
+    method: str | None
+    derivative: str
+    savgol_window: int | None
+    savgol_order: int | None
+    conditioned: bool
+    smooth_inputs: bool
+    input_alignment: str
+    trim: int
+    dt: float
+    n_samples: int
+    n_features: int
+    constant_inputs: tuple
+    passes: int
+
+
+@dataclass(frozen=True)
 class IdentifiedModel:
     """Result of :func:`identify`.
 
@@ -58,8 +115,8 @@ class IdentifiedModel:
         one when ``conditioned``).
     cond_raw : float
         Condition number of the library matrix in raw variables (the paper's).
-    settings : dict
-        The arguments of the fit (library, gamma, method, derivative, window, ...).
+    settings : FitSettings
+        What the fit ran with (library, selection, gamma, method, derivative, window, ...).
     sindy : pysindy.SINDy
         The fitted pysindy model (reference only: far too slow for a filter).
     library : Library
@@ -72,7 +129,7 @@ class IdentifiedModel:
     xi_lstsq: np.ndarray
     cond: float
     cond_raw: float
-    settings: dict
+    settings: FitSettings
     sindy: object
     library: Library
     x: np.ndarray
@@ -322,12 +379,13 @@ def identify(x, u, dt, state_names, input_names, library="linear+rational",
         theta_fit = lib.fit_matrix(xs, us, uaug)
         cond = condition_number(theta_fit)
         cond_raw = cond if lib.coef_map is None else condition_number(lib.features.evaluate(xs, us))
-    settings = dict(library=library if isinstance(library, str) else str(library), gamma=gamma,
-                    method=method, derivative=derivative, conditioned=conditioned,
-                    savgol_window=savgol_window if derivative == "savgol" else None,
-                    savgol_order=savgol_order if derivative == "savgol" else None,
-                    smooth_inputs=smooth_inputs, input_alignment=input_alignment, trim=trim,
-                    dt=dt, n_samples=len(xs), n_features=len(lib.features),
-                    constant_inputs=const, passes=opt.n_passes_, selection=selection)
+    settings = FitSettings(library=library if isinstance(library, str) else str(library),
+                           selection=selection, gamma=gamma, method=method, derivative=derivative,
+                           savgol_window=savgol_window if derivative == "savgol" else None,
+                           savgol_order=savgol_order if derivative == "savgol" else None,
+                           conditioned=conditioned, smooth_inputs=smooth_inputs,
+                           input_alignment=input_alignment, trim=trim, dt=dt, n_samples=len(xs),
+                           n_features=len(lib.features), constant_inputs=tuple(const),
+                           passes=opt.n_passes_)
     return IdentifiedModel(fm, opt.coef_lstsq_physical_.T.copy(), cond, cond_raw, settings,
                            model, lib, xs, us, xd, tuple(msgs))

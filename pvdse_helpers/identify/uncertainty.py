@@ -84,7 +84,7 @@ def default_block(fit: IdentifiedModel) -> int:
     """The block length [rows] of :func:`coefficient_uncertainty`: four Savitzky-Golay
     windows, so that a block outlasts the smoothing's correlation of neighbouring rows;
     one row for exact derivatives (no smoothing: each row's sensor noise is its own)."""
-    window = fit.settings.get("savgol_window")
+    window = fit.settings.savgol_window
     return 4 * int(window) if window else 1
 
 
