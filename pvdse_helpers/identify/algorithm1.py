@@ -107,9 +107,10 @@ class Algorithm1(ps.optimizers.BaseOptimizer):
         Sparsity tuning factor, in the range of the knob ``gamma``
         (:data:`pvdse_helpers.knobs.catalogue.GAMMA`; the paper uses 8 and 15).
     method : {"single", "stls"}
-        The knob ``method`` (:data:`pvdse_helpers.knobs.catalogue.METHOD`). ``"single"``: one threshold pass on the least-squares coefficients, no re-fit
-        (Algorithm 1 as printed). ``"stls"``: re-fit by least squares on the support and
-        threshold again, until the support stops changing or ``max_iter`` passes.
+        The knob ``method`` (:data:`pvdse_helpers.knobs.catalogue.METHOD`). ``"single"``:
+        one threshold pass on the least-squares coefficients, no re-fit (Algorithm 1 as
+        printed). ``"stls"``: re-fit by least squares on the support and threshold again,
+        until the support stops changing or ``max_iter`` passes.
     coef_map : ndarray, shape (L, L), optional
         ``xi_physical = coef_map @ xi_fit`` when the library columns are not the
         physical features (centred library); the threshold then acts on physical
