@@ -56,8 +56,8 @@ TARGETS = {
     "pvdse_helpers/validation.py": ("tests/test_validation.py",),
     "pvdse_helpers/observability.py": ("tests/test_observability.py",),
     "pvdse_helpers/paper/methods.py": ("tests/test_methods.py",),
-    "pvdse_helpers/provenance.py": ("tests/test_harness.py",),
-    "pvdse_helpers/cache.py": ("tests/test_cache_damage.py",),
+    "pvdse_helpers/provenance.py": ("tests/test_provenance.py", "tests/test_harness.py"),
+    "pvdse_helpers/cache.py": ("tests/test_cache.py", "tests/test_cache_damage.py"),
     "pvdse_helpers/claimdata/ledger.py": ("tests/test_paper.py",),
     "pvdse_helpers/estimate/health.py": ("tests/test_estimate_health.py",),
 }
@@ -69,6 +69,15 @@ _OTHER_FLOAT = "the other operand is float64, so the difference is the same floa
 _SOLVE = "np.linalg.solve computes in the common type of its operands, float64"
 _EINSUM = "einsum's subscripts are labels: upper case names the same contraction"
 _FMT_TEXT = "_fmt writes text (and None) with repr too"
+_INT_A = "A meets only the float C (C @ A) and the division by rho: float64 either way"
+_INT_C = "C meets only the float A (C @ A) and its row norms (C / |C|): float64 either way"
+_SCALE = "the scale only multiplies or divides float arrays: float64 either way"
+_UV = "svd tests compute_uv for truth only"
+_POWERS = ("z joins x and u; z ** float(p), sin and cos of integers are the floats of the "
+           "float64 copy")
+_FD = "x enters through x +- e (e float) and |x_j|: the same floats"
+_TRAJ = ("t enters through float(t[1] - t[0]) and its own entries, x and u through "
+         "model_jacobian (which converts them) and mean |x|: the same values")
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
@@ -124,6 +133,38 @@ EQUIVALENT: dict = {
                             "else repr(self.default)}\""): _FMT_TEXT,
         ("Knob.assignment", "return f\"{self.name} = {_fmt(self.default) if self.kind != 'STR' "
                             "else repr(self.default)}\""): _FMT_TEXT,
+    },
+    "pvdse_helpers/observability.py": {
+        ("_system", "A = np.asarray(A, dtype=None)"): _INT_A,
+        ("_system", "A = np.asarray(A, )"): _INT_A,
+        ("_system", "C = np.atleast_2d(np.asarray(C, dtype=None))"): _INT_C,
+        ("_system", "C = np.atleast_2d(np.asarray(C, ))"): _INT_C,
+        ("_system", "n = A.shape[1]"): "the next line requires A square: shape[0] == shape[1]",
+        ("rank_test", "s = np.asarray(scale, dtype=None)"): _SCALE,
+        ("rank_test", "s = np.asarray(scale, )"): _SCALE,
+        ("rank_test", "sv = np.linalg.svd(O, compute_uv=None)"): _UV,
+        ("rank_test", "s = np.linalg.svd(M, compute_uv=None)"): _UV,
+        ("rank_test", "sv = sv / sv[0] if sv[0] > 1 else sv"):
+            "C's rows have unit length, so sv[0] >= 1 (left alone only where it is 1) or 0",
+        ("model_jacobian", "x = np.asarray(x, dtype=None)"): _POWERS,
+        ("model_jacobian", "x = np.asarray(x, )"): _POWERS,
+        ("model_jacobian", "u = np.asarray(u, dtype=None)"): _POWERS,
+        ("model_jacobian", "u = np.asarray(u, )"): _POWERS,
+        ("fd_jacobian", "x = np.asarray(x, dtype=None)"): _FD,
+        ("fd_jacobian", "x = np.asarray(x, )"): _FD,
+        ("subsystem_tests", "sc = None if scale is None else np.asarray(scale, dtype=None)"): _SCALE,
+        ("subsystem_tests", "sc = None if scale is None else np.asarray(scale, )"): _SCALE,
+        ("trajectory_observability", "t = np.asarray(t, dtype=None)"): _TRAJ,
+        ("trajectory_observability", "t = np.asarray(t, )"): _TRAJ,
+        ("trajectory_observability", "x = np.asarray(x, dtype=None)"): _TRAJ,
+        ("trajectory_observability", "x = np.asarray(x, )"): _TRAJ,
+        ("trajectory_observability", "u = np.asarray(u, dtype=None)"): _TRAJ,
+        ("trajectory_observability", "u = np.asarray(u, )"): _TRAJ,
+        ("trajectory_observability", "s = np.maximum(np.mean(np.abs(x), axis=0), 1.0) if scale is "
+                                     "None else np.asarray(scale, None)"): _SCALE,
+        ("trajectory_observability", "s = np.maximum(np.mean(np.abs(x), axis=0), 1.0) if scale is "
+                                     "None else np.asarray(scale, )"): _SCALE,
+        ("trajectory_observability", "sv = np.linalg.svd(O, compute_uv=None)"): _UV,
     },
 }
 

@@ -83,13 +83,20 @@ class RankTest:
         return float(sv[self.n - 1]) if len(sv) >= self.n else 0.0
 
 
-def observability_matrix(A, C) -> np.ndarray:
-    """``[C; C A; ...; C A^(n-1)]``, shape ``(m n, n)``."""
+def _system(A, C):
+    """``A`` (n, n) and ``C`` (m, n; one row may be given as a vector, ``m`` may be 0) as
+    float arrays, and ``n``; ParameterError naming both otherwise."""
     A = np.asarray(A, dtype=float)
     C = np.atleast_2d(np.asarray(C, dtype=float))
     n = A.shape[0]
     if A.shape != (n, n) or C.shape[1] != n:
         raise ParameterError(f"A must be square and C have as many columns, got {A.shape} and {C.shape}")
+    return A, C, n
+
+
+def observability_matrix(A, C) -> np.ndarray:
+    """``[C; C A; ...; C A^(n-1)]``, shape ``(m n, n)``."""
+    A, C, n = _system(A, C)
     blocks, M = [], C
     for _ in range(n):
         blocks.append(M)
@@ -112,9 +119,7 @@ def rank_test(A, C, rtol=DEFAULT_RTOL, scale=None) -> RankTest:
         Typical magnitude of each state (``x = diag(scale) x_bar``).
     """
     rtol = check("rtol", rtol, low=0, high=1, low_open=True, high_open=True)
-    A = np.asarray(A, dtype=float)
-    n = A.shape[0]
-    C = np.asarray(C, dtype=float).reshape(-1, n)
+    A, C, n = _system(A, C)
     if scale is not None:
         s = np.asarray(scale, dtype=float)
         if s.shape != (n,) or np.any(s <= 0):
@@ -202,7 +207,8 @@ def _monomials(z, P):
 
 
 def fd_jacobian(fun, x, u, rel=1e-6) -> np.ndarray:
-    """Central finite-difference ``d fun(x, u) / dx`` at one point (a cross-check)."""
+    """Central finite-difference ``d fun(x, u) / dx`` at one point (a cross-check), the
+    step of ``x_j`` ``rel * max(|x_j|, 1)``."""
     x = np.asarray(x, dtype=float)
     n = len(x)
     J = np.zeros((n, n))
