@@ -85,6 +85,32 @@ def test_pv_record_holds_the_plant_and_subsamples():
     j, i = np.argwhere(wrong != 0)[0]
     wrong[j, i] *= 1.1
     assert (rec.xdot - rec.theta @ wrong.T)[:, j].std() > 1e-2 * rec.xdot[:, j].std()
+    # the raw record: its time grid, and its library, which on clean data gives theta's
+    # columns (smoothed there) to the smoothing's error, outside the trimmed edges
+    np.testing.assert_allclose(np.diff(rec.t), rec.dt)
+    assert rec.x_raw.shape == (len(rec.t), 7) and len(rec.u_raw) == len(rec.t)
+    trim = (len(rec.t) - len(rec.theta)) // 2
+    raw = rec.library(rec.x_raw, rec.u_raw)[trim:len(rec.t) - trim]
+    assert np.all(np.abs(raw - rec.theta).max(axis=0) <= 1e-3 * np.abs(rec.theta).max(axis=0))
+    out = B.score(B.fit_method("integral_contribution", rec), rec.truth)
+    assert out["exact"] and out["max_rel_error"] < 1e-2, out
+
+
+@pytest.mark.parametrize("name", ["forced_oscillator", "duffing"])
+def test_the_integral_method_recovers_a_clean_ode_record(name):
+    """The raw states, inputs and library of an ODE record: on clean data the library of
+    the raw states is theta's (outside the trimmed edges), and the integral regression
+    gives the exact model."""
+    rec = B.ode_record(name, noise=0.0, length=0.3)
+    raw = rec.library(rec.x_raw, rec.u_raw)[5:-5]
+    np.testing.assert_allclose(raw, rec.theta, atol=1e-4 * np.abs(rec.theta).max())
+    out = B.score(B.fit_method("integral_contribution", rec), rec.truth)
+    assert out["exact"] and out["max_rel_error"] < 1e-3, out
+
+
+def test_the_integral_method_needs_the_raw_record():
+    with pytest.raises(ParameterError, match="'rec'"):
+        B.fit_method("integral_contribution", _synthetic())
 
 
 @pytest.mark.parametrize("call, name", [

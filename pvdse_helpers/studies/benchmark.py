@@ -50,6 +50,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pysindy as ps
@@ -62,11 +63,12 @@ from tqdm import tqdm
 from .. import seeding
 from ..knobs.catalogue import IDENT_NOISE_STD, SEED
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection
+from ..identify.integral import integral_fit
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
 
-__all__ = ["OdeSystem", "SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "METHODS", "PEERS", "CANDIDATES",
+__all__ = ["OdeSystem", "SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "METHODS", "PEERS", "CANDIDATES", "SCRIPT_ONLY",
            "NOISE_LEVELS", "INTERVALS", "LENGTHS", "HELD_OUT_SEED", "SUCCESS_TOL", "INCLUSION",
            "RegressionRecord", "score", "ode_record", "pv_record", "fit_method", "stlsq_cv_threshold",
            "run_benchmark", "summarise", "frontier", "frontier_level", "frontier_words", "headline", "holds_everywhere",
@@ -249,6 +251,18 @@ class RegressionRecord:
         (the plants: :func:`pvdse_helpers.identify.identify`'s default), else None;
         :func:`fit_method` fits the rule again on ``theta`` (the same coefficients to
         rounding), so that its time is measured like the others'.
+    t : ndarray, shape (M,), optional
+        Sample times of the raw record [s] (before the smoothing's trimmed edges).
+    x_raw : ndarray, shape (M, n), optional
+        The states as recorded at ``t``: noisy, not smoothed.
+    u_raw : ndarray, shape (M, d), optional
+        The inputs at ``t``, not smoothed (``d`` may be 0).
+    library : callable, optional
+        ``library(x, u)``: the record's library (``theta``'s columns, in ``features``'
+        order) evaluated on any states and inputs.
+
+    The last four are what the integral formulation (``"integral_contribution"``) needs;
+    both record builders fill them, a hand-made record may leave them None.
     """
 
     theta: np.ndarray
@@ -258,6 +272,10 @@ class RegressionRecord:
     states: tuple
     dt: float
     contribution: np.ndarray | None = None
+    t: np.ndarray | None = None
+    x_raw: np.ndarray | None = None
+    u_raw: np.ndarray | None = None
+    library: object = None
 
 
 def _truth_matrix(system: OdeSystem, powers):
@@ -277,6 +295,11 @@ def _simulate_ode(system: OdeSystem, t_end):
     sol = solve_ivp(system.rhs, (t[0], t[-1]), system.x0, t_eval=t, method="LSODA",
                     rtol=1e-12, atol=1e-12)
     return t, sol.y.T
+
+
+def _library_of(lib, x, u):
+    """A fitted pysindy library evaluated on states ``x`` and inputs ``u``."""
+    return np.asarray(lib.transform(np.column_stack([x, u])))
 
 
 _ODE_CACHE: dict = {}
@@ -321,14 +344,15 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
     diff = ps.SmoothedFiniteDifference(save_smooth=True)
     xdot = np.asarray(diff(x, t))
     xs = np.asarray(diff.smoothed_x_)
-    z = xs if s.forcing is None else np.column_stack([xs, s.forcing(t)])
+    u = np.zeros((len(t), 0)) if s.forcing is None else np.asarray(s.forcing(t), dtype=float)
     lib = ps.PolynomialLibrary(degree=s.degree)
     names = list(s.states) + list(s.inputs)
-    theta = np.asarray(lib.fit_transform(z))
+    theta = np.asarray(lib.fit_transform(np.column_stack([xs, u])))
     trim = 5          # half of SmoothedFiniteDifference's default window of 11: its edges
     sl = slice(trim, len(t) - trim)
     return RegressionRecord(theta[sl], xdot[sl], _truth_matrix(s, lib.powers_),
-                  tuple(lib.get_feature_names(names)), tuple(s.states), dt)
+                  tuple(lib.get_feature_names(names)), tuple(s.states), dt,
+                  t=t, x_raw=x, u_raw=u, library=partial(_library_of, lib))
 
 
 _PV_CACHE: dict = {}
@@ -387,7 +411,9 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
         raise ParameterError(f"system {name!r}: the library {base.library!r} does not hold every "
                              "term of the plant")
     return RegressionRecord(fit.features.evaluate(fit.x, fit.u), fit.xdot, tm, names,
-                  tuple(truth.state_names), run.dt * interval, fit.model.xi.T.copy())
+                  tuple(truth.state_names), run.dt * interval, fit.model.xi.T.copy(),
+                  t=np.arange(len(x)) * (run.dt * interval), x_raw=x, u_raw=u,
+                  library=fit.features.evaluate)
 
 
 def record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
@@ -472,11 +498,15 @@ METHODS = {
     "frols": "FROLS",
     "ensemble": "ensemble of STLSQ (CV threshold)",
     "ensemble_contribution": "ensemble of the contribution rule (candidate)",
+    "integral_contribution": "contribution rule on the integral regression (candidate)",
 }
 #: The book's rules and pysindy's peers.
 PEERS = ("contribution", "algorithm1", "stlsq_cv", "stlsq_0.1", "sr3", "ssr", "frols", "ensemble")
 #: Candidate rules, measured but not the default.
-CANDIDATES = ("ensemble_contribution",)
+CANDIDATES = ("ensemble_contribution", "integral_contribution")
+#: Methods that ``benchmarks/bench_beyond.py`` runs and chapter 12's ``bench_methods``
+#: knob does not offer (a new choice of the knob rewrites the chapter's parameters cell).
+SCRIPT_ONLY = ("integral_contribution",)
 
 
 def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
@@ -484,11 +514,21 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
 
     ``cache`` (a dict, optional) keeps the cross-validated threshold between the two
     methods that use it, and for the contribution rule the number of equations its
-    held-out check flagged (``"contribution unsupported"``).
+    held-out check flagged (``"contribution unsupported"``). ``"integral_contribution"``
+    reads the record's raw samples (``t``, ``x_raw``, ``u_raw``, ``library``) instead of
+    ``theta`` and ``xdot`` (:func:`pvdse_helpers.identify.integral.integral_fit` at its
+    default window).
     """
     check("method", method, choices=tuple(METHODS))
     cache = {} if cache is None else cache
     theta, xdot = rec.theta, rec.xdot
+    if method == "integral_contribution":
+        if any(v is None for v in (rec.t, rec.x_raw, rec.u_raw, rec.library)):
+            raise ParameterError("parameter 'rec' has no raw samples (t, x_raw, u_raw, library), which "
+                                 "method 'integral_contribution' needs; build it with record()")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return integral_fit(rec.x_raw, rec.u_raw, rec.t, rec.library, names=rec.states)
     if method in ("stlsq_cv", "ensemble") and "threshold" not in cache:
         cache["threshold"] = stlsq_cv_threshold(theta, xdot)
     with warnings.catch_warnings():
@@ -496,7 +536,7 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
         if method == "ensemble":
             return _bagged(ps.STLSQ(threshold=cache["threshold"]), theta, xdot, seed)
         if method == "ensemble_contribution":
-                    return _bagged(ContributionSelection(), theta, xdot, seed)
+            return _bagged(ContributionSelection(), theta, xdot, seed)
         opt = _peer(method, cache.get("threshold"))
         opt.fit(theta, xdot)
         if isinstance(opt, ContributionSelection):      # its held-out check, for flag_summary
