@@ -8,16 +8,19 @@ each system and held-out seed the sweep moves one axis at a time around the base
 noise std (the plants: in A or V; pysindy's systems: as a fraction of each state's std),
 sample interval (multiples of the base) and record length (multiples of the base), the
 interval and length at the family's base noise. Every method is fitted on the same library
-matrix and derivative of each record.
+matrix and derivative of each record, but the integral candidate
+(``integral_contribution``), which integrates the same library of the record's raw samples.
 
 Prints, per axis, the exact-support rate and the success rate (exact support and every
 true coefficient within 5 %) of each method on each system, over seeds, and the largest
-relative coefficient error,
-then the frontier (success rate over every system of a family), and writes every record's
-row to ``build/benchmarks/beyond.csv`` and the tables to ``build/benchmarks/beyond.json``.
+relative coefficient error, the same per family (the exact-support rate over every system
+and seed of the family and the largest relative error), then the frontier (success rate
+over every system of a family), and writes every record's row to
+``build/benchmarks/beyond.csv`` and the tables to ``build/benchmarks/beyond.json``.
 
 ``--quick``: three plants, pysindy's five systems, one seed, three noise levels, two
-intervals and two lengths (about two minutes on one core).
+intervals and two lengths (about two minutes on one core). ``--noises``, ``--intervals``
+and ``--lengths`` replace the sweep's levels of one axis.
 """
 from __future__ import annotations
 
@@ -45,12 +48,26 @@ def _table(summary, axis):
                          sort=False)
 
 
+def _family_table(summary, axis):
+    """Exact-support rate over every system and seed of a family / largest relative error,
+    per family and level (rows) and method (columns)."""
+    g = summary.assign(n_exact=summary.exact_rate * summary.records).groupby(
+        ["family", axis, "method"], sort=False)
+    t = g.agg(records=("records", "sum"), n_exact=("n_exact", "sum"), err=("max_rel_error", "max"))
+    cells = [f"{x / n:.2f} {e:6.2g}" for x, n, e in zip(t.n_exact, t.records, t.err)]
+    return t.assign(cell=cells).reset_index().pivot_table(index=["family", axis], columns="method",
+                                                          values="cell", aggfunc="first", sort=False)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a small sweep (about two minutes)")
     ap.add_argument("--seeds", type=int, default=2, help="held-out seeds per system (from 9)")
     ap.add_argument("--systems", nargs="*", default=None, help=f"names of {list(B.SYSTEMS)}")
     ap.add_argument("--methods", nargs="*", default=None, help=f"names of {list(B.METHODS)}")
+    ap.add_argument("--noises", nargs="*", type=float, default=None, help="noise levels (default: the sweep's)")
+    ap.add_argument("--intervals", nargs="*", type=int, default=None, help="sample intervals (default: the sweep's)")
+    ap.add_argument("--lengths", nargs="*", type=float, default=None, help="record lengths (default: the sweep's)")
     ap.add_argument("--out", default=str(OUT), help="folder of the CSV and JSON results")
     args = ap.parse_args()
     if args.quick:
@@ -59,6 +76,9 @@ def main():
     else:
         systems = list(B.SYSTEMS)
         kw = dict(seeds=list(range(B.HELD_OUT_SEED, B.HELD_OUT_SEED + args.seeds)))
+    for axis in ("noises", "intervals", "lengths"):
+        if getattr(args, axis) is not None:
+            kw[axis] = tuple(getattr(args, axis))
     systems = args.systems or systems
     methods = args.methods or list(B.PEERS + B.CANDIDATES)
     print(f"systems {systems}\nmethods {methods}\nseeds {kw['seeds']}; "
@@ -79,6 +99,9 @@ def main():
             print(f"\n=== {axis} ({unit}): exact-support rate / success rate over seeds, "
                   "largest relative error ===")
             print(_table(summ, axis).to_string())
+            print(f"\n--- {axis}, per family: exact-support rate over every system and seed, "
+                  "largest relative error ---")
+            print(_family_table(summ, axis).to_string())
             for fam in ("pv", "ode"):
                 fr = B.frontier(df, axis, family=fam)
                 if len(fr):

@@ -10,6 +10,9 @@ One concept per file, each on pysindy:
   :class:`FitSettings` it ran with),
   :func:`identify_system`, :func:`gamma_sweep`, :func:`conditioning_table`;
 * :mod:`.compare`: an identified Xi against a reference (:func:`compare_models`);
+* :mod:`.integral`: the integral (weak) regression, increments of the raw states on the
+  library's trapezoid integrals over windows (:func:`integral_regression`), and the
+  contribution rule on it (:func:`integral_fit`), a candidate of chapter 12's benchmark;
 * :mod:`.uncertainty`: :func:`coefficient_uncertainty`, a bootstrap of an identification
   (each term's inclusion and its coefficient's spread, :class:`CoefficientUncertainty`);
 * :mod:`.settings`: the estimation chapters' set-up (:data:`ESTIMATION_DEFAULTS`).
@@ -30,6 +33,7 @@ from .runs import conditioning_table, gamma_sweep, identify_system
 from .libraries import (LIBRARIES, RATIONAL_TERMS, Library, LibrarySpec, build_library,
                         constant_columns)
 from .uncertainty import CoefficientUncertainty, coefficient_uncertainty
+from .integral import integral_fit, integral_regression
 from .settings import (ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, IdentificationSettings,
                        estimation_settings, settings_table)
 
@@ -41,5 +45,5 @@ __all__ = [
     "conditioning_table", "RATIONAL_TERMS",
     "IdentificationSettings", "ESTIMATION_DEFAULTS", "ESTIMATION_EXCITATION", "estimation_settings",
     "settings_table", "identify_system", "FeatureModel", "FeatureSet",
-    "CoefficientUncertainty", "coefficient_uncertainty",
+    "CoefficientUncertainty", "coefficient_uncertainty", "integral_regression", "integral_fit",
 ]

@@ -132,6 +132,8 @@ def integral_regression(x, u, t, library, window=None, stride=1):
     window = default_window(N) if window is None else check("window", window, low=1, high=N - 1,
                                                             integer=True)
     stride = check("stride", stride, low=1, high=window, integer=True)
+    # the library of the noisy samples: a nonlinear column is biased by the noise (errors
+    # in variables, E[(x + e)^2] = x^2 + sigma^2), which the integral does not remove
     theta = np.asarray(library(x, u), dtype=float)
     if theta.ndim != 2 or len(theta) != N:
         raise ParameterError(f"parameter 'library' must return an array of shape ({N}, L), got "
@@ -161,6 +163,58 @@ def integral_fit(x, u, t, library, window=None, stride=1, names=None):
     ndarray, shape (n, L)
         Rows are equations, columns the library's features (the layout of pysindy's
         ``coef_``).
+
+    Notes
+    -----
+    Measured on 2026-12-24 as chapter 12's method ``"integral_contribution"`` (the
+    default window, seeds 9 and 10, which did not choose it) with::
+
+        OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 nice -n 10 python benchmarks/bench_beyond.py \
+            --seeds 2 --systems paper_single_stage single_stiff_ac two_50hz lorenz \
+            forced_oscillator duffing van_der_pol lotka_volterra --methods contribution \
+            integral_contribution algorithm1 stlsq_cv stlsq_0.1 sr3 ssr frols ensemble \
+            --noises 0 0.1 0.3 1.0 --intervals 1 5 --lengths 1.0
+
+    (90 records, 541 s wall for the nine methods). Exact-support rate over every system
+    and seed of a family / largest relative coefficient error; the best of pysindy's
+    peers by :func:`pvdse_helpers.studies.benchmark.headline`'s rule is ``stlsq_cv`` in
+    both families and on both axes:
+
+    ======  =====  ========  =======  =============  =============  =============
+    family  noise  interval  records  contribution   integral       stlsq_cv
+    ======  =====  ========  =======  =============  =============  =============
+    plants  0      1         6        0.50 / 0.00097 0.67 / 0.00042 0.17 / 0.00091
+    plants  0.1    1         6        0.83 / 1       1.00 / 0.016   0.00 / 4.2
+    plants  0.3    1         6        0.00 / 7.2     0.33 / 1       0.00 / 6.3
+    plants  1.0    1         6        0.00 / 7.1     0.00 / 7.1     0.00 / 6.3
+    plants  0.1    5         6        0.33 / 4.7     0.33 / 6.8     0.00 / 6.1
+    ODEs    0      1         10       0.20 / 0.0015  0.80 / 0.00039 0.60 / 0.0015
+    ODEs    0.01   1         10       0.40 / 1       1.00 / 0.0097  0.80 / 1
+    ODEs    0.1    1         10       0.00 / 1       0.40 / 1       0.10 / 1
+    ODEs    0.3    1         10       0.00 / 1       0.20 / 1       0.20 / 4.9
+    ODEs    1.0    1         10       0.00 / 1       0.00 / 1       0.00 / 1
+    ODEs    0.01   5         10       1.00 / 0.069   1.00 / 0.061   0.60 / 1
+    ======  =====  ========  =======  =============  =============  =============
+
+    (plants: noise std [A or V]; ODEs: pysindy's systems, noise as a fraction of each
+    state's std; at ODE noise 0.1 the best peer there is ``ssr``, 0.20 / 1.)
+    It wins or ties the contribution rule on the derivative at every condition of this
+    sweep: the plants at noise 0.1 (all 6 records) and 0.3 (the paper's single-stage
+    plant, both seeds, its largest error 0.017), pysindy's systems at noise 0.01 (all 10)
+    and 0.1 (Van der Pol and Lotka-Volterra, both seeds) and 0.3 (Lotka-Volterra). It
+    does not hold everywhere: at noise 1.0 no record of either family has its exact
+    support; at 5x coarser sampling of the plants it fails the stiff-grid and the 50 Hz
+    two-stage variants as the derivative's rule does, with a larger largest error (6.8
+    against 4.7); at noise 0.1 Lorenz, the forced oscillator and Duffing lose their small
+    terms (the target's noise, two samples' worth, is not averaged by the window, so a
+    term that carries less than the noise's share of the increments falls below the
+    rule's knee); and on clean records the trapezoid rule's error is fitted by spurious
+    terms of tiny coefficients (Lotka-Volterra, both seeds; the paper's single-stage plant
+    and the 50 Hz two-stage variant at seed 10). On those three records (the first seed
+    of Lotka-Volterra) the exact model leaves 4e-5 to 6e-5 of the increments' std with
+    the trapezoid rule and 3e-8 to 2.3e-7 with Simpson's rule
+    (``scipy.integrate.cumulative_simpson``), which gives each its exact support; not
+    adopted here, the measurement above is the trapezoid rule's.
     """
     A, Y = integral_regression(x, u, t, library, window=window, stride=stride)
     if len(A) <= A.shape[1]:

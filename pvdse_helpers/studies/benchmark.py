@@ -1,8 +1,8 @@
 """Identification beyond the paper: the book's plants and pysindy's standard systems, each
 swept over noise, sample interval and record length, scored against the exact model.
 
-Every support rule is fitted on the same library matrix and derivative of a record, so
-the rules differ only in how they choose the support:
+Every support rule but the integral candidate is fitted on the same library matrix and
+derivative of a record, so the rules differ only in how they choose the support:
 
 * the book's rules: :class:`~pvdse_helpers.identify.selection.ContributionSelection`
   (``"contribution"``, no gamma) and the paper's Algorithm 1 re-fitted at the estimation
@@ -14,8 +14,13 @@ the rules differ only in how they choose the support:
   kappa=1e-3)``, ``FROLS(alpha=0.05, kappa=1e-7)``); ``EnsembleOptimizer`` bagging
   ``STLSQ`` at the cross-validated threshold, its support the terms whose inclusion
   probability over the bags is at least :data:`INCLUSION` (``"ensemble"``);
-* a candidate rule, measured and not adopted: the contribution rule bagged the same way
-  (``"ensemble_contribution"``).
+* candidates, measured and not adopted: the contribution rule bagged the same way
+  (``"ensemble_contribution"``), and the contribution rule on the integral (weak)
+  regression of the record's raw samples (``"integral_contribution"``,
+  :func:`pvdse_helpers.identify.integral.integral_fit`; the one method that reads
+  neither ``theta`` nor the derivative, but the same library of the raw states and
+  inputs, measured below). ``benchmarks/bench_beyond.py`` runs it; chapter 12's
+  ``bench_methods`` knob does not offer it (:data:`SCRIPT_ONLY`).
 
 Systems (:data:`SYSTEMS`):
 
@@ -62,8 +67,7 @@ from tqdm import tqdm
 
 from .. import seeding
 from ..knobs.catalogue import IDENT_NOISE_STD, SEED
-from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection
-from ..identify.integral import integral_fit
+from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
