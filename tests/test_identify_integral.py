@@ -128,7 +128,8 @@ def test_bad_samples_name_the_parameter():
 
 
 def test_the_default_window_is_capped_by_the_record():
-    assert default_window(5001) == WINDOW == 100
+    assert default_window(5001) == WINDOW
+    assert default_window(4 * WINDOW + 1) == WINDOW and default_window(4 * WINDOW) == WINDOW - 1
     assert default_window(101) == 25
     assert default_window(2) == 1
     with pytest.raises(ParameterError, match="'n_samples'"):

@@ -35,6 +35,8 @@ OTHER_QUANTITY = {
     ("simulate.py", "window"): "the length of a simulated record (benchmarks take 100 s), "
                                "not the identification window",
     ("simulate.py", "method"): "pmu_resample's fill between PMU samples, not Algorithm 1's variant",
+    ("identify/integral.py", "window"): "the integral regression's window in samples, not the "
+                                        "identification window in seconds",
 }
 
 

@@ -256,7 +256,7 @@ class RegressionRecord:
         :func:`fit_method` fits the rule again on ``theta`` (the same coefficients to
         rounding), so that its time is measured like the others'.
     t : ndarray, shape (M,), optional
-        Sample times of the raw record [s] (before the smoothing's trimmed edges).
+        Sample times of the whole raw record [s], the smoothing's trimmed edges included.
     x_raw : ndarray, shape (M, n), optional
         The states as recorded at ``t``: noisy, not smoothed.
     u_raw : ndarray, shape (M, d), optional
