@@ -180,21 +180,21 @@ def integral_fit(x, u, t, library, window=None, stride=1, names=None):
     peers by :func:`pvdse_helpers.studies.benchmark.headline`'s rule is ``stlsq_cv`` in
     both families and on both axes:
 
-    ======  =====  ========  =======  =============  =============  =============
-    family  noise  interval  records  contribution   integral       stlsq_cv
-    ======  =====  ========  =======  =============  =============  =============
-    plants  0      1         6        0.50 / 0.00097 0.67 / 0.00042 0.17 / 0.00091
-    plants  0.1    1         6        0.83 / 1       1.00 / 0.016   0.00 / 4.2
-    plants  0.3    1         6        0.00 / 7.2     0.33 / 1       0.00 / 6.3
-    plants  1.0    1         6        0.00 / 7.1     0.00 / 7.1     0.00 / 6.3
-    plants  0.1    5         6        0.33 / 4.7     0.33 / 6.8     0.00 / 6.1
-    ODEs    0      1         10       0.20 / 0.0015  0.80 / 0.00039 0.60 / 0.0015
-    ODEs    0.01   1         10       0.40 / 1       1.00 / 0.0097  0.80 / 1
-    ODEs    0.1    1         10       0.00 / 1       0.40 / 1       0.10 / 1
-    ODEs    0.3    1         10       0.00 / 1       0.20 / 1       0.20 / 4.9
-    ODEs    1.0    1         10       0.00 / 1       0.00 / 1       0.00 / 1
-    ODEs    0.01   5         10       1.00 / 0.069   1.00 / 0.061   0.60 / 1
-    ======  =====  ========  =======  =============  =============  =============
+    ======  =====  ========  =======  ===============  ===============  ===============
+    family  noise  interval  records  contribution     integral         stlsq_cv
+    ======  =====  ========  =======  ===============  ===============  ===============
+    plants  0      1         6        0.50 / 0.00097   0.67 / 0.00042   0.17 / 0.00091
+    plants  0.1    1         6        0.83 / 1         1.00 / 0.016     0.00 / 4.2
+    plants  0.3    1         6        0.00 / 7.2       0.33 / 1         0.00 / 6.3
+    plants  1.0    1         6        0.00 / 7.1       0.00 / 7.1       0.00 / 6.3
+    plants  0.1    5         6        0.33 / 4.7       0.33 / 6.8       0.00 / 6.1
+    ODEs    0      1         10       0.20 / 0.0015    0.80 / 0.00039   0.60 / 0.0015
+    ODEs    0.01   1         10       0.40 / 1         1.00 / 0.0097    0.80 / 1
+    ODEs    0.1    1         10       0.00 / 1         0.40 / 1         0.10 / 1
+    ODEs    0.3    1         10       0.00 / 1         0.20 / 1         0.20 / 4.9
+    ODEs    1.0    1         10       0.00 / 1         0.00 / 1         0.00 / 1
+    ODEs    0.01   5         10       1.00 / 0.069     1.00 / 0.061     0.60 / 1
+    ======  =====  ========  =======  ===============  ===============  ===============
 
     (plants: noise std [A or V]; ODEs: pysindy's systems, noise as a fraction of each
     state's std; at ODE noise 0.1 the best peer there is ``ssr``, 0.20 / 1.)
@@ -205,10 +205,13 @@ def integral_fit(x, u, t, library, window=None, stride=1, names=None):
     does not hold everywhere: at noise 1.0 no record of either family has its exact
     support; at 5x coarser sampling of the plants it fails the stiff-grid and the 50 Hz
     two-stage variants as the derivative's rule does, with a larger largest error (6.8
-    against 4.7); at noise 0.1 Lorenz, the forced oscillator and Duffing lose their small
-    terms (the target's noise, two samples' worth, is not averaged by the window, so a
-    term that carries less than the noise's share of the increments falls below the
-    rule's knee); and on clean records the trapezoid rule's error is fitted by spurious
+    against 4.7); at noise 0.1 Lorenz, the forced oscillator and Duffing each lose their
+    smallest terms (Lorenz's ``-y`` in ``dy``, the oscillator's two dampings ``-0.1``,
+    Duffing's ``-0.05 x``): the residual is then mostly the target's noise, two samples'
+    worth that the window does not average, and removing such a term raises it by less
+    than the rule's factor 2 (the oscillator's dampings carry 0.25 % of their
+    increments' variance against the noise's 0.7 % to 0.8 %, Duffing's term 1.5 %
+    against 5.6 %); and on clean records the trapezoid rule's error is fitted by spurious
     terms of tiny coefficients (Lotka-Volterra, both seeds; the paper's single-stage plant
     and the 50 Hz two-stage variant at seed 10). On those three records (the first seed
     of Lotka-Volterra) the exact model leaves 4e-5 to 6e-5 of the increments' std with
