@@ -30,7 +30,7 @@ the independent-rows formula's.
 Known bias (errors in variables): the library is evaluated on noisy states. For a linear
 column the noise enters the regressor as a zero-mean error that the window's integral
 averages down (its share of the regressor's spread falls as one over the square root of
-the window), but a nonlinear column of noisy states is biased, ``E[(x + e)^2] = x^2 +
+the window while the window is short against the dynamics), but a nonlinear column of noisy states is biased, ``E[(x + e)^2] = x^2 +
 sigma^2`` and ``E[(x + e)^3] = x^3 + 3 sigma^2 x``, and a bias that is the same in every
 sample is not removed by integrating: it moves into the constant and linear terms'
 coefficients. The trapezoid rule is also exact only for a library that is linear in time
