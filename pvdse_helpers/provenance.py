@@ -170,7 +170,7 @@ def render_markdown(prov: dict, *, cached=None, seconds=None, table=True) -> str
                 "changed from the defaults: " + ", ".join(f"`{n} = {params.get(n)!r}`"
                                                          for n in changed))
     secs = prov.get("seconds") if seconds is None else seconds
-    run = "" if secs is None else f"{secs:.1f} s"
+    run = "not recorded" if secs is None else f"{secs:.1f} s"
     if cached is True:
         how = f"taken from the build's cache (executed {prov.get('date')}, run time {run})"
     elif cached is False:
