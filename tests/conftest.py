@@ -26,6 +26,20 @@ def require_system_packages(missing, packages):
     pytest.skip(text)
 
 
+def run_under_ascii_locale(code, *args):
+    """Run ``code`` (``python -c``) with these sources in a process whose locale encoding
+    is ASCII (a bare C locale, not coerced to UTF-8, UTF-8 mode off), as a minimal CI
+    machine has it; returns the completed process (stdout read as UTF-8)."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("LC_")}
+    env.update(LC_ALL="C", LANG="C", PYTHONCOERCECLOCALE="0", PYTHONUTF8="0",
+               PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env,
+                          capture_output=True, text=True, encoding="utf-8", timeout=120)
+
+
 def write_tiny_notebook(path, claim="model.b_columns", extra_source=""):
     """A two-code-cell chapter: a ``parameters`` cell (``fast``, ``fail``) and a cell that
     plots, records one claim and raises when ``fail`` is true."""
