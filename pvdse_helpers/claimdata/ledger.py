@@ -239,7 +239,8 @@ def load_ledger(path=None) -> list:
     for name, p in LEDGERS.items():
         part = _read_claims(p)
         for c in part if isinstance(part, list) else []:
-            cid = c.get("id", "") if isinstance(c, dict) else ""
+            # an entry without a text id is left to validate_ledger, which names what it lacks
+            cid = c.get("id") if isinstance(c, dict) else None
             if isinstance(cid, str) and cid.startswith(EXTENSION_PREFIX) != (name == "extension"):
                 raise LedgerError(f"claim {cid!r} in {p.name}: ids prefixed {EXTENSION_PREFIX!r} "
                                   f"belong to {EXTENSION_PATH.name}, and only they")
