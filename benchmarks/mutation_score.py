@@ -35,6 +35,7 @@ import os
 import re
 import resource
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -58,8 +59,12 @@ TARGETS = {
     "pvdse_helpers/paper/methods.py": ("tests/test_methods.py",),
     "pvdse_helpers/provenance.py": ("tests/test_provenance.py", "tests/test_harness.py"),
     "pvdse_helpers/cache.py": ("tests/test_cache.py", "tests/test_cache_damage.py"),
-    "pvdse_helpers/claimdata/ledger.py": ("tests/test_paper.py",),
-    "pvdse_helpers/estimate/health.py": ("tests/test_estimate_health.py",),
+    "pvdse_helpers/claimdata/ledger.py": ("tests/test_claimdata_ledger.py", "tests/test_paper.py"),
+    # the rule's cases only: the book's Monte Carlo runs (a minute of filters) and the
+    # false-alarm rates (200 records each, half a minute) would make every looping mutant
+    # run for many minutes before its timeout
+    "pvdse_helpers/estimate/health.py": ("tests/test_estimate_health.py", "-k",
+                                         "not monte_carlo and not false_alarm_rate"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -78,6 +83,20 @@ _POWERS = ("z joins x and u; z ** float(p), sin and cos of integers are the floa
 _FD = "x enters through x +- e (e float) and |x_j|: the same floats"
 _TRAJ = ("t enters through float(t[1] - t[0]) and its own entries, x and u through "
          "model_jacobian (which converts them) and mean |x|: the same values")
+_CODEC = "codec names are case-insensitive: 'UTF-8' is 'utf-8'"
+_TMP = ("the temporary file only has to sit beside the entry under another name that does "
+        "not end in .json (os.replace then swaps it in)")
+_ASCII_JSON = ("the file is written by json.dumps, which escapes every non-ASCII character: "
+               "ASCII reads alike in any locale's encoding")
+_LOADER = ("libyaml's and PyYAML's own safe loader read the same document (only the "
+           "speed differs, which no test times)")
+_LIBYAML = "this PyYAML has libyaml's CSafeLoader: the fallback is never taken"
+_INF = "v is +inf or -inf here: any threshold between them tells them apart alike"
+_CENTRED = "v is centred (v - mean) into float64 before any other use"
+_NEGATIVE_LAG = ("the lags of a centred sequence sum to -1/2, so some rho_k < 0; where only "
+                 "rho_1 is, both branches give tau = max(1, 1 + 2 (-1/2)) = 1")
+_NIS_FLOAT = ("the NIS enters through isfinite, np.where(finite, nis, 0.0) and float sums, and "
+              "the autocorrelation converts it: the same floats")
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
@@ -166,6 +185,81 @@ EQUIVALENT: dict = {
                                      "None else np.asarray(scale, )"): _SCALE,
         ("trajectory_observability", "sv = np.linalg.svd(O, compute_uv=None)"): _UV,
     },
+    "pvdse_helpers/cache.py": {
+        ("gather_records_file", 'data = json.loads(Path(f).read_text(encoding="UTF-8"))'): _CODEC,
+        ("write_records", 'tmp = dest.with_name(dest.name + "XX.tmpXX")'): _TMP,
+        ("write_records", 'tmp = dest.with_name(dest.name + ".TMP")'): _TMP,
+        ("write_records", 'allow_nan=False) + "\\n", encoding=None)'): _ASCII_JSON,
+        ("write_records", 'allow_nan=False) + "\\n", )'): _ASCII_JSON,
+        ("write_records", 'allow_nan=None) + "\\n", encoding="utf-8")'):
+            "json tests allow_nan for truth only",
+        ("write_records", 'allow_nan=False) + "\\n", encoding="UTF-8")'): _CODEC,
+        ("cache_problem", "manifest = json.loads(man_path.read_text(encoding=None))"): _ASCII_JSON,
+        ("cache_problem", 'manifest = json.loads(man_path.read_text(encoding="UTF-8"))'): _CODEC,
+        ("cache_problem", 'json.loads(path.read_text(encoding="UTF-8"))'): _CODEC,
+        ("cached_manifest", "return json.loads(cache_files(name, paths)[2].read_text(encoding=None))"):
+            _ASCII_JSON,
+        ("cached_manifest", 'return json.loads(cache_files(name, paths)[2].read_text(encoding="UTF-8"))'):
+            _CODEC,
+        ("chapter_records", 'return [{**r, "_file": path.name} for r in json.loads(path.read_text('
+                            'encoding=None))]'): _ASCII_JSON,
+        ("chapter_records", 'return [{**r, "_file": path.name} for r in json.loads(path.read_text('
+                            'encoding="UTF-8"))]'): _CODEC,
+        ("write_manifest", 'tmp = man_path.with_name(man_path.name + "XX.tmpXX")'): _TMP,
+        ("write_manifest", 'tmp = man_path.with_name(man_path.name + ".TMP")'): _TMP,
+        ("write_manifest", 'tmp.write_text(json.dumps(manifest, indent=1) + "\\n", encoding=None)'):
+            _ASCII_JSON,
+        ("write_manifest", 'tmp.write_text(json.dumps(manifest, indent=1) + "\\n", )'): _ASCII_JSON,
+        ("write_manifest", 'tmp.write_text(json.dumps(manifest, indent=1) + "\\n", encoding="UTF-8")'):
+            _CODEC,
+    },
+    "pvdse_helpers/claimdata/ledger.py": {
+        ("_read_claims", 'loader = getattr(None, "CSafeLoader", yaml.SafeLoader)'): _LOADER,
+        ("_read_claims", 'loader = getattr(yaml, "CSafeLoader", None)'): _LIBYAML,
+        ("_read_claims", 'loader = getattr(yaml, "CSafeLoader", )'): _LIBYAML,
+        ("_read_claims", 'loader = getattr(yaml, "XXCSafeLoaderXX", yaml.SafeLoader)'): _LOADER,
+        ("_read_claims", 'loader = getattr(yaml, "csafeloader", yaml.SafeLoader)'): _LOADER,
+        ("_read_claims", 'loader = getattr(yaml, "CSAFELOADER", yaml.SafeLoader)'): _LOADER,
+        ("_read_claims", 'with open(path, encoding="UTF-8") as fh:'): _CODEC,
+        ("to_plain", 'return v if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v >= 0 '
+                     'else "-inf"))'): _INF,
+        ("to_plain", 'return v if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 1 '
+                     'else "-inf"))'): _INF,
+        ("_equal", "return math.isclose(fv, fp, abs_tol=1e-12)"): "math.isclose's default rel_tol is 1e-9",
+        ("compare", 'target = cmp.get("expected", claim["paper_value"]) if (kind == "equal") or True '
+                    'else claim["paper_value"]'):
+            "validate_ledger allows 'expected' in an equal rule only",
+    },
+    "pvdse_helpers/estimate/health.py": {
+        ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,
+        ("integrated_autocorrelation_time", "v = np.asarray(v, )"): _CENTRED,
+        ("integrated_autocorrelation_time", 'ac = correlate(v, v, method="fft")[n - 1:]'):
+            "correlate's default mode is 'full'",
+        ("integrated_autocorrelation_time", 'ac = correlate(v, v, mode="full", )[n - 1:]'):
+            "correlate's default method 'auto' gives the same correlation, to rounding",
+        ("integrated_autocorrelation_time", "k = int(np.argmax(rho[1:] <= 0)) + 1 if (np.any(rho[1:] "
+                                            "<= 0)) or True else n"): _NEGATIVE_LAG,
+        ("integrated_autocorrelation_time", "k = int(np.argmax(rho[1:] <= 0)) + 1 if np.any(rho[2:] "
+                                            "<= 0) else n"): _NEGATIVE_LAG,
+        ("integrated_autocorrelation_time", "k = int(np.argmax(rho[1:] <= 0)) + 1 if np.any(rho[1:] "
+                                            "< 0) else n"): _NEGATIVE_LAG,
+        ("integrated_autocorrelation_time", "k = int(np.argmax(rho[1:] <= 0)) + 1 if np.any(rho[1:] "
+                                            "<= 1) else n"): "|rho_k| <= 1: the test is always true, "
+                                                             "as the original's is (" + _NEGATIVE_LAG + ")",
+        ("_spans", "i = j + 2"): "mask[j + 1] is False (the run ended there): skipping it changes nothing",
+        ("nis_health", "nis = np.asarray(nis, dtype=None)"): _NIS_FLOAT,
+        ("nis_health", "nis = np.asarray(nis, )"): _NIS_FLOAT,
+        ("nis_health", "missing = ~np.isfinite(nis) if missing is None else np.asarray(missing, "
+                       "dtype=None)"): "the mask is only read for truth (any(), if mask[i])",
+        ("nis_health", "missing = ~np.isfinite(nis) if missing is None else np.asarray(missing, )"):
+            "the mask is only read for truth (any(), if mask[i])",
+        ("nis_health", "tk = t0 + dt * np.arange(1, K + 2)                  # time of each NIS value"):
+            "only the first K times are read (tk[e], tk[e - 1] with e <= K; _spans stops at the mask's end)",
+        ("nis_health", "counts = np.add.reduceat(finite, edges[:-1]).astype(None)"):
+            "astype(None) is float64",
+        ("nis_health", "gaps_all = _spans(missing, tk - dt, tk) if (missing.any()) or True else ()"):
+            "_spans of a mask without a True is () too",
+    },
 }
 
 
@@ -222,16 +316,31 @@ def configure(repo: Path, module: str, tests) -> None:
                  f"also_copy = {toml_list(also)}\n"
                  f"pytest_add_cli_args_test_selection = {toml_list(tests)}\n"
                  f"pytest_add_cli_args = {toml_list(['-p', 'no:cacheprovider', '-m', MARKERS])}\n"
+                 # a mutant that loops is stopped after 5 x 2 times its tests' time (+ 1 s)
+                 "timeout_multiplier = 5.0\n"
                  "use_git_change_detection = false\n")
 
 
-def mutmut(repo: Path, env, *args, check=True) -> str:
-    proc = subprocess.run(["nice", "-n", "15", sys.executable, "-m", "mutmut", *args],
-                          cwd=repo, env=env, capture_output=True, text=True)
-    if check and proc.returncode != 0:
-        sys.stderr.write(proc.stdout[-4000:] + proc.stderr[-4000:])
-        raise SystemExit(f"mutmut {' '.join(args)} failed (exit {proc.returncode}) in {repo}")
-    return proc.stdout
+class MutmutFailed(RuntimeError):
+    """mutmut stopped (its clean run failed, say): the module has no score."""
+
+
+def mutmut(repo: Path, env, *args) -> str:
+    """Run mutmut in ``repo``, in a session of its own: when this script is stopped, the
+    session (mutmut and the workers it forked) is ended with it."""
+    proc = subprocess.Popen(["nice", "-n", "15", sys.executable, "-m", "mutmut", *args],
+                            cwd=repo, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait()
+        raise
+    if proc.returncode != 0:
+        sys.stderr.write(out[-4000:] + err[-4000:])
+        raise MutmutFailed(f"mutmut {' '.join(args)} failed (exit {proc.returncode})")
+    return out
 
 
 #: ``mutmut show`` for many mutants in one process (one start-up instead of one each)
@@ -333,6 +442,8 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
     ap.add_argument("--list", action="store_true", help="list the targets and their tests")
     a = ap.parse_args(argv)
+    # a stopped run still removes its temporary copy (the finally of run_module)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     if not (ROOT / ".git").exists():
         raise SystemExit(f"{ROOT} is not a git checkout (the copy is made from git ls-files)")
     chosen = list(TARGETS)
@@ -351,21 +462,29 @@ def main(argv=None) -> int:
           f"{time.strftime('%Y-%m-%d')}, mutmut one worker, nice 15, tests: -m '{MARKERS}'")
     print(HEADER, flush=True)
     outcomes = []
+    failed = []
     for module in chosen:
-        o = run_module(module, TARGETS[module], a.keep)
+        try:
+            o = run_module(module, TARGETS[module], a.keep)
+        except MutmutFailed as err:
+            failed.append(module)
+            print(f"{module:<36} {err} (its output above, on stderr)", flush=True)
+            continue
         outcomes.append(o)
         print(row(o), flush=True)
-    for o in outcomes:
         for name, reason in o.equivalent:
-            print(f"equivalent {name}: {reason}")
+            print(f"    equivalent {name}: {reason}")
         for name, status, func, lines, diff in o.survivors:
-            print(f"{status:<9} {name}  [{func}] {lines}")
+            print(f"    {status:<9} {name}  [{func}] {lines}")
             if a.survivors:
                 print(diff + "\n")
+    print("\n" + HEADER)
+    for o in outcomes:
+        print(row(o))
     low = [o.module for o in outcomes if not o.score >= MIN_SCORE]
     if low:
         print(f"below {MIN_SCORE:g} %: {', '.join(low)}")
-    return 1 if low else 0
+    return 1 if low or failed else 0
 
 
 if __name__ == "__main__":
