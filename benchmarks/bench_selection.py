@@ -67,8 +67,8 @@ def main():
 
     t_fit, c_fit, opt = best_cpu(run_fit, args.repeat)
 
-    def run_reduce(swaps):
-        o = ContributionSelection(swaps=swaps)
+    def run_reduce(swaps, holdout=0.3):
+        o = ContributionSelection(swaps=swaps, holdout=holdout)
         o.coef_ = np.zeros((xdot.shape[1], theta.shape[1]))
         o.history_ = []
         with warnings.catch_warnings():
@@ -78,12 +78,14 @@ def main():
 
     t_red, c_red, _ = best_cpu(lambda: run_reduce(True), args.repeat)
     t_red0, _ = best(lambda: run_reduce(False), args.repeat)
+    t_red_h, c_red_h, _ = best_cpu(lambda: run_reduce(True, holdout=0.0), args.repeat)
     t_alg, _ = best(lambda: Algorithm1(gamma=15.0, method="stls").fit(theta, xdot), args.repeat)
     print("wall time, and CPU time of this thread (the figure a loaded machine does not move)")
     print(f"ContributionSelection.fit      {t_fit:8.3f} s wall {c_fit:8.3f} s CPU  ({opt.n_passes_} re-fits, "
           f"{int((opt.coef_ != 0).sum())} terms kept)")
     print(f"  selection alone (_reduce)    {t_red:8.3f} s wall {c_red:8.3f} s CPU   target <= 1 s")
     print(f"  without the exchange step    {t_red0:8.3f} s")
+    print(f"  without the held-out check   {t_red_h:8.3f} s wall {c_red_h:8.3f} s CPU")
     print(f"Algorithm1 stls, gamma 15      {t_alg:8.3f} s")
     if args.large:
         large(args.large, args.repeat)
