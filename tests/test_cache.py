@@ -203,3 +203,7 @@ def test_the_entries_are_utf8_whatever_the_machines_locale(tmp_path):
     assert out["records"][0]["note"] == "R = 2.9 \u03a9" and out["records"][0]["_file"] == "01_models.claims.json"
     assert out["gathered"] == [{"id": "a", "note": "R = 2.9 \u03a9", "provenance": {"by": "\u03c3"}}]
     assert out["run"] == [{"id": "b", "note": "\u03c3"}]
+    # and the same here (which also tells a mutation run that this test reads these functions)
+    paths = SimpleNamespace(executed=tmp_path / "executed")
+    assert C.cache_problem("01_models", paths) is None
+    assert C.gather_records_file(tmp_path / "executed" / "run.json") == out["run"]

@@ -219,6 +219,8 @@ def test_a_ledger_with_greek_letters_loads_whatever_the_machines_locale(tmp_path
     proc = run_under_ascii_locale(code, path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert json.loads(proc.stdout) == "R_g = 2.9 \u03a9, \u03c3 = 0.1"
+    # and the same here (which also tells a mutation run that this test reads the ledger)
+    assert L.load_ledger(path)[0]["statement"] == json.loads(proc.stdout)
 
 
 def test_ledger_index_is_the_given_ledger_by_id_or_the_books():
