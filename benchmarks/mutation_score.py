@@ -56,7 +56,9 @@ TARGETS = {
     "pvdse_helpers/knobs/knob.py": ("tests/test_knobs_knob.py", "tests/test_knob_bounds.py"),
     "pvdse_helpers/validation.py": ("tests/test_validation.py",),
     "pvdse_helpers/observability.py": ("tests/test_observability.py",),
-    "pvdse_helpers/paper/methods.py": ("tests/test_methods.py",),
+    # not the test that loads a core with busy processes (the re-identification's CPU time)
+    "pvdse_helpers/paper/methods.py": ("tests/test_paper_methods.py", "tests/test_methods.py",
+                                       "-k", "not under_load"),
     "pvdse_helpers/provenance.py": ("tests/test_provenance.py", "tests/test_harness.py"),
     "pvdse_helpers/cache.py": ("tests/test_cache.py", "tests/test_cache_damage.py"),
     "pvdse_helpers/claimdata/ledger.py": ("tests/test_claimdata_ledger.py", "tests/test_paper.py"),
