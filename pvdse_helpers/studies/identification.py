@@ -278,10 +278,11 @@ def coefficient_support(cfg, params, settings=None, n_models=SUPPORT_MODELS,
 def support_facts(support) -> dict:
     """The coefficient-support table (:func:`coefficient_support`) as the prose states it,
     by glue name: ``support_models`` (resamples), ``support_min_inclusion`` (the flag's
-    level), ``n_support_terms`` (kept terms), ``n_weak_terms`` (flagged ones) and
+    level; ``support_min_inclusion_pct`` in %), ``n_support_terms`` (kept terms), ``n_weak_terms`` (flagged ones) and
     ``lowest_inclusion``, and the intervals' quantiles in percent (``support_low_pct``,
     ``support_high_pct``)."""
     return {"support_models": SUPPORT_MODELS, "support_min_inclusion": SUPPORT_MIN_INCLUSION,
+            "support_min_inclusion_pct": 100 * SUPPORT_MIN_INCLUSION,
             "support_low_pct": 100 * SUPPORT_QUANTILES[0], "support_high_pct": 100 * SUPPORT_QUANTILES[1],
             "n_support_terms": int(len(support)), "n_weak_terms": int(support["weak"].sum()),
             "lowest_inclusion": float(support["inclusion"].min())}
