@@ -99,6 +99,12 @@ _NEGATIVE_LAG = ("the lags of a centred sequence sum to -1/2, so some rho_k < 0;
                  "rho_1 is, both branches give tau = max(1, 1 + 2 (-1/2)) = 1")
 _NIS_FLOAT = ("the NIS enters through isfinite, np.where(finite, nis, 0.0) and float sums, and "
               "the autocorrelation converts it: the same floats")
+_FLOAT_SERIES = "a ratio of float Series is float64: to_numpy() gives the same array"
+_RG_COLUMN = "judge reads every column but 'linearization_independent' as the adaptation rule"
+_AT_END = ("the branch runs only when the events have after_reid_at_end: get's default is "
+           "never used")
+_STREAM_ARG = "_stream_line does not read its stream argument"
+_PLAIN = "a second 'plain' writes the same rows under the same keys"
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
@@ -186,6 +192,36 @@ EQUIVALENT: dict = {
         ("trajectory_observability", "s = np.maximum(np.mean(np.abs(x), axis=0), 1.0) if scale is "
                                      "None else np.asarray(scale, )"): _SCALE,
         ("trajectory_observability", "sv = np.linalg.svd(O, compute_uv=None)"): _UV,
+    },
+    "pvdse_helpers/paper/methods.py": {
+        ("seed_ratios", "r = (m[col] / m.before).to_numpy(None) / (p[col] / p.before).to_numpy(float)"):
+            _FLOAT_SERIES,
+        ("seed_ratios", "r = (m[col] / m.before).to_numpy(float) / (p[col] / p.before).to_numpy(None)"):
+            _FLOAT_SERIES,
+        ("adaptable", "j = judge(comparison, method, None, stream, after)"): _RG_COLUMN,
+        ("adaptable", 'j = judge(comparison, method, "XXadaptableXX", stream, after)'): _RG_COLUMN,
+        ("adaptable", 'j = judge(comparison, method, "ADAPTABLE", stream, after)'): _RG_COLUMN,
+        ("table_claim", 'j = judge(comparison, key, None, stream, after="after_reid_at_end")'): _RG_COLUMN,
+        ("variant_table", '("XXadaptableXX", "after re-identification / physics [1]"))'): _RG_COLUMN,
+        ("variant_table", '("ADAPTABLE", "after re-identification / physics [1]"))'): _RG_COLUMN,
+        ("_before_span", "return (float(vals.min()), float(vals.max())) if (len(vals)) or True else "
+                         "(np.nan, np.nan)"): "the min and max of an empty series are NaN too",
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", None).notna().any():'): _AT_END,
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", ).notna().any():'): _AT_END,
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", rows.before / np.nan)'
+                        '.notna().any():'): _AT_END,
+        ("table_claim", "lo, hi = _before_span(comparison, None, kind)"):
+            "None reads settings.stream, the stream it passes",
+        ("record_realtime_claims", 'alt_one = alt_grid = ""'):
+            "the recorder takes an empty value as no alternatives",
+        ("record_realtime_claims", "head_one = f\"real-time factor per stream: {_stream_line(by_stream, "
+                                   "None, 'one_unit')}; \""): _STREAM_ARG,
+        ("record_realtime_claims", "head_grid = f\"real-time factor per stream: {_stream_line(by_stream, "
+                                   "None, 'grid')}; \""): _STREAM_ARG,
+        ("variant_table", 'names = ["plain"] + [v for v in st.edmd_variants if v != "XXplainXX"]'): _PLAIN,
+        ("variant_table", 'names = ["plain"] + [v for v in st.edmd_variants if v != "PLAIN"]'): _PLAIN,
+        ("variant_table", 'out = pd.DataFrame.from_dict(rows, orient="INDEX")'):
+            "pandas reads orient in any case",
     },
     "pvdse_helpers/cache.py": {
         ("gather_records_file", 'data = json.loads(Path(f).read_text(encoding="UTF-8"))'): _CODEC,

@@ -25,13 +25,13 @@ NAN = float("nan")
 # Rg "after_reid_at_end" per seed, (reid wall s, reid CPU s, switch delay s))}. The errors
 # are the ratios below times "before"; the physics model's ratios are those a method's
 # are divided by, seed by seed (its rows are given seed 1 first).
-_PHYS = (1.0, [1.2, 1.5], [1.5, 1.2], [1.5, 1.2], (0.001, 0.001, 0.0))
+_PHYS = (0.5, [1.2, 1.5], [1.5, 1.2], [1.5, 1.2], (0.001, 0.001, 0.0))
 _FLAT = (1.0, [1.2, 1.2], [1.5, 1.5], [1.5, 1.5], (0.001, 0.001, 0.0))
 SPEC = {
     ("physics", PAPER): {SS: _PHYS, TS: _PHYS},
     # ratios: sag 2, 3 (ss) and 1, 2 (ts); Rg 2, 2 and 1, 2; switched at the end 1, 1
-    ("edmdc", PAPER): {SS: (2.0, [2.4, 4.5], [3.0, 2.4], [1.5, 1.2], (0.3, 0.2, 0.25)),
-                       TS: (2.0, [1.2, 3.0], [1.5, 2.4], [1.5, 1.2], (0.3, 0.2, 0.25))},
+    ("edmdc", PAPER): {SS: (2.0, [2.4, 4.5], [3.0, 2.4], [1.5, 1.2], (0.3, 0.1234, 0.25)),
+                       TS: (2.0, [1.2, 3.0], [1.5, 2.4], [1.5, 1.2], (0.3, 0.1234, 0.25))},
     # the variant: sag 1, 1; Rg 4, 4; its "before" (5) outside the methods' span
     ("edmdc/svd", PAPER): {s: (5.0, [1.2, 1.5], [6.0, 4.8], [1.5, 1.2], (0.02, 0.01, 0.01))
                            for s in (SS, TS)},
@@ -74,7 +74,7 @@ def _comparison(spec=SPEC, seeds=(0, 1), **settings):
 
 
 C = _comparison()
-REID_TEXT = "re-identified in 200 ms of CPU time (300 ms wall) of the 0.5 s window"
+REID_TEXT = "re-identified in 123 ms of CPU time (300 ms wall) of the 0.5 s window"
 LIN_TEXT = "single-stage 2.50 (per record 2.00 to 3.00); two-stage 1.50 (per record 1.00 to 2.00)"
 ADAPT_TEXT = (f"single-stage 2.00 (per record 2.00 to 2.00; {REID_TEXT}); "
               f"two-stage 1.50 (per record 1.00 to 2.00; {REID_TEXT})")
@@ -180,6 +180,10 @@ def test_the_paper_mark_of_each_row_and_of_an_alternative_method():
 
 
 def test_table_one_sets_the_papers_marks_beside_the_measured_ones():
+    claims = [dict(c, paper_value=not c["paper_value"]) if c["id"].startswith("table_methods.koopman")
+              else c for c in ledger_index().values()]
+    flipped = vd.table_one(C, ledger=claims)                           # the marks of the ledger given
+    assert flipped.iloc[0, 1:5].tolist() == ["✗", "✗", "✓", "✓"]
     t = vd.table_one(C)
     assert t.index.tolist() == [EDMDC, "(e) physics model (the bound)"]
     assert t.index.name == "method"
@@ -206,7 +210,7 @@ def test_the_alternatives_are_the_run_variants_and_streams():
 
 
 def test_before_span_covers_the_compared_methods_on_the_stream():
-    assert vd._before_span(C, PAPER, "sag") == (1.0, 2.0)                # the variant's 5 left out
+    assert vd._before_span(C, PAPER, "sag") == (0.5, 2.0)                # the variant's 5 left out
     assert vd._before_span(C, EVERY, "Rg") == (1.0, 1.0)
     blind = C.events.copy()
     blind.loc[blind.method == "edmdc", "before"] = np.inf
@@ -233,7 +237,7 @@ def test_table_claim_of_the_adaptation_rule():
     np.testing.assert_allclose(tc["samples"], [2.0, 2.0])               # the deciding system's
     alt = (f"{STREAM_WORDS[EVERY]} ✓ (1.00, 1.00); {STREAM_WORDS[CAUSAL]} ✓ (1.00, 1.00); "
            f"{VARIANTS['svd'][1]} ✗ (4.00, 4.00); {switched} ✓ (1.00, 1.00); {every_end} ✗ (3.00, 3.00)")
-    assert tc["note"] == _note(ADAPT_TEXT, RG_WHAT, "1 to 2", alt)
+    assert tc["note"] == _note(ADAPT_TEXT, RG_WHAT, "0.5 to 2", alt)
     assert tc["quantity"] == (f"mean over 2 records of {RG_WHAT}, per system: single-stage 2.00, "
                               f"two-stage 1.50 (at most 2); stream: {STREAM_WORDS[PAPER]}")
 
@@ -245,20 +249,24 @@ def test_table_claim_of_the_linearization_rule():
                                   VARIANTS["svd"][1]: True}            # no switch for a sag
     alt = (f"{STREAM_WORDS[EVERY]} ✓ (1.00, 1.00); {STREAM_WORDS[CAUSAL]} ✓ (1.50, 1.50); "
            f"{VARIANTS['svd'][1]} ✓ (1.00, 1.00)")
-    assert tc["note"] == _note(LIN_TEXT, SAG_WHAT, "1 to 2", alt)
+    assert tc["note"] == _note(LIN_TEXT, SAG_WHAT, "0.5 to 2", alt)
     assert tc["quantity"].startswith(f"mean over 2 records of {SAG_WHAT}, per system: single-stage 2.50")
 
 
-@pytest.mark.parametrize("hi,blind", [(1.1, " (within 10 %: the stream's own error sets every "
-                                             "filter's error, so on it the rule cannot tell the "
-                                             "methods apart)"), (1.11, "")])
+_BLIND = " (within {} %: the stream's own error sets every filter's error, so on it the rule " \
+         "cannot tell the methods apart)"
+
+
+@pytest.mark.parametrize("hi,blind", [(vd.BLIND * 0.5, _BLIND.format(10)),       # on the edge
+                                      (0.545, _BLIND.format(9)),
+                                      (np.nextafter(vd.BLIND * 0.5, 1), "")])
 def test_a_stream_on_which_the_methods_errors_barely_differ_says_so(hi, blind):
+    """The methods' errors before the event span 0.5 (physics) to ``hi`` (EDMDc): within
+    10 % of each other the note says the stream cannot tell them apart, and by how much."""
     ev = C.events.copy()
-    ev.loc[(ev.method == "edmdc") & (ev.stream == PAPER), ["before", "after", "after_reid",
-                                                           "after_reid_at_end"]] *= hi / 2.0
+    ev.loc[(ev.method == "edmdc") & (ev.stream == PAPER), "before"] = hi
     tc = vd.table_claim(mc.Comparison(C.settings, C.runs, ev), "edmdc", "linearization_independent")
-    span = f"1 to {hi:.3g}"
-    assert f"span {span} on this stream{blind}; the same rule elsewhere" in tc["note"]
+    assert f"span 0.5 to {hi:.3g} on this stream{blind}; the same rule elsewhere" in tc["note"]
 
 
 def test_table_claim_without_alternatives_and_for_another_method():
@@ -341,6 +349,8 @@ def test_the_switch_summary_per_stream():
                                         "after_reid_at_end": (3.0 + 2.4 + 3.0 + 2.4) / 4})
     assert got[EVERY] == pytest.approx({"delay": 0.1, "after_reid": 1.5, "after_reid_at_end": 4.5})
     assert vd.reid_switch_summary(C, "sparse") is None                  # not run
+    sparse = mc.Comparison(C.settings, C.runs, C.events.replace({"method": {"edmdc": "sparse"}}))
+    assert vd.reid_switch_summary(sparse) == got                         # sparse regression by default
     no_end = mc.Comparison(C.settings, C.runs, C.events.drop(columns="after_reid_at_end"))
     assert vd.reid_switch_summary(no_end, "edmdc") is None
     causal = _comparison(stream=CAUSAL)
@@ -353,7 +363,7 @@ def test_the_switch_summary_per_stream():
 # ------------------------------------------------------------------ the real-time records
 BY_STREAM = {PAPER: {"look_ahead": 0.01, "one_unit": {"rtf": 21.23456},
                      "grid": {"rtf": 3.14159, "max_units": 21}},
-             EVERY: {"look_ahead": 0.0, "one_unit": {"rtf": 25.00049},
+             EVERY: {"look_ahead": 0.0, "one_unit": {"rtf": 25.4567},
                      "grid": {"rtf": 3.50049, "max_units": 24}}}
 ONE = dict(rtf=21.23456, steps_per_s=212345.6, steps=3000, seconds=0.01413, wall_seconds=0.02)
 GRID = dict(rtf=3.14159, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.0956,
@@ -365,11 +375,12 @@ SAME = "on the same machine as rt.filter_one_unit"
 def test_stream_line_says_each_streams_figure_and_look_ahead():
     assert vd._stream_line(BY_STREAM, PAPER, "one_unit") == (
         f"{STREAM_WORDS[PAPER]} 21.2 (an estimate at t waits for the sample at t + 10 ms); "
-        f"{STREAM_WORDS[EVERY]} 25 (causal, no look-ahead)")
+        f"{STREAM_WORDS[EVERY]} 25.5 (causal, no look-ahead)")
 
 
 def test_the_realtime_records_with_every_stream_and_the_switch():
-    switch = {PAPER: {"delay": 0.0123, "after_reid": 0.0456, "after_reid_at_end": 0.0401}}
+    switch = {PAPER: {"delay": 0.01234, "after_reid": 0.0456, "after_reid_at_end": 0.0401},
+              EVERY: {"delay": 0.002, "after_reid": 0.03, "after_reid_at_end": 0.029}}
     on = f" on the stream {STREAM_WORDS[PAPER]}"
     one, grid, reid, units = vd.record_realtime_claims(Recorder("09_methods"), ONE, GRID, REID,
                                                        "Linux-x, CPU X", BY_STREAM, PAPER, switch)
@@ -377,7 +388,7 @@ def test_the_realtime_records_with_every_stream_and_the_switch():
     assert one["note"] == (f"real-time factor per stream: {vd._stream_line(BY_STREAM, PAPER, 'one_unit')}; "
                            f"212,346 filter steps/s at dt = 1e-4 s{on} (3000 steps in 0.014 s of CPU "
                            "time, 0.020 s wall); Linux-x, CPU X")
-    assert one["alternatives"] == {"every step": {"value": 25.0, "status": "reproduced"}}
+    assert one["alternatives"] == {"every step": {"value": 25.457, "status": "reproduced"}}
     assert one["quantity"] == f"filter steps per second times dt, CPU time{on}: 21.2"
     assert (grid["id"], grid["value"]) == ("rt.filter_microgrid", 3.142)
     assert grid["note"] == (f"real-time factor per stream: {vd._stream_line(BY_STREAM, PAPER, 'grid')}; "
@@ -391,7 +402,9 @@ def test_the_realtime_records_with_every_stream_and_the_switch():
                             "i.e. 0.512 s after the change; chapter 09's re-identified filters switch "
                             "at the window's end plus the fit's CPU time: "
                             f"{STREAM_WORDS[PAPER]}: 12.3 ms later on average, error after the window "
-                            "0.0456 against 0.0401 switched at the window's end")
+                            "0.0456 against 0.0401 switched at the window's end; "
+                            f"{STREAM_WORDS[EVERY]}: 2 ms later on average, error after the window "
+                            "0.03 against 0.029 switched at the window's end")
     assert reid["quantity"] == "CPU time of the sparse regression on the 0.5 s window: 0.0123 s"
     assert (units["id"], units["value"]) == ("rt.units_per_core", 21)
     assert units["note"] == (f"7 units times the real-time factor 3.142 of their filters{on}, rounded "
