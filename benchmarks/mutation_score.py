@@ -23,10 +23,30 @@ Usage (from a checkout, with mutmut installed)::
     python benchmarks/mutation_score.py --only metrics --survivors
     python benchmarks/mutation_score.py --list
 
-Measured on <date>, commit <commit> (one worker, nice 15, on the shared two-core
-machine):
+Measured on 2026-12-24 at commit 0caadab (one worker, nice 15, on the shared two-core
+machine with another test run beside it; wall and CPU time of the whole mutmut run)::
 
-    (filled in below by the measurements)
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu
+    metrics.py                     614     587        0         1          26   99.8 %  142 s   93 s
+    knobs/knob.py                  221     216        0         0           5  100.0 %   57 s   38 s
+    validation.py                  139     139        0         0           0  100.0 %   24 s   19 s
+    observability.py               771     744        0         0          27  100.0 %  162 s  129 s
+    paper/methods.py               876     857        0         0          19  100.0 %  350 s  237 s
+    provenance.py                  391     391        0         0           0  100.0 %   82 s   51 s
+    cache.py                       214     195        0         0          19  100.0 %   52 s   43 s
+    claimdata/ledger.py            571     560        0         0          11  100.0 %  153 s  127 s
+    estimate/health.py             454     429        5         4          16   99.1 %  130 s  110 s
+
+The five survivors, neither equivalent nor killed:
+
+* ``metrics.time_to_error_band``: the step of a one-sample record taken as 2 s instead of
+  1 s; the fallback is arbitrary (a single sample has no step) and no test pins it.
+* ``health.integrated_autocorrelation_time``: the first lag found with ``rho < 0`` instead
+  of ``rho <= 0``; they differ only where the FFT gives an autocorrelation of exactly 0.0.
+* ``health.nis_health``: a gap of exactly ``max_gap_s (1 + 1e-9)`` flagged (``>=``); the
+  tolerance's own edge.
+* ``health.nis_health``: the warning's ``stacklevel`` 1 or 4 instead of 3: where the
+  warning points, which mutmut's wrappers (extra frames) hide from any test run under it.
 """
 from __future__ import annotations
 
