@@ -2,6 +2,8 @@
 book per test session (used by tests/test_build.py and tests/test_browser.py)."""
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,9 +32,6 @@ def run_under_ascii_locale(code, *args):
     """Run ``code`` (``python -c``) with these sources in a process whose locale encoding
     is ASCII (a bare C locale, not coerced to UTF-8, UTF-8 mode off), as a minimal CI
     machine has it; returns the completed process (stdout read as UTF-8)."""
-    import subprocess
-    import sys
-
     env = {k: v for k, v in os.environ.items() if not k.startswith("LC_")}
     env.update(LC_ALL="C", LANG="C", PYTHONCOERCECLOCALE="0", PYTHONUTF8="0",
                PYTHONPATH=str(ROOT))

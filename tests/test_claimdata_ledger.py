@@ -7,11 +7,13 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 import yaml
 
+from conftest import run_under_ascii_locale
 from pvdse_helpers.claimdata import ledger as L
 from pvdse_helpers.claimdata.ledger import LedgerError, compare, validate_ledger
 
@@ -198,8 +200,6 @@ def test_the_two_ledgers_load_in_order_each_claim_naming_its_ledger(tmp_path, mo
 
 def test_the_parsed_file_is_keyed_by_its_path_too(tmp_path):
     """Two ledgers of one size and modification time are two ledgers."""
-    import os
-
     a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
     a.write_text(yaml.safe_dump({"claims": [_claim(statement="first")]}), encoding="utf-8")
     b.write_text(yaml.safe_dump({"claims": [_claim(statement="other")]}), encoding="utf-8")
@@ -209,8 +209,6 @@ def test_the_parsed_file_is_keyed_by_its_path_too(tmp_path):
 
 
 def test_a_ledger_with_greek_letters_loads_whatever_the_machines_locale(tmp_path):
-    from conftest import run_under_ascii_locale
-
     path = tmp_path / "l.yaml"
     path.write_bytes(yaml.safe_dump({"claims": [_claim(statement="R_g = 2.9 \u03a9, \u03c3 = 0.1")]},
                                     allow_unicode=True).encode("utf-8"))

@@ -1,11 +1,14 @@
 """The health verdict: its false-alarm rate on consistent NIS (white and correlated), the
 book's Monte Carlo runs (right models pass, wrong models are flagged), warnings."""
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from pvdse_helpers.estimate import FilterHealthWarning, UKFSettings, nis_health, run_ukf_batch
+from pvdse_helpers.estimate import health as H
 from pvdse_helpers.features import FeatureModel
 from pvdse_helpers.validation import ParameterError
 
@@ -94,10 +97,6 @@ def test_book_monte_carlo_right_models_pass_wrong_models_are_flagged(system):
 
 
 # ---- the rule case by case, on NIS records built by hand (benchmarks/mutation_score.py)
-from scipy import stats  # noqa: E402
-from types import SimpleNamespace  # noqa: E402
-
-from pvdse_helpers.estimate import health as H  # noqa: E402
 
 
 def _direct_tau(v):
@@ -328,7 +327,7 @@ def test_health_of_reads_the_results_clock_measurements_and_engine():
     nis[2000:] = 30.0
     result = SimpleNamespace(t=2.0 + np.arange(4001) * DT, nis=nis, measured=("Vod", "Voq", "Vdc"),
                              engine="numba")
-    with pytest.warns(FilterHealthWarning, match=r"^UKF \(numba\): the 0\.1 s mean NIS") as caught:
+    with pytest.warns(FilterHealthWarning, match=r"^UKF \(numba\): the 0\.1 s mean NIS"):
         h = H.health_of(result, window_s=0.1)
     np.testing.assert_allclose(h.flagged, [[2.2, 2.4]])
     with warnings.catch_warnings():

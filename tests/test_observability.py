@@ -349,12 +349,11 @@ def test_fd_jacobian_steps_rel_times_the_value_at_least_rel():
 
 def test_a_mode_is_real_when_its_imaginary_part_is_rounding_of_its_size():
     """|imag| at most 1e-9 times max(1, |real|) is rounding: the mode is written real."""
-    from pvdse_helpers.observability import modes_text
-    assert modes_text([complex(-0.5, 1e-9)]) == "-0.5"                    # on the edge
-    assert modes_text([complex(-0.5, 1.5e-9)]) == "-0.5 \u00b1 1.5e-09j"  # 1 is the least size
-    assert modes_text([complex(-1000.0, 1e-7)]) == "-1000"                # relative to the size
-    assert modes_text([complex(-1000.0, 2e-6)]) == "-1000 \u00b1 2e-06j"
-    assert modes_text([complex(-1.0, 0.5)]) == "-1 \u00b1 0.5j"
+    assert obs.modes_text([complex(-0.5, 1e-9)]) == "-0.5"                    # on the edge
+    assert obs.modes_text([complex(-0.5, 1.5e-9)]) == "-0.5 \u00b1 1.5e-09j"  # 1 is the least size
+    assert obs.modes_text([complex(-1000.0, 1e-7)]) == "-1000"                # relative to the size
+    assert obs.modes_text([complex(-1000.0, 2e-6)]) == "-1000 \u00b1 2e-06j"
+    assert obs.modes_text([complex(-1.0, 0.5)]) == "-1 \u00b1 0.5j"
 
 
 def test_subsystem_tests_rows_columns_and_scale():

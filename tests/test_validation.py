@@ -1,9 +1,11 @@
 """Parameter checks: the message names the parameter and the allowed range."""
 import math
 
+import numpy as np
 import pytest
 
-from pvdse_helpers.validation import ParameterError, check, check_bool, check_list
+from pvdse_helpers.validation import (ParameterError, check, check_bool, check_finite, check_list,
+                                      number_text, range_text)
 
 
 def test_in_range_values_come_back_typed():
@@ -45,7 +47,6 @@ def test_lists_and_bools():
 
 # ---- each rule at its boundary, and the message's words (benchmarks/mutation_score.py)
 def test_number_text_writes_whole_numbers_exactly_and_others_short():
-    from pvdse_helpers.validation import number_text
     assert number_text(2147483647) == "2147483647"          # %g would write 2.14748e+09
     assert number_text(5.0) == "5" and number_text(-3) == "-3" and number_text(0) == "0"
     assert number_text(1e-4) == "0.0001" and number_text(0.1) == "0.1"
@@ -55,7 +56,6 @@ def test_number_text_writes_whole_numbers_exactly_and_others_short():
 
 
 def test_range_text_brackets():
-    from pvdse_helpers.validation import range_text
     assert range_text(0, 1) == "[0, 1]"
     assert range_text(0, 1, low_open=True) == "(0, 1]"
     assert range_text(0, 1, high_open=True) == "[0, 1)"
@@ -143,8 +143,6 @@ def test_check_bool_accepts_only_the_two_booleans():
 
 
 def test_check_finite_names_the_first_bad_entry_and_counts_them():
-    import numpy as np
-    from pvdse_helpers.validation import check_finite
     a = np.zeros((3, 2))
     check_finite("u", a)
     a[1, 0], a[2, 1] = np.nan, np.inf
