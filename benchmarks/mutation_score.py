@@ -6,9 +6,9 @@ mutant) and runs the tests that reach that function: a mutant is killed when a t
 fails, survives when they all pass. For each target module below, the checkout's files
 (``git ls-files``: tracked and untracked, not ignored) are copied to a temporary folder,
 mutmut is told to mutate that module alone and to run only the test files (and the
-``-k`` selection) of :data:`TARGETS` (without the slow and real-book tests), it runs there on one worker
-under ``nice``, and the folder is removed: the checkout is never touched (``mutants/``
-is in ``.gitignore`` for a manual ``mutmut run`` all the same).
+``-k`` selection) of :data:`TARGETS` (without the slow and real-book tests), it runs
+there on one worker under ``nice``, and the folder is removed: the checkout is never
+touched (``mutants/`` is in ``.gitignore`` for a manual ``mutmut run`` all the same).
 
 Per module one line: mutants, killed, timeout, survived, no tests (no selected test
 reaches the function), equivalent (a survivor listed in :data:`EQUIVALENT`: it cannot
