@@ -5,10 +5,10 @@ changes one operator, constant, argument or statement of a function at a time (a
 mutant) and runs the tests that reach that function: a mutant is killed when a test
 fails, survives when they all pass. For each target module below, the checkout's files
 (``git ls-files``: tracked and untracked, not ignored) are copied to a temporary folder,
-mutmut is told to mutate that module alone and to run only the test files of
-:data:`TARGETS` (without the slow and real-book tests), it runs there on one worker
-under ``nice``, and the folder is removed: the checkout is never touched (``mutants/``
-is in ``.gitignore`` for a manual ``mutmut run`` all the same).
+mutmut is told to mutate that module alone and to run only the test files (and the
+``-k`` selection) of :data:`TARGETS` (without the slow and real-book tests), it runs
+there on one worker under ``nice``, and the folder is removed: the checkout is never
+touched (``mutants/`` is in ``.gitignore`` for a manual ``mutmut run`` all the same).
 
 Per module one line: mutants, killed, timeout, survived, no tests (no selected test
 reaches the function), equivalent (a survivor listed in :data:`EQUIVALENT`: it cannot
@@ -23,7 +23,30 @@ Usage (from a checkout, with mutmut installed)::
     python benchmarks/mutation_score.py --only metrics --survivors
     python benchmarks/mutation_score.py --list
 
-Each run prints its own table; the figures are not kept here.
+Measured on 2026-12-24 at commit 0caadab (one worker, nice 15, on the shared two-core
+machine with another test run beside it; wall and CPU time of the whole mutmut run)::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu
+    metrics.py                     614     587        0         1          26   99.8 %  142 s   93 s
+    knobs/knob.py                  221     216        0         0           5  100.0 %   57 s   38 s
+    validation.py                  139     139        0         0           0  100.0 %   24 s   19 s
+    observability.py               771     744        0         0          27  100.0 %  162 s  129 s
+    paper/methods.py               876     857        0         0          19  100.0 %  350 s  237 s
+    provenance.py                  391     391        0         0           0  100.0 %   82 s   51 s
+    cache.py                       214     195        0         0          19  100.0 %   52 s   43 s
+    claimdata/ledger.py            571     560        0         0          11  100.0 %  153 s  127 s
+    estimate/health.py             454     429        5         4          16   99.1 %  130 s  110 s
+
+The five survivors, neither equivalent nor killed:
+
+* ``metrics.time_to_error_band``: the step of a one-sample record taken as 2 s instead of
+  1 s; the fallback is arbitrary (a single sample has no step) and no test pins it.
+* ``health.integrated_autocorrelation_time``: the first lag found with ``rho < 0`` instead
+  of ``rho <= 0``; they differ only where the FFT gives an autocorrelation of exactly 0.0.
+* ``health.nis_health``: a gap of exactly ``max_gap_s (1 + 1e-9)`` flagged (``>=``); the
+  tolerance's own edge.
+* ``health.nis_health``: the warning's ``stacklevel`` 1 or 4 instead of 3: where the
+  warning points, which mutmut's wrappers (extra frames) hide from any test run under it.
 """
 from __future__ import annotations
 
@@ -96,6 +119,12 @@ _NEGATIVE_LAG = ("the lags of a centred sequence sum to -1/2, so some rho_k < 0;
                  "rho_1 is, both branches give tau = max(1, 1 + 2 (-1/2)) = 1")
 _NIS_FLOAT = ("the NIS enters through isfinite, np.where(finite, nis, 0.0) and float sums, and "
               "the autocorrelation converts it: the same floats")
+_FLOAT_SERIES = "a ratio of float Series is float64: to_numpy() gives the same array"
+_RG_COLUMN = "judge reads every column but 'linearization_independent' as the adaptation rule"
+_AT_END = ("the branch runs only when the events have after_reid_at_end: get's default is "
+           "never used")
+_STREAM_ARG = "_stream_line does not read its stream argument"
+_PLAIN = "a second 'plain' writes the same rows under the same keys"
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
@@ -183,6 +212,36 @@ EQUIVALENT: dict = {
         ("trajectory_observability", "s = np.maximum(np.mean(np.abs(x), axis=0), 1.0) if scale is "
                                      "None else np.asarray(scale, )"): _SCALE,
         ("trajectory_observability", "sv = np.linalg.svd(O, compute_uv=None)"): _UV,
+    },
+    "pvdse_helpers/paper/methods.py": {
+        ("seed_ratios", "r = (m[col] / m.before).to_numpy(None) / (p[col] / p.before).to_numpy(float)"):
+            _FLOAT_SERIES,
+        ("seed_ratios", "r = (m[col] / m.before).to_numpy(float) / (p[col] / p.before).to_numpy(None)"):
+            _FLOAT_SERIES,
+        ("adaptable", "j = judge(comparison, method, None, stream, after)"): _RG_COLUMN,
+        ("adaptable", 'j = judge(comparison, method, "XXadaptableXX", stream, after)'): _RG_COLUMN,
+        ("adaptable", 'j = judge(comparison, method, "ADAPTABLE", stream, after)'): _RG_COLUMN,
+        ("table_claim", 'j = judge(comparison, key, None, stream, after="after_reid_at_end")'): _RG_COLUMN,
+        ("variant_table", '("XXadaptableXX", "after re-identification / physics [1]"))'): _RG_COLUMN,
+        ("variant_table", '("ADAPTABLE", "after re-identification / physics [1]"))'): _RG_COLUMN,
+        ("_before_span", "return (float(vals.min()), float(vals.max())) if (len(vals)) or True else "
+                         "(np.nan, np.nan)"): "the min and max of an empty series are NaN too",
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", None).notna().any():'): _AT_END,
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", ).notna().any():'): _AT_END,
+        ("table_claim", 'if rows[rows.event == "Rg"].get("after_reid_at_end", rows.before / np.nan)'
+                        '.notna().any():'): _AT_END,
+        ("table_claim", "lo, hi = _before_span(comparison, None, kind)"):
+            "None reads settings.stream, the stream it passes",
+        ("record_realtime_claims", 'alt_one = alt_grid = ""'):
+            "the recorder takes an empty value as no alternatives",
+        ("record_realtime_claims", "head_one = f\"real-time factor per stream: {_stream_line(by_stream, "
+                                   "None, 'one_unit')}; \""): _STREAM_ARG,
+        ("record_realtime_claims", "head_grid = f\"real-time factor per stream: {_stream_line(by_stream, "
+                                   "None, 'grid')}; \""): _STREAM_ARG,
+        ("variant_table", 'names = ["plain"] + [v for v in st.edmd_variants if v != "XXplainXX"]'): _PLAIN,
+        ("variant_table", 'names = ["plain"] + [v for v in st.edmd_variants if v != "PLAIN"]'): _PLAIN,
+        ("variant_table", 'out = pd.DataFrame.from_dict(rows, orient="INDEX")'):
+            "pandas reads orient in any case",
     },
     "pvdse_helpers/cache.py": {
         ("gather_records_file", 'data = json.loads(Path(f).read_text(encoding="UTF-8"))'): _CODEC,
