@@ -87,6 +87,8 @@ TARGETS = {
     # run for many minutes before its timeout
     "pvdse_helpers/estimate/health.py": ("tests/test_estimate_health.py", "-k",
                                          "not monte_carlo and not false_alarm_rate"),
+    "pvdse_helpers/paper/estimation.py": ("tests/test_paper_estimation.py", "tests/test_paper_rules.py",
+                                          "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -126,6 +128,10 @@ _AT_END = ("the branch runs only when the events have after_reid_at_end: get's d
 _STREAM_ARG = "_stream_line does not read its stream argument"
 _PLAIN = "a second 'plain' writes the same rows under the same keys"
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
+_NAN = "float() reads 'NAN' as NaN too"
+_ASTYPE = "pandas' astype(None) is float64 too"
+_UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
+              "and covariance do not enter")
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -147,7 +153,7 @@ EQUIVALENT: dict = {
          "e = np.abs(np.asarray(x, dtype=float) - np.asarray(x_hat, ))"): _OTHER_FLOAT,
         ("normalised_errors", 'out[nm] = float("NAN")  # undefined for a state that is '
                               'constant or zero; reported as such'):
-            "float() reads 'NAN' as NaN too",
+            _NAN,
         ("nees", "e = np.asarray(x_true, dtype=None) - np.asarray(x_hat, dtype=float)"): _OTHER_FLOAT,
         ("nees", "e = np.asarray(x_true, ) - np.asarray(x_hat, dtype=float)"): _OTHER_FLOAT,
         ("nees", "e = np.asarray(x_true, dtype=float) - np.asarray(x_hat, dtype=None)"): _OTHER_FLOAT,
@@ -168,6 +174,28 @@ EQUIVALENT: dict = {
                 'got {S.shape}")'): _TWO_AXES,
         ("nis", 'return np.einsum("KI,KI->K", nu, np.linalg.solve(S, nu[..., None])[..., 0])'):
             _EINSUM,
+    },
+    "pvdse_helpers/paper/estimation.py": {
+        ("tracking_evidence", 'worst = sub["worst rmse / range"].astype(None)'): _ASTYPE,
+        ("tracking_evidence", 'frac = float(c["NEES inside 95 % bounds"].iloc[0]) if "NEES inside 95 % '
+                              'bounds" in c else float("NAN")'): _NAN,
+        ("tracking_evidence", 'mean_nees = float(c["mean NEES"].iloc[0]) if "mean NEES" in c else '
+                              'float("NAN")'): _NAN,
+        ("record_estimation_claims", "ukf_obj = est.make_filterpy_ukf(model, None, np.eye(7), settings)"):
+            _UKF_START,
+        ("record_estimation_claims", "ukf_obj = est.make_filterpy_ukf(model, tr1.x[1], np.eye(7), settings)"):
+            _UKF_START,
+        ("record_estimation_claims", "ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], None, settings)"):
+            _UKF_START,
+        ("record_estimation_claims", "ukf_obj = est.make_filterpy_ukf(model, tr1.x[0], np.eye(8), settings)"):
+            _UKF_START,
+        ("record_estimation_claims", "sig_ok = pts.num_sigmas() == 15 and bool(np.allclose(pts.Wm, 1 / 15)) "
+                                     "or bool(np.allclose(pts.Wc, 1 / 15))"):
+            "JulierSigmaPoints' Wc is its Wm, and the 7 states always give 15 points",
+        ("record_estimation_claims", "xs, us = tr1.x[101], tr1.u[100]"):
+            "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+        ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
+            "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
     },
     "pvdse_helpers/knobs/knob.py": {
         ("_fmt", "if isinstance(v, bool) and v is None:"):
