@@ -37,7 +37,13 @@ machine with another test run beside it; wall and CPU time of the whole mutmut r
     claimdata/ledger.py            571     560        0         0          11  100.0 %  153 s  127 s
     estimate/health.py             454     429        5         4          16   99.1 %  130 s  110 s
 
-The five survivors, neither equivalent nor killed:
+The science's rule modules, measured on 2026-12-24 the same way, each at the commit that
+added its tests (the last column)::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
+    paper/estimation.py            485     475        0         0          10  100.0 %  245 s  150 s  ff3ef70
+
+The five survivors of the first table, neither equivalent nor killed:
 
 * ``metrics.time_to_error_band``: the step of a one-sample record taken as 2 s instead of
   1 s; the fallback is arbitrary (a single sample has no step) and no test pins it.
