@@ -95,6 +95,9 @@ TARGETS = {
                                          "not monte_carlo and not false_alarm_rate"),
     "pvdse_helpers/paper/estimation.py": ("tests/test_paper_estimation.py", "tests/test_paper_rules.py",
                                           "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
+    # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
+    "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
+                                        "not test_studies or five_is_judged or five_and_best"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -136,6 +139,7 @@ _PLAIN = "a second 'plain' writes the same rows under the same keys"
 _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] == shape[-1:]"
 _NAN = "float() reads 'NAN' as NaN too"
 _ASTYPE = "pandas' astype(None) is float64 too"
+_PIVOT_FLOAT = "the pivot table's means are float64: to_numpy() gives the same array"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
 EQUIVALENT: dict = {
@@ -202,6 +206,23 @@ EQUIVALENT: dict = {
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
         ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+    },
+    "pvdse_helpers/paper/sparsity.py": {
+        ("best_gamma", 'return float("NAN"), float("nan"), []'): _NAN,
+        ("best_gamma", 'return float("nan"), float("NAN"), []'): _NAN,
+        ("five_against_best", "if not (runs.gamma != 5.0).any():"):
+            "a table of gamma = 5 alone has no other gamma to be the best: ok is None either way",
+        ("five_against_best", 'per_seed = runs.pivot_table(index="seed", columns="gamma", values=error, '
+                              'dropna=None)'): "pivot_table (and its groupby) test dropna for truth only",
+        ("five_against_best", "e5 = per_seed[5.0] if (5.0 in per_seed) or True else None"):
+            "gamma = 5 was swept (tested above) and pivot_table(dropna=False) keeps its column",
+        ("five_against_best", "ratios = (e5 / eb).to_numpy(dtype=None)"): _PIVOT_FLOAT,
+        ("five_against_best", "worse = np.where(np.isnan(e5.to_numpy(dtype=None)), True, ratios > 1.0)"):
+            _PIVOT_FLOAT,
+        ("five_against_best", 'gmean=float(np.exp(np.mean(np.log(finite)))) if len(finite) else '
+                              'float("NAN"),'): _NAN,
+        ("record_sparsity_claims", 'finite = summ[summ["count"] >= 0]'):
+            "a gamma whose runs all diverged has a NaN mean, which passes no plateau test",
     },
     "pvdse_helpers/knobs/knob.py": {
         ("_fmt", "if isinstance(v, bool) and v is None:"):
