@@ -96,6 +96,8 @@ TARGETS = {
                                          "not monte_carlo and not false_alarm_rate"),
     "pvdse_helpers/paper/estimation.py": ("tests/test_paper_estimation.py", "tests/test_paper_rules.py",
                                           "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
+    "pvdse_helpers/paper/noise.py": ("tests/test_paper_noise.py", "tests/test_paper_rules.py",
+                                     "tests/test_studies_streams.py"),
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
@@ -207,6 +209,10 @@ EQUIVALENT: dict = {
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
         ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+    },
+    "pvdse_helpers/paper/noise.py": {
+        ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '
+                        'sort=None)}'): "groupby tests sort for truth only",
     },
     "pvdse_helpers/paper/sparsity.py": {
         ("best_gamma", 'return float("NAN"), float("nan"), []'): _NAN,

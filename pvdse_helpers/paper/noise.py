@@ -84,12 +84,12 @@ def record_noise_claims(rec, result: StudySweep, sigmas, error=ERROR_USED, varia
     if alts:
         within = [v for v, x in alt_max.items() if x <= bound]
         nearest = min(alt_max, key=lambda v: abs(np.log(alt_max[v] / bound)))
+        rest = [f"{v} {x:.3g}" for v, x in alt_max.items() if v != nearest]
         consistent = ("; the paper's bound is met by " + (", ".join(f"{v} ({alt_max[v]:.3g})" for v in within)
                                                           or "no other stream")
                       + f"; the stream nearest to it is {nearest} ({alt_max[nearest]:.3g}, "
                         f"{alt_max[nearest] / bound:.2f} times the bound, against {float(m.max()) / bound:.2f} "
-                        "times on the paper's set-up); the others: "
-                      + ", ".join(f"{v} {x:.3g}" for v, x in alt_max.items() if v != nearest))
+                        "times on the paper's set-up)" + ("; the others: " + ", ".join(rest) if rest else ""))
     out.append(rec.record(
         "noise.max_error", float(m.max()),
         note=f"largest Monte-Carlo mean of {error_label(error)} over σ{where} (σ = {worst:g}, "
