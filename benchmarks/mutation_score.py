@@ -43,6 +43,7 @@ added its tests (the last column)::
     module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
     paper/estimation.py            485     475        0         0          10  100.0 %  245 s  150 s  ff3ef70
     paper/sparsity.py              542     533        0         0           9  100.0 %  541 s  209 s  c593043
+    paper/noise.py                 252     251        0         0           1  100.0 %  214 s  112 s  86ad0ad
 
 The five survivors of the first table, neither equivalent nor killed:
 
