@@ -99,6 +99,10 @@ TARGETS = {
                                           "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
     "pvdse_helpers/paper/noise.py": ("tests/test_paper_noise.py", "tests/test_paper_rules.py",
                                      "tests/test_studies_streams.py"),
+    # and the readings by hand of test_studies, not its cases (each of them runs the filters)
+    "pvdse_helpers/paper/grid_resistance.py": ("tests/test_paper_grid_resistance.py",
+                                               "tests/test_paper_statements.py", "tests/test_studies.py",
+                                               "-k", "not test_studies or error_readings_by_hand"),
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
@@ -144,6 +148,14 @@ _TWO_AXES = "for the (N, n) arrays the function takes (einsum 'ki'), shape[1:] =
 _NAN = "float() reads 'NAN' as NaN too"
 _ASTYPE = "pandas' astype(None) is float64 too"
 _PIVOT_FLOAT = "the pivot table's means are float64: to_numpy() gives the same array"
+_READING_FLOAT = ("x and x_hat enter through x - x_hat and its norms, means and sums: integer records "
+                  "give the same floats")
+_STREAM_LEVEL = "the stream is stream_errors' first level (its documented index), which xs reads by default"
+_STD_ONE = "pandas' std (ddof=1) of one value is NaN too"
+_LABELLED = "the errors are the named definitions, each of which ERROR_LABELS labels: the default is never used"
+_SE_GIVEN = ("the seed errors are given: rg_stream_summary reads the case and the error only to make them "
+             "when they are not")
+_ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the list is never empty"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
 EQUIVALENT: dict = {
@@ -210,6 +222,47 @@ EQUIVALENT: dict = {
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
         ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+    },
+    "pvdse_helpers/paper/grid_resistance.py": {
+        ("error_readings", "x = np.asarray(x, dtype=None)"): _READING_FLOAT,
+        ("error_readings", "x = np.asarray(x, )"): _READING_FLOAT,
+        ("error_readings", "e = x - np.asarray(x_hat, dtype=None)"): _READING_FLOAT,
+        ("error_readings", "e = x - np.asarray(x_hat, )"): _READING_FLOAT,
+        ("paper_scale_table", "estimates, errors = case.stream_estimates[stream], "
+                              "case.stream_errors.xs(stream, level=None)"): _STREAM_LEVEL,
+        ("paper_scale_table", "estimates, errors = case.stream_estimates[stream], "
+                              "case.stream_errors.xs(stream, )"): _STREAM_LEVEL,
+        ("_seed_errors", "return e.assign(seed=None, stream=case.stream).set_index("):
+            "the case's own seed is one row per filter either way: no rule reads the seed's label",
+        ("rg_stream_summary", 'row[name + " (std)"] = float(c[name].std(ddof=1)) if (len(c) > 1) or True '
+                              'else float("nan")'): _STD_ONE,
+        ("rg_stream_summary", 'row[name + " (std)"] = float(c[name].std(ddof=1)) if len(c) >= 1 else '
+                              'float("nan")'): _STD_ONE,
+        ("rg_stream_summary", 'row[name + " (std)"] = float(c[name].std(ddof=1)) if len(c) > 1 else '
+                              'float("NAN")'): _NAN,
+        ("record_rg_claims", "lab = label.get(error, None)"): _LABELLED,
+        ("record_rg_claims", "lab = label.get(error)"): _LABELLED,
+        ("record_rg_claims", "lab = label.get(error, )"): _LABELLED,
+        ("record_rg_claims", 'alts.update({label.get(nm, None): float(e.loc[(f, "after the step"), nm])'):
+            _LABELLED,
+        ("record_rg_claims", 'alts.update({label.get(nm): float(e.loc[(f, "after the step"), nm])'): _LABELLED,
+        ("record_rg_claims", 'alts.update({label.get(nm, ): float(e.loc[(f, "after the step"), nm])'): _LABELLED,
+        ("record_rg_claims", '**{label.get(nm, None): bool(e.loc[(FILTERS[0], "after re-identification"), nm]'):
+            _LABELLED,
+        ("record_rg_claims", '**{label.get(nm): bool(e.loc[(FILTERS[0], "after re-identification"), nm]'):
+            _LABELLED,
+        ("record_rg_claims", '**{label.get(nm, ): bool(e.loc[(FILTERS[0], "after re-identification"), nm]'):
+            _LABELLED,
+        ("record_rg_claims", "summary = rg_stream_summary(None, se, error, factor)"): _SE_GIVEN,
+        ("record_rg_claims", "summary = rg_stream_summary(case, se, None, factor)"): _SE_GIVEN,
+        ("record_rg_claims", "near = [READING_LABELS[nm] for nm in scales.index[scales.near_both.to_numpy("
+                             "dtype=None)]]"): "near_both is a bool column: to_numpy() gives the same mask",
+        ("record_rg_claims", 'paper_ratio = scales["paper ratio"].iloc[1]'):
+            "every row of the table holds the same paper ratio",
+        ("record_rg_claims", '+ (", ".join(f"{k} {v:.3g}" for k, v in alts.items()) or "XXnone runXX")'):
+            _ALTS_NEVER_EMPTY,
+        ("record_rg_claims", '+ (", ".join(f"{k} {v:.3g}" for k, v in alts.items()) or "NONE RUN")'):
+            _ALTS_NEVER_EMPTY,
     },
     "pvdse_helpers/paper/noise.py": {
         ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '

@@ -285,7 +285,6 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
                      f"{summary.loc[head, f + ' | after the step']:.3g}"))
     c_name = "stale / data-driven, after re-identification"
     con = summary[c_name]
-    known_ratio = summary["data-driven / Rg known, after re-identification"]
     stale_h = summary.loc[head, (f"{FILTERS[0]} | after re-identification")]
     dd_h = summary.loc[head, (f"{FILTERS[2]} | after re-identification")]
     known_h = summary.loc[head, (f"{FILTERS[1]} | after re-identification")]
