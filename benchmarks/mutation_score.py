@@ -100,6 +100,9 @@ TARGETS = {
                                           "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
     "pvdse_helpers/paper/noise.py": ("tests/test_paper_noise.py", "tests/test_paper_rules.py",
                                      "tests/test_studies_streams.py"),
+    # and the rules' cases of test_studies_microgrid, not its cases (each of them simulates the grid)
+    "pvdse_helpers/paper/microgrid.py": ("tests/test_paper_microgrid.py", "tests/test_studies_microgrid.py", "-k",
+                                         "not test_studies_microgrid or tracking_rule or microgrid_claims"),
     # and the readings by hand of test_studies, not its cases (each of them runs the filters)
     "pvdse_helpers/paper/grid_resistance.py": ("tests/test_paper_grid_resistance.py",
                                                "tests/test_paper_statements.py", "tests/test_studies.py",
@@ -223,6 +226,17 @@ EQUIVALENT: dict = {
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
         ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+    },
+    "pvdse_helpers/paper/microgrid.py": {
+        ("consistency_words", "lv = np.asarray(levels, dtype=None)"):
+            "the levels are numbers (NEES over n): their min and max compare alike in their own type",
+        ("consistency_words", "lv = np.asarray(levels, )"):
+            "the levels are numbers (NEES over n): their min and max compare alike in their own type",
+        ("_claim", 'def _claim(rec, cid, tables, head, units, states, what, factor, extra="XXXX"):'):
+            "both callers pass extra",
+        ("_claim", "worst = r.idxmax() if np.isfinite(r.to_numpy(dtype=None)).any() else units[0]"):
+            _FLOAT_SERIES,
+        ("_claim", "v = r.to_numpy(dtype=None)"): _FLOAT_SERIES,
     },
     "pvdse_helpers/paper/grid_resistance.py": {
         ("error_readings", "x = np.asarray(x, dtype=None)"): _READING_FLOAT,

@@ -65,7 +65,10 @@ def _claim(rec, cid, tables, head, units, states, what, factor, extra=""):
                          for st in others) or "none run")
             + (f"; the verdict flips under {', '.join(STREAM_WORDS[st] for st in flips)}" if flips
                else "; no stream flips the verdict") + extra)
-    return rec.record(cid, verdict[head], note=note, samples=r.to_numpy(dtype=float),
+    # a unit whose filter diverged (ratio NaN) is an infinite sample, which the recorder
+    # counts apart from the spread (it refuses NaN)
+    v = r.to_numpy(dtype=float)
+    return rec.record(cid, verdict[head], note=note, samples=np.where(np.isnan(v), np.inf, v),
                       alternatives={STREAM_WORDS[st]: verdict[st] for st in others},
                       quantity=f"largest {what} on {STREAM_WORDS[head]}: {r.max():.2f} ({worst}); "
                                f"criterion at most {factor:g}")
