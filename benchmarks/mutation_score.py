@@ -21,6 +21,7 @@ Usage (from a checkout, with mutmut installed)::
     python benchmarks/mutation_score.py                 # every target, in order
     python benchmarks/mutation_score.py --only metrics validation
     python benchmarks/mutation_score.py --only metrics --survivors
+    python benchmarks/mutation_score.py --only paper/observability   # not the core observability
     python benchmarks/mutation_score.py --list
 
 Measured on 2026-12-24 at commit 0caadab (one worker, nice 15, on the shared two-core
@@ -101,6 +102,7 @@ TARGETS = {
                                           "tests/test_paper_statements.py", "tests/test_studies_streams.py"),
     "pvdse_helpers/paper/noise.py": ("tests/test_paper_noise.py", "tests/test_paper_rules.py",
                                      "tests/test_studies_streams.py"),
+    "pvdse_helpers/paper/observability.py": ("tests/test_paper_observability.py", "tests/test_paper_rules.py"),
     # and the rules' cases of test_studies_microgrid, not its cases (each of them simulates the grid)
     "pvdse_helpers/paper/microgrid.py": ("tests/test_paper_microgrid.py", "tests/test_studies_microgrid.py", "-k",
                                          "not test_studies_microgrid or tracking_rule or microgrid_claims"),
@@ -279,6 +281,17 @@ EQUIVALENT: dict = {
             _ALTS_NEVER_EMPTY,
         ("record_rg_claims", '+ (", ".join(f"{k} {v:.3g}" for k, v in alts.items()) or "NONE RUN")'):
             _ALTS_NEVER_EMPTY,
+    },
+    "pvdse_helpers/paper/observability.py": {
+        ("record_observability_claims", 'lin = needs_vdc(tests["single_stage"], None, meas["single_stage"])'):
+            "needs_vdc on the linearisation reads no trajectory test",
+        ("record_observability_claims", 'phys = needs_vdc(None, traj, meas["single_stage"], model="physics")'):
+            "needs_vdc on a model's trajectory reads no linearisation's table",
+        ("record_observability_claims", 'per_seed = {int(seed): dict(ok=needs_vdc(None, traj, meas["single_stage"], '
+                                        'model="identified"),'):
+            "needs_vdc on a model's trajectory reads no linearisation's table",
+        ("record_observability_claims", 'sv=float(np.median(r_ac.smallest)) if r_ac is not None else '
+                                        'float("NAN"))}'): _NAN,
     },
     "pvdse_helpers/paper/noise.py": {
         ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '
@@ -624,10 +637,18 @@ def short(module: str) -> str:
     return Path(module).stem
 
 
+def names(module: str) -> set:
+    """What ``--only`` takes for a target: its file name's stem (``observability``, which
+    may name more than one) or its path in the package without ``.py``
+    (``paper/observability``)."""
+    return {short(module), str(Path(module).relative_to(PACKAGE).with_suffix(""))}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="+", metavar="MODULE",
-                    help="these targets only (a file name's stem, e.g. metrics)")
+                    help="these targets only (a file name's stem, e.g. metrics, or its path in "
+                         "the package, e.g. paper/observability)")
     ap.add_argument("--survivors", action="store_true", help="print each survivor's diff")
     ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
     ap.add_argument("--list", action="store_true", help="list the targets and their tests")
@@ -638,11 +659,10 @@ def main(argv=None) -> int:
         raise SystemExit(f"{ROOT} is not a git checkout (the copy is made from git ls-files)")
     chosen = list(TARGETS)
     if a.only:
-        stems = {short(m): m for m in TARGETS}
-        unknown = sorted(set(a.only) - set(stems))
+        unknown = sorted(o for o in a.only if not any(o in names(m) for m in TARGETS))
         if unknown:
-            ap.error(f"unknown target(s) {unknown}; known: {sorted(stems)}")
-        chosen = [m for m in TARGETS if short(m) in a.only]
+            ap.error(f"unknown target(s) {unknown}; known: {sorted(n for m in TARGETS for n in names(m))}")
+        chosen = [m for m in TARGETS if set(a.only) & names(m)]
     if a.list:
         for m in chosen:
             print(f"{m:<36} {' '.join(TARGETS[m])}")
