@@ -104,6 +104,7 @@ TARGETS = {
     "pvdse_helpers/paper/noise.py": ("tests/test_paper_noise.py", "tests/test_paper_rules.py",
                                      "tests/test_studies_streams.py"),
     "pvdse_helpers/paper/observability.py": ("tests/test_paper_observability.py", "tests/test_paper_rules.py"),
+    "pvdse_helpers/paper/models.py": ("tests/test_paper_models.py", "tests/test_paper_rules.py"),
     # and the rules' cases of test_studies_microgrid, not its cases (each of them simulates the grid)
     "pvdse_helpers/paper/microgrid.py": ("tests/test_paper_microgrid.py", "tests/test_studies_microgrid.py", "-k",
                                          "not test_studies_microgrid or tracking_rule or microgrid_claims"),
@@ -164,6 +165,7 @@ _LABELLED = "the errors are the named definitions, each of which ERROR_LABELS la
 _SE_GIVEN = ("the seed errors are given: rg_stream_summary reads the case and the error only to make them "
              "when they are not")
 _ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the list is never empty"
+_INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
 EQUIVALENT: dict = {
@@ -230,6 +232,16 @@ EQUIVALENT: dict = {
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
         ("record_estimation_claims", "xs, us = tr1.x[100], tr1.u[101]"):
             "fx is a function of (x, u): whether it is Euler's step is tested alike at any point",
+    },
+    "pvdse_helpers/paper/models.py": {
+        ("q_term_ratio", 'ratio = float(w.mean() / wo.mean()) if wo.mean() > 0 else (0.0 if w.mean() == 0 else '
+                         'float("INF"))'): _INF_TEXT,
+        ("q_term_record_ratios", 'return [float(a / b) if b > 0 else float("INF") for a, b in zip(w, wo) if not '
+                                 '(a == 0 and b == 0)]'): _INF_TEXT,
+        ("record_model_claims", 'worst = float(entries["relative difference [1]"].max()) if (len(entries)) or '
+                                'True else float("nan")'): "the max of an empty column is NaN too",
+        ("record_model_claims", 'worst = float(entries["relative difference [1]"].max()) if len(entries) else '
+                                'float("NAN")'): _NAN,
     },
     "pvdse_helpers/paper/microgrid.py": {
         ("consistency_words", "lv = np.asarray(levels, dtype=None)"):

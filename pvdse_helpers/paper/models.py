@@ -95,8 +95,7 @@ def q_term_record_ratios(study, method):
     part = study[study.method == method]
     w = part[part.library.str.startswith("with ")].set_index("seed")["wrong"]
     wo = part[part.library.str.startswith("without ")].set_index("seed")["wrong"].reindex(w.index)
-    return [float(a / b) if b > 0 else (0.0 if a == 0 else float("inf"))
-            for a, b in zip(w, wo) if not (a == 0 and b == 0)]
+    return [float(a / b) if b > 0 else float("inf") for a, b in zip(w, wo) if not (a == 0 and b == 0)]
 
 
 def record_model_claims(rec, checks, entries, study, method="single", method_words=None):
