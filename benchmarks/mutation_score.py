@@ -48,6 +48,7 @@ added its tests (the last column)::
     paper/grid_resistance.py       784     759        0         0          25  100.0 %  445 s  314 s  f267ead
     paper/microgrid.py             201     196        0         0           5  100.0 %   46 s   46 s  591f34c
     paper/observability.py         427     423        0         0           4  100.0 %  126 s  124 s  9e80a2c
+    paper/models.py                494     490        0         0           4  100.0 %  134 s  124 s  c48cb6b
 
 The five survivors of the first table, neither equivalent nor killed:
 
