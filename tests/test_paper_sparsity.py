@@ -116,6 +116,14 @@ def test_a_zero_error_on_either_side_is_left_out_of_the_geometric_mean():
     assert five["gmean"] == pytest.approx(9.0) and five["ok"] is False
 
 
+def test_a_diverged_gamma_five_filter_is_an_infinite_sample_of_the_record():
+    runs = _runs({5.0: [np.nan, 0.9], 8.0: [0.2, 0.3]})
+    f = _records(studies.StudySweep(runs), gammas=(5, 8))["gamma.five_removes_terms"]
+    assert f["value"] is True and f["status"] == "reproduced"
+    assert f["spread"]["n"] == 1 and f["spread"]["non_finite"] == 1 and f["spread"]["max"] == pytest.approx(3.0)
+    assert "γ = 5 over γ = 8 per seed: nan, 3 (geometric mean 3). " in f["note"]
+
+
 def test_five_that_keeps_every_physical_term_fails_whatever_its_errors():
     five = rules.five_against_best(_runs({5.0: [0.9], 8.0: [0.1]}, missing={5.0: 0, 8.0: 0}))
     assert five["ok"] is False and five["missing"] == 0.0

@@ -179,7 +179,9 @@ def record_sparsity_claims(rec, result: StudySweep, gammas, system="two_stage",
                 f"ratio {a['gmean']:.3g})" for k, a in alt_five.items() if a["ok"] is not None) + "."
         out.append(rec.record(
             "gamma.five_removes_terms", ok, status="reproduced" if ok else "differs", note=note,
-            samples=five["ratios"],
+            # the ratio of a seed whose filter diverged (NaN) is an infinite sample, which the
+            # recorder counts apart from the spread (it refuses NaN)
+            samples=[np.inf if np.isnan(r) else r for r in five["ratios"]],
             alternatives={k: bool(a["ok"]) for k, a in alt_five.items() if a["ok"] is not None},
             quantity=f"per-seed ratio of the {error_label(error)} at γ = 5 to that at the best "
                      f"γ = {five['best']:g} (geometric mean {five['gmean']:.3g}), and γ = 5's missing "
