@@ -43,7 +43,7 @@ added its tests (the last column)::
 
     module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
     paper/estimation.py            485     475        0         0          10  100.0 %  245 s  150 s  ff3ef70
-    paper/sparsity.py              542     533        0         0           9  100.0 %  541 s  209 s  c593043
+    paper/sparsity.py              545     536        0         0           9  100.0 %  207 s  203 s  fe23777
     paper/noise.py                 252     251        0         0           1  100.0 %  214 s  112 s  86ad0ad
     paper/grid_resistance.py       784     759        0         0          25  100.0 %  445 s  314 s  f267ead
     paper/microgrid.py             201     196        0         0           5  100.0 %   46 s   46 s  591f34c
