@@ -66,6 +66,37 @@ def test_a_diverging_filter_is_named():
     assert info.value.filter == 1 and info.value.state == "b"
 
 
+@pytest.mark.parametrize("chunk", [7, 5000])
+def test_a_diverged_filter_is_returned_and_the_others_run_on(chunk):
+    """``on_divergence="return"``: the diverged filter's place holds the error its single
+    run raises (same step, time and state, the filter's index), and every other filter
+    equals its single run over the whole record, also when the divergence falls in the
+    middle of a chunk of the others (chunk 7) or in the only one (chunk 5000)."""
+    ok = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0, "u": 1.0}, "b": {"b": -1.0}})
+    bad = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0}, "b": {"b": 5000.0}})
+    N = 200
+    t = np.arange(N) * DT
+    u = np.sin(np.arange(N) * 0.05)[:, None]
+    y = np.random.default_rng(4).normal(0, 0.1, (3, N, 1))
+    s = UKFSettings(measured=("a",), R=1e-2, Q=1e-6)
+    x0 = [[0.0, 1.0]] * 3
+    res = run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, chunk=chunk,
+                        on_divergence="return")
+    with pytest.raises(FilterDivergedError) as single:
+        run_ukf(bad, t, u, y[1], x0[1], np.eye(2), s, progress=False)
+    assert isinstance(res[1], FilterDivergedError) and res[1].filter == 1
+    assert str(res[1]) == str(single.value)
+    assert (res[1].step, res[1].state) == (single.value.step, single.value.state)
+    for b in (0, 2):
+        one = run_ukf(ok, t, u, y[b], x0[b], np.eye(2), s, progress=False)
+        np.testing.assert_array_equal(res[b].x, one.x)
+        assert len(res[b].x) == N
+    with pytest.raises(FilterDivergedError, match="filter 1 of the batch"):
+        run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, chunk=chunk)
+    with pytest.raises(ParameterError, match="'on_divergence'.*raise.*return"):
+        run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, on_divergence="skip")
+
+
 def test_bad_batch_input_gets_clear_errors():
     m, t, u, x, y = single_stage_record(N=50, seed=0)
     ys = np.stack([y, y])

@@ -181,8 +181,12 @@ def _batch_settings(settings, B, n):
     return s_list, s0, Q, R
 
 
+#: what a batch does when one of its filters diverges
+ON_DIVERGENCE = ("raise", "return")
+
+
 def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-                  restarts=None, progress=True, chunk=5000) -> list:
+                  restarts=None, progress=True, chunk=5000, on_divergence="raise") -> list:
     """Run ``B`` independent unscented Kalman filters in one call, in parallel threads.
 
     Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
@@ -220,10 +224,17 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         Show a tqdm progress bar over the steps.
     chunk : int
         Steps per compiled call (the progress bar's granularity).
+    on_divergence : {"raise", "return"}
+        ``"raise"``: the first filter that diverges stops the batch (after the running
+        chunks end) and its :class:`FilterDivergedError` is raised. ``"return"``: a
+        diverged filter stops, the others run to their end, and its place in the
+        returned list holds its :class:`FilterDivergedError` (the one :func:`run_ukf`
+        raises for it, with ``.filter`` its index) instead of a result; the sweeps that
+        run wrong models on purpose need every other filter of the batch.
 
     Returns
     -------
-    list of UKFResult
+    list of UKFResult (or FilterDivergedError, with ``on_divergence="return"``)
         One per filter, over its span (``t[start:stop]``), with its health verdict.
 
     Raises
@@ -231,11 +242,15 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     ParameterError
         Bad input, before the run, naming the parameter (and the filter).
     FilterDivergedError
-        When any filter diverges, naming the filter, step, time and state.
+        With ``on_divergence="raise"``, when any filter diverges, naming the filter, step,
+        time and state.
     """
+    check("on_divergence", on_divergence, choices=ON_DIVERGENCE)
     batch = _prepare(models, t, u, y, x0, P0, settings, x_true=x_true, spans=spans,
                      restarts=restarts, chunk=chunk)
-    return batch.results(_run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)"))
+    keep = on_divergence == "return"
+    per_step = _run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)", keep_going=keep)
+    return batch.results(per_step, diverged_as_errors=keep)
 
 
 def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
@@ -361,10 +376,25 @@ class _Batch:
         """Filter ``b``'s steps: to samples ``start + 1 .. stop - 1`` of the grid."""
         return int(self.spans[b, 1] - self.spans[b, 0] - 1)
 
-    def results(self, elapsed_per_step):
+    def diverged(self, b):
+        """Filter ``b``'s :class:`FilterDivergedError`, or None while it has not diverged."""
+        st = self.status[b]
+        if st[0] == 0:
+            return None
+        err = _diverged(int(st[0]), int(st[1]), int(st[2]), self.t, self.names, self.settings)
+        err.filter = b
+        return err
+
+    def results(self, elapsed_per_step, diverged_as_errors=False):
+        """Each filter's UKFResult; with ``diverged_as_errors``, a diverged filter's
+        FilterDivergedError in its place."""
         OX, OPd, Onu, OS, Onis, Onees, counts, Ow, OQd, ORd = self.outputs
         out = []
         for b in range(self.B):
+            err = self.diverged(b) if diverged_as_errors else None
+            if err is not None:
+                out.append(err)
+                continue
             s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
             r = int(self.restart[b])
             res = UKFResult(self.t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
@@ -380,7 +410,7 @@ class _Batch:
         return out
 
 
-def _run(batches, progress=False, desc=None):
+def _run(batches, progress=False, desc=None, keep_going=False):
     """Step every filter of ``batches`` to its end, in parallel threads; returns the wall
     seconds per filter-step.
 
@@ -394,7 +424,8 @@ def _run(batches, progress=False, desc=None):
     because ``concurrent.futures`` schedules independent tasks, not chains.
 
     Raises the :class:`FilterDivergedError` of the first filter that diverges (naming
-    it), after the running chunks end.
+    it), after the running chunks end; with ``keep_going`` a diverged filter only stops
+    (its status says why) and the others go on.
     """
     import threading
 
@@ -434,7 +465,12 @@ def _run(batches, progress=False, desc=None):
                 items[i][2] = k1
                 busy[i] = False
                 if batches[bi].status[b, 0] != 0:
-                    failed.append((bi, b))
+                    if keep_going:
+                        items[i][2] = stop = items[i][3]   # this filter is done
+                        if bar is not None:
+                            bar.update(stop - k1)
+                    else:
+                        failed.append((bi, b))
             if bar is not None:
                 bar.update(k1 - k0)
 
@@ -454,18 +490,15 @@ def _run(batches, progress=False, desc=None):
             bar.close()
     if failed:
         bi, b = min(failed)
-        st = batches[bi].status[b]
-        bt = batches[bi]
-        err = _diverged(int(st[0]), int(st[1]), int(st[2]), bt.t, bt.names, bt.settings)
+        err = batches[bi].diverged(b)
         where = f"filter {b} of the batch" if len(batches) == 1 else f"filter {b} of batch {bi}"
         err.args = (f"{where}: {err.args[0]}",)
-        err.filter = b
         err.batch = bi
         raise err
     return (time.perf_counter() - t0) / max(1, total)
 
 
-def run_ukf_batches(calls, progress=True) -> list:
+def run_ukf_batches(calls, progress=True, on_divergence="raise") -> list:
     """Several :func:`run_ukf_batch` calls run together, sharing the threads.
 
     Parameters
@@ -475,6 +508,8 @@ def run_ukf_batches(calls, progress=True) -> list:
         and the optional ones); each may have its own states, inputs and grid.
     progress : bool
         One progress bar over every filter's steps.
+    on_divergence : {"raise", "return"}
+        As in :func:`run_ukf_batch`.
 
     Returns
     -------
@@ -496,6 +531,7 @@ def run_ukf_batches(calls, progress=True) -> list:
     >>> [len(r) for r in out]
     [3, 2]
     """
+    check("on_divergence", on_divergence, choices=ON_DIVERGENCE)
     calls = list(calls)
     if not calls or not all(isinstance(c, dict) for c in calls):
         raise ParameterError("parameter 'calls' must be a non-empty sequence of dicts of "
@@ -508,6 +544,7 @@ def run_ukf_batches(calls, progress=True) -> list:
             raise ParameterError(f"calls[{i}]: {e}") from None
         except TypeError as e:          # a missing or unknown argument
             raise ParameterError(f"calls[{i}]: {e}".replace("_prepare()", "run_ukf_batch()")) from None
-    per_step = _run(batches, progress=progress,
+    keep = on_divergence == "return"
+    per_step = _run(batches, progress=progress, keep_going=keep,
                     desc=f"UKF batches ({sum(bt.B for bt in batches)} filters)")
-    return [bt.results(per_step) for bt in batches]
+    return [bt.results(per_step, diverged_as_errors=keep) for bt in batches]

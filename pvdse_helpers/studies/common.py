@@ -399,34 +399,36 @@ def summarise(runs, by, value=ERROR_USED):
     return out
 
 
+def _diverged_row(err):
+    """The row of a diverged filter: NaN errors and its message."""
+    return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
+                **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+
+
 def _filter_errors(model, run, y, settings, Q=None):
     """Errors of one filter run; a diverged filter gives NaN errors and its message."""
     try:
         res = run_filter(model, run, y, settings, Q=Q)
     except est.FilterDivergedError as err:
-        return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
-                    **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+        return _diverged_row(err)
     return dict(diverged=False, note="", healthy=res.health.ok, _x_hat=res.x, **error_row(run.x, res.x))
 
 
 def _filter_errors_many(models, runs, ys, settings, Qs=None):
     """:func:`_filter_errors` of many filters on records of one time grid, run together by
-    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"); the filterpy engine, or
-    a batch in which some filter diverges, falls back to one run per filter."""
+    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"; a diverged filter stops
+    and the others go on); the filterpy engine runs one filter at a time."""
     Qs = [None] * len(models) if Qs is None else list(Qs)
     if settings.engine == "numba" and len(models) > 1:
         S = get_system(runs[0].system)
         ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R_var,
                                 Q=settings.Q_filter if q is None else q) for q in Qs]
-        try:
-            with warnings.catch_warnings():      # verdicts kept in the "healthy" column
-                warnings.simplefilter("ignore", est.FilterHealthWarning)
-                res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
-                                        np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
-                                        ukfs, progress=False)
-        except est.FilterDivergedError:
-            res = None
-        if res is not None:
-            return [dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
-                    for r, run in zip(res, runs)]
+        with warnings.catch_warnings():      # verdicts kept in the "healthy" column
+            warnings.simplefilter("ignore", est.FilterHealthWarning)
+            res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
+                                    np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
+                                    ukfs, progress=False, on_divergence="return")
+        return [_diverged_row(r) if isinstance(r, est.FilterDivergedError) else
+                dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
+                for r, run in zip(res, runs)]
     return [_filter_errors(m, r, y, settings, Q=q) for m, r, y, q in zip(models, runs, ys, Qs)]

@@ -217,24 +217,27 @@ def _consistency_filters(name, jobs, engine, diverged):
 
 
 def _consistency_filters_quiet(name, jobs, engine, diverged):
-    if engine == "numba":
-        try:
-            return est.run_ukf_batch([j[2] for j in jobs], jobs[0][3].t,
-                                     np.stack([j[3].u for j in jobs]), np.stack([j[4] for j in jobs]),
-                                     np.stack([j[5] for j in jobs]), np.stack([j[6] for j in jobs]),
-                                     [j[7] for j in jobs], x_true=np.stack([j[3].x for j in jobs]),
-                                     progress=False)
-        except est.FilterDivergedError:
-            pass    # a diverging filter: one run each, to name it
+    if engine == "numba":       # one batch; a diverged filter stops, the others go on
+        res = est.run_ukf_batch([j[2] for j in jobs], jobs[0][3].t,
+                                np.stack([j[3].u for j in jobs]), np.stack([j[4] for j in jobs]),
+                                np.stack([j[5] for j in jobs]), np.stack([j[6] for j in jobs]),
+                                [j[7] for j in jobs], x_true=np.stack([j[3].x for j in jobs]),
+                                progress=False, on_divergence="return")
+    else:
+        res = []
+        for label, s, model, tr, y, x0, P0, st, v in jobs:
+            try:
+                res.append(est.run_ukf(model, tr.t, tr.u, y, x0, P0, st, engine=engine,
+                                       x_true=tr.x, progress=False))
+            except est.FilterDivergedError as exc:
+                res.append(exc)
     out = []
-    for label, s, model, tr, y, x0, P0, st, v in jobs:
-        try:
-            out.append(est.run_ukf(model, tr.t, tr.u, y, x0, P0, st, engine=engine,
-                                   x_true=tr.x, progress=False))
-        except est.FilterDivergedError as exc:
+    for (label, s, *_, v), r in zip(jobs, res):
+        if isinstance(r, est.FilterDivergedError):
             diverged.append(f"{name}, {label}, seed {s}" + ("" if v == ("every_step", "sensor") else
-                                                            f", {variant_words(*v)}") + f": {exc}")
-            out.append(None)
+                                                            f", {variant_words(*v)}") + f": {r}")
+            r = None
+        out.append(r)
     return out
 
 

@@ -284,7 +284,7 @@ def _filter(fit, model, run, y, case):
 def _filter_many(fits, run, ys, case):
     """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
     record, ``ys[stream]`` their measurements: one :func:`pvdse_helpers.estimate.run_ukf_batch`
-    call, and one run per filter when a filter of the batch diverges."""
+    call, in which a diverged filter stops and the others go on."""
     import warnings
 
     for fit, _ in fits:
@@ -292,15 +292,13 @@ def _filter_many(fits, run, ys, case):
     S = get_system(run.system)
     ukf = est.UKFSettings(dt=case.dt, measured=S.measured, R=case.R_var, Q=case.Q_filter)
     B = len(fits)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", est.FilterHealthWarning)
-            res = est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
-                                    np.stack([ys[st] for _, st in fits]),
-                                    np.repeat(run.x[:1], B, axis=0), case.P0, ukf, progress=False)
-        return [r.x for r in res]
-    except est.FilterDivergedError:
-        return [_filter(f, f.model, run, ys[st], case) for f, st in fits]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", est.FilterHealthWarning)
+        res = est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
+                                np.stack([ys[st] for _, st in fits]),
+                                np.repeat(run.x[:1], B, axis=0), case.P0, ukf, progress=False,
+                                on_divergence="return")
+    return [None if isinstance(r, est.FilterDivergedError) else r.x for r in res]
 
 
 def _streams_of(run, y, st):

@@ -275,8 +275,8 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
 
 
 def _batch_or_each(model, jobs, ukfs, settings):
-    """The filters of one seed in one batched call (engine "numba"); the filterpy engine,
-    or a batch in which a filter diverges, runs them one by one (a diverged one: None)."""
+    """The filters of one seed in one batched call (engine "numba"; a diverged filter
+    stops, the others go on); the filterpy engine runs them one by one. A diverged one: None."""
     import warnings
 
     from .. import estimate as est
@@ -285,12 +285,10 @@ def _batch_or_each(model, jobs, ukfs, settings):
     with warnings.catch_warnings():          # the verdicts are the runs' "healthy" column
         warnings.simplefilter("ignore", est.FilterHealthWarning)
         if settings.engine == "numba" and len(jobs) > 1:
-            try:
-                return est.run_ukf_batch(model, runs[0].t, np.stack([r.u for r in runs]),
-                                         np.stack([j[4] for j in jobs]), np.stack([r.x[0] for r in runs]),
-                                         settings.P0, ukfs, progress=False)
-            except est.FilterDivergedError:
-                pass
+            res = est.run_ukf_batch(model, runs[0].t, np.stack([r.u for r in runs]),
+                                    np.stack([j[4] for j in jobs]), np.stack([r.x[0] for r in runs]),
+                                    settings.P0, ukfs, progress=False, on_divergence="return")
+            return [None if isinstance(r, est.FilterDivergedError) else r for r in res]
         out = []
         for j, u in zip(jobs, ukfs):
             try:
