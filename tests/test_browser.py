@@ -69,6 +69,14 @@ def _wait_images(drv, timeout=20):
         "Array.from(document.images).every(i => i.complete)"))
 
 
+def _main_text(drv):
+    """The text a reader sees in the page's <main> (its innerText). Selenium's own
+    ``element.text`` walks every node in Python-driven JavaScript and took 26 s for the
+    book's 14 pages against 0.3 s for innerText; both gave the same debris verdicts
+    (Selenium's adds the math's hidden assistive text)."""
+    return drv.execute_script("return document.querySelector('main').innerText")
+
+
 def test_every_page_loads_cleanly(server, driver):
     base, pages = server
     failures = []
@@ -105,7 +113,7 @@ def test_reproduction_page_shows_counts(server, driver):
     base, pages = server
     driver.get(f"{base}/reproduction.html")
     _wait_images(driver)
-    text = driver.find_element("tag name", "main").text
+    text = _main_text(driver)
     assert "claims:" in text and "reproduced" in text
     from pvdse_helpers.paper import load_ledger
 
@@ -144,7 +152,7 @@ def test_pages_show_no_debris_and_nav_math_renders(server, driver):
         nav = driver.find_element("css selector", "nav.bd-docs-nav").text
         if "\\(" in nav or "$" in nav:
             problems.append(f"{name}: raw TeX in the navigation: {nav!r}")
-        text = driver.find_element("tag name", "main").text
+        text = _main_text(driver)
         for debris in ("TqdmWarning", "it/s]", "%|"):
             if debris in text:
                 problems.append(f"{name}: {debris!r} shows in the page")
@@ -189,10 +197,9 @@ def test_pages_at_desktop_and_phone_width(server, driver):
             _wait_images(driver)
             problems += _fit_problems(driver, name, width)
             _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
-            text = driver.find_element("tag name", "main").text
-            for d in DEBRIS:
-                if d in text:
-                    problems.append(f"{name}: {d!r} shows in the page")
+            if width == 1280:       # the page's text, the same at either width
+                text = _main_text(driver)
+                problems += [f"{name}: {d!r} shows in the page" for d in DEBRIS if d in text]
             cut = driver.execute_script(
                 "return Array.from(document.querySelectorAll('main table td'))"
                 ".filter(td => td.innerText.trim().endsWith('…') || td.innerText.trim().endsWith('...'))"
