@@ -378,6 +378,15 @@ return {id: t.id, claim: row.dataset.claim || null,
 """
 
 
+def _follow_anchors(drv, anchors) -> list:
+    """What each anchor of ``anchors`` lands on (:data:`_LANDED`), followed in turn on the
+    loaded page in one call: setting ``location.hash`` moves the page and ``:target`` at
+    once, so one round trip serves every anchor (one per anchor took most of this test)."""
+    return drv.execute_script("const landed = () => {" + _LANDED + "};"
+                              "return arguments[0].map(h => { window.location.hash = h; return landed(); })",
+                              list(anchors))
+
+
 def _landing_problems(landed, claim, expect_claim_attr=True) -> list:
     if not landed:
         return [f"{claim}: no element is targeted"]
@@ -413,16 +422,16 @@ def test_every_claim_link_lands_on_its_row(server, driver):
     assert len(anchored) == len(set(anchored)), "a report anchor repeats"
     # every claim's row in the report, followed by its anchor
     problems = []
-    for cid in ids:
-        rid = driver.execute_script(
-            "const c = Array.from(document.querySelectorAll("
-            "'section#reproduction-report [id^=report-claim-]')).find(e => e.innerText.trim() === arguments[0]);"
-            "return c ? c.id : null", cid)
-        if not rid:
-            problems.append(f"{cid}: no anchor on its row in the report")
-            continue
-        driver.execute_script("window.location.hash = arguments[0]", rid)
-        problems += _landing_problems(driver.execute_script(_LANDED), cid, expect_claim_attr=False)
+    # each row's anchor by the claim id it shows (the first, as a search from the top
+    # would find it), read in one call rather than one page-wide search per claim
+    row_ids = driver.execute_script(
+        "const m = {}; for (const e of document.querySelectorAll("
+        "'section#reproduction-report [id^=report-claim-]')) {"
+        "const k = e.innerText.trim(); if (!(k in m)) m[k] = e.id; } return m")
+    problems += [f"{cid}: no anchor on its row in the report" for cid in ids if cid not in row_ids]
+    found = [cid for cid in ids if cid in row_ids]
+    for cid, landed in zip(found, _follow_anchors(driver, [row_ids[c] for c in found])):
+        problems += _landing_problems(landed, cid, expect_claim_attr=False)
     assert not problems, f"{len(problems)} report rows: " + "; ".join(problems[:8])
     # every link to a chapter's row: one click per chapter, then the page's own anchors
     by_page = {}
@@ -438,9 +447,9 @@ def test_every_claim_link_lands_on_its_row(server, driver):
         _wait_images(driver)
         assert driver.current_url.endswith(f"{page}#{first_target}"), driver.current_url
         problems += _landing_problems(driver.execute_script(_LANDED), first_cid)
-        for cid, target in targets[1:]:
-            driver.execute_script("window.location.hash = arguments[0]", target)
-            problems += _landing_problems(driver.execute_script(_LANDED), cid)
+        rest = targets[1:]
+        for (cid, _), landed in zip(rest, _follow_anchors(driver, [t for _, t in rest])):
+            problems += _landing_problems(landed, cid)
     assert not problems, f"{len(problems)} of {len(links)} claim links: " + "; ".join(problems[:8])
     assert base
 
