@@ -508,6 +508,15 @@ def test_with_marks_only_changed_values_and_none_means_default():
         idf.estimation_settings("three_stage")
 
 
+def test_a_misspelt_setting_is_refused_by_name():
+    base = idf.ESTIMATION_DEFAULTS["single_stage"]
+    with pytest.raises(TypeError, match="'gama'"):
+        base.with_(gama=30.0)
+    with pytest.raises(TypeError, match="'ident_noise'"):
+        idf.estimation_settings("single_stage", ident_noise=0.2)
+    assert base.with_() == base and base.with_().reasons == base.reasons
+
+
 def test_add_noise_is_seeded_and_scaled():
     s = idf.ESTIMATION_DEFAULTS["single_stage"]
     x = np.zeros((20000, 3))

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import seeding
 from ..knobs import catalogue as C
+from ..knobs.knob import KEEP, keep_if_none
 from ..simulate import Excitation
 from ..validation import ParameterError, check
 from .fit import SELECTIONS, identify
@@ -125,14 +126,25 @@ class IdentificationSettings:
                 raise ParameterError(f"parameter 'reasons' names an unknown setting {name!r}; "
                                      f"known: {list(self.FIELDS)}")
 
-    def with_(self, **changes) -> "IdentificationSettings":
-        """A copy with some values changed (validated again); their reasons become
-        "changed here"."""
-        moved = [k for k in changes if k != "reasons" and getattr(self, k) != changes[k]]
-        keep = tuple((k, v) for k, v in self.reasons if k not in moved)
-        changed = tuple((k, "changed here from the default") for k in moved)
-        changes = dict(changes)
-        reasons = changes.pop("reasons", keep + changed)
+    def with_(self, *, library=KEEP, selection=KEEP, gamma=KEEP, method=KEEP, savgol_window=KEEP,
+              savgol_order=KEEP, ident_noise_std=KEEP, excitation=KEEP, window=KEEP, settle=KEEP,
+              reasons=KEEP) -> "IdentificationSettings":
+        """A copy with the settings given changed, validated again (each field's unit and
+        range as in the class docstring; a keyword left out keeps its value, and a name
+        that is not a setting raises TypeError naming it).
+
+        A changed value's reason becomes "changed here from the default"; ``reasons``, when
+        given, replaces them all.
+        """
+        given = (("library", library), ("selection", selection), ("gamma", gamma), ("method", method),
+                 ("savgol_window", savgol_window), ("savgol_order", savgol_order),
+                 ("ident_noise_std", ident_noise_std), ("excitation", excitation), ("window", window),
+                 ("settle", settle))
+        changes = {name: value for name, value in given if value is not KEEP}
+        if reasons is KEEP:
+            moved = [name for name, value in changes.items() if getattr(self, name) != value]
+            reasons = (tuple((k, v) for k, v in self.reasons if k not in moved)
+                       + tuple((k, "changed here from the default") for k in moved))
         return replace(self, **changes, reasons=reasons)
 
     def algorithm1(self, gamma, refit=False) -> "IdentificationSettings":
@@ -295,15 +307,23 @@ ESTIMATION_DEFAULTS = {
 }
 
 
-def estimation_settings(system, **changes) -> IdentificationSettings:
-    """``ESTIMATION_DEFAULTS[system]`` with some values changed (``None`` values ignored).
-
-    A notebook parameter left at ``None`` thus means "the estimation default".
+def estimation_settings(system, *, gamma=None, method=None, savgol_window=None, savgol_order=None,
+                        ident_noise_std=None, excitation=None, window=None, settle=None
+                        ) -> IdentificationSettings:
+    """``ESTIMATION_DEFAULTS[system]`` with the values given changed
+    (:meth:`IdentificationSettings.with_`: the same fields, units and ranges); a value left
+    at ``None`` keeps the estimation default, as a notebook parameter left at ``None``
+    means "the estimation default".
     """
     check("system", system, choices=tuple(ESTIMATION_DEFAULTS))
-    changes = {k: v for k, v in changes.items() if v is not None}
     base = ESTIMATION_DEFAULTS[system]
-    return base.with_(**changes) if changes else base
+    given = (gamma, method, savgol_window, savgol_order, ident_noise_std, excitation, window, settle)
+    if all(v is None for v in given):
+        return base
+    return base.with_(gamma=keep_if_none(gamma), method=keep_if_none(method),
+                      savgol_window=keep_if_none(savgol_window), savgol_order=keep_if_none(savgol_order),
+                      ident_noise_std=keep_if_none(ident_noise_std), excitation=keep_if_none(excitation),
+                      window=keep_if_none(window), settle=keep_if_none(settle))
 
 
 def settings_table(defaults=None):

@@ -26,6 +26,24 @@ KINDS = ("float", "int", "bool", "str", "floats", "strs")
 _PY_TYPE = {"float": float, "int": int, "bool": bool, "str": str, "floats": list, "strs": list}
 
 
+class _Keep:
+    """The type of :data:`KEEP`."""
+
+    def __repr__(self):
+        return "KEEP"
+
+
+#: The default of a keyword of a copy-with-changes (``IdentificationSettings.with_``,
+#: ``config.with_default``): the value stays as it is. ``None`` cannot say it where
+#: ``None`` is itself a value (``gamma=None``, ``paper=None``).
+KEEP = _Keep()
+
+
+def keep_if_none(value):
+    """:data:`KEEP` for ``None``, else ``value``: where a caller's ``None`` means "as it is"."""
+    return KEEP if value is None else value
+
+
 def _fmt(v) -> str:
     if isinstance(v, bool) or v is None:
         return str(v)

@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import seeding
 from ..knobs import catalogue as C
+from ..knobs.knob import keep_if_none
 from ..validation import ParameterError, check, check_list
 
 __all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
@@ -122,9 +123,8 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         system = name.removeprefix("paper_")
         params = op = ctrl = None
     s = idf.ESTIMATION_DEFAULTS[system] if settings is None else settings
-    changes = {k: val for k, val in (("ident_noise_std", ident_noise_std), ("excitation", excitation),
-                                     ("window", window)) if val is not None}
-    s = s.with_(**changes) if changes else s
+    s = s.with_(ident_noise_std=keep_if_none(ident_noise_std), excitation=keep_if_none(excitation),
+                window=keep_if_none(window))
     run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
                                  window=s.window, settle=s.settle, seed=seed,
                                  excitation=s.excitation_for(seed))
