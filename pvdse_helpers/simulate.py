@@ -130,6 +130,24 @@ class Excitation:
         check("Excitation.n_tones", self.n_tones, low=1, high=100, integer=True)
         check("Excitation.seed", self.seed, low=0, integer=True)
 
+    @classmethod
+    def changed(cls, pairs, seed) -> "Excitation":
+        """The default excitation with the fields named in ``pairs`` changed (``(field,
+        value)`` pairs, as ``IdentificationSettings.excitation`` stores them), drawn from
+        ``seed``; a name that is not a field (``seed`` included) raises ParameterError
+        naming it.
+
+        >>> Excitation.changed((("grid", 0.03),), seed=4).grid
+        0.03
+        """
+        changes = dict(pairs)
+        known = [f.name for f in fields(cls) if f.name != "seed"]
+        for name in changes:
+            if name not in known:
+                raise ParameterError(f"parameter 'excitation' names {name!r}, which is not a field of "
+                                     f"Excitation; known: {known}")
+        return cls(**changes, seed=seed)
+
     def arrays(self, system: str, op: OperatingPoint, t_end: float):
         """The packed ``(tones, steps, shape)`` arrays of the compiled loop."""
         sid = _ctl._system_id(system)

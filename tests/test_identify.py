@@ -472,6 +472,7 @@ def test_estimation_defaults_are_complete_and_sourced():
     (dict(savgol_window=50), "savgol_window"), (dict(savgol_order=60), "savgol_order"),
     (dict(ident_noise_std=-1.0), "ident_noise_std"), (dict(library="cubic"), "library"),
     (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
+    (dict(excitation=(("gird", 0.03),)), "'gird'"),
     (dict(window=0.0), "window")])
 def test_identification_settings_name_bad_values(kw, match):
     with pytest.raises(ParameterError, match=match):

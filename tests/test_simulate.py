@@ -269,6 +269,10 @@ def test_bad_excitation_and_measurement_arguments():
         Excitation(f_min=10.0, f_max=5.0)
     with pytest.raises(ParameterError, match="grid"):
         Excitation(grid=-0.1)
+    assert Excitation.changed((("grid", 0.03), ("duty", 0.0)), seed=5) == Excitation(grid=0.03, duty=0.0, seed=5)
+    for misnamed in ("gird", "seed"):
+        with pytest.raises(ParameterError, match=f"'{misnamed}'"):
+            Excitation.changed(((misnamed, 0.03),), seed=5)
     res = simulate("single_stage", t_end=0.01, progress=False)
     with pytest.raises(ParameterError, match="names"):
         measure(res, names=("Vxx",))

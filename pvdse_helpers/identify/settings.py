@@ -159,7 +159,7 @@ class IdentificationSettings:
 
     def excitation_for(self, seed):
         """The :class:`pvdse_helpers.simulate.Excitation` of an identification record."""
-        return Excitation(**dict(self.excitation), seed=seeding.derive(int(seed), "ident_excitation"))
+        return Excitation.changed(self.excitation, seed=seeding.derive(int(seed), "ident_excitation"))
 
     def add_noise(self, x, seed):
         """``x`` plus white noise of std ``ident_noise_std`` [A or V], drawn from ``seed``.

@@ -140,7 +140,7 @@ class LocalIdentification:
 
     def excitation_base(self):
         """The :class:`pvdse_helpers.simulate.Excitation` every unit's dither starts from."""
-        return Excitation(**dict(self.excitation), seed=int(self.seed))
+        return Excitation.changed(self.excitation, seed=int(self.seed))
 
 
 def _shared(settings, field_):
