@@ -35,6 +35,11 @@ def test_local_identification_defaults_are_the_estimation_set_up():
                                                seed=3)
     assert (s30.gamma, s30.seed, s30.noise) == (30.0, 3, s.noise)
     assert s30.excitation_base().seed == 3 and s30.excitation_base().vc_dither == dict(s.excitation)["vc_dither"]
+    moved = mg.LocalIdentification.from_settings(
+        {k: estimation_settings(k, window=0.3, settle=0.1, ident_noise_std=0.05, method="single",
+                                savgol_window=31, savgol_order=2, excitation=()) for k in mg.KINDS})
+    assert (moved.window, moved.settle, moved.noise, moved.method, moved.savgol_window,
+            moved.savgol_order, moved.excitation) == (0.3, 0.1, 0.05, "single", 31, 2, ())
 
 
 def test_local_identification_rejects_settings_the_units_cannot_share():

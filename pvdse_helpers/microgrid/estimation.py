@@ -135,8 +135,12 @@ class LocalIdentification:
         missing = [k for k in KINDS if k not in settings]
         if missing:
             raise ValueError(f"settings must hold one IdentificationSettings per kind; missing {missing}")
-        shared = {name: _shared(settings, f) for name, f in SHARED_SETTINGS.items()}
-        return cls(**shared, libraries={k: settings[k].library for k in KINDS}, seed=seed)
+        return cls(window=_shared(settings, "window"), settle=_shared(settings, "settle"),
+                   noise=_shared(settings, "ident_noise_std"), gamma=_shared(settings, "gamma"),
+                   method=_shared(settings, "method"), savgol_window=_shared(settings, "savgol_window"),
+                   savgol_order=_shared(settings, "savgol_order"),
+                   excitation=_shared(settings, "excitation"),
+                   libraries={k: settings[k].library for k in KINDS}, seed=seed)
 
     def excitation_base(self):
         """The :class:`pvdse_helpers.simulate.Excitation` every unit's dither starts from."""
