@@ -3,7 +3,7 @@ import ast
 
 import pytest
 
-from pvdse_helpers.config import CHAPTERS, Knob, chapter, configure
+from pvdse_helpers.config import CHAPTERS, Knob, chapter, configure, with_default
 from pvdse_helpers.knobs import catalogue as C
 from pvdse_helpers.validation import ParameterError
 
@@ -25,6 +25,18 @@ def test_knob_checks_and_normalises():
 def test_knob_default_must_be_valid():
     with pytest.raises(ParameterError, match="'x'"):
         Knob("x", "float", 5.0, low=0, high=1)
+
+
+def test_with_default_changes_the_named_fields_only():
+    k = Knob("dt", "float", 1e-4, unit="s", low=1e-6, high=1e-3, paper=2e-4, meaning="step")
+    k2 = with_default(k, 5e-4, paper=None)
+    assert (k2.default, k2.paper, k2.unit, k2.low, k2.high, k2.meaning) == (5e-4, None, "s", 1e-6, 1e-3, "step")
+    assert (k.default, k.paper) == (1e-4, 2e-4)
+    assert with_default(k, 5e-4, name="dt_filter").name == "dt_filter"
+    with pytest.raises(ParameterError, match="'dt'"):
+        with_default(k, 1.0)
+    with pytest.raises(TypeError, match="'meanings'"):
+        with_default(k, 5e-4, meanings="a step")
 
 
 def test_optional_knob_accepts_none_only_when_declared():

@@ -136,15 +136,6 @@ def test_require_refuses_none_with_the_range_and_relabels_the_field():
         k.require(-1.0)
 
 
-def test_with_changes_the_named_fields_only():
-    k = Knob("dt", "float", 1e-4, unit="s", low=1e-6, high=1e-3)
-    k2 = k.with_(default=5e-4, paper=1e-4)
-    assert (k2.default, k2.paper, k2.unit, k2.low, k2.high) == (5e-4, 1e-4, "s", 1e-6, 1e-3)
-    assert k.default == 1e-4 and k.paper is None
-    with pytest.raises(ParameterError, match="'dt'"):
-        k.with_(default=1.0)
-
-
 @pytest.mark.parametrize("knob,words", [
     (Knob("b", "bool", True), "True or False"),
     (Knob("s", "str", "a", choices=("a", "b")), "one of 'a', 'b'"),

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, fields, make_dataclass, replace
 from typing import Callable, Optional
 
 from ..validation import ParameterError
-from ..knobs.knob import Knob, _fmt
+from ..knobs.knob import KEEP, Knob, _fmt
 
 
 @dataclass(frozen=True)
@@ -309,6 +309,10 @@ def effective_values(cfg) -> dict:
     return {"values": values, "adjusted": adjusted}
 
 
-def with_default(knob: Knob, default, **changes) -> Knob:
-    """``knob`` with a chapter's own default (and other fields) changed."""
-    return replace(knob, default=default, **changes)
+def with_default(knob: Knob, default, *, name=KEEP, optional=KEEP, paper=KEEP, meaning=KEEP) -> Knob:
+    """``knob`` with a chapter's own ``default``, checked against the knob's range, and
+    the fields given changed (:class:`Knob`'s: ``name``, ``optional``, ``paper``,
+    ``meaning``); a keyword left out keeps the shared knob's value, and a name that is not
+    one of these raises TypeError naming it."""
+    given = (("name", name), ("optional", optional), ("paper", paper), ("meaning", meaning))
+    return replace(knob, default=default, **{field_: value for field_, value in given if value is not KEEP})

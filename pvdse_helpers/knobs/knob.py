@@ -16,7 +16,7 @@ Examples
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from ..validation import ParameterError, check, check_bool, check_list, range_text
 
@@ -162,10 +162,6 @@ class Knob:
             return self.check(value)
         except ParameterError as err:
             raise ParameterError(str(err).replace(f"'{self.name}'", f"'{label}'", 1)) from None
-
-    def with_(self, **changes) -> "Knob":
-        """A copy with some fields changed (a chapter's own default, say)."""
-        return replace(self, **changes)
 
     # ------------------------------------------------------------------ text
     @property

@@ -129,7 +129,7 @@ class CaseSettings:
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
-        C.IDENT_WINDOW.with_(name="t_train").check(self.t_train)
+        replace(C.IDENT_WINDOW, name="t_train").check(self.t_train)
         C.SETTLE.check(self.settle)
         C.T_ESTIMATE.check(self.t_estimate)
         C.DT.check(self.dt)
