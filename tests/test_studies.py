@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -266,7 +267,7 @@ def test_five_and_best_judge_each_alternative_by_the_same_rule():
 def test_sweep_streams_filter_the_same_records(tiny_sweep):
     """streams=: the same models on the same truth records under another stream, in the
     sweep's batched call; each row equals the sweep run with that stream as its own."""
-    settings = TINY.with_(stream="pmu_interpolated")
+    settings = replace(TINY, stream="pmu_interpolated")
     both = studies.sparsity_sweep(["single_stage"], [5, 15], n_seeds=1, settings=settings,
                                   contribution=False, streams=("every_step", "pmu_interpolated"),
                                   progress=False)
@@ -285,7 +286,7 @@ def test_sweep_streams_filter_the_same_records(tiny_sweep):
 
 
 def test_noise_sweep_error_grows_with_sigma():
-    res = studies.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
+    res = studies.noise_sweep([0.001, 1.0], n_seeds=1, settings=replace(TINY, t_estimate=0.2),
                          progress=False)
     e = res.runs.set_index("sigma")[studies.ERROR_USED]
     assert not res.runs.diverged.any()
@@ -332,7 +333,7 @@ def test_pmu_rate_measurements_are_interpolated():
     the records' measurements are linear between PMU instants, every-step ones are not."""
     assert studies.CaseSettings().pmu_period == 0.01
     assert studies.CaseSettings().stream == "pmu_interpolated"
-    run, y = studies.estimation_record("single_stage", 0, TINY.with_(stream="pmu_interpolated", t_estimate=0.05))
+    run, y = studies.estimation_record("single_stage", 0, replace(TINY, stream="pmu_interpolated", t_estimate=0.05))
     k = int(round(0.01 / run.dt))
     mid = y[k // 2]
     assert np.allclose(mid, 0.5 * (y[0] + y[k]), rtol=0, atol=1e-9)

@@ -3,6 +3,7 @@ side, the R of a stream, the claim rules judged on the paper's stream with the o
 alternatives)."""
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -91,7 +92,7 @@ def test_noise_stream_sweep_runs_every_variant_on_the_same_truth(sweep):
     # the batched filters equal one filter run alone (same model, record and settings)
     seed, sigma = 0, 1.0
     model = sweep.models[("single_stage", seed)]
-    run, y = studies.estimation_record("single_stage", seed, TINY.with_(stream="pmu_interpolated"),
+    run, y = studies.estimation_record("single_stage", seed, replace(TINY, stream="pmu_interpolated"),
                                        process_noise=sigma * np.eye(7))
     alone = studies.run_filter(model, run, y, TINY, Q=sigma)
     row = r[(r.seed == seed) & (r.sigma == sigma) & (r.stream == "pmu_interpolated") & (r.R_model == "sensor")]

@@ -149,10 +149,6 @@ class CaseSettings:
         for system in SYSTEMS:
             self.ident(system)          # the merged identification settings validate too
 
-    def with_(self, **changes) -> "CaseSettings":
-        """A copy with some values changed (validated again)."""
-        return replace(self, **changes)
-
     def ident(self, system) -> "idf.IdentificationSettings":
         """The identification settings of ``system``: its estimation defaults
         (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's

@@ -218,7 +218,7 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     bar = tqdm(total=3, desc=f"Rg step ({system})", unit="stage", disable=not progress)
     # the record as estimation_record draws it, its noisy measurements at every step kept
     # so that each stream is made from the same draw
-    run, _ = estimation_record(system, seed, settings.with_(stream="every_step"), t_end=t_end,
+    run, _ = estimation_record(system, seed, replace(settings, stream="every_step"), t_end=t_end,
                                scenario=scenario, excitation=excitation, params=p0)
     S = get_system(system)
     y_all = run_measurements(run, seed, settings)

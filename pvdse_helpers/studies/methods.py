@@ -35,7 +35,7 @@ mean of ``||x - x_hat|| / ||x||`` over the states compared.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -349,7 +349,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
         case = st.case()
         train, _ = cs.training_data(system, st.seed, case)
         held, _ = cs.training_data(system, seeding.derive(st.seed, "held_out_record"), case)
-        run, y_every = cs.estimation_record(system, st.seed, case.with_(stream="every_step"))
+        run, y_every = cs.estimation_record(system, st.seed, replace(case, stream="every_step"))
         ys = _streams_of(run, y_every, st)
         records[system] = (run, ys[st.stream])
         measurements[system] = ys

@@ -3,6 +3,8 @@ the truth and in the filter, Monte Carlo over seeds, the error per sigma.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import metrics
@@ -233,7 +235,7 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
     gamma = settings.ident(system).gamma if gamma is None else C.GAMMA.check(gamma)
     S = get_system(system)
     n, meas = S.n, [S.states.index(m) for m in S.measured]
-    raw = settings.with_(stream="every_step")     # one sensor-noise draw, streamed below
+    raw = replace(settings, stream="every_step")     # one sensor-noise draw, streamed below
     rows, models, examples = [], {}, {}
     bar = tqdm(total=len(seeds), desc="noise sweep (every stream)", unit="seed", disable=not progress)
     for seed in seeds:

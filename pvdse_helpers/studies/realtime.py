@@ -23,6 +23,7 @@ import math
 import os
 import platform
 import time
+from dataclasses import replace
 
 import pandas as pd
 
@@ -135,7 +136,7 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
     re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
     warm-up (``seconds``) and best wall time (``wall_seconds``)."""
     window = IDENT_WINDOW.require(window, name="window")
-    case = settings.with_(t_train=window)
+    case = replace(settings, t_train=window)
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)
     fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
@@ -181,7 +182,7 @@ def realtime_figures(comparison, repeats=3, streams=None) -> dict:
             run = comparison.records[kind][0]
             raw[kind] = (run, comparison.measurements[kind])
         else:
-            run, y = cs.estimation_record(kind, st.seed, case.with_(stream="every_step"))
+            run, y = cs.estimation_record(kind, st.seed, replace(case, stream="every_step"))
             raw[kind] = (run, {s: sm.measurement_stream(run.t, y, s, st.pmu_period) for s in streams})
         fit = comparison.fits.get((kind, "sparse"))
         if fit is None:

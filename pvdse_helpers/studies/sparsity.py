@@ -11,6 +11,8 @@ Examples
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import identify as idf
@@ -105,7 +107,7 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
             train, x_meas = training_data(system, seed, settings)
             run, y = estimation_record(system, seed, settings)
             # the same truth and measurement noise, delivered by the other streams
-            y_alt = [estimation_record(system, seed, settings.with_(stream=s))[1] for s in streams]
+            y_alt = [estimation_record(system, seed, replace(settings, stream=s))[1] for s in streams]
             seed_rows = []
             for g in rules:
                 if g == "contribution":
