@@ -1,5 +1,7 @@
 """pvdse_helpers.methods: each method recovers a known linear system, agrees with the
 physics model on noise-free plant data, and refuses bad input before it computes."""
+import inspect
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,7 +16,7 @@ from pvdse_helpers.methods import (fit_dmdc, fit_edmdc, fit_linear_ls, fit_metho
 from pvdse_helpers.studies import methods as mc
 from pvdse_helpers.paper import methods as vd
 from pvdse_helpers.methods.base import discrete_to_rhs
-from pvdse_helpers.methods.edmdc import expand_monomial, lift, monomial_powers
+from pvdse_helpers.methods.edmdc import VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
 from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
 from pvdse_helpers.systems import get_system
 from pvdse_helpers.validation import ParameterError
@@ -452,6 +454,29 @@ def test_table_one_for_the_page_has_words_and_dashes():
 
 
 # ------------------------------------------------------------------ (f) and the EDMDc variants
+def test_fit_method_passes_the_edmdc_variant_and_the_smoothing_by_name(linear_record):
+    """fit_method's EDMDc is fit_edmdc with the variant's options and the settings'
+    smoothing; the chapter's own variant is fit_edmdc's defaults; a variant given as
+    anything but EdmdOptions, or an unknown regularisation, is refused by name."""
+    _, x, u, _ = linear_record
+    st = _linear_settings()
+    assert VARIANTS["plain"][0] == EdmdOptions()
+    defaults = inspect.signature(fit_edmdc).parameters
+    assert (defaults["regularisation"].default, defaults["input_products"].default) == (
+        EdmdOptions().regularisation, EdmdOptions().input_products)
+    via = fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st, edmd_degree=1,
+                     edmd=EdmdOptions(regularisation="ridge", input_products=True))
+    direct = fit_edmdc(x, u, DT, STATES, INPUTS, degree=1, regularisation="ridge", input_products=True,
+                       savgol_window=st.savgol_window, savgol_order=st.savgol_order)
+    assert np.array_equal(via.model.xi, direct.model.xi)
+    assert not np.array_equal(via.model.xi, fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st,
+                                                       edmd_degree=1).model.xi)
+    with pytest.raises(ParameterError, match="'edmd'"):
+        fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st, edmd={"regularisation": "ridge"})
+    with pytest.raises(ParameterError, match="'regularisation'"):
+        EdmdOptions(regularisation="rigde")
+
+
 def test_least_squares_parameter_fit_recovers_the_plant_and_its_new_Rg():
     """(f) keeps the physics structure and re-fits its coefficients: on noise-free data of
     the plant with Rg = 2.9 ohm it finds that plant's coefficients within 1 %, not the

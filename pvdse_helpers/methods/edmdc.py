@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import dataclass
 from math import comb
 
 import numpy as np
@@ -73,14 +74,35 @@ REGULARISATIONS = {
     "ridge": "ridge, its weight by generalised cross-validation",
 }
 
+@dataclass(frozen=True)
+class EdmdOptions:
+    """The choices of :func:`fit_edmdc` beside its degree and smoothing, with its defaults
+    (the chapter's own EDMDc).
+
+    Attributes
+    ----------
+    regularisation : str
+        One of :data:`REGULARISATIONS`.
+    input_products : bool
+        The control part also holds every state-input product.
+    """
+
+    regularisation: str = "none"
+    input_products: bool = False
+
+    def __post_init__(self):
+        check("regularisation", self.regularisation, choices=tuple(REGULARISATIONS))
+        check_bool("input_products", self.input_products)
+
+
 #: The dictionary and regularisation variants chapter 09 runs beside the chapter's own
-#: EDMDc (the first): ``name -> (keywords of fit_edmdc, words)``.
+#: EDMDc (the first): ``name -> (EdmdOptions, words)``.
 VARIANTS = {
-    "plain": ({}, "EDMDc as the chapter runs it (inputs linear, no regularisation)"),
-    "svd": ({"regularisation": "svd"}, "EDMDc, SVD-truncated"),
-    "ridge": ({"regularisation": "ridge"}, "EDMDc, ridge"),
-    "products": ({"input_products": True}, "EDMDc with state \u00d7 input products"),
-    "products_ridge": ({"input_products": True, "regularisation": "ridge"},
+    "plain": (EdmdOptions(), "EDMDc as the chapter runs it (inputs linear, no regularisation)"),
+    "svd": (EdmdOptions(regularisation="svd"), "EDMDc, SVD-truncated"),
+    "ridge": (EdmdOptions(regularisation="ridge"), "EDMDc, ridge"),
+    "products": (EdmdOptions(input_products=True), "EDMDc with state \u00d7 input products"),
+    "products_ridge": (EdmdOptions(input_products=True, regularisation="ridge"),
                        "EDMDc with state \u00d7 input products, ridge"),
 }
 

@@ -320,18 +320,12 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
     return run, y
 
 
-def _timed_fit(*args, **kwargs):
-    """(MethodFit, CPU seconds of this thread) of :func:`.registry.fit_method`."""
-    fit = fit_method(*args, **kwargs)
-    return fit, fit.cpu_seconds
-
-
 def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progress=True) -> Comparison:
     """Run the whole comparison (see the module docstring)."""
     st = settings
     rows, ev_rows, stream_rows, fits, records, examples, measurements = [], [], [], {}, {}, {}, {}
     keys = list(st.event_methods)                   # methods, then the EDMDc variants
-    variant_kw = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
+    variant_options = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
     n_total = len(st.systems) * (len(st.methods) * len(st.levels) + 2 * len(keys) * st.n_event_seeds
                                  * len(st.event_streams))
     bar = tqdm(total=n_total, desc="methods", disable=not progress)
@@ -339,10 +333,10 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
 
     def fit_key(key, system, x, u, dt, ident, params=None):
         S = get_system(system)
-        if key in variant_kw:
-            return _timed_fit("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
-                              edmd_degree=st.edmd_degree, edmd=variant_kw[key])
-        return _timed_fit(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
+        if key in variant_options:
+            return fit_method("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
+                              edmd_degree=st.edmd_degree, edmd=variant_options[key])
+        return fit_method(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
                           edmd_degree=st.edmd_degree)
 
     for system in st.systems:
@@ -358,13 +352,13 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             x_meas = ident.add_noise(train.x, st.seed)
             level_fits = {}
             for key in st.methods:
-                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)[0]
+                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)
                 bar.update()
             main = level == st.ident_noise_std
             if main:
                 fits.update({(system, k): f for k, f in level_fits.items()})
                 for v in variant_kw:
-                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)[0]
+                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)
             jobs = [(k, name) for k in st.methods for name in (st.streams if main else (st.stream,))]
             xs = _filter_many([(level_fits[k], name) for k, name in jobs], run, ys, case)
             for (key, name), xh in zip(jobs, xs):
@@ -412,7 +406,8 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                     if name == st.stream and key in st.methods:
                         shown[key] = xh
                 if kind == "Rg":
-                    new, cpu = new_fits[key]
+                    new = new_fits[key]
+                    cpu = new.cpu_seconds
                     k_sw = min(switch_step(k_re, cpu, erun.dt), len(erun.t) - 2)
                     sched = est.ModelSchedule((0.0, float(erun.t[k_sw])),
                                               (fits[(system, key)].model, new.model))
