@@ -199,10 +199,13 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
                     settings, keys = [], []
                     for fq, fr in pairs:
                         for j, s in enumerate(seeds):
-                            kw = ({} if mem is None else
-                                  dict(adapt=filt, adapt_forgetting=forget[mem], adapt_window=mem,
-                                       adapt_R_statistic=r_statistic))
-                            settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, **kw))
+                            if mem is None:
+                                ukf = est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var)
+                            else:
+                                ukf = est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, adapt=filt,
+                                                      adapt_forgetting=forget[mem], adapt_window=mem,
+                                                      adapt_R_statistic=r_statistic)
+                            settings.append(ukf)
                             keys.append((fq, fr, s))
                     results = _batch(model, runs, ys, x0, settings)
                     for (fq, fr, s), res in zip(keys, results):
@@ -537,10 +540,12 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
     window, forgetting = ((cfg.adapt_window, cfg.adapt_forgetting) if memory is None
                           else (int(memory), forgetting_of(memory)))
     unit_params = mg.per_unit_params(PVParams(), len(run.feeder.unit_names))
-    filters = {"fixed": dict(R=cfg.mg_R_factor * cfg.R_var),
-               method: dict(R=cfg.mg_R_factor * cfg.R_var, adapt=method, adapt_noise="R",
-                            adapt_forgetting=forgetting, adapt_window=window),
-               "true R": dict(R=cfg.R_var)}
+    # each filter's UKFSettings, given a unit's process-noise Q
+    filters = {"fixed": lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.mg_R_factor * cfg.R_var),
+               method: lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.mg_R_factor * cfg.R_var,
+                                                 adapt=method, adapt_noise="R", adapt_forgetting=forgetting,
+                                                 adapt_window=window),
+               "true R": lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.R_var)}
     units = {}
     for name in run.feeder.unit_names:
         i, res, y, x0, _ = _unit_inputs(run, None, lf, name)
@@ -551,8 +556,8 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
     for kind in dict.fromkeys(u[0] for u in units.values()):       # one batch per kind and filter
         names = [n for n, u in units.items() if u[0] == kind]
         group = [units[n] for n in names]
-        for filt, kw in filters.items():
-            settings = [est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=g[5], **kw) for g in group]
+        for filt, ukf_settings in filters.items():
+            settings = [ukf_settings(g[5]) for g in group]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", est.FilterHealthWarning)
                 results = est.run_ukf_batch([g[1] for g in group], run.t, np.stack([g[2].u for g in group]),
