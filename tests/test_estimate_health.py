@@ -322,6 +322,33 @@ def test_both_findings_are_said_and_warned_under_the_filters_label():
         nis_health(nis, 3, DT, window_s=0.5)                               # the default label
 
 
+def test_health_of_passes_each_keyword_to_nis_health():
+    """Every keyword of health_of reaches nis_health (each value below changes the verdict's
+    record from the defaults'), and a misspelt one is refused by name."""
+    rng = np.random.default_rng(3)
+    nis = rng.chisquare(3, 6000)
+    nis[3000:] *= 4.0
+    nis[1000:1400] = np.nan                                 # a 0.04 s gap
+    result = SimpleNamespace(t=1.0 + np.arange(6001) * DT, nis=nis, measured=("Vod", "Voq", "Vdc"),
+                             engine="numba")
+
+    def record(h):
+        return (h.ok, h.flagged, h.window_s, h.tau, h.low, h.high, h.false_alarm, h.gaps, h.longest_gap_s,
+                h.message, tuple(np.round(h.window_mean, 12)))
+
+    default = record(H.health_of(result, warn=False))
+    step = float(result.t[1] - result.t[0])                # the step health_of reads off the clock
+    missing = np.zeros(6000, dtype=bool)
+    missing[1000:1100] = True
+    for name, value in dict(window_s=0.1, false_alarm=0.2, missing=missing, max_gap_s=0.01, tau=3.0,
+                            ratio=10.0).items():
+        got = record(H.health_of(result, warn=False, **{name: value}))
+        assert got == record(nis_health(nis, 3, step, t0=1.0, warn=False, label="UKF (numba)", **{name: value}))
+        assert got != default, name
+    with pytest.raises(TypeError, match="'window'"):
+        H.health_of(result, window=0.1)
+
+
 def test_health_of_reads_the_results_clock_measurements_and_engine():
     nis = np.full(4000, 3.0)
     nis[2000:] = 30.0

@@ -234,8 +234,13 @@ def nis_health(nis, dof, dt, *, t0=0.0, window_s=WINDOW_S, false_alarm=FALSE_ALA
                   gaps, float(longest), message)
 
 
-def health_of(result, warn=True, **kw) -> Health:
-    """:func:`nis_health` of a :class:`pvdse_helpers.estimate.UKFResult`."""
+def health_of(result, *, warn=True, window_s=WINDOW_S, false_alarm=FALSE_ALARM, missing=None,
+              max_gap_s=MAX_GAP_S, tau=None, ratio=RATIO) -> Health:
+    """:func:`nis_health` of a :class:`pvdse_helpers.estimate.UKFResult`: its NIS, its
+    measured channels as the degrees of freedom, its step and start time, its engine in
+    the warning's label; the other keywords are :func:`nis_health`'s, with its defaults
+    and ranges."""
     dt = float(result.t[1] - result.t[0])
-    return nis_health(result.nis, len(result.measured), dt, t0=float(result.t[0]), warn=warn,
-                      label=f"UKF ({result.engine})", **kw)
+    return nis_health(result.nis, len(result.measured), dt, t0=float(result.t[0]), window_s=window_s,
+                      false_alarm=false_alarm, missing=missing, max_gap_s=max_gap_s, warn=warn,
+                      label=f"UKF ({result.engine})", tau=tau, ratio=ratio)
