@@ -134,8 +134,8 @@ class Excitation:
     def changed(cls, pairs, seed) -> "Excitation":
         """The default excitation with the fields named in ``pairs`` changed (``(field,
         value)`` pairs, as ``IdentificationSettings.excitation`` stores them), drawn from
-        ``seed``; a name that is not a field (``seed`` included) raises ParameterError
-        naming it.
+        ``seed``; a name that is not one of the fields it may change (``seed`` is set
+        apart) raises ParameterError naming it.
 
         >>> Excitation.changed((("grid", 0.03),), seed=4).grid
         0.03
@@ -144,8 +144,8 @@ class Excitation:
         known = [f.name for f in fields(cls) if f.name != "seed"]
         for name in changes:
             if name not in known:
-                raise ParameterError(f"parameter 'excitation' names {name!r}, which is not a field of "
-                                     f"Excitation; known: {known}")
+                raise ParameterError(f"parameter 'excitation' names {name!r}, not a field of Excitation "
+                                     f"it may change: {known}")
         return cls(**changes, seed=seed)
 
     def arrays(self, system: str, op: OperatingPoint, t_end: float):

@@ -74,6 +74,7 @@ REGULARISATIONS = {
     "ridge": "ridge, its weight by generalised cross-validation",
 }
 
+
 @dataclass(frozen=True)
 class EdmdOptions:
     """The choices of :func:`fit_edmdc` beside its degree and smoothing, with its defaults

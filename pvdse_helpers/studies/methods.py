@@ -357,7 +357,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             main = level == st.ident_noise_std
             if main:
                 fits.update({(system, k): f for k, f in level_fits.items()})
-                for v in variant_kw:
+                for v in variant_options:
                     fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)
             jobs = [(k, name) for k in st.methods for name in (st.streams if main else (st.stream,))]
             xs = _filter_many([(level_fits[k], name) for k, name in jobs], run, ys, case)
@@ -384,7 +384,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             k_after = k_re if kind == "Rg" else k_ev
             variant_streams = tuple(dict.fromkeys(n for n in (st.stream, "every_step") if n in st.event_streams))
             jobs = [(k, name) for k in keys
-                    for name in (variant_streams if k in variant_kw else st.event_streams)]
+                    for name in (variant_streams if k in variant_options else st.event_streams)]
             xs = _filter_many([(fits[(system, k)], name) for k, name in jobs], erun, eys, case)
             kept = dict(zip(jobs, xs))
             shown = {}
@@ -420,7 +420,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                         row["after_reid"], row["after_reid_currents"] = _errors(erun.x, xr, k_re)
                         if name == st.stream and key in st.methods:
                             shown[key + " (re-identified)"] = xr
-                    at_end_run = name in (st.stream, "every_step") and key not in variant_kw
+                    at_end_run = name in (st.stream, "every_step") and key not in variant_options
                     if at_end_run and k_sw > k_re:
                         # the same filter switched at the window's end, as if the fit
                         # took no time: what the fit's CPU time costs
