@@ -472,6 +472,7 @@ def test_estimation_defaults_are_complete_and_sourced():
     (dict(savgol_window=50), "savgol_window"), (dict(savgol_order=60), "savgol_order"),
     (dict(ident_noise_std=-1.0), "ident_noise_std"), (dict(library="cubic"), "library"),
     (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
+    (dict(excitation=(("gird", 0.03),)), "'gird'"),
     (dict(window=0.0), "window")])
 def test_identification_settings_name_bad_values(kw, match):
     with pytest.raises(ParameterError, match=match):
@@ -506,6 +507,15 @@ def test_with_marks_only_changed_values_and_none_means_default():
     assert base.gamma == 15.0                                     # the defaults stay frozen
     with pytest.raises(ParameterError, match="system"):
         idf.estimation_settings("three_stage")
+
+
+def test_a_misspelt_setting_is_refused_by_name():
+    base = idf.ESTIMATION_DEFAULTS["single_stage"]
+    with pytest.raises(TypeError, match="'gama'"):
+        base.with_(gama=30.0)
+    with pytest.raises(TypeError, match="'ident_noise'"):
+        idf.estimation_settings("single_stage", ident_noise=0.2)
+    assert base.with_() == base and base.with_().reasons == base.reasons
 
 
 def test_add_noise_is_seeded_and_scaled():

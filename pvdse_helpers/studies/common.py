@@ -129,7 +129,7 @@ class CaseSettings:
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
-        C.IDENT_WINDOW.with_(name="t_train").check(self.t_train)
+        replace(C.IDENT_WINDOW, name="t_train").check(self.t_train)
         C.SETTLE.check(self.settle)
         C.T_ESTIMATE.check(self.t_estimate)
         C.DT.check(self.dt)
@@ -148,10 +148,6 @@ class CaseSettings:
         check("engine", self.engine, choices=est.ENGINES)
         for system in SYSTEMS:
             self.ident(system)          # the merged identification settings validate too
-
-    def with_(self, **changes) -> "CaseSettings":
-        """A copy with some values changed (validated again)."""
-        return replace(self, **changes)
 
     def ident(self, system) -> "idf.IdentificationSettings":
         """The identification settings of ``system``: its estimation defaults

@@ -35,7 +35,7 @@ mean of ``||x - x_hat|| / ||x||`` over the states compared.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -318,18 +318,12 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
     return run, y
 
 
-def _timed_fit(*args, **kwargs):
-    """(MethodFit, CPU seconds of this thread) of :func:`.registry.fit_method`."""
-    fit = fit_method(*args, **kwargs)
-    return fit, fit.cpu_seconds
-
-
 def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progress=True) -> Comparison:
     """Run the whole comparison (see the module docstring)."""
     st = settings
     rows, ev_rows, stream_rows, fits, records, examples, measurements = [], [], [], {}, {}, {}, {}
     keys = list(st.event_methods)                   # methods, then the EDMDc variants
-    variant_kw = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
+    variant_options = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
     n_total = len(st.systems) * (len(st.methods) * len(st.levels) + 2 * len(keys) * st.n_event_seeds
                                  * len(st.event_streams))
     bar = tqdm(total=n_total, desc="methods", disable=not progress)
@@ -337,17 +331,17 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
 
     def fit_key(key, system, x, u, dt, ident, params=None):
         S = get_system(system)
-        if key in variant_kw:
-            return _timed_fit("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
-                              edmd_degree=st.edmd_degree, edmd=variant_kw[key])
-        return _timed_fit(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
+        if key in variant_options:
+            return fit_method("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
+                              edmd_degree=st.edmd_degree, edmd=variant_options[key])
+        return fit_method(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
                           edmd_degree=st.edmd_degree)
 
     for system in st.systems:
         case = st.case()
         train, _ = cs.training_data(system, st.seed, case)
         held, _ = cs.training_data(system, seeding.derive(st.seed, "held_out_record"), case)
-        run, y_every = cs.estimation_record(system, st.seed, case.with_(stream="every_step"))
+        run, y_every = cs.estimation_record(system, st.seed, replace(case, stream="every_step"))
         ys = _streams_of(run, y_every, st)
         records[system] = (run, ys[st.stream])
         measurements[system] = ys
@@ -356,13 +350,13 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             x_meas = ident.add_noise(train.x, st.seed)
             level_fits = {}
             for key in st.methods:
-                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)[0]
+                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)
                 bar.update()
             main = level == st.ident_noise_std
             if main:
                 fits.update({(system, k): f for k, f in level_fits.items()})
-                for v in variant_kw:
-                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)[0]
+                for v in variant_options:
+                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)
             jobs = [(k, name) for k in st.methods for name in (st.streams if main else (st.stream,))]
             xs = _filter_many([(level_fits[k], name) for k, name in jobs], run, ys, case)
             for (key, name), xh in zip(jobs, xs):
@@ -388,7 +382,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             k_after = k_re if kind == "Rg" else k_ev
             variant_streams = tuple(dict.fromkeys(n for n in (st.stream, "every_step") if n in st.event_streams))
             jobs = [(k, name) for k in keys
-                    for name in (variant_streams if k in variant_kw else st.event_streams)]
+                    for name in (variant_streams if k in variant_options else st.event_streams)]
             xs = _filter_many([(fits[(system, k)], name) for k, name in jobs], erun, eys, case)
             kept = dict(zip(jobs, xs))
             shown = {}
@@ -410,7 +404,8 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                     if name == st.stream and key in st.methods:
                         shown[key] = xh
                 if kind == "Rg":
-                    new, cpu = new_fits[key]
+                    new = new_fits[key]
+                    cpu = new.cpu_seconds
                     k_sw = min(switch_step(k_re, cpu, erun.dt), len(erun.t) - 2)
                     sched = est.ModelSchedule((0.0, float(erun.t[k_sw])),
                                               (fits[(system, key)].model, new.model))
@@ -423,7 +418,7 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                         row["after_reid"], row["after_reid_currents"] = _errors(erun.x, xr, k_re)
                         if name == st.stream and key in st.methods:
                             shown[key + " (re-identified)"] = xr
-                    at_end_run = name in (st.stream, "every_step") and key not in variant_kw
+                    at_end_run = name in (st.stream, "every_step") and key not in variant_options
                     if at_end_run and k_sw > k_re:
                         # the same filter switched at the window's end, as if the fit
                         # took no time: what the fit's CPU time costs
