@@ -696,3 +696,37 @@ def test_realtime_facts_and_table():
     assert col["look-ahead [ms]"] == "10" and col["one unit: filter steps/s (CPU time)"] == "8,000"
     assert col["one unit: wall time / CPU time"] == "1.25" and col["seven units: CPU time per simulated second [s]"] == "2.000"
     assert table.index.name == "figure (re-identification on 0.5 s: 20 ms CPU)"
+
+
+def test_compare_methods_end_to_end_on_short_records():
+    """The whole comparison on 0.25 s records, one system, four methods and one EDMDc
+    variant (on the chapter's stream and every step only): every table has a row for each (method, level), (method, event,
+    stream) and (method, stream) it promises, with finite errors, the re-identified
+    filters switch no earlier than the window's end and run on the Rg step only, and the
+    examples and measurements hold what the page reads."""
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("sparse", "linear_ls", "edmdc", "physics"),
+                               noise_levels=(0.01,), ident_noise_std=0.01, t_estimate=0.25,
+                               ident_window=0.1, t_event=0.1, t_after=0.05,
+                               streams=("every_step", "pmu_interpolated", "pmu_causal"),
+                               stream="pmu_interpolated", edmd_variants=("ridge",))
+    c = mc.compare_methods(st, progress=False)
+    runs = c.runs.set_index(["method", "ident_noise_std"])
+    assert sorted(runs.index) == sorted((m, 0.01) for m in st.methods)
+    # (a model's free run may leave the plant on so short a window: free_run is then inf)
+    assert not runs.diverged.any() and np.isfinite(runs[["one_step", "ukf_all", "ukf_currents"]]).all().all()
+    ev = c.events
+    rg = ev[ev.event == "Rg"]
+    assert st.event_streams == ("pmu_interpolated", "every_step", "pmu_causal")
+    want = {(m, e, s) for m in st.methods for e in ("Rg", "sag") for s in st.event_streams}
+    want |= {("edmdc/ridge", e, s) for e in ("Rg", "sag") for s in ("pmu_interpolated", "every_step")}
+    assert set(zip(ev.method, ev.event, ev.stream)) == want and len(ev) == len(want)
+    # the switch at the window's end: on the chapter's stream and every step, not the variant's
+    at_end = rg.dropna(subset=["after_reid_at_end"])
+    assert set(zip(at_end.method, at_end.stream)) == {(m, s) for m in st.methods
+                                                      for s in ("pmu_interpolated", "every_step")}
+    assert (rg.switch_delay >= 0).all() and rg.after_reid.notna().all()
+    assert ev[ev.event == "sag"].after_reid.isna().all()
+    assert set(zip(c.streams.method, c.streams.stream)) == {(m, s) for m in st.methods for s in st.streams}
+    assert set(c.examples) == {("single_stage", "Rg"), ("single_stage", "sag")}
+    assert set(c.examples[("single_stage", "Rg")][2]) >= {"physics", "physics (re-identified)"}
+    assert set(c.measurements["single_stage"]) == set(st.streams)
