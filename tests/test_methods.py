@@ -700,10 +700,10 @@ def test_realtime_facts_and_table():
 
 def test_compare_methods_end_to_end_on_short_records():
     """The whole comparison on 0.25 s records, one system, four methods and one EDMDc
-    variant (on the chapter's stream and every step only): every table has a row for each (method, level), (method, event,
-    stream) and (method, stream) it promises, with finite errors, the re-identified
-    filters switch no earlier than the window's end and run on the Rg step only, and the
-    examples and measurements hold what the page reads."""
+    variant (run on the chapter's stream and every step only): every table has a row for
+    each (method, level), (method, event, stream) and (method, stream) it promises, with
+    finite errors, the re-identified filters switch no earlier than the window's end and
+    run on the Rg step only, and the examples and measurements hold what the page reads."""
     st = mc.ComparisonSettings(systems=("single_stage",), methods=("sparse", "linear_ls", "edmdc", "physics"),
                                noise_levels=(0.01,), ident_noise_std=0.01, t_estimate=0.25,
                                ident_window=0.1, t_event=0.1, t_after=0.05,
