@@ -179,3 +179,35 @@ def test_batches_sharing_the_threads_equal_their_own_calls():
         run_ukf_batches([calls[0], dict(calls[1], x0=np.zeros((3, 2)))], progress=False)
     with pytest.raises(ParameterError, match="calls"):
         run_ukf_batches([], progress=False)
+
+
+def test_kept_states_start_the_switched_filter_of_a_model_schedule():
+    """A filter kept at sample k and a second filter of the new model started there from
+    its (x, P) give, joined, exactly the run whose ModelSchedule switches at t[k]; the
+    kept samples do not change the run (its chunks end on them), and a kept sample outside
+    the span is refused by name."""
+    from pvdse_helpers.estimate import ModelSchedule
+
+    models = _models()
+    old, new = models[0], models[1]
+    m, t, u, x, y = single_stage_record(N=800, seed=2)
+    s = UKFSettings(Q=1e-4)
+    ks = (300, 517)
+    kept = run_ukf_batch([old, old], t, u, np.stack([y, y]), np.stack([x[0], x[0]]), np.eye(7), s,
+                         keep=[ks, ()], chunk=64, progress=False)
+    np.testing.assert_array_equal(kept[0].x, kept[1].x)      # keeping changes nothing
+    assert set(kept[0].kept) == set(ks) and kept[1].kept == {}
+    starts = [(k, N) for k in ks for N in (len(t),)]
+    x0 = np.stack([kept[0].kept[k][0] for k in ks])
+    P0 = np.stack([kept[0].kept[k][1] for k in ks])
+    after = run_ukf_batch(new, t, u, np.stack([y, y]), x0, P0, s, spans=starts, progress=False)
+    for k, tail in zip(ks, after):
+        np.testing.assert_array_equal(kept[0].kept[k][0], kept[0].x[k])
+        joined = np.concatenate([kept[0].x[:k + 1], tail.x[1:]])
+        sched = run_ukf(ModelSchedule((0.0, float(t[k])), (old, new)), t, u, y, x[0], np.eye(7), s,
+                        progress=False)
+        np.testing.assert_array_equal(joined, sched.x)
+    with pytest.raises(ParameterError, match=r"keep\[0\]"):
+        run_ukf_batch(old, t, u, y[None], x[:1], np.eye(7), s, keep=[(800,)], progress=False)
+    with pytest.raises(ParameterError, match="'keep' must hold 1"):
+        run_ukf_batch(old, t, u, y[None], x[:1], np.eye(7), s, keep=[(5,), (6,)], progress=False)

@@ -126,6 +126,22 @@ def _stack_models(models):
     return nzj, nzp, nnz, trig, trigv, xh, xv, cnt
 
 
+def _keeps(keep, spans):
+    """The samples at which each filter's (x, P) is kept, each a sorted tuple."""
+    B = len(spans)
+    if keep is None:
+        return [()] * B
+    keep = list(keep)
+    if len(keep) != B:
+        raise ParameterError(f"parameter 'keep' must hold {B} entries (one per filter, () for "
+                             f"none), got {len(keep)}")
+    out = []
+    for b, ks in enumerate(keep):
+        lo, hi = int(spans[b, 0]) + 1, int(spans[b, 1]) - 1
+        out.append(tuple(sorted({check(f"keep[{b}]", k, low=lo, high=hi, integer=True) for k in ks})))
+    return out
+
+
 def _restarts(restarts, spans, names):
     """The restart step of every filter (-1: none) and the mask of the states it zeroes."""
     B, n = len(spans), len(names)
@@ -186,7 +202,7 @@ ON_DIVERGENCE = ("raise", "return")
 
 
 def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-                  restarts=None, progress=True, chunk=5000, on_divergence="raise") -> list:
+                  restarts=None, keep=None, progress=True, chunk=5000, on_divergence="raise") -> list:
     """Run ``B`` independent unscented Kalman filters in one call, in parallel threads.
 
     Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
@@ -220,6 +236,13 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         grid, ``start + 1 <= k <= stop - 2``) the named states are set to zero and its
         covariance is reduced to its diagonal; it goes on from there in the same call
         (as a second run from sample ``k`` would). ``None``: no restart.
+    keep : sequence of B sequences of int, optional
+        Samples of the grid (``start + 1 <= k <= stop - 1``) at which filter ``b``'s
+        posterior ``(x, P)`` (full covariance) is kept, in its result's ``kept``
+        ``{k: (x, P)}`` (also on its FilterDivergedError with ``on_divergence="return"``,
+        for the samples it reached, beside its estimates ``x`` until it diverged). A filter started there from them, with another
+        model, is the filter whose model switches at ``t[k]`` (a :class:`ModelSchedule`):
+        the batch runs such switches without running the first model twice.
     progress : bool
         Show a tqdm progress bar over the steps.
     chunk : int
@@ -247,14 +270,14 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     """
     check("on_divergence", on_divergence, choices=ON_DIVERGENCE)
     batch = _prepare(models, t, u, y, x0, P0, settings, x_true=x_true, spans=spans,
-                     restarts=restarts, chunk=chunk)
-    keep = on_divergence == "return"
-    per_step = _run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)", keep_going=keep)
-    return batch.results(per_step, diverged_as_errors=keep)
+                     restarts=restarts, keep=keep, chunk=chunk)
+    going = on_divergence == "return"
+    per_step = _run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)", keep_going=going)
+    return batch.results(per_step, diverged_as_errors=going)
 
 
 def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-             restarts=None, chunk=5000):
+             restarts=None, keep=None, chunk=5000):
     """One batch's arguments checked (a bad one named) and its arrays allocated."""
     mlist = [models] if not isinstance(models, (list, tuple)) else list(models)
     mlist = [ModelSchedule.of(m) for m in mlist]
@@ -324,6 +347,7 @@ def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, sp
         raise ParameterError(f"parameter 'spans' must be {B} (start, stop) pairs with "
                              f"0 <= start, start + 2 <= stop <= {N}")
     restart, cut = _restarts(restarts, spans, names)
+    keeps = _keeps(keep, spans)
     check_finite("u", u)
     check_finite("y", y, nan_ok=True)
     check_finite("x0", x0)
@@ -362,7 +386,7 @@ def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, sp
             (amode, APAR, ABUF, ASUM, AINT, OQd, ORd) if adapt else None)
     return _Batch(B=B, t=t, spans=spans, names=names, settings=s0, args=args, status=status,
                   outputs=(OX, OPd, Onu, OS, Onis, Onees if has_truth else None, counts, Ow, OQd, ORd),
-                  restart=restart, chunk=int(chunk))
+                  restart=restart, keeps=keeps, kept=[{} for _ in range(B)], chunk=int(chunk))
 
 
 class _Batch:
@@ -377,13 +401,26 @@ class _Batch:
         return int(self.spans[b, 1] - self.spans[b, 0] - 1)
 
     def diverged(self, b):
-        """Filter ``b``'s :class:`FilterDivergedError`, or None while it has not diverged."""
+        """Filter ``b``'s :class:`FilterDivergedError` (with the states it kept), or None
+        while it has not diverged."""
         st = self.status[b]
         if st[0] == 0:
             return None
         err = _diverged(int(st[0]), int(st[1]), int(st[2]), self.t, self.names, self.settings)
         err.filter = b
+        err.kept = self.kept[b]
         return err
+
+    def chunk_end(self, b, k0, stop):
+        """The end of filter ``b``'s chunk from step ``k0``: ``chunk`` steps, or fewer to
+        end on a kept sample (steps ``k0 .. k1 - 1`` reach sample ``k1 - 1``)."""
+        k1 = min(k0 + self.chunk, stop)
+        return min([k1] + [k + 1 for k in self.keeps[b] if k0 <= k < k1])
+
+    def after_chunk(self, b, k1):
+        """Keep filter ``b``'s (x, P) when its chunk ended on a sample of ``keeps``."""
+        if k1 - 1 in self.keeps[b] and self.status[b, 0] == 0:
+            self.kept[b][k1 - 1] = (self.args[0][b].copy(), self.args[1][b].copy())
 
     def results(self, elapsed_per_step, diverged_as_errors=False):
         """Each filter's UKFResult; with ``diverged_as_errors``, a diverged filter's
@@ -393,6 +430,7 @@ class _Batch:
         for b in range(self.B):
             err = self.diverged(b) if diverged_as_errors else None
             if err is not None:
+                err.x = OX[b, s:e].copy()    # its estimates until it diverged (NaN after)
                 out.append(err)
                 continue
             s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
@@ -404,7 +442,7 @@ class _Batch:
                             elapsed_per_step * self.steps(b), weight=Ow[b, s:e - 1],
                             Q_diag=None if OQd is None else OQd[b, s:e - 1],
                             R_diag=None if ORd is None else ORd[b, s:e - 1],
-                            P_end=self.args[1][b].copy())
+                            P_end=self.args[1][b].copy(), kept=self.kept[b])
             res.health = health_of(res)
             out.append(res)
         return out
@@ -452,7 +490,7 @@ def _run(batches, progress=False, desc=None, keep_going=False):
             i = max(free, key=lambda j: items[j][3] - items[j][2])
             busy[i] = True
             bi, b, k0, stop = items[i]
-            return i, bi, b, k0, min(k0 + batches[bi].chunk, stop)
+            return i, bi, b, k0, batches[bi].chunk_end(b, k0, stop)
 
     def worker():
         while True:
@@ -461,6 +499,7 @@ def _run(batches, progress=False, desc=None, keep_going=False):
                 return
             i, bi, b, k0, k1 = job
             _filter_chunk(b, k0, k1, *batches[bi].args)     # compiled, releases the GIL
+            batches[bi].after_chunk(b, k1)
             with lock:
                 items[i][2] = k1
                 busy[i] = False

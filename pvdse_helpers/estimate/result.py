@@ -49,6 +49,9 @@ class UKFResult:
     P_end : ndarray or None, shape (n, n)
         The full posterior covariance at the last sample (:func:`run_ukf_batch`), to
         continue the filter from there in another call (a model switch).
+    kept : dict or None
+        ``{k: (x, P)}``: the posterior at the samples :func:`run_ukf_batch` was asked to
+        ``keep``, to start another filter there (a model switch at ``t[k]``).
     """
 
     t: np.ndarray
@@ -71,6 +74,7 @@ class UKFResult:
     Q_diag: object = None
     R_diag: object = None
     P_end: object = None
+    kept: object = None
 
     @property
     def steps_per_s(self) -> float:

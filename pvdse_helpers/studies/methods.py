@@ -273,18 +273,12 @@ def _errors(x, xh, start, stop=None):
             metrics.mean_relative_norm(x[sl][:, cur], xh[sl][:, cur]))
 
 
-def _filter(fit, model, run, y, case):
-    check_dt(fit, run.dt)
-    try:
-        return cs.run_filter(model, run, y, case).x
-    except est.FilterDivergedError:
-        return None
-
-
-def _filter_many(fits, run, ys, case):
-    """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
-    record, ``ys[stream]`` their measurements: one :func:`pvdse_helpers.estimate.run_ukf_batch`
-    call, in which a diverged filter stops and the others go on."""
+def _batch(fits, run, ys, case, x0=None, P0=None, spans=None, keep=None):
+    """Filters ``(fit, stream)`` on one record, ``ys[stream]`` their measurements, in one
+    :func:`pvdse_helpers.estimate.run_ukf_batch` call in which a diverged filter stops
+    (its place holds its FilterDivergedError) and the others go on. They start at the
+    record's true initial state with ``case.P0`` unless ``x0``, ``P0`` and ``spans`` say
+    otherwise; ``keep`` as in run_ukf_batch."""
     import warnings
 
     for fit, _ in fits:
@@ -294,11 +288,42 @@ def _filter_many(fits, run, ys, case):
     B = len(fits)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", est.FilterHealthWarning)
-        res = est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
-                                np.stack([ys[st] for _, st in fits]),
-                                np.repeat(run.x[:1], B, axis=0), case.P0, ukf, progress=False,
-                                on_divergence="return")
-    return [None if isinstance(r, est.FilterDivergedError) else r.x for r in res]
+        return est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
+                                 np.stack([ys[st] for _, st in fits]),
+                                 np.repeat(run.x[:1], B, axis=0) if x0 is None else x0,
+                                 case.P0 if P0 is None else P0, ukf, spans=spans, keep=keep,
+                                 progress=False, on_divergence="return")
+
+
+def _estimate(r):
+    """A filter's estimates, or None when it diverged."""
+    return None if isinstance(r, est.FilterDivergedError) else r.x
+
+
+def _filter_many(fits, run, ys, case):
+    """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
+    record (:func:`_batch`)."""
+    return [_estimate(r) for r in _batch(fits, run, ys, case)]
+
+
+def _switched(kept, switches, run, ys, case):
+    """Estimates (or None) of the filters whose model switches: ``switches`` holds
+    ``(job, (fit, stream), k)``, the filter ``kept[job]`` (a result of :func:`_batch`, which
+    kept its state at sample ``k``) going on from ``t[k]`` with ``fit``'s model. That is the
+    filter of a :class:`pvdse_helpers.estimate.ModelSchedule` switching at ``t[k]`` (equal
+    to it exactly), with the first model's part taken from the filter already run; one
+    batch for them all. A filter that diverged before ``k`` gives None."""
+    go = [(job, fs, k) for job, fs, k in switches if k in (kept[job].kept or {})]
+    out = {}
+    if go:
+        res = _batch([fs for _, fs, _ in go], run, ys, case,
+                     x0=np.stack([kept[job].kept[k][0] for job, _, k in go]),
+                     P0=np.stack([kept[job].kept[k][1] for job, _, k in go]),
+                     spans=[(k, len(run.t)) for *_, k in go])
+        for (job, _, k), r in zip(go, res):
+            out[(job, k)] = None if isinstance(r, est.FilterDivergedError) else np.concatenate(
+                [kept[job].x[:k + 1], r.x[1:]])
+    return [out.get((job, k)) for job, _, k in switches]
 
 
 def _streams_of(run, y, st):
@@ -383,16 +408,30 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             variant_streams = tuple(dict.fromkeys(n for n in (st.stream, "every_step") if n in st.event_streams))
             jobs = [(k, name) for k in keys
                     for name in (variant_streams if k in variant_options else st.event_streams)]
-            xs = _filter_many([(fits[(system, k)], name) for k, name in jobs], erun, eys, case)
-            kept = dict(zip(jobs, xs))
-            shown = {}
-            new_fits = {}
+            new_fits, k_sw, at_end = {}, {}, set()
             if kind == "Rg":
                 x_meas = ident.add_noise(erun.x, eseed)
                 sel = slice(k_ev, k_re)
                 params = PVParams().with_(Rg=st.Rg_after)
                 for key in keys:
                     new_fits[key] = fit_key(key, system, x_meas[sel], erun.u[sel], erun.dt, ident, params=params)
+                    k_sw[key] = min(switch_step(k_re, new_fits[key].cpu_seconds, erun.dt), len(erun.t) - 2)
+                # the same filter switched at the window's end too, as if the fit took no
+                # time (what the fit's CPU time costs), on two streams
+                at_end = {(key, name) for key, name in jobs
+                          if name in (st.stream, "every_step") and key not in variant_options}
+            # the filters that keep their model, each keeping its state where the
+            # re-identified one takes over; then those, in one batch
+            res = _batch([(fits[(system, k)], name) for k, name in jobs], erun, eys, case,
+                         keep=[(k_sw[k],) + ((k_re,) if (k, name) in at_end and k_sw[k] > k_re else ())
+                               for k, name in jobs] if kind == "Rg" else None)
+            kept = {job: _estimate(r) for job, r in zip(jobs, res)}
+            switches = ([(job, (new_fits[job[0]], job[1]), k_sw[job[0]]) for job in jobs]
+                        + [(job, (new_fits[job[0]], job[1]), k_re) for job in jobs
+                           if job in at_end and k_sw[job[0]] > k_re]) if kind == "Rg" else []
+            switched = dict(zip([(job, k) for job, _, k in switches],
+                                _switched(dict(zip(jobs, res)), switches, erun, eys, case)))
+            shown = {}
             for key, name in jobs:
                 xh = kept[(key, name)]
                 row = dict(system=system, method=key, event=kind, seed=eseed, stream=name)
@@ -405,28 +444,19 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                         shown[key] = xh
                 if kind == "Rg":
                     new = new_fits[key]
-                    cpu = new.cpu_seconds
-                    k_sw = min(switch_step(k_re, cpu, erun.dt), len(erun.t) - 2)
-                    sched = est.ModelSchedule((0.0, float(erun.t[k_sw])),
-                                              (fits[(system, key)].model, new.model))
-                    xr = _filter(new, sched, erun, eys[name], case)
-                    row.update(reid_seconds=new.fit_seconds, reid_cpu_seconds=cpu,
-                               switch_delay=float(erun.t[k_sw] - erun.t[k_re]))
+                    xr = switched[((key, name), k_sw[key])]
+                    row.update(reid_seconds=new.fit_seconds, reid_cpu_seconds=new.cpu_seconds,
+                               switch_delay=float(erun.t[k_sw[key]] - erun.t[k_re]))
                     if xr is None:
                         row.update(after_reid=np.inf, after_reid_currents=np.inf)
                     else:
                         row["after_reid"], row["after_reid_currents"] = _errors(erun.x, xr, k_re)
                         if name == st.stream and key in st.methods:
                             shown[key + " (re-identified)"] = xr
-                    at_end_run = name in (st.stream, "every_step") and key not in variant_options
-                    if at_end_run and k_sw > k_re:
-                        # the same filter switched at the window's end, as if the fit
-                        # took no time: what the fit's CPU time costs
-                        at_end = est.ModelSchedule((0.0, float(erun.t[k_re])),
-                                                   (fits[(system, key)].model, new.model))
-                        xe = _filter(new, at_end, erun, eys[name], case)
+                    if (key, name) in at_end and k_sw[key] > k_re:
+                        xe = switched[((key, name), k_re)]
                         row["after_reid_at_end"] = _errors(erun.x, xe, k_re)[0] if xe is not None else np.inf
-                    elif at_end_run:
+                    elif (key, name) in at_end:
                         row["after_reid_at_end"] = row["after_reid"]
                 ev_rows.append(row)
                 bar.update()
