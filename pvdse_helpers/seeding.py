@@ -50,6 +50,7 @@ PURPOSES = {
     "outliers": 14,            # where a record's dropouts and outliers are, and their sizes
     "bootstrap": 15,           # the resampled blocks of a bootstrap
     "ident_process_noise": 16, # the process noise of an identification record
+    "bench_trajectory": 17,    # another trajectory of a benchmark record (its start, its excitation)
 }
 
 

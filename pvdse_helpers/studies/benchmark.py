@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
@@ -67,7 +67,8 @@ from tqdm import tqdm
 
 from .. import seeding
 from ..knobs.catalogue import IDENT_NOISE_STD, SEED
-from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit
+from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit, integral_regression
+from ..identify.integral import default_window
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
@@ -75,6 +76,7 @@ from .identification_choices import variant_record
 __all__ = ["OdeSystem", "SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "METHODS", "PEERS", "CANDIDATES", "SCRIPT_ONLY",
            "NOISE_LEVELS", "INTERVALS", "LENGTHS", "HELD_OUT_SEED", "SUCCESS_TOL", "INCLUSION",
            "RegressionRecord", "score", "ode_record", "pv_record", "fit_method", "stlsq_cv_threshold",
+           "smoothing_cv", "CV_WINDOWS", "CV_SPLITS", "N_TRAJECTORIES",
            "run_benchmark", "summarise", "frontier", "frontier_level", "frontier_words", "headline", "holds_everywhere",
            "systems_table"]
 
@@ -264,9 +266,15 @@ class RegressionRecord:
     library : callable, optional
         ``library(x, u)``: the record's library (``theta``'s columns, in ``features``'
         order) evaluated on any states and inputs.
+    trajectory : callable, optional
+        ``trajectory(k)``, k >= 1: another record of the same system, seed and condition
+        (noise, interval, length) on another trajectory (:func:`record`'s
+        ``trajectory``), for the multiple-trajectory candidates.
 
-    The last four are what the integral formulation (``"integral_contribution"``) needs;
-    both record builders fill them, a hand-made record may leave them None.
+    ``t``, ``x_raw``, ``u_raw`` and ``library`` are what the integral formulation
+    (``"integral_contribution"``) and the cross-validated smoothing need; both record
+    builders fill them, :func:`record` also ``trajectory``; a hand-made record may leave
+    them None.
     """
 
     theta: np.ndarray
@@ -280,6 +288,7 @@ class RegressionRecord:
     x_raw: np.ndarray | None = None
     u_raw: np.ndarray | None = None
     library: object = None
+    trajectory: object = None
 
 
 def _truth_matrix(system: OdeSystem, powers):
@@ -309,7 +318,7 @@ def _library_of(lib, x, u):
 _ODE_CACHE: dict = {}
 
 
-def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
+def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0, trajectory=0):
     """A noisy record of one of pysindy's systems, as a regression problem.
 
     Parameters
@@ -324,6 +333,11 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
         Sample interval as a multiple of the system's ``dt``, in [1, 100].
     length : float
         Record length as a multiple of the system's ``t_end``, in [0.05, 10].
+    trajectory : int
+        0: the system's set-up; k >= 1 (in [0, 100]): another trajectory, from the set-up's
+        initial state with each component scaled by ``exp(0.2 z)``, ``z`` standard normal
+        (the stream ``bench_trajectory`` of ``seed``, index k), its noise the stream
+        ``ident_noise`` of ``seed`` with index k.
 
     Returns
     -------
@@ -334,14 +348,20 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
     noise = check("noise", noise, low=0, high=10)
     interval = check("interval", interval, low=1, high=100, integer=True)
     length = check("length", length, low=0.05, high=10)
+    trajectory = check("trajectory", trajectory, low=0, high=100, integer=True)
     s = ODE_SYSTEMS[name]
-    if name not in _ODE_CACHE or _ODE_CACHE[name][0] < length:
-        _ODE_CACHE.clear()       # one system at a time: the sweep runs system by system
-        _ODE_CACHE[name] = (max(length, 1.0), *_simulate_ode(s, s.t_end * max(length, 1.0)))
-    _, t, x = _ODE_CACHE[name]
+    if trajectory:
+        z = seeding.rng(seed, "bench_trajectory", trajectory).standard_normal(len(s.x0))
+        s = replace(s, x0=tuple(np.asarray(s.x0) * np.exp(0.2 * z)))
+    key = (name, s.x0)
+    if key not in _ODE_CACHE or _ODE_CACHE[key][0] < length:
+        if any(k[0] != name for k in _ODE_CACHE):
+            _ODE_CACHE.clear()       # one system at a time: the sweep runs system by system
+        _ODE_CACHE[key] = (max(length, 1.0), *_simulate_ode(s, s.t_end * max(length, 1.0)))
+    _, t, x = _ODE_CACHE[key]
     n = int(round(length * s.t_end / s.dt)) + 1
     t, x = t[:n], x[:n]
-    rng = seeding.rng(seed, "ident_noise")
+    rng = seeding.rng(seed, "ident_noise", trajectory) if trajectory else seeding.rng(seed, "ident_noise")
     x = x + noise * x.std(axis=0) * rng.standard_normal(x.shape)
     t, x = t[::interval], x[::interval]
     dt = s.dt * interval
@@ -362,7 +382,7 @@ def ode_record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
 _PV_CACHE: dict = {}
 
 
-def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
+def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0, trajectory=0):
     """A noisy record of one of the book's plants, as a regression problem.
 
     The plant's record of the estimation chapters' set-up
@@ -385,6 +405,10 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
         Sample interval as a multiple of 1e-4 s, in [1, 100].
     length : float
         Record length as a multiple of 0.5 s, in [0.05, 10].
+    trajectory : int
+        0: the seed's record; k >= 1 (in [0, 100]): another record of the plant, its
+        excitation and noise those of a seed drawn from the stream ``bench_trajectory`` of
+        ``seed``, index k.
 
     Returns
     -------
@@ -395,16 +419,20 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
     noise = IDENT_NOISE_STD.require(noise, name="noise")
     interval = check("interval", interval, low=1, high=100, integer=True)
     length = check("length", length, low=0.05, high=10)
+    trajectory = check("trajectory", trajectory, low=0, high=100, integer=True)
     base = ESTIMATION_DEFAULTS[_pv_system(name)]
-    key = (name, seed)
+    # another trajectory's seed: a draw of its own stream, in the range of the knob seed
+    draw = int(seeding.rng(seed, "bench_trajectory", trajectory).integers(SEED.high + 1)) if trajectory else seed
+    key = (name, seed, trajectory)
     if key not in _PV_CACHE or _PV_CACHE[key][0] < length:
-        _PV_CACHE.clear()
-        x0, run, truth, st = variant_record(name, seed, ident_noise_std=0.0,
+        if any(k[:2] != key[:2] for k in _PV_CACHE):
+            _PV_CACHE.clear()        # one plant and seed at a time, as the sweep runs
+        x0, run, truth, st = variant_record(name, draw, ident_noise_std=0.0,
                                             window=max(length, 1.0) * base.window)
         _PV_CACHE[key] = (max(length, 1.0), x0, run, truth, st)
     _, x0, run, truth, st = _PV_CACHE[key]
     n = int(round(length * base.window / run.dt)) + 1
-    x = st.with_(ident_noise_std=noise).add_noise(x0, seed)[:n:interval]
+    x = st.with_(ident_noise_std=noise).add_noise(x0, draw)[:n:interval]
     u = run.u[:n:interval]
     win = max(5, int(base.savgol_window // interval) | 1)
     fit = base.with_(savgol_window=win, ident_noise_std=noise, window=length * base.window).contribution() \
@@ -420,11 +448,13 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
                   library=fit.features.evaluate)
 
 
-def record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0):
-    """:func:`pv_record` or :func:`ode_record`, by the system's family."""
+def record(name, seed=HELD_OUT_SEED, noise=0.0, interval=1, length=1.0, trajectory=0):
+    """:func:`pv_record` or :func:`ode_record`, by the system's family, with its
+    ``trajectory`` callable: the same condition on another trajectory."""
     _check_system(name)
     f = pv_record if name in PV_SYSTEMS else ode_record
-    return f(name, seed=seed, noise=noise, interval=interval, length=length)
+    rec = f(name, seed=seed, noise=noise, interval=interval, length=length, trajectory=trajectory)
+    return replace(rec, trajectory=partial(f, name, seed, noise, interval, length))
 
 
 # ------------------------------------------------------------------------------- methods
@@ -481,6 +511,153 @@ def _bagged(opt, theta, xdot, seed):
     return _support_refit(theta, xdot, inclusion >= INCLUSION)
 
 
+# ------------------------------------------------------------------------------- candidates
+#: Savitzky-Golay windows [samples] (order 3, pysindy's ``SmoothedFiniteDifference``) the
+#: cross-validated candidates choose from, per record, those of at most a tenth of the
+#: record; 0 is no smoothing (the states as recorded, pysindy's ``FiniteDifference``).
+#: Chosen here before any run: the two families' fixed windows (pysindy's default 11, the
+#: plants' 51) and a few on each side.
+CV_WINDOWS = (0, 7, 11, 21, 51, 101, 201)
+#: Folds of the window's cross-validation (scikit-learn's ``TimeSeriesSplit``).
+CV_SPLITS = 3
+#: Records of the multiple-trajectory candidates: the record's own and two more of the
+#: same system and condition (:attr:`RegressionRecord.trajectory`).
+N_TRAJECTORIES = 3
+
+
+def _raw(rec, method):
+    """The record's raw samples and library, or an error naming what ``method`` needs."""
+    if any(v is None for v in (rec.t, rec.x_raw, rec.u_raw, rec.library)):
+        raise ParameterError(f"parameter 'rec' has no raw samples (t, x_raw, u_raw, library), which "
+                             f"method {method!r} needs; build it with record()")
+    return rec.t, rec.x_raw, rec.u_raw, rec.library
+
+
+def _select(A, Y):
+    """The contribution rule's coefficients, shape (n, L), on rows ``A``, targets ``Y``."""
+    opt = ContributionSelection().fit(A, Y)
+    return np.asarray(opt.coef_, dtype=float).reshape(Y.shape[1], A.shape[1])
+
+
+def _smooth(x, t, window):
+    """States smoothed by a Savitzky-Golay window of ``window`` samples (order 3; 0: as
+    recorded) and their finite-difference derivative, by pysindy's differentiators."""
+    if window == 0:
+        return x, np.asarray(ps.FiniteDifference()(x, t))
+    diff = ps.SmoothedFiniteDifference(smoother_kws=dict(window_length=window, polyorder=3),
+                                       save_smooth=True)
+    xdot = np.asarray(diff(x, t))
+    return np.asarray(diff.smoothed_x_), xdot
+
+
+def _fit_smoothed(xs, xdot, u, t, library, window, integral):
+    """The contribution rule on a record smoothed with ``window``: on the derivative's rows
+    inside the smoothing's edges, or on the integral regression of the smoothed states."""
+    if integral:
+        return _select(*integral_regression(xs, u, t, library))
+    h = window // 2
+    rows = slice(h, len(t) - h)
+    return _select(np.asarray(library(xs[rows], u[rows]), dtype=float), xdot[rows])
+
+
+def smoothing_cv(rec, integral=False, windows=CV_WINDOWS, n_splits=CV_SPLITS):
+    """The contribution rule with its Savitzky-Golay window chosen per record by
+    cross-validation on held-out time blocks.
+
+    For every window of ``windows`` of at most a tenth of the record, the record's raw
+    states are smoothed once (pysindy's ``SmoothedFiniteDifference``, order 3), the rule is
+    fitted on each training block of scikit-learn's ``TimeSeriesSplit`` (on the
+    derivative's rows, or with ``integral`` on the integral regression of the block's
+    smoothed states), and scored on the next block by how well its model predicts the
+    block's *raw* increments ``x(t_b) - x(t_a)`` over windows of
+    :func:`~pvdse_helpers.identify.integral.default_window` samples from the library's
+    integrals of the smoothed states: a target that no window changes, so no window is
+    favoured by its own smoothing. The score is the held-out R^2 averaged over the
+    equations (``r2_score``) and the folds; the best window's fit of the whole record is
+    returned.
+
+    Parameters
+    ----------
+    rec : RegressionRecord
+        With its raw samples (:func:`record`).
+    integral : bool
+        The integral regression (True) or the derivative (False).
+    windows : sequence of int
+        Windows [samples], each 0 (no smoothing) or odd and at least 5.
+    n_splits : int
+        Folds, in [2, 10].
+
+    Returns
+    -------
+    coef : ndarray, shape (n, L)
+    window : int
+        The chosen window [samples].
+    """
+    t, x, u, library = _raw(rec, "cv_integral" if integral else "cv_contribution")
+    windows = check_list("windows", windows, low=0, high=10_001, integer=True)
+    bad = [w for w in windows if w != 0 and (w < 5 or w % 2 == 0)]
+    if bad:
+        raise ParameterError(f"parameter 'windows' must hold 0 or odd windows of at least 5 samples, got {bad}")
+    n_splits = check("n_splits", n_splits, low=2, high=10, integer=True)
+    N = len(t)
+    usable = [w for w in windows if w <= N // 10]
+    if not usable:
+        raise ParameterError(f"parameter 'windows': none of {windows} is at most a tenth of the "
+                             f"record's {N} samples")
+    folds = list(TimeSeriesSplit(n_splits).split(t))
+    scores, fits = [], {}
+    for w in usable:
+        xs, xdot = _smooth(x, t, w)
+        h = w // 2
+        score_w = 0.0
+        for tr, te in folds:
+            if integral:
+                coef = _fit_smoothed(xs[tr], None, u[tr], t[tr], library, w, True)
+            else:
+                inside = tr[(tr >= h) & (tr < N - h)]
+                coef = _select(np.asarray(library(xs[inside], u[inside]), dtype=float), xdot[inside])
+            W = default_window(len(te))
+            A, _ = integral_regression(xs[te], u[te], t[te], library, window=W)
+            a = np.arange(len(A))
+            Y = x[te][a + W] - x[te][a]              # the raw increments
+            score_w += r2_score(Y, A @ coef.T) / len(folds)
+        scores.append(score_w)
+        fits[w] = (xs, xdot)
+    best = usable[int(np.argmax(scores))]
+    xs, xdot = fits[best]
+    return _fit_smoothed(xs, xdot, u, t, library, best, integral), int(best)
+
+
+def _trajectories(rec, method):
+    """The record and its :data:`N_TRAJECTORIES` - 1 other trajectories."""
+    if rec.trajectory is None:
+        raise ParameterError(f"parameter 'rec' has no other trajectories, which method {method!r} "
+                             "needs; build it with record()")
+    _raw(rec, method)
+    return [rec] + [rec.trajectory(k) for k in range(1, N_TRAJECTORIES)]
+
+
+def _tls_refit(theta, xdot, coef):
+    """Total least squares of every equation on the support of ``coef``: the columns and
+    the target scaled to unit root mean square, the coefficients from the right singular
+    vector of ``[theta_S, xdot_j]`` of the smallest singular value (numpy's SVD;
+    scikit-learn offers no total least squares)."""
+    out = np.zeros_like(coef)
+    for j in range(xdot.shape[1]):
+        s = np.flatnonzero(coef[j])
+        if not len(s):
+            continue
+        Z = np.column_stack([theta[:, s], xdot[:, j]])
+        scale = np.sqrt(np.mean(Z ** 2, axis=0))
+        scale[scale == 0] = 1.0
+        v = np.linalg.svd(Z / scale, full_matrices=False)[2][-1]
+        if v[-1] == 0:                       # no TLS solution: keep least squares
+            out[j, s] = coef[j, s]
+            continue
+        out[j, s] = -v[:-1] / v[-1] * scale[-1] / scale[:-1]
+    return out
+
+
 def _peer(name, threshold=None):
     return {"contribution": lambda: ContributionSelection(),
             "algorithm1": lambda: Algorithm1(gamma=15.0, method="stls"),
@@ -503,14 +680,22 @@ METHODS = {
     "ensemble": "ensemble of STLSQ (CV threshold)",
     "ensemble_contribution": "ensemble of the contribution rule (candidate)",
     "integral_contribution": "contribution rule on the integral regression (candidate)",
+    "ensemble_integral": "ensemble of the contribution rule on the integral regression (candidate)",
+    "cv_contribution": "contribution rule, smoothing window by cross-validation (candidate)",
+    "cv_integral": "contribution rule on the integral regression of states smoothed by a "
+                   "cross-validated window (candidate)",
+    "multi_contribution": f"contribution rule on {N_TRAJECTORIES} trajectories (candidate)",
+    "multi_integral": f"contribution rule on the integral regression of {N_TRAJECTORIES} trajectories (candidate)",
+    "tls_contribution": "contribution rule's support, total least squares coefficients (candidate)",
 }
 #: The book's rules and pysindy's peers.
 PEERS = ("contribution", "algorithm1", "stlsq_cv", "stlsq_0.1", "sr3", "ssr", "frols", "ensemble")
 #: Candidate rules, measured but not the default.
-CANDIDATES = ("ensemble_contribution", "integral_contribution")
+CANDIDATES = ("ensemble_contribution", "integral_contribution", "ensemble_integral", "cv_contribution",
+              "cv_integral", "multi_contribution", "multi_integral", "tls_contribution")
 #: Methods that ``benchmarks/bench_beyond.py`` runs and chapter 12's ``bench_methods``
 #: knob does not offer (a new choice of the knob rewrites the chapter's parameters cell).
-SCRIPT_ONLY = ("integral_contribution",)
+SCRIPT_ONLY = CANDIDATES[1:]
 
 
 def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
@@ -518,21 +703,37 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
 
     ``cache`` (a dict, optional) keeps the cross-validated threshold between the two
     methods that use it, and for the contribution rule the number of equations its
-    held-out check flagged (``"contribution unsupported"``). ``"integral_contribution"``
-    reads the record's raw samples (``t``, ``x_raw``, ``u_raw``, ``library``) instead of
-    ``theta`` and ``xdot`` (:func:`pvdse_helpers.identify.integral.integral_fit` at its
-    default window).
+    held-out check flagged (``"contribution unsupported"``), and for the cross-validated
+    candidates the chosen window (``"<method> window"``). The candidates on the integral
+    regression (``"integral_contribution"``, ``"ensemble_integral"``, at
+    :func:`pvdse_helpers.identify.integral.integral_fit`'s default window) and those that
+    smooth the record themselves (``"cv_contribution"``, ``"cv_integral"``,
+    :func:`smoothing_cv`) read the record's raw samples (``t``, ``x_raw``, ``u_raw``,
+    ``library``) instead of ``theta`` and ``xdot``; ``"multi_contribution"`` and
+    ``"multi_integral"`` also its other trajectories (``trajectory``), their rows stacked
+    under the record's as pysindy stacks a multiple-trajectory fit's (each trajectory
+    smoothed, differentiated or integrated on its own).
     """
     check("method", method, choices=tuple(METHODS))
     cache = {} if cache is None else cache
     theta, xdot = rec.theta, rec.xdot
-    if method == "integral_contribution":
-        if any(v is None for v in (rec.t, rec.x_raw, rec.u_raw, rec.library)):
-            raise ParameterError("parameter 'rec' has no raw samples (t, x_raw, u_raw, library), which "
-                                 "method 'integral_contribution' needs; build it with record()")
+    if method in ("integral_contribution", "ensemble_integral", "cv_contribution", "cv_integral",
+                  "multi_contribution", "multi_integral"):
+        t, x, u, library = _raw(rec, method)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return integral_fit(rec.x_raw, rec.u_raw, rec.t, rec.library, names=rec.states)
+            if method == "integral_contribution":
+                return integral_fit(x, u, t, library, names=rec.states)
+            if method == "ensemble_integral":
+                return _bagged(ContributionSelection(), *integral_regression(x, u, t, library), seed)
+            if method in ("cv_contribution", "cv_integral"):
+                coef, cache[f"{method} window"] = smoothing_cv(rec, integral=method == "cv_integral")
+                return coef
+            recs = _trajectories(rec, method)
+            if method == "multi_contribution":
+                return _select(np.vstack([r.theta for r in recs]), np.vstack([r.xdot for r in recs]))
+            regs = [integral_regression(r.x_raw, r.u_raw, r.t, r.library) for r in recs]
+            return _select(np.vstack([A for A, _ in regs]), np.vstack([Y for _, Y in regs]))
     if method in ("stlsq_cv", "ensemble") and "threshold" not in cache:
         cache["threshold"] = stlsq_cv_threshold(theta, xdot)
     with warnings.catch_warnings():
@@ -541,6 +742,8 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
             return _bagged(ps.STLSQ(threshold=cache["threshold"]), theta, xdot, seed)
         if method == "ensemble_contribution":
             return _bagged(ContributionSelection(), theta, xdot, seed)
+        if method == "tls_contribution":
+            return _tls_refit(theta, xdot, _select(theta, xdot))
         opt = _peer(method, cache.get("threshold"))
         opt.fit(theta, xdot)
         if isinstance(opt, ContributionSelection):      # its held-out check, for flag_summary
@@ -588,8 +791,9 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
         One row per (system, seed, noise, interval, length, method): ``family`` ("pv" or
         "ode"), ``dt`` [s], ``samples``, the :func:`score` columns, ``seconds`` (the
         method's wall time on the record; the cross-validation counted in ``stlsq_cv``)
-        and ``flagged``: the equations the contribution rule's held-out check flagged
-        (:class:`~pvdse_helpers.identify.UnsupportedModelWarning`), -1 for the other methods.
+        ``flagged``: the equations the contribution rule's held-out check flagged
+        (:class:`~pvdse_helpers.identify.UnsupportedModelWarning`), -1 for the other methods,
+        and ``window``: the cross-validated candidates' chosen window [samples], -1 for the others.
     """
     import pandas as pd
     for s in systems:
@@ -624,6 +828,7 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
             rows.append(dict(system=s, family="pv" if s in PV_SYSTEMS else "ode", seed=seed, noise=noise,
                              interval=k, length=f, dt=rec.dt, samples=len(rec.xdot), method=m,
                              seconds=sec, flagged=cache.get(f"{m} unsupported", -1),
+                             window=cache.get(f"{m} window", -1),
                              **score(coef, rec.truth)))
     return pd.DataFrame(rows)
 
