@@ -1,5 +1,7 @@
 """The benchmark beyond the paper (pvdse_helpers/studies/benchmark.py): scoring, systems,
 methods and the sweep, on tiny sizes."""
+from dataclasses import replace
+
 import numpy as np
 import pysindy as ps
 import pytest
@@ -108,9 +110,65 @@ def test_the_integral_method_recovers_a_clean_ode_record(name):
     assert out["exact"] and out["max_rel_error"] < 1e-3, out
 
 
-def test_the_integral_method_needs_the_raw_record():
+@pytest.mark.parametrize("method", ["integral_contribution", "ensemble_integral", "cv_contribution",
+                                    "cv_integral", "multi_contribution", "multi_integral"])
+def test_the_raw_record_methods_need_the_raw_record(method):
     with pytest.raises(ParameterError, match="'rec'"):
-        B.fit_method("integral_contribution", _synthetic())
+        B.fit_method(method, _synthetic())
+
+
+_NEW_CANDIDATES = ["ensemble_integral", "cv_contribution", "cv_integral", "multi_contribution",
+                   "multi_integral", "tls_contribution"]
+
+
+@pytest.mark.parametrize("method", _NEW_CANDIDATES)
+def test_each_candidate_recovers_a_clean_linear_system(method):
+    """The forced damped oscillator is linear in its states and input: on its clean record
+    every candidate keeps exactly its four terms of the degree-2 library."""
+    rec = B.record("forced_oscillator", noise=0.0, length=0.3)
+    out = B.score(B.fit_method(method, rec, seed=9), rec.truth)
+    assert out["exact"] and out["max_rel_error"] < 1e-2, out
+
+
+def test_other_trajectories_are_other_records_of_the_same_model():
+    rec = B.record("forced_oscillator", noise=0.1, length=0.3)
+    other = rec.trajectory(1)
+    assert other.x_raw.shape == rec.x_raw.shape and not np.allclose(other.x_raw[0], rec.x_raw[0])
+    np.testing.assert_array_equal(other.truth, rec.truth)
+    np.testing.assert_array_equal(other.x_raw, rec.trajectory(1).x_raw)       # by seed and index
+    assert not np.allclose(rec.trajectory(2).x_raw, other.x_raw)
+    with pytest.raises(ParameterError, match="'trajectory'"):
+        B.ode_record("lorenz", trajectory=-1)
+    with pytest.raises(ParameterError, match="'rec'"):
+        B.fit_method("multi_contribution", replace(rec, trajectory=None))
+
+
+@pytest.mark.parametrize("name", ["duffing", "van_der_pol"])
+def test_cross_validated_window_smooths_a_noisy_record(name):
+    """Noise of a tenth of each state's std: the held-out raw increments choose a
+    smoothing window over the raw samples (window 0), whose finite differences are mostly
+    noise, for both the derivative's and the integral's rule; the window is one offered."""
+    noisy = B.record(name, noise=0.1, length=0.5)
+    for integral in (False, True):
+        coef, window = B.smoothing_cv(noisy, integral=integral)
+        assert window in B.CV_WINDOWS and window > 0 and coef.shape == noisy.truth.shape
+    assert B.smoothing_cv(noisy, windows=(0,))[1] == 0
+
+
+@pytest.mark.parametrize("kw, name", [(dict(windows=(11, 12)), "windows"), (dict(windows=(3,)), "windows"),
+                                      (dict(windows=(5001,)), "windows"), (dict(n_splits=1), "n_splits")])
+def test_cross_validated_window_refuses_bad_input(kw, name):
+    rec = B.record("forced_oscillator", noise=0.0, length=0.3)
+    with pytest.raises(ParameterError, match=f"'{name}'"):
+        B.smoothing_cv(rec, **kw)
+
+
+def test_total_least_squares_is_exact_on_exact_data_and_keeps_the_support():
+    rec = _synthetic(3)
+    exact = rec.theta @ rec.truth.T
+    np.testing.assert_allclose(B._tls_refit(rec.theta, exact, rec.truth), rec.truth, rtol=1e-8)
+    noisy = B.fit_method("tls_contribution", rec)
+    assert ((noisy != 0) == (B.fit_method("contribution", rec) != 0)).all()
 
 
 @pytest.mark.parametrize("call, name", [
@@ -145,7 +203,7 @@ def test_cross_validated_threshold_separates_the_support():
     assert B.score(opt.coef_, rec.truth)["exact"]
 
 
-@pytest.mark.parametrize("method", ["ensemble", "ensemble_contribution", "contribution", "frols"])
+@pytest.mark.parametrize("method", ["ensemble", "ensemble_contribution", "contribution", "frols", "tls_contribution"])
 def test_methods_recover_a_synthetic_support(method):
     rec = _synthetic(1)
     out = B.score(B.fit_method(method, rec, seed=3), rec.truth)
