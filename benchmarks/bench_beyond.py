@@ -49,12 +49,14 @@ def _table(summary, axis):
 
 
 def _family_table(summary, axis):
-    """Exact-support rate over every system and seed of a family / largest relative error,
-    per family and level (rows) and method (columns)."""
-    g = summary.assign(n_exact=summary.exact_rate * summary.records).groupby(
+    """Exact-support rate / success rate over every system and seed of a family, largest
+    relative error, per family and level (rows) and method (columns)."""
+    g = summary.assign(n_exact=summary.exact_rate * summary.records,
+                       n_success=summary.success_rate * summary.records).groupby(
         ["family", axis, "method"], sort=False)
-    t = g.agg(records=("records", "sum"), n_exact=("n_exact", "sum"), err=("max_rel_error", "max"))
-    cells = [f"{x / n:.2f} {e:6.2g}" for x, n, e in zip(t.n_exact, t.records, t.err)]
+    t = g.agg(records=("records", "sum"), n_exact=("n_exact", "sum"), n_success=("n_success", "sum"),
+              err=("max_rel_error", "max"))
+    cells = [f"{x / n:.2f}/{r / n:.2f} {e:6.2g}" for x, r, n, e in zip(t.n_exact, t.n_success, t.records, t.err)]
     return t.assign(cell=cells).reset_index().pivot_table(index=["family", axis], columns="method",
                                                           values="cell", aggfunc="first", sort=False)
 
@@ -99,8 +101,8 @@ def main():
             print(f"\n=== {axis} ({unit}): exact-support rate / success rate over seeds, "
                   "largest relative error ===")
             print(_table(summ, axis).to_string())
-            print(f"\n--- {axis}, per family: exact-support rate over every system and seed, "
-                  "largest relative error ---")
+            print(f"\n--- {axis}, per family: exact-support rate / success rate over every system "
+                  "and seed, largest relative error ---")
             print(_family_table(summ, axis).to_string())
             for fam in ("pv", "ode"):
                 fr = B.frontier(df, axis, family=fam)

@@ -14,13 +14,20 @@ derivative of a record, so the rules differ only in how they choose the support:
   kappa=1e-3)``, ``FROLS(alpha=0.05, kappa=1e-7)``); ``EnsembleOptimizer`` bagging
   ``STLSQ`` at the cross-validated threshold, its support the terms whose inclusion
   probability over the bags is at least :data:`INCLUSION` (``"ensemble"``);
-* candidates, measured and not adopted: the contribution rule bagged the same way
-  (``"ensemble_contribution"``), and the contribution rule on the integral (weak)
+* candidates (:data:`CANDIDATES`), measured and not adopted: the contribution rule bagged
+  the same way (``"ensemble_contribution"``); the contribution rule on the integral (weak)
   regression of the record's raw samples (``"integral_contribution"``,
-  :func:`pvdse_helpers.identify.integral.integral_fit`; the one method that reads
-  neither ``theta`` nor the derivative, but the same library of the raw states and
-  inputs, measured below). ``benchmarks/bench_beyond.py`` runs it; chapter 12's
-  ``bench_methods`` knob does not offer it (:data:`SCRIPT_ONLY`).
+  :func:`pvdse_helpers.identify.integral.integral_fit`, which reads neither ``theta`` nor
+  the derivative, but the same library of the raw states and inputs), and that regression
+  bagged (``"ensemble_integral"``); the Savitzky-Golay window chosen per record by
+  cross-validation on held-out time blocks (:func:`smoothing_cv`) for the derivative's
+  rule (``"cv_contribution"``) and for the integral rule on the smoothed states
+  (``"cv_integral"``); :data:`N_TRAJECTORIES` records of the same condition, their rows
+  stacked as a pysindy multiple-trajectory fit stacks them (``"multi_contribution"``,
+  ``"multi_integral"``; the record's other trajectories, :attr:`RegressionRecord.trajectory`);
+  and the contribution rule's support with total least squares coefficients
+  (``"tls_contribution"``). ``benchmarks/bench_beyond.py`` runs them and states what they
+  measured; chapter 12's ``bench_methods`` knob offers only the first (:data:`SCRIPT_ONLY`).
 
 Systems (:data:`SYSTEMS`):
 
