@@ -111,13 +111,13 @@ def test_the_integral_method_recovers_a_clean_ode_record(name):
 
 
 @pytest.mark.parametrize("method", ["integral_contribution", "ensemble_integral", "cv_contribution",
-                                    "cv_integral", "multi_contribution", "multi_integral"])
+                                    "cv_integral", "cv_either", "multi_contribution", "multi_integral"])
 def test_the_raw_record_methods_need_the_raw_record(method):
     with pytest.raises(ParameterError, match="'rec'"):
         B.fit_method(method, _synthetic())
 
 
-_NEW_CANDIDATES = ["ensemble_integral", "cv_contribution", "cv_integral", "multi_contribution",
+_NEW_CANDIDATES = ["ensemble_integral", "cv_contribution", "cv_integral", "cv_either", "multi_contribution",
                    "multi_integral", "tls_contribution"]
 
 
@@ -149,10 +149,18 @@ def test_cross_validated_window_smooths_a_noisy_record(name):
     smoothing window over the raw samples (window 0), whose finite differences are mostly
     noise, for both the derivative's and the integral's rule; the window is one offered."""
     noisy = B.record(name, noise=0.1, length=0.5)
+    scores = {}
     for integral in (False, True):
-        coef, window = B.smoothing_cv(noisy, integral=integral)
+        coef, window, scores[integral] = B.smoothing_cv(noisy, integral=integral)
         assert window in B.CV_WINDOWS and window > 0 and coef.shape == noisy.truth.shape
+        assert B.smoothing_cv(noisy, integral=integral, windows=(0,))[2] < scores[integral] <= 1
     assert B.smoothing_cv(noisy, windows=(0,))[1] == 0
+    # the better of the two is the combined candidate's, its window signed by the rule
+    cache = {}
+    coef = B.fit_method("cv_either", noisy, cache=cache)
+    win = cache["cv_either window"]
+    np.testing.assert_array_equal(coef, B.smoothing_cv(noisy, integral=win >= 0)[0])
+    assert (win >= 0) == (scores[True] > scores[False])       # a tie keeps the derivative's
 
 
 @pytest.mark.parametrize("kw, name", [(dict(windows=(11, 12)), "windows"), (dict(windows=(3,)), "windows"),

@@ -22,7 +22,8 @@ derivative of a record, so the rules differ only in how they choose the support:
   bagged (``"ensemble_integral"``); the Savitzky-Golay window chosen per record by
   cross-validation on held-out time blocks (:func:`smoothing_cv`) for the derivative's
   rule (``"cv_contribution"``) and for the integral rule on the smoothed states
-  (``"cv_integral"``); :data:`N_TRAJECTORIES` records of the same condition, their rows
+  (``"cv_integral"``), and of the two the one whose held-out score is higher
+  (``"cv_either"``); :data:`N_TRAJECTORIES` records of the same condition, their rows
   stacked as a pysindy multiple-trajectory fit stacks them (``"multi_contribution"``,
   ``"multi_integral"``; the record's other trajectories, :attr:`RegressionRecord.trajectory`);
   and the contribution rule's support with total least squares coefficients
@@ -599,6 +600,9 @@ def smoothing_cv(rec, integral=False, windows=CV_WINDOWS, n_splits=CV_SPLITS):
     coef : ndarray, shape (n, L)
     window : int
         The chosen window [samples].
+    score : float
+        Its held-out score (the mean R^2 of the raw increments, at most 1), comparable
+        between the two regressions of the same record.
     """
     t, x, u, library = _raw(rec, "cv_integral" if integral else "cv_contribution")
     windows = check_list("windows", windows, low=0, high=10_001, integer=True)
@@ -630,9 +634,9 @@ def smoothing_cv(rec, integral=False, windows=CV_WINDOWS, n_splits=CV_SPLITS):
             score_w += r2_score(Y, A @ coef.T) / len(folds)
         scores.append(score_w)
         fits[w] = (xs, xdot)
-    best = usable[int(np.argmax(scores))]
-    xs, xdot = fits[best]
-    return _fit_smoothed(xs, xdot, u, t, library, best, integral), int(best)
+    i = int(np.argmax(scores))
+    xs, xdot = fits[usable[i]]
+    return _fit_smoothed(xs, xdot, u, t, library, usable[i], integral), int(usable[i]), float(scores[i])
 
 
 def _trajectories(rec, method):
@@ -691,6 +695,7 @@ METHODS = {
     "cv_contribution": "contribution rule, smoothing window by cross-validation (candidate)",
     "cv_integral": "contribution rule on the integral regression of states smoothed by a "
                    "cross-validated window (candidate)",
+    "cv_either": "the better by held-out score of the two cross-validated candidates (candidate)",
     "multi_contribution": f"contribution rule on {N_TRAJECTORIES} trajectories (candidate)",
     "multi_integral": f"contribution rule on the integral regression of {N_TRAJECTORIES} trajectories (candidate)",
     "tls_contribution": "contribution rule's support, total least squares coefficients (candidate)",
@@ -699,7 +704,7 @@ METHODS = {
 PEERS = ("contribution", "algorithm1", "stlsq_cv", "stlsq_0.1", "sr3", "ssr", "frols", "ensemble")
 #: Candidate rules, measured but not the default.
 CANDIDATES = ("ensemble_contribution", "integral_contribution", "ensemble_integral", "cv_contribution",
-              "cv_integral", "multi_contribution", "multi_integral", "tls_contribution")
+              "cv_integral", "cv_either", "multi_contribution", "multi_integral", "tls_contribution")
 #: Methods that ``benchmarks/bench_beyond.py`` runs and chapter 12's ``bench_methods``
 #: knob does not offer (a new choice of the knob rewrites the chapter's parameters cell).
 SCRIPT_ONLY = CANDIDATES[1:]
@@ -711,7 +716,8 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
     ``cache`` (a dict, optional) keeps the cross-validated threshold between the two
     methods that use it, and for the contribution rule the number of equations its
     held-out check flagged (``"contribution unsupported"``), and for the cross-validated
-    candidates the chosen window (``"<method> window"``). The candidates on the integral
+    candidates the chosen window (``"<method> window"``; for ``"cv_either"`` negative,
+    ``-1000 - window``, when the derivative's rule won). The candidates on the integral
     regression (``"integral_contribution"``, ``"ensemble_integral"``, at
     :func:`pvdse_helpers.identify.integral.integral_fit`'s default window) and those that
     smooth the record themselves (``"cv_contribution"``, ``"cv_integral"``,
@@ -725,7 +731,7 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
     cache = {} if cache is None else cache
     theta, xdot = rec.theta, rec.xdot
     if method in ("integral_contribution", "ensemble_integral", "cv_contribution", "cv_integral",
-                  "multi_contribution", "multi_integral"):
+                  "cv_either", "multi_contribution", "multi_integral"):
         t, x, u, library = _raw(rec, method)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -734,7 +740,13 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
             if method == "ensemble_integral":
                 return _bagged(ContributionSelection(), *integral_regression(x, u, t, library), seed)
             if method in ("cv_contribution", "cv_integral"):
-                coef, cache[f"{method} window"] = smoothing_cv(rec, integral=method == "cv_integral")
+                coef, cache[f"{method} window"], _ = smoothing_cv(rec, integral=method == "cv_integral")
+                return coef
+            if method == "cv_either":
+                fits = [smoothing_cv(rec, integral=i) for i in (False, True)]
+                coef, window, _ = max(fits, key=lambda f: f[2])
+                # the window, negative for the derivative's rule (-1000 - window: -1 is "none")
+                cache[f"{method} window"] = window if coef is fits[1][0] else -1000 - window
                 return coef
             recs = _trajectories(rec, method)
             if method == "multi_contribution":
@@ -800,7 +812,8 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
         method's wall time on the record; the cross-validation counted in ``stlsq_cv``)
         ``flagged``: the equations the contribution rule's held-out check flagged
         (:class:`~pvdse_helpers.identify.UnsupportedModelWarning`), -1 for the other methods,
-        and ``window``: the cross-validated candidates' chosen window [samples], -1 for the others.
+        and ``window``: the cross-validated candidates' chosen window [samples] (``cv_either``:
+        ``-1000 - window`` when the derivative's rule won), -1 for the others.
     """
     import pandas as pd
     for s in systems:
