@@ -19,8 +19,97 @@ over every system of a family), and writes every record's row to
 ``build/benchmarks/beyond.csv`` and the tables to ``build/benchmarks/beyond.json``.
 
 ``--quick``: three plants, pysindy's five systems, one seed, three noise levels, two
-intervals and two lengths (about two minutes on one core). ``--noises``, ``--intervals``
-and ``--lengths`` replace the sweep's levels of one axis.
+intervals and two lengths (48 records; 757 s wall for all 17 methods on the shared
+two-core machine, 2026-12-24). ``--noises``, ``--intervals`` and ``--lengths`` replace the
+sweep's levels of one axis.
+
+Candidates for a default rule (``CANDIDATES``; none adopted)
+-------------------------------------------------------------
+* ``ensemble_contribution``: pysindy's ``EnsembleOptimizer`` bagging rows around
+  ``ContributionSelection`` (20 bags), support the terms kept in at least half the bags
+  (``INCLUSION``), least squares on it; ``ensemble_integral`` the same on the integral
+  regression's rows.
+* ``integral_contribution``: the contribution rule on the integral (weak) regression of the
+  raw samples (``identify/integral.py``).
+* ``cv_contribution``, ``cv_integral``: the Savitzky-Golay window (order 3, pysindy's
+  ``SmoothedFiniteDifference``; 0, 7, 11, 21, 51, 101, 201 samples, those up to a tenth of
+  the record) chosen per record by scikit-learn's ``TimeSeriesSplit`` (3 folds), scored
+  by the held-out raw increments (``benchmark.smoothing_cv``), for the derivative's rule
+  and for the integral rule on the smoothed states; ``cv_either`` the one of the two with
+  the higher held-out score.
+* ``multi_contribution``, ``multi_integral``: three records of the same condition (the
+  record and two more trajectories: the plants' other excitation and noise draws, pysindy's
+  systems from other initial states), their rows stacked as a multiple-trajectory fit
+  stacks them. Three times the data of the others.
+* ``tls_contribution``: the contribution rule's support, total least squares coefficients.
+
+Measured 2026-12-24 at commit 2f623c7 (the code of the candidates as first measured at
+65541f9, with ``cv_either`` added), held-out seeds 9 and 10, every plant and every one of
+pysindy's systems, one axis at a time::
+
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bench_beyond.py --seeds 2 \
+        --systems <the 8 plants> --noises 1.0 3.0 --intervals 5 10 --lengths 1.0
+    ... --systems <the 8 plants> --noises 0.3 --intervals 1 --lengths 1.0
+    ... --systems <pysindy's 5> --noises 0.3 1.0 --intervals 5 10 --lengths 1.0
+    ... --systems <pysindy's 5> --noises 0.1 --intervals 1 --lengths 1.0
+
+Successes (exact support, every true coefficient within 5 %) and, in brackets, exact
+supports, of 16 plant records (noise std [A or V] / interval, multiple of 1e-4 s) and of
+10 records of pysindy's systems (noise as a fraction of each state's std / multiple of
+the base interval; columns ``pv`` the plants, ``ode`` pysindy's systems). The best peer is
+the pysindy peer with the most successes (ties: the first of ``PEERS``); the base noise is
+0.1 for the plants and 0.01 for pysindy's systems:
+
+=====================  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========
+method                 pv 0.1/1    pv 0.3/1    pv 1/1      pv 3/1      pv 0.1/5    pv 0.1/10   ode .01/1   ode 0.1/1   ode 0.3/1   ode 1/1     ode .01/5   ode .01/10
+=====================  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========
+best peer              0 (0)       0 (0)       0 (0)       0 (0)       0 (0)       0 (0)       8 (8)       2 (2)       1 (2)       0 (0)       5 (6)       1 (2)
+contribution           14 (14)     0 (0)       0 (0)       0 (0)       6 (7)       3 (4)       4 (4)       0 (0)       0 (0)       0 (0)       8 (10)      4 (6)
+ensemble_contribution  15 (15)     0 (0)       0 (0)       0 (0)       7 (8)       3 (3)       4 (4)       0 (0)       0 (0)       0 (0)       8 (10)      4 (6)
+integral_contribution  16 (16)     6 (7)       0 (0)       0 (0)       7 (8)       1 (3)       10 (10)     4 (4)       2 (2)       0 (0)       9 (10)      7 (10)
+ensemble_integral      16 (16)     6 (7)       0 (0)       0 (0)       7 (8)       1 (3)       10 (10)     4 (4)       2 (2)       0 (0)       9 (10)      7 (10)
+cv_contribution        15 (15)     3 (4)       0 (0)       0 (0)       11 (11)     4 (6)       10 (10)     4 (4)       1 (4)       0 (0)       9 (10)      6 (9)
+cv_integral            15 (15)     8 (9)       0 (2)       0 (0)       6 (7)       1 (3)       10 (10)     7 (10)      3 (4)       0 (2)       9 (10)      6 (9)
+cv_either              16 (16)     6 (7)       0 (1)       0 (0)       9 (10)      4 (6)       10 (10)     6 (9)       3 (4)       0 (2)       9 (10)      6 (9)
+multi_contribution     16 (16)     2 (2)       0 (0)       0 (0)       11 (13)     5 (9)       4 (4)       0 (0)       0 (0)       0 (0)       8 (9)       4 (8)
+multi_integral         16 (16)     9 (11)      0 (0)       0 (0)       12 (13)     4 (6)       10 (10)     4 (4)       2 (2)       0 (0)       10 (10)     9 (10)
+tls_contribution       14 (14)     0 (0)       0 (0)       0 (0)       5 (7)       2 (4)       3 (4)       0 (0)       0 (0)       0 (0)       9 (10)      4 (6)
+=====================  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========  ==========
+
+(The best peer is ``stlsq_cv`` but at pysindy's systems' noise 0.1, ``ssr``, and interval
+10, ``stlsq_0.1``; on the plants no peer has the exact support on any of these records.)
+
+No candidate meets issue 23's targets: at the plants' noise std 1.0 none succeeds on any
+record (``cv_integral`` has 2 exact supports of 16, the largest relative errors 0.057 and
+0.16), at noise std 3.0 none has an exact support, and at dt 5e-4 the best,
+``multi_integral``, succeeds on 12 of 16 (both seeds of ``single_high_power`` and of
+``single_stiff_ac`` fail). Where each first fails (success on every record up to):
+
+* plants, noise: ``integral_contribution``, ``ensemble_integral``, ``cv_either``,
+  ``multi_contribution``, ``multi_integral`` hold at 0.1 (the lowest level of these runs)
+  and fail at 0.3; the contribution
+  rule, its ensemble, ``cv_contribution``, ``cv_integral`` and ``tls_contribution`` fail
+  some record already at 0.1;
+* plants, interval: every candidate fails at 5x (dt 5e-4);
+* pysindy's systems, noise: the integral rule, its ensemble, both cross-validated rules,
+  ``cv_either`` and ``multi_integral`` hold at 0.01 and fail at 0.1 (best ``cv_integral``,
+  7 of 10); the contribution rule, its ensemble, ``multi_contribution`` and
+  ``tls_contribution`` fail at 0.01;
+* pysindy's systems, interval: ``multi_integral`` holds at 5x and fails at 10x (9 of 10);
+  every other candidate fails at 5x.
+
+Against the peers, record by record: on no record of these runs does any pysindy peer
+succeed where ``integral_contribution``, ``cv_contribution``, ``cv_integral``,
+``cv_either`` or ``multi_integral`` fails (``multi_contribution`` fails on 10 such
+records). ``cv_either`` is not the better of its two: its held-out score picks the
+derivative's rule where the integral's was right and the reverse (plants at noise 0.3:
+6 against ``cv_integral``'s 8; at interval 5: 9 against ``cv_contribution``'s 11). Total
+least squares on the selected support keeps the rule's support and moves its successes by
+one either way (the plants at the base 14 as the rule's, at interval 5 5 against 6;
+pysindy's systems at the base 3 against 4, at interval 5 9 against 8). Median time per
+plant record: the cross-validated rules 2.8-2.9 s (``cv_either`` 5.4 s), the ensembles
+2.7-2.8 s, ``multi_*`` 0.6-0.7 s with the two extra records built, the contribution rule
+0.13 s.
 """
 from __future__ import annotations
 
