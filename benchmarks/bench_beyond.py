@@ -63,8 +63,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a small sweep (about two minutes)")
     ap.add_argument("--seeds", type=int, default=2, help="held-out seeds per system (from 9)")
-    ap.add_argument("--systems", nargs="*", default=None, help=f"names of {list(B.SYSTEMS)}")
-    ap.add_argument("--methods", nargs="*", default=None, help=f"names of {list(B.METHODS)}")
+    ap.add_argument("--systems", nargs="*", default=None, help=f"names of {list(B.BENCHMARK_SYSTEMS)}")
+    ap.add_argument("--methods", nargs="*", default=None, help=f"names of {list(B.BENCHMARK_METHOD_WORDS)}")
     ap.add_argument("--noises", nargs="*", type=float, default=None, help="noise levels (default: the sweep's)")
     ap.add_argument("--intervals", nargs="*", type=int, default=None, help="sample intervals (default: the sweep's)")
     ap.add_argument("--lengths", nargs="*", type=float, default=None, help="record lengths (default: the sweep's)")
@@ -74,7 +74,7 @@ def main():
         systems = ["paper_single_stage", "single_stiff_ac", "two_50hz", *B.ODE_SYSTEMS]
         kw = dict(seeds=[B.HELD_OUT_SEED], noises=(0.0, 0.3, 1.0), intervals=(1, 5), lengths=(0.5, 1.0))
     else:
-        systems = list(B.SYSTEMS)
+        systems = list(B.BENCHMARK_SYSTEMS)
         kw = dict(seeds=list(range(B.HELD_OUT_SEED, B.HELD_OUT_SEED + args.seeds)))
     for axis in ("noises", "intervals", "lengths"):
         if getattr(args, axis) is not None:

@@ -18,6 +18,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -54,7 +55,7 @@ def time_blocks():
 
     print(f"numba engine warm-up (compile or cache load): {est.warm_up():.2f} s")
     cfg = studies.CaseSettings()
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         t0 = time.perf_counter()
         train, x_meas = studies.training_data(system, 0, cfg)
         t1 = time.perf_counter()

@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/bench_heldout.py [--seeds 6 7] [--noises 0 0.1 1]
 
-For every system of chapter 12's suite (:data:`pvdse_helpers.studies.benchmark.SYSTEMS`:
+For every system of chapter 12's suite (:data:`pvdse_helpers.studies.benchmark.BENCHMARK_SYSTEMS`:
 the book's 8 plants and pysindy's systems), seed and noise level (std in A or V for the
 plants, a fraction of each signal's std for pysindy's systems), it fits
 :class:`~pvdse_helpers.identify.ContributionSelection` to the record and sorts each
@@ -32,7 +32,7 @@ def main():
     a = ap.parse_args()
     tally = defaultdict(lambda: dict(right=0, right_flagged=0, wrong=0, wrong_flagged=0,
                                      right_loss=0.0, wrong_unflagged_loss=0.0))
-    jobs = [(s, n, seed) for s in B.SYSTEMS for n in a.noises for seed in a.seeds]
+    jobs = [(s, n, seed) for s in B.BENCHMARK_SYSTEMS for n in a.noises for seed in a.seeds]
     for name, noise, seed in tqdm(jobs, desc="held-out check"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

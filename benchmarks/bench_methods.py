@@ -13,13 +13,14 @@ from pvdse_helpers import studies as cs
 from pvdse_helpers.methods import METHODS, fit_method
 from pvdse_helpers.studies.realtime import filter_rate, machine_text
 from pvdse_helpers.systems import get_system
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 def main(repeats=3):
     warnings.filterwarnings("ignore", category=UserWarning)
     case = cs.CaseSettings(t_estimate=1.0)
     print(machine_text())
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         S, ident = get_system(system), case.ident(system)
         train, x_meas = cs.training_data(system, 0, case)
         run, y = cs.estimation_record(system, 0, case)

@@ -6,6 +6,7 @@ import time
 
 
 from pvdse_helpers.simulate import Event, Excitation, Scenario, simulate  # noqa: E402
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 def main():
@@ -15,7 +16,7 @@ def main():
     print(f"first calls (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
     scen = Scenario(events=[Event(8.0, "grid_voltage", value=0.8),
                             Event(20.0, "param", name="Rg", value=2.9)])
-    for name in ("single_stage", "two_stage"):
+    for name in SYSTEM_NAMES:
         for label, kw in (("no noise", {}), ("excited + process noise", dict(
                 excitation=Excitation(), process_noise=1e-3, seed=0))):
             t0 = time.perf_counter()

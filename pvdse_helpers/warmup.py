@@ -20,13 +20,15 @@ import warnings
 
 import numpy as np
 
+from .knobs.catalogue import SYSTEM_NAMES
+
 
 def _plants():
     """The closed loops of both PV systems (:mod:`pvdse_helpers.systems.control`)."""
     from .simulate import simulate
     from .systems import get_system
 
-    for name in ("single_stage", "two_stage"):
+    for name in SYSTEM_NAMES:
         simulate(get_system(name), t_end=2e-3, progress=False)
 
 

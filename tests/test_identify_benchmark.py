@@ -204,8 +204,8 @@ def test_holds_everywhere_needs_every_level_of_every_axis():
     ok = dict(rates={"contribution": [1.0, 1.0], "sr3": [1.0, 1.0]})
     bad = dict(rates={"contribution": [1.0, 0.9], "sr3": [1.0, 1.0]})
     assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": ok}}) == \
-        f"{B.METHODS['contribution']}, {B.METHODS['sr3']}"
-    assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": bad}}) == B.METHODS["sr3"]
+        f"{B.BENCHMARK_METHOD_WORDS['contribution']}, {B.BENCHMARK_METHOD_WORDS['sr3']}"
+    assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": bad}}) == B.BENCHMARK_METHOD_WORDS["sr3"]
     assert B.holds_everywhere({"noise": {"pv": bad, "ode": dict(rates={"contribution": [1.0], "sr3": [0.0]})}}) \
         == "none of the rules"
 

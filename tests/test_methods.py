@@ -20,6 +20,7 @@ from pvdse_helpers.methods.edmdc import VARIANTS, EdmdOptions, expand_monomial, 
 from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
 from pvdse_helpers.systems import get_system
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 DT = 1e-3
 STATES, INPUTS = ("x1", "x2"), ("u1",)
@@ -584,8 +585,8 @@ def test_ch09_figures_fit_the_column():
     methods = ("sparse", "dmdc")
     rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01, free_run=lv,
                  ukf_currents=0.01 + lv)
-            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 1.0)]
-    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods, t_event=0.1,
+            for s in SYSTEM_NAMES for m in methods for lv in (0.01, 1.0)]
+    settings = SimpleNamespace(systems=SYSTEM_NAMES, methods=methods, t_event=0.1,
                                ident_window=0.05, stream="pmu_interpolated")
     t = np.arange(0, 0.3, 1e-4)
     x = np.ones((len(t), 8))
@@ -633,7 +634,7 @@ def test_the_chapters_settings_and_set_up_in_words():
 
 
 def test_one_step_and_free_run_facts_read_the_runs():
-    st = mc.ComparisonSettings(systems=("single_stage", "two_stage"), methods=("dmdc", "edmdc", "physics"))
+    st = mc.ComparisonSettings(systems=SYSTEM_NAMES, methods=("dmdc", "edmdc", "physics"))
     idx = pd.MultiIndex.from_product([st.systems, st.methods], names=["system", "method"])
     main = pd.DataFrame({"one_step": [0.5, 2.0, 1.0, 0.5, 2.0, 1.0]}, index=idx)   # dmdc better on both
     text = mc.one_step_facts(main, st)["one_step_text"]

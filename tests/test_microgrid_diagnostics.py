@@ -5,6 +5,7 @@ import pytest
 import microgrid_cases as cases
 from microgrid_cases import T_SAG
 from pvdse_helpers import microgrid as mg
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 from pvdse_helpers.systems import control
 from pvdse_helpers.timeseries import window_mask
 
@@ -25,7 +26,7 @@ def local():
 
 
 def test_settling_time_is_the_slowest_closed_loop_mode(grid):
-    ev = [control.closed_loop_eigenvalues(k) for k in mg.KINDS]
+    ev = [control.closed_loop_eigenvalues(k) for k in SYSTEM_NAMES]
     slowest = max(e.real.max() for e in ev)
     assert mg.settling_time(grid) == pytest.approx(np.log(50) / -slowest, rel=1e-9)
     # the sag slows the loops down: the worst of both voltages is at least as long

@@ -5,6 +5,7 @@ import pytest
 import microgrid_cases as cases
 from microgrid_cases import T_END, T_FAIL
 from pvdse_helpers import microgrid as mg
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 from pvdse_helpers.identify import ESTIMATION_DEFAULTS, compare_models, estimation_settings
 from pvdse_helpers.metrics import chi2_bounds
 from pvdse_helpers.systems import get_system
@@ -25,19 +26,19 @@ def local():
 def test_local_identification_defaults_are_the_estimation_set_up():
     D = ESTIMATION_DEFAULTS
     s = mg.LocalIdentification()
-    for kind in mg.KINDS:
+    for kind in SYSTEM_NAMES:
         for name, f in mg.SHARED_SETTINGS.items():
             assert getattr(s, name) == getattr(D[kind], f), name
         assert s.libraries[kind] == D[kind].library
     # the chapter's route gives the same object, and a change reaches every unit
-    assert mg.LocalIdentification.from_settings({k: estimation_settings(k) for k in mg.KINDS}) == s
-    s30 = mg.LocalIdentification.from_settings({k: estimation_settings(k, gamma=30.0) for k in mg.KINDS},
+    assert mg.LocalIdentification.from_settings({k: estimation_settings(k) for k in SYSTEM_NAMES}) == s
+    s30 = mg.LocalIdentification.from_settings({k: estimation_settings(k, gamma=30.0) for k in SYSTEM_NAMES},
                                                seed=3)
     assert (s30.gamma, s30.seed, s30.noise) == (30.0, 3, s.noise)
     assert s30.excitation_base().seed == 3 and s30.excitation_base().vc_dither == dict(s.excitation)["vc_dither"]
     moved = mg.LocalIdentification.from_settings(
         {k: estimation_settings(k, window=0.3, settle=0.1, ident_noise_std=0.05, method="single",
-                                savgol_window=31, savgol_order=2, excitation=()) for k in mg.KINDS})
+                                savgol_window=31, savgol_order=2, excitation=()) for k in SYSTEM_NAMES})
     assert (moved.window, moved.settle, moved.noise, moved.method, moved.savgol_window,
             moved.savgol_order, moved.excitation) == (0.3, 0.1, 0.05, "single", 31, 2, ())
 

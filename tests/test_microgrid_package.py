@@ -15,10 +15,11 @@ from pvdse_helpers import simulate
 
 PACKAGE = Path(mg.__file__).resolve().parent
 #: every public name of the single module pvdse_helpers/microgrid.py had, but its
-#: Excitation, renamed FeederExcitation (simulate.py has a class of that name), and its
-#: figures, which moved to plots.ch08_microgrid
+#: Excitation, renamed FeederExcitation (simulate.py has a class of that name), its
+#: KINDS, the systems' names (``knobs.catalogue.SYSTEM_NAMES``, the one tuple of them), and
+#: its figures, which moved to plots.ch08_microgrid
 FORMER_NAMES = (
-    "Bus", "CURRENTS", "Events", "FEEDER_FILE", "Feeder", "KINDS", "LocalFilter",
+    "Bus", "CURRENTS", "Events", "FEEDER_FILE", "Feeder", "LocalFilter",
     "LocalIdentification", "LocalModels", "MG_CACHE", "Microgrid", "MicrogridRun", "NO_EVENTS",
     "NU", "NZ", "Network", "SHARED_SETTINGS", "UnitSpec", "error_table", "estimate_units",
     "euler_residual_cov", "identify_units", "load_feeder", "nees_summary", "only",

@@ -8,6 +8,7 @@ from pvdse_helpers import observability as obs
 from pvdse_helpers.features import FeatureModel
 from pvdse_helpers.systems import PVParams, get_system, single_stage
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 def operating_point(system="single_stage", p=PVParams(), Vgd=800.0, Vcd=830.0, Vcq=300.0,
@@ -105,7 +106,7 @@ def test_model_jacobian_matches_finite_differences_and_the_plant():
     x0 = np.array([0.5, 0.0, 1.0])
     np.testing.assert_allclose(obs.model_jacobian(m, x0, u), obs.fd_jacobian(m.rhs, x0, u),
                                rtol=1e-7, atol=1e-8)
-    for name in ("single_stage", "two_stage"):
+    for name in SYSTEM_NAMES:
         sysm = get_system(name)
         xs, us = operating_point(name)
         Jm = obs.model_jacobian(sysm.true_model(PVParams()), xs, us)

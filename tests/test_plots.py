@@ -16,6 +16,7 @@ import pytest  # noqa: E402
 from pvdse_helpers import figure_audit as fa, plots  # noqa: E402
 from pvdse_helpers.paper import ledger_index  # noqa: E402
 from pvdse_helpers.systems import get_system  # noqa: E402
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 @pytest.fixture(autouse=True)
@@ -131,7 +132,7 @@ def test_ch04_figures_draw_both_filters():
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
     _readable(fig)
     cons = {(n, f): {"nees": [np.full(11, 7.0)], "nis": [np.full(10, 3.0)]}
-            for n in ("single_stage", "two_stage") for f in ("data-driven", "physics")}
+            for n in SYSTEM_NAMES for f in ("data-driven", "physics")}
     cons[("single_stage", "physics")]["nees"] = [np.full(11, 9.0)]
     fig = plots.ch04_ukf.consistency(cons, {"single_stage": 7, "two_stage": 8}, t)
     # one panel per filter (columns) and per system and quantity (rows): coinciding curves told apart
@@ -385,8 +386,8 @@ def test_ch09_figures():
     methods = ("sparse", "dmdc")
     rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01,
                  free_run=np.inf if m == "dmdc" and lv == 1.0 else lv, ukf_currents=0.01 + lv)
-            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 0.1, 1.0)]
-    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods,
+            for s in SYSTEM_NAMES for m in methods for lv in (0.01, 0.1, 1.0)]
+    settings = SimpleNamespace(systems=SYSTEM_NAMES, methods=methods,
                                t_event=0.1, ident_window=0.05)
     t = np.arange(0, 0.3, 1e-4)
     x = np.ones((len(t), 8))

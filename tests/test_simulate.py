@@ -8,11 +8,11 @@ from pvdse_helpers.simulate import (Event, Excitation, Scenario, identification_
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.systems import control as C
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
-SYSTEMS = ("single_stage", "two_stage")
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_starts_and_stays_at_steady_state(name):
     res = simulate(name, t_end=0.2, progress=False)
     ss = C.steady_state(name)
@@ -22,7 +22,7 @@ def test_starts_and_stays_at_steady_state(name):
     np.testing.assert_allclose(res.u[0], ss.u, rtol=1e-10, atol=1e-8)
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_xdot_is_the_plant_at_the_logged_inputs(name):
     """xdot is f(x, u) exactly, and a central difference of the smooth trajectory agrees
     with it up to its truncation error: the logged inputs are the ones the plant received.
@@ -54,7 +54,7 @@ def test_xdot_is_the_plant_at_the_logged_inputs(name):
     assert np.all(np.abs(cd - shifted).max(axis=0)[moved] > trunc[moved])
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_rk4_is_fourth_order(name):
     exc = Excitation()
     ref = simulate(name, t_end=0.02, dt=2.5e-5, excitation=exc, progress=False).x[-1]
@@ -113,7 +113,7 @@ def test_parameter_event_takes_effect_at_its_step():
     np.testing.assert_allclose(res.xdot[k - 1], sys_.rhs(res.x[k - 1], res.u[k - 1], PVParams()))
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_grid_sag_and_disconnect_events(name):
     events = [Event(0.01, "grid_voltage", value=0.8), Event(0.03, "disconnect")]
     res = simulate(name, t_end=0.05, scenario=Scenario(events=events), progress=False)
@@ -149,7 +149,7 @@ def test_sag_recovers_to_new_steady_state():
     assert np.linalg.norm(dz[k0]) > 0                    # the sag did move the states
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_excitation_moves_every_input_but_w0(name):
     w = identification_run(name, window=0.5, settle=0.1)
     assert len(w.t) == 5001 and w.t[0] == pytest.approx(0.1)
@@ -296,7 +296,7 @@ def test_pv_current_steps_toggle_smoothly():
         assert np.all((ipv[rising] > 20.0) & (ipv[rising] < 22.0))
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_default_excitation_suits_smoothed_derivatives(name):
     """Least squares on Savitzky-Golay derivatives (cubic, 51 samples) of noise-free
     identification data recovers the exact coefficients: the excitation's band is within

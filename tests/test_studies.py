@@ -12,6 +12,7 @@ from pvdse_helpers import metrics, paper, studies
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 # every-step measurements: these tests check the filters' mechanics, which the PMU-rate
@@ -48,14 +49,14 @@ def test_identification_settings_default_to_the_estimation_set_up():
     from pvdse_helpers import identify as idf
 
     cfg = studies.CaseSettings()
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         d, i = idf.ESTIMATION_DEFAULTS[system], cfg.ident(system)
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
                   "ident_noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
     # a value given here overrides both systems; ident_noise_std is a standard deviation
     cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         i = cfg2.ident(system)
         assert (i.gamma, i.window) == (30.0, 0.3)
         assert i.ident_noise_std == pytest.approx(0.2)
@@ -139,7 +140,7 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
     assert len(runs) == 4
     assert set(runs.columns) >= {"system", "gamma", "seed", "n_terms", "n_missing", "diverged",
                                  studies.ERROR_USED, "frobenius_ratio"}
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         r = runs[runs.system == system].set_index("gamma")
         # gamma = 5 removes physical terms; gamma = 15 keeps every one of them
         assert r.loc[5.0, "n_missing"] > 0

@@ -4,8 +4,8 @@ import pytest
 
 from pvdse_helpers.systems import PVParams, get_system, single_stage, two_stage
 from pvdse_helpers.systems import control as C
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
-SYSTEMS = ("single_stage", "two_stage")
 
 
 def _random_points(name, rng, k=20):
@@ -17,7 +17,7 @@ def _random_points(name, rng, k=20):
     return x, u
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_true_model_equals_rhs(name):
     sys_ = get_system(name)
     rng = np.random.default_rng(0)
@@ -27,7 +27,7 @@ def test_true_model_equals_rhs(name):
     np.testing.assert_allclose(sys_.true_model(p).rhs(x, u), sys_.rhs(x, u, p), rtol=1e-12, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_compiled_plant_equals_rhs(name):
     sys_ = get_system(name)
     rng = np.random.default_rng(1)
@@ -50,7 +50,7 @@ def _central_jacobian(f, z, rel=1e-6):
     return J
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_plant_jacobian_matches_finite_differences(name):
     sys_ = get_system(name)
     rng = np.random.default_rng(2)
@@ -64,7 +64,7 @@ def test_plant_jacobian_matches_finite_differences(name):
         np.testing.assert_allclose(B, Bfd, rtol=1e-6, atol=1e-7 * np.abs(Bfd).max())
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_closed_loop_jacobian_matches_finite_differences(name):
     ss = C.steady_state(name)
     rng = np.random.default_rng(3)
@@ -74,7 +74,7 @@ def test_closed_loop_jacobian_matches_finite_differences(name):
     np.testing.assert_allclose(J, Jfd, rtol=1e-5, atol=1e-6 * np.abs(Jfd).max())
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_power_balance_at_operating_point(name):
     p = PVParams()
     op = C.OperatingPoint.default(name)
@@ -121,7 +121,7 @@ def test_open_loop_two_stage_boost_is_unstable():
     assert np.all(expected.real > 0)
 
 
-@pytest.mark.parametrize("name", SYSTEMS)
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 @pytest.mark.parametrize("case", ["nominal", "sag", "rg", "disconnected", "low_power"])
 def test_closed_loop_is_stable(name, case):
     op = C.OperatingPoint.default(name)

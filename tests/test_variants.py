@@ -6,12 +6,13 @@ from pvdse_helpers.systems import get_system
 from pvdse_helpers.systems.control import Controller, closed_loop_f, steady_state
 from pvdse_helpers.systems.variants import VARIANTS, check_variant, retuned_controller
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 def test_there_are_four_single_and_two_two_stage_sets_one_of_each_at_50hz():
     systems = [v.system for v in VARIANTS.values()]
     assert systems.count("single_stage") >= 4 and systems.count("two_stage") >= 2
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         assert any(v.system == system and abs(v.params.w0 - 2 * np.pi * 50) < 1e-9
                    for v in VARIANTS.values())
 
@@ -42,7 +43,7 @@ def test_retuning_reproduces_the_nominal_controller_on_the_nominal_plant():
     from pvdse_helpers.systems.control import OperatingPoint
     from pvdse_helpers.systems.parameters import PVParams
 
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         c = retuned_controller(system, PVParams(), OperatingPoint.default(system))
         np.testing.assert_allclose(c.packed(), Controller().packed(), rtol=1e-12)
 

@@ -196,7 +196,7 @@ SPARSITY = Chapter(
     "05_sparsity_sweep",
     knobs=(
         with_default(C.GAMMAS, [5, 8, 10, 15, 20, 25, 30], paper="8, 15, 20, 25, 30 (plus 5 and 10 in the text)"),
-        C.SYSTEMS,
+        C.SYSTEMS_KNOB,
         with_default(C.N_SEEDS, 5, meaning="seeds per (system, gamma)"),
         C.T_ESTIMATE,
         C.METHOD,
@@ -259,7 +259,7 @@ PARAMETER_CHANGE = Chapter(
                      meaning="identification window, before the step and after it"),
         C.GAMMA,
         C.METHOD,
-        with_default(C.SYSTEMS, ["two_stage", "single_stage"], paper="the two-stage system"),
+        with_default(C.SYSTEMS_KNOB, ["two_stage", "single_stage"], paper="the two-stage system"),
         Knob("excitation_levels", "floats", [0.0, 0.1, 0.3, 1.0], low=0, high=10,
              meaning="excitation factors for the re-identification study"),
         C.SEED,
@@ -339,14 +339,14 @@ def _event_after_burn(v):
                              "0.05 s burn-in of the error measures")
 
 
-METHODS = Chapter(
+IDENTIFICATION_METHODS = Chapter(
     "09_methods",
     knobs=(
         Knob("ident_method", "str", "all", choices=_method_names(),
              meaning='identification method: "a" sparse regression, "b" DMD with control, "c" '
                      'least-squares linear, "d" EDMD with control, "e" physics (or its name); '
                      '"all" every one; the physics bound always runs'),
-        with_default(C.SYSTEMS, ["single_stage", "two_stage"]),
+        with_default(C.SYSTEMS_KNOB, ["single_stage", "two_stage"]),
         Knob("noise_levels", "floats", [0.01, 0.1, 1.0], unit="A or V", low=0, high=10,
              meaning="identification noise stds of the degradation study"),
         with_default(C.IDENT_NOISE_STD, 0.1, optional=False,
@@ -415,7 +415,7 @@ NOISE_STATISTICS = Chapter(
     "10_noise_statistics",
     knobs=(
         C.FAST,
-        with_default(C.SYSTEMS, ["single_stage", "two_stage"]),
+        with_default(C.SYSTEMS_KNOB, ["single_stage", "two_stage"]),
         Knob("factors", "floats", [0.01, 0.1, 1.0, 10.0, 100.0], low=1e-6, high=1e6,
              meaning="factors by which the filter's Q and R are mis-specified (1: the true ones)"),
         Knob("methods", "strs", ["sage_husa", "matching"], choices=("sage_husa", "matching"),
@@ -546,5 +546,5 @@ IDENTIFICATION_BENCHMARK = Chapter(
 
 
 CHAPTERS = {c.name: c for c in (MODELS, IDENTIFICATION, OBSERVABILITY, UKF, SPARSITY, NOISE,
-                                PARAMETER_CHANGE, MICROGRID, METHODS, NOISE_STATISTICS, OWN_RECORD,
+                                PARAMETER_CHANGE, MICROGRID, IDENTIFICATION_METHODS, NOISE_STATISTICS, OWN_RECORD,
                                 IDENTIFICATION_BENCHMARK)}

@@ -13,20 +13,24 @@ import psutil
 from ..validation import ParameterError
 from .knob import Knob
 
+#: the book's two plants, by name (:data:`pvdse_helpers.systems.SYSTEMS` defines each); the
+#: one place the tuple is written (tests/test_names.py)
 SYSTEM_NAMES = ("single_stage", "two_stage")
 #: the candidate libraries' names (:data:`pvdse_helpers.identify.LIBRARIES` defines each;
 #: tests/test_config.py holds the two to the same names)
 LIBRARY_NAMES = ("linear", "linear+rational", "linear+rational+d", "linear+rational+d*dc",
                  "poly2+rational", "paper")
-#: chapter 12's systems and support rules (:data:`pvdse_helpers.studies.benchmark.SYSTEMS`
-#: and ``METHODS`` define each; tests/test_config.py holds them to the same names)
+#: chapter 12's systems and support rules (:data:`pvdse_helpers.studies.benchmark.ODE_SYSTEMS`
+#: with ``PV_SYSTEMS``, and ``BENCHMARK_METHOD_WORDS``, define each; tests/test_config.py holds
+#: them to the same names)
 BENCHMARK_SYSTEMS = ("single_stiff_ac", "single_50hz", "single_low_loss", "single_high_power",
                      "two_small_boost", "two_50hz", "paper_single_stage", "paper_two_stage",
                      "lorenz", "forced_oscillator", "duffing", "van_der_pol", "lotka_volterra")
 BENCHMARK_METHODS = ("contribution", "algorithm1", "stlsq_cv", "stlsq_0.1", "sr3", "ssr", "frols",
                      "ensemble", "ensemble_contribution")
 UNIT_NAMES = tuple(f"PV{i}" for i in range(1, 8))
-METHODS = ("single", "stls")
+#: Algorithm 1's two variants: the single pass as printed, the re-fit (STLS)
+ALGORITHM1_METHODS = ("single", "stls")
 ENGINES = ("numba", "filterpy")
 VARIANTS = ("julier", "paper")
 
@@ -39,8 +43,8 @@ SEED = Knob("seed", "int", 0, low=0, high=2 ** 31 - 1, meaning="seed of the exci
 
 N_SEEDS = Knob("n_seeds", "int", 5, low=1, high=1000, meaning="Monte-Carlo seeds")
 
-SYSTEMS = Knob("systems", "strs", ["two_stage", "single_stage"], choices=SYSTEM_NAMES,
-               meaning="systems")
+SYSTEMS_KNOB = Knob("systems", "strs", ["two_stage", "single_stage"], choices=SYSTEM_NAMES,
+                    meaning="systems")
 
 # --- events (Section V) --------------------------------------------------------------
 RG_AFTER = Knob("Rg_after", "float", 2.90, unit="ohm", low=0, low_open=True, high=100, paper=2.90,
@@ -57,7 +61,7 @@ GAMMA = Knob("gamma", "float", None, low=1, high=1e4, optional=True,
 GAMMAS = Knob("gammas", "floats", [5, 8, 10, 15, 20, 25, 30], low=GAMMA.low, high=GAMMA.high,
               meaning="sparsity factors of Algorithm 1 swept")
 
-METHOD = Knob("method", "str", None, choices=METHODS, optional=True,
+METHOD = Knob("method", "str", None, choices=ALGORITHM1_METHODS, optional=True,
               none_means='the estimation default ("stls")', resolves="method",
               meaning='Algorithm 1 variant: "single" (one pass, as printed) or "stls" (re-fitted)')
 

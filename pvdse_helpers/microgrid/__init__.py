@@ -33,7 +33,7 @@ import importlib
 
 #: where each public name lives
 _HOME = {
-    "feeder": ("FEEDER_FILE", "KINDS", "Bus", "UnitSpec", "Feeder", "load_feeder",
+    "feeder": ("FEEDER_FILE", "Bus", "UnitSpec", "Feeder", "load_feeder",
                "per_unit_params"),
     "network": ("Network",),
     "kernels": ("NZ", "NU", "MG_CACHE"),

@@ -29,7 +29,7 @@ from ..validation import check
 from .dynamics import Microgrid
 from .events import NO_EVENTS
 from .excitation import FeederExcitation
-from .feeder import KINDS, per_unit_params
+from .feeder import per_unit_params
 from .result import MicrogridRun
 
 #: the states every unit's local sensor measures (the paper's y = [x5, x6, x7])
@@ -101,7 +101,7 @@ class LocalIdentification:
     seed: int = 0
 
     def __post_init__(self):
-        base = {k: estimation_settings(k) for k in KINDS}
+        base = {k: estimation_settings(k) for k in C.SYSTEM_NAMES}
         for name, field_ in SHARED_SETTINGS.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, _shared(base, field_))
@@ -115,7 +115,7 @@ class LocalIdentification:
         C.METHOD.require(self.method)
         C.check_savgol(self.savgol_window, self.savgol_order)
         C.SEED.check(self.seed)
-        for k in KINDS:
+        for k in C.SYSTEM_NAMES:
             if k not in self.libraries:
                 raise ValueError(f"libraries must name a library for {k!r}")
         self.excitation_base()            # simulate.Excitation validates every value by name
@@ -132,7 +132,7 @@ class LocalIdentification:
             their library only: every unit shares one identification run.
         seed : int
         """
-        missing = [k for k in KINDS if k not in settings]
+        missing = [k for k in C.SYSTEM_NAMES if k not in settings]
         if missing:
             raise ValueError(f"settings must hold one IdentificationSettings per kind; missing {missing}")
         return cls(window=_shared(settings, "window"), settle=_shared(settings, "settle"),
@@ -140,7 +140,7 @@ class LocalIdentification:
                    method=_shared(settings, "method"), savgol_window=_shared(settings, "savgol_window"),
                    savgol_order=_shared(settings, "savgol_order"),
                    excitation=_shared(settings, "excitation"),
-                   libraries={k: settings[k].library for k in KINDS}, seed=seed)
+                   libraries={k: settings[k].library for k in C.SYSTEM_NAMES}, seed=seed)
 
     def excitation_base(self):
         """The :class:`pvdse_helpers.simulate.Excitation` every unit's dither starts from."""

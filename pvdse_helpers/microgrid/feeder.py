@@ -22,10 +22,10 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from ..knobs.catalogue import SYSTEM_NAMES
 from ..systems import PVParams
 
 FEEDER_FILE = Path(__file__).resolve().parents[2] / "data" / "microgrid_feeder.yaml"
-KINDS = ("single_stage", "two_stage")
 
 
 @dataclass(frozen=True)
@@ -106,8 +106,8 @@ class Feeder:
         if len(set(unames)) != len(unames) or not unames:
             raise ValueError(f"feeder units must have unique names, got {unames}")
         for u in self.units:
-            if u.kind not in KINDS:
-                raise ValueError(f"feeder unit {u.name!r}: kind must be one of {list(KINDS)}, "
+            if u.kind not in SYSTEM_NAMES:
+                raise ValueError(f"feeder unit {u.name!r}: kind must be one of {list(SYSTEM_NAMES)}, "
                                  f"got {u.kind!r}")
             if u.bus not in names:
                 raise ValueError(f"feeder unit {u.name!r}: bus {u.bus!r} unknown; buses: {names}")

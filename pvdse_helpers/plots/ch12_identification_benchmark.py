@@ -38,7 +38,7 @@ def frontier(heads, axis, names):
         ``"pv"`` and/or ``"ode"``.
     axis : {"noise", "interval", "length"}
     names : dict
-        Method name -> words for the legend (``benchmark.METHODS``).
+        Method name -> words for the legend (``benchmark.BENCHMARK_METHOD_WORDS``).
 
     Returns
     -------

@@ -21,7 +21,7 @@ runs, and tabulate. The claim rules that read their results are in
 """
 from ..systems import PVParams, get_system
 from . import estimation, identification
-from .common import (DEFAULT_LIBRARY, ERROR_USED, SYSTEMS, CaseSettings, StudySweep,
+from .common import (DEFAULT_LIBRARY, ERROR_USED, CaseSettings, StudySweep,
                      check_systems, error_row, estimation_record, identify_record,
                      missing_true_terms, run_filter, summarise, training_data)
 from .grid_resistance import (FILTERS, RgCase, grid_resistance_case, reidentification_study,
@@ -31,7 +31,7 @@ from .noise import noise_sweep
 from .sparsity import below_threshold, sparsity_sweep
 
 __all__ = [
-    "ERROR_USED", "DEFAULT_LIBRARY", "SYSTEMS", "CaseSettings", "identifiability_study",
+    "ERROR_USED", "DEFAULT_LIBRARY", "CaseSettings", "identifiability_study",
     "StudySweep", "RgCase", "training_data", "estimation_record", "identify_record",
     "run_filter", "error_row", "sparsity_sweep", "noise_sweep", "summarise",
     "grid_resistance_case", "reidentify", "rg_from_model", "reidentification_study",

@@ -22,7 +22,7 @@ derivative of a record, so the rules differ only in how they choose the support:
   inputs, measured below). ``benchmarks/bench_beyond.py`` runs it; chapter 12's
   ``bench_methods`` knob does not offer it (:data:`SCRIPT_ONLY`).
 
-Systems (:data:`SYSTEMS`):
+Systems (:data:`BENCHMARK_SYSTEMS`, their names, declared with the knobs):
 
 * the book's 8 plants (:data:`pvdse_helpers.systems.variants.VARIANTS` and the paper's
   two), records of :func:`pvdse_helpers.studies.identification_choices.variant_record`
@@ -66,13 +66,14 @@ from sklearn.model_selection import TimeSeriesSplit
 from tqdm import tqdm
 
 from .. import seeding
-from ..knobs.catalogue import IDENT_NOISE_STD, SEED
+from ..knobs.catalogue import BENCHMARK_SYSTEMS, IDENT_NOISE_STD, SEED
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
 
-__all__ = ["OdeSystem", "SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "METHODS", "PEERS", "CANDIDATES", "SCRIPT_ONLY",
+__all__ = ["OdeSystem", "BENCHMARK_SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "BENCHMARK_METHOD_WORDS", "PEERS",
+           "CANDIDATES", "SCRIPT_ONLY",
            "NOISE_LEVELS", "INTERVALS", "LENGTHS", "HELD_OUT_SEED", "SUCCESS_TOL", "INCLUSION",
            "RegressionRecord", "score", "ode_record", "pv_record", "fit_method", "stlsq_cv_threshold",
            "run_benchmark", "summarise", "frontier", "frontier_level", "frontier_words", "headline", "holds_everywhere",
@@ -223,11 +224,12 @@ ODE_SYSTEMS = {s.name: s for s in _ODE}
 #: The book's plants: its 6 variants and the paper's two.
 PV_SYSTEMS = ("single_stiff_ac", "single_50hz", "single_low_loss", "single_high_power",
               "two_small_boost", "two_50hz", "paper_single_stage", "paper_two_stage")
-SYSTEMS = tuple(PV_SYSTEMS) + tuple(ODE_SYSTEMS)
+#: :data:`BENCHMARK_SYSTEMS` (the knobs' names) is these and :data:`ODE_SYSTEMS`, in that order
+#: (tests/test_config.py).
 
 
 def _check_system(name):
-    return check("system", name, choices=SYSTEMS)
+    return check("system", name, choices=BENCHMARK_SYSTEMS)
 
 
 def _pv_system(name):
@@ -492,7 +494,7 @@ def _peer(name, threshold=None):
 
 
 #: The methods, by name: what each is (for tables and legends).
-METHODS = {
+BENCHMARK_METHOD_WORDS = {
     "contribution": "contribution rule (the book's default)",
     "algorithm1": "Algorithm 1, re-fitted, \u03b3 15",
     "stlsq_cv": "STLSQ, threshold by cross-validation",
@@ -523,7 +525,7 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
     ``theta`` and ``xdot`` (:func:`pvdse_helpers.identify.integral.integral_fit` at its
     default window).
     """
-    check("method", method, choices=tuple(METHODS))
+    check("method", method, choices=tuple(BENCHMARK_METHOD_WORDS))
     cache = {} if cache is None else cache
     theta, xdot = rec.theta, rec.xdot
     if method == "integral_contribution":
@@ -556,7 +558,7 @@ def _conditions(noises, intervals, lengths, base_noise):
     return list(dict.fromkeys(out))
 
 
-def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noises=NOISE_LEVELS,
+def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noises=NOISE_LEVELS,
                   intervals=INTERVALS, lengths=LENGTHS, base_noise_pv=0.1, base_noise_ode=0.01,
                   progress=True):
     """Every method on every record of the sweep.
@@ -564,9 +566,9 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
     Parameters
     ----------
     systems : sequence of str
-        Names of :data:`SYSTEMS`.
+        Names of :data:`BENCHMARK_SYSTEMS`.
     methods : sequence of str
-        Names of :data:`METHODS`.
+        Names of :data:`BENCHMARK_METHOD_WORDS`.
     seeds : sequence of int, optional
         Seeds of the records, each >= 0 (default: three from :data:`HELD_OUT_SEED`).
     noises : sequence of float
@@ -595,7 +597,7 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
     for s in systems:
         _check_system(s)
     for m in methods:
-        check("methods", m, choices=tuple(METHODS))
+        check("methods", m, choices=tuple(BENCHMARK_METHOD_WORDS))
     seeds = list(range(HELD_OUT_SEED, HELD_OUT_SEED + 3)) if seeds is None else seeds
     seeds = check_list("seeds", seeds, low=0, integer=True)
     noises = check_list("noises", noises, low=0, high=10)
@@ -640,7 +642,7 @@ def flag_summary(df, method="contribution"):
     -------
     pandas.DataFrame
     """
-    check("method", method, choices=tuple(METHODS))
+    check("method", method, choices=tuple(BENCHMARK_METHOD_WORDS))
     d = df[df.method == method]
     if d.empty or (d.flagged < 0).all():
         raise ParameterError(f"parameter 'df' holds no held-out flags of method {method!r}: "
@@ -723,7 +725,7 @@ def frontier(df, axis="noise", base_noise_pv=0.1, base_noise_ode=0.01, family=No
 
 
 # ------------------------------------------------------------------------------- the page
-def systems_table(systems=SYSTEMS):
+def systems_table(systems=BENCHMARK_SYSTEMS):
     """One row per system: its name in words, family, base interval and length, library,
     noise unit, source.
 
@@ -855,5 +857,5 @@ def holds_everywhere(heads):
         for h in by_family.values():
             ok = {m for m, r in h["rates"].items() if min(r) == 1.0}
             methods = ok if methods is None else methods & ok
-    names = [METHODS.get(m, m) for m in METHODS if m in (methods or set())]
+    names = [words for m, words in BENCHMARK_METHOD_WORDS.items() if m in (methods or set())]
     return ", ".join(names) if names else "none of the rules"

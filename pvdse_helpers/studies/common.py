@@ -32,9 +32,6 @@ ERROR_USED = "mean_relative_norm"
 DEFAULT_LIBRARY = {name: st.library for name, st in idf.ESTIMATION_DEFAULTS.items()}
 
 
-SYSTEMS = ("single_stage", "two_stage")
-
-
 @dataclass(frozen=True)
 class CaseSettings:
     """Settings shared by the three case studies (SI units), each with its source.
@@ -146,14 +143,14 @@ class CaseSettings:
         C.STREAM.check(self.stream)
         C.check_pmu_period(self.pmu_period, self.dt)
         check("engine", self.engine, choices=est.ENGINES)
-        for system in SYSTEMS:
+        for system in C.SYSTEM_NAMES:
             self.ident(system)          # the merged identification settings validate too
 
     def ident(self, system) -> "idf.IdentificationSettings":
         """The identification settings of ``system``: its estimation defaults
         (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
         non-None identification values, ``t_train`` and ``settle`` applied."""
-        check("system", system, choices=SYSTEMS)
+        check("system", system, choices=C.SYSTEM_NAMES)
         return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
                                        savgol_window=self.savgol_window,
                                        savgol_order=self.savgol_order, ident_noise_std=self.ident_noise_std,
@@ -174,7 +171,7 @@ class CaseSettings:
         identification settings are given per system where they differ."""
         rows = [(k, STREAM_WORDS[self.stream] if k == "stream" else getattr(self, k), v)
                 for k, v in self.SOURCES.items()]
-        ids = {s: self.ident(s) for s in SYSTEMS}
+        ids = {s: self.ident(s) for s in C.SYSTEM_NAMES}
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
                   "excitation"):
             vals = {s: i.value_text(k) for s, i in ids.items()}
@@ -208,7 +205,7 @@ def check_systems(name, systems):
     """A list of system names, each ``"single_stage"`` or ``"two_stage"``."""
     if isinstance(systems, str):
         systems = [systems]
-    out = check_list(name, systems, choices=SYSTEMS)
+    out = check_list(name, systems, choices=C.SYSTEM_NAMES)
     if len(set(out)) != len(out):
         raise ParameterError(f"parameter {name!r} names a system twice: {out!r}")
     return out

@@ -123,7 +123,7 @@ class ComparisonSettings:
         causal ``"pmu_causal"``, those of ``streams``); each must be in ``streams``.
     """
 
-    systems: tuple = ("single_stage", "two_stage")
+    systems: tuple = C.SYSTEM_NAMES
     methods: tuple = tuple(METHODS)
     noise_levels: tuple = (0.01, 0.1, 1.0)
     ident_noise_std: float = 0.1

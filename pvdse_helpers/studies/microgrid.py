@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..knobs.catalogue import SYSTEM_NAMES
 from ..streams import STREAMS, check_stream
 from ..systems import get_system
 from ..validation import ParameterError, check
@@ -163,7 +164,7 @@ def setup(cfg):
     t_settle = mg.settling_time(grid, (feeder.V_grid, cfg.V_sag))
     check_settling(horizon, {"failure": cfg.t_fail, "sag": cfg.t_sag}, t_settle)
     ident_set = {k: estimation_settings(k, gamma=cfg.gamma, window=cfg.ident_window,
-                                        ident_noise_std=cfg.ident_noise_std) for k in mg.KINDS}
+                                        ident_noise_std=cfg.ident_noise_std) for k in SYSTEM_NAMES}
     return SimpleNamespace(
         feeder=feeder, grid=grid, horizon=horizon, t_settle=t_settle, ident_set=ident_set,
         events=mg.Events(t_fail=cfg.t_fail, failed_unit=cfg.failed_unit, t_sag=cfg.t_sag, V_sag=cfg.V_sag),

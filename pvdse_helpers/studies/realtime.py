@@ -28,7 +28,7 @@ from dataclasses import replace
 import pandas as pd
 
 from .. import streams as sm
-from ..knobs.catalogue import IDENT_WINDOW
+from ..knobs.catalogue import IDENT_WINDOW, SYSTEM_NAMES
 from ..microgrid import load_feeder
 from ..systems import get_system
 from . import common as cs
@@ -177,7 +177,7 @@ def realtime_figures(comparison, repeats=3, streams=None) -> dict:
     streams = list(dict.fromkeys(sm.check_stream(s) for s in streams))
     case = st.case()
     models, raw = {}, {}
-    for kind in ("single_stage", "two_stage"):
+    for kind in SYSTEM_NAMES:
         if kind in comparison.measurements:
             run = comparison.records[kind][0]
             raw[kind] = (run, comparison.measurements[kind])

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..knobs.catalogue import SYSTEM_NAMES
 from .closed_loop import closed_loop_inputs, closed_loop_rhs
 from .controllers import (CONTROLLER_STATES, Controller, OperatingPoint, _grid_current,
                           _system_id, no_excitation, pack_params)
@@ -190,7 +191,7 @@ def closed_loop_eigenvalues(system, params=None, operating_point=None, controlle
                                                   controller))
 
 
-def stability_margins(controller=None, systems=("single_stage", "two_stage"),
+def stability_margins(controller=None, systems=SYSTEM_NAMES,
                       grid_factors=(1.0, 0.8), params=None):
     """Worst closed-loop stability figures of a controller over systems and grid voltages.
 
