@@ -47,7 +47,7 @@ def main():
                     help="samples of the linear+rational record (0: skip it)")
     args = ap.parse_args()
     x, run, truth, st = variant_record("paper_single_stage", 0, ident_noise_std=0.1,
-                                       window=(args.samples + 50) * 1e-4)
+                                       ident_window=(args.samples + 50) * 1e-4)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         # the smoothed record and the library are read, not the support: any gamma does

@@ -190,7 +190,7 @@ def test_effective_values_are_what_runs_fast_mode_and_none_resolved():
         assert eff["adjusted"][n]["given"] == getattr(full, n)
     default = ESTIMATION_DEFAULTS["single_stage"]
     assert full.gamma is None and eff["values"]["gamma"] == default.gamma
-    assert eff["values"]["ident_window"] == default.window
+    assert eff["values"]["ident_window"] == default.ident_window
     assert eff["adjusted"]["gamma"] == {"given": None, "why": schema.knob("gamma").none_means}
     # a value given explicitly is what runs, nothing adjusted; the full run adjusts only Nones
     assert "gamma" not in configure("04_ukf", {"gamma": 8.0}).effective()["adjusted"]

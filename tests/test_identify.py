@@ -473,7 +473,7 @@ def test_estimation_defaults_are_complete_and_sourced():
     (dict(ident_noise_std=-1.0), "ident_noise_std"), (dict(library="cubic"), "library"),
     (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
     (dict(excitation=(("gird", 0.03),)), "'gird'"),
-    (dict(window=0.0), "window")])
+    (dict(ident_window=0.0), "ident_window")])
 def test_identification_settings_name_bad_values(kw, match):
     with pytest.raises(ParameterError, match=match):
         idf.ESTIMATION_DEFAULTS["single_stage"].with_(**kw)

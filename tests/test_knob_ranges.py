@@ -3,7 +3,7 @@
 
 A source scan (``ast``) of the package fails on any call ``check("<knob>", value,
 low=<number>, ...)`` (or ``check_list``) outside ``knobs/`` that names a catalogue knob
-(or the settings field it resolves to, ``window`` for ``ident_window``) with a literal
+(or the settings field it resolves to, of the same name) with a literal
 bound or literal choices: such a call is a second copy of the knob's range, and it
 drifts (chapter 08's gamma was checked against [1, 1000], [1, 1e4] and (0, inf)). The
 science checks such a value with the knob itself (``C.GAMMA.check(gamma)``). A bound
@@ -32,11 +32,7 @@ OTHER_QUANTITY = {
     ("methods/physics.py", "dt"): "the sample interval of the record a chapter 09 method fits",
     ("methods/prediction.py", "dt"): "the sample interval of the record a chapter 09 method fits",
     ("paper/grid_resistance.py", "dt"): "the sample interval of an error reading's record",
-    ("simulate.py", "window"): "the length of a simulated record (benchmarks take 100 s), "
-                               "not the identification window",
     ("simulate.py", "method"): "pmu_resample's fill between PMU samples, not Algorithm 1's variant",
-    ("identify/integral.py", "window"): "the integral regression's window in samples, not the "
-                                        "identification window in seconds",
 }
 
 
@@ -92,12 +88,12 @@ def _package_copies() -> dict:
 
 def test_the_scan_finds_a_copied_range_and_passes_the_knobs_own_check():
     names = knob_names()
-    assert {"gamma", "ident_window", "window", "savgol_window", "R_var"} <= names
+    assert {"gamma", "ident_window", "savgol_window", "R_var"} <= names
     snippet = '''
 gamma = check("gamma", gamma, low=1, high=1e4)
 C.GAMMA.check(gamma)
 seed = validation.check("seed", seed, low=0, high=2 ** 31 - 1, integer=True)
-w = check("window", w, low=0.01, high=5)
+w = check("ident_window", w, low=0.01, high=5)
 m = check("method", m, choices=("single", "stls"))
 n = check("savgol_window", n, low=C.SAVGOL_WINDOW.low, high=len(x))
 s = check("sigma", s, low=0, high=10)
@@ -105,7 +101,7 @@ g = check_list("gammas", g, low=1)
 r = check("R_var", r, low=-1e-3)
 '''
     found = copied_ranges(snippet, names)
-    assert found == [(2, "gamma"), (4, "seed"), (5, "window"), (6, "method"), (9, "gammas"),
+    assert found == [(2, "gamma"), (4, "seed"), (5, "ident_window"), (6, "method"), (9, "gammas"),
                      (10, "R_var")]
 
 

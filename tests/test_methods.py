@@ -433,7 +433,7 @@ def test_table_claims_say_in_words_what_differs_and_the_machine_once():
     one = dict(rtf=50.0, steps_per_s=5e5, steps=3000, seconds=0.006, wall_seconds=0.006)
     grid = dict(rtf=7.0, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.04,
                 wall_seconds=0.04, max_units=49)
-    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, ident_window=0.5)
     notes = [r["note"] for r in vd.record_realtime_claims(Recorder("09_methods"), one, grid, reid, line)]
     assert sum("Linux-x" in n for n in notes) == 1 and "CPU X" in notes[0]
     assert all("same machine as rt.filter_one_unit" in n for n in notes[1:])
@@ -566,7 +566,7 @@ def test_realtime_records_state_the_look_ahead_and_the_causal_stream():
     fast_one, fast_grid = dict(one, rtf=1.6), dict(grid, rtf=1.2, max_units=8)
     by_stream = {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
                  "pmu_causal": {"one_unit": fast_one, "grid": fast_grid, "look_ahead": 0.0}}
-    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, ident_window=0.5)
     switch = {"pmu_interpolated": {"delay": 0.02, "after_reid": 2e-3, "after_reid_at_end": 1e-3}}
     out = {r["id"]: r for r in vd.record_realtime_claims(
         Recorder("09_methods"), one, grid, reid, rt.machine_text(), by_stream=by_stream,

@@ -27,19 +27,19 @@ def test_local_identification_defaults_are_the_estimation_set_up():
     D = ESTIMATION_DEFAULTS
     s = mg.LocalIdentification()
     for kind in SYSTEM_NAMES:
-        for name, f in mg.SHARED_SETTINGS.items():
-            assert getattr(s, name) == getattr(D[kind], f), name
+        for name in mg.SHARED_SETTINGS:
+            assert getattr(s, name) == getattr(D[kind], name), name
         assert s.libraries[kind] == D[kind].library
     # the chapter's route gives the same object, and a change reaches every unit
     assert mg.LocalIdentification.from_settings({k: estimation_settings(k) for k in SYSTEM_NAMES}) == s
     s30 = mg.LocalIdentification.from_settings({k: estimation_settings(k, gamma=30.0) for k in SYSTEM_NAMES},
                                                seed=3)
-    assert (s30.gamma, s30.seed, s30.noise) == (30.0, 3, s.noise)
+    assert (s30.gamma, s30.seed, s30.ident_noise_std) == (30.0, 3, s.ident_noise_std)
     assert s30.excitation_base().seed == 3 and s30.excitation_base().vc_dither == dict(s.excitation)["vc_dither"]
     moved = mg.LocalIdentification.from_settings(
-        {k: estimation_settings(k, window=0.3, settle=0.1, ident_noise_std=0.05, method="single",
+        {k: estimation_settings(k, ident_window=0.3, settle=0.1, ident_noise_std=0.05, method="single",
                                 savgol_window=31, savgol_order=2, excitation=()) for k in SYSTEM_NAMES})
-    assert (moved.window, moved.settle, moved.noise, moved.method, moved.savgol_window,
+    assert (moved.ident_window, moved.settle, moved.ident_noise_std, moved.method, moved.savgol_window,
             moved.savgol_order, moved.excitation) == (0.3, 0.1, 0.05, "single", 31, 2, ())
 
 
@@ -57,7 +57,7 @@ def test_units_identify_their_exact_model_from_noise_free_data(grid):
     """Without sensor noise every unit, either kind, finds its plant's exact support;
     the coefficients are within 0.1 % (the Savitzky-Golay window differentiates the
     excitation band to 0.08 %: identify.ESTIMATION_DEFAULTS)."""
-    cmp = mg.identify_units(grid, mg.LocalIdentification(noise=0.0), progress=False).compare(grid.params)
+    cmp = mg.identify_units(grid, mg.LocalIdentification(ident_noise_std=0.0), progress=False).compare(grid.params)
     assert len(cmp) == 7
     assert (cmp.missing == 0).all() and (cmp.spurious == 0).all() and (cmp.off == 0).all(), cmp
     assert (cmp["max rel. error"] < 1e-3).all(), cmp
@@ -70,7 +70,7 @@ def test_units_identify_from_noisy_data_with_the_estimation_set_up(grid, local):
     unit keeps every physical term within 2 % on at least 5 of the 6 draws (measured:
     PV6 misses on seed 0, PV7 on seed 2, each on that draw alone), and a spurious term
     other than a DC-link power term appears at most once per unit."""
-    assert local.settings == mg.LocalIdentification() and local.settings.noise > 0
+    assert local.settings == mg.LocalIdentification() and local.settings.ident_noise_std > 0
     draws = mg.identification_over_seeds(grid, local.settings, range(6))
     assert (draws.draws == 6).all()
     assert (draws.complete >= 5).all(), draws

@@ -368,7 +368,7 @@ BY_STREAM = {PAPER: {"look_ahead": 0.01, "one_unit": {"rtf": 21.23456},
 ONE = dict(rtf=21.23456, steps_per_s=212345.6, steps=3000, seconds=0.01413, wall_seconds=0.02)
 GRID = dict(rtf=3.14159, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.0956,
             wall_seconds=0.12, max_units=21)
-REID = dict(seconds=0.012345, wall_seconds=0.02, samples=5001, window=0.5)
+REID = dict(seconds=0.012345, wall_seconds=0.02, samples=5001, ident_window=0.5)
 SAME = "on the same machine as rt.filter_one_unit"
 
 

@@ -186,7 +186,7 @@ def test_round_trip_simulate_write_read_identify(tmp_path):
     v = VARIANTS["two_50hz"]
     S = get_system(v.system)
     s = idf.ESTIMATION_DEFAULTS[v.system]
-    run = sim.identification_run(v.system, params=v.params, window=s.window, settle=s.settle,
+    run = sim.identification_run(v.system, params=v.params, window=s.ident_window, settle=s.settle,
                                  seed=3, excitation=s.excitation_for(3), progress=False,
                                  operating_point=v.operating_point, controller=v.controller)
     path = tmp_path / "plant.csv"

@@ -17,7 +17,7 @@ from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 ROOT = Path(__file__).resolve().parents[1]
 # every-step measurements: these tests check the filters' mechanics, which the PMU-rate
 # interpolation of the headline runs (CaseSettings' default) would blur
-TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, stream="every_step")
+TINY = studies.CaseSettings(t_estimate=0.05, ident_window=0.3, settle=0.1, stream="every_step")
 
 
 # ------------------------------------------------------------ parameters
@@ -41,7 +41,7 @@ def test_sweeps_validate_before_running():
     with pytest.raises(ParameterError, match=r"sigmas\[0\]"):
         studies.noise_sweep([-1.0], n_seeds=1, settings=TINY, progress=False)
     with pytest.raises(ParameterError, match="window"):
-        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, window=0.5,
+        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, ident_window=0.5,
                                 settings=TINY, progress=False)
 
 
@@ -55,10 +55,10 @@ def test_identification_settings_default_to_the_estimation_set_up():
                   "ident_noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
     # a value given here overrides both systems; ident_noise_std is a standard deviation
-    cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
+    cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, ident_window=0.3)
     for system in SYSTEM_NAMES:
         i = cfg2.ident(system)
-        assert (i.gamma, i.window) == (30.0, 0.3)
+        assert (i.gamma, i.ident_window) == (30.0, 0.3)
         assert i.ident_noise_std == pytest.approx(0.2)
     assert studies.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
     rows = dict((k, v) for k, v, _ in cfg.as_rows())
@@ -325,7 +325,7 @@ def test_rg_from_model_reads_the_plant():
 
 @pytest.fixture(scope="module")
 def rg_case():
-    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, ident_window=0.5,
                                    settings=studies.CaseSettings(stream="every_step"), progress=False)
 
 
@@ -436,7 +436,7 @@ def rg_streams_case():
     one the case's own), on a short single-stage record."""
     from pvdse_helpers.streams import STREAMS
 
-    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, window=0.5,
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, ident_window=0.5,
                                         settings=studies.CaseSettings(), streams=STREAMS,
                                         progress=False)
 
@@ -543,7 +543,7 @@ def test_rg_tracking_verdict_at_the_rule_limit(rg_streams_case):
 
 
 def test_reidentification_without_excitation_fails():
-    study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
+    study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, ident_window=0.4,
                                            settings=studies.CaseSettings(stream="every_step"),
                                            progress=False)
     none = study[study.level == 0.0]

@@ -8,7 +8,7 @@ from pvdse_helpers.validation import ParameterError
 
 
 def test_variant_record_noise_and_truth():
-    x, run, truth, st = si.variant_record("single_50hz", seed=3, ident_noise_std=0.5, window=0.05)
+    x, run, truth, st = si.variant_record("single_50hz", seed=3, ident_noise_std=0.5, ident_window=0.05)
     assert x.shape == run.x.shape == (501, 7)
     assert np.std(x - run.x) == pytest.approx(0.5, rel=0.05)
     assert truth.coefficient("I1q", "I1d") == pytest.approx(2 * np.pi * 50)
@@ -27,7 +27,7 @@ def test_selection_study_table_on_the_stiff_plant():
 
 
 def test_derivative_study_savgol_rows():
-    df = si.derivative_study(noise_stds=(0.01, 1.0), methods=("savgol",), window=0.2,
+    df = si.derivative_study(noise_stds=(0.01, 1.0), methods=("savgol",), ident_window=0.2,
                              progress=False)
     assert list(df.ident_noise_std) == [0.01, 1.0]
     assert (df.seconds > 0).all()
@@ -156,7 +156,7 @@ def support_table():
     from pvdse_helpers.systems import PVParams
 
     cfg = configure("02_identification", {})
-    s = ESTIMATION_DEFAULTS["single_stage"].with_(window=0.15, settle=0.05)
+    s = ESTIMATION_DEFAULTS["single_stage"].with_(ident_window=0.15, settle=0.05)
     table = study.coefficient_support(cfg, PVParams(), settings=s, n_models=20)
     fit, _ = identify_system("single_stage", settings=s, seed=cfg.seed)
     return table, fit

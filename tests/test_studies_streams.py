@@ -19,7 +19,7 @@ from pvdse_helpers.studies import noise
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
-TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1)
+TINY = studies.CaseSettings(t_estimate=0.05, ident_window=0.3, settle=0.1)
 VARIANTS = noise.stream_variants("sensor", extra=(("pmu_interpolated", "sensor+stream"),))
 
 

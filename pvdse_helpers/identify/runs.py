@@ -48,7 +48,7 @@ def identify_system(system, settings=None, seed=0, params=None, dt=1e-4, progres
         raise ParameterError(f"parameter 'settings' must be an IdentificationSettings, got {type(s).__name__}")
     seed = C.SEED.check(seed)
     dt = C.DT.check(dt)
-    run = sim.identification_run(system, params=params, window=s.window, settle=s.settle,
+    run = sim.identification_run(system, params=params, window=s.ident_window, settle=s.settle,
                                  seed=seed, dt=dt, excitation=s.excitation_for(seed),
                                  progress=progress)
     S = get_system(system)

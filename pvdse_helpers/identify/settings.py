@@ -64,8 +64,9 @@ class IdentificationSettings:
     excitation : tuple of (str, float)
         Fields of :class:`pvdse_helpers.simulate.Excitation` that differ from its
         defaults (its seed excluded: :meth:`excitation_for` sets it).
-    window : float
-        Length of the identification window [s], in the range of the knob ``ident_window``.
+    ident_window : float
+        Length of the identification window [s], in the range of the knob ``ident_window``
+        (the field is named by its knob, as every field here).
     settle : float
         Excited time dropped before the window [s], in the range of the knob ``settle``.
     reasons : tuple of (str, str)
@@ -92,12 +93,12 @@ class IdentificationSettings:
     savgol_order: int = 3
     ident_noise_std: float = 0.1
     excitation: tuple = ()
-    window: float = 0.5
+    ident_window: float = 0.5
     settle: float = 0.2
     reasons: tuple = field(default=(), compare=False)
 
     FIELDS = ("library", "selection", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
-              "excitation", "window", "settle")
+              "excitation", "ident_window", "settle")
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
@@ -114,7 +115,7 @@ class IdentificationSettings:
                         f"selection='contribution' it must be None, got {getattr(self, name)!r}")
         C.check_savgol(self.savgol_window, self.savgol_order)
         C.IDENT_NOISE_STD.require(self.ident_noise_std, name="ident_noise_std")
-        C.IDENT_WINDOW.require(self.window, name="window")
+        C.IDENT_WINDOW.require(self.ident_window, name="ident_window")
         C.SETTLE.check(self.settle)
         exc = dict(self.excitation)
         if "seed" in exc:
@@ -127,8 +128,8 @@ class IdentificationSettings:
                                      f"known: {list(self.FIELDS)}")
 
     def with_(self, *, library=KEEP, selection=KEEP, gamma=KEEP, method=KEEP, savgol_window=KEEP,
-              savgol_order=KEEP, ident_noise_std=KEEP, excitation=KEEP, window=KEEP, settle=KEEP,
-              reasons=KEEP) -> "IdentificationSettings":
+              savgol_order=KEEP, ident_noise_std=KEEP, excitation=KEEP, ident_window=KEEP,
+              settle=KEEP, reasons=KEEP) -> "IdentificationSettings":
         """A copy with the settings given changed, validated again (each field's unit and
         range as in the class docstring; a keyword left out keeps its value, and a name
         that is not a setting raises TypeError naming it).
@@ -138,8 +139,8 @@ class IdentificationSettings:
         """
         given = (("library", library), ("selection", selection), ("gamma", gamma), ("method", method),
                  ("savgol_window", savgol_window), ("savgol_order", savgol_order),
-                 ("ident_noise_std", ident_noise_std), ("excitation", excitation), ("window", window),
-                 ("settle", settle))
+                 ("ident_noise_std", ident_noise_std), ("excitation", excitation),
+                 ("ident_window", ident_window), ("settle", settle))
         changes = {name: value for name, value in given if value is not KEEP}
         if reasons is KEEP:
             moved = [name for name, value in changes.items() if getattr(self, name) != value]
@@ -220,7 +221,7 @@ FIELD_WORDS = {
     "savgol_order": "Savitzky-Golay order",
     "ident_noise_std": "sensor noise std of the identification data [A or V]",
     "excitation": "excitation (factors on simulate.Excitation)",
-    "window": "identification window [s]",
+    "ident_window": "identification window [s]",
     "settle": "excited time dropped before the window [s]",
 }
 
@@ -265,7 +266,7 @@ _COMMON_REASONS = (
                   "of its estimation-phase measurement noise (covariance 1e-2, Section V-A), "
                   "applied here to every state sensor of the identification phase"),
     ("excitation", _EXCITATION_REASON),
-    ("window", "the paper, Section III-4: 0.5 s at 1e-4 s"),
+    ("ident_window", "the paper, Section III-4: 0.5 s at 1e-4 s"),
     ("settle", "chosen here: the excitation switches on at t = 0 and its transient has died by 0.2 s"),
 )
 
@@ -308,8 +309,8 @@ ESTIMATION_DEFAULTS = {
 
 
 def estimation_settings(system, *, gamma=None, method=None, savgol_window=None, savgol_order=None,
-                        ident_noise_std=None, excitation=None, window=None, settle=None
-                        ) -> IdentificationSettings:
+                        ident_noise_std=None, excitation=None, ident_window=None,
+                        settle=None) -> IdentificationSettings:
     """``ESTIMATION_DEFAULTS[system]`` with the values given changed
     (:meth:`IdentificationSettings.with_`: the same fields, units and ranges); a value left
     at ``None`` keeps the estimation default, as a notebook parameter left at ``None``
@@ -317,13 +318,13 @@ def estimation_settings(system, *, gamma=None, method=None, savgol_window=None, 
     """
     check("system", system, choices=tuple(ESTIMATION_DEFAULTS))
     base = ESTIMATION_DEFAULTS[system]
-    given = (gamma, method, savgol_window, savgol_order, ident_noise_std, excitation, window, settle)
+    given = (gamma, method, savgol_window, savgol_order, ident_noise_std, excitation, ident_window, settle)
     if all(v is None for v in given):
         return base
     return base.with_(gamma=keep_if_none(gamma), method=keep_if_none(method),
                       savgol_window=keep_if_none(savgol_window), savgol_order=keep_if_none(savgol_order),
                       ident_noise_std=keep_if_none(ident_noise_std), excitation=keep_if_none(excitation),
-                      window=keep_if_none(window), settle=keep_if_none(settle))
+                      ident_window=keep_if_none(ident_window), settle=keep_if_none(settle))
 
 
 def settings_table(defaults=None):

@@ -67,7 +67,7 @@ METHOD = Knob("method", "str", None, choices=ALGORITHM1_METHODS, optional=True,
 
 IDENT_WINDOW = Knob("ident_window", "float", None, unit="s", low=0.01, high=5, paper=0.5,
                     optional=True, none_means="the estimation default (the paper's 0.5 s)",
-                    resolves="window",
+                    resolves="ident_window",
                     meaning="identification window")
 
 IDENT_NOISE_STD = Knob("ident_noise_std", "float", None, unit="A or V", low=0, high=10,

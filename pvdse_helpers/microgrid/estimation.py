@@ -35,11 +35,10 @@ from .result import MicrogridRun
 #: the states every unit's local sensor measures (the paper's y = [x5, x6, x7])
 MEASURED = ("Vod", "Voq", "Vdc")
 
-#: the identification settings every unit shares (fields of
-#: pvdse_helpers.identify.IdentificationSettings, by this module's name for them)
-SHARED_SETTINGS = {"window": "window", "settle": "settle", "noise": "ident_noise_std",
-                   "gamma": "gamma", "method": "method", "savgol_window": "savgol_window",
-                   "savgol_order": "savgol_order", "excitation": "excitation"}
+#: the identification settings every unit shares: fields of
+#: pvdse_helpers.identify.IdentificationSettings, of the same name here
+SHARED_SETTINGS = ("ident_window", "settle", "ident_noise_std", "gamma", "method", "savgol_window",
+                   "savgol_order", "excitation")
 
 
 @dataclass(frozen=True)
@@ -55,11 +54,11 @@ class LocalIdentification:
 
     Attributes
     ----------
-    window : float
+    ident_window : float
         Length of the excited identification window [s] (the knob ``ident_window``).
     settle : float
         Excited time dropped before the window [s] (the knob ``settle``).
-    noise : float
+    ident_noise_std : float
         Standard deviation of the white sensor noise added to every state of the
         identification window [A, V] (the knob ``ident_noise_std``).
     gamma : float
@@ -84,14 +83,14 @@ class LocalIdentification:
     --------
     >>> from pvdse_helpers.identify import ESTIMATION_DEFAULTS
     >>> s = LocalIdentification()
-    >>> (s.noise, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].ident_noise_std,
+    >>> (s.ident_noise_std, s.gamma, s.savgol_window) == (ESTIMATION_DEFAULTS["two_stage"].ident_noise_std,
     ...     ESTIMATION_DEFAULTS["two_stage"].gamma, ESTIMATION_DEFAULTS["two_stage"].savgol_window)
     True
     """
 
-    window: float = None
+    ident_window: float = None
     settle: float = None
-    noise: float = None
+    ident_noise_std: float = None
     gamma: float = None
     method: str = None
     libraries: dict = None
@@ -102,15 +101,15 @@ class LocalIdentification:
 
     def __post_init__(self):
         base = {k: estimation_settings(k) for k in C.SYSTEM_NAMES}
-        for name, field_ in SHARED_SETTINGS.items():
+        for name in SHARED_SETTINGS:
             if getattr(self, name) is None:
-                object.__setattr__(self, name, _shared(base, field_))
+                object.__setattr__(self, name, _shared(base, name))
         if self.libraries is None:
             object.__setattr__(self, "libraries", {k: s.library for k, s in base.items()})
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
-        C.IDENT_WINDOW.require(self.window, name="window")
+        C.IDENT_WINDOW.require(self.ident_window, name="ident_window")
         C.SETTLE.check(self.settle)
-        C.IDENT_NOISE_STD.require(self.noise, name="noise")
+        C.IDENT_NOISE_STD.require(self.ident_noise_std, name="ident_noise_std")
         C.GAMMA.require(self.gamma)
         C.METHOD.require(self.method)
         C.check_savgol(self.savgol_window, self.savgol_order)
@@ -135,8 +134,8 @@ class LocalIdentification:
         missing = [k for k in C.SYSTEM_NAMES if k not in settings]
         if missing:
             raise ValueError(f"settings must hold one IdentificationSettings per kind; missing {missing}")
-        return cls(window=_shared(settings, "window"), settle=_shared(settings, "settle"),
-                   noise=_shared(settings, "ident_noise_std"), gamma=_shared(settings, "gamma"),
+        return cls(ident_window=_shared(settings, "ident_window"), settle=_shared(settings, "settle"),
+                   ident_noise_std=_shared(settings, "ident_noise_std"), gamma=_shared(settings, "gamma"),
                    method=_shared(settings, "method"), savgol_window=_shared(settings, "savgol_window"),
                    savgol_order=_shared(settings, "savgol_order"),
                    excitation=_shared(settings, "excitation"),
@@ -242,7 +241,7 @@ def identify_units(microgrid: Microgrid, settings: LocalIdentification = None,
     progress : bool
     """
     settings = LocalIdentification() if settings is None else settings
-    t_end = settings.settle + settings.window
+    t_end = settings.settle + settings.ident_window
     base = settings.excitation_base() if excitation_base is None else excitation_base
     exc = FeederExcitation.identification(microgrid, t_end, base=base, seed=settings.seed)
     run = microgrid.simulate(t_end, dt=dt, events=NO_EVENTS, excitation=exc, progress=False)
@@ -252,7 +251,8 @@ def identify_units(microgrid: Microgrid, settings: LocalIdentification = None,
     names = microgrid.feeder.unit_names
     for i in tqdm(range(len(names)), desc="identify units", disable=not progress):
         r = run.unit(i)
-        xw = r.x[w] + (rng.normal(0.0, settings.noise, r.x[w].shape) if settings.noise > 0 else 0.0)
+        xw = r.x[w] + (rng.normal(0.0, settings.ident_noise_std, r.x[w].shape)
+              if settings.ident_noise_std > 0 else 0.0)
         im = identify_window(settings, r.system, xw, r.u[w], dt, r.state_names, r.input_names)
         out[names[i]] = im
         Q[names[i]] = euler_residual_cov(im.model, im.x, im.u, dt)

@@ -220,7 +220,7 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
     e = case.errors
     head = case.stream
     out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
-           rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
+           rec.record("rg.window", [p["t_step"], p["t_step"] + p["ident_window"]])]
     label = metrics.ERROR_LABELS
     lab = label.get(error, error)
     se = _seed_errors(case, seed_errors, error)

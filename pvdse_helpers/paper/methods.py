@@ -374,10 +374,10 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
         head_one = f"real-time factor per stream: {_stream_line(by_stream, stream, 'one_unit')}; "
         head_grid = f"real-time factor per stream: {_stream_line(by_stream, stream, 'grid')}; "
     on = f" on the stream {STREAM_WORDS[stream]}" if stream else ""
-    reid_note = (f"sparse regression on {reid['samples']} samples ({reid['window']:g} s): "
+    reid_note = (f"sparse regression on {reid['samples']} samples ({reid['ident_window']:g} s): "
                  f"{reid['seconds']:.3f} s of CPU time ({reid['wall_seconds']:.3f} s wall), "
                  f"{same}; the new model is ready {reid['seconds']:.3f} s after the window "
-                 f"closes, i.e. {reid['window'] + reid['seconds']:.3f} s after the change")
+                 f"closes, i.e. {reid['ident_window'] + reid['seconds']:.3f} s after the change")
     if switch:
         reid_note += ("; chapter 09's re-identified filters switch at the window's end plus the fit's "
                       "CPU time: " + "; ".join(
@@ -399,7 +399,7 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
                    alternatives=alt_grid,
                    quantity=f"simulated seconds per CPU second of the seven filters{on}: {grid['rtf']:.3g}"),
         rec.record("rt.reidentification", round(reid["seconds"], 4), note=reid_note,
-                   quantity=f"CPU time of the sparse regression on the {reid['window']:g} s window: "
+                   quantity=f"CPU time of the sparse regression on the {reid['ident_window']:g} s window: "
                             f"{reid['seconds']:.3g} s"),
         rec.record("rt.units_per_core", grid["max_units"],
                    note=f"{grid['units']} units times the real-time factor {grid['rtf']:.3f} of their "

@@ -19,7 +19,7 @@ ZOOM = (0.05, 0.2)
 FILTER_STYLES = (dict(ls="-", lw=0.9), dict(ls=":", lw=1.1), dict(ls="--", lw=0.9))
 
 
-def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
+def states_around_step(case, names, t_step, ident_window, Rg_before, Rg_after,
                        show=("Iod", "Ioq", "I1d", "Vdc"), before=0.5):
     """Truth and the three filters' estimates of four states from ``before`` s ahead of
     the step (left, thinned to :data:`MAX_POINTS` points a line) and a zoom of the step
@@ -30,15 +30,16 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
     case : pvdse_helpers.studies.RgCase
     names : sequence of str
         The system's state names.
-    t_step, window : float
-        Step time and collection window [s].
+    t_step, ident_window : float
+        Step time and collection window (the identification window, the knob
+        ``ident_window``) [s].
     Rg_before, Rg_after : float
         For the title [\u03a9].
     """
     names = list(names)
     t = case.t
     long_run = t >= max(0.0, t_step - before)
-    zoom = (max(t[0], t_step - ZOOM[0]), min(t[-1], t_step + window + ZOOM[1]))
+    zoom = (max(t[0], t_step - ZOOM[0]), min(t[-1], t_step + ident_window + ZOOM[1]))
     in_zoom = (t >= zoom[0]) & (t <= zoom[1])
     step = slice(None, None, max(1, int(np.ceil(long_run.sum() / MAX_POINTS))))
     fig, axes = plt.subplots(len(show), 2, figsize=(7.0, 1.6 * len(show) + 1.3), sharex="col",
@@ -51,7 +52,7 @@ def states_around_step(case, names, t_step, window, Rg_before, Rg_after,
             ax.plot(tt, case.x[sel, j][every], color="k", lw=2.0, alpha=0.45, label="truth")
             for (label, xh), st in zip(case.estimates.items(), FILTER_STYLES):
                 ax.plot(tt, xh[sel, j][every], label=label, **st)
-            ax.axvspan(t_step, t_step + window, color="orange", alpha=0.15,
+            ax.axvspan(t_step, t_step + ident_window, color="orange", alpha=0.15,
                        label="data collection and re-identification")
             ax.set(ylabel=f"{nm} [{unit_of(nm)}]")
             plain_ticks(ax, "y")
@@ -87,7 +88,7 @@ def running_mean(t, e, width):
     return (c[k] - c[lo]) / (k - lo)
 
 
-def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
+def error_series(cases, t_step, ident_window, every=20, smooth=0.05, reference=1):
     """``||x - x_hat|| / ||x||`` of every filter over time, one column per system.
 
     Top: its running mean over the last ``smooth`` seconds (0.05 s, chosen here),
@@ -96,7 +97,7 @@ def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
     re-identified data-driven filter (20.47 and 0.15, from the ledger, a normalised
     error the paper does not define; the book compares its time mean after the step).
     Bottom: each other filter's running mean over the ``reference``-th filter's (by
-    default the physics filter told of the new Rg), on a linear axis, from ``2 window``
+    default the physics filter told of the new Rg), on a linear axis, from ``2 ident_window``
     before the step to the end: the three filters' errors differ by a few percent,
     which the top's logarithmic axis, spanning the paper's values too, cannot show."""
     systems = list(cases)
@@ -112,7 +113,7 @@ def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
         smoothed = {label: running_mean(c.t, relative_error_series(c.x, xh), smooth)
                     for label, xh in c.estimates.items()}
         ref = labels[reference]
-        near = c.t >= max(c.t[0], t_step - 2 * window)
+        near = c.t >= max(c.t[0], t_step - 2 * ident_window)
         for n, (label, st) in enumerate(zip(labels, ERROR_STYLES)):
             e = smoothed[label][k]
             values.append(e)
@@ -123,7 +124,7 @@ def error_series(cases, t_step, window, every=20, smooth=0.05, reference=1):
         bottom.axhline(1.0, color=f"C{reference}", ls="--", lw=1.0)
         for a in (ax, bottom):
             a.axvline(t_step, color="grey", ls=":", label="Rg step")
-            a.axvline(t_step + window, color="grey", ls="--", label="end of the collection window")
+            a.axvline(t_step + ident_window, color="grey", ls="--", label="end of the collection window")
         lines = paper_line(ax, "rg.physics_error", "stale physics filter's error", color="C0",
                            ls=(0, (6, 2, 1, 2)), lw=1.0)
         lines += paper_line(ax, "rg.datadriven_error", "re-identified filter's error", color="C2",
@@ -231,7 +232,7 @@ def reidentification(study, system):
     return fig
 
 
-def errors_by_stream(case, t_step, window, smooth=0.02, every=10, before=0.3):
+def errors_by_stream(case, t_step, ident_window, smooth=0.02, every=10, before=0.3):
     """Each filter's error against the truth, ``||x - x_hat|| / ||x||`` (its running mean
     over the last ``smooth`` seconds, 20 ms chosen here: a few PMU periods), one panel per
     measurement stream the case ran (:attr:`RgCase.stream_estimates`), from ``before``
@@ -243,8 +244,9 @@ def errors_by_stream(case, t_step, window, smooth=0.02, every=10, before=0.3):
     ----------
     case : pvdse_helpers.studies.RgCase
         Run with several ``streams``.
-    t_step, window : float
-        Step time and collection window [s].
+    t_step, ident_window : float
+        Step time and collection window (the identification window, the knob
+        ``ident_window``) [s].
     """
     from ..streams import STREAM_WORDS
 
@@ -264,7 +266,7 @@ def errors_by_stream(case, t_step, window, smooth=0.02, every=10, before=0.3):
             values.append(e)
             ax.plot(case.t[near][k], e, color=f"C{n}", label=label, **ERROR_STYLES[n])
         ax.axvline(t_step, color="grey", ls=":", lw=1.0, label="Rg step")
-        ax.axvline(t_step + window, color="grey", ls="--", lw=1.0, label="end of the collection window")
+        ax.axvline(t_step + ident_window, color="grey", ls="--", lw=1.0, label="end of the collection window")
         ax.set_title(STREAM_WORDS[st] + (" (the case's)" if st == case.stream else ""), fontsize=10)
     for ax in axes.ravel()[len(streams):]:
         ax.set_visible(False)

@@ -402,14 +402,15 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0):
     if key not in _PV_CACHE or _PV_CACHE[key][0] < length:
         _PV_CACHE.clear()
         x0, run, truth, st = variant_record(name, seed, ident_noise_std=0.0,
-                                            window=max(length, 1.0) * base.window)
+                                            ident_window=max(length, 1.0) * base.ident_window)
         _PV_CACHE[key] = (max(length, 1.0), x0, run, truth, st)
     _, x0, run, truth, st = _PV_CACHE[key]
-    n = int(round(length * base.window / run.dt)) + 1
+    n = int(round(length * base.ident_window / run.dt)) + 1
     x = st.with_(ident_noise_std=noise).add_noise(x0, seed)[:n:interval]
     u = run.u[:n:interval]
     win = max(5, int(base.savgol_window // interval) | 1)
-    fit = base.with_(savgol_window=win, ident_noise_std=noise, window=length * base.window).contribution() \
+    fit = base.with_(savgol_window=win, ident_noise_std=noise,
+                     ident_window=length * base.ident_window).contribution() \
         .identify(x, u, run.dt * interval, truth.state_names, truth.input_names, compute_cond=False)
     names = tuple(fit.features.names)
     tm = np.array([[truth.coefficient(f, s) for f in names] for s in truth.state_names])
@@ -740,7 +741,7 @@ def systems_table(systems=BENCHMARK_SYSTEMS):
         _check_system(s)
         if s in PV_SYSTEMS:
             st = ESTIMATION_DEFAULTS[_pv_system(s)]
-            rows.append(dict(system=s, title=s.replace("_", " "), family="the book's plants", dt=1e-4, length=st.window,
+            rows.append(dict(system=s, title=s.replace("_", " "), family="the book's plants", dt=1e-4, length=st.ident_window,
                              library=st.library, noise="std [A or V]",
                              source="the book's plant and excitation (estimation set-up), seeds from "
                                     f"{HELD_OUT_SEED}"))

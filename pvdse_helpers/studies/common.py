@@ -9,7 +9,7 @@ the one that reproduces the noise sweep's scale (chapter 06 shows every definiti
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -44,8 +44,9 @@ class CaseSettings:
 
     Attributes
     ----------
-    t_train : float
-        Length of the identification window [s]. 0.5 s: the paper, Section III-4.
+    ident_window : float
+        Length of the identification window [s], the knob ``ident_window``. 0.5 s: the
+        paper, Section III-4.
     settle : float
         Excited time dropped before the identification window [s]. 0.2 s chosen here,
         because the excitation is switched on at t = 0 and its transient has died by then.
@@ -92,7 +93,7 @@ class CaseSettings:
         PMU reporting period [s] of the PMU streams (the paper, Section V-A: 0.01 s).
     """
 
-    t_train: float = 0.5
+    ident_window: float = 0.5
     settle: float = 0.2
     t_estimate: float = 2.0
     dt: float = 1e-4
@@ -110,7 +111,7 @@ class CaseSettings:
     pmu_period: float = 0.01
 
     SOURCES = {
-        "t_train": "the paper, Section III-4 (0.5 s)",
+        "ident_window": "the paper, Section III-4 (0.5 s)",
         "settle": "chosen here: the excitation's switch-on transient has died",
         "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
         "dt": "the paper, Section V-A",
@@ -126,7 +127,7 @@ class CaseSettings:
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
-        replace(C.IDENT_WINDOW, name="t_train").check(self.t_train)
+        C.IDENT_WINDOW.check(self.ident_window)
         C.SETTLE.check(self.settle)
         C.T_ESTIMATE.check(self.t_estimate)
         C.DT.check(self.dt)
@@ -149,12 +150,12 @@ class CaseSettings:
     def ident(self, system) -> "idf.IdentificationSettings":
         """The identification settings of ``system``: its estimation defaults
         (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
-        non-None identification values, ``t_train`` and ``settle`` applied."""
+        non-None identification values, ``ident_window`` and ``settle`` applied."""
         check("system", system, choices=C.SYSTEM_NAMES)
         return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
                                        savgol_window=self.savgol_window,
                                        savgol_order=self.savgol_order, ident_noise_std=self.ident_noise_std,
-                                       excitation=self.excitation, window=self.t_train,
+                                       excitation=self.excitation, ident_window=self.ident_window,
                                        settle=self.settle)
 
     def frame(self, skip=()):
@@ -189,7 +190,6 @@ class CaseSettings:
 #: settings as :data:`pvdse_helpers.identify.settings.FIELD_WORDS` names them)
 SETTING_WORDS = {
     **idf.settings.FIELD_WORDS,
-    "t_train": idf.settings.FIELD_WORDS["window"],
     "t_estimate": "estimation horizon [s]",
     "dt": "time step [s]",
     "R_var": "measurement-noise variance R, times I [V\u00b2]",
@@ -227,12 +227,12 @@ def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=
     Returns
     -------
     run : SimResult
-        The true record (``settings.t_train`` seconds after ``settings.settle``).
+        The true record (``settings.ident_window`` seconds after ``settings.settle``).
     x_meas : ndarray, shape (N, n)
         ``run.x`` plus white noise of std ``ident_noise_std`` (seeded by ``seed``).
     """
     ident = settings.ident(system)
-    run = sim.identification_run(system, params=params, window=ident.window,
+    run = sim.identification_run(system, params=params, window=ident.ident_window,
                                  settle=ident.settle, seed=seed, dt=settings.dt,
                                  excitation=ident.excitation_for(seed),
                                  process_noise=process_noise, progress=False)

@@ -147,7 +147,7 @@ FILTERS = ("physics, stale Rg", "physics, Rg known", "data-driven, re-identified
 
 
 def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_after=2.90,
-                         window=0.5, gamma=None, seed=0, excitation="default",
+                         ident_window=0.5, gamma=None, seed=0, excitation="default",
                          settings: CaseSettings = CaseSettings(), streams=None,
                          progress=True) -> RgCase:
     """The grid-resistance step and the three filters, on one truth record.
@@ -160,9 +160,9 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     * the physics UKF with the augmented input ``u_a = [u, Rg]``, ``Rg`` known from
       ``t_step`` on (the paper's Section IV-C.4 and Assumption 1);
     * the data-driven UKF: its first model is identified from the record's window
-      ``[settle, settle + t_train]``; from ``t_step`` it collects the measured states
-      for ``window`` seconds, re-identifies, and runs the new model from
-      ``t_step + window`` on.
+      ``[settle, settle + settings.ident_window]``; from ``t_step`` it collects the measured
+      states for ``ident_window`` seconds, re-identifies, and runs the new model from
+      ``t_step + ident_window`` on.
 
     With ``streams``, the same truth and the same noise draw reach the three filters
     through each measurement stream (:mod:`pvdse_helpers.streams`), all filters of all
@@ -176,11 +176,12 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     t_step : float
         Time of the step [s] (paper: 20).
     t_end : float
-        End of the record [s] (paper's figure: 25); ``t_step + window < t_end``.
+        End of the record [s] (paper's figure: 25); ``t_step + ident_window < t_end``.
     Rg_before, Rg_after : float
         Grid resistance before and after [ohm] (paper: 3.5 and 2.90).
-    window : float
-        Data-collection window after the step [s] (paper: 0.5).
+    ident_window : float
+        Data-collection (identification) window after the step [s], the knob
+        ``ident_window`` (paper: 0.5).
     gamma : float, optional
         Sparsity parameter (default: the system's, :meth:`CaseSettings.ident`).
     seed : int
@@ -200,12 +201,12 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
 
     check_systems("system", system)
     t_end = check("t_end", t_end, low=0.01, high=1000)
-    t_step = check("t_step", t_step, low=settings.settle + settings.t_train, high=t_end,
+    t_step = check("t_step", t_step, low=settings.settle + settings.ident_window, high=t_end,
                    high_open=True)
-    window = C.IDENT_WINDOW.require(window, name="window")
-    if window >= t_end - t_step:
-        raise ParameterError(f"parameter 'window' ({window:g} s) must be shorter than the time after "
-                             f"the step, 't_end' - 't_step' = {t_end - t_step:g} s")
+    ident_window = C.IDENT_WINDOW.require(ident_window, name="ident_window")
+    if ident_window >= t_end - t_step:
+        raise ParameterError(f"parameter 'ident_window' ({ident_window:g} s) must be shorter than "
+                             f"the time after the step, 't_end' - 't_step' = {t_end - t_step:g} s")
     Rg_before = check("Rg_before", Rg_before, low=0, low_open=True, high=100)
     Rg_after = C.RG_AFTER.check(Rg_after)
     streams = _case_streams(streams, settings.stream)
@@ -224,22 +225,23 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     y_all = run_measurements(run, seed, settings)
     x_meas = ident.add_noise(run.x, seed)
     bar.update(1)
-    # data-driven: identified before, re-identified from [t_step, t_step + window]
+    # data-driven: identified before, re-identified from [t_step, t_step + ident_window]
     t_id0 = settings.settle
-    before = identify_record(run, x_meas, gamma, settings, t0=t_id0, t1=t_id0 + settings.t_train)
-    after = reidentify(run, x_meas, t_step, t_step + window, gamma, settings)
+    before = identify_record(run, x_meas, gamma, settings, t0=t_id0,
+                             t1=t_id0 + settings.ident_window)
+    after = reidentify(run, x_meas, t_step, t_step + ident_window, gamma, settings)
     bar.update(1)
     aug_model = est.augmented_physics_model(system, p0, d_names=("Rg",))
     u_aug = est.augment_inputs(run.t, run.u, {"Rg": Rg_before}, (t_step,), ({"Rg": Rg_after},))
     ys = {st: measurement_stream(run.t, y_all, st, settings.pmu_period) for st in streams}
     xh = three_filters(run, ys, S.true_model(p0), (aug_model, u_aug),
-                       (before.model, after.model, t_step + window), settings)
+                       (before.model, after.model, t_step + ident_window), settings)
     bar.update(1)
     bar.close()
 
     windows = {"before the step": (0.0, t_step),
-               "collection window": (t_step, t_step + window),
-               "after re-identification": (t_step + window, None),   # to the end
+               "collection window": (t_step, t_step + ident_window),
+               "after re-identification": (t_step + ident_window, None),   # to the end
                "after the step": (t_step, None)}
     estimates = xh[settings.stream]
     errors = window_errors(run.t, run.x, estimates, windows)
@@ -252,7 +254,7 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     return RgCase(system, run.t, run.x, estimates, errors, before.model, after.model,
                   rg_from_model(before.model), rg_from_model(after.model), windows,
                   dict(t_step=t_step, t_end=t_end, Rg_before=Rg_before, Rg_after=Rg_after,
-                       window=window, gamma=gamma, seed=seed),
+                       ident_window=ident_window, gamma=gamma, seed=seed),
                   settings.stream, stream_errors, xh if len(streams) > 1 else None)
 
 
@@ -327,14 +329,14 @@ def three_filters(run, ys, stale_model, known, data_driven, settings: CaseSettin
 
 
 def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t_step=0.8,
-                           window=0.5, Rg_before=3.5, Rg_after=2.90, gamma=None, seed=0,
+                           ident_window=0.5, Rg_before=3.5, Rg_after=2.90, gamma=None, seed=0,
                            check_length=0.5, error=ERROR_USED, settings: CaseSettings = CaseSettings(),
                            progress=True):
     """What the re-identification needs: excitation in the window, and measured states.
 
     For each excitation level (a factor on every channel of the system's identification
     excitation, :meth:`CaseSettings.ident`; 0 is no excitation at all), a record
-    with the ``Rg`` step is simulated and the window ``[t_step, t_step + window]`` is
+    with the ``Rg`` step is simulated and the window ``[t_step, t_step + ident_window]`` is
     re-identified twice: from the measured states (every state instrumented) and from
     the stale physics filter's estimates (only ``y = [Vod, Voq, Vdc]`` measured). The
     ``Rg`` and ``Lg`` read from the model (:func:`rg_from_model`) are compared with the
@@ -368,7 +370,7 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
     ident = settings.ident(system)
     gamma = ident.gamma if gamma is None else C.GAMMA.check(gamma)
     t_step = check("t_step", t_step, low=0.01, high=100)
-    window = C.IDENT_WINDOW.require(window, name="window")
+    ident_window = C.IDENT_WINDOW.require(ident_window, name="ident_window")
     check_length = check("check_length", check_length, low=0.05, high=100)
     check("error", error, choices=tuple(metrics.NORMALISED_ERRORS))
     S = get_system(system)
@@ -389,7 +391,7 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
             base, vc_dither=base.vc_dither * lev, grid=base.grid * lev,
             pv_current=base.pv_current * lev, pv_steps=base.pv_steps * lev,
             pv_voltage=base.pv_voltage * lev, duty=base.duty * lev)
-        t1 = t_step + window
+        t1 = t_step + ident_window
         run, y = estimation_record(system, seed, settings, t_end=t1 + 0.01, scenario=scenario,
                                    excitation=exc, params=p0)
         x_meas = ident.add_noise(run.x, seed)
@@ -427,7 +429,7 @@ def stream_seed_errors(system, seeds, streams=STREAMS, first=None, error=ERROR_U
         The named error (default :data:`ERROR_USED`).
     **case
         The other arguments of :func:`grid_resistance_case` (times, resistances,
-        ``window``, ``gamma``, ``settings``).
+        ``ident_window``, ``gamma``, ``settings``).
 
     Returns
     -------

@@ -72,7 +72,7 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
                disable=not progress)
     for label, st in exc.items():
         for seed in seeds:
-            run = sim.identification_run(system, window=st.window, settle=st.settle, seed=seed,
+            run = sim.identification_run(system, window=st.ident_window, settle=st.settle, seed=seed,
                                          dt=settings.dt, excitation=st.excitation_for(seed))
             x = st.add_noise(run.x, seed)
             rec = dict(excitation=label, seed=seed,

@@ -77,7 +77,7 @@ def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
                                   method=cfg.method if method is None else method,
                                   savgol_window=cfg.savgol_window, savgol_order=cfg.savgol_order,
                                   ident_noise_std=cfg.ident_noise_std, excitation=exc,
-                                  window=cfg.ident_window, settle=cfg.settle)
+                                  ident_window=cfg.ident_window, settle=cfg.settle)
 
 
 def compare_row(fit, reference, label=""):

@@ -80,7 +80,8 @@ def _systems_and_variants(names):
     return names
 
 
-def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation=None, window=None):
+def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation=None,
+                   ident_window=None):
     """An identification record of a variant or of the paper's plant.
 
     Parameters
@@ -96,8 +97,8 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         Overrides ``settings.ident_noise_std`` [A or V] (the knob ``ident_noise_std``).
     excitation : tuple of (str, float), optional
         Overrides ``settings.excitation``.
-    window : float, optional
-        Overrides ``settings.window`` [s].
+    ident_window : float, optional
+        Overrides ``settings.ident_window`` [s] (the knob ``ident_window``).
 
     Returns
     -------
@@ -124,9 +125,9 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         params = op = ctrl = None
     s = idf.ESTIMATION_DEFAULTS[system] if settings is None else settings
     s = s.with_(ident_noise_std=keep_if_none(ident_noise_std), excitation=keep_if_none(excitation),
-                window=keep_if_none(window))
+                ident_window=keep_if_none(ident_window))
     run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
-                                 window=s.window, settle=s.settle, seed=seed,
+                                 window=s.ident_window, settle=s.settle, seed=seed,
                                  excitation=s.excitation_for(seed))
     from ..systems.parameters import PVParams
 
@@ -207,7 +208,7 @@ def _derivative(method, x, t, sd, window):
 
 
 def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1, 1.0), seeds=(0,),
-                     methods=("savgol", "spline"), selection="contribution", window=None,
+                     methods=("savgol", "spline"), selection="contribution", ident_window=None,
                      savgol_window=51, progress=True):
     """Coefficient error of the identification against the differentiation method.
 
@@ -230,8 +231,9 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         the default.
     selection : {"contribution", "gamma"}
         Passed to ``identify`` ("gamma": re-fit at gamma 15).
-    window : float, optional
-        Identification window [s] (default: the estimation settings' 0.5 s).
+    ident_window : float, optional
+        Identification window [s] (the knob ``ident_window``; default: the estimation
+        settings' 0.5 s).
     savgol_window : int
         Savitzky-Golay window [samples], in the range of the knob ``savgol_window``.
     progress : bool
@@ -256,7 +258,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     cache = {}
     for seed, sd, method in tqdm(jobs, desc="derivative study", disable=not progress):
         if seed not in cache:
-            cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, window=window)
+            cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, ident_window=ident_window)
         x0, run, truth, st = cache[seed]
         x = x0 + sd * seeding.rng(seed, "ident_noise").standard_normal(x0.shape)
         t = np.arange(len(x)) * run.dt

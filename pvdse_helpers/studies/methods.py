@@ -180,7 +180,7 @@ class ComparisonSettings:
         return sorted(set(self.noise_levels) | {self.ident_noise_std})
 
     def case(self, ident_noise_std=None, stream=None) -> "cs.CaseSettings":
-        return cs.CaseSettings(t_train=self.ident_window, t_estimate=self.t_estimate,
+        return cs.CaseSettings(ident_window=self.ident_window, t_estimate=self.t_estimate,
                                ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std,
                                stream=self.stream if stream is None else stream,
                                pmu_period=self.pmu_period)

@@ -163,7 +163,7 @@ def setup(cfg):
     # 2 % settling time of the slowest closed-loop mode of any unit, before and after the sag
     t_settle = mg.settling_time(grid, (feeder.V_grid, cfg.V_sag))
     check_settling(horizon, {"failure": cfg.t_fail, "sag": cfg.t_sag}, t_settle)
-    ident_set = {k: estimation_settings(k, gamma=cfg.gamma, window=cfg.ident_window,
+    ident_set = {k: estimation_settings(k, gamma=cfg.gamma, ident_window=cfg.ident_window,
                                         ident_noise_std=cfg.ident_noise_std) for k in SYSTEM_NAMES}
     return SimpleNamespace(
         feeder=feeder, grid=grid, horizon=horizon, t_settle=t_settle, ident_set=ident_set,

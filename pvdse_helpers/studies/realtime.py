@@ -131,12 +131,14 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
             "wall_seconds": float(min(walls)), "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
 
 
-def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window=0.5, repeats=3) -> dict:
-    """Wall time of the sparse regression on a ``window``-second record (the paper's
+def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, ident_window=0.5,
+                             repeats=3) -> dict:
+    """Wall time of the sparse regression on an ``ident_window``-second record (the paper's
     re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
-    warm-up (``seconds``) and best wall time (``wall_seconds``)."""
-    window = IDENT_WINDOW.require(window, name="window")
-    case = replace(settings, t_train=window)
+    warm-up (``seconds``) and best wall time (``wall_seconds``), with the window
+    (``ident_window``) and the record's ``samples``."""
+    ident_window = IDENT_WINDOW.require(ident_window, name="ident_window")
+    case = replace(settings, ident_window=ident_window)
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)
     fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
@@ -145,7 +147,7 @@ def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, window
         c0 = time.thread_time()
         walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
         cpu.append(time.thread_time() - c0)
-    return {"window": window, "samples": len(run.t), "seconds": float(min(cpu)),
+    return {"ident_window": ident_window, "samples": len(run.t), "seconds": float(min(cpu)),
             "wall_seconds": float(min(walls))}
 
 
