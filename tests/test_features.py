@@ -5,6 +5,7 @@ import pytest
 from pvdse_helpers.features import FeatureModel, FeatureSet
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.systems.single_stage import linear_ac
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 def test_parse_and_name_round_trip():
@@ -43,7 +44,7 @@ def test_wrong_shapes_are_rejected():
         FeatureModel.from_terms(("x",), ("u",), {"q": {"x": 1.0}})
 
 
-@pytest.mark.parametrize("name", ["single_stage", "two_stage"])
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 @pytest.mark.parametrize("params", [PVParams(), PVParams(Rc=2.0, Lc=15e-3, Rg=2.0, Lg=15e-3, Cf=150e-6, Cdc=4e-3)])
 def test_true_model_equals_plant_rhs(name, params):
     system = get_system(name)

@@ -9,6 +9,7 @@ from scipy.interpolate import CubicSpline
 from pvdse_helpers.identify import (LIBRARIES, Algorithm1, build_library, compare_models,
                                     constant_columns, gamma_sweep, identify,
                                     threshold_relative)
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
@@ -532,7 +533,7 @@ def _recovered(fit, system):
     return set(cmp.status) == {"match"}
 
 
-@pytest.mark.parametrize("system", ["single_stage", "two_stage"])
+@pytest.mark.parametrize("system", SYSTEM_NAMES)
 def test_estimation_defaults_recover_the_plant_from_noisy_data(system):
     """Noise std 0.1 on every state: the estimation set-up recovers every entry of the
     plant's Xi within 2 %, with no spurious term, on each of three seeds."""

@@ -16,7 +16,7 @@ from pvdse_helpers.methods import (fit_dmdc, fit_edmdc, fit_linear_ls, fit_metho
 from pvdse_helpers.studies import methods as mc
 from pvdse_helpers.paper import methods as vd
 from pvdse_helpers.methods.base import discrete_to_rhs
-from pvdse_helpers.methods.edmdc import VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
+from pvdse_helpers.methods.edmdc import EDMD_VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
 from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
 from pvdse_helpers.systems import get_system
 from pvdse_helpers.validation import ParameterError
@@ -461,7 +461,7 @@ def test_fit_method_passes_the_edmdc_variant_and_the_smoothing_by_name(linear_re
     anything but EdmdOptions, or an unknown regularisation, is refused by name."""
     _, x, u, _ = linear_record
     st = _linear_settings()
-    assert VARIANTS["plain"][0] == EdmdOptions()
+    assert EDMD_VARIANTS["plain"][0] == EdmdOptions()
     defaults = inspect.signature(fit_edmdc).parameters
     assert (defaults["regularisation"].default, defaults["input_products"].default) == (
         EdmdOptions().regularisation, EdmdOptions().input_products)

@@ -11,13 +11,14 @@ import pandas as pd
 import pytest
 
 from pvdse_helpers.claimdata.ledger import ledger_index
-from pvdse_helpers.methods.edmdc import VARIANTS
+from pvdse_helpers.methods.edmdc import EDMD_VARIANTS
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.paper import methods as vd
 from pvdse_helpers.streams import STREAM_WORDS
 from pvdse_helpers.studies import methods as mc
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
-SS, TS = "single_stage", "two_stage"
+SS, TS = SYSTEM_NAMES
 PAPER, EVERY, CAUSAL = "pmu_interpolated", "every_step", "pmu_causal"
 NAN = float("nan")
 
@@ -195,7 +196,7 @@ def test_table_one_sets_the_papers_marks_beside_the_measured_ones():
 
 
 def test_the_alternatives_are_the_run_variants_and_streams():
-    assert vd._alternative_methods(C, "edmdc") == {"edmdc/svd": VARIANTS["svd"][1]}   # not "plain"
+    assert vd._alternative_methods(C, "edmdc") == {"edmdc/svd": EDMD_VARIANTS["svd"][1]}   # not "plain"
     assert vd._alternative_methods(C, "physics") == {}
     assert vd._alternative_methods(C, "physics_ls") == {}              # its linear_ls not run
     ls = mc.Comparison(C.settings, C.runs, C.events.replace({"method": {"edmdc/svd": "linear_ls"}}))
@@ -231,12 +232,12 @@ def test_table_claim_of_the_adaptation_rule():
     every_end = "every step, switched at the window's end"
     assert tc["verdict"] is True
     assert tc["alternatives"] == {STREAM_WORDS[EVERY]: True, STREAM_WORDS[CAUSAL]: True,
-                                  VARIANTS["svd"][1]: False, switched: True, every_end: False}
+                                  EDMD_VARIANTS["svd"][1]: False, switched: True, every_end: False}
     assert list(tc["alternative_values"]) == list(tc["alternatives"])
     assert tc["alternative_values"][every_end]["means"] == {SS: 3.0, TS: 3.0}
     np.testing.assert_allclose(tc["samples"], [2.0, 2.0])               # the deciding system's
     alt = (f"{STREAM_WORDS[EVERY]} ✓ (1.00, 1.00); {STREAM_WORDS[CAUSAL]} ✓ (1.00, 1.00); "
-           f"{VARIANTS['svd'][1]} ✗ (4.00, 4.00); {switched} ✓ (1.00, 1.00); {every_end} ✗ (3.00, 3.00)")
+           f"{EDMD_VARIANTS['svd'][1]} ✗ (4.00, 4.00); {switched} ✓ (1.00, 1.00); {every_end} ✗ (3.00, 3.00)")
     assert tc["note"] == _note(ADAPT_TEXT, RG_WHAT, "0.5 to 2", alt)
     assert tc["quantity"] == (f"mean over 2 records of {RG_WHAT}, per system: single-stage 2.00, "
                               f"two-stage 1.50 (at most 2); stream: {STREAM_WORDS[PAPER]}")
@@ -246,9 +247,9 @@ def test_table_claim_of_the_linearization_rule():
     tc = vd.table_claim(C, "edmdc", "linearization_independent")
     assert tc["verdict"] is False
     assert tc["alternatives"] == {STREAM_WORDS[EVERY]: True, STREAM_WORDS[CAUSAL]: True,
-                                  VARIANTS["svd"][1]: True}            # no switch for a sag
+                                  EDMD_VARIANTS["svd"][1]: True}            # no switch for a sag
     alt = (f"{STREAM_WORDS[EVERY]} ✓ (1.00, 1.00); {STREAM_WORDS[CAUSAL]} ✓ (1.50, 1.50); "
-           f"{VARIANTS['svd'][1]} ✓ (1.00, 1.00)")
+           f"{EDMD_VARIANTS['svd'][1]} ✓ (1.00, 1.00)")
     assert tc["note"] == _note(LIN_TEXT, SAG_WHAT, "0.5 to 2", alt)
     assert tc["quantity"].startswith(f"mean over 2 records of {SAG_WHAT}, per system: single-stage 2.50")
 
@@ -289,12 +290,12 @@ def test_the_records_say_what_differs_and_which_alternatives_agree():
     assert lin["note"] == (vd.table_claim(C, "edmdc", "linearization_independent")["note"]
                            + "; the paper's Table I marks it ✓, the measurement ✗; the paper's mark "
                              f"agrees with: {STREAM_WORDS[EVERY]}, {STREAM_WORDS[CAUSAL]}, "
-                             f"{VARIANTS['svd'][1]}")
+                             f"{EDMD_VARIANTS['svd'][1]}")
     assert lin["spread"]["n"] == 2 and lin["robustness"].startswith("fragile")
     adapt = out["table_methods.koopman.adaptable"]
     assert adapt["value"] is True and adapt["status"] == "differs"
     assert adapt["note"].endswith("; the paper's Table I marks it ✗, the measurement ✓; the paper's "
-                                  f"mark agrees with: {VARIANTS['svd'][1]}, every step, switched at "
+                                  f"mark agrees with: {EDMD_VARIANTS['svd'][1]}, every step, switched at "
                                   "the window's end")
     assert adapt["quantity"] == vd.table_claim(C, "edmdc", "adaptable")["quantity"]
     assert set(adapt["alternatives"]) == set(vd.table_claim(C, "edmdc", "adaptable")["alternatives"])
@@ -334,8 +335,8 @@ def test_variant_table_sets_each_variants_means_beside_the_chapters_edmdc():
     assert t.columns.tolist() == [(lin, p), (lin, e), (adapt, p), (adapt, e),
                                   ("nonzero coefficients", "")]
     assert t.index.names == ["EDMDc variant", "system"]
-    assert t.index.tolist() == [(VARIANTS["plain"][1], "single-stage"), (VARIANTS["plain"][1], "two-stage"),
-                                (VARIANTS["svd"][1], "single-stage"), (VARIANTS["svd"][1], "two-stage")]
+    assert t.index.tolist() == [(EDMD_VARIANTS["plain"][1], "single-stage"), (EDMD_VARIANTS["plain"][1], "two-stage"),
+                                (EDMD_VARIANTS["svd"][1], "single-stage"), (EDMD_VARIANTS["svd"][1], "two-stage")]
     np.testing.assert_allclose(t.to_numpy(float), [[2.5, 1.0, 2.0, 1.0, 12], [1.5, 1.0, 1.5, 1.0, 10],
                                                    [1.0, 1.0, 4.0, 1.0, 7], [1.0, 1.0, 4.0, 1.0, np.nan]])
     only = vd.variant_table(C, streams=[EVERY, "pmu_hold"])              # a stream not run is left out

@@ -33,7 +33,7 @@ def test_importing_the_plots_loads_neither_pyplot_nor_a_plant():
 
 
 def test_chapter_modules_load_on_first_use_and_unknown_names_raise():
-    for name in plots.CHAPTERS:
+    for name in plots.CHAPTER_MODULES:
         assert getattr(plots, name).__name__ == f"pvdse_helpers.plots.{name}"
     with pytest.raises(AttributeError, match="ch99"):
         plots.ch99_nothing
@@ -352,7 +352,7 @@ def test_ch01_and_ch03_figures():
         t, smallest = np.array([0.0, 0.1]), np.array([1e-3, 1e-4])
 
     res = {("single_stage", "identified", ("Vod",)): Traj(), ("two_stage", "exact", ("Vdc",)): Traj()}
-    fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
+    fig = plots.ch03_observability.local_observability(res, list(SYSTEM_NAMES), 1e-9)
     assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
     assert fig.axes[1].get_lines()[0].get_linestyle() == "--"
     ident, exact = fig.axes[0].get_lines()[0], fig.axes[1].get_lines()[0]
@@ -432,7 +432,7 @@ def test_tables_show_a_dash_for_missing_values_and_are_otherwise_pandas_own():
     S = importlib.import_module("pvdse_helpers.plots.style")
     shell = InteractiveShell.instance()
     df = pd.DataFrame({"Vpv [V]": [np.nan, 750.0], "kind": [None, "two-stage"]},
-                      index=["single_stage", "two_stage"])
+                      index=list(SYSTEM_NAMES))
     own = df._repr_html_()
     assert own.count(">NaN<") == 2
     assert S.tables_with_dashes(shell)

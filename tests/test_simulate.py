@@ -68,7 +68,7 @@ def test_rk4_is_fourth_order(name):
         assert 12 < r < 20, (errs, ratios)
 
 
-@pytest.mark.parametrize("name", ["single_stage", "two_stage"])
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_rk4_equals_the_closed_loop_evaluated_in_every_stage(name):
     """The compiled RK4 evaluates the excitation once per distinct time (the middle stages
     share t + dt/2; a step's last stage gives the next step's first when k dt + dt equals

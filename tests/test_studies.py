@@ -131,7 +131,7 @@ def test_below_threshold_matches_table1_grey_cells():
 # ------------------------------------------------------------ sweep helpers
 @pytest.fixture(scope="module")
 def tiny_sweep():
-    return studies.sparsity_sweep(["single_stage", "two_stage"], [5, 15], n_seeds=1, settings=TINY,
+    return studies.sparsity_sweep(list(SYSTEM_NAMES), [5, 15], n_seeds=1, settings=TINY,
                              progress=False)
 
 

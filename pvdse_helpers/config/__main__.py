@@ -11,7 +11,7 @@ import nbformat
 
 from . import CHAPTERS, chapter
 
-NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
+NOTEBOOK_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 
 
 def _parameters_cell(nb):
@@ -25,7 +25,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pvdse_helpers.config", description=__doc__)
     ap.add_argument("action", choices=("sync", "check", "show"))
     ap.add_argument("notebook", nargs="?", help="chapter for 'show', e.g. 04_ukf")
-    ap.add_argument("--notebooks", type=Path, default=NOTEBOOKS)
+    ap.add_argument("--notebooks", type=Path, default=NOTEBOOK_DIR)
     a = ap.parse_args(argv)
     if a.action == "show":
         print(chapter(a.notebook).help_text())

@@ -69,10 +69,10 @@ from .reference import _run_filterpy, make_filterpy_ukf
 from .result import UKFResult
 from .precompile import warm_up
 from .run import _validate, run_ukf
-from .settings import (ADAPT, ADAPT_NOISE, ENGINES, ROBUST, SOURCE_PAPER, VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
+from .settings import (ADAPT, ADAPT_NOISE, ENGINES, ROBUST_UPDATES, SOURCE_PAPER, UKF_VARIANTS, FilterDivergedError, UKFSettings, _as_cov,
                        sigma_weights)
 
-__all__ = ["ENGINES", "VARIANTS", "ROBUST", "ADAPT", "ADAPT_NOISE", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
+__all__ = ["ENGINES", "UKF_VARIANTS", "ROBUST_UPDATES", "ADAPT", "ADAPT_NOISE", "SOURCE_PAPER", "FilterDivergedError", "UKFSettings", "sigma_weights",
            "ModelSchedule", "schedule_from_parameters", "physics_model_for", "augmented_physics_model",
            "augment_inputs", "UKFResult", "run_ukf", "make_filterpy_ukf", "warm_up",
            "run_ukf_batch", "run_ukf_batches", "Health", "FilterHealthWarning", "health_of", "nis_health"]

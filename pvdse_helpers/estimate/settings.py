@@ -5,11 +5,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..knobs.catalogue import ENGINES, UKF_VARIANTS
 from ..validation import ParameterError, check
 
-ENGINES = ("numba", "filterpy")
-VARIANTS = ("julier", "paper")
-ROBUST = ("none", "huber", "gate")
+#: the measurement updates: plain, Huber-weighted, or gated
+ROBUST_UPDATES = ("none", "huber", "gate")
 ADAPT = ("none", "sage_husa", "matching")
 ADAPT_NOISE = ("both", "Q", "R")
 #: the per-sample statistic an adapted R averages (:mod:`.adaptive`)
@@ -175,11 +175,11 @@ class UKFSettings:
             raise ParameterError(f"parameter 'measured' names a state twice: {self.measured!r}")
         object.__setattr__(self, "R", _as_cov("R", self.R, len(self.measured), definite=True))
         check("kappa", self.kappa, low=0, high=100)
-        check("variant", self.variant, choices=VARIANTS)
+        check("variant", self.variant, choices=UKF_VARIANTS)
         check("jitter", self.jitter, low=0, low_open=True, high=1e-3)
         check("max_jitter_tries", self.max_jitter_tries, low=0, high=30, integer=True)
         check("divergence_bound", self.divergence_bound, low=0, low_open=True)
-        check("robust", self.robust, choices=ROBUST)
+        check("robust", self.robust, choices=ROBUST_UPDATES)
         check("robust_alpha", self.robust_alpha, low=0, low_open=True, high=0.5)
         check("adapt", self.adapt, choices=ADAPT)
         check("adapt_noise", self.adapt_noise, choices=ADAPT_NOISE)
@@ -195,7 +195,7 @@ class UKFSettings:
         """(mode, c^2): mode 0 plain, 1 Huber-type, 2 gate; c^2 the NIS threshold."""
         from scipy.stats import chi2
 
-        return ROBUST.index(self.robust), float(chi2.ppf(1 - self.robust_alpha, len(self.measured)))
+        return ROBUST_UPDATES.index(self.robust), float(chi2.ppf(1 - self.robust_alpha, len(self.measured)))
 
     def q_matrix(self, n):
         """Q as an ``n x n`` matrix (validated; positive definite when adapted)."""
@@ -256,7 +256,7 @@ def sigma_weights(n, kappa=0.5, variant="julier"):
         Whether the update redraws sigma points from the predicted ``(x, P)`` (filterpy
         2.0.0) or uses the propagated ones (the paper).
     """
-    check("variant", variant, choices=VARIANTS)
+    check("variant", variant, choices=UKF_VARIANTS)
     if variant == "julier":
         w = np.full(2 * n + 1, 0.5 / (n + kappa))
         w[0] = kappa / (n + kappa)

@@ -31,8 +31,10 @@ BENCHMARK_METHODS = ("contribution", "algorithm1", "stlsq_cv", "stlsq_0.1", "sr3
 UNIT_NAMES = tuple(f"PV{i}" for i in range(1, 8))
 #: Algorithm 1's two variants: the single pass as printed, the re-fit (STLS)
 ALGORITHM1_METHODS = ("single", "stls")
+#: the UKF's engines: compiled, or filterpy's reference
 ENGINES = ("numba", "filterpy")
-VARIANTS = ("julier", "paper")
+#: the UKF's sigma-point variants (:class:`pvdse_helpers.estimate.UKFSettings`)
+UKF_VARIANTS = ("julier", "paper")
 
 FAST = Knob("fast", "bool", False, meaning="quick build")
 

@@ -98,7 +98,7 @@ class EdmdOptions:
 
 #: The dictionary and regularisation variants chapter 09 runs beside the chapter's own
 #: EDMDc (the first): ``name -> (EdmdOptions, words)``.
-VARIANTS = {
+EDMD_VARIANTS = {
     "plain": (EdmdOptions(), "EDMDc as the chapter runs it (inputs linear, no regularisation)"),
     "svd": (EdmdOptions(regularisation="svd"), "EDMDc, SVD-truncated"),
     "ridge": (EdmdOptions(regularisation="ridge"), "EDMDc, ridge"),

@@ -41,7 +41,7 @@ import numpy as np
 from ..claimdata.ledger import compare, ledger_index
 from ..numtext import listed
 from ..streams import STREAM_WORDS
-from ..methods.edmdc import VARIANTS
+from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS
 from ..studies.methods import variant_key
 
@@ -199,7 +199,7 @@ def _alternative_methods(comparison, key) -> dict:
 
     alts = dict(ALTERNATIVE_METHODS.get(key, {}))
     if key == "edmdc":
-        alts.update({variant_key(v): VARIANTS[v][1] for v in comparison.settings.edmd_variants
+        alts.update({variant_key(v): EDMD_VARIANTS[v][1] for v in comparison.settings.edmd_variants
                      if v != "plain"})
     methods = set(comparison.events.method) if len(comparison.events) else set()
     return {k: w for k, w in alts.items() if k in methods}
@@ -448,7 +448,7 @@ def variant_table(comparison, streams=None):
         for system in st.systems:
             fit = comparison.fits.get((system, key))
             per[system][("nonzero coefficients", "")] = fit.n_terms if fit is not None else np.nan
-            rows[(VARIANTS[v][1], _system(system))] = per[system]
+            rows[(EDMD_VARIANTS[v][1], _system(system))] = per[system]
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.columns = pd.MultiIndex.from_tuples(out.columns)
     out.index = pd.MultiIndex.from_tuples(out.index, names=["EDMDc variant", "system"])

@@ -10,7 +10,7 @@ from ..streams import STREAM_WORDS
 from ..studies import noise_statistics as ns
 
 #: the adaptive methods in words, for the notes
-METHOD_WORDS = {"sage_husa": "Sage-Husa", "matching": "covariance matching"}
+ADAPT_WORDS = {"sage_husa": "Sage-Husa", "matching": "covariance matching"}
 
 
 #: ``ext.adaptive.nees_closer``: the typical factor off consistency a filter may have and
@@ -33,7 +33,7 @@ def beats(runs, method):
 
 def method_words(method):
     """An adaptive method (or ``"fixed"``) in words."""
-    return METHOD_WORDS.get(method, "Q, R fixed" if method == "fixed" else method)
+    return ADAPT_WORDS.get(method, "Q, R fixed" if method == "fixed" else method)
 
 
 def _memory_label(T, mem):

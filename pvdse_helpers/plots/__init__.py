@@ -24,14 +24,14 @@ from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, legend_ou
 __all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
            "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
            "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title",
-           "styled", "system_title", "window_title", "words", "CHAPTERS"]
+           "styled", "system_title", "window_title", "words", "CHAPTER_MODULES"]
 
-CHAPTERS = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
+CHAPTER_MODULES = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
             "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid",
             "ch09_methods", "ch10_noise_statistics", "ch11_own_record", "ch12_identification_benchmark")
 
 
 def __getattr__(name):   # PEP 562: a chapter's figure module, imported when first used
-    if name in CHAPTERS:
+    if name in CHAPTER_MODULES:
         return _importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

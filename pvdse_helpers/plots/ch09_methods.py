@@ -35,7 +35,7 @@ DEGRADATION_PANELS = (
 
 #: The figures' width [in]: the book's 688 px text column at the style's 100 dpi, less the
 #: inline backend's tight-box padding (drawn at 6.7 in a figure comes out about 680 px).
-COLUMN_WIDTH = 6.7
+FIGURE_WIDTH = 6.7
 
 
 def noise_degradation(comparison, settings, label):
@@ -56,7 +56,7 @@ def noise_degradation(comparison, settings, label):
     runs = comparison.runs
     systems = list(settings.systems)
     fig, axes = plt.subplots(len(DEGRADATION_PANELS), len(systems),
-                             figsize=(COLUMN_WIDTH, 2.3 * len(DEGRADATION_PANELS) + 1.0), squeeze=False,
+                             figsize=(FIGURE_WIDTH, 2.3 * len(DEGRADATION_PANELS) + 1.0), squeeze=False,
                              layout="constrained", sharex=True)
     for col_axes, system in zip(axes.T, systems):
         r = runs[runs.system == system]
@@ -105,7 +105,7 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     kernel = np.ones(win) / win
     from ..streams import STREAM_WORDS
 
-    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), sharey=True, layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), sharey=True, layout="constrained")
     values = []
     for ax, reid in zip(axes, (False, True)):
         for n, key in enumerate(settings.methods):

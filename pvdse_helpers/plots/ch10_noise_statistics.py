@@ -16,7 +16,7 @@ FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "co
 UPDATE_NAMES = {"none": "plain", "huber": "Huber-type", "gate": "chi-square gate"}
 
 #: the robust study's columns on the page
-ROBUST_COLUMNS = {"error measured [V]": "RMS error, measured states [V]",
+ROBUST_COLUMN_WORDS = {"error measured [V]": "RMS error, measured states [V]",
                   "error unmeasured [A]": "RMS error, unmeasured states [A]",
                   "NEES / n": "NEES / n [1]", "down-weighted": "updates down-weighted or gated [%]",
                   "longest gap [s]": "longest gap [s]", "scenario": "bad measurements",
@@ -36,11 +36,11 @@ def robust_table(table, caption=None):
         t = t.iloc[sorted(range(len(t)), key=lambda i: (t.index[i][:lv], order.get(t.index[i][lv], len(order))))]
     if "down-weighted" in t:
         t["down-weighted"] = 100 * t["down-weighted"]
-    fmt = {ROBUST_COLUMNS["error measured [V]"]: "{:.3g}", ROBUST_COLUMNS["error unmeasured [A]"]: "{:.3g}",
-           ROBUST_COLUMNS["NEES / n"]: "{:.3g}", ROBUST_COLUMNS["down-weighted"]: "{:.2f}",
-           ROBUST_COLUMNS["longest gap [s]"]: "{:.3f}"}
-    out = styled(t, {k: v for k, v in fmt.items() if k in {ROBUST_COLUMNS.get(c, c) for c in t.columns}},
-                 {**UPDATE_NAMES, **ROBUST_COLUMNS})
+    fmt = {ROBUST_COLUMN_WORDS["error measured [V]"]: "{:.3g}", ROBUST_COLUMN_WORDS["error unmeasured [A]"]: "{:.3g}",
+           ROBUST_COLUMN_WORDS["NEES / n"]: "{:.3g}", ROBUST_COLUMN_WORDS["down-weighted"]: "{:.2f}",
+           ROBUST_COLUMN_WORDS["longest gap [s]"]: "{:.3f}"}
+    out = styled(t, {k: v for k, v in fmt.items() if k in {ROBUST_COLUMN_WORDS.get(c, c) for c in t.columns}},
+                 {**UPDATE_NAMES, **ROBUST_COLUMN_WORDS})
     return out.set_caption(caption) if caption else out
 
 

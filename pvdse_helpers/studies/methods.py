@@ -18,7 +18,7 @@ For each system:
    the model was identified at). The re-identified filter switches to its new model at
    the end of the window *plus the CPU time of the fit* (``time.thread_time`` around the
    fit, rounded up to the next step): the model is not there before it is computed;
-4. beside the chapter's EDMDc, its variants (:data:`.edmdc.VARIANTS`: SVD truncation,
+4. beside the chapter's EDMDc, its variants (:data:`.edmdc.EDMD_VARIANTS`: SVD truncation,
    ridge, state x input products) on the same event records.
 
 Measurement streams (:mod:`pvdse_helpers.streams`): the main comparison's UKF column is
@@ -52,7 +52,7 @@ from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
 from ..numtext import listed
 from ..validation import ParameterError, check, check_list
-from ..methods.edmdc import VARIANTS as EDMD_VARIANTS
+from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS, resolve
 from ..methods.prediction import free_run_error, one_step_error
 from ..methods.registry import fit_method
@@ -116,7 +116,7 @@ class ComparisonSettings:
     pmu_period : float
         PMU reporting period [s].
     edmd_variants : tuple of str
-        Keys of :data:`.edmdc.VARIANTS` run on the event records beside the chapter's
+        Keys of :data:`.edmdc.EDMD_VARIANTS` run on the event records beside the chapter's
         EDMDc (when ``"edmdc"`` is among the methods), on ``stream`` and ``"every_step"``.
     event_streams : tuple of str, optional
         The streams of the event filters (default: ``stream``, ``"every_step"`` and the

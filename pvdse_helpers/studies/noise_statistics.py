@@ -462,7 +462,7 @@ def robust_study(cfg, models, params=None):
                "outliers": [with_outliers(y, rng, cfg.outlier_share, (10, 50), np.sqrt(cfg.R_var))
                             for y in ys]}
         for scenario, yb in bad.items():
-            for robust in est.ROBUST:
+            for robust in est.ROBUST_UPDATES:
                 settings = [est.UKFSettings(dt=cfg.dt, Q=cfg.q_truth, R=cfg.R_var, robust=robust)] * len(records)
                 for s, run, res in zip(range(cfg.n_seeds), runs, _batch(models[(name, "data-driven")], runs, yb, x0, settings)):
                     meas_err, unmeas_err = state_errors(res, run, cfg.burn_in)
