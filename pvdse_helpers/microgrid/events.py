@@ -22,7 +22,9 @@ class Events:
     t_sag : float
         Time [s] of the grid under-voltage; the paper's 8 s. ``inf``: none.
     V_sag : float
-        Grid voltage after the sag [V] (dq amplitude); the paper's 640 V (20 % of 800 V).
+        Grid voltage after the sag [V] (dq amplitude; chapter 08's knob ``V_sag``, a voltage,
+        where chapters 01 and 09 give the knob ``sag`` as a fraction); the paper's 640 V (20 %
+        of 800 V).
     """
 
     t_fail: float = 4.0

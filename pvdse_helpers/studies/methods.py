@@ -96,9 +96,10 @@ class ComparisonSettings:
     t_after : float
         Record length after ``t_event + ident_window`` [s].
     Rg_after : float
-        Grid resistance after the step [ohm] (before: the paper's 3.5).
+        Grid resistance after the step [ohm] (the knob ``Rg_after``; before: the paper's 3.5).
     sag : float
-        Grid voltage after the sag, a fraction of the nominal.
+        Grid voltage after the sag, a fraction of the nominal [1] (the knob ``sag``; not
+        chapter 08's ``V_sag``, a voltage).
     edmd_degree : int
         Degree of the EDMD dictionary.
     burn_in : float

@@ -81,7 +81,9 @@ def eigen_table(ev):
 
 def step_events(system, t_step, pv_step, sag, Rg, Rg_after):
     """The three events of the step responses, ``{label: Event}``: the PV current scaled by
-    ``pv_step``, the grid voltage by ``sag`` and ``Rg`` changed to ``Rg_after`` at ``t_step``."""
+    ``pv_step`` [1], the grid voltage by ``sag`` (the knob ``sag``, a fraction of the
+    nominal grid voltage [1]) and ``Rg`` [ohm] changed to ``Rg_after`` [ohm] (the knob
+    ``Rg_after``) at ``t_step`` [s]."""
     from ..simulate import Event
 
     op = C.OperatingPoint.default(system)
