@@ -190,7 +190,7 @@ def test_effective_values_are_what_runs_fast_mode_and_none_resolved():
         assert eff["adjusted"][n]["given"] == getattr(full, n)
     default = ESTIMATION_DEFAULTS["single_stage"]
     assert full.gamma is None and eff["values"]["gamma"] == default.gamma
-    assert eff["values"]["ident_window"] == default.window
+    assert eff["values"]["ident_window"] == default.ident_window
     assert eff["adjusted"]["gamma"] == {"given": None, "why": schema.knob("gamma").none_means}
     # a value given explicitly is what runs, nothing adjusted; the full run adjusts only Nones
     assert "gamma" not in configure("04_ukf", {"gamma": 8.0}).effective()["adjusted"]
@@ -264,9 +264,9 @@ def test_the_library_knob_names_every_library_and_nothing_else():
 def test_the_benchmark_knobs_name_every_system_and_rule_and_nothing_else():
     from pvdse_helpers.studies import benchmark as B
 
-    assert C.BENCHMARK_SYSTEMS == tuple(B.SYSTEMS)
-    assert C.BENCHMARK_METHODS == tuple(m for m in B.METHODS if m not in B.SCRIPT_ONLY)
-    assert set(B.SCRIPT_ONLY) <= set(B.METHODS)
+    assert C.BENCHMARK_SYSTEMS == B.PV_SYSTEMS + tuple(B.ODE_SYSTEMS)
+    assert C.BENCHMARK_METHODS == tuple(m for m in B.BENCHMARK_METHOD_WORDS if m not in B.SCRIPT_ONLY)
+    assert set(B.SCRIPT_ONLY) <= set(B.BENCHMARK_METHOD_WORDS)
 
 
 def test_configuring_a_chapter_imports_no_identification_or_filter_library():

@@ -16,10 +16,11 @@ from pvdse_helpers.methods import (fit_dmdc, fit_edmdc, fit_linear_ls, fit_metho
 from pvdse_helpers.studies import methods as mc
 from pvdse_helpers.paper import methods as vd
 from pvdse_helpers.methods.base import discrete_to_rhs
-from pvdse_helpers.methods.edmdc import VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
+from pvdse_helpers.methods.edmdc import EDMD_VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
 from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
 from pvdse_helpers.systems import get_system
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 DT = 1e-3
 STATES, INPUTS = ("x1", "x2"), ("u1",)
@@ -432,7 +433,7 @@ def test_table_claims_say_in_words_what_differs_and_the_machine_once():
     one = dict(rtf=50.0, steps_per_s=5e5, steps=3000, seconds=0.006, wall_seconds=0.006)
     grid = dict(rtf=7.0, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.04,
                 wall_seconds=0.04, max_units=49)
-    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, ident_window=0.5)
     notes = [r["note"] for r in vd.record_realtime_claims(Recorder("09_methods"), one, grid, reid, line)]
     assert sum("Linux-x" in n for n in notes) == 1 and "CPU X" in notes[0]
     assert all("same machine as rt.filter_one_unit" in n for n in notes[1:])
@@ -460,7 +461,7 @@ def test_fit_method_passes_the_edmdc_variant_and_the_smoothing_by_name(linear_re
     anything but EdmdOptions, or an unknown regularisation, is refused by name."""
     _, x, u, _ = linear_record
     st = _linear_settings()
-    assert VARIANTS["plain"][0] == EdmdOptions()
+    assert EDMD_VARIANTS["plain"][0] == EdmdOptions()
     defaults = inspect.signature(fit_edmdc).parameters
     assert (defaults["regularisation"].default, defaults["input_products"].default) == (
         EdmdOptions().regularisation, EdmdOptions().input_products)
@@ -565,7 +566,7 @@ def test_realtime_records_state_the_look_ahead_and_the_causal_stream():
     fast_one, fast_grid = dict(one, rtf=1.6), dict(grid, rtf=1.2, max_units=8)
     by_stream = {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
                  "pmu_causal": {"one_unit": fast_one, "grid": fast_grid, "look_ahead": 0.0}}
-    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, ident_window=0.5)
     switch = {"pmu_interpolated": {"delay": 0.02, "after_reid": 2e-3, "after_reid_at_end": 1e-3}}
     out = {r["id"]: r for r in vd.record_realtime_claims(
         Recorder("09_methods"), one, grid, reid, rt.machine_text(), by_stream=by_stream,
@@ -584,8 +585,8 @@ def test_ch09_figures_fit_the_column():
     methods = ("sparse", "dmdc")
     rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01, free_run=lv,
                  ukf_currents=0.01 + lv)
-            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 1.0)]
-    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods, t_event=0.1,
+            for s in SYSTEM_NAMES for m in methods for lv in (0.01, 1.0)]
+    settings = SimpleNamespace(systems=SYSTEM_NAMES, methods=methods, t_event=0.1,
                                ident_window=0.05, stream="pmu_interpolated")
     t = np.arange(0, 0.3, 1e-4)
     x = np.ones((len(t), 8))
@@ -633,7 +634,7 @@ def test_the_chapters_settings_and_set_up_in_words():
 
 
 def test_one_step_and_free_run_facts_read_the_runs():
-    st = mc.ComparisonSettings(systems=("single_stage", "two_stage"), methods=("dmdc", "edmdc", "physics"))
+    st = mc.ComparisonSettings(systems=SYSTEM_NAMES, methods=("dmdc", "edmdc", "physics"))
     idx = pd.MultiIndex.from_product([st.systems, st.methods], names=["system", "method"])
     main = pd.DataFrame({"one_step": [0.5, 2.0, 1.0, 0.5, 2.0, 1.0]}, index=idx)   # dmdc better on both
     text = mc.one_step_facts(main, st)["one_step_text"]

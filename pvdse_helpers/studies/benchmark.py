@@ -30,7 +30,7 @@ derivative of a record, so the rules differ only in how they choose the support:
   (``"tls_contribution"``). ``benchmarks/bench_beyond.py`` runs them and states what they
   measured; chapter 12's ``bench_methods`` knob offers only the first (:data:`SCRIPT_ONLY`).
 
-Systems (:data:`SYSTEMS`):
+Systems (:data:`BENCHMARK_SYSTEMS`, their names, declared with the knobs):
 
 * the book's 8 plants (:data:`pvdse_helpers.systems.variants.VARIANTS` and the paper's
   two), records of :func:`pvdse_helpers.studies.identification_choices.variant_record`
@@ -74,14 +74,15 @@ from sklearn.model_selection import TimeSeriesSplit
 from tqdm import tqdm
 
 from .. import seeding
-from ..knobs.catalogue import IDENT_NOISE_STD, SEED
+from ..knobs.catalogue import BENCHMARK_SYSTEMS, IDENT_NOISE_STD, SEED
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit, integral_regression
 from ..identify.integral import default_window
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
 
-__all__ = ["OdeSystem", "SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "METHODS", "PEERS", "CANDIDATES", "SCRIPT_ONLY",
+__all__ = ["OdeSystem", "BENCHMARK_SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "BENCHMARK_METHOD_WORDS", "PEERS",
+           "CANDIDATES", "SCRIPT_ONLY",
            "NOISE_LEVELS", "INTERVALS", "LENGTHS", "HELD_OUT_SEED", "SUCCESS_TOL", "INCLUSION",
            "RegressionRecord", "score", "ode_record", "pv_record", "fit_method", "stlsq_cv_threshold",
            "smoothing_cv", "CV_WINDOWS", "CV_SPLITS", "N_TRAJECTORIES",
@@ -233,11 +234,12 @@ ODE_SYSTEMS = {s.name: s for s in _ODE}
 #: The book's plants: its 6 variants and the paper's two.
 PV_SYSTEMS = ("single_stiff_ac", "single_50hz", "single_low_loss", "single_high_power",
               "two_small_boost", "two_50hz", "paper_single_stage", "paper_two_stage")
-SYSTEMS = tuple(PV_SYSTEMS) + tuple(ODE_SYSTEMS)
+#: :data:`BENCHMARK_SYSTEMS` (the knobs' names) is these and :data:`ODE_SYSTEMS`, in that order
+#: (tests/test_config.py).
 
 
 def _check_system(name):
-    return check("system", name, choices=SYSTEMS)
+    return check("system", name, choices=BENCHMARK_SYSTEMS)
 
 
 def _pv_system(name):
@@ -436,14 +438,15 @@ def pv_record(name, seed=HELD_OUT_SEED, noise=0.1, interval=1, length=1.0, traje
         if any(k[:2] != key[:2] for k in _PV_CACHE):
             _PV_CACHE.clear()        # one plant and seed at a time, as the sweep runs
         x0, run, truth, st = variant_record(name, draw, ident_noise_std=0.0,
-                                            window=max(length, 1.0) * base.window)
+                                            ident_window=max(length, 1.0) * base.ident_window)
         _PV_CACHE[key] = (max(length, 1.0), x0, run, truth, st)
     _, x0, run, truth, st = _PV_CACHE[key]
-    n = int(round(length * base.window / run.dt)) + 1
+    n = int(round(length * base.ident_window / run.dt)) + 1
     x = st.with_(ident_noise_std=noise).add_noise(x0, draw)[:n:interval]
     u = run.u[:n:interval]
     win = max(5, int(base.savgol_window // interval) | 1)
-    fit = base.with_(savgol_window=win, ident_noise_std=noise, window=length * base.window).contribution() \
+    fit = base.with_(savgol_window=win, ident_noise_std=noise,
+                     ident_window=length * base.ident_window).contribution() \
         .identify(x, u, run.dt * interval, truth.state_names, truth.input_names, compute_cond=False)
     names = tuple(fit.features.names)
     tm = np.array([[truth.coefficient(f, s) for f in names] for s in truth.state_names])
@@ -680,7 +683,7 @@ def _peer(name, threshold=None):
 
 
 #: The methods, by name: what each is (for tables and legends).
-METHODS = {
+BENCHMARK_METHOD_WORDS = {
     "contribution": "contribution rule (the book's default)",
     "algorithm1": "Algorithm 1, re-fitted, \u03b3 15",
     "stlsq_cv": "STLSQ, threshold by cross-validation",
@@ -727,7 +730,7 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
     under the record's as pysindy stacks a multiple-trajectory fit's (each trajectory
     smoothed, differentiated or integrated on its own).
     """
-    check("method", method, choices=tuple(METHODS))
+    check("method", method, choices=tuple(BENCHMARK_METHOD_WORDS))
     cache = {} if cache is None else cache
     theta, xdot = rec.theta, rec.xdot
     if method in ("integral_contribution", "ensemble_integral", "cv_contribution", "cv_integral",
@@ -778,7 +781,7 @@ def _conditions(noises, intervals, lengths, base_noise):
     return list(dict.fromkeys(out))
 
 
-def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noises=NOISE_LEVELS,
+def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noises=NOISE_LEVELS,
                   intervals=INTERVALS, lengths=LENGTHS, base_noise_pv=0.1, base_noise_ode=0.01,
                   progress=True):
     """Every method on every record of the sweep.
@@ -786,9 +789,9 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
     Parameters
     ----------
     systems : sequence of str
-        Names of :data:`SYSTEMS`.
+        Names of :data:`BENCHMARK_SYSTEMS`.
     methods : sequence of str
-        Names of :data:`METHODS`.
+        Names of :data:`BENCHMARK_METHOD_WORDS`.
     seeds : sequence of int, optional
         Seeds of the records, each >= 0 (default: three from :data:`HELD_OUT_SEED`).
     noises : sequence of float
@@ -819,7 +822,7 @@ def run_benchmark(systems=SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noise
     for s in systems:
         _check_system(s)
     for m in methods:
-        check("methods", m, choices=tuple(METHODS))
+        check("methods", m, choices=tuple(BENCHMARK_METHOD_WORDS))
     seeds = list(range(HELD_OUT_SEED, HELD_OUT_SEED + 3)) if seeds is None else seeds
     seeds = check_list("seeds", seeds, low=0, integer=True)
     noises = check_list("noises", noises, low=0, high=10)
@@ -865,7 +868,7 @@ def flag_summary(df, method="contribution"):
     -------
     pandas.DataFrame
     """
-    check("method", method, choices=tuple(METHODS))
+    check("method", method, choices=tuple(BENCHMARK_METHOD_WORDS))
     d = df[df.method == method]
     if d.empty or (d.flagged < 0).all():
         raise ParameterError(f"parameter 'df' holds no held-out flags of method {method!r}: "
@@ -948,7 +951,7 @@ def frontier(df, axis="noise", base_noise_pv=0.1, base_noise_ode=0.01, family=No
 
 
 # ------------------------------------------------------------------------------- the page
-def systems_table(systems=SYSTEMS):
+def systems_table(systems=BENCHMARK_SYSTEMS):
     """One row per system: its name in words, family, base interval and length, library,
     noise unit, source.
 
@@ -963,7 +966,7 @@ def systems_table(systems=SYSTEMS):
         _check_system(s)
         if s in PV_SYSTEMS:
             st = ESTIMATION_DEFAULTS[_pv_system(s)]
-            rows.append(dict(system=s, title=s.replace("_", " "), family="the book's plants", dt=1e-4, length=st.window,
+            rows.append(dict(system=s, title=s.replace("_", " "), family="the book's plants", dt=1e-4, length=st.ident_window,
                              library=st.library, noise="std [A or V]",
                              source="the book's plant and excitation (estimation set-up), seeds from "
                                     f"{HELD_OUT_SEED}"))
@@ -1080,5 +1083,5 @@ def holds_everywhere(heads):
         for h in by_family.values():
             ok = {m for m, r in h["rates"].items() if min(r) == 1.0}
             methods = ok if methods is None else methods & ok
-    names = [METHODS.get(m, m) for m in METHODS if m in (methods or set())]
+    names = [words for m, words in BENCHMARK_METHOD_WORDS.items() if m in (methods or set())]
     return ", ".join(names) if names else "none of the rules"

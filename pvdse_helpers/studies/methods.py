@@ -18,7 +18,7 @@ For each system:
    the model was identified at). The re-identified filter switches to its new model at
    the end of the window *plus the CPU time of the fit* (``time.thread_time`` around the
    fit, rounded up to the next step): the model is not there before it is computed;
-4. beside the chapter's EDMDc, its variants (:data:`.edmdc.VARIANTS`: SVD truncation,
+4. beside the chapter's EDMDc, its variants (:data:`.edmdc.EDMD_VARIANTS`: SVD truncation,
    ridge, state x input products) on the same event records.
 
 Measurement streams (:mod:`pvdse_helpers.streams`): the main comparison's UKF column is
@@ -52,7 +52,7 @@ from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
 from ..numtext import listed
 from ..validation import ParameterError, check, check_list
-from ..methods.edmdc import VARIANTS as EDMD_VARIANTS
+from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS, resolve
 from ..methods.prediction import free_run_error, one_step_error
 from ..methods.registry import fit_method
@@ -96,9 +96,10 @@ class ComparisonSettings:
     t_after : float
         Record length after ``t_event + ident_window`` [s].
     Rg_after : float
-        Grid resistance after the step [ohm] (before: the paper's 3.5).
+        Grid resistance after the step [ohm] (the knob ``Rg_after``; before: the paper's 3.5).
     sag : float
-        Grid voltage after the sag, a fraction of the nominal.
+        Grid voltage after the sag, a fraction of the nominal [1] (the knob ``sag``; not
+        chapter 08's ``V_sag``, a voltage).
     edmd_degree : int
         Degree of the EDMD dictionary.
     burn_in : float
@@ -116,14 +117,14 @@ class ComparisonSettings:
     pmu_period : float
         PMU reporting period [s].
     edmd_variants : tuple of str
-        Keys of :data:`.edmdc.VARIANTS` run on the event records beside the chapter's
+        Keys of :data:`.edmdc.EDMD_VARIANTS` run on the event records beside the chapter's
         EDMDc (when ``"edmdc"`` is among the methods), on ``stream`` and ``"every_step"``.
     event_streams : tuple of str, optional
         The streams of the event filters (default: ``stream``, ``"every_step"`` and the
         causal ``"pmu_causal"``, those of ``streams``); each must be in ``streams``.
     """
 
-    systems: tuple = ("single_stage", "two_stage")
+    systems: tuple = C.SYSTEM_NAMES
     methods: tuple = tuple(METHODS)
     noise_levels: tuple = (0.01, 0.1, 1.0)
     ident_noise_std: float = 0.1
@@ -180,7 +181,7 @@ class ComparisonSettings:
         return sorted(set(self.noise_levels) | {self.ident_noise_std})
 
     def case(self, ident_noise_std=None, stream=None) -> "cs.CaseSettings":
-        return cs.CaseSettings(t_train=self.ident_window, t_estimate=self.t_estimate,
+        return cs.CaseSettings(ident_window=self.ident_window, t_estimate=self.t_estimate,
                                ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std,
                                stream=self.stream if stream is None else stream,
                                pmu_period=self.pmu_period)
