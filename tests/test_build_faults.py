@@ -226,10 +226,13 @@ def test_a_signal_stops_the_build_cleanly(tiny_book, tmp_path, signum, code):
                              str(P.notebooks), "--build-dir", str(P.build)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.time() + 120
+        # the build's start (its preload server's imports, the kernel's start) took 51-56 s
+        # on the two cores alone and over 120 s with five times as many processes running
+        deadline = time.time() + 400
         while not (pid_file.exists() and pid_file.read_text()) and time.time() < deadline:
             assert proc.poll() is None, proc.communicate()
             time.sleep(0.2)
+        assert pid_file.exists(), "the sleeping chapter's kernel did not start within 400 s"
         kernel = int(pid_file.read_text())
         tree = psutil.Process(proc.pid).children(recursive=True)
         assert kernel in {p.pid for p in tree}

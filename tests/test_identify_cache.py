@@ -47,7 +47,9 @@ def _fit(fn, x, u, **kw):
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         fit = fn(x, u, 1e-3, ("a", "b"), ("s", "c"), library="linear", **kw)
-    return fit, sorted({str(m.message) for m in w})
+    # ResourceWarnings are left out: the garbage collector may close another test's file
+    # during the fit, and its warning is not the fit's
+    return fit, sorted({str(m.message) for m in w if not issubclass(m.category, ResourceWarning)})
 
 
 def test_a_stored_result_is_read_back_equal_and_warns_again(counted, record):
