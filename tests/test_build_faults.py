@@ -226,8 +226,9 @@ def test_a_signal_stops_the_build_cleanly(tiny_book, tmp_path, signum, code):
                              str(P.notebooks), "--build-dir", str(P.build)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # the build's start (its preload server's imports, the kernel's start) took 51-56 s
-        # on the two cores alone and over 120 s with five times as many processes running
+        # the build's start (its preload server's imports, the kernel's start): the whole
+        # test took 51-57 s with the suite alone on the two cores, the start alone over
+        # 120 s with about five times as many busy processes as cores
         deadline = time.time() + 400
         while not (pid_file.exists() and pid_file.read_text()) and time.time() < deadline:
             assert proc.poll() is None, proc.communicate()
