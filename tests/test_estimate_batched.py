@@ -93,6 +93,17 @@ def test_a_diverged_filter_is_returned_and_the_others_run_on(chunk):
         assert len(res[b].x) == N
     with pytest.raises(FilterDivergedError, match="filter 1 of the batch"):
         run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, chunk=chunk)
+    # the first filter diverging, on a span of its own: its estimates until then and the
+    # states it kept before, on its own span
+    k = single.value.step
+    first = run_ukf_batch([bad, ok], t, u, y[[1, 0]], x0[:2], np.eye(2), s, spans=[(0, N), (5, N)],
+                          keep=[(k - 1,), ()], progress=False, chunk=chunk, on_divergence="return")
+    err = first[0]
+    assert isinstance(err, FilterDivergedError) and err.filter == 0 and len(err.x) == N
+    np.testing.assert_array_equal(err.x[:k], res[1].x[:k])
+    assert np.isnan(err.x[k + 1:]).all() and set(err.kept) == {k - 1}
+    np.testing.assert_array_equal(err.kept[k - 1][0], res[1].x[k - 1])
+    assert len(first[1].x) == N - 5
     with pytest.raises(ParameterError, match="'on_divergence'.*raise.*return"):
         run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, on_divergence="skip")
 

@@ -240,9 +240,10 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         Samples of the grid (``start + 1 <= k <= stop - 1``) at which filter ``b``'s
         posterior ``(x, P)`` (full covariance) is kept, in its result's ``kept``
         ``{k: (x, P)}`` (also on its FilterDivergedError with ``on_divergence="return"``,
-        for the samples it reached, beside its estimates ``x`` until it diverged). A filter started there from them, with another
-        model, is the filter whose model switches at ``t[k]`` (a :class:`ModelSchedule`):
-        the batch runs such switches without running the first model twice.
+        for the samples it reached, beside its estimates ``x`` until it diverged). A
+        filter started there from them, with another model, is the filter whose model
+        switches at ``t[k]`` (a :class:`ModelSchedule`): the batch runs such switches
+        without running the first model twice.
     progress : bool
         Show a tqdm progress bar over the steps.
     chunk : int
@@ -428,12 +429,12 @@ class _Batch:
         OX, OPd, Onu, OS, Onis, Onees, counts, Ow, OQd, ORd = self.outputs
         out = []
         for b in range(self.B):
+            s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
             err = self.diverged(b) if diverged_as_errors else None
             if err is not None:
                 err.x = OX[b, s:e].copy()    # its estimates until it diverged (NaN after)
                 out.append(err)
                 continue
-            s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
             r = int(self.restart[b])
             res = UKFResult(self.t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
                             Onis[b, s:e - 1], None if Onees is None else Onees[b, s:e], None,
