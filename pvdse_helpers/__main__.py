@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import itertools
 import json
 import sys
 import time
@@ -234,8 +235,6 @@ def chapter_arguments(nb, groups, params_file, fast, *, sweep=False) -> dict:
 
 
 def _combinations(grid):
-    import itertools
-
     names = list(grid)
     return [dict(zip(names, c)) for c in itertools.product(*(grid[n] for n in names))]
 

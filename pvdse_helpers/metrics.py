@@ -31,6 +31,7 @@ Examples
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from scipy import stats
 
 from .validation import ParameterError, check
@@ -106,8 +107,6 @@ def time_to_error_band(t, x, x_hat, after, factor=2.0, hold=1e-3) -> np.ndarray:
 
 def per_state_errors(x, x_hat, state_names=None, start=0):
     """Per-state RMSE [state units], range, mean magnitude and their ratios, as a DataFrame."""
-    import pandas as pd
-
     x, x_hat = _pair(x, x_hat, start)
     e = x - x_hat
     rmse = np.sqrt(np.mean(e ** 2, axis=0))
@@ -193,8 +192,6 @@ def normalised_error(name, x, x_hat, start=0) -> float:
 def definitions_table():
     """The definitions as a DataFrame for the book: the label the tables use
     (:data:`ERROR_LABELS`), the definition, and the name in this module."""
-    import pandas as pd
-
     return pd.DataFrame([(ERROR_LABELS[k], v[1], k) for k, v in NORMALISED_ERRORS.items()],
                         columns=["error", "definition", "name in pvdse_helpers.metrics"]
                         ).set_index("error")

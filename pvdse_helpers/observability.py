@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
+import pandas as pd
 
 from .features import TRIG_COS, TRIG_NONE, TRIG_SIN, FeatureModel
 from .validation import ParameterError, check
@@ -257,8 +258,6 @@ def subsystem_tests(model: FeatureModel, x_op, u_op, measured=("Vod", "Voq", "Vd
     The cascade holds when the ac equations do not depend on the dc states
     (``df_ac/dx_dc = 0``, reported as ``coupling dc->ac``).
     """
-    import pandas as pd
-
     names = model.state_names
     A = model_jacobian(model, x_op, u_op)
     idx = {s: i for i, s in enumerate(names)}
@@ -295,8 +294,6 @@ def measurement_sets(A, state_names, rtol=DEFAULT_RTOL, scale=None, max_size=Non
     Columns: measured (names joined by ", "), states (tuple), size, rank, observable, smallest normalised singular
     value, minimal (observable and no observable proper subset).
     """
-    import pandas as pd
-
     names = tuple(state_names)
     n = len(names)
     max_size = n if max_size is None else check("max_size", max_size, low=1, high=n, integer=True)

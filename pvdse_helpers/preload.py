@@ -29,9 +29,11 @@ since it started), is not attached to: the command says so and starts cold.
 """
 from __future__ import annotations
 
+import atexit
 import importlib
 import json
 import os
+import runpy
 import select
 import shutil
 import signal
@@ -42,6 +44,7 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from pathlib import Path
 
 CLIENT = Path(__file__).with_name("_preload_client.py")
@@ -142,8 +145,6 @@ def _run_child(conn, request, fds):
             os._exit(1)
 
         threading.Thread(target=watch_client, daemon=True).start()
-        import atexit
-        import runpy
 
         try:
             runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
@@ -151,8 +152,6 @@ def _run_child(conn, request, fds):
         except SystemExit as err:
             code = _exit_code(err)
         except BaseException:
-            import traceback
-
             traceback.print_exc()
             code = 1
         atexit._run_exitfuncs()

@@ -37,6 +37,7 @@ Examples
 """
 from __future__ import annotations
 
+import csv
 import hashlib
 import math
 import re
@@ -44,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from .validation import ParameterError, check
 
@@ -149,8 +151,6 @@ def _sha256(path: Path) -> str:
 
 
 def _header(path: Path):
-    import csv
-
     with open(path, newline="", encoding="utf-8") as fh:
         try:
             row = next(csv.reader(fh))
@@ -174,8 +174,6 @@ def _header(path: Path):
 
 def _numbers(path: Path, header, usecols):
     """The chosen columns as floats, every bad cell located (line numbers of the file)."""
-    import pandas as pd
-
     # the fast path: every cell a number (pandas' C parser, about 1 s for 10^6 rows of 14
     # columns); anything else is read again as text to name the bad cells
     try:

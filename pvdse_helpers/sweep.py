@@ -45,6 +45,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
+
 from . import build as _build
 from . import preload
 from .validation import ParameterError, check
@@ -304,8 +306,6 @@ class SweepResult:
 
 def gather(runs, grid_names, notebook_name) -> "object":
     """The table of every run's claim records, parameter values as leading columns."""
-    import pandas as pd
-
     from .paper import load_records
 
     rows = []

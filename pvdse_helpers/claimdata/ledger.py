@@ -33,6 +33,7 @@ Examples
 """
 from __future__ import annotations
 
+import copy
 import math
 import re
 from numbers import Integral, Real
@@ -205,8 +206,6 @@ def _read_claims(path):
     modification time (an edited ledger is read again). libyaml's safe loader parses it
     when PyYAML has it (the same document as ``yaml.safe_load``, about ten times faster).
     """
-    import copy
-
     import yaml
 
     path = Path(path)

@@ -47,8 +47,6 @@ def anchor_rows(html: str, ids) -> str:
     ``id`` (:func:`anchor_id`), ``data-claim`` (the claim id) and the class ``claim-row``,
     so that a link to the claim lands on its row (and the page's ``:target`` style marks
     it). Rows beyond ``ids`` are left alone."""
-    from html import escape
-
     ids = [str(i) for i in ids]
     head, sep, body = html.partition("<tbody")
     if not sep:

@@ -8,8 +8,10 @@ its relative tolerance, a removed (grey) entry removed here too.
 """
 from __future__ import annotations
 
-import warnings
+import html
 import numpy as np
+import pandas as pd
+import warnings
 
 from ..validation import ParameterError, check
 from ..identify import RATIONAL_TERMS, IdentificationSettings
@@ -73,8 +75,6 @@ def compare_with_paper(fit, ledger, table):
         value, this book kept, and ``agree``: a kept entry within its tolerance, or a
         removed entry removed here too.
     """
-    import pandas as pd
-
     states, inputs = fit.model.state_names, fit.model.input_names
     names = list(fit.features.names)
     rows = []
@@ -176,7 +176,6 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
         Rows: claim ids of every printed entry; columns: noise levels; True where the
         entry agrees with the paper at that level.
     """
-    import pandas as pd
     from tqdm import tqdm
 
     if not isinstance(settings, IdentificationSettings) or settings.selection != "gamma":
@@ -235,8 +234,6 @@ def paper_layout(fit, ledger=None, table=None, digits=5, with_paper=False):
     -------
     pandas.DataFrame of str
     """
-    import pandas as pd
-
     states, inputs = fit.model.state_names, fit.model.input_names
     names = list(fit.features.names)
     gamma = fit.settings.gamma
@@ -306,8 +303,6 @@ def ledger_layout(ledger, table, state_names, input_names):
     Kept entries show the printed value, removed (grey) entries ``(value) → 0``, all
     others ``0``.
     """
-    import pandas as pd
-
     states, inputs = tuple(state_names), tuple(input_names)
     rat = [f"{a}*{b}/{c}" for a, b, c in RATIONAL_TERMS if all(v in states for v in (a, b, c))]
     rows = list(states) + list(inputs) + rat
@@ -342,8 +337,6 @@ def agreement_table(fits, ledger, tables, reference=None):
         data, conditioned, method, table, gamma, ``agree`` (``"n/m"``), support, missing,
         kept_off, spurious, and ``recovers`` (every printed entry agrees, nothing spurious).
     """
-    import pandas as pd
-
     by_gamma = {g: t for t, g in tables}
     rows = []
     for (data, cond, m, g), f in fits.items():
@@ -375,8 +368,6 @@ def draw_comparison(draw_fits, ledger, tables=(("table1", 8), ("table2", 15))):
         One row per (draw, method, printed entry): excitation_seed, noise_seed, method,
         table, and :func:`compare_with_paper`'s columns (id, value, kept, agree, ...).
     """
-    import pandas as pd
-
     by_gamma = {float(g): t for t, g in tables}
     parts = []
     for (e, n, m, g), f in draw_fits.items():
@@ -410,8 +401,6 @@ AGREE_COLOURS = {True: "#dff0d8", False: "#f8d7da"}
 def _fold(summary: str, text: str) -> str:
     """``text`` folded behind ``summary`` (an HTML ``details`` element: the table stays
     narrow and the reason opens on a click)."""
-    import html
-
     if not text:
         return html.escape(summary)
     return f"<details><summary>{html.escape(summary)}</summary>{html.escape(text)}</details>"
@@ -440,8 +429,6 @@ def entry_view(cmp, records=None):
         note behind it). Rows the verdict gives as agreeing are green, the others red;
         the index (the claims' ids) is kept for code and hidden on the page.
     """
-    import pandas as pd
-
     by_id = {r["id"]: r for r in (records or ())}
     rows, good = [], {}
     for r in cmp.itertuples():

@@ -25,6 +25,7 @@ Examples
 """
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -465,8 +466,6 @@ def _run(batches, progress=False, desc=None, keep_going=False):
     it), after the running chunks end; with ``keep_going`` a diverged filter only stops
     (its status says why) and the others go on.
     """
-    import threading
-
     items = [[bi, b, int(bt.spans[b, 0]) + 1, int(bt.spans[b, 1])]
              for bi, bt in enumerate(batches) for b in range(bt.B)]
     total = sum(it[3] - it[2] for it in items)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import LinAlgError, cholesky
 
 from .adaptive import ReferenceAdaptation
 from .engine import _diverged
@@ -16,7 +17,6 @@ def make_filterpy_ukf(model, x0, P0, settings: UKFSettings = UKFSettings(), coun
     retries with jitter (counted in ``counter[0]``).
     """
     from filterpy.kalman import JulierSigmaPoints, UnscentedKalmanFilter
-    from scipy.linalg import LinAlgError, cholesky
 
     names = model.state_names
     n = len(names)
@@ -86,8 +86,6 @@ def _update(ukf, z, settings, meas, mode, c2):
 
 
 def _run_filterpy(schedule, starts, t, u, y, x0, P0, Q, settings, meas, x_true, out, store_cov, bar, chunk):
-    from scipy.linalg import LinAlgError
-
     names = schedule.state_names
     counter = [0]
     mode, c2 = settings.robust_threshold()

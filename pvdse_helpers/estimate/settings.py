@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import chi2
 
 from ..knobs.catalogue import ENGINES, UKF_VARIANTS
 from ..validation import ParameterError, check
@@ -193,8 +194,6 @@ class UKFSettings:
 
     def robust_threshold(self):
         """(mode, c^2): mode 0 plain, 1 Huber-type, 2 gate; c^2 the NIS threshold."""
-        from scipy.stats import chi2
-
         return ROBUST_UPDATES.index(self.robust), float(chi2.ppf(1 - self.robust_alpha, len(self.measured)))
 
     def q_matrix(self, n):

@@ -36,6 +36,7 @@ from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import scipy
 
 from ..codehash import python_digest
 
@@ -48,7 +49,6 @@ _MAGIC = b"pvdse-ident-1\n"
 def code_key() -> bytes:
     """Digest of the identification's code and of the libraries it runs on."""
     import pysindy
-    import scipy
     import sklearn
 
     here = Path(__file__).resolve().parent

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from ..features import FeatureModel
 
@@ -23,8 +24,6 @@ def compare_models(identified: FeatureModel, reference: FeatureModel, rtol=0.02)
         reference, rel_error, status ("match", "off" (kept but outside rtol),
         "missing" (in the reference only), "spurious" (in the identified model only)).
     """
-    import pandas as pd
-
     rows = []
     names = list(dict.fromkeys(list(reference.features.names) + list(identified.features.names)))
     for f in names:

@@ -7,6 +7,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pandas as pd
 
 from .. import seeding
 from ..knobs import catalogue as C
@@ -336,8 +337,6 @@ def settings_table(defaults=None):
         Index: setting; one column per system (values as text) and ``reason`` (the
         reasons joined per system where they differ).
     """
-    import pandas as pd
-
     defaults = ESTIMATION_DEFAULTS if defaults is None else defaults
     rows = []
     for k in IdentificationSettings.FIELDS:

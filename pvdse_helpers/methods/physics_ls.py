@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.signal import savgol_filter
 
 from ..features import FeatureModel
 from ..systems import PVParams, get_system
@@ -32,7 +33,6 @@ def structure_derivative(x, u, dt, savgol_window=51, savgol_order=3):
     (pysindy's smoothed finite difference; scipy's filter on the inputs; half a window
     trimmed at each end)."""
     import pysindy as ps
-    from scipy.signal import savgol_filter
 
     t = np.arange(len(x)) * dt
     diff = ps.SmoothedFiniteDifference(smoother_kws={"window_length": savgol_window,

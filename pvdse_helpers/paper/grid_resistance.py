@@ -4,6 +4,7 @@ the readings that set this book's errors beside the paper's undefined 20.47 and 
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from .. import metrics
 from ..metrics import relative_error_series
@@ -100,8 +101,6 @@ def paper_scale_table(case: "RgCase", window="after the step", factor=None, stre
     ``stream``: the filters on another measurement stream the case ran
     (:attr:`RgCase.stream_estimates`); default the case's own.
     """
-    import pandas as pd
-
     factor = PAPER_SCALE_FACTOR if factor is None else check("factor", factor, low=1)
     check("window", window, choices=tuple(case.windows))
     estimates, errors = case.estimates, case.errors
@@ -165,7 +164,6 @@ def rg_stream_summary(case: RgCase, seed_errors=None, error=ERROR_USED, factor=2
     pandas.DataFrame
         One row per stream, in the order of ``seed_errors``.
     """
-    import pandas as pd
     from ..studies.grid_resistance import contrast_table
 
     se = _seed_errors(case, seed_errors, error)

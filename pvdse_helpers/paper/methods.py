@@ -37,6 +37,7 @@ is judged independent when it needs nothing of the plant but its state and input
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from ..claimdata.ledger import compare, ledger_index
 from ..numtext import listed
@@ -176,8 +177,6 @@ def table_one(comparison, ledger=None):
         One row per method compared: the paper's row, its marks (from the ledger, where it
         holds a claim), the measured verdicts and the prior-knowledge judgement.
     """
-    import pandas as pd
-
 
     idx = ledger_index(ledger)
     rows = []
@@ -427,8 +426,6 @@ def variant_table(comparison, streams=None):
         Index: (the variant in words, the system in words); columns: (rule, stream in
         words), and ("nonzero coefficients", "").
     """
-    import pandas as pd
-
 
     st = comparison.settings
     run = _streams_run(comparison)

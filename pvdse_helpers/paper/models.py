@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+import pandas as pd
 
 #: Table 1's row labels (x1..x7, u1..u6, the rational feature) as the single-stage plant's
 #: feature names
@@ -59,8 +60,6 @@ def table_entries(ledger, model):
     """Every entry that Tables 1 and 2 keep, beside the coefficient of ``model`` (the
     exact single-stage Xi): table, entry (the paper's row and column, ``x1 in dx1``),
     feature, equation, paper, exact model, relative difference [1]."""
-    import pandas as pd
-
     rows = []
     for c in ledger:
         if c["id"].split(".")[0] in ("table1", "table2") and c.get("kept"):

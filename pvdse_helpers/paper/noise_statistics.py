@@ -4,6 +4,7 @@ compute no science."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from .. import metrics
 from ..streams import STREAM_WORDS
@@ -58,8 +59,6 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
     :func:`..studies.noise_statistics.memory_study`'s, and ``statistic``:
     :func:`..studies.noise_statistics.statistic_study`'s (R from the innovation), each
     alternative judged by the claim's own rule (``alternatives=``)."""
-    import pandas as pd
-
     big, small = max(factors), min(factors)
     name = method_words(method)
     head = runs[runs["stream"] == "every_step"]

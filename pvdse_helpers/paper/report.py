@@ -1,6 +1,8 @@
 """The reproduction report: the ledger merged with every record, and its markdown."""
 from __future__ import annotations
 
+import pandas as pd
+
 from ..numtext import symbol_text
 from ..claimdata.ledger import (NOT_YET_NOTE, STATUSES, UnknownClaimError, _fmt, _fmt_measured, ledger_index,
                      load_ledger)
@@ -37,8 +39,6 @@ def report(ledger=None, records=None, directory=None):
     UnknownClaimError
         When a record names a claim the ledger lacks (the message names it and its file).
     """
-    import pandas as pd
-
     ledger = load_ledger() if ledger is None else ledger
     index = ledger_index(ledger)
     records = load_records(directory) if records is None else records
@@ -189,8 +189,6 @@ EXTENSION = "extension"
 def is_extension(table):
     """Boolean Series: the rows of ``table`` that extend the paper (``ledger`` column
     ``"extension"``; none when the table has no such column)."""
-    import pandas as pd
-
     if "ledger" in table:
         return table["ledger"] == EXTENSION
     return pd.Series(False, index=table.index)

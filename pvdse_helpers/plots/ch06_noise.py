@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
 from ..streams import STREAM_WORDS
 from .style import (axis_label, legend_outside, log_axis, paper_line, plain_ticks,
@@ -118,8 +119,6 @@ def stream_table(runs, error, groups=("currents", "Vod, Voq", "Vdc")):
     deviation of ``error``, the share of each state group in the squared error, the mean
     NIS (3 measurements), the NIS's autocorrelation time, the filters the NIS health
     verdict passes, and the stream's own error (RMS on the noise-free record)."""
-    import pandas as pd
-
     channels = [c.replace("stream error std ", "") for c in runs.columns if c.startswith("stream error std ")]
     g = runs.groupby(["sigma", "variant"], sort=False)
     out = pd.DataFrame({

@@ -1,8 +1,11 @@
 """Chapter 09's figures (the identification methods of Table I compared)."""
 from __future__ import annotations
 
+from html import escape
+
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
 from ..claimdata.recorder import anchor_rows, claims_text, fold_html as _fold
 from .style import (MISSING, SYSTEM_WORDS, legend_outside,
@@ -162,8 +165,6 @@ def table_one(df):
     its "paper" and "measured" marks), a dash where the paper's row holds no claim, and
     room for the prior-knowledge judgement, the one column of sentences. A pandas
     Styler; ``df`` is left alone."""
-    import pandas as pd
-
     cols = []
     for c in df.columns:
         if ": " in c:
@@ -186,8 +187,6 @@ def claims_table(df):
     long notes folded (their first clause shown, the rest on a click), the ids broken at
     their dots, the robustness of a verdict beside its status where the records carry
     it, each row with its claim's anchor. A pandas Styler's HTML; ``df`` is left alone."""
-    from html import escape
-
     out = df.copy()
     out["id"] = [escape(str(i)).replace(".", ".<wbr>").replace("_", "_<wbr>") for i in out["id"]]
     out = claims_text(out)

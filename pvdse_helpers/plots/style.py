@@ -105,8 +105,6 @@ def plain_numpy_scalars(shell=None) -> bool:
     ``np.float64(62.19)``), in outputs and in glued values, whose formats
     (``{glue:text}`name:.3g```) parse the plain text as a number. IPython's own type
     printers do it; returns False outside IPython."""
-    import numpy as np
-
     if shell is None:
         try:
             from IPython import get_ipython

@@ -66,6 +66,7 @@ from dataclasses import dataclass, replace
 from functools import partial
 
 import numpy as np
+import pandas as pd
 import pysindy as ps
 
 from scipy.integrate import solve_ivp
@@ -818,7 +819,6 @@ def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=N
         and ``window``: the cross-validated candidates' chosen window [samples] (``cv_either``:
         ``-1000 - window`` when the derivative's rule won), -1 for the others.
     """
-    import pandas as pd
     for s in systems:
         _check_system(s)
     for m in methods:
@@ -959,8 +959,6 @@ def systems_table(systems=BENCHMARK_SYSTEMS):
     -------
     pandas.DataFrame
     """
-    import pandas as pd
-
     rows = []
     for s in systems:
         _check_system(s)

@@ -12,6 +12,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from .. import estimate as est
 from .. import identify as idf
@@ -162,8 +163,6 @@ class CaseSettings:
         """The settings as a chapter's table shows them: one row per setting (in words,
         with its unit: :data:`SETTING_WORDS`), its value and its source; ``skip``: the
         settings (code names) left out."""
-        import pandas as pd
-
         rows = [(SETTING_WORDS.get(k, k), v, src) for k, v, src in self.as_rows() if k not in skip]
         return pd.DataFrame(rows, columns=["setting", "value", "source"]).set_index("setting")
 

@@ -17,6 +17,7 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 
 from .. import estimate as est
 from .. import metrics
@@ -44,8 +45,6 @@ def identify_models(cfg, params, ident: dict) -> dict:
 def model_counts(fits: dict, params):
     """Terms of each identified model and the counts of its comparison with the exact Xi
     (``match``: within 2 %), one row per system."""
-    import pandas as pd
-
     rows = []
     for name, f in fits.items():
         c = compare_models(f.model, get_system(name).true_model(params)).status.value_counts()
@@ -153,8 +152,6 @@ def consistency_runs(cfg, params, fits, settings, variants=(("every_step", "sens
     diverged : list of str
         One line per run that diverged.
     """
-    import pandas as pd
-
     variants = [tuple(v) for v in variants]
     if not variants:
         raise ParameterError("parameter 'variants' must name at least one (stream, R model) pair")
@@ -245,8 +242,6 @@ def variant_comparison(cfg, params, fits, truths, ys, runs, k0):
     """The main runs again with the other sigma-point variant than ``cfg.variant`` (numba
     engine): errors after sample ``k0``, the largest difference of the estimates against
     each state's range, and mean NEES."""
-    import pandas as pd
-
     variant = cfg.variant
     other = "paper" if variant == "julier" else "julier"
     s_other = est.UKFSettings(dt=cfg.dt, R=cfg.R_var, Q=cfg.q_filter, variant=other)
@@ -294,8 +289,6 @@ def stream_comparison(cfg, params, fits, settings, k0, variants=None):
         autocorrelation time [steps]) and ``healthy`` (the NIS health verdict,
         :mod:`pvdse_helpers.estimate.health`); ``diverged`` where a filter diverged.
     """
-    import pandas as pd
-
     variants = default_variants(cfg) if variants is None else [tuple(v) for v in variants]
     for stream, r_model in variants:
         check_stream(stream)
@@ -340,8 +333,6 @@ def stream_summary(table):
     """:func:`stream_comparison` over the seeds, per system, filter and measurements: the
     mean and the largest over the seeds of each error, mean NEES and NIS, and the seeds
     the NIS health verdict passes, in words with units."""
-    import pandas as pd
-
     g = table.groupby(["system", "filter", "measurements"], sort=False)
     out = pd.DataFrame({
         "look-ahead [ms]": g["look-ahead [ms]"].first(),
@@ -375,8 +366,6 @@ def interpolation_error(cfg, truth, measured=("Vod", "Voq", "Vdc"), stream="pmu_
     (one-sided periodogram of the error), beside the share of the truth's own power
     (its mean removed) above ``bands[0]``. Default ``bands``: 10 Hz (chosen here) and the
     PMU stream's Nyquist frequency ``0.5 / cfg.pmu_period`` (50 Hz at the paper's period)."""
-    import pandas as pd
-
     from .noise import stream_error_stats
 
     S = get_system(truth.system)
@@ -415,8 +404,6 @@ def identification_setup_comparison(cfg, params, setups: dict, truth, y, setting
     truth, y
         The main run's truth and measurements of ``system``.
     """
-    import pandas as pd
-
     S = get_system(system)
     x0, P0 = initial_estimate(cfg, truth)
     rows = []

@@ -12,6 +12,7 @@ import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
+import pandas as pd
 
 from .. import seeding
 from .. import estimate as est
@@ -46,8 +47,6 @@ def window_errors(t, x, estimates: dict, windows: dict):
     pandas.DataFrame
         One row per (filter, window), one column per named error.
     """
-    import pandas as pd
-
     t = np.asarray(t, dtype=float)
     rows = []
     for fname, xh in estimates.items():
@@ -247,8 +246,6 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     errors = window_errors(run.t, run.x, estimates, windows)
     stream_errors = None
     if len(streams) > 1:
-        import pandas as pd
-
         stream_errors = pd.concat({st: window_errors(run.t, run.x, xh[st], windows) for st in streams},
                                   names=["stream"])
     return RgCase(system, run.t, run.x, estimates, errors, before.model, after.model,
@@ -362,7 +359,6 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
         if it diverged) and ``stale_filter_error`` (the stale physics UKF on the same
         record).
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     levels = check_list("levels", levels, low=0, high=10)
@@ -436,7 +432,6 @@ def stream_seed_errors(system, seeds, streams=STREAMS, first=None, error=ERROR_U
     pandas.DataFrame
         Indexed ``(seed, stream, filter)``, one column per window of :attr:`RgCase.windows`.
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     seeds = check_list("seeds", list(seeds), low=0, high=2 ** 31 - 1, integer=True)
@@ -471,8 +466,6 @@ CONTRASTS = {
 def contrast_table(errors):
     """Ratios of the filters' errors (:data:`CONTRASTS`) per seed and stream, from
     :func:`stream_seed_errors`: indexed ``(seed, stream)``, one column per contrast."""
-    import pandas as pd
-
     cols = {}
     for name, (fa, wa, fb, wb) in CONTRASTS.items():
         a = errors.xs(fa, level="filter")[wa]

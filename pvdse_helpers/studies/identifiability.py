@@ -4,6 +4,7 @@ recovered over excitations, libraries, gammas and seeds.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from .. import identify as idf
 from .. import simulate as sim
@@ -50,7 +51,6 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
         (every entry within 2 %, none missing or spurious) and ``bad_rows`` (the
         equations with any entry that is not a match).
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     (system,) = check_systems("system", system)

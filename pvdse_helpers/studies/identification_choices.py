@@ -26,6 +26,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
+from scipy.signal import savgol_filter
 
 from .. import seeding
 from ..knobs import catalogue as C
@@ -170,7 +172,6 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
         plant's), missing and spurious entries, max_rel_error (largest relative error of
         a true entry; 1 for a missing one).
     """
-    import pandas as pd
     from tqdm import tqdm
 
     names = _systems_and_variants(variants)
@@ -244,7 +245,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         One row per (method, ident_noise_std, seed): exact, missing, spurious, max_rel_error,
         seconds (the differentiation's wall time).
     """
-    import pandas as pd
     from tqdm import tqdm
 
     sds = check_list("noise_stds", noise_stds, low=0, high=10)
@@ -269,7 +269,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         sec = time.perf_counter() - t0
         u = run.u
         if method == "savgol":
-            from scipy.signal import savgol_filter
             u = savgol_filter(u, savgol_window, 3, axis=0)
             u[:, 4] = run.u[:, 4]                       # w0 stays exactly constant
         rule = RULES["contribution" if selection == "contribution" else "stls_gamma15"]
@@ -342,7 +341,6 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         "contribution"`` use the new rule (no gamma; the table column then names the
         table whose layout is compared).
     """
-    import pandas as pd
     from tqdm import tqdm
 
     from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION

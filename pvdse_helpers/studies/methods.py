@@ -35,6 +35,7 @@ mean of ``||x - x_hat|| / ||x||`` over the states compared.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -280,8 +281,6 @@ def _batch(fits, run, ys, case, x0=None, P0=None, spans=None, keep=None):
     (its place holds its FilterDivergedError) and the others go on. They start at the
     record's true initial state with ``case.P0`` unless ``x0``, ``P0`` and ``spans`` say
     otherwise; ``keep`` as in run_ukf_batch."""
-    import warnings
-
     for fit, _ in fits:
         check_dt(fit, run.dt)
     S = get_system(run.system)

@@ -6,9 +6,12 @@ computations built from it, so that the page only narrates.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 
 from ..knobs.catalogue import SYSTEM_NAMES
 from ..streams import STREAMS, check_stream
@@ -82,7 +85,6 @@ def nees_variants(run, models, microgrid, settings, t_event, t_settle, streams=N
         plant has settled (:func:`pvdse_helpers.microgrid.stream_summary`'s windows), and
         the largest error after / before (all states).
     """
-    import pandas as pd
     from .. import microgrid as mg
 
     streams = list(STREAMS if streams is None else streams)
@@ -152,8 +154,6 @@ def setup(cfg):
     types.SimpleNamespace
         ``feeder, grid, events, horizon, t_settle, ident_set, ident, filt``.
     """
-    from types import SimpleNamespace
-
     from .. import microgrid as mg
     from ..identify import estimation_settings
 
@@ -175,8 +175,6 @@ def setup(cfg):
 def steady_state_check(grid):
     """The coupled steady state and its checks: the bus voltages (a table), the power
     balance by Tellegen's theorem [kW, W] and the largest ``|dz/dt|`` there (SI units)."""
-    import pandas as pd
-
     Z0 = grid.steady_state()
     pb = grid.network().power_balance(np.array([grid.feeder.V_grid, 0.0]), Z0[:, 4:6], Z0[:, 2:4])
     vb = pb["bus_voltages"]
@@ -192,8 +190,6 @@ def steady_state_check(grid):
 def bus_drop(run, t_event):
     """Every bus's voltage magnitude just before the event and at the end of the run [V],
     and its drop [%]."""
-    import pandas as pd
-
     kb = int(np.searchsorted(run.t, t_event)) - 1
     vmag = np.hypot(run.v_bus[..., 0], run.v_bus[..., 1])
     return pd.DataFrame({"|V| before [V]": vmag[kb], "|V| at the end [V]": vmag[-1],
@@ -217,14 +213,10 @@ class timed:
         self.timings, self.label = timings, str(label)
 
     def __enter__(self):
-        import time
-
         self._t0 = time.perf_counter()
         return self
 
     def __exit__(self, *exc):
-        import time
-
         self.timings[self.label] = time.perf_counter() - self._t0
         return False
 
@@ -243,8 +235,6 @@ def filter_streams(run, models, settings, t_event, t_settle, streams=None, burn=
     types.SimpleNamespace
         ``estimates`` ({unit: UKFResult}), ``errors`` ({stream: DataFrame}), ``summary``.
     """
-    from types import SimpleNamespace
-
     from .. import microgrid as mg
 
     streams = list(STREAMS if streams is None else streams)

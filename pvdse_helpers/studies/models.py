@@ -12,6 +12,7 @@ import dataclasses
 import warnings
 
 import numpy as np
+import pandas as pd
 
 from ..knobs.catalogue import GAMMA, N_SEEDS
 from ..systems import PVParams, get_system, single_stage
@@ -70,8 +71,6 @@ def least_pcc_power(I1q, grid_voltages, params: PVParams = PVParams(), span=60.0
 def eigen_table(ev):
     """One row per eigenvalue, the least stable first: real part [1/s], imaginary part
     [rad/s], frequency [Hz] and damping ratio [1]."""
-    import pandas as pd
-
     ev = np.asarray(ev)
     ev = ev[np.argsort(-ev.real)]
     return pd.DataFrame({"Re [1/s]": ev.real, "Im [rad/s]": ev.imag,
@@ -143,8 +142,6 @@ def q_term_study(n_seeds=5, gamma=15.0, methods=("single", "stls"), first_seed=0
         ``spurious_q`` (the spurious entries that are the ``Ioq*Voq/Vdc`` feature) and
         ``spurious_terms`` (each spurious entry as ``feature -> dstate/dt``).
     """
-    import pandas as pd
-
     from .. import identify as idf
     from ..config import configure
     from . import identification as ch02

@@ -3,9 +3,11 @@ the truth and in the filter, Monte Carlo over seeds, the error per sigma.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 
 from .. import metrics
 from ..knobs import catalogue as C
@@ -51,7 +53,6 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
         ``runs`` columns: system, sigma, seed, diverged, healthy (the filter's NIS health
         verdict) and one column per named error.
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
@@ -219,7 +220,6 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
         the noise-free record) and ``stream error lag-1 <channel>`` (its lag-one
         autocorrelation, :func:`stream_error_stats`). ``examples`` keyed ``(system, sigma, stream, R_model)``.
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     from .. import estimate as est
@@ -279,8 +279,6 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
 def _batch_or_each(model, jobs, ukfs, settings):
     """The filters of one seed in one batched call (engine "numba"; a diverged filter
     stops, the others go on); the filterpy engine runs them one by one. A diverged one: None."""
-    import warnings
-
     from .. import estimate as est
 
     runs = [j[3] for j in jobs]

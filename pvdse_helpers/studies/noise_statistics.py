@@ -27,6 +27,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pandas as pd
 
 from .. import seeding
 from .. import estimate as est
@@ -167,8 +168,6 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
     t : ndarray
         Time grid of the records [s].
     """
-    import pandas as pd
-
     if stream not in STREAMS:
         from ..validation import ParameterError
         raise ParameterError(f"parameter 'stream' must be one of {list(STREAMS)}, got {stream!r}")
@@ -280,8 +279,6 @@ def method_summary(runs):
     settling times over the filters started from a wrong Q (or R), a never-settled one
     counting as never (:func:`settling`), with the share that never settled, and the
     median ratios of the final adapted Q and R to the true ones."""
-    import pandas as pd
-
     d = mis_specified(runs)
     out = {}
     for filt, g in d.groupby("filter", sort=False):
@@ -310,8 +307,6 @@ def stream_study(cfg, models, method, params=None, headline=None):
     filter and ``method``) on every measurement stream, on the same truth records.
     ``headline``: the rows already run on the every-step stream (reused). Returns the
     rows of every stream (column ``stream``)."""
-    import pandas as pd
-
     seeds = list(range(cfg.seed, cfg.seed + cfg.n_seeds))
     records = {name: truth_records(cfg, name, cfg.t_estimate, seeds, params) for name in cfg.systems}
     parts = []
@@ -327,8 +322,6 @@ def stream_study(cfg, models, method, params=None, headline=None):
 def stream_summary(runs, method):
     """Per stream (in words): the geometric-mean error ratio of the fixed filter and of
     ``method``, their quotient (below 1: adapting paid) and the NEES distance of both."""
-    import pandas as pd
-
     rows = {}
     for stream, g in runs.groupby("stream", sort=False):
         a, f = geometric_ratio(g, method), geometric_ratio(g, "fixed")
@@ -343,8 +336,6 @@ def statistic_study(cfg, models, method, params=None, headline=None):
     of the posterior residual, over every pair of factors on the headline records,
     beside the fixed filter (from ``headline``, the rows of :func:`misspecification_study`,
     reused with their bound): the rows of both, column ``R statistic``."""
-    import pandas as pd
-
     inn = misspecification_study(cfg, models, params, filters=("fixed", method), r_statistic="innovation")[0]
     if headline is None:
         return inn
@@ -357,8 +348,6 @@ def memory_study(cfg, models, method, params=None):
     and record lengths ``cfg.memory_records`` [s], with Q and R off by the smallest and
     largest factor of ``cfg.factors`` (and 1): the rows of every filter (columns
     ``memory``, ``record [s]``)."""
-    import pandas as pd
-
     ends = sorted({min(cfg.factors), 1.0, max(cfg.factors)})
     parts = [misspecification_study(cfg, models, params, t_estimate=T, memories=cfg.memories,
                                     filters=("fixed", method), factors=ends)[0]
@@ -370,8 +359,6 @@ def memory_grid(runs, method):
     """From :func:`memory_study`: per (record [s], memory [updates]) the geometric-mean
     error ratio of ``method`` over the fixed filter's on the same records (below 1:
     adapting paid), with the per-seed values (column ``per seed``)."""
-    import pandas as pd
-
     rows = []
     for T, g in runs.groupby("record [s]"):
         fixed, fixed_seed = geometric_ratio(g, "fixed"), geometric_ratio(g, "fixed", by="seed")
@@ -447,8 +434,6 @@ def robust_study(cfg, models, params=None):
         health verdict, the longest measurement gap [s] and the share of samples given
         weight < 1.
     """
-    import pandas as pd
-
     records = [seeding.derive(cfg.seed, "robust_record", i) for i in range(cfg.n_seeds)]
     rows = []
     for name in cfg.systems:
@@ -530,8 +515,6 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
         One row per unit and filter: the errors, NEES / n, NIS / m and the R
         convergence time [s]; ``ratio`` the error over the bound's.
     """
-    import pandas as pd
-
     from .. import microgrid as mg
     from ..microgrid.estimation import MEASURED, _unit_inputs
 
@@ -647,8 +630,6 @@ def linear_check(methods, starts=((1.0, 1.0), (100.0, 0.01)), seeds=(0, 1, 2), n
     pandas.DataFrame
         Columns method, Q factor, R factor, ``"Q off [factor]"``, ``"R off [factor]"``, ``"NIS / m"``.
     """
-    import pandas as pd
-
     q, r = np.array(LINEAR_Q), np.array(LINEAR_R)
     rows = []
     recs = [linear_record(n_steps, s) for s in seeds]

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 
 from .. import identify as idf
 from ..knobs import catalogue as C
@@ -36,8 +37,6 @@ def below_threshold(system, gamma, params=None):
     pandas.DataFrame
         feature, state, coefficient, threshold (``max|xi| / gamma`` of the equation).
     """
-    import pandas as pd
-
     gamma = C.GAMMA.require(gamma)
     m = get_system(system).true_model(PVParams() if params is None else params)
     mu = np.abs(m.xi).max(axis=0)
@@ -89,7 +88,6 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         "contribution", seed)``. ``streams``: the gamma rows under each of ``streams``
         (the columns of ``runs`` and ``stream``), or None.
     """
-    import pandas as pd
     from tqdm.auto import tqdm
 
     systems = check_systems("systems", systems)
@@ -151,8 +149,6 @@ def stream_table(result: StudySweep, error=None):
     """The mean error over seeds per (system, gamma) under the sweep's own stream and each
     of ``result.streams``: one column per stream, named in words
     (:data:`pvdse_helpers.streams.STREAM_WORDS`), the chapter's stream first."""
-    import pandas as pd
-
     from ..streams import STREAM_WORDS
     from .common import ERROR_USED
 

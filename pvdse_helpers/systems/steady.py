@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import root
 
 from ..knobs.catalogue import SYSTEM_NAMES
 from .closed_loop import closed_loop_inputs, closed_loop_rhs
@@ -155,8 +156,6 @@ def steady_state(system, params=None, operating_point=None, controller=None,
     RuntimeError
         If the solver does not converge to ``max |dz/dt| < 1e-6``.
     """
-    from scipy.optimize import root
-
     from . import get_system
 
     sid, name, params, op, ctrl, *_ = _packed(system, params, operating_point, controller)

@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+import pandas as pd
 
 from .control import (BoostCurrentPI, Controller, CurrentPI, DCVoltagePI, OperatingPoint,
                       ReactiveCurrentPI, closed_loop_eigenvalues, steady_state)
@@ -202,8 +203,6 @@ def variants_table(grid_factors=(1.0, 0.8)):
     -------
     pandas.DataFrame
     """
-    import pandas as pd
-
     rows = []
     for v in VARIANTS.values():
         for f in grid_factors:
