@@ -25,7 +25,8 @@ from pathlib import Path
 
 from . import build as _build
 from . import guard, preload
-from .chapter_params import check_parameters, parse_value, read_params_file
+from .chapter_params import chapter_parameters, check_parameters, parse_value, read_params_file
+from .config import CHAPTERS
 from .validation import ParameterError, check
 
 PARAM_FLAGS = ("-p", "--parameter")
@@ -299,6 +300,7 @@ def _cmd_run(a) -> int:
 
 
 def _cmd_sweep(a) -> int:
+    # the sweep module imports pandas (0.57 s, python -X importtime), which --help and run do not need
     from . import sweep
 
     try:
@@ -337,8 +339,6 @@ def _cmd_sweep(a) -> int:
 def chapter_help(command, argv) -> str | None:
     """``run NB --help`` / ``sweep NB --help``: the command's options and the chapter's
     parameters from its schema (type, unit, allowed range, default, the paper's value)."""
-    from .config import CHAPTERS
-
     if command not in ("run", "sweep") or not {"-h", "--help"} & set(argv):
         return None
     words = [w for w in argv[argv.index(command) + 1:] if not w.startswith("-")]
@@ -349,8 +349,6 @@ def chapter_help(command, argv) -> str | None:
     text = sub.choices[command].format_help()
     schema = CHAPTERS.get(nb.stem)
     if schema is None:
-        from .chapter_params import chapter_parameters
-
         table = "\n".join(f"  {n} = {d['default']!r}  {d['help']}" for n, d in chapter_parameters(nb).items())
     else:
         table = "\n".join("  " + line for line in schema.help_text().splitlines())

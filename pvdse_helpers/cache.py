@@ -15,6 +15,9 @@ import json
 import os
 from pathlib import Path
 
+from .chapter_params import chapter_parameters
+from .provenance import provenance
+
 
 class RecordsError(ValueError):
     """A run's claim records cannot be read (the message names the file)."""
@@ -87,9 +90,6 @@ def write_records(records, prov: dict, dest: Path) -> Path:
 
 def chapter_provenance(notebook, parameters, key, seconds=None) -> dict:
     """The provenance of one execution of ``notebook`` (:mod:`pvdse_helpers.provenance`)."""
-    from .chapter_params import chapter_parameters
-    from .provenance import provenance
-
     defaults = {n: d["default"] for n, d in chapter_parameters(notebook).items()}
     return provenance(Path(notebook).stem, parameters, defaults, key, seconds)
 

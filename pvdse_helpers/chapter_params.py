@@ -20,6 +20,9 @@ import ast
 import re
 from pathlib import Path
 
+import yaml
+
+from .config import CHAPTERS
 from .validation import ParameterError
 
 # PyYAML implements YAML 1.1 only (``1e-4`` is a string there, ``010`` octal 8) and no
@@ -33,8 +36,6 @@ _NULL = re.compile(r"^(~|null|Null|NULL|)$")
 
 
 def _loader():
-    import yaml
-
     class Yaml12Loader(yaml.SafeLoader):
         """Safe loader with the YAML 1.2 core schema's implicit scalars."""
 
@@ -62,8 +63,6 @@ def _loader():
 
 def _refuse_tags(text: str, where: str):
     """One-line refusal of any explicit YAML tag (``!!python/...``, ``!!str``, ``!x``)."""
-    import yaml
-
     try:
         for token in yaml.scan(text):
             if isinstance(token, yaml.TagToken):
@@ -80,8 +79,6 @@ def parse_value(text: str):
     ``15`` is an int, ``010`` is 10, ``1e-4`` and ``-1e-4`` are floats, ``true`` a bool,
     ``"[5, 8]"`` a list, ``null`` None. Tags are refused (:class:`ParameterError`).
     """
-    import yaml
-
     _refuse_tags(text, f"value {text!r}")
     try:
         return yaml.load(text, Loader=_loader())
@@ -97,8 +94,6 @@ def read_params_file(path) -> dict:
     ParameterError
         For a missing file, YAML tags, invalid YAML or a document that is not a mapping.
     """
-    import yaml
-
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"parameter file {path} does not exist")
@@ -131,6 +126,7 @@ def chapter_parameters(notebook) -> dict:
         the default as a Python literal (the source text when it is not one), papermill's
         inferred type name and the line's comment (which states the allowed range).
     """
+    # papermill takes 0.65 s (python -X importtime), which --help needs not
     import papermill
 
     out = {}
@@ -166,8 +162,6 @@ def check_parameters(notebook, params: dict, *, where="-p") -> dict:
 
     Returns the chapter's declared parameters (:func:`chapter_parameters`).
     """
-    from .config import CHAPTERS
-
     declared = check_names(notebook, list(params), where=where)
     schema = CHAPTERS.get(Path(notebook).stem)
     if schema is not None:

@@ -203,6 +203,7 @@ class FeatureModel:
 
     def table(self, nonzero_only: bool = True):
         """Xi as a pandas DataFrame: features as rows, ``d<state>/dt`` as columns."""
+        # pandas takes about 0.5 s (python -X importtime), which configure and --help need not
         import pandas as pd
 
         df = pd.DataFrame(self.xi, index=list(self.features.names),

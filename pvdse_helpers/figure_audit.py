@@ -107,6 +107,7 @@ MIN_TEXT_PX = 9.0
 def smallest_font_pt(fig) -> float:
     """The smallest font size [pt] of the figure's visible, non-empty texts (titles,
     labels, tick labels, legends, annotations); NaN when it has none."""
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
     import matplotlib as mpl
     from matplotlib.font_manager import FontProperties
     from matplotlib.text import Text
@@ -166,6 +167,7 @@ def install_alt_text() -> bool:
     matplotlib-inline builds that metadata in ``_fetch_figure_metadata`` and has no hook
     for more keys, hence the wrapper. Returns whether the inline backend was found."""
     try:
+        # matplotlib_inline takes 0.92 s (python -X importtime), which --help needs not
         from matplotlib_inline import backend_inline
     except ImportError:
         return False
@@ -190,6 +192,7 @@ def install(folder=None, notebook=None) -> bool:
     folder = folder or os.environ.get(ENV)
     if not folder:
         return False
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
     from matplotlib.backend_bases import FigureCanvasBase
 
     if getattr(FigureCanvasBase.print_figure, "_pvdse_audit", False):

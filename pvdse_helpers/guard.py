@@ -23,6 +23,8 @@ import threading
 import time
 from pathlib import Path
 
+import psutil
+
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -47,8 +49,6 @@ class LockHeld(RuntimeError):
 
 def stop_tree(proc: subprocess.Popen, grace: float = 5.0):
     """End ``proc`` and all its descendants: SIGTERM, then SIGKILL after ``grace`` s."""
-    import psutil
-
     try:
         root = psutil.Process(proc.pid)
         procs = [root] + root.children(recursive=True)

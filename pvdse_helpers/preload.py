@@ -47,6 +47,8 @@ import time
 import traceback
 from pathlib import Path
 
+from . import _numba_cache_dir
+
 CLIENT = Path(__file__).with_name("_preload_client.py")
 KERNEL_NAME = "pvdse-preloaded"
 
@@ -342,8 +344,6 @@ SERVER_RECORD = "server.json"
 def source_key() -> str:
     """The hash of this package's sources (the numba cache folder's key): a server that
     imported other sources than these runs other code."""
-    from . import _numba_cache_dir
-
     return Path(_numba_cache_dir()).name
 
 

@@ -16,6 +16,9 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
+from .config import chapter as _chapter
+from .validation import ParameterError
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 TOOLS = ("numpy", "scipy", "pysindy", "filterpy", "numba", "papermill", "jupyter-book")
 
@@ -96,9 +99,6 @@ def effective_parameters(chapter, parameters: dict):
     configuration (:meth:`pvdse_helpers.config.Chapter.effective`, the one validation the
     notebook runs too, so the same inputs give the same values); None for a name without
     a schema or inputs its configuration refuses (such a run stops at its second cell)."""
-    from .config import chapter as _chapter
-    from .validation import ParameterError
-
     try:
         schema = _chapter(str(chapter))
     except KeyError:
@@ -120,8 +120,6 @@ def _code(v) -> str:
 
 def _none_meanings(chapter) -> dict:
     """``{knob: what None means}`` of a chapter's knobs (empty for an unknown chapter)."""
-    from .config import chapter as _chapter
-
     try:
         return {k.name: k.none_means for k in _chapter(str(chapter)).knobs if k.none_means}
     except KeyError:

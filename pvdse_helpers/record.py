@@ -328,6 +328,7 @@ def read_record(path, states, inputs, measured=None, *, columns=None, units=None
     if const:
         notes.append(f"input(s) {const} never vary: they enter the model only as constants")
     if check_data:
+        # identify imports pysindy and scikit-learn (1.7 s, python -X importtime), for this check only
         from .identify import check_degenerate_data
 
         try:

@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from . import seeding
 from .knobs import catalogue as C
@@ -482,7 +483,6 @@ def simulate(system, t_end=0.5, dt=1e-4, params=None, operating_point=None, cont
     g = ctrl.packed()
     bar = None
     if progress:
-        from tqdm.auto import tqdm
         bar = tqdm(total=nsteps, desc=f"simulate {name}", unit="step", unit_scale=True)
     chunk = 20000
     for i, (k0, p_s, r_s) in enumerate(segs):

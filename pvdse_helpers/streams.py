@@ -42,6 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from .knobs.catalogue import R_MODEL as _R_MODEL, R_VAR as _R_VAR, STREAM as _STREAM
+from .simulate import pmu_resample
 from .validation import ParameterError, check
 
 #: The measurement streams, in the order the chapters' tables show them (the knob
@@ -110,8 +111,6 @@ def measurement_stream(t, y, stream, period=0.01) -> np.ndarray:
     ndarray, same shape as ``y``
         ``pmu_causal``: NaN between PMU instants (no update there).
     """
-    from .simulate import pmu_resample
-
     check_stream(stream)
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+import psutil
 
 from . import build as _build
 from . import preload
@@ -94,6 +95,7 @@ def expand(grid: dict) -> list:
 
 def notebook_parameters(notebook) -> dict:
     """The parameters declared in the notebook's ``parameters`` cell (papermill's view)."""
+    # papermill takes 0.65 s (python -X importtime), which --help needs not
     import papermill
 
     return {name: info.get("default") for name, info in
@@ -172,8 +174,6 @@ def _run_in_child(attempt: Path, name, params, timeout):
 def _end_descendants():
     """Kill every process this one started, with their process groups (papermill and
     its kernel each lead their own session)."""
-    import psutil
-
     procs = psutil.Process().children(recursive=True)
     for p in procs:
         with contextlib.suppress(ProcessLookupError, PermissionError, OSError):
@@ -240,6 +240,7 @@ def _promote(res, attempt: Path, run_dir: Path):
 @contextlib.contextmanager
 def _folder_lock(out: Path):
     """Hold ``out/.sweep.lock`` for the sweep; refuse a folder another sweep holds."""
+    # POSIX only: at the top it would stop the module loading where fcntl is missing
     import fcntl
 
     path = out / LOCK
@@ -258,6 +259,7 @@ def _folder_lock(out: Path):
 
 def _connect(scheduler, timeout):
     """A dask Client of ``scheduler``, or one-line :class:`SweepError` naming it."""
+    # distributed takes 0.38 s (python -X importtime), which a sweep on one machine needs not
     from distributed import Client
 
     try:
@@ -306,6 +308,8 @@ class SweepResult:
 
 def gather(runs, grid_names, notebook_name) -> "object":
     """The table of every run's claim records, parameter values as leading columns."""
+    # the claim package imports pysindy and scikit-learn (2.8 s, python -X importtime): the
+    # sweep's own process needs it only here, after its chapters have run
     from .paper import load_records
 
     rows = []
@@ -401,6 +405,7 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
 def _execute(tasks, keys, client, jobs, label, progress) -> list:
     """Every task's RunResult, in task order: on the cluster of ``client`` under
     ``keys``, else in ``jobs`` local processes. A lost run is reported, never raised."""
+    # tqdm.auto takes 0.08 s (python -X importtime), which --help would pay for nothing
     from tqdm.auto import tqdm
 
     results = [None] * len(tasks)
@@ -412,6 +417,7 @@ def _execute(tasks, keys, client, jobs, label, progress) -> list:
         bar.update()
 
     if client is not None:
+        # distributed takes 0.38 s (python -X importtime), which a sweep on one machine needs not
         from distributed import as_completed as dask_completed
 
         futures = {client.submit(_run_one, t, pure=False, key=k): i

@@ -174,3 +174,42 @@ def test_the_layer_check_finds_an_upward_import():
              "pvdse_helpers.newpkg.z": {"pvdse_helpers.validation"}}
     assert upward_imports(edges) == [("pvdse_helpers.newpkg.z", "pvdse_helpers.validation"),
                                      ("pvdse_helpers.systems.x", "pvdse_helpers.studies.y")]
+
+
+def unexplained_local_imports(root: Path = PACKAGE) -> list:
+    """``"file:line"`` of every import inside a function with no comment on its line or on
+    the line above; an import right below an explained one shares its comment (a block of
+    imports under one reason)."""
+    out = []
+    for path in sorted(root.rglob("*.py")):
+        lines = path.read_text(encoding="utf-8").splitlines()
+        explained = set()    # the last lines of the explained imports
+        for fn in ast.walk(ast.parse("\n".join(lines))):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(fn):
+                if not isinstance(node, (ast.Import, ast.ImportFrom)):
+                    continue
+                n = node.lineno
+                above = lines[n - 2].strip() if n > 1 else ""
+                if "#" in lines[n - 1] or above.startswith("#") or n - 1 in explained:
+                    explained.add(node.end_lineno)
+                else:
+                    out.append(f"{path.relative_to(root.parent)}:{n}")
+    return sorted(set(out))
+
+
+def test_every_import_inside_a_function_says_why():
+    found = unexplained_local_imports()
+    assert not found, ("imports inside functions without a comment on their line or the line "
+                       "above giving the measured reason: " + ", ".join(found))
+
+
+def test_the_local_import_check_finds_an_unexplained_import(tmp_path):
+    root = tmp_path / "pkg"
+    root.mkdir()
+    (root / "a.py").write_text(
+        "import os\n\n\ndef f():\n    import json\n    return json\n\n\n"
+        "def g():\n    # pandas takes 0.5 s, not needed on import\n    import pandas\n    import numpy\n"
+        "    return pandas, numpy\n\n\ndef h():\n    import csv  # POSIX only\n    return csv\n")
+    assert unexplained_local_imports(root) == ["pkg/a.py:5"]

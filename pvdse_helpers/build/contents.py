@@ -7,6 +7,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from .. import _numba_cache_dir
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -80,8 +82,6 @@ class Paths:
 
 def toc_files(book_dir) -> list:
     """The page names of ``_toc.yml`` in order (root first), without extensions."""
-    import yaml
-
     path = Path(book_dir) / "_toc.yml"
     if not path.exists():
         raise BuildError(f"{path} is missing")

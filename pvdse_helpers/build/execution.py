@@ -17,9 +17,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import guard, preload
+import yaml
+
+from .. import guard
+from .. import preload
 from ..cache import (RecordsError, audit_file, cache_files, chapter_provenance, gather_records,
                      write_manifest, write_records)
+from ..figure_audit import ENV as AUDIT_ENV, NOTEBOOK_ENV
+from ..plots import write_matplotlibrc
 from ..validation import check
 from .contents import REPO_ROOT, BuildError, Page, Paths
 from .inputs import input_hash
@@ -78,6 +83,7 @@ class RunResult:
 
 def ensure_kernel(name: str = KERNEL):
     """Make sure a Jupyter kernelspec ``name`` exists (install ipykernel's into sys.prefix)."""
+    # jupyter_client.kernelspec takes 0.14 s (python -X importtime), which --help needs not
     from jupyter_client.kernelspec import find_kernel_specs
 
     if name in find_kernel_specs():
@@ -100,8 +106,6 @@ def kernel_env(claims_dir, pythonpath=REPO_ROOT, matplotlibrc=None, figure_audit
     ``NUMBA_CACHE_DIR`` set to ``numba_cache`` when given (the build's shared cache), and
     ``PVDSE_IDENT_CACHE`` to ``ident_cache`` (the identifications every chapter shares,
     :mod:`pvdse_helpers.identify.cache`)."""
-    from ..figure_audit import ENV as AUDIT_ENV, NOTEBOOK_ENV
-
     env = dict(os.environ)
     env.pop(AUDIT_ENV, None)
     env.pop(NOTEBOOK_ENV, None)
@@ -202,8 +206,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     RunResult
         ``ok`` False with ``error`` naming the cell when a cell fails or time runs out.
     """
+    # nbformat takes 0.15 s (python -X importtime), which --help needs not
     import nbformat
-    import yaml
 
     notebook, output = Path(notebook), Path(output)
     name = notebook.stem
@@ -217,7 +221,6 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as fh:
         yaml.safe_dump(parameters, fh)
         params_file = fh.name
-    from ..plots import write_matplotlibrc
 
     if preloader is not None and not preloader.alive():
         print(f"WARNING: the preload server has ended; {name} starts cold", file=sys.stderr)
@@ -410,8 +413,6 @@ def start_preloader(paths: Paths):
     """The preload server of the chapters' processes (not yet waited for), or None with a
     warning where it cannot start. Its environment is the kernels' (the build's numba
     cache, the book's matplotlib style), as those are read when it imports."""
-    from ..plots import write_matplotlibrc
-
     if not preload.available():
         print("WARNING: this platform cannot fork preloaded processes; the chapters start "
               "cold", file=sys.stderr)

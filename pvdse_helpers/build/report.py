@@ -11,7 +11,10 @@ import json
 import re
 from pathlib import Path
 
+import yaml
+
 from ..cache import cache_files, cached_manifest, chapter_records
+from ..provenance import render_markdown as provenance_markdown, summary_line
 from .contents import REPORT_PAGE, Paths
 
 REPORT_MARKER = "<!-- pvdse:report -->"
@@ -78,7 +81,7 @@ def claim_anchors(path) -> list:
 def unrecorded_claims(paths: Paths, names) -> list:
     """Warnings for chapters among ``names`` whose promoted records hold none of the
     claims the ledger assigns to them (a chapter that stopped recording)."""
-    from .. import paper as claims
+    from .. import paper as claims  # 2.8 s (python -X importtime), which --help needs not
 
     owned = {}
     for c in claims.load_ledger(paths.ledger):
@@ -102,7 +105,7 @@ def claims_substitutions(table) -> dict:
     their chapter runs, how many are fragile, how many carry no such evidence
     (:func:`pvdse_helpers.paper.robustness_counts`), and ``claims_left_text``, the
     intro's words on the claims not yet reproduced."""
-    from .. import paper as claims
+    from .. import paper as claims  # 2.8 s (python -X importtime), which --help needs not
 
     ext = claims.is_extension(table)
     out = {}
@@ -131,9 +134,7 @@ def write_report_page(paths: Paths, dest: Path, notebooks=None, executed=None, c
     chapters (default: all); ``cached`` maps a chapter to whether this build took it
     from its cache.
     """
-    from .. import paper as claims
-    from ..provenance import render_markdown as provenance_markdown
-    from ..provenance import summary_line
+    from .. import paper as claims  # 2.8 s (python -X importtime), which --help needs not
 
     ledger = claims.load_ledger(paths.ledger)
     executed = [Path(p) for p in (executed or [])]
@@ -185,8 +186,6 @@ def write_substitutions(config: Path, values: dict):
     """Add ``values`` to the MyST substitutions (``parse.myst_substitutions``) of a staged
     ``_config.yml``: the pages read them as ``{{ name }}`` (the intro's counts of claims,
     from the same records as the report)."""
-    import yaml
-
     conf = yaml.safe_load(config.read_text(encoding="utf-8")) or {}
     parse = conf.setdefault("parse", {})
     parse["myst_substitutions"] = {**(parse.get("myst_substitutions") or {}), **values}

@@ -14,6 +14,7 @@ from pathlib import Path
 from .. import preload
 from ..cache import cache_files, cached_manifest
 from ..validation import check
+from ..warmup import CHAPTER_GROUPS, GROUPS, NEEDS
 from .contents import PACKAGE_DIR, BuildError, Page, Paths
 from .execution import (DEFAULT_TIMEOUT, RunResult, _execute_chapter, _warm_group, ensure_kernel,
                         start_preloader)
@@ -148,9 +149,8 @@ def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timi
     last run's time, when known, so that the last one to finish is a short one), each as
     soon as the groups it uses (:data:`pvdse_helpers.warmup.CHAPTER_GROUPS`) are compiled,
     rather than after all of them; a chapter not listed there waits for every group."""
+    # tqdm.auto takes 0.08 s (python -X importtime), which --help would pay for nothing
     from tqdm.auto import tqdm
-
-    from ..warmup import CHAPTER_GROUPS, GROUPS, NEEDS
 
     todo = sorted(todo, key=lambda item: -_last_seconds(item[0], paths))
     # the chapters use this package's kernels when its code is in their cache key

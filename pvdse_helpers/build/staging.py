@@ -10,7 +10,10 @@ import shutil
 from importlib import metadata
 from pathlib import Path
 
+import yaml
+
 from ..cache import cached_manifest
+from ..provenance import render_markdown
 from .contents import REPORT_PAGE, BuildError, Paths, toc_files
 from .report import (claims_substitutions, settings_substitutions, write_report_page,
                      write_substitutions)
@@ -129,8 +132,6 @@ def refresh_markdown(nb: dict, source: dict) -> dict:
 def add_provenance_footer(nb: dict, prov: dict, cached=None, seconds=None) -> dict:
     """Append a markdown cell with the execution's provenance
     (:func:`pvdse_helpers.provenance.render_markdown`) to a page's notebook."""
-    from ..provenance import render_markdown
-
     cell = {"cell_type": "markdown", "metadata": {"tags": ["pvdse-provenance"]},
             "source": "**Provenance of this page**\n\n"
                       + render_markdown(prov, cached=cached, seconds=seconds)}
@@ -156,8 +157,6 @@ def stage(pages, paths: Paths, staging: Path, executed_names, runs=None) -> tupl
         The staged page names in toc order, and warnings about stderr text left in the
         pages (``"<page> cell N: ..."``).
     """
-    import yaml
-
     if staging.exists():
         shutil.rmtree(staging)
     shutil.copytree(paths.book, staging, ignore=shutil.ignore_patterns(

@@ -43,7 +43,7 @@ from numbers import Real
 
 import numpy as np
 
-from .ledger import compare, to_plain
+from .ledger import _fmt_measured, compare, to_plain
 
 ROBUST = "robust"
 FRAGILE = "fragile"
@@ -169,6 +169,7 @@ def spread_of(samples) -> dict:
         For fewer than one sample, samples of unequal shape or NaN values (an infinite
         sample is kept: counted in ``non_finite``, left out of the statistics).
     """
+    # scipy.stats takes 2.2 s (python -X importtime), which importing the plots needs not
     from scipy import stats
 
     try:
@@ -356,8 +357,6 @@ __all__ = ["evidence", "criterion_text", "margins", "spread_of", "is_fragile", "
 
 # ---------------------------------------------------------------------- text for the report
 def _n(v) -> str:
-    from .ledger import _fmt_measured
-
     if v is None:
         return "—"
     if isinstance(v, list):

@@ -40,6 +40,7 @@ from numbers import Integral, Real
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from ..numtext import table_number
 
@@ -206,8 +207,6 @@ def _read_claims(path):
     modification time (an edited ledger is read again). libyaml's safe loader parses it
     when PyYAML has it (the same document as ``yaml.safe_load``, about ten times faster).
     """
-    import yaml
-
     path = Path(path)
     st = path.stat()
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns)

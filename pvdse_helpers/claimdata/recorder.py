@@ -70,6 +70,7 @@ def anchor_rows(html: str, ids) -> str:
 @functools.cache
 def _claims_table_type():
     """The DataFrame type of :meth:`Recorder.table` (made once, when pandas is first needed)."""
+    # pandas takes about 0.5 s (python -X importtime), which importing the plots needs not
     import pandas as pd
 
     class ClaimsTable(pd.DataFrame):
@@ -225,6 +226,7 @@ class Recorder:
         (left out when no record has one), status, robustness (left out when no record
         carries evidence, :mod:`.evidence`), note. In a notebook each row carries its
         claim's anchor (:func:`anchor_rows`), the target of the report's links."""
+        # pandas takes about 0.5 s (python -X importtime), which importing the plots needs not
         import pandas as pd
 
         cols = ["id", "where", "paper value", "this book's value", "unit", "status", "robustness",

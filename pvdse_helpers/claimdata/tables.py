@@ -12,6 +12,7 @@ import html
 import numpy as np
 import pandas as pd
 import warnings
+from tqdm import tqdm
 
 from ..validation import ParameterError, check
 from ..identify import RATIONAL_TERMS, IdentificationSettings
@@ -176,8 +177,6 @@ def paper_noise_sweep(x, u, dt, state_names, input_names, unit_noise, noise_leve
         Rows: claim ids of every printed entry; columns: noise levels; True where the
         entry agrees with the paper at that level.
     """
-    from tqdm import tqdm
-
     if not isinstance(settings, IdentificationSettings) or settings.selection != "gamma":
         raise ParameterError("parameter 'settings' must be an IdentificationSettings with "
                              f"selection='gamma' (the paper's tables are Algorithm 1's), got {settings!r}")

@@ -166,6 +166,7 @@ def _changed(self) -> dict:
 def _frame(self):
     """The parameters the chapter ran with, a pandas DataFrame indexed by name: value,
     unit, allowed range, default, and whether the value differs from the default."""
+    # pandas takes about 0.5 s (python -X importtime); configure and --help load it not
     import pandas as pd
 
     def shown(knob, v):
@@ -205,6 +206,7 @@ def _table(self):
     name, what it sets, its value, unit (Ω and V² as the book writes them), allowed values
     and default, values in words (:func:`_reading`) but the names a reader types (the
     parameter's, a choice's) as code, the changed values in bold."""
+    # pandas takes about 0.5 s (python -X importtime); configure and --help load it not
     import pandas as pd
 
     knobs = {k.name: k for k in self.schema.knobs}

@@ -28,7 +28,9 @@ from __future__ import annotations
 import threading
 import time
 
+import numba
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..validation import ParameterError, check, check_finite
 from .engine import _diverged
@@ -104,8 +106,6 @@ _NO_OUT = np.zeros((1, 1))
 def _threads(B):
     """Threads of a batch: numba's thread count (``NUMBA_NUM_THREADS``), at most one per
     filter."""
-    import numba
-
     return max(1, min(B, int(numba.config.NUMBA_NUM_THREADS)))
 
 
@@ -471,8 +471,6 @@ def _run(batches, progress=False, desc=None, keep_going=False):
     total = sum(it[3] - it[2] for it in items)
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=total, desc=desc or f"UKF batch ({len(items)} filters)", unit="step",
                    mininterval=0.5)
     lock = threading.Lock()

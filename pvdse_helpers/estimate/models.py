@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..features import FeatureModel
+from ..features import FeatureModel, FeatureSet
+from ..systems import get_system
 from ..validation import ParameterError
 
 @dataclass(frozen=True)
@@ -101,8 +102,6 @@ def schedule_from_parameters(change_times, values, model_for, initial) -> ModelS
 
 def physics_model_for(system, params):
     """``d -> system.true_model(params.with_(**d))``: the physics filter's model for ``d``."""
-    from ..systems import get_system
-
     sysm = get_system(system)
     return lambda d: sysm.true_model(params.with_(**d))
 
@@ -116,9 +115,6 @@ def augmented_physics_model(system, params, d_names=("Rg",)) -> FeatureModel:
     augmented input ``u_a = [u, d]``. Works for parameters that enter Xi affinely
     (the resistances); others raise.
     """
-    from ..features import FeatureSet
-    from ..systems import get_system
-
     sysm = get_system(system)
     base = sysm.true_model(params)
     fs = base.features

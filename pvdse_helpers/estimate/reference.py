@@ -16,6 +16,7 @@ def make_filterpy_ukf(model, x0, P0, settings: UKFSettings = UKFSettings(), coun
     states; the sigma points are ``JulierSigmaPoints(n, kappa)`` with a Cholesky that
     retries with jitter (counted in ``counter[0]``).
     """
+    # filterpy takes 1.4 s (python -X importtime), which the numba engine needs not
     from filterpy.kalman import JulierSigmaPoints, UnscentedKalmanFilter
 
     names = model.state_names

@@ -82,6 +82,7 @@ class UKFResult:
 
     def frame(self):
         """Estimates as a pandas DataFrame indexed by time."""
+        # pandas takes about 0.5 s (python -X importtime); the numba warm-up process loads it not
         import pandas as pd
 
         return pd.DataFrame(self.x, index=pd.Index(self.t, name="t [s]"), columns=list(self.state_names))

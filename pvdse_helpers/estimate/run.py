@@ -4,6 +4,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..validation import ParameterError, check, check_finite
 from .engine import _run_numba
@@ -125,8 +126,6 @@ def run_ukf(model, t, u, y, x0, P0, settings: UKFSettings = UKFSettings(), *, en
     run = _run_numba if engine == "numba" else _run_filterpy
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=N - 1, desc=f"UKF ({engine})", unit="step", mininterval=0.5)
     t_start = time.perf_counter()
     try:

@@ -35,6 +35,7 @@ import warnings
 from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
+import cloudpickle
 import numpy as np
 import scipy
 
@@ -48,6 +49,7 @@ _MAGIC = b"pvdse-ident-1\n"
 @functools.lru_cache(maxsize=1)
 def code_key() -> bytes:
     """Digest of the identification's code and of the libraries it runs on."""
+    # pysindy 2.9 s, scikit-learn 3.2 s (python -X importtime): only where a fit is cached (issue 29)
     import pysindy
     import sklearn
 
@@ -122,8 +124,6 @@ def _lean(result):
 
 
 def _store(path: Path, entry):
-    import cloudpickle
-
     payload = cloudpickle.dumps(entry)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")

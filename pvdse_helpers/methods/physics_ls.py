@@ -23,6 +23,7 @@ from scipy.signal import savgol_filter
 
 from ..features import FeatureModel
 from ..systems import PVParams, get_system
+from ..validation import ParameterError
 from .base import MethodFit, check_record
 
 __all__ = ["fit_physics_ls", "structure_derivative"]
@@ -32,6 +33,7 @@ def structure_derivative(x, u, dt, savgol_window=51, savgol_order=3):
     """``(x_smooth, u_smooth, xdot)`` of a record, as the sparse regression computes them
     (pysindy's smoothed finite difference; scipy's filter on the inputs; half a window
     trimmed at each end)."""
+    # pysindy takes 2.9 s (python -X importtime): only the chapters that use it load it (issue 29)
     import pysindy as ps
 
     t = np.arange(len(x)) * dt
@@ -73,7 +75,6 @@ def fit_physics_ls(system, x, u, dt, state_names, input_names, savgol_window=51,
     S = get_system(system)
     x, u, dt, sn, inn = check_record(x, u, dt, state_names, input_names, min_samples=3 * savgol_window)
     if sn != tuple(S.states) or inn != tuple(S.inputs):
-        from ..validation import ParameterError
         raise ParameterError(f"parameters 'state_names' and 'input_names' must be the {system} "
                              f"plant's {list(S.states)} and {list(S.inputs)}")
     t0 = time.perf_counter()

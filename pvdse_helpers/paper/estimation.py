@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import estimate as est
 from ..streams import PAPER_STREAM, STREAM_WORDS, look_ahead
+from ..studies.noise import variant_words
 
 #: largest RMSE / range of any state for "tracks" (5 %, chosen here)
 TRACK_RANGE_FRACTION = 0.05
@@ -105,8 +106,6 @@ def record_estimation_claims(rec, cfg, fits, truths, runs, consistency, settings
         :func:`pvdse_helpers.studies.estimation.variant_comparison` (the paper's literal
         sigma-point formulas beside the headline's).
     """
-    from ..studies.noise import variant_words
-
     out = [rec.record("sim.dt", cfg.dt, note="truth (RK4) and filter (Euler) step"),
            record_pmu_period(rec, cfg),
            rec.record("ukf.R", cfg.R_var, note="R = R_var times the 3 x 3 identity, in the filter and in the measurement noise"

@@ -7,13 +7,14 @@ import numpy as np
 import pandas as pd
 
 from .. import metrics
-from ..metrics import relative_error_series
-from ..studies import ERROR_USED, FILTERS, RgCase
-from ..timeseries import window_mask
-from ..systems import PVParams
-from ..streams import STREAM_WORDS
-from ..validation import ParameterError, check
 from ..claimdata.ledger import ledger_index
+from ..metrics import relative_error_series
+from ..streams import STREAM_WORDS
+from ..studies import ERROR_USED, FILTERS, RgCase
+from ..studies.grid_resistance import contrast_table
+from ..systems import PVParams
+from ..timeseries import window_mask
+from ..validation import ParameterError, check
 
 
 #: Readings of an error on other scales than the named normalised definitions, to set
@@ -164,8 +165,6 @@ def rg_stream_summary(case: RgCase, seed_errors=None, error=ERROR_USED, factor=2
     pandas.DataFrame
         One row per stream, in the order of ``seed_errors``.
     """
-    from ..studies.grid_resistance import contrast_table
-
     se = _seed_errors(case, seed_errors, error)
     con = contrast_table(se)
     streams = list(dict.fromkeys(se.index.get_level_values("stream")))
@@ -287,7 +286,6 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
     stale_h = summary.loc[head, (f"{FILTERS[0]} | after re-identification")]
     dd_h = summary.loc[head, (f"{FILTERS[2]} | after re-identification")]
     known_h = summary.loc[head, (f"{FILTERS[1]} | after re-identification")]
-    from ..studies.grid_resistance import contrast_table
 
     samples = contrast_table(se).xs(head, level="stream")[c_name]
     tracks = bool(summary.loc[head, "loses track"])

@@ -13,6 +13,7 @@ from .. import metrics
 from ..metrics import error_label
 from ..streams import PAPER_STREAM
 from ..studies import ERROR_USED, StudySweep, summarise
+from ..studies.noise import variant_words
 
 #: The paper's set-up: its stream and the sensor's R (Section V-A)
 PAPER_VARIANT = (PAPER_STREAM, "sensor")
@@ -46,8 +47,6 @@ def record_noise_claims(rec, result: StudySweep, sigmas, error=ERROR_USED, varia
     ``result`` is :func:`pvdse_helpers.studies.noise_sweep` (one stream) or
     :func:`pvdse_helpers.studies.noise.noise_stream_sweep` (every stream): the verdicts
     then read the rows of ``variant``, and every other variant is an alternative."""
-    from ..studies.noise import variant_words
-
     out = [rec.record("noise.sigma_set", [float(s) for s in sigmas])]
     runs = headline_runs(result.runs, variant)
     head = variant_words(*variant) if "variant" in result.runs.columns else None

@@ -8,6 +8,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
 
 from ..tables.identification import VALUE_NAMES, table_label
 from .style import (CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis,
@@ -31,7 +32,6 @@ def identification_data(res, x_noisy, units):
     nrows = int(np.ceil(len(series) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(6.88, 1.9 * nrows + 0.8), sharex=True,
                              layout="constrained")
-    from matplotlib.lines import Line2D
 
     tt = (res.t - res.t[0]) * 1e3
     measured = dict(color=color("measurement"), alpha=0.55)

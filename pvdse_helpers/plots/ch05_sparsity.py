@@ -4,7 +4,10 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import COLUMN_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks, system_title
+from ..studies.common import ERROR_USED
+from ..systems import get_system
+from .style import (COLUMN_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
+                    system_title)
 
 #: Reference lines: below gamma = 377 / 38.17 (omega_0 over 1/L) the threshold removes the
 #: 1/L input terms of the inductor equations (dotted); below 4000 / 377 (1/C_f over
@@ -75,7 +78,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
         The error column of ``runs`` (default the studies' ``ERROR_USED``).
     """
     if runs is not None and error is None:
-        from ..studies.common import ERROR_USED as error
+        error = ERROR_USED
     fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), layout="constrained")
     errors = []
     for system in systems:
@@ -130,8 +133,6 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
         One panel each.
     state : str
     """
-    from ..systems import get_system
-
     fig, axes = plt.subplots(1, len(gammas), figsize=(COLUMN_WIDTH, 3.4), sharey=True, squeeze=False,
                              layout="constrained")
     axes = axes[0]

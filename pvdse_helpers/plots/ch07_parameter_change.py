@@ -5,7 +5,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..metrics import relative_error_series
-from .style import legend_outside, log_axis, paper_line, plain_ticks, system_title, unit_of, window_title
+from ..paper.grid_resistance import READING_LABELS, near_paper
+from ..streams import STREAM_WORDS
+from .style import (legend_outside, log_axis, paper_line, plain_ticks, styled, system_title,
+                    unit_of, window_title)
 
 #: Points drawn per line of the long run (every k-th sample beyond).
 MAX_POINTS = 3000
@@ -170,8 +173,6 @@ REID_FORMATS = {"Rg [\u03a9]": lambda v: f"{v + 0.0:.4g}", "Lg [mH]": "{:.4g}", 
 def reidentification_styled(study):
     """:func:`reidentification_table` as the page shows it (:data:`REID_FORMATS`, a
     dash for a missing value); a pandas Styler."""
-    from .style import styled
-
     return styled(reidentification_table(study), REID_FORMATS)
 
 
@@ -190,9 +191,6 @@ def readings_table(scales, factor):
     values to three significant digits, and for each row which of the two filters'
     values lies within ``factor`` of the paper's (``near_both`` is "both"). A pandas
     Styler; ``scales`` is left alone."""
-    from ..paper.grid_resistance import READING_LABELS, near_paper
-    from .style import styled
-
     t = scales[list(SCALE_COLUMNS)].copy()
     t[f"within a factor {factor:g} of the paper's"] = [
         near_paper(r["stale / paper"], r["data-driven / paper"], factor) for _, r in scales.iterrows()]
@@ -248,8 +246,6 @@ def errors_by_stream(case, t_step, ident_window, smooth=0.02, every=10, before=0
         Step time and collection window (the identification window, the knob
         ``ident_window``) [s].
     """
-    from ..streams import STREAM_WORDS
-
     if not case.stream_estimates:
         raise ValueError("the case ran one stream only: pass streams= to grid_resistance_case")
     streams = list(case.stream_estimates)
@@ -297,9 +293,6 @@ def stream_table(summary):
     """:func:`pvdse_helpers.paper.rg_stream_summary` for the page: one row per stream in
     words, the three filters' mean errors after re-identification, the contrast and its
     spread over the seeds, and the verdict in words; a pandas Styler."""
-    from ..streams import STREAM_WORDS
-    from .style import styled
-
     t = summary[list(STREAM_COLUMNS)].copy()
     t["loses track"] = t["loses track"].map({True: "yes", False: "no"})
     t.index = [STREAM_WORDS[s] for s in t.index]

@@ -13,9 +13,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..metrics import chi2_bounds
-from .style import axis_label, color, legend_outside, plain_ticks, quantity_title, window_title
+from ..streams import STREAM_WORDS
 from ..systems import get_system
 from ..timeseries import window_mask
+from .style import (axis_label, color, legend_outside, log_axis, plain_ticks, quantity_title,
+                    styled, window_title)
 
 if TYPE_CHECKING:                 # annotations only: no run-time dependency on the science
     from .feeder import Feeder
@@ -185,8 +187,6 @@ def plot_nees_units(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, 
     logarithmic axis shared by all), each with the upper chi-square bound of its
     ``n`` states and the event, so that each unit's trace can be read (drawn for the
     book's column, 7 in wide); returns the figure."""
-    from .style import log_axis
-
     names = list(estimates)
     nrows = int(np.ceil(len(names) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(7.0, 1.35 * nrows + 1.0), sharex=True, sharey=True,
@@ -231,8 +231,6 @@ NEES_WORDS = {"upper bound": "upper bound [1]", "mean NEES before": "mean NEES b
 def nees_styled(summary, caption):
     """A NEES summary (:func:`pvdse_helpers.microgrid.nees_summary`) for the page: shares in
     percent, yes/no, the columns in words; a pandas Styler."""
-    from .style import styled
-
     t = summary.copy()
     t[["above bound before", "above bound after"]] *= 100
     if "recovered in time" in t:
@@ -258,9 +256,6 @@ def stream_styled(summary, caption):
     """A stream summary (:func:`pvdse_helpers.microgrid.stream_summary`) for the page:
     the streams in words, the share above the bound in percent, the columns in words; a
     pandas Styler."""
-    from ..streams import STREAM_WORDS
-    from .style import styled
-
     t = summary[list(STREAM_COLUMNS)].copy()
     t["above bound after"] *= 100
     t = t.rename(index=STREAM_WORDS, level="stream")
@@ -273,9 +268,6 @@ def stream_styled(summary, caption):
 def variants_styled(table, caption):
     """:func:`pvdse_helpers.studies.microgrid.nees_variants` for the page: the streams in
     words, the columns with their unit; a pandas Styler."""
-    from ..streams import STREAM_WORDS
-    from .style import styled
-
     t = table.rename(index=STREAM_WORDS, level="stream")
     t.index = t.index.set_names(["measurement stream", "filter's model", "filter's Q"])
     return styled(t, "{:.3g}", {c: c.replace("NEES/n", "mean NEES / n") + " [1]" for c in t.columns}).set_caption(caption)

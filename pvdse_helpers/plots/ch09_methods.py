@@ -8,8 +8,9 @@ import numpy as np
 import pandas as pd
 
 from ..claimdata.recorder import anchor_rows, claims_text, fold_html as _fold
-from .style import (MISSING, SYSTEM_WORDS, legend_outside,
-                    log_axis, system_title, unit_of)
+from ..streams import STREAM_WORDS
+from ..systems import get_system
+from .style import MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
 
 #: the comparison's columns as the chapter's tables name them
 COLUMN_NAMES = {
@@ -54,8 +55,6 @@ def noise_degradation(comparison, settings, label):
     label : dict
         ``{method key: legend label}``.
     """
-    from ..streams import STREAM_WORDS
-
     runs = comparison.runs
     systems = list(settings.systems)
     fig, axes = plt.subplots(len(DEGRADATION_PANELS), len(systems),
@@ -99,14 +98,11 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     avg : float
         Width of the moving mean [s].
     """
-    from ..systems import get_system
-
     system = settings.systems[-1]
     t, x, shown = comparison.examples[(system, "Rg")]
     j = get_system(system).states.index(state)
     win = max(1, int(round(avg / float(t[1] - t[0]))))
     kernel = np.ones(win) / win
-    from ..streams import STREAM_WORDS
 
     fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), sharey=True, layout="constrained")
     values = []

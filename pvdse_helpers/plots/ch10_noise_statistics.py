@@ -3,8 +3,12 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from .style import CYCLE, color, legend_outside, log_axis, system_title
+from ..metrics import chi2_bounds
+from .style import (CYCLE, _decimal, color, legend_outside, log_axis, plain_ticks, styled,
+                    system_title)
 
 #: the page's column: 688 px at the style's 100 dpi
 WIDTH = 6.9
@@ -27,8 +31,6 @@ def robust_table(table, caption=None):
     """The robust study's means per (scenario, update) for the page: the updates and
     the columns in words, the share of down-weighted updates in percent. A pandas
     Styler; ``table`` is left alone."""
-    from .style import styled
-
     t = table.copy()
     if "update" in t.index.names:            # plain first, then the robust updates
         order = {u: i for i, u in enumerate(UPDATE_NAMES)}
@@ -51,8 +53,6 @@ def ratio_grids(grids: dict):
     panels share the Q axis (its label and ticks on the left panel only) and one
     logarithmic colour scale.
     """
-    from matplotlib.colors import LogNorm
-
     fig, axes = plt.subplots(1, len(grids), figsize=(WIDTH, 2.9), squeeze=False, sharey=True,
                              layout="constrained")
     values = np.concatenate([g.to_numpy(dtype=float).ravel() for g in grids.values()])
@@ -80,10 +80,6 @@ def ratio_grids(grids: dict):
 
 def _decimal_ticks(axis):
     """A log colour bar's ticks as plain decimals at 1, 2, 3 and 5 of each decade."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-    from .style import _decimal
-
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
     axis.set_major_formatter(FuncFormatter(_decimal))
     axis.set_minor_formatter(NullFormatter())
@@ -117,8 +113,6 @@ def consistency(t, examples, n, m, n_runs=1):
     """NEES and NIS against time of the filters in ``examples``, with the 95 % bands of
     one run (:func:`pvdse_helpers.metrics.chi2_bounds`): one panel per filter and
     quantity, so no trace hides another, and one legend beside them."""
-    from ..metrics import chi2_bounds
-
     names = list(examples)
     fig, axes = plt.subplots(2, len(names), figsize=(WIDTH, 4.6),
                              sharex=True, sharey="row", layout="constrained", squeeze=False)
@@ -269,8 +263,6 @@ STREAM_COLUMNS = {"adaptive": "error / bound's, adaptive [1]", "fixed": "error /
 
 def stream_table(summary, caption=None):
     """The adaptive-vs-fixed comparison on every measurement stream (rows, in words)."""
-    from .style import styled
-
     out = styled(summary, "{:.3g}", STREAM_COLUMNS)
     return out.set_caption(caption) if caption else out
 
@@ -282,10 +274,6 @@ def memory_grid(grid, method):
 
     ``grid``: :func:`..studies.noise_statistics.memory_grid`; ``method``: its name in words.
     """
-    from matplotlib.colors import Normalize
-
-    from .style import plain_ticks
-
     g = grid.pivot_table(index="record [s]", columns="memory", values="adaptive / fixed")
     v = g.to_numpy(dtype=float)
     span = max(float(np.nanmax(np.abs(v - 1.0))), 0.01)

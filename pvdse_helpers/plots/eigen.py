@@ -26,6 +26,7 @@ def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
     -------
     matplotlib.figure.Figure
     """
+    # pyplot takes 1.15 s (python -X importtime), which importing the plots (tested) needs not
     import matplotlib.pyplot as plt
 
     markers = markers or {}

@@ -71,6 +71,7 @@ def plot_states(runs: dict, names=None, units=None, ncols=2, t_range=None, style
     -------
     matplotlib.figure.Figure
     """
+    # pyplot takes 1.15 s (python -X importtime), which importing the plots (tested) needs not
     import matplotlib.pyplot as plt
 
     first = next(iter(runs.values()))

@@ -10,12 +10,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from cycler import cycler
 
+from .. import figure_audit
+from ..claimdata.ledger import ledger_index
 from ..claimdata.recorder import CLAIMS_TABLE_ATTR, claims_table_html
 from ..numtext import MISSING, table_number
-# a table's words and numbers, from pvdse_helpers.tables; re-exported (plots.words, plots.styled)
-from ..tables.reader import (ROUND_OFF, SYSTEM_WORDS, round_off, styled, table_cell,  # noqa: F401
-                             unit_labels, words)
+from ..tables.reader import (ROUND_OFF, SYSTEM_WORDS, round_off, styled, table_cell, unit_labels,
+                             words)
 
 #: colour of each role; chapters add roles here rather than picking colours locally
 COLORS = {
@@ -59,8 +61,6 @@ RC = {
 
 
 def _rc():
-    from cycler import cycler
-
     rc = dict(RC)
     rc["axes.prop_cycle"] = cycler(color=list(CYCLE))
     return rc
@@ -69,6 +69,7 @@ def _rc():
 @contextmanager
 def style():
     """Context manager applying the book's matplotlib style."""
+    # pyplot takes 1.15 s (python -X importtime), which importing the plots (tested) needs not
     import matplotlib.pyplot as plt
 
     with plt.rc_context(_rc()):
@@ -79,10 +80,10 @@ def apply_style():
     """Apply the book's style for the rest of the session (e.g. once per notebook): the
     figure style, tables that never cut a cell short with "...", and the figure audit
     when the build asks for it (:mod:`pvdse_helpers.figure_audit`)."""
+    # pyplot takes 1.15 s (python -X importtime), which importing the plots (tested) needs not
     import matplotlib.pyplot as plt
+    # pandas takes about 0.5 s (python -X importtime); importing the plots loads it not
     import pandas as pd
-
-    from .. import figure_audit
 
     plt.rcParams.update(_rc())
     pd.set_option("display.max_colwidth", None)
@@ -107,6 +108,7 @@ def plain_numpy_scalars(shell=None) -> bool:
     printers do it; returns False outside IPython."""
     if shell is None:
         try:
+            # IPython takes 0.40 s (python -X importtime), which importing the plots needs not
             from IPython import get_ipython
         except ImportError:                       # pragma: no cover - IPython is a dependency
             return False
@@ -132,6 +134,7 @@ def table_html(df) -> str:
     numbers 0, 1, 2, ... (an unnamed ``RangeIndex``), which say nothing about a row, and
     with the units in one spelling (:func:`unit_symbols`). A table of claim records
     (:meth:`pvdse_helpers.paper.Recorder.table`) is shown by :func:`claims_table_html`."""
+    # pandas takes about 0.5 s (python -X importtime); importing the plots loads it not
     import pandas as pd
 
     if df.attrs.get(CLAIMS_TABLE_ATTR) and "id" in df:      # a chapter's claims, for its column
@@ -151,9 +154,11 @@ def tables_with_dashes(shell=None) -> bool:
     """Show every DataFrame in the notebook through :func:`table_html` (an IPython HTML
     printer for the type, which IPython prefers to the frame's own ``_repr_html_``);
     returns False outside IPython."""
+    # pandas takes about 0.5 s (python -X importtime); importing the plots loads it not
     import pandas as pd
 
     if shell is None:
+        # IPython takes 0.40 s (python -X importtime), which importing the plots needs not
         from IPython import get_ipython
 
         shell = get_ipython()
@@ -291,6 +296,7 @@ def log_axis(ax, axis="y", values=None, margin=0.15, at_values=False):
     are given, limits that show every positive value with ``margin`` decades to spare
     (matplotlib's own limits can cut the last marker of an error bar in half). With
     ``at_values``, the ticks are the values themselves (a few swept levels)."""
+    # matplotlib.ticker takes 0.16 s (python -X importtime), which importing the plots needs not
     from matplotlib.ticker import FixedLocator, FuncFormatter, LogLocator, NullFormatter
 
     getattr(ax, f"set_{axis}scale")("log")
@@ -332,8 +338,6 @@ def legend_outside(fig, handles=None, labels=None, loc="outside right upper", **
 
 def paper_value(claim: str):
     """The paper's value of a claim, read from the ledger (``data/paper_claims.yaml``)."""
-    from ..claimdata.ledger import ledger_index
-
     return ledger_index()[claim]["paper_value"]
 
 

@@ -21,15 +21,15 @@ import pandas as pd
 
 from .. import estimate as est
 from .. import metrics
-from ..identify import compare_models, identify_system
-from ..simulate import Event, Excitation, Scenario, measure, simulate
 from .. import seeding
+from ..identify import compare_models, identify_system
 from ..knobs.catalogue import R_MODEL
+from ..simulate import Event, Excitation, Scenario, measure, simulate
 from ..streams import check_stream, look_ahead, measurement_stream, stream_R
 from ..systems import get_system
 from ..systems.control import OperatingPoint
 from ..validation import ParameterError
-from .noise import R_MODEL_WORDS, stream_variants, variant_words   # R_MODEL_WORDS: read by chapter 04
+from .noise import R_MODEL_WORDS, stream_error_stats, stream_variants, variant_words
 
 #: the two filters of every comparison: the identified model and the exact plant
 FILTER_LABELS = ("data-driven", "physics")
@@ -366,8 +366,6 @@ def interpolation_error(cfg, truth, measured=("Vod", "Voq", "Vdc"), stream="pmu_
     (one-sided periodogram of the error), beside the share of the truth's own power
     (its mean removed) above ``bands[0]``. Default ``bands``: 10 Hz (chosen here) and the
     PMU stream's Nyquist frequency ``0.5 / cfg.pmu_period`` (50 Hz at the paper's period)."""
-    from .noise import stream_error_stats
-
     S = get_system(truth.system)
     y = truth.x[:, [S.states.index(m) for m in measured]]
     var, lag1 = stream_error_stats(truth.t, y, stream, cfg.pmu_period)

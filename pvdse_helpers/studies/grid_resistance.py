@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from .. import seeding
 from .. import estimate as est
@@ -196,8 +197,6 @@ def grid_resistance_case(system, t_step=20.0, t_end=25.0, Rg_before=3.5, Rg_afte
     progress : bool
         tqdm bars over the simulation and the filters.
     """
-    from tqdm.auto import tqdm
-
     check_systems("system", system)
     t_end = check("t_end", t_end, low=0.01, high=1000)
     t_step = check("t_step", t_step, low=settings.settle + settings.ident_window, high=t_end,
@@ -359,8 +358,6 @@ def reidentification_study(system="single_stage", levels=(0.0, 0.1, 0.3, 1.0), t
         if it diverged) and ``stale_filter_error`` (the stale physics UKF on the same
         record).
     """
-    from tqdm.auto import tqdm
-
     levels = check_list("levels", levels, low=0, high=10)
     check_systems("system", system)
     ident = settings.ident(system)
@@ -432,8 +429,6 @@ def stream_seed_errors(system, seeds, streams=STREAMS, first=None, error=ERROR_U
     pandas.DataFrame
         Indexed ``(seed, stream, filter)``, one column per window of :attr:`RgCase.windows`.
     """
-    from tqdm.auto import tqdm
-
     seeds = check_list("seeds", list(seeds), low=0, high=2 ** 31 - 1, integer=True)
     if not seeds:
         raise ParameterError("parameter 'seeds' must name at least one seed")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from .. import identify as idf
 from .. import simulate as sim
@@ -51,8 +52,6 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
         (every entry within 2 %, none missing or spurious) and ``bad_rows`` (the
         equations with any entry that is not a match).
     """
-    from tqdm.auto import tqdm
-
     (system,) = check_systems("system", system)
     ident = settings.ident(system)
     if ident_noise_std is not None:

@@ -17,13 +17,14 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from .. import seeding
 from .. import identify as idf
+from .. import seeding
 from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
 from ..systems import PVParams, get_system
-from ..validation import check
 from ..systems.variants import VARIANTS
+from ..validation import check
+from .identifiability import identifiability_study
 from .identification_choices import WEAK_EXCITATION, decomposition_study
 
 
@@ -409,8 +410,6 @@ def two_stage_study(cfg, gamma_table, method_words):
         excitation, library, gamma), ``excitations``, and ``facts``: the values and
         sentences the chapter's prose states, by glue name.
     """
-    from .identifiability import identifiability_study
-
     excitations = two_stage_excitations(cfg)
     lin_d = "linear+rational+d"
     res = identifiability_study("two_stage", excitations, seeds=range(cfg.seed, cfg.seed + cfg.n_seeds),

@@ -28,10 +28,18 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from scipy.signal import savgol_filter
+from tqdm import tqdm
 
+from .. import identify as idf
 from .. import seeding
+from .. import simulate as sim
+from ..claimdata.ledger import load_ledger
+from ..claimdata.tables import compare_with_paper, paper_summary
+from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, compare_summary
 from ..knobs import catalogue as C
 from ..knobs.knob import keep_if_none
+from ..systems import PVParams, get_system
+from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 
 __all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
@@ -72,8 +80,6 @@ WEAK_EXCITATION = ()
 
 
 def _systems_and_variants(names):
-    from ..systems.variants import VARIANTS
-
     names = list(VARIANTS) + ["paper_single_stage", "paper_two_stage"] if names is None else list(names)
     for n in names:
         if n not in VARIANTS and n not in ("paper_single_stage", "paper_two_stage"):
@@ -112,11 +118,6 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
     settings : IdentificationSettings
         The settings used.
     """
-    from .. import identify as idf
-    from .. import simulate as sim
-    from ..systems import get_system
-    from ..systems.variants import VARIANTS
-
     _systems_and_variants([name])
     seed = C.SEED.check(seed)
     if name in VARIANTS:
@@ -131,15 +132,12 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
     run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
                                  window=s.ident_window, settle=s.settle, seed=seed,
                                  excitation=s.excitation_for(seed))
-    from ..systems.parameters import PVParams
 
     truth = get_system(system).true_model(params if params is not None else PVParams())
     return s.add_noise(run.x, seed), run, truth, s
 
 
 def _score(model, truth):
-    from ..identify import compare_summary
-
     c = compare_summary(model, truth)
     exact = c["missing"] == 0 and c["spurious"] == 0
     return dict(exact=bool(exact), missing=c["missing"], spurious=c["spurious"],
@@ -172,8 +170,6 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
         plant's), missing and spurious entries, max_rel_error (largest relative error of
         a true entry; 1 for a missing one).
     """
-    from tqdm import tqdm
-
     names = _systems_and_variants(variants)
     seeds = check_list("seeds", seeds, low=0, integer=True)
     ident_noise_std = C.IDENT_NOISE_STD.require(ident_noise_std)
@@ -193,6 +189,7 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
 
 def _derivative(method, x, t, sd, window):
     """``(x_smoothed, xdot)`` of one method (pysindy's differentiation classes)."""
+    # pysindy takes 2.9 s (python -X importtime): only the chapters that use it load it (issue 29)
     import pysindy as ps
 
     if method == "savgol":
@@ -245,8 +242,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         One row per (method, ident_noise_std, seed): exact, missing, spurious, max_rel_error,
         seconds (the differentiation's wall time).
     """
-    from tqdm import tqdm
-
     sds = check_list("noise_stds", noise_stds, low=0, high=10)
     seeds = check_list("seeds", seeds, low=0, integer=True)
     for m in methods:
@@ -341,11 +336,6 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         "contribution"`` use the new rule (no gamma; the table column then names the
         table whose layout is compared).
     """
-    from tqdm import tqdm
-
-    from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION
-    from ..claimdata.tables import compare_with_paper, paper_summary
-
     if excitations is None:
         excitations = {"weak": WEAK_EXCITATION, "estimation": ESTIMATION_EXCITATION}
     for m in methods:
@@ -354,14 +344,11 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     wins = check_list("savgol_windows", savgol_windows, low=5, high=501, odd=True)
     seed = C.SEED.check(seed)
     if ledger is None:
-        from ..claimdata.ledger import load_ledger
         ledger = load_ledger()
     rows, entries = [], []
     jobs = [(e, sd) for e in excitations for sd in sds]
     for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
         if records and exc_name in records:
-            from ..systems import PVParams, get_system
-
             run = records[exc_name]
             truth = get_system("single_stage").true_model(PVParams())
             st = ESTIMATION_DEFAULTS["single_stage"].with_(ident_noise_std=sd,

@@ -13,8 +13,10 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 
+from .. import microgrid as mg
+from ..identify import estimation_settings
 from ..knobs.catalogue import SYSTEM_NAMES
-from ..streams import STREAMS, check_stream
+from ..streams import STREAM_WORDS, STREAMS, check_stream
 from ..systems import get_system
 from ..validation import ParameterError, check
 
@@ -85,8 +87,6 @@ def nees_variants(run, models, microgrid, settings, t_event, t_settle, streams=N
         plant has settled (:func:`pvdse_helpers.microgrid.stream_summary`'s windows), and
         the largest error after / before (all states).
     """
-    from .. import microgrid as mg
-
     streams = list(STREAMS if streams is None else streams)
     for st in streams:
         check_stream(st)
@@ -126,8 +126,6 @@ def single_changes(variants, stream, column="NEES/n in the transient, median"):
     identified model and Q): ``{change in words: set-up's value / changed value}``, a
     factor above 1 where the change lowers it; the variants that change two things at
     once (the exact model on another stream) are left out."""
-    from ..streams import STREAM_WORDS
-
     base_key = (stream, "identified", "identified \u00d7 1")
     if base_key not in variants.index:
         raise ParameterError(f"parameter 'variants' holds no row of the set-up {base_key}")
@@ -154,9 +152,6 @@ def setup(cfg):
     types.SimpleNamespace
         ``feeder, grid, events, horizon, t_settle, ident_set, ident, filt``.
     """
-    from .. import microgrid as mg
-    from ..identify import estimation_settings
-
     feeder = mg.load_feeder()
     grid = mg.Microgrid(feeder)
     horizon = case_horizons(cfg.t_end, cfg.t_fail, cfg.t_sag, cfg.t_after)
@@ -235,8 +230,6 @@ def filter_streams(run, models, settings, t_event, t_settle, streams=None, burn=
     types.SimpleNamespace
         ``estimates`` ({unit: UKFResult}), ``errors`` ({stream: DataFrame}), ``summary``.
     """
-    from .. import microgrid as mg
-
     streams = list(STREAMS if streams is None else streams)
     if settings.stream not in streams:
         streams = [settings.stream] + streams

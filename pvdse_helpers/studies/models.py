@@ -14,10 +14,13 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from .. import identify as idf
+from ..config import configure
 from ..knobs.catalogue import GAMMA, N_SEEDS
-from ..systems import PVParams, get_system, single_stage
-from ..systems import control as C
+from ..simulate import Event, Scenario, simulate
+from ..systems import PVParams, control as C, get_system, single_stage
 from ..validation import check, check_list
+from . import identification as ch02
 
 
 def model_checks(params: PVParams = PVParams()) -> dict:
@@ -83,8 +86,6 @@ def step_events(system, t_step, pv_step, sag, Rg, Rg_after):
     ``pv_step`` [1], the grid voltage by ``sag`` (the knob ``sag``, a fraction of the
     nominal grid voltage [1]) and ``Rg`` [ohm] changed to ``Rg_after`` [ohm] (the knob
     ``Rg_after``) at ``t_step`` [s]."""
-    from ..simulate import Event
-
     op = C.OperatingPoint.default(system)
     return {f"PV current ×{pv_step:g}": Event(t_step, "pv_current", value=pv_step * op.Ipv),
             f"grid voltage ×{sag:g}": Event(t_step, "grid_voltage", value=sag),
@@ -93,8 +94,6 @@ def step_events(system, t_step, pv_step, sag, Rg, Rg_after):
 
 def step_runs(system, events, t_end, dt, params: PVParams = PVParams()):
     """One noise-free closed-loop run from the operating point per event: ``{label: SimResult}``."""
-    from ..simulate import Scenario, simulate
-
     op = C.OperatingPoint.default(system)
     return {label: simulate(system, t_end=t_end, dt=dt, params=params, operating_point=op,
                             scenario=Scenario(events=[ev]), progress=False)
@@ -142,10 +141,6 @@ def q_term_study(n_seeds=5, gamma=15.0, methods=("single", "stls"), first_seed=0
         ``spurious_q`` (the spurious entries that are the ``Ioq*Voq/Vdc`` feature) and
         ``spurious_terms`` (each spurious entry as ``feature -> dstate/dt``).
     """
-    from .. import identify as idf
-    from ..config import configure
-    from . import identification as ch02
-
     n_seeds = N_SEEDS.check(n_seeds)
     gamma = GAMMA.require(gamma)
     S = get_system("single_stage")

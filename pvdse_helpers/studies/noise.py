@@ -8,9 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
+from .. import estimate as est
 from .. import metrics
 from ..knobs import catalogue as C
+from ..knobs.catalogue import R_MODEL
+from ..streams import STREAM_WORDS, STREAMS, measurement_stream, stream_error_variance, stream_R
 from ..systems import get_system
 from ..validation import ParameterError, check, check_list
 from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
@@ -53,8 +57,6 @@ def noise_sweep(sigmas, n_seeds=10, system="single_stage", settings: CaseSetting
         ``runs`` columns: system, sigma, seed, diverged, healthy (the filter's NIS health
         verdict) and one column per named error.
     """
-    from tqdm.auto import tqdm
-
     system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
     gamma = settings.ident(system).gamma if gamma is None else C.GAMMA.check(gamma)
     n = get_system(system).n
@@ -91,17 +93,12 @@ STATE_GROUPS = {"currents": ("I1d", "I1q", "Iod", "Ioq"), "Vod, Voq": ("Vod", "V
 
 def variant_words(stream, r_model) -> str:
     """A (stream, R model) pair in words, for tables and legends."""
-    from ..streams import STREAM_WORDS
-
     return f"{STREAM_WORDS[stream]}; {R_MODEL_WORDS[r_model]}"
 
 
 def stream_variants(r_model="sensor", extra=(("pmu_interpolated", "sensor+stream"),)):
     """The (stream, R model) pairs a chapter runs: every stream with ``r_model``, then the
     pairs of ``extra`` not already among them."""
-    from ..knobs.catalogue import R_MODEL
-    from ..streams import STREAMS
-
     R_MODEL.check(r_model)
     out = [(s, r_model) for s in STREAMS]
     for s, m in extra:
@@ -126,8 +123,6 @@ def stream_error_stats(t, y_true, stream, period=0.01):
     measurements ``y_true`` (:func:`pvdse_helpers.streams.stream_error_variance`) and the
     error's lag-one autocorrelation [1] (NaN where the error is zero: every step, or the
     PMU instants alone)."""
-    from ..streams import measurement_stream, stream_error_variance
-
     y2 = np.asarray(y_true, dtype=float).reshape(len(y_true), -1)
     var = stream_error_variance(t, y2, stream, period)
     e = measurement_stream(t, y2, stream, period)[1:] - y2[1:]
@@ -220,11 +215,6 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
         the noise-free record) and ``stream error lag-1 <channel>`` (its lag-one
         autocorrelation, :func:`stream_error_stats`). ``examples`` keyed ``(system, sigma, stream, R_model)``.
     """
-    from tqdm.auto import tqdm
-
-    from .. import estimate as est
-    from ..streams import measurement_stream, stream_R
-
     system, sigmas, seeds = _sweep_arguments(system, sigmas, n_seeds, first_seed)
     variants = stream_variants() if variants is None else [tuple(v) for v in variants]
     if not variants:
@@ -279,8 +269,6 @@ def noise_stream_sweep(sigmas, n_seeds=10, system="single_stage", settings: Case
 def _batch_or_each(model, jobs, ukfs, settings):
     """The filters of one seed in one batched call (engine "numba"; a diverged filter
     stops, the others go on); the filterpy engine runs them one by one. A diverged one: None."""
-    from .. import estimate as est
-
     runs = [j[3] for j in jobs]
     with warnings.catch_warnings():          # the verdicts are the runs' "healthy" column
         warnings.simplefilter("ignore", est.FilterHealthWarning)

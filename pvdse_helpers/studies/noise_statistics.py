@@ -29,14 +29,18 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from .. import seeding
 from .. import estimate as est
+from .. import microgrid as mg
+from .. import seeding
 from ..estimate.health import MAX_GAP_S
+from ..features import FeatureModel
 from ..identify import identify_system
+from ..microgrid.estimation import MEASURED, _unit_inputs, euler_residual_cov
 from ..simulate import Excitation, measure, simulate
 from ..streams import STREAM_WORDS, STREAMS, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
+from ..validation import ParameterError
 
 MODEL_LABELS = ("data-driven", "physics")
 #: an estimate of Q or R has converged once its mean variance stays within this factor of the truth's
@@ -113,8 +117,6 @@ def one_step_Q(model, run):
     """The true Q of an Euler filter with ``model`` on ``run``: the covariance of its
     one-step errors on the true states, the truth's process noise plus what the Euler
     step of the model misses (:func:`pvdse_helpers.microgrid.estimation.euler_residual_cov`)."""
-    from ..microgrid.estimation import euler_residual_cov
-
     return euler_residual_cov(model, run.x, run.u, float(run.t[1] - run.t[0]))
 
 
@@ -169,7 +171,6 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
         Time grid of the records [s].
     """
     if stream not in STREAMS:
-        from ..validation import ParameterError
         raise ParameterError(f"parameter 'stream' must be one of {list(STREAMS)}, got {stream!r}")
     horizon = cfg.t_estimate if t_estimate is None else float(t_estimate)
     factors = list(cfg.factors if factors is None else factors)
@@ -224,7 +225,6 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
     err = df["error measured [V]"] + df["error unmeasured [A]"]
     bound = df[(df["filter"] == "fixed") & (df["Q factor"] == 1) & (df["R factor"] == 1)]
     if bound.empty:
-        from ..validation import ParameterError
         raise ParameterError(f"parameter 'factors' must hold 1 and 'filters' 'fixed' (the bound), "
                              f"got {factors!r} and {list(filters)!r}")
     ref = bound.set_index(["system", "model", "seed"])
@@ -488,8 +488,6 @@ def long_gap_run(cfg, models, params=None):
 def microgrid_run(cfg):
     """The microgrid's truth run of :func:`microgrid_case` (no events, ``cfg.t_microgrid``,
     process noise ``cfg.q_truth``), to share between its cases."""
-    from .. import microgrid as mg
-
     grid = mg.Microgrid(mg.load_feeder())
     return grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, process_noise=cfg.q_truth,
                          seed=cfg.seed, progress=False)
@@ -515,9 +513,6 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
         One row per unit and filter: the errors, NEES / n, NIS / m and the R
         convergence time [s]; ``ratio`` the error over the bound's.
     """
-    from .. import microgrid as mg
-    from ..microgrid.estimation import MEASURED, _unit_inputs
-
     run = microgrid_run(cfg) if run is None else run
     lf = mg.LocalFilter(R_var=cfg.R_var, Q=cfg.q_truth, seed=cfg.seed, stream=stream, pmu_period=cfg.pmu_period)
     window, forgetting = ((cfg.adapt_window, cfg.adapt_forgetting) if memory is None
@@ -600,8 +595,6 @@ def linear_record(n_steps=20000, seed=0):
     noise of the variances :data:`LINEAR_Q` per Euler step of 0.01 s, measured with
     white noise of :data:`LINEAR_R`: a system whose true Q and R are exactly known.
     Returns ``(model, t, u, x, y)``."""
-    from ..features import FeatureModel
-
     dt = 0.01
     m = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0, "u": 1.0}, "b": {"b": -2.0, "a": 1.0}})
     rng = np.random.default_rng(seed)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import identify as idf
+from .. import observability as obs
 from ..knobs.catalogue import SEED
 
 
@@ -20,9 +22,6 @@ def identified_seeds(system, settings, seeds, traj, measured, sample_every, n_wi
         window has full rank with ``measured`` and with ``[Vod, Voq]``, and the median
         smallest relative singular value with ``[Vod, Voq]``.
     """
-    from .. import identify as idf
-    from .. import observability as obs
-
     out = {}
     for seed in seeds:
         seed = SEED.check(seed)

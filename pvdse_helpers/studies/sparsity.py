@@ -15,14 +15,15 @@ from dataclasses import replace
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from .. import identify as idf
 from ..knobs import catalogue as C
-from ..streams import STREAMS
+from ..streams import STREAM_WORDS, STREAMS
 from ..systems import PVParams, get_system
 from ..validation import check
-from .common import (CaseSettings, StudySweep, _filter_errors_many, _seed_list, check_systems,
-                     estimation_record, identify_record, training_data)
+from .common import (ERROR_USED, CaseSettings, StudySweep, _filter_errors_many, _seed_list,
+                     check_systems, estimation_record, identify_record, training_data)
 
 
 def below_threshold(system, gamma, params=None):
@@ -88,8 +89,6 @@ def sparsity_sweep(systems, gammas, n_seeds=3, settings: CaseSettings = CaseSett
         "contribution", seed)``. ``streams``: the gamma rows under each of ``streams``
         (the columns of ``runs`` and ``stream``), or None.
     """
-    from tqdm.auto import tqdm
-
     systems = check_systems("systems", systems)
     gammas = C.GAMMAS.check(gammas)
     seeds = _seed_list(n_seeds, first_seed)
@@ -149,9 +148,6 @@ def stream_table(result: StudySweep, error=None):
     """The mean error over seeds per (system, gamma) under the sweep's own stream and each
     of ``result.streams``: one column per stream, named in words
     (:data:`pvdse_helpers.streams.STREAM_WORDS`), the chapter's stream first."""
-    from ..streams import STREAM_WORDS
-    from .common import ERROR_USED
-
     error = ERROR_USED if error is None else error
     cols = {STREAM_WORDS[result.settings.stream]: result.runs.groupby(["system", "gamma"])[error].mean()}
     if result.streams is not None:

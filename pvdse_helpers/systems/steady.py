@@ -9,9 +9,12 @@ import numpy as np
 from scipy.optimize import root
 
 from ..knobs.catalogue import SYSTEM_NAMES
+from . import get_system
+from . import single_stage
+from . import two_stage
 from .closed_loop import closed_loop_inputs, closed_loop_rhs
-from .controllers import (CONTROLLER_STATES, Controller, OperatingPoint, _grid_current,
-                          _system_id, no_excitation, pack_params)
+from .controllers import (CONTROLLER_STATES, Controller, OperatingPoint, _grid_current, _system_id,
+                          no_excitation, pack_params)
 from .parameters import PVParams
 
 
@@ -85,8 +88,6 @@ def closed_loop_jacobian(system, z, params=None, operating_point=None, controlle
 
 def plant_jacobian(system, x, u, params=None):
     """Analytic ``(df/dx, df/du)`` of the plant at ``(x, u)`` (see the system modules)."""
-    from . import single_stage, two_stage
-
     sid = _system_id(system)
     params = PVParams() if params is None else params
     mod = single_stage if sid == 0 else two_stage
@@ -156,8 +157,6 @@ def steady_state(system, params=None, operating_point=None, controller=None,
     RuntimeError
         If the solver does not converge to ``max |dz/dt| < 1e-6``.
     """
-    from . import get_system
-
     sid, name, params, op, ctrl, *_ = _packed(system, params, operating_point, controller)
     z0 = _initial_guess(sid, params, op, ctrl)
     n = _dims(sid)[0]

@@ -36,6 +36,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
+from ..validation import check
+from . import get_system
 from .control import (BoostCurrentPI, Controller, CurrentPI, DCVoltagePI, OperatingPoint,
                       ReactiveCurrentPI, closed_loop_eigenvalues, steady_state)
 from .parameters import PVParams
@@ -99,8 +101,6 @@ class Variant:
 
     def true_model(self):
         """The exact Xi of this plant (:func:`pvdse_helpers.systems.get_system`)."""
-        from . import get_system
-
         return get_system(self.system).true_model(self.params)
 
 
@@ -175,8 +175,6 @@ def check_variant(v: Variant | str, grid_factor=1.0) -> VariantCheck:
     grid_factor : float
         The grid voltage as a fraction of the operating point's (0.8: a 20 % sag).
     """
-    from ..validation import check
-
     if isinstance(v, str):
         check("variant", v, choices=tuple(VARIANTS))
         v = VARIANTS[v]
