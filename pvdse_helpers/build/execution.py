@@ -19,8 +19,7 @@ from pathlib import Path
 
 import yaml
 
-from .. import guard
-from .. import preload
+from .. import guard, preload
 from ..cache import (RecordsError, audit_file, cache_files, chapter_provenance, gather_records,
                      write_manifest, write_records)
 from ..figure_audit import ENV as AUDIT_ENV, NOTEBOOK_ENV

@@ -20,8 +20,7 @@ import numpy as np
 import pandas as pd
 
 from .. import estimate as est
-from .. import metrics
-from .. import seeding
+from .. import metrics, seeding
 from ..identify import compare_models, identify_system
 from ..knobs.catalogue import R_MODEL
 from ..simulate import Event, Excitation, Scenario, measure, simulate

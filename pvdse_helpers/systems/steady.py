@@ -9,9 +9,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..knobs.catalogue import SYSTEM_NAMES
-from . import get_system
-from . import single_stage
-from . import two_stage
+from . import get_system, single_stage, two_stage
 from .closed_loop import closed_loop_inputs, closed_loop_rhs
 from .controllers import (CONTROLLER_STATES, Controller, OperatingPoint, _grid_current, _system_id,
                           no_excitation, pack_params)
