@@ -29,9 +29,11 @@ since it started), is not attached to: the command says so and starts cold.
 """
 from __future__ import annotations
 
+import atexit
 import importlib
 import json
 import os
+import runpy
 import select
 import shutil
 import signal
@@ -42,7 +44,10 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from pathlib import Path
+
+from . import _numba_cache_dir
 
 CLIENT = Path(__file__).with_name("_preload_client.py")
 KERNEL_NAME = "pvdse-preloaded"
@@ -142,8 +147,6 @@ def _run_child(conn, request, fds):
             os._exit(1)
 
         threading.Thread(target=watch_client, daemon=True).start()
-        import atexit
-        import runpy
 
         try:
             runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
@@ -151,8 +154,6 @@ def _run_child(conn, request, fds):
         except SystemExit as err:
             code = _exit_code(err)
         except BaseException:
-            import traceback
-
             traceback.print_exc()
             code = 1
         atexit._run_exitfuncs()
@@ -343,8 +344,6 @@ SERVER_RECORD = "server.json"
 def source_key() -> str:
     """The hash of this package's sources (the numba cache folder's key): a server that
     imported other sources than these runs other code."""
-    from . import _numba_cache_dir
-
     return Path(_numba_cache_dir()).name
 
 

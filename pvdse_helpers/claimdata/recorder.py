@@ -47,8 +47,6 @@ def anchor_rows(html: str, ids) -> str:
     ``id`` (:func:`anchor_id`), ``data-claim`` (the claim id) and the class ``claim-row``,
     so that a link to the claim lands on its row (and the page's ``:target`` style marks
     it). Rows beyond ``ids`` are left alone."""
-    from html import escape
-
     ids = [str(i) for i in ids]
     head, sep, body = html.partition("<tbody")
     if not sep:
@@ -72,6 +70,7 @@ def anchor_rows(html: str, ids) -> str:
 @functools.cache
 def _claims_table_type():
     """The DataFrame type of :meth:`Recorder.table` (made once, when pandas is first needed)."""
+    # pandas takes about 0.5 s (python -X importtime), which importing the plots needs not
     import pandas as pd
 
     class ClaimsTable(pd.DataFrame):
@@ -227,6 +226,7 @@ class Recorder:
         (left out when no record has one), status, robustness (left out when no record
         carries evidence, :mod:`.evidence`), note. In a notebook each row carries its
         claim's anchor (:func:`anchor_rows`), the target of the report's links."""
+        # pandas takes about 0.5 s (python -X importtime), which importing the plots needs not
         import pandas as pd
 
         cols = ["id", "where", "paper value", "this book's value", "unit", "status", "robustness",

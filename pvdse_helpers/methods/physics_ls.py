@@ -19,9 +19,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.signal import savgol_filter
 
 from ..features import FeatureModel
 from ..systems import PVParams, get_system
+from ..validation import ParameterError
 from .base import MethodFit, check_record
 
 __all__ = ["fit_physics_ls", "structure_derivative"]
@@ -31,8 +33,8 @@ def structure_derivative(x, u, dt, savgol_window=51, savgol_order=3):
     """``(x_smooth, u_smooth, xdot)`` of a record, as the sparse regression computes them
     (pysindy's smoothed finite difference; scipy's filter on the inputs; half a window
     trimmed at each end)."""
+    # pysindy takes 2.9 s (python -X importtime): only the chapters that use it load it (issue 29)
     import pysindy as ps
-    from scipy.signal import savgol_filter
 
     t = np.arange(len(x)) * dt
     diff = ps.SmoothedFiniteDifference(smoother_kws={"window_length": savgol_window,
@@ -73,7 +75,6 @@ def fit_physics_ls(system, x, u, dt, state_names, input_names, savgol_window=51,
     S = get_system(system)
     x, u, dt, sn, inn = check_record(x, u, dt, state_names, input_names, min_samples=3 * savgol_window)
     if sn != tuple(S.states) or inn != tuple(S.inputs):
-        from ..validation import ParameterError
         raise ParameterError(f"parameters 'state_names' and 'input_names' must be the {system} "
                              f"plant's {list(S.states)} and {list(S.inputs)}")
     t0 = time.perf_counter()

@@ -1,12 +1,16 @@
 """Chapter 09's figures (the identification methods of Table I compared)."""
 from __future__ import annotations
 
+from html import escape
+
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
 from ..claimdata.recorder import anchor_rows, claims_text, fold_html as _fold
-from .style import (MISSING, SYSTEM_WORDS, legend_outside,
-                    log_axis, system_title, unit_of)
+from ..streams import STREAM_WORDS
+from ..systems import get_system
+from .style import MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
 
 #: the comparison's columns as the chapter's tables name them
 COLUMN_NAMES = {
@@ -51,8 +55,6 @@ def noise_degradation(comparison, settings, label):
     label : dict
         ``{method key: legend label}``.
     """
-    from ..streams import STREAM_WORDS
-
     runs = comparison.runs
     systems = list(settings.systems)
     fig, axes = plt.subplots(len(DEGRADATION_PANELS), len(systems),
@@ -96,14 +98,11 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     avg : float
         Width of the moving mean [s].
     """
-    from ..systems import get_system
-
     system = settings.systems[-1]
     t, x, shown = comparison.examples[(system, "Rg")]
     j = get_system(system).states.index(state)
     win = max(1, int(round(avg / float(t[1] - t[0]))))
     kernel = np.ones(win) / win
-    from ..streams import STREAM_WORDS
 
     fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), sharey=True, layout="constrained")
     values = []
@@ -162,8 +161,6 @@ def table_one(df):
     its "paper" and "measured" marks), a dash where the paper's row holds no claim, and
     room for the prior-knowledge judgement, the one column of sentences. A pandas
     Styler; ``df`` is left alone."""
-    import pandas as pd
-
     cols = []
     for c in df.columns:
         if ": " in c:
@@ -186,8 +183,6 @@ def claims_table(df):
     long notes folded (their first clause shown, the rest on a click), the ids broken at
     their dots, the robustness of a verdict beside its status where the records carry
     it, each row with its claim's anchor. A pandas Styler's HTML; ``df`` is left alone."""
-    from html import escape
-
     out = df.copy()
     out["id"] = [escape(str(i)).replace(".", ".<wbr>").replace("_", "_<wbr>") for i in out["id"]]
     out = claims_text(out)
