@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from . import seeding
 from .knobs import catalogue as C
@@ -129,6 +130,24 @@ class Excitation:
         check("Excitation.f_max", self.f_max, low=self.f_min)
         check("Excitation.n_tones", self.n_tones, low=1, high=100, integer=True)
         check("Excitation.seed", self.seed, low=0, integer=True)
+
+    @classmethod
+    def changed(cls, pairs, seed) -> "Excitation":
+        """The default excitation with the fields named in ``pairs`` changed (``(field,
+        value)`` pairs, as ``IdentificationSettings.excitation`` stores them), drawn from
+        ``seed``; a name that is not one of the fields it may change (``seed`` is set
+        apart) raises ParameterError naming it.
+
+        >>> Excitation.changed((("grid", 0.03),), seed=4).grid
+        0.03
+        """
+        changes = dict(pairs)
+        known = [f.name for f in fields(cls) if f.name != "seed"]
+        for name in changes:
+            if name not in known:
+                raise ParameterError(f"parameter 'excitation' names {name!r}, not a field of Excitation "
+                                     f"it may change: {known}")
+        return cls(**changes, seed=seed)
 
     def arrays(self, system: str, op: OperatingPoint, t_end: float):
         """The packed ``(tones, steps, shape)`` arrays of the compiled loop."""
@@ -464,7 +483,6 @@ def simulate(system, t_end=0.5, dt=1e-4, params=None, operating_point=None, cont
     g = ctrl.packed()
     bar = None
     if progress:
-        from tqdm.auto import tqdm
         bar = tqdm(total=nsteps, desc=f"simulate {name}", unit="step", unit_scale=True)
     chunk = 20000
     for i, (k0, p_s, r_s) in enumerate(segs):

@@ -3,7 +3,7 @@ import ast
 
 import pytest
 
-from pvdse_helpers.config import CHAPTERS, Knob, chapter, configure
+from pvdse_helpers.config import CHAPTERS, Knob, chapter, configure, with_default
 from pvdse_helpers.knobs import catalogue as C
 from pvdse_helpers.validation import ParameterError
 
@@ -25,6 +25,18 @@ def test_knob_checks_and_normalises():
 def test_knob_default_must_be_valid():
     with pytest.raises(ParameterError, match="'x'"):
         Knob("x", "float", 5.0, low=0, high=1)
+
+
+def test_with_default_changes_the_named_fields_only():
+    k = Knob("dt", "float", 1e-4, unit="s", low=1e-6, high=1e-3, paper=2e-4, meaning="step")
+    k2 = with_default(k, 5e-4, paper=None)
+    assert (k2.default, k2.paper, k2.unit, k2.low, k2.high, k2.meaning) == (5e-4, None, "s", 1e-6, 1e-3, "step")
+    assert (k.default, k.paper) == (1e-4, 2e-4)
+    assert with_default(k, 5e-4, name="dt_filter").name == "dt_filter"
+    with pytest.raises(ParameterError, match="'dt'"):
+        with_default(k, 1.0)
+    with pytest.raises(TypeError, match="'meanings'"):
+        with_default(k, 5e-4, meanings="a step")
 
 
 def test_optional_knob_accepts_none_only_when_declared():
@@ -178,7 +190,7 @@ def test_effective_values_are_what_runs_fast_mode_and_none_resolved():
         assert eff["adjusted"][n]["given"] == getattr(full, n)
     default = ESTIMATION_DEFAULTS["single_stage"]
     assert full.gamma is None and eff["values"]["gamma"] == default.gamma
-    assert eff["values"]["ident_window"] == default.window
+    assert eff["values"]["ident_window"] == default.ident_window
     assert eff["adjusted"]["gamma"] == {"given": None, "why": schema.knob("gamma").none_means}
     # a value given explicitly is what runs, nothing adjusted; the full run adjusts only Nones
     assert "gamma" not in configure("04_ukf", {"gamma": 8.0}).effective()["adjusted"]
@@ -252,9 +264,9 @@ def test_the_library_knob_names_every_library_and_nothing_else():
 def test_the_benchmark_knobs_name_every_system_and_rule_and_nothing_else():
     from pvdse_helpers.studies import benchmark as B
 
-    assert C.BENCHMARK_SYSTEMS == tuple(B.SYSTEMS)
-    assert C.BENCHMARK_METHODS == tuple(m for m in B.METHODS if m not in B.SCRIPT_ONLY)
-    assert set(B.SCRIPT_ONLY) <= set(B.METHODS)
+    assert C.BENCHMARK_SYSTEMS == B.PV_SYSTEMS + tuple(B.ODE_SYSTEMS)
+    assert C.BENCHMARK_METHODS == tuple(m for m in B.BENCHMARK_METHOD_WORDS if m not in B.SCRIPT_ONLY)
+    assert set(B.SCRIPT_ONLY) <= set(B.BENCHMARK_METHOD_WORDS)
 
 
 def test_configuring_a_chapter_imports_no_identification_or_filter_library():

@@ -66,6 +66,48 @@ def test_a_diverging_filter_is_named():
     assert info.value.filter == 1 and info.value.state == "b"
 
 
+@pytest.mark.parametrize("chunk", [7, 5000])
+def test_a_diverged_filter_is_returned_and_the_others_run_on(chunk):
+    """``on_divergence="return"``: the diverged filter's place holds the error its single
+    run raises (same step, time and state, the filter's index), and every other filter
+    equals its single run over the whole record, also when the divergence falls in the
+    middle of a chunk of the others (chunk 7) or in the only one (chunk 5000)."""
+    ok = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0, "u": 1.0}, "b": {"b": -1.0}})
+    bad = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0}, "b": {"b": 5000.0}})
+    N = 200
+    t = np.arange(N) * DT
+    u = np.sin(np.arange(N) * 0.05)[:, None]
+    y = np.random.default_rng(4).normal(0, 0.1, (3, N, 1))
+    s = UKFSettings(measured=("a",), R=1e-2, Q=1e-6)
+    x0 = [[0.0, 1.0]] * 3
+    res = run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, chunk=chunk,
+                        on_divergence="return")
+    with pytest.raises(FilterDivergedError) as single:
+        run_ukf(bad, t, u, y[1], x0[1], np.eye(2), s, progress=False)
+    assert isinstance(res[1], FilterDivergedError) and res[1].filter == 1
+    assert str(res[1]) == str(single.value)
+    assert (res[1].step, res[1].state) == (single.value.step, single.value.state)
+    for b in (0, 2):
+        one = run_ukf(ok, t, u, y[b], x0[b], np.eye(2), s, progress=False)
+        np.testing.assert_array_equal(res[b].x, one.x)
+        assert len(res[b].x) == N
+    with pytest.raises(FilterDivergedError, match="filter 1 of the batch"):
+        run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, chunk=chunk)
+    # the first filter diverging, on a span of its own: its estimates until then and the
+    # states it kept before, on its own span
+    k = single.value.step
+    first = run_ukf_batch([bad, ok], t, u, y[[1, 0]], x0[:2], np.eye(2), s, spans=[(0, N), (5, N)],
+                          keep=[(k - 1,), ()], progress=False, chunk=chunk, on_divergence="return")
+    err = first[0]
+    assert isinstance(err, FilterDivergedError) and err.filter == 0 and len(err.x) == N
+    np.testing.assert_array_equal(err.x[:k], res[1].x[:k])
+    assert np.isnan(err.x[k + 1:]).all() and set(err.kept) == {k - 1}
+    np.testing.assert_array_equal(err.kept[k - 1][0], res[1].x[k - 1])
+    assert len(first[1].x) == N - 5
+    with pytest.raises(ParameterError, match="'on_divergence'.*raise.*return"):
+        run_ukf_batch([ok, bad, ok], t, u, y, x0, np.eye(2), s, progress=False, on_divergence="skip")
+
+
 def test_bad_batch_input_gets_clear_errors():
     m, t, u, x, y = single_stage_record(N=50, seed=0)
     ys = np.stack([y, y])
@@ -148,3 +190,35 @@ def test_batches_sharing_the_threads_equal_their_own_calls():
         run_ukf_batches([calls[0], dict(calls[1], x0=np.zeros((3, 2)))], progress=False)
     with pytest.raises(ParameterError, match="calls"):
         run_ukf_batches([], progress=False)
+
+
+def test_kept_states_start_the_switched_filter_of_a_model_schedule():
+    """A filter kept at sample k and a second filter of the new model started there from
+    its (x, P) give, joined, exactly the run whose ModelSchedule switches at t[k]; the
+    kept samples do not change the run (its chunks end on them), and a kept sample outside
+    the span is refused by name."""
+    from pvdse_helpers.estimate import ModelSchedule
+
+    models = _models()
+    old, new = models[0], models[1]
+    m, t, u, x, y = single_stage_record(N=800, seed=2)
+    s = UKFSettings(Q=1e-4)
+    ks = (300, 517)
+    kept = run_ukf_batch([old, old], t, u, np.stack([y, y]), np.stack([x[0], x[0]]), np.eye(7), s,
+                         keep=[ks, ()], chunk=64, progress=False)
+    np.testing.assert_array_equal(kept[0].x, kept[1].x)      # keeping changes nothing
+    assert set(kept[0].kept) == set(ks) and kept[1].kept == {}
+    starts = [(k, N) for k in ks for N in (len(t),)]
+    x0 = np.stack([kept[0].kept[k][0] for k in ks])
+    P0 = np.stack([kept[0].kept[k][1] for k in ks])
+    after = run_ukf_batch(new, t, u, np.stack([y, y]), x0, P0, s, spans=starts, progress=False)
+    for k, tail in zip(ks, after):
+        np.testing.assert_array_equal(kept[0].kept[k][0], kept[0].x[k])
+        joined = np.concatenate([kept[0].x[:k + 1], tail.x[1:]])
+        sched = run_ukf(ModelSchedule((0.0, float(t[k])), (old, new)), t, u, y, x[0], np.eye(7), s,
+                        progress=False)
+        np.testing.assert_array_equal(joined, sched.x)
+    with pytest.raises(ParameterError, match=r"keep\[0\]"):
+        run_ukf_batch(old, t, u, y[None], x[:1], np.eye(7), s, keep=[(800,)], progress=False)
+    with pytest.raises(ParameterError, match="'keep' must hold 1"):
+        run_ukf_batch(old, t, u, y[None], x[:1], np.eye(7), s, keep=[(5,), (6,)], progress=False)

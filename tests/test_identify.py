@@ -9,6 +9,7 @@ from scipy.interpolate import CubicSpline
 from pvdse_helpers.identify import (LIBRARIES, Algorithm1, build_library, compare_models,
                                     constant_columns, gamma_sweep, identify,
                                     threshold_relative)
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
 
@@ -472,7 +473,8 @@ def test_estimation_defaults_are_complete_and_sourced():
     (dict(savgol_window=50), "savgol_window"), (dict(savgol_order=60), "savgol_order"),
     (dict(ident_noise_std=-1.0), "ident_noise_std"), (dict(library="cubic"), "library"),
     (dict(excitation=(("grid", 0.9),)), "grid"), (dict(excitation=(("seed", 3),)), "seed"),
-    (dict(window=0.0), "window")])
+    (dict(excitation=(("gird", 0.03),)), "'gird'"),
+    (dict(ident_window=0.0), "ident_window")])
 def test_identification_settings_name_bad_values(kw, match):
     with pytest.raises(ParameterError, match=match):
         idf.ESTIMATION_DEFAULTS["single_stage"].with_(**kw)
@@ -508,6 +510,15 @@ def test_with_marks_only_changed_values_and_none_means_default():
         idf.estimation_settings("three_stage")
 
 
+def test_a_misspelt_setting_is_refused_by_name():
+    base = idf.ESTIMATION_DEFAULTS["single_stage"]
+    with pytest.raises(TypeError, match="'gama'"):
+        base.with_(gama=30.0)
+    with pytest.raises(TypeError, match="'ident_noise'"):
+        idf.estimation_settings("single_stage", ident_noise=0.2)
+    assert base.with_() == base and base.with_().reasons == base.reasons
+
+
 def test_add_noise_is_seeded_and_scaled():
     s = idf.ESTIMATION_DEFAULTS["single_stage"]
     x = np.zeros((20000, 3))
@@ -522,7 +533,7 @@ def _recovered(fit, system):
     return set(cmp.status) == {"match"}
 
 
-@pytest.mark.parametrize("system", ["single_stage", "two_stage"])
+@pytest.mark.parametrize("system", SYSTEM_NAMES)
 def test_estimation_defaults_recover_the_plant_from_noisy_data(system):
     """Noise std 0.1 on every state: the estimation set-up recovers every entry of the
     plant's Xi within 2 %, with no spurious term, on each of three seeds."""

@@ -1,5 +1,7 @@
 """pvdse_helpers.methods: each method recovers a known linear system, agrees with the
 physics model on noise-free plant data, and refuses bad input before it computes."""
+import inspect
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,10 +16,11 @@ from pvdse_helpers.methods import (fit_dmdc, fit_edmdc, fit_linear_ls, fit_metho
 from pvdse_helpers.studies import methods as mc
 from pvdse_helpers.paper import methods as vd
 from pvdse_helpers.methods.base import discrete_to_rhs
-from pvdse_helpers.methods.edmdc import expand_monomial, lift, monomial_powers
+from pvdse_helpers.methods.edmdc import EDMD_VARIANTS, EdmdOptions, expand_monomial, lift, monomial_powers
 from pvdse_helpers.methods.prediction import free_run, free_run_error, one_step_error
 from pvdse_helpers.systems import get_system
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 DT = 1e-3
 STATES, INPUTS = ("x1", "x2"), ("u1",)
@@ -430,7 +433,7 @@ def test_table_claims_say_in_words_what_differs_and_the_machine_once():
     one = dict(rtf=50.0, steps_per_s=5e5, steps=3000, seconds=0.006, wall_seconds=0.006)
     grid = dict(rtf=7.0, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.04,
                 wall_seconds=0.04, max_units=49)
-    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.02, samples=5001, ident_window=0.5)
     notes = [r["note"] for r in vd.record_realtime_claims(Recorder("09_methods"), one, grid, reid, line)]
     assert sum("Linux-x" in n for n in notes) == 1 and "CPU X" in notes[0]
     assert all("same machine as rt.filter_one_unit" in n for n in notes[1:])
@@ -452,6 +455,29 @@ def test_table_one_for_the_page_has_words_and_dashes():
 
 
 # ------------------------------------------------------------------ (f) and the EDMDc variants
+def test_fit_method_passes_the_edmdc_variant_and_the_smoothing_by_name(linear_record):
+    """fit_method's EDMDc is fit_edmdc with the variant's options and the settings'
+    smoothing; the chapter's own variant is fit_edmdc's defaults; a variant given as
+    anything but EdmdOptions, or an unknown regularisation, is refused by name."""
+    _, x, u, _ = linear_record
+    st = _linear_settings()
+    assert EDMD_VARIANTS["plain"][0] == EdmdOptions()
+    defaults = inspect.signature(fit_edmdc).parameters
+    assert (defaults["regularisation"].default, defaults["input_products"].default) == (
+        EdmdOptions().regularisation, EdmdOptions().input_products)
+    via = fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st, edmd_degree=1,
+                     edmd=EdmdOptions(regularisation="ridge", input_products=True))
+    direct = fit_edmdc(x, u, DT, STATES, INPUTS, degree=1, regularisation="ridge", input_products=True,
+                       savgol_window=st.savgol_window, savgol_order=st.savgol_order)
+    assert np.array_equal(via.model.xi, direct.model.xi)
+    assert not np.array_equal(via.model.xi, fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st,
+                                                       edmd_degree=1).model.xi)
+    with pytest.raises(ParameterError, match="'edmd'"):
+        fit_method("edmdc", "single_stage", x, u, DT, STATES, INPUTS, st, edmd={"regularisation": "ridge"})
+    with pytest.raises(ParameterError, match="'regularisation'"):
+        EdmdOptions(regularisation="rigde")
+
+
 def test_least_squares_parameter_fit_recovers_the_plant_and_its_new_Rg():
     """(f) keeps the physics structure and re-fits its coefficients: on noise-free data of
     the plant with Rg = 2.9 ohm it finds that plant's coefficients within 1 %, not the
@@ -540,7 +566,7 @@ def test_realtime_records_state_the_look_ahead_and_the_causal_stream():
     fast_one, fast_grid = dict(one, rtf=1.6), dict(grid, rtf=1.2, max_units=8)
     by_stream = {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
                  "pmu_causal": {"one_unit": fast_one, "grid": fast_grid, "look_ahead": 0.0}}
-    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, window=0.5)
+    reid = dict(seconds=0.02, wall_seconds=0.03, samples=5001, ident_window=0.5)
     switch = {"pmu_interpolated": {"delay": 0.02, "after_reid": 2e-3, "after_reid_at_end": 1e-3}}
     out = {r["id"]: r for r in vd.record_realtime_claims(
         Recorder("09_methods"), one, grid, reid, rt.machine_text(), by_stream=by_stream,
@@ -559,8 +585,8 @@ def test_ch09_figures_fit_the_column():
     methods = ("sparse", "dmdc")
     rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01, free_run=lv,
                  ukf_currents=0.01 + lv)
-            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 1.0)]
-    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods, t_event=0.1,
+            for s in SYSTEM_NAMES for m in methods for lv in (0.01, 1.0)]
+    settings = SimpleNamespace(systems=SYSTEM_NAMES, methods=methods, t_event=0.1,
                                ident_window=0.05, stream="pmu_interpolated")
     t = np.arange(0, 0.3, 1e-4)
     x = np.ones((len(t), 8))
@@ -608,7 +634,7 @@ def test_the_chapters_settings_and_set_up_in_words():
 
 
 def test_one_step_and_free_run_facts_read_the_runs():
-    st = mc.ComparisonSettings(systems=("single_stage", "two_stage"), methods=("dmdc", "edmdc", "physics"))
+    st = mc.ComparisonSettings(systems=SYSTEM_NAMES, methods=("dmdc", "edmdc", "physics"))
     idx = pd.MultiIndex.from_product([st.systems, st.methods], names=["system", "method"])
     main = pd.DataFrame({"one_step": [0.5, 2.0, 1.0, 0.5, 2.0, 1.0]}, index=idx)   # dmdc better on both
     text = mc.one_step_facts(main, st)["one_step_text"]
@@ -671,3 +697,37 @@ def test_realtime_facts_and_table():
     assert col["look-ahead [ms]"] == "10" and col["one unit: filter steps/s (CPU time)"] == "8,000"
     assert col["one unit: wall time / CPU time"] == "1.25" and col["seven units: CPU time per simulated second [s]"] == "2.000"
     assert table.index.name == "figure (re-identification on 0.5 s: 20 ms CPU)"
+
+
+def test_compare_methods_end_to_end_on_short_records():
+    """The whole comparison on 0.25 s records, one system, four methods and one EDMDc
+    variant (run on the chapter's stream and every step only): every table has a row for
+    each (method, level), (method, event, stream) and (method, stream) it promises, with
+    finite errors, the re-identified filters switch no earlier than the window's end and
+    run on the Rg step only, and the examples and measurements hold what the page reads."""
+    st = mc.ComparisonSettings(systems=("single_stage",), methods=("sparse", "linear_ls", "edmdc", "physics"),
+                               noise_levels=(0.01,), ident_noise_std=0.01, t_estimate=0.25,
+                               ident_window=0.1, t_event=0.1, t_after=0.05,
+                               streams=("every_step", "pmu_interpolated", "pmu_causal"),
+                               stream="pmu_interpolated", edmd_variants=("ridge",))
+    c = mc.compare_methods(st, progress=False)
+    runs = c.runs.set_index(["method", "ident_noise_std"])
+    assert sorted(runs.index) == sorted((m, 0.01) for m in st.methods)
+    # (a model's free run may leave the plant on so short a window: free_run is then inf)
+    assert not runs.diverged.any() and np.isfinite(runs[["one_step", "ukf_all", "ukf_currents"]]).all().all()
+    ev = c.events
+    rg = ev[ev.event == "Rg"]
+    assert st.event_streams == ("pmu_interpolated", "every_step", "pmu_causal")
+    want = {(m, e, s) for m in st.methods for e in ("Rg", "sag") for s in st.event_streams}
+    want |= {("edmdc/ridge", e, s) for e in ("Rg", "sag") for s in ("pmu_interpolated", "every_step")}
+    assert set(zip(ev.method, ev.event, ev.stream)) == want and len(ev) == len(want)
+    # the switch at the window's end: on the chapter's stream and every step, not the variant's
+    at_end = rg.dropna(subset=["after_reid_at_end"])
+    assert set(zip(at_end.method, at_end.stream)) == {(m, s) for m in st.methods
+                                                      for s in ("pmu_interpolated", "every_step")}
+    assert (rg.switch_delay >= 0).all() and rg.after_reid.notna().all()
+    assert ev[ev.event == "sag"].after_reid.isna().all()
+    assert set(zip(c.streams.method, c.streams.stream)) == {(m, s) for m in st.methods for s in st.streams}
+    assert set(c.examples) == {("single_stage", "Rg"), ("single_stage", "sag")}
+    assert set(c.examples[("single_stage", "Rg")][2]) >= {"physics", "physics (re-identified)"}
+    assert set(c.measurements["single_stage"]) == set(st.streams)

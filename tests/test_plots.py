@@ -16,6 +16,7 @@ import pytest  # noqa: E402
 from pvdse_helpers import figure_audit as fa, plots  # noqa: E402
 from pvdse_helpers.paper import ledger_index  # noqa: E402
 from pvdse_helpers.systems import get_system  # noqa: E402
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 
 @pytest.fixture(autouse=True)
@@ -32,7 +33,7 @@ def test_importing_the_plots_loads_neither_pyplot_nor_a_plant():
 
 
 def test_chapter_modules_load_on_first_use_and_unknown_names_raise():
-    for name in plots.CHAPTERS:
+    for name in plots.CHAPTER_MODULES:
         assert getattr(plots, name).__name__ == f"pvdse_helpers.plots.{name}"
     with pytest.raises(AttributeError, match="ch99"):
         plots.ch99_nothing
@@ -131,7 +132,7 @@ def test_ch04_figures_draw_both_filters():
     assert np.allclose(ax.get_lines()[1].get_ydata(), 0.02)
     _readable(fig)
     cons = {(n, f): {"nees": [np.full(11, 7.0)], "nis": [np.full(10, 3.0)]}
-            for n in ("single_stage", "two_stage") for f in ("data-driven", "physics")}
+            for n in SYSTEM_NAMES for f in ("data-driven", "physics")}
     cons[("single_stage", "physics")]["nees"] = [np.full(11, 9.0)]
     fig = plots.ch04_ukf.consistency(cons, {"single_stage": 7, "two_stage": 8}, t)
     # one panel per filter (columns) and per system and quantity (rows): coinciding curves told apart
@@ -351,7 +352,7 @@ def test_ch01_and_ch03_figures():
         t, smallest = np.array([0.0, 0.1]), np.array([1e-3, 1e-4])
 
     res = {("single_stage", "identified", ("Vod",)): Traj(), ("two_stage", "exact", ("Vdc",)): Traj()}
-    fig = plots.ch03_observability.local_observability(res, ["single_stage", "two_stage"], 1e-9)
+    fig = plots.ch03_observability.local_observability(res, list(SYSTEM_NAMES), 1e-9)
     assert fig.axes[0].get_lines()[0].get_label() == "identified, [Vod]"
     assert fig.axes[1].get_lines()[0].get_linestyle() == "--"
     ident, exact = fig.axes[0].get_lines()[0], fig.axes[1].get_lines()[0]
@@ -385,8 +386,8 @@ def test_ch09_figures():
     methods = ("sparse", "dmdc")
     rows = [dict(system=s, method=m, ident_noise_std=lv, one_step=0.1 * lv + 0.01,
                  free_run=np.inf if m == "dmdc" and lv == 1.0 else lv, ukf_currents=0.01 + lv)
-            for s in ("single_stage", "two_stage") for m in methods for lv in (0.01, 0.1, 1.0)]
-    settings = SimpleNamespace(systems=("single_stage", "two_stage"), methods=methods,
+            for s in SYSTEM_NAMES for m in methods for lv in (0.01, 0.1, 1.0)]
+    settings = SimpleNamespace(systems=SYSTEM_NAMES, methods=methods,
                                t_event=0.1, ident_window=0.05)
     t = np.arange(0, 0.3, 1e-4)
     x = np.ones((len(t), 8))
@@ -431,7 +432,7 @@ def test_tables_show_a_dash_for_missing_values_and_are_otherwise_pandas_own():
     S = importlib.import_module("pvdse_helpers.plots.style")
     shell = InteractiveShell.instance()
     df = pd.DataFrame({"Vpv [V]": [np.nan, 750.0], "kind": [None, "two-stage"]},
-                      index=["single_stage", "two_stage"])
+                      index=list(SYSTEM_NAMES))
     own = df._repr_html_()
     assert own.count(">NaN<") == 2
     assert S.tables_with_dashes(shell)

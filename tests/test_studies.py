@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +12,12 @@ from pvdse_helpers import metrics, paper, studies
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.systems import PVParams, get_system
 from pvdse_helpers.validation import ParameterError
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 # every-step measurements: these tests check the filters' mechanics, which the PMU-rate
 # interpolation of the headline runs (CaseSettings' default) would blur
-TINY = studies.CaseSettings(t_estimate=0.05, t_train=0.3, settle=0.1, stream="every_step")
+TINY = studies.CaseSettings(t_estimate=0.05, ident_window=0.3, settle=0.1, stream="every_step")
 
 
 # ------------------------------------------------------------ parameters
@@ -39,7 +41,7 @@ def test_sweeps_validate_before_running():
     with pytest.raises(ParameterError, match=r"sigmas\[0\]"):
         studies.noise_sweep([-1.0], n_seeds=1, settings=TINY, progress=False)
     with pytest.raises(ParameterError, match="window"):
-        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, window=0.5,
+        studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.2, ident_window=0.5,
                                 settings=TINY, progress=False)
 
 
@@ -47,16 +49,16 @@ def test_identification_settings_default_to_the_estimation_set_up():
     from pvdse_helpers import identify as idf
 
     cfg = studies.CaseSettings()
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         d, i = idf.ESTIMATION_DEFAULTS[system], cfg.ident(system)
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order",
                   "ident_noise_std", "excitation"):
             assert getattr(i, k) == getattr(d, k), (system, k)
     # a value given here overrides both systems; ident_noise_std is a standard deviation
-    cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, t_train=0.3)
-    for system in ("single_stage", "two_stage"):
+    cfg2 = studies.CaseSettings(gamma=30.0, ident_noise_std=0.2, ident_window=0.3)
+    for system in SYSTEM_NAMES:
         i = cfg2.ident(system)
-        assert (i.gamma, i.window) == (30.0, 0.3)
+        assert (i.gamma, i.ident_window) == (30.0, 0.3)
         assert i.ident_noise_std == pytest.approx(0.2)
     assert studies.DEFAULT_LIBRARY["two_stage"] == "linear+rational+d*dc"
     rows = dict((k, v) for k, v, _ in cfg.as_rows())
@@ -129,7 +131,7 @@ def test_below_threshold_matches_table1_grey_cells():
 # ------------------------------------------------------------ sweep helpers
 @pytest.fixture(scope="module")
 def tiny_sweep():
-    return studies.sparsity_sweep(["single_stage", "two_stage"], [5, 15], n_seeds=1, settings=TINY,
+    return studies.sparsity_sweep(list(SYSTEM_NAMES), [5, 15], n_seeds=1, settings=TINY,
                              progress=False)
 
 
@@ -138,7 +140,7 @@ def test_sparsity_sweep_shape_and_support(tiny_sweep):
     assert len(runs) == 4
     assert set(runs.columns) >= {"system", "gamma", "seed", "n_terms", "n_missing", "diverged",
                                  studies.ERROR_USED, "frobenius_ratio"}
-    for system in ("single_stage", "two_stage"):
+    for system in SYSTEM_NAMES:
         r = runs[runs.system == system].set_index("gamma")
         # gamma = 5 removes physical terms; gamma = 15 keeps every one of them
         assert r.loc[5.0, "n_missing"] > 0
@@ -266,7 +268,7 @@ def test_five_and_best_judge_each_alternative_by_the_same_rule():
 def test_sweep_streams_filter_the_same_records(tiny_sweep):
     """streams=: the same models on the same truth records under another stream, in the
     sweep's batched call; each row equals the sweep run with that stream as its own."""
-    settings = TINY.with_(stream="pmu_interpolated")
+    settings = replace(TINY, stream="pmu_interpolated")
     both = studies.sparsity_sweep(["single_stage"], [5, 15], n_seeds=1, settings=settings,
                                   contribution=False, streams=("every_step", "pmu_interpolated"),
                                   progress=False)
@@ -285,7 +287,7 @@ def test_sweep_streams_filter_the_same_records(tiny_sweep):
 
 
 def test_noise_sweep_error_grows_with_sigma():
-    res = studies.noise_sweep([0.001, 1.0], n_seeds=1, settings=TINY.with_(t_estimate=0.2),
+    res = studies.noise_sweep([0.001, 1.0], n_seeds=1, settings=replace(TINY, t_estimate=0.2),
                          progress=False)
     e = res.runs.set_index("sigma")[studies.ERROR_USED]
     assert not res.runs.diverged.any()
@@ -323,7 +325,7 @@ def test_rg_from_model_reads_the_plant():
 
 @pytest.fixture(scope="module")
 def rg_case():
-    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, window=0.5,
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=2.0, ident_window=0.5,
                                    settings=studies.CaseSettings(stream="every_step"), progress=False)
 
 
@@ -332,7 +334,7 @@ def test_pmu_rate_measurements_are_interpolated():
     the records' measurements are linear between PMU instants, every-step ones are not."""
     assert studies.CaseSettings().pmu_period == 0.01
     assert studies.CaseSettings().stream == "pmu_interpolated"
-    run, y = studies.estimation_record("single_stage", 0, TINY.with_(stream="pmu_interpolated", t_estimate=0.05))
+    run, y = studies.estimation_record("single_stage", 0, replace(TINY, stream="pmu_interpolated", t_estimate=0.05))
     k = int(round(0.01 / run.dt))
     mid = y[k // 2]
     assert np.allclose(mid, 0.5 * (y[0] + y[k]), rtol=0, atol=1e-9)
@@ -434,7 +436,7 @@ def rg_streams_case():
     one the case's own), on a short single-stage record."""
     from pvdse_helpers.streams import STREAMS
 
-    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, window=0.5,
+    return studies.grid_resistance_case("single_stage", t_step=1.0, t_end=1.7, ident_window=0.5,
                                         settings=studies.CaseSettings(), streams=STREAMS,
                                         progress=False)
 
@@ -541,7 +543,7 @@ def test_rg_tracking_verdict_at_the_rule_limit(rg_streams_case):
 
 
 def test_reidentification_without_excitation_fails():
-    study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, window=0.4,
+    study = studies.reidentification_study("single_stage", levels=(0.0, 1.0), t_step=0.5, ident_window=0.4,
                                            settings=studies.CaseSettings(stream="every_step"),
                                            progress=False)
     none = study[study.level == 0.0]

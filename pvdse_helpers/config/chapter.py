@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, fields, make_dataclass, replace
 from typing import Callable, Optional
 
 from ..validation import ParameterError
-from ..knobs.knob import Knob, _fmt
+from ..knobs.knob import KEEP, Knob, _fmt
 
 
 @dataclass(frozen=True)
@@ -166,6 +166,7 @@ def _changed(self) -> dict:
 def _frame(self):
     """The parameters the chapter ran with, a pandas DataFrame indexed by name: value,
     unit, allowed range, default, and whether the value differs from the default."""
+    # pandas takes about 0.5 s (python -X importtime); configure and --help load it not
     import pandas as pd
 
     def shown(knob, v):
@@ -205,6 +206,7 @@ def _table(self):
     name, what it sets, its value, unit (Ω and V² as the book writes them), allowed values
     and default, values in words (:func:`_reading`) but the names a reader types (the
     parameter's, a choice's) as code, the changed values in bold."""
+    # pandas takes about 0.5 s (python -X importtime); configure and --help load it not
     import pandas as pd
 
     knobs = {k.name: k for k in self.schema.knobs}
@@ -309,6 +311,10 @@ def effective_values(cfg) -> dict:
     return {"values": values, "adjusted": adjusted}
 
 
-def with_default(knob: Knob, default, **changes) -> Knob:
-    """``knob`` with a chapter's own default (and other fields) changed."""
-    return replace(knob, default=default, **changes)
+def with_default(knob: Knob, default, *, name=KEEP, optional=KEEP, paper=KEEP, meaning=KEEP) -> Knob:
+    """``knob`` with a chapter's own ``default``, checked against the knob's range, and
+    the fields given changed (:class:`Knob`'s: ``name``, ``optional``, ``paper``,
+    ``meaning``); a keyword left out keeps the shared knob's value, and a name that is not
+    one of these raises TypeError naming it."""
+    given = (("name", name), ("optional", optional), ("paper", paper), ("meaning", meaning))
+    return replace(knob, default=default, **{field_: value for field_, value in given if value is not KEEP})

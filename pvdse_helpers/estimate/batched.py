@@ -25,9 +25,12 @@ Examples
 """
 from __future__ import annotations
 
+import threading
 import time
 
+import numba
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..validation import ParameterError, check, check_finite
 from .engine import _diverged
@@ -103,8 +106,6 @@ _NO_OUT = np.zeros((1, 1))
 def _threads(B):
     """Threads of a batch: numba's thread count (``NUMBA_NUM_THREADS``), at most one per
     filter."""
-    import numba
-
     return max(1, min(B, int(numba.config.NUMBA_NUM_THREADS)))
 
 
@@ -124,6 +125,22 @@ def _stack_models(models):
         trig[b, :r], trigv[b, :r] = tr, tv
         xh[b, :r, :h.shape[1]], xv[b, :r, :v.shape[1]], cnt[b, :r] = h, v, c
     return nzj, nzp, nnz, trig, trigv, xh, xv, cnt
+
+
+def _keeps(keep, spans):
+    """The samples at which each filter's (x, P) is kept, each a sorted tuple."""
+    B = len(spans)
+    if keep is None:
+        return [()] * B
+    keep = list(keep)
+    if len(keep) != B:
+        raise ParameterError(f"parameter 'keep' must hold {B} entries (one per filter, () for "
+                             f"none), got {len(keep)}")
+    out = []
+    for b, ks in enumerate(keep):
+        lo, hi = int(spans[b, 0]) + 1, int(spans[b, 1]) - 1
+        out.append(tuple(sorted({check(f"keep[{b}]", k, low=lo, high=hi, integer=True) for k in ks})))
+    return out
 
 
 def _restarts(restarts, spans, names):
@@ -181,8 +198,12 @@ def _batch_settings(settings, B, n):
     return s_list, s0, Q, R
 
 
+#: what a batch does when one of its filters diverges
+ON_DIVERGENCE = ("raise", "return")
+
+
 def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-                  restarts=None, progress=True, chunk=5000) -> list:
+                  restarts=None, keep=None, progress=True, chunk=5000, on_divergence="raise") -> list:
     """Run ``B`` independent unscented Kalman filters in one call, in parallel threads.
 
     Every filter is the one of :func:`pvdse_helpers.estimate.run_ukf` with
@@ -216,14 +237,29 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
         grid, ``start + 1 <= k <= stop - 2``) the named states are set to zero and its
         covariance is reduced to its diagonal; it goes on from there in the same call
         (as a second run from sample ``k`` would). ``None``: no restart.
+    keep : sequence of B sequences of int, optional
+        Samples of the grid (``start + 1 <= k <= stop - 1``) at which filter ``b``'s
+        posterior ``(x, P)`` (full covariance) is kept, in its result's ``kept``
+        ``{k: (x, P)}`` (also on its FilterDivergedError with ``on_divergence="return"``,
+        for the samples it reached, beside its estimates ``x`` until it diverged). A
+        filter started there from them, with another model, is the filter whose model
+        switches at ``t[k]`` (a :class:`ModelSchedule`): the batch runs such switches
+        without running the first model twice.
     progress : bool
         Show a tqdm progress bar over the steps.
     chunk : int
         Steps per compiled call (the progress bar's granularity).
+    on_divergence : {"raise", "return"}
+        ``"raise"``: the first filter that diverges stops the batch (after the running
+        chunks end) and its :class:`FilterDivergedError` is raised. ``"return"``: a
+        diverged filter stops, the others run to their end, and its place in the
+        returned list holds its :class:`FilterDivergedError` (the one :func:`run_ukf`
+        raises for it, with ``.filter`` its index) instead of a result; the sweeps that
+        run wrong models on purpose need every other filter of the batch.
 
     Returns
     -------
-    list of UKFResult
+    list of UKFResult (or FilterDivergedError, with ``on_divergence="return"``)
         One per filter, over its span (``t[start:stop]``), with its health verdict.
 
     Raises
@@ -231,15 +267,19 @@ def run_ukf_batch(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=Non
     ParameterError
         Bad input, before the run, naming the parameter (and the filter).
     FilterDivergedError
-        When any filter diverges, naming the filter, step, time and state.
+        With ``on_divergence="raise"``, when any filter diverges, naming the filter, step,
+        time and state.
     """
+    check("on_divergence", on_divergence, choices=ON_DIVERGENCE)
     batch = _prepare(models, t, u, y, x0, P0, settings, x_true=x_true, spans=spans,
-                     restarts=restarts, chunk=chunk)
-    return batch.results(_run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)"))
+                     restarts=restarts, keep=keep, chunk=chunk)
+    going = on_divergence == "return"
+    per_step = _run([batch], progress=progress, desc=f"UKF batch ({batch.B} filters)", keep_going=going)
+    return batch.results(per_step, diverged_as_errors=going)
 
 
 def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, spans=None,
-             restarts=None, chunk=5000):
+             restarts=None, keep=None, chunk=5000):
     """One batch's arguments checked (a bad one named) and its arrays allocated."""
     mlist = [models] if not isinstance(models, (list, tuple)) else list(models)
     mlist = [ModelSchedule.of(m) for m in mlist]
@@ -309,6 +349,7 @@ def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, sp
         raise ParameterError(f"parameter 'spans' must be {B} (start, stop) pairs with "
                              f"0 <= start, start + 2 <= stop <= {N}")
     restart, cut = _restarts(restarts, spans, names)
+    keeps = _keeps(keep, spans)
     check_finite("u", u)
     check_finite("y", y, nan_ok=True)
     check_finite("x0", x0)
@@ -347,7 +388,7 @@ def _prepare(models, t, u, y, x0, P0, settings=UKFSettings(), *, x_true=None, sp
             (amode, APAR, ABUF, ASUM, AINT, OQd, ORd) if adapt else None)
     return _Batch(B=B, t=t, spans=spans, names=names, settings=s0, args=args, status=status,
                   outputs=(OX, OPd, Onu, OS, Onis, Onees if has_truth else None, counts, Ow, OQd, ORd),
-                  restart=restart, chunk=int(chunk))
+                  restart=restart, keeps=keeps, kept=[{} for _ in range(B)], chunk=int(chunk))
 
 
 class _Batch:
@@ -361,11 +402,40 @@ class _Batch:
         """Filter ``b``'s steps: to samples ``start + 1 .. stop - 1`` of the grid."""
         return int(self.spans[b, 1] - self.spans[b, 0] - 1)
 
-    def results(self, elapsed_per_step):
+    def diverged(self, b):
+        """Filter ``b``'s :class:`FilterDivergedError` (with the states it kept), or None
+        while it has not diverged."""
+        st = self.status[b]
+        if st[0] == 0:
+            return None
+        err = _diverged(int(st[0]), int(st[1]), int(st[2]), self.t, self.names, self.settings)
+        err.filter = b
+        err.kept = self.kept[b]
+        return err
+
+    def chunk_end(self, b, k0, stop):
+        """The end of filter ``b``'s chunk from step ``k0``: ``chunk`` steps, or fewer to
+        end on a kept sample (steps ``k0 .. k1 - 1`` reach sample ``k1 - 1``)."""
+        k1 = min(k0 + self.chunk, stop)
+        return min([k1] + [k + 1 for k in self.keeps[b] if k0 <= k < k1])
+
+    def after_chunk(self, b, k1):
+        """Keep filter ``b``'s (x, P) when its chunk ended on a sample of ``keeps``."""
+        if k1 - 1 in self.keeps[b] and self.status[b, 0] == 0:
+            self.kept[b][k1 - 1] = (self.args[0][b].copy(), self.args[1][b].copy())
+
+    def results(self, elapsed_per_step, diverged_as_errors=False):
+        """Each filter's UKFResult; with ``diverged_as_errors``, a diverged filter's
+        FilterDivergedError in its place."""
         OX, OPd, Onu, OS, Onis, Onees, counts, Ow, OQd, ORd = self.outputs
         out = []
         for b in range(self.B):
             s, e = int(self.spans[b, 0]), int(self.spans[b, 1])
+            err = self.diverged(b) if diverged_as_errors else None
+            if err is not None:
+                err.x = OX[b, s:e].copy()    # its estimates until it diverged (NaN after)
+                out.append(err)
+                continue
             r = int(self.restart[b])
             res = UKFResult(self.t[s:e], OX[b, s:e], OPd[b, s:e], Onu[b, s:e - 1], OS[b, s:e - 1],
                             Onis[b, s:e - 1], None if Onees is None else Onees[b, s:e], None,
@@ -374,13 +444,13 @@ class _Batch:
                             elapsed_per_step * self.steps(b), weight=Ow[b, s:e - 1],
                             Q_diag=None if OQd is None else OQd[b, s:e - 1],
                             R_diag=None if ORd is None else ORd[b, s:e - 1],
-                            P_end=self.args[1][b].copy())
+                            P_end=self.args[1][b].copy(), kept=self.kept[b])
             res.health = health_of(res)
             out.append(res)
         return out
 
 
-def _run(batches, progress=False, desc=None):
+def _run(batches, progress=False, desc=None, keep_going=False):
     """Step every filter of ``batches`` to its end, in parallel threads; returns the wall
     seconds per filter-step.
 
@@ -394,17 +464,14 @@ def _run(batches, progress=False, desc=None):
     because ``concurrent.futures`` schedules independent tasks, not chains.
 
     Raises the :class:`FilterDivergedError` of the first filter that diverges (naming
-    it), after the running chunks end.
+    it), after the running chunks end; with ``keep_going`` a diverged filter only stops
+    (its status says why) and the others go on.
     """
-    import threading
-
     items = [[bi, b, int(bt.spans[b, 0]) + 1, int(bt.spans[b, 1])]
              for bi, bt in enumerate(batches) for b in range(bt.B)]
     total = sum(it[3] - it[2] for it in items)
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=total, desc=desc or f"UKF batch ({len(items)} filters)", unit="step",
                    mininterval=0.5)
     lock = threading.Lock()
@@ -421,7 +488,7 @@ def _run(batches, progress=False, desc=None):
             i = max(free, key=lambda j: items[j][3] - items[j][2])
             busy[i] = True
             bi, b, k0, stop = items[i]
-            return i, bi, b, k0, min(k0 + batches[bi].chunk, stop)
+            return i, bi, b, k0, batches[bi].chunk_end(b, k0, stop)
 
     def worker():
         while True:
@@ -430,11 +497,17 @@ def _run(batches, progress=False, desc=None):
                 return
             i, bi, b, k0, k1 = job
             _filter_chunk(b, k0, k1, *batches[bi].args)     # compiled, releases the GIL
+            batches[bi].after_chunk(b, k1)
             with lock:
                 items[i][2] = k1
                 busy[i] = False
                 if batches[bi].status[b, 0] != 0:
-                    failed.append((bi, b))
+                    if keep_going:
+                        items[i][2] = stop = items[i][3]   # this filter is done
+                        if bar is not None:
+                            bar.update(stop - k1)
+                    else:
+                        failed.append((bi, b))
             if bar is not None:
                 bar.update(k1 - k0)
 
@@ -454,18 +527,15 @@ def _run(batches, progress=False, desc=None):
             bar.close()
     if failed:
         bi, b = min(failed)
-        st = batches[bi].status[b]
-        bt = batches[bi]
-        err = _diverged(int(st[0]), int(st[1]), int(st[2]), bt.t, bt.names, bt.settings)
+        err = batches[bi].diverged(b)
         where = f"filter {b} of the batch" if len(batches) == 1 else f"filter {b} of batch {bi}"
         err.args = (f"{where}: {err.args[0]}",)
-        err.filter = b
         err.batch = bi
         raise err
     return (time.perf_counter() - t0) / max(1, total)
 
 
-def run_ukf_batches(calls, progress=True) -> list:
+def run_ukf_batches(calls, progress=True, on_divergence="raise") -> list:
     """Several :func:`run_ukf_batch` calls run together, sharing the threads.
 
     Parameters
@@ -475,6 +545,8 @@ def run_ukf_batches(calls, progress=True) -> list:
         and the optional ones); each may have its own states, inputs and grid.
     progress : bool
         One progress bar over every filter's steps.
+    on_divergence : {"raise", "return"}
+        As in :func:`run_ukf_batch`.
 
     Returns
     -------
@@ -496,6 +568,7 @@ def run_ukf_batches(calls, progress=True) -> list:
     >>> [len(r) for r in out]
     [3, 2]
     """
+    check("on_divergence", on_divergence, choices=ON_DIVERGENCE)
     calls = list(calls)
     if not calls or not all(isinstance(c, dict) for c in calls):
         raise ParameterError("parameter 'calls' must be a non-empty sequence of dicts of "
@@ -508,6 +581,7 @@ def run_ukf_batches(calls, progress=True) -> list:
             raise ParameterError(f"calls[{i}]: {e}") from None
         except TypeError as e:          # a missing or unknown argument
             raise ParameterError(f"calls[{i}]: {e}".replace("_prepare()", "run_ukf_batch()")) from None
-    per_step = _run(batches, progress=progress,
+    keep = on_divergence == "return"
+    per_step = _run(batches, progress=progress, keep_going=keep,
                     desc=f"UKF batches ({sum(bt.B for bt in batches)} filters)")
-    return [bt.results(per_step) for bt in batches]
+    return [bt.results(per_step, diverged_as_errors=keep) for bt in batches]

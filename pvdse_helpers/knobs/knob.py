@@ -16,7 +16,7 @@ Examples
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from ..validation import ParameterError, check, check_bool, check_list, range_text
 
@@ -24,6 +24,24 @@ from ..validation import ParameterError, check, check_bool, check_list, range_te
 KINDS = ("float", "int", "bool", "str", "floats", "strs")
 
 _PY_TYPE = {"float": float, "int": int, "bool": bool, "str": str, "floats": list, "strs": list}
+
+
+class _Keep:
+    """The type of :data:`KEEP`."""
+
+    def __repr__(self):
+        return "KEEP"
+
+
+#: The default of a keyword of a copy-with-changes (``IdentificationSettings.with_``,
+#: ``config.with_default``): the value stays as it is. ``None`` cannot say it where
+#: ``None`` is itself a value (``gamma=None``, ``paper=None``).
+KEEP = _Keep()
+
+
+def keep_if_none(value):
+    """:data:`KEEP` for ``None``, else ``value``: where a caller's ``None`` means "as it is"."""
+    return KEEP if value is None else value
 
 
 def _fmt(v) -> str:
@@ -144,10 +162,6 @@ class Knob:
             return self.check(value)
         except ParameterError as err:
             raise ParameterError(str(err).replace(f"'{self.name}'", f"'{label}'", 1)) from None
-
-    def with_(self, **changes) -> "Knob":
-        """A copy with some fields changed (a chapter's own default, say)."""
-        return replace(self, **changes)
 
     # ------------------------------------------------------------------ text
     @property

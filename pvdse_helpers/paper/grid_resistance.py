@@ -4,15 +4,17 @@ the readings that set this book's errors beside the paper's undefined 20.47 and 
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from .. import metrics
-from ..metrics import relative_error_series
-from ..studies import ERROR_USED, FILTERS, RgCase
-from ..timeseries import window_mask
-from ..systems import PVParams
-from ..streams import STREAM_WORDS
-from ..validation import ParameterError, check
 from ..claimdata.ledger import ledger_index
+from ..metrics import relative_error_series
+from ..streams import STREAM_WORDS
+from ..studies import ERROR_USED, FILTERS, RgCase
+from ..studies.grid_resistance import contrast_table
+from ..systems import PVParams
+from ..timeseries import window_mask
+from ..validation import ParameterError, check
 
 
 #: Readings of an error on other scales than the named normalised definitions, to set
@@ -100,8 +102,6 @@ def paper_scale_table(case: "RgCase", window="after the step", factor=None, stre
     ``stream``: the filters on another measurement stream the case ran
     (:attr:`RgCase.stream_estimates`); default the case's own.
     """
-    import pandas as pd
-
     factor = PAPER_SCALE_FACTOR if factor is None else check("factor", factor, low=1)
     check("window", window, choices=tuple(case.windows))
     estimates, errors = case.estimates, case.errors
@@ -165,9 +165,6 @@ def rg_stream_summary(case: RgCase, seed_errors=None, error=ERROR_USED, factor=2
     pandas.DataFrame
         One row per stream, in the order of ``seed_errors``.
     """
-    import pandas as pd
-    from ..studies.grid_resistance import contrast_table
-
     se = _seed_errors(case, seed_errors, error)
     con = contrast_table(se)
     streams = list(dict.fromkeys(se.index.get_level_values("stream")))
@@ -220,7 +217,7 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
     e = case.errors
     head = case.stream
     out = [rec.record("rg.step", [p["Rg_before"], p["Rg_after"], p["t_step"]]),
-           rec.record("rg.window", [p["t_step"], p["t_step"] + p["window"]])]
+           rec.record("rg.window", [p["t_step"], p["t_step"] + p["ident_window"]])]
     label = metrics.ERROR_LABELS
     lab = label.get(error, error)
     se = _seed_errors(case, seed_errors, error)
@@ -288,7 +285,6 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
     stale_h = summary.loc[head, (f"{FILTERS[0]} | after re-identification")]
     dd_h = summary.loc[head, (f"{FILTERS[2]} | after re-identification")]
     known_h = summary.loc[head, (f"{FILTERS[1]} | after re-identification")]
-    from ..studies.grid_resistance import contrast_table
 
     samples = contrast_table(se).xs(head, level="stream")[c_name]
     tracks = bool(summary.loc[head, "loses track"])

@@ -4,13 +4,14 @@ compute no science."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from .. import metrics
 from ..streams import STREAM_WORDS
 from ..studies import noise_statistics as ns
 
 #: the adaptive methods in words, for the notes
-METHOD_WORDS = {"sage_husa": "Sage-Husa", "matching": "covariance matching"}
+ADAPT_WORDS = {"sage_husa": "Sage-Husa", "matching": "covariance matching"}
 
 
 #: ``ext.adaptive.nees_closer``: the typical factor off consistency a filter may have and
@@ -33,7 +34,7 @@ def beats(runs, method):
 
 def method_words(method):
     """An adaptive method (or ``"fixed"``) in words."""
-    return METHOD_WORDS.get(method, "Q, R fixed" if method == "fixed" else method)
+    return ADAPT_WORDS.get(method, "Q, R fixed" if method == "fixed" else method)
 
 
 def _memory_label(T, mem):
@@ -58,8 +59,6 @@ def record_adaptive_claims(rec, runs, method, factors, streams=None, memory=None
     :func:`..studies.noise_statistics.memory_study`'s, and ``statistic``:
     :func:`..studies.noise_statistics.statistic_study`'s (R from the innovation), each
     alternative judged by the claim's own rule (``alternatives=``)."""
-    import pandas as pd
-
     big, small = max(factors), min(factors)
     name = method_words(method)
     head = runs[runs["stream"] == "every_step"]

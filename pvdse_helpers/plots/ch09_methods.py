@@ -1,12 +1,16 @@
 """Chapter 09's figures (the identification methods of Table I compared)."""
 from __future__ import annotations
 
+from html import escape
+
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 
 from ..claimdata.recorder import anchor_rows, claims_text, fold_html as _fold
-from .style import (MISSING, SYSTEM_WORDS, legend_outside,
-                    log_axis, system_title, unit_of)
+from ..streams import STREAM_WORDS
+from ..systems import get_system
+from .style import MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
 
 #: the comparison's columns as the chapter's tables name them
 COLUMN_NAMES = {
@@ -35,7 +39,7 @@ DEGRADATION_PANELS = (
 
 #: The figures' width [in]: the book's 688 px text column at the style's 100 dpi, less the
 #: inline backend's tight-box padding (drawn at 6.7 in a figure comes out about 680 px).
-COLUMN_WIDTH = 6.7
+FIGURE_WIDTH = 6.7
 
 
 def noise_degradation(comparison, settings, label):
@@ -51,12 +55,10 @@ def noise_degradation(comparison, settings, label):
     label : dict
         ``{method key: legend label}``.
     """
-    from ..streams import STREAM_WORDS
-
     runs = comparison.runs
     systems = list(settings.systems)
     fig, axes = plt.subplots(len(DEGRADATION_PANELS), len(systems),
-                             figsize=(COLUMN_WIDTH, 2.3 * len(DEGRADATION_PANELS) + 1.0), squeeze=False,
+                             figsize=(FIGURE_WIDTH, 2.3 * len(DEGRADATION_PANELS) + 1.0), squeeze=False,
                              layout="constrained", sharex=True)
     for col_axes, system in zip(axes.T, systems):
         r = runs[runs.system == system]
@@ -96,16 +98,13 @@ def event_errors(comparison, settings, label, state="Iod", avg=0.01):
     avg : float
         Width of the moving mean [s].
     """
-    from ..systems import get_system
-
     system = settings.systems[-1]
     t, x, shown = comparison.examples[(system, "Rg")]
     j = get_system(system).states.index(state)
     win = max(1, int(round(avg / float(t[1] - t[0]))))
     kernel = np.ones(win) / win
-    from ..streams import STREAM_WORDS
 
-    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), sharey=True, layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), sharey=True, layout="constrained")
     values = []
     for ax, reid in zip(axes, (False, True)):
         for n, key in enumerate(settings.methods):
@@ -162,8 +161,6 @@ def table_one(df):
     its "paper" and "measured" marks), a dash where the paper's row holds no claim, and
     room for the prior-knowledge judgement, the one column of sentences. A pandas
     Styler; ``df`` is left alone."""
-    import pandas as pd
-
     cols = []
     for c in df.columns:
         if ": " in c:
@@ -186,8 +183,6 @@ def claims_table(df):
     long notes folded (their first clause shown, the rest on a click), the ids broken at
     their dots, the robustness of a verdict beside its status where the records carry
     it, each row with its claim's anchor. A pandas Styler's HTML; ``df`` is left alone."""
-    from html import escape
-
     out = df.copy()
     out["id"] = [escape(str(i)).replace(".", ".<wbr>").replace("_", "_<wbr>") for i in out["id"]]
     out = claims_text(out)

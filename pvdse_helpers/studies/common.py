@@ -9,9 +9,10 @@ the one that reproduces the noise sweep's scale (chapter 06 shows every definiti
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from .. import estimate as est
 from .. import identify as idf
@@ -32,9 +33,6 @@ ERROR_USED = "mean_relative_norm"
 DEFAULT_LIBRARY = {name: st.library for name, st in idf.ESTIMATION_DEFAULTS.items()}
 
 
-SYSTEMS = ("single_stage", "two_stage")
-
-
 @dataclass(frozen=True)
 class CaseSettings:
     """Settings shared by the three case studies (SI units), each with its source.
@@ -47,8 +45,9 @@ class CaseSettings:
 
     Attributes
     ----------
-    t_train : float
-        Length of the identification window [s]. 0.5 s: the paper, Section III-4.
+    ident_window : float
+        Length of the identification window [s], the knob ``ident_window``. 0.5 s: the
+        paper, Section III-4.
     settle : float
         Excited time dropped before the identification window [s]. 0.2 s chosen here,
         because the excitation is switched on at t = 0 and its transient has died by then.
@@ -95,7 +94,7 @@ class CaseSettings:
         PMU reporting period [s] of the PMU streams (the paper, Section V-A: 0.01 s).
     """
 
-    t_train: float = 0.5
+    ident_window: float = 0.5
     settle: float = 0.2
     t_estimate: float = 2.0
     dt: float = 1e-4
@@ -113,7 +112,7 @@ class CaseSettings:
     pmu_period: float = 0.01
 
     SOURCES = {
-        "t_train": "the paper, Section III-4 (0.5 s)",
+        "ident_window": "the paper, Section III-4 (0.5 s)",
         "settle": "chosen here: the excitation's switch-on transient has died",
         "t_estimate": "chosen here: the paper gives no horizon for its sweeps",
         "dt": "the paper, Section V-A",
@@ -129,7 +128,7 @@ class CaseSettings:
 
     def __post_init__(self):
         # the knobs' own ranges (pvdse_helpers.knobs.catalogue), the one declaration of each
-        C.IDENT_WINDOW.with_(name="t_train").check(self.t_train)
+        C.IDENT_WINDOW.check(self.ident_window)
         C.SETTLE.check(self.settle)
         C.T_ESTIMATE.check(self.t_estimate)
         C.DT.check(self.dt)
@@ -146,30 +145,24 @@ class CaseSettings:
         C.STREAM.check(self.stream)
         C.check_pmu_period(self.pmu_period, self.dt)
         check("engine", self.engine, choices=est.ENGINES)
-        for system in SYSTEMS:
+        for system in C.SYSTEM_NAMES:
             self.ident(system)          # the merged identification settings validate too
-
-    def with_(self, **changes) -> "CaseSettings":
-        """A copy with some values changed (validated again)."""
-        return replace(self, **changes)
 
     def ident(self, system) -> "idf.IdentificationSettings":
         """The identification settings of ``system``: its estimation defaults
         (:data:`pvdse_helpers.identify.ESTIMATION_DEFAULTS`) with this object's
-        non-None identification values, ``t_train`` and ``settle`` applied."""
-        check("system", system, choices=SYSTEMS)
+        non-None identification values, ``ident_window`` and ``settle`` applied."""
+        check("system", system, choices=C.SYSTEM_NAMES)
         return idf.estimation_settings(system, gamma=self.gamma, method=self.method,
                                        savgol_window=self.savgol_window,
                                        savgol_order=self.savgol_order, ident_noise_std=self.ident_noise_std,
-                                       excitation=self.excitation, window=self.t_train,
+                                       excitation=self.excitation, ident_window=self.ident_window,
                                        settle=self.settle)
 
     def frame(self, skip=()):
         """The settings as a chapter's table shows them: one row per setting (in words,
         with its unit: :data:`SETTING_WORDS`), its value and its source; ``skip``: the
         settings (code names) left out."""
-        import pandas as pd
-
         rows = [(SETTING_WORDS.get(k, k), v, src) for k, v, src in self.as_rows() if k not in skip]
         return pd.DataFrame(rows, columns=["setting", "value", "source"]).set_index("setting")
 
@@ -178,7 +171,7 @@ class CaseSettings:
         identification settings are given per system where they differ."""
         rows = [(k, STREAM_WORDS[self.stream] if k == "stream" else getattr(self, k), v)
                 for k, v in self.SOURCES.items()]
-        ids = {s: self.ident(s) for s in SYSTEMS}
+        ids = {s: self.ident(s) for s in C.SYSTEM_NAMES}
         for k in ("library", "gamma", "method", "savgol_window", "savgol_order", "ident_noise_std",
                   "excitation"):
             vals = {s: i.value_text(k) for s, i in ids.items()}
@@ -196,7 +189,6 @@ class CaseSettings:
 #: settings as :data:`pvdse_helpers.identify.settings.FIELD_WORDS` names them)
 SETTING_WORDS = {
     **idf.settings.FIELD_WORDS,
-    "t_train": idf.settings.FIELD_WORDS["window"],
     "t_estimate": "estimation horizon [s]",
     "dt": "time step [s]",
     "R_var": "measurement-noise variance R, times I [V\u00b2]",
@@ -212,7 +204,7 @@ def check_systems(name, systems):
     """A list of system names, each ``"single_stage"`` or ``"two_stage"``."""
     if isinstance(systems, str):
         systems = [systems]
-    out = check_list(name, systems, choices=SYSTEMS)
+    out = check_list(name, systems, choices=C.SYSTEM_NAMES)
     if len(set(out)) != len(out):
         raise ParameterError(f"parameter {name!r} names a system twice: {out!r}")
     return out
@@ -234,12 +226,12 @@ def training_data(system, seed, settings: CaseSettings = CaseSettings(), params=
     Returns
     -------
     run : SimResult
-        The true record (``settings.t_train`` seconds after ``settings.settle``).
+        The true record (``settings.ident_window`` seconds after ``settings.settle``).
     x_meas : ndarray, shape (N, n)
         ``run.x`` plus white noise of std ``ident_noise_std`` (seeded by ``seed``).
     """
     ident = settings.ident(system)
-    run = sim.identification_run(system, params=params, window=ident.window,
+    run = sim.identification_run(system, params=params, window=ident.ident_window,
                                  settle=ident.settle, seed=seed, dt=settings.dt,
                                  excitation=ident.excitation_for(seed),
                                  process_noise=process_noise, progress=False)
@@ -399,34 +391,36 @@ def summarise(runs, by, value=ERROR_USED):
     return out
 
 
+def _diverged_row(err):
+    """The row of a diverged filter: NaN errors and its message."""
+    return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
+                **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+
+
 def _filter_errors(model, run, y, settings, Q=None):
     """Errors of one filter run; a diverged filter gives NaN errors and its message."""
     try:
         res = run_filter(model, run, y, settings, Q=Q)
     except est.FilterDivergedError as err:
-        return dict(diverged=True, note=str(err), healthy=False, _x_hat=None,
-                    **{k: float("nan") for k in metrics.NORMALISED_ERRORS})
+        return _diverged_row(err)
     return dict(diverged=False, note="", healthy=res.health.ok, _x_hat=res.x, **error_row(run.x, res.x))
 
 
 def _filter_errors_many(models, runs, ys, settings, Qs=None):
     """:func:`_filter_errors` of many filters on records of one time grid, run together by
-    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"); the filterpy engine, or
-    a batch in which some filter diverges, falls back to one run per filter."""
+    :func:`pvdse_helpers.estimate.run_ukf_batch` (engine "numba"; a diverged filter stops
+    and the others go on); the filterpy engine runs one filter at a time."""
     Qs = [None] * len(models) if Qs is None else list(Qs)
     if settings.engine == "numba" and len(models) > 1:
         S = get_system(runs[0].system)
         ukfs = [est.UKFSettings(dt=settings.dt, measured=S.measured, R=settings.R_var,
                                 Q=settings.Q_filter if q is None else q) for q in Qs]
-        try:
-            with warnings.catch_warnings():      # verdicts kept in the "healthy" column
-                warnings.simplefilter("ignore", est.FilterHealthWarning)
-                res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
-                                        np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
-                                        ukfs, progress=False)
-        except est.FilterDivergedError:
-            res = None
-        if res is not None:
-            return [dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
-                    for r, run in zip(res, runs)]
+        with warnings.catch_warnings():      # verdicts kept in the "healthy" column
+            warnings.simplefilter("ignore", est.FilterHealthWarning)
+            res = est.run_ukf_batch(list(models), runs[0].t, np.stack([r.u for r in runs]),
+                                    np.stack(ys), np.stack([r.x[0] for r in runs]), settings.P0,
+                                    ukfs, progress=False, on_divergence="return")
+        return [_diverged_row(r) if isinstance(r, est.FilterDivergedError) else
+                dict(diverged=False, note="", healthy=r.health.ok, _x_hat=r.x, **error_row(run.x, r.x))
+                for r, run in zip(res, runs)]
     return [_filter_errors(m, r, y, settings, Q=q) for m, r, y, q in zip(models, runs, ys, Qs)]

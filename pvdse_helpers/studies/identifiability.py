@@ -4,6 +4,8 @@ recovered over excitations, libraries, gammas and seeds.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
 
 from .. import identify as idf
 from .. import simulate as sim
@@ -50,9 +52,6 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
         (every entry within 2 %, none missing or spurious) and ``bad_rows`` (the
         equations with any entry that is not a match).
     """
-    import pandas as pd
-    from tqdm.auto import tqdm
-
     (system,) = check_systems("system", system)
     ident = settings.ident(system)
     if ident_noise_std is not None:
@@ -72,7 +71,7 @@ def identifiability_study(system, excitations, seeds=(0, 1, 2), gammas=None, lib
                disable=not progress)
     for label, st in exc.items():
         for seed in seeds:
-            run = sim.identification_run(system, window=st.window, settle=st.settle, seed=seed,
+            run = sim.identification_run(system, window=st.ident_window, settle=st.settle, seed=seed,
                                          dt=settings.dt, excitation=st.excitation_for(seed))
             x = st.add_noise(run.x, seed)
             rec = dict(excitation=label, seed=seed,

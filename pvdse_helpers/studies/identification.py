@@ -17,13 +17,14 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from .. import seeding
 from .. import identify as idf
+from .. import seeding
 from ..identify import IdentificationSettings, identify
 from ..simulate import Excitation, identification_run
 from ..systems import PVParams, get_system
-from ..validation import check
 from ..systems.variants import VARIANTS
+from ..validation import check
+from .identifiability import identifiability_study
 from .identification_choices import WEAK_EXCITATION, decomposition_study
 
 
@@ -77,7 +78,7 @@ def chapter_settings(cfg, gamma, method=None) -> IdentificationSettings:
                                   method=cfg.method if method is None else method,
                                   savgol_window=cfg.savgol_window, savgol_order=cfg.savgol_order,
                                   ident_noise_std=cfg.ident_noise_std, excitation=exc,
-                                  window=cfg.ident_window, settle=cfg.settle)
+                                  ident_window=cfg.ident_window, settle=cfg.settle)
 
 
 def compare_row(fit, reference, label=""):
@@ -409,8 +410,6 @@ def two_stage_study(cfg, gamma_table, method_words):
         excitation, library, gamma), ``excitations``, and ``facts``: the values and
         sentences the chapter's prose states, by glue name.
     """
-    from .identifiability import identifiability_study
-
     excitations = two_stage_excitations(cfg)
     lin_d = "linear+rational+d"
     res = identifiability_study("two_stage", excitations, seeds=range(cfg.seed, cfg.seed + cfg.n_seeds),

@@ -26,9 +26,20 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
+from scipy.signal import savgol_filter
+from tqdm import tqdm
 
+from .. import identify as idf
 from .. import seeding
+from .. import simulate as sim
+from ..claimdata.ledger import load_ledger
+from ..claimdata.tables import compare_with_paper, paper_summary
+from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION, compare_summary
 from ..knobs import catalogue as C
+from ..knobs.knob import keep_if_none
+from ..systems import PVParams, get_system
+from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 
 __all__ = ["Rule", "RULES", "Decomposition", "variant_record", "selection_study", "derivative_study",
@@ -69,8 +80,6 @@ WEAK_EXCITATION = ()
 
 
 def _systems_and_variants(names):
-    from ..systems.variants import VARIANTS
-
     names = list(VARIANTS) + ["paper_single_stage", "paper_two_stage"] if names is None else list(names)
     for n in names:
         if n not in VARIANTS and n not in ("paper_single_stage", "paper_two_stage"):
@@ -79,7 +88,8 @@ def _systems_and_variants(names):
     return names
 
 
-def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation=None, window=None):
+def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation=None,
+                   ident_window=None):
     """An identification record of a variant or of the paper's plant.
 
     Parameters
@@ -95,8 +105,8 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         Overrides ``settings.ident_noise_std`` [A or V] (the knob ``ident_noise_std``).
     excitation : tuple of (str, float), optional
         Overrides ``settings.excitation``.
-    window : float, optional
-        Overrides ``settings.window`` [s].
+    ident_window : float, optional
+        Overrides ``settings.ident_window`` [s] (the knob ``ident_window``).
 
     Returns
     -------
@@ -108,11 +118,6 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
     settings : IdentificationSettings
         The settings used.
     """
-    from .. import identify as idf
-    from .. import simulate as sim
-    from ..systems import get_system
-    from ..systems.variants import VARIANTS
-
     _systems_and_variants([name])
     seed = C.SEED.check(seed)
     if name in VARIANTS:
@@ -122,21 +127,17 @@ def variant_record(name, seed=0, settings=None, ident_noise_std=None, excitation
         system = name.removeprefix("paper_")
         params = op = ctrl = None
     s = idf.ESTIMATION_DEFAULTS[system] if settings is None else settings
-    changes = {k: val for k, val in (("ident_noise_std", ident_noise_std), ("excitation", excitation),
-                                     ("window", window)) if val is not None}
-    s = s.with_(**changes) if changes else s
+    s = s.with_(ident_noise_std=keep_if_none(ident_noise_std), excitation=keep_if_none(excitation),
+                ident_window=keep_if_none(ident_window))
     run = sim.identification_run(system, params=params, operating_point=op, controller=ctrl,
-                                 window=s.window, settle=s.settle, seed=seed,
+                                 window=s.ident_window, settle=s.settle, seed=seed,
                                  excitation=s.excitation_for(seed))
-    from ..systems.parameters import PVParams
 
     truth = get_system(system).true_model(params if params is not None else PVParams())
     return s.add_noise(run.x, seed), run, truth, s
 
 
 def _score(model, truth):
-    from ..identify import compare_summary
-
     c = compare_summary(model, truth)
     exact = c["missing"] == 0 and c["spurious"] == 0
     return dict(exact=bool(exact), missing=c["missing"], spurious=c["spurious"],
@@ -169,9 +170,6 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
         plant's), missing and spurious entries, max_rel_error (largest relative error of
         a true entry; 1 for a missing one).
     """
-    import pandas as pd
-    from tqdm import tqdm
-
     names = _systems_and_variants(variants)
     seeds = check_list("seeds", seeds, low=0, integer=True)
     ident_noise_std = C.IDENT_NOISE_STD.require(ident_noise_std)
@@ -191,6 +189,7 @@ def selection_study(variants=None, seeds=(0,), ident_noise_std=0.1, rules=("cont
 
 def _derivative(method, x, t, sd, window):
     """``(x_smoothed, xdot)`` of one method (pysindy's differentiation classes)."""
+    # pysindy takes 2.9 s (python -X importtime): only the chapters that use it load it (issue 29)
     import pysindy as ps
 
     if method == "savgol":
@@ -207,7 +206,7 @@ def _derivative(method, x, t, sd, window):
 
 
 def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1, 1.0), seeds=(0,),
-                     methods=("savgol", "spline"), selection="contribution", window=None,
+                     methods=("savgol", "spline"), selection="contribution", ident_window=None,
                      savgol_window=51, progress=True):
     """Coefficient error of the identification against the differentiation method.
 
@@ -230,8 +229,9 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         the default.
     selection : {"contribution", "gamma"}
         Passed to ``identify`` ("gamma": re-fit at gamma 15).
-    window : float, optional
-        Identification window [s] (default: the estimation settings' 0.5 s).
+    ident_window : float, optional
+        Identification window [s] (the knob ``ident_window``; default: the estimation
+        settings' 0.5 s).
     savgol_window : int
         Savitzky-Golay window [samples], in the range of the knob ``savgol_window``.
     progress : bool
@@ -242,9 +242,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         One row per (method, ident_noise_std, seed): exact, missing, spurious, max_rel_error,
         seconds (the differentiation's wall time).
     """
-    import pandas as pd
-    from tqdm import tqdm
-
     sds = check_list("noise_stds", noise_stds, low=0, high=10)
     seeds = check_list("seeds", seeds, low=0, integer=True)
     for m in methods:
@@ -256,7 +253,7 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
     cache = {}
     for seed, sd, method in tqdm(jobs, desc="derivative study", disable=not progress):
         if seed not in cache:
-            cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, window=window)
+            cache[seed] = variant_record(variant, seed, ident_noise_std=0.0, ident_window=ident_window)
         x0, run, truth, st = cache[seed]
         x = x0 + sd * seeding.rng(seed, "ident_noise").standard_normal(x0.shape)
         t = np.arange(len(x)) * run.dt
@@ -267,7 +264,6 @@ def derivative_study(variant="paper_single_stage", noise_stds=(1e-3, 1e-2, 1e-1,
         sec = time.perf_counter() - t0
         u = run.u
         if method == "savgol":
-            from scipy.signal import savgol_filter
             u = savgol_filter(u, savgol_window, 3, axis=0)
             u[:, 4] = run.u[:, 4]                       # w0 stays exactly constant
         rule = RULES["contribution" if selection == "contribution" else "stls_gamma15"]
@@ -340,12 +336,6 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
         "contribution"`` use the new rule (no gamma; the table column then names the
         table whose layout is compared).
     """
-    import pandas as pd
-    from tqdm import tqdm
-
-    from ..identify import ESTIMATION_DEFAULTS, ESTIMATION_EXCITATION
-    from ..claimdata.tables import compare_with_paper, paper_summary
-
     if excitations is None:
         excitations = {"weak": WEAK_EXCITATION, "estimation": ESTIMATION_EXCITATION}
     for m in methods:
@@ -354,14 +344,11 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
     wins = check_list("savgol_windows", savgol_windows, low=5, high=501, odd=True)
     seed = C.SEED.check(seed)
     if ledger is None:
-        from ..claimdata.ledger import load_ledger
         ledger = load_ledger()
     rows, entries = [], []
     jobs = [(e, sd) for e in excitations for sd in sds]
     for exc_name, sd in tqdm(jobs, desc="decomposition", disable=not progress):
         if records and exc_name in records:
-            from ..systems import PVParams, get_system
-
             run = records[exc_name]
             truth = get_system("single_stage").true_model(PVParams())
             st = ESTIMATION_DEFAULTS["single_stage"].with_(ident_noise_std=sd,

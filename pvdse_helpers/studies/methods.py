@@ -18,7 +18,7 @@ For each system:
    the model was identified at). The re-identified filter switches to its new model at
    the end of the window *plus the CPU time of the fit* (``time.thread_time`` around the
    fit, rounded up to the next step): the model is not there before it is computed;
-4. beside the chapter's EDMDc, its variants (:data:`.edmdc.VARIANTS`: SVD truncation,
+4. beside the chapter's EDMDc, its variants (:data:`.edmdc.EDMD_VARIANTS`: SVD truncation,
    ridge, state x input products) on the same event records.
 
 Measurement streams (:mod:`pvdse_helpers.streams`): the main comparison's UKF column is
@@ -35,7 +35,8 @@ mean of ``||x - x_hat|| / ||x||`` over the states compared.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -52,7 +53,7 @@ from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
 from ..numtext import listed
 from ..validation import ParameterError, check, check_list
-from ..methods.edmdc import VARIANTS as EDMD_VARIANTS
+from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS, resolve
 from ..methods.prediction import free_run_error, one_step_error
 from ..methods.registry import fit_method
@@ -96,9 +97,10 @@ class ComparisonSettings:
     t_after : float
         Record length after ``t_event + ident_window`` [s].
     Rg_after : float
-        Grid resistance after the step [ohm] (before: the paper's 3.5).
+        Grid resistance after the step [ohm] (the knob ``Rg_after``; before: the paper's 3.5).
     sag : float
-        Grid voltage after the sag, a fraction of the nominal.
+        Grid voltage after the sag, a fraction of the nominal [1] (the knob ``sag``; not
+        chapter 08's ``V_sag``, a voltage).
     edmd_degree : int
         Degree of the EDMD dictionary.
     burn_in : float
@@ -116,14 +118,14 @@ class ComparisonSettings:
     pmu_period : float
         PMU reporting period [s].
     edmd_variants : tuple of str
-        Keys of :data:`.edmdc.VARIANTS` run on the event records beside the chapter's
+        Keys of :data:`.edmdc.EDMD_VARIANTS` run on the event records beside the chapter's
         EDMDc (when ``"edmdc"`` is among the methods), on ``stream`` and ``"every_step"``.
     event_streams : tuple of str, optional
         The streams of the event filters (default: ``stream``, ``"every_step"`` and the
         causal ``"pmu_causal"``, those of ``streams``); each must be in ``streams``.
     """
 
-    systems: tuple = ("single_stage", "two_stage")
+    systems: tuple = C.SYSTEM_NAMES
     methods: tuple = tuple(METHODS)
     noise_levels: tuple = (0.01, 0.1, 1.0)
     ident_noise_std: float = 0.1
@@ -180,7 +182,7 @@ class ComparisonSettings:
         return sorted(set(self.noise_levels) | {self.ident_noise_std})
 
     def case(self, ident_noise_std=None, stream=None) -> "cs.CaseSettings":
-        return cs.CaseSettings(t_train=self.ident_window, t_estimate=self.t_estimate,
+        return cs.CaseSettings(ident_window=self.ident_window, t_estimate=self.t_estimate,
                                ident_noise_std=self.ident_noise_std if ident_noise_std is None else ident_noise_std,
                                stream=self.stream if stream is None else stream,
                                pmu_period=self.pmu_period)
@@ -273,34 +275,55 @@ def _errors(x, xh, start, stop=None):
             metrics.mean_relative_norm(x[sl][:, cur], xh[sl][:, cur]))
 
 
-def _filter(fit, model, run, y, case):
-    check_dt(fit, run.dt)
-    try:
-        return cs.run_filter(model, run, y, case).x
-    except est.FilterDivergedError:
-        return None
-
-
-def _filter_many(fits, run, ys, case):
-    """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
-    record, ``ys[stream]`` their measurements: one :func:`pvdse_helpers.estimate.run_ukf_batch`
-    call, and one run per filter when a filter of the batch diverges."""
-    import warnings
-
+def _batch(fits, run, ys, case, x0=None, P0=None, spans=None, keep=None):
+    """Filters ``(fit, stream)`` on one record, ``ys[stream]`` their measurements, in one
+    :func:`pvdse_helpers.estimate.run_ukf_batch` call in which a diverged filter stops
+    (its place holds its FilterDivergedError) and the others go on. They start at the
+    record's true initial state with ``case.P0`` unless ``x0``, ``P0`` and ``spans`` say
+    otherwise; ``keep`` as in run_ukf_batch."""
     for fit, _ in fits:
         check_dt(fit, run.dt)
     S = get_system(run.system)
     ukf = est.UKFSettings(dt=case.dt, measured=S.measured, R=case.R_var, Q=case.Q_filter)
     B = len(fits)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", est.FilterHealthWarning)
-            res = est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
-                                    np.stack([ys[st] for _, st in fits]),
-                                    np.repeat(run.x[:1], B, axis=0), case.P0, ukf, progress=False)
-        return [r.x for r in res]
-    except est.FilterDivergedError:
-        return [_filter(f, f.model, run, ys[st], case) for f, st in fits]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", est.FilterHealthWarning)
+        return est.run_ukf_batch([f.model for f, _ in fits], run.t, run.u,
+                                 np.stack([ys[st] for _, st in fits]),
+                                 np.repeat(run.x[:1], B, axis=0) if x0 is None else x0,
+                                 case.P0 if P0 is None else P0, ukf, spans=spans, keep=keep,
+                                 progress=False, on_divergence="return")
+
+
+def _estimate(r):
+    """A filter's estimates, or None when it diverged."""
+    return None if isinstance(r, est.FilterDivergedError) else r.x
+
+
+def _filter_many(fits, run, ys, case):
+    """Estimates (or None for a diverged filter) of filters ``(fit, stream)`` on one
+    record (:func:`_batch`)."""
+    return [_estimate(r) for r in _batch(fits, run, ys, case)]
+
+
+def _switched(kept, switches, run, ys, case):
+    """Estimates (or None) of the filters whose model switches: ``switches`` holds
+    ``(job, (fit, stream), k)``, the filter ``kept[job]`` (a result of :func:`_batch`, which
+    kept its state at sample ``k``) going on from ``t[k]`` with ``fit``'s model. That is the
+    filter of a :class:`pvdse_helpers.estimate.ModelSchedule` switching at ``t[k]`` (equal
+    to it exactly), with the first model's part taken from the filter already run; one
+    batch for them all. A filter that diverged before ``k`` gives None."""
+    go = [(job, fs, k) for job, fs, k in switches if k in (kept[job].kept or {})]
+    out = {}
+    if go:
+        res = _batch([fs for _, fs, _ in go], run, ys, case,
+                     x0=np.stack([kept[job].kept[k][0] for job, _, k in go]),
+                     P0=np.stack([kept[job].kept[k][1] for job, _, k in go]),
+                     spans=[(k, len(run.t)) for *_, k in go])
+        for (job, _, k), r in zip(go, res):
+            out[(job, k)] = None if isinstance(r, est.FilterDivergedError) else np.concatenate(
+                [kept[job].x[:k + 1], r.x[1:]])
+    return [out.get((job, k)) for job, _, k in switches]
 
 
 def _streams_of(run, y, st):
@@ -320,18 +343,12 @@ def _event_record(system, kind, st: ComparisonSettings, case, seed):
     return run, y
 
 
-def _timed_fit(*args, **kwargs):
-    """(MethodFit, CPU seconds of this thread) of :func:`.registry.fit_method`."""
-    fit = fit_method(*args, **kwargs)
-    return fit, fit.cpu_seconds
-
-
 def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progress=True) -> Comparison:
     """Run the whole comparison (see the module docstring)."""
     st = settings
     rows, ev_rows, stream_rows, fits, records, examples, measurements = [], [], [], {}, {}, {}, {}
     keys = list(st.event_methods)                   # methods, then the EDMDc variants
-    variant_kw = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
+    variant_options = {variant_key(v): EDMD_VARIANTS[v][0] for v in st.edmd_variants}
     n_total = len(st.systems) * (len(st.methods) * len(st.levels) + 2 * len(keys) * st.n_event_seeds
                                  * len(st.event_streams))
     bar = tqdm(total=n_total, desc="methods", disable=not progress)
@@ -339,17 +356,17 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
 
     def fit_key(key, system, x, u, dt, ident, params=None):
         S = get_system(system)
-        if key in variant_kw:
-            return _timed_fit("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
-                              edmd_degree=st.edmd_degree, edmd=variant_kw[key])
-        return _timed_fit(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
+        if key in variant_options:
+            return fit_method("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
+                              edmd_degree=st.edmd_degree, edmd=variant_options[key])
+        return fit_method(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
                           edmd_degree=st.edmd_degree)
 
     for system in st.systems:
         case = st.case()
         train, _ = cs.training_data(system, st.seed, case)
         held, _ = cs.training_data(system, seeding.derive(st.seed, "held_out_record"), case)
-        run, y_every = cs.estimation_record(system, st.seed, case.with_(stream="every_step"))
+        run, y_every = cs.estimation_record(system, st.seed, replace(case, stream="every_step"))
         ys = _streams_of(run, y_every, st)
         records[system] = (run, ys[st.stream])
         measurements[system] = ys
@@ -358,13 +375,13 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             x_meas = ident.add_noise(train.x, st.seed)
             level_fits = {}
             for key in st.methods:
-                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)[0]
+                level_fits[key] = fit_key(key, system, x_meas, train.u, train.dt, ident)
                 bar.update()
             main = level == st.ident_noise_std
             if main:
                 fits.update({(system, k): f for k, f in level_fits.items()})
-                for v in variant_kw:
-                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)[0]
+                for v in variant_options:
+                    fits[(system, v)] = fit_key(v, system, x_meas, train.u, train.dt, ident)
             jobs = [(k, name) for k in st.methods for name in (st.streams if main else (st.stream,))]
             xs = _filter_many([(level_fits[k], name) for k, name in jobs], run, ys, case)
             for (key, name), xh in zip(jobs, xs):
@@ -390,17 +407,31 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
             k_after = k_re if kind == "Rg" else k_ev
             variant_streams = tuple(dict.fromkeys(n for n in (st.stream, "every_step") if n in st.event_streams))
             jobs = [(k, name) for k in keys
-                    for name in (variant_streams if k in variant_kw else st.event_streams)]
-            xs = _filter_many([(fits[(system, k)], name) for k, name in jobs], erun, eys, case)
-            kept = dict(zip(jobs, xs))
-            shown = {}
-            new_fits = {}
+                    for name in (variant_streams if k in variant_options else st.event_streams)]
+            new_fits, k_sw, at_end = {}, {}, set()
             if kind == "Rg":
                 x_meas = ident.add_noise(erun.x, eseed)
                 sel = slice(k_ev, k_re)
                 params = PVParams().with_(Rg=st.Rg_after)
                 for key in keys:
                     new_fits[key] = fit_key(key, system, x_meas[sel], erun.u[sel], erun.dt, ident, params=params)
+                    k_sw[key] = min(switch_step(k_re, new_fits[key].cpu_seconds, erun.dt), len(erun.t) - 2)
+                # the same filter switched at the window's end too, as if the fit took no
+                # time (what the fit's CPU time costs), on two streams
+                at_end = {(key, name) for key, name in jobs
+                          if name in (st.stream, "every_step") and key not in variant_options}
+            # the filters that keep their model, each keeping its state where the
+            # re-identified one takes over; then those, in one batch
+            res = _batch([(fits[(system, k)], name) for k, name in jobs], erun, eys, case,
+                         keep=[(k_sw[k],) + ((k_re,) if (k, name) in at_end and k_sw[k] > k_re else ())
+                               for k, name in jobs] if kind == "Rg" else None)
+            kept = {job: _estimate(r) for job, r in zip(jobs, res)}
+            switches = ([(job, (new_fits[job[0]], job[1]), k_sw[job[0]]) for job in jobs]
+                        + [(job, (new_fits[job[0]], job[1]), k_re) for job in jobs
+                           if job in at_end and k_sw[job[0]] > k_re]) if kind == "Rg" else []
+            switched = dict(zip([(job, k) for job, _, k in switches],
+                                _switched(dict(zip(jobs, res)), switches, erun, eys, case)))
+            shown = {}
             for key, name in jobs:
                 xh = kept[(key, name)]
                 row = dict(system=system, method=key, event=kind, seed=eseed, stream=name)
@@ -412,28 +443,20 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
                     if name == st.stream and key in st.methods:
                         shown[key] = xh
                 if kind == "Rg":
-                    new, cpu = new_fits[key]
-                    k_sw = min(switch_step(k_re, cpu, erun.dt), len(erun.t) - 2)
-                    sched = est.ModelSchedule((0.0, float(erun.t[k_sw])),
-                                              (fits[(system, key)].model, new.model))
-                    xr = _filter(new, sched, erun, eys[name], case)
-                    row.update(reid_seconds=new.fit_seconds, reid_cpu_seconds=cpu,
-                               switch_delay=float(erun.t[k_sw] - erun.t[k_re]))
+                    new = new_fits[key]
+                    xr = switched[((key, name), k_sw[key])]
+                    row.update(reid_seconds=new.fit_seconds, reid_cpu_seconds=new.cpu_seconds,
+                               switch_delay=float(erun.t[k_sw[key]] - erun.t[k_re]))
                     if xr is None:
                         row.update(after_reid=np.inf, after_reid_currents=np.inf)
                     else:
                         row["after_reid"], row["after_reid_currents"] = _errors(erun.x, xr, k_re)
                         if name == st.stream and key in st.methods:
                             shown[key + " (re-identified)"] = xr
-                    at_end_run = name in (st.stream, "every_step") and key not in variant_kw
-                    if at_end_run and k_sw > k_re:
-                        # the same filter switched at the window's end, as if the fit
-                        # took no time: what the fit's CPU time costs
-                        at_end = est.ModelSchedule((0.0, float(erun.t[k_re])),
-                                                   (fits[(system, key)].model, new.model))
-                        xe = _filter(new, at_end, erun, eys[name], case)
+                    if (key, name) in at_end and k_sw[key] > k_re:
+                        xe = switched[((key, name), k_re)]
                         row["after_reid_at_end"] = _errors(erun.x, xe, k_re)[0] if xe is not None else np.inf
-                    elif at_end_run:
+                    elif (key, name) in at_end:
                         row["after_reid_at_end"] = row["after_reid"]
                 ev_rows.append(row)
                 bar.update()

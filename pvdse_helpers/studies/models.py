@@ -12,11 +12,15 @@ import dataclasses
 import warnings
 
 import numpy as np
+import pandas as pd
 
+from .. import identify as idf
+from ..config import configure
 from ..knobs.catalogue import GAMMA, N_SEEDS
-from ..systems import PVParams, get_system, single_stage
-from ..systems import control as C
+from ..simulate import Event, Scenario, simulate
+from ..systems import PVParams, control as C, get_system, single_stage
 from ..validation import check, check_list
+from . import identification as ch02
 
 
 def model_checks(params: PVParams = PVParams()) -> dict:
@@ -70,8 +74,6 @@ def least_pcc_power(I1q, grid_voltages, params: PVParams = PVParams(), span=60.0
 def eigen_table(ev):
     """One row per eigenvalue, the least stable first: real part [1/s], imaginary part
     [rad/s], frequency [Hz] and damping ratio [1]."""
-    import pandas as pd
-
     ev = np.asarray(ev)
     ev = ev[np.argsort(-ev.real)]
     return pd.DataFrame({"Re [1/s]": ev.real, "Im [rad/s]": ev.imag,
@@ -81,9 +83,9 @@ def eigen_table(ev):
 
 def step_events(system, t_step, pv_step, sag, Rg, Rg_after):
     """The three events of the step responses, ``{label: Event}``: the PV current scaled by
-    ``pv_step``, the grid voltage by ``sag`` and ``Rg`` changed to ``Rg_after`` at ``t_step``."""
-    from ..simulate import Event
-
+    ``pv_step`` [1], the grid voltage by ``sag`` (the knob ``sag``, a fraction of the
+    nominal grid voltage [1]) and ``Rg`` [ohm] changed to ``Rg_after`` [ohm] (the knob
+    ``Rg_after``) at ``t_step`` [s]."""
     op = C.OperatingPoint.default(system)
     return {f"PV current ×{pv_step:g}": Event(t_step, "pv_current", value=pv_step * op.Ipv),
             f"grid voltage ×{sag:g}": Event(t_step, "grid_voltage", value=sag),
@@ -92,8 +94,6 @@ def step_events(system, t_step, pv_step, sag, Rg, Rg_after):
 
 def step_runs(system, events, t_end, dt, params: PVParams = PVParams()):
     """One noise-free closed-loop run from the operating point per event: ``{label: SimResult}``."""
-    from ..simulate import Scenario, simulate
-
     op = C.OperatingPoint.default(system)
     return {label: simulate(system, t_end=t_end, dt=dt, params=params, operating_point=op,
                             scenario=Scenario(events=[ev]), progress=False)
@@ -141,12 +141,6 @@ def q_term_study(n_seeds=5, gamma=15.0, methods=("single", "stls"), first_seed=0
         ``spurious_q`` (the spurious entries that are the ``Ioq*Voq/Vdc`` feature) and
         ``spurious_terms`` (each spurious entry as ``feature -> dstate/dt``).
     """
-    import pandas as pd
-
-    from .. import identify as idf
-    from ..config import configure
-    from . import identification as ch02
-
     n_seeds = N_SEEDS.check(n_seeds)
     gamma = GAMMA.require(gamma)
     S = get_system("single_stage")

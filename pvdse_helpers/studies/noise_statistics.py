@@ -27,15 +27,20 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pandas as pd
 
-from .. import seeding
 from .. import estimate as est
+from .. import microgrid as mg
+from .. import seeding
 from ..estimate.health import MAX_GAP_S
+from ..features import FeatureModel
 from ..identify import identify_system
+from ..microgrid.estimation import MEASURED, _unit_inputs, euler_residual_cov
 from ..simulate import Excitation, measure, simulate
 from ..streams import STREAM_WORDS, STREAMS, measurement_stream
 from ..systems import PVParams, get_system
 from ..timeseries import window_mask
+from ..validation import ParameterError
 
 MODEL_LABELS = ("data-driven", "physics")
 #: an estimate of Q or R has converged once its mean variance stays within this factor of the truth's
@@ -112,8 +117,6 @@ def one_step_Q(model, run):
     """The true Q of an Euler filter with ``model`` on ``run``: the covariance of its
     one-step errors on the true states, the truth's process noise plus what the Euler
     step of the model misses (:func:`pvdse_helpers.microgrid.estimation.euler_residual_cov`)."""
-    from ..microgrid.estimation import euler_residual_cov
-
     return euler_residual_cov(model, run.x, run.u, float(run.t[1] - run.t[0]))
 
 
@@ -167,10 +170,7 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
     t : ndarray
         Time grid of the records [s].
     """
-    import pandas as pd
-
     if stream not in STREAMS:
-        from ..validation import ParameterError
         raise ParameterError(f"parameter 'stream' must be one of {list(STREAMS)}, got {stream!r}")
     horizon = cfg.t_estimate if t_estimate is None else float(t_estimate)
     factors = list(cfg.factors if factors is None else factors)
@@ -199,10 +199,13 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
                     settings, keys = [], []
                     for fq, fr in pairs:
                         for j, s in enumerate(seeds):
-                            kw = ({} if mem is None else
-                                  dict(adapt=filt, adapt_forgetting=forget[mem], adapt_window=mem,
-                                       adapt_R_statistic=r_statistic))
-                            settings.append(est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, **kw))
+                            if mem is None:
+                                ukf = est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var)
+                            else:
+                                ukf = est.UKFSettings(dt=cfg.dt, Q=fq * q_true[j], R=fr * cfg.R_var, adapt=filt,
+                                                      adapt_forgetting=forget[mem], adapt_window=mem,
+                                                      adapt_R_statistic=r_statistic)
+                            settings.append(ukf)
                             keys.append((fq, fr, s))
                     results = _batch(model, runs, ys, x0, settings)
                     for (fq, fr, s), res in zip(keys, results):
@@ -222,7 +225,6 @@ def misspecification_study(cfg, models, params=None, *, stream="every_step", t_e
     err = df["error measured [V]"] + df["error unmeasured [A]"]
     bound = df[(df["filter"] == "fixed") & (df["Q factor"] == 1) & (df["R factor"] == 1)]
     if bound.empty:
-        from ..validation import ParameterError
         raise ParameterError(f"parameter 'factors' must hold 1 and 'filters' 'fixed' (the bound), "
                              f"got {factors!r} and {list(filters)!r}")
     ref = bound.set_index(["system", "model", "seed"])
@@ -277,8 +279,6 @@ def method_summary(runs):
     settling times over the filters started from a wrong Q (or R), a never-settled one
     counting as never (:func:`settling`), with the share that never settled, and the
     median ratios of the final adapted Q and R to the true ones."""
-    import pandas as pd
-
     d = mis_specified(runs)
     out = {}
     for filt, g in d.groupby("filter", sort=False):
@@ -307,8 +307,6 @@ def stream_study(cfg, models, method, params=None, headline=None):
     filter and ``method``) on every measurement stream, on the same truth records.
     ``headline``: the rows already run on the every-step stream (reused). Returns the
     rows of every stream (column ``stream``)."""
-    import pandas as pd
-
     seeds = list(range(cfg.seed, cfg.seed + cfg.n_seeds))
     records = {name: truth_records(cfg, name, cfg.t_estimate, seeds, params) for name in cfg.systems}
     parts = []
@@ -324,8 +322,6 @@ def stream_study(cfg, models, method, params=None, headline=None):
 def stream_summary(runs, method):
     """Per stream (in words): the geometric-mean error ratio of the fixed filter and of
     ``method``, their quotient (below 1: adapting paid) and the NEES distance of both."""
-    import pandas as pd
-
     rows = {}
     for stream, g in runs.groupby("stream", sort=False):
         a, f = geometric_ratio(g, method), geometric_ratio(g, "fixed")
@@ -340,8 +336,6 @@ def statistic_study(cfg, models, method, params=None, headline=None):
     of the posterior residual, over every pair of factors on the headline records,
     beside the fixed filter (from ``headline``, the rows of :func:`misspecification_study`,
     reused with their bound): the rows of both, column ``R statistic``."""
-    import pandas as pd
-
     inn = misspecification_study(cfg, models, params, filters=("fixed", method), r_statistic="innovation")[0]
     if headline is None:
         return inn
@@ -354,8 +348,6 @@ def memory_study(cfg, models, method, params=None):
     and record lengths ``cfg.memory_records`` [s], with Q and R off by the smallest and
     largest factor of ``cfg.factors`` (and 1): the rows of every filter (columns
     ``memory``, ``record [s]``)."""
-    import pandas as pd
-
     ends = sorted({min(cfg.factors), 1.0, max(cfg.factors)})
     parts = [misspecification_study(cfg, models, params, t_estimate=T, memories=cfg.memories,
                                     filters=("fixed", method), factors=ends)[0]
@@ -367,8 +359,6 @@ def memory_grid(runs, method):
     """From :func:`memory_study`: per (record [s], memory [updates]) the geometric-mean
     error ratio of ``method`` over the fixed filter's on the same records (below 1:
     adapting paid), with the per-seed values (column ``per seed``)."""
-    import pandas as pd
-
     rows = []
     for T, g in runs.groupby("record [s]"):
         fixed, fixed_seed = geometric_ratio(g, "fixed"), geometric_ratio(g, "fixed", by="seed")
@@ -444,8 +434,6 @@ def robust_study(cfg, models, params=None):
         health verdict, the longest measurement gap [s] and the share of samples given
         weight < 1.
     """
-    import pandas as pd
-
     records = [seeding.derive(cfg.seed, "robust_record", i) for i in range(cfg.n_seeds)]
     rows = []
     for name in cfg.systems:
@@ -459,7 +447,7 @@ def robust_study(cfg, models, params=None):
                "outliers": [with_outliers(y, rng, cfg.outlier_share, (10, 50), np.sqrt(cfg.R_var))
                             for y in ys]}
         for scenario, yb in bad.items():
-            for robust in est.ROBUST:
+            for robust in est.ROBUST_UPDATES:
                 settings = [est.UKFSettings(dt=cfg.dt, Q=cfg.q_truth, R=cfg.R_var, robust=robust)] * len(records)
                 for s, run, res in zip(range(cfg.n_seeds), runs, _batch(models[(name, "data-driven")], runs, yb, x0, settings)):
                     meas_err, unmeas_err = state_errors(res, run, cfg.burn_in)
@@ -500,8 +488,6 @@ def long_gap_run(cfg, models, params=None):
 def microgrid_run(cfg):
     """The microgrid's truth run of :func:`microgrid_case` (no events, ``cfg.t_microgrid``,
     process noise ``cfg.q_truth``), to share between its cases."""
-    from .. import microgrid as mg
-
     grid = mg.Microgrid(mg.load_feeder())
     return grid.simulate(cfg.t_microgrid, dt=cfg.dt, events=mg.NO_EVENTS, process_noise=cfg.q_truth,
                          seed=cfg.seed, progress=False)
@@ -527,20 +513,17 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
         One row per unit and filter: the errors, NEES / n, NIS / m and the R
         convergence time [s]; ``ratio`` the error over the bound's.
     """
-    import pandas as pd
-
-    from .. import microgrid as mg
-    from ..microgrid.estimation import MEASURED, _unit_inputs
-
     run = microgrid_run(cfg) if run is None else run
     lf = mg.LocalFilter(R_var=cfg.R_var, Q=cfg.q_truth, seed=cfg.seed, stream=stream, pmu_period=cfg.pmu_period)
     window, forgetting = ((cfg.adapt_window, cfg.adapt_forgetting) if memory is None
                           else (int(memory), forgetting_of(memory)))
     unit_params = mg.per_unit_params(PVParams(), len(run.feeder.unit_names))
-    filters = {"fixed": dict(R=cfg.mg_R_factor * cfg.R_var),
-               method: dict(R=cfg.mg_R_factor * cfg.R_var, adapt=method, adapt_noise="R",
-                            adapt_forgetting=forgetting, adapt_window=window),
-               "true R": dict(R=cfg.R_var)}
+    # each filter's UKFSettings, given a unit's process-noise Q
+    filters = {"fixed": lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.mg_R_factor * cfg.R_var),
+               method: lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.mg_R_factor * cfg.R_var,
+                                                 adapt=method, adapt_noise="R", adapt_forgetting=forgetting,
+                                                 adapt_window=window),
+               "true R": lambda Q: est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=Q, R=cfg.R_var)}
     units = {}
     for name in run.feeder.unit_names:
         i, res, y, x0, _ = _unit_inputs(run, None, lf, name)
@@ -551,8 +534,8 @@ def microgrid_case(cfg, method, stream="every_step", memory=None, run=None):
     for kind in dict.fromkeys(u[0] for u in units.values()):       # one batch per kind and filter
         names = [n for n, u in units.items() if u[0] == kind]
         group = [units[n] for n in names]
-        for filt, kw in filters.items():
-            settings = [est.UKFSettings(dt=cfg.dt, measured=MEASURED, Q=g[5], **kw) for g in group]
+        for filt, ukf_settings in filters.items():
+            settings = [ukf_settings(g[5]) for g in group]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", est.FilterHealthWarning)
                 results = est.run_ukf_batch([g[1] for g in group], run.t, np.stack([g[2].u for g in group]),
@@ -612,8 +595,6 @@ def linear_record(n_steps=20000, seed=0):
     noise of the variances :data:`LINEAR_Q` per Euler step of 0.01 s, measured with
     white noise of :data:`LINEAR_R`: a system whose true Q and R are exactly known.
     Returns ``(model, t, u, x, y)``."""
-    from ..features import FeatureModel
-
     dt = 0.01
     m = FeatureModel.from_terms(("a", "b"), ("u",), {"a": {"a": -1.0, "u": 1.0}, "b": {"b": -2.0, "a": 1.0}})
     rng = np.random.default_rng(seed)
@@ -642,8 +623,6 @@ def linear_check(methods, starts=((1.0, 1.0), (100.0, 0.01)), seeds=(0, 1, 2), n
     pandas.DataFrame
         Columns method, Q factor, R factor, ``"Q off [factor]"``, ``"R off [factor]"``, ``"NIS / m"``.
     """
-    import pandas as pd
-
     q, r = np.array(LINEAR_Q), np.array(LINEAR_R)
     rows = []
     recs = [linear_record(n_steps, s) for s in seeds]
