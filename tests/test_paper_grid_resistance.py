@@ -89,7 +89,7 @@ def _case(errors=None, rg_after=(2.0, LG), **kw):
     return RgCase(system="single_stage", t=1.0 + np.arange(10) * 0.1, x=x, estimates=est,
                   errors=_own() if errors is None else errors, model_before=None, model_after=None,
                   rg_before=(3.5, LG), rg_after=rg_after, windows=WINDOWS,
-                  params=dict(Rg_before=3.5, Rg_after=2.0, t_step=1.4, window=0.2, seed=7), **kw)
+                  params=dict(Rg_before=3.5, Rg_after=2.0, t_step=1.4, ident_window=0.2, seed=7), **kw)
 
 
 # ------------------------------------------------------------------ paper_scale_table

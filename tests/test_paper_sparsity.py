@@ -284,7 +284,7 @@ def test_the_contribution_rule_beside_the_sweep():
 def test_the_chapters_stream_and_another_error():
     """Every part of the rules reads the error it is given (here ranked otherwise than the
     default one: best 15, then 8, 10 and 5)."""
-    settings = studies.CaseSettings().with_(stream="every_step")
+    settings = studies.CaseSettings(stream="every_step")
     other = {5.0: [4.0, 4.0], 8.0: [2.0, 2.0], 10.0: [3.0, 3.0], 15.0: [1.0, 1.0]}
     pick = lambda df: [other[g][k] for g, k in zip(df.gamma, df.seed)]     # noqa: E731
     runs = HEAD.assign(other=pick(HEAD))
