@@ -50,6 +50,12 @@ added its tests (the last column)::
     paper/observability.py         427     423        0         0           4  100.0 %  126 s  124 s  9e80a2c
     paper/models.py                494     490        0         0           4  100.0 %  134 s  124 s  c48cb6b
 
+No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
+with its reason. Not measured yet: ``paper/identification.py``,
+``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py``,
+``estimate/adaptive.py``, ``estimate/settings.py``, ``estimate/reference.py`` and
+``simulate.py``.
+
 The five survivors of the first table, neither equivalent nor killed:
 
 * ``metrics.time_to_error_band``: the step of a one-sample record taken as 2 s instead of
