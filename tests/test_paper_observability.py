@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.paper import observability as rules
 
@@ -76,7 +77,7 @@ RG = {2.9: SimpleNamespace(observable=True, rank=6, n=6), 4.0: SimpleNamespace(o
 
 def _good_traj():
     return {(s, m, ms): _traj(1.0 if ms == Y3 else 0.0, 1e-3 if ms == Y3 else [1e-19, 3e-19, 2e-19])
-            for s in ("single_stage", "two_stage") for m in ("physics", "identified") for ms in (Y3, AC)}
+            for s in SYSTEM_NAMES for m in ("physics", "identified") for ms in (Y3, AC)}
 
 
 def _records(ac=AC_TEST, rg=RG, single=None, two=None, traj=None, **kw):
