@@ -560,28 +560,26 @@ def test_reidentification_without_excitation_fails():
 
 # ------------------------------------------------------------ notebooks, fast mode
 @pytest.mark.parametrize("name", ["05_sparsity_sweep", "06_noise_sweep", "07_parameter_change"])
-def test_notebook_runs_in_fast_mode(name, tmp_path, monkeypatch):
-    pm = pytest.importorskip("papermill")
-    monkeypatch.setenv("PVDSE_CLAIMS_DIR", str(tmp_path / "claims"))
-    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
-    monkeypatch.setenv("OMP_NUM_THREADS", "1")
-    out = tmp_path / f"{name}.ipynb"
-    pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out),
-                        parameters=dict(fast=True), cwd=str(ROOT / "notebooks"),
-                        progress_bar=False, kernel_name="python3")
-    records = json.loads((tmp_path / "claims" / f"{name}.json").read_text())
+def test_fast_build_keeps_the_papers_settings(name, real_book):
+    """Read from the session's one fast build of the book (the ``real_book`` fixture),
+    not from a second run of the chapter: its claims are its own, fast mode shortens
+    horizons and seeds but never the paper's settings (the settings claims hold in the
+    fast build as in the full one), and it drew its figures."""
+    import nbformat
+
+    paths, res = real_book
+    assert name not in {r.name for r in res.failed}
+    records = json.loads((paths.executed / f"{name}.claims.json").read_text())
     prefix = {"05_sparsity_sweep": "gamma.", "06_noise_sweep": "noise.",
               "07_parameter_change": "rg."}[name]
     assert records and all(r["id"].startswith(prefix) for r in records)
-    # fast mode shortens horizons and seeds, never the paper's settings: the settings
-    # claims hold in the fast build as in the full one
     settings_ids = {"gamma.set", "gamma.system", "noise.sigma_set", "rg.step", "rg.window"}
     status = {r["id"]: r["status"] for r in records}
+    assert settings_ids & set(status)
     assert {i: status[i] for i in settings_ids & set(status)} == {
         i: "reproduced" for i in settings_ids & set(status)}
-    import nbformat
-
-    nb = nbformat.read(str(out), as_version=4)
+    nb = nbformat.read(str(paths.executed / f"{name}.ipynb"), as_version=4)
+    assert nb.metadata["papermill"]["parameters"].get("fast") is True
     images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
                  for o in c.get("outputs", []))
     assert images >= 2
