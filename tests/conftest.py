@@ -91,6 +91,27 @@ def tiny_book(tmp_path):
                  hash_inputs=(helpers, ROOT / "environment.txt"))
 
 
+@pytest.fixture(scope="session")
+def _numba_kernels(tmp_path_factory):
+    """One folder of compiled numba kernels per test process (each xdist worker has its
+    own base folder, so no two processes write it at once)."""
+    return tmp_path_factory.mktemp("numba-kernels")
+
+
+@pytest.fixture
+def tiny_book_warm(tiny_book, _numba_kernels):
+    """The tiny book, its build folder's numba cache a link to the test process's one.
+
+    A command-line build (``main(["build", ...])`` or ``python -m pvdse_helpers build``)
+    keys its chapters' cache on this package's sources, so it compiles the numba groups
+    its chapters use (the plants, for 01_models) into ``<build>/numba-cache`` first: cold,
+    about 14 s of CPU each time. With the link the first such build of the process compiles
+    them and the others load them, as a rebuild of the book does."""
+    tiny_book.build.mkdir(parents=True, exist_ok=True)
+    (tiny_book.build / "numba-cache").symlink_to(_numba_kernels, target_is_directory=True)
+    return tiny_book
+
+
 @pytest.hookimpl(tryfirst=True)     # before pytest-xdist reads the xdist_group markers
 def pytest_collection_modifyitems(config, items):
     """Every test that builds the real book (through the ``real_book`` fixture, directly

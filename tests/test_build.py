@@ -229,8 +229,8 @@ def test_bad_parameters_fail_early(tiny_book):
 
 
 # ------------------------------------------------------------------ the tiny book, end to end
-def test_tiny_build_cache_force_and_failure(tiny_book, monkeypatch):
-    P = tiny_book
+def test_tiny_build_cache_force_and_failure(tiny_book_warm, monkeypatch):
+    P = tiny_book_warm
     res = B.build(P, fast=True, progress=False)
     assert [(r.name, r.ok, r.cached) for r in res.runs] == [("01_models", True, False)]
     assert res.index_html.exists()
@@ -717,6 +717,21 @@ def test_chapters_start_longest_first_by_their_last_run(tmp_path):
     B.cache_files("02_identification", paths)[2].write_text("{damaged")
     order = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
     assert [p.name for p in order] == ["01_models", "02_identification", "new"]
+
+
+def test_the_build_compiles_only_the_groups_its_chapters_use(monkeypatch):
+    from pvdse_helpers import warmup
+
+    assert scheduling.warm_groups([]) == []
+    assert scheduling.warm_groups(["01_models"]) == ["plants"]
+    assert scheduling.warm_groups(["03_observability", "04_ukf"]) == [
+        g for g in warmup.GROUPS if g in ("plants", "ukf")]
+    assert scheduling.warm_groups(["08_microgrid"]) == list(warmup.GROUPS)   # not listed: all
+    # a group brings the groups it must follow, and theirs
+    monkeypatch.setattr(scheduling, "CHAPTER_GROUPS", {"x": ("microgrid",)})
+    monkeypatch.setattr(scheduling, "GROUPS", {"a": None, "plants": None, "microgrid": None})
+    monkeypatch.setattr(scheduling, "NEEDS", {"microgrid": ("plants",), "plants": ("a",)})
+    assert scheduling.warm_groups(["x"]) == ["a", "plants", "microgrid"]
 
 
 def test_the_schedule_starts_each_task_once_its_needs_have_ended():

@@ -210,10 +210,10 @@ def _sleeping_chapter(path, pid_file):
 
 
 @pytest.mark.parametrize("signum,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_the_build_cleanly(tiny_book, tmp_path, signum, code):
+def test_a_signal_stops_the_build_cleanly(tiny_book_warm, tmp_path, signum, code):
     import psutil
 
-    P = tiny_book
+    P = tiny_book_warm
     pid_file = tmp_path / "kernel.pid"
     # chapters start longest first (build.EXPECTED_SECONDS): 02 runs, 01 waits behind it
     _sleeping_chapter(P.notebooks / "02_identification.ipynb", pid_file)

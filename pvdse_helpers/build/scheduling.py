@@ -144,8 +144,9 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
 
 def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings):
     """Compile the numba kernels and run the chapters of ``todo`` on ``jobs`` threads in
-    one schedule (:func:`_schedule`): the warm-up groups first, each after the groups it
-    needs (:data:`pvdse_helpers.warmup.NEEDS`), then the chapters longest first (by their
+    one schedule (:func:`_schedule`): the warm-up groups the chapters use first
+    (:func:`warm_groups`), each after the groups it needs
+    (:data:`pvdse_helpers.warmup.NEEDS`), then the chapters longest first (by their
     last run's time, when known, so that the last one to finish is a short one), each as
     soon as the groups it uses (:data:`pvdse_helpers.warmup.CHAPTER_GROUPS`) are compiled,
     rather than after all of them; a chapter not listed there waits for every group."""
@@ -162,7 +163,7 @@ def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timi
             print("compiling the numba kernels (or loading them from build/numba-cache)",
                   file=sys.stderr, flush=True)
         tasks += [_Task(f"numba:{g}", tuple(f"numba:{n}" for n in NEEDS.get(g, ())),
-                        _warm_group, (g, paths, timeout)) for g in GROUPS]
+                        _warm_group, (g, paths, timeout)) for g in warm_groups(p.name for p, _, _ in todo)]
     state = {"preloader": preloader}
     lock = threading.Lock()
 
@@ -205,6 +206,25 @@ def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timi
         start = state.get("chapters start", t0)
         timings["before chapters"] = start - t0
         timings["chapters"] = time.perf_counter() - start
+
+
+def warm_groups(chapters) -> list:
+    """The numba groups the build compiles before ``chapters`` run, in the order of
+    :data:`pvdse_helpers.warmup.GROUPS`: those the chapters use
+    (:data:`~pvdse_helpers.warmup.CHAPTER_GROUPS`; a chapter not listed there uses all)
+    and those they must follow (:data:`~pvdse_helpers.warmup.NEEDS`). A build of one
+    chapter compiles only its own groups: ``build --only 01_models`` compiles the plants,
+    not the filter or the microgrid."""
+    wanted = set()
+    for name in chapters:
+        wanted.update(CHAPTER_GROUPS.get(name, tuple(GROUPS)))
+    todo = list(wanted)
+    while todo:
+        for need in NEEDS.get(todo.pop(), ()):
+            if need not in wanted:
+                wanted.add(need)
+                todo.append(need)
+    return [g for g in GROUPS if g in wanted]
 
 
 def _last_seconds(page: Page, paths: Paths) -> float:
