@@ -122,6 +122,9 @@ TARGETS = {
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
+    # not the chapter 01 model rule of test_paper_rules (it builds the plant's checks, 9 s)
+    "pvdse_helpers/paper/identification.py": ("tests/test_paper_identification.py", "tests/test_paper_rules.py",
+                                              "-k", "not model_rules_read_the_plant"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
