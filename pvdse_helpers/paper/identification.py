@@ -234,12 +234,13 @@ def record_agreement_counts(rec, counts, method):
         entries = int(mine.entries.iloc[0])
         whole = [METHOD_WORDS[m] for m in [method] + sorted(set(c.method) - {method})
                  if c[c.method == m].agree.median() >= entries]
-        note = (f"{METHOD_WORDS[method]}: {int(mine.agree.min())} to {int(mine.agree.max())} of {entries} "
-                f"printed entries agree over {len(mine)} draws; "
-                + "; ".join(f"{METHOD_WORDS[m]}: {int(c[c.method == m].agree.min())} to "
-                            f"{int(c[c.method == m].agree.max())}" for m in sorted(set(c.method) - {method}))
-                + "; the printed table is consistent with "
-                + (" and ".join(f"the {w}" for w in whole) if whole else "neither mode at this noise level"))
+        note = "; ".join(
+            [f"{METHOD_WORDS[method]}: {int(mine.agree.min())} to {int(mine.agree.max())} of {entries} "
+             f"printed entries agree over {len(mine)} draws"]
+            + [f"{METHOD_WORDS[m]}: {int(c[c.method == m].agree.min())} to {int(c[c.method == m].agree.max())}"
+               for m in sorted(set(c.method) - {method})]
+            + ["the printed table is consistent with "
+               + (" and ".join(f"the {w}" for w in whole) if whole else "neither mode at this noise level")])
         out.append(rec.record(f"ident.{table}_agreement", float(mine.agree.median()), note=note,
                               samples=[int(a) for a in mine.agree], alternatives=alts,
                               quantity=f"printed entries in agreement, median over {len(mine)} draws"))
@@ -303,7 +304,9 @@ def record_spurious_removed(rec, tab, long, method):
 
     mine = per_draw(method)
     flags = list(mine["sum"] == mine["count"])
-    lsq = long[long.id.isin(list(tab.id)) & (long.method == method)].groupby("id", sort=False).lstsq.median()
+    # in the order of tab's cells, which the note pairs with the paper's values
+    cells = long[long.id.isin(list(tab.id)) & (long.method == method)]
+    lsq = cells.groupby("id").lstsq.median().reindex(list(tab.id))
     others = {m: list(per_draw(m)["sum"] == per_draw(m)["count"]) for m in sorted(set(long.method) - {method})}
     alts = {METHOD_WORDS[m]: _majority(f) for m, f in others.items()}
     return rec.record(
@@ -350,20 +353,20 @@ def record_matches_physics(rec, physics, library, ident_noise_std, method="stls"
     flags = ok(mine)
     alts = {METHOD_WORDS[m]: _majority(ok(physics[physics.method == m]))
             for m in sorted(set(physics.method) - {method})}
-    rest = "; ".join(f"{METHOD_WORDS[m]}: criterion met in {sum(ok(d))} of {len(d)}, "
-                     f"{int(d.match.min())}-{int(d.match.max())} entries within 2 %, largest error "
-                     f"{100 * d.max_rel_error.min():.3g}-{100 * d.max_rel_error.max():.3g} %, spurious "
-                     f"{int(d.spurious.min())}-{int(d.spurious.max())}"
-                     for m, d in physics.groupby("method") if m != method)
+    rest = [f"{METHOD_WORDS[m]}: criterion met in {sum(ok(d))} of {len(d)}, "
+            f"{int(d.match.min())}-{int(d.match.max())} entries within 2 %, largest error "
+            f"{100 * d.max_rel_error.min():.3g}-{100 * d.max_rel_error.max():.3g} %, spurious "
+            f"{int(d.spurious.min())}-{int(d.spurious.max())}"
+            for m, d in physics.groupby("method") if m != method]
     n_true = int((mine.match + mine.off + mine.missing).iloc[0])
     return rec.record(
         "ident.matches_physics", _majority(flags),
-        note=(f"gamma 15, library {library}, {METHOD_WORDS[method]} (the paper's Section III-3), noise std "
-              f"{ident_noise_std:g} (chosen here) over {len(mine)} draws: criterion met in {sum(flags)}; "
-              f"{int(mine.match.min())}-{int(mine.match.max())} of {n_true} plant entries within 2 %, largest "
-              f"error of a kept plant entry {100 * mine.max_rel_error.min():.3g}-"
-              f"{100 * mine.max_rel_error.max():.3g} %, spurious {int(mine.spurious.min())}-"
-              f"{int(mine.spurious.max())}; " + rest),
+        note="; ".join([f"gamma 15, library {library}, {METHOD_WORDS[method]} (the paper's Section III-3), noise "
+                        f"std {ident_noise_std:g} (chosen here) over {len(mine)} draws: criterion met in "
+                        f"{sum(flags)}", f"{int(mine.match.min())}-{int(mine.match.max())} of {n_true} plant "
+                        f"entries within 2 %, largest error of a kept plant entry "
+                        f"{100 * mine.max_rel_error.min():.3g}-{100 * mine.max_rel_error.max():.3g} %, spurious "
+                        f"{int(mine.spurious.min())}-{int(mine.spurious.max())}"] + rest),
         samples=[bool(f) for f in flags], alternatives=alts,
         quantity=f"draws in which the support is the plant's and every entry within 2 %: "
                  f"{sum(flags)} of {len(flags)} (entries within 2 % per draw: "
