@@ -178,6 +178,9 @@ _ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the li
 _INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
+_SIGNED_NONE = ("absolute is read for truth only (threshold_relative's and rule_on_printed_tables' "
+                "'if absolute'): None is the signed reading, as False")
+_ONE_OTHER = "METHOD_WORDS has two modes: there is at most one other, so the join never puts a separator"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -315,6 +318,17 @@ EQUIVALENT: dict = {
             "needs_vdc on a model's trajectory reads no linearisation's table",
         ("record_observability_claims", 'sv=float(np.median(r_ac.smallest)) if r_ac is not None else '
                                         'float("NAN"))}'): _NAN,
+    },
+    "pvdse_helpers/paper/identification.py": {
+        ("threshold_readings", "removed_printed = {g: threshold_removals(model, g, absolute=None) for g in gammas}"):
+            _SIGNED_NONE,
+        ("threshold_readings", "printed_wrong = rule_on_printed_tables(ledger, tables, absolute=None)"): _SIGNED_NONE,
+        ("record_threshold_rule", "ok_pr, ours_pr, wrong_pr = judge(None)"): _SIGNED_NONE,
+        ("record_spurious_removed", '+ "XXXX".join(f", the {METHOD_WORDS[m]} in {sum(f)}" for m, f in '
+                                    'others.items())'): _ONE_OTHER,
+        ("physics_over_draws", 'return d.groupby("method", sort=None).agg('): "groupby tests sort for truth only",
+        ("recovered_by_data", 'return full_table.groupby("data", sort=None)["recovers"].any()'):
+            "groupby tests sort for truth only",
     },
     "pvdse_helpers/paper/noise.py": {
         ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '

@@ -120,6 +120,15 @@ def test_threshold_rule_fails_on_the_printed_marks_alone():
     assert "it contradicts 1 of 12 kept/grey marks" in r["note"]
 
 
+def test_threshold_rule_fails_where_only_the_printed_reading_gives_the_marks():
+    """Table 1 greys nothing and 5.2 b in da/dt is below 80 / 15: the absolute reading removes
+    terms at gamma 8 and 15, the signed one (limits 10 / 8 and 10 / 15) none."""
+    model = _model({"a": -80.0, "b": 5.2, "u": 10.0}, {"a": 30.0, "b": -45.0, "u": 4.0})
+    r = _threshold_record(model, _ledger(PLANT, grey=()))
+    assert r["value"] is False and r["status"] == "differs"
+    assert r["alternatives"] == {"max(Xi(:, j)) as printed": {"value": True, "status": "reproduced"}}
+
+
 def test_threshold_readings_of_both_readings_on_the_hand_made_plant():
     r = rules.threshold_readings(PLANT, _ledger(PLANT))
     assert r["removed"] == {8: ["b in da/dt", "u in db/dt"], 15: []}
