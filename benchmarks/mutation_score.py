@@ -125,6 +125,12 @@ TARGETS = {
     # not the chapter 01 model rule of test_paper_rules (it builds the plant's checks, 9 s)
     "pvdse_helpers/paper/identification.py": ("tests/test_paper_identification.py", "tests/test_paper_rules.py",
                                               "-k", "not model_rules_read_the_plant"),
+    # and the hand-made cases of test_studies_noise_statistics, not its cases on the study (42 s of filters)
+    "pvdse_helpers/paper/noise_statistics.py": ("tests/test_paper_noise_statistics.py",
+                                                "tests/test_studies_noise_statistics.py", "-k",
+                                                "not test_studies_noise_statistics or nees_claim_needs or "
+                                                "beating_the_fixed or microgrid_claim_judges or "
+                                                "memory_and_microgrid_facts"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
