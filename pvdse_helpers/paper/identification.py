@@ -359,14 +359,15 @@ def record_matches_physics(rec, physics, library, ident_noise_std, method="stls"
             f"{int(d.spurious.min())}-{int(d.spurious.max())}"
             for m, d in physics.groupby("method") if m != method]
     n_true = int((mine.match + mine.off + mine.missing).iloc[0])
+    head = (f"gamma 15, library {library}, {METHOD_WORDS[method]} (the paper's Section III-3), noise std "
+            f"{ident_noise_std:g} (chosen here) over {len(mine)} draws: criterion met in {sum(flags)}")
+    plant = (f"{int(mine.match.min())}-{int(mine.match.max())} of {n_true} plant entries within 2 %, largest "
+             f"error of a kept plant entry {100 * mine.max_rel_error.min():.3g}-"
+             f"{100 * mine.max_rel_error.max():.3g} %, spurious {int(mine.spurious.min())}-"
+             f"{int(mine.spurious.max())}")
     return rec.record(
         "ident.matches_physics", _majority(flags),
-        note="; ".join([f"gamma 15, library {library}, {METHOD_WORDS[method]} (the paper's Section III-3), noise "
-                        f"std {ident_noise_std:g} (chosen here) over {len(mine)} draws: criterion met in "
-                        f"{sum(flags)}", f"{int(mine.match.min())}-{int(mine.match.max())} of {n_true} plant "
-                        f"entries within 2 %, largest error of a kept plant entry "
-                        f"{100 * mine.max_rel_error.min():.3g}-{100 * mine.max_rel_error.max():.3g} %, spurious "
-                        f"{int(mine.spurious.min())}-{int(mine.spurious.max())}"] + rest),
+        note="; ".join([head, plant] + rest),
         samples=[bool(f) for f in flags], alternatives=alts,
         quantity=f"draws in which the support is the plant's and every entry within 2 %: "
                  f"{sum(flags)} of {len(flags)} (entries within 2 % per draw: "
