@@ -187,6 +187,8 @@ _UKF_START = ("the filter is built for its sigma points and its fx alone, which 
 _SIGNED_NONE = ("absolute is read for truth only (threshold_relative's and rule_on_printed_tables' "
                 "'if absolute'): None is the signed reading, as False")
 _ONE_OTHER = "METHOD_WORDS has two modes: there is at most one other, so the join never puts a separator"
+_ONE_VARIANT = ("by_variant holds one table at most (R from the innovation): the join never puts a "
+                "separator")
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -335,6 +337,16 @@ EQUIVALENT: dict = {
         ("physics_over_draws", 'return d.groupby("method", sort=None).agg('): "groupby tests sort for truth only",
         ("recovered_by_data", 'return full_table.groupby("data", sort=None)["recovers"].any()'):
             "groupby tests sort for truth only",
+    },
+    "pvdse_helpers/paper/noise_statistics.py": {
+        ("record_adaptive_claims", 'STREAM_WORDS[s]: g for s, g in streams.groupby("stream", sort=None) if s != '
+                                   '"every_step"}'): "groupby tests sort for truth only",
+        ("record_adaptive_claims", '+ "XXXX".join(f"; {k}: {ns.ratio_at(g, method, big, small):.3g}" for k, g in '
+                                   'by_variant.items())'): _ONE_VARIANT,
+        ("record_adaptive_claims", '+ "XXXX".join(f"; {k}: {beats(g, method)[1]:.4g}" for k, g in '
+                                   'by_variant.items())'): _ONE_VARIANT,
+        ("record_adaptive_claims", 'f"{nees_consistent_and_closer(g, None)[2]:.3g}" for k, g in by_stream.items()),'):
+            "the third value, the fixed filter's factor, does not read the method",
     },
     "pvdse_helpers/paper/noise.py": {
         ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '

@@ -6,8 +6,9 @@ the records' notes and quantities in full.
 
 The hand-made study has two seeds and four factor pairs (Q, R): (1, 1), (10, 0.1),
 (0.1, 10), (1, 0.1); the last three are mis-specified, the corner is (10, 0.1). The fixed
-filter's error ratios on them are 4, 2, 1 (geometric mean 2), the adaptive filter's 1 on
-seed 0 and 2 on seed 1 (geometric mean sqrt 2, quotient 0.7071)."""
+filter's error ratios on them are 4, 2, 1 on seed 0 and 4, 4, 4 on seed 1 (geometric means
+2 and 4, over both 2 ** 1.5 = 2.83), the adaptive filter's 1, 1, 1 and 2, 4, 1 (1 and 2,
+over both sqrt 2): the quotient is 0.5 on each seed and over both."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -39,17 +40,17 @@ def _rows(filt, ratio, nees=1.0, r_conv=NAN, q_conv=NAN, **cols):
                          for seed in (0, 1) for k, (q, r) in enumerate(PAIRS)])
 
 
-FIXED = _rows("fixed", [[1.0, 4.0, 2.0, 1.0]] * 2, nees=[[1.0, 10.0, 0.1, 10.0]] * 2)
-MATCHING = _rows("matching", [[1.0, 1.0, 1.0, 1.0], [1.0, 2.0, 2.0, 2.0]],
+FIXED = _rows("fixed", [[1.0, 4.0, 2.0, 1.0], [1.0, 4.0, 4.0, 4.0]], nees=[[1.0, 10.0, 0.1, 10.0]] * 2)
+MATCHING = _rows("matching", [[1.0, 1.0, 1.0, 1.0], [1.0, 2.0, 4.0, 1.0]],
                  nees=[[1.0, 2.0, 0.5, 1.0], [1.0, 1.0, 1.0, 1.0]],
-                 r_conv=[[0.001, 0.02, 0.04, NAN], [0.001, 0.06, 0.08, 0.1]],
+                 r_conv=[[0.001, 0.02, 0.04, NAN], [0.001, 0.06, 0.08, NAN]],
                  q_conv=[[0.001, 0.01, NAN, 0.001], [0.001, NAN, NAN, 0.001]],
                  **{"Q end / true": [[1.1, 2.0, 0.5, 1.0], [1.3, 4.0, 0.5, 1.0]],
                     "R end / true": [[0.9, 1.0, 1.0, 1.0], [0.7, 1.0, 1.0, 1.0]]})
 HEAD = pd.concat([FIXED, MATCHING], ignore_index=True).assign(stream="every_step")
 
-#: R: 6 filters started from a wrong R, 1 never settled (1/6 = 17 %); Q: 4, 3 never (75 %)
-SETTLE = ("; 17 % of the filters started from a wrong R and 75 % of those started from a wrong Q never settled "
+#: R: 6 filters started from a wrong R, 2 never settled (33 %); Q: 4, 3 never (75 %)
+SETTLE = ("; 33 % of the filters started from a wrong R and 75 % of those started from a wrong Q never settled "
           "within a factor 2 of the truth inside the record")
 
 
@@ -99,10 +100,10 @@ def test_adaptive_claims_without_alternatives_in_full():
     assert corner["quantity"] == "geometric-mean error ratio to the true-Q/R filter at Q x 10, R x 0.1"
     beat = r["beats_fixed"]
     assert beat["value"] is True and beat["status"] == "reproduced"
-    assert beat["note"] == ("geometric mean of the error ratio: covariance matching 1.41, fixed 2 (quotient 0.7071; "
+    assert beat["note"] == ("geometric mean of the error ratio: covariance matching 1.41, fixed 2.83 (quotient 0.5; "
                             "below 0.99 counts as beating, within 1 % a tie); no alternative flips it" + SETTLE)
-    assert beat["samples"] == pytest.approx([0.5, 1.0])
-    assert beat["quantity"] == ("geometric-mean error ratio, covariance matching over fixed: 0.7071 (below 0.99: "
+    assert beat["samples"] == pytest.approx([0.5, 0.5])
+    assert beat["quantity"] == ("geometric-mean error ratio, covariance matching over fixed: 0.5 (below 0.99: "
                                 "adapting paid)")
     nees = r["nees_closer"]
     assert nees["value"] is True
@@ -113,18 +114,19 @@ def test_adaptive_claims_without_alternatives_in_full():
     settle = r["R_converges"]
     assert settle["value"] == pytest.approx(0.07) and settle["status"] == "reproduced"
     assert settle["note"] == ("covariance matching, measurements at every step; median over the 6 filters started "
-                              "from a wrong R, 17 % of which never settled within a factor 2 inside the record "
+                              "from a wrong R, 33 % of which never settled within a factor 2 inside the record "
                               "(counted as never)")
     assert settle["samples"] == pytest.approx([0.04, 0.08])
-    assert settle["quantity"] == "median settling time of R: 0.07 s, 17 % never settled"
+    assert settle["quantity"] == "median settling time of R: 0.07 s, 33 % never settled"
     assert [r[k]["alternatives"] for k in ("beats_fixed", "nees_closer", "R_converges")] == [None] * 3
 
 
 def _alternatives():
-    """The other streams (the last sample held: no gain; the PMU instants: NEES 3 times off),
-    the memories (200 updates: every ratio 1; 1000: every ratio 3) and R from the
-    innovation (every ratio 1.2)."""
-    streams = pd.concat([HEAD, pd.concat([FIXED, MATCHING.assign(ratio=2.0)]).assign(stream="pmu_hold"),
+    """The other streams (the last sample held: every ratio 3, quotient 3 / 2.83 = 1.061; the
+    PMU instants: every ratio 1, quotient 0.3536, NEES 3 times off), the memories (200
+    updates: every ratio 1; 1000: every ratio 3) and R from the innovation (every ratio 1.2,
+    quotient 0.4243)."""
+    streams = pd.concat([HEAD, pd.concat([FIXED, MATCHING.assign(ratio=3.0)]).assign(stream="pmu_hold"),
                          pd.concat([FIXED, _rows("matching", 1.0, nees=3.0)]).assign(stream="pmu_causal")])
     memory = pd.concat([FIXED.assign(memory=NAN), _rows("matching", 3.0, r_conv=0.2).assign(memory=1000),
                         _rows("matching", 1.0, r_conv=0.03).assign(memory=200)]).assign(**{"record [s]": 0.5})
@@ -147,11 +149,11 @@ def test_adaptive_claims_with_their_alternatives_in_full():
     assert {k: v["value"] for k, v in beat["alternatives"].items()} == {
         hold: False, causal: True, m200: True, m1000: False, inn: True}
     assert list(beat["alternatives"]) == [hold, causal, m200, m1000, inn]
-    assert beat["note"] == ("geometric mean of the error ratio: covariance matching 1.41, fixed 2 (quotient 0.7071; "
+    assert beat["note"] == ("geometric mean of the error ratio: covariance matching 1.41, fixed 2.83 (quotient 0.5; "
                             f"below 0.99 counts as beating, within 1 % a tie); on the other streams the quotient is "
-                            f"{hold} 1, {causal} 0.5; {inn}: 0.6; the memory-by-record study (Q and R off by the "
-                            f"extreme factors only) {m200}: 0.5, {m1000}: 1.5; it flips under {hold}, {m1000}"
-                            + SETTLE)
+                            f"{hold} 1.061, {causal} 0.3536; {inn}: 0.4243; the memory-by-record study (Q and R off "
+                            f"by the extreme factors only) {m200}: 0.3536, {m1000}: 1.061; it flips under {hold}, "
+                            f"{m1000}" + SETTLE)
     nees = r["nees_closer"]
     assert {k: v["value"] for k, v in nees["alternatives"].items()} == {hold: True, causal: False}
     assert nees["note"] == ("typical factor off consistency, 10 ** mean |log10(NEES / n)|: covariance matching 1.26, "
@@ -201,14 +203,17 @@ def _unit_table(adapted, fixed):
 
 
 def test_microgrid_claim_in_full_and_a_tie_is_no_win():
+    alternatives = {"PMU, last sample held": _unit_table((1.1, 1.3), (1.0, 1.0)),
+                    "memory 200 updates": _unit_table((0.5, 0.7), (0.9, 0.9))}
     r = rules.record_microgrid_claim(Recorder("10_noise_statistics"), _unit_table((1.0, 1.4), (2.0, 2.0)),
-                                     "matching", alternatives={"PMU, last sample held": _unit_table((1.1, 0.9),
-                                                                                                   (1.0, 1.0))})
+                                     "matching", alternatives=alternatives)
     assert r["value"] is True and r["status"] == "reproduced"
     assert r["note"] == ("mean error ratio to the true-R filters: R adapted (covariance matching) 1.200, R fixed "
-                         "2.000, measurements at every step; PMU, last sample held: 1.000 and 1.000")
+                         "2.000, measurements at every step; PMU, last sample held: 1.200 and 1.000; memory 200 "
+                         "updates: 0.600 and 0.900")
     assert r["samples"] == pytest.approx([0.5, 0.7])
-    assert r["alternatives"] == {"PMU, last sample held": {"value": False, "status": "differs"}}
+    assert r["alternatives"] == {"PMU, last sample held": {"value": False, "status": "differs"},
+                                 "memory 200 updates": {"value": True, "status": "reproduced"}}
     assert r["quantity"] == "mean error ratio to the true-R filters, adapted over fixed: 0.6"
     alone = rules.record_microgrid_claim(Recorder("10_noise_statistics"), _unit_table((1.0, 1.0), (1.0, 1.0)),
                                          "matching")
@@ -228,7 +233,7 @@ def test_misspecification_facts_in_full():
     f = rules.misspecification_facts(runs, SUMMARY, "matching", ("sage_husa", "matching"), FACTORS)
     assert f == pytest.approx({
         "best_method_name": "covariance matching", "ratio_best": 1.4, "best_vs_fixed": "a smaller error than",
-        "quotient_best": 2 ** 0.5 / 2, "tie": 1.0, "n_filters": 24,
+        "quotient_best": 0.5, "tie": 1.0, "n_filters": 24,
         "ratio_fixed": 2.0, "neesx_fixed": 10.0, "corner_fixed": 4.0,
         "ratio_sage_husa": 1.5, "neesx_sage_husa": 10 ** 0.5, "corner_sage_husa": 1.5,
         "ratio_matching": 1.4, "neesx_matching": 10 ** 0.1, "corner_matching": 2 ** 0.5,
@@ -238,7 +243,7 @@ def test_misspecification_facts_in_full():
         # 4 and 1), the others one Q each
         "start_spread_sage_husa": 1.0, "r_never_sage_husa": 0.0,
         "qend_matching": 1.05, "rend_matching": 0.95, "q_true_start_matching": 1.2, "r_true_start_matching": 0.8,
-        "start_spread_matching": 1.0, "r_never_matching": 100 / 6,
+        "start_spread_matching": 1.0, "r_never_matching": 100 / 3,
         "nees_factor": 2.0, "big": 10.0, "small": 0.1, "chi2_level": 100 * metrics.CHI2_LEVEL})
 
 
