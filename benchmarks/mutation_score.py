@@ -49,10 +49,11 @@ added its tests (the last column)::
     paper/microgrid.py             201     196        0         0           5  100.0 %   46 s   46 s  591f34c
     paper/observability.py         427     423        0         0           4  100.0 %  126 s  124 s  9e80a2c
     paper/models.py                494     490        0         0           4  100.0 %  134 s  124 s  c48cb6b
+    paper/identification.py        918     912        0         0           6  100.0 %  872 s  241 s  ee6c4a8
+    paper/noise_statistics.py      703     699        0         0           4  100.0 %  846 s  222 s  c3eeef8
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
-with its reason. Not measured yet: ``paper/identification.py``,
-``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py``,
+with its reason. Not measured yet: ``identify/algorithm1.py``, ``identify/selection.py``,
 ``estimate/adaptive.py``, ``estimate/settings.py``, ``estimate/reference.py`` and
 ``simulate.py``.
 
