@@ -24,12 +24,15 @@ def test_a_grandchild_reaped_by_a_live_child_counts():
         import psutil
         import time
         deadline = time.monotonic() + 20
-        # wait until the grandchild has ended and been reaped by the child
+        # wait until the grandchild has ended and been reaped by the child (its spin is
+        # CPU time, user and system together: a user time alone may never reach 0.55 s)
         while time.monotonic() < deadline:
             kids = psutil.Process(child.pid).children()
-            if not kids and psutil.Process(child.pid).cpu_times().children_user > 0.5:
+            times = psutil.Process(child.pid).cpu_times()
+            if not kids and times.children_user + times.children_system >= 0.55:
                 break
             time.sleep(0.05)
+        assert time.monotonic() < deadline, "the grandchild was not reaped within 20 s"
         assert tree_cpu_seconds(child.pid) >= 0.55
         assert tree_cpu_seconds() >= tree_cpu_seconds(child.pid)
     finally:
