@@ -71,3 +71,45 @@ def listed(items) -> str:
     if not items:
         return ""
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def counted(n, singular, plural=None) -> str:
+    """A count and its noun, singular for one: ``"1 system"``, ``"3 systems"``.
+
+    >>> counted(1, "system"), counted(3, "record"), counted(2, "child", "children")
+    ('1 system', '3 records', '2 children')
+    """
+    n = int(n)
+    return f"{n} {singular if n == 1 else (plural or singular + 's')}"
+
+
+def best_of(n, noun="run") -> str:
+    """What a timing kept, in words: ``"the best of 3 runs"``, ``"its one run"`` for one.
+
+    >>> best_of(3), best_of(1)
+    ('the best of 3 runs', 'its one run')
+    """
+    n = int(n)
+    return f"its one {noun}" if n == 1 else f"the best of {counted(n, noun)}"
+
+
+def span(low, high, fmt="{:g}") -> str:
+    """A range as a sentence writes it: ``"17 to 20"``, one value when both ends print
+    alike (``"29"``, not ``"29 to 29"``).
+
+    >>> span(17, 20), span(29, 29), span(0.1234, 0.1236, "{:.2f}")
+    ('17 to 20', '29', '0.12')
+    """
+    lo, hi = fmt.format(low), fmt.format(high)
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def yes_no(value) -> str:
+    """A boolean as a sentence writes it: ``"yes"`` or ``"no"``.
+
+    >>> yes_no(True), yes_no(False)
+    ('yes', 'no')
+    """
+    if not isinstance(value, bool) and type(value).__name__ not in ("bool_", "bool"):   # numpy's
+        raise TypeError(f"yes_no takes a boolean, got {type(value).__name__}")
+    return "yes" if value else "no"

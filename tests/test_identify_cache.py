@@ -110,6 +110,18 @@ def test_without_the_variable_nothing_is_stored(monkeypatch, tmp_path, record):
     assert not list(tmp_path.rglob("*.pkl"))
 
 
+def test_inside_disabled_a_fit_runs_and_the_variable_comes_back(counted, record):
+    fn, calls, folder = counted
+    x, u = record
+    _fit(fn, x, u)
+    with C.disabled():
+        _fit(fn, x, u)
+        _fit(fn, x, u)
+    assert len(calls) == 3 and C.use_counts(folder) == {"computed": 1, "reused": 0}   # both timed fits ran
+    _fit(fn, x, u)
+    assert len(calls) == 3 and C.use_counts(folder) == {"computed": 1, "reused": 1}
+
+
 def test_an_argument_the_key_cannot_name_runs_uncached(counted, record):
     x, u = record
     assert C.key_of({"x": x, "f": object()}) is None

@@ -24,6 +24,7 @@ variable nothing is stored or read: an identification outside the build runs as 
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import functools
 import hashlib
@@ -153,6 +154,20 @@ def use_counts(folder) -> dict:
     except OSError:
         pass
     return out
+
+
+@contextlib.contextmanager
+def disabled():
+    """Identifications inside the block neither read nor write the cache: a fit whose time
+    is measured must run, since a stored result loads in a few milliseconds (chapter 09's
+    re-identification time on one record measured 2.2 ms CPU with the cache against
+    39 ms without it). The variable is the process's: the block is for one thread's fits."""
+    folder = os.environ.pop(CACHE_ENV, None)
+    try:
+        yield
+    finally:
+        if folder is not None:
+            os.environ[CACHE_ENV] = folder
 
 
 def cached(func):

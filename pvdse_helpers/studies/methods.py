@@ -49,6 +49,7 @@ from .. import estimate as est
 from .. import streams as sm
 from .. import metrics
 from .. import simulate as sim
+from ..identify.cache import disabled as cache_disabled
 from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
 from ..numtext import listed
@@ -355,12 +356,15 @@ def compare_methods(settings: ComparisonSettings = ComparisonSettings(), progres
     burn = int(round(st.burn_in / 1e-4))
 
     def fit_key(key, system, x, u, dt, ident, params=None):
+        # every fit runs (the build's identification cache off): its time is a result, and
+        # the re-identified filters switch after its CPU time
         S = get_system(system)
-        if key in variant_options:
-            return fit_method("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
-                              edmd_degree=st.edmd_degree, edmd=variant_options[key])
-        return fit_method(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
-                          edmd_degree=st.edmd_degree)
+        with cache_disabled():
+            if key in variant_options:
+                return fit_method("edmdc", system, x, u, dt, S.states, S.inputs, ident, params=params,
+                                  edmd_degree=st.edmd_degree, edmd=variant_options[key])
+            return fit_method(key, system, x, u, dt, S.states, S.inputs, ident, params=params,
+                              edmd_degree=st.edmd_degree)
 
     for system in st.systems:
         case = st.case()

@@ -29,6 +29,7 @@ import pandas as pd
 
 from .. import streams as sm
 from ..knobs.catalogue import IDENT_WINDOW, SYSTEM_NAMES
+from ..identify.cache import disabled as cache_disabled
 from ..microgrid import load_feeder
 from ..systems import get_system
 from . import common as cs
@@ -133,20 +134,23 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
 
 def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, ident_window=0.5,
                              repeats=3) -> dict:
-    """Wall time of the sparse regression on an ``ident_window``-second record (the paper's
-    re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
-    warm-up (``seconds``) and best wall time (``wall_seconds``), with the window
-    (``ident_window``) and the record's ``samples``."""
+    """Time of the sparse regression on an ``ident_window``-second record (the paper's
+    re-identification after the ``Rg`` change): the best CPU time of ``repeats`` fits after
+    a warm-up fit (``seconds``) and the best wall time (``wall_seconds``), with the window
+    (``ident_window``) and the record's ``samples``. Every fit runs: the build's
+    identification cache is off for them (a stored result loads in milliseconds)."""
     ident_window = IDENT_WINDOW.require(ident_window, name="ident_window")
+    repeats = check("repeats", repeats, low=1, high=100, integer=True)
     case = replace(settings, ident_window=ident_window)
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)
-    fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
     cpu, walls = [], []
-    for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
-        c0 = time.thread_time()
-        walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
-        cpu.append(time.thread_time() - c0)
+    with cache_disabled():
+        fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
+        for _ in range(repeats):
+            c0 = time.thread_time()
+            walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
+            cpu.append(time.thread_time() - c0)
     return {"ident_window": ident_window, "samples": len(run.t), "seconds": float(min(cpu)),
             "wall_seconds": float(min(walls))}
 
