@@ -631,6 +631,8 @@ def test_the_chapters_settings_and_set_up_in_words():
     assert facts["look_ahead_ms"] == pytest.approx(10.0) and facts["causal_look_ahead_ms"] == 0
     beside = mc.setup_facts(configure("09_methods", {"ident_noise_std": 0.3}))["noise_std_text"]
     assert beside == "at every noise std of 0.01, 0.1 and 1 A or V, and at 0.3 A or V (the main comparison)"
+    assert facts["repeats_text"] == "the best of 3 runs"
+    assert mc.setup_facts(configure("09_methods", {"fast": True}))["repeats_text"] == "its one run"
 
 
 def test_one_step_and_free_run_facts_read_the_runs():
@@ -660,7 +662,8 @@ def test_ukf_errors_by_stream_and_their_span():
     assert list(by.index) == [("single_stage", "sparse"), ("single_stage", "physics")]
     text = mc.stream_span_facts(by, st)["stream_span_text"]
     causal = mc.sm.STREAM_WORDS["pmu_causal"]
-    assert f"(the larger of the two systems): *every step* 2; *{causal}* 1. On the stream *every step*" in text
+    assert f"(the larger of the two systems): every step: 2; {causal}: 1. On the stream “every step”" in text
+    assert "*" not in text                      # glued text is plain: no markdown marks
     assert text.endswith("the stream's own error sets every method's error when this ratio is near 1.")
 
 
@@ -672,11 +675,11 @@ def test_koopman_and_table_facts():
                                      ("ridge", "two-stage")], names=["EDMDc variant", "system"])
     variants = pd.DataFrame([[1.5, 10], [2.5, 12], [1.2, 9], [1.9, 9]], index=idx, columns=cols)
     text = vd.koopman_facts(variants)["koopman_text"]
-    assert text.startswith("The linearization rule passes on both systems for: *every step*: ridge. ")
+    assert text.startswith("The linearization rule passes on both systems for: every step: ridge. ")
     records = [{"status": "reproduced", "robustness": "robust"}, {"status": "differs", "robustness": "fragile: x"},
                {"status": "reproduced", "robustness": "fragile: y"}]
     text = vd.table_facts(records, "every_step")["table_text"]
-    assert text.startswith("On the stream *every step*, 2 of the 3 Table I marks this chapter decides agree "
+    assert text.startswith("On the stream “every step”, 2 of the 3 Table I marks this chapter decides agree "
                            "with the paper; 2 of the 3 verdicts flip")
 
 
@@ -685,7 +688,7 @@ def test_realtime_facts_and_table():
 
     one = dict(rtf=0.8, steps_per_s=8e3, steps=3000, seconds=0.4, wall_seconds=0.5)
     grid = dict(rtf=0.5, units=7, sim_seconds=0.3, seconds=0.6, wall_seconds=0.7, max_units=3)
-    figures = {"one_unit": one, "grid": grid, "reid": dict(seconds=0.02), "machine": rt.machine(),
+    figures = {"one_unit": one, "grid": grid, "reid": dict(seconds=0.02, wall_seconds=0.05, system="two_stage", repeats=1), "machine": rt.machine(),
                "by_stream": {"pmu_interpolated": {"one_unit": one, "grid": grid, "look_ahead": 0.01},
                              "pmu_causal": {"one_unit": dict(one, rtf=1.6), "grid": grid, "look_ahead": 0.0}}}
     facts = rt.realtime_facts(figures)
@@ -696,7 +699,31 @@ def test_realtime_facts_and_table():
     col = table[mc.sm.STREAM_WORDS["pmu_interpolated"]]
     assert col["look-ahead [ms]"] == "10" and col["one unit: filter steps/s (CPU time)"] == "8,000"
     assert col["one unit: wall time / CPU time"] == "1.25" and col["seven units: CPU time per simulated second [s]"] == "2.000"
-    assert table.index.name == "figure (re-identification on 0.5 s: 20 ms CPU)"
+    assert table.index.name == "figure (re-identification of the two-stage model on 0.5 s: 20 ms CPU)"
+    assert facts["reid_best_of"] == "its one fit"
+    assert rt.realtime_facts({**figures, "reid": dict(figures["reid"], repeats=3)})["reid_best_of"] == "the best of 3 fits"
+
+
+def test_timing_facts_give_each_measure_of_one_fit_apart():
+    from pvdse_helpers.studies import realtime as rt
+
+    main = pd.DataFrame({"fit_seconds": [0.1, 0.2]},
+                        index=pd.MultiIndex.from_tuples([("single_stage", "sparse"), ("two_stage", "sparse")]))
+    ev = pd.DataFrame({"reid_seconds": [0.15, 0.3], "reid_cpu_seconds": [0.04, 0.05]},
+                      index=pd.MultiIndex.from_tuples([("two_stage", "Rg", "sparse"), ("two_stage", "sag", "sparse")]))
+
+    class Comparison:
+        def main(self):
+            return main
+
+        def event_means(self):
+            return ev
+
+    facts = rt.timing_facts(Comparison(), {"reid": dict(seconds=0.004, wall_seconds=0.012)})
+    assert facts["reid_system"] == "two-stage"
+    assert facts["fit_wall_ms"] == pytest.approx(200) and facts["event_wall_ms"] == pytest.approx(150)
+    assert facts["event_cpu_ms"] == pytest.approx(40) and facts["reid_ms"] == pytest.approx(4)
+    assert facts["reid_wall_ms"] == pytest.approx(12) and facts["wall_over_cpu"] == pytest.approx(3)
 
 
 def test_compare_methods_end_to_end_on_short_records():

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..claimdata.ledger import compare, ledger_index
-from ..numtext import listed
+from ..numtext import best_of, listed
 from ..streams import STREAM_WORDS
 from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS
@@ -317,7 +317,7 @@ def table_facts(records, stream) -> dict:
     agree = [r for r in records if r["status"] == "reproduced"]
     fragile = [r for r in records if str(r.get("robustness", "")).startswith("fragile")]
     return {"table_text": (
-        f"On the stream *{STREAM_WORDS[stream]}*, {len(agree)} of the {len(records)} Table I marks this chapter "
+        f"On the stream “{STREAM_WORDS[stream]}”, {len(agree)} of the {len(records)} Table I marks this chapter "
         f"decides agree with the paper; {len(fragile)} of the {len(records)} verdicts flip under another stream "
         "or method variant the chapter runs (each record's note names them and says which alternative the "
         "paper's mark agrees with)")}
@@ -373,9 +373,15 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
         head_one = f"real-time factor per stream: {_stream_line(by_stream, stream, 'one_unit')}; "
         head_grid = f"real-time factor per stream: {_stream_line(by_stream, stream, 'grid')}; "
     on = f" on the stream {STREAM_WORDS[stream]}" if stream else ""
-    reid_note = (f"sparse regression on {reid['samples']} samples ({reid['ident_window']:g} s): "
-                 f"{reid['seconds']:.3f} s of CPU time ({reid['wall_seconds']:.3f} s wall), "
-                 f"{same}; the new model is ready {reid['seconds']:.3f} s after the window "
+    system = reid.get("system", "single_stage").replace("_", "-")
+    reid_note = (f"sparse regression of the {system} model on {reid['samples']} samples "
+                 f"({reid['ident_window']:g} s): {reid['seconds']:.3f} s of CPU time "
+                 f"({reid['wall_seconds']:.3f} s wall), {best_of(reid.get('repeats', 1), 'fit')} after "
+                 f"a warm-up fit, each fit computed (none read from the build's identification "
+                 f"cache), {same}; the ledger's reading compares the re-training alone with the "
+                 f"window, while the paper's sentence puts data collection, re-training and the "
+                 f"update all inside the {reid['ident_window']:g} s after the change: the data "
+                 f"fill the window, so the new model is ready {reid['seconds']:.3f} s after it "
                  f"closes, i.e. {reid['ident_window'] + reid['seconds']:.3f} s after the change")
     if switch:
         reid_note += ("; chapter 09's re-identified filters switch at the window's end plus the fit's "
@@ -465,6 +471,6 @@ def koopman_facts(variants) -> dict:
         passing[words] = listed([name for name, v in worst.items() if v <= FACTOR]) or "no variant"
     return {"koopman_text": (
         "The linearization rule passes on both systems for: "
-        + "; ".join(f"*{words}*: {names}" for words, names in passing.items())
+        + "; ".join(f"{words}: {names}" for words, names in passing.items())
         + ". The Koopman records below are judged on the chapter's EDMDc and list every variant's verdict "
         "as an alternative.")}

@@ -52,7 +52,7 @@ from .. import simulate as sim
 from ..identify.cache import disabled as cache_disabled
 from ..knobs import catalogue as C
 from ..systems import PVParams, get_system
-from ..numtext import listed
+from ..numtext import best_of, listed
 from ..validation import ParameterError, check, check_list
 from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS, resolve
@@ -487,14 +487,15 @@ def setup_facts(cfg) -> dict:
     """The set-up as chapter 09's prose states it, by glue name: the noise stds in words
     (``noise_std_text``: the degradation study's, and the main comparison's among or beside
     them), the stream in words and the look-ahead [ms] of the chapter's stream and of the
-    causal one."""
+    causal one, and what each timing kept (``repeats_text``: "the best of 3 runs")."""
     text = f"at every noise std of {listed(f'{v:g}' for v in sorted(set(cfg.noise_levels)))} A or V"
     text += (f" (the main comparison at {cfg.ident_noise_std:g})" if cfg.ident_noise_std in cfg.noise_levels
              else f", and at {cfg.ident_noise_std:g} A or V (the main comparison)")
     return {"noise_std_text": text,
             "stream_words": sm.STREAM_WORDS[cfg.stream],
             "look_ahead_ms": 1e3 * sm.look_ahead(cfg.stream, cfg.pmu_period),
-            "causal_look_ahead_ms": 1e3 * sm.look_ahead("pmu_causal", cfg.pmu_period)}
+            "causal_look_ahead_ms": 1e3 * sm.look_ahead("pmu_causal", cfg.pmu_period),
+            "repeats_text": best_of(cfg.repeats)}
 
 
 def one_step_facts(main, settings: ComparisonSettings) -> dict:
@@ -529,8 +530,8 @@ def stream_span_facts(by_stream, settings: ComparisonSettings) -> dict:
              for s in settings.streams}
     return {"stream_span_text": (
         "The largest over the smallest error of the methods (the larger of the two systems): "
-        + "; ".join(f"*{sm.STREAM_WORDS[s]}* {spans[s]:.3g}" for s in settings.streams)
-        + f". On the stream *{sm.STREAM_WORDS[settings.stream]}* the stream's own error sets every "
+        + "; ".join(f"{sm.STREAM_WORDS[s]}: {spans[s]:.3g}" for s in settings.streams)
+        + f". On the stream “{sm.STREAM_WORDS[settings.stream]}” the stream's own error sets every "
         "method's error when this ratio is near 1.")}
 
 

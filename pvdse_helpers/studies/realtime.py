@@ -31,13 +31,14 @@ from .. import streams as sm
 from ..knobs.catalogue import IDENT_WINDOW, SYSTEM_NAMES
 from ..identify.cache import disabled as cache_disabled
 from ..microgrid import load_feeder
+from ..numtext import best_of
 from ..systems import get_system
 from . import common as cs
 from ..validation import check
 from ..methods.sparse import fit_sparse
 
 __all__ = ["machine", "machine_text", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds",
-           "realtime_figures", "realtime_facts", "realtime_table"]
+           "realtime_figures", "realtime_facts", "realtime_table", "timing_facts", "REID_SYSTEM"]
 
 
 def machine() -> dict:
@@ -132,6 +133,11 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
             "wall_seconds": float(min(walls)), "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
 
 
+#: the system the paper re-identifies after its ``Rg`` change (Section V-D, the two-stage
+#: system of its figure), the one the re-identification time is measured on
+REID_SYSTEM = "two_stage"
+
+
 def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, ident_window=0.5,
                              repeats=3) -> dict:
     """Time of the sparse regression on an ``ident_window``-second record (the paper's
@@ -204,7 +210,8 @@ def realtime_figures(comparison, repeats=3, streams=None) -> dict:
                         "look_ahead": sm.look_ahead(s, st.pmu_period)}
     info = machine()
     return {"one_unit": by_stream[st.stream]["one_unit"], "grid": by_stream[st.stream]["grid"],
-            "reid": reidentification_seconds("single_stage", case, st.seed, 0.5, repeats),
+            "reid": {**reidentification_seconds(REID_SYSTEM, case, st.seed, 0.5, repeats),
+                     "system": REID_SYSTEM, "repeats": repeats},
             "machine": info, "by_stream": by_stream, "stream": st.stream}
 
 
@@ -215,8 +222,29 @@ def realtime_facts(figures) -> dict:
     units one core keeps in real time, and the machine in words (:func:`machine_text`)."""
     return {"rtf_one_unit": float(figures["one_unit"]["rtf"]), "rtf_grid": float(figures["grid"]["rtf"]),
             "reid_seconds": float(figures["reid"]["seconds"]), "max_units": int(figures["grid"]["max_units"]),
+            "reid_best_of": best_of(figures["reid"].get("repeats", 1), "fit"),
             "rtf_one_unit_causal": float(figures["by_stream"]["pmu_causal"]["one_unit"]["rtf"]),
             "machine_text": machine_text(figures["machine"])}
+
+
+def timing_facts(comparison, figures, system=REID_SYSTEM, method="sparse") -> dict:
+    """The three times the chapter gives the sparse regression of ``system`` on one record,
+    by glue name, each a different measure [ms]: ``fit_wall_ms``, the wall time of its one
+    fit in the main comparison (the identification table); ``event_wall_ms`` and
+    ``event_cpu_ms``, the wall and CPU time of its fit on the window after the ``Rg`` step,
+    mean over the event records (the event table; the CPU time sets the switch delay);
+    ``reid_ms`` and ``reid_wall_ms``, the best CPU and wall time of the real-time figure's
+    timed fits after a warm-up fit (:func:`reidentification_seconds`); and ``wall_over_cpu``,
+    the real-time figure's wall over CPU time. ``reid_system`` is the system in words."""
+    main = comparison.main()
+    ev = comparison.event_means()
+    row = ev.loc[(system, "Rg", method)]
+    reid = figures["reid"]
+    return {"reid_system": system.replace("_", "-"),
+            "fit_wall_ms": 1e3 * float(main.loc[(system, method), "fit_seconds"]),
+            "event_wall_ms": 1e3 * float(row["reid_seconds"]), "event_cpu_ms": 1e3 * float(row["reid_cpu_seconds"]),
+            "reid_ms": 1e3 * float(reid["seconds"]), "reid_wall_ms": 1e3 * float(reid["wall_seconds"]),
+            "wall_over_cpu": float(reid["wall_seconds"]) / float(reid["seconds"])}
 
 
 def realtime_table(figures):
@@ -238,5 +266,6 @@ def realtime_table(figures):
             "units one core keeps in real time": f"{grid['max_units']}"}
     table = pd.DataFrame(rows)
     table.columns.name = "stream"
-    table.index.name = f"figure (re-identification on 0.5 s: {1e3 * figures['reid']['seconds']:.3g} ms CPU)"
+    table.index.name = (f"figure (re-identification of the {figures['reid'].get('system', REID_SYSTEM).replace('_', '-')} "
+                        f"model on 0.5 s: {1e3 * figures['reid']['seconds']:.3g} ms CPU)")
     return table
