@@ -369,7 +369,7 @@ BY_STREAM = {PAPER: {"look_ahead": 0.01, "one_unit": {"rtf": 21.23456},
 ONE = dict(rtf=21.23456, steps_per_s=212345.6, steps=3000, seconds=0.01413, wall_seconds=0.02)
 GRID = dict(rtf=3.14159, units=7, single_stage=3, two_stage=4, sim_seconds=0.3, seconds=0.0956,
             wall_seconds=0.12, max_units=21)
-REID = dict(seconds=0.012345, wall_seconds=0.02, samples=5001, ident_window=0.5)
+REID = dict(seconds=0.012345, wall_seconds=0.02, samples=5001, ident_window=0.5, system="two_stage", repeats=3)
 SAME = "on the same machine as rt.filter_one_unit"
 
 
@@ -398,9 +398,13 @@ def test_the_realtime_records_with_every_stream_and_the_switch():
     assert grid["alternatives"] == {"every step": {"value": 3.5, "status": "reproduced"}}
     assert grid["quantity"] == f"simulated seconds per CPU second of the seven filters{on}: 3.14"
     assert (reid["id"], reid["value"]) == ("rt.reidentification", 0.0123)
-    assert reid["note"] == (f"sparse regression on 5001 samples (0.5 s): 0.012 s of CPU time (0.020 s "
-                            f"wall), {SAME}; the new model is ready 0.012 s after the window closes, "
-                            "i.e. 0.512 s after the change; chapter 09's re-identified filters switch "
+    assert reid["note"] == (f"sparse regression of the two-stage model on 5001 samples (0.5 s): 0.012 s of "
+                            "CPU time (0.020 s wall), the best of 3 fits after a warm-up fit, each fit "
+                            "computed (none read from the build's identification cache), "
+                            f"{SAME}; the ledger's reading compares the re-training alone with the window, "
+                            "while the paper's sentence puts data collection, re-training and the update all "
+                            "inside the 0.5 s after the change: the data fill the window, so the new model "
+                            "is ready 0.012 s after it closes, i.e. 0.512 s after the change; chapter 09's re-identified filters switch "
                             "at the window's end plus the fit's CPU time: "
                             f"{STREAM_WORDS[PAPER]}: 12.3 ms later on average, error after the window "
                             "0.0456 against 0.0401 switched at the window's end; "
