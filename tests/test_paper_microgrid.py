@@ -9,6 +9,7 @@ import pytest
 
 from pvdse_helpers.paper import Recorder
 from pvdse_helpers.paper import microgrid as rules
+from pvdse_helpers.streams import STREAM_WORDS
 from pvdse_helpers.validation import ParameterError
 
 COLS = pd.MultiIndex.from_tuples([("", "kind"), ("before", "all states"), ("before", "currents"),
@@ -166,3 +167,39 @@ def test_claim_refuses_a_stream_without_its_table():
     with pytest.raises(ParameterError, match=r"^parameter 'stream': no error table of the stream 'pmu_hold'$"):
         rules._claim(Recorder("08_microgrid"), "mg.sag_tracking", {"every_step": _sag(1, 1)}, "pmu_hold",
                      ["PV1"], "currents", "x", 2.0)
+
+
+# ---------------------------------------------------------------- the pages' wording
+def _ratios(**by_stream):
+    return {st: pd.Series(v) for st, v in by_stream.items()}
+
+
+def test_tracking_words_on_every_stream_only_when_every_stream_tracks():
+    ok = _ratios(pmu_interpolated={"PV1": 1.0, "PV6": 1.1}, every_step={"PV1": 1.2, "PV6": 1.9})
+    assert rules.tracking_words(ok, "pmu_interpolated", "the sag") == \
+        "keeps its error through the sag on every measurement stream"
+    flip = _ratios(pmu_interpolated={"PV1": 1.0, "PV6": 1.1}, every_step={"PV1": 1.2, "PV6": 2.46},
+                   pmu_causal={"PV1": 1.1, "PV6": 20.9})
+    text = rules.tracking_words(flip, "pmu_interpolated", "the sag", "current error")
+    assert text == (f"keeps its current error through the sag on {STREAM_WORDS['pmu_interpolated']}, but not "
+                    f"on {STREAM_WORDS['every_step']} and {STREAM_WORDS['pmu_causal']} (PV6's current error "
+                    f"after it is 20.9 times its current error before on {STREAM_WORDS['pmu_causal']})")
+
+
+def test_tracking_words_when_the_chapters_stream_itself_fails():
+    r = _ratios(pmu_interpolated={"PV1": 3.0}, every_step={"PV1": float("nan")}, pmu_causal={"PV1": 1.0})
+    text = rules.tracking_words(r, "pmu_interpolated", "the failure")
+    assert text.startswith(f"does not keep its error through the failure on {STREAM_WORDS['pmu_interpolated']} "
+                           f"and {STREAM_WORDS['every_step']} (PV1's filter diverges on {STREAM_WORDS['every_step']})")
+    assert text.endswith(f"; it does on {STREAM_WORDS['pmu_causal']}")
+    with pytest.raises(ParameterError, match="head"):
+        rules.tracking_words(r, "pmu_hold", "the failure")
+
+
+def test_nees_level_words_name_the_units_beyond_the_factor():
+    small = pd.Series({"PV1": 0.12, "PV2": 2.5})
+    assert rules.nees_level_words(small) == "stays within a small factor of n (mean NEES / n at most 2.5)"
+    big = pd.Series({"PV1": 0.12, "PV5": 0.2, "PV6": 13.6})
+    assert rules.nees_level_words(big, pd.Series({"PV1": 0.0, "PV5": 0.0, "PV6": 99.0})) == (
+        "stays within a factor 3 of n on 2 of the 3 units but not on PV6 (mean NEES / n 13.6 for PV6, "
+        "99 % of its steps above the bound)")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..numtext import listed
 from ..streams import STREAM_WORDS
 from ..validation import ParameterError, check
 
@@ -48,11 +49,65 @@ def consistency_words(levels) -> str:
     return "neither: some NEES above n, some below"
 
 
+#: the factor of n within which a mean NEES counts as "within a small factor of n" (3,
+#: chosen here for the page's wording; the tables give every value)
+NEES_SMALL_FACTOR = 3.0
+
+
+def stream_ratios(tables, units, states):
+    """``{stream: each unit's error after / before}`` (:func:`error_ratios`) of
+    ``{stream: error table}``."""
+    return {st: error_ratios(t, units, states) for st, t in tables.items()}
+
+
+def tracking_words(ratios, head, event, what="error", factor=TRACKING_FACTOR) -> str:
+    """What the tracking rule (:func:`tracks`) says of ``{stream: ratios}`` on every stream,
+    as a clause of the pages: ``"keeps its error through <event> on every measurement
+    stream"``, or on which streams it does and on which it does not, with the largest
+    ratio of the streams where it does not (the unit and the stream). ``head``: the
+    chapter's stream, named first."""
+    if head not in ratios:
+        raise ParameterError(f"parameter 'head': no ratios of the stream {head!r}")
+    order = [head] + [st for st in ratios if st != head]
+    ok = {st: tracks(ratios[st], factor) for st in order}
+    if all(ok.values()):
+        return f"keeps its {what} through {event} on every measurement stream"
+    bad = [st for st in order if not ok[st]]
+    r = {st: ratios[st].astype(float).replace(np.nan, np.inf) for st in bad}
+    worst = max(bad, key=lambda st: r[st].max())
+    unit = r[worst].idxmax()
+    grows = (f"{unit}'s {what} after it is {r[worst].max():.3g} times its {what} before on "
+             f"{STREAM_WORDS[worst]}" if np.isfinite(r[worst].max()) else f"{unit}'s filter diverges on "
+             f"{STREAM_WORDS[worst]}")
+    good = [STREAM_WORDS[st] for st in order if ok[st]]
+    if ok[head]:
+        return (f"keeps its {what} through {event} on {listed(good)}, but not on "
+                f"{listed(STREAM_WORDS[st] for st in bad)} ({grows})")
+    return (f"does not keep its {what} through {event} on {listed(STREAM_WORDS[st] for st in bad)} "
+            f"({grows})" + (f"; it does on {listed(good)}" if good else ""))
+
+
+def nees_level_words(levels, above=None, factor=NEES_SMALL_FACTOR) -> str:
+    """Each unit's mean NEES over ``n`` (``levels``, a Series by unit) in words: ``"stays
+    within a small factor of n (at most ...)"`` when every one is at most ``factor``, else
+    which units do not, with the largest and (``above``, the same units' share of steps
+    above the bound [%]) its share of steps above the bound."""
+    lv = levels.astype(float)
+    out = [u for u, v in lv.items() if not v <= factor]
+    if not out:
+        return f"stays within a small factor of n (mean NEES / n at most {lv.max():.3g})"
+    top = lv[out].idxmax()
+    share = f", {above[top]:.0f} % of its steps above the bound" if above is not None else ""
+    rest = len(lv) - len(out)
+    return (f"stays within a factor {factor:g} of n on {rest} of the {len(lv)} units but not on "
+            f"{listed(out)} (mean NEES / n {lv[top]:.3g} for {top}{share})")
+
+
 def _claim(rec, cid, tables, head, units, states, what, factor, extra=""):
     """One tracking claim from ``{stream: error table}``, judged on ``head``."""
     if head not in tables:
         raise ParameterError(f"parameter 'stream': no error table of the stream {head!r}")
-    ratios = {st: error_ratios(t, units, states) for st, t in tables.items()}
+    ratios = stream_ratios(tables, units, states)
     verdict = {st: tracks(r, factor) for st, r in ratios.items()}
     r = ratios[head]
     others = [st for st in tables if st != head]
