@@ -91,6 +91,22 @@ def test_evidence_text_in_both_verdicts():
         "NEES inside its bounds at 25 % of the steps (mean NEES 31; below 90 %)")
 
 
+def test_tracking_words_give_each_part_the_verdict_and_the_flips():
+    good = rules.tracking_evidence(*_tables(PAPER, [0.02, 0.04], ["I1q", "Vdc"], 0.95, 7.5), PAPER)
+    assert rules.tracking_words(good) == (
+        "keeps the worst single-stage state's RMSE at 3 % of its range (below the criterion's 5 %) and its "
+        "NEES is inside its 95 % bounds at 95 % of the steps (at least the criterion's 90 %), so it meets "
+        "the book's tracking criterion")
+    close_only = rules.tracking_evidence(*_tables(PAPER, [0.02, 0.04], ["I1q", "Vdc"], 0.25, 31.0), PAPER)
+    text = rules.tracking_words(close_only, {"every step": {"value": True, "status": "reproduced"},
+                                             "PMU, last sample held": {"value": False, "status": "differs"}})
+    assert text == (
+        "keeps the worst single-stage state's RMSE at 3 % of its range (below the criterion's 5 %) and its "
+        "NEES is inside its 95 % bounds at 25 % of the steps (below the criterion's 90 %), so it does not "
+        "meet the book's tracking criterion (it does with every step)")
+    assert rules.tracking_words(good, {"every step": False}).endswith("(it does not with every step)")
+
+
 @pytest.mark.parametrize("stream,period", [("pmu_interpolated", 0.01), ("pmu_interpolated", 0.02)])
 def test_pmu_period_on_the_paper_stream_is_judged_by_the_ledger(stream, period):
     r = rules.record_pmu_period(Recorder("04_ukf"), SimpleNamespace(stream=stream, pmu_period=period))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import estimate as est
+from ..numtext import listed
 from ..streams import PAPER_STREAM, STREAM_WORDS, look_ahead
 from ..studies.noise import variant_words
 
@@ -51,6 +52,23 @@ def tracking_evidence(streams, consistency, variant, system="single_stage", labe
             "largest state": sub.loc[worst.idxmax(), "worst state"], "nees_inside": frac,
             "mean_nees": mean_nees, "close": close, "consistent": consistent,
             "tracks": close and consistent}
+
+
+def tracking_words(ev, alternatives=None) -> str:
+    """``ukf.tracks_single_stage``'s verdict on its evidence (:func:`tracking_evidence`) as a
+    clause of the pages: each part of the criterion with its value, the verdict, and the
+    alternatives (``{label: verdict}``, or a record's ``{label: {"value": ...}}``) that give
+    the other one."""
+    close = (f"keeps the worst single-stage state's RMSE at {100 * ev['mean']:.2g} % of its range "
+             f"({'below' if ev['close'] else 'not below'} the criterion's {100 * TRACK_RANGE_FRACTION:g} %)")
+    nees = (f"its NEES is inside its 95 % bounds at {100 * ev['nees_inside']:.0f} % of the steps "
+            f"({'at least' if ev['consistent'] else 'below'} the criterion's {100 * NEES_INSIDE_FRACTION:g} %)")
+    text = f"{close} and {nees}, so it {'meets' if ev['tracks'] else 'does not meet'} the book's tracking criterion"
+    alts = {k: (v["value"] if isinstance(v, dict) else v) for k, v in dict(alternatives or {}).items()}
+    flips = [k for k, v in alts.items() if bool(v) != ev["tracks"]]
+    if flips:
+        text += f" (it {'does not' if ev['tracks'] else 'does'} with {listed(flips)})"
+    return text
 
 
 def _evidence_text(ev):
