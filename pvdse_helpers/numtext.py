@@ -84,13 +84,13 @@ def counted(n, singular, plural=None) -> str:
 
 
 def best_of(n, noun="run") -> str:
-    """What a timing kept, in words: ``"the best of 3 runs"``, ``"its one run"`` for one.
+    """What a timing kept, in words: ``"the best of 3 runs"``, ``"its one timed run"`` for one.
 
     >>> best_of(3), best_of(1)
-    ('the best of 3 runs', 'its one run')
+    ('the best of 3 runs', 'its one timed run')
     """
     n = int(n)
-    return f"its one {noun}" if n == 1 else f"the best of {counted(n, noun)}"
+    return f"its one timed {noun}" if n == 1 else f"the best of {counted(n, noun)}"
 
 
 def span(low, high, fmt="{:g}") -> str:

@@ -632,7 +632,7 @@ def test_the_chapters_settings_and_set_up_in_words():
     beside = mc.setup_facts(configure("09_methods", {"ident_noise_std": 0.3}))["noise_std_text"]
     assert beside == "at every noise std of 0.01, 0.1 and 1 A or V, and at 0.3 A or V (the main comparison)"
     assert facts["repeats_text"] == "the best of 3 runs"
-    assert mc.setup_facts(configure("09_methods", {"fast": True}))["repeats_text"] == "its one run"
+    assert mc.setup_facts(configure("09_methods", {"fast": True}))["repeats_text"] == "its one timed run"
 
 
 def test_one_step_and_free_run_facts_read_the_runs():
@@ -700,7 +700,7 @@ def test_realtime_facts_and_table():
     assert col["look-ahead [ms]"] == "10" and col["one unit: filter steps/s (CPU time)"] == "8,000"
     assert col["one unit: wall time / CPU time"] == "1.25" and col["seven units: CPU time per simulated second [s]"] == "2.000"
     assert table.index.name == "figure (re-identification of the two-stage model on 0.5 s: 20 ms CPU)"
-    assert facts["reid_best_of"] == "its one fit"
+    assert facts["reid_best_of"] == "its one timed fit"
     assert rt.realtime_facts({**figures, "reid": dict(figures["reid"], repeats=3)})["reid_best_of"] == "the best of 3 fits"
 
 

@@ -14,7 +14,7 @@ def test_counted_is_singular_for_one_only(n, text):
 
 
 def test_best_of_one_run_is_not_a_best_of():
-    assert best_of(1) == "its one run"
+    assert best_of(1) == "its one timed run"
     assert best_of(5) == "the best of 5 runs"
 
 
