@@ -45,6 +45,12 @@ def test_best_gamma_by_the_mean_without_the_diverged_runs():
     assert rules.best_gamma(runs, "other")[0] == 15.0
 
 
+def test_another_streams_best_gamma_said_once_when_it_is_the_same():
+    assert rules.other_best_words((15.0, 3.63e-5), 15.0, 3.63e-5) == "it is 15 too (mean error 3.63e-05)"
+    assert rules.other_best_words((20.0, 2e-5), 15.0, 3.63e-5) == (
+        "it is 20 (mean error 2e-05, and 3.63e-05 at γ = 15)")
+
+
 def test_best_gamma_of_a_sweep_that_all_diverged_is_undefined():
     best, mean, per_seed = rules.best_gamma(_runs({5.0: [np.nan], 8.0: [np.nan]}))
     assert np.isnan(best) and np.isnan(mean) and per_seed == []

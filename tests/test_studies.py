@@ -6,6 +6,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pvdse_helpers import metrics, paper, studies
@@ -650,3 +651,17 @@ def test_consistency_runs_batched_equal_filterpy_and_name_a_diverged_filter():
     assert table_w.set_index("filter").runs.to_dict() == {"data-driven": 0, "physics": 2}
     np.testing.assert_allclose(cons_w[("single_stage", "physics")]["nees"],
                                cons[("single_stage", "physics")]["nees"], rtol=1e-12, atol=0)
+
+
+def test_seed_spread_words_say_orders_of_magnitude_only_from_a_factor_ten():
+    seed_spread_words = studies.sparsity.seed_spread_words
+    def runs(errors):
+        return pd.DataFrame({"system": "two_stage", "gamma": 15, "seed": range(len(errors)),
+                             studies.ERROR_USED: errors})
+
+    assert seed_spread_words(runs([1e-4, 1.3e-4, 1.1e-4])) == (
+        "vary from seed to seed by at most a factor 1.3 (the largest over the smallest error of one γ)")
+    assert seed_spread_words(runs([1e-5, 3e-4])).startswith(
+        "spread over orders of magnitude from seed to seed (the largest over the smallest error of one γ, "
+        "up to a factor 30)")
+    assert seed_spread_words(runs([1e-4])).startswith("come from one seed each")

@@ -33,6 +33,16 @@ def best_gamma(runs, error=ERROR_USED):
     return best, float(finite.loc[best, "mean"]), per_seed_best
 
 
+def other_best_words(best_other, best_paper, error_at_paper_best) -> str:
+    """Another stream's best gamma (``best_other``: ``(gamma, mean error)`` of
+    :func:`best_gamma`) beside the paper stream's best gamma ``best_paper``, in words: the
+    same gamma said once, another one with the error at the paper stream's best beside it."""
+    g, err = best_other
+    if g == best_paper:
+        return f"it is {g:g} too (mean error {err:.3g})"
+    return f"it is {g:g} (mean error {err:.3g}, and {error_at_paper_best:.3g} at γ = {best_paper:g})"
+
+
 def support_grows(runs) -> bool:
     """The rule of ``gamma.support_grows``: the mean number of nonzero terms of Xi never
     decreases over the swept gammas and grows over the set."""

@@ -154,3 +154,19 @@ def stream_table(result: StudySweep, error=None):
         for s, part in result.streams.groupby("stream", sort=False):
             cols[STREAM_WORDS[s]] = part.groupby(["system", "gamma"])[error].mean()
     return pd.DataFrame(cols)
+
+
+def seed_spread_words(runs, error=None) -> str:
+    """How far the errors of one (system, gamma) of a sweep's ``runs`` (one row per seed)
+    spread over the seeds, in words: the largest ratio of a group's largest to its
+    smallest error, said as "over orders of magnitude" only from a factor 10 on."""
+    error = ERROR_USED if error is None else error
+    groups = runs.groupby(["system", "gamma"])[error]
+    if int(groups.size().max()) < 2:
+        return "come from one seed each, so they show no spread from seed to seed"
+    factor = float((groups.max() / groups.min()).max())
+    if factor >= 10:
+        return (f"spread over orders of magnitude from seed to seed (the largest over the smallest "
+                f"error of one γ, up to a factor {factor:.3g})")
+    return (f"vary from seed to seed by at most a factor {factor:.2g} (the largest over the "
+            "smallest error of one γ)")
