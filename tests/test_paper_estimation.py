@@ -103,8 +103,8 @@ def test_tracking_words_give_each_part_the_verdict_and_the_flips():
     assert text == (
         "keeps the worst single-stage state's RMSE at 3 % of its range (below the criterion's 5 %) and its "
         "NEES is inside its 95 % bounds at 25 % of the steps (below the criterion's 90 %), so it does not "
-        "meet the book's tracking criterion (it does with every step)")
-    assert rules.tracking_words(good, {"every step": False}).endswith("(it does not with every step)")
+        "meet the book's tracking criterion (it does with \u201cevery step\u201d)")
+    assert rules.tracking_words(good, {"every step": False}).endswith("(it does not with \u201cevery step\u201d)")
 
 
 @pytest.mark.parametrize("stream,period", [("pmu_interpolated", 0.01), ("pmu_interpolated", 0.02)])

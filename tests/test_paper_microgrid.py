@@ -200,6 +200,6 @@ def test_nees_level_words_name_the_units_beyond_the_factor():
     small = pd.Series({"PV1": 0.12, "PV2": 2.5})
     assert rules.nees_level_words(small) == "stays within a small factor of n (mean NEES / n at most 2.5)"
     big = pd.Series({"PV1": 0.12, "PV5": 0.2, "PV6": 13.6})
-    assert rules.nees_level_words(big, pd.Series({"PV1": 0.0, "PV5": 0.0, "PV6": 99.0})) == (
+    assert rules.nees_level_words(big, pd.Series({"PV1": 0.0, "PV5": 0.0, "PV6": 0.99})) == (
         "stays within a factor 3 of n on 2 of the 3 units but not on PV6 (mean NEES / n 13.6 for PV6, "
         "99 % of its steps above the bound)")

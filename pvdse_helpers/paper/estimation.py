@@ -67,7 +67,8 @@ def tracking_words(ev, alternatives=None) -> str:
     alts = {k: (v["value"] if isinstance(v, dict) else v) for k, v in dict(alternatives or {}).items()}
     flips = [k for k, v in alts.items() if bool(v) != ev["tracks"]]
     if flips:
-        text += f" (it {'does not' if ev['tracks'] else 'does'} with {listed(flips)})"
+        quoted = listed(f"\u201c{f}\u201d" for f in flips)       # a label may hold a ';'
+        text += f" (it {'does not' if ev['tracks'] else 'does'} with {quoted})"
     return text
 
 

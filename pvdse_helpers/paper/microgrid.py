@@ -91,13 +91,13 @@ def nees_level_words(levels, above=None, factor=NEES_SMALL_FACTOR) -> str:
     """Each unit's mean NEES over ``n`` (``levels``, a Series by unit) in words: ``"stays
     within a small factor of n (at most ...)"`` when every one is at most ``factor``, else
     which units do not, with the largest and (``above``, the same units' share of steps
-    above the bound [%]) its share of steps above the bound."""
+    above the bound, a fraction) its share of steps above the bound."""
     lv = levels.astype(float)
     out = [u for u, v in lv.items() if not v <= factor]
     if not out:
         return f"stays within a small factor of n (mean NEES / n at most {lv.max():.3g})"
     top = lv[out].idxmax()
-    share = f", {above[top]:.0f} % of its steps above the bound" if above is not None else ""
+    share = f", {100 * above[top]:.0f} % of its steps above the bound" if above is not None else ""
     rest = len(lv) - len(out)
     return (f"stays within a factor {factor:g} of n on {rest} of the {len(lv)} units but not on "
             f"{listed(out)} (mean NEES / n {lv[top]:.3g} for {top}{share})")
