@@ -307,13 +307,13 @@ def test_the_records_on_three_streams_in_full():
     assert tr["note"] == (
         "after re-identification, mean over 2 seeds, on PMU, interpolated (non-causal): stale physics 5, "
         "data-driven 1.5, Rg known 1.25 (mean ‖e‖/‖x‖; criterion: stale more than 2 times the data-driven); the "
-        "ratio on every stream: every step 2, PMU, interpolated (non-causal) 3.5, PMU, last sample held 30; the "
+        "ratio on every stream: every step 2, PMU, interpolated (non-causal) 3.33, PMU, last sample held 30; the "
         "verdict flips under every step; the measured cause: on PMU, interpolated (non-causal) the filter told "
         "of the new Rg, which has no model error, already errs 1.25, 0.625 times the stale filter's error with a "
         "measurement at every step (2): the stream's own error hides the stale Rg; no stream gives the paper's "
         f"ratio {PR} after re-identification within a factor 2; the nearest is PMU, last sample held (30)")
     assert tr["quantity"] == ("stale / data-driven error after re-identification, mean over 2 seeds, on PMU, "
-                              "interpolated (non-causal): 3.5 (criterion: more than 2)")
+                              "interpolated (non-causal): 3.33 (criterion: more than 2)")   # 5 / 1.5: the means' ratio
     ok = out["rg.datadriven_tracks"]
     assert ok["value"] is True and ok["status"] == "reproduced" and ok["samples"] == [1.0, 2.0]
     assert ok["alternatives"] == {"every step": {"value": True, "status": "reproduced"},
@@ -415,7 +415,7 @@ def test_the_factor_of_the_records():
     assert tr["value"] is False and tr["alternatives"]["PMU, last sample held"]["value"] is True
     assert "(mean ‖e‖/‖x‖; criterion: stale more than 4 times the data-driven)" in tr["note"]
     assert "; the verdict flips under PMU, last sample held; the measured cause" in tr["note"]
-    assert tr["quantity"].endswith(": 3.5 (criterion: more than 4)")
+    assert tr["quantity"].endswith(": 3.33 (criterion: more than 4)")
     # the held samples' data-driven filter, 2.5 times its error before the step, tracks at 4
     ok = out["rg.datadriven_tracks"]
     assert ok["alternatives"]["PMU, last sample held"]["value"] is True

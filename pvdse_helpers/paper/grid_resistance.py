@@ -249,9 +249,8 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
                 f"{PAPER_SCALE_FACTOR:g}; the nearest is {_words(best)} ({ratios[best]:.3g})")
 
     consistent = consistent_with(ratio_after_step, "after the step")
-    consistent_reid = consistent_with(
-        {st: summary.loc[st, "stale / data-driven, after re-identification"] for st in streams},
-        "after re-identification")
+    consistent_reid = consistent_with({st: summary.loc[st, "contrast"] for st in streams},
+                                      "after re-identification")
     why = (f"the paper does not define its normalised error; of {len(scales)} readings over "
            f"[t_step, t_end] (the named definitions, percentages, un-normalised sums and "
            f"integrals) on {_words(head)} "
@@ -281,7 +280,9 @@ def record_rg_claims(rec, case: RgCase, seed_errors=None, error=ERROR_USED, fact
             quantity=f"{lab} of {what} after the step, {over}: "
                      f"{summary.loc[head, f + ' | after the step']:.3g}"))
     c_name = "stale / data-driven, after re-identification"
-    con = summary[c_name]
+    # the ratio of the seeds' mean errors: what the verdict ("loses track") judges and the
+    # stream table shows; each seed's own ratio is a sample of its spread
+    con = summary["contrast"]
     stale_h = summary.loc[head, (f"{FILTERS[0]} | after re-identification")]
     dd_h = summary.loc[head, (f"{FILTERS[2]} | after re-identification")]
     known_h = summary.loc[head, (f"{FILTERS[1]} | after re-identification")]
