@@ -5,7 +5,7 @@
 claims:
 - id: ext.model.q_power_term
   where: this book, chapter 01
-  statement: the book's single-stage DC-link equation carries the q-axis part of the grid-side power at the point of common coupling, -3/(2 Cdc) Ioq*Voq/Vdc, which neither the paper's eq. (4) nor its Table 1 has (a modelling choice of the book, from the power balance (10) of the two-stage section); with the plant carrying it, the library that has the feature gives no more wrong entries (spurious plus missing) than the one without it (their ratio at most 1), on chapter 02's Table 2 set-up (single-pass Algorithm 1, gamma = 15, sensor noise std 0.1; ratio of the means over seeds)
+  statement: the book's single-stage DC-link equation carries the q-axis part of the grid-side power at the point of common coupling, -3/(2 Cdc) Ioq*Voq/Vdc, which neither the paper's eq. (4) nor its Table 1 has (a modelling choice of the book, from the power balance (12) of the two-stage section); with the plant carrying it, the library that has the feature gives no more wrong entries (spurious plus missing) than the one without it (their ratio at most 1), on chapter 02's Table 2 set-up (single-pass Algorithm 1, gamma = 15, sensor noise std 0.1; ratio of the means over seeds)
   paper_value: 1.0
   unit: "1"
   compare: {kind: at_most}

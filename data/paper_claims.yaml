@@ -618,10 +618,10 @@ claims:
   compare: {kind: qualitative, criterion: "the book's dVdc/dt uses Iod*Vod/Vdc with coefficient -3/(2 Cdc) = -250 1/F, matching Table 1, and the chapter lists the correction"}
   notebook: 01_models
 - id: model.idc_typo
-  where: Section II-B, eq. (9)
-  statement: the printed Idc = 3/(2 Vdc) (Vod*Iod + Voq*Voq) repeats Voq; the power balance (8) gives Voq*Ioq
+  where: Section II-B, eq. (13)
+  statement: the printed Idc = 3/(2 Vdc) (Vod*Iod + Voq*Voq) repeats Voq; the power balance (12) gives Voq*Ioq
   paper_value: "Idc = 3/(2 Vdc) (Vod Iod + Voq Voq)"
-  compare: {kind: qualitative, criterion: "the book's two-stage plant uses Idc = 3/(2 Vdc) (Vod Iod + Voq Ioq), satisfies the power balance (8) at the operating point, and the chapter lists the correction"}
+  compare: {kind: qualitative, criterion: "the book's two-stage plant uses Idc = 3/(2 Vdc) (Vod Iod + Voq Ioq), satisfies the power balance (12) at the operating point, and the chapter lists the correction"}
   notebook: 01_models
 - id: model.table1_parameters
   where: Table 1, Section II

@@ -113,3 +113,21 @@ def yes_no(value) -> str:
     if not isinstance(value, bool) and type(value).__name__ not in ("bool_", "bool"):   # numpy's
         raise TypeError(f"yes_no takes a boolean, got {type(value).__name__}")
     return "yes" if value else "no"
+
+
+#: below this, relative to its scale, a number is rounding noise (the tables' rule too,
+#: :func:`pvdse_helpers.tables.reader.round_off`)
+ROUND_OFF = 1e-12
+
+
+def share_words(ratio, of, rel=ROUND_OFF) -> str:
+    """A ratio as a sentence writes it: ``"is 0.18 times the d-axis power"``, or ``"is zero
+    to rounding"`` when it is rounding noise (at most ``rel``), never its noise as a number.
+
+    >>> share_words(0.1818, "the d-axis power"), share_words(1.5e-31, "the d-axis power")
+    ('is 0.18 times the d-axis power', 'is zero to rounding, against the d-axis power')
+    """
+    r = abs(float(ratio))
+    if r <= rel:
+        return f"is zero to rounding, against {of}"
+    return f"is {r:.2g} times {of}"

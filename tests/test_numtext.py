@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pvdse_helpers.numtext import best_of, counted, listed, span, yes_no
+from pvdse_helpers.numtext import ROUND_OFF, best_of, counted, listed, share_words, span, yes_no
 
 
 @pytest.mark.parametrize("n, text", [(0, "0 systems"), (1, "1 system"), (2, "2 systems")])
@@ -33,3 +33,9 @@ def test_yes_no_takes_booleans_only():
 
 def test_listed_reads_one_item_as_itself():
     assert listed(["w0"]) == "w0" and listed(["a", "b"]) == "a and b"
+
+
+def test_share_words_never_print_rounding_noise():
+    assert share_words(1.5e-31, "the d-axis power") == "is zero to rounding, against the d-axis power"
+    assert share_words(ROUND_OFF * 10, "x") == "is 1e-11 times x"
+    assert share_words(0.5, "x") == "is 0.5 times x"

@@ -33,8 +33,8 @@ CORRECTIONS = (
     ("DC-link equation (4)", "Vgd*Iod/Vdc", "Vod*Iod/Vdc, as Table 1 (x3*x5/x7 = Iod*Vod/Vdc): "
      "the d-axis part of the grid-side power at the PCC. The book adds the q-axis part "
      "Voq*Ioq/Vdc, which neither (4) nor Table 1 has, so that the DC link carries the whole "
-     "grid-side power as the power balance (10) of the two-stage system does"),
-    ("Idc formula (11)", "Voq*Voq", "Voq*Ioq, as the power balance (10) above it says"),
+     "grid-side power as the power balance (12) of the two-stage system does"),
+    ("Idc formula (13)", "Voq*Voq", "Voq*Ioq, as the power balance (12) above it says"),
 )
 
 

@@ -3,12 +3,13 @@
 States ``x = [I1d, I1q, Iod, Ioq, Vod, Voq, Vdc, Ipv]``: the single-stage states plus
 the boost inductor current ``Ipv``. Vdc is kept as x7 in both systems so that the
 paper's measurement ``y = [x5, x6, x7] = [Vod, Voq, Vdc]`` means the same in both; the
-paper lists the Ipv equation (8) before the Vdc equation (9) but never numbers them.
+paper lists the Ipv equation (10) before the Vdc equation (11) (the numbers of its LaTeX source's
+equations, as it compiles).
 Inputs ``u = [Vcd, Vcq, Vgd, Vgq, w0, Vpv, d]``, ``d`` the boost duty cycle:
 
     ac side: as the single-stage system
-    dVdc = (1 - d) Ipv/Cdc - 3/(2 Cdc) (Vod Iod + Voq Ioq)/Vdc        (9)-(11)
-    dIpv = Vpv/Lb - (1 - d) Vdc/Lb                                     (8)
+    dVdc = (1 - d) Ipv/Cdc - 3/(2 Cdc) (Vod Iod + Voq Ioq)/Vdc        (11)-(13)
+    dIpv = Vpv/Lb - (1 - d) Vdc/Lb                                     (10)
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ INPUTS = ("Vcd", "Vcq", "Vgd", "Vgq", "w0", "Vpv", "d")
 MEASURED = ("Vod", "Voq", "Vdc")
 UNITS = {**single_stage.UNITS, "Ipv": "A", "Vpv": "V", "d": "1"}
 CORRECTIONS = single_stage.CORRECTIONS[:2] + (
-    ("Idc formula (11)", "Voq*Voq", "Voq*Ioq, as the power balance (10) above it says"),
+    ("Idc formula (13)", "Voq*Voq", "Voq*Ioq, as the power balance (12) above it says"),
 )
 
 

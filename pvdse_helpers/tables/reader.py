@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numtext import MISSING, table_number, unit_symbols
+from ..numtext import MISSING, ROUND_OFF, table_number, unit_symbols
 
 #: the systems' names in words, as a table's labels show them
 SYSTEM_WORDS = {"single_stage": "single-stage", "two_stage": "two-stage"}
@@ -63,10 +63,6 @@ def words(obj, names=None):
         if labels is not None and labels.names and any(n in mapping for n in labels.names):
             setattr(out, axis, labels.set_names([mapping.get(n, n) for n in labels.names]))
     return out
-
-
-#: relative size below which a value is rounding noise of its column (:func:`round_off`)
-ROUND_OFF = 1e-12
 
 
 def round_off(df, rel=ROUND_OFF):
