@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .numtext import listed
 from .validation import ParameterError, check
 
 #: The units of the PV systems' signals (both plants' states and inputs), SI.
@@ -326,7 +327,8 @@ def read_record(path, states, inputs, measured=None, *, columns=None, units=None
     const = [s for j, s in enumerate(inputs)
              if np.ptp(u[:, j]) <= 1e-12 * max(np.max(np.abs(u[:, j])), np.finfo(float).tiny)]
     if const:
-        notes.append(f"input(s) {const} never vary: they enter the model only as constants")
+        notes.append(f"the input {const[0]} never varies: it enters the model only as a constant" if len(const) == 1
+                     else f"the inputs {listed(const)} never vary: they enter the model only as constants")
     if check_data:
         # identify imports pysindy and scikit-learn (1.7 s, python -X importtime), for this check only
         from .identify import check_degenerate_data

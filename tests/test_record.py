@@ -45,7 +45,7 @@ def test_a_good_file_reads_into_a_typed_record(good):
     np.testing.assert_allclose(rec.x[:, S1.index("Vdc")], sig["Vdc"], rtol=1e-15)
     np.testing.assert_allclose(rec.y, rec.x[:, 4:7])
     assert rec.units["w0"] == "rad/s" and len(rec.sha256) == 64
-    assert any("['w0'] never vary" in n for n in rec.notes)    # a constant input is allowed
+    assert "the input w0 never varies: it enters the model only as a constant" in rec.notes   # allowed
     fit, held = rec.split(0.75)
     assert len(fit) == 300 and len(held) == 100 and held.t[0] == rec.t[300]
 
