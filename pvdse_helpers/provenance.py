@@ -131,7 +131,7 @@ def parameters_text(prov: dict) -> str:
 
     With the effective values (``prov["effective"]``) each is the value that ran, and
     one that differs from its input says why: ``t_end = 0.6 (fast mode; given 1.5)``,
-    ``gamma = 15.0 (the estimation default (15); given None)``. A provenance without
+    ``gamma = 15.0 (the estimation default (15); none given)``. A provenance without
     them (an older record) shows the inputs, a ``None`` followed by what it means."""
     eff = prov.get("effective") or {}
     if eff.get("values"):
@@ -140,7 +140,8 @@ def parameters_text(prov: dict) -> str:
             text = f"`{k}` = {_code(v)}"
             adj = (eff.get("adjusted") or {}).get(k)
             if adj:
-                text += f" ({adj['why']}; given {_code(adj['given'])})"
+                given = "none given" if adj["given"] is None else f"given {_code(adj['given'])}"
+                text += f" ({adj['why']}; {given})"
             parts.append(text)
         return "; ".join(parts)
     meaning = _none_meanings(prov.get("chapter"))

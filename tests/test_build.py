@@ -130,7 +130,7 @@ def test_provenance_names_what_changed():
     from pvdse_helpers.identify import ESTIMATION_DEFAULTS
 
     gamma = ESTIMATION_DEFAULTS["single_stage"].gamma
-    assert f"`gamma` = `{gamma!r}` (the estimation default (15); given `None`)" in text
+    assert f"`gamma` = `{gamma!r}` (the estimation default (15); none given)" in text
     assert "`n_seeds` = `5`; " in text and "parameters (as run)" in text
     # an older provenance (no effective values): the inputs, a None saying what it means;
     # a chapter without that knob's meaning does not

@@ -293,6 +293,10 @@ def test_a_record_shows_as_one_line_and_stays_a_plain_dict():
     r = rec.record("table1.x1.dx1", value)
     assert repr(r) == (f"table1.x1.dx1: reproduced (this book {value!r} {c['unit']}, "
                        f"paper {c['paper_value']!r} {c['unit']})")
+    yes = rec.record("ident.spurious_removed", True)
+    assert "(this book yes, paper yes" in repr(yes) and "True" not in repr(yes)
+    five = Recorder("05_sparsity_sweep").record("gamma.system", "two_stage")
+    assert repr(five).startswith("gamma.system: reproduced (this book two-stage, paper two-stage")
     assert json.loads(json.dumps(r))["status"] == "reproduced"
 
 

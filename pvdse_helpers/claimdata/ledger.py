@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..knobs.catalogue import SYSTEM_NAMES
 from ..numtext import table_number
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -384,6 +385,8 @@ def _fmt_measured(v) -> str:
 
 
 def _fmt(v) -> str:
+    if isinstance(v, str) and v in SYSTEM_NAMES:        # a plant's code name, as the book writes it
+        return v.replace("_", "-")
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):

@@ -95,16 +95,16 @@ class ClaimRecord(dict):
     """One record (a plain dict, as written to JSON) that shows as a single line.
 
     A notebook cell ending in ``rec.record(...)`` then shows
-    ``table1.x1.dx1: reproduced (this book -133.6, paper -133.58)`` instead of the
-    whole dictionary.
+    ``table1.x1.dx1: reproduced (this book -133.6, paper -133.58)`` (values as the claims
+    tables write them: yes/no, the plants' names in words) instead of the whole dictionary.
     """
 
     def __repr__(self) -> str:
         unit = f" {self['unit']}" if self.get("unit") else ""
         robust = self.get("robustness")
         tail = f"; {robust}" if robust and robust != NOT_ASSESSED else ""
-        return (f"{self['id']}: {self['status']} (this book {self['value']!r}{unit}, "
-                f"paper {self['paper_value']!r}{unit}{tail})")
+        return (f"{self['id']}: {self['status']} (this book {_fmt_measured(self['value'])}{unit}, "
+                f"paper {_fmt(self['paper_value'])}{unit}{tail})")
 
     def _repr_pretty_(self, printer, cycle):  # IPython's text/plain display
         printer.text(repr(self))
