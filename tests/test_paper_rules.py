@@ -100,6 +100,9 @@ def test_draw_facts_and_noise_sweep_words():
     assert (f["n_draws"], f["n_exc_draws"], f["n_noise_draws"]) == (4, 2, 2)
     assert (f["t1_single_low"], f["t1_single_high"], f["t2_stls_low"], f["t2_stls_high"]) == (16, 25, 27, 29)
     assert (f["t1_entries"], f["t1_own"], f["t2_own"]) == (29, 16, 21)
+    assert (f["t1_single_span"], f["t2_stls_span"]) == ("16 to 25", "27 to 29")
+    one = counts.assign(agree=29)                          # every draw agrees alike: one number
+    assert ident_rules.draw_facts(cfg, draw_spread(one), own)["t1_single_span"] == "29"
     agree = pd.DataFrame({0.0: [True, True], 0.1: [True, False]})
     text = ident_rules.noise_sweep_words(agree, [0.0, 0.1], 0.1)
     assert text.splitlines() == ["every printed entry of both tables agrees at noise std: 0",

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..identify import threshold_relative
+from ..numtext import span
 from ..claimdata.tables import label_feature, paper_entries
 from ..tables.identification import table_label
 
@@ -251,7 +252,8 @@ def draw_facts(cfg, spread, counts) -> dict:
     (``n_draws``; of ``cfg.n_excitation_draws`` excitation and ``cfg.n_noise_draws``
     noise seeds), each table's (``t1``, ``t2``) fewest and most agreeing entries with each
     mode (``t1_single_low``, ``t1_single_high``, ...; :func:`.tables.draw_spread`'s
-    ``spread``), its printed entries (``t1_entries``) and the entries that agree in the
+    ``spread``; ``t1_single_span``, the two as a sentence writes them, one number when equal),
+    its printed entries (``t1_entries``) and the entries that agree in the
     chapter's own draw (``t1_own``; ``counts``: :func:`.tables.paper_summary` per table)."""
     out = {"n_draws": int(spread["draws"].iloc[0]), "n_exc_draws": cfg.n_excitation_draws,
            "n_noise_draws": cfg.n_noise_draws}
@@ -259,6 +261,7 @@ def draw_facts(cfg, spread, counts) -> dict:
     for (table, method), r in spread.set_index(["table", "method"]).iterrows():
         out[f"{tag[table]}_{method}_low"] = int(r["low"])
         out[f"{tag[table]}_{method}_high"] = int(r["high"])
+        out[f"{tag[table]}_{method}_span"] = span(int(r["low"]), int(r["high"]), "{:d}")   # "17 to 20", "29"
     for table, r in spread.groupby("table").first().iterrows():   # once per table
         out[f"{tag[table]}_entries"] = int(r["entries"])
         out[f"{tag[table]}_own"] = int(counts.loc[table, "agree"])
