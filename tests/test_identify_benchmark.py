@@ -3,6 +3,7 @@ methods and the sweep, on tiny sizes."""
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pysindy as ps
 import pytest
 
@@ -252,6 +253,21 @@ def test_frontier_level_and_words():
     assert B.frontier_words(h, "a", "interval", "pv") == "fails some record already at a sample interval of 0.1 ms"
     assert B.frontier_words(h, "b", "interval", "pv").endswith("1 ms, the sweep's end")
     assert "fails some at 10" in B.frontier_words(h, "c", "interval", "ode")
+    clean = dict(levels=[0.0, 0.1, 1.0], frontier={"m": 0.0})
+    assert B.frontier_words(clean, "m", "noise", "pv") == (
+        "succeeds on every record only without noise and fails some at noise std 0.1 A or V")
+
+
+def test_summary_table_keeps_the_levels_rising_per_system_in_words():
+    rows = [dict(system=s, noise=n, method=m, success_rate=float(i))
+            for i, (s, n, m) in enumerate([(s, n, m) for s, levels in (("paper_single_stage", (0.0, 1.0)),
+                                                                        ("lorenz", (0.0, 0.01, 1.0)))
+                                           for n in levels for m in ("contribution", "stlsq_cv")])]
+    t = B.summary_table(pd.DataFrame(rows), "noise", "success_rate")
+    assert list(t.index) == [("paper single stage", 0.0), ("paper single stage", 1.0), (B.ODE_SYSTEMS["lorenz"].title, 0.0),
+                             (B.ODE_SYSTEMS["lorenz"].title, 0.01), (B.ODE_SYSTEMS["lorenz"].title, 1.0)]
+    assert list(t.columns) == [B.BENCHMARK_METHOD_WORDS["contribution"], B.BENCHMARK_METHOD_WORDS["stlsq_cv"]]
+    assert t.iloc[3, 1] == 7.0
 
 
 def test_headline_picks_the_best_peer_and_its_frontier():
@@ -270,10 +286,10 @@ def test_holds_everywhere_needs_every_level_of_every_axis():
     ok = dict(rates={"contribution": [1.0, 1.0], "sr3": [1.0, 1.0]})
     bad = dict(rates={"contribution": [1.0, 0.9], "sr3": [1.0, 1.0]})
     assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": ok}}) == \
-        f"{B.BENCHMARK_METHOD_WORDS['contribution']}, {B.BENCHMARK_METHOD_WORDS['sr3']}"
+        f"{B.BENCHMARK_METHOD_WORDS['contribution']} and {B.BENCHMARK_METHOD_WORDS['sr3']}"
     assert B.holds_everywhere({"noise": {"pv": ok}, "interval": {"ode": bad}}) == B.BENCHMARK_METHOD_WORDS["sr3"]
     assert B.holds_everywhere({"noise": {"pv": bad, "ode": dict(rates={"contribution": [1.0], "sr3": [0.0]})}}) \
-        == "none of the rules"
+        == "none"
 
 
 def test_flag_summary_sorts_records_by_the_heldout_check():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..numtext import counted
 from .style import COLUMN_WIDTH, CYCLE, legend_outside
 
 #: x-axis label of each (axis, family); the plants' interval in ms (base 1e-4 s)
@@ -65,7 +66,8 @@ def frontier(heads, axis, names):
         ax.set_xticks(pos, _ticks(axis, fam, h["levels"]))
         ax.set_xlabel(_XLABEL[(axis, fam)])
         ax.set_ylim(-0.08, 1.08)
-        ax.set_title(f"{_TITLE[fam]}\n{h['systems']} systems, {h['records'][0]} records per level", fontsize=9)
+        ax.set_title(f"{_TITLE[fam]}\n{counted(h['systems'], 'system')}, {counted(h['records'][0], 'record')} per level",
+                     fontsize=9)
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("success rate [1]")
     legend_outside(fig, loc="outside lower center", ncol=3, fontsize=8)

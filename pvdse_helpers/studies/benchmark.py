@@ -76,6 +76,7 @@ from tqdm import tqdm
 
 from .. import seeding
 from ..knobs.catalogue import BENCHMARK_SYSTEMS, IDENT_NOISE_STD, SEED
+from ..numtext import listed
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit, integral_regression
 from ..identify.integral import default_window
 from ..systems.variants import VARIANTS
@@ -952,8 +953,8 @@ def frontier(df, axis="noise", base_noise_pv=0.1, base_noise_ode=0.01, family=No
 
 # ------------------------------------------------------------------------------- the page
 def systems_table(systems=BENCHMARK_SYSTEMS):
-    """One row per system: its name in words, family, base interval and length, library,
-    noise unit, source.
+    """One row per system, indexed by its name in words: family, base interval and length,
+    library, noise unit, source.
 
     Returns
     -------
@@ -964,16 +965,38 @@ def systems_table(systems=BENCHMARK_SYSTEMS):
         _check_system(s)
         if s in PV_SYSTEMS:
             st = ESTIMATION_DEFAULTS[_pv_system(s)]
-            rows.append(dict(system=s, title=s.replace("_", " "), family="the book's plants", dt=1e-4, length=st.ident_window,
+            rows.append(dict(system=system_words(s), family="the book's plants", dt=1e-4, length=st.ident_window,
                              library=st.library, noise="std [A or V]",
                              source="the book's plant and excitation (estimation set-up), seeds from "
                                     f"{HELD_OUT_SEED}"))
         else:
             o = ODE_SYSTEMS[s]
-            rows.append(dict(system=s, title=o.title, family="pysindy's systems", dt=o.dt, length=o.t_end,
+            rows.append(dict(system=system_words(s), family="pysindy's systems", dt=o.dt, length=o.t_end,
                              library=f"polynomial, degree {o.degree}", noise="fraction of each state's std",
                              source=o.source))
     return pd.DataFrame(rows).set_index("system")
+
+
+def system_words(system) -> str:
+    """A benchmark system's name as the page writes it (the systems table's index)."""
+    _check_system(system)
+    return ODE_SYSTEMS[system].title if system in ODE_SYSTEMS else system.replace("_", " ")
+
+
+def summary_table(summary, axis, values):
+    """One value of :func:`summarise` (``values``: ``success_rate``, ``max_rel_error``, ...)
+    as the page shows it: a row per (system, level of ``axis``) in the summary's order (the
+    systems as given, the levels rising), a column per method, systems and methods in
+    words."""
+    check("axis", axis, choices=("noise", "interval", "length"))
+    t = summary.pivot_table(index=["system", axis], columns="method", values=values, sort=False)
+    rows = list(dict.fromkeys(zip(summary["system"], summary[axis])))
+    methods = list(dict.fromkeys(summary["method"]))
+    t = t.reindex(index=pd.MultiIndex.from_tuples(rows, names=["system", axis]), columns=methods)
+    t.index = t.index.set_levels(t.index.levels[0].map(system_words), level=0)
+    t.columns = [BENCHMARK_METHOD_WORDS.get(m, m) for m in t.columns]
+    t.columns.name = "method"
+    return t
 
 
 def frontier_level(rates, levels):
@@ -1060,6 +1083,9 @@ def frontier_words(head, method, axis, family):
     levels, f = head["levels"], head["frontier"].get(method)
     if f is None:
         return f"fails some record already at {_level_words(axis, family, levels[0])}"
+    if axis == "noise" and f == 0 and f != levels[-1]:        # "up to noise std 0" says it badly
+        return (f"succeeds on every record only without noise and fails some at "
+                f"{_level_words(axis, family, levels[levels.index(f) + 1])}")
     if f == levels[-1]:
         return f"succeeds on every record up to {_level_words(axis, family, f)}, the sweep's end"
     nxt = levels[levels.index(f) + 1]
@@ -1069,8 +1095,8 @@ def frontier_words(head, method, axis, family):
 
 def holds_everywhere(heads):
     """The methods that succeed on every record at every level of every axis and family
-    of ``heads`` (``{axis: {family: headline}}``), in words: ``"none of the rules"`` or
-    their names joined.
+    of ``heads`` (``{axis: {family: headline}}``), in words:
+    their names joined (``"none"`` for none).
 
     >>> h = {"noise": {"pv": dict(rates={"sr3": [1.0, 1.0], "frols": [1.0, 0.5]})}}
     >>> holds_everywhere(h)
@@ -1082,4 +1108,4 @@ def holds_everywhere(heads):
             ok = {m for m, r in h["rates"].items() if min(r) == 1.0}
             methods = ok if methods is None else methods & ok
     names = [words for m, words in BENCHMARK_METHOD_WORDS.items() if m in (methods or set())]
-    return ", ".join(names) if names else "none of the rules"
+    return listed(names) if names else "none"
