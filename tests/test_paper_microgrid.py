@@ -203,3 +203,23 @@ def test_nees_level_words_name_the_units_beyond_the_factor():
     assert rules.nees_level_words(big, pd.Series({"PV1": 0.0, "PV5": 0.0, "PV6": 0.99})) == (
         "stays within a factor 3 of n on 2 of the 3 units but not on PV6 (mean NEES / n 13.6 for PV6, "
         "99 % of its steps above the bound)")
+
+
+def test_page_words_read_every_stream_of_both_cases():
+    idx = pd.MultiIndex.from_product([["pmu_interpolated", "every_step", "pmu_causal"], ["PV1", "PV2"]],
+                                     names=["stream", "unit"])
+    summary = pd.DataFrame({"NEES/n before": [3.0, 2.5, 0.3, 0.4, 0.2, 0.1],
+                            "NEES/n after": [2.0, 4.0, 0.3, 1.5, 0.2, 13.6],
+                            "above bound after": [0.4, 0.5, 0.0, 0.1, 0.0, 0.99]}, index=idx)
+    ok = _err({"PV1": (1, 1, 1, 1, 0), "PV2": (1, 1, 1.2, 1.2, 0)})
+    grows = _err({"PV1": (1, 1, 1, 1, 0), "PV2": (1, 1, 1, 3, 0)})
+    words = rules.page_words({"pmu_interpolated": ok, "every_step": ok, "pmu_causal": ok},
+                             {"pmu_interpolated": ok, "every_step": grows, "pmu_causal": ok},
+                             summary, "pmu_interpolated", "PV1", ["PV2"])
+    assert words["failure_words"] == "keeps its error through the unit failure on every measurement stream"
+    assert words["sag_words"].endswith(f"but not on {STREAM_WORDS['every_step']} (PV2's current error after it "
+                                       f"is 3 times its current error before on {STREAM_WORDS['every_step']})")
+    assert words["causal_nees_words"].startswith("stays within a factor 3 of n on 1 of the 2 units but not on PV2")
+    assert words["sag_nees_verdict_before"].startswith("overconfident")
+    assert words["every_verdict_before"].startswith("conservative")
+    assert words["every_verdict_after"].startswith("neither")

@@ -72,6 +72,14 @@ def tracking_words(ev, alternatives=None) -> str:
     return text
 
 
+def tracking_facts(streams, consistency, record) -> dict:
+    """``tracking_words`` (:func:`tracking_words`) of the tracking claim's ``record`` on the
+    paper's set-up (:data:`PAPER_VARIANT`) and its alternatives, for the pages (the intro
+    reads it)."""
+    return {"tracking_words": tracking_words(tracking_evidence(streams, consistency, PAPER_VARIANT),
+                                             record["alternatives"])}
+
+
 def _evidence_text(ev):
     parts = []
     parts.append(f"worst state's RMSE/range {ev['mean']:.3g} over the seeds (std {ev['std']:.2g}, largest "

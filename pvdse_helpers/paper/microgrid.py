@@ -103,6 +103,29 @@ def nees_level_words(levels, above=None, factor=NEES_SMALL_FACTOR) -> str:
             f"{listed(out)} (mean NEES / n {lv[top]:.3g} for {top}{share})")
 
 
+def page_words(failure_tables, sag_tables, sag_summary, stream, failed_unit, shown_units) -> dict:
+    """The chapter's verdicts in words, by glue name (the intro reads the first two):
+    ``failure_words`` and ``sag_words`` (:func:`tracking_words` of the remaining units' errors
+    and of the shown units' current errors on every stream) and ``causal_nees_words``
+    (:func:`nees_level_words` of the sag record's mean NEES after it on the causal stream;
+    ``sag_summary``: :func:`pvdse_helpers.microgrid.stream_summary`), and
+    ``sag_nees_verdict_before`` and ``_after`` (:func:`consistency_words` of the chapter's
+    stream before the sag and once the plant has settled) and ``every_verdict_before`` and
+    ``_after`` (the same with a measurement at every step)."""
+    remaining = [u for u in failure_tables[stream].index if u != failed_unit]
+    causal = sag_summary.xs("pmu_causal", level="stream")
+    head, every = (sag_summary.xs(st, level="stream") for st in (stream, "every_step"))
+    return {"sag_nees_verdict_before": consistency_words(head["NEES/n before"]),
+            "sag_nees_verdict_after": consistency_words(head["NEES/n after"]),
+            "every_verdict_before": consistency_words(every["NEES/n before"]),
+            "every_verdict_after": consistency_words(every["NEES/n after"]),
+            "failure_words": tracking_words(stream_ratios(failure_tables, remaining, "all states"), stream,
+                                            "the unit failure"),
+            "sag_words": tracking_words(stream_ratios(sag_tables, list(shown_units), "currents"), stream,
+                                        "the grid under-voltage", "current error"),
+            "causal_nees_words": nees_level_words(causal["NEES/n after"], causal["above bound after"])}
+
+
 def _claim(rec, cid, tables, head, units, states, what, factor, extra=""):
     """One tracking claim from ``{stream: error table}``, judged on ``head``."""
     if head not in tables:
