@@ -724,6 +724,8 @@ def test_timing_facts_give_each_measure_of_one_fit_apart():
     assert facts["fit_wall_ms"] == pytest.approx(200) and facts["event_wall_ms"] == pytest.approx(150)
     assert facts["event_cpu_ms"] == pytest.approx(40) and facts["reid_ms"] == pytest.approx(4)
     assert facts["reid_wall_ms"] == pytest.approx(12) and facts["wall_over_cpu"] == pytest.approx(3)
+    other = rt.timing_facts(Comparison(), {"reid": dict(seconds=0.004, wall_seconds=0.012)}, system="single_stage")
+    assert np.isnan(other["event_cpu_ms"]) and other["fit_wall_ms"] == pytest.approx(100)
 
 
 def test_compare_methods_end_to_end_on_short_records():

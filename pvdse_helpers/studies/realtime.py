@@ -235,16 +235,21 @@ def timing_facts(comparison, figures, system=REID_SYSTEM, method="sparse") -> di
     mean over the event records (the event table; the CPU time sets the switch delay);
     ``reid_ms`` and ``reid_wall_ms``, the best CPU and wall time of the real-time figure's
     timed fits after a warm-up fit (:func:`reidentification_seconds`); and ``wall_over_cpu``,
-    the real-time figure's wall over CPU time. ``reid_system`` is the system in words."""
+    the real-time figure's wall over CPU time. ``reid_system`` is the system in words. A
+    table time the run has not (the system or the method not compared) is NaN."""
     main = comparison.main()
     ev = comparison.event_means()
-    row = ev.loc[(system, "Rg", method)]
     reid = figures["reid"]
-    return {"reid_system": system.replace("_", "-"),
-            "fit_wall_ms": 1e3 * float(main.loc[(system, method), "fit_seconds"]),
-            "event_wall_ms": 1e3 * float(row["reid_seconds"]), "event_cpu_ms": 1e3 * float(row["reid_cpu_seconds"]),
-            "reid_ms": 1e3 * float(reid["seconds"]), "reid_wall_ms": 1e3 * float(reid["wall_seconds"]),
-            "wall_over_cpu": float(reid["wall_seconds"]) / float(reid["seconds"])}
+    out = {"reid_system": system.replace("_", "-"),
+           "reid_ms": 1e3 * float(reid["seconds"]), "reid_wall_ms": 1e3 * float(reid["wall_seconds"]),
+           "wall_over_cpu": float(reid["wall_seconds"]) / float(reid["seconds"]),
+           "fit_wall_ms": float("nan"), "event_wall_ms": float("nan"), "event_cpu_ms": float("nan")}
+    if (system, method) in main.index:          # a run without that system or method has no table times
+        out["fit_wall_ms"] = 1e3 * float(main.loc[(system, method), "fit_seconds"])
+    if (system, "Rg", method) in ev.index:
+        row = ev.loc[(system, "Rg", method)]
+        out.update(event_wall_ms=1e3 * float(row["reid_seconds"]), event_cpu_ms=1e3 * float(row["reid_cpu_seconds"]))
+    return out
 
 
 def realtime_table(figures):
