@@ -31,6 +31,15 @@ def good(tmp_path):
     return path, t, sig
 
 
+def test_two_constant_inputs_read_as_a_list_in_words(tmp_path):
+    t, sig = _signals()
+    sig["Vgq"] = np.zeros(len(t))
+    path = tmp_path / "two.csv"
+    write_record(path, t, sig, _units(sig))
+    rec = read_record(path, S1, U1, measured=("Vod", "Voq", "Vdc"), check_data=False)
+    assert "the inputs Vgq and w0 never vary: they enter the model only as constants" in rec.notes
+
+
 def _edit(path, fn):
     lines = path.read_text().splitlines()
     lines = fn(lines)
