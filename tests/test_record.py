@@ -31,6 +31,15 @@ def good(tmp_path):
     return path, t, sig
 
 
+def test_two_constant_inputs_read_as_a_list_in_words(tmp_path):
+    t, sig = _signals()
+    sig["Vgq"] = np.zeros(len(t))
+    path = tmp_path / "two.csv"
+    write_record(path, t, sig, _units(sig))
+    rec = read_record(path, S1, U1, measured=("Vod", "Voq", "Vdc"), check_data=False)
+    assert "the inputs Vgq and w0 never vary: they enter the model only as constants" in rec.notes
+
+
 def _edit(path, fn):
     lines = path.read_text().splitlines()
     lines = fn(lines)
@@ -45,7 +54,7 @@ def test_a_good_file_reads_into_a_typed_record(good):
     np.testing.assert_allclose(rec.x[:, S1.index("Vdc")], sig["Vdc"], rtol=1e-15)
     np.testing.assert_allclose(rec.y, rec.x[:, 4:7])
     assert rec.units["w0"] == "rad/s" and len(rec.sha256) == 64
-    assert any("['w0'] never vary" in n for n in rec.notes)    # a constant input is allowed
+    assert "the input w0 never varies: it enters the model only as a constant" in rec.notes   # allowed
     fit, held = rec.split(0.75)
     assert len(fit) == 300 and len(held) == 100 and held.t[0] == rec.t[300]
 

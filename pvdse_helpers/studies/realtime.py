@@ -29,14 +29,16 @@ import pandas as pd
 
 from .. import streams as sm
 from ..knobs.catalogue import IDENT_WINDOW, SYSTEM_NAMES
+from ..identify.cache import disabled as cache_disabled
 from ..microgrid import load_feeder
+from ..numtext import best_of
 from ..systems import get_system
 from . import common as cs
 from ..validation import check
 from ..methods.sparse import fit_sparse
 
 __all__ = ["machine", "machine_text", "filter_rate", "microgrid_load", "reidentification_seconds", "unit_kinds",
-           "realtime_figures", "realtime_facts", "realtime_table"]
+           "realtime_figures", "realtime_facts", "realtime_table", "timing_facts", "REID_SYSTEM"]
 
 
 def machine() -> dict:
@@ -131,22 +133,30 @@ def microgrid_load(models: dict, records: dict, case: "cs.CaseSettings", repeats
             "wall_seconds": float(min(walls)), "rtf": rtf, "max_units": int(math.floor(len(kinds) * rtf))}
 
 
+#: the system the paper re-identifies after its ``Rg`` change (Section V-D, the two-stage
+#: system of its figure), the one the re-identification time is measured on
+REID_SYSTEM = "two_stage"
+
+
 def reidentification_seconds(system, settings: "cs.CaseSettings", seed=0, ident_window=0.5,
                              repeats=3) -> dict:
-    """Wall time of the sparse regression on an ``ident_window``-second record (the paper's
-    re-identification after the ``Rg`` change): best CPU time of ``repeats`` after a
-    warm-up (``seconds``) and best wall time (``wall_seconds``), with the window
-    (``ident_window``) and the record's ``samples``."""
+    """Time of the sparse regression on an ``ident_window``-second record (the paper's
+    re-identification after the ``Rg`` change): the best CPU time of ``repeats`` fits after
+    a warm-up fit (``seconds``) and the best wall time (``wall_seconds``), with the window
+    (``ident_window``) and the record's ``samples``. Every fit runs: the build's
+    identification cache is off for them (a stored result loads in milliseconds)."""
     ident_window = IDENT_WINDOW.require(ident_window, name="ident_window")
+    repeats = check("repeats", repeats, low=1, high=100, integer=True)
     case = replace(settings, ident_window=ident_window)
     run, x_meas = cs.training_data(system, seed, case)
     S, ident = get_system(system), case.ident(system)
-    fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
     cpu, walls = [], []
-    for _ in range(check("repeats", repeats, low=1, high=100, integer=True)):
-        c0 = time.thread_time()
-        walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
-        cpu.append(time.thread_time() - c0)
+    with cache_disabled():
+        fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident)
+        for _ in range(repeats):
+            c0 = time.thread_time()
+            walls.append(fit_sparse(x_meas, run.u, run.dt, S.states, S.inputs, ident).fit_seconds)
+            cpu.append(time.thread_time() - c0)
     return {"ident_window": ident_window, "samples": len(run.t), "seconds": float(min(cpu)),
             "wall_seconds": float(min(walls))}
 
@@ -200,7 +210,8 @@ def realtime_figures(comparison, repeats=3, streams=None) -> dict:
                         "look_ahead": sm.look_ahead(s, st.pmu_period)}
     info = machine()
     return {"one_unit": by_stream[st.stream]["one_unit"], "grid": by_stream[st.stream]["grid"],
-            "reid": reidentification_seconds("single_stage", case, st.seed, 0.5, repeats),
+            "reid": {**reidentification_seconds(REID_SYSTEM, case, st.seed, 0.5, repeats),
+                     "system": REID_SYSTEM, "repeats": repeats},
             "machine": info, "by_stream": by_stream, "stream": st.stream}
 
 
@@ -211,8 +222,34 @@ def realtime_facts(figures) -> dict:
     units one core keeps in real time, and the machine in words (:func:`machine_text`)."""
     return {"rtf_one_unit": float(figures["one_unit"]["rtf"]), "rtf_grid": float(figures["grid"]["rtf"]),
             "reid_seconds": float(figures["reid"]["seconds"]), "max_units": int(figures["grid"]["max_units"]),
+            "reid_best_of": best_of(figures["reid"].get("repeats", 1), "fit"),
             "rtf_one_unit_causal": float(figures["by_stream"]["pmu_causal"]["one_unit"]["rtf"]),
             "machine_text": machine_text(figures["machine"])}
+
+
+def timing_facts(comparison, figures, system=REID_SYSTEM, method="sparse") -> dict:
+    """The three times the chapter gives the sparse regression of ``system`` on one record,
+    by glue name, each a different measure [ms]: ``fit_wall_ms``, the wall time of its one
+    fit in the main comparison (the identification table); ``event_wall_ms`` and
+    ``event_cpu_ms``, the wall and CPU time of its fit on the window after the ``Rg`` step,
+    mean over the event records (the event table; the CPU time sets the switch delay);
+    ``reid_ms`` and ``reid_wall_ms``, the best CPU and wall time of the real-time figure's
+    timed fits after a warm-up fit (:func:`reidentification_seconds`); and ``wall_over_cpu``,
+    the real-time figure's wall over CPU time. ``reid_system`` is the system in words. A
+    table time the run has not (the system or the method not compared) is NaN."""
+    main = comparison.main()
+    ev = comparison.event_means()
+    reid = figures["reid"]
+    out = {"reid_system": system.replace("_", "-"),
+           "reid_ms": 1e3 * float(reid["seconds"]), "reid_wall_ms": 1e3 * float(reid["wall_seconds"]),
+           "wall_over_cpu": float(reid["wall_seconds"]) / float(reid["seconds"]),
+           "fit_wall_ms": float("nan"), "event_wall_ms": float("nan"), "event_cpu_ms": float("nan")}
+    if (system, method) in main.index:          # a run without that system or method has no table times
+        out["fit_wall_ms"] = 1e3 * float(main.loc[(system, method), "fit_seconds"])
+    if (system, "Rg", method) in ev.index:
+        row = ev.loc[(system, "Rg", method)]
+        out.update(event_wall_ms=1e3 * float(row["reid_seconds"]), event_cpu_ms=1e3 * float(row["reid_cpu_seconds"]))
+    return out
 
 
 def realtime_table(figures):
@@ -234,5 +271,6 @@ def realtime_table(figures):
             "units one core keeps in real time": f"{grid['max_units']}"}
     table = pd.DataFrame(rows)
     table.columns.name = "stream"
-    table.index.name = f"figure (re-identification on 0.5 s: {1e3 * figures['reid']['seconds']:.3g} ms CPU)"
+    table.index.name = (f"figure (re-identification of the {figures['reid'].get('system', REID_SYSTEM).replace('_', '-')} "
+                        f"model on 0.5 s: {1e3 * figures['reid']['seconds']:.3g} ms CPU)")
     return table
