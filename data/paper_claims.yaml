@@ -889,7 +889,7 @@ claims:
   notebook: 09_methods
 - id: rt.reidentification
   where: Section V-D
-  statement: "data collection, re-training and model update fit in the 0.5 s after the Rg change (value: the re-training time on a 0.5 s window, at most the window)"
+  statement: "data collection, re-training and model update fit in the 0.5 s after the Rg change (value: the re-training time on a 0.5 s window, at most the window; beside it, the sentence read strictly: the time after the change at which the new model is ready, collection included)"
   paper_value: 0.5
   unit: s
   compare: {kind: at_most}

@@ -411,6 +411,11 @@ def test_the_realtime_records_with_every_stream_and_the_switch():
                             f"{STREAM_WORDS[EVERY]}: 2 ms later on average, error after the window "
                             "0.03 against 0.029 switched at the window's end")
     assert reid["quantity"] == "CPU time of the sparse regression on the 0.5 s window: 0.0123 s"
+    # the paper's sentence read strictly: the model is ready 0.5 + 0.0123 s after the change,
+    # past the 0.5 s the paper gives, so that reading flips the verdict
+    assert reid["status"] == "reproduced"
+    assert reid["alternatives"] == {vd.STRICT_REIDENTIFICATION: {"value": 0.5123, "status": "differs"}}
+    assert reid["robustness"].startswith("fragile")
     assert (units["id"], units["value"]) == ("rt.units_per_core", 21)
     assert units["note"] == (f"7 units times the real-time factor 3.142 of their filters{on}, rounded "
                              f"down: the units of the microgrid's mix one core keeps in real time, {SAME}")
@@ -427,6 +432,7 @@ def test_the_realtime_records_of_one_stream_only():
     assert reid["note"].endswith("i.e. 0.512 s after the change")
     assert units["note"] == (f"7 units times the real-time factor 3.142 of their filters, rounded down: "
                              f"the units of the microgrid's mix one core keeps in real time, {SAME}")
-    for r in (one, grid, reid, units):
+    for r in (one, grid, units):            # one stream: no other stream to show
         assert r["alternatives"] is None
+    assert list(reid["alternatives"]) == [vd.STRICT_REIDENTIFICATION]   # a reading, not a stream
     assert one["quantity"] == "filter steps per second times dt, CPU time: 21.2"

@@ -84,6 +84,14 @@ BLIND = 1.1
 _AFTER = {"sag": "after", "Rg": "after_reid"}
 
 
+
+#: rt.reidentification's other reading: the paper's sentence puts data collection,
+#: re-training and the update inside the 0.5 s after the change, so its value is the time
+#: after the change at which the new model is ready (the window plus the fit), judged by
+#: the same rule (at most 0.5 s); the ledger's reading compares the fit alone
+STRICT_REIDENTIFICATION = "collection and re-training both inside the window (the paper's sentence)"
+
+
 def _system(name):
     """A system's name as a note writes it: ``"single-stage"``."""
     return name.replace("_", "-")
@@ -404,6 +412,7 @@ def record_realtime_claims(rec, one_unit: dict, grid: dict, reid: dict, machine_
                    alternatives=alt_grid,
                    quantity=f"simulated seconds per CPU second of the seven filters{on}: {grid['rtf']:.3g}"),
         rec.record("rt.reidentification", round(reid["seconds"], 4), note=reid_note,
+                   alternatives={STRICT_REIDENTIFICATION: round(reid["ident_window"] + reid["seconds"], 4)},
                    quantity=f"CPU time of the sparse regression on the {reid['ident_window']:g} s window: "
                             f"{reid['seconds']:.3g} s"),
         rec.record("rt.units_per_core", grid["max_units"],
