@@ -684,13 +684,13 @@ claims:
   compare: {kind: equal}
   notebook: 04_ukf
 - id: ukf.sigma_points
-  where: Section IV-C, eq. (17)
+  where: Section IV-C, eq. (27)
   statement: the UKF uses 2n+1 sigma points with equal weights 1/(2n+1), spread by sqrt(n P)
   paper_value: 2n+1 equal weights
   compare: {kind: qualitative, criterion: "the filter's sigma-point set has 2n+1 points and equal mean weights (15 for the 7-state system), checked on the filter object"}
   notebook: 04_ukf
 - id: ukf.euler
-  where: Section IV-C, eq. (16)
+  where: Section IV-C, eq. (25)
   statement: the filter's transition is the forward-Euler step F(x, u) = x + f_hat(x, u) dt of the identified model
   paper_value: forward Euler
   compare: {kind: qualitative, criterion: "the filter's state transition is one Euler step of the identified FeatureModel at dt"}

@@ -180,7 +180,7 @@ UKF = Chapter(
         C.PMU_PERIOD,
         Knob("engine", "str", "numba", choices=C.ENGINES, meaning="filter engine"),
         Knob("variant", "str", "julier", choices=C.UKF_VARIANTS,
-             meaning='sigma-point formulas: "julier" (filterpy) or "paper" (literal eqs. 23-28)'),
+             meaning='sigma-point formulas: "julier" (filterpy) or "paper" (literal eqs. 27-36)'),
         with_default(C.N_SEEDS, 5, meaning="seeds of the NEES/NIS consistency runs, the stream comparison and the excitation comparison"),
         Knob("consistency_horizon", "float", 1.0, unit="s", low=0, low_open=True, high=100,
              meaning="length of each consistency run"),

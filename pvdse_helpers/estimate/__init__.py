@@ -17,7 +17,7 @@ compiled function, about two orders of magnitude faster, equal to the reference 
 predicted ``(x, P + Q)`` before the update; for the linear measurement ``y = x[measured]``
 that unscented transform is exact, and the numba engine uses its closed form.
 
-The paper's own formulas (eqs. 23-28) are not one consistent unscented transform: they
+The paper's own formulas (eqs. 27-36) are not one consistent unscented transform: they
 spread the points by ``sqrt(n P)``, average the mean over 2n+1 points, the state
 covariance over the 2n outer points, and the output covariances over 2n+1 points,
 with the outputs of the propagated (not redrawn) points. ``variant="paper"`` runs them
