@@ -77,7 +77,7 @@ def _comparison(spec=SPEC, seeds=(0, 1), **settings):
 C = _comparison()
 REID_TEXT = "re-identified in 123 ms of CPU time (300 ms wall) of the 0.5 s window"
 LIN_TEXT = "single-stage 2.50 (per record 2.00 to 3.00); two-stage 1.50 (per record 1.00 to 2.00)"
-ADAPT_TEXT = (f"single-stage 2.00 (per record 2.00 to 2.00; {REID_TEXT}); "
+ADAPT_TEXT = (f"single-stage 2.00 (per record 2.00; {REID_TEXT}); "   # a range of one value reads as one
               f"two-stage 1.50 (per record 1.00 to 2.00; {REID_TEXT})")
 SAG_WHAT = "(error after / before the sag) over the physics model's, models kept"
 RG_WHAT = ("(error after the window / before the step), re-identified on the window and switched "
@@ -123,7 +123,7 @@ def test_judge_reads_every_system_and_the_largest_mean_decides():
     np.testing.assert_allclose(adapt["ratios"][TS], [1.0, 2.0])
     every = vd.judge(C, "edmdc", "adaptable", stream=EVERY)
     assert every["verdict"] is True and every["text"] == "; ".join(
-        f"{w} 1.00 (per record 1.00 to 1.00; re-identified in 100 ms of CPU time (150 ms wall) "
+        f"{w} 1.00 (per record 1.00; re-identified in 100 ms of CPU time (150 ms wall) "
         f"of the 0.5 s window)" for w in ("single-stage", "two-stage"))
     end = vd.judge(C, "edmdc", "adaptable", after="after_reid_at_end")
     assert end["means"] == {SS: 1.0, TS: 1.0}

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..claimdata.ledger import compare, ledger_index
-from ..numtext import best_of, listed
+from ..numtext import best_of, listed, span
 from ..streams import STREAM_WORDS
 from ..methods.edmdc import EDMD_VARIANTS
 from ..methods.names import METHODS
@@ -128,7 +128,7 @@ def judge(comparison, method, column, stream=None, after=None) -> dict:
     ev = comparison.event_means(stream).xs(kind, level="event")
     for system, mean in means.items():
         r = ratios[system]
-        spread = (f"per record {np.min(r):.2f} to {np.max(r):.2f}" if len(r) > 1 else "one record")
+        spread = (f"per record {span(np.min(r), np.max(r), '{:.2f}')}" if len(r) > 1 else "one record")
         if kind == "sag":
             ok &= bool(np.isfinite(mean) and mean <= FACTOR)
             parts.append(f"{_system(system)} {mean:.2f} ({spread})")
