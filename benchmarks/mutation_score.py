@@ -122,6 +122,12 @@ TARGETS = {
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
+    # the threshold's and the optimizer's cases of test_identify, not its libraries' and
+    # identify()'s cases on the plants (each of them simulates or fits a plant)
+    "pvdse_helpers/identify/algorithm1.py": ("tests/test_identify_algorithm1_rules.py",
+                                             "tests/test_optimizer_contract.py", "tests/test_identify.py", "-k",
+                                             "not test_identify.py or threshold or single_method or stls "
+                                             "or least_squares or rejects_bad_gamma"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -482,6 +488,21 @@ EQUIVALENT: dict = {
             "astype(None) is float64",
         ("nis_health", "gaps_all = _spans(missing, tk - dt, tk) if (missing.any()) or True else ()"):
             "_spans of a mask without a True is () too",
+    },
+    "pvdse_helpers/identify/algorithm1.py": {
+        ("threshold_relative", "coef = np.array(coef, dtype=float, )"): "np.array copies by default",
+        ("refit_on_support", "nrm[nrm == 0] = 2.0"):
+            "a zero column stays zero under any nonzero scale, and lstsq's minimum-norm 0 divided by it is 0",
+        ("refit_on_support", "out[j, s] = np.linalg.lstsq(A / nrm, y[:, j], )[0] / nrm"):
+            "numpy 2's lstsq defaults to rcond=None",
+        ("_data_digest", "h = hashlib.blake2b(digest_size=21)"):
+            "the digest is only a key among keys of its own length: any length this long tells data apart",
+        ("_data_digest", 'h.update(memoryview(a).cast("b"))'):
+            "the hash reads the buffer's bytes, whatever the view's format",
+        ("Algorithm1.__init__", "copy_X=False, initial_guess=None, verbose=False, unbias=False):"):
+            "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
+        ("Algorithm1.fit", "_LSTSQ.popitem(last=None)"): "popitem reads last for truth: None is False",
+        ("Algorithm1._reduce", "converged = None"): "converged is read only by `if not converged`",
     },
 }
 
