@@ -179,7 +179,7 @@ def test_the_same_library_with_other_derivatives_is_solved_anew(empty_cache):
 def test_data_of_other_shapes_with_the_same_bytes_are_not_confused(empty_cache):
     buf = np.random.default_rng(6).standard_normal(120)
     x1, y1 = buf[:60].reshape(30, 2), buf[60:].reshape(30, 2)
-    x2, y2 = buf[:90].reshape(30, 3), buf[90:].reshape(30, 1)
+    x2, y2 = buf[:60].reshape(20, 3), buf[60:].reshape(20, 3)
     Algorithm1().fit(x1, y1)
     opt = Algorithm1().fit(x2, y2)
     np.testing.assert_allclose(opt.coef_lstsq_, np.linalg.lstsq(x2, y2, rcond=None)[0].T, rtol=1e-10)
