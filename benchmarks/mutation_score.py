@@ -128,6 +128,10 @@ TARGETS = {
                                              "tests/test_optimizer_contract.py", "tests/test_identify.py", "-k",
                                              "not test_identify.py or threshold or single_method or stls "
                                              "or least_squares or rejects_bad_gamma"),
+    # not the cases of test_selection on the variant plants (each of them simulates a plant)
+    "pvdse_helpers/identify/selection.py": ("tests/test_identify_selection_rules.py", "tests/test_selection.py",
+                                            "tests/test_optimizer_contract.py", "-k",
+                                            "not exchange_step and not stiff_ac and not conditioned_library"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -181,6 +185,14 @@ _ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the li
 _INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
+_CF_NONE_S = "check_finite is read for truth: None is False"
+_CF_TRUE_S = ("the library and derivatives are finite (pysindy's fit checks them): the finiteness "
+              "check passes")
+_GELSD_S = ("gelsd and gelsy both give the minimum-norm least-squares solution: only the rounding "
+            "differs, as in the re-statement of the rule the tests compare with")
+_ORDER_S = "sy scales every contribution of the equation alike: argsort and argmin give the same order"
+_QR_RIGHT = "qr_multiply's mode defaults to 'right'"
+_PYSINDY_FLOAT = "pysindy's fit hands _reduce float64 arrays (check_X_y and _preprocess_data)"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -503,6 +515,89 @@ EQUIVALENT: dict = {
             "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
         ("Algorithm1.fit", "_LSTSQ.popitem(last=None)"): "popitem reads last for truth: None is False",
         ("Algorithm1._reduce", "converged = None"): "converged is read only by `if not converged`",
+    },    "pvdse_helpers/identify/selection.py": {
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', ')'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], check_finite=None), np.eye(len(sup)),'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], ), np.eye(len(sup)),'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], check_finite=True), np.eye(len(sup)),'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ("contributions", "theta, xi, xdot = (np.asarray(a, dtype=None) for a in (theta, xi, xdot))"):
+            "every value is a std or a product with one: float64 either way",
+        ("contributions", "theta, xi, xdot = (np.asarray(a, ) for a in (theta, xi, xdot))"):
+            "every value is a std or a product with one: float64 either way",
+        ("ContributionSelection.__init__",
+         "warn_fraction=0.5, max_iter=10000, normalize_columns=False, copy_X=False,"):
+            "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
+        ("ContributionSelection.fit", "self._start = None if user is None else np.asarray(user, dtype=None) != 0"):
+            "the guess is only compared with 0",
+        ("ContributionSelection.fit", "self._start = None if user is None else np.asarray(user, ) != 0"):
+            "the guess is only compared with 0",
+        ("ContributionSelection._eliminate", "zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], )"): _QR_RIGHT,
+        ("ContributionSelection._eliminate", "c = np.abs(b) * spread * sy"): _ORDER_S,
+        ("ContributionSelection._eliminate", "c = np.abs(bs) * spread[sup] * sy"): _ORDER_S,
+        ("ContributionSelection._eliminate", 'drop = np.argsort(c, kind="STABLE")[:m]'):
+            "numpy reads the sort kind without regard to case",
+        ("ContributionSelection._refine", "c = np.abs(b[sup]) * spread[sup] * sy"): _ORDER_S,
+        ("ContributionSelection._reduce", "self._stopped = None"): "_stopped is read for truth: None is False",
+        ("ContributionSelection._reduce", 'start = getattr(self, "_start", )'):
+            "fit sets _start before pysindy's fit calls _reduce",
+        ("ContributionSelection._reduce",
+         "raw = np.asarray(x if M is None else x @ Minv, dtype=None)   # physical columns"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce",
+         "raw = np.asarray(x if M is None else x @ Minv, )   # physical columns"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "y = np.asarray(y, dtype=None)"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "y = np.asarray(y, )"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "nrm[nrm == 0] = 2.0"):
+            "a zero column stays zero under any nonzero scale: its coefficient 0 and spread 0 alike",
+        ("ContributionSelection._reduce", "ZT, R = qr_multiply(raw / nrm, y.T, )"): _QR_RIGHT,
+        ("ContributionSelection._reduce", "G = R.T @ R if (self.swaps) or True else None"):
+            "G is read only by _refine, which runs only with swaps",
+        ("ContributionSelection._reduce", "sy = yj.std() or 2.0"): _ORDER_S,
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, key=None)"):
+            "the third entry of an end is its index, unique: tuples compare as their first three entries",
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, )"):
+            "the third entry of an end is its index, unique: tuples compare as their first three entries",
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, key=lambda e: e[:4])"):
+            "the third entry of an end is its index, unique: the fourth is never compared",
+        ("ContributionSelection._reduce", "self._check_heldout(raw * nrm, y, phys * nrm, names)"):
+            "scaling columns changes no least-squares prediction, and B is read only for its support",
+        ("ContributionSelection._reduce", "self._check_heldout(raw / nrm, y, phys / nrm, names)"):
+            "B is read only for its support",
     },
 }
 

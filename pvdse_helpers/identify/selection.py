@@ -274,15 +274,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             r = zt - Rt @ b[idx]
             return b, r1 + float(r @ r), (idx, Rt, zt, r1)
 
-        def shrink(s, tri=None):
-            """Re-triangularise on the kept columns, so later re-fits have k rows, not L."""
-            Rc, zc, r0 = cur
-            idx = np.flatnonzero(s)
-            if tri is None:
-                if len(idx) >= Rc.shape[0] and np.count_nonzero(Rc[:, ~s]) == 0:
-                    return
-                zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], mode="right")
-                tri = (idx, Rt, zt[0], r0 + max(float(zc @ zc - zt[0] @ zt[0]), 0.0))
+        def shrink(tri):
+            """Keep the kept columns' triangle from fit(), so later re-fits have k rows, not L."""
             idx, Rt, zt, r1 = tri
             Rn = np.zeros((len(idx), L))
             Rn[:, idx] = Rt
@@ -298,7 +291,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
             s = start.copy()
             b, rss, tri = fit(s)
             n_fit += 1
-            shrink(s, tri)
+            if tri is not None:          # an all-zero row of initial_guess: no term, no triangle
+                shrink(tri)
         path = [(int(s.sum()), rss)]
         while s.sum() > 1:
             if n_fit >= self.max_iter:
@@ -318,13 +312,13 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
                     return b, full, path, n_fit, rss
                 break                    # retry the crossing one term at a time
             s, b, rss = t, bt, rt
-            shrink(s, tri)
+            shrink(tri)
             path.append((int(s.sum()), rss))
         # one term at a time. Removing term i from a least-squares fit raises the RSS by
         # b_i^2 / (G^-1)_ii and moves the others by -b_i (G^-1)_{:,i} / (G^-1)_ii, with
         # G = R^T R on the support; G^-1 is downdated in O(k^2) per removal (its Schur
-        # complement), instead of a re-fit in O(k^3)
-        shrink(s)
+        # complement), instead of a re-fit in O(k^3). The triangle in cur is already that
+        # of s: the full one, or the one shrink() kept at s's last change
         sup = np.flatnonzero(s)
         Rc = cur[0][:, sup]
         Rinv = np.linalg.pinv(Rc)
