@@ -568,6 +568,9 @@ EQUIVALENT: dict = {
         ("ContributionSelection.fit", "self._start = None if user is None else np.asarray(user, ) != 0"):
             "the guess is only compared with 0",
         ("ContributionSelection._eliminate", "zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], )"): _QR_RIGHT,
+        ("ContributionSelection._eliminate", "c[~s] = None"):
+            "None into a float array is NaN, which argsort puts last, as it does inf",
+        ("ContributionSelection._eliminate", "t[drop] = None"): "None into a bool array is False",
         ("ContributionSelection._eliminate", "c = np.abs(b) * spread * sy"): _ORDER_S,
         ("ContributionSelection._eliminate", "c = np.abs(bs) * spread[sup] * sy"): _ORDER_S,
         ("ContributionSelection._eliminate", 'drop = np.argsort(c, kind="STABLE")[:m]'):

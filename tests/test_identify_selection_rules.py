@@ -125,12 +125,12 @@ class Rule:
 
 def correlated(seed, n=120, L=7, noise=0.1, share=0.3, amp=0.8):
     """Columns mixed from as many sources (a share of the pairs mixed with weights of std
-    amp: near-collinear columns), of scales 1e-2 to 1e2, and a derivative of 2-4 of them
-    plus noise of noise times its std."""
+    amp: near-collinear columns), a third of them offset (so their spreads differ), of
+    scales 1e-2 to 1e2, and a derivative of 2-4 of them plus noise of noise times its std."""
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((n, L))
     mix = np.eye(L) + amp * rng.standard_normal((L, L)) * (rng.random((L, L)) < share)
-    raw = (z @ mix) * 10.0 ** rng.integers(-2, 3, L)
+    raw = (z @ mix + rng.choice([0.0, 0.0, 2.0], L)) * 10.0 ** rng.integers(-2, 3, L)
     xi = np.zeros(L)
     true = rng.choice(L, rng.integers(2, 5), replace=False)
     xi[true] = rng.choice([-1, 1], len(true)) * rng.uniform(0.5, 3.0, len(true)) / np.abs(raw[:, true]).mean(0)
@@ -141,7 +141,7 @@ def correlated(seed, n=120, L=7, noise=0.1, share=0.3, amp=0.8):
 
 #: mild: few mixed pairs, noise 0.1; hard: half the pairs mixed, noise of the signal's std
 #: (where the paths stop at wrong knees and the exchanges move them)
-RECORDS = {"mild": {}, "hard": dict(n=60, L=6, noise=1.0, share=0.5, amp=1.0)}
+RECORDS = {"mild": {}, "hard": dict(n=60, L=6, noise=1.0, share=0.5, amp=2.0)}
 
 
 def quiet_fit(opt, *args, **kw):
@@ -184,6 +184,24 @@ def test_a_start_support_is_eliminated_and_refined_as_the_rule_says():
         np.testing.assert_array_equal(opt.coef_[0] != 0, b != 0)
         np.testing.assert_allclose(opt.coef_[0], b, rtol=1e-7, atol=1e-12 * np.abs(b).max())
         assert [k for k, _ in opt.path_[0]] in [[k for k, _ in p] for p in paths] and opt.n_passes_ == n
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "an exactly repeated column makes the triangle singular, and gelsy (rank cut at eps) "
+    "keeps its last pivot of rounding: the full fit also fits that direction, and its RSS "
+    "falls below least squares' (1.948 against 1.964 on this record)"))
+def test_the_residuals_of_a_library_with_a_repeated_column_are_least_squares():
+    """A repeated column makes the triangle singular: the residual left inside it is part
+    of each step's RSS."""
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal((200, 6))
+    raw = np.column_stack([x[:, :2], x[:, 1], x[:, 2:]])
+    y = x[:, 0] + x[:, 1] + 0.1 * rng.standard_normal(200)
+    opt = quiet_fit(ContributionSelection(holdout=0.0, swaps=False, chunks=(0.2,)), raw, y[:, None])
+    full = float(np.sum((y - raw @ np.linalg.lstsq(raw, y, rcond=None)[0]) ** 2))
+    assert opt.path_[0][0] == (7, pytest.approx(full, rel=1e-9))
+    b, paths, _ = Rule(raw, y).select((0.2,), swaps=False)
+    assert any(np.allclose([r for _, r in opt.path_[0]], [r for _, r in p], rtol=1e-9) for p in paths)
 
 
 def test_an_all_zero_row_of_the_initial_guess_is_an_equation_without_terms():
