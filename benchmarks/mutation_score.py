@@ -52,9 +52,31 @@ added its tests (the last column)::
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
 with its reason. Not measured yet: ``paper/identification.py``,
-``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py``,
-``estimate/adaptive.py``, ``estimate/settings.py``, ``estimate/reference.py`` and
-``simulate.py``.
+``paper/noise_statistics.py``, ``estimate/adaptive.py``, ``estimate/settings.py``,
+``estimate/reference.py`` and ``simulate.py``.
+
+The identification modules, measured on 2026-12-24 the same way, each at the commit in
+the last column (with another mutation run beside it)::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
+    identify/algorithm1.py         238     228        0         2           8   99.1 %  349 s   74 s  5c5abbd
+    identify/selection.py          904     768        3        67          66   92.0 %  1522 s  591 s  63d1daa
+
+Their survivors, neither equivalent nor killed:
+
+* ``Algorithm1._reduce``: the ConvergenceWarning's ``stacklevel`` 1 or 3 instead of 2
+  (where the warning points, which mutmut's wrappers hide, as for ``nis_health``).
+* ``ContributionSelection`` (67, not yet killed): comparisons taken with ``>=`` or ``<=``
+  (the knee, the exchange's gain, the held-out check, the warning's share; equal only at
+  exact ties); the fallbacks for a Gram matrix Cholesky refuses or a pivot ``<= 0``
+  (``lstsq``, ``pinv``, ``gii``), which no selected test reaches; the residual left inside
+  a singular triangle (``r @ r``: the strict xfail of
+  ``tests/test_identify_selection_rules.py``); the exchange's bounds and constants (two
+  exchanges per kept term, the minimum gain, the near-collinearity filter ``ok``, the
+  Cholesky correction's sign); the floor passed to ``_eliminate`` and ``_refine``; a
+  derivative that never varies (``tss or 2.0``, ``std() and 1.0``); ties' order
+  (argsort's kind); the knee counted as ``b != 1``, the verbose count as ``b == 0`` (the
+  test's record keeps one of two terms); and the warnings' ``stacklevel``.
 
 The five survivors of the first table, neither equivalent nor killed:
 

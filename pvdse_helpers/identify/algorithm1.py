@@ -49,7 +49,7 @@ def threshold_relative(coef, gamma, absolute=True):
     Returns
     -------
     ndarray
-        A thresholded copy.
+        A thresholded float copy.
     """
     coef = np.array(coef, dtype=float, copy=True)
     mu = (np.max(np.abs(coef) if absolute else coef, axis=1, keepdims=True) if coef.size

@@ -122,7 +122,8 @@ class UnsupportedModelWarning(SupportWarning):
 
 
 def contributions(theta, xi, xdot):
-    """Contribution of each term: ``|xi_i| std(theta_i) / std(xdot_j)``.
+    """Contribution of each term: ``|xi_i| std(theta_i) / std(xdot_j)`` (a derivative
+    that never varies counts as of spread 1).
 
     Parameters
     ----------
@@ -177,7 +178,8 @@ class ContributionSelection(ps.optimizers.BaseOptimizer):
         Copy the library matrix before fitting (pysindy's meaning).
     initial_guess : ndarray, shape (n_equations, L), optional
         Each equation's path starts from the support of its row (the nonzero entries)
-        instead of the full library; the exchanges may still bring other terms in.
+        instead of the full library; the exchanges may still bring other terms in. An
+        all-zero row gives its equation no term.
     verbose : bool
         Print each equation's selected support size and re-fits.
     unbias : bool
