@@ -537,7 +537,8 @@ EQUIVALENT: dict = {
             "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
         ("Algorithm1.fit", "_LSTSQ.popitem(last=None)"): "popitem reads last for truth: None is False",
         ("Algorithm1._reduce", "converged = None"): "converged is read only by `if not converged`",
-    },    "pvdse_helpers/identify/selection.py": {
+    },
+    "pvdse_helpers/identify/selection.py": {
         ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
         ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
         ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, check_finite=False)[0]'): _GELSD_S,
