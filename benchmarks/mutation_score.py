@@ -53,9 +53,31 @@ added its tests (the last column)::
     paper/noise_statistics.py      703     699        0         0           4  100.0 %  846 s  222 s  c3eeef8
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
-with its reason. Not measured yet: ``identify/algorithm1.py``, ``identify/selection.py``,
-``estimate/adaptive.py``, ``estimate/settings.py``, ``estimate/reference.py`` and
-``simulate.py``.
+with its reason. Not measured yet: ``estimate/adaptive.py``, ``estimate/settings.py``,
+``estimate/reference.py`` and ``simulate.py``.
+
+The identification modules, measured on 2026-12-24 the same way, each at the commit in
+the last column (with another mutation run beside it)::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
+    identify/algorithm1.py         238     228        0         2           8   99.1 %  349 s   74 s  5c5abbd
+    identify/selection.py          904     768        3        67          66   92.0 %  1522 s  591 s  63d1daa
+
+Their survivors, neither equivalent nor killed:
+
+* ``Algorithm1._reduce``: the ConvergenceWarning's ``stacklevel`` 1 or 3 instead of 2
+  (where the warning points, which mutmut's wrappers hide, as for ``nis_health``).
+* ``ContributionSelection`` (67, not yet killed): comparisons taken with ``>=`` or ``<=``
+  (the knee, the exchange's gain, the held-out check, the warning's share; equal only at
+  exact ties); the fallbacks for a Gram matrix Cholesky refuses or a pivot ``<= 0``
+  (``lstsq``, ``pinv``, ``gii``), which no selected test reaches; the residual left inside
+  a singular triangle (``r @ r``: the strict xfail of
+  ``tests/test_identify_selection_rules.py``); the exchange's bounds and constants (two
+  exchanges per kept term, the minimum gain, the near-collinearity filter ``ok``, the
+  Cholesky correction's sign); the floor passed to ``_eliminate`` and ``_refine``; a
+  derivative that never varies (``tss or 2.0``, ``std() and 1.0``); ties' order
+  (argsort's kind); the knee counted as ``b != 1``, the verbose count as ``b == 0`` (the
+  test's record keeps one of two terms); and the warnings' ``stacklevel``.
 
 The five survivors of the first table, neither equivalent nor killed:
 
@@ -132,6 +154,16 @@ TARGETS = {
                                                 "not test_studies_noise_statistics or nees_claim_needs or "
                                                 "beating_the_fixed or microgrid_claim_judges or "
                                                 "memory_and_microgrid_facts"),
+    # the threshold's and the optimizer's cases of test_identify, not its libraries' and
+    # identify()'s cases on the plants (each of them simulates or fits a plant)
+    "pvdse_helpers/identify/algorithm1.py": ("tests/test_identify_algorithm1_rules.py",
+                                             "tests/test_optimizer_contract.py", "tests/test_identify.py", "-k",
+                                             "not test_identify.py or threshold or single_method or stls "
+                                             "or least_squares or rejects_bad_gamma"),
+    # not the cases of test_selection on the variant plants (each of them simulates a plant)
+    "pvdse_helpers/identify/selection.py": ("tests/test_identify_selection_rules.py", "tests/test_selection.py",
+                                            "tests/test_optimizer_contract.py", "-k",
+                                            "not exchange_step and not stiff_ac and not conditioned_library"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -190,6 +222,14 @@ _SIGNED_NONE = ("absolute is read for truth only (threshold_relative's and rule_
 _ONE_OTHER = "METHOD_WORDS has two modes: there is at most one other, so the join never puts a separator"
 _ONE_VARIANT = ("by_variant holds one table at most (R from the innovation): the join never puts a "
                 "separator")
+_CF_NONE_S = "check_finite is read for truth: None is False"
+_CF_TRUE_S = ("the library and derivatives are finite (pysindy's fit checks them): the finiteness "
+              "check passes")
+_GELSD_S = ("gelsd and gelsy both give the minimum-norm least-squares solution: only the rounding "
+            "differs, as in the re-statement of the rule the tests compare with")
+_ORDER_S = "sy scales every contribution of the equation alike: argsort and argmin give the same order"
+_QR_RIGHT = "qr_multiply's mode defaults to 'right'"
+_PYSINDY_FLOAT = "pysindy's fit hands _reduce float64 arrays (check_X_y and _preprocess_data)"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -518,6 +558,108 @@ EQUIVALENT: dict = {
             "astype(None) is float64",
         ("nis_health", "gaps_all = _spans(missing, tk - dt, tk) if (missing.any()) or True else ()"):
             "_spans of a mask without a True is () too",
+    },
+    "pvdse_helpers/identify/algorithm1.py": {
+        ("threshold_relative", "coef = np.array(coef, dtype=float, )"): "np.array copies by default",
+        ("refit_on_support", "nrm[nrm == 0] = 2.0"):
+            "a zero column stays zero under any nonzero scale, and lstsq's minimum-norm 0 divided by it is 0",
+        ("refit_on_support", "out[j, s] = np.linalg.lstsq(A / nrm, y[:, j], )[0] / nrm"):
+            "numpy 2's lstsq defaults to rcond=None",
+        ("_data_digest", "h = hashlib.blake2b(digest_size=21)"):
+            "the digest is only a key among keys of its own length: any length this long tells data apart",
+        ("_data_digest", 'h.update(memoryview(a).cast("b"))'):
+            "the hash reads the buffer's bytes, whatever the view's format",
+        ("Algorithm1.__init__", "copy_X=False, initial_guess=None, verbose=False, unbias=False):"):
+            "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
+        ("Algorithm1.fit", "_LSTSQ.popitem(last=None)"): "popitem reads last for truth: None is False",
+        ("Algorithm1._reduce", "converged = None"): "converged is read only by `if not converged`",
+    },
+    "pvdse_helpers/identify/selection.py": {
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._eliminate', 'b[idx] = lstsq(Rt, zt, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'c = cho_factor(G[np.ix_(idx, idx)], check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = cho_solve(c, h[idx], check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), )'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x += cho_solve(c, Rs.T @ (z - Rs @ x), check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'x = lstsq(Rs, z, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'check_finite=None)'): _CF_NONE_S,
+        ('ContributionSelection._refine', ')'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], check_finite=None), np.eye(len(sup)),'): _CF_NONE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], ), np.eye(len(sup)),'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'Gi = cho_solve(cho_factor(GS[:, sup], check_finite=True), np.eye(len(sup)),'): _CF_TRUE_S,
+        ('ContributionSelection._refine', 'check_finite=True)'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'full = lstsq(At, yt, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._check_heldout', 'b[keep] = lstsq(At[:, keep], yt[:, j], lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver=None, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=None)[0]'): _CF_NONE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, check_finite=False)[0]'): _GELSD_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", )[0]'): _CF_TRUE_S,
+        ('ContributionSelection._reduce', 'B_full = lstsq(R, Z, lapack_driver="gelsy", check_finite=True)[0]'): _CF_TRUE_S,
+        ("contributions", "theta, xi, xdot = (np.asarray(a, dtype=None) for a in (theta, xi, xdot))"):
+            "every value is a std or a product with one: float64 either way",
+        ("contributions", "theta, xi, xdot = (np.asarray(a, ) for a in (theta, xi, xdot))"):
+            "every value is a std or a product with one: float64 either way",
+        ("ContributionSelection.__init__",
+         "warn_fraction=0.5, max_iter=10000, normalize_columns=False, copy_X=False,"):
+            "pysindy's fit first takes the rows without NaN (x.take, a copy): the caller's array is never written",
+        ("ContributionSelection.fit", "self._start = None if user is None else np.asarray(user, dtype=None) != 0"):
+            "the guess is only compared with 0",
+        ("ContributionSelection.fit", "self._start = None if user is None else np.asarray(user, ) != 0"):
+            "the guess is only compared with 0",
+        ("ContributionSelection._eliminate", "zt, Rt = qr_multiply(Rc[:, idx], zc[None, :], )"): _QR_RIGHT,
+        ("ContributionSelection._eliminate", "c[~s] = None"):
+            "None into a float array is NaN, which argsort puts last, as it does inf",
+        ("ContributionSelection._eliminate", "t[drop] = None"): "None into a bool array is False",
+        ("ContributionSelection._eliminate", "c = np.abs(b) * spread * sy"): _ORDER_S,
+        ("ContributionSelection._eliminate", "c = np.abs(bs) * spread[sup] * sy"): _ORDER_S,
+        ("ContributionSelection._eliminate", 'drop = np.argsort(c, kind="STABLE")[:m]'):
+            "numpy reads the sort kind without regard to case",
+        ("ContributionSelection._refine", "c = np.abs(b[sup]) * spread[sup] * sy"): _ORDER_S,
+        ("ContributionSelection._reduce", "self._stopped = None"): "_stopped is read for truth: None is False",
+        ("ContributionSelection._reduce", 'start = getattr(self, "_start", )'):
+            "fit sets _start before pysindy's fit calls _reduce",
+        ("ContributionSelection._reduce",
+         "raw = np.asarray(x if M is None else x @ Minv, dtype=None)   # physical columns"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce",
+         "raw = np.asarray(x if M is None else x @ Minv, )   # physical columns"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "y = np.asarray(y, dtype=None)"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "y = np.asarray(y, )"): _PYSINDY_FLOAT,
+        ("ContributionSelection._reduce", "nrm[nrm == 0] = 2.0"):
+            "a zero column stays zero under any nonzero scale: its coefficient 0 and spread 0 alike",
+        ("ContributionSelection._reduce", "ZT, R = qr_multiply(raw / nrm, y.T, )"): _QR_RIGHT,
+        ("ContributionSelection._reduce", "G = R.T @ R if (self.swaps) or True else None"):
+            "G is read only by _refine, which runs only with swaps",
+        ("ContributionSelection._reduce", "sy = yj.std() or 2.0"): _ORDER_S,
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, key=None)"):
+            "the third entry of an end is its index, unique: tuples compare as their first three entries",
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, )"):
+            "the third entry of an end is its index, unique: tuples compare as their first three entries",
+        ("ContributionSelection._reduce", "_, _, _, b, path = min(ends, key=lambda e: e[:4])"):
+            "the third entry of an end is its index, unique: the fourth is never compared",
+        ("ContributionSelection._reduce", "self._check_heldout(raw * nrm, y, phys * nrm, names)"):
+            "scaling columns changes no least-squares prediction, and B is read only for its support",
+        ("ContributionSelection._reduce", "self._check_heldout(raw / nrm, y, phys / nrm, names)"):
+            "B is read only for its support",
     },
 }
 
