@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import math
 import re
 from pathlib import Path
 
@@ -85,23 +86,19 @@ def legends_over_axes(fig) -> list:
 def overlapping_tick_labels(ax, axis="x") -> list:
     """Pairs of visible tick labels of ``ax``'s ``axis`` whose drawn boxes intersect
     (``[("0.2", "0.25"), ...]``); draws the figure."""
-    fig = ax.figure
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    labels = [t for t in getattr(ax, f"get_{axis}ticklabels")() if t.get_visible() and t.get_text()]
-    lo, hi = ax.get_xlim() if axis == "x" else ax.get_ylim()
-    lo, hi = min(lo, hi), max(lo, hi)
-    shown = [t for t in labels
-             if lo <= (t.get_position()[0] if axis == "x" else t.get_position()[1]) <= hi]
-    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in shown]
-    return [(a, b) for i, (a, ba) in enumerate(boxes) for b, bb in boxes[i + 1:]
-            if ba.overlaps(bb)]
+    return crowded_tick_labels(ax, axis, gap_em=0.0)
 
 
 #: the width a figure is shown at in the book's column [CSS px] (sphinx-book-theme's
 #: article column at a 1280 px window) and the least height of its text there [px]
 COLUMN_PX = 688
 MIN_TEXT_PX = 9.0
+
+#: two texts whose drawn boxes share less than this in either direction only touch [px]
+OVERLAP_PX = 1.0
+#: the least gap between two tick labels of one axis, a fraction of their font size (a
+#: quarter of an em, about a space): closer, a reader takes two numbers for one
+TICK_GAP_EM = 0.25
 
 
 def smallest_font_pt(fig) -> float:
@@ -130,20 +127,251 @@ def smallest_font_pt(fig) -> float:
 def displayed_text_px(width_in, font_pt, column_px=COLUMN_PX) -> float:
     """The height [px] that text of ``font_pt`` points has on a figure ``width_in``
     inches wide shown in a column of ``column_px`` (a figure wider than the column is
-    shrunk to it, a narrower one shown as drawn at 100 dpi, the inline backend's)."""
+    shrunk to it, a narrower one shown as drawn at 100 dpi, the inline backend's).
+    ``width_in`` is the width of the image, which for the notebook's inline display
+    (``bbox_inches="tight"``) is the drawn content's, not ``figsize``: a title or legend
+    that sticks out widens the image, and the column shrinks all of it."""
     natural_px = width_in * 100.0
     return font_pt * 100.0 / 72.0 * min(1.0, column_px / natural_px)
 
 
-def audit_figure(fig) -> list:
-    """One record per Axes of ``fig``: its title, labels and problems, and the figure's
-    width [in] and smallest font [pt] (for the text height it is shown at)."""
+def _renderer(fig):
+    """The figure drawn without rasterizing (text extents and the constrained layout
+    known), and its renderer."""
+    fig.draw_without_rendering()
+    # the canvas' own renderer for Agg (the inline backend's); any other canvas is
+    # switched to Agg by matplotlib for the same answer
+    get = getattr(fig.canvas, "get_renderer", None)
+    return get() if get is not None else fig._get_renderer()
+
+
+def image_width_in(fig, bbox_inches=None, renderer=None) -> float:
+    """The width [in] of the image ``savefig``/the inline display writes: ``figsize``, or
+    with ``bbox_inches="tight"`` the drawn content's width plus ``savefig.pad_inches``
+    on either side."""
+    import matplotlib as mpl
+
+    if bbox_inches != "tight":
+        return float(fig.get_size_inches()[0])
+    renderer = renderer or _renderer(fig)
+    return float(fig.get_tightbbox(renderer).width + 2 * mpl.rcParams["savefig.pad_inches"])
+
+
+def _in_view(ax, axis, label) -> bool:
+    lo, hi = ax.get_xlim() if axis == "x" else ax.get_ylim()
+    pos = label.get_position()[0 if axis == "x" else 1]
+    return min(lo, hi) <= pos <= max(lo, hi)
+
+
+def _tick_labels(ax, axis):
+    """The visible, non-empty tick labels (major and minor) of ``ax``'s ``axis`` whose
+    ticks lie in view (matplotlib keeps labels beyond the limits, undrawn)."""
+    if not getattr(ax, f"{axis}axis").get_visible():
+        return []
+    return [t for t in getattr(ax, f"get_{axis}ticklabels")(which="both")
+            if t.get_visible() and t.get_text().strip() and _in_view(ax, axis, t)]
+
+
+def _short(text, n=30) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= n else text[:n - 3] + "..."
+
+
+def _text_items(fig, renderer) -> list:
+    """``(name, group, bbox)`` of every drawn text of ``fig``: the figure's titles, texts
+    and legends, and per Axes its titles, axis labels, legend, texts and annotations and
+    tick labels. The tick labels of one axis form one group; every other text is its
+    own."""
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
+    from matplotlib.text import Text
+
+    items = []
+
+    def add(name, group, artist):
+        if artist is None or not artist.get_visible():
+            return
+        if isinstance(artist, Text) and not artist.get_text().strip():
+            return
+        box = artist.get_window_extent(renderer)
+        if box.width > 0 and box.height > 0 and all(map(math.isfinite, box.extents)):
+            items.append((name, group, box))
+
+    for attr, what in (("_suptitle", "suptitle"), ("_supxlabel", "figure x label"),
+                       ("_supylabel", "figure y label")):
+        art = getattr(fig, attr, None)
+        if art is not None:
+            add(f"{what} {_short(art.get_text())!r}", id(art), art)
+    for t in fig.texts:
+        add(f"figure text {_short(t.get_text())!r}", id(t), t)
+    for leg in fig.legends:
+        first = leg.get_texts()[0].get_text() if leg.get_texts() else ""
+        add(f"figure legend {_short(first)!r}", id(leg), leg)
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible():
+            continue
+        panel = f"panel {_short(ax.get_title()) or i + 1!r}"
+        for t in (ax.title, ax._left_title, ax._right_title):
+            add(f"{panel} title", id(t), t)
+        if ax.axison:
+            for axis in ("x", "y"):
+                label = getattr(ax, f"{axis}axis").label
+                if getattr(ax, f"{axis}axis").get_visible():
+                    add(f"{panel} {axis} label {_short(label.get_text())!r}", id(label), label)
+                for t in _tick_labels(ax, axis):
+                    add(f"{panel} {axis} tick label {t.get_text()!r}", (id(ax), axis), t)
+        leg = ax.get_legend()
+        if leg is not None:
+            first = leg.get_texts()[0].get_text() if leg.get_texts() else ""
+            add(f"{panel} legend {_short(first)!r}", id(leg), leg)
+        for t in ax.texts:
+            add(f"{panel} text {_short(t.get_text())!r}", id(t), t)
+    return items
+
+
+def _overlaps(a, b, margin=OVERLAP_PX) -> bool:
+    """Whether boxes ``a`` and ``b`` share more than ``margin`` px in both directions."""
+    return (min(a.x1, b.x1) - max(a.x0, b.x0) > margin
+            and min(a.y1, b.y1) - max(a.y0, b.y0) > margin)
+
+
+def overlapping_texts(fig, renderer=None) -> list:
+    """Pairs of drawn texts of ``fig`` whose boxes overlap (``[("panel 'PV1' title",
+    "figure legend 'truth'"), ...]``): titles, the suptitle, axis labels, legends, texts
+    and annotations against each other, and tick labels against all of them and against
+    other axes' tick labels (the tick labels of one axis against each other are
+    :func:`crowded_tick_labels`'). Draws the figure."""
+    renderer = renderer or _renderer(fig)
+    items = _text_items(fig, renderer)
+    return [(na, nb) for i, (na, ga, ba) in enumerate(items) for nb, gb, bb in items[i + 1:]
+            if ga != gb and _overlaps(ba, bb)]
+
+
+def crowded_tick_labels(ax, axis="x", renderer=None, gap_em=TICK_GAP_EM) -> list:
+    """Pairs of neighbouring tick labels of ``ax``'s ``axis`` closer than ``gap_em`` of
+    their font size (``[("0.2", "0.25"), ...]``; overlapping ones too). Draws the figure
+    unless given its ``renderer``."""
+    renderer = renderer or _renderer(ax.figure)
+    labels = _tick_labels(ax, axis)
+    out = []
+    for i, a in enumerate(labels):
+        gap = gap_em * a.get_fontsize() * ax.figure.dpi / 72.0
+        ba = a.get_window_extent(renderer).expanded(1.0, 1.0)
+        ba = type(ba).from_extents(ba.x0 - gap, ba.y0 - gap, ba.x1 + gap, ba.y1 + gap)
+        for b in labels[i + 1:]:
+            if _overlaps(ba, b.get_window_extent(renderer), margin=0.0):
+                out.append((a.get_text(), b.get_text()))
+    return out
+
+
+def _legend_fontsize_px(leg, dpi) -> float:
+    texts = leg.get_texts()
+    size = texts[0].get_fontsize() if texts else 10.0
+    return size * dpi / 72.0
+
+
+def _data_marks(ax):
+    """What matplotlib's ``loc="best"`` keeps a legend off, in display coordinates: the
+    paths of lines and patches, the points of collections."""
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
+    from matplotlib.collections import Collection, PolyCollection
+
+    paths, points = [], []
+    for line in ax.lines:
+        if line.get_visible():
+            paths.append(line.get_transform().transform_path(line.get_path()))
+    for patch in ax.patches:
+        if patch.get_visible():
+            paths.append(patch.get_transform().transform_path(patch.get_path()))
+    for coll in ax.collections:
+        if not coll.get_visible() or not isinstance(coll, Collection):
+            continue
+        if isinstance(coll, PolyCollection):
+            paths.extend(coll.get_transform().transform_path(p) for p in coll.get_paths())
+        elif len(coll.get_offsets()):
+            points.append(coll.get_offset_transform().transform(coll.get_offsets()))
+    return paths, points
+
+
+def _covered(box, paths, points) -> int:
+    """How much of the data ``box`` covers, matplotlib's "best" measure: vertices and
+    points inside and paths crossing it."""
+    n = sum(box.count_contains(p.vertices) for p in paths)
+    n += sum(box.count_contains(p) for p in points)
+    n += sum(bool(p.intersects_bbox(box, filled=False)) for p in paths)
+    return int(n)
+
+
+def legends_on_data(fig, renderer=None) -> list:
+    """``(legend text, axes title, covered, best)`` for each legend drawn inside its
+    Axes that covers data (``covered``, counted as matplotlib's ``loc="best"`` counts:
+    vertices and points inside the box and lines crossing it) where one of matplotlib's
+    nine placements inside the Axes would cover less (``best``). Draws the figure."""
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
+    from matplotlib.transforms import Bbox
+
+    renderer = renderer or _renderer(fig)
+    out = []
+    for ax in fig.axes:
+        leg = ax.get_legend()
+        if leg is None or not leg.get_visible() or not ax.get_visible():
+            continue
+        box = leg.get_window_extent(renderer)
+        area = ax.get_window_extent(renderer)
+        if not _overlaps(box, area, margin=0.0):
+            continue
+        paths, points = _data_marks(ax)
+        covered = _covered(box, paths, points)
+        if covered == 0:
+            continue
+        pad = leg.borderaxespad * _legend_fontsize_px(leg, fig.dpi)
+        w, h = box.width, box.height
+        xs = (area.x0 + pad, area.x0 + 0.5 * (area.width - w), area.x1 - pad - w)
+        ys = (area.y0 + pad, area.y0 + 0.5 * (area.height - h), area.y1 - pad - h)
+        best = min(_covered(Bbox.from_bounds(x, y, w, h), paths, points) for x in xs for y in ys)
+        if best < covered:
+            first = leg.get_texts()[0].get_text() if leg.get_texts() else ""
+            out.append((first, ax.get_title(), covered, best))
+    return out
+
+
+def layout_problems(fig, renderer=None) -> list:
+    """What a reader of ``fig`` cannot read, in words: texts that overlap
+    (:func:`overlapping_texts`), tick labels of one axis run together
+    (:func:`crowded_tick_labels`), a legend on the data where another place inside its
+    Axes is free (:func:`legends_on_data`). Draws the figure once."""
+    renderer = renderer or _renderer(fig)
+    out = [f"{a} overlaps {b}" for a, b in overlapping_texts(fig, renderer)]
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible() or not ax.axison:
+            continue
+        for axis in ("x", "y"):
+            pairs = crowded_tick_labels(ax, axis, renderer)
+            if pairs:
+                out.append(f"panel {_short(ax.get_title()) or i + 1!r}: {len(pairs)} {axis} tick "
+                           f"labels closer than {TICK_GAP_EM:g} em ({pairs[0][0]!r}, {pairs[0][1]!r})")
+    for first, title, covered, best in legends_on_data(fig, renderer):
+        out.append(f"legend {_short(first)!r} covers {covered} data marks of panel "
+                   f"{_short(title)!r} where {best} would be covered elsewhere inside it")
+    return out
+
+
+def audit_figure(fig, bbox_inches=None) -> list:
+    """One record per Axes of ``fig``: its title, labels and problems, and the width [in]
+    of the image written (:func:`image_width_in`, ``bbox_inches`` as passed to
+    ``print_figure``) and the smallest font [pt] (for the text height it is shown at).
+    The figure's layout problems (:func:`layout_problems`) go with its first record."""
     sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) else ""
-    width = float(fig.get_size_inches()[0])
+    renderer = _renderer(fig)
+    width = image_width_in(fig, bbox_inches, renderer)
     font = smallest_font_pt(fig)
-    return [{"figure": sup, "axes": ax.get_title(), "xlabel": ax.get_xlabel(),
+    layout = layout_problems(fig, renderer)
+    recs = [{"figure": sup, "axes": ax.get_title(), "xlabel": ax.get_xlabel(),
              "ylabel": ax.get_ylabel(), "problems": axes_problems(ax), "width_in": width,
-             "min_font_pt": font} for ax in fig.axes]
+             "figure_width_in": float(fig.get_size_inches()[0]), "min_font_pt": font}
+            for ax in fig.axes]
+    if recs:
+        recs[0]["problems"] = recs[0]["problems"] + layout
+    return recs
 
 
 def describe(fig) -> str:
@@ -202,8 +430,13 @@ def install(folder=None, notebook=None) -> bool:
     original = FigureCanvasBase.print_figure
 
     def print_figure(self, *args, **kwargs):
+        bbox = kwargs.get("bbox_inches")
+        if bbox is None:
+            # matplotlib takes 0.23 s (python -X importtime), which --help needs not
+            import matplotlib as mpl
+            bbox = mpl.rcParams["savefig.bbox"]
         with out.open("a") as fh:
-            for rec in audit_figure(self.figure):
+            for rec in audit_figure(self.figure, bbox):
                 fh.write(json.dumps(rec) + "\n")
         return original(self, *args, **kwargs)
 

@@ -31,6 +31,19 @@ def test_install_records_every_rendered_figure(tmp_path):
     plt.close(fig)
     recs = fa.read(tmp_path)
     assert len(recs) == 1 and recs[0]["notebook"] == "nb" and recs[0]["problems"] == ["y label"]
+    assert recs[0]["width_in"] == recs[0]["figure_width_in"]        # savefig: figsize
+    # the inline display's call (bbox_inches="tight"): the image's width, and the layout
+    from IPython.core.pylabtools import print_figure
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(4, 2))
+    for ax in (a, b):
+        ax.set(xlabel="t [s]", ylabel="x [1]", title="a rather long panel title")
+    fig.suptitle("a suptitle much wider than the figure itself, as the inline display writes")
+    print_figure(fig, "png")
+    plt.close(fig)
+    rec = fa.read(tmp_path)[1]
+    assert rec["width_in"] > rec["figure_width_in"] == 4.0
+    assert any("title" in p and "overlaps" in p for p in rec["problems"])
 
 
 def test_describe_and_alt_text_metadata():
@@ -136,4 +149,103 @@ def test_text_height_in_the_column_from_width_and_font():
     assert rec["width_in"] == 6.0 and rec["min_font_pt"] == 7.5
     ax.tick_params(labelsize=0.0, labelbottom=False, labelleft=False)
     assert smallest_font_pt(fig) == 11.0                              # hidden labels do not count
+    plt.close(fig)
+
+
+def test_overlapping_texts_finds_titles_over_each_other_and_over_a_legend():
+    """Two long panel titles run into each other and into a figure legend at the right;
+    short titles and the legend below the panels read."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(5, 3), layout="constrained")
+    for ax in (a, b):
+        ax.plot([0, 1], [0, 1], label="data-driven UKF")
+        ax.set(xlabel="t [s]", ylabel="e [1]")
+    a.set_title("single-stage system: the data-driven over the physics error")
+    b.set_title("two-stage system: the data-driven over the physics error")
+    pairs = fa.overlapping_texts(fig)
+    assert any("title" in x and "title" in y for x, y in pairs)
+    assert any("title" in p and "overlaps" in p for p in fa.layout_problems(fig))
+    a.set_title("single-stage")
+    b.set_title("two-stage")
+    fig.legend(loc="outside lower center")
+    assert fa.overlapping_texts(fig) == [] and fa.layout_problems(fig) == []
+    plt.close(fig)
+
+
+def test_overlapping_texts_finds_a_suptitle_on_a_legend_and_tick_labels_on_a_label():
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot([0, 1], [0, 1], label="truth")
+    ax.set(xlabel="t [s]", ylabel="Vdc [V]")
+    fig.suptitle("a title", y=0.5)                    # across the data and the ticks
+    ax.legend(loc="center")
+    assert any("suptitle" in x and "legend" in y or "legend" in x and "suptitle" in y
+               for x, y in fa.overlapping_texts(fig))
+    fig.suptitle("a title", y=0.99)
+    ax.get_legend().remove()
+    ax.text(0.5, -0.03, "a note", transform=ax.get_xaxis_transform(), ha="center", va="top")
+    assert any("tick label" in x + y and "a note" in x + y for x, y in fa.overlapping_texts(fig))
+    ax.texts[0].remove()
+    assert fa.overlapping_texts(fig) == []
+    plt.close(fig)
+
+
+def test_crowded_tick_labels_need_a_quarter_em_between_them():
+    """Eight decades' 9 pt labels on a panel about 140 px high do not overlap but run
+    together; three of them read."""
+    fig, ax = plt.subplots(figsize=(4, 1.9), dpi=100, layout="constrained")
+    ax.semilogy([0, 1], [1, 1e7])
+    ax.set(xlabel="t [s]", ylabel="NEES [1]")
+    ax.set_yticks([10.0 ** k for k in range(8)])
+    assert len(fa.crowded_tick_labels(ax, "y")) >= 3
+    assert fa.overlapping_tick_labels(ax, "y") == []   # apart, but too close to read
+    assert any("y tick labels closer" in p for p in fa.layout_problems(fig))
+    ax.set_yticks([1.0, 1e3, 1e6])
+    assert fa.crowded_tick_labels(ax, "y") == [] and fa.layout_problems(fig) == []
+    plt.close(fig)
+
+
+def test_legends_on_data_only_where_another_place_is_free():
+    t = np.linspace(0, 1, 50)
+    fig, ax = plt.subplots(figsize=(4, 3))
+    ax.plot(t, t ** 2, label="truth")
+    ax.plot([0.05], [0.9], "o", label="pole")            # a point at the upper left
+    ax.set(xlabel="t [s]", ylabel="x [1]")
+    ax.legend(loc="upper left")
+    found = fa.legends_on_data(fig)
+    assert len(found) == 1 and found[0][0] == "truth" and found[0][2] > found[0][3]
+    assert any("covers" in p for p in fa.layout_problems(fig))
+    ax.legend(loc="lower right")                           # below the curve: nothing covered
+    assert fa.legends_on_data(fig) == []
+    ax.legend(loc="best")
+    assert fa.legends_on_data(fig) == []
+    # a legend that covers data but has nowhere better to go is not counted here
+    fig2, ax2 = plt.subplots(figsize=(3, 2))
+    x = np.linspace(0, 1, 400)
+    for k in range(12):
+        ax2.plot(x, (x * 7 + k / 12) % 1, lw=0.5, label=f"run {k}" if k == 0 else None)
+    ax2.legend(loc="upper right")
+    assert all(best > 0 for *_, best in fa.legends_on_data(fig2))
+    plt.close(fig)
+    plt.close(fig2)
+
+
+def test_shown_width_is_the_tight_image_and_shrinks_its_text():
+    """A 7 in figure whose suptitle sticks out is written, with the inline display's
+    ``bbox_inches="tight"``, about 10 in wide; the 688 px column shows it at about 0.70
+    of that, its 7 pt tick digits about 6.8 px high, which fails the audit's height
+    check, while the figure's own width (9.6 px) would have passed it."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.0), layout="constrained")
+    ax.plot([0, 1], [0, 1])
+    ax.set(xlabel="t [s]", ylabel="x [1]")
+    ax.tick_params(labelsize=7)
+    fig.suptitle("a very long figure title " * 5)
+    plain = fa.image_width_in(fig)
+    tight = fa.image_width_in(fig, "tight")
+    assert plain == 7.0 and 0.65 < fa.COLUMN_PX / (100 * tight) < 0.75
+    rec = fa.audit_figure(fig, "tight")[0]
+    assert rec["width_in"] == pytest.approx(tight) and rec["figure_width_in"] == 7.0
+    shown = fa.displayed_text_px(rec["width_in"], rec["min_font_pt"])
+    assert shown < 7.0 and fa.displayed_text_px(rec["figure_width_in"], 7.0) > fa.MIN_TEXT_PX
+    assert shown < fa.MIN_TEXT_PX
+    fig.suptitle("a short title")
+    assert fa.image_width_in(fig, "tight") < 7.3
     plt.close(fig)
