@@ -185,11 +185,12 @@ def _text_items(fig, renderer) -> list:
     # matplotlib takes 0.23 s (python -X importtime), which --help needs not
     from matplotlib.text import Text
 
-    items = []
+    items, seen = [], set()
 
     def add(name, group, artist):
-        if artist is None or not artist.get_visible():
-            return
+        if artist is None or not artist.get_visible() or id(artist) in seen:
+            return               # (the suptitle is one of the figure's texts too)
+        seen.add(id(artist))
         if isinstance(artist, Text) and not artist.get_text().strip():
             return
         box = artist.get_window_extent(renderer)
@@ -271,25 +272,32 @@ def _legend_fontsize_px(leg, dpi) -> float:
 
 def _data_marks(ax):
     """What matplotlib's ``loc="best"`` keeps a legend off, in display coordinates: the
-    paths of lines and patches, the points of collections."""
+    paths of lines, patches and line or polygon collections, the points of scatters; and
+    the markers alone (of lines drawn with a marker, and of scatters)."""
     # matplotlib takes 0.23 s (python -X importtime), which --help needs not
-    from matplotlib.collections import Collection, PolyCollection
+    from matplotlib.collections import PathCollection
 
-    paths, points = [], []
+    paths, points, markers = [], [], []
     for line in ax.lines:
         if line.get_visible():
-            paths.append(line.get_transform().transform_path(line.get_path()))
+            path = line.get_transform().transform_path(line.get_path())
+            paths.append(path)
+            if line.get_marker() not in (None, "", " ", "None", "none"):
+                markers.append(path.vertices)
     for patch in ax.patches:
         if patch.get_visible():
             paths.append(patch.get_transform().transform_path(patch.get_path()))
     for coll in ax.collections:
-        if not coll.get_visible() or not isinstance(coll, Collection):
+        if not coll.get_visible():
             continue
-        if isinstance(coll, PolyCollection):
+        if isinstance(coll, PathCollection):          # a scatter: its points are its data
+            if len(coll.get_offsets()):
+                pts = coll.get_offset_transform().transform(coll.get_offsets())
+                points.append(pts)
+                markers.append(pts)
+        else:                          # fill_between, error bars: their paths in place
             paths.extend(coll.get_transform().transform_path(p) for p in coll.get_paths())
-        elif len(coll.get_offsets()):
-            points.append(coll.get_offset_transform().transform(coll.get_offsets()))
-    return paths, points
+    return paths, points, markers
 
 
 def _covered(box, paths, points) -> int:
@@ -302,10 +310,12 @@ def _covered(box, paths, points) -> int:
 
 
 def legends_on_data(fig, renderer=None) -> list:
-    """``(legend text, axes title, covered, best)`` for each legend drawn inside its
-    Axes that covers data (``covered``, counted as matplotlib's ``loc="best"`` counts:
-    vertices and points inside the box and lines crossing it) where one of matplotlib's
-    nine placements inside the Axes would cover less (``best``). Draws the figure."""
+    """``(legend text, axes title, covered, best, hidden)`` for each legend drawn inside
+    its Axes that hides a data marker (``hidden``: markers of lines and scatters inside
+    its box; a point under a legend is a value lost) or covers data (``covered``, counted
+    as matplotlib's ``loc="best"`` counts: vertices and points inside the box and lines
+    crossing it) where one of matplotlib's nine placements inside the Axes would cover
+    less (``best``). Draws the figure."""
     # matplotlib takes 0.23 s (python -X importtime), which --help needs not
     from matplotlib.transforms import Bbox
 
@@ -319,26 +329,27 @@ def legends_on_data(fig, renderer=None) -> list:
         area = ax.get_window_extent(renderer)
         if not _overlaps(box, area, margin=0.0):
             continue
-        paths, points = _data_marks(ax)
+        paths, points, markers = _data_marks(ax)
         covered = _covered(box, paths, points)
         if covered == 0:
             continue
+        hidden = sum(box.count_contains(m) for m in markers)
         pad = leg.borderaxespad * _legend_fontsize_px(leg, fig.dpi)
         w, h = box.width, box.height
         xs = (area.x0 + pad, area.x0 + 0.5 * (area.width - w), area.x1 - pad - w)
         ys = (area.y0 + pad, area.y0 + 0.5 * (area.height - h), area.y1 - pad - h)
         best = min(_covered(Bbox.from_bounds(x, y, w, h), paths, points) for x in xs for y in ys)
-        if best < covered:
+        if hidden or best < covered:
             first = leg.get_texts()[0].get_text() if leg.get_texts() else ""
-            out.append((first, ax.get_title(), covered, best))
+            out.append((first, ax.get_title(), covered, best, int(hidden)))
     return out
 
 
 def layout_problems(fig, renderer=None) -> list:
     """What a reader of ``fig`` cannot read, in words: texts that overlap
     (:func:`overlapping_texts`), tick labels of one axis run together
-    (:func:`crowded_tick_labels`), a legend on the data where another place inside its
-    Axes is free (:func:`legends_on_data`). Draws the figure once."""
+    (:func:`crowded_tick_labels`), a legend on a data marker or on data where another
+    place inside its Axes is free (:func:`legends_on_data`). Draws the figure once."""
     renderer = renderer or _renderer(fig)
     out = [f"{a} overlaps {b}" for a, b in overlapping_texts(fig, renderer)]
     for i, ax in enumerate(fig.axes):
@@ -349,9 +360,13 @@ def layout_problems(fig, renderer=None) -> list:
             if pairs:
                 out.append(f"panel {_short(ax.get_title()) or i + 1!r}: {len(pairs)} {axis} tick "
                            f"labels closer than {TICK_GAP_EM:g} em ({pairs[0][0]!r}, {pairs[0][1]!r})")
-    for first, title, covered, best in legends_on_data(fig, renderer):
-        out.append(f"legend {_short(first)!r} covers {covered} data marks of panel "
-                   f"{_short(title)!r} where {best} would be covered elsewhere inside it")
+    for first, title, covered, best, hidden in legends_on_data(fig, renderer):
+        if hidden:
+            out.append(f"legend {_short(first)!r} hides {hidden} data markers of panel "
+                       f"{_short(title)!r}")
+        if best < covered:
+            out.append(f"legend {_short(first)!r} covers {covered} data marks of panel "
+                       f"{_short(title)!r} where {best} would be covered elsewhere inside it")
     return out
 
 

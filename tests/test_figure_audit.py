@@ -203,27 +203,32 @@ def test_crowded_tick_labels_need_a_quarter_em_between_them():
     plt.close(fig)
 
 
-def test_legends_on_data_only_where_another_place_is_free():
+def test_legends_on_data_where_another_place_is_free_or_on_a_marker():
     t = np.linspace(0, 1, 50)
     fig, ax = plt.subplots(figsize=(4, 3))
-    ax.plot(t, t ** 2, label="truth")
-    ax.plot([0.05], [0.9], "o", label="pole")            # a point at the upper left
+    ax.plot(t, t, label="truth")
     ax.set(xlabel="t [s]", ylabel="x [1]")
-    ax.legend(loc="upper left")
+    ax.legend(loc="center")                                # on the diagonal
     found = fa.legends_on_data(fig)
     assert len(found) == 1 and found[0][0] == "truth" and found[0][2] > found[0][3]
+    assert found[0][4] == 0                                # a line, no marker under it
     assert any("covers" in p for p in fa.layout_problems(fig))
-    ax.legend(loc="lower right")                           # below the curve: nothing covered
-    assert fa.legends_on_data(fig) == []
+    ax.legend(loc="lower right")                           # below the line: nothing covered
+    assert fa.legends_on_data(fig) == [] and fa.layout_problems(fig) == []
     ax.legend(loc="best")
     assert fa.legends_on_data(fig) == []
-    # a legend that covers data but has nowhere better to go is not counted here
-    fig2, ax2 = plt.subplots(figsize=(3, 2))
-    x = np.linspace(0, 1, 400)
-    for k in range(12):
-        ax2.plot(x, (x * 7 + k / 12) % 1, lw=0.5, label=f"run {k}" if k == 0 else None)
-    ax2.legend(loc="upper right")
-    assert all(best > 0 for *_, best in fa.legends_on_data(fig2))
+    # a pole under the legend: hidden, though "best" would have chosen the same place
+    fig2, ax2 = plt.subplots(figsize=(4, 3))
+    ax2.plot([-400, -250, -20, -20], [300, 760, 40, -40], "o", label="closed loop")
+    ax2.plot([-70, -70, -140], [920, -920, 370], "x", label="open loop")
+    ax2.set(xlabel="Re [1/s]", ylabel="Im [rad/s]")
+    ax2.legend(loc="upper left")
+    hidden = [h for *_, h in fa.legends_on_data(fig2)]
+    assert hidden and hidden[0] >= 1
+    assert any("hides" in p for p in fa.layout_problems(fig2))
+    ax2.get_legend().remove()
+    fig2.legend(loc="lower center", ncol=2)
+    assert fa.legends_on_data(fig2) == []
     plt.close(fig)
     plt.close(fig2)
 
