@@ -90,12 +90,15 @@ def overlapping_tick_labels(ax, axis="x") -> list:
 
 
 #: the width a figure is shown at in the book's column [CSS px] (sphinx-book-theme's
-#: article column at a 1280 px window) and the least height of its text there [px]
+#: article column at a 1280 px window) and the least height of its text there [px]: a
+#: font size (an em) of 11 px, whose digits are about 8 px high, the least a reader of
+#: the pages reads without effort; 8 pt text on a figure shown at its drawn size
 COLUMN_PX = 688
-MIN_TEXT_PX = 9.0
+MIN_TEXT_PX = 11.0
 
-#: two texts whose drawn boxes share less than this in either direction only touch [px]
-OVERLAP_PX = 1.0
+#: two texts whose drawn boxes come closer than this in both directions run together
+#: [px]; negative, a gap (two unit names side by side, "PV1PV2", touch without overlapping)
+OVERLAP_PX = -1.0
 #: the least gap between two tick labels of one axis, a fraction of their font size (a
 #: quarter of an em, about a space): closer, a reader takes two numbers for one
 TICK_GAP_EM = 0.25
@@ -230,7 +233,8 @@ def _text_items(fig, renderer) -> list:
 
 
 def _overlaps(a, b, margin=OVERLAP_PX) -> bool:
-    """Whether boxes ``a`` and ``b`` share more than ``margin`` px in both directions."""
+    """Whether boxes ``a`` and ``b`` share more than ``margin`` px in both directions (a
+    negative ``margin``: come closer than its size)."""
     return (min(a.x1, b.x1) - max(a.x0, b.x0) > margin
             and min(a.y1, b.y1) - max(a.y0, b.y0) > margin)
 

@@ -236,12 +236,12 @@ def test_legends_on_data_where_another_place_is_free_or_on_a_marker():
 def test_shown_width_is_the_tight_image_and_shrinks_its_text():
     """A 7 in figure whose suptitle sticks out is written, with the inline display's
     ``bbox_inches="tight"``, about 10 in wide; the 688 px column shows it at about 0.70
-    of that, its 7 pt tick digits about 6.8 px high, which fails the audit's height
-    check, while the figure's own width (9.6 px) would have passed it."""
+    of that, its 8.5 pt tick labels 8.3 px high (digits about 6 px), which fails the
+    audit's height check, while the figure's own width (11.6 px) would have passed it."""
     fig, ax = plt.subplots(figsize=(7.0, 3.0), layout="constrained")
     ax.plot([0, 1], [0, 1])
     ax.set(xlabel="t [s]", ylabel="x [1]")
-    ax.tick_params(labelsize=7)
+    ax.tick_params(labelsize=8.5)
     fig.suptitle("a very long figure title " * 5)
     plain = fa.image_width_in(fig)
     tight = fa.image_width_in(fig, "tight")
@@ -249,8 +249,20 @@ def test_shown_width_is_the_tight_image_and_shrinks_its_text():
     rec = fa.audit_figure(fig, "tight")[0]
     assert rec["width_in"] == pytest.approx(tight) and rec["figure_width_in"] == 7.0
     shown = fa.displayed_text_px(rec["width_in"], rec["min_font_pt"])
-    assert shown < 7.0 and fa.displayed_text_px(rec["figure_width_in"], 7.0) > fa.MIN_TEXT_PX
+    assert shown < 8.5 and fa.displayed_text_px(rec["figure_width_in"], 8.5) > fa.MIN_TEXT_PX
     assert shown < fa.MIN_TEXT_PX
     fig.suptitle("a short title")
     assert fa.image_width_in(fig, "tight") < 7.3
+    plt.close(fig)
+
+
+def test_texts_side_by_side_without_a_gap_run_together():
+    """Two unit names drawn edge to edge read as one word ("PV1PV2")."""
+    fig, ax = plt.subplots(figsize=(3, 2))
+    ax.set_axis_off()
+    a = ax.text(0.3, 0.5, "PV1", ha="right")
+    ax.text(0.3, 0.5, "PV2", ha="left")
+    assert fa.overlapping_texts(fig) != []
+    a.set_x(0.2)
+    assert fa.overlapping_texts(fig) == []
     plt.close(fig)
