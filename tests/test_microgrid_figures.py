@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 import microgrid_cases as cases  # noqa: E402
-from pvdse_helpers import figure_audit as fa, microgrid as mg  # noqa: E402
+from pvdse_helpers import figure_audit as fa, microgrid as mg, plots  # noqa: E402
 from pvdse_helpers.plots import ch08_microgrid as figs  # noqa: E402
 
 
@@ -41,8 +41,8 @@ def test_estimate_axes_carry_units_and_no_offset(run, estimates):
                              t_range=zoom, title="After the failure")
     fig = axes[0][0].figure
     fig.canvas.draw()
-    for row in axes:
-        assert [ax.get_ylabel() for ax in row] == ["Iod [A]", "Vod [V]", "Vdc [V]"]
+    for unit, row in zip(["PV1", "PV6"], axes):
+        assert [ax.get_ylabel() for ax in row] == [f"{unit} Iod [A]", f"{unit} Vod [V]", f"{unit} Vdc [V]"]
         for ax in row:
             # no "+1.5e3" or "1e3" above the axis: the tick labels carry the values
             assert ax.yaxis.get_offset_text().get_text() == ""
@@ -69,6 +69,9 @@ def test_bus_voltage_and_nees_axes_are_labelled(run, estimates):
     assert ax.get_xlabel() == "t [s]" and ax.get_ylabel() == "NEES, 10 ms mean [1]"
     ax = figs.plot_feeder(run.feeder)
     assert not ax.axison                                  # a diagram: no axes to label
+    # the units' names apart, the legend on no bus
+    ax.set_title("The microgrid of this chapter (chosen here: the paper's figure is missing)")
+    assert fa.layout_problems(ax.figure) == []
 
 
 def _audited(fig):
@@ -79,10 +82,15 @@ def test_estimate_panels_are_named_in_words_and_legend_is_outside(run, estimates
     axes = figs.plot_estimates(run, estimates, ["PV1", "PV6"], ["Iod", "Vdc"], t_event=cases.T_FAIL,
                                title="Whole run")
     fig = axes[0][0].figure
-    assert axes[0][0].get_title() == "PV1 output current, d axis [A]"
-    assert axes[1][1].get_title() == "PV6 DC-link voltage [V]"
+    # the quantity in words over each column, the unit's name in each row's y label
+    assert axes[0][0].get_title() == "output current,\nd axis"
+    assert axes[0][1].get_title() == "DC-link voltage" and axes[1][1].get_title() == ""
+    assert axes[1][1].get_ylabel() == "PV6 Vdc [V]"
     assert _audited(fig) == []
     assert len(fig.legends) == 1 and fa.legends_over_axes(fig) == []
+    axes = figs.plot_estimates(run, estimates, ["PV1", "PV6"], ["Iod", "Ioq", "Vod", "Vdc"],
+                               t_event=cases.T_FAIL, title="Equipment failure: truth and local estimates")
+    assert fa.layout_problems(axes[0][0].figure) == []          # four columns: titles apart
 
 
 def test_nees_bounds_are_named_apart_and_outside_the_data(run, estimates):
@@ -104,9 +112,10 @@ def test_nees_units_one_panel_per_unit_in_the_column(run, estimates):
     shown = [a for a in fig.axes if a.get_visible()]
     assert [a.get_title() for a in shown] == [f"{n} (n = {e.x.shape[1]})" for n, e in estimates.items()]
     assert all(a.get_yscale() == "log" for a in shown)
-    assert fig.get_size_inches()[0] == pytest.approx(7.0)
+    assert fig.get_size_inches()[0] == pytest.approx(plots.FIGURE_WIDTH)
     assert shown[0].get_ylabel() == "NEES, 10 ms [1]" and shown[-1].get_xlabel() == "t [s]"
     assert _audited(fig) == []
+    assert fa.layout_problems(fig) == []                    # the decades' labels apart
     s = mg.nees_summary(run, estimates, cases.T_SAG, t_settle=0.1)
     html = figs.nees_styled(s, "caption").to_html()
     assert "mean NEES before [1]" in html and "above bound" not in html and "True" not in html

@@ -53,9 +53,11 @@ def _lines(ax):
 
 
 def _readable(fig, legends_outside=True):
-    """Every Axes passes the book's figure audit; every legend lies outside the data."""
+    """Every Axes passes the book's figure audit; no text runs into another, no tick
+    labels into each other, no legend hides data; every legend lies outside the data."""
     problems = [(ax.get_title(), p) for ax in fig.axes for p in fa.axes_problems(ax)]
     assert problems == []
+    assert fa.layout_problems(fig) == []
     if legends_outside:
         assert fa.legends_over_axes(fig) == []
 
@@ -307,7 +309,7 @@ def test_ch02_record_and_identifiability_figures():
                                                  for n in S.states + S.inputs]
     # every column's lowest panel carries the time axis, with its tick labels
     bottom = {round(ax.get_position().x0, 3): ax for ax in shown}
-    assert all(ax.get_xlabel() == "time in the record [ms]" for ax in bottom.values())
+    assert all(ax.get_xlabel() == "record time [ms]" for ax in bottom.values())
     ok = pd.DataFrame({"gamma": [15, 15, 30, 30], "excitation": ["a", "b", "a", "b"],
                        "recovered": [True, False, True, True], "bad_rows": ["", "Vdc", "", ""]})
     fig = plots.ch02_identification.identifiability(ok, {"a": 1, "b": 2}, ("I1d", "Vdc"),
@@ -335,7 +337,7 @@ def test_ch01_and_ch03_figures():
     assert [a.get_title() for a in fig.axes] == ["Single-stage system", "Two-stage system"]
     # drawn for the 688 px column, so that its text is shown at the size the rc sets
     import importlib
-    assert fig.get_size_inches()[0] == importlib.import_module("pvdse_helpers.plots.style").COLUMN_WIDTH
+    assert fig.get_size_inches()[0] == importlib.import_module("pvdse_helpers.plots.style").FIGURE_WIDTH
     assert fig.axes[0].texts[0].get_text() == "+0.50 1/s"       # the rightmost open-loop one
     _readable(fig, legends_outside=False)
 
@@ -639,7 +641,7 @@ def test_ch07_errors_by_stream_one_panel_per_stream_and_the_stream_table():
     assert [a.get_title().split(" (the case")[0] for a in shown] == [STREAM_WORDS[s] for s in STREAMS]
     assert shown[0].get_yscale() == "log"
     assert np.allclose(shown[3].get_lines()[0].get_ydata(), 0.4)     # the hold panel's stale error
-    assert fig.get_size_inches()[0] == pytest.approx(7.0)             # the book's column
+    assert fig.get_size_inches()[0] == pytest.approx(plots.FIGURE_WIDTH)   # the book's column
     _readable(fig)
     with pytest.raises(ValueError, match="streams"):
         plots.ch07_parameter_change.errors_by_stream(SimpleNamespace(stream_estimates=None), 20.0, 0.5)
@@ -697,8 +699,8 @@ def test_benchmark_frontier_figure(axis):
                      rates={"contribution": [1.0, 0.5, 0.0], "stlsq_cv": [1.0, 1.0, 0.5]})
              for f in ("pv", "ode")}
     fig = ch12.frontier(heads, axis, {"contribution": "contribution rule", "stlsq_cv": "STLSQ"})
-    from pvdse_helpers.plots.style import COLUMN_WIDTH
-    assert fig.get_size_inches()[0] == pytest.approx(COLUMN_WIDTH)
+    from pvdse_helpers.plots.style import FIGURE_WIDTH
+    assert fig.get_size_inches()[0] == pytest.approx(FIGURE_WIDTH)
     assert all(not a["problems"] for a in fa.audit_figure(fig))
     assert fa.legends_over_axes(fig) == []
     left = fig.axes[0]

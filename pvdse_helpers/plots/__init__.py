@@ -3,7 +3,7 @@
 * :mod:`.style`: colours by role, the matplotlib rc, :func:`apply_style`, :func:`axis_label`,
   and what makes a figure read: :func:`plain_ticks`, :func:`log_axis`,
   :func:`legend_outside`, :func:`window_title`, :func:`system_title`,
-  :func:`quantity_title`, and :func:`paper_line` (the paper's value, from the ledger);
+  :func:`quantity_title`, :func:`column_title`, and :func:`paper_line` (the paper's value, from the ledger);
 * :mod:`.states`: :func:`plot_states`, time series one panel per variable;
 * :mod:`.eigen`: :func:`plot_eigenvalues`;
 * ``ch<NN>_<chapter>``: the figures of one chapter (01 to 12), each called from its page
@@ -17,13 +17,13 @@ import importlib as _importlib
 
 from .eigen import plot_eigenvalues
 from .states import plot_states
-from .style import (COLORS, CYCLE, RC, apply_style, axis_label, color, legend_outside, log_axis,
-                    matplotlibrc_text, paper_line, plain_ticks, quantity_title, style,
+from .style import (COLORS, COLUMN_WIDTH, CYCLE, FIGURE_WIDTH, RC, apply_style, axis_label, color, legend_outside, log_axis,
+                    matplotlibrc_text, paper_line, plain_ticks, quantity_title, column_title, style,
                     styled, system_title, window_title, words, write_matplotlibrc)
 
-__all__ = ["COLORS", "CYCLE", "RC", "style", "apply_style", "matplotlibrc_text",
+__all__ = ["COLORS", "COLUMN_WIDTH", "CYCLE", "FIGURE_WIDTH", "RC", "style", "apply_style", "matplotlibrc_text",
            "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
-           "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title",
+           "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title", "column_title",
            "styled", "system_title", "window_title", "words", "CHAPTER_MODULES"]
 
 CHAPTER_MODULES = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",

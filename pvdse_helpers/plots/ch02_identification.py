@@ -11,7 +11,7 @@ import pandas as pd
 from matplotlib.lines import Line2D
 
 from ..tables.identification import VALUE_NAMES, table_label
-from .style import (CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis,
+from .style import (FIGURE_WIDTH, CYCLE, axis_label, color, label_lowest_panels, legend_outside, log_axis,
                     paper_line, plain_ticks)
 
 
@@ -30,7 +30,7 @@ def identification_data(res, x_noisy, units):
              [(n, res.u[:, j], None) for j, n in enumerate(res.input_names)]
     ncols = 4
     nrows = int(np.ceil(len(series) / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.88, 1.9 * nrows + 0.8), sharex=True,
+    fig, axes = plt.subplots(nrows, ncols, figsize=(FIGURE_WIDTH, 1.9 * nrows + 0.8), sharex=True,
                              layout="constrained")
 
     tt = (res.t - res.t[0]) * 1e3
@@ -46,7 +46,7 @@ def identification_data(res, x_noisy, units):
         plain_ticks(ax, "y")
     for ax in axes.flat[len(series):]:
         ax.axis("off")
-    label_lowest_panels(axes, len(series), "time in the record [ms]")
+    label_lowest_panels(axes, len(series), "record time [ms]")
     fig.suptitle("Identification data: states (true and measured) and inputs")
     # legend lines wider than the traces, so that their colours read
     handles = [Line2D([], [], lw=2.5, **measured), Line2D([], [], lw=1.5, **true)]
@@ -61,7 +61,7 @@ def agreement_over_draws(counts, tables, own):
     printed entry) drawn from the ledger."""
     gammas = dict(tables)
     keys = list(dict.fromkeys(zip(counts.table, counts.method)))
-    fig, ax = plt.subplots(figsize=(6.9, 0.45 * len(keys) + 1.3), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 0.45 * len(keys) + 1.3), layout="constrained")
     for k, (t, m) in enumerate(keys):
         d = counts[(counts.table == t) & (counts.method == m)]
         jitter = np.linspace(-0.15, 0.15, len(d)) if len(d) > 1 else np.zeros(1)
@@ -94,7 +94,7 @@ def agreement_against_noise(noise_counts, ident_noise_std, levels):
     levels : sequence of float
         The swept levels (the smallest positive one sets the linear part of the axis).
     """
-    fig, ax = plt.subplots(figsize=(7.5, 3.4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 3.4), layout="constrained")
     for table, grp in noise_counts.groupby("table"):
         ax.plot(grp.ident_noise_std, grp.agree / grp.entries, "o-",
                 label=table_label(table, grp.gamma.iloc[0]))
@@ -126,17 +126,18 @@ def gamma_sweep(sweep, plant_support):
     plant_support : int
         Nonzero entries of the exact Xi (a reference line).
     """
-    fig, ax = plt.subplots(1, 2, figsize=(6.88, 3.4), layout="constrained")
+    fig, ax = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.4), layout="constrained")
     for data, grp in sweep.groupby("data", sort=False):
         ax[0].plot(grp.gamma, grp.support, "o-", label=data)
         ax[1].plot(grp.gamma, grp.max_rel_error_kept.clip(lower=1e-6), "o-", label=data)
     ax[0].axhline(plant_support, color="k", ls="--", lw=0.8, label="the plant's exact Ξ")
     ax[0].set(xlabel="γ [1]", ylabel="nonzero entries of Ξ [count]",
-              title="Support of the identified model")
+              title="Support of the model")
     log_axis(ax[1], "y", sweep.max_rel_error_kept.clip(lower=1e-6))
     ax[1].set(xlabel="γ [1]", ylabel="largest relative error [1]",
-              title="Kept physical entries: largest relative error")
-    legend_outside(fig, loc="outside right upper")
+              title="Kept physical entries")
+    # below the panels: at their right the legend would take the width the titles need
+    legend_outside(fig, loc="outside lower center", ncol=3)
     return fig
 
 
@@ -169,9 +170,9 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
     n_records = int((ok.gamma == g0).sum())
     any_bad = bad.to_numpy().sum() > 0
     if any_bad or empty_panel:
-        fig, ax = plt.subplots(1, 2, figsize=(6.88, 3.8), layout="constrained")
+        fig, ax = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.8), layout="constrained")
     else:
-        fig, ax0 = plt.subplots(figsize=(7.0, 3.8), layout="constrained")
+        fig, ax0 = plt.subplots(figsize=(FIGURE_WIDTH, 3.8), layout="constrained")
         ax = [ax0]
     for i, (g, mk) in enumerate(gammas):
         r = ok[ok.gamma == g].groupby("excitation", sort=False).recovered.mean()
@@ -180,10 +181,10 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
         ax[0].plot(range(len(r)), r.values, mk + "-", label=f"γ = {g:g}", zorder=2 + i,
                    lw=max(1.0, 4.0 - 2.0 * i), ms=max(4.0, 11.0 - 4.0 * i),
                    alpha=0.5 if i < len(gammas) - 1 else 1.0)
-    ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
+    ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=9)
     ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
-    ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
     title = f"Library {library}, noise std {ident_noise_std:g}"
     if not any_bad and not empty_panel:
         title += f"\nno wrong entry in any of the {n_records} records at γ = {g0:g}"
@@ -193,14 +194,14 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
             met = [s for s in states if bad[s].sum() > 0]   # the legend lists the equations met
             bad[met].plot.bar(ax=ax[1], stacked=True, width=0.7, legend=False,   # a state's colour fixed
                               color=[CYCLE[list(states).index(s) % len(CYCLE)] for s in met])
-            ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+            ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
         else:                # nothing to stack: say so rather than draw an empty legend
             ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
                        f"at γ = {g0:g}",
                        transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
                        color=color("reference"))
         ax[1].set_xlim(-0.5, len(excitations) - 0.5)
-        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=8)
+        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=9)
         ax[1].set_ylabel("records with a wrong entry [count]")
         ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
         ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import COLUMN_WIDTH, CYCLE, color, legend_outside, system_title
+from .style import FIGURE_WIDTH, CYCLE, color, legend_outside, system_title
 
 #: How the local-observability lines are drawn: the identified model and the exact one
 #: often give the same values, so the identified model's line is wide and pale
@@ -37,7 +37,7 @@ def singular_values(cases, rtol):
     rtol : float
         The rank tolerance, drawn as a reference line.
     """
-    fig, ax = plt.subplots(figsize=(COLUMN_WIDTH, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.2), layout="constrained")
     for i, (label, r) in enumerate(cases.items()):
         sv = np.maximum(r.singular_values[:r.n], FLOOR)
         # each case's markers smaller and its line thinner than the one before, drawn on
@@ -50,7 +50,7 @@ def singular_values(cases, rtol):
     ax.set_xlabel("singular value, largest first [index]")
     ax.set_ylabel("singular value / largest [1]")
     ax.set_title("Singular values of the normalised observability matrices")
-    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=7)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig
 
 
@@ -66,7 +66,7 @@ def local_observability(traj_res, systems, rtol):
     systems : sequence of str
     rtol : float
     """
-    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 3.8), sharey=True, layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.8), sharey=True, layout="constrained")
     sets = list(dict.fromkeys(ms for (_, _, ms) in traj_res))      # one colour per measurement
     floored = False
     for ax, name in zip(axes, systems):
@@ -88,5 +88,5 @@ def local_observability(traj_res, systems, rtol):
                         textcoords="offset points", ha="center", va="bottom", fontsize=8,
                         color=color("reference"))
     fig.suptitle("Local observability of the Euler model along an excited trajectory")
-    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=7)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
     return fig

@@ -8,8 +8,8 @@ from scipy.ndimage import uniform_filter1d
 from ..metrics import chi2_bounds, relative_error_series
 from ..streams import STREAM_WORDS
 from .states import plot_states
-from .style import (axis_label, color, legend_outside, log_axis, plain_ticks, system_title,
-                    window_title)
+from .style import (FIGURE_WIDTH, axis_label, color, legend_outside, log_axis, plain_ticks,
+                    system_title, window_title)
 
 #: The zoom around an event: from ``ZOOM[0]`` before to ``ZOOM[1]`` after it [s]
 #: (chosen here: the PV-current step's transient settles within about 0.1 s, chapter 01).
@@ -68,7 +68,9 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), str
     stream : str
         The measurement stream (:data:`pvdse_helpers.streams.STREAMS`, for the title).
     """
-    what = f"true and estimated states (measurements: {STREAM_WORDS[stream]})"
+    # the stream on a line of its own: one line would be wider than the column, and the
+    # page would shrink the whole figure to fit it
+    measured = f"measurements: {STREAM_WORDS[stream]}"
     t = np.asarray(truth.t)
     series = {"truth": truth.x, "estimate": x_data_driven, "physics": x_physics}
     if t_range is not None or not len(events):
@@ -79,13 +81,14 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), str
         fig.legends[0].remove()
         legend_outside(fig, fig.axes[0].get_lines()[:3], [kw["label"] for kw in LINES.values()],
                        loc="outside lower center", ncol=3)
-        fig.suptitle(window_title(f"{system_title(system.name)}: {what}", t_range))
+        fig.suptitle(window_title(f"{system_title(system.name)}: true and estimated states",
+                                  t_range) + f"\n{measured}")
         return fig
     windows = [(None, "whole run")] + [
         ((max(t[0], te - ZOOM[0]), min(t[-1], te + ZOOM[1])), "around the event")
         for te in events]
     n = len(system.states)
-    fig, axes = plt.subplots(n, len(windows), figsize=(7.0, 1.45 * n + 1.0),
+    fig, axes = plt.subplots(n, len(windows), figsize=(FIGURE_WIDTH, 1.45 * n + 1.0),
                              sharex="col", squeeze=False, layout="constrained",
                              gridspec_kw={"width_ratios": [1.6] + [1] * len(events)})
     for c, (win, label) in enumerate(windows):
@@ -106,25 +109,28 @@ def states(system, truth, x_data_driven, x_physics, t_range=None, events=(), str
         axes[-1, c].set_xlabel("t [s]")
     legend_outside(fig, axes[0, 0].get_lines()[:3], [kw["label"] for kw in LINES.values()],
                    loc="outside lower center", ncol=3)
-    fig.suptitle(f"{system_title(system.name)}: {what}")
+    fig.suptitle(f"{system_title(system.name)}: true and estimated states\n{measured}")
     return fig
 
 
 def _ratio_line(t, e_data, e_physics, burn_in):
     """A second title line: the data-driven error over the physics one after the burn-in
     (median and the 5 to 95 % range), which says how far the two lines differ where they
-    lie on top of each other; empty when nothing is left to compare."""
+    lie on top of each other; empty when nothing is left to compare. One line of about
+    90 characters: it needs a panel as wide as the column."""
     keep = (np.asarray(t) >= burn_in) & (np.asarray(e_physics) > 0)
     if not keep.any():
         return ""
     r = np.asarray(e_data)[keep] / np.asarray(e_physics)[keep]
     lo, med, hi = np.percentile(r, [5, 50, 95])
-    return (f"\ndata-driven / physics error after the burn-in:\n"
-            f"median {med:.3f}, 90 % of the time within {lo:.3f} to {hi:.3f}")
+    return (f"\ndata-driven / physics error after the burn-in: median {med:.3f}, "
+            f"90 % of the time {lo:.3f} to {hi:.3f}")
 
 
 def error_series(truths, runs, burn_in, smooth=5e-3):
-    """``||x - x_hat|| / ||x||`` of both filters over time, one panel per system.
+    """``||x - x_hat|| / ||x||`` of both filters over time, one panel per system, one
+    above the other (each title's second line, the ratio of the two errors, needs the
+    column's width).
 
     Parameters
     ----------
@@ -137,9 +143,9 @@ def error_series(truths, runs, burn_in, smooth=5e-3):
     smooth : float
         Width of the moving mean drawn [s].
     """
-    fig, axes = plt.subplots(1, len(truths), figsize=(7.0, 3.6), sharey=True, squeeze=False,
-                             layout="constrained")
-    axes = axes[0]
+    fig, axes = plt.subplots(len(truths), 1, figsize=(FIGURE_WIDTH, 2.3 * len(truths) + 0.9),
+                             sharex=True, sharey=True, squeeze=False, layout="constrained")
+    axes = axes[:, 0]
     values = []
     for ax, (name, tr) in zip(axes, truths.items()):
         step = _every(len(tr.t))
@@ -155,10 +161,11 @@ def error_series(truths, runs, burn_in, smooth=5e-3):
         ax.axvline(burn_in, color=color("reference"), ls=":", lw=1, label="end of the burn-in")
         ax.set_title(system_title(name) + _ratio_line(tr.t, e["data-driven"], e["physics"], burn_in),
                      fontsize=10)
-        ax.set_xlabel("t [s]")
+        ax.set_ylabel(r"$\|x - \hat{x}\| / \|x\|$ [1]")
+    axes[-1].set_xlabel("t [s]")
     log_axis(axes[0], "y", np.concatenate(values))
-    axes[0].set_ylabel(r"$\|x - \hat{x}\| / \|x\|$, " + f"{1e3 * smooth:g} ms moving mean [1]")
-    legend_outside(fig, loc="outside right upper")
+    fig.suptitle(f"Normalised error of both filters ({1e3 * smooth:g} ms moving mean)", fontsize=11)
+    legend_outside(fig, loc="outside lower center", ncol=3)
     return fig
 
 
@@ -180,7 +187,7 @@ def consistency(cons, n_states, t, stream="every_step"):
     """
     labels = (("data-driven", "estimate"), ("physics", "physics"))
     rows = [(name, key, dof) for name in n_states for key, dof in (("nees", n_states[name]), ("nis", 3))]
-    fig, axes = plt.subplots(len(rows), len(labels), figsize=(7.0, 1.9 * len(rows) + 0.8), sharex=True,
+    fig, axes = plt.subplots(len(rows), len(labels), figsize=(FIGURE_WIDTH, 1.9 * len(rows) + 0.8), sharex=True,
                              squeeze=False, layout="constrained")
     for i, (name, key, dof) in enumerate(rows):
         values = []
@@ -198,7 +205,7 @@ def consistency(cons, n_states, t, stream="every_step"):
                 ax.axhline(b, color=color("reference"), ls="--", lw=1,
                            label="95 % chi-square bounds" if k == 0 else None)
             values.append([lo, hi])
-            ax.set_title(f"{system_title(name)}, {label}: {key.upper()} ({dof} dof)", fontsize=9)
+            ax.set_title(f"{system_title(name)}, {label}: {key.upper()} ({dof} dof)", fontsize=10)
             ax.set_ylabel(f"{key.upper()} [1]")
         for j in range(len(labels)):
             log_axis(axes[i, j], "y", np.concatenate(values))
@@ -207,7 +214,7 @@ def consistency(cons, n_states, t, stream="every_step"):
     handles = [axes[0, j].get_lines()[0] for j in range(len(labels)) if axes[0, j].get_lines()]
     handles.append(axes[0, 0].get_lines()[-2] if len(axes[0, 0].get_lines()) > 1 else axes[0, 0].get_lines()[0])
     legend_outside(fig, handles, [h.get_label() for h in handles], loc="outside lower center", ncol=3)
-    fig.suptitle(f"NEES and NIS averaged over the consistency runs (measurements: {STREAM_WORDS[stream]})")
+    fig.suptitle(f"NEES and NIS averaged over the consistency runs\n(measurements: {STREAM_WORDS[stream]})")
     return fig
 
 
@@ -232,7 +239,7 @@ def state_errors(system, truth, estimates, k0=0, stream="every_step"):
     n = len(system.states)
     step = _every(len(t))
     roles = {"data-driven": "estimate", "physics": "physics"}
-    fig, axes = plt.subplots(n, len(estimates), figsize=(7.0, 1.2 * n + 1.0), sharex=True,
+    fig, axes = plt.subplots(n, len(estimates), figsize=(FIGURE_WIDTH, 1.2 * n + 1.0), sharex=True,
                              sharey="row", squeeze=False, layout="constrained")
     for j, (label, X) in enumerate(estimates.items()):
         e = np.asarray(X) - truth.x
@@ -241,10 +248,10 @@ def state_errors(system, truth, estimates, k0=0, stream="every_step"):
             ax.plot(t[step], e[step, r], color=color(roles.get(label, "estimate")), lw=0.6)
             ax.axhline(0.0, color=color("reference"), lw=0.6)
             rmse = float(np.sqrt(np.mean(e[k0:, r] ** 2)))
-            ax.set_title(f"{label}: RMSE {rmse:.3g} {system.units.get(name, '')}", fontsize=8)
-            ax.set_ylabel("error " + axis_label(name, system.units), fontsize=8)
+            ax.set_title(f"{label}: RMSE {rmse:.3g} {system.units.get(name, '')}", fontsize=9)
+            ax.set_ylabel("error " + axis_label(name, system.units), fontsize=9)
             plain_ticks(ax, "y")
         axes[-1, j].set_xlabel("t [s]")
-    fig.suptitle(f"{system_title(system.name)}: estimate minus truth per filter "
+    fig.suptitle(f"{system_title(system.name)}: estimate minus truth per filter\n"
                  f"(measurements: {STREAM_WORDS[stream]})")
     return fig

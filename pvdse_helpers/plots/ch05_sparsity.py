@@ -6,7 +6,7 @@ import numpy as np
 
 from ..studies.common import ERROR_USED
 from ..systems import get_system
-from .style import (COLUMN_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
+from .style import (FIGURE_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
                     system_title)
 
 #: Reference lines: below gamma = 377 / 38.17 (omega_0 over 1/L) the threshold removes the
@@ -79,7 +79,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
     """
     if runs is not None and error is None:
         error = ERROR_USED
-    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), layout="constrained")
     errors = []
     for system in systems:
         t = table.loc[system]
@@ -133,7 +133,7 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
         One panel each.
     state : str
     """
-    fig, axes = plt.subplots(1, len(gammas), figsize=(COLUMN_WIDTH, 3.4), sharey=True, squeeze=False,
+    fig, axes = plt.subplots(1, len(gammas), figsize=(FIGURE_WIDTH, 3.4), sharey=True, squeeze=False,
                              layout="constrained")
     axes = axes[0]
     j = list(names).index(state)

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..streams import STREAM_WORDS
-from .style import (axis_label, legend_outside, log_axis, paper_line, plain_ticks,
+from .style import (FIGURE_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
                     quantity_title, unit_of)
 
 
@@ -37,7 +37,7 @@ def error_against_sigma(runs, summary, error, n_seeds):
         The error column drawn.
     n_seeds : int
     """
-    fig, ax = plt.subplots(figsize=(7.0, 4.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.0), layout="constrained")
     for k, (s, grp) in enumerate(runs.groupby("sigma")):
         ax.plot(np.full(len(grp), s), grp[error], ".", color="grey", alpha=0.5,
                 label="one seed" if k == 0 else None)
@@ -46,18 +46,18 @@ def error_against_sigma(runs, summary, error, n_seeds):
                 label=f"mean and std over {n_seeds} seeds")
     lines = paper_line(ax, "noise.max_error", "error at most")
     ax.set(xlabel="σ (Q = σ I) [A², V² per step]",
-           ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]", title="Data-driven filter: normalised error against process noise")
+           ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]", title="Data-driven filter: error against process noise")
     log_axis(ax, "x", summary.index.to_numpy(), margin=0.25, at_values=True)
     log_axis(ax, "y", np.concatenate([runs[error].to_numpy(), (summary["mean"] + std).to_numpy(),
                                       (summary["mean"] - std).to_numpy(),
                                       [ln.get_ydata()[0] for ln in lines]]))
-    legend_outside(fig, loc="outside right upper")
+    legend_outside(fig, loc="outside lower center", ncol=3)
     return fig
 
 
 def example_estimate(t, x, x_hat, names, sigma, states=("I1d", "Vdc")):
     """Truth and data-driven estimate of two states at one sigma."""
-    fig, axes = plt.subplots(1, len(states), figsize=(7.0, 3.4), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(1, len(states), figsize=(FIGURE_WIDTH, 3.4), squeeze=False, layout="constrained")
     for ax, nm in zip(axes[0], states):
         j = list(names).index(nm)
         ax.plot(t, x[:, j], lw=1.0, color="k", alpha=0.45, label="truth")   # noisy: thin
@@ -66,7 +66,7 @@ def example_estimate(t, x, x_hat, names, sigma, states=("I1d", "Vdc")):
         plain_ticks(ax, "y")
     fig.suptitle(f"Process noise \u03c3 = {sigma:g}: truth and data-driven estimate")
     legend_outside(fig, axes[0, 0].get_lines(), [ln.get_label() for ln in axes[0, 0].get_lines()],
-                   loc="outside right upper")
+                   loc="outside lower center", ncol=2)
     return fig
 
 
@@ -89,7 +89,7 @@ def error_against_sigma_by_stream(runs, error, headline=("pmu_interpolated", "se
     headline : (str, str)
         The (stream, R model) drawn thick.
     """
-    fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.2), layout="constrained")
     values = [runs[error].to_numpy()]
     for k, ((stream, r_model), grp) in enumerate(runs.groupby(["stream", "R_model"], sort=False)):
         g = grp.groupby("sigma")[error]
@@ -105,7 +105,7 @@ def error_against_sigma_by_stream(runs, error, headline=("pmu_interpolated", "se
     values.append([ln.get_ydata()[0] for ln in lines])
     ax.set(xlabel="σ (Q = σ I) [A², V² per step]",
            ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]",
-           title="Data-driven filter: normalised error against process noise, by stream")
+           title="Data-driven filter: error against process noise, by stream")
     sig = np.sort(runs["sigma"].unique())
     log_axis(ax, "x", sig[sig > 0], margin=0.25, at_values=True)
     v = np.concatenate([np.asarray(x, dtype=float).ravel() for x in values])

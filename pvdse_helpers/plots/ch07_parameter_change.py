@@ -7,7 +7,7 @@ import numpy as np
 from ..metrics import relative_error_series
 from ..paper.grid_resistance import READING_LABELS, near_paper
 from ..streams import STREAM_WORDS
-from .style import (legend_outside, log_axis, paper_line, plain_ticks, styled, system_title,
+from .style import (FIGURE_WIDTH, legend_outside, log_axis, paper_line, plain_ticks, styled, system_title,
                     unit_of, window_title)
 
 #: Points drawn per line of the long run (every k-th sample beyond).
@@ -45,7 +45,7 @@ def states_around_step(case, names, t_step, ident_window, Rg_before, Rg_after,
     zoom = (max(t[0], t_step - ZOOM[0]), min(t[-1], t_step + ident_window + ZOOM[1]))
     in_zoom = (t >= zoom[0]) & (t <= zoom[1])
     step = slice(None, None, max(1, int(np.ceil(long_run.sum() / MAX_POINTS))))
-    fig, axes = plt.subplots(len(show), 2, figsize=(7.0, 1.6 * len(show) + 1.3), sharex="col",
+    fig, axes = plt.subplots(len(show), 2, figsize=(FIGURE_WIDTH, 1.6 * len(show) + 1.3), sharex="col",
                              squeeze=False, layout="constrained", gridspec_kw={"width_ratios": [1.5, 1]})
     for r, nm in enumerate(show):
         j = names.index(nm)
@@ -104,7 +104,7 @@ def error_series(cases, t_step, ident_window, every=20, smooth=0.05, reference=1
     before the step to the end: the three filters' errors differ by a few percent,
     which the top's logarithmic axis, spanning the paper's values too, cannot show."""
     systems = list(cases)
-    fig, axes = plt.subplots(2, len(systems), figsize=(7.0, 6.4), sharey="row",
+    fig, axes = plt.subplots(2, len(systems), figsize=(FIGURE_WIDTH, 6.4), sharey="row",
                              squeeze=False, layout="constrained",
                              gridspec_kw={"height_ratios": [1.4, 1]})
     values = []
@@ -211,7 +211,7 @@ def reidentification(study, system):
     system : str
         For the title.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.6), layout="constrained")
     for source, grp in study.groupby("source"):
         axes[0].plot(grp.level, grp.Rg_rel_error * 100, "o-", label=f"re-identified from the {source}")
         lost = grp[grp.Rg.isna()]
@@ -251,7 +251,7 @@ def errors_by_stream(case, t_step, ident_window, smooth=0.02, every=10, before=0
     streams = list(case.stream_estimates)
     ncol = 2 if len(streams) > 1 else 1
     nrow = int(np.ceil(len(streams) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(7.0, 2.1 * nrow + 1.1), sharex=True, sharey=True,
+    fig, axes = plt.subplots(nrow, ncol, figsize=(FIGURE_WIDTH, 2.1 * nrow + 1.1), sharex=True, sharey=True,
                              squeeze=False, layout="constrained")
     near = case.t >= max(case.t[0], t_step - before)
     k = slice(None, None, every)

@@ -11,12 +11,13 @@ from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import LogLocator
 
 from ..metrics import chi2_bounds
 from ..streams import STREAM_WORDS
 from ..systems import get_system
 from ..timeseries import window_mask
-from .style import (axis_label, color, legend_outside, log_axis, plain_ticks, quantity_title,
+from .style import (FIGURE_WIDTH, axis_label, color, column_title, legend_outside, log_axis, plain_ticks,
                     styled, window_title)
 
 if TYPE_CHECKING:                 # annotations only: no run-time dependency on the science
@@ -28,11 +29,16 @@ __all__ = ["plot_feeder", "plot_estimates", "plot_bus_voltages", "plot_nees", "p
            "nees_styled", "stream_styled", "window_title"]
 
 
+#: How far apart the units of one bus are drawn [the distance between two buses]: their
+#: names (11 pt, "PV1") need about half of it
+UNIT_SPACING = 0.5
+
+
 def plot_feeder(feeder: Feeder, ax=None):
     """Draw the feeder (grid, buses, branches with their R in \u03a9 and L in mH, units)
     with matplotlib; returns the axes."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.88, 4.4))
+        _, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.4), layout="constrained")
     children = {b.name: [c.name for c in feeder.buses if c.parent == b.name] for b in feeder.buses}
     pos, next_row = {}, [0]
 
@@ -60,7 +66,8 @@ def plot_feeder(feeder: Feeder, ax=None):
         ax.annotate(b.name, (x1, y1), xytext=(8, -14), textcoords="offset points", fontsize=11)
         here = [u for u in feeder.units if u.bus == b.name]
         for j, u in enumerate(here):
-            ux = x1 + 0.28 * (j - (len(here) - 1) / 2)
+            # units of one bus :data:`UNIT_SPACING` apart, their names side by side
+            ux = x1 + UNIT_SPACING * (j - (len(here) - 1) / 2)
             uy = y1 + 0.45
             ax.plot([x1, ux], [y1, uy], color="0.7", lw=1, zorder=1)
             single = u.kind == "single_stage"
@@ -70,7 +77,8 @@ def plot_feeder(feeder: Feeder, ax=None):
                         ha="center", fontsize=11)
     ax.plot([], [], "^", color="tab:orange", ms=11, label="single-stage unit")
     ax.plot([], [], "D", color="tab:blue", ms=10, label="two-stage unit")
-    ax.legend(loc="lower right", fontsize=11, frameon=False)
+    # below the drawing, where no bus or unit is
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=11, frameon=False)
     ax.set_axis_off()
     ax.margins(0.12, 0.25)
     return ax
@@ -99,7 +107,7 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
     units, states = list(units), list(states)
     created = axes is None
     if created:
-        _, axes = plt.subplots(len(units), len(states), figsize=(6.88, 2.0 * len(units) + 0.8),
+        _, axes = plt.subplots(len(units), len(states), figsize=(FIGURE_WIDTH, 2.0 * len(units) + 0.8),
                                sharex=True, squeeze=False, layout="constrained")
     w = np.ones(len(run.t), bool) if t_range is None else window_mask(run.t, *t_range)
     for r, name in enumerate(units):
@@ -113,8 +121,11 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
                     label="local data-driven UKF")
             if t_event is not None:
                 ax.axvline(t_event, color=color("event"), lw=0.8, ls=":", label="event")
-            ax.set_title(quantity_title(s, unit_of, prefix=name), fontsize=9)
-            ax.set_ylabel(axis_label(s, unit_of))
+            # four panels in a row leave about 150 px each: the quantity in words over
+            # the column (two lines), the unit's name in each row's y label
+            if r == 0:
+                ax.set_title(column_title(s), fontsize=9)
+            ax.set_ylabel(f"{name} {axis_label(s, unit_of)}")
             plain_ticks(ax, "y")
             if r == len(units) - 1:
                 ax.set_xlabel("t [s]")
@@ -131,7 +142,7 @@ def plot_estimates(run: MicrogridRun, estimates: dict, units, states, t_event=No
 def plot_bus_voltages(run: MicrogridRun, ax=None, title=None):
     """Every bus's voltage magnitude and the grid source's, against time."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.88, 3.4), layout="constrained")
+        _, ax = plt.subplots(figsize=(FIGURE_WIDTH, 3.4), layout="constrained")
     vmag = np.hypot(run.v_bus[..., 0], run.v_bus[..., 1])
     for b, name in enumerate(run.feeder.bus_names):
         ax.plot(run.t, vmag[:, b], label=name)
@@ -156,7 +167,7 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
     """Every unit's NEES averaged over ``avg`` seconds, with the upper chi-square bound;
     each unit in its own colour (:data:`UNIT_COLORS`, then matplotlib's cycle)."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6.88, 4.0), layout="constrained")
+        _, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.0), layout="constrained")
     m = max(1, int(round(avg / run.dt)))
     units = []
     for k, (name, est) in enumerate(estimates.items()):
@@ -181,15 +192,21 @@ def plot_nees(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, ax=Non
     return ax
 
 
+#: The most decades labelled on a panel of :func:`plot_nees_units` (NEES from 1 to 10^7
+#: in a panel 1.6 in high: every decade labelled runs the labels together)
+NEES_DECADE_LABELS = 5
+
+
 def plot_nees_units(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, level=0.95,
                     title=None, ncols=2):
     """Every unit's NEES averaged over ``avg`` seconds in a small panel of its own (one
     logarithmic axis shared by all), each with the upper chi-square bound of its
     ``n`` states and the event, so that each unit's trace can be read (drawn for the
-    book's column, 7 in wide); returns the figure."""
+    book's column, :data:`FIGURE_WIDTH` wide, and with at most :data:`NEES_DECADE_LABELS`
+    labelled decades on a panel's axis); returns the figure."""
     names = list(estimates)
     nrows = int(np.ceil(len(names) / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(7.0, 1.35 * nrows + 1.0), sharex=True, sharey=True,
+    fig, axes = plt.subplots(nrows, ncols, figsize=(FIGURE_WIDTH, 1.6 * nrows + 1.0), sharex=True, sharey=True,
                              squeeze=False, layout="constrained")
     m = max(1, int(round(avg / run.dt)))
     values = []
@@ -208,14 +225,15 @@ def plot_nees_units(run: MicrogridRun, estimates: dict, t_event=None, avg=0.01, 
     for ax in axes.ravel()[len(names):]:
         ax.set_visible(False)
     log_axis(axes[0, 0], "y", np.concatenate(values))
+    axes[0, 0].yaxis.set_major_locator(LogLocator(base=10, numticks=NEES_DECADE_LABELS))
     for ax in axes[:, 0]:
-        ax.set_ylabel(f"NEES, {avg * 1e3:g} ms [1]", fontsize=8)
+        ax.set_ylabel(f"NEES, {avg * 1e3:g} ms [1]", fontsize=9)
     for j in range(ncols):
         col = [a for a in axes[:, j] if a.get_visible()]
         if col:
             col[-1].set_xlabel("t [s]")
             col[-1].xaxis.set_tick_params(labelbottom=True)
-    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=9)
     if title is not None:
         fig.suptitle(title, fontsize=10)
     return fig

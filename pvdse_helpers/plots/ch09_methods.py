@@ -10,7 +10,7 @@ import pandas as pd
 from ..claimdata.recorder import anchor_rows, claims_text, fold_html as _fold
 from ..streams import STREAM_WORDS
 from ..systems import get_system
-from .style import MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
+from .style import FIGURE_WIDTH, MISSING, SYSTEM_WORDS, legend_outside, log_axis, system_title, unit_of
 
 #: the comparison's columns as the chapter's tables name them
 COLUMN_NAMES = {
@@ -37,9 +37,6 @@ DEGRADATION_PANELS = (
     ("ukf_currents", "UKF, unmeasured currents", r"$\|i - \hat{\imath}\| / \|i\|$ [1]"),
 )
 
-#: The figures' width [in]: the book's 688 px text column at the style's 100 dpi, less the
-#: inline backend's tight-box padding (drawn at 6.7 in a figure comes out about 680 px).
-FIGURE_WIDTH = 6.7
 
 
 def noise_degradation(comparison, settings, label):

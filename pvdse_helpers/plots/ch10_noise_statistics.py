@@ -7,11 +7,9 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..metrics import chi2_bounds
-from .style import (CYCLE, _decimal, color, legend_outside, log_axis, plain_ticks, styled,
+from .style import (FIGURE_WIDTH, CYCLE, _decimal, color, legend_outside, log_axis, plain_ticks, styled,
                     system_title)
 
-#: the page's column: 688 px at the style's 100 dpi
-WIDTH = 6.9
 
 FILTER_NAMES = {"fixed": "Q, R fixed", "sage_husa": "Sage-Husa", "matching": "covariance matching",
                 "true Q, R": "true Q and R", "true R": "true R"}
@@ -46,6 +44,10 @@ def robust_table(table, caption=None):
     return out.set_caption(caption) if caption else out
 
 
+#: The size of the numbers in :func:`ratio_grids`' cells [pt]: the book's tick labels'
+CELL_FONT_PT = 9
+
+
 def ratio_grids(grids: dict):
     """The error ratio to the bound on the grid of Q and R factors, one panel per filter.
 
@@ -53,7 +55,7 @@ def ratio_grids(grids: dict):
     panels share the Q axis (its label and ticks on the left panel only) and one
     logarithmic colour scale.
     """
-    fig, axes = plt.subplots(1, len(grids), figsize=(WIDTH, 2.9), squeeze=False, sharey=True,
+    fig, axes = plt.subplots(1, len(grids), figsize=(FIGURE_WIDTH, 2.9), squeeze=False, sharey=True,
                              layout="constrained")
     values = np.concatenate([g.to_numpy(dtype=float).ravel() for g in grids.values()])
     values = values[np.isfinite(values) & (values > 0)]
@@ -70,7 +72,7 @@ def ratio_grids(grids: dict):
                 r, gr, b, _ = cmap(norm(v))
                 ink = "k" if 0.299 * r + 0.587 * gr + 0.114 * b > 0.5 else "w"   # legible on the cell
                 ax.text(j, i, f"{v:.2f}" if g.shape[1] <= 3 else f"{v:.1f}", ha="center", va="center",
-                        color=ink, fontsize=8 if g.shape[1] <= 3 else 6.5)
+                        color=ink, fontsize=CELL_FONT_PT)
         ax.set(xlabel="R factor [1]", title=FILTER_NAMES.get(filt, filt))
     axes[0, 0].set_ylabel("Q factor [1]")
     bar = fig.colorbar(im, ax=axes[0].tolist(), label="error ratio to the bound [1]")
@@ -89,7 +91,7 @@ def adapted_noise(t, examples, q_true, r_true, system):
     """The adapted Q and R (their mean variances) against time, each method started
     from Q too large and R too small, with the true values; one legend beside the
     panels, off the data."""
-    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.4), layout="constrained")
     values = [[], []]
     for k, (filt, res) in enumerate(examples.items()):
         for ax, v, d in ((axes[0], values[0], res.Q_diag), (axes[1], values[1], res.R_diag)):
@@ -114,7 +116,7 @@ def consistency(t, examples, n, m, n_runs=1):
     one run (:func:`pvdse_helpers.metrics.chi2_bounds`): one panel per filter and
     quantity, so no trace hides another, and one legend beside them."""
     names = list(examples)
-    fig, axes = plt.subplots(2, len(names), figsize=(WIDTH, 4.6),
+    fig, axes = plt.subplots(2, len(names), figsize=(FIGURE_WIDTH, 4.6),
                              sharex=True, sharey="row", layout="constrained", squeeze=False)
     for row, (what, dof) in enumerate((("NEES", n), ("NIS", m))):
         lo, hi = chi2_bounds(dof, n_runs)
@@ -148,7 +150,7 @@ def robust_errors(table):
 
     ``table``: rows (scenario, update), columns the measured and unmeasured errors.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.2), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.2), layout="constrained")
     for ax, col, unit in ((axes[0], "error measured [V]", "V"), (axes[1], "error unmeasured [A]", "A")):
         scen = list(dict.fromkeys(table.index.get_level_values(0)))
         ups = list(dict.fromkeys(table.index.get_level_values(1)))
@@ -168,7 +170,7 @@ def long_gap(res, run, max_gap_s):
     """A filter through a gap longer than the health verdict's limit: the estimate of
     Vdc with the truth, and its variance."""
     j = list(res.state_names).index("Vdc")
-    fig, axes = plt.subplots(1, 2, figsize=(WIDTH, 3.2), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 3.2), layout="constrained")
     axes[0].plot(run.t, run.x[:, j], color=color("truth"), lw=0.8, label="truth")
     axes[0].plot(res.t, res.x[:, j], color=color("estimate"), lw=0.8, label="data-driven UKF")
     axes[1].plot(res.t, res.P_diag[:, j], color=color("estimate"))
@@ -186,7 +188,7 @@ def long_gap(res, run, max_gap_s):
 
 def microgrid_ratios(table):
     """Each unit's error ratio to the true-R filter: R fixed at the wrong value and adapted."""
-    fig, ax = plt.subplots(figsize=(WIDTH, 3.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 3.2), layout="constrained")
     units = list(dict.fromkeys(table.unit))
     filts = [f for f in dict.fromkeys(table["filter"]) if f != "true R"]
     w = 0.8 / len(filts)
@@ -279,7 +281,7 @@ def memory_grid(grid, method):
     span = max(float(np.nanmax(np.abs(v - 1.0))), 0.01)
     norm = Normalize(vmin=1.0 - span, vmax=1.0 + span)
     cmap = plt.get_cmap("coolwarm")
-    fig, ax = plt.subplots(figsize=(WIDTH, 0.6 * g.shape[0] + 1.6), layout="constrained")
+    fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 0.6 * g.shape[0] + 1.6), layout="constrained")
     im = ax.imshow(v, origin="lower", cmap=cmap, norm=norm, aspect="auto")
     ax.grid(False)
     ax.set_xticks(range(g.shape[1]), [f"{m:g}" for m in g.columns])

@@ -4,7 +4,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import axis_label, color, legend_outside, quantity_title
+from .style import FIGURE_WIDTH, axis_label, color, legend_outside, quantity_title
 
 
 def unmeasured(t, x_record, x_estimate, states, measured, units, max_points=4000):
@@ -13,7 +13,7 @@ def unmeasured(t, x_record, x_estimate, states, measured, units, max_points=4000
     (7 in wide)."""
     names = [s for s in states if s not in measured]
     n = len(names)
-    fig, axes = plt.subplots(n, 2, figsize=(7.0, 1.6 * n + 0.6), sharex=True, squeeze=False,
+    fig, axes = plt.subplots(n, 2, figsize=(FIGURE_WIDTH, 1.6 * n + 0.6), sharex=True, squeeze=False,
                              layout="constrained")
     step = max(1, int(np.ceil(len(t) / max_points)))
     sl = slice(None, None, step)

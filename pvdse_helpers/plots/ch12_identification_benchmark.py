@@ -5,7 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import COLUMN_WIDTH, CYCLE, legend_outside
+from .style import FIGURE_WIDTH, CYCLE, legend_outside
 
 #: x-axis label of each (axis, family); the plants' interval in ms (base 1e-4 s)
 _XLABEL = {("noise", "pv"): "noise std [A or V]",
@@ -43,12 +43,12 @@ def frontier(heads, axis, names):
     Returns
     -------
     matplotlib.figure.Figure
-        The book's column wide (:data:`~pvdse_helpers.plots.style.COLUMN_WIDTH`). The levels
+        The book's column wide (:data:`~pvdse_helpers.plots.style.FIGURE_WIDTH`). The levels
         sit at even positions (noise 0 included), labelled with their values; successive
         methods' lines are offset by :data:`OFFSET` so that equal rates stay visible.
     """
     fams = [f for f in ("pv", "ode") if f in heads]
-    fig, axes = plt.subplots(1, len(fams), figsize=(COLUMN_WIDTH, 3.6), sharey=True, squeeze=False,
+    fig, axes = plt.subplots(1, len(fams), figsize=(FIGURE_WIDTH, 3.6), sharey=True, squeeze=False,
                              layout="constrained")
     methods = [m for m in names if any(m in heads[f]["rates"] for f in fams)]
     for ax, fam in zip(axes[0], fams):

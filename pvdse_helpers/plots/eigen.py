@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import COLORS, CYCLE, style
+from .style import FIGURE_WIDTH, COLORS, CYCLE, style
 
 def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
-                     annotate=None):
+                     annotate=None, legend=True):
     """Eigenvalues in the complex plane, one marker set per label.
 
     Parameters
@@ -21,6 +21,9 @@ def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
     xlim : (float, float), optional
     annotate : dict, optional
         ``{text: complex point}`` labels placed next to chosen eigenvalues.
+    legend : bool
+        A legend in the Axes (``loc="best"``); False leaves it to the caller (one
+        legend for several panels, outside the data).
 
     Returns
     -------
@@ -33,7 +36,7 @@ def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
     default_markers = ("x", "o", "s", "^", "d")
     with style():
         if ax is None:
-            fig, ax = plt.subplots(figsize=(7.0, 4.5))
+            fig, ax = plt.subplots(figsize=(FIGURE_WIDTH, 4.5))
         else:
             fig = ax.figure
         for i, (label, ev) in enumerate(sets.items()):
@@ -55,6 +58,8 @@ def plot_eigenvalues(sets: dict, ax=None, title=None, markers=None, xlim=None,
             ax.set_xlim(*xlim)
         if title:
             ax.set_title(title)
-        ax.legend(loc="best")
-        fig.tight_layout()
+        if legend:
+            ax.legend(loc="best")
+        if fig.get_layout_engine() is None:
+            fig.tight_layout()
     return fig

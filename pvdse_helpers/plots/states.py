@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .style import (COLORS, CYCLE, axis_label, label_lowest_panels, legend_outside,
+from .style import (FIGURE_WIDTH, COLORS, CYCLE, axis_label, label_lowest_panels, legend_outside,
                     plain_ticks, style)
 
 #: The widest figure [inch]: a grid of many columns gets narrower panels rather than a
 #: figure the page shrinks until its tick labels cannot be read.
-MAX_WIDTH = 6.88          # the book's column (plots.style.COLUMN_WIDTH) [in]
+MAX_WIDTH = FIGURE_WIDTH   # drawn for the book's column (plots.style.FIGURE_WIDTH) [in]
 
 def _series(run, name):
     """(t, values) of ``name`` in a run: a SimResult, or a dict with ``t`` and names."""

@@ -37,12 +37,17 @@ CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e37
          "#17becf")
 
 
-#: the width of the book's text column, 688 px at ``figure.dpi`` 100 [in]: a figure this
-#: wide is shown at its own size, its text as large as the rc sets it
+#: the width of the book's text column, 688 px at ``figure.dpi`` 100 [in]
 COLUMN_WIDTH = 6.88
+#: the width every figure is drawn at [in]: the column less the inline display's padding
+#: (``savefig.pad_inches``, 0.1 in on either side of the tight box), so that the image is
+#: at most 688 px wide and shown at its own size, its text as large as the rc sets it (a
+#: wider image is shrunk to the column, its text with it; :mod:`pvdse_helpers.figure_audit`
+#: measures the image)
+FIGURE_WIDTH = 6.68
 
 RC = {
-    "figure.figsize": (6.88, 4.0),     # the book's column (COLUMN_WIDTH)
+    "figure.figsize": (6.68, 4.0),     # drawn for the book's column (FIGURE_WIDTH)
     "figure.dpi": 100,
     "savefig.dpi": 150,
     "axes.grid": True,
@@ -227,6 +232,13 @@ def quantity_title(name: str, units: dict | None = None, prefix: str = "") -> st
     unit = (units or {}).get(name) or unit_of(name)
     text = QUANTITIES.get(name, name)
     return f"{prefix} {text} [{unit}]".strip()
+
+
+def column_title(name: str) -> str:
+    """A variable in words for the title of a narrow panel: the words of
+    :data:`QUANTITIES` broken after the comma (``"output current,\nd axis"``), the name
+    itself for a variable without words."""
+    return QUANTITIES.get(name, name).replace(", ", ",\n")
 
 
 def unit_of(name: str) -> str:
