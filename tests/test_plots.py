@@ -21,7 +21,8 @@ from pvdse_helpers.knobs.catalogue import SYSTEM_NAMES
 
 @pytest.fixture(autouse=True)
 def _close():
-    yield
+    with plots.style():                   # the book's rc, which its figures are drawn in
+        yield
     plt.close("all")
 
 
@@ -325,7 +326,7 @@ def test_ch02_record_and_identifiability_figures():
                                                     ("I1d", "Vdc"), "linear+rational", 0.1)
     assert fig.axes[1].get_legend() is None
     assert [t.get_text() for t in fig.axes[1].texts] == [
-        "none of the 2 records has a wrong entry\nat γ = 15"]
+        "none of the 2 records\nhas a wrong entry\nat γ = 15"]
     _readable(fig)
 
 

@@ -181,7 +181,7 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
         ax[0].plot(range(len(r)), r.values, mk + "-", label=f"γ = {g:g}", zorder=2 + i,
                    lw=max(1.0, 4.0 - 2.0 * i), ms=max(4.0, 11.0 - 4.0 * i),
                    alpha=0.5 if i < len(gammas) - 1 else 1.0)
-    ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=9)
+    ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=30, ha="right", fontsize=9)
     ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
     ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
@@ -196,12 +196,12 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
                               color=[CYCLE[list(states).index(s) % len(CYCLE)] for s in met])
             ax[1].legend(title="equation of", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
         else:                # nothing to stack: say so rather than draw an empty legend
-            ax[1].text(0.5, 0.5, f"none of the {n_records} records has a wrong entry\n"
-                       f"at γ = {g0:g}",
+            ax[1].text(0.5, 0.5, f"none of the {n_records} records\nhas a wrong entry\n"
+                       f"at γ = {g0:g}",               # three short lines: half a column's panel
                        transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
                        color=color("reference"))
         ax[1].set_xlim(-0.5, len(excitations) - 0.5)
-        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=20, ha="right", fontsize=9)
+        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=30, ha="right", fontsize=9)
         ax[1].set_ylabel("records with a wrong entry [count]")
         ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
         ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))

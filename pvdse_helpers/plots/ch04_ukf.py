@@ -124,7 +124,7 @@ def _ratio_line(t, e_data, e_physics, burn_in):
     r = np.asarray(e_data)[keep] / np.asarray(e_physics)[keep]
     lo, med, hi = np.percentile(r, [5, 50, 95])
     return (f"\ndata-driven / physics error after the burn-in: median {med:.3f}, "
-            f"90 % of the time {lo:.3f} to {hi:.3f}")
+            f"90 % within {lo:.3f} to {hi:.3f}")
 
 
 def error_series(truths, runs, burn_in, smooth=5e-3):
@@ -205,7 +205,9 @@ def consistency(cons, n_states, t, stream="every_step"):
                 ax.axhline(b, color=color("reference"), ls="--", lw=1,
                            label="95 % chi-square bounds" if k == 0 else None)
             values.append([lo, hi])
-            ax.set_title(f"{system_title(name)}, {label}: {key.upper()} ({dof} dof)", fontsize=10)
+            # padded: the log axis' top label (at the limit) reaches above the panel
+            ax.set_title(f"{system_title(name)}, {label}: {key.upper()} ({dof} dof)", fontsize=10,
+                         pad=9)
             ax.set_ylabel(f"{key.upper()} [1]")
         for j in range(len(labels)):
             log_axis(axes[i, j], "y", np.concatenate(values))

@@ -55,6 +55,9 @@ RC = {
     "axes.spines.top": False,
     "axes.spines.right": False,
     "axes.titlesize": 11,
+    # 8 pt above the panel, not matplotlib's 6: a y axis' top tick label, at the limit,
+    # reaches half its height above the panel and ran into the title
+    "axes.titlepad": 8.0,
     "axes.labelsize": 10,
     "xtick.labelsize": 9,
     "ytick.labelsize": 9,
