@@ -1,6 +1,12 @@
 """Check every figure a chapter draws, as it is drawn: each visible Axes needs an x and a
 y label with a unit in brackets (``"time [s]"``, ``"relative error [1]"``) and a title
-that is words, not an identifier.
+that is words, not an identifier; and the figure, drawn (matplotlib's own text extents),
+must read: no text on another (:func:`overlapping_texts`), tick labels apart
+(:func:`crowded_tick_labels`), no legend on a data marker or on data where another place
+is free (:func:`legends_on_data`), all of it :func:`layout_problems`; and the records
+keep the width of the image written (:func:`image_width_in`: the inline display's tight
+box, not ``figsize``) and the smallest font, from which the text's height in the column
+follows (:func:`displayed_text_px`).
 
 The build sets ``PVDSE_FIGURE_AUDIT`` to a folder and ``PVDSE_NOTEBOOK`` to the chapter's
 name for every chapter's kernel; :func:`install` (called by the book's figure style,
