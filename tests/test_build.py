@@ -345,7 +345,10 @@ def test_kernel_env_names_the_figure_audit(tmp_path, monkeypatch):
 def test_every_chapter_figure_reads(real_book):
     """The audit of every figure the book's chapters rendered (kept beside each cache
     entry, so a chapter taken from the cache counts too): every Axes has an x and a y
-    label with a unit in [brackets] and a title in words, and every chapter drew."""
+    label with a unit in [brackets] and a title in words, no figure has texts on each
+    other, tick labels run together or a legend on its data (``figure_audit.layout_problems``),
+    its text is high enough in the column at the width of the image shown, and every
+    chapter drew."""
     paths, _ = real_book
     problems = []
     for name in [p.name for p in B.resolve_toc(paths) if p.is_notebook]:
