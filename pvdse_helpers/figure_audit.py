@@ -158,6 +158,7 @@ def image_width_in(fig, bbox_inches=None, renderer=None) -> float:
     """The width [in] of the image ``savefig``/the inline display writes: ``figsize``, or
     with ``bbox_inches="tight"`` the drawn content's width plus ``savefig.pad_inches``
     on either side."""
+    # matplotlib takes 0.23 s (python -X importtime), which --help needs not
     import matplotlib as mpl
 
     if bbox_inches != "tight":
