@@ -267,7 +267,7 @@ def crowded_tick_labels(ax, axis="x", renderer=None, gap_em=TICK_GAP_EM) -> list
     out = []
     for i, a in enumerate(labels):
         gap = gap_em * a.get_fontsize() * ax.figure.dpi / 72.0
-        ba = a.get_window_extent(renderer).expanded(1.0, 1.0)
+        ba = a.get_window_extent(renderer)
         ba = type(ba).from_extents(ba.x0 - gap, ba.y0 - gap, ba.x1 + gap, ba.y1 + gap)
         for b in labels[i + 1:]:
             if _overlaps(ba, b.get_window_extent(renderer), margin=0.0):
