@@ -100,7 +100,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
             errors.append(np.atleast_1d(r_error))
             for ax, v in ((axes[0], r.terms), (axes[1], r_error)):
                 ax.axhline(float(v), color=line.get_color(), ls="-.", lw=1.2,
-                           label=f"{system_title(system)}, contribution rule (no gamma)")
+                           label=f"{system_title(system)}, contribution rule (no γ)")
     how = f"normalised error over {n_seeds} seeds: geometric\nmean, bars \u00d7/\u00f7 geometric std"
     if runs is None:
         how += "\n(log-normal of the seeds' mean and std)"
@@ -115,7 +115,10 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
             ax.axvline(g, color="grey", ls=ls, lw=1, label=f"γ = {g:.1f}, {what}")
         paper_line(ax, "gamma.best", "best gamma", axis="x", marks=True)
     axes[0].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
-    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
+    # short handles and columns close together: the two columns' long entries fit the
+    # figure's width (wider, the page would shrink the figure)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8, handlelength=1.5,
+                   columnspacing=1.0)
     return fig
 
 
