@@ -5,6 +5,8 @@ are :mod:`pvdse_helpers.tables.identification`.
 """
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -141,6 +143,17 @@ def gamma_sweep(sweep, plant_support):
     return fig
 
 
+#: How the excitations' names are written under their ticks: upright, each on lines of at
+#: most :data:`TICK_WORDS_WIDTH` characters (``"Vcd/Vcq x3,\ngrid x3"``), so that five
+#: of them stay apart under half a column (slanted, their boxes ran into each other)
+TICK_WORDS = dict(rotation=90, ha="right", va="center", rotation_mode="anchor", fontsize=9)
+TICK_WORDS_WIDTH = 12
+
+
+def _tick_words(names):
+    return [textwrap.fill(str(n), TICK_WORDS_WIDTH) for n in names]
+
+
 def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((15, "o"), (30, "s")),
                     empty_panel=True):
     """Fraction of records recovered per excitation, and which equation is wrong.
@@ -181,7 +194,7 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
         ax[0].plot(range(len(r)), r.values, mk + "-", label=f"γ = {g:g}", zorder=2 + i,
                    lw=max(1.0, 4.0 - 2.0 * i), ms=max(4.0, 11.0 - 4.0 * i),
                    alpha=0.5 if i < len(gammas) - 1 else 1.0)
-    ax[0].set_xticks(range(len(excitations)), list(excitations), rotation=30, ha="right", fontsize=9)
+    ax[0].set_xticks(range(len(excitations)), _tick_words(excitations), **TICK_WORDS)
     ax[0].set_ylabel("records recovered [fraction]")
     ax[0].set_ylim(-0.05, 1.05)
     ax[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
@@ -201,7 +214,7 @@ def identifiability(ok, excitations, states, library, ident_noise_std, gammas=((
                        transform=ax[1].transAxes, ha="center", va="center", fontsize=10,
                        color=color("reference"))
         ax[1].set_xlim(-0.5, len(excitations) - 0.5)
-        ax[1].set_xticks(range(len(excitations)), list(excitations), rotation=30, ha="right", fontsize=9)
+        ax[1].set_xticks(range(len(excitations)), _tick_words(excitations), **TICK_WORDS)
         ax[1].set_ylabel("records with a wrong entry [count]")
         ax[1].set_ylim(0, max(1.0, float(bad.sum(axis=1).max()) * 1.1))
         ax[1].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
