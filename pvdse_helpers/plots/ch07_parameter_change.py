@@ -222,7 +222,7 @@ def reidentification(study, system):
     axes[0].set(xlabel="excitation factor [1]", ylabel="|Rg error| [%]",
                 title=f"Re-identified Rg ({system_title(system).lower()})")
     axes[1].set(xlabel="excitation factor in the window [1]", ylabel=r"mean $\|x - \hat{x}\| \,/\, \|x\|$ [1]",
-                title="UKF with that model, excited check record")
+                title="UKF with that model (check record)")
     log_axis(axes[0], "y", np.append(study.Rg_rel_error.to_numpy(dtype=float) * 100, 100.0))
     log_axis(axes[1], "y", np.append(study.filter_error.to_numpy(dtype=float),
                                      study.stale_filter_error.iloc[0]))
