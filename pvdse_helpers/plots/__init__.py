@@ -17,14 +17,16 @@ import importlib as _importlib
 
 from .eigen import plot_eigenvalues
 from .states import plot_states
-from .style import (COLORS, COLUMN_WIDTH, CYCLE, FIGURE_WIDTH, RC, apply_style, axis_label, color, legend_outside, log_axis,
-                    matplotlibrc_text, paper_line, plain_ticks, quantity_title, column_title, style,
-                    styled, system_title, window_title, words, write_matplotlibrc)
+from .style import (COLORS, COLUMN_WIDTH, CYCLE, FIGURE_WIDTH, RC, apply_style, axis_label,
+                    color, column_title, legend_outside, log_axis, matplotlibrc_text,
+                    paper_line, plain_ticks, quantity_title, style, styled, system_title,
+                    window_title, words, write_matplotlibrc)
 
-__all__ = ["COLORS", "COLUMN_WIDTH", "CYCLE", "FIGURE_WIDTH", "RC", "style", "apply_style", "matplotlibrc_text",
-           "write_matplotlibrc", "color", "axis_label", "plot_states", "plot_eigenvalues",
-           "legend_outside", "log_axis", "paper_line", "plain_ticks", "quantity_title", "column_title",
-           "styled", "system_title", "window_title", "words", "CHAPTER_MODULES"]
+__all__ = ["COLORS", "COLUMN_WIDTH", "CYCLE", "FIGURE_WIDTH", "RC", "style", "apply_style",
+           "matplotlibrc_text", "write_matplotlibrc", "color", "axis_label", "plot_states",
+           "plot_eigenvalues", "legend_outside", "log_axis", "paper_line", "plain_ticks",
+           "quantity_title", "column_title", "styled", "system_title", "window_title", "words",
+           "CHAPTER_MODULES"]
 
 CHAPTER_MODULES = ("ch01_models", "ch02_identification", "ch03_observability", "ch04_ukf",
             "ch05_sparsity", "ch06_noise", "ch07_parameter_change", "ch08_microgrid",
