@@ -6,7 +6,7 @@ import numpy as np
 
 from ..studies.common import ERROR_USED
 from ..systems import get_system
-from .style import (COLUMN_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
+from .style import (FIGURE_WIDTH, axis_label, legend_outside, log_axis, paper_line, plain_ticks,
                     system_title)
 
 #: Reference lines: below gamma = 377 / 38.17 (omega_0 over 1/L) the threshold removes the
@@ -79,7 +79,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
     """
     if runs is not None and error is None:
         error = ERROR_USED
-    fig, axes = plt.subplots(1, 2, figsize=(COLUMN_WIDTH, 4.4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(FIGURE_WIDTH, 4.4), layout="constrained")
     errors = []
     for system in systems:
         t = table.loc[system]
@@ -100,7 +100,7 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
             errors.append(np.atleast_1d(r_error))
             for ax, v in ((axes[0], r.terms), (axes[1], r_error)):
                 ax.axhline(float(v), color=line.get_color(), ls="-.", lw=1.2,
-                           label=f"{system_title(system)}, contribution rule (no gamma)")
+                           label=f"{system_title(system)}, contribution rule (no γ)")
     how = f"normalised error over {n_seeds} seeds: geometric\nmean, bars \u00d7/\u00f7 geometric std"
     if runs is None:
         how += "\n(log-normal of the seeds' mean and std)"
@@ -115,7 +115,10 @@ def support_and_error(table, systems, n_seeds, reference=None, runs=None, error=
             ax.axvline(g, color="grey", ls=ls, lw=1, label=f"γ = {g:.1f}, {what}")
         paper_line(ax, "gamma.best", "best gamma", axis="x", marks=True)
     axes[0].yaxis.set_major_locator(plt.MaxNLocator(integer=True))
-    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8)
+    # short handles and columns close together: the two columns' long entries fit the
+    # figure's width (wider, the page would shrink the figure)
+    legend_outside(fig, loc="outside lower center", ncol=2, fontsize=8, handlelength=1.5,
+                   columnspacing=1.0)
     return fig
 
 
@@ -133,7 +136,7 @@ def example_estimates(sweep, system, names, gammas, state="I1d"):
         One panel each.
     state : str
     """
-    fig, axes = plt.subplots(1, len(gammas), figsize=(COLUMN_WIDTH, 3.4), sharey=True, squeeze=False,
+    fig, axes = plt.subplots(1, len(gammas), figsize=(FIGURE_WIDTH, 3.4), sharey=True, squeeze=False,
                              layout="constrained")
     axes = axes[0]
     j = list(names).index(state)
