@@ -122,6 +122,8 @@ TARGETS = {
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
+    # the settings' own rules only: every filter test builds settings too, but runs a filter
+    "pvdse_helpers/estimate/settings.py": ("tests/test_estimate_settings_rules.py",),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
