@@ -177,6 +177,7 @@ _ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the li
 _INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
+_ROBUST_KNOWN = "robust is checked against ROBUST_UPDATES, each of which ROBUST_WORDS names: the default is never used"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -454,6 +455,16 @@ EQUIVALENT: dict = {
         ("compare", 'target = cmp.get("expected", claim["paper_value"]) if (kind == "equal") or True '
                     'else claim["paper_value"]'):
             "validate_ledger allows 'expected' in an equal rule only",
+    },
+    "pvdse_helpers/estimate/settings.py": {
+        ("_as_cov", "scale = max(float(np.max(np.abs(w))), np.finfo(None).tiny)"):
+            "np.finfo(None) is float64's",
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust, None)} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust)} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust, )} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
     },
     "pvdse_helpers/estimate/health.py": {
         ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,

@@ -3,6 +3,8 @@ just outside its range naming the parameter and the range, and takes the bound i
 covariances are read as scalar, diagonal or matrix; the sigma-point weights have the
 moments their definitions give; the settings table and the divergence error say what
 they hold."""
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from scipy.stats import chi2, norm
@@ -45,8 +47,17 @@ def test_a_non_finite_covariance_is_refused(bad):
         _as_cov("R", bad, 2, definite=True)
 
 
+def test_the_entries_may_be_any_real_numbers():
+    np.testing.assert_array_equal(_as_cov("R", [Fraction(1, 2), Fraction(3, 2)], 2, definite=True),
+                                  np.diag([0.5, 1.5]))
+    np.testing.assert_array_equal(_as_cov("R", [[Fraction(1), Fraction(0)], [Fraction(0), Fraction(2)]], 2,
+                                          definite=True), np.diag([1.0, 2.0]))
+
+
 @pytest.mark.parametrize("M", [[[1.0, 0.0], [1e-6, 1.0]],            # off by a relative 1e-6
-                               [[1e-3, 1e-4], [0.0, 1e-3]]])          # small entries: no absolute tolerance
+                               [[1.0, 0.5], [0.5 * (1 + 1e-9), 1.0]],
+                               [[1e-3, 1e-4], [0.0, 1e-3]],           # small entries: no absolute tolerance
+                               [[1e-9, 1e-10], [0.0, 1e-9]]])
 def test_an_asymmetric_covariance_is_refused(M):
     with pytest.raises(ParameterError, match="parameter 'R' must be symmetric"):
         _as_cov("R", M, 2, definite=False)
@@ -64,6 +75,7 @@ def test_definiteness_is_checked_at_its_edge():
     # 1e-12 of the largest magnitude is refused
     np.testing.assert_array_equal(_as_cov("Q", 0.0, 2, definite=False), np.zeros((2, 2)))
     _as_cov("Q", np.diag([1.0, -1e-13]), 2, definite=False)
+    _as_cov("Q", np.diag([1.0, -1e-12]), 2, definite=False)            # the edge itself is taken
     _as_cov("Q", np.diag([1e6, -1e-7]), 2, definite=False)            # the scale is the largest |eigenvalue|
     with pytest.raises(ParameterError, match=f"parameter 'Q' must be positive semi-definite, its smallest "
                                              f"eigenvalue is {-1e-7:.3g}"):
@@ -236,6 +248,7 @@ def test_the_paper_s_weights_follow_its_equations():
     n = 3
     c, wm, wcx, wcy, redraw = sigma_weights(n, 7.0, "paper")      # kappa is not used
     assert c == 3.0 and isinstance(c, float) and redraw is False
+    assert wm.shape == wcx.shape == wcy.shape == (7,)
     np.testing.assert_allclose(wm, np.full(7, 1 / 7), rtol=1e-15)
     assert wcx[0] == 0.0
     np.testing.assert_allclose(wcx[1:], 1 / 6, rtol=1e-15)
