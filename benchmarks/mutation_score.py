@@ -124,6 +124,9 @@ TARGETS = {
                                         "not test_studies or five_is_judged or five_and_best"),
     # the settings' own rules only: every filter test builds settings too, but runs a filter
     "pvdse_helpers/estimate/settings.py": ("tests/test_estimate_settings_rules.py",),
+    # the engine on two-state linear systems only: the engines' comparisons on the plant
+    # (test_estimate*) compile the numba engine and run thousands of steps
+    "pvdse_helpers/estimate/reference.py": ("tests/test_estimate_reference_rules.py",),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
