@@ -127,6 +127,9 @@ TARGETS = {
     # the engine on two-state linear systems only: the engines' comparisons on the plant
     # (test_estimate*) compile the numba engine and run thousands of steps
     "pvdse_helpers/estimate/reference.py": ("tests/test_estimate_reference_rules.py",),
+    # the recursions step by step, not the convergence runs (thousands of steps each)
+    "pvdse_helpers/estimate/adaptive.py": ("tests/test_estimate_adaptive_rules.py", "-k",
+                                           "not find_the_true_noise"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
