@@ -184,6 +184,10 @@ _INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
 _ROBUST_KNOWN = "robust is checked against ROBUST_UPDATES, each of which ROBUST_WORDS names: the default is never used"
+_R_OVER_ONE = ("w is 1, sqrt(c2 / nis) < 1 or 0: at w = 1 the update with R / 1.0 (the same matrix) "
+               "is the plain one")
+_STATUS_ONE = "_diverged names the covariance for status 1: it reads neither the index nor the names"
+_DIVERGED_BOUND = "_diverged reads the settings only for status 3 (the bound it names)"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -471,6 +475,21 @@ EQUIVALENT: dict = {
             _ROBUST_KNOWN,
         ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust, )} (\\u03b1 = {self.robust_alpha:g})",'):
             _ROBUST_KNOWN,
+    },
+    "pvdse_helpers/estimate/reference.py": {
+        ("make_filterpy_ukf", "counter = counter if counter is not None else [1]"):
+            "without a counter of the caller's the count is kept in a list nothing reads",
+        ("_update", 'return nu, S, float("NAN"), 0.0'): _NAN,
+        ("_update", "elif w <= 1.0:"): _R_OVER_ONE,
+        ("_update", "elif w < 2.0:"): _R_OVER_ONE,
+        ("_run_filterpy", "nu, S, nis, w = _update(ukf, y[k], None, meas, mode, c2)"):
+            "_update does not read its settings argument",
+        ("_run_filterpy", "raise _diverged(1, k, None, t, names, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 1, t, names, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 0, t, None, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 0, t, names, None) from None"): _DIVERGED_BOUND,
+        ("_run_filterpy", "raise _diverged(2, k, h, t, names, None)"): _DIVERGED_BOUND,
+        ("_run_filterpy", "raise _diverged(5, k, h, t, names, None)"): _DIVERGED_BOUND,
     },
     "pvdse_helpers/estimate/health.py": {
         ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,

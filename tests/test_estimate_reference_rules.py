@@ -194,7 +194,10 @@ def _jittered(A, **kw):
     counter = [0]
     s = UKFSettings(dt=DT, measured=("b",), R=1.0, **kw)
     ukf = make_filterpy_ukf(_model(A1), [0.0, 0.0], np.eye(2), s, counter)
-    return ukf.points_fn.sqrt(A), counter[0]
+    U = ukf.points_fn.sqrt(A)
+    np.testing.assert_array_equal(ukf.points_fn.sqrt(A), U)       # the same again, counted again
+    assert counter[0] % 2 == 0
+    return U, counter[0] // 2
 
 
 def test_the_cholesky_retries_with_growing_jitter():
@@ -208,7 +211,7 @@ def test_the_cholesky_retries_with_growing_jitter():
     np.testing.assert_array_equal(U, np.triu(U))
     U, count = _jittered(A, max_jitter_tries=4)
     np.testing.assert_allclose(U.T @ U, A + 1e-12 * mdiag * 1e3 * np.eye(2), rtol=0, atol=1e-15)
-    with pytest.raises(LinAlgError, match="Cholesky failed after jitter"):
+    with pytest.raises(LinAlgError, match="^Cholesky failed after jitter$"):
         _jittered(A, max_jitter_tries=3)
     U, count = _jittered(A, jitter=1e-9)                            # k = 0 suffices
     np.testing.assert_allclose(U.T @ U, A + 1e-9 * mdiag * np.eye(2), rtol=0, atol=1e-15)
@@ -218,6 +221,9 @@ def test_the_cholesky_retries_with_growing_jitter():
     U, count = _jittered(np.zeros((2, 2)))                          # a zero diagonal: jitter relative to 1
     assert count == 1
     np.testing.assert_allclose(U, 1e-6 * np.eye(2), rtol=1e-12)
+    U, count = _jittered(np.diag([0.5, -3e-13]))                    # the mean |diagonal| 0.25: k = 1
+    np.testing.assert_allclose(U.T @ U, np.diag([0.5, -3e-13]) + 1e-12 * (0.5 + 3e-13) / 2 * 10 * np.eye(2),
+                               rtol=0, atol=1e-16)
     U, count = _jittered(np.diag([-1.0, 3.0]), jitter=1e-3)       # the mean |diagonal| 2: 2 I lifts it at k = 3
     np.testing.assert_allclose(U.T @ U, np.diag([1.0, 5.0]), rtol=1e-12)
     assert make_filterpy_ukf(_model(A1), [0, 0], np.eye(2), UKFSettings(measured=("b",), R=1.0)).points_fn.sqrt(
