@@ -130,6 +130,8 @@ TARGETS = {
     # the recursions step by step, not the convergence runs (thousands of steps each)
     "pvdse_helpers/estimate/adaptive.py": ("tests/test_estimate_adaptive_rules.py", "-k",
                                            "not find_the_true_noise"),
+    # the simulator's own tests, all of them: short runs, seconds in all once its loop is compiled
+    "pvdse_helpers/simulate.py": ("tests/test_simulate.py",),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
