@@ -130,8 +130,9 @@ TARGETS = {
     # the recursions step by step, not the convergence runs (thousands of steps each)
     "pvdse_helpers/estimate/adaptive.py": ("tests/test_estimate_adaptive_rules.py", "-k",
                                            "not find_the_true_noise"),
-    # the simulator's own tests, all of them: short runs, seconds in all once its loop is compiled
-    "pvdse_helpers/simulate.py": ("tests/test_simulate.py",),
+    # the simulator's own tests and rules, all of them: short runs, seconds in all once its
+    # loop is compiled
+    "pvdse_helpers/simulate.py": ("tests/test_simulate.py", "tests/test_simulate_rules.py"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -190,6 +191,8 @@ _R_OVER_ONE = ("w is 1, sqrt(c2 / nis) < 1 or 0: at w = 1 the update with R / 1.
                "is the plain one")
 _STATUS_ONE = "_diverged names the covariance for status 1: it reads neither the index nor the names"
 _DIVERGED_BOUND = "_diverged reads the settings only for status 3 (the bound it names)"
+_SQUARE = "Q and R are square (the settings and run_ukf check them n x n and m x m)"
+_INT64 = "numpy 2's default integer is int64: an array of Python ints is int64 without the dtype"
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -492,6 +495,12 @@ EQUIVALENT: dict = {
         ("_run_filterpy", "raise _diverged(1, k, 0, t, names, None) from None"): _DIVERGED_BOUND,
         ("_run_filterpy", "raise _diverged(2, k, h, t, names, None)"): _DIVERGED_BOUND,
         ("_run_filterpy", "raise _diverged(5, k, h, t, names, None)"): _DIVERGED_BOUND,
+    },
+    "pvdse_helpers/estimate/adaptive.py": {
+        ("adaptation_arrays", "n, m = Q.shape[1], R.shape[0]"): _SQUARE,
+        ("adaptation_arrays", "n, m = Q.shape[0], R.shape[1]"): _SQUARE,
+        ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], dtype=None)"): _INT64,
+        ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], )"): _INT64,
     },
     "pvdse_helpers/estimate/health.py": {
         ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,

@@ -70,6 +70,8 @@ def test_a_batch_stacks_each_filters_inputs():
             assert got[i].shape == (3,) + one[i].shape
             np.testing.assert_array_equal(got[i][b], one[i])
     np.testing.assert_array_equal(got[3][:, 1], [0.1 * 2e-3, 0.2 * 4e-3, 0.5 * 6e-3])
+    one = batch_adaptation_arrays(settings[:1], Q[:1], R[:1])             # a batch of one filter
+    assert one[0] == 2 and one[1].shape == (1, 3, 3)
 
 
 # --------------------------------------------------------------------------- the numpy estimator
