@@ -52,9 +52,16 @@ added its tests (the last column)::
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
 with its reason. Not measured yet: ``paper/identification.py``,
-``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py``,
-``estimate/adaptive.py``, ``estimate/settings.py``, ``estimate/reference.py`` and
+``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py`` and
 ``simulate.py``.
+
+The estimation and simulation modules, measured on 2026-12-24 the same way, each at the
+commit of its last tests (the last column); no survivor of these stands either::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
+    estimate/settings.py           470     466        0         0           4  100.0 %  110 s   95 s  92273a2
+    estimate/reference.py          341     330        0         0          11  100.0 %  510 s  208 s  204467a
+    estimate/adaptive.py           227     223        0         0           4  100.0 %  155 s   60 s  204467a
 
 The five survivors of the first table, neither equivalent nor killed:
 
