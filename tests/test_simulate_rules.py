@@ -87,6 +87,8 @@ def test_the_tones_hold_the_band_the_rms_and_the_phases(system, op):
     assert np.all((f >= 3.0) & (f <= 40.0))
     assert len(np.unique(f)) == 35                                   # a draw per channel and tone
     assert np.all((tones[:, :, 2] >= 0) & (tones[:, :, 2] < 2 * np.pi))
+    # uniform on [0, 2 pi): the largest of 35 draws is below 3/4 of the way with chance 0.75^35 = 4e-5
+    assert tones[:, :, 2].max() > 0.75 * 2 * np.pi
     two = system == "two_stage"
     rms = [3.0, 3.0, 0.02 * op.Vgd, 0.02 * op.Vgd, 0.04 * op.Ipv, 0.03 * op.Vpv if two else 0.0,
            0.01 if two else 0.0]
@@ -128,6 +130,9 @@ def test_the_steps_toggle_the_pv_current_from_the_end_of_the_ramp():
     others = np.delete(steps, 4, axis=0)
     assert np.all(np.isinf(others[:, :, 0])) and not others[:, :, 1:].any()
     assert len(np.unique(np.round(gaps, 12))) > 1                       # jittered
+    # both ways: of 11 or more gaps uniform in [0.75, 1.25] intervals, none longer than one
+    # interval has the chance 0.5^11 = 5e-4
+    assert gaps.max() > 0.05 and gaps.min() < 0.05
 
 
 def test_no_steps_when_their_size_is_zero_or_the_run_ends_first():
@@ -257,6 +262,18 @@ def test_measurements_are_the_states_plus_their_noise(short):
                                rtol=0, atol=1e-9)
     with pytest.raises(ParameterError, match=_esc("parameter 'names' must hold states of single_stage")):
         measure(short, names=("Vod", "Vxx"))
+    with pytest.raises(ParameterError, match=_esc("parameter 'R' as a vector must have 3 entries")):
+        measure(short, R=np.ones(2))
+
+
+def test_the_noise_is_the_seeds_normal_draws_through_the_square_root_of_R(short):
+    z = np.random.default_rng(8).standard_normal((len(short), 1))
+    v = measure(short, names=("Vdc",), R=4.0, seed=8) - short.x[:, [6]]
+    np.testing.assert_allclose(v, 2.0 * z, rtol=0, atol=1e-9)
+    # the paper's defaults: Vod, Voq, Vdc with R = 1e-2 I, seed 1
+    np.testing.assert_array_equal(measure(short), measure(short, ("Vod", "Voq", "Vdc"), R=1e-2, seed=1))
+    assert not np.array_equal(measure(short), measure(short, seed=2))
+    assert not np.array_equal(measure(short), measure(short, R=2e-2, seed=1))
 
 
 def test_pmu_sampling_keeps_every_period_and_fills_between():
@@ -282,8 +299,37 @@ def test_pmu_sampling_keeps_every_period_and_fills_between():
     with pytest.raises(ParameterError, match=_esc("parameter 'method' must be one of ['linear', 'hold'], got 'cubic'")):
         pmu_resample(t, y, period=0.5, method="cubic")
     for tt, yy in ((t[:1], y[:1]), (t, y[:-1]), (np.tile(t, (2, 1)), y)):
-        with pytest.raises(ParameterError, match="parameters 't' and 'y' must have the same length N >= 2 along axis 0"):
+        with pytest.raises(ParameterError, match="^parameters 't' and 'y' must have the same length N >= 2 along "
+                                                 "axis 0$"):
             pmu_resample(tt, yy)
+    np.testing.assert_array_equal(pmu_resample(t[:2], y[:2], period=0.1), y[:2])     # two samples suffice
+    # integers are read as floats: the linear fill between 0 and 1 is 0.5
+    lin = pmu_resample(np.arange(5), np.array([0, 7, 1, 9, 2]), period=2)
+    np.testing.assert_array_equal(lin, [0.0, 0.5, 1.0, 1.5, 2.0])
+
+
+def test_the_default_period_is_the_papers_pmu_rate():
+    t = np.arange(201) * 1e-3
+    y = np.cos(7 * t)
+    np.testing.assert_array_equal(pmu_resample(t, y), pmu_resample(t, y, period=0.01))
+    assert not np.array_equal(pmu_resample(t, y), pmu_resample(t, y, period=0.02))
+
+
+def test_a_last_pmu_instant_rounded_past_the_record_is_its_last_sample():
+    # arange(0, 0.7 + 0.05, 0.25) holds 0.75 (0.7 is 0.7000000000000001): 7.5 steps,
+    # rounded to 8, one past the last sample, which it is clipped to
+    t = np.arange(8) * 0.1
+    y = np.arange(8.0) ** 2
+    hold = pmu_resample(t, y, period=0.25, method="hold")
+    assert hold[-1] == y[7]
+    np.testing.assert_array_equal(pmu_resample(t, y, period=0.25)[[0, 2, 5, 7]], y[[0, 2, 5, 7]])
+
+
+def test_a_hold_at_large_times_counts_an_instant_as_reached():
+    # near -1e6 s a step of 1e-12 s is below the rounding: the instant itself is held
+    t = np.arange(-10, 1) * 1e5
+    y = np.arange(11.0)
+    np.testing.assert_array_equal(pmu_resample(t, y, period=2e5, method="hold"), (np.arange(11) // 2) * 2)
 
 
 def test_pmu_sampling_from_a_late_start_and_a_hold_at_the_instant():
@@ -293,6 +339,9 @@ def test_pmu_sampling_from_a_late_start_and_a_hold_at_the_instant():
     np.testing.assert_array_equal(hold, y[(np.arange(21) // 4) * 4])
     lin = pmu_resample(list(t), list(y), period=1.0)
     np.testing.assert_array_equal(lin[::4], y[::4])
+    assert pmu_resample(t, y, period=5.25).shape == y.shape            # the record's length plus a step
+    with pytest.raises(ParameterError, match=_esc("parameter 'period' must be in [0.25, 5.25], got 5.3")):
+        pmu_resample(t, y, period=5.3)
 
 
 # --------------------------------------------------------------------------- the run
@@ -351,7 +400,7 @@ def test_events_make_segments_at_their_steps():
     np.testing.assert_array_equal(ipv[30:35], 15.0)
     np.testing.assert_array_equal(ipv[35:], 0.0)
     assert r.params_at(0.00234).Rg == 2.9 and r.params_at(0.0022).Rg == 3.5 and r.params_at(0.0).Rg == 3.5
-    assert r.params_at(1.0).Rg == 2.9
+    assert r.params_at(1.0).Rg == 2.9 and r.params_at(-1e-3) == PVParams()    # before the start: the start's
     sys_ = S.get_system("single_stage")
     for k in (0, 14, 22, 23, 50):
         np.testing.assert_allclose(r.xdot[k], sys_.rhs(r.x[k], r.u[k], r.params_at(r.t[k])), rtol=1e-12, atol=1e-9)
@@ -409,3 +458,49 @@ def test_an_identification_run_is_the_window_after_settling():
                       (dict(settle=-1e-3), "parameter 'settle' must be in")):
         with pytest.raises(ParameterError, match=match):
             identification_run("single_stage", **{"window": 0.002, "settle": 0.001, **kw})
+
+
+def test_the_defaults_of_a_run():
+    r = simulate("single_stage", progress=False)
+    assert len(r) == 5001 and r.dt == 1e-4                          # 0.5 s at the paper's step
+    q = simulate("single_stage", t_end=0.002, process_noise=1e-4, progress=False)
+    np.testing.assert_array_equal(q.x, simulate("single_stage", t_end=0.002, process_noise=1e-4, seed=0,
+                                                progress=False).x)
+
+
+def test_an_identification_run_passes_its_arguments_on(monkeypatch):
+    made = []
+
+    class Bar:
+        def __init__(self, total, **kw):
+            made.append(total)
+
+        def update(self, k):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(S, "tqdm", Bar)
+    op = C.OperatingPoint(Vgd=780.0)
+    ctrl = C.Controller.default("single_stage")
+    ctrl = type(ctrl)(**{**ctrl.__dict__})
+    w = identification_run("single_stage", params=PVParams(Rg=2.9), window=0.002, settle=0.001, seed=4, dt=2e-4,
+                           operating_point=op, controller=ctrl, process_noise=1e-4)
+    assert made == []                                                # no bar by default
+    assert w.params == PVParams(Rg=2.9) and w.operating_point == op and w.controller is ctrl
+    assert w.dt == 2e-4 and len(w) == 11
+    np.testing.assert_array_equal(w.process_noise, 1e-4 * np.eye(7))
+    # the excitation and the process noise from the seed's named streams
+    again = simulate("single_stage", t_end=0.003, dt=2e-4, params=PVParams(Rg=2.9), operating_point=op,
+                     controller=ctrl, excitation=Excitation(seed=S.seeding.derive(4, "ident_excitation")),
+                     process_noise=1e-4, seed=S.seeding.rng(4, "ident_process_noise"), progress=False)
+    np.testing.assert_array_equal(w.x, again.window(0.001).x)
+    identification_run("single_stage", window=0.002, settle=0.001, progress=True)
+    assert made == [30]
+
+
+def test_the_defaults_of_an_identification_run():
+    w = identification_run("single_stage")
+    assert len(w) == 5001 and w.t[0] == pytest.approx(0.2)              # the paper's 0.5 s after 0.2 s
+    np.testing.assert_array_equal(w.x, identification_run("single_stage", window=0.5, settle=0.2, seed=0).x)
