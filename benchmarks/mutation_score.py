@@ -200,6 +200,12 @@ _STATUS_ONE = "_diverged names the covariance for status 1: it reads neither the
 _DIVERGED_BOUND = "_diverged reads the settings only for status 3 (the bound it names)"
 _SQUARE = "Q and R are square (the settings and run_ukf check them n x n and m x m)"
 _INT64 = "numpy 2's default integer is int64: an array of Python ints is int64 without the dtype"
+_Z0 = "z0 enters through its shape and Z[0] = z0, a float64 array: ints give the same floats"
+_XDOT = ("each segment's xdot then runs to the end, and each later segment overwrites it from its "
+         "own first step: the same array")
+_PMU_SAMPLES = ("the PMU instants t[idx] are samples of t itself, which side='right' already counts as "
+                "reached: a tolerance of 1e-12 or 2e-12 of 1 s or of the record's end moves no sample past "
+                "the next one")
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -508,6 +514,26 @@ EQUIVALENT: dict = {
         ("adaptation_arrays", "n, m = Q.shape[0], R.shape[1]"): _SQUARE,
         ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], dtype=None)"): _INT64,
         ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], )"): _INT64,
+    },
+    "pvdse_helpers/simulate.py": {
+        ("simulate", "z0 = np.asarray(z0, dtype=None)"): _Z0,
+        ("simulate", "z0 = np.asarray(z0, )"): _Z0,
+        ("simulate", "k_stop = None"): _XDOT,
+        ("simulate", "k_stop = segs[i + 1][0] if (i + 1 < len(segs)) and False else N"): _XDOT,
+        ("simulate", "k_stop = segs[i + 1][0] if i + 2 < len(segs) else N"): _XDOT,
+        ("pmu_resample", "y2 = y.reshape(len(t), -2)"): "numpy's reshape infers any negative size, -2 as -1",
+        ("pmu_resample", "idx = np.clip(np.round((t_pmu - t[0]) / dt).astype(int), None, len(t) - 1)"):
+            "t_pmu starts at t[0] and grows: no index is below 0",
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 / max(1.0, abs(t[-1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(2.0, abs(t[-1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(1.0, abs(t[+1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(1.0, abs(t[-2])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", "out = y2[idx[np.clip(pos, None, None)]]"):
+            "the first PMU instant is t[0], which every sample has reached: pos >= 0",
     },
     "pvdse_helpers/estimate/health.py": {
         ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,

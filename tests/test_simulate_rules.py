@@ -185,7 +185,8 @@ def test_each_kind_of_event_checks_its_value():
     for v in (-1e-9, 1e4 + 1e-6):
         _invalid(_esc("parameter 'Event.value (pv_current, A)' must be in [0, 10000]"), "single_stage",
                  Event(0.5, "pv_current", value=v))
-    _invalid("Event kind 'pv_voltage' needs the two_stage system", "single_stage", Event(0.5, "pv_voltage", value=700.0))
+    _invalid("^Event kind 'pv_voltage' needs the two_stage system$", "single_stage",
+             Event(0.5, "pv_voltage", value=700.0))
     _valid("two_stage", Event(0.5, "pv_voltage", value=1e4), Event(0.6, "pv_voltage", value=1e-9))
     for v in (0.0, 1e4 + 1e-6):
         _invalid(_esc("parameter 'Event.value (pv_voltage, V)' must be in (0, 10000]"), "two_stage",
@@ -387,9 +388,11 @@ def test_a_run_records_what_it_was_given(short):
 
 def test_events_make_segments_at_their_steps():
     ev = [Event(0.00234, "param", "Rg", 2.9), Event(0.0015, "grid_voltage", value=0.9),
-          Event(0.0015, "reference", "Ioq_ref", 2.0), Event(0.003, "pv_current", value=15.0),
+          Event(0.003, "reference", "Ioq_ref", 2.0), Event(0.003, "pv_current", value=15.0),
           Event(0.0035, "disconnect"), Event(0.004, "reference", "Vdc_ref", 1450.0)]
-    r = simulate("single_stage", t_end=0.005, scenario=Scenario(events=ev), progress=False)
+    sc = Scenario(events=ev)
+    r = simulate("single_stage", t_end=0.005, scenario=sc, progress=False)
+    assert r.scenario is sc
     assert [k for k, _ in r.segments] == [0, 15, 23, 30, 35, 40]       # two events at one step: one segment
     assert r.segments[2][1].Rg == 2.9 and r.segments[1][1].Rg == 3.5 and r.segments[-1][1].Rg == 2.9
     vgd, ipv = r.state("Vgd"), r.state("Ipv")
@@ -404,10 +407,16 @@ def test_events_make_segments_at_their_steps():
     sys_ = S.get_system("single_stage")
     for k in (0, 14, 22, 23, 50):
         np.testing.assert_allclose(r.xdot[k], sys_.rhs(r.x[k], r.u[k], r.params_at(r.t[k])), rtol=1e-12, atol=1e-9)
-    # the references moved the controllers' targets: Ioq leaves 0 after 1.5 ms
-    base = simulate("single_stage", t_end=0.005, progress=False)
-    np.testing.assert_array_equal(r.x[:16], base.x[:16])
-    assert np.abs(r.x[16:] - base.x[16:]).max() > 0
+    assert simulate("single_stage", t_end=0.001, progress=False).scenario == Scenario()
+
+
+@pytest.mark.parametrize("name, value", [("Ioq_ref", 2.0), ("Vdc_ref", 1450.0)])
+def test_a_reference_event_moves_the_controllers_target(name, value):
+    base = simulate("single_stage", t_end=0.004, progress=False)
+    r = simulate("single_stage", t_end=0.004, scenario=Scenario(events=[Event(0.002, "reference", name, value)]),
+                 progress=False)
+    np.testing.assert_array_equal(r.x[:21], base.x[:21])                # the step from t_20 on uses it
+    assert np.abs(r.x[21:] - base.x[21:]).max() > 1e-9
 
 
 def test_a_two_stage_pv_voltage_event_and_a_window():
@@ -436,6 +445,7 @@ def test_the_progress_bar_counts_every_step(monkeypatch):
     class Bar:
         def __init__(self, total, **kw):
             got.append(("total", total))
+            assert kw == dict(desc="simulate single_stage", unit="step", unit_scale=True)
 
         def update(self, k):
             got.append(k)
@@ -446,6 +456,9 @@ def test_the_progress_bar_counts_every_step(monkeypatch):
     monkeypatch.setattr(S, "tqdm", Bar)
     simulate("single_stage", t_end=0.003, scenario=Scenario(events=[Event(0.001, "disconnect")]))
     assert got == [("total", 30), 10, 20, "closed"]
+    got.clear()
+    simulate("single_stage", t_end=3.0)                                # compiled calls of 20000 steps
+    assert got == [("total", 30000), 20000, 10000, "closed"]
 
 
 def test_an_identification_run_is_the_window_after_settling():
@@ -504,3 +517,35 @@ def test_the_defaults_of_an_identification_run():
     w = identification_run("single_stage")
     assert len(w) == 5001 and w.t[0] == pytest.approx(0.2)              # the paper's 0.5 s after 0.2 s
     np.testing.assert_array_equal(w.x, identification_run("single_stage", window=0.5, settle=0.2, seed=0).x)
+
+
+def test_a_run_starts_at_the_steady_state_of_what_it_is_given():
+    from dataclasses import replace
+
+    p, op = PVParams(Rg=2.9), C.OperatingPoint(Vgd=780.0)
+    ctrl = replace(C.Controller.default("single_stage"),
+                   current=replace(C.Controller.default("single_stage").current,
+                                   L_hat=2 * C.Controller.default("single_stage").current.L_hat))
+    r = simulate("single_stage", t_end=0.001, params=p, operating_point=op, controller=ctrl, progress=False)
+    assert r.operating_point is op and r.controller is ctrl and r.params is p
+    ss = C.steady_state("single_stage", p, op, ctrl)
+    np.testing.assert_array_equal(np.hstack([r.x[0], r.c[0]]), ss.z)
+    for other in (C.steady_state("single_stage", None, op, ctrl), C.steady_state("single_stage", p, None, ctrl),
+                  C.steady_state("single_stage", p, op, None)):
+        assert np.abs(other.z - ss.z).max() > 1e-6                     # each of the three moves it
+    np.testing.assert_array_equal(r.state("Vgd"), 780.0)
+    with pytest.raises(ParameterError, match=_esc("parameter 'process_noise' as a vector must have 7 entries")):
+        simulate("single_stage", t_end=0.001, process_noise=np.ones(3), progress=False)
+
+
+def test_an_event_at_the_end_of_the_run_is_refused():
+    with pytest.raises(ParameterError, match=_esc("parameter 'Event.t' must be in (0, 0.002), got 0.002")):
+        simulate("single_stage", t_end=0.002, scenario=Scenario(events=[Event(0.002, "disconnect")]), progress=False)
+
+
+def test_a_float32_grid_is_read_as_its_float64_values():
+    t = (0.04 + np.arange(11) * 0.1).astype(np.float32)
+    t64 = t.astype(float)
+    longest = float(t64[-1] - t64[0]) + float(t64[1] - t64[0])       # the record's length plus a step
+    y = np.arange(11.0)
+    np.testing.assert_array_equal(pmu_resample(t, y, period=longest, method="hold"), 0.0)
