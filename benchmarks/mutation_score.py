@@ -56,7 +56,7 @@ with its reason. Not measured yet: ``paper/identification.py``,
 ``simulate.py``.
 
 The estimation and simulation modules, measured on 2026-12-24 the same way, each at the
-commit of its last tests (the last column); no survivor of these stands either::
+commit in the last column; no survivor of these stands either::
 
     module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
     estimate/settings.py           470     466        0         0           4  100.0 %  110 s   95 s  92273a2

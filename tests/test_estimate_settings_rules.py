@@ -3,6 +3,7 @@ just outside its range naming the parameter and the range, and takes the bound i
 covariances are read as scalar, diagonal or matrix; the sigma-point weights have the
 moments their definitions give; the settings table and the divergence error say what
 they hold."""
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -136,9 +137,8 @@ def test_the_measured_states_are_a_non_empty_tuple_without_repeats():
     np.testing.assert_array_equal(s.R, [[2.0]])
     assert UKFSettings(measured=("Vod", "Vdc")).R.shape == (2, 2)
     for bad in ("Vdc", (), []):
-        with pytest.raises(ParameterError, match=r"parameter 'measured' must be a non-empty tuple of state names, "
-                                                 f"got {bad!r}".replace("(", r"\(").replace(")", r"\)")
-                                                 .replace("[", r"\[").replace("]", r"\]")):
+        with pytest.raises(ParameterError, match=re.escape("parameter 'measured' must be a non-empty tuple of "
+                                                           f"state names, got {bad!r}")):
             UKFSettings(measured=bad)
     with pytest.raises(ParameterError, match=r"parameter 'measured' names a state twice: \('Vod', 'Vod'\)"):
         UKFSettings(measured=("Vod", "Vod"))

@@ -2,6 +2,7 @@
 just outside its range naming it and takes the bound itself; the excitation's arrays
 hold the tones, amplitudes and steps its fields give; events split the run into
 segments at their steps; covariances, seeds and PMU sampling follow their definitions."""
+import re
 from dataclasses import fields
 
 import numpy as np
@@ -19,7 +20,7 @@ OP2 = C.OperatingPoint.default("two_stage")
 
 
 def _esc(text):
-    return "".join("\\" + ch if ch in "()[]." else ch for ch in text)
+    return re.escape(text)
 
 
 # --------------------------------------------------------------------------- Excitation's checks
