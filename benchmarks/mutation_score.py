@@ -49,10 +49,11 @@ added its tests (the last column)::
     paper/microgrid.py             201     196        0         0           5  100.0 %   46 s   46 s  591f34c
     paper/observability.py         427     423        0         0           4  100.0 %  126 s  124 s  9e80a2c
     paper/models.py                494     490        0         0           4  100.0 %  134 s  124 s  c48cb6b
+    paper/identification.py        918     912        0         0           6  100.0 %  872 s  241 s  ee6c4a8
+    paper/noise_statistics.py      703     699        0         0           4  100.0 %  846 s  222 s  c3eeef8
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
-with its reason. Not measured yet: ``paper/identification.py``,
-``paper/noise_statistics.py``, ``identify/algorithm1.py``, ``identify/selection.py`` and
+with its reason. Not measured yet: ``identify/algorithm1.py``, ``identify/selection.py`` and
 ``simulate.py``.
 
 The estimation and simulation modules, measured on 2026-12-24 the same way, each at the
@@ -129,6 +130,15 @@ TARGETS = {
     # and the rule's cases of test_studies, not its sweeps (each of them runs the filters)
     "pvdse_helpers/paper/sparsity.py": ("tests/test_paper_sparsity.py", "tests/test_studies.py", "-k",
                                         "not test_studies or five_is_judged or five_and_best"),
+    # not the chapter 01 model rule of test_paper_rules (it builds the plant's checks, 9 s)
+    "pvdse_helpers/paper/identification.py": ("tests/test_paper_identification.py", "tests/test_paper_rules.py",
+                                              "-k", "not model_rules_read_the_plant"),
+    # and the hand-made cases of test_studies_noise_statistics, not its cases on the study (42 s of filters)
+    "pvdse_helpers/paper/noise_statistics.py": ("tests/test_paper_noise_statistics.py",
+                                                "tests/test_studies_noise_statistics.py", "-k",
+                                                "not test_studies_noise_statistics or nees_claim_needs or "
+                                                "beating_the_fixed or microgrid_claim_judges or "
+                                                "memory_and_microgrid_facts"),
     # the settings' own rules only: every filter test builds settings too, but runs a filter
     "pvdse_helpers/estimate/settings.py": ("tests/test_estimate_settings_rules.py",),
     # the engine on two-state linear systems only: the engines' comparisons on the plant
@@ -193,6 +203,11 @@ _ALTS_NEVER_EMPTY = "the other named definitions are always alternatives: the li
 _INF_TEXT = "float() reads 'INF' as inf too"
 _UKF_START = ("the filter is built for its sigma points and its fx alone, which its initial state "
               "and covariance do not enter")
+_SIGNED_NONE = ("absolute is read for truth only (threshold_relative's and rule_on_printed_tables' "
+                "'if absolute'): None is the signed reading, as False")
+_ONE_OTHER = "METHOD_WORDS has two modes: there is at most one other, so the join never puts a separator"
+_ONE_VARIANT = ("by_variant holds one table at most (R from the innovation): the join never puts a "
+                "separator")
 _ROBUST_KNOWN = "robust is checked against ROBUST_UPDATES, each of which ROBUST_WORDS names: the default is never used"
 _R_OVER_ONE = ("w is 1, sqrt(c2 / nis) < 1 or 0: at w = 1 the update with R / 1.0 (the same matrix) "
                "is the plain one")
@@ -343,6 +358,27 @@ EQUIVALENT: dict = {
             "needs_vdc on a model's trajectory reads no linearisation's table",
         ("record_observability_claims", 'sv=float(np.median(r_ac.smallest)) if r_ac is not None else '
                                         'float("NAN"))}'): _NAN,
+    },
+    "pvdse_helpers/paper/identification.py": {
+        ("threshold_readings", "removed_printed = {g: threshold_removals(model, g, absolute=None) for g in gammas}"):
+            _SIGNED_NONE,
+        ("threshold_readings", "printed_wrong = rule_on_printed_tables(ledger, tables, absolute=None)"): _SIGNED_NONE,
+        ("record_threshold_rule", "ok_pr, ours_pr, wrong_pr = judge(None)"): _SIGNED_NONE,
+        ("record_spurious_removed", '+ "XXXX".join(f", the {METHOD_WORDS[m]} in {sum(f)}" for m, f in '
+                                    'others.items())'): _ONE_OTHER,
+        ("physics_over_draws", 'return d.groupby("method", sort=None).agg('): "groupby tests sort for truth only",
+        ("recovered_by_data", 'return full_table.groupby("data", sort=None)["recovers"].any()'):
+            "groupby tests sort for truth only",
+    },
+    "pvdse_helpers/paper/noise_statistics.py": {
+        ("record_adaptive_claims", 'STREAM_WORDS[s]: g for s, g in streams.groupby("stream", sort=None) if s != '
+                                   '"every_step"}'): "groupby tests sort for truth only",
+        ("record_adaptive_claims", '+ "XXXX".join(f"; {k}: {ns.ratio_at(g, method, big, small):.3g}" for k, g in '
+                                   'by_variant.items())'): _ONE_VARIANT,
+        ("record_adaptive_claims", '+ "XXXX".join(f"; {k}: {beats(g, method)[1]:.4g}" for k, g in '
+                                   'by_variant.items())'): _ONE_VARIANT,
+        ("record_adaptive_claims", 'f"{nees_consistent_and_closer(g, None)[2]:.3g}" for k, g in by_stream.items()),'):
+            "the third value, the fixed filter's factor, does not read the method",
     },
     "pvdse_helpers/paper/noise.py": {
         ("_by_variant", 'return {v: g.groupby("sigma")[error].mean() for v, g in runs.groupby("variant", '
