@@ -90,6 +90,7 @@ def test_the_tones_hold_the_band_the_rms_and_the_phases(system, op):
     assert np.all((tones[:, :, 2] >= 0) & (tones[:, :, 2] < 2 * np.pi))
     # uniform on [0, 2 pi): the largest of 35 draws is below 3/4 of the way with chance 0.75^35 = 4e-5
     assert tones[:, :, 2].max() > 0.75 * 2 * np.pi
+    assert all(len(np.unique(tones[c, :, 2])) == 5 for c in range(7))     # a phase per tone
     two = system == "two_stage"
     rms = [3.0, 3.0, 0.02 * op.Vgd, 0.02 * op.Vgd, 0.04 * op.Ipv, 0.03 * op.Vpv if two else 0.0,
            0.01 if two else 0.0]
@@ -109,6 +110,7 @@ def test_the_tones_hold_the_band_the_rms_and_the_phases(system, op):
 def test_the_frequencies_are_log_uniform():
     tones = Excitation(n_tones=100, f_min=1.0, f_max=100.0, seed=1).arrays("single_stage", OP1, 0.1)[0]
     lf = np.log10(tones[:, :, 0].ravel() / (2 * np.pi))                # 700 draws, uniform on [0, 2]
+    assert np.all((tones[:, :, 2] >= 0) & (tones[:, :, 2] < 2 * np.pi))   # and 700 phases in [0, 2 pi)
     # the mean and the share below the middle of the log band: 1 and 1/2, within 5 of
     # their standard errors (2 / sqrt(12 * 700) = 0.022 and 0.019)
     assert abs(lf.mean() - 1.0) < 5 * 2 / np.sqrt(12 * 700)
