@@ -53,16 +53,24 @@ added its tests (the last column)::
     paper/noise_statistics.py      703     699        0         0           4  100.0 %  846 s  222 s  c3eeef8
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
-with its reason. Not measured yet: ``identify/algorithm1.py``, ``identify/selection.py`` and
-``simulate.py``.
+with its reason. Not measured yet: ``identify/algorithm1.py`` and ``identify/selection.py``.
 
 The estimation and simulation modules, measured on 2026-12-24 the same way, each at the
-commit in the last column; no survivor of these stands either::
+commit in the last column; no survivor of the first three stands either::
 
     module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
     estimate/settings.py           470     466        0         0           4  100.0 %  110 s   95 s  92273a2
     estimate/reference.py          341     330        0         0          11  100.0 %  510 s  208 s  204467a
     estimate/adaptive.py           227     223        0         0           4  100.0 %  155 s   60 s  204467a
+    simulate.py                   1096    1012        6        75           0   92.9 % 1565 s  504 s  204467a
+
+``simulate.py``'s row is its run at 204467a, before its EQUIVALENT entries and the tests
+added since for its survivors (not measured again): the defaults of ``simulate``, ``measure``,
+``pmu_resample`` and ``identification_run``, the arguments ``identification_run`` passes
+on, the excitation's phases, reference events alone and two events at a later step, the
+bar's words and chunks, ``pmu_resample``'s edges. Three of its mutants (an event past the
+end let through by ``Scenario.validate``) crash the compiled loop, which writes past the
+record (status ``segfault``, counted as not killed).
 
 The five survivors of the first table, neither equivalent nor killed:
 
