@@ -53,8 +53,7 @@ added its tests (the last column)::
     paper/noise_statistics.py      703     699        0         0           4  100.0 %  846 s  222 s  c3eeef8
 
 No survivor of these stands: each was killed by a test or is listed in :data:`EQUIVALENT`
-with its reason. Not measured yet: ``estimate/adaptive.py``, ``estimate/settings.py``,
-``estimate/reference.py`` and ``simulate.py``.
+with its reason.
 
 The identification modules, measured on 2026-12-24 the same way, each at the commit in
 the last column (with another mutation run beside it)::
@@ -78,6 +77,23 @@ Their survivors, neither equivalent nor killed:
   derivative that never varies (``tss or 2.0``, ``std() and 1.0``); ties' order
   (argsort's kind); the knee counted as ``b != 1``, the verbose count as ``b == 0`` (the
   test's record keeps one of two terms); and the warnings' ``stacklevel``.
+
+The estimation and simulation modules, measured on 2026-12-24 the same way, each at the
+commit in the last column; no survivor of the first three stands either::
+
+    module                     mutants  killed  timeout  survived  equivalent  score    wall   cpu  commit
+    estimate/settings.py           470     466        0         0           4  100.0 %  110 s   95 s  92273a2
+    estimate/reference.py          341     330        0         0          11  100.0 %  510 s  208 s  204467a
+    estimate/adaptive.py           227     223        0         0           4  100.0 %  155 s   60 s  204467a
+    simulate.py                   1096    1012        6        75           0   92.9 % 1565 s  504 s  204467a
+
+``simulate.py``'s row is its run at 204467a, before its EQUIVALENT entries and the tests
+added since for its survivors (not measured again): the defaults of ``simulate``, ``measure``,
+``pmu_resample`` and ``identification_run``, the arguments ``identification_run`` passes
+on, the excitation's phases, reference events alone and two events at a later step, the
+bar's words and chunks, ``pmu_resample``'s edges. Three of its mutants (an event past the
+end let through by ``Scenario.validate``) crash the compiled loop, which writes past the
+record (status ``segfault``, counted as not killed).
 
 The five survivors of the first table, neither equivalent nor killed:
 
@@ -164,6 +180,17 @@ TARGETS = {
     "pvdse_helpers/identify/selection.py": ("tests/test_identify_selection_rules.py", "tests/test_selection.py",
                                             "tests/test_optimizer_contract.py", "-k",
                                             "not exchange_step and not stiff_ac and not conditioned_library"),
+    # the settings' own rules only: every filter test builds settings too, but runs a filter
+    "pvdse_helpers/estimate/settings.py": ("tests/test_estimate_settings_rules.py",),
+    # the engine on two-state linear systems only: the engines' comparisons on the plant
+    # (test_estimate*) compile the numba engine and run thousands of steps
+    "pvdse_helpers/estimate/reference.py": ("tests/test_estimate_reference_rules.py",),
+    # the recursions step by step, not the convergence runs (thousands of steps each)
+    "pvdse_helpers/estimate/adaptive.py": ("tests/test_estimate_adaptive_rules.py", "-k",
+                                           "not find_the_true_noise"),
+    # the simulator's own tests and rules, all of them: short runs, seconds in all once its
+    # loop is compiled
+    "pvdse_helpers/simulate.py": ("tests/test_simulate.py", "tests/test_simulate_rules.py"),
 }
 
 #: module -> {(function, the mutant's changed line(s)): why it cannot change behaviour}.
@@ -230,6 +257,19 @@ _GELSD_S = ("gelsd and gelsy both give the minimum-norm least-squares solution: 
 _ORDER_S = "sy scales every contribution of the equation alike: argsort and argmin give the same order"
 _QR_RIGHT = "qr_multiply's mode defaults to 'right'"
 _PYSINDY_FLOAT = "pysindy's fit hands _reduce float64 arrays (check_X_y and _preprocess_data)"
+_ROBUST_KNOWN = "robust is checked against ROBUST_UPDATES, each of which ROBUST_WORDS names: the default is never used"
+_R_OVER_ONE = ("w is 1, sqrt(c2 / nis) < 1 or 0: at w = 1 the update with R / 1.0 (the same matrix) "
+               "is the plain one")
+_STATUS_ONE = "_diverged names the covariance for status 1: it reads neither the index nor the names"
+_DIVERGED_BOUND = "_diverged reads the settings only for status 3 (the bound it names)"
+_SQUARE = "Q and R are square (the settings and run_ukf check them n x n and m x m)"
+_INT64 = "numpy 2's default integer is int64: an array of Python ints is int64 without the dtype"
+_Z0 = "z0 enters through its shape and Z[0] = z0, a float64 array: ints give the same floats"
+_XDOT = ("each segment's xdot then runs to the end, and each later segment overwrites it from its "
+         "own first step: the same array")
+_PMU_SAMPLES = ("the PMU instants t[idx] are samples of t itself, which side='right' already counts as "
+                "reached: a tolerance of 1e-12 or 2e-12 of 1 s or of the record's end moves no sample past "
+                "the next one")
 EQUIVALENT: dict = {
     "pvdse_helpers/metrics.py": {
         ("_pair", "def _pair(x, x_hat, start=1):"): "every caller passes start",
@@ -528,6 +568,57 @@ EQUIVALENT: dict = {
         ("compare", 'target = cmp.get("expected", claim["paper_value"]) if (kind == "equal") or True '
                     'else claim["paper_value"]'):
             "validate_ledger allows 'expected' in an equal rule only",
+    },
+    "pvdse_helpers/estimate/settings.py": {
+        ("_as_cov", "scale = max(float(np.max(np.abs(w))), np.finfo(None).tiny)"):
+            "np.finfo(None) is float64's",
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust, None)} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust)} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
+        ("UKFSettings.as_rows", 'f"{ROBUST_WORDS.get(self.robust, )} (\\u03b1 = {self.robust_alpha:g})",'):
+            _ROBUST_KNOWN,
+    },
+    "pvdse_helpers/estimate/reference.py": {
+        ("make_filterpy_ukf", "counter = counter if counter is not None else [1]"):
+            "without a counter of the caller's the count is kept in a list nothing reads",
+        ("_update", 'return nu, S, float("NAN"), 0.0'): _NAN,
+        ("_update", "elif w <= 1.0:"): _R_OVER_ONE,
+        ("_update", "elif w < 2.0:"): _R_OVER_ONE,
+        ("_run_filterpy", "nu, S, nis, w = _update(ukf, y[k], None, meas, mode, c2)"):
+            "_update does not read its settings argument",
+        ("_run_filterpy", "raise _diverged(1, k, None, t, names, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 1, t, names, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 0, t, None, settings) from None"): _STATUS_ONE,
+        ("_run_filterpy", "raise _diverged(1, k, 0, t, names, None) from None"): _DIVERGED_BOUND,
+        ("_run_filterpy", "raise _diverged(2, k, h, t, names, None)"): _DIVERGED_BOUND,
+        ("_run_filterpy", "raise _diverged(5, k, h, t, names, None)"): _DIVERGED_BOUND,
+    },
+    "pvdse_helpers/estimate/adaptive.py": {
+        ("adaptation_arrays", "n, m = Q.shape[1], R.shape[0]"): _SQUARE,
+        ("adaptation_arrays", "n, m = Q.shape[0], R.shape[1]"): _SQUARE,
+        ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], dtype=None)"): _INT64,
+        ("adaptation_arrays", "ADAPT_R_STATISTICS.index(settings.adapt_R_statistic)], )"): _INT64,
+    },
+    "pvdse_helpers/simulate.py": {
+        ("simulate", "z0 = np.asarray(z0, dtype=None)"): _Z0,
+        ("simulate", "z0 = np.asarray(z0, )"): _Z0,
+        ("simulate", "k_stop = None"): _XDOT,
+        ("simulate", "k_stop = segs[i + 1][0] if (i + 1 < len(segs)) and False else N"): _XDOT,
+        ("simulate", "k_stop = segs[i + 1][0] if i + 2 < len(segs) else N"): _XDOT,
+        ("pmu_resample", "y2 = y.reshape(len(t), -2)"): "numpy's reshape infers any negative size, -2 as -1",
+        ("pmu_resample", "idx = np.clip(np.round((t_pmu - t[0]) / dt).astype(int), None, len(t) - 1)"):
+            "t_pmu starts at t[0] and grows: no index is below 0",
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 / max(1.0, abs(t[-1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(2.0, abs(t[-1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(1.0, abs(t[+1])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", 'pos = np.searchsorted(t[idx], t + 1e-12 * max(1.0, abs(t[-2])), side="right") - 1'):
+            _PMU_SAMPLES,
+        ("pmu_resample", "out = y2[idx[np.clip(pos, None, None)]]"):
+            "the first PMU instant is t[0], which every sample has reached: pos >= 0",
     },
     "pvdse_helpers/estimate/health.py": {
         ("integrated_autocorrelation_time", "v = np.asarray(v, dtype=None)"): _CENTRED,
