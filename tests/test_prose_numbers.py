@@ -227,3 +227,17 @@ def test_prose_states_no_typed_number(path):
     assert not bad, "\n".join(bad)
     assert not known, (f"{path.name}: KNOWN lists typed numbers that no longer occur "
                        f"({known}): remove them from KNOWN in tests/test_prose_numbers.py")
+
+
+#: a text glue from another document: ``{glue:text}`path::key:format` ``; MyST-NB splits
+#: off the format at the last colon, so ``path::key`` alone reads as the key ``path:``
+#: with the format ``key`` (a build warning, and the value never reaches the page)
+_CROSS_GLUE = re.compile(r"\{glue:text\}`([^`]*::[^`]*)`")
+
+
+@pytest.mark.parametrize("path", _pages(), ids=[p.stem for p in _pages()])
+def test_a_glue_from_another_document_names_its_format(path):
+    bad = [(i, role) for i, text in _cells(path) for role in _CROSS_GLUE.findall(text)
+           if ":" not in role.split("::", 1)[1]]
+    assert not bad, (f"{path.name}: {bad}: a {{glue:text}} from another document needs a format "
+                     "after its key (':s' for text, ':d', ':.3g', ...)")
