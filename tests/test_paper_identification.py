@@ -269,6 +269,7 @@ def test_draw_facts_of_a_single_draw_and_mode():
     own = pd.DataFrame({"agree": [26]}, index=["table1"])
     assert rules.draw_facts(cfg, draw_spread(counts), own) == {
         "n_draws": 1, "n_exc_draws": 1, "n_noise_draws": 1, "t1_stls_low": 27, "t1_stls_high": 27,
+        "t1_stls_span": "27",                     # the fewest and the most agree: one number
         "t1_entries": 29, "t1_own": 26}
 
 
