@@ -12,6 +12,13 @@ process tree by phase (``BuildResult.cpu``: the chapters with their warm-up and 
 server, staging, jupyter-book, the check and install of the HTML) and, per chapter (from papermill's
 timings in the executed notebook), the kernel's start-up (until the first cell runs),
 the import cell, and the longest cell.
+
+Measured on 2026-12-24 at commit 89d596d, ``--full``, from clean, the 2-core machine
+otherwise idle: 490.6 s wall, 685.2 CPU-s (chapters 673.9, jupyter-book 9.2); numba
+compiles plants 11.9 s, ukf 14.6 s, microgrid 8.2 s; the chapters' summed wall 639.4 s
+(ideal on 2 jobs 319.7 s), of which 12_identification_benchmark 276.5 s (one cell
+273.1 s), 10_noise_statistics 76.8 s, 08_microgrid 54.8 s, 07_parameter_change 53.7 s,
+04_ukf 39.4 s; a cached rebuild 14.1 s.
 """
 import argparse
 import json
