@@ -1,5 +1,6 @@
 """The identification studies: their tables, at small sizes."""
 import numpy as np
+import pandas as pd
 import pytest
 
 from pvdse_helpers.studies import identification_choices as si
@@ -280,3 +281,33 @@ def test_support_facts_count_the_flagged_terms():
     assert facts["n_support_terms"] == 3 and facts["n_weak_terms"] == 1
     assert facts["lowest_inclusion"] == 0.85
     assert (facts["support_low_pct"], facts["support_high_pct"]) == tuple(100 * q for q in study.SUPPORT_QUANTILES)
+
+
+def test_a_decomposition_fit_counts_its_support_warnings_and_passes_the_others():
+    """The selection's warnings on a decomposition fit go into its row (and the table),
+    not onto the chapter's stderr; any other warning still reaches the caller."""
+    import warnings
+    from types import SimpleNamespace
+
+    from pvdse_helpers import identify as idf
+    from pvdse_helpers.studies import identification_choices as ic
+    from pvdse_helpers.tables.identification import decomposition_table
+
+    class Setting:
+        def identify(self, *a, **k):
+            warnings.warn("equation dx/dt: unsupported", idf.UnsupportedModelWarning)
+            warnings.warn("equation dy/dt: support", idf.SupportWarning)
+            warnings.warn("something else", UserWarning)
+            return "fit"
+
+    run = SimpleNamespace(u=None, dt=1.0)
+    truth = SimpleNamespace(state_names=[], input_names=[])
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        assert ic._flagged_fit(Setting(), None, run, truth) == ("fit", 2)
+    assert [str(w.message) for w in seen] == ["something else"]
+    rows = pd.DataFrame([dict(excitation="e", ident_noise_std=0.1, savgol_window=5, method="single",
+                              table=t, agree=a, entries=29, flagged=f)
+                         for t, a, f in (("table1", 20, 2), ("table2", 10, 1))])
+    view = decomposition_table(rows).data
+    assert view["equations flagged as unsupported"].tolist() == [3]

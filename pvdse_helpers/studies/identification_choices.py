@@ -283,7 +283,8 @@ class Decomposition:
     Attributes
     ----------
     summary : pandas.DataFrame
-        One row per (excitation, method, noise, window, table): the counts.
+        One row per (excitation, method, noise, window, table): the counts, and
+        ``flagged``, the fit's equations the selection flagged as unsupported.
     entries : pandas.DataFrame
         One row per (set-up, printed entry): ``id``, the set-up's columns
         (excitation, method, ident_noise_std, savgol_window) and ``agree``.
@@ -291,6 +292,23 @@ class Decomposition:
 
     summary: object
     entries: object
+
+
+def _flagged_fit(setting, x, run, truth):
+    """One fit of the decomposition and how many of its equations the selection flagged
+    (:class:`~pvdse_helpers.identify.SupportWarning`, :class:`~pvdse_helpers.identify.
+    UnsupportedModelWarning`): counted into the study's rows and shown in its table, where
+    a reader sees which set-up they belong to, instead of on the chapter's stderr. Every
+    other warning passes through."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = setting.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
+                               compute_cond=False)
+    flags = (idf.SupportWarning, idf.UnsupportedModelWarning)
+    for w in caught:
+        if not issubclass(w.category, flags):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return fit, sum(issubclass(w.category, flags) for w in caught)
 
 
 def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds=(0.01, 0.1),
@@ -366,11 +384,10 @@ def decomposition_study(excitations=None, methods=("single", "stls"), noise_stds
                     for m in methods for table, gamma in (("table1", 8.0), ("table2", 15.0))]
             fits += [("contribution", table, np.nan, base.contribution()) for table in ("table1", "table2")]
             for m, table, gamma, setting in fits:
-                fit = setting.identify(x, run.u, run.dt, truth.state_names, truth.input_names,
-                                       compute_cond=False)
+                fit, flagged = _flagged_fit(setting, x, run, truth)
                 ps_ = paper_summary(fit, ledger, table, reference=truth)
                 setup = dict(excitation=exc_name, method=m, ident_noise_std=sd, savgol_window=w)
-                rows.append(dict(setup, vcd_std=vcd_std, gamma=gamma, table=table,
+                rows.append(dict(setup, vcd_std=vcd_std, gamma=gamma, table=table, flagged=flagged,
                                  agree=ps_["agree"], entries=ps_["entries"],
                                  paper_spurious=ps_["spurious"], **_score(fit.model, truth)))
                 c = compare_with_paper(fit, ledger, table)

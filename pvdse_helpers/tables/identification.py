@@ -275,11 +275,13 @@ def decomposition_table(summary):
     """Printed entries agreeing with the paper in each set-up of
     :func:`pvdse_helpers.studies.identification_choices.decomposition_study`, one column
     per table (of its printed entries)."""
-    view = summary.pivot_table(index=["excitation", "ident_noise_std", "savgol_window", "method"],
-                               columns="table", values="agree", aggfunc="first")
+    index = ["excitation", "ident_noise_std", "savgol_window", "method"]
+    view = summary.pivot_table(index=index, columns="table", values="agree", aggfunc="first")
     entries = summary.groupby("table").entries.max()
     view.columns = [f"{_table_name(t)}: entries agreeing (of {int(entries[t])})" for t in view.columns]
     view.columns.name = None
+    if "flagged" in summary:       # the equations the selection flagged as unsupported, both fits
+        view["equations flagged as unsupported"] = summary.groupby(index)["flagged"].sum().astype(int)
     return reader_table(view, {"method": "selection"})
 
 
