@@ -308,3 +308,23 @@ def test_flag_summary_sorts_records_by_the_heldout_check():
     assert facts["fit_share_pct"] == pytest.approx(70) and facts["heldout_margin_pct"] == pytest.approx(1)
     with pytest.raises(ParameterError, match="'df'"):
         B.flag_summary(pd.DataFrame(rows[-1:]))
+
+
+@pytest.mark.parametrize("method", ["stlsq_cv", "ssr", "frols", "ensemble", "sr3", "algorithm1"])
+def test_lean_checks_give_the_same_coefficients_to_the_bit(method):
+    rec = B.record("lorenz", noise=0.1, interval=2, length=0.5)
+    plain = B.fit_method(method, rec, seed=9, cache={})
+    with B.lean_checks():
+        lean = B.fit_method(method, rec, seed=9, cache={})
+    assert np.array_equal(plain, lean)
+    assert np.count_nonzero(plain) > 0
+
+
+def test_a_record_with_nan_is_refused_before_its_fits(monkeypatch):
+    good = B.record("lorenz", noise=0.0, interval=10, length=0.25)
+    theta = good.theta.copy()
+    theta[3, 1] = np.nan
+    monkeypatch.setattr(B, "record", lambda *a, **k: replace(good, theta=theta))
+    with pytest.raises(ParameterError, match="'lorenz'.*theta has NaN"):
+        B.run_benchmark(systems=["lorenz"], methods=["stlsq_0.1"], seeds=[9], noises=[0.0],
+                        intervals=[1], lengths=[1.0], progress=False)

@@ -70,6 +70,7 @@ import pandas as pd
 import pysindy as ps
 
 from scipy.integrate import solve_ivp
+from sklearn import config_context
 from sklearn.metrics import r2_score
 from sklearn.model_selection import TimeSeriesSplit
 from tqdm import tqdm
@@ -88,7 +89,7 @@ __all__ = ["OdeSystem", "BENCHMARK_SYSTEMS", "PV_SYSTEMS", "ODE_SYSTEMS", "BENCH
            "NOISE_LEVELS", "INTERVALS", "LENGTHS", "HELD_OUT_SEED", "SUCCESS_TOL", "INCLUSION",
            "RegressionRecord", "score", "ode_record", "pv_record", "fit_method", "stlsq_cv_threshold",
            "smoothing_cv", "CV_WINDOWS", "CV_SPLITS", "N_TRAJECTORIES",
-           "run_benchmark", "summarise", "frontier", "frontier_level", "frontier_words", "headline", "holds_everywhere",
+           "lean_checks", "run_benchmark", "summarise", "frontier", "frontier_level", "frontier_words", "headline", "holds_everywhere",
            "systems_table"]
 
 #: Noise levels of the sweep: std in the system's units (the plants, A or V) or as a
@@ -776,6 +777,28 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
 
 
 # ------------------------------------------------------------------------------- the sweep
+def lean_checks():
+    """scikit-learn without its per-call checks, for fits on records already checked.
+
+    pysindy's ``STLSQ``, ``SSR`` and the ensembles call scikit-learn's ``ridge_regression``
+    and ``LinearRegression`` thousands of times per record, and each call validates its
+    parameters and scans its arrays for NaN: about a third of the peers' time on the
+    benchmark's records (``benchmarks/bench_chapter12.py`` prints both). This is
+    scikit-learn's own switch (``config_context(skip_parameter_validation=True,
+    assume_finite=True)``); the coefficients are the same to the bit
+    (tests/test_identify_benchmark.py), and :func:`run_benchmark` checks each record
+    finite before its fits, so no NaN reaches a fit unchecked.
+    """
+    return config_context(skip_parameter_validation=True, assume_finite=True)
+
+
+def _check_finite(rec, system):
+    for name in ("theta", "xdot"):
+        if not np.all(np.isfinite(getattr(rec, name))):
+            raise ParameterError(f"system {system!r}: its record's {name} has NaN or infinite "
+                                 "entries; every fit needs a finite record")
+
+
 def _conditions(noises, intervals, lengths, base_noise):
     out = [(n, 1, 1.0) for n in noises] + [(base_noise, 1, 1.0)]     # the other axes' base
     out += [(base_noise, k, 1.0) for k in intervals if k != 1]
@@ -785,7 +808,7 @@ def _conditions(noises, intervals, lengths, base_noise):
 
 def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=None, noises=NOISE_LEVELS,
                   intervals=INTERVALS, lengths=LENGTHS, base_noise_pv=0.1, base_noise_ode=0.01,
-                  progress=True):
+                  progress=True, lean=True):
     """Every method on every record of the sweep.
 
     Parameters
@@ -808,6 +831,9 @@ def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=N
         the book's 0.1; pysindy's systems: a fraction of the std).
     progress : bool
         tqdm bar over the records.
+    lean : bool
+        Fit under :func:`lean_checks` (the default; the same coefficients, faster) or with
+        scikit-learn's checks on every call.
 
     Returns
     -------
@@ -844,10 +870,12 @@ def run_benchmark(systems=BENCHMARK_SYSTEMS, methods=PEERS + CANDIDATES, seeds=N
             # a failing record's SupportWarning: the scores count the failures
             warnings.simplefilter("ignore")
             rec = record(s, seed=seed, noise=noise, interval=k, length=f)
+        _check_finite(rec, s)
         cache = {}
         for m in methods:
             t0 = time.perf_counter()
-            coef = fit_method(m, rec, seed=seed, cache=cache)
+            with lean_checks() if lean else config_context():
+                coef = fit_method(m, rec, seed=seed, cache=cache)
             sec = time.perf_counter() - t0
             rows.append(dict(system=s, family="pv" if s in PV_SYSTEMS else "ode", seed=seed, noise=noise,
                              interval=k, length=f, dt=rec.dt, samples=len(rec.xdot), method=m,
