@@ -715,11 +715,26 @@ def test_chapters_start_longest_first_by_their_last_run(tmp_path):
     pages = [B.Page(n, tmp_path / f"{n}.ipynb", True) for n in ("01_models", "02_identification", "new")]
     order = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
     assert [p.name for p in order] == ["02_identification", "01_models", "new"]
+    # a fast build orders by its own expected shares
+    pages += [B.Page("12_identification_benchmark", tmp_path / "12.ipynb", True)]
+    full = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
+    fast = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths, fast=True))
+    assert [p.name for p in full][0] == "12_identification_benchmark"
+    assert [p.name for p in fast][:2] == ["02_identification", "12_identification_benchmark"]
+    pages = pages[:3]
     paths.executed.mkdir(parents=True)
     B.cache_files("01_models", paths)[2].write_text(json.dumps({"provenance": {"seconds": 1e4}}))
     B.cache_files("02_identification", paths)[2].write_text("{damaged")
     order = sorted(pages, key=lambda p: -scheduling._last_seconds(p, paths))
     assert [p.name for p in order] == ["01_models", "02_identification", "new"]
+
+
+def test_every_chapter_has_an_expected_share_in_both_modes():
+    """A chapter missing from the expected shares starts last in a clean build, however
+    long it runs."""
+    names = {p.stem for p in (ROOT / "notebooks").glob("*.ipynb")}
+    assert set(scheduling.EXPECTED_SECONDS) == names
+    assert set(scheduling.EXPECTED_SECONDS_FAST) == names
 
 
 def test_the_build_compiles_only_the_groups_its_chapters_use(monkeypatch):

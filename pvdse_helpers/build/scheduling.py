@@ -21,13 +21,20 @@ from .execution import (DEFAULT_TIMEOUT, RunResult, _execute_chapter, _warm_grou
 from .inputs import cache_state
 
 #: seconds of each chapter at the paper's settings (a clean build with a cold numba cache
-#: on a quiet two-core machine, ``python -m pvdse_helpers build --jobs 2``; their order is
+#: on a quiet two-core machine, ``benchmarks/bench_build.py --full``; their order is
 #: what counts): a build without earlier runs starts the chapters in this order, the
 #: longest first
-EXPECTED_SECONDS = {"02_identification": 27.8, "08_microgrid": 20.0, "10_noise_statistics": 13.3,
-                    "05_sparsity_sweep": 13.3, "07_parameter_change": 11.9, "04_ukf": 11.5,
-                    "09_methods": 11.4, "06_noise_sweep": 11.1, "01_models": 6.1,
-                    "03_observability": 5.7}
+EXPECTED_SECONDS = {"12_identification_benchmark": 276.5, "10_noise_statistics": 76.8,
+                    "08_microgrid": 54.8, "07_parameter_change": 53.7, "04_ukf": 39.4,
+                    "02_identification": 27.8, "05_sparsity_sweep": 13.3, "09_methods": 11.4,
+                    "06_noise_sweep": 11.1, "01_models": 6.1, "03_observability": 5.7,
+                    "11_own_record": 5.0}
+#: the same for a fast build (``benchmarks/bench_build.py``), whose order differs: the
+#: sweeps shrink most, the event chapters least
+EXPECTED_SECONDS_FAST = {"08_microgrid": 48.6, "07_parameter_change": 39.0, "02_identification": 38.0,
+                         "09_methods": 34.6, "04_ukf": 23.3, "10_noise_statistics": 19.6,
+                         "12_identification_benchmark": 17.0, "01_models": 8.4, "05_sparsity_sweep": 7.5,
+                         "06_noise_sweep": 5.8, "11_own_record": 5.3, "03_observability": 4.8}
 
 
 @dataclass
@@ -153,7 +160,7 @@ def _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timi
     # tqdm.auto takes 0.08 s (python -X importtime), which --help would pay for nothing
     from tqdm.auto import tqdm
 
-    todo = sorted(todo, key=lambda item: -_last_seconds(item[0], paths))
+    todo = sorted(todo, key=lambda item: -_last_seconds(item[0], paths, bool(item[1].get("fast"))))
     # the chapters use this package's kernels when its code is in their cache key
     warm = bool(todo) and PACKAGE_DIR in [Path(p) for p in paths.hash_inputs]
     tasks = []
@@ -227,11 +234,12 @@ def warm_groups(chapters) -> list:
     return [g for g in GROUPS if g in wanted]
 
 
-def _last_seconds(page: Page, paths: Paths) -> float:
+def _last_seconds(page: Page, paths: Paths, fast: bool = False) -> float:
     """Seconds of the chapter's last promoted run (its manifest), else its expected share
-    (:data:`EXPECTED_SECONDS`), else 0."""
+    (:data:`EXPECTED_SECONDS`, or :data:`EXPECTED_SECONDS_FAST` for a ``fast`` build),
+    else 0."""
     try:
         man = json.loads(cache_files(page.name, paths)[2].read_text(encoding="utf-8"))
         return float(man["provenance"]["seconds"])
     except (OSError, ValueError, KeyError, TypeError):
-        return EXPECTED_SECONDS.get(page.name, 0.0)
+        return (EXPECTED_SECONDS_FAST if fast else EXPECTED_SECONDS).get(page.name, 0.0)
