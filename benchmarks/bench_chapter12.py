@@ -8,8 +8,11 @@ lengths 0.5 and 1) on one seed with the chapter's methods, BLAS on one thread. T
 prints each run's wall and CPU time, the methods' summed fit seconds, and whether the two
 runs' results (every column but the times) are the same.
 
-Measured on 2026-12-25 (main after f5a6687, the machine otherwise idle except a fast book
-build beside it), systems paper_two_stage and lorenz: see the closing figures printed below.
+Measured on 2026-12-25 at commit f2aad74 (paper_two_stage and lorenz, 152 fits on 19
+records), with other work on the machine, so the CPU times are the figures to compare:
+with scikit-learn's checks 63.8 s wall, 61.8 CPU-s (stlsq_cv 20.7 s, ssr 19.5 s, ensemble
+15.2 s, frols 5.1 s); with lean checks 49.2 s wall, 36.9 CPU-s (14.8, 14.3, 12.4, 5.4 s);
+the same results.
 """
 import argparse
 import os
