@@ -5,7 +5,7 @@ export OPENBLAS_NUM_THREADS = 1
 export OMP_NUM_THREADS = 1
 export MKL_NUM_THREADS = 1
 
-.PHONY: book book-fast pdf test bench install
+.PHONY: book book-fast pdf test screenshots bench install
 
 # The pinned environment, then this package (editable: edits take effect without a reinstall).
 install:
@@ -38,6 +38,12 @@ test: install
 	@$(PYTHON) -m pytest -n $(JOBS) --dist loadgroup --durations 25; status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$status
+
+# Full-page screenshots of every page of the fast build at 1280 and 390 px, for a reader's
+# review (build/screenshots/), with the browser checks of the pages.
+screenshots: install
+	@bash .ci/system-packages browser
+	$(PYTHON) -m pytest tests/test_browser.py -k desktop_and_phone --screenshots
 
 # Speed and memory figures, printed (never asserted).
 bench: install

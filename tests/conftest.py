@@ -112,6 +112,13 @@ def tiny_book_warm(tiny_book, _numba_kernels):
     return tiny_book
 
 
+def pytest_addoption(parser):
+    parser.addoption("--screenshots", action="store_true",
+                     help="also save full-page screenshots of every page of the fast build at "
+                          "1280 and 390 px in build/screenshots/ (make screenshots); the page "
+                          "checks run without them")
+
+
 @pytest.hookimpl(tryfirst=True)     # before pytest-xdist reads the xdist_group markers
 def pytest_collection_modifyitems(config, items):
     """Every test that builds the real book (through the ``real_book`` fixture, directly

@@ -182,13 +182,17 @@ def _full_page_screenshot(drv, path, width):
     _emulate(drv, width)
 
 
-def test_pages_at_desktop_and_phone_width(server, driver):
-    """Full-page screenshots of every page at 1280 px and at 390 px (build/screenshots/),
-    and, on every page: no debris, no table cell cut with an ellipsis, every figure with
-    alternative text, no horizontal overflow of the page body at phone width, tables and
-    display equations that fit their column (:func:`_fit_problems`)."""
+def test_pages_at_desktop_and_phone_width(server, driver, request):
+    """On every page at 1280 px and at 390 px: no debris, no table cell cut with an
+    ellipsis, every figure with alternative text, no horizontal overflow of the page body
+    at phone width, tables and display equations that fit their column
+    (:func:`_fit_problems`). With ``--screenshots`` (``make screenshots``) also a full-page
+    screenshot of each (build/screenshots/): half of this test's time, and no check reads
+    them, so they are taken when someone will look at them."""
     base, pages = server
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    shots = request.config.getoption("--screenshots")
+    if shots:
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     problems = []
     for width in (1280, 390):
         for name in pages:
@@ -196,7 +200,8 @@ def test_pages_at_desktop_and_phone_width(server, driver):
             driver.get(f"{base}/{name}.html")
             _wait_images(driver)
             problems += _fit_problems(driver, name, width)
-            _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
+            if shots:
+                _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
             if width == 1280:       # the page's text, the same at either width
                 text = _main_text(driver)
                 problems += [f"{name}: {d!r} shows in the page" for d in DEBRIS if d in text]
