@@ -77,23 +77,55 @@ def _main_text(drv):
     return drv.execute_script("return document.querySelector('main').innerText")
 
 
-def test_every_page_loads_cleanly(server, driver):
+@pytest.fixture(scope="module")
+def desktop_visits(server, driver):
+    """Every page loaded once at 1280 px, its images decoded and MathJax done, and what the
+    page checks read: ``{name: dict(severe, broken, title, nav, text, fit, cut, no_alt)}``
+    (one visit serves the load, debris and layout checks below, which each loaded every
+    page before)."""
     base, pages = server
-    failures = []
+    _emulate(driver, 1280)
+    driver.get_log("browser")          # drop what came before the first page
+    out = {}
     for name in pages:
         driver.get(f"{base}/{name}.html")
         _wait_images(driver)
-        severe = [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
-        if severe:
-            failures.append(f"{name}: {severe}")
-        broken = driver.execute_script(
+        v = dict(severe=[e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"])
+        v["broken"] = driver.execute_script(
             "return Array.from(document.images).filter(i => !(i.naturalWidth > 0))"
             ".map(i => i.getAttribute('src'))")
-        if broken:
-            failures.append(f"{name}: images that do not decode: {broken}")
-        title = driver.title
-        if not title or "404" in title:
-            failures.append(f"{name}: bad title {title!r}")
+        v["title"] = driver.title
+        v["fit"] = _fit_problems(driver, name, 1280)          # waits for MathJax
+        v["nav"] = driver.find_element("css selector", "nav.bd-docs-nav").text
+        v["text"] = _main_text(driver)
+        v.update(_cell_problems(driver))
+        out[name] = v
+    driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
+    return out
+
+
+def _cell_problems(driver) -> dict:
+    """Table cells cut short with an ellipsis and figures without alternative text."""
+    return dict(
+        cut=driver.execute_script(
+            "return Array.from(document.querySelectorAll('main table td'))"
+            ".filter(td => td.innerText.trim().endsWith('…') || td.innerText.trim().endsWith('...'))"
+            ".map(td => td.innerText.slice(0, 60))"),
+        no_alt=driver.execute_script(
+            "return Array.from(document.querySelectorAll('main img'))"
+            ".filter(i => !(i.getAttribute('alt') || '').trim()).map(i => i.getAttribute('src'))"))
+
+
+def test_every_page_loads_cleanly(desktop_visits):
+    """No SEVERE console message, every image decodes, a title that is not a 404."""
+    failures = []
+    for name, v in desktop_visits.items():
+        if v["severe"]:
+            failures.append(f"{name}: {v['severe']}")
+        if v["broken"]:
+            failures.append(f"{name}: images that do not decode: {v['broken']}")
+        if not v["title"] or "404" in v["title"]:
+            failures.append(f"{name}: bad title {v['title']!r}")
     assert not failures, "\n".join(failures)
 
 
@@ -137,24 +169,15 @@ def test_reproduction_page_shows_counts(server, driver):
     assert overflow == 0
 
 
-def test_pages_show_no_debris_and_nav_math_renders(server, driver):
+def test_pages_show_no_debris_and_nav_math_renders(desktop_visits):
     """No progress bars or raw TeX in what a reader sees; the navigation's math (the
     sparsity chapter's title) is typeset on every page, not only on pages with math."""
-    from selenium.webdriver.support.ui import WebDriverWait
-
-    base, pages = server
     problems = []
-    for name in pages:
-        driver.get(f"{base}/{name}.html")
-        WebDriverWait(driver, 30).until(lambda d: d.execute_script(
-            "return !!(window.MathJax && MathJax.startup && MathJax.startup.promise)"))
-        driver.execute_script("return MathJax.startup.promise")
-        nav = driver.find_element("css selector", "nav.bd-docs-nav").text
-        if "\\(" in nav or "$" in nav:
-            problems.append(f"{name}: raw TeX in the navigation: {nav!r}")
-        text = _main_text(driver)
+    for name, v in desktop_visits.items():
+        if "\\(" in v["nav"] or "$" in v["nav"]:
+            problems.append(f"{name}: raw TeX in the navigation: {v['nav']!r}")
         for debris in ("TqdmWarning", "it/s]", "%|"):
-            if debris in text:
+            if debris in v["text"]:
                 problems.append(f"{name}: {debris!r} shows in the page")
     assert not problems, "\n".join(problems)
 
@@ -182,10 +205,10 @@ def _full_page_screenshot(drv, path, width):
     _emulate(drv, width)
 
 
-def test_pages_at_desktop_and_phone_width(server, driver, request):
-    """On every page at 1280 px and at 390 px: no debris, no table cell cut with an
-    ellipsis, every figure with alternative text, no horizontal overflow of the page body
-    at phone width, tables and display equations that fit their column
+def test_pages_at_desktop_and_phone_width(server, driver, desktop_visits, request):
+    """On every page at 1280 px (:func:`desktop_visits`) and at 390 px: no debris, no table
+    cell cut with an ellipsis, every figure with alternative text, no horizontal overflow
+    of the page body at phone width, tables and display equations that fit their column
     (:func:`_fit_problems`). With ``--screenshots`` (``make screenshots``) also a full-page
     screenshot of each (build/screenshots/): half of this test's time, and no check reads
     them, so they are taken when someone will look at them."""
@@ -196,31 +219,32 @@ def test_pages_at_desktop_and_phone_width(server, driver, request):
     problems = []
     for width in (1280, 390):
         for name in pages:
-            _emulate(driver, width)
-            driver.get(f"{base}/{name}.html")
-            _wait_images(driver)
-            problems += _fit_problems(driver, name, width)
-            if shots:
-                _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
-            if width == 1280:       # the page's text, the same at either width
-                text = _main_text(driver)
-                problems += [f"{name}: {d!r} shows in the page" for d in DEBRIS if d in text]
-            cut = driver.execute_script(
-                "return Array.from(document.querySelectorAll('main table td'))"
-                ".filter(td => td.innerText.trim().endsWith('…') || td.innerText.trim().endsWith('...'))"
-                ".map(td => td.innerText.slice(0, 60))")
-            if cut:
-                problems.append(f"{name}: table cells cut short: {cut[:3]}")
-            no_alt = driver.execute_script(
-                "return Array.from(document.querySelectorAll('main img'))"
-                ".filter(i => !(i.getAttribute('alt') || '').trim()).map(i => i.getAttribute('src'))")
-            if no_alt:
-                problems.append(f"{name}: {len(no_alt)} figure(s) without alternative text")
-            if width == 390:
+            if width == 1280:
+                v = desktop_visits[name]
+                problems += v["fit"]
+                # the page's text, the same at either width
+                problems += [f"{name}: {d!r} shows in the page" for d in DEBRIS if d in v["text"]]
+                if shots:
+                    _emulate(driver, width)
+                    driver.get(f"{base}/{name}.html")
+                    _wait_images(driver)
+                    _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
+            else:
+                _emulate(driver, width)
+                driver.get(f"{base}/{name}.html")
+                _wait_images(driver)
+                problems += _fit_problems(driver, name, width)
+                if shots:
+                    _full_page_screenshot(driver, SCREENSHOTS / f"{name}-{width}.png", width)
+                v = _cell_problems(driver)
                 over = driver.execute_script(
                     "return document.documentElement.scrollWidth - document.documentElement.clientWidth")
                 if over > 1:
                     problems.append(f"{name}: the page body overflows by {over} px at 390 px")
+            if v["cut"]:
+                problems.append(f"{name} at {width}: table cells cut short: {v['cut'][:3]}")
+            if v["no_alt"]:
+                problems.append(f"{name}: {len(v['no_alt'])} figure(s) without alternative text")
     driver.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
     assert not problems, "\n".join(problems)
 
