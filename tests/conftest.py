@@ -93,9 +93,21 @@ def tiny_book(tmp_path):
 
 @pytest.fixture(scope="session")
 def _numba_kernels(tmp_path_factory):
-    """One folder of compiled numba kernels per test process (each xdist worker has its
-    own base folder, so no two processes write it at once)."""
-    return tmp_path_factory.mktemp("numba-kernels")
+    """A build's ``numba-cache`` folder for the tiny book: its one entry, the folder named
+    by this checkout's sources that a build uses (``Paths.numba_cache``), is a link to the
+    test process's own ``NUMBA_CACHE_DIR``, the one every compiled kernel of the tests
+    already reads and writes (numba's default folder of these sources, keyed by their
+    hash, :func:`pvdse_helpers._numba_cache_dir`). So a build's warm-up loads the kernels
+    the tests, the other worker or an earlier session compiled, as a rebuild of the book
+    does, instead of compiling them cold in every process (numba writes each cache file
+    whole and renames it into place, so processes may share the folder)."""
+    from pvdse_helpers import _numba_cache_dir
+
+    shared = Path(os.environ["NUMBA_CACHE_DIR"])
+    shared.mkdir(parents=True, exist_ok=True)
+    folder = tmp_path_factory.mktemp("numba-kernels")
+    (folder / Path(_numba_cache_dir()).name).symlink_to(shared, target_is_directory=True)
+    return folder
 
 
 @pytest.fixture
@@ -105,8 +117,8 @@ def tiny_book_warm(tiny_book, _numba_kernels):
     A command-line build (``main(["build", ...])`` or ``python -m pvdse_helpers build``)
     keys its chapters' cache on this package's sources, so it compiles the numba groups
     its chapters use (the plants, for 01_models) into ``<build>/numba-cache`` first: cold,
-    about 14 s of CPU each time. With the link the first such build of the process compiles
-    them and the others load them, as a rebuild of the book does."""
+    about 10 s of CPU each time. With the link such a build loads them once any process
+    of these sources has compiled them, as a rebuild of the book does."""
     tiny_book.build.mkdir(parents=True, exist_ok=True)
     (tiny_book.build / "numba-cache").symlink_to(_numba_kernels, target_is_directory=True)
     return tiny_book
