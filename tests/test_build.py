@@ -297,6 +297,18 @@ def test_tiny_build_cache_force_and_failure(tiny_book_warm, monkeypatch):
     assert executed.read_bytes() == good
     assert json.loads((P.executed / "01_models.claims.json").read_text())[0]["note"] == "fast=True"
 
+    # a broken HTML result is never swapped in (the chapter cached: no kernel runs)
+    assert B.is_cached(pages[1], P, {"fast": True})
+    good_html = (P.html / "01_models.html").read_bytes()
+    marker = P.html / "marker.txt"
+    marker.write_text("last good")
+    with monkeypatch.context() as patch:
+        patch.setattr(pipeline, "verify_html", lambda *a, **k: ["an image is missing"])
+        with pytest.raises(B.BuildError, match="last good build/html kept"):
+            B.build(P, fast=True, progress=False)
+    assert marker.read_text() == "last good"
+    assert (P.html / "01_models.html").read_bytes() == good_html
+
     # the same through the command line: exit code 1, the HTML still there
     write_tiny_notebook(P.notebooks / "01_models.ipynb",
                         extra_source="raise ValueError('broken chapter')\n")
@@ -305,16 +317,6 @@ def test_tiny_build_cache_force_and_failure(tiny_book_warm, monkeypatch):
     assert rc == 1
     assert executed.read_bytes() == good
     assert (P.html / "01_models.html").exists()
-
-    # a broken HTML result is never swapped in
-    good_html = (P.html / "01_models.html").read_bytes()
-    monkeypatch.setattr(pipeline, "verify_html", lambda *a, **k: ["an image is missing"])
-    marker = P.html / "marker.txt"
-    marker.write_text("last good")
-    with pytest.raises(B.BuildError, match="last good build/html kept"):
-        B.build(P, fast=True, progress=False)
-    assert marker.read_text() == "last good"
-    assert (P.html / "01_models.html").read_bytes() == good_html
 
 
 def test_run_command_writes_into_out(tiny_book, tmp_path, capsys):
