@@ -140,6 +140,15 @@ def _sleepy_notebook(path, seconds):
     return write_tiny_notebook(path, extra_source=f"import time\ntime.sleep({seconds})\n")
 
 
+def _held_notebook(path, hold, seconds):
+    """The tiny chapter, waiting after it has recorded its claim while the file ``hold``
+    exists, ``seconds`` at most."""
+    return write_tiny_notebook(path, extra_source=(
+        f"import os, time\nuntil = time.monotonic() + {seconds}\n"
+        f"while os.path.exists({str(hold)!r}) and time.monotonic() < until:\n"
+        "    time.sleep(0.1)\n"))
+
+
 def test_task_keys_hold_notebook_folder_and_token(tmp_path):
     base = dict(notebook=tmp_path / "a" / "01_models.ipynb", out=tmp_path / "A",
                 grid={"fail": [False]}, fixed={}, fast=True, token="t1", i=0)
@@ -337,9 +346,13 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
     from conftest import ROOT
 
     dask_cli = shutil.which("dask") or str(Path(sys.executable).with_name("dask"))
-    # each run sleeps 20 s after its kernel has started; the killed run's processes must
-    # end within 8 s of the kill, so they cannot merely have finished on their own
-    nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 20)
+    # each run waits, after its kernel has started, while the file `hold` exists (120 s at
+    # most), and it exists until the killed run's processes have ended: they must end
+    # within 8 s of the kill, so they cannot merely have finished on their own; then the
+    # other run and the retried one finish at once
+    hold = tmp_path / "hold"
+    hold.touch()
+    nb = _held_notebook(tmp_path / "01_models.ipynb", hold, 120)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
         "OPENBLAS_NUM_THREADS": "1"}
@@ -398,6 +411,7 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
         os.killpg(workers[1].pid, signal.SIGKILL)
         gone, alive = psutil.wait_procs(victim, timeout=8)
         assert not alive, [p.cmdline() for p in alive]
+        hold.unlink()
         cli.join(timeout=300)
         assert rc, "the sweep did not end"
         proc = rc[0]
@@ -407,6 +421,7 @@ def test_real_cluster_sweep_survives_a_killed_worker(tmp_path):
                 if str(out) in " ".join(p.info["cmdline"] or [])]
         assert not left, [p.info["cmdline"] for p in left]
     finally:
+        hold.unlink(missing_ok=True)
         stop_all()
         for p in victim:            # left running only when the test has failed
             with contextlib.suppress(psutil.Error):
