@@ -19,6 +19,18 @@ compiles plants 11.9 s, ukf 14.6 s, microgrid 8.2 s; the chapters' summed wall 6
 (ideal on 2 jobs 319.7 s), of which 12_identification_benchmark 276.5 s (one cell
 273.1 s), 10_noise_statistics 76.8 s, 08_microgrid 54.8 s, 07_parameter_change 53.7 s,
 04_ukf 39.4 s; a cached rebuild 14.1 s.
+
+Measured on 2026-12-25 at commit ee4a8bb (chapter 12 without scikit-learn's per-call
+checks, the longest chapter started first), ``--full``, from clean, on another 2-core
+machine of the same kind that runs the test suite slower (778 s against 628 s), so its
+CPU figures do not compare with the ones above: 419.8 s wall, 772.9 CPU-s (chapters
+753.6, jupyter-book 17.1); numba compiles plants 14.0 s, ukf 15.1 s, microgrid 9.7 s;
+the chapters' summed wall 749.8 s (ideal on 2 jobs 374.9 s), of which
+12_identification_benchmark 253.4 s (one cell 249.7 s), 10_noise_statistics 92.9 s,
+08_microgrid 74.0 s, 07_parameter_change 65.0 s, 09_methods 55.7 s, 04_ukf 55.0 s,
+06_noise_sweep 53.4 s, 02_identification 43.0 s, 05_sparsity_sweep 27.7 s, 01_models
+15.0 s, 03_observability 9.5 s, 11_own_record 5.0 s (build/scheduling.py's expected
+shares); a cached rebuild 15.8 s.
 """
 import argparse
 import json

@@ -24,10 +24,10 @@ from .inputs import cache_state
 #: on a quiet two-core machine, ``benchmarks/bench_build.py --full``; their order is
 #: what counts): a build without earlier runs starts the chapters in this order, the
 #: longest first
-EXPECTED_SECONDS = {"12_identification_benchmark": 276.5, "10_noise_statistics": 76.8,
-                    "08_microgrid": 54.8, "07_parameter_change": 53.7, "04_ukf": 39.4,
-                    "02_identification": 27.8, "05_sparsity_sweep": 13.3, "09_methods": 11.4,
-                    "06_noise_sweep": 11.1, "01_models": 6.1, "03_observability": 5.7,
+EXPECTED_SECONDS = {"12_identification_benchmark": 253.4, "10_noise_statistics": 92.9,
+                    "08_microgrid": 74.0, "07_parameter_change": 65.0, "09_methods": 55.7,
+                    "04_ukf": 55.0, "06_noise_sweep": 53.4, "02_identification": 43.0,
+                    "05_sparsity_sweep": 27.7, "01_models": 15.0, "03_observability": 9.5,
                     "11_own_record": 5.0}
 #: the same for a fast build (``benchmarks/bench_build.py``), whose order differs: the
 #: sweeps shrink most, the event chapters least
