@@ -111,7 +111,7 @@ def test_the_start_keeps_the_diagonals_of_what_is_adapted():
     a, f = _filter(_settings())
     np.testing.assert_array_equal(f.Q, Q3)
     np.testing.assert_array_equal(f.R, R2)
-    assert a.updates == 0 and a.window == []
+    assert a.updates == 0 and a.filled == 0
 
 
 @pytest.mark.parametrize("which", ["both", "Q", "R"])
@@ -167,7 +167,7 @@ def test_covariance_matching_averages_its_window(which, stat):
         a.step(f, xm, Pm, y, w)
         if w > 0:
             kept = (kept + [(w, q, r)])[-L:]
-        assert len(a.window) == len(kept)
+        assert a.filled == len(kept)
         if len(kept) < L or w == 0:
             np.testing.assert_array_equal(f.Q, before_Q)
             np.testing.assert_array_equal(f.R, before_R)
@@ -180,6 +180,30 @@ def test_covariance_matching_averages_its_window(which, stat):
         np.testing.assert_allclose(f.Q, Q3 if which == "R" else np.diag(Q), rtol=1e-13, err_msg=f"Q at {k}")
         np.testing.assert_allclose(f.R, R2 if which == "Q" else np.diag(R), rtol=1e-13, err_msg=f"R at {k}")
     assert a.updates == 7
+
+
+def test_covariance_matching_sums_its_window_from_the_oldest_to_the_bit():
+    """Past many turns of its ring, the window's means are the sums of the last L
+    samples taken in order from the oldest, as a plain Python sum over them gives them,
+    to the bit (a sum in another order rounds otherwise)."""
+    L = 7
+    s = _settings(adapt="matching", adapt_noise="both", adapt_window=L, adapt_floor=1e-12)
+    a, f = _filter(s)
+    rng = np.random.default_rng(8)
+    kept = []
+    for k in range(60):
+        x, xm, P, Pm, y = _sample(rng)
+        f.x, f.P = x, P
+        w = float(rng.uniform(0.1, 3.0))
+        q, r = _statistics(f, x, xm, P, Pm, y, "residual")
+        a.step(f, xm, Pm, y, w)
+        kept = (kept + [(w * q, w * r, w)])[-L:]
+        if len(kept) == L:
+            sw = sum(e[2] for e in kept)
+            np.testing.assert_array_equal(np.diag(f.Q), np.maximum(sum(e[0] for e in kept) / sw,
+                                                                   1e-12 * np.diag(Q3)), err_msg=f"Q at {k}")
+            np.testing.assert_array_equal(np.diag(f.R), np.maximum(sum(e[1] for e in kept) / sw,
+                                                                   1e-12 * np.diag(R2)), err_msg=f"R at {k}")
 
 
 def test_the_compiled_step_equals_the_numpy_one():

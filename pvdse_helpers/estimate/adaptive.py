@@ -168,7 +168,17 @@ class ReferenceAdaptation:
         self.meas = np.asarray(meas)
         self.r_statistic = settings.adapt_R_statistic
         self.updates = 0
-        self.window = []                 # (w q, w r, w) of the last L samples
+        # rows [w q, w r, w] of the last L samples in a ring (the oldest at ``self.pos``
+        # once full), summed row after row from the oldest: np.add.reduce along the rows
+        # adds in that order, as Python's sum did over a list of the samples, to the bit,
+        # in one call instead of 3 L additions of small arrays per step
+        self.window = None
+        self.pos = 0
+
+    @property
+    def filled(self) -> int:
+        """Samples of positive weight in the matching window (at most its length L)."""
+        return min(self.pos, self.L)
 
     def start(self, ukf):
         """Give ``ukf`` the diagonals of its Q and R, as the adaptation keeps them."""
@@ -194,14 +204,19 @@ class ReferenceAdaptation:
             q_new = (1 - d) * np.diag(ukf.Q) + d * q
             r_new = (1 - d) * np.diag(ukf.R) + d * r
         else:
-            self.window.append((w * q, w * r, w))
-            if len(self.window) > self.L:
-                self.window.pop(0)
-            if len(self.window) < self.L:
+            n = len(q)
+            if self.window is None:
+                self.window = np.zeros((self.L, n + len(r) + 1))
+            row = self.window[self.pos % self.L]
+            row[:n], row[n:-1], row[-1] = w * q, w * r, w
+            self.pos += 1
+            if self.pos < self.L:
                 return
-            sw = sum(e[2] for e in self.window)
-            q_new = sum(e[0] for e in self.window) / sw
-            r_new = sum(e[1] for e in self.window) / sw
+            k = self.pos % self.L
+            total = np.add.reduce(np.concatenate((self.window[k:], self.window[:k])), axis=0)
+            sw = total[-1]
+            q_new = total[:n] / sw
+            r_new = total[n:-1] / sw
         if self.which != "R":
             ukf.Q = np.diag(np.maximum(q_new, self.qfloor))
         if self.which != "Q":
