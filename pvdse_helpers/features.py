@@ -67,6 +67,17 @@ class FeatureSet:
         object.__setattr__(self, "input_names", tuple(self.input_names))
         if not self.names:
             object.__setattr__(self, "names", tuple(self._name(i) for i in range(len(trig))))
+        # what evaluate multiplies, worked out once: per variable of z, per power, the
+        # features that carry it (np.unique and the masks per call took three quarters of
+        # a filterpy-engine filter's time); the same products in the same order as before
+        plan = []
+        for j in range(nz):
+            col = powers[:, j]
+            plan += [(j, float(p), np.flatnonzero(col == p)) for p in np.unique(col[col != 0])]
+        trig_plan = [(i, fn) for code, fn in ((TRIG_SIN, np.sin), (TRIG_COS, np.cos))
+                     for i in np.flatnonzero(trig == code)]
+        object.__setattr__(self, "_plan", tuple(plan))
+        object.__setattr__(self, "_trig_plan", tuple(trig_plan))
 
     @property
     def variables(self) -> tuple:
@@ -128,13 +139,10 @@ class FeatureSet:
             raise ValueError(f"x and u have {x.shape[-1]} + {u.shape[-1]} columns, expected "
                              f"{len(self.state_names)} + {len(self.input_names)}")
         out = np.ones(z.shape[:-1] + (len(self),))
-        for j in range(z.shape[-1]):
-            col = self.powers[:, j]
-            for p in np.unique(col[col != 0]):
-                out[..., col == p] *= (z[..., j] ** float(p))[..., None]
-        for code, fn in ((TRIG_SIN, np.sin), (TRIG_COS, np.cos)):
-            for i in np.flatnonzero(self.trig == code):
-                out[..., i] *= fn(z[..., self.trig_var[i]])
+        for j, p, idx in self._plan:
+            out[..., idx] *= (z[..., j] ** p)[..., None]
+        for i, fn in self._trig_plan:
+            out[..., i] *= fn(z[..., self.trig_var[i]])
         return out
 
 
