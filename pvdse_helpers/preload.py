@@ -6,7 +6,9 @@ pysindy, numba, matplotlib, IPython and this package again, the same work ten ti
 over (in a full build, forking them instead cut the chapters' summed time from 159 s to
 133 s; ``benchmarks/bench_build.py`` prints the figures). A
 :class:`Preloader` imports them once in a server process and then forks it for each
-papermill run and each kernel. The forked program gets the environment, working
+papermill run and each kernel. A build's server imports what its chapters need
+(:func:`modules_for`): all of the libraries for the book, the light ones for a small
+chapter. The forked program gets the environment, working
 directory and standard streams of a stand-in process (:mod:`._preload_client`), so
 papermill and jupyter_client start and stop it as they would ``python -m ...``.
 
@@ -29,6 +31,7 @@ since it started), is not attached to: the command says so and starts cold.
 """
 from __future__ import annotations
 
+import ast
 import atexit
 import importlib
 import json
@@ -76,6 +79,78 @@ MODULES = (
     "pvdse_helpers.estimate", "pvdse_helpers.studies", "pvdse_helpers.metrics",
     "pvdse_helpers.methods", "pvdse_helpers.microgrid",
 )
+
+
+#: What a kernel that papermill runs imports, whatever its notebook holds.
+KERNEL_MODULES = (
+    "numpy", "matplotlib", "matplotlib.pyplot", "papermill", "papermill.execute", "nbclient",
+    "nbformat", "jupyter_client", "ipykernel.kernelapp", "ipykernel.ipkernel", "IPython",
+)
+
+#: Modules of :data:`MODULES` that a module imports on first use only: preloaded once
+#: that module is.
+ON_FIRST_USE = {
+    # what recording a claim loads (the Xi tables come with the chapters that compare them)
+    "pvdse_helpers.paper": ("pvdse_helpers.claimdata.evidence", "pvdse_helpers.claimdata.ledger",
+                            "pvdse_helpers.claimdata.recorder"),
+    "pvdse_helpers.estimate": ("filterpy.kalman",),          # the filterpy engine
+    "pvdse_helpers.identify": ("pvdse_helpers.claimdata.tables",),   # the paper's Xi tables
+}
+
+
+def notebook_imports(notebooks) -> tuple:
+    """The modules the code cells of ``notebooks`` import by name, as two sets: what
+    ``import a.b`` and ``from a import x`` name in full (``a.b``, ``a.x``; ``x`` may be a
+    name, not a module) and the ``a`` of ``from a import x``. Cells that do not parse as
+    Python (magics) are skipped."""
+    named, sources = set(), set()
+    for path in notebooks:
+        cells = json.loads(Path(path).read_text(encoding="utf-8")).get("cells", [])
+        for cell in cells:
+            if cell.get("cell_type") != "code":
+                continue
+            src = cell.get("source", "")
+            src = "".join(src) if isinstance(src, list) else src
+            try:
+                tree = ast.parse("\n".join(ln for ln in src.splitlines()
+                                           if not ln.lstrip().startswith(("%", "!"))))
+            except SyntaxError:
+                continue
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    named |= {a.name for a in node.names}
+                elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                    sources.add(node.module)
+                    named |= {f"{node.module}.{a.name}" for a in node.names}
+    return named, sources
+
+
+def modules_for(notebooks) -> tuple:
+    """What a server for the chapters ``notebooks`` imports first: the kernel's own
+    (:data:`KERNEL_MODULES`) and, of :data:`MODULES`, each module the chapters import
+    (:func:`notebook_imports`) and the submodules of those they import in full (not of
+    ``a`` in ``from a import x``: ``from pvdse_helpers import metrics`` wants one module of
+    the package, not all). :func:`serve` then adds the rest of :data:`MODULES` that these
+    have made needed (:func:`_needed`): a small chapter's server leaves pysindy and
+    scikit-learn out (5 s of imports against 2 s), the book's imports all of them."""
+    try:
+        named, sources = notebook_imports(notebooks)
+    except (OSError, ValueError):        # a notebook not read: its run says why
+        return MODULES
+    wanted = [m for m in MODULES if m in named or m in sources
+              or any(m.startswith(n + ".") for n in named)]
+    return tuple(dict.fromkeys(KERNEL_MODULES + tuple(wanted)))
+
+
+def _needed(name: str) -> bool:
+    """Whether the module ``name`` of :data:`MODULES` is needed by what the server has
+    imported: a library's submodule once the library is in (the chapters reach
+    ``scipy.signal`` through ``scipy``), or a module that an imported one loads on first
+    use (:data:`ON_FIRST_USE`)."""
+    if any(name in later and first in sys.modules for first, later in ON_FIRST_USE.items()):
+        return True
+    top = name.partition(".")[0]
+    return top != __name__.partition(".")[0] and top in sys.modules
 
 
 class PreloadError(RuntimeError):
@@ -179,15 +254,27 @@ def _run_child(conn, request, fds):
         os._exit(code)
 
 
-def serve(path, modules=MODULES):
-    """Import ``modules``, then fork a program for each request on the Unix socket
-    ``path`` until stdin closes or SIGTERM (which ends the programs still running)."""
-    t0 = time.perf_counter()
-    for name in modules:
+def _import(modules) -> list:
+    """Import ``modules``, then those of :data:`MODULES` they have made needed
+    (:func:`_needed`); the names imported."""
+    modules, done = tuple(modules), []
+    for name in modules + tuple(m for m in MODULES if m not in modules):
+        if name not in modules and not _needed(name):
+            continue
         try:
             importlib.import_module(name)
+            done.append(name)
         except ImportError as err:              # then the program imports it itself
             print(f"preload: {name} not imported ({err})", file=sys.stderr)
+    return done
+
+
+def serve(path, modules=MODULES):
+    """Import ``modules``, and then those of :data:`MODULES` they have made needed
+    (:func:`_needed`), then fork a program for each request on the Unix socket ``path``
+    until stdin closes or SIGTERM (which ends the programs still running)."""
+    t0 = time.perf_counter()
+    _import(modules)
     if threading.active_count() != 1:
         raise PreloadError(f"preload: importing {modules} started a thread; forking "
                            "would copy none of it")

@@ -13,6 +13,7 @@ import time
 import nbformat as nbf
 import pytest
 
+from conftest import ROOT
 from pvdse_helpers import preload
 from pvdse_helpers.build import kernel_env
 
@@ -190,3 +191,57 @@ def test_a_stale_dead_or_damaged_record_is_not_attached_to(server, tmp_path, cha
         record.write_text(json.dumps({**json.loads(record.read_text()), **change}))
     got, why = preload.attach(tmp_path)
     assert got is None and says in why, why
+
+
+# --------------------------------------------------------------------------- what a server imports
+def _notebook(path, *sources):
+    nb = nbf.v4.new_notebook()
+    nb.cells = [nbf.v4.new_markdown_cell("import pysindy  (prose, not code)")]
+    nb.cells += [nbf.v4.new_code_cell(src) for src in sources]
+    nbf.write(nb, str(path))
+    return path
+
+
+def test_a_notebook_names_what_it_imports(tmp_path):
+    nb = _notebook(tmp_path / "a.ipynb", "%matplotlib inline\nimport numpy as np, scipy.signal",
+                   "from pvdse_helpers.paper import Recorder\nfrom pvdse_helpers import metrics",
+                   "def f():\n    import pandas\n", "this is not python (")
+    named, sources = preload.notebook_imports([nb])
+    assert named == {"numpy", "scipy.signal", "pvdse_helpers.paper.Recorder",
+                     "pvdse_helpers.metrics", "pandas"}
+    assert sources == {"pvdse_helpers.paper", "pvdse_helpers"}
+    mods = preload.modules_for([nb])
+    assert mods[:len(preload.KERNEL_MODULES)] == preload.KERNEL_MODULES
+    # the package named in `from pvdse_helpers import metrics` brings no other of its modules
+    assert {"pvdse_helpers.metrics", "pvdse_helpers.paper", "pandas"} <= set(mods)
+    assert "pvdse_helpers.studies" not in mods and "pysindy" not in mods
+    assert preload.modules_for([tmp_path / "missing.ipynb"]) == preload.MODULES
+
+
+_IMPORTED = """
+import sys
+from pvdse_helpers import preload
+preload._import(preload.modules_for(sys.argv[1:]))
+print(" ".join(m for m in preload.MODULES if m in sys.modules))
+print(" ".join(m for m in ("pysindy", "sklearn", "numba") if m in sys.modules))
+"""
+
+
+def _server_imports(notebooks):
+    out = subprocess.run([sys.executable, "-c", _IMPORTED, *map(str, notebooks)], check=True,
+                         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    done, heavy = out.stdout.splitlines()[-2:]
+    return done.split(), heavy.split()
+
+
+def test_the_books_server_imports_every_library_and_a_small_chapters_leaves_the_heavy_out(tmp_path):
+    """For the book's chapters a server imports all of MODULES (what the chapters import,
+    and what those make needed: scipy's submodules, filterpy with the estimators, the
+    claim data with the paper package); for a chapter that plots and records a claim,
+    neither pysindy nor scikit-learn nor numba."""
+    done, _ = _server_imports(sorted((ROOT / "notebooks").glob("*.ipynb")))
+    assert sorted(done) == sorted(preload.MODULES)
+    small = _notebook(tmp_path / "01_models.ipynb",
+                      "import matplotlib.pyplot as plt\nfrom pvdse_helpers.paper import Recorder")
+    done, heavy = _server_imports([small])
+    assert heavy == [] and "pvdse_helpers.paper" in done and "matplotlib.pyplot" in done

@@ -408,10 +408,12 @@ def _warm_group(name: str, paths: Paths, timeout=DEFAULT_TIMEOUT):
     return None
 
 
-def start_preloader(paths: Paths):
+def start_preloader(paths: Paths, notebooks=None):
     """The preload server of the chapters' processes (not yet waited for), or None with a
     warning where it cannot start. Its environment is the kernels' (the build's numba
-    cache, the book's matplotlib style), as those are read when it imports."""
+    cache, the book's matplotlib style), as those are read when it imports. It imports
+    what the chapters ``notebooks`` need (:func:`pvdse_helpers.preload.modules_for`), or,
+    without them, every library any chapter uses (a server for later commands)."""
     if not preload.available():
         print("WARNING: this platform cannot fork preloaded processes; the chapters start "
               "cold", file=sys.stderr)
@@ -421,7 +423,8 @@ def start_preloader(paths: Paths):
     env = kernel_env(paths.build / "claims", matplotlibrc=rc, numba_cache=paths.numba_cache)
     log = open(paths.logs / "preload.log", "wb")
     try:
-        return preload.start(env, log=log, wait=False)
+        modules = preload.MODULES if notebooks is None else preload.modules_for(notebooks)
+        return preload.start(env, modules=modules, log=log, wait=False)
     except (OSError, preload.PreloadError) as err:
         print(f"WARNING: {err}; the chapters start cold", file=sys.stderr)
         return None

@@ -140,7 +140,8 @@ def execute(pages, paths: Paths, *, fast=False, force=False, jobs=2, timeout=DEF
         else:
             todo.append((page, params, note))
     timings = {} if timings is None else timings
-    preloader = start_preloader(paths) if todo and preload_imports else None
+    preloader = (start_preloader(paths, [page.source for page, _, _ in todo])
+                 if todo and preload_imports else None)
     try:
         _run_chapters(todo, paths, jobs, timeout, progress, preloader, results, timings)
     finally:
