@@ -90,11 +90,10 @@ KERNEL_MODULES = (
 #: Modules of :data:`MODULES` that a module imports on first use only: preloaded once
 #: that module is.
 ON_FIRST_USE = {
-    # what recording a claim loads (the Xi tables come with the chapters that compare them)
+    # what recording a claim loads (the Xi tables come with pvdse_helpers.paper.identification)
     "pvdse_helpers.paper": ("pvdse_helpers.claimdata.evidence", "pvdse_helpers.claimdata.ledger",
                             "pvdse_helpers.claimdata.recorder"),
     "pvdse_helpers.estimate": ("filterpy.kalman",),          # the filterpy engine
-    "pvdse_helpers.identify": ("pvdse_helpers.claimdata.tables",),   # the paper's Xi tables
 }
 
 
