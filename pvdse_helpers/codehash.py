@@ -17,6 +17,9 @@ import ast
 import hashlib
 import io
 import json
+import os
+import sys
+import tempfile
 import tokenize
 from pathlib import Path
 
@@ -75,16 +78,69 @@ def notebook_digest(nb: dict) -> bytes:
 #: file each time cost about 10 s of a full build's CPU; hashing bytes is cheap, and a
 #: file whose bytes changed is looked up under its new bytes.
 _DIGESTS: dict = {}
+#: whether _DIGESTS holds entries the store (:func:`store_path`) lacks; None before the
+#: store is read
+_UNSAVED = None
+#: the most entries the store keeps (the newest): a few hundred per version of the sources
+MAX_STORED = 5000
+
+
+def store_path() -> Path:
+    """Where the digests outlive a process (``$XDG_CACHE_HOME/pvdse``, else ``~/.cache``),
+    so that a new command parses only the files whose bytes no earlier one has seen: a
+    chapter's rerun spent 4 s of its 15 s parsing the package's 150 files again. One
+    file per Python version, whose ``ast.dump`` text may differ. A digest is a function
+    of the bytes alone, so a stale or foreign entry is never wrong, only unused."""
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pvdse"
+    return base / f"codehash-py{sys.version_info[0]}{sys.version_info[1]}.json"
+
+
+def _load_store():
+    global _UNSAVED
+    _UNSAVED = False
+    try:
+        stored = json.loads(store_path().read_text(encoding="utf-8"))
+        entries = [(k.partition(":"), v) for k, v in stored.items()]
+        for (suffix, _, key), value in entries:
+            _DIGESTS.setdefault((suffix, bytes.fromhex(key)), bytes.fromhex(value))
+    except (OSError, ValueError, AttributeError, TypeError):
+        pass                         # no store yet, or a damaged one: parse, then replace it
+
+
+def save_digests():
+    """Write the digests to :func:`store_path` when this process computed new ones (the
+    newest :data:`MAX_STORED`; written whole and renamed into place, so a reader never
+    sees half a file and of two writers the last one's file stands)."""
+    global _UNSAVED
+    if not _UNSAVED:
+        return
+    path = store_path()
+    items = list(_DIGESTS.items())[-MAX_STORED:]
+    text = json.dumps({f"{suffix}:{key.hex()}": value.hex() for (suffix, key), value in items})
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".codehash-", dir=path.parent)
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+        _UNSAVED = False
+    except OSError:
+        pass                         # a read-only home: the next command parses again
 
 
 def file_digest(path) -> bytes:
     """sha256 (raw bytes) of one file by the rules of this module (remembered for the
-    same bytes: a file read again unchanged is not parsed again)."""
+    same bytes: a file read again unchanged, in this process or, once
+    :func:`save_digests` has run, in another, is not parsed again)."""
+    global _UNSAVED
+    if _UNSAVED is None:
+        _load_store()
     path = Path(path)
     data = path.read_bytes()
     key = (path.suffix, hashlib.sha256(data).digest())
     if key not in _DIGESTS:
         _DIGESTS[key] = _digest(path.suffix, data)
+        _UNSAVED = True
     return _DIGESTS[key]
 
 
@@ -99,4 +155,4 @@ def _digest(suffix: str, data: bytes) -> bytes:
     return hashlib.sha256(data).digest()
 
 
-__all__ = ["python_digest", "code_tokens", "notebook_digest", "file_digest"]
+__all__ = ["python_digest", "code_tokens", "notebook_digest", "file_digest", "save_digests"]

@@ -74,6 +74,39 @@ def test_cache_key_ignores_docstrings_comments_and_prose(tmp_path):
     assert file_digest(nb) != key                                          # structure counts
 
 
+def test_digests_outlive_the_process_and_a_damaged_store_is_replaced(tmp_path, monkeypatch):
+    """A digest computed once is read back from the store by a new process (here: a
+    cleared memory) instead of parsing the file again; a damaged store is ignored and
+    replaced; the store keeps its newest MAX_STORED entries."""
+    from pvdse_helpers import codehash
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(codehash, "_DIGESTS", {})
+    monkeypatch.setattr(codehash, "_UNSAVED", None)
+    py = tmp_path / "m.py"
+    py.write_text("def f(x):\n    return x + 1\n")
+    key = codehash.file_digest(py)
+    codehash.save_digests()
+    assert codehash.store_path().is_file()
+    monkeypatch.setattr(codehash, "_DIGESTS", {})
+    monkeypatch.setattr(codehash, "_UNSAVED", None)
+    parsed = []
+    monkeypatch.setattr(codehash, "_digest", lambda *a: parsed.append(a) or b"x" * 32)
+    assert codehash.file_digest(py) == key and parsed == []           # read, not parsed
+    py.write_text("def f(x):\n    return x + 2\n")
+    assert codehash.file_digest(py) == b"x" * 32 and len(parsed) == 1  # new bytes: parsed
+    codehash.store_path().write_text("{damaged")
+    monkeypatch.setattr(codehash, "_DIGESTS", {})
+    monkeypatch.setattr(codehash, "_UNSAVED", None)
+    assert codehash.file_digest(py) == b"x" * 32 and len(parsed) == 2
+    monkeypatch.setattr(codehash, "MAX_STORED", 2)
+    for i in range(3):
+        (tmp_path / f"n{i}.py").write_text(f"a = {i}\n")
+        codehash.file_digest(tmp_path / f"n{i}.py")
+    codehash.save_digests()
+    assert len(json.loads(codehash.store_path().read_text())) == 2
+
+
 def test_pages_take_the_current_prose():
     src = {"cells": [{"cell_type": "markdown", "source": "# New"},
                      {"cell_type": "code", "source": "a = 1"}]}

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from ..cache import cache_files, cache_problem
-from ..codehash import file_digest
+from ..codehash import file_digest, save_digests
 from .contents import Page, Paths
 
 
@@ -32,6 +32,7 @@ def input_hash(notebook, parameters: dict, hash_inputs=Paths.hash_inputs) -> str
     h.update(json.dumps(parameters, sort_keys=True, default=str).encode())
     for p in hash_inputs:
         _hash_tree(h, Path(p))
+    save_digests()
     return h.hexdigest()
 
 
