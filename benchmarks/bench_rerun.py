@@ -10,6 +10,14 @@ kernel's start-up (until its first cell runs), the import and configuration cell
 (``configure``; with the imports, often one cell), the other cells (the chapter's compute), and what is left of the wall
 time (the command's own start, papermill's, writing the notebook). The server is started
 once, before its runs; its own import time is printed beside.
+
+Measured on 2026-12-25 on a 2-core machine otherwise idle (medians of 3, seconds: wall,
+start-up, imports and configuration, compute, rest). At commit dfbe364: cold 19.91, 1.57,
+0.68, 9.89, 7.83; served 10.49, 0.56, 0.13, 5.28, 4.04 (the server's imports 4.7 s).
+A profile of the served command put 4.0 s of its rest in hashing the package's sources
+(the cache key, every file parsed again) and 1.1 s in importing papermill to read the
+chapter's parameters. At 5bbc9a6, with the digests kept across processes (codehash.store_path):
+cold 20.09, 1.65, 0.85, 11.54, 5.86; served 10.28, 0.55, 0.18, 6.88, 2.70.
 """
 import argparse
 import json
