@@ -99,7 +99,9 @@ MUTATIONS = (
              "        _clear_attempts(out, results)\n", "",
              ("tests/test_sweep.py",), ("test_local_sweep_with_a_failing_run",)),
     Mutation("sweep-no-folder-lock", "two sweeps may write into one folder",
-             "fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)", "None",
+             # the sweep's lock (the build's, in guard.py, is followed by its retry loop)
+             "fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)\n    except BlockingIOError:\n        fh.close()",
+             "None\n    except BlockingIOError:\n        fh.close()",
              ("tests/test_sweep.py",), ("test_a_second_sweep_into_a_busy_folder_is_refused",)),
     Mutation("sweep-connect-timeout-ignored", "the scheduler connection ignores --connect-timeout",
              "return Client(scheduler, timeout=timeout)", "return Client(scheduler)",

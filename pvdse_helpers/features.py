@@ -68,8 +68,8 @@ class FeatureSet:
         if not self.names:
             object.__setattr__(self, "names", tuple(self._name(i) for i in range(len(trig))))
         # what evaluate multiplies, worked out once: per variable of z, per power, the
-        # features that carry it (np.unique and the masks per call took three quarters of
-        # a filterpy-engine filter's time); the same products in the same order as before
+        # features that carry it (evaluate took 19 s of a 32 s filterpy-engine test, its
+        # np.unique and masks per call 6 s of them); the same products in the same order
         plan = []
         for j in range(nz):
             col = powers[:, j]
