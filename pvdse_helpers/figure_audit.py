@@ -73,11 +73,11 @@ def axes_problems(ax) -> list:
     return out
 
 
-def legends_over_axes(fig) -> list:
+def legends_over_axes(fig, renderer=None) -> list:
     """``(legend text, axes title)`` for every legend of ``fig`` (the figure's and the
-    Axes') whose drawn box intersects a visible Axes' data area; draws the figure."""
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
+    Axes') whose drawn box intersects a visible Axes' data area; draws the figure unless
+    given the ``renderer`` of a drawing of it (:func:`layout_problems` takes the same)."""
+    renderer = renderer or _renderer(fig)
     legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
     out = []
     for leg in legends:

@@ -58,9 +58,10 @@ def _readable(fig, legends_outside=True):
     labels into each other, no legend hides data; every legend lies outside the data."""
     problems = [(ax.get_title(), p) for ax in fig.axes for p in fa.axes_problems(ax)]
     assert problems == []
-    assert fa.layout_problems(fig) == []
+    renderer = fa._renderer(fig)           # one drawing serves both checks
+    assert fa.layout_problems(fig, renderer) == []
     if legends_outside:
-        assert fa.legends_over_axes(fig) == []
+        assert fa.legends_over_axes(fig, renderer) == []
 
 
 def _paper_label(claim, what):
