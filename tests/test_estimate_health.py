@@ -21,7 +21,8 @@ def _correlated_nis(rng, K, m, rho):
     e = rng.standard_normal((K, m))
     a = np.sqrt(1 - rho ** 2)
     # nu[0] = e[0], nu[k] = rho nu[k-1] + a e[k]: scipy's recursive filter (its state
-    # carries rho nu[k-1]), the same sums as a loop over k, to the bit, 200 times faster
+    # carries rho nu[k-1]), the same sums as a loop over k, to the bit; the loop took 9 s
+    # of this test's 13 s
     rest, _ = signal.lfilter([a], [1.0, -rho], e[1:], axis=0, zi=rho * e[:1])
     nu = np.concatenate([e[:1], rest])
     return np.sum(nu ** 2, axis=1)
