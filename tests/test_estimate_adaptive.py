@@ -183,10 +183,10 @@ def test_the_innovation_based_R_runs_alike_in_both_engines_and_converges(method)
     # round-off of 1e-16 relative on those leaves 1e-12 absolute on R
     np.testing.assert_allclose(a.R_diag, b.R_diag, rtol=1e-9, atol=1e-11)
     # R at its floor: a stiffer update, which carries round-off on (the states reach 1500).
-    # The compiled engine's own results differ by up to 1.2e-9 here between two compiles
-    # of the same source (fastmath reassociation, and what numba links in depends on which
-    # kernels the process compiled first); four such compiles were 1.1e-9 to 2.3e-9 from
-    # filterpy (3e-10 to 4e-10 relative)
+    # The compiled engine's own results differ by up to 1.2e-9 here between compiles of
+    # the same source (fastmath reassociation; the machine code depends on what the
+    # process compiled before, estimate/kernels.py); four such compiles were 1.1e-9 to
+    # 2.3e-9 from filterpy (3e-10 to 4e-10 relative)
     np.testing.assert_allclose(a.x, b.x, rtol=1e-9, atol=1e-8)
     residual = _run(m, t, u, y, x[0], np.eye(7), UKFSettings(**{**s.__dict__, "adapt_R_statistic": "residual"}))
     assert np.abs(residual.R_diag[-1] - a.R_diag[-1]).max() > 0          # another statistic

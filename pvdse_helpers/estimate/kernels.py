@@ -91,10 +91,11 @@ def _ipow(z, p):
 # sigma points run in SIMD lanes), reciprocals and signless zeros only: no "nnan" or
 # "ninf", because the loop's NaN and infinity checks (dropouts, divergence) must stay.
 # The results change at rounding level only (the tests compare with filterpy to 1e-9).
-# The machine code, and so that rounding, also depends on which of these kernels the
-# process compiled first (a callee compiled on its own is linked, not compiled within):
-# two compiles of the same source gave states 1.2e-9 apart on a robust, adaptive filter
-# (tests/test_estimate_adaptive.py). The book compiles them in one order (warmup.py).
+# The machine code, and so that rounding, also depends on what the process compiled
+# before: a process that had compiled the adaptation step on its own first wrote a
+# _ukf_steps of another size, and compiles of the same source gave states up to 1.2e-9
+# apart on a robust, adaptive filter (tests/test_estimate_adaptive.py). The book
+# compiles them in one order (warmup.py).
 _FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
 
 
