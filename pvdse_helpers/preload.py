@@ -253,19 +253,17 @@ def _run_child(conn, request, fds):
         os._exit(code)
 
 
-def _import(modules) -> list:
+def _import(modules):
     """Import ``modules``, then those of :data:`MODULES` they have made needed
-    (:func:`_needed`); the names imported."""
-    modules, done = tuple(modules), []
+    (:func:`_needed`)."""
+    modules = tuple(modules)
     for name in modules + tuple(m for m in MODULES if m not in modules):
         if name not in modules and not _needed(name):
             continue
         try:
             importlib.import_module(name)
-            done.append(name)
         except ImportError as err:              # then the program imports it itself
             print(f"preload: {name} not imported ({err})", file=sys.stderr)
-    return done
 
 
 def serve(path, modules=MODULES):
