@@ -139,15 +139,10 @@ def _parser():
     return ap
 
 
-def server_record_dir(paths=None) -> Path:
-    """Where ``serve`` records its server, and ``run`` and ``sweep`` look for it."""
-    return (paths or _build.Paths()).build / "preload"
-
-
 def attached_server(paths=None):
     """The preload server ``serve`` left running for this checkout, or None (saying why
     on stderr when one was recorded but cannot be used)."""
-    pre, why = preload.attach(server_record_dir(paths))
+    pre, why = preload.attach(_build.server_record_dir(paths))
     if why:
         print(f"note: {why}; starting cold", file=sys.stderr)
     return pre
@@ -164,7 +159,7 @@ def _cmd_serve(a) -> int:
     try:
         with guard.stop_on_signals():
             pre.wait()
-            preload.write_record(server_record_dir(paths), pre)
+            preload.write_record(_build.server_record_dir(paths), pre)
             print(f"preload server ready: imports took {pre.seconds:.1f} s (pid {pre.proc.pid}); "
                   "run and sweep of this checkout start from it. Ctrl-C ends it.", file=sys.stderr)
             while pre.alive():
@@ -176,7 +171,7 @@ def _cmd_serve(a) -> int:
         return 1
     finally:
         pre.close()
-        record = server_record_dir(paths) / preload.SERVER_RECORD
+        record = _build.server_record_dir(paths) / preload.SERVER_RECORD
         try:
             if json.loads(record.read_text()).get("folder") == str(pre.folder):
                 record.unlink()                  # ours: no other serve replaced it

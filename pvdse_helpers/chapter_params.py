@@ -1,10 +1,11 @@
 """A chapter's parameters as the command line sees them: names, defaults, values.
 
 ``run``, ``sweep`` and ``-f`` files accept only the names of the chapter's cell tagged
-``parameters`` (read by papermill's own :func:`papermill.inspect_notebook`); values are
-read as YAML 1.2 scalars (``1e-4`` a float, ``010`` the integer 10, ``-1e-4`` a value);
-a parameter file with YAML tags is refused; a book chapter's values are then validated
-by its schema (:mod:`pvdse_helpers.config`) before any kernel starts.
+``parameters`` (read by papermill's own :func:`papermill.inspect_notebook`, its answers
+kept per notebook: :func:`inspected`); values are read as YAML 1.2 scalars (``1e-4`` a
+float, ``010`` the integer 10, ``-1e-4`` a value); a parameter file with YAML tags is
+refused; a book chapter's values are then validated by its schema
+(:mod:`pvdse_helpers.config`) before any kernel starts.
 
 :func:`chapter_parameters` is the one place that says what a chapter accepts; a typed
 schema (units, ranges) can extend the dictionaries it returns.
@@ -17,11 +18,13 @@ Examples
 from __future__ import annotations
 
 import ast
+import hashlib
 import re
 from pathlib import Path
 
 import yaml
 
+from . import userstore
 from .config import CHAPTERS
 from .validation import ParameterError
 
@@ -126,15 +129,45 @@ def chapter_parameters(notebook) -> dict:
         the default as a Python literal (the source text when it is not one), papermill's
         inferred type name and the line's comment (which states the allowed range).
     """
-    # papermill takes 0.65 s (python -X importtime), which --help needs not
-    import papermill
-
     out = {}
-    for name, info in papermill.inspect_notebook(str(notebook)).items():
+    for name, info in inspected(notebook).items():
         text = str(info.get("default", ""))
         out[name] = {"default": _literal(text), "default_text": text,
                      "type": info.get("inferred_type_name", ""), "help": info.get("help", "")}
     return out
+
+
+#: the most notebooks' answers :func:`inspected` keeps (the newest)
+MAX_INSPECTED = 200
+
+
+def inspected_store() -> Path:
+    """Where :func:`inspected` keeps papermill's answers (the user's cache folder)."""
+    return userstore.folder() / "parameters.json"
+
+
+def inspected(notebook) -> dict:
+    """``papermill.inspect_notebook(notebook)``, kept per notebook bytes and papermill
+    version in :func:`inspected_store`.
+
+    Importing papermill costs about 1.1 s, the largest fixed cost of a rerun from the
+    preload server, whose command needs papermill for nothing else; its answer is a
+    function of the notebook's bytes and papermill's version, so a command reads it back
+    once any command has asked about the same file."""
+    from importlib import metadata
+
+    data = Path(notebook).read_bytes()
+    key = f"{metadata.version('papermill')}:{hashlib.sha256(data).hexdigest()}"
+    stored = userstore.read(inspected_store())
+    if isinstance(stored.get(key), dict):
+        return stored[key]
+    import papermill
+
+    answer = {name: dict(info) for name, info in papermill.inspect_notebook(str(notebook)).items()}
+    stored.pop(key, None)
+    userstore.write(inspected_store(), dict([*list(stored.items())[-(MAX_INSPECTED - 1):],
+                                             (key, answer)]))
+    return answer
 
 
 def check_names(notebook, names, *, where="-p"):

@@ -17,11 +17,11 @@ import ast
 import hashlib
 import io
 import json
-import os
 import sys
-import tempfile
 import tokenize
 from pathlib import Path
+
+from . import userstore
 
 
 def _strip_docstrings(tree):
@@ -86,46 +86,36 @@ MAX_STORED = 5000
 
 
 def store_path() -> Path:
-    """Where the digests outlive a process (``$XDG_CACHE_HOME/pvdse``, else ``~/.cache``),
-    so that a new command parses only the files whose bytes no earlier one has seen: a
+    """Where the digests outlive a process (:func:`pvdse_helpers.userstore.folder`), so
+    that a new command parses only the files whose bytes no earlier one has seen: a
     chapter's rerun spent 4 s of its 15 s parsing the package's 150 files again. One
     file per Python version, whose ``ast.dump`` text may differ. A digest is a function
     of the bytes alone, so a stale or foreign entry is never wrong, only unused."""
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pvdse"
-    return base / f"codehash-py{sys.version_info[0]}{sys.version_info[1]}.json"
+    return userstore.folder() / f"codehash-py{sys.version_info[0]}{sys.version_info[1]}.json"
 
 
 def _load_store():
     global _UNSAVED
     _UNSAVED = False
     try:
-        stored = json.loads(store_path().read_text(encoding="utf-8"))
-        entries = [(k.partition(":"), v) for k, v in stored.items()]
-        for (suffix, _, key), value in entries:
+        for stored_key, value in userstore.read(store_path()).items():
+            suffix, _, key = stored_key.partition(":")
             _DIGESTS.setdefault((suffix, bytes.fromhex(key)), bytes.fromhex(value))
-    except (OSError, ValueError, AttributeError, TypeError):
-        pass                         # no store yet, or a damaged one: parse, then replace it
+    except (ValueError, AttributeError, TypeError):
+        pass                         # a damaged store: parse, then replace it
 
 
 def save_digests():
     """Write the digests to :func:`store_path` when this process computed new ones (the
-    newest :data:`MAX_STORED`; written whole and renamed into place, so a reader never
-    sees half a file and of two writers the last one's file stands)."""
+    newest :data:`MAX_STORED`; :func:`pvdse_helpers.userstore.write`: whole and renamed
+    into place)."""
     global _UNSAVED
     if not _UNSAVED:
         return
-    path = store_path()
     items = list(_DIGESTS.items())[-MAX_STORED:]
-    text = json.dumps({f"{suffix}:{key.hex()}": value.hex() for (suffix, key), value in items})
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".codehash-", dir=path.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
+    if userstore.write(store_path(), {f"{suffix}:{key.hex()}": value.hex()
+                                      for (suffix, key), value in items}):
         _UNSAVED = False
-    except OSError:
-        pass                         # a read-only home: the next command parses again
 
 
 def file_digest(path) -> bytes:

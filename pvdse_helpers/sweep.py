@@ -56,6 +56,7 @@ RECORD_COLUMNS = ("run", "notebook", "id", "value", "status", "note", "paper_val
                   "robustness")
 DEFAULT_CONNECT_TIMEOUT = 10.0
 ATTEMPTS = ".attempts"
+SERVER = ".preload"
 LOCK = ".sweep.lock"
 
 
@@ -95,11 +96,9 @@ def expand(grid: dict) -> list:
 
 def notebook_parameters(notebook) -> dict:
     """The parameters declared in the notebook's ``parameters`` cell (papermill's view)."""
-    # papermill takes 0.65 s (python -X importtime), which --help needs not
-    import papermill
+    from .chapter_params import inspected
 
-    return {name: info.get("default") for name, info in
-            papermill.inspect_notebook(str(notebook)).items()}
+    return {name: info.get("default") for name, info in inspected(notebook).items()}
 
 
 def check_names(notebook, names):
@@ -117,12 +116,12 @@ def _run_one(task):
     The notebook runs in a child process (:func:`_child_main`) in a fresh attempt
     folder; the result is then promoted into the run folder by :func:`_promote`.
     """
-    notebook, run_dir, params, cwd, timeout = task
+    notebook, run_dir, params, cwd, timeout, server_dir = task
     run_dir = Path(run_dir)
     attempt = run_dir.parent / ATTEMPTS / f"{run_dir.name}-{uuid.uuid4().hex[:12]}"
     attempt.mkdir(parents=True)
     with open(attempt / "task.pkl", "wb") as fh:
-        pickle.dump((notebook, params, cwd, timeout), fh)
+        pickle.dump((notebook, params, cwd, timeout, server_dir), fh)
     res = _run_in_child(attempt, Path(notebook).stem, params, timeout)
     return _promote(res, attempt, run_dir)
 
@@ -203,10 +202,11 @@ def _child_main(attempt, fd):
     attempt = Path(attempt)
     threading.Thread(target=_exit_with_parent, args=(fd,), daemon=True).start()
     with open(attempt / "task.pkl", "rb") as fh:
-        notebook, params, cwd, timeout = pickle.load(fh)
-    # a server that `python -m pvdse_helpers serve` left running for this checkout saves
-    # every run its imports; without one (or on another machine) the run starts cold
-    server, _ = preload.attach(_build.Paths().build / "preload")
+        notebook, params, cwd, timeout, server_dir = pickle.load(fh)
+    # the sweep's server (:func:`_sweep_server`), else one that `python -m pvdse_helpers
+    # serve` left running for this checkout, saves every run its imports; without one
+    # (on a cluster's machine with no server, or where fork is missing) the run starts cold
+    server, _ = preload.attach(server_dir or _build.server_record_dir())
     res = _build.run_notebook(notebook, attempt / Path(notebook).name, params, cwd=cwd,
                               claims_dir=attempt / "claims", timeout=timeout,
                               log=attempt / "papermill.log", preloader=server)
@@ -381,12 +381,6 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
                                     default=str).encode()).hexdigest()[:10]
     out = Path(out) if out else _build.Paths().build / "sweeps" / f"{notebook.stem}-{key}"
     cwd = str(cwd or notebook.parent)
-    tasks = []
-    for k, combo in enumerate(combos):
-        params = {**fixed, **combo}
-        if fast:
-            params["fast"] = True
-        tasks.append((str(notebook), str(out / f"run-{k:03d}"), params, cwd, timeout))
     client = _connect(scheduler, connect_timeout) if scheduler else None
     with contextlib.ExitStack() as stack:
         if client is not None:
@@ -394,12 +388,43 @@ def sweep(notebook, grid: dict, *, fixed=None, fast=False, jobs=2, scheduler=Non
         out.mkdir(parents=True, exist_ok=True)
         stack.enter_context(_folder_lock(out))
         _build.ensure_kernel()
+        server_dir = (None if client is not None or len(combos) < 2 else
+                      _sweep_server(stack, notebook, out / SERVER))
+        tasks = []
+        for k, combo in enumerate(combos):
+            params = {**fixed, **combo}
+            if fast:
+                params["fast"] = True
+            tasks.append((str(notebook), str(out / f"run-{k:03d}"), params, cwd, timeout,
+                          server_dir and str(server_dir)))
         token = uuid.uuid4().hex[:12]
         keys = [task_key(notebook, out, grid, fixed, fast, token, i) for i in range(len(tasks))]
         results = _execute(tasks, keys, client, jobs, notebook.stem, progress)
         _clear_attempts(out, results)
     table = gather(results, list(grid), notebook.stem)
     return SweepResult(notebook, dict(grid), results, table, out)
+
+
+def _sweep_server(stack, notebook, folder: Path):
+    """The record folder of the preload server a local sweep's runs fork from: the one
+    `python -m pvdse_helpers serve` left running for this checkout, else one the sweep
+    starts in ``folder`` for its own duration (``stack`` ends it), importing what the
+    chapter imports once instead of once per run; None where neither can be had (the
+    runs then start cold, as they would without a server)."""
+    if preload.attach(_build.server_record_dir())[0] is not None:
+        return _build.server_record_dir()
+    pre = _build.start_preloader(_build.Paths(), [notebook], logs=folder)
+    if pre is None:
+        return None
+    stack.callback(shutil.rmtree, folder, ignore_errors=True)
+    stack.callback(pre.close)
+    try:
+        pre.wait()
+    except preload.PreloadError as err:
+        print(f"WARNING: {err}; the sweep's runs start cold", file=sys.stderr)
+        return None
+    preload.write_record(folder, pre)
+    return folder
 
 
 def _execute(tasks, keys, client, jobs, label, progress) -> list:
@@ -457,7 +482,7 @@ def _clear_attempts(out: Path, results):
 
 
 def _lost(task, err):
-    notebook, out_dir, params, _, _ = task
+    notebook, out_dir, params, _, _, _ = task
     return _build.RunResult(Path(out_dir).name, False, None, 0.0, False,
                             f"notebook {Path(notebook).stem}: the run was lost ({err!r})",
                             params, Path(out_dir) / "claims")

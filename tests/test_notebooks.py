@@ -3,7 +3,10 @@ execution counts, a ``parameters`` cell written from the chapter's schema
 (``pvdse_helpers.config``), the next code cell configuring the chapter from it, listed in
 book/_toc.yml."""
 import ast
+import json
+import os
 import subprocess
+import sys
 
 import nbformat
 import pytest
@@ -104,6 +107,41 @@ def test_command_line_sees_the_parameters_cell(path):
         name = node.targets[0].id
         assert declared[name]["default"] == ast.literal_eval(node.value), name
         assert declared[name]["help"], f"{path.name}: {name} has no comment"
+
+
+def test_parameters_are_read_back_per_notebook_without_papermill(tmp_path, monkeypatch):
+    """papermill's reading of a parameters cell is kept per notebook bytes: a command that
+    cannot import papermill reads the same answer back, an edited notebook is read anew,
+    and a damaged store is replaced."""
+    import papermill
+
+    from pvdse_helpers import chapter_params
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    nb = tmp_path / NOTEBOOKS[0].name
+    nb.write_bytes(NOTEBOOKS[0].read_bytes())
+    answer = chapter_params.inspected(nb)
+    assert answer == papermill.inspect_notebook(str(nb))
+    assert chapter_params.inspected_store().is_file()
+    blocked = ("import sys; sys.modules['papermill'] = None\n"
+               "from pvdse_helpers.chapter_params import chapter_parameters\n"
+               "print(sorted(chapter_parameters(sys.argv[1])))")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", blocked, str(nb)], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == str(sorted(answer))
+
+    cell = nbformat.read(str(nb), as_version=4)
+    first = next(c for c in cell.cells if c.cell_type == "code")
+    name = ast.parse(first.source).body[0].targets[0].id
+    first.source += f"\n{name} = 123456  # edited"
+    nbformat.write(cell, str(nb))
+    assert chapter_params.inspected(nb)[name]["default"] == "123456"
+
+    chapter_params.inspected_store().write_text("{damaged")
+    assert chapter_params.inspected(nb) == papermill.inspect_notebook(str(nb))
+    assert len(json.loads(chapter_params.inspected_store().read_text())) == 1
 
 
 #: Chapters whose pages only narrate: their science and claim rules live in the helper

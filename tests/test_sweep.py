@@ -1,5 +1,7 @@
 """Sweeps: expansion of the grid, gathering of the records, a failing run that neither
 stops nor loses the others, locally and on a Dask LocalCluster."""
+import contextlib
+
 import pytest
 
 from pvdse_helpers import sweep as S
@@ -67,6 +69,11 @@ def test_local_sweep_with_a_failing_run(sweep_notebook, tmp_path):
     assert "## Failed runs" in page and "model.b_columns" in page
     assert "| status | robustness | note |" in page
     assert all(r.parameters["fast"] is True for r in res.runs)
+    # forked from the sweep's own preload server, which ended with the sweep
+    from pvdse_helpers import preload
+
+    assert [r.served for r in res.runs] == [preload.available()] * 3
+    assert not (tmp_path / "runs" / S.SERVER).exists()
 
 
 def test_dask_sweep_with_a_failing_run(sweep_notebook, tmp_path):
@@ -278,10 +285,12 @@ def _descendants_with(proc_pid, word, wait_s):
     raise AssertionError(f"no process with {word!r} under {proc_pid} within {wait_s} s")
 
 
-def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path):
+@pytest.mark.parametrize("served", [False, True], ids=["cold", "forked-from-a-server"])
+def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path, served):
     """A process running a sweep task is killed (SIGKILL, as the kernel's OOM killer
     or a lost node would): the run's papermill and kernel end with it and the run
-    folder is not filled by the lost attempt."""
+    folder is not filled by the lost attempt; so does the kernel a sweep's preload
+    server forked for it (a child of the server, not of the worker)."""
     import os
     import subprocess
     import sys
@@ -289,28 +298,39 @@ def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path):
     import psutil
 
     from conftest import ROOT
+    from pvdse_helpers import build, preload
 
     nb = _sleepy_notebook(tmp_path / "01_models.ipynb", 120)
     run_dir = tmp_path / "o" / "run-000"
-    task = (str(nb), str(run_dir), {"fast": True}, str(tmp_path), 300.0)
-    worker = subprocess.Popen([sys.executable, "-c",
-                               "import sys; from pvdse_helpers import sweep; "
-                               f"sweep._run_one({task!r})"],
-                              env={**os.environ, "PYTHONPATH": str(ROOT)})
-    procs = []
-    try:
-        procs = _descendants_with(worker.pid, "ipykernel", 90)
-        assert any("papermill" in " ".join(p.cmdline()) for p in procs)
-        worker.kill()
-        worker.wait(timeout=30)
-        gone, alive = psutil.wait_procs(procs, timeout=20)
-        assert not alive, [p.cmdline() for p in alive]
-        assert not run_dir.exists()
-    finally:
-        worker.kill()
-        for p in procs:
-            with __import__("contextlib").suppress(psutil.Error):
-                p.kill()
+    with contextlib.ExitStack() as stack:
+        server_dir = None
+        if served:
+            pre = build.start_preloader(build.Paths(build=tmp_path / "b"), [nb],
+                                        logs=tmp_path / "server")
+            stack.callback(pre.close)
+            server_dir = str(preload.write_record(tmp_path / "server", pre.wait()).parent)
+        task = (str(nb), str(run_dir), {"fast": True}, str(tmp_path), 300.0, server_dir)
+        worker = subprocess.Popen([sys.executable, "-c",
+                                   "import sys; from pvdse_helpers import sweep; "
+                                   f"sweep._run_one({task!r})"],
+                                  env={**os.environ, "PYTHONPATH": str(ROOT)})
+        procs = []
+        try:
+            # forked from the server, papermill's stand-in is the worker's, the kernel's
+            # the server's (papermill, forked, starts it through the same server)
+            procs = _descendants_with(worker.pid, "papermill" if served else "ipykernel", 90)
+            assert any("papermill" in " ".join(p.cmdline()) for p in procs)
+            forked = _descendants_with(pre.proc.pid, "ipykernel", 90) if served else []
+            worker.kill()
+            worker.wait(timeout=30)
+            gone, alive = psutil.wait_procs(procs + forked, timeout=20)
+            assert not alive, [p.cmdline() for p in alive]
+            assert not run_dir.exists()
+        finally:
+            worker.kill()
+            for p in procs:
+                with contextlib.suppress(psutil.Error):
+                    p.kill()
 
 
 # ------------------------------------------------------------ a real cluster

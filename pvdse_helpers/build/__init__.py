@@ -51,7 +51,7 @@ from .contents import (PACKAGE_DIR, REPO_ROOT, REPORT_PAGE, BuildError, Page, Pa
                        toc_files)
 from .execution import (DEFAULT_TIMEOUT, IDENT_CACHE_ENV, KERNEL, THREAD_VARS, RunResult,
                         ensure_kernel, error_output, failure_message, kernel_env, run_notebook,
-                        start_preloader)
+                        server_record_dir, start_preloader)
 from .html import notebook_errors, run_jupyter_book, verify_html
 from .inputs import cache_state, input_hash, is_cached
 from .pdf import build_pdf
@@ -71,7 +71,8 @@ __all__ = ["build", "build_pdf", "execute", "run_notebook", "resolve_toc", "toc_
            "page_notebook", "refresh_markdown", "add_provenance_footer", "notebook_title",
            "build_mode_note", "unrecorded_claims", "ensure_kernel", "Paths", "Page",
            "RunResult", "BuildResult", "BuildError", "DEFAULT_TIMEOUT",
-           "kernel_env", "start_preloader", "run_jupyter_book", "mathjax_dir", "REPO_ROOT",
+           "kernel_env", "start_preloader", "server_record_dir", "run_jupyter_book", "mathjax_dir",
+           "REPO_ROOT",
            "PACKAGE_DIR", "KERNEL", "REPORT_PAGE", "REPORT_MARKER", "EXPECTED_SECONDS",
            "IDENT_CACHE_ENV", "THREAD_VARS", "FAST_NOTE",
            # re-exported from pvdse_helpers.cache

@@ -65,6 +65,9 @@ class RunResult:
         Why a build re-executed the chapter when its cache entry was damaged.
     provenance : dict
         The provenance of the executed copy (:mod:`pvdse_helpers.provenance`).
+    served : bool
+        True when papermill and the kernel were forked from a preload server
+        (:mod:`pvdse_helpers.preload`) instead of started cold.
     """
 
     name: str
@@ -78,6 +81,7 @@ class RunResult:
     error_name: str = ""
     note: str = ""
     provenance: dict = field(default_factory=dict)
+    served: bool = False
 
 
 def ensure_kernel(name: str = KERNEL):
@@ -287,7 +291,8 @@ def run_notebook(notebook, output, parameters=None, *, cwd=None, claims_dir=None
     else:
         nbformat.validate(nbformat.reads(json.dumps(nb_json), as_version=4))
     return RunResult(name, ok, output if output.exists() else None, seconds, False, error,
-                     parameters, claims_dir, error_output(nb_json).get("ename", ""))
+                     parameters, claims_dir, error_output(nb_json).get("ename", ""),
+                     served=preloader is not None)
 
 
 _PROMOTE = threading.Lock()      # promotions and the stop flag are checked together
@@ -408,20 +413,27 @@ def _warm_group(name: str, paths: Paths, timeout=DEFAULT_TIMEOUT):
     return None
 
 
-def start_preloader(paths: Paths, notebooks=None):
+def server_record_dir(paths=None) -> Path:
+    """Where ``serve`` records its server, and ``run`` and ``sweep`` look for it."""
+    return (paths or Paths()).build / "preload"
+
+
+def start_preloader(paths: Paths, notebooks=None, logs=None):
     """The preload server of the chapters' processes (not yet waited for), or None with a
     warning where it cannot start. Its environment is the kernels' (the build's numba
     cache, the book's matplotlib style), as those are read when it imports. It imports
     what the chapters ``notebooks`` need (:func:`pvdse_helpers.preload.modules_for`), or,
-    without them, every library any chapter uses (a server for later commands)."""
+    without them, every library any chapter uses (a server for later commands). Its log
+    and matplotlibrc go to ``logs`` (default ``paths.logs``)."""
     if not preload.available():
         print("WARNING: this platform cannot fork preloaded processes; the chapters start "
               "cold", file=sys.stderr)
         return None
-    paths.logs.mkdir(parents=True, exist_ok=True)
-    rc = write_matplotlibrc(paths.logs / "preload.matplotlibrc")
+    logs = Path(logs) if logs is not None else paths.logs
+    logs.mkdir(parents=True, exist_ok=True)
+    rc = write_matplotlibrc(logs / "preload.matplotlibrc")
     env = kernel_env(paths.build / "claims", matplotlibrc=rc, numba_cache=paths.numba_cache)
-    log = open(paths.logs / "preload.log", "wb")
+    log = open(logs / "preload.log", "wb")
     try:
         modules = preload.MODULES if notebooks is None else preload.modules_for(notebooks)
         return preload.start(env, modules=modules, log=log, wait=False)

@@ -1,0 +1,79 @@
+"""Where the test suite's CPU goes: run it (as ``make test`` does) and print the CPU
+seconds of each test file and of the 25 costliest tests, with the session's total.
+
+Usage: python benchmarks/bench_suite.py [pytest arguments ...]
+       (default: the README's test command's ``-n 2 --dist loadgroup``)
+
+``--durations`` gives wall time, which on 2 busy cores says as much about the other
+worker as about the test; the CPU a test costs is what the suite's wall time on 2 cores
+is bounded by (their sum / 2). Each test's CPU is read in its worker around its setup,
+call and teardown: the worker's own user + system time plus that of the processes it
+started and waited for (a build's chapters, papermill and their kernels; a preload
+server's forks are counted when the server ends). A session-scoped fixture is charged
+to the test that first needs it.
+"""
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT_ENV = "PVDSE_BENCH_SUITE_OUT"
+
+
+def _cpu():
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """(plugin side) the CPU of one test's setup, call and teardown, appended to the file
+    named by :data:`OUT_ENV` as one JSON line."""
+    t0, w0 = _cpu(), time.perf_counter()
+    yield
+    line = json.dumps({"test": item.nodeid, "cpu": _cpu() - t0,
+                       "wall": time.perf_counter() - w0})
+    with open(os.environ[OUT_ENV], "a", encoding="utf-8") as f:
+        f.write(line + "\n")
+
+
+def main(argv):
+    args = argv or ["-n", "2", "--dist", "loadgroup"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "cpu.jsonl"
+        env = {**os.environ, OUT_ENV: str(out),
+               "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(ROOT)])}
+        t0 = time.perf_counter()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-p", "bench_suite", "-q",
+                               "-p", "no:cacheprovider", *args], cwd=ROOT, env=env)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        wall = time.perf_counter() - t0
+        rows = [json.loads(line) for line in out.read_text().splitlines()] if out.exists() else []
+    total = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    by_file = defaultdict(float)
+    for r in rows:
+        by_file[r["test"].split("::")[0]] += r["cpu"]
+    print(f"\npytest exit {proc.returncode}; {len(rows)} tests; wall {wall:.1f} s; "
+          f"CPU of the whole run {total:.1f} s (ideal on 2 cores {total / 2:.1f} s wall); "
+          f"CPU read around the tests {sum(r['cpu'] for r in rows):.1f} s")
+    print("\nCPU s by test file (25 costliest):")
+    for name, cpu in sorted(by_file.items(), key=lambda kv: -kv[1])[:25]:
+        print(f"  {cpu:7.1f}  {name}")
+    print("\nCPU s / wall s of the 25 costliest tests:")
+    for r in sorted(rows, key=lambda r: -r["cpu"])[:25]:
+        print(f"  {r['cpu']:7.1f} / {r['wall']:6.1f}  {r['test']}")
+    return proc.returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
