@@ -20,6 +20,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import re
+from importlib import metadata
 from pathlib import Path
 
 import yaml
@@ -154,13 +155,12 @@ def inspected(notebook) -> dict:
     preload server, whose command needs papermill for nothing else; its answer is a
     function of the notebook's bytes and papermill's version, so a command reads it back
     once any command has asked about the same file."""
-    from importlib import metadata
-
     data = Path(notebook).read_bytes()
     key = f"{metadata.version('papermill')}:{hashlib.sha256(data).hexdigest()}"
     stored = userstore.read(inspected_store())
     if isinstance(stored.get(key), dict):
         return stored[key]
+    # papermill takes 1.1 s to import (python -X importtime), which a stored answer spares
     import papermill
 
     answer = {name: dict(info) for name, info in papermill.inspect_notebook(str(notebook)).items()}

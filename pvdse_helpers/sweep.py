@@ -50,6 +50,7 @@ import psutil
 
 from . import build as _build
 from . import preload
+from .chapter_params import inspected
 from .validation import ParameterError, check
 
 RECORD_COLUMNS = ("run", "notebook", "id", "value", "status", "note", "paper_value", "margin",
@@ -96,8 +97,6 @@ def expand(grid: dict) -> list:
 
 def notebook_parameters(notebook) -> dict:
     """The parameters declared in the notebook's ``parameters`` cell (papermill's view)."""
-    from .chapter_params import inspected
-
     return {name: info.get("default") for name, info in inspected(notebook).items()}
 
 

@@ -123,6 +123,7 @@ def test_the_circle_check_finds_circles_of_every_kind(tmp_path, files, expected)
 #: The package's layers, bottom first: a module imports only from its own package or from
 #: a lower layer (tests/test_layers.py; CONTRIBUTING.md names the layers).
 LAYERS = (
+    ("userstore",),
     ("(root)", "validation", "numtext", "timeseries", "codehash", "guard", "figure_audit"),
     ("knobs", "features", "metrics", "seeding"),
     ("systems", "observability"),
