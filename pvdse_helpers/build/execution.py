@@ -86,6 +86,13 @@ class RunResult:
 
 def ensure_kernel(name: str = KERNEL):
     """Make sure a Jupyter kernelspec ``name`` exists (install ipykernel's into sys.prefix)."""
+    # jupyter_core.paths is what jupyter_client searches (its kernel folders): a spec found
+    # there ends the check, without jupyter_client's search, which imports IPython (0.9 s
+    # of every rerun, profiled)
+    from jupyter_core.paths import jupyter_path
+
+    if any((Path(d) / name / "kernel.json").is_file() for d in jupyter_path("kernels")):
+        return
     # jupyter_client.kernelspec takes 0.14 s (python -X importtime), which --help needs not
     from jupyter_client.kernelspec import find_kernel_specs
 
