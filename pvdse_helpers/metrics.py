@@ -30,6 +30,8 @@ Examples
 """
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import pandas as pd
 from scipy import stats
@@ -56,22 +58,67 @@ def _safe_div(a, b, what):
     return a / b
 
 
+class _Parts:
+    """The pieces the definitions share, of one checked pair (:func:`_pair`), each worked
+    out once and by the one expression every definition used on its own, so that
+    :func:`normalised_errors` returns each definition's own value to the bit (tested)
+    while the error, its magnitudes and the RMSE are computed once, not five times."""
+
+    def __init__(self, x, x_hat):
+        self.x, self.x_hat = x, x_hat
+
+    @cached_property
+    def e(self):
+        return self.x - self.x_hat
+
+    @cached_property
+    def rmse(self):
+        return np.sqrt(np.mean(self.e ** 2, axis=0))
+
+    @cached_property
+    def mean_abs_x(self):
+        return np.mean(np.abs(self.x), axis=0)
+
+
+def _relative_series(p: _Parts):
+    return _safe_div(np.linalg.norm(p.e, axis=1), np.linalg.norm(p.x, axis=1), "||x_k||")
+
+
+def _mean_relative_norm(p: _Parts):
+    return float(np.mean(_relative_series(p)))
+
+
+def _frobenius_ratio(p: _Parts):
+    return float(_safe_div(np.linalg.norm(p.e), np.linalg.norm(p.x), "||X||_F"))
+
+
+def _rmse_over_range(p: _Parts):
+    return float(np.mean(_safe_div(p.rmse, np.ptp(p.x, axis=0), "the range of a state")))
+
+
+def _rmse_over_nominal(p: _Parts):
+    return float(np.mean(_safe_div(p.rmse, p.mean_abs_x, "the mean magnitude of a state")))
+
+
+def _mean_abs_over_nominal(p: _Parts):
+    mae = np.mean(np.abs(p.e), axis=0)
+    return float(np.mean(_safe_div(mae, p.mean_abs_x, "the mean magnitude of a state")))
+
+
 def relative_error_series(x, x_hat, start=0) -> np.ndarray:
     """``||x_k - x_hat_k|| / ||x_k||`` at every step from ``start`` (dimensionless), shape (N - start,)."""
-    x, x_hat = _pair(x, x_hat, start)
-    return _safe_div(np.linalg.norm(x - x_hat, axis=1), np.linalg.norm(x, axis=1), "||x_k||")
+    return _relative_series(_Parts(*_pair(x, x_hat, start)))
 
 
 def mean_relative_norm(x, x_hat, start=0) -> float:
     """``mean_k ||x_k - x_hat_k|| / ||x_k||`` (dimensionless): the time mean of
     :func:`relative_error_series`."""
-    return float(np.mean(relative_error_series(x, x_hat, start)))
+    return _mean_relative_norm(_Parts(*_pair(x, x_hat, start)))
 
 
 def frobenius_ratio(x, x_hat, start=0) -> float:
     """``||X - X_hat||_F / ||X||_F`` (dimensionless)."""
-    x, x_hat = _pair(x, x_hat, start)
-    return float(_safe_div(np.linalg.norm(x - x_hat), np.linalg.norm(x), "||X||_F"))
+    return _frobenius_ratio(_Parts(*_pair(x, x_hat, start)))
 
 
 def time_to_error_band(t, x, x_hat, after, factor=2.0, hold=1e-3) -> np.ndarray:
@@ -121,23 +168,23 @@ def per_state_errors(x, x_hat, state_names=None, start=0):
 
 def rmse_over_range(x, x_hat, start=0) -> float:
     """``mean_i RMSE_i / range_i`` (dimensionless); undefined for a constant state."""
-    x, x_hat = _pair(x, x_hat, start)
-    rmse = np.sqrt(np.mean((x - x_hat) ** 2, axis=0))
-    return float(np.mean(_safe_div(rmse, np.ptp(x, axis=0), "the range of a state")))
+    return _rmse_over_range(_Parts(*_pair(x, x_hat, start)))
 
 
 def rmse_over_nominal(x, x_hat, start=0) -> float:
     """``mean_i RMSE_i / mean_k |x_ik|`` (dimensionless)."""
-    x, x_hat = _pair(x, x_hat, start)
-    rmse = np.sqrt(np.mean((x - x_hat) ** 2, axis=0))
-    return float(np.mean(_safe_div(rmse, np.mean(np.abs(x), axis=0), "the mean magnitude of a state")))
+    return _rmse_over_nominal(_Parts(*_pair(x, x_hat, start)))
 
 
 def mean_abs_over_nominal(x, x_hat, start=0) -> float:
     """``mean_i mean_k |x_ik - x_hat_ik| / mean_k |x_ik|`` (dimensionless)."""
-    x, x_hat = _pair(x, x_hat, start)
-    mae = np.mean(np.abs(x - x_hat), axis=0)
-    return float(np.mean(_safe_div(mae, np.mean(np.abs(x), axis=0), "the mean magnitude of a state")))
+    return _mean_abs_over_nominal(_Parts(*_pair(x, x_hat, start)))
+
+
+#: each definition's function of the shared parts (:class:`_Parts`)
+_OF_PARTS = {"mean_relative_norm": _mean_relative_norm, "frobenius_ratio": _frobenius_ratio,
+             "rmse_over_range": _rmse_over_range, "rmse_over_nominal": _rmse_over_nominal,
+             "mean_abs_over_nominal": _mean_abs_over_nominal}
 
 
 NORMALISED_ERRORS = {
@@ -171,10 +218,11 @@ def normalised_errors(x, x_hat, start=0, names=None) -> dict:
     names = list(NORMALISED_ERRORS) if names is None else list(names)
     for nm in names:
         check("error definition", nm, choices=list(NORMALISED_ERRORS))
+    parts = _Parts(*_pair(x, x_hat, start))      # checked once, shared by the definitions
     out = {}
     for nm in names:
         try:
-            out[nm] = NORMALISED_ERRORS[nm][0](x, x_hat, start)
+            out[nm] = _OF_PARTS[nm](parts)
         except ParameterError:
             if nm in ("rmse_over_range", "rmse_over_nominal", "mean_abs_over_nominal"):
                 out[nm] = float("nan")  # undefined for a state that is constant or zero; reported as such

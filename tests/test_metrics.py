@@ -381,3 +381,28 @@ def test_time_to_error_band_refuses_its_parameters_naming_them():
         metrics.time_to_error_band(t, x, x + 1, after=0.0, hold=-1e-3)
     with pytest.raises(ParameterError, match=r"'after' must be at most the record's end \(0\.004 s\)"):
         metrics.time_to_error_band(t, x, x + 1, after=1.0)
+
+
+def test_all_definitions_at_once_equal_each_formula_to_the_bit():
+    """normalised_errors shares the error, the RMSE and the mean magnitudes between the
+    definitions; each value is still its formula's, computed on its own, to the bit."""
+    formulas = {
+        "mean_relative_norm": lambda x, xh: float(np.mean(np.linalg.norm(x - xh, axis=1)
+                                                          / np.linalg.norm(x, axis=1))),
+        "frobenius_ratio": lambda x, xh: float(np.linalg.norm(x - xh) / np.linalg.norm(x)),
+        "rmse_over_range": lambda x, xh: float(np.mean(np.sqrt(np.mean((x - xh) ** 2, axis=0))
+                                                       / np.ptp(x, axis=0))),
+        "rmse_over_nominal": lambda x, xh: float(np.mean(np.sqrt(np.mean((x - xh) ** 2, axis=0))
+                                                         / np.mean(np.abs(x), axis=0))),
+        "mean_abs_over_nominal": lambda x, xh: float(np.mean(np.mean(np.abs(x - xh), axis=0)
+                                                             / np.mean(np.abs(x), axis=0))),
+    }
+    rng = np.random.default_rng(7)
+    for n_steps, n in [(4, 1), (17, 3), (1000, 7), (4001, 9)]:
+        x = rng.normal(size=(n_steps, n)) * rng.uniform(1e-3, 1e3, n) + rng.normal(size=n)
+        xh = x + rng.normal(size=x.shape) * rng.uniform(1e-6, 1e2)
+        for start in (0, n_steps // 2):
+            got = metrics.normalised_errors(x, xh, start=start)
+            for name, formula in formulas.items():
+                assert got[name] == formula(x[start:], xh[start:]), (name, n_steps, n, start)
+                assert metrics.normalised_error(name, x, xh, start) == got[name]
