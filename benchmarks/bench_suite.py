@@ -1,5 +1,6 @@
 """Where the test suite's CPU goes: run it (as ``make test`` does) and print the CPU
-seconds of each test file and of the 25 costliest tests, with the session's total.
+seconds of each test file and of the 25 costliest tests, with the session's total, and
+per xdist worker the time its tests took and when its last test ended.
 
 Usage: python benchmarks/bench_suite.py [pytest arguments ...]
        (default: the README's test command's ``-n 2 --dist loadgroup``)
@@ -41,7 +42,8 @@ def pytest_runtest_protocol(item, nextitem):
     t0, w0 = _cpu(), time.perf_counter()
     yield
     line = json.dumps({"test": item.nodeid, "cpu": _cpu() - t0,
-                       "wall": time.perf_counter() - w0})
+                       "wall": time.perf_counter() - w0, "end": time.time(),
+                       "worker": os.environ.get("PYTEST_XDIST_WORKER", "main")})
     with open(os.environ[OUT_ENV], "a", encoding="utf-8") as f:
         f.write(line + "\n")
 
@@ -52,7 +54,7 @@ def main(argv):
         out = Path(tmp) / "cpu.jsonl"
         env = {**os.environ, OUT_ENV: str(out),
                "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(ROOT)])}
-        t0 = time.perf_counter()
+        t0, started = time.perf_counter(), time.time()
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         proc = subprocess.run([sys.executable, "-m", "pytest", "-p", "bench_suite", "-q",
                                "-p", "no:cacheprovider", *args], cwd=ROOT, env=env)
@@ -66,6 +68,11 @@ def main(argv):
     print(f"\npytest exit {proc.returncode}; {len(rows)} tests; wall {wall:.1f} s; "
           f"CPU of the whole run {total:.1f} s (ideal on 2 cores {total / 2:.1f} s wall); "
           f"CPU read around the tests {sum(r['cpu'] for r in rows):.1f} s")
+    for worker in sorted({r["worker"] for r in rows}):
+        mine = [r for r in rows if r["worker"] == worker]
+        print(f"worker {worker}: {len(mine)} tests, {sum(r['wall'] for r in mine):.1f} s in tests, "
+              f"{sum(r['cpu'] for r in mine):.1f} CPU-s, its last test ended at "
+              f"{max(r['end'] for r in mine) - started:.1f} s")
     print("\nCPU s by test file (25 costliest):")
     for name, cpu in sorted(by_file.items(), key=lambda kv: -kv[1])[:25]:
         print(f"  {cpu:7.1f}  {name}")

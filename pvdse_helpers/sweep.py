@@ -412,7 +412,11 @@ def _sweep_server(stack, notebook, folder: Path):
     runs then start cold, as they would without a server)."""
     if preload.attach(_build.server_record_dir())[0] is not None:
         return _build.server_record_dir()
-    pre = _build.start_preloader(_build.Paths(), [notebook], logs=folder)
+    # the numba cache a cold run of this process would use (NUMBA_CACHE_DIR, which the
+    # package sets when the caller has not), not the build's: the server's kernels read
+    # it when they import numba, and a cold cache would compile in every run
+    pre = _build.start_preloader(_build.Paths(), [notebook], logs=folder,
+                                 numba_cache=os.environ["NUMBA_CACHE_DIR"])
     if pre is None:
         return None
     stack.callback(shutil.rmtree, folder, ignore_errors=True)

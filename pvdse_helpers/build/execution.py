@@ -425,13 +425,14 @@ def server_record_dir(paths=None) -> Path:
     return (paths or Paths()).build / "preload"
 
 
-def start_preloader(paths: Paths, notebooks=None, logs=None):
+def start_preloader(paths: Paths, notebooks=None, logs=None, numba_cache=None):
     """The preload server of the chapters' processes (not yet waited for), or None with a
     warning where it cannot start. Its environment is the kernels' (the build's numba
     cache, the book's matplotlib style), as those are read when it imports. It imports
     what the chapters ``notebooks`` need (:func:`pvdse_helpers.preload.modules_for`), or,
     without them, every library any chapter uses (a server for later commands). Its log
-    and matplotlibrc go to ``logs`` (default ``paths.logs``)."""
+    and matplotlibrc go to ``logs`` (default ``paths.logs``); its kernels compile into
+    and load from ``numba_cache`` (default the build's, ``paths.numba_cache``)."""
     if not preload.available():
         print("WARNING: this platform cannot fork preloaded processes; the chapters start "
               "cold", file=sys.stderr)
@@ -439,7 +440,8 @@ def start_preloader(paths: Paths, notebooks=None, logs=None):
     logs = Path(logs) if logs is not None else paths.logs
     logs.mkdir(parents=True, exist_ok=True)
     rc = write_matplotlibrc(logs / "preload.matplotlibrc")
-    env = kernel_env(paths.build / "claims", matplotlibrc=rc, numba_cache=paths.numba_cache)
+    env = kernel_env(paths.build / "claims", matplotlibrc=rc,
+                     numba_cache=numba_cache if numba_cache is not None else paths.numba_cache)
     log = open(logs / "preload.log", "wb")
     try:
         modules = preload.MODULES if notebooks is None else preload.modules_for(notebooks)
