@@ -18,6 +18,12 @@ A profile of the served command put 4.0 s of its rest in hashing the package's s
 (the cache key, every file parsed again) and 1.1 s in importing papermill to read the
 chapter's parameters. At 5bbc9a6, with the digests kept across processes (codehash.store_path):
 cold 20.09, 1.65, 0.85, 11.54, 5.86; served 10.28, 0.55, 0.18, 6.88, 2.70.
+
+Measured again on 2026-12-25 in one session on the same machine, idle (load 0.9-1.0):
+at 50e3a7e cold 11.35, 1.02, 0.46, 6.72, 3.08; served 6.81, 0.43, 0.10, 4.40, 1.83. At
+d9b5690 (parameters read back per notebook without importing papermill, the kernel check
+without jupyter_client's search, which imported IPython): cold 12.08, 1.12, 0.58, 7.53,
+2.79; served 6.29, 0.44, 0.11, 4.68, 1.06.
 """
 import argparse
 import json
