@@ -381,11 +381,27 @@ def layout_problems(fig, renderer=None) -> list:
     return out
 
 
-def audit_figure(fig, bbox_inches=None) -> list:
+def audit_figure(fig, bbox_inches=None, laid_out=False) -> list:
     """One record per Axes of ``fig``: its title, labels and problems, and the width [in]
     of the image written (:func:`image_width_in`, ``bbox_inches`` as passed to
     ``print_figure``) and the smallest font [pt] (for the text height it is shown at).
-    The figure's layout problems (:func:`layout_problems`) go with its first record."""
+    The figure's layout problems (:func:`layout_problems`) go with its first record.
+
+    ``laid_out``: the figure was just drawn (the audit of a written image runs after it),
+    so its layout engine has placed every Axes, legend and title; the audit's own drawing
+    then keeps those places instead of running the engine again, which was three
+    quarters of the audit's time on a figure with constrained layout (profiled)."""
+    engine = fig.get_layout_engine() if laid_out else None
+    if engine is not None:
+        fig.set_layout_engine("none")
+    try:
+        return _audit(fig, bbox_inches)
+    finally:
+        if engine is not None:
+            fig.set_layout_engine(engine)
+
+
+def _audit(fig, bbox_inches):
     sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) else ""
     renderer = _renderer(fig)
     width = image_width_in(fig, bbox_inches, renderer)
@@ -461,10 +477,11 @@ def install(folder=None, notebook=None) -> bool:
             # matplotlib takes 0.23 s (python -X importtime), which --help needs not
             import matplotlib as mpl
             bbox = mpl.rcParams["savefig.bbox"]
+        written = original(self, *args, **kwargs)
         with out.open("a") as fh:
-            for rec in audit_figure(self.figure, bbox):
+            for rec in audit_figure(self.figure, bbox, laid_out=True):
                 fh.write(json.dumps(rec) + "\n")
-        return original(self, *args, **kwargs)
+        return written
 
     print_figure._pvdse_audit = True
     FigureCanvasBase.print_figure = print_figure

@@ -46,6 +46,31 @@ def test_install_records_every_rendered_figure(tmp_path):
     assert any("title" in p and "overlaps" in p for p in rec["problems"])
 
 
+def test_the_audit_of_a_written_figure_keeps_its_layout_and_finds_what_a_fresh_one_does(tmp_path):
+    """The audit of a written image (install's, after the image is written) keeps the
+    places the layout engine gave (not laying the figure out again): its records are those of an audit that lays
+    the figure out itself, the engine is the figure's again afterwards, and a later
+    drawing still lays the figure out (a suptitle added then moves the panels down)."""
+    fig, axes = plt.subplots(2, 2, figsize=(5, 4), layout="constrained")
+    for k, ax in enumerate(axes.flat):
+        ax.plot(np.arange(10.0), np.arange(10.0) ** k)
+        ax.set(xlabel="t [s]", ylabel="x [1]" if k else "", title=f"panel {k} with a long title")
+    fig.legend(["a", "b"], loc="outside lower center", ncol=2)
+    engine = fig.get_layout_engine()
+    fresh = fa.audit_figure(fig, "tight")
+    fig.savefig(tmp_path / "f.png", bbox_inches="tight")
+    written = fa.audit_figure(fig, "tight", laid_out=True)      # as install's wrapper does
+    assert [r["problems"] for r in written] == [r["problems"] for r in fresh]
+    assert written[0]["problems"] and "y label" in written[0]["problems"]
+    assert written[0]["width_in"] == pytest.approx(fresh[0]["width_in"], rel=1e-3)
+    assert fig.get_layout_engine() is engine
+    top = axes[0, 0].get_position().y1
+    fig.suptitle("a suptitle added after the first image")
+    fig.savefig(tmp_path / "g.png")
+    assert axes[0, 0].get_position().y1 < top
+    plt.close(fig)
+
+
 def test_describe_and_alt_text_metadata():
     from matplotlib_inline import backend_inline
 
