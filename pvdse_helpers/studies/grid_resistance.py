@@ -49,14 +49,18 @@ def window_errors(t, x, estimates: dict, windows: dict):
         One row per (filter, window), one column per named error.
     """
     t = np.asarray(t, dtype=float)
+    masks = {}
+    for wname, (t0, t1) in windows.items():
+        masks[wname] = sel = window_mask(t, t0, t1)
+        if sel.sum() < 2:
+            raise ParameterError(f"window {wname!r} = [{t0}, {t1}) holds fewer than two samples")
+    truths = {wname: x[sel] for wname, sel in masks.items()}    # each window's truth once
     rows = []
     for fname, xh in estimates.items():
-        for wname, (t0, t1) in windows.items():
-            sel = window_mask(t, t0, t1)
-            if sel.sum() < 2:
-                raise ParameterError(f"window {wname!r} = [{t0}, {t1}) holds fewer than two samples")
+        xh = np.asarray(xh)
+        for wname, sel in masks.items():
             rows.append(dict(filter=fname, window=wname,
-                             **metrics.normalised_errors(x[sel], np.asarray(xh)[sel])))
+                             **metrics.normalised_errors(truths[wname], xh[sel])))
     return pd.DataFrame(rows).set_index(["filter", "window"])
 
 
