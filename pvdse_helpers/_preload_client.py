@@ -35,6 +35,35 @@ def main(argv):
     if len(argv) < 2:
         sys.exit("usage: _preload_client.py SOCKET MODULE [ARG ...]")
     path, module, args = argv[0], argv[1], argv[2:]
+    # the parent as it was when this process started, watched from the start: a parent
+    # that dies while the server is still forking the program (a loaded machine, a
+    # killed sweep worker) must end it too, not leave it running under another parent
+    parent = os.getppid()
+    # a kernel's launcher names itself (jupyter_client sets JPY_PARENT_PID on POSIX): one
+    # that is not our parent any more ended before this process got this far
+    launcher = os.environ.get("JPY_PARENT_PID", "") if module == "ipykernel_launcher" else ""
+    if launcher.isdigit() and int(launcher) != parent:
+        sys.exit("_preload_client: the kernel's launcher ended before the kernel started")
+    program = []                     # the forked program's pid, once the server sent it
+    stop = threading.Event()
+
+    def forward(signum, _frame):
+        if program:
+            try:
+                os.kill(program[0], signum)
+            except ProcessLookupError:
+                pass
+
+    def watch_parent():
+        # polled, as ipykernel's parent poller does: a prctl death signal would fire
+        # when the parent's launching thread ends, not the parent. Exiting closes the
+        # socket, which ends a program forked meanwhile (the server's side watches it)
+        while not stop.wait(1.0):
+            if os.getppid() != parent:
+                forward(signal.SIGTERM, None)
+                os._exit(1)
+
+    threading.Thread(target=watch_parent, daemon=True).start()
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
         sock.connect(path)
@@ -47,28 +76,9 @@ def main(argv):
     head = _recv_exact(sock, 8)
     if head is None:
         sys.exit("_preload_client: the preload server did not start the program")
-    pid = struct.unpack("!q", head)[0]
-
-    def forward(signum, _frame):
-        try:
-            os.kill(pid, signum)
-        except ProcessLookupError:
-            pass
-
+    program.append(struct.unpack("!q", head)[0])
     for sig in FORWARDED:
         signal.signal(sig, forward)
-    parent = os.getppid()
-
-    def watch_parent():
-        # polled, as ipykernel's parent poller does: a prctl death signal would fire
-        # when the parent's launching thread ends, not the parent
-        while not stop.wait(1.0):
-            if os.getppid() != parent:
-                forward(signal.SIGTERM, None)
-                os._exit(1)
-
-    stop = threading.Event()
-    threading.Thread(target=watch_parent, daemon=True).start()
     tail = _recv_exact(sock, 8)      # the program's exit code, or EOF if it was killed
     stop.set()
     sys.exit(struct.unpack("!q", tail)[0] if tail is not None else 1)

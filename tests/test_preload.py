@@ -108,6 +108,43 @@ def test_closing_the_server_ends_its_programs(tmp_path):
     assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
 
 
+def test_a_stand_in_whose_parent_dies_while_the_server_forks_ends(tmp_path):
+    """The stand-in watches its parent from its start: a parent that dies while the
+    server has not yet answered (a loaded machine, a killed sweep worker) ends it, and so
+    a kernel stand-in whose launcher has already gone never starts a kernel."""
+    import socket
+
+    import psutil
+
+    path = tmp_path / "slow.sock"
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(str(path))
+    listener.listen(1)
+    # a parent that starts the stand-in, says its pid and exits once the stand-in has
+    # connected (while the server has not answered)
+    parent = subprocess.run(
+        [sys.executable, "-c", "import subprocess, sys, time; p = subprocess.Popen([sys.executable, "
+         f"{str(preload.CLIENT)!r}, {str(path)!r}, 'some_module'], stdout=subprocess.DEVNULL, "
+         "stderr=subprocess.DEVNULL); print(p.pid, flush=True); time.sleep(2)"],
+        capture_output=True, text=True, timeout=60)
+    stand_in = psutil.Process(int(parent.stdout))
+    listener.settimeout(30)
+    conn, _ = listener.accept()              # a server that takes its time: no answer yet
+    alive = [stand_in]
+    try:
+        _, alive = psutil.wait_procs([stand_in], timeout=15)
+        assert not alive, "the stand-in outlived its parent while waiting for the server"
+    finally:
+        conn.close()
+        listener.close()
+        for p in alive:
+            p.kill()
+    env = {**os.environ, "JPY_PARENT_PID": "1"}          # a launcher that is not the parent
+    out = subprocess.run([sys.executable, str(preload.CLIENT), str(path), "ipykernel_launcher"],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and "launcher ended before the kernel started" in out.stderr
+
+
 def test_no_server_and_a_late_server_are_named(tmp_path):
     out = subprocess.run([sys.executable, str(preload.CLIENT), str(tmp_path / "none"), "x"],
                          capture_output=True, text=True, timeout=60)
