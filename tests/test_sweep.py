@@ -314,7 +314,7 @@ def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path, served):
                                    "import sys; from pvdse_helpers import sweep; "
                                    f"sweep._run_one({task!r})"],
                                   env={**os.environ, "PYTHONPATH": str(ROOT)})
-        procs = []
+        procs, forked = [], []
         try:
             # forked from the server, papermill's stand-in is the worker's, the kernel's
             # the server's (papermill, forked, starts it through the same server)
@@ -328,7 +328,7 @@ def test_a_dead_worker_takes_its_papermill_and_kernel_with_it(tmp_path, served):
             assert not run_dir.exists()
         finally:
             worker.kill()
-            for p in procs:
+            for p in procs + forked:
                 with contextlib.suppress(psutil.Error):
                     p.kill()
 
