@@ -17,9 +17,9 @@ Measured on 2026-12-25 on one 2-core machine, one session, nothing else running 
 CPU-s of the whole run): at 50e3a7e 390.7, 668.8 (workers' last tests at 385.5 and
 369.2 s); at e6888b0 458.4, 768.0; at 2d8edac 431.2, 726.4; at 8f207e4 471.9, 769.7.
 ``.ci/run`` from clean clones in the same session took 506.7 s at 50e3a7e, 454.7 s at
-a2ad2c9, 484.2 s at e84c02e and 549.4 s at 9b761ff (pytest's own time). The same tree ran 390.7 s here and 506.7 s there: the
-spread between runs is larger than what that session's changes moved, so no figure
-above shows a gain. The fast build (test_baseline's fixture) was 223-249 CPU-s in each,
+a2ad2c9, 484.2 s at e84c02e and 549.4 s at 9b761ff (pytest's own time). The same tree
+ran 390.7 s here and 506.7 s there: the spread between runs is larger than what that
+session's changes moved, so no figure above shows a gain. The fast build (test_baseline's fixture) was 223-249 CPU-s in each,
 and the test files' order of cost the same: test_baseline, test_sweep, test_build, then
 the filter engines' tests.
 """
