@@ -1,5 +1,6 @@
 """Time chapter 12's benchmark sweep (``studies.benchmark.run_benchmark``) with scikit-learn's
-per-call checks and without them (``lean_checks``); print figures per method.
+per-call checks and without them (``lean_checks``: its switches off and pysindy's optimizers
+on ``identify.lean.lean_ridge_regression``); print figures per method.
 
 Usage: python benchmarks/bench_chapter12.py [--systems paper_two_stage lorenz] [--repeat 1]
 
@@ -13,6 +14,12 @@ records), with other work on the machine, so the CPU times are the figures to co
 with scikit-learn's checks 63.8 s wall, 61.8 CPU-s (stlsq_cv 20.7 s, ssr 19.5 s, ensemble
 15.2 s, frols 5.1 s); with lean checks 49.2 s wall, 36.9 CPU-s (14.8, 14.3, 12.4, 5.4 s);
 the same results.
+
+Measured on 2026-12-25, one session, the machine otherwise idle: at 2910aa5 (lean checks:
+scikit-learn's switches only) 45.5 CPU-s with the checks, 31.9 CPU-s lean (stlsq_cv 9.92 s,
+ssr 9.39 s, ensemble 7.95 s, frols 3.02 s); with pysindy's optimizers also calling the lean
+ridge regression (``pvdse_helpers.identify.lean``) 42.4 and 20.0 CPU-s (stlsq_cv 6.45 s,
+ensemble 5.18 s, ssr 4.59 s, frols 2.41 s); the same results each time.
 """
 import argparse
 import os

@@ -310,9 +310,18 @@ def test_flag_summary_sorts_records_by_the_heldout_check():
         B.flag_summary(pd.DataFrame(rows[-1:]))
 
 
+@pytest.fixture(scope="module")
+def lean_records():
+    return {"lorenz": B.record("lorenz", noise=0.1, interval=2, length=0.5),
+            "paper_two_stage": B.record("paper_two_stage", noise=1.0, interval=2, length=0.5)}
+
+
+@pytest.mark.parametrize("system", ["lorenz", "paper_two_stage"])
 @pytest.mark.parametrize("method", ["stlsq_cv", "ssr", "frols", "ensemble", "sr3", "algorithm1"])
-def test_lean_checks_give_the_same_coefficients_to_the_bit(method):
-    rec = B.record("lorenz", noise=0.1, interval=2, length=0.5)
+def test_lean_checks_give_the_same_coefficients_to_the_bit(method, system, lean_records):
+    """scikit-learn without its checks and pysindy's optimizers on the lean ridge
+    regression (pvdse_helpers.identify.lean): every coefficient as before."""
+    rec = lean_records[system]
     plain = B.fit_method(method, rec, seed=9, cache={})
     with B.lean_checks():
         lean = B.fit_method(method, rec, seed=9, cache={})

@@ -80,6 +80,7 @@ from ..knobs.catalogue import BENCHMARK_SYSTEMS, IDENT_NOISE_STD, SEED
 from ..numtext import listed
 from ..identify import ESTIMATION_DEFAULTS, Algorithm1, ContributionSelection, integral_fit, integral_regression
 from ..identify.integral import default_window
+from ..identify.lean import lean_checks
 from ..systems.variants import VARIANTS
 from ..validation import ParameterError, check, check_list
 from .identification_choices import variant_record
@@ -777,21 +778,6 @@ def fit_method(method, rec: RegressionRecord, seed=0, cache=None):
 
 
 # ------------------------------------------------------------------------------- the sweep
-def lean_checks():
-    """scikit-learn without its per-call checks, for fits on records already checked.
-
-    pysindy's ``STLSQ``, ``SSR`` and the ensembles call scikit-learn's ``ridge_regression``
-    and ``LinearRegression`` thousands of times per record, and each call validates its
-    parameters and scans its arrays for NaN: about a third of the peers' time on the
-    benchmark's records (``benchmarks/bench_chapter12.py`` prints both). This is
-    scikit-learn's own switch (``config_context(skip_parameter_validation=True,
-    assume_finite=True)``); the coefficients are the same to the bit
-    (tests/test_identify_benchmark.py), and :func:`run_benchmark` checks each record
-    finite before its fits, so no NaN reaches a fit unchecked.
-    """
-    return config_context(skip_parameter_validation=True, assume_finite=True)
-
-
 def _check_finite(rec, system):
     for name in ("theta", "xdot"):
         if not np.all(np.isfinite(getattr(rec, name))):
