@@ -124,6 +124,11 @@ MUTATIONS = (
              "        pass\n",
              ("tests/test_figure_audit.py",),
              ("test_the_audit_of_a_written_figure_keeps_its_layout_and_finds_what_a_fresh_one_does",)),
+    Mutation("lean-ridge-strided", "the lean ridge regression solves a strided X without scikit-learn's C-ordered copy",
+             "    X = np.ascontiguousarray(X)             # check_array",
+             "    X = X                                   # check_array",
+             ("tests/test_identify_lean.py",),
+             ("test_the_lean_ridge_equals_scikit_learns_to_the_bit",)),
     # ---- the knobs' declared bounds (issue 27)
     Mutation("knob-open-bound-closed", "a knob's open lower bound checked as closed (R_var = 0 accepted)",
              "return dict(low=self.low, high=self.high, low_open=self.low_open,",
