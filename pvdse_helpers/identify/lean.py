@@ -16,7 +16,9 @@ pysindy passes, it takes the path scikit-learn takes (the normal equations by
 functions, so every coefficient is the same to the bit (tests/test_identify_lean.py);
 anything else (keywords, other dtypes, more unknowns than samples, an empty array) goes
 to scikit-learn's own ``ridge_regression``. Written here because neither library offers
-a way to skip the per-call work; the solves stay scikit-learn's.
+a way to skip the per-call work; the solves stay scikit-learn's. On the same records the
+sweep then took 24.2 s; pysindy's unbiasing refits (``LinearRegression``, left as they are)
+are the largest overhead left, their ``check_array`` 4.2 s of it.
 """
 from __future__ import annotations
 
