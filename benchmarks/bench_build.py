@@ -31,6 +31,17 @@ the chapters' summed wall 749.8 s (ideal on 2 jobs 374.9 s), of which
 06_noise_sweep 53.4 s, 02_identification 43.0 s, 05_sparsity_sweep 27.7 s, 01_models
 15.0 s, 03_observability 9.5 s, 11_own_record 5.0 s (build/scheduling.py's expected
 shares); a cached rebuild 15.8 s.
+
+Measured on 2026-12-25, ``--full``, from clean, one session on a quiet 2-core machine,
+before and after pysindy's optimizers moved to the lean ridge regression
+(``pvdse_helpers.identify.lean``): at 2910aa5 273.3 s wall, 521.0 CPU-s (chapters 511.3,
+jupyter-book 8.4), 12_identification_benchmark 185.3 s; at 4f82cc9 246.1 s wall,
+464.1 CPU-s (chapters 454.7, jupyter-book 8.1), 12_identification_benchmark 126.5 s, then
+10_noise_statistics 67.1 s, 08_microgrid 45.9 s, 07_parameter_change 45.8 s, 04_ukf 34.5 s,
+09_methods 33.0 s, 06_noise_sweep and 02_identification 27.1 s each; numba compiles plants
+9.9 s, ukf 11.5 s, microgrid 7.0 s; the chapters' summed wall 438.9 s (ideal on 2 jobs
+219.5 s); a cached rebuild 9.7 s. The fast build on the same machine earlier that day
+(2910aa5): 152.3 s wall, 282.1 CPU-s.
 """
 import argparse
 import json
