@@ -40,8 +40,8 @@ jupyter-book 8.4), 12_identification_benchmark 185.3 s; at 4f82cc9 246.1 s wall,
 10_noise_statistics 67.1 s, 08_microgrid 45.9 s, 07_parameter_change 45.8 s, 04_ukf 34.5 s,
 09_methods 33.0 s, 06_noise_sweep and 02_identification 27.1 s each; numba compiles plants
 9.9 s, ukf 11.5 s, microgrid 7.0 s; the chapters' summed wall 438.9 s (ideal on 2 jobs
-219.5 s); a cached rebuild 9.7 s. The fast build on the same machine earlier that day
-(2910aa5): 152.3 s wall, 282.1 CPU-s.
+219.5 s); a cached rebuild 9.7 s. The fast build right after (at 4cb1c7b): 116.5 s wall,
+208.2 CPU-s (chapters 197.9), 12_identification_benchmark 10.3 s.
 """
 import argparse
 import json
