@@ -1,6 +1,6 @@
 """Time chapter 12's benchmark sweep (``studies.benchmark.run_benchmark``) with scikit-learn's
 per-call checks and without them (``lean_checks``: its switches off and pysindy's optimizers
-on ``identify.lean.lean_ridge_regression``); print figures per method.
+on ``identify.lean``'s ridge regression and least squares); print figures per method.
 
 Usage: python benchmarks/bench_chapter12.py [--systems paper_two_stage lorenz] [--repeat 1]
 
@@ -19,7 +19,9 @@ Measured on 2026-12-25, one session, the machine otherwise idle: at 2910aa5 (lea
 scikit-learn's switches only) 45.5 CPU-s with the checks, 31.9 CPU-s lean (stlsq_cv 9.92 s,
 ssr 9.39 s, ensemble 7.95 s, frols 3.02 s); with pysindy's optimizers also calling the lean
 ridge regression (``pvdse_helpers.identify.lean``) 42.4 and 20.0 CPU-s (stlsq_cv 6.45 s,
-ensemble 5.18 s, ssr 4.59 s, frols 2.41 s); the same results each time.
+ensemble 5.18 s, ssr 4.59 s, frols 2.41 s); with the unbiasing refits on
+``LeanLinearRegression`` too 43.9 and 17.3 CPU-s (stlsq_cv 4.90 s, ssr 4.56 s, ensemble
+4.14 s, frols 2.37 s); the same results each time.
 """
 import argparse
 import os

@@ -129,6 +129,11 @@ MUTATIONS = (
              "    X = X                                   # check_array",
              ("tests/test_identify_lean.py",),
              ("test_the_lean_ridge_equals_scikit_learns_to_the_bit",)),
+    Mutation("lean-lstsq-with-intercept", "the lean least squares taken for a fit with an intercept",
+             "if sample_weight is not None or self.fit_intercept or self.positive",
+             "if sample_weight is not None or self.positive",
+             ("tests/test_identify_lean.py",),
+             ("test_other_least_squares_fits_are_scikit_learns",)),
     # ---- the knobs' declared bounds (issue 27)
     Mutation("knob-open-bound-closed", "a knob's open lower bound checked as closed (R_var = 0 accepted)",
              "return dict(low=self.low, high=self.high, low_open=self.low_open,",

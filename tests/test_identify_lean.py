@@ -2,8 +2,8 @@
 does not take, and lean_checks puts pysindy's own function back."""
 import numpy as np
 import pytest
-from pysindy.optimizers import frols, ssr, stlsq
-from sklearn.linear_model import ridge_regression
+from pysindy.optimizers import base, frols, ssr, stlsq
+from sklearn.linear_model import LinearRegression, ridge_regression
 
 from pvdse_helpers.identify import lean
 
@@ -76,13 +76,56 @@ def test_what_it_does_not_take_goes_to_scikit_learn(case, monkeypatch):
     assert passed == [kw]
 
 
-def test_lean_checks_rebind_pysindys_function_and_put_it_back():
-    before = [m.ridge_regression for m in (stlsq, ssr, frols)]
-    assert before == [ridge_regression] * 3
+@pytest.mark.parametrize("case", ["1d", "two targets", "F-ordered", "strided columns", "rank deficient"])
+def test_the_lean_least_squares_equal_scikit_learns_to_the_bit(case):
+    X, Y = _data(n=300, p=20)
+    y = Y[:, 0]
+    if case == "two targets":
+        y = Y[:, :2]
+    elif case == "F-ordered":
+        X = np.asfortranarray(X)
+    elif case == "strided columns":
+        X = np.repeat(X, 2, axis=1)[:, ::2]
+    elif case == "rank deficient":
+        X[:, 3] = 2 * X[:, 1]
+    want = LinearRegression(fit_intercept=False).fit(X, y)
+    got = lean.LeanLinearRegression(fit_intercept=False).fit(X, y)
+    assert got.coef_.shape == want.coef_.shape and np.array_equal(got.coef_, want.coef_)
+    assert got.rank_ == want.rank_ and np.array_equal(got.singular_, want.singular_)
+    assert got.intercept_ == want.intercept_ == 0.0
+    assert np.array_equal(got.predict(X), want.predict(X))
+
+
+@pytest.mark.parametrize("case", ["intercept", "weights", "positive", "list"])
+def test_other_least_squares_fits_are_scikit_learns(case):
+    X, Y = _data()
+    y, kw, fit_kw = Y[:, 0] + 3.0, {"fit_intercept": False}, {}
+    if case == "intercept":
+        kw = {}
+    elif case == "weights":
+        fit_kw = {"sample_weight": np.linspace(0.5, 2.0, len(y))}
+    elif case == "positive":
+        kw["positive"] = True
+    elif case == "list":
+        X = X.tolist()
+    want = LinearRegression(**kw).fit(X, y, **fit_kw)
+    got = lean.LeanLinearRegression(**kw).fit(X, y, **fit_kw)
+    assert np.array_equal(got.coef_, want.coef_) and got.intercept_ == want.intercept_
+    if case == "intercept":
+        assert abs(got.intercept_) > 0.1
+
+
+def _pysindys():
+    return [m.ridge_regression for m in (stlsq, ssr, frols)] + [base.LinearRegression]
+
+
+def test_lean_checks_rebind_pysindys_functions_and_put_them_back():
+    before = _pysindys()
+    assert before == [ridge_regression] * 3 + [LinearRegression]
     with lean.lean_checks():
-        assert [m.ridge_regression for m in (stlsq, ssr, frols)] == [lean.lean_ridge_regression] * 3
-    assert [m.ridge_regression for m in (stlsq, ssr, frols)] == before
+        assert _pysindys() == [lean.lean_ridge_regression] * 3 + [lean.LeanLinearRegression]
+    assert _pysindys() == before
     with pytest.raises(ZeroDivisionError):
         with lean.lean_checks():
             1 / 0
-    assert [m.ridge_regression for m in (stlsq, ssr, frols)] == before
+    assert _pysindys() == before
