@@ -49,7 +49,7 @@ def _plain(X, y) -> bool:
 
 def lean_ridge_regression(X, y, alpha, **kw):
     """scikit-learn's ``ridge_regression(X, y, alpha)`` (solver "auto", no intercept, no
-    weights) for C- or F-ordered float64 arrays with at least as many samples as
+    weights) for dense float64 arrays (of any memory order) with at least as many samples as
     unknowns; anything else is passed on to scikit-learn's. The caller has checked the
     arrays finite (as under ``assume_finite``)."""
     if kw or not _plain(X, y) or X.shape[1] > X.shape[0]:
