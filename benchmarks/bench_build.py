@@ -41,7 +41,10 @@ jupyter-book 8.4), 12_identification_benchmark 185.3 s; at 4f82cc9 246.1 s wall,
 09_methods 33.0 s, 06_noise_sweep and 02_identification 27.1 s each; numba compiles plants
 9.9 s, ukf 11.5 s, microgrid 7.0 s; the chapters' summed wall 438.9 s (ideal on 2 jobs
 219.5 s); a cached rebuild 9.7 s. The fast build right after (at 4cb1c7b): 116.5 s wall,
-208.2 CPU-s (chapters 197.9), 12_identification_benchmark 10.3 s.
+208.2 CPU-s (chapters 197.9), 12_identification_benchmark 10.3 s. At b315f23 (pysindy's
+unbiasing refits lean too), ``--full``: 245.3 s wall, 463.6 CPU-s (chapters 453.3),
+12_identification_benchmark 109.9 s, the other chapters within 6 s of the run before
+(08_microgrid 51.3, 09_methods 36.7 s: the spread between runs).
 """
 import argparse
 import json
