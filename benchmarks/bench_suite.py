@@ -22,6 +22,13 @@ ran 390.7 s here and 506.7 s there: the spread between runs is larger than what 
 session's changes moved, so no figure above shows a gain. The fast build (test_baseline's fixture) was 223-249 CPU-s in each,
 and the test files' order of cost the same: test_baseline, test_sweep, test_build, then
 the filter engines' tests.
+
+Measured on 2026-12-25 in another session, the same kind of machine, cold build and numba
+caches: at 2910aa5 385.2 s wall, 655.9 CPU-s (test_baseline 230.8, test_sweep 73.6,
+test_build 64.9). Tried and not kept: the session compiling the numba kernels into the fast
+build's cache before the workers start (416.3 s, 694.1 CPU-s; the tests' own compiles are
+10-20 CPU-s: without the fast build 459.6 CPU-s cold, 449.3 warm), and ``-n 3`` on that tree
+(438.4 s, 741.7 CPU-s).
 """
 import json
 import os
